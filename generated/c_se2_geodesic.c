@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "4ade654a927344d3cbfe7b79efa7937fc314330990f24137fe0152db71c12325"
+#define SASAKI_SOURCE_SHA256 "b97e2ccd93971180e6c7c84c8e8a401ca521aa57de03f88a2aa2b8fdcfe6cb73"
 
 #define N 12
 #define NT 6
@@ -72,14 +72,17 @@ static void eval_rhs(const double* restrict y, const double* restrict P, double*
     const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
     const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
     const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
+    const double _adIs_0 = -2*_adI0_0;
     const double _adI0_1 = W0_0*_Ib0_2;
+    const double _adIs_1 = -2*_adI0_1;
     const double _adI0_2 = -W0_0*_Ib0_1;
-    const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
-    const double x0 = -_nab2_0;
-    const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
-    const double x1 = -_nab2_1;
-    const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
-    const double x2 = -_nab2_2;
+    const double _adIs_2 = -2*_adI0_2;
+    const double _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2;
+    const double x0 = (1.0/2.0)*_2top_0;
+    const double _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2;
+    const double x1 = (1.0/2.0)*_2top_1;
+    const double _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2;
+    const double x2 = (1.0/2.0)*_2top_2;
     out[0] = W0_0*g_1;
     out[1] = -W0_0*g_0;
     out[2] = W0_1*g_0 + W0_2*g_1;
@@ -132,36 +135,45 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     const double _d__Ib0_1__W0_0 = I_01;
     const double _d__Ib0_2__W0_0 = I_02;
     const double _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0;
+    const double _d__adIs_0__W0_0 = -2*_d__adI0_0__W0_0;
     const double _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2;
+    const double _d__adIs_1__W0_0 = -2*_d__adI0_1__W0_0;
     const double _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1;
-    const double _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0;
-    const double x4 = -_d__nab2_0__W0_0;
+    const double _d__adIs_2__W0_0 = -2*_d__adI0_2__W0_0;
+    const double _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0;
+    const double x4 = (1.0/2.0)*_d__2top_0__W0_0;
     const double _d__Ib0_1__W0_1 = I_11;
     const double _d__Ib0_2__W0_1 = I_12;
     const double _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2;
+    const double _d__adIs_0__W0_1 = -2*_d__adI0_0__W0_1;
     const double _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1;
+    const double _d__adIs_1__W0_1 = -2*_d__adI0_1__W0_1;
     const double _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1;
-    const double _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1;
-    const double x5 = -_d__nab2_0__W0_1;
+    const double _d__adIs_2__W0_1 = -2*_d__adI0_2__W0_1;
+    const double _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1;
+    const double x5 = (1.0/2.0)*_d__2top_0__W0_1;
     const double _d__Ib0_1__W0_2 = I_12;
     const double _d__Ib0_2__W0_2 = I_22;
     const double _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1;
+    const double _d__adIs_0__W0_2 = -2*_d__adI0_0__W0_2;
     const double _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2;
+    const double _d__adIs_1__W0_2 = -2*_d__adI0_1__W0_2;
     const double _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2;
-    const double _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2;
-    const double x6 = -_d__nab2_0__W0_2;
-    const double _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0;
-    const double x7 = -_d__nab2_1__W0_0;
-    const double _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1;
-    const double x8 = -_d__nab2_1__W0_1;
-    const double _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2;
-    const double x9 = -_d__nab2_1__W0_2;
-    const double _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0;
-    const double x10 = -_d__nab2_2__W0_0;
-    const double _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1;
-    const double x11 = -_d__nab2_2__W0_1;
-    const double _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2;
-    const double x12 = -_d__nab2_2__W0_2;
+    const double _d__adIs_2__W0_2 = -2*_d__adI0_2__W0_2;
+    const double _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2;
+    const double x6 = (1.0/2.0)*_d__2top_0__W0_2;
+    const double _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0;
+    const double x7 = (1.0/2.0)*_d__2top_1__W0_0;
+    const double _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1;
+    const double x8 = (1.0/2.0)*_d__2top_1__W0_1;
+    const double _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2;
+    const double x9 = (1.0/2.0)*_d__2top_1__W0_2;
+    const double _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0;
+    const double x10 = (1.0/2.0)*_d__2top_2__W0_0;
+    const double _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1;
+    const double x11 = (1.0/2.0)*_d__2top_2__W0_1;
+    const double _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2;
+    const double x12 = (1.0/2.0)*_d__2top_2__W0_2;
     memset(out, 0, sizeof(double) * 144);
     out[1] = W0_0;
     out[9] = g_1;
@@ -227,14 +239,17 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
     const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
     const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
+    const double _adIs_0 = -2*_adI0_0;
     const double _adI0_1 = W0_0*_Ib0_2;
+    const double _adIs_1 = -2*_adI0_1;
     const double _adI0_2 = -W0_0*_Ib0_1;
-    const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
-    const double x0 = -_nab2_0;
-    const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
-    const double x1 = -_nab2_1;
-    const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
-    const double x2 = -_nab2_2;
+    const double _adIs_2 = -2*_adI0_2;
+    const double _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2;
+    const double x0 = (1.0/2.0)*_2top_0;
+    const double _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2;
+    const double x1 = (1.0/2.0)*_2top_1;
+    const double _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2;
+    const double x2 = (1.0/2.0)*_2top_2;
     out[0] = W0_0;
     out[1] = W0_1;
     out[2] = W0_2;

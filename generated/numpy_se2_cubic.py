@@ -123,115 +123,97 @@ def _rhs_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x33 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x34 = -_nab10_0
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x33 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x34 = -_nab9_0
     x35 = W1_0 + x34
     del x34
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x36 = W1_1 - _nab10_1
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x36 = W1_1 - _nab9_1
     x37 = W1_2 + x33
     del x33
-    _nab19_0 = x0 + x3
+    _nab16_0 = x0 + x3
     del x0
-    x38 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x4
+    x38 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x4
     del x1
-    x39 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x5
+    x39 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x5
     del x2
-    x40 = W2_2 - _nab19_2
-    del _nab19_2
+    x40 = W2_2 - _nab16_2
+    del _nab16_2
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br19_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W1_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2, _Ib10_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI17_1 = W0_0*_Ib17_2 + W2_0*_Ib0_2
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W1_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 - _Ib1_1*_nab10_0
-    del _Ib1_1, _Ib11_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI20_1 = W0_0*_Ib20_2 + W2_0*_Ib0_2
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 - W2_0*_Ib0_1
-    del _Ib0_1, _Ib20_1
-    _br22_0 = 0.0
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 + _br22_0
-    del _br22_0
-    x41 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_2 = -W1_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1, _Ib10_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI17_2 = -W0_0*_Ib17_1 - W2_0*_Ib0_1
+    del _Ib0_1, _Ib17_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x41 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    del _nab10_2
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    del _nab9_2
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 + _br22_1
-    del _br22_1
-    x42 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x42 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 + _br22_2
-    del _adI20_0, _adI20_1, _adI20_2, _br22_2
-    x43 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br19_2
+    x43 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -409,544 +391,509 @@ def _jac_core(y, I, Iinv):
     _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2
     del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2
     x32 = (0.5)*_d__2nab4_2__W1_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x33 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x34 = -_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x33 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x34 = -_nab9_0
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x44 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x45 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x46 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x47 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x48 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x49 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x50 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x51 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x52 = -_d__nab10_2__W0_2
-    _d__nab19_0__W0_0 = x15
-    x53 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x18
-    x54 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x21
-    x55 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W1_0 = x24
-    x56 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x27
-    x57 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x30
-    x58 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_1__W0_0 = x16 + x7
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x44 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x45 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x46 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x47 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x48 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x49 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x50 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x51 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x52 = -_d__nab9_2__W0_2
+    _d__nab16_0__W0_0 = x15
+    x53 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x18
+    x54 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x21
+    x55 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W1_0 = x24
+    x56 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x27
+    x57 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x30
+    x58 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_1__W0_0 = x16 + x7
     del x7
-    x59 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x19
-    x60 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x22 + x8
+    x59 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x19
+    x60 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x22 + x8
     del x8
-    x61 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W1_0 = x25 + x9
+    x61 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W1_0 = x25 + x9
     del x9
-    x62 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x28
-    x63 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x10 + x31
+    x62 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x28
+    x63 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x10 + x31
     del x10
-    x64 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_2__W0_0 = x11 + x17
+    x64 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_2__W0_0 = x11 + x17
     del x11
-    x65 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x12 + x20
+    x65 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x12 + x20
     del x12
-    x66 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x23
-    x67 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W1_0 = x13 + x26
+    x66 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x23
+    x67 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W1_0 = x13 + x26
     del x13
-    x68 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x14 + x29
+    x68 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x14 + x29
     del x14
-    x69 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x32
-    x70 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
+    x69 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x32
+    x70 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
     _d__Ib5_1__W0_0 = I_01*x15 + I_11*x16 + I_12*x17
     _d__Ib5_2__W0_0 = I_02*x15 + I_12*x16 + I_22*x17
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x16 - _d__Ib0_2__W0_0*x4
     del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x15 + _Ib5_2 + _d__Ib0_2__W0_0*x3
     del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x15 - _Ib5_1 - _d__Ib0_1__W0_0*x3
     del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib20_1
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib17_1
     del _d__Ib0_1__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0
-    x71 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x71 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib5_1__W0_1 = I_01*x18 + I_11*x19 + I_12*x20
     _d__Ib5_2__W0_1 = I_02*x18 + I_12*x19 + I_22*x20
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x19 - _Ib5_2 - _d__Ib0_2__W0_1*x4
     del _2nab4_2, x19, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x18 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x18 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1
-    x72 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x72 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib5_1__W0_2 = I_01*x21 + I_11*x22 + I_12*x23
     _d__Ib5_2__W0_2 = I_02*x21 + I_12*x22 + I_22*x23
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x23 - _Ib0_2*x22 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x21 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2, _d__Ib10_2__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x21 - _d__Ib0_1__W0_2*x3
     del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2, _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1, _d__Ib11_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1, _d__Ib10_1__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2
-    x73 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0
-    x74 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - _Ib0_2
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1
-    del _d__Ib20_1__W2_1
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1
-    x75 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 + _Ib0_1
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2
-    del _d__Ib20_1__W2_2
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2
-    x76 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__br7_1__W0_0 = -W0_0*x17 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x17
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = -W2_2
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x77 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x20 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x20
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1
-    x78 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x23 + W0_2*x21 + x3
-    del x23
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x79 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x80 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1
-    x81 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x6
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x82 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__br7_2__W0_0 = W0_0*x16 - W0_1*x15 + x4
-    del x4, x15, x16
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 + _d__br22_2__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__br22_2__W0_0
-    x83 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x18 - x3
-    del x3, x18, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = -W2_0
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 + _d__br22_2__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__br22_2__W0_1
-    x84 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x22 - W0_1*x21
-    del x21, x22
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2
-    x85 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br22_2__W2_0 = -W0_1
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 + _d__br22_2__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__br22_2__W2_0
-    x86 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 + _d__br22_2__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__br22_2__W2_1
-    x87 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2
-    x88 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x73 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
     _d__Ib5_1__W1_0 = I_01*x24 + I_11*x25 + I_12*x26
-    _d__Ib5_1__W1_1 = I_01*x27 + I_11*x28 + I_12*x29
-    _d__Ib5_1__W1_2 = I_01*x30 + I_11*x31 + I_12*x32
     _d__Ib5_2__W1_0 = I_02*x24 + I_12*x25 + I_22*x26
-    _d__Ib5_2__W1_1 = I_02*x27 + I_12*x28 + I_22*x29
-    _d__Ib5_2__W1_2 = I_02*x30 + I_12*x31 + I_22*x32
     _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x25
     del _d__2nab4_2__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x28
-    del _d__2nab4_2__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x31
-    del _d__2nab4_2__W1_2
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
     _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 + _Ib0_2*x24
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 + _Ib0_2*x27
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 + _Ib0_2*x30
-    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_0 = _Ib10_2 + _d__Ib1_2__W1_0*_nab9_0
+    del _d__Ib1_2__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
     _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 - _Ib0_1*x24
     del _d__Ib5_1__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 - _d__Ib1_1__W1_0*_nab9_0
+    del _d__Ib1_1__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0
+    del _d__Ib13_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x74 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__Ib5_1__W1_1 = I_01*x27 + I_11*x28 + I_12*x29
+    _d__Ib5_2__W1_1 = I_02*x27 + I_12*x28 + I_22*x29
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x28
+    del _d__2nab4_2__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_12*_d__br3_2__W1_1
+    _d__Ib13_2__W1_1 = -I_22*_d__br3_2__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - _Ib0_1*_d__br3_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 + _Ib0_2*x27
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = _d__Ib1_2__W1_1*_nab9_0
+    del _d__Ib1_2__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
     _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 - _Ib0_1*x27
     del _d__Ib5_1__W1_1
+    _d__adI10_2__W1_1 = -_d__Ib1_1__W1_1*_nab9_0
+    del _d__Ib1_1__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1
+    del _d__Ib13_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x75 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__Ib5_1__W1_2 = I_01*x30 + I_11*x31 + I_12*x32
+    _d__Ib5_2__W1_2 = I_02*x30 + I_12*x31 + I_22*x32
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x31
+    del _d__2nab4_2__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W1_2 = -I_11*_d__br3_1__W1_2
+    _d__Ib13_2__W1_2 = -I_12*_d__br3_1__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 + _Ib0_2*_d__br3_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 + _Ib0_2*x30
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = _d__Ib1_2__W1_2*_nab9_0
+    del _d__Ib1_2__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
     _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 - _Ib0_1*x30
     del _d__Ib5_1__W1_2
+    _d__adI10_2__W1_2 = -_d__Ib1_1__W1_2*_nab9_0
+    del _d__Ib1_1__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2
+    del _d__Ib13_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x76 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x77 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1
+    del _d__Ib17_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x78 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2
+    del _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2
+    del _d__Ib17_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x79 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__br7_1__W0_0 = -W0_0*x17 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x17
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br19_1__W0_0 = -W2_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x80 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x20 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x20
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x81 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x23 + W0_2*x21 + x3
+    del x23
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x82 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
     _d__br7_1__W1_0 = -W0_0*x26 + (0.5)*W0_2*_d__2nab4_0__W1_0
     del _d__2nab4_0__W1_0, x26
+    _d__br12_1__W1_0 = x33
+    del x33
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    del _d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x83 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
     _d__br7_1__W1_1 = -W0_0*x29 + (0.5)*W0_2*_d__2nab4_0__W1_1
     del _d__2nab4_0__W1_1, x29
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1
+    del _d__br3_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x84 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
     _d__br7_1__W1_2 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W1_2
     del _d__2nab4_0__W1_2, x32
+    _d__br12_1__W1_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br12_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2
+    x85 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x86 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1
+    x87 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x6
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x88 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_2__W0_0 = W0_0*x16 - W0_1*x15 + x4
+    del x4, x15, x16
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x89 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x18 - x3
+    del x3, x18, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br19_2__W0_1 = -W2_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x90 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x22 - W0_1*x21
+    del x21, x22
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x91 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
     _d__br7_2__W1_0 = W0_0*x25 - W0_1*x24
     del x24, x25
+    _d__br12_2__W1_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    del _d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x92 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
     _d__br7_2__W1_1 = W0_0*x28 - W0_1*x27
     del x27, x28
+    _d__br12_2__W1_1 = x34
+    del x34
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br12_2__W1_1 + _d__br7_2__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br7_2__W1_1, _d__br12_2__W1_1
+    x93 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
     _d__br7_2__W1_2 = W0_0*x31 - W0_1*x30
     del x30, x31
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 + _d__br7_2__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 + _d__br7_2__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 + _d__br7_2__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__br7_2__W1_2
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1
-    del _nab10_2
-    _d__adI11_1__W1_0 = _Ib11_2 + _d__Ib1_2__W1_0*_nab10_0
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = _d__Ib1_2__W1_1*_nab10_0
-    del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = _d__Ib1_2__W1_2*_nab10_0
-    del _d__Ib1_2__W1_2
-    _d__adI11_2__W1_0 = -_Ib11_1 - _d__Ib1_1__W1_0*_nab10_0
-    del _d__Ib1_1__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = -_d__Ib1_1__W1_1*_nab10_0
-    del _d__Ib1_1__W1_1
-    _d__adI11_2__W1_2 = -_d__Ib1_1__W1_2*_nab10_0
-    del _d__Ib1_1__W1_2
-    _d__br13_1__W1_0 = x33
-    del x33
-    _d__br13_1__W1_2 = _nab10_0
-    del _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    del _nab10_1
-    _d__br13_2__W1_1 = x34
-    del x34
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 + _d__br13_2__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 + _d__br13_2__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0
-    _d__Ib15_1__W1_1 = -I_12*_d__br3_2__W1_1
-    _d__Ib15_1__W1_2 = -I_11*_d__br3_1__W1_2
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0
-    _d__Ib15_2__W1_1 = -I_22*_d__br3_2__W1_1
-    _d__Ib15_2__W1_2 = -I_12*_d__br3_1__W1_2
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - _Ib0_1*_d__br3_2__W1_1
-    del _Ib0_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 + _Ib0_2*_d__br3_1__W1_2
-    del _Ib0_2
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2
-    del _d__Ib15_2__W1_2
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0
-    del _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1
-    del _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2
-    del _d__Ib15_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    del _d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1
-    del _d__br3_2__W1_1
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    del _d__br3_1__W1_0
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2
     del _d__br3_1__W1_2
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 + _d__br17_2__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 + _d__br17_2__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__br17_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br7_2__W1_2, _d__br15_2__W1_2
+    x94 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br19_2__W2_0 = -W0_1
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br19_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br19_2__W2_0
+    x95 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br19_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br19_2__W2_1
+    x96 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2
+    x97 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
     return (
         W0_0,
         g_1,
@@ -1008,30 +955,30 @@ def _jac_core(y, I, Iinv):
         x71,
         x72,
         x73,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
         x74,
         x75,
         x76,
         x77,
         x78,
         x79,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
         x80,
         x81,
         x82,
         x83,
         x84,
         x85,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
         x86,
         x87,
         x88,
+        x89,
+        x90,
+        x91,
+        x92,
+        x93,
+        x94,
+        x95,
+        x96,
+        x97,
     )
 
 
@@ -1085,115 +1032,97 @@ def _stage_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x33 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x34 = -_nab10_0
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x33 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x34 = -_nab9_0
     x35 = W1_0 + x34
     del x34
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x36 = W1_1 - _nab10_1
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x36 = W1_1 - _nab9_1
     x37 = W1_2 + x33
     del x33
-    _nab19_0 = x0 + x3
+    _nab16_0 = x0 + x3
     del x0
-    x38 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x4
+    x38 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x4
     del x1
-    x39 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x5
+    x39 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x5
     del x2
-    x40 = W2_2 - _nab19_2
-    del _nab19_2
+    x40 = W2_2 - _nab16_2
+    del _nab16_2
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br19_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W1_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2, _Ib10_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI17_1 = W0_0*_Ib17_2 + W2_0*_Ib0_2
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W1_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 - _Ib1_1*_nab10_0
-    del _Ib1_1, _Ib11_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI20_1 = W0_0*_Ib20_2 + W2_0*_Ib0_2
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 - W2_0*_Ib0_1
-    del _Ib0_1, _Ib20_1
-    _br22_0 = 0.0
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 + _br22_0
-    del _br22_0
-    x41 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_2 = -W1_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1, _Ib10_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI17_2 = -W0_0*_Ib17_1 - W2_0*_Ib0_1
+    del _Ib0_1, _Ib17_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x41 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    del _nab10_2
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    del _nab9_2
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 + _br22_1
-    del _br22_1
-    x42 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x42 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 + _br22_2
-    del _adI20_0, _adI20_1, _adI20_2, _br22_2
-    x43 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br19_2
+    x43 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0,
         W0_1,
@@ -1359,545 +1288,510 @@ def _stage_jac_core(y, I, Iinv):
     _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2
     del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2
     x32 = (0.5)*_d__2nab4_2__W1_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x33 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x34 = -_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x33 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x34 = -_nab9_0
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x44 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x45 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x46 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x47 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x48 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x49 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x50 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x51 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x52 = -_d__nab10_2__W0_2
-    _d__nab19_0__W0_0 = x15
-    x53 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x18
-    x54 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x21
-    x55 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W1_0 = x24
-    x56 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x27
-    x57 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x30
-    x58 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_1__W0_0 = x16 + x7
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x44 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x45 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x46 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x47 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x48 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x49 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x50 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x51 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x52 = -_d__nab9_2__W0_2
+    _d__nab16_0__W0_0 = x15
+    x53 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x18
+    x54 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x21
+    x55 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W1_0 = x24
+    x56 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x27
+    x57 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x30
+    x58 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_1__W0_0 = x16 + x7
     del x7
-    x59 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x19
-    x60 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x22 + x8
+    x59 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x19
+    x60 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x22 + x8
     del x8
-    x61 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W1_0 = x25 + x9
+    x61 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W1_0 = x25 + x9
     del x9
-    x62 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x28
-    x63 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x10 + x31
+    x62 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x28
+    x63 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x10 + x31
     del x10
-    x64 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_2__W0_0 = x11 + x17
+    x64 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_2__W0_0 = x11 + x17
     del x11
-    x65 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x12 + x20
+    x65 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x12 + x20
     del x12
-    x66 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x23
-    x67 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W1_0 = x13 + x26
+    x66 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x23
+    x67 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W1_0 = x13 + x26
     del x13
-    x68 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x14 + x29
+    x68 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x14 + x29
     del x14
-    x69 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x32
-    x70 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
+    x69 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x32
+    x70 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
     _d__Ib5_1__W0_0 = I_01*x15 + I_11*x16 + I_12*x17
     _d__Ib5_2__W0_0 = I_02*x15 + I_12*x16 + I_22*x17
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x16 - _d__Ib0_2__W0_0*x4
     del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x15 + _Ib5_2 + _d__Ib0_2__W0_0*x3
     del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x15 - _Ib5_1 - _d__Ib0_1__W0_0*x3
     del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib20_1
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib17_1
     del _d__Ib0_1__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0
-    x71 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x71 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib5_1__W0_1 = I_01*x18 + I_11*x19 + I_12*x20
     _d__Ib5_2__W0_1 = I_02*x18 + I_12*x19 + I_22*x20
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x19 - _Ib5_2 - _d__Ib0_2__W0_1*x4
     del _2nab4_2, x19, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x18 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x18 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1
-    x72 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x72 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib5_1__W0_2 = I_01*x21 + I_11*x22 + I_12*x23
     _d__Ib5_2__W0_2 = I_02*x21 + I_12*x22 + I_22*x23
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x23 - _Ib0_2*x22 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x21 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2, _d__Ib10_2__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x21 - _d__Ib0_1__W0_2*x3
     del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2, _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1, _d__Ib11_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1, _d__Ib10_1__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2
-    x73 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0
-    x74 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - _Ib0_2
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1
-    del _d__Ib20_1__W2_1
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1
-    x75 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 + _Ib0_1
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2
-    del _d__Ib20_1__W2_2
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2
-    x76 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__br7_1__W0_0 = -W0_0*x17 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x17
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = -W2_2
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x77 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x20 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x20
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1
-    x78 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x23 + W0_2*x21 + x3
-    del x23
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x79 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x80 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1
-    x81 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x6
-    del x6
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x82 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__br7_2__W0_0 = W0_0*x16 - W0_1*x15 + x4
-    del x4, x15, x16
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 + _d__br22_2__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__br22_2__W0_0
-    x83 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x18 - x3
-    del x3, x18, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = -W2_0
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 + _d__br22_2__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__br22_2__W0_1
-    x84 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x22 - W0_1*x21
-    del x21, x22
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2
-    x85 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br22_2__W2_0 = -W0_1
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 + _d__br22_2__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__br22_2__W2_0
-    x86 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 + _d__br22_2__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__br22_2__W2_1
-    x87 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2
-    x88 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x73 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
     _d__Ib5_1__W1_0 = I_01*x24 + I_11*x25 + I_12*x26
-    _d__Ib5_1__W1_1 = I_01*x27 + I_11*x28 + I_12*x29
-    _d__Ib5_1__W1_2 = I_01*x30 + I_11*x31 + I_12*x32
     _d__Ib5_2__W1_0 = I_02*x24 + I_12*x25 + I_22*x26
-    _d__Ib5_2__W1_1 = I_02*x27 + I_12*x28 + I_22*x29
-    _d__Ib5_2__W1_2 = I_02*x30 + I_12*x31 + I_22*x32
     _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x25
     del _d__2nab4_2__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x28
-    del _d__2nab4_2__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x31
-    del _d__2nab4_2__W1_2
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
     _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 + _Ib0_2*x24
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 + _Ib0_2*x27
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 + _Ib0_2*x30
-    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_0 = _Ib10_2 + _d__Ib1_2__W1_0*_nab9_0
+    del _d__Ib1_2__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
     _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 - _Ib0_1*x24
     del _d__Ib5_1__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 - _d__Ib1_1__W1_0*_nab9_0
+    del _d__Ib1_1__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0
+    del _d__Ib13_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x74 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__Ib5_1__W1_1 = I_01*x27 + I_11*x28 + I_12*x29
+    _d__Ib5_2__W1_1 = I_02*x27 + I_12*x28 + I_22*x29
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x28
+    del _d__2nab4_2__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_12*_d__br3_2__W1_1
+    _d__Ib13_2__W1_1 = -I_22*_d__br3_2__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - _Ib0_1*_d__br3_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 + _Ib0_2*x27
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = _d__Ib1_2__W1_1*_nab9_0
+    del _d__Ib1_2__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
     _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 - _Ib0_1*x27
     del _d__Ib5_1__W1_1
+    _d__adI10_2__W1_1 = -_d__Ib1_1__W1_1*_nab9_0
+    del _d__Ib1_1__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1
+    del _d__Ib13_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x75 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__Ib5_1__W1_2 = I_01*x30 + I_11*x31 + I_12*x32
+    _d__Ib5_2__W1_2 = I_02*x30 + I_12*x31 + I_22*x32
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x31
+    del _d__2nab4_2__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W1_2 = -I_11*_d__br3_1__W1_2
+    _d__Ib13_2__W1_2 = -I_12*_d__br3_1__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 + _Ib0_2*_d__br3_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 + _Ib0_2*x30
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = _d__Ib1_2__W1_2*_nab9_0
+    del _d__Ib1_2__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
     _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 - _Ib0_1*x30
     del _d__Ib5_1__W1_2
+    _d__adI10_2__W1_2 = -_d__Ib1_1__W1_2*_nab9_0
+    del _d__Ib1_1__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2
+    del _d__Ib13_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x76 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x77 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1
+    del _d__Ib17_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x78 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2
+    del _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2
+    del _d__Ib17_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x79 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__br7_1__W0_0 = -W0_0*x17 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x17
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br19_1__W0_0 = -W2_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x80 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x20 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x20
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x81 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x23 + W0_2*x21 + x3
+    del x23
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x82 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
     _d__br7_1__W1_0 = -W0_0*x26 + (0.5)*W0_2*_d__2nab4_0__W1_0
     del _d__2nab4_0__W1_0, x26
+    _d__br12_1__W1_0 = x33
+    del x33
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    del _d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x83 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
     _d__br7_1__W1_1 = -W0_0*x29 + (0.5)*W0_2*_d__2nab4_0__W1_1
     del _d__2nab4_0__W1_1, x29
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1
+    del _d__br3_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x84 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
     _d__br7_1__W1_2 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W1_2
     del _d__2nab4_0__W1_2, x32
+    _d__br12_1__W1_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br12_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2
+    x85 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x86 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1
+    x87 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x6
+    del x6
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x88 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_2__W0_0 = W0_0*x16 - W0_1*x15 + x4
+    del x4, x15, x16
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x89 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x18 - x3
+    del x3, x18, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br19_2__W0_1 = -W2_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x90 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x22 - W0_1*x21
+    del x21, x22
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x91 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
     _d__br7_2__W1_0 = W0_0*x25 - W0_1*x24
     del x24, x25
+    _d__br12_2__W1_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    del _d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x92 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
     _d__br7_2__W1_1 = W0_0*x28 - W0_1*x27
     del x27, x28
+    _d__br12_2__W1_1 = x34
+    del x34
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br12_2__W1_1 + _d__br7_2__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br7_2__W1_1, _d__br12_2__W1_1
+    x93 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
     _d__br7_2__W1_2 = W0_0*x31 - W0_1*x30
     del x30, x31
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 + _d__br7_2__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 + _d__br7_2__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 + _d__br7_2__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__br7_2__W1_2
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1
-    del _nab10_2
-    _d__adI11_1__W1_0 = _Ib11_2 + _d__Ib1_2__W1_0*_nab10_0
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = _d__Ib1_2__W1_1*_nab10_0
-    del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = _d__Ib1_2__W1_2*_nab10_0
-    del _d__Ib1_2__W1_2
-    _d__adI11_2__W1_0 = -_Ib11_1 - _d__Ib1_1__W1_0*_nab10_0
-    del _d__Ib1_1__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = -_d__Ib1_1__W1_1*_nab10_0
-    del _d__Ib1_1__W1_1
-    _d__adI11_2__W1_2 = -_d__Ib1_1__W1_2*_nab10_0
-    del _d__Ib1_1__W1_2
-    _d__br13_1__W1_0 = x33
-    del x33
-    _d__br13_1__W1_2 = _nab10_0
-    del _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    del _nab10_1
-    _d__br13_2__W1_1 = x34
-    del x34
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 + _d__br13_2__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 + _d__br13_2__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0
-    _d__Ib15_1__W1_1 = -I_12*_d__br3_2__W1_1
-    _d__Ib15_1__W1_2 = -I_11*_d__br3_1__W1_2
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0
-    _d__Ib15_2__W1_1 = -I_22*_d__br3_2__W1_1
-    _d__Ib15_2__W1_2 = -I_12*_d__br3_1__W1_2
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - _Ib0_1*_d__br3_2__W1_1
-    del _Ib0_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 + _Ib0_2*_d__br3_1__W1_2
-    del _Ib0_2
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2
-    del _d__Ib15_2__W1_2
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0
-    del _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1
-    del _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2
-    del _d__Ib15_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    del _d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1
-    del _d__br3_2__W1_1
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    del _d__br3_1__W1_0
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2
     del _d__br3_1__W1_2
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 + _d__br17_2__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 + _d__br17_2__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__br17_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br7_2__W1_2, _d__br15_2__W1_2
+    x94 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br19_2__W2_0 = -W0_1
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br19_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br19_2__W2_0
+    x95 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br19_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br19_2__W2_1
+    x96 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2
+    x97 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
     return (
         1.0,
         1.0,
@@ -1938,30 +1832,30 @@ def _stage_jac_core(y, I, Iinv):
         x71,
         x72,
         x73,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
         x74,
         x75,
         x76,
         x77,
         x78,
         x79,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
         x80,
         x81,
         x82,
         x83,
         x84,
         x85,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
         x86,
         x87,
         x88,
+        x89,
+        x90,
+        x91,
+        x92,
+        x93,
+        x94,
+        x95,
+        x96,
+        x97,
     )
 
 

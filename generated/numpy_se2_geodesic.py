@@ -99,20 +99,26 @@ def _rhs_core(y, I, Iinv):
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adIs_0 = -2.0*_adI0_0
+    del _adI0_0
     _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
+    _adIs_1 = -2.0*_adI0_1
+    del _adI0_1
     _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
-    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
-    x0 = -_nab2_0
-    del _nab2_0
-    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
-    x1 = -_nab2_1
-    del _nab2_1
-    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
-    del _adI0_0, _adI0_1, _adI0_2
-    x2 = -_nab2_2
-    del _nab2_2
+    _adIs_2 = -2.0*_adI0_2
+    del _adI0_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2
+    x0 = (0.5)*_2top_0
+    del _2top_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2
+    x1 = (0.5)*_2top_1
+    del _2top_1
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2
+    del _adIs_0, _adIs_1, _adIs_2
+    x2 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -165,56 +171,74 @@ def _jac_core(y, I, Iinv):
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -2.0*_d__adI0_0__W0_0
+    del _d__adI0_0__W0_0
     _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
     del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -2.0*_d__adI0_1__W0_0
+    del _d__adI0_1__W0_0
     _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
     del _d__Ib0_1__W0_0
-    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x4 = -_d__nab2_0__W0_0
-    del _d__nab2_0__W0_0
+    _d__adIs_2__W0_0 = -2.0*_d__adI0_2__W0_0
+    del _d__adI0_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x4 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
     del _Ib0_2
+    _d__adIs_0__W0_1 = -2.0*_d__adI0_0__W0_1
+    del _d__adI0_0__W0_1
     _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1
     del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -2.0*_d__adI0_1__W0_1
+    del _d__adI0_1__W0_1
     _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x5 = -_d__nab2_0__W0_1
-    del _d__nab2_0__W0_1
+    _d__adIs_2__W0_1 = -2.0*_d__adI0_2__W0_1
+    del _d__adI0_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x5 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
     del _Ib0_1
+    _d__adIs_0__W0_2 = -2.0*_d__adI0_0__W0_2
+    del _d__adI0_0__W0_2
     _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2
     del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -2.0*_d__adI0_1__W0_2
+    del _d__adI0_1__W0_2
     _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x6 = -_d__nab2_0__W0_2
-    del _d__nab2_0__W0_2
-    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
-    x7 = -_d__nab2_1__W0_0
-    del _d__nab2_1__W0_0
-    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x8 = -_d__nab2_1__W0_1
-    del _d__nab2_1__W0_1
-    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
-    x9 = -_d__nab2_1__W0_2
-    del _d__nab2_1__W0_2
-    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x10 = -_d__nab2_2__W0_0
-    del _d__nab2_2__W0_0
-    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x11 = -_d__nab2_2__W0_1
-    del _d__nab2_2__W0_1
-    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x12 = -_d__nab2_2__W0_2
-    del _d__nab2_2__W0_2
+    _d__adIs_2__W0_2 = -2.0*_d__adI0_2__W0_2
+    del _d__adI0_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x6 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0
+    x7 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1
+    x8 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2
+    x9 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0
+    x10 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1
+    x11 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2
+    x12 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
     return (
         W0_0,
         g_1,
@@ -278,20 +302,26 @@ def _stage_core(y, I, Iinv):
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adIs_0 = -2.0*_adI0_0
+    del _adI0_0
     _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
+    _adIs_1 = -2.0*_adI0_1
+    del _adI0_1
     _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
-    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
-    x0 = -_nab2_0
-    del _nab2_0
-    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
-    x1 = -_nab2_1
-    del _nab2_1
-    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
-    del _adI0_0, _adI0_1, _adI0_2
-    x2 = -_nab2_2
-    del _nab2_2
+    _adIs_2 = -2.0*_adI0_2
+    del _adI0_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2
+    x0 = (0.5)*_2top_0
+    del _2top_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2
+    x1 = (0.5)*_2top_1
+    del _2top_1
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2
+    del _adIs_0, _adIs_1, _adIs_2
+    x2 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0,
         W0_1,
@@ -331,56 +361,74 @@ def _stage_jac_core(y, I, Iinv):
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -2.0*_d__adI0_0__W0_0
+    del _d__adI0_0__W0_0
     _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
     del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -2.0*_d__adI0_1__W0_0
+    del _d__adI0_1__W0_0
     _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
     del _d__Ib0_1__W0_0
-    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x4 = -_d__nab2_0__W0_0
-    del _d__nab2_0__W0_0
+    _d__adIs_2__W0_0 = -2.0*_d__adI0_2__W0_0
+    del _d__adI0_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x4 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
     del _Ib0_2
+    _d__adIs_0__W0_1 = -2.0*_d__adI0_0__W0_1
+    del _d__adI0_0__W0_1
     _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1
     del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -2.0*_d__adI0_1__W0_1
+    del _d__adI0_1__W0_1
     _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x5 = -_d__nab2_0__W0_1
-    del _d__nab2_0__W0_1
+    _d__adIs_2__W0_1 = -2.0*_d__adI0_2__W0_1
+    del _d__adI0_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x5 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
     del _Ib0_1
+    _d__adIs_0__W0_2 = -2.0*_d__adI0_0__W0_2
+    del _d__adI0_0__W0_2
     _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2
     del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -2.0*_d__adI0_1__W0_2
+    del _d__adI0_1__W0_2
     _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x6 = -_d__nab2_0__W0_2
-    del _d__nab2_0__W0_2
-    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
-    x7 = -_d__nab2_1__W0_0
-    del _d__nab2_1__W0_0
-    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x8 = -_d__nab2_1__W0_1
-    del _d__nab2_1__W0_1
-    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
-    x9 = -_d__nab2_1__W0_2
-    del _d__nab2_1__W0_2
-    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x10 = -_d__nab2_2__W0_0
-    del _d__nab2_2__W0_0
-    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x11 = -_d__nab2_2__W0_1
-    del _d__nab2_2__W0_1
-    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x12 = -_d__nab2_2__W0_2
-    del _d__nab2_2__W0_2
+    _d__adIs_2__W0_2 = -2.0*_d__adI0_2__W0_2
+    del _d__adI0_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x6 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0
+    x7 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1
+    x8 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2
+    x9 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0
+    x10 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1
+    x11 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2
+    x12 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
     return (
         1.0,
         1.0,

@@ -129,242 +129,206 @@ def _rhs_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
-    x9 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    del _br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    del _br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    del _br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x46 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x47 = -_nab10_0
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    del _br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    del _br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    del _br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x46 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x47 = -_nab9_0
     x103 = W1_0 + x47
     del x47
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x104 = W1_1 - _nab10_1
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x104 = W1_1 - _nab9_1
     x105 = W1_2 + x46
     del x46
-    _nab40_0 = x12 + x15
+    _nab34_0 = x12 + x15
     del x12
-    x106 = W2_0 - _nab40_0
-    del _nab40_0
-    _nab40_1 = x13 + x16
+    x106 = W2_0 - _nab34_0
+    del _nab34_0
+    _nab34_1 = x13 + x16
     del x13
-    x107 = W2_1 - _nab40_1
-    del _nab40_1
-    _nab40_2 = x14 + x17
+    x107 = W2_1 - _nab34_1
+    del _nab34_1
+    _nab34_2 = x14 + x17
     del x14
-    x108 = W2_2 - _nab40_2
-    del _nab40_2
-    _nab41_0 = x6 + x9
+    x108 = W2_2 - _nab34_2
+    del _nab34_2
+    _nab35_0 = x6 + x9
     del x6
-    x109 = W3_0 - _nab41_0
-    del _nab41_0
-    _nab41_1 = x10 + x7
+    x109 = W3_0 - _nab35_0
+    del _nab35_0
+    _nab35_1 = x10 + x7
     del x7
-    x110 = W3_1 - _nab41_1
-    del _nab41_1
-    _nab41_2 = x11 + x8
+    x110 = W3_1 - _nab35_1
+    del _nab35_1
+    _nab35_2 = x11 + x8
     del x8
-    x111 = W3_2 - _nab41_2
-    del _nab41_2
-    _nab42_0 = x0 + x3
+    x111 = W3_2 - _nab35_2
+    del _nab35_2
+    _nab36_0 = x0 + x3
     del x0
-    x112 = W4_0 - _nab42_0
-    del _nab42_0
-    _nab42_1 = x1 + x4
+    x112 = W4_0 - _nab36_0
+    del _nab36_0
+    _nab36_1 = x1 + x4
     del x1
-    x113 = W4_1 - _nab42_1
-    del _nab42_1
-    _nab42_2 = x2 + x5
+    x113 = W4_1 - _nab36_1
+    del _nab36_1
+    _nab36_2 = x2 + x5
     del x2
-    x114 = W4_2 - _nab42_2
-    del _nab42_2
+    x114 = W4_2 - _nab36_2
+    del _nab36_2
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
+    _br39_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    del _2nab26_2
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _Ib37_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib37_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI37_0 = -W0_1*_Ib37_2 + W0_2*_Ib37_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI37_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI37_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2, _Ib10_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib21_2, _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2, _Ib27_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI37_1 = W0_0*_Ib37_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib37_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI37_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI37_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
-    del _Ib1_1, _Ib11_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
-    del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
-    del _Ib24_2, _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
-    del _Ib24_1, _Ib23_1
-    _br26_0 = 0.0
-    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
-    del _br26_0
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
-    del _2nab30_2
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
-    del _Ib19_2, _Ib31_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
-    del _Ib19_1, _Ib31_1
-    _br33_0 = 0.0
-    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
-    del _br33_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
-    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
-    del _Ib36_2
-    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
-    del _Ib36_1
-    _br38_0 = 0.0
-    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
-    del _br38_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0
-    _Ib43_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib43_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI43_0 = -W0_1*_Ib43_2 + W0_2*_Ib43_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    _adI43_1 = W0_0*_Ib43_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib43_2
-    _adI43_2 = -W0_0*_Ib43_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib43_1
-    _br45_0 = 0.0
-    _2nab46_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br45_0
-    del _br45_0
-    x115 = -0.5*_2nab46_0 + _top_0
-    del _top_0, _2nab46_0
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1, _Ib10_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib21_1, _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1, _Ib27_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
+    del _Ib31_1
+    _adI37_2 = -W0_0*_Ib37_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib37_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI37_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI37_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br39_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br39_0
+    x115 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
-    del _nab10_2
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    del _nab9_2
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x11
-    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
-    del _br26_1
-    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
-    del _2nab30_0, x17
-    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
-    del _br33_1
-    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
-    del _br35_2
-    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
-    del _br38_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1
-    _br45_1 = -W0_0*W4_2 + W0_2*W4_0
-    _2nab46_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br45_1
-    del _br45_1
-    x116 = -0.5*_2nab46_1 + _top_1
-    del _top_1, _2nab46_1
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    del _2nab26_0, x17
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br39_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br39_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br39_1
+    x116 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x10 - W1_1*x9
+    _br23_2 = W1_0*x10 - W1_1*x9
     del x9, x10
-    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
-    del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x16 - W2_1*x15
+    _br29_2 = W2_0*x16 - W2_1*x15
     del x15, x16
-    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
-    del _adI31_0, _adI31_1, _adI31_2, _br33_2
-    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_1, _br35_0
-    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
-    del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2
-    _br45_2 = W0_0*W4_1 - W0_1*W4_0
-    _2nab46_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br45_2
-    del _adI43_0, _adI43_1, _adI43_2, _br45_2
-    x117 = -0.5*_2nab46_2 + _top_2
-    del _top_2, _2nab46_2
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br39_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br39_2 + _br7_2
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br39_2
+    x117 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -458,56 +422,56 @@ def _jac_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del x2, _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
     del x6
-    x9 = (0.5)*_2nab22_0
-    del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
     del x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del x8, _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    del _br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    del _br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    del _br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    del _br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    del _br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    del _br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
     del x12
-    x15 = (0.5)*_2nab30_0
-    del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
     del x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del x14, _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
     x18 = -W0_2
     x19 = -W0_0
     _d__br3_1__W0_0 = W3_2
@@ -605,1316 +569,1219 @@ def _jac_core(y, I, Iinv):
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
     x45 = (0.5)*_d__2nab4_2__W3_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x46 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x47 = -_nab10_0
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x46 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x47 = -_nab9_0
     x48 = -W2_0
-    _d__br21_1__W0_0 = W2_2
-    x49 = -_d__br21_1__W0_0
-    del _d__br21_1__W0_0
-    _d__br21_1__W0_2 = x48
-    x50 = -_d__br21_1__W0_2
-    del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x18
-    x51 = -_d__br21_1__W2_0
-    del _d__br21_1__W2_0
-    _d__br21_1__W2_2 = W0_0
-    x52 = -_d__br21_1__W2_2
-    del _d__br21_1__W2_2
-    _d__br21_2__W0_0 = -W2_1
-    x53 = -_d__br21_2__W0_0
-    del _d__br21_2__W0_0
-    _d__br21_2__W0_1 = W2_0
-    x54 = -_d__br21_2__W0_1
-    del _d__br21_2__W0_1
-    _d__br21_2__W2_0 = W0_1
-    x55 = -_d__br21_2__W2_0
-    del _d__br21_2__W2_0
-    _d__br21_2__W2_1 = x19
-    x56 = -_d__br21_2__W2_1
-    del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
-    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
-    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x57 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x49
-    x58 = (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x53
-    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x59 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
-    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
-    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x60 = (0.5)*_d__2nab22_0__W0_1
-    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x61 = (0.5)*_d__2nab22_1__W0_1
-    del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x54
-    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x62 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
-    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
-    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x63 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x50
-    x64 = (0.5)*_d__2nab22_1__W0_2
-    del _d__2nab22_1__W0_2
-    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
-    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x65 = (0.5)*_d__2nab22_2__W0_2
-    _d__Ib19_1__W2_0 = I_01
-    _d__Ib19_2__W2_0 = I_02
-    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
-    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
-    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
-    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x66 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x51
-    x67 = (0.5)*_d__2nab22_1__W2_0
-    del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x55
-    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x68 = (0.5)*_d__2nab22_2__W2_0
-    _d__Ib19_1__W2_1 = I_11
-    _d__Ib19_2__W2_1 = I_12
-    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
-    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
-    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
-    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x69 = (0.5)*_d__2nab22_0__W2_1
-    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x70 = (0.5)*_d__2nab22_1__W2_1
-    del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x56
-    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x71 = (0.5)*_d__2nab22_2__W2_1
-    _d__Ib19_1__W2_2 = I_12
-    _d__Ib19_2__W2_2 = I_22
-    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
-    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
-    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
-    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x72 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x52
-    x73 = (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
-    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x74 = (0.5)*_d__2nab22_2__W2_2
+    _d__br18_1__W0_0 = W2_2
+    x49 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x48
+    x50 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x18
+    x51 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x52 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x53 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x54 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x55 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x19
+    x56 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x57 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x49
+    x58 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x53
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x59 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x60 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x54
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x63 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x50
+    x64 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x65 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x66 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x51
+    x67 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x55
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x68 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x69 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x56
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x72 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x52
+    x73 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x74 = (0.5)*_d__2nab19_2__W2_2
     x75 = -W1_0
     x76 = -W1_1
-    _d__br29_1__W0_0 = W1_2
-    x77 = -_d__br29_1__W0_0
-    del _d__br29_1__W0_0
-    _d__br29_1__W0_2 = x75
-    x78 = -_d__br29_1__W0_2
-    del _d__br29_1__W0_2
-    _d__br29_1__W1_0 = x18
+    _d__br25_1__W0_0 = W1_2
+    x77 = -_d__br25_1__W0_0
+    del _d__br25_1__W0_0
+    _d__br25_1__W0_2 = x75
+    x78 = -_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__br25_1__W1_0 = x18
     del x18
-    x79 = -_d__br29_1__W1_0
-    del _d__br29_1__W1_0
-    _d__br29_1__W1_2 = W0_0
-    x80 = -_d__br29_1__W1_2
-    del _d__br29_1__W1_2
-    _d__br29_2__W0_0 = x76
-    x81 = -_d__br29_2__W0_0
-    del _d__br29_2__W0_0
-    _d__br29_2__W0_1 = W1_0
-    x82 = -_d__br29_2__W0_1
-    del _d__br29_2__W0_1
-    _d__br29_2__W1_0 = W0_1
-    x83 = -_d__br29_2__W1_0
-    del _d__br29_2__W1_0
-    _d__br29_2__W1_1 = x19
-    x84 = -_d__br29_2__W1_1
-    del _d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
-    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
-    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x85 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x77
-    x86 = (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x81
-    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x87 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
-    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
-    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
-    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x88 = (0.5)*_d__2nab30_0__W0_1
-    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x89 = (0.5)*_d__2nab30_1__W0_1
-    del _d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x82
-    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x90 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
-    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
-    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
-    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x91 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x78
-    x92 = (0.5)*_d__2nab30_1__W0_2
-    del _d__2nab30_1__W0_2
-    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
-    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x93 = (0.5)*_d__2nab30_2__W0_2
-    _d__Ib24_1__W1_0 = I_01
-    _d__Ib24_2__W1_0 = I_02
-    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
-    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
-    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
-    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x94 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x79
-    x95 = (0.5)*_d__2nab30_1__W1_0
-    del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x83
-    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x96 = (0.5)*_d__2nab30_2__W1_0
-    _d__Ib24_1__W1_1 = I_11
-    _d__Ib24_2__W1_1 = I_12
-    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
-    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
-    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
-    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x97 = (0.5)*_d__2nab30_0__W1_1
-    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x98 = (0.5)*_d__2nab30_1__W1_1
-    del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x84
-    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x99 = (0.5)*_d__2nab30_2__W1_1
-    _d__Ib24_1__W1_2 = I_12
-    _d__Ib24_2__W1_2 = I_22
-    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
-    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
-    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
-    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x100 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x80
-    x101 = (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
-    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x102 = (0.5)*_d__2nab30_2__W1_2
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    x79 = -_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x80 = -_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__br25_2__W0_0 = x76
+    x81 = -_d__br25_2__W0_0
+    del _d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x82 = -_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x83 = -_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__br25_2__W1_1 = x19
+    x84 = -_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x85 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x77
+    x86 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x81
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x87 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x88 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_1__W0_1
+    del _d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x82
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x91 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x78
+    x92 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x93 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x94 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x79
+    x95 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x83
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x96 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x97 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x84
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x100 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x80
+    x101 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x102 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _Ib43_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib43_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x118 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x119 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x120 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x121 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x122 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x123 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x124 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x125 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x126 = -_d__nab10_2__W0_2
-    _d__nab40_0__W0_0 = x85
-    x127 = -_d__nab40_0__W0_0
-    del _d__nab40_0__W0_0
-    _d__nab40_0__W0_1 = x88
-    x128 = -_d__nab40_0__W0_1
-    del _d__nab40_0__W0_1
-    _d__nab40_0__W0_2 = x91
-    x129 = -_d__nab40_0__W0_2
-    del _d__nab40_0__W0_2
-    _d__nab40_0__W1_0 = x94
-    x130 = -_d__nab40_0__W1_0
-    del _d__nab40_0__W1_0
-    _d__nab40_0__W1_1 = x97
-    x131 = -_d__nab40_0__W1_1
-    del _d__nab40_0__W1_1
-    _d__nab40_0__W1_2 = x100
-    x132 = -_d__nab40_0__W1_2
-    del _d__nab40_0__W1_2
-    _d__nab40_1__W0_0 = x77 + x86
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib37_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib37_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x118 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x119 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x120 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x121 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x122 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x123 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x124 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x125 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x126 = -_d__nab9_2__W0_2
+    _d__nab34_0__W0_0 = x85
+    x127 = -_d__nab34_0__W0_0
+    del _d__nab34_0__W0_0
+    _d__nab34_0__W0_1 = x88
+    x128 = -_d__nab34_0__W0_1
+    del _d__nab34_0__W0_1
+    _d__nab34_0__W0_2 = x91
+    x129 = -_d__nab34_0__W0_2
+    del _d__nab34_0__W0_2
+    _d__nab34_0__W1_0 = x94
+    x130 = -_d__nab34_0__W1_0
+    del _d__nab34_0__W1_0
+    _d__nab34_0__W1_1 = x97
+    x131 = -_d__nab34_0__W1_1
+    del _d__nab34_0__W1_1
+    _d__nab34_0__W1_2 = x100
+    x132 = -_d__nab34_0__W1_2
+    del _d__nab34_0__W1_2
+    _d__nab34_1__W0_0 = x77 + x86
     del x77
-    x133 = -_d__nab40_1__W0_0
-    del _d__nab40_1__W0_0
-    _d__nab40_1__W0_1 = x89
-    x134 = -_d__nab40_1__W0_1
-    del _d__nab40_1__W0_1
-    _d__nab40_1__W0_2 = x78 + x92
+    x133 = -_d__nab34_1__W0_0
+    del _d__nab34_1__W0_0
+    _d__nab34_1__W0_1 = x89
+    x134 = -_d__nab34_1__W0_1
+    del _d__nab34_1__W0_1
+    _d__nab34_1__W0_2 = x78 + x92
     del x78
-    x135 = -_d__nab40_1__W0_2
-    del _d__nab40_1__W0_2
-    _d__nab40_1__W1_0 = x79 + x95
+    x135 = -_d__nab34_1__W0_2
+    del _d__nab34_1__W0_2
+    _d__nab34_1__W1_0 = x79 + x95
     del x79
-    x136 = -_d__nab40_1__W1_0
-    del _d__nab40_1__W1_0
-    _d__nab40_1__W1_1 = x98
-    x137 = -_d__nab40_1__W1_1
-    del _d__nab40_1__W1_1
-    _d__nab40_1__W1_2 = x101 + x80
+    x136 = -_d__nab34_1__W1_0
+    del _d__nab34_1__W1_0
+    _d__nab34_1__W1_1 = x98
+    x137 = -_d__nab34_1__W1_1
+    del _d__nab34_1__W1_1
+    _d__nab34_1__W1_2 = x101 + x80
     del x80
-    x138 = -_d__nab40_1__W1_2
-    del _d__nab40_1__W1_2
-    _d__nab40_2__W0_0 = x81 + x87
+    x138 = -_d__nab34_1__W1_2
+    del _d__nab34_1__W1_2
+    _d__nab34_2__W0_0 = x81 + x87
     del x81
-    x139 = -_d__nab40_2__W0_0
-    del _d__nab40_2__W0_0
-    _d__nab40_2__W0_1 = x82 + x90
+    x139 = -_d__nab34_2__W0_0
+    del _d__nab34_2__W0_0
+    _d__nab34_2__W0_1 = x82 + x90
     del x82
-    x140 = -_d__nab40_2__W0_1
-    del _d__nab40_2__W0_1
-    _d__nab40_2__W0_2 = x93
-    x141 = -_d__nab40_2__W0_2
-    del _d__nab40_2__W0_2
-    _d__nab40_2__W1_0 = x83 + x96
+    x140 = -_d__nab34_2__W0_1
+    del _d__nab34_2__W0_1
+    _d__nab34_2__W0_2 = x93
+    x141 = -_d__nab34_2__W0_2
+    del _d__nab34_2__W0_2
+    _d__nab34_2__W1_0 = x83 + x96
     del x83
-    x142 = -_d__nab40_2__W1_0
-    del _d__nab40_2__W1_0
-    _d__nab40_2__W1_1 = x84 + x99
+    x142 = -_d__nab34_2__W1_0
+    del _d__nab34_2__W1_0
+    _d__nab34_2__W1_1 = x84 + x99
     del x84
-    x143 = -_d__nab40_2__W1_1
-    del _d__nab40_2__W1_1
-    _d__nab40_2__W1_2 = x102
-    x144 = -_d__nab40_2__W1_2
-    del _d__nab40_2__W1_2
-    _d__nab41_0__W0_0 = x57
-    x145 = -_d__nab41_0__W0_0
-    del _d__nab41_0__W0_0
-    _d__nab41_0__W0_1 = x60
-    x146 = -_d__nab41_0__W0_1
-    del _d__nab41_0__W0_1
-    _d__nab41_0__W0_2 = x63
-    x147 = -_d__nab41_0__W0_2
-    del _d__nab41_0__W0_2
-    _d__nab41_0__W2_0 = x66
-    x148 = -_d__nab41_0__W2_0
-    del _d__nab41_0__W2_0
-    _d__nab41_0__W2_1 = x69
-    x149 = -_d__nab41_0__W2_1
-    del _d__nab41_0__W2_1
-    _d__nab41_0__W2_2 = x72
-    x150 = -_d__nab41_0__W2_2
-    del _d__nab41_0__W2_2
-    _d__nab41_1__W0_0 = x49 + x58
+    x143 = -_d__nab34_2__W1_1
+    del _d__nab34_2__W1_1
+    _d__nab34_2__W1_2 = x102
+    x144 = -_d__nab34_2__W1_2
+    del _d__nab34_2__W1_2
+    _d__nab35_0__W0_0 = x57
+    x145 = -_d__nab35_0__W0_0
+    del _d__nab35_0__W0_0
+    _d__nab35_0__W0_1 = x60
+    x146 = -_d__nab35_0__W0_1
+    del _d__nab35_0__W0_1
+    _d__nab35_0__W0_2 = x63
+    x147 = -_d__nab35_0__W0_2
+    del _d__nab35_0__W0_2
+    _d__nab35_0__W2_0 = x66
+    x148 = -_d__nab35_0__W2_0
+    del _d__nab35_0__W2_0
+    _d__nab35_0__W2_1 = x69
+    x149 = -_d__nab35_0__W2_1
+    del _d__nab35_0__W2_1
+    _d__nab35_0__W2_2 = x72
+    x150 = -_d__nab35_0__W2_2
+    del _d__nab35_0__W2_2
+    _d__nab35_1__W0_0 = x49 + x58
     del x49
-    x151 = -_d__nab41_1__W0_0
-    del _d__nab41_1__W0_0
-    _d__nab41_1__W0_1 = x61
-    x152 = -_d__nab41_1__W0_1
-    del _d__nab41_1__W0_1
-    _d__nab41_1__W0_2 = x50 + x64
+    x151 = -_d__nab35_1__W0_0
+    del _d__nab35_1__W0_0
+    _d__nab35_1__W0_1 = x61
+    x152 = -_d__nab35_1__W0_1
+    del _d__nab35_1__W0_1
+    _d__nab35_1__W0_2 = x50 + x64
     del x50
-    x153 = -_d__nab41_1__W0_2
-    del _d__nab41_1__W0_2
-    _d__nab41_1__W2_0 = x51 + x67
+    x153 = -_d__nab35_1__W0_2
+    del _d__nab35_1__W0_2
+    _d__nab35_1__W2_0 = x51 + x67
     del x51
-    x154 = -_d__nab41_1__W2_0
-    del _d__nab41_1__W2_0
-    _d__nab41_1__W2_1 = x70
-    x155 = -_d__nab41_1__W2_1
-    del _d__nab41_1__W2_1
-    _d__nab41_1__W2_2 = x52 + x73
+    x154 = -_d__nab35_1__W2_0
+    del _d__nab35_1__W2_0
+    _d__nab35_1__W2_1 = x70
+    x155 = -_d__nab35_1__W2_1
+    del _d__nab35_1__W2_1
+    _d__nab35_1__W2_2 = x52 + x73
     del x52
-    x156 = -_d__nab41_1__W2_2
-    del _d__nab41_1__W2_2
-    _d__nab41_2__W0_0 = x53 + x59
+    x156 = -_d__nab35_1__W2_2
+    del _d__nab35_1__W2_2
+    _d__nab35_2__W0_0 = x53 + x59
     del x53
-    x157 = -_d__nab41_2__W0_0
-    del _d__nab41_2__W0_0
-    _d__nab41_2__W0_1 = x54 + x62
+    x157 = -_d__nab35_2__W0_0
+    del _d__nab35_2__W0_0
+    _d__nab35_2__W0_1 = x54 + x62
     del x54
-    x158 = -_d__nab41_2__W0_1
-    del _d__nab41_2__W0_1
-    _d__nab41_2__W0_2 = x65
-    x159 = -_d__nab41_2__W0_2
-    del _d__nab41_2__W0_2
-    _d__nab41_2__W2_0 = x55 + x68
+    x158 = -_d__nab35_2__W0_1
+    del _d__nab35_2__W0_1
+    _d__nab35_2__W0_2 = x65
+    x159 = -_d__nab35_2__W0_2
+    del _d__nab35_2__W0_2
+    _d__nab35_2__W2_0 = x55 + x68
     del x55
-    x160 = -_d__nab41_2__W2_0
-    del _d__nab41_2__W2_0
-    _d__nab41_2__W2_1 = x56 + x71
+    x160 = -_d__nab35_2__W2_0
+    del _d__nab35_2__W2_0
+    _d__nab35_2__W2_1 = x56 + x71
     del x56
-    x161 = -_d__nab41_2__W2_1
-    del _d__nab41_2__W2_1
-    _d__nab41_2__W2_2 = x74
-    x162 = -_d__nab41_2__W2_2
-    del _d__nab41_2__W2_2
-    _d__nab42_0__W0_0 = x28
-    x163 = -_d__nab42_0__W0_0
-    del _d__nab42_0__W0_0
-    _d__nab42_0__W0_1 = x31
-    x164 = -_d__nab42_0__W0_1
-    del _d__nab42_0__W0_1
-    _d__nab42_0__W0_2 = x34
-    x165 = -_d__nab42_0__W0_2
-    del _d__nab42_0__W0_2
-    _d__nab42_0__W3_0 = x37
-    x166 = -_d__nab42_0__W3_0
-    del _d__nab42_0__W3_0
-    _d__nab42_0__W3_1 = x40
-    x167 = -_d__nab42_0__W3_1
-    del _d__nab42_0__W3_1
-    _d__nab42_0__W3_2 = x43
-    x168 = -_d__nab42_0__W3_2
-    del _d__nab42_0__W3_2
-    _d__nab42_1__W0_0 = x20 + x29
+    x161 = -_d__nab35_2__W2_1
+    del _d__nab35_2__W2_1
+    _d__nab35_2__W2_2 = x74
+    x162 = -_d__nab35_2__W2_2
+    del _d__nab35_2__W2_2
+    _d__nab36_0__W0_0 = x28
+    x163 = -_d__nab36_0__W0_0
+    del _d__nab36_0__W0_0
+    _d__nab36_0__W0_1 = x31
+    x164 = -_d__nab36_0__W0_1
+    del _d__nab36_0__W0_1
+    _d__nab36_0__W0_2 = x34
+    x165 = -_d__nab36_0__W0_2
+    del _d__nab36_0__W0_2
+    _d__nab36_0__W3_0 = x37
+    x166 = -_d__nab36_0__W3_0
+    del _d__nab36_0__W3_0
+    _d__nab36_0__W3_1 = x40
+    x167 = -_d__nab36_0__W3_1
+    del _d__nab36_0__W3_1
+    _d__nab36_0__W3_2 = x43
+    x168 = -_d__nab36_0__W3_2
+    del _d__nab36_0__W3_2
+    _d__nab36_1__W0_0 = x20 + x29
     del x20
-    x169 = -_d__nab42_1__W0_0
-    del _d__nab42_1__W0_0
-    _d__nab42_1__W0_1 = x32
-    x170 = -_d__nab42_1__W0_1
-    del _d__nab42_1__W0_1
-    _d__nab42_1__W0_2 = x21 + x35
+    x169 = -_d__nab36_1__W0_0
+    del _d__nab36_1__W0_0
+    _d__nab36_1__W0_1 = x32
+    x170 = -_d__nab36_1__W0_1
+    del _d__nab36_1__W0_1
+    _d__nab36_1__W0_2 = x21 + x35
     del x21
-    x171 = -_d__nab42_1__W0_2
-    del _d__nab42_1__W0_2
-    _d__nab42_1__W3_0 = x22 + x38
+    x171 = -_d__nab36_1__W0_2
+    del _d__nab36_1__W0_2
+    _d__nab36_1__W3_0 = x22 + x38
     del x22
-    x172 = -_d__nab42_1__W3_0
-    del _d__nab42_1__W3_0
-    _d__nab42_1__W3_1 = x41
-    x173 = -_d__nab42_1__W3_1
-    del _d__nab42_1__W3_1
-    _d__nab42_1__W3_2 = x23 + x44
+    x172 = -_d__nab36_1__W3_0
+    del _d__nab36_1__W3_0
+    _d__nab36_1__W3_1 = x41
+    x173 = -_d__nab36_1__W3_1
+    del _d__nab36_1__W3_1
+    _d__nab36_1__W3_2 = x23 + x44
     del x23
-    x174 = -_d__nab42_1__W3_2
-    del _d__nab42_1__W3_2
-    _d__nab42_2__W0_0 = x24 + x30
+    x174 = -_d__nab36_1__W3_2
+    del _d__nab36_1__W3_2
+    _d__nab36_2__W0_0 = x24 + x30
     del x24
-    x175 = -_d__nab42_2__W0_0
-    del _d__nab42_2__W0_0
-    _d__nab42_2__W0_1 = x25 + x33
+    x175 = -_d__nab36_2__W0_0
+    del _d__nab36_2__W0_0
+    _d__nab36_2__W0_1 = x25 + x33
     del x25
-    x176 = -_d__nab42_2__W0_1
-    del _d__nab42_2__W0_1
-    _d__nab42_2__W0_2 = x36
-    x177 = -_d__nab42_2__W0_2
-    del _d__nab42_2__W0_2
-    _d__nab42_2__W3_0 = x26 + x39
+    x176 = -_d__nab36_2__W0_1
+    del _d__nab36_2__W0_1
+    _d__nab36_2__W0_2 = x36
+    x177 = -_d__nab36_2__W0_2
+    del _d__nab36_2__W0_2
+    _d__nab36_2__W3_0 = x26 + x39
     del x26
-    x178 = -_d__nab42_2__W3_0
-    del _d__nab42_2__W3_0
-    _d__nab42_2__W3_1 = x27 + x42
+    x178 = -_d__nab36_2__W3_0
+    del _d__nab36_2__W3_0
+    _d__nab36_2__W3_1 = x27 + x42
     del x27
-    x179 = -_d__nab42_2__W3_1
-    del _d__nab42_2__W3_1
-    _d__nab42_2__W3_2 = x45
-    x180 = -_d__nab42_2__W3_2
-    del _d__nab42_2__W3_2
+    x179 = -_d__nab36_2__W3_1
+    del _d__nab36_2__W3_1
+    _d__nab36_2__W3_2 = x45
+    x180 = -_d__nab36_2__W3_2
+    del _d__nab36_2__W3_2
     _d__Ib5_1__W0_0 = I_01*x28 + I_11*x29 + I_12*x30
     _d__Ib5_2__W0_0 = I_02*x28 + I_12*x29 + I_22*x30
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x29 - _d__Ib0_2__W0_0*x4
     del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59
+    _d__Ib20_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x58
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x85 + I_11*x86 + I_12*x87
+    _d__Ib27_2__W0_0 = I_02*x85 + I_12*x86 + I_22*x87
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x86
+    del _d__2nab26_2__W0_0
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI37_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI37_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI37_0__W0_0
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x28 + _Ib5_2 + _d__Ib0_2__W0_0*x3
     del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x57
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x85
+    del _d__Ib27_2__W0_0
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI37_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib37_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI37_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI37_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x28 - _Ib5_1 - _d__Ib0_1__W0_0*x3
     del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59
-    _d__Ib23_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x58
-    del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x57
-    del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x57
-    del _d__Ib23_1__W0_0
-    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x85 + I_11*x86 + I_12*x87
-    _d__Ib31_2__W0_0 = I_02*x85 + I_12*x86 + I_22*x87
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x86
-    del _d__2nab30_2__W0_0
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x85
-    del _d__Ib31_2__W0_0
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x85
-    del _d__Ib31_1__W0_0
-    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
-    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
-    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
-    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0
-    _d__adI43_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI43_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib43_2
-    del _d__Ib0_2__W0_0
-    _d__adI43_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib43_1
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x57
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x85
+    del _d__Ib27_1__W0_0
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI37_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib37_1
     del _d__Ib0_1__W0_0
-    _d__2nab46_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    x181 = -0.5*_d__2nab46_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab46_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI37_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI37_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x181 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib5_1__W0_1 = I_01*x31 + I_11*x32 + I_12*x33
     _d__Ib5_2__W0_1 = I_02*x31 + I_12*x32 + I_22*x33
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x32 - _Ib5_2 - _d__Ib0_2__W0_1*x4
     del _2nab4_2, x32, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x60 + I_11*x61 + I_12*x62
+    _d__Ib20_2__W0_1 = I_02*x60 + I_12*x61 + I_22*x62
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x61
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x88 + I_11*x89 + I_12*x90
+    _d__Ib27_2__W0_1 = I_02*x88 + I_12*x89 + I_22*x90
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x89
+    del _d__2nab26_2__W0_1
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI37_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib37_2
+    del _Ib37_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI37_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI37_0__W0_1
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x31 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x60
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x88
+    del _d__Ib27_2__W0_1
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI37_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI37_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI37_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x31 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x60 + I_11*x61 + I_12*x62
-    _d__Ib23_2__W0_1 = I_02*x60 + I_12*x61 + I_22*x62
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x61
-    del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x60
-    del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x60
-    del _d__Ib23_1__W0_1
-    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x88 + I_11*x89 + I_12*x90
-    _d__Ib31_2__W0_1 = I_02*x88 + I_12*x89 + I_22*x90
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x89
-    del _d__2nab30_2__W0_1
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x88
-    del _d__Ib31_2__W0_1
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x88
-    del _d__Ib31_1__W0_1
-    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
-    del _Ib36_2
-    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
-    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
-    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1
-    _d__adI43_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib43_2
-    del _Ib43_2
-    _d__adI43_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI43_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x60
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x88
+    del _d__Ib27_1__W0_1
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI37_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__2nab46_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    x182 = -0.5*_d__2nab46_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab46_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI37_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI37_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x182 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib5_1__W0_2 = I_01*x34 + I_11*x35 + I_12*x36
     _d__Ib5_2__W0_2 = I_02*x34 + I_12*x35 + I_22*x36
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x36 - _Ib0_2*x35 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x63 + I_11*x64 + I_12*x65
+    _d__Ib20_2__W0_2 = I_02*x63 + I_12*x64 + I_22*x65
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x64
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x91 + I_11*x92 + I_12*x93
+    _d__Ib27_2__W0_2 = I_02*x91 + I_12*x92 + I_22*x93
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x92
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI37_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib37_1
+    del _Ib37_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI37_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI37_0__W0_2
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x34 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2, _d__Ib10_2__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x63
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x91
+    del _d__Ib27_2__W0_2
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI37_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI37_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI37_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x34 - _d__Ib0_1__W0_2*x3
     del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2, _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1, _d__Ib11_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x63 + I_11*x64 + I_12*x65
-    _d__Ib23_2__W0_2 = I_02*x63 + I_12*x64 + I_22*x65
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x64
-    del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x63
-    del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x63
-    del _d__Ib23_1__W0_2
-    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x91 + I_11*x92 + I_12*x93
-    _d__Ib31_2__W0_2 = I_02*x91 + I_12*x92 + I_22*x93
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x92
-    del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x91
-    del _d__Ib31_2__W0_2
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x91
-    del _d__Ib31_1__W0_2
-    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
-    del _Ib36_1
-    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
-    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
-    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2
-    _d__adI43_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib43_1
-    del _Ib43_1
-    _d__adI43_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI43_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1, _d__Ib10_1__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x63
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x91
+    del _d__Ib27_1__W0_2
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI37_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__2nab46_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
-    x183 = -0.5*_d__2nab46_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab46_0__W0_2
-    _d__Ib43_1__W4_0 = I_01
-    _d__Ib43_2__W4_0 = I_02
-    _d__adI43_0__W4_0 = -W0_1*_d__Ib43_2__W4_0 + W0_2*_d__Ib43_1__W4_0
-    _d__adI43_1__W4_0 = W0_0*_d__Ib43_2__W4_0 + _Ib0_2
-    del _d__Ib43_2__W4_0
-    _d__adI43_2__W4_0 = -W0_0*_d__Ib43_1__W4_0 - _Ib0_1
-    del _d__Ib43_1__W4_0
-    _d__2nab46_0__W4_0 = -Iinv_00*_d__adI43_0__W4_0 - Iinv_01*_d__adI43_1__W4_0 - Iinv_02*_d__adI43_2__W4_0
-    x184 = -0.5*_d__2nab46_0__W4_0
-    del _d__2nab46_0__W4_0
-    _d__Ib43_1__W4_1 = I_11
-    _d__Ib43_2__W4_1 = I_12
-    _d__adI43_0__W4_1 = -W0_1*_d__Ib43_2__W4_1 + W0_2*_d__Ib43_1__W4_1 - _Ib0_2
-    _d__adI43_1__W4_1 = W0_0*_d__Ib43_2__W4_1
-    del _d__Ib43_2__W4_1
-    _d__adI43_2__W4_1 = -W0_0*_d__Ib43_1__W4_1
-    del _d__Ib43_1__W4_1
-    _d__2nab46_0__W4_1 = -Iinv_00*_d__adI43_0__W4_1 - Iinv_01*_d__adI43_1__W4_1 - Iinv_02*_d__adI43_2__W4_1
-    x185 = -0.5*_d__2nab46_0__W4_1
-    del _d__2nab46_0__W4_1
-    _d__Ib43_1__W4_2 = I_12
-    _d__Ib43_2__W4_2 = I_22
-    _d__adI43_0__W4_2 = -W0_1*_d__Ib43_2__W4_2 + W0_2*_d__Ib43_1__W4_2 + _Ib0_1
-    _d__adI43_1__W4_2 = W0_0*_d__Ib43_2__W4_2
-    del _d__Ib43_2__W4_2
-    _d__adI43_2__W4_2 = -W0_0*_d__Ib43_1__W4_2
-    del _d__Ib43_1__W4_2
-    _d__2nab46_0__W4_2 = -Iinv_00*_d__adI43_0__W4_2 - Iinv_01*_d__adI43_1__W4_2 - Iinv_02*_d__adI43_2__W4_2
-    x186 = -0.5*_d__2nab46_0__W4_2
-    del _d__2nab46_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x30 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x30
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x59 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x59
-    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
-    del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x87 + (0.5)*W2_2*_d__2nab30_0__W0_0
-    del _d__2nab30_0__W0_0, x87
-    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
-    del _d__br33_1__W0_0
-    _d__br38_1__W0_0 = _br35_2
-    del _br35_2
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
-    del _d__br38_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0
-    _d__br45_1__W0_0 = -W4_2
-    _d__2nab46_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br45_1__W0_0
-    del _d__br45_1__W0_0
-    x187 = -0.5*_d__2nab46_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab46_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x33 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x33
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x62 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x62
-    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
-    del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x90 + (0.5)*W2_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x90
-    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
-    del _d__br33_1__W0_1
-    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1
-    _d__2nab46_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1
-    x188 = -0.5*_d__2nab46_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab46_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x36 + W0_2*x34 + x3
-    del x36
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__br26_1__W0_2 = -W1_0*x65 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x65
-    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
-    del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x93 + (0.5)*W2_2*_d__2nab30_0__W0_2
-    del _d__2nab30_0__W0_2, x93
-    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
-    del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = -_br35_0
-    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
-    del _d__br38_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2
-    _d__br45_1__W0_2 = W4_0
-    _d__2nab46_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br45_1__W0_2
-    del _d__br45_1__W0_2
-    x189 = -0.5*_d__2nab46_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab46_1__W0_2
-    _d__br45_1__W4_0 = W0_2
-    _d__2nab46_1__W4_0 = -Iinv_01*_d__adI43_0__W4_0 - Iinv_11*_d__adI43_1__W4_0 - Iinv_12*_d__adI43_2__W4_0 + _d__br45_1__W4_0
-    del _d__br45_1__W4_0
-    x190 = -0.5*_d__2nab46_1__W4_0
-    del _d__2nab46_1__W4_0
-    _d__2nab46_1__W4_1 = -Iinv_01*_d__adI43_0__W4_1 - Iinv_11*_d__adI43_1__W4_1 - Iinv_12*_d__adI43_2__W4_1
-    x191 = -0.5*_d__2nab46_1__W4_1
-    del _d__2nab46_1__W4_1
-    _d__br45_1__W4_2 = x19
-    _d__2nab46_1__W4_2 = -Iinv_01*_d__adI43_0__W4_2 - Iinv_11*_d__adI43_1__W4_2 - Iinv_12*_d__adI43_2__W4_2 + _d__br45_1__W4_2
-    del _d__br45_1__W4_2
-    x192 = -0.5*_d__2nab46_1__W4_2
-    del _d__2nab46_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x29 - W0_1*x28 + x4
-    del x4, x28, x29
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x58 - W1_1*x57
-    del x57, x58
-    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x86 - W2_1*x85
-    del x85, x86
-    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
-    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
-    _d__br38_2__W0_0 = -_br35_1
-    del _br35_1
-    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
-    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0
-    _d__br45_2__W0_0 = W4_1
-    _d__2nab46_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br45_2__W0_0
-    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br45_2__W0_0
-    x193 = -0.5*_d__2nab46_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab46_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x31 - x3
-    del x3, x31, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x61 - W1_1*x60
-    del x60, x61
-    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x89 - W2_1*x88
-    del x88, x89
-    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
-    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__br38_2__W0_1 = _br35_0
-    del _br35_0
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
-    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1
-    _d__br45_2__W0_1 = -W4_0
-    _d__2nab46_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br45_2__W0_1
-    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br45_2__W0_1
-    x194 = -0.5*_d__2nab46_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab46_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x35 - W0_1*x34
-    del x34, x35
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x64 - W1_1*x63
-    del x63, x64
-    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x92 - W2_1*x91
-    del x91, x92
-    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
-    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
-    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
-    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2
-    _d__2nab46_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2
-    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2
-    x195 = -0.5*_d__2nab46_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab46_2__W0_2
-    _d__br45_2__W4_0 = -W0_1
-    _d__2nab46_2__W4_0 = -Iinv_02*_d__adI43_0__W4_0 - Iinv_12*_d__adI43_1__W4_0 - Iinv_22*_d__adI43_2__W4_0 + _d__br45_2__W4_0
-    del _d__adI43_0__W4_0, _d__adI43_1__W4_0, _d__adI43_2__W4_0, _d__br45_2__W4_0
-    x196 = -0.5*_d__2nab46_2__W4_0
-    del _d__2nab46_2__W4_0
-    _d__br45_2__W4_1 = W0_0
-    _d__2nab46_2__W4_1 = -Iinv_02*_d__adI43_0__W4_1 - Iinv_12*_d__adI43_1__W4_1 - Iinv_22*_d__adI43_2__W4_1 + _d__br45_2__W4_1
-    del _d__adI43_0__W4_1, _d__adI43_1__W4_1, _d__adI43_2__W4_1, _d__br45_2__W4_1
-    x197 = -0.5*_d__2nab46_2__W4_1
-    del _d__2nab46_2__W4_1
-    _d__2nab46_2__W4_2 = -Iinv_02*_d__adI43_0__W4_2 - Iinv_12*_d__adI43_1__W4_2 - Iinv_22*_d__adI43_2__W4_2
-    del _d__adI43_0__W4_2, _d__adI43_1__W4_2, _d__adI43_2__W4_2
-    x198 = -0.5*_d__2nab46_2__W4_2
-    del _d__2nab46_2__W4_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI37_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI37_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x183 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96
+    _d__Ib27_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x95
+    del _d__2nab26_2__W1_0
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    del _d__Ib21_2__W1_0
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x94
+    del _d__Ib27_2__W1_0
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
+    del _d__Ib31_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    del _d__Ib21_1__W1_0
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x94
+    del _d__Ib27_1__W1_0
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
+    del _d__Ib31_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x184 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x97 + I_11*x98 + I_12*x99
+    _d__Ib27_2__W1_1 = I_02*x97 + I_12*x98 + I_22*x99
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x98
+    del _d__2nab26_2__W1_1
+    _d__br30_2__W1_1 = x48
+    del x48
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    del _d__Ib21_2__W1_1
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x97
+    del _d__Ib27_2__W1_1
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    del _d__Ib21_1__W1_1
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x97
+    del _d__Ib27_1__W1_1
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x185 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x100 + I_11*x101 + I_12*x102
+    _d__Ib27_2__W1_2 = I_02*x100 + I_12*x101 + I_22*x102
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x101
+    del _d__2nab26_2__W1_2
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    del _d__Ib21_2__W1_2
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x100
+    del _Ib16_2, _d__Ib27_2__W1_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    del _d__Ib21_1__W1_2
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x100
+    del _Ib16_1, _d__Ib27_1__W1_2
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x186 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x66 + I_11*x67 + I_12*x68
+    _d__Ib20_2__W2_0 = I_02*x66 + I_12*x67 + I_22*x68
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x67
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x76
+    del x76
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x66
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x66
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x187 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x69 + I_11*x70 + I_12*x71
+    _d__Ib20_2__W2_1 = I_02*x69 + I_12*x70 + I_22*x71
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x70
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x69
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x69
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x188 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x72 + I_11*x73 + I_12*x74
+    _d__Ib20_2__W2_2 = I_02*x72 + I_12*x73 + I_22*x74
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x73
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x75
+    del x75
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x72
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x72
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x189 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
     _d__Ib5_1__W3_0 = I_01*x37 + I_11*x38 + I_12*x39
-    _d__Ib5_1__W3_1 = I_01*x40 + I_11*x41 + I_12*x42
-    _d__Ib5_1__W3_2 = I_01*x43 + I_11*x44 + I_12*x45
     _d__Ib5_2__W3_0 = I_02*x37 + I_12*x38 + I_22*x39
-    _d__Ib5_2__W3_1 = I_02*x40 + I_12*x41 + I_22*x42
-    _d__Ib5_2__W3_2 = I_02*x43 + I_12*x44 + I_22*x45
     _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x38
     del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x41
-    del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x44
-    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
     _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x37
     del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x40
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x43
-    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
     _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x37
     del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x190 = (0.5)*_d__2top_0__W3_0
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x40 + I_11*x41 + I_12*x42
+    _d__Ib5_2__W3_1 = I_02*x40 + I_12*x41 + I_22*x42
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x41
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x40
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
     _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x40
     del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x191 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x43 + I_11*x44 + I_12*x45
+    _d__Ib5_2__W3_2 = I_02*x43 + I_12*x44 + I_22*x45
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x44
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x43
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
     _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x43
     del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x192 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib37_1__W4_0 = I_01
+    _d__Ib37_2__W4_0 = I_02
+    _d__adI37_0__W4_0 = -W0_1*_d__Ib37_2__W4_0 + W0_2*_d__Ib37_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI37_0__W4_0
+    del _d__adI37_0__W4_0
+    _d__adI37_1__W4_0 = W0_0*_d__Ib37_2__W4_0 + _Ib0_2
+    del _d__Ib37_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI37_1__W4_0
+    del _d__adI37_1__W4_0
+    _d__adI37_2__W4_0 = -W0_0*_d__Ib37_1__W4_0 - _Ib0_1
+    del _d__Ib37_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI37_2__W4_0
+    del _d__adI37_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x193 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib37_1__W4_1 = I_11
+    _d__Ib37_2__W4_1 = I_12
+    _d__adI37_0__W4_1 = -W0_1*_d__Ib37_2__W4_1 + W0_2*_d__Ib37_1__W4_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W4_1 = -_d__adI37_0__W4_1
+    del _d__adI37_0__W4_1
+    _d__adI37_1__W4_1 = W0_0*_d__Ib37_2__W4_1
+    del _d__Ib37_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI37_1__W4_1
+    del _d__adI37_1__W4_1
+    _d__adI37_2__W4_1 = -W0_0*_d__Ib37_1__W4_1
+    del _d__Ib37_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI37_2__W4_1
+    del _d__adI37_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x194 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib37_1__W4_2 = I_12
+    _d__Ib37_2__W4_2 = I_22
+    _d__adI37_0__W4_2 = -W0_1*_d__Ib37_2__W4_2 + W0_2*_d__Ib37_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI37_0__W4_2
+    del _d__adI37_0__W4_2
+    _d__adI37_1__W4_2 = W0_0*_d__Ib37_2__W4_2
+    del _d__Ib37_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI37_1__W4_2
+    del _d__adI37_1__W4_2
+    _d__adI37_2__W4_2 = -W0_0*_d__Ib37_1__W4_2
+    del _d__Ib37_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI37_2__W4_2
+    del _d__adI37_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x195 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x30 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x30
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x59 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x59
+    _d__br29_1__W0_0 = -W2_0*x87 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    del _d__2nab26_0__W0_0, x87
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br39_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br39_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br39_1__W0_0
+    x196 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x33 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x33
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x62 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x62
+    _d__br29_1__W0_1 = -W2_0*x90 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x90
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1
+    x197 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x36 + W0_2*x34 + x3
+    del x36
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x65 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x65
+    _d__br29_1__W0_2 = -W2_0*x93 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2, x93
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br39_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br39_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br39_1__W0_2
+    x198 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x96 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x96
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0
+    x199 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x99 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x99
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1
+    del _d__br29_1__W1_1, _d__br33_1__W1_1
+    x200 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x102 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x102
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2
+    del _d__br23_1__W1_2, _d__br29_1__W1_2
+    x201 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x68 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x68
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x202 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x71 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x71
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x203 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x74 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x74
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x204 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
     _d__br7_1__W3_0 = -W0_0*x39 + (0.5)*W0_2*_d__2nab4_0__W3_0
     del _d__2nab4_0__W3_0, x39
+    _d__br12_1__W3_0 = x46
+    del x46
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x205 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
     _d__br7_1__W3_1 = -W0_0*x42 + (0.5)*W0_2*_d__2nab4_0__W3_1
     del _d__2nab4_0__W3_1, x42
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x206 = (0.5)*_d__2top_1__W3_1
+    del _d__2top_1__W3_1
     _d__br7_1__W3_2 = -W0_0*x45 + (0.5)*W0_2*_d__2nab4_0__W3_2
     del _d__2nab4_0__W3_2, x45
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x207 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br39_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br39_1__W4_0
+    del _d__br39_1__W4_0
+    x208 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x209 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br39_1__W4_2 = x19
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br39_1__W4_2
+    del _d__br39_1__W4_2
+    x210 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x29 - W0_1*x28 + x4
+    del x4, x28, x29
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x58 - W1_1*x57
+    del x57, x58
+    _d__br29_2__W0_0 = W2_0*x86 - W2_1*x85
+    del x85, x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br39_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br39_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br39_2__W0_0
+    x211 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x31 - x3
+    del x3, x31, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x61 - W1_1*x60
+    del x60, x61
+    _d__br29_2__W0_1 = W2_0*x89 - W2_1*x88
+    del x88, x89
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br39_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br39_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br39_2__W0_1
+    x212 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x35 - W0_1*x34
+    del x34, x35
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x64 - W1_1*x63
+    del x63, x64
+    _d__br29_2__W0_2 = W2_0*x92 - W2_1*x91
+    del x91, x92
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2
+    x213 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x95 - W2_1*x94
+    del x94, x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0
+    x214 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x98 - W2_1*x97
+    del x97, x98
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1
+    x215 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x101 - W2_1*x100
+    del x100, x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2
+    x216 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x67 - W1_1*x66
+    del x66, x67
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x217 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x70 - W1_1*x69
+    del x69, x70
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x218 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x73 - W1_1*x72
+    del x72, x73
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x219 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
     _d__br7_2__W3_0 = W0_0*x38 - W0_1*x37
     del x37, x38
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x220 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
     _d__br7_2__W3_1 = W0_0*x41 - W0_1*x40
     del x40, x41
+    _d__br12_2__W3_1 = x47
+    del x47
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x221 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
     _d__br7_2__W3_2 = W0_0*x44 - W0_1*x43
     del x43, x44
-    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
-    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
-    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
-    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
-    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
-    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
-    del _nab10_2
-    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
-    del _d__Ib1_2__W3_0, _Ib11_2
-    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
-    del _d__Ib1_2__W3_1
-    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
-    del _d__Ib1_2__W3_2
-    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
-    del _d__Ib1_1__W3_0, _Ib11_1
-    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
-    del _d__Ib1_1__W3_1
-    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
-    del _d__Ib1_1__W3_2
-    _d__br13_1__W3_0 = x46
-    del x46
-    _d__br13_1__W3_2 = _nab10_0
-    del _nab10_0
-    _d__br13_2__W3_0 = _nab10_1
-    del _nab10_1
-    _d__br13_2__W3_1 = x47
-    del x47
-    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
-    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
-    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
-    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
-    del _d__br13_1__W3_0
-    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
-    del _d__br13_1__W3_2
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
-    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
-    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
-    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
-    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
-    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
-    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
-    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
-    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
-    del _d__Ib15_2__W3_0
-    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
-    del _d__Ib15_2__W3_1
-    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
-    del _d__Ib15_2__W3_2
-    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
-    del _d__Ib15_1__W3_0
-    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
-    del _d__Ib15_1__W3_1
-    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
-    del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
-    del _d__br3_2__W3_0
-    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
-    del _d__br3_2__W3_1
-    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
     del _d__br3_1__W3_2
-    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
-    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
-    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
-    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
-    del _d__br17_1__W3_0
-    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
-    del _d__br17_1__W3_1
-    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
-    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
-    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
-    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
-    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
-    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
-    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x66 + I_11*x67 + I_12*x68
-    _d__Ib23_1__W2_1 = I_01*x69 + I_11*x70 + I_12*x71
-    _d__Ib23_1__W2_2 = I_01*x72 + I_11*x73 + I_12*x74
-    _d__Ib23_2__W2_0 = I_02*x66 + I_12*x67 + I_22*x68
-    _d__Ib23_2__W2_1 = I_02*x69 + I_12*x70 + I_22*x71
-    _d__Ib23_2__W2_2 = I_02*x72 + I_12*x73 + I_22*x74
-    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
-    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
-    del _2nab22_2
-    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x67
-    del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x70
-    del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x73
-    del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
-    del _d__Ib24_2__W1_0, _Ib23_2
-    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
-    del _d__Ib24_2__W1_1
-    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
-    del _d__Ib24_2__W1_2
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x66
-    del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x69
-    del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x72
-    del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
-    del _d__Ib24_1__W1_0, _Ib23_1
-    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
-    del _d__Ib24_1__W1_1
-    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
-    del _d__Ib24_1__W1_2
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x66
-    del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x69
-    del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x72
-    del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x11
-    del x11
-    _d__br26_1__W1_2 = x9
-    _d__br26_1__W2_0 = -W1_0*x68 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x68
-    _d__br26_1__W2_1 = -W1_0*x71 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x71
-    _d__br26_1__W2_2 = -W1_0*x74 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x74
-    _d__br26_2__W1_0 = x10
-    del x10
-    _d__br26_2__W1_1 = -x9
-    del x9
-    _d__br26_2__W2_0 = W1_0*x67 - W1_1*x66
-    del x66, x67
-    _d__br26_2__W2_1 = W1_0*x70 - W1_1*x69
-    del x69, x70
-    _d__br26_2__W2_2 = W1_0*x73 - W1_1*x72
-    del x72, x73
-    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
-    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
-    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
-    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
-    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
-    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
-    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
-    del _d__br26_1__W1_0
-    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
-    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
-    del _d__br26_1__W1_2
-    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
-    del _d__br26_1__W2_0
-    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
-    del _d__br26_1__W2_1
-    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
-    del _d__br26_1__W2_2
-    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
-    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
-    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
-    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
-    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
-    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
-    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
-    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
-    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96
-    _d__Ib31_1__W1_1 = I_01*x97 + I_11*x98 + I_12*x99
-    _d__Ib31_1__W1_2 = I_01*x100 + I_11*x101 + I_12*x102
-    _d__Ib31_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96
-    _d__Ib31_2__W1_1 = I_02*x97 + I_12*x98 + I_22*x99
-    _d__Ib31_2__W1_2 = I_02*x100 + I_12*x101 + I_22*x102
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x95
-    del _d__2nab30_2__W1_0
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x98
-    del _d__2nab30_2__W1_1
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x101
-    del _d__2nab30_2__W1_2
-    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
-    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
-    del _2nab30_2
-    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x94
-    del _d__Ib31_2__W1_0
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x97
-    del _d__Ib31_2__W1_1
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x100
-    del _Ib19_2, _d__Ib31_2__W1_2
-    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
-    del _d__Ib19_2__W2_0, _Ib31_2
-    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
-    del _d__Ib19_2__W2_1
-    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
-    del _d__Ib19_2__W2_2
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x94
-    del _d__Ib31_1__W1_0
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x97
-    del _d__Ib31_1__W1_1
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x100
-    del _Ib19_1, _d__Ib31_1__W1_2
-    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
-    del _d__Ib19_1__W2_0, _Ib31_1
-    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
-    del _d__Ib19_1__W2_1
-    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
-    del _d__Ib19_1__W2_2
-    _d__br33_1__W1_0 = -W2_0*x96 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x96
-    _d__br33_1__W1_1 = -W2_0*x99 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x99
-    _d__br33_1__W1_2 = -W2_0*x102 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x102
-    _d__br33_1__W2_0 = -x17
-    del x17
-    _d__br33_1__W2_2 = x15
-    _d__br33_2__W1_0 = W2_0*x95 - W2_1*x94
-    del x94, x95
-    _d__br33_2__W1_1 = W2_0*x98 - W2_1*x97
-    del x97, x98
-    _d__br33_2__W1_2 = W2_0*x101 - W2_1*x100
-    del x100, x101
-    _d__br33_2__W2_0 = x16
-    del x16
-    _d__br33_2__W2_1 = -x15
-    del x15
-    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
-    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
-    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
-    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
-    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
-    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
-    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
-    del _d__br33_1__W1_0
-    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
-    del _d__br33_1__W1_1
-    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
-    del _d__br33_1__W1_2
-    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
-    del _d__br33_1__W2_0
-    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
-    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
-    del _d__br33_1__W2_2
-    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
-    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
-    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
-    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
-    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
-    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
-    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
-    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
-    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
-    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
-    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
-    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = -W2_2
-    _d__br35_1__W1_2 = W2_0
-    _d__br35_1__W2_0 = W1_2
-    _d__br35_1__W2_2 = x75
-    del x75
-    _d__br35_2__W1_0 = W2_1
-    _d__br35_2__W1_1 = x48
-    del x48
-    _d__br35_2__W2_0 = x76
-    del x76
-    _d__br35_2__W2_1 = W1_0
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
-    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
-    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
-    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
-    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
-    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
-    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
-    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
-    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
-    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
-    del _Ib0_1
-    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
-    del _Ib0_2
-    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
-    del _d__Ib36_2__W1_0
-    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
-    del _d__Ib36_2__W1_1
-    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
-    del _d__Ib36_2__W1_2
-    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
-    del _d__Ib36_2__W2_0
-    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
-    del _d__Ib36_2__W2_1
-    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
-    del _d__Ib36_2__W2_2
-    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
-    del _d__Ib36_1__W1_0
-    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
-    del _d__Ib36_1__W1_1
-    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
-    del _d__Ib36_1__W1_2
-    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
-    del _d__Ib36_1__W2_0
-    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
-    del _d__Ib36_1__W2_1
-    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
-    del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
-    del _d__br35_2__W1_0
-    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
-    del _d__br35_2__W1_1
-    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
-    del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
-    del _d__br35_2__W2_1
-    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
-    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
-    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
-    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
-    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
-    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
-    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
-    del _d__br38_1__W1_0
-    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
-    del _d__br38_1__W1_1
-    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
-    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
-    del _d__br38_1__W2_0
-    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
-    del _d__br38_1__W2_1
-    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
-    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
-    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
-    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
-    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
-    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
-    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
-    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
-    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
-    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
-    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
-    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
-    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0
-    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1
-    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2
-    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2
-    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
-    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
-    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
-    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
-    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
-    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0
-    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
-    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
-    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
-    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
-    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0
-    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1
-    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2
-    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2
-    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
-    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
-    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
-    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
-    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
-    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
-    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
-    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1
-    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
-    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
-    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0
-    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1
-    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2
-    del _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2
-    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
-    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
-    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
-    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
-    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
-    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
-    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
-    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
-    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
-    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2
-    del _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x222 = (0.5)*_d__2top_2__W3_2
+    del _d__2top_2__W3_2
+    _d__br39_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br39_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br39_2__W4_0
+    x223 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br39_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br39_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br39_2__W4_1
+    x224 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x225 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         W0_0,
         g_1,
@@ -2018,48 +1885,48 @@ def _jac_core(y, I, Iinv):
         x181,
         x182,
         x183,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x184,
         x185,
         x186,
         x187,
         x188,
         x189,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
         x190,
         x191,
         x192,
         x193,
         x194,
         x195,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
         x196,
         x197,
         x198,
+        x199,
+        x200,
+        x201,
+        x202,
+        x203,
+        x204,
+        x205,
+        x206,
+        x207,
+        x208,
+        x209,
+        x210,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
     )
 
 
@@ -2119,242 +1986,206 @@ def _stage_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
-    x9 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    del _br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    del _br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    del _br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x46 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x47 = -_nab10_0
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    del _br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    del _br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    del _br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x46 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x47 = -_nab9_0
     x103 = W1_0 + x47
     del x47
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x104 = W1_1 - _nab10_1
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x104 = W1_1 - _nab9_1
     x105 = W1_2 + x46
     del x46
-    _nab40_0 = x12 + x15
+    _nab34_0 = x12 + x15
     del x12
-    x106 = W2_0 - _nab40_0
-    del _nab40_0
-    _nab40_1 = x13 + x16
+    x106 = W2_0 - _nab34_0
+    del _nab34_0
+    _nab34_1 = x13 + x16
     del x13
-    x107 = W2_1 - _nab40_1
-    del _nab40_1
-    _nab40_2 = x14 + x17
+    x107 = W2_1 - _nab34_1
+    del _nab34_1
+    _nab34_2 = x14 + x17
     del x14
-    x108 = W2_2 - _nab40_2
-    del _nab40_2
-    _nab41_0 = x6 + x9
+    x108 = W2_2 - _nab34_2
+    del _nab34_2
+    _nab35_0 = x6 + x9
     del x6
-    x109 = W3_0 - _nab41_0
-    del _nab41_0
-    _nab41_1 = x10 + x7
+    x109 = W3_0 - _nab35_0
+    del _nab35_0
+    _nab35_1 = x10 + x7
     del x7
-    x110 = W3_1 - _nab41_1
-    del _nab41_1
-    _nab41_2 = x11 + x8
+    x110 = W3_1 - _nab35_1
+    del _nab35_1
+    _nab35_2 = x11 + x8
     del x8
-    x111 = W3_2 - _nab41_2
-    del _nab41_2
-    _nab42_0 = x0 + x3
+    x111 = W3_2 - _nab35_2
+    del _nab35_2
+    _nab36_0 = x0 + x3
     del x0
-    x112 = W4_0 - _nab42_0
-    del _nab42_0
-    _nab42_1 = x1 + x4
+    x112 = W4_0 - _nab36_0
+    del _nab36_0
+    _nab36_1 = x1 + x4
     del x1
-    x113 = W4_1 - _nab42_1
-    del _nab42_1
-    _nab42_2 = x2 + x5
+    x113 = W4_1 - _nab36_1
+    del _nab36_1
+    _nab36_2 = x2 + x5
     del x2
-    x114 = W4_2 - _nab42_2
-    del _nab42_2
+    x114 = W4_2 - _nab36_2
+    del _nab36_2
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
+    _br39_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    del _2nab26_2
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _Ib37_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib37_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI37_0 = -W0_1*_Ib37_2 + W0_2*_Ib37_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI37_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI37_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2, _Ib10_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib21_2, _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2, _Ib27_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI37_1 = W0_0*_Ib37_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib37_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI37_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI37_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
-    del _Ib1_1, _Ib11_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
-    del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
-    del _Ib24_2, _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
-    del _Ib24_1, _Ib23_1
-    _br26_0 = 0.0
-    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
-    del _br26_0
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
-    del _2nab30_2
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
-    del _Ib19_2, _Ib31_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
-    del _Ib19_1, _Ib31_1
-    _br33_0 = 0.0
-    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
-    del _br33_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
-    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
-    del _Ib36_2
-    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
-    del _Ib36_1
-    _br38_0 = 0.0
-    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
-    del _br38_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0
-    _Ib43_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib43_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI43_0 = -W0_1*_Ib43_2 + W0_2*_Ib43_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    _adI43_1 = W0_0*_Ib43_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib43_2
-    _adI43_2 = -W0_0*_Ib43_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib43_1
-    _br45_0 = 0.0
-    _2nab46_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br45_0
-    del _br45_0
-    x115 = -0.5*_2nab46_0 + _top_0
-    del _top_0, _2nab46_0
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1, _Ib10_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib21_1, _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1, _Ib27_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
+    del _Ib31_1
+    _adI37_2 = -W0_0*_Ib37_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib37_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI37_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI37_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br39_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br39_0
+    x115 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
-    del _nab10_2
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    del _nab9_2
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x11
-    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
-    del _br26_1
-    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
-    del _2nab30_0, x17
-    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
-    del _br33_1
-    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
-    del _br35_2
-    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
-    del _br38_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1
-    _br45_1 = -W0_0*W4_2 + W0_2*W4_0
-    _2nab46_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br45_1
-    del _br45_1
-    x116 = -0.5*_2nab46_1 + _top_1
-    del _top_1, _2nab46_1
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    del _2nab26_0, x17
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br39_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br39_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br39_1
+    x116 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x10 - W1_1*x9
+    _br23_2 = W1_0*x10 - W1_1*x9
     del x9, x10
-    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
-    del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x16 - W2_1*x15
+    _br29_2 = W2_0*x16 - W2_1*x15
     del x15, x16
-    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
-    del _adI31_0, _adI31_1, _adI31_2, _br33_2
-    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_1, _br35_0
-    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
-    del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2
-    _br45_2 = W0_0*W4_1 - W0_1*W4_0
-    _2nab46_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br45_2
-    del _adI43_0, _adI43_1, _adI43_2, _br45_2
-    x117 = -0.5*_2nab46_2 + _top_2
-    del _top_2, _2nab46_2
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br39_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br39_2 + _br7_2
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br39_2
+    x117 = (0.5)*_2top_2
+    del _2top_2
     return (
         W0_0,
         W0_1,
@@ -2436,56 +2267,56 @@ def _stage_jac_core(y, I, Iinv):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del x2, _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
     del x6
-    x9 = (0.5)*_2nab22_0
-    del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
     del x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del x8, _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    del _br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    del _br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    del _br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    del _br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    del _br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    del _br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
     del x12
-    x15 = (0.5)*_2nab30_0
-    del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
     del x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del x14, _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
     x18 = -W0_2
     x19 = -W0_0
     _d__br3_1__W0_0 = W3_2
@@ -2583,1317 +2414,1220 @@ def _stage_jac_core(y, I, Iinv):
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
     x45 = (0.5)*_d__2nab4_2__W3_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x46 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x47 = -_nab10_0
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x46 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x47 = -_nab9_0
     x48 = -W2_0
-    _d__br21_1__W0_0 = W2_2
-    x49 = -_d__br21_1__W0_0
-    del _d__br21_1__W0_0
-    _d__br21_1__W0_2 = x48
-    x50 = -_d__br21_1__W0_2
-    del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x18
-    x51 = -_d__br21_1__W2_0
-    del _d__br21_1__W2_0
-    _d__br21_1__W2_2 = W0_0
-    x52 = -_d__br21_1__W2_2
-    del _d__br21_1__W2_2
-    _d__br21_2__W0_0 = -W2_1
-    x53 = -_d__br21_2__W0_0
-    del _d__br21_2__W0_0
-    _d__br21_2__W0_1 = W2_0
-    x54 = -_d__br21_2__W0_1
-    del _d__br21_2__W0_1
-    _d__br21_2__W2_0 = W0_1
-    x55 = -_d__br21_2__W2_0
-    del _d__br21_2__W2_0
-    _d__br21_2__W2_1 = x19
-    x56 = -_d__br21_2__W2_1
-    del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
-    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
-    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x57 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x49
-    x58 = (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x53
-    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x59 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
-    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
-    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x60 = (0.5)*_d__2nab22_0__W0_1
-    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x61 = (0.5)*_d__2nab22_1__W0_1
-    del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x54
-    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x62 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
-    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
-    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x63 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x50
-    x64 = (0.5)*_d__2nab22_1__W0_2
-    del _d__2nab22_1__W0_2
-    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
-    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x65 = (0.5)*_d__2nab22_2__W0_2
-    _d__Ib19_1__W2_0 = I_01
-    _d__Ib19_2__W2_0 = I_02
-    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
-    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
-    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
-    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x66 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x51
-    x67 = (0.5)*_d__2nab22_1__W2_0
-    del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x55
-    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x68 = (0.5)*_d__2nab22_2__W2_0
-    _d__Ib19_1__W2_1 = I_11
-    _d__Ib19_2__W2_1 = I_12
-    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
-    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
-    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
-    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x69 = (0.5)*_d__2nab22_0__W2_1
-    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x70 = (0.5)*_d__2nab22_1__W2_1
-    del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x56
-    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x71 = (0.5)*_d__2nab22_2__W2_1
-    _d__Ib19_1__W2_2 = I_12
-    _d__Ib19_2__W2_2 = I_22
-    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
-    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
-    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
-    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x72 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x52
-    x73 = (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
-    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x74 = (0.5)*_d__2nab22_2__W2_2
+    _d__br18_1__W0_0 = W2_2
+    x49 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x48
+    x50 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x18
+    x51 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x52 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x53 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x54 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x55 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x19
+    x56 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x57 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x49
+    x58 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x53
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x59 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x60 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x54
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x63 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x50
+    x64 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x65 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x66 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x51
+    x67 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x55
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x68 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x69 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x56
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x72 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x52
+    x73 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x74 = (0.5)*_d__2nab19_2__W2_2
     x75 = -W1_0
     x76 = -W1_1
-    _d__br29_1__W0_0 = W1_2
-    x77 = -_d__br29_1__W0_0
-    del _d__br29_1__W0_0
-    _d__br29_1__W0_2 = x75
-    x78 = -_d__br29_1__W0_2
-    del _d__br29_1__W0_2
-    _d__br29_1__W1_0 = x18
+    _d__br25_1__W0_0 = W1_2
+    x77 = -_d__br25_1__W0_0
+    del _d__br25_1__W0_0
+    _d__br25_1__W0_2 = x75
+    x78 = -_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__br25_1__W1_0 = x18
     del x18
-    x79 = -_d__br29_1__W1_0
-    del _d__br29_1__W1_0
-    _d__br29_1__W1_2 = W0_0
-    x80 = -_d__br29_1__W1_2
-    del _d__br29_1__W1_2
-    _d__br29_2__W0_0 = x76
-    x81 = -_d__br29_2__W0_0
-    del _d__br29_2__W0_0
-    _d__br29_2__W0_1 = W1_0
-    x82 = -_d__br29_2__W0_1
-    del _d__br29_2__W0_1
-    _d__br29_2__W1_0 = W0_1
-    x83 = -_d__br29_2__W1_0
-    del _d__br29_2__W1_0
-    _d__br29_2__W1_1 = x19
-    x84 = -_d__br29_2__W1_1
-    del _d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
-    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
-    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x85 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x77
-    x86 = (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x81
-    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x87 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
-    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
-    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
-    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x88 = (0.5)*_d__2nab30_0__W0_1
-    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x89 = (0.5)*_d__2nab30_1__W0_1
-    del _d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x82
-    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x90 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
-    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
-    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
-    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x91 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x78
-    x92 = (0.5)*_d__2nab30_1__W0_2
-    del _d__2nab30_1__W0_2
-    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
-    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x93 = (0.5)*_d__2nab30_2__W0_2
-    _d__Ib24_1__W1_0 = I_01
-    _d__Ib24_2__W1_0 = I_02
-    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
-    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
-    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
-    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x94 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x79
-    x95 = (0.5)*_d__2nab30_1__W1_0
-    del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x83
-    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x96 = (0.5)*_d__2nab30_2__W1_0
-    _d__Ib24_1__W1_1 = I_11
-    _d__Ib24_2__W1_1 = I_12
-    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
-    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
-    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
-    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x97 = (0.5)*_d__2nab30_0__W1_1
-    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x98 = (0.5)*_d__2nab30_1__W1_1
-    del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x84
-    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x99 = (0.5)*_d__2nab30_2__W1_1
-    _d__Ib24_1__W1_2 = I_12
-    _d__Ib24_2__W1_2 = I_22
-    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
-    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
-    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
-    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x100 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x80
-    x101 = (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
-    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x102 = (0.5)*_d__2nab30_2__W1_2
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    x79 = -_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x80 = -_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__br25_2__W0_0 = x76
+    x81 = -_d__br25_2__W0_0
+    del _d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x82 = -_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x83 = -_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__br25_2__W1_1 = x19
+    x84 = -_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x85 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x77
+    x86 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x81
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x87 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x88 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_1__W0_1
+    del _d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x82
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x91 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x78
+    x92 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x93 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x94 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x79
+    x95 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x83
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x96 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x97 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x84
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x100 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x80
+    x101 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x102 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _Ib43_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib43_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x118 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x119 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x120 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x121 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x122 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x123 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x124 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x125 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x126 = -_d__nab10_2__W0_2
-    _d__nab40_0__W0_0 = x85
-    x127 = -_d__nab40_0__W0_0
-    del _d__nab40_0__W0_0
-    _d__nab40_0__W0_1 = x88
-    x128 = -_d__nab40_0__W0_1
-    del _d__nab40_0__W0_1
-    _d__nab40_0__W0_2 = x91
-    x129 = -_d__nab40_0__W0_2
-    del _d__nab40_0__W0_2
-    _d__nab40_0__W1_0 = x94
-    x130 = -_d__nab40_0__W1_0
-    del _d__nab40_0__W1_0
-    _d__nab40_0__W1_1 = x97
-    x131 = -_d__nab40_0__W1_1
-    del _d__nab40_0__W1_1
-    _d__nab40_0__W1_2 = x100
-    x132 = -_d__nab40_0__W1_2
-    del _d__nab40_0__W1_2
-    _d__nab40_1__W0_0 = x77 + x86
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib37_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib37_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x118 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x119 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x120 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x121 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x122 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x123 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x124 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x125 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x126 = -_d__nab9_2__W0_2
+    _d__nab34_0__W0_0 = x85
+    x127 = -_d__nab34_0__W0_0
+    del _d__nab34_0__W0_0
+    _d__nab34_0__W0_1 = x88
+    x128 = -_d__nab34_0__W0_1
+    del _d__nab34_0__W0_1
+    _d__nab34_0__W0_2 = x91
+    x129 = -_d__nab34_0__W0_2
+    del _d__nab34_0__W0_2
+    _d__nab34_0__W1_0 = x94
+    x130 = -_d__nab34_0__W1_0
+    del _d__nab34_0__W1_0
+    _d__nab34_0__W1_1 = x97
+    x131 = -_d__nab34_0__W1_1
+    del _d__nab34_0__W1_1
+    _d__nab34_0__W1_2 = x100
+    x132 = -_d__nab34_0__W1_2
+    del _d__nab34_0__W1_2
+    _d__nab34_1__W0_0 = x77 + x86
     del x77
-    x133 = -_d__nab40_1__W0_0
-    del _d__nab40_1__W0_0
-    _d__nab40_1__W0_1 = x89
-    x134 = -_d__nab40_1__W0_1
-    del _d__nab40_1__W0_1
-    _d__nab40_1__W0_2 = x78 + x92
+    x133 = -_d__nab34_1__W0_0
+    del _d__nab34_1__W0_0
+    _d__nab34_1__W0_1 = x89
+    x134 = -_d__nab34_1__W0_1
+    del _d__nab34_1__W0_1
+    _d__nab34_1__W0_2 = x78 + x92
     del x78
-    x135 = -_d__nab40_1__W0_2
-    del _d__nab40_1__W0_2
-    _d__nab40_1__W1_0 = x79 + x95
+    x135 = -_d__nab34_1__W0_2
+    del _d__nab34_1__W0_2
+    _d__nab34_1__W1_0 = x79 + x95
     del x79
-    x136 = -_d__nab40_1__W1_0
-    del _d__nab40_1__W1_0
-    _d__nab40_1__W1_1 = x98
-    x137 = -_d__nab40_1__W1_1
-    del _d__nab40_1__W1_1
-    _d__nab40_1__W1_2 = x101 + x80
+    x136 = -_d__nab34_1__W1_0
+    del _d__nab34_1__W1_0
+    _d__nab34_1__W1_1 = x98
+    x137 = -_d__nab34_1__W1_1
+    del _d__nab34_1__W1_1
+    _d__nab34_1__W1_2 = x101 + x80
     del x80
-    x138 = -_d__nab40_1__W1_2
-    del _d__nab40_1__W1_2
-    _d__nab40_2__W0_0 = x81 + x87
+    x138 = -_d__nab34_1__W1_2
+    del _d__nab34_1__W1_2
+    _d__nab34_2__W0_0 = x81 + x87
     del x81
-    x139 = -_d__nab40_2__W0_0
-    del _d__nab40_2__W0_0
-    _d__nab40_2__W0_1 = x82 + x90
+    x139 = -_d__nab34_2__W0_0
+    del _d__nab34_2__W0_0
+    _d__nab34_2__W0_1 = x82 + x90
     del x82
-    x140 = -_d__nab40_2__W0_1
-    del _d__nab40_2__W0_1
-    _d__nab40_2__W0_2 = x93
-    x141 = -_d__nab40_2__W0_2
-    del _d__nab40_2__W0_2
-    _d__nab40_2__W1_0 = x83 + x96
+    x140 = -_d__nab34_2__W0_1
+    del _d__nab34_2__W0_1
+    _d__nab34_2__W0_2 = x93
+    x141 = -_d__nab34_2__W0_2
+    del _d__nab34_2__W0_2
+    _d__nab34_2__W1_0 = x83 + x96
     del x83
-    x142 = -_d__nab40_2__W1_0
-    del _d__nab40_2__W1_0
-    _d__nab40_2__W1_1 = x84 + x99
+    x142 = -_d__nab34_2__W1_0
+    del _d__nab34_2__W1_0
+    _d__nab34_2__W1_1 = x84 + x99
     del x84
-    x143 = -_d__nab40_2__W1_1
-    del _d__nab40_2__W1_1
-    _d__nab40_2__W1_2 = x102
-    x144 = -_d__nab40_2__W1_2
-    del _d__nab40_2__W1_2
-    _d__nab41_0__W0_0 = x57
-    x145 = -_d__nab41_0__W0_0
-    del _d__nab41_0__W0_0
-    _d__nab41_0__W0_1 = x60
-    x146 = -_d__nab41_0__W0_1
-    del _d__nab41_0__W0_1
-    _d__nab41_0__W0_2 = x63
-    x147 = -_d__nab41_0__W0_2
-    del _d__nab41_0__W0_2
-    _d__nab41_0__W2_0 = x66
-    x148 = -_d__nab41_0__W2_0
-    del _d__nab41_0__W2_0
-    _d__nab41_0__W2_1 = x69
-    x149 = -_d__nab41_0__W2_1
-    del _d__nab41_0__W2_1
-    _d__nab41_0__W2_2 = x72
-    x150 = -_d__nab41_0__W2_2
-    del _d__nab41_0__W2_2
-    _d__nab41_1__W0_0 = x49 + x58
+    x143 = -_d__nab34_2__W1_1
+    del _d__nab34_2__W1_1
+    _d__nab34_2__W1_2 = x102
+    x144 = -_d__nab34_2__W1_2
+    del _d__nab34_2__W1_2
+    _d__nab35_0__W0_0 = x57
+    x145 = -_d__nab35_0__W0_0
+    del _d__nab35_0__W0_0
+    _d__nab35_0__W0_1 = x60
+    x146 = -_d__nab35_0__W0_1
+    del _d__nab35_0__W0_1
+    _d__nab35_0__W0_2 = x63
+    x147 = -_d__nab35_0__W0_2
+    del _d__nab35_0__W0_2
+    _d__nab35_0__W2_0 = x66
+    x148 = -_d__nab35_0__W2_0
+    del _d__nab35_0__W2_0
+    _d__nab35_0__W2_1 = x69
+    x149 = -_d__nab35_0__W2_1
+    del _d__nab35_0__W2_1
+    _d__nab35_0__W2_2 = x72
+    x150 = -_d__nab35_0__W2_2
+    del _d__nab35_0__W2_2
+    _d__nab35_1__W0_0 = x49 + x58
     del x49
-    x151 = -_d__nab41_1__W0_0
-    del _d__nab41_1__W0_0
-    _d__nab41_1__W0_1 = x61
-    x152 = -_d__nab41_1__W0_1
-    del _d__nab41_1__W0_1
-    _d__nab41_1__W0_2 = x50 + x64
+    x151 = -_d__nab35_1__W0_0
+    del _d__nab35_1__W0_0
+    _d__nab35_1__W0_1 = x61
+    x152 = -_d__nab35_1__W0_1
+    del _d__nab35_1__W0_1
+    _d__nab35_1__W0_2 = x50 + x64
     del x50
-    x153 = -_d__nab41_1__W0_2
-    del _d__nab41_1__W0_2
-    _d__nab41_1__W2_0 = x51 + x67
+    x153 = -_d__nab35_1__W0_2
+    del _d__nab35_1__W0_2
+    _d__nab35_1__W2_0 = x51 + x67
     del x51
-    x154 = -_d__nab41_1__W2_0
-    del _d__nab41_1__W2_0
-    _d__nab41_1__W2_1 = x70
-    x155 = -_d__nab41_1__W2_1
-    del _d__nab41_1__W2_1
-    _d__nab41_1__W2_2 = x52 + x73
+    x154 = -_d__nab35_1__W2_0
+    del _d__nab35_1__W2_0
+    _d__nab35_1__W2_1 = x70
+    x155 = -_d__nab35_1__W2_1
+    del _d__nab35_1__W2_1
+    _d__nab35_1__W2_2 = x52 + x73
     del x52
-    x156 = -_d__nab41_1__W2_2
-    del _d__nab41_1__W2_2
-    _d__nab41_2__W0_0 = x53 + x59
+    x156 = -_d__nab35_1__W2_2
+    del _d__nab35_1__W2_2
+    _d__nab35_2__W0_0 = x53 + x59
     del x53
-    x157 = -_d__nab41_2__W0_0
-    del _d__nab41_2__W0_0
-    _d__nab41_2__W0_1 = x54 + x62
+    x157 = -_d__nab35_2__W0_0
+    del _d__nab35_2__W0_0
+    _d__nab35_2__W0_1 = x54 + x62
     del x54
-    x158 = -_d__nab41_2__W0_1
-    del _d__nab41_2__W0_1
-    _d__nab41_2__W0_2 = x65
-    x159 = -_d__nab41_2__W0_2
-    del _d__nab41_2__W0_2
-    _d__nab41_2__W2_0 = x55 + x68
+    x158 = -_d__nab35_2__W0_1
+    del _d__nab35_2__W0_1
+    _d__nab35_2__W0_2 = x65
+    x159 = -_d__nab35_2__W0_2
+    del _d__nab35_2__W0_2
+    _d__nab35_2__W2_0 = x55 + x68
     del x55
-    x160 = -_d__nab41_2__W2_0
-    del _d__nab41_2__W2_0
-    _d__nab41_2__W2_1 = x56 + x71
+    x160 = -_d__nab35_2__W2_0
+    del _d__nab35_2__W2_0
+    _d__nab35_2__W2_1 = x56 + x71
     del x56
-    x161 = -_d__nab41_2__W2_1
-    del _d__nab41_2__W2_1
-    _d__nab41_2__W2_2 = x74
-    x162 = -_d__nab41_2__W2_2
-    del _d__nab41_2__W2_2
-    _d__nab42_0__W0_0 = x28
-    x163 = -_d__nab42_0__W0_0
-    del _d__nab42_0__W0_0
-    _d__nab42_0__W0_1 = x31
-    x164 = -_d__nab42_0__W0_1
-    del _d__nab42_0__W0_1
-    _d__nab42_0__W0_2 = x34
-    x165 = -_d__nab42_0__W0_2
-    del _d__nab42_0__W0_2
-    _d__nab42_0__W3_0 = x37
-    x166 = -_d__nab42_0__W3_0
-    del _d__nab42_0__W3_0
-    _d__nab42_0__W3_1 = x40
-    x167 = -_d__nab42_0__W3_1
-    del _d__nab42_0__W3_1
-    _d__nab42_0__W3_2 = x43
-    x168 = -_d__nab42_0__W3_2
-    del _d__nab42_0__W3_2
-    _d__nab42_1__W0_0 = x20 + x29
+    x161 = -_d__nab35_2__W2_1
+    del _d__nab35_2__W2_1
+    _d__nab35_2__W2_2 = x74
+    x162 = -_d__nab35_2__W2_2
+    del _d__nab35_2__W2_2
+    _d__nab36_0__W0_0 = x28
+    x163 = -_d__nab36_0__W0_0
+    del _d__nab36_0__W0_0
+    _d__nab36_0__W0_1 = x31
+    x164 = -_d__nab36_0__W0_1
+    del _d__nab36_0__W0_1
+    _d__nab36_0__W0_2 = x34
+    x165 = -_d__nab36_0__W0_2
+    del _d__nab36_0__W0_2
+    _d__nab36_0__W3_0 = x37
+    x166 = -_d__nab36_0__W3_0
+    del _d__nab36_0__W3_0
+    _d__nab36_0__W3_1 = x40
+    x167 = -_d__nab36_0__W3_1
+    del _d__nab36_0__W3_1
+    _d__nab36_0__W3_2 = x43
+    x168 = -_d__nab36_0__W3_2
+    del _d__nab36_0__W3_2
+    _d__nab36_1__W0_0 = x20 + x29
     del x20
-    x169 = -_d__nab42_1__W0_0
-    del _d__nab42_1__W0_0
-    _d__nab42_1__W0_1 = x32
-    x170 = -_d__nab42_1__W0_1
-    del _d__nab42_1__W0_1
-    _d__nab42_1__W0_2 = x21 + x35
+    x169 = -_d__nab36_1__W0_0
+    del _d__nab36_1__W0_0
+    _d__nab36_1__W0_1 = x32
+    x170 = -_d__nab36_1__W0_1
+    del _d__nab36_1__W0_1
+    _d__nab36_1__W0_2 = x21 + x35
     del x21
-    x171 = -_d__nab42_1__W0_2
-    del _d__nab42_1__W0_2
-    _d__nab42_1__W3_0 = x22 + x38
+    x171 = -_d__nab36_1__W0_2
+    del _d__nab36_1__W0_2
+    _d__nab36_1__W3_0 = x22 + x38
     del x22
-    x172 = -_d__nab42_1__W3_0
-    del _d__nab42_1__W3_0
-    _d__nab42_1__W3_1 = x41
-    x173 = -_d__nab42_1__W3_1
-    del _d__nab42_1__W3_1
-    _d__nab42_1__W3_2 = x23 + x44
+    x172 = -_d__nab36_1__W3_0
+    del _d__nab36_1__W3_0
+    _d__nab36_1__W3_1 = x41
+    x173 = -_d__nab36_1__W3_1
+    del _d__nab36_1__W3_1
+    _d__nab36_1__W3_2 = x23 + x44
     del x23
-    x174 = -_d__nab42_1__W3_2
-    del _d__nab42_1__W3_2
-    _d__nab42_2__W0_0 = x24 + x30
+    x174 = -_d__nab36_1__W3_2
+    del _d__nab36_1__W3_2
+    _d__nab36_2__W0_0 = x24 + x30
     del x24
-    x175 = -_d__nab42_2__W0_0
-    del _d__nab42_2__W0_0
-    _d__nab42_2__W0_1 = x25 + x33
+    x175 = -_d__nab36_2__W0_0
+    del _d__nab36_2__W0_0
+    _d__nab36_2__W0_1 = x25 + x33
     del x25
-    x176 = -_d__nab42_2__W0_1
-    del _d__nab42_2__W0_1
-    _d__nab42_2__W0_2 = x36
-    x177 = -_d__nab42_2__W0_2
-    del _d__nab42_2__W0_2
-    _d__nab42_2__W3_0 = x26 + x39
+    x176 = -_d__nab36_2__W0_1
+    del _d__nab36_2__W0_1
+    _d__nab36_2__W0_2 = x36
+    x177 = -_d__nab36_2__W0_2
+    del _d__nab36_2__W0_2
+    _d__nab36_2__W3_0 = x26 + x39
     del x26
-    x178 = -_d__nab42_2__W3_0
-    del _d__nab42_2__W3_0
-    _d__nab42_2__W3_1 = x27 + x42
+    x178 = -_d__nab36_2__W3_0
+    del _d__nab36_2__W3_0
+    _d__nab36_2__W3_1 = x27 + x42
     del x27
-    x179 = -_d__nab42_2__W3_1
-    del _d__nab42_2__W3_1
-    _d__nab42_2__W3_2 = x45
-    x180 = -_d__nab42_2__W3_2
-    del _d__nab42_2__W3_2
+    x179 = -_d__nab36_2__W3_1
+    del _d__nab36_2__W3_1
+    _d__nab36_2__W3_2 = x45
+    x180 = -_d__nab36_2__W3_2
+    del _d__nab36_2__W3_2
     _d__Ib5_1__W0_0 = I_01*x28 + I_11*x29 + I_12*x30
     _d__Ib5_2__W0_0 = I_02*x28 + I_12*x29 + I_22*x30
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x29 - _d__Ib0_2__W0_0*x4
     del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59
+    _d__Ib20_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x58
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x85 + I_11*x86 + I_12*x87
+    _d__Ib27_2__W0_0 = I_02*x85 + I_12*x86 + I_22*x87
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x86
+    del _d__2nab26_2__W0_0
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI37_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI37_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI37_0__W0_0
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x28 + _Ib5_2 + _d__Ib0_2__W0_0*x3
     del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x57
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x85
+    del _d__Ib27_2__W0_0
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI37_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib37_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI37_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI37_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x28 - _Ib5_1 - _d__Ib0_1__W0_0*x3
     del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59
-    _d__Ib23_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x58
-    del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x57
-    del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x57
-    del _d__Ib23_1__W0_0
-    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x85 + I_11*x86 + I_12*x87
-    _d__Ib31_2__W0_0 = I_02*x85 + I_12*x86 + I_22*x87
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x86
-    del _d__2nab30_2__W0_0
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x85
-    del _d__Ib31_2__W0_0
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x85
-    del _d__Ib31_1__W0_0
-    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
-    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
-    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
-    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0
-    _d__adI43_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI43_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib43_2
-    del _d__Ib0_2__W0_0
-    _d__adI43_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib43_1
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x57
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x85
+    del _d__Ib27_1__W0_0
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI37_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib37_1
     del _d__Ib0_1__W0_0
-    _d__2nab46_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    x181 = -0.5*_d__2nab46_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab46_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI37_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI37_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x181 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib5_1__W0_1 = I_01*x31 + I_11*x32 + I_12*x33
     _d__Ib5_2__W0_1 = I_02*x31 + I_12*x32 + I_22*x33
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x32 - _Ib5_2 - _d__Ib0_2__W0_1*x4
     del _2nab4_2, x32, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x60 + I_11*x61 + I_12*x62
+    _d__Ib20_2__W0_1 = I_02*x60 + I_12*x61 + I_22*x62
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x61
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x88 + I_11*x89 + I_12*x90
+    _d__Ib27_2__W0_1 = I_02*x88 + I_12*x89 + I_22*x90
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x89
+    del _d__2nab26_2__W0_1
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI37_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib37_2
+    del _Ib37_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI37_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI37_0__W0_1
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x31 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x60
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x88
+    del _d__Ib27_2__W0_1
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI37_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI37_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI37_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x31 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x60 + I_11*x61 + I_12*x62
-    _d__Ib23_2__W0_1 = I_02*x60 + I_12*x61 + I_22*x62
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x61
-    del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x60
-    del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x60
-    del _d__Ib23_1__W0_1
-    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x88 + I_11*x89 + I_12*x90
-    _d__Ib31_2__W0_1 = I_02*x88 + I_12*x89 + I_22*x90
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x89
-    del _d__2nab30_2__W0_1
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x88
-    del _d__Ib31_2__W0_1
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x88
-    del _d__Ib31_1__W0_1
-    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
-    del _Ib36_2
-    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
-    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
-    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1
-    _d__adI43_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib43_2
-    del _Ib43_2
-    _d__adI43_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI43_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x60
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x88
+    del _d__Ib27_1__W0_1
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI37_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
     del _d__Ib0_1__W0_1
-    _d__2nab46_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    x182 = -0.5*_d__2nab46_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab46_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI37_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI37_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x182 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib5_1__W0_2 = I_01*x34 + I_11*x35 + I_12*x36
     _d__Ib5_2__W0_2 = I_02*x34 + I_12*x35 + I_22*x36
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x36 - _Ib0_2*x35 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x63 + I_11*x64 + I_12*x65
+    _d__Ib20_2__W0_2 = I_02*x63 + I_12*x64 + I_22*x65
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x64
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x91 + I_11*x92 + I_12*x93
+    _d__Ib27_2__W0_2 = I_02*x91 + I_12*x92 + I_22*x93
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x92
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI37_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib37_1
+    del _Ib37_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI37_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI37_0__W0_2
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x34 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2, _d__Ib10_2__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x63
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x91
+    del _d__Ib27_2__W0_2
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI37_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI37_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI37_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x34 - _d__Ib0_1__W0_2*x3
     del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2, _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1, _d__Ib11_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x63 + I_11*x64 + I_12*x65
-    _d__Ib23_2__W0_2 = I_02*x63 + I_12*x64 + I_22*x65
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x64
-    del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x63
-    del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x63
-    del _d__Ib23_1__W0_2
-    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x91 + I_11*x92 + I_12*x93
-    _d__Ib31_2__W0_2 = I_02*x91 + I_12*x92 + I_22*x93
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x92
-    del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x91
-    del _d__Ib31_2__W0_2
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x91
-    del _d__Ib31_1__W0_2
-    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
-    del _Ib36_1
-    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
-    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
-    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2
-    _d__adI43_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib43_1
-    del _Ib43_1
-    _d__adI43_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI43_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1, _d__Ib10_1__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x63
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x91
+    del _d__Ib27_1__W0_2
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI37_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
     del _d__Ib0_1__W0_2
-    _d__2nab46_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
-    x183 = -0.5*_d__2nab46_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab46_0__W0_2
-    _d__Ib43_1__W4_0 = I_01
-    _d__Ib43_2__W4_0 = I_02
-    _d__adI43_0__W4_0 = -W0_1*_d__Ib43_2__W4_0 + W0_2*_d__Ib43_1__W4_0
-    _d__adI43_1__W4_0 = W0_0*_d__Ib43_2__W4_0 + _Ib0_2
-    del _d__Ib43_2__W4_0
-    _d__adI43_2__W4_0 = -W0_0*_d__Ib43_1__W4_0 - _Ib0_1
-    del _d__Ib43_1__W4_0
-    _d__2nab46_0__W4_0 = -Iinv_00*_d__adI43_0__W4_0 - Iinv_01*_d__adI43_1__W4_0 - Iinv_02*_d__adI43_2__W4_0
-    x184 = -0.5*_d__2nab46_0__W4_0
-    del _d__2nab46_0__W4_0
-    _d__Ib43_1__W4_1 = I_11
-    _d__Ib43_2__W4_1 = I_12
-    _d__adI43_0__W4_1 = -W0_1*_d__Ib43_2__W4_1 + W0_2*_d__Ib43_1__W4_1 - _Ib0_2
-    _d__adI43_1__W4_1 = W0_0*_d__Ib43_2__W4_1
-    del _d__Ib43_2__W4_1
-    _d__adI43_2__W4_1 = -W0_0*_d__Ib43_1__W4_1
-    del _d__Ib43_1__W4_1
-    _d__2nab46_0__W4_1 = -Iinv_00*_d__adI43_0__W4_1 - Iinv_01*_d__adI43_1__W4_1 - Iinv_02*_d__adI43_2__W4_1
-    x185 = -0.5*_d__2nab46_0__W4_1
-    del _d__2nab46_0__W4_1
-    _d__Ib43_1__W4_2 = I_12
-    _d__Ib43_2__W4_2 = I_22
-    _d__adI43_0__W4_2 = -W0_1*_d__Ib43_2__W4_2 + W0_2*_d__Ib43_1__W4_2 + _Ib0_1
-    _d__adI43_1__W4_2 = W0_0*_d__Ib43_2__W4_2
-    del _d__Ib43_2__W4_2
-    _d__adI43_2__W4_2 = -W0_0*_d__Ib43_1__W4_2
-    del _d__Ib43_1__W4_2
-    _d__2nab46_0__W4_2 = -Iinv_00*_d__adI43_0__W4_2 - Iinv_01*_d__adI43_1__W4_2 - Iinv_02*_d__adI43_2__W4_2
-    x186 = -0.5*_d__2nab46_0__W4_2
-    del _d__2nab46_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x30 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x30
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x59 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x59
-    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
-    del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x87 + (0.5)*W2_2*_d__2nab30_0__W0_0
-    del _d__2nab30_0__W0_0, x87
-    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
-    del _d__br33_1__W0_0
-    _d__br38_1__W0_0 = _br35_2
-    del _br35_2
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
-    del _d__br38_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0
-    _d__br45_1__W0_0 = -W4_2
-    _d__2nab46_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br45_1__W0_0
-    del _d__br45_1__W0_0
-    x187 = -0.5*_d__2nab46_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab46_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x33 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x33
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x62 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x62
-    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
-    del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x90 + (0.5)*W2_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x90
-    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
-    del _d__br33_1__W0_1
-    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1
-    _d__2nab46_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1
-    x188 = -0.5*_d__2nab46_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab46_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x36 + W0_2*x34 + x3
-    del x36
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__br26_1__W0_2 = -W1_0*x65 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x65
-    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
-    del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x93 + (0.5)*W2_2*_d__2nab30_0__W0_2
-    del _d__2nab30_0__W0_2, x93
-    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
-    del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = -_br35_0
-    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
-    del _d__br38_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2
-    _d__br45_1__W0_2 = W4_0
-    _d__2nab46_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br45_1__W0_2
-    del _d__br45_1__W0_2
-    x189 = -0.5*_d__2nab46_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab46_1__W0_2
-    _d__br45_1__W4_0 = W0_2
-    _d__2nab46_1__W4_0 = -Iinv_01*_d__adI43_0__W4_0 - Iinv_11*_d__adI43_1__W4_0 - Iinv_12*_d__adI43_2__W4_0 + _d__br45_1__W4_0
-    del _d__br45_1__W4_0
-    x190 = -0.5*_d__2nab46_1__W4_0
-    del _d__2nab46_1__W4_0
-    _d__2nab46_1__W4_1 = -Iinv_01*_d__adI43_0__W4_1 - Iinv_11*_d__adI43_1__W4_1 - Iinv_12*_d__adI43_2__W4_1
-    x191 = -0.5*_d__2nab46_1__W4_1
-    del _d__2nab46_1__W4_1
-    _d__br45_1__W4_2 = x19
-    del x19
-    _d__2nab46_1__W4_2 = -Iinv_01*_d__adI43_0__W4_2 - Iinv_11*_d__adI43_1__W4_2 - Iinv_12*_d__adI43_2__W4_2 + _d__br45_1__W4_2
-    del _d__br45_1__W4_2
-    x192 = -0.5*_d__2nab46_1__W4_2
-    del _d__2nab46_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x29 - W0_1*x28 + x4
-    del x4, x28, x29
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x58 - W1_1*x57
-    del x57, x58
-    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x86 - W2_1*x85
-    del x85, x86
-    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
-    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
-    _d__br38_2__W0_0 = -_br35_1
-    del _br35_1
-    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
-    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0
-    _d__br45_2__W0_0 = W4_1
-    _d__2nab46_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br45_2__W0_0
-    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br45_2__W0_0
-    x193 = -0.5*_d__2nab46_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab46_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x31 - x3
-    del x3, x31, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x61 - W1_1*x60
-    del x60, x61
-    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x89 - W2_1*x88
-    del x88, x89
-    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
-    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__br38_2__W0_1 = _br35_0
-    del _br35_0
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
-    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1
-    _d__br45_2__W0_1 = -W4_0
-    _d__2nab46_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br45_2__W0_1
-    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br45_2__W0_1
-    x194 = -0.5*_d__2nab46_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab46_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x35 - W0_1*x34
-    del x34, x35
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x64 - W1_1*x63
-    del x63, x64
-    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x92 - W2_1*x91
-    del x91, x92
-    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
-    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
-    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
-    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2
-    _d__2nab46_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2
-    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2
-    x195 = -0.5*_d__2nab46_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab46_2__W0_2
-    _d__br45_2__W4_0 = -W0_1
-    _d__2nab46_2__W4_0 = -Iinv_02*_d__adI43_0__W4_0 - Iinv_12*_d__adI43_1__W4_0 - Iinv_22*_d__adI43_2__W4_0 + _d__br45_2__W4_0
-    del _d__adI43_0__W4_0, _d__adI43_1__W4_0, _d__adI43_2__W4_0, _d__br45_2__W4_0
-    x196 = -0.5*_d__2nab46_2__W4_0
-    del _d__2nab46_2__W4_0
-    _d__br45_2__W4_1 = W0_0
-    _d__2nab46_2__W4_1 = -Iinv_02*_d__adI43_0__W4_1 - Iinv_12*_d__adI43_1__W4_1 - Iinv_22*_d__adI43_2__W4_1 + _d__br45_2__W4_1
-    del _d__adI43_0__W4_1, _d__adI43_1__W4_1, _d__adI43_2__W4_1, _d__br45_2__W4_1
-    x197 = -0.5*_d__2nab46_2__W4_1
-    del _d__2nab46_2__W4_1
-    _d__2nab46_2__W4_2 = -Iinv_02*_d__adI43_0__W4_2 - Iinv_12*_d__adI43_1__W4_2 - Iinv_22*_d__adI43_2__W4_2
-    del _d__adI43_0__W4_2, _d__adI43_1__W4_2, _d__adI43_2__W4_2
-    x198 = -0.5*_d__2nab46_2__W4_2
-    del _d__2nab46_2__W4_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI37_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI37_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x183 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96
+    _d__Ib27_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x95
+    del _d__2nab26_2__W1_0
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    del _d__Ib21_2__W1_0
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x94
+    del _d__Ib27_2__W1_0
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
+    del _d__Ib31_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    del _d__Ib21_1__W1_0
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x94
+    del _d__Ib27_1__W1_0
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
+    del _d__Ib31_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x184 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x97 + I_11*x98 + I_12*x99
+    _d__Ib27_2__W1_1 = I_02*x97 + I_12*x98 + I_22*x99
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x98
+    del _d__2nab26_2__W1_1
+    _d__br30_2__W1_1 = x48
+    del x48
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    del _d__Ib21_2__W1_1
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x97
+    del _d__Ib27_2__W1_1
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    del _d__Ib21_1__W1_1
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x97
+    del _d__Ib27_1__W1_1
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x185 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x100 + I_11*x101 + I_12*x102
+    _d__Ib27_2__W1_2 = I_02*x100 + I_12*x101 + I_22*x102
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x101
+    del _d__2nab26_2__W1_2
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    del _d__Ib21_2__W1_2
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x100
+    del _Ib16_2, _d__Ib27_2__W1_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    del _d__Ib21_1__W1_2
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x100
+    del _Ib16_1, _d__Ib27_1__W1_2
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x186 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x66 + I_11*x67 + I_12*x68
+    _d__Ib20_2__W2_0 = I_02*x66 + I_12*x67 + I_22*x68
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x67
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x76
+    del x76
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x66
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x66
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x187 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x69 + I_11*x70 + I_12*x71
+    _d__Ib20_2__W2_1 = I_02*x69 + I_12*x70 + I_22*x71
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x70
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x69
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x69
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x188 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x72 + I_11*x73 + I_12*x74
+    _d__Ib20_2__W2_2 = I_02*x72 + I_12*x73 + I_22*x74
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x73
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x75
+    del x75
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x72
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x72
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x189 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
     _d__Ib5_1__W3_0 = I_01*x37 + I_11*x38 + I_12*x39
-    _d__Ib5_1__W3_1 = I_01*x40 + I_11*x41 + I_12*x42
-    _d__Ib5_1__W3_2 = I_01*x43 + I_11*x44 + I_12*x45
     _d__Ib5_2__W3_0 = I_02*x37 + I_12*x38 + I_22*x39
-    _d__Ib5_2__W3_1 = I_02*x40 + I_12*x41 + I_22*x42
-    _d__Ib5_2__W3_2 = I_02*x43 + I_12*x44 + I_22*x45
     _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x38
     del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x41
-    del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x44
-    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
     _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x37
     del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x40
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x43
-    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
     _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x37
     del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x190 = (0.5)*_d__2top_0__W3_0
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x40 + I_11*x41 + I_12*x42
+    _d__Ib5_2__W3_1 = I_02*x40 + I_12*x41 + I_22*x42
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x41
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x40
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
     _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x40
     del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x191 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x43 + I_11*x44 + I_12*x45
+    _d__Ib5_2__W3_2 = I_02*x43 + I_12*x44 + I_22*x45
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x44
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x43
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
     _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x43
     del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x192 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib37_1__W4_0 = I_01
+    _d__Ib37_2__W4_0 = I_02
+    _d__adI37_0__W4_0 = -W0_1*_d__Ib37_2__W4_0 + W0_2*_d__Ib37_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI37_0__W4_0
+    del _d__adI37_0__W4_0
+    _d__adI37_1__W4_0 = W0_0*_d__Ib37_2__W4_0 + _Ib0_2
+    del _d__Ib37_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI37_1__W4_0
+    del _d__adI37_1__W4_0
+    _d__adI37_2__W4_0 = -W0_0*_d__Ib37_1__W4_0 - _Ib0_1
+    del _d__Ib37_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI37_2__W4_0
+    del _d__adI37_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x193 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib37_1__W4_1 = I_11
+    _d__Ib37_2__W4_1 = I_12
+    _d__adI37_0__W4_1 = -W0_1*_d__Ib37_2__W4_1 + W0_2*_d__Ib37_1__W4_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W4_1 = -_d__adI37_0__W4_1
+    del _d__adI37_0__W4_1
+    _d__adI37_1__W4_1 = W0_0*_d__Ib37_2__W4_1
+    del _d__Ib37_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI37_1__W4_1
+    del _d__adI37_1__W4_1
+    _d__adI37_2__W4_1 = -W0_0*_d__Ib37_1__W4_1
+    del _d__Ib37_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI37_2__W4_1
+    del _d__adI37_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x194 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib37_1__W4_2 = I_12
+    _d__Ib37_2__W4_2 = I_22
+    _d__adI37_0__W4_2 = -W0_1*_d__Ib37_2__W4_2 + W0_2*_d__Ib37_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI37_0__W4_2
+    del _d__adI37_0__W4_2
+    _d__adI37_1__W4_2 = W0_0*_d__Ib37_2__W4_2
+    del _d__Ib37_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI37_1__W4_2
+    del _d__adI37_1__W4_2
+    _d__adI37_2__W4_2 = -W0_0*_d__Ib37_1__W4_2
+    del _d__Ib37_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI37_2__W4_2
+    del _d__adI37_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x195 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x30 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x30
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x59 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x59
+    _d__br29_1__W0_0 = -W2_0*x87 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    del _d__2nab26_0__W0_0, x87
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br39_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br39_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br39_1__W0_0
+    x196 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x33 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x33
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x62 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x62
+    _d__br29_1__W0_1 = -W2_0*x90 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x90
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1
+    x197 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x36 + W0_2*x34 + x3
+    del x36
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x65 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x65
+    _d__br29_1__W0_2 = -W2_0*x93 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2, x93
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br39_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br39_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br39_1__W0_2
+    x198 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x96 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x96
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0
+    x199 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x99 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x99
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1
+    del _d__br29_1__W1_1, _d__br33_1__W1_1
+    x200 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x102 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x102
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2
+    del _d__br23_1__W1_2, _d__br29_1__W1_2
+    x201 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x68 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x68
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x202 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x71 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x71
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x203 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x74 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x74
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x204 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
     _d__br7_1__W3_0 = -W0_0*x39 + (0.5)*W0_2*_d__2nab4_0__W3_0
     del _d__2nab4_0__W3_0, x39
+    _d__br12_1__W3_0 = x46
+    del x46
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x205 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
     _d__br7_1__W3_1 = -W0_0*x42 + (0.5)*W0_2*_d__2nab4_0__W3_1
     del _d__2nab4_0__W3_1, x42
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x206 = (0.5)*_d__2top_1__W3_1
+    del _d__2top_1__W3_1
     _d__br7_1__W3_2 = -W0_0*x45 + (0.5)*W0_2*_d__2nab4_0__W3_2
     del _d__2nab4_0__W3_2, x45
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x207 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br39_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br39_1__W4_0
+    del _d__br39_1__W4_0
+    x208 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x209 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br39_1__W4_2 = x19
+    del x19
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br39_1__W4_2
+    del _d__br39_1__W4_2
+    x210 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x29 - W0_1*x28 + x4
+    del x4, x28, x29
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x58 - W1_1*x57
+    del x57, x58
+    _d__br29_2__W0_0 = W2_0*x86 - W2_1*x85
+    del x85, x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br39_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br39_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br39_2__W0_0
+    x211 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x31 - x3
+    del x3, x31, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x61 - W1_1*x60
+    del x60, x61
+    _d__br29_2__W0_1 = W2_0*x89 - W2_1*x88
+    del x88, x89
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br39_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br39_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br39_2__W0_1
+    x212 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x35 - W0_1*x34
+    del x34, x35
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x64 - W1_1*x63
+    del x63, x64
+    _d__br29_2__W0_2 = W2_0*x92 - W2_1*x91
+    del x91, x92
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2
+    x213 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x95 - W2_1*x94
+    del x94, x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0
+    x214 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x98 - W2_1*x97
+    del x97, x98
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1
+    x215 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x101 - W2_1*x100
+    del x100, x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2
+    x216 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x67 - W1_1*x66
+    del x66, x67
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x217 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x70 - W1_1*x69
+    del x69, x70
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x218 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x73 - W1_1*x72
+    del x72, x73
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x219 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
     _d__br7_2__W3_0 = W0_0*x38 - W0_1*x37
     del x37, x38
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x220 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
     _d__br7_2__W3_1 = W0_0*x41 - W0_1*x40
     del x40, x41
+    _d__br12_2__W3_1 = x47
+    del x47
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x221 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
     _d__br7_2__W3_2 = W0_0*x44 - W0_1*x43
     del x43, x44
-    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
-    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
-    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
-    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
-    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
-    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
-    del _nab10_2
-    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
-    del _d__Ib1_2__W3_0, _Ib11_2
-    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
-    del _d__Ib1_2__W3_1
-    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
-    del _d__Ib1_2__W3_2
-    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
-    del _d__Ib1_1__W3_0, _Ib11_1
-    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
-    del _d__Ib1_1__W3_1
-    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
-    del _d__Ib1_1__W3_2
-    _d__br13_1__W3_0 = x46
-    del x46
-    _d__br13_1__W3_2 = _nab10_0
-    del _nab10_0
-    _d__br13_2__W3_0 = _nab10_1
-    del _nab10_1
-    _d__br13_2__W3_1 = x47
-    del x47
-    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
-    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
-    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
-    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
-    del _d__br13_1__W3_0
-    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
-    del _d__br13_1__W3_2
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
-    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
-    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
-    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
-    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
-    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
-    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
-    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
-    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
-    del _d__Ib15_2__W3_0
-    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
-    del _d__Ib15_2__W3_1
-    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
-    del _d__Ib15_2__W3_2
-    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
-    del _d__Ib15_1__W3_0
-    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
-    del _d__Ib15_1__W3_1
-    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
-    del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
-    del _d__br3_2__W3_0
-    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
-    del _d__br3_2__W3_1
-    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
     del _d__br3_1__W3_2
-    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
-    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
-    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
-    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
-    del _d__br17_1__W3_0
-    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
-    del _d__br17_1__W3_1
-    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
-    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
-    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
-    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
-    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
-    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
-    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x66 + I_11*x67 + I_12*x68
-    _d__Ib23_1__W2_1 = I_01*x69 + I_11*x70 + I_12*x71
-    _d__Ib23_1__W2_2 = I_01*x72 + I_11*x73 + I_12*x74
-    _d__Ib23_2__W2_0 = I_02*x66 + I_12*x67 + I_22*x68
-    _d__Ib23_2__W2_1 = I_02*x69 + I_12*x70 + I_22*x71
-    _d__Ib23_2__W2_2 = I_02*x72 + I_12*x73 + I_22*x74
-    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
-    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
-    del _2nab22_2
-    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x67
-    del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x70
-    del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x73
-    del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
-    del _d__Ib24_2__W1_0, _Ib23_2
-    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
-    del _d__Ib24_2__W1_1
-    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
-    del _d__Ib24_2__W1_2
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x66
-    del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x69
-    del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x72
-    del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
-    del _d__Ib24_1__W1_0, _Ib23_1
-    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
-    del _d__Ib24_1__W1_1
-    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
-    del _d__Ib24_1__W1_2
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x66
-    del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x69
-    del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x72
-    del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x11
-    del x11
-    _d__br26_1__W1_2 = x9
-    _d__br26_1__W2_0 = -W1_0*x68 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x68
-    _d__br26_1__W2_1 = -W1_0*x71 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x71
-    _d__br26_1__W2_2 = -W1_0*x74 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x74
-    _d__br26_2__W1_0 = x10
-    del x10
-    _d__br26_2__W1_1 = -x9
-    del x9
-    _d__br26_2__W2_0 = W1_0*x67 - W1_1*x66
-    del x66, x67
-    _d__br26_2__W2_1 = W1_0*x70 - W1_1*x69
-    del x69, x70
-    _d__br26_2__W2_2 = W1_0*x73 - W1_1*x72
-    del x72, x73
-    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
-    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
-    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
-    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
-    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
-    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
-    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
-    del _d__br26_1__W1_0
-    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
-    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
-    del _d__br26_1__W1_2
-    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
-    del _d__br26_1__W2_0
-    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
-    del _d__br26_1__W2_1
-    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
-    del _d__br26_1__W2_2
-    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
-    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
-    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
-    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
-    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
-    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
-    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
-    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
-    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96
-    _d__Ib31_1__W1_1 = I_01*x97 + I_11*x98 + I_12*x99
-    _d__Ib31_1__W1_2 = I_01*x100 + I_11*x101 + I_12*x102
-    _d__Ib31_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96
-    _d__Ib31_2__W1_1 = I_02*x97 + I_12*x98 + I_22*x99
-    _d__Ib31_2__W1_2 = I_02*x100 + I_12*x101 + I_22*x102
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x95
-    del _d__2nab30_2__W1_0
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x98
-    del _d__2nab30_2__W1_1
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x101
-    del _d__2nab30_2__W1_2
-    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
-    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
-    del _2nab30_2
-    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x94
-    del _d__Ib31_2__W1_0
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x97
-    del _d__Ib31_2__W1_1
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x100
-    del _Ib19_2, _d__Ib31_2__W1_2
-    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
-    del _d__Ib19_2__W2_0, _Ib31_2
-    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
-    del _d__Ib19_2__W2_1
-    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
-    del _d__Ib19_2__W2_2
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x94
-    del _d__Ib31_1__W1_0
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x97
-    del _d__Ib31_1__W1_1
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x100
-    del _Ib19_1, _d__Ib31_1__W1_2
-    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
-    del _d__Ib19_1__W2_0, _Ib31_1
-    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
-    del _d__Ib19_1__W2_1
-    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
-    del _d__Ib19_1__W2_2
-    _d__br33_1__W1_0 = -W2_0*x96 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x96
-    _d__br33_1__W1_1 = -W2_0*x99 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x99
-    _d__br33_1__W1_2 = -W2_0*x102 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x102
-    _d__br33_1__W2_0 = -x17
-    del x17
-    _d__br33_1__W2_2 = x15
-    _d__br33_2__W1_0 = W2_0*x95 - W2_1*x94
-    del x94, x95
-    _d__br33_2__W1_1 = W2_0*x98 - W2_1*x97
-    del x97, x98
-    _d__br33_2__W1_2 = W2_0*x101 - W2_1*x100
-    del x100, x101
-    _d__br33_2__W2_0 = x16
-    del x16
-    _d__br33_2__W2_1 = -x15
-    del x15
-    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
-    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
-    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
-    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
-    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
-    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
-    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
-    del _d__br33_1__W1_0
-    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
-    del _d__br33_1__W1_1
-    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
-    del _d__br33_1__W1_2
-    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
-    del _d__br33_1__W2_0
-    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
-    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
-    del _d__br33_1__W2_2
-    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
-    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
-    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
-    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
-    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
-    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
-    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
-    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
-    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
-    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
-    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
-    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = -W2_2
-    _d__br35_1__W1_2 = W2_0
-    _d__br35_1__W2_0 = W1_2
-    _d__br35_1__W2_2 = x75
-    del x75
-    _d__br35_2__W1_0 = W2_1
-    _d__br35_2__W1_1 = x48
-    del x48
-    _d__br35_2__W2_0 = x76
-    del x76
-    _d__br35_2__W2_1 = W1_0
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
-    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
-    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
-    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
-    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
-    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
-    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
-    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
-    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
-    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
-    del _Ib0_1
-    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
-    del _Ib0_2
-    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
-    del _d__Ib36_2__W1_0
-    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
-    del _d__Ib36_2__W1_1
-    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
-    del _d__Ib36_2__W1_2
-    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
-    del _d__Ib36_2__W2_0
-    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
-    del _d__Ib36_2__W2_1
-    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
-    del _d__Ib36_2__W2_2
-    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
-    del _d__Ib36_1__W1_0
-    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
-    del _d__Ib36_1__W1_1
-    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
-    del _d__Ib36_1__W1_2
-    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
-    del _d__Ib36_1__W2_0
-    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
-    del _d__Ib36_1__W2_1
-    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
-    del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
-    del _d__br35_2__W1_0
-    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
-    del _d__br35_2__W1_1
-    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
-    del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
-    del _d__br35_2__W2_1
-    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
-    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
-    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
-    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
-    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
-    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
-    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
-    del _d__br38_1__W1_0
-    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
-    del _d__br38_1__W1_1
-    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
-    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
-    del _d__br38_1__W2_0
-    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
-    del _d__br38_1__W2_1
-    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
-    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
-    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
-    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
-    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
-    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
-    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
-    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
-    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
-    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
-    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
-    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
-    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0
-    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1
-    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2
-    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2
-    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
-    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
-    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
-    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
-    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
-    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0
-    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
-    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
-    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
-    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
-    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0
-    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1
-    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2
-    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2
-    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
-    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
-    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
-    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
-    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
-    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
-    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
-    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1
-    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
-    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
-    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0
-    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1
-    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2
-    del _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2
-    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
-    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
-    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
-    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
-    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
-    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
-    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
-    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
-    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
-    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2
-    del _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x222 = (0.5)*_d__2top_2__W3_2
+    del _d__2top_2__W3_2
+    _d__br39_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br39_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br39_2__W4_0
+    x223 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br39_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br39_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br39_2__W4_1
+    x224 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x225 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         1.0,
         1.0,
@@ -3976,48 +3710,48 @@ def _stage_jac_core(y, I, Iinv):
         x181,
         x182,
         x183,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x184,
         x185,
         x186,
         x187,
         x188,
         x189,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
         x190,
         x191,
         x192,
         x193,
         x194,
         x195,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
         x196,
         x197,
         x198,
+        x199,
+        x200,
+        x201,
+        x202,
+        x203,
+        x204,
+        x205,
+        x206,
+        x207,
+        x208,
+        x209,
+        x210,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
     )
 
 

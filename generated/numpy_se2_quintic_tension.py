@@ -131,287 +131,233 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
-    x9 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    x18 = (eps1*eps1)
-    x19 = (eps2*eps2)
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x48 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x49 = -_nab10_0
-    x108 = W1_0 + x49
-    del x49
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x109 = W1_1 - _nab10_1
-    x110 = W1_2 + x48
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x104 = W1_0 + x48
     del x48
-    _nab50_0 = x12 + x15
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x105 = W1_1 - _nab9_1
+    x106 = W1_2 + x47
+    del x47
+    _nab41_0 = x12 + x15
     del x12
-    x111 = W2_0 - _nab50_0
-    del _nab50_0
-    _nab50_1 = x13 + x16
+    x107 = W2_0 - _nab41_0
+    del _nab41_0
+    _nab41_1 = x13 + x16
     del x13
-    x112 = W2_1 - _nab50_1
-    del _nab50_1
-    _nab50_2 = x14 + x17
+    x108 = W2_1 - _nab41_1
+    del _nab41_1
+    _nab41_2 = x14 + x17
     del x14
-    x113 = W2_2 - _nab50_2
-    del _nab50_2
-    _nab51_0 = x6 + x9
+    x109 = W2_2 - _nab41_2
+    del _nab41_2
+    _nab42_0 = x6 + x9
     del x6
-    x114 = W3_0 - _nab51_0
-    del _nab51_0
-    _nab51_1 = x10 + x7
+    x110 = W3_0 - _nab42_0
+    del _nab42_0
+    _nab42_1 = x10 + x7
     del x7
-    x115 = W3_1 - _nab51_1
-    del _nab51_1
-    _nab51_2 = x11 + x8
+    x111 = W3_1 - _nab42_1
+    del _nab42_1
+    _nab42_2 = x11 + x8
     del x8
-    x116 = W3_2 - _nab51_2
-    del _nab51_2
-    _nab52_0 = x0 + x3
+    x112 = W3_2 - _nab42_2
+    del _nab42_2
+    _nab43_0 = x0 + x3
     del x0
-    x117 = W4_0 - _nab52_0
-    del _nab52_0
-    _nab52_1 = x1 + x4
+    x113 = W4_0 - _nab43_0
+    del _nab43_0
+    _nab43_1 = x1 + x4
     del x1
-    x118 = W4_1 - _nab52_1
-    del _nab52_1
-    _nab52_2 = x2 + x5
+    x114 = W4_1 - _nab43_1
+    del _nab43_1
+    _nab43_2 = x2 + x5
     del x2
-    x119 = W4_2 - _nab52_2
-    del _nab52_2
+    x115 = W4_2 - _nab43_2
+    del _nab43_2
+    x116 = (eps1*eps1)
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
+    _br35_0 = 0.0
+    _br37_0 = 0.0
+    _br40_0 = 0.0
+    _br46_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _adI34_0 = -W0_1*_Ib27_2 + W0_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib0_1 - _Ib0_2*x16
+    del _2nab26_2
+    _adI36_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib21_1*_nab9_2 - _Ib21_2*_nab9_1
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 - _Ib0_1*_br25_2 + _Ib0_2*_br25_1
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI44_0 = -W0_1*_Ib44_2 + W0_2*_Ib44_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI44_0 + _adI5_0 - x18*(_adI34_0 - _adI36_0 - _adI38_0)
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI34_0, _adI36_0, _adI38_0, _adI44_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI34_1 = W0_0*_Ib27_2 + _Ib0_2*x15
+    del _Ib27_2
+    _adI36_1 = W1_0*_Ib10_2 + _Ib21_2*_nab9_0
+    del _Ib21_2, _Ib10_2
+    _adI38_1 = W0_0*_Ib38_2 - _Ib0_2*_br25_0
+    del _Ib38_2
+    _adI44_1 = W0_0*_Ib44_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib44_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI44_1 + _adI5_1 - x18*(_adI34_1 - _adI36_1 - _adI38_1)
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI34_1, _adI36_1, _adI38_1, _adI44_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2
-    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
     del _Ib1_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
-    del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
-    del _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
-    del _Ib23_1
-    _br26_0 = 0.0
-    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
-    del _br26_0
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
-    del _Ib19_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
-    del _Ib19_1
-    _br33_0 = 0.0
-    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
-    del _br33_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
-    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
-    del _Ib36_2
-    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
-    del _Ib36_1
-    _br38_0 = 0.0
-    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
-    del _br38_0
-    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x16
-    del _2nab30_2
-    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x15
-    del _Ib31_2
-    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x15
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
     del _Ib31_1
-    _br41_0 = 0.0
-    _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
-    del _br41_0
-    _adI43_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib24_1*_nab10_2 - _Ib24_2*_nab10_1
-    _adI43_1 = W1_0*_Ib11_2 + _Ib24_2*_nab10_0
-    del _Ib24_2, _Ib11_2
-    _adI43_2 = -W1_0*_Ib11_1 - _Ib24_1*_nab10_0
-    del _Ib24_1, _Ib11_1
-    _br44_0 = 0.0
-    _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
-    del _br44_0
-    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
-    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
-    _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
-    _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
-    del _Ib46_2
-    _adI46_2 = -W0_0*_Ib46_1 + _Ib0_1*_br29_0
-    del _Ib46_1
-    _br48_0 = 0.0
-    _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
-    del _br48_0
-    _top_0 = -W1_0*x18 + W3_0*x19 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x19*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
-    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
-    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib53_2
-    _adI53_2 = -W0_0*_Ib53_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib53_1
-    _br55_0 = 0.0
-    _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
-    del _br55_0
-    x120 = -0.5*_2nab56_0 + _top_0
-    del _top_0, _2nab56_0
+    _adI34_2 = -W0_0*_Ib27_1 - _Ib0_1*x15
+    del _Ib27_1
+    _adI36_2 = -W1_0*_Ib10_1 - _Ib21_1*_nab9_0
+    del _Ib21_1, _Ib10_1
+    _adI38_2 = -W0_0*_Ib38_1 + _Ib0_1*_br25_0
+    del _Ib38_1
+    _adI44_2 = -W0_0*_Ib44_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib44_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI44_2 + _adI5_2 - x18*(_adI34_2 - _adI36_2 - _adI38_2)
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI34_2, _adI36_2, _adI38_2, _adI44_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br46_0 + _br7_0 - x18*(_br35_0 - _br37_0 - _br40_0)
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br35_0, _br37_0, _br40_0, _br46_0
+    x117 = -W1_0*x116 + W3_0*x18 + (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x11
-    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
-    del _br26_1
-    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
-    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
-    del _br33_1
-    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
-    del _br35_2
-    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
-    del _br38_1
-    _br41_1 = -W0_0*x17 + (0.5)*W0_2*_2nab30_0
-    del _2nab30_0, x17
-    _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
-    del _br41_1
-    _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    del _nab10_2
-    _2nab45_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br44_1
-    del _br44_1
-    _br48_1 = -W0_0*_br29_2 + W0_2*_br29_0
-    del _br29_2
-    _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
-    del _br48_1
-    _top_1 = -W1_1*x18 + W3_1*x19 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x19*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
-    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
-    _br55_1 = -W0_0*W4_2 + W0_2*W4_0
-    _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
-    del _br55_1
-    x121 = -0.5*_2nab56_1 + _top_1
-    del _top_1, _2nab56_1
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br35_1 = -W0_0*x17 + (0.5)*W0_2*_2nab26_0
+    del _2nab26_0, x17
+    _br37_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    del _nab9_2
+    _br40_1 = -W0_0*_br25_2 + W0_2*_br25_0
+    del _br25_2
+    _br46_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br46_1 + _br7_1 - x18*(_br35_1 - _br37_1 - _br40_1)
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br35_1, _br37_1, _br40_1, _br46_1
+    x118 = -W1_1*x116 + W3_1*x18 + (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x10 - W1_1*x9
+    _br23_2 = W1_0*x10 - W1_1*x9
     del x9, x10
-    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
-    del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x16 - W2_1*x15
-    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
-    del _adI31_0, _adI31_1, _adI31_2, _br33_2
-    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_1, _br35_0
-    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
-    del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _br41_2 = W0_0*x16 - W0_1*x15
+    _br29_2 = W2_0*x16 - W2_1*x15
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br35_2 = W0_0*x16 - W0_1*x15
     del x15, x16
-    _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
-    del _adI40_0, _adI40_1, _adI40_2, _br41_2
-    _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab45_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br44_2
-    del _adI43_0, _adI43_1, _adI43_2, _br44_2
-    _br48_2 = W0_0*_br29_1 - W0_1*_br29_0
-    del _br29_0, _br29_1
-    _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
-    del _adI46_0, _adI46_1, _adI46_2, _br48_2
-    _top_2 = -W1_2*x18 + W3_2*x19 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x19*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
-    del x18, x19, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
-    _br55_2 = W0_0*W4_1 - W0_1*W4_0
-    _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
-    del _adI53_0, _adI53_1, _adI53_2, _br55_2
-    x122 = -0.5*_2nab56_2 + _top_2
-    del _top_2, _2nab56_2
+    _br37_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br40_2 = W0_0*_br25_1 - W0_1*_br25_0
+    del _br25_0, _br25_1
+    _br46_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br46_2 + _br7_2 - x18*(_br35_2 - _br37_2 - _br40_2)
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br35_2, _br37_2, _br40_2, _br46_2
+    x119 = -W1_2*x116 + W3_2*x18 + (0.5)*_2top_2
+    del x18, x116, _2top_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -422,6 +368,10 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
+        x104,
+        x105,
+        x106,
+        x107,
         x108,
         x109,
         x110,
@@ -430,13 +380,9 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
         x113,
         x114,
         x115,
-        x116,
         x117,
         x118,
         x119,
-        x120,
-        x121,
-        x122,
     )
 
 
@@ -507,111 +453,110 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del x2, _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
     del x6
-    x9 = (0.5)*_2nab22_0
-    del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
     del x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del x8, _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
     del x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del x14, _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    x18 = (eps1*eps1)
-    x19 = (eps2*eps2)
-    x20 = -W0_2
-    x21 = -W0_0
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    x19 = -W0_2
+    x20 = -W0_0
     _d__br3_1__W0_0 = W3_2
-    x22 = -_d__br3_1__W0_0
+    x21 = -_d__br3_1__W0_0
     _d__br3_1__W0_2 = -W3_0
-    x23 = -_d__br3_1__W0_2
-    _d__br3_1__W3_0 = x20
-    x24 = -_d__br3_1__W3_0
+    x22 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x19
+    x23 = -_d__br3_1__W3_0
     _d__br3_1__W3_2 = W0_0
-    x25 = -_d__br3_1__W3_2
+    x24 = -_d__br3_1__W3_2
     _d__br3_2__W0_0 = -W3_1
-    x26 = -_d__br3_2__W0_0
+    x25 = -_d__br3_2__W0_0
     _d__br3_2__W0_1 = W3_0
-    x27 = -_d__br3_2__W0_1
+    x26 = -_d__br3_2__W0_1
     _d__br3_2__W3_0 = W0_1
-    x28 = -_d__br3_2__W3_0
-    _d__br3_2__W3_1 = x21
-    x29 = -_d__br3_2__W3_1
+    x27 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x20
+    x28 = -_d__br3_2__W3_1
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
     _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
     _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x30 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x22
-    x31 = (0.5)*_d__2nab4_1__W0_0
+    x29 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x21
+    x30 = (0.5)*_d__2nab4_1__W0_0
     del _d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x26
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x25
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x32 = (0.5)*_d__2nab4_2__W0_0
+    x31 = (0.5)*_d__2nab4_2__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
     _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
     _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
     _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x33 = (0.5)*_d__2nab4_0__W0_1
+    x32 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x34 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x27
+    x33 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x26
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x35 = (0.5)*_d__2nab4_2__W0_1
+    x34 = (0.5)*_d__2nab4_2__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
     _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
     _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
     _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x36 = (0.5)*_d__2nab4_0__W0_2
+    x35 = (0.5)*_d__2nab4_0__W0_2
     del _d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x23
-    x37 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x22
+    x36 = (0.5)*_d__2nab4_1__W0_2
     del _d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x38 = (0.5)*_d__2nab4_2__W0_2
+    x37 = (0.5)*_d__2nab4_2__W0_2
     del _d__2nab4_2__W0_2
     _d__Ib1_1__W3_0 = I_01
     _d__Ib1_2__W3_0 = I_02
@@ -619,1569 +564,1380 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
     _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
     _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
-    x39 = (0.5)*_d__2nab4_0__W3_0
-    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x24
-    x40 = (0.5)*_d__2nab4_1__W3_0
+    x38 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x23
+    x39 = (0.5)*_d__2nab4_1__W3_0
     del _d__2nab4_1__W3_0
-    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x28
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x27
     del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
-    x41 = (0.5)*_d__2nab4_2__W3_0
+    x40 = (0.5)*_d__2nab4_2__W3_0
     _d__Ib1_1__W3_1 = I_11
     _d__Ib1_2__W3_1 = I_12
     _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
     _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
     _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
     _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
-    x42 = (0.5)*_d__2nab4_0__W3_1
+    x41 = (0.5)*_d__2nab4_0__W3_1
     _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
-    x43 = (0.5)*_d__2nab4_1__W3_1
+    x42 = (0.5)*_d__2nab4_1__W3_1
     del _d__2nab4_1__W3_1
-    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x29
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x28
     del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
-    x44 = (0.5)*_d__2nab4_2__W3_1
+    x43 = (0.5)*_d__2nab4_2__W3_1
     _d__Ib1_1__W3_2 = I_12
     _d__Ib1_2__W3_2 = I_22
     _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
     _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
     _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
     _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
-    x45 = (0.5)*_d__2nab4_0__W3_2
-    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x25
-    x46 = (0.5)*_d__2nab4_1__W3_2
+    x44 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x24
+    x45 = (0.5)*_d__2nab4_1__W3_2
     del _d__2nab4_1__W3_2
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    x47 = (0.5)*_d__2nab4_2__W3_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x48 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x49 = -_nab10_0
-    x50 = -W2_0
-    _d__br21_1__W0_0 = W2_2
-    x51 = -_d__br21_1__W0_0
-    del _d__br21_1__W0_0
-    _d__br21_1__W0_2 = x50
-    x52 = -_d__br21_1__W0_2
-    del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x20
-    x53 = -_d__br21_1__W2_0
-    del _d__br21_1__W2_0
-    _d__br21_1__W2_2 = W0_0
-    x54 = -_d__br21_1__W2_2
-    del _d__br21_1__W2_2
-    _d__br21_2__W0_0 = -W2_1
-    x55 = -_d__br21_2__W0_0
-    del _d__br21_2__W0_0
-    _d__br21_2__W0_1 = W2_0
-    x56 = -_d__br21_2__W0_1
-    del _d__br21_2__W0_1
-    _d__br21_2__W2_0 = W0_1
-    x57 = -_d__br21_2__W2_0
-    del _d__br21_2__W2_0
-    _d__br21_2__W2_1 = x21
-    x58 = -_d__br21_2__W2_1
-    del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
-    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
-    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x59 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x51
-    x60 = (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x55
-    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x61 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
-    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
-    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x62 = (0.5)*_d__2nab22_0__W0_1
-    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x63 = (0.5)*_d__2nab22_1__W0_1
-    del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x56
-    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x64 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
-    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
-    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x65 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x52
-    x66 = (0.5)*_d__2nab22_1__W0_2
-    del _d__2nab22_1__W0_2
-    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
-    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x67 = (0.5)*_d__2nab22_2__W0_2
-    _d__Ib19_1__W2_0 = I_01
-    _d__Ib19_2__W2_0 = I_02
-    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
-    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
-    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
-    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x68 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x53
-    x69 = (0.5)*_d__2nab22_1__W2_0
-    del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x57
-    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x70 = (0.5)*_d__2nab22_2__W2_0
-    _d__Ib19_1__W2_1 = I_11
-    _d__Ib19_2__W2_1 = I_12
-    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
-    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
-    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
-    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x71 = (0.5)*_d__2nab22_0__W2_1
-    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x72 = (0.5)*_d__2nab22_1__W2_1
-    del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x58
-    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x73 = (0.5)*_d__2nab22_2__W2_1
-    _d__Ib19_1__W2_2 = I_12
-    _d__Ib19_2__W2_2 = I_22
-    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
-    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
-    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
-    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x74 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x54
-    x75 = (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
-    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x76 = (0.5)*_d__2nab22_2__W2_2
-    x77 = -W1_0
-    x78 = -W1_1
-    _d__br29_1__W0_0 = W1_2
-    x79 = -_d__br29_1__W0_0
-    _d__br29_1__W0_2 = x77
-    x80 = -_d__br29_1__W0_2
-    _d__br29_1__W1_0 = x20
-    del x20
-    x81 = -_d__br29_1__W1_0
-    _d__br29_1__W1_2 = W0_0
-    x82 = -_d__br29_1__W1_2
-    _d__br29_2__W0_0 = x78
-    x83 = -_d__br29_2__W0_0
-    _d__br29_2__W0_1 = W1_0
-    x84 = -_d__br29_2__W0_1
-    _d__br29_2__W1_0 = W0_1
-    x85 = -_d__br29_2__W1_0
-    _d__br29_2__W1_1 = x21
-    x86 = -_d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
-    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
-    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x87 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x79
-    x88 = (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x83
-    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x89 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
-    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
-    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
-    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x90 = (0.5)*_d__2nab30_0__W0_1
-    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x91 = (0.5)*_d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x84
-    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x92 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
-    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
-    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
-    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x93 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x80
-    x94 = (0.5)*_d__2nab30_1__W0_2
-    del _d__2nab30_1__W0_2
-    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
-    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x95 = (0.5)*_d__2nab30_2__W0_2
-    _d__Ib24_1__W1_0 = I_01
-    _d__Ib24_2__W1_0 = I_02
-    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
-    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
-    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
-    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x96 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x81
-    x97 = (0.5)*_d__2nab30_1__W1_0
-    del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x85
-    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x98 = (0.5)*_d__2nab30_2__W1_0
-    _d__Ib24_1__W1_1 = I_11
-    _d__Ib24_2__W1_1 = I_12
-    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
-    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
-    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
-    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x99 = (0.5)*_d__2nab30_0__W1_1
-    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x100 = (0.5)*_d__2nab30_1__W1_1
-    del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x86
-    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x101 = (0.5)*_d__2nab30_2__W1_1
-    _d__Ib24_1__W1_2 = I_12
-    _d__Ib24_2__W1_2 = I_22
-    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
-    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
-    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
-    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x102 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x82
-    x103 = (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
-    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x104 = (0.5)*_d__2nab30_2__W1_2
-    x105 = (0.5)*x19
-    x106 = -x18
-    del x18
-    x107 = -x19
+    x46 = (0.5)*_d__2nab4_2__W3_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x49 = -W2_0
+    _d__br18_1__W0_0 = W2_2
+    x50 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x49
+    x51 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x19
+    x52 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x53 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x54 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x55 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x56 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x20
+    x57 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x58 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x50
+    x59 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x54
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x60 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x55
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x63 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x64 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x51
+    x65 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x66 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x67 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x52
+    x68 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x56
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x69 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x57
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x72 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x73 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x53
+    x74 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x75 = (0.5)*_d__2nab19_2__W2_2
+    x76 = -W1_0
+    x77 = -W1_1
+    _d__br25_1__W0_0 = W1_2
+    x78 = -_d__br25_1__W0_0
+    _d__br25_1__W0_2 = x76
+    x79 = -_d__br25_1__W0_2
+    _d__br25_1__W1_0 = x19
     del x19
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    x80 = -_d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x81 = -_d__br25_1__W1_2
+    _d__br25_2__W0_0 = x77
+    x82 = -_d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x83 = -_d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x84 = -_d__br25_2__W1_0
+    _d__br25_2__W1_1 = x20
+    x85 = -_d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x86 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x78
+    x87 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x82
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x88 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x83
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x91 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x92 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x79
+    x93 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x94 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x95 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x80
+    x96 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x84
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x97 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x85
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x100 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x101 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x81
+    x102 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x103 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x116 = (eps1*eps1)
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
-    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
-    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x123 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x124 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x125 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x126 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x127 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x128 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x129 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x130 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x131 = -_d__nab10_2__W0_2
-    _d__nab50_0__W0_0 = x87
-    x132 = -_d__nab50_0__W0_0
-    del _d__nab50_0__W0_0
-    _d__nab50_0__W0_1 = x90
-    x133 = -_d__nab50_0__W0_1
-    del _d__nab50_0__W0_1
-    _d__nab50_0__W0_2 = x93
-    x134 = -_d__nab50_0__W0_2
-    del _d__nab50_0__W0_2
-    _d__nab50_0__W1_0 = x96
-    x135 = -_d__nab50_0__W1_0
-    del _d__nab50_0__W1_0
-    _d__nab50_0__W1_1 = x99
-    x136 = -_d__nab50_0__W1_1
-    del _d__nab50_0__W1_1
-    _d__nab50_0__W1_2 = x102
-    x137 = -_d__nab50_0__W1_2
-    del _d__nab50_0__W1_2
-    _d__nab50_1__W0_0 = x79 + x88
-    del x79
-    x138 = -_d__nab50_1__W0_0
-    del _d__nab50_1__W0_0
-    _d__nab50_1__W0_1 = x91
-    x139 = -_d__nab50_1__W0_1
-    del _d__nab50_1__W0_1
-    _d__nab50_1__W0_2 = x80 + x94
-    del x80
-    x140 = -_d__nab50_1__W0_2
-    del _d__nab50_1__W0_2
-    _d__nab50_1__W1_0 = x81 + x97
-    del x81
-    x141 = -_d__nab50_1__W1_0
-    del _d__nab50_1__W1_0
-    _d__nab50_1__W1_1 = x100
-    x142 = -_d__nab50_1__W1_1
-    del _d__nab50_1__W1_1
-    _d__nab50_1__W1_2 = x103 + x82
-    del x82
-    x143 = -_d__nab50_1__W1_2
-    del _d__nab50_1__W1_2
-    _d__nab50_2__W0_0 = x83 + x89
-    del x83
-    x144 = -_d__nab50_2__W0_0
-    del _d__nab50_2__W0_0
-    _d__nab50_2__W0_1 = x84 + x92
-    del x84
-    x145 = -_d__nab50_2__W0_1
-    del _d__nab50_2__W0_1
-    _d__nab50_2__W0_2 = x95
-    x146 = -_d__nab50_2__W0_2
-    del _d__nab50_2__W0_2
-    _d__nab50_2__W1_0 = x85 + x98
-    del x85
-    x147 = -_d__nab50_2__W1_0
-    del _d__nab50_2__W1_0
-    _d__nab50_2__W1_1 = x101 + x86
-    del x86
-    x148 = -_d__nab50_2__W1_1
-    del _d__nab50_2__W1_1
-    _d__nab50_2__W1_2 = x104
-    x149 = -_d__nab50_2__W1_2
-    del _d__nab50_2__W1_2
-    _d__nab51_0__W0_0 = x59
-    x150 = -_d__nab51_0__W0_0
-    del _d__nab51_0__W0_0
-    _d__nab51_0__W0_1 = x62
-    x151 = -_d__nab51_0__W0_1
-    del _d__nab51_0__W0_1
-    _d__nab51_0__W0_2 = x65
-    x152 = -_d__nab51_0__W0_2
-    del _d__nab51_0__W0_2
-    _d__nab51_0__W2_0 = x68
-    x153 = -_d__nab51_0__W2_0
-    del _d__nab51_0__W2_0
-    _d__nab51_0__W2_1 = x71
-    x154 = -_d__nab51_0__W2_1
-    del _d__nab51_0__W2_1
-    _d__nab51_0__W2_2 = x74
-    x155 = -_d__nab51_0__W2_2
-    del _d__nab51_0__W2_2
-    _d__nab51_1__W0_0 = x51 + x60
-    del x51
-    x156 = -_d__nab51_1__W0_0
-    del _d__nab51_1__W0_0
-    _d__nab51_1__W0_1 = x63
-    x157 = -_d__nab51_1__W0_1
-    del _d__nab51_1__W0_1
-    _d__nab51_1__W0_2 = x52 + x66
-    del x52
-    x158 = -_d__nab51_1__W0_2
-    del _d__nab51_1__W0_2
-    _d__nab51_1__W2_0 = x53 + x69
-    del x53
-    x159 = -_d__nab51_1__W2_0
-    del _d__nab51_1__W2_0
-    _d__nab51_1__W2_1 = x72
-    x160 = -_d__nab51_1__W2_1
-    del _d__nab51_1__W2_1
-    _d__nab51_1__W2_2 = x54 + x75
-    del x54
-    x161 = -_d__nab51_1__W2_2
-    del _d__nab51_1__W2_2
-    _d__nab51_2__W0_0 = x55 + x61
-    del x55
-    x162 = -_d__nab51_2__W0_0
-    del _d__nab51_2__W0_0
-    _d__nab51_2__W0_1 = x56 + x64
-    del x56
-    x163 = -_d__nab51_2__W0_1
-    del _d__nab51_2__W0_1
-    _d__nab51_2__W0_2 = x67
-    x164 = -_d__nab51_2__W0_2
-    del _d__nab51_2__W0_2
-    _d__nab51_2__W2_0 = x57 + x70
-    del x57
-    x165 = -_d__nab51_2__W2_0
-    del _d__nab51_2__W2_0
-    _d__nab51_2__W2_1 = x58 + x73
-    del x58
-    x166 = -_d__nab51_2__W2_1
-    del _d__nab51_2__W2_1
-    _d__nab51_2__W2_2 = x76
-    x167 = -_d__nab51_2__W2_2
-    del _d__nab51_2__W2_2
-    _d__nab52_0__W0_0 = x30
-    x168 = -_d__nab52_0__W0_0
-    del _d__nab52_0__W0_0
-    _d__nab52_0__W0_1 = x33
-    x169 = -_d__nab52_0__W0_1
-    del _d__nab52_0__W0_1
-    _d__nab52_0__W0_2 = x36
-    x170 = -_d__nab52_0__W0_2
-    del _d__nab52_0__W0_2
-    _d__nab52_0__W3_0 = x39
-    x171 = -_d__nab52_0__W3_0
-    del _d__nab52_0__W3_0
-    _d__nab52_0__W3_1 = x42
-    x172 = -_d__nab52_0__W3_1
-    del _d__nab52_0__W3_1
-    _d__nab52_0__W3_2 = x45
-    x173 = -_d__nab52_0__W3_2
-    del _d__nab52_0__W3_2
-    _d__nab52_1__W0_0 = x22 + x31
-    del x22
-    x174 = -_d__nab52_1__W0_0
-    del _d__nab52_1__W0_0
-    _d__nab52_1__W0_1 = x34
-    x175 = -_d__nab52_1__W0_1
-    del _d__nab52_1__W0_1
-    _d__nab52_1__W0_2 = x23 + x37
-    del x23
-    x176 = -_d__nab52_1__W0_2
-    del _d__nab52_1__W0_2
-    _d__nab52_1__W3_0 = x24 + x40
-    del x24
-    x177 = -_d__nab52_1__W3_0
-    del _d__nab52_1__W3_0
-    _d__nab52_1__W3_1 = x43
-    x178 = -_d__nab52_1__W3_1
-    del _d__nab52_1__W3_1
-    _d__nab52_1__W3_2 = x25 + x46
-    del x25
-    x179 = -_d__nab52_1__W3_2
-    del _d__nab52_1__W3_2
-    _d__nab52_2__W0_0 = x26 + x32
-    del x26
-    x180 = -_d__nab52_2__W0_0
-    del _d__nab52_2__W0_0
-    _d__nab52_2__W0_1 = x27 + x35
-    del x27
-    x181 = -_d__nab52_2__W0_1
-    del _d__nab52_2__W0_1
-    _d__nab52_2__W0_2 = x38
-    x182 = -_d__nab52_2__W0_2
-    del _d__nab52_2__W0_2
-    _d__nab52_2__W3_0 = x28 + x41
-    del x28
-    x183 = -_d__nab52_2__W3_0
-    del _d__nab52_2__W3_0
-    _d__nab52_2__W3_1 = x29 + x44
-    del x29
-    x184 = -_d__nab52_2__W3_1
-    del _d__nab52_2__W3_1
-    _d__nab52_2__W3_2 = x47
-    x185 = -_d__nab52_2__W3_2
-    del _d__nab52_2__W3_2
-    _d__Ib5_1__W0_0 = I_01*x30 + I_11*x31 + I_12*x32
-    _d__Ib5_2__W0_0 = I_02*x30 + I_12*x31 + I_22*x32
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x31 - _d__Ib0_2__W0_0*x4
-    del _d__2nab4_2__W0_0
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x30 + _Ib5_2 + _d__Ib0_2__W0_0*x3
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x30 - _Ib5_1 - _d__Ib0_1__W0_0*x3
-    del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x59 + I_11*x60 + I_12*x61
-    _d__Ib23_2__W0_0 = I_02*x59 + I_12*x60 + I_22*x61
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x60
-    del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x59
-    del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x59
-    del _d__Ib23_1__W0_0
-    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x87 + I_11*x88 + I_12*x89
-    _d__Ib31_2__W0_0 = I_02*x87 + I_12*x88 + I_22*x89
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x88
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x87
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x87
-    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
-    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
-    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
-    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + (0.5)*_2nab30_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab30_2__W0_0 - _Ib0_2*x88 - _d__Ib0_2__W0_0*x16
-    del _d__2nab30_2__W0_0
-    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x87 + _Ib31_2 + _d__Ib0_2__W0_0*x15
-    del _d__Ib31_2__W0_0
-    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x87 - _Ib31_1 - _d__Ib0_1__W0_0*x15
-    del _d__Ib31_1__W0_0
-    _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
-    _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
-    _d__adI43_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib24_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    _d__Ib46_1__W0_0 = -I_11*_d__br29_1__W0_0 - I_12*_d__br29_2__W0_0
-    _d__Ib46_2__W0_0 = -I_12*_d__br29_1__W0_0 - I_22*_d__br29_2__W0_0
-    _d__adI46_0__W0_0 = -W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + _Ib0_2*_d__br29_1__W0_0 + _br29_1*_d__Ib0_2__W0_0 - _br29_2*_d__Ib0_1__W0_0
-    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - _br29_0*_d__Ib0_2__W0_0
-    del _d__Ib46_2__W0_0
-    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + _br29_0*_d__Ib0_1__W0_0
-    del _d__Ib46_1__W0_0
-    _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x105 + _d__2nab45_0__W0_0*x105 + _d__2nab49_0__W0_0*x105 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
-    _d__adI53_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI53_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib53_2
-    del _d__Ib0_2__W0_0
-    _d__adI53_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib53_1
-    del _d__Ib0_1__W0_0
-    _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
-    x186 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab56_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x33 + I_11*x34 + I_12*x35
-    _d__Ib5_2__W0_1 = I_02*x33 + I_12*x34 + I_22*x35
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x34 - _Ib5_2 - _d__Ib0_2__W0_1*x4
-    del _2nab4_2, x34, _d__2nab4_2__W0_1, _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x33 + _d__Ib0_2__W0_1*x3
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x33 - _d__Ib0_1__W0_1*x3
-    del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x62 + I_11*x63 + I_12*x64
-    _d__Ib23_2__W0_1 = I_02*x62 + I_12*x63 + I_22*x64
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x63
-    del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x62
-    del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x62
-    del _d__Ib23_1__W0_1
-    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x90 + I_11*x91 + I_12*x92
-    _d__Ib31_2__W0_1 = I_02*x90 + I_12*x91 + I_22*x92
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x91
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x90
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x90
-    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
-    del _Ib36_2
-    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
-    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
-    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_2nab30_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x91 - _Ib31_2 - _d__Ib0_2__W0_1*x16
-    del _d__2nab30_2__W0_1
-    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x90 + _d__Ib0_2__W0_1*x15
-    del _d__Ib31_2__W0_1
-    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x90 - _d__Ib0_1__W0_1*x15
-    del _d__Ib31_1__W0_1
-    _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
-    _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
-    _d__adI43_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib24_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    _d__Ib46_1__W0_1 = -I_12*_d__br29_2__W0_1
-    _d__Ib46_2__W0_1 = -I_22*_d__br29_2__W0_1
-    _d__adI46_0__W0_1 = -W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib0_1*_d__br29_2__W0_1 - _Ib46_2 + _br29_1*_d__Ib0_2__W0_1 - _br29_2*_d__Ib0_1__W0_1
-    del _Ib46_2
-    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - _br29_0*_d__Ib0_2__W0_1
-    del _d__Ib46_2__W0_1
-    _d__adI46_2__W0_1 = -W0_0*_d__Ib46_1__W0_1 + _br29_0*_d__Ib0_1__W0_1
-    del _d__Ib46_1__W0_1
-    _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x105 + _d__2nab45_0__W0_1*x105 + _d__2nab49_0__W0_1*x105 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
-    _d__adI53_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib53_2
-    del _Ib53_2
-    _d__adI53_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI53_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
-    x187 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab56_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x36 + I_11*x37 + I_12*x38
-    _d__Ib5_2__W0_2 = I_02*x36 + I_12*x37 + I_22*x38
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x38 - _Ib0_2*x37 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x36 + _d__Ib0_2__W0_2*x3
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x36 - _d__Ib0_1__W0_2*x3
-    del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2
-    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x65 + I_11*x66 + I_12*x67
-    _d__Ib23_2__W0_2 = I_02*x65 + I_12*x66 + I_22*x67
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x66
-    del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x65
-    del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x65
-    del _d__Ib23_1__W0_2
-    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x93 + I_11*x94 + I_12*x95
-    _d__Ib31_2__W0_2 = I_02*x93 + I_12*x94 + I_22*x95
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x94
-    del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x93
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x93
-    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
-    del _Ib36_1
-    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
-    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
-    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x95 - _Ib0_2*x94 + _Ib31_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
-    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x93 + _d__Ib0_2__W0_2*x15
-    del _d__Ib31_2__W0_2
-    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x93 - _d__Ib0_1__W0_2*x15
-    del _d__Ib31_1__W0_2
-    _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
-    _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
-    _d__adI43_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib24_2*_d__nab10_0__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI43_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib24_1*_d__nab10_0__W0_2
-    del _d__Ib11_1__W0_2
-    _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
-    _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
-    _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
-    _d__adI46_0__W0_2 = -W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 + _br29_1*_d__Ib0_2__W0_2 - _br29_2*_d__Ib0_1__W0_2
-    del _Ib46_1
-    _d__adI46_1__W0_2 = W0_0*_d__Ib46_2__W0_2 - _br29_0*_d__Ib0_2__W0_2
-    del _d__Ib46_2__W0_2
-    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + _br29_0*_d__Ib0_1__W0_2
-    del _d__Ib46_1__W0_2
-    _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x105 + _d__2nab45_0__W0_2*x105 + _d__2nab49_0__W0_2*x105 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
-    _d__adI53_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib53_1
-    del _Ib53_1
-    _d__adI53_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI53_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
-    x188 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab56_0__W0_2
-    _d__Ib53_1__W4_0 = I_01
-    _d__Ib53_2__W4_0 = I_02
-    _d__adI53_0__W4_0 = -W0_1*_d__Ib53_2__W4_0 + W0_2*_d__Ib53_1__W4_0
-    _d__adI53_1__W4_0 = W0_0*_d__Ib53_2__W4_0 + _Ib0_2
-    del _d__Ib53_2__W4_0
-    _d__adI53_2__W4_0 = -W0_0*_d__Ib53_1__W4_0 - _Ib0_1
-    del _d__Ib53_1__W4_0
-    _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
-    x189 = -0.5*_d__2nab56_0__W4_0
-    del _d__2nab56_0__W4_0
-    _d__Ib53_1__W4_1 = I_11
-    _d__Ib53_2__W4_1 = I_12
-    _d__adI53_0__W4_1 = -W0_1*_d__Ib53_2__W4_1 + W0_2*_d__Ib53_1__W4_1 - _Ib0_2
-    _d__adI53_1__W4_1 = W0_0*_d__Ib53_2__W4_1
-    del _d__Ib53_2__W4_1
-    _d__adI53_2__W4_1 = -W0_0*_d__Ib53_1__W4_1
-    del _d__Ib53_1__W4_1
-    _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
-    x190 = -0.5*_d__2nab56_0__W4_1
-    del _d__2nab56_0__W4_1
-    _d__Ib53_1__W4_2 = I_12
-    _d__Ib53_2__W4_2 = I_22
-    _d__adI53_0__W4_2 = -W0_1*_d__Ib53_2__W4_2 + W0_2*_d__Ib53_1__W4_2 + _Ib0_1
-    _d__adI53_1__W4_2 = W0_0*_d__Ib53_2__W4_2
-    del _d__Ib53_2__W4_2
-    _d__adI53_2__W4_2 = -W0_0*_d__Ib53_1__W4_2
-    del _d__Ib53_1__W4_2
-    _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
-    x191 = -0.5*_d__2nab56_0__W4_2
-    del _d__2nab56_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x32
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x61 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x61
-    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
-    del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x89 + (0.5)*W2_2*_d__2nab30_0__W0_0
-    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
-    del _d__br33_1__W0_0
-    _d__br38_1__W0_0 = _br35_2
-    del _br35_2
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
-    del _d__br38_1__W0_0
-    _d__br41_1__W0_0 = -W0_0*x89 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x17
-    del _d__2nab30_0__W0_0, x89
-    _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
-    del _d__br41_1__W0_0
-    _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab45_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br44_1__W0_0
-    del _d__br44_1__W0_0
-    _d__br48_1__W0_0 = -W0_0*_d__br29_2__W0_0 - _br29_2
-    del _br29_2, _d__br29_2__W0_0
-    _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
-    del _d__br48_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x105 + _d__2nab45_1__W0_0*x105 + _d__2nab49_1__W0_0*x105 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
-    _d__br55_1__W0_0 = -W4_2
-    _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
-    del _d__br55_1__W0_0
-    x192 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab56_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x35 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x35
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x64 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x64
-    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
-    del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x92 + (0.5)*W2_2*_d__2nab30_0__W0_1
-    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
-    del _d__br33_1__W0_1
-    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__br41_1__W0_1 = -W0_0*x92 + (0.5)*W0_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x92
-    _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
-    del _d__br41_1__W0_1
-    _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
-    del _d__br44_1__W0_1
-    _d__br48_1__W0_1 = -W0_0*_d__br29_2__W0_1
-    del _d__br29_2__W0_1
-    _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
-    del _d__br48_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x105 + _d__2nab45_1__W0_1*x105 + _d__2nab49_1__W0_1*x105 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
-    _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
-    x193 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab56_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x38 + W0_2*x36 + x3
-    del x38
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__br26_1__W0_2 = -W1_0*x67 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x67
-    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
-    del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x95 + (0.5)*W2_2*_d__2nab30_0__W0_2
-    del _d__2nab30_0__W0_2
-    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
-    del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = -_br35_0
-    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
-    del _d__br38_1__W0_2
-    _d__br41_1__W0_2 = -W0_0*x95 + W0_2*x93 + x15
-    del x95
-    _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
-    del _d__br41_1__W0_2
-    _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
-    del _d__br44_1__W0_2
-    _d__br48_1__W0_2 = _br29_0
-    del _br29_0
-    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 + _d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x105 + _d__2nab45_1__W0_2*x105 + _d__2nab49_1__W0_2*x105 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
-    _d__br55_1__W0_2 = W4_0
-    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 + _d__br55_1__W0_2
-    del _d__br55_1__W0_2
-    x194 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab56_1__W0_2
-    _d__br55_1__W4_0 = W0_2
-    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 + _d__br55_1__W4_0
-    del _d__br55_1__W4_0
-    x195 = -0.5*_d__2nab56_1__W4_0
-    del _d__2nab56_1__W4_0
-    _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
-    x196 = -0.5*_d__2nab56_1__W4_1
-    del _d__2nab56_1__W4_1
-    _d__br55_1__W4_2 = x21
-    _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
-    del _d__br55_1__W4_2
-    x197 = -0.5*_d__2nab56_1__W4_2
-    del _d__2nab56_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x31 - W0_1*x30 + x4
-    del x4, x30, x31
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x60 - W1_1*x59
-    del x59, x60
-    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x88 - W2_1*x87
-    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
-    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
-    _d__br38_2__W0_0 = -_br35_1
-    del _br35_1
-    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
-    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__br41_2__W0_0 = W0_0*x88 - W0_1*x87 + x16
-    del x87, x88
-    _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
-    del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
-    _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
-    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
-    _d__br48_2__W0_0 = W0_0*_d__br29_1__W0_0 + _br29_1
-    del _br29_1, _d__br29_1__W0_0
-    _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
-    del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x105 + _d__2nab45_2__W0_0*x105 + _d__2nab49_2__W0_0*x105 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
-    _d__br55_2__W0_0 = W4_1
-    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + _d__br55_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0, _d__br55_2__W0_0
-    x198 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab56_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x33 - x3
-    del x3, x33, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x63 - W1_1*x62
-    del x62, x63
-    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x91 - W2_1*x90
-    del x91
-    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
-    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__br38_2__W0_1 = _br35_0
-    del _br35_0
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
-    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
-    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x90 - x15
-    del x90, _d__2nab30_1__W0_1
-    _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
-    del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
-    _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
-    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
-    _d__br48_2__W0_1 = x12
-    del x12
-    _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
-    del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x105 + _d__2nab45_2__W0_1*x105 + _d__2nab49_2__W0_1*x105 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
-    _d__br55_2__W0_1 = -W4_0
-    _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
-    x199 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab56_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x37 - W0_1*x36
-    del x36, x37
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x66 - W1_1*x65
-    del x65, x66
-    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x94 - W2_1*x93
-    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
-    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
-    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
-    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__br41_2__W0_2 = W0_0*x94 - W0_1*x93
-    del x93, x94
-    _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
-    del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
-    _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab45_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2 + _d__br44_2__W0_2
-    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2, _d__br44_2__W0_2
-    _d__br48_2__W0_2 = W0_0*_d__br29_1__W0_2
-    del _d__br29_1__W0_2
-    _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
-    del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x105 + _d__2nab45_2__W0_2*x105 + _d__2nab49_2__W0_2*x105 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
-    _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x200 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab56_2__W0_2
-    _d__br55_2__W4_0 = -W0_1
-    _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
-    del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
-    x201 = -0.5*_d__2nab56_2__W4_0
-    del _d__2nab56_2__W4_0
-    _d__br55_2__W4_1 = W0_0
-    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 + _d__br55_2__W4_1
-    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1, _d__br55_2__W4_1
-    x202 = -0.5*_d__2nab56_2__W4_1
-    del _d__2nab56_2__W4_1
-    _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
-    del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
-    x203 = -0.5*_d__2nab56_2__W4_2
-    del _d__2nab56_2__W4_2
-    _d__Ib5_1__W3_0 = I_01*x39 + I_11*x40 + I_12*x41
-    _d__Ib5_1__W3_1 = I_01*x42 + I_11*x43 + I_12*x44
-    _d__Ib5_1__W3_2 = I_01*x45 + I_11*x46 + I_12*x47
-    _d__Ib5_2__W3_0 = I_02*x39 + I_12*x40 + I_22*x41
-    _d__Ib5_2__W3_1 = I_02*x42 + I_12*x43 + I_22*x44
-    _d__Ib5_2__W3_2 = I_02*x45 + I_12*x46 + I_22*x47
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x40
-    del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x43
-    del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x46
-    del _d__2nab4_2__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x39
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x42
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x45
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x39
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x42
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x45
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*x41 + (0.5)*W0_2*_d__2nab4_0__W3_0
-    del _d__2nab4_0__W3_0, x41
-    _d__br7_1__W3_1 = -W0_0*x44 + (0.5)*W0_2*_d__2nab4_0__W3_1
-    del _d__2nab4_0__W3_1, x44
-    _d__br7_1__W3_2 = -W0_0*x47 + (0.5)*W0_2*_d__2nab4_0__W3_2
-    del _d__2nab4_0__W3_2, x47
-    _d__br7_2__W3_0 = W0_0*x40 - W0_1*x39
-    del x39, x40
-    _d__br7_2__W3_1 = W0_0*x43 - W0_1*x42
-    del x42, x43
-    _d__br7_2__W3_2 = W0_0*x46 - W0_1*x45
-    del x45, x46
-    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
-    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
-    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
-    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
-    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
-    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
-    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
-    del _d__Ib1_2__W3_0
-    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
-    del _d__Ib1_2__W3_1
-    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
-    del _d__Ib1_2__W3_2
-    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
-    del _d__Ib1_1__W3_0
-    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
-    del _d__Ib1_1__W3_1
-    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
-    del _d__Ib1_1__W3_2
-    _d__br13_1__W3_0 = x48
-    _d__br13_1__W3_2 = _nab10_0
-    _d__br13_2__W3_0 = _nab10_1
-    _d__br13_2__W3_1 = x49
-    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
-    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
-    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
-    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
-    del _d__br13_1__W3_0
-    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
-    del _d__br13_1__W3_2
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
-    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
-    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
-    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
-    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
-    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
-    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
-    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
-    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
-    del _d__Ib15_2__W3_0
-    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
-    del _d__Ib15_2__W3_1
-    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
-    del _d__Ib15_2__W3_2
-    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
-    del _d__Ib15_1__W3_0
-    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
-    del _d__Ib15_1__W3_1
-    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
-    del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
-    del _d__br3_2__W3_0
-    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
-    del _d__br3_2__W3_1
-    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
-    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
-    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
-    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
-    del _d__br17_1__W3_0
-    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
-    del _d__br17_1__W3_1
-    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
-    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
-    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
-    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
-    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
-    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
-    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x68 + I_11*x69 + I_12*x70
-    _d__Ib23_1__W2_1 = I_01*x71 + I_11*x72 + I_12*x73
-    _d__Ib23_1__W2_2 = I_01*x74 + I_11*x75 + I_12*x76
-    _d__Ib23_2__W2_0 = I_02*x68 + I_12*x69 + I_22*x70
-    _d__Ib23_2__W2_1 = I_02*x71 + I_12*x72 + I_22*x73
-    _d__Ib23_2__W2_2 = I_02*x74 + I_12*x75 + I_22*x76
-    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
-    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
-    del _2nab22_2
-    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x69
-    del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x72
-    del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x75
-    del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
-    del _Ib23_2
-    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
-    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x68
-    del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x71
-    del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x74
-    del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
-    del _Ib23_1
-    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
-    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x68
-    del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x71
-    del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x74
-    del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x11
-    del x11
-    _d__br26_1__W1_2 = x9
-    _d__br26_1__W2_0 = -W1_0*x70 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x70
-    _d__br26_1__W2_1 = -W1_0*x73 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x73
-    _d__br26_1__W2_2 = -W1_0*x76 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x76
-    _d__br26_2__W1_0 = x10
-    del x10
-    _d__br26_2__W1_1 = -x9
-    del x9
-    _d__br26_2__W2_0 = W1_0*x69 - W1_1*x68
-    del x68, x69
-    _d__br26_2__W2_1 = W1_0*x72 - W1_1*x71
-    del x71, x72
-    _d__br26_2__W2_2 = W1_0*x75 - W1_1*x74
-    del x74, x75
-    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
-    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
-    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
-    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
-    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
-    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
-    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
-    del _d__br26_1__W1_0
-    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
-    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
-    del _d__br26_1__W1_2
-    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
-    del _d__br26_1__W2_0
-    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
-    del _d__br26_1__W2_1
-    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
-    del _d__br26_1__W2_2
-    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
-    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
-    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
-    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
-    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
-    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
-    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
-    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
-    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x96 + I_11*x97 + I_12*x98
-    _d__Ib31_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101
-    _d__Ib31_1__W1_2 = I_01*x102 + I_11*x103 + I_12*x104
-    _d__Ib31_2__W1_0 = I_02*x96 + I_12*x97 + I_22*x98
-    _d__Ib31_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101
-    _d__Ib31_2__W1_2 = I_02*x102 + I_12*x103 + I_22*x104
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x97
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x100
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x103
-    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
-    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
-    del _2nab30_2
-    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x96
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x99
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x102
-    del _Ib19_2
-    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
-    del _d__Ib19_2__W2_0, _Ib31_2
-    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
-    del _d__Ib19_2__W2_1
-    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
-    del _d__Ib19_2__W2_2
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x96
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x99
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x102
-    del _Ib19_1
-    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
-    del _d__Ib19_1__W2_0, _Ib31_1
-    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
-    del _d__Ib19_1__W2_1
-    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
-    del _d__Ib19_1__W2_2
-    _d__br33_1__W1_0 = -W2_0*x98 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    _d__br33_1__W1_1 = -W2_0*x101 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    _d__br33_1__W1_2 = -W2_0*x104 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    _d__br33_1__W2_0 = -x17
-    del x17
-    _d__br33_1__W2_2 = x15
-    _d__br33_2__W1_0 = W2_0*x97 - W2_1*x96
-    _d__br33_2__W1_1 = W2_0*x100 - W2_1*x99
-    _d__br33_2__W1_2 = W2_0*x103 - W2_1*x102
-    _d__br33_2__W2_0 = x16
-    del x16
-    _d__br33_2__W2_1 = -x15
-    del x15
-    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
-    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
-    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
-    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
-    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
-    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
-    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
-    del _d__br33_1__W1_0
-    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
-    del _d__br33_1__W1_1
-    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
-    del _d__br33_1__W1_2
-    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
-    del _d__br33_1__W2_0
-    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
-    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
-    del _d__br33_1__W2_2
-    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
-    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
-    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
-    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
-    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
-    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
-    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
-    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
-    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
-    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
-    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
-    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = -W2_2
-    _d__br35_1__W1_2 = W2_0
-    _d__br35_1__W2_0 = W1_2
-    _d__br35_1__W2_2 = x77
-    del x77
-    _d__br35_2__W1_0 = W2_1
-    _d__br35_2__W1_1 = x50
-    del x50
-    _d__br35_2__W2_0 = x78
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x120 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x121 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x122 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x123 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x124 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x125 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x126 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x127 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x128 = -_d__nab9_2__W0_2
+    _d__nab41_0__W0_0 = x86
+    x129 = -_d__nab41_0__W0_0
+    del _d__nab41_0__W0_0
+    _d__nab41_0__W0_1 = x89
+    x130 = -_d__nab41_0__W0_1
+    del _d__nab41_0__W0_1
+    _d__nab41_0__W0_2 = x92
+    x131 = -_d__nab41_0__W0_2
+    del _d__nab41_0__W0_2
+    _d__nab41_0__W1_0 = x95
+    x132 = -_d__nab41_0__W1_0
+    del _d__nab41_0__W1_0
+    _d__nab41_0__W1_1 = x98
+    x133 = -_d__nab41_0__W1_1
+    del _d__nab41_0__W1_1
+    _d__nab41_0__W1_2 = x101
+    x134 = -_d__nab41_0__W1_2
+    del _d__nab41_0__W1_2
+    _d__nab41_1__W0_0 = x78 + x87
     del x78
-    _d__br35_2__W2_1 = W1_0
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
-    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
-    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
-    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
-    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
-    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
-    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
-    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
-    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
-    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
-    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
-    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
-    del _d__Ib36_2__W1_0
-    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
-    del _d__Ib36_2__W1_1
-    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
-    del _d__Ib36_2__W1_2
-    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
-    del _d__Ib36_2__W2_0
-    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
-    del _d__Ib36_2__W2_1
-    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
-    del _d__Ib36_2__W2_2
-    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
-    del _d__Ib36_1__W1_0
-    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
-    del _d__Ib36_1__W1_1
-    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
-    del _d__Ib36_1__W1_2
-    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
-    del _d__Ib36_1__W2_0
-    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
-    del _d__Ib36_1__W2_1
-    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
-    del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
-    del _d__br35_2__W1_0
-    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
-    del _d__br35_2__W1_1
-    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
-    del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
-    del _d__br35_2__W2_1
-    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
-    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
-    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
-    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
-    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
-    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
-    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
-    del _d__br38_1__W1_0
-    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
-    del _d__br38_1__W1_1
-    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
-    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
-    del _d__br38_1__W2_0
-    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
-    del _d__br38_1__W2_1
-    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
-    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
-    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
-    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
-    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
-    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
-    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
-    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
-    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
-    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
-    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
-    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
-    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x97
-    del _d__2nab30_2__W1_0
-    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x100
-    del _d__2nab30_2__W1_1
-    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x103
-    del _d__2nab30_2__W1_2
-    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x96
+    x135 = -_d__nab41_1__W0_0
+    del _d__nab41_1__W0_0
+    _d__nab41_1__W0_1 = x90
+    x136 = -_d__nab41_1__W0_1
+    del _d__nab41_1__W0_1
+    _d__nab41_1__W0_2 = x79 + x93
+    del x79
+    x137 = -_d__nab41_1__W0_2
+    del _d__nab41_1__W0_2
+    _d__nab41_1__W1_0 = x80 + x96
+    del x80
+    x138 = -_d__nab41_1__W1_0
+    del _d__nab41_1__W1_0
+    _d__nab41_1__W1_1 = x99
+    x139 = -_d__nab41_1__W1_1
+    del _d__nab41_1__W1_1
+    _d__nab41_1__W1_2 = x102 + x81
+    del x81
+    x140 = -_d__nab41_1__W1_2
+    del _d__nab41_1__W1_2
+    _d__nab41_2__W0_0 = x82 + x88
+    del x82
+    x141 = -_d__nab41_2__W0_0
+    del _d__nab41_2__W0_0
+    _d__nab41_2__W0_1 = x83 + x91
+    del x83
+    x142 = -_d__nab41_2__W0_1
+    del _d__nab41_2__W0_1
+    _d__nab41_2__W0_2 = x94
+    x143 = -_d__nab41_2__W0_2
+    del _d__nab41_2__W0_2
+    _d__nab41_2__W1_0 = x84 + x97
+    del x84
+    x144 = -_d__nab41_2__W1_0
+    del _d__nab41_2__W1_0
+    _d__nab41_2__W1_1 = x100 + x85
+    del x85
+    x145 = -_d__nab41_2__W1_1
+    del _d__nab41_2__W1_1
+    _d__nab41_2__W1_2 = x103
+    x146 = -_d__nab41_2__W1_2
+    del _d__nab41_2__W1_2
+    _d__nab42_0__W0_0 = x58
+    x147 = -_d__nab42_0__W0_0
+    del _d__nab42_0__W0_0
+    _d__nab42_0__W0_1 = x61
+    x148 = -_d__nab42_0__W0_1
+    del _d__nab42_0__W0_1
+    _d__nab42_0__W0_2 = x64
+    x149 = -_d__nab42_0__W0_2
+    del _d__nab42_0__W0_2
+    _d__nab42_0__W2_0 = x67
+    x150 = -_d__nab42_0__W2_0
+    del _d__nab42_0__W2_0
+    _d__nab42_0__W2_1 = x70
+    x151 = -_d__nab42_0__W2_1
+    del _d__nab42_0__W2_1
+    _d__nab42_0__W2_2 = x73
+    x152 = -_d__nab42_0__W2_2
+    del _d__nab42_0__W2_2
+    _d__nab42_1__W0_0 = x50 + x59
+    del x50
+    x153 = -_d__nab42_1__W0_0
+    del _d__nab42_1__W0_0
+    _d__nab42_1__W0_1 = x62
+    x154 = -_d__nab42_1__W0_1
+    del _d__nab42_1__W0_1
+    _d__nab42_1__W0_2 = x51 + x65
+    del x51
+    x155 = -_d__nab42_1__W0_2
+    del _d__nab42_1__W0_2
+    _d__nab42_1__W2_0 = x52 + x68
+    del x52
+    x156 = -_d__nab42_1__W2_0
+    del _d__nab42_1__W2_0
+    _d__nab42_1__W2_1 = x71
+    x157 = -_d__nab42_1__W2_1
+    del _d__nab42_1__W2_1
+    _d__nab42_1__W2_2 = x53 + x74
+    del x53
+    x158 = -_d__nab42_1__W2_2
+    del _d__nab42_1__W2_2
+    _d__nab42_2__W0_0 = x54 + x60
+    del x54
+    x159 = -_d__nab42_2__W0_0
+    del _d__nab42_2__W0_0
+    _d__nab42_2__W0_1 = x55 + x63
+    del x55
+    x160 = -_d__nab42_2__W0_1
+    del _d__nab42_2__W0_1
+    _d__nab42_2__W0_2 = x66
+    x161 = -_d__nab42_2__W0_2
+    del _d__nab42_2__W0_2
+    _d__nab42_2__W2_0 = x56 + x69
+    del x56
+    x162 = -_d__nab42_2__W2_0
+    del _d__nab42_2__W2_0
+    _d__nab42_2__W2_1 = x57 + x72
+    del x57
+    x163 = -_d__nab42_2__W2_1
+    del _d__nab42_2__W2_1
+    _d__nab42_2__W2_2 = x75
+    x164 = -_d__nab42_2__W2_2
+    del _d__nab42_2__W2_2
+    _d__nab43_0__W0_0 = x29
+    x165 = -_d__nab43_0__W0_0
+    del _d__nab43_0__W0_0
+    _d__nab43_0__W0_1 = x32
+    x166 = -_d__nab43_0__W0_1
+    del _d__nab43_0__W0_1
+    _d__nab43_0__W0_2 = x35
+    x167 = -_d__nab43_0__W0_2
+    del _d__nab43_0__W0_2
+    _d__nab43_0__W3_0 = x38
+    x168 = -_d__nab43_0__W3_0
+    del _d__nab43_0__W3_0
+    _d__nab43_0__W3_1 = x41
+    x169 = -_d__nab43_0__W3_1
+    del _d__nab43_0__W3_1
+    _d__nab43_0__W3_2 = x44
+    x170 = -_d__nab43_0__W3_2
+    del _d__nab43_0__W3_2
+    _d__nab43_1__W0_0 = x21 + x30
+    del x21
+    x171 = -_d__nab43_1__W0_0
+    del _d__nab43_1__W0_0
+    _d__nab43_1__W0_1 = x33
+    x172 = -_d__nab43_1__W0_1
+    del _d__nab43_1__W0_1
+    _d__nab43_1__W0_2 = x22 + x36
+    del x22
+    x173 = -_d__nab43_1__W0_2
+    del _d__nab43_1__W0_2
+    _d__nab43_1__W3_0 = x23 + x39
+    del x23
+    x174 = -_d__nab43_1__W3_0
+    del _d__nab43_1__W3_0
+    _d__nab43_1__W3_1 = x42
+    x175 = -_d__nab43_1__W3_1
+    del _d__nab43_1__W3_1
+    _d__nab43_1__W3_2 = x24 + x45
+    del x24
+    x176 = -_d__nab43_1__W3_2
+    del _d__nab43_1__W3_2
+    _d__nab43_2__W0_0 = x25 + x31
+    del x25
+    x177 = -_d__nab43_2__W0_0
+    del _d__nab43_2__W0_0
+    _d__nab43_2__W0_1 = x26 + x34
+    del x26
+    x178 = -_d__nab43_2__W0_1
+    del _d__nab43_2__W0_1
+    _d__nab43_2__W0_2 = x37
+    x179 = -_d__nab43_2__W0_2
+    del _d__nab43_2__W0_2
+    _d__nab43_2__W3_0 = x27 + x40
+    del x27
+    x180 = -_d__nab43_2__W3_0
+    del _d__nab43_2__W3_0
+    _d__nab43_2__W3_1 = x28 + x43
+    del x28
+    x181 = -_d__nab43_2__W3_1
+    del _d__nab43_2__W3_1
+    _d__nab43_2__W3_2 = x46
+    x182 = -_d__nab43_2__W3_2
+    del _d__nab43_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x29 + I_11*x30 + I_12*x31
+    _d__Ib5_2__W0_0 = I_02*x29 + I_12*x30 + I_22*x31
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x30 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60
+    _d__Ib20_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x59
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x86 + I_11*x87 + I_12*x88
+    _d__Ib27_2__W0_0 = I_02*x86 + I_12*x87 + I_22*x88
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x87
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI34_0__W0_0 = -W0_1*_d__Ib27_2__W0_0 + W0_2*_d__Ib27_1__W0_0 + (0.5)*_2nab26_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab26_2__W0_0 - _Ib0_2*x87 - _d__Ib0_2__W0_0*x16
+    del _d__2nab26_2__W0_0
+    _d__adI36_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib21_1*_d__nab9_2__W0_0 - _Ib21_2*_d__nab9_1__W0_0
+    _d__Ib38_1__W0_0 = -I_11*_d__br25_1__W0_0 - I_12*_d__br25_2__W0_0
+    _d__Ib38_2__W0_0 = -I_12*_d__br25_1__W0_0 - I_22*_d__br25_2__W0_0
+    _d__adI38_0__W0_0 = -W0_1*_d__Ib38_2__W0_0 + W0_2*_d__Ib38_1__W0_0 - _Ib0_1*_d__br25_2__W0_0 + _Ib0_2*_d__br25_1__W0_0 + _br25_1*_d__Ib0_2__W0_0 - _br25_2*_d__Ib0_1__W0_0
+    _d__adI44_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI34_0__W0_0*x18 + _d__adI36_0__W0_0*x18 + _d__adI38_0__W0_0*x18 - _d__adI44_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI34_0__W0_0, _d__adI36_0__W0_0, _d__adI38_0__W0_0, _d__adI44_0__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x29 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x58
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x86
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI34_1__W0_0 = W0_0*_d__Ib27_2__W0_0 + _Ib0_2*x86 + _Ib27_2 + _d__Ib0_2__W0_0*x15
+    del _d__Ib27_2__W0_0
+    _d__adI36_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib21_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI38_1__W0_0 = W0_0*_d__Ib38_2__W0_0 + _Ib38_2 - _br25_0*_d__Ib0_2__W0_0
+    del _d__Ib38_2__W0_0
+    _d__adI44_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib44_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI34_1__W0_0*x18 + _d__adI36_1__W0_0*x18 + _d__adI38_1__W0_0*x18 - _d__adI44_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI34_1__W0_0, _d__adI36_1__W0_0, _d__adI38_1__W0_0, _d__adI44_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x29 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x58
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x86
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI34_2__W0_0 = -W0_0*_d__Ib27_1__W0_0 - _Ib0_1*x86 - _Ib27_1 - _d__Ib0_1__W0_0*x15
+    del _d__Ib27_1__W0_0
+    _d__adI36_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib21_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI38_2__W0_0 = -W0_0*_d__Ib38_1__W0_0 - _Ib38_1 + _br25_0*_d__Ib0_1__W0_0
+    del _d__Ib38_1__W0_0
+    _d__adI44_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib44_1
+    del _d__Ib0_1__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI34_2__W0_0*x18 + _d__adI36_2__W0_0*x18 + _d__adI38_2__W0_0*x18 - _d__adI44_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI34_2__W0_0, _d__adI36_2__W0_0, _d__adI38_2__W0_0, _d__adI44_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x183 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x32 + I_11*x33 + I_12*x34
+    _d__Ib5_2__W0_1 = I_02*x32 + I_12*x33 + I_22*x34
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x33 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x33, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x61 + I_11*x62 + I_12*x63
+    _d__Ib20_2__W0_1 = I_02*x61 + I_12*x62 + I_22*x63
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x62
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x89 + I_11*x90 + I_12*x91
+    _d__Ib27_2__W0_1 = I_02*x89 + I_12*x90 + I_22*x91
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x90
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI34_0__W0_1 = -W0_1*_d__Ib27_2__W0_1 + W0_2*_d__Ib27_1__W0_1 + (0.5)*_2nab26_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab26_2__W0_1 - _Ib0_2*x90 - _Ib27_2 - _d__Ib0_2__W0_1*x16
+    del _d__2nab26_2__W0_1
+    _d__adI36_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib21_1*_d__nab9_2__W0_1 - _Ib21_2*_d__nab9_1__W0_1
+    _d__Ib38_1__W0_1 = -I_12*_d__br25_2__W0_1
+    _d__Ib38_2__W0_1 = -I_22*_d__br25_2__W0_1
+    _d__adI38_0__W0_1 = -W0_1*_d__Ib38_2__W0_1 + W0_2*_d__Ib38_1__W0_1 - _Ib0_1*_d__br25_2__W0_1 - _Ib38_2 + _br25_1*_d__Ib0_2__W0_1 - _br25_2*_d__Ib0_1__W0_1
+    del _Ib38_2
+    _d__adI44_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib44_2
+    del _Ib44_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI34_0__W0_1*x18 + _d__adI36_0__W0_1*x18 + _d__adI38_0__W0_1*x18 - _d__adI44_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI34_0__W0_1, _d__adI36_0__W0_1, _d__adI38_0__W0_1, _d__adI44_0__W0_1
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x32 + _d__Ib0_2__W0_1*x3
+    del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x61
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x89
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI34_1__W0_1 = W0_0*_d__Ib27_2__W0_1 + _Ib0_2*x89 + _d__Ib0_2__W0_1*x15
+    del _d__Ib27_2__W0_1
+    _d__adI36_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib21_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI38_1__W0_1 = W0_0*_d__Ib38_2__W0_1 - _br25_0*_d__Ib0_2__W0_1
+    del _d__Ib38_2__W0_1
+    _d__adI44_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI34_1__W0_1*x18 + _d__adI36_1__W0_1*x18 + _d__adI38_1__W0_1*x18 - _d__adI44_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI34_1__W0_1, _d__adI36_1__W0_1, _d__adI38_1__W0_1, _d__adI44_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x32 - _d__Ib0_1__W0_1*x3
+    del _d__Ib5_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x61
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x89
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI34_2__W0_1 = -W0_0*_d__Ib27_1__W0_1 - _Ib0_1*x89 - _d__Ib0_1__W0_1*x15
+    del _d__Ib27_1__W0_1
+    _d__adI36_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib21_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI38_2__W0_1 = -W0_0*_d__Ib38_1__W0_1 + _br25_0*_d__Ib0_1__W0_1
+    del _d__Ib38_1__W0_1
+    _d__adI44_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI34_2__W0_1*x18 + _d__adI36_2__W0_1*x18 + _d__adI38_2__W0_1*x18 - _d__adI44_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI34_2__W0_1, _d__adI36_2__W0_1, _d__adI38_2__W0_1, _d__adI44_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x184 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x35 + I_11*x36 + I_12*x37
+    _d__Ib5_2__W0_2 = I_02*x35 + I_12*x36 + I_22*x37
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x37 - _Ib0_2*x36 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x64 + I_11*x65 + I_12*x66
+    _d__Ib20_2__W0_2 = I_02*x64 + I_12*x65 + I_22*x66
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x65
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x92 + I_11*x93 + I_12*x94
+    _d__Ib27_2__W0_2 = I_02*x92 + I_12*x93 + I_22*x94
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x93
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI34_0__W0_2 = -W0_1*_d__Ib27_2__W0_2 + W0_2*_d__Ib27_1__W0_2 + _Ib0_1*x94 - _Ib0_2*x93 + _Ib27_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI36_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib21_1*_d__nab9_2__W0_2 - _Ib21_2*_d__nab9_1__W0_2
+    _d__Ib38_1__W0_2 = -I_11*_d__br25_1__W0_2
+    _d__Ib38_2__W0_2 = -I_12*_d__br25_1__W0_2
+    _d__adI38_0__W0_2 = -W0_1*_d__Ib38_2__W0_2 + W0_2*_d__Ib38_1__W0_2 + _Ib0_2*_d__br25_1__W0_2 + _Ib38_1 + _br25_1*_d__Ib0_2__W0_2 - _br25_2*_d__Ib0_1__W0_2
+    del _Ib38_1
+    _d__adI44_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib44_1
+    del _Ib44_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI34_0__W0_2*x18 + _d__adI36_0__W0_2*x18 + _d__adI38_0__W0_2*x18 - _d__adI44_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI34_0__W0_2, _d__adI36_0__W0_2, _d__adI38_0__W0_2, _d__adI44_0__W0_2
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x35 + _d__Ib0_2__W0_2*x3
+    del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x64
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x92
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI34_1__W0_2 = W0_0*_d__Ib27_2__W0_2 + _Ib0_2*x92 + _d__Ib0_2__W0_2*x15
+    del _d__Ib27_2__W0_2
+    _d__adI36_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib21_2*_d__nab9_0__W0_2
+    del _d__Ib10_2__W0_2
+    _d__adI38_1__W0_2 = W0_0*_d__Ib38_2__W0_2 - _br25_0*_d__Ib0_2__W0_2
+    del _d__Ib38_2__W0_2
+    _d__adI44_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI34_1__W0_2*x18 + _d__adI36_1__W0_2*x18 + _d__adI38_1__W0_2*x18 - _d__adI44_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI34_1__W0_2, _d__adI36_1__W0_2, _d__adI38_1__W0_2, _d__adI44_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x35 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x64
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x92
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI34_2__W0_2 = -W0_0*_d__Ib27_1__W0_2 - _Ib0_1*x92 - _d__Ib0_1__W0_2*x15
+    del _d__Ib27_1__W0_2
+    _d__adI36_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib21_1*_d__nab9_0__W0_2
+    del _d__Ib10_1__W0_2
+    _d__adI38_2__W0_2 = -W0_0*_d__Ib38_1__W0_2 + _br25_0*_d__Ib0_1__W0_2
+    del _d__Ib38_1__W0_2
+    _d__adI44_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI34_2__W0_2*x18 + _d__adI36_2__W0_2*x18 + _d__adI38_2__W0_2*x18 - _d__adI44_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI34_2__W0_2, _d__adI36_2__W0_2, _d__adI38_2__W0_2, _d__adI44_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x185 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    x186 = -x116
+    del x116
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x95 + I_11*x96 + I_12*x97
+    _d__Ib27_2__W1_0 = I_02*x95 + I_12*x96 + I_22*x97
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x96
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adI34_0__W1_0 = -W0_1*_d__Ib27_2__W1_0 + W0_2*_d__Ib27_1__W1_0 + (0.5)*_Ib0_1*_d__2nab26_2__W1_0 - _Ib0_2*x96
+    del _d__2nab26_2__W1_0
+    _d__adI36_0__W1_0 = _d__Ib21_1__W1_0*_nab9_2 - _d__Ib21_2__W1_0*_nab9_1
+    _d__Ib38_1__W1_0 = -I_11*_d__br25_1__W1_0 - I_12*_d__br25_2__W1_0
+    _d__Ib38_2__W1_0 = -I_12*_d__br25_1__W1_0 - I_22*_d__br25_2__W1_0
+    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 - _Ib0_1*_d__br25_2__W1_0 + _Ib0_2*_d__br25_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0 - _d__adI34_0__W1_0*x18 + _d__adI36_0__W1_0*x18 + _d__adI38_0__W1_0*x18
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0, _d__adI34_0__W1_0, _d__adI36_0__W1_0, _d__adI38_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x95
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
     del _d__Ib31_2__W1_0
-    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x99
-    del _d__Ib31_2__W1_1
-    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x102
-    del _d__Ib31_2__W1_2
-    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x96
+    _d__adI34_1__W1_0 = W0_0*_d__Ib27_2__W1_0 + _Ib0_2*x95
+    del _d__Ib27_2__W1_0
+    _d__adI36_1__W1_0 = _Ib10_2 + _d__Ib21_2__W1_0*_nab9_0
+    del _d__Ib21_2__W1_0
+    _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
+    del _d__Ib38_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0 - _d__adI34_1__W1_0*x18 + _d__adI36_1__W1_0*x18 + _d__adI38_1__W1_0*x18
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0, _d__adI34_1__W1_0, _d__adI36_1__W1_0, _d__adI38_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x95
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
     del _d__Ib31_1__W1_0
-    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x99
-    del _d__Ib31_1__W1_1
-    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x102
-    del _d__Ib31_1__W1_2
-    _d__br41_1__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x98
-    _d__br41_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x101
-    _d__br41_1__W1_2 = -W0_0*x104 + (0.5)*W0_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x104
-    _d__br41_2__W1_0 = W0_0*x97 - W0_1*x96
-    del x96, x97
-    _d__br41_2__W1_1 = W0_0*x100 - W0_1*x99
-    del x99, x100
-    _d__br41_2__W1_2 = W0_0*x103 - W0_1*x102
-    del x102, x103
-    _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
-    _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
-    _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
-    _d__2nab42_1__W1_0 = -Iinv_01*_d__adI40_0__W1_0 - Iinv_11*_d__adI40_1__W1_0 - Iinv_12*_d__adI40_2__W1_0 + _d__br41_1__W1_0
-    del _d__br41_1__W1_0
-    _d__2nab42_1__W1_1 = -Iinv_01*_d__adI40_0__W1_1 - Iinv_11*_d__adI40_1__W1_1 - Iinv_12*_d__adI40_2__W1_1 + _d__br41_1__W1_1
-    del _d__br41_1__W1_1
-    _d__2nab42_1__W1_2 = -Iinv_01*_d__adI40_0__W1_2 - Iinv_11*_d__adI40_1__W1_2 - Iinv_12*_d__adI40_2__W1_2 + _d__br41_1__W1_2
-    del _d__br41_1__W1_2
-    _d__2nab42_2__W1_0 = -Iinv_02*_d__adI40_0__W1_0 - Iinv_12*_d__adI40_1__W1_0 - Iinv_22*_d__adI40_2__W1_0 + _d__br41_2__W1_0
-    del _d__adI40_0__W1_0, _d__adI40_1__W1_0, _d__adI40_2__W1_0, _d__br41_2__W1_0
-    _d__2nab42_2__W1_1 = -Iinv_02*_d__adI40_0__W1_1 - Iinv_12*_d__adI40_1__W1_1 - Iinv_22*_d__adI40_2__W1_1 + _d__br41_2__W1_1
-    del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
-    _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
-    del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
-    _d__adI43_0__W1_0 = _d__Ib24_1__W1_0*_nab10_2 - _d__Ib24_2__W1_0*_nab10_1
-    _d__adI43_0__W1_1 = -_Ib11_2 + _d__Ib24_1__W1_1*_nab10_2 - _d__Ib24_2__W1_1*_nab10_1
-    _d__adI43_0__W1_2 = _Ib11_1 + _d__Ib24_1__W1_2*_nab10_2 - _d__Ib24_2__W1_2*_nab10_1
-    del _nab10_2
-    _d__adI43_1__W1_0 = _Ib11_2 + _d__Ib24_2__W1_0*_nab10_0
-    del _d__Ib24_2__W1_0, _Ib11_2
-    _d__adI43_1__W1_1 = _d__Ib24_2__W1_1*_nab10_0
-    del _d__Ib24_2__W1_1
-    _d__adI43_1__W1_2 = _d__Ib24_2__W1_2*_nab10_0
-    del _d__Ib24_2__W1_2
-    _d__adI43_2__W1_0 = -_Ib11_1 - _d__Ib24_1__W1_0*_nab10_0
-    del _d__Ib24_1__W1_0, _Ib11_1
-    _d__adI43_2__W1_1 = -_d__Ib24_1__W1_1*_nab10_0
-    del _d__Ib24_1__W1_1
-    _d__adI43_2__W1_2 = -_d__Ib24_1__W1_2*_nab10_0
-    del _d__Ib24_1__W1_2
-    _d__br44_1__W1_0 = x48
-    del x48
-    _d__br44_1__W1_2 = _nab10_0
-    del _nab10_0
-    _d__br44_2__W1_0 = _nab10_1
-    del _nab10_1
-    _d__br44_2__W1_1 = x49
+    _d__adI34_2__W1_0 = -W0_0*_d__Ib27_1__W1_0 - _Ib0_1*x95
+    del _d__Ib27_1__W1_0
+    _d__adI36_2__W1_0 = -_Ib10_1 - _d__Ib21_1__W1_0*_nab9_0
+    del _d__Ib21_1__W1_0
+    _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
+    del _d__Ib38_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0 - _d__adI34_2__W1_0*x18 + _d__adI36_2__W1_0*x18 + _d__adI38_2__W1_0*x18
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0, _d__adI34_2__W1_0, _d__adI36_2__W1_0, _d__adI38_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x187 = (0.5)*_d__2top_0__W1_0 + x186
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x98 + I_11*x99 + I_12*x100
+    _d__Ib27_2__W1_1 = I_02*x98 + I_12*x99 + I_22*x100
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x99
+    _d__br30_2__W1_1 = x49
     del x49
-    _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
-    _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
-    _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
-    _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
-    del _d__br44_1__W1_0
-    _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
-    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 + _d__br44_1__W1_2
-    del _d__br44_1__W1_2
-    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 + _d__br44_2__W1_0
-    del _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0, _d__br44_2__W1_0
-    _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
-    del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
-    _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
-    del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
-    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - I_12*_d__br29_2__W1_0
-    _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
-    _d__Ib46_1__W1_2 = -I_11*_d__br29_1__W1_2
-    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - I_22*_d__br29_2__W1_0
-    _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
-    _d__Ib46_2__W1_2 = -I_12*_d__br29_1__W1_2
-    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 - _Ib0_1*_d__br29_2__W1_0 + _Ib0_2*_d__br29_1__W1_0
-    _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
-    del _Ib0_1
-    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + _Ib0_2*_d__br29_1__W1_2
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adI34_0__W1_1 = -W0_1*_d__Ib27_2__W1_1 + W0_2*_d__Ib27_1__W1_1 + (0.5)*_Ib0_1*_d__2nab26_2__W1_1 - _Ib0_2*x99
+    del _d__2nab26_2__W1_1
+    _d__adI36_0__W1_1 = -_Ib10_2 + _d__Ib21_1__W1_1*_nab9_2 - _d__Ib21_2__W1_1*_nab9_1
+    _d__Ib38_1__W1_1 = -I_12*_d__br25_2__W1_1
+    _d__Ib38_2__W1_1 = -I_22*_d__br25_2__W1_1
+    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 - _Ib0_1*_d__br25_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1 - _d__adI34_0__W1_1*x18 + _d__adI36_0__W1_1*x18 + _d__adI38_0__W1_1*x18
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1, _d__adI34_0__W1_1, _d__adI36_0__W1_1, _d__adI38_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x98
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adI34_1__W1_1 = W0_0*_d__Ib27_2__W1_1 + _Ib0_2*x98
+    del _d__Ib27_2__W1_1
+    _d__adI36_1__W1_1 = _d__Ib21_2__W1_1*_nab9_0
+    del _d__Ib21_2__W1_1
+    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
+    del _d__Ib38_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1 - _d__adI34_1__W1_1*x18 + _d__adI36_1__W1_1*x18 + _d__adI38_1__W1_1*x18
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1, _d__adI34_1__W1_1, _d__adI36_1__W1_1, _d__adI38_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x98
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adI34_2__W1_1 = -W0_0*_d__Ib27_1__W1_1 - _Ib0_1*x98
+    del _d__Ib27_1__W1_1
+    _d__adI36_2__W1_1 = -_d__Ib21_1__W1_1*_nab9_0
+    del _d__Ib21_1__W1_1
+    _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
+    del _d__Ib38_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1 - _d__adI34_2__W1_1*x18 + _d__adI36_2__W1_1*x18 + _d__adI38_2__W1_1*x18
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1, _d__adI34_2__W1_1, _d__adI36_2__W1_1, _d__adI38_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x188 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x101 + I_11*x102 + I_12*x103
+    _d__Ib27_2__W1_2 = I_02*x101 + I_12*x102 + I_22*x103
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x102
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adI34_0__W1_2 = -W0_1*_d__Ib27_2__W1_2 + W0_2*_d__Ib27_1__W1_2 + (0.5)*_Ib0_1*_d__2nab26_2__W1_2 - _Ib0_2*x102
+    del _d__2nab26_2__W1_2
+    _d__adI36_0__W1_2 = _Ib10_1 + _d__Ib21_1__W1_2*_nab9_2 - _d__Ib21_2__W1_2*_nab9_1
+    _d__Ib38_1__W1_2 = -I_11*_d__br25_1__W1_2
+    _d__Ib38_2__W1_2 = -I_12*_d__br25_1__W1_2
+    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 + _Ib0_2*_d__br25_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2 - _d__adI34_0__W1_2*x18 + _d__adI36_0__W1_2*x18 + _d__adI38_0__W1_2*x18
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2, _d__adI34_0__W1_2, _d__adI36_0__W1_2, _d__adI38_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x101
+    del _Ib16_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adI34_1__W1_2 = W0_0*_d__Ib27_2__W1_2 + _Ib0_2*x101
+    del _d__Ib27_2__W1_2
+    _d__adI36_1__W1_2 = _d__Ib21_2__W1_2*_nab9_0
+    del _d__Ib21_2__W1_2
+    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
+    del _d__Ib38_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2 - _d__adI34_1__W1_2*x18 + _d__adI36_1__W1_2*x18 + _d__adI38_1__W1_2*x18
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2, _d__adI34_1__W1_2, _d__adI36_1__W1_2, _d__adI38_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x101
+    del _Ib16_1
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adI34_2__W1_2 = -W0_0*_d__Ib27_1__W1_2 - _Ib0_1*x101
+    del _d__Ib27_1__W1_2
+    _d__adI36_2__W1_2 = -_d__Ib21_1__W1_2*_nab9_0
+    del _d__Ib21_1__W1_2
+    _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
+    del _d__Ib38_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2 - _d__adI34_2__W1_2*x18 + _d__adI36_2__W1_2*x18 + _d__adI38_2__W1_2*x18
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2, _d__adI34_2__W1_2, _d__adI36_2__W1_2, _d__adI38_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x189 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x67 + I_11*x68 + I_12*x69
+    _d__Ib20_2__W2_0 = I_02*x67 + I_12*x68 + I_22*x69
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x68
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x77
+    del x77
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x67
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x67
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x190 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x70 + I_11*x71 + I_12*x72
+    _d__Ib20_2__W2_1 = I_02*x70 + I_12*x71 + I_22*x72
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x71
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x70
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x70
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x191 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x73 + I_11*x74 + I_12*x75
+    _d__Ib20_2__W2_2 = I_02*x73 + I_12*x74 + I_22*x75
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x74
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x76
+    del x76
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x73
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x73
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x192 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib5_1__W3_0 = I_01*x38 + I_11*x39 + I_12*x40
+    _d__Ib5_2__W3_0 = I_02*x38 + I_12*x39 + I_22*x40
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x39
+    del _d__2nab4_2__W3_0
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x38
+    del _d__Ib5_2__W3_0
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x38
+    del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x193 = (0.5)*_d__2top_0__W3_0 + x18
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x41 + I_11*x42 + I_12*x43
+    _d__Ib5_2__W3_1 = I_02*x41 + I_12*x42 + I_22*x43
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x42
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x41
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x41
+    del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x194 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x44 + I_11*x45 + I_12*x46
+    _d__Ib5_2__W3_2 = I_02*x44 + I_12*x45 + I_22*x46
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x45
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x44
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x44
+    del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x195 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib44_1__W4_0 = I_01
+    _d__Ib44_2__W4_0 = I_02
+    _d__adI44_0__W4_0 = -W0_1*_d__Ib44_2__W4_0 + W0_2*_d__Ib44_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI44_0__W4_0
+    del _d__adI44_0__W4_0
+    _d__adI44_1__W4_0 = W0_0*_d__Ib44_2__W4_0 + _Ib0_2
+    del _d__Ib44_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI44_1__W4_0
+    del _d__adI44_1__W4_0
+    _d__adI44_2__W4_0 = -W0_0*_d__Ib44_1__W4_0 - _Ib0_1
+    del _d__Ib44_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI44_2__W4_0
+    del _d__adI44_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x196 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib44_1__W4_1 = I_11
+    _d__Ib44_2__W4_1 = I_12
+    _d__adI44_0__W4_1 = -W0_1*_d__Ib44_2__W4_1 + W0_2*_d__Ib44_1__W4_1 - _Ib0_2
     del _Ib0_2
-    _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
-    del _d__Ib46_2__W1_0
-    _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
-    del _d__Ib46_2__W1_1
-    _d__adI46_1__W1_2 = W0_0*_d__Ib46_2__W1_2
-    del _d__Ib46_2__W1_2
-    _d__adI46_2__W1_0 = -W0_0*_d__Ib46_1__W1_0
-    del _d__Ib46_1__W1_0
-    _d__adI46_2__W1_1 = -W0_0*_d__Ib46_1__W1_1
-    del _d__Ib46_1__W1_1
-    _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
-    del _d__Ib46_1__W1_2
-    _d__br48_1__W1_0 = -W0_0*_d__br29_2__W1_0
-    del _d__br29_2__W1_0
-    _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
-    del _d__br29_2__W1_1
-    _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
-    del _d__br29_1__W1_0
-    _d__br48_2__W1_2 = W0_0*_d__br29_1__W1_2
-    del _d__br29_1__W1_2
-    _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
-    _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
-    _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
-    _d__2nab49_1__W1_0 = -Iinv_01*_d__adI46_0__W1_0 - Iinv_11*_d__adI46_1__W1_0 - Iinv_12*_d__adI46_2__W1_0 + _d__br48_1__W1_0
-    del _d__br48_1__W1_0
-    _d__2nab49_1__W1_1 = -Iinv_01*_d__adI46_0__W1_1 - Iinv_11*_d__adI46_1__W1_1 - Iinv_12*_d__adI46_2__W1_1 + _d__br48_1__W1_1
-    del _d__br48_1__W1_1
-    _d__2nab49_1__W1_2 = -Iinv_01*_d__adI46_0__W1_2 - Iinv_11*_d__adI46_1__W1_2 - Iinv_12*_d__adI46_2__W1_2
-    _d__2nab49_2__W1_0 = -Iinv_02*_d__adI46_0__W1_0 - Iinv_12*_d__adI46_1__W1_0 - Iinv_22*_d__adI46_2__W1_0 + _d__br48_2__W1_0
-    del _d__adI46_0__W1_0, _d__adI46_1__W1_0, _d__adI46_2__W1_0, _d__br48_2__W1_0
-    _d__2nab49_2__W1_1 = -Iinv_02*_d__adI46_0__W1_1 - Iinv_12*_d__adI46_1__W1_1 - Iinv_22*_d__adI46_2__W1_1
-    del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
-    _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
-    del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x105 + _d__2nab45_0__W1_0*x105 + _d__2nab49_0__W1_0*x105 + x106
-    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x105 + _d__2nab45_0__W1_1*x105 + _d__2nab49_0__W1_1*x105
-    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x105 + _d__2nab45_0__W1_2*x105 + _d__2nab49_0__W1_2*x105
-    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
-    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
-    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
-    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
-    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
-    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
-    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x107
-    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
-    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
-    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
-    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
-    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x105 + _d__2nab45_1__W1_0*x105 + _d__2nab49_1__W1_0*x105
-    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x105 + _d__2nab45_1__W1_1*x105 + _d__2nab49_1__W1_1*x105 + x106
-    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x105 + _d__2nab45_1__W1_2*x105 + _d__2nab49_1__W1_2*x105
-    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
-    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
-    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
-    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
-    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
-    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
-    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
-    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
-    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x107
-    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
-    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
-    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x105 + _d__2nab45_2__W1_0*x105 + _d__2nab49_2__W1_0*x105
-    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x105 + _d__2nab45_2__W1_1*x105 + _d__2nab49_2__W1_1*x105
-    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x105 + _d__2nab45_2__W1_2*x105 + _d__2nab49_2__W1_2*x105 + x106
-    del x105, x106, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
-    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
-    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
-    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
-    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
-    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
-    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
-    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
-    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
-    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
-    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x107
-    del x107, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__adIs_0__W4_1 = -_d__adI44_0__W4_1
+    del _d__adI44_0__W4_1
+    _d__adI44_1__W4_1 = W0_0*_d__Ib44_2__W4_1
+    del _d__Ib44_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI44_1__W4_1
+    del _d__adI44_1__W4_1
+    _d__adI44_2__W4_1 = -W0_0*_d__Ib44_1__W4_1
+    del _d__Ib44_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI44_2__W4_1
+    del _d__adI44_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x197 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib44_1__W4_2 = I_12
+    _d__Ib44_2__W4_2 = I_22
+    _d__adI44_0__W4_2 = -W0_1*_d__Ib44_2__W4_2 + W0_2*_d__Ib44_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI44_0__W4_2
+    del _d__adI44_0__W4_2
+    _d__adI44_1__W4_2 = W0_0*_d__Ib44_2__W4_2
+    del _d__Ib44_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI44_1__W4_2
+    del _d__adI44_1__W4_2
+    _d__adI44_2__W4_2 = -W0_0*_d__Ib44_1__W4_2
+    del _d__Ib44_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI44_2__W4_2
+    del _d__adI44_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x198 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x31 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x31
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x60 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x60
+    _d__br29_1__W0_0 = -W2_0*x88 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br35_1__W0_0 = -W0_0*x88 + (0.5)*W0_2*_d__2nab26_0__W0_0 - x17
+    del _d__2nab26_0__W0_0, x88
+    _d__br37_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br40_1__W0_0 = -W0_0*_d__br25_2__W0_0 - _br25_2
+    del _br25_2, _d__br25_2__W0_0
+    _d__br46_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br35_1__W0_0*x18 + _d__br37_1__W0_0*x18 + _d__br40_1__W0_0*x18 - _d__br46_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br35_1__W0_0, _d__br37_1__W0_0, _d__br40_1__W0_0, _d__br46_1__W0_0
+    x199 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x34 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x34
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x63 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x63
+    _d__br29_1__W0_1 = -W2_0*x91 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    _d__br35_1__W0_1 = -W0_0*x91 + (0.5)*W0_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x91
+    _d__br37_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br40_1__W0_1 = -W0_0*_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 - _d__br35_1__W0_1*x18 + _d__br37_1__W0_1*x18 + _d__br40_1__W0_1*x18 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1, _d__br35_1__W0_1, _d__br37_1__W0_1, _d__br40_1__W0_1
+    x200 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x37 + W0_2*x35 + x3
+    del x37
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x66 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x66
+    _d__br29_1__W0_2 = -W2_0*x94 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br35_1__W0_2 = -W0_0*x94 + W0_2*x92 + x15
+    del x94
+    _d__br37_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br40_1__W0_2 = _br25_0
+    del _br25_0
+    _d__br46_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br35_1__W0_2*x18 + _d__br37_1__W0_2*x18 + _d__br40_1__W0_2*x18 - _d__br46_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br35_1__W0_2, _d__br37_1__W0_2, _d__br40_1__W0_2, _d__br46_1__W0_2
+    x201 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x97 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__br35_1__W1_0 = -W0_0*x97 + (0.5)*W0_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x97
+    _d__br37_1__W1_0 = x47
+    _d__br40_1__W1_0 = -W0_0*_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0 - _d__br35_1__W1_0*x18 + _d__br37_1__W1_0*x18 + _d__br40_1__W1_0*x18
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0, _d__br35_1__W1_0, _d__br37_1__W1_0, _d__br40_1__W1_0
+    x202 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x100 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__br35_1__W1_1 = -W0_0*x100 + (0.5)*W0_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x100
+    _d__br40_1__W1_1 = -W0_0*_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1 - _d__br35_1__W1_1*x18 + _d__br40_1__W1_1*x18
+    del _d__br29_1__W1_1, _d__br33_1__W1_1, _d__br35_1__W1_1, _d__br40_1__W1_1
+    x203 = (0.5)*_d__2top_1__W1_1 + x186
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x103 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    _d__br35_1__W1_2 = -W0_0*x103 + (0.5)*W0_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x103
+    _d__br37_1__W1_2 = _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2 - _d__br35_1__W1_2*x18 + _d__br37_1__W1_2*x18
+    del _d__br23_1__W1_2, _d__br29_1__W1_2, _d__br35_1__W1_2, _d__br37_1__W1_2
+    x204 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x69 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x69
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x205 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x72 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x72
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x206 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x75 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x75
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x207 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_1__W3_0 = -W0_0*x40 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x40
+    _d__br12_1__W3_0 = x47
+    del x47
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x208 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
+    _d__br7_1__W3_1 = -W0_0*x43 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x43
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x209 = (0.5)*_d__2top_1__W3_1 + x18
+    del _d__2top_1__W3_1
+    _d__br7_1__W3_2 = -W0_0*x46 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x46
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x210 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br46_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br46_1__W4_0
+    del _d__br46_1__W4_0
+    x211 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x212 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br46_1__W4_2 = x20
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br46_1__W4_2
+    del _d__br46_1__W4_2
+    x213 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x30 - W0_1*x29 + x4
+    del x4, x29, x30
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x59 - W1_1*x58
+    del x58, x59
+    _d__br29_2__W0_0 = W2_0*x87 - W2_1*x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br35_2__W0_0 = W0_0*x87 - W0_1*x86 + x16
+    del x86, x87
+    _d__br37_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br40_2__W0_0 = W0_0*_d__br25_1__W0_0 + _br25_1
+    del _br25_1, _d__br25_1__W0_0
+    _d__br46_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br35_2__W0_0*x18 + _d__br37_2__W0_0*x18 + _d__br40_2__W0_0*x18 - _d__br46_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br35_2__W0_0, _d__br37_2__W0_0, _d__br40_2__W0_0, _d__br46_2__W0_0
+    x214 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x32 - x3
+    del x3, x32, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x62 - W1_1*x61
+    del x61, x62
+    _d__br29_2__W0_1 = W2_0*x90 - W2_1*x89
+    del x90
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br35_2__W0_1 = (0.5)*W0_0*_d__2nab26_1__W0_1 - W0_1*x89 - x15
+    del x89, _d__2nab26_1__W0_1
+    _d__br37_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br40_2__W0_1 = x12
+    del x12
+    _d__br46_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br35_2__W0_1*x18 + _d__br37_2__W0_1*x18 + _d__br40_2__W0_1*x18 - _d__br46_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br35_2__W0_1, _d__br37_2__W0_1, _d__br40_2__W0_1, _d__br46_2__W0_1
+    x215 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x36 - W0_1*x35
+    del x35, x36
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x65 - W1_1*x64
+    del x64, x65
+    _d__br29_2__W0_2 = W2_0*x93 - W2_1*x92
+    _d__br35_2__W0_2 = W0_0*x93 - W0_1*x92
+    del x92, x93
+    _d__br37_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br40_2__W0_2 = W0_0*_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 - _d__br35_2__W0_2*x18 + _d__br37_2__W0_2*x18 + _d__br40_2__W0_2*x18 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2, _d__br35_2__W0_2, _d__br37_2__W0_2, _d__br40_2__W0_2
+    x216 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x96 - W2_1*x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__br35_2__W1_0 = W0_0*x96 - W0_1*x95
+    del x95, x96
+    _d__br37_2__W1_0 = _nab9_1
+    _d__br40_2__W1_0 = W0_0*_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0 - _d__br35_2__W1_0*x18 + _d__br37_2__W1_0*x18 + _d__br40_2__W1_0*x18
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0, _d__br35_2__W1_0, _d__br37_2__W1_0, _d__br40_2__W1_0
+    x217 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x99 - W2_1*x98
+    _d__br35_2__W1_1 = W0_0*x99 - W0_1*x98
+    del x98, x99
+    _d__br37_2__W1_1 = x48
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1 - _d__br35_2__W1_1*x18 + _d__br37_2__W1_1*x18
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1, _d__br35_2__W1_1, _d__br37_2__W1_1
+    x218 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x102 - W2_1*x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__br35_2__W1_2 = W0_0*x102 - W0_1*x101
+    del x101, x102
+    _d__br40_2__W1_2 = W0_0*_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2 - _d__br35_2__W1_2*x18 + _d__br40_2__W1_2*x18
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2, _d__br35_2__W1_2, _d__br40_2__W1_2
+    x219 = (0.5)*_d__2top_2__W1_2 + x186
+    del x186, _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x68 - W1_1*x67
+    del x67, x68
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x220 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x71 - W1_1*x70
+    del x70, x71
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x221 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x74 - W1_1*x73
+    del x73, x74
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x222 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__br7_2__W3_0 = W0_0*x39 - W0_1*x38
+    del x38, x39
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x223 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
+    _d__br7_2__W3_1 = W0_0*x42 - W0_1*x41
+    del x41, x42
+    _d__br12_2__W3_1 = x48
+    del x48
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x224 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
+    _d__br7_2__W3_2 = W0_0*x45 - W0_1*x44
+    del x44, x45
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x225 = (0.5)*_d__2top_2__W3_2 + x18
+    del x18, _d__2top_2__W3_2
+    _d__br46_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br46_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br46_2__W4_0
+    x226 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br46_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br46_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br46_2__W4_1
+    x227 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x228 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         W0_0,
         g_1,
-        x21,
+        x20,
         -g_0,
         W0_1,
         W0_2,
@@ -2189,7 +1945,7 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_1,
         W0_0,
         g_4,
-        x21,
+        x20,
         -g_3,
         W0_1,
         W0_2,
@@ -2197,12 +1953,16 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_4,
         W0_0,
         g_7,
-        x21,
+        x20,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
+        x120,
+        x121,
+        x122,
+        1.0,
         x123,
         x124,
         x125,
@@ -2214,115 +1974,111 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         x129,
         x130,
         x131,
-        1.0,
         x132,
         x133,
         x134,
+        1.0,
         x135,
         x136,
         x137,
-        1.0,
         x138,
         x139,
         x140,
+        1.0,
         x141,
         x142,
         x143,
-        1.0,
         x144,
         x145,
         x146,
+        1.0,
         x147,
         x148,
         x149,
-        1.0,
         x150,
         x151,
         x152,
+        1.0,
         x153,
         x154,
         x155,
-        1.0,
         x156,
         x157,
         x158,
+        1.0,
         x159,
         x160,
         x161,
-        1.0,
         x162,
         x163,
         x164,
+        1.0,
         x165,
         x166,
         x167,
-        1.0,
         x168,
         x169,
         x170,
+        1.0,
         x171,
         x172,
         x173,
-        1.0,
         x174,
         x175,
         x176,
+        1.0,
         x177,
         x178,
         x179,
-        1.0,
         x180,
         x181,
         x182,
+        1.0,
         x183,
         x184,
         x185,
-        1.0,
-        x186,
         x187,
         x188,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x189,
         x190,
         x191,
         x192,
         x193,
         x194,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
         x195,
         x196,
         x197,
         x198,
         x199,
         x200,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
         x201,
         x202,
         x203,
+        x204,
+        x205,
+        x206,
+        x207,
+        x208,
+        x209,
+        x210,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
+        x226,
+        x227,
+        x228,
     )
 
 
@@ -2384,291 +2140,241 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
-    x9 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    x18 = (eps1*eps1)
-    x19 = (eps2*eps2)
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x48 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x49 = -_nab10_0
-    x108 = W1_0 + x49
-    del x49
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x109 = W1_1 - _nab10_1
-    x110 = W1_2 + x48
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x104 = W1_0 + x48
     del x48
-    _nab50_0 = x12 + x15
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x105 = W1_1 - _nab9_1
+    x106 = W1_2 + x47
+    del x47
+    _nab41_0 = x12 + x15
     del x12
-    x111 = W2_0 - _nab50_0
-    del _nab50_0
-    _nab50_1 = x13 + x16
+    x107 = W2_0 - _nab41_0
+    del _nab41_0
+    _nab41_1 = x13 + x16
     del x13
-    x112 = W2_1 - _nab50_1
-    del _nab50_1
-    _nab50_2 = x14 + x17
+    x108 = W2_1 - _nab41_1
+    del _nab41_1
+    _nab41_2 = x14 + x17
     del x14
-    x113 = W2_2 - _nab50_2
-    del _nab50_2
-    _nab51_0 = x6 + x9
+    x109 = W2_2 - _nab41_2
+    del _nab41_2
+    _nab42_0 = x6 + x9
     del x6
-    x114 = W3_0 - _nab51_0
-    del _nab51_0
-    _nab51_1 = x10 + x7
+    x110 = W3_0 - _nab42_0
+    del _nab42_0
+    _nab42_1 = x10 + x7
     del x7
-    x115 = W3_1 - _nab51_1
-    del _nab51_1
-    _nab51_2 = x11 + x8
+    x111 = W3_1 - _nab42_1
+    del _nab42_1
+    _nab42_2 = x11 + x8
     del x8
-    x116 = W3_2 - _nab51_2
-    del _nab51_2
-    _nab52_0 = x0 + x3
+    x112 = W3_2 - _nab42_2
+    del _nab42_2
+    _nab43_0 = x0 + x3
     del x0
-    x117 = W4_0 - _nab52_0
-    del _nab52_0
-    _nab52_1 = x1 + x4
+    x113 = W4_0 - _nab43_0
+    del _nab43_0
+    _nab43_1 = x1 + x4
     del x1
-    x118 = W4_1 - _nab52_1
-    del _nab52_1
-    _nab52_2 = x2 + x5
+    x114 = W4_1 - _nab43_1
+    del _nab43_1
+    _nab43_2 = x2 + x5
     del x2
-    x119 = W4_2 - _nab52_2
-    del _nab52_2
+    x115 = W4_2 - _nab43_2
+    del _nab43_2
+    x116 = (eps1*eps1)
+    _br7_0 = 0.0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
+    _br35_0 = 0.0
+    _br37_0 = 0.0
+    _br40_0 = 0.0
+    _br46_0 = 0.0
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _adI34_0 = -W0_1*_Ib27_2 + W0_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib0_1 - _Ib0_2*x16
+    del _2nab26_2
+    _adI36_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib21_1*_nab9_2 - _Ib21_2*_nab9_1
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 - _Ib0_1*_br25_2 + _Ib0_2*_br25_1
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI44_0 = -W0_1*_Ib44_2 + W0_2*_Ib44_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI44_0 + _adI5_0 - x18*(_adI34_0 - _adI36_0 - _adI38_0)
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI34_0, _adI36_0, _adI38_0, _adI44_0
     _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI34_1 = W0_0*_Ib27_2 + _Ib0_2*x15
+    del _Ib27_2
+    _adI36_1 = W1_0*_Ib10_2 + _Ib21_2*_nab9_0
+    del _Ib21_2, _Ib10_2
+    _adI38_1 = W0_0*_Ib38_2 - _Ib0_2*_br25_0
+    del _Ib38_2
+    _adI44_1 = W0_0*_Ib44_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib44_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI44_1 + _adI5_1 - x18*(_adI34_1 - _adI36_1 - _adI38_1)
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI34_1, _adI36_1, _adI38_1, _adI44_1
     _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
-    _br7_0 = 0.0
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
-    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
-    del _Ib1_2
-    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
     del _Ib1_1
-    _br13_0 = 0.0
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
-    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
-    del _Ib15_1
-    _br17_0 = 0.0
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
-    del _br17_0
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
-    del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
-    del _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
-    del _Ib23_1
-    _br26_0 = 0.0
-    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
-    del _br26_0
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
-    del _Ib19_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
-    del _Ib19_1
-    _br33_0 = 0.0
-    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
-    del _br33_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
-    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
-    del _Ib36_2
-    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
-    del _Ib36_1
-    _br38_0 = 0.0
-    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
-    del _br38_0
-    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x16
-    del _2nab30_2
-    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x15
-    del _Ib31_2
-    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x15
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
     del _Ib31_1
-    _br41_0 = 0.0
-    _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
-    del _br41_0
-    _adI43_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib24_1*_nab10_2 - _Ib24_2*_nab10_1
-    _adI43_1 = W1_0*_Ib11_2 + _Ib24_2*_nab10_0
-    del _Ib24_2, _Ib11_2
-    _adI43_2 = -W1_0*_Ib11_1 - _Ib24_1*_nab10_0
-    del _Ib24_1, _Ib11_1
-    _br44_0 = 0.0
-    _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
-    del _br44_0
-    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
-    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
-    _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
-    _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
-    del _Ib46_2
-    _adI46_2 = -W0_0*_Ib46_1 + _Ib0_1*_br29_0
-    del _Ib46_1
-    _br48_0 = 0.0
-    _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
-    del _br48_0
-    _top_0 = -W1_0*x18 + W3_0*x19 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x19*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
-    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
-    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib53_2
-    _adI53_2 = -W0_0*_Ib53_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib53_1
-    _br55_0 = 0.0
-    _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
-    del _br55_0
-    x120 = -0.5*_2nab56_0 + _top_0
-    del _top_0, _2nab56_0
+    _adI34_2 = -W0_0*_Ib27_1 - _Ib0_1*x15
+    del _Ib27_1
+    _adI36_2 = -W1_0*_Ib10_1 - _Ib21_1*_nab9_0
+    del _Ib21_1, _Ib10_1
+    _adI38_2 = -W0_0*_Ib38_1 + _Ib0_1*_br25_0
+    del _Ib38_1
+    _adI44_2 = -W0_0*_Ib44_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib44_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI44_2 + _adI5_2 - x18*(_adI34_2 - _adI36_2 - _adI38_2)
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI34_2, _adI36_2, _adI38_2, _adI44_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br46_0 + _br7_0 - x18*(_br35_0 - _br37_0 - _br40_0)
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br35_0, _br37_0, _br40_0, _br46_0
+    x117 = -W1_0*x116 + W3_0*x18 + (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
     del _2nab4_0, x5
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
-    del _br7_1
-    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
     del _br3_2
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
-    del _br17_1
-    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x11
-    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
-    del _br26_1
-    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
-    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
-    del _br33_1
-    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
-    del _br35_2
-    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
-    del _br38_1
-    _br41_1 = -W0_0*x17 + (0.5)*W0_2*_2nab30_0
-    del _2nab30_0, x17
-    _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
-    del _br41_1
-    _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    del _nab10_2
-    _2nab45_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br44_1
-    del _br44_1
-    _br48_1 = -W0_0*_br29_2 + W0_2*_br29_0
-    del _br29_2
-    _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
-    del _br48_1
-    _top_1 = -W1_1*x18 + W3_1*x19 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x19*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
-    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
-    _br55_1 = -W0_0*W4_2 + W0_2*W4_0
-    _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
-    del _br55_1
-    x121 = -0.5*_2nab56_1 + _top_1
-    del _top_1, _2nab56_1
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br35_1 = -W0_0*x17 + (0.5)*W0_2*_2nab26_0
+    del _2nab26_0, x17
+    _br37_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    del _nab9_2
+    _br40_1 = -W0_0*_br25_2 + W0_2*_br25_0
+    del _br25_2
+    _br46_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br46_1 + _br7_1 - x18*(_br35_1 - _br37_1 - _br40_1)
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br35_1, _br37_1, _br40_1, _br46_1
+    x118 = -W1_1*x116 + W3_1*x18 + (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x4 - W0_1*x3
     del x3, x4
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
-    del _adI5_0, _adI5_1, _adI5_2, _br7_2
-    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
-    del _adI11_0, _adI11_1, _adI11_2, _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
     del _br3_0, _br3_1
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
-    del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x10 - W1_1*x9
+    _br23_2 = W1_0*x10 - W1_1*x9
     del x9, x10
-    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
-    del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x16 - W2_1*x15
-    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
-    del _adI31_0, _adI31_1, _adI31_2, _br33_2
-    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_1, _br35_0
-    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
-    del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _br41_2 = W0_0*x16 - W0_1*x15
+    _br29_2 = W2_0*x16 - W2_1*x15
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br35_2 = W0_0*x16 - W0_1*x15
     del x15, x16
-    _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
-    del _adI40_0, _adI40_1, _adI40_2, _br41_2
-    _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    del _nab10_0, _nab10_1
-    _2nab45_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br44_2
-    del _adI43_0, _adI43_1, _adI43_2, _br44_2
-    _br48_2 = W0_0*_br29_1 - W0_1*_br29_0
-    del _br29_0, _br29_1
-    _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
-    del _adI46_0, _adI46_1, _adI46_2, _br48_2
-    _top_2 = -W1_2*x18 + W3_2*x19 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x19*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
-    del x18, x19, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
-    _br55_2 = W0_0*W4_1 - W0_1*W4_0
-    _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
-    del _adI53_0, _adI53_1, _adI53_2, _br55_2
-    x122 = -0.5*_2nab56_2 + _top_2
-    del _top_2, _2nab56_2
+    _br37_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br40_2 = W0_0*_br25_1 - W0_1*_br25_0
+    del _br25_0, _br25_1
+    _br46_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br46_2 + _br7_2 - x18*(_br35_2 - _br37_2 - _br40_2)
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br35_2, _br37_2, _br40_2, _br46_2
+    x119 = -W1_2*x116 + W3_2*x18 + (0.5)*_2top_2
+    del x18, x116, _2top_2
     return (
         W0_0,
         W0_1,
         W0_2,
+        x104,
+        x105,
+        x106,
+        x107,
         x108,
         x109,
         x110,
@@ -2677,13 +2383,9 @@ def _stage_core(y, I, Iinv, eps1, eps2):
         x113,
         x114,
         x115,
-        x116,
         x117,
         x118,
         x119,
-        x120,
-        x121,
-        x122,
     )
 
 
@@ -2748,111 +2450,110 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del x2, _adI0_0, _adI0_1, _adI0_2
     x5 = (0.5)*_2nab4_2
-    _br21_0 = 0.0
-    x6 = -_br21_0
-    del _br21_0
-    _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x7 = -_br21_1
-    del _br21_1
-    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
-    x8 = -_br21_2
-    del _br21_2
-    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
-    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
     del x6
-    x9 = (0.5)*_2nab22_0
-    del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
     del x7
-    x10 = (0.5)*_2nab22_1
-    del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
-    del x8, _adI19_0, _adI19_1, _adI19_2
-    x11 = (0.5)*_2nab22_2
-    _br29_0 = 0.0
-    x12 = -_br29_0
-    _br29_1 = W0_0*W1_2 - W0_2*W1_0
-    x13 = -_br29_1
-    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x14 = -_br29_2
-    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
-    x15 = (0.5)*_2nab30_0
-    del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
     del x13
-    x16 = (0.5)*_2nab30_1
-    del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
-    del x14, _adI28_0, _adI28_1, _adI28_2
-    x17 = (0.5)*_2nab30_2
-    x18 = (eps1*eps1)
-    x19 = (eps2*eps2)
-    x20 = -W0_2
-    x21 = -W0_0
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    x19 = -W0_2
+    x20 = -W0_0
     _d__br3_1__W0_0 = W3_2
-    x22 = -_d__br3_1__W0_0
+    x21 = -_d__br3_1__W0_0
     _d__br3_1__W0_2 = -W3_0
-    x23 = -_d__br3_1__W0_2
-    _d__br3_1__W3_0 = x20
-    x24 = -_d__br3_1__W3_0
+    x22 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x19
+    x23 = -_d__br3_1__W3_0
     _d__br3_1__W3_2 = W0_0
-    x25 = -_d__br3_1__W3_2
+    x24 = -_d__br3_1__W3_2
     _d__br3_2__W0_0 = -W3_1
-    x26 = -_d__br3_2__W0_0
+    x25 = -_d__br3_2__W0_0
     _d__br3_2__W0_1 = W3_0
-    x27 = -_d__br3_2__W0_1
+    x26 = -_d__br3_2__W0_1
     _d__br3_2__W3_0 = W0_1
-    x28 = -_d__br3_2__W3_0
-    _d__br3_2__W3_1 = x21
-    x29 = -_d__br3_2__W3_1
+    x27 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x20
+    x28 = -_d__br3_2__W3_1
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
     _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
     _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x30 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x22
-    x31 = (0.5)*_d__2nab4_1__W0_0
+    x29 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x21
+    x30 = (0.5)*_d__2nab4_1__W0_0
     del _d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x26
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x25
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x32 = (0.5)*_d__2nab4_2__W0_0
+    x31 = (0.5)*_d__2nab4_2__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
     _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
     _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
     _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x33 = (0.5)*_d__2nab4_0__W0_1
+    x32 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x34 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x27
+    x33 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x26
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x35 = (0.5)*_d__2nab4_2__W0_1
+    x34 = (0.5)*_d__2nab4_2__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
     _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
     _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
     _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x36 = (0.5)*_d__2nab4_0__W0_2
+    x35 = (0.5)*_d__2nab4_0__W0_2
     del _d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x23
-    x37 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x22
+    x36 = (0.5)*_d__2nab4_1__W0_2
     del _d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x38 = (0.5)*_d__2nab4_2__W0_2
+    x37 = (0.5)*_d__2nab4_2__W0_2
     del _d__2nab4_2__W0_2
     _d__Ib1_1__W3_0 = I_01
     _d__Ib1_2__W3_0 = I_02
@@ -2860,1569 +2561,1384 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
     _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
     _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
-    x39 = (0.5)*_d__2nab4_0__W3_0
-    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x24
-    x40 = (0.5)*_d__2nab4_1__W3_0
+    x38 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x23
+    x39 = (0.5)*_d__2nab4_1__W3_0
     del _d__2nab4_1__W3_0
-    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x28
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x27
     del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
-    x41 = (0.5)*_d__2nab4_2__W3_0
+    x40 = (0.5)*_d__2nab4_2__W3_0
     _d__Ib1_1__W3_1 = I_11
     _d__Ib1_2__W3_1 = I_12
     _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
     _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
     _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
     _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
-    x42 = (0.5)*_d__2nab4_0__W3_1
+    x41 = (0.5)*_d__2nab4_0__W3_1
     _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
-    x43 = (0.5)*_d__2nab4_1__W3_1
+    x42 = (0.5)*_d__2nab4_1__W3_1
     del _d__2nab4_1__W3_1
-    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x29
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x28
     del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
-    x44 = (0.5)*_d__2nab4_2__W3_1
+    x43 = (0.5)*_d__2nab4_2__W3_1
     _d__Ib1_1__W3_2 = I_12
     _d__Ib1_2__W3_2 = I_22
     _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
     _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
     _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
     _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
-    x45 = (0.5)*_d__2nab4_0__W3_2
-    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x25
-    x46 = (0.5)*_d__2nab4_1__W3_2
+    x44 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x24
+    x45 = (0.5)*_d__2nab4_1__W3_2
     del _d__2nab4_1__W3_2
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    x47 = (0.5)*_d__2nab4_2__W3_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = W0_0*_Ib0_2
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x48 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x49 = -_nab10_0
-    x50 = -W2_0
-    _d__br21_1__W0_0 = W2_2
-    x51 = -_d__br21_1__W0_0
-    del _d__br21_1__W0_0
-    _d__br21_1__W0_2 = x50
-    x52 = -_d__br21_1__W0_2
-    del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x20
-    x53 = -_d__br21_1__W2_0
-    del _d__br21_1__W2_0
-    _d__br21_1__W2_2 = W0_0
-    x54 = -_d__br21_1__W2_2
-    del _d__br21_1__W2_2
-    _d__br21_2__W0_0 = -W2_1
-    x55 = -_d__br21_2__W0_0
-    del _d__br21_2__W0_0
-    _d__br21_2__W0_1 = W2_0
-    x56 = -_d__br21_2__W0_1
-    del _d__br21_2__W0_1
-    _d__br21_2__W2_0 = W0_1
-    x57 = -_d__br21_2__W2_0
-    del _d__br21_2__W2_0
-    _d__br21_2__W2_1 = x21
-    x58 = -_d__br21_2__W2_1
-    del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
-    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
-    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x59 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x51
-    x60 = (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x55
-    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x61 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
-    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
-    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
-    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x62 = (0.5)*_d__2nab22_0__W0_1
-    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x63 = (0.5)*_d__2nab22_1__W0_1
-    del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x56
-    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x64 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
-    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
-    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
-    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x65 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x52
-    x66 = (0.5)*_d__2nab22_1__W0_2
-    del _d__2nab22_1__W0_2
-    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
-    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x67 = (0.5)*_d__2nab22_2__W0_2
-    _d__Ib19_1__W2_0 = I_01
-    _d__Ib19_2__W2_0 = I_02
-    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
-    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
-    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
-    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x68 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x53
-    x69 = (0.5)*_d__2nab22_1__W2_0
-    del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x57
-    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x70 = (0.5)*_d__2nab22_2__W2_0
-    _d__Ib19_1__W2_1 = I_11
-    _d__Ib19_2__W2_1 = I_12
-    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
-    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
-    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
-    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x71 = (0.5)*_d__2nab22_0__W2_1
-    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x72 = (0.5)*_d__2nab22_1__W2_1
-    del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x58
-    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x73 = (0.5)*_d__2nab22_2__W2_1
-    _d__Ib19_1__W2_2 = I_12
-    _d__Ib19_2__W2_2 = I_22
-    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
-    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
-    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
-    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x74 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x54
-    x75 = (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
-    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x76 = (0.5)*_d__2nab22_2__W2_2
-    x77 = -W1_0
-    x78 = -W1_1
-    _d__br29_1__W0_0 = W1_2
-    x79 = -_d__br29_1__W0_0
-    _d__br29_1__W0_2 = x77
-    x80 = -_d__br29_1__W0_2
-    _d__br29_1__W1_0 = x20
-    del x20
-    x81 = -_d__br29_1__W1_0
-    _d__br29_1__W1_2 = W0_0
-    x82 = -_d__br29_1__W1_2
-    _d__br29_2__W0_0 = x78
-    x83 = -_d__br29_2__W0_0
-    _d__br29_2__W0_1 = W1_0
-    x84 = -_d__br29_2__W0_1
-    _d__br29_2__W1_0 = W0_1
-    x85 = -_d__br29_2__W1_0
-    _d__br29_2__W1_1 = x21
-    x86 = -_d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
-    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
-    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x87 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x79
-    x88 = (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x83
-    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x89 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
-    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
-    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
-    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x90 = (0.5)*_d__2nab30_0__W0_1
-    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x91 = (0.5)*_d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x84
-    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x92 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
-    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
-    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
-    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x93 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x80
-    x94 = (0.5)*_d__2nab30_1__W0_2
-    del _d__2nab30_1__W0_2
-    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
-    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x95 = (0.5)*_d__2nab30_2__W0_2
-    _d__Ib24_1__W1_0 = I_01
-    _d__Ib24_2__W1_0 = I_02
-    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
-    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
-    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
-    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x96 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x81
-    x97 = (0.5)*_d__2nab30_1__W1_0
-    del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x85
-    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x98 = (0.5)*_d__2nab30_2__W1_0
-    _d__Ib24_1__W1_1 = I_11
-    _d__Ib24_2__W1_1 = I_12
-    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
-    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
-    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
-    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x99 = (0.5)*_d__2nab30_0__W1_1
-    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x100 = (0.5)*_d__2nab30_1__W1_1
-    del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x86
-    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x101 = (0.5)*_d__2nab30_2__W1_1
-    _d__Ib24_1__W1_2 = I_12
-    _d__Ib24_2__W1_2 = I_22
-    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
-    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
-    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
-    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x102 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x82
-    x103 = (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
-    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x104 = (0.5)*_d__2nab30_2__W1_2
-    x105 = (0.5)*x19
-    x106 = -x18
-    del x18
-    x107 = -x19
+    x46 = (0.5)*_d__2nab4_2__W3_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x49 = -W2_0
+    _d__br18_1__W0_0 = W2_2
+    x50 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x49
+    x51 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x19
+    x52 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x53 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x54 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x55 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x56 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x20
+    x57 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x58 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x50
+    x59 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x54
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x60 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x55
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x63 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x64 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x51
+    x65 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x66 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x67 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x52
+    x68 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x56
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x69 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x57
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x72 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x73 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x53
+    x74 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x75 = (0.5)*_d__2nab19_2__W2_2
+    x76 = -W1_0
+    x77 = -W1_1
+    _d__br25_1__W0_0 = W1_2
+    x78 = -_d__br25_1__W0_0
+    _d__br25_1__W0_2 = x76
+    x79 = -_d__br25_1__W0_2
+    _d__br25_1__W1_0 = x19
     del x19
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
+    x80 = -_d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x81 = -_d__br25_1__W1_2
+    _d__br25_2__W0_0 = x77
+    x82 = -_d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x83 = -_d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x84 = -_d__br25_2__W1_0
+    _d__br25_2__W1_1 = x20
+    x85 = -_d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x86 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x78
+    x87 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x82
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x88 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x83
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x91 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x92 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x79
+    x93 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x94 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x95 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x80
+    x96 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x84
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x97 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x85
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x100 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x101 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x81
+    x102 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x103 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x116 = (eps1*eps1)
     _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
     _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
-    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
-    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
-    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
-    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    _br35_0 = 0.0
-    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
-    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
-    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
-    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
-    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x123 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x124 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x125 = -_d__nab10_0__W0_2
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x126 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x127 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x128 = -_d__nab10_1__W0_2
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x129 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x130 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x131 = -_d__nab10_2__W0_2
-    _d__nab50_0__W0_0 = x87
-    x132 = -_d__nab50_0__W0_0
-    del _d__nab50_0__W0_0
-    _d__nab50_0__W0_1 = x90
-    x133 = -_d__nab50_0__W0_1
-    del _d__nab50_0__W0_1
-    _d__nab50_0__W0_2 = x93
-    x134 = -_d__nab50_0__W0_2
-    del _d__nab50_0__W0_2
-    _d__nab50_0__W1_0 = x96
-    x135 = -_d__nab50_0__W1_0
-    del _d__nab50_0__W1_0
-    _d__nab50_0__W1_1 = x99
-    x136 = -_d__nab50_0__W1_1
-    del _d__nab50_0__W1_1
-    _d__nab50_0__W1_2 = x102
-    x137 = -_d__nab50_0__W1_2
-    del _d__nab50_0__W1_2
-    _d__nab50_1__W0_0 = x79 + x88
-    del x79
-    x138 = -_d__nab50_1__W0_0
-    del _d__nab50_1__W0_0
-    _d__nab50_1__W0_1 = x91
-    x139 = -_d__nab50_1__W0_1
-    del _d__nab50_1__W0_1
-    _d__nab50_1__W0_2 = x80 + x94
-    del x80
-    x140 = -_d__nab50_1__W0_2
-    del _d__nab50_1__W0_2
-    _d__nab50_1__W1_0 = x81 + x97
-    del x81
-    x141 = -_d__nab50_1__W1_0
-    del _d__nab50_1__W1_0
-    _d__nab50_1__W1_1 = x100
-    x142 = -_d__nab50_1__W1_1
-    del _d__nab50_1__W1_1
-    _d__nab50_1__W1_2 = x103 + x82
-    del x82
-    x143 = -_d__nab50_1__W1_2
-    del _d__nab50_1__W1_2
-    _d__nab50_2__W0_0 = x83 + x89
-    del x83
-    x144 = -_d__nab50_2__W0_0
-    del _d__nab50_2__W0_0
-    _d__nab50_2__W0_1 = x84 + x92
-    del x84
-    x145 = -_d__nab50_2__W0_1
-    del _d__nab50_2__W0_1
-    _d__nab50_2__W0_2 = x95
-    x146 = -_d__nab50_2__W0_2
-    del _d__nab50_2__W0_2
-    _d__nab50_2__W1_0 = x85 + x98
-    del x85
-    x147 = -_d__nab50_2__W1_0
-    del _d__nab50_2__W1_0
-    _d__nab50_2__W1_1 = x101 + x86
-    del x86
-    x148 = -_d__nab50_2__W1_1
-    del _d__nab50_2__W1_1
-    _d__nab50_2__W1_2 = x104
-    x149 = -_d__nab50_2__W1_2
-    del _d__nab50_2__W1_2
-    _d__nab51_0__W0_0 = x59
-    x150 = -_d__nab51_0__W0_0
-    del _d__nab51_0__W0_0
-    _d__nab51_0__W0_1 = x62
-    x151 = -_d__nab51_0__W0_1
-    del _d__nab51_0__W0_1
-    _d__nab51_0__W0_2 = x65
-    x152 = -_d__nab51_0__W0_2
-    del _d__nab51_0__W0_2
-    _d__nab51_0__W2_0 = x68
-    x153 = -_d__nab51_0__W2_0
-    del _d__nab51_0__W2_0
-    _d__nab51_0__W2_1 = x71
-    x154 = -_d__nab51_0__W2_1
-    del _d__nab51_0__W2_1
-    _d__nab51_0__W2_2 = x74
-    x155 = -_d__nab51_0__W2_2
-    del _d__nab51_0__W2_2
-    _d__nab51_1__W0_0 = x51 + x60
-    del x51
-    x156 = -_d__nab51_1__W0_0
-    del _d__nab51_1__W0_0
-    _d__nab51_1__W0_1 = x63
-    x157 = -_d__nab51_1__W0_1
-    del _d__nab51_1__W0_1
-    _d__nab51_1__W0_2 = x52 + x66
-    del x52
-    x158 = -_d__nab51_1__W0_2
-    del _d__nab51_1__W0_2
-    _d__nab51_1__W2_0 = x53 + x69
-    del x53
-    x159 = -_d__nab51_1__W2_0
-    del _d__nab51_1__W2_0
-    _d__nab51_1__W2_1 = x72
-    x160 = -_d__nab51_1__W2_1
-    del _d__nab51_1__W2_1
-    _d__nab51_1__W2_2 = x54 + x75
-    del x54
-    x161 = -_d__nab51_1__W2_2
-    del _d__nab51_1__W2_2
-    _d__nab51_2__W0_0 = x55 + x61
-    del x55
-    x162 = -_d__nab51_2__W0_0
-    del _d__nab51_2__W0_0
-    _d__nab51_2__W0_1 = x56 + x64
-    del x56
-    x163 = -_d__nab51_2__W0_1
-    del _d__nab51_2__W0_1
-    _d__nab51_2__W0_2 = x67
-    x164 = -_d__nab51_2__W0_2
-    del _d__nab51_2__W0_2
-    _d__nab51_2__W2_0 = x57 + x70
-    del x57
-    x165 = -_d__nab51_2__W2_0
-    del _d__nab51_2__W2_0
-    _d__nab51_2__W2_1 = x58 + x73
-    del x58
-    x166 = -_d__nab51_2__W2_1
-    del _d__nab51_2__W2_1
-    _d__nab51_2__W2_2 = x76
-    x167 = -_d__nab51_2__W2_2
-    del _d__nab51_2__W2_2
-    _d__nab52_0__W0_0 = x30
-    x168 = -_d__nab52_0__W0_0
-    del _d__nab52_0__W0_0
-    _d__nab52_0__W0_1 = x33
-    x169 = -_d__nab52_0__W0_1
-    del _d__nab52_0__W0_1
-    _d__nab52_0__W0_2 = x36
-    x170 = -_d__nab52_0__W0_2
-    del _d__nab52_0__W0_2
-    _d__nab52_0__W3_0 = x39
-    x171 = -_d__nab52_0__W3_0
-    del _d__nab52_0__W3_0
-    _d__nab52_0__W3_1 = x42
-    x172 = -_d__nab52_0__W3_1
-    del _d__nab52_0__W3_1
-    _d__nab52_0__W3_2 = x45
-    x173 = -_d__nab52_0__W3_2
-    del _d__nab52_0__W3_2
-    _d__nab52_1__W0_0 = x22 + x31
-    del x22
-    x174 = -_d__nab52_1__W0_0
-    del _d__nab52_1__W0_0
-    _d__nab52_1__W0_1 = x34
-    x175 = -_d__nab52_1__W0_1
-    del _d__nab52_1__W0_1
-    _d__nab52_1__W0_2 = x23 + x37
-    del x23
-    x176 = -_d__nab52_1__W0_2
-    del _d__nab52_1__W0_2
-    _d__nab52_1__W3_0 = x24 + x40
-    del x24
-    x177 = -_d__nab52_1__W3_0
-    del _d__nab52_1__W3_0
-    _d__nab52_1__W3_1 = x43
-    x178 = -_d__nab52_1__W3_1
-    del _d__nab52_1__W3_1
-    _d__nab52_1__W3_2 = x25 + x46
-    del x25
-    x179 = -_d__nab52_1__W3_2
-    del _d__nab52_1__W3_2
-    _d__nab52_2__W0_0 = x26 + x32
-    del x26
-    x180 = -_d__nab52_2__W0_0
-    del _d__nab52_2__W0_0
-    _d__nab52_2__W0_1 = x27 + x35
-    del x27
-    x181 = -_d__nab52_2__W0_1
-    del _d__nab52_2__W0_1
-    _d__nab52_2__W0_2 = x38
-    x182 = -_d__nab52_2__W0_2
-    del _d__nab52_2__W0_2
-    _d__nab52_2__W3_0 = x28 + x41
-    del x28
-    x183 = -_d__nab52_2__W3_0
-    del _d__nab52_2__W3_0
-    _d__nab52_2__W3_1 = x29 + x44
-    del x29
-    x184 = -_d__nab52_2__W3_1
-    del _d__nab52_2__W3_1
-    _d__nab52_2__W3_2 = x47
-    x185 = -_d__nab52_2__W3_2
-    del _d__nab52_2__W3_2
-    _d__Ib5_1__W0_0 = I_01*x30 + I_11*x31 + I_12*x32
-    _d__Ib5_2__W0_0 = I_02*x30 + I_12*x31 + I_22*x32
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x31 - _d__Ib0_2__W0_0*x4
-    del _d__2nab4_2__W0_0
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x30 + _Ib5_2 + _d__Ib0_2__W0_0*x3
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x30 - _Ib5_1 - _d__Ib0_1__W0_0*x3
-    del _d__Ib5_1__W0_0
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
-    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
-    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
-    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
-    del _d__Ib15_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x59 + I_11*x60 + I_12*x61
-    _d__Ib23_2__W0_0 = I_02*x59 + I_12*x60 + I_22*x61
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x60
-    del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x59
-    del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x59
-    del _d__Ib23_1__W0_0
-    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x87 + I_11*x88 + I_12*x89
-    _d__Ib31_2__W0_0 = I_02*x87 + I_12*x88 + I_22*x89
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x88
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x87
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x87
-    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
-    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
-    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
-    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + (0.5)*_2nab30_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab30_2__W0_0 - _Ib0_2*x88 - _d__Ib0_2__W0_0*x16
-    del _d__2nab30_2__W0_0
-    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x87 + _Ib31_2 + _d__Ib0_2__W0_0*x15
-    del _d__Ib31_2__W0_0
-    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x87 - _Ib31_1 - _d__Ib0_1__W0_0*x15
-    del _d__Ib31_1__W0_0
-    _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
-    _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
-    _d__adI43_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib24_2*_d__nab10_0__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
-    del _d__Ib11_1__W0_0
-    _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    _d__Ib46_1__W0_0 = -I_11*_d__br29_1__W0_0 - I_12*_d__br29_2__W0_0
-    _d__Ib46_2__W0_0 = -I_12*_d__br29_1__W0_0 - I_22*_d__br29_2__W0_0
-    _d__adI46_0__W0_0 = -W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + _Ib0_2*_d__br29_1__W0_0 + _br29_1*_d__Ib0_2__W0_0 - _br29_2*_d__Ib0_1__W0_0
-    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - _br29_0*_d__Ib0_2__W0_0
-    del _d__Ib46_2__W0_0
-    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + _br29_0*_d__Ib0_1__W0_0
-    del _d__Ib46_1__W0_0
-    _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x105 + _d__2nab45_0__W0_0*x105 + _d__2nab49_0__W0_0*x105 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
-    _d__adI53_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI53_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib53_2
-    del _d__Ib0_2__W0_0
-    _d__adI53_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib53_1
-    del _d__Ib0_1__W0_0
-    _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
-    x186 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab56_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x33 + I_11*x34 + I_12*x35
-    _d__Ib5_2__W0_1 = I_02*x33 + I_12*x34 + I_22*x35
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x34 - _Ib5_2 - _d__Ib0_2__W0_1*x4
-    del _2nab4_2, x34, _d__2nab4_2__W0_1, _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x33 + _d__Ib0_2__W0_1*x3
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x33 - _d__Ib0_1__W0_1*x3
-    del _d__Ib5_1__W0_1
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
-    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
-    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
-    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
-    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
-    del _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
-    del _d__Ib15_1__W0_1
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x62 + I_11*x63 + I_12*x64
-    _d__Ib23_2__W0_1 = I_02*x62 + I_12*x63 + I_22*x64
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x63
-    del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x62
-    del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x62
-    del _d__Ib23_1__W0_1
-    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x90 + I_11*x91 + I_12*x92
-    _d__Ib31_2__W0_1 = I_02*x90 + I_12*x91 + I_22*x92
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x91
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x90
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x90
-    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
-    del _Ib36_2
-    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
-    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
-    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_2nab30_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x91 - _Ib31_2 - _d__Ib0_2__W0_1*x16
-    del _d__2nab30_2__W0_1
-    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x90 + _d__Ib0_2__W0_1*x15
-    del _d__Ib31_2__W0_1
-    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x90 - _d__Ib0_1__W0_1*x15
-    del _d__Ib31_1__W0_1
-    _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
-    _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
-    _d__adI43_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib24_2*_d__nab10_0__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
-    del _d__Ib11_1__W0_1
-    _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    _d__Ib46_1__W0_1 = -I_12*_d__br29_2__W0_1
-    _d__Ib46_2__W0_1 = -I_22*_d__br29_2__W0_1
-    _d__adI46_0__W0_1 = -W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib0_1*_d__br29_2__W0_1 - _Ib46_2 + _br29_1*_d__Ib0_2__W0_1 - _br29_2*_d__Ib0_1__W0_1
-    del _Ib46_2
-    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - _br29_0*_d__Ib0_2__W0_1
-    del _d__Ib46_2__W0_1
-    _d__adI46_2__W0_1 = -W0_0*_d__Ib46_1__W0_1 + _br29_0*_d__Ib0_1__W0_1
-    del _d__Ib46_1__W0_1
-    _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x105 + _d__2nab45_0__W0_1*x105 + _d__2nab49_0__W0_1*x105 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
-    _d__adI53_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib53_2
-    del _Ib53_2
-    _d__adI53_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI53_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
-    x187 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab56_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x36 + I_11*x37 + I_12*x38
-    _d__Ib5_2__W0_2 = I_02*x36 + I_12*x37 + I_22*x38
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x38 - _Ib0_2*x37 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x36 + _d__Ib0_2__W0_2*x3
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x36 - _d__Ib0_1__W0_2*x3
-    del _d__Ib5_1__W0_2
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
-    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
-    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
-    del _Ib1_2
-    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
-    del _Ib1_1
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
-    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
-    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
-    del _Ib15_1
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
-    del _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
-    del _d__Ib15_1__W0_2
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x65 + I_11*x66 + I_12*x67
-    _d__Ib23_2__W0_2 = I_02*x65 + I_12*x66 + I_22*x67
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x66
-    del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x65
-    del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x65
-    del _d__Ib23_1__W0_2
-    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x93 + I_11*x94 + I_12*x95
-    _d__Ib31_2__W0_2 = I_02*x93 + I_12*x94 + I_22*x95
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x94
-    del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x93
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x93
-    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
-    del _Ib36_1
-    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
-    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
-    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x95 - _Ib0_2*x94 + _Ib31_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
-    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x93 + _d__Ib0_2__W0_2*x15
-    del _d__Ib31_2__W0_2
-    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x93 - _d__Ib0_1__W0_2*x15
-    del _d__Ib31_1__W0_2
-    _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
-    _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
-    _d__adI43_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib24_2*_d__nab10_0__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI43_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib24_1*_d__nab10_0__W0_2
-    del _d__Ib11_1__W0_2
-    _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
-    _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
-    _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
-    _d__adI46_0__W0_2 = -W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 + _br29_1*_d__Ib0_2__W0_2 - _br29_2*_d__Ib0_1__W0_2
-    del _Ib46_1
-    _d__adI46_1__W0_2 = W0_0*_d__Ib46_2__W0_2 - _br29_0*_d__Ib0_2__W0_2
-    del _d__Ib46_2__W0_2
-    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + _br29_0*_d__Ib0_1__W0_2
-    del _d__Ib46_1__W0_2
-    _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x105 + _d__2nab45_0__W0_2*x105 + _d__2nab49_0__W0_2*x105 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
-    _d__adI53_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib53_1
-    del _Ib53_1
-    _d__adI53_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI53_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
-    x188 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab56_0__W0_2
-    _d__Ib53_1__W4_0 = I_01
-    _d__Ib53_2__W4_0 = I_02
-    _d__adI53_0__W4_0 = -W0_1*_d__Ib53_2__W4_0 + W0_2*_d__Ib53_1__W4_0
-    _d__adI53_1__W4_0 = W0_0*_d__Ib53_2__W4_0 + _Ib0_2
-    del _d__Ib53_2__W4_0
-    _d__adI53_2__W4_0 = -W0_0*_d__Ib53_1__W4_0 - _Ib0_1
-    del _d__Ib53_1__W4_0
-    _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
-    x189 = -0.5*_d__2nab56_0__W4_0
-    del _d__2nab56_0__W4_0
-    _d__Ib53_1__W4_1 = I_11
-    _d__Ib53_2__W4_1 = I_12
-    _d__adI53_0__W4_1 = -W0_1*_d__Ib53_2__W4_1 + W0_2*_d__Ib53_1__W4_1 - _Ib0_2
-    _d__adI53_1__W4_1 = W0_0*_d__Ib53_2__W4_1
-    del _d__Ib53_2__W4_1
-    _d__adI53_2__W4_1 = -W0_0*_d__Ib53_1__W4_1
-    del _d__Ib53_1__W4_1
-    _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
-    x190 = -0.5*_d__2nab56_0__W4_1
-    del _d__2nab56_0__W4_1
-    _d__Ib53_1__W4_2 = I_12
-    _d__Ib53_2__W4_2 = I_22
-    _d__adI53_0__W4_2 = -W0_1*_d__Ib53_2__W4_2 + W0_2*_d__Ib53_1__W4_2 + _Ib0_1
-    _d__adI53_1__W4_2 = W0_0*_d__Ib53_2__W4_2
-    del _d__Ib53_2__W4_2
-    _d__adI53_2__W4_2 = -W0_0*_d__Ib53_1__W4_2
-    del _d__Ib53_1__W4_2
-    _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
-    x191 = -0.5*_d__2nab56_0__W4_2
-    del _d__2nab56_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
-    del x5, _d__2nab4_0__W0_0, x32
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    del _br3_2, _d__br3_2__W0_0
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x61 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x61
-    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
-    del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x89 + (0.5)*W2_2*_d__2nab30_0__W0_0
-    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
-    del _d__br33_1__W0_0
-    _d__br38_1__W0_0 = _br35_2
-    del _br35_2
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
-    del _d__br38_1__W0_0
-    _d__br41_1__W0_0 = -W0_0*x89 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x17
-    del _d__2nab30_0__W0_0, x89
-    _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
-    del _d__br41_1__W0_0
-    _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0
-    _d__2nab45_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br44_1__W0_0
-    del _d__br44_1__W0_0
-    _d__br48_1__W0_0 = -W0_0*_d__br29_2__W0_0 - _br29_2
-    del _br29_2, _d__br29_2__W0_0
-    _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
-    del _d__br48_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x105 + _d__2nab45_1__W0_0*x105 + _d__2nab49_1__W0_0*x105 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
-    _d__br55_1__W0_0 = -W4_2
-    _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
-    del _d__br55_1__W0_0
-    x192 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab56_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x35 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x35
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x64 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x64
-    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
-    del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x92 + (0.5)*W2_2*_d__2nab30_0__W0_1
-    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
-    del _d__br33_1__W0_1
-    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__br41_1__W0_1 = -W0_0*x92 + (0.5)*W0_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x92
-    _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
-    del _d__br41_1__W0_1
-    _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1
-    _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
-    del _d__br44_1__W0_1
-    _d__br48_1__W0_1 = -W0_0*_d__br29_2__W0_1
-    del _d__br29_2__W0_1
-    _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
-    del _d__br48_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x105 + _d__2nab45_1__W0_1*x105 + _d__2nab49_1__W0_1*x105 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
-    _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
-    x193 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab56_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x38 + W0_2*x36 + x3
-    del x38
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = _br3_0
-    del _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__br26_1__W0_2 = -W1_0*x67 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x67
-    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
-    del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x95 + (0.5)*W2_2*_d__2nab30_0__W0_2
-    del _d__2nab30_0__W0_2
-    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
-    del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = -_br35_0
-    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
-    del _d__br38_1__W0_2
-    _d__br41_1__W0_2 = -W0_0*x95 + W0_2*x93 + x15
-    del x95
-    _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
-    del _d__br41_1__W0_2
-    _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2
-    _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
-    del _d__br44_1__W0_2
-    _d__br48_1__W0_2 = _br29_0
-    del _br29_0
-    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 + _d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x105 + _d__2nab45_1__W0_2*x105 + _d__2nab49_1__W0_2*x105 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
-    _d__br55_1__W0_2 = W4_0
-    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 + _d__br55_1__W0_2
-    del _d__br55_1__W0_2
-    x194 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab56_1__W0_2
-    _d__br55_1__W4_0 = W0_2
-    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 + _d__br55_1__W4_0
-    del _d__br55_1__W4_0
-    x195 = -0.5*_d__2nab56_1__W4_0
-    del _d__2nab56_1__W4_0
-    _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
-    x196 = -0.5*_d__2nab56_1__W4_1
-    del _d__2nab56_1__W4_1
-    _d__br55_1__W4_2 = x21
-    del x21
-    _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
-    del _d__br55_1__W4_2
-    x197 = -0.5*_d__2nab56_1__W4_2
-    del _d__2nab56_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x31 - W0_1*x30 + x4
-    del x4, x30, x31
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    del _br3_1, _d__br3_1__W0_0
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x60 - W1_1*x59
-    del x59, x60
-    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x88 - W2_1*x87
-    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
-    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
-    _d__br38_2__W0_0 = -_br35_1
-    del _br35_1
-    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
-    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__br41_2__W0_0 = W0_0*x88 - W0_1*x87 + x16
-    del x87, x88
-    _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
-    del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
-    _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
-    _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
-    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
-    _d__br48_2__W0_0 = W0_0*_d__br29_1__W0_0 + _br29_1
-    del _br29_1, _d__br29_1__W0_0
-    _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
-    del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x105 + _d__2nab45_2__W0_0*x105 + _d__2nab49_2__W0_0*x105 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
-    _d__br55_2__W0_0 = W4_1
-    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + _d__br55_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0, _d__br55_2__W0_0
-    x198 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab56_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x33 - x3
-    del x3, x33, _d__2nab4_1__W0_1
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x0
-    del x0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x63 - W1_1*x62
-    del x62, x63
-    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x91 - W2_1*x90
-    del x91
-    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
-    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__br38_2__W0_1 = _br35_0
-    del _br35_0
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
-    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
-    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x90 - x15
-    del x90, _d__2nab30_1__W0_1
-    _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
-    del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
-    _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
-    _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
-    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
-    _d__br48_2__W0_1 = x12
-    del x12
-    _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
-    del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x105 + _d__2nab45_2__W0_1*x105 + _d__2nab49_2__W0_1*x105 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
-    _d__br55_2__W0_1 = -W4_0
-    _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
-    x199 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab56_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x37 - W0_1*x36
-    del x36, x37
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x66 - W1_1*x65
-    del x65, x66
-    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x94 - W2_1*x93
-    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
-    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
-    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
-    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__br41_2__W0_2 = W0_0*x94 - W0_1*x93
-    del x93, x94
-    _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
-    del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
-    _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
-    _d__2nab45_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2 + _d__br44_2__W0_2
-    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2, _d__br44_2__W0_2
-    _d__br48_2__W0_2 = W0_0*_d__br29_1__W0_2
-    del _d__br29_1__W0_2
-    _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
-    del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x105 + _d__2nab45_2__W0_2*x105 + _d__2nab49_2__W0_2*x105 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
-    _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x200 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab56_2__W0_2
-    _d__br55_2__W4_0 = -W0_1
-    _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
-    del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
-    x201 = -0.5*_d__2nab56_2__W4_0
-    del _d__2nab56_2__W4_0
-    _d__br55_2__W4_1 = W0_0
-    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 + _d__br55_2__W4_1
-    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1, _d__br55_2__W4_1
-    x202 = -0.5*_d__2nab56_2__W4_1
-    del _d__2nab56_2__W4_1
-    _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
-    del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
-    x203 = -0.5*_d__2nab56_2__W4_2
-    del _d__2nab56_2__W4_2
-    _d__Ib5_1__W3_0 = I_01*x39 + I_11*x40 + I_12*x41
-    _d__Ib5_1__W3_1 = I_01*x42 + I_11*x43 + I_12*x44
-    _d__Ib5_1__W3_2 = I_01*x45 + I_11*x46 + I_12*x47
-    _d__Ib5_2__W3_0 = I_02*x39 + I_12*x40 + I_22*x41
-    _d__Ib5_2__W3_1 = I_02*x42 + I_12*x43 + I_22*x44
-    _d__Ib5_2__W3_2 = I_02*x45 + I_12*x46 + I_22*x47
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x40
-    del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x43
-    del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x46
-    del _d__2nab4_2__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x39
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x42
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x45
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x39
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x42
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x45
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*x41 + (0.5)*W0_2*_d__2nab4_0__W3_0
-    del _d__2nab4_0__W3_0, x41
-    _d__br7_1__W3_1 = -W0_0*x44 + (0.5)*W0_2*_d__2nab4_0__W3_1
-    del _d__2nab4_0__W3_1, x44
-    _d__br7_1__W3_2 = -W0_0*x47 + (0.5)*W0_2*_d__2nab4_0__W3_2
-    del _d__2nab4_0__W3_2, x47
-    _d__br7_2__W3_0 = W0_0*x40 - W0_1*x39
-    del x39, x40
-    _d__br7_2__W3_1 = W0_0*x43 - W0_1*x42
-    del x42, x43
-    _d__br7_2__W3_2 = W0_0*x46 - W0_1*x45
-    del x45, x46
-    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
-    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
-    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
-    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
-    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
-    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
-    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
-    del _d__Ib1_2__W3_0
-    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
-    del _d__Ib1_2__W3_1
-    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
-    del _d__Ib1_2__W3_2
-    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
-    del _d__Ib1_1__W3_0
-    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
-    del _d__Ib1_1__W3_1
-    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
-    del _d__Ib1_1__W3_2
-    _d__br13_1__W3_0 = x48
-    _d__br13_1__W3_2 = _nab10_0
-    _d__br13_2__W3_0 = _nab10_1
-    _d__br13_2__W3_1 = x49
-    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
-    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
-    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
-    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
-    del _d__br13_1__W3_0
-    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
-    del _d__br13_1__W3_2
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
-    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
-    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
-    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
-    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
-    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
-    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
-    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
-    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
-    del _d__Ib15_2__W3_0
-    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
-    del _d__Ib15_2__W3_1
-    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
-    del _d__Ib15_2__W3_2
-    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
-    del _d__Ib15_1__W3_0
-    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
-    del _d__Ib15_1__W3_1
-    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
-    del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
-    del _d__br3_2__W3_0
-    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
-    del _d__br3_2__W3_1
-    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
-    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
-    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
-    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
-    del _d__br17_1__W3_0
-    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
-    del _d__br17_1__W3_1
-    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
-    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
-    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
-    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
-    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
-    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
-    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x68 + I_11*x69 + I_12*x70
-    _d__Ib23_1__W2_1 = I_01*x71 + I_11*x72 + I_12*x73
-    _d__Ib23_1__W2_2 = I_01*x74 + I_11*x75 + I_12*x76
-    _d__Ib23_2__W2_0 = I_02*x68 + I_12*x69 + I_22*x70
-    _d__Ib23_2__W2_1 = I_02*x71 + I_12*x72 + I_22*x73
-    _d__Ib23_2__W2_2 = I_02*x74 + I_12*x75 + I_22*x76
-    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
-    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
-    del _2nab22_2
-    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x69
-    del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x72
-    del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x75
-    del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
-    del _Ib23_2
-    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
-    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x68
-    del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x71
-    del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x74
-    del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
-    del _Ib23_1
-    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
-    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x68
-    del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x71
-    del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x74
-    del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x11
-    del x11
-    _d__br26_1__W1_2 = x9
-    _d__br26_1__W2_0 = -W1_0*x70 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x70
-    _d__br26_1__W2_1 = -W1_0*x73 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x73
-    _d__br26_1__W2_2 = -W1_0*x76 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x76
-    _d__br26_2__W1_0 = x10
-    del x10
-    _d__br26_2__W1_1 = -x9
-    del x9
-    _d__br26_2__W2_0 = W1_0*x69 - W1_1*x68
-    del x68, x69
-    _d__br26_2__W2_1 = W1_0*x72 - W1_1*x71
-    del x71, x72
-    _d__br26_2__W2_2 = W1_0*x75 - W1_1*x74
-    del x74, x75
-    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
-    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
-    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
-    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
-    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
-    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
-    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
-    del _d__br26_1__W1_0
-    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
-    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
-    del _d__br26_1__W1_2
-    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
-    del _d__br26_1__W2_0
-    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
-    del _d__br26_1__W2_1
-    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
-    del _d__br26_1__W2_2
-    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
-    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
-    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
-    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
-    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
-    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
-    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
-    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
-    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x96 + I_11*x97 + I_12*x98
-    _d__Ib31_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101
-    _d__Ib31_1__W1_2 = I_01*x102 + I_11*x103 + I_12*x104
-    _d__Ib31_2__W1_0 = I_02*x96 + I_12*x97 + I_22*x98
-    _d__Ib31_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101
-    _d__Ib31_2__W1_2 = I_02*x102 + I_12*x103 + I_22*x104
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x97
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x100
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x103
-    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
-    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
-    del _2nab30_2
-    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x96
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x99
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x102
-    del _Ib19_2
-    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
-    del _d__Ib19_2__W2_0, _Ib31_2
-    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
-    del _d__Ib19_2__W2_1
-    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
-    del _d__Ib19_2__W2_2
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x96
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x99
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x102
-    del _Ib19_1
-    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
-    del _d__Ib19_1__W2_0, _Ib31_1
-    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
-    del _d__Ib19_1__W2_1
-    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
-    del _d__Ib19_1__W2_2
-    _d__br33_1__W1_0 = -W2_0*x98 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    _d__br33_1__W1_1 = -W2_0*x101 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    _d__br33_1__W1_2 = -W2_0*x104 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    _d__br33_1__W2_0 = -x17
-    del x17
-    _d__br33_1__W2_2 = x15
-    _d__br33_2__W1_0 = W2_0*x97 - W2_1*x96
-    _d__br33_2__W1_1 = W2_0*x100 - W2_1*x99
-    _d__br33_2__W1_2 = W2_0*x103 - W2_1*x102
-    _d__br33_2__W2_0 = x16
-    del x16
-    _d__br33_2__W2_1 = -x15
-    del x15
-    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
-    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
-    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
-    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
-    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
-    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
-    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
-    del _d__br33_1__W1_0
-    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
-    del _d__br33_1__W1_1
-    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
-    del _d__br33_1__W1_2
-    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
-    del _d__br33_1__W2_0
-    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
-    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
-    del _d__br33_1__W2_2
-    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
-    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
-    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
-    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
-    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
-    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
-    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
-    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
-    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
-    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
-    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
-    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = -W2_2
-    _d__br35_1__W1_2 = W2_0
-    _d__br35_1__W2_0 = W1_2
-    _d__br35_1__W2_2 = x77
-    del x77
-    _d__br35_2__W1_0 = W2_1
-    _d__br35_2__W1_1 = x50
-    del x50
-    _d__br35_2__W2_0 = x78
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x120 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x121 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x122 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x123 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x124 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x125 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x126 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x127 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x128 = -_d__nab9_2__W0_2
+    _d__nab41_0__W0_0 = x86
+    x129 = -_d__nab41_0__W0_0
+    del _d__nab41_0__W0_0
+    _d__nab41_0__W0_1 = x89
+    x130 = -_d__nab41_0__W0_1
+    del _d__nab41_0__W0_1
+    _d__nab41_0__W0_2 = x92
+    x131 = -_d__nab41_0__W0_2
+    del _d__nab41_0__W0_2
+    _d__nab41_0__W1_0 = x95
+    x132 = -_d__nab41_0__W1_0
+    del _d__nab41_0__W1_0
+    _d__nab41_0__W1_1 = x98
+    x133 = -_d__nab41_0__W1_1
+    del _d__nab41_0__W1_1
+    _d__nab41_0__W1_2 = x101
+    x134 = -_d__nab41_0__W1_2
+    del _d__nab41_0__W1_2
+    _d__nab41_1__W0_0 = x78 + x87
     del x78
-    _d__br35_2__W2_1 = W1_0
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
-    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
-    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
-    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
-    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
-    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
-    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
-    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
-    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
-    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
-    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
-    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
-    del _d__Ib36_2__W1_0
-    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
-    del _d__Ib36_2__W1_1
-    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
-    del _d__Ib36_2__W1_2
-    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
-    del _d__Ib36_2__W2_0
-    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
-    del _d__Ib36_2__W2_1
-    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
-    del _d__Ib36_2__W2_2
-    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
-    del _d__Ib36_1__W1_0
-    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
-    del _d__Ib36_1__W1_1
-    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
-    del _d__Ib36_1__W1_2
-    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
-    del _d__Ib36_1__W2_0
-    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
-    del _d__Ib36_1__W2_1
-    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
-    del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
-    del _d__br35_2__W1_0
-    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
-    del _d__br35_2__W1_1
-    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
-    del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
-    del _d__br35_2__W2_1
-    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
-    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
-    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
-    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
-    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
-    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
-    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
-    del _d__br38_1__W1_0
-    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
-    del _d__br38_1__W1_1
-    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
-    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
-    del _d__br38_1__W2_0
-    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
-    del _d__br38_1__W2_1
-    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
-    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
-    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
-    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
-    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
-    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
-    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
-    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
-    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
-    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
-    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
-    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
-    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x97
-    del _d__2nab30_2__W1_0
-    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x100
-    del _d__2nab30_2__W1_1
-    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x103
-    del _d__2nab30_2__W1_2
-    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x96
+    x135 = -_d__nab41_1__W0_0
+    del _d__nab41_1__W0_0
+    _d__nab41_1__W0_1 = x90
+    x136 = -_d__nab41_1__W0_1
+    del _d__nab41_1__W0_1
+    _d__nab41_1__W0_2 = x79 + x93
+    del x79
+    x137 = -_d__nab41_1__W0_2
+    del _d__nab41_1__W0_2
+    _d__nab41_1__W1_0 = x80 + x96
+    del x80
+    x138 = -_d__nab41_1__W1_0
+    del _d__nab41_1__W1_0
+    _d__nab41_1__W1_1 = x99
+    x139 = -_d__nab41_1__W1_1
+    del _d__nab41_1__W1_1
+    _d__nab41_1__W1_2 = x102 + x81
+    del x81
+    x140 = -_d__nab41_1__W1_2
+    del _d__nab41_1__W1_2
+    _d__nab41_2__W0_0 = x82 + x88
+    del x82
+    x141 = -_d__nab41_2__W0_0
+    del _d__nab41_2__W0_0
+    _d__nab41_2__W0_1 = x83 + x91
+    del x83
+    x142 = -_d__nab41_2__W0_1
+    del _d__nab41_2__W0_1
+    _d__nab41_2__W0_2 = x94
+    x143 = -_d__nab41_2__W0_2
+    del _d__nab41_2__W0_2
+    _d__nab41_2__W1_0 = x84 + x97
+    del x84
+    x144 = -_d__nab41_2__W1_0
+    del _d__nab41_2__W1_0
+    _d__nab41_2__W1_1 = x100 + x85
+    del x85
+    x145 = -_d__nab41_2__W1_1
+    del _d__nab41_2__W1_1
+    _d__nab41_2__W1_2 = x103
+    x146 = -_d__nab41_2__W1_2
+    del _d__nab41_2__W1_2
+    _d__nab42_0__W0_0 = x58
+    x147 = -_d__nab42_0__W0_0
+    del _d__nab42_0__W0_0
+    _d__nab42_0__W0_1 = x61
+    x148 = -_d__nab42_0__W0_1
+    del _d__nab42_0__W0_1
+    _d__nab42_0__W0_2 = x64
+    x149 = -_d__nab42_0__W0_2
+    del _d__nab42_0__W0_2
+    _d__nab42_0__W2_0 = x67
+    x150 = -_d__nab42_0__W2_0
+    del _d__nab42_0__W2_0
+    _d__nab42_0__W2_1 = x70
+    x151 = -_d__nab42_0__W2_1
+    del _d__nab42_0__W2_1
+    _d__nab42_0__W2_2 = x73
+    x152 = -_d__nab42_0__W2_2
+    del _d__nab42_0__W2_2
+    _d__nab42_1__W0_0 = x50 + x59
+    del x50
+    x153 = -_d__nab42_1__W0_0
+    del _d__nab42_1__W0_0
+    _d__nab42_1__W0_1 = x62
+    x154 = -_d__nab42_1__W0_1
+    del _d__nab42_1__W0_1
+    _d__nab42_1__W0_2 = x51 + x65
+    del x51
+    x155 = -_d__nab42_1__W0_2
+    del _d__nab42_1__W0_2
+    _d__nab42_1__W2_0 = x52 + x68
+    del x52
+    x156 = -_d__nab42_1__W2_0
+    del _d__nab42_1__W2_0
+    _d__nab42_1__W2_1 = x71
+    x157 = -_d__nab42_1__W2_1
+    del _d__nab42_1__W2_1
+    _d__nab42_1__W2_2 = x53 + x74
+    del x53
+    x158 = -_d__nab42_1__W2_2
+    del _d__nab42_1__W2_2
+    _d__nab42_2__W0_0 = x54 + x60
+    del x54
+    x159 = -_d__nab42_2__W0_0
+    del _d__nab42_2__W0_0
+    _d__nab42_2__W0_1 = x55 + x63
+    del x55
+    x160 = -_d__nab42_2__W0_1
+    del _d__nab42_2__W0_1
+    _d__nab42_2__W0_2 = x66
+    x161 = -_d__nab42_2__W0_2
+    del _d__nab42_2__W0_2
+    _d__nab42_2__W2_0 = x56 + x69
+    del x56
+    x162 = -_d__nab42_2__W2_0
+    del _d__nab42_2__W2_0
+    _d__nab42_2__W2_1 = x57 + x72
+    del x57
+    x163 = -_d__nab42_2__W2_1
+    del _d__nab42_2__W2_1
+    _d__nab42_2__W2_2 = x75
+    x164 = -_d__nab42_2__W2_2
+    del _d__nab42_2__W2_2
+    _d__nab43_0__W0_0 = x29
+    x165 = -_d__nab43_0__W0_0
+    del _d__nab43_0__W0_0
+    _d__nab43_0__W0_1 = x32
+    x166 = -_d__nab43_0__W0_1
+    del _d__nab43_0__W0_1
+    _d__nab43_0__W0_2 = x35
+    x167 = -_d__nab43_0__W0_2
+    del _d__nab43_0__W0_2
+    _d__nab43_0__W3_0 = x38
+    x168 = -_d__nab43_0__W3_0
+    del _d__nab43_0__W3_0
+    _d__nab43_0__W3_1 = x41
+    x169 = -_d__nab43_0__W3_1
+    del _d__nab43_0__W3_1
+    _d__nab43_0__W3_2 = x44
+    x170 = -_d__nab43_0__W3_2
+    del _d__nab43_0__W3_2
+    _d__nab43_1__W0_0 = x21 + x30
+    del x21
+    x171 = -_d__nab43_1__W0_0
+    del _d__nab43_1__W0_0
+    _d__nab43_1__W0_1 = x33
+    x172 = -_d__nab43_1__W0_1
+    del _d__nab43_1__W0_1
+    _d__nab43_1__W0_2 = x22 + x36
+    del x22
+    x173 = -_d__nab43_1__W0_2
+    del _d__nab43_1__W0_2
+    _d__nab43_1__W3_0 = x23 + x39
+    del x23
+    x174 = -_d__nab43_1__W3_0
+    del _d__nab43_1__W3_0
+    _d__nab43_1__W3_1 = x42
+    x175 = -_d__nab43_1__W3_1
+    del _d__nab43_1__W3_1
+    _d__nab43_1__W3_2 = x24 + x45
+    del x24
+    x176 = -_d__nab43_1__W3_2
+    del _d__nab43_1__W3_2
+    _d__nab43_2__W0_0 = x25 + x31
+    del x25
+    x177 = -_d__nab43_2__W0_0
+    del _d__nab43_2__W0_0
+    _d__nab43_2__W0_1 = x26 + x34
+    del x26
+    x178 = -_d__nab43_2__W0_1
+    del _d__nab43_2__W0_1
+    _d__nab43_2__W0_2 = x37
+    x179 = -_d__nab43_2__W0_2
+    del _d__nab43_2__W0_2
+    _d__nab43_2__W3_0 = x27 + x40
+    del x27
+    x180 = -_d__nab43_2__W3_0
+    del _d__nab43_2__W3_0
+    _d__nab43_2__W3_1 = x28 + x43
+    del x28
+    x181 = -_d__nab43_2__W3_1
+    del _d__nab43_2__W3_1
+    _d__nab43_2__W3_2 = x46
+    x182 = -_d__nab43_2__W3_2
+    del _d__nab43_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x29 + I_11*x30 + I_12*x31
+    _d__Ib5_2__W0_0 = I_02*x29 + I_12*x30 + I_22*x31
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x30 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60
+    _d__Ib20_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x59
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x86 + I_11*x87 + I_12*x88
+    _d__Ib27_2__W0_0 = I_02*x86 + I_12*x87 + I_22*x88
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x87
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI34_0__W0_0 = -W0_1*_d__Ib27_2__W0_0 + W0_2*_d__Ib27_1__W0_0 + (0.5)*_2nab26_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab26_2__W0_0 - _Ib0_2*x87 - _d__Ib0_2__W0_0*x16
+    del _d__2nab26_2__W0_0
+    _d__adI36_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib21_1*_d__nab9_2__W0_0 - _Ib21_2*_d__nab9_1__W0_0
+    _d__Ib38_1__W0_0 = -I_11*_d__br25_1__W0_0 - I_12*_d__br25_2__W0_0
+    _d__Ib38_2__W0_0 = -I_12*_d__br25_1__W0_0 - I_22*_d__br25_2__W0_0
+    _d__adI38_0__W0_0 = -W0_1*_d__Ib38_2__W0_0 + W0_2*_d__Ib38_1__W0_0 - _Ib0_1*_d__br25_2__W0_0 + _Ib0_2*_d__br25_1__W0_0 + _br25_1*_d__Ib0_2__W0_0 - _br25_2*_d__Ib0_1__W0_0
+    _d__adI44_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI34_0__W0_0*x18 + _d__adI36_0__W0_0*x18 + _d__adI38_0__W0_0*x18 - _d__adI44_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI34_0__W0_0, _d__adI36_0__W0_0, _d__adI38_0__W0_0, _d__adI44_0__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x29 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x58
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x86
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI34_1__W0_0 = W0_0*_d__Ib27_2__W0_0 + _Ib0_2*x86 + _Ib27_2 + _d__Ib0_2__W0_0*x15
+    del _d__Ib27_2__W0_0
+    _d__adI36_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib21_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI38_1__W0_0 = W0_0*_d__Ib38_2__W0_0 + _Ib38_2 - _br25_0*_d__Ib0_2__W0_0
+    del _d__Ib38_2__W0_0
+    _d__adI44_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib44_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI34_1__W0_0*x18 + _d__adI36_1__W0_0*x18 + _d__adI38_1__W0_0*x18 - _d__adI44_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI34_1__W0_0, _d__adI36_1__W0_0, _d__adI38_1__W0_0, _d__adI44_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x29 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x58
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x86
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI34_2__W0_0 = -W0_0*_d__Ib27_1__W0_0 - _Ib0_1*x86 - _Ib27_1 - _d__Ib0_1__W0_0*x15
+    del _d__Ib27_1__W0_0
+    _d__adI36_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib21_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI38_2__W0_0 = -W0_0*_d__Ib38_1__W0_0 - _Ib38_1 + _br25_0*_d__Ib0_1__W0_0
+    del _d__Ib38_1__W0_0
+    _d__adI44_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib44_1
+    del _d__Ib0_1__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI34_2__W0_0*x18 + _d__adI36_2__W0_0*x18 + _d__adI38_2__W0_0*x18 - _d__adI44_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI34_2__W0_0, _d__adI36_2__W0_0, _d__adI38_2__W0_0, _d__adI44_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x183 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x32 + I_11*x33 + I_12*x34
+    _d__Ib5_2__W0_1 = I_02*x32 + I_12*x33 + I_22*x34
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x33 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x33, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x61 + I_11*x62 + I_12*x63
+    _d__Ib20_2__W0_1 = I_02*x61 + I_12*x62 + I_22*x63
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x62
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x89 + I_11*x90 + I_12*x91
+    _d__Ib27_2__W0_1 = I_02*x89 + I_12*x90 + I_22*x91
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x90
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI34_0__W0_1 = -W0_1*_d__Ib27_2__W0_1 + W0_2*_d__Ib27_1__W0_1 + (0.5)*_2nab26_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab26_2__W0_1 - _Ib0_2*x90 - _Ib27_2 - _d__Ib0_2__W0_1*x16
+    del _d__2nab26_2__W0_1
+    _d__adI36_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib21_1*_d__nab9_2__W0_1 - _Ib21_2*_d__nab9_1__W0_1
+    _d__Ib38_1__W0_1 = -I_12*_d__br25_2__W0_1
+    _d__Ib38_2__W0_1 = -I_22*_d__br25_2__W0_1
+    _d__adI38_0__W0_1 = -W0_1*_d__Ib38_2__W0_1 + W0_2*_d__Ib38_1__W0_1 - _Ib0_1*_d__br25_2__W0_1 - _Ib38_2 + _br25_1*_d__Ib0_2__W0_1 - _br25_2*_d__Ib0_1__W0_1
+    del _Ib38_2
+    _d__adI44_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib44_2
+    del _Ib44_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI34_0__W0_1*x18 + _d__adI36_0__W0_1*x18 + _d__adI38_0__W0_1*x18 - _d__adI44_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI34_0__W0_1, _d__adI36_0__W0_1, _d__adI38_0__W0_1, _d__adI44_0__W0_1
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x32 + _d__Ib0_2__W0_1*x3
+    del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x61
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x89
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI34_1__W0_1 = W0_0*_d__Ib27_2__W0_1 + _Ib0_2*x89 + _d__Ib0_2__W0_1*x15
+    del _d__Ib27_2__W0_1
+    _d__adI36_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib21_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI38_1__W0_1 = W0_0*_d__Ib38_2__W0_1 - _br25_0*_d__Ib0_2__W0_1
+    del _d__Ib38_2__W0_1
+    _d__adI44_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI34_1__W0_1*x18 + _d__adI36_1__W0_1*x18 + _d__adI38_1__W0_1*x18 - _d__adI44_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI34_1__W0_1, _d__adI36_1__W0_1, _d__adI38_1__W0_1, _d__adI44_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x32 - _d__Ib0_1__W0_1*x3
+    del _d__Ib5_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x61
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x89
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI34_2__W0_1 = -W0_0*_d__Ib27_1__W0_1 - _Ib0_1*x89 - _d__Ib0_1__W0_1*x15
+    del _d__Ib27_1__W0_1
+    _d__adI36_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib21_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI38_2__W0_1 = -W0_0*_d__Ib38_1__W0_1 + _br25_0*_d__Ib0_1__W0_1
+    del _d__Ib38_1__W0_1
+    _d__adI44_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI34_2__W0_1*x18 + _d__adI36_2__W0_1*x18 + _d__adI38_2__W0_1*x18 - _d__adI44_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI34_2__W0_1, _d__adI36_2__W0_1, _d__adI38_2__W0_1, _d__adI44_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x184 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x35 + I_11*x36 + I_12*x37
+    _d__Ib5_2__W0_2 = I_02*x35 + I_12*x36 + I_22*x37
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x37 - _Ib0_2*x36 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x64 + I_11*x65 + I_12*x66
+    _d__Ib20_2__W0_2 = I_02*x64 + I_12*x65 + I_22*x66
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x65
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x92 + I_11*x93 + I_12*x94
+    _d__Ib27_2__W0_2 = I_02*x92 + I_12*x93 + I_22*x94
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x93
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI34_0__W0_2 = -W0_1*_d__Ib27_2__W0_2 + W0_2*_d__Ib27_1__W0_2 + _Ib0_1*x94 - _Ib0_2*x93 + _Ib27_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI36_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib21_1*_d__nab9_2__W0_2 - _Ib21_2*_d__nab9_1__W0_2
+    _d__Ib38_1__W0_2 = -I_11*_d__br25_1__W0_2
+    _d__Ib38_2__W0_2 = -I_12*_d__br25_1__W0_2
+    _d__adI38_0__W0_2 = -W0_1*_d__Ib38_2__W0_2 + W0_2*_d__Ib38_1__W0_2 + _Ib0_2*_d__br25_1__W0_2 + _Ib38_1 + _br25_1*_d__Ib0_2__W0_2 - _br25_2*_d__Ib0_1__W0_2
+    del _Ib38_1
+    _d__adI44_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib44_1
+    del _Ib44_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI34_0__W0_2*x18 + _d__adI36_0__W0_2*x18 + _d__adI38_0__W0_2*x18 - _d__adI44_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI34_0__W0_2, _d__adI36_0__W0_2, _d__adI38_0__W0_2, _d__adI44_0__W0_2
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x35 + _d__Ib0_2__W0_2*x3
+    del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x64
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x92
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI34_1__W0_2 = W0_0*_d__Ib27_2__W0_2 + _Ib0_2*x92 + _d__Ib0_2__W0_2*x15
+    del _d__Ib27_2__W0_2
+    _d__adI36_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib21_2*_d__nab9_0__W0_2
+    del _d__Ib10_2__W0_2
+    _d__adI38_1__W0_2 = W0_0*_d__Ib38_2__W0_2 - _br25_0*_d__Ib0_2__W0_2
+    del _d__Ib38_2__W0_2
+    _d__adI44_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI34_1__W0_2*x18 + _d__adI36_1__W0_2*x18 + _d__adI38_1__W0_2*x18 - _d__adI44_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI34_1__W0_2, _d__adI36_1__W0_2, _d__adI38_1__W0_2, _d__adI44_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x35 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x64
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x92
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI34_2__W0_2 = -W0_0*_d__Ib27_1__W0_2 - _Ib0_1*x92 - _d__Ib0_1__W0_2*x15
+    del _d__Ib27_1__W0_2
+    _d__adI36_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib21_1*_d__nab9_0__W0_2
+    del _d__Ib10_1__W0_2
+    _d__adI38_2__W0_2 = -W0_0*_d__Ib38_1__W0_2 + _br25_0*_d__Ib0_1__W0_2
+    del _d__Ib38_1__W0_2
+    _d__adI44_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI34_2__W0_2*x18 + _d__adI36_2__W0_2*x18 + _d__adI38_2__W0_2*x18 - _d__adI44_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI34_2__W0_2, _d__adI36_2__W0_2, _d__adI38_2__W0_2, _d__adI44_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x185 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    x186 = -x116
+    del x116
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x95 + I_11*x96 + I_12*x97
+    _d__Ib27_2__W1_0 = I_02*x95 + I_12*x96 + I_22*x97
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x96
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adI34_0__W1_0 = -W0_1*_d__Ib27_2__W1_0 + W0_2*_d__Ib27_1__W1_0 + (0.5)*_Ib0_1*_d__2nab26_2__W1_0 - _Ib0_2*x96
+    del _d__2nab26_2__W1_0
+    _d__adI36_0__W1_0 = _d__Ib21_1__W1_0*_nab9_2 - _d__Ib21_2__W1_0*_nab9_1
+    _d__Ib38_1__W1_0 = -I_11*_d__br25_1__W1_0 - I_12*_d__br25_2__W1_0
+    _d__Ib38_2__W1_0 = -I_12*_d__br25_1__W1_0 - I_22*_d__br25_2__W1_0
+    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 - _Ib0_1*_d__br25_2__W1_0 + _Ib0_2*_d__br25_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0 - _d__adI34_0__W1_0*x18 + _d__adI36_0__W1_0*x18 + _d__adI38_0__W1_0*x18
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0, _d__adI34_0__W1_0, _d__adI36_0__W1_0, _d__adI38_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x95
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
     del _d__Ib31_2__W1_0
-    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x99
-    del _d__Ib31_2__W1_1
-    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x102
-    del _d__Ib31_2__W1_2
-    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x96
+    _d__adI34_1__W1_0 = W0_0*_d__Ib27_2__W1_0 + _Ib0_2*x95
+    del _d__Ib27_2__W1_0
+    _d__adI36_1__W1_0 = _Ib10_2 + _d__Ib21_2__W1_0*_nab9_0
+    del _d__Ib21_2__W1_0
+    _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
+    del _d__Ib38_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0 - _d__adI34_1__W1_0*x18 + _d__adI36_1__W1_0*x18 + _d__adI38_1__W1_0*x18
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0, _d__adI34_1__W1_0, _d__adI36_1__W1_0, _d__adI38_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x95
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
     del _d__Ib31_1__W1_0
-    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x99
-    del _d__Ib31_1__W1_1
-    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x102
-    del _d__Ib31_1__W1_2
-    _d__br41_1__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x98
-    _d__br41_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x101
-    _d__br41_1__W1_2 = -W0_0*x104 + (0.5)*W0_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x104
-    _d__br41_2__W1_0 = W0_0*x97 - W0_1*x96
-    del x96, x97
-    _d__br41_2__W1_1 = W0_0*x100 - W0_1*x99
-    del x99, x100
-    _d__br41_2__W1_2 = W0_0*x103 - W0_1*x102
-    del x102, x103
-    _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
-    _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
-    _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
-    _d__2nab42_1__W1_0 = -Iinv_01*_d__adI40_0__W1_0 - Iinv_11*_d__adI40_1__W1_0 - Iinv_12*_d__adI40_2__W1_0 + _d__br41_1__W1_0
-    del _d__br41_1__W1_0
-    _d__2nab42_1__W1_1 = -Iinv_01*_d__adI40_0__W1_1 - Iinv_11*_d__adI40_1__W1_1 - Iinv_12*_d__adI40_2__W1_1 + _d__br41_1__W1_1
-    del _d__br41_1__W1_1
-    _d__2nab42_1__W1_2 = -Iinv_01*_d__adI40_0__W1_2 - Iinv_11*_d__adI40_1__W1_2 - Iinv_12*_d__adI40_2__W1_2 + _d__br41_1__W1_2
-    del _d__br41_1__W1_2
-    _d__2nab42_2__W1_0 = -Iinv_02*_d__adI40_0__W1_0 - Iinv_12*_d__adI40_1__W1_0 - Iinv_22*_d__adI40_2__W1_0 + _d__br41_2__W1_0
-    del _d__adI40_0__W1_0, _d__adI40_1__W1_0, _d__adI40_2__W1_0, _d__br41_2__W1_0
-    _d__2nab42_2__W1_1 = -Iinv_02*_d__adI40_0__W1_1 - Iinv_12*_d__adI40_1__W1_1 - Iinv_22*_d__adI40_2__W1_1 + _d__br41_2__W1_1
-    del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
-    _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
-    del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
-    _d__adI43_0__W1_0 = _d__Ib24_1__W1_0*_nab10_2 - _d__Ib24_2__W1_0*_nab10_1
-    _d__adI43_0__W1_1 = -_Ib11_2 + _d__Ib24_1__W1_1*_nab10_2 - _d__Ib24_2__W1_1*_nab10_1
-    _d__adI43_0__W1_2 = _Ib11_1 + _d__Ib24_1__W1_2*_nab10_2 - _d__Ib24_2__W1_2*_nab10_1
-    del _nab10_2
-    _d__adI43_1__W1_0 = _Ib11_2 + _d__Ib24_2__W1_0*_nab10_0
-    del _d__Ib24_2__W1_0, _Ib11_2
-    _d__adI43_1__W1_1 = _d__Ib24_2__W1_1*_nab10_0
-    del _d__Ib24_2__W1_1
-    _d__adI43_1__W1_2 = _d__Ib24_2__W1_2*_nab10_0
-    del _d__Ib24_2__W1_2
-    _d__adI43_2__W1_0 = -_Ib11_1 - _d__Ib24_1__W1_0*_nab10_0
-    del _d__Ib24_1__W1_0, _Ib11_1
-    _d__adI43_2__W1_1 = -_d__Ib24_1__W1_1*_nab10_0
-    del _d__Ib24_1__W1_1
-    _d__adI43_2__W1_2 = -_d__Ib24_1__W1_2*_nab10_0
-    del _d__Ib24_1__W1_2
-    _d__br44_1__W1_0 = x48
-    del x48
-    _d__br44_1__W1_2 = _nab10_0
-    del _nab10_0
-    _d__br44_2__W1_0 = _nab10_1
-    del _nab10_1
-    _d__br44_2__W1_1 = x49
+    _d__adI34_2__W1_0 = -W0_0*_d__Ib27_1__W1_0 - _Ib0_1*x95
+    del _d__Ib27_1__W1_0
+    _d__adI36_2__W1_0 = -_Ib10_1 - _d__Ib21_1__W1_0*_nab9_0
+    del _d__Ib21_1__W1_0
+    _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
+    del _d__Ib38_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0 - _d__adI34_2__W1_0*x18 + _d__adI36_2__W1_0*x18 + _d__adI38_2__W1_0*x18
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0, _d__adI34_2__W1_0, _d__adI36_2__W1_0, _d__adI38_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x187 = (0.5)*_d__2top_0__W1_0 + x186
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x98 + I_11*x99 + I_12*x100
+    _d__Ib27_2__W1_1 = I_02*x98 + I_12*x99 + I_22*x100
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x99
+    _d__br30_2__W1_1 = x49
     del x49
-    _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
-    _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
-    _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
-    _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
-    del _d__br44_1__W1_0
-    _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
-    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 + _d__br44_1__W1_2
-    del _d__br44_1__W1_2
-    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 + _d__br44_2__W1_0
-    del _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0, _d__br44_2__W1_0
-    _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
-    del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
-    _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
-    del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
-    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - I_12*_d__br29_2__W1_0
-    _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
-    _d__Ib46_1__W1_2 = -I_11*_d__br29_1__W1_2
-    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - I_22*_d__br29_2__W1_0
-    _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
-    _d__Ib46_2__W1_2 = -I_12*_d__br29_1__W1_2
-    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 - _Ib0_1*_d__br29_2__W1_0 + _Ib0_2*_d__br29_1__W1_0
-    _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
-    del _Ib0_1
-    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + _Ib0_2*_d__br29_1__W1_2
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adI34_0__W1_1 = -W0_1*_d__Ib27_2__W1_1 + W0_2*_d__Ib27_1__W1_1 + (0.5)*_Ib0_1*_d__2nab26_2__W1_1 - _Ib0_2*x99
+    del _d__2nab26_2__W1_1
+    _d__adI36_0__W1_1 = -_Ib10_2 + _d__Ib21_1__W1_1*_nab9_2 - _d__Ib21_2__W1_1*_nab9_1
+    _d__Ib38_1__W1_1 = -I_12*_d__br25_2__W1_1
+    _d__Ib38_2__W1_1 = -I_22*_d__br25_2__W1_1
+    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 - _Ib0_1*_d__br25_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1 - _d__adI34_0__W1_1*x18 + _d__adI36_0__W1_1*x18 + _d__adI38_0__W1_1*x18
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1, _d__adI34_0__W1_1, _d__adI36_0__W1_1, _d__adI38_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x98
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adI34_1__W1_1 = W0_0*_d__Ib27_2__W1_1 + _Ib0_2*x98
+    del _d__Ib27_2__W1_1
+    _d__adI36_1__W1_1 = _d__Ib21_2__W1_1*_nab9_0
+    del _d__Ib21_2__W1_1
+    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
+    del _d__Ib38_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1 - _d__adI34_1__W1_1*x18 + _d__adI36_1__W1_1*x18 + _d__adI38_1__W1_1*x18
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1, _d__adI34_1__W1_1, _d__adI36_1__W1_1, _d__adI38_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x98
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adI34_2__W1_1 = -W0_0*_d__Ib27_1__W1_1 - _Ib0_1*x98
+    del _d__Ib27_1__W1_1
+    _d__adI36_2__W1_1 = -_d__Ib21_1__W1_1*_nab9_0
+    del _d__Ib21_1__W1_1
+    _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
+    del _d__Ib38_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1 - _d__adI34_2__W1_1*x18 + _d__adI36_2__W1_1*x18 + _d__adI38_2__W1_1*x18
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1, _d__adI34_2__W1_1, _d__adI36_2__W1_1, _d__adI38_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x188 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x101 + I_11*x102 + I_12*x103
+    _d__Ib27_2__W1_2 = I_02*x101 + I_12*x102 + I_22*x103
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x102
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adI34_0__W1_2 = -W0_1*_d__Ib27_2__W1_2 + W0_2*_d__Ib27_1__W1_2 + (0.5)*_Ib0_1*_d__2nab26_2__W1_2 - _Ib0_2*x102
+    del _d__2nab26_2__W1_2
+    _d__adI36_0__W1_2 = _Ib10_1 + _d__Ib21_1__W1_2*_nab9_2 - _d__Ib21_2__W1_2*_nab9_1
+    _d__Ib38_1__W1_2 = -I_11*_d__br25_1__W1_2
+    _d__Ib38_2__W1_2 = -I_12*_d__br25_1__W1_2
+    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 + _Ib0_2*_d__br25_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2 - _d__adI34_0__W1_2*x18 + _d__adI36_0__W1_2*x18 + _d__adI38_0__W1_2*x18
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2, _d__adI34_0__W1_2, _d__adI36_0__W1_2, _d__adI38_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x101
+    del _Ib16_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adI34_1__W1_2 = W0_0*_d__Ib27_2__W1_2 + _Ib0_2*x101
+    del _d__Ib27_2__W1_2
+    _d__adI36_1__W1_2 = _d__Ib21_2__W1_2*_nab9_0
+    del _d__Ib21_2__W1_2
+    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
+    del _d__Ib38_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2 - _d__adI34_1__W1_2*x18 + _d__adI36_1__W1_2*x18 + _d__adI38_1__W1_2*x18
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2, _d__adI34_1__W1_2, _d__adI36_1__W1_2, _d__adI38_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x101
+    del _Ib16_1
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adI34_2__W1_2 = -W0_0*_d__Ib27_1__W1_2 - _Ib0_1*x101
+    del _d__Ib27_1__W1_2
+    _d__adI36_2__W1_2 = -_d__Ib21_1__W1_2*_nab9_0
+    del _d__Ib21_1__W1_2
+    _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
+    del _d__Ib38_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2 - _d__adI34_2__W1_2*x18 + _d__adI36_2__W1_2*x18 + _d__adI38_2__W1_2*x18
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2, _d__adI34_2__W1_2, _d__adI36_2__W1_2, _d__adI38_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x189 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x67 + I_11*x68 + I_12*x69
+    _d__Ib20_2__W2_0 = I_02*x67 + I_12*x68 + I_22*x69
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x68
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x77
+    del x77
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x67
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x67
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x190 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x70 + I_11*x71 + I_12*x72
+    _d__Ib20_2__W2_1 = I_02*x70 + I_12*x71 + I_22*x72
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x71
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x70
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x70
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x191 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x73 + I_11*x74 + I_12*x75
+    _d__Ib20_2__W2_2 = I_02*x73 + I_12*x74 + I_22*x75
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x74
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x76
+    del x76
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x73
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x73
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x192 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib5_1__W3_0 = I_01*x38 + I_11*x39 + I_12*x40
+    _d__Ib5_2__W3_0 = I_02*x38 + I_12*x39 + I_22*x40
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x39
+    del _d__2nab4_2__W3_0
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x38
+    del _d__Ib5_2__W3_0
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x38
+    del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x193 = (0.5)*_d__2top_0__W3_0 + x18
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x41 + I_11*x42 + I_12*x43
+    _d__Ib5_2__W3_1 = I_02*x41 + I_12*x42 + I_22*x43
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x42
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x41
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x41
+    del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x194 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x44 + I_11*x45 + I_12*x46
+    _d__Ib5_2__W3_2 = I_02*x44 + I_12*x45 + I_22*x46
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x45
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x44
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x44
+    del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x195 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib44_1__W4_0 = I_01
+    _d__Ib44_2__W4_0 = I_02
+    _d__adI44_0__W4_0 = -W0_1*_d__Ib44_2__W4_0 + W0_2*_d__Ib44_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI44_0__W4_0
+    del _d__adI44_0__W4_0
+    _d__adI44_1__W4_0 = W0_0*_d__Ib44_2__W4_0 + _Ib0_2
+    del _d__Ib44_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI44_1__W4_0
+    del _d__adI44_1__W4_0
+    _d__adI44_2__W4_0 = -W0_0*_d__Ib44_1__W4_0 - _Ib0_1
+    del _d__Ib44_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI44_2__W4_0
+    del _d__adI44_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x196 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib44_1__W4_1 = I_11
+    _d__Ib44_2__W4_1 = I_12
+    _d__adI44_0__W4_1 = -W0_1*_d__Ib44_2__W4_1 + W0_2*_d__Ib44_1__W4_1 - _Ib0_2
     del _Ib0_2
-    _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
-    del _d__Ib46_2__W1_0
-    _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
-    del _d__Ib46_2__W1_1
-    _d__adI46_1__W1_2 = W0_0*_d__Ib46_2__W1_2
-    del _d__Ib46_2__W1_2
-    _d__adI46_2__W1_0 = -W0_0*_d__Ib46_1__W1_0
-    del _d__Ib46_1__W1_0
-    _d__adI46_2__W1_1 = -W0_0*_d__Ib46_1__W1_1
-    del _d__Ib46_1__W1_1
-    _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
-    del _d__Ib46_1__W1_2
-    _d__br48_1__W1_0 = -W0_0*_d__br29_2__W1_0
-    del _d__br29_2__W1_0
-    _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
-    del _d__br29_2__W1_1
-    _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
-    del _d__br29_1__W1_0
-    _d__br48_2__W1_2 = W0_0*_d__br29_1__W1_2
-    del _d__br29_1__W1_2
-    _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
-    _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
-    _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
-    _d__2nab49_1__W1_0 = -Iinv_01*_d__adI46_0__W1_0 - Iinv_11*_d__adI46_1__W1_0 - Iinv_12*_d__adI46_2__W1_0 + _d__br48_1__W1_0
-    del _d__br48_1__W1_0
-    _d__2nab49_1__W1_1 = -Iinv_01*_d__adI46_0__W1_1 - Iinv_11*_d__adI46_1__W1_1 - Iinv_12*_d__adI46_2__W1_1 + _d__br48_1__W1_1
-    del _d__br48_1__W1_1
-    _d__2nab49_1__W1_2 = -Iinv_01*_d__adI46_0__W1_2 - Iinv_11*_d__adI46_1__W1_2 - Iinv_12*_d__adI46_2__W1_2
-    _d__2nab49_2__W1_0 = -Iinv_02*_d__adI46_0__W1_0 - Iinv_12*_d__adI46_1__W1_0 - Iinv_22*_d__adI46_2__W1_0 + _d__br48_2__W1_0
-    del _d__adI46_0__W1_0, _d__adI46_1__W1_0, _d__adI46_2__W1_0, _d__br48_2__W1_0
-    _d__2nab49_2__W1_1 = -Iinv_02*_d__adI46_0__W1_1 - Iinv_12*_d__adI46_1__W1_1 - Iinv_22*_d__adI46_2__W1_1
-    del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
-    _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
-    del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x105 + _d__2nab45_0__W1_0*x105 + _d__2nab49_0__W1_0*x105 + x106
-    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x105 + _d__2nab45_0__W1_1*x105 + _d__2nab49_0__W1_1*x105
-    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x105 + _d__2nab45_0__W1_2*x105 + _d__2nab49_0__W1_2*x105
-    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
-    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
-    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
-    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
-    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
-    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
-    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x107
-    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
-    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
-    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
-    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
-    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x105 + _d__2nab45_1__W1_0*x105 + _d__2nab49_1__W1_0*x105
-    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x105 + _d__2nab45_1__W1_1*x105 + _d__2nab49_1__W1_1*x105 + x106
-    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x105 + _d__2nab45_1__W1_2*x105 + _d__2nab49_1__W1_2*x105
-    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
-    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
-    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
-    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
-    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
-    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
-    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
-    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
-    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x107
-    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
-    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
-    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x105 + _d__2nab45_2__W1_0*x105 + _d__2nab49_2__W1_0*x105
-    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x105 + _d__2nab45_2__W1_1*x105 + _d__2nab49_2__W1_1*x105
-    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x105 + _d__2nab45_2__W1_2*x105 + _d__2nab49_2__W1_2*x105 + x106
-    del x105, x106, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
-    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
-    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
-    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
-    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
-    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
-    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
-    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
-    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
-    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
-    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x107
-    del x107, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__adIs_0__W4_1 = -_d__adI44_0__W4_1
+    del _d__adI44_0__W4_1
+    _d__adI44_1__W4_1 = W0_0*_d__Ib44_2__W4_1
+    del _d__Ib44_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI44_1__W4_1
+    del _d__adI44_1__W4_1
+    _d__adI44_2__W4_1 = -W0_0*_d__Ib44_1__W4_1
+    del _d__Ib44_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI44_2__W4_1
+    del _d__adI44_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x197 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib44_1__W4_2 = I_12
+    _d__Ib44_2__W4_2 = I_22
+    _d__adI44_0__W4_2 = -W0_1*_d__Ib44_2__W4_2 + W0_2*_d__Ib44_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI44_0__W4_2
+    del _d__adI44_0__W4_2
+    _d__adI44_1__W4_2 = W0_0*_d__Ib44_2__W4_2
+    del _d__Ib44_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI44_1__W4_2
+    del _d__adI44_1__W4_2
+    _d__adI44_2__W4_2 = -W0_0*_d__Ib44_1__W4_2
+    del _d__Ib44_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI44_2__W4_2
+    del _d__adI44_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x198 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x31 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x31
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x60 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x60
+    _d__br29_1__W0_0 = -W2_0*x88 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br35_1__W0_0 = -W0_0*x88 + (0.5)*W0_2*_d__2nab26_0__W0_0 - x17
+    del _d__2nab26_0__W0_0, x88
+    _d__br37_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br40_1__W0_0 = -W0_0*_d__br25_2__W0_0 - _br25_2
+    del _br25_2, _d__br25_2__W0_0
+    _d__br46_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br35_1__W0_0*x18 + _d__br37_1__W0_0*x18 + _d__br40_1__W0_0*x18 - _d__br46_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br35_1__W0_0, _d__br37_1__W0_0, _d__br40_1__W0_0, _d__br46_1__W0_0
+    x199 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x34 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x34
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x63 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x63
+    _d__br29_1__W0_1 = -W2_0*x91 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    _d__br35_1__W0_1 = -W0_0*x91 + (0.5)*W0_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x91
+    _d__br37_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br40_1__W0_1 = -W0_0*_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 - _d__br35_1__W0_1*x18 + _d__br37_1__W0_1*x18 + _d__br40_1__W0_1*x18 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1, _d__br35_1__W0_1, _d__br37_1__W0_1, _d__br40_1__W0_1
+    x200 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x37 + W0_2*x35 + x3
+    del x37
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x66 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x66
+    _d__br29_1__W0_2 = -W2_0*x94 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br35_1__W0_2 = -W0_0*x94 + W0_2*x92 + x15
+    del x94
+    _d__br37_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br40_1__W0_2 = _br25_0
+    del _br25_0
+    _d__br46_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br35_1__W0_2*x18 + _d__br37_1__W0_2*x18 + _d__br40_1__W0_2*x18 - _d__br46_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br35_1__W0_2, _d__br37_1__W0_2, _d__br40_1__W0_2, _d__br46_1__W0_2
+    x201 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x97 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__br35_1__W1_0 = -W0_0*x97 + (0.5)*W0_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x97
+    _d__br37_1__W1_0 = x47
+    _d__br40_1__W1_0 = -W0_0*_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0 - _d__br35_1__W1_0*x18 + _d__br37_1__W1_0*x18 + _d__br40_1__W1_0*x18
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0, _d__br35_1__W1_0, _d__br37_1__W1_0, _d__br40_1__W1_0
+    x202 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x100 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__br35_1__W1_1 = -W0_0*x100 + (0.5)*W0_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x100
+    _d__br40_1__W1_1 = -W0_0*_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1 - _d__br35_1__W1_1*x18 + _d__br40_1__W1_1*x18
+    del _d__br29_1__W1_1, _d__br33_1__W1_1, _d__br35_1__W1_1, _d__br40_1__W1_1
+    x203 = (0.5)*_d__2top_1__W1_1 + x186
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x103 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    _d__br35_1__W1_2 = -W0_0*x103 + (0.5)*W0_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x103
+    _d__br37_1__W1_2 = _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2 - _d__br35_1__W1_2*x18 + _d__br37_1__W1_2*x18
+    del _d__br23_1__W1_2, _d__br29_1__W1_2, _d__br35_1__W1_2, _d__br37_1__W1_2
+    x204 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x69 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x69
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x205 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x72 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x72
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x206 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x75 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x75
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x207 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_1__W3_0 = -W0_0*x40 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x40
+    _d__br12_1__W3_0 = x47
+    del x47
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x208 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
+    _d__br7_1__W3_1 = -W0_0*x43 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x43
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x209 = (0.5)*_d__2top_1__W3_1 + x18
+    del _d__2top_1__W3_1
+    _d__br7_1__W3_2 = -W0_0*x46 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x46
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x210 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br46_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br46_1__W4_0
+    del _d__br46_1__W4_0
+    x211 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x212 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br46_1__W4_2 = x20
+    del x20
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br46_1__W4_2
+    del _d__br46_1__W4_2
+    x213 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x30 - W0_1*x29 + x4
+    del x4, x29, x30
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x59 - W1_1*x58
+    del x58, x59
+    _d__br29_2__W0_0 = W2_0*x87 - W2_1*x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br35_2__W0_0 = W0_0*x87 - W0_1*x86 + x16
+    del x86, x87
+    _d__br37_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br40_2__W0_0 = W0_0*_d__br25_1__W0_0 + _br25_1
+    del _br25_1, _d__br25_1__W0_0
+    _d__br46_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br35_2__W0_0*x18 + _d__br37_2__W0_0*x18 + _d__br40_2__W0_0*x18 - _d__br46_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br35_2__W0_0, _d__br37_2__W0_0, _d__br40_2__W0_0, _d__br46_2__W0_0
+    x214 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x32 - x3
+    del x3, x32, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x62 - W1_1*x61
+    del x61, x62
+    _d__br29_2__W0_1 = W2_0*x90 - W2_1*x89
+    del x90
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br35_2__W0_1 = (0.5)*W0_0*_d__2nab26_1__W0_1 - W0_1*x89 - x15
+    del x89, _d__2nab26_1__W0_1
+    _d__br37_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br40_2__W0_1 = x12
+    del x12
+    _d__br46_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br35_2__W0_1*x18 + _d__br37_2__W0_1*x18 + _d__br40_2__W0_1*x18 - _d__br46_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br35_2__W0_1, _d__br37_2__W0_1, _d__br40_2__W0_1, _d__br46_2__W0_1
+    x215 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x36 - W0_1*x35
+    del x35, x36
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x65 - W1_1*x64
+    del x64, x65
+    _d__br29_2__W0_2 = W2_0*x93 - W2_1*x92
+    _d__br35_2__W0_2 = W0_0*x93 - W0_1*x92
+    del x92, x93
+    _d__br37_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br40_2__W0_2 = W0_0*_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 - _d__br35_2__W0_2*x18 + _d__br37_2__W0_2*x18 + _d__br40_2__W0_2*x18 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2, _d__br35_2__W0_2, _d__br37_2__W0_2, _d__br40_2__W0_2
+    x216 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x96 - W2_1*x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__br35_2__W1_0 = W0_0*x96 - W0_1*x95
+    del x95, x96
+    _d__br37_2__W1_0 = _nab9_1
+    _d__br40_2__W1_0 = W0_0*_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0 - _d__br35_2__W1_0*x18 + _d__br37_2__W1_0*x18 + _d__br40_2__W1_0*x18
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0, _d__br35_2__W1_0, _d__br37_2__W1_0, _d__br40_2__W1_0
+    x217 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x99 - W2_1*x98
+    _d__br35_2__W1_1 = W0_0*x99 - W0_1*x98
+    del x98, x99
+    _d__br37_2__W1_1 = x48
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1 - _d__br35_2__W1_1*x18 + _d__br37_2__W1_1*x18
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1, _d__br35_2__W1_1, _d__br37_2__W1_1
+    x218 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x102 - W2_1*x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__br35_2__W1_2 = W0_0*x102 - W0_1*x101
+    del x101, x102
+    _d__br40_2__W1_2 = W0_0*_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2 - _d__br35_2__W1_2*x18 + _d__br40_2__W1_2*x18
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2, _d__br35_2__W1_2, _d__br40_2__W1_2
+    x219 = (0.5)*_d__2top_2__W1_2 + x186
+    del x186, _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x68 - W1_1*x67
+    del x67, x68
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x220 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x71 - W1_1*x70
+    del x70, x71
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x221 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x74 - W1_1*x73
+    del x73, x74
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x222 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__br7_2__W3_0 = W0_0*x39 - W0_1*x38
+    del x38, x39
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x223 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
+    _d__br7_2__W3_1 = W0_0*x42 - W0_1*x41
+    del x41, x42
+    _d__br12_2__W3_1 = x48
+    del x48
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x224 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
+    _d__br7_2__W3_2 = W0_0*x45 - W0_1*x44
+    del x44, x45
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x225 = (0.5)*_d__2top_2__W3_2 + x18
+    del x18, _d__2top_2__W3_2
+    _d__br46_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br46_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br46_2__W4_0
+    x226 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br46_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br46_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br46_2__W4_1
+    x227 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x228 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         1.0,
         1.0,
+        1.0,
+        x120,
+        x121,
+        x122,
         1.0,
         x123,
         x124,
@@ -4435,115 +3951,111 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         x129,
         x130,
         x131,
-        1.0,
         x132,
         x133,
         x134,
+        1.0,
         x135,
         x136,
         x137,
-        1.0,
         x138,
         x139,
         x140,
+        1.0,
         x141,
         x142,
         x143,
-        1.0,
         x144,
         x145,
         x146,
+        1.0,
         x147,
         x148,
         x149,
-        1.0,
         x150,
         x151,
         x152,
+        1.0,
         x153,
         x154,
         x155,
-        1.0,
         x156,
         x157,
         x158,
+        1.0,
         x159,
         x160,
         x161,
-        1.0,
         x162,
         x163,
         x164,
+        1.0,
         x165,
         x166,
         x167,
-        1.0,
         x168,
         x169,
         x170,
+        1.0,
         x171,
         x172,
         x173,
-        1.0,
         x174,
         x175,
         x176,
+        1.0,
         x177,
         x178,
         x179,
-        1.0,
         x180,
         x181,
         x182,
+        1.0,
         x183,
         x184,
         x185,
-        1.0,
-        x186,
         x187,
         x188,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x189,
         x190,
         x191,
         x192,
         x193,
         x194,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
         x195,
         x196,
         x197,
         x198,
         x199,
         x200,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
         x201,
         x202,
         x203,
+        x204,
+        x205,
+        x206,
+        x207,
+        x208,
+        x209,
+        x210,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
+        x226,
+        x227,
+        x228,
     )
 
 

@@ -191,25 +191,25 @@ def _rhs_core(y, I, Iinv):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x129 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x130 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x131 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x132 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x133 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x134 = -_nab10_3
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
     x138 = W1_0 + x131
     del x131
     x139 = W1_1 + x129
@@ -222,198 +222,162 @@ def _rhs_core(y, I, Iinv):
     del x132
     x143 = W1_5 + x133
     del x133
-    _nab19_0 = x0 + x6
+    _nab16_0 = x0 + x6
     del x0
-    x144 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x7
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x145 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x8
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x146 = W2_2 - _nab19_2
-    del _nab19_2
-    _nab19_3 = x3 + x9
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x147 = W2_3 - _nab19_3
-    del _nab19_3
-    _nab19_4 = x10 + x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x148 = W2_4 - _nab19_4
-    del _nab19_4
-    _nab19_5 = x11 + x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x149 = W2_5 - _nab19_5
-    del _nab19_5
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
     del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
     _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
     del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
     del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
     _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
     del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
     _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
     del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
     _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
     del _2nab4_1, _Ib5_4, _Ib5_3
-    _br7_0 = W0_1*x8 - W0_2*x7
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 - Iinv_03*_adI5_3 - Iinv_04*_adI5_4 - Iinv_05*_adI5_5 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 - W1_4*_Ib11_5 + W1_5*_Ib11_4 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1 + _Ib1_4*_nab10_5 - _Ib1_5*_nab10_4
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _adI11_1 = W1_0*_Ib11_2 - W1_2*_Ib11_0 + W1_3*_Ib11_5 - W1_5*_Ib11_3 - _Ib1_0*_nab10_2 + _Ib1_2*_nab10_0 - _Ib1_3*_nab10_5 + _Ib1_5*_nab10_3
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 + W1_1*_Ib11_0 - W1_3*_Ib11_4 + W1_4*_Ib11_3 + _Ib1_0*_nab10_1 - _Ib1_1*_nab10_0 + _Ib1_3*_nab10_4 - _Ib1_4*_nab10_3
-    del _Ib1_1, _Ib1_0, _Ib11_1, _Ib11_0
-    _adI11_3 = -W1_1*_Ib11_5 + W1_2*_Ib11_4 + _Ib1_4*_nab10_2 - _Ib1_5*_nab10_1
-    _adI11_4 = W1_0*_Ib11_5 - W1_2*_Ib11_3 - _Ib1_3*_nab10_2 + _Ib1_5*_nab10_0
-    del _Ib1_5, _Ib11_5
-    _adI11_5 = -W1_0*_Ib11_4 + W1_1*_Ib11_3 + _Ib1_3*_nab10_1 - _Ib1_4*_nab10_0
-    del _Ib1_4, _Ib1_3, _Ib11_4, _Ib11_3
-    _br13_0 = W1_1*_nab10_2 - W1_2*_nab10_1
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 - Iinv_03*_adI11_3 - Iinv_04*_adI11_4 - Iinv_05*_adI11_5 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - W0_4*_Ib15_5 + W0_5*_Ib15_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _adI15_1 = W0_0*_Ib15_2 - W0_2*_Ib15_0 + W0_3*_Ib15_5 - W0_5*_Ib15_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + W0_1*_Ib15_0 - W0_3*_Ib15_4 + W0_4*_Ib15_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
-    del _Ib15_1, _Ib15_0
-    _adI15_3 = -W0_1*_Ib15_5 + W0_2*_Ib15_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
-    _adI15_4 = W0_0*_Ib15_5 - W0_2*_Ib15_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
-    del _Ib15_5
-    _adI15_5 = -W0_0*_Ib15_4 + W0_1*_Ib15_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
-    del _Ib15_4, _Ib15_3
-    _br17_0 = W0_1*_br3_2 - W0_2*_br3_1
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 - Iinv_03*_adI15_3 - Iinv_04*_adI15_4 - Iinv_05*_adI15_5 + _br17_0
-    del _br17_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W0_4*_Ib20_5 + W0_5*_Ib20_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI20_1 = W0_0*_Ib20_2 - W0_2*_Ib20_0 + W0_3*_Ib20_5 - W0_5*_Ib20_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 + W0_1*_Ib20_0 - W0_3*_Ib20_4 + W0_4*_Ib20_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib20_1, _Ib20_0
-    _adI20_3 = -W0_1*_Ib20_5 + W0_2*_Ib20_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    _adI20_4 = W0_0*_Ib20_5 - W0_2*_Ib20_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib20_5
-    _adI20_5 = -W0_0*_Ib20_4 + W0_1*_Ib20_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib20_4, _Ib20_3
-    _br22_0 = W0_1*W2_2 - W0_2*W2_1
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 - Iinv_03*_adI20_3 - Iinv_04*_adI20_4 - Iinv_05*_adI20_5 + _br22_0
-    del _br22_0
-    x150 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x150 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 - Iinv_13*_adI5_3 - Iinv_14*_adI5_4 - Iinv_15*_adI5_5 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 - Iinv_13*_adI11_3 - Iinv_14*_adI11_4 - Iinv_15*_adI11_5 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 - Iinv_13*_adI15_3 - Iinv_14*_adI15_4 - Iinv_15*_adI15_5 + _br17_1
-    del _br17_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 - Iinv_13*_adI20_3 - Iinv_14*_adI20_4 - Iinv_15*_adI20_5 + _br22_1
-    del _br22_1
-    x151 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x151 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x7 - W0_1*x6
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 - Iinv_23*_adI5_3 - Iinv_24*_adI5_4 - Iinv_25*_adI5_5 + _br7_2
-    del _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 - Iinv_23*_adI11_3 - Iinv_24*_adI11_4 - Iinv_25*_adI11_5 + _br13_2
-    del _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 - Iinv_23*_adI15_3 - Iinv_24*_adI15_4 - Iinv_25*_adI15_5 + _br17_2
-    del _br17_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 - Iinv_23*_adI20_3 - Iinv_24*_adI20_4 - Iinv_25*_adI20_5 + _br22_2
-    del _br22_2
-    x152 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x152 = (0.5)*_2top_2
+    del _2top_2
     _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
-    _2nab8_3 = -Iinv_03*_adI5_0 - Iinv_13*_adI5_1 - Iinv_23*_adI5_2 - Iinv_33*_adI5_3 - Iinv_34*_adI5_4 - Iinv_35*_adI5_5 + _br7_3
-    del _br7_3
-    _br13_3 = W1_1*_nab10_5 - W1_2*_nab10_4 + W1_4*_nab10_2 - W1_5*_nab10_1
-    _2nab14_3 = -Iinv_03*_adI11_0 - Iinv_13*_adI11_1 - Iinv_23*_adI11_2 - Iinv_33*_adI11_3 - Iinv_34*_adI11_4 - Iinv_35*_adI11_5 + _br13_3
-    del _br13_3
-    _br17_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
-    _2nab18_3 = -Iinv_03*_adI15_0 - Iinv_13*_adI15_1 - Iinv_23*_adI15_2 - Iinv_33*_adI15_3 - Iinv_34*_adI15_4 - Iinv_35*_adI15_5 + _br17_3
-    del _br17_3
-    _top_3 = -0.5*_2nab14_3 - 0.5*_2nab18_3 + (0.5)*_2nab8_3
-    del _2nab8_3, _2nab14_3, _2nab18_3
-    _br22_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _2nab23_3 = -Iinv_03*_adI20_0 - Iinv_13*_adI20_1 - Iinv_23*_adI20_2 - Iinv_33*_adI20_3 - Iinv_34*_adI20_4 - Iinv_35*_adI20_5 + _br22_3
-    del _br22_3
-    x153 = -0.5*_2nab23_3 + _top_3
-    del _top_3, _2nab23_3
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x153 = (0.5)*_2top_3
+    del _2top_3
     _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
     del _2nab4_0, x8, _2nab4_3, x11
-    _2nab8_4 = -Iinv_04*_adI5_0 - Iinv_14*_adI5_1 - Iinv_24*_adI5_2 - Iinv_34*_adI5_3 - Iinv_44*_adI5_4 - Iinv_45*_adI5_5 + _br7_4
-    del _br7_4
-    _br13_4 = -W1_0*_nab10_5 + W1_2*_nab10_3 - W1_3*_nab10_2 + W1_5*_nab10_0
-    del _nab10_2, _nab10_5
-    _2nab14_4 = -Iinv_04*_adI11_0 - Iinv_14*_adI11_1 - Iinv_24*_adI11_2 - Iinv_34*_adI11_3 - Iinv_44*_adI11_4 - Iinv_45*_adI11_5 + _br13_4
-    del _br13_4
-    _br17_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    del _nab9_2, _nab9_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
     del _br3_2, _br3_5
-    _2nab18_4 = -Iinv_04*_adI15_0 - Iinv_14*_adI15_1 - Iinv_24*_adI15_2 - Iinv_34*_adI15_3 - Iinv_44*_adI15_4 - Iinv_45*_adI15_5 + _br17_4
-    del _br17_4
-    _top_4 = -0.5*_2nab14_4 - 0.5*_2nab18_4 + (0.5)*_2nab8_4
-    del _2nab8_4, _2nab14_4, _2nab18_4
-    _br22_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _2nab23_4 = -Iinv_04*_adI20_0 - Iinv_14*_adI20_1 - Iinv_24*_adI20_2 - Iinv_34*_adI20_3 - Iinv_44*_adI20_4 - Iinv_45*_adI20_5 + _br22_4
-    del _br22_4
-    x154 = -0.5*_2nab23_4 + _top_4
-    del _top_4, _2nab23_4
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x154 = (0.5)*_2top_4
+    del _2top_4
     _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
     del x6, x7, x9, x10
-    _2nab8_5 = -Iinv_05*_adI5_0 - Iinv_15*_adI5_1 - Iinv_25*_adI5_2 - Iinv_35*_adI5_3 - Iinv_45*_adI5_4 - Iinv_55*_adI5_5 + _br7_5
-    del _adI5_0, _adI5_1, _adI5_2, _adI5_3, _adI5_4, _adI5_5, _br7_5
-    _br13_5 = W1_0*_nab10_4 - W1_1*_nab10_3 + W1_3*_nab10_1 - W1_4*_nab10_0
-    del _nab10_1, _nab10_0, _nab10_4, _nab10_3
-    _2nab14_5 = -Iinv_05*_adI11_0 - Iinv_15*_adI11_1 - Iinv_25*_adI11_2 - Iinv_35*_adI11_3 - Iinv_45*_adI11_4 - Iinv_55*_adI11_5 + _br13_5
-    del _adI11_0, _adI11_1, _adI11_2, _adI11_3, _adI11_4, _adI11_5, _br13_5
-    _br17_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
     del _br3_0, _br3_1, _br3_3, _br3_4
-    _2nab18_5 = -Iinv_05*_adI15_0 - Iinv_15*_adI15_1 - Iinv_25*_adI15_2 - Iinv_35*_adI15_3 - Iinv_45*_adI15_4 - Iinv_55*_adI15_5 + _br17_5
-    del _adI15_0, _adI15_1, _adI15_2, _adI15_3, _adI15_4, _adI15_5, _br17_5
-    _top_5 = -0.5*_2nab14_5 - 0.5*_2nab18_5 + (0.5)*_2nab8_5
-    del _2nab8_5, _2nab14_5, _2nab18_5
-    _br22_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _2nab23_5 = -Iinv_05*_adI20_0 - Iinv_15*_adI20_1 - Iinv_25*_adI20_2 - Iinv_35*_adI20_3 - Iinv_45*_adI20_4 - Iinv_55*_adI20_5 + _br22_5
-    del _adI20_0, _adI20_1, _adI20_2, _adI20_3, _adI20_4, _adI20_5, _br22_5
-    x155 = -0.5*_2nab23_5 + _top_5
-    del _top_5, _2nab23_5
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x155 = (0.5)*_2top_5
+    del _2top_5
     return (
         -W0_1*g_2 + W0_2*g_1,
         W0_0*g_2 - W0_2*g_0,
@@ -966,25 +930,25 @@ def _jac_core(y, I, Iinv):
     _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
     x128 = (0.5)*_d__2nab4_5__W1_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x129 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x130 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x131 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x132 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x133 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x134 = -_nab10_3
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
     x135 = -W2_1
     x136 = -W2_2
     x137 = -W2_0
@@ -992,2212 +956,2054 @@ def _jac_core(y, I, Iinv):
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
-    _d__adI9_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
-    _d__adI9_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
-    _d__adI9_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0 - Iinv_03*_d__adI9_3__W0_0 - Iinv_04*_d__adI9_4__W0_0 - Iinv_05*_d__adI9_5__W0_0
-    x156 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
-    _d__adI9_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
-    _d__adI9_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
-    _d__adI9_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1 - Iinv_03*_d__adI9_3__W0_1 - Iinv_04*_d__adI9_4__W0_1 - Iinv_05*_d__adI9_5__W0_1
-    x157 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
-    _d__adI9_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
-    _d__adI9_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
-    _d__adI9_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2 - Iinv_03*_d__adI9_3__W0_2 - Iinv_04*_d__adI9_4__W0_2 - Iinv_05*_d__adI9_5__W0_2
-    x158 = -_d__nab10_0__W0_2
-    _d__adI9_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
-    _d__adI9_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
-    _d__adI9_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
-    _d__adI9_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
-    _d__adI9_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
-    _d__adI9_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
-    _d__nab10_0__W0_3 = -Iinv_00*_d__adI9_0__W0_3 - Iinv_01*_d__adI9_1__W0_3 - Iinv_02*_d__adI9_2__W0_3 - Iinv_03*_d__adI9_3__W0_3 - Iinv_04*_d__adI9_4__W0_3 - Iinv_05*_d__adI9_5__W0_3
-    x159 = -_d__nab10_0__W0_3
-    _d__adI9_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
-    _d__adI9_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
-    _d__adI9_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
-    _d__adI9_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
-    _d__adI9_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
-    _d__adI9_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
-    _d__nab10_0__W0_4 = -Iinv_00*_d__adI9_0__W0_4 - Iinv_01*_d__adI9_1__W0_4 - Iinv_02*_d__adI9_2__W0_4 - Iinv_03*_d__adI9_3__W0_4 - Iinv_04*_d__adI9_4__W0_4 - Iinv_05*_d__adI9_5__W0_4
-    x160 = -_d__nab10_0__W0_4
-    _d__adI9_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
-    _d__adI9_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
-    _d__adI9_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
-    _d__adI9_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
-    _d__adI9_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
-    _d__adI9_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
-    _d__nab10_0__W0_5 = -Iinv_00*_d__adI9_0__W0_5 - Iinv_01*_d__adI9_1__W0_5 - Iinv_02*_d__adI9_2__W0_5 - Iinv_03*_d__adI9_3__W0_5 - Iinv_04*_d__adI9_4__W0_5 - Iinv_05*_d__adI9_5__W0_5
-    x161 = -_d__nab10_0__W0_5
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0 - Iinv_13*_d__adI9_3__W0_0 - Iinv_14*_d__adI9_4__W0_0 - Iinv_15*_d__adI9_5__W0_0
-    x162 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1 - Iinv_13*_d__adI9_3__W0_1 - Iinv_14*_d__adI9_4__W0_1 - Iinv_15*_d__adI9_5__W0_1
-    x163 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2 - Iinv_13*_d__adI9_3__W0_2 - Iinv_14*_d__adI9_4__W0_2 - Iinv_15*_d__adI9_5__W0_2
-    x164 = -_d__nab10_1__W0_2
-    _d__nab10_1__W0_3 = -Iinv_01*_d__adI9_0__W0_3 - Iinv_11*_d__adI9_1__W0_3 - Iinv_12*_d__adI9_2__W0_3 - Iinv_13*_d__adI9_3__W0_3 - Iinv_14*_d__adI9_4__W0_3 - Iinv_15*_d__adI9_5__W0_3
-    x165 = -_d__nab10_1__W0_3
-    _d__nab10_1__W0_4 = -Iinv_01*_d__adI9_0__W0_4 - Iinv_11*_d__adI9_1__W0_4 - Iinv_12*_d__adI9_2__W0_4 - Iinv_13*_d__adI9_3__W0_4 - Iinv_14*_d__adI9_4__W0_4 - Iinv_15*_d__adI9_5__W0_4
-    x166 = -_d__nab10_1__W0_4
-    _d__nab10_1__W0_5 = -Iinv_01*_d__adI9_0__W0_5 - Iinv_11*_d__adI9_1__W0_5 - Iinv_12*_d__adI9_2__W0_5 - Iinv_13*_d__adI9_3__W0_5 - Iinv_14*_d__adI9_4__W0_5 - Iinv_15*_d__adI9_5__W0_5
-    x167 = -_d__nab10_1__W0_5
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0 - Iinv_23*_d__adI9_3__W0_0 - Iinv_24*_d__adI9_4__W0_0 - Iinv_25*_d__adI9_5__W0_0
-    x168 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1 - Iinv_23*_d__adI9_3__W0_1 - Iinv_24*_d__adI9_4__W0_1 - Iinv_25*_d__adI9_5__W0_1
-    x169 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2 - Iinv_23*_d__adI9_3__W0_2 - Iinv_24*_d__adI9_4__W0_2 - Iinv_25*_d__adI9_5__W0_2
-    x170 = -_d__nab10_2__W0_2
-    _d__nab10_2__W0_3 = -Iinv_02*_d__adI9_0__W0_3 - Iinv_12*_d__adI9_1__W0_3 - Iinv_22*_d__adI9_2__W0_3 - Iinv_23*_d__adI9_3__W0_3 - Iinv_24*_d__adI9_4__W0_3 - Iinv_25*_d__adI9_5__W0_3
-    x171 = -_d__nab10_2__W0_3
-    _d__nab10_2__W0_4 = -Iinv_02*_d__adI9_0__W0_4 - Iinv_12*_d__adI9_1__W0_4 - Iinv_22*_d__adI9_2__W0_4 - Iinv_23*_d__adI9_3__W0_4 - Iinv_24*_d__adI9_4__W0_4 - Iinv_25*_d__adI9_5__W0_4
-    x172 = -_d__nab10_2__W0_4
-    _d__nab10_2__W0_5 = -Iinv_02*_d__adI9_0__W0_5 - Iinv_12*_d__adI9_1__W0_5 - Iinv_22*_d__adI9_2__W0_5 - Iinv_23*_d__adI9_3__W0_5 - Iinv_24*_d__adI9_4__W0_5 - Iinv_25*_d__adI9_5__W0_5
-    x173 = -_d__nab10_2__W0_5
-    _d__nab10_3__W0_0 = -Iinv_03*_d__adI9_0__W0_0 - Iinv_13*_d__adI9_1__W0_0 - Iinv_23*_d__adI9_2__W0_0 - Iinv_33*_d__adI9_3__W0_0 - Iinv_34*_d__adI9_4__W0_0 - Iinv_35*_d__adI9_5__W0_0
-    x174 = -_d__nab10_3__W0_0
-    _d__nab10_3__W0_1 = -Iinv_03*_d__adI9_0__W0_1 - Iinv_13*_d__adI9_1__W0_1 - Iinv_23*_d__adI9_2__W0_1 - Iinv_33*_d__adI9_3__W0_1 - Iinv_34*_d__adI9_4__W0_1 - Iinv_35*_d__adI9_5__W0_1
-    x175 = -_d__nab10_3__W0_1
-    _d__nab10_3__W0_2 = -Iinv_03*_d__adI9_0__W0_2 - Iinv_13*_d__adI9_1__W0_2 - Iinv_23*_d__adI9_2__W0_2 - Iinv_33*_d__adI9_3__W0_2 - Iinv_34*_d__adI9_4__W0_2 - Iinv_35*_d__adI9_5__W0_2
-    x176 = -_d__nab10_3__W0_2
-    _d__nab10_3__W0_3 = -Iinv_03*_d__adI9_0__W0_3 - Iinv_13*_d__adI9_1__W0_3 - Iinv_23*_d__adI9_2__W0_3 - Iinv_33*_d__adI9_3__W0_3 - Iinv_34*_d__adI9_4__W0_3 - Iinv_35*_d__adI9_5__W0_3
-    x177 = -_d__nab10_3__W0_3
-    _d__nab10_3__W0_4 = -Iinv_03*_d__adI9_0__W0_4 - Iinv_13*_d__adI9_1__W0_4 - Iinv_23*_d__adI9_2__W0_4 - Iinv_33*_d__adI9_3__W0_4 - Iinv_34*_d__adI9_4__W0_4 - Iinv_35*_d__adI9_5__W0_4
-    x178 = -_d__nab10_3__W0_4
-    _d__nab10_3__W0_5 = -Iinv_03*_d__adI9_0__W0_5 - Iinv_13*_d__adI9_1__W0_5 - Iinv_23*_d__adI9_2__W0_5 - Iinv_33*_d__adI9_3__W0_5 - Iinv_34*_d__adI9_4__W0_5 - Iinv_35*_d__adI9_5__W0_5
-    x179 = -_d__nab10_3__W0_5
-    _d__nab10_4__W0_0 = -Iinv_04*_d__adI9_0__W0_0 - Iinv_14*_d__adI9_1__W0_0 - Iinv_24*_d__adI9_2__W0_0 - Iinv_34*_d__adI9_3__W0_0 - Iinv_44*_d__adI9_4__W0_0 - Iinv_45*_d__adI9_5__W0_0
-    x180 = -_d__nab10_4__W0_0
-    _d__nab10_4__W0_1 = -Iinv_04*_d__adI9_0__W0_1 - Iinv_14*_d__adI9_1__W0_1 - Iinv_24*_d__adI9_2__W0_1 - Iinv_34*_d__adI9_3__W0_1 - Iinv_44*_d__adI9_4__W0_1 - Iinv_45*_d__adI9_5__W0_1
-    x181 = -_d__nab10_4__W0_1
-    _d__nab10_4__W0_2 = -Iinv_04*_d__adI9_0__W0_2 - Iinv_14*_d__adI9_1__W0_2 - Iinv_24*_d__adI9_2__W0_2 - Iinv_34*_d__adI9_3__W0_2 - Iinv_44*_d__adI9_4__W0_2 - Iinv_45*_d__adI9_5__W0_2
-    x182 = -_d__nab10_4__W0_2
-    _d__nab10_4__W0_3 = -Iinv_04*_d__adI9_0__W0_3 - Iinv_14*_d__adI9_1__W0_3 - Iinv_24*_d__adI9_2__W0_3 - Iinv_34*_d__adI9_3__W0_3 - Iinv_44*_d__adI9_4__W0_3 - Iinv_45*_d__adI9_5__W0_3
-    x183 = -_d__nab10_4__W0_3
-    _d__nab10_4__W0_4 = -Iinv_04*_d__adI9_0__W0_4 - Iinv_14*_d__adI9_1__W0_4 - Iinv_24*_d__adI9_2__W0_4 - Iinv_34*_d__adI9_3__W0_4 - Iinv_44*_d__adI9_4__W0_4 - Iinv_45*_d__adI9_5__W0_4
-    x184 = -_d__nab10_4__W0_4
-    _d__nab10_4__W0_5 = -Iinv_04*_d__adI9_0__W0_5 - Iinv_14*_d__adI9_1__W0_5 - Iinv_24*_d__adI9_2__W0_5 - Iinv_34*_d__adI9_3__W0_5 - Iinv_44*_d__adI9_4__W0_5 - Iinv_45*_d__adI9_5__W0_5
-    x185 = -_d__nab10_4__W0_5
-    _d__nab10_5__W0_0 = -Iinv_05*_d__adI9_0__W0_0 - Iinv_15*_d__adI9_1__W0_0 - Iinv_25*_d__adI9_2__W0_0 - Iinv_35*_d__adI9_3__W0_0 - Iinv_45*_d__adI9_4__W0_0 - Iinv_55*_d__adI9_5__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x186 = -_d__nab10_5__W0_0
-    _d__nab10_5__W0_1 = -Iinv_05*_d__adI9_0__W0_1 - Iinv_15*_d__adI9_1__W0_1 - Iinv_25*_d__adI9_2__W0_1 - Iinv_35*_d__adI9_3__W0_1 - Iinv_45*_d__adI9_4__W0_1 - Iinv_55*_d__adI9_5__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x187 = -_d__nab10_5__W0_1
-    _d__nab10_5__W0_2 = -Iinv_05*_d__adI9_0__W0_2 - Iinv_15*_d__adI9_1__W0_2 - Iinv_25*_d__adI9_2__W0_2 - Iinv_35*_d__adI9_3__W0_2 - Iinv_45*_d__adI9_4__W0_2 - Iinv_55*_d__adI9_5__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x188 = -_d__nab10_5__W0_2
-    _d__nab10_5__W0_3 = -Iinv_05*_d__adI9_0__W0_3 - Iinv_15*_d__adI9_1__W0_3 - Iinv_25*_d__adI9_2__W0_3 - Iinv_35*_d__adI9_3__W0_3 - Iinv_45*_d__adI9_4__W0_3 - Iinv_55*_d__adI9_5__W0_3
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x189 = -_d__nab10_5__W0_3
-    _d__nab10_5__W0_4 = -Iinv_05*_d__adI9_0__W0_4 - Iinv_15*_d__adI9_1__W0_4 - Iinv_25*_d__adI9_2__W0_4 - Iinv_35*_d__adI9_3__W0_4 - Iinv_45*_d__adI9_4__W0_4 - Iinv_55*_d__adI9_5__W0_4
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x190 = -_d__nab10_5__W0_4
-    _d__nab10_5__W0_5 = -Iinv_05*_d__adI9_0__W0_5 - Iinv_15*_d__adI9_1__W0_5 - Iinv_25*_d__adI9_2__W0_5 - Iinv_35*_d__adI9_3__W0_5 - Iinv_45*_d__adI9_4__W0_5 - Iinv_55*_d__adI9_5__W0_5
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x191 = -_d__nab10_5__W0_5
-    _d__nab19_0__W0_0 = x57
-    x192 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x21 + x63
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x156 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x157 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x158 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x159 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x160 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x161 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x162 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x163 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x164 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x165 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x166 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x167 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x168 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x169 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x170 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x171 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x172 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x173 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x174 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x175 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x176 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x177 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x178 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x179 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x180 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x181 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x182 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x183 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x184 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x185 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x186 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x187 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x188 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x189 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x190 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x191 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x192 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
     del x21
-    x193 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x22 + x69
+    x193 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
     del x22
-    x194 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W0_3 = x75
-    x195 = -_d__nab19_0__W0_3
-    del _d__nab19_0__W0_3
-    _d__nab19_0__W0_4 = x81
-    x196 = -_d__nab19_0__W0_4
-    del _d__nab19_0__W0_4
-    _d__nab19_0__W0_5 = x87
-    x197 = -_d__nab19_0__W0_5
-    del _d__nab19_0__W0_5
-    _d__nab19_0__W1_0 = x93
-    x198 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x23 + x99
+    x194 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x195 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x196 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x197 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x198 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
     del x23
-    x199 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x105 + x24
+    x199 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
     del x24
-    x200 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_0__W1_3 = x111
-    x201 = -_d__nab19_0__W1_3
-    del _d__nab19_0__W1_3
-    _d__nab19_0__W1_4 = x117
-    x202 = -_d__nab19_0__W1_4
-    del _d__nab19_0__W1_4
-    _d__nab19_0__W1_5 = x123
-    x203 = -_d__nab19_0__W1_5
-    del _d__nab19_0__W1_5
-    _d__nab19_1__W0_0 = x25 + x58
+    x200 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x201 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x202 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x203 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
     del x25
-    x204 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x64
-    x205 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x26 + x70
+    x204 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x205 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
     del x26
-    x206 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W0_3 = x76
-    x207 = -_d__nab19_1__W0_3
-    del _d__nab19_1__W0_3
-    _d__nab19_1__W0_4 = x82
-    x208 = -_d__nab19_1__W0_4
-    del _d__nab19_1__W0_4
-    _d__nab19_1__W0_5 = x88
-    x209 = -_d__nab19_1__W0_5
-    del _d__nab19_1__W0_5
-    _d__nab19_1__W1_0 = x27 + x94
+    x206 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x207 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x208 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x209 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
     del x27
-    x210 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x100
-    x211 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x106 + x28
+    x210 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x211 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
     del x28
-    x212 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_1__W1_3 = x112
-    x213 = -_d__nab19_1__W1_3
-    del _d__nab19_1__W1_3
-    _d__nab19_1__W1_4 = x118
-    x214 = -_d__nab19_1__W1_4
-    del _d__nab19_1__W1_4
-    _d__nab19_1__W1_5 = x124
-    x215 = -_d__nab19_1__W1_5
-    del _d__nab19_1__W1_5
-    _d__nab19_2__W0_0 = x29 + x59
+    x212 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x213 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x214 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x215 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
     del x29
-    x216 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x30 + x65
+    x216 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
     del x30
-    x217 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x71
-    x218 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W0_3 = x77
-    x219 = -_d__nab19_2__W0_3
-    del _d__nab19_2__W0_3
-    _d__nab19_2__W0_4 = x83
-    x220 = -_d__nab19_2__W0_4
-    del _d__nab19_2__W0_4
-    _d__nab19_2__W0_5 = x89
-    x221 = -_d__nab19_2__W0_5
-    del _d__nab19_2__W0_5
-    _d__nab19_2__W1_0 = x31 + x95
+    x217 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x218 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x219 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x220 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x221 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
     del x31
-    x222 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x101 + x32
+    x222 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
     del x32
-    x223 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x107
-    x224 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
-    _d__nab19_2__W1_3 = x113
-    x225 = -_d__nab19_2__W1_3
-    del _d__nab19_2__W1_3
-    _d__nab19_2__W1_4 = x119
-    x226 = -_d__nab19_2__W1_4
-    del _d__nab19_2__W1_4
-    _d__nab19_2__W1_5 = x125
-    x227 = -_d__nab19_2__W1_5
-    del _d__nab19_2__W1_5
-    _d__nab19_3__W0_0 = x60
-    x228 = -_d__nab19_3__W0_0
-    del _d__nab19_3__W0_0
-    _d__nab19_3__W0_1 = x33 + x66
+    x223 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x224 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x225 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x226 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x227 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x228 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
     del x33
-    x229 = -_d__nab19_3__W0_1
-    del _d__nab19_3__W0_1
-    _d__nab19_3__W0_2 = x34 + x72
+    x229 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
     del x34
-    x230 = -_d__nab19_3__W0_2
-    del _d__nab19_3__W0_2
-    _d__nab19_3__W0_3 = x78
-    x231 = -_d__nab19_3__W0_3
-    del _d__nab19_3__W0_3
-    _d__nab19_3__W0_4 = x35 + x84
+    x230 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x231 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
     del x35
-    x232 = -_d__nab19_3__W0_4
-    del _d__nab19_3__W0_4
-    _d__nab19_3__W0_5 = x36 + x90
+    x232 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
     del x36
-    x233 = -_d__nab19_3__W0_5
-    del _d__nab19_3__W0_5
-    _d__nab19_3__W1_0 = x96
-    x234 = -_d__nab19_3__W1_0
-    del _d__nab19_3__W1_0
-    _d__nab19_3__W1_1 = x102 + x37
+    x233 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x234 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
     del x37
-    x235 = -_d__nab19_3__W1_1
-    del _d__nab19_3__W1_1
-    _d__nab19_3__W1_2 = x108 + x38
+    x235 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
     del x38
-    x236 = -_d__nab19_3__W1_2
-    del _d__nab19_3__W1_2
-    _d__nab19_3__W1_3 = x114
-    x237 = -_d__nab19_3__W1_3
-    del _d__nab19_3__W1_3
-    _d__nab19_3__W1_4 = x120 + x39
+    x236 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x237 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
     del x39
-    x238 = -_d__nab19_3__W1_4
-    del _d__nab19_3__W1_4
-    _d__nab19_3__W1_5 = x126 + x40
+    x238 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
     del x40
-    x239 = -_d__nab19_3__W1_5
-    del _d__nab19_3__W1_5
-    _d__nab19_4__W0_0 = x41 + x61
+    x239 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
     del x41
-    x240 = -_d__nab19_4__W0_0
-    del _d__nab19_4__W0_0
-    _d__nab19_4__W0_1 = x67
-    x241 = -_d__nab19_4__W0_1
-    del _d__nab19_4__W0_1
-    _d__nab19_4__W0_2 = x42 + x73
+    x240 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x241 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
     del x42
-    x242 = -_d__nab19_4__W0_2
-    del _d__nab19_4__W0_2
-    _d__nab19_4__W0_3 = x43 + x79
+    x242 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
     del x43
-    x243 = -_d__nab19_4__W0_3
-    del _d__nab19_4__W0_3
-    _d__nab19_4__W0_4 = x85
-    x244 = -_d__nab19_4__W0_4
-    del _d__nab19_4__W0_4
-    _d__nab19_4__W0_5 = x44 + x91
+    x243 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x244 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
     del x44
-    x245 = -_d__nab19_4__W0_5
-    del _d__nab19_4__W0_5
-    _d__nab19_4__W1_0 = x45 + x97
+    x245 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
     del x45
-    x246 = -_d__nab19_4__W1_0
-    del _d__nab19_4__W1_0
-    _d__nab19_4__W1_1 = x103
-    x247 = -_d__nab19_4__W1_1
-    del _d__nab19_4__W1_1
-    _d__nab19_4__W1_2 = x109 + x46
+    x246 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x247 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
     del x46
-    x248 = -_d__nab19_4__W1_2
-    del _d__nab19_4__W1_2
-    _d__nab19_4__W1_3 = x115 + x47
+    x248 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
     del x47
-    x249 = -_d__nab19_4__W1_3
-    del _d__nab19_4__W1_3
-    _d__nab19_4__W1_4 = x121
-    x250 = -_d__nab19_4__W1_4
-    del _d__nab19_4__W1_4
-    _d__nab19_4__W1_5 = x127 + x48
+    x249 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x250 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
     del x48
-    x251 = -_d__nab19_4__W1_5
-    del _d__nab19_4__W1_5
-    _d__nab19_5__W0_0 = x49 + x62
+    x251 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
     del x49
-    x252 = -_d__nab19_5__W0_0
-    del _d__nab19_5__W0_0
-    _d__nab19_5__W0_1 = x50 + x68
+    x252 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
     del x50
-    x253 = -_d__nab19_5__W0_1
-    del _d__nab19_5__W0_1
-    _d__nab19_5__W0_2 = x74
-    x254 = -_d__nab19_5__W0_2
-    del _d__nab19_5__W0_2
-    _d__nab19_5__W0_3 = x51 + x80
+    x253 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x254 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
     del x51
-    x255 = -_d__nab19_5__W0_3
-    del _d__nab19_5__W0_3
-    _d__nab19_5__W0_4 = x52 + x86
+    x255 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
     del x52
-    x256 = -_d__nab19_5__W0_4
-    del _d__nab19_5__W0_4
-    _d__nab19_5__W0_5 = x92
-    x257 = -_d__nab19_5__W0_5
-    del _d__nab19_5__W0_5
-    _d__nab19_5__W1_0 = x53 + x98
+    x256 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x257 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
     del x53
-    x258 = -_d__nab19_5__W1_0
-    del _d__nab19_5__W1_0
-    _d__nab19_5__W1_1 = x104 + x54
+    x258 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
     del x54
-    x259 = -_d__nab19_5__W1_1
-    del _d__nab19_5__W1_1
-    _d__nab19_5__W1_2 = x110
-    x260 = -_d__nab19_5__W1_2
-    del _d__nab19_5__W1_2
-    _d__nab19_5__W1_3 = x116 + x55
+    x259 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x260 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
     del x55
-    x261 = -_d__nab19_5__W1_3
-    del _d__nab19_5__W1_3
-    _d__nab19_5__W1_4 = x122 + x56
+    x261 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
     del x56
-    x262 = -_d__nab19_5__W1_4
-    del _d__nab19_5__W1_4
-    _d__nab19_5__W1_5 = x128
-    x263 = -_d__nab19_5__W1_5
-    del _d__nab19_5__W1_5
+    x262 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x263 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
     _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
     _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
     _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
     _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
     del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
     _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
     _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
     del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
     del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
     _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
     del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
     _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
     del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
     _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
     del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0 - Iinv_03*_d__adI5_3__W0_0 - Iinv_04*_d__adI5_4__W0_0 - Iinv_05*_d__adI5_5__W0_0 + _d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0 + I_13*_d__nab10_3__W0_0 + I_14*_d__nab10_4__W0_0 + I_15*_d__nab10_5__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0 + I_23*_d__nab10_3__W0_0 + I_24*_d__nab10_4__W0_0 + I_25*_d__nab10_5__W0_0
-    _d__Ib11_4__W0_0 = I_04*_d__nab10_0__W0_0 + I_14*_d__nab10_1__W0_0 + I_24*_d__nab10_2__W0_0 + I_34*_d__nab10_3__W0_0 + I_44*_d__nab10_4__W0_0 + I_45*_d__nab10_5__W0_0
-    _d__Ib11_5__W0_0 = I_05*_d__nab10_0__W0_0 + I_15*_d__nab10_1__W0_0 + I_25*_d__nab10_2__W0_0 + I_35*_d__nab10_3__W0_0 + I_45*_d__nab10_4__W0_0 + I_55*_d__nab10_5__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 - W1_4*_d__Ib11_5__W0_0 + W1_5*_d__Ib11_4__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0 + _Ib1_4*_d__nab10_5__W0_0 - _Ib1_5*_d__nab10_4__W0_0
-    _d__Ib11_0__W0_0 = I_00*_d__nab10_0__W0_0 + I_01*_d__nab10_1__W0_0 + I_02*_d__nab10_2__W0_0 + I_03*_d__nab10_3__W0_0 + I_04*_d__nab10_4__W0_0 + I_05*_d__nab10_5__W0_0
-    _d__Ib11_3__W0_0 = I_03*_d__nab10_0__W0_0 + I_13*_d__nab10_1__W0_0 + I_23*_d__nab10_2__W0_0 + I_33*_d__nab10_3__W0_0 + I_34*_d__nab10_4__W0_0 + I_35*_d__nab10_5__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 - W1_2*_d__Ib11_0__W0_0 + W1_3*_d__Ib11_5__W0_0 - W1_5*_d__Ib11_3__W0_0 - _Ib1_0*_d__nab10_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0 - _Ib1_3*_d__nab10_5__W0_0 + _Ib1_5*_d__nab10_3__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 + W1_1*_d__Ib11_0__W0_0 - W1_3*_d__Ib11_4__W0_0 + W1_4*_d__Ib11_3__W0_0 + _Ib1_0*_d__nab10_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0 + _Ib1_3*_d__nab10_4__W0_0 - _Ib1_4*_d__nab10_3__W0_0
-    del _d__Ib11_1__W0_0, _d__Ib11_0__W0_0
-    _d__adI11_3__W0_0 = -W1_1*_d__Ib11_5__W0_0 + W1_2*_d__Ib11_4__W0_0 + _Ib1_4*_d__nab10_2__W0_0 - _Ib1_5*_d__nab10_1__W0_0
-    _d__adI11_4__W0_0 = W1_0*_d__Ib11_5__W0_0 - W1_2*_d__Ib11_3__W0_0 - _Ib1_3*_d__nab10_2__W0_0 + _Ib1_5*_d__nab10_0__W0_0
-    del _d__Ib11_5__W0_0
-    _d__adI11_5__W0_0 = -W1_0*_d__Ib11_4__W0_0 + W1_1*_d__Ib11_3__W0_0 + _Ib1_3*_d__nab10_1__W0_0 - _Ib1_4*_d__nab10_0__W0_0
-    del _d__Ib11_4__W0_0, _d__Ib11_3__W0_0
-    _d__br13_0__W0_0 = W1_1*_d__nab10_2__W0_0 - W1_2*_d__nab10_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0 - Iinv_03*_d__adI11_3__W0_0 - Iinv_04*_d__adI11_4__W0_0 - Iinv_05*_d__adI11_5__W0_0 + _d__br13_0__W0_0
-    del _d__br13_0__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
-    _d__Ib15_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
-    _d__Ib15_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - W0_4*_d__Ib15_5__W0_0 + W0_5*_d__Ib15_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
-    _d__Ib15_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
-    _d__Ib15_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 - W0_2*_d__Ib15_0__W0_0 + W0_3*_d__Ib15_5__W0_0 - W0_5*_d__Ib15_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 + W0_1*_d__Ib15_0__W0_0 - W0_3*_d__Ib15_4__W0_0 + W0_4*_d__Ib15_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
-    del _d__Ib15_1__W0_0, _d__Ib15_0__W0_0
-    _d__adI15_3__W0_0 = -W0_1*_d__Ib15_5__W0_0 + W0_2*_d__Ib15_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
-    _d__adI15_4__W0_0 = W0_0*_d__Ib15_5__W0_0 - W0_2*_d__Ib15_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib15_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
-    del _d__Ib15_5__W0_0
-    _d__adI15_5__W0_0 = -W0_0*_d__Ib15_4__W0_0 + W0_1*_d__Ib15_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib15_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
-    del _d__Ib15_4__W0_0, _d__Ib15_3__W0_0
-    _d__br17_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0 - Iinv_03*_d__adI15_3__W0_0 - Iinv_04*_d__adI15_4__W0_0 - Iinv_05*_d__adI15_5__W0_0 + _d__br17_0__W0_0
-    del _d__br17_0__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib20_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI20_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI20_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib20_5
-    del _d__Ib0_5__W0_0
-    _d__adI20_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib20_4
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
     del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0 - Iinv_03*_d__adI20_3__W0_0 - Iinv_04*_d__adI20_4__W0_0 - Iinv_05*_d__adI20_5__W0_0
-    x264 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x264 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
     _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
     _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
     _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
     _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
     del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
     _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
     _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
     del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
     del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
     _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
     del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
     _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
     del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
     _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
     del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1 - Iinv_03*_d__adI5_3__W0_1 - Iinv_04*_d__adI5_4__W0_1 - Iinv_05*_d__adI5_5__W0_1 + _d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1 + I_13*_d__nab10_3__W0_1 + I_14*_d__nab10_4__W0_1 + I_15*_d__nab10_5__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1 + I_23*_d__nab10_3__W0_1 + I_24*_d__nab10_4__W0_1 + I_25*_d__nab10_5__W0_1
-    _d__Ib11_4__W0_1 = I_04*_d__nab10_0__W0_1 + I_14*_d__nab10_1__W0_1 + I_24*_d__nab10_2__W0_1 + I_34*_d__nab10_3__W0_1 + I_44*_d__nab10_4__W0_1 + I_45*_d__nab10_5__W0_1
-    _d__Ib11_5__W0_1 = I_05*_d__nab10_0__W0_1 + I_15*_d__nab10_1__W0_1 + I_25*_d__nab10_2__W0_1 + I_35*_d__nab10_3__W0_1 + I_45*_d__nab10_4__W0_1 + I_55*_d__nab10_5__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 - W1_4*_d__Ib11_5__W0_1 + W1_5*_d__Ib11_4__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1 + _Ib1_4*_d__nab10_5__W0_1 - _Ib1_5*_d__nab10_4__W0_1
-    _d__Ib11_0__W0_1 = I_00*_d__nab10_0__W0_1 + I_01*_d__nab10_1__W0_1 + I_02*_d__nab10_2__W0_1 + I_03*_d__nab10_3__W0_1 + I_04*_d__nab10_4__W0_1 + I_05*_d__nab10_5__W0_1
-    _d__Ib11_3__W0_1 = I_03*_d__nab10_0__W0_1 + I_13*_d__nab10_1__W0_1 + I_23*_d__nab10_2__W0_1 + I_33*_d__nab10_3__W0_1 + I_34*_d__nab10_4__W0_1 + I_35*_d__nab10_5__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 - W1_2*_d__Ib11_0__W0_1 + W1_3*_d__Ib11_5__W0_1 - W1_5*_d__Ib11_3__W0_1 - _Ib1_0*_d__nab10_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1 - _Ib1_3*_d__nab10_5__W0_1 + _Ib1_5*_d__nab10_3__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 + W1_1*_d__Ib11_0__W0_1 - W1_3*_d__Ib11_4__W0_1 + W1_4*_d__Ib11_3__W0_1 + _Ib1_0*_d__nab10_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1 + _Ib1_3*_d__nab10_4__W0_1 - _Ib1_4*_d__nab10_3__W0_1
-    del _d__Ib11_1__W0_1, _d__Ib11_0__W0_1
-    _d__adI11_3__W0_1 = -W1_1*_d__Ib11_5__W0_1 + W1_2*_d__Ib11_4__W0_1 + _Ib1_4*_d__nab10_2__W0_1 - _Ib1_5*_d__nab10_1__W0_1
-    _d__adI11_4__W0_1 = W1_0*_d__Ib11_5__W0_1 - W1_2*_d__Ib11_3__W0_1 - _Ib1_3*_d__nab10_2__W0_1 + _Ib1_5*_d__nab10_0__W0_1
-    del _d__Ib11_5__W0_1
-    _d__adI11_5__W0_1 = -W1_0*_d__Ib11_4__W0_1 + W1_1*_d__Ib11_3__W0_1 + _Ib1_3*_d__nab10_1__W0_1 - _Ib1_4*_d__nab10_0__W0_1
-    del _d__Ib11_4__W0_1, _d__Ib11_3__W0_1
-    _d__br13_0__W0_1 = W1_1*_d__nab10_2__W0_1 - W1_2*_d__nab10_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1 - Iinv_03*_d__adI11_3__W0_1 - Iinv_04*_d__adI11_4__W0_1 - Iinv_05*_d__adI11_5__W0_1 + _d__br13_0__W0_1
-    del _d__br13_0__W0_1
-    _d__Ib15_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
-    _d__Ib15_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
-    _d__Ib15_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
-    _d__Ib15_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - W0_4*_d__Ib15_5__W0_1 + W0_5*_d__Ib15_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
-    del _Ib15_2
-    _d__Ib15_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
-    _d__Ib15_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - W0_2*_d__Ib15_0__W0_1 + W0_3*_d__Ib15_5__W0_1 - W0_5*_d__Ib15_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + W0_1*_d__Ib15_0__W0_1 - W0_3*_d__Ib15_4__W0_1 + W0_4*_d__Ib15_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib15_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
-    del _d__Ib15_1__W0_1, _d__Ib15_0__W0_1
-    _d__adI15_3__W0_1 = -W0_1*_d__Ib15_5__W0_1 + W0_2*_d__Ib15_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib15_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
-    _d__adI15_4__W0_1 = W0_0*_d__Ib15_5__W0_1 - W0_2*_d__Ib15_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
-    del _d__Ib15_5__W0_1
-    _d__adI15_5__W0_1 = -W0_0*_d__Ib15_4__W0_1 + W0_1*_d__Ib15_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib15_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
-    del _d__Ib15_4__W0_1, _d__Ib15_3__W0_1
-    _d__br17_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1 - Iinv_03*_d__adI15_3__W0_1 - Iinv_04*_d__adI15_4__W0_1 - Iinv_05*_d__adI15_5__W0_1 + _d__br17_0__W0_1
-    del _d__br17_0__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib20_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI20_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib20_5
-    _d__adI20_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI20_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib20_3
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
     del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br22_0__W0_1 = W2_2
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1 - Iinv_03*_d__adI20_3__W0_1 - Iinv_04*_d__adI20_4__W0_1 - Iinv_05*_d__adI20_5__W0_1 + _d__br22_0__W0_1
-    del _d__br22_0__W0_1
-    x265 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x265 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
     _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
     _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
     _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
     _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
     _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
     _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
     del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
     del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
     _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
     _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
     del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
     _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
     del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2 - Iinv_03*_d__adI5_3__W0_2 - Iinv_04*_d__adI5_4__W0_2 - Iinv_05*_d__adI5_5__W0_2 + _d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2 + I_13*_d__nab10_3__W0_2 + I_14*_d__nab10_4__W0_2 + I_15*_d__nab10_5__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2 + I_23*_d__nab10_3__W0_2 + I_24*_d__nab10_4__W0_2 + I_25*_d__nab10_5__W0_2
-    _d__Ib11_4__W0_2 = I_04*_d__nab10_0__W0_2 + I_14*_d__nab10_1__W0_2 + I_24*_d__nab10_2__W0_2 + I_34*_d__nab10_3__W0_2 + I_44*_d__nab10_4__W0_2 + I_45*_d__nab10_5__W0_2
-    _d__Ib11_5__W0_2 = I_05*_d__nab10_0__W0_2 + I_15*_d__nab10_1__W0_2 + I_25*_d__nab10_2__W0_2 + I_35*_d__nab10_3__W0_2 + I_45*_d__nab10_4__W0_2 + I_55*_d__nab10_5__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 - W1_4*_d__Ib11_5__W0_2 + W1_5*_d__Ib11_4__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2 + _Ib1_4*_d__nab10_5__W0_2 - _Ib1_5*_d__nab10_4__W0_2
-    _d__Ib11_0__W0_2 = I_00*_d__nab10_0__W0_2 + I_01*_d__nab10_1__W0_2 + I_02*_d__nab10_2__W0_2 + I_03*_d__nab10_3__W0_2 + I_04*_d__nab10_4__W0_2 + I_05*_d__nab10_5__W0_2
-    _d__Ib11_3__W0_2 = I_03*_d__nab10_0__W0_2 + I_13*_d__nab10_1__W0_2 + I_23*_d__nab10_2__W0_2 + I_33*_d__nab10_3__W0_2 + I_34*_d__nab10_4__W0_2 + I_35*_d__nab10_5__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 - W1_2*_d__Ib11_0__W0_2 + W1_3*_d__Ib11_5__W0_2 - W1_5*_d__Ib11_3__W0_2 - _Ib1_0*_d__nab10_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2 - _Ib1_3*_d__nab10_5__W0_2 + _Ib1_5*_d__nab10_3__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 + W1_1*_d__Ib11_0__W0_2 - W1_3*_d__Ib11_4__W0_2 + W1_4*_d__Ib11_3__W0_2 + _Ib1_0*_d__nab10_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2 + _Ib1_3*_d__nab10_4__W0_2 - _Ib1_4*_d__nab10_3__W0_2
-    del _d__Ib11_1__W0_2, _d__Ib11_0__W0_2
-    _d__adI11_3__W0_2 = -W1_1*_d__Ib11_5__W0_2 + W1_2*_d__Ib11_4__W0_2 + _Ib1_4*_d__nab10_2__W0_2 - _Ib1_5*_d__nab10_1__W0_2
-    _d__adI11_4__W0_2 = W1_0*_d__Ib11_5__W0_2 - W1_2*_d__Ib11_3__W0_2 - _Ib1_3*_d__nab10_2__W0_2 + _Ib1_5*_d__nab10_0__W0_2
-    del _d__Ib11_5__W0_2
-    _d__adI11_5__W0_2 = -W1_0*_d__Ib11_4__W0_2 + W1_1*_d__Ib11_3__W0_2 + _Ib1_3*_d__nab10_1__W0_2 - _Ib1_4*_d__nab10_0__W0_2
-    del _d__Ib11_4__W0_2, _d__Ib11_3__W0_2
-    _d__br13_0__W0_2 = W1_1*_d__nab10_2__W0_2 - W1_2*_d__nab10_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2 - Iinv_03*_d__adI11_3__W0_2 - Iinv_04*_d__adI11_4__W0_2 - Iinv_05*_d__adI11_5__W0_2 + _d__br13_0__W0_2
-    del _d__br13_0__W0_2
-    _d__Ib15_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
-    _d__Ib15_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
-    _d__Ib15_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
-    _d__Ib15_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 - W0_4*_d__Ib15_5__W0_2 + W0_5*_d__Ib15_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
-    del _Ib15_1
-    _d__Ib15_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
-    _d__Ib15_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - W0_2*_d__Ib15_0__W0_2 + W0_3*_d__Ib15_5__W0_2 - W0_5*_d__Ib15_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib15_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
-    del _Ib15_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + W0_1*_d__Ib15_0__W0_2 - W0_3*_d__Ib15_4__W0_2 + W0_4*_d__Ib15_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
-    del _d__Ib15_1__W0_2, _d__Ib15_0__W0_2
-    _d__adI15_3__W0_2 = -W0_1*_d__Ib15_5__W0_2 + W0_2*_d__Ib15_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib15_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
-    _d__adI15_4__W0_2 = W0_0*_d__Ib15_5__W0_2 - W0_2*_d__Ib15_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib15_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
-    del _d__Ib15_5__W0_2
-    _d__adI15_5__W0_2 = -W0_0*_d__Ib15_4__W0_2 + W0_1*_d__Ib15_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
-    del _d__Ib15_4__W0_2, _d__Ib15_3__W0_2
-    _d__br17_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2 - Iinv_03*_d__adI15_3__W0_2 - Iinv_04*_d__adI15_4__W0_2 - Iinv_05*_d__adI15_5__W0_2 + _d__br17_0__W0_2
-    del _d__br17_0__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib20_0
-    del _d__Ib0_2__W0_2, _Ib20_0
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI20_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib20_4
-    _d__adI20_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib20_3
-    del _d__Ib0_5__W0_2
-    _d__adI20_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
     del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br22_0__W0_2 = x135
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2 - Iinv_03*_d__adI20_3__W0_2 - Iinv_04*_d__adI20_4__W0_2 - Iinv_05*_d__adI20_5__W0_2 + _d__br22_0__W0_2
-    del _d__br22_0__W0_2
-    x266 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x266 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
     _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
     _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
     _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
     _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
     _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
     del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
     _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
     _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
     _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
     del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
     _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
     del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
     _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
     del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
     _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
     del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
     _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
     del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
-    _d__2nab8_0__W0_3 = -Iinv_00*_d__adI5_0__W0_3 - Iinv_01*_d__adI5_1__W0_3 - Iinv_02*_d__adI5_2__W0_3 - Iinv_03*_d__adI5_3__W0_3 - Iinv_04*_d__adI5_4__W0_3 - Iinv_05*_d__adI5_5__W0_3 + _d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib11_1__W0_3 = I_01*_d__nab10_0__W0_3 + I_11*_d__nab10_1__W0_3 + I_12*_d__nab10_2__W0_3 + I_13*_d__nab10_3__W0_3 + I_14*_d__nab10_4__W0_3 + I_15*_d__nab10_5__W0_3
-    _d__Ib11_2__W0_3 = I_02*_d__nab10_0__W0_3 + I_12*_d__nab10_1__W0_3 + I_22*_d__nab10_2__W0_3 + I_23*_d__nab10_3__W0_3 + I_24*_d__nab10_4__W0_3 + I_25*_d__nab10_5__W0_3
-    _d__Ib11_4__W0_3 = I_04*_d__nab10_0__W0_3 + I_14*_d__nab10_1__W0_3 + I_24*_d__nab10_2__W0_3 + I_34*_d__nab10_3__W0_3 + I_44*_d__nab10_4__W0_3 + I_45*_d__nab10_5__W0_3
-    _d__Ib11_5__W0_3 = I_05*_d__nab10_0__W0_3 + I_15*_d__nab10_1__W0_3 + I_25*_d__nab10_2__W0_3 + I_35*_d__nab10_3__W0_3 + I_45*_d__nab10_4__W0_3 + I_55*_d__nab10_5__W0_3
-    _d__adI11_0__W0_3 = -W1_1*_d__Ib11_2__W0_3 + W1_2*_d__Ib11_1__W0_3 - W1_4*_d__Ib11_5__W0_3 + W1_5*_d__Ib11_4__W0_3 + _Ib1_1*_d__nab10_2__W0_3 - _Ib1_2*_d__nab10_1__W0_3 + _Ib1_4*_d__nab10_5__W0_3 - _Ib1_5*_d__nab10_4__W0_3
-    _d__Ib11_0__W0_3 = I_00*_d__nab10_0__W0_3 + I_01*_d__nab10_1__W0_3 + I_02*_d__nab10_2__W0_3 + I_03*_d__nab10_3__W0_3 + I_04*_d__nab10_4__W0_3 + I_05*_d__nab10_5__W0_3
-    _d__Ib11_3__W0_3 = I_03*_d__nab10_0__W0_3 + I_13*_d__nab10_1__W0_3 + I_23*_d__nab10_2__W0_3 + I_33*_d__nab10_3__W0_3 + I_34*_d__nab10_4__W0_3 + I_35*_d__nab10_5__W0_3
-    _d__adI11_1__W0_3 = W1_0*_d__Ib11_2__W0_3 - W1_2*_d__Ib11_0__W0_3 + W1_3*_d__Ib11_5__W0_3 - W1_5*_d__Ib11_3__W0_3 - _Ib1_0*_d__nab10_2__W0_3 + _Ib1_2*_d__nab10_0__W0_3 - _Ib1_3*_d__nab10_5__W0_3 + _Ib1_5*_d__nab10_3__W0_3
-    del _d__Ib11_2__W0_3
-    _d__adI11_2__W0_3 = -W1_0*_d__Ib11_1__W0_3 + W1_1*_d__Ib11_0__W0_3 - W1_3*_d__Ib11_4__W0_3 + W1_4*_d__Ib11_3__W0_3 + _Ib1_0*_d__nab10_1__W0_3 - _Ib1_1*_d__nab10_0__W0_3 + _Ib1_3*_d__nab10_4__W0_3 - _Ib1_4*_d__nab10_3__W0_3
-    del _d__Ib11_1__W0_3, _d__Ib11_0__W0_3
-    _d__adI11_3__W0_3 = -W1_1*_d__Ib11_5__W0_3 + W1_2*_d__Ib11_4__W0_3 + _Ib1_4*_d__nab10_2__W0_3 - _Ib1_5*_d__nab10_1__W0_3
-    _d__adI11_4__W0_3 = W1_0*_d__Ib11_5__W0_3 - W1_2*_d__Ib11_3__W0_3 - _Ib1_3*_d__nab10_2__W0_3 + _Ib1_5*_d__nab10_0__W0_3
-    del _d__Ib11_5__W0_3
-    _d__adI11_5__W0_3 = -W1_0*_d__Ib11_4__W0_3 + W1_1*_d__Ib11_3__W0_3 + _Ib1_3*_d__nab10_1__W0_3 - _Ib1_4*_d__nab10_0__W0_3
-    del _d__Ib11_4__W0_3, _d__Ib11_3__W0_3
-    _d__br13_0__W0_3 = W1_1*_d__nab10_2__W0_3 - W1_2*_d__nab10_1__W0_3
-    _d__2nab14_0__W0_3 = -Iinv_00*_d__adI11_0__W0_3 - Iinv_01*_d__adI11_1__W0_3 - Iinv_02*_d__adI11_2__W0_3 - Iinv_03*_d__adI11_3__W0_3 - Iinv_04*_d__adI11_4__W0_3 - Iinv_05*_d__adI11_5__W0_3 + _d__br13_0__W0_3
-    del _d__br13_0__W0_3
-    _d__Ib15_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
-    _d__Ib15_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
-    _d__Ib15_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
-    _d__Ib15_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
-    _d__adI15_0__W0_3 = -W0_1*_d__Ib15_2__W0_3 + W0_2*_d__Ib15_1__W0_3 - W0_4*_d__Ib15_5__W0_3 + W0_5*_d__Ib15_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
-    _d__Ib15_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
-    _d__Ib15_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
-    _d__adI15_1__W0_3 = W0_0*_d__Ib15_2__W0_3 - W0_2*_d__Ib15_0__W0_3 + W0_3*_d__Ib15_5__W0_3 - W0_5*_d__Ib15_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib15_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
-    del _d__Ib15_2__W0_3
-    _d__adI15_2__W0_3 = -W0_0*_d__Ib15_1__W0_3 + W0_1*_d__Ib15_0__W0_3 - W0_3*_d__Ib15_4__W0_3 + W0_4*_d__Ib15_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib15_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
-    del _d__Ib15_1__W0_3, _d__Ib15_0__W0_3
-    _d__adI15_3__W0_3 = -W0_1*_d__Ib15_5__W0_3 + W0_2*_d__Ib15_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
-    _d__adI15_4__W0_3 = W0_0*_d__Ib15_5__W0_3 - W0_2*_d__Ib15_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
-    del _d__Ib15_5__W0_3
-    _d__adI15_5__W0_3 = -W0_0*_d__Ib15_4__W0_3 + W0_1*_d__Ib15_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
-    del _d__Ib15_4__W0_3, _d__Ib15_3__W0_3
-    _d__2nab18_0__W0_3 = -Iinv_00*_d__adI15_0__W0_3 - Iinv_01*_d__adI15_1__W0_3 - Iinv_02*_d__adI15_2__W0_3 - Iinv_03*_d__adI15_3__W0_3 - Iinv_04*_d__adI15_4__W0_3 - Iinv_05*_d__adI15_5__W0_3
-    _d__top_0__W0_3 = -0.5*_d__2nab14_0__W0_3 - 0.5*_d__2nab18_0__W0_3 + (0.5)*_d__2nab8_0__W0_3
-    del _d__2nab8_0__W0_3, _d__2nab14_0__W0_3, _d__2nab18_0__W0_3
-    _d__adI20_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI20_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib20_5
-    del _d__Ib0_2__W0_3
-    _d__adI20_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib20_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI20_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI20_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI20_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
     del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__2nab23_0__W0_3 = -Iinv_00*_d__adI20_0__W0_3 - Iinv_01*_d__adI20_1__W0_3 - Iinv_02*_d__adI20_2__W0_3 - Iinv_03*_d__adI20_3__W0_3 - Iinv_04*_d__adI20_4__W0_3 - Iinv_05*_d__adI20_5__W0_3
-    x267 = -0.5*_d__2nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__2nab23_0__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x267 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
     _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
     _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
     _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
     _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
     _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
     del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
     _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
     _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
     _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
     del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
     _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
     del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
     _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
     del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
     _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
     del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
     _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
     del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
-    _d__2nab8_0__W0_4 = -Iinv_00*_d__adI5_0__W0_4 - Iinv_01*_d__adI5_1__W0_4 - Iinv_02*_d__adI5_2__W0_4 - Iinv_03*_d__adI5_3__W0_4 - Iinv_04*_d__adI5_4__W0_4 - Iinv_05*_d__adI5_5__W0_4 + _d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib11_1__W0_4 = I_01*_d__nab10_0__W0_4 + I_11*_d__nab10_1__W0_4 + I_12*_d__nab10_2__W0_4 + I_13*_d__nab10_3__W0_4 + I_14*_d__nab10_4__W0_4 + I_15*_d__nab10_5__W0_4
-    _d__Ib11_2__W0_4 = I_02*_d__nab10_0__W0_4 + I_12*_d__nab10_1__W0_4 + I_22*_d__nab10_2__W0_4 + I_23*_d__nab10_3__W0_4 + I_24*_d__nab10_4__W0_4 + I_25*_d__nab10_5__W0_4
-    _d__Ib11_4__W0_4 = I_04*_d__nab10_0__W0_4 + I_14*_d__nab10_1__W0_4 + I_24*_d__nab10_2__W0_4 + I_34*_d__nab10_3__W0_4 + I_44*_d__nab10_4__W0_4 + I_45*_d__nab10_5__W0_4
-    _d__Ib11_5__W0_4 = I_05*_d__nab10_0__W0_4 + I_15*_d__nab10_1__W0_4 + I_25*_d__nab10_2__W0_4 + I_35*_d__nab10_3__W0_4 + I_45*_d__nab10_4__W0_4 + I_55*_d__nab10_5__W0_4
-    _d__adI11_0__W0_4 = -W1_1*_d__Ib11_2__W0_4 + W1_2*_d__Ib11_1__W0_4 - W1_4*_d__Ib11_5__W0_4 + W1_5*_d__Ib11_4__W0_4 + _Ib1_1*_d__nab10_2__W0_4 - _Ib1_2*_d__nab10_1__W0_4 + _Ib1_4*_d__nab10_5__W0_4 - _Ib1_5*_d__nab10_4__W0_4
-    _d__Ib11_0__W0_4 = I_00*_d__nab10_0__W0_4 + I_01*_d__nab10_1__W0_4 + I_02*_d__nab10_2__W0_4 + I_03*_d__nab10_3__W0_4 + I_04*_d__nab10_4__W0_4 + I_05*_d__nab10_5__W0_4
-    _d__Ib11_3__W0_4 = I_03*_d__nab10_0__W0_4 + I_13*_d__nab10_1__W0_4 + I_23*_d__nab10_2__W0_4 + I_33*_d__nab10_3__W0_4 + I_34*_d__nab10_4__W0_4 + I_35*_d__nab10_5__W0_4
-    _d__adI11_1__W0_4 = W1_0*_d__Ib11_2__W0_4 - W1_2*_d__Ib11_0__W0_4 + W1_3*_d__Ib11_5__W0_4 - W1_5*_d__Ib11_3__W0_4 - _Ib1_0*_d__nab10_2__W0_4 + _Ib1_2*_d__nab10_0__W0_4 - _Ib1_3*_d__nab10_5__W0_4 + _Ib1_5*_d__nab10_3__W0_4
-    del _d__Ib11_2__W0_4
-    _d__adI11_2__W0_4 = -W1_0*_d__Ib11_1__W0_4 + W1_1*_d__Ib11_0__W0_4 - W1_3*_d__Ib11_4__W0_4 + W1_4*_d__Ib11_3__W0_4 + _Ib1_0*_d__nab10_1__W0_4 - _Ib1_1*_d__nab10_0__W0_4 + _Ib1_3*_d__nab10_4__W0_4 - _Ib1_4*_d__nab10_3__W0_4
-    del _d__Ib11_1__W0_4, _d__Ib11_0__W0_4
-    _d__adI11_3__W0_4 = -W1_1*_d__Ib11_5__W0_4 + W1_2*_d__Ib11_4__W0_4 + _Ib1_4*_d__nab10_2__W0_4 - _Ib1_5*_d__nab10_1__W0_4
-    _d__adI11_4__W0_4 = W1_0*_d__Ib11_5__W0_4 - W1_2*_d__Ib11_3__W0_4 - _Ib1_3*_d__nab10_2__W0_4 + _Ib1_5*_d__nab10_0__W0_4
-    del _d__Ib11_5__W0_4
-    _d__adI11_5__W0_4 = -W1_0*_d__Ib11_4__W0_4 + W1_1*_d__Ib11_3__W0_4 + _Ib1_3*_d__nab10_1__W0_4 - _Ib1_4*_d__nab10_0__W0_4
-    del _d__Ib11_4__W0_4, _d__Ib11_3__W0_4
-    _d__br13_0__W0_4 = W1_1*_d__nab10_2__W0_4 - W1_2*_d__nab10_1__W0_4
-    _d__2nab14_0__W0_4 = -Iinv_00*_d__adI11_0__W0_4 - Iinv_01*_d__adI11_1__W0_4 - Iinv_02*_d__adI11_2__W0_4 - Iinv_03*_d__adI11_3__W0_4 - Iinv_04*_d__adI11_4__W0_4 - Iinv_05*_d__adI11_5__W0_4 + _d__br13_0__W0_4
-    del _d__br13_0__W0_4
-    _d__Ib15_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
-    _d__Ib15_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
-    _d__Ib15_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
-    _d__Ib15_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
-    _d__adI15_0__W0_4 = -W0_1*_d__Ib15_2__W0_4 + W0_2*_d__Ib15_1__W0_4 - W0_4*_d__Ib15_5__W0_4 + W0_5*_d__Ib15_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib15_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
-    del _Ib15_5
-    _d__Ib15_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
-    _d__Ib15_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
-    _d__adI15_1__W0_4 = W0_0*_d__Ib15_2__W0_4 - W0_2*_d__Ib15_0__W0_4 + W0_3*_d__Ib15_5__W0_4 - W0_5*_d__Ib15_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
-    del _d__Ib15_2__W0_4
-    _d__adI15_2__W0_4 = -W0_0*_d__Ib15_1__W0_4 + W0_1*_d__Ib15_0__W0_4 - W0_3*_d__Ib15_4__W0_4 + W0_4*_d__Ib15_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib15_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
-    del _d__Ib15_1__W0_4, _d__Ib15_0__W0_4
-    _d__adI15_3__W0_4 = -W0_1*_d__Ib15_5__W0_4 + W0_2*_d__Ib15_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
-    _d__adI15_4__W0_4 = W0_0*_d__Ib15_5__W0_4 - W0_2*_d__Ib15_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
-    del _d__Ib15_5__W0_4
-    _d__adI15_5__W0_4 = -W0_0*_d__Ib15_4__W0_4 + W0_1*_d__Ib15_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
-    del _d__Ib15_4__W0_4, _d__Ib15_3__W0_4
-    _d__2nab18_0__W0_4 = -Iinv_00*_d__adI15_0__W0_4 - Iinv_01*_d__adI15_1__W0_4 - Iinv_02*_d__adI15_2__W0_4 - Iinv_03*_d__adI15_3__W0_4 - Iinv_04*_d__adI15_4__W0_4 - Iinv_05*_d__adI15_5__W0_4
-    _d__top_0__W0_4 = -0.5*_d__2nab14_0__W0_4 - 0.5*_d__2nab18_0__W0_4 + (0.5)*_d__2nab8_0__W0_4
-    del _d__2nab8_0__W0_4, _d__2nab14_0__W0_4, _d__2nab18_0__W0_4
-    _d__adI20_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib20_5
-    del _Ib20_5
-    _d__adI20_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI20_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib20_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI20_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI20_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI20_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
     del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__2nab23_0__W0_4 = -Iinv_00*_d__adI20_0__W0_4 - Iinv_01*_d__adI20_1__W0_4 - Iinv_02*_d__adI20_2__W0_4 - Iinv_03*_d__adI20_3__W0_4 - Iinv_04*_d__adI20_4__W0_4 - Iinv_05*_d__adI20_5__W0_4
-    x268 = -0.5*_d__2nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__2nab23_0__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x268 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
     _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
     _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
     _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
     _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
     _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
     del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
     _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
     _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
     _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
     del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
     _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
     del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
     _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
     del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
     _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
     del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
     _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
     del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
-    _d__2nab8_0__W0_5 = -Iinv_00*_d__adI5_0__W0_5 - Iinv_01*_d__adI5_1__W0_5 - Iinv_02*_d__adI5_2__W0_5 - Iinv_03*_d__adI5_3__W0_5 - Iinv_04*_d__adI5_4__W0_5 - Iinv_05*_d__adI5_5__W0_5 + _d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib11_1__W0_5 = I_01*_d__nab10_0__W0_5 + I_11*_d__nab10_1__W0_5 + I_12*_d__nab10_2__W0_5 + I_13*_d__nab10_3__W0_5 + I_14*_d__nab10_4__W0_5 + I_15*_d__nab10_5__W0_5
-    _d__Ib11_2__W0_5 = I_02*_d__nab10_0__W0_5 + I_12*_d__nab10_1__W0_5 + I_22*_d__nab10_2__W0_5 + I_23*_d__nab10_3__W0_5 + I_24*_d__nab10_4__W0_5 + I_25*_d__nab10_5__W0_5
-    _d__Ib11_4__W0_5 = I_04*_d__nab10_0__W0_5 + I_14*_d__nab10_1__W0_5 + I_24*_d__nab10_2__W0_5 + I_34*_d__nab10_3__W0_5 + I_44*_d__nab10_4__W0_5 + I_45*_d__nab10_5__W0_5
-    _d__Ib11_5__W0_5 = I_05*_d__nab10_0__W0_5 + I_15*_d__nab10_1__W0_5 + I_25*_d__nab10_2__W0_5 + I_35*_d__nab10_3__W0_5 + I_45*_d__nab10_4__W0_5 + I_55*_d__nab10_5__W0_5
-    _d__adI11_0__W0_5 = -W1_1*_d__Ib11_2__W0_5 + W1_2*_d__Ib11_1__W0_5 - W1_4*_d__Ib11_5__W0_5 + W1_5*_d__Ib11_4__W0_5 + _Ib1_1*_d__nab10_2__W0_5 - _Ib1_2*_d__nab10_1__W0_5 + _Ib1_4*_d__nab10_5__W0_5 - _Ib1_5*_d__nab10_4__W0_5
-    _d__Ib11_0__W0_5 = I_00*_d__nab10_0__W0_5 + I_01*_d__nab10_1__W0_5 + I_02*_d__nab10_2__W0_5 + I_03*_d__nab10_3__W0_5 + I_04*_d__nab10_4__W0_5 + I_05*_d__nab10_5__W0_5
-    _d__Ib11_3__W0_5 = I_03*_d__nab10_0__W0_5 + I_13*_d__nab10_1__W0_5 + I_23*_d__nab10_2__W0_5 + I_33*_d__nab10_3__W0_5 + I_34*_d__nab10_4__W0_5 + I_35*_d__nab10_5__W0_5
-    _d__adI11_1__W0_5 = W1_0*_d__Ib11_2__W0_5 - W1_2*_d__Ib11_0__W0_5 + W1_3*_d__Ib11_5__W0_5 - W1_5*_d__Ib11_3__W0_5 - _Ib1_0*_d__nab10_2__W0_5 + _Ib1_2*_d__nab10_0__W0_5 - _Ib1_3*_d__nab10_5__W0_5 + _Ib1_5*_d__nab10_3__W0_5
-    del _Ib1_2, _d__Ib11_2__W0_5
-    _d__adI11_2__W0_5 = -W1_0*_d__Ib11_1__W0_5 + W1_1*_d__Ib11_0__W0_5 - W1_3*_d__Ib11_4__W0_5 + W1_4*_d__Ib11_3__W0_5 + _Ib1_0*_d__nab10_1__W0_5 - _Ib1_1*_d__nab10_0__W0_5 + _Ib1_3*_d__nab10_4__W0_5 - _Ib1_4*_d__nab10_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib11_1__W0_5, _d__Ib11_0__W0_5
-    _d__adI11_3__W0_5 = -W1_1*_d__Ib11_5__W0_5 + W1_2*_d__Ib11_4__W0_5 + _Ib1_4*_d__nab10_2__W0_5 - _Ib1_5*_d__nab10_1__W0_5
-    _d__adI11_4__W0_5 = W1_0*_d__Ib11_5__W0_5 - W1_2*_d__Ib11_3__W0_5 - _Ib1_3*_d__nab10_2__W0_5 + _Ib1_5*_d__nab10_0__W0_5
-    del _Ib1_5, _d__Ib11_5__W0_5
-    _d__adI11_5__W0_5 = -W1_0*_d__Ib11_4__W0_5 + W1_1*_d__Ib11_3__W0_5 + _Ib1_3*_d__nab10_1__W0_5 - _Ib1_4*_d__nab10_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib11_4__W0_5, _d__Ib11_3__W0_5
-    _d__br13_0__W0_5 = W1_1*_d__nab10_2__W0_5 - W1_2*_d__nab10_1__W0_5
-    _d__2nab14_0__W0_5 = -Iinv_00*_d__adI11_0__W0_5 - Iinv_01*_d__adI11_1__W0_5 - Iinv_02*_d__adI11_2__W0_5 - Iinv_03*_d__adI11_3__W0_5 - Iinv_04*_d__adI11_4__W0_5 - Iinv_05*_d__adI11_5__W0_5 + _d__br13_0__W0_5
-    del _d__br13_0__W0_5
-    _d__Ib15_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
-    _d__Ib15_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
-    _d__Ib15_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
-    _d__Ib15_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
-    _d__adI15_0__W0_5 = -W0_1*_d__Ib15_2__W0_5 + W0_2*_d__Ib15_1__W0_5 - W0_4*_d__Ib15_5__W0_5 + W0_5*_d__Ib15_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib15_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
-    del _Ib15_4
-    _d__Ib15_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
-    _d__Ib15_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
-    _d__adI15_1__W0_5 = W0_0*_d__Ib15_2__W0_5 - W0_2*_d__Ib15_0__W0_5 + W0_3*_d__Ib15_5__W0_5 - W0_5*_d__Ib15_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib15_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
-    del _Ib15_3, _d__Ib15_2__W0_5
-    _d__adI15_2__W0_5 = -W0_0*_d__Ib15_1__W0_5 + W0_1*_d__Ib15_0__W0_5 - W0_3*_d__Ib15_4__W0_5 + W0_4*_d__Ib15_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
-    del _d__Ib15_1__W0_5, _d__Ib15_0__W0_5
-    _d__adI15_3__W0_5 = -W0_1*_d__Ib15_5__W0_5 + W0_2*_d__Ib15_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
-    _d__adI15_4__W0_5 = W0_0*_d__Ib15_5__W0_5 - W0_2*_d__Ib15_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
-    del _d__Ib15_5__W0_5
-    _d__adI15_5__W0_5 = -W0_0*_d__Ib15_4__W0_5 + W0_1*_d__Ib15_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
-    del _d__Ib15_4__W0_5, _d__Ib15_3__W0_5
-    _d__2nab18_0__W0_5 = -Iinv_00*_d__adI15_0__W0_5 - Iinv_01*_d__adI15_1__W0_5 - Iinv_02*_d__adI15_2__W0_5 - Iinv_03*_d__adI15_3__W0_5 - Iinv_04*_d__adI15_4__W0_5 - Iinv_05*_d__adI15_5__W0_5
-    _d__top_0__W0_5 = -0.5*_d__2nab14_0__W0_5 - 0.5*_d__2nab18_0__W0_5 + (0.5)*_d__2nab8_0__W0_5
-    del _d__2nab8_0__W0_5, _d__2nab14_0__W0_5, _d__2nab18_0__W0_5
-    _d__adI20_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib20_4
-    del _Ib20_4
-    _d__adI20_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib20_3
-    del _d__Ib0_2__W0_5, _Ib20_3
-    _d__adI20_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI20_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI20_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI20_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
     del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__2nab23_0__W0_5 = -Iinv_00*_d__adI20_0__W0_5 - Iinv_01*_d__adI20_1__W0_5 - Iinv_02*_d__adI20_2__W0_5 - Iinv_03*_d__adI20_3__W0_5 - Iinv_04*_d__adI20_4__W0_5 - Iinv_05*_d__adI20_5__W0_5
-    x269 = -0.5*_d__2nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__2nab23_0__W0_5
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__Ib20_4__W2_0 = I_04
-    _d__Ib20_5__W2_0 = I_05
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0 - W0_4*_d__Ib20_5__W2_0 + W0_5*_d__Ib20_4__W2_0
-    _d__Ib20_0__W2_0 = I_00
-    _d__Ib20_3__W2_0 = I_03
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 - W0_2*_d__Ib20_0__W2_0 + W0_3*_d__Ib20_5__W2_0 - W0_5*_d__Ib20_3__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 + W0_1*_d__Ib20_0__W2_0 - W0_3*_d__Ib20_4__W2_0 + W0_4*_d__Ib20_3__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0, _d__Ib20_0__W2_0
-    _d__adI20_3__W2_0 = -W0_1*_d__Ib20_5__W2_0 + W0_2*_d__Ib20_4__W2_0
-    _d__adI20_4__W2_0 = W0_0*_d__Ib20_5__W2_0 - W0_2*_d__Ib20_3__W2_0 + _Ib0_5
-    del _d__Ib20_5__W2_0
-    _d__adI20_5__W2_0 = -W0_0*_d__Ib20_4__W2_0 + W0_1*_d__Ib20_3__W2_0 - _Ib0_4
-    del _d__Ib20_4__W2_0, _d__Ib20_3__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0 - Iinv_03*_d__adI20_3__W2_0 - Iinv_04*_d__adI20_4__W2_0 - Iinv_05*_d__adI20_5__W2_0
-    x270 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__Ib20_4__W2_1 = I_14
-    _d__Ib20_5__W2_1 = I_15
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - W0_4*_d__Ib20_5__W2_1 + W0_5*_d__Ib20_4__W2_1 - _Ib0_2
-    _d__Ib20_0__W2_1 = I_01
-    _d__Ib20_3__W2_1 = I_13
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1 - W0_2*_d__Ib20_0__W2_1 + W0_3*_d__Ib20_5__W2_1 - W0_5*_d__Ib20_3__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1 + W0_1*_d__Ib20_0__W2_1 - W0_3*_d__Ib20_4__W2_1 + W0_4*_d__Ib20_3__W2_1 + _Ib0_0
-    del _d__Ib20_1__W2_1, _d__Ib20_0__W2_1
-    _d__adI20_3__W2_1 = -W0_1*_d__Ib20_5__W2_1 + W0_2*_d__Ib20_4__W2_1 - _Ib0_5
-    _d__adI20_4__W2_1 = W0_0*_d__Ib20_5__W2_1 - W0_2*_d__Ib20_3__W2_1
-    del _d__Ib20_5__W2_1
-    _d__adI20_5__W2_1 = -W0_0*_d__Ib20_4__W2_1 + W0_1*_d__Ib20_3__W2_1 + _Ib0_3
-    del _d__Ib20_4__W2_1, _d__Ib20_3__W2_1
-    _d__br22_0__W2_1 = x15
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1 - Iinv_03*_d__adI20_3__W2_1 - Iinv_04*_d__adI20_4__W2_1 - Iinv_05*_d__adI20_5__W2_1 + _d__br22_0__W2_1
-    del _d__br22_0__W2_1
-    x271 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__Ib20_4__W2_2 = I_24
-    _d__Ib20_5__W2_2 = I_25
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 - W0_4*_d__Ib20_5__W2_2 + W0_5*_d__Ib20_4__W2_2 + _Ib0_1
-    _d__Ib20_0__W2_2 = I_02
-    _d__Ib20_3__W2_2 = I_23
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2 - W0_2*_d__Ib20_0__W2_2 + W0_3*_d__Ib20_5__W2_2 - W0_5*_d__Ib20_3__W2_2 - _Ib0_0
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2 + W0_1*_d__Ib20_0__W2_2 - W0_3*_d__Ib20_4__W2_2 + W0_4*_d__Ib20_3__W2_2
-    del _d__Ib20_1__W2_2, _d__Ib20_0__W2_2
-    _d__adI20_3__W2_2 = -W0_1*_d__Ib20_5__W2_2 + W0_2*_d__Ib20_4__W2_2 + _Ib0_4
-    _d__adI20_4__W2_2 = W0_0*_d__Ib20_5__W2_2 - W0_2*_d__Ib20_3__W2_2 - _Ib0_3
-    del _d__Ib20_5__W2_2
-    _d__adI20_5__W2_2 = -W0_0*_d__Ib20_4__W2_2 + W0_1*_d__Ib20_3__W2_2
-    del _d__Ib20_4__W2_2, _d__Ib20_3__W2_2
-    _d__br22_0__W2_2 = W0_1
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2 - Iinv_03*_d__adI20_3__W2_2 - Iinv_04*_d__adI20_4__W2_2 - Iinv_05*_d__adI20_5__W2_2 + _d__br22_0__W2_2
-    del _d__br22_0__W2_2
-    x272 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__Ib20_1__W2_3 = I_13
-    _d__Ib20_2__W2_3 = I_23
-    _d__Ib20_4__W2_3 = I_34
-    _d__Ib20_5__W2_3 = I_35
-    _d__adI20_0__W2_3 = -W0_1*_d__Ib20_2__W2_3 + W0_2*_d__Ib20_1__W2_3 - W0_4*_d__Ib20_5__W2_3 + W0_5*_d__Ib20_4__W2_3
-    _d__Ib20_0__W2_3 = I_03
-    _d__Ib20_3__W2_3 = I_33
-    _d__adI20_1__W2_3 = W0_0*_d__Ib20_2__W2_3 - W0_2*_d__Ib20_0__W2_3 + W0_3*_d__Ib20_5__W2_3 - W0_5*_d__Ib20_3__W2_3 + _Ib0_5
-    del _d__Ib20_2__W2_3
-    _d__adI20_2__W2_3 = -W0_0*_d__Ib20_1__W2_3 + W0_1*_d__Ib20_0__W2_3 - W0_3*_d__Ib20_4__W2_3 + W0_4*_d__Ib20_3__W2_3 - _Ib0_4
-    del _d__Ib20_1__W2_3, _d__Ib20_0__W2_3
-    _d__adI20_3__W2_3 = -W0_1*_d__Ib20_5__W2_3 + W0_2*_d__Ib20_4__W2_3
-    _d__adI20_4__W2_3 = W0_0*_d__Ib20_5__W2_3 - W0_2*_d__Ib20_3__W2_3
-    del _d__Ib20_5__W2_3
-    _d__adI20_5__W2_3 = -W0_0*_d__Ib20_4__W2_3 + W0_1*_d__Ib20_3__W2_3
-    del _d__Ib20_4__W2_3, _d__Ib20_3__W2_3
-    _d__2nab23_0__W2_3 = -Iinv_00*_d__adI20_0__W2_3 - Iinv_01*_d__adI20_1__W2_3 - Iinv_02*_d__adI20_2__W2_3 - Iinv_03*_d__adI20_3__W2_3 - Iinv_04*_d__adI20_4__W2_3 - Iinv_05*_d__adI20_5__W2_3
-    x273 = -0.5*_d__2nab23_0__W2_3
-    del _d__2nab23_0__W2_3
-    _d__Ib20_1__W2_4 = I_14
-    _d__Ib20_2__W2_4 = I_24
-    _d__Ib20_4__W2_4 = I_44
-    _d__Ib20_5__W2_4 = I_45
-    _d__adI20_0__W2_4 = -W0_1*_d__Ib20_2__W2_4 + W0_2*_d__Ib20_1__W2_4 - W0_4*_d__Ib20_5__W2_4 + W0_5*_d__Ib20_4__W2_4 - _Ib0_5
-    _d__Ib20_0__W2_4 = I_04
-    _d__Ib20_3__W2_4 = I_34
-    _d__adI20_1__W2_4 = W0_0*_d__Ib20_2__W2_4 - W0_2*_d__Ib20_0__W2_4 + W0_3*_d__Ib20_5__W2_4 - W0_5*_d__Ib20_3__W2_4
-    del _d__Ib20_2__W2_4
-    _d__adI20_2__W2_4 = -W0_0*_d__Ib20_1__W2_4 + W0_1*_d__Ib20_0__W2_4 - W0_3*_d__Ib20_4__W2_4 + W0_4*_d__Ib20_3__W2_4 + _Ib0_3
-    del _d__Ib20_1__W2_4, _d__Ib20_0__W2_4
-    _d__adI20_3__W2_4 = -W0_1*_d__Ib20_5__W2_4 + W0_2*_d__Ib20_4__W2_4
-    _d__adI20_4__W2_4 = W0_0*_d__Ib20_5__W2_4 - W0_2*_d__Ib20_3__W2_4
-    del _d__Ib20_5__W2_4
-    _d__adI20_5__W2_4 = -W0_0*_d__Ib20_4__W2_4 + W0_1*_d__Ib20_3__W2_4
-    del _d__Ib20_4__W2_4, _d__Ib20_3__W2_4
-    _d__2nab23_0__W2_4 = -Iinv_00*_d__adI20_0__W2_4 - Iinv_01*_d__adI20_1__W2_4 - Iinv_02*_d__adI20_2__W2_4 - Iinv_03*_d__adI20_3__W2_4 - Iinv_04*_d__adI20_4__W2_4 - Iinv_05*_d__adI20_5__W2_4
-    x274 = -0.5*_d__2nab23_0__W2_4
-    del _d__2nab23_0__W2_4
-    _d__Ib20_1__W2_5 = I_15
-    _d__Ib20_2__W2_5 = I_25
-    _d__Ib20_4__W2_5 = I_45
-    _d__Ib20_5__W2_5 = I_55
-    _d__adI20_0__W2_5 = -W0_1*_d__Ib20_2__W2_5 + W0_2*_d__Ib20_1__W2_5 - W0_4*_d__Ib20_5__W2_5 + W0_5*_d__Ib20_4__W2_5 + _Ib0_4
-    _d__Ib20_0__W2_5 = I_05
-    _d__Ib20_3__W2_5 = I_35
-    _d__adI20_1__W2_5 = W0_0*_d__Ib20_2__W2_5 - W0_2*_d__Ib20_0__W2_5 + W0_3*_d__Ib20_5__W2_5 - W0_5*_d__Ib20_3__W2_5 - _Ib0_3
-    del _d__Ib20_2__W2_5
-    _d__adI20_2__W2_5 = -W0_0*_d__Ib20_1__W2_5 + W0_1*_d__Ib20_0__W2_5 - W0_3*_d__Ib20_4__W2_5 + W0_4*_d__Ib20_3__W2_5
-    del _d__Ib20_1__W2_5, _d__Ib20_0__W2_5
-    _d__adI20_3__W2_5 = -W0_1*_d__Ib20_5__W2_5 + W0_2*_d__Ib20_4__W2_5
-    _d__adI20_4__W2_5 = W0_0*_d__Ib20_5__W2_5 - W0_2*_d__Ib20_3__W2_5
-    del _d__Ib20_5__W2_5
-    _d__adI20_5__W2_5 = -W0_0*_d__Ib20_4__W2_5 + W0_1*_d__Ib20_3__W2_5
-    del _d__Ib20_4__W2_5, _d__Ib20_3__W2_5
-    _d__2nab23_0__W2_5 = -Iinv_00*_d__adI20_0__W2_5 - Iinv_01*_d__adI20_1__W2_5 - Iinv_02*_d__adI20_2__W2_5 - Iinv_03*_d__adI20_3__W2_5 - Iinv_04*_d__adI20_4__W2_5 - Iinv_05*_d__adI20_5__W2_5
-    x275 = -0.5*_d__2nab23_0__W2_5
-    del _d__2nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 - Iinv_13*_d__adI5_3__W0_0 - Iinv_14*_d__adI5_4__W0_0 - Iinv_15*_d__adI5_5__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 - Iinv_13*_d__adI11_3__W0_0 - Iinv_14*_d__adI11_4__W0_0 - Iinv_15*_d__adI11_5__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 - Iinv_13*_d__adI15_3__W0_0 - Iinv_14*_d__adI15_4__W0_0 - Iinv_15*_d__adI15_5__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = x136
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 - Iinv_13*_d__adI20_3__W0_0 - Iinv_14*_d__adI20_4__W0_0 - Iinv_15*_d__adI20_5__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x276 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 - Iinv_13*_d__adI5_3__W0_1 - Iinv_14*_d__adI5_4__W0_1 - Iinv_15*_d__adI5_5__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 - Iinv_13*_d__adI11_3__W0_1 - Iinv_14*_d__adI11_4__W0_1 - Iinv_15*_d__adI11_5__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 - Iinv_13*_d__adI15_3__W0_1 - Iinv_14*_d__adI15_4__W0_1 - Iinv_15*_d__adI15_5__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1 - Iinv_13*_d__adI20_3__W0_1 - Iinv_14*_d__adI20_4__W0_1 - Iinv_15*_d__adI20_5__W0_1
-    x277 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 - Iinv_13*_d__adI5_3__W0_2 - Iinv_14*_d__adI5_4__W0_2 - Iinv_15*_d__adI5_5__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 - Iinv_13*_d__adI11_3__W0_2 - Iinv_14*_d__adI11_4__W0_2 - Iinv_15*_d__adI11_5__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - Iinv_13*_d__adI15_3__W0_2 - Iinv_14*_d__adI15_4__W0_2 - Iinv_15*_d__adI15_5__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 - Iinv_13*_d__adI20_3__W0_2 - Iinv_14*_d__adI20_4__W0_2 - Iinv_15*_d__adI20_5__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x278 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
-    _d__2nab8_1__W0_3 = -Iinv_01*_d__adI5_0__W0_3 - Iinv_11*_d__adI5_1__W0_3 - Iinv_12*_d__adI5_2__W0_3 - Iinv_13*_d__adI5_3__W0_3 - Iinv_14*_d__adI5_4__W0_3 - Iinv_15*_d__adI5_5__W0_3 + _d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br13_1__W0_3 = -W1_0*_d__nab10_2__W0_3 + W1_2*_d__nab10_0__W0_3
-    _d__2nab14_1__W0_3 = -Iinv_01*_d__adI11_0__W0_3 - Iinv_11*_d__adI11_1__W0_3 - Iinv_12*_d__adI11_2__W0_3 - Iinv_13*_d__adI11_3__W0_3 - Iinv_14*_d__adI11_4__W0_3 - Iinv_15*_d__adI11_5__W0_3 + _d__br13_1__W0_3
-    del _d__br13_1__W0_3
-    _d__2nab18_1__W0_3 = -Iinv_01*_d__adI15_0__W0_3 - Iinv_11*_d__adI15_1__W0_3 - Iinv_12*_d__adI15_2__W0_3 - Iinv_13*_d__adI15_3__W0_3 - Iinv_14*_d__adI15_4__W0_3 - Iinv_15*_d__adI15_5__W0_3
-    _d__top_1__W0_3 = -0.5*_d__2nab14_1__W0_3 - 0.5*_d__2nab18_1__W0_3 + (0.5)*_d__2nab8_1__W0_3
-    del _d__2nab8_1__W0_3, _d__2nab14_1__W0_3, _d__2nab18_1__W0_3
-    _d__2nab23_1__W0_3 = -Iinv_01*_d__adI20_0__W0_3 - Iinv_11*_d__adI20_1__W0_3 - Iinv_12*_d__adI20_2__W0_3 - Iinv_13*_d__adI20_3__W0_3 - Iinv_14*_d__adI20_4__W0_3 - Iinv_15*_d__adI20_5__W0_3
-    x279 = -0.5*_d__2nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__2nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
-    _d__2nab8_1__W0_4 = -Iinv_01*_d__adI5_0__W0_4 - Iinv_11*_d__adI5_1__W0_4 - Iinv_12*_d__adI5_2__W0_4 - Iinv_13*_d__adI5_3__W0_4 - Iinv_14*_d__adI5_4__W0_4 - Iinv_15*_d__adI5_5__W0_4 + _d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br13_1__W0_4 = -W1_0*_d__nab10_2__W0_4 + W1_2*_d__nab10_0__W0_4
-    _d__2nab14_1__W0_4 = -Iinv_01*_d__adI11_0__W0_4 - Iinv_11*_d__adI11_1__W0_4 - Iinv_12*_d__adI11_2__W0_4 - Iinv_13*_d__adI11_3__W0_4 - Iinv_14*_d__adI11_4__W0_4 - Iinv_15*_d__adI11_5__W0_4 + _d__br13_1__W0_4
-    del _d__br13_1__W0_4
-    _d__2nab18_1__W0_4 = -Iinv_01*_d__adI15_0__W0_4 - Iinv_11*_d__adI15_1__W0_4 - Iinv_12*_d__adI15_2__W0_4 - Iinv_13*_d__adI15_3__W0_4 - Iinv_14*_d__adI15_4__W0_4 - Iinv_15*_d__adI15_5__W0_4
-    _d__top_1__W0_4 = -0.5*_d__2nab14_1__W0_4 - 0.5*_d__2nab18_1__W0_4 + (0.5)*_d__2nab8_1__W0_4
-    del _d__2nab8_1__W0_4, _d__2nab14_1__W0_4, _d__2nab18_1__W0_4
-    _d__2nab23_1__W0_4 = -Iinv_01*_d__adI20_0__W0_4 - Iinv_11*_d__adI20_1__W0_4 - Iinv_12*_d__adI20_2__W0_4 - Iinv_13*_d__adI20_3__W0_4 - Iinv_14*_d__adI20_4__W0_4 - Iinv_15*_d__adI20_5__W0_4
-    x280 = -0.5*_d__2nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__2nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
-    del _d__2nab4_0__W0_5
-    _d__2nab8_1__W0_5 = -Iinv_01*_d__adI5_0__W0_5 - Iinv_11*_d__adI5_1__W0_5 - Iinv_12*_d__adI5_2__W0_5 - Iinv_13*_d__adI5_3__W0_5 - Iinv_14*_d__adI5_4__W0_5 - Iinv_15*_d__adI5_5__W0_5 + _d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br13_1__W0_5 = -W1_0*_d__nab10_2__W0_5 + W1_2*_d__nab10_0__W0_5
-    _d__2nab14_1__W0_5 = -Iinv_01*_d__adI11_0__W0_5 - Iinv_11*_d__adI11_1__W0_5 - Iinv_12*_d__adI11_2__W0_5 - Iinv_13*_d__adI11_3__W0_5 - Iinv_14*_d__adI11_4__W0_5 - Iinv_15*_d__adI11_5__W0_5 + _d__br13_1__W0_5
-    del _d__br13_1__W0_5
-    _d__2nab18_1__W0_5 = -Iinv_01*_d__adI15_0__W0_5 - Iinv_11*_d__adI15_1__W0_5 - Iinv_12*_d__adI15_2__W0_5 - Iinv_13*_d__adI15_3__W0_5 - Iinv_14*_d__adI15_4__W0_5 - Iinv_15*_d__adI15_5__W0_5
-    _d__top_1__W0_5 = -0.5*_d__2nab14_1__W0_5 - 0.5*_d__2nab18_1__W0_5 + (0.5)*_d__2nab8_1__W0_5
-    del _d__2nab8_1__W0_5, _d__2nab14_1__W0_5, _d__2nab18_1__W0_5
-    _d__2nab23_1__W0_5 = -Iinv_01*_d__adI20_0__W0_5 - Iinv_11*_d__adI20_1__W0_5 - Iinv_12*_d__adI20_2__W0_5 - Iinv_13*_d__adI20_3__W0_5 - Iinv_14*_d__adI20_4__W0_5 - Iinv_15*_d__adI20_5__W0_5
-    x281 = -0.5*_d__2nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__2nab23_1__W0_5
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 - Iinv_13*_d__adI20_3__W2_0 - Iinv_14*_d__adI20_4__W2_0 - Iinv_15*_d__adI20_5__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x282 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1 - Iinv_13*_d__adI20_3__W2_1 - Iinv_14*_d__adI20_4__W2_1 - Iinv_15*_d__adI20_5__W2_1
-    x283 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x17
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 - Iinv_13*_d__adI20_3__W2_2 - Iinv_14*_d__adI20_4__W2_2 - Iinv_15*_d__adI20_5__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x284 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__2nab23_1__W2_3 = -Iinv_01*_d__adI20_0__W2_3 - Iinv_11*_d__adI20_1__W2_3 - Iinv_12*_d__adI20_2__W2_3 - Iinv_13*_d__adI20_3__W2_3 - Iinv_14*_d__adI20_4__W2_3 - Iinv_15*_d__adI20_5__W2_3
-    x285 = -0.5*_d__2nab23_1__W2_3
-    del _d__2nab23_1__W2_3
-    _d__2nab23_1__W2_4 = -Iinv_01*_d__adI20_0__W2_4 - Iinv_11*_d__adI20_1__W2_4 - Iinv_12*_d__adI20_2__W2_4 - Iinv_13*_d__adI20_3__W2_4 - Iinv_14*_d__adI20_4__W2_4 - Iinv_15*_d__adI20_5__W2_4
-    x286 = -0.5*_d__2nab23_1__W2_4
-    del _d__2nab23_1__W2_4
-    _d__2nab23_1__W2_5 = -Iinv_01*_d__adI20_0__W2_5 - Iinv_11*_d__adI20_1__W2_5 - Iinv_12*_d__adI20_2__W2_5 - Iinv_13*_d__adI20_3__W2_5 - Iinv_14*_d__adI20_4__W2_5 - Iinv_15*_d__adI20_5__W2_5
-    x287 = -0.5*_d__2nab23_1__W2_5
-    del _d__2nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 - Iinv_23*_d__adI5_3__W0_0 - Iinv_24*_d__adI5_4__W0_0 - Iinv_25*_d__adI5_5__W0_0 + _d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 - Iinv_23*_d__adI11_3__W0_0 - Iinv_24*_d__adI11_4__W0_0 - Iinv_25*_d__adI11_5__W0_0 + _d__br13_2__W0_0
-    del _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 - Iinv_23*_d__adI15_3__W0_0 - Iinv_24*_d__adI15_4__W0_0 - Iinv_25*_d__adI15_5__W0_0 + _d__br17_2__W0_0
-    del _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 - Iinv_23*_d__adI20_3__W0_0 - Iinv_24*_d__adI20_4__W0_0 - Iinv_25*_d__adI20_5__W0_0 + _d__br22_2__W0_0
-    del _d__br22_2__W0_0
-    x288 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 - Iinv_23*_d__adI5_3__W0_1 - Iinv_24*_d__adI5_4__W0_1 - Iinv_25*_d__adI5_5__W0_1 + _d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 - Iinv_23*_d__adI11_3__W0_1 - Iinv_24*_d__adI11_4__W0_1 - Iinv_25*_d__adI11_5__W0_1 + _d__br13_2__W0_1
-    del _d__br13_2__W0_1
-    _d__br17_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 - Iinv_23*_d__adI15_3__W0_1 - Iinv_24*_d__adI15_4__W0_1 - Iinv_25*_d__adI15_5__W0_1 + _d__br17_2__W0_1
-    del _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = x137
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 - Iinv_23*_d__adI20_3__W0_1 - Iinv_24*_d__adI20_4__W0_1 - Iinv_25*_d__adI20_5__W0_1 + _d__br22_2__W0_1
-    del _d__br22_2__W0_1
-    x289 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 - Iinv_23*_d__adI5_3__W0_2 - Iinv_24*_d__adI5_4__W0_2 - Iinv_25*_d__adI5_5__W0_2 + _d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 - Iinv_23*_d__adI11_3__W0_2 - Iinv_24*_d__adI11_4__W0_2 - Iinv_25*_d__adI11_5__W0_2 + _d__br13_2__W0_2
-    del _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 - Iinv_23*_d__adI15_3__W0_2 - Iinv_24*_d__adI15_4__W0_2 - Iinv_25*_d__adI15_5__W0_2 + _d__br17_2__W0_2
-    del _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2 - Iinv_23*_d__adI20_3__W0_2 - Iinv_24*_d__adI20_4__W0_2 - Iinv_25*_d__adI20_5__W0_2
-    x290 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
-    _d__2nab8_2__W0_3 = -Iinv_02*_d__adI5_0__W0_3 - Iinv_12*_d__adI5_1__W0_3 - Iinv_22*_d__adI5_2__W0_3 - Iinv_23*_d__adI5_3__W0_3 - Iinv_24*_d__adI5_4__W0_3 - Iinv_25*_d__adI5_5__W0_3 + _d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br13_2__W0_3 = W1_0*_d__nab10_1__W0_3 - W1_1*_d__nab10_0__W0_3
-    _d__2nab14_2__W0_3 = -Iinv_02*_d__adI11_0__W0_3 - Iinv_12*_d__adI11_1__W0_3 - Iinv_22*_d__adI11_2__W0_3 - Iinv_23*_d__adI11_3__W0_3 - Iinv_24*_d__adI11_4__W0_3 - Iinv_25*_d__adI11_5__W0_3 + _d__br13_2__W0_3
-    del _d__br13_2__W0_3
-    _d__2nab18_2__W0_3 = -Iinv_02*_d__adI15_0__W0_3 - Iinv_12*_d__adI15_1__W0_3 - Iinv_22*_d__adI15_2__W0_3 - Iinv_23*_d__adI15_3__W0_3 - Iinv_24*_d__adI15_4__W0_3 - Iinv_25*_d__adI15_5__W0_3
-    _d__top_2__W0_3 = -0.5*_d__2nab14_2__W0_3 - 0.5*_d__2nab18_2__W0_3 + (0.5)*_d__2nab8_2__W0_3
-    del _d__2nab8_2__W0_3, _d__2nab14_2__W0_3, _d__2nab18_2__W0_3
-    _d__2nab23_2__W0_3 = -Iinv_02*_d__adI20_0__W0_3 - Iinv_12*_d__adI20_1__W0_3 - Iinv_22*_d__adI20_2__W0_3 - Iinv_23*_d__adI20_3__W0_3 - Iinv_24*_d__adI20_4__W0_3 - Iinv_25*_d__adI20_5__W0_3
-    x291 = -0.5*_d__2nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__2nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
-    _d__2nab8_2__W0_4 = -Iinv_02*_d__adI5_0__W0_4 - Iinv_12*_d__adI5_1__W0_4 - Iinv_22*_d__adI5_2__W0_4 - Iinv_23*_d__adI5_3__W0_4 - Iinv_24*_d__adI5_4__W0_4 - Iinv_25*_d__adI5_5__W0_4 + _d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br13_2__W0_4 = W1_0*_d__nab10_1__W0_4 - W1_1*_d__nab10_0__W0_4
-    _d__2nab14_2__W0_4 = -Iinv_02*_d__adI11_0__W0_4 - Iinv_12*_d__adI11_1__W0_4 - Iinv_22*_d__adI11_2__W0_4 - Iinv_23*_d__adI11_3__W0_4 - Iinv_24*_d__adI11_4__W0_4 - Iinv_25*_d__adI11_5__W0_4 + _d__br13_2__W0_4
-    del _d__br13_2__W0_4
-    _d__2nab18_2__W0_4 = -Iinv_02*_d__adI15_0__W0_4 - Iinv_12*_d__adI15_1__W0_4 - Iinv_22*_d__adI15_2__W0_4 - Iinv_23*_d__adI15_3__W0_4 - Iinv_24*_d__adI15_4__W0_4 - Iinv_25*_d__adI15_5__W0_4
-    _d__top_2__W0_4 = -0.5*_d__2nab14_2__W0_4 - 0.5*_d__2nab18_2__W0_4 + (0.5)*_d__2nab8_2__W0_4
-    del _d__2nab8_2__W0_4, _d__2nab14_2__W0_4, _d__2nab18_2__W0_4
-    _d__2nab23_2__W0_4 = -Iinv_02*_d__adI20_0__W0_4 - Iinv_12*_d__adI20_1__W0_4 - Iinv_22*_d__adI20_2__W0_4 - Iinv_23*_d__adI20_3__W0_4 - Iinv_24*_d__adI20_4__W0_4 - Iinv_25*_d__adI20_5__W0_4
-    x292 = -0.5*_d__2nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__2nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
-    _d__2nab8_2__W0_5 = -Iinv_02*_d__adI5_0__W0_5 - Iinv_12*_d__adI5_1__W0_5 - Iinv_22*_d__adI5_2__W0_5 - Iinv_23*_d__adI5_3__W0_5 - Iinv_24*_d__adI5_4__W0_5 - Iinv_25*_d__adI5_5__W0_5 + _d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br13_2__W0_5 = W1_0*_d__nab10_1__W0_5 - W1_1*_d__nab10_0__W0_5
-    _d__2nab14_2__W0_5 = -Iinv_02*_d__adI11_0__W0_5 - Iinv_12*_d__adI11_1__W0_5 - Iinv_22*_d__adI11_2__W0_5 - Iinv_23*_d__adI11_3__W0_5 - Iinv_24*_d__adI11_4__W0_5 - Iinv_25*_d__adI11_5__W0_5 + _d__br13_2__W0_5
-    del _d__br13_2__W0_5
-    _d__2nab18_2__W0_5 = -Iinv_02*_d__adI15_0__W0_5 - Iinv_12*_d__adI15_1__W0_5 - Iinv_22*_d__adI15_2__W0_5 - Iinv_23*_d__adI15_3__W0_5 - Iinv_24*_d__adI15_4__W0_5 - Iinv_25*_d__adI15_5__W0_5
-    _d__top_2__W0_5 = -0.5*_d__2nab14_2__W0_5 - 0.5*_d__2nab18_2__W0_5 + (0.5)*_d__2nab8_2__W0_5
-    del _d__2nab8_2__W0_5, _d__2nab14_2__W0_5, _d__2nab18_2__W0_5
-    _d__2nab23_2__W0_5 = -Iinv_02*_d__adI20_0__W0_5 - Iinv_12*_d__adI20_1__W0_5 - Iinv_22*_d__adI20_2__W0_5 - Iinv_23*_d__adI20_3__W0_5 - Iinv_24*_d__adI20_4__W0_5 - Iinv_25*_d__adI20_5__W0_5
-    x293 = -0.5*_d__2nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__2nab23_2__W0_5
-    _d__br22_2__W2_0 = x13
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 - Iinv_23*_d__adI20_3__W2_0 - Iinv_24*_d__adI20_4__W2_0 - Iinv_25*_d__adI20_5__W2_0 + _d__br22_2__W2_0
-    del _d__br22_2__W2_0
-    x294 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 - Iinv_23*_d__adI20_3__W2_1 - Iinv_24*_d__adI20_4__W2_1 - Iinv_25*_d__adI20_5__W2_1 + _d__br22_2__W2_1
-    del _d__br22_2__W2_1
-    x295 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2 - Iinv_23*_d__adI20_3__W2_2 - Iinv_24*_d__adI20_4__W2_2 - Iinv_25*_d__adI20_5__W2_2
-    x296 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
-    _d__2nab23_2__W2_3 = -Iinv_02*_d__adI20_0__W2_3 - Iinv_12*_d__adI20_1__W2_3 - Iinv_22*_d__adI20_2__W2_3 - Iinv_23*_d__adI20_3__W2_3 - Iinv_24*_d__adI20_4__W2_3 - Iinv_25*_d__adI20_5__W2_3
-    x297 = -0.5*_d__2nab23_2__W2_3
-    del _d__2nab23_2__W2_3
-    _d__2nab23_2__W2_4 = -Iinv_02*_d__adI20_0__W2_4 - Iinv_12*_d__adI20_1__W2_4 - Iinv_22*_d__adI20_2__W2_4 - Iinv_23*_d__adI20_3__W2_4 - Iinv_24*_d__adI20_4__W2_4 - Iinv_25*_d__adI20_5__W2_4
-    x298 = -0.5*_d__2nab23_2__W2_4
-    del _d__2nab23_2__W2_4
-    _d__2nab23_2__W2_5 = -Iinv_02*_d__adI20_0__W2_5 - Iinv_12*_d__adI20_1__W2_5 - Iinv_22*_d__adI20_2__W2_5 - Iinv_23*_d__adI20_3__W2_5 - Iinv_24*_d__adI20_4__W2_5 - Iinv_25*_d__adI20_5__W2_5
-    x299 = -0.5*_d__2nab23_2__W2_5
-    del _d__2nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
-    _d__2nab8_3__W0_0 = -Iinv_03*_d__adI5_0__W0_0 - Iinv_13*_d__adI5_1__W0_0 - Iinv_23*_d__adI5_2__W0_0 - Iinv_33*_d__adI5_3__W0_0 - Iinv_34*_d__adI5_4__W0_0 - Iinv_35*_d__adI5_5__W0_0 + _d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br13_3__W0_0 = W1_1*_d__nab10_5__W0_0 - W1_2*_d__nab10_4__W0_0 + W1_4*_d__nab10_2__W0_0 - W1_5*_d__nab10_1__W0_0
-    _d__2nab14_3__W0_0 = -Iinv_03*_d__adI11_0__W0_0 - Iinv_13*_d__adI11_1__W0_0 - Iinv_23*_d__adI11_2__W0_0 - Iinv_33*_d__adI11_3__W0_0 - Iinv_34*_d__adI11_4__W0_0 - Iinv_35*_d__adI11_5__W0_0 + _d__br13_3__W0_0
-    del _d__br13_3__W0_0
-    _d__br17_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
-    _d__2nab18_3__W0_0 = -Iinv_03*_d__adI15_0__W0_0 - Iinv_13*_d__adI15_1__W0_0 - Iinv_23*_d__adI15_2__W0_0 - Iinv_33*_d__adI15_3__W0_0 - Iinv_34*_d__adI15_4__W0_0 - Iinv_35*_d__adI15_5__W0_0 + _d__br17_3__W0_0
-    del _d__br17_3__W0_0
-    _d__top_3__W0_0 = -0.5*_d__2nab14_3__W0_0 - 0.5*_d__2nab18_3__W0_0 + (0.5)*_d__2nab8_3__W0_0
-    del _d__2nab8_3__W0_0, _d__2nab14_3__W0_0, _d__2nab18_3__W0_0
-    _d__2nab23_3__W0_0 = -Iinv_03*_d__adI20_0__W0_0 - Iinv_13*_d__adI20_1__W0_0 - Iinv_23*_d__adI20_2__W0_0 - Iinv_33*_d__adI20_3__W0_0 - Iinv_34*_d__adI20_4__W0_0 - Iinv_35*_d__adI20_5__W0_0
-    x300 = -0.5*_d__2nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__2nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
-    del x64, x67
-    _d__2nab8_3__W0_1 = -Iinv_03*_d__adI5_0__W0_1 - Iinv_13*_d__adI5_1__W0_1 - Iinv_23*_d__adI5_2__W0_1 - Iinv_33*_d__adI5_3__W0_1 - Iinv_34*_d__adI5_4__W0_1 - Iinv_35*_d__adI5_5__W0_1 + _d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br13_3__W0_1 = W1_1*_d__nab10_5__W0_1 - W1_2*_d__nab10_4__W0_1 + W1_4*_d__nab10_2__W0_1 - W1_5*_d__nab10_1__W0_1
-    _d__2nab14_3__W0_1 = -Iinv_03*_d__adI11_0__W0_1 - Iinv_13*_d__adI11_1__W0_1 - Iinv_23*_d__adI11_2__W0_1 - Iinv_33*_d__adI11_3__W0_1 - Iinv_34*_d__adI11_4__W0_1 - Iinv_35*_d__adI11_5__W0_1 + _d__br13_3__W0_1
-    del _d__br13_3__W0_1
-    _d__br17_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
-    _d__2nab18_3__W0_1 = -Iinv_03*_d__adI15_0__W0_1 - Iinv_13*_d__adI15_1__W0_1 - Iinv_23*_d__adI15_2__W0_1 - Iinv_33*_d__adI15_3__W0_1 - Iinv_34*_d__adI15_4__W0_1 - Iinv_35*_d__adI15_5__W0_1 + _d__br17_3__W0_1
-    del _d__br17_3__W0_1
-    _d__top_3__W0_1 = -0.5*_d__2nab14_3__W0_1 - 0.5*_d__2nab18_3__W0_1 + (0.5)*_d__2nab8_3__W0_1
-    del _d__2nab8_3__W0_1, _d__2nab14_3__W0_1, _d__2nab18_3__W0_1
-    _d__br22_3__W0_1 = W2_5
-    _d__2nab23_3__W0_1 = -Iinv_03*_d__adI20_0__W0_1 - Iinv_13*_d__adI20_1__W0_1 - Iinv_23*_d__adI20_2__W0_1 - Iinv_33*_d__adI20_3__W0_1 - Iinv_34*_d__adI20_4__W0_1 - Iinv_35*_d__adI20_5__W0_1 + _d__br22_3__W0_1
-    del _d__br22_3__W0_1
-    x301 = -0.5*_d__2nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__2nab23_3__W0_1
-    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
-    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
-    _d__2nab8_3__W0_2 = -Iinv_03*_d__adI5_0__W0_2 - Iinv_13*_d__adI5_1__W0_2 - Iinv_23*_d__adI5_2__W0_2 - Iinv_33*_d__adI5_3__W0_2 - Iinv_34*_d__adI5_4__W0_2 - Iinv_35*_d__adI5_5__W0_2 + _d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br13_3__W0_2 = W1_1*_d__nab10_5__W0_2 - W1_2*_d__nab10_4__W0_2 + W1_4*_d__nab10_2__W0_2 - W1_5*_d__nab10_1__W0_2
-    _d__2nab14_3__W0_2 = -Iinv_03*_d__adI11_0__W0_2 - Iinv_13*_d__adI11_1__W0_2 - Iinv_23*_d__adI11_2__W0_2 - Iinv_33*_d__adI11_3__W0_2 - Iinv_34*_d__adI11_4__W0_2 - Iinv_35*_d__adI11_5__W0_2 + _d__br13_3__W0_2
-    del _d__br13_3__W0_2
-    _d__br17_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
-    _d__2nab18_3__W0_2 = -Iinv_03*_d__adI15_0__W0_2 - Iinv_13*_d__adI15_1__W0_2 - Iinv_23*_d__adI15_2__W0_2 - Iinv_33*_d__adI15_3__W0_2 - Iinv_34*_d__adI15_4__W0_2 - Iinv_35*_d__adI15_5__W0_2 + _d__br17_3__W0_2
-    del _d__br17_3__W0_2
-    _d__top_3__W0_2 = -0.5*_d__2nab14_3__W0_2 - 0.5*_d__2nab18_3__W0_2 + (0.5)*_d__2nab8_3__W0_2
-    del _d__2nab8_3__W0_2, _d__2nab14_3__W0_2, _d__2nab18_3__W0_2
-    _d__br22_3__W0_2 = -W2_4
-    _d__2nab23_3__W0_2 = -Iinv_03*_d__adI20_0__W0_2 - Iinv_13*_d__adI20_1__W0_2 - Iinv_23*_d__adI20_2__W0_2 - Iinv_33*_d__adI20_3__W0_2 - Iinv_34*_d__adI20_4__W0_2 - Iinv_35*_d__adI20_5__W0_2 + _d__br22_3__W0_2
-    del _d__br22_3__W0_2
-    x302 = -0.5*_d__2nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__2nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
-    _d__2nab8_3__W0_3 = -Iinv_03*_d__adI5_0__W0_3 - Iinv_13*_d__adI5_1__W0_3 - Iinv_23*_d__adI5_2__W0_3 - Iinv_33*_d__adI5_3__W0_3 - Iinv_34*_d__adI5_4__W0_3 - Iinv_35*_d__adI5_5__W0_3 + _d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br13_3__W0_3 = W1_1*_d__nab10_5__W0_3 - W1_2*_d__nab10_4__W0_3 + W1_4*_d__nab10_2__W0_3 - W1_5*_d__nab10_1__W0_3
-    _d__2nab14_3__W0_3 = -Iinv_03*_d__adI11_0__W0_3 - Iinv_13*_d__adI11_1__W0_3 - Iinv_23*_d__adI11_2__W0_3 - Iinv_33*_d__adI11_3__W0_3 - Iinv_34*_d__adI11_4__W0_3 - Iinv_35*_d__adI11_5__W0_3 + _d__br13_3__W0_3
-    del _d__br13_3__W0_3
-    _d__br17_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
-    _d__2nab18_3__W0_3 = -Iinv_03*_d__adI15_0__W0_3 - Iinv_13*_d__adI15_1__W0_3 - Iinv_23*_d__adI15_2__W0_3 - Iinv_33*_d__adI15_3__W0_3 - Iinv_34*_d__adI15_4__W0_3 - Iinv_35*_d__adI15_5__W0_3 + _d__br17_3__W0_3
-    del _d__br17_3__W0_3
-    _d__top_3__W0_3 = -0.5*_d__2nab14_3__W0_3 - 0.5*_d__2nab18_3__W0_3 + (0.5)*_d__2nab8_3__W0_3
-    del _d__2nab8_3__W0_3, _d__2nab14_3__W0_3, _d__2nab18_3__W0_3
-    _d__2nab23_3__W0_3 = -Iinv_03*_d__adI20_0__W0_3 - Iinv_13*_d__adI20_1__W0_3 - Iinv_23*_d__adI20_2__W0_3 - Iinv_33*_d__adI20_3__W0_3 - Iinv_34*_d__adI20_4__W0_3 - Iinv_35*_d__adI20_5__W0_3
-    x303 = -0.5*_d__2nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__2nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
-    del x82, x85
-    _d__2nab8_3__W0_4 = -Iinv_03*_d__adI5_0__W0_4 - Iinv_13*_d__adI5_1__W0_4 - Iinv_23*_d__adI5_2__W0_4 - Iinv_33*_d__adI5_3__W0_4 - Iinv_34*_d__adI5_4__W0_4 - Iinv_35*_d__adI5_5__W0_4 + _d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br13_3__W0_4 = W1_1*_d__nab10_5__W0_4 - W1_2*_d__nab10_4__W0_4 + W1_4*_d__nab10_2__W0_4 - W1_5*_d__nab10_1__W0_4
-    _d__2nab14_3__W0_4 = -Iinv_03*_d__adI11_0__W0_4 - Iinv_13*_d__adI11_1__W0_4 - Iinv_23*_d__adI11_2__W0_4 - Iinv_33*_d__adI11_3__W0_4 - Iinv_34*_d__adI11_4__W0_4 - Iinv_35*_d__adI11_5__W0_4 + _d__br13_3__W0_4
-    del _d__br13_3__W0_4
-    _d__br17_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
-    _d__2nab18_3__W0_4 = -Iinv_03*_d__adI15_0__W0_4 - Iinv_13*_d__adI15_1__W0_4 - Iinv_23*_d__adI15_2__W0_4 - Iinv_33*_d__adI15_3__W0_4 - Iinv_34*_d__adI15_4__W0_4 - Iinv_35*_d__adI15_5__W0_4 + _d__br17_3__W0_4
-    del _d__br17_3__W0_4
-    _d__top_3__W0_4 = -0.5*_d__2nab14_3__W0_4 - 0.5*_d__2nab18_3__W0_4 + (0.5)*_d__2nab8_3__W0_4
-    del _d__2nab8_3__W0_4, _d__2nab14_3__W0_4, _d__2nab18_3__W0_4
-    _d__br22_3__W0_4 = W2_2
-    _d__2nab23_3__W0_4 = -Iinv_03*_d__adI20_0__W0_4 - Iinv_13*_d__adI20_1__W0_4 - Iinv_23*_d__adI20_2__W0_4 - Iinv_33*_d__adI20_3__W0_4 - Iinv_34*_d__adI20_4__W0_4 - Iinv_35*_d__adI20_5__W0_4 + _d__br22_3__W0_4
-    del _d__br22_3__W0_4
-    x304 = -0.5*_d__2nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__2nab23_3__W0_4
-    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
-    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
-    _d__2nab8_3__W0_5 = -Iinv_03*_d__adI5_0__W0_5 - Iinv_13*_d__adI5_1__W0_5 - Iinv_23*_d__adI5_2__W0_5 - Iinv_33*_d__adI5_3__W0_5 - Iinv_34*_d__adI5_4__W0_5 - Iinv_35*_d__adI5_5__W0_5 + _d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br13_3__W0_5 = W1_1*_d__nab10_5__W0_5 - W1_2*_d__nab10_4__W0_5 + W1_4*_d__nab10_2__W0_5 - W1_5*_d__nab10_1__W0_5
-    _d__2nab14_3__W0_5 = -Iinv_03*_d__adI11_0__W0_5 - Iinv_13*_d__adI11_1__W0_5 - Iinv_23*_d__adI11_2__W0_5 - Iinv_33*_d__adI11_3__W0_5 - Iinv_34*_d__adI11_4__W0_5 - Iinv_35*_d__adI11_5__W0_5 + _d__br13_3__W0_5
-    del _d__br13_3__W0_5
-    _d__br17_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
-    _d__2nab18_3__W0_5 = -Iinv_03*_d__adI15_0__W0_5 - Iinv_13*_d__adI15_1__W0_5 - Iinv_23*_d__adI15_2__W0_5 - Iinv_33*_d__adI15_3__W0_5 - Iinv_34*_d__adI15_4__W0_5 - Iinv_35*_d__adI15_5__W0_5 + _d__br17_3__W0_5
-    del _d__br17_3__W0_5
-    _d__top_3__W0_5 = -0.5*_d__2nab14_3__W0_5 - 0.5*_d__2nab18_3__W0_5 + (0.5)*_d__2nab8_3__W0_5
-    del _d__2nab8_3__W0_5, _d__2nab14_3__W0_5, _d__2nab18_3__W0_5
-    _d__br22_3__W0_5 = x135
-    del x135
-    _d__2nab23_3__W0_5 = -Iinv_03*_d__adI20_0__W0_5 - Iinv_13*_d__adI20_1__W0_5 - Iinv_23*_d__adI20_2__W0_5 - Iinv_33*_d__adI20_3__W0_5 - Iinv_34*_d__adI20_4__W0_5 - Iinv_35*_d__adI20_5__W0_5 + _d__br22_3__W0_5
-    del _d__br22_3__W0_5
-    x305 = -0.5*_d__2nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__2nab23_3__W0_5
-    _d__2nab23_3__W2_0 = -Iinv_03*_d__adI20_0__W2_0 - Iinv_13*_d__adI20_1__W2_0 - Iinv_23*_d__adI20_2__W2_0 - Iinv_33*_d__adI20_3__W2_0 - Iinv_34*_d__adI20_4__W2_0 - Iinv_35*_d__adI20_5__W2_0
-    x306 = -0.5*_d__2nab23_3__W2_0
-    del _d__2nab23_3__W2_0
-    _d__br22_3__W2_1 = x19
-    del x19
-    _d__2nab23_3__W2_1 = -Iinv_03*_d__adI20_0__W2_1 - Iinv_13*_d__adI20_1__W2_1 - Iinv_23*_d__adI20_2__W2_1 - Iinv_33*_d__adI20_3__W2_1 - Iinv_34*_d__adI20_4__W2_1 - Iinv_35*_d__adI20_5__W2_1 + _d__br22_3__W2_1
-    del _d__br22_3__W2_1
-    x307 = -0.5*_d__2nab23_3__W2_1
-    del _d__2nab23_3__W2_1
-    _d__br22_3__W2_2 = W0_4
-    _d__2nab23_3__W2_2 = -Iinv_03*_d__adI20_0__W2_2 - Iinv_13*_d__adI20_1__W2_2 - Iinv_23*_d__adI20_2__W2_2 - Iinv_33*_d__adI20_3__W2_2 - Iinv_34*_d__adI20_4__W2_2 - Iinv_35*_d__adI20_5__W2_2 + _d__br22_3__W2_2
-    del _d__br22_3__W2_2
-    x308 = -0.5*_d__2nab23_3__W2_2
-    del _d__2nab23_3__W2_2
-    _d__2nab23_3__W2_3 = -Iinv_03*_d__adI20_0__W2_3 - Iinv_13*_d__adI20_1__W2_3 - Iinv_23*_d__adI20_2__W2_3 - Iinv_33*_d__adI20_3__W2_3 - Iinv_34*_d__adI20_4__W2_3 - Iinv_35*_d__adI20_5__W2_3
-    x309 = -0.5*_d__2nab23_3__W2_3
-    del _d__2nab23_3__W2_3
-    _d__br22_3__W2_4 = x15
-    _d__2nab23_3__W2_4 = -Iinv_03*_d__adI20_0__W2_4 - Iinv_13*_d__adI20_1__W2_4 - Iinv_23*_d__adI20_2__W2_4 - Iinv_33*_d__adI20_3__W2_4 - Iinv_34*_d__adI20_4__W2_4 - Iinv_35*_d__adI20_5__W2_4 + _d__br22_3__W2_4
-    del _d__br22_3__W2_4
-    x310 = -0.5*_d__2nab23_3__W2_4
-    del _d__2nab23_3__W2_4
-    _d__br22_3__W2_5 = W0_1
-    _d__2nab23_3__W2_5 = -Iinv_03*_d__adI20_0__W2_5 - Iinv_13*_d__adI20_1__W2_5 - Iinv_23*_d__adI20_2__W2_5 - Iinv_33*_d__adI20_3__W2_5 - Iinv_34*_d__adI20_4__W2_5 - Iinv_35*_d__adI20_5__W2_5 + _d__br22_3__W2_5
-    del _d__br22_3__W2_5
-    x311 = -0.5*_d__2nab23_3__W2_5
-    del _d__2nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
-    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
-    _d__2nab8_4__W0_0 = -Iinv_04*_d__adI5_0__W0_0 - Iinv_14*_d__adI5_1__W0_0 - Iinv_24*_d__adI5_2__W0_0 - Iinv_34*_d__adI5_3__W0_0 - Iinv_44*_d__adI5_4__W0_0 - Iinv_45*_d__adI5_5__W0_0 + _d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br13_4__W0_0 = -W1_0*_d__nab10_5__W0_0 + W1_2*_d__nab10_3__W0_0 - W1_3*_d__nab10_2__W0_0 + W1_5*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0, _d__nab10_5__W0_0
-    _d__2nab14_4__W0_0 = -Iinv_04*_d__adI11_0__W0_0 - Iinv_14*_d__adI11_1__W0_0 - Iinv_24*_d__adI11_2__W0_0 - Iinv_34*_d__adI11_3__W0_0 - Iinv_44*_d__adI11_4__W0_0 - Iinv_45*_d__adI11_5__W0_0 + _d__br13_4__W0_0
-    del _d__br13_4__W0_0
-    _d__br17_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
-    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
-    _d__2nab18_4__W0_0 = -Iinv_04*_d__adI15_0__W0_0 - Iinv_14*_d__adI15_1__W0_0 - Iinv_24*_d__adI15_2__W0_0 - Iinv_34*_d__adI15_3__W0_0 - Iinv_44*_d__adI15_4__W0_0 - Iinv_45*_d__adI15_5__W0_0 + _d__br17_4__W0_0
-    del _d__br17_4__W0_0
-    _d__top_4__W0_0 = -0.5*_d__2nab14_4__W0_0 - 0.5*_d__2nab18_4__W0_0 + (0.5)*_d__2nab8_4__W0_0
-    del _d__2nab8_4__W0_0, _d__2nab14_4__W0_0, _d__2nab18_4__W0_0
-    _d__br22_4__W0_0 = -W2_5
-    _d__2nab23_4__W0_0 = -Iinv_04*_d__adI20_0__W0_0 - Iinv_14*_d__adI20_1__W0_0 - Iinv_24*_d__adI20_2__W0_0 - Iinv_34*_d__adI20_3__W0_0 - Iinv_44*_d__adI20_4__W0_0 - Iinv_45*_d__adI20_5__W0_0 + _d__br22_4__W0_0
-    del _d__br22_4__W0_0
-    x312 = -0.5*_d__2nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__2nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
-    _d__2nab8_4__W0_1 = -Iinv_04*_d__adI5_0__W0_1 - Iinv_14*_d__adI5_1__W0_1 - Iinv_24*_d__adI5_2__W0_1 - Iinv_34*_d__adI5_3__W0_1 - Iinv_44*_d__adI5_4__W0_1 - Iinv_45*_d__adI5_5__W0_1 + _d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br13_4__W0_1 = -W1_0*_d__nab10_5__W0_1 + W1_2*_d__nab10_3__W0_1 - W1_3*_d__nab10_2__W0_1 + W1_5*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1, _d__nab10_5__W0_1
-    _d__2nab14_4__W0_1 = -Iinv_04*_d__adI11_0__W0_1 - Iinv_14*_d__adI11_1__W0_1 - Iinv_24*_d__adI11_2__W0_1 - Iinv_34*_d__adI11_3__W0_1 - Iinv_44*_d__adI11_4__W0_1 - Iinv_45*_d__adI11_5__W0_1 + _d__br13_4__W0_1
-    del _d__br13_4__W0_1
-    _d__br17_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
-    del _d__br3_2__W0_1, _d__br3_5__W0_1
-    _d__2nab18_4__W0_1 = -Iinv_04*_d__adI15_0__W0_1 - Iinv_14*_d__adI15_1__W0_1 - Iinv_24*_d__adI15_2__W0_1 - Iinv_34*_d__adI15_3__W0_1 - Iinv_44*_d__adI15_4__W0_1 - Iinv_45*_d__adI15_5__W0_1 + _d__br17_4__W0_1
-    del _d__br17_4__W0_1
-    _d__top_4__W0_1 = -0.5*_d__2nab14_4__W0_1 - 0.5*_d__2nab18_4__W0_1 + (0.5)*_d__2nab8_4__W0_1
-    del _d__2nab8_4__W0_1, _d__2nab14_4__W0_1, _d__2nab18_4__W0_1
-    _d__2nab23_4__W0_1 = -Iinv_04*_d__adI20_0__W0_1 - Iinv_14*_d__adI20_1__W0_1 - Iinv_24*_d__adI20_2__W0_1 - Iinv_34*_d__adI20_3__W0_1 - Iinv_44*_d__adI20_4__W0_1 - Iinv_45*_d__adI20_5__W0_1
-    x313 = -0.5*_d__2nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__2nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
-    del x71, x74
-    _d__2nab8_4__W0_2 = -Iinv_04*_d__adI5_0__W0_2 - Iinv_14*_d__adI5_1__W0_2 - Iinv_24*_d__adI5_2__W0_2 - Iinv_34*_d__adI5_3__W0_2 - Iinv_44*_d__adI5_4__W0_2 - Iinv_45*_d__adI5_5__W0_2 + _d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br13_4__W0_2 = -W1_0*_d__nab10_5__W0_2 + W1_2*_d__nab10_3__W0_2 - W1_3*_d__nab10_2__W0_2 + W1_5*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2, _d__nab10_5__W0_2
-    _d__2nab14_4__W0_2 = -Iinv_04*_d__adI11_0__W0_2 - Iinv_14*_d__adI11_1__W0_2 - Iinv_24*_d__adI11_2__W0_2 - Iinv_34*_d__adI11_3__W0_2 - Iinv_44*_d__adI11_4__W0_2 - Iinv_45*_d__adI11_5__W0_2 + _d__br13_4__W0_2
-    del _d__br13_4__W0_2
-    _d__br17_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
-    _d__2nab18_4__W0_2 = -Iinv_04*_d__adI15_0__W0_2 - Iinv_14*_d__adI15_1__W0_2 - Iinv_24*_d__adI15_2__W0_2 - Iinv_34*_d__adI15_3__W0_2 - Iinv_44*_d__adI15_4__W0_2 - Iinv_45*_d__adI15_5__W0_2 + _d__br17_4__W0_2
-    del _d__br17_4__W0_2
-    _d__top_4__W0_2 = -0.5*_d__2nab14_4__W0_2 - 0.5*_d__2nab18_4__W0_2 + (0.5)*_d__2nab8_4__W0_2
-    del _d__2nab8_4__W0_2, _d__2nab14_4__W0_2, _d__2nab18_4__W0_2
-    _d__br22_4__W0_2 = W2_3
-    _d__2nab23_4__W0_2 = -Iinv_04*_d__adI20_0__W0_2 - Iinv_14*_d__adI20_1__W0_2 - Iinv_24*_d__adI20_2__W0_2 - Iinv_34*_d__adI20_3__W0_2 - Iinv_44*_d__adI20_4__W0_2 - Iinv_45*_d__adI20_5__W0_2 + _d__br22_4__W0_2
-    del _d__br22_4__W0_2
-    x314 = -0.5*_d__2nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__2nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
-    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
-    _d__2nab8_4__W0_3 = -Iinv_04*_d__adI5_0__W0_3 - Iinv_14*_d__adI5_1__W0_3 - Iinv_24*_d__adI5_2__W0_3 - Iinv_34*_d__adI5_3__W0_3 - Iinv_44*_d__adI5_4__W0_3 - Iinv_45*_d__adI5_5__W0_3 + _d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br13_4__W0_3 = -W1_0*_d__nab10_5__W0_3 + W1_2*_d__nab10_3__W0_3 - W1_3*_d__nab10_2__W0_3 + W1_5*_d__nab10_0__W0_3
-    del _d__nab10_2__W0_3, _d__nab10_5__W0_3
-    _d__2nab14_4__W0_3 = -Iinv_04*_d__adI11_0__W0_3 - Iinv_14*_d__adI11_1__W0_3 - Iinv_24*_d__adI11_2__W0_3 - Iinv_34*_d__adI11_3__W0_3 - Iinv_44*_d__adI11_4__W0_3 - Iinv_45*_d__adI11_5__W0_3 + _d__br13_4__W0_3
-    del _d__br13_4__W0_3
-    _d__br17_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
-    del _br3_2, _d__br3_5__W0_3
-    _d__2nab18_4__W0_3 = -Iinv_04*_d__adI15_0__W0_3 - Iinv_14*_d__adI15_1__W0_3 - Iinv_24*_d__adI15_2__W0_3 - Iinv_34*_d__adI15_3__W0_3 - Iinv_44*_d__adI15_4__W0_3 - Iinv_45*_d__adI15_5__W0_3 + _d__br17_4__W0_3
-    del _d__br17_4__W0_3
-    _d__top_4__W0_3 = -0.5*_d__2nab14_4__W0_3 - 0.5*_d__2nab18_4__W0_3 + (0.5)*_d__2nab8_4__W0_3
-    del _d__2nab8_4__W0_3, _d__2nab14_4__W0_3, _d__2nab18_4__W0_3
-    _d__br22_4__W0_3 = x136
-    del x136
-    _d__2nab23_4__W0_3 = -Iinv_04*_d__adI20_0__W0_3 - Iinv_14*_d__adI20_1__W0_3 - Iinv_24*_d__adI20_2__W0_3 - Iinv_34*_d__adI20_3__W0_3 - Iinv_44*_d__adI20_4__W0_3 - Iinv_45*_d__adI20_5__W0_3 + _d__br22_4__W0_3
-    del _d__br22_4__W0_3
-    x315 = -0.5*_d__2nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__2nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
-    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
-    _d__2nab8_4__W0_4 = -Iinv_04*_d__adI5_0__W0_4 - Iinv_14*_d__adI5_1__W0_4 - Iinv_24*_d__adI5_2__W0_4 - Iinv_34*_d__adI5_3__W0_4 - Iinv_44*_d__adI5_4__W0_4 - Iinv_45*_d__adI5_5__W0_4 + _d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br13_4__W0_4 = -W1_0*_d__nab10_5__W0_4 + W1_2*_d__nab10_3__W0_4 - W1_3*_d__nab10_2__W0_4 + W1_5*_d__nab10_0__W0_4
-    del _d__nab10_2__W0_4, _d__nab10_5__W0_4
-    _d__2nab14_4__W0_4 = -Iinv_04*_d__adI11_0__W0_4 - Iinv_14*_d__adI11_1__W0_4 - Iinv_24*_d__adI11_2__W0_4 - Iinv_34*_d__adI11_3__W0_4 - Iinv_44*_d__adI11_4__W0_4 - Iinv_45*_d__adI11_5__W0_4 + _d__br13_4__W0_4
-    del _d__br13_4__W0_4
-    _d__br17_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
-    del _d__br3_5__W0_4
-    _d__2nab18_4__W0_4 = -Iinv_04*_d__adI15_0__W0_4 - Iinv_14*_d__adI15_1__W0_4 - Iinv_24*_d__adI15_2__W0_4 - Iinv_34*_d__adI15_3__W0_4 - Iinv_44*_d__adI15_4__W0_4 - Iinv_45*_d__adI15_5__W0_4 + _d__br17_4__W0_4
-    del _d__br17_4__W0_4
-    _d__top_4__W0_4 = -0.5*_d__2nab14_4__W0_4 - 0.5*_d__2nab18_4__W0_4 + (0.5)*_d__2nab8_4__W0_4
-    del _d__2nab8_4__W0_4, _d__2nab14_4__W0_4, _d__2nab18_4__W0_4
-    _d__2nab23_4__W0_4 = -Iinv_04*_d__adI20_0__W0_4 - Iinv_14*_d__adI20_1__W0_4 - Iinv_24*_d__adI20_2__W0_4 - Iinv_34*_d__adI20_3__W0_4 - Iinv_44*_d__adI20_4__W0_4 - Iinv_45*_d__adI20_5__W0_4
-    x316 = -0.5*_d__2nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__2nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
-    del x89, x92
-    _d__2nab8_4__W0_5 = -Iinv_04*_d__adI5_0__W0_5 - Iinv_14*_d__adI5_1__W0_5 - Iinv_24*_d__adI5_2__W0_5 - Iinv_34*_d__adI5_3__W0_5 - Iinv_44*_d__adI5_4__W0_5 - Iinv_45*_d__adI5_5__W0_5 + _d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br13_4__W0_5 = -W1_0*_d__nab10_5__W0_5 + W1_2*_d__nab10_3__W0_5 - W1_3*_d__nab10_2__W0_5 + W1_5*_d__nab10_0__W0_5
-    del _d__nab10_2__W0_5, _d__nab10_5__W0_5
-    _d__2nab14_4__W0_5 = -Iinv_04*_d__adI11_0__W0_5 - Iinv_14*_d__adI11_1__W0_5 - Iinv_24*_d__adI11_2__W0_5 - Iinv_34*_d__adI11_3__W0_5 - Iinv_44*_d__adI11_4__W0_5 - Iinv_45*_d__adI11_5__W0_5 + _d__br13_4__W0_5
-    del _d__br13_4__W0_5
-    _d__br17_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
-    _d__2nab18_4__W0_5 = -Iinv_04*_d__adI15_0__W0_5 - Iinv_14*_d__adI15_1__W0_5 - Iinv_24*_d__adI15_2__W0_5 - Iinv_34*_d__adI15_3__W0_5 - Iinv_44*_d__adI15_4__W0_5 - Iinv_45*_d__adI15_5__W0_5 + _d__br17_4__W0_5
-    del _d__br17_4__W0_5
-    _d__top_4__W0_5 = -0.5*_d__2nab14_4__W0_5 - 0.5*_d__2nab18_4__W0_5 + (0.5)*_d__2nab8_4__W0_5
-    del _d__2nab8_4__W0_5, _d__2nab14_4__W0_5, _d__2nab18_4__W0_5
-    _d__br22_4__W0_5 = W2_0
-    _d__2nab23_4__W0_5 = -Iinv_04*_d__adI20_0__W0_5 - Iinv_14*_d__adI20_1__W0_5 - Iinv_24*_d__adI20_2__W0_5 - Iinv_34*_d__adI20_3__W0_5 - Iinv_44*_d__adI20_4__W0_5 - Iinv_45*_d__adI20_5__W0_5 + _d__br22_4__W0_5
-    del _d__br22_4__W0_5
-    x317 = -0.5*_d__2nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__2nab23_4__W0_5
-    _d__br22_4__W2_0 = W0_5
-    _d__2nab23_4__W2_0 = -Iinv_04*_d__adI20_0__W2_0 - Iinv_14*_d__adI20_1__W2_0 - Iinv_24*_d__adI20_2__W2_0 - Iinv_34*_d__adI20_3__W2_0 - Iinv_44*_d__adI20_4__W2_0 - Iinv_45*_d__adI20_5__W2_0 + _d__br22_4__W2_0
-    del _d__br22_4__W2_0
-    x318 = -0.5*_d__2nab23_4__W2_0
-    del _d__2nab23_4__W2_0
-    _d__2nab23_4__W2_1 = -Iinv_04*_d__adI20_0__W2_1 - Iinv_14*_d__adI20_1__W2_1 - Iinv_24*_d__adI20_2__W2_1 - Iinv_34*_d__adI20_3__W2_1 - Iinv_44*_d__adI20_4__W2_1 - Iinv_45*_d__adI20_5__W2_1
-    x319 = -0.5*_d__2nab23_4__W2_1
-    del _d__2nab23_4__W2_1
-    _d__br22_4__W2_2 = x20
-    del x20
-    _d__2nab23_4__W2_2 = -Iinv_04*_d__adI20_0__W2_2 - Iinv_14*_d__adI20_1__W2_2 - Iinv_24*_d__adI20_2__W2_2 - Iinv_34*_d__adI20_3__W2_2 - Iinv_44*_d__adI20_4__W2_2 - Iinv_45*_d__adI20_5__W2_2 + _d__br22_4__W2_2
-    del _d__br22_4__W2_2
-    x320 = -0.5*_d__2nab23_4__W2_2
-    del _d__2nab23_4__W2_2
-    _d__br22_4__W2_3 = W0_2
-    _d__2nab23_4__W2_3 = -Iinv_04*_d__adI20_0__W2_3 - Iinv_14*_d__adI20_1__W2_3 - Iinv_24*_d__adI20_2__W2_3 - Iinv_34*_d__adI20_3__W2_3 - Iinv_44*_d__adI20_4__W2_3 - Iinv_45*_d__adI20_5__W2_3 + _d__br22_4__W2_3
-    del _d__br22_4__W2_3
-    x321 = -0.5*_d__2nab23_4__W2_3
-    del _d__2nab23_4__W2_3
-    _d__2nab23_4__W2_4 = -Iinv_04*_d__adI20_0__W2_4 - Iinv_14*_d__adI20_1__W2_4 - Iinv_24*_d__adI20_2__W2_4 - Iinv_34*_d__adI20_3__W2_4 - Iinv_44*_d__adI20_4__W2_4 - Iinv_45*_d__adI20_5__W2_4
-    x322 = -0.5*_d__2nab23_4__W2_4
-    del _d__2nab23_4__W2_4
-    _d__br22_4__W2_5 = x17
-    _d__2nab23_4__W2_5 = -Iinv_04*_d__adI20_0__W2_5 - Iinv_14*_d__adI20_1__W2_5 - Iinv_24*_d__adI20_2__W2_5 - Iinv_34*_d__adI20_3__W2_5 - Iinv_44*_d__adI20_4__W2_5 - Iinv_45*_d__adI20_5__W2_5 + _d__br22_4__W2_5
-    del _d__br22_4__W2_5
-    x323 = -0.5*_d__2nab23_4__W2_5
-    del _d__2nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
-    del x10, x57, x58, x60, x61
-    _d__2nab8_5__W0_0 = -Iinv_05*_d__adI5_0__W0_0 - Iinv_15*_d__adI5_1__W0_0 - Iinv_25*_d__adI5_2__W0_0 - Iinv_35*_d__adI5_3__W0_0 - Iinv_45*_d__adI5_4__W0_0 - Iinv_55*_d__adI5_5__W0_0 + _d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br13_5__W0_0 = W1_0*_d__nab10_4__W0_0 - W1_1*_d__nab10_3__W0_0 + W1_3*_d__nab10_1__W0_0 - W1_4*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0, _d__nab10_3__W0_0, _d__nab10_4__W0_0
-    _d__2nab14_5__W0_0 = -Iinv_05*_d__adI11_0__W0_0 - Iinv_15*_d__adI11_1__W0_0 - Iinv_25*_d__adI11_2__W0_0 - Iinv_35*_d__adI11_3__W0_0 - Iinv_45*_d__adI11_4__W0_0 - Iinv_55*_d__adI11_5__W0_0 + _d__br13_5__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__adI11_3__W0_0, _d__adI11_4__W0_0, _d__adI11_5__W0_0, _d__br13_5__W0_0
-    _d__br17_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
-    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
-    _d__2nab18_5__W0_0 = -Iinv_05*_d__adI15_0__W0_0 - Iinv_15*_d__adI15_1__W0_0 - Iinv_25*_d__adI15_2__W0_0 - Iinv_35*_d__adI15_3__W0_0 - Iinv_45*_d__adI15_4__W0_0 - Iinv_55*_d__adI15_5__W0_0 + _d__br17_5__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__adI15_3__W0_0, _d__adI15_4__W0_0, _d__adI15_5__W0_0, _d__br17_5__W0_0
-    _d__top_5__W0_0 = -0.5*_d__2nab14_5__W0_0 - 0.5*_d__2nab18_5__W0_0 + (0.5)*_d__2nab8_5__W0_0
-    del _d__2nab8_5__W0_0, _d__2nab14_5__W0_0, _d__2nab18_5__W0_0
-    _d__br22_5__W0_0 = W2_4
-    _d__2nab23_5__W0_0 = -Iinv_05*_d__adI20_0__W0_0 - Iinv_15*_d__adI20_1__W0_0 - Iinv_25*_d__adI20_2__W0_0 - Iinv_35*_d__adI20_3__W0_0 - Iinv_45*_d__adI20_4__W0_0 - Iinv_55*_d__adI20_5__W0_0 + _d__br22_5__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__adI20_3__W0_0, _d__adI20_4__W0_0, _d__adI20_5__W0_0, _d__br22_5__W0_0
-    x324 = -0.5*_d__2nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__2nab23_5__W0_0
-    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
-    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
-    _d__2nab8_5__W0_1 = -Iinv_05*_d__adI5_0__W0_1 - Iinv_15*_d__adI5_1__W0_1 - Iinv_25*_d__adI5_2__W0_1 - Iinv_35*_d__adI5_3__W0_1 - Iinv_45*_d__adI5_4__W0_1 - Iinv_55*_d__adI5_5__W0_1 + _d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br13_5__W0_1 = W1_0*_d__nab10_4__W0_1 - W1_1*_d__nab10_3__W0_1 + W1_3*_d__nab10_1__W0_1 - W1_4*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1, _d__nab10_3__W0_1, _d__nab10_4__W0_1
-    _d__2nab14_5__W0_1 = -Iinv_05*_d__adI11_0__W0_1 - Iinv_15*_d__adI11_1__W0_1 - Iinv_25*_d__adI11_2__W0_1 - Iinv_35*_d__adI11_3__W0_1 - Iinv_45*_d__adI11_4__W0_1 - Iinv_55*_d__adI11_5__W0_1 + _d__br13_5__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__adI11_3__W0_1, _d__adI11_4__W0_1, _d__adI11_5__W0_1, _d__br13_5__W0_1
-    _d__br17_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
-    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
-    _d__2nab18_5__W0_1 = -Iinv_05*_d__adI15_0__W0_1 - Iinv_15*_d__adI15_1__W0_1 - Iinv_25*_d__adI15_2__W0_1 - Iinv_35*_d__adI15_3__W0_1 - Iinv_45*_d__adI15_4__W0_1 - Iinv_55*_d__adI15_5__W0_1 + _d__br17_5__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__adI15_3__W0_1, _d__adI15_4__W0_1, _d__adI15_5__W0_1, _d__br17_5__W0_1
-    _d__top_5__W0_1 = -0.5*_d__2nab14_5__W0_1 - 0.5*_d__2nab18_5__W0_1 + (0.5)*_d__2nab8_5__W0_1
-    del _d__2nab8_5__W0_1, _d__2nab14_5__W0_1, _d__2nab18_5__W0_1
-    _d__br22_5__W0_1 = -W2_3
-    _d__2nab23_5__W0_1 = -Iinv_05*_d__adI20_0__W0_1 - Iinv_15*_d__adI20_1__W0_1 - Iinv_25*_d__adI20_2__W0_1 - Iinv_35*_d__adI20_3__W0_1 - Iinv_45*_d__adI20_4__W0_1 - Iinv_55*_d__adI20_5__W0_1 + _d__br22_5__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__adI20_3__W0_1, _d__adI20_4__W0_1, _d__adI20_5__W0_1, _d__br22_5__W0_1
-    x325 = -0.5*_d__2nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__2nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
-    del x69, x70, x72, x73
-    _d__2nab8_5__W0_2 = -Iinv_05*_d__adI5_0__W0_2 - Iinv_15*_d__adI5_1__W0_2 - Iinv_25*_d__adI5_2__W0_2 - Iinv_35*_d__adI5_3__W0_2 - Iinv_45*_d__adI5_4__W0_2 - Iinv_55*_d__adI5_5__W0_2 + _d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br13_5__W0_2 = W1_0*_d__nab10_4__W0_2 - W1_1*_d__nab10_3__W0_2 + W1_3*_d__nab10_1__W0_2 - W1_4*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2, _d__nab10_3__W0_2, _d__nab10_4__W0_2
-    _d__2nab14_5__W0_2 = -Iinv_05*_d__adI11_0__W0_2 - Iinv_15*_d__adI11_1__W0_2 - Iinv_25*_d__adI11_2__W0_2 - Iinv_35*_d__adI11_3__W0_2 - Iinv_45*_d__adI11_4__W0_2 - Iinv_55*_d__adI11_5__W0_2 + _d__br13_5__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__adI11_3__W0_2, _d__adI11_4__W0_2, _d__adI11_5__W0_2, _d__br13_5__W0_2
-    _d__br17_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
-    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
-    _d__2nab18_5__W0_2 = -Iinv_05*_d__adI15_0__W0_2 - Iinv_15*_d__adI15_1__W0_2 - Iinv_25*_d__adI15_2__W0_2 - Iinv_35*_d__adI15_3__W0_2 - Iinv_45*_d__adI15_4__W0_2 - Iinv_55*_d__adI15_5__W0_2 + _d__br17_5__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__adI15_3__W0_2, _d__adI15_4__W0_2, _d__adI15_5__W0_2, _d__br17_5__W0_2
-    _d__top_5__W0_2 = -0.5*_d__2nab14_5__W0_2 - 0.5*_d__2nab18_5__W0_2 + (0.5)*_d__2nab8_5__W0_2
-    del _d__2nab8_5__W0_2, _d__2nab14_5__W0_2, _d__2nab18_5__W0_2
-    _d__2nab23_5__W0_2 = -Iinv_05*_d__adI20_0__W0_2 - Iinv_15*_d__adI20_1__W0_2 - Iinv_25*_d__adI20_2__W0_2 - Iinv_35*_d__adI20_3__W0_2 - Iinv_45*_d__adI20_4__W0_2 - Iinv_55*_d__adI20_5__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2, _d__adI20_3__W0_2, _d__adI20_4__W0_2, _d__adI20_5__W0_2
-    x326 = -0.5*_d__2nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__2nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
-    del x7, x75, x76, x78, x79
-    _d__2nab8_5__W0_3 = -Iinv_05*_d__adI5_0__W0_3 - Iinv_15*_d__adI5_1__W0_3 - Iinv_25*_d__adI5_2__W0_3 - Iinv_35*_d__adI5_3__W0_3 - Iinv_45*_d__adI5_4__W0_3 - Iinv_55*_d__adI5_5__W0_3 + _d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br13_5__W0_3 = W1_0*_d__nab10_4__W0_3 - W1_1*_d__nab10_3__W0_3 + W1_3*_d__nab10_1__W0_3 - W1_4*_d__nab10_0__W0_3
-    del _d__nab10_0__W0_3, _d__nab10_1__W0_3, _d__nab10_3__W0_3, _d__nab10_4__W0_3
-    _d__2nab14_5__W0_3 = -Iinv_05*_d__adI11_0__W0_3 - Iinv_15*_d__adI11_1__W0_3 - Iinv_25*_d__adI11_2__W0_3 - Iinv_35*_d__adI11_3__W0_3 - Iinv_45*_d__adI11_4__W0_3 - Iinv_55*_d__adI11_5__W0_3 + _d__br13_5__W0_3
-    del _d__adI11_0__W0_3, _d__adI11_1__W0_3, _d__adI11_2__W0_3, _d__adI11_3__W0_3, _d__adI11_4__W0_3, _d__adI11_5__W0_3, _d__br13_5__W0_3
-    _d__br17_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
-    del _br3_1, _d__br3_4__W0_3
-    _d__2nab18_5__W0_3 = -Iinv_05*_d__adI15_0__W0_3 - Iinv_15*_d__adI15_1__W0_3 - Iinv_25*_d__adI15_2__W0_3 - Iinv_35*_d__adI15_3__W0_3 - Iinv_45*_d__adI15_4__W0_3 - Iinv_55*_d__adI15_5__W0_3 + _d__br17_5__W0_3
-    del _d__adI15_0__W0_3, _d__adI15_1__W0_3, _d__adI15_2__W0_3, _d__adI15_3__W0_3, _d__adI15_4__W0_3, _d__adI15_5__W0_3, _d__br17_5__W0_3
-    _d__top_5__W0_3 = -0.5*_d__2nab14_5__W0_3 - 0.5*_d__2nab18_5__W0_3 + (0.5)*_d__2nab8_5__W0_3
-    del _d__2nab8_5__W0_3, _d__2nab14_5__W0_3, _d__2nab18_5__W0_3
-    _d__br22_5__W0_3 = W2_1
-    _d__2nab23_5__W0_3 = -Iinv_05*_d__adI20_0__W0_3 - Iinv_15*_d__adI20_1__W0_3 - Iinv_25*_d__adI20_2__W0_3 - Iinv_35*_d__adI20_3__W0_3 - Iinv_45*_d__adI20_4__W0_3 - Iinv_55*_d__adI20_5__W0_3 + _d__br22_5__W0_3
-    del _d__adI20_0__W0_3, _d__adI20_1__W0_3, _d__adI20_2__W0_3, _d__adI20_3__W0_3, _d__adI20_4__W0_3, _d__adI20_5__W0_3, _d__br22_5__W0_3
-    x327 = -0.5*_d__2nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__2nab23_5__W0_3
-    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
-    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
-    _d__2nab8_5__W0_4 = -Iinv_05*_d__adI5_0__W0_4 - Iinv_15*_d__adI5_1__W0_4 - Iinv_25*_d__adI5_2__W0_4 - Iinv_35*_d__adI5_3__W0_4 - Iinv_45*_d__adI5_4__W0_4 - Iinv_55*_d__adI5_5__W0_4 + _d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br13_5__W0_4 = W1_0*_d__nab10_4__W0_4 - W1_1*_d__nab10_3__W0_4 + W1_3*_d__nab10_1__W0_4 - W1_4*_d__nab10_0__W0_4
-    del _d__nab10_0__W0_4, _d__nab10_1__W0_4, _d__nab10_3__W0_4, _d__nab10_4__W0_4
-    _d__2nab14_5__W0_4 = -Iinv_05*_d__adI11_0__W0_4 - Iinv_15*_d__adI11_1__W0_4 - Iinv_25*_d__adI11_2__W0_4 - Iinv_35*_d__adI11_3__W0_4 - Iinv_45*_d__adI11_4__W0_4 - Iinv_55*_d__adI11_5__W0_4 + _d__br13_5__W0_4
-    del _d__adI11_0__W0_4, _d__adI11_1__W0_4, _d__adI11_2__W0_4, _d__adI11_3__W0_4, _d__adI11_4__W0_4, _d__adI11_5__W0_4, _d__br13_5__W0_4
-    _d__br17_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
-    del _br3_0, _d__br3_3__W0_4
-    _d__2nab18_5__W0_4 = -Iinv_05*_d__adI15_0__W0_4 - Iinv_15*_d__adI15_1__W0_4 - Iinv_25*_d__adI15_2__W0_4 - Iinv_35*_d__adI15_3__W0_4 - Iinv_45*_d__adI15_4__W0_4 - Iinv_55*_d__adI15_5__W0_4 + _d__br17_5__W0_4
-    del _d__adI15_0__W0_4, _d__adI15_1__W0_4, _d__adI15_2__W0_4, _d__adI15_3__W0_4, _d__adI15_4__W0_4, _d__adI15_5__W0_4, _d__br17_5__W0_4
-    _d__top_5__W0_4 = -0.5*_d__2nab14_5__W0_4 - 0.5*_d__2nab18_5__W0_4 + (0.5)*_d__2nab8_5__W0_4
-    del _d__2nab8_5__W0_4, _d__2nab14_5__W0_4, _d__2nab18_5__W0_4
-    _d__br22_5__W0_4 = x137
-    del x137
-    _d__2nab23_5__W0_4 = -Iinv_05*_d__adI20_0__W0_4 - Iinv_15*_d__adI20_1__W0_4 - Iinv_25*_d__adI20_2__W0_4 - Iinv_35*_d__adI20_3__W0_4 - Iinv_45*_d__adI20_4__W0_4 - Iinv_55*_d__adI20_5__W0_4 + _d__br22_5__W0_4
-    del _d__adI20_0__W0_4, _d__adI20_1__W0_4, _d__adI20_2__W0_4, _d__adI20_3__W0_4, _d__adI20_4__W0_4, _d__adI20_5__W0_4, _d__br22_5__W0_4
-    x328 = -0.5*_d__2nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__2nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
-    del x87, x88, x90, x91
-    _d__2nab8_5__W0_5 = -Iinv_05*_d__adI5_0__W0_5 - Iinv_15*_d__adI5_1__W0_5 - Iinv_25*_d__adI5_2__W0_5 - Iinv_35*_d__adI5_3__W0_5 - Iinv_45*_d__adI5_4__W0_5 - Iinv_55*_d__adI5_5__W0_5 + _d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br13_5__W0_5 = W1_0*_d__nab10_4__W0_5 - W1_1*_d__nab10_3__W0_5 + W1_3*_d__nab10_1__W0_5 - W1_4*_d__nab10_0__W0_5
-    del _d__nab10_0__W0_5, _d__nab10_1__W0_5, _d__nab10_3__W0_5, _d__nab10_4__W0_5
-    _d__2nab14_5__W0_5 = -Iinv_05*_d__adI11_0__W0_5 - Iinv_15*_d__adI11_1__W0_5 - Iinv_25*_d__adI11_2__W0_5 - Iinv_35*_d__adI11_3__W0_5 - Iinv_45*_d__adI11_4__W0_5 - Iinv_55*_d__adI11_5__W0_5 + _d__br13_5__W0_5
-    del _d__adI11_0__W0_5, _d__adI11_1__W0_5, _d__adI11_2__W0_5, _d__adI11_3__W0_5, _d__adI11_4__W0_5, _d__adI11_5__W0_5, _d__br13_5__W0_5
-    _d__br17_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
-    del _d__br3_3__W0_5, _d__br3_4__W0_5
-    _d__2nab18_5__W0_5 = -Iinv_05*_d__adI15_0__W0_5 - Iinv_15*_d__adI15_1__W0_5 - Iinv_25*_d__adI15_2__W0_5 - Iinv_35*_d__adI15_3__W0_5 - Iinv_45*_d__adI15_4__W0_5 - Iinv_55*_d__adI15_5__W0_5 + _d__br17_5__W0_5
-    del _d__adI15_0__W0_5, _d__adI15_1__W0_5, _d__adI15_2__W0_5, _d__adI15_3__W0_5, _d__adI15_4__W0_5, _d__adI15_5__W0_5, _d__br17_5__W0_5
-    _d__top_5__W0_5 = -0.5*_d__2nab14_5__W0_5 - 0.5*_d__2nab18_5__W0_5 + (0.5)*_d__2nab8_5__W0_5
-    del _d__2nab8_5__W0_5, _d__2nab14_5__W0_5, _d__2nab18_5__W0_5
-    _d__2nab23_5__W0_5 = -Iinv_05*_d__adI20_0__W0_5 - Iinv_15*_d__adI20_1__W0_5 - Iinv_25*_d__adI20_2__W0_5 - Iinv_35*_d__adI20_3__W0_5 - Iinv_45*_d__adI20_4__W0_5 - Iinv_55*_d__adI20_5__W0_5
-    del _d__adI20_0__W0_5, _d__adI20_1__W0_5, _d__adI20_2__W0_5, _d__adI20_3__W0_5, _d__adI20_4__W0_5, _d__adI20_5__W0_5
-    x329 = -0.5*_d__2nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__2nab23_5__W0_5
-    _d__br22_5__W2_0 = x18
-    del x18
-    _d__2nab23_5__W2_0 = -Iinv_05*_d__adI20_0__W2_0 - Iinv_15*_d__adI20_1__W2_0 - Iinv_25*_d__adI20_2__W2_0 - Iinv_35*_d__adI20_3__W2_0 - Iinv_45*_d__adI20_4__W2_0 - Iinv_55*_d__adI20_5__W2_0 + _d__br22_5__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__adI20_3__W2_0, _d__adI20_4__W2_0, _d__adI20_5__W2_0, _d__br22_5__W2_0
-    x330 = -0.5*_d__2nab23_5__W2_0
-    del _d__2nab23_5__W2_0
-    _d__br22_5__W2_1 = W0_3
-    _d__2nab23_5__W2_1 = -Iinv_05*_d__adI20_0__W2_1 - Iinv_15*_d__adI20_1__W2_1 - Iinv_25*_d__adI20_2__W2_1 - Iinv_35*_d__adI20_3__W2_1 - Iinv_45*_d__adI20_4__W2_1 - Iinv_55*_d__adI20_5__W2_1 + _d__br22_5__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__adI20_3__W2_1, _d__adI20_4__W2_1, _d__adI20_5__W2_1, _d__br22_5__W2_1
-    x331 = -0.5*_d__2nab23_5__W2_1
-    del _d__2nab23_5__W2_1
-    _d__2nab23_5__W2_2 = -Iinv_05*_d__adI20_0__W2_2 - Iinv_15*_d__adI20_1__W2_2 - Iinv_25*_d__adI20_2__W2_2 - Iinv_35*_d__adI20_3__W2_2 - Iinv_45*_d__adI20_4__W2_2 - Iinv_55*_d__adI20_5__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2, _d__adI20_3__W2_2, _d__adI20_4__W2_2, _d__adI20_5__W2_2
-    x332 = -0.5*_d__2nab23_5__W2_2
-    del _d__2nab23_5__W2_2
-    _d__br22_5__W2_3 = x13
-    _d__2nab23_5__W2_3 = -Iinv_05*_d__adI20_0__W2_3 - Iinv_15*_d__adI20_1__W2_3 - Iinv_25*_d__adI20_2__W2_3 - Iinv_35*_d__adI20_3__W2_3 - Iinv_45*_d__adI20_4__W2_3 - Iinv_55*_d__adI20_5__W2_3 + _d__br22_5__W2_3
-    del _d__adI20_0__W2_3, _d__adI20_1__W2_3, _d__adI20_2__W2_3, _d__adI20_3__W2_3, _d__adI20_4__W2_3, _d__adI20_5__W2_3, _d__br22_5__W2_3
-    x333 = -0.5*_d__2nab23_5__W2_3
-    del _d__2nab23_5__W2_3
-    _d__br22_5__W2_4 = W0_0
-    _d__2nab23_5__W2_4 = -Iinv_05*_d__adI20_0__W2_4 - Iinv_15*_d__adI20_1__W2_4 - Iinv_25*_d__adI20_2__W2_4 - Iinv_35*_d__adI20_3__W2_4 - Iinv_45*_d__adI20_4__W2_4 - Iinv_55*_d__adI20_5__W2_4 + _d__br22_5__W2_4
-    del _d__adI20_0__W2_4, _d__adI20_1__W2_4, _d__adI20_2__W2_4, _d__adI20_3__W2_4, _d__adI20_4__W2_4, _d__adI20_5__W2_4, _d__br22_5__W2_4
-    x334 = -0.5*_d__2nab23_5__W2_4
-    del _d__2nab23_5__W2_4
-    _d__2nab23_5__W2_5 = -Iinv_05*_d__adI20_0__W2_5 - Iinv_15*_d__adI20_1__W2_5 - Iinv_25*_d__adI20_2__W2_5 - Iinv_35*_d__adI20_3__W2_5 - Iinv_45*_d__adI20_4__W2_5 - Iinv_55*_d__adI20_5__W2_5
-    del _d__adI20_0__W2_5, _d__adI20_1__W2_5, _d__adI20_2__W2_5, _d__adI20_3__W2_5, _d__adI20_4__W2_5, _d__adI20_5__W2_5
-    x335 = -0.5*_d__2nab23_5__W2_5
-    del _d__2nab23_5__W2_5
-    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
-    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
-    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
-    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
-    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
-    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x269 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
     _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
-    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
-    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
-    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
-    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
-    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
     _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
-    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
-    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
-    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
-    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
-    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
-    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
-    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
-    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
-    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
-    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
-    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
     _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
-    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
-    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
-    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
-    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
-    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
     _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
-    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
-    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
-    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
-    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
-    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
     _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
     del _d__2nab4_5__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
-    del _d__2nab4_5__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
-    del _d__2nab4_5__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
-    del _d__2nab4_5__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
-    del _d__2nab4_5__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
-    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
     _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
-    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
     _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
-    del _d__2nab4_4__W1_0, _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
-    del _d__2nab4_4__W1_1, _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
-    del _d__2nab4_4__W1_2, _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
-    del _d__2nab4_4__W1_3, _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
-    del _d__2nab4_4__W1_4, _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
-    del _d__2nab4_4__W1_5, _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
     _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
     del _d__2nab4_2__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
-    del _d__2nab4_2__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
-    del _d__2nab4_2__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
-    del _d__2nab4_2__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
-    del _d__2nab4_2__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
-    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
     _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x270 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
+    del _d__Ib1_2__W1_1
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
     _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
     del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
+    del _d__Ib1_5__W1_1
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x271 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
     _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
     del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
+    del _d__Ib1_5__W1_2
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
+    del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x272 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
     _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
     del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
+    del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x273 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
     _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
     del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
+    del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x274 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
     _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
     del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
-    del _d__2nab4_1__W1_0, _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
-    del _d__2nab4_1__W1_1, _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
-    del _d__2nab4_1__W1_2, _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
-    del _d__2nab4_1__W1_3, _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
-    del _d__2nab4_1__W1_4, _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
     _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
-    del _d__2nab4_1__W1_5, _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
-    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
-    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
-    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
-    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
-    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
+    del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x275 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x276 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x277 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x278 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x279 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x280 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x281 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x282 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x283 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x284 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x285 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x286 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x287 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
     _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x288 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
     _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x289 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
     _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x290 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
     _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x291 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
     _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x292 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
     _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x293 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x294 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x295 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x296 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x297 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x298 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x299 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x300 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x301 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x302 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x303 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x304 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x305 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
     _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x306 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
     _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x307 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
     _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x308 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
     _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x309 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
     _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x310 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
     _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x311 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x312 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x313 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x314 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x315 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x316 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x317 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x318 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x319 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x320 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x321 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x322 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
+    del x135
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x323 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
     _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x324 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
     _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
+    del _nab9_5
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x325 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
     _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
+    del x132
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x326 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
     _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x327 = (0.5)*_d__2top_3__W1_3
+    del _d__2top_3__W1_3
     _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
+    del _nab9_2
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x328 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
     _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x329 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x330 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x331 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x332 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x333 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x334 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x335 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x336 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x337 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x338 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x339 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x340 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x341 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
     _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
     del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    del _d__br3_2__W1_0, _d__br3_5__W1_0
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x342 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
     _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
     del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    del _d__br3_2__W1_1, _d__br3_5__W1_1
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x343 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
     _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
     del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
+    del _nab9_3
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x344 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
     _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
     del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    del _d__br3_5__W1_3
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x345 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
     _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
     del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    del _d__br3_5__W1_4
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x346 = (0.5)*_d__2top_4__W1_4
+    del _d__2top_4__W1_4
     _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
     del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
+    del _nab9_0
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x347 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x348 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x349 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x350 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x351 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x352 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x353 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x354 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x355 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x356 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x357 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x358 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x359 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
     _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
     del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
+    del _nab9_4
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    del _d__br3_1__W1_0, _d__br3_4__W1_0
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x360 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
     _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
     del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    del _d__br3_0__W1_1, _d__br3_3__W1_1
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x361 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
     _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
     del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x362 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
     _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
     del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
+    del _nab9_1
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
+    del _d__br3_4__W1_3
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x363 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
     _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
     del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    del _d__br3_3__W1_4
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x364 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
     _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
     del x123, x124, x126, x127
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0 - Iinv_03*_d__adI5_3__W1_0 - Iinv_04*_d__adI5_4__W1_0 - Iinv_05*_d__adI5_5__W1_0 + _d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1 - Iinv_03*_d__adI5_3__W1_1 - Iinv_04*_d__adI5_4__W1_1 - Iinv_05*_d__adI5_5__W1_1 + _d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2 - Iinv_03*_d__adI5_3__W1_2 - Iinv_04*_d__adI5_4__W1_2 - Iinv_05*_d__adI5_5__W1_2 + _d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__2nab8_0__W1_3 = -Iinv_00*_d__adI5_0__W1_3 - Iinv_01*_d__adI5_1__W1_3 - Iinv_02*_d__adI5_2__W1_3 - Iinv_03*_d__adI5_3__W1_3 - Iinv_04*_d__adI5_4__W1_3 - Iinv_05*_d__adI5_5__W1_3 + _d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__2nab8_0__W1_4 = -Iinv_00*_d__adI5_0__W1_4 - Iinv_01*_d__adI5_1__W1_4 - Iinv_02*_d__adI5_2__W1_4 - Iinv_03*_d__adI5_3__W1_4 - Iinv_04*_d__adI5_4__W1_4 - Iinv_05*_d__adI5_5__W1_4 + _d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__2nab8_0__W1_5 = -Iinv_00*_d__adI5_0__W1_5 - Iinv_01*_d__adI5_1__W1_5 - Iinv_02*_d__adI5_2__W1_5 - Iinv_03*_d__adI5_3__W1_5 - Iinv_04*_d__adI5_4__W1_5 - Iinv_05*_d__adI5_5__W1_5 + _d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 - Iinv_13*_d__adI5_3__W1_0 - Iinv_14*_d__adI5_4__W1_0 - Iinv_15*_d__adI5_5__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 - Iinv_13*_d__adI5_3__W1_1 - Iinv_14*_d__adI5_4__W1_1 - Iinv_15*_d__adI5_5__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 - Iinv_13*_d__adI5_3__W1_2 - Iinv_14*_d__adI5_4__W1_2 - Iinv_15*_d__adI5_5__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_1__W1_3 = -Iinv_01*_d__adI5_0__W1_3 - Iinv_11*_d__adI5_1__W1_3 - Iinv_12*_d__adI5_2__W1_3 - Iinv_13*_d__adI5_3__W1_3 - Iinv_14*_d__adI5_4__W1_3 - Iinv_15*_d__adI5_5__W1_3 + _d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__2nab8_1__W1_4 = -Iinv_01*_d__adI5_0__W1_4 - Iinv_11*_d__adI5_1__W1_4 - Iinv_12*_d__adI5_2__W1_4 - Iinv_13*_d__adI5_3__W1_4 - Iinv_14*_d__adI5_4__W1_4 - Iinv_15*_d__adI5_5__W1_4 + _d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__2nab8_1__W1_5 = -Iinv_01*_d__adI5_0__W1_5 - Iinv_11*_d__adI5_1__W1_5 - Iinv_12*_d__adI5_2__W1_5 - Iinv_13*_d__adI5_3__W1_5 - Iinv_14*_d__adI5_4__W1_5 - Iinv_15*_d__adI5_5__W1_5 + _d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 - Iinv_23*_d__adI5_3__W1_0 - Iinv_24*_d__adI5_4__W1_0 - Iinv_25*_d__adI5_5__W1_0 + _d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 - Iinv_23*_d__adI5_3__W1_1 - Iinv_24*_d__adI5_4__W1_1 - Iinv_25*_d__adI5_5__W1_1 + _d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 - Iinv_23*_d__adI5_3__W1_2 - Iinv_24*_d__adI5_4__W1_2 - Iinv_25*_d__adI5_5__W1_2 + _d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__2nab8_2__W1_3 = -Iinv_02*_d__adI5_0__W1_3 - Iinv_12*_d__adI5_1__W1_3 - Iinv_22*_d__adI5_2__W1_3 - Iinv_23*_d__adI5_3__W1_3 - Iinv_24*_d__adI5_4__W1_3 - Iinv_25*_d__adI5_5__W1_3 + _d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__2nab8_2__W1_4 = -Iinv_02*_d__adI5_0__W1_4 - Iinv_12*_d__adI5_1__W1_4 - Iinv_22*_d__adI5_2__W1_4 - Iinv_23*_d__adI5_3__W1_4 - Iinv_24*_d__adI5_4__W1_4 - Iinv_25*_d__adI5_5__W1_4 + _d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__2nab8_2__W1_5 = -Iinv_02*_d__adI5_0__W1_5 - Iinv_12*_d__adI5_1__W1_5 - Iinv_22*_d__adI5_2__W1_5 - Iinv_23*_d__adI5_3__W1_5 - Iinv_24*_d__adI5_4__W1_5 - Iinv_25*_d__adI5_5__W1_5 + _d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__2nab8_3__W1_0 = -Iinv_03*_d__adI5_0__W1_0 - Iinv_13*_d__adI5_1__W1_0 - Iinv_23*_d__adI5_2__W1_0 - Iinv_33*_d__adI5_3__W1_0 - Iinv_34*_d__adI5_4__W1_0 - Iinv_35*_d__adI5_5__W1_0 + _d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__2nab8_3__W1_1 = -Iinv_03*_d__adI5_0__W1_1 - Iinv_13*_d__adI5_1__W1_1 - Iinv_23*_d__adI5_2__W1_1 - Iinv_33*_d__adI5_3__W1_1 - Iinv_34*_d__adI5_4__W1_1 - Iinv_35*_d__adI5_5__W1_1 + _d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__2nab8_3__W1_2 = -Iinv_03*_d__adI5_0__W1_2 - Iinv_13*_d__adI5_1__W1_2 - Iinv_23*_d__adI5_2__W1_2 - Iinv_33*_d__adI5_3__W1_2 - Iinv_34*_d__adI5_4__W1_2 - Iinv_35*_d__adI5_5__W1_2 + _d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__2nab8_3__W1_3 = -Iinv_03*_d__adI5_0__W1_3 - Iinv_13*_d__adI5_1__W1_3 - Iinv_23*_d__adI5_2__W1_3 - Iinv_33*_d__adI5_3__W1_3 - Iinv_34*_d__adI5_4__W1_3 - Iinv_35*_d__adI5_5__W1_3 + _d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__2nab8_3__W1_4 = -Iinv_03*_d__adI5_0__W1_4 - Iinv_13*_d__adI5_1__W1_4 - Iinv_23*_d__adI5_2__W1_4 - Iinv_33*_d__adI5_3__W1_4 - Iinv_34*_d__adI5_4__W1_4 - Iinv_35*_d__adI5_5__W1_4 + _d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__2nab8_3__W1_5 = -Iinv_03*_d__adI5_0__W1_5 - Iinv_13*_d__adI5_1__W1_5 - Iinv_23*_d__adI5_2__W1_5 - Iinv_33*_d__adI5_3__W1_5 - Iinv_34*_d__adI5_4__W1_5 - Iinv_35*_d__adI5_5__W1_5 + _d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__2nab8_4__W1_0 = -Iinv_04*_d__adI5_0__W1_0 - Iinv_14*_d__adI5_1__W1_0 - Iinv_24*_d__adI5_2__W1_0 - Iinv_34*_d__adI5_3__W1_0 - Iinv_44*_d__adI5_4__W1_0 - Iinv_45*_d__adI5_5__W1_0 + _d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__2nab8_4__W1_1 = -Iinv_04*_d__adI5_0__W1_1 - Iinv_14*_d__adI5_1__W1_1 - Iinv_24*_d__adI5_2__W1_1 - Iinv_34*_d__adI5_3__W1_1 - Iinv_44*_d__adI5_4__W1_1 - Iinv_45*_d__adI5_5__W1_1 + _d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__2nab8_4__W1_2 = -Iinv_04*_d__adI5_0__W1_2 - Iinv_14*_d__adI5_1__W1_2 - Iinv_24*_d__adI5_2__W1_2 - Iinv_34*_d__adI5_3__W1_2 - Iinv_44*_d__adI5_4__W1_2 - Iinv_45*_d__adI5_5__W1_2 + _d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__2nab8_4__W1_3 = -Iinv_04*_d__adI5_0__W1_3 - Iinv_14*_d__adI5_1__W1_3 - Iinv_24*_d__adI5_2__W1_3 - Iinv_34*_d__adI5_3__W1_3 - Iinv_44*_d__adI5_4__W1_3 - Iinv_45*_d__adI5_5__W1_3 + _d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__2nab8_4__W1_4 = -Iinv_04*_d__adI5_0__W1_4 - Iinv_14*_d__adI5_1__W1_4 - Iinv_24*_d__adI5_2__W1_4 - Iinv_34*_d__adI5_3__W1_4 - Iinv_44*_d__adI5_4__W1_4 - Iinv_45*_d__adI5_5__W1_4 + _d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__2nab8_4__W1_5 = -Iinv_04*_d__adI5_0__W1_5 - Iinv_14*_d__adI5_1__W1_5 - Iinv_24*_d__adI5_2__W1_5 - Iinv_34*_d__adI5_3__W1_5 - Iinv_44*_d__adI5_4__W1_5 - Iinv_45*_d__adI5_5__W1_5 + _d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__2nab8_5__W1_0 = -Iinv_05*_d__adI5_0__W1_0 - Iinv_15*_d__adI5_1__W1_0 - Iinv_25*_d__adI5_2__W1_0 - Iinv_35*_d__adI5_3__W1_0 - Iinv_45*_d__adI5_4__W1_0 - Iinv_55*_d__adI5_5__W1_0 + _d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__2nab8_5__W1_1 = -Iinv_05*_d__adI5_0__W1_1 - Iinv_15*_d__adI5_1__W1_1 - Iinv_25*_d__adI5_2__W1_1 - Iinv_35*_d__adI5_3__W1_1 - Iinv_45*_d__adI5_4__W1_1 - Iinv_55*_d__adI5_5__W1_1 + _d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__2nab8_5__W1_2 = -Iinv_05*_d__adI5_0__W1_2 - Iinv_15*_d__adI5_1__W1_2 - Iinv_25*_d__adI5_2__W1_2 - Iinv_35*_d__adI5_3__W1_2 - Iinv_45*_d__adI5_4__W1_2 - Iinv_55*_d__adI5_5__W1_2 + _d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__2nab8_5__W1_3 = -Iinv_05*_d__adI5_0__W1_3 - Iinv_15*_d__adI5_1__W1_3 - Iinv_25*_d__adI5_2__W1_3 - Iinv_35*_d__adI5_3__W1_3 - Iinv_45*_d__adI5_4__W1_3 - Iinv_55*_d__adI5_5__W1_3 + _d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__2nab8_5__W1_4 = -Iinv_05*_d__adI5_0__W1_4 - Iinv_15*_d__adI5_1__W1_4 - Iinv_25*_d__adI5_2__W1_4 - Iinv_35*_d__adI5_3__W1_4 - Iinv_45*_d__adI5_4__W1_4 - Iinv_55*_d__adI5_5__W1_4 + _d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__2nab8_5__W1_5 = -Iinv_05*_d__adI5_0__W1_5 - Iinv_15*_d__adI5_1__W1_5 - Iinv_25*_d__adI5_2__W1_5 - Iinv_35*_d__adI5_3__W1_5 - Iinv_45*_d__adI5_4__W1_5 - Iinv_55*_d__adI5_5__W1_5 + _d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1 + _d__Ib1_4__W1_0*_nab10_5 - _d__Ib1_5__W1_0*_nab10_4
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1 + _d__Ib1_4__W1_1*_nab10_5 - _d__Ib1_5__W1_1*_nab10_4
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1 + _d__Ib1_4__W1_2*_nab10_5 - _d__Ib1_5__W1_2*_nab10_4
-    _d__adI11_0__W1_3 = _d__Ib1_1__W1_3*_nab10_2 - _d__Ib1_2__W1_3*_nab10_1 + _d__Ib1_4__W1_3*_nab10_5 - _d__Ib1_5__W1_3*_nab10_4
-    _d__adI11_0__W1_4 = -_Ib11_5 + _d__Ib1_1__W1_4*_nab10_2 - _d__Ib1_2__W1_4*_nab10_1 + _d__Ib1_4__W1_4*_nab10_5 - _d__Ib1_5__W1_4*_nab10_4
-    _d__adI11_0__W1_5 = _Ib11_4 + _d__Ib1_1__W1_5*_nab10_2 - _d__Ib1_2__W1_5*_nab10_1 + _d__Ib1_4__W1_5*_nab10_5 - _d__Ib1_5__W1_5*_nab10_4
-    _d__adI11_1__W1_0 = _Ib11_2 - _d__Ib1_0__W1_0*_nab10_2 + _d__Ib1_2__W1_0*_nab10_0 - _d__Ib1_3__W1_0*_nab10_5 + _d__Ib1_5__W1_0*_nab10_3
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = -_d__Ib1_0__W1_1*_nab10_2 + _d__Ib1_2__W1_1*_nab10_0 - _d__Ib1_3__W1_1*_nab10_5 + _d__Ib1_5__W1_1*_nab10_3
-    del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = -_Ib11_0 - _d__Ib1_0__W1_2*_nab10_2 + _d__Ib1_2__W1_2*_nab10_0 - _d__Ib1_3__W1_2*_nab10_5 + _d__Ib1_5__W1_2*_nab10_3
-    del _d__Ib1_2__W1_2
-    _d__adI11_1__W1_3 = _Ib11_5 - _d__Ib1_0__W1_3*_nab10_2 + _d__Ib1_2__W1_3*_nab10_0 - _d__Ib1_3__W1_3*_nab10_5 + _d__Ib1_5__W1_3*_nab10_3
-    del _d__Ib1_2__W1_3
-    _d__adI11_1__W1_4 = -_d__Ib1_0__W1_4*_nab10_2 + _d__Ib1_2__W1_4*_nab10_0 - _d__Ib1_3__W1_4*_nab10_5 + _d__Ib1_5__W1_4*_nab10_3
-    del _d__Ib1_2__W1_4
-    _d__adI11_1__W1_5 = -_Ib11_3 - _d__Ib1_0__W1_5*_nab10_2 + _d__Ib1_2__W1_5*_nab10_0 - _d__Ib1_3__W1_5*_nab10_5 + _d__Ib1_5__W1_5*_nab10_3
-    del _d__Ib1_2__W1_5
-    _d__adI11_2__W1_0 = -_Ib11_1 + _d__Ib1_0__W1_0*_nab10_1 - _d__Ib1_1__W1_0*_nab10_0 + _d__Ib1_3__W1_0*_nab10_4 - _d__Ib1_4__W1_0*_nab10_3
-    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = _Ib11_0 + _d__Ib1_0__W1_1*_nab10_1 - _d__Ib1_1__W1_1*_nab10_0 + _d__Ib1_3__W1_1*_nab10_4 - _d__Ib1_4__W1_1*_nab10_3
-    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1, _Ib11_0
-    _d__adI11_2__W1_2 = _d__Ib1_0__W1_2*_nab10_1 - _d__Ib1_1__W1_2*_nab10_0 + _d__Ib1_3__W1_2*_nab10_4 - _d__Ib1_4__W1_2*_nab10_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI11_2__W1_3 = -_Ib11_4 + _d__Ib1_0__W1_3*_nab10_1 - _d__Ib1_1__W1_3*_nab10_0 + _d__Ib1_3__W1_3*_nab10_4 - _d__Ib1_4__W1_3*_nab10_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI11_2__W1_4 = _Ib11_3 + _d__Ib1_0__W1_4*_nab10_1 - _d__Ib1_1__W1_4*_nab10_0 + _d__Ib1_3__W1_4*_nab10_4 - _d__Ib1_4__W1_4*_nab10_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI11_2__W1_5 = _d__Ib1_0__W1_5*_nab10_1 - _d__Ib1_1__W1_5*_nab10_0 + _d__Ib1_3__W1_5*_nab10_4 - _d__Ib1_4__W1_5*_nab10_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI11_3__W1_0 = _d__Ib1_4__W1_0*_nab10_2 - _d__Ib1_5__W1_0*_nab10_1
-    _d__adI11_3__W1_1 = -_Ib11_5 + _d__Ib1_4__W1_1*_nab10_2 - _d__Ib1_5__W1_1*_nab10_1
-    _d__adI11_3__W1_2 = _Ib11_4 + _d__Ib1_4__W1_2*_nab10_2 - _d__Ib1_5__W1_2*_nab10_1
-    _d__adI11_3__W1_3 = _d__Ib1_4__W1_3*_nab10_2 - _d__Ib1_5__W1_3*_nab10_1
-    _d__adI11_3__W1_4 = _d__Ib1_4__W1_4*_nab10_2 - _d__Ib1_5__W1_4*_nab10_1
-    _d__adI11_3__W1_5 = _d__Ib1_4__W1_5*_nab10_2 - _d__Ib1_5__W1_5*_nab10_1
-    _d__adI11_4__W1_0 = _Ib11_5 - _d__Ib1_3__W1_0*_nab10_2 + _d__Ib1_5__W1_0*_nab10_0
-    del _d__Ib1_5__W1_0, _Ib11_5
-    _d__adI11_4__W1_1 = -_d__Ib1_3__W1_1*_nab10_2 + _d__Ib1_5__W1_1*_nab10_0
-    del _d__Ib1_5__W1_1
-    _d__adI11_4__W1_2 = -_Ib11_3 - _d__Ib1_3__W1_2*_nab10_2 + _d__Ib1_5__W1_2*_nab10_0
-    del _d__Ib1_5__W1_2
-    _d__adI11_4__W1_3 = -_d__Ib1_3__W1_3*_nab10_2 + _d__Ib1_5__W1_3*_nab10_0
-    del _d__Ib1_5__W1_3
-    _d__adI11_4__W1_4 = -_d__Ib1_3__W1_4*_nab10_2 + _d__Ib1_5__W1_4*_nab10_0
-    del _d__Ib1_5__W1_4
-    _d__adI11_4__W1_5 = -_d__Ib1_3__W1_5*_nab10_2 + _d__Ib1_5__W1_5*_nab10_0
-    del _d__Ib1_5__W1_5
-    _d__adI11_5__W1_0 = -_Ib11_4 + _d__Ib1_3__W1_0*_nab10_1 - _d__Ib1_4__W1_0*_nab10_0
-    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0, _Ib11_4
-    _d__adI11_5__W1_1 = _Ib11_3 + _d__Ib1_3__W1_1*_nab10_1 - _d__Ib1_4__W1_1*_nab10_0
-    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1, _Ib11_3
-    _d__adI11_5__W1_2 = _d__Ib1_3__W1_2*_nab10_1 - _d__Ib1_4__W1_2*_nab10_0
-    del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI11_5__W1_3 = _d__Ib1_3__W1_3*_nab10_1 - _d__Ib1_4__W1_3*_nab10_0
-    del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI11_5__W1_4 = _d__Ib1_3__W1_4*_nab10_1 - _d__Ib1_4__W1_4*_nab10_0
-    del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI11_5__W1_5 = _d__Ib1_3__W1_5*_nab10_1 - _d__Ib1_4__W1_5*_nab10_0
-    del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br13_0__W1_1 = _nab10_2
-    _d__br13_0__W1_2 = x129
-    _d__br13_1__W1_0 = x130
-    _d__br13_1__W1_2 = _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    _d__br13_2__W1_1 = x131
-    _d__br13_3__W1_1 = _nab10_5
-    del _nab10_5
-    _d__br13_3__W1_2 = x132
-    del x132
-    _d__br13_3__W1_4 = _nab10_2
-    del _nab10_2
-    _d__br13_3__W1_5 = x129
-    del x129
-    _d__br13_4__W1_0 = x133
-    del x133
-    _d__br13_4__W1_2 = _nab10_3
-    del _nab10_3
-    _d__br13_4__W1_3 = x130
-    del x130
-    _d__br13_4__W1_5 = _nab10_0
-    del _nab10_0
-    _d__br13_5__W1_0 = _nab10_4
-    del _nab10_4
-    _d__br13_5__W1_1 = x134
-    del x134
-    _d__br13_5__W1_3 = _nab10_1
-    del _nab10_1
-    _d__br13_5__W1_4 = x131
-    del x131
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0 - Iinv_03*_d__adI11_3__W1_0 - Iinv_04*_d__adI11_4__W1_0 - Iinv_05*_d__adI11_5__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1 - Iinv_03*_d__adI11_3__W1_1 - Iinv_04*_d__adI11_4__W1_1 - Iinv_05*_d__adI11_5__W1_1 + _d__br13_0__W1_1
-    del _d__br13_0__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2 - Iinv_03*_d__adI11_3__W1_2 - Iinv_04*_d__adI11_4__W1_2 - Iinv_05*_d__adI11_5__W1_2 + _d__br13_0__W1_2
-    del _d__br13_0__W1_2
-    _d__2nab14_0__W1_3 = -Iinv_00*_d__adI11_0__W1_3 - Iinv_01*_d__adI11_1__W1_3 - Iinv_02*_d__adI11_2__W1_3 - Iinv_03*_d__adI11_3__W1_3 - Iinv_04*_d__adI11_4__W1_3 - Iinv_05*_d__adI11_5__W1_3
-    _d__2nab14_0__W1_4 = -Iinv_00*_d__adI11_0__W1_4 - Iinv_01*_d__adI11_1__W1_4 - Iinv_02*_d__adI11_2__W1_4 - Iinv_03*_d__adI11_3__W1_4 - Iinv_04*_d__adI11_4__W1_4 - Iinv_05*_d__adI11_5__W1_4
-    _d__2nab14_0__W1_5 = -Iinv_00*_d__adI11_0__W1_5 - Iinv_01*_d__adI11_1__W1_5 - Iinv_02*_d__adI11_2__W1_5 - Iinv_03*_d__adI11_3__W1_5 - Iinv_04*_d__adI11_4__W1_5 - Iinv_05*_d__adI11_5__W1_5
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 - Iinv_13*_d__adI11_3__W1_0 - Iinv_14*_d__adI11_4__W1_0 - Iinv_15*_d__adI11_5__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1 - Iinv_13*_d__adI11_3__W1_1 - Iinv_14*_d__adI11_4__W1_1 - Iinv_15*_d__adI11_5__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 - Iinv_13*_d__adI11_3__W1_2 - Iinv_14*_d__adI11_4__W1_2 - Iinv_15*_d__adI11_5__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_1__W1_3 = -Iinv_01*_d__adI11_0__W1_3 - Iinv_11*_d__adI11_1__W1_3 - Iinv_12*_d__adI11_2__W1_3 - Iinv_13*_d__adI11_3__W1_3 - Iinv_14*_d__adI11_4__W1_3 - Iinv_15*_d__adI11_5__W1_3
-    _d__2nab14_1__W1_4 = -Iinv_01*_d__adI11_0__W1_4 - Iinv_11*_d__adI11_1__W1_4 - Iinv_12*_d__adI11_2__W1_4 - Iinv_13*_d__adI11_3__W1_4 - Iinv_14*_d__adI11_4__W1_4 - Iinv_15*_d__adI11_5__W1_4
-    _d__2nab14_1__W1_5 = -Iinv_01*_d__adI11_0__W1_5 - Iinv_11*_d__adI11_1__W1_5 - Iinv_12*_d__adI11_2__W1_5 - Iinv_13*_d__adI11_3__W1_5 - Iinv_14*_d__adI11_4__W1_5 - Iinv_15*_d__adI11_5__W1_5
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 - Iinv_23*_d__adI11_3__W1_0 - Iinv_24*_d__adI11_4__W1_0 - Iinv_25*_d__adI11_5__W1_0 + _d__br13_2__W1_0
-    del _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 - Iinv_23*_d__adI11_3__W1_1 - Iinv_24*_d__adI11_4__W1_1 - Iinv_25*_d__adI11_5__W1_1 + _d__br13_2__W1_1
-    del _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2 - Iinv_23*_d__adI11_3__W1_2 - Iinv_24*_d__adI11_4__W1_2 - Iinv_25*_d__adI11_5__W1_2
-    _d__2nab14_2__W1_3 = -Iinv_02*_d__adI11_0__W1_3 - Iinv_12*_d__adI11_1__W1_3 - Iinv_22*_d__adI11_2__W1_3 - Iinv_23*_d__adI11_3__W1_3 - Iinv_24*_d__adI11_4__W1_3 - Iinv_25*_d__adI11_5__W1_3
-    _d__2nab14_2__W1_4 = -Iinv_02*_d__adI11_0__W1_4 - Iinv_12*_d__adI11_1__W1_4 - Iinv_22*_d__adI11_2__W1_4 - Iinv_23*_d__adI11_3__W1_4 - Iinv_24*_d__adI11_4__W1_4 - Iinv_25*_d__adI11_5__W1_4
-    _d__2nab14_2__W1_5 = -Iinv_02*_d__adI11_0__W1_5 - Iinv_12*_d__adI11_1__W1_5 - Iinv_22*_d__adI11_2__W1_5 - Iinv_23*_d__adI11_3__W1_5 - Iinv_24*_d__adI11_4__W1_5 - Iinv_25*_d__adI11_5__W1_5
-    _d__2nab14_3__W1_0 = -Iinv_03*_d__adI11_0__W1_0 - Iinv_13*_d__adI11_1__W1_0 - Iinv_23*_d__adI11_2__W1_0 - Iinv_33*_d__adI11_3__W1_0 - Iinv_34*_d__adI11_4__W1_0 - Iinv_35*_d__adI11_5__W1_0
-    _d__2nab14_3__W1_1 = -Iinv_03*_d__adI11_0__W1_1 - Iinv_13*_d__adI11_1__W1_1 - Iinv_23*_d__adI11_2__W1_1 - Iinv_33*_d__adI11_3__W1_1 - Iinv_34*_d__adI11_4__W1_1 - Iinv_35*_d__adI11_5__W1_1 + _d__br13_3__W1_1
-    del _d__br13_3__W1_1
-    _d__2nab14_3__W1_2 = -Iinv_03*_d__adI11_0__W1_2 - Iinv_13*_d__adI11_1__W1_2 - Iinv_23*_d__adI11_2__W1_2 - Iinv_33*_d__adI11_3__W1_2 - Iinv_34*_d__adI11_4__W1_2 - Iinv_35*_d__adI11_5__W1_2 + _d__br13_3__W1_2
-    del _d__br13_3__W1_2
-    _d__2nab14_3__W1_3 = -Iinv_03*_d__adI11_0__W1_3 - Iinv_13*_d__adI11_1__W1_3 - Iinv_23*_d__adI11_2__W1_3 - Iinv_33*_d__adI11_3__W1_3 - Iinv_34*_d__adI11_4__W1_3 - Iinv_35*_d__adI11_5__W1_3
-    _d__2nab14_3__W1_4 = -Iinv_03*_d__adI11_0__W1_4 - Iinv_13*_d__adI11_1__W1_4 - Iinv_23*_d__adI11_2__W1_4 - Iinv_33*_d__adI11_3__W1_4 - Iinv_34*_d__adI11_4__W1_4 - Iinv_35*_d__adI11_5__W1_4 + _d__br13_3__W1_4
-    del _d__br13_3__W1_4
-    _d__2nab14_3__W1_5 = -Iinv_03*_d__adI11_0__W1_5 - Iinv_13*_d__adI11_1__W1_5 - Iinv_23*_d__adI11_2__W1_5 - Iinv_33*_d__adI11_3__W1_5 - Iinv_34*_d__adI11_4__W1_5 - Iinv_35*_d__adI11_5__W1_5 + _d__br13_3__W1_5
-    del _d__br13_3__W1_5
-    _d__2nab14_4__W1_0 = -Iinv_04*_d__adI11_0__W1_0 - Iinv_14*_d__adI11_1__W1_0 - Iinv_24*_d__adI11_2__W1_0 - Iinv_34*_d__adI11_3__W1_0 - Iinv_44*_d__adI11_4__W1_0 - Iinv_45*_d__adI11_5__W1_0 + _d__br13_4__W1_0
-    del _d__br13_4__W1_0
-    _d__2nab14_4__W1_1 = -Iinv_04*_d__adI11_0__W1_1 - Iinv_14*_d__adI11_1__W1_1 - Iinv_24*_d__adI11_2__W1_1 - Iinv_34*_d__adI11_3__W1_1 - Iinv_44*_d__adI11_4__W1_1 - Iinv_45*_d__adI11_5__W1_1
-    _d__2nab14_4__W1_2 = -Iinv_04*_d__adI11_0__W1_2 - Iinv_14*_d__adI11_1__W1_2 - Iinv_24*_d__adI11_2__W1_2 - Iinv_34*_d__adI11_3__W1_2 - Iinv_44*_d__adI11_4__W1_2 - Iinv_45*_d__adI11_5__W1_2 + _d__br13_4__W1_2
-    del _d__br13_4__W1_2
-    _d__2nab14_4__W1_3 = -Iinv_04*_d__adI11_0__W1_3 - Iinv_14*_d__adI11_1__W1_3 - Iinv_24*_d__adI11_2__W1_3 - Iinv_34*_d__adI11_3__W1_3 - Iinv_44*_d__adI11_4__W1_3 - Iinv_45*_d__adI11_5__W1_3 + _d__br13_4__W1_3
-    del _d__br13_4__W1_3
-    _d__2nab14_4__W1_4 = -Iinv_04*_d__adI11_0__W1_4 - Iinv_14*_d__adI11_1__W1_4 - Iinv_24*_d__adI11_2__W1_4 - Iinv_34*_d__adI11_3__W1_4 - Iinv_44*_d__adI11_4__W1_4 - Iinv_45*_d__adI11_5__W1_4
-    _d__2nab14_4__W1_5 = -Iinv_04*_d__adI11_0__W1_5 - Iinv_14*_d__adI11_1__W1_5 - Iinv_24*_d__adI11_2__W1_5 - Iinv_34*_d__adI11_3__W1_5 - Iinv_44*_d__adI11_4__W1_5 - Iinv_45*_d__adI11_5__W1_5 + _d__br13_4__W1_5
-    del _d__br13_4__W1_5
-    _d__2nab14_5__W1_0 = -Iinv_05*_d__adI11_0__W1_0 - Iinv_15*_d__adI11_1__W1_0 - Iinv_25*_d__adI11_2__W1_0 - Iinv_35*_d__adI11_3__W1_0 - Iinv_45*_d__adI11_4__W1_0 - Iinv_55*_d__adI11_5__W1_0 + _d__br13_5__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__adI11_3__W1_0, _d__adI11_4__W1_0, _d__adI11_5__W1_0, _d__br13_5__W1_0
-    _d__2nab14_5__W1_1 = -Iinv_05*_d__adI11_0__W1_1 - Iinv_15*_d__adI11_1__W1_1 - Iinv_25*_d__adI11_2__W1_1 - Iinv_35*_d__adI11_3__W1_1 - Iinv_45*_d__adI11_4__W1_1 - Iinv_55*_d__adI11_5__W1_1 + _d__br13_5__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__adI11_3__W1_1, _d__adI11_4__W1_1, _d__adI11_5__W1_1, _d__br13_5__W1_1
-    _d__2nab14_5__W1_2 = -Iinv_05*_d__adI11_0__W1_2 - Iinv_15*_d__adI11_1__W1_2 - Iinv_25*_d__adI11_2__W1_2 - Iinv_35*_d__adI11_3__W1_2 - Iinv_45*_d__adI11_4__W1_2 - Iinv_55*_d__adI11_5__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2, _d__adI11_3__W1_2, _d__adI11_4__W1_2, _d__adI11_5__W1_2
-    _d__2nab14_5__W1_3 = -Iinv_05*_d__adI11_0__W1_3 - Iinv_15*_d__adI11_1__W1_3 - Iinv_25*_d__adI11_2__W1_3 - Iinv_35*_d__adI11_3__W1_3 - Iinv_45*_d__adI11_4__W1_3 - Iinv_55*_d__adI11_5__W1_3 + _d__br13_5__W1_3
-    del _d__adI11_0__W1_3, _d__adI11_1__W1_3, _d__adI11_2__W1_3, _d__adI11_3__W1_3, _d__adI11_4__W1_3, _d__adI11_5__W1_3, _d__br13_5__W1_3
-    _d__2nab14_5__W1_4 = -Iinv_05*_d__adI11_0__W1_4 - Iinv_15*_d__adI11_1__W1_4 - Iinv_25*_d__adI11_2__W1_4 - Iinv_35*_d__adI11_3__W1_4 - Iinv_45*_d__adI11_4__W1_4 - Iinv_55*_d__adI11_5__W1_4 + _d__br13_5__W1_4
-    del _d__adI11_0__W1_4, _d__adI11_1__W1_4, _d__adI11_2__W1_4, _d__adI11_3__W1_4, _d__adI11_4__W1_4, _d__adI11_5__W1_4, _d__br13_5__W1_4
-    _d__2nab14_5__W1_5 = -Iinv_05*_d__adI11_0__W1_5 - Iinv_15*_d__adI11_1__W1_5 - Iinv_25*_d__adI11_2__W1_5 - Iinv_35*_d__adI11_3__W1_5 - Iinv_45*_d__adI11_4__W1_5 - Iinv_55*_d__adI11_5__W1_5
-    del _d__adI11_0__W1_5, _d__adI11_1__W1_5, _d__adI11_2__W1_5, _d__adI11_3__W1_5, _d__adI11_4__W1_5, _d__adI11_5__W1_5
-    _d__Ib15_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
-    _d__Ib15_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
-    _d__Ib15_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
-    _d__Ib15_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
-    _d__Ib15_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
-    _d__Ib15_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
-    _d__Ib15_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
-    _d__Ib15_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
-    _d__Ib15_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
-    _d__Ib15_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
-    _d__Ib15_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
-    _d__Ib15_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
-    _d__Ib15_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
-    _d__Ib15_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
-    _d__Ib15_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
-    _d__Ib15_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
-    _d__Ib15_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
-    _d__Ib15_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
-    _d__Ib15_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
-    _d__Ib15_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
-    _d__Ib15_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
-    _d__Ib15_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
-    _d__Ib15_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
-    _d__Ib15_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
-    _d__Ib15_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
-    _d__Ib15_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
-    _d__Ib15_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
-    _d__Ib15_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
-    _d__Ib15_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
-    _d__Ib15_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
-    _d__Ib15_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
-    _d__Ib15_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
-    _d__Ib15_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
-    _d__Ib15_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - W0_4*_d__Ib15_5__W1_0 + W0_5*_d__Ib15_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - W0_4*_d__Ib15_5__W1_1 + W0_5*_d__Ib15_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 - W0_4*_d__Ib15_5__W1_2 + W0_5*_d__Ib15_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
-    _d__adI15_0__W1_3 = -W0_1*_d__Ib15_2__W1_3 + W0_2*_d__Ib15_1__W1_3 - W0_4*_d__Ib15_5__W1_3 + W0_5*_d__Ib15_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
-    _d__adI15_0__W1_4 = -W0_1*_d__Ib15_2__W1_4 + W0_2*_d__Ib15_1__W1_4 - W0_4*_d__Ib15_5__W1_4 + W0_5*_d__Ib15_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
-    _d__adI15_0__W1_5 = -W0_1*_d__Ib15_2__W1_5 + W0_2*_d__Ib15_1__W1_5 - W0_4*_d__Ib15_5__W1_5 + W0_5*_d__Ib15_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0 - W0_2*_d__Ib15_0__W1_0 + W0_3*_d__Ib15_5__W1_0 - W0_5*_d__Ib15_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1 - W0_2*_d__Ib15_0__W1_1 + W0_3*_d__Ib15_5__W1_1 - W0_5*_d__Ib15_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2 - W0_2*_d__Ib15_0__W1_2 + W0_3*_d__Ib15_5__W1_2 - W0_5*_d__Ib15_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
-    del _Ib0_2, _d__Ib15_2__W1_2
-    _d__adI15_1__W1_3 = W0_0*_d__Ib15_2__W1_3 - W0_2*_d__Ib15_0__W1_3 + W0_3*_d__Ib15_5__W1_3 - W0_5*_d__Ib15_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
-    del _d__Ib15_2__W1_3
-    _d__adI15_1__W1_4 = W0_0*_d__Ib15_2__W1_4 - W0_2*_d__Ib15_0__W1_4 + W0_3*_d__Ib15_5__W1_4 - W0_5*_d__Ib15_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
-    del _d__Ib15_2__W1_4
-    _d__adI15_1__W1_5 = W0_0*_d__Ib15_2__W1_5 - W0_2*_d__Ib15_0__W1_5 + W0_3*_d__Ib15_5__W1_5 - W0_5*_d__Ib15_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
-    del _d__Ib15_2__W1_5
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0 + W0_1*_d__Ib15_0__W1_0 - W0_3*_d__Ib15_4__W1_0 + W0_4*_d__Ib15_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
-    del _d__Ib15_0__W1_0, _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1 + W0_1*_d__Ib15_0__W1_1 - W0_3*_d__Ib15_4__W1_1 + W0_4*_d__Ib15_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
-    del _d__Ib15_0__W1_1, _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2 + W0_1*_d__Ib15_0__W1_2 - W0_3*_d__Ib15_4__W1_2 + W0_4*_d__Ib15_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib15_0__W1_2, _d__Ib15_1__W1_2
-    _d__adI15_2__W1_3 = -W0_0*_d__Ib15_1__W1_3 + W0_1*_d__Ib15_0__W1_3 - W0_3*_d__Ib15_4__W1_3 + W0_4*_d__Ib15_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
-    del _d__Ib15_0__W1_3, _d__Ib15_1__W1_3
-    _d__adI15_2__W1_4 = -W0_0*_d__Ib15_1__W1_4 + W0_1*_d__Ib15_0__W1_4 - W0_3*_d__Ib15_4__W1_4 + W0_4*_d__Ib15_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
-    del _d__Ib15_0__W1_4, _d__Ib15_1__W1_4
-    _d__adI15_2__W1_5 = -W0_0*_d__Ib15_1__W1_5 + W0_1*_d__Ib15_0__W1_5 - W0_3*_d__Ib15_4__W1_5 + W0_4*_d__Ib15_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
-    del _d__Ib15_0__W1_5, _d__Ib15_1__W1_5
-    _d__adI15_3__W1_0 = -W0_1*_d__Ib15_5__W1_0 + W0_2*_d__Ib15_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
-    _d__adI15_3__W1_1 = -W0_1*_d__Ib15_5__W1_1 + W0_2*_d__Ib15_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
-    _d__adI15_3__W1_2 = -W0_1*_d__Ib15_5__W1_2 + W0_2*_d__Ib15_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
-    _d__adI15_3__W1_3 = -W0_1*_d__Ib15_5__W1_3 + W0_2*_d__Ib15_4__W1_3
-    _d__adI15_3__W1_4 = -W0_1*_d__Ib15_5__W1_4 + W0_2*_d__Ib15_4__W1_4
-    _d__adI15_3__W1_5 = -W0_1*_d__Ib15_5__W1_5 + W0_2*_d__Ib15_4__W1_5
-    _d__adI15_4__W1_0 = W0_0*_d__Ib15_5__W1_0 - W0_2*_d__Ib15_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
-    del _d__Ib15_5__W1_0
-    _d__adI15_4__W1_1 = W0_0*_d__Ib15_5__W1_1 - W0_2*_d__Ib15_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
-    del _d__Ib15_5__W1_1
-    _d__adI15_4__W1_2 = W0_0*_d__Ib15_5__W1_2 - W0_2*_d__Ib15_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
-    del _Ib0_5, _d__Ib15_5__W1_2
-    _d__adI15_4__W1_3 = W0_0*_d__Ib15_5__W1_3 - W0_2*_d__Ib15_3__W1_3
-    del _d__Ib15_5__W1_3
-    _d__adI15_4__W1_4 = W0_0*_d__Ib15_5__W1_4 - W0_2*_d__Ib15_3__W1_4
-    del _d__Ib15_5__W1_4
-    _d__adI15_4__W1_5 = W0_0*_d__Ib15_5__W1_5 - W0_2*_d__Ib15_3__W1_5
-    del _d__Ib15_5__W1_5
-    _d__adI15_5__W1_0 = -W0_0*_d__Ib15_4__W1_0 + W0_1*_d__Ib15_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
-    del _d__Ib15_3__W1_0, _d__Ib15_4__W1_0
-    _d__adI15_5__W1_1 = -W0_0*_d__Ib15_4__W1_1 + W0_1*_d__Ib15_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
-    del _d__Ib15_3__W1_1, _d__Ib15_4__W1_1
-    _d__adI15_5__W1_2 = -W0_0*_d__Ib15_4__W1_2 + W0_1*_d__Ib15_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib15_3__W1_2, _d__Ib15_4__W1_2
-    _d__adI15_5__W1_3 = -W0_0*_d__Ib15_4__W1_3 + W0_1*_d__Ib15_3__W1_3
-    del _d__Ib15_3__W1_3, _d__Ib15_4__W1_3
-    _d__adI15_5__W1_4 = -W0_0*_d__Ib15_4__W1_4 + W0_1*_d__Ib15_3__W1_4
-    del _d__Ib15_3__W1_4, _d__Ib15_4__W1_4
-    _d__adI15_5__W1_5 = -W0_0*_d__Ib15_4__W1_5 + W0_1*_d__Ib15_3__W1_5
-    del _d__Ib15_3__W1_5, _d__Ib15_4__W1_5
-    _d__br17_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
-    _d__br17_0__W1_1 = W0_1*_d__br3_2__W1_1
-    _d__br17_0__W1_2 = -W0_2*_d__br3_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
-    _d__br17_1__W1_2 = W0_2*_d__br3_0__W1_2
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    _d__br17_2__W1_1 = -W0_1*_d__br3_0__W1_1
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
-    _d__br17_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
-    _d__br17_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
-    _d__br17_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
-    _d__br17_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
-    _d__br17_3__W1_4 = W0_1*_d__br3_5__W1_4
-    _d__br17_3__W1_5 = -W0_2*_d__br3_4__W1_5
-    _d__br17_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
-    del _d__br3_2__W1_0, _d__br3_5__W1_0
-    _d__br17_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
-    del _d__br3_2__W1_1, _d__br3_5__W1_1
-    _d__br17_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
-    _d__br17_4__W1_3 = -W0_0*_d__br3_5__W1_3
-    del _d__br3_5__W1_3
-    _d__br17_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
-    del _d__br3_5__W1_4
-    _d__br17_4__W1_5 = W0_2*_d__br3_3__W1_5
-    _d__br17_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
-    del _d__br3_1__W1_0, _d__br3_4__W1_0
-    _d__br17_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
-    del _d__br3_0__W1_1, _d__br3_3__W1_1
-    _d__br17_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
-    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
-    _d__br17_5__W1_3 = W0_0*_d__br3_4__W1_3
-    del _d__br3_4__W1_3
-    _d__br17_5__W1_4 = -W0_1*_d__br3_3__W1_4
-    del _d__br3_3__W1_4
-    _d__br17_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
     del _d__br3_3__W1_5, _d__br3_4__W1_5
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0 - Iinv_03*_d__adI15_3__W1_0 - Iinv_04*_d__adI15_4__W1_0 - Iinv_05*_d__adI15_5__W1_0 + _d__br17_0__W1_0
-    del _d__br17_0__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1 - Iinv_03*_d__adI15_3__W1_1 - Iinv_04*_d__adI15_4__W1_1 - Iinv_05*_d__adI15_5__W1_1 + _d__br17_0__W1_1
-    del _d__br17_0__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2 - Iinv_03*_d__adI15_3__W1_2 - Iinv_04*_d__adI15_4__W1_2 - Iinv_05*_d__adI15_5__W1_2 + _d__br17_0__W1_2
-    del _d__br17_0__W1_2
-    _d__2nab18_0__W1_3 = -Iinv_00*_d__adI15_0__W1_3 - Iinv_01*_d__adI15_1__W1_3 - Iinv_02*_d__adI15_2__W1_3 - Iinv_03*_d__adI15_3__W1_3 - Iinv_04*_d__adI15_4__W1_3 - Iinv_05*_d__adI15_5__W1_3
-    _d__2nab18_0__W1_4 = -Iinv_00*_d__adI15_0__W1_4 - Iinv_01*_d__adI15_1__W1_4 - Iinv_02*_d__adI15_2__W1_4 - Iinv_03*_d__adI15_3__W1_4 - Iinv_04*_d__adI15_4__W1_4 - Iinv_05*_d__adI15_5__W1_4
-    _d__2nab18_0__W1_5 = -Iinv_00*_d__adI15_0__W1_5 - Iinv_01*_d__adI15_1__W1_5 - Iinv_02*_d__adI15_2__W1_5 - Iinv_03*_d__adI15_3__W1_5 - Iinv_04*_d__adI15_4__W1_5 - Iinv_05*_d__adI15_5__W1_5
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 - Iinv_13*_d__adI15_3__W1_0 - Iinv_14*_d__adI15_4__W1_0 - Iinv_15*_d__adI15_5__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 - Iinv_13*_d__adI15_3__W1_1 - Iinv_14*_d__adI15_4__W1_1 - Iinv_15*_d__adI15_5__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2 - Iinv_13*_d__adI15_3__W1_2 - Iinv_14*_d__adI15_4__W1_2 - Iinv_15*_d__adI15_5__W1_2 + _d__br17_1__W1_2
-    del _d__br17_1__W1_2
-    _d__2nab18_1__W1_3 = -Iinv_01*_d__adI15_0__W1_3 - Iinv_11*_d__adI15_1__W1_3 - Iinv_12*_d__adI15_2__W1_3 - Iinv_13*_d__adI15_3__W1_3 - Iinv_14*_d__adI15_4__W1_3 - Iinv_15*_d__adI15_5__W1_3
-    _d__2nab18_1__W1_4 = -Iinv_01*_d__adI15_0__W1_4 - Iinv_11*_d__adI15_1__W1_4 - Iinv_12*_d__adI15_2__W1_4 - Iinv_13*_d__adI15_3__W1_4 - Iinv_14*_d__adI15_4__W1_4 - Iinv_15*_d__adI15_5__W1_4
-    _d__2nab18_1__W1_5 = -Iinv_01*_d__adI15_0__W1_5 - Iinv_11*_d__adI15_1__W1_5 - Iinv_12*_d__adI15_2__W1_5 - Iinv_13*_d__adI15_3__W1_5 - Iinv_14*_d__adI15_4__W1_5 - Iinv_15*_d__adI15_5__W1_5
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 - Iinv_23*_d__adI15_3__W1_0 - Iinv_24*_d__adI15_4__W1_0 - Iinv_25*_d__adI15_5__W1_0 + _d__br17_2__W1_0
-    del _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1 - Iinv_23*_d__adI15_3__W1_1 - Iinv_24*_d__adI15_4__W1_1 - Iinv_25*_d__adI15_5__W1_1 + _d__br17_2__W1_1
-    del _d__br17_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 - Iinv_23*_d__adI15_3__W1_2 - Iinv_24*_d__adI15_4__W1_2 - Iinv_25*_d__adI15_5__W1_2 + _d__br17_2__W1_2
-    del _d__br17_2__W1_2
-    _d__2nab18_2__W1_3 = -Iinv_02*_d__adI15_0__W1_3 - Iinv_12*_d__adI15_1__W1_3 - Iinv_22*_d__adI15_2__W1_3 - Iinv_23*_d__adI15_3__W1_3 - Iinv_24*_d__adI15_4__W1_3 - Iinv_25*_d__adI15_5__W1_3
-    _d__2nab18_2__W1_4 = -Iinv_02*_d__adI15_0__W1_4 - Iinv_12*_d__adI15_1__W1_4 - Iinv_22*_d__adI15_2__W1_4 - Iinv_23*_d__adI15_3__W1_4 - Iinv_24*_d__adI15_4__W1_4 - Iinv_25*_d__adI15_5__W1_4
-    _d__2nab18_2__W1_5 = -Iinv_02*_d__adI15_0__W1_5 - Iinv_12*_d__adI15_1__W1_5 - Iinv_22*_d__adI15_2__W1_5 - Iinv_23*_d__adI15_3__W1_5 - Iinv_24*_d__adI15_4__W1_5 - Iinv_25*_d__adI15_5__W1_5
-    _d__2nab18_3__W1_0 = -Iinv_03*_d__adI15_0__W1_0 - Iinv_13*_d__adI15_1__W1_0 - Iinv_23*_d__adI15_2__W1_0 - Iinv_33*_d__adI15_3__W1_0 - Iinv_34*_d__adI15_4__W1_0 - Iinv_35*_d__adI15_5__W1_0 + _d__br17_3__W1_0
-    del _d__br17_3__W1_0
-    _d__2nab18_3__W1_1 = -Iinv_03*_d__adI15_0__W1_1 - Iinv_13*_d__adI15_1__W1_1 - Iinv_23*_d__adI15_2__W1_1 - Iinv_33*_d__adI15_3__W1_1 - Iinv_34*_d__adI15_4__W1_1 - Iinv_35*_d__adI15_5__W1_1 + _d__br17_3__W1_1
-    del _d__br17_3__W1_1
-    _d__2nab18_3__W1_2 = -Iinv_03*_d__adI15_0__W1_2 - Iinv_13*_d__adI15_1__W1_2 - Iinv_23*_d__adI15_2__W1_2 - Iinv_33*_d__adI15_3__W1_2 - Iinv_34*_d__adI15_4__W1_2 - Iinv_35*_d__adI15_5__W1_2 + _d__br17_3__W1_2
-    del _d__br17_3__W1_2
-    _d__2nab18_3__W1_3 = -Iinv_03*_d__adI15_0__W1_3 - Iinv_13*_d__adI15_1__W1_3 - Iinv_23*_d__adI15_2__W1_3 - Iinv_33*_d__adI15_3__W1_3 - Iinv_34*_d__adI15_4__W1_3 - Iinv_35*_d__adI15_5__W1_3 + _d__br17_3__W1_3
-    del _d__br17_3__W1_3
-    _d__2nab18_3__W1_4 = -Iinv_03*_d__adI15_0__W1_4 - Iinv_13*_d__adI15_1__W1_4 - Iinv_23*_d__adI15_2__W1_4 - Iinv_33*_d__adI15_3__W1_4 - Iinv_34*_d__adI15_4__W1_4 - Iinv_35*_d__adI15_5__W1_4 + _d__br17_3__W1_4
-    del _d__br17_3__W1_4
-    _d__2nab18_3__W1_5 = -Iinv_03*_d__adI15_0__W1_5 - Iinv_13*_d__adI15_1__W1_5 - Iinv_23*_d__adI15_2__W1_5 - Iinv_33*_d__adI15_3__W1_5 - Iinv_34*_d__adI15_4__W1_5 - Iinv_35*_d__adI15_5__W1_5 + _d__br17_3__W1_5
-    del _d__br17_3__W1_5
-    _d__2nab18_4__W1_0 = -Iinv_04*_d__adI15_0__W1_0 - Iinv_14*_d__adI15_1__W1_0 - Iinv_24*_d__adI15_2__W1_0 - Iinv_34*_d__adI15_3__W1_0 - Iinv_44*_d__adI15_4__W1_0 - Iinv_45*_d__adI15_5__W1_0 + _d__br17_4__W1_0
-    del _d__br17_4__W1_0
-    _d__2nab18_4__W1_1 = -Iinv_04*_d__adI15_0__W1_1 - Iinv_14*_d__adI15_1__W1_1 - Iinv_24*_d__adI15_2__W1_1 - Iinv_34*_d__adI15_3__W1_1 - Iinv_44*_d__adI15_4__W1_1 - Iinv_45*_d__adI15_5__W1_1 + _d__br17_4__W1_1
-    del _d__br17_4__W1_1
-    _d__2nab18_4__W1_2 = -Iinv_04*_d__adI15_0__W1_2 - Iinv_14*_d__adI15_1__W1_2 - Iinv_24*_d__adI15_2__W1_2 - Iinv_34*_d__adI15_3__W1_2 - Iinv_44*_d__adI15_4__W1_2 - Iinv_45*_d__adI15_5__W1_2 + _d__br17_4__W1_2
-    del _d__br17_4__W1_2
-    _d__2nab18_4__W1_3 = -Iinv_04*_d__adI15_0__W1_3 - Iinv_14*_d__adI15_1__W1_3 - Iinv_24*_d__adI15_2__W1_3 - Iinv_34*_d__adI15_3__W1_3 - Iinv_44*_d__adI15_4__W1_3 - Iinv_45*_d__adI15_5__W1_3 + _d__br17_4__W1_3
-    del _d__br17_4__W1_3
-    _d__2nab18_4__W1_4 = -Iinv_04*_d__adI15_0__W1_4 - Iinv_14*_d__adI15_1__W1_4 - Iinv_24*_d__adI15_2__W1_4 - Iinv_34*_d__adI15_3__W1_4 - Iinv_44*_d__adI15_4__W1_4 - Iinv_45*_d__adI15_5__W1_4 + _d__br17_4__W1_4
-    del _d__br17_4__W1_4
-    _d__2nab18_4__W1_5 = -Iinv_04*_d__adI15_0__W1_5 - Iinv_14*_d__adI15_1__W1_5 - Iinv_24*_d__adI15_2__W1_5 - Iinv_34*_d__adI15_3__W1_5 - Iinv_44*_d__adI15_4__W1_5 - Iinv_45*_d__adI15_5__W1_5 + _d__br17_4__W1_5
-    del _d__br17_4__W1_5
-    _d__2nab18_5__W1_0 = -Iinv_05*_d__adI15_0__W1_0 - Iinv_15*_d__adI15_1__W1_0 - Iinv_25*_d__adI15_2__W1_0 - Iinv_35*_d__adI15_3__W1_0 - Iinv_45*_d__adI15_4__W1_0 - Iinv_55*_d__adI15_5__W1_0 + _d__br17_5__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__adI15_3__W1_0, _d__adI15_4__W1_0, _d__adI15_5__W1_0, _d__br17_5__W1_0
-    _d__2nab18_5__W1_1 = -Iinv_05*_d__adI15_0__W1_1 - Iinv_15*_d__adI15_1__W1_1 - Iinv_25*_d__adI15_2__W1_1 - Iinv_35*_d__adI15_3__W1_1 - Iinv_45*_d__adI15_4__W1_1 - Iinv_55*_d__adI15_5__W1_1 + _d__br17_5__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1, _d__adI15_3__W1_1, _d__adI15_4__W1_1, _d__adI15_5__W1_1, _d__br17_5__W1_1
-    _d__2nab18_5__W1_2 = -Iinv_05*_d__adI15_0__W1_2 - Iinv_15*_d__adI15_1__W1_2 - Iinv_25*_d__adI15_2__W1_2 - Iinv_35*_d__adI15_3__W1_2 - Iinv_45*_d__adI15_4__W1_2 - Iinv_55*_d__adI15_5__W1_2 + _d__br17_5__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__adI15_3__W1_2, _d__adI15_4__W1_2, _d__adI15_5__W1_2, _d__br17_5__W1_2
-    _d__2nab18_5__W1_3 = -Iinv_05*_d__adI15_0__W1_3 - Iinv_15*_d__adI15_1__W1_3 - Iinv_25*_d__adI15_2__W1_3 - Iinv_35*_d__adI15_3__W1_3 - Iinv_45*_d__adI15_4__W1_3 - Iinv_55*_d__adI15_5__W1_3 + _d__br17_5__W1_3
-    del _d__adI15_0__W1_3, _d__adI15_1__W1_3, _d__adI15_2__W1_3, _d__adI15_3__W1_3, _d__adI15_4__W1_3, _d__adI15_5__W1_3, _d__br17_5__W1_3
-    _d__2nab18_5__W1_4 = -Iinv_05*_d__adI15_0__W1_4 - Iinv_15*_d__adI15_1__W1_4 - Iinv_25*_d__adI15_2__W1_4 - Iinv_35*_d__adI15_3__W1_4 - Iinv_45*_d__adI15_4__W1_4 - Iinv_55*_d__adI15_5__W1_4 + _d__br17_5__W1_4
-    del _d__adI15_0__W1_4, _d__adI15_1__W1_4, _d__adI15_2__W1_4, _d__adI15_3__W1_4, _d__adI15_4__W1_4, _d__adI15_5__W1_4, _d__br17_5__W1_4
-    _d__2nab18_5__W1_5 = -Iinv_05*_d__adI15_0__W1_5 - Iinv_15*_d__adI15_1__W1_5 - Iinv_25*_d__adI15_2__W1_5 - Iinv_35*_d__adI15_3__W1_5 - Iinv_45*_d__adI15_4__W1_5 - Iinv_55*_d__adI15_5__W1_5 + _d__br17_5__W1_5
-    del _d__adI15_0__W1_5, _d__adI15_1__W1_5, _d__adI15_2__W1_5, _d__adI15_3__W1_5, _d__adI15_4__W1_5, _d__adI15_5__W1_5, _d__br17_5__W1_5
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_0__W1_3 = -0.5*_d__2nab14_0__W1_3 - 0.5*_d__2nab18_0__W1_3 + (0.5)*_d__2nab8_0__W1_3
-    del _d__2nab8_0__W1_3, _d__2nab14_0__W1_3, _d__2nab18_0__W1_3
-    _d__top_0__W1_4 = -0.5*_d__2nab14_0__W1_4 - 0.5*_d__2nab18_0__W1_4 + (0.5)*_d__2nab8_0__W1_4
-    del _d__2nab8_0__W1_4, _d__2nab14_0__W1_4, _d__2nab18_0__W1_4
-    _d__top_0__W1_5 = -0.5*_d__2nab14_0__W1_5 - 0.5*_d__2nab18_0__W1_5 + (0.5)*_d__2nab8_0__W1_5
-    del _d__2nab8_0__W1_5, _d__2nab14_0__W1_5, _d__2nab18_0__W1_5
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_1__W1_3 = -0.5*_d__2nab14_1__W1_3 - 0.5*_d__2nab18_1__W1_3 + (0.5)*_d__2nab8_1__W1_3
-    del _d__2nab8_1__W1_3, _d__2nab14_1__W1_3, _d__2nab18_1__W1_3
-    _d__top_1__W1_4 = -0.5*_d__2nab14_1__W1_4 - 0.5*_d__2nab18_1__W1_4 + (0.5)*_d__2nab8_1__W1_4
-    del _d__2nab8_1__W1_4, _d__2nab14_1__W1_4, _d__2nab18_1__W1_4
-    _d__top_1__W1_5 = -0.5*_d__2nab14_1__W1_5 - 0.5*_d__2nab18_1__W1_5 + (0.5)*_d__2nab8_1__W1_5
-    del _d__2nab8_1__W1_5, _d__2nab14_1__W1_5, _d__2nab18_1__W1_5
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
-    _d__top_2__W1_3 = -0.5*_d__2nab14_2__W1_3 - 0.5*_d__2nab18_2__W1_3 + (0.5)*_d__2nab8_2__W1_3
-    del _d__2nab8_2__W1_3, _d__2nab14_2__W1_3, _d__2nab18_2__W1_3
-    _d__top_2__W1_4 = -0.5*_d__2nab14_2__W1_4 - 0.5*_d__2nab18_2__W1_4 + (0.5)*_d__2nab8_2__W1_4
-    del _d__2nab8_2__W1_4, _d__2nab14_2__W1_4, _d__2nab18_2__W1_4
-    _d__top_2__W1_5 = -0.5*_d__2nab14_2__W1_5 - 0.5*_d__2nab18_2__W1_5 + (0.5)*_d__2nab8_2__W1_5
-    del _d__2nab8_2__W1_5, _d__2nab14_2__W1_5, _d__2nab18_2__W1_5
-    _d__top_3__W1_0 = -0.5*_d__2nab14_3__W1_0 - 0.5*_d__2nab18_3__W1_0 + (0.5)*_d__2nab8_3__W1_0
-    del _d__2nab8_3__W1_0, _d__2nab14_3__W1_0, _d__2nab18_3__W1_0
-    _d__top_3__W1_1 = -0.5*_d__2nab14_3__W1_1 - 0.5*_d__2nab18_3__W1_1 + (0.5)*_d__2nab8_3__W1_1
-    del _d__2nab8_3__W1_1, _d__2nab14_3__W1_1, _d__2nab18_3__W1_1
-    _d__top_3__W1_2 = -0.5*_d__2nab14_3__W1_2 - 0.5*_d__2nab18_3__W1_2 + (0.5)*_d__2nab8_3__W1_2
-    del _d__2nab8_3__W1_2, _d__2nab14_3__W1_2, _d__2nab18_3__W1_2
-    _d__top_3__W1_3 = -0.5*_d__2nab14_3__W1_3 - 0.5*_d__2nab18_3__W1_3 + (0.5)*_d__2nab8_3__W1_3
-    del _d__2nab8_3__W1_3, _d__2nab14_3__W1_3, _d__2nab18_3__W1_3
-    _d__top_3__W1_4 = -0.5*_d__2nab14_3__W1_4 - 0.5*_d__2nab18_3__W1_4 + (0.5)*_d__2nab8_3__W1_4
-    del _d__2nab8_3__W1_4, _d__2nab14_3__W1_4, _d__2nab18_3__W1_4
-    _d__top_3__W1_5 = -0.5*_d__2nab14_3__W1_5 - 0.5*_d__2nab18_3__W1_5 + (0.5)*_d__2nab8_3__W1_5
-    del _d__2nab8_3__W1_5, _d__2nab14_3__W1_5, _d__2nab18_3__W1_5
-    _d__top_4__W1_0 = -0.5*_d__2nab14_4__W1_0 - 0.5*_d__2nab18_4__W1_0 + (0.5)*_d__2nab8_4__W1_0
-    del _d__2nab8_4__W1_0, _d__2nab14_4__W1_0, _d__2nab18_4__W1_0
-    _d__top_4__W1_1 = -0.5*_d__2nab14_4__W1_1 - 0.5*_d__2nab18_4__W1_1 + (0.5)*_d__2nab8_4__W1_1
-    del _d__2nab8_4__W1_1, _d__2nab14_4__W1_1, _d__2nab18_4__W1_1
-    _d__top_4__W1_2 = -0.5*_d__2nab14_4__W1_2 - 0.5*_d__2nab18_4__W1_2 + (0.5)*_d__2nab8_4__W1_2
-    del _d__2nab8_4__W1_2, _d__2nab14_4__W1_2, _d__2nab18_4__W1_2
-    _d__top_4__W1_3 = -0.5*_d__2nab14_4__W1_3 - 0.5*_d__2nab18_4__W1_3 + (0.5)*_d__2nab8_4__W1_3
-    del _d__2nab8_4__W1_3, _d__2nab14_4__W1_3, _d__2nab18_4__W1_3
-    _d__top_4__W1_4 = -0.5*_d__2nab14_4__W1_4 - 0.5*_d__2nab18_4__W1_4 + (0.5)*_d__2nab8_4__W1_4
-    del _d__2nab8_4__W1_4, _d__2nab14_4__W1_4, _d__2nab18_4__W1_4
-    _d__top_4__W1_5 = -0.5*_d__2nab14_4__W1_5 - 0.5*_d__2nab18_4__W1_5 + (0.5)*_d__2nab8_4__W1_5
-    del _d__2nab8_4__W1_5, _d__2nab14_4__W1_5, _d__2nab18_4__W1_5
-    _d__top_5__W1_0 = -0.5*_d__2nab14_5__W1_0 - 0.5*_d__2nab18_5__W1_0 + (0.5)*_d__2nab8_5__W1_0
-    del _d__2nab8_5__W1_0, _d__2nab14_5__W1_0, _d__2nab18_5__W1_0
-    _d__top_5__W1_1 = -0.5*_d__2nab14_5__W1_1 - 0.5*_d__2nab18_5__W1_1 + (0.5)*_d__2nab8_5__W1_1
-    del _d__2nab8_5__W1_1, _d__2nab14_5__W1_1, _d__2nab18_5__W1_1
-    _d__top_5__W1_2 = -0.5*_d__2nab14_5__W1_2 - 0.5*_d__2nab18_5__W1_2 + (0.5)*_d__2nab8_5__W1_2
-    del _d__2nab8_5__W1_2, _d__2nab14_5__W1_2, _d__2nab18_5__W1_2
-    _d__top_5__W1_3 = -0.5*_d__2nab14_5__W1_3 - 0.5*_d__2nab18_5__W1_3 + (0.5)*_d__2nab8_5__W1_3
-    del _d__2nab8_5__W1_3, _d__2nab14_5__W1_3, _d__2nab18_5__W1_3
-    _d__top_5__W1_4 = -0.5*_d__2nab14_5__W1_4 - 0.5*_d__2nab18_5__W1_4 + (0.5)*_d__2nab8_5__W1_4
-    del _d__2nab8_5__W1_4, _d__2nab14_5__W1_4, _d__2nab18_5__W1_4
-    _d__top_5__W1_5 = -0.5*_d__2nab14_5__W1_5 - 0.5*_d__2nab18_5__W1_5 + (0.5)*_d__2nab8_5__W1_5
-    del _d__2nab8_5__W1_5, _d__2nab14_5__W1_5, _d__2nab18_5__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x365 = (0.5)*_d__2top_5__W1_5
+    del _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x366 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x367 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x368 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x369 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x370 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x371 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         W0_2,
         x13,
@@ -3397,12 +3203,6 @@ def _jac_core(y, I, Iinv):
         x267,
         x268,
         x269,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x270,
         x271,
         x272,
@@ -3415,12 +3215,6 @@ def _jac_core(y, I, Iinv):
         x279,
         x280,
         x281,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x282,
         x283,
         x284,
@@ -3433,12 +3227,6 @@ def _jac_core(y, I, Iinv):
         x291,
         x292,
         x293,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x294,
         x295,
         x296,
@@ -3451,12 +3239,6 @@ def _jac_core(y, I, Iinv):
         x303,
         x304,
         x305,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x306,
         x307,
         x308,
@@ -3469,12 +3251,6 @@ def _jac_core(y, I, Iinv):
         x315,
         x316,
         x317,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x318,
         x319,
         x320,
@@ -3487,18 +3263,48 @@ def _jac_core(y, I, Iinv):
         x327,
         x328,
         x329,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
         x330,
         x331,
         x332,
         x333,
         x334,
         x335,
+        x336,
+        x337,
+        x338,
+        x339,
+        x340,
+        x341,
+        x342,
+        x343,
+        x344,
+        x345,
+        x346,
+        x347,
+        x348,
+        x349,
+        x350,
+        x351,
+        x352,
+        x353,
+        x354,
+        x355,
+        x356,
+        x357,
+        x358,
+        x359,
+        x360,
+        x361,
+        x362,
+        x363,
+        x364,
+        x365,
+        x366,
+        x367,
+        x368,
+        x369,
+        x370,
+        x371,
     )
 
 
@@ -3614,25 +3420,25 @@ def _stage_core(y, I, Iinv):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x129 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x130 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x131 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x132 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x133 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x134 = -_nab10_3
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
     x138 = W1_0 + x131
     del x131
     x139 = W1_1 + x129
@@ -3645,198 +3451,162 @@ def _stage_core(y, I, Iinv):
     del x132
     x143 = W1_5 + x133
     del x133
-    _nab19_0 = x0 + x6
+    _nab16_0 = x0 + x6
     del x0
-    x144 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x7
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x145 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x8
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x146 = W2_2 - _nab19_2
-    del _nab19_2
-    _nab19_3 = x3 + x9
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x147 = W2_3 - _nab19_3
-    del _nab19_3
-    _nab19_4 = x10 + x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x148 = W2_4 - _nab19_4
-    del _nab19_4
-    _nab19_5 = x11 + x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x149 = W2_5 - _nab19_5
-    del _nab19_5
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
     del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
     _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
     del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
     del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
     _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
     del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
     _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
     del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
     _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
     del _2nab4_1, _Ib5_4, _Ib5_3
-    _br7_0 = W0_1*x8 - W0_2*x7
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 - Iinv_03*_adI5_3 - Iinv_04*_adI5_4 - Iinv_05*_adI5_5 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 - W1_4*_Ib11_5 + W1_5*_Ib11_4 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1 + _Ib1_4*_nab10_5 - _Ib1_5*_nab10_4
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _adI11_1 = W1_0*_Ib11_2 - W1_2*_Ib11_0 + W1_3*_Ib11_5 - W1_5*_Ib11_3 - _Ib1_0*_nab10_2 + _Ib1_2*_nab10_0 - _Ib1_3*_nab10_5 + _Ib1_5*_nab10_3
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 + W1_1*_Ib11_0 - W1_3*_Ib11_4 + W1_4*_Ib11_3 + _Ib1_0*_nab10_1 - _Ib1_1*_nab10_0 + _Ib1_3*_nab10_4 - _Ib1_4*_nab10_3
-    del _Ib1_1, _Ib1_0, _Ib11_1, _Ib11_0
-    _adI11_3 = -W1_1*_Ib11_5 + W1_2*_Ib11_4 + _Ib1_4*_nab10_2 - _Ib1_5*_nab10_1
-    _adI11_4 = W1_0*_Ib11_5 - W1_2*_Ib11_3 - _Ib1_3*_nab10_2 + _Ib1_5*_nab10_0
-    del _Ib1_5, _Ib11_5
-    _adI11_5 = -W1_0*_Ib11_4 + W1_1*_Ib11_3 + _Ib1_3*_nab10_1 - _Ib1_4*_nab10_0
-    del _Ib1_4, _Ib1_3, _Ib11_4, _Ib11_3
-    _br13_0 = W1_1*_nab10_2 - W1_2*_nab10_1
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 - Iinv_03*_adI11_3 - Iinv_04*_adI11_4 - Iinv_05*_adI11_5 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - W0_4*_Ib15_5 + W0_5*_Ib15_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _adI15_1 = W0_0*_Ib15_2 - W0_2*_Ib15_0 + W0_3*_Ib15_5 - W0_5*_Ib15_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + W0_1*_Ib15_0 - W0_3*_Ib15_4 + W0_4*_Ib15_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
-    del _Ib15_1, _Ib15_0
-    _adI15_3 = -W0_1*_Ib15_5 + W0_2*_Ib15_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
-    _adI15_4 = W0_0*_Ib15_5 - W0_2*_Ib15_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
-    del _Ib15_5
-    _adI15_5 = -W0_0*_Ib15_4 + W0_1*_Ib15_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
-    del _Ib15_4, _Ib15_3
-    _br17_0 = W0_1*_br3_2 - W0_2*_br3_1
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 - Iinv_03*_adI15_3 - Iinv_04*_adI15_4 - Iinv_05*_adI15_5 + _br17_0
-    del _br17_0
-    _top_0 = -0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W0_4*_Ib20_5 + W0_5*_Ib20_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI20_1 = W0_0*_Ib20_2 - W0_2*_Ib20_0 + W0_3*_Ib20_5 - W0_5*_Ib20_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 + W0_1*_Ib20_0 - W0_3*_Ib20_4 + W0_4*_Ib20_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib20_1, _Ib20_0
-    _adI20_3 = -W0_1*_Ib20_5 + W0_2*_Ib20_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    _adI20_4 = W0_0*_Ib20_5 - W0_2*_Ib20_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib20_5
-    _adI20_5 = -W0_0*_Ib20_4 + W0_1*_Ib20_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib20_4, _Ib20_3
-    _br22_0 = W0_1*W2_2 - W0_2*W2_1
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 - Iinv_03*_adI20_3 - Iinv_04*_adI20_4 - Iinv_05*_adI20_5 + _br22_0
-    del _br22_0
-    x150 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x150 = (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 - Iinv_13*_adI5_3 - Iinv_14*_adI5_4 - Iinv_15*_adI5_5 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 - Iinv_13*_adI11_3 - Iinv_14*_adI11_4 - Iinv_15*_adI11_5 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 - Iinv_13*_adI15_3 - Iinv_14*_adI15_4 - Iinv_15*_adI15_5 + _br17_1
-    del _br17_1
-    _top_1 = -0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 - Iinv_13*_adI20_3 - Iinv_14*_adI20_4 - Iinv_15*_adI20_5 + _br22_1
-    del _br22_1
-    x151 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x151 = (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x7 - W0_1*x6
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 - Iinv_23*_adI5_3 - Iinv_24*_adI5_4 - Iinv_25*_adI5_5 + _br7_2
-    del _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 - Iinv_23*_adI11_3 - Iinv_24*_adI11_4 - Iinv_25*_adI11_5 + _br13_2
-    del _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 - Iinv_23*_adI15_3 - Iinv_24*_adI15_4 - Iinv_25*_adI15_5 + _br17_2
-    del _br17_2
-    _top_2 = -0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 - Iinv_23*_adI20_3 - Iinv_24*_adI20_4 - Iinv_25*_adI20_5 + _br22_2
-    del _br22_2
-    x152 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x152 = (0.5)*_2top_2
+    del _2top_2
     _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
-    _2nab8_3 = -Iinv_03*_adI5_0 - Iinv_13*_adI5_1 - Iinv_23*_adI5_2 - Iinv_33*_adI5_3 - Iinv_34*_adI5_4 - Iinv_35*_adI5_5 + _br7_3
-    del _br7_3
-    _br13_3 = W1_1*_nab10_5 - W1_2*_nab10_4 + W1_4*_nab10_2 - W1_5*_nab10_1
-    _2nab14_3 = -Iinv_03*_adI11_0 - Iinv_13*_adI11_1 - Iinv_23*_adI11_2 - Iinv_33*_adI11_3 - Iinv_34*_adI11_4 - Iinv_35*_adI11_5 + _br13_3
-    del _br13_3
-    _br17_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
-    _2nab18_3 = -Iinv_03*_adI15_0 - Iinv_13*_adI15_1 - Iinv_23*_adI15_2 - Iinv_33*_adI15_3 - Iinv_34*_adI15_4 - Iinv_35*_adI15_5 + _br17_3
-    del _br17_3
-    _top_3 = -0.5*_2nab14_3 - 0.5*_2nab18_3 + (0.5)*_2nab8_3
-    del _2nab8_3, _2nab14_3, _2nab18_3
-    _br22_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _2nab23_3 = -Iinv_03*_adI20_0 - Iinv_13*_adI20_1 - Iinv_23*_adI20_2 - Iinv_33*_adI20_3 - Iinv_34*_adI20_4 - Iinv_35*_adI20_5 + _br22_3
-    del _br22_3
-    x153 = -0.5*_2nab23_3 + _top_3
-    del _top_3, _2nab23_3
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x153 = (0.5)*_2top_3
+    del _2top_3
     _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
     del _2nab4_0, x8, _2nab4_3, x11
-    _2nab8_4 = -Iinv_04*_adI5_0 - Iinv_14*_adI5_1 - Iinv_24*_adI5_2 - Iinv_34*_adI5_3 - Iinv_44*_adI5_4 - Iinv_45*_adI5_5 + _br7_4
-    del _br7_4
-    _br13_4 = -W1_0*_nab10_5 + W1_2*_nab10_3 - W1_3*_nab10_2 + W1_5*_nab10_0
-    del _nab10_2, _nab10_5
-    _2nab14_4 = -Iinv_04*_adI11_0 - Iinv_14*_adI11_1 - Iinv_24*_adI11_2 - Iinv_34*_adI11_3 - Iinv_44*_adI11_4 - Iinv_45*_adI11_5 + _br13_4
-    del _br13_4
-    _br17_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    del _nab9_2, _nab9_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
     del _br3_2, _br3_5
-    _2nab18_4 = -Iinv_04*_adI15_0 - Iinv_14*_adI15_1 - Iinv_24*_adI15_2 - Iinv_34*_adI15_3 - Iinv_44*_adI15_4 - Iinv_45*_adI15_5 + _br17_4
-    del _br17_4
-    _top_4 = -0.5*_2nab14_4 - 0.5*_2nab18_4 + (0.5)*_2nab8_4
-    del _2nab8_4, _2nab14_4, _2nab18_4
-    _br22_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _2nab23_4 = -Iinv_04*_adI20_0 - Iinv_14*_adI20_1 - Iinv_24*_adI20_2 - Iinv_34*_adI20_3 - Iinv_44*_adI20_4 - Iinv_45*_adI20_5 + _br22_4
-    del _br22_4
-    x154 = -0.5*_2nab23_4 + _top_4
-    del _top_4, _2nab23_4
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x154 = (0.5)*_2top_4
+    del _2top_4
     _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
     del x6, x7, x9, x10
-    _2nab8_5 = -Iinv_05*_adI5_0 - Iinv_15*_adI5_1 - Iinv_25*_adI5_2 - Iinv_35*_adI5_3 - Iinv_45*_adI5_4 - Iinv_55*_adI5_5 + _br7_5
-    del _adI5_0, _adI5_1, _adI5_2, _adI5_3, _adI5_4, _adI5_5, _br7_5
-    _br13_5 = W1_0*_nab10_4 - W1_1*_nab10_3 + W1_3*_nab10_1 - W1_4*_nab10_0
-    del _nab10_1, _nab10_0, _nab10_4, _nab10_3
-    _2nab14_5 = -Iinv_05*_adI11_0 - Iinv_15*_adI11_1 - Iinv_25*_adI11_2 - Iinv_35*_adI11_3 - Iinv_45*_adI11_4 - Iinv_55*_adI11_5 + _br13_5
-    del _adI11_0, _adI11_1, _adI11_2, _adI11_3, _adI11_4, _adI11_5, _br13_5
-    _br17_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
     del _br3_0, _br3_1, _br3_3, _br3_4
-    _2nab18_5 = -Iinv_05*_adI15_0 - Iinv_15*_adI15_1 - Iinv_25*_adI15_2 - Iinv_35*_adI15_3 - Iinv_45*_adI15_4 - Iinv_55*_adI15_5 + _br17_5
-    del _adI15_0, _adI15_1, _adI15_2, _adI15_3, _adI15_4, _adI15_5, _br17_5
-    _top_5 = -0.5*_2nab14_5 - 0.5*_2nab18_5 + (0.5)*_2nab8_5
-    del _2nab8_5, _2nab14_5, _2nab18_5
-    _br22_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _2nab23_5 = -Iinv_05*_adI20_0 - Iinv_15*_adI20_1 - Iinv_25*_adI20_2 - Iinv_35*_adI20_3 - Iinv_45*_adI20_4 - Iinv_55*_adI20_5 + _br22_5
-    del _adI20_0, _adI20_1, _adI20_2, _adI20_3, _adI20_4, _adI20_5, _br22_5
-    x155 = -0.5*_2nab23_5 + _top_5
-    del _top_5, _2nab23_5
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x155 = (0.5)*_2top_5
+    del _2top_5
     return (
         W0_0,
         W0_1,
@@ -4367,25 +4137,25 @@ def _stage_jac_core(y, I, Iinv):
     _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
     x128 = (0.5)*_d__2nab4_5__W1_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x129 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x130 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x131 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x132 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x133 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x134 = -_nab10_3
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
     x135 = -W2_1
     x136 = -W2_2
     x137 = -W2_0
@@ -4393,2215 +4163,2057 @@ def _stage_jac_core(y, I, Iinv):
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
-    _d__adI9_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
-    _d__adI9_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
-    _d__adI9_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0 - Iinv_03*_d__adI9_3__W0_0 - Iinv_04*_d__adI9_4__W0_0 - Iinv_05*_d__adI9_5__W0_0
-    x156 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
-    _d__adI9_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
-    _d__adI9_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
-    _d__adI9_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1 - Iinv_03*_d__adI9_3__W0_1 - Iinv_04*_d__adI9_4__W0_1 - Iinv_05*_d__adI9_5__W0_1
-    x157 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
-    _d__adI9_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
-    _d__adI9_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
-    _d__adI9_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2 - Iinv_03*_d__adI9_3__W0_2 - Iinv_04*_d__adI9_4__W0_2 - Iinv_05*_d__adI9_5__W0_2
-    x158 = -_d__nab10_0__W0_2
-    _d__adI9_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
-    _d__adI9_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
-    _d__adI9_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
-    _d__adI9_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
-    _d__adI9_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
-    _d__adI9_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
-    _d__nab10_0__W0_3 = -Iinv_00*_d__adI9_0__W0_3 - Iinv_01*_d__adI9_1__W0_3 - Iinv_02*_d__adI9_2__W0_3 - Iinv_03*_d__adI9_3__W0_3 - Iinv_04*_d__adI9_4__W0_3 - Iinv_05*_d__adI9_5__W0_3
-    x159 = -_d__nab10_0__W0_3
-    _d__adI9_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
-    _d__adI9_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
-    _d__adI9_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
-    _d__adI9_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
-    _d__adI9_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
-    _d__adI9_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
-    _d__nab10_0__W0_4 = -Iinv_00*_d__adI9_0__W0_4 - Iinv_01*_d__adI9_1__W0_4 - Iinv_02*_d__adI9_2__W0_4 - Iinv_03*_d__adI9_3__W0_4 - Iinv_04*_d__adI9_4__W0_4 - Iinv_05*_d__adI9_5__W0_4
-    x160 = -_d__nab10_0__W0_4
-    _d__adI9_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
-    _d__adI9_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
-    _d__adI9_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
-    _d__adI9_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
-    _d__adI9_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
-    _d__adI9_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
-    _d__nab10_0__W0_5 = -Iinv_00*_d__adI9_0__W0_5 - Iinv_01*_d__adI9_1__W0_5 - Iinv_02*_d__adI9_2__W0_5 - Iinv_03*_d__adI9_3__W0_5 - Iinv_04*_d__adI9_4__W0_5 - Iinv_05*_d__adI9_5__W0_5
-    x161 = -_d__nab10_0__W0_5
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0 - Iinv_13*_d__adI9_3__W0_0 - Iinv_14*_d__adI9_4__W0_0 - Iinv_15*_d__adI9_5__W0_0
-    x162 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1 - Iinv_13*_d__adI9_3__W0_1 - Iinv_14*_d__adI9_4__W0_1 - Iinv_15*_d__adI9_5__W0_1
-    x163 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2 - Iinv_13*_d__adI9_3__W0_2 - Iinv_14*_d__adI9_4__W0_2 - Iinv_15*_d__adI9_5__W0_2
-    x164 = -_d__nab10_1__W0_2
-    _d__nab10_1__W0_3 = -Iinv_01*_d__adI9_0__W0_3 - Iinv_11*_d__adI9_1__W0_3 - Iinv_12*_d__adI9_2__W0_3 - Iinv_13*_d__adI9_3__W0_3 - Iinv_14*_d__adI9_4__W0_3 - Iinv_15*_d__adI9_5__W0_3
-    x165 = -_d__nab10_1__W0_3
-    _d__nab10_1__W0_4 = -Iinv_01*_d__adI9_0__W0_4 - Iinv_11*_d__adI9_1__W0_4 - Iinv_12*_d__adI9_2__W0_4 - Iinv_13*_d__adI9_3__W0_4 - Iinv_14*_d__adI9_4__W0_4 - Iinv_15*_d__adI9_5__W0_4
-    x166 = -_d__nab10_1__W0_4
-    _d__nab10_1__W0_5 = -Iinv_01*_d__adI9_0__W0_5 - Iinv_11*_d__adI9_1__W0_5 - Iinv_12*_d__adI9_2__W0_5 - Iinv_13*_d__adI9_3__W0_5 - Iinv_14*_d__adI9_4__W0_5 - Iinv_15*_d__adI9_5__W0_5
-    x167 = -_d__nab10_1__W0_5
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0 - Iinv_23*_d__adI9_3__W0_0 - Iinv_24*_d__adI9_4__W0_0 - Iinv_25*_d__adI9_5__W0_0
-    x168 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1 - Iinv_23*_d__adI9_3__W0_1 - Iinv_24*_d__adI9_4__W0_1 - Iinv_25*_d__adI9_5__W0_1
-    x169 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2 - Iinv_23*_d__adI9_3__W0_2 - Iinv_24*_d__adI9_4__W0_2 - Iinv_25*_d__adI9_5__W0_2
-    x170 = -_d__nab10_2__W0_2
-    _d__nab10_2__W0_3 = -Iinv_02*_d__adI9_0__W0_3 - Iinv_12*_d__adI9_1__W0_3 - Iinv_22*_d__adI9_2__W0_3 - Iinv_23*_d__adI9_3__W0_3 - Iinv_24*_d__adI9_4__W0_3 - Iinv_25*_d__adI9_5__W0_3
-    x171 = -_d__nab10_2__W0_3
-    _d__nab10_2__W0_4 = -Iinv_02*_d__adI9_0__W0_4 - Iinv_12*_d__adI9_1__W0_4 - Iinv_22*_d__adI9_2__W0_4 - Iinv_23*_d__adI9_3__W0_4 - Iinv_24*_d__adI9_4__W0_4 - Iinv_25*_d__adI9_5__W0_4
-    x172 = -_d__nab10_2__W0_4
-    _d__nab10_2__W0_5 = -Iinv_02*_d__adI9_0__W0_5 - Iinv_12*_d__adI9_1__W0_5 - Iinv_22*_d__adI9_2__W0_5 - Iinv_23*_d__adI9_3__W0_5 - Iinv_24*_d__adI9_4__W0_5 - Iinv_25*_d__adI9_5__W0_5
-    x173 = -_d__nab10_2__W0_5
-    _d__nab10_3__W0_0 = -Iinv_03*_d__adI9_0__W0_0 - Iinv_13*_d__adI9_1__W0_0 - Iinv_23*_d__adI9_2__W0_0 - Iinv_33*_d__adI9_3__W0_0 - Iinv_34*_d__adI9_4__W0_0 - Iinv_35*_d__adI9_5__W0_0
-    x174 = -_d__nab10_3__W0_0
-    _d__nab10_3__W0_1 = -Iinv_03*_d__adI9_0__W0_1 - Iinv_13*_d__adI9_1__W0_1 - Iinv_23*_d__adI9_2__W0_1 - Iinv_33*_d__adI9_3__W0_1 - Iinv_34*_d__adI9_4__W0_1 - Iinv_35*_d__adI9_5__W0_1
-    x175 = -_d__nab10_3__W0_1
-    _d__nab10_3__W0_2 = -Iinv_03*_d__adI9_0__W0_2 - Iinv_13*_d__adI9_1__W0_2 - Iinv_23*_d__adI9_2__W0_2 - Iinv_33*_d__adI9_3__W0_2 - Iinv_34*_d__adI9_4__W0_2 - Iinv_35*_d__adI9_5__W0_2
-    x176 = -_d__nab10_3__W0_2
-    _d__nab10_3__W0_3 = -Iinv_03*_d__adI9_0__W0_3 - Iinv_13*_d__adI9_1__W0_3 - Iinv_23*_d__adI9_2__W0_3 - Iinv_33*_d__adI9_3__W0_3 - Iinv_34*_d__adI9_4__W0_3 - Iinv_35*_d__adI9_5__W0_3
-    x177 = -_d__nab10_3__W0_3
-    _d__nab10_3__W0_4 = -Iinv_03*_d__adI9_0__W0_4 - Iinv_13*_d__adI9_1__W0_4 - Iinv_23*_d__adI9_2__W0_4 - Iinv_33*_d__adI9_3__W0_4 - Iinv_34*_d__adI9_4__W0_4 - Iinv_35*_d__adI9_5__W0_4
-    x178 = -_d__nab10_3__W0_4
-    _d__nab10_3__W0_5 = -Iinv_03*_d__adI9_0__W0_5 - Iinv_13*_d__adI9_1__W0_5 - Iinv_23*_d__adI9_2__W0_5 - Iinv_33*_d__adI9_3__W0_5 - Iinv_34*_d__adI9_4__W0_5 - Iinv_35*_d__adI9_5__W0_5
-    x179 = -_d__nab10_3__W0_5
-    _d__nab10_4__W0_0 = -Iinv_04*_d__adI9_0__W0_0 - Iinv_14*_d__adI9_1__W0_0 - Iinv_24*_d__adI9_2__W0_0 - Iinv_34*_d__adI9_3__W0_0 - Iinv_44*_d__adI9_4__W0_0 - Iinv_45*_d__adI9_5__W0_0
-    x180 = -_d__nab10_4__W0_0
-    _d__nab10_4__W0_1 = -Iinv_04*_d__adI9_0__W0_1 - Iinv_14*_d__adI9_1__W0_1 - Iinv_24*_d__adI9_2__W0_1 - Iinv_34*_d__adI9_3__W0_1 - Iinv_44*_d__adI9_4__W0_1 - Iinv_45*_d__adI9_5__W0_1
-    x181 = -_d__nab10_4__W0_1
-    _d__nab10_4__W0_2 = -Iinv_04*_d__adI9_0__W0_2 - Iinv_14*_d__adI9_1__W0_2 - Iinv_24*_d__adI9_2__W0_2 - Iinv_34*_d__adI9_3__W0_2 - Iinv_44*_d__adI9_4__W0_2 - Iinv_45*_d__adI9_5__W0_2
-    x182 = -_d__nab10_4__W0_2
-    _d__nab10_4__W0_3 = -Iinv_04*_d__adI9_0__W0_3 - Iinv_14*_d__adI9_1__W0_3 - Iinv_24*_d__adI9_2__W0_3 - Iinv_34*_d__adI9_3__W0_3 - Iinv_44*_d__adI9_4__W0_3 - Iinv_45*_d__adI9_5__W0_3
-    x183 = -_d__nab10_4__W0_3
-    _d__nab10_4__W0_4 = -Iinv_04*_d__adI9_0__W0_4 - Iinv_14*_d__adI9_1__W0_4 - Iinv_24*_d__adI9_2__W0_4 - Iinv_34*_d__adI9_3__W0_4 - Iinv_44*_d__adI9_4__W0_4 - Iinv_45*_d__adI9_5__W0_4
-    x184 = -_d__nab10_4__W0_4
-    _d__nab10_4__W0_5 = -Iinv_04*_d__adI9_0__W0_5 - Iinv_14*_d__adI9_1__W0_5 - Iinv_24*_d__adI9_2__W0_5 - Iinv_34*_d__adI9_3__W0_5 - Iinv_44*_d__adI9_4__W0_5 - Iinv_45*_d__adI9_5__W0_5
-    x185 = -_d__nab10_4__W0_5
-    _d__nab10_5__W0_0 = -Iinv_05*_d__adI9_0__W0_0 - Iinv_15*_d__adI9_1__W0_0 - Iinv_25*_d__adI9_2__W0_0 - Iinv_35*_d__adI9_3__W0_0 - Iinv_45*_d__adI9_4__W0_0 - Iinv_55*_d__adI9_5__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x186 = -_d__nab10_5__W0_0
-    _d__nab10_5__W0_1 = -Iinv_05*_d__adI9_0__W0_1 - Iinv_15*_d__adI9_1__W0_1 - Iinv_25*_d__adI9_2__W0_1 - Iinv_35*_d__adI9_3__W0_1 - Iinv_45*_d__adI9_4__W0_1 - Iinv_55*_d__adI9_5__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x187 = -_d__nab10_5__W0_1
-    _d__nab10_5__W0_2 = -Iinv_05*_d__adI9_0__W0_2 - Iinv_15*_d__adI9_1__W0_2 - Iinv_25*_d__adI9_2__W0_2 - Iinv_35*_d__adI9_3__W0_2 - Iinv_45*_d__adI9_4__W0_2 - Iinv_55*_d__adI9_5__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x188 = -_d__nab10_5__W0_2
-    _d__nab10_5__W0_3 = -Iinv_05*_d__adI9_0__W0_3 - Iinv_15*_d__adI9_1__W0_3 - Iinv_25*_d__adI9_2__W0_3 - Iinv_35*_d__adI9_3__W0_3 - Iinv_45*_d__adI9_4__W0_3 - Iinv_55*_d__adI9_5__W0_3
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x189 = -_d__nab10_5__W0_3
-    _d__nab10_5__W0_4 = -Iinv_05*_d__adI9_0__W0_4 - Iinv_15*_d__adI9_1__W0_4 - Iinv_25*_d__adI9_2__W0_4 - Iinv_35*_d__adI9_3__W0_4 - Iinv_45*_d__adI9_4__W0_4 - Iinv_55*_d__adI9_5__W0_4
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x190 = -_d__nab10_5__W0_4
-    _d__nab10_5__W0_5 = -Iinv_05*_d__adI9_0__W0_5 - Iinv_15*_d__adI9_1__W0_5 - Iinv_25*_d__adI9_2__W0_5 - Iinv_35*_d__adI9_3__W0_5 - Iinv_45*_d__adI9_4__W0_5 - Iinv_55*_d__adI9_5__W0_5
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x191 = -_d__nab10_5__W0_5
-    _d__nab19_0__W0_0 = x57
-    x192 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x21 + x63
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x156 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x157 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x158 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x159 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x160 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x161 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x162 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x163 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x164 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x165 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x166 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x167 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x168 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x169 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x170 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x171 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x172 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x173 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x174 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x175 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x176 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x177 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x178 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x179 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x180 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x181 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x182 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x183 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x184 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x185 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x186 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x187 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x188 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x189 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x190 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x191 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x192 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
     del x21
-    x193 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x22 + x69
+    x193 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
     del x22
-    x194 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W0_3 = x75
-    x195 = -_d__nab19_0__W0_3
-    del _d__nab19_0__W0_3
-    _d__nab19_0__W0_4 = x81
-    x196 = -_d__nab19_0__W0_4
-    del _d__nab19_0__W0_4
-    _d__nab19_0__W0_5 = x87
-    x197 = -_d__nab19_0__W0_5
-    del _d__nab19_0__W0_5
-    _d__nab19_0__W1_0 = x93
-    x198 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x23 + x99
+    x194 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x195 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x196 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x197 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x198 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
     del x23
-    x199 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x105 + x24
+    x199 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
     del x24
-    x200 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_0__W1_3 = x111
-    x201 = -_d__nab19_0__W1_3
-    del _d__nab19_0__W1_3
-    _d__nab19_0__W1_4 = x117
-    x202 = -_d__nab19_0__W1_4
-    del _d__nab19_0__W1_4
-    _d__nab19_0__W1_5 = x123
-    x203 = -_d__nab19_0__W1_5
-    del _d__nab19_0__W1_5
-    _d__nab19_1__W0_0 = x25 + x58
+    x200 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x201 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x202 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x203 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
     del x25
-    x204 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x64
-    x205 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x26 + x70
+    x204 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x205 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
     del x26
-    x206 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W0_3 = x76
-    x207 = -_d__nab19_1__W0_3
-    del _d__nab19_1__W0_3
-    _d__nab19_1__W0_4 = x82
-    x208 = -_d__nab19_1__W0_4
-    del _d__nab19_1__W0_4
-    _d__nab19_1__W0_5 = x88
-    x209 = -_d__nab19_1__W0_5
-    del _d__nab19_1__W0_5
-    _d__nab19_1__W1_0 = x27 + x94
+    x206 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x207 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x208 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x209 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
     del x27
-    x210 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x100
-    x211 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x106 + x28
+    x210 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x211 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
     del x28
-    x212 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_1__W1_3 = x112
-    x213 = -_d__nab19_1__W1_3
-    del _d__nab19_1__W1_3
-    _d__nab19_1__W1_4 = x118
-    x214 = -_d__nab19_1__W1_4
-    del _d__nab19_1__W1_4
-    _d__nab19_1__W1_5 = x124
-    x215 = -_d__nab19_1__W1_5
-    del _d__nab19_1__W1_5
-    _d__nab19_2__W0_0 = x29 + x59
+    x212 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x213 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x214 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x215 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
     del x29
-    x216 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x30 + x65
+    x216 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
     del x30
-    x217 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x71
-    x218 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W0_3 = x77
-    x219 = -_d__nab19_2__W0_3
-    del _d__nab19_2__W0_3
-    _d__nab19_2__W0_4 = x83
-    x220 = -_d__nab19_2__W0_4
-    del _d__nab19_2__W0_4
-    _d__nab19_2__W0_5 = x89
-    x221 = -_d__nab19_2__W0_5
-    del _d__nab19_2__W0_5
-    _d__nab19_2__W1_0 = x31 + x95
+    x217 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x218 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x219 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x220 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x221 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
     del x31
-    x222 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x101 + x32
+    x222 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
     del x32
-    x223 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x107
-    x224 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
-    _d__nab19_2__W1_3 = x113
-    x225 = -_d__nab19_2__W1_3
-    del _d__nab19_2__W1_3
-    _d__nab19_2__W1_4 = x119
-    x226 = -_d__nab19_2__W1_4
-    del _d__nab19_2__W1_4
-    _d__nab19_2__W1_5 = x125
-    x227 = -_d__nab19_2__W1_5
-    del _d__nab19_2__W1_5
-    _d__nab19_3__W0_0 = x60
-    x228 = -_d__nab19_3__W0_0
-    del _d__nab19_3__W0_0
-    _d__nab19_3__W0_1 = x33 + x66
+    x223 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x224 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x225 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x226 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x227 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x228 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
     del x33
-    x229 = -_d__nab19_3__W0_1
-    del _d__nab19_3__W0_1
-    _d__nab19_3__W0_2 = x34 + x72
+    x229 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
     del x34
-    x230 = -_d__nab19_3__W0_2
-    del _d__nab19_3__W0_2
-    _d__nab19_3__W0_3 = x78
-    x231 = -_d__nab19_3__W0_3
-    del _d__nab19_3__W0_3
-    _d__nab19_3__W0_4 = x35 + x84
+    x230 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x231 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
     del x35
-    x232 = -_d__nab19_3__W0_4
-    del _d__nab19_3__W0_4
-    _d__nab19_3__W0_5 = x36 + x90
+    x232 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
     del x36
-    x233 = -_d__nab19_3__W0_5
-    del _d__nab19_3__W0_5
-    _d__nab19_3__W1_0 = x96
-    x234 = -_d__nab19_3__W1_0
-    del _d__nab19_3__W1_0
-    _d__nab19_3__W1_1 = x102 + x37
+    x233 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x234 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
     del x37
-    x235 = -_d__nab19_3__W1_1
-    del _d__nab19_3__W1_1
-    _d__nab19_3__W1_2 = x108 + x38
+    x235 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
     del x38
-    x236 = -_d__nab19_3__W1_2
-    del _d__nab19_3__W1_2
-    _d__nab19_3__W1_3 = x114
-    x237 = -_d__nab19_3__W1_3
-    del _d__nab19_3__W1_3
-    _d__nab19_3__W1_4 = x120 + x39
+    x236 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x237 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
     del x39
-    x238 = -_d__nab19_3__W1_4
-    del _d__nab19_3__W1_4
-    _d__nab19_3__W1_5 = x126 + x40
+    x238 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
     del x40
-    x239 = -_d__nab19_3__W1_5
-    del _d__nab19_3__W1_5
-    _d__nab19_4__W0_0 = x41 + x61
+    x239 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
     del x41
-    x240 = -_d__nab19_4__W0_0
-    del _d__nab19_4__W0_0
-    _d__nab19_4__W0_1 = x67
-    x241 = -_d__nab19_4__W0_1
-    del _d__nab19_4__W0_1
-    _d__nab19_4__W0_2 = x42 + x73
+    x240 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x241 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
     del x42
-    x242 = -_d__nab19_4__W0_2
-    del _d__nab19_4__W0_2
-    _d__nab19_4__W0_3 = x43 + x79
+    x242 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
     del x43
-    x243 = -_d__nab19_4__W0_3
-    del _d__nab19_4__W0_3
-    _d__nab19_4__W0_4 = x85
-    x244 = -_d__nab19_4__W0_4
-    del _d__nab19_4__W0_4
-    _d__nab19_4__W0_5 = x44 + x91
+    x243 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x244 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
     del x44
-    x245 = -_d__nab19_4__W0_5
-    del _d__nab19_4__W0_5
-    _d__nab19_4__W1_0 = x45 + x97
+    x245 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
     del x45
-    x246 = -_d__nab19_4__W1_0
-    del _d__nab19_4__W1_0
-    _d__nab19_4__W1_1 = x103
-    x247 = -_d__nab19_4__W1_1
-    del _d__nab19_4__W1_1
-    _d__nab19_4__W1_2 = x109 + x46
+    x246 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x247 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
     del x46
-    x248 = -_d__nab19_4__W1_2
-    del _d__nab19_4__W1_2
-    _d__nab19_4__W1_3 = x115 + x47
+    x248 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
     del x47
-    x249 = -_d__nab19_4__W1_3
-    del _d__nab19_4__W1_3
-    _d__nab19_4__W1_4 = x121
-    x250 = -_d__nab19_4__W1_4
-    del _d__nab19_4__W1_4
-    _d__nab19_4__W1_5 = x127 + x48
+    x249 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x250 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
     del x48
-    x251 = -_d__nab19_4__W1_5
-    del _d__nab19_4__W1_5
-    _d__nab19_5__W0_0 = x49 + x62
+    x251 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
     del x49
-    x252 = -_d__nab19_5__W0_0
-    del _d__nab19_5__W0_0
-    _d__nab19_5__W0_1 = x50 + x68
+    x252 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
     del x50
-    x253 = -_d__nab19_5__W0_1
-    del _d__nab19_5__W0_1
-    _d__nab19_5__W0_2 = x74
-    x254 = -_d__nab19_5__W0_2
-    del _d__nab19_5__W0_2
-    _d__nab19_5__W0_3 = x51 + x80
+    x253 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x254 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
     del x51
-    x255 = -_d__nab19_5__W0_3
-    del _d__nab19_5__W0_3
-    _d__nab19_5__W0_4 = x52 + x86
+    x255 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
     del x52
-    x256 = -_d__nab19_5__W0_4
-    del _d__nab19_5__W0_4
-    _d__nab19_5__W0_5 = x92
-    x257 = -_d__nab19_5__W0_5
-    del _d__nab19_5__W0_5
-    _d__nab19_5__W1_0 = x53 + x98
+    x256 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x257 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
     del x53
-    x258 = -_d__nab19_5__W1_0
-    del _d__nab19_5__W1_0
-    _d__nab19_5__W1_1 = x104 + x54
+    x258 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
     del x54
-    x259 = -_d__nab19_5__W1_1
-    del _d__nab19_5__W1_1
-    _d__nab19_5__W1_2 = x110
-    x260 = -_d__nab19_5__W1_2
-    del _d__nab19_5__W1_2
-    _d__nab19_5__W1_3 = x116 + x55
+    x259 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x260 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
     del x55
-    x261 = -_d__nab19_5__W1_3
-    del _d__nab19_5__W1_3
-    _d__nab19_5__W1_4 = x122 + x56
+    x261 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
     del x56
-    x262 = -_d__nab19_5__W1_4
-    del _d__nab19_5__W1_4
-    _d__nab19_5__W1_5 = x128
-    x263 = -_d__nab19_5__W1_5
-    del _d__nab19_5__W1_5
+    x262 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x263 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
     _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
     _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
     _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
     _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
     _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
     del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
     _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
     _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
     _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
     del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
     _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
     del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
     _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
     del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
     _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
     del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
     _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
     del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0 - Iinv_03*_d__adI5_3__W0_0 - Iinv_04*_d__adI5_4__W0_0 - Iinv_05*_d__adI5_5__W0_0 + _d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0 + I_13*_d__nab10_3__W0_0 + I_14*_d__nab10_4__W0_0 + I_15*_d__nab10_5__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0 + I_23*_d__nab10_3__W0_0 + I_24*_d__nab10_4__W0_0 + I_25*_d__nab10_5__W0_0
-    _d__Ib11_4__W0_0 = I_04*_d__nab10_0__W0_0 + I_14*_d__nab10_1__W0_0 + I_24*_d__nab10_2__W0_0 + I_34*_d__nab10_3__W0_0 + I_44*_d__nab10_4__W0_0 + I_45*_d__nab10_5__W0_0
-    _d__Ib11_5__W0_0 = I_05*_d__nab10_0__W0_0 + I_15*_d__nab10_1__W0_0 + I_25*_d__nab10_2__W0_0 + I_35*_d__nab10_3__W0_0 + I_45*_d__nab10_4__W0_0 + I_55*_d__nab10_5__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 - W1_4*_d__Ib11_5__W0_0 + W1_5*_d__Ib11_4__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0 + _Ib1_4*_d__nab10_5__W0_0 - _Ib1_5*_d__nab10_4__W0_0
-    _d__Ib11_0__W0_0 = I_00*_d__nab10_0__W0_0 + I_01*_d__nab10_1__W0_0 + I_02*_d__nab10_2__W0_0 + I_03*_d__nab10_3__W0_0 + I_04*_d__nab10_4__W0_0 + I_05*_d__nab10_5__W0_0
-    _d__Ib11_3__W0_0 = I_03*_d__nab10_0__W0_0 + I_13*_d__nab10_1__W0_0 + I_23*_d__nab10_2__W0_0 + I_33*_d__nab10_3__W0_0 + I_34*_d__nab10_4__W0_0 + I_35*_d__nab10_5__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 - W1_2*_d__Ib11_0__W0_0 + W1_3*_d__Ib11_5__W0_0 - W1_5*_d__Ib11_3__W0_0 - _Ib1_0*_d__nab10_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0 - _Ib1_3*_d__nab10_5__W0_0 + _Ib1_5*_d__nab10_3__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 + W1_1*_d__Ib11_0__W0_0 - W1_3*_d__Ib11_4__W0_0 + W1_4*_d__Ib11_3__W0_0 + _Ib1_0*_d__nab10_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0 + _Ib1_3*_d__nab10_4__W0_0 - _Ib1_4*_d__nab10_3__W0_0
-    del _d__Ib11_1__W0_0, _d__Ib11_0__W0_0
-    _d__adI11_3__W0_0 = -W1_1*_d__Ib11_5__W0_0 + W1_2*_d__Ib11_4__W0_0 + _Ib1_4*_d__nab10_2__W0_0 - _Ib1_5*_d__nab10_1__W0_0
-    _d__adI11_4__W0_0 = W1_0*_d__Ib11_5__W0_0 - W1_2*_d__Ib11_3__W0_0 - _Ib1_3*_d__nab10_2__W0_0 + _Ib1_5*_d__nab10_0__W0_0
-    del _d__Ib11_5__W0_0
-    _d__adI11_5__W0_0 = -W1_0*_d__Ib11_4__W0_0 + W1_1*_d__Ib11_3__W0_0 + _Ib1_3*_d__nab10_1__W0_0 - _Ib1_4*_d__nab10_0__W0_0
-    del _d__Ib11_4__W0_0, _d__Ib11_3__W0_0
-    _d__br13_0__W0_0 = W1_1*_d__nab10_2__W0_0 - W1_2*_d__nab10_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0 - Iinv_03*_d__adI11_3__W0_0 - Iinv_04*_d__adI11_4__W0_0 - Iinv_05*_d__adI11_5__W0_0 + _d__br13_0__W0_0
-    del _d__br13_0__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
-    _d__Ib15_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
-    _d__Ib15_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - W0_4*_d__Ib15_5__W0_0 + W0_5*_d__Ib15_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
-    _d__Ib15_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
-    _d__Ib15_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 - W0_2*_d__Ib15_0__W0_0 + W0_3*_d__Ib15_5__W0_0 - W0_5*_d__Ib15_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 + W0_1*_d__Ib15_0__W0_0 - W0_3*_d__Ib15_4__W0_0 + W0_4*_d__Ib15_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
-    del _d__Ib15_1__W0_0, _d__Ib15_0__W0_0
-    _d__adI15_3__W0_0 = -W0_1*_d__Ib15_5__W0_0 + W0_2*_d__Ib15_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
-    _d__adI15_4__W0_0 = W0_0*_d__Ib15_5__W0_0 - W0_2*_d__Ib15_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib15_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
-    del _d__Ib15_5__W0_0
-    _d__adI15_5__W0_0 = -W0_0*_d__Ib15_4__W0_0 + W0_1*_d__Ib15_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib15_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
-    del _d__Ib15_4__W0_0, _d__Ib15_3__W0_0
-    _d__br17_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0 - Iinv_03*_d__adI15_3__W0_0 - Iinv_04*_d__adI15_4__W0_0 - Iinv_05*_d__adI15_5__W0_0 + _d__br17_0__W0_0
-    del _d__br17_0__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib20_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI20_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI20_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib20_5
-    del _d__Ib0_5__W0_0
-    _d__adI20_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib20_4
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
     del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0 - Iinv_03*_d__adI20_3__W0_0 - Iinv_04*_d__adI20_4__W0_0 - Iinv_05*_d__adI20_5__W0_0
-    x264 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x264 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
     _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
     _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
     _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
     _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
     _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
     del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
     _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
     _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
     _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
     del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
     _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
     del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
     _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
     del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
     _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
     del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
     _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
     del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1 - Iinv_03*_d__adI5_3__W0_1 - Iinv_04*_d__adI5_4__W0_1 - Iinv_05*_d__adI5_5__W0_1 + _d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1 + I_13*_d__nab10_3__W0_1 + I_14*_d__nab10_4__W0_1 + I_15*_d__nab10_5__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1 + I_23*_d__nab10_3__W0_1 + I_24*_d__nab10_4__W0_1 + I_25*_d__nab10_5__W0_1
-    _d__Ib11_4__W0_1 = I_04*_d__nab10_0__W0_1 + I_14*_d__nab10_1__W0_1 + I_24*_d__nab10_2__W0_1 + I_34*_d__nab10_3__W0_1 + I_44*_d__nab10_4__W0_1 + I_45*_d__nab10_5__W0_1
-    _d__Ib11_5__W0_1 = I_05*_d__nab10_0__W0_1 + I_15*_d__nab10_1__W0_1 + I_25*_d__nab10_2__W0_1 + I_35*_d__nab10_3__W0_1 + I_45*_d__nab10_4__W0_1 + I_55*_d__nab10_5__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 - W1_4*_d__Ib11_5__W0_1 + W1_5*_d__Ib11_4__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1 + _Ib1_4*_d__nab10_5__W0_1 - _Ib1_5*_d__nab10_4__W0_1
-    _d__Ib11_0__W0_1 = I_00*_d__nab10_0__W0_1 + I_01*_d__nab10_1__W0_1 + I_02*_d__nab10_2__W0_1 + I_03*_d__nab10_3__W0_1 + I_04*_d__nab10_4__W0_1 + I_05*_d__nab10_5__W0_1
-    _d__Ib11_3__W0_1 = I_03*_d__nab10_0__W0_1 + I_13*_d__nab10_1__W0_1 + I_23*_d__nab10_2__W0_1 + I_33*_d__nab10_3__W0_1 + I_34*_d__nab10_4__W0_1 + I_35*_d__nab10_5__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 - W1_2*_d__Ib11_0__W0_1 + W1_3*_d__Ib11_5__W0_1 - W1_5*_d__Ib11_3__W0_1 - _Ib1_0*_d__nab10_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1 - _Ib1_3*_d__nab10_5__W0_1 + _Ib1_5*_d__nab10_3__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 + W1_1*_d__Ib11_0__W0_1 - W1_3*_d__Ib11_4__W0_1 + W1_4*_d__Ib11_3__W0_1 + _Ib1_0*_d__nab10_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1 + _Ib1_3*_d__nab10_4__W0_1 - _Ib1_4*_d__nab10_3__W0_1
-    del _d__Ib11_1__W0_1, _d__Ib11_0__W0_1
-    _d__adI11_3__W0_1 = -W1_1*_d__Ib11_5__W0_1 + W1_2*_d__Ib11_4__W0_1 + _Ib1_4*_d__nab10_2__W0_1 - _Ib1_5*_d__nab10_1__W0_1
-    _d__adI11_4__W0_1 = W1_0*_d__Ib11_5__W0_1 - W1_2*_d__Ib11_3__W0_1 - _Ib1_3*_d__nab10_2__W0_1 + _Ib1_5*_d__nab10_0__W0_1
-    del _d__Ib11_5__W0_1
-    _d__adI11_5__W0_1 = -W1_0*_d__Ib11_4__W0_1 + W1_1*_d__Ib11_3__W0_1 + _Ib1_3*_d__nab10_1__W0_1 - _Ib1_4*_d__nab10_0__W0_1
-    del _d__Ib11_4__W0_1, _d__Ib11_3__W0_1
-    _d__br13_0__W0_1 = W1_1*_d__nab10_2__W0_1 - W1_2*_d__nab10_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1 - Iinv_03*_d__adI11_3__W0_1 - Iinv_04*_d__adI11_4__W0_1 - Iinv_05*_d__adI11_5__W0_1 + _d__br13_0__W0_1
-    del _d__br13_0__W0_1
-    _d__Ib15_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
-    _d__Ib15_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
-    _d__Ib15_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
-    _d__Ib15_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - W0_4*_d__Ib15_5__W0_1 + W0_5*_d__Ib15_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
-    del _Ib15_2
-    _d__Ib15_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
-    _d__Ib15_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - W0_2*_d__Ib15_0__W0_1 + W0_3*_d__Ib15_5__W0_1 - W0_5*_d__Ib15_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + W0_1*_d__Ib15_0__W0_1 - W0_3*_d__Ib15_4__W0_1 + W0_4*_d__Ib15_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib15_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
-    del _d__Ib15_1__W0_1, _d__Ib15_0__W0_1
-    _d__adI15_3__W0_1 = -W0_1*_d__Ib15_5__W0_1 + W0_2*_d__Ib15_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib15_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
-    _d__adI15_4__W0_1 = W0_0*_d__Ib15_5__W0_1 - W0_2*_d__Ib15_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
-    del _d__Ib15_5__W0_1
-    _d__adI15_5__W0_1 = -W0_0*_d__Ib15_4__W0_1 + W0_1*_d__Ib15_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib15_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
-    del _d__Ib15_4__W0_1, _d__Ib15_3__W0_1
-    _d__br17_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1 - Iinv_03*_d__adI15_3__W0_1 - Iinv_04*_d__adI15_4__W0_1 - Iinv_05*_d__adI15_5__W0_1 + _d__br17_0__W0_1
-    del _d__br17_0__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib20_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI20_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib20_5
-    _d__adI20_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI20_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib20_3
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
     del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br22_0__W0_1 = W2_2
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1 - Iinv_03*_d__adI20_3__W0_1 - Iinv_04*_d__adI20_4__W0_1 - Iinv_05*_d__adI20_5__W0_1 + _d__br22_0__W0_1
-    del _d__br22_0__W0_1
-    x265 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x265 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
     _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
     _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
     _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
     _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
     _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
     del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
     _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
     _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
     _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
     del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
     _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
     del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
     _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
     _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
     del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
     _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
     del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2 - Iinv_03*_d__adI5_3__W0_2 - Iinv_04*_d__adI5_4__W0_2 - Iinv_05*_d__adI5_5__W0_2 + _d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2 + I_13*_d__nab10_3__W0_2 + I_14*_d__nab10_4__W0_2 + I_15*_d__nab10_5__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2 + I_23*_d__nab10_3__W0_2 + I_24*_d__nab10_4__W0_2 + I_25*_d__nab10_5__W0_2
-    _d__Ib11_4__W0_2 = I_04*_d__nab10_0__W0_2 + I_14*_d__nab10_1__W0_2 + I_24*_d__nab10_2__W0_2 + I_34*_d__nab10_3__W0_2 + I_44*_d__nab10_4__W0_2 + I_45*_d__nab10_5__W0_2
-    _d__Ib11_5__W0_2 = I_05*_d__nab10_0__W0_2 + I_15*_d__nab10_1__W0_2 + I_25*_d__nab10_2__W0_2 + I_35*_d__nab10_3__W0_2 + I_45*_d__nab10_4__W0_2 + I_55*_d__nab10_5__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 - W1_4*_d__Ib11_5__W0_2 + W1_5*_d__Ib11_4__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2 + _Ib1_4*_d__nab10_5__W0_2 - _Ib1_5*_d__nab10_4__W0_2
-    _d__Ib11_0__W0_2 = I_00*_d__nab10_0__W0_2 + I_01*_d__nab10_1__W0_2 + I_02*_d__nab10_2__W0_2 + I_03*_d__nab10_3__W0_2 + I_04*_d__nab10_4__W0_2 + I_05*_d__nab10_5__W0_2
-    _d__Ib11_3__W0_2 = I_03*_d__nab10_0__W0_2 + I_13*_d__nab10_1__W0_2 + I_23*_d__nab10_2__W0_2 + I_33*_d__nab10_3__W0_2 + I_34*_d__nab10_4__W0_2 + I_35*_d__nab10_5__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 - W1_2*_d__Ib11_0__W0_2 + W1_3*_d__Ib11_5__W0_2 - W1_5*_d__Ib11_3__W0_2 - _Ib1_0*_d__nab10_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2 - _Ib1_3*_d__nab10_5__W0_2 + _Ib1_5*_d__nab10_3__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 + W1_1*_d__Ib11_0__W0_2 - W1_3*_d__Ib11_4__W0_2 + W1_4*_d__Ib11_3__W0_2 + _Ib1_0*_d__nab10_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2 + _Ib1_3*_d__nab10_4__W0_2 - _Ib1_4*_d__nab10_3__W0_2
-    del _d__Ib11_1__W0_2, _d__Ib11_0__W0_2
-    _d__adI11_3__W0_2 = -W1_1*_d__Ib11_5__W0_2 + W1_2*_d__Ib11_4__W0_2 + _Ib1_4*_d__nab10_2__W0_2 - _Ib1_5*_d__nab10_1__W0_2
-    _d__adI11_4__W0_2 = W1_0*_d__Ib11_5__W0_2 - W1_2*_d__Ib11_3__W0_2 - _Ib1_3*_d__nab10_2__W0_2 + _Ib1_5*_d__nab10_0__W0_2
-    del _d__Ib11_5__W0_2
-    _d__adI11_5__W0_2 = -W1_0*_d__Ib11_4__W0_2 + W1_1*_d__Ib11_3__W0_2 + _Ib1_3*_d__nab10_1__W0_2 - _Ib1_4*_d__nab10_0__W0_2
-    del _d__Ib11_4__W0_2, _d__Ib11_3__W0_2
-    _d__br13_0__W0_2 = W1_1*_d__nab10_2__W0_2 - W1_2*_d__nab10_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2 - Iinv_03*_d__adI11_3__W0_2 - Iinv_04*_d__adI11_4__W0_2 - Iinv_05*_d__adI11_5__W0_2 + _d__br13_0__W0_2
-    del _d__br13_0__W0_2
-    _d__Ib15_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
-    _d__Ib15_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
-    _d__Ib15_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
-    _d__Ib15_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 - W0_4*_d__Ib15_5__W0_2 + W0_5*_d__Ib15_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
-    del _Ib15_1
-    _d__Ib15_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
-    _d__Ib15_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - W0_2*_d__Ib15_0__W0_2 + W0_3*_d__Ib15_5__W0_2 - W0_5*_d__Ib15_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib15_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
-    del _Ib15_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + W0_1*_d__Ib15_0__W0_2 - W0_3*_d__Ib15_4__W0_2 + W0_4*_d__Ib15_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
-    del _d__Ib15_1__W0_2, _d__Ib15_0__W0_2
-    _d__adI15_3__W0_2 = -W0_1*_d__Ib15_5__W0_2 + W0_2*_d__Ib15_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib15_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
-    _d__adI15_4__W0_2 = W0_0*_d__Ib15_5__W0_2 - W0_2*_d__Ib15_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib15_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
-    del _d__Ib15_5__W0_2
-    _d__adI15_5__W0_2 = -W0_0*_d__Ib15_4__W0_2 + W0_1*_d__Ib15_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
-    del _d__Ib15_4__W0_2, _d__Ib15_3__W0_2
-    _d__br17_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2 - Iinv_03*_d__adI15_3__W0_2 - Iinv_04*_d__adI15_4__W0_2 - Iinv_05*_d__adI15_5__W0_2 + _d__br17_0__W0_2
-    del _d__br17_0__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib20_0
-    del _d__Ib0_2__W0_2, _Ib20_0
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI20_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib20_4
-    _d__adI20_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib20_3
-    del _d__Ib0_5__W0_2
-    _d__adI20_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
     del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br22_0__W0_2 = x135
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2 - Iinv_03*_d__adI20_3__W0_2 - Iinv_04*_d__adI20_4__W0_2 - Iinv_05*_d__adI20_5__W0_2 + _d__br22_0__W0_2
-    del _d__br22_0__W0_2
-    x266 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x266 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
     _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
     _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
     _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
     _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
     _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
     del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
     _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
     _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
     _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
     del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
     _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
     del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
     _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
     del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
     _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
     del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
     _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
     del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
-    _d__2nab8_0__W0_3 = -Iinv_00*_d__adI5_0__W0_3 - Iinv_01*_d__adI5_1__W0_3 - Iinv_02*_d__adI5_2__W0_3 - Iinv_03*_d__adI5_3__W0_3 - Iinv_04*_d__adI5_4__W0_3 - Iinv_05*_d__adI5_5__W0_3 + _d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib11_1__W0_3 = I_01*_d__nab10_0__W0_3 + I_11*_d__nab10_1__W0_3 + I_12*_d__nab10_2__W0_3 + I_13*_d__nab10_3__W0_3 + I_14*_d__nab10_4__W0_3 + I_15*_d__nab10_5__W0_3
-    _d__Ib11_2__W0_3 = I_02*_d__nab10_0__W0_3 + I_12*_d__nab10_1__W0_3 + I_22*_d__nab10_2__W0_3 + I_23*_d__nab10_3__W0_3 + I_24*_d__nab10_4__W0_3 + I_25*_d__nab10_5__W0_3
-    _d__Ib11_4__W0_3 = I_04*_d__nab10_0__W0_3 + I_14*_d__nab10_1__W0_3 + I_24*_d__nab10_2__W0_3 + I_34*_d__nab10_3__W0_3 + I_44*_d__nab10_4__W0_3 + I_45*_d__nab10_5__W0_3
-    _d__Ib11_5__W0_3 = I_05*_d__nab10_0__W0_3 + I_15*_d__nab10_1__W0_3 + I_25*_d__nab10_2__W0_3 + I_35*_d__nab10_3__W0_3 + I_45*_d__nab10_4__W0_3 + I_55*_d__nab10_5__W0_3
-    _d__adI11_0__W0_3 = -W1_1*_d__Ib11_2__W0_3 + W1_2*_d__Ib11_1__W0_3 - W1_4*_d__Ib11_5__W0_3 + W1_5*_d__Ib11_4__W0_3 + _Ib1_1*_d__nab10_2__W0_3 - _Ib1_2*_d__nab10_1__W0_3 + _Ib1_4*_d__nab10_5__W0_3 - _Ib1_5*_d__nab10_4__W0_3
-    _d__Ib11_0__W0_3 = I_00*_d__nab10_0__W0_3 + I_01*_d__nab10_1__W0_3 + I_02*_d__nab10_2__W0_3 + I_03*_d__nab10_3__W0_3 + I_04*_d__nab10_4__W0_3 + I_05*_d__nab10_5__W0_3
-    _d__Ib11_3__W0_3 = I_03*_d__nab10_0__W0_3 + I_13*_d__nab10_1__W0_3 + I_23*_d__nab10_2__W0_3 + I_33*_d__nab10_3__W0_3 + I_34*_d__nab10_4__W0_3 + I_35*_d__nab10_5__W0_3
-    _d__adI11_1__W0_3 = W1_0*_d__Ib11_2__W0_3 - W1_2*_d__Ib11_0__W0_3 + W1_3*_d__Ib11_5__W0_3 - W1_5*_d__Ib11_3__W0_3 - _Ib1_0*_d__nab10_2__W0_3 + _Ib1_2*_d__nab10_0__W0_3 - _Ib1_3*_d__nab10_5__W0_3 + _Ib1_5*_d__nab10_3__W0_3
-    del _d__Ib11_2__W0_3
-    _d__adI11_2__W0_3 = -W1_0*_d__Ib11_1__W0_3 + W1_1*_d__Ib11_0__W0_3 - W1_3*_d__Ib11_4__W0_3 + W1_4*_d__Ib11_3__W0_3 + _Ib1_0*_d__nab10_1__W0_3 - _Ib1_1*_d__nab10_0__W0_3 + _Ib1_3*_d__nab10_4__W0_3 - _Ib1_4*_d__nab10_3__W0_3
-    del _d__Ib11_1__W0_3, _d__Ib11_0__W0_3
-    _d__adI11_3__W0_3 = -W1_1*_d__Ib11_5__W0_3 + W1_2*_d__Ib11_4__W0_3 + _Ib1_4*_d__nab10_2__W0_3 - _Ib1_5*_d__nab10_1__W0_3
-    _d__adI11_4__W0_3 = W1_0*_d__Ib11_5__W0_3 - W1_2*_d__Ib11_3__W0_3 - _Ib1_3*_d__nab10_2__W0_3 + _Ib1_5*_d__nab10_0__W0_3
-    del _d__Ib11_5__W0_3
-    _d__adI11_5__W0_3 = -W1_0*_d__Ib11_4__W0_3 + W1_1*_d__Ib11_3__W0_3 + _Ib1_3*_d__nab10_1__W0_3 - _Ib1_4*_d__nab10_0__W0_3
-    del _d__Ib11_4__W0_3, _d__Ib11_3__W0_3
-    _d__br13_0__W0_3 = W1_1*_d__nab10_2__W0_3 - W1_2*_d__nab10_1__W0_3
-    _d__2nab14_0__W0_3 = -Iinv_00*_d__adI11_0__W0_3 - Iinv_01*_d__adI11_1__W0_3 - Iinv_02*_d__adI11_2__W0_3 - Iinv_03*_d__adI11_3__W0_3 - Iinv_04*_d__adI11_4__W0_3 - Iinv_05*_d__adI11_5__W0_3 + _d__br13_0__W0_3
-    del _d__br13_0__W0_3
-    _d__Ib15_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
-    _d__Ib15_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
-    _d__Ib15_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
-    _d__Ib15_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
-    _d__adI15_0__W0_3 = -W0_1*_d__Ib15_2__W0_3 + W0_2*_d__Ib15_1__W0_3 - W0_4*_d__Ib15_5__W0_3 + W0_5*_d__Ib15_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
-    _d__Ib15_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
-    _d__Ib15_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
-    _d__adI15_1__W0_3 = W0_0*_d__Ib15_2__W0_3 - W0_2*_d__Ib15_0__W0_3 + W0_3*_d__Ib15_5__W0_3 - W0_5*_d__Ib15_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib15_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
-    del _d__Ib15_2__W0_3
-    _d__adI15_2__W0_3 = -W0_0*_d__Ib15_1__W0_3 + W0_1*_d__Ib15_0__W0_3 - W0_3*_d__Ib15_4__W0_3 + W0_4*_d__Ib15_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib15_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
-    del _d__Ib15_1__W0_3, _d__Ib15_0__W0_3
-    _d__adI15_3__W0_3 = -W0_1*_d__Ib15_5__W0_3 + W0_2*_d__Ib15_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
-    _d__adI15_4__W0_3 = W0_0*_d__Ib15_5__W0_3 - W0_2*_d__Ib15_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
-    del _d__Ib15_5__W0_3
-    _d__adI15_5__W0_3 = -W0_0*_d__Ib15_4__W0_3 + W0_1*_d__Ib15_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
-    del _d__Ib15_4__W0_3, _d__Ib15_3__W0_3
-    _d__2nab18_0__W0_3 = -Iinv_00*_d__adI15_0__W0_3 - Iinv_01*_d__adI15_1__W0_3 - Iinv_02*_d__adI15_2__W0_3 - Iinv_03*_d__adI15_3__W0_3 - Iinv_04*_d__adI15_4__W0_3 - Iinv_05*_d__adI15_5__W0_3
-    _d__top_0__W0_3 = -0.5*_d__2nab14_0__W0_3 - 0.5*_d__2nab18_0__W0_3 + (0.5)*_d__2nab8_0__W0_3
-    del _d__2nab8_0__W0_3, _d__2nab14_0__W0_3, _d__2nab18_0__W0_3
-    _d__adI20_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI20_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib20_5
-    del _d__Ib0_2__W0_3
-    _d__adI20_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib20_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI20_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI20_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI20_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
     del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__2nab23_0__W0_3 = -Iinv_00*_d__adI20_0__W0_3 - Iinv_01*_d__adI20_1__W0_3 - Iinv_02*_d__adI20_2__W0_3 - Iinv_03*_d__adI20_3__W0_3 - Iinv_04*_d__adI20_4__W0_3 - Iinv_05*_d__adI20_5__W0_3
-    x267 = -0.5*_d__2nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__2nab23_0__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x267 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
     _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
     _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
     _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
     _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
     _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
     del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
     _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
     _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
     _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
     del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
     _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
     del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
     _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
     del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
     _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
     del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
     _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
     del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
-    _d__2nab8_0__W0_4 = -Iinv_00*_d__adI5_0__W0_4 - Iinv_01*_d__adI5_1__W0_4 - Iinv_02*_d__adI5_2__W0_4 - Iinv_03*_d__adI5_3__W0_4 - Iinv_04*_d__adI5_4__W0_4 - Iinv_05*_d__adI5_5__W0_4 + _d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib11_1__W0_4 = I_01*_d__nab10_0__W0_4 + I_11*_d__nab10_1__W0_4 + I_12*_d__nab10_2__W0_4 + I_13*_d__nab10_3__W0_4 + I_14*_d__nab10_4__W0_4 + I_15*_d__nab10_5__W0_4
-    _d__Ib11_2__W0_4 = I_02*_d__nab10_0__W0_4 + I_12*_d__nab10_1__W0_4 + I_22*_d__nab10_2__W0_4 + I_23*_d__nab10_3__W0_4 + I_24*_d__nab10_4__W0_4 + I_25*_d__nab10_5__W0_4
-    _d__Ib11_4__W0_4 = I_04*_d__nab10_0__W0_4 + I_14*_d__nab10_1__W0_4 + I_24*_d__nab10_2__W0_4 + I_34*_d__nab10_3__W0_4 + I_44*_d__nab10_4__W0_4 + I_45*_d__nab10_5__W0_4
-    _d__Ib11_5__W0_4 = I_05*_d__nab10_0__W0_4 + I_15*_d__nab10_1__W0_4 + I_25*_d__nab10_2__W0_4 + I_35*_d__nab10_3__W0_4 + I_45*_d__nab10_4__W0_4 + I_55*_d__nab10_5__W0_4
-    _d__adI11_0__W0_4 = -W1_1*_d__Ib11_2__W0_4 + W1_2*_d__Ib11_1__W0_4 - W1_4*_d__Ib11_5__W0_4 + W1_5*_d__Ib11_4__W0_4 + _Ib1_1*_d__nab10_2__W0_4 - _Ib1_2*_d__nab10_1__W0_4 + _Ib1_4*_d__nab10_5__W0_4 - _Ib1_5*_d__nab10_4__W0_4
-    _d__Ib11_0__W0_4 = I_00*_d__nab10_0__W0_4 + I_01*_d__nab10_1__W0_4 + I_02*_d__nab10_2__W0_4 + I_03*_d__nab10_3__W0_4 + I_04*_d__nab10_4__W0_4 + I_05*_d__nab10_5__W0_4
-    _d__Ib11_3__W0_4 = I_03*_d__nab10_0__W0_4 + I_13*_d__nab10_1__W0_4 + I_23*_d__nab10_2__W0_4 + I_33*_d__nab10_3__W0_4 + I_34*_d__nab10_4__W0_4 + I_35*_d__nab10_5__W0_4
-    _d__adI11_1__W0_4 = W1_0*_d__Ib11_2__W0_4 - W1_2*_d__Ib11_0__W0_4 + W1_3*_d__Ib11_5__W0_4 - W1_5*_d__Ib11_3__W0_4 - _Ib1_0*_d__nab10_2__W0_4 + _Ib1_2*_d__nab10_0__W0_4 - _Ib1_3*_d__nab10_5__W0_4 + _Ib1_5*_d__nab10_3__W0_4
-    del _d__Ib11_2__W0_4
-    _d__adI11_2__W0_4 = -W1_0*_d__Ib11_1__W0_4 + W1_1*_d__Ib11_0__W0_4 - W1_3*_d__Ib11_4__W0_4 + W1_4*_d__Ib11_3__W0_4 + _Ib1_0*_d__nab10_1__W0_4 - _Ib1_1*_d__nab10_0__W0_4 + _Ib1_3*_d__nab10_4__W0_4 - _Ib1_4*_d__nab10_3__W0_4
-    del _d__Ib11_1__W0_4, _d__Ib11_0__W0_4
-    _d__adI11_3__W0_4 = -W1_1*_d__Ib11_5__W0_4 + W1_2*_d__Ib11_4__W0_4 + _Ib1_4*_d__nab10_2__W0_4 - _Ib1_5*_d__nab10_1__W0_4
-    _d__adI11_4__W0_4 = W1_0*_d__Ib11_5__W0_4 - W1_2*_d__Ib11_3__W0_4 - _Ib1_3*_d__nab10_2__W0_4 + _Ib1_5*_d__nab10_0__W0_4
-    del _d__Ib11_5__W0_4
-    _d__adI11_5__W0_4 = -W1_0*_d__Ib11_4__W0_4 + W1_1*_d__Ib11_3__W0_4 + _Ib1_3*_d__nab10_1__W0_4 - _Ib1_4*_d__nab10_0__W0_4
-    del _d__Ib11_4__W0_4, _d__Ib11_3__W0_4
-    _d__br13_0__W0_4 = W1_1*_d__nab10_2__W0_4 - W1_2*_d__nab10_1__W0_4
-    _d__2nab14_0__W0_4 = -Iinv_00*_d__adI11_0__W0_4 - Iinv_01*_d__adI11_1__W0_4 - Iinv_02*_d__adI11_2__W0_4 - Iinv_03*_d__adI11_3__W0_4 - Iinv_04*_d__adI11_4__W0_4 - Iinv_05*_d__adI11_5__W0_4 + _d__br13_0__W0_4
-    del _d__br13_0__W0_4
-    _d__Ib15_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
-    _d__Ib15_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
-    _d__Ib15_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
-    _d__Ib15_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
-    _d__adI15_0__W0_4 = -W0_1*_d__Ib15_2__W0_4 + W0_2*_d__Ib15_1__W0_4 - W0_4*_d__Ib15_5__W0_4 + W0_5*_d__Ib15_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib15_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
-    del _Ib15_5
-    _d__Ib15_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
-    _d__Ib15_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
-    _d__adI15_1__W0_4 = W0_0*_d__Ib15_2__W0_4 - W0_2*_d__Ib15_0__W0_4 + W0_3*_d__Ib15_5__W0_4 - W0_5*_d__Ib15_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
-    del _d__Ib15_2__W0_4
-    _d__adI15_2__W0_4 = -W0_0*_d__Ib15_1__W0_4 + W0_1*_d__Ib15_0__W0_4 - W0_3*_d__Ib15_4__W0_4 + W0_4*_d__Ib15_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib15_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
-    del _d__Ib15_1__W0_4, _d__Ib15_0__W0_4
-    _d__adI15_3__W0_4 = -W0_1*_d__Ib15_5__W0_4 + W0_2*_d__Ib15_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
-    _d__adI15_4__W0_4 = W0_0*_d__Ib15_5__W0_4 - W0_2*_d__Ib15_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
-    del _d__Ib15_5__W0_4
-    _d__adI15_5__W0_4 = -W0_0*_d__Ib15_4__W0_4 + W0_1*_d__Ib15_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
-    del _d__Ib15_4__W0_4, _d__Ib15_3__W0_4
-    _d__2nab18_0__W0_4 = -Iinv_00*_d__adI15_0__W0_4 - Iinv_01*_d__adI15_1__W0_4 - Iinv_02*_d__adI15_2__W0_4 - Iinv_03*_d__adI15_3__W0_4 - Iinv_04*_d__adI15_4__W0_4 - Iinv_05*_d__adI15_5__W0_4
-    _d__top_0__W0_4 = -0.5*_d__2nab14_0__W0_4 - 0.5*_d__2nab18_0__W0_4 + (0.5)*_d__2nab8_0__W0_4
-    del _d__2nab8_0__W0_4, _d__2nab14_0__W0_4, _d__2nab18_0__W0_4
-    _d__adI20_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib20_5
-    del _Ib20_5
-    _d__adI20_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI20_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib20_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI20_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI20_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI20_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
     del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__2nab23_0__W0_4 = -Iinv_00*_d__adI20_0__W0_4 - Iinv_01*_d__adI20_1__W0_4 - Iinv_02*_d__adI20_2__W0_4 - Iinv_03*_d__adI20_3__W0_4 - Iinv_04*_d__adI20_4__W0_4 - Iinv_05*_d__adI20_5__W0_4
-    x268 = -0.5*_d__2nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__2nab23_0__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x268 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
     _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
     _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
     _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
     _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
     _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
     del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
     _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
     _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
     _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
     del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
     _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
     del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
     _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
     del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
     _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
     del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
     _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
     del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
-    _d__2nab8_0__W0_5 = -Iinv_00*_d__adI5_0__W0_5 - Iinv_01*_d__adI5_1__W0_5 - Iinv_02*_d__adI5_2__W0_5 - Iinv_03*_d__adI5_3__W0_5 - Iinv_04*_d__adI5_4__W0_5 - Iinv_05*_d__adI5_5__W0_5 + _d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib11_1__W0_5 = I_01*_d__nab10_0__W0_5 + I_11*_d__nab10_1__W0_5 + I_12*_d__nab10_2__W0_5 + I_13*_d__nab10_3__W0_5 + I_14*_d__nab10_4__W0_5 + I_15*_d__nab10_5__W0_5
-    _d__Ib11_2__W0_5 = I_02*_d__nab10_0__W0_5 + I_12*_d__nab10_1__W0_5 + I_22*_d__nab10_2__W0_5 + I_23*_d__nab10_3__W0_5 + I_24*_d__nab10_4__W0_5 + I_25*_d__nab10_5__W0_5
-    _d__Ib11_4__W0_5 = I_04*_d__nab10_0__W0_5 + I_14*_d__nab10_1__W0_5 + I_24*_d__nab10_2__W0_5 + I_34*_d__nab10_3__W0_5 + I_44*_d__nab10_4__W0_5 + I_45*_d__nab10_5__W0_5
-    _d__Ib11_5__W0_5 = I_05*_d__nab10_0__W0_5 + I_15*_d__nab10_1__W0_5 + I_25*_d__nab10_2__W0_5 + I_35*_d__nab10_3__W0_5 + I_45*_d__nab10_4__W0_5 + I_55*_d__nab10_5__W0_5
-    _d__adI11_0__W0_5 = -W1_1*_d__Ib11_2__W0_5 + W1_2*_d__Ib11_1__W0_5 - W1_4*_d__Ib11_5__W0_5 + W1_5*_d__Ib11_4__W0_5 + _Ib1_1*_d__nab10_2__W0_5 - _Ib1_2*_d__nab10_1__W0_5 + _Ib1_4*_d__nab10_5__W0_5 - _Ib1_5*_d__nab10_4__W0_5
-    _d__Ib11_0__W0_5 = I_00*_d__nab10_0__W0_5 + I_01*_d__nab10_1__W0_5 + I_02*_d__nab10_2__W0_5 + I_03*_d__nab10_3__W0_5 + I_04*_d__nab10_4__W0_5 + I_05*_d__nab10_5__W0_5
-    _d__Ib11_3__W0_5 = I_03*_d__nab10_0__W0_5 + I_13*_d__nab10_1__W0_5 + I_23*_d__nab10_2__W0_5 + I_33*_d__nab10_3__W0_5 + I_34*_d__nab10_4__W0_5 + I_35*_d__nab10_5__W0_5
-    _d__adI11_1__W0_5 = W1_0*_d__Ib11_2__W0_5 - W1_2*_d__Ib11_0__W0_5 + W1_3*_d__Ib11_5__W0_5 - W1_5*_d__Ib11_3__W0_5 - _Ib1_0*_d__nab10_2__W0_5 + _Ib1_2*_d__nab10_0__W0_5 - _Ib1_3*_d__nab10_5__W0_5 + _Ib1_5*_d__nab10_3__W0_5
-    del _Ib1_2, _d__Ib11_2__W0_5
-    _d__adI11_2__W0_5 = -W1_0*_d__Ib11_1__W0_5 + W1_1*_d__Ib11_0__W0_5 - W1_3*_d__Ib11_4__W0_5 + W1_4*_d__Ib11_3__W0_5 + _Ib1_0*_d__nab10_1__W0_5 - _Ib1_1*_d__nab10_0__W0_5 + _Ib1_3*_d__nab10_4__W0_5 - _Ib1_4*_d__nab10_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib11_1__W0_5, _d__Ib11_0__W0_5
-    _d__adI11_3__W0_5 = -W1_1*_d__Ib11_5__W0_5 + W1_2*_d__Ib11_4__W0_5 + _Ib1_4*_d__nab10_2__W0_5 - _Ib1_5*_d__nab10_1__W0_5
-    _d__adI11_4__W0_5 = W1_0*_d__Ib11_5__W0_5 - W1_2*_d__Ib11_3__W0_5 - _Ib1_3*_d__nab10_2__W0_5 + _Ib1_5*_d__nab10_0__W0_5
-    del _Ib1_5, _d__Ib11_5__W0_5
-    _d__adI11_5__W0_5 = -W1_0*_d__Ib11_4__W0_5 + W1_1*_d__Ib11_3__W0_5 + _Ib1_3*_d__nab10_1__W0_5 - _Ib1_4*_d__nab10_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib11_4__W0_5, _d__Ib11_3__W0_5
-    _d__br13_0__W0_5 = W1_1*_d__nab10_2__W0_5 - W1_2*_d__nab10_1__W0_5
-    _d__2nab14_0__W0_5 = -Iinv_00*_d__adI11_0__W0_5 - Iinv_01*_d__adI11_1__W0_5 - Iinv_02*_d__adI11_2__W0_5 - Iinv_03*_d__adI11_3__W0_5 - Iinv_04*_d__adI11_4__W0_5 - Iinv_05*_d__adI11_5__W0_5 + _d__br13_0__W0_5
-    del _d__br13_0__W0_5
-    _d__Ib15_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
-    _d__Ib15_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
-    _d__Ib15_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
-    _d__Ib15_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
-    _d__adI15_0__W0_5 = -W0_1*_d__Ib15_2__W0_5 + W0_2*_d__Ib15_1__W0_5 - W0_4*_d__Ib15_5__W0_5 + W0_5*_d__Ib15_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib15_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
-    del _Ib15_4
-    _d__Ib15_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
-    _d__Ib15_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
-    _d__adI15_1__W0_5 = W0_0*_d__Ib15_2__W0_5 - W0_2*_d__Ib15_0__W0_5 + W0_3*_d__Ib15_5__W0_5 - W0_5*_d__Ib15_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib15_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
-    del _Ib15_3, _d__Ib15_2__W0_5
-    _d__adI15_2__W0_5 = -W0_0*_d__Ib15_1__W0_5 + W0_1*_d__Ib15_0__W0_5 - W0_3*_d__Ib15_4__W0_5 + W0_4*_d__Ib15_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
-    del _d__Ib15_1__W0_5, _d__Ib15_0__W0_5
-    _d__adI15_3__W0_5 = -W0_1*_d__Ib15_5__W0_5 + W0_2*_d__Ib15_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
-    _d__adI15_4__W0_5 = W0_0*_d__Ib15_5__W0_5 - W0_2*_d__Ib15_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
-    del _d__Ib15_5__W0_5
-    _d__adI15_5__W0_5 = -W0_0*_d__Ib15_4__W0_5 + W0_1*_d__Ib15_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
-    del _d__Ib15_4__W0_5, _d__Ib15_3__W0_5
-    _d__2nab18_0__W0_5 = -Iinv_00*_d__adI15_0__W0_5 - Iinv_01*_d__adI15_1__W0_5 - Iinv_02*_d__adI15_2__W0_5 - Iinv_03*_d__adI15_3__W0_5 - Iinv_04*_d__adI15_4__W0_5 - Iinv_05*_d__adI15_5__W0_5
-    _d__top_0__W0_5 = -0.5*_d__2nab14_0__W0_5 - 0.5*_d__2nab18_0__W0_5 + (0.5)*_d__2nab8_0__W0_5
-    del _d__2nab8_0__W0_5, _d__2nab14_0__W0_5, _d__2nab18_0__W0_5
-    _d__adI20_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib20_4
-    del _Ib20_4
-    _d__adI20_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib20_3
-    del _d__Ib0_2__W0_5, _Ib20_3
-    _d__adI20_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI20_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI20_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI20_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
     del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__2nab23_0__W0_5 = -Iinv_00*_d__adI20_0__W0_5 - Iinv_01*_d__adI20_1__W0_5 - Iinv_02*_d__adI20_2__W0_5 - Iinv_03*_d__adI20_3__W0_5 - Iinv_04*_d__adI20_4__W0_5 - Iinv_05*_d__adI20_5__W0_5
-    x269 = -0.5*_d__2nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__2nab23_0__W0_5
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__Ib20_4__W2_0 = I_04
-    _d__Ib20_5__W2_0 = I_05
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0 - W0_4*_d__Ib20_5__W2_0 + W0_5*_d__Ib20_4__W2_0
-    _d__Ib20_0__W2_0 = I_00
-    _d__Ib20_3__W2_0 = I_03
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 - W0_2*_d__Ib20_0__W2_0 + W0_3*_d__Ib20_5__W2_0 - W0_5*_d__Ib20_3__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 + W0_1*_d__Ib20_0__W2_0 - W0_3*_d__Ib20_4__W2_0 + W0_4*_d__Ib20_3__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0, _d__Ib20_0__W2_0
-    _d__adI20_3__W2_0 = -W0_1*_d__Ib20_5__W2_0 + W0_2*_d__Ib20_4__W2_0
-    _d__adI20_4__W2_0 = W0_0*_d__Ib20_5__W2_0 - W0_2*_d__Ib20_3__W2_0 + _Ib0_5
-    del _d__Ib20_5__W2_0
-    _d__adI20_5__W2_0 = -W0_0*_d__Ib20_4__W2_0 + W0_1*_d__Ib20_3__W2_0 - _Ib0_4
-    del _d__Ib20_4__W2_0, _d__Ib20_3__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0 - Iinv_03*_d__adI20_3__W2_0 - Iinv_04*_d__adI20_4__W2_0 - Iinv_05*_d__adI20_5__W2_0
-    x270 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__Ib20_4__W2_1 = I_14
-    _d__Ib20_5__W2_1 = I_15
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - W0_4*_d__Ib20_5__W2_1 + W0_5*_d__Ib20_4__W2_1 - _Ib0_2
-    _d__Ib20_0__W2_1 = I_01
-    _d__Ib20_3__W2_1 = I_13
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1 - W0_2*_d__Ib20_0__W2_1 + W0_3*_d__Ib20_5__W2_1 - W0_5*_d__Ib20_3__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1 + W0_1*_d__Ib20_0__W2_1 - W0_3*_d__Ib20_4__W2_1 + W0_4*_d__Ib20_3__W2_1 + _Ib0_0
-    del _d__Ib20_1__W2_1, _d__Ib20_0__W2_1
-    _d__adI20_3__W2_1 = -W0_1*_d__Ib20_5__W2_1 + W0_2*_d__Ib20_4__W2_1 - _Ib0_5
-    _d__adI20_4__W2_1 = W0_0*_d__Ib20_5__W2_1 - W0_2*_d__Ib20_3__W2_1
-    del _d__Ib20_5__W2_1
-    _d__adI20_5__W2_1 = -W0_0*_d__Ib20_4__W2_1 + W0_1*_d__Ib20_3__W2_1 + _Ib0_3
-    del _d__Ib20_4__W2_1, _d__Ib20_3__W2_1
-    _d__br22_0__W2_1 = x15
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1 - Iinv_03*_d__adI20_3__W2_1 - Iinv_04*_d__adI20_4__W2_1 - Iinv_05*_d__adI20_5__W2_1 + _d__br22_0__W2_1
-    del _d__br22_0__W2_1
-    x271 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__Ib20_4__W2_2 = I_24
-    _d__Ib20_5__W2_2 = I_25
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 - W0_4*_d__Ib20_5__W2_2 + W0_5*_d__Ib20_4__W2_2 + _Ib0_1
-    _d__Ib20_0__W2_2 = I_02
-    _d__Ib20_3__W2_2 = I_23
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2 - W0_2*_d__Ib20_0__W2_2 + W0_3*_d__Ib20_5__W2_2 - W0_5*_d__Ib20_3__W2_2 - _Ib0_0
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2 + W0_1*_d__Ib20_0__W2_2 - W0_3*_d__Ib20_4__W2_2 + W0_4*_d__Ib20_3__W2_2
-    del _d__Ib20_1__W2_2, _d__Ib20_0__W2_2
-    _d__adI20_3__W2_2 = -W0_1*_d__Ib20_5__W2_2 + W0_2*_d__Ib20_4__W2_2 + _Ib0_4
-    _d__adI20_4__W2_2 = W0_0*_d__Ib20_5__W2_2 - W0_2*_d__Ib20_3__W2_2 - _Ib0_3
-    del _d__Ib20_5__W2_2
-    _d__adI20_5__W2_2 = -W0_0*_d__Ib20_4__W2_2 + W0_1*_d__Ib20_3__W2_2
-    del _d__Ib20_4__W2_2, _d__Ib20_3__W2_2
-    _d__br22_0__W2_2 = W0_1
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2 - Iinv_03*_d__adI20_3__W2_2 - Iinv_04*_d__adI20_4__W2_2 - Iinv_05*_d__adI20_5__W2_2 + _d__br22_0__W2_2
-    del _d__br22_0__W2_2
-    x272 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__Ib20_1__W2_3 = I_13
-    _d__Ib20_2__W2_3 = I_23
-    _d__Ib20_4__W2_3 = I_34
-    _d__Ib20_5__W2_3 = I_35
-    _d__adI20_0__W2_3 = -W0_1*_d__Ib20_2__W2_3 + W0_2*_d__Ib20_1__W2_3 - W0_4*_d__Ib20_5__W2_3 + W0_5*_d__Ib20_4__W2_3
-    _d__Ib20_0__W2_3 = I_03
-    _d__Ib20_3__W2_3 = I_33
-    _d__adI20_1__W2_3 = W0_0*_d__Ib20_2__W2_3 - W0_2*_d__Ib20_0__W2_3 + W0_3*_d__Ib20_5__W2_3 - W0_5*_d__Ib20_3__W2_3 + _Ib0_5
-    del _d__Ib20_2__W2_3
-    _d__adI20_2__W2_3 = -W0_0*_d__Ib20_1__W2_3 + W0_1*_d__Ib20_0__W2_3 - W0_3*_d__Ib20_4__W2_3 + W0_4*_d__Ib20_3__W2_3 - _Ib0_4
-    del _d__Ib20_1__W2_3, _d__Ib20_0__W2_3
-    _d__adI20_3__W2_3 = -W0_1*_d__Ib20_5__W2_3 + W0_2*_d__Ib20_4__W2_3
-    _d__adI20_4__W2_3 = W0_0*_d__Ib20_5__W2_3 - W0_2*_d__Ib20_3__W2_3
-    del _d__Ib20_5__W2_3
-    _d__adI20_5__W2_3 = -W0_0*_d__Ib20_4__W2_3 + W0_1*_d__Ib20_3__W2_3
-    del _d__Ib20_4__W2_3, _d__Ib20_3__W2_3
-    _d__2nab23_0__W2_3 = -Iinv_00*_d__adI20_0__W2_3 - Iinv_01*_d__adI20_1__W2_3 - Iinv_02*_d__adI20_2__W2_3 - Iinv_03*_d__adI20_3__W2_3 - Iinv_04*_d__adI20_4__W2_3 - Iinv_05*_d__adI20_5__W2_3
-    x273 = -0.5*_d__2nab23_0__W2_3
-    del _d__2nab23_0__W2_3
-    _d__Ib20_1__W2_4 = I_14
-    _d__Ib20_2__W2_4 = I_24
-    _d__Ib20_4__W2_4 = I_44
-    _d__Ib20_5__W2_4 = I_45
-    _d__adI20_0__W2_4 = -W0_1*_d__Ib20_2__W2_4 + W0_2*_d__Ib20_1__W2_4 - W0_4*_d__Ib20_5__W2_4 + W0_5*_d__Ib20_4__W2_4 - _Ib0_5
-    _d__Ib20_0__W2_4 = I_04
-    _d__Ib20_3__W2_4 = I_34
-    _d__adI20_1__W2_4 = W0_0*_d__Ib20_2__W2_4 - W0_2*_d__Ib20_0__W2_4 + W0_3*_d__Ib20_5__W2_4 - W0_5*_d__Ib20_3__W2_4
-    del _d__Ib20_2__W2_4
-    _d__adI20_2__W2_4 = -W0_0*_d__Ib20_1__W2_4 + W0_1*_d__Ib20_0__W2_4 - W0_3*_d__Ib20_4__W2_4 + W0_4*_d__Ib20_3__W2_4 + _Ib0_3
-    del _d__Ib20_1__W2_4, _d__Ib20_0__W2_4
-    _d__adI20_3__W2_4 = -W0_1*_d__Ib20_5__W2_4 + W0_2*_d__Ib20_4__W2_4
-    _d__adI20_4__W2_4 = W0_0*_d__Ib20_5__W2_4 - W0_2*_d__Ib20_3__W2_4
-    del _d__Ib20_5__W2_4
-    _d__adI20_5__W2_4 = -W0_0*_d__Ib20_4__W2_4 + W0_1*_d__Ib20_3__W2_4
-    del _d__Ib20_4__W2_4, _d__Ib20_3__W2_4
-    _d__2nab23_0__W2_4 = -Iinv_00*_d__adI20_0__W2_4 - Iinv_01*_d__adI20_1__W2_4 - Iinv_02*_d__adI20_2__W2_4 - Iinv_03*_d__adI20_3__W2_4 - Iinv_04*_d__adI20_4__W2_4 - Iinv_05*_d__adI20_5__W2_4
-    x274 = -0.5*_d__2nab23_0__W2_4
-    del _d__2nab23_0__W2_4
-    _d__Ib20_1__W2_5 = I_15
-    _d__Ib20_2__W2_5 = I_25
-    _d__Ib20_4__W2_5 = I_45
-    _d__Ib20_5__W2_5 = I_55
-    _d__adI20_0__W2_5 = -W0_1*_d__Ib20_2__W2_5 + W0_2*_d__Ib20_1__W2_5 - W0_4*_d__Ib20_5__W2_5 + W0_5*_d__Ib20_4__W2_5 + _Ib0_4
-    _d__Ib20_0__W2_5 = I_05
-    _d__Ib20_3__W2_5 = I_35
-    _d__adI20_1__W2_5 = W0_0*_d__Ib20_2__W2_5 - W0_2*_d__Ib20_0__W2_5 + W0_3*_d__Ib20_5__W2_5 - W0_5*_d__Ib20_3__W2_5 - _Ib0_3
-    del _d__Ib20_2__W2_5
-    _d__adI20_2__W2_5 = -W0_0*_d__Ib20_1__W2_5 + W0_1*_d__Ib20_0__W2_5 - W0_3*_d__Ib20_4__W2_5 + W0_4*_d__Ib20_3__W2_5
-    del _d__Ib20_1__W2_5, _d__Ib20_0__W2_5
-    _d__adI20_3__W2_5 = -W0_1*_d__Ib20_5__W2_5 + W0_2*_d__Ib20_4__W2_5
-    _d__adI20_4__W2_5 = W0_0*_d__Ib20_5__W2_5 - W0_2*_d__Ib20_3__W2_5
-    del _d__Ib20_5__W2_5
-    _d__adI20_5__W2_5 = -W0_0*_d__Ib20_4__W2_5 + W0_1*_d__Ib20_3__W2_5
-    del _d__Ib20_4__W2_5, _d__Ib20_3__W2_5
-    _d__2nab23_0__W2_5 = -Iinv_00*_d__adI20_0__W2_5 - Iinv_01*_d__adI20_1__W2_5 - Iinv_02*_d__adI20_2__W2_5 - Iinv_03*_d__adI20_3__W2_5 - Iinv_04*_d__adI20_4__W2_5 - Iinv_05*_d__adI20_5__W2_5
-    x275 = -0.5*_d__2nab23_0__W2_5
-    del _d__2nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 - Iinv_13*_d__adI5_3__W0_0 - Iinv_14*_d__adI5_4__W0_0 - Iinv_15*_d__adI5_5__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 - Iinv_13*_d__adI11_3__W0_0 - Iinv_14*_d__adI11_4__W0_0 - Iinv_15*_d__adI11_5__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 - Iinv_13*_d__adI15_3__W0_0 - Iinv_14*_d__adI15_4__W0_0 - Iinv_15*_d__adI15_5__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = x136
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 - Iinv_13*_d__adI20_3__W0_0 - Iinv_14*_d__adI20_4__W0_0 - Iinv_15*_d__adI20_5__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x276 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 - Iinv_13*_d__adI5_3__W0_1 - Iinv_14*_d__adI5_4__W0_1 - Iinv_15*_d__adI5_5__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 - Iinv_13*_d__adI11_3__W0_1 - Iinv_14*_d__adI11_4__W0_1 - Iinv_15*_d__adI11_5__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 - Iinv_13*_d__adI15_3__W0_1 - Iinv_14*_d__adI15_4__W0_1 - Iinv_15*_d__adI15_5__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1 - Iinv_13*_d__adI20_3__W0_1 - Iinv_14*_d__adI20_4__W0_1 - Iinv_15*_d__adI20_5__W0_1
-    x277 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 - Iinv_13*_d__adI5_3__W0_2 - Iinv_14*_d__adI5_4__W0_2 - Iinv_15*_d__adI5_5__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 - Iinv_13*_d__adI11_3__W0_2 - Iinv_14*_d__adI11_4__W0_2 - Iinv_15*_d__adI11_5__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - Iinv_13*_d__adI15_3__W0_2 - Iinv_14*_d__adI15_4__W0_2 - Iinv_15*_d__adI15_5__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 - Iinv_13*_d__adI20_3__W0_2 - Iinv_14*_d__adI20_4__W0_2 - Iinv_15*_d__adI20_5__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x278 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
-    _d__2nab8_1__W0_3 = -Iinv_01*_d__adI5_0__W0_3 - Iinv_11*_d__adI5_1__W0_3 - Iinv_12*_d__adI5_2__W0_3 - Iinv_13*_d__adI5_3__W0_3 - Iinv_14*_d__adI5_4__W0_3 - Iinv_15*_d__adI5_5__W0_3 + _d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br13_1__W0_3 = -W1_0*_d__nab10_2__W0_3 + W1_2*_d__nab10_0__W0_3
-    _d__2nab14_1__W0_3 = -Iinv_01*_d__adI11_0__W0_3 - Iinv_11*_d__adI11_1__W0_3 - Iinv_12*_d__adI11_2__W0_3 - Iinv_13*_d__adI11_3__W0_3 - Iinv_14*_d__adI11_4__W0_3 - Iinv_15*_d__adI11_5__W0_3 + _d__br13_1__W0_3
-    del _d__br13_1__W0_3
-    _d__2nab18_1__W0_3 = -Iinv_01*_d__adI15_0__W0_3 - Iinv_11*_d__adI15_1__W0_3 - Iinv_12*_d__adI15_2__W0_3 - Iinv_13*_d__adI15_3__W0_3 - Iinv_14*_d__adI15_4__W0_3 - Iinv_15*_d__adI15_5__W0_3
-    _d__top_1__W0_3 = -0.5*_d__2nab14_1__W0_3 - 0.5*_d__2nab18_1__W0_3 + (0.5)*_d__2nab8_1__W0_3
-    del _d__2nab8_1__W0_3, _d__2nab14_1__W0_3, _d__2nab18_1__W0_3
-    _d__2nab23_1__W0_3 = -Iinv_01*_d__adI20_0__W0_3 - Iinv_11*_d__adI20_1__W0_3 - Iinv_12*_d__adI20_2__W0_3 - Iinv_13*_d__adI20_3__W0_3 - Iinv_14*_d__adI20_4__W0_3 - Iinv_15*_d__adI20_5__W0_3
-    x279 = -0.5*_d__2nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__2nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
-    _d__2nab8_1__W0_4 = -Iinv_01*_d__adI5_0__W0_4 - Iinv_11*_d__adI5_1__W0_4 - Iinv_12*_d__adI5_2__W0_4 - Iinv_13*_d__adI5_3__W0_4 - Iinv_14*_d__adI5_4__W0_4 - Iinv_15*_d__adI5_5__W0_4 + _d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br13_1__W0_4 = -W1_0*_d__nab10_2__W0_4 + W1_2*_d__nab10_0__W0_4
-    _d__2nab14_1__W0_4 = -Iinv_01*_d__adI11_0__W0_4 - Iinv_11*_d__adI11_1__W0_4 - Iinv_12*_d__adI11_2__W0_4 - Iinv_13*_d__adI11_3__W0_4 - Iinv_14*_d__adI11_4__W0_4 - Iinv_15*_d__adI11_5__W0_4 + _d__br13_1__W0_4
-    del _d__br13_1__W0_4
-    _d__2nab18_1__W0_4 = -Iinv_01*_d__adI15_0__W0_4 - Iinv_11*_d__adI15_1__W0_4 - Iinv_12*_d__adI15_2__W0_4 - Iinv_13*_d__adI15_3__W0_4 - Iinv_14*_d__adI15_4__W0_4 - Iinv_15*_d__adI15_5__W0_4
-    _d__top_1__W0_4 = -0.5*_d__2nab14_1__W0_4 - 0.5*_d__2nab18_1__W0_4 + (0.5)*_d__2nab8_1__W0_4
-    del _d__2nab8_1__W0_4, _d__2nab14_1__W0_4, _d__2nab18_1__W0_4
-    _d__2nab23_1__W0_4 = -Iinv_01*_d__adI20_0__W0_4 - Iinv_11*_d__adI20_1__W0_4 - Iinv_12*_d__adI20_2__W0_4 - Iinv_13*_d__adI20_3__W0_4 - Iinv_14*_d__adI20_4__W0_4 - Iinv_15*_d__adI20_5__W0_4
-    x280 = -0.5*_d__2nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__2nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
-    del _d__2nab4_0__W0_5
-    _d__2nab8_1__W0_5 = -Iinv_01*_d__adI5_0__W0_5 - Iinv_11*_d__adI5_1__W0_5 - Iinv_12*_d__adI5_2__W0_5 - Iinv_13*_d__adI5_3__W0_5 - Iinv_14*_d__adI5_4__W0_5 - Iinv_15*_d__adI5_5__W0_5 + _d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br13_1__W0_5 = -W1_0*_d__nab10_2__W0_5 + W1_2*_d__nab10_0__W0_5
-    _d__2nab14_1__W0_5 = -Iinv_01*_d__adI11_0__W0_5 - Iinv_11*_d__adI11_1__W0_5 - Iinv_12*_d__adI11_2__W0_5 - Iinv_13*_d__adI11_3__W0_5 - Iinv_14*_d__adI11_4__W0_5 - Iinv_15*_d__adI11_5__W0_5 + _d__br13_1__W0_5
-    del _d__br13_1__W0_5
-    _d__2nab18_1__W0_5 = -Iinv_01*_d__adI15_0__W0_5 - Iinv_11*_d__adI15_1__W0_5 - Iinv_12*_d__adI15_2__W0_5 - Iinv_13*_d__adI15_3__W0_5 - Iinv_14*_d__adI15_4__W0_5 - Iinv_15*_d__adI15_5__W0_5
-    _d__top_1__W0_5 = -0.5*_d__2nab14_1__W0_5 - 0.5*_d__2nab18_1__W0_5 + (0.5)*_d__2nab8_1__W0_5
-    del _d__2nab8_1__W0_5, _d__2nab14_1__W0_5, _d__2nab18_1__W0_5
-    _d__2nab23_1__W0_5 = -Iinv_01*_d__adI20_0__W0_5 - Iinv_11*_d__adI20_1__W0_5 - Iinv_12*_d__adI20_2__W0_5 - Iinv_13*_d__adI20_3__W0_5 - Iinv_14*_d__adI20_4__W0_5 - Iinv_15*_d__adI20_5__W0_5
-    x281 = -0.5*_d__2nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__2nab23_1__W0_5
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 - Iinv_13*_d__adI20_3__W2_0 - Iinv_14*_d__adI20_4__W2_0 - Iinv_15*_d__adI20_5__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x282 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1 - Iinv_13*_d__adI20_3__W2_1 - Iinv_14*_d__adI20_4__W2_1 - Iinv_15*_d__adI20_5__W2_1
-    x283 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x17
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 - Iinv_13*_d__adI20_3__W2_2 - Iinv_14*_d__adI20_4__W2_2 - Iinv_15*_d__adI20_5__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x284 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__2nab23_1__W2_3 = -Iinv_01*_d__adI20_0__W2_3 - Iinv_11*_d__adI20_1__W2_3 - Iinv_12*_d__adI20_2__W2_3 - Iinv_13*_d__adI20_3__W2_3 - Iinv_14*_d__adI20_4__W2_3 - Iinv_15*_d__adI20_5__W2_3
-    x285 = -0.5*_d__2nab23_1__W2_3
-    del _d__2nab23_1__W2_3
-    _d__2nab23_1__W2_4 = -Iinv_01*_d__adI20_0__W2_4 - Iinv_11*_d__adI20_1__W2_4 - Iinv_12*_d__adI20_2__W2_4 - Iinv_13*_d__adI20_3__W2_4 - Iinv_14*_d__adI20_4__W2_4 - Iinv_15*_d__adI20_5__W2_4
-    x286 = -0.5*_d__2nab23_1__W2_4
-    del _d__2nab23_1__W2_4
-    _d__2nab23_1__W2_5 = -Iinv_01*_d__adI20_0__W2_5 - Iinv_11*_d__adI20_1__W2_5 - Iinv_12*_d__adI20_2__W2_5 - Iinv_13*_d__adI20_3__W2_5 - Iinv_14*_d__adI20_4__W2_5 - Iinv_15*_d__adI20_5__W2_5
-    x287 = -0.5*_d__2nab23_1__W2_5
-    del _d__2nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 - Iinv_23*_d__adI5_3__W0_0 - Iinv_24*_d__adI5_4__W0_0 - Iinv_25*_d__adI5_5__W0_0 + _d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 - Iinv_23*_d__adI11_3__W0_0 - Iinv_24*_d__adI11_4__W0_0 - Iinv_25*_d__adI11_5__W0_0 + _d__br13_2__W0_0
-    del _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 - Iinv_23*_d__adI15_3__W0_0 - Iinv_24*_d__adI15_4__W0_0 - Iinv_25*_d__adI15_5__W0_0 + _d__br17_2__W0_0
-    del _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 - Iinv_23*_d__adI20_3__W0_0 - Iinv_24*_d__adI20_4__W0_0 - Iinv_25*_d__adI20_5__W0_0 + _d__br22_2__W0_0
-    del _d__br22_2__W0_0
-    x288 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 - Iinv_23*_d__adI5_3__W0_1 - Iinv_24*_d__adI5_4__W0_1 - Iinv_25*_d__adI5_5__W0_1 + _d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 - Iinv_23*_d__adI11_3__W0_1 - Iinv_24*_d__adI11_4__W0_1 - Iinv_25*_d__adI11_5__W0_1 + _d__br13_2__W0_1
-    del _d__br13_2__W0_1
-    _d__br17_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 - Iinv_23*_d__adI15_3__W0_1 - Iinv_24*_d__adI15_4__W0_1 - Iinv_25*_d__adI15_5__W0_1 + _d__br17_2__W0_1
-    del _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = x137
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 - Iinv_23*_d__adI20_3__W0_1 - Iinv_24*_d__adI20_4__W0_1 - Iinv_25*_d__adI20_5__W0_1 + _d__br22_2__W0_1
-    del _d__br22_2__W0_1
-    x289 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 - Iinv_23*_d__adI5_3__W0_2 - Iinv_24*_d__adI5_4__W0_2 - Iinv_25*_d__adI5_5__W0_2 + _d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 - Iinv_23*_d__adI11_3__W0_2 - Iinv_24*_d__adI11_4__W0_2 - Iinv_25*_d__adI11_5__W0_2 + _d__br13_2__W0_2
-    del _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 - Iinv_23*_d__adI15_3__W0_2 - Iinv_24*_d__adI15_4__W0_2 - Iinv_25*_d__adI15_5__W0_2 + _d__br17_2__W0_2
-    del _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2 - Iinv_23*_d__adI20_3__W0_2 - Iinv_24*_d__adI20_4__W0_2 - Iinv_25*_d__adI20_5__W0_2
-    x290 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
-    _d__2nab8_2__W0_3 = -Iinv_02*_d__adI5_0__W0_3 - Iinv_12*_d__adI5_1__W0_3 - Iinv_22*_d__adI5_2__W0_3 - Iinv_23*_d__adI5_3__W0_3 - Iinv_24*_d__adI5_4__W0_3 - Iinv_25*_d__adI5_5__W0_3 + _d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br13_2__W0_3 = W1_0*_d__nab10_1__W0_3 - W1_1*_d__nab10_0__W0_3
-    _d__2nab14_2__W0_3 = -Iinv_02*_d__adI11_0__W0_3 - Iinv_12*_d__adI11_1__W0_3 - Iinv_22*_d__adI11_2__W0_3 - Iinv_23*_d__adI11_3__W0_3 - Iinv_24*_d__adI11_4__W0_3 - Iinv_25*_d__adI11_5__W0_3 + _d__br13_2__W0_3
-    del _d__br13_2__W0_3
-    _d__2nab18_2__W0_3 = -Iinv_02*_d__adI15_0__W0_3 - Iinv_12*_d__adI15_1__W0_3 - Iinv_22*_d__adI15_2__W0_3 - Iinv_23*_d__adI15_3__W0_3 - Iinv_24*_d__adI15_4__W0_3 - Iinv_25*_d__adI15_5__W0_3
-    _d__top_2__W0_3 = -0.5*_d__2nab14_2__W0_3 - 0.5*_d__2nab18_2__W0_3 + (0.5)*_d__2nab8_2__W0_3
-    del _d__2nab8_2__W0_3, _d__2nab14_2__W0_3, _d__2nab18_2__W0_3
-    _d__2nab23_2__W0_3 = -Iinv_02*_d__adI20_0__W0_3 - Iinv_12*_d__adI20_1__W0_3 - Iinv_22*_d__adI20_2__W0_3 - Iinv_23*_d__adI20_3__W0_3 - Iinv_24*_d__adI20_4__W0_3 - Iinv_25*_d__adI20_5__W0_3
-    x291 = -0.5*_d__2nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__2nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
-    _d__2nab8_2__W0_4 = -Iinv_02*_d__adI5_0__W0_4 - Iinv_12*_d__adI5_1__W0_4 - Iinv_22*_d__adI5_2__W0_4 - Iinv_23*_d__adI5_3__W0_4 - Iinv_24*_d__adI5_4__W0_4 - Iinv_25*_d__adI5_5__W0_4 + _d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br13_2__W0_4 = W1_0*_d__nab10_1__W0_4 - W1_1*_d__nab10_0__W0_4
-    _d__2nab14_2__W0_4 = -Iinv_02*_d__adI11_0__W0_4 - Iinv_12*_d__adI11_1__W0_4 - Iinv_22*_d__adI11_2__W0_4 - Iinv_23*_d__adI11_3__W0_4 - Iinv_24*_d__adI11_4__W0_4 - Iinv_25*_d__adI11_5__W0_4 + _d__br13_2__W0_4
-    del _d__br13_2__W0_4
-    _d__2nab18_2__W0_4 = -Iinv_02*_d__adI15_0__W0_4 - Iinv_12*_d__adI15_1__W0_4 - Iinv_22*_d__adI15_2__W0_4 - Iinv_23*_d__adI15_3__W0_4 - Iinv_24*_d__adI15_4__W0_4 - Iinv_25*_d__adI15_5__W0_4
-    _d__top_2__W0_4 = -0.5*_d__2nab14_2__W0_4 - 0.5*_d__2nab18_2__W0_4 + (0.5)*_d__2nab8_2__W0_4
-    del _d__2nab8_2__W0_4, _d__2nab14_2__W0_4, _d__2nab18_2__W0_4
-    _d__2nab23_2__W0_4 = -Iinv_02*_d__adI20_0__W0_4 - Iinv_12*_d__adI20_1__W0_4 - Iinv_22*_d__adI20_2__W0_4 - Iinv_23*_d__adI20_3__W0_4 - Iinv_24*_d__adI20_4__W0_4 - Iinv_25*_d__adI20_5__W0_4
-    x292 = -0.5*_d__2nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__2nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
-    _d__2nab8_2__W0_5 = -Iinv_02*_d__adI5_0__W0_5 - Iinv_12*_d__adI5_1__W0_5 - Iinv_22*_d__adI5_2__W0_5 - Iinv_23*_d__adI5_3__W0_5 - Iinv_24*_d__adI5_4__W0_5 - Iinv_25*_d__adI5_5__W0_5 + _d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br13_2__W0_5 = W1_0*_d__nab10_1__W0_5 - W1_1*_d__nab10_0__W0_5
-    _d__2nab14_2__W0_5 = -Iinv_02*_d__adI11_0__W0_5 - Iinv_12*_d__adI11_1__W0_5 - Iinv_22*_d__adI11_2__W0_5 - Iinv_23*_d__adI11_3__W0_5 - Iinv_24*_d__adI11_4__W0_5 - Iinv_25*_d__adI11_5__W0_5 + _d__br13_2__W0_5
-    del _d__br13_2__W0_5
-    _d__2nab18_2__W0_5 = -Iinv_02*_d__adI15_0__W0_5 - Iinv_12*_d__adI15_1__W0_5 - Iinv_22*_d__adI15_2__W0_5 - Iinv_23*_d__adI15_3__W0_5 - Iinv_24*_d__adI15_4__W0_5 - Iinv_25*_d__adI15_5__W0_5
-    _d__top_2__W0_5 = -0.5*_d__2nab14_2__W0_5 - 0.5*_d__2nab18_2__W0_5 + (0.5)*_d__2nab8_2__W0_5
-    del _d__2nab8_2__W0_5, _d__2nab14_2__W0_5, _d__2nab18_2__W0_5
-    _d__2nab23_2__W0_5 = -Iinv_02*_d__adI20_0__W0_5 - Iinv_12*_d__adI20_1__W0_5 - Iinv_22*_d__adI20_2__W0_5 - Iinv_23*_d__adI20_3__W0_5 - Iinv_24*_d__adI20_4__W0_5 - Iinv_25*_d__adI20_5__W0_5
-    x293 = -0.5*_d__2nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__2nab23_2__W0_5
-    _d__br22_2__W2_0 = x13
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 - Iinv_23*_d__adI20_3__W2_0 - Iinv_24*_d__adI20_4__W2_0 - Iinv_25*_d__adI20_5__W2_0 + _d__br22_2__W2_0
-    del _d__br22_2__W2_0
-    x294 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 - Iinv_23*_d__adI20_3__W2_1 - Iinv_24*_d__adI20_4__W2_1 - Iinv_25*_d__adI20_5__W2_1 + _d__br22_2__W2_1
-    del _d__br22_2__W2_1
-    x295 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2 - Iinv_23*_d__adI20_3__W2_2 - Iinv_24*_d__adI20_4__W2_2 - Iinv_25*_d__adI20_5__W2_2
-    x296 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
-    _d__2nab23_2__W2_3 = -Iinv_02*_d__adI20_0__W2_3 - Iinv_12*_d__adI20_1__W2_3 - Iinv_22*_d__adI20_2__W2_3 - Iinv_23*_d__adI20_3__W2_3 - Iinv_24*_d__adI20_4__W2_3 - Iinv_25*_d__adI20_5__W2_3
-    x297 = -0.5*_d__2nab23_2__W2_3
-    del _d__2nab23_2__W2_3
-    _d__2nab23_2__W2_4 = -Iinv_02*_d__adI20_0__W2_4 - Iinv_12*_d__adI20_1__W2_4 - Iinv_22*_d__adI20_2__W2_4 - Iinv_23*_d__adI20_3__W2_4 - Iinv_24*_d__adI20_4__W2_4 - Iinv_25*_d__adI20_5__W2_4
-    x298 = -0.5*_d__2nab23_2__W2_4
-    del _d__2nab23_2__W2_4
-    _d__2nab23_2__W2_5 = -Iinv_02*_d__adI20_0__W2_5 - Iinv_12*_d__adI20_1__W2_5 - Iinv_22*_d__adI20_2__W2_5 - Iinv_23*_d__adI20_3__W2_5 - Iinv_24*_d__adI20_4__W2_5 - Iinv_25*_d__adI20_5__W2_5
-    x299 = -0.5*_d__2nab23_2__W2_5
-    del _d__2nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
-    _d__2nab8_3__W0_0 = -Iinv_03*_d__adI5_0__W0_0 - Iinv_13*_d__adI5_1__W0_0 - Iinv_23*_d__adI5_2__W0_0 - Iinv_33*_d__adI5_3__W0_0 - Iinv_34*_d__adI5_4__W0_0 - Iinv_35*_d__adI5_5__W0_0 + _d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br13_3__W0_0 = W1_1*_d__nab10_5__W0_0 - W1_2*_d__nab10_4__W0_0 + W1_4*_d__nab10_2__W0_0 - W1_5*_d__nab10_1__W0_0
-    _d__2nab14_3__W0_0 = -Iinv_03*_d__adI11_0__W0_0 - Iinv_13*_d__adI11_1__W0_0 - Iinv_23*_d__adI11_2__W0_0 - Iinv_33*_d__adI11_3__W0_0 - Iinv_34*_d__adI11_4__W0_0 - Iinv_35*_d__adI11_5__W0_0 + _d__br13_3__W0_0
-    del _d__br13_3__W0_0
-    _d__br17_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
-    _d__2nab18_3__W0_0 = -Iinv_03*_d__adI15_0__W0_0 - Iinv_13*_d__adI15_1__W0_0 - Iinv_23*_d__adI15_2__W0_0 - Iinv_33*_d__adI15_3__W0_0 - Iinv_34*_d__adI15_4__W0_0 - Iinv_35*_d__adI15_5__W0_0 + _d__br17_3__W0_0
-    del _d__br17_3__W0_0
-    _d__top_3__W0_0 = -0.5*_d__2nab14_3__W0_0 - 0.5*_d__2nab18_3__W0_0 + (0.5)*_d__2nab8_3__W0_0
-    del _d__2nab8_3__W0_0, _d__2nab14_3__W0_0, _d__2nab18_3__W0_0
-    _d__2nab23_3__W0_0 = -Iinv_03*_d__adI20_0__W0_0 - Iinv_13*_d__adI20_1__W0_0 - Iinv_23*_d__adI20_2__W0_0 - Iinv_33*_d__adI20_3__W0_0 - Iinv_34*_d__adI20_4__W0_0 - Iinv_35*_d__adI20_5__W0_0
-    x300 = -0.5*_d__2nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__2nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
-    del x64, x67
-    _d__2nab8_3__W0_1 = -Iinv_03*_d__adI5_0__W0_1 - Iinv_13*_d__adI5_1__W0_1 - Iinv_23*_d__adI5_2__W0_1 - Iinv_33*_d__adI5_3__W0_1 - Iinv_34*_d__adI5_4__W0_1 - Iinv_35*_d__adI5_5__W0_1 + _d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br13_3__W0_1 = W1_1*_d__nab10_5__W0_1 - W1_2*_d__nab10_4__W0_1 + W1_4*_d__nab10_2__W0_1 - W1_5*_d__nab10_1__W0_1
-    _d__2nab14_3__W0_1 = -Iinv_03*_d__adI11_0__W0_1 - Iinv_13*_d__adI11_1__W0_1 - Iinv_23*_d__adI11_2__W0_1 - Iinv_33*_d__adI11_3__W0_1 - Iinv_34*_d__adI11_4__W0_1 - Iinv_35*_d__adI11_5__W0_1 + _d__br13_3__W0_1
-    del _d__br13_3__W0_1
-    _d__br17_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
-    _d__2nab18_3__W0_1 = -Iinv_03*_d__adI15_0__W0_1 - Iinv_13*_d__adI15_1__W0_1 - Iinv_23*_d__adI15_2__W0_1 - Iinv_33*_d__adI15_3__W0_1 - Iinv_34*_d__adI15_4__W0_1 - Iinv_35*_d__adI15_5__W0_1 + _d__br17_3__W0_1
-    del _d__br17_3__W0_1
-    _d__top_3__W0_1 = -0.5*_d__2nab14_3__W0_1 - 0.5*_d__2nab18_3__W0_1 + (0.5)*_d__2nab8_3__W0_1
-    del _d__2nab8_3__W0_1, _d__2nab14_3__W0_1, _d__2nab18_3__W0_1
-    _d__br22_3__W0_1 = W2_5
-    _d__2nab23_3__W0_1 = -Iinv_03*_d__adI20_0__W0_1 - Iinv_13*_d__adI20_1__W0_1 - Iinv_23*_d__adI20_2__W0_1 - Iinv_33*_d__adI20_3__W0_1 - Iinv_34*_d__adI20_4__W0_1 - Iinv_35*_d__adI20_5__W0_1 + _d__br22_3__W0_1
-    del _d__br22_3__W0_1
-    x301 = -0.5*_d__2nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__2nab23_3__W0_1
-    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
-    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
-    _d__2nab8_3__W0_2 = -Iinv_03*_d__adI5_0__W0_2 - Iinv_13*_d__adI5_1__W0_2 - Iinv_23*_d__adI5_2__W0_2 - Iinv_33*_d__adI5_3__W0_2 - Iinv_34*_d__adI5_4__W0_2 - Iinv_35*_d__adI5_5__W0_2 + _d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br13_3__W0_2 = W1_1*_d__nab10_5__W0_2 - W1_2*_d__nab10_4__W0_2 + W1_4*_d__nab10_2__W0_2 - W1_5*_d__nab10_1__W0_2
-    _d__2nab14_3__W0_2 = -Iinv_03*_d__adI11_0__W0_2 - Iinv_13*_d__adI11_1__W0_2 - Iinv_23*_d__adI11_2__W0_2 - Iinv_33*_d__adI11_3__W0_2 - Iinv_34*_d__adI11_4__W0_2 - Iinv_35*_d__adI11_5__W0_2 + _d__br13_3__W0_2
-    del _d__br13_3__W0_2
-    _d__br17_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
-    _d__2nab18_3__W0_2 = -Iinv_03*_d__adI15_0__W0_2 - Iinv_13*_d__adI15_1__W0_2 - Iinv_23*_d__adI15_2__W0_2 - Iinv_33*_d__adI15_3__W0_2 - Iinv_34*_d__adI15_4__W0_2 - Iinv_35*_d__adI15_5__W0_2 + _d__br17_3__W0_2
-    del _d__br17_3__W0_2
-    _d__top_3__W0_2 = -0.5*_d__2nab14_3__W0_2 - 0.5*_d__2nab18_3__W0_2 + (0.5)*_d__2nab8_3__W0_2
-    del _d__2nab8_3__W0_2, _d__2nab14_3__W0_2, _d__2nab18_3__W0_2
-    _d__br22_3__W0_2 = -W2_4
-    _d__2nab23_3__W0_2 = -Iinv_03*_d__adI20_0__W0_2 - Iinv_13*_d__adI20_1__W0_2 - Iinv_23*_d__adI20_2__W0_2 - Iinv_33*_d__adI20_3__W0_2 - Iinv_34*_d__adI20_4__W0_2 - Iinv_35*_d__adI20_5__W0_2 + _d__br22_3__W0_2
-    del _d__br22_3__W0_2
-    x302 = -0.5*_d__2nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__2nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
-    _d__2nab8_3__W0_3 = -Iinv_03*_d__adI5_0__W0_3 - Iinv_13*_d__adI5_1__W0_3 - Iinv_23*_d__adI5_2__W0_3 - Iinv_33*_d__adI5_3__W0_3 - Iinv_34*_d__adI5_4__W0_3 - Iinv_35*_d__adI5_5__W0_3 + _d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br13_3__W0_3 = W1_1*_d__nab10_5__W0_3 - W1_2*_d__nab10_4__W0_3 + W1_4*_d__nab10_2__W0_3 - W1_5*_d__nab10_1__W0_3
-    _d__2nab14_3__W0_3 = -Iinv_03*_d__adI11_0__W0_3 - Iinv_13*_d__adI11_1__W0_3 - Iinv_23*_d__adI11_2__W0_3 - Iinv_33*_d__adI11_3__W0_3 - Iinv_34*_d__adI11_4__W0_3 - Iinv_35*_d__adI11_5__W0_3 + _d__br13_3__W0_3
-    del _d__br13_3__W0_3
-    _d__br17_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
-    _d__2nab18_3__W0_3 = -Iinv_03*_d__adI15_0__W0_3 - Iinv_13*_d__adI15_1__W0_3 - Iinv_23*_d__adI15_2__W0_3 - Iinv_33*_d__adI15_3__W0_3 - Iinv_34*_d__adI15_4__W0_3 - Iinv_35*_d__adI15_5__W0_3 + _d__br17_3__W0_3
-    del _d__br17_3__W0_3
-    _d__top_3__W0_3 = -0.5*_d__2nab14_3__W0_3 - 0.5*_d__2nab18_3__W0_3 + (0.5)*_d__2nab8_3__W0_3
-    del _d__2nab8_3__W0_3, _d__2nab14_3__W0_3, _d__2nab18_3__W0_3
-    _d__2nab23_3__W0_3 = -Iinv_03*_d__adI20_0__W0_3 - Iinv_13*_d__adI20_1__W0_3 - Iinv_23*_d__adI20_2__W0_3 - Iinv_33*_d__adI20_3__W0_3 - Iinv_34*_d__adI20_4__W0_3 - Iinv_35*_d__adI20_5__W0_3
-    x303 = -0.5*_d__2nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__2nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
-    del x82, x85
-    _d__2nab8_3__W0_4 = -Iinv_03*_d__adI5_0__W0_4 - Iinv_13*_d__adI5_1__W0_4 - Iinv_23*_d__adI5_2__W0_4 - Iinv_33*_d__adI5_3__W0_4 - Iinv_34*_d__adI5_4__W0_4 - Iinv_35*_d__adI5_5__W0_4 + _d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br13_3__W0_4 = W1_1*_d__nab10_5__W0_4 - W1_2*_d__nab10_4__W0_4 + W1_4*_d__nab10_2__W0_4 - W1_5*_d__nab10_1__W0_4
-    _d__2nab14_3__W0_4 = -Iinv_03*_d__adI11_0__W0_4 - Iinv_13*_d__adI11_1__W0_4 - Iinv_23*_d__adI11_2__W0_4 - Iinv_33*_d__adI11_3__W0_4 - Iinv_34*_d__adI11_4__W0_4 - Iinv_35*_d__adI11_5__W0_4 + _d__br13_3__W0_4
-    del _d__br13_3__W0_4
-    _d__br17_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
-    _d__2nab18_3__W0_4 = -Iinv_03*_d__adI15_0__W0_4 - Iinv_13*_d__adI15_1__W0_4 - Iinv_23*_d__adI15_2__W0_4 - Iinv_33*_d__adI15_3__W0_4 - Iinv_34*_d__adI15_4__W0_4 - Iinv_35*_d__adI15_5__W0_4 + _d__br17_3__W0_4
-    del _d__br17_3__W0_4
-    _d__top_3__W0_4 = -0.5*_d__2nab14_3__W0_4 - 0.5*_d__2nab18_3__W0_4 + (0.5)*_d__2nab8_3__W0_4
-    del _d__2nab8_3__W0_4, _d__2nab14_3__W0_4, _d__2nab18_3__W0_4
-    _d__br22_3__W0_4 = W2_2
-    _d__2nab23_3__W0_4 = -Iinv_03*_d__adI20_0__W0_4 - Iinv_13*_d__adI20_1__W0_4 - Iinv_23*_d__adI20_2__W0_4 - Iinv_33*_d__adI20_3__W0_4 - Iinv_34*_d__adI20_4__W0_4 - Iinv_35*_d__adI20_5__W0_4 + _d__br22_3__W0_4
-    del _d__br22_3__W0_4
-    x304 = -0.5*_d__2nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__2nab23_3__W0_4
-    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
-    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
-    _d__2nab8_3__W0_5 = -Iinv_03*_d__adI5_0__W0_5 - Iinv_13*_d__adI5_1__W0_5 - Iinv_23*_d__adI5_2__W0_5 - Iinv_33*_d__adI5_3__W0_5 - Iinv_34*_d__adI5_4__W0_5 - Iinv_35*_d__adI5_5__W0_5 + _d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br13_3__W0_5 = W1_1*_d__nab10_5__W0_5 - W1_2*_d__nab10_4__W0_5 + W1_4*_d__nab10_2__W0_5 - W1_5*_d__nab10_1__W0_5
-    _d__2nab14_3__W0_5 = -Iinv_03*_d__adI11_0__W0_5 - Iinv_13*_d__adI11_1__W0_5 - Iinv_23*_d__adI11_2__W0_5 - Iinv_33*_d__adI11_3__W0_5 - Iinv_34*_d__adI11_4__W0_5 - Iinv_35*_d__adI11_5__W0_5 + _d__br13_3__W0_5
-    del _d__br13_3__W0_5
-    _d__br17_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
-    _d__2nab18_3__W0_5 = -Iinv_03*_d__adI15_0__W0_5 - Iinv_13*_d__adI15_1__W0_5 - Iinv_23*_d__adI15_2__W0_5 - Iinv_33*_d__adI15_3__W0_5 - Iinv_34*_d__adI15_4__W0_5 - Iinv_35*_d__adI15_5__W0_5 + _d__br17_3__W0_5
-    del _d__br17_3__W0_5
-    _d__top_3__W0_5 = -0.5*_d__2nab14_3__W0_5 - 0.5*_d__2nab18_3__W0_5 + (0.5)*_d__2nab8_3__W0_5
-    del _d__2nab8_3__W0_5, _d__2nab14_3__W0_5, _d__2nab18_3__W0_5
-    _d__br22_3__W0_5 = x135
-    del x135
-    _d__2nab23_3__W0_5 = -Iinv_03*_d__adI20_0__W0_5 - Iinv_13*_d__adI20_1__W0_5 - Iinv_23*_d__adI20_2__W0_5 - Iinv_33*_d__adI20_3__W0_5 - Iinv_34*_d__adI20_4__W0_5 - Iinv_35*_d__adI20_5__W0_5 + _d__br22_3__W0_5
-    del _d__br22_3__W0_5
-    x305 = -0.5*_d__2nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__2nab23_3__W0_5
-    _d__2nab23_3__W2_0 = -Iinv_03*_d__adI20_0__W2_0 - Iinv_13*_d__adI20_1__W2_0 - Iinv_23*_d__adI20_2__W2_0 - Iinv_33*_d__adI20_3__W2_0 - Iinv_34*_d__adI20_4__W2_0 - Iinv_35*_d__adI20_5__W2_0
-    x306 = -0.5*_d__2nab23_3__W2_0
-    del _d__2nab23_3__W2_0
-    _d__br22_3__W2_1 = x19
-    del x19
-    _d__2nab23_3__W2_1 = -Iinv_03*_d__adI20_0__W2_1 - Iinv_13*_d__adI20_1__W2_1 - Iinv_23*_d__adI20_2__W2_1 - Iinv_33*_d__adI20_3__W2_1 - Iinv_34*_d__adI20_4__W2_1 - Iinv_35*_d__adI20_5__W2_1 + _d__br22_3__W2_1
-    del _d__br22_3__W2_1
-    x307 = -0.5*_d__2nab23_3__W2_1
-    del _d__2nab23_3__W2_1
-    _d__br22_3__W2_2 = W0_4
-    _d__2nab23_3__W2_2 = -Iinv_03*_d__adI20_0__W2_2 - Iinv_13*_d__adI20_1__W2_2 - Iinv_23*_d__adI20_2__W2_2 - Iinv_33*_d__adI20_3__W2_2 - Iinv_34*_d__adI20_4__W2_2 - Iinv_35*_d__adI20_5__W2_2 + _d__br22_3__W2_2
-    del _d__br22_3__W2_2
-    x308 = -0.5*_d__2nab23_3__W2_2
-    del _d__2nab23_3__W2_2
-    _d__2nab23_3__W2_3 = -Iinv_03*_d__adI20_0__W2_3 - Iinv_13*_d__adI20_1__W2_3 - Iinv_23*_d__adI20_2__W2_3 - Iinv_33*_d__adI20_3__W2_3 - Iinv_34*_d__adI20_4__W2_3 - Iinv_35*_d__adI20_5__W2_3
-    x309 = -0.5*_d__2nab23_3__W2_3
-    del _d__2nab23_3__W2_3
-    _d__br22_3__W2_4 = x15
-    del x15
-    _d__2nab23_3__W2_4 = -Iinv_03*_d__adI20_0__W2_4 - Iinv_13*_d__adI20_1__W2_4 - Iinv_23*_d__adI20_2__W2_4 - Iinv_33*_d__adI20_3__W2_4 - Iinv_34*_d__adI20_4__W2_4 - Iinv_35*_d__adI20_5__W2_4 + _d__br22_3__W2_4
-    del _d__br22_3__W2_4
-    x310 = -0.5*_d__2nab23_3__W2_4
-    del _d__2nab23_3__W2_4
-    _d__br22_3__W2_5 = W0_1
-    _d__2nab23_3__W2_5 = -Iinv_03*_d__adI20_0__W2_5 - Iinv_13*_d__adI20_1__W2_5 - Iinv_23*_d__adI20_2__W2_5 - Iinv_33*_d__adI20_3__W2_5 - Iinv_34*_d__adI20_4__W2_5 - Iinv_35*_d__adI20_5__W2_5 + _d__br22_3__W2_5
-    del _d__br22_3__W2_5
-    x311 = -0.5*_d__2nab23_3__W2_5
-    del _d__2nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
-    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
-    _d__2nab8_4__W0_0 = -Iinv_04*_d__adI5_0__W0_0 - Iinv_14*_d__adI5_1__W0_0 - Iinv_24*_d__adI5_2__W0_0 - Iinv_34*_d__adI5_3__W0_0 - Iinv_44*_d__adI5_4__W0_0 - Iinv_45*_d__adI5_5__W0_0 + _d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br13_4__W0_0 = -W1_0*_d__nab10_5__W0_0 + W1_2*_d__nab10_3__W0_0 - W1_3*_d__nab10_2__W0_0 + W1_5*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0, _d__nab10_5__W0_0
-    _d__2nab14_4__W0_0 = -Iinv_04*_d__adI11_0__W0_0 - Iinv_14*_d__adI11_1__W0_0 - Iinv_24*_d__adI11_2__W0_0 - Iinv_34*_d__adI11_3__W0_0 - Iinv_44*_d__adI11_4__W0_0 - Iinv_45*_d__adI11_5__W0_0 + _d__br13_4__W0_0
-    del _d__br13_4__W0_0
-    _d__br17_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
-    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
-    _d__2nab18_4__W0_0 = -Iinv_04*_d__adI15_0__W0_0 - Iinv_14*_d__adI15_1__W0_0 - Iinv_24*_d__adI15_2__W0_0 - Iinv_34*_d__adI15_3__W0_0 - Iinv_44*_d__adI15_4__W0_0 - Iinv_45*_d__adI15_5__W0_0 + _d__br17_4__W0_0
-    del _d__br17_4__W0_0
-    _d__top_4__W0_0 = -0.5*_d__2nab14_4__W0_0 - 0.5*_d__2nab18_4__W0_0 + (0.5)*_d__2nab8_4__W0_0
-    del _d__2nab8_4__W0_0, _d__2nab14_4__W0_0, _d__2nab18_4__W0_0
-    _d__br22_4__W0_0 = -W2_5
-    _d__2nab23_4__W0_0 = -Iinv_04*_d__adI20_0__W0_0 - Iinv_14*_d__adI20_1__W0_0 - Iinv_24*_d__adI20_2__W0_0 - Iinv_34*_d__adI20_3__W0_0 - Iinv_44*_d__adI20_4__W0_0 - Iinv_45*_d__adI20_5__W0_0 + _d__br22_4__W0_0
-    del _d__br22_4__W0_0
-    x312 = -0.5*_d__2nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__2nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
-    _d__2nab8_4__W0_1 = -Iinv_04*_d__adI5_0__W0_1 - Iinv_14*_d__adI5_1__W0_1 - Iinv_24*_d__adI5_2__W0_1 - Iinv_34*_d__adI5_3__W0_1 - Iinv_44*_d__adI5_4__W0_1 - Iinv_45*_d__adI5_5__W0_1 + _d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br13_4__W0_1 = -W1_0*_d__nab10_5__W0_1 + W1_2*_d__nab10_3__W0_1 - W1_3*_d__nab10_2__W0_1 + W1_5*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1, _d__nab10_5__W0_1
-    _d__2nab14_4__W0_1 = -Iinv_04*_d__adI11_0__W0_1 - Iinv_14*_d__adI11_1__W0_1 - Iinv_24*_d__adI11_2__W0_1 - Iinv_34*_d__adI11_3__W0_1 - Iinv_44*_d__adI11_4__W0_1 - Iinv_45*_d__adI11_5__W0_1 + _d__br13_4__W0_1
-    del _d__br13_4__W0_1
-    _d__br17_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
-    del _d__br3_2__W0_1, _d__br3_5__W0_1
-    _d__2nab18_4__W0_1 = -Iinv_04*_d__adI15_0__W0_1 - Iinv_14*_d__adI15_1__W0_1 - Iinv_24*_d__adI15_2__W0_1 - Iinv_34*_d__adI15_3__W0_1 - Iinv_44*_d__adI15_4__W0_1 - Iinv_45*_d__adI15_5__W0_1 + _d__br17_4__W0_1
-    del _d__br17_4__W0_1
-    _d__top_4__W0_1 = -0.5*_d__2nab14_4__W0_1 - 0.5*_d__2nab18_4__W0_1 + (0.5)*_d__2nab8_4__W0_1
-    del _d__2nab8_4__W0_1, _d__2nab14_4__W0_1, _d__2nab18_4__W0_1
-    _d__2nab23_4__W0_1 = -Iinv_04*_d__adI20_0__W0_1 - Iinv_14*_d__adI20_1__W0_1 - Iinv_24*_d__adI20_2__W0_1 - Iinv_34*_d__adI20_3__W0_1 - Iinv_44*_d__adI20_4__W0_1 - Iinv_45*_d__adI20_5__W0_1
-    x313 = -0.5*_d__2nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__2nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
-    del x71, x74
-    _d__2nab8_4__W0_2 = -Iinv_04*_d__adI5_0__W0_2 - Iinv_14*_d__adI5_1__W0_2 - Iinv_24*_d__adI5_2__W0_2 - Iinv_34*_d__adI5_3__W0_2 - Iinv_44*_d__adI5_4__W0_2 - Iinv_45*_d__adI5_5__W0_2 + _d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br13_4__W0_2 = -W1_0*_d__nab10_5__W0_2 + W1_2*_d__nab10_3__W0_2 - W1_3*_d__nab10_2__W0_2 + W1_5*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2, _d__nab10_5__W0_2
-    _d__2nab14_4__W0_2 = -Iinv_04*_d__adI11_0__W0_2 - Iinv_14*_d__adI11_1__W0_2 - Iinv_24*_d__adI11_2__W0_2 - Iinv_34*_d__adI11_3__W0_2 - Iinv_44*_d__adI11_4__W0_2 - Iinv_45*_d__adI11_5__W0_2 + _d__br13_4__W0_2
-    del _d__br13_4__W0_2
-    _d__br17_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
-    _d__2nab18_4__W0_2 = -Iinv_04*_d__adI15_0__W0_2 - Iinv_14*_d__adI15_1__W0_2 - Iinv_24*_d__adI15_2__W0_2 - Iinv_34*_d__adI15_3__W0_2 - Iinv_44*_d__adI15_4__W0_2 - Iinv_45*_d__adI15_5__W0_2 + _d__br17_4__W0_2
-    del _d__br17_4__W0_2
-    _d__top_4__W0_2 = -0.5*_d__2nab14_4__W0_2 - 0.5*_d__2nab18_4__W0_2 + (0.5)*_d__2nab8_4__W0_2
-    del _d__2nab8_4__W0_2, _d__2nab14_4__W0_2, _d__2nab18_4__W0_2
-    _d__br22_4__W0_2 = W2_3
-    _d__2nab23_4__W0_2 = -Iinv_04*_d__adI20_0__W0_2 - Iinv_14*_d__adI20_1__W0_2 - Iinv_24*_d__adI20_2__W0_2 - Iinv_34*_d__adI20_3__W0_2 - Iinv_44*_d__adI20_4__W0_2 - Iinv_45*_d__adI20_5__W0_2 + _d__br22_4__W0_2
-    del _d__br22_4__W0_2
-    x314 = -0.5*_d__2nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__2nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
-    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
-    _d__2nab8_4__W0_3 = -Iinv_04*_d__adI5_0__W0_3 - Iinv_14*_d__adI5_1__W0_3 - Iinv_24*_d__adI5_2__W0_3 - Iinv_34*_d__adI5_3__W0_3 - Iinv_44*_d__adI5_4__W0_3 - Iinv_45*_d__adI5_5__W0_3 + _d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br13_4__W0_3 = -W1_0*_d__nab10_5__W0_3 + W1_2*_d__nab10_3__W0_3 - W1_3*_d__nab10_2__W0_3 + W1_5*_d__nab10_0__W0_3
-    del _d__nab10_2__W0_3, _d__nab10_5__W0_3
-    _d__2nab14_4__W0_3 = -Iinv_04*_d__adI11_0__W0_3 - Iinv_14*_d__adI11_1__W0_3 - Iinv_24*_d__adI11_2__W0_3 - Iinv_34*_d__adI11_3__W0_3 - Iinv_44*_d__adI11_4__W0_3 - Iinv_45*_d__adI11_5__W0_3 + _d__br13_4__W0_3
-    del _d__br13_4__W0_3
-    _d__br17_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
-    del _br3_2, _d__br3_5__W0_3
-    _d__2nab18_4__W0_3 = -Iinv_04*_d__adI15_0__W0_3 - Iinv_14*_d__adI15_1__W0_3 - Iinv_24*_d__adI15_2__W0_3 - Iinv_34*_d__adI15_3__W0_3 - Iinv_44*_d__adI15_4__W0_3 - Iinv_45*_d__adI15_5__W0_3 + _d__br17_4__W0_3
-    del _d__br17_4__W0_3
-    _d__top_4__W0_3 = -0.5*_d__2nab14_4__W0_3 - 0.5*_d__2nab18_4__W0_3 + (0.5)*_d__2nab8_4__W0_3
-    del _d__2nab8_4__W0_3, _d__2nab14_4__W0_3, _d__2nab18_4__W0_3
-    _d__br22_4__W0_3 = x136
-    del x136
-    _d__2nab23_4__W0_3 = -Iinv_04*_d__adI20_0__W0_3 - Iinv_14*_d__adI20_1__W0_3 - Iinv_24*_d__adI20_2__W0_3 - Iinv_34*_d__adI20_3__W0_3 - Iinv_44*_d__adI20_4__W0_3 - Iinv_45*_d__adI20_5__W0_3 + _d__br22_4__W0_3
-    del _d__br22_4__W0_3
-    x315 = -0.5*_d__2nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__2nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
-    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
-    _d__2nab8_4__W0_4 = -Iinv_04*_d__adI5_0__W0_4 - Iinv_14*_d__adI5_1__W0_4 - Iinv_24*_d__adI5_2__W0_4 - Iinv_34*_d__adI5_3__W0_4 - Iinv_44*_d__adI5_4__W0_4 - Iinv_45*_d__adI5_5__W0_4 + _d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br13_4__W0_4 = -W1_0*_d__nab10_5__W0_4 + W1_2*_d__nab10_3__W0_4 - W1_3*_d__nab10_2__W0_4 + W1_5*_d__nab10_0__W0_4
-    del _d__nab10_2__W0_4, _d__nab10_5__W0_4
-    _d__2nab14_4__W0_4 = -Iinv_04*_d__adI11_0__W0_4 - Iinv_14*_d__adI11_1__W0_4 - Iinv_24*_d__adI11_2__W0_4 - Iinv_34*_d__adI11_3__W0_4 - Iinv_44*_d__adI11_4__W0_4 - Iinv_45*_d__adI11_5__W0_4 + _d__br13_4__W0_4
-    del _d__br13_4__W0_4
-    _d__br17_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
-    del _d__br3_5__W0_4
-    _d__2nab18_4__W0_4 = -Iinv_04*_d__adI15_0__W0_4 - Iinv_14*_d__adI15_1__W0_4 - Iinv_24*_d__adI15_2__W0_4 - Iinv_34*_d__adI15_3__W0_4 - Iinv_44*_d__adI15_4__W0_4 - Iinv_45*_d__adI15_5__W0_4 + _d__br17_4__W0_4
-    del _d__br17_4__W0_4
-    _d__top_4__W0_4 = -0.5*_d__2nab14_4__W0_4 - 0.5*_d__2nab18_4__W0_4 + (0.5)*_d__2nab8_4__W0_4
-    del _d__2nab8_4__W0_4, _d__2nab14_4__W0_4, _d__2nab18_4__W0_4
-    _d__2nab23_4__W0_4 = -Iinv_04*_d__adI20_0__W0_4 - Iinv_14*_d__adI20_1__W0_4 - Iinv_24*_d__adI20_2__W0_4 - Iinv_34*_d__adI20_3__W0_4 - Iinv_44*_d__adI20_4__W0_4 - Iinv_45*_d__adI20_5__W0_4
-    x316 = -0.5*_d__2nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__2nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
-    del x89, x92
-    _d__2nab8_4__W0_5 = -Iinv_04*_d__adI5_0__W0_5 - Iinv_14*_d__adI5_1__W0_5 - Iinv_24*_d__adI5_2__W0_5 - Iinv_34*_d__adI5_3__W0_5 - Iinv_44*_d__adI5_4__W0_5 - Iinv_45*_d__adI5_5__W0_5 + _d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br13_4__W0_5 = -W1_0*_d__nab10_5__W0_5 + W1_2*_d__nab10_3__W0_5 - W1_3*_d__nab10_2__W0_5 + W1_5*_d__nab10_0__W0_5
-    del _d__nab10_2__W0_5, _d__nab10_5__W0_5
-    _d__2nab14_4__W0_5 = -Iinv_04*_d__adI11_0__W0_5 - Iinv_14*_d__adI11_1__W0_5 - Iinv_24*_d__adI11_2__W0_5 - Iinv_34*_d__adI11_3__W0_5 - Iinv_44*_d__adI11_4__W0_5 - Iinv_45*_d__adI11_5__W0_5 + _d__br13_4__W0_5
-    del _d__br13_4__W0_5
-    _d__br17_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
-    _d__2nab18_4__W0_5 = -Iinv_04*_d__adI15_0__W0_5 - Iinv_14*_d__adI15_1__W0_5 - Iinv_24*_d__adI15_2__W0_5 - Iinv_34*_d__adI15_3__W0_5 - Iinv_44*_d__adI15_4__W0_5 - Iinv_45*_d__adI15_5__W0_5 + _d__br17_4__W0_5
-    del _d__br17_4__W0_5
-    _d__top_4__W0_5 = -0.5*_d__2nab14_4__W0_5 - 0.5*_d__2nab18_4__W0_5 + (0.5)*_d__2nab8_4__W0_5
-    del _d__2nab8_4__W0_5, _d__2nab14_4__W0_5, _d__2nab18_4__W0_5
-    _d__br22_4__W0_5 = W2_0
-    _d__2nab23_4__W0_5 = -Iinv_04*_d__adI20_0__W0_5 - Iinv_14*_d__adI20_1__W0_5 - Iinv_24*_d__adI20_2__W0_5 - Iinv_34*_d__adI20_3__W0_5 - Iinv_44*_d__adI20_4__W0_5 - Iinv_45*_d__adI20_5__W0_5 + _d__br22_4__W0_5
-    del _d__br22_4__W0_5
-    x317 = -0.5*_d__2nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__2nab23_4__W0_5
-    _d__br22_4__W2_0 = W0_5
-    _d__2nab23_4__W2_0 = -Iinv_04*_d__adI20_0__W2_0 - Iinv_14*_d__adI20_1__W2_0 - Iinv_24*_d__adI20_2__W2_0 - Iinv_34*_d__adI20_3__W2_0 - Iinv_44*_d__adI20_4__W2_0 - Iinv_45*_d__adI20_5__W2_0 + _d__br22_4__W2_0
-    del _d__br22_4__W2_0
-    x318 = -0.5*_d__2nab23_4__W2_0
-    del _d__2nab23_4__W2_0
-    _d__2nab23_4__W2_1 = -Iinv_04*_d__adI20_0__W2_1 - Iinv_14*_d__adI20_1__W2_1 - Iinv_24*_d__adI20_2__W2_1 - Iinv_34*_d__adI20_3__W2_1 - Iinv_44*_d__adI20_4__W2_1 - Iinv_45*_d__adI20_5__W2_1
-    x319 = -0.5*_d__2nab23_4__W2_1
-    del _d__2nab23_4__W2_1
-    _d__br22_4__W2_2 = x20
-    del x20
-    _d__2nab23_4__W2_2 = -Iinv_04*_d__adI20_0__W2_2 - Iinv_14*_d__adI20_1__W2_2 - Iinv_24*_d__adI20_2__W2_2 - Iinv_34*_d__adI20_3__W2_2 - Iinv_44*_d__adI20_4__W2_2 - Iinv_45*_d__adI20_5__W2_2 + _d__br22_4__W2_2
-    del _d__br22_4__W2_2
-    x320 = -0.5*_d__2nab23_4__W2_2
-    del _d__2nab23_4__W2_2
-    _d__br22_4__W2_3 = W0_2
-    _d__2nab23_4__W2_3 = -Iinv_04*_d__adI20_0__W2_3 - Iinv_14*_d__adI20_1__W2_3 - Iinv_24*_d__adI20_2__W2_3 - Iinv_34*_d__adI20_3__W2_3 - Iinv_44*_d__adI20_4__W2_3 - Iinv_45*_d__adI20_5__W2_3 + _d__br22_4__W2_3
-    del _d__br22_4__W2_3
-    x321 = -0.5*_d__2nab23_4__W2_3
-    del _d__2nab23_4__W2_3
-    _d__2nab23_4__W2_4 = -Iinv_04*_d__adI20_0__W2_4 - Iinv_14*_d__adI20_1__W2_4 - Iinv_24*_d__adI20_2__W2_4 - Iinv_34*_d__adI20_3__W2_4 - Iinv_44*_d__adI20_4__W2_4 - Iinv_45*_d__adI20_5__W2_4
-    x322 = -0.5*_d__2nab23_4__W2_4
-    del _d__2nab23_4__W2_4
-    _d__br22_4__W2_5 = x17
-    del x17
-    _d__2nab23_4__W2_5 = -Iinv_04*_d__adI20_0__W2_5 - Iinv_14*_d__adI20_1__W2_5 - Iinv_24*_d__adI20_2__W2_5 - Iinv_34*_d__adI20_3__W2_5 - Iinv_44*_d__adI20_4__W2_5 - Iinv_45*_d__adI20_5__W2_5 + _d__br22_4__W2_5
-    del _d__br22_4__W2_5
-    x323 = -0.5*_d__2nab23_4__W2_5
-    del _d__2nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
-    del x10, x57, x58, x60, x61
-    _d__2nab8_5__W0_0 = -Iinv_05*_d__adI5_0__W0_0 - Iinv_15*_d__adI5_1__W0_0 - Iinv_25*_d__adI5_2__W0_0 - Iinv_35*_d__adI5_3__W0_0 - Iinv_45*_d__adI5_4__W0_0 - Iinv_55*_d__adI5_5__W0_0 + _d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br13_5__W0_0 = W1_0*_d__nab10_4__W0_0 - W1_1*_d__nab10_3__W0_0 + W1_3*_d__nab10_1__W0_0 - W1_4*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0, _d__nab10_3__W0_0, _d__nab10_4__W0_0
-    _d__2nab14_5__W0_0 = -Iinv_05*_d__adI11_0__W0_0 - Iinv_15*_d__adI11_1__W0_0 - Iinv_25*_d__adI11_2__W0_0 - Iinv_35*_d__adI11_3__W0_0 - Iinv_45*_d__adI11_4__W0_0 - Iinv_55*_d__adI11_5__W0_0 + _d__br13_5__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__adI11_3__W0_0, _d__adI11_4__W0_0, _d__adI11_5__W0_0, _d__br13_5__W0_0
-    _d__br17_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
-    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
-    _d__2nab18_5__W0_0 = -Iinv_05*_d__adI15_0__W0_0 - Iinv_15*_d__adI15_1__W0_0 - Iinv_25*_d__adI15_2__W0_0 - Iinv_35*_d__adI15_3__W0_0 - Iinv_45*_d__adI15_4__W0_0 - Iinv_55*_d__adI15_5__W0_0 + _d__br17_5__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__adI15_3__W0_0, _d__adI15_4__W0_0, _d__adI15_5__W0_0, _d__br17_5__W0_0
-    _d__top_5__W0_0 = -0.5*_d__2nab14_5__W0_0 - 0.5*_d__2nab18_5__W0_0 + (0.5)*_d__2nab8_5__W0_0
-    del _d__2nab8_5__W0_0, _d__2nab14_5__W0_0, _d__2nab18_5__W0_0
-    _d__br22_5__W0_0 = W2_4
-    _d__2nab23_5__W0_0 = -Iinv_05*_d__adI20_0__W0_0 - Iinv_15*_d__adI20_1__W0_0 - Iinv_25*_d__adI20_2__W0_0 - Iinv_35*_d__adI20_3__W0_0 - Iinv_45*_d__adI20_4__W0_0 - Iinv_55*_d__adI20_5__W0_0 + _d__br22_5__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__adI20_3__W0_0, _d__adI20_4__W0_0, _d__adI20_5__W0_0, _d__br22_5__W0_0
-    x324 = -0.5*_d__2nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__2nab23_5__W0_0
-    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
-    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
-    _d__2nab8_5__W0_1 = -Iinv_05*_d__adI5_0__W0_1 - Iinv_15*_d__adI5_1__W0_1 - Iinv_25*_d__adI5_2__W0_1 - Iinv_35*_d__adI5_3__W0_1 - Iinv_45*_d__adI5_4__W0_1 - Iinv_55*_d__adI5_5__W0_1 + _d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br13_5__W0_1 = W1_0*_d__nab10_4__W0_1 - W1_1*_d__nab10_3__W0_1 + W1_3*_d__nab10_1__W0_1 - W1_4*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1, _d__nab10_3__W0_1, _d__nab10_4__W0_1
-    _d__2nab14_5__W0_1 = -Iinv_05*_d__adI11_0__W0_1 - Iinv_15*_d__adI11_1__W0_1 - Iinv_25*_d__adI11_2__W0_1 - Iinv_35*_d__adI11_3__W0_1 - Iinv_45*_d__adI11_4__W0_1 - Iinv_55*_d__adI11_5__W0_1 + _d__br13_5__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__adI11_3__W0_1, _d__adI11_4__W0_1, _d__adI11_5__W0_1, _d__br13_5__W0_1
-    _d__br17_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
-    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
-    _d__2nab18_5__W0_1 = -Iinv_05*_d__adI15_0__W0_1 - Iinv_15*_d__adI15_1__W0_1 - Iinv_25*_d__adI15_2__W0_1 - Iinv_35*_d__adI15_3__W0_1 - Iinv_45*_d__adI15_4__W0_1 - Iinv_55*_d__adI15_5__W0_1 + _d__br17_5__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__adI15_3__W0_1, _d__adI15_4__W0_1, _d__adI15_5__W0_1, _d__br17_5__W0_1
-    _d__top_5__W0_1 = -0.5*_d__2nab14_5__W0_1 - 0.5*_d__2nab18_5__W0_1 + (0.5)*_d__2nab8_5__W0_1
-    del _d__2nab8_5__W0_1, _d__2nab14_5__W0_1, _d__2nab18_5__W0_1
-    _d__br22_5__W0_1 = -W2_3
-    _d__2nab23_5__W0_1 = -Iinv_05*_d__adI20_0__W0_1 - Iinv_15*_d__adI20_1__W0_1 - Iinv_25*_d__adI20_2__W0_1 - Iinv_35*_d__adI20_3__W0_1 - Iinv_45*_d__adI20_4__W0_1 - Iinv_55*_d__adI20_5__W0_1 + _d__br22_5__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__adI20_3__W0_1, _d__adI20_4__W0_1, _d__adI20_5__W0_1, _d__br22_5__W0_1
-    x325 = -0.5*_d__2nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__2nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
-    del x69, x70, x72, x73
-    _d__2nab8_5__W0_2 = -Iinv_05*_d__adI5_0__W0_2 - Iinv_15*_d__adI5_1__W0_2 - Iinv_25*_d__adI5_2__W0_2 - Iinv_35*_d__adI5_3__W0_2 - Iinv_45*_d__adI5_4__W0_2 - Iinv_55*_d__adI5_5__W0_2 + _d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br13_5__W0_2 = W1_0*_d__nab10_4__W0_2 - W1_1*_d__nab10_3__W0_2 + W1_3*_d__nab10_1__W0_2 - W1_4*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2, _d__nab10_3__W0_2, _d__nab10_4__W0_2
-    _d__2nab14_5__W0_2 = -Iinv_05*_d__adI11_0__W0_2 - Iinv_15*_d__adI11_1__W0_2 - Iinv_25*_d__adI11_2__W0_2 - Iinv_35*_d__adI11_3__W0_2 - Iinv_45*_d__adI11_4__W0_2 - Iinv_55*_d__adI11_5__W0_2 + _d__br13_5__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__adI11_3__W0_2, _d__adI11_4__W0_2, _d__adI11_5__W0_2, _d__br13_5__W0_2
-    _d__br17_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
-    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
-    _d__2nab18_5__W0_2 = -Iinv_05*_d__adI15_0__W0_2 - Iinv_15*_d__adI15_1__W0_2 - Iinv_25*_d__adI15_2__W0_2 - Iinv_35*_d__adI15_3__W0_2 - Iinv_45*_d__adI15_4__W0_2 - Iinv_55*_d__adI15_5__W0_2 + _d__br17_5__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__adI15_3__W0_2, _d__adI15_4__W0_2, _d__adI15_5__W0_2, _d__br17_5__W0_2
-    _d__top_5__W0_2 = -0.5*_d__2nab14_5__W0_2 - 0.5*_d__2nab18_5__W0_2 + (0.5)*_d__2nab8_5__W0_2
-    del _d__2nab8_5__W0_2, _d__2nab14_5__W0_2, _d__2nab18_5__W0_2
-    _d__2nab23_5__W0_2 = -Iinv_05*_d__adI20_0__W0_2 - Iinv_15*_d__adI20_1__W0_2 - Iinv_25*_d__adI20_2__W0_2 - Iinv_35*_d__adI20_3__W0_2 - Iinv_45*_d__adI20_4__W0_2 - Iinv_55*_d__adI20_5__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2, _d__adI20_3__W0_2, _d__adI20_4__W0_2, _d__adI20_5__W0_2
-    x326 = -0.5*_d__2nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__2nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
-    del x7, x75, x76, x78, x79
-    _d__2nab8_5__W0_3 = -Iinv_05*_d__adI5_0__W0_3 - Iinv_15*_d__adI5_1__W0_3 - Iinv_25*_d__adI5_2__W0_3 - Iinv_35*_d__adI5_3__W0_3 - Iinv_45*_d__adI5_4__W0_3 - Iinv_55*_d__adI5_5__W0_3 + _d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br13_5__W0_3 = W1_0*_d__nab10_4__W0_3 - W1_1*_d__nab10_3__W0_3 + W1_3*_d__nab10_1__W0_3 - W1_4*_d__nab10_0__W0_3
-    del _d__nab10_0__W0_3, _d__nab10_1__W0_3, _d__nab10_3__W0_3, _d__nab10_4__W0_3
-    _d__2nab14_5__W0_3 = -Iinv_05*_d__adI11_0__W0_3 - Iinv_15*_d__adI11_1__W0_3 - Iinv_25*_d__adI11_2__W0_3 - Iinv_35*_d__adI11_3__W0_3 - Iinv_45*_d__adI11_4__W0_3 - Iinv_55*_d__adI11_5__W0_3 + _d__br13_5__W0_3
-    del _d__adI11_0__W0_3, _d__adI11_1__W0_3, _d__adI11_2__W0_3, _d__adI11_3__W0_3, _d__adI11_4__W0_3, _d__adI11_5__W0_3, _d__br13_5__W0_3
-    _d__br17_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
-    del _br3_1, _d__br3_4__W0_3
-    _d__2nab18_5__W0_3 = -Iinv_05*_d__adI15_0__W0_3 - Iinv_15*_d__adI15_1__W0_3 - Iinv_25*_d__adI15_2__W0_3 - Iinv_35*_d__adI15_3__W0_3 - Iinv_45*_d__adI15_4__W0_3 - Iinv_55*_d__adI15_5__W0_3 + _d__br17_5__W0_3
-    del _d__adI15_0__W0_3, _d__adI15_1__W0_3, _d__adI15_2__W0_3, _d__adI15_3__W0_3, _d__adI15_4__W0_3, _d__adI15_5__W0_3, _d__br17_5__W0_3
-    _d__top_5__W0_3 = -0.5*_d__2nab14_5__W0_3 - 0.5*_d__2nab18_5__W0_3 + (0.5)*_d__2nab8_5__W0_3
-    del _d__2nab8_5__W0_3, _d__2nab14_5__W0_3, _d__2nab18_5__W0_3
-    _d__br22_5__W0_3 = W2_1
-    _d__2nab23_5__W0_3 = -Iinv_05*_d__adI20_0__W0_3 - Iinv_15*_d__adI20_1__W0_3 - Iinv_25*_d__adI20_2__W0_3 - Iinv_35*_d__adI20_3__W0_3 - Iinv_45*_d__adI20_4__W0_3 - Iinv_55*_d__adI20_5__W0_3 + _d__br22_5__W0_3
-    del _d__adI20_0__W0_3, _d__adI20_1__W0_3, _d__adI20_2__W0_3, _d__adI20_3__W0_3, _d__adI20_4__W0_3, _d__adI20_5__W0_3, _d__br22_5__W0_3
-    x327 = -0.5*_d__2nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__2nab23_5__W0_3
-    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
-    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
-    _d__2nab8_5__W0_4 = -Iinv_05*_d__adI5_0__W0_4 - Iinv_15*_d__adI5_1__W0_4 - Iinv_25*_d__adI5_2__W0_4 - Iinv_35*_d__adI5_3__W0_4 - Iinv_45*_d__adI5_4__W0_4 - Iinv_55*_d__adI5_5__W0_4 + _d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br13_5__W0_4 = W1_0*_d__nab10_4__W0_4 - W1_1*_d__nab10_3__W0_4 + W1_3*_d__nab10_1__W0_4 - W1_4*_d__nab10_0__W0_4
-    del _d__nab10_0__W0_4, _d__nab10_1__W0_4, _d__nab10_3__W0_4, _d__nab10_4__W0_4
-    _d__2nab14_5__W0_4 = -Iinv_05*_d__adI11_0__W0_4 - Iinv_15*_d__adI11_1__W0_4 - Iinv_25*_d__adI11_2__W0_4 - Iinv_35*_d__adI11_3__W0_4 - Iinv_45*_d__adI11_4__W0_4 - Iinv_55*_d__adI11_5__W0_4 + _d__br13_5__W0_4
-    del _d__adI11_0__W0_4, _d__adI11_1__W0_4, _d__adI11_2__W0_4, _d__adI11_3__W0_4, _d__adI11_4__W0_4, _d__adI11_5__W0_4, _d__br13_5__W0_4
-    _d__br17_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
-    del _br3_0, _d__br3_3__W0_4
-    _d__2nab18_5__W0_4 = -Iinv_05*_d__adI15_0__W0_4 - Iinv_15*_d__adI15_1__W0_4 - Iinv_25*_d__adI15_2__W0_4 - Iinv_35*_d__adI15_3__W0_4 - Iinv_45*_d__adI15_4__W0_4 - Iinv_55*_d__adI15_5__W0_4 + _d__br17_5__W0_4
-    del _d__adI15_0__W0_4, _d__adI15_1__W0_4, _d__adI15_2__W0_4, _d__adI15_3__W0_4, _d__adI15_4__W0_4, _d__adI15_5__W0_4, _d__br17_5__W0_4
-    _d__top_5__W0_4 = -0.5*_d__2nab14_5__W0_4 - 0.5*_d__2nab18_5__W0_4 + (0.5)*_d__2nab8_5__W0_4
-    del _d__2nab8_5__W0_4, _d__2nab14_5__W0_4, _d__2nab18_5__W0_4
-    _d__br22_5__W0_4 = x137
-    del x137
-    _d__2nab23_5__W0_4 = -Iinv_05*_d__adI20_0__W0_4 - Iinv_15*_d__adI20_1__W0_4 - Iinv_25*_d__adI20_2__W0_4 - Iinv_35*_d__adI20_3__W0_4 - Iinv_45*_d__adI20_4__W0_4 - Iinv_55*_d__adI20_5__W0_4 + _d__br22_5__W0_4
-    del _d__adI20_0__W0_4, _d__adI20_1__W0_4, _d__adI20_2__W0_4, _d__adI20_3__W0_4, _d__adI20_4__W0_4, _d__adI20_5__W0_4, _d__br22_5__W0_4
-    x328 = -0.5*_d__2nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__2nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
-    del x87, x88, x90, x91
-    _d__2nab8_5__W0_5 = -Iinv_05*_d__adI5_0__W0_5 - Iinv_15*_d__adI5_1__W0_5 - Iinv_25*_d__adI5_2__W0_5 - Iinv_35*_d__adI5_3__W0_5 - Iinv_45*_d__adI5_4__W0_5 - Iinv_55*_d__adI5_5__W0_5 + _d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br13_5__W0_5 = W1_0*_d__nab10_4__W0_5 - W1_1*_d__nab10_3__W0_5 + W1_3*_d__nab10_1__W0_5 - W1_4*_d__nab10_0__W0_5
-    del _d__nab10_0__W0_5, _d__nab10_1__W0_5, _d__nab10_3__W0_5, _d__nab10_4__W0_5
-    _d__2nab14_5__W0_5 = -Iinv_05*_d__adI11_0__W0_5 - Iinv_15*_d__adI11_1__W0_5 - Iinv_25*_d__adI11_2__W0_5 - Iinv_35*_d__adI11_3__W0_5 - Iinv_45*_d__adI11_4__W0_5 - Iinv_55*_d__adI11_5__W0_5 + _d__br13_5__W0_5
-    del _d__adI11_0__W0_5, _d__adI11_1__W0_5, _d__adI11_2__W0_5, _d__adI11_3__W0_5, _d__adI11_4__W0_5, _d__adI11_5__W0_5, _d__br13_5__W0_5
-    _d__br17_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
-    del _d__br3_3__W0_5, _d__br3_4__W0_5
-    _d__2nab18_5__W0_5 = -Iinv_05*_d__adI15_0__W0_5 - Iinv_15*_d__adI15_1__W0_5 - Iinv_25*_d__adI15_2__W0_5 - Iinv_35*_d__adI15_3__W0_5 - Iinv_45*_d__adI15_4__W0_5 - Iinv_55*_d__adI15_5__W0_5 + _d__br17_5__W0_5
-    del _d__adI15_0__W0_5, _d__adI15_1__W0_5, _d__adI15_2__W0_5, _d__adI15_3__W0_5, _d__adI15_4__W0_5, _d__adI15_5__W0_5, _d__br17_5__W0_5
-    _d__top_5__W0_5 = -0.5*_d__2nab14_5__W0_5 - 0.5*_d__2nab18_5__W0_5 + (0.5)*_d__2nab8_5__W0_5
-    del _d__2nab8_5__W0_5, _d__2nab14_5__W0_5, _d__2nab18_5__W0_5
-    _d__2nab23_5__W0_5 = -Iinv_05*_d__adI20_0__W0_5 - Iinv_15*_d__adI20_1__W0_5 - Iinv_25*_d__adI20_2__W0_5 - Iinv_35*_d__adI20_3__W0_5 - Iinv_45*_d__adI20_4__W0_5 - Iinv_55*_d__adI20_5__W0_5
-    del _d__adI20_0__W0_5, _d__adI20_1__W0_5, _d__adI20_2__W0_5, _d__adI20_3__W0_5, _d__adI20_4__W0_5, _d__adI20_5__W0_5
-    x329 = -0.5*_d__2nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__2nab23_5__W0_5
-    _d__br22_5__W2_0 = x18
-    del x18
-    _d__2nab23_5__W2_0 = -Iinv_05*_d__adI20_0__W2_0 - Iinv_15*_d__adI20_1__W2_0 - Iinv_25*_d__adI20_2__W2_0 - Iinv_35*_d__adI20_3__W2_0 - Iinv_45*_d__adI20_4__W2_0 - Iinv_55*_d__adI20_5__W2_0 + _d__br22_5__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__adI20_3__W2_0, _d__adI20_4__W2_0, _d__adI20_5__W2_0, _d__br22_5__W2_0
-    x330 = -0.5*_d__2nab23_5__W2_0
-    del _d__2nab23_5__W2_0
-    _d__br22_5__W2_1 = W0_3
-    _d__2nab23_5__W2_1 = -Iinv_05*_d__adI20_0__W2_1 - Iinv_15*_d__adI20_1__W2_1 - Iinv_25*_d__adI20_2__W2_1 - Iinv_35*_d__adI20_3__W2_1 - Iinv_45*_d__adI20_4__W2_1 - Iinv_55*_d__adI20_5__W2_1 + _d__br22_5__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__adI20_3__W2_1, _d__adI20_4__W2_1, _d__adI20_5__W2_1, _d__br22_5__W2_1
-    x331 = -0.5*_d__2nab23_5__W2_1
-    del _d__2nab23_5__W2_1
-    _d__2nab23_5__W2_2 = -Iinv_05*_d__adI20_0__W2_2 - Iinv_15*_d__adI20_1__W2_2 - Iinv_25*_d__adI20_2__W2_2 - Iinv_35*_d__adI20_3__W2_2 - Iinv_45*_d__adI20_4__W2_2 - Iinv_55*_d__adI20_5__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2, _d__adI20_3__W2_2, _d__adI20_4__W2_2, _d__adI20_5__W2_2
-    x332 = -0.5*_d__2nab23_5__W2_2
-    del _d__2nab23_5__W2_2
-    _d__br22_5__W2_3 = x13
-    del x13
-    _d__2nab23_5__W2_3 = -Iinv_05*_d__adI20_0__W2_3 - Iinv_15*_d__adI20_1__W2_3 - Iinv_25*_d__adI20_2__W2_3 - Iinv_35*_d__adI20_3__W2_3 - Iinv_45*_d__adI20_4__W2_3 - Iinv_55*_d__adI20_5__W2_3 + _d__br22_5__W2_3
-    del _d__adI20_0__W2_3, _d__adI20_1__W2_3, _d__adI20_2__W2_3, _d__adI20_3__W2_3, _d__adI20_4__W2_3, _d__adI20_5__W2_3, _d__br22_5__W2_3
-    x333 = -0.5*_d__2nab23_5__W2_3
-    del _d__2nab23_5__W2_3
-    _d__br22_5__W2_4 = W0_0
-    _d__2nab23_5__W2_4 = -Iinv_05*_d__adI20_0__W2_4 - Iinv_15*_d__adI20_1__W2_4 - Iinv_25*_d__adI20_2__W2_4 - Iinv_35*_d__adI20_3__W2_4 - Iinv_45*_d__adI20_4__W2_4 - Iinv_55*_d__adI20_5__W2_4 + _d__br22_5__W2_4
-    del _d__adI20_0__W2_4, _d__adI20_1__W2_4, _d__adI20_2__W2_4, _d__adI20_3__W2_4, _d__adI20_4__W2_4, _d__adI20_5__W2_4, _d__br22_5__W2_4
-    x334 = -0.5*_d__2nab23_5__W2_4
-    del _d__2nab23_5__W2_4
-    _d__2nab23_5__W2_5 = -Iinv_05*_d__adI20_0__W2_5 - Iinv_15*_d__adI20_1__W2_5 - Iinv_25*_d__adI20_2__W2_5 - Iinv_35*_d__adI20_3__W2_5 - Iinv_45*_d__adI20_4__W2_5 - Iinv_55*_d__adI20_5__W2_5
-    del _d__adI20_0__W2_5, _d__adI20_1__W2_5, _d__adI20_2__W2_5, _d__adI20_3__W2_5, _d__adI20_4__W2_5, _d__adI20_5__W2_5
-    x335 = -0.5*_d__2nab23_5__W2_5
-    del _d__2nab23_5__W2_5
-    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
-    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
-    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
-    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
-    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
-    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x269 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
     _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
-    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
-    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
-    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
-    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
-    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
     _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
-    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
-    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
-    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
-    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
-    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
-    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
-    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
-    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
-    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
-    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
-    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
     _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
-    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
-    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
-    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
-    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
-    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
     _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
-    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
-    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
-    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
-    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
-    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
     _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
     del _d__2nab4_5__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
-    del _d__2nab4_5__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
-    del _d__2nab4_5__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
-    del _d__2nab4_5__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
-    del _d__2nab4_5__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
-    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
     _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
-    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
     _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
-    del _d__2nab4_4__W1_0, _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
-    del _d__2nab4_4__W1_1, _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
-    del _d__2nab4_4__W1_2, _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
-    del _d__2nab4_4__W1_3, _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
-    del _d__2nab4_4__W1_4, _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
-    del _d__2nab4_4__W1_5, _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
     _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
     del _d__2nab4_2__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
-    del _d__2nab4_2__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
-    del _d__2nab4_2__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
-    del _d__2nab4_2__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
-    del _d__2nab4_2__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
-    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
     _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x270 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
+    del _d__Ib1_2__W1_1
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
     _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
     del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
+    del _d__Ib1_5__W1_1
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x271 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
     _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
     del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
+    del _d__Ib1_5__W1_2
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
+    del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x272 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
     _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
     del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
+    del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x273 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
     _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
     del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
+    del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x274 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
     _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
     del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
-    del _d__2nab4_1__W1_0, _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
-    del _d__2nab4_1__W1_1, _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
-    del _d__2nab4_1__W1_2, _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
-    del _d__2nab4_1__W1_3, _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
-    del _d__2nab4_1__W1_4, _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
     _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
-    del _d__2nab4_1__W1_5, _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
-    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
-    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
-    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
-    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
-    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
+    del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x275 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x276 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x277 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x278 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x279 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x280 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x281 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x282 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x283 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x284 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x285 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x286 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x287 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
     _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x288 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
     _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x289 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
     _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x290 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
     _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x291 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
     _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x292 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
     _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x293 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x294 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x295 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x296 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x297 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x298 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x299 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x300 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x301 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x302 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x303 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x304 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x305 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
     _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x306 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
     _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x307 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
     _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x308 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
     _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x309 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
     _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x310 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
     _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x311 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x312 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x313 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x314 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x315 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x316 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x317 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x318 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x319 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x320 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x321 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x322 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
+    del x135
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x323 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
     _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x324 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
     _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
+    del _nab9_5
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x325 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
     _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
+    del x132
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x326 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
     _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x327 = (0.5)*_d__2top_3__W1_3
+    del _d__2top_3__W1_3
     _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
+    del _nab9_2
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x328 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
     _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x329 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x330 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x331 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x332 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x333 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    del x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x334 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x335 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x336 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x337 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x338 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x339 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x340 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x341 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
     _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
     del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    del _d__br3_2__W1_0, _d__br3_5__W1_0
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x342 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
     _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
     del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    del _d__br3_2__W1_1, _d__br3_5__W1_1
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x343 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
     _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
     del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
+    del _nab9_3
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x344 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
     _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
     del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    del _d__br3_5__W1_3
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x345 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
     _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
     del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    del _d__br3_5__W1_4
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x346 = (0.5)*_d__2top_4__W1_4
+    del _d__2top_4__W1_4
     _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
     del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
+    del _nab9_0
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x347 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x348 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x349 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x350 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x351 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x352 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    del x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x353 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x354 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x355 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x356 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x357 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x358 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x359 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
     _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
     del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
+    del _nab9_4
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    del _d__br3_1__W1_0, _d__br3_4__W1_0
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x360 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
     _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
     del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    del _d__br3_0__W1_1, _d__br3_3__W1_1
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x361 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
     _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
     del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x362 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
     _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
     del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
+    del _nab9_1
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
+    del _d__br3_4__W1_3
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x363 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
     _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
     del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    del _d__br3_3__W1_4
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x364 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
     _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
     del x123, x124, x126, x127
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0 - Iinv_03*_d__adI5_3__W1_0 - Iinv_04*_d__adI5_4__W1_0 - Iinv_05*_d__adI5_5__W1_0 + _d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1 - Iinv_03*_d__adI5_3__W1_1 - Iinv_04*_d__adI5_4__W1_1 - Iinv_05*_d__adI5_5__W1_1 + _d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2 - Iinv_03*_d__adI5_3__W1_2 - Iinv_04*_d__adI5_4__W1_2 - Iinv_05*_d__adI5_5__W1_2 + _d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__2nab8_0__W1_3 = -Iinv_00*_d__adI5_0__W1_3 - Iinv_01*_d__adI5_1__W1_3 - Iinv_02*_d__adI5_2__W1_3 - Iinv_03*_d__adI5_3__W1_3 - Iinv_04*_d__adI5_4__W1_3 - Iinv_05*_d__adI5_5__W1_3 + _d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__2nab8_0__W1_4 = -Iinv_00*_d__adI5_0__W1_4 - Iinv_01*_d__adI5_1__W1_4 - Iinv_02*_d__adI5_2__W1_4 - Iinv_03*_d__adI5_3__W1_4 - Iinv_04*_d__adI5_4__W1_4 - Iinv_05*_d__adI5_5__W1_4 + _d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__2nab8_0__W1_5 = -Iinv_00*_d__adI5_0__W1_5 - Iinv_01*_d__adI5_1__W1_5 - Iinv_02*_d__adI5_2__W1_5 - Iinv_03*_d__adI5_3__W1_5 - Iinv_04*_d__adI5_4__W1_5 - Iinv_05*_d__adI5_5__W1_5 + _d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 - Iinv_13*_d__adI5_3__W1_0 - Iinv_14*_d__adI5_4__W1_0 - Iinv_15*_d__adI5_5__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 - Iinv_13*_d__adI5_3__W1_1 - Iinv_14*_d__adI5_4__W1_1 - Iinv_15*_d__adI5_5__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 - Iinv_13*_d__adI5_3__W1_2 - Iinv_14*_d__adI5_4__W1_2 - Iinv_15*_d__adI5_5__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_1__W1_3 = -Iinv_01*_d__adI5_0__W1_3 - Iinv_11*_d__adI5_1__W1_3 - Iinv_12*_d__adI5_2__W1_3 - Iinv_13*_d__adI5_3__W1_3 - Iinv_14*_d__adI5_4__W1_3 - Iinv_15*_d__adI5_5__W1_3 + _d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__2nab8_1__W1_4 = -Iinv_01*_d__adI5_0__W1_4 - Iinv_11*_d__adI5_1__W1_4 - Iinv_12*_d__adI5_2__W1_4 - Iinv_13*_d__adI5_3__W1_4 - Iinv_14*_d__adI5_4__W1_4 - Iinv_15*_d__adI5_5__W1_4 + _d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__2nab8_1__W1_5 = -Iinv_01*_d__adI5_0__W1_5 - Iinv_11*_d__adI5_1__W1_5 - Iinv_12*_d__adI5_2__W1_5 - Iinv_13*_d__adI5_3__W1_5 - Iinv_14*_d__adI5_4__W1_5 - Iinv_15*_d__adI5_5__W1_5 + _d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 - Iinv_23*_d__adI5_3__W1_0 - Iinv_24*_d__adI5_4__W1_0 - Iinv_25*_d__adI5_5__W1_0 + _d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 - Iinv_23*_d__adI5_3__W1_1 - Iinv_24*_d__adI5_4__W1_1 - Iinv_25*_d__adI5_5__W1_1 + _d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 - Iinv_23*_d__adI5_3__W1_2 - Iinv_24*_d__adI5_4__W1_2 - Iinv_25*_d__adI5_5__W1_2 + _d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__2nab8_2__W1_3 = -Iinv_02*_d__adI5_0__W1_3 - Iinv_12*_d__adI5_1__W1_3 - Iinv_22*_d__adI5_2__W1_3 - Iinv_23*_d__adI5_3__W1_3 - Iinv_24*_d__adI5_4__W1_3 - Iinv_25*_d__adI5_5__W1_3 + _d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__2nab8_2__W1_4 = -Iinv_02*_d__adI5_0__W1_4 - Iinv_12*_d__adI5_1__W1_4 - Iinv_22*_d__adI5_2__W1_4 - Iinv_23*_d__adI5_3__W1_4 - Iinv_24*_d__adI5_4__W1_4 - Iinv_25*_d__adI5_5__W1_4 + _d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__2nab8_2__W1_5 = -Iinv_02*_d__adI5_0__W1_5 - Iinv_12*_d__adI5_1__W1_5 - Iinv_22*_d__adI5_2__W1_5 - Iinv_23*_d__adI5_3__W1_5 - Iinv_24*_d__adI5_4__W1_5 - Iinv_25*_d__adI5_5__W1_5 + _d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__2nab8_3__W1_0 = -Iinv_03*_d__adI5_0__W1_0 - Iinv_13*_d__adI5_1__W1_0 - Iinv_23*_d__adI5_2__W1_0 - Iinv_33*_d__adI5_3__W1_0 - Iinv_34*_d__adI5_4__W1_0 - Iinv_35*_d__adI5_5__W1_0 + _d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__2nab8_3__W1_1 = -Iinv_03*_d__adI5_0__W1_1 - Iinv_13*_d__adI5_1__W1_1 - Iinv_23*_d__adI5_2__W1_1 - Iinv_33*_d__adI5_3__W1_1 - Iinv_34*_d__adI5_4__W1_1 - Iinv_35*_d__adI5_5__W1_1 + _d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__2nab8_3__W1_2 = -Iinv_03*_d__adI5_0__W1_2 - Iinv_13*_d__adI5_1__W1_2 - Iinv_23*_d__adI5_2__W1_2 - Iinv_33*_d__adI5_3__W1_2 - Iinv_34*_d__adI5_4__W1_2 - Iinv_35*_d__adI5_5__W1_2 + _d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__2nab8_3__W1_3 = -Iinv_03*_d__adI5_0__W1_3 - Iinv_13*_d__adI5_1__W1_3 - Iinv_23*_d__adI5_2__W1_3 - Iinv_33*_d__adI5_3__W1_3 - Iinv_34*_d__adI5_4__W1_3 - Iinv_35*_d__adI5_5__W1_3 + _d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__2nab8_3__W1_4 = -Iinv_03*_d__adI5_0__W1_4 - Iinv_13*_d__adI5_1__W1_4 - Iinv_23*_d__adI5_2__W1_4 - Iinv_33*_d__adI5_3__W1_4 - Iinv_34*_d__adI5_4__W1_4 - Iinv_35*_d__adI5_5__W1_4 + _d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__2nab8_3__W1_5 = -Iinv_03*_d__adI5_0__W1_5 - Iinv_13*_d__adI5_1__W1_5 - Iinv_23*_d__adI5_2__W1_5 - Iinv_33*_d__adI5_3__W1_5 - Iinv_34*_d__adI5_4__W1_5 - Iinv_35*_d__adI5_5__W1_5 + _d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__2nab8_4__W1_0 = -Iinv_04*_d__adI5_0__W1_0 - Iinv_14*_d__adI5_1__W1_0 - Iinv_24*_d__adI5_2__W1_0 - Iinv_34*_d__adI5_3__W1_0 - Iinv_44*_d__adI5_4__W1_0 - Iinv_45*_d__adI5_5__W1_0 + _d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__2nab8_4__W1_1 = -Iinv_04*_d__adI5_0__W1_1 - Iinv_14*_d__adI5_1__W1_1 - Iinv_24*_d__adI5_2__W1_1 - Iinv_34*_d__adI5_3__W1_1 - Iinv_44*_d__adI5_4__W1_1 - Iinv_45*_d__adI5_5__W1_1 + _d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__2nab8_4__W1_2 = -Iinv_04*_d__adI5_0__W1_2 - Iinv_14*_d__adI5_1__W1_2 - Iinv_24*_d__adI5_2__W1_2 - Iinv_34*_d__adI5_3__W1_2 - Iinv_44*_d__adI5_4__W1_2 - Iinv_45*_d__adI5_5__W1_2 + _d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__2nab8_4__W1_3 = -Iinv_04*_d__adI5_0__W1_3 - Iinv_14*_d__adI5_1__W1_3 - Iinv_24*_d__adI5_2__W1_3 - Iinv_34*_d__adI5_3__W1_3 - Iinv_44*_d__adI5_4__W1_3 - Iinv_45*_d__adI5_5__W1_3 + _d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__2nab8_4__W1_4 = -Iinv_04*_d__adI5_0__W1_4 - Iinv_14*_d__adI5_1__W1_4 - Iinv_24*_d__adI5_2__W1_4 - Iinv_34*_d__adI5_3__W1_4 - Iinv_44*_d__adI5_4__W1_4 - Iinv_45*_d__adI5_5__W1_4 + _d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__2nab8_4__W1_5 = -Iinv_04*_d__adI5_0__W1_5 - Iinv_14*_d__adI5_1__W1_5 - Iinv_24*_d__adI5_2__W1_5 - Iinv_34*_d__adI5_3__W1_5 - Iinv_44*_d__adI5_4__W1_5 - Iinv_45*_d__adI5_5__W1_5 + _d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__2nab8_5__W1_0 = -Iinv_05*_d__adI5_0__W1_0 - Iinv_15*_d__adI5_1__W1_0 - Iinv_25*_d__adI5_2__W1_0 - Iinv_35*_d__adI5_3__W1_0 - Iinv_45*_d__adI5_4__W1_0 - Iinv_55*_d__adI5_5__W1_0 + _d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__2nab8_5__W1_1 = -Iinv_05*_d__adI5_0__W1_1 - Iinv_15*_d__adI5_1__W1_1 - Iinv_25*_d__adI5_2__W1_1 - Iinv_35*_d__adI5_3__W1_1 - Iinv_45*_d__adI5_4__W1_1 - Iinv_55*_d__adI5_5__W1_1 + _d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__2nab8_5__W1_2 = -Iinv_05*_d__adI5_0__W1_2 - Iinv_15*_d__adI5_1__W1_2 - Iinv_25*_d__adI5_2__W1_2 - Iinv_35*_d__adI5_3__W1_2 - Iinv_45*_d__adI5_4__W1_2 - Iinv_55*_d__adI5_5__W1_2 + _d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__2nab8_5__W1_3 = -Iinv_05*_d__adI5_0__W1_3 - Iinv_15*_d__adI5_1__W1_3 - Iinv_25*_d__adI5_2__W1_3 - Iinv_35*_d__adI5_3__W1_3 - Iinv_45*_d__adI5_4__W1_3 - Iinv_55*_d__adI5_5__W1_3 + _d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__2nab8_5__W1_4 = -Iinv_05*_d__adI5_0__W1_4 - Iinv_15*_d__adI5_1__W1_4 - Iinv_25*_d__adI5_2__W1_4 - Iinv_35*_d__adI5_3__W1_4 - Iinv_45*_d__adI5_4__W1_4 - Iinv_55*_d__adI5_5__W1_4 + _d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__2nab8_5__W1_5 = -Iinv_05*_d__adI5_0__W1_5 - Iinv_15*_d__adI5_1__W1_5 - Iinv_25*_d__adI5_2__W1_5 - Iinv_35*_d__adI5_3__W1_5 - Iinv_45*_d__adI5_4__W1_5 - Iinv_55*_d__adI5_5__W1_5 + _d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1 + _d__Ib1_4__W1_0*_nab10_5 - _d__Ib1_5__W1_0*_nab10_4
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1 + _d__Ib1_4__W1_1*_nab10_5 - _d__Ib1_5__W1_1*_nab10_4
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1 + _d__Ib1_4__W1_2*_nab10_5 - _d__Ib1_5__W1_2*_nab10_4
-    _d__adI11_0__W1_3 = _d__Ib1_1__W1_3*_nab10_2 - _d__Ib1_2__W1_3*_nab10_1 + _d__Ib1_4__W1_3*_nab10_5 - _d__Ib1_5__W1_3*_nab10_4
-    _d__adI11_0__W1_4 = -_Ib11_5 + _d__Ib1_1__W1_4*_nab10_2 - _d__Ib1_2__W1_4*_nab10_1 + _d__Ib1_4__W1_4*_nab10_5 - _d__Ib1_5__W1_4*_nab10_4
-    _d__adI11_0__W1_5 = _Ib11_4 + _d__Ib1_1__W1_5*_nab10_2 - _d__Ib1_2__W1_5*_nab10_1 + _d__Ib1_4__W1_5*_nab10_5 - _d__Ib1_5__W1_5*_nab10_4
-    _d__adI11_1__W1_0 = _Ib11_2 - _d__Ib1_0__W1_0*_nab10_2 + _d__Ib1_2__W1_0*_nab10_0 - _d__Ib1_3__W1_0*_nab10_5 + _d__Ib1_5__W1_0*_nab10_3
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = -_d__Ib1_0__W1_1*_nab10_2 + _d__Ib1_2__W1_1*_nab10_0 - _d__Ib1_3__W1_1*_nab10_5 + _d__Ib1_5__W1_1*_nab10_3
-    del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = -_Ib11_0 - _d__Ib1_0__W1_2*_nab10_2 + _d__Ib1_2__W1_2*_nab10_0 - _d__Ib1_3__W1_2*_nab10_5 + _d__Ib1_5__W1_2*_nab10_3
-    del _d__Ib1_2__W1_2
-    _d__adI11_1__W1_3 = _Ib11_5 - _d__Ib1_0__W1_3*_nab10_2 + _d__Ib1_2__W1_3*_nab10_0 - _d__Ib1_3__W1_3*_nab10_5 + _d__Ib1_5__W1_3*_nab10_3
-    del _d__Ib1_2__W1_3
-    _d__adI11_1__W1_4 = -_d__Ib1_0__W1_4*_nab10_2 + _d__Ib1_2__W1_4*_nab10_0 - _d__Ib1_3__W1_4*_nab10_5 + _d__Ib1_5__W1_4*_nab10_3
-    del _d__Ib1_2__W1_4
-    _d__adI11_1__W1_5 = -_Ib11_3 - _d__Ib1_0__W1_5*_nab10_2 + _d__Ib1_2__W1_5*_nab10_0 - _d__Ib1_3__W1_5*_nab10_5 + _d__Ib1_5__W1_5*_nab10_3
-    del _d__Ib1_2__W1_5
-    _d__adI11_2__W1_0 = -_Ib11_1 + _d__Ib1_0__W1_0*_nab10_1 - _d__Ib1_1__W1_0*_nab10_0 + _d__Ib1_3__W1_0*_nab10_4 - _d__Ib1_4__W1_0*_nab10_3
-    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = _Ib11_0 + _d__Ib1_0__W1_1*_nab10_1 - _d__Ib1_1__W1_1*_nab10_0 + _d__Ib1_3__W1_1*_nab10_4 - _d__Ib1_4__W1_1*_nab10_3
-    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1, _Ib11_0
-    _d__adI11_2__W1_2 = _d__Ib1_0__W1_2*_nab10_1 - _d__Ib1_1__W1_2*_nab10_0 + _d__Ib1_3__W1_2*_nab10_4 - _d__Ib1_4__W1_2*_nab10_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI11_2__W1_3 = -_Ib11_4 + _d__Ib1_0__W1_3*_nab10_1 - _d__Ib1_1__W1_3*_nab10_0 + _d__Ib1_3__W1_3*_nab10_4 - _d__Ib1_4__W1_3*_nab10_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI11_2__W1_4 = _Ib11_3 + _d__Ib1_0__W1_4*_nab10_1 - _d__Ib1_1__W1_4*_nab10_0 + _d__Ib1_3__W1_4*_nab10_4 - _d__Ib1_4__W1_4*_nab10_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI11_2__W1_5 = _d__Ib1_0__W1_5*_nab10_1 - _d__Ib1_1__W1_5*_nab10_0 + _d__Ib1_3__W1_5*_nab10_4 - _d__Ib1_4__W1_5*_nab10_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI11_3__W1_0 = _d__Ib1_4__W1_0*_nab10_2 - _d__Ib1_5__W1_0*_nab10_1
-    _d__adI11_3__W1_1 = -_Ib11_5 + _d__Ib1_4__W1_1*_nab10_2 - _d__Ib1_5__W1_1*_nab10_1
-    _d__adI11_3__W1_2 = _Ib11_4 + _d__Ib1_4__W1_2*_nab10_2 - _d__Ib1_5__W1_2*_nab10_1
-    _d__adI11_3__W1_3 = _d__Ib1_4__W1_3*_nab10_2 - _d__Ib1_5__W1_3*_nab10_1
-    _d__adI11_3__W1_4 = _d__Ib1_4__W1_4*_nab10_2 - _d__Ib1_5__W1_4*_nab10_1
-    _d__adI11_3__W1_5 = _d__Ib1_4__W1_5*_nab10_2 - _d__Ib1_5__W1_5*_nab10_1
-    _d__adI11_4__W1_0 = _Ib11_5 - _d__Ib1_3__W1_0*_nab10_2 + _d__Ib1_5__W1_0*_nab10_0
-    del _d__Ib1_5__W1_0, _Ib11_5
-    _d__adI11_4__W1_1 = -_d__Ib1_3__W1_1*_nab10_2 + _d__Ib1_5__W1_1*_nab10_0
-    del _d__Ib1_5__W1_1
-    _d__adI11_4__W1_2 = -_Ib11_3 - _d__Ib1_3__W1_2*_nab10_2 + _d__Ib1_5__W1_2*_nab10_0
-    del _d__Ib1_5__W1_2
-    _d__adI11_4__W1_3 = -_d__Ib1_3__W1_3*_nab10_2 + _d__Ib1_5__W1_3*_nab10_0
-    del _d__Ib1_5__W1_3
-    _d__adI11_4__W1_4 = -_d__Ib1_3__W1_4*_nab10_2 + _d__Ib1_5__W1_4*_nab10_0
-    del _d__Ib1_5__W1_4
-    _d__adI11_4__W1_5 = -_d__Ib1_3__W1_5*_nab10_2 + _d__Ib1_5__W1_5*_nab10_0
-    del _d__Ib1_5__W1_5
-    _d__adI11_5__W1_0 = -_Ib11_4 + _d__Ib1_3__W1_0*_nab10_1 - _d__Ib1_4__W1_0*_nab10_0
-    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0, _Ib11_4
-    _d__adI11_5__W1_1 = _Ib11_3 + _d__Ib1_3__W1_1*_nab10_1 - _d__Ib1_4__W1_1*_nab10_0
-    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1, _Ib11_3
-    _d__adI11_5__W1_2 = _d__Ib1_3__W1_2*_nab10_1 - _d__Ib1_4__W1_2*_nab10_0
-    del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI11_5__W1_3 = _d__Ib1_3__W1_3*_nab10_1 - _d__Ib1_4__W1_3*_nab10_0
-    del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI11_5__W1_4 = _d__Ib1_3__W1_4*_nab10_1 - _d__Ib1_4__W1_4*_nab10_0
-    del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI11_5__W1_5 = _d__Ib1_3__W1_5*_nab10_1 - _d__Ib1_4__W1_5*_nab10_0
-    del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br13_0__W1_1 = _nab10_2
-    _d__br13_0__W1_2 = x129
-    _d__br13_1__W1_0 = x130
-    _d__br13_1__W1_2 = _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    _d__br13_2__W1_1 = x131
-    _d__br13_3__W1_1 = _nab10_5
-    del _nab10_5
-    _d__br13_3__W1_2 = x132
-    del x132
-    _d__br13_3__W1_4 = _nab10_2
-    del _nab10_2
-    _d__br13_3__W1_5 = x129
-    del x129
-    _d__br13_4__W1_0 = x133
-    del x133
-    _d__br13_4__W1_2 = _nab10_3
-    del _nab10_3
-    _d__br13_4__W1_3 = x130
-    del x130
-    _d__br13_4__W1_5 = _nab10_0
-    del _nab10_0
-    _d__br13_5__W1_0 = _nab10_4
-    del _nab10_4
-    _d__br13_5__W1_1 = x134
-    del x134
-    _d__br13_5__W1_3 = _nab10_1
-    del _nab10_1
-    _d__br13_5__W1_4 = x131
-    del x131
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0 - Iinv_03*_d__adI11_3__W1_0 - Iinv_04*_d__adI11_4__W1_0 - Iinv_05*_d__adI11_5__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1 - Iinv_03*_d__adI11_3__W1_1 - Iinv_04*_d__adI11_4__W1_1 - Iinv_05*_d__adI11_5__W1_1 + _d__br13_0__W1_1
-    del _d__br13_0__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2 - Iinv_03*_d__adI11_3__W1_2 - Iinv_04*_d__adI11_4__W1_2 - Iinv_05*_d__adI11_5__W1_2 + _d__br13_0__W1_2
-    del _d__br13_0__W1_2
-    _d__2nab14_0__W1_3 = -Iinv_00*_d__adI11_0__W1_3 - Iinv_01*_d__adI11_1__W1_3 - Iinv_02*_d__adI11_2__W1_3 - Iinv_03*_d__adI11_3__W1_3 - Iinv_04*_d__adI11_4__W1_3 - Iinv_05*_d__adI11_5__W1_3
-    _d__2nab14_0__W1_4 = -Iinv_00*_d__adI11_0__W1_4 - Iinv_01*_d__adI11_1__W1_4 - Iinv_02*_d__adI11_2__W1_4 - Iinv_03*_d__adI11_3__W1_4 - Iinv_04*_d__adI11_4__W1_4 - Iinv_05*_d__adI11_5__W1_4
-    _d__2nab14_0__W1_5 = -Iinv_00*_d__adI11_0__W1_5 - Iinv_01*_d__adI11_1__W1_5 - Iinv_02*_d__adI11_2__W1_5 - Iinv_03*_d__adI11_3__W1_5 - Iinv_04*_d__adI11_4__W1_5 - Iinv_05*_d__adI11_5__W1_5
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 - Iinv_13*_d__adI11_3__W1_0 - Iinv_14*_d__adI11_4__W1_0 - Iinv_15*_d__adI11_5__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1 - Iinv_13*_d__adI11_3__W1_1 - Iinv_14*_d__adI11_4__W1_1 - Iinv_15*_d__adI11_5__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 - Iinv_13*_d__adI11_3__W1_2 - Iinv_14*_d__adI11_4__W1_2 - Iinv_15*_d__adI11_5__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_1__W1_3 = -Iinv_01*_d__adI11_0__W1_3 - Iinv_11*_d__adI11_1__W1_3 - Iinv_12*_d__adI11_2__W1_3 - Iinv_13*_d__adI11_3__W1_3 - Iinv_14*_d__adI11_4__W1_3 - Iinv_15*_d__adI11_5__W1_3
-    _d__2nab14_1__W1_4 = -Iinv_01*_d__adI11_0__W1_4 - Iinv_11*_d__adI11_1__W1_4 - Iinv_12*_d__adI11_2__W1_4 - Iinv_13*_d__adI11_3__W1_4 - Iinv_14*_d__adI11_4__W1_4 - Iinv_15*_d__adI11_5__W1_4
-    _d__2nab14_1__W1_5 = -Iinv_01*_d__adI11_0__W1_5 - Iinv_11*_d__adI11_1__W1_5 - Iinv_12*_d__adI11_2__W1_5 - Iinv_13*_d__adI11_3__W1_5 - Iinv_14*_d__adI11_4__W1_5 - Iinv_15*_d__adI11_5__W1_5
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 - Iinv_23*_d__adI11_3__W1_0 - Iinv_24*_d__adI11_4__W1_0 - Iinv_25*_d__adI11_5__W1_0 + _d__br13_2__W1_0
-    del _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 - Iinv_23*_d__adI11_3__W1_1 - Iinv_24*_d__adI11_4__W1_1 - Iinv_25*_d__adI11_5__W1_1 + _d__br13_2__W1_1
-    del _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2 - Iinv_23*_d__adI11_3__W1_2 - Iinv_24*_d__adI11_4__W1_2 - Iinv_25*_d__adI11_5__W1_2
-    _d__2nab14_2__W1_3 = -Iinv_02*_d__adI11_0__W1_3 - Iinv_12*_d__adI11_1__W1_3 - Iinv_22*_d__adI11_2__W1_3 - Iinv_23*_d__adI11_3__W1_3 - Iinv_24*_d__adI11_4__W1_3 - Iinv_25*_d__adI11_5__W1_3
-    _d__2nab14_2__W1_4 = -Iinv_02*_d__adI11_0__W1_4 - Iinv_12*_d__adI11_1__W1_4 - Iinv_22*_d__adI11_2__W1_4 - Iinv_23*_d__adI11_3__W1_4 - Iinv_24*_d__adI11_4__W1_4 - Iinv_25*_d__adI11_5__W1_4
-    _d__2nab14_2__W1_5 = -Iinv_02*_d__adI11_0__W1_5 - Iinv_12*_d__adI11_1__W1_5 - Iinv_22*_d__adI11_2__W1_5 - Iinv_23*_d__adI11_3__W1_5 - Iinv_24*_d__adI11_4__W1_5 - Iinv_25*_d__adI11_5__W1_5
-    _d__2nab14_3__W1_0 = -Iinv_03*_d__adI11_0__W1_0 - Iinv_13*_d__adI11_1__W1_0 - Iinv_23*_d__adI11_2__W1_0 - Iinv_33*_d__adI11_3__W1_0 - Iinv_34*_d__adI11_4__W1_0 - Iinv_35*_d__adI11_5__W1_0
-    _d__2nab14_3__W1_1 = -Iinv_03*_d__adI11_0__W1_1 - Iinv_13*_d__adI11_1__W1_1 - Iinv_23*_d__adI11_2__W1_1 - Iinv_33*_d__adI11_3__W1_1 - Iinv_34*_d__adI11_4__W1_1 - Iinv_35*_d__adI11_5__W1_1 + _d__br13_3__W1_1
-    del _d__br13_3__W1_1
-    _d__2nab14_3__W1_2 = -Iinv_03*_d__adI11_0__W1_2 - Iinv_13*_d__adI11_1__W1_2 - Iinv_23*_d__adI11_2__W1_2 - Iinv_33*_d__adI11_3__W1_2 - Iinv_34*_d__adI11_4__W1_2 - Iinv_35*_d__adI11_5__W1_2 + _d__br13_3__W1_2
-    del _d__br13_3__W1_2
-    _d__2nab14_3__W1_3 = -Iinv_03*_d__adI11_0__W1_3 - Iinv_13*_d__adI11_1__W1_3 - Iinv_23*_d__adI11_2__W1_3 - Iinv_33*_d__adI11_3__W1_3 - Iinv_34*_d__adI11_4__W1_3 - Iinv_35*_d__adI11_5__W1_3
-    _d__2nab14_3__W1_4 = -Iinv_03*_d__adI11_0__W1_4 - Iinv_13*_d__adI11_1__W1_4 - Iinv_23*_d__adI11_2__W1_4 - Iinv_33*_d__adI11_3__W1_4 - Iinv_34*_d__adI11_4__W1_4 - Iinv_35*_d__adI11_5__W1_4 + _d__br13_3__W1_4
-    del _d__br13_3__W1_4
-    _d__2nab14_3__W1_5 = -Iinv_03*_d__adI11_0__W1_5 - Iinv_13*_d__adI11_1__W1_5 - Iinv_23*_d__adI11_2__W1_5 - Iinv_33*_d__adI11_3__W1_5 - Iinv_34*_d__adI11_4__W1_5 - Iinv_35*_d__adI11_5__W1_5 + _d__br13_3__W1_5
-    del _d__br13_3__W1_5
-    _d__2nab14_4__W1_0 = -Iinv_04*_d__adI11_0__W1_0 - Iinv_14*_d__adI11_1__W1_0 - Iinv_24*_d__adI11_2__W1_0 - Iinv_34*_d__adI11_3__W1_0 - Iinv_44*_d__adI11_4__W1_0 - Iinv_45*_d__adI11_5__W1_0 + _d__br13_4__W1_0
-    del _d__br13_4__W1_0
-    _d__2nab14_4__W1_1 = -Iinv_04*_d__adI11_0__W1_1 - Iinv_14*_d__adI11_1__W1_1 - Iinv_24*_d__adI11_2__W1_1 - Iinv_34*_d__adI11_3__W1_1 - Iinv_44*_d__adI11_4__W1_1 - Iinv_45*_d__adI11_5__W1_1
-    _d__2nab14_4__W1_2 = -Iinv_04*_d__adI11_0__W1_2 - Iinv_14*_d__adI11_1__W1_2 - Iinv_24*_d__adI11_2__W1_2 - Iinv_34*_d__adI11_3__W1_2 - Iinv_44*_d__adI11_4__W1_2 - Iinv_45*_d__adI11_5__W1_2 + _d__br13_4__W1_2
-    del _d__br13_4__W1_2
-    _d__2nab14_4__W1_3 = -Iinv_04*_d__adI11_0__W1_3 - Iinv_14*_d__adI11_1__W1_3 - Iinv_24*_d__adI11_2__W1_3 - Iinv_34*_d__adI11_3__W1_3 - Iinv_44*_d__adI11_4__W1_3 - Iinv_45*_d__adI11_5__W1_3 + _d__br13_4__W1_3
-    del _d__br13_4__W1_3
-    _d__2nab14_4__W1_4 = -Iinv_04*_d__adI11_0__W1_4 - Iinv_14*_d__adI11_1__W1_4 - Iinv_24*_d__adI11_2__W1_4 - Iinv_34*_d__adI11_3__W1_4 - Iinv_44*_d__adI11_4__W1_4 - Iinv_45*_d__adI11_5__W1_4
-    _d__2nab14_4__W1_5 = -Iinv_04*_d__adI11_0__W1_5 - Iinv_14*_d__adI11_1__W1_5 - Iinv_24*_d__adI11_2__W1_5 - Iinv_34*_d__adI11_3__W1_5 - Iinv_44*_d__adI11_4__W1_5 - Iinv_45*_d__adI11_5__W1_5 + _d__br13_4__W1_5
-    del _d__br13_4__W1_5
-    _d__2nab14_5__W1_0 = -Iinv_05*_d__adI11_0__W1_0 - Iinv_15*_d__adI11_1__W1_0 - Iinv_25*_d__adI11_2__W1_0 - Iinv_35*_d__adI11_3__W1_0 - Iinv_45*_d__adI11_4__W1_0 - Iinv_55*_d__adI11_5__W1_0 + _d__br13_5__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__adI11_3__W1_0, _d__adI11_4__W1_0, _d__adI11_5__W1_0, _d__br13_5__W1_0
-    _d__2nab14_5__W1_1 = -Iinv_05*_d__adI11_0__W1_1 - Iinv_15*_d__adI11_1__W1_1 - Iinv_25*_d__adI11_2__W1_1 - Iinv_35*_d__adI11_3__W1_1 - Iinv_45*_d__adI11_4__W1_1 - Iinv_55*_d__adI11_5__W1_1 + _d__br13_5__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__adI11_3__W1_1, _d__adI11_4__W1_1, _d__adI11_5__W1_1, _d__br13_5__W1_1
-    _d__2nab14_5__W1_2 = -Iinv_05*_d__adI11_0__W1_2 - Iinv_15*_d__adI11_1__W1_2 - Iinv_25*_d__adI11_2__W1_2 - Iinv_35*_d__adI11_3__W1_2 - Iinv_45*_d__adI11_4__W1_2 - Iinv_55*_d__adI11_5__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2, _d__adI11_3__W1_2, _d__adI11_4__W1_2, _d__adI11_5__W1_2
-    _d__2nab14_5__W1_3 = -Iinv_05*_d__adI11_0__W1_3 - Iinv_15*_d__adI11_1__W1_3 - Iinv_25*_d__adI11_2__W1_3 - Iinv_35*_d__adI11_3__W1_3 - Iinv_45*_d__adI11_4__W1_3 - Iinv_55*_d__adI11_5__W1_3 + _d__br13_5__W1_3
-    del _d__adI11_0__W1_3, _d__adI11_1__W1_3, _d__adI11_2__W1_3, _d__adI11_3__W1_3, _d__adI11_4__W1_3, _d__adI11_5__W1_3, _d__br13_5__W1_3
-    _d__2nab14_5__W1_4 = -Iinv_05*_d__adI11_0__W1_4 - Iinv_15*_d__adI11_1__W1_4 - Iinv_25*_d__adI11_2__W1_4 - Iinv_35*_d__adI11_3__W1_4 - Iinv_45*_d__adI11_4__W1_4 - Iinv_55*_d__adI11_5__W1_4 + _d__br13_5__W1_4
-    del _d__adI11_0__W1_4, _d__adI11_1__W1_4, _d__adI11_2__W1_4, _d__adI11_3__W1_4, _d__adI11_4__W1_4, _d__adI11_5__W1_4, _d__br13_5__W1_4
-    _d__2nab14_5__W1_5 = -Iinv_05*_d__adI11_0__W1_5 - Iinv_15*_d__adI11_1__W1_5 - Iinv_25*_d__adI11_2__W1_5 - Iinv_35*_d__adI11_3__W1_5 - Iinv_45*_d__adI11_4__W1_5 - Iinv_55*_d__adI11_5__W1_5
-    del _d__adI11_0__W1_5, _d__adI11_1__W1_5, _d__adI11_2__W1_5, _d__adI11_3__W1_5, _d__adI11_4__W1_5, _d__adI11_5__W1_5
-    _d__Ib15_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
-    _d__Ib15_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
-    _d__Ib15_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
-    _d__Ib15_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
-    _d__Ib15_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
-    _d__Ib15_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
-    _d__Ib15_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
-    _d__Ib15_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
-    _d__Ib15_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
-    _d__Ib15_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
-    _d__Ib15_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
-    _d__Ib15_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
-    _d__Ib15_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
-    _d__Ib15_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
-    _d__Ib15_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
-    _d__Ib15_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
-    _d__Ib15_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
-    _d__Ib15_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
-    _d__Ib15_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
-    _d__Ib15_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
-    _d__Ib15_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
-    _d__Ib15_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
-    _d__Ib15_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
-    _d__Ib15_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
-    _d__Ib15_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
-    _d__Ib15_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
-    _d__Ib15_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
-    _d__Ib15_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
-    _d__Ib15_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
-    _d__Ib15_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
-    _d__Ib15_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
-    _d__Ib15_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
-    _d__Ib15_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
-    _d__Ib15_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - W0_4*_d__Ib15_5__W1_0 + W0_5*_d__Ib15_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - W0_4*_d__Ib15_5__W1_1 + W0_5*_d__Ib15_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 - W0_4*_d__Ib15_5__W1_2 + W0_5*_d__Ib15_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
-    _d__adI15_0__W1_3 = -W0_1*_d__Ib15_2__W1_3 + W0_2*_d__Ib15_1__W1_3 - W0_4*_d__Ib15_5__W1_3 + W0_5*_d__Ib15_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
-    _d__adI15_0__W1_4 = -W0_1*_d__Ib15_2__W1_4 + W0_2*_d__Ib15_1__W1_4 - W0_4*_d__Ib15_5__W1_4 + W0_5*_d__Ib15_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
-    _d__adI15_0__W1_5 = -W0_1*_d__Ib15_2__W1_5 + W0_2*_d__Ib15_1__W1_5 - W0_4*_d__Ib15_5__W1_5 + W0_5*_d__Ib15_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0 - W0_2*_d__Ib15_0__W1_0 + W0_3*_d__Ib15_5__W1_0 - W0_5*_d__Ib15_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1 - W0_2*_d__Ib15_0__W1_1 + W0_3*_d__Ib15_5__W1_1 - W0_5*_d__Ib15_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2 - W0_2*_d__Ib15_0__W1_2 + W0_3*_d__Ib15_5__W1_2 - W0_5*_d__Ib15_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
-    del _Ib0_2, _d__Ib15_2__W1_2
-    _d__adI15_1__W1_3 = W0_0*_d__Ib15_2__W1_3 - W0_2*_d__Ib15_0__W1_3 + W0_3*_d__Ib15_5__W1_3 - W0_5*_d__Ib15_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
-    del _d__Ib15_2__W1_3
-    _d__adI15_1__W1_4 = W0_0*_d__Ib15_2__W1_4 - W0_2*_d__Ib15_0__W1_4 + W0_3*_d__Ib15_5__W1_4 - W0_5*_d__Ib15_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
-    del _d__Ib15_2__W1_4
-    _d__adI15_1__W1_5 = W0_0*_d__Ib15_2__W1_5 - W0_2*_d__Ib15_0__W1_5 + W0_3*_d__Ib15_5__W1_5 - W0_5*_d__Ib15_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
-    del _d__Ib15_2__W1_5
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0 + W0_1*_d__Ib15_0__W1_0 - W0_3*_d__Ib15_4__W1_0 + W0_4*_d__Ib15_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
-    del _d__Ib15_0__W1_0, _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1 + W0_1*_d__Ib15_0__W1_1 - W0_3*_d__Ib15_4__W1_1 + W0_4*_d__Ib15_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
-    del _d__Ib15_0__W1_1, _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2 + W0_1*_d__Ib15_0__W1_2 - W0_3*_d__Ib15_4__W1_2 + W0_4*_d__Ib15_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib15_0__W1_2, _d__Ib15_1__W1_2
-    _d__adI15_2__W1_3 = -W0_0*_d__Ib15_1__W1_3 + W0_1*_d__Ib15_0__W1_3 - W0_3*_d__Ib15_4__W1_3 + W0_4*_d__Ib15_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
-    del _d__Ib15_0__W1_3, _d__Ib15_1__W1_3
-    _d__adI15_2__W1_4 = -W0_0*_d__Ib15_1__W1_4 + W0_1*_d__Ib15_0__W1_4 - W0_3*_d__Ib15_4__W1_4 + W0_4*_d__Ib15_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
-    del _d__Ib15_0__W1_4, _d__Ib15_1__W1_4
-    _d__adI15_2__W1_5 = -W0_0*_d__Ib15_1__W1_5 + W0_1*_d__Ib15_0__W1_5 - W0_3*_d__Ib15_4__W1_5 + W0_4*_d__Ib15_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
-    del _d__Ib15_0__W1_5, _d__Ib15_1__W1_5
-    _d__adI15_3__W1_0 = -W0_1*_d__Ib15_5__W1_0 + W0_2*_d__Ib15_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
-    _d__adI15_3__W1_1 = -W0_1*_d__Ib15_5__W1_1 + W0_2*_d__Ib15_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
-    _d__adI15_3__W1_2 = -W0_1*_d__Ib15_5__W1_2 + W0_2*_d__Ib15_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
-    _d__adI15_3__W1_3 = -W0_1*_d__Ib15_5__W1_3 + W0_2*_d__Ib15_4__W1_3
-    _d__adI15_3__W1_4 = -W0_1*_d__Ib15_5__W1_4 + W0_2*_d__Ib15_4__W1_4
-    _d__adI15_3__W1_5 = -W0_1*_d__Ib15_5__W1_5 + W0_2*_d__Ib15_4__W1_5
-    _d__adI15_4__W1_0 = W0_0*_d__Ib15_5__W1_0 - W0_2*_d__Ib15_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
-    del _d__Ib15_5__W1_0
-    _d__adI15_4__W1_1 = W0_0*_d__Ib15_5__W1_1 - W0_2*_d__Ib15_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
-    del _d__Ib15_5__W1_1
-    _d__adI15_4__W1_2 = W0_0*_d__Ib15_5__W1_2 - W0_2*_d__Ib15_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
-    del _Ib0_5, _d__Ib15_5__W1_2
-    _d__adI15_4__W1_3 = W0_0*_d__Ib15_5__W1_3 - W0_2*_d__Ib15_3__W1_3
-    del _d__Ib15_5__W1_3
-    _d__adI15_4__W1_4 = W0_0*_d__Ib15_5__W1_4 - W0_2*_d__Ib15_3__W1_4
-    del _d__Ib15_5__W1_4
-    _d__adI15_4__W1_5 = W0_0*_d__Ib15_5__W1_5 - W0_2*_d__Ib15_3__W1_5
-    del _d__Ib15_5__W1_5
-    _d__adI15_5__W1_0 = -W0_0*_d__Ib15_4__W1_0 + W0_1*_d__Ib15_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
-    del _d__Ib15_3__W1_0, _d__Ib15_4__W1_0
-    _d__adI15_5__W1_1 = -W0_0*_d__Ib15_4__W1_1 + W0_1*_d__Ib15_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
-    del _d__Ib15_3__W1_1, _d__Ib15_4__W1_1
-    _d__adI15_5__W1_2 = -W0_0*_d__Ib15_4__W1_2 + W0_1*_d__Ib15_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib15_3__W1_2, _d__Ib15_4__W1_2
-    _d__adI15_5__W1_3 = -W0_0*_d__Ib15_4__W1_3 + W0_1*_d__Ib15_3__W1_3
-    del _d__Ib15_3__W1_3, _d__Ib15_4__W1_3
-    _d__adI15_5__W1_4 = -W0_0*_d__Ib15_4__W1_4 + W0_1*_d__Ib15_3__W1_4
-    del _d__Ib15_3__W1_4, _d__Ib15_4__W1_4
-    _d__adI15_5__W1_5 = -W0_0*_d__Ib15_4__W1_5 + W0_1*_d__Ib15_3__W1_5
-    del _d__Ib15_3__W1_5, _d__Ib15_4__W1_5
-    _d__br17_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
-    _d__br17_0__W1_1 = W0_1*_d__br3_2__W1_1
-    _d__br17_0__W1_2 = -W0_2*_d__br3_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
-    _d__br17_1__W1_2 = W0_2*_d__br3_0__W1_2
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    _d__br17_2__W1_1 = -W0_1*_d__br3_0__W1_1
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
-    _d__br17_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
-    _d__br17_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
-    _d__br17_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
-    _d__br17_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
-    _d__br17_3__W1_4 = W0_1*_d__br3_5__W1_4
-    _d__br17_3__W1_5 = -W0_2*_d__br3_4__W1_5
-    _d__br17_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
-    del _d__br3_2__W1_0, _d__br3_5__W1_0
-    _d__br17_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
-    del _d__br3_2__W1_1, _d__br3_5__W1_1
-    _d__br17_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
-    _d__br17_4__W1_3 = -W0_0*_d__br3_5__W1_3
-    del _d__br3_5__W1_3
-    _d__br17_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
-    del _d__br3_5__W1_4
-    _d__br17_4__W1_5 = W0_2*_d__br3_3__W1_5
-    _d__br17_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
-    del _d__br3_1__W1_0, _d__br3_4__W1_0
-    _d__br17_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
-    del _d__br3_0__W1_1, _d__br3_3__W1_1
-    _d__br17_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
-    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
-    _d__br17_5__W1_3 = W0_0*_d__br3_4__W1_3
-    del _d__br3_4__W1_3
-    _d__br17_5__W1_4 = -W0_1*_d__br3_3__W1_4
-    del _d__br3_3__W1_4
-    _d__br17_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
     del _d__br3_3__W1_5, _d__br3_4__W1_5
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0 - Iinv_03*_d__adI15_3__W1_0 - Iinv_04*_d__adI15_4__W1_0 - Iinv_05*_d__adI15_5__W1_0 + _d__br17_0__W1_0
-    del _d__br17_0__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1 - Iinv_03*_d__adI15_3__W1_1 - Iinv_04*_d__adI15_4__W1_1 - Iinv_05*_d__adI15_5__W1_1 + _d__br17_0__W1_1
-    del _d__br17_0__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2 - Iinv_03*_d__adI15_3__W1_2 - Iinv_04*_d__adI15_4__W1_2 - Iinv_05*_d__adI15_5__W1_2 + _d__br17_0__W1_2
-    del _d__br17_0__W1_2
-    _d__2nab18_0__W1_3 = -Iinv_00*_d__adI15_0__W1_3 - Iinv_01*_d__adI15_1__W1_3 - Iinv_02*_d__adI15_2__W1_3 - Iinv_03*_d__adI15_3__W1_3 - Iinv_04*_d__adI15_4__W1_3 - Iinv_05*_d__adI15_5__W1_3
-    _d__2nab18_0__W1_4 = -Iinv_00*_d__adI15_0__W1_4 - Iinv_01*_d__adI15_1__W1_4 - Iinv_02*_d__adI15_2__W1_4 - Iinv_03*_d__adI15_3__W1_4 - Iinv_04*_d__adI15_4__W1_4 - Iinv_05*_d__adI15_5__W1_4
-    _d__2nab18_0__W1_5 = -Iinv_00*_d__adI15_0__W1_5 - Iinv_01*_d__adI15_1__W1_5 - Iinv_02*_d__adI15_2__W1_5 - Iinv_03*_d__adI15_3__W1_5 - Iinv_04*_d__adI15_4__W1_5 - Iinv_05*_d__adI15_5__W1_5
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 - Iinv_13*_d__adI15_3__W1_0 - Iinv_14*_d__adI15_4__W1_0 - Iinv_15*_d__adI15_5__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 - Iinv_13*_d__adI15_3__W1_1 - Iinv_14*_d__adI15_4__W1_1 - Iinv_15*_d__adI15_5__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2 - Iinv_13*_d__adI15_3__W1_2 - Iinv_14*_d__adI15_4__W1_2 - Iinv_15*_d__adI15_5__W1_2 + _d__br17_1__W1_2
-    del _d__br17_1__W1_2
-    _d__2nab18_1__W1_3 = -Iinv_01*_d__adI15_0__W1_3 - Iinv_11*_d__adI15_1__W1_3 - Iinv_12*_d__adI15_2__W1_3 - Iinv_13*_d__adI15_3__W1_3 - Iinv_14*_d__adI15_4__W1_3 - Iinv_15*_d__adI15_5__W1_3
-    _d__2nab18_1__W1_4 = -Iinv_01*_d__adI15_0__W1_4 - Iinv_11*_d__adI15_1__W1_4 - Iinv_12*_d__adI15_2__W1_4 - Iinv_13*_d__adI15_3__W1_4 - Iinv_14*_d__adI15_4__W1_4 - Iinv_15*_d__adI15_5__W1_4
-    _d__2nab18_1__W1_5 = -Iinv_01*_d__adI15_0__W1_5 - Iinv_11*_d__adI15_1__W1_5 - Iinv_12*_d__adI15_2__W1_5 - Iinv_13*_d__adI15_3__W1_5 - Iinv_14*_d__adI15_4__W1_5 - Iinv_15*_d__adI15_5__W1_5
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 - Iinv_23*_d__adI15_3__W1_0 - Iinv_24*_d__adI15_4__W1_0 - Iinv_25*_d__adI15_5__W1_0 + _d__br17_2__W1_0
-    del _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1 - Iinv_23*_d__adI15_3__W1_1 - Iinv_24*_d__adI15_4__W1_1 - Iinv_25*_d__adI15_5__W1_1 + _d__br17_2__W1_1
-    del _d__br17_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 - Iinv_23*_d__adI15_3__W1_2 - Iinv_24*_d__adI15_4__W1_2 - Iinv_25*_d__adI15_5__W1_2 + _d__br17_2__W1_2
-    del _d__br17_2__W1_2
-    _d__2nab18_2__W1_3 = -Iinv_02*_d__adI15_0__W1_3 - Iinv_12*_d__adI15_1__W1_3 - Iinv_22*_d__adI15_2__W1_3 - Iinv_23*_d__adI15_3__W1_3 - Iinv_24*_d__adI15_4__W1_3 - Iinv_25*_d__adI15_5__W1_3
-    _d__2nab18_2__W1_4 = -Iinv_02*_d__adI15_0__W1_4 - Iinv_12*_d__adI15_1__W1_4 - Iinv_22*_d__adI15_2__W1_4 - Iinv_23*_d__adI15_3__W1_4 - Iinv_24*_d__adI15_4__W1_4 - Iinv_25*_d__adI15_5__W1_4
-    _d__2nab18_2__W1_5 = -Iinv_02*_d__adI15_0__W1_5 - Iinv_12*_d__adI15_1__W1_5 - Iinv_22*_d__adI15_2__W1_5 - Iinv_23*_d__adI15_3__W1_5 - Iinv_24*_d__adI15_4__W1_5 - Iinv_25*_d__adI15_5__W1_5
-    _d__2nab18_3__W1_0 = -Iinv_03*_d__adI15_0__W1_0 - Iinv_13*_d__adI15_1__W1_0 - Iinv_23*_d__adI15_2__W1_0 - Iinv_33*_d__adI15_3__W1_0 - Iinv_34*_d__adI15_4__W1_0 - Iinv_35*_d__adI15_5__W1_0 + _d__br17_3__W1_0
-    del _d__br17_3__W1_0
-    _d__2nab18_3__W1_1 = -Iinv_03*_d__adI15_0__W1_1 - Iinv_13*_d__adI15_1__W1_1 - Iinv_23*_d__adI15_2__W1_1 - Iinv_33*_d__adI15_3__W1_1 - Iinv_34*_d__adI15_4__W1_1 - Iinv_35*_d__adI15_5__W1_1 + _d__br17_3__W1_1
-    del _d__br17_3__W1_1
-    _d__2nab18_3__W1_2 = -Iinv_03*_d__adI15_0__W1_2 - Iinv_13*_d__adI15_1__W1_2 - Iinv_23*_d__adI15_2__W1_2 - Iinv_33*_d__adI15_3__W1_2 - Iinv_34*_d__adI15_4__W1_2 - Iinv_35*_d__adI15_5__W1_2 + _d__br17_3__W1_2
-    del _d__br17_3__W1_2
-    _d__2nab18_3__W1_3 = -Iinv_03*_d__adI15_0__W1_3 - Iinv_13*_d__adI15_1__W1_3 - Iinv_23*_d__adI15_2__W1_3 - Iinv_33*_d__adI15_3__W1_3 - Iinv_34*_d__adI15_4__W1_3 - Iinv_35*_d__adI15_5__W1_3 + _d__br17_3__W1_3
-    del _d__br17_3__W1_3
-    _d__2nab18_3__W1_4 = -Iinv_03*_d__adI15_0__W1_4 - Iinv_13*_d__adI15_1__W1_4 - Iinv_23*_d__adI15_2__W1_4 - Iinv_33*_d__adI15_3__W1_4 - Iinv_34*_d__adI15_4__W1_4 - Iinv_35*_d__adI15_5__W1_4 + _d__br17_3__W1_4
-    del _d__br17_3__W1_4
-    _d__2nab18_3__W1_5 = -Iinv_03*_d__adI15_0__W1_5 - Iinv_13*_d__adI15_1__W1_5 - Iinv_23*_d__adI15_2__W1_5 - Iinv_33*_d__adI15_3__W1_5 - Iinv_34*_d__adI15_4__W1_5 - Iinv_35*_d__adI15_5__W1_5 + _d__br17_3__W1_5
-    del _d__br17_3__W1_5
-    _d__2nab18_4__W1_0 = -Iinv_04*_d__adI15_0__W1_0 - Iinv_14*_d__adI15_1__W1_0 - Iinv_24*_d__adI15_2__W1_0 - Iinv_34*_d__adI15_3__W1_0 - Iinv_44*_d__adI15_4__W1_0 - Iinv_45*_d__adI15_5__W1_0 + _d__br17_4__W1_0
-    del _d__br17_4__W1_0
-    _d__2nab18_4__W1_1 = -Iinv_04*_d__adI15_0__W1_1 - Iinv_14*_d__adI15_1__W1_1 - Iinv_24*_d__adI15_2__W1_1 - Iinv_34*_d__adI15_3__W1_1 - Iinv_44*_d__adI15_4__W1_1 - Iinv_45*_d__adI15_5__W1_1 + _d__br17_4__W1_1
-    del _d__br17_4__W1_1
-    _d__2nab18_4__W1_2 = -Iinv_04*_d__adI15_0__W1_2 - Iinv_14*_d__adI15_1__W1_2 - Iinv_24*_d__adI15_2__W1_2 - Iinv_34*_d__adI15_3__W1_2 - Iinv_44*_d__adI15_4__W1_2 - Iinv_45*_d__adI15_5__W1_2 + _d__br17_4__W1_2
-    del _d__br17_4__W1_2
-    _d__2nab18_4__W1_3 = -Iinv_04*_d__adI15_0__W1_3 - Iinv_14*_d__adI15_1__W1_3 - Iinv_24*_d__adI15_2__W1_3 - Iinv_34*_d__adI15_3__W1_3 - Iinv_44*_d__adI15_4__W1_3 - Iinv_45*_d__adI15_5__W1_3 + _d__br17_4__W1_3
-    del _d__br17_4__W1_3
-    _d__2nab18_4__W1_4 = -Iinv_04*_d__adI15_0__W1_4 - Iinv_14*_d__adI15_1__W1_4 - Iinv_24*_d__adI15_2__W1_4 - Iinv_34*_d__adI15_3__W1_4 - Iinv_44*_d__adI15_4__W1_4 - Iinv_45*_d__adI15_5__W1_4 + _d__br17_4__W1_4
-    del _d__br17_4__W1_4
-    _d__2nab18_4__W1_5 = -Iinv_04*_d__adI15_0__W1_5 - Iinv_14*_d__adI15_1__W1_5 - Iinv_24*_d__adI15_2__W1_5 - Iinv_34*_d__adI15_3__W1_5 - Iinv_44*_d__adI15_4__W1_5 - Iinv_45*_d__adI15_5__W1_5 + _d__br17_4__W1_5
-    del _d__br17_4__W1_5
-    _d__2nab18_5__W1_0 = -Iinv_05*_d__adI15_0__W1_0 - Iinv_15*_d__adI15_1__W1_0 - Iinv_25*_d__adI15_2__W1_0 - Iinv_35*_d__adI15_3__W1_0 - Iinv_45*_d__adI15_4__W1_0 - Iinv_55*_d__adI15_5__W1_0 + _d__br17_5__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__adI15_3__W1_0, _d__adI15_4__W1_0, _d__adI15_5__W1_0, _d__br17_5__W1_0
-    _d__2nab18_5__W1_1 = -Iinv_05*_d__adI15_0__W1_1 - Iinv_15*_d__adI15_1__W1_1 - Iinv_25*_d__adI15_2__W1_1 - Iinv_35*_d__adI15_3__W1_1 - Iinv_45*_d__adI15_4__W1_1 - Iinv_55*_d__adI15_5__W1_1 + _d__br17_5__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1, _d__adI15_3__W1_1, _d__adI15_4__W1_1, _d__adI15_5__W1_1, _d__br17_5__W1_1
-    _d__2nab18_5__W1_2 = -Iinv_05*_d__adI15_0__W1_2 - Iinv_15*_d__adI15_1__W1_2 - Iinv_25*_d__adI15_2__W1_2 - Iinv_35*_d__adI15_3__W1_2 - Iinv_45*_d__adI15_4__W1_2 - Iinv_55*_d__adI15_5__W1_2 + _d__br17_5__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__adI15_3__W1_2, _d__adI15_4__W1_2, _d__adI15_5__W1_2, _d__br17_5__W1_2
-    _d__2nab18_5__W1_3 = -Iinv_05*_d__adI15_0__W1_3 - Iinv_15*_d__adI15_1__W1_3 - Iinv_25*_d__adI15_2__W1_3 - Iinv_35*_d__adI15_3__W1_3 - Iinv_45*_d__adI15_4__W1_3 - Iinv_55*_d__adI15_5__W1_3 + _d__br17_5__W1_3
-    del _d__adI15_0__W1_3, _d__adI15_1__W1_3, _d__adI15_2__W1_3, _d__adI15_3__W1_3, _d__adI15_4__W1_3, _d__adI15_5__W1_3, _d__br17_5__W1_3
-    _d__2nab18_5__W1_4 = -Iinv_05*_d__adI15_0__W1_4 - Iinv_15*_d__adI15_1__W1_4 - Iinv_25*_d__adI15_2__W1_4 - Iinv_35*_d__adI15_3__W1_4 - Iinv_45*_d__adI15_4__W1_4 - Iinv_55*_d__adI15_5__W1_4 + _d__br17_5__W1_4
-    del _d__adI15_0__W1_4, _d__adI15_1__W1_4, _d__adI15_2__W1_4, _d__adI15_3__W1_4, _d__adI15_4__W1_4, _d__adI15_5__W1_4, _d__br17_5__W1_4
-    _d__2nab18_5__W1_5 = -Iinv_05*_d__adI15_0__W1_5 - Iinv_15*_d__adI15_1__W1_5 - Iinv_25*_d__adI15_2__W1_5 - Iinv_35*_d__adI15_3__W1_5 - Iinv_45*_d__adI15_4__W1_5 - Iinv_55*_d__adI15_5__W1_5 + _d__br17_5__W1_5
-    del _d__adI15_0__W1_5, _d__adI15_1__W1_5, _d__adI15_2__W1_5, _d__adI15_3__W1_5, _d__adI15_4__W1_5, _d__adI15_5__W1_5, _d__br17_5__W1_5
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_0__W1_3 = -0.5*_d__2nab14_0__W1_3 - 0.5*_d__2nab18_0__W1_3 + (0.5)*_d__2nab8_0__W1_3
-    del _d__2nab8_0__W1_3, _d__2nab14_0__W1_3, _d__2nab18_0__W1_3
-    _d__top_0__W1_4 = -0.5*_d__2nab14_0__W1_4 - 0.5*_d__2nab18_0__W1_4 + (0.5)*_d__2nab8_0__W1_4
-    del _d__2nab8_0__W1_4, _d__2nab14_0__W1_4, _d__2nab18_0__W1_4
-    _d__top_0__W1_5 = -0.5*_d__2nab14_0__W1_5 - 0.5*_d__2nab18_0__W1_5 + (0.5)*_d__2nab8_0__W1_5
-    del _d__2nab8_0__W1_5, _d__2nab14_0__W1_5, _d__2nab18_0__W1_5
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_1__W1_3 = -0.5*_d__2nab14_1__W1_3 - 0.5*_d__2nab18_1__W1_3 + (0.5)*_d__2nab8_1__W1_3
-    del _d__2nab8_1__W1_3, _d__2nab14_1__W1_3, _d__2nab18_1__W1_3
-    _d__top_1__W1_4 = -0.5*_d__2nab14_1__W1_4 - 0.5*_d__2nab18_1__W1_4 + (0.5)*_d__2nab8_1__W1_4
-    del _d__2nab8_1__W1_4, _d__2nab14_1__W1_4, _d__2nab18_1__W1_4
-    _d__top_1__W1_5 = -0.5*_d__2nab14_1__W1_5 - 0.5*_d__2nab18_1__W1_5 + (0.5)*_d__2nab8_1__W1_5
-    del _d__2nab8_1__W1_5, _d__2nab14_1__W1_5, _d__2nab18_1__W1_5
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
-    _d__top_2__W1_3 = -0.5*_d__2nab14_2__W1_3 - 0.5*_d__2nab18_2__W1_3 + (0.5)*_d__2nab8_2__W1_3
-    del _d__2nab8_2__W1_3, _d__2nab14_2__W1_3, _d__2nab18_2__W1_3
-    _d__top_2__W1_4 = -0.5*_d__2nab14_2__W1_4 - 0.5*_d__2nab18_2__W1_4 + (0.5)*_d__2nab8_2__W1_4
-    del _d__2nab8_2__W1_4, _d__2nab14_2__W1_4, _d__2nab18_2__W1_4
-    _d__top_2__W1_5 = -0.5*_d__2nab14_2__W1_5 - 0.5*_d__2nab18_2__W1_5 + (0.5)*_d__2nab8_2__W1_5
-    del _d__2nab8_2__W1_5, _d__2nab14_2__W1_5, _d__2nab18_2__W1_5
-    _d__top_3__W1_0 = -0.5*_d__2nab14_3__W1_0 - 0.5*_d__2nab18_3__W1_0 + (0.5)*_d__2nab8_3__W1_0
-    del _d__2nab8_3__W1_0, _d__2nab14_3__W1_0, _d__2nab18_3__W1_0
-    _d__top_3__W1_1 = -0.5*_d__2nab14_3__W1_1 - 0.5*_d__2nab18_3__W1_1 + (0.5)*_d__2nab8_3__W1_1
-    del _d__2nab8_3__W1_1, _d__2nab14_3__W1_1, _d__2nab18_3__W1_1
-    _d__top_3__W1_2 = -0.5*_d__2nab14_3__W1_2 - 0.5*_d__2nab18_3__W1_2 + (0.5)*_d__2nab8_3__W1_2
-    del _d__2nab8_3__W1_2, _d__2nab14_3__W1_2, _d__2nab18_3__W1_2
-    _d__top_3__W1_3 = -0.5*_d__2nab14_3__W1_3 - 0.5*_d__2nab18_3__W1_3 + (0.5)*_d__2nab8_3__W1_3
-    del _d__2nab8_3__W1_3, _d__2nab14_3__W1_3, _d__2nab18_3__W1_3
-    _d__top_3__W1_4 = -0.5*_d__2nab14_3__W1_4 - 0.5*_d__2nab18_3__W1_4 + (0.5)*_d__2nab8_3__W1_4
-    del _d__2nab8_3__W1_4, _d__2nab14_3__W1_4, _d__2nab18_3__W1_4
-    _d__top_3__W1_5 = -0.5*_d__2nab14_3__W1_5 - 0.5*_d__2nab18_3__W1_5 + (0.5)*_d__2nab8_3__W1_5
-    del _d__2nab8_3__W1_5, _d__2nab14_3__W1_5, _d__2nab18_3__W1_5
-    _d__top_4__W1_0 = -0.5*_d__2nab14_4__W1_0 - 0.5*_d__2nab18_4__W1_0 + (0.5)*_d__2nab8_4__W1_0
-    del _d__2nab8_4__W1_0, _d__2nab14_4__W1_0, _d__2nab18_4__W1_0
-    _d__top_4__W1_1 = -0.5*_d__2nab14_4__W1_1 - 0.5*_d__2nab18_4__W1_1 + (0.5)*_d__2nab8_4__W1_1
-    del _d__2nab8_4__W1_1, _d__2nab14_4__W1_1, _d__2nab18_4__W1_1
-    _d__top_4__W1_2 = -0.5*_d__2nab14_4__W1_2 - 0.5*_d__2nab18_4__W1_2 + (0.5)*_d__2nab8_4__W1_2
-    del _d__2nab8_4__W1_2, _d__2nab14_4__W1_2, _d__2nab18_4__W1_2
-    _d__top_4__W1_3 = -0.5*_d__2nab14_4__W1_3 - 0.5*_d__2nab18_4__W1_3 + (0.5)*_d__2nab8_4__W1_3
-    del _d__2nab8_4__W1_3, _d__2nab14_4__W1_3, _d__2nab18_4__W1_3
-    _d__top_4__W1_4 = -0.5*_d__2nab14_4__W1_4 - 0.5*_d__2nab18_4__W1_4 + (0.5)*_d__2nab8_4__W1_4
-    del _d__2nab8_4__W1_4, _d__2nab14_4__W1_4, _d__2nab18_4__W1_4
-    _d__top_4__W1_5 = -0.5*_d__2nab14_4__W1_5 - 0.5*_d__2nab18_4__W1_5 + (0.5)*_d__2nab8_4__W1_5
-    del _d__2nab8_4__W1_5, _d__2nab14_4__W1_5, _d__2nab18_4__W1_5
-    _d__top_5__W1_0 = -0.5*_d__2nab14_5__W1_0 - 0.5*_d__2nab18_5__W1_0 + (0.5)*_d__2nab8_5__W1_0
-    del _d__2nab8_5__W1_0, _d__2nab14_5__W1_0, _d__2nab18_5__W1_0
-    _d__top_5__W1_1 = -0.5*_d__2nab14_5__W1_1 - 0.5*_d__2nab18_5__W1_1 + (0.5)*_d__2nab8_5__W1_1
-    del _d__2nab8_5__W1_1, _d__2nab14_5__W1_1, _d__2nab18_5__W1_1
-    _d__top_5__W1_2 = -0.5*_d__2nab14_5__W1_2 - 0.5*_d__2nab18_5__W1_2 + (0.5)*_d__2nab8_5__W1_2
-    del _d__2nab8_5__W1_2, _d__2nab14_5__W1_2, _d__2nab18_5__W1_2
-    _d__top_5__W1_3 = -0.5*_d__2nab14_5__W1_3 - 0.5*_d__2nab18_5__W1_3 + (0.5)*_d__2nab8_5__W1_3
-    del _d__2nab8_5__W1_3, _d__2nab14_5__W1_3, _d__2nab18_5__W1_3
-    _d__top_5__W1_4 = -0.5*_d__2nab14_5__W1_4 - 0.5*_d__2nab18_5__W1_4 + (0.5)*_d__2nab8_5__W1_4
-    del _d__2nab8_5__W1_4, _d__2nab14_5__W1_4, _d__2nab18_5__W1_4
-    _d__top_5__W1_5 = -0.5*_d__2nab14_5__W1_5 - 0.5*_d__2nab18_5__W1_5 + (0.5)*_d__2nab8_5__W1_5
-    del _d__2nab8_5__W1_5, _d__2nab14_5__W1_5, _d__2nab18_5__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x365 = (0.5)*_d__2top_5__W1_5
+    del _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x366 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x367 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x368 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    del x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x369 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x370 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x371 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         1.0,
         1.0,
@@ -6735,12 +6347,6 @@ def _stage_jac_core(y, I, Iinv):
         x267,
         x268,
         x269,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x270,
         x271,
         x272,
@@ -6753,12 +6359,6 @@ def _stage_jac_core(y, I, Iinv):
         x279,
         x280,
         x281,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x282,
         x283,
         x284,
@@ -6771,12 +6371,6 @@ def _stage_jac_core(y, I, Iinv):
         x291,
         x292,
         x293,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x294,
         x295,
         x296,
@@ -6789,12 +6383,6 @@ def _stage_jac_core(y, I, Iinv):
         x303,
         x304,
         x305,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x306,
         x307,
         x308,
@@ -6807,12 +6395,6 @@ def _stage_jac_core(y, I, Iinv):
         x315,
         x316,
         x317,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x318,
         x319,
         x320,
@@ -6825,18 +6407,48 @@ def _stage_jac_core(y, I, Iinv):
         x327,
         x328,
         x329,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
         x330,
         x331,
         x332,
         x333,
         x334,
         x335,
+        x336,
+        x337,
+        x338,
+        x339,
+        x340,
+        x341,
+        x342,
+        x343,
+        x344,
+        x345,
+        x346,
+        x347,
+        x348,
+        x349,
+        x350,
+        x351,
+        x352,
+        x353,
+        x354,
+        x355,
+        x356,
+        x357,
+        x358,
+        x359,
+        x360,
+        x361,
+        x362,
+        x363,
+        x364,
+        x365,
+        x366,
+        x367,
+        x368,
+        x369,
+        x370,
+        x371,
     )
 
 

@@ -192,230 +192,194 @@ def _rhs_core(y, I, Iinv, eps):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    x12 = (eps*eps)
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x130 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x131 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x132 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x133 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x134 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x135 = -_nab10_3
-    x140 = W1_0 + x132
-    del x132
-    x141 = W1_1 + x130
-    del x130
-    x142 = W1_2 + x131
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x138 = W1_0 + x131
     del x131
-    x143 = W1_3 + x135
-    del x135
-    x144 = W1_4 + x133
-    del x133
-    x145 = W1_5 + x134
+    x139 = W1_1 + x129
+    del x129
+    x140 = W1_2 + x130
+    del x130
+    x141 = W1_3 + x134
     del x134
-    _nab19_0 = x0 + x6
+    x142 = W1_4 + x132
+    del x132
+    x143 = W1_5 + x133
+    del x133
+    _nab16_0 = x0 + x6
     del x0
-    x146 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x7
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x147 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x8
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x148 = W2_2 - _nab19_2
-    del _nab19_2
-    _nab19_3 = x3 + x9
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x149 = W2_3 - _nab19_3
-    del _nab19_3
-    _nab19_4 = x10 + x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x150 = W2_4 - _nab19_4
-    del _nab19_4
-    _nab19_5 = x11 + x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x151 = W2_5 - _nab19_5
-    del _nab19_5
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    x150 = (eps*eps)
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
     del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
     _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
     del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
     del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
     _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
     del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
     _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
     del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
     _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
     del _2nab4_1, _Ib5_4, _Ib5_3
-    _br7_0 = W0_1*x8 - W0_2*x7
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 - Iinv_03*_adI5_3 - Iinv_04*_adI5_4 - Iinv_05*_adI5_5 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 - W1_4*_Ib11_5 + W1_5*_Ib11_4 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1 + _Ib1_4*_nab10_5 - _Ib1_5*_nab10_4
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _adI11_1 = W1_0*_Ib11_2 - W1_2*_Ib11_0 + W1_3*_Ib11_5 - W1_5*_Ib11_3 - _Ib1_0*_nab10_2 + _Ib1_2*_nab10_0 - _Ib1_3*_nab10_5 + _Ib1_5*_nab10_3
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 + W1_1*_Ib11_0 - W1_3*_Ib11_4 + W1_4*_Ib11_3 + _Ib1_0*_nab10_1 - _Ib1_1*_nab10_0 + _Ib1_3*_nab10_4 - _Ib1_4*_nab10_3
-    del _Ib1_1, _Ib1_0, _Ib11_1, _Ib11_0
-    _adI11_3 = -W1_1*_Ib11_5 + W1_2*_Ib11_4 + _Ib1_4*_nab10_2 - _Ib1_5*_nab10_1
-    _adI11_4 = W1_0*_Ib11_5 - W1_2*_Ib11_3 - _Ib1_3*_nab10_2 + _Ib1_5*_nab10_0
-    del _Ib1_5, _Ib11_5
-    _adI11_5 = -W1_0*_Ib11_4 + W1_1*_Ib11_3 + _Ib1_3*_nab10_1 - _Ib1_4*_nab10_0
-    del _Ib1_4, _Ib1_3, _Ib11_4, _Ib11_3
-    _br13_0 = W1_1*_nab10_2 - W1_2*_nab10_1
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 - Iinv_03*_adI11_3 - Iinv_04*_adI11_4 - Iinv_05*_adI11_5 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - W0_4*_Ib15_5 + W0_5*_Ib15_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _adI15_1 = W0_0*_Ib15_2 - W0_2*_Ib15_0 + W0_3*_Ib15_5 - W0_5*_Ib15_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + W0_1*_Ib15_0 - W0_3*_Ib15_4 + W0_4*_Ib15_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
-    del _Ib15_1, _Ib15_0
-    _adI15_3 = -W0_1*_Ib15_5 + W0_2*_Ib15_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
-    _adI15_4 = W0_0*_Ib15_5 - W0_2*_Ib15_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
-    del _Ib15_5
-    _adI15_5 = -W0_0*_Ib15_4 + W0_1*_Ib15_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
-    del _Ib15_4, _Ib15_3
-    _br17_0 = W0_1*_br3_2 - W0_2*_br3_1
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 - Iinv_03*_adI15_3 - Iinv_04*_adI15_4 - Iinv_05*_adI15_5 + _br17_0
-    del _br17_0
-    _top_0 = W1_0*x12 - 0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W0_4*_Ib20_5 + W0_5*_Ib20_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI20_1 = W0_0*_Ib20_2 - W0_2*_Ib20_0 + W0_3*_Ib20_5 - W0_5*_Ib20_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 + W0_1*_Ib20_0 - W0_3*_Ib20_4 + W0_4*_Ib20_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib20_1, _Ib20_0
-    _adI20_3 = -W0_1*_Ib20_5 + W0_2*_Ib20_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    _adI20_4 = W0_0*_Ib20_5 - W0_2*_Ib20_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib20_5
-    _adI20_5 = -W0_0*_Ib20_4 + W0_1*_Ib20_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib20_4, _Ib20_3
-    _br22_0 = W0_1*W2_2 - W0_2*W2_1
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 - Iinv_03*_adI20_3 - Iinv_04*_adI20_4 - Iinv_05*_adI20_5 + _br22_0
-    del _br22_0
-    x152 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x151 = W1_0*x150 + (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 - Iinv_13*_adI5_3 - Iinv_14*_adI5_4 - Iinv_15*_adI5_5 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 - Iinv_13*_adI11_3 - Iinv_14*_adI11_4 - Iinv_15*_adI11_5 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 - Iinv_13*_adI15_3 - Iinv_14*_adI15_4 - Iinv_15*_adI15_5 + _br17_1
-    del _br17_1
-    _top_1 = W1_1*x12 - 0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 - Iinv_13*_adI20_3 - Iinv_14*_adI20_4 - Iinv_15*_adI20_5 + _br22_1
-    del _br22_1
-    x153 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x152 = W1_1*x150 + (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x7 - W0_1*x6
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 - Iinv_23*_adI5_3 - Iinv_24*_adI5_4 - Iinv_25*_adI5_5 + _br7_2
-    del _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 - Iinv_23*_adI11_3 - Iinv_24*_adI11_4 - Iinv_25*_adI11_5 + _br13_2
-    del _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 - Iinv_23*_adI15_3 - Iinv_24*_adI15_4 - Iinv_25*_adI15_5 + _br17_2
-    del _br17_2
-    _top_2 = W1_2*x12 - 0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 - Iinv_23*_adI20_3 - Iinv_24*_adI20_4 - Iinv_25*_adI20_5 + _br22_2
-    del _br22_2
-    x154 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x153 = W1_2*x150 + (0.5)*_2top_2
+    del _2top_2
     _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
-    _2nab8_3 = -Iinv_03*_adI5_0 - Iinv_13*_adI5_1 - Iinv_23*_adI5_2 - Iinv_33*_adI5_3 - Iinv_34*_adI5_4 - Iinv_35*_adI5_5 + _br7_3
-    del _br7_3
-    _br13_3 = W1_1*_nab10_5 - W1_2*_nab10_4 + W1_4*_nab10_2 - W1_5*_nab10_1
-    _2nab14_3 = -Iinv_03*_adI11_0 - Iinv_13*_adI11_1 - Iinv_23*_adI11_2 - Iinv_33*_adI11_3 - Iinv_34*_adI11_4 - Iinv_35*_adI11_5 + _br13_3
-    del _br13_3
-    _br17_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
-    _2nab18_3 = -Iinv_03*_adI15_0 - Iinv_13*_adI15_1 - Iinv_23*_adI15_2 - Iinv_33*_adI15_3 - Iinv_34*_adI15_4 - Iinv_35*_adI15_5 + _br17_3
-    del _br17_3
-    _top_3 = W1_3*x12 - 0.5*_2nab14_3 - 0.5*_2nab18_3 + (0.5)*_2nab8_3
-    del _2nab8_3, _2nab14_3, _2nab18_3
-    _br22_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _2nab23_3 = -Iinv_03*_adI20_0 - Iinv_13*_adI20_1 - Iinv_23*_adI20_2 - Iinv_33*_adI20_3 - Iinv_34*_adI20_4 - Iinv_35*_adI20_5 + _br22_3
-    del _br22_3
-    x155 = -0.5*_2nab23_3 + _top_3
-    del _top_3, _2nab23_3
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x154 = W1_3*x150 + (0.5)*_2top_3
+    del _2top_3
     _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
     del _2nab4_0, x8, _2nab4_3, x11
-    _2nab8_4 = -Iinv_04*_adI5_0 - Iinv_14*_adI5_1 - Iinv_24*_adI5_2 - Iinv_34*_adI5_3 - Iinv_44*_adI5_4 - Iinv_45*_adI5_5 + _br7_4
-    del _br7_4
-    _br13_4 = -W1_0*_nab10_5 + W1_2*_nab10_3 - W1_3*_nab10_2 + W1_5*_nab10_0
-    del _nab10_2, _nab10_5
-    _2nab14_4 = -Iinv_04*_adI11_0 - Iinv_14*_adI11_1 - Iinv_24*_adI11_2 - Iinv_34*_adI11_3 - Iinv_44*_adI11_4 - Iinv_45*_adI11_5 + _br13_4
-    del _br13_4
-    _br17_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    del _nab9_2, _nab9_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
     del _br3_2, _br3_5
-    _2nab18_4 = -Iinv_04*_adI15_0 - Iinv_14*_adI15_1 - Iinv_24*_adI15_2 - Iinv_34*_adI15_3 - Iinv_44*_adI15_4 - Iinv_45*_adI15_5 + _br17_4
-    del _br17_4
-    _top_4 = W1_4*x12 - 0.5*_2nab14_4 - 0.5*_2nab18_4 + (0.5)*_2nab8_4
-    del _2nab8_4, _2nab14_4, _2nab18_4
-    _br22_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _2nab23_4 = -Iinv_04*_adI20_0 - Iinv_14*_adI20_1 - Iinv_24*_adI20_2 - Iinv_34*_adI20_3 - Iinv_44*_adI20_4 - Iinv_45*_adI20_5 + _br22_4
-    del _br22_4
-    x156 = -0.5*_2nab23_4 + _top_4
-    del _top_4, _2nab23_4
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x155 = W1_4*x150 + (0.5)*_2top_4
+    del _2top_4
     _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
     del x6, x7, x9, x10
-    _2nab8_5 = -Iinv_05*_adI5_0 - Iinv_15*_adI5_1 - Iinv_25*_adI5_2 - Iinv_35*_adI5_3 - Iinv_45*_adI5_4 - Iinv_55*_adI5_5 + _br7_5
-    del _adI5_0, _adI5_1, _adI5_2, _adI5_3, _adI5_4, _adI5_5, _br7_5
-    _br13_5 = W1_0*_nab10_4 - W1_1*_nab10_3 + W1_3*_nab10_1 - W1_4*_nab10_0
-    del _nab10_1, _nab10_0, _nab10_4, _nab10_3
-    _2nab14_5 = -Iinv_05*_adI11_0 - Iinv_15*_adI11_1 - Iinv_25*_adI11_2 - Iinv_35*_adI11_3 - Iinv_45*_adI11_4 - Iinv_55*_adI11_5 + _br13_5
-    del _adI11_0, _adI11_1, _adI11_2, _adI11_3, _adI11_4, _adI11_5, _br13_5
-    _br17_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
     del _br3_0, _br3_1, _br3_3, _br3_4
-    _2nab18_5 = -Iinv_05*_adI15_0 - Iinv_15*_adI15_1 - Iinv_25*_adI15_2 - Iinv_35*_adI15_3 - Iinv_45*_adI15_4 - Iinv_55*_adI15_5 + _br17_5
-    del _adI15_0, _adI15_1, _adI15_2, _adI15_3, _adI15_4, _adI15_5, _br17_5
-    _top_5 = W1_5*x12 - 0.5*_2nab14_5 - 0.5*_2nab18_5 + (0.5)*_2nab8_5
-    del x12, _2nab8_5, _2nab14_5, _2nab18_5
-    _br22_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _2nab23_5 = -Iinv_05*_adI20_0 - Iinv_15*_adI20_1 - Iinv_25*_adI20_2 - Iinv_35*_adI20_3 - Iinv_45*_adI20_4 - Iinv_55*_adI20_5 + _br22_5
-    del _adI20_0, _adI20_1, _adI20_2, _adI20_3, _adI20_4, _adI20_5, _br22_5
-    x157 = -0.5*_2nab23_5 + _top_5
-    del _top_5, _2nab23_5
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x156 = W1_5*x150 + (0.5)*_2top_5
+    del x150, _2top_5
     return (
         -W0_1*g_2 + W0_2*g_1,
         W0_0*g_2 - W0_2*g_0,
@@ -433,6 +397,8 @@ def _rhs_core(y, I, Iinv, eps):
         W0_0*g_14 - W0_2*g_12,
         -W0_0*g_13 + W0_1*g_12,
         W0_3*g_12 + W0_4*g_13 + W0_5*g_14,
+        x138,
+        x139,
         x140,
         x141,
         x142,
@@ -443,14 +409,12 @@ def _rhs_core(y, I, Iinv, eps):
         x147,
         x148,
         x149,
-        x150,
         x151,
         x152,
         x153,
         x154,
         x155,
         x156,
-        x157,
     )
 
 
@@ -585,91 +549,90 @@ def _jac_core(y, I, Iinv, eps):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del x5, _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    x12 = (eps*eps)
-    x13 = -W1_2
-    x14 = -W0_1
-    x15 = -W1_0
-    x16 = -W0_2
-    x17 = -W1_1
-    x18 = -W0_0
-    x19 = -W0_4
-    x20 = -W0_5
-    x21 = -W0_3
-    _d__br3_0__W0_1 = x13
-    x22 = -_d__br3_0__W0_1
+    x12 = -W1_2
+    x13 = -W0_1
+    x14 = -W1_0
+    x15 = -W0_2
+    x16 = -W1_1
+    x17 = -W0_0
+    x18 = -W0_4
+    x19 = -W0_5
+    x20 = -W0_3
+    _d__br3_0__W0_1 = x12
+    x21 = -_d__br3_0__W0_1
     _d__br3_0__W0_2 = W1_1
-    x23 = -_d__br3_0__W0_2
+    x22 = -_d__br3_0__W0_2
     _d__br3_0__W1_1 = W0_2
-    x24 = -_d__br3_0__W1_1
-    _d__br3_0__W1_2 = x14
-    x25 = -_d__br3_0__W1_2
+    x23 = -_d__br3_0__W1_1
+    _d__br3_0__W1_2 = x13
+    x24 = -_d__br3_0__W1_2
     _d__br3_1__W0_0 = W1_2
-    x26 = -_d__br3_1__W0_0
-    _d__br3_1__W0_2 = x15
-    x27 = -_d__br3_1__W0_2
-    _d__br3_1__W1_0 = x16
-    x28 = -_d__br3_1__W1_0
+    x25 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = x14
+    x26 = -_d__br3_1__W0_2
+    _d__br3_1__W1_0 = x15
+    x27 = -_d__br3_1__W1_0
     _d__br3_1__W1_2 = W0_0
-    x29 = -_d__br3_1__W1_2
-    _d__br3_2__W0_0 = x17
-    x30 = -_d__br3_2__W0_0
+    x28 = -_d__br3_1__W1_2
+    _d__br3_2__W0_0 = x16
+    x29 = -_d__br3_2__W0_0
     _d__br3_2__W0_1 = W1_0
-    x31 = -_d__br3_2__W0_1
+    x30 = -_d__br3_2__W0_1
     _d__br3_2__W1_0 = W0_1
-    x32 = -_d__br3_2__W1_0
-    _d__br3_2__W1_1 = x18
-    x33 = -_d__br3_2__W1_1
+    x31 = -_d__br3_2__W1_0
+    _d__br3_2__W1_1 = x17
+    x32 = -_d__br3_2__W1_1
     _d__br3_3__W0_1 = -W1_5
-    x34 = -_d__br3_3__W0_1
+    x33 = -_d__br3_3__W0_1
     _d__br3_3__W0_2 = W1_4
-    x35 = -_d__br3_3__W0_2
-    _d__br3_3__W0_4 = x13
-    del x13
-    x36 = -_d__br3_3__W0_4
+    x34 = -_d__br3_3__W0_2
+    _d__br3_3__W0_4 = x12
+    del x12
+    x35 = -_d__br3_3__W0_4
     _d__br3_3__W0_5 = W1_1
-    x37 = -_d__br3_3__W0_5
+    x36 = -_d__br3_3__W0_5
     _d__br3_3__W1_1 = W0_5
-    x38 = -_d__br3_3__W1_1
-    _d__br3_3__W1_2 = x19
-    x39 = -_d__br3_3__W1_2
+    x37 = -_d__br3_3__W1_1
+    _d__br3_3__W1_2 = x18
+    x38 = -_d__br3_3__W1_2
     _d__br3_3__W1_4 = W0_2
-    x40 = -_d__br3_3__W1_4
-    _d__br3_3__W1_5 = x14
-    x41 = -_d__br3_3__W1_5
+    x39 = -_d__br3_3__W1_4
+    _d__br3_3__W1_5 = x13
+    x40 = -_d__br3_3__W1_5
     _d__br3_4__W0_0 = W1_5
-    x42 = -_d__br3_4__W0_0
+    x41 = -_d__br3_4__W0_0
     _d__br3_4__W0_2 = -W1_3
-    x43 = -_d__br3_4__W0_2
+    x42 = -_d__br3_4__W0_2
     _d__br3_4__W0_3 = W1_2
-    x44 = -_d__br3_4__W0_3
-    _d__br3_4__W0_5 = x15
-    del x15
-    x45 = -_d__br3_4__W0_5
-    _d__br3_4__W1_0 = x20
-    x46 = -_d__br3_4__W1_0
+    x43 = -_d__br3_4__W0_3
+    _d__br3_4__W0_5 = x14
+    del x14
+    x44 = -_d__br3_4__W0_5
+    _d__br3_4__W1_0 = x19
+    x45 = -_d__br3_4__W1_0
     _d__br3_4__W1_2 = W0_3
-    x47 = -_d__br3_4__W1_2
-    _d__br3_4__W1_3 = x16
-    x48 = -_d__br3_4__W1_3
+    x46 = -_d__br3_4__W1_2
+    _d__br3_4__W1_3 = x15
+    x47 = -_d__br3_4__W1_3
     _d__br3_4__W1_5 = W0_0
-    x49 = -_d__br3_4__W1_5
+    x48 = -_d__br3_4__W1_5
     _d__br3_5__W0_0 = -W1_4
-    x50 = -_d__br3_5__W0_0
+    x49 = -_d__br3_5__W0_0
     _d__br3_5__W0_1 = W1_3
-    x51 = -_d__br3_5__W0_1
-    _d__br3_5__W0_3 = x17
-    del x17
-    x52 = -_d__br3_5__W0_3
+    x50 = -_d__br3_5__W0_1
+    _d__br3_5__W0_3 = x16
+    del x16
+    x51 = -_d__br3_5__W0_3
     _d__br3_5__W0_4 = W1_0
-    x53 = -_d__br3_5__W0_4
+    x52 = -_d__br3_5__W0_4
     _d__br3_5__W1_0 = W0_4
-    x54 = -_d__br3_5__W1_0
-    _d__br3_5__W1_1 = x21
-    x55 = -_d__br3_5__W1_1
+    x53 = -_d__br3_5__W1_0
+    _d__br3_5__W1_1 = x20
+    x54 = -_d__br3_5__W1_1
     _d__br3_5__W1_3 = W0_1
-    x56 = -_d__br3_5__W1_3
-    _d__br3_5__W1_4 = x18
-    x57 = -_d__br3_5__W1_4
+    x55 = -_d__br3_5__W1_3
+    _d__br3_5__W1_4 = x17
+    x56 = -_d__br3_5__W1_4
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__Ib0_4__W0_0 = I_04
@@ -683,18 +646,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_0 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
     _d__adI0_5__W0_0 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
-    x58 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x26
-    x59 = (0.5)*_d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x30
-    x60 = (0.5)*_d__2nab4_2__W0_0
+    x57 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x25
+    x58 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x29
+    x59 = (0.5)*_d__2nab4_2__W0_0
     _d__2nab4_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
-    x61 = (0.5)*_d__2nab4_3__W0_0
-    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x42
-    x62 = (0.5)*_d__2nab4_4__W0_0
-    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x50
+    x60 = (0.5)*_d__2nab4_3__W0_0
+    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x41
+    x61 = (0.5)*_d__2nab4_4__W0_0
+    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x49
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x63 = (0.5)*_d__2nab4_5__W0_0
+    x62 = (0.5)*_d__2nab4_5__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
@@ -707,19 +670,19 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_3__W0_1 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
     _d__adI0_4__W0_1 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
     _d__adI0_5__W0_1 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
-    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x22
-    x64 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x21
+    x63 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
-    x65 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x31
-    x66 = (0.5)*_d__2nab4_2__W0_1
-    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x34
-    x67 = (0.5)*_d__2nab4_3__W0_1
+    x64 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x30
+    x65 = (0.5)*_d__2nab4_2__W0_1
+    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x33
+    x66 = (0.5)*_d__2nab4_3__W0_1
     _d__2nab4_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
-    x68 = (0.5)*_d__2nab4_4__W0_1
-    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x51
+    x67 = (0.5)*_d__2nab4_4__W0_1
+    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x50
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x69 = (0.5)*_d__2nab4_5__W0_1
+    x68 = (0.5)*_d__2nab4_5__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
@@ -732,19 +695,19 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_3__W0_2 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
     _d__adI0_4__W0_2 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
     _d__adI0_5__W0_2 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
-    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x23
-    x70 = (0.5)*_d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x27
-    x71 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x22
+    x69 = (0.5)*_d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x26
+    x70 = (0.5)*_d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
-    x72 = (0.5)*_d__2nab4_2__W0_2
-    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x35
-    x73 = (0.5)*_d__2nab4_3__W0_2
-    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x43
-    x74 = (0.5)*_d__2nab4_4__W0_2
+    x71 = (0.5)*_d__2nab4_2__W0_2
+    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x34
+    x72 = (0.5)*_d__2nab4_3__W0_2
+    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x42
+    x73 = (0.5)*_d__2nab4_4__W0_2
     _d__2nab4_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x75 = (0.5)*_d__2nab4_5__W0_2
+    x74 = (0.5)*_d__2nab4_5__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
@@ -758,18 +721,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_3 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
     _d__adI0_5__W0_3 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
     _d__2nab4_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
-    x76 = (0.5)*_d__2nab4_0__W0_3
+    x75 = (0.5)*_d__2nab4_0__W0_3
     _d__2nab4_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
-    x77 = (0.5)*_d__2nab4_1__W0_3
+    x76 = (0.5)*_d__2nab4_1__W0_3
     _d__2nab4_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
-    x78 = (0.5)*_d__2nab4_2__W0_3
+    x77 = (0.5)*_d__2nab4_2__W0_3
     _d__2nab4_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
-    x79 = (0.5)*_d__2nab4_3__W0_3
-    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x44
-    x80 = (0.5)*_d__2nab4_4__W0_3
-    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x52
+    x78 = (0.5)*_d__2nab4_3__W0_3
+    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x43
+    x79 = (0.5)*_d__2nab4_4__W0_3
+    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x51
     del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x81 = (0.5)*_d__2nab4_5__W0_3
+    x80 = (0.5)*_d__2nab4_5__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
@@ -783,18 +746,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_4 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
     _d__adI0_5__W0_4 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
     _d__2nab4_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
-    x82 = (0.5)*_d__2nab4_0__W0_4
+    x81 = (0.5)*_d__2nab4_0__W0_4
     _d__2nab4_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
-    x83 = (0.5)*_d__2nab4_1__W0_4
+    x82 = (0.5)*_d__2nab4_1__W0_4
     _d__2nab4_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
-    x84 = (0.5)*_d__2nab4_2__W0_4
-    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x36
-    x85 = (0.5)*_d__2nab4_3__W0_4
+    x83 = (0.5)*_d__2nab4_2__W0_4
+    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x35
+    x84 = (0.5)*_d__2nab4_3__W0_4
     _d__2nab4_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
-    x86 = (0.5)*_d__2nab4_4__W0_4
-    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x53
+    x85 = (0.5)*_d__2nab4_4__W0_4
+    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x52
     del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x87 = (0.5)*_d__2nab4_5__W0_4
+    x86 = (0.5)*_d__2nab4_5__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
@@ -808,18 +771,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_5 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
     _d__adI0_5__W0_5 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
     _d__2nab4_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
-    x88 = (0.5)*_d__2nab4_0__W0_5
+    x87 = (0.5)*_d__2nab4_0__W0_5
     _d__2nab4_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
-    x89 = (0.5)*_d__2nab4_1__W0_5
+    x88 = (0.5)*_d__2nab4_1__W0_5
     _d__2nab4_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
-    x90 = (0.5)*_d__2nab4_2__W0_5
-    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x37
-    x91 = (0.5)*_d__2nab4_3__W0_5
-    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x45
-    x92 = (0.5)*_d__2nab4_4__W0_5
+    x89 = (0.5)*_d__2nab4_2__W0_5
+    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x36
+    x90 = (0.5)*_d__2nab4_3__W0_5
+    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x44
+    x91 = (0.5)*_d__2nab4_4__W0_5
     _d__2nab4_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
     del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x93 = (0.5)*_d__2nab4_5__W0_5
+    x92 = (0.5)*_d__2nab4_5__W0_5
     _d__Ib1_1__W1_0 = I_01
     _d__Ib1_2__W1_0 = I_02
     _d__Ib1_4__W1_0 = I_04
@@ -833,18 +796,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_0 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
     _d__adI0_5__W1_0 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
     _d__2nab4_0__W1_0 = -Iinv_00*_d__adI0_0__W1_0 - Iinv_01*_d__adI0_1__W1_0 - Iinv_02*_d__adI0_2__W1_0 - Iinv_03*_d__adI0_3__W1_0 - Iinv_04*_d__adI0_4__W1_0 - Iinv_05*_d__adI0_5__W1_0
-    x94 = (0.5)*_d__2nab4_0__W1_0
-    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x28
-    x95 = (0.5)*_d__2nab4_1__W1_0
-    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x32
-    x96 = (0.5)*_d__2nab4_2__W1_0
+    x93 = (0.5)*_d__2nab4_0__W1_0
+    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x27
+    x94 = (0.5)*_d__2nab4_1__W1_0
+    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x31
+    x95 = (0.5)*_d__2nab4_2__W1_0
     _d__2nab4_3__W1_0 = -Iinv_03*_d__adI0_0__W1_0 - Iinv_13*_d__adI0_1__W1_0 - Iinv_23*_d__adI0_2__W1_0 - Iinv_33*_d__adI0_3__W1_0 - Iinv_34*_d__adI0_4__W1_0 - Iinv_35*_d__adI0_5__W1_0
-    x97 = (0.5)*_d__2nab4_3__W1_0
-    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x46
-    x98 = (0.5)*_d__2nab4_4__W1_0
-    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x54
+    x96 = (0.5)*_d__2nab4_3__W1_0
+    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x45
+    x97 = (0.5)*_d__2nab4_4__W1_0
+    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x53
     del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0
-    x99 = (0.5)*_d__2nab4_5__W1_0
+    x98 = (0.5)*_d__2nab4_5__W1_0
     _d__Ib1_1__W1_1 = I_11
     _d__Ib1_2__W1_1 = I_12
     _d__Ib1_4__W1_1 = I_14
@@ -857,19 +820,19 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_3__W1_1 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
     _d__adI0_4__W1_1 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
     _d__adI0_5__W1_1 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
-    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x24
-    x100 = (0.5)*_d__2nab4_0__W1_1
+    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x23
+    x99 = (0.5)*_d__2nab4_0__W1_1
     _d__2nab4_1__W1_1 = -Iinv_01*_d__adI0_0__W1_1 - Iinv_11*_d__adI0_1__W1_1 - Iinv_12*_d__adI0_2__W1_1 - Iinv_13*_d__adI0_3__W1_1 - Iinv_14*_d__adI0_4__W1_1 - Iinv_15*_d__adI0_5__W1_1
-    x101 = (0.5)*_d__2nab4_1__W1_1
-    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x33
-    x102 = (0.5)*_d__2nab4_2__W1_1
-    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x38
-    x103 = (0.5)*_d__2nab4_3__W1_1
+    x100 = (0.5)*_d__2nab4_1__W1_1
+    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x32
+    x101 = (0.5)*_d__2nab4_2__W1_1
+    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x37
+    x102 = (0.5)*_d__2nab4_3__W1_1
     _d__2nab4_4__W1_1 = -Iinv_04*_d__adI0_0__W1_1 - Iinv_14*_d__adI0_1__W1_1 - Iinv_24*_d__adI0_2__W1_1 - Iinv_34*_d__adI0_3__W1_1 - Iinv_44*_d__adI0_4__W1_1 - Iinv_45*_d__adI0_5__W1_1
-    x104 = (0.5)*_d__2nab4_4__W1_1
-    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x55
+    x103 = (0.5)*_d__2nab4_4__W1_1
+    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x54
     del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1
-    x105 = (0.5)*_d__2nab4_5__W1_1
+    x104 = (0.5)*_d__2nab4_5__W1_1
     _d__Ib1_1__W1_2 = I_12
     _d__Ib1_2__W1_2 = I_22
     _d__Ib1_4__W1_2 = I_24
@@ -882,19 +845,19 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_3__W1_2 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
     _d__adI0_4__W1_2 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
     _d__adI0_5__W1_2 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
-    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x25
-    x106 = (0.5)*_d__2nab4_0__W1_2
-    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x29
-    x107 = (0.5)*_d__2nab4_1__W1_2
+    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x24
+    x105 = (0.5)*_d__2nab4_0__W1_2
+    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x28
+    x106 = (0.5)*_d__2nab4_1__W1_2
     _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2 - Iinv_23*_d__adI0_3__W1_2 - Iinv_24*_d__adI0_4__W1_2 - Iinv_25*_d__adI0_5__W1_2
-    x108 = (0.5)*_d__2nab4_2__W1_2
-    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x39
-    x109 = (0.5)*_d__2nab4_3__W1_2
-    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x47
-    x110 = (0.5)*_d__2nab4_4__W1_2
+    x107 = (0.5)*_d__2nab4_2__W1_2
+    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x38
+    x108 = (0.5)*_d__2nab4_3__W1_2
+    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x46
+    x109 = (0.5)*_d__2nab4_4__W1_2
     _d__2nab4_5__W1_2 = -Iinv_05*_d__adI0_0__W1_2 - Iinv_15*_d__adI0_1__W1_2 - Iinv_25*_d__adI0_2__W1_2 - Iinv_35*_d__adI0_3__W1_2 - Iinv_45*_d__adI0_4__W1_2 - Iinv_55*_d__adI0_5__W1_2
     del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
-    x111 = (0.5)*_d__2nab4_5__W1_2
+    x110 = (0.5)*_d__2nab4_5__W1_2
     _d__Ib1_1__W1_3 = I_13
     _d__Ib1_2__W1_3 = I_23
     _d__Ib1_4__W1_3 = I_34
@@ -908,18 +871,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_3 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
     _d__adI0_5__W1_3 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
     _d__2nab4_0__W1_3 = -Iinv_00*_d__adI0_0__W1_3 - Iinv_01*_d__adI0_1__W1_3 - Iinv_02*_d__adI0_2__W1_3 - Iinv_03*_d__adI0_3__W1_3 - Iinv_04*_d__adI0_4__W1_3 - Iinv_05*_d__adI0_5__W1_3
-    x112 = (0.5)*_d__2nab4_0__W1_3
+    x111 = (0.5)*_d__2nab4_0__W1_3
     _d__2nab4_1__W1_3 = -Iinv_01*_d__adI0_0__W1_3 - Iinv_11*_d__adI0_1__W1_3 - Iinv_12*_d__adI0_2__W1_3 - Iinv_13*_d__adI0_3__W1_3 - Iinv_14*_d__adI0_4__W1_3 - Iinv_15*_d__adI0_5__W1_3
-    x113 = (0.5)*_d__2nab4_1__W1_3
+    x112 = (0.5)*_d__2nab4_1__W1_3
     _d__2nab4_2__W1_3 = -Iinv_02*_d__adI0_0__W1_3 - Iinv_12*_d__adI0_1__W1_3 - Iinv_22*_d__adI0_2__W1_3 - Iinv_23*_d__adI0_3__W1_3 - Iinv_24*_d__adI0_4__W1_3 - Iinv_25*_d__adI0_5__W1_3
-    x114 = (0.5)*_d__2nab4_2__W1_3
+    x113 = (0.5)*_d__2nab4_2__W1_3
     _d__2nab4_3__W1_3 = -Iinv_03*_d__adI0_0__W1_3 - Iinv_13*_d__adI0_1__W1_3 - Iinv_23*_d__adI0_2__W1_3 - Iinv_33*_d__adI0_3__W1_3 - Iinv_34*_d__adI0_4__W1_3 - Iinv_35*_d__adI0_5__W1_3
-    x115 = (0.5)*_d__2nab4_3__W1_3
-    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x48
-    x116 = (0.5)*_d__2nab4_4__W1_3
-    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x56
+    x114 = (0.5)*_d__2nab4_3__W1_3
+    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x47
+    x115 = (0.5)*_d__2nab4_4__W1_3
+    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x55
     del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3
-    x117 = (0.5)*_d__2nab4_5__W1_3
+    x116 = (0.5)*_d__2nab4_5__W1_3
     _d__Ib1_1__W1_4 = I_14
     _d__Ib1_2__W1_4 = I_24
     _d__Ib1_4__W1_4 = I_44
@@ -933,18 +896,18 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_4 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
     _d__adI0_5__W1_4 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
     _d__2nab4_0__W1_4 = -Iinv_00*_d__adI0_0__W1_4 - Iinv_01*_d__adI0_1__W1_4 - Iinv_02*_d__adI0_2__W1_4 - Iinv_03*_d__adI0_3__W1_4 - Iinv_04*_d__adI0_4__W1_4 - Iinv_05*_d__adI0_5__W1_4
-    x118 = (0.5)*_d__2nab4_0__W1_4
+    x117 = (0.5)*_d__2nab4_0__W1_4
     _d__2nab4_1__W1_4 = -Iinv_01*_d__adI0_0__W1_4 - Iinv_11*_d__adI0_1__W1_4 - Iinv_12*_d__adI0_2__W1_4 - Iinv_13*_d__adI0_3__W1_4 - Iinv_14*_d__adI0_4__W1_4 - Iinv_15*_d__adI0_5__W1_4
-    x119 = (0.5)*_d__2nab4_1__W1_4
+    x118 = (0.5)*_d__2nab4_1__W1_4
     _d__2nab4_2__W1_4 = -Iinv_02*_d__adI0_0__W1_4 - Iinv_12*_d__adI0_1__W1_4 - Iinv_22*_d__adI0_2__W1_4 - Iinv_23*_d__adI0_3__W1_4 - Iinv_24*_d__adI0_4__W1_4 - Iinv_25*_d__adI0_5__W1_4
-    x120 = (0.5)*_d__2nab4_2__W1_4
-    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x40
-    x121 = (0.5)*_d__2nab4_3__W1_4
+    x119 = (0.5)*_d__2nab4_2__W1_4
+    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x39
+    x120 = (0.5)*_d__2nab4_3__W1_4
     _d__2nab4_4__W1_4 = -Iinv_04*_d__adI0_0__W1_4 - Iinv_14*_d__adI0_1__W1_4 - Iinv_24*_d__adI0_2__W1_4 - Iinv_34*_d__adI0_3__W1_4 - Iinv_44*_d__adI0_4__W1_4 - Iinv_45*_d__adI0_5__W1_4
-    x122 = (0.5)*_d__2nab4_4__W1_4
-    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x57
+    x121 = (0.5)*_d__2nab4_4__W1_4
+    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x56
     del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4
-    x123 = (0.5)*_d__2nab4_5__W1_4
+    x122 = (0.5)*_d__2nab4_5__W1_4
     _d__Ib1_1__W1_5 = I_15
     _d__Ib1_2__W1_5 = I_25
     _d__Ib1_4__W1_5 = I_45
@@ -958,2263 +921,2104 @@ def _jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_5 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
     _d__adI0_5__W1_5 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
     _d__2nab4_0__W1_5 = -Iinv_00*_d__adI0_0__W1_5 - Iinv_01*_d__adI0_1__W1_5 - Iinv_02*_d__adI0_2__W1_5 - Iinv_03*_d__adI0_3__W1_5 - Iinv_04*_d__adI0_4__W1_5 - Iinv_05*_d__adI0_5__W1_5
-    x124 = (0.5)*_d__2nab4_0__W1_5
+    x123 = (0.5)*_d__2nab4_0__W1_5
     _d__2nab4_1__W1_5 = -Iinv_01*_d__adI0_0__W1_5 - Iinv_11*_d__adI0_1__W1_5 - Iinv_12*_d__adI0_2__W1_5 - Iinv_13*_d__adI0_3__W1_5 - Iinv_14*_d__adI0_4__W1_5 - Iinv_15*_d__adI0_5__W1_5
-    x125 = (0.5)*_d__2nab4_1__W1_5
+    x124 = (0.5)*_d__2nab4_1__W1_5
     _d__2nab4_2__W1_5 = -Iinv_02*_d__adI0_0__W1_5 - Iinv_12*_d__adI0_1__W1_5 - Iinv_22*_d__adI0_2__W1_5 - Iinv_23*_d__adI0_3__W1_5 - Iinv_24*_d__adI0_4__W1_5 - Iinv_25*_d__adI0_5__W1_5
-    x126 = (0.5)*_d__2nab4_2__W1_5
-    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x41
-    x127 = (0.5)*_d__2nab4_3__W1_5
-    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x49
-    x128 = (0.5)*_d__2nab4_4__W1_5
+    x125 = (0.5)*_d__2nab4_2__W1_5
+    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x40
+    x126 = (0.5)*_d__2nab4_3__W1_5
+    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x48
+    x127 = (0.5)*_d__2nab4_4__W1_5
     _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
-    x129 = (0.5)*_d__2nab4_5__W1_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x130 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x131 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x132 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x133 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x134 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x135 = -_nab10_3
-    x136 = -x12
-    del x12
-    x137 = -W2_1
-    x138 = -W2_2
-    x139 = -W2_0
+    x128 = (0.5)*_d__2nab4_5__W1_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x135 = -W2_1
+    x136 = -W2_2
+    x137 = -W2_0
+    x150 = (eps*eps)
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
-    _d__adI9_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
-    _d__adI9_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
-    _d__adI9_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0 - Iinv_03*_d__adI9_3__W0_0 - Iinv_04*_d__adI9_4__W0_0 - Iinv_05*_d__adI9_5__W0_0
-    x158 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
-    _d__adI9_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
-    _d__adI9_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
-    _d__adI9_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1 - Iinv_03*_d__adI9_3__W0_1 - Iinv_04*_d__adI9_4__W0_1 - Iinv_05*_d__adI9_5__W0_1
-    x159 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
-    _d__adI9_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
-    _d__adI9_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
-    _d__adI9_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2 - Iinv_03*_d__adI9_3__W0_2 - Iinv_04*_d__adI9_4__W0_2 - Iinv_05*_d__adI9_5__W0_2
-    x160 = -_d__nab10_0__W0_2
-    _d__adI9_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
-    _d__adI9_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
-    _d__adI9_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
-    _d__adI9_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
-    _d__adI9_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
-    _d__adI9_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
-    _d__nab10_0__W0_3 = -Iinv_00*_d__adI9_0__W0_3 - Iinv_01*_d__adI9_1__W0_3 - Iinv_02*_d__adI9_2__W0_3 - Iinv_03*_d__adI9_3__W0_3 - Iinv_04*_d__adI9_4__W0_3 - Iinv_05*_d__adI9_5__W0_3
-    x161 = -_d__nab10_0__W0_3
-    _d__adI9_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
-    _d__adI9_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
-    _d__adI9_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
-    _d__adI9_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
-    _d__adI9_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
-    _d__adI9_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
-    _d__nab10_0__W0_4 = -Iinv_00*_d__adI9_0__W0_4 - Iinv_01*_d__adI9_1__W0_4 - Iinv_02*_d__adI9_2__W0_4 - Iinv_03*_d__adI9_3__W0_4 - Iinv_04*_d__adI9_4__W0_4 - Iinv_05*_d__adI9_5__W0_4
-    x162 = -_d__nab10_0__W0_4
-    _d__adI9_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
-    _d__adI9_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
-    _d__adI9_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
-    _d__adI9_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
-    _d__adI9_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
-    _d__adI9_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
-    _d__nab10_0__W0_5 = -Iinv_00*_d__adI9_0__W0_5 - Iinv_01*_d__adI9_1__W0_5 - Iinv_02*_d__adI9_2__W0_5 - Iinv_03*_d__adI9_3__W0_5 - Iinv_04*_d__adI9_4__W0_5 - Iinv_05*_d__adI9_5__W0_5
-    x163 = -_d__nab10_0__W0_5
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0 - Iinv_13*_d__adI9_3__W0_0 - Iinv_14*_d__adI9_4__W0_0 - Iinv_15*_d__adI9_5__W0_0
-    x164 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1 - Iinv_13*_d__adI9_3__W0_1 - Iinv_14*_d__adI9_4__W0_1 - Iinv_15*_d__adI9_5__W0_1
-    x165 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2 - Iinv_13*_d__adI9_3__W0_2 - Iinv_14*_d__adI9_4__W0_2 - Iinv_15*_d__adI9_5__W0_2
-    x166 = -_d__nab10_1__W0_2
-    _d__nab10_1__W0_3 = -Iinv_01*_d__adI9_0__W0_3 - Iinv_11*_d__adI9_1__W0_3 - Iinv_12*_d__adI9_2__W0_3 - Iinv_13*_d__adI9_3__W0_3 - Iinv_14*_d__adI9_4__W0_3 - Iinv_15*_d__adI9_5__W0_3
-    x167 = -_d__nab10_1__W0_3
-    _d__nab10_1__W0_4 = -Iinv_01*_d__adI9_0__W0_4 - Iinv_11*_d__adI9_1__W0_4 - Iinv_12*_d__adI9_2__W0_4 - Iinv_13*_d__adI9_3__W0_4 - Iinv_14*_d__adI9_4__W0_4 - Iinv_15*_d__adI9_5__W0_4
-    x168 = -_d__nab10_1__W0_4
-    _d__nab10_1__W0_5 = -Iinv_01*_d__adI9_0__W0_5 - Iinv_11*_d__adI9_1__W0_5 - Iinv_12*_d__adI9_2__W0_5 - Iinv_13*_d__adI9_3__W0_5 - Iinv_14*_d__adI9_4__W0_5 - Iinv_15*_d__adI9_5__W0_5
-    x169 = -_d__nab10_1__W0_5
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0 - Iinv_23*_d__adI9_3__W0_0 - Iinv_24*_d__adI9_4__W0_0 - Iinv_25*_d__adI9_5__W0_0
-    x170 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1 - Iinv_23*_d__adI9_3__W0_1 - Iinv_24*_d__adI9_4__W0_1 - Iinv_25*_d__adI9_5__W0_1
-    x171 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2 - Iinv_23*_d__adI9_3__W0_2 - Iinv_24*_d__adI9_4__W0_2 - Iinv_25*_d__adI9_5__W0_2
-    x172 = -_d__nab10_2__W0_2
-    _d__nab10_2__W0_3 = -Iinv_02*_d__adI9_0__W0_3 - Iinv_12*_d__adI9_1__W0_3 - Iinv_22*_d__adI9_2__W0_3 - Iinv_23*_d__adI9_3__W0_3 - Iinv_24*_d__adI9_4__W0_3 - Iinv_25*_d__adI9_5__W0_3
-    x173 = -_d__nab10_2__W0_3
-    _d__nab10_2__W0_4 = -Iinv_02*_d__adI9_0__W0_4 - Iinv_12*_d__adI9_1__W0_4 - Iinv_22*_d__adI9_2__W0_4 - Iinv_23*_d__adI9_3__W0_4 - Iinv_24*_d__adI9_4__W0_4 - Iinv_25*_d__adI9_5__W0_4
-    x174 = -_d__nab10_2__W0_4
-    _d__nab10_2__W0_5 = -Iinv_02*_d__adI9_0__W0_5 - Iinv_12*_d__adI9_1__W0_5 - Iinv_22*_d__adI9_2__W0_5 - Iinv_23*_d__adI9_3__W0_5 - Iinv_24*_d__adI9_4__W0_5 - Iinv_25*_d__adI9_5__W0_5
-    x175 = -_d__nab10_2__W0_5
-    _d__nab10_3__W0_0 = -Iinv_03*_d__adI9_0__W0_0 - Iinv_13*_d__adI9_1__W0_0 - Iinv_23*_d__adI9_2__W0_0 - Iinv_33*_d__adI9_3__W0_0 - Iinv_34*_d__adI9_4__W0_0 - Iinv_35*_d__adI9_5__W0_0
-    x176 = -_d__nab10_3__W0_0
-    _d__nab10_3__W0_1 = -Iinv_03*_d__adI9_0__W0_1 - Iinv_13*_d__adI9_1__W0_1 - Iinv_23*_d__adI9_2__W0_1 - Iinv_33*_d__adI9_3__W0_1 - Iinv_34*_d__adI9_4__W0_1 - Iinv_35*_d__adI9_5__W0_1
-    x177 = -_d__nab10_3__W0_1
-    _d__nab10_3__W0_2 = -Iinv_03*_d__adI9_0__W0_2 - Iinv_13*_d__adI9_1__W0_2 - Iinv_23*_d__adI9_2__W0_2 - Iinv_33*_d__adI9_3__W0_2 - Iinv_34*_d__adI9_4__W0_2 - Iinv_35*_d__adI9_5__W0_2
-    x178 = -_d__nab10_3__W0_2
-    _d__nab10_3__W0_3 = -Iinv_03*_d__adI9_0__W0_3 - Iinv_13*_d__adI9_1__W0_3 - Iinv_23*_d__adI9_2__W0_3 - Iinv_33*_d__adI9_3__W0_3 - Iinv_34*_d__adI9_4__W0_3 - Iinv_35*_d__adI9_5__W0_3
-    x179 = -_d__nab10_3__W0_3
-    _d__nab10_3__W0_4 = -Iinv_03*_d__adI9_0__W0_4 - Iinv_13*_d__adI9_1__W0_4 - Iinv_23*_d__adI9_2__W0_4 - Iinv_33*_d__adI9_3__W0_4 - Iinv_34*_d__adI9_4__W0_4 - Iinv_35*_d__adI9_5__W0_4
-    x180 = -_d__nab10_3__W0_4
-    _d__nab10_3__W0_5 = -Iinv_03*_d__adI9_0__W0_5 - Iinv_13*_d__adI9_1__W0_5 - Iinv_23*_d__adI9_2__W0_5 - Iinv_33*_d__adI9_3__W0_5 - Iinv_34*_d__adI9_4__W0_5 - Iinv_35*_d__adI9_5__W0_5
-    x181 = -_d__nab10_3__W0_5
-    _d__nab10_4__W0_0 = -Iinv_04*_d__adI9_0__W0_0 - Iinv_14*_d__adI9_1__W0_0 - Iinv_24*_d__adI9_2__W0_0 - Iinv_34*_d__adI9_3__W0_0 - Iinv_44*_d__adI9_4__W0_0 - Iinv_45*_d__adI9_5__W0_0
-    x182 = -_d__nab10_4__W0_0
-    _d__nab10_4__W0_1 = -Iinv_04*_d__adI9_0__W0_1 - Iinv_14*_d__adI9_1__W0_1 - Iinv_24*_d__adI9_2__W0_1 - Iinv_34*_d__adI9_3__W0_1 - Iinv_44*_d__adI9_4__W0_1 - Iinv_45*_d__adI9_5__W0_1
-    x183 = -_d__nab10_4__W0_1
-    _d__nab10_4__W0_2 = -Iinv_04*_d__adI9_0__W0_2 - Iinv_14*_d__adI9_1__W0_2 - Iinv_24*_d__adI9_2__W0_2 - Iinv_34*_d__adI9_3__W0_2 - Iinv_44*_d__adI9_4__W0_2 - Iinv_45*_d__adI9_5__W0_2
-    x184 = -_d__nab10_4__W0_2
-    _d__nab10_4__W0_3 = -Iinv_04*_d__adI9_0__W0_3 - Iinv_14*_d__adI9_1__W0_3 - Iinv_24*_d__adI9_2__W0_3 - Iinv_34*_d__adI9_3__W0_3 - Iinv_44*_d__adI9_4__W0_3 - Iinv_45*_d__adI9_5__W0_3
-    x185 = -_d__nab10_4__W0_3
-    _d__nab10_4__W0_4 = -Iinv_04*_d__adI9_0__W0_4 - Iinv_14*_d__adI9_1__W0_4 - Iinv_24*_d__adI9_2__W0_4 - Iinv_34*_d__adI9_3__W0_4 - Iinv_44*_d__adI9_4__W0_4 - Iinv_45*_d__adI9_5__W0_4
-    x186 = -_d__nab10_4__W0_4
-    _d__nab10_4__W0_5 = -Iinv_04*_d__adI9_0__W0_5 - Iinv_14*_d__adI9_1__W0_5 - Iinv_24*_d__adI9_2__W0_5 - Iinv_34*_d__adI9_3__W0_5 - Iinv_44*_d__adI9_4__W0_5 - Iinv_45*_d__adI9_5__W0_5
-    x187 = -_d__nab10_4__W0_5
-    _d__nab10_5__W0_0 = -Iinv_05*_d__adI9_0__W0_0 - Iinv_15*_d__adI9_1__W0_0 - Iinv_25*_d__adI9_2__W0_0 - Iinv_35*_d__adI9_3__W0_0 - Iinv_45*_d__adI9_4__W0_0 - Iinv_55*_d__adI9_5__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x188 = -_d__nab10_5__W0_0
-    _d__nab10_5__W0_1 = -Iinv_05*_d__adI9_0__W0_1 - Iinv_15*_d__adI9_1__W0_1 - Iinv_25*_d__adI9_2__W0_1 - Iinv_35*_d__adI9_3__W0_1 - Iinv_45*_d__adI9_4__W0_1 - Iinv_55*_d__adI9_5__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x189 = -_d__nab10_5__W0_1
-    _d__nab10_5__W0_2 = -Iinv_05*_d__adI9_0__W0_2 - Iinv_15*_d__adI9_1__W0_2 - Iinv_25*_d__adI9_2__W0_2 - Iinv_35*_d__adI9_3__W0_2 - Iinv_45*_d__adI9_4__W0_2 - Iinv_55*_d__adI9_5__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x190 = -_d__nab10_5__W0_2
-    _d__nab10_5__W0_3 = -Iinv_05*_d__adI9_0__W0_3 - Iinv_15*_d__adI9_1__W0_3 - Iinv_25*_d__adI9_2__W0_3 - Iinv_35*_d__adI9_3__W0_3 - Iinv_45*_d__adI9_4__W0_3 - Iinv_55*_d__adI9_5__W0_3
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x191 = -_d__nab10_5__W0_3
-    _d__nab10_5__W0_4 = -Iinv_05*_d__adI9_0__W0_4 - Iinv_15*_d__adI9_1__W0_4 - Iinv_25*_d__adI9_2__W0_4 - Iinv_35*_d__adI9_3__W0_4 - Iinv_45*_d__adI9_4__W0_4 - Iinv_55*_d__adI9_5__W0_4
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x192 = -_d__nab10_5__W0_4
-    _d__nab10_5__W0_5 = -Iinv_05*_d__adI9_0__W0_5 - Iinv_15*_d__adI9_1__W0_5 - Iinv_25*_d__adI9_2__W0_5 - Iinv_35*_d__adI9_3__W0_5 - Iinv_45*_d__adI9_4__W0_5 - Iinv_55*_d__adI9_5__W0_5
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x193 = -_d__nab10_5__W0_5
-    _d__nab19_0__W0_0 = x58
-    x194 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x22 + x64
-    del x22
-    x195 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x23 + x70
-    del x23
-    x196 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W0_3 = x76
-    x197 = -_d__nab19_0__W0_3
-    del _d__nab19_0__W0_3
-    _d__nab19_0__W0_4 = x82
-    x198 = -_d__nab19_0__W0_4
-    del _d__nab19_0__W0_4
-    _d__nab19_0__W0_5 = x88
-    x199 = -_d__nab19_0__W0_5
-    del _d__nab19_0__W0_5
-    _d__nab19_0__W1_0 = x94
-    x200 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x100 + x24
-    del x24
-    x201 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x106 + x25
-    del x25
-    x202 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_0__W1_3 = x112
-    x203 = -_d__nab19_0__W1_3
-    del _d__nab19_0__W1_3
-    _d__nab19_0__W1_4 = x118
-    x204 = -_d__nab19_0__W1_4
-    del _d__nab19_0__W1_4
-    _d__nab19_0__W1_5 = x124
-    x205 = -_d__nab19_0__W1_5
-    del _d__nab19_0__W1_5
-    _d__nab19_1__W0_0 = x26 + x59
-    del x26
-    x206 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x65
-    x207 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x27 + x71
-    del x27
-    x208 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W0_3 = x77
-    x209 = -_d__nab19_1__W0_3
-    del _d__nab19_1__W0_3
-    _d__nab19_1__W0_4 = x83
-    x210 = -_d__nab19_1__W0_4
-    del _d__nab19_1__W0_4
-    _d__nab19_1__W0_5 = x89
-    x211 = -_d__nab19_1__W0_5
-    del _d__nab19_1__W0_5
-    _d__nab19_1__W1_0 = x28 + x95
-    del x28
-    x212 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x101
-    x213 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x107 + x29
-    del x29
-    x214 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_1__W1_3 = x113
-    x215 = -_d__nab19_1__W1_3
-    del _d__nab19_1__W1_3
-    _d__nab19_1__W1_4 = x119
-    x216 = -_d__nab19_1__W1_4
-    del _d__nab19_1__W1_4
-    _d__nab19_1__W1_5 = x125
-    x217 = -_d__nab19_1__W1_5
-    del _d__nab19_1__W1_5
-    _d__nab19_2__W0_0 = x30 + x60
-    del x30
-    x218 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x31 + x66
-    del x31
-    x219 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x72
-    x220 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W0_3 = x78
-    x221 = -_d__nab19_2__W0_3
-    del _d__nab19_2__W0_3
-    _d__nab19_2__W0_4 = x84
-    x222 = -_d__nab19_2__W0_4
-    del _d__nab19_2__W0_4
-    _d__nab19_2__W0_5 = x90
-    x223 = -_d__nab19_2__W0_5
-    del _d__nab19_2__W0_5
-    _d__nab19_2__W1_0 = x32 + x96
-    del x32
-    x224 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x102 + x33
-    del x33
-    x225 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x108
-    x226 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
-    _d__nab19_2__W1_3 = x114
-    x227 = -_d__nab19_2__W1_3
-    del _d__nab19_2__W1_3
-    _d__nab19_2__W1_4 = x120
-    x228 = -_d__nab19_2__W1_4
-    del _d__nab19_2__W1_4
-    _d__nab19_2__W1_5 = x126
-    x229 = -_d__nab19_2__W1_5
-    del _d__nab19_2__W1_5
-    _d__nab19_3__W0_0 = x61
-    x230 = -_d__nab19_3__W0_0
-    del _d__nab19_3__W0_0
-    _d__nab19_3__W0_1 = x34 + x67
-    del x34
-    x231 = -_d__nab19_3__W0_1
-    del _d__nab19_3__W0_1
-    _d__nab19_3__W0_2 = x35 + x73
-    del x35
-    x232 = -_d__nab19_3__W0_2
-    del _d__nab19_3__W0_2
-    _d__nab19_3__W0_3 = x79
-    x233 = -_d__nab19_3__W0_3
-    del _d__nab19_3__W0_3
-    _d__nab19_3__W0_4 = x36 + x85
-    del x36
-    x234 = -_d__nab19_3__W0_4
-    del _d__nab19_3__W0_4
-    _d__nab19_3__W0_5 = x37 + x91
-    del x37
-    x235 = -_d__nab19_3__W0_5
-    del _d__nab19_3__W0_5
-    _d__nab19_3__W1_0 = x97
-    x236 = -_d__nab19_3__W1_0
-    del _d__nab19_3__W1_0
-    _d__nab19_3__W1_1 = x103 + x38
-    del x38
-    x237 = -_d__nab19_3__W1_1
-    del _d__nab19_3__W1_1
-    _d__nab19_3__W1_2 = x109 + x39
-    del x39
-    x238 = -_d__nab19_3__W1_2
-    del _d__nab19_3__W1_2
-    _d__nab19_3__W1_3 = x115
-    x239 = -_d__nab19_3__W1_3
-    del _d__nab19_3__W1_3
-    _d__nab19_3__W1_4 = x121 + x40
-    del x40
-    x240 = -_d__nab19_3__W1_4
-    del _d__nab19_3__W1_4
-    _d__nab19_3__W1_5 = x127 + x41
-    del x41
-    x241 = -_d__nab19_3__W1_5
-    del _d__nab19_3__W1_5
-    _d__nab19_4__W0_0 = x42 + x62
-    del x42
-    x242 = -_d__nab19_4__W0_0
-    del _d__nab19_4__W0_0
-    _d__nab19_4__W0_1 = x68
-    x243 = -_d__nab19_4__W0_1
-    del _d__nab19_4__W0_1
-    _d__nab19_4__W0_2 = x43 + x74
-    del x43
-    x244 = -_d__nab19_4__W0_2
-    del _d__nab19_4__W0_2
-    _d__nab19_4__W0_3 = x44 + x80
-    del x44
-    x245 = -_d__nab19_4__W0_3
-    del _d__nab19_4__W0_3
-    _d__nab19_4__W0_4 = x86
-    x246 = -_d__nab19_4__W0_4
-    del _d__nab19_4__W0_4
-    _d__nab19_4__W0_5 = x45 + x92
-    del x45
-    x247 = -_d__nab19_4__W0_5
-    del _d__nab19_4__W0_5
-    _d__nab19_4__W1_0 = x46 + x98
-    del x46
-    x248 = -_d__nab19_4__W1_0
-    del _d__nab19_4__W1_0
-    _d__nab19_4__W1_1 = x104
-    x249 = -_d__nab19_4__W1_1
-    del _d__nab19_4__W1_1
-    _d__nab19_4__W1_2 = x110 + x47
-    del x47
-    x250 = -_d__nab19_4__W1_2
-    del _d__nab19_4__W1_2
-    _d__nab19_4__W1_3 = x116 + x48
-    del x48
-    x251 = -_d__nab19_4__W1_3
-    del _d__nab19_4__W1_3
-    _d__nab19_4__W1_4 = x122
-    x252 = -_d__nab19_4__W1_4
-    del _d__nab19_4__W1_4
-    _d__nab19_4__W1_5 = x128 + x49
-    del x49
-    x253 = -_d__nab19_4__W1_5
-    del _d__nab19_4__W1_5
-    _d__nab19_5__W0_0 = x50 + x63
-    del x50
-    x254 = -_d__nab19_5__W0_0
-    del _d__nab19_5__W0_0
-    _d__nab19_5__W0_1 = x51 + x69
-    del x51
-    x255 = -_d__nab19_5__W0_1
-    del _d__nab19_5__W0_1
-    _d__nab19_5__W0_2 = x75
-    x256 = -_d__nab19_5__W0_2
-    del _d__nab19_5__W0_2
-    _d__nab19_5__W0_3 = x52 + x81
-    del x52
-    x257 = -_d__nab19_5__W0_3
-    del _d__nab19_5__W0_3
-    _d__nab19_5__W0_4 = x53 + x87
-    del x53
-    x258 = -_d__nab19_5__W0_4
-    del _d__nab19_5__W0_4
-    _d__nab19_5__W0_5 = x93
-    x259 = -_d__nab19_5__W0_5
-    del _d__nab19_5__W0_5
-    _d__nab19_5__W1_0 = x54 + x99
-    del x54
-    x260 = -_d__nab19_5__W1_0
-    del _d__nab19_5__W1_0
-    _d__nab19_5__W1_1 = x105 + x55
-    del x55
-    x261 = -_d__nab19_5__W1_1
-    del _d__nab19_5__W1_1
-    _d__nab19_5__W1_2 = x111
-    x262 = -_d__nab19_5__W1_2
-    del _d__nab19_5__W1_2
-    _d__nab19_5__W1_3 = x117 + x56
-    del x56
-    x263 = -_d__nab19_5__W1_3
-    del _d__nab19_5__W1_3
-    _d__nab19_5__W1_4 = x123 + x57
-    del x57
-    x264 = -_d__nab19_5__W1_4
-    del _d__nab19_5__W1_4
-    _d__nab19_5__W1_5 = x129
-    x265 = -_d__nab19_5__W1_5
-    del _d__nab19_5__W1_5
-    _d__Ib5_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60 + I_13*x61 + I_14*x62 + I_15*x63
-    _d__Ib5_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60 + I_23*x61 + I_24*x62 + I_25*x63
-    _d__Ib5_4__W0_0 = I_04*x58 + I_14*x59 + I_24*x60 + I_34*x61 + I_44*x62 + I_45*x63
-    _d__Ib5_5__W0_0 = I_05*x58 + I_15*x59 + I_25*x60 + I_35*x61 + I_45*x62 + I_55*x63
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x59 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x62 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
-    del _d__2nab4_5__W0_0
-    _d__Ib5_0__W0_0 = I_00*x58 + I_01*x59 + I_02*x60 + I_03*x61 + I_04*x62 + I_05*x63
-    _d__Ib5_3__W0_0 = I_03*x58 + I_13*x59 + I_23*x60 + I_33*x61 + I_34*x62 + I_35*x63
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x60 + _Ib0_2*x58 - _Ib0_3*x63 + _Ib0_5*x61 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x58 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x61 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
-    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
-    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x59 - _d__Ib0_5__W0_0*x7
-    del _d__2nab4_2__W0_0
-    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x60 + _Ib0_5*x58 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
-    del _d__Ib5_5__W0_0
-    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x58 - _Ib5_4 - _d__Ib0_4__W0_0*x6
-    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*x60 - W0_2*x59
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0 - Iinv_03*_d__adI5_3__W0_0 - Iinv_04*_d__adI5_4__W0_0 - Iinv_05*_d__adI5_5__W0_0 + _d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0 + I_13*_d__nab10_3__W0_0 + I_14*_d__nab10_4__W0_0 + I_15*_d__nab10_5__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0 + I_23*_d__nab10_3__W0_0 + I_24*_d__nab10_4__W0_0 + I_25*_d__nab10_5__W0_0
-    _d__Ib11_4__W0_0 = I_04*_d__nab10_0__W0_0 + I_14*_d__nab10_1__W0_0 + I_24*_d__nab10_2__W0_0 + I_34*_d__nab10_3__W0_0 + I_44*_d__nab10_4__W0_0 + I_45*_d__nab10_5__W0_0
-    _d__Ib11_5__W0_0 = I_05*_d__nab10_0__W0_0 + I_15*_d__nab10_1__W0_0 + I_25*_d__nab10_2__W0_0 + I_35*_d__nab10_3__W0_0 + I_45*_d__nab10_4__W0_0 + I_55*_d__nab10_5__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 - W1_4*_d__Ib11_5__W0_0 + W1_5*_d__Ib11_4__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0 + _Ib1_4*_d__nab10_5__W0_0 - _Ib1_5*_d__nab10_4__W0_0
-    _d__Ib11_0__W0_0 = I_00*_d__nab10_0__W0_0 + I_01*_d__nab10_1__W0_0 + I_02*_d__nab10_2__W0_0 + I_03*_d__nab10_3__W0_0 + I_04*_d__nab10_4__W0_0 + I_05*_d__nab10_5__W0_0
-    _d__Ib11_3__W0_0 = I_03*_d__nab10_0__W0_0 + I_13*_d__nab10_1__W0_0 + I_23*_d__nab10_2__W0_0 + I_33*_d__nab10_3__W0_0 + I_34*_d__nab10_4__W0_0 + I_35*_d__nab10_5__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 - W1_2*_d__Ib11_0__W0_0 + W1_3*_d__Ib11_5__W0_0 - W1_5*_d__Ib11_3__W0_0 - _Ib1_0*_d__nab10_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0 - _Ib1_3*_d__nab10_5__W0_0 + _Ib1_5*_d__nab10_3__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 + W1_1*_d__Ib11_0__W0_0 - W1_3*_d__Ib11_4__W0_0 + W1_4*_d__Ib11_3__W0_0 + _Ib1_0*_d__nab10_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0 + _Ib1_3*_d__nab10_4__W0_0 - _Ib1_4*_d__nab10_3__W0_0
-    del _d__Ib11_1__W0_0, _d__Ib11_0__W0_0
-    _d__adI11_3__W0_0 = -W1_1*_d__Ib11_5__W0_0 + W1_2*_d__Ib11_4__W0_0 + _Ib1_4*_d__nab10_2__W0_0 - _Ib1_5*_d__nab10_1__W0_0
-    _d__adI11_4__W0_0 = W1_0*_d__Ib11_5__W0_0 - W1_2*_d__Ib11_3__W0_0 - _Ib1_3*_d__nab10_2__W0_0 + _Ib1_5*_d__nab10_0__W0_0
-    del _d__Ib11_5__W0_0
-    _d__adI11_5__W0_0 = -W1_0*_d__Ib11_4__W0_0 + W1_1*_d__Ib11_3__W0_0 + _Ib1_3*_d__nab10_1__W0_0 - _Ib1_4*_d__nab10_0__W0_0
-    del _d__Ib11_4__W0_0, _d__Ib11_3__W0_0
-    _d__br13_0__W0_0 = W1_1*_d__nab10_2__W0_0 - W1_2*_d__nab10_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0 - Iinv_03*_d__adI11_3__W0_0 - Iinv_04*_d__adI11_4__W0_0 - Iinv_05*_d__adI11_5__W0_0 + _d__br13_0__W0_0
-    del _d__br13_0__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
-    _d__Ib15_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
-    _d__Ib15_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - W0_4*_d__Ib15_5__W0_0 + W0_5*_d__Ib15_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
-    _d__Ib15_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
-    _d__Ib15_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 - W0_2*_d__Ib15_0__W0_0 + W0_3*_d__Ib15_5__W0_0 - W0_5*_d__Ib15_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 + W0_1*_d__Ib15_0__W0_0 - W0_3*_d__Ib15_4__W0_0 + W0_4*_d__Ib15_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
-    del _d__Ib15_1__W0_0, _d__Ib15_0__W0_0
-    _d__adI15_3__W0_0 = -W0_1*_d__Ib15_5__W0_0 + W0_2*_d__Ib15_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
-    _d__adI15_4__W0_0 = W0_0*_d__Ib15_5__W0_0 - W0_2*_d__Ib15_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib15_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
-    del _d__Ib15_5__W0_0
-    _d__adI15_5__W0_0 = -W0_0*_d__Ib15_4__W0_0 + W0_1*_d__Ib15_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib15_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
-    del _d__Ib15_4__W0_0, _d__Ib15_3__W0_0
-    _d__br17_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0 - Iinv_03*_d__adI15_3__W0_0 - Iinv_04*_d__adI15_4__W0_0 - Iinv_05*_d__adI15_5__W0_0 + _d__br17_0__W0_0
-    del _d__br17_0__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib20_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI20_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI20_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib20_5
-    del _d__Ib0_5__W0_0
-    _d__adI20_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib20_4
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0 - Iinv_03*_d__adI20_3__W0_0 - Iinv_04*_d__adI20_4__W0_0 - Iinv_05*_d__adI20_5__W0_0
-    x266 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x64 + I_11*x65 + I_12*x66 + I_13*x67 + I_14*x68 + I_15*x69
-    _d__Ib5_2__W0_1 = I_02*x64 + I_12*x65 + I_22*x66 + I_23*x67 + I_24*x68 + I_25*x69
-    _d__Ib5_4__W0_1 = I_04*x64 + I_14*x65 + I_24*x66 + I_34*x67 + I_44*x68 + I_45*x69
-    _d__Ib5_5__W0_1 = I_05*x64 + I_15*x65 + I_25*x66 + I_35*x67 + I_45*x68 + I_55*x69
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x65 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x68 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
-    del _d__2nab4_5__W0_1, _Ib5_2
-    _d__Ib5_0__W0_1 = I_00*x64 + I_01*x65 + I_02*x66 + I_03*x67 + I_04*x68 + I_05*x69
-    _d__Ib5_3__W0_1 = I_03*x64 + I_13*x65 + I_23*x66 + I_33*x67 + I_34*x68 + I_35*x69
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x66 + _Ib0_2*x64 - _Ib0_3*x69 + _Ib0_5*x67 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x65 - _Ib0_1*x64 + _Ib0_3*x68 - _Ib0_4*x67 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
-    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
-    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x65 - _Ib5_5 - _d__Ib0_5__W0_1*x7
-    del _d__2nab4_2__W0_1
-    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x66 + _Ib0_5*x64 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
-    del _d__Ib5_5__W0_1
-    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x65 - _Ib0_4*x64 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
-    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*x66 - W0_2*x65 + x8
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1 - Iinv_03*_d__adI5_3__W0_1 - Iinv_04*_d__adI5_4__W0_1 - Iinv_05*_d__adI5_5__W0_1 + _d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1 + I_13*_d__nab10_3__W0_1 + I_14*_d__nab10_4__W0_1 + I_15*_d__nab10_5__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1 + I_23*_d__nab10_3__W0_1 + I_24*_d__nab10_4__W0_1 + I_25*_d__nab10_5__W0_1
-    _d__Ib11_4__W0_1 = I_04*_d__nab10_0__W0_1 + I_14*_d__nab10_1__W0_1 + I_24*_d__nab10_2__W0_1 + I_34*_d__nab10_3__W0_1 + I_44*_d__nab10_4__W0_1 + I_45*_d__nab10_5__W0_1
-    _d__Ib11_5__W0_1 = I_05*_d__nab10_0__W0_1 + I_15*_d__nab10_1__W0_1 + I_25*_d__nab10_2__W0_1 + I_35*_d__nab10_3__W0_1 + I_45*_d__nab10_4__W0_1 + I_55*_d__nab10_5__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 - W1_4*_d__Ib11_5__W0_1 + W1_5*_d__Ib11_4__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1 + _Ib1_4*_d__nab10_5__W0_1 - _Ib1_5*_d__nab10_4__W0_1
-    _d__Ib11_0__W0_1 = I_00*_d__nab10_0__W0_1 + I_01*_d__nab10_1__W0_1 + I_02*_d__nab10_2__W0_1 + I_03*_d__nab10_3__W0_1 + I_04*_d__nab10_4__W0_1 + I_05*_d__nab10_5__W0_1
-    _d__Ib11_3__W0_1 = I_03*_d__nab10_0__W0_1 + I_13*_d__nab10_1__W0_1 + I_23*_d__nab10_2__W0_1 + I_33*_d__nab10_3__W0_1 + I_34*_d__nab10_4__W0_1 + I_35*_d__nab10_5__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 - W1_2*_d__Ib11_0__W0_1 + W1_3*_d__Ib11_5__W0_1 - W1_5*_d__Ib11_3__W0_1 - _Ib1_0*_d__nab10_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1 - _Ib1_3*_d__nab10_5__W0_1 + _Ib1_5*_d__nab10_3__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 + W1_1*_d__Ib11_0__W0_1 - W1_3*_d__Ib11_4__W0_1 + W1_4*_d__Ib11_3__W0_1 + _Ib1_0*_d__nab10_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1 + _Ib1_3*_d__nab10_4__W0_1 - _Ib1_4*_d__nab10_3__W0_1
-    del _d__Ib11_1__W0_1, _d__Ib11_0__W0_1
-    _d__adI11_3__W0_1 = -W1_1*_d__Ib11_5__W0_1 + W1_2*_d__Ib11_4__W0_1 + _Ib1_4*_d__nab10_2__W0_1 - _Ib1_5*_d__nab10_1__W0_1
-    _d__adI11_4__W0_1 = W1_0*_d__Ib11_5__W0_1 - W1_2*_d__Ib11_3__W0_1 - _Ib1_3*_d__nab10_2__W0_1 + _Ib1_5*_d__nab10_0__W0_1
-    del _d__Ib11_5__W0_1
-    _d__adI11_5__W0_1 = -W1_0*_d__Ib11_4__W0_1 + W1_1*_d__Ib11_3__W0_1 + _Ib1_3*_d__nab10_1__W0_1 - _Ib1_4*_d__nab10_0__W0_1
-    del _d__Ib11_4__W0_1, _d__Ib11_3__W0_1
-    _d__br13_0__W0_1 = W1_1*_d__nab10_2__W0_1 - W1_2*_d__nab10_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1 - Iinv_03*_d__adI11_3__W0_1 - Iinv_04*_d__adI11_4__W0_1 - Iinv_05*_d__adI11_5__W0_1 + _d__br13_0__W0_1
-    del _d__br13_0__W0_1
-    _d__Ib15_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
-    _d__Ib15_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
-    _d__Ib15_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
-    _d__Ib15_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - W0_4*_d__Ib15_5__W0_1 + W0_5*_d__Ib15_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
-    del _Ib15_2
-    _d__Ib15_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
-    _d__Ib15_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - W0_2*_d__Ib15_0__W0_1 + W0_3*_d__Ib15_5__W0_1 - W0_5*_d__Ib15_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + W0_1*_d__Ib15_0__W0_1 - W0_3*_d__Ib15_4__W0_1 + W0_4*_d__Ib15_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib15_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
-    del _d__Ib15_1__W0_1, _d__Ib15_0__W0_1
-    _d__adI15_3__W0_1 = -W0_1*_d__Ib15_5__W0_1 + W0_2*_d__Ib15_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib15_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
-    _d__adI15_4__W0_1 = W0_0*_d__Ib15_5__W0_1 - W0_2*_d__Ib15_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
-    del _d__Ib15_5__W0_1
-    _d__adI15_5__W0_1 = -W0_0*_d__Ib15_4__W0_1 + W0_1*_d__Ib15_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib15_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
-    del _d__Ib15_4__W0_1, _d__Ib15_3__W0_1
-    _d__br17_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1 - Iinv_03*_d__adI15_3__W0_1 - Iinv_04*_d__adI15_4__W0_1 - Iinv_05*_d__adI15_5__W0_1 + _d__br17_0__W0_1
-    del _d__br17_0__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib20_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI20_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib20_5
-    _d__adI20_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI20_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib20_3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br22_0__W0_1 = W2_2
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1 - Iinv_03*_d__adI20_3__W0_1 - Iinv_04*_d__adI20_4__W0_1 - Iinv_05*_d__adI20_5__W0_1 + _d__br22_0__W0_1
-    del _d__br22_0__W0_1
-    x267 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x70 + I_11*x71 + I_12*x72 + I_13*x73 + I_14*x74 + I_15*x75
-    _d__Ib5_2__W0_2 = I_02*x70 + I_12*x71 + I_22*x72 + I_23*x73 + I_24*x74 + I_25*x75
-    _d__Ib5_4__W0_2 = I_04*x70 + I_14*x71 + I_24*x72 + I_34*x73 + I_44*x74 + I_45*x75
-    _d__Ib5_5__W0_2 = I_05*x70 + I_15*x71 + I_25*x72 + I_35*x73 + I_45*x74 + I_55*x75
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x72 - _Ib0_2*x71 + _Ib0_4*x75 - _Ib0_5*x74 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
-    del _Ib5_1
-    _d__Ib5_0__W0_2 = I_00*x70 + I_01*x71 + I_02*x72 + I_03*x73 + I_04*x74 + I_05*x75
-    _d__Ib5_3__W0_2 = I_03*x70 + I_13*x71 + I_23*x72 + I_33*x73 + I_34*x74 + I_35*x75
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x72 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x75 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
-    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x70 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x73 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
-    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
-    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x72 - _Ib0_5*x71 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
-    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x72 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
-    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
-    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x70 - _d__Ib0_4__W0_2*x6
-    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x71 - x7
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2 - Iinv_03*_d__adI5_3__W0_2 - Iinv_04*_d__adI5_4__W0_2 - Iinv_05*_d__adI5_5__W0_2 + _d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2 + I_13*_d__nab10_3__W0_2 + I_14*_d__nab10_4__W0_2 + I_15*_d__nab10_5__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2 + I_23*_d__nab10_3__W0_2 + I_24*_d__nab10_4__W0_2 + I_25*_d__nab10_5__W0_2
-    _d__Ib11_4__W0_2 = I_04*_d__nab10_0__W0_2 + I_14*_d__nab10_1__W0_2 + I_24*_d__nab10_2__W0_2 + I_34*_d__nab10_3__W0_2 + I_44*_d__nab10_4__W0_2 + I_45*_d__nab10_5__W0_2
-    _d__Ib11_5__W0_2 = I_05*_d__nab10_0__W0_2 + I_15*_d__nab10_1__W0_2 + I_25*_d__nab10_2__W0_2 + I_35*_d__nab10_3__W0_2 + I_45*_d__nab10_4__W0_2 + I_55*_d__nab10_5__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 - W1_4*_d__Ib11_5__W0_2 + W1_5*_d__Ib11_4__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2 + _Ib1_4*_d__nab10_5__W0_2 - _Ib1_5*_d__nab10_4__W0_2
-    _d__Ib11_0__W0_2 = I_00*_d__nab10_0__W0_2 + I_01*_d__nab10_1__W0_2 + I_02*_d__nab10_2__W0_2 + I_03*_d__nab10_3__W0_2 + I_04*_d__nab10_4__W0_2 + I_05*_d__nab10_5__W0_2
-    _d__Ib11_3__W0_2 = I_03*_d__nab10_0__W0_2 + I_13*_d__nab10_1__W0_2 + I_23*_d__nab10_2__W0_2 + I_33*_d__nab10_3__W0_2 + I_34*_d__nab10_4__W0_2 + I_35*_d__nab10_5__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 - W1_2*_d__Ib11_0__W0_2 + W1_3*_d__Ib11_5__W0_2 - W1_5*_d__Ib11_3__W0_2 - _Ib1_0*_d__nab10_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2 - _Ib1_3*_d__nab10_5__W0_2 + _Ib1_5*_d__nab10_3__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 + W1_1*_d__Ib11_0__W0_2 - W1_3*_d__Ib11_4__W0_2 + W1_4*_d__Ib11_3__W0_2 + _Ib1_0*_d__nab10_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2 + _Ib1_3*_d__nab10_4__W0_2 - _Ib1_4*_d__nab10_3__W0_2
-    del _d__Ib11_1__W0_2, _d__Ib11_0__W0_2
-    _d__adI11_3__W0_2 = -W1_1*_d__Ib11_5__W0_2 + W1_2*_d__Ib11_4__W0_2 + _Ib1_4*_d__nab10_2__W0_2 - _Ib1_5*_d__nab10_1__W0_2
-    _d__adI11_4__W0_2 = W1_0*_d__Ib11_5__W0_2 - W1_2*_d__Ib11_3__W0_2 - _Ib1_3*_d__nab10_2__W0_2 + _Ib1_5*_d__nab10_0__W0_2
-    del _d__Ib11_5__W0_2
-    _d__adI11_5__W0_2 = -W1_0*_d__Ib11_4__W0_2 + W1_1*_d__Ib11_3__W0_2 + _Ib1_3*_d__nab10_1__W0_2 - _Ib1_4*_d__nab10_0__W0_2
-    del _d__Ib11_4__W0_2, _d__Ib11_3__W0_2
-    _d__br13_0__W0_2 = W1_1*_d__nab10_2__W0_2 - W1_2*_d__nab10_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2 - Iinv_03*_d__adI11_3__W0_2 - Iinv_04*_d__adI11_4__W0_2 - Iinv_05*_d__adI11_5__W0_2 + _d__br13_0__W0_2
-    del _d__br13_0__W0_2
-    _d__Ib15_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
-    _d__Ib15_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
-    _d__Ib15_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
-    _d__Ib15_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 - W0_4*_d__Ib15_5__W0_2 + W0_5*_d__Ib15_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
-    del _Ib15_1
-    _d__Ib15_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
-    _d__Ib15_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - W0_2*_d__Ib15_0__W0_2 + W0_3*_d__Ib15_5__W0_2 - W0_5*_d__Ib15_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib15_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
-    del _Ib15_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + W0_1*_d__Ib15_0__W0_2 - W0_3*_d__Ib15_4__W0_2 + W0_4*_d__Ib15_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
-    del _d__Ib15_1__W0_2, _d__Ib15_0__W0_2
-    _d__adI15_3__W0_2 = -W0_1*_d__Ib15_5__W0_2 + W0_2*_d__Ib15_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib15_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
-    _d__adI15_4__W0_2 = W0_0*_d__Ib15_5__W0_2 - W0_2*_d__Ib15_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib15_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
-    del _d__Ib15_5__W0_2
-    _d__adI15_5__W0_2 = -W0_0*_d__Ib15_4__W0_2 + W0_1*_d__Ib15_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
-    del _d__Ib15_4__W0_2, _d__Ib15_3__W0_2
-    _d__br17_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2 - Iinv_03*_d__adI15_3__W0_2 - Iinv_04*_d__adI15_4__W0_2 - Iinv_05*_d__adI15_5__W0_2 + _d__br17_0__W0_2
-    del _d__br17_0__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib20_0
-    del _d__Ib0_2__W0_2, _Ib20_0
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI20_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib20_4
-    _d__adI20_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib20_3
-    del _d__Ib0_5__W0_2
-    _d__adI20_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br22_0__W0_2 = x137
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2 - Iinv_03*_d__adI20_3__W0_2 - Iinv_04*_d__adI20_4__W0_2 - Iinv_05*_d__adI20_5__W0_2 + _d__br22_0__W0_2
-    del _d__br22_0__W0_2
-    x268 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
-    _d__Ib5_1__W0_3 = I_01*x76 + I_11*x77 + I_12*x78 + I_13*x79 + I_14*x80 + I_15*x81
-    _d__Ib5_2__W0_3 = I_02*x76 + I_12*x77 + I_22*x78 + I_23*x79 + I_24*x80 + I_25*x81
-    _d__Ib5_4__W0_3 = I_04*x76 + I_14*x77 + I_24*x78 + I_34*x79 + I_44*x80 + I_45*x81
-    _d__Ib5_5__W0_3 = I_05*x76 + I_15*x77 + I_25*x78 + I_35*x79 + I_45*x80 + I_55*x81
-    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x77 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x80 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
-    del _d__2nab4_5__W0_3
-    _d__Ib5_0__W0_3 = I_00*x76 + I_01*x77 + I_02*x78 + I_03*x79 + I_04*x80 + I_05*x81
-    _d__Ib5_3__W0_3 = I_03*x76 + I_13*x77 + I_23*x78 + I_33*x79 + I_34*x80 + I_35*x81
-    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x78 + _Ib0_2*x76 - _Ib0_3*x81 + _Ib0_5*x79 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
-    del _d__Ib5_2__W0_3
-    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x76 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x79 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
-    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
-    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x77 - _d__Ib0_5__W0_3*x7
-    del _d__2nab4_2__W0_3
-    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x78 + _Ib0_5*x76 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
-    del _d__Ib5_5__W0_3
-    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x76 - _d__Ib0_4__W0_3*x6
-    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*x78 - W0_2*x77
-    _d__2nab8_0__W0_3 = -Iinv_00*_d__adI5_0__W0_3 - Iinv_01*_d__adI5_1__W0_3 - Iinv_02*_d__adI5_2__W0_3 - Iinv_03*_d__adI5_3__W0_3 - Iinv_04*_d__adI5_4__W0_3 - Iinv_05*_d__adI5_5__W0_3 + _d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib11_1__W0_3 = I_01*_d__nab10_0__W0_3 + I_11*_d__nab10_1__W0_3 + I_12*_d__nab10_2__W0_3 + I_13*_d__nab10_3__W0_3 + I_14*_d__nab10_4__W0_3 + I_15*_d__nab10_5__W0_3
-    _d__Ib11_2__W0_3 = I_02*_d__nab10_0__W0_3 + I_12*_d__nab10_1__W0_3 + I_22*_d__nab10_2__W0_3 + I_23*_d__nab10_3__W0_3 + I_24*_d__nab10_4__W0_3 + I_25*_d__nab10_5__W0_3
-    _d__Ib11_4__W0_3 = I_04*_d__nab10_0__W0_3 + I_14*_d__nab10_1__W0_3 + I_24*_d__nab10_2__W0_3 + I_34*_d__nab10_3__W0_3 + I_44*_d__nab10_4__W0_3 + I_45*_d__nab10_5__W0_3
-    _d__Ib11_5__W0_3 = I_05*_d__nab10_0__W0_3 + I_15*_d__nab10_1__W0_3 + I_25*_d__nab10_2__W0_3 + I_35*_d__nab10_3__W0_3 + I_45*_d__nab10_4__W0_3 + I_55*_d__nab10_5__W0_3
-    _d__adI11_0__W0_3 = -W1_1*_d__Ib11_2__W0_3 + W1_2*_d__Ib11_1__W0_3 - W1_4*_d__Ib11_5__W0_3 + W1_5*_d__Ib11_4__W0_3 + _Ib1_1*_d__nab10_2__W0_3 - _Ib1_2*_d__nab10_1__W0_3 + _Ib1_4*_d__nab10_5__W0_3 - _Ib1_5*_d__nab10_4__W0_3
-    _d__Ib11_0__W0_3 = I_00*_d__nab10_0__W0_3 + I_01*_d__nab10_1__W0_3 + I_02*_d__nab10_2__W0_3 + I_03*_d__nab10_3__W0_3 + I_04*_d__nab10_4__W0_3 + I_05*_d__nab10_5__W0_3
-    _d__Ib11_3__W0_3 = I_03*_d__nab10_0__W0_3 + I_13*_d__nab10_1__W0_3 + I_23*_d__nab10_2__W0_3 + I_33*_d__nab10_3__W0_3 + I_34*_d__nab10_4__W0_3 + I_35*_d__nab10_5__W0_3
-    _d__adI11_1__W0_3 = W1_0*_d__Ib11_2__W0_3 - W1_2*_d__Ib11_0__W0_3 + W1_3*_d__Ib11_5__W0_3 - W1_5*_d__Ib11_3__W0_3 - _Ib1_0*_d__nab10_2__W0_3 + _Ib1_2*_d__nab10_0__W0_3 - _Ib1_3*_d__nab10_5__W0_3 + _Ib1_5*_d__nab10_3__W0_3
-    del _d__Ib11_2__W0_3
-    _d__adI11_2__W0_3 = -W1_0*_d__Ib11_1__W0_3 + W1_1*_d__Ib11_0__W0_3 - W1_3*_d__Ib11_4__W0_3 + W1_4*_d__Ib11_3__W0_3 + _Ib1_0*_d__nab10_1__W0_3 - _Ib1_1*_d__nab10_0__W0_3 + _Ib1_3*_d__nab10_4__W0_3 - _Ib1_4*_d__nab10_3__W0_3
-    del _d__Ib11_1__W0_3, _d__Ib11_0__W0_3
-    _d__adI11_3__W0_3 = -W1_1*_d__Ib11_5__W0_3 + W1_2*_d__Ib11_4__W0_3 + _Ib1_4*_d__nab10_2__W0_3 - _Ib1_5*_d__nab10_1__W0_3
-    _d__adI11_4__W0_3 = W1_0*_d__Ib11_5__W0_3 - W1_2*_d__Ib11_3__W0_3 - _Ib1_3*_d__nab10_2__W0_3 + _Ib1_5*_d__nab10_0__W0_3
-    del _d__Ib11_5__W0_3
-    _d__adI11_5__W0_3 = -W1_0*_d__Ib11_4__W0_3 + W1_1*_d__Ib11_3__W0_3 + _Ib1_3*_d__nab10_1__W0_3 - _Ib1_4*_d__nab10_0__W0_3
-    del _d__Ib11_4__W0_3, _d__Ib11_3__W0_3
-    _d__br13_0__W0_3 = W1_1*_d__nab10_2__W0_3 - W1_2*_d__nab10_1__W0_3
-    _d__2nab14_0__W0_3 = -Iinv_00*_d__adI11_0__W0_3 - Iinv_01*_d__adI11_1__W0_3 - Iinv_02*_d__adI11_2__W0_3 - Iinv_03*_d__adI11_3__W0_3 - Iinv_04*_d__adI11_4__W0_3 - Iinv_05*_d__adI11_5__W0_3 + _d__br13_0__W0_3
-    del _d__br13_0__W0_3
-    _d__Ib15_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
-    _d__Ib15_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
-    _d__Ib15_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
-    _d__Ib15_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
-    _d__adI15_0__W0_3 = -W0_1*_d__Ib15_2__W0_3 + W0_2*_d__Ib15_1__W0_3 - W0_4*_d__Ib15_5__W0_3 + W0_5*_d__Ib15_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
-    _d__Ib15_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
-    _d__Ib15_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
-    _d__adI15_1__W0_3 = W0_0*_d__Ib15_2__W0_3 - W0_2*_d__Ib15_0__W0_3 + W0_3*_d__Ib15_5__W0_3 - W0_5*_d__Ib15_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib15_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
-    del _d__Ib15_2__W0_3
-    _d__adI15_2__W0_3 = -W0_0*_d__Ib15_1__W0_3 + W0_1*_d__Ib15_0__W0_3 - W0_3*_d__Ib15_4__W0_3 + W0_4*_d__Ib15_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib15_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
-    del _d__Ib15_1__W0_3, _d__Ib15_0__W0_3
-    _d__adI15_3__W0_3 = -W0_1*_d__Ib15_5__W0_3 + W0_2*_d__Ib15_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
-    _d__adI15_4__W0_3 = W0_0*_d__Ib15_5__W0_3 - W0_2*_d__Ib15_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
-    del _d__Ib15_5__W0_3
-    _d__adI15_5__W0_3 = -W0_0*_d__Ib15_4__W0_3 + W0_1*_d__Ib15_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
-    del _d__Ib15_4__W0_3, _d__Ib15_3__W0_3
-    _d__2nab18_0__W0_3 = -Iinv_00*_d__adI15_0__W0_3 - Iinv_01*_d__adI15_1__W0_3 - Iinv_02*_d__adI15_2__W0_3 - Iinv_03*_d__adI15_3__W0_3 - Iinv_04*_d__adI15_4__W0_3 - Iinv_05*_d__adI15_5__W0_3
-    _d__top_0__W0_3 = -0.5*_d__2nab14_0__W0_3 - 0.5*_d__2nab18_0__W0_3 + (0.5)*_d__2nab8_0__W0_3
-    del _d__2nab8_0__W0_3, _d__2nab14_0__W0_3, _d__2nab18_0__W0_3
-    _d__adI20_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI20_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib20_5
-    del _d__Ib0_2__W0_3
-    _d__adI20_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib20_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI20_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI20_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI20_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__2nab23_0__W0_3 = -Iinv_00*_d__adI20_0__W0_3 - Iinv_01*_d__adI20_1__W0_3 - Iinv_02*_d__adI20_2__W0_3 - Iinv_03*_d__adI20_3__W0_3 - Iinv_04*_d__adI20_4__W0_3 - Iinv_05*_d__adI20_5__W0_3
-    x269 = -0.5*_d__2nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__2nab23_0__W0_3
-    _d__Ib5_1__W0_4 = I_01*x82 + I_11*x83 + I_12*x84 + I_13*x85 + I_14*x86 + I_15*x87
-    _d__Ib5_2__W0_4 = I_02*x82 + I_12*x83 + I_22*x84 + I_23*x85 + I_24*x86 + I_25*x87
-    _d__Ib5_4__W0_4 = I_04*x82 + I_14*x83 + I_24*x84 + I_34*x85 + I_44*x86 + I_45*x87
-    _d__Ib5_5__W0_4 = I_05*x82 + I_15*x83 + I_25*x84 + I_35*x85 + I_45*x86 + I_55*x87
-    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x83 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x86 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
-    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
-    _d__Ib5_0__W0_4 = I_00*x82 + I_01*x83 + I_02*x84 + I_03*x85 + I_04*x86 + I_05*x87
-    _d__Ib5_3__W0_4 = I_03*x82 + I_13*x83 + I_23*x84 + I_33*x85 + I_34*x86 + I_35*x87
-    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x84 + _Ib0_2*x82 - _Ib0_3*x87 + _Ib0_5*x85 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
-    del _d__Ib5_2__W0_4
-    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x83 - _Ib0_1*x82 + _Ib0_3*x86 - _Ib0_4*x85 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
-    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
-    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x83 - _d__Ib0_5__W0_4*x7
-    del _d__2nab4_2__W0_4
-    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x84 + _Ib0_5*x82 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
-    del _d__Ib5_5__W0_4
-    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x82 - _d__Ib0_4__W0_4*x6
-    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*x84 - W0_2*x83
-    _d__2nab8_0__W0_4 = -Iinv_00*_d__adI5_0__W0_4 - Iinv_01*_d__adI5_1__W0_4 - Iinv_02*_d__adI5_2__W0_4 - Iinv_03*_d__adI5_3__W0_4 - Iinv_04*_d__adI5_4__W0_4 - Iinv_05*_d__adI5_5__W0_4 + _d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib11_1__W0_4 = I_01*_d__nab10_0__W0_4 + I_11*_d__nab10_1__W0_4 + I_12*_d__nab10_2__W0_4 + I_13*_d__nab10_3__W0_4 + I_14*_d__nab10_4__W0_4 + I_15*_d__nab10_5__W0_4
-    _d__Ib11_2__W0_4 = I_02*_d__nab10_0__W0_4 + I_12*_d__nab10_1__W0_4 + I_22*_d__nab10_2__W0_4 + I_23*_d__nab10_3__W0_4 + I_24*_d__nab10_4__W0_4 + I_25*_d__nab10_5__W0_4
-    _d__Ib11_4__W0_4 = I_04*_d__nab10_0__W0_4 + I_14*_d__nab10_1__W0_4 + I_24*_d__nab10_2__W0_4 + I_34*_d__nab10_3__W0_4 + I_44*_d__nab10_4__W0_4 + I_45*_d__nab10_5__W0_4
-    _d__Ib11_5__W0_4 = I_05*_d__nab10_0__W0_4 + I_15*_d__nab10_1__W0_4 + I_25*_d__nab10_2__W0_4 + I_35*_d__nab10_3__W0_4 + I_45*_d__nab10_4__W0_4 + I_55*_d__nab10_5__W0_4
-    _d__adI11_0__W0_4 = -W1_1*_d__Ib11_2__W0_4 + W1_2*_d__Ib11_1__W0_4 - W1_4*_d__Ib11_5__W0_4 + W1_5*_d__Ib11_4__W0_4 + _Ib1_1*_d__nab10_2__W0_4 - _Ib1_2*_d__nab10_1__W0_4 + _Ib1_4*_d__nab10_5__W0_4 - _Ib1_5*_d__nab10_4__W0_4
-    _d__Ib11_0__W0_4 = I_00*_d__nab10_0__W0_4 + I_01*_d__nab10_1__W0_4 + I_02*_d__nab10_2__W0_4 + I_03*_d__nab10_3__W0_4 + I_04*_d__nab10_4__W0_4 + I_05*_d__nab10_5__W0_4
-    _d__Ib11_3__W0_4 = I_03*_d__nab10_0__W0_4 + I_13*_d__nab10_1__W0_4 + I_23*_d__nab10_2__W0_4 + I_33*_d__nab10_3__W0_4 + I_34*_d__nab10_4__W0_4 + I_35*_d__nab10_5__W0_4
-    _d__adI11_1__W0_4 = W1_0*_d__Ib11_2__W0_4 - W1_2*_d__Ib11_0__W0_4 + W1_3*_d__Ib11_5__W0_4 - W1_5*_d__Ib11_3__W0_4 - _Ib1_0*_d__nab10_2__W0_4 + _Ib1_2*_d__nab10_0__W0_4 - _Ib1_3*_d__nab10_5__W0_4 + _Ib1_5*_d__nab10_3__W0_4
-    del _d__Ib11_2__W0_4
-    _d__adI11_2__W0_4 = -W1_0*_d__Ib11_1__W0_4 + W1_1*_d__Ib11_0__W0_4 - W1_3*_d__Ib11_4__W0_4 + W1_4*_d__Ib11_3__W0_4 + _Ib1_0*_d__nab10_1__W0_4 - _Ib1_1*_d__nab10_0__W0_4 + _Ib1_3*_d__nab10_4__W0_4 - _Ib1_4*_d__nab10_3__W0_4
-    del _d__Ib11_1__W0_4, _d__Ib11_0__W0_4
-    _d__adI11_3__W0_4 = -W1_1*_d__Ib11_5__W0_4 + W1_2*_d__Ib11_4__W0_4 + _Ib1_4*_d__nab10_2__W0_4 - _Ib1_5*_d__nab10_1__W0_4
-    _d__adI11_4__W0_4 = W1_0*_d__Ib11_5__W0_4 - W1_2*_d__Ib11_3__W0_4 - _Ib1_3*_d__nab10_2__W0_4 + _Ib1_5*_d__nab10_0__W0_4
-    del _d__Ib11_5__W0_4
-    _d__adI11_5__W0_4 = -W1_0*_d__Ib11_4__W0_4 + W1_1*_d__Ib11_3__W0_4 + _Ib1_3*_d__nab10_1__W0_4 - _Ib1_4*_d__nab10_0__W0_4
-    del _d__Ib11_4__W0_4, _d__Ib11_3__W0_4
-    _d__br13_0__W0_4 = W1_1*_d__nab10_2__W0_4 - W1_2*_d__nab10_1__W0_4
-    _d__2nab14_0__W0_4 = -Iinv_00*_d__adI11_0__W0_4 - Iinv_01*_d__adI11_1__W0_4 - Iinv_02*_d__adI11_2__W0_4 - Iinv_03*_d__adI11_3__W0_4 - Iinv_04*_d__adI11_4__W0_4 - Iinv_05*_d__adI11_5__W0_4 + _d__br13_0__W0_4
-    del _d__br13_0__W0_4
-    _d__Ib15_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
-    _d__Ib15_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
-    _d__Ib15_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
-    _d__Ib15_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
-    _d__adI15_0__W0_4 = -W0_1*_d__Ib15_2__W0_4 + W0_2*_d__Ib15_1__W0_4 - W0_4*_d__Ib15_5__W0_4 + W0_5*_d__Ib15_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib15_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
-    del _Ib15_5
-    _d__Ib15_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
-    _d__Ib15_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
-    _d__adI15_1__W0_4 = W0_0*_d__Ib15_2__W0_4 - W0_2*_d__Ib15_0__W0_4 + W0_3*_d__Ib15_5__W0_4 - W0_5*_d__Ib15_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
-    del _d__Ib15_2__W0_4
-    _d__adI15_2__W0_4 = -W0_0*_d__Ib15_1__W0_4 + W0_1*_d__Ib15_0__W0_4 - W0_3*_d__Ib15_4__W0_4 + W0_4*_d__Ib15_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib15_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
-    del _d__Ib15_1__W0_4, _d__Ib15_0__W0_4
-    _d__adI15_3__W0_4 = -W0_1*_d__Ib15_5__W0_4 + W0_2*_d__Ib15_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
-    _d__adI15_4__W0_4 = W0_0*_d__Ib15_5__W0_4 - W0_2*_d__Ib15_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
-    del _d__Ib15_5__W0_4
-    _d__adI15_5__W0_4 = -W0_0*_d__Ib15_4__W0_4 + W0_1*_d__Ib15_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
-    del _d__Ib15_4__W0_4, _d__Ib15_3__W0_4
-    _d__2nab18_0__W0_4 = -Iinv_00*_d__adI15_0__W0_4 - Iinv_01*_d__adI15_1__W0_4 - Iinv_02*_d__adI15_2__W0_4 - Iinv_03*_d__adI15_3__W0_4 - Iinv_04*_d__adI15_4__W0_4 - Iinv_05*_d__adI15_5__W0_4
-    _d__top_0__W0_4 = -0.5*_d__2nab14_0__W0_4 - 0.5*_d__2nab18_0__W0_4 + (0.5)*_d__2nab8_0__W0_4
-    del _d__2nab8_0__W0_4, _d__2nab14_0__W0_4, _d__2nab18_0__W0_4
-    _d__adI20_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib20_5
-    del _Ib20_5
-    _d__adI20_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI20_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib20_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI20_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI20_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI20_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__2nab23_0__W0_4 = -Iinv_00*_d__adI20_0__W0_4 - Iinv_01*_d__adI20_1__W0_4 - Iinv_02*_d__adI20_2__W0_4 - Iinv_03*_d__adI20_3__W0_4 - Iinv_04*_d__adI20_4__W0_4 - Iinv_05*_d__adI20_5__W0_4
-    x270 = -0.5*_d__2nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__2nab23_0__W0_4
-    _d__Ib5_1__W0_5 = I_01*x88 + I_11*x89 + I_12*x90 + I_13*x91 + I_14*x92 + I_15*x93
-    _d__Ib5_2__W0_5 = I_02*x88 + I_12*x89 + I_22*x90 + I_23*x91 + I_24*x92 + I_25*x93
-    _d__Ib5_4__W0_5 = I_04*x88 + I_14*x89 + I_24*x90 + I_34*x91 + I_44*x92 + I_45*x93
-    _d__Ib5_5__W0_5 = I_05*x88 + I_15*x89 + I_25*x90 + I_35*x91 + I_45*x92 + I_55*x93
-    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x90 - _Ib0_2*x89 + _Ib0_4*x93 - _Ib0_5*x92 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
-    del _Ib5_4
-    _d__Ib5_0__W0_5 = I_00*x88 + I_01*x89 + I_02*x90 + I_03*x91 + I_04*x92 + I_05*x93
-    _d__Ib5_3__W0_5 = I_03*x88 + I_13*x89 + I_23*x90 + I_33*x91 + I_34*x92 + I_35*x93
-    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x90 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x93 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
-    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
-    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x88 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x91 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
-    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
-    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x89 - _d__Ib0_5__W0_5*x7
-    del _2nab4_2
-    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x90 + _Ib0_5*x88 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
-    del _d__Ib5_5__W0_5
-    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x88 - _d__Ib0_4__W0_5*x6
-    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*x90 - W0_2*x89
-    _d__2nab8_0__W0_5 = -Iinv_00*_d__adI5_0__W0_5 - Iinv_01*_d__adI5_1__W0_5 - Iinv_02*_d__adI5_2__W0_5 - Iinv_03*_d__adI5_3__W0_5 - Iinv_04*_d__adI5_4__W0_5 - Iinv_05*_d__adI5_5__W0_5 + _d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib11_1__W0_5 = I_01*_d__nab10_0__W0_5 + I_11*_d__nab10_1__W0_5 + I_12*_d__nab10_2__W0_5 + I_13*_d__nab10_3__W0_5 + I_14*_d__nab10_4__W0_5 + I_15*_d__nab10_5__W0_5
-    _d__Ib11_2__W0_5 = I_02*_d__nab10_0__W0_5 + I_12*_d__nab10_1__W0_5 + I_22*_d__nab10_2__W0_5 + I_23*_d__nab10_3__W0_5 + I_24*_d__nab10_4__W0_5 + I_25*_d__nab10_5__W0_5
-    _d__Ib11_4__W0_5 = I_04*_d__nab10_0__W0_5 + I_14*_d__nab10_1__W0_5 + I_24*_d__nab10_2__W0_5 + I_34*_d__nab10_3__W0_5 + I_44*_d__nab10_4__W0_5 + I_45*_d__nab10_5__W0_5
-    _d__Ib11_5__W0_5 = I_05*_d__nab10_0__W0_5 + I_15*_d__nab10_1__W0_5 + I_25*_d__nab10_2__W0_5 + I_35*_d__nab10_3__W0_5 + I_45*_d__nab10_4__W0_5 + I_55*_d__nab10_5__W0_5
-    _d__adI11_0__W0_5 = -W1_1*_d__Ib11_2__W0_5 + W1_2*_d__Ib11_1__W0_5 - W1_4*_d__Ib11_5__W0_5 + W1_5*_d__Ib11_4__W0_5 + _Ib1_1*_d__nab10_2__W0_5 - _Ib1_2*_d__nab10_1__W0_5 + _Ib1_4*_d__nab10_5__W0_5 - _Ib1_5*_d__nab10_4__W0_5
-    _d__Ib11_0__W0_5 = I_00*_d__nab10_0__W0_5 + I_01*_d__nab10_1__W0_5 + I_02*_d__nab10_2__W0_5 + I_03*_d__nab10_3__W0_5 + I_04*_d__nab10_4__W0_5 + I_05*_d__nab10_5__W0_5
-    _d__Ib11_3__W0_5 = I_03*_d__nab10_0__W0_5 + I_13*_d__nab10_1__W0_5 + I_23*_d__nab10_2__W0_5 + I_33*_d__nab10_3__W0_5 + I_34*_d__nab10_4__W0_5 + I_35*_d__nab10_5__W0_5
-    _d__adI11_1__W0_5 = W1_0*_d__Ib11_2__W0_5 - W1_2*_d__Ib11_0__W0_5 + W1_3*_d__Ib11_5__W0_5 - W1_5*_d__Ib11_3__W0_5 - _Ib1_0*_d__nab10_2__W0_5 + _Ib1_2*_d__nab10_0__W0_5 - _Ib1_3*_d__nab10_5__W0_5 + _Ib1_5*_d__nab10_3__W0_5
-    del _Ib1_2, _d__Ib11_2__W0_5
-    _d__adI11_2__W0_5 = -W1_0*_d__Ib11_1__W0_5 + W1_1*_d__Ib11_0__W0_5 - W1_3*_d__Ib11_4__W0_5 + W1_4*_d__Ib11_3__W0_5 + _Ib1_0*_d__nab10_1__W0_5 - _Ib1_1*_d__nab10_0__W0_5 + _Ib1_3*_d__nab10_4__W0_5 - _Ib1_4*_d__nab10_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib11_1__W0_5, _d__Ib11_0__W0_5
-    _d__adI11_3__W0_5 = -W1_1*_d__Ib11_5__W0_5 + W1_2*_d__Ib11_4__W0_5 + _Ib1_4*_d__nab10_2__W0_5 - _Ib1_5*_d__nab10_1__W0_5
-    _d__adI11_4__W0_5 = W1_0*_d__Ib11_5__W0_5 - W1_2*_d__Ib11_3__W0_5 - _Ib1_3*_d__nab10_2__W0_5 + _Ib1_5*_d__nab10_0__W0_5
-    del _Ib1_5, _d__Ib11_5__W0_5
-    _d__adI11_5__W0_5 = -W1_0*_d__Ib11_4__W0_5 + W1_1*_d__Ib11_3__W0_5 + _Ib1_3*_d__nab10_1__W0_5 - _Ib1_4*_d__nab10_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib11_4__W0_5, _d__Ib11_3__W0_5
-    _d__br13_0__W0_5 = W1_1*_d__nab10_2__W0_5 - W1_2*_d__nab10_1__W0_5
-    _d__2nab14_0__W0_5 = -Iinv_00*_d__adI11_0__W0_5 - Iinv_01*_d__adI11_1__W0_5 - Iinv_02*_d__adI11_2__W0_5 - Iinv_03*_d__adI11_3__W0_5 - Iinv_04*_d__adI11_4__W0_5 - Iinv_05*_d__adI11_5__W0_5 + _d__br13_0__W0_5
-    del _d__br13_0__W0_5
-    _d__Ib15_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
-    _d__Ib15_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
-    _d__Ib15_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
-    _d__Ib15_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
-    _d__adI15_0__W0_5 = -W0_1*_d__Ib15_2__W0_5 + W0_2*_d__Ib15_1__W0_5 - W0_4*_d__Ib15_5__W0_5 + W0_5*_d__Ib15_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib15_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
-    del _Ib15_4
-    _d__Ib15_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
-    _d__Ib15_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
-    _d__adI15_1__W0_5 = W0_0*_d__Ib15_2__W0_5 - W0_2*_d__Ib15_0__W0_5 + W0_3*_d__Ib15_5__W0_5 - W0_5*_d__Ib15_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib15_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
-    del _Ib15_3, _d__Ib15_2__W0_5
-    _d__adI15_2__W0_5 = -W0_0*_d__Ib15_1__W0_5 + W0_1*_d__Ib15_0__W0_5 - W0_3*_d__Ib15_4__W0_5 + W0_4*_d__Ib15_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
-    del _d__Ib15_1__W0_5, _d__Ib15_0__W0_5
-    _d__adI15_3__W0_5 = -W0_1*_d__Ib15_5__W0_5 + W0_2*_d__Ib15_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
-    _d__adI15_4__W0_5 = W0_0*_d__Ib15_5__W0_5 - W0_2*_d__Ib15_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
-    del _d__Ib15_5__W0_5
-    _d__adI15_5__W0_5 = -W0_0*_d__Ib15_4__W0_5 + W0_1*_d__Ib15_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
-    del _d__Ib15_4__W0_5, _d__Ib15_3__W0_5
-    _d__2nab18_0__W0_5 = -Iinv_00*_d__adI15_0__W0_5 - Iinv_01*_d__adI15_1__W0_5 - Iinv_02*_d__adI15_2__W0_5 - Iinv_03*_d__adI15_3__W0_5 - Iinv_04*_d__adI15_4__W0_5 - Iinv_05*_d__adI15_5__W0_5
-    _d__top_0__W0_5 = -0.5*_d__2nab14_0__W0_5 - 0.5*_d__2nab18_0__W0_5 + (0.5)*_d__2nab8_0__W0_5
-    del _d__2nab8_0__W0_5, _d__2nab14_0__W0_5, _d__2nab18_0__W0_5
-    _d__adI20_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib20_4
-    del _Ib20_4
-    _d__adI20_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib20_3
-    del _d__Ib0_2__W0_5, _Ib20_3
-    _d__adI20_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI20_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI20_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI20_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
-    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__2nab23_0__W0_5 = -Iinv_00*_d__adI20_0__W0_5 - Iinv_01*_d__adI20_1__W0_5 - Iinv_02*_d__adI20_2__W0_5 - Iinv_03*_d__adI20_3__W0_5 - Iinv_04*_d__adI20_4__W0_5 - Iinv_05*_d__adI20_5__W0_5
-    x271 = -0.5*_d__2nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__2nab23_0__W0_5
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__Ib20_4__W2_0 = I_04
-    _d__Ib20_5__W2_0 = I_05
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0 - W0_4*_d__Ib20_5__W2_0 + W0_5*_d__Ib20_4__W2_0
-    _d__Ib20_0__W2_0 = I_00
-    _d__Ib20_3__W2_0 = I_03
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 - W0_2*_d__Ib20_0__W2_0 + W0_3*_d__Ib20_5__W2_0 - W0_5*_d__Ib20_3__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 + W0_1*_d__Ib20_0__W2_0 - W0_3*_d__Ib20_4__W2_0 + W0_4*_d__Ib20_3__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0, _d__Ib20_0__W2_0
-    _d__adI20_3__W2_0 = -W0_1*_d__Ib20_5__W2_0 + W0_2*_d__Ib20_4__W2_0
-    _d__adI20_4__W2_0 = W0_0*_d__Ib20_5__W2_0 - W0_2*_d__Ib20_3__W2_0 + _Ib0_5
-    del _d__Ib20_5__W2_0
-    _d__adI20_5__W2_0 = -W0_0*_d__Ib20_4__W2_0 + W0_1*_d__Ib20_3__W2_0 - _Ib0_4
-    del _d__Ib20_4__W2_0, _d__Ib20_3__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0 - Iinv_03*_d__adI20_3__W2_0 - Iinv_04*_d__adI20_4__W2_0 - Iinv_05*_d__adI20_5__W2_0
-    x272 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__Ib20_4__W2_1 = I_14
-    _d__Ib20_5__W2_1 = I_15
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - W0_4*_d__Ib20_5__W2_1 + W0_5*_d__Ib20_4__W2_1 - _Ib0_2
-    _d__Ib20_0__W2_1 = I_01
-    _d__Ib20_3__W2_1 = I_13
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1 - W0_2*_d__Ib20_0__W2_1 + W0_3*_d__Ib20_5__W2_1 - W0_5*_d__Ib20_3__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1 + W0_1*_d__Ib20_0__W2_1 - W0_3*_d__Ib20_4__W2_1 + W0_4*_d__Ib20_3__W2_1 + _Ib0_0
-    del _d__Ib20_1__W2_1, _d__Ib20_0__W2_1
-    _d__adI20_3__W2_1 = -W0_1*_d__Ib20_5__W2_1 + W0_2*_d__Ib20_4__W2_1 - _Ib0_5
-    _d__adI20_4__W2_1 = W0_0*_d__Ib20_5__W2_1 - W0_2*_d__Ib20_3__W2_1
-    del _d__Ib20_5__W2_1
-    _d__adI20_5__W2_1 = -W0_0*_d__Ib20_4__W2_1 + W0_1*_d__Ib20_3__W2_1 + _Ib0_3
-    del _d__Ib20_4__W2_1, _d__Ib20_3__W2_1
-    _d__br22_0__W2_1 = x16
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1 - Iinv_03*_d__adI20_3__W2_1 - Iinv_04*_d__adI20_4__W2_1 - Iinv_05*_d__adI20_5__W2_1 + _d__br22_0__W2_1
-    del _d__br22_0__W2_1
-    x273 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__Ib20_4__W2_2 = I_24
-    _d__Ib20_5__W2_2 = I_25
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 - W0_4*_d__Ib20_5__W2_2 + W0_5*_d__Ib20_4__W2_2 + _Ib0_1
-    _d__Ib20_0__W2_2 = I_02
-    _d__Ib20_3__W2_2 = I_23
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2 - W0_2*_d__Ib20_0__W2_2 + W0_3*_d__Ib20_5__W2_2 - W0_5*_d__Ib20_3__W2_2 - _Ib0_0
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2 + W0_1*_d__Ib20_0__W2_2 - W0_3*_d__Ib20_4__W2_2 + W0_4*_d__Ib20_3__W2_2
-    del _d__Ib20_1__W2_2, _d__Ib20_0__W2_2
-    _d__adI20_3__W2_2 = -W0_1*_d__Ib20_5__W2_2 + W0_2*_d__Ib20_4__W2_2 + _Ib0_4
-    _d__adI20_4__W2_2 = W0_0*_d__Ib20_5__W2_2 - W0_2*_d__Ib20_3__W2_2 - _Ib0_3
-    del _d__Ib20_5__W2_2
-    _d__adI20_5__W2_2 = -W0_0*_d__Ib20_4__W2_2 + W0_1*_d__Ib20_3__W2_2
-    del _d__Ib20_4__W2_2, _d__Ib20_3__W2_2
-    _d__br22_0__W2_2 = W0_1
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2 - Iinv_03*_d__adI20_3__W2_2 - Iinv_04*_d__adI20_4__W2_2 - Iinv_05*_d__adI20_5__W2_2 + _d__br22_0__W2_2
-    del _d__br22_0__W2_2
-    x274 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__Ib20_1__W2_3 = I_13
-    _d__Ib20_2__W2_3 = I_23
-    _d__Ib20_4__W2_3 = I_34
-    _d__Ib20_5__W2_3 = I_35
-    _d__adI20_0__W2_3 = -W0_1*_d__Ib20_2__W2_3 + W0_2*_d__Ib20_1__W2_3 - W0_4*_d__Ib20_5__W2_3 + W0_5*_d__Ib20_4__W2_3
-    _d__Ib20_0__W2_3 = I_03
-    _d__Ib20_3__W2_3 = I_33
-    _d__adI20_1__W2_3 = W0_0*_d__Ib20_2__W2_3 - W0_2*_d__Ib20_0__W2_3 + W0_3*_d__Ib20_5__W2_3 - W0_5*_d__Ib20_3__W2_3 + _Ib0_5
-    del _d__Ib20_2__W2_3
-    _d__adI20_2__W2_3 = -W0_0*_d__Ib20_1__W2_3 + W0_1*_d__Ib20_0__W2_3 - W0_3*_d__Ib20_4__W2_3 + W0_4*_d__Ib20_3__W2_3 - _Ib0_4
-    del _d__Ib20_1__W2_3, _d__Ib20_0__W2_3
-    _d__adI20_3__W2_3 = -W0_1*_d__Ib20_5__W2_3 + W0_2*_d__Ib20_4__W2_3
-    _d__adI20_4__W2_3 = W0_0*_d__Ib20_5__W2_3 - W0_2*_d__Ib20_3__W2_3
-    del _d__Ib20_5__W2_3
-    _d__adI20_5__W2_3 = -W0_0*_d__Ib20_4__W2_3 + W0_1*_d__Ib20_3__W2_3
-    del _d__Ib20_4__W2_3, _d__Ib20_3__W2_3
-    _d__2nab23_0__W2_3 = -Iinv_00*_d__adI20_0__W2_3 - Iinv_01*_d__adI20_1__W2_3 - Iinv_02*_d__adI20_2__W2_3 - Iinv_03*_d__adI20_3__W2_3 - Iinv_04*_d__adI20_4__W2_3 - Iinv_05*_d__adI20_5__W2_3
-    x275 = -0.5*_d__2nab23_0__W2_3
-    del _d__2nab23_0__W2_3
-    _d__Ib20_1__W2_4 = I_14
-    _d__Ib20_2__W2_4 = I_24
-    _d__Ib20_4__W2_4 = I_44
-    _d__Ib20_5__W2_4 = I_45
-    _d__adI20_0__W2_4 = -W0_1*_d__Ib20_2__W2_4 + W0_2*_d__Ib20_1__W2_4 - W0_4*_d__Ib20_5__W2_4 + W0_5*_d__Ib20_4__W2_4 - _Ib0_5
-    _d__Ib20_0__W2_4 = I_04
-    _d__Ib20_3__W2_4 = I_34
-    _d__adI20_1__W2_4 = W0_0*_d__Ib20_2__W2_4 - W0_2*_d__Ib20_0__W2_4 + W0_3*_d__Ib20_5__W2_4 - W0_5*_d__Ib20_3__W2_4
-    del _d__Ib20_2__W2_4
-    _d__adI20_2__W2_4 = -W0_0*_d__Ib20_1__W2_4 + W0_1*_d__Ib20_0__W2_4 - W0_3*_d__Ib20_4__W2_4 + W0_4*_d__Ib20_3__W2_4 + _Ib0_3
-    del _d__Ib20_1__W2_4, _d__Ib20_0__W2_4
-    _d__adI20_3__W2_4 = -W0_1*_d__Ib20_5__W2_4 + W0_2*_d__Ib20_4__W2_4
-    _d__adI20_4__W2_4 = W0_0*_d__Ib20_5__W2_4 - W0_2*_d__Ib20_3__W2_4
-    del _d__Ib20_5__W2_4
-    _d__adI20_5__W2_4 = -W0_0*_d__Ib20_4__W2_4 + W0_1*_d__Ib20_3__W2_4
-    del _d__Ib20_4__W2_4, _d__Ib20_3__W2_4
-    _d__2nab23_0__W2_4 = -Iinv_00*_d__adI20_0__W2_4 - Iinv_01*_d__adI20_1__W2_4 - Iinv_02*_d__adI20_2__W2_4 - Iinv_03*_d__adI20_3__W2_4 - Iinv_04*_d__adI20_4__W2_4 - Iinv_05*_d__adI20_5__W2_4
-    x276 = -0.5*_d__2nab23_0__W2_4
-    del _d__2nab23_0__W2_4
-    _d__Ib20_1__W2_5 = I_15
-    _d__Ib20_2__W2_5 = I_25
-    _d__Ib20_4__W2_5 = I_45
-    _d__Ib20_5__W2_5 = I_55
-    _d__adI20_0__W2_5 = -W0_1*_d__Ib20_2__W2_5 + W0_2*_d__Ib20_1__W2_5 - W0_4*_d__Ib20_5__W2_5 + W0_5*_d__Ib20_4__W2_5 + _Ib0_4
-    _d__Ib20_0__W2_5 = I_05
-    _d__Ib20_3__W2_5 = I_35
-    _d__adI20_1__W2_5 = W0_0*_d__Ib20_2__W2_5 - W0_2*_d__Ib20_0__W2_5 + W0_3*_d__Ib20_5__W2_5 - W0_5*_d__Ib20_3__W2_5 - _Ib0_3
-    del _d__Ib20_2__W2_5
-    _d__adI20_2__W2_5 = -W0_0*_d__Ib20_1__W2_5 + W0_1*_d__Ib20_0__W2_5 - W0_3*_d__Ib20_4__W2_5 + W0_4*_d__Ib20_3__W2_5
-    del _d__Ib20_1__W2_5, _d__Ib20_0__W2_5
-    _d__adI20_3__W2_5 = -W0_1*_d__Ib20_5__W2_5 + W0_2*_d__Ib20_4__W2_5
-    _d__adI20_4__W2_5 = W0_0*_d__Ib20_5__W2_5 - W0_2*_d__Ib20_3__W2_5
-    del _d__Ib20_5__W2_5
-    _d__adI20_5__W2_5 = -W0_0*_d__Ib20_4__W2_5 + W0_1*_d__Ib20_3__W2_5
-    del _d__Ib20_4__W2_5, _d__Ib20_3__W2_5
-    _d__2nab23_0__W2_5 = -Iinv_00*_d__adI20_0__W2_5 - Iinv_01*_d__adI20_1__W2_5 - Iinv_02*_d__adI20_2__W2_5 - Iinv_03*_d__adI20_3__W2_5 - Iinv_04*_d__adI20_4__W2_5 - Iinv_05*_d__adI20_5__W2_5
-    x277 = -0.5*_d__2nab23_0__W2_5
-    del _d__2nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*x60 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 - Iinv_13*_d__adI5_3__W0_0 - Iinv_14*_d__adI5_4__W0_0 - Iinv_15*_d__adI5_5__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 - Iinv_13*_d__adI11_3__W0_0 - Iinv_14*_d__adI11_4__W0_0 - Iinv_15*_d__adI11_5__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 - Iinv_13*_d__adI15_3__W0_0 - Iinv_14*_d__adI15_4__W0_0 - Iinv_15*_d__adI15_5__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = x138
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 - Iinv_13*_d__adI20_3__W0_0 - Iinv_14*_d__adI20_4__W0_0 - Iinv_15*_d__adI20_5__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x278 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x66 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 - Iinv_13*_d__adI5_3__W0_1 - Iinv_14*_d__adI5_4__W0_1 - Iinv_15*_d__adI5_5__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 - Iinv_13*_d__adI11_3__W0_1 - Iinv_14*_d__adI11_4__W0_1 - Iinv_15*_d__adI11_5__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 - Iinv_13*_d__adI15_3__W0_1 - Iinv_14*_d__adI15_4__W0_1 - Iinv_15*_d__adI15_5__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1 - Iinv_13*_d__adI20_3__W0_1 - Iinv_14*_d__adI20_4__W0_1 - Iinv_15*_d__adI20_5__W0_1
-    x279 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x72 + W0_2*x70 + x6
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 - Iinv_13*_d__adI5_3__W0_2 - Iinv_14*_d__adI5_4__W0_2 - Iinv_15*_d__adI5_5__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 - Iinv_13*_d__adI11_3__W0_2 - Iinv_14*_d__adI11_4__W0_2 - Iinv_15*_d__adI11_5__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - Iinv_13*_d__adI15_3__W0_2 - Iinv_14*_d__adI15_4__W0_2 - Iinv_15*_d__adI15_5__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 - Iinv_13*_d__adI20_3__W0_2 - Iinv_14*_d__adI20_4__W0_2 - Iinv_15*_d__adI20_5__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x280 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*x78 + (0.5)*W0_2*_d__2nab4_0__W0_3
-    _d__2nab8_1__W0_3 = -Iinv_01*_d__adI5_0__W0_3 - Iinv_11*_d__adI5_1__W0_3 - Iinv_12*_d__adI5_2__W0_3 - Iinv_13*_d__adI5_3__W0_3 - Iinv_14*_d__adI5_4__W0_3 - Iinv_15*_d__adI5_5__W0_3 + _d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br13_1__W0_3 = -W1_0*_d__nab10_2__W0_3 + W1_2*_d__nab10_0__W0_3
-    _d__2nab14_1__W0_3 = -Iinv_01*_d__adI11_0__W0_3 - Iinv_11*_d__adI11_1__W0_3 - Iinv_12*_d__adI11_2__W0_3 - Iinv_13*_d__adI11_3__W0_3 - Iinv_14*_d__adI11_4__W0_3 - Iinv_15*_d__adI11_5__W0_3 + _d__br13_1__W0_3
-    del _d__br13_1__W0_3
-    _d__2nab18_1__W0_3 = -Iinv_01*_d__adI15_0__W0_3 - Iinv_11*_d__adI15_1__W0_3 - Iinv_12*_d__adI15_2__W0_3 - Iinv_13*_d__adI15_3__W0_3 - Iinv_14*_d__adI15_4__W0_3 - Iinv_15*_d__adI15_5__W0_3
-    _d__top_1__W0_3 = -0.5*_d__2nab14_1__W0_3 - 0.5*_d__2nab18_1__W0_3 + (0.5)*_d__2nab8_1__W0_3
-    del _d__2nab8_1__W0_3, _d__2nab14_1__W0_3, _d__2nab18_1__W0_3
-    _d__2nab23_1__W0_3 = -Iinv_01*_d__adI20_0__W0_3 - Iinv_11*_d__adI20_1__W0_3 - Iinv_12*_d__adI20_2__W0_3 - Iinv_13*_d__adI20_3__W0_3 - Iinv_14*_d__adI20_4__W0_3 - Iinv_15*_d__adI20_5__W0_3
-    x281 = -0.5*_d__2nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__2nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*x84 + (0.5)*W0_2*_d__2nab4_0__W0_4
-    _d__2nab8_1__W0_4 = -Iinv_01*_d__adI5_0__W0_4 - Iinv_11*_d__adI5_1__W0_4 - Iinv_12*_d__adI5_2__W0_4 - Iinv_13*_d__adI5_3__W0_4 - Iinv_14*_d__adI5_4__W0_4 - Iinv_15*_d__adI5_5__W0_4 + _d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br13_1__W0_4 = -W1_0*_d__nab10_2__W0_4 + W1_2*_d__nab10_0__W0_4
-    _d__2nab14_1__W0_4 = -Iinv_01*_d__adI11_0__W0_4 - Iinv_11*_d__adI11_1__W0_4 - Iinv_12*_d__adI11_2__W0_4 - Iinv_13*_d__adI11_3__W0_4 - Iinv_14*_d__adI11_4__W0_4 - Iinv_15*_d__adI11_5__W0_4 + _d__br13_1__W0_4
-    del _d__br13_1__W0_4
-    _d__2nab18_1__W0_4 = -Iinv_01*_d__adI15_0__W0_4 - Iinv_11*_d__adI15_1__W0_4 - Iinv_12*_d__adI15_2__W0_4 - Iinv_13*_d__adI15_3__W0_4 - Iinv_14*_d__adI15_4__W0_4 - Iinv_15*_d__adI15_5__W0_4
-    _d__top_1__W0_4 = -0.5*_d__2nab14_1__W0_4 - 0.5*_d__2nab18_1__W0_4 + (0.5)*_d__2nab8_1__W0_4
-    del _d__2nab8_1__W0_4, _d__2nab14_1__W0_4, _d__2nab18_1__W0_4
-    _d__2nab23_1__W0_4 = -Iinv_01*_d__adI20_0__W0_4 - Iinv_11*_d__adI20_1__W0_4 - Iinv_12*_d__adI20_2__W0_4 - Iinv_13*_d__adI20_3__W0_4 - Iinv_14*_d__adI20_4__W0_4 - Iinv_15*_d__adI20_5__W0_4
-    x282 = -0.5*_d__2nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__2nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*x90 + (0.5)*W0_2*_d__2nab4_0__W0_5
-    del _d__2nab4_0__W0_5
-    _d__2nab8_1__W0_5 = -Iinv_01*_d__adI5_0__W0_5 - Iinv_11*_d__adI5_1__W0_5 - Iinv_12*_d__adI5_2__W0_5 - Iinv_13*_d__adI5_3__W0_5 - Iinv_14*_d__adI5_4__W0_5 - Iinv_15*_d__adI5_5__W0_5 + _d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br13_1__W0_5 = -W1_0*_d__nab10_2__W0_5 + W1_2*_d__nab10_0__W0_5
-    _d__2nab14_1__W0_5 = -Iinv_01*_d__adI11_0__W0_5 - Iinv_11*_d__adI11_1__W0_5 - Iinv_12*_d__adI11_2__W0_5 - Iinv_13*_d__adI11_3__W0_5 - Iinv_14*_d__adI11_4__W0_5 - Iinv_15*_d__adI11_5__W0_5 + _d__br13_1__W0_5
-    del _d__br13_1__W0_5
-    _d__2nab18_1__W0_5 = -Iinv_01*_d__adI15_0__W0_5 - Iinv_11*_d__adI15_1__W0_5 - Iinv_12*_d__adI15_2__W0_5 - Iinv_13*_d__adI15_3__W0_5 - Iinv_14*_d__adI15_4__W0_5 - Iinv_15*_d__adI15_5__W0_5
-    _d__top_1__W0_5 = -0.5*_d__2nab14_1__W0_5 - 0.5*_d__2nab18_1__W0_5 + (0.5)*_d__2nab8_1__W0_5
-    del _d__2nab8_1__W0_5, _d__2nab14_1__W0_5, _d__2nab18_1__W0_5
-    _d__2nab23_1__W0_5 = -Iinv_01*_d__adI20_0__W0_5 - Iinv_11*_d__adI20_1__W0_5 - Iinv_12*_d__adI20_2__W0_5 - Iinv_13*_d__adI20_3__W0_5 - Iinv_14*_d__adI20_4__W0_5 - Iinv_15*_d__adI20_5__W0_5
-    x283 = -0.5*_d__2nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__2nab23_1__W0_5
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 - Iinv_13*_d__adI20_3__W2_0 - Iinv_14*_d__adI20_4__W2_0 - Iinv_15*_d__adI20_5__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x284 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1 - Iinv_13*_d__adI20_3__W2_1 - Iinv_14*_d__adI20_4__W2_1 - Iinv_15*_d__adI20_5__W2_1
-    x285 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x18
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 - Iinv_13*_d__adI20_3__W2_2 - Iinv_14*_d__adI20_4__W2_2 - Iinv_15*_d__adI20_5__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x286 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__2nab23_1__W2_3 = -Iinv_01*_d__adI20_0__W2_3 - Iinv_11*_d__adI20_1__W2_3 - Iinv_12*_d__adI20_2__W2_3 - Iinv_13*_d__adI20_3__W2_3 - Iinv_14*_d__adI20_4__W2_3 - Iinv_15*_d__adI20_5__W2_3
-    x287 = -0.5*_d__2nab23_1__W2_3
-    del _d__2nab23_1__W2_3
-    _d__2nab23_1__W2_4 = -Iinv_01*_d__adI20_0__W2_4 - Iinv_11*_d__adI20_1__W2_4 - Iinv_12*_d__adI20_2__W2_4 - Iinv_13*_d__adI20_3__W2_4 - Iinv_14*_d__adI20_4__W2_4 - Iinv_15*_d__adI20_5__W2_4
-    x288 = -0.5*_d__2nab23_1__W2_4
-    del _d__2nab23_1__W2_4
-    _d__2nab23_1__W2_5 = -Iinv_01*_d__adI20_0__W2_5 - Iinv_11*_d__adI20_1__W2_5 - Iinv_12*_d__adI20_2__W2_5 - Iinv_13*_d__adI20_3__W2_5 - Iinv_14*_d__adI20_4__W2_5 - Iinv_15*_d__adI20_5__W2_5
-    x289 = -0.5*_d__2nab23_1__W2_5
-    del _d__2nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*x59 - W0_1*x58 + x7
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 - Iinv_23*_d__adI5_3__W0_0 - Iinv_24*_d__adI5_4__W0_0 - Iinv_25*_d__adI5_5__W0_0 + _d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 - Iinv_23*_d__adI11_3__W0_0 - Iinv_24*_d__adI11_4__W0_0 - Iinv_25*_d__adI11_5__W0_0 + _d__br13_2__W0_0
-    del _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 - Iinv_23*_d__adI15_3__W0_0 - Iinv_24*_d__adI15_4__W0_0 - Iinv_25*_d__adI15_5__W0_0 + _d__br17_2__W0_0
-    del _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 - Iinv_23*_d__adI20_3__W0_0 - Iinv_24*_d__adI20_4__W0_0 - Iinv_25*_d__adI20_5__W0_0 + _d__br22_2__W0_0
-    del _d__br22_2__W0_0
-    x290 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x64 - x6
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 - Iinv_23*_d__adI5_3__W0_1 - Iinv_24*_d__adI5_4__W0_1 - Iinv_25*_d__adI5_5__W0_1 + _d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 - Iinv_23*_d__adI11_3__W0_1 - Iinv_24*_d__adI11_4__W0_1 - Iinv_25*_d__adI11_5__W0_1 + _d__br13_2__W0_1
-    del _d__br13_2__W0_1
-    _d__br17_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 - Iinv_23*_d__adI15_3__W0_1 - Iinv_24*_d__adI15_4__W0_1 - Iinv_25*_d__adI15_5__W0_1 + _d__br17_2__W0_1
-    del _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = x139
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 - Iinv_23*_d__adI20_3__W0_1 - Iinv_24*_d__adI20_4__W0_1 - Iinv_25*_d__adI20_5__W0_1 + _d__br22_2__W0_1
-    del _d__br22_2__W0_1
-    x291 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x71 - W0_1*x70
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 - Iinv_23*_d__adI5_3__W0_2 - Iinv_24*_d__adI5_4__W0_2 - Iinv_25*_d__adI5_5__W0_2 + _d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 - Iinv_23*_d__adI11_3__W0_2 - Iinv_24*_d__adI11_4__W0_2 - Iinv_25*_d__adI11_5__W0_2 + _d__br13_2__W0_2
-    del _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 - Iinv_23*_d__adI15_3__W0_2 - Iinv_24*_d__adI15_4__W0_2 - Iinv_25*_d__adI15_5__W0_2 + _d__br17_2__W0_2
-    del _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2 - Iinv_23*_d__adI20_3__W0_2 - Iinv_24*_d__adI20_4__W0_2 - Iinv_25*_d__adI20_5__W0_2
-    x292 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*x77 - W0_1*x76
-    _d__2nab8_2__W0_3 = -Iinv_02*_d__adI5_0__W0_3 - Iinv_12*_d__adI5_1__W0_3 - Iinv_22*_d__adI5_2__W0_3 - Iinv_23*_d__adI5_3__W0_3 - Iinv_24*_d__adI5_4__W0_3 - Iinv_25*_d__adI5_5__W0_3 + _d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br13_2__W0_3 = W1_0*_d__nab10_1__W0_3 - W1_1*_d__nab10_0__W0_3
-    _d__2nab14_2__W0_3 = -Iinv_02*_d__adI11_0__W0_3 - Iinv_12*_d__adI11_1__W0_3 - Iinv_22*_d__adI11_2__W0_3 - Iinv_23*_d__adI11_3__W0_3 - Iinv_24*_d__adI11_4__W0_3 - Iinv_25*_d__adI11_5__W0_3 + _d__br13_2__W0_3
-    del _d__br13_2__W0_3
-    _d__2nab18_2__W0_3 = -Iinv_02*_d__adI15_0__W0_3 - Iinv_12*_d__adI15_1__W0_3 - Iinv_22*_d__adI15_2__W0_3 - Iinv_23*_d__adI15_3__W0_3 - Iinv_24*_d__adI15_4__W0_3 - Iinv_25*_d__adI15_5__W0_3
-    _d__top_2__W0_3 = -0.5*_d__2nab14_2__W0_3 - 0.5*_d__2nab18_2__W0_3 + (0.5)*_d__2nab8_2__W0_3
-    del _d__2nab8_2__W0_3, _d__2nab14_2__W0_3, _d__2nab18_2__W0_3
-    _d__2nab23_2__W0_3 = -Iinv_02*_d__adI20_0__W0_3 - Iinv_12*_d__adI20_1__W0_3 - Iinv_22*_d__adI20_2__W0_3 - Iinv_23*_d__adI20_3__W0_3 - Iinv_24*_d__adI20_4__W0_3 - Iinv_25*_d__adI20_5__W0_3
-    x293 = -0.5*_d__2nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__2nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*x83 - W0_1*x82
-    _d__2nab8_2__W0_4 = -Iinv_02*_d__adI5_0__W0_4 - Iinv_12*_d__adI5_1__W0_4 - Iinv_22*_d__adI5_2__W0_4 - Iinv_23*_d__adI5_3__W0_4 - Iinv_24*_d__adI5_4__W0_4 - Iinv_25*_d__adI5_5__W0_4 + _d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br13_2__W0_4 = W1_0*_d__nab10_1__W0_4 - W1_1*_d__nab10_0__W0_4
-    _d__2nab14_2__W0_4 = -Iinv_02*_d__adI11_0__W0_4 - Iinv_12*_d__adI11_1__W0_4 - Iinv_22*_d__adI11_2__W0_4 - Iinv_23*_d__adI11_3__W0_4 - Iinv_24*_d__adI11_4__W0_4 - Iinv_25*_d__adI11_5__W0_4 + _d__br13_2__W0_4
-    del _d__br13_2__W0_4
-    _d__2nab18_2__W0_4 = -Iinv_02*_d__adI15_0__W0_4 - Iinv_12*_d__adI15_1__W0_4 - Iinv_22*_d__adI15_2__W0_4 - Iinv_23*_d__adI15_3__W0_4 - Iinv_24*_d__adI15_4__W0_4 - Iinv_25*_d__adI15_5__W0_4
-    _d__top_2__W0_4 = -0.5*_d__2nab14_2__W0_4 - 0.5*_d__2nab18_2__W0_4 + (0.5)*_d__2nab8_2__W0_4
-    del _d__2nab8_2__W0_4, _d__2nab14_2__W0_4, _d__2nab18_2__W0_4
-    _d__2nab23_2__W0_4 = -Iinv_02*_d__adI20_0__W0_4 - Iinv_12*_d__adI20_1__W0_4 - Iinv_22*_d__adI20_2__W0_4 - Iinv_23*_d__adI20_3__W0_4 - Iinv_24*_d__adI20_4__W0_4 - Iinv_25*_d__adI20_5__W0_4
-    x294 = -0.5*_d__2nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__2nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*x89 - W0_1*x88
-    _d__2nab8_2__W0_5 = -Iinv_02*_d__adI5_0__W0_5 - Iinv_12*_d__adI5_1__W0_5 - Iinv_22*_d__adI5_2__W0_5 - Iinv_23*_d__adI5_3__W0_5 - Iinv_24*_d__adI5_4__W0_5 - Iinv_25*_d__adI5_5__W0_5 + _d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br13_2__W0_5 = W1_0*_d__nab10_1__W0_5 - W1_1*_d__nab10_0__W0_5
-    _d__2nab14_2__W0_5 = -Iinv_02*_d__adI11_0__W0_5 - Iinv_12*_d__adI11_1__W0_5 - Iinv_22*_d__adI11_2__W0_5 - Iinv_23*_d__adI11_3__W0_5 - Iinv_24*_d__adI11_4__W0_5 - Iinv_25*_d__adI11_5__W0_5 + _d__br13_2__W0_5
-    del _d__br13_2__W0_5
-    _d__2nab18_2__W0_5 = -Iinv_02*_d__adI15_0__W0_5 - Iinv_12*_d__adI15_1__W0_5 - Iinv_22*_d__adI15_2__W0_5 - Iinv_23*_d__adI15_3__W0_5 - Iinv_24*_d__adI15_4__W0_5 - Iinv_25*_d__adI15_5__W0_5
-    _d__top_2__W0_5 = -0.5*_d__2nab14_2__W0_5 - 0.5*_d__2nab18_2__W0_5 + (0.5)*_d__2nab8_2__W0_5
-    del _d__2nab8_2__W0_5, _d__2nab14_2__W0_5, _d__2nab18_2__W0_5
-    _d__2nab23_2__W0_5 = -Iinv_02*_d__adI20_0__W0_5 - Iinv_12*_d__adI20_1__W0_5 - Iinv_22*_d__adI20_2__W0_5 - Iinv_23*_d__adI20_3__W0_5 - Iinv_24*_d__adI20_4__W0_5 - Iinv_25*_d__adI20_5__W0_5
-    x295 = -0.5*_d__2nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__2nab23_2__W0_5
-    _d__br22_2__W2_0 = x14
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 - Iinv_23*_d__adI20_3__W2_0 - Iinv_24*_d__adI20_4__W2_0 - Iinv_25*_d__adI20_5__W2_0 + _d__br22_2__W2_0
-    del _d__br22_2__W2_0
-    x296 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 - Iinv_23*_d__adI20_3__W2_1 - Iinv_24*_d__adI20_4__W2_1 - Iinv_25*_d__adI20_5__W2_1 + _d__br22_2__W2_1
-    del _d__br22_2__W2_1
-    x297 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2 - Iinv_23*_d__adI20_3__W2_2 - Iinv_24*_d__adI20_4__W2_2 - Iinv_25*_d__adI20_5__W2_2
-    x298 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
-    _d__2nab23_2__W2_3 = -Iinv_02*_d__adI20_0__W2_3 - Iinv_12*_d__adI20_1__W2_3 - Iinv_22*_d__adI20_2__W2_3 - Iinv_23*_d__adI20_3__W2_3 - Iinv_24*_d__adI20_4__W2_3 - Iinv_25*_d__adI20_5__W2_3
-    x299 = -0.5*_d__2nab23_2__W2_3
-    del _d__2nab23_2__W2_3
-    _d__2nab23_2__W2_4 = -Iinv_02*_d__adI20_0__W2_4 - Iinv_12*_d__adI20_1__W2_4 - Iinv_22*_d__adI20_2__W2_4 - Iinv_23*_d__adI20_3__W2_4 - Iinv_24*_d__adI20_4__W2_4 - Iinv_25*_d__adI20_5__W2_4
-    x300 = -0.5*_d__2nab23_2__W2_4
-    del _d__2nab23_2__W2_4
-    _d__2nab23_2__W2_5 = -Iinv_02*_d__adI20_0__W2_5 - Iinv_12*_d__adI20_1__W2_5 - Iinv_22*_d__adI20_2__W2_5 - Iinv_23*_d__adI20_3__W2_5 - Iinv_24*_d__adI20_4__W2_5 - Iinv_25*_d__adI20_5__W2_5
-    x301 = -0.5*_d__2nab23_2__W2_5
-    del _d__2nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*x63 - W0_2*x62 + W0_4*x60 - W0_5*x59
-    _d__2nab8_3__W0_0 = -Iinv_03*_d__adI5_0__W0_0 - Iinv_13*_d__adI5_1__W0_0 - Iinv_23*_d__adI5_2__W0_0 - Iinv_33*_d__adI5_3__W0_0 - Iinv_34*_d__adI5_4__W0_0 - Iinv_35*_d__adI5_5__W0_0 + _d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br13_3__W0_0 = W1_1*_d__nab10_5__W0_0 - W1_2*_d__nab10_4__W0_0 + W1_4*_d__nab10_2__W0_0 - W1_5*_d__nab10_1__W0_0
-    _d__2nab14_3__W0_0 = -Iinv_03*_d__adI11_0__W0_0 - Iinv_13*_d__adI11_1__W0_0 - Iinv_23*_d__adI11_2__W0_0 - Iinv_33*_d__adI11_3__W0_0 - Iinv_34*_d__adI11_4__W0_0 - Iinv_35*_d__adI11_5__W0_0 + _d__br13_3__W0_0
-    del _d__br13_3__W0_0
-    _d__br17_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
-    _d__2nab18_3__W0_0 = -Iinv_03*_d__adI15_0__W0_0 - Iinv_13*_d__adI15_1__W0_0 - Iinv_23*_d__adI15_2__W0_0 - Iinv_33*_d__adI15_3__W0_0 - Iinv_34*_d__adI15_4__W0_0 - Iinv_35*_d__adI15_5__W0_0 + _d__br17_3__W0_0
-    del _d__br17_3__W0_0
-    _d__top_3__W0_0 = -0.5*_d__2nab14_3__W0_0 - 0.5*_d__2nab18_3__W0_0 + (0.5)*_d__2nab8_3__W0_0
-    del _d__2nab8_3__W0_0, _d__2nab14_3__W0_0, _d__2nab18_3__W0_0
-    _d__2nab23_3__W0_0 = -Iinv_03*_d__adI20_0__W0_0 - Iinv_13*_d__adI20_1__W0_0 - Iinv_23*_d__adI20_2__W0_0 - Iinv_33*_d__adI20_3__W0_0 - Iinv_34*_d__adI20_4__W0_0 - Iinv_35*_d__adI20_5__W0_0
-    x302 = -0.5*_d__2nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__2nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*x69 - W0_2*x68 + W0_4*x66 - W0_5*x65 + x11
-    del x65, x68
-    _d__2nab8_3__W0_1 = -Iinv_03*_d__adI5_0__W0_1 - Iinv_13*_d__adI5_1__W0_1 - Iinv_23*_d__adI5_2__W0_1 - Iinv_33*_d__adI5_3__W0_1 - Iinv_34*_d__adI5_4__W0_1 - Iinv_35*_d__adI5_5__W0_1 + _d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br13_3__W0_1 = W1_1*_d__nab10_5__W0_1 - W1_2*_d__nab10_4__W0_1 + W1_4*_d__nab10_2__W0_1 - W1_5*_d__nab10_1__W0_1
-    _d__2nab14_3__W0_1 = -Iinv_03*_d__adI11_0__W0_1 - Iinv_13*_d__adI11_1__W0_1 - Iinv_23*_d__adI11_2__W0_1 - Iinv_33*_d__adI11_3__W0_1 - Iinv_34*_d__adI11_4__W0_1 - Iinv_35*_d__adI11_5__W0_1 + _d__br13_3__W0_1
-    del _d__br13_3__W0_1
-    _d__br17_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
-    _d__2nab18_3__W0_1 = -Iinv_03*_d__adI15_0__W0_1 - Iinv_13*_d__adI15_1__W0_1 - Iinv_23*_d__adI15_2__W0_1 - Iinv_33*_d__adI15_3__W0_1 - Iinv_34*_d__adI15_4__W0_1 - Iinv_35*_d__adI15_5__W0_1 + _d__br17_3__W0_1
-    del _d__br17_3__W0_1
-    _d__top_3__W0_1 = -0.5*_d__2nab14_3__W0_1 - 0.5*_d__2nab18_3__W0_1 + (0.5)*_d__2nab8_3__W0_1
-    del _d__2nab8_3__W0_1, _d__2nab14_3__W0_1, _d__2nab18_3__W0_1
-    _d__br22_3__W0_1 = W2_5
-    _d__2nab23_3__W0_1 = -Iinv_03*_d__adI20_0__W0_1 - Iinv_13*_d__adI20_1__W0_1 - Iinv_23*_d__adI20_2__W0_1 - Iinv_33*_d__adI20_3__W0_1 - Iinv_34*_d__adI20_4__W0_1 - Iinv_35*_d__adI20_5__W0_1 + _d__br22_3__W0_1
-    del _d__br22_3__W0_1
-    x303 = -0.5*_d__2nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__2nab23_3__W0_1
-    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x74 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x71 - x10
-    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
-    _d__2nab8_3__W0_2 = -Iinv_03*_d__adI5_0__W0_2 - Iinv_13*_d__adI5_1__W0_2 - Iinv_23*_d__adI5_2__W0_2 - Iinv_33*_d__adI5_3__W0_2 - Iinv_34*_d__adI5_4__W0_2 - Iinv_35*_d__adI5_5__W0_2 + _d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br13_3__W0_2 = W1_1*_d__nab10_5__W0_2 - W1_2*_d__nab10_4__W0_2 + W1_4*_d__nab10_2__W0_2 - W1_5*_d__nab10_1__W0_2
-    _d__2nab14_3__W0_2 = -Iinv_03*_d__adI11_0__W0_2 - Iinv_13*_d__adI11_1__W0_2 - Iinv_23*_d__adI11_2__W0_2 - Iinv_33*_d__adI11_3__W0_2 - Iinv_34*_d__adI11_4__W0_2 - Iinv_35*_d__adI11_5__W0_2 + _d__br13_3__W0_2
-    del _d__br13_3__W0_2
-    _d__br17_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
-    _d__2nab18_3__W0_2 = -Iinv_03*_d__adI15_0__W0_2 - Iinv_13*_d__adI15_1__W0_2 - Iinv_23*_d__adI15_2__W0_2 - Iinv_33*_d__adI15_3__W0_2 - Iinv_34*_d__adI15_4__W0_2 - Iinv_35*_d__adI15_5__W0_2 + _d__br17_3__W0_2
-    del _d__br17_3__W0_2
-    _d__top_3__W0_2 = -0.5*_d__2nab14_3__W0_2 - 0.5*_d__2nab18_3__W0_2 + (0.5)*_d__2nab8_3__W0_2
-    del _d__2nab8_3__W0_2, _d__2nab14_3__W0_2, _d__2nab18_3__W0_2
-    _d__br22_3__W0_2 = -W2_4
-    _d__2nab23_3__W0_2 = -Iinv_03*_d__adI20_0__W0_2 - Iinv_13*_d__adI20_1__W0_2 - Iinv_23*_d__adI20_2__W0_2 - Iinv_33*_d__adI20_3__W0_2 - Iinv_34*_d__adI20_4__W0_2 - Iinv_35*_d__adI20_5__W0_2 + _d__br22_3__W0_2
-    del _d__br22_3__W0_2
-    x304 = -0.5*_d__2nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__2nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*x81 - W0_2*x80 + W0_4*x78 - W0_5*x77
-    _d__2nab8_3__W0_3 = -Iinv_03*_d__adI5_0__W0_3 - Iinv_13*_d__adI5_1__W0_3 - Iinv_23*_d__adI5_2__W0_3 - Iinv_33*_d__adI5_3__W0_3 - Iinv_34*_d__adI5_4__W0_3 - Iinv_35*_d__adI5_5__W0_3 + _d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br13_3__W0_3 = W1_1*_d__nab10_5__W0_3 - W1_2*_d__nab10_4__W0_3 + W1_4*_d__nab10_2__W0_3 - W1_5*_d__nab10_1__W0_3
-    _d__2nab14_3__W0_3 = -Iinv_03*_d__adI11_0__W0_3 - Iinv_13*_d__adI11_1__W0_3 - Iinv_23*_d__adI11_2__W0_3 - Iinv_33*_d__adI11_3__W0_3 - Iinv_34*_d__adI11_4__W0_3 - Iinv_35*_d__adI11_5__W0_3 + _d__br13_3__W0_3
-    del _d__br13_3__W0_3
-    _d__br17_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
-    _d__2nab18_3__W0_3 = -Iinv_03*_d__adI15_0__W0_3 - Iinv_13*_d__adI15_1__W0_3 - Iinv_23*_d__adI15_2__W0_3 - Iinv_33*_d__adI15_3__W0_3 - Iinv_34*_d__adI15_4__W0_3 - Iinv_35*_d__adI15_5__W0_3 + _d__br17_3__W0_3
-    del _d__br17_3__W0_3
-    _d__top_3__W0_3 = -0.5*_d__2nab14_3__W0_3 - 0.5*_d__2nab18_3__W0_3 + (0.5)*_d__2nab8_3__W0_3
-    del _d__2nab8_3__W0_3, _d__2nab14_3__W0_3, _d__2nab18_3__W0_3
-    _d__2nab23_3__W0_3 = -Iinv_03*_d__adI20_0__W0_3 - Iinv_13*_d__adI20_1__W0_3 - Iinv_23*_d__adI20_2__W0_3 - Iinv_33*_d__adI20_3__W0_3 - Iinv_34*_d__adI20_4__W0_3 - Iinv_35*_d__adI20_5__W0_3
-    x305 = -0.5*_d__2nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__2nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*x87 - W0_2*x86 + W0_4*x84 - W0_5*x83 + x8
-    del x83, x86
-    _d__2nab8_3__W0_4 = -Iinv_03*_d__adI5_0__W0_4 - Iinv_13*_d__adI5_1__W0_4 - Iinv_23*_d__adI5_2__W0_4 - Iinv_33*_d__adI5_3__W0_4 - Iinv_34*_d__adI5_4__W0_4 - Iinv_35*_d__adI5_5__W0_4 + _d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br13_3__W0_4 = W1_1*_d__nab10_5__W0_4 - W1_2*_d__nab10_4__W0_4 + W1_4*_d__nab10_2__W0_4 - W1_5*_d__nab10_1__W0_4
-    _d__2nab14_3__W0_4 = -Iinv_03*_d__adI11_0__W0_4 - Iinv_13*_d__adI11_1__W0_4 - Iinv_23*_d__adI11_2__W0_4 - Iinv_33*_d__adI11_3__W0_4 - Iinv_34*_d__adI11_4__W0_4 - Iinv_35*_d__adI11_5__W0_4 + _d__br13_3__W0_4
-    del _d__br13_3__W0_4
-    _d__br17_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
-    _d__2nab18_3__W0_4 = -Iinv_03*_d__adI15_0__W0_4 - Iinv_13*_d__adI15_1__W0_4 - Iinv_23*_d__adI15_2__W0_4 - Iinv_33*_d__adI15_3__W0_4 - Iinv_34*_d__adI15_4__W0_4 - Iinv_35*_d__adI15_5__W0_4 + _d__br17_3__W0_4
-    del _d__br17_3__W0_4
-    _d__top_3__W0_4 = -0.5*_d__2nab14_3__W0_4 - 0.5*_d__2nab18_3__W0_4 + (0.5)*_d__2nab8_3__W0_4
-    del _d__2nab8_3__W0_4, _d__2nab14_3__W0_4, _d__2nab18_3__W0_4
-    _d__br22_3__W0_4 = W2_2
-    _d__2nab23_3__W0_4 = -Iinv_03*_d__adI20_0__W0_4 - Iinv_13*_d__adI20_1__W0_4 - Iinv_23*_d__adI20_2__W0_4 - Iinv_33*_d__adI20_3__W0_4 - Iinv_34*_d__adI20_4__W0_4 - Iinv_35*_d__adI20_5__W0_4 + _d__br22_3__W0_4
-    del _d__br22_3__W0_4
-    x306 = -0.5*_d__2nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__2nab23_3__W0_4
-    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x92 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x89 - x7
-    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
-    _d__2nab8_3__W0_5 = -Iinv_03*_d__adI5_0__W0_5 - Iinv_13*_d__adI5_1__W0_5 - Iinv_23*_d__adI5_2__W0_5 - Iinv_33*_d__adI5_3__W0_5 - Iinv_34*_d__adI5_4__W0_5 - Iinv_35*_d__adI5_5__W0_5 + _d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br13_3__W0_5 = W1_1*_d__nab10_5__W0_5 - W1_2*_d__nab10_4__W0_5 + W1_4*_d__nab10_2__W0_5 - W1_5*_d__nab10_1__W0_5
-    _d__2nab14_3__W0_5 = -Iinv_03*_d__adI11_0__W0_5 - Iinv_13*_d__adI11_1__W0_5 - Iinv_23*_d__adI11_2__W0_5 - Iinv_33*_d__adI11_3__W0_5 - Iinv_34*_d__adI11_4__W0_5 - Iinv_35*_d__adI11_5__W0_5 + _d__br13_3__W0_5
-    del _d__br13_3__W0_5
-    _d__br17_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
-    _d__2nab18_3__W0_5 = -Iinv_03*_d__adI15_0__W0_5 - Iinv_13*_d__adI15_1__W0_5 - Iinv_23*_d__adI15_2__W0_5 - Iinv_33*_d__adI15_3__W0_5 - Iinv_34*_d__adI15_4__W0_5 - Iinv_35*_d__adI15_5__W0_5 + _d__br17_3__W0_5
-    del _d__br17_3__W0_5
-    _d__top_3__W0_5 = -0.5*_d__2nab14_3__W0_5 - 0.5*_d__2nab18_3__W0_5 + (0.5)*_d__2nab8_3__W0_5
-    del _d__2nab8_3__W0_5, _d__2nab14_3__W0_5, _d__2nab18_3__W0_5
-    _d__br22_3__W0_5 = x137
-    del x137
-    _d__2nab23_3__W0_5 = -Iinv_03*_d__adI20_0__W0_5 - Iinv_13*_d__adI20_1__W0_5 - Iinv_23*_d__adI20_2__W0_5 - Iinv_33*_d__adI20_3__W0_5 - Iinv_34*_d__adI20_4__W0_5 - Iinv_35*_d__adI20_5__W0_5 + _d__br22_3__W0_5
-    del _d__br22_3__W0_5
-    x307 = -0.5*_d__2nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__2nab23_3__W0_5
-    _d__2nab23_3__W2_0 = -Iinv_03*_d__adI20_0__W2_0 - Iinv_13*_d__adI20_1__W2_0 - Iinv_23*_d__adI20_2__W2_0 - Iinv_33*_d__adI20_3__W2_0 - Iinv_34*_d__adI20_4__W2_0 - Iinv_35*_d__adI20_5__W2_0
-    x308 = -0.5*_d__2nab23_3__W2_0
-    del _d__2nab23_3__W2_0
-    _d__br22_3__W2_1 = x20
-    del x20
-    _d__2nab23_3__W2_1 = -Iinv_03*_d__adI20_0__W2_1 - Iinv_13*_d__adI20_1__W2_1 - Iinv_23*_d__adI20_2__W2_1 - Iinv_33*_d__adI20_3__W2_1 - Iinv_34*_d__adI20_4__W2_1 - Iinv_35*_d__adI20_5__W2_1 + _d__br22_3__W2_1
-    del _d__br22_3__W2_1
-    x309 = -0.5*_d__2nab23_3__W2_1
-    del _d__2nab23_3__W2_1
-    _d__br22_3__W2_2 = W0_4
-    _d__2nab23_3__W2_2 = -Iinv_03*_d__adI20_0__W2_2 - Iinv_13*_d__adI20_1__W2_2 - Iinv_23*_d__adI20_2__W2_2 - Iinv_33*_d__adI20_3__W2_2 - Iinv_34*_d__adI20_4__W2_2 - Iinv_35*_d__adI20_5__W2_2 + _d__br22_3__W2_2
-    del _d__br22_3__W2_2
-    x310 = -0.5*_d__2nab23_3__W2_2
-    del _d__2nab23_3__W2_2
-    _d__2nab23_3__W2_3 = -Iinv_03*_d__adI20_0__W2_3 - Iinv_13*_d__adI20_1__W2_3 - Iinv_23*_d__adI20_2__W2_3 - Iinv_33*_d__adI20_3__W2_3 - Iinv_34*_d__adI20_4__W2_3 - Iinv_35*_d__adI20_5__W2_3
-    x311 = -0.5*_d__2nab23_3__W2_3
-    del _d__2nab23_3__W2_3
-    _d__br22_3__W2_4 = x16
-    _d__2nab23_3__W2_4 = -Iinv_03*_d__adI20_0__W2_4 - Iinv_13*_d__adI20_1__W2_4 - Iinv_23*_d__adI20_2__W2_4 - Iinv_33*_d__adI20_3__W2_4 - Iinv_34*_d__adI20_4__W2_4 - Iinv_35*_d__adI20_5__W2_4 + _d__br22_3__W2_4
-    del _d__br22_3__W2_4
-    x312 = -0.5*_d__2nab23_3__W2_4
-    del _d__2nab23_3__W2_4
-    _d__br22_3__W2_5 = W0_1
-    _d__2nab23_3__W2_5 = -Iinv_03*_d__adI20_0__W2_5 - Iinv_13*_d__adI20_1__W2_5 - Iinv_23*_d__adI20_2__W2_5 - Iinv_33*_d__adI20_3__W2_5 - Iinv_34*_d__adI20_4__W2_5 - Iinv_35*_d__adI20_5__W2_5 + _d__br22_3__W2_5
-    del _d__br22_3__W2_5
-    x313 = -0.5*_d__2nab23_3__W2_5
-    del _d__2nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*x63 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x60 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
-    del x11, _d__2nab4_0__W0_0, x60, _d__2nab4_3__W0_0, x63
-    _d__2nab8_4__W0_0 = -Iinv_04*_d__adI5_0__W0_0 - Iinv_14*_d__adI5_1__W0_0 - Iinv_24*_d__adI5_2__W0_0 - Iinv_34*_d__adI5_3__W0_0 - Iinv_44*_d__adI5_4__W0_0 - Iinv_45*_d__adI5_5__W0_0 + _d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br13_4__W0_0 = -W1_0*_d__nab10_5__W0_0 + W1_2*_d__nab10_3__W0_0 - W1_3*_d__nab10_2__W0_0 + W1_5*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0, _d__nab10_5__W0_0
-    _d__2nab14_4__W0_0 = -Iinv_04*_d__adI11_0__W0_0 - Iinv_14*_d__adI11_1__W0_0 - Iinv_24*_d__adI11_2__W0_0 - Iinv_34*_d__adI11_3__W0_0 - Iinv_44*_d__adI11_4__W0_0 - Iinv_45*_d__adI11_5__W0_0 + _d__br13_4__W0_0
-    del _d__br13_4__W0_0
-    _d__br17_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
-    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
-    _d__2nab18_4__W0_0 = -Iinv_04*_d__adI15_0__W0_0 - Iinv_14*_d__adI15_1__W0_0 - Iinv_24*_d__adI15_2__W0_0 - Iinv_34*_d__adI15_3__W0_0 - Iinv_44*_d__adI15_4__W0_0 - Iinv_45*_d__adI15_5__W0_0 + _d__br17_4__W0_0
-    del _d__br17_4__W0_0
-    _d__top_4__W0_0 = -0.5*_d__2nab14_4__W0_0 - 0.5*_d__2nab18_4__W0_0 + (0.5)*_d__2nab8_4__W0_0
-    del _d__2nab8_4__W0_0, _d__2nab14_4__W0_0, _d__2nab18_4__W0_0
-    _d__br22_4__W0_0 = -W2_5
-    _d__2nab23_4__W0_0 = -Iinv_04*_d__adI20_0__W0_0 - Iinv_14*_d__adI20_1__W0_0 - Iinv_24*_d__adI20_2__W0_0 - Iinv_34*_d__adI20_3__W0_0 - Iinv_44*_d__adI20_4__W0_0 - Iinv_45*_d__adI20_5__W0_0 + _d__br22_4__W0_0
-    del _d__br22_4__W0_0
-    x314 = -0.5*_d__2nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__2nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*x69 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x66 + (0.5)*W0_5*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x66, _d__2nab4_3__W0_1, x69
-    _d__2nab8_4__W0_1 = -Iinv_04*_d__adI5_0__W0_1 - Iinv_14*_d__adI5_1__W0_1 - Iinv_24*_d__adI5_2__W0_1 - Iinv_34*_d__adI5_3__W0_1 - Iinv_44*_d__adI5_4__W0_1 - Iinv_45*_d__adI5_5__W0_1 + _d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br13_4__W0_1 = -W1_0*_d__nab10_5__W0_1 + W1_2*_d__nab10_3__W0_1 - W1_3*_d__nab10_2__W0_1 + W1_5*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1, _d__nab10_5__W0_1
-    _d__2nab14_4__W0_1 = -Iinv_04*_d__adI11_0__W0_1 - Iinv_14*_d__adI11_1__W0_1 - Iinv_24*_d__adI11_2__W0_1 - Iinv_34*_d__adI11_3__W0_1 - Iinv_44*_d__adI11_4__W0_1 - Iinv_45*_d__adI11_5__W0_1 + _d__br13_4__W0_1
-    del _d__br13_4__W0_1
-    _d__br17_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
-    del _d__br3_2__W0_1, _d__br3_5__W0_1
-    _d__2nab18_4__W0_1 = -Iinv_04*_d__adI15_0__W0_1 - Iinv_14*_d__adI15_1__W0_1 - Iinv_24*_d__adI15_2__W0_1 - Iinv_34*_d__adI15_3__W0_1 - Iinv_44*_d__adI15_4__W0_1 - Iinv_45*_d__adI15_5__W0_1 + _d__br17_4__W0_1
-    del _d__br17_4__W0_1
-    _d__top_4__W0_1 = -0.5*_d__2nab14_4__W0_1 - 0.5*_d__2nab18_4__W0_1 + (0.5)*_d__2nab8_4__W0_1
-    del _d__2nab8_4__W0_1, _d__2nab14_4__W0_1, _d__2nab18_4__W0_1
-    _d__2nab23_4__W0_1 = -Iinv_04*_d__adI20_0__W0_1 - Iinv_14*_d__adI20_1__W0_1 - Iinv_24*_d__adI20_2__W0_1 - Iinv_34*_d__adI20_3__W0_1 - Iinv_44*_d__adI20_4__W0_1 - Iinv_45*_d__adI20_5__W0_1
-    x315 = -0.5*_d__2nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__2nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*x75 + W0_2*x73 - W0_3*x72 + W0_5*x70 + x9
-    del x72, x75
-    _d__2nab8_4__W0_2 = -Iinv_04*_d__adI5_0__W0_2 - Iinv_14*_d__adI5_1__W0_2 - Iinv_24*_d__adI5_2__W0_2 - Iinv_34*_d__adI5_3__W0_2 - Iinv_44*_d__adI5_4__W0_2 - Iinv_45*_d__adI5_5__W0_2 + _d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br13_4__W0_2 = -W1_0*_d__nab10_5__W0_2 + W1_2*_d__nab10_3__W0_2 - W1_3*_d__nab10_2__W0_2 + W1_5*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2, _d__nab10_5__W0_2
-    _d__2nab14_4__W0_2 = -Iinv_04*_d__adI11_0__W0_2 - Iinv_14*_d__adI11_1__W0_2 - Iinv_24*_d__adI11_2__W0_2 - Iinv_34*_d__adI11_3__W0_2 - Iinv_44*_d__adI11_4__W0_2 - Iinv_45*_d__adI11_5__W0_2 + _d__br13_4__W0_2
-    del _d__br13_4__W0_2
-    _d__br17_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
-    _d__2nab18_4__W0_2 = -Iinv_04*_d__adI15_0__W0_2 - Iinv_14*_d__adI15_1__W0_2 - Iinv_24*_d__adI15_2__W0_2 - Iinv_34*_d__adI15_3__W0_2 - Iinv_44*_d__adI15_4__W0_2 - Iinv_45*_d__adI15_5__W0_2 + _d__br17_4__W0_2
-    del _d__br17_4__W0_2
-    _d__top_4__W0_2 = -0.5*_d__2nab14_4__W0_2 - 0.5*_d__2nab18_4__W0_2 + (0.5)*_d__2nab8_4__W0_2
-    del _d__2nab8_4__W0_2, _d__2nab14_4__W0_2, _d__2nab18_4__W0_2
-    _d__br22_4__W0_2 = W2_3
-    _d__2nab23_4__W0_2 = -Iinv_04*_d__adI20_0__W0_2 - Iinv_14*_d__adI20_1__W0_2 - Iinv_24*_d__adI20_2__W0_2 - Iinv_34*_d__adI20_3__W0_2 - Iinv_44*_d__adI20_4__W0_2 - Iinv_45*_d__adI20_5__W0_2 + _d__br22_4__W0_2
-    del _d__br22_4__W0_2
-    x316 = -0.5*_d__2nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__2nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*x81 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x78 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
-    del x8, _d__2nab4_0__W0_3, x78, _d__2nab4_3__W0_3, x81
-    _d__2nab8_4__W0_3 = -Iinv_04*_d__adI5_0__W0_3 - Iinv_14*_d__adI5_1__W0_3 - Iinv_24*_d__adI5_2__W0_3 - Iinv_34*_d__adI5_3__W0_3 - Iinv_44*_d__adI5_4__W0_3 - Iinv_45*_d__adI5_5__W0_3 + _d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br13_4__W0_3 = -W1_0*_d__nab10_5__W0_3 + W1_2*_d__nab10_3__W0_3 - W1_3*_d__nab10_2__W0_3 + W1_5*_d__nab10_0__W0_3
-    del _d__nab10_2__W0_3, _d__nab10_5__W0_3
-    _d__2nab14_4__W0_3 = -Iinv_04*_d__adI11_0__W0_3 - Iinv_14*_d__adI11_1__W0_3 - Iinv_24*_d__adI11_2__W0_3 - Iinv_34*_d__adI11_3__W0_3 - Iinv_44*_d__adI11_4__W0_3 - Iinv_45*_d__adI11_5__W0_3 + _d__br13_4__W0_3
-    del _d__br13_4__W0_3
-    _d__br17_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
-    del _br3_2, _d__br3_5__W0_3
-    _d__2nab18_4__W0_3 = -Iinv_04*_d__adI15_0__W0_3 - Iinv_14*_d__adI15_1__W0_3 - Iinv_24*_d__adI15_2__W0_3 - Iinv_34*_d__adI15_3__W0_3 - Iinv_44*_d__adI15_4__W0_3 - Iinv_45*_d__adI15_5__W0_3 + _d__br17_4__W0_3
-    del _d__br17_4__W0_3
-    _d__top_4__W0_3 = -0.5*_d__2nab14_4__W0_3 - 0.5*_d__2nab18_4__W0_3 + (0.5)*_d__2nab8_4__W0_3
-    del _d__2nab8_4__W0_3, _d__2nab14_4__W0_3, _d__2nab18_4__W0_3
-    _d__br22_4__W0_3 = x138
-    del x138
-    _d__2nab23_4__W0_3 = -Iinv_04*_d__adI20_0__W0_3 - Iinv_14*_d__adI20_1__W0_3 - Iinv_24*_d__adI20_2__W0_3 - Iinv_34*_d__adI20_3__W0_3 - Iinv_44*_d__adI20_4__W0_3 - Iinv_45*_d__adI20_5__W0_3 + _d__br22_4__W0_3
-    del _d__br22_4__W0_3
-    x317 = -0.5*_d__2nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__2nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*x87 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x84 + (0.5)*W0_5*_d__2nab4_0__W0_4
-    del _d__2nab4_0__W0_4, x84, _d__2nab4_3__W0_4, x87
-    _d__2nab8_4__W0_4 = -Iinv_04*_d__adI5_0__W0_4 - Iinv_14*_d__adI5_1__W0_4 - Iinv_24*_d__adI5_2__W0_4 - Iinv_34*_d__adI5_3__W0_4 - Iinv_44*_d__adI5_4__W0_4 - Iinv_45*_d__adI5_5__W0_4 + _d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br13_4__W0_4 = -W1_0*_d__nab10_5__W0_4 + W1_2*_d__nab10_3__W0_4 - W1_3*_d__nab10_2__W0_4 + W1_5*_d__nab10_0__W0_4
-    del _d__nab10_2__W0_4, _d__nab10_5__W0_4
-    _d__2nab14_4__W0_4 = -Iinv_04*_d__adI11_0__W0_4 - Iinv_14*_d__adI11_1__W0_4 - Iinv_24*_d__adI11_2__W0_4 - Iinv_34*_d__adI11_3__W0_4 - Iinv_44*_d__adI11_4__W0_4 - Iinv_45*_d__adI11_5__W0_4 + _d__br13_4__W0_4
-    del _d__br13_4__W0_4
-    _d__br17_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
-    del _d__br3_5__W0_4
-    _d__2nab18_4__W0_4 = -Iinv_04*_d__adI15_0__W0_4 - Iinv_14*_d__adI15_1__W0_4 - Iinv_24*_d__adI15_2__W0_4 - Iinv_34*_d__adI15_3__W0_4 - Iinv_44*_d__adI15_4__W0_4 - Iinv_45*_d__adI15_5__W0_4 + _d__br17_4__W0_4
-    del _d__br17_4__W0_4
-    _d__top_4__W0_4 = -0.5*_d__2nab14_4__W0_4 - 0.5*_d__2nab18_4__W0_4 + (0.5)*_d__2nab8_4__W0_4
-    del _d__2nab8_4__W0_4, _d__2nab14_4__W0_4, _d__2nab18_4__W0_4
-    _d__2nab23_4__W0_4 = -Iinv_04*_d__adI20_0__W0_4 - Iinv_14*_d__adI20_1__W0_4 - Iinv_24*_d__adI20_2__W0_4 - Iinv_34*_d__adI20_3__W0_4 - Iinv_44*_d__adI20_4__W0_4 - Iinv_45*_d__adI20_5__W0_4
-    x318 = -0.5*_d__2nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__2nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*x93 + W0_2*x91 - W0_3*x90 + W0_5*x88 + x6
-    del x90, x93
-    _d__2nab8_4__W0_5 = -Iinv_04*_d__adI5_0__W0_5 - Iinv_14*_d__adI5_1__W0_5 - Iinv_24*_d__adI5_2__W0_5 - Iinv_34*_d__adI5_3__W0_5 - Iinv_44*_d__adI5_4__W0_5 - Iinv_45*_d__adI5_5__W0_5 + _d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br13_4__W0_5 = -W1_0*_d__nab10_5__W0_5 + W1_2*_d__nab10_3__W0_5 - W1_3*_d__nab10_2__W0_5 + W1_5*_d__nab10_0__W0_5
-    del _d__nab10_2__W0_5, _d__nab10_5__W0_5
-    _d__2nab14_4__W0_5 = -Iinv_04*_d__adI11_0__W0_5 - Iinv_14*_d__adI11_1__W0_5 - Iinv_24*_d__adI11_2__W0_5 - Iinv_34*_d__adI11_3__W0_5 - Iinv_44*_d__adI11_4__W0_5 - Iinv_45*_d__adI11_5__W0_5 + _d__br13_4__W0_5
-    del _d__br13_4__W0_5
-    _d__br17_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
-    _d__2nab18_4__W0_5 = -Iinv_04*_d__adI15_0__W0_5 - Iinv_14*_d__adI15_1__W0_5 - Iinv_24*_d__adI15_2__W0_5 - Iinv_34*_d__adI15_3__W0_5 - Iinv_44*_d__adI15_4__W0_5 - Iinv_45*_d__adI15_5__W0_5 + _d__br17_4__W0_5
-    del _d__br17_4__W0_5
-    _d__top_4__W0_5 = -0.5*_d__2nab14_4__W0_5 - 0.5*_d__2nab18_4__W0_5 + (0.5)*_d__2nab8_4__W0_5
-    del _d__2nab8_4__W0_5, _d__2nab14_4__W0_5, _d__2nab18_4__W0_5
-    _d__br22_4__W0_5 = W2_0
-    _d__2nab23_4__W0_5 = -Iinv_04*_d__adI20_0__W0_5 - Iinv_14*_d__adI20_1__W0_5 - Iinv_24*_d__adI20_2__W0_5 - Iinv_34*_d__adI20_3__W0_5 - Iinv_44*_d__adI20_4__W0_5 - Iinv_45*_d__adI20_5__W0_5 + _d__br22_4__W0_5
-    del _d__br22_4__W0_5
-    x319 = -0.5*_d__2nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__2nab23_4__W0_5
-    _d__br22_4__W2_0 = W0_5
-    _d__2nab23_4__W2_0 = -Iinv_04*_d__adI20_0__W2_0 - Iinv_14*_d__adI20_1__W2_0 - Iinv_24*_d__adI20_2__W2_0 - Iinv_34*_d__adI20_3__W2_0 - Iinv_44*_d__adI20_4__W2_0 - Iinv_45*_d__adI20_5__W2_0 + _d__br22_4__W2_0
-    del _d__br22_4__W2_0
-    x320 = -0.5*_d__2nab23_4__W2_0
-    del _d__2nab23_4__W2_0
-    _d__2nab23_4__W2_1 = -Iinv_04*_d__adI20_0__W2_1 - Iinv_14*_d__adI20_1__W2_1 - Iinv_24*_d__adI20_2__W2_1 - Iinv_34*_d__adI20_3__W2_1 - Iinv_44*_d__adI20_4__W2_1 - Iinv_45*_d__adI20_5__W2_1
-    x321 = -0.5*_d__2nab23_4__W2_1
-    del _d__2nab23_4__W2_1
-    _d__br22_4__W2_2 = x21
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x157 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x158 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x159 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x160 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x161 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x162 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x163 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x164 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x165 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x166 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x167 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x168 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x169 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x170 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x171 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x172 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x173 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x174 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x175 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x176 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x177 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x178 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x179 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x180 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x181 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x182 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x183 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x184 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x185 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x186 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x187 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x188 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x189 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x190 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x191 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x192 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x193 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
     del x21
-    _d__2nab23_4__W2_2 = -Iinv_04*_d__adI20_0__W2_2 - Iinv_14*_d__adI20_1__W2_2 - Iinv_24*_d__adI20_2__W2_2 - Iinv_34*_d__adI20_3__W2_2 - Iinv_44*_d__adI20_4__W2_2 - Iinv_45*_d__adI20_5__W2_2 + _d__br22_4__W2_2
-    del _d__br22_4__W2_2
-    x322 = -0.5*_d__2nab23_4__W2_2
-    del _d__2nab23_4__W2_2
-    _d__br22_4__W2_3 = W0_2
-    _d__2nab23_4__W2_3 = -Iinv_04*_d__adI20_0__W2_3 - Iinv_14*_d__adI20_1__W2_3 - Iinv_24*_d__adI20_2__W2_3 - Iinv_34*_d__adI20_3__W2_3 - Iinv_44*_d__adI20_4__W2_3 - Iinv_45*_d__adI20_5__W2_3 + _d__br22_4__W2_3
-    del _d__br22_4__W2_3
-    x323 = -0.5*_d__2nab23_4__W2_3
-    del _d__2nab23_4__W2_3
-    _d__2nab23_4__W2_4 = -Iinv_04*_d__adI20_0__W2_4 - Iinv_14*_d__adI20_1__W2_4 - Iinv_24*_d__adI20_2__W2_4 - Iinv_34*_d__adI20_3__W2_4 - Iinv_44*_d__adI20_4__W2_4 - Iinv_45*_d__adI20_5__W2_4
-    x324 = -0.5*_d__2nab23_4__W2_4
-    del _d__2nab23_4__W2_4
-    _d__br22_4__W2_5 = x18
-    _d__2nab23_4__W2_5 = -Iinv_04*_d__adI20_0__W2_5 - Iinv_14*_d__adI20_1__W2_5 - Iinv_24*_d__adI20_2__W2_5 - Iinv_34*_d__adI20_3__W2_5 - Iinv_44*_d__adI20_4__W2_5 - Iinv_45*_d__adI20_5__W2_5 + _d__br22_4__W2_5
-    del _d__br22_4__W2_5
-    x325 = -0.5*_d__2nab23_4__W2_5
-    del _d__2nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*x62 - W0_1*x61 + W0_3*x59 - W0_4*x58 + x10
-    del x10, x58, x59, x61, x62
-    _d__2nab8_5__W0_0 = -Iinv_05*_d__adI5_0__W0_0 - Iinv_15*_d__adI5_1__W0_0 - Iinv_25*_d__adI5_2__W0_0 - Iinv_35*_d__adI5_3__W0_0 - Iinv_45*_d__adI5_4__W0_0 - Iinv_55*_d__adI5_5__W0_0 + _d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br13_5__W0_0 = W1_0*_d__nab10_4__W0_0 - W1_1*_d__nab10_3__W0_0 + W1_3*_d__nab10_1__W0_0 - W1_4*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0, _d__nab10_3__W0_0, _d__nab10_4__W0_0
-    _d__2nab14_5__W0_0 = -Iinv_05*_d__adI11_0__W0_0 - Iinv_15*_d__adI11_1__W0_0 - Iinv_25*_d__adI11_2__W0_0 - Iinv_35*_d__adI11_3__W0_0 - Iinv_45*_d__adI11_4__W0_0 - Iinv_55*_d__adI11_5__W0_0 + _d__br13_5__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__adI11_3__W0_0, _d__adI11_4__W0_0, _d__adI11_5__W0_0, _d__br13_5__W0_0
-    _d__br17_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
-    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
-    _d__2nab18_5__W0_0 = -Iinv_05*_d__adI15_0__W0_0 - Iinv_15*_d__adI15_1__W0_0 - Iinv_25*_d__adI15_2__W0_0 - Iinv_35*_d__adI15_3__W0_0 - Iinv_45*_d__adI15_4__W0_0 - Iinv_55*_d__adI15_5__W0_0 + _d__br17_5__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__adI15_3__W0_0, _d__adI15_4__W0_0, _d__adI15_5__W0_0, _d__br17_5__W0_0
-    _d__top_5__W0_0 = -0.5*_d__2nab14_5__W0_0 - 0.5*_d__2nab18_5__W0_0 + (0.5)*_d__2nab8_5__W0_0
-    del _d__2nab8_5__W0_0, _d__2nab14_5__W0_0, _d__2nab18_5__W0_0
-    _d__br22_5__W0_0 = W2_4
-    _d__2nab23_5__W0_0 = -Iinv_05*_d__adI20_0__W0_0 - Iinv_15*_d__adI20_1__W0_0 - Iinv_25*_d__adI20_2__W0_0 - Iinv_35*_d__adI20_3__W0_0 - Iinv_45*_d__adI20_4__W0_0 - Iinv_55*_d__adI20_5__W0_0 + _d__br22_5__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__adI20_3__W0_0, _d__adI20_4__W0_0, _d__adI20_5__W0_0, _d__br22_5__W0_0
-    x326 = -0.5*_d__2nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__2nab23_5__W0_0
-    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x67 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x64 - x9
-    del x9, x64, _d__2nab4_1__W0_1, x67, _d__2nab4_4__W0_1
-    _d__2nab8_5__W0_1 = -Iinv_05*_d__adI5_0__W0_1 - Iinv_15*_d__adI5_1__W0_1 - Iinv_25*_d__adI5_2__W0_1 - Iinv_35*_d__adI5_3__W0_1 - Iinv_45*_d__adI5_4__W0_1 - Iinv_55*_d__adI5_5__W0_1 + _d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br13_5__W0_1 = W1_0*_d__nab10_4__W0_1 - W1_1*_d__nab10_3__W0_1 + W1_3*_d__nab10_1__W0_1 - W1_4*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1, _d__nab10_3__W0_1, _d__nab10_4__W0_1
-    _d__2nab14_5__W0_1 = -Iinv_05*_d__adI11_0__W0_1 - Iinv_15*_d__adI11_1__W0_1 - Iinv_25*_d__adI11_2__W0_1 - Iinv_35*_d__adI11_3__W0_1 - Iinv_45*_d__adI11_4__W0_1 - Iinv_55*_d__adI11_5__W0_1 + _d__br13_5__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__adI11_3__W0_1, _d__adI11_4__W0_1, _d__adI11_5__W0_1, _d__br13_5__W0_1
-    _d__br17_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
-    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
-    _d__2nab18_5__W0_1 = -Iinv_05*_d__adI15_0__W0_1 - Iinv_15*_d__adI15_1__W0_1 - Iinv_25*_d__adI15_2__W0_1 - Iinv_35*_d__adI15_3__W0_1 - Iinv_45*_d__adI15_4__W0_1 - Iinv_55*_d__adI15_5__W0_1 + _d__br17_5__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__adI15_3__W0_1, _d__adI15_4__W0_1, _d__adI15_5__W0_1, _d__br17_5__W0_1
-    _d__top_5__W0_1 = -0.5*_d__2nab14_5__W0_1 - 0.5*_d__2nab18_5__W0_1 + (0.5)*_d__2nab8_5__W0_1
-    del _d__2nab8_5__W0_1, _d__2nab14_5__W0_1, _d__2nab18_5__W0_1
-    _d__br22_5__W0_1 = -W2_3
-    _d__2nab23_5__W0_1 = -Iinv_05*_d__adI20_0__W0_1 - Iinv_15*_d__adI20_1__W0_1 - Iinv_25*_d__adI20_2__W0_1 - Iinv_35*_d__adI20_3__W0_1 - Iinv_45*_d__adI20_4__W0_1 - Iinv_55*_d__adI20_5__W0_1 + _d__br22_5__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__adI20_3__W0_1, _d__adI20_4__W0_1, _d__adI20_5__W0_1, _d__br22_5__W0_1
-    x327 = -0.5*_d__2nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__2nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*x74 - W0_1*x73 + W0_3*x71 - W0_4*x70
-    del x70, x71, x73, x74
-    _d__2nab8_5__W0_2 = -Iinv_05*_d__adI5_0__W0_2 - Iinv_15*_d__adI5_1__W0_2 - Iinv_25*_d__adI5_2__W0_2 - Iinv_35*_d__adI5_3__W0_2 - Iinv_45*_d__adI5_4__W0_2 - Iinv_55*_d__adI5_5__W0_2 + _d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br13_5__W0_2 = W1_0*_d__nab10_4__W0_2 - W1_1*_d__nab10_3__W0_2 + W1_3*_d__nab10_1__W0_2 - W1_4*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2, _d__nab10_3__W0_2, _d__nab10_4__W0_2
-    _d__2nab14_5__W0_2 = -Iinv_05*_d__adI11_0__W0_2 - Iinv_15*_d__adI11_1__W0_2 - Iinv_25*_d__adI11_2__W0_2 - Iinv_35*_d__adI11_3__W0_2 - Iinv_45*_d__adI11_4__W0_2 - Iinv_55*_d__adI11_5__W0_2 + _d__br13_5__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__adI11_3__W0_2, _d__adI11_4__W0_2, _d__adI11_5__W0_2, _d__br13_5__W0_2
-    _d__br17_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
-    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
-    _d__2nab18_5__W0_2 = -Iinv_05*_d__adI15_0__W0_2 - Iinv_15*_d__adI15_1__W0_2 - Iinv_25*_d__adI15_2__W0_2 - Iinv_35*_d__adI15_3__W0_2 - Iinv_45*_d__adI15_4__W0_2 - Iinv_55*_d__adI15_5__W0_2 + _d__br17_5__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__adI15_3__W0_2, _d__adI15_4__W0_2, _d__adI15_5__W0_2, _d__br17_5__W0_2
-    _d__top_5__W0_2 = -0.5*_d__2nab14_5__W0_2 - 0.5*_d__2nab18_5__W0_2 + (0.5)*_d__2nab8_5__W0_2
-    del _d__2nab8_5__W0_2, _d__2nab14_5__W0_2, _d__2nab18_5__W0_2
-    _d__2nab23_5__W0_2 = -Iinv_05*_d__adI20_0__W0_2 - Iinv_15*_d__adI20_1__W0_2 - Iinv_25*_d__adI20_2__W0_2 - Iinv_35*_d__adI20_3__W0_2 - Iinv_45*_d__adI20_4__W0_2 - Iinv_55*_d__adI20_5__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2, _d__adI20_3__W0_2, _d__adI20_4__W0_2, _d__adI20_5__W0_2
-    x328 = -0.5*_d__2nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__2nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*x80 - W0_1*x79 + W0_3*x77 - W0_4*x76 + x7
-    del x7, x76, x77, x79, x80
-    _d__2nab8_5__W0_3 = -Iinv_05*_d__adI5_0__W0_3 - Iinv_15*_d__adI5_1__W0_3 - Iinv_25*_d__adI5_2__W0_3 - Iinv_35*_d__adI5_3__W0_3 - Iinv_45*_d__adI5_4__W0_3 - Iinv_55*_d__adI5_5__W0_3 + _d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br13_5__W0_3 = W1_0*_d__nab10_4__W0_3 - W1_1*_d__nab10_3__W0_3 + W1_3*_d__nab10_1__W0_3 - W1_4*_d__nab10_0__W0_3
-    del _d__nab10_0__W0_3, _d__nab10_1__W0_3, _d__nab10_3__W0_3, _d__nab10_4__W0_3
-    _d__2nab14_5__W0_3 = -Iinv_05*_d__adI11_0__W0_3 - Iinv_15*_d__adI11_1__W0_3 - Iinv_25*_d__adI11_2__W0_3 - Iinv_35*_d__adI11_3__W0_3 - Iinv_45*_d__adI11_4__W0_3 - Iinv_55*_d__adI11_5__W0_3 + _d__br13_5__W0_3
-    del _d__adI11_0__W0_3, _d__adI11_1__W0_3, _d__adI11_2__W0_3, _d__adI11_3__W0_3, _d__adI11_4__W0_3, _d__adI11_5__W0_3, _d__br13_5__W0_3
-    _d__br17_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
-    del _br3_1, _d__br3_4__W0_3
-    _d__2nab18_5__W0_3 = -Iinv_05*_d__adI15_0__W0_3 - Iinv_15*_d__adI15_1__W0_3 - Iinv_25*_d__adI15_2__W0_3 - Iinv_35*_d__adI15_3__W0_3 - Iinv_45*_d__adI15_4__W0_3 - Iinv_55*_d__adI15_5__W0_3 + _d__br17_5__W0_3
-    del _d__adI15_0__W0_3, _d__adI15_1__W0_3, _d__adI15_2__W0_3, _d__adI15_3__W0_3, _d__adI15_4__W0_3, _d__adI15_5__W0_3, _d__br17_5__W0_3
-    _d__top_5__W0_3 = -0.5*_d__2nab14_5__W0_3 - 0.5*_d__2nab18_5__W0_3 + (0.5)*_d__2nab8_5__W0_3
-    del _d__2nab8_5__W0_3, _d__2nab14_5__W0_3, _d__2nab18_5__W0_3
-    _d__br22_5__W0_3 = W2_1
-    _d__2nab23_5__W0_3 = -Iinv_05*_d__adI20_0__W0_3 - Iinv_15*_d__adI20_1__W0_3 - Iinv_25*_d__adI20_2__W0_3 - Iinv_35*_d__adI20_3__W0_3 - Iinv_45*_d__adI20_4__W0_3 - Iinv_55*_d__adI20_5__W0_3 + _d__br22_5__W0_3
-    del _d__adI20_0__W0_3, _d__adI20_1__W0_3, _d__adI20_2__W0_3, _d__adI20_3__W0_3, _d__adI20_4__W0_3, _d__adI20_5__W0_3, _d__br22_5__W0_3
-    x329 = -0.5*_d__2nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__2nab23_5__W0_3
-    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x85 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x82 - x6
-    del x6, x82, _d__2nab4_1__W0_4, x85, _d__2nab4_4__W0_4
-    _d__2nab8_5__W0_4 = -Iinv_05*_d__adI5_0__W0_4 - Iinv_15*_d__adI5_1__W0_4 - Iinv_25*_d__adI5_2__W0_4 - Iinv_35*_d__adI5_3__W0_4 - Iinv_45*_d__adI5_4__W0_4 - Iinv_55*_d__adI5_5__W0_4 + _d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br13_5__W0_4 = W1_0*_d__nab10_4__W0_4 - W1_1*_d__nab10_3__W0_4 + W1_3*_d__nab10_1__W0_4 - W1_4*_d__nab10_0__W0_4
-    del _d__nab10_0__W0_4, _d__nab10_1__W0_4, _d__nab10_3__W0_4, _d__nab10_4__W0_4
-    _d__2nab14_5__W0_4 = -Iinv_05*_d__adI11_0__W0_4 - Iinv_15*_d__adI11_1__W0_4 - Iinv_25*_d__adI11_2__W0_4 - Iinv_35*_d__adI11_3__W0_4 - Iinv_45*_d__adI11_4__W0_4 - Iinv_55*_d__adI11_5__W0_4 + _d__br13_5__W0_4
-    del _d__adI11_0__W0_4, _d__adI11_1__W0_4, _d__adI11_2__W0_4, _d__adI11_3__W0_4, _d__adI11_4__W0_4, _d__adI11_5__W0_4, _d__br13_5__W0_4
-    _d__br17_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
-    del _br3_0, _d__br3_3__W0_4
-    _d__2nab18_5__W0_4 = -Iinv_05*_d__adI15_0__W0_4 - Iinv_15*_d__adI15_1__W0_4 - Iinv_25*_d__adI15_2__W0_4 - Iinv_35*_d__adI15_3__W0_4 - Iinv_45*_d__adI15_4__W0_4 - Iinv_55*_d__adI15_5__W0_4 + _d__br17_5__W0_4
-    del _d__adI15_0__W0_4, _d__adI15_1__W0_4, _d__adI15_2__W0_4, _d__adI15_3__W0_4, _d__adI15_4__W0_4, _d__adI15_5__W0_4, _d__br17_5__W0_4
-    _d__top_5__W0_4 = -0.5*_d__2nab14_5__W0_4 - 0.5*_d__2nab18_5__W0_4 + (0.5)*_d__2nab8_5__W0_4
-    del _d__2nab8_5__W0_4, _d__2nab14_5__W0_4, _d__2nab18_5__W0_4
-    _d__br22_5__W0_4 = x139
-    del x139
-    _d__2nab23_5__W0_4 = -Iinv_05*_d__adI20_0__W0_4 - Iinv_15*_d__adI20_1__W0_4 - Iinv_25*_d__adI20_2__W0_4 - Iinv_35*_d__adI20_3__W0_4 - Iinv_45*_d__adI20_4__W0_4 - Iinv_55*_d__adI20_5__W0_4 + _d__br22_5__W0_4
-    del _d__adI20_0__W0_4, _d__adI20_1__W0_4, _d__adI20_2__W0_4, _d__adI20_3__W0_4, _d__adI20_4__W0_4, _d__adI20_5__W0_4, _d__br22_5__W0_4
-    x330 = -0.5*_d__2nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__2nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*x92 - W0_1*x91 + W0_3*x89 - W0_4*x88
-    del x88, x89, x91, x92
-    _d__2nab8_5__W0_5 = -Iinv_05*_d__adI5_0__W0_5 - Iinv_15*_d__adI5_1__W0_5 - Iinv_25*_d__adI5_2__W0_5 - Iinv_35*_d__adI5_3__W0_5 - Iinv_45*_d__adI5_4__W0_5 - Iinv_55*_d__adI5_5__W0_5 + _d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br13_5__W0_5 = W1_0*_d__nab10_4__W0_5 - W1_1*_d__nab10_3__W0_5 + W1_3*_d__nab10_1__W0_5 - W1_4*_d__nab10_0__W0_5
-    del _d__nab10_0__W0_5, _d__nab10_1__W0_5, _d__nab10_3__W0_5, _d__nab10_4__W0_5
-    _d__2nab14_5__W0_5 = -Iinv_05*_d__adI11_0__W0_5 - Iinv_15*_d__adI11_1__W0_5 - Iinv_25*_d__adI11_2__W0_5 - Iinv_35*_d__adI11_3__W0_5 - Iinv_45*_d__adI11_4__W0_5 - Iinv_55*_d__adI11_5__W0_5 + _d__br13_5__W0_5
-    del _d__adI11_0__W0_5, _d__adI11_1__W0_5, _d__adI11_2__W0_5, _d__adI11_3__W0_5, _d__adI11_4__W0_5, _d__adI11_5__W0_5, _d__br13_5__W0_5
-    _d__br17_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
-    del _d__br3_3__W0_5, _d__br3_4__W0_5
-    _d__2nab18_5__W0_5 = -Iinv_05*_d__adI15_0__W0_5 - Iinv_15*_d__adI15_1__W0_5 - Iinv_25*_d__adI15_2__W0_5 - Iinv_35*_d__adI15_3__W0_5 - Iinv_45*_d__adI15_4__W0_5 - Iinv_55*_d__adI15_5__W0_5 + _d__br17_5__W0_5
-    del _d__adI15_0__W0_5, _d__adI15_1__W0_5, _d__adI15_2__W0_5, _d__adI15_3__W0_5, _d__adI15_4__W0_5, _d__adI15_5__W0_5, _d__br17_5__W0_5
-    _d__top_5__W0_5 = -0.5*_d__2nab14_5__W0_5 - 0.5*_d__2nab18_5__W0_5 + (0.5)*_d__2nab8_5__W0_5
-    del _d__2nab8_5__W0_5, _d__2nab14_5__W0_5, _d__2nab18_5__W0_5
-    _d__2nab23_5__W0_5 = -Iinv_05*_d__adI20_0__W0_5 - Iinv_15*_d__adI20_1__W0_5 - Iinv_25*_d__adI20_2__W0_5 - Iinv_35*_d__adI20_3__W0_5 - Iinv_45*_d__adI20_4__W0_5 - Iinv_55*_d__adI20_5__W0_5
-    del _d__adI20_0__W0_5, _d__adI20_1__W0_5, _d__adI20_2__W0_5, _d__adI20_3__W0_5, _d__adI20_4__W0_5, _d__adI20_5__W0_5
-    x331 = -0.5*_d__2nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__2nab23_5__W0_5
-    _d__br22_5__W2_0 = x19
-    del x19
-    _d__2nab23_5__W2_0 = -Iinv_05*_d__adI20_0__W2_0 - Iinv_15*_d__adI20_1__W2_0 - Iinv_25*_d__adI20_2__W2_0 - Iinv_35*_d__adI20_3__W2_0 - Iinv_45*_d__adI20_4__W2_0 - Iinv_55*_d__adI20_5__W2_0 + _d__br22_5__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__adI20_3__W2_0, _d__adI20_4__W2_0, _d__adI20_5__W2_0, _d__br22_5__W2_0
-    x332 = -0.5*_d__2nab23_5__W2_0
-    del _d__2nab23_5__W2_0
-    _d__br22_5__W2_1 = W0_3
-    _d__2nab23_5__W2_1 = -Iinv_05*_d__adI20_0__W2_1 - Iinv_15*_d__adI20_1__W2_1 - Iinv_25*_d__adI20_2__W2_1 - Iinv_35*_d__adI20_3__W2_1 - Iinv_45*_d__adI20_4__W2_1 - Iinv_55*_d__adI20_5__W2_1 + _d__br22_5__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__adI20_3__W2_1, _d__adI20_4__W2_1, _d__adI20_5__W2_1, _d__br22_5__W2_1
-    x333 = -0.5*_d__2nab23_5__W2_1
-    del _d__2nab23_5__W2_1
-    _d__2nab23_5__W2_2 = -Iinv_05*_d__adI20_0__W2_2 - Iinv_15*_d__adI20_1__W2_2 - Iinv_25*_d__adI20_2__W2_2 - Iinv_35*_d__adI20_3__W2_2 - Iinv_45*_d__adI20_4__W2_2 - Iinv_55*_d__adI20_5__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2, _d__adI20_3__W2_2, _d__adI20_4__W2_2, _d__adI20_5__W2_2
-    x334 = -0.5*_d__2nab23_5__W2_2
-    del _d__2nab23_5__W2_2
-    _d__br22_5__W2_3 = x14
-    _d__2nab23_5__W2_3 = -Iinv_05*_d__adI20_0__W2_3 - Iinv_15*_d__adI20_1__W2_3 - Iinv_25*_d__adI20_2__W2_3 - Iinv_35*_d__adI20_3__W2_3 - Iinv_45*_d__adI20_4__W2_3 - Iinv_55*_d__adI20_5__W2_3 + _d__br22_5__W2_3
-    del _d__adI20_0__W2_3, _d__adI20_1__W2_3, _d__adI20_2__W2_3, _d__adI20_3__W2_3, _d__adI20_4__W2_3, _d__adI20_5__W2_3, _d__br22_5__W2_3
-    x335 = -0.5*_d__2nab23_5__W2_3
-    del _d__2nab23_5__W2_3
-    _d__br22_5__W2_4 = W0_0
-    _d__2nab23_5__W2_4 = -Iinv_05*_d__adI20_0__W2_4 - Iinv_15*_d__adI20_1__W2_4 - Iinv_25*_d__adI20_2__W2_4 - Iinv_35*_d__adI20_3__W2_4 - Iinv_45*_d__adI20_4__W2_4 - Iinv_55*_d__adI20_5__W2_4 + _d__br22_5__W2_4
-    del _d__adI20_0__W2_4, _d__adI20_1__W2_4, _d__adI20_2__W2_4, _d__adI20_3__W2_4, _d__adI20_4__W2_4, _d__adI20_5__W2_4, _d__br22_5__W2_4
-    x336 = -0.5*_d__2nab23_5__W2_4
-    del _d__2nab23_5__W2_4
-    _d__2nab23_5__W2_5 = -Iinv_05*_d__adI20_0__W2_5 - Iinv_15*_d__adI20_1__W2_5 - Iinv_25*_d__adI20_2__W2_5 - Iinv_35*_d__adI20_3__W2_5 - Iinv_45*_d__adI20_4__W2_5 - Iinv_55*_d__adI20_5__W2_5
-    del _d__adI20_0__W2_5, _d__adI20_1__W2_5, _d__adI20_2__W2_5, _d__adI20_3__W2_5, _d__adI20_4__W2_5, _d__adI20_5__W2_5
-    x337 = -0.5*_d__2nab23_5__W2_5
-    del _d__2nab23_5__W2_5
-    _d__Ib5_0__W1_0 = I_00*x94 + I_01*x95 + I_02*x96 + I_03*x97 + I_04*x98 + I_05*x99
-    _d__Ib5_0__W1_1 = I_00*x100 + I_01*x101 + I_02*x102 + I_03*x103 + I_04*x104 + I_05*x105
-    _d__Ib5_0__W1_2 = I_00*x106 + I_01*x107 + I_02*x108 + I_03*x109 + I_04*x110 + I_05*x111
-    _d__Ib5_0__W1_3 = I_00*x112 + I_01*x113 + I_02*x114 + I_03*x115 + I_04*x116 + I_05*x117
-    _d__Ib5_0__W1_4 = I_00*x118 + I_01*x119 + I_02*x120 + I_03*x121 + I_04*x122 + I_05*x123
-    _d__Ib5_0__W1_5 = I_00*x124 + I_01*x125 + I_02*x126 + I_03*x127 + I_04*x128 + I_05*x129
-    _d__Ib5_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96 + I_13*x97 + I_14*x98 + I_15*x99
-    _d__Ib5_1__W1_1 = I_01*x100 + I_11*x101 + I_12*x102 + I_13*x103 + I_14*x104 + I_15*x105
-    _d__Ib5_1__W1_2 = I_01*x106 + I_11*x107 + I_12*x108 + I_13*x109 + I_14*x110 + I_15*x111
-    _d__Ib5_1__W1_3 = I_01*x112 + I_11*x113 + I_12*x114 + I_13*x115 + I_14*x116 + I_15*x117
-    _d__Ib5_1__W1_4 = I_01*x118 + I_11*x119 + I_12*x120 + I_13*x121 + I_14*x122 + I_15*x123
-    _d__Ib5_1__W1_5 = I_01*x124 + I_11*x125 + I_12*x126 + I_13*x127 + I_14*x128 + I_15*x129
-    _d__Ib5_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96 + I_23*x97 + I_24*x98 + I_25*x99
-    _d__Ib5_2__W1_1 = I_02*x100 + I_12*x101 + I_22*x102 + I_23*x103 + I_24*x104 + I_25*x105
-    _d__Ib5_2__W1_2 = I_02*x106 + I_12*x107 + I_22*x108 + I_23*x109 + I_24*x110 + I_25*x111
-    _d__Ib5_2__W1_3 = I_02*x112 + I_12*x113 + I_22*x114 + I_23*x115 + I_24*x116 + I_25*x117
-    _d__Ib5_2__W1_4 = I_02*x118 + I_12*x119 + I_22*x120 + I_23*x121 + I_24*x122 + I_25*x123
-    _d__Ib5_2__W1_5 = I_02*x124 + I_12*x125 + I_22*x126 + I_23*x127 + I_24*x128 + I_25*x129
-    _d__Ib5_3__W1_0 = I_03*x94 + I_13*x95 + I_23*x96 + I_33*x97 + I_34*x98 + I_35*x99
-    _d__Ib5_3__W1_1 = I_03*x100 + I_13*x101 + I_23*x102 + I_33*x103 + I_34*x104 + I_35*x105
-    _d__Ib5_3__W1_2 = I_03*x106 + I_13*x107 + I_23*x108 + I_33*x109 + I_34*x110 + I_35*x111
-    _d__Ib5_3__W1_3 = I_03*x112 + I_13*x113 + I_23*x114 + I_33*x115 + I_34*x116 + I_35*x117
-    _d__Ib5_3__W1_4 = I_03*x118 + I_13*x119 + I_23*x120 + I_33*x121 + I_34*x122 + I_35*x123
-    _d__Ib5_3__W1_5 = I_03*x124 + I_13*x125 + I_23*x126 + I_33*x127 + I_34*x128 + I_35*x129
-    _d__Ib5_4__W1_0 = I_04*x94 + I_14*x95 + I_24*x96 + I_34*x97 + I_44*x98 + I_45*x99
-    _d__Ib5_4__W1_1 = I_04*x100 + I_14*x101 + I_24*x102 + I_34*x103 + I_44*x104 + I_45*x105
-    _d__Ib5_4__W1_2 = I_04*x106 + I_14*x107 + I_24*x108 + I_34*x109 + I_44*x110 + I_45*x111
-    _d__Ib5_4__W1_3 = I_04*x112 + I_14*x113 + I_24*x114 + I_34*x115 + I_44*x116 + I_45*x117
-    _d__Ib5_4__W1_4 = I_04*x118 + I_14*x119 + I_24*x120 + I_34*x121 + I_44*x122 + I_45*x123
-    _d__Ib5_4__W1_5 = I_04*x124 + I_14*x125 + I_24*x126 + I_34*x127 + I_44*x128 + I_45*x129
-    _d__Ib5_5__W1_0 = I_05*x94 + I_15*x95 + I_25*x96 + I_35*x97 + I_45*x98 + I_55*x99
-    _d__Ib5_5__W1_1 = I_05*x100 + I_15*x101 + I_25*x102 + I_35*x103 + I_45*x104 + I_55*x105
-    _d__Ib5_5__W1_2 = I_05*x106 + I_15*x107 + I_25*x108 + I_35*x109 + I_45*x110 + I_55*x111
-    _d__Ib5_5__W1_3 = I_05*x112 + I_15*x113 + I_25*x114 + I_35*x115 + I_45*x116 + I_55*x117
-    _d__Ib5_5__W1_4 = I_05*x118 + I_15*x119 + I_25*x120 + I_35*x121 + I_45*x122 + I_55*x123
-    _d__Ib5_5__W1_5 = I_05*x124 + I_15*x125 + I_25*x126 + I_35*x127 + I_45*x128 + I_55*x129
-    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x95 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x98
+    x194 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
+    del x22
+    x195 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x196 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x197 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x198 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x199 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
+    del x23
+    x200 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
+    del x24
+    x201 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x202 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x203 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x204 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
+    del x25
+    x205 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x206 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
+    del x26
+    x207 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x208 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x209 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x210 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
+    del x27
+    x211 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x212 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
+    del x28
+    x213 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x214 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x215 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x216 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
+    del x29
+    x217 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
+    del x30
+    x218 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x219 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x220 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x221 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x222 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
+    del x31
+    x223 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
+    del x32
+    x224 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x225 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x226 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x227 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x228 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x229 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
+    del x33
+    x230 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
+    del x34
+    x231 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x232 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
+    del x35
+    x233 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
+    del x36
+    x234 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x235 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
+    del x37
+    x236 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
+    del x38
+    x237 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x238 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
+    del x39
+    x239 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
+    del x40
+    x240 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
+    del x41
+    x241 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x242 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
+    del x42
+    x243 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
+    del x43
+    x244 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x245 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
+    del x44
+    x246 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
+    del x45
+    x247 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x248 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
+    del x46
+    x249 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
+    del x47
+    x250 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x251 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
+    del x48
+    x252 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
+    del x49
+    x253 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
+    del x50
+    x254 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x255 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
+    del x51
+    x256 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
+    del x52
+    x257 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x258 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
+    del x53
+    x259 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
+    del x54
+    x260 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x261 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
+    del x55
+    x262 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
+    del x56
+    x263 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x264 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
+    _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
+    _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
+    _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
+    del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
+    _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
+    _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
+    del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
+    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
+    del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
+    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
+    del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
+    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
+    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
+    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x265 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
+    _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
+    _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
+    _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
+    _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
+    del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
+    _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
+    _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
+    del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
+    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
+    del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
+    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
+    del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
+    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
+    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
+    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x266 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
+    _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
+    _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
+    _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
+    _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
+    _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
+    _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
+    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
+    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
+    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
+    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
+    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
+    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x267 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
+    _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
+    _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
+    _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
+    _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
+    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
+    del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
+    _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
+    _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
+    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
+    del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
+    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
+    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
+    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
+    del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
+    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
+    del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
+    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
+    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x268 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
+    _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
+    _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
+    _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
+    _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
+    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
+    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
+    _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
+    _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
+    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
+    del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
+    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
+    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
+    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
+    del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
+    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
+    del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
+    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
+    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x269 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
+    _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
+    _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
+    _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
+    _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
+    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
+    del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
+    _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
+    _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
+    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
+    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
+    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
+    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
+    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
+    del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
+    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
+    del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
+    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
+    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x270 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
+    _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
+    _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
+    _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
+    _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
+    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
     del _d__2nab4_5__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x101 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x104
-    del _d__2nab4_5__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x107 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x110
-    del _d__2nab4_5__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x113 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x116
-    del _d__2nab4_5__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x119 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x122
-    del _d__2nab4_5__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x125 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x128
-    del _d__2nab4_5__W1_5
-    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x96 + _Ib0_2*x94 - _Ib0_3*x99 + _Ib0_5*x97
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
+    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x102 + _Ib0_2*x100 - _Ib0_3*x105 + _Ib0_5*x103
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x108 + _Ib0_2*x106 - _Ib0_3*x111 + _Ib0_5*x109
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x114 + _Ib0_2*x112 - _Ib0_3*x117 + _Ib0_5*x115
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x120 + _Ib0_2*x118 - _Ib0_3*x123 + _Ib0_5*x121
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x126 + _Ib0_2*x124 - _Ib0_3*x129 + _Ib0_5*x127
-    del _d__Ib5_2__W1_5
-    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x94 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x97
-    del _d__2nab4_4__W1_0, _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x100 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x103
-    del _d__2nab4_4__W1_1, _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x106 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x109
-    del _d__2nab4_4__W1_2, _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x112 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x115
-    del _d__2nab4_4__W1_3, _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x118 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x121
-    del _d__2nab4_4__W1_4, _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x124 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x127
-    del _d__2nab4_4__W1_5, _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
-    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x95
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
+    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
     del _d__2nab4_2__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x101
-    del _d__2nab4_2__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x107
-    del _d__2nab4_2__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x113
-    del _d__2nab4_2__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x119
-    del _d__2nab4_2__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x125
-    del _d__2nab4_2__W1_5
-    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x96 + _Ib0_5*x94
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
+    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
-    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x102 + _Ib0_5*x100
-    del _d__Ib5_5__W1_1
-    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x108 + _Ib0_5*x106
-    del _d__Ib5_5__W1_2
-    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x114 + _Ib0_5*x112
-    del _d__Ib5_5__W1_3
-    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x120 + _Ib0_5*x118
-    del _d__Ib5_5__W1_4
-    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x126 + _Ib0_5*x124
-    del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x94
-    del _d__2nab4_1__W1_0, _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x100
-    del _d__2nab4_1__W1_1, _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x106
-    del _d__2nab4_1__W1_2, _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x112
-    del _d__2nab4_1__W1_3, _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x118
-    del _d__2nab4_1__W1_4, _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
-    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x124
-    del _d__2nab4_1__W1_5, _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*x96 - W0_2*x95
-    _d__br7_0__W1_1 = W0_1*x102 - W0_2*x101
-    _d__br7_0__W1_2 = W0_1*x108 - W0_2*x107
-    _d__br7_0__W1_3 = W0_1*x114 - W0_2*x113
-    _d__br7_0__W1_4 = W0_1*x120 - W0_2*x119
-    _d__br7_0__W1_5 = W0_1*x126 - W0_2*x125
-    _d__br7_1__W1_0 = -W0_0*x96 + (0.5)*W0_2*_d__2nab4_0__W1_0
-    _d__br7_1__W1_1 = -W0_0*x102 + (0.5)*W0_2*_d__2nab4_0__W1_1
-    _d__br7_1__W1_2 = -W0_0*x108 + (0.5)*W0_2*_d__2nab4_0__W1_2
-    _d__br7_1__W1_3 = -W0_0*x114 + (0.5)*W0_2*_d__2nab4_0__W1_3
-    _d__br7_1__W1_4 = -W0_0*x120 + (0.5)*W0_2*_d__2nab4_0__W1_4
-    _d__br7_1__W1_5 = -W0_0*x126 + (0.5)*W0_2*_d__2nab4_0__W1_5
-    _d__br7_2__W1_0 = W0_0*x95 - W0_1*x94
-    _d__br7_2__W1_1 = W0_0*x101 - W0_1*x100
-    _d__br7_2__W1_2 = W0_0*x107 - W0_1*x106
-    _d__br7_2__W1_3 = W0_0*x113 - W0_1*x112
-    _d__br7_2__W1_4 = W0_0*x119 - W0_1*x118
-    _d__br7_2__W1_5 = W0_0*x125 - W0_1*x124
-    _d__br7_3__W1_0 = W0_1*x99 - W0_2*x98 + W0_4*x96 - W0_5*x95
-    _d__br7_3__W1_1 = W0_1*x105 - W0_2*x104 + W0_4*x102 - W0_5*x101
-    _d__br7_3__W1_2 = W0_1*x111 - W0_2*x110 + W0_4*x108 - W0_5*x107
-    _d__br7_3__W1_3 = W0_1*x117 - W0_2*x116 + W0_4*x114 - W0_5*x113
-    _d__br7_3__W1_4 = W0_1*x123 - W0_2*x122 + W0_4*x120 - W0_5*x119
-    _d__br7_3__W1_5 = W0_1*x129 - W0_2*x128 + W0_4*x126 - W0_5*x125
-    _d__br7_4__W1_0 = -W0_0*x99 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x96 + (0.5)*W0_5*_d__2nab4_0__W1_0
-    del _d__2nab4_0__W1_0, x96, _d__2nab4_3__W1_0, x99
-    _d__br7_4__W1_1 = -W0_0*x105 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x102 + (0.5)*W0_5*_d__2nab4_0__W1_1
-    del _d__2nab4_0__W1_1, x102, _d__2nab4_3__W1_1, x105
-    _d__br7_4__W1_2 = -W0_0*x111 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x108 + (0.5)*W0_5*_d__2nab4_0__W1_2
-    del _d__2nab4_0__W1_2, x108, _d__2nab4_3__W1_2, x111
-    _d__br7_4__W1_3 = -W0_0*x117 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x114 + (0.5)*W0_5*_d__2nab4_0__W1_3
-    del _d__2nab4_0__W1_3, x114, _d__2nab4_3__W1_3, x117
-    _d__br7_4__W1_4 = -W0_0*x123 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x120 + (0.5)*W0_5*_d__2nab4_0__W1_4
-    del _d__2nab4_0__W1_4, x120, _d__2nab4_3__W1_4, x123
-    _d__br7_4__W1_5 = -W0_0*x129 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x126 + (0.5)*W0_5*_d__2nab4_0__W1_5
-    del _d__2nab4_0__W1_5, x126, _d__2nab4_3__W1_5, x129
-    _d__br7_5__W1_0 = W0_0*x98 - W0_1*x97 + W0_3*x95 - W0_4*x94
-    del x94, x95, x97, x98
-    _d__br7_5__W1_1 = W0_0*x104 - W0_1*x103 + W0_3*x101 - W0_4*x100
-    del x100, x101, x103, x104
-    _d__br7_5__W1_2 = W0_0*x110 - W0_1*x109 + W0_3*x107 - W0_4*x106
-    del x106, x107, x109, x110
-    _d__br7_5__W1_3 = W0_0*x116 - W0_1*x115 + W0_3*x113 - W0_4*x112
-    del x112, x113, x115, x116
-    _d__br7_5__W1_4 = W0_0*x122 - W0_1*x121 + W0_3*x119 - W0_4*x118
-    del x118, x119, x121, x122
-    _d__br7_5__W1_5 = W0_0*x128 - W0_1*x127 + W0_3*x125 - W0_4*x124
-    del x124, x125, x127, x128
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0 - Iinv_03*_d__adI5_3__W1_0 - Iinv_04*_d__adI5_4__W1_0 - Iinv_05*_d__adI5_5__W1_0 + _d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1 - Iinv_03*_d__adI5_3__W1_1 - Iinv_04*_d__adI5_4__W1_1 - Iinv_05*_d__adI5_5__W1_1 + _d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2 - Iinv_03*_d__adI5_3__W1_2 - Iinv_04*_d__adI5_4__W1_2 - Iinv_05*_d__adI5_5__W1_2 + _d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__2nab8_0__W1_3 = -Iinv_00*_d__adI5_0__W1_3 - Iinv_01*_d__adI5_1__W1_3 - Iinv_02*_d__adI5_2__W1_3 - Iinv_03*_d__adI5_3__W1_3 - Iinv_04*_d__adI5_4__W1_3 - Iinv_05*_d__adI5_5__W1_3 + _d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__2nab8_0__W1_4 = -Iinv_00*_d__adI5_0__W1_4 - Iinv_01*_d__adI5_1__W1_4 - Iinv_02*_d__adI5_2__W1_4 - Iinv_03*_d__adI5_3__W1_4 - Iinv_04*_d__adI5_4__W1_4 - Iinv_05*_d__adI5_5__W1_4 + _d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__2nab8_0__W1_5 = -Iinv_00*_d__adI5_0__W1_5 - Iinv_01*_d__adI5_1__W1_5 - Iinv_02*_d__adI5_2__W1_5 - Iinv_03*_d__adI5_3__W1_5 - Iinv_04*_d__adI5_4__W1_5 - Iinv_05*_d__adI5_5__W1_5 + _d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 - Iinv_13*_d__adI5_3__W1_0 - Iinv_14*_d__adI5_4__W1_0 - Iinv_15*_d__adI5_5__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 - Iinv_13*_d__adI5_3__W1_1 - Iinv_14*_d__adI5_4__W1_1 - Iinv_15*_d__adI5_5__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 - Iinv_13*_d__adI5_3__W1_2 - Iinv_14*_d__adI5_4__W1_2 - Iinv_15*_d__adI5_5__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_1__W1_3 = -Iinv_01*_d__adI5_0__W1_3 - Iinv_11*_d__adI5_1__W1_3 - Iinv_12*_d__adI5_2__W1_3 - Iinv_13*_d__adI5_3__W1_3 - Iinv_14*_d__adI5_4__W1_3 - Iinv_15*_d__adI5_5__W1_3 + _d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__2nab8_1__W1_4 = -Iinv_01*_d__adI5_0__W1_4 - Iinv_11*_d__adI5_1__W1_4 - Iinv_12*_d__adI5_2__W1_4 - Iinv_13*_d__adI5_3__W1_4 - Iinv_14*_d__adI5_4__W1_4 - Iinv_15*_d__adI5_5__W1_4 + _d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__2nab8_1__W1_5 = -Iinv_01*_d__adI5_0__W1_5 - Iinv_11*_d__adI5_1__W1_5 - Iinv_12*_d__adI5_2__W1_5 - Iinv_13*_d__adI5_3__W1_5 - Iinv_14*_d__adI5_4__W1_5 - Iinv_15*_d__adI5_5__W1_5 + _d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 - Iinv_23*_d__adI5_3__W1_0 - Iinv_24*_d__adI5_4__W1_0 - Iinv_25*_d__adI5_5__W1_0 + _d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 - Iinv_23*_d__adI5_3__W1_1 - Iinv_24*_d__adI5_4__W1_1 - Iinv_25*_d__adI5_5__W1_1 + _d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 - Iinv_23*_d__adI5_3__W1_2 - Iinv_24*_d__adI5_4__W1_2 - Iinv_25*_d__adI5_5__W1_2 + _d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__2nab8_2__W1_3 = -Iinv_02*_d__adI5_0__W1_3 - Iinv_12*_d__adI5_1__W1_3 - Iinv_22*_d__adI5_2__W1_3 - Iinv_23*_d__adI5_3__W1_3 - Iinv_24*_d__adI5_4__W1_3 - Iinv_25*_d__adI5_5__W1_3 + _d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__2nab8_2__W1_4 = -Iinv_02*_d__adI5_0__W1_4 - Iinv_12*_d__adI5_1__W1_4 - Iinv_22*_d__adI5_2__W1_4 - Iinv_23*_d__adI5_3__W1_4 - Iinv_24*_d__adI5_4__W1_4 - Iinv_25*_d__adI5_5__W1_4 + _d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__2nab8_2__W1_5 = -Iinv_02*_d__adI5_0__W1_5 - Iinv_12*_d__adI5_1__W1_5 - Iinv_22*_d__adI5_2__W1_5 - Iinv_23*_d__adI5_3__W1_5 - Iinv_24*_d__adI5_4__W1_5 - Iinv_25*_d__adI5_5__W1_5 + _d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__2nab8_3__W1_0 = -Iinv_03*_d__adI5_0__W1_0 - Iinv_13*_d__adI5_1__W1_0 - Iinv_23*_d__adI5_2__W1_0 - Iinv_33*_d__adI5_3__W1_0 - Iinv_34*_d__adI5_4__W1_0 - Iinv_35*_d__adI5_5__W1_0 + _d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__2nab8_3__W1_1 = -Iinv_03*_d__adI5_0__W1_1 - Iinv_13*_d__adI5_1__W1_1 - Iinv_23*_d__adI5_2__W1_1 - Iinv_33*_d__adI5_3__W1_1 - Iinv_34*_d__adI5_4__W1_1 - Iinv_35*_d__adI5_5__W1_1 + _d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__2nab8_3__W1_2 = -Iinv_03*_d__adI5_0__W1_2 - Iinv_13*_d__adI5_1__W1_2 - Iinv_23*_d__adI5_2__W1_2 - Iinv_33*_d__adI5_3__W1_2 - Iinv_34*_d__adI5_4__W1_2 - Iinv_35*_d__adI5_5__W1_2 + _d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__2nab8_3__W1_3 = -Iinv_03*_d__adI5_0__W1_3 - Iinv_13*_d__adI5_1__W1_3 - Iinv_23*_d__adI5_2__W1_3 - Iinv_33*_d__adI5_3__W1_3 - Iinv_34*_d__adI5_4__W1_3 - Iinv_35*_d__adI5_5__W1_3 + _d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__2nab8_3__W1_4 = -Iinv_03*_d__adI5_0__W1_4 - Iinv_13*_d__adI5_1__W1_4 - Iinv_23*_d__adI5_2__W1_4 - Iinv_33*_d__adI5_3__W1_4 - Iinv_34*_d__adI5_4__W1_4 - Iinv_35*_d__adI5_5__W1_4 + _d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__2nab8_3__W1_5 = -Iinv_03*_d__adI5_0__W1_5 - Iinv_13*_d__adI5_1__W1_5 - Iinv_23*_d__adI5_2__W1_5 - Iinv_33*_d__adI5_3__W1_5 - Iinv_34*_d__adI5_4__W1_5 - Iinv_35*_d__adI5_5__W1_5 + _d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__2nab8_4__W1_0 = -Iinv_04*_d__adI5_0__W1_0 - Iinv_14*_d__adI5_1__W1_0 - Iinv_24*_d__adI5_2__W1_0 - Iinv_34*_d__adI5_3__W1_0 - Iinv_44*_d__adI5_4__W1_0 - Iinv_45*_d__adI5_5__W1_0 + _d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__2nab8_4__W1_1 = -Iinv_04*_d__adI5_0__W1_1 - Iinv_14*_d__adI5_1__W1_1 - Iinv_24*_d__adI5_2__W1_1 - Iinv_34*_d__adI5_3__W1_1 - Iinv_44*_d__adI5_4__W1_1 - Iinv_45*_d__adI5_5__W1_1 + _d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__2nab8_4__W1_2 = -Iinv_04*_d__adI5_0__W1_2 - Iinv_14*_d__adI5_1__W1_2 - Iinv_24*_d__adI5_2__W1_2 - Iinv_34*_d__adI5_3__W1_2 - Iinv_44*_d__adI5_4__W1_2 - Iinv_45*_d__adI5_5__W1_2 + _d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__2nab8_4__W1_3 = -Iinv_04*_d__adI5_0__W1_3 - Iinv_14*_d__adI5_1__W1_3 - Iinv_24*_d__adI5_2__W1_3 - Iinv_34*_d__adI5_3__W1_3 - Iinv_44*_d__adI5_4__W1_3 - Iinv_45*_d__adI5_5__W1_3 + _d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__2nab8_4__W1_4 = -Iinv_04*_d__adI5_0__W1_4 - Iinv_14*_d__adI5_1__W1_4 - Iinv_24*_d__adI5_2__W1_4 - Iinv_34*_d__adI5_3__W1_4 - Iinv_44*_d__adI5_4__W1_4 - Iinv_45*_d__adI5_5__W1_4 + _d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__2nab8_4__W1_5 = -Iinv_04*_d__adI5_0__W1_5 - Iinv_14*_d__adI5_1__W1_5 - Iinv_24*_d__adI5_2__W1_5 - Iinv_34*_d__adI5_3__W1_5 - Iinv_44*_d__adI5_4__W1_5 - Iinv_45*_d__adI5_5__W1_5 + _d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__2nab8_5__W1_0 = -Iinv_05*_d__adI5_0__W1_0 - Iinv_15*_d__adI5_1__W1_0 - Iinv_25*_d__adI5_2__W1_0 - Iinv_35*_d__adI5_3__W1_0 - Iinv_45*_d__adI5_4__W1_0 - Iinv_55*_d__adI5_5__W1_0 + _d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__2nab8_5__W1_1 = -Iinv_05*_d__adI5_0__W1_1 - Iinv_15*_d__adI5_1__W1_1 - Iinv_25*_d__adI5_2__W1_1 - Iinv_35*_d__adI5_3__W1_1 - Iinv_45*_d__adI5_4__W1_1 - Iinv_55*_d__adI5_5__W1_1 + _d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__2nab8_5__W1_2 = -Iinv_05*_d__adI5_0__W1_2 - Iinv_15*_d__adI5_1__W1_2 - Iinv_25*_d__adI5_2__W1_2 - Iinv_35*_d__adI5_3__W1_2 - Iinv_45*_d__adI5_4__W1_2 - Iinv_55*_d__adI5_5__W1_2 + _d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__2nab8_5__W1_3 = -Iinv_05*_d__adI5_0__W1_3 - Iinv_15*_d__adI5_1__W1_3 - Iinv_25*_d__adI5_2__W1_3 - Iinv_35*_d__adI5_3__W1_3 - Iinv_45*_d__adI5_4__W1_3 - Iinv_55*_d__adI5_5__W1_3 + _d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__2nab8_5__W1_4 = -Iinv_05*_d__adI5_0__W1_4 - Iinv_15*_d__adI5_1__W1_4 - Iinv_25*_d__adI5_2__W1_4 - Iinv_35*_d__adI5_3__W1_4 - Iinv_45*_d__adI5_4__W1_4 - Iinv_55*_d__adI5_5__W1_4 + _d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__2nab8_5__W1_5 = -Iinv_05*_d__adI5_0__W1_5 - Iinv_15*_d__adI5_1__W1_5 - Iinv_25*_d__adI5_2__W1_5 - Iinv_35*_d__adI5_3__W1_5 - Iinv_45*_d__adI5_4__W1_5 - Iinv_55*_d__adI5_5__W1_5 + _d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1 + _d__Ib1_4__W1_0*_nab10_5 - _d__Ib1_5__W1_0*_nab10_4
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1 + _d__Ib1_4__W1_1*_nab10_5 - _d__Ib1_5__W1_1*_nab10_4
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1 + _d__Ib1_4__W1_2*_nab10_5 - _d__Ib1_5__W1_2*_nab10_4
-    _d__adI11_0__W1_3 = _d__Ib1_1__W1_3*_nab10_2 - _d__Ib1_2__W1_3*_nab10_1 + _d__Ib1_4__W1_3*_nab10_5 - _d__Ib1_5__W1_3*_nab10_4
-    _d__adI11_0__W1_4 = -_Ib11_5 + _d__Ib1_1__W1_4*_nab10_2 - _d__Ib1_2__W1_4*_nab10_1 + _d__Ib1_4__W1_4*_nab10_5 - _d__Ib1_5__W1_4*_nab10_4
-    _d__adI11_0__W1_5 = _Ib11_4 + _d__Ib1_1__W1_5*_nab10_2 - _d__Ib1_2__W1_5*_nab10_1 + _d__Ib1_4__W1_5*_nab10_5 - _d__Ib1_5__W1_5*_nab10_4
-    _d__adI11_1__W1_0 = _Ib11_2 - _d__Ib1_0__W1_0*_nab10_2 + _d__Ib1_2__W1_0*_nab10_0 - _d__Ib1_3__W1_0*_nab10_5 + _d__Ib1_5__W1_0*_nab10_3
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = -_d__Ib1_0__W1_1*_nab10_2 + _d__Ib1_2__W1_1*_nab10_0 - _d__Ib1_3__W1_1*_nab10_5 + _d__Ib1_5__W1_1*_nab10_3
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x271 = (0.5)*_d__2top_0__W1_0 + x150
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
     del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = -_Ib11_0 - _d__Ib1_0__W1_2*_nab10_2 + _d__Ib1_2__W1_2*_nab10_0 - _d__Ib1_3__W1_2*_nab10_5 + _d__Ib1_5__W1_2*_nab10_3
-    del _d__Ib1_2__W1_2
-    _d__adI11_1__W1_3 = _Ib11_5 - _d__Ib1_0__W1_3*_nab10_2 + _d__Ib1_2__W1_3*_nab10_0 - _d__Ib1_3__W1_3*_nab10_5 + _d__Ib1_5__W1_3*_nab10_3
-    del _d__Ib1_2__W1_3
-    _d__adI11_1__W1_4 = -_d__Ib1_0__W1_4*_nab10_2 + _d__Ib1_2__W1_4*_nab10_0 - _d__Ib1_3__W1_4*_nab10_5 + _d__Ib1_5__W1_4*_nab10_3
-    del _d__Ib1_2__W1_4
-    _d__adI11_1__W1_5 = -_Ib11_3 - _d__Ib1_0__W1_5*_nab10_2 + _d__Ib1_2__W1_5*_nab10_0 - _d__Ib1_3__W1_5*_nab10_5 + _d__Ib1_5__W1_5*_nab10_3
-    del _d__Ib1_2__W1_5
-    _d__adI11_2__W1_0 = -_Ib11_1 + _d__Ib1_0__W1_0*_nab10_1 - _d__Ib1_1__W1_0*_nab10_0 + _d__Ib1_3__W1_0*_nab10_4 - _d__Ib1_4__W1_0*_nab10_3
-    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = _Ib11_0 + _d__Ib1_0__W1_1*_nab10_1 - _d__Ib1_1__W1_1*_nab10_0 + _d__Ib1_3__W1_1*_nab10_4 - _d__Ib1_4__W1_1*_nab10_3
-    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1, _Ib11_0
-    _d__adI11_2__W1_2 = _d__Ib1_0__W1_2*_nab10_1 - _d__Ib1_1__W1_2*_nab10_0 + _d__Ib1_3__W1_2*_nab10_4 - _d__Ib1_4__W1_2*_nab10_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI11_2__W1_3 = -_Ib11_4 + _d__Ib1_0__W1_3*_nab10_1 - _d__Ib1_1__W1_3*_nab10_0 + _d__Ib1_3__W1_3*_nab10_4 - _d__Ib1_4__W1_3*_nab10_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI11_2__W1_4 = _Ib11_3 + _d__Ib1_0__W1_4*_nab10_1 - _d__Ib1_1__W1_4*_nab10_0 + _d__Ib1_3__W1_4*_nab10_4 - _d__Ib1_4__W1_4*_nab10_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI11_2__W1_5 = _d__Ib1_0__W1_5*_nab10_1 - _d__Ib1_1__W1_5*_nab10_0 + _d__Ib1_3__W1_5*_nab10_4 - _d__Ib1_4__W1_5*_nab10_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI11_3__W1_0 = _d__Ib1_4__W1_0*_nab10_2 - _d__Ib1_5__W1_0*_nab10_1
-    _d__adI11_3__W1_1 = -_Ib11_5 + _d__Ib1_4__W1_1*_nab10_2 - _d__Ib1_5__W1_1*_nab10_1
-    _d__adI11_3__W1_2 = _Ib11_4 + _d__Ib1_4__W1_2*_nab10_2 - _d__Ib1_5__W1_2*_nab10_1
-    _d__adI11_3__W1_3 = _d__Ib1_4__W1_3*_nab10_2 - _d__Ib1_5__W1_3*_nab10_1
-    _d__adI11_3__W1_4 = _d__Ib1_4__W1_4*_nab10_2 - _d__Ib1_5__W1_4*_nab10_1
-    _d__adI11_3__W1_5 = _d__Ib1_4__W1_5*_nab10_2 - _d__Ib1_5__W1_5*_nab10_1
-    _d__adI11_4__W1_0 = _Ib11_5 - _d__Ib1_3__W1_0*_nab10_2 + _d__Ib1_5__W1_0*_nab10_0
-    del _d__Ib1_5__W1_0, _Ib11_5
-    _d__adI11_4__W1_1 = -_d__Ib1_3__W1_1*_nab10_2 + _d__Ib1_5__W1_1*_nab10_0
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
+    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
+    del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
     del _d__Ib1_5__W1_1
-    _d__adI11_4__W1_2 = -_Ib11_3 - _d__Ib1_3__W1_2*_nab10_2 + _d__Ib1_5__W1_2*_nab10_0
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x272 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
+    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
+    del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
     del _d__Ib1_5__W1_2
-    _d__adI11_4__W1_3 = -_d__Ib1_3__W1_3*_nab10_2 + _d__Ib1_5__W1_3*_nab10_0
-    del _d__Ib1_5__W1_3
-    _d__adI11_4__W1_4 = -_d__Ib1_3__W1_4*_nab10_2 + _d__Ib1_5__W1_4*_nab10_0
-    del _d__Ib1_5__W1_4
-    _d__adI11_4__W1_5 = -_d__Ib1_3__W1_5*_nab10_2 + _d__Ib1_5__W1_5*_nab10_0
-    del _d__Ib1_5__W1_5
-    _d__adI11_5__W1_0 = -_Ib11_4 + _d__Ib1_3__W1_0*_nab10_1 - _d__Ib1_4__W1_0*_nab10_0
-    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0, _Ib11_4
-    _d__adI11_5__W1_1 = _Ib11_3 + _d__Ib1_3__W1_1*_nab10_1 - _d__Ib1_4__W1_1*_nab10_0
-    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1, _Ib11_3
-    _d__adI11_5__W1_2 = _d__Ib1_3__W1_2*_nab10_1 - _d__Ib1_4__W1_2*_nab10_0
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
     del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI11_5__W1_3 = _d__Ib1_3__W1_3*_nab10_1 - _d__Ib1_4__W1_3*_nab10_0
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x273 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
+    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
+    del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
     del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI11_5__W1_4 = _d__Ib1_3__W1_4*_nab10_1 - _d__Ib1_4__W1_4*_nab10_0
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x274 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
+    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
+    del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
     del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI11_5__W1_5 = _d__Ib1_3__W1_5*_nab10_1 - _d__Ib1_4__W1_5*_nab10_0
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x275 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
+    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
+    del _d__Ib5_5__W1_5
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
+    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
     del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br13_0__W1_1 = _nab10_2
-    _d__br13_0__W1_2 = x130
-    _d__br13_1__W1_0 = x131
-    _d__br13_1__W1_2 = _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    _d__br13_2__W1_1 = x132
-    _d__br13_3__W1_1 = _nab10_5
-    del _nab10_5
-    _d__br13_3__W1_2 = x133
-    del x133
-    _d__br13_3__W1_4 = _nab10_2
-    del _nab10_2
-    _d__br13_3__W1_5 = x130
-    del x130
-    _d__br13_4__W1_0 = x134
-    del x134
-    _d__br13_4__W1_2 = _nab10_3
-    del _nab10_3
-    _d__br13_4__W1_3 = x131
-    del x131
-    _d__br13_4__W1_5 = _nab10_0
-    del _nab10_0
-    _d__br13_5__W1_0 = _nab10_4
-    del _nab10_4
-    _d__br13_5__W1_1 = x135
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x276 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x277 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x278 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x279 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x280 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x281 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x282 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x283 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x284 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x285 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x286 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x287 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x288 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x289 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x290 = (0.5)*_d__2top_1__W1_1 + x150
+    del _d__2top_1__W1_1
+    _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x291 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x292 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
+    _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x293 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
+    _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x294 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x295 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x296 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x297 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x298 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x299 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x300 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x301 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x302 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x303 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x304 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x305 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x306 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x307 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x308 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x309 = (0.5)*_d__2top_2__W1_2 + x150
+    del _d__2top_2__W1_2
+    _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x310 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
+    _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x311 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
+    _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x312 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x313 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x314 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x315 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x316 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x317 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x318 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x319 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x320 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x321 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x322 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x323 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
     del x135
-    _d__br13_5__W1_3 = _nab10_1
-    del _nab10_1
-    _d__br13_5__W1_4 = x132
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x324 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x325 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
+    _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
+    del _nab9_5
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x326 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
+    _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
     del x132
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0 - Iinv_03*_d__adI11_3__W1_0 - Iinv_04*_d__adI11_4__W1_0 - Iinv_05*_d__adI11_5__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1 - Iinv_03*_d__adI11_3__W1_1 - Iinv_04*_d__adI11_4__W1_1 - Iinv_05*_d__adI11_5__W1_1 + _d__br13_0__W1_1
-    del _d__br13_0__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2 - Iinv_03*_d__adI11_3__W1_2 - Iinv_04*_d__adI11_4__W1_2 - Iinv_05*_d__adI11_5__W1_2 + _d__br13_0__W1_2
-    del _d__br13_0__W1_2
-    _d__2nab14_0__W1_3 = -Iinv_00*_d__adI11_0__W1_3 - Iinv_01*_d__adI11_1__W1_3 - Iinv_02*_d__adI11_2__W1_3 - Iinv_03*_d__adI11_3__W1_3 - Iinv_04*_d__adI11_4__W1_3 - Iinv_05*_d__adI11_5__W1_3
-    _d__2nab14_0__W1_4 = -Iinv_00*_d__adI11_0__W1_4 - Iinv_01*_d__adI11_1__W1_4 - Iinv_02*_d__adI11_2__W1_4 - Iinv_03*_d__adI11_3__W1_4 - Iinv_04*_d__adI11_4__W1_4 - Iinv_05*_d__adI11_5__W1_4
-    _d__2nab14_0__W1_5 = -Iinv_00*_d__adI11_0__W1_5 - Iinv_01*_d__adI11_1__W1_5 - Iinv_02*_d__adI11_2__W1_5 - Iinv_03*_d__adI11_3__W1_5 - Iinv_04*_d__adI11_4__W1_5 - Iinv_05*_d__adI11_5__W1_5
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 - Iinv_13*_d__adI11_3__W1_0 - Iinv_14*_d__adI11_4__W1_0 - Iinv_15*_d__adI11_5__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1 - Iinv_13*_d__adI11_3__W1_1 - Iinv_14*_d__adI11_4__W1_1 - Iinv_15*_d__adI11_5__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 - Iinv_13*_d__adI11_3__W1_2 - Iinv_14*_d__adI11_4__W1_2 - Iinv_15*_d__adI11_5__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_1__W1_3 = -Iinv_01*_d__adI11_0__W1_3 - Iinv_11*_d__adI11_1__W1_3 - Iinv_12*_d__adI11_2__W1_3 - Iinv_13*_d__adI11_3__W1_3 - Iinv_14*_d__adI11_4__W1_3 - Iinv_15*_d__adI11_5__W1_3
-    _d__2nab14_1__W1_4 = -Iinv_01*_d__adI11_0__W1_4 - Iinv_11*_d__adI11_1__W1_4 - Iinv_12*_d__adI11_2__W1_4 - Iinv_13*_d__adI11_3__W1_4 - Iinv_14*_d__adI11_4__W1_4 - Iinv_15*_d__adI11_5__W1_4
-    _d__2nab14_1__W1_5 = -Iinv_01*_d__adI11_0__W1_5 - Iinv_11*_d__adI11_1__W1_5 - Iinv_12*_d__adI11_2__W1_5 - Iinv_13*_d__adI11_3__W1_5 - Iinv_14*_d__adI11_4__W1_5 - Iinv_15*_d__adI11_5__W1_5
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 - Iinv_23*_d__adI11_3__W1_0 - Iinv_24*_d__adI11_4__W1_0 - Iinv_25*_d__adI11_5__W1_0 + _d__br13_2__W1_0
-    del _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 - Iinv_23*_d__adI11_3__W1_1 - Iinv_24*_d__adI11_4__W1_1 - Iinv_25*_d__adI11_5__W1_1 + _d__br13_2__W1_1
-    del _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2 - Iinv_23*_d__adI11_3__W1_2 - Iinv_24*_d__adI11_4__W1_2 - Iinv_25*_d__adI11_5__W1_2
-    _d__2nab14_2__W1_3 = -Iinv_02*_d__adI11_0__W1_3 - Iinv_12*_d__adI11_1__W1_3 - Iinv_22*_d__adI11_2__W1_3 - Iinv_23*_d__adI11_3__W1_3 - Iinv_24*_d__adI11_4__W1_3 - Iinv_25*_d__adI11_5__W1_3
-    _d__2nab14_2__W1_4 = -Iinv_02*_d__adI11_0__W1_4 - Iinv_12*_d__adI11_1__W1_4 - Iinv_22*_d__adI11_2__W1_4 - Iinv_23*_d__adI11_3__W1_4 - Iinv_24*_d__adI11_4__W1_4 - Iinv_25*_d__adI11_5__W1_4
-    _d__2nab14_2__W1_5 = -Iinv_02*_d__adI11_0__W1_5 - Iinv_12*_d__adI11_1__W1_5 - Iinv_22*_d__adI11_2__W1_5 - Iinv_23*_d__adI11_3__W1_5 - Iinv_24*_d__adI11_4__W1_5 - Iinv_25*_d__adI11_5__W1_5
-    _d__2nab14_3__W1_0 = -Iinv_03*_d__adI11_0__W1_0 - Iinv_13*_d__adI11_1__W1_0 - Iinv_23*_d__adI11_2__W1_0 - Iinv_33*_d__adI11_3__W1_0 - Iinv_34*_d__adI11_4__W1_0 - Iinv_35*_d__adI11_5__W1_0
-    _d__2nab14_3__W1_1 = -Iinv_03*_d__adI11_0__W1_1 - Iinv_13*_d__adI11_1__W1_1 - Iinv_23*_d__adI11_2__W1_1 - Iinv_33*_d__adI11_3__W1_1 - Iinv_34*_d__adI11_4__W1_1 - Iinv_35*_d__adI11_5__W1_1 + _d__br13_3__W1_1
-    del _d__br13_3__W1_1
-    _d__2nab14_3__W1_2 = -Iinv_03*_d__adI11_0__W1_2 - Iinv_13*_d__adI11_1__W1_2 - Iinv_23*_d__adI11_2__W1_2 - Iinv_33*_d__adI11_3__W1_2 - Iinv_34*_d__adI11_4__W1_2 - Iinv_35*_d__adI11_5__W1_2 + _d__br13_3__W1_2
-    del _d__br13_3__W1_2
-    _d__2nab14_3__W1_3 = -Iinv_03*_d__adI11_0__W1_3 - Iinv_13*_d__adI11_1__W1_3 - Iinv_23*_d__adI11_2__W1_3 - Iinv_33*_d__adI11_3__W1_3 - Iinv_34*_d__adI11_4__W1_3 - Iinv_35*_d__adI11_5__W1_3
-    _d__2nab14_3__W1_4 = -Iinv_03*_d__adI11_0__W1_4 - Iinv_13*_d__adI11_1__W1_4 - Iinv_23*_d__adI11_2__W1_4 - Iinv_33*_d__adI11_3__W1_4 - Iinv_34*_d__adI11_4__W1_4 - Iinv_35*_d__adI11_5__W1_4 + _d__br13_3__W1_4
-    del _d__br13_3__W1_4
-    _d__2nab14_3__W1_5 = -Iinv_03*_d__adI11_0__W1_5 - Iinv_13*_d__adI11_1__W1_5 - Iinv_23*_d__adI11_2__W1_5 - Iinv_33*_d__adI11_3__W1_5 - Iinv_34*_d__adI11_4__W1_5 - Iinv_35*_d__adI11_5__W1_5 + _d__br13_3__W1_5
-    del _d__br13_3__W1_5
-    _d__2nab14_4__W1_0 = -Iinv_04*_d__adI11_0__W1_0 - Iinv_14*_d__adI11_1__W1_0 - Iinv_24*_d__adI11_2__W1_0 - Iinv_34*_d__adI11_3__W1_0 - Iinv_44*_d__adI11_4__W1_0 - Iinv_45*_d__adI11_5__W1_0 + _d__br13_4__W1_0
-    del _d__br13_4__W1_0
-    _d__2nab14_4__W1_1 = -Iinv_04*_d__adI11_0__W1_1 - Iinv_14*_d__adI11_1__W1_1 - Iinv_24*_d__adI11_2__W1_1 - Iinv_34*_d__adI11_3__W1_1 - Iinv_44*_d__adI11_4__W1_1 - Iinv_45*_d__adI11_5__W1_1
-    _d__2nab14_4__W1_2 = -Iinv_04*_d__adI11_0__W1_2 - Iinv_14*_d__adI11_1__W1_2 - Iinv_24*_d__adI11_2__W1_2 - Iinv_34*_d__adI11_3__W1_2 - Iinv_44*_d__adI11_4__W1_2 - Iinv_45*_d__adI11_5__W1_2 + _d__br13_4__W1_2
-    del _d__br13_4__W1_2
-    _d__2nab14_4__W1_3 = -Iinv_04*_d__adI11_0__W1_3 - Iinv_14*_d__adI11_1__W1_3 - Iinv_24*_d__adI11_2__W1_3 - Iinv_34*_d__adI11_3__W1_3 - Iinv_44*_d__adI11_4__W1_3 - Iinv_45*_d__adI11_5__W1_3 + _d__br13_4__W1_3
-    del _d__br13_4__W1_3
-    _d__2nab14_4__W1_4 = -Iinv_04*_d__adI11_0__W1_4 - Iinv_14*_d__adI11_1__W1_4 - Iinv_24*_d__adI11_2__W1_4 - Iinv_34*_d__adI11_3__W1_4 - Iinv_44*_d__adI11_4__W1_4 - Iinv_45*_d__adI11_5__W1_4
-    _d__2nab14_4__W1_5 = -Iinv_04*_d__adI11_0__W1_5 - Iinv_14*_d__adI11_1__W1_5 - Iinv_24*_d__adI11_2__W1_5 - Iinv_34*_d__adI11_3__W1_5 - Iinv_44*_d__adI11_4__W1_5 - Iinv_45*_d__adI11_5__W1_5 + _d__br13_4__W1_5
-    del _d__br13_4__W1_5
-    _d__2nab14_5__W1_0 = -Iinv_05*_d__adI11_0__W1_0 - Iinv_15*_d__adI11_1__W1_0 - Iinv_25*_d__adI11_2__W1_0 - Iinv_35*_d__adI11_3__W1_0 - Iinv_45*_d__adI11_4__W1_0 - Iinv_55*_d__adI11_5__W1_0 + _d__br13_5__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__adI11_3__W1_0, _d__adI11_4__W1_0, _d__adI11_5__W1_0, _d__br13_5__W1_0
-    _d__2nab14_5__W1_1 = -Iinv_05*_d__adI11_0__W1_1 - Iinv_15*_d__adI11_1__W1_1 - Iinv_25*_d__adI11_2__W1_1 - Iinv_35*_d__adI11_3__W1_1 - Iinv_45*_d__adI11_4__W1_1 - Iinv_55*_d__adI11_5__W1_1 + _d__br13_5__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__adI11_3__W1_1, _d__adI11_4__W1_1, _d__adI11_5__W1_1, _d__br13_5__W1_1
-    _d__2nab14_5__W1_2 = -Iinv_05*_d__adI11_0__W1_2 - Iinv_15*_d__adI11_1__W1_2 - Iinv_25*_d__adI11_2__W1_2 - Iinv_35*_d__adI11_3__W1_2 - Iinv_45*_d__adI11_4__W1_2 - Iinv_55*_d__adI11_5__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2, _d__adI11_3__W1_2, _d__adI11_4__W1_2, _d__adI11_5__W1_2
-    _d__2nab14_5__W1_3 = -Iinv_05*_d__adI11_0__W1_3 - Iinv_15*_d__adI11_1__W1_3 - Iinv_25*_d__adI11_2__W1_3 - Iinv_35*_d__adI11_3__W1_3 - Iinv_45*_d__adI11_4__W1_3 - Iinv_55*_d__adI11_5__W1_3 + _d__br13_5__W1_3
-    del _d__adI11_0__W1_3, _d__adI11_1__W1_3, _d__adI11_2__W1_3, _d__adI11_3__W1_3, _d__adI11_4__W1_3, _d__adI11_5__W1_3, _d__br13_5__W1_3
-    _d__2nab14_5__W1_4 = -Iinv_05*_d__adI11_0__W1_4 - Iinv_15*_d__adI11_1__W1_4 - Iinv_25*_d__adI11_2__W1_4 - Iinv_35*_d__adI11_3__W1_4 - Iinv_45*_d__adI11_4__W1_4 - Iinv_55*_d__adI11_5__W1_4 + _d__br13_5__W1_4
-    del _d__adI11_0__W1_4, _d__adI11_1__W1_4, _d__adI11_2__W1_4, _d__adI11_3__W1_4, _d__adI11_4__W1_4, _d__adI11_5__W1_4, _d__br13_5__W1_4
-    _d__2nab14_5__W1_5 = -Iinv_05*_d__adI11_0__W1_5 - Iinv_15*_d__adI11_1__W1_5 - Iinv_25*_d__adI11_2__W1_5 - Iinv_35*_d__adI11_3__W1_5 - Iinv_45*_d__adI11_4__W1_5 - Iinv_55*_d__adI11_5__W1_5
-    del _d__adI11_0__W1_5, _d__adI11_1__W1_5, _d__adI11_2__W1_5, _d__adI11_3__W1_5, _d__adI11_4__W1_5, _d__adI11_5__W1_5
-    _d__Ib15_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
-    _d__Ib15_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
-    _d__Ib15_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
-    _d__Ib15_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
-    _d__Ib15_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
-    _d__Ib15_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
-    _d__Ib15_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
-    _d__Ib15_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
-    _d__Ib15_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
-    _d__Ib15_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
-    _d__Ib15_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
-    _d__Ib15_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
-    _d__Ib15_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
-    _d__Ib15_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
-    _d__Ib15_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
-    _d__Ib15_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
-    _d__Ib15_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
-    _d__Ib15_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
-    _d__Ib15_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
-    _d__Ib15_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
-    _d__Ib15_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
-    _d__Ib15_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
-    _d__Ib15_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
-    _d__Ib15_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
-    _d__Ib15_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
-    _d__Ib15_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
-    _d__Ib15_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
-    _d__Ib15_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
-    _d__Ib15_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
-    _d__Ib15_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
-    _d__Ib15_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
-    _d__Ib15_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
-    _d__Ib15_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
-    _d__Ib15_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - W0_4*_d__Ib15_5__W1_0 + W0_5*_d__Ib15_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - W0_4*_d__Ib15_5__W1_1 + W0_5*_d__Ib15_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 - W0_4*_d__Ib15_5__W1_2 + W0_5*_d__Ib15_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
-    _d__adI15_0__W1_3 = -W0_1*_d__Ib15_2__W1_3 + W0_2*_d__Ib15_1__W1_3 - W0_4*_d__Ib15_5__W1_3 + W0_5*_d__Ib15_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
-    _d__adI15_0__W1_4 = -W0_1*_d__Ib15_2__W1_4 + W0_2*_d__Ib15_1__W1_4 - W0_4*_d__Ib15_5__W1_4 + W0_5*_d__Ib15_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
-    _d__adI15_0__W1_5 = -W0_1*_d__Ib15_2__W1_5 + W0_2*_d__Ib15_1__W1_5 - W0_4*_d__Ib15_5__W1_5 + W0_5*_d__Ib15_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0 - W0_2*_d__Ib15_0__W1_0 + W0_3*_d__Ib15_5__W1_0 - W0_5*_d__Ib15_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1 - W0_2*_d__Ib15_0__W1_1 + W0_3*_d__Ib15_5__W1_1 - W0_5*_d__Ib15_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2 - W0_2*_d__Ib15_0__W1_2 + W0_3*_d__Ib15_5__W1_2 - W0_5*_d__Ib15_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
-    del _Ib0_2, _d__Ib15_2__W1_2
-    _d__adI15_1__W1_3 = W0_0*_d__Ib15_2__W1_3 - W0_2*_d__Ib15_0__W1_3 + W0_3*_d__Ib15_5__W1_3 - W0_5*_d__Ib15_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
-    del _d__Ib15_2__W1_3
-    _d__adI15_1__W1_4 = W0_0*_d__Ib15_2__W1_4 - W0_2*_d__Ib15_0__W1_4 + W0_3*_d__Ib15_5__W1_4 - W0_5*_d__Ib15_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
-    del _d__Ib15_2__W1_4
-    _d__adI15_1__W1_5 = W0_0*_d__Ib15_2__W1_5 - W0_2*_d__Ib15_0__W1_5 + W0_3*_d__Ib15_5__W1_5 - W0_5*_d__Ib15_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
-    del _d__Ib15_2__W1_5
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0 + W0_1*_d__Ib15_0__W1_0 - W0_3*_d__Ib15_4__W1_0 + W0_4*_d__Ib15_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
-    del _d__Ib15_0__W1_0, _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1 + W0_1*_d__Ib15_0__W1_1 - W0_3*_d__Ib15_4__W1_1 + W0_4*_d__Ib15_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
-    del _d__Ib15_0__W1_1, _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2 + W0_1*_d__Ib15_0__W1_2 - W0_3*_d__Ib15_4__W1_2 + W0_4*_d__Ib15_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib15_0__W1_2, _d__Ib15_1__W1_2
-    _d__adI15_2__W1_3 = -W0_0*_d__Ib15_1__W1_3 + W0_1*_d__Ib15_0__W1_3 - W0_3*_d__Ib15_4__W1_3 + W0_4*_d__Ib15_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
-    del _d__Ib15_0__W1_3, _d__Ib15_1__W1_3
-    _d__adI15_2__W1_4 = -W0_0*_d__Ib15_1__W1_4 + W0_1*_d__Ib15_0__W1_4 - W0_3*_d__Ib15_4__W1_4 + W0_4*_d__Ib15_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
-    del _d__Ib15_0__W1_4, _d__Ib15_1__W1_4
-    _d__adI15_2__W1_5 = -W0_0*_d__Ib15_1__W1_5 + W0_1*_d__Ib15_0__W1_5 - W0_3*_d__Ib15_4__W1_5 + W0_4*_d__Ib15_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
-    del _d__Ib15_0__W1_5, _d__Ib15_1__W1_5
-    _d__adI15_3__W1_0 = -W0_1*_d__Ib15_5__W1_0 + W0_2*_d__Ib15_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
-    _d__adI15_3__W1_1 = -W0_1*_d__Ib15_5__W1_1 + W0_2*_d__Ib15_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
-    _d__adI15_3__W1_2 = -W0_1*_d__Ib15_5__W1_2 + W0_2*_d__Ib15_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
-    _d__adI15_3__W1_3 = -W0_1*_d__Ib15_5__W1_3 + W0_2*_d__Ib15_4__W1_3
-    _d__adI15_3__W1_4 = -W0_1*_d__Ib15_5__W1_4 + W0_2*_d__Ib15_4__W1_4
-    _d__adI15_3__W1_5 = -W0_1*_d__Ib15_5__W1_5 + W0_2*_d__Ib15_4__W1_5
-    _d__adI15_4__W1_0 = W0_0*_d__Ib15_5__W1_0 - W0_2*_d__Ib15_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
-    del _d__Ib15_5__W1_0
-    _d__adI15_4__W1_1 = W0_0*_d__Ib15_5__W1_1 - W0_2*_d__Ib15_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
-    del _d__Ib15_5__W1_1
-    _d__adI15_4__W1_2 = W0_0*_d__Ib15_5__W1_2 - W0_2*_d__Ib15_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
-    del _Ib0_5, _d__Ib15_5__W1_2
-    _d__adI15_4__W1_3 = W0_0*_d__Ib15_5__W1_3 - W0_2*_d__Ib15_3__W1_3
-    del _d__Ib15_5__W1_3
-    _d__adI15_4__W1_4 = W0_0*_d__Ib15_5__W1_4 - W0_2*_d__Ib15_3__W1_4
-    del _d__Ib15_5__W1_4
-    _d__adI15_4__W1_5 = W0_0*_d__Ib15_5__W1_5 - W0_2*_d__Ib15_3__W1_5
-    del _d__Ib15_5__W1_5
-    _d__adI15_5__W1_0 = -W0_0*_d__Ib15_4__W1_0 + W0_1*_d__Ib15_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
-    del _d__Ib15_3__W1_0, _d__Ib15_4__W1_0
-    _d__adI15_5__W1_1 = -W0_0*_d__Ib15_4__W1_1 + W0_1*_d__Ib15_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
-    del _d__Ib15_3__W1_1, _d__Ib15_4__W1_1
-    _d__adI15_5__W1_2 = -W0_0*_d__Ib15_4__W1_2 + W0_1*_d__Ib15_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib15_3__W1_2, _d__Ib15_4__W1_2
-    _d__adI15_5__W1_3 = -W0_0*_d__Ib15_4__W1_3 + W0_1*_d__Ib15_3__W1_3
-    del _d__Ib15_3__W1_3, _d__Ib15_4__W1_3
-    _d__adI15_5__W1_4 = -W0_0*_d__Ib15_4__W1_4 + W0_1*_d__Ib15_3__W1_4
-    del _d__Ib15_3__W1_4, _d__Ib15_4__W1_4
-    _d__adI15_5__W1_5 = -W0_0*_d__Ib15_4__W1_5 + W0_1*_d__Ib15_3__W1_5
-    del _d__Ib15_3__W1_5, _d__Ib15_4__W1_5
-    _d__br17_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
-    _d__br17_0__W1_1 = W0_1*_d__br3_2__W1_1
-    _d__br17_0__W1_2 = -W0_2*_d__br3_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
-    _d__br17_1__W1_2 = W0_2*_d__br3_0__W1_2
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    _d__br17_2__W1_1 = -W0_1*_d__br3_0__W1_1
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
-    _d__br17_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
-    _d__br17_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
-    _d__br17_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
-    _d__br17_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
-    _d__br17_3__W1_4 = W0_1*_d__br3_5__W1_4
-    _d__br17_3__W1_5 = -W0_2*_d__br3_4__W1_5
-    _d__br17_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x327 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
+    _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x328 = (0.5)*_d__2top_3__W1_3 + x150
+    del _d__2top_3__W1_3
+    _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
+    del _nab9_2
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x329 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
+    _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x330 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x331 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x332 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x333 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x334 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x335 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x336 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x337 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x338 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x339 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x340 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x341 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x342 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
+    del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
     del _d__br3_2__W1_0, _d__br3_5__W1_0
-    _d__br17_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x343 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
+    _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
+    del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
     del _d__br3_2__W1_1, _d__br3_5__W1_1
-    _d__br17_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
-    _d__br17_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x344 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
+    _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
+    del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
+    del _nab9_3
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x345 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
+    _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
+    del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
     del _d__br3_5__W1_3
-    _d__br17_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x346 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
+    _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
+    del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
     del _d__br3_5__W1_4
-    _d__br17_4__W1_5 = W0_2*_d__br3_3__W1_5
-    _d__br17_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x347 = (0.5)*_d__2top_4__W1_4 + x150
+    del _d__2top_4__W1_4
+    _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
+    del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
+    del _nab9_0
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x348 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x349 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x350 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x351 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x352 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x353 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x354 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x355 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x356 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x357 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x358 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x359 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x360 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
+    _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
+    del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
+    del _nab9_4
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
     del _d__br3_1__W1_0, _d__br3_4__W1_0
-    _d__br17_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x361 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
+    _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
+    del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
     del _d__br3_0__W1_1, _d__br3_3__W1_1
-    _d__br17_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x362 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
+    _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
+    del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
     del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
-    _d__br17_5__W1_3 = W0_0*_d__br3_4__W1_3
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x363 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
+    _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
+    del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
+    del _nab9_1
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
     del _d__br3_4__W1_3
-    _d__br17_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x364 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
+    _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
+    del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
     del _d__br3_3__W1_4
-    _d__br17_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x365 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
+    _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
+    del x123, x124, x126, x127
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
     del _d__br3_3__W1_5, _d__br3_4__W1_5
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0 - Iinv_03*_d__adI15_3__W1_0 - Iinv_04*_d__adI15_4__W1_0 - Iinv_05*_d__adI15_5__W1_0 + _d__br17_0__W1_0
-    del _d__br17_0__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1 - Iinv_03*_d__adI15_3__W1_1 - Iinv_04*_d__adI15_4__W1_1 - Iinv_05*_d__adI15_5__W1_1 + _d__br17_0__W1_1
-    del _d__br17_0__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2 - Iinv_03*_d__adI15_3__W1_2 - Iinv_04*_d__adI15_4__W1_2 - Iinv_05*_d__adI15_5__W1_2 + _d__br17_0__W1_2
-    del _d__br17_0__W1_2
-    _d__2nab18_0__W1_3 = -Iinv_00*_d__adI15_0__W1_3 - Iinv_01*_d__adI15_1__W1_3 - Iinv_02*_d__adI15_2__W1_3 - Iinv_03*_d__adI15_3__W1_3 - Iinv_04*_d__adI15_4__W1_3 - Iinv_05*_d__adI15_5__W1_3
-    _d__2nab18_0__W1_4 = -Iinv_00*_d__adI15_0__W1_4 - Iinv_01*_d__adI15_1__W1_4 - Iinv_02*_d__adI15_2__W1_4 - Iinv_03*_d__adI15_3__W1_4 - Iinv_04*_d__adI15_4__W1_4 - Iinv_05*_d__adI15_5__W1_4
-    _d__2nab18_0__W1_5 = -Iinv_00*_d__adI15_0__W1_5 - Iinv_01*_d__adI15_1__W1_5 - Iinv_02*_d__adI15_2__W1_5 - Iinv_03*_d__adI15_3__W1_5 - Iinv_04*_d__adI15_4__W1_5 - Iinv_05*_d__adI15_5__W1_5
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 - Iinv_13*_d__adI15_3__W1_0 - Iinv_14*_d__adI15_4__W1_0 - Iinv_15*_d__adI15_5__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 - Iinv_13*_d__adI15_3__W1_1 - Iinv_14*_d__adI15_4__W1_1 - Iinv_15*_d__adI15_5__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2 - Iinv_13*_d__adI15_3__W1_2 - Iinv_14*_d__adI15_4__W1_2 - Iinv_15*_d__adI15_5__W1_2 + _d__br17_1__W1_2
-    del _d__br17_1__W1_2
-    _d__2nab18_1__W1_3 = -Iinv_01*_d__adI15_0__W1_3 - Iinv_11*_d__adI15_1__W1_3 - Iinv_12*_d__adI15_2__W1_3 - Iinv_13*_d__adI15_3__W1_3 - Iinv_14*_d__adI15_4__W1_3 - Iinv_15*_d__adI15_5__W1_3
-    _d__2nab18_1__W1_4 = -Iinv_01*_d__adI15_0__W1_4 - Iinv_11*_d__adI15_1__W1_4 - Iinv_12*_d__adI15_2__W1_4 - Iinv_13*_d__adI15_3__W1_4 - Iinv_14*_d__adI15_4__W1_4 - Iinv_15*_d__adI15_5__W1_4
-    _d__2nab18_1__W1_5 = -Iinv_01*_d__adI15_0__W1_5 - Iinv_11*_d__adI15_1__W1_5 - Iinv_12*_d__adI15_2__W1_5 - Iinv_13*_d__adI15_3__W1_5 - Iinv_14*_d__adI15_4__W1_5 - Iinv_15*_d__adI15_5__W1_5
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 - Iinv_23*_d__adI15_3__W1_0 - Iinv_24*_d__adI15_4__W1_0 - Iinv_25*_d__adI15_5__W1_0 + _d__br17_2__W1_0
-    del _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1 - Iinv_23*_d__adI15_3__W1_1 - Iinv_24*_d__adI15_4__W1_1 - Iinv_25*_d__adI15_5__W1_1 + _d__br17_2__W1_1
-    del _d__br17_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 - Iinv_23*_d__adI15_3__W1_2 - Iinv_24*_d__adI15_4__W1_2 - Iinv_25*_d__adI15_5__W1_2 + _d__br17_2__W1_2
-    del _d__br17_2__W1_2
-    _d__2nab18_2__W1_3 = -Iinv_02*_d__adI15_0__W1_3 - Iinv_12*_d__adI15_1__W1_3 - Iinv_22*_d__adI15_2__W1_3 - Iinv_23*_d__adI15_3__W1_3 - Iinv_24*_d__adI15_4__W1_3 - Iinv_25*_d__adI15_5__W1_3
-    _d__2nab18_2__W1_4 = -Iinv_02*_d__adI15_0__W1_4 - Iinv_12*_d__adI15_1__W1_4 - Iinv_22*_d__adI15_2__W1_4 - Iinv_23*_d__adI15_3__W1_4 - Iinv_24*_d__adI15_4__W1_4 - Iinv_25*_d__adI15_5__W1_4
-    _d__2nab18_2__W1_5 = -Iinv_02*_d__adI15_0__W1_5 - Iinv_12*_d__adI15_1__W1_5 - Iinv_22*_d__adI15_2__W1_5 - Iinv_23*_d__adI15_3__W1_5 - Iinv_24*_d__adI15_4__W1_5 - Iinv_25*_d__adI15_5__W1_5
-    _d__2nab18_3__W1_0 = -Iinv_03*_d__adI15_0__W1_0 - Iinv_13*_d__adI15_1__W1_0 - Iinv_23*_d__adI15_2__W1_0 - Iinv_33*_d__adI15_3__W1_0 - Iinv_34*_d__adI15_4__W1_0 - Iinv_35*_d__adI15_5__W1_0 + _d__br17_3__W1_0
-    del _d__br17_3__W1_0
-    _d__2nab18_3__W1_1 = -Iinv_03*_d__adI15_0__W1_1 - Iinv_13*_d__adI15_1__W1_1 - Iinv_23*_d__adI15_2__W1_1 - Iinv_33*_d__adI15_3__W1_1 - Iinv_34*_d__adI15_4__W1_1 - Iinv_35*_d__adI15_5__W1_1 + _d__br17_3__W1_1
-    del _d__br17_3__W1_1
-    _d__2nab18_3__W1_2 = -Iinv_03*_d__adI15_0__W1_2 - Iinv_13*_d__adI15_1__W1_2 - Iinv_23*_d__adI15_2__W1_2 - Iinv_33*_d__adI15_3__W1_2 - Iinv_34*_d__adI15_4__W1_2 - Iinv_35*_d__adI15_5__W1_2 + _d__br17_3__W1_2
-    del _d__br17_3__W1_2
-    _d__2nab18_3__W1_3 = -Iinv_03*_d__adI15_0__W1_3 - Iinv_13*_d__adI15_1__W1_3 - Iinv_23*_d__adI15_2__W1_3 - Iinv_33*_d__adI15_3__W1_3 - Iinv_34*_d__adI15_4__W1_3 - Iinv_35*_d__adI15_5__W1_3 + _d__br17_3__W1_3
-    del _d__br17_3__W1_3
-    _d__2nab18_3__W1_4 = -Iinv_03*_d__adI15_0__W1_4 - Iinv_13*_d__adI15_1__W1_4 - Iinv_23*_d__adI15_2__W1_4 - Iinv_33*_d__adI15_3__W1_4 - Iinv_34*_d__adI15_4__W1_4 - Iinv_35*_d__adI15_5__W1_4 + _d__br17_3__W1_4
-    del _d__br17_3__W1_4
-    _d__2nab18_3__W1_5 = -Iinv_03*_d__adI15_0__W1_5 - Iinv_13*_d__adI15_1__W1_5 - Iinv_23*_d__adI15_2__W1_5 - Iinv_33*_d__adI15_3__W1_5 - Iinv_34*_d__adI15_4__W1_5 - Iinv_35*_d__adI15_5__W1_5 + _d__br17_3__W1_5
-    del _d__br17_3__W1_5
-    _d__2nab18_4__W1_0 = -Iinv_04*_d__adI15_0__W1_0 - Iinv_14*_d__adI15_1__W1_0 - Iinv_24*_d__adI15_2__W1_0 - Iinv_34*_d__adI15_3__W1_0 - Iinv_44*_d__adI15_4__W1_0 - Iinv_45*_d__adI15_5__W1_0 + _d__br17_4__W1_0
-    del _d__br17_4__W1_0
-    _d__2nab18_4__W1_1 = -Iinv_04*_d__adI15_0__W1_1 - Iinv_14*_d__adI15_1__W1_1 - Iinv_24*_d__adI15_2__W1_1 - Iinv_34*_d__adI15_3__W1_1 - Iinv_44*_d__adI15_4__W1_1 - Iinv_45*_d__adI15_5__W1_1 + _d__br17_4__W1_1
-    del _d__br17_4__W1_1
-    _d__2nab18_4__W1_2 = -Iinv_04*_d__adI15_0__W1_2 - Iinv_14*_d__adI15_1__W1_2 - Iinv_24*_d__adI15_2__W1_2 - Iinv_34*_d__adI15_3__W1_2 - Iinv_44*_d__adI15_4__W1_2 - Iinv_45*_d__adI15_5__W1_2 + _d__br17_4__W1_2
-    del _d__br17_4__W1_2
-    _d__2nab18_4__W1_3 = -Iinv_04*_d__adI15_0__W1_3 - Iinv_14*_d__adI15_1__W1_3 - Iinv_24*_d__adI15_2__W1_3 - Iinv_34*_d__adI15_3__W1_3 - Iinv_44*_d__adI15_4__W1_3 - Iinv_45*_d__adI15_5__W1_3 + _d__br17_4__W1_3
-    del _d__br17_4__W1_3
-    _d__2nab18_4__W1_4 = -Iinv_04*_d__adI15_0__W1_4 - Iinv_14*_d__adI15_1__W1_4 - Iinv_24*_d__adI15_2__W1_4 - Iinv_34*_d__adI15_3__W1_4 - Iinv_44*_d__adI15_4__W1_4 - Iinv_45*_d__adI15_5__W1_4 + _d__br17_4__W1_4
-    del _d__br17_4__W1_4
-    _d__2nab18_4__W1_5 = -Iinv_04*_d__adI15_0__W1_5 - Iinv_14*_d__adI15_1__W1_5 - Iinv_24*_d__adI15_2__W1_5 - Iinv_34*_d__adI15_3__W1_5 - Iinv_44*_d__adI15_4__W1_5 - Iinv_45*_d__adI15_5__W1_5 + _d__br17_4__W1_5
-    del _d__br17_4__W1_5
-    _d__2nab18_5__W1_0 = -Iinv_05*_d__adI15_0__W1_0 - Iinv_15*_d__adI15_1__W1_0 - Iinv_25*_d__adI15_2__W1_0 - Iinv_35*_d__adI15_3__W1_0 - Iinv_45*_d__adI15_4__W1_0 - Iinv_55*_d__adI15_5__W1_0 + _d__br17_5__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__adI15_3__W1_0, _d__adI15_4__W1_0, _d__adI15_5__W1_0, _d__br17_5__W1_0
-    _d__2nab18_5__W1_1 = -Iinv_05*_d__adI15_0__W1_1 - Iinv_15*_d__adI15_1__W1_1 - Iinv_25*_d__adI15_2__W1_1 - Iinv_35*_d__adI15_3__W1_1 - Iinv_45*_d__adI15_4__W1_1 - Iinv_55*_d__adI15_5__W1_1 + _d__br17_5__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1, _d__adI15_3__W1_1, _d__adI15_4__W1_1, _d__adI15_5__W1_1, _d__br17_5__W1_1
-    _d__2nab18_5__W1_2 = -Iinv_05*_d__adI15_0__W1_2 - Iinv_15*_d__adI15_1__W1_2 - Iinv_25*_d__adI15_2__W1_2 - Iinv_35*_d__adI15_3__W1_2 - Iinv_45*_d__adI15_4__W1_2 - Iinv_55*_d__adI15_5__W1_2 + _d__br17_5__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__adI15_3__W1_2, _d__adI15_4__W1_2, _d__adI15_5__W1_2, _d__br17_5__W1_2
-    _d__2nab18_5__W1_3 = -Iinv_05*_d__adI15_0__W1_3 - Iinv_15*_d__adI15_1__W1_3 - Iinv_25*_d__adI15_2__W1_3 - Iinv_35*_d__adI15_3__W1_3 - Iinv_45*_d__adI15_4__W1_3 - Iinv_55*_d__adI15_5__W1_3 + _d__br17_5__W1_3
-    del _d__adI15_0__W1_3, _d__adI15_1__W1_3, _d__adI15_2__W1_3, _d__adI15_3__W1_3, _d__adI15_4__W1_3, _d__adI15_5__W1_3, _d__br17_5__W1_3
-    _d__2nab18_5__W1_4 = -Iinv_05*_d__adI15_0__W1_4 - Iinv_15*_d__adI15_1__W1_4 - Iinv_25*_d__adI15_2__W1_4 - Iinv_35*_d__adI15_3__W1_4 - Iinv_45*_d__adI15_4__W1_4 - Iinv_55*_d__adI15_5__W1_4 + _d__br17_5__W1_4
-    del _d__adI15_0__W1_4, _d__adI15_1__W1_4, _d__adI15_2__W1_4, _d__adI15_3__W1_4, _d__adI15_4__W1_4, _d__adI15_5__W1_4, _d__br17_5__W1_4
-    _d__2nab18_5__W1_5 = -Iinv_05*_d__adI15_0__W1_5 - Iinv_15*_d__adI15_1__W1_5 - Iinv_25*_d__adI15_2__W1_5 - Iinv_35*_d__adI15_3__W1_5 - Iinv_45*_d__adI15_4__W1_5 - Iinv_55*_d__adI15_5__W1_5 + _d__br17_5__W1_5
-    del _d__adI15_0__W1_5, _d__adI15_1__W1_5, _d__adI15_2__W1_5, _d__adI15_3__W1_5, _d__adI15_4__W1_5, _d__adI15_5__W1_5, _d__br17_5__W1_5
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0 - x136
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_0__W1_3 = -0.5*_d__2nab14_0__W1_3 - 0.5*_d__2nab18_0__W1_3 + (0.5)*_d__2nab8_0__W1_3
-    del _d__2nab8_0__W1_3, _d__2nab14_0__W1_3, _d__2nab18_0__W1_3
-    _d__top_0__W1_4 = -0.5*_d__2nab14_0__W1_4 - 0.5*_d__2nab18_0__W1_4 + (0.5)*_d__2nab8_0__W1_4
-    del _d__2nab8_0__W1_4, _d__2nab14_0__W1_4, _d__2nab18_0__W1_4
-    _d__top_0__W1_5 = -0.5*_d__2nab14_0__W1_5 - 0.5*_d__2nab18_0__W1_5 + (0.5)*_d__2nab8_0__W1_5
-    del _d__2nab8_0__W1_5, _d__2nab14_0__W1_5, _d__2nab18_0__W1_5
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1 - x136
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_1__W1_3 = -0.5*_d__2nab14_1__W1_3 - 0.5*_d__2nab18_1__W1_3 + (0.5)*_d__2nab8_1__W1_3
-    del _d__2nab8_1__W1_3, _d__2nab14_1__W1_3, _d__2nab18_1__W1_3
-    _d__top_1__W1_4 = -0.5*_d__2nab14_1__W1_4 - 0.5*_d__2nab18_1__W1_4 + (0.5)*_d__2nab8_1__W1_4
-    del _d__2nab8_1__W1_4, _d__2nab14_1__W1_4, _d__2nab18_1__W1_4
-    _d__top_1__W1_5 = -0.5*_d__2nab14_1__W1_5 - 0.5*_d__2nab18_1__W1_5 + (0.5)*_d__2nab8_1__W1_5
-    del _d__2nab8_1__W1_5, _d__2nab14_1__W1_5, _d__2nab18_1__W1_5
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2 - x136
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
-    _d__top_2__W1_3 = -0.5*_d__2nab14_2__W1_3 - 0.5*_d__2nab18_2__W1_3 + (0.5)*_d__2nab8_2__W1_3
-    del _d__2nab8_2__W1_3, _d__2nab14_2__W1_3, _d__2nab18_2__W1_3
-    _d__top_2__W1_4 = -0.5*_d__2nab14_2__W1_4 - 0.5*_d__2nab18_2__W1_4 + (0.5)*_d__2nab8_2__W1_4
-    del _d__2nab8_2__W1_4, _d__2nab14_2__W1_4, _d__2nab18_2__W1_4
-    _d__top_2__W1_5 = -0.5*_d__2nab14_2__W1_5 - 0.5*_d__2nab18_2__W1_5 + (0.5)*_d__2nab8_2__W1_5
-    del _d__2nab8_2__W1_5, _d__2nab14_2__W1_5, _d__2nab18_2__W1_5
-    _d__top_3__W1_0 = -0.5*_d__2nab14_3__W1_0 - 0.5*_d__2nab18_3__W1_0 + (0.5)*_d__2nab8_3__W1_0
-    del _d__2nab8_3__W1_0, _d__2nab14_3__W1_0, _d__2nab18_3__W1_0
-    _d__top_3__W1_1 = -0.5*_d__2nab14_3__W1_1 - 0.5*_d__2nab18_3__W1_1 + (0.5)*_d__2nab8_3__W1_1
-    del _d__2nab8_3__W1_1, _d__2nab14_3__W1_1, _d__2nab18_3__W1_1
-    _d__top_3__W1_2 = -0.5*_d__2nab14_3__W1_2 - 0.5*_d__2nab18_3__W1_2 + (0.5)*_d__2nab8_3__W1_2
-    del _d__2nab8_3__W1_2, _d__2nab14_3__W1_2, _d__2nab18_3__W1_2
-    _d__top_3__W1_3 = -0.5*_d__2nab14_3__W1_3 - 0.5*_d__2nab18_3__W1_3 + (0.5)*_d__2nab8_3__W1_3 - x136
-    del _d__2nab8_3__W1_3, _d__2nab14_3__W1_3, _d__2nab18_3__W1_3
-    _d__top_3__W1_4 = -0.5*_d__2nab14_3__W1_4 - 0.5*_d__2nab18_3__W1_4 + (0.5)*_d__2nab8_3__W1_4
-    del _d__2nab8_3__W1_4, _d__2nab14_3__W1_4, _d__2nab18_3__W1_4
-    _d__top_3__W1_5 = -0.5*_d__2nab14_3__W1_5 - 0.5*_d__2nab18_3__W1_5 + (0.5)*_d__2nab8_3__W1_5
-    del _d__2nab8_3__W1_5, _d__2nab14_3__W1_5, _d__2nab18_3__W1_5
-    _d__top_4__W1_0 = -0.5*_d__2nab14_4__W1_0 - 0.5*_d__2nab18_4__W1_0 + (0.5)*_d__2nab8_4__W1_0
-    del _d__2nab8_4__W1_0, _d__2nab14_4__W1_0, _d__2nab18_4__W1_0
-    _d__top_4__W1_1 = -0.5*_d__2nab14_4__W1_1 - 0.5*_d__2nab18_4__W1_1 + (0.5)*_d__2nab8_4__W1_1
-    del _d__2nab8_4__W1_1, _d__2nab14_4__W1_1, _d__2nab18_4__W1_1
-    _d__top_4__W1_2 = -0.5*_d__2nab14_4__W1_2 - 0.5*_d__2nab18_4__W1_2 + (0.5)*_d__2nab8_4__W1_2
-    del _d__2nab8_4__W1_2, _d__2nab14_4__W1_2, _d__2nab18_4__W1_2
-    _d__top_4__W1_3 = -0.5*_d__2nab14_4__W1_3 - 0.5*_d__2nab18_4__W1_3 + (0.5)*_d__2nab8_4__W1_3
-    del _d__2nab8_4__W1_3, _d__2nab14_4__W1_3, _d__2nab18_4__W1_3
-    _d__top_4__W1_4 = -0.5*_d__2nab14_4__W1_4 - 0.5*_d__2nab18_4__W1_4 + (0.5)*_d__2nab8_4__W1_4 - x136
-    del _d__2nab8_4__W1_4, _d__2nab14_4__W1_4, _d__2nab18_4__W1_4
-    _d__top_4__W1_5 = -0.5*_d__2nab14_4__W1_5 - 0.5*_d__2nab18_4__W1_5 + (0.5)*_d__2nab8_4__W1_5
-    del _d__2nab8_4__W1_5, _d__2nab14_4__W1_5, _d__2nab18_4__W1_5
-    _d__top_5__W1_0 = -0.5*_d__2nab14_5__W1_0 - 0.5*_d__2nab18_5__W1_0 + (0.5)*_d__2nab8_5__W1_0
-    del _d__2nab8_5__W1_0, _d__2nab14_5__W1_0, _d__2nab18_5__W1_0
-    _d__top_5__W1_1 = -0.5*_d__2nab14_5__W1_1 - 0.5*_d__2nab18_5__W1_1 + (0.5)*_d__2nab8_5__W1_1
-    del _d__2nab8_5__W1_1, _d__2nab14_5__W1_1, _d__2nab18_5__W1_1
-    _d__top_5__W1_2 = -0.5*_d__2nab14_5__W1_2 - 0.5*_d__2nab18_5__W1_2 + (0.5)*_d__2nab8_5__W1_2
-    del _d__2nab8_5__W1_2, _d__2nab14_5__W1_2, _d__2nab18_5__W1_2
-    _d__top_5__W1_3 = -0.5*_d__2nab14_5__W1_3 - 0.5*_d__2nab18_5__W1_3 + (0.5)*_d__2nab8_5__W1_3
-    del _d__2nab8_5__W1_3, _d__2nab14_5__W1_3, _d__2nab18_5__W1_3
-    _d__top_5__W1_4 = -0.5*_d__2nab14_5__W1_4 - 0.5*_d__2nab18_5__W1_4 + (0.5)*_d__2nab8_5__W1_4
-    del _d__2nab8_5__W1_4, _d__2nab14_5__W1_4, _d__2nab18_5__W1_4
-    _d__top_5__W1_5 = -0.5*_d__2nab14_5__W1_5 - 0.5*_d__2nab18_5__W1_5 + (0.5)*_d__2nab8_5__W1_5 - x136
-    del x136, _d__2nab8_5__W1_5, _d__2nab14_5__W1_5, _d__2nab18_5__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x366 = (0.5)*_d__2top_5__W1_5 + x150
+    del x150, _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x367 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x368 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x369 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x370 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x371 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x372 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         W0_2,
-        x14,
+        x13,
         -g_2,
         g_1,
-        x16,
+        x15,
         W0_0,
         g_2,
         -g_0,
         W0_1,
-        x18,
+        x17,
         -g_1,
         g_0,
         W0_3,
@@ -3224,15 +3028,15 @@ def _jac_core(y, I, Iinv, eps):
         g_1,
         g_2,
         W0_2,
-        x14,
+        x13,
         -g_6,
         g_5,
-        x16,
+        x15,
         W0_0,
         g_6,
         -g_4,
         W0_1,
-        x18,
+        x17,
         -g_5,
         g_4,
         W0_3,
@@ -3242,15 +3046,15 @@ def _jac_core(y, I, Iinv, eps):
         g_5,
         g_6,
         W0_2,
-        x14,
+        x13,
         -g_10,
         g_9,
-        x16,
+        x15,
         W0_0,
         g_10,
         -g_8,
         W0_1,
-        x18,
+        x17,
         -g_9,
         g_8,
         W0_3,
@@ -3260,15 +3064,15 @@ def _jac_core(y, I, Iinv, eps):
         g_9,
         g_10,
         W0_2,
-        x14,
+        x13,
         -g_14,
         g_13,
-        x16,
+        x15,
         W0_0,
         g_14,
         -g_12,
         W0_1,
-        x18,
+        x17,
         -g_13,
         g_12,
         W0_3,
@@ -3277,48 +3081,49 @@ def _jac_core(y, I, Iinv, eps):
         g_12,
         g_13,
         g_14,
+        x157,
         x158,
         x159,
         x160,
         x161,
         x162,
-        x163,
         1.0,
+        x163,
         x164,
         x165,
         x166,
         x167,
         x168,
-        x169,
         1.0,
+        x169,
         x170,
         x171,
         x172,
         x173,
         x174,
-        x175,
         1.0,
+        x175,
         x176,
         x177,
         x178,
         x179,
         x180,
-        x181,
         1.0,
+        x181,
         x182,
         x183,
         x184,
         x185,
         x186,
-        x187,
         1.0,
+        x187,
         x188,
         x189,
         x190,
         x191,
         x192,
-        x193,
         1.0,
+        x193,
         x194,
         x195,
         x196,
@@ -3330,8 +3135,8 @@ def _jac_core(y, I, Iinv, eps):
         x202,
         x203,
         x204,
-        x205,
         1.0,
+        x205,
         x206,
         x207,
         x208,
@@ -3343,8 +3148,8 @@ def _jac_core(y, I, Iinv, eps):
         x214,
         x215,
         x216,
-        x217,
         1.0,
+        x217,
         x218,
         x219,
         x220,
@@ -3356,8 +3161,8 @@ def _jac_core(y, I, Iinv, eps):
         x226,
         x227,
         x228,
-        x229,
         1.0,
+        x229,
         x230,
         x231,
         x232,
@@ -3369,8 +3174,8 @@ def _jac_core(y, I, Iinv, eps):
         x238,
         x239,
         x240,
-        x241,
         1.0,
+        x241,
         x242,
         x243,
         x244,
@@ -3382,8 +3187,8 @@ def _jac_core(y, I, Iinv, eps):
         x250,
         x251,
         x252,
-        x253,
         1.0,
+        x253,
         x254,
         x255,
         x256,
@@ -3395,20 +3200,14 @@ def _jac_core(y, I, Iinv, eps):
         x262,
         x263,
         x264,
-        x265,
         1.0,
+        x265,
         x266,
         x267,
         x268,
         x269,
         x270,
         x271,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x272,
         x273,
         x274,
@@ -3421,12 +3220,6 @@ def _jac_core(y, I, Iinv, eps):
         x281,
         x282,
         x283,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x284,
         x285,
         x286,
@@ -3439,12 +3232,6 @@ def _jac_core(y, I, Iinv, eps):
         x293,
         x294,
         x295,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x296,
         x297,
         x298,
@@ -3457,12 +3244,6 @@ def _jac_core(y, I, Iinv, eps):
         x305,
         x306,
         x307,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x308,
         x309,
         x310,
@@ -3475,12 +3256,6 @@ def _jac_core(y, I, Iinv, eps):
         x317,
         x318,
         x319,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x320,
         x321,
         x322,
@@ -3493,18 +3268,47 @@ def _jac_core(y, I, Iinv, eps):
         x329,
         x330,
         x331,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
         x332,
         x333,
         x334,
         x335,
         x336,
         x337,
+        x338,
+        x339,
+        x340,
+        x341,
+        x342,
+        x343,
+        x344,
+        x345,
+        x346,
+        x347,
+        x348,
+        x349,
+        x350,
+        x351,
+        x352,
+        x353,
+        x354,
+        x355,
+        x356,
+        x357,
+        x358,
+        x359,
+        x360,
+        x361,
+        x362,
+        x363,
+        x364,
+        x365,
+        x366,
+        x367,
+        x368,
+        x369,
+        x370,
+        x371,
+        x372,
     )
 
 
@@ -3621,230 +3425,194 @@ def _stage_core(y, I, Iinv, eps):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    x12 = (eps*eps)
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x130 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x131 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x132 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x133 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x134 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x135 = -_nab10_3
-    x140 = W1_0 + x132
-    del x132
-    x141 = W1_1 + x130
-    del x130
-    x142 = W1_2 + x131
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x138 = W1_0 + x131
     del x131
-    x143 = W1_3 + x135
-    del x135
-    x144 = W1_4 + x133
-    del x133
-    x145 = W1_5 + x134
+    x139 = W1_1 + x129
+    del x129
+    x140 = W1_2 + x130
+    del x130
+    x141 = W1_3 + x134
     del x134
-    _nab19_0 = x0 + x6
+    x142 = W1_4 + x132
+    del x132
+    x143 = W1_5 + x133
+    del x133
+    _nab16_0 = x0 + x6
     del x0
-    x146 = W2_0 - _nab19_0
-    del _nab19_0
-    _nab19_1 = x1 + x7
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x147 = W2_1 - _nab19_1
-    del _nab19_1
-    _nab19_2 = x2 + x8
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x148 = W2_2 - _nab19_2
-    del _nab19_2
-    _nab19_3 = x3 + x9
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x149 = W2_3 - _nab19_3
-    del _nab19_3
-    _nab19_4 = x10 + x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x150 = W2_4 - _nab19_4
-    del _nab19_4
-    _nab19_5 = x11 + x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x151 = W2_5 - _nab19_5
-    del _nab19_5
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    x150 = (eps*eps)
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
     _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
     del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
     _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
     del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
     _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
     del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
     _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
     del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
     _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
     del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
     _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
     del _2nab4_1, _Ib5_4, _Ib5_3
-    _br7_0 = W0_1*x8 - W0_2*x7
-    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 - Iinv_03*_adI5_3 - Iinv_04*_adI5_4 - Iinv_05*_adI5_5 + _br7_0
-    del _br7_0
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _adI11_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 - W1_4*_Ib11_5 + W1_5*_Ib11_4 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1 + _Ib1_4*_nab10_5 - _Ib1_5*_nab10_4
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _adI11_1 = W1_0*_Ib11_2 - W1_2*_Ib11_0 + W1_3*_Ib11_5 - W1_5*_Ib11_3 - _Ib1_0*_nab10_2 + _Ib1_2*_nab10_0 - _Ib1_3*_nab10_5 + _Ib1_5*_nab10_3
-    del _Ib1_2, _Ib11_2
-    _adI11_2 = -W1_0*_Ib11_1 + W1_1*_Ib11_0 - W1_3*_Ib11_4 + W1_4*_Ib11_3 + _Ib1_0*_nab10_1 - _Ib1_1*_nab10_0 + _Ib1_3*_nab10_4 - _Ib1_4*_nab10_3
-    del _Ib1_1, _Ib1_0, _Ib11_1, _Ib11_0
-    _adI11_3 = -W1_1*_Ib11_5 + W1_2*_Ib11_4 + _Ib1_4*_nab10_2 - _Ib1_5*_nab10_1
-    _adI11_4 = W1_0*_Ib11_5 - W1_2*_Ib11_3 - _Ib1_3*_nab10_2 + _Ib1_5*_nab10_0
-    del _Ib1_5, _Ib11_5
-    _adI11_5 = -W1_0*_Ib11_4 + W1_1*_Ib11_3 + _Ib1_3*_nab10_1 - _Ib1_4*_nab10_0
-    del _Ib1_4, _Ib1_3, _Ib11_4, _Ib11_3
-    _br13_0 = W1_1*_nab10_2 - W1_2*_nab10_1
-    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 - Iinv_03*_adI11_3 - Iinv_04*_adI11_4 - Iinv_05*_adI11_5 + _br13_0
-    del _br13_0
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - W0_4*_Ib15_5 + W0_5*_Ib15_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _adI15_1 = W0_0*_Ib15_2 - W0_2*_Ib15_0 + W0_3*_Ib15_5 - W0_5*_Ib15_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
-    del _Ib15_2
-    _adI15_2 = -W0_0*_Ib15_1 + W0_1*_Ib15_0 - W0_3*_Ib15_4 + W0_4*_Ib15_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
-    del _Ib15_1, _Ib15_0
-    _adI15_3 = -W0_1*_Ib15_5 + W0_2*_Ib15_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
-    _adI15_4 = W0_0*_Ib15_5 - W0_2*_Ib15_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
-    del _Ib15_5
-    _adI15_5 = -W0_0*_Ib15_4 + W0_1*_Ib15_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
-    del _Ib15_4, _Ib15_3
-    _br17_0 = W0_1*_br3_2 - W0_2*_br3_1
-    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 - Iinv_03*_adI15_3 - Iinv_04*_adI15_4 - Iinv_05*_adI15_5 + _br17_0
-    del _br17_0
-    _top_0 = W1_0*x12 - 0.5*_2nab14_0 - 0.5*_2nab18_0 + (0.5)*_2nab8_0
-    del _2nab8_0, _2nab14_0, _2nab18_0
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI20_0 = -W0_1*_Ib20_2 + W0_2*_Ib20_1 - W0_4*_Ib20_5 + W0_5*_Ib20_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI20_1 = W0_0*_Ib20_2 - W0_2*_Ib20_0 + W0_3*_Ib20_5 - W0_5*_Ib20_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib20_2
-    _adI20_2 = -W0_0*_Ib20_1 + W0_1*_Ib20_0 - W0_3*_Ib20_4 + W0_4*_Ib20_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib20_1, _Ib20_0
-    _adI20_3 = -W0_1*_Ib20_5 + W0_2*_Ib20_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    _adI20_4 = W0_0*_Ib20_5 - W0_2*_Ib20_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib20_5
-    _adI20_5 = -W0_0*_Ib20_4 + W0_1*_Ib20_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib20_4, _Ib20_3
-    _br22_0 = W0_1*W2_2 - W0_2*W2_1
-    _2nab23_0 = -Iinv_00*_adI20_0 - Iinv_01*_adI20_1 - Iinv_02*_adI20_2 - Iinv_03*_adI20_3 - Iinv_04*_adI20_4 - Iinv_05*_adI20_5 + _br22_0
-    del _br22_0
-    x152 = -0.5*_2nab23_0 + _top_0
-    del _top_0, _2nab23_0
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x151 = W1_0*x150 + (0.5)*_2top_0
+    del _2top_0
     _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
-    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 - Iinv_13*_adI5_3 - Iinv_14*_adI5_4 - Iinv_15*_adI5_5 + _br7_1
-    del _br7_1
-    _br13_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
-    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 - Iinv_13*_adI11_3 - Iinv_14*_adI11_4 - Iinv_15*_adI11_5 + _br13_1
-    del _br13_1
-    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
-    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 - Iinv_13*_adI15_3 - Iinv_14*_adI15_4 - Iinv_15*_adI15_5 + _br17_1
-    del _br17_1
-    _top_1 = W1_1*x12 - 0.5*_2nab14_1 - 0.5*_2nab18_1 + (0.5)*_2nab8_1
-    del _2nab8_1, _2nab14_1, _2nab18_1
-    _br22_1 = -W0_0*W2_2 + W0_2*W2_0
-    _2nab23_1 = -Iinv_01*_adI20_0 - Iinv_11*_adI20_1 - Iinv_12*_adI20_2 - Iinv_13*_adI20_3 - Iinv_14*_adI20_4 - Iinv_15*_adI20_5 + _br22_1
-    del _br22_1
-    x153 = -0.5*_2nab23_1 + _top_1
-    del _top_1, _2nab23_1
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x152 = W1_1*x150 + (0.5)*_2top_1
+    del _2top_1
     _br7_2 = W0_0*x7 - W0_1*x6
-    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 - Iinv_23*_adI5_3 - Iinv_24*_adI5_4 - Iinv_25*_adI5_5 + _br7_2
-    del _br7_2
-    _br13_2 = W1_0*_nab10_1 - W1_1*_nab10_0
-    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 - Iinv_23*_adI11_3 - Iinv_24*_adI11_4 - Iinv_25*_adI11_5 + _br13_2
-    del _br13_2
-    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
-    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 - Iinv_23*_adI15_3 - Iinv_24*_adI15_4 - Iinv_25*_adI15_5 + _br17_2
-    del _br17_2
-    _top_2 = W1_2*x12 - 0.5*_2nab14_2 - 0.5*_2nab18_2 + (0.5)*_2nab8_2
-    del _2nab8_2, _2nab14_2, _2nab18_2
-    _br22_2 = W0_0*W2_1 - W0_1*W2_0
-    _2nab23_2 = -Iinv_02*_adI20_0 - Iinv_12*_adI20_1 - Iinv_22*_adI20_2 - Iinv_23*_adI20_3 - Iinv_24*_adI20_4 - Iinv_25*_adI20_5 + _br22_2
-    del _br22_2
-    x154 = -0.5*_2nab23_2 + _top_2
-    del _top_2, _2nab23_2
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x153 = W1_2*x150 + (0.5)*_2top_2
+    del _2top_2
     _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
-    _2nab8_3 = -Iinv_03*_adI5_0 - Iinv_13*_adI5_1 - Iinv_23*_adI5_2 - Iinv_33*_adI5_3 - Iinv_34*_adI5_4 - Iinv_35*_adI5_5 + _br7_3
-    del _br7_3
-    _br13_3 = W1_1*_nab10_5 - W1_2*_nab10_4 + W1_4*_nab10_2 - W1_5*_nab10_1
-    _2nab14_3 = -Iinv_03*_adI11_0 - Iinv_13*_adI11_1 - Iinv_23*_adI11_2 - Iinv_33*_adI11_3 - Iinv_34*_adI11_4 - Iinv_35*_adI11_5 + _br13_3
-    del _br13_3
-    _br17_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
-    _2nab18_3 = -Iinv_03*_adI15_0 - Iinv_13*_adI15_1 - Iinv_23*_adI15_2 - Iinv_33*_adI15_3 - Iinv_34*_adI15_4 - Iinv_35*_adI15_5 + _br17_3
-    del _br17_3
-    _top_3 = W1_3*x12 - 0.5*_2nab14_3 - 0.5*_2nab18_3 + (0.5)*_2nab8_3
-    del _2nab8_3, _2nab14_3, _2nab18_3
-    _br22_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _2nab23_3 = -Iinv_03*_adI20_0 - Iinv_13*_adI20_1 - Iinv_23*_adI20_2 - Iinv_33*_adI20_3 - Iinv_34*_adI20_4 - Iinv_35*_adI20_5 + _br22_3
-    del _br22_3
-    x155 = -0.5*_2nab23_3 + _top_3
-    del _top_3, _2nab23_3
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x154 = W1_3*x150 + (0.5)*_2top_3
+    del _2top_3
     _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
     del _2nab4_0, x8, _2nab4_3, x11
-    _2nab8_4 = -Iinv_04*_adI5_0 - Iinv_14*_adI5_1 - Iinv_24*_adI5_2 - Iinv_34*_adI5_3 - Iinv_44*_adI5_4 - Iinv_45*_adI5_5 + _br7_4
-    del _br7_4
-    _br13_4 = -W1_0*_nab10_5 + W1_2*_nab10_3 - W1_3*_nab10_2 + W1_5*_nab10_0
-    del _nab10_2, _nab10_5
-    _2nab14_4 = -Iinv_04*_adI11_0 - Iinv_14*_adI11_1 - Iinv_24*_adI11_2 - Iinv_34*_adI11_3 - Iinv_44*_adI11_4 - Iinv_45*_adI11_5 + _br13_4
-    del _br13_4
-    _br17_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    del _nab9_2, _nab9_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
     del _br3_2, _br3_5
-    _2nab18_4 = -Iinv_04*_adI15_0 - Iinv_14*_adI15_1 - Iinv_24*_adI15_2 - Iinv_34*_adI15_3 - Iinv_44*_adI15_4 - Iinv_45*_adI15_5 + _br17_4
-    del _br17_4
-    _top_4 = W1_4*x12 - 0.5*_2nab14_4 - 0.5*_2nab18_4 + (0.5)*_2nab8_4
-    del _2nab8_4, _2nab14_4, _2nab18_4
-    _br22_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _2nab23_4 = -Iinv_04*_adI20_0 - Iinv_14*_adI20_1 - Iinv_24*_adI20_2 - Iinv_34*_adI20_3 - Iinv_44*_adI20_4 - Iinv_45*_adI20_5 + _br22_4
-    del _br22_4
-    x156 = -0.5*_2nab23_4 + _top_4
-    del _top_4, _2nab23_4
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x155 = W1_4*x150 + (0.5)*_2top_4
+    del _2top_4
     _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
     del x6, x7, x9, x10
-    _2nab8_5 = -Iinv_05*_adI5_0 - Iinv_15*_adI5_1 - Iinv_25*_adI5_2 - Iinv_35*_adI5_3 - Iinv_45*_adI5_4 - Iinv_55*_adI5_5 + _br7_5
-    del _adI5_0, _adI5_1, _adI5_2, _adI5_3, _adI5_4, _adI5_5, _br7_5
-    _br13_5 = W1_0*_nab10_4 - W1_1*_nab10_3 + W1_3*_nab10_1 - W1_4*_nab10_0
-    del _nab10_1, _nab10_0, _nab10_4, _nab10_3
-    _2nab14_5 = -Iinv_05*_adI11_0 - Iinv_15*_adI11_1 - Iinv_25*_adI11_2 - Iinv_35*_adI11_3 - Iinv_45*_adI11_4 - Iinv_55*_adI11_5 + _br13_5
-    del _adI11_0, _adI11_1, _adI11_2, _adI11_3, _adI11_4, _adI11_5, _br13_5
-    _br17_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
     del _br3_0, _br3_1, _br3_3, _br3_4
-    _2nab18_5 = -Iinv_05*_adI15_0 - Iinv_15*_adI15_1 - Iinv_25*_adI15_2 - Iinv_35*_adI15_3 - Iinv_45*_adI15_4 - Iinv_55*_adI15_5 + _br17_5
-    del _adI15_0, _adI15_1, _adI15_2, _adI15_3, _adI15_4, _adI15_5, _br17_5
-    _top_5 = W1_5*x12 - 0.5*_2nab14_5 - 0.5*_2nab18_5 + (0.5)*_2nab8_5
-    del x12, _2nab8_5, _2nab14_5, _2nab18_5
-    _br22_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _2nab23_5 = -Iinv_05*_adI20_0 - Iinv_15*_adI20_1 - Iinv_25*_adI20_2 - Iinv_35*_adI20_3 - Iinv_45*_adI20_4 - Iinv_55*_adI20_5 + _br22_5
-    del _adI20_0, _adI20_1, _adI20_2, _adI20_3, _adI20_4, _adI20_5, _br22_5
-    x157 = -0.5*_2nab23_5 + _top_5
-    del _top_5, _2nab23_5
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x156 = W1_5*x150 + (0.5)*_2top_5
+    del x150, _2top_5
     return (
         W0_0,
         W0_1,
@@ -3852,6 +3620,8 @@ def _stage_core(y, I, Iinv, eps):
         W0_3,
         W0_4,
         W0_5,
+        x138,
+        x139,
         x140,
         x141,
         x142,
@@ -3862,14 +3632,12 @@ def _stage_core(y, I, Iinv, eps):
         x147,
         x148,
         x149,
-        x150,
         x151,
         x152,
         x153,
         x154,
         x155,
         x156,
-        x157,
     )
 
 
@@ -3992,91 +3760,90 @@ def _stage_jac_core(y, I, Iinv, eps):
     _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
     del x5, _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
     x11 = (0.5)*_2nab4_5
-    x12 = (eps*eps)
-    x13 = -W1_2
-    x14 = -W0_1
-    x15 = -W1_0
-    x16 = -W0_2
-    x17 = -W1_1
-    x18 = -W0_0
-    x19 = -W0_4
-    x20 = -W0_5
-    x21 = -W0_3
-    _d__br3_0__W0_1 = x13
-    x22 = -_d__br3_0__W0_1
+    x12 = -W1_2
+    x13 = -W0_1
+    x14 = -W1_0
+    x15 = -W0_2
+    x16 = -W1_1
+    x17 = -W0_0
+    x18 = -W0_4
+    x19 = -W0_5
+    x20 = -W0_3
+    _d__br3_0__W0_1 = x12
+    x21 = -_d__br3_0__W0_1
     _d__br3_0__W0_2 = W1_1
-    x23 = -_d__br3_0__W0_2
+    x22 = -_d__br3_0__W0_2
     _d__br3_0__W1_1 = W0_2
-    x24 = -_d__br3_0__W1_1
-    _d__br3_0__W1_2 = x14
-    x25 = -_d__br3_0__W1_2
+    x23 = -_d__br3_0__W1_1
+    _d__br3_0__W1_2 = x13
+    x24 = -_d__br3_0__W1_2
     _d__br3_1__W0_0 = W1_2
-    x26 = -_d__br3_1__W0_0
-    _d__br3_1__W0_2 = x15
-    x27 = -_d__br3_1__W0_2
-    _d__br3_1__W1_0 = x16
-    x28 = -_d__br3_1__W1_0
+    x25 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = x14
+    x26 = -_d__br3_1__W0_2
+    _d__br3_1__W1_0 = x15
+    x27 = -_d__br3_1__W1_0
     _d__br3_1__W1_2 = W0_0
-    x29 = -_d__br3_1__W1_2
-    _d__br3_2__W0_0 = x17
-    x30 = -_d__br3_2__W0_0
+    x28 = -_d__br3_1__W1_2
+    _d__br3_2__W0_0 = x16
+    x29 = -_d__br3_2__W0_0
     _d__br3_2__W0_1 = W1_0
-    x31 = -_d__br3_2__W0_1
+    x30 = -_d__br3_2__W0_1
     _d__br3_2__W1_0 = W0_1
-    x32 = -_d__br3_2__W1_0
-    _d__br3_2__W1_1 = x18
-    x33 = -_d__br3_2__W1_1
+    x31 = -_d__br3_2__W1_0
+    _d__br3_2__W1_1 = x17
+    x32 = -_d__br3_2__W1_1
     _d__br3_3__W0_1 = -W1_5
-    x34 = -_d__br3_3__W0_1
+    x33 = -_d__br3_3__W0_1
     _d__br3_3__W0_2 = W1_4
-    x35 = -_d__br3_3__W0_2
-    _d__br3_3__W0_4 = x13
-    del x13
-    x36 = -_d__br3_3__W0_4
+    x34 = -_d__br3_3__W0_2
+    _d__br3_3__W0_4 = x12
+    del x12
+    x35 = -_d__br3_3__W0_4
     _d__br3_3__W0_5 = W1_1
-    x37 = -_d__br3_3__W0_5
+    x36 = -_d__br3_3__W0_5
     _d__br3_3__W1_1 = W0_5
-    x38 = -_d__br3_3__W1_1
-    _d__br3_3__W1_2 = x19
-    x39 = -_d__br3_3__W1_2
+    x37 = -_d__br3_3__W1_1
+    _d__br3_3__W1_2 = x18
+    x38 = -_d__br3_3__W1_2
     _d__br3_3__W1_4 = W0_2
-    x40 = -_d__br3_3__W1_4
-    _d__br3_3__W1_5 = x14
-    x41 = -_d__br3_3__W1_5
+    x39 = -_d__br3_3__W1_4
+    _d__br3_3__W1_5 = x13
+    x40 = -_d__br3_3__W1_5
     _d__br3_4__W0_0 = W1_5
-    x42 = -_d__br3_4__W0_0
+    x41 = -_d__br3_4__W0_0
     _d__br3_4__W0_2 = -W1_3
-    x43 = -_d__br3_4__W0_2
+    x42 = -_d__br3_4__W0_2
     _d__br3_4__W0_3 = W1_2
-    x44 = -_d__br3_4__W0_3
-    _d__br3_4__W0_5 = x15
-    del x15
-    x45 = -_d__br3_4__W0_5
-    _d__br3_4__W1_0 = x20
-    x46 = -_d__br3_4__W1_0
+    x43 = -_d__br3_4__W0_3
+    _d__br3_4__W0_5 = x14
+    del x14
+    x44 = -_d__br3_4__W0_5
+    _d__br3_4__W1_0 = x19
+    x45 = -_d__br3_4__W1_0
     _d__br3_4__W1_2 = W0_3
-    x47 = -_d__br3_4__W1_2
-    _d__br3_4__W1_3 = x16
-    x48 = -_d__br3_4__W1_3
+    x46 = -_d__br3_4__W1_2
+    _d__br3_4__W1_3 = x15
+    x47 = -_d__br3_4__W1_3
     _d__br3_4__W1_5 = W0_0
-    x49 = -_d__br3_4__W1_5
+    x48 = -_d__br3_4__W1_5
     _d__br3_5__W0_0 = -W1_4
-    x50 = -_d__br3_5__W0_0
+    x49 = -_d__br3_5__W0_0
     _d__br3_5__W0_1 = W1_3
-    x51 = -_d__br3_5__W0_1
-    _d__br3_5__W0_3 = x17
-    del x17
-    x52 = -_d__br3_5__W0_3
+    x50 = -_d__br3_5__W0_1
+    _d__br3_5__W0_3 = x16
+    del x16
+    x51 = -_d__br3_5__W0_3
     _d__br3_5__W0_4 = W1_0
-    x53 = -_d__br3_5__W0_4
+    x52 = -_d__br3_5__W0_4
     _d__br3_5__W1_0 = W0_4
-    x54 = -_d__br3_5__W1_0
-    _d__br3_5__W1_1 = x21
-    x55 = -_d__br3_5__W1_1
+    x53 = -_d__br3_5__W1_0
+    _d__br3_5__W1_1 = x20
+    x54 = -_d__br3_5__W1_1
     _d__br3_5__W1_3 = W0_1
-    x56 = -_d__br3_5__W1_3
-    _d__br3_5__W1_4 = x18
-    x57 = -_d__br3_5__W1_4
+    x55 = -_d__br3_5__W1_3
+    _d__br3_5__W1_4 = x17
+    x56 = -_d__br3_5__W1_4
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__Ib0_4__W0_0 = I_04
@@ -4090,18 +3857,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_0 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
     _d__adI0_5__W0_0 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
-    x58 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x26
-    x59 = (0.5)*_d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x30
-    x60 = (0.5)*_d__2nab4_2__W0_0
+    x57 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x25
+    x58 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x29
+    x59 = (0.5)*_d__2nab4_2__W0_0
     _d__2nab4_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
-    x61 = (0.5)*_d__2nab4_3__W0_0
-    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x42
-    x62 = (0.5)*_d__2nab4_4__W0_0
-    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x50
+    x60 = (0.5)*_d__2nab4_3__W0_0
+    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x41
+    x61 = (0.5)*_d__2nab4_4__W0_0
+    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x49
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x63 = (0.5)*_d__2nab4_5__W0_0
+    x62 = (0.5)*_d__2nab4_5__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
@@ -4114,19 +3881,19 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_3__W0_1 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
     _d__adI0_4__W0_1 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
     _d__adI0_5__W0_1 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
-    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x22
-    x64 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x21
+    x63 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
-    x65 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x31
-    x66 = (0.5)*_d__2nab4_2__W0_1
-    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x34
-    x67 = (0.5)*_d__2nab4_3__W0_1
+    x64 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x30
+    x65 = (0.5)*_d__2nab4_2__W0_1
+    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x33
+    x66 = (0.5)*_d__2nab4_3__W0_1
     _d__2nab4_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
-    x68 = (0.5)*_d__2nab4_4__W0_1
-    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x51
+    x67 = (0.5)*_d__2nab4_4__W0_1
+    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x50
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x69 = (0.5)*_d__2nab4_5__W0_1
+    x68 = (0.5)*_d__2nab4_5__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
@@ -4139,19 +3906,19 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_3__W0_2 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
     _d__adI0_4__W0_2 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
     _d__adI0_5__W0_2 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
-    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x23
-    x70 = (0.5)*_d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x27
-    x71 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x22
+    x69 = (0.5)*_d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x26
+    x70 = (0.5)*_d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
-    x72 = (0.5)*_d__2nab4_2__W0_2
-    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x35
-    x73 = (0.5)*_d__2nab4_3__W0_2
-    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x43
-    x74 = (0.5)*_d__2nab4_4__W0_2
+    x71 = (0.5)*_d__2nab4_2__W0_2
+    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x34
+    x72 = (0.5)*_d__2nab4_3__W0_2
+    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x42
+    x73 = (0.5)*_d__2nab4_4__W0_2
     _d__2nab4_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x75 = (0.5)*_d__2nab4_5__W0_2
+    x74 = (0.5)*_d__2nab4_5__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
@@ -4165,18 +3932,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_3 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
     _d__adI0_5__W0_3 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
     _d__2nab4_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
-    x76 = (0.5)*_d__2nab4_0__W0_3
+    x75 = (0.5)*_d__2nab4_0__W0_3
     _d__2nab4_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
-    x77 = (0.5)*_d__2nab4_1__W0_3
+    x76 = (0.5)*_d__2nab4_1__W0_3
     _d__2nab4_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
-    x78 = (0.5)*_d__2nab4_2__W0_3
+    x77 = (0.5)*_d__2nab4_2__W0_3
     _d__2nab4_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
-    x79 = (0.5)*_d__2nab4_3__W0_3
-    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x44
-    x80 = (0.5)*_d__2nab4_4__W0_3
-    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x52
+    x78 = (0.5)*_d__2nab4_3__W0_3
+    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x43
+    x79 = (0.5)*_d__2nab4_4__W0_3
+    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x51
     del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x81 = (0.5)*_d__2nab4_5__W0_3
+    x80 = (0.5)*_d__2nab4_5__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
@@ -4190,18 +3957,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_4 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
     _d__adI0_5__W0_4 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
     _d__2nab4_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
-    x82 = (0.5)*_d__2nab4_0__W0_4
+    x81 = (0.5)*_d__2nab4_0__W0_4
     _d__2nab4_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
-    x83 = (0.5)*_d__2nab4_1__W0_4
+    x82 = (0.5)*_d__2nab4_1__W0_4
     _d__2nab4_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
-    x84 = (0.5)*_d__2nab4_2__W0_4
-    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x36
-    x85 = (0.5)*_d__2nab4_3__W0_4
+    x83 = (0.5)*_d__2nab4_2__W0_4
+    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x35
+    x84 = (0.5)*_d__2nab4_3__W0_4
     _d__2nab4_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
-    x86 = (0.5)*_d__2nab4_4__W0_4
-    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x53
+    x85 = (0.5)*_d__2nab4_4__W0_4
+    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x52
     del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x87 = (0.5)*_d__2nab4_5__W0_4
+    x86 = (0.5)*_d__2nab4_5__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
@@ -4215,18 +3982,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W0_5 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
     _d__adI0_5__W0_5 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
     _d__2nab4_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
-    x88 = (0.5)*_d__2nab4_0__W0_5
+    x87 = (0.5)*_d__2nab4_0__W0_5
     _d__2nab4_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
-    x89 = (0.5)*_d__2nab4_1__W0_5
+    x88 = (0.5)*_d__2nab4_1__W0_5
     _d__2nab4_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
-    x90 = (0.5)*_d__2nab4_2__W0_5
-    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x37
-    x91 = (0.5)*_d__2nab4_3__W0_5
-    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x45
-    x92 = (0.5)*_d__2nab4_4__W0_5
+    x89 = (0.5)*_d__2nab4_2__W0_5
+    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x36
+    x90 = (0.5)*_d__2nab4_3__W0_5
+    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x44
+    x91 = (0.5)*_d__2nab4_4__W0_5
     _d__2nab4_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
     del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x93 = (0.5)*_d__2nab4_5__W0_5
+    x92 = (0.5)*_d__2nab4_5__W0_5
     _d__Ib1_1__W1_0 = I_01
     _d__Ib1_2__W1_0 = I_02
     _d__Ib1_4__W1_0 = I_04
@@ -4240,18 +4007,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_0 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
     _d__adI0_5__W1_0 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
     _d__2nab4_0__W1_0 = -Iinv_00*_d__adI0_0__W1_0 - Iinv_01*_d__adI0_1__W1_0 - Iinv_02*_d__adI0_2__W1_0 - Iinv_03*_d__adI0_3__W1_0 - Iinv_04*_d__adI0_4__W1_0 - Iinv_05*_d__adI0_5__W1_0
-    x94 = (0.5)*_d__2nab4_0__W1_0
-    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x28
-    x95 = (0.5)*_d__2nab4_1__W1_0
-    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x32
-    x96 = (0.5)*_d__2nab4_2__W1_0
+    x93 = (0.5)*_d__2nab4_0__W1_0
+    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x27
+    x94 = (0.5)*_d__2nab4_1__W1_0
+    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x31
+    x95 = (0.5)*_d__2nab4_2__W1_0
     _d__2nab4_3__W1_0 = -Iinv_03*_d__adI0_0__W1_0 - Iinv_13*_d__adI0_1__W1_0 - Iinv_23*_d__adI0_2__W1_0 - Iinv_33*_d__adI0_3__W1_0 - Iinv_34*_d__adI0_4__W1_0 - Iinv_35*_d__adI0_5__W1_0
-    x97 = (0.5)*_d__2nab4_3__W1_0
-    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x46
-    x98 = (0.5)*_d__2nab4_4__W1_0
-    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x54
+    x96 = (0.5)*_d__2nab4_3__W1_0
+    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x45
+    x97 = (0.5)*_d__2nab4_4__W1_0
+    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x53
     del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0
-    x99 = (0.5)*_d__2nab4_5__W1_0
+    x98 = (0.5)*_d__2nab4_5__W1_0
     _d__Ib1_1__W1_1 = I_11
     _d__Ib1_2__W1_1 = I_12
     _d__Ib1_4__W1_1 = I_14
@@ -4264,19 +4031,19 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_3__W1_1 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
     _d__adI0_4__W1_1 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
     _d__adI0_5__W1_1 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
-    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x24
-    x100 = (0.5)*_d__2nab4_0__W1_1
+    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x23
+    x99 = (0.5)*_d__2nab4_0__W1_1
     _d__2nab4_1__W1_1 = -Iinv_01*_d__adI0_0__W1_1 - Iinv_11*_d__adI0_1__W1_1 - Iinv_12*_d__adI0_2__W1_1 - Iinv_13*_d__adI0_3__W1_1 - Iinv_14*_d__adI0_4__W1_1 - Iinv_15*_d__adI0_5__W1_1
-    x101 = (0.5)*_d__2nab4_1__W1_1
-    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x33
-    x102 = (0.5)*_d__2nab4_2__W1_1
-    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x38
-    x103 = (0.5)*_d__2nab4_3__W1_1
+    x100 = (0.5)*_d__2nab4_1__W1_1
+    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x32
+    x101 = (0.5)*_d__2nab4_2__W1_1
+    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x37
+    x102 = (0.5)*_d__2nab4_3__W1_1
     _d__2nab4_4__W1_1 = -Iinv_04*_d__adI0_0__W1_1 - Iinv_14*_d__adI0_1__W1_1 - Iinv_24*_d__adI0_2__W1_1 - Iinv_34*_d__adI0_3__W1_1 - Iinv_44*_d__adI0_4__W1_1 - Iinv_45*_d__adI0_5__W1_1
-    x104 = (0.5)*_d__2nab4_4__W1_1
-    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x55
+    x103 = (0.5)*_d__2nab4_4__W1_1
+    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x54
     del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1
-    x105 = (0.5)*_d__2nab4_5__W1_1
+    x104 = (0.5)*_d__2nab4_5__W1_1
     _d__Ib1_1__W1_2 = I_12
     _d__Ib1_2__W1_2 = I_22
     _d__Ib1_4__W1_2 = I_24
@@ -4289,19 +4056,19 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_3__W1_2 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
     _d__adI0_4__W1_2 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
     _d__adI0_5__W1_2 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
-    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x25
-    x106 = (0.5)*_d__2nab4_0__W1_2
-    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x29
-    x107 = (0.5)*_d__2nab4_1__W1_2
+    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x24
+    x105 = (0.5)*_d__2nab4_0__W1_2
+    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x28
+    x106 = (0.5)*_d__2nab4_1__W1_2
     _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2 - Iinv_23*_d__adI0_3__W1_2 - Iinv_24*_d__adI0_4__W1_2 - Iinv_25*_d__adI0_5__W1_2
-    x108 = (0.5)*_d__2nab4_2__W1_2
-    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x39
-    x109 = (0.5)*_d__2nab4_3__W1_2
-    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x47
-    x110 = (0.5)*_d__2nab4_4__W1_2
+    x107 = (0.5)*_d__2nab4_2__W1_2
+    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x38
+    x108 = (0.5)*_d__2nab4_3__W1_2
+    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x46
+    x109 = (0.5)*_d__2nab4_4__W1_2
     _d__2nab4_5__W1_2 = -Iinv_05*_d__adI0_0__W1_2 - Iinv_15*_d__adI0_1__W1_2 - Iinv_25*_d__adI0_2__W1_2 - Iinv_35*_d__adI0_3__W1_2 - Iinv_45*_d__adI0_4__W1_2 - Iinv_55*_d__adI0_5__W1_2
     del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
-    x111 = (0.5)*_d__2nab4_5__W1_2
+    x110 = (0.5)*_d__2nab4_5__W1_2
     _d__Ib1_1__W1_3 = I_13
     _d__Ib1_2__W1_3 = I_23
     _d__Ib1_4__W1_3 = I_34
@@ -4315,18 +4082,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_3 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
     _d__adI0_5__W1_3 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
     _d__2nab4_0__W1_3 = -Iinv_00*_d__adI0_0__W1_3 - Iinv_01*_d__adI0_1__W1_3 - Iinv_02*_d__adI0_2__W1_3 - Iinv_03*_d__adI0_3__W1_3 - Iinv_04*_d__adI0_4__W1_3 - Iinv_05*_d__adI0_5__W1_3
-    x112 = (0.5)*_d__2nab4_0__W1_3
+    x111 = (0.5)*_d__2nab4_0__W1_3
     _d__2nab4_1__W1_3 = -Iinv_01*_d__adI0_0__W1_3 - Iinv_11*_d__adI0_1__W1_3 - Iinv_12*_d__adI0_2__W1_3 - Iinv_13*_d__adI0_3__W1_3 - Iinv_14*_d__adI0_4__W1_3 - Iinv_15*_d__adI0_5__W1_3
-    x113 = (0.5)*_d__2nab4_1__W1_3
+    x112 = (0.5)*_d__2nab4_1__W1_3
     _d__2nab4_2__W1_3 = -Iinv_02*_d__adI0_0__W1_3 - Iinv_12*_d__adI0_1__W1_3 - Iinv_22*_d__adI0_2__W1_3 - Iinv_23*_d__adI0_3__W1_3 - Iinv_24*_d__adI0_4__W1_3 - Iinv_25*_d__adI0_5__W1_3
-    x114 = (0.5)*_d__2nab4_2__W1_3
+    x113 = (0.5)*_d__2nab4_2__W1_3
     _d__2nab4_3__W1_3 = -Iinv_03*_d__adI0_0__W1_3 - Iinv_13*_d__adI0_1__W1_3 - Iinv_23*_d__adI0_2__W1_3 - Iinv_33*_d__adI0_3__W1_3 - Iinv_34*_d__adI0_4__W1_3 - Iinv_35*_d__adI0_5__W1_3
-    x115 = (0.5)*_d__2nab4_3__W1_3
-    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x48
-    x116 = (0.5)*_d__2nab4_4__W1_3
-    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x56
+    x114 = (0.5)*_d__2nab4_3__W1_3
+    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x47
+    x115 = (0.5)*_d__2nab4_4__W1_3
+    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x55
     del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3
-    x117 = (0.5)*_d__2nab4_5__W1_3
+    x116 = (0.5)*_d__2nab4_5__W1_3
     _d__Ib1_1__W1_4 = I_14
     _d__Ib1_2__W1_4 = I_24
     _d__Ib1_4__W1_4 = I_44
@@ -4340,18 +4107,18 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_4 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
     _d__adI0_5__W1_4 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
     _d__2nab4_0__W1_4 = -Iinv_00*_d__adI0_0__W1_4 - Iinv_01*_d__adI0_1__W1_4 - Iinv_02*_d__adI0_2__W1_4 - Iinv_03*_d__adI0_3__W1_4 - Iinv_04*_d__adI0_4__W1_4 - Iinv_05*_d__adI0_5__W1_4
-    x118 = (0.5)*_d__2nab4_0__W1_4
+    x117 = (0.5)*_d__2nab4_0__W1_4
     _d__2nab4_1__W1_4 = -Iinv_01*_d__adI0_0__W1_4 - Iinv_11*_d__adI0_1__W1_4 - Iinv_12*_d__adI0_2__W1_4 - Iinv_13*_d__adI0_3__W1_4 - Iinv_14*_d__adI0_4__W1_4 - Iinv_15*_d__adI0_5__W1_4
-    x119 = (0.5)*_d__2nab4_1__W1_4
+    x118 = (0.5)*_d__2nab4_1__W1_4
     _d__2nab4_2__W1_4 = -Iinv_02*_d__adI0_0__W1_4 - Iinv_12*_d__adI0_1__W1_4 - Iinv_22*_d__adI0_2__W1_4 - Iinv_23*_d__adI0_3__W1_4 - Iinv_24*_d__adI0_4__W1_4 - Iinv_25*_d__adI0_5__W1_4
-    x120 = (0.5)*_d__2nab4_2__W1_4
-    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x40
-    x121 = (0.5)*_d__2nab4_3__W1_4
+    x119 = (0.5)*_d__2nab4_2__W1_4
+    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x39
+    x120 = (0.5)*_d__2nab4_3__W1_4
     _d__2nab4_4__W1_4 = -Iinv_04*_d__adI0_0__W1_4 - Iinv_14*_d__adI0_1__W1_4 - Iinv_24*_d__adI0_2__W1_4 - Iinv_34*_d__adI0_3__W1_4 - Iinv_44*_d__adI0_4__W1_4 - Iinv_45*_d__adI0_5__W1_4
-    x122 = (0.5)*_d__2nab4_4__W1_4
-    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x57
+    x121 = (0.5)*_d__2nab4_4__W1_4
+    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x56
     del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4
-    x123 = (0.5)*_d__2nab4_5__W1_4
+    x122 = (0.5)*_d__2nab4_5__W1_4
     _d__Ib1_1__W1_5 = I_15
     _d__Ib1_2__W1_5 = I_25
     _d__Ib1_4__W1_5 = I_45
@@ -4365,2255 +4132,2096 @@ def _stage_jac_core(y, I, Iinv, eps):
     _d__adI0_4__W1_5 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
     _d__adI0_5__W1_5 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
     _d__2nab4_0__W1_5 = -Iinv_00*_d__adI0_0__W1_5 - Iinv_01*_d__adI0_1__W1_5 - Iinv_02*_d__adI0_2__W1_5 - Iinv_03*_d__adI0_3__W1_5 - Iinv_04*_d__adI0_4__W1_5 - Iinv_05*_d__adI0_5__W1_5
-    x124 = (0.5)*_d__2nab4_0__W1_5
+    x123 = (0.5)*_d__2nab4_0__W1_5
     _d__2nab4_1__W1_5 = -Iinv_01*_d__adI0_0__W1_5 - Iinv_11*_d__adI0_1__W1_5 - Iinv_12*_d__adI0_2__W1_5 - Iinv_13*_d__adI0_3__W1_5 - Iinv_14*_d__adI0_4__W1_5 - Iinv_15*_d__adI0_5__W1_5
-    x125 = (0.5)*_d__2nab4_1__W1_5
+    x124 = (0.5)*_d__2nab4_1__W1_5
     _d__2nab4_2__W1_5 = -Iinv_02*_d__adI0_0__W1_5 - Iinv_12*_d__adI0_1__W1_5 - Iinv_22*_d__adI0_2__W1_5 - Iinv_23*_d__adI0_3__W1_5 - Iinv_24*_d__adI0_4__W1_5 - Iinv_25*_d__adI0_5__W1_5
-    x126 = (0.5)*_d__2nab4_2__W1_5
-    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x41
-    x127 = (0.5)*_d__2nab4_3__W1_5
-    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x49
-    x128 = (0.5)*_d__2nab4_4__W1_5
+    x125 = (0.5)*_d__2nab4_2__W1_5
+    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x40
+    x126 = (0.5)*_d__2nab4_3__W1_5
+    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x48
+    x127 = (0.5)*_d__2nab4_4__W1_5
     _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
-    x129 = (0.5)*_d__2nab4_5__W1_5
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
-    _adI9_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
-    _adI9_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
-    _adI9_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
-    _adI9_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
-    _adI9_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2 - Iinv_13*_adI9_3 - Iinv_14*_adI9_4 - Iinv_15*_adI9_5
-    x130 = -_nab10_1
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2 - Iinv_23*_adI9_3 - Iinv_24*_adI9_4 - Iinv_25*_adI9_5
-    x131 = -_nab10_2
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2 - Iinv_03*_adI9_3 - Iinv_04*_adI9_4 - Iinv_05*_adI9_5
-    x132 = -_nab10_0
-    _nab10_4 = -Iinv_04*_adI9_0 - Iinv_14*_adI9_1 - Iinv_24*_adI9_2 - Iinv_34*_adI9_3 - Iinv_44*_adI9_4 - Iinv_45*_adI9_5
-    x133 = -_nab10_4
-    _nab10_5 = -Iinv_05*_adI9_0 - Iinv_15*_adI9_1 - Iinv_25*_adI9_2 - Iinv_35*_adI9_3 - Iinv_45*_adI9_4 - Iinv_55*_adI9_5
-    x134 = -_nab10_5
-    _nab10_3 = -Iinv_03*_adI9_0 - Iinv_13*_adI9_1 - Iinv_23*_adI9_2 - Iinv_33*_adI9_3 - Iinv_34*_adI9_4 - Iinv_35*_adI9_5
-    del _adI9_0, _adI9_1, _adI9_2, _adI9_3, _adI9_4, _adI9_5
-    x135 = -_nab10_3
-    x136 = -x12
-    del x12
-    x137 = -W2_1
-    x138 = -W2_2
-    x139 = -W2_0
+    x128 = (0.5)*_d__2nab4_5__W1_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x135 = -W2_1
+    x136 = -W2_2
+    x137 = -W2_0
+    x150 = (eps*eps)
     _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
     _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
     _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
     _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
     _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
     _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
-    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2 + I_13*_nab10_3 + I_14*_nab10_4 + I_15*_nab10_5
-    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2 + I_23*_nab10_3 + I_24*_nab10_4 + I_25*_nab10_5
-    _Ib11_4 = I_04*_nab10_0 + I_14*_nab10_1 + I_24*_nab10_2 + I_34*_nab10_3 + I_44*_nab10_4 + I_45*_nab10_5
-    _Ib11_5 = I_05*_nab10_0 + I_15*_nab10_1 + I_25*_nab10_2 + I_35*_nab10_3 + I_45*_nab10_4 + I_55*_nab10_5
-    _Ib11_0 = I_00*_nab10_0 + I_01*_nab10_1 + I_02*_nab10_2 + I_03*_nab10_3 + I_04*_nab10_4 + I_05*_nab10_5
-    _Ib11_3 = I_03*_nab10_0 + I_13*_nab10_1 + I_23*_nab10_2 + I_33*_nab10_3 + I_34*_nab10_4 + I_35*_nab10_5
-    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
-    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
-    _Ib15_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
-    _Ib15_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
-    _Ib15_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
-    _Ib15_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
-    _Ib20_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib20_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib20_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib20_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib20_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib20_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
-    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
-    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
-    _d__adI9_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
-    _d__adI9_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
-    _d__adI9_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
-    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0 - Iinv_03*_d__adI9_3__W0_0 - Iinv_04*_d__adI9_4__W0_0 - Iinv_05*_d__adI9_5__W0_0
-    x158 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
-    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
-    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
-    _d__adI9_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
-    _d__adI9_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
-    _d__adI9_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
-    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1 - Iinv_03*_d__adI9_3__W0_1 - Iinv_04*_d__adI9_4__W0_1 - Iinv_05*_d__adI9_5__W0_1
-    x159 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
-    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
-    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
-    _d__adI9_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
-    _d__adI9_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
-    _d__adI9_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
-    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2 - Iinv_03*_d__adI9_3__W0_2 - Iinv_04*_d__adI9_4__W0_2 - Iinv_05*_d__adI9_5__W0_2
-    x160 = -_d__nab10_0__W0_2
-    _d__adI9_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
-    _d__adI9_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
-    _d__adI9_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
-    _d__adI9_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
-    _d__adI9_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
-    _d__adI9_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
-    _d__nab10_0__W0_3 = -Iinv_00*_d__adI9_0__W0_3 - Iinv_01*_d__adI9_1__W0_3 - Iinv_02*_d__adI9_2__W0_3 - Iinv_03*_d__adI9_3__W0_3 - Iinv_04*_d__adI9_4__W0_3 - Iinv_05*_d__adI9_5__W0_3
-    x161 = -_d__nab10_0__W0_3
-    _d__adI9_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
-    _d__adI9_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
-    _d__adI9_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
-    _d__adI9_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
-    _d__adI9_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
-    _d__adI9_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
-    _d__nab10_0__W0_4 = -Iinv_00*_d__adI9_0__W0_4 - Iinv_01*_d__adI9_1__W0_4 - Iinv_02*_d__adI9_2__W0_4 - Iinv_03*_d__adI9_3__W0_4 - Iinv_04*_d__adI9_4__W0_4 - Iinv_05*_d__adI9_5__W0_4
-    x162 = -_d__nab10_0__W0_4
-    _d__adI9_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
-    _d__adI9_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
-    _d__adI9_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
-    _d__adI9_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
-    _d__adI9_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
-    _d__adI9_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
-    _d__nab10_0__W0_5 = -Iinv_00*_d__adI9_0__W0_5 - Iinv_01*_d__adI9_1__W0_5 - Iinv_02*_d__adI9_2__W0_5 - Iinv_03*_d__adI9_3__W0_5 - Iinv_04*_d__adI9_4__W0_5 - Iinv_05*_d__adI9_5__W0_5
-    x163 = -_d__nab10_0__W0_5
-    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0 - Iinv_13*_d__adI9_3__W0_0 - Iinv_14*_d__adI9_4__W0_0 - Iinv_15*_d__adI9_5__W0_0
-    x164 = -_d__nab10_1__W0_0
-    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1 - Iinv_13*_d__adI9_3__W0_1 - Iinv_14*_d__adI9_4__W0_1 - Iinv_15*_d__adI9_5__W0_1
-    x165 = -_d__nab10_1__W0_1
-    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2 - Iinv_13*_d__adI9_3__W0_2 - Iinv_14*_d__adI9_4__W0_2 - Iinv_15*_d__adI9_5__W0_2
-    x166 = -_d__nab10_1__W0_2
-    _d__nab10_1__W0_3 = -Iinv_01*_d__adI9_0__W0_3 - Iinv_11*_d__adI9_1__W0_3 - Iinv_12*_d__adI9_2__W0_3 - Iinv_13*_d__adI9_3__W0_3 - Iinv_14*_d__adI9_4__W0_3 - Iinv_15*_d__adI9_5__W0_3
-    x167 = -_d__nab10_1__W0_3
-    _d__nab10_1__W0_4 = -Iinv_01*_d__adI9_0__W0_4 - Iinv_11*_d__adI9_1__W0_4 - Iinv_12*_d__adI9_2__W0_4 - Iinv_13*_d__adI9_3__W0_4 - Iinv_14*_d__adI9_4__W0_4 - Iinv_15*_d__adI9_5__W0_4
-    x168 = -_d__nab10_1__W0_4
-    _d__nab10_1__W0_5 = -Iinv_01*_d__adI9_0__W0_5 - Iinv_11*_d__adI9_1__W0_5 - Iinv_12*_d__adI9_2__W0_5 - Iinv_13*_d__adI9_3__W0_5 - Iinv_14*_d__adI9_4__W0_5 - Iinv_15*_d__adI9_5__W0_5
-    x169 = -_d__nab10_1__W0_5
-    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0 - Iinv_23*_d__adI9_3__W0_0 - Iinv_24*_d__adI9_4__W0_0 - Iinv_25*_d__adI9_5__W0_0
-    x170 = -_d__nab10_2__W0_0
-    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1 - Iinv_23*_d__adI9_3__W0_1 - Iinv_24*_d__adI9_4__W0_1 - Iinv_25*_d__adI9_5__W0_1
-    x171 = -_d__nab10_2__W0_1
-    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2 - Iinv_23*_d__adI9_3__W0_2 - Iinv_24*_d__adI9_4__W0_2 - Iinv_25*_d__adI9_5__W0_2
-    x172 = -_d__nab10_2__W0_2
-    _d__nab10_2__W0_3 = -Iinv_02*_d__adI9_0__W0_3 - Iinv_12*_d__adI9_1__W0_3 - Iinv_22*_d__adI9_2__W0_3 - Iinv_23*_d__adI9_3__W0_3 - Iinv_24*_d__adI9_4__W0_3 - Iinv_25*_d__adI9_5__W0_3
-    x173 = -_d__nab10_2__W0_3
-    _d__nab10_2__W0_4 = -Iinv_02*_d__adI9_0__W0_4 - Iinv_12*_d__adI9_1__W0_4 - Iinv_22*_d__adI9_2__W0_4 - Iinv_23*_d__adI9_3__W0_4 - Iinv_24*_d__adI9_4__W0_4 - Iinv_25*_d__adI9_5__W0_4
-    x174 = -_d__nab10_2__W0_4
-    _d__nab10_2__W0_5 = -Iinv_02*_d__adI9_0__W0_5 - Iinv_12*_d__adI9_1__W0_5 - Iinv_22*_d__adI9_2__W0_5 - Iinv_23*_d__adI9_3__W0_5 - Iinv_24*_d__adI9_4__W0_5 - Iinv_25*_d__adI9_5__W0_5
-    x175 = -_d__nab10_2__W0_5
-    _d__nab10_3__W0_0 = -Iinv_03*_d__adI9_0__W0_0 - Iinv_13*_d__adI9_1__W0_0 - Iinv_23*_d__adI9_2__W0_0 - Iinv_33*_d__adI9_3__W0_0 - Iinv_34*_d__adI9_4__W0_0 - Iinv_35*_d__adI9_5__W0_0
-    x176 = -_d__nab10_3__W0_0
-    _d__nab10_3__W0_1 = -Iinv_03*_d__adI9_0__W0_1 - Iinv_13*_d__adI9_1__W0_1 - Iinv_23*_d__adI9_2__W0_1 - Iinv_33*_d__adI9_3__W0_1 - Iinv_34*_d__adI9_4__W0_1 - Iinv_35*_d__adI9_5__W0_1
-    x177 = -_d__nab10_3__W0_1
-    _d__nab10_3__W0_2 = -Iinv_03*_d__adI9_0__W0_2 - Iinv_13*_d__adI9_1__W0_2 - Iinv_23*_d__adI9_2__W0_2 - Iinv_33*_d__adI9_3__W0_2 - Iinv_34*_d__adI9_4__W0_2 - Iinv_35*_d__adI9_5__W0_2
-    x178 = -_d__nab10_3__W0_2
-    _d__nab10_3__W0_3 = -Iinv_03*_d__adI9_0__W0_3 - Iinv_13*_d__adI9_1__W0_3 - Iinv_23*_d__adI9_2__W0_3 - Iinv_33*_d__adI9_3__W0_3 - Iinv_34*_d__adI9_4__W0_3 - Iinv_35*_d__adI9_5__W0_3
-    x179 = -_d__nab10_3__W0_3
-    _d__nab10_3__W0_4 = -Iinv_03*_d__adI9_0__W0_4 - Iinv_13*_d__adI9_1__W0_4 - Iinv_23*_d__adI9_2__W0_4 - Iinv_33*_d__adI9_3__W0_4 - Iinv_34*_d__adI9_4__W0_4 - Iinv_35*_d__adI9_5__W0_4
-    x180 = -_d__nab10_3__W0_4
-    _d__nab10_3__W0_5 = -Iinv_03*_d__adI9_0__W0_5 - Iinv_13*_d__adI9_1__W0_5 - Iinv_23*_d__adI9_2__W0_5 - Iinv_33*_d__adI9_3__W0_5 - Iinv_34*_d__adI9_4__W0_5 - Iinv_35*_d__adI9_5__W0_5
-    x181 = -_d__nab10_3__W0_5
-    _d__nab10_4__W0_0 = -Iinv_04*_d__adI9_0__W0_0 - Iinv_14*_d__adI9_1__W0_0 - Iinv_24*_d__adI9_2__W0_0 - Iinv_34*_d__adI9_3__W0_0 - Iinv_44*_d__adI9_4__W0_0 - Iinv_45*_d__adI9_5__W0_0
-    x182 = -_d__nab10_4__W0_0
-    _d__nab10_4__W0_1 = -Iinv_04*_d__adI9_0__W0_1 - Iinv_14*_d__adI9_1__W0_1 - Iinv_24*_d__adI9_2__W0_1 - Iinv_34*_d__adI9_3__W0_1 - Iinv_44*_d__adI9_4__W0_1 - Iinv_45*_d__adI9_5__W0_1
-    x183 = -_d__nab10_4__W0_1
-    _d__nab10_4__W0_2 = -Iinv_04*_d__adI9_0__W0_2 - Iinv_14*_d__adI9_1__W0_2 - Iinv_24*_d__adI9_2__W0_2 - Iinv_34*_d__adI9_3__W0_2 - Iinv_44*_d__adI9_4__W0_2 - Iinv_45*_d__adI9_5__W0_2
-    x184 = -_d__nab10_4__W0_2
-    _d__nab10_4__W0_3 = -Iinv_04*_d__adI9_0__W0_3 - Iinv_14*_d__adI9_1__W0_3 - Iinv_24*_d__adI9_2__W0_3 - Iinv_34*_d__adI9_3__W0_3 - Iinv_44*_d__adI9_4__W0_3 - Iinv_45*_d__adI9_5__W0_3
-    x185 = -_d__nab10_4__W0_3
-    _d__nab10_4__W0_4 = -Iinv_04*_d__adI9_0__W0_4 - Iinv_14*_d__adI9_1__W0_4 - Iinv_24*_d__adI9_2__W0_4 - Iinv_34*_d__adI9_3__W0_4 - Iinv_44*_d__adI9_4__W0_4 - Iinv_45*_d__adI9_5__W0_4
-    x186 = -_d__nab10_4__W0_4
-    _d__nab10_4__W0_5 = -Iinv_04*_d__adI9_0__W0_5 - Iinv_14*_d__adI9_1__W0_5 - Iinv_24*_d__adI9_2__W0_5 - Iinv_34*_d__adI9_3__W0_5 - Iinv_44*_d__adI9_4__W0_5 - Iinv_45*_d__adI9_5__W0_5
-    x187 = -_d__nab10_4__W0_5
-    _d__nab10_5__W0_0 = -Iinv_05*_d__adI9_0__W0_0 - Iinv_15*_d__adI9_1__W0_0 - Iinv_25*_d__adI9_2__W0_0 - Iinv_35*_d__adI9_3__W0_0 - Iinv_45*_d__adI9_4__W0_0 - Iinv_55*_d__adI9_5__W0_0
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x188 = -_d__nab10_5__W0_0
-    _d__nab10_5__W0_1 = -Iinv_05*_d__adI9_0__W0_1 - Iinv_15*_d__adI9_1__W0_1 - Iinv_25*_d__adI9_2__W0_1 - Iinv_35*_d__adI9_3__W0_1 - Iinv_45*_d__adI9_4__W0_1 - Iinv_55*_d__adI9_5__W0_1
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x189 = -_d__nab10_5__W0_1
-    _d__nab10_5__W0_2 = -Iinv_05*_d__adI9_0__W0_2 - Iinv_15*_d__adI9_1__W0_2 - Iinv_25*_d__adI9_2__W0_2 - Iinv_35*_d__adI9_3__W0_2 - Iinv_45*_d__adI9_4__W0_2 - Iinv_55*_d__adI9_5__W0_2
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x190 = -_d__nab10_5__W0_2
-    _d__nab10_5__W0_3 = -Iinv_05*_d__adI9_0__W0_3 - Iinv_15*_d__adI9_1__W0_3 - Iinv_25*_d__adI9_2__W0_3 - Iinv_35*_d__adI9_3__W0_3 - Iinv_45*_d__adI9_4__W0_3 - Iinv_55*_d__adI9_5__W0_3
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x191 = -_d__nab10_5__W0_3
-    _d__nab10_5__W0_4 = -Iinv_05*_d__adI9_0__W0_4 - Iinv_15*_d__adI9_1__W0_4 - Iinv_25*_d__adI9_2__W0_4 - Iinv_35*_d__adI9_3__W0_4 - Iinv_45*_d__adI9_4__W0_4 - Iinv_55*_d__adI9_5__W0_4
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x192 = -_d__nab10_5__W0_4
-    _d__nab10_5__W0_5 = -Iinv_05*_d__adI9_0__W0_5 - Iinv_15*_d__adI9_1__W0_5 - Iinv_25*_d__adI9_2__W0_5 - Iinv_35*_d__adI9_3__W0_5 - Iinv_45*_d__adI9_4__W0_5 - Iinv_55*_d__adI9_5__W0_5
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x193 = -_d__nab10_5__W0_5
-    _d__nab19_0__W0_0 = x58
-    x194 = -_d__nab19_0__W0_0
-    del _d__nab19_0__W0_0
-    _d__nab19_0__W0_1 = x22 + x64
-    del x22
-    x195 = -_d__nab19_0__W0_1
-    del _d__nab19_0__W0_1
-    _d__nab19_0__W0_2 = x23 + x70
-    del x23
-    x196 = -_d__nab19_0__W0_2
-    del _d__nab19_0__W0_2
-    _d__nab19_0__W0_3 = x76
-    x197 = -_d__nab19_0__W0_3
-    del _d__nab19_0__W0_3
-    _d__nab19_0__W0_4 = x82
-    x198 = -_d__nab19_0__W0_4
-    del _d__nab19_0__W0_4
-    _d__nab19_0__W0_5 = x88
-    x199 = -_d__nab19_0__W0_5
-    del _d__nab19_0__W0_5
-    _d__nab19_0__W1_0 = x94
-    x200 = -_d__nab19_0__W1_0
-    del _d__nab19_0__W1_0
-    _d__nab19_0__W1_1 = x100 + x24
-    del x24
-    x201 = -_d__nab19_0__W1_1
-    del _d__nab19_0__W1_1
-    _d__nab19_0__W1_2 = x106 + x25
-    del x25
-    x202 = -_d__nab19_0__W1_2
-    del _d__nab19_0__W1_2
-    _d__nab19_0__W1_3 = x112
-    x203 = -_d__nab19_0__W1_3
-    del _d__nab19_0__W1_3
-    _d__nab19_0__W1_4 = x118
-    x204 = -_d__nab19_0__W1_4
-    del _d__nab19_0__W1_4
-    _d__nab19_0__W1_5 = x124
-    x205 = -_d__nab19_0__W1_5
-    del _d__nab19_0__W1_5
-    _d__nab19_1__W0_0 = x26 + x59
-    del x26
-    x206 = -_d__nab19_1__W0_0
-    del _d__nab19_1__W0_0
-    _d__nab19_1__W0_1 = x65
-    x207 = -_d__nab19_1__W0_1
-    del _d__nab19_1__W0_1
-    _d__nab19_1__W0_2 = x27 + x71
-    del x27
-    x208 = -_d__nab19_1__W0_2
-    del _d__nab19_1__W0_2
-    _d__nab19_1__W0_3 = x77
-    x209 = -_d__nab19_1__W0_3
-    del _d__nab19_1__W0_3
-    _d__nab19_1__W0_4 = x83
-    x210 = -_d__nab19_1__W0_4
-    del _d__nab19_1__W0_4
-    _d__nab19_1__W0_5 = x89
-    x211 = -_d__nab19_1__W0_5
-    del _d__nab19_1__W0_5
-    _d__nab19_1__W1_0 = x28 + x95
-    del x28
-    x212 = -_d__nab19_1__W1_0
-    del _d__nab19_1__W1_0
-    _d__nab19_1__W1_1 = x101
-    x213 = -_d__nab19_1__W1_1
-    del _d__nab19_1__W1_1
-    _d__nab19_1__W1_2 = x107 + x29
-    del x29
-    x214 = -_d__nab19_1__W1_2
-    del _d__nab19_1__W1_2
-    _d__nab19_1__W1_3 = x113
-    x215 = -_d__nab19_1__W1_3
-    del _d__nab19_1__W1_3
-    _d__nab19_1__W1_4 = x119
-    x216 = -_d__nab19_1__W1_4
-    del _d__nab19_1__W1_4
-    _d__nab19_1__W1_5 = x125
-    x217 = -_d__nab19_1__W1_5
-    del _d__nab19_1__W1_5
-    _d__nab19_2__W0_0 = x30 + x60
-    del x30
-    x218 = -_d__nab19_2__W0_0
-    del _d__nab19_2__W0_0
-    _d__nab19_2__W0_1 = x31 + x66
-    del x31
-    x219 = -_d__nab19_2__W0_1
-    del _d__nab19_2__W0_1
-    _d__nab19_2__W0_2 = x72
-    x220 = -_d__nab19_2__W0_2
-    del _d__nab19_2__W0_2
-    _d__nab19_2__W0_3 = x78
-    x221 = -_d__nab19_2__W0_3
-    del _d__nab19_2__W0_3
-    _d__nab19_2__W0_4 = x84
-    x222 = -_d__nab19_2__W0_4
-    del _d__nab19_2__W0_4
-    _d__nab19_2__W0_5 = x90
-    x223 = -_d__nab19_2__W0_5
-    del _d__nab19_2__W0_5
-    _d__nab19_2__W1_0 = x32 + x96
-    del x32
-    x224 = -_d__nab19_2__W1_0
-    del _d__nab19_2__W1_0
-    _d__nab19_2__W1_1 = x102 + x33
-    del x33
-    x225 = -_d__nab19_2__W1_1
-    del _d__nab19_2__W1_1
-    _d__nab19_2__W1_2 = x108
-    x226 = -_d__nab19_2__W1_2
-    del _d__nab19_2__W1_2
-    _d__nab19_2__W1_3 = x114
-    x227 = -_d__nab19_2__W1_3
-    del _d__nab19_2__W1_3
-    _d__nab19_2__W1_4 = x120
-    x228 = -_d__nab19_2__W1_4
-    del _d__nab19_2__W1_4
-    _d__nab19_2__W1_5 = x126
-    x229 = -_d__nab19_2__W1_5
-    del _d__nab19_2__W1_5
-    _d__nab19_3__W0_0 = x61
-    x230 = -_d__nab19_3__W0_0
-    del _d__nab19_3__W0_0
-    _d__nab19_3__W0_1 = x34 + x67
-    del x34
-    x231 = -_d__nab19_3__W0_1
-    del _d__nab19_3__W0_1
-    _d__nab19_3__W0_2 = x35 + x73
-    del x35
-    x232 = -_d__nab19_3__W0_2
-    del _d__nab19_3__W0_2
-    _d__nab19_3__W0_3 = x79
-    x233 = -_d__nab19_3__W0_3
-    del _d__nab19_3__W0_3
-    _d__nab19_3__W0_4 = x36 + x85
-    del x36
-    x234 = -_d__nab19_3__W0_4
-    del _d__nab19_3__W0_4
-    _d__nab19_3__W0_5 = x37 + x91
-    del x37
-    x235 = -_d__nab19_3__W0_5
-    del _d__nab19_3__W0_5
-    _d__nab19_3__W1_0 = x97
-    x236 = -_d__nab19_3__W1_0
-    del _d__nab19_3__W1_0
-    _d__nab19_3__W1_1 = x103 + x38
-    del x38
-    x237 = -_d__nab19_3__W1_1
-    del _d__nab19_3__W1_1
-    _d__nab19_3__W1_2 = x109 + x39
-    del x39
-    x238 = -_d__nab19_3__W1_2
-    del _d__nab19_3__W1_2
-    _d__nab19_3__W1_3 = x115
-    x239 = -_d__nab19_3__W1_3
-    del _d__nab19_3__W1_3
-    _d__nab19_3__W1_4 = x121 + x40
-    del x40
-    x240 = -_d__nab19_3__W1_4
-    del _d__nab19_3__W1_4
-    _d__nab19_3__W1_5 = x127 + x41
-    del x41
-    x241 = -_d__nab19_3__W1_5
-    del _d__nab19_3__W1_5
-    _d__nab19_4__W0_0 = x42 + x62
-    del x42
-    x242 = -_d__nab19_4__W0_0
-    del _d__nab19_4__W0_0
-    _d__nab19_4__W0_1 = x68
-    x243 = -_d__nab19_4__W0_1
-    del _d__nab19_4__W0_1
-    _d__nab19_4__W0_2 = x43 + x74
-    del x43
-    x244 = -_d__nab19_4__W0_2
-    del _d__nab19_4__W0_2
-    _d__nab19_4__W0_3 = x44 + x80
-    del x44
-    x245 = -_d__nab19_4__W0_3
-    del _d__nab19_4__W0_3
-    _d__nab19_4__W0_4 = x86
-    x246 = -_d__nab19_4__W0_4
-    del _d__nab19_4__W0_4
-    _d__nab19_4__W0_5 = x45 + x92
-    del x45
-    x247 = -_d__nab19_4__W0_5
-    del _d__nab19_4__W0_5
-    _d__nab19_4__W1_0 = x46 + x98
-    del x46
-    x248 = -_d__nab19_4__W1_0
-    del _d__nab19_4__W1_0
-    _d__nab19_4__W1_1 = x104
-    x249 = -_d__nab19_4__W1_1
-    del _d__nab19_4__W1_1
-    _d__nab19_4__W1_2 = x110 + x47
-    del x47
-    x250 = -_d__nab19_4__W1_2
-    del _d__nab19_4__W1_2
-    _d__nab19_4__W1_3 = x116 + x48
-    del x48
-    x251 = -_d__nab19_4__W1_3
-    del _d__nab19_4__W1_3
-    _d__nab19_4__W1_4 = x122
-    x252 = -_d__nab19_4__W1_4
-    del _d__nab19_4__W1_4
-    _d__nab19_4__W1_5 = x128 + x49
-    del x49
-    x253 = -_d__nab19_4__W1_5
-    del _d__nab19_4__W1_5
-    _d__nab19_5__W0_0 = x50 + x63
-    del x50
-    x254 = -_d__nab19_5__W0_0
-    del _d__nab19_5__W0_0
-    _d__nab19_5__W0_1 = x51 + x69
-    del x51
-    x255 = -_d__nab19_5__W0_1
-    del _d__nab19_5__W0_1
-    _d__nab19_5__W0_2 = x75
-    x256 = -_d__nab19_5__W0_2
-    del _d__nab19_5__W0_2
-    _d__nab19_5__W0_3 = x52 + x81
-    del x52
-    x257 = -_d__nab19_5__W0_3
-    del _d__nab19_5__W0_3
-    _d__nab19_5__W0_4 = x53 + x87
-    del x53
-    x258 = -_d__nab19_5__W0_4
-    del _d__nab19_5__W0_4
-    _d__nab19_5__W0_5 = x93
-    x259 = -_d__nab19_5__W0_5
-    del _d__nab19_5__W0_5
-    _d__nab19_5__W1_0 = x54 + x99
-    del x54
-    x260 = -_d__nab19_5__W1_0
-    del _d__nab19_5__W1_0
-    _d__nab19_5__W1_1 = x105 + x55
-    del x55
-    x261 = -_d__nab19_5__W1_1
-    del _d__nab19_5__W1_1
-    _d__nab19_5__W1_2 = x111
-    x262 = -_d__nab19_5__W1_2
-    del _d__nab19_5__W1_2
-    _d__nab19_5__W1_3 = x117 + x56
-    del x56
-    x263 = -_d__nab19_5__W1_3
-    del _d__nab19_5__W1_3
-    _d__nab19_5__W1_4 = x123 + x57
-    del x57
-    x264 = -_d__nab19_5__W1_4
-    del _d__nab19_5__W1_4
-    _d__nab19_5__W1_5 = x129
-    x265 = -_d__nab19_5__W1_5
-    del _d__nab19_5__W1_5
-    _d__Ib5_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60 + I_13*x61 + I_14*x62 + I_15*x63
-    _d__Ib5_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60 + I_23*x61 + I_24*x62 + I_25*x63
-    _d__Ib5_4__W0_0 = I_04*x58 + I_14*x59 + I_24*x60 + I_34*x61 + I_44*x62 + I_45*x63
-    _d__Ib5_5__W0_0 = I_05*x58 + I_15*x59 + I_25*x60 + I_35*x61 + I_45*x62 + I_55*x63
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x59 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x62 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
-    del _d__2nab4_5__W0_0
-    _d__Ib5_0__W0_0 = I_00*x58 + I_01*x59 + I_02*x60 + I_03*x61 + I_04*x62 + I_05*x63
-    _d__Ib5_3__W0_0 = I_03*x58 + I_13*x59 + I_23*x60 + I_33*x61 + I_34*x62 + I_35*x63
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x60 + _Ib0_2*x58 - _Ib0_3*x63 + _Ib0_5*x61 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x58 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x61 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
-    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
-    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x59 - _d__Ib0_5__W0_0*x7
-    del _d__2nab4_2__W0_0
-    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x60 + _Ib0_5*x58 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
-    del _d__Ib5_5__W0_0
-    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x58 - _Ib5_4 - _d__Ib0_4__W0_0*x6
-    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*x60 - W0_2*x59
-    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0 - Iinv_03*_d__adI5_3__W0_0 - Iinv_04*_d__adI5_4__W0_0 - Iinv_05*_d__adI5_5__W0_0 + _d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0 + I_13*_d__nab10_3__W0_0 + I_14*_d__nab10_4__W0_0 + I_15*_d__nab10_5__W0_0
-    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0 + I_23*_d__nab10_3__W0_0 + I_24*_d__nab10_4__W0_0 + I_25*_d__nab10_5__W0_0
-    _d__Ib11_4__W0_0 = I_04*_d__nab10_0__W0_0 + I_14*_d__nab10_1__W0_0 + I_24*_d__nab10_2__W0_0 + I_34*_d__nab10_3__W0_0 + I_44*_d__nab10_4__W0_0 + I_45*_d__nab10_5__W0_0
-    _d__Ib11_5__W0_0 = I_05*_d__nab10_0__W0_0 + I_15*_d__nab10_1__W0_0 + I_25*_d__nab10_2__W0_0 + I_35*_d__nab10_3__W0_0 + I_45*_d__nab10_4__W0_0 + I_55*_d__nab10_5__W0_0
-    _d__adI11_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 - W1_4*_d__Ib11_5__W0_0 + W1_5*_d__Ib11_4__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0 + _Ib1_4*_d__nab10_5__W0_0 - _Ib1_5*_d__nab10_4__W0_0
-    _d__Ib11_0__W0_0 = I_00*_d__nab10_0__W0_0 + I_01*_d__nab10_1__W0_0 + I_02*_d__nab10_2__W0_0 + I_03*_d__nab10_3__W0_0 + I_04*_d__nab10_4__W0_0 + I_05*_d__nab10_5__W0_0
-    _d__Ib11_3__W0_0 = I_03*_d__nab10_0__W0_0 + I_13*_d__nab10_1__W0_0 + I_23*_d__nab10_2__W0_0 + I_33*_d__nab10_3__W0_0 + I_34*_d__nab10_4__W0_0 + I_35*_d__nab10_5__W0_0
-    _d__adI11_1__W0_0 = W1_0*_d__Ib11_2__W0_0 - W1_2*_d__Ib11_0__W0_0 + W1_3*_d__Ib11_5__W0_0 - W1_5*_d__Ib11_3__W0_0 - _Ib1_0*_d__nab10_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0 - _Ib1_3*_d__nab10_5__W0_0 + _Ib1_5*_d__nab10_3__W0_0
-    del _d__Ib11_2__W0_0
-    _d__adI11_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 + W1_1*_d__Ib11_0__W0_0 - W1_3*_d__Ib11_4__W0_0 + W1_4*_d__Ib11_3__W0_0 + _Ib1_0*_d__nab10_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0 + _Ib1_3*_d__nab10_4__W0_0 - _Ib1_4*_d__nab10_3__W0_0
-    del _d__Ib11_1__W0_0, _d__Ib11_0__W0_0
-    _d__adI11_3__W0_0 = -W1_1*_d__Ib11_5__W0_0 + W1_2*_d__Ib11_4__W0_0 + _Ib1_4*_d__nab10_2__W0_0 - _Ib1_5*_d__nab10_1__W0_0
-    _d__adI11_4__W0_0 = W1_0*_d__Ib11_5__W0_0 - W1_2*_d__Ib11_3__W0_0 - _Ib1_3*_d__nab10_2__W0_0 + _Ib1_5*_d__nab10_0__W0_0
-    del _d__Ib11_5__W0_0
-    _d__adI11_5__W0_0 = -W1_0*_d__Ib11_4__W0_0 + W1_1*_d__Ib11_3__W0_0 + _Ib1_3*_d__nab10_1__W0_0 - _Ib1_4*_d__nab10_0__W0_0
-    del _d__Ib11_4__W0_0, _d__Ib11_3__W0_0
-    _d__br13_0__W0_0 = W1_1*_d__nab10_2__W0_0 - W1_2*_d__nab10_1__W0_0
-    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0 - Iinv_03*_d__adI11_3__W0_0 - Iinv_04*_d__adI11_4__W0_0 - Iinv_05*_d__adI11_5__W0_0 + _d__br13_0__W0_0
-    del _d__br13_0__W0_0
-    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
-    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
-    _d__Ib15_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
-    _d__Ib15_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
-    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - W0_4*_d__Ib15_5__W0_0 + W0_5*_d__Ib15_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
-    _d__Ib15_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
-    _d__Ib15_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 - W0_2*_d__Ib15_0__W0_0 + W0_3*_d__Ib15_5__W0_0 - W0_5*_d__Ib15_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
-    del _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 + W0_1*_d__Ib15_0__W0_0 - W0_3*_d__Ib15_4__W0_0 + W0_4*_d__Ib15_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
-    del _d__Ib15_1__W0_0, _d__Ib15_0__W0_0
-    _d__adI15_3__W0_0 = -W0_1*_d__Ib15_5__W0_0 + W0_2*_d__Ib15_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
-    _d__adI15_4__W0_0 = W0_0*_d__Ib15_5__W0_0 - W0_2*_d__Ib15_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib15_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
-    del _d__Ib15_5__W0_0
-    _d__adI15_5__W0_0 = -W0_0*_d__Ib15_4__W0_0 + W0_1*_d__Ib15_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib15_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
-    del _d__Ib15_4__W0_0, _d__Ib15_3__W0_0
-    _d__br17_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
-    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0 - Iinv_03*_d__adI15_3__W0_0 - Iinv_04*_d__adI15_4__W0_0 - Iinv_05*_d__adI15_5__W0_0 + _d__br17_0__W0_0
-    del _d__br17_0__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 + (0.5)*_d__2nab8_0__W0_0
-    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0
-    _d__adI20_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI20_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib20_2
-    del _d__Ib0_2__W0_0
-    _d__adI20_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib20_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI20_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI20_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib20_5
-    del _d__Ib0_5__W0_0
-    _d__adI20_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib20_4
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__2nab23_0__W0_0 = -Iinv_00*_d__adI20_0__W0_0 - Iinv_01*_d__adI20_1__W0_0 - Iinv_02*_d__adI20_2__W0_0 - Iinv_03*_d__adI20_3__W0_0 - Iinv_04*_d__adI20_4__W0_0 - Iinv_05*_d__adI20_5__W0_0
-    x266 = -0.5*_d__2nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__2nab23_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x64 + I_11*x65 + I_12*x66 + I_13*x67 + I_14*x68 + I_15*x69
-    _d__Ib5_2__W0_1 = I_02*x64 + I_12*x65 + I_22*x66 + I_23*x67 + I_24*x68 + I_25*x69
-    _d__Ib5_4__W0_1 = I_04*x64 + I_14*x65 + I_24*x66 + I_34*x67 + I_44*x68 + I_45*x69
-    _d__Ib5_5__W0_1 = I_05*x64 + I_15*x65 + I_25*x66 + I_35*x67 + I_45*x68 + I_55*x69
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x65 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x68 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
-    del _d__2nab4_5__W0_1, _Ib5_2
-    _d__Ib5_0__W0_1 = I_00*x64 + I_01*x65 + I_02*x66 + I_03*x67 + I_04*x68 + I_05*x69
-    _d__Ib5_3__W0_1 = I_03*x64 + I_13*x65 + I_23*x66 + I_33*x67 + I_34*x68 + I_35*x69
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x66 + _Ib0_2*x64 - _Ib0_3*x69 + _Ib0_5*x67 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x65 - _Ib0_1*x64 + _Ib0_3*x68 - _Ib0_4*x67 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
-    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
-    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x65 - _Ib5_5 - _d__Ib0_5__W0_1*x7
-    del _d__2nab4_2__W0_1
-    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x66 + _Ib0_5*x64 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
-    del _d__Ib5_5__W0_1
-    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x65 - _Ib0_4*x64 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
-    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*x66 - W0_2*x65 + x8
-    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1 - Iinv_03*_d__adI5_3__W0_1 - Iinv_04*_d__adI5_4__W0_1 - Iinv_05*_d__adI5_5__W0_1 + _d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1 + I_13*_d__nab10_3__W0_1 + I_14*_d__nab10_4__W0_1 + I_15*_d__nab10_5__W0_1
-    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1 + I_23*_d__nab10_3__W0_1 + I_24*_d__nab10_4__W0_1 + I_25*_d__nab10_5__W0_1
-    _d__Ib11_4__W0_1 = I_04*_d__nab10_0__W0_1 + I_14*_d__nab10_1__W0_1 + I_24*_d__nab10_2__W0_1 + I_34*_d__nab10_3__W0_1 + I_44*_d__nab10_4__W0_1 + I_45*_d__nab10_5__W0_1
-    _d__Ib11_5__W0_1 = I_05*_d__nab10_0__W0_1 + I_15*_d__nab10_1__W0_1 + I_25*_d__nab10_2__W0_1 + I_35*_d__nab10_3__W0_1 + I_45*_d__nab10_4__W0_1 + I_55*_d__nab10_5__W0_1
-    _d__adI11_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 - W1_4*_d__Ib11_5__W0_1 + W1_5*_d__Ib11_4__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1 + _Ib1_4*_d__nab10_5__W0_1 - _Ib1_5*_d__nab10_4__W0_1
-    _d__Ib11_0__W0_1 = I_00*_d__nab10_0__W0_1 + I_01*_d__nab10_1__W0_1 + I_02*_d__nab10_2__W0_1 + I_03*_d__nab10_3__W0_1 + I_04*_d__nab10_4__W0_1 + I_05*_d__nab10_5__W0_1
-    _d__Ib11_3__W0_1 = I_03*_d__nab10_0__W0_1 + I_13*_d__nab10_1__W0_1 + I_23*_d__nab10_2__W0_1 + I_33*_d__nab10_3__W0_1 + I_34*_d__nab10_4__W0_1 + I_35*_d__nab10_5__W0_1
-    _d__adI11_1__W0_1 = W1_0*_d__Ib11_2__W0_1 - W1_2*_d__Ib11_0__W0_1 + W1_3*_d__Ib11_5__W0_1 - W1_5*_d__Ib11_3__W0_1 - _Ib1_0*_d__nab10_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1 - _Ib1_3*_d__nab10_5__W0_1 + _Ib1_5*_d__nab10_3__W0_1
-    del _d__Ib11_2__W0_1
-    _d__adI11_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 + W1_1*_d__Ib11_0__W0_1 - W1_3*_d__Ib11_4__W0_1 + W1_4*_d__Ib11_3__W0_1 + _Ib1_0*_d__nab10_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1 + _Ib1_3*_d__nab10_4__W0_1 - _Ib1_4*_d__nab10_3__W0_1
-    del _d__Ib11_1__W0_1, _d__Ib11_0__W0_1
-    _d__adI11_3__W0_1 = -W1_1*_d__Ib11_5__W0_1 + W1_2*_d__Ib11_4__W0_1 + _Ib1_4*_d__nab10_2__W0_1 - _Ib1_5*_d__nab10_1__W0_1
-    _d__adI11_4__W0_1 = W1_0*_d__Ib11_5__W0_1 - W1_2*_d__Ib11_3__W0_1 - _Ib1_3*_d__nab10_2__W0_1 + _Ib1_5*_d__nab10_0__W0_1
-    del _d__Ib11_5__W0_1
-    _d__adI11_5__W0_1 = -W1_0*_d__Ib11_4__W0_1 + W1_1*_d__Ib11_3__W0_1 + _Ib1_3*_d__nab10_1__W0_1 - _Ib1_4*_d__nab10_0__W0_1
-    del _d__Ib11_4__W0_1, _d__Ib11_3__W0_1
-    _d__br13_0__W0_1 = W1_1*_d__nab10_2__W0_1 - W1_2*_d__nab10_1__W0_1
-    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1 - Iinv_03*_d__adI11_3__W0_1 - Iinv_04*_d__adI11_4__W0_1 - Iinv_05*_d__adI11_5__W0_1 + _d__br13_0__W0_1
-    del _d__br13_0__W0_1
-    _d__Ib15_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
-    _d__Ib15_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
-    _d__Ib15_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
-    _d__Ib15_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
-    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - W0_4*_d__Ib15_5__W0_1 + W0_5*_d__Ib15_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
-    del _Ib15_2
-    _d__Ib15_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
-    _d__Ib15_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - W0_2*_d__Ib15_0__W0_1 + W0_3*_d__Ib15_5__W0_1 - W0_5*_d__Ib15_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
-    del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + W0_1*_d__Ib15_0__W0_1 - W0_3*_d__Ib15_4__W0_1 + W0_4*_d__Ib15_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib15_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
-    del _d__Ib15_1__W0_1, _d__Ib15_0__W0_1
-    _d__adI15_3__W0_1 = -W0_1*_d__Ib15_5__W0_1 + W0_2*_d__Ib15_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib15_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
-    _d__adI15_4__W0_1 = W0_0*_d__Ib15_5__W0_1 - W0_2*_d__Ib15_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
-    del _d__Ib15_5__W0_1
-    _d__adI15_5__W0_1 = -W0_0*_d__Ib15_4__W0_1 + W0_1*_d__Ib15_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib15_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
-    del _d__Ib15_4__W0_1, _d__Ib15_3__W0_1
-    _d__br17_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
-    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1 - Iinv_03*_d__adI15_3__W0_1 - Iinv_04*_d__adI15_4__W0_1 - Iinv_05*_d__adI15_5__W0_1 + _d__br17_0__W0_1
-    del _d__br17_0__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 + (0.5)*_d__2nab8_0__W0_1
-    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1
-    _d__adI20_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib20_2
-    del _Ib20_2
-    _d__adI20_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI20_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib20_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI20_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib20_5
-    _d__adI20_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI20_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib20_3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br22_0__W0_1 = W2_2
-    _d__2nab23_0__W0_1 = -Iinv_00*_d__adI20_0__W0_1 - Iinv_01*_d__adI20_1__W0_1 - Iinv_02*_d__adI20_2__W0_1 - Iinv_03*_d__adI20_3__W0_1 - Iinv_04*_d__adI20_4__W0_1 - Iinv_05*_d__adI20_5__W0_1 + _d__br22_0__W0_1
-    del _d__br22_0__W0_1
-    x267 = -0.5*_d__2nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__2nab23_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x70 + I_11*x71 + I_12*x72 + I_13*x73 + I_14*x74 + I_15*x75
-    _d__Ib5_2__W0_2 = I_02*x70 + I_12*x71 + I_22*x72 + I_23*x73 + I_24*x74 + I_25*x75
-    _d__Ib5_4__W0_2 = I_04*x70 + I_14*x71 + I_24*x72 + I_34*x73 + I_44*x74 + I_45*x75
-    _d__Ib5_5__W0_2 = I_05*x70 + I_15*x71 + I_25*x72 + I_35*x73 + I_45*x74 + I_55*x75
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x72 - _Ib0_2*x71 + _Ib0_4*x75 - _Ib0_5*x74 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
-    del _Ib5_1
-    _d__Ib5_0__W0_2 = I_00*x70 + I_01*x71 + I_02*x72 + I_03*x73 + I_04*x74 + I_05*x75
-    _d__Ib5_3__W0_2 = I_03*x70 + I_13*x71 + I_23*x72 + I_33*x73 + I_34*x74 + I_35*x75
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x72 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x75 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
-    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x70 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x73 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
-    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
-    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x72 - _Ib0_5*x71 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
-    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x72 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
-    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
-    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x70 - _d__Ib0_4__W0_2*x6
-    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x71 - x7
-    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2 - Iinv_03*_d__adI5_3__W0_2 - Iinv_04*_d__adI5_4__W0_2 - Iinv_05*_d__adI5_5__W0_2 + _d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2 + I_13*_d__nab10_3__W0_2 + I_14*_d__nab10_4__W0_2 + I_15*_d__nab10_5__W0_2
-    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2 + I_23*_d__nab10_3__W0_2 + I_24*_d__nab10_4__W0_2 + I_25*_d__nab10_5__W0_2
-    _d__Ib11_4__W0_2 = I_04*_d__nab10_0__W0_2 + I_14*_d__nab10_1__W0_2 + I_24*_d__nab10_2__W0_2 + I_34*_d__nab10_3__W0_2 + I_44*_d__nab10_4__W0_2 + I_45*_d__nab10_5__W0_2
-    _d__Ib11_5__W0_2 = I_05*_d__nab10_0__W0_2 + I_15*_d__nab10_1__W0_2 + I_25*_d__nab10_2__W0_2 + I_35*_d__nab10_3__W0_2 + I_45*_d__nab10_4__W0_2 + I_55*_d__nab10_5__W0_2
-    _d__adI11_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 - W1_4*_d__Ib11_5__W0_2 + W1_5*_d__Ib11_4__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2 + _Ib1_4*_d__nab10_5__W0_2 - _Ib1_5*_d__nab10_4__W0_2
-    _d__Ib11_0__W0_2 = I_00*_d__nab10_0__W0_2 + I_01*_d__nab10_1__W0_2 + I_02*_d__nab10_2__W0_2 + I_03*_d__nab10_3__W0_2 + I_04*_d__nab10_4__W0_2 + I_05*_d__nab10_5__W0_2
-    _d__Ib11_3__W0_2 = I_03*_d__nab10_0__W0_2 + I_13*_d__nab10_1__W0_2 + I_23*_d__nab10_2__W0_2 + I_33*_d__nab10_3__W0_2 + I_34*_d__nab10_4__W0_2 + I_35*_d__nab10_5__W0_2
-    _d__adI11_1__W0_2 = W1_0*_d__Ib11_2__W0_2 - W1_2*_d__Ib11_0__W0_2 + W1_3*_d__Ib11_5__W0_2 - W1_5*_d__Ib11_3__W0_2 - _Ib1_0*_d__nab10_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2 - _Ib1_3*_d__nab10_5__W0_2 + _Ib1_5*_d__nab10_3__W0_2
-    del _d__Ib11_2__W0_2
-    _d__adI11_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 + W1_1*_d__Ib11_0__W0_2 - W1_3*_d__Ib11_4__W0_2 + W1_4*_d__Ib11_3__W0_2 + _Ib1_0*_d__nab10_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2 + _Ib1_3*_d__nab10_4__W0_2 - _Ib1_4*_d__nab10_3__W0_2
-    del _d__Ib11_1__W0_2, _d__Ib11_0__W0_2
-    _d__adI11_3__W0_2 = -W1_1*_d__Ib11_5__W0_2 + W1_2*_d__Ib11_4__W0_2 + _Ib1_4*_d__nab10_2__W0_2 - _Ib1_5*_d__nab10_1__W0_2
-    _d__adI11_4__W0_2 = W1_0*_d__Ib11_5__W0_2 - W1_2*_d__Ib11_3__W0_2 - _Ib1_3*_d__nab10_2__W0_2 + _Ib1_5*_d__nab10_0__W0_2
-    del _d__Ib11_5__W0_2
-    _d__adI11_5__W0_2 = -W1_0*_d__Ib11_4__W0_2 + W1_1*_d__Ib11_3__W0_2 + _Ib1_3*_d__nab10_1__W0_2 - _Ib1_4*_d__nab10_0__W0_2
-    del _d__Ib11_4__W0_2, _d__Ib11_3__W0_2
-    _d__br13_0__W0_2 = W1_1*_d__nab10_2__W0_2 - W1_2*_d__nab10_1__W0_2
-    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2 - Iinv_03*_d__adI11_3__W0_2 - Iinv_04*_d__adI11_4__W0_2 - Iinv_05*_d__adI11_5__W0_2 + _d__br13_0__W0_2
-    del _d__br13_0__W0_2
-    _d__Ib15_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
-    _d__Ib15_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
-    _d__Ib15_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
-    _d__Ib15_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
-    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 - W0_4*_d__Ib15_5__W0_2 + W0_5*_d__Ib15_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
-    del _Ib15_1
-    _d__Ib15_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
-    _d__Ib15_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
-    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - W0_2*_d__Ib15_0__W0_2 + W0_3*_d__Ib15_5__W0_2 - W0_5*_d__Ib15_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib15_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
-    del _Ib15_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + W0_1*_d__Ib15_0__W0_2 - W0_3*_d__Ib15_4__W0_2 + W0_4*_d__Ib15_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
-    del _d__Ib15_1__W0_2, _d__Ib15_0__W0_2
-    _d__adI15_3__W0_2 = -W0_1*_d__Ib15_5__W0_2 + W0_2*_d__Ib15_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib15_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
-    _d__adI15_4__W0_2 = W0_0*_d__Ib15_5__W0_2 - W0_2*_d__Ib15_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib15_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
-    del _d__Ib15_5__W0_2
-    _d__adI15_5__W0_2 = -W0_0*_d__Ib15_4__W0_2 + W0_1*_d__Ib15_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
-    del _d__Ib15_4__W0_2, _d__Ib15_3__W0_2
-    _d__br17_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
-    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2 - Iinv_03*_d__adI15_3__W0_2 - Iinv_04*_d__adI15_4__W0_2 - Iinv_05*_d__adI15_5__W0_2 + _d__br17_0__W0_2
-    del _d__br17_0__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 + (0.5)*_d__2nab8_0__W0_2
-    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2
-    _d__adI20_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib20_1
-    del _Ib20_1
-    _d__adI20_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib20_0
-    del _d__Ib0_2__W0_2, _Ib20_0
-    _d__adI20_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI20_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib20_4
-    _d__adI20_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib20_3
-    del _d__Ib0_5__W0_2
-    _d__adI20_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br22_0__W0_2 = x137
-    _d__2nab23_0__W0_2 = -Iinv_00*_d__adI20_0__W0_2 - Iinv_01*_d__adI20_1__W0_2 - Iinv_02*_d__adI20_2__W0_2 - Iinv_03*_d__adI20_3__W0_2 - Iinv_04*_d__adI20_4__W0_2 - Iinv_05*_d__adI20_5__W0_2 + _d__br22_0__W0_2
-    del _d__br22_0__W0_2
-    x268 = -0.5*_d__2nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__2nab23_0__W0_2
-    _d__Ib5_1__W0_3 = I_01*x76 + I_11*x77 + I_12*x78 + I_13*x79 + I_14*x80 + I_15*x81
-    _d__Ib5_2__W0_3 = I_02*x76 + I_12*x77 + I_22*x78 + I_23*x79 + I_24*x80 + I_25*x81
-    _d__Ib5_4__W0_3 = I_04*x76 + I_14*x77 + I_24*x78 + I_34*x79 + I_44*x80 + I_45*x81
-    _d__Ib5_5__W0_3 = I_05*x76 + I_15*x77 + I_25*x78 + I_35*x79 + I_45*x80 + I_55*x81
-    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x77 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x80 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
-    del _d__2nab4_5__W0_3
-    _d__Ib5_0__W0_3 = I_00*x76 + I_01*x77 + I_02*x78 + I_03*x79 + I_04*x80 + I_05*x81
-    _d__Ib5_3__W0_3 = I_03*x76 + I_13*x77 + I_23*x78 + I_33*x79 + I_34*x80 + I_35*x81
-    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x78 + _Ib0_2*x76 - _Ib0_3*x81 + _Ib0_5*x79 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
-    del _d__Ib5_2__W0_3
-    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x76 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x79 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
-    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
-    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x77 - _d__Ib0_5__W0_3*x7
-    del _d__2nab4_2__W0_3
-    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x78 + _Ib0_5*x76 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
-    del _d__Ib5_5__W0_3
-    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x76 - _d__Ib0_4__W0_3*x6
-    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*x78 - W0_2*x77
-    _d__2nab8_0__W0_3 = -Iinv_00*_d__adI5_0__W0_3 - Iinv_01*_d__adI5_1__W0_3 - Iinv_02*_d__adI5_2__W0_3 - Iinv_03*_d__adI5_3__W0_3 - Iinv_04*_d__adI5_4__W0_3 - Iinv_05*_d__adI5_5__W0_3 + _d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib11_1__W0_3 = I_01*_d__nab10_0__W0_3 + I_11*_d__nab10_1__W0_3 + I_12*_d__nab10_2__W0_3 + I_13*_d__nab10_3__W0_3 + I_14*_d__nab10_4__W0_3 + I_15*_d__nab10_5__W0_3
-    _d__Ib11_2__W0_3 = I_02*_d__nab10_0__W0_3 + I_12*_d__nab10_1__W0_3 + I_22*_d__nab10_2__W0_3 + I_23*_d__nab10_3__W0_3 + I_24*_d__nab10_4__W0_3 + I_25*_d__nab10_5__W0_3
-    _d__Ib11_4__W0_3 = I_04*_d__nab10_0__W0_3 + I_14*_d__nab10_1__W0_3 + I_24*_d__nab10_2__W0_3 + I_34*_d__nab10_3__W0_3 + I_44*_d__nab10_4__W0_3 + I_45*_d__nab10_5__W0_3
-    _d__Ib11_5__W0_3 = I_05*_d__nab10_0__W0_3 + I_15*_d__nab10_1__W0_3 + I_25*_d__nab10_2__W0_3 + I_35*_d__nab10_3__W0_3 + I_45*_d__nab10_4__W0_3 + I_55*_d__nab10_5__W0_3
-    _d__adI11_0__W0_3 = -W1_1*_d__Ib11_2__W0_3 + W1_2*_d__Ib11_1__W0_3 - W1_4*_d__Ib11_5__W0_3 + W1_5*_d__Ib11_4__W0_3 + _Ib1_1*_d__nab10_2__W0_3 - _Ib1_2*_d__nab10_1__W0_3 + _Ib1_4*_d__nab10_5__W0_3 - _Ib1_5*_d__nab10_4__W0_3
-    _d__Ib11_0__W0_3 = I_00*_d__nab10_0__W0_3 + I_01*_d__nab10_1__W0_3 + I_02*_d__nab10_2__W0_3 + I_03*_d__nab10_3__W0_3 + I_04*_d__nab10_4__W0_3 + I_05*_d__nab10_5__W0_3
-    _d__Ib11_3__W0_3 = I_03*_d__nab10_0__W0_3 + I_13*_d__nab10_1__W0_3 + I_23*_d__nab10_2__W0_3 + I_33*_d__nab10_3__W0_3 + I_34*_d__nab10_4__W0_3 + I_35*_d__nab10_5__W0_3
-    _d__adI11_1__W0_3 = W1_0*_d__Ib11_2__W0_3 - W1_2*_d__Ib11_0__W0_3 + W1_3*_d__Ib11_5__W0_3 - W1_5*_d__Ib11_3__W0_3 - _Ib1_0*_d__nab10_2__W0_3 + _Ib1_2*_d__nab10_0__W0_3 - _Ib1_3*_d__nab10_5__W0_3 + _Ib1_5*_d__nab10_3__W0_3
-    del _d__Ib11_2__W0_3
-    _d__adI11_2__W0_3 = -W1_0*_d__Ib11_1__W0_3 + W1_1*_d__Ib11_0__W0_3 - W1_3*_d__Ib11_4__W0_3 + W1_4*_d__Ib11_3__W0_3 + _Ib1_0*_d__nab10_1__W0_3 - _Ib1_1*_d__nab10_0__W0_3 + _Ib1_3*_d__nab10_4__W0_3 - _Ib1_4*_d__nab10_3__W0_3
-    del _d__Ib11_1__W0_3, _d__Ib11_0__W0_3
-    _d__adI11_3__W0_3 = -W1_1*_d__Ib11_5__W0_3 + W1_2*_d__Ib11_4__W0_3 + _Ib1_4*_d__nab10_2__W0_3 - _Ib1_5*_d__nab10_1__W0_3
-    _d__adI11_4__W0_3 = W1_0*_d__Ib11_5__W0_3 - W1_2*_d__Ib11_3__W0_3 - _Ib1_3*_d__nab10_2__W0_3 + _Ib1_5*_d__nab10_0__W0_3
-    del _d__Ib11_5__W0_3
-    _d__adI11_5__W0_3 = -W1_0*_d__Ib11_4__W0_3 + W1_1*_d__Ib11_3__W0_3 + _Ib1_3*_d__nab10_1__W0_3 - _Ib1_4*_d__nab10_0__W0_3
-    del _d__Ib11_4__W0_3, _d__Ib11_3__W0_3
-    _d__br13_0__W0_3 = W1_1*_d__nab10_2__W0_3 - W1_2*_d__nab10_1__W0_3
-    _d__2nab14_0__W0_3 = -Iinv_00*_d__adI11_0__W0_3 - Iinv_01*_d__adI11_1__W0_3 - Iinv_02*_d__adI11_2__W0_3 - Iinv_03*_d__adI11_3__W0_3 - Iinv_04*_d__adI11_4__W0_3 - Iinv_05*_d__adI11_5__W0_3 + _d__br13_0__W0_3
-    del _d__br13_0__W0_3
-    _d__Ib15_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
-    _d__Ib15_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
-    _d__Ib15_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
-    _d__Ib15_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
-    _d__adI15_0__W0_3 = -W0_1*_d__Ib15_2__W0_3 + W0_2*_d__Ib15_1__W0_3 - W0_4*_d__Ib15_5__W0_3 + W0_5*_d__Ib15_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
-    _d__Ib15_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
-    _d__Ib15_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
-    _d__adI15_1__W0_3 = W0_0*_d__Ib15_2__W0_3 - W0_2*_d__Ib15_0__W0_3 + W0_3*_d__Ib15_5__W0_3 - W0_5*_d__Ib15_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib15_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
-    del _d__Ib15_2__W0_3
-    _d__adI15_2__W0_3 = -W0_0*_d__Ib15_1__W0_3 + W0_1*_d__Ib15_0__W0_3 - W0_3*_d__Ib15_4__W0_3 + W0_4*_d__Ib15_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib15_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
-    del _d__Ib15_1__W0_3, _d__Ib15_0__W0_3
-    _d__adI15_3__W0_3 = -W0_1*_d__Ib15_5__W0_3 + W0_2*_d__Ib15_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
-    _d__adI15_4__W0_3 = W0_0*_d__Ib15_5__W0_3 - W0_2*_d__Ib15_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
-    del _d__Ib15_5__W0_3
-    _d__adI15_5__W0_3 = -W0_0*_d__Ib15_4__W0_3 + W0_1*_d__Ib15_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
-    del _d__Ib15_4__W0_3, _d__Ib15_3__W0_3
-    _d__2nab18_0__W0_3 = -Iinv_00*_d__adI15_0__W0_3 - Iinv_01*_d__adI15_1__W0_3 - Iinv_02*_d__adI15_2__W0_3 - Iinv_03*_d__adI15_3__W0_3 - Iinv_04*_d__adI15_4__W0_3 - Iinv_05*_d__adI15_5__W0_3
-    _d__top_0__W0_3 = -0.5*_d__2nab14_0__W0_3 - 0.5*_d__2nab18_0__W0_3 + (0.5)*_d__2nab8_0__W0_3
-    del _d__2nab8_0__W0_3, _d__2nab14_0__W0_3, _d__2nab18_0__W0_3
-    _d__adI20_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI20_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib20_5
-    del _d__Ib0_2__W0_3
-    _d__adI20_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib20_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI20_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI20_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI20_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__2nab23_0__W0_3 = -Iinv_00*_d__adI20_0__W0_3 - Iinv_01*_d__adI20_1__W0_3 - Iinv_02*_d__adI20_2__W0_3 - Iinv_03*_d__adI20_3__W0_3 - Iinv_04*_d__adI20_4__W0_3 - Iinv_05*_d__adI20_5__W0_3
-    x269 = -0.5*_d__2nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__2nab23_0__W0_3
-    _d__Ib5_1__W0_4 = I_01*x82 + I_11*x83 + I_12*x84 + I_13*x85 + I_14*x86 + I_15*x87
-    _d__Ib5_2__W0_4 = I_02*x82 + I_12*x83 + I_22*x84 + I_23*x85 + I_24*x86 + I_25*x87
-    _d__Ib5_4__W0_4 = I_04*x82 + I_14*x83 + I_24*x84 + I_34*x85 + I_44*x86 + I_45*x87
-    _d__Ib5_5__W0_4 = I_05*x82 + I_15*x83 + I_25*x84 + I_35*x85 + I_45*x86 + I_55*x87
-    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x83 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x86 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
-    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
-    _d__Ib5_0__W0_4 = I_00*x82 + I_01*x83 + I_02*x84 + I_03*x85 + I_04*x86 + I_05*x87
-    _d__Ib5_3__W0_4 = I_03*x82 + I_13*x83 + I_23*x84 + I_33*x85 + I_34*x86 + I_35*x87
-    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x84 + _Ib0_2*x82 - _Ib0_3*x87 + _Ib0_5*x85 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
-    del _d__Ib5_2__W0_4
-    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x83 - _Ib0_1*x82 + _Ib0_3*x86 - _Ib0_4*x85 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
-    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
-    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x83 - _d__Ib0_5__W0_4*x7
-    del _d__2nab4_2__W0_4
-    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x84 + _Ib0_5*x82 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
-    del _d__Ib5_5__W0_4
-    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x82 - _d__Ib0_4__W0_4*x6
-    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*x84 - W0_2*x83
-    _d__2nab8_0__W0_4 = -Iinv_00*_d__adI5_0__W0_4 - Iinv_01*_d__adI5_1__W0_4 - Iinv_02*_d__adI5_2__W0_4 - Iinv_03*_d__adI5_3__W0_4 - Iinv_04*_d__adI5_4__W0_4 - Iinv_05*_d__adI5_5__W0_4 + _d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib11_1__W0_4 = I_01*_d__nab10_0__W0_4 + I_11*_d__nab10_1__W0_4 + I_12*_d__nab10_2__W0_4 + I_13*_d__nab10_3__W0_4 + I_14*_d__nab10_4__W0_4 + I_15*_d__nab10_5__W0_4
-    _d__Ib11_2__W0_4 = I_02*_d__nab10_0__W0_4 + I_12*_d__nab10_1__W0_4 + I_22*_d__nab10_2__W0_4 + I_23*_d__nab10_3__W0_4 + I_24*_d__nab10_4__W0_4 + I_25*_d__nab10_5__W0_4
-    _d__Ib11_4__W0_4 = I_04*_d__nab10_0__W0_4 + I_14*_d__nab10_1__W0_4 + I_24*_d__nab10_2__W0_4 + I_34*_d__nab10_3__W0_4 + I_44*_d__nab10_4__W0_4 + I_45*_d__nab10_5__W0_4
-    _d__Ib11_5__W0_4 = I_05*_d__nab10_0__W0_4 + I_15*_d__nab10_1__W0_4 + I_25*_d__nab10_2__W0_4 + I_35*_d__nab10_3__W0_4 + I_45*_d__nab10_4__W0_4 + I_55*_d__nab10_5__W0_4
-    _d__adI11_0__W0_4 = -W1_1*_d__Ib11_2__W0_4 + W1_2*_d__Ib11_1__W0_4 - W1_4*_d__Ib11_5__W0_4 + W1_5*_d__Ib11_4__W0_4 + _Ib1_1*_d__nab10_2__W0_4 - _Ib1_2*_d__nab10_1__W0_4 + _Ib1_4*_d__nab10_5__W0_4 - _Ib1_5*_d__nab10_4__W0_4
-    _d__Ib11_0__W0_4 = I_00*_d__nab10_0__W0_4 + I_01*_d__nab10_1__W0_4 + I_02*_d__nab10_2__W0_4 + I_03*_d__nab10_3__W0_4 + I_04*_d__nab10_4__W0_4 + I_05*_d__nab10_5__W0_4
-    _d__Ib11_3__W0_4 = I_03*_d__nab10_0__W0_4 + I_13*_d__nab10_1__W0_4 + I_23*_d__nab10_2__W0_4 + I_33*_d__nab10_3__W0_4 + I_34*_d__nab10_4__W0_4 + I_35*_d__nab10_5__W0_4
-    _d__adI11_1__W0_4 = W1_0*_d__Ib11_2__W0_4 - W1_2*_d__Ib11_0__W0_4 + W1_3*_d__Ib11_5__W0_4 - W1_5*_d__Ib11_3__W0_4 - _Ib1_0*_d__nab10_2__W0_4 + _Ib1_2*_d__nab10_0__W0_4 - _Ib1_3*_d__nab10_5__W0_4 + _Ib1_5*_d__nab10_3__W0_4
-    del _d__Ib11_2__W0_4
-    _d__adI11_2__W0_4 = -W1_0*_d__Ib11_1__W0_4 + W1_1*_d__Ib11_0__W0_4 - W1_3*_d__Ib11_4__W0_4 + W1_4*_d__Ib11_3__W0_4 + _Ib1_0*_d__nab10_1__W0_4 - _Ib1_1*_d__nab10_0__W0_4 + _Ib1_3*_d__nab10_4__W0_4 - _Ib1_4*_d__nab10_3__W0_4
-    del _d__Ib11_1__W0_4, _d__Ib11_0__W0_4
-    _d__adI11_3__W0_4 = -W1_1*_d__Ib11_5__W0_4 + W1_2*_d__Ib11_4__W0_4 + _Ib1_4*_d__nab10_2__W0_4 - _Ib1_5*_d__nab10_1__W0_4
-    _d__adI11_4__W0_4 = W1_0*_d__Ib11_5__W0_4 - W1_2*_d__Ib11_3__W0_4 - _Ib1_3*_d__nab10_2__W0_4 + _Ib1_5*_d__nab10_0__W0_4
-    del _d__Ib11_5__W0_4
-    _d__adI11_5__W0_4 = -W1_0*_d__Ib11_4__W0_4 + W1_1*_d__Ib11_3__W0_4 + _Ib1_3*_d__nab10_1__W0_4 - _Ib1_4*_d__nab10_0__W0_4
-    del _d__Ib11_4__W0_4, _d__Ib11_3__W0_4
-    _d__br13_0__W0_4 = W1_1*_d__nab10_2__W0_4 - W1_2*_d__nab10_1__W0_4
-    _d__2nab14_0__W0_4 = -Iinv_00*_d__adI11_0__W0_4 - Iinv_01*_d__adI11_1__W0_4 - Iinv_02*_d__adI11_2__W0_4 - Iinv_03*_d__adI11_3__W0_4 - Iinv_04*_d__adI11_4__W0_4 - Iinv_05*_d__adI11_5__W0_4 + _d__br13_0__W0_4
-    del _d__br13_0__W0_4
-    _d__Ib15_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
-    _d__Ib15_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
-    _d__Ib15_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
-    _d__Ib15_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
-    _d__adI15_0__W0_4 = -W0_1*_d__Ib15_2__W0_4 + W0_2*_d__Ib15_1__W0_4 - W0_4*_d__Ib15_5__W0_4 + W0_5*_d__Ib15_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib15_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
-    del _Ib15_5
-    _d__Ib15_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
-    _d__Ib15_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
-    _d__adI15_1__W0_4 = W0_0*_d__Ib15_2__W0_4 - W0_2*_d__Ib15_0__W0_4 + W0_3*_d__Ib15_5__W0_4 - W0_5*_d__Ib15_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
-    del _d__Ib15_2__W0_4
-    _d__adI15_2__W0_4 = -W0_0*_d__Ib15_1__W0_4 + W0_1*_d__Ib15_0__W0_4 - W0_3*_d__Ib15_4__W0_4 + W0_4*_d__Ib15_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib15_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
-    del _d__Ib15_1__W0_4, _d__Ib15_0__W0_4
-    _d__adI15_3__W0_4 = -W0_1*_d__Ib15_5__W0_4 + W0_2*_d__Ib15_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
-    _d__adI15_4__W0_4 = W0_0*_d__Ib15_5__W0_4 - W0_2*_d__Ib15_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
-    del _d__Ib15_5__W0_4
-    _d__adI15_5__W0_4 = -W0_0*_d__Ib15_4__W0_4 + W0_1*_d__Ib15_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
-    del _d__Ib15_4__W0_4, _d__Ib15_3__W0_4
-    _d__2nab18_0__W0_4 = -Iinv_00*_d__adI15_0__W0_4 - Iinv_01*_d__adI15_1__W0_4 - Iinv_02*_d__adI15_2__W0_4 - Iinv_03*_d__adI15_3__W0_4 - Iinv_04*_d__adI15_4__W0_4 - Iinv_05*_d__adI15_5__W0_4
-    _d__top_0__W0_4 = -0.5*_d__2nab14_0__W0_4 - 0.5*_d__2nab18_0__W0_4 + (0.5)*_d__2nab8_0__W0_4
-    del _d__2nab8_0__W0_4, _d__2nab14_0__W0_4, _d__2nab18_0__W0_4
-    _d__adI20_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib20_5
-    del _Ib20_5
-    _d__adI20_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI20_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib20_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI20_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI20_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI20_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__2nab23_0__W0_4 = -Iinv_00*_d__adI20_0__W0_4 - Iinv_01*_d__adI20_1__W0_4 - Iinv_02*_d__adI20_2__W0_4 - Iinv_03*_d__adI20_3__W0_4 - Iinv_04*_d__adI20_4__W0_4 - Iinv_05*_d__adI20_5__W0_4
-    x270 = -0.5*_d__2nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__2nab23_0__W0_4
-    _d__Ib5_1__W0_5 = I_01*x88 + I_11*x89 + I_12*x90 + I_13*x91 + I_14*x92 + I_15*x93
-    _d__Ib5_2__W0_5 = I_02*x88 + I_12*x89 + I_22*x90 + I_23*x91 + I_24*x92 + I_25*x93
-    _d__Ib5_4__W0_5 = I_04*x88 + I_14*x89 + I_24*x90 + I_34*x91 + I_44*x92 + I_45*x93
-    _d__Ib5_5__W0_5 = I_05*x88 + I_15*x89 + I_25*x90 + I_35*x91 + I_45*x92 + I_55*x93
-    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x90 - _Ib0_2*x89 + _Ib0_4*x93 - _Ib0_5*x92 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
-    del _Ib5_4
-    _d__Ib5_0__W0_5 = I_00*x88 + I_01*x89 + I_02*x90 + I_03*x91 + I_04*x92 + I_05*x93
-    _d__Ib5_3__W0_5 = I_03*x88 + I_13*x89 + I_23*x90 + I_33*x91 + I_34*x92 + I_35*x93
-    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x90 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x93 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
-    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
-    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x88 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x91 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
-    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
-    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x89 - _d__Ib0_5__W0_5*x7
-    del _2nab4_2
-    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x90 + _Ib0_5*x88 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
-    del _d__Ib5_5__W0_5
-    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x88 - _d__Ib0_4__W0_5*x6
-    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*x90 - W0_2*x89
-    _d__2nab8_0__W0_5 = -Iinv_00*_d__adI5_0__W0_5 - Iinv_01*_d__adI5_1__W0_5 - Iinv_02*_d__adI5_2__W0_5 - Iinv_03*_d__adI5_3__W0_5 - Iinv_04*_d__adI5_4__W0_5 - Iinv_05*_d__adI5_5__W0_5 + _d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib11_1__W0_5 = I_01*_d__nab10_0__W0_5 + I_11*_d__nab10_1__W0_5 + I_12*_d__nab10_2__W0_5 + I_13*_d__nab10_3__W0_5 + I_14*_d__nab10_4__W0_5 + I_15*_d__nab10_5__W0_5
-    _d__Ib11_2__W0_5 = I_02*_d__nab10_0__W0_5 + I_12*_d__nab10_1__W0_5 + I_22*_d__nab10_2__W0_5 + I_23*_d__nab10_3__W0_5 + I_24*_d__nab10_4__W0_5 + I_25*_d__nab10_5__W0_5
-    _d__Ib11_4__W0_5 = I_04*_d__nab10_0__W0_5 + I_14*_d__nab10_1__W0_5 + I_24*_d__nab10_2__W0_5 + I_34*_d__nab10_3__W0_5 + I_44*_d__nab10_4__W0_5 + I_45*_d__nab10_5__W0_5
-    _d__Ib11_5__W0_5 = I_05*_d__nab10_0__W0_5 + I_15*_d__nab10_1__W0_5 + I_25*_d__nab10_2__W0_5 + I_35*_d__nab10_3__W0_5 + I_45*_d__nab10_4__W0_5 + I_55*_d__nab10_5__W0_5
-    _d__adI11_0__W0_5 = -W1_1*_d__Ib11_2__W0_5 + W1_2*_d__Ib11_1__W0_5 - W1_4*_d__Ib11_5__W0_5 + W1_5*_d__Ib11_4__W0_5 + _Ib1_1*_d__nab10_2__W0_5 - _Ib1_2*_d__nab10_1__W0_5 + _Ib1_4*_d__nab10_5__W0_5 - _Ib1_5*_d__nab10_4__W0_5
-    _d__Ib11_0__W0_5 = I_00*_d__nab10_0__W0_5 + I_01*_d__nab10_1__W0_5 + I_02*_d__nab10_2__W0_5 + I_03*_d__nab10_3__W0_5 + I_04*_d__nab10_4__W0_5 + I_05*_d__nab10_5__W0_5
-    _d__Ib11_3__W0_5 = I_03*_d__nab10_0__W0_5 + I_13*_d__nab10_1__W0_5 + I_23*_d__nab10_2__W0_5 + I_33*_d__nab10_3__W0_5 + I_34*_d__nab10_4__W0_5 + I_35*_d__nab10_5__W0_5
-    _d__adI11_1__W0_5 = W1_0*_d__Ib11_2__W0_5 - W1_2*_d__Ib11_0__W0_5 + W1_3*_d__Ib11_5__W0_5 - W1_5*_d__Ib11_3__W0_5 - _Ib1_0*_d__nab10_2__W0_5 + _Ib1_2*_d__nab10_0__W0_5 - _Ib1_3*_d__nab10_5__W0_5 + _Ib1_5*_d__nab10_3__W0_5
-    del _Ib1_2, _d__Ib11_2__W0_5
-    _d__adI11_2__W0_5 = -W1_0*_d__Ib11_1__W0_5 + W1_1*_d__Ib11_0__W0_5 - W1_3*_d__Ib11_4__W0_5 + W1_4*_d__Ib11_3__W0_5 + _Ib1_0*_d__nab10_1__W0_5 - _Ib1_1*_d__nab10_0__W0_5 + _Ib1_3*_d__nab10_4__W0_5 - _Ib1_4*_d__nab10_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib11_1__W0_5, _d__Ib11_0__W0_5
-    _d__adI11_3__W0_5 = -W1_1*_d__Ib11_5__W0_5 + W1_2*_d__Ib11_4__W0_5 + _Ib1_4*_d__nab10_2__W0_5 - _Ib1_5*_d__nab10_1__W0_5
-    _d__adI11_4__W0_5 = W1_0*_d__Ib11_5__W0_5 - W1_2*_d__Ib11_3__W0_5 - _Ib1_3*_d__nab10_2__W0_5 + _Ib1_5*_d__nab10_0__W0_5
-    del _Ib1_5, _d__Ib11_5__W0_5
-    _d__adI11_5__W0_5 = -W1_0*_d__Ib11_4__W0_5 + W1_1*_d__Ib11_3__W0_5 + _Ib1_3*_d__nab10_1__W0_5 - _Ib1_4*_d__nab10_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib11_4__W0_5, _d__Ib11_3__W0_5
-    _d__br13_0__W0_5 = W1_1*_d__nab10_2__W0_5 - W1_2*_d__nab10_1__W0_5
-    _d__2nab14_0__W0_5 = -Iinv_00*_d__adI11_0__W0_5 - Iinv_01*_d__adI11_1__W0_5 - Iinv_02*_d__adI11_2__W0_5 - Iinv_03*_d__adI11_3__W0_5 - Iinv_04*_d__adI11_4__W0_5 - Iinv_05*_d__adI11_5__W0_5 + _d__br13_0__W0_5
-    del _d__br13_0__W0_5
-    _d__Ib15_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
-    _d__Ib15_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
-    _d__Ib15_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
-    _d__Ib15_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
-    _d__adI15_0__W0_5 = -W0_1*_d__Ib15_2__W0_5 + W0_2*_d__Ib15_1__W0_5 - W0_4*_d__Ib15_5__W0_5 + W0_5*_d__Ib15_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib15_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
-    del _Ib15_4
-    _d__Ib15_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
-    _d__Ib15_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
-    _d__adI15_1__W0_5 = W0_0*_d__Ib15_2__W0_5 - W0_2*_d__Ib15_0__W0_5 + W0_3*_d__Ib15_5__W0_5 - W0_5*_d__Ib15_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib15_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
-    del _Ib15_3, _d__Ib15_2__W0_5
-    _d__adI15_2__W0_5 = -W0_0*_d__Ib15_1__W0_5 + W0_1*_d__Ib15_0__W0_5 - W0_3*_d__Ib15_4__W0_5 + W0_4*_d__Ib15_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
-    del _d__Ib15_1__W0_5, _d__Ib15_0__W0_5
-    _d__adI15_3__W0_5 = -W0_1*_d__Ib15_5__W0_5 + W0_2*_d__Ib15_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
-    _d__adI15_4__W0_5 = W0_0*_d__Ib15_5__W0_5 - W0_2*_d__Ib15_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
-    del _d__Ib15_5__W0_5
-    _d__adI15_5__W0_5 = -W0_0*_d__Ib15_4__W0_5 + W0_1*_d__Ib15_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
-    del _d__Ib15_4__W0_5, _d__Ib15_3__W0_5
-    _d__2nab18_0__W0_5 = -Iinv_00*_d__adI15_0__W0_5 - Iinv_01*_d__adI15_1__W0_5 - Iinv_02*_d__adI15_2__W0_5 - Iinv_03*_d__adI15_3__W0_5 - Iinv_04*_d__adI15_4__W0_5 - Iinv_05*_d__adI15_5__W0_5
-    _d__top_0__W0_5 = -0.5*_d__2nab14_0__W0_5 - 0.5*_d__2nab18_0__W0_5 + (0.5)*_d__2nab8_0__W0_5
-    del _d__2nab8_0__W0_5, _d__2nab14_0__W0_5, _d__2nab18_0__W0_5
-    _d__adI20_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib20_4
-    del _Ib20_4
-    _d__adI20_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib20_3
-    del _d__Ib0_2__W0_5, _Ib20_3
-    _d__adI20_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI20_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI20_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI20_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
-    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__2nab23_0__W0_5 = -Iinv_00*_d__adI20_0__W0_5 - Iinv_01*_d__adI20_1__W0_5 - Iinv_02*_d__adI20_2__W0_5 - Iinv_03*_d__adI20_3__W0_5 - Iinv_04*_d__adI20_4__W0_5 - Iinv_05*_d__adI20_5__W0_5
-    x271 = -0.5*_d__2nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__2nab23_0__W0_5
-    _d__Ib20_1__W2_0 = I_01
-    _d__Ib20_2__W2_0 = I_02
-    _d__Ib20_4__W2_0 = I_04
-    _d__Ib20_5__W2_0 = I_05
-    _d__adI20_0__W2_0 = -W0_1*_d__Ib20_2__W2_0 + W0_2*_d__Ib20_1__W2_0 - W0_4*_d__Ib20_5__W2_0 + W0_5*_d__Ib20_4__W2_0
-    _d__Ib20_0__W2_0 = I_00
-    _d__Ib20_3__W2_0 = I_03
-    _d__adI20_1__W2_0 = W0_0*_d__Ib20_2__W2_0 - W0_2*_d__Ib20_0__W2_0 + W0_3*_d__Ib20_5__W2_0 - W0_5*_d__Ib20_3__W2_0 + _Ib0_2
-    del _d__Ib20_2__W2_0
-    _d__adI20_2__W2_0 = -W0_0*_d__Ib20_1__W2_0 + W0_1*_d__Ib20_0__W2_0 - W0_3*_d__Ib20_4__W2_0 + W0_4*_d__Ib20_3__W2_0 - _Ib0_1
-    del _d__Ib20_1__W2_0, _d__Ib20_0__W2_0
-    _d__adI20_3__W2_0 = -W0_1*_d__Ib20_5__W2_0 + W0_2*_d__Ib20_4__W2_0
-    _d__adI20_4__W2_0 = W0_0*_d__Ib20_5__W2_0 - W0_2*_d__Ib20_3__W2_0 + _Ib0_5
-    del _d__Ib20_5__W2_0
-    _d__adI20_5__W2_0 = -W0_0*_d__Ib20_4__W2_0 + W0_1*_d__Ib20_3__W2_0 - _Ib0_4
-    del _d__Ib20_4__W2_0, _d__Ib20_3__W2_0
-    _d__2nab23_0__W2_0 = -Iinv_00*_d__adI20_0__W2_0 - Iinv_01*_d__adI20_1__W2_0 - Iinv_02*_d__adI20_2__W2_0 - Iinv_03*_d__adI20_3__W2_0 - Iinv_04*_d__adI20_4__W2_0 - Iinv_05*_d__adI20_5__W2_0
-    x272 = -0.5*_d__2nab23_0__W2_0
-    del _d__2nab23_0__W2_0
-    _d__Ib20_1__W2_1 = I_11
-    _d__Ib20_2__W2_1 = I_12
-    _d__Ib20_4__W2_1 = I_14
-    _d__Ib20_5__W2_1 = I_15
-    _d__adI20_0__W2_1 = -W0_1*_d__Ib20_2__W2_1 + W0_2*_d__Ib20_1__W2_1 - W0_4*_d__Ib20_5__W2_1 + W0_5*_d__Ib20_4__W2_1 - _Ib0_2
-    _d__Ib20_0__W2_1 = I_01
-    _d__Ib20_3__W2_1 = I_13
-    _d__adI20_1__W2_1 = W0_0*_d__Ib20_2__W2_1 - W0_2*_d__Ib20_0__W2_1 + W0_3*_d__Ib20_5__W2_1 - W0_5*_d__Ib20_3__W2_1
-    del _d__Ib20_2__W2_1
-    _d__adI20_2__W2_1 = -W0_0*_d__Ib20_1__W2_1 + W0_1*_d__Ib20_0__W2_1 - W0_3*_d__Ib20_4__W2_1 + W0_4*_d__Ib20_3__W2_1 + _Ib0_0
-    del _d__Ib20_1__W2_1, _d__Ib20_0__W2_1
-    _d__adI20_3__W2_1 = -W0_1*_d__Ib20_5__W2_1 + W0_2*_d__Ib20_4__W2_1 - _Ib0_5
-    _d__adI20_4__W2_1 = W0_0*_d__Ib20_5__W2_1 - W0_2*_d__Ib20_3__W2_1
-    del _d__Ib20_5__W2_1
-    _d__adI20_5__W2_1 = -W0_0*_d__Ib20_4__W2_1 + W0_1*_d__Ib20_3__W2_1 + _Ib0_3
-    del _d__Ib20_4__W2_1, _d__Ib20_3__W2_1
-    _d__br22_0__W2_1 = x16
-    _d__2nab23_0__W2_1 = -Iinv_00*_d__adI20_0__W2_1 - Iinv_01*_d__adI20_1__W2_1 - Iinv_02*_d__adI20_2__W2_1 - Iinv_03*_d__adI20_3__W2_1 - Iinv_04*_d__adI20_4__W2_1 - Iinv_05*_d__adI20_5__W2_1 + _d__br22_0__W2_1
-    del _d__br22_0__W2_1
-    x273 = -0.5*_d__2nab23_0__W2_1
-    del _d__2nab23_0__W2_1
-    _d__Ib20_1__W2_2 = I_12
-    _d__Ib20_2__W2_2 = I_22
-    _d__Ib20_4__W2_2 = I_24
-    _d__Ib20_5__W2_2 = I_25
-    _d__adI20_0__W2_2 = -W0_1*_d__Ib20_2__W2_2 + W0_2*_d__Ib20_1__W2_2 - W0_4*_d__Ib20_5__W2_2 + W0_5*_d__Ib20_4__W2_2 + _Ib0_1
-    _d__Ib20_0__W2_2 = I_02
-    _d__Ib20_3__W2_2 = I_23
-    _d__adI20_1__W2_2 = W0_0*_d__Ib20_2__W2_2 - W0_2*_d__Ib20_0__W2_2 + W0_3*_d__Ib20_5__W2_2 - W0_5*_d__Ib20_3__W2_2 - _Ib0_0
-    del _d__Ib20_2__W2_2
-    _d__adI20_2__W2_2 = -W0_0*_d__Ib20_1__W2_2 + W0_1*_d__Ib20_0__W2_2 - W0_3*_d__Ib20_4__W2_2 + W0_4*_d__Ib20_3__W2_2
-    del _d__Ib20_1__W2_2, _d__Ib20_0__W2_2
-    _d__adI20_3__W2_2 = -W0_1*_d__Ib20_5__W2_2 + W0_2*_d__Ib20_4__W2_2 + _Ib0_4
-    _d__adI20_4__W2_2 = W0_0*_d__Ib20_5__W2_2 - W0_2*_d__Ib20_3__W2_2 - _Ib0_3
-    del _d__Ib20_5__W2_2
-    _d__adI20_5__W2_2 = -W0_0*_d__Ib20_4__W2_2 + W0_1*_d__Ib20_3__W2_2
-    del _d__Ib20_4__W2_2, _d__Ib20_3__W2_2
-    _d__br22_0__W2_2 = W0_1
-    _d__2nab23_0__W2_2 = -Iinv_00*_d__adI20_0__W2_2 - Iinv_01*_d__adI20_1__W2_2 - Iinv_02*_d__adI20_2__W2_2 - Iinv_03*_d__adI20_3__W2_2 - Iinv_04*_d__adI20_4__W2_2 - Iinv_05*_d__adI20_5__W2_2 + _d__br22_0__W2_2
-    del _d__br22_0__W2_2
-    x274 = -0.5*_d__2nab23_0__W2_2
-    del _d__2nab23_0__W2_2
-    _d__Ib20_1__W2_3 = I_13
-    _d__Ib20_2__W2_3 = I_23
-    _d__Ib20_4__W2_3 = I_34
-    _d__Ib20_5__W2_3 = I_35
-    _d__adI20_0__W2_3 = -W0_1*_d__Ib20_2__W2_3 + W0_2*_d__Ib20_1__W2_3 - W0_4*_d__Ib20_5__W2_3 + W0_5*_d__Ib20_4__W2_3
-    _d__Ib20_0__W2_3 = I_03
-    _d__Ib20_3__W2_3 = I_33
-    _d__adI20_1__W2_3 = W0_0*_d__Ib20_2__W2_3 - W0_2*_d__Ib20_0__W2_3 + W0_3*_d__Ib20_5__W2_3 - W0_5*_d__Ib20_3__W2_3 + _Ib0_5
-    del _d__Ib20_2__W2_3
-    _d__adI20_2__W2_3 = -W0_0*_d__Ib20_1__W2_3 + W0_1*_d__Ib20_0__W2_3 - W0_3*_d__Ib20_4__W2_3 + W0_4*_d__Ib20_3__W2_3 - _Ib0_4
-    del _d__Ib20_1__W2_3, _d__Ib20_0__W2_3
-    _d__adI20_3__W2_3 = -W0_1*_d__Ib20_5__W2_3 + W0_2*_d__Ib20_4__W2_3
-    _d__adI20_4__W2_3 = W0_0*_d__Ib20_5__W2_3 - W0_2*_d__Ib20_3__W2_3
-    del _d__Ib20_5__W2_3
-    _d__adI20_5__W2_3 = -W0_0*_d__Ib20_4__W2_3 + W0_1*_d__Ib20_3__W2_3
-    del _d__Ib20_4__W2_3, _d__Ib20_3__W2_3
-    _d__2nab23_0__W2_3 = -Iinv_00*_d__adI20_0__W2_3 - Iinv_01*_d__adI20_1__W2_3 - Iinv_02*_d__adI20_2__W2_3 - Iinv_03*_d__adI20_3__W2_3 - Iinv_04*_d__adI20_4__W2_3 - Iinv_05*_d__adI20_5__W2_3
-    x275 = -0.5*_d__2nab23_0__W2_3
-    del _d__2nab23_0__W2_3
-    _d__Ib20_1__W2_4 = I_14
-    _d__Ib20_2__W2_4 = I_24
-    _d__Ib20_4__W2_4 = I_44
-    _d__Ib20_5__W2_4 = I_45
-    _d__adI20_0__W2_4 = -W0_1*_d__Ib20_2__W2_4 + W0_2*_d__Ib20_1__W2_4 - W0_4*_d__Ib20_5__W2_4 + W0_5*_d__Ib20_4__W2_4 - _Ib0_5
-    _d__Ib20_0__W2_4 = I_04
-    _d__Ib20_3__W2_4 = I_34
-    _d__adI20_1__W2_4 = W0_0*_d__Ib20_2__W2_4 - W0_2*_d__Ib20_0__W2_4 + W0_3*_d__Ib20_5__W2_4 - W0_5*_d__Ib20_3__W2_4
-    del _d__Ib20_2__W2_4
-    _d__adI20_2__W2_4 = -W0_0*_d__Ib20_1__W2_4 + W0_1*_d__Ib20_0__W2_4 - W0_3*_d__Ib20_4__W2_4 + W0_4*_d__Ib20_3__W2_4 + _Ib0_3
-    del _d__Ib20_1__W2_4, _d__Ib20_0__W2_4
-    _d__adI20_3__W2_4 = -W0_1*_d__Ib20_5__W2_4 + W0_2*_d__Ib20_4__W2_4
-    _d__adI20_4__W2_4 = W0_0*_d__Ib20_5__W2_4 - W0_2*_d__Ib20_3__W2_4
-    del _d__Ib20_5__W2_4
-    _d__adI20_5__W2_4 = -W0_0*_d__Ib20_4__W2_4 + W0_1*_d__Ib20_3__W2_4
-    del _d__Ib20_4__W2_4, _d__Ib20_3__W2_4
-    _d__2nab23_0__W2_4 = -Iinv_00*_d__adI20_0__W2_4 - Iinv_01*_d__adI20_1__W2_4 - Iinv_02*_d__adI20_2__W2_4 - Iinv_03*_d__adI20_3__W2_4 - Iinv_04*_d__adI20_4__W2_4 - Iinv_05*_d__adI20_5__W2_4
-    x276 = -0.5*_d__2nab23_0__W2_4
-    del _d__2nab23_0__W2_4
-    _d__Ib20_1__W2_5 = I_15
-    _d__Ib20_2__W2_5 = I_25
-    _d__Ib20_4__W2_5 = I_45
-    _d__Ib20_5__W2_5 = I_55
-    _d__adI20_0__W2_5 = -W0_1*_d__Ib20_2__W2_5 + W0_2*_d__Ib20_1__W2_5 - W0_4*_d__Ib20_5__W2_5 + W0_5*_d__Ib20_4__W2_5 + _Ib0_4
-    _d__Ib20_0__W2_5 = I_05
-    _d__Ib20_3__W2_5 = I_35
-    _d__adI20_1__W2_5 = W0_0*_d__Ib20_2__W2_5 - W0_2*_d__Ib20_0__W2_5 + W0_3*_d__Ib20_5__W2_5 - W0_5*_d__Ib20_3__W2_5 - _Ib0_3
-    del _d__Ib20_2__W2_5
-    _d__adI20_2__W2_5 = -W0_0*_d__Ib20_1__W2_5 + W0_1*_d__Ib20_0__W2_5 - W0_3*_d__Ib20_4__W2_5 + W0_4*_d__Ib20_3__W2_5
-    del _d__Ib20_1__W2_5, _d__Ib20_0__W2_5
-    _d__adI20_3__W2_5 = -W0_1*_d__Ib20_5__W2_5 + W0_2*_d__Ib20_4__W2_5
-    _d__adI20_4__W2_5 = W0_0*_d__Ib20_5__W2_5 - W0_2*_d__Ib20_3__W2_5
-    del _d__Ib20_5__W2_5
-    _d__adI20_5__W2_5 = -W0_0*_d__Ib20_4__W2_5 + W0_1*_d__Ib20_3__W2_5
-    del _d__Ib20_4__W2_5, _d__Ib20_3__W2_5
-    _d__2nab23_0__W2_5 = -Iinv_00*_d__adI20_0__W2_5 - Iinv_01*_d__adI20_1__W2_5 - Iinv_02*_d__adI20_2__W2_5 - Iinv_03*_d__adI20_3__W2_5 - Iinv_04*_d__adI20_4__W2_5 - Iinv_05*_d__adI20_5__W2_5
-    x277 = -0.5*_d__2nab23_0__W2_5
-    del _d__2nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*x60 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
-    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 - Iinv_13*_d__adI5_3__W0_0 - Iinv_14*_d__adI5_4__W0_0 - Iinv_15*_d__adI5_5__W0_0 + _d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br13_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
-    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 - Iinv_13*_d__adI11_3__W0_0 - Iinv_14*_d__adI11_4__W0_0 - Iinv_15*_d__adI11_5__W0_0 + _d__br13_1__W0_0
-    del _d__br13_1__W0_0
-    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
-    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 - Iinv_13*_d__adI15_3__W0_0 - Iinv_14*_d__adI15_4__W0_0 - Iinv_15*_d__adI15_5__W0_0 + _d__br17_1__W0_0
-    del _d__br17_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 + (0.5)*_d__2nab8_1__W0_0
-    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0
-    _d__br22_1__W0_0 = x138
-    _d__2nab23_1__W0_0 = -Iinv_01*_d__adI20_0__W0_0 - Iinv_11*_d__adI20_1__W0_0 - Iinv_12*_d__adI20_2__W0_0 - Iinv_13*_d__adI20_3__W0_0 - Iinv_14*_d__adI20_4__W0_0 - Iinv_15*_d__adI20_5__W0_0 + _d__br22_1__W0_0
-    del _d__br22_1__W0_0
-    x278 = -0.5*_d__2nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__2nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x66 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 - Iinv_13*_d__adI5_3__W0_1 - Iinv_14*_d__adI5_4__W0_1 - Iinv_15*_d__adI5_5__W0_1 + _d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br13_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
-    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 - Iinv_13*_d__adI11_3__W0_1 - Iinv_14*_d__adI11_4__W0_1 - Iinv_15*_d__adI11_5__W0_1 + _d__br13_1__W0_1
-    del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
-    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 - Iinv_13*_d__adI15_3__W0_1 - Iinv_14*_d__adI15_4__W0_1 - Iinv_15*_d__adI15_5__W0_1 + _d__br17_1__W0_1
-    del _d__br17_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 + (0.5)*_d__2nab8_1__W0_1
-    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1
-    _d__2nab23_1__W0_1 = -Iinv_01*_d__adI20_0__W0_1 - Iinv_11*_d__adI20_1__W0_1 - Iinv_12*_d__adI20_2__W0_1 - Iinv_13*_d__adI20_3__W0_1 - Iinv_14*_d__adI20_4__W0_1 - Iinv_15*_d__adI20_5__W0_1
-    x279 = -0.5*_d__2nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__2nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x72 + W0_2*x70 + x6
-    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 - Iinv_13*_d__adI5_3__W0_2 - Iinv_14*_d__adI5_4__W0_2 - Iinv_15*_d__adI5_5__W0_2 + _d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br13_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
-    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 - Iinv_13*_d__adI11_3__W0_2 - Iinv_14*_d__adI11_4__W0_2 - Iinv_15*_d__adI11_5__W0_2 + _d__br13_1__W0_2
-    del _d__br13_1__W0_2
-    _d__br17_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - Iinv_13*_d__adI15_3__W0_2 - Iinv_14*_d__adI15_4__W0_2 - Iinv_15*_d__adI15_5__W0_2 + _d__br17_1__W0_2
-    del _d__br17_1__W0_2
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 + (0.5)*_d__2nab8_1__W0_2
-    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2
-    _d__br22_1__W0_2 = W2_0
-    _d__2nab23_1__W0_2 = -Iinv_01*_d__adI20_0__W0_2 - Iinv_11*_d__adI20_1__W0_2 - Iinv_12*_d__adI20_2__W0_2 - Iinv_13*_d__adI20_3__W0_2 - Iinv_14*_d__adI20_4__W0_2 - Iinv_15*_d__adI20_5__W0_2 + _d__br22_1__W0_2
-    del _d__br22_1__W0_2
-    x280 = -0.5*_d__2nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__2nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*x78 + (0.5)*W0_2*_d__2nab4_0__W0_3
-    _d__2nab8_1__W0_3 = -Iinv_01*_d__adI5_0__W0_3 - Iinv_11*_d__adI5_1__W0_3 - Iinv_12*_d__adI5_2__W0_3 - Iinv_13*_d__adI5_3__W0_3 - Iinv_14*_d__adI5_4__W0_3 - Iinv_15*_d__adI5_5__W0_3 + _d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br13_1__W0_3 = -W1_0*_d__nab10_2__W0_3 + W1_2*_d__nab10_0__W0_3
-    _d__2nab14_1__W0_3 = -Iinv_01*_d__adI11_0__W0_3 - Iinv_11*_d__adI11_1__W0_3 - Iinv_12*_d__adI11_2__W0_3 - Iinv_13*_d__adI11_3__W0_3 - Iinv_14*_d__adI11_4__W0_3 - Iinv_15*_d__adI11_5__W0_3 + _d__br13_1__W0_3
-    del _d__br13_1__W0_3
-    _d__2nab18_1__W0_3 = -Iinv_01*_d__adI15_0__W0_3 - Iinv_11*_d__adI15_1__W0_3 - Iinv_12*_d__adI15_2__W0_3 - Iinv_13*_d__adI15_3__W0_3 - Iinv_14*_d__adI15_4__W0_3 - Iinv_15*_d__adI15_5__W0_3
-    _d__top_1__W0_3 = -0.5*_d__2nab14_1__W0_3 - 0.5*_d__2nab18_1__W0_3 + (0.5)*_d__2nab8_1__W0_3
-    del _d__2nab8_1__W0_3, _d__2nab14_1__W0_3, _d__2nab18_1__W0_3
-    _d__2nab23_1__W0_3 = -Iinv_01*_d__adI20_0__W0_3 - Iinv_11*_d__adI20_1__W0_3 - Iinv_12*_d__adI20_2__W0_3 - Iinv_13*_d__adI20_3__W0_3 - Iinv_14*_d__adI20_4__W0_3 - Iinv_15*_d__adI20_5__W0_3
-    x281 = -0.5*_d__2nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__2nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*x84 + (0.5)*W0_2*_d__2nab4_0__W0_4
-    _d__2nab8_1__W0_4 = -Iinv_01*_d__adI5_0__W0_4 - Iinv_11*_d__adI5_1__W0_4 - Iinv_12*_d__adI5_2__W0_4 - Iinv_13*_d__adI5_3__W0_4 - Iinv_14*_d__adI5_4__W0_4 - Iinv_15*_d__adI5_5__W0_4 + _d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br13_1__W0_4 = -W1_0*_d__nab10_2__W0_4 + W1_2*_d__nab10_0__W0_4
-    _d__2nab14_1__W0_4 = -Iinv_01*_d__adI11_0__W0_4 - Iinv_11*_d__adI11_1__W0_4 - Iinv_12*_d__adI11_2__W0_4 - Iinv_13*_d__adI11_3__W0_4 - Iinv_14*_d__adI11_4__W0_4 - Iinv_15*_d__adI11_5__W0_4 + _d__br13_1__W0_4
-    del _d__br13_1__W0_4
-    _d__2nab18_1__W0_4 = -Iinv_01*_d__adI15_0__W0_4 - Iinv_11*_d__adI15_1__W0_4 - Iinv_12*_d__adI15_2__W0_4 - Iinv_13*_d__adI15_3__W0_4 - Iinv_14*_d__adI15_4__W0_4 - Iinv_15*_d__adI15_5__W0_4
-    _d__top_1__W0_4 = -0.5*_d__2nab14_1__W0_4 - 0.5*_d__2nab18_1__W0_4 + (0.5)*_d__2nab8_1__W0_4
-    del _d__2nab8_1__W0_4, _d__2nab14_1__W0_4, _d__2nab18_1__W0_4
-    _d__2nab23_1__W0_4 = -Iinv_01*_d__adI20_0__W0_4 - Iinv_11*_d__adI20_1__W0_4 - Iinv_12*_d__adI20_2__W0_4 - Iinv_13*_d__adI20_3__W0_4 - Iinv_14*_d__adI20_4__W0_4 - Iinv_15*_d__adI20_5__W0_4
-    x282 = -0.5*_d__2nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__2nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*x90 + (0.5)*W0_2*_d__2nab4_0__W0_5
-    del _d__2nab4_0__W0_5
-    _d__2nab8_1__W0_5 = -Iinv_01*_d__adI5_0__W0_5 - Iinv_11*_d__adI5_1__W0_5 - Iinv_12*_d__adI5_2__W0_5 - Iinv_13*_d__adI5_3__W0_5 - Iinv_14*_d__adI5_4__W0_5 - Iinv_15*_d__adI5_5__W0_5 + _d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br13_1__W0_5 = -W1_0*_d__nab10_2__W0_5 + W1_2*_d__nab10_0__W0_5
-    _d__2nab14_1__W0_5 = -Iinv_01*_d__adI11_0__W0_5 - Iinv_11*_d__adI11_1__W0_5 - Iinv_12*_d__adI11_2__W0_5 - Iinv_13*_d__adI11_3__W0_5 - Iinv_14*_d__adI11_4__W0_5 - Iinv_15*_d__adI11_5__W0_5 + _d__br13_1__W0_5
-    del _d__br13_1__W0_5
-    _d__2nab18_1__W0_5 = -Iinv_01*_d__adI15_0__W0_5 - Iinv_11*_d__adI15_1__W0_5 - Iinv_12*_d__adI15_2__W0_5 - Iinv_13*_d__adI15_3__W0_5 - Iinv_14*_d__adI15_4__W0_5 - Iinv_15*_d__adI15_5__W0_5
-    _d__top_1__W0_5 = -0.5*_d__2nab14_1__W0_5 - 0.5*_d__2nab18_1__W0_5 + (0.5)*_d__2nab8_1__W0_5
-    del _d__2nab8_1__W0_5, _d__2nab14_1__W0_5, _d__2nab18_1__W0_5
-    _d__2nab23_1__W0_5 = -Iinv_01*_d__adI20_0__W0_5 - Iinv_11*_d__adI20_1__W0_5 - Iinv_12*_d__adI20_2__W0_5 - Iinv_13*_d__adI20_3__W0_5 - Iinv_14*_d__adI20_4__W0_5 - Iinv_15*_d__adI20_5__W0_5
-    x283 = -0.5*_d__2nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__2nab23_1__W0_5
-    _d__br22_1__W2_0 = W0_2
-    _d__2nab23_1__W2_0 = -Iinv_01*_d__adI20_0__W2_0 - Iinv_11*_d__adI20_1__W2_0 - Iinv_12*_d__adI20_2__W2_0 - Iinv_13*_d__adI20_3__W2_0 - Iinv_14*_d__adI20_4__W2_0 - Iinv_15*_d__adI20_5__W2_0 + _d__br22_1__W2_0
-    del _d__br22_1__W2_0
-    x284 = -0.5*_d__2nab23_1__W2_0
-    del _d__2nab23_1__W2_0
-    _d__2nab23_1__W2_1 = -Iinv_01*_d__adI20_0__W2_1 - Iinv_11*_d__adI20_1__W2_1 - Iinv_12*_d__adI20_2__W2_1 - Iinv_13*_d__adI20_3__W2_1 - Iinv_14*_d__adI20_4__W2_1 - Iinv_15*_d__adI20_5__W2_1
-    x285 = -0.5*_d__2nab23_1__W2_1
-    del _d__2nab23_1__W2_1
-    _d__br22_1__W2_2 = x18
-    _d__2nab23_1__W2_2 = -Iinv_01*_d__adI20_0__W2_2 - Iinv_11*_d__adI20_1__W2_2 - Iinv_12*_d__adI20_2__W2_2 - Iinv_13*_d__adI20_3__W2_2 - Iinv_14*_d__adI20_4__W2_2 - Iinv_15*_d__adI20_5__W2_2 + _d__br22_1__W2_2
-    del _d__br22_1__W2_2
-    x286 = -0.5*_d__2nab23_1__W2_2
-    del _d__2nab23_1__W2_2
-    _d__2nab23_1__W2_3 = -Iinv_01*_d__adI20_0__W2_3 - Iinv_11*_d__adI20_1__W2_3 - Iinv_12*_d__adI20_2__W2_3 - Iinv_13*_d__adI20_3__W2_3 - Iinv_14*_d__adI20_4__W2_3 - Iinv_15*_d__adI20_5__W2_3
-    x287 = -0.5*_d__2nab23_1__W2_3
-    del _d__2nab23_1__W2_3
-    _d__2nab23_1__W2_4 = -Iinv_01*_d__adI20_0__W2_4 - Iinv_11*_d__adI20_1__W2_4 - Iinv_12*_d__adI20_2__W2_4 - Iinv_13*_d__adI20_3__W2_4 - Iinv_14*_d__adI20_4__W2_4 - Iinv_15*_d__adI20_5__W2_4
-    x288 = -0.5*_d__2nab23_1__W2_4
-    del _d__2nab23_1__W2_4
-    _d__2nab23_1__W2_5 = -Iinv_01*_d__adI20_0__W2_5 - Iinv_11*_d__adI20_1__W2_5 - Iinv_12*_d__adI20_2__W2_5 - Iinv_13*_d__adI20_3__W2_5 - Iinv_14*_d__adI20_4__W2_5 - Iinv_15*_d__adI20_5__W2_5
-    x289 = -0.5*_d__2nab23_1__W2_5
-    del _d__2nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*x59 - W0_1*x58 + x7
-    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 - Iinv_23*_d__adI5_3__W0_0 - Iinv_24*_d__adI5_4__W0_0 - Iinv_25*_d__adI5_5__W0_0 + _d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br13_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
-    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 - Iinv_23*_d__adI11_3__W0_0 - Iinv_24*_d__adI11_4__W0_0 - Iinv_25*_d__adI11_5__W0_0 + _d__br13_2__W0_0
-    del _d__br13_2__W0_0
-    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
-    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 - Iinv_23*_d__adI15_3__W0_0 - Iinv_24*_d__adI15_4__W0_0 - Iinv_25*_d__adI15_5__W0_0 + _d__br17_2__W0_0
-    del _d__br17_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 + (0.5)*_d__2nab8_2__W0_0
-    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0
-    _d__br22_2__W0_0 = W2_1
-    _d__2nab23_2__W0_0 = -Iinv_02*_d__adI20_0__W0_0 - Iinv_12*_d__adI20_1__W0_0 - Iinv_22*_d__adI20_2__W0_0 - Iinv_23*_d__adI20_3__W0_0 - Iinv_24*_d__adI20_4__W0_0 - Iinv_25*_d__adI20_5__W0_0 + _d__br22_2__W0_0
-    del _d__br22_2__W0_0
-    x290 = -0.5*_d__2nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__2nab23_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x64 - x6
-    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 - Iinv_23*_d__adI5_3__W0_1 - Iinv_24*_d__adI5_4__W0_1 - Iinv_25*_d__adI5_5__W0_1 + _d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br13_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
-    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 - Iinv_23*_d__adI11_3__W0_1 - Iinv_24*_d__adI11_4__W0_1 - Iinv_25*_d__adI11_5__W0_1 + _d__br13_2__W0_1
-    del _d__br13_2__W0_1
-    _d__br17_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
-    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 - Iinv_23*_d__adI15_3__W0_1 - Iinv_24*_d__adI15_4__W0_1 - Iinv_25*_d__adI15_5__W0_1 + _d__br17_2__W0_1
-    del _d__br17_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 + (0.5)*_d__2nab8_2__W0_1
-    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1
-    _d__br22_2__W0_1 = x139
-    _d__2nab23_2__W0_1 = -Iinv_02*_d__adI20_0__W0_1 - Iinv_12*_d__adI20_1__W0_1 - Iinv_22*_d__adI20_2__W0_1 - Iinv_23*_d__adI20_3__W0_1 - Iinv_24*_d__adI20_4__W0_1 - Iinv_25*_d__adI20_5__W0_1 + _d__br22_2__W0_1
-    del _d__br22_2__W0_1
-    x291 = -0.5*_d__2nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__2nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x71 - W0_1*x70
-    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 - Iinv_23*_d__adI5_3__W0_2 - Iinv_24*_d__adI5_4__W0_2 - Iinv_25*_d__adI5_5__W0_2 + _d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br13_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
-    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 - Iinv_23*_d__adI11_3__W0_2 - Iinv_24*_d__adI11_4__W0_2 - Iinv_25*_d__adI11_5__W0_2 + _d__br13_2__W0_2
-    del _d__br13_2__W0_2
-    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
-    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 - Iinv_23*_d__adI15_3__W0_2 - Iinv_24*_d__adI15_4__W0_2 - Iinv_25*_d__adI15_5__W0_2 + _d__br17_2__W0_2
-    del _d__br17_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 + (0.5)*_d__2nab8_2__W0_2
-    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2
-    _d__2nab23_2__W0_2 = -Iinv_02*_d__adI20_0__W0_2 - Iinv_12*_d__adI20_1__W0_2 - Iinv_22*_d__adI20_2__W0_2 - Iinv_23*_d__adI20_3__W0_2 - Iinv_24*_d__adI20_4__W0_2 - Iinv_25*_d__adI20_5__W0_2
-    x292 = -0.5*_d__2nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__2nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*x77 - W0_1*x76
-    _d__2nab8_2__W0_3 = -Iinv_02*_d__adI5_0__W0_3 - Iinv_12*_d__adI5_1__W0_3 - Iinv_22*_d__adI5_2__W0_3 - Iinv_23*_d__adI5_3__W0_3 - Iinv_24*_d__adI5_4__W0_3 - Iinv_25*_d__adI5_5__W0_3 + _d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br13_2__W0_3 = W1_0*_d__nab10_1__W0_3 - W1_1*_d__nab10_0__W0_3
-    _d__2nab14_2__W0_3 = -Iinv_02*_d__adI11_0__W0_3 - Iinv_12*_d__adI11_1__W0_3 - Iinv_22*_d__adI11_2__W0_3 - Iinv_23*_d__adI11_3__W0_3 - Iinv_24*_d__adI11_4__W0_3 - Iinv_25*_d__adI11_5__W0_3 + _d__br13_2__W0_3
-    del _d__br13_2__W0_3
-    _d__2nab18_2__W0_3 = -Iinv_02*_d__adI15_0__W0_3 - Iinv_12*_d__adI15_1__W0_3 - Iinv_22*_d__adI15_2__W0_3 - Iinv_23*_d__adI15_3__W0_3 - Iinv_24*_d__adI15_4__W0_3 - Iinv_25*_d__adI15_5__W0_3
-    _d__top_2__W0_3 = -0.5*_d__2nab14_2__W0_3 - 0.5*_d__2nab18_2__W0_3 + (0.5)*_d__2nab8_2__W0_3
-    del _d__2nab8_2__W0_3, _d__2nab14_2__W0_3, _d__2nab18_2__W0_3
-    _d__2nab23_2__W0_3 = -Iinv_02*_d__adI20_0__W0_3 - Iinv_12*_d__adI20_1__W0_3 - Iinv_22*_d__adI20_2__W0_3 - Iinv_23*_d__adI20_3__W0_3 - Iinv_24*_d__adI20_4__W0_3 - Iinv_25*_d__adI20_5__W0_3
-    x293 = -0.5*_d__2nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__2nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*x83 - W0_1*x82
-    _d__2nab8_2__W0_4 = -Iinv_02*_d__adI5_0__W0_4 - Iinv_12*_d__adI5_1__W0_4 - Iinv_22*_d__adI5_2__W0_4 - Iinv_23*_d__adI5_3__W0_4 - Iinv_24*_d__adI5_4__W0_4 - Iinv_25*_d__adI5_5__W0_4 + _d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br13_2__W0_4 = W1_0*_d__nab10_1__W0_4 - W1_1*_d__nab10_0__W0_4
-    _d__2nab14_2__W0_4 = -Iinv_02*_d__adI11_0__W0_4 - Iinv_12*_d__adI11_1__W0_4 - Iinv_22*_d__adI11_2__W0_4 - Iinv_23*_d__adI11_3__W0_4 - Iinv_24*_d__adI11_4__W0_4 - Iinv_25*_d__adI11_5__W0_4 + _d__br13_2__W0_4
-    del _d__br13_2__W0_4
-    _d__2nab18_2__W0_4 = -Iinv_02*_d__adI15_0__W0_4 - Iinv_12*_d__adI15_1__W0_4 - Iinv_22*_d__adI15_2__W0_4 - Iinv_23*_d__adI15_3__W0_4 - Iinv_24*_d__adI15_4__W0_4 - Iinv_25*_d__adI15_5__W0_4
-    _d__top_2__W0_4 = -0.5*_d__2nab14_2__W0_4 - 0.5*_d__2nab18_2__W0_4 + (0.5)*_d__2nab8_2__W0_4
-    del _d__2nab8_2__W0_4, _d__2nab14_2__W0_4, _d__2nab18_2__W0_4
-    _d__2nab23_2__W0_4 = -Iinv_02*_d__adI20_0__W0_4 - Iinv_12*_d__adI20_1__W0_4 - Iinv_22*_d__adI20_2__W0_4 - Iinv_23*_d__adI20_3__W0_4 - Iinv_24*_d__adI20_4__W0_4 - Iinv_25*_d__adI20_5__W0_4
-    x294 = -0.5*_d__2nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__2nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*x89 - W0_1*x88
-    _d__2nab8_2__W0_5 = -Iinv_02*_d__adI5_0__W0_5 - Iinv_12*_d__adI5_1__W0_5 - Iinv_22*_d__adI5_2__W0_5 - Iinv_23*_d__adI5_3__W0_5 - Iinv_24*_d__adI5_4__W0_5 - Iinv_25*_d__adI5_5__W0_5 + _d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br13_2__W0_5 = W1_0*_d__nab10_1__W0_5 - W1_1*_d__nab10_0__W0_5
-    _d__2nab14_2__W0_5 = -Iinv_02*_d__adI11_0__W0_5 - Iinv_12*_d__adI11_1__W0_5 - Iinv_22*_d__adI11_2__W0_5 - Iinv_23*_d__adI11_3__W0_5 - Iinv_24*_d__adI11_4__W0_5 - Iinv_25*_d__adI11_5__W0_5 + _d__br13_2__W0_5
-    del _d__br13_2__W0_5
-    _d__2nab18_2__W0_5 = -Iinv_02*_d__adI15_0__W0_5 - Iinv_12*_d__adI15_1__W0_5 - Iinv_22*_d__adI15_2__W0_5 - Iinv_23*_d__adI15_3__W0_5 - Iinv_24*_d__adI15_4__W0_5 - Iinv_25*_d__adI15_5__W0_5
-    _d__top_2__W0_5 = -0.5*_d__2nab14_2__W0_5 - 0.5*_d__2nab18_2__W0_5 + (0.5)*_d__2nab8_2__W0_5
-    del _d__2nab8_2__W0_5, _d__2nab14_2__W0_5, _d__2nab18_2__W0_5
-    _d__2nab23_2__W0_5 = -Iinv_02*_d__adI20_0__W0_5 - Iinv_12*_d__adI20_1__W0_5 - Iinv_22*_d__adI20_2__W0_5 - Iinv_23*_d__adI20_3__W0_5 - Iinv_24*_d__adI20_4__W0_5 - Iinv_25*_d__adI20_5__W0_5
-    x295 = -0.5*_d__2nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__2nab23_2__W0_5
-    _d__br22_2__W2_0 = x14
-    _d__2nab23_2__W2_0 = -Iinv_02*_d__adI20_0__W2_0 - Iinv_12*_d__adI20_1__W2_0 - Iinv_22*_d__adI20_2__W2_0 - Iinv_23*_d__adI20_3__W2_0 - Iinv_24*_d__adI20_4__W2_0 - Iinv_25*_d__adI20_5__W2_0 + _d__br22_2__W2_0
-    del _d__br22_2__W2_0
-    x296 = -0.5*_d__2nab23_2__W2_0
-    del _d__2nab23_2__W2_0
-    _d__br22_2__W2_1 = W0_0
-    _d__2nab23_2__W2_1 = -Iinv_02*_d__adI20_0__W2_1 - Iinv_12*_d__adI20_1__W2_1 - Iinv_22*_d__adI20_2__W2_1 - Iinv_23*_d__adI20_3__W2_1 - Iinv_24*_d__adI20_4__W2_1 - Iinv_25*_d__adI20_5__W2_1 + _d__br22_2__W2_1
-    del _d__br22_2__W2_1
-    x297 = -0.5*_d__2nab23_2__W2_1
-    del _d__2nab23_2__W2_1
-    _d__2nab23_2__W2_2 = -Iinv_02*_d__adI20_0__W2_2 - Iinv_12*_d__adI20_1__W2_2 - Iinv_22*_d__adI20_2__W2_2 - Iinv_23*_d__adI20_3__W2_2 - Iinv_24*_d__adI20_4__W2_2 - Iinv_25*_d__adI20_5__W2_2
-    x298 = -0.5*_d__2nab23_2__W2_2
-    del _d__2nab23_2__W2_2
-    _d__2nab23_2__W2_3 = -Iinv_02*_d__adI20_0__W2_3 - Iinv_12*_d__adI20_1__W2_3 - Iinv_22*_d__adI20_2__W2_3 - Iinv_23*_d__adI20_3__W2_3 - Iinv_24*_d__adI20_4__W2_3 - Iinv_25*_d__adI20_5__W2_3
-    x299 = -0.5*_d__2nab23_2__W2_3
-    del _d__2nab23_2__W2_3
-    _d__2nab23_2__W2_4 = -Iinv_02*_d__adI20_0__W2_4 - Iinv_12*_d__adI20_1__W2_4 - Iinv_22*_d__adI20_2__W2_4 - Iinv_23*_d__adI20_3__W2_4 - Iinv_24*_d__adI20_4__W2_4 - Iinv_25*_d__adI20_5__W2_4
-    x300 = -0.5*_d__2nab23_2__W2_4
-    del _d__2nab23_2__W2_4
-    _d__2nab23_2__W2_5 = -Iinv_02*_d__adI20_0__W2_5 - Iinv_12*_d__adI20_1__W2_5 - Iinv_22*_d__adI20_2__W2_5 - Iinv_23*_d__adI20_3__W2_5 - Iinv_24*_d__adI20_4__W2_5 - Iinv_25*_d__adI20_5__W2_5
-    x301 = -0.5*_d__2nab23_2__W2_5
-    del _d__2nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*x63 - W0_2*x62 + W0_4*x60 - W0_5*x59
-    _d__2nab8_3__W0_0 = -Iinv_03*_d__adI5_0__W0_0 - Iinv_13*_d__adI5_1__W0_0 - Iinv_23*_d__adI5_2__W0_0 - Iinv_33*_d__adI5_3__W0_0 - Iinv_34*_d__adI5_4__W0_0 - Iinv_35*_d__adI5_5__W0_0 + _d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br13_3__W0_0 = W1_1*_d__nab10_5__W0_0 - W1_2*_d__nab10_4__W0_0 + W1_4*_d__nab10_2__W0_0 - W1_5*_d__nab10_1__W0_0
-    _d__2nab14_3__W0_0 = -Iinv_03*_d__adI11_0__W0_0 - Iinv_13*_d__adI11_1__W0_0 - Iinv_23*_d__adI11_2__W0_0 - Iinv_33*_d__adI11_3__W0_0 - Iinv_34*_d__adI11_4__W0_0 - Iinv_35*_d__adI11_5__W0_0 + _d__br13_3__W0_0
-    del _d__br13_3__W0_0
-    _d__br17_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
-    _d__2nab18_3__W0_0 = -Iinv_03*_d__adI15_0__W0_0 - Iinv_13*_d__adI15_1__W0_0 - Iinv_23*_d__adI15_2__W0_0 - Iinv_33*_d__adI15_3__W0_0 - Iinv_34*_d__adI15_4__W0_0 - Iinv_35*_d__adI15_5__W0_0 + _d__br17_3__W0_0
-    del _d__br17_3__W0_0
-    _d__top_3__W0_0 = -0.5*_d__2nab14_3__W0_0 - 0.5*_d__2nab18_3__W0_0 + (0.5)*_d__2nab8_3__W0_0
-    del _d__2nab8_3__W0_0, _d__2nab14_3__W0_0, _d__2nab18_3__W0_0
-    _d__2nab23_3__W0_0 = -Iinv_03*_d__adI20_0__W0_0 - Iinv_13*_d__adI20_1__W0_0 - Iinv_23*_d__adI20_2__W0_0 - Iinv_33*_d__adI20_3__W0_0 - Iinv_34*_d__adI20_4__W0_0 - Iinv_35*_d__adI20_5__W0_0
-    x302 = -0.5*_d__2nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__2nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*x69 - W0_2*x68 + W0_4*x66 - W0_5*x65 + x11
-    del x65, x68
-    _d__2nab8_3__W0_1 = -Iinv_03*_d__adI5_0__W0_1 - Iinv_13*_d__adI5_1__W0_1 - Iinv_23*_d__adI5_2__W0_1 - Iinv_33*_d__adI5_3__W0_1 - Iinv_34*_d__adI5_4__W0_1 - Iinv_35*_d__adI5_5__W0_1 + _d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br13_3__W0_1 = W1_1*_d__nab10_5__W0_1 - W1_2*_d__nab10_4__W0_1 + W1_4*_d__nab10_2__W0_1 - W1_5*_d__nab10_1__W0_1
-    _d__2nab14_3__W0_1 = -Iinv_03*_d__adI11_0__W0_1 - Iinv_13*_d__adI11_1__W0_1 - Iinv_23*_d__adI11_2__W0_1 - Iinv_33*_d__adI11_3__W0_1 - Iinv_34*_d__adI11_4__W0_1 - Iinv_35*_d__adI11_5__W0_1 + _d__br13_3__W0_1
-    del _d__br13_3__W0_1
-    _d__br17_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
-    _d__2nab18_3__W0_1 = -Iinv_03*_d__adI15_0__W0_1 - Iinv_13*_d__adI15_1__W0_1 - Iinv_23*_d__adI15_2__W0_1 - Iinv_33*_d__adI15_3__W0_1 - Iinv_34*_d__adI15_4__W0_1 - Iinv_35*_d__adI15_5__W0_1 + _d__br17_3__W0_1
-    del _d__br17_3__W0_1
-    _d__top_3__W0_1 = -0.5*_d__2nab14_3__W0_1 - 0.5*_d__2nab18_3__W0_1 + (0.5)*_d__2nab8_3__W0_1
-    del _d__2nab8_3__W0_1, _d__2nab14_3__W0_1, _d__2nab18_3__W0_1
-    _d__br22_3__W0_1 = W2_5
-    _d__2nab23_3__W0_1 = -Iinv_03*_d__adI20_0__W0_1 - Iinv_13*_d__adI20_1__W0_1 - Iinv_23*_d__adI20_2__W0_1 - Iinv_33*_d__adI20_3__W0_1 - Iinv_34*_d__adI20_4__W0_1 - Iinv_35*_d__adI20_5__W0_1 + _d__br22_3__W0_1
-    del _d__br22_3__W0_1
-    x303 = -0.5*_d__2nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__2nab23_3__W0_1
-    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x74 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x71 - x10
-    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
-    _d__2nab8_3__W0_2 = -Iinv_03*_d__adI5_0__W0_2 - Iinv_13*_d__adI5_1__W0_2 - Iinv_23*_d__adI5_2__W0_2 - Iinv_33*_d__adI5_3__W0_2 - Iinv_34*_d__adI5_4__W0_2 - Iinv_35*_d__adI5_5__W0_2 + _d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br13_3__W0_2 = W1_1*_d__nab10_5__W0_2 - W1_2*_d__nab10_4__W0_2 + W1_4*_d__nab10_2__W0_2 - W1_5*_d__nab10_1__W0_2
-    _d__2nab14_3__W0_2 = -Iinv_03*_d__adI11_0__W0_2 - Iinv_13*_d__adI11_1__W0_2 - Iinv_23*_d__adI11_2__W0_2 - Iinv_33*_d__adI11_3__W0_2 - Iinv_34*_d__adI11_4__W0_2 - Iinv_35*_d__adI11_5__W0_2 + _d__br13_3__W0_2
-    del _d__br13_3__W0_2
-    _d__br17_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
-    _d__2nab18_3__W0_2 = -Iinv_03*_d__adI15_0__W0_2 - Iinv_13*_d__adI15_1__W0_2 - Iinv_23*_d__adI15_2__W0_2 - Iinv_33*_d__adI15_3__W0_2 - Iinv_34*_d__adI15_4__W0_2 - Iinv_35*_d__adI15_5__W0_2 + _d__br17_3__W0_2
-    del _d__br17_3__W0_2
-    _d__top_3__W0_2 = -0.5*_d__2nab14_3__W0_2 - 0.5*_d__2nab18_3__W0_2 + (0.5)*_d__2nab8_3__W0_2
-    del _d__2nab8_3__W0_2, _d__2nab14_3__W0_2, _d__2nab18_3__W0_2
-    _d__br22_3__W0_2 = -W2_4
-    _d__2nab23_3__W0_2 = -Iinv_03*_d__adI20_0__W0_2 - Iinv_13*_d__adI20_1__W0_2 - Iinv_23*_d__adI20_2__W0_2 - Iinv_33*_d__adI20_3__W0_2 - Iinv_34*_d__adI20_4__W0_2 - Iinv_35*_d__adI20_5__W0_2 + _d__br22_3__W0_2
-    del _d__br22_3__W0_2
-    x304 = -0.5*_d__2nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__2nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*x81 - W0_2*x80 + W0_4*x78 - W0_5*x77
-    _d__2nab8_3__W0_3 = -Iinv_03*_d__adI5_0__W0_3 - Iinv_13*_d__adI5_1__W0_3 - Iinv_23*_d__adI5_2__W0_3 - Iinv_33*_d__adI5_3__W0_3 - Iinv_34*_d__adI5_4__W0_3 - Iinv_35*_d__adI5_5__W0_3 + _d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br13_3__W0_3 = W1_1*_d__nab10_5__W0_3 - W1_2*_d__nab10_4__W0_3 + W1_4*_d__nab10_2__W0_3 - W1_5*_d__nab10_1__W0_3
-    _d__2nab14_3__W0_3 = -Iinv_03*_d__adI11_0__W0_3 - Iinv_13*_d__adI11_1__W0_3 - Iinv_23*_d__adI11_2__W0_3 - Iinv_33*_d__adI11_3__W0_3 - Iinv_34*_d__adI11_4__W0_3 - Iinv_35*_d__adI11_5__W0_3 + _d__br13_3__W0_3
-    del _d__br13_3__W0_3
-    _d__br17_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
-    _d__2nab18_3__W0_3 = -Iinv_03*_d__adI15_0__W0_3 - Iinv_13*_d__adI15_1__W0_3 - Iinv_23*_d__adI15_2__W0_3 - Iinv_33*_d__adI15_3__W0_3 - Iinv_34*_d__adI15_4__W0_3 - Iinv_35*_d__adI15_5__W0_3 + _d__br17_3__W0_3
-    del _d__br17_3__W0_3
-    _d__top_3__W0_3 = -0.5*_d__2nab14_3__W0_3 - 0.5*_d__2nab18_3__W0_3 + (0.5)*_d__2nab8_3__W0_3
-    del _d__2nab8_3__W0_3, _d__2nab14_3__W0_3, _d__2nab18_3__W0_3
-    _d__2nab23_3__W0_3 = -Iinv_03*_d__adI20_0__W0_3 - Iinv_13*_d__adI20_1__W0_3 - Iinv_23*_d__adI20_2__W0_3 - Iinv_33*_d__adI20_3__W0_3 - Iinv_34*_d__adI20_4__W0_3 - Iinv_35*_d__adI20_5__W0_3
-    x305 = -0.5*_d__2nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__2nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*x87 - W0_2*x86 + W0_4*x84 - W0_5*x83 + x8
-    del x83, x86
-    _d__2nab8_3__W0_4 = -Iinv_03*_d__adI5_0__W0_4 - Iinv_13*_d__adI5_1__W0_4 - Iinv_23*_d__adI5_2__W0_4 - Iinv_33*_d__adI5_3__W0_4 - Iinv_34*_d__adI5_4__W0_4 - Iinv_35*_d__adI5_5__W0_4 + _d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br13_3__W0_4 = W1_1*_d__nab10_5__W0_4 - W1_2*_d__nab10_4__W0_4 + W1_4*_d__nab10_2__W0_4 - W1_5*_d__nab10_1__W0_4
-    _d__2nab14_3__W0_4 = -Iinv_03*_d__adI11_0__W0_4 - Iinv_13*_d__adI11_1__W0_4 - Iinv_23*_d__adI11_2__W0_4 - Iinv_33*_d__adI11_3__W0_4 - Iinv_34*_d__adI11_4__W0_4 - Iinv_35*_d__adI11_5__W0_4 + _d__br13_3__W0_4
-    del _d__br13_3__W0_4
-    _d__br17_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
-    _d__2nab18_3__W0_4 = -Iinv_03*_d__adI15_0__W0_4 - Iinv_13*_d__adI15_1__W0_4 - Iinv_23*_d__adI15_2__W0_4 - Iinv_33*_d__adI15_3__W0_4 - Iinv_34*_d__adI15_4__W0_4 - Iinv_35*_d__adI15_5__W0_4 + _d__br17_3__W0_4
-    del _d__br17_3__W0_4
-    _d__top_3__W0_4 = -0.5*_d__2nab14_3__W0_4 - 0.5*_d__2nab18_3__W0_4 + (0.5)*_d__2nab8_3__W0_4
-    del _d__2nab8_3__W0_4, _d__2nab14_3__W0_4, _d__2nab18_3__W0_4
-    _d__br22_3__W0_4 = W2_2
-    _d__2nab23_3__W0_4 = -Iinv_03*_d__adI20_0__W0_4 - Iinv_13*_d__adI20_1__W0_4 - Iinv_23*_d__adI20_2__W0_4 - Iinv_33*_d__adI20_3__W0_4 - Iinv_34*_d__adI20_4__W0_4 - Iinv_35*_d__adI20_5__W0_4 + _d__br22_3__W0_4
-    del _d__br22_3__W0_4
-    x306 = -0.5*_d__2nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__2nab23_3__W0_4
-    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x92 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x89 - x7
-    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
-    _d__2nab8_3__W0_5 = -Iinv_03*_d__adI5_0__W0_5 - Iinv_13*_d__adI5_1__W0_5 - Iinv_23*_d__adI5_2__W0_5 - Iinv_33*_d__adI5_3__W0_5 - Iinv_34*_d__adI5_4__W0_5 - Iinv_35*_d__adI5_5__W0_5 + _d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br13_3__W0_5 = W1_1*_d__nab10_5__W0_5 - W1_2*_d__nab10_4__W0_5 + W1_4*_d__nab10_2__W0_5 - W1_5*_d__nab10_1__W0_5
-    _d__2nab14_3__W0_5 = -Iinv_03*_d__adI11_0__W0_5 - Iinv_13*_d__adI11_1__W0_5 - Iinv_23*_d__adI11_2__W0_5 - Iinv_33*_d__adI11_3__W0_5 - Iinv_34*_d__adI11_4__W0_5 - Iinv_35*_d__adI11_5__W0_5 + _d__br13_3__W0_5
-    del _d__br13_3__W0_5
-    _d__br17_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
-    _d__2nab18_3__W0_5 = -Iinv_03*_d__adI15_0__W0_5 - Iinv_13*_d__adI15_1__W0_5 - Iinv_23*_d__adI15_2__W0_5 - Iinv_33*_d__adI15_3__W0_5 - Iinv_34*_d__adI15_4__W0_5 - Iinv_35*_d__adI15_5__W0_5 + _d__br17_3__W0_5
-    del _d__br17_3__W0_5
-    _d__top_3__W0_5 = -0.5*_d__2nab14_3__W0_5 - 0.5*_d__2nab18_3__W0_5 + (0.5)*_d__2nab8_3__W0_5
-    del _d__2nab8_3__W0_5, _d__2nab14_3__W0_5, _d__2nab18_3__W0_5
-    _d__br22_3__W0_5 = x137
-    del x137
-    _d__2nab23_3__W0_5 = -Iinv_03*_d__adI20_0__W0_5 - Iinv_13*_d__adI20_1__W0_5 - Iinv_23*_d__adI20_2__W0_5 - Iinv_33*_d__adI20_3__W0_5 - Iinv_34*_d__adI20_4__W0_5 - Iinv_35*_d__adI20_5__W0_5 + _d__br22_3__W0_5
-    del _d__br22_3__W0_5
-    x307 = -0.5*_d__2nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__2nab23_3__W0_5
-    _d__2nab23_3__W2_0 = -Iinv_03*_d__adI20_0__W2_0 - Iinv_13*_d__adI20_1__W2_0 - Iinv_23*_d__adI20_2__W2_0 - Iinv_33*_d__adI20_3__W2_0 - Iinv_34*_d__adI20_4__W2_0 - Iinv_35*_d__adI20_5__W2_0
-    x308 = -0.5*_d__2nab23_3__W2_0
-    del _d__2nab23_3__W2_0
-    _d__br22_3__W2_1 = x20
-    del x20
-    _d__2nab23_3__W2_1 = -Iinv_03*_d__adI20_0__W2_1 - Iinv_13*_d__adI20_1__W2_1 - Iinv_23*_d__adI20_2__W2_1 - Iinv_33*_d__adI20_3__W2_1 - Iinv_34*_d__adI20_4__W2_1 - Iinv_35*_d__adI20_5__W2_1 + _d__br22_3__W2_1
-    del _d__br22_3__W2_1
-    x309 = -0.5*_d__2nab23_3__W2_1
-    del _d__2nab23_3__W2_1
-    _d__br22_3__W2_2 = W0_4
-    _d__2nab23_3__W2_2 = -Iinv_03*_d__adI20_0__W2_2 - Iinv_13*_d__adI20_1__W2_2 - Iinv_23*_d__adI20_2__W2_2 - Iinv_33*_d__adI20_3__W2_2 - Iinv_34*_d__adI20_4__W2_2 - Iinv_35*_d__adI20_5__W2_2 + _d__br22_3__W2_2
-    del _d__br22_3__W2_2
-    x310 = -0.5*_d__2nab23_3__W2_2
-    del _d__2nab23_3__W2_2
-    _d__2nab23_3__W2_3 = -Iinv_03*_d__adI20_0__W2_3 - Iinv_13*_d__adI20_1__W2_3 - Iinv_23*_d__adI20_2__W2_3 - Iinv_33*_d__adI20_3__W2_3 - Iinv_34*_d__adI20_4__W2_3 - Iinv_35*_d__adI20_5__W2_3
-    x311 = -0.5*_d__2nab23_3__W2_3
-    del _d__2nab23_3__W2_3
-    _d__br22_3__W2_4 = x16
-    del x16
-    _d__2nab23_3__W2_4 = -Iinv_03*_d__adI20_0__W2_4 - Iinv_13*_d__adI20_1__W2_4 - Iinv_23*_d__adI20_2__W2_4 - Iinv_33*_d__adI20_3__W2_4 - Iinv_34*_d__adI20_4__W2_4 - Iinv_35*_d__adI20_5__W2_4 + _d__br22_3__W2_4
-    del _d__br22_3__W2_4
-    x312 = -0.5*_d__2nab23_3__W2_4
-    del _d__2nab23_3__W2_4
-    _d__br22_3__W2_5 = W0_1
-    _d__2nab23_3__W2_5 = -Iinv_03*_d__adI20_0__W2_5 - Iinv_13*_d__adI20_1__W2_5 - Iinv_23*_d__adI20_2__W2_5 - Iinv_33*_d__adI20_3__W2_5 - Iinv_34*_d__adI20_4__W2_5 - Iinv_35*_d__adI20_5__W2_5 + _d__br22_3__W2_5
-    del _d__br22_3__W2_5
-    x313 = -0.5*_d__2nab23_3__W2_5
-    del _d__2nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*x63 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x60 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
-    del x11, _d__2nab4_0__W0_0, x60, _d__2nab4_3__W0_0, x63
-    _d__2nab8_4__W0_0 = -Iinv_04*_d__adI5_0__W0_0 - Iinv_14*_d__adI5_1__W0_0 - Iinv_24*_d__adI5_2__W0_0 - Iinv_34*_d__adI5_3__W0_0 - Iinv_44*_d__adI5_4__W0_0 - Iinv_45*_d__adI5_5__W0_0 + _d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br13_4__W0_0 = -W1_0*_d__nab10_5__W0_0 + W1_2*_d__nab10_3__W0_0 - W1_3*_d__nab10_2__W0_0 + W1_5*_d__nab10_0__W0_0
-    del _d__nab10_2__W0_0, _d__nab10_5__W0_0
-    _d__2nab14_4__W0_0 = -Iinv_04*_d__adI11_0__W0_0 - Iinv_14*_d__adI11_1__W0_0 - Iinv_24*_d__adI11_2__W0_0 - Iinv_34*_d__adI11_3__W0_0 - Iinv_44*_d__adI11_4__W0_0 - Iinv_45*_d__adI11_5__W0_0 + _d__br13_4__W0_0
-    del _d__br13_4__W0_0
-    _d__br17_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
-    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
-    _d__2nab18_4__W0_0 = -Iinv_04*_d__adI15_0__W0_0 - Iinv_14*_d__adI15_1__W0_0 - Iinv_24*_d__adI15_2__W0_0 - Iinv_34*_d__adI15_3__W0_0 - Iinv_44*_d__adI15_4__W0_0 - Iinv_45*_d__adI15_5__W0_0 + _d__br17_4__W0_0
-    del _d__br17_4__W0_0
-    _d__top_4__W0_0 = -0.5*_d__2nab14_4__W0_0 - 0.5*_d__2nab18_4__W0_0 + (0.5)*_d__2nab8_4__W0_0
-    del _d__2nab8_4__W0_0, _d__2nab14_4__W0_0, _d__2nab18_4__W0_0
-    _d__br22_4__W0_0 = -W2_5
-    _d__2nab23_4__W0_0 = -Iinv_04*_d__adI20_0__W0_0 - Iinv_14*_d__adI20_1__W0_0 - Iinv_24*_d__adI20_2__W0_0 - Iinv_34*_d__adI20_3__W0_0 - Iinv_44*_d__adI20_4__W0_0 - Iinv_45*_d__adI20_5__W0_0 + _d__br22_4__W0_0
-    del _d__br22_4__W0_0
-    x314 = -0.5*_d__2nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__2nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*x69 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x66 + (0.5)*W0_5*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x66, _d__2nab4_3__W0_1, x69
-    _d__2nab8_4__W0_1 = -Iinv_04*_d__adI5_0__W0_1 - Iinv_14*_d__adI5_1__W0_1 - Iinv_24*_d__adI5_2__W0_1 - Iinv_34*_d__adI5_3__W0_1 - Iinv_44*_d__adI5_4__W0_1 - Iinv_45*_d__adI5_5__W0_1 + _d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br13_4__W0_1 = -W1_0*_d__nab10_5__W0_1 + W1_2*_d__nab10_3__W0_1 - W1_3*_d__nab10_2__W0_1 + W1_5*_d__nab10_0__W0_1
-    del _d__nab10_2__W0_1, _d__nab10_5__W0_1
-    _d__2nab14_4__W0_1 = -Iinv_04*_d__adI11_0__W0_1 - Iinv_14*_d__adI11_1__W0_1 - Iinv_24*_d__adI11_2__W0_1 - Iinv_34*_d__adI11_3__W0_1 - Iinv_44*_d__adI11_4__W0_1 - Iinv_45*_d__adI11_5__W0_1 + _d__br13_4__W0_1
-    del _d__br13_4__W0_1
-    _d__br17_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
-    del _d__br3_2__W0_1, _d__br3_5__W0_1
-    _d__2nab18_4__W0_1 = -Iinv_04*_d__adI15_0__W0_1 - Iinv_14*_d__adI15_1__W0_1 - Iinv_24*_d__adI15_2__W0_1 - Iinv_34*_d__adI15_3__W0_1 - Iinv_44*_d__adI15_4__W0_1 - Iinv_45*_d__adI15_5__W0_1 + _d__br17_4__W0_1
-    del _d__br17_4__W0_1
-    _d__top_4__W0_1 = -0.5*_d__2nab14_4__W0_1 - 0.5*_d__2nab18_4__W0_1 + (0.5)*_d__2nab8_4__W0_1
-    del _d__2nab8_4__W0_1, _d__2nab14_4__W0_1, _d__2nab18_4__W0_1
-    _d__2nab23_4__W0_1 = -Iinv_04*_d__adI20_0__W0_1 - Iinv_14*_d__adI20_1__W0_1 - Iinv_24*_d__adI20_2__W0_1 - Iinv_34*_d__adI20_3__W0_1 - Iinv_44*_d__adI20_4__W0_1 - Iinv_45*_d__adI20_5__W0_1
-    x315 = -0.5*_d__2nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__2nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*x75 + W0_2*x73 - W0_3*x72 + W0_5*x70 + x9
-    del x72, x75
-    _d__2nab8_4__W0_2 = -Iinv_04*_d__adI5_0__W0_2 - Iinv_14*_d__adI5_1__W0_2 - Iinv_24*_d__adI5_2__W0_2 - Iinv_34*_d__adI5_3__W0_2 - Iinv_44*_d__adI5_4__W0_2 - Iinv_45*_d__adI5_5__W0_2 + _d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br13_4__W0_2 = -W1_0*_d__nab10_5__W0_2 + W1_2*_d__nab10_3__W0_2 - W1_3*_d__nab10_2__W0_2 + W1_5*_d__nab10_0__W0_2
-    del _d__nab10_2__W0_2, _d__nab10_5__W0_2
-    _d__2nab14_4__W0_2 = -Iinv_04*_d__adI11_0__W0_2 - Iinv_14*_d__adI11_1__W0_2 - Iinv_24*_d__adI11_2__W0_2 - Iinv_34*_d__adI11_3__W0_2 - Iinv_44*_d__adI11_4__W0_2 - Iinv_45*_d__adI11_5__W0_2 + _d__br13_4__W0_2
-    del _d__br13_4__W0_2
-    _d__br17_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
-    _d__2nab18_4__W0_2 = -Iinv_04*_d__adI15_0__W0_2 - Iinv_14*_d__adI15_1__W0_2 - Iinv_24*_d__adI15_2__W0_2 - Iinv_34*_d__adI15_3__W0_2 - Iinv_44*_d__adI15_4__W0_2 - Iinv_45*_d__adI15_5__W0_2 + _d__br17_4__W0_2
-    del _d__br17_4__W0_2
-    _d__top_4__W0_2 = -0.5*_d__2nab14_4__W0_2 - 0.5*_d__2nab18_4__W0_2 + (0.5)*_d__2nab8_4__W0_2
-    del _d__2nab8_4__W0_2, _d__2nab14_4__W0_2, _d__2nab18_4__W0_2
-    _d__br22_4__W0_2 = W2_3
-    _d__2nab23_4__W0_2 = -Iinv_04*_d__adI20_0__W0_2 - Iinv_14*_d__adI20_1__W0_2 - Iinv_24*_d__adI20_2__W0_2 - Iinv_34*_d__adI20_3__W0_2 - Iinv_44*_d__adI20_4__W0_2 - Iinv_45*_d__adI20_5__W0_2 + _d__br22_4__W0_2
-    del _d__br22_4__W0_2
-    x316 = -0.5*_d__2nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__2nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*x81 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x78 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
-    del x8, _d__2nab4_0__W0_3, x78, _d__2nab4_3__W0_3, x81
-    _d__2nab8_4__W0_3 = -Iinv_04*_d__adI5_0__W0_3 - Iinv_14*_d__adI5_1__W0_3 - Iinv_24*_d__adI5_2__W0_3 - Iinv_34*_d__adI5_3__W0_3 - Iinv_44*_d__adI5_4__W0_3 - Iinv_45*_d__adI5_5__W0_3 + _d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br13_4__W0_3 = -W1_0*_d__nab10_5__W0_3 + W1_2*_d__nab10_3__W0_3 - W1_3*_d__nab10_2__W0_3 + W1_5*_d__nab10_0__W0_3
-    del _d__nab10_2__W0_3, _d__nab10_5__W0_3
-    _d__2nab14_4__W0_3 = -Iinv_04*_d__adI11_0__W0_3 - Iinv_14*_d__adI11_1__W0_3 - Iinv_24*_d__adI11_2__W0_3 - Iinv_34*_d__adI11_3__W0_3 - Iinv_44*_d__adI11_4__W0_3 - Iinv_45*_d__adI11_5__W0_3 + _d__br13_4__W0_3
-    del _d__br13_4__W0_3
-    _d__br17_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
-    del _br3_2, _d__br3_5__W0_3
-    _d__2nab18_4__W0_3 = -Iinv_04*_d__adI15_0__W0_3 - Iinv_14*_d__adI15_1__W0_3 - Iinv_24*_d__adI15_2__W0_3 - Iinv_34*_d__adI15_3__W0_3 - Iinv_44*_d__adI15_4__W0_3 - Iinv_45*_d__adI15_5__W0_3 + _d__br17_4__W0_3
-    del _d__br17_4__W0_3
-    _d__top_4__W0_3 = -0.5*_d__2nab14_4__W0_3 - 0.5*_d__2nab18_4__W0_3 + (0.5)*_d__2nab8_4__W0_3
-    del _d__2nab8_4__W0_3, _d__2nab14_4__W0_3, _d__2nab18_4__W0_3
-    _d__br22_4__W0_3 = x138
-    del x138
-    _d__2nab23_4__W0_3 = -Iinv_04*_d__adI20_0__W0_3 - Iinv_14*_d__adI20_1__W0_3 - Iinv_24*_d__adI20_2__W0_3 - Iinv_34*_d__adI20_3__W0_3 - Iinv_44*_d__adI20_4__W0_3 - Iinv_45*_d__adI20_5__W0_3 + _d__br22_4__W0_3
-    del _d__br22_4__W0_3
-    x317 = -0.5*_d__2nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__2nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*x87 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x84 + (0.5)*W0_5*_d__2nab4_0__W0_4
-    del _d__2nab4_0__W0_4, x84, _d__2nab4_3__W0_4, x87
-    _d__2nab8_4__W0_4 = -Iinv_04*_d__adI5_0__W0_4 - Iinv_14*_d__adI5_1__W0_4 - Iinv_24*_d__adI5_2__W0_4 - Iinv_34*_d__adI5_3__W0_4 - Iinv_44*_d__adI5_4__W0_4 - Iinv_45*_d__adI5_5__W0_4 + _d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br13_4__W0_4 = -W1_0*_d__nab10_5__W0_4 + W1_2*_d__nab10_3__W0_4 - W1_3*_d__nab10_2__W0_4 + W1_5*_d__nab10_0__W0_4
-    del _d__nab10_2__W0_4, _d__nab10_5__W0_4
-    _d__2nab14_4__W0_4 = -Iinv_04*_d__adI11_0__W0_4 - Iinv_14*_d__adI11_1__W0_4 - Iinv_24*_d__adI11_2__W0_4 - Iinv_34*_d__adI11_3__W0_4 - Iinv_44*_d__adI11_4__W0_4 - Iinv_45*_d__adI11_5__W0_4 + _d__br13_4__W0_4
-    del _d__br13_4__W0_4
-    _d__br17_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
-    del _d__br3_5__W0_4
-    _d__2nab18_4__W0_4 = -Iinv_04*_d__adI15_0__W0_4 - Iinv_14*_d__adI15_1__W0_4 - Iinv_24*_d__adI15_2__W0_4 - Iinv_34*_d__adI15_3__W0_4 - Iinv_44*_d__adI15_4__W0_4 - Iinv_45*_d__adI15_5__W0_4 + _d__br17_4__W0_4
-    del _d__br17_4__W0_4
-    _d__top_4__W0_4 = -0.5*_d__2nab14_4__W0_4 - 0.5*_d__2nab18_4__W0_4 + (0.5)*_d__2nab8_4__W0_4
-    del _d__2nab8_4__W0_4, _d__2nab14_4__W0_4, _d__2nab18_4__W0_4
-    _d__2nab23_4__W0_4 = -Iinv_04*_d__adI20_0__W0_4 - Iinv_14*_d__adI20_1__W0_4 - Iinv_24*_d__adI20_2__W0_4 - Iinv_34*_d__adI20_3__W0_4 - Iinv_44*_d__adI20_4__W0_4 - Iinv_45*_d__adI20_5__W0_4
-    x318 = -0.5*_d__2nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__2nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*x93 + W0_2*x91 - W0_3*x90 + W0_5*x88 + x6
-    del x90, x93
-    _d__2nab8_4__W0_5 = -Iinv_04*_d__adI5_0__W0_5 - Iinv_14*_d__adI5_1__W0_5 - Iinv_24*_d__adI5_2__W0_5 - Iinv_34*_d__adI5_3__W0_5 - Iinv_44*_d__adI5_4__W0_5 - Iinv_45*_d__adI5_5__W0_5 + _d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br13_4__W0_5 = -W1_0*_d__nab10_5__W0_5 + W1_2*_d__nab10_3__W0_5 - W1_3*_d__nab10_2__W0_5 + W1_5*_d__nab10_0__W0_5
-    del _d__nab10_2__W0_5, _d__nab10_5__W0_5
-    _d__2nab14_4__W0_5 = -Iinv_04*_d__adI11_0__W0_5 - Iinv_14*_d__adI11_1__W0_5 - Iinv_24*_d__adI11_2__W0_5 - Iinv_34*_d__adI11_3__W0_5 - Iinv_44*_d__adI11_4__W0_5 - Iinv_45*_d__adI11_5__W0_5 + _d__br13_4__W0_5
-    del _d__br13_4__W0_5
-    _d__br17_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
-    _d__2nab18_4__W0_5 = -Iinv_04*_d__adI15_0__W0_5 - Iinv_14*_d__adI15_1__W0_5 - Iinv_24*_d__adI15_2__W0_5 - Iinv_34*_d__adI15_3__W0_5 - Iinv_44*_d__adI15_4__W0_5 - Iinv_45*_d__adI15_5__W0_5 + _d__br17_4__W0_5
-    del _d__br17_4__W0_5
-    _d__top_4__W0_5 = -0.5*_d__2nab14_4__W0_5 - 0.5*_d__2nab18_4__W0_5 + (0.5)*_d__2nab8_4__W0_5
-    del _d__2nab8_4__W0_5, _d__2nab14_4__W0_5, _d__2nab18_4__W0_5
-    _d__br22_4__W0_5 = W2_0
-    _d__2nab23_4__W0_5 = -Iinv_04*_d__adI20_0__W0_5 - Iinv_14*_d__adI20_1__W0_5 - Iinv_24*_d__adI20_2__W0_5 - Iinv_34*_d__adI20_3__W0_5 - Iinv_44*_d__adI20_4__W0_5 - Iinv_45*_d__adI20_5__W0_5 + _d__br22_4__W0_5
-    del _d__br22_4__W0_5
-    x319 = -0.5*_d__2nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__2nab23_4__W0_5
-    _d__br22_4__W2_0 = W0_5
-    _d__2nab23_4__W2_0 = -Iinv_04*_d__adI20_0__W2_0 - Iinv_14*_d__adI20_1__W2_0 - Iinv_24*_d__adI20_2__W2_0 - Iinv_34*_d__adI20_3__W2_0 - Iinv_44*_d__adI20_4__W2_0 - Iinv_45*_d__adI20_5__W2_0 + _d__br22_4__W2_0
-    del _d__br22_4__W2_0
-    x320 = -0.5*_d__2nab23_4__W2_0
-    del _d__2nab23_4__W2_0
-    _d__2nab23_4__W2_1 = -Iinv_04*_d__adI20_0__W2_1 - Iinv_14*_d__adI20_1__W2_1 - Iinv_24*_d__adI20_2__W2_1 - Iinv_34*_d__adI20_3__W2_1 - Iinv_44*_d__adI20_4__W2_1 - Iinv_45*_d__adI20_5__W2_1
-    x321 = -0.5*_d__2nab23_4__W2_1
-    del _d__2nab23_4__W2_1
-    _d__br22_4__W2_2 = x21
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x157 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x158 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x159 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x160 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x161 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x162 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x163 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x164 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x165 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x166 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x167 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x168 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x169 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x170 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x171 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x172 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x173 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x174 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x175 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x176 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x177 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x178 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x179 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x180 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x181 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x182 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x183 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x184 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x185 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x186 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x187 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x188 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x189 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x190 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x191 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x192 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x193 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
     del x21
-    _d__2nab23_4__W2_2 = -Iinv_04*_d__adI20_0__W2_2 - Iinv_14*_d__adI20_1__W2_2 - Iinv_24*_d__adI20_2__W2_2 - Iinv_34*_d__adI20_3__W2_2 - Iinv_44*_d__adI20_4__W2_2 - Iinv_45*_d__adI20_5__W2_2 + _d__br22_4__W2_2
-    del _d__br22_4__W2_2
-    x322 = -0.5*_d__2nab23_4__W2_2
-    del _d__2nab23_4__W2_2
-    _d__br22_4__W2_3 = W0_2
-    _d__2nab23_4__W2_3 = -Iinv_04*_d__adI20_0__W2_3 - Iinv_14*_d__adI20_1__W2_3 - Iinv_24*_d__adI20_2__W2_3 - Iinv_34*_d__adI20_3__W2_3 - Iinv_44*_d__adI20_4__W2_3 - Iinv_45*_d__adI20_5__W2_3 + _d__br22_4__W2_3
-    del _d__br22_4__W2_3
-    x323 = -0.5*_d__2nab23_4__W2_3
-    del _d__2nab23_4__W2_3
-    _d__2nab23_4__W2_4 = -Iinv_04*_d__adI20_0__W2_4 - Iinv_14*_d__adI20_1__W2_4 - Iinv_24*_d__adI20_2__W2_4 - Iinv_34*_d__adI20_3__W2_4 - Iinv_44*_d__adI20_4__W2_4 - Iinv_45*_d__adI20_5__W2_4
-    x324 = -0.5*_d__2nab23_4__W2_4
-    del _d__2nab23_4__W2_4
-    _d__br22_4__W2_5 = x18
-    del x18
-    _d__2nab23_4__W2_5 = -Iinv_04*_d__adI20_0__W2_5 - Iinv_14*_d__adI20_1__W2_5 - Iinv_24*_d__adI20_2__W2_5 - Iinv_34*_d__adI20_3__W2_5 - Iinv_44*_d__adI20_4__W2_5 - Iinv_45*_d__adI20_5__W2_5 + _d__br22_4__W2_5
-    del _d__br22_4__W2_5
-    x325 = -0.5*_d__2nab23_4__W2_5
-    del _d__2nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*x62 - W0_1*x61 + W0_3*x59 - W0_4*x58 + x10
-    del x10, x58, x59, x61, x62
-    _d__2nab8_5__W0_0 = -Iinv_05*_d__adI5_0__W0_0 - Iinv_15*_d__adI5_1__W0_0 - Iinv_25*_d__adI5_2__W0_0 - Iinv_35*_d__adI5_3__W0_0 - Iinv_45*_d__adI5_4__W0_0 - Iinv_55*_d__adI5_5__W0_0 + _d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br13_5__W0_0 = W1_0*_d__nab10_4__W0_0 - W1_1*_d__nab10_3__W0_0 + W1_3*_d__nab10_1__W0_0 - W1_4*_d__nab10_0__W0_0
-    del _d__nab10_0__W0_0, _d__nab10_1__W0_0, _d__nab10_3__W0_0, _d__nab10_4__W0_0
-    _d__2nab14_5__W0_0 = -Iinv_05*_d__adI11_0__W0_0 - Iinv_15*_d__adI11_1__W0_0 - Iinv_25*_d__adI11_2__W0_0 - Iinv_35*_d__adI11_3__W0_0 - Iinv_45*_d__adI11_4__W0_0 - Iinv_55*_d__adI11_5__W0_0 + _d__br13_5__W0_0
-    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__adI11_3__W0_0, _d__adI11_4__W0_0, _d__adI11_5__W0_0, _d__br13_5__W0_0
-    _d__br17_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
-    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
-    _d__2nab18_5__W0_0 = -Iinv_05*_d__adI15_0__W0_0 - Iinv_15*_d__adI15_1__W0_0 - Iinv_25*_d__adI15_2__W0_0 - Iinv_35*_d__adI15_3__W0_0 - Iinv_45*_d__adI15_4__W0_0 - Iinv_55*_d__adI15_5__W0_0 + _d__br17_5__W0_0
-    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__adI15_3__W0_0, _d__adI15_4__W0_0, _d__adI15_5__W0_0, _d__br17_5__W0_0
-    _d__top_5__W0_0 = -0.5*_d__2nab14_5__W0_0 - 0.5*_d__2nab18_5__W0_0 + (0.5)*_d__2nab8_5__W0_0
-    del _d__2nab8_5__W0_0, _d__2nab14_5__W0_0, _d__2nab18_5__W0_0
-    _d__br22_5__W0_0 = W2_4
-    _d__2nab23_5__W0_0 = -Iinv_05*_d__adI20_0__W0_0 - Iinv_15*_d__adI20_1__W0_0 - Iinv_25*_d__adI20_2__W0_0 - Iinv_35*_d__adI20_3__W0_0 - Iinv_45*_d__adI20_4__W0_0 - Iinv_55*_d__adI20_5__W0_0 + _d__br22_5__W0_0
-    del _d__adI20_0__W0_0, _d__adI20_1__W0_0, _d__adI20_2__W0_0, _d__adI20_3__W0_0, _d__adI20_4__W0_0, _d__adI20_5__W0_0, _d__br22_5__W0_0
-    x326 = -0.5*_d__2nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__2nab23_5__W0_0
-    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x67 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x64 - x9
-    del x9, x64, _d__2nab4_1__W0_1, x67, _d__2nab4_4__W0_1
-    _d__2nab8_5__W0_1 = -Iinv_05*_d__adI5_0__W0_1 - Iinv_15*_d__adI5_1__W0_1 - Iinv_25*_d__adI5_2__W0_1 - Iinv_35*_d__adI5_3__W0_1 - Iinv_45*_d__adI5_4__W0_1 - Iinv_55*_d__adI5_5__W0_1 + _d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br13_5__W0_1 = W1_0*_d__nab10_4__W0_1 - W1_1*_d__nab10_3__W0_1 + W1_3*_d__nab10_1__W0_1 - W1_4*_d__nab10_0__W0_1
-    del _d__nab10_0__W0_1, _d__nab10_1__W0_1, _d__nab10_3__W0_1, _d__nab10_4__W0_1
-    _d__2nab14_5__W0_1 = -Iinv_05*_d__adI11_0__W0_1 - Iinv_15*_d__adI11_1__W0_1 - Iinv_25*_d__adI11_2__W0_1 - Iinv_35*_d__adI11_3__W0_1 - Iinv_45*_d__adI11_4__W0_1 - Iinv_55*_d__adI11_5__W0_1 + _d__br13_5__W0_1
-    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__adI11_3__W0_1, _d__adI11_4__W0_1, _d__adI11_5__W0_1, _d__br13_5__W0_1
-    _d__br17_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
-    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
-    _d__2nab18_5__W0_1 = -Iinv_05*_d__adI15_0__W0_1 - Iinv_15*_d__adI15_1__W0_1 - Iinv_25*_d__adI15_2__W0_1 - Iinv_35*_d__adI15_3__W0_1 - Iinv_45*_d__adI15_4__W0_1 - Iinv_55*_d__adI15_5__W0_1 + _d__br17_5__W0_1
-    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__adI15_3__W0_1, _d__adI15_4__W0_1, _d__adI15_5__W0_1, _d__br17_5__W0_1
-    _d__top_5__W0_1 = -0.5*_d__2nab14_5__W0_1 - 0.5*_d__2nab18_5__W0_1 + (0.5)*_d__2nab8_5__W0_1
-    del _d__2nab8_5__W0_1, _d__2nab14_5__W0_1, _d__2nab18_5__W0_1
-    _d__br22_5__W0_1 = -W2_3
-    _d__2nab23_5__W0_1 = -Iinv_05*_d__adI20_0__W0_1 - Iinv_15*_d__adI20_1__W0_1 - Iinv_25*_d__adI20_2__W0_1 - Iinv_35*_d__adI20_3__W0_1 - Iinv_45*_d__adI20_4__W0_1 - Iinv_55*_d__adI20_5__W0_1 + _d__br22_5__W0_1
-    del _d__adI20_0__W0_1, _d__adI20_1__W0_1, _d__adI20_2__W0_1, _d__adI20_3__W0_1, _d__adI20_4__W0_1, _d__adI20_5__W0_1, _d__br22_5__W0_1
-    x327 = -0.5*_d__2nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__2nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*x74 - W0_1*x73 + W0_3*x71 - W0_4*x70
-    del x70, x71, x73, x74
-    _d__2nab8_5__W0_2 = -Iinv_05*_d__adI5_0__W0_2 - Iinv_15*_d__adI5_1__W0_2 - Iinv_25*_d__adI5_2__W0_2 - Iinv_35*_d__adI5_3__W0_2 - Iinv_45*_d__adI5_4__W0_2 - Iinv_55*_d__adI5_5__W0_2 + _d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br13_5__W0_2 = W1_0*_d__nab10_4__W0_2 - W1_1*_d__nab10_3__W0_2 + W1_3*_d__nab10_1__W0_2 - W1_4*_d__nab10_0__W0_2
-    del _d__nab10_0__W0_2, _d__nab10_1__W0_2, _d__nab10_3__W0_2, _d__nab10_4__W0_2
-    _d__2nab14_5__W0_2 = -Iinv_05*_d__adI11_0__W0_2 - Iinv_15*_d__adI11_1__W0_2 - Iinv_25*_d__adI11_2__W0_2 - Iinv_35*_d__adI11_3__W0_2 - Iinv_45*_d__adI11_4__W0_2 - Iinv_55*_d__adI11_5__W0_2 + _d__br13_5__W0_2
-    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__adI11_3__W0_2, _d__adI11_4__W0_2, _d__adI11_5__W0_2, _d__br13_5__W0_2
-    _d__br17_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
-    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
-    _d__2nab18_5__W0_2 = -Iinv_05*_d__adI15_0__W0_2 - Iinv_15*_d__adI15_1__W0_2 - Iinv_25*_d__adI15_2__W0_2 - Iinv_35*_d__adI15_3__W0_2 - Iinv_45*_d__adI15_4__W0_2 - Iinv_55*_d__adI15_5__W0_2 + _d__br17_5__W0_2
-    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__adI15_3__W0_2, _d__adI15_4__W0_2, _d__adI15_5__W0_2, _d__br17_5__W0_2
-    _d__top_5__W0_2 = -0.5*_d__2nab14_5__W0_2 - 0.5*_d__2nab18_5__W0_2 + (0.5)*_d__2nab8_5__W0_2
-    del _d__2nab8_5__W0_2, _d__2nab14_5__W0_2, _d__2nab18_5__W0_2
-    _d__2nab23_5__W0_2 = -Iinv_05*_d__adI20_0__W0_2 - Iinv_15*_d__adI20_1__W0_2 - Iinv_25*_d__adI20_2__W0_2 - Iinv_35*_d__adI20_3__W0_2 - Iinv_45*_d__adI20_4__W0_2 - Iinv_55*_d__adI20_5__W0_2
-    del _d__adI20_0__W0_2, _d__adI20_1__W0_2, _d__adI20_2__W0_2, _d__adI20_3__W0_2, _d__adI20_4__W0_2, _d__adI20_5__W0_2
-    x328 = -0.5*_d__2nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__2nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*x80 - W0_1*x79 + W0_3*x77 - W0_4*x76 + x7
-    del x7, x76, x77, x79, x80
-    _d__2nab8_5__W0_3 = -Iinv_05*_d__adI5_0__W0_3 - Iinv_15*_d__adI5_1__W0_3 - Iinv_25*_d__adI5_2__W0_3 - Iinv_35*_d__adI5_3__W0_3 - Iinv_45*_d__adI5_4__W0_3 - Iinv_55*_d__adI5_5__W0_3 + _d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br13_5__W0_3 = W1_0*_d__nab10_4__W0_3 - W1_1*_d__nab10_3__W0_3 + W1_3*_d__nab10_1__W0_3 - W1_4*_d__nab10_0__W0_3
-    del _d__nab10_0__W0_3, _d__nab10_1__W0_3, _d__nab10_3__W0_3, _d__nab10_4__W0_3
-    _d__2nab14_5__W0_3 = -Iinv_05*_d__adI11_0__W0_3 - Iinv_15*_d__adI11_1__W0_3 - Iinv_25*_d__adI11_2__W0_3 - Iinv_35*_d__adI11_3__W0_3 - Iinv_45*_d__adI11_4__W0_3 - Iinv_55*_d__adI11_5__W0_3 + _d__br13_5__W0_3
-    del _d__adI11_0__W0_3, _d__adI11_1__W0_3, _d__adI11_2__W0_3, _d__adI11_3__W0_3, _d__adI11_4__W0_3, _d__adI11_5__W0_3, _d__br13_5__W0_3
-    _d__br17_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
-    del _br3_1, _d__br3_4__W0_3
-    _d__2nab18_5__W0_3 = -Iinv_05*_d__adI15_0__W0_3 - Iinv_15*_d__adI15_1__W0_3 - Iinv_25*_d__adI15_2__W0_3 - Iinv_35*_d__adI15_3__W0_3 - Iinv_45*_d__adI15_4__W0_3 - Iinv_55*_d__adI15_5__W0_3 + _d__br17_5__W0_3
-    del _d__adI15_0__W0_3, _d__adI15_1__W0_3, _d__adI15_2__W0_3, _d__adI15_3__W0_3, _d__adI15_4__W0_3, _d__adI15_5__W0_3, _d__br17_5__W0_3
-    _d__top_5__W0_3 = -0.5*_d__2nab14_5__W0_3 - 0.5*_d__2nab18_5__W0_3 + (0.5)*_d__2nab8_5__W0_3
-    del _d__2nab8_5__W0_3, _d__2nab14_5__W0_3, _d__2nab18_5__W0_3
-    _d__br22_5__W0_3 = W2_1
-    _d__2nab23_5__W0_3 = -Iinv_05*_d__adI20_0__W0_3 - Iinv_15*_d__adI20_1__W0_3 - Iinv_25*_d__adI20_2__W0_3 - Iinv_35*_d__adI20_3__W0_3 - Iinv_45*_d__adI20_4__W0_3 - Iinv_55*_d__adI20_5__W0_3 + _d__br22_5__W0_3
-    del _d__adI20_0__W0_3, _d__adI20_1__W0_3, _d__adI20_2__W0_3, _d__adI20_3__W0_3, _d__adI20_4__W0_3, _d__adI20_5__W0_3, _d__br22_5__W0_3
-    x329 = -0.5*_d__2nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__2nab23_5__W0_3
-    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x85 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x82 - x6
-    del x6, x82, _d__2nab4_1__W0_4, x85, _d__2nab4_4__W0_4
-    _d__2nab8_5__W0_4 = -Iinv_05*_d__adI5_0__W0_4 - Iinv_15*_d__adI5_1__W0_4 - Iinv_25*_d__adI5_2__W0_4 - Iinv_35*_d__adI5_3__W0_4 - Iinv_45*_d__adI5_4__W0_4 - Iinv_55*_d__adI5_5__W0_4 + _d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br13_5__W0_4 = W1_0*_d__nab10_4__W0_4 - W1_1*_d__nab10_3__W0_4 + W1_3*_d__nab10_1__W0_4 - W1_4*_d__nab10_0__W0_4
-    del _d__nab10_0__W0_4, _d__nab10_1__W0_4, _d__nab10_3__W0_4, _d__nab10_4__W0_4
-    _d__2nab14_5__W0_4 = -Iinv_05*_d__adI11_0__W0_4 - Iinv_15*_d__adI11_1__W0_4 - Iinv_25*_d__adI11_2__W0_4 - Iinv_35*_d__adI11_3__W0_4 - Iinv_45*_d__adI11_4__W0_4 - Iinv_55*_d__adI11_5__W0_4 + _d__br13_5__W0_4
-    del _d__adI11_0__W0_4, _d__adI11_1__W0_4, _d__adI11_2__W0_4, _d__adI11_3__W0_4, _d__adI11_4__W0_4, _d__adI11_5__W0_4, _d__br13_5__W0_4
-    _d__br17_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
-    del _br3_0, _d__br3_3__W0_4
-    _d__2nab18_5__W0_4 = -Iinv_05*_d__adI15_0__W0_4 - Iinv_15*_d__adI15_1__W0_4 - Iinv_25*_d__adI15_2__W0_4 - Iinv_35*_d__adI15_3__W0_4 - Iinv_45*_d__adI15_4__W0_4 - Iinv_55*_d__adI15_5__W0_4 + _d__br17_5__W0_4
-    del _d__adI15_0__W0_4, _d__adI15_1__W0_4, _d__adI15_2__W0_4, _d__adI15_3__W0_4, _d__adI15_4__W0_4, _d__adI15_5__W0_4, _d__br17_5__W0_4
-    _d__top_5__W0_4 = -0.5*_d__2nab14_5__W0_4 - 0.5*_d__2nab18_5__W0_4 + (0.5)*_d__2nab8_5__W0_4
-    del _d__2nab8_5__W0_4, _d__2nab14_5__W0_4, _d__2nab18_5__W0_4
-    _d__br22_5__W0_4 = x139
-    del x139
-    _d__2nab23_5__W0_4 = -Iinv_05*_d__adI20_0__W0_4 - Iinv_15*_d__adI20_1__W0_4 - Iinv_25*_d__adI20_2__W0_4 - Iinv_35*_d__adI20_3__W0_4 - Iinv_45*_d__adI20_4__W0_4 - Iinv_55*_d__adI20_5__W0_4 + _d__br22_5__W0_4
-    del _d__adI20_0__W0_4, _d__adI20_1__W0_4, _d__adI20_2__W0_4, _d__adI20_3__W0_4, _d__adI20_4__W0_4, _d__adI20_5__W0_4, _d__br22_5__W0_4
-    x330 = -0.5*_d__2nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__2nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*x92 - W0_1*x91 + W0_3*x89 - W0_4*x88
-    del x88, x89, x91, x92
-    _d__2nab8_5__W0_5 = -Iinv_05*_d__adI5_0__W0_5 - Iinv_15*_d__adI5_1__W0_5 - Iinv_25*_d__adI5_2__W0_5 - Iinv_35*_d__adI5_3__W0_5 - Iinv_45*_d__adI5_4__W0_5 - Iinv_55*_d__adI5_5__W0_5 + _d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br13_5__W0_5 = W1_0*_d__nab10_4__W0_5 - W1_1*_d__nab10_3__W0_5 + W1_3*_d__nab10_1__W0_5 - W1_4*_d__nab10_0__W0_5
-    del _d__nab10_0__W0_5, _d__nab10_1__W0_5, _d__nab10_3__W0_5, _d__nab10_4__W0_5
-    _d__2nab14_5__W0_5 = -Iinv_05*_d__adI11_0__W0_5 - Iinv_15*_d__adI11_1__W0_5 - Iinv_25*_d__adI11_2__W0_5 - Iinv_35*_d__adI11_3__W0_5 - Iinv_45*_d__adI11_4__W0_5 - Iinv_55*_d__adI11_5__W0_5 + _d__br13_5__W0_5
-    del _d__adI11_0__W0_5, _d__adI11_1__W0_5, _d__adI11_2__W0_5, _d__adI11_3__W0_5, _d__adI11_4__W0_5, _d__adI11_5__W0_5, _d__br13_5__W0_5
-    _d__br17_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
-    del _d__br3_3__W0_5, _d__br3_4__W0_5
-    _d__2nab18_5__W0_5 = -Iinv_05*_d__adI15_0__W0_5 - Iinv_15*_d__adI15_1__W0_5 - Iinv_25*_d__adI15_2__W0_5 - Iinv_35*_d__adI15_3__W0_5 - Iinv_45*_d__adI15_4__W0_5 - Iinv_55*_d__adI15_5__W0_5 + _d__br17_5__W0_5
-    del _d__adI15_0__W0_5, _d__adI15_1__W0_5, _d__adI15_2__W0_5, _d__adI15_3__W0_5, _d__adI15_4__W0_5, _d__adI15_5__W0_5, _d__br17_5__W0_5
-    _d__top_5__W0_5 = -0.5*_d__2nab14_5__W0_5 - 0.5*_d__2nab18_5__W0_5 + (0.5)*_d__2nab8_5__W0_5
-    del _d__2nab8_5__W0_5, _d__2nab14_5__W0_5, _d__2nab18_5__W0_5
-    _d__2nab23_5__W0_5 = -Iinv_05*_d__adI20_0__W0_5 - Iinv_15*_d__adI20_1__W0_5 - Iinv_25*_d__adI20_2__W0_5 - Iinv_35*_d__adI20_3__W0_5 - Iinv_45*_d__adI20_4__W0_5 - Iinv_55*_d__adI20_5__W0_5
-    del _d__adI20_0__W0_5, _d__adI20_1__W0_5, _d__adI20_2__W0_5, _d__adI20_3__W0_5, _d__adI20_4__W0_5, _d__adI20_5__W0_5
-    x331 = -0.5*_d__2nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__2nab23_5__W0_5
-    _d__br22_5__W2_0 = x19
-    del x19
-    _d__2nab23_5__W2_0 = -Iinv_05*_d__adI20_0__W2_0 - Iinv_15*_d__adI20_1__W2_0 - Iinv_25*_d__adI20_2__W2_0 - Iinv_35*_d__adI20_3__W2_0 - Iinv_45*_d__adI20_4__W2_0 - Iinv_55*_d__adI20_5__W2_0 + _d__br22_5__W2_0
-    del _d__adI20_0__W2_0, _d__adI20_1__W2_0, _d__adI20_2__W2_0, _d__adI20_3__W2_0, _d__adI20_4__W2_0, _d__adI20_5__W2_0, _d__br22_5__W2_0
-    x332 = -0.5*_d__2nab23_5__W2_0
-    del _d__2nab23_5__W2_0
-    _d__br22_5__W2_1 = W0_3
-    _d__2nab23_5__W2_1 = -Iinv_05*_d__adI20_0__W2_1 - Iinv_15*_d__adI20_1__W2_1 - Iinv_25*_d__adI20_2__W2_1 - Iinv_35*_d__adI20_3__W2_1 - Iinv_45*_d__adI20_4__W2_1 - Iinv_55*_d__adI20_5__W2_1 + _d__br22_5__W2_1
-    del _d__adI20_0__W2_1, _d__adI20_1__W2_1, _d__adI20_2__W2_1, _d__adI20_3__W2_1, _d__adI20_4__W2_1, _d__adI20_5__W2_1, _d__br22_5__W2_1
-    x333 = -0.5*_d__2nab23_5__W2_1
-    del _d__2nab23_5__W2_1
-    _d__2nab23_5__W2_2 = -Iinv_05*_d__adI20_0__W2_2 - Iinv_15*_d__adI20_1__W2_2 - Iinv_25*_d__adI20_2__W2_2 - Iinv_35*_d__adI20_3__W2_2 - Iinv_45*_d__adI20_4__W2_2 - Iinv_55*_d__adI20_5__W2_2
-    del _d__adI20_0__W2_2, _d__adI20_1__W2_2, _d__adI20_2__W2_2, _d__adI20_3__W2_2, _d__adI20_4__W2_2, _d__adI20_5__W2_2
-    x334 = -0.5*_d__2nab23_5__W2_2
-    del _d__2nab23_5__W2_2
-    _d__br22_5__W2_3 = x14
-    del x14
-    _d__2nab23_5__W2_3 = -Iinv_05*_d__adI20_0__W2_3 - Iinv_15*_d__adI20_1__W2_3 - Iinv_25*_d__adI20_2__W2_3 - Iinv_35*_d__adI20_3__W2_3 - Iinv_45*_d__adI20_4__W2_3 - Iinv_55*_d__adI20_5__W2_3 + _d__br22_5__W2_3
-    del _d__adI20_0__W2_3, _d__adI20_1__W2_3, _d__adI20_2__W2_3, _d__adI20_3__W2_3, _d__adI20_4__W2_3, _d__adI20_5__W2_3, _d__br22_5__W2_3
-    x335 = -0.5*_d__2nab23_5__W2_3
-    del _d__2nab23_5__W2_3
-    _d__br22_5__W2_4 = W0_0
-    _d__2nab23_5__W2_4 = -Iinv_05*_d__adI20_0__W2_4 - Iinv_15*_d__adI20_1__W2_4 - Iinv_25*_d__adI20_2__W2_4 - Iinv_35*_d__adI20_3__W2_4 - Iinv_45*_d__adI20_4__W2_4 - Iinv_55*_d__adI20_5__W2_4 + _d__br22_5__W2_4
-    del _d__adI20_0__W2_4, _d__adI20_1__W2_4, _d__adI20_2__W2_4, _d__adI20_3__W2_4, _d__adI20_4__W2_4, _d__adI20_5__W2_4, _d__br22_5__W2_4
-    x336 = -0.5*_d__2nab23_5__W2_4
-    del _d__2nab23_5__W2_4
-    _d__2nab23_5__W2_5 = -Iinv_05*_d__adI20_0__W2_5 - Iinv_15*_d__adI20_1__W2_5 - Iinv_25*_d__adI20_2__W2_5 - Iinv_35*_d__adI20_3__W2_5 - Iinv_45*_d__adI20_4__W2_5 - Iinv_55*_d__adI20_5__W2_5
-    del _d__adI20_0__W2_5, _d__adI20_1__W2_5, _d__adI20_2__W2_5, _d__adI20_3__W2_5, _d__adI20_4__W2_5, _d__adI20_5__W2_5
-    x337 = -0.5*_d__2nab23_5__W2_5
-    del _d__2nab23_5__W2_5
-    _d__Ib5_0__W1_0 = I_00*x94 + I_01*x95 + I_02*x96 + I_03*x97 + I_04*x98 + I_05*x99
-    _d__Ib5_0__W1_1 = I_00*x100 + I_01*x101 + I_02*x102 + I_03*x103 + I_04*x104 + I_05*x105
-    _d__Ib5_0__W1_2 = I_00*x106 + I_01*x107 + I_02*x108 + I_03*x109 + I_04*x110 + I_05*x111
-    _d__Ib5_0__W1_3 = I_00*x112 + I_01*x113 + I_02*x114 + I_03*x115 + I_04*x116 + I_05*x117
-    _d__Ib5_0__W1_4 = I_00*x118 + I_01*x119 + I_02*x120 + I_03*x121 + I_04*x122 + I_05*x123
-    _d__Ib5_0__W1_5 = I_00*x124 + I_01*x125 + I_02*x126 + I_03*x127 + I_04*x128 + I_05*x129
-    _d__Ib5_1__W1_0 = I_01*x94 + I_11*x95 + I_12*x96 + I_13*x97 + I_14*x98 + I_15*x99
-    _d__Ib5_1__W1_1 = I_01*x100 + I_11*x101 + I_12*x102 + I_13*x103 + I_14*x104 + I_15*x105
-    _d__Ib5_1__W1_2 = I_01*x106 + I_11*x107 + I_12*x108 + I_13*x109 + I_14*x110 + I_15*x111
-    _d__Ib5_1__W1_3 = I_01*x112 + I_11*x113 + I_12*x114 + I_13*x115 + I_14*x116 + I_15*x117
-    _d__Ib5_1__W1_4 = I_01*x118 + I_11*x119 + I_12*x120 + I_13*x121 + I_14*x122 + I_15*x123
-    _d__Ib5_1__W1_5 = I_01*x124 + I_11*x125 + I_12*x126 + I_13*x127 + I_14*x128 + I_15*x129
-    _d__Ib5_2__W1_0 = I_02*x94 + I_12*x95 + I_22*x96 + I_23*x97 + I_24*x98 + I_25*x99
-    _d__Ib5_2__W1_1 = I_02*x100 + I_12*x101 + I_22*x102 + I_23*x103 + I_24*x104 + I_25*x105
-    _d__Ib5_2__W1_2 = I_02*x106 + I_12*x107 + I_22*x108 + I_23*x109 + I_24*x110 + I_25*x111
-    _d__Ib5_2__W1_3 = I_02*x112 + I_12*x113 + I_22*x114 + I_23*x115 + I_24*x116 + I_25*x117
-    _d__Ib5_2__W1_4 = I_02*x118 + I_12*x119 + I_22*x120 + I_23*x121 + I_24*x122 + I_25*x123
-    _d__Ib5_2__W1_5 = I_02*x124 + I_12*x125 + I_22*x126 + I_23*x127 + I_24*x128 + I_25*x129
-    _d__Ib5_3__W1_0 = I_03*x94 + I_13*x95 + I_23*x96 + I_33*x97 + I_34*x98 + I_35*x99
-    _d__Ib5_3__W1_1 = I_03*x100 + I_13*x101 + I_23*x102 + I_33*x103 + I_34*x104 + I_35*x105
-    _d__Ib5_3__W1_2 = I_03*x106 + I_13*x107 + I_23*x108 + I_33*x109 + I_34*x110 + I_35*x111
-    _d__Ib5_3__W1_3 = I_03*x112 + I_13*x113 + I_23*x114 + I_33*x115 + I_34*x116 + I_35*x117
-    _d__Ib5_3__W1_4 = I_03*x118 + I_13*x119 + I_23*x120 + I_33*x121 + I_34*x122 + I_35*x123
-    _d__Ib5_3__W1_5 = I_03*x124 + I_13*x125 + I_23*x126 + I_33*x127 + I_34*x128 + I_35*x129
-    _d__Ib5_4__W1_0 = I_04*x94 + I_14*x95 + I_24*x96 + I_34*x97 + I_44*x98 + I_45*x99
-    _d__Ib5_4__W1_1 = I_04*x100 + I_14*x101 + I_24*x102 + I_34*x103 + I_44*x104 + I_45*x105
-    _d__Ib5_4__W1_2 = I_04*x106 + I_14*x107 + I_24*x108 + I_34*x109 + I_44*x110 + I_45*x111
-    _d__Ib5_4__W1_3 = I_04*x112 + I_14*x113 + I_24*x114 + I_34*x115 + I_44*x116 + I_45*x117
-    _d__Ib5_4__W1_4 = I_04*x118 + I_14*x119 + I_24*x120 + I_34*x121 + I_44*x122 + I_45*x123
-    _d__Ib5_4__W1_5 = I_04*x124 + I_14*x125 + I_24*x126 + I_34*x127 + I_44*x128 + I_45*x129
-    _d__Ib5_5__W1_0 = I_05*x94 + I_15*x95 + I_25*x96 + I_35*x97 + I_45*x98 + I_55*x99
-    _d__Ib5_5__W1_1 = I_05*x100 + I_15*x101 + I_25*x102 + I_35*x103 + I_45*x104 + I_55*x105
-    _d__Ib5_5__W1_2 = I_05*x106 + I_15*x107 + I_25*x108 + I_35*x109 + I_45*x110 + I_55*x111
-    _d__Ib5_5__W1_3 = I_05*x112 + I_15*x113 + I_25*x114 + I_35*x115 + I_45*x116 + I_55*x117
-    _d__Ib5_5__W1_4 = I_05*x118 + I_15*x119 + I_25*x120 + I_35*x121 + I_45*x122 + I_55*x123
-    _d__Ib5_5__W1_5 = I_05*x124 + I_15*x125 + I_25*x126 + I_35*x127 + I_45*x128 + I_55*x129
-    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x95 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x98
+    x194 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
+    del x22
+    x195 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x196 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x197 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x198 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x199 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
+    del x23
+    x200 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
+    del x24
+    x201 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x202 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x203 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x204 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
+    del x25
+    x205 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x206 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
+    del x26
+    x207 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x208 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x209 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x210 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
+    del x27
+    x211 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x212 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
+    del x28
+    x213 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x214 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x215 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x216 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
+    del x29
+    x217 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
+    del x30
+    x218 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x219 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x220 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x221 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x222 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
+    del x31
+    x223 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
+    del x32
+    x224 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x225 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x226 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x227 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x228 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x229 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
+    del x33
+    x230 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
+    del x34
+    x231 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x232 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
+    del x35
+    x233 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
+    del x36
+    x234 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x235 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
+    del x37
+    x236 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
+    del x38
+    x237 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x238 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
+    del x39
+    x239 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
+    del x40
+    x240 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
+    del x41
+    x241 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x242 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
+    del x42
+    x243 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
+    del x43
+    x244 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x245 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
+    del x44
+    x246 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
+    del x45
+    x247 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x248 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
+    del x46
+    x249 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
+    del x47
+    x250 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x251 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
+    del x48
+    x252 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
+    del x49
+    x253 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
+    del x50
+    x254 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x255 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
+    del x51
+    x256 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
+    del x52
+    x257 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x258 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
+    del x53
+    x259 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
+    del x54
+    x260 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x261 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
+    del x55
+    x262 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
+    del x56
+    x263 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x264 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
+    _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
+    _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
+    _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
+    del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
+    _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
+    _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
+    del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
+    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
+    del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
+    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
+    del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
+    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
+    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
+    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x265 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
+    _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
+    _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
+    _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
+    _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
+    del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
+    _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
+    _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
+    del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
+    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
+    del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
+    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
+    del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
+    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
+    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
+    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x266 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
+    _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
+    _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
+    _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
+    _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
+    _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
+    _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
+    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
+    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
+    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
+    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
+    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
+    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x267 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
+    _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
+    _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
+    _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
+    _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
+    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
+    del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
+    _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
+    _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
+    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
+    del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
+    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
+    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
+    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
+    del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
+    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
+    del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
+    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
+    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x268 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
+    _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
+    _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
+    _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
+    _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
+    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
+    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
+    _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
+    _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
+    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
+    del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
+    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
+    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
+    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
+    del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
+    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
+    del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
+    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
+    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x269 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
+    _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
+    _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
+    _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
+    _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
+    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
+    del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
+    _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
+    _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
+    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
+    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
+    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
+    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
+    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
+    del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
+    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
+    del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
+    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
+    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x270 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
+    _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
+    _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
+    _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
+    _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
+    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
     del _d__2nab4_5__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x101 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x104
-    del _d__2nab4_5__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x107 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x110
-    del _d__2nab4_5__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x113 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x116
-    del _d__2nab4_5__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x119 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x122
-    del _d__2nab4_5__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x125 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x128
-    del _d__2nab4_5__W1_5
-    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x96 + _Ib0_2*x94 - _Ib0_3*x99 + _Ib0_5*x97
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
+    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x102 + _Ib0_2*x100 - _Ib0_3*x105 + _Ib0_5*x103
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x108 + _Ib0_2*x106 - _Ib0_3*x111 + _Ib0_5*x109
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x114 + _Ib0_2*x112 - _Ib0_3*x117 + _Ib0_5*x115
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x120 + _Ib0_2*x118 - _Ib0_3*x123 + _Ib0_5*x121
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x126 + _Ib0_2*x124 - _Ib0_3*x129 + _Ib0_5*x127
-    del _d__Ib5_2__W1_5
-    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x94 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x97
-    del _d__2nab4_4__W1_0, _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x100 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x103
-    del _d__2nab4_4__W1_1, _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x106 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x109
-    del _d__2nab4_4__W1_2, _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x112 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x115
-    del _d__2nab4_4__W1_3, _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x118 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x121
-    del _d__2nab4_4__W1_4, _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x124 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x127
-    del _d__2nab4_4__W1_5, _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
-    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x95
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
+    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
     del _d__2nab4_2__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x101
-    del _d__2nab4_2__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x107
-    del _d__2nab4_2__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x113
-    del _d__2nab4_2__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x119
-    del _d__2nab4_2__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x125
-    del _d__2nab4_2__W1_5
-    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x96 + _Ib0_5*x94
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
+    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
-    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x102 + _Ib0_5*x100
-    del _d__Ib5_5__W1_1
-    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x108 + _Ib0_5*x106
-    del _d__Ib5_5__W1_2
-    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x114 + _Ib0_5*x112
-    del _d__Ib5_5__W1_3
-    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x120 + _Ib0_5*x118
-    del _d__Ib5_5__W1_4
-    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x126 + _Ib0_5*x124
-    del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x94
-    del _d__2nab4_1__W1_0, _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x100
-    del _d__2nab4_1__W1_1, _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x106
-    del _d__2nab4_1__W1_2, _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x112
-    del _d__2nab4_1__W1_3, _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x118
-    del _d__2nab4_1__W1_4, _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
-    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x124
-    del _d__2nab4_1__W1_5, _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*x96 - W0_2*x95
-    _d__br7_0__W1_1 = W0_1*x102 - W0_2*x101
-    _d__br7_0__W1_2 = W0_1*x108 - W0_2*x107
-    _d__br7_0__W1_3 = W0_1*x114 - W0_2*x113
-    _d__br7_0__W1_4 = W0_1*x120 - W0_2*x119
-    _d__br7_0__W1_5 = W0_1*x126 - W0_2*x125
-    _d__br7_1__W1_0 = -W0_0*x96 + (0.5)*W0_2*_d__2nab4_0__W1_0
-    _d__br7_1__W1_1 = -W0_0*x102 + (0.5)*W0_2*_d__2nab4_0__W1_1
-    _d__br7_1__W1_2 = -W0_0*x108 + (0.5)*W0_2*_d__2nab4_0__W1_2
-    _d__br7_1__W1_3 = -W0_0*x114 + (0.5)*W0_2*_d__2nab4_0__W1_3
-    _d__br7_1__W1_4 = -W0_0*x120 + (0.5)*W0_2*_d__2nab4_0__W1_4
-    _d__br7_1__W1_5 = -W0_0*x126 + (0.5)*W0_2*_d__2nab4_0__W1_5
-    _d__br7_2__W1_0 = W0_0*x95 - W0_1*x94
-    _d__br7_2__W1_1 = W0_0*x101 - W0_1*x100
-    _d__br7_2__W1_2 = W0_0*x107 - W0_1*x106
-    _d__br7_2__W1_3 = W0_0*x113 - W0_1*x112
-    _d__br7_2__W1_4 = W0_0*x119 - W0_1*x118
-    _d__br7_2__W1_5 = W0_0*x125 - W0_1*x124
-    _d__br7_3__W1_0 = W0_1*x99 - W0_2*x98 + W0_4*x96 - W0_5*x95
-    _d__br7_3__W1_1 = W0_1*x105 - W0_2*x104 + W0_4*x102 - W0_5*x101
-    _d__br7_3__W1_2 = W0_1*x111 - W0_2*x110 + W0_4*x108 - W0_5*x107
-    _d__br7_3__W1_3 = W0_1*x117 - W0_2*x116 + W0_4*x114 - W0_5*x113
-    _d__br7_3__W1_4 = W0_1*x123 - W0_2*x122 + W0_4*x120 - W0_5*x119
-    _d__br7_3__W1_5 = W0_1*x129 - W0_2*x128 + W0_4*x126 - W0_5*x125
-    _d__br7_4__W1_0 = -W0_0*x99 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x96 + (0.5)*W0_5*_d__2nab4_0__W1_0
-    del _d__2nab4_0__W1_0, x96, _d__2nab4_3__W1_0, x99
-    _d__br7_4__W1_1 = -W0_0*x105 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x102 + (0.5)*W0_5*_d__2nab4_0__W1_1
-    del _d__2nab4_0__W1_1, x102, _d__2nab4_3__W1_1, x105
-    _d__br7_4__W1_2 = -W0_0*x111 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x108 + (0.5)*W0_5*_d__2nab4_0__W1_2
-    del _d__2nab4_0__W1_2, x108, _d__2nab4_3__W1_2, x111
-    _d__br7_4__W1_3 = -W0_0*x117 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x114 + (0.5)*W0_5*_d__2nab4_0__W1_3
-    del _d__2nab4_0__W1_3, x114, _d__2nab4_3__W1_3, x117
-    _d__br7_4__W1_4 = -W0_0*x123 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x120 + (0.5)*W0_5*_d__2nab4_0__W1_4
-    del _d__2nab4_0__W1_4, x120, _d__2nab4_3__W1_4, x123
-    _d__br7_4__W1_5 = -W0_0*x129 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x126 + (0.5)*W0_5*_d__2nab4_0__W1_5
-    del _d__2nab4_0__W1_5, x126, _d__2nab4_3__W1_5, x129
-    _d__br7_5__W1_0 = W0_0*x98 - W0_1*x97 + W0_3*x95 - W0_4*x94
-    del x94, x95, x97, x98
-    _d__br7_5__W1_1 = W0_0*x104 - W0_1*x103 + W0_3*x101 - W0_4*x100
-    del x100, x101, x103, x104
-    _d__br7_5__W1_2 = W0_0*x110 - W0_1*x109 + W0_3*x107 - W0_4*x106
-    del x106, x107, x109, x110
-    _d__br7_5__W1_3 = W0_0*x116 - W0_1*x115 + W0_3*x113 - W0_4*x112
-    del x112, x113, x115, x116
-    _d__br7_5__W1_4 = W0_0*x122 - W0_1*x121 + W0_3*x119 - W0_4*x118
-    del x118, x119, x121, x122
-    _d__br7_5__W1_5 = W0_0*x128 - W0_1*x127 + W0_3*x125 - W0_4*x124
-    del x124, x125, x127, x128
-    _d__2nab8_0__W1_0 = -Iinv_00*_d__adI5_0__W1_0 - Iinv_01*_d__adI5_1__W1_0 - Iinv_02*_d__adI5_2__W1_0 - Iinv_03*_d__adI5_3__W1_0 - Iinv_04*_d__adI5_4__W1_0 - Iinv_05*_d__adI5_5__W1_0 + _d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__2nab8_0__W1_1 = -Iinv_00*_d__adI5_0__W1_1 - Iinv_01*_d__adI5_1__W1_1 - Iinv_02*_d__adI5_2__W1_1 - Iinv_03*_d__adI5_3__W1_1 - Iinv_04*_d__adI5_4__W1_1 - Iinv_05*_d__adI5_5__W1_1 + _d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__2nab8_0__W1_2 = -Iinv_00*_d__adI5_0__W1_2 - Iinv_01*_d__adI5_1__W1_2 - Iinv_02*_d__adI5_2__W1_2 - Iinv_03*_d__adI5_3__W1_2 - Iinv_04*_d__adI5_4__W1_2 - Iinv_05*_d__adI5_5__W1_2 + _d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__2nab8_0__W1_3 = -Iinv_00*_d__adI5_0__W1_3 - Iinv_01*_d__adI5_1__W1_3 - Iinv_02*_d__adI5_2__W1_3 - Iinv_03*_d__adI5_3__W1_3 - Iinv_04*_d__adI5_4__W1_3 - Iinv_05*_d__adI5_5__W1_3 + _d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__2nab8_0__W1_4 = -Iinv_00*_d__adI5_0__W1_4 - Iinv_01*_d__adI5_1__W1_4 - Iinv_02*_d__adI5_2__W1_4 - Iinv_03*_d__adI5_3__W1_4 - Iinv_04*_d__adI5_4__W1_4 - Iinv_05*_d__adI5_5__W1_4 + _d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__2nab8_0__W1_5 = -Iinv_00*_d__adI5_0__W1_5 - Iinv_01*_d__adI5_1__W1_5 - Iinv_02*_d__adI5_2__W1_5 - Iinv_03*_d__adI5_3__W1_5 - Iinv_04*_d__adI5_4__W1_5 - Iinv_05*_d__adI5_5__W1_5 + _d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__2nab8_1__W1_0 = -Iinv_01*_d__adI5_0__W1_0 - Iinv_11*_d__adI5_1__W1_0 - Iinv_12*_d__adI5_2__W1_0 - Iinv_13*_d__adI5_3__W1_0 - Iinv_14*_d__adI5_4__W1_0 - Iinv_15*_d__adI5_5__W1_0 + _d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__2nab8_1__W1_1 = -Iinv_01*_d__adI5_0__W1_1 - Iinv_11*_d__adI5_1__W1_1 - Iinv_12*_d__adI5_2__W1_1 - Iinv_13*_d__adI5_3__W1_1 - Iinv_14*_d__adI5_4__W1_1 - Iinv_15*_d__adI5_5__W1_1 + _d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__2nab8_1__W1_2 = -Iinv_01*_d__adI5_0__W1_2 - Iinv_11*_d__adI5_1__W1_2 - Iinv_12*_d__adI5_2__W1_2 - Iinv_13*_d__adI5_3__W1_2 - Iinv_14*_d__adI5_4__W1_2 - Iinv_15*_d__adI5_5__W1_2 + _d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__2nab8_1__W1_3 = -Iinv_01*_d__adI5_0__W1_3 - Iinv_11*_d__adI5_1__W1_3 - Iinv_12*_d__adI5_2__W1_3 - Iinv_13*_d__adI5_3__W1_3 - Iinv_14*_d__adI5_4__W1_3 - Iinv_15*_d__adI5_5__W1_3 + _d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__2nab8_1__W1_4 = -Iinv_01*_d__adI5_0__W1_4 - Iinv_11*_d__adI5_1__W1_4 - Iinv_12*_d__adI5_2__W1_4 - Iinv_13*_d__adI5_3__W1_4 - Iinv_14*_d__adI5_4__W1_4 - Iinv_15*_d__adI5_5__W1_4 + _d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__2nab8_1__W1_5 = -Iinv_01*_d__adI5_0__W1_5 - Iinv_11*_d__adI5_1__W1_5 - Iinv_12*_d__adI5_2__W1_5 - Iinv_13*_d__adI5_3__W1_5 - Iinv_14*_d__adI5_4__W1_5 - Iinv_15*_d__adI5_5__W1_5 + _d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__2nab8_2__W1_0 = -Iinv_02*_d__adI5_0__W1_0 - Iinv_12*_d__adI5_1__W1_0 - Iinv_22*_d__adI5_2__W1_0 - Iinv_23*_d__adI5_3__W1_0 - Iinv_24*_d__adI5_4__W1_0 - Iinv_25*_d__adI5_5__W1_0 + _d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__2nab8_2__W1_1 = -Iinv_02*_d__adI5_0__W1_1 - Iinv_12*_d__adI5_1__W1_1 - Iinv_22*_d__adI5_2__W1_1 - Iinv_23*_d__adI5_3__W1_1 - Iinv_24*_d__adI5_4__W1_1 - Iinv_25*_d__adI5_5__W1_1 + _d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__2nab8_2__W1_2 = -Iinv_02*_d__adI5_0__W1_2 - Iinv_12*_d__adI5_1__W1_2 - Iinv_22*_d__adI5_2__W1_2 - Iinv_23*_d__adI5_3__W1_2 - Iinv_24*_d__adI5_4__W1_2 - Iinv_25*_d__adI5_5__W1_2 + _d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__2nab8_2__W1_3 = -Iinv_02*_d__adI5_0__W1_3 - Iinv_12*_d__adI5_1__W1_3 - Iinv_22*_d__adI5_2__W1_3 - Iinv_23*_d__adI5_3__W1_3 - Iinv_24*_d__adI5_4__W1_3 - Iinv_25*_d__adI5_5__W1_3 + _d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__2nab8_2__W1_4 = -Iinv_02*_d__adI5_0__W1_4 - Iinv_12*_d__adI5_1__W1_4 - Iinv_22*_d__adI5_2__W1_4 - Iinv_23*_d__adI5_3__W1_4 - Iinv_24*_d__adI5_4__W1_4 - Iinv_25*_d__adI5_5__W1_4 + _d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__2nab8_2__W1_5 = -Iinv_02*_d__adI5_0__W1_5 - Iinv_12*_d__adI5_1__W1_5 - Iinv_22*_d__adI5_2__W1_5 - Iinv_23*_d__adI5_3__W1_5 - Iinv_24*_d__adI5_4__W1_5 - Iinv_25*_d__adI5_5__W1_5 + _d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__2nab8_3__W1_0 = -Iinv_03*_d__adI5_0__W1_0 - Iinv_13*_d__adI5_1__W1_0 - Iinv_23*_d__adI5_2__W1_0 - Iinv_33*_d__adI5_3__W1_0 - Iinv_34*_d__adI5_4__W1_0 - Iinv_35*_d__adI5_5__W1_0 + _d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__2nab8_3__W1_1 = -Iinv_03*_d__adI5_0__W1_1 - Iinv_13*_d__adI5_1__W1_1 - Iinv_23*_d__adI5_2__W1_1 - Iinv_33*_d__adI5_3__W1_1 - Iinv_34*_d__adI5_4__W1_1 - Iinv_35*_d__adI5_5__W1_1 + _d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__2nab8_3__W1_2 = -Iinv_03*_d__adI5_0__W1_2 - Iinv_13*_d__adI5_1__W1_2 - Iinv_23*_d__adI5_2__W1_2 - Iinv_33*_d__adI5_3__W1_2 - Iinv_34*_d__adI5_4__W1_2 - Iinv_35*_d__adI5_5__W1_2 + _d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__2nab8_3__W1_3 = -Iinv_03*_d__adI5_0__W1_3 - Iinv_13*_d__adI5_1__W1_3 - Iinv_23*_d__adI5_2__W1_3 - Iinv_33*_d__adI5_3__W1_3 - Iinv_34*_d__adI5_4__W1_3 - Iinv_35*_d__adI5_5__W1_3 + _d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__2nab8_3__W1_4 = -Iinv_03*_d__adI5_0__W1_4 - Iinv_13*_d__adI5_1__W1_4 - Iinv_23*_d__adI5_2__W1_4 - Iinv_33*_d__adI5_3__W1_4 - Iinv_34*_d__adI5_4__W1_4 - Iinv_35*_d__adI5_5__W1_4 + _d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__2nab8_3__W1_5 = -Iinv_03*_d__adI5_0__W1_5 - Iinv_13*_d__adI5_1__W1_5 - Iinv_23*_d__adI5_2__W1_5 - Iinv_33*_d__adI5_3__W1_5 - Iinv_34*_d__adI5_4__W1_5 - Iinv_35*_d__adI5_5__W1_5 + _d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__2nab8_4__W1_0 = -Iinv_04*_d__adI5_0__W1_0 - Iinv_14*_d__adI5_1__W1_0 - Iinv_24*_d__adI5_2__W1_0 - Iinv_34*_d__adI5_3__W1_0 - Iinv_44*_d__adI5_4__W1_0 - Iinv_45*_d__adI5_5__W1_0 + _d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__2nab8_4__W1_1 = -Iinv_04*_d__adI5_0__W1_1 - Iinv_14*_d__adI5_1__W1_1 - Iinv_24*_d__adI5_2__W1_1 - Iinv_34*_d__adI5_3__W1_1 - Iinv_44*_d__adI5_4__W1_1 - Iinv_45*_d__adI5_5__W1_1 + _d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__2nab8_4__W1_2 = -Iinv_04*_d__adI5_0__W1_2 - Iinv_14*_d__adI5_1__W1_2 - Iinv_24*_d__adI5_2__W1_2 - Iinv_34*_d__adI5_3__W1_2 - Iinv_44*_d__adI5_4__W1_2 - Iinv_45*_d__adI5_5__W1_2 + _d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__2nab8_4__W1_3 = -Iinv_04*_d__adI5_0__W1_3 - Iinv_14*_d__adI5_1__W1_3 - Iinv_24*_d__adI5_2__W1_3 - Iinv_34*_d__adI5_3__W1_3 - Iinv_44*_d__adI5_4__W1_3 - Iinv_45*_d__adI5_5__W1_3 + _d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__2nab8_4__W1_4 = -Iinv_04*_d__adI5_0__W1_4 - Iinv_14*_d__adI5_1__W1_4 - Iinv_24*_d__adI5_2__W1_4 - Iinv_34*_d__adI5_3__W1_4 - Iinv_44*_d__adI5_4__W1_4 - Iinv_45*_d__adI5_5__W1_4 + _d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__2nab8_4__W1_5 = -Iinv_04*_d__adI5_0__W1_5 - Iinv_14*_d__adI5_1__W1_5 - Iinv_24*_d__adI5_2__W1_5 - Iinv_34*_d__adI5_3__W1_5 - Iinv_44*_d__adI5_4__W1_5 - Iinv_45*_d__adI5_5__W1_5 + _d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__2nab8_5__W1_0 = -Iinv_05*_d__adI5_0__W1_0 - Iinv_15*_d__adI5_1__W1_0 - Iinv_25*_d__adI5_2__W1_0 - Iinv_35*_d__adI5_3__W1_0 - Iinv_45*_d__adI5_4__W1_0 - Iinv_55*_d__adI5_5__W1_0 + _d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__2nab8_5__W1_1 = -Iinv_05*_d__adI5_0__W1_1 - Iinv_15*_d__adI5_1__W1_1 - Iinv_25*_d__adI5_2__W1_1 - Iinv_35*_d__adI5_3__W1_1 - Iinv_45*_d__adI5_4__W1_1 - Iinv_55*_d__adI5_5__W1_1 + _d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__2nab8_5__W1_2 = -Iinv_05*_d__adI5_0__W1_2 - Iinv_15*_d__adI5_1__W1_2 - Iinv_25*_d__adI5_2__W1_2 - Iinv_35*_d__adI5_3__W1_2 - Iinv_45*_d__adI5_4__W1_2 - Iinv_55*_d__adI5_5__W1_2 + _d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__2nab8_5__W1_3 = -Iinv_05*_d__adI5_0__W1_3 - Iinv_15*_d__adI5_1__W1_3 - Iinv_25*_d__adI5_2__W1_3 - Iinv_35*_d__adI5_3__W1_3 - Iinv_45*_d__adI5_4__W1_3 - Iinv_55*_d__adI5_5__W1_3 + _d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__2nab8_5__W1_4 = -Iinv_05*_d__adI5_0__W1_4 - Iinv_15*_d__adI5_1__W1_4 - Iinv_25*_d__adI5_2__W1_4 - Iinv_35*_d__adI5_3__W1_4 - Iinv_45*_d__adI5_4__W1_4 - Iinv_55*_d__adI5_5__W1_4 + _d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__2nab8_5__W1_5 = -Iinv_05*_d__adI5_0__W1_5 - Iinv_15*_d__adI5_1__W1_5 - Iinv_25*_d__adI5_2__W1_5 - Iinv_35*_d__adI5_3__W1_5 - Iinv_45*_d__adI5_4__W1_5 - Iinv_55*_d__adI5_5__W1_5 + _d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI11_0__W1_0 = _d__Ib1_1__W1_0*_nab10_2 - _d__Ib1_2__W1_0*_nab10_1 + _d__Ib1_4__W1_0*_nab10_5 - _d__Ib1_5__W1_0*_nab10_4
-    _d__adI11_0__W1_1 = -_Ib11_2 + _d__Ib1_1__W1_1*_nab10_2 - _d__Ib1_2__W1_1*_nab10_1 + _d__Ib1_4__W1_1*_nab10_5 - _d__Ib1_5__W1_1*_nab10_4
-    _d__adI11_0__W1_2 = _Ib11_1 + _d__Ib1_1__W1_2*_nab10_2 - _d__Ib1_2__W1_2*_nab10_1 + _d__Ib1_4__W1_2*_nab10_5 - _d__Ib1_5__W1_2*_nab10_4
-    _d__adI11_0__W1_3 = _d__Ib1_1__W1_3*_nab10_2 - _d__Ib1_2__W1_3*_nab10_1 + _d__Ib1_4__W1_3*_nab10_5 - _d__Ib1_5__W1_3*_nab10_4
-    _d__adI11_0__W1_4 = -_Ib11_5 + _d__Ib1_1__W1_4*_nab10_2 - _d__Ib1_2__W1_4*_nab10_1 + _d__Ib1_4__W1_4*_nab10_5 - _d__Ib1_5__W1_4*_nab10_4
-    _d__adI11_0__W1_5 = _Ib11_4 + _d__Ib1_1__W1_5*_nab10_2 - _d__Ib1_2__W1_5*_nab10_1 + _d__Ib1_4__W1_5*_nab10_5 - _d__Ib1_5__W1_5*_nab10_4
-    _d__adI11_1__W1_0 = _Ib11_2 - _d__Ib1_0__W1_0*_nab10_2 + _d__Ib1_2__W1_0*_nab10_0 - _d__Ib1_3__W1_0*_nab10_5 + _d__Ib1_5__W1_0*_nab10_3
-    del _d__Ib1_2__W1_0, _Ib11_2
-    _d__adI11_1__W1_1 = -_d__Ib1_0__W1_1*_nab10_2 + _d__Ib1_2__W1_1*_nab10_0 - _d__Ib1_3__W1_1*_nab10_5 + _d__Ib1_5__W1_1*_nab10_3
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x271 = (0.5)*_d__2top_0__W1_0 + x150
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
     del _d__Ib1_2__W1_1
-    _d__adI11_1__W1_2 = -_Ib11_0 - _d__Ib1_0__W1_2*_nab10_2 + _d__Ib1_2__W1_2*_nab10_0 - _d__Ib1_3__W1_2*_nab10_5 + _d__Ib1_5__W1_2*_nab10_3
-    del _d__Ib1_2__W1_2
-    _d__adI11_1__W1_3 = _Ib11_5 - _d__Ib1_0__W1_3*_nab10_2 + _d__Ib1_2__W1_3*_nab10_0 - _d__Ib1_3__W1_3*_nab10_5 + _d__Ib1_5__W1_3*_nab10_3
-    del _d__Ib1_2__W1_3
-    _d__adI11_1__W1_4 = -_d__Ib1_0__W1_4*_nab10_2 + _d__Ib1_2__W1_4*_nab10_0 - _d__Ib1_3__W1_4*_nab10_5 + _d__Ib1_5__W1_4*_nab10_3
-    del _d__Ib1_2__W1_4
-    _d__adI11_1__W1_5 = -_Ib11_3 - _d__Ib1_0__W1_5*_nab10_2 + _d__Ib1_2__W1_5*_nab10_0 - _d__Ib1_3__W1_5*_nab10_5 + _d__Ib1_5__W1_5*_nab10_3
-    del _d__Ib1_2__W1_5
-    _d__adI11_2__W1_0 = -_Ib11_1 + _d__Ib1_0__W1_0*_nab10_1 - _d__Ib1_1__W1_0*_nab10_0 + _d__Ib1_3__W1_0*_nab10_4 - _d__Ib1_4__W1_0*_nab10_3
-    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0, _Ib11_1
-    _d__adI11_2__W1_1 = _Ib11_0 + _d__Ib1_0__W1_1*_nab10_1 - _d__Ib1_1__W1_1*_nab10_0 + _d__Ib1_3__W1_1*_nab10_4 - _d__Ib1_4__W1_1*_nab10_3
-    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1, _Ib11_0
-    _d__adI11_2__W1_2 = _d__Ib1_0__W1_2*_nab10_1 - _d__Ib1_1__W1_2*_nab10_0 + _d__Ib1_3__W1_2*_nab10_4 - _d__Ib1_4__W1_2*_nab10_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI11_2__W1_3 = -_Ib11_4 + _d__Ib1_0__W1_3*_nab10_1 - _d__Ib1_1__W1_3*_nab10_0 + _d__Ib1_3__W1_3*_nab10_4 - _d__Ib1_4__W1_3*_nab10_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI11_2__W1_4 = _Ib11_3 + _d__Ib1_0__W1_4*_nab10_1 - _d__Ib1_1__W1_4*_nab10_0 + _d__Ib1_3__W1_4*_nab10_4 - _d__Ib1_4__W1_4*_nab10_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI11_2__W1_5 = _d__Ib1_0__W1_5*_nab10_1 - _d__Ib1_1__W1_5*_nab10_0 + _d__Ib1_3__W1_5*_nab10_4 - _d__Ib1_4__W1_5*_nab10_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI11_3__W1_0 = _d__Ib1_4__W1_0*_nab10_2 - _d__Ib1_5__W1_0*_nab10_1
-    _d__adI11_3__W1_1 = -_Ib11_5 + _d__Ib1_4__W1_1*_nab10_2 - _d__Ib1_5__W1_1*_nab10_1
-    _d__adI11_3__W1_2 = _Ib11_4 + _d__Ib1_4__W1_2*_nab10_2 - _d__Ib1_5__W1_2*_nab10_1
-    _d__adI11_3__W1_3 = _d__Ib1_4__W1_3*_nab10_2 - _d__Ib1_5__W1_3*_nab10_1
-    _d__adI11_3__W1_4 = _d__Ib1_4__W1_4*_nab10_2 - _d__Ib1_5__W1_4*_nab10_1
-    _d__adI11_3__W1_5 = _d__Ib1_4__W1_5*_nab10_2 - _d__Ib1_5__W1_5*_nab10_1
-    _d__adI11_4__W1_0 = _Ib11_5 - _d__Ib1_3__W1_0*_nab10_2 + _d__Ib1_5__W1_0*_nab10_0
-    del _d__Ib1_5__W1_0, _Ib11_5
-    _d__adI11_4__W1_1 = -_d__Ib1_3__W1_1*_nab10_2 + _d__Ib1_5__W1_1*_nab10_0
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
+    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
+    del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
     del _d__Ib1_5__W1_1
-    _d__adI11_4__W1_2 = -_Ib11_3 - _d__Ib1_3__W1_2*_nab10_2 + _d__Ib1_5__W1_2*_nab10_0
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x272 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
+    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
+    del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
     del _d__Ib1_5__W1_2
-    _d__adI11_4__W1_3 = -_d__Ib1_3__W1_3*_nab10_2 + _d__Ib1_5__W1_3*_nab10_0
-    del _d__Ib1_5__W1_3
-    _d__adI11_4__W1_4 = -_d__Ib1_3__W1_4*_nab10_2 + _d__Ib1_5__W1_4*_nab10_0
-    del _d__Ib1_5__W1_4
-    _d__adI11_4__W1_5 = -_d__Ib1_3__W1_5*_nab10_2 + _d__Ib1_5__W1_5*_nab10_0
-    del _d__Ib1_5__W1_5
-    _d__adI11_5__W1_0 = -_Ib11_4 + _d__Ib1_3__W1_0*_nab10_1 - _d__Ib1_4__W1_0*_nab10_0
-    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0, _Ib11_4
-    _d__adI11_5__W1_1 = _Ib11_3 + _d__Ib1_3__W1_1*_nab10_1 - _d__Ib1_4__W1_1*_nab10_0
-    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1, _Ib11_3
-    _d__adI11_5__W1_2 = _d__Ib1_3__W1_2*_nab10_1 - _d__Ib1_4__W1_2*_nab10_0
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
     del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI11_5__W1_3 = _d__Ib1_3__W1_3*_nab10_1 - _d__Ib1_4__W1_3*_nab10_0
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x273 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
+    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
+    del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
     del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI11_5__W1_4 = _d__Ib1_3__W1_4*_nab10_1 - _d__Ib1_4__W1_4*_nab10_0
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x274 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
+    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
+    del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
     del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI11_5__W1_5 = _d__Ib1_3__W1_5*_nab10_1 - _d__Ib1_4__W1_5*_nab10_0
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x275 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
+    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
+    del _d__Ib5_5__W1_5
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
+    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
     del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br13_0__W1_1 = _nab10_2
-    _d__br13_0__W1_2 = x130
-    _d__br13_1__W1_0 = x131
-    _d__br13_1__W1_2 = _nab10_0
-    _d__br13_2__W1_0 = _nab10_1
-    _d__br13_2__W1_1 = x132
-    _d__br13_3__W1_1 = _nab10_5
-    del _nab10_5
-    _d__br13_3__W1_2 = x133
-    del x133
-    _d__br13_3__W1_4 = _nab10_2
-    del _nab10_2
-    _d__br13_3__W1_5 = x130
-    del x130
-    _d__br13_4__W1_0 = x134
-    del x134
-    _d__br13_4__W1_2 = _nab10_3
-    del _nab10_3
-    _d__br13_4__W1_3 = x131
-    del x131
-    _d__br13_4__W1_5 = _nab10_0
-    del _nab10_0
-    _d__br13_5__W1_0 = _nab10_4
-    del _nab10_4
-    _d__br13_5__W1_1 = x135
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x276 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x277 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x278 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x279 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x280 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x281 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x282 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x283 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x284 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x285 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x286 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x287 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x288 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x289 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x290 = (0.5)*_d__2top_1__W1_1 + x150
+    del _d__2top_1__W1_1
+    _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x291 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x292 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
+    _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x293 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
+    _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x294 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x295 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x296 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x297 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x298 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x299 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x300 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x301 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x302 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x303 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x304 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x305 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x306 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x307 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x308 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x309 = (0.5)*_d__2top_2__W1_2 + x150
+    del _d__2top_2__W1_2
+    _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x310 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
+    _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x311 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
+    _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x312 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x313 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x314 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x315 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x316 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x317 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x318 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x319 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x320 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x321 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x322 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x323 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
     del x135
-    _d__br13_5__W1_3 = _nab10_1
-    del _nab10_1
-    _d__br13_5__W1_4 = x132
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x324 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x325 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
+    _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
+    del _nab9_5
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x326 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
+    _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
     del x132
-    _d__2nab14_0__W1_0 = -Iinv_00*_d__adI11_0__W1_0 - Iinv_01*_d__adI11_1__W1_0 - Iinv_02*_d__adI11_2__W1_0 - Iinv_03*_d__adI11_3__W1_0 - Iinv_04*_d__adI11_4__W1_0 - Iinv_05*_d__adI11_5__W1_0
-    _d__2nab14_0__W1_1 = -Iinv_00*_d__adI11_0__W1_1 - Iinv_01*_d__adI11_1__W1_1 - Iinv_02*_d__adI11_2__W1_1 - Iinv_03*_d__adI11_3__W1_1 - Iinv_04*_d__adI11_4__W1_1 - Iinv_05*_d__adI11_5__W1_1 + _d__br13_0__W1_1
-    del _d__br13_0__W1_1
-    _d__2nab14_0__W1_2 = -Iinv_00*_d__adI11_0__W1_2 - Iinv_01*_d__adI11_1__W1_2 - Iinv_02*_d__adI11_2__W1_2 - Iinv_03*_d__adI11_3__W1_2 - Iinv_04*_d__adI11_4__W1_2 - Iinv_05*_d__adI11_5__W1_2 + _d__br13_0__W1_2
-    del _d__br13_0__W1_2
-    _d__2nab14_0__W1_3 = -Iinv_00*_d__adI11_0__W1_3 - Iinv_01*_d__adI11_1__W1_3 - Iinv_02*_d__adI11_2__W1_3 - Iinv_03*_d__adI11_3__W1_3 - Iinv_04*_d__adI11_4__W1_3 - Iinv_05*_d__adI11_5__W1_3
-    _d__2nab14_0__W1_4 = -Iinv_00*_d__adI11_0__W1_4 - Iinv_01*_d__adI11_1__W1_4 - Iinv_02*_d__adI11_2__W1_4 - Iinv_03*_d__adI11_3__W1_4 - Iinv_04*_d__adI11_4__W1_4 - Iinv_05*_d__adI11_5__W1_4
-    _d__2nab14_0__W1_5 = -Iinv_00*_d__adI11_0__W1_5 - Iinv_01*_d__adI11_1__W1_5 - Iinv_02*_d__adI11_2__W1_5 - Iinv_03*_d__adI11_3__W1_5 - Iinv_04*_d__adI11_4__W1_5 - Iinv_05*_d__adI11_5__W1_5
-    _d__2nab14_1__W1_0 = -Iinv_01*_d__adI11_0__W1_0 - Iinv_11*_d__adI11_1__W1_0 - Iinv_12*_d__adI11_2__W1_0 - Iinv_13*_d__adI11_3__W1_0 - Iinv_14*_d__adI11_4__W1_0 - Iinv_15*_d__adI11_5__W1_0 + _d__br13_1__W1_0
-    del _d__br13_1__W1_0
-    _d__2nab14_1__W1_1 = -Iinv_01*_d__adI11_0__W1_1 - Iinv_11*_d__adI11_1__W1_1 - Iinv_12*_d__adI11_2__W1_1 - Iinv_13*_d__adI11_3__W1_1 - Iinv_14*_d__adI11_4__W1_1 - Iinv_15*_d__adI11_5__W1_1
-    _d__2nab14_1__W1_2 = -Iinv_01*_d__adI11_0__W1_2 - Iinv_11*_d__adI11_1__W1_2 - Iinv_12*_d__adI11_2__W1_2 - Iinv_13*_d__adI11_3__W1_2 - Iinv_14*_d__adI11_4__W1_2 - Iinv_15*_d__adI11_5__W1_2 + _d__br13_1__W1_2
-    del _d__br13_1__W1_2
-    _d__2nab14_1__W1_3 = -Iinv_01*_d__adI11_0__W1_3 - Iinv_11*_d__adI11_1__W1_3 - Iinv_12*_d__adI11_2__W1_3 - Iinv_13*_d__adI11_3__W1_3 - Iinv_14*_d__adI11_4__W1_3 - Iinv_15*_d__adI11_5__W1_3
-    _d__2nab14_1__W1_4 = -Iinv_01*_d__adI11_0__W1_4 - Iinv_11*_d__adI11_1__W1_4 - Iinv_12*_d__adI11_2__W1_4 - Iinv_13*_d__adI11_3__W1_4 - Iinv_14*_d__adI11_4__W1_4 - Iinv_15*_d__adI11_5__W1_4
-    _d__2nab14_1__W1_5 = -Iinv_01*_d__adI11_0__W1_5 - Iinv_11*_d__adI11_1__W1_5 - Iinv_12*_d__adI11_2__W1_5 - Iinv_13*_d__adI11_3__W1_5 - Iinv_14*_d__adI11_4__W1_5 - Iinv_15*_d__adI11_5__W1_5
-    _d__2nab14_2__W1_0 = -Iinv_02*_d__adI11_0__W1_0 - Iinv_12*_d__adI11_1__W1_0 - Iinv_22*_d__adI11_2__W1_0 - Iinv_23*_d__adI11_3__W1_0 - Iinv_24*_d__adI11_4__W1_0 - Iinv_25*_d__adI11_5__W1_0 + _d__br13_2__W1_0
-    del _d__br13_2__W1_0
-    _d__2nab14_2__W1_1 = -Iinv_02*_d__adI11_0__W1_1 - Iinv_12*_d__adI11_1__W1_1 - Iinv_22*_d__adI11_2__W1_1 - Iinv_23*_d__adI11_3__W1_1 - Iinv_24*_d__adI11_4__W1_1 - Iinv_25*_d__adI11_5__W1_1 + _d__br13_2__W1_1
-    del _d__br13_2__W1_1
-    _d__2nab14_2__W1_2 = -Iinv_02*_d__adI11_0__W1_2 - Iinv_12*_d__adI11_1__W1_2 - Iinv_22*_d__adI11_2__W1_2 - Iinv_23*_d__adI11_3__W1_2 - Iinv_24*_d__adI11_4__W1_2 - Iinv_25*_d__adI11_5__W1_2
-    _d__2nab14_2__W1_3 = -Iinv_02*_d__adI11_0__W1_3 - Iinv_12*_d__adI11_1__W1_3 - Iinv_22*_d__adI11_2__W1_3 - Iinv_23*_d__adI11_3__W1_3 - Iinv_24*_d__adI11_4__W1_3 - Iinv_25*_d__adI11_5__W1_3
-    _d__2nab14_2__W1_4 = -Iinv_02*_d__adI11_0__W1_4 - Iinv_12*_d__adI11_1__W1_4 - Iinv_22*_d__adI11_2__W1_4 - Iinv_23*_d__adI11_3__W1_4 - Iinv_24*_d__adI11_4__W1_4 - Iinv_25*_d__adI11_5__W1_4
-    _d__2nab14_2__W1_5 = -Iinv_02*_d__adI11_0__W1_5 - Iinv_12*_d__adI11_1__W1_5 - Iinv_22*_d__adI11_2__W1_5 - Iinv_23*_d__adI11_3__W1_5 - Iinv_24*_d__adI11_4__W1_5 - Iinv_25*_d__adI11_5__W1_5
-    _d__2nab14_3__W1_0 = -Iinv_03*_d__adI11_0__W1_0 - Iinv_13*_d__adI11_1__W1_0 - Iinv_23*_d__adI11_2__W1_0 - Iinv_33*_d__adI11_3__W1_0 - Iinv_34*_d__adI11_4__W1_0 - Iinv_35*_d__adI11_5__W1_0
-    _d__2nab14_3__W1_1 = -Iinv_03*_d__adI11_0__W1_1 - Iinv_13*_d__adI11_1__W1_1 - Iinv_23*_d__adI11_2__W1_1 - Iinv_33*_d__adI11_3__W1_1 - Iinv_34*_d__adI11_4__W1_1 - Iinv_35*_d__adI11_5__W1_1 + _d__br13_3__W1_1
-    del _d__br13_3__W1_1
-    _d__2nab14_3__W1_2 = -Iinv_03*_d__adI11_0__W1_2 - Iinv_13*_d__adI11_1__W1_2 - Iinv_23*_d__adI11_2__W1_2 - Iinv_33*_d__adI11_3__W1_2 - Iinv_34*_d__adI11_4__W1_2 - Iinv_35*_d__adI11_5__W1_2 + _d__br13_3__W1_2
-    del _d__br13_3__W1_2
-    _d__2nab14_3__W1_3 = -Iinv_03*_d__adI11_0__W1_3 - Iinv_13*_d__adI11_1__W1_3 - Iinv_23*_d__adI11_2__W1_3 - Iinv_33*_d__adI11_3__W1_3 - Iinv_34*_d__adI11_4__W1_3 - Iinv_35*_d__adI11_5__W1_3
-    _d__2nab14_3__W1_4 = -Iinv_03*_d__adI11_0__W1_4 - Iinv_13*_d__adI11_1__W1_4 - Iinv_23*_d__adI11_2__W1_4 - Iinv_33*_d__adI11_3__W1_4 - Iinv_34*_d__adI11_4__W1_4 - Iinv_35*_d__adI11_5__W1_4 + _d__br13_3__W1_4
-    del _d__br13_3__W1_4
-    _d__2nab14_3__W1_5 = -Iinv_03*_d__adI11_0__W1_5 - Iinv_13*_d__adI11_1__W1_5 - Iinv_23*_d__adI11_2__W1_5 - Iinv_33*_d__adI11_3__W1_5 - Iinv_34*_d__adI11_4__W1_5 - Iinv_35*_d__adI11_5__W1_5 + _d__br13_3__W1_5
-    del _d__br13_3__W1_5
-    _d__2nab14_4__W1_0 = -Iinv_04*_d__adI11_0__W1_0 - Iinv_14*_d__adI11_1__W1_0 - Iinv_24*_d__adI11_2__W1_0 - Iinv_34*_d__adI11_3__W1_0 - Iinv_44*_d__adI11_4__W1_0 - Iinv_45*_d__adI11_5__W1_0 + _d__br13_4__W1_0
-    del _d__br13_4__W1_0
-    _d__2nab14_4__W1_1 = -Iinv_04*_d__adI11_0__W1_1 - Iinv_14*_d__adI11_1__W1_1 - Iinv_24*_d__adI11_2__W1_1 - Iinv_34*_d__adI11_3__W1_1 - Iinv_44*_d__adI11_4__W1_1 - Iinv_45*_d__adI11_5__W1_1
-    _d__2nab14_4__W1_2 = -Iinv_04*_d__adI11_0__W1_2 - Iinv_14*_d__adI11_1__W1_2 - Iinv_24*_d__adI11_2__W1_2 - Iinv_34*_d__adI11_3__W1_2 - Iinv_44*_d__adI11_4__W1_2 - Iinv_45*_d__adI11_5__W1_2 + _d__br13_4__W1_2
-    del _d__br13_4__W1_2
-    _d__2nab14_4__W1_3 = -Iinv_04*_d__adI11_0__W1_3 - Iinv_14*_d__adI11_1__W1_3 - Iinv_24*_d__adI11_2__W1_3 - Iinv_34*_d__adI11_3__W1_3 - Iinv_44*_d__adI11_4__W1_3 - Iinv_45*_d__adI11_5__W1_3 + _d__br13_4__W1_3
-    del _d__br13_4__W1_3
-    _d__2nab14_4__W1_4 = -Iinv_04*_d__adI11_0__W1_4 - Iinv_14*_d__adI11_1__W1_4 - Iinv_24*_d__adI11_2__W1_4 - Iinv_34*_d__adI11_3__W1_4 - Iinv_44*_d__adI11_4__W1_4 - Iinv_45*_d__adI11_5__W1_4
-    _d__2nab14_4__W1_5 = -Iinv_04*_d__adI11_0__W1_5 - Iinv_14*_d__adI11_1__W1_5 - Iinv_24*_d__adI11_2__W1_5 - Iinv_34*_d__adI11_3__W1_5 - Iinv_44*_d__adI11_4__W1_5 - Iinv_45*_d__adI11_5__W1_5 + _d__br13_4__W1_5
-    del _d__br13_4__W1_5
-    _d__2nab14_5__W1_0 = -Iinv_05*_d__adI11_0__W1_0 - Iinv_15*_d__adI11_1__W1_0 - Iinv_25*_d__adI11_2__W1_0 - Iinv_35*_d__adI11_3__W1_0 - Iinv_45*_d__adI11_4__W1_0 - Iinv_55*_d__adI11_5__W1_0 + _d__br13_5__W1_0
-    del _d__adI11_0__W1_0, _d__adI11_1__W1_0, _d__adI11_2__W1_0, _d__adI11_3__W1_0, _d__adI11_4__W1_0, _d__adI11_5__W1_0, _d__br13_5__W1_0
-    _d__2nab14_5__W1_1 = -Iinv_05*_d__adI11_0__W1_1 - Iinv_15*_d__adI11_1__W1_1 - Iinv_25*_d__adI11_2__W1_1 - Iinv_35*_d__adI11_3__W1_1 - Iinv_45*_d__adI11_4__W1_1 - Iinv_55*_d__adI11_5__W1_1 + _d__br13_5__W1_1
-    del _d__adI11_0__W1_1, _d__adI11_1__W1_1, _d__adI11_2__W1_1, _d__adI11_3__W1_1, _d__adI11_4__W1_1, _d__adI11_5__W1_1, _d__br13_5__W1_1
-    _d__2nab14_5__W1_2 = -Iinv_05*_d__adI11_0__W1_2 - Iinv_15*_d__adI11_1__W1_2 - Iinv_25*_d__adI11_2__W1_2 - Iinv_35*_d__adI11_3__W1_2 - Iinv_45*_d__adI11_4__W1_2 - Iinv_55*_d__adI11_5__W1_2
-    del _d__adI11_0__W1_2, _d__adI11_1__W1_2, _d__adI11_2__W1_2, _d__adI11_3__W1_2, _d__adI11_4__W1_2, _d__adI11_5__W1_2
-    _d__2nab14_5__W1_3 = -Iinv_05*_d__adI11_0__W1_3 - Iinv_15*_d__adI11_1__W1_3 - Iinv_25*_d__adI11_2__W1_3 - Iinv_35*_d__adI11_3__W1_3 - Iinv_45*_d__adI11_4__W1_3 - Iinv_55*_d__adI11_5__W1_3 + _d__br13_5__W1_3
-    del _d__adI11_0__W1_3, _d__adI11_1__W1_3, _d__adI11_2__W1_3, _d__adI11_3__W1_3, _d__adI11_4__W1_3, _d__adI11_5__W1_3, _d__br13_5__W1_3
-    _d__2nab14_5__W1_4 = -Iinv_05*_d__adI11_0__W1_4 - Iinv_15*_d__adI11_1__W1_4 - Iinv_25*_d__adI11_2__W1_4 - Iinv_35*_d__adI11_3__W1_4 - Iinv_45*_d__adI11_4__W1_4 - Iinv_55*_d__adI11_5__W1_4 + _d__br13_5__W1_4
-    del _d__adI11_0__W1_4, _d__adI11_1__W1_4, _d__adI11_2__W1_4, _d__adI11_3__W1_4, _d__adI11_4__W1_4, _d__adI11_5__W1_4, _d__br13_5__W1_4
-    _d__2nab14_5__W1_5 = -Iinv_05*_d__adI11_0__W1_5 - Iinv_15*_d__adI11_1__W1_5 - Iinv_25*_d__adI11_2__W1_5 - Iinv_35*_d__adI11_3__W1_5 - Iinv_45*_d__adI11_4__W1_5 - Iinv_55*_d__adI11_5__W1_5
-    del _d__adI11_0__W1_5, _d__adI11_1__W1_5, _d__adI11_2__W1_5, _d__adI11_3__W1_5, _d__adI11_4__W1_5, _d__adI11_5__W1_5
-    _d__Ib15_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
-    _d__Ib15_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
-    _d__Ib15_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
-    _d__Ib15_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
-    _d__Ib15_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
-    _d__Ib15_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
-    _d__Ib15_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
-    _d__Ib15_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
-    _d__Ib15_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
-    _d__Ib15_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
-    _d__Ib15_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
-    _d__Ib15_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
-    _d__Ib15_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
-    _d__Ib15_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
-    _d__Ib15_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
-    _d__Ib15_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
-    _d__Ib15_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
-    _d__Ib15_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
-    _d__Ib15_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
-    _d__Ib15_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
-    _d__Ib15_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
-    _d__Ib15_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
-    _d__Ib15_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
-    _d__Ib15_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
-    _d__Ib15_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
-    _d__Ib15_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
-    _d__Ib15_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
-    _d__Ib15_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
-    _d__Ib15_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
-    _d__Ib15_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
-    _d__Ib15_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
-    _d__Ib15_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
-    _d__Ib15_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
-    _d__Ib15_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
-    _d__Ib15_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
-    _d__Ib15_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
-    _d__adI15_0__W1_0 = -W0_1*_d__Ib15_2__W1_0 + W0_2*_d__Ib15_1__W1_0 - W0_4*_d__Ib15_5__W1_0 + W0_5*_d__Ib15_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
-    _d__adI15_0__W1_1 = -W0_1*_d__Ib15_2__W1_1 + W0_2*_d__Ib15_1__W1_1 - W0_4*_d__Ib15_5__W1_1 + W0_5*_d__Ib15_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
-    _d__adI15_0__W1_2 = -W0_1*_d__Ib15_2__W1_2 + W0_2*_d__Ib15_1__W1_2 - W0_4*_d__Ib15_5__W1_2 + W0_5*_d__Ib15_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
-    _d__adI15_0__W1_3 = -W0_1*_d__Ib15_2__W1_3 + W0_2*_d__Ib15_1__W1_3 - W0_4*_d__Ib15_5__W1_3 + W0_5*_d__Ib15_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
-    _d__adI15_0__W1_4 = -W0_1*_d__Ib15_2__W1_4 + W0_2*_d__Ib15_1__W1_4 - W0_4*_d__Ib15_5__W1_4 + W0_5*_d__Ib15_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
-    _d__adI15_0__W1_5 = -W0_1*_d__Ib15_2__W1_5 + W0_2*_d__Ib15_1__W1_5 - W0_4*_d__Ib15_5__W1_5 + W0_5*_d__Ib15_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
-    _d__adI15_1__W1_0 = W0_0*_d__Ib15_2__W1_0 - W0_2*_d__Ib15_0__W1_0 + W0_3*_d__Ib15_5__W1_0 - W0_5*_d__Ib15_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
-    del _d__Ib15_2__W1_0
-    _d__adI15_1__W1_1 = W0_0*_d__Ib15_2__W1_1 - W0_2*_d__Ib15_0__W1_1 + W0_3*_d__Ib15_5__W1_1 - W0_5*_d__Ib15_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
-    del _d__Ib15_2__W1_1
-    _d__adI15_1__W1_2 = W0_0*_d__Ib15_2__W1_2 - W0_2*_d__Ib15_0__W1_2 + W0_3*_d__Ib15_5__W1_2 - W0_5*_d__Ib15_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
-    del _Ib0_2, _d__Ib15_2__W1_2
-    _d__adI15_1__W1_3 = W0_0*_d__Ib15_2__W1_3 - W0_2*_d__Ib15_0__W1_3 + W0_3*_d__Ib15_5__W1_3 - W0_5*_d__Ib15_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
-    del _d__Ib15_2__W1_3
-    _d__adI15_1__W1_4 = W0_0*_d__Ib15_2__W1_4 - W0_2*_d__Ib15_0__W1_4 + W0_3*_d__Ib15_5__W1_4 - W0_5*_d__Ib15_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
-    del _d__Ib15_2__W1_4
-    _d__adI15_1__W1_5 = W0_0*_d__Ib15_2__W1_5 - W0_2*_d__Ib15_0__W1_5 + W0_3*_d__Ib15_5__W1_5 - W0_5*_d__Ib15_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
-    del _d__Ib15_2__W1_5
-    _d__adI15_2__W1_0 = -W0_0*_d__Ib15_1__W1_0 + W0_1*_d__Ib15_0__W1_0 - W0_3*_d__Ib15_4__W1_0 + W0_4*_d__Ib15_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
-    del _d__Ib15_0__W1_0, _d__Ib15_1__W1_0
-    _d__adI15_2__W1_1 = -W0_0*_d__Ib15_1__W1_1 + W0_1*_d__Ib15_0__W1_1 - W0_3*_d__Ib15_4__W1_1 + W0_4*_d__Ib15_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
-    del _d__Ib15_0__W1_1, _d__Ib15_1__W1_1
-    _d__adI15_2__W1_2 = -W0_0*_d__Ib15_1__W1_2 + W0_1*_d__Ib15_0__W1_2 - W0_3*_d__Ib15_4__W1_2 + W0_4*_d__Ib15_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib15_0__W1_2, _d__Ib15_1__W1_2
-    _d__adI15_2__W1_3 = -W0_0*_d__Ib15_1__W1_3 + W0_1*_d__Ib15_0__W1_3 - W0_3*_d__Ib15_4__W1_3 + W0_4*_d__Ib15_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
-    del _d__Ib15_0__W1_3, _d__Ib15_1__W1_3
-    _d__adI15_2__W1_4 = -W0_0*_d__Ib15_1__W1_4 + W0_1*_d__Ib15_0__W1_4 - W0_3*_d__Ib15_4__W1_4 + W0_4*_d__Ib15_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
-    del _d__Ib15_0__W1_4, _d__Ib15_1__W1_4
-    _d__adI15_2__W1_5 = -W0_0*_d__Ib15_1__W1_5 + W0_1*_d__Ib15_0__W1_5 - W0_3*_d__Ib15_4__W1_5 + W0_4*_d__Ib15_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
-    del _d__Ib15_0__W1_5, _d__Ib15_1__W1_5
-    _d__adI15_3__W1_0 = -W0_1*_d__Ib15_5__W1_0 + W0_2*_d__Ib15_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
-    _d__adI15_3__W1_1 = -W0_1*_d__Ib15_5__W1_1 + W0_2*_d__Ib15_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
-    _d__adI15_3__W1_2 = -W0_1*_d__Ib15_5__W1_2 + W0_2*_d__Ib15_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
-    _d__adI15_3__W1_3 = -W0_1*_d__Ib15_5__W1_3 + W0_2*_d__Ib15_4__W1_3
-    _d__adI15_3__W1_4 = -W0_1*_d__Ib15_5__W1_4 + W0_2*_d__Ib15_4__W1_4
-    _d__adI15_3__W1_5 = -W0_1*_d__Ib15_5__W1_5 + W0_2*_d__Ib15_4__W1_5
-    _d__adI15_4__W1_0 = W0_0*_d__Ib15_5__W1_0 - W0_2*_d__Ib15_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
-    del _d__Ib15_5__W1_0
-    _d__adI15_4__W1_1 = W0_0*_d__Ib15_5__W1_1 - W0_2*_d__Ib15_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
-    del _d__Ib15_5__W1_1
-    _d__adI15_4__W1_2 = W0_0*_d__Ib15_5__W1_2 - W0_2*_d__Ib15_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
-    del _Ib0_5, _d__Ib15_5__W1_2
-    _d__adI15_4__W1_3 = W0_0*_d__Ib15_5__W1_3 - W0_2*_d__Ib15_3__W1_3
-    del _d__Ib15_5__W1_3
-    _d__adI15_4__W1_4 = W0_0*_d__Ib15_5__W1_4 - W0_2*_d__Ib15_3__W1_4
-    del _d__Ib15_5__W1_4
-    _d__adI15_4__W1_5 = W0_0*_d__Ib15_5__W1_5 - W0_2*_d__Ib15_3__W1_5
-    del _d__Ib15_5__W1_5
-    _d__adI15_5__W1_0 = -W0_0*_d__Ib15_4__W1_0 + W0_1*_d__Ib15_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
-    del _d__Ib15_3__W1_0, _d__Ib15_4__W1_0
-    _d__adI15_5__W1_1 = -W0_0*_d__Ib15_4__W1_1 + W0_1*_d__Ib15_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
-    del _d__Ib15_3__W1_1, _d__Ib15_4__W1_1
-    _d__adI15_5__W1_2 = -W0_0*_d__Ib15_4__W1_2 + W0_1*_d__Ib15_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib15_3__W1_2, _d__Ib15_4__W1_2
-    _d__adI15_5__W1_3 = -W0_0*_d__Ib15_4__W1_3 + W0_1*_d__Ib15_3__W1_3
-    del _d__Ib15_3__W1_3, _d__Ib15_4__W1_3
-    _d__adI15_5__W1_4 = -W0_0*_d__Ib15_4__W1_4 + W0_1*_d__Ib15_3__W1_4
-    del _d__Ib15_3__W1_4, _d__Ib15_4__W1_4
-    _d__adI15_5__W1_5 = -W0_0*_d__Ib15_4__W1_5 + W0_1*_d__Ib15_3__W1_5
-    del _d__Ib15_3__W1_5, _d__Ib15_4__W1_5
-    _d__br17_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
-    _d__br17_0__W1_1 = W0_1*_d__br3_2__W1_1
-    _d__br17_0__W1_2 = -W0_2*_d__br3_1__W1_2
-    _d__br17_1__W1_0 = -W0_0*_d__br3_2__W1_0
-    _d__br17_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
-    _d__br17_1__W1_2 = W0_2*_d__br3_0__W1_2
-    _d__br17_2__W1_0 = W0_0*_d__br3_1__W1_0
-    _d__br17_2__W1_1 = -W0_1*_d__br3_0__W1_1
-    _d__br17_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
-    _d__br17_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
-    _d__br17_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
-    _d__br17_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
-    _d__br17_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
-    _d__br17_3__W1_4 = W0_1*_d__br3_5__W1_4
-    _d__br17_3__W1_5 = -W0_2*_d__br3_4__W1_5
-    _d__br17_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x327 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
+    _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x328 = (0.5)*_d__2top_3__W1_3 + x150
+    del _d__2top_3__W1_3
+    _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
+    del _nab9_2
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x329 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
+    _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x330 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x331 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x332 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x333 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x334 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    del x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x335 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x336 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x337 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x338 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x339 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x340 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x341 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x342 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
+    del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
     del _d__br3_2__W1_0, _d__br3_5__W1_0
-    _d__br17_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x343 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
+    _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
+    del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
     del _d__br3_2__W1_1, _d__br3_5__W1_1
-    _d__br17_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
-    _d__br17_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x344 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
+    _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
+    del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
+    del _nab9_3
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x345 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
+    _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
+    del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
     del _d__br3_5__W1_3
-    _d__br17_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x346 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
+    _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
+    del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
     del _d__br3_5__W1_4
-    _d__br17_4__W1_5 = W0_2*_d__br3_3__W1_5
-    _d__br17_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x347 = (0.5)*_d__2top_4__W1_4 + x150
+    del _d__2top_4__W1_4
+    _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
+    del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
+    del _nab9_0
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x348 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x349 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x350 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x351 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x352 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x353 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    del x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x354 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x355 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x356 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x357 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x358 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x359 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x360 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
+    _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
+    del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
+    del _nab9_4
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
     del _d__br3_1__W1_0, _d__br3_4__W1_0
-    _d__br17_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x361 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
+    _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
+    del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
     del _d__br3_0__W1_1, _d__br3_3__W1_1
-    _d__br17_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x362 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
+    _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
+    del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
     del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
-    _d__br17_5__W1_3 = W0_0*_d__br3_4__W1_3
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x363 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
+    _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
+    del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
+    del _nab9_1
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
     del _d__br3_4__W1_3
-    _d__br17_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x364 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
+    _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
+    del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
     del _d__br3_3__W1_4
-    _d__br17_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x365 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
+    _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
+    del x123, x124, x126, x127
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
     del _d__br3_3__W1_5, _d__br3_4__W1_5
-    _d__2nab18_0__W1_0 = -Iinv_00*_d__adI15_0__W1_0 - Iinv_01*_d__adI15_1__W1_0 - Iinv_02*_d__adI15_2__W1_0 - Iinv_03*_d__adI15_3__W1_0 - Iinv_04*_d__adI15_4__W1_0 - Iinv_05*_d__adI15_5__W1_0 + _d__br17_0__W1_0
-    del _d__br17_0__W1_0
-    _d__2nab18_0__W1_1 = -Iinv_00*_d__adI15_0__W1_1 - Iinv_01*_d__adI15_1__W1_1 - Iinv_02*_d__adI15_2__W1_1 - Iinv_03*_d__adI15_3__W1_1 - Iinv_04*_d__adI15_4__W1_1 - Iinv_05*_d__adI15_5__W1_1 + _d__br17_0__W1_1
-    del _d__br17_0__W1_1
-    _d__2nab18_0__W1_2 = -Iinv_00*_d__adI15_0__W1_2 - Iinv_01*_d__adI15_1__W1_2 - Iinv_02*_d__adI15_2__W1_2 - Iinv_03*_d__adI15_3__W1_2 - Iinv_04*_d__adI15_4__W1_2 - Iinv_05*_d__adI15_5__W1_2 + _d__br17_0__W1_2
-    del _d__br17_0__W1_2
-    _d__2nab18_0__W1_3 = -Iinv_00*_d__adI15_0__W1_3 - Iinv_01*_d__adI15_1__W1_3 - Iinv_02*_d__adI15_2__W1_3 - Iinv_03*_d__adI15_3__W1_3 - Iinv_04*_d__adI15_4__W1_3 - Iinv_05*_d__adI15_5__W1_3
-    _d__2nab18_0__W1_4 = -Iinv_00*_d__adI15_0__W1_4 - Iinv_01*_d__adI15_1__W1_4 - Iinv_02*_d__adI15_2__W1_4 - Iinv_03*_d__adI15_3__W1_4 - Iinv_04*_d__adI15_4__W1_4 - Iinv_05*_d__adI15_5__W1_4
-    _d__2nab18_0__W1_5 = -Iinv_00*_d__adI15_0__W1_5 - Iinv_01*_d__adI15_1__W1_5 - Iinv_02*_d__adI15_2__W1_5 - Iinv_03*_d__adI15_3__W1_5 - Iinv_04*_d__adI15_4__W1_5 - Iinv_05*_d__adI15_5__W1_5
-    _d__2nab18_1__W1_0 = -Iinv_01*_d__adI15_0__W1_0 - Iinv_11*_d__adI15_1__W1_0 - Iinv_12*_d__adI15_2__W1_0 - Iinv_13*_d__adI15_3__W1_0 - Iinv_14*_d__adI15_4__W1_0 - Iinv_15*_d__adI15_5__W1_0 + _d__br17_1__W1_0
-    del _d__br17_1__W1_0
-    _d__2nab18_1__W1_1 = -Iinv_01*_d__adI15_0__W1_1 - Iinv_11*_d__adI15_1__W1_1 - Iinv_12*_d__adI15_2__W1_1 - Iinv_13*_d__adI15_3__W1_1 - Iinv_14*_d__adI15_4__W1_1 - Iinv_15*_d__adI15_5__W1_1 + _d__br17_1__W1_1
-    del _d__br17_1__W1_1
-    _d__2nab18_1__W1_2 = -Iinv_01*_d__adI15_0__W1_2 - Iinv_11*_d__adI15_1__W1_2 - Iinv_12*_d__adI15_2__W1_2 - Iinv_13*_d__adI15_3__W1_2 - Iinv_14*_d__adI15_4__W1_2 - Iinv_15*_d__adI15_5__W1_2 + _d__br17_1__W1_2
-    del _d__br17_1__W1_2
-    _d__2nab18_1__W1_3 = -Iinv_01*_d__adI15_0__W1_3 - Iinv_11*_d__adI15_1__W1_3 - Iinv_12*_d__adI15_2__W1_3 - Iinv_13*_d__adI15_3__W1_3 - Iinv_14*_d__adI15_4__W1_3 - Iinv_15*_d__adI15_5__W1_3
-    _d__2nab18_1__W1_4 = -Iinv_01*_d__adI15_0__W1_4 - Iinv_11*_d__adI15_1__W1_4 - Iinv_12*_d__adI15_2__W1_4 - Iinv_13*_d__adI15_3__W1_4 - Iinv_14*_d__adI15_4__W1_4 - Iinv_15*_d__adI15_5__W1_4
-    _d__2nab18_1__W1_5 = -Iinv_01*_d__adI15_0__W1_5 - Iinv_11*_d__adI15_1__W1_5 - Iinv_12*_d__adI15_2__W1_5 - Iinv_13*_d__adI15_3__W1_5 - Iinv_14*_d__adI15_4__W1_5 - Iinv_15*_d__adI15_5__W1_5
-    _d__2nab18_2__W1_0 = -Iinv_02*_d__adI15_0__W1_0 - Iinv_12*_d__adI15_1__W1_0 - Iinv_22*_d__adI15_2__W1_0 - Iinv_23*_d__adI15_3__W1_0 - Iinv_24*_d__adI15_4__W1_0 - Iinv_25*_d__adI15_5__W1_0 + _d__br17_2__W1_0
-    del _d__br17_2__W1_0
-    _d__2nab18_2__W1_1 = -Iinv_02*_d__adI15_0__W1_1 - Iinv_12*_d__adI15_1__W1_1 - Iinv_22*_d__adI15_2__W1_1 - Iinv_23*_d__adI15_3__W1_1 - Iinv_24*_d__adI15_4__W1_1 - Iinv_25*_d__adI15_5__W1_1 + _d__br17_2__W1_1
-    del _d__br17_2__W1_1
-    _d__2nab18_2__W1_2 = -Iinv_02*_d__adI15_0__W1_2 - Iinv_12*_d__adI15_1__W1_2 - Iinv_22*_d__adI15_2__W1_2 - Iinv_23*_d__adI15_3__W1_2 - Iinv_24*_d__adI15_4__W1_2 - Iinv_25*_d__adI15_5__W1_2 + _d__br17_2__W1_2
-    del _d__br17_2__W1_2
-    _d__2nab18_2__W1_3 = -Iinv_02*_d__adI15_0__W1_3 - Iinv_12*_d__adI15_1__W1_3 - Iinv_22*_d__adI15_2__W1_3 - Iinv_23*_d__adI15_3__W1_3 - Iinv_24*_d__adI15_4__W1_3 - Iinv_25*_d__adI15_5__W1_3
-    _d__2nab18_2__W1_4 = -Iinv_02*_d__adI15_0__W1_4 - Iinv_12*_d__adI15_1__W1_4 - Iinv_22*_d__adI15_2__W1_4 - Iinv_23*_d__adI15_3__W1_4 - Iinv_24*_d__adI15_4__W1_4 - Iinv_25*_d__adI15_5__W1_4
-    _d__2nab18_2__W1_5 = -Iinv_02*_d__adI15_0__W1_5 - Iinv_12*_d__adI15_1__W1_5 - Iinv_22*_d__adI15_2__W1_5 - Iinv_23*_d__adI15_3__W1_5 - Iinv_24*_d__adI15_4__W1_5 - Iinv_25*_d__adI15_5__W1_5
-    _d__2nab18_3__W1_0 = -Iinv_03*_d__adI15_0__W1_0 - Iinv_13*_d__adI15_1__W1_0 - Iinv_23*_d__adI15_2__W1_0 - Iinv_33*_d__adI15_3__W1_0 - Iinv_34*_d__adI15_4__W1_0 - Iinv_35*_d__adI15_5__W1_0 + _d__br17_3__W1_0
-    del _d__br17_3__W1_0
-    _d__2nab18_3__W1_1 = -Iinv_03*_d__adI15_0__W1_1 - Iinv_13*_d__adI15_1__W1_1 - Iinv_23*_d__adI15_2__W1_1 - Iinv_33*_d__adI15_3__W1_1 - Iinv_34*_d__adI15_4__W1_1 - Iinv_35*_d__adI15_5__W1_1 + _d__br17_3__W1_1
-    del _d__br17_3__W1_1
-    _d__2nab18_3__W1_2 = -Iinv_03*_d__adI15_0__W1_2 - Iinv_13*_d__adI15_1__W1_2 - Iinv_23*_d__adI15_2__W1_2 - Iinv_33*_d__adI15_3__W1_2 - Iinv_34*_d__adI15_4__W1_2 - Iinv_35*_d__adI15_5__W1_2 + _d__br17_3__W1_2
-    del _d__br17_3__W1_2
-    _d__2nab18_3__W1_3 = -Iinv_03*_d__adI15_0__W1_3 - Iinv_13*_d__adI15_1__W1_3 - Iinv_23*_d__adI15_2__W1_3 - Iinv_33*_d__adI15_3__W1_3 - Iinv_34*_d__adI15_4__W1_3 - Iinv_35*_d__adI15_5__W1_3 + _d__br17_3__W1_3
-    del _d__br17_3__W1_3
-    _d__2nab18_3__W1_4 = -Iinv_03*_d__adI15_0__W1_4 - Iinv_13*_d__adI15_1__W1_4 - Iinv_23*_d__adI15_2__W1_4 - Iinv_33*_d__adI15_3__W1_4 - Iinv_34*_d__adI15_4__W1_4 - Iinv_35*_d__adI15_5__W1_4 + _d__br17_3__W1_4
-    del _d__br17_3__W1_4
-    _d__2nab18_3__W1_5 = -Iinv_03*_d__adI15_0__W1_5 - Iinv_13*_d__adI15_1__W1_5 - Iinv_23*_d__adI15_2__W1_5 - Iinv_33*_d__adI15_3__W1_5 - Iinv_34*_d__adI15_4__W1_5 - Iinv_35*_d__adI15_5__W1_5 + _d__br17_3__W1_5
-    del _d__br17_3__W1_5
-    _d__2nab18_4__W1_0 = -Iinv_04*_d__adI15_0__W1_0 - Iinv_14*_d__adI15_1__W1_0 - Iinv_24*_d__adI15_2__W1_0 - Iinv_34*_d__adI15_3__W1_0 - Iinv_44*_d__adI15_4__W1_0 - Iinv_45*_d__adI15_5__W1_0 + _d__br17_4__W1_0
-    del _d__br17_4__W1_0
-    _d__2nab18_4__W1_1 = -Iinv_04*_d__adI15_0__W1_1 - Iinv_14*_d__adI15_1__W1_1 - Iinv_24*_d__adI15_2__W1_1 - Iinv_34*_d__adI15_3__W1_1 - Iinv_44*_d__adI15_4__W1_1 - Iinv_45*_d__adI15_5__W1_1 + _d__br17_4__W1_1
-    del _d__br17_4__W1_1
-    _d__2nab18_4__W1_2 = -Iinv_04*_d__adI15_0__W1_2 - Iinv_14*_d__adI15_1__W1_2 - Iinv_24*_d__adI15_2__W1_2 - Iinv_34*_d__adI15_3__W1_2 - Iinv_44*_d__adI15_4__W1_2 - Iinv_45*_d__adI15_5__W1_2 + _d__br17_4__W1_2
-    del _d__br17_4__W1_2
-    _d__2nab18_4__W1_3 = -Iinv_04*_d__adI15_0__W1_3 - Iinv_14*_d__adI15_1__W1_3 - Iinv_24*_d__adI15_2__W1_3 - Iinv_34*_d__adI15_3__W1_3 - Iinv_44*_d__adI15_4__W1_3 - Iinv_45*_d__adI15_5__W1_3 + _d__br17_4__W1_3
-    del _d__br17_4__W1_3
-    _d__2nab18_4__W1_4 = -Iinv_04*_d__adI15_0__W1_4 - Iinv_14*_d__adI15_1__W1_4 - Iinv_24*_d__adI15_2__W1_4 - Iinv_34*_d__adI15_3__W1_4 - Iinv_44*_d__adI15_4__W1_4 - Iinv_45*_d__adI15_5__W1_4 + _d__br17_4__W1_4
-    del _d__br17_4__W1_4
-    _d__2nab18_4__W1_5 = -Iinv_04*_d__adI15_0__W1_5 - Iinv_14*_d__adI15_1__W1_5 - Iinv_24*_d__adI15_2__W1_5 - Iinv_34*_d__adI15_3__W1_5 - Iinv_44*_d__adI15_4__W1_5 - Iinv_45*_d__adI15_5__W1_5 + _d__br17_4__W1_5
-    del _d__br17_4__W1_5
-    _d__2nab18_5__W1_0 = -Iinv_05*_d__adI15_0__W1_0 - Iinv_15*_d__adI15_1__W1_0 - Iinv_25*_d__adI15_2__W1_0 - Iinv_35*_d__adI15_3__W1_0 - Iinv_45*_d__adI15_4__W1_0 - Iinv_55*_d__adI15_5__W1_0 + _d__br17_5__W1_0
-    del _d__adI15_0__W1_0, _d__adI15_1__W1_0, _d__adI15_2__W1_0, _d__adI15_3__W1_0, _d__adI15_4__W1_0, _d__adI15_5__W1_0, _d__br17_5__W1_0
-    _d__2nab18_5__W1_1 = -Iinv_05*_d__adI15_0__W1_1 - Iinv_15*_d__adI15_1__W1_1 - Iinv_25*_d__adI15_2__W1_1 - Iinv_35*_d__adI15_3__W1_1 - Iinv_45*_d__adI15_4__W1_1 - Iinv_55*_d__adI15_5__W1_1 + _d__br17_5__W1_1
-    del _d__adI15_0__W1_1, _d__adI15_1__W1_1, _d__adI15_2__W1_1, _d__adI15_3__W1_1, _d__adI15_4__W1_1, _d__adI15_5__W1_1, _d__br17_5__W1_1
-    _d__2nab18_5__W1_2 = -Iinv_05*_d__adI15_0__W1_2 - Iinv_15*_d__adI15_1__W1_2 - Iinv_25*_d__adI15_2__W1_2 - Iinv_35*_d__adI15_3__W1_2 - Iinv_45*_d__adI15_4__W1_2 - Iinv_55*_d__adI15_5__W1_2 + _d__br17_5__W1_2
-    del _d__adI15_0__W1_2, _d__adI15_1__W1_2, _d__adI15_2__W1_2, _d__adI15_3__W1_2, _d__adI15_4__W1_2, _d__adI15_5__W1_2, _d__br17_5__W1_2
-    _d__2nab18_5__W1_3 = -Iinv_05*_d__adI15_0__W1_3 - Iinv_15*_d__adI15_1__W1_3 - Iinv_25*_d__adI15_2__W1_3 - Iinv_35*_d__adI15_3__W1_3 - Iinv_45*_d__adI15_4__W1_3 - Iinv_55*_d__adI15_5__W1_3 + _d__br17_5__W1_3
-    del _d__adI15_0__W1_3, _d__adI15_1__W1_3, _d__adI15_2__W1_3, _d__adI15_3__W1_3, _d__adI15_4__W1_3, _d__adI15_5__W1_3, _d__br17_5__W1_3
-    _d__2nab18_5__W1_4 = -Iinv_05*_d__adI15_0__W1_4 - Iinv_15*_d__adI15_1__W1_4 - Iinv_25*_d__adI15_2__W1_4 - Iinv_35*_d__adI15_3__W1_4 - Iinv_45*_d__adI15_4__W1_4 - Iinv_55*_d__adI15_5__W1_4 + _d__br17_5__W1_4
-    del _d__adI15_0__W1_4, _d__adI15_1__W1_4, _d__adI15_2__W1_4, _d__adI15_3__W1_4, _d__adI15_4__W1_4, _d__adI15_5__W1_4, _d__br17_5__W1_4
-    _d__2nab18_5__W1_5 = -Iinv_05*_d__adI15_0__W1_5 - Iinv_15*_d__adI15_1__W1_5 - Iinv_25*_d__adI15_2__W1_5 - Iinv_35*_d__adI15_3__W1_5 - Iinv_45*_d__adI15_4__W1_5 - Iinv_55*_d__adI15_5__W1_5 + _d__br17_5__W1_5
-    del _d__adI15_0__W1_5, _d__adI15_1__W1_5, _d__adI15_2__W1_5, _d__adI15_3__W1_5, _d__adI15_4__W1_5, _d__adI15_5__W1_5, _d__br17_5__W1_5
-    _d__top_0__W1_0 = -0.5*_d__2nab14_0__W1_0 - 0.5*_d__2nab18_0__W1_0 + (0.5)*_d__2nab8_0__W1_0 - x136
-    del _d__2nab8_0__W1_0, _d__2nab14_0__W1_0, _d__2nab18_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab14_0__W1_1 - 0.5*_d__2nab18_0__W1_1 + (0.5)*_d__2nab8_0__W1_1
-    del _d__2nab8_0__W1_1, _d__2nab14_0__W1_1, _d__2nab18_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab14_0__W1_2 - 0.5*_d__2nab18_0__W1_2 + (0.5)*_d__2nab8_0__W1_2
-    del _d__2nab8_0__W1_2, _d__2nab14_0__W1_2, _d__2nab18_0__W1_2
-    _d__top_0__W1_3 = -0.5*_d__2nab14_0__W1_3 - 0.5*_d__2nab18_0__W1_3 + (0.5)*_d__2nab8_0__W1_3
-    del _d__2nab8_0__W1_3, _d__2nab14_0__W1_3, _d__2nab18_0__W1_3
-    _d__top_0__W1_4 = -0.5*_d__2nab14_0__W1_4 - 0.5*_d__2nab18_0__W1_4 + (0.5)*_d__2nab8_0__W1_4
-    del _d__2nab8_0__W1_4, _d__2nab14_0__W1_4, _d__2nab18_0__W1_4
-    _d__top_0__W1_5 = -0.5*_d__2nab14_0__W1_5 - 0.5*_d__2nab18_0__W1_5 + (0.5)*_d__2nab8_0__W1_5
-    del _d__2nab8_0__W1_5, _d__2nab14_0__W1_5, _d__2nab18_0__W1_5
-    _d__top_1__W1_0 = -0.5*_d__2nab14_1__W1_0 - 0.5*_d__2nab18_1__W1_0 + (0.5)*_d__2nab8_1__W1_0
-    del _d__2nab8_1__W1_0, _d__2nab14_1__W1_0, _d__2nab18_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab14_1__W1_1 - 0.5*_d__2nab18_1__W1_1 + (0.5)*_d__2nab8_1__W1_1 - x136
-    del _d__2nab8_1__W1_1, _d__2nab14_1__W1_1, _d__2nab18_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab14_1__W1_2 - 0.5*_d__2nab18_1__W1_2 + (0.5)*_d__2nab8_1__W1_2
-    del _d__2nab8_1__W1_2, _d__2nab14_1__W1_2, _d__2nab18_1__W1_2
-    _d__top_1__W1_3 = -0.5*_d__2nab14_1__W1_3 - 0.5*_d__2nab18_1__W1_3 + (0.5)*_d__2nab8_1__W1_3
-    del _d__2nab8_1__W1_3, _d__2nab14_1__W1_3, _d__2nab18_1__W1_3
-    _d__top_1__W1_4 = -0.5*_d__2nab14_1__W1_4 - 0.5*_d__2nab18_1__W1_4 + (0.5)*_d__2nab8_1__W1_4
-    del _d__2nab8_1__W1_4, _d__2nab14_1__W1_4, _d__2nab18_1__W1_4
-    _d__top_1__W1_5 = -0.5*_d__2nab14_1__W1_5 - 0.5*_d__2nab18_1__W1_5 + (0.5)*_d__2nab8_1__W1_5
-    del _d__2nab8_1__W1_5, _d__2nab14_1__W1_5, _d__2nab18_1__W1_5
-    _d__top_2__W1_0 = -0.5*_d__2nab14_2__W1_0 - 0.5*_d__2nab18_2__W1_0 + (0.5)*_d__2nab8_2__W1_0
-    del _d__2nab8_2__W1_0, _d__2nab14_2__W1_0, _d__2nab18_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab14_2__W1_1 - 0.5*_d__2nab18_2__W1_1 + (0.5)*_d__2nab8_2__W1_1
-    del _d__2nab8_2__W1_1, _d__2nab14_2__W1_1, _d__2nab18_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab14_2__W1_2 - 0.5*_d__2nab18_2__W1_2 + (0.5)*_d__2nab8_2__W1_2 - x136
-    del _d__2nab8_2__W1_2, _d__2nab14_2__W1_2, _d__2nab18_2__W1_2
-    _d__top_2__W1_3 = -0.5*_d__2nab14_2__W1_3 - 0.5*_d__2nab18_2__W1_3 + (0.5)*_d__2nab8_2__W1_3
-    del _d__2nab8_2__W1_3, _d__2nab14_2__W1_3, _d__2nab18_2__W1_3
-    _d__top_2__W1_4 = -0.5*_d__2nab14_2__W1_4 - 0.5*_d__2nab18_2__W1_4 + (0.5)*_d__2nab8_2__W1_4
-    del _d__2nab8_2__W1_4, _d__2nab14_2__W1_4, _d__2nab18_2__W1_4
-    _d__top_2__W1_5 = -0.5*_d__2nab14_2__W1_5 - 0.5*_d__2nab18_2__W1_5 + (0.5)*_d__2nab8_2__W1_5
-    del _d__2nab8_2__W1_5, _d__2nab14_2__W1_5, _d__2nab18_2__W1_5
-    _d__top_3__W1_0 = -0.5*_d__2nab14_3__W1_0 - 0.5*_d__2nab18_3__W1_0 + (0.5)*_d__2nab8_3__W1_0
-    del _d__2nab8_3__W1_0, _d__2nab14_3__W1_0, _d__2nab18_3__W1_0
-    _d__top_3__W1_1 = -0.5*_d__2nab14_3__W1_1 - 0.5*_d__2nab18_3__W1_1 + (0.5)*_d__2nab8_3__W1_1
-    del _d__2nab8_3__W1_1, _d__2nab14_3__W1_1, _d__2nab18_3__W1_1
-    _d__top_3__W1_2 = -0.5*_d__2nab14_3__W1_2 - 0.5*_d__2nab18_3__W1_2 + (0.5)*_d__2nab8_3__W1_2
-    del _d__2nab8_3__W1_2, _d__2nab14_3__W1_2, _d__2nab18_3__W1_2
-    _d__top_3__W1_3 = -0.5*_d__2nab14_3__W1_3 - 0.5*_d__2nab18_3__W1_3 + (0.5)*_d__2nab8_3__W1_3 - x136
-    del _d__2nab8_3__W1_3, _d__2nab14_3__W1_3, _d__2nab18_3__W1_3
-    _d__top_3__W1_4 = -0.5*_d__2nab14_3__W1_4 - 0.5*_d__2nab18_3__W1_4 + (0.5)*_d__2nab8_3__W1_4
-    del _d__2nab8_3__W1_4, _d__2nab14_3__W1_4, _d__2nab18_3__W1_4
-    _d__top_3__W1_5 = -0.5*_d__2nab14_3__W1_5 - 0.5*_d__2nab18_3__W1_5 + (0.5)*_d__2nab8_3__W1_5
-    del _d__2nab8_3__W1_5, _d__2nab14_3__W1_5, _d__2nab18_3__W1_5
-    _d__top_4__W1_0 = -0.5*_d__2nab14_4__W1_0 - 0.5*_d__2nab18_4__W1_0 + (0.5)*_d__2nab8_4__W1_0
-    del _d__2nab8_4__W1_0, _d__2nab14_4__W1_0, _d__2nab18_4__W1_0
-    _d__top_4__W1_1 = -0.5*_d__2nab14_4__W1_1 - 0.5*_d__2nab18_4__W1_1 + (0.5)*_d__2nab8_4__W1_1
-    del _d__2nab8_4__W1_1, _d__2nab14_4__W1_1, _d__2nab18_4__W1_1
-    _d__top_4__W1_2 = -0.5*_d__2nab14_4__W1_2 - 0.5*_d__2nab18_4__W1_2 + (0.5)*_d__2nab8_4__W1_2
-    del _d__2nab8_4__W1_2, _d__2nab14_4__W1_2, _d__2nab18_4__W1_2
-    _d__top_4__W1_3 = -0.5*_d__2nab14_4__W1_3 - 0.5*_d__2nab18_4__W1_3 + (0.5)*_d__2nab8_4__W1_3
-    del _d__2nab8_4__W1_3, _d__2nab14_4__W1_3, _d__2nab18_4__W1_3
-    _d__top_4__W1_4 = -0.5*_d__2nab14_4__W1_4 - 0.5*_d__2nab18_4__W1_4 + (0.5)*_d__2nab8_4__W1_4 - x136
-    del _d__2nab8_4__W1_4, _d__2nab14_4__W1_4, _d__2nab18_4__W1_4
-    _d__top_4__W1_5 = -0.5*_d__2nab14_4__W1_5 - 0.5*_d__2nab18_4__W1_5 + (0.5)*_d__2nab8_4__W1_5
-    del _d__2nab8_4__W1_5, _d__2nab14_4__W1_5, _d__2nab18_4__W1_5
-    _d__top_5__W1_0 = -0.5*_d__2nab14_5__W1_0 - 0.5*_d__2nab18_5__W1_0 + (0.5)*_d__2nab8_5__W1_0
-    del _d__2nab8_5__W1_0, _d__2nab14_5__W1_0, _d__2nab18_5__W1_0
-    _d__top_5__W1_1 = -0.5*_d__2nab14_5__W1_1 - 0.5*_d__2nab18_5__W1_1 + (0.5)*_d__2nab8_5__W1_1
-    del _d__2nab8_5__W1_1, _d__2nab14_5__W1_1, _d__2nab18_5__W1_1
-    _d__top_5__W1_2 = -0.5*_d__2nab14_5__W1_2 - 0.5*_d__2nab18_5__W1_2 + (0.5)*_d__2nab8_5__W1_2
-    del _d__2nab8_5__W1_2, _d__2nab14_5__W1_2, _d__2nab18_5__W1_2
-    _d__top_5__W1_3 = -0.5*_d__2nab14_5__W1_3 - 0.5*_d__2nab18_5__W1_3 + (0.5)*_d__2nab8_5__W1_3
-    del _d__2nab8_5__W1_3, _d__2nab14_5__W1_3, _d__2nab18_5__W1_3
-    _d__top_5__W1_4 = -0.5*_d__2nab14_5__W1_4 - 0.5*_d__2nab18_5__W1_4 + (0.5)*_d__2nab8_5__W1_4
-    del _d__2nab8_5__W1_4, _d__2nab14_5__W1_4, _d__2nab18_5__W1_4
-    _d__top_5__W1_5 = -0.5*_d__2nab14_5__W1_5 - 0.5*_d__2nab18_5__W1_5 + (0.5)*_d__2nab8_5__W1_5 - x136
-    del x136, _d__2nab8_5__W1_5, _d__2nab14_5__W1_5, _d__2nab18_5__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x366 = (0.5)*_d__2top_5__W1_5 + x150
+    del x150, _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x367 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x368 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x369 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    del x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x370 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x371 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x372 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         1.0,
         1.0,
@@ -6621,48 +6229,49 @@ def _stage_jac_core(y, I, Iinv, eps):
         1.0,
         1.0,
         1.0,
+        x157,
         x158,
         x159,
         x160,
         x161,
         x162,
-        x163,
         1.0,
+        x163,
         x164,
         x165,
         x166,
         x167,
         x168,
-        x169,
         1.0,
+        x169,
         x170,
         x171,
         x172,
         x173,
         x174,
-        x175,
         1.0,
+        x175,
         x176,
         x177,
         x178,
         x179,
         x180,
-        x181,
         1.0,
+        x181,
         x182,
         x183,
         x184,
         x185,
         x186,
-        x187,
         1.0,
+        x187,
         x188,
         x189,
         x190,
         x191,
         x192,
-        x193,
         1.0,
+        x193,
         x194,
         x195,
         x196,
@@ -6674,8 +6283,8 @@ def _stage_jac_core(y, I, Iinv, eps):
         x202,
         x203,
         x204,
-        x205,
         1.0,
+        x205,
         x206,
         x207,
         x208,
@@ -6687,8 +6296,8 @@ def _stage_jac_core(y, I, Iinv, eps):
         x214,
         x215,
         x216,
-        x217,
         1.0,
+        x217,
         x218,
         x219,
         x220,
@@ -6700,8 +6309,8 @@ def _stage_jac_core(y, I, Iinv, eps):
         x226,
         x227,
         x228,
-        x229,
         1.0,
+        x229,
         x230,
         x231,
         x232,
@@ -6713,8 +6322,8 @@ def _stage_jac_core(y, I, Iinv, eps):
         x238,
         x239,
         x240,
-        x241,
         1.0,
+        x241,
         x242,
         x243,
         x244,
@@ -6726,8 +6335,8 @@ def _stage_jac_core(y, I, Iinv, eps):
         x250,
         x251,
         x252,
-        x253,
         1.0,
+        x253,
         x254,
         x255,
         x256,
@@ -6739,20 +6348,14 @@ def _stage_jac_core(y, I, Iinv, eps):
         x262,
         x263,
         x264,
-        x265,
         1.0,
+        x265,
         x266,
         x267,
         x268,
         x269,
         x270,
         x271,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x272,
         x273,
         x274,
@@ -6765,12 +6368,6 @@ def _stage_jac_core(y, I, Iinv, eps):
         x281,
         x282,
         x283,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x284,
         x285,
         x286,
@@ -6783,12 +6380,6 @@ def _stage_jac_core(y, I, Iinv, eps):
         x293,
         x294,
         x295,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x296,
         x297,
         x298,
@@ -6801,12 +6392,6 @@ def _stage_jac_core(y, I, Iinv, eps):
         x305,
         x306,
         x307,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x308,
         x309,
         x310,
@@ -6819,12 +6404,6 @@ def _stage_jac_core(y, I, Iinv, eps):
         x317,
         x318,
         x319,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x320,
         x321,
         x322,
@@ -6837,18 +6416,47 @@ def _stage_jac_core(y, I, Iinv, eps):
         x329,
         x330,
         x331,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
         x332,
         x333,
         x334,
         x335,
         x336,
         x337,
+        x338,
+        x339,
+        x340,
+        x341,
+        x342,
+        x343,
+        x344,
+        x345,
+        x346,
+        x347,
+        x348,
+        x349,
+        x350,
+        x351,
+        x352,
+        x353,
+        x354,
+        x355,
+        x356,
+        x357,
+        x358,
+        x359,
+        x360,
+        x361,
+        x362,
+        x363,
+        x364,
+        x365,
+        x366,
+        x367,
+        x368,
+        x369,
+        x370,
+        x371,
+        x372,
     )
 
 

@@ -141,36 +141,48 @@ def _rhs_core(y, I, Iinv):
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
     _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adIs_0 = -2.0*_adI0_0
+    del _adI0_0
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _adI0_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
     del _Ib0_2
+    _adIs_1 = -2.0*_adI0_1
+    del _adI0_1
     _adI0_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
     del _Ib0_1, _Ib0_0
+    _adIs_2 = -2.0*_adI0_2
+    del _adI0_2
     _adI0_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adIs_3 = -2.0*_adI0_3
+    del _adI0_3
     _adI0_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
     del _Ib0_5
+    _adIs_4 = -2.0*_adI0_4
+    del _adI0_4
     _adI0_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
     del _Ib0_4, _Ib0_3
-    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5
-    x0 = -_nab2_0
-    del _nab2_0
-    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5
-    x1 = -_nab2_1
-    del _nab2_1
-    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5
-    x2 = -_nab2_2
-    del _nab2_2
-    _nab2_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5
-    x3 = -_nab2_3
-    del _nab2_3
-    _nab2_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5
-    x4 = -_nab2_4
-    del _nab2_4
-    _nab2_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5
-    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
-    x5 = -_nab2_5
-    del _nab2_5
+    _adIs_5 = -2.0*_adI0_5
+    del _adI0_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5
+    x0 = (0.5)*_2top_0
+    del _2top_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5
+    x1 = (0.5)*_2top_1
+    del _2top_1
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5
+    x2 = (0.5)*_2top_2
+    del _2top_2
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5
+    x3 = (0.5)*_2top_3
+    del _2top_3
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5
+    x4 = (0.5)*_2top_4
+    del _2top_4
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5
+    x5 = (0.5)*_2top_5
+    del _2top_5
     return (
         -W0_1*g_2 + W0_2*g_1,
         W0_0*g_2 - W0_2*g_0,
@@ -281,215 +293,287 @@ def _jac_core(y, I, Iinv):
     _d__Ib0_4__W0_0 = I_04
     _d__Ib0_5__W0_0 = I_05
     _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -2.0*_d__adI0_0__W0_0
+    del _d__adI0_0__W0_0
     _d__Ib0_0__W0_0 = I_00
     _d__Ib0_3__W0_0 = I_03
     _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
     del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -2.0*_d__adI0_1__W0_0
+    del _d__adI0_1__W0_0
     _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
     del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -2.0*_d__adI0_2__W0_0
+    del _d__adI0_2__W0_0
     _d__adI0_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -2.0*_d__adI0_3__W0_0
+    del _d__adI0_3__W0_0
     _d__adI0_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
     del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -2.0*_d__adI0_4__W0_0
+    del _d__adI0_4__W0_0
     _d__adI0_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
     del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
-    x9 = -_d__nab2_0__W0_0
-    del _d__nab2_0__W0_0
+    _d__adIs_5__W0_0 = -2.0*_d__adI0_5__W0_0
+    del _d__adI0_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0
+    x9 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
     _d__Ib0_5__W0_1 = I_15
     _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
     del _Ib0_2
+    _d__adIs_0__W0_1 = -2.0*_d__adI0_0__W0_1
+    del _d__adI0_0__W0_1
     _d__Ib0_0__W0_1 = I_01
     _d__Ib0_3__W0_1 = I_13
     _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
     del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -2.0*_d__adI0_1__W0_1
+    del _d__adI0_1__W0_1
     _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
     del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -2.0*_d__adI0_2__W0_1
+    del _d__adI0_2__W0_1
     _d__adI0_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adIs_3__W0_1 = -2.0*_d__adI0_3__W0_1
+    del _d__adI0_3__W0_1
     _d__adI0_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
     del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -2.0*_d__adI0_4__W0_1
+    del _d__adI0_4__W0_1
     _d__adI0_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
     del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1
-    x10 = -_d__nab2_0__W0_1
-    del _d__nab2_0__W0_1
+    _d__adIs_5__W0_1 = -2.0*_d__adI0_5__W0_1
+    del _d__adI0_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1
+    x10 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
     _d__Ib0_5__W0_2 = I_25
     _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
     del _Ib0_1
+    _d__adIs_0__W0_2 = -2.0*_d__adI0_0__W0_2
+    del _d__adI0_0__W0_2
     _d__Ib0_0__W0_2 = I_02
     _d__Ib0_3__W0_2 = I_23
     _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
     del _Ib0_0, _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -2.0*_d__adI0_1__W0_2
+    del _d__adI0_1__W0_2
     _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
     del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -2.0*_d__adI0_2__W0_2
+    del _d__adI0_2__W0_2
     _d__adI0_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adIs_3__W0_2 = -2.0*_d__adI0_3__W0_2
+    del _d__adI0_3__W0_2
     _d__adI0_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
     del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -2.0*_d__adI0_4__W0_2
+    del _d__adI0_4__W0_2
     _d__adI0_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
     del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2
-    x11 = -_d__nab2_0__W0_2
-    del _d__nab2_0__W0_2
+    _d__adIs_5__W0_2 = -2.0*_d__adI0_5__W0_2
+    del _d__adI0_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2
+    x11 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
     _d__Ib0_5__W0_3 = I_35
     _d__adI0_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -2.0*_d__adI0_0__W0_3
+    del _d__adI0_0__W0_3
     _d__Ib0_0__W0_3 = I_03
     _d__Ib0_3__W0_3 = I_33
     _d__adI0_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
     del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -2.0*_d__adI0_1__W0_3
+    del _d__adI0_1__W0_3
     _d__adI0_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
     del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -2.0*_d__adI0_2__W0_3
+    del _d__adI0_2__W0_3
     _d__adI0_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -2.0*_d__adI0_3__W0_3
+    del _d__adI0_3__W0_3
     _d__adI0_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
     del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -2.0*_d__adI0_4__W0_3
+    del _d__adI0_4__W0_3
     _d__adI0_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
     del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab2_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
-    x12 = -_d__nab2_0__W0_3
-    del _d__nab2_0__W0_3
+    _d__adIs_5__W0_3 = -2.0*_d__adI0_5__W0_3
+    del _d__adI0_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3
+    x12 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
     _d__Ib0_5__W0_4 = I_45
     _d__adI0_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
     del _Ib0_5
+    _d__adIs_0__W0_4 = -2.0*_d__adI0_0__W0_4
+    del _d__adI0_0__W0_4
     _d__Ib0_0__W0_4 = I_04
     _d__Ib0_3__W0_4 = I_34
     _d__adI0_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
     del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -2.0*_d__adI0_1__W0_4
+    del _d__adI0_1__W0_4
     _d__adI0_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
     del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -2.0*_d__adI0_2__W0_4
+    del _d__adI0_2__W0_4
     _d__adI0_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -2.0*_d__adI0_3__W0_4
+    del _d__adI0_3__W0_4
     _d__adI0_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
     del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -2.0*_d__adI0_4__W0_4
+    del _d__adI0_4__W0_4
     _d__adI0_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
     del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab2_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
-    x13 = -_d__nab2_0__W0_4
-    del _d__nab2_0__W0_4
+    _d__adIs_5__W0_4 = -2.0*_d__adI0_5__W0_4
+    del _d__adI0_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4
+    x13 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
     _d__Ib0_5__W0_5 = I_55
     _d__adI0_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
     del _Ib0_4
+    _d__adIs_0__W0_5 = -2.0*_d__adI0_0__W0_5
+    del _d__adI0_0__W0_5
     _d__Ib0_0__W0_5 = I_05
     _d__Ib0_3__W0_5 = I_35
     _d__adI0_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
     del _Ib0_3, _d__Ib0_2__W0_5
+    _d__adIs_1__W0_5 = -2.0*_d__adI0_1__W0_5
+    del _d__adI0_1__W0_5
     _d__adI0_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
     del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -2.0*_d__adI0_2__W0_5
+    del _d__adI0_2__W0_5
     _d__adI0_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -2.0*_d__adI0_3__W0_5
+    del _d__adI0_3__W0_5
     _d__adI0_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
     del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -2.0*_d__adI0_4__W0_5
+    del _d__adI0_4__W0_5
     _d__adI0_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
     del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab2_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
-    x14 = -_d__nab2_0__W0_5
-    del _d__nab2_0__W0_5
-    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0
-    x15 = -_d__nab2_1__W0_0
-    del _d__nab2_1__W0_0
-    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
-    x16 = -_d__nab2_1__W0_1
-    del _d__nab2_1__W0_1
-    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2
-    x17 = -_d__nab2_1__W0_2
-    del _d__nab2_1__W0_2
-    _d__nab2_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
-    x18 = -_d__nab2_1__W0_3
-    del _d__nab2_1__W0_3
-    _d__nab2_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
-    x19 = -_d__nab2_1__W0_4
-    del _d__nab2_1__W0_4
-    _d__nab2_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
-    x20 = -_d__nab2_1__W0_5
-    del _d__nab2_1__W0_5
-    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0
-    x21 = -_d__nab2_2__W0_0
-    del _d__nab2_2__W0_0
-    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1
-    x22 = -_d__nab2_2__W0_1
-    del _d__nab2_2__W0_1
-    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
-    x23 = -_d__nab2_2__W0_2
-    del _d__nab2_2__W0_2
-    _d__nab2_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
-    x24 = -_d__nab2_2__W0_3
-    del _d__nab2_2__W0_3
-    _d__nab2_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
-    x25 = -_d__nab2_2__W0_4
-    del _d__nab2_2__W0_4
-    _d__nab2_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
-    x26 = -_d__nab2_2__W0_5
-    del _d__nab2_2__W0_5
-    _d__nab2_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
-    x27 = -_d__nab2_3__W0_0
-    del _d__nab2_3__W0_0
-    _d__nab2_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1
-    x28 = -_d__nab2_3__W0_1
-    del _d__nab2_3__W0_1
-    _d__nab2_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2
-    x29 = -_d__nab2_3__W0_2
-    del _d__nab2_3__W0_2
-    _d__nab2_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
-    x30 = -_d__nab2_3__W0_3
-    del _d__nab2_3__W0_3
-    _d__nab2_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4
-    x31 = -_d__nab2_3__W0_4
-    del _d__nab2_3__W0_4
-    _d__nab2_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5
-    x32 = -_d__nab2_3__W0_5
-    del _d__nab2_3__W0_5
-    _d__nab2_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0
-    x33 = -_d__nab2_4__W0_0
-    del _d__nab2_4__W0_0
-    _d__nab2_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
-    x34 = -_d__nab2_4__W0_1
-    del _d__nab2_4__W0_1
-    _d__nab2_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2
-    x35 = -_d__nab2_4__W0_2
-    del _d__nab2_4__W0_2
-    _d__nab2_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3
-    x36 = -_d__nab2_4__W0_3
-    del _d__nab2_4__W0_3
-    _d__nab2_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
-    x37 = -_d__nab2_4__W0_4
-    del _d__nab2_4__W0_4
-    _d__nab2_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5
-    x38 = -_d__nab2_4__W0_5
-    del _d__nab2_4__W0_5
-    _d__nab2_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x39 = -_d__nab2_5__W0_0
-    del _d__nab2_5__W0_0
-    _d__nab2_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x40 = -_d__nab2_5__W0_1
-    del _d__nab2_5__W0_1
-    _d__nab2_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x41 = -_d__nab2_5__W0_2
-    del _d__nab2_5__W0_2
-    _d__nab2_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3
-    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x42 = -_d__nab2_5__W0_3
-    del _d__nab2_5__W0_3
-    _d__nab2_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4
-    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x43 = -_d__nab2_5__W0_4
-    del _d__nab2_5__W0_4
-    _d__nab2_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
-    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x44 = -_d__nab2_5__W0_5
-    del _d__nab2_5__W0_5
+    _d__adIs_5__W0_5 = -2.0*_d__adI0_5__W0_5
+    del _d__adI0_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5
+    x14 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0
+    x15 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1
+    x16 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2
+    x17 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3
+    x18 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4
+    x19 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5
+    x20 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0
+    x21 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1
+    x22 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2
+    x23 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3
+    x24 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4
+    x25 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5
+    x26 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0
+    x27 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1
+    x28 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2
+    x29 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3
+    x30 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4
+    x31 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5
+    x32 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0
+    x33 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1
+    x34 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2
+    x35 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3
+    x36 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4
+    x37 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5
+    x38 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0
+    x39 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1
+    x40 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2
+    x41 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3
+    x42 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4
+    x43 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5
+    x44 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
     return (
         W0_2,
         x6,
@@ -664,36 +748,48 @@ def _stage_core(y, I, Iinv):
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
     _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adIs_0 = -2.0*_adI0_0
+    del _adI0_0
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _adI0_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
     del _Ib0_2
+    _adIs_1 = -2.0*_adI0_1
+    del _adI0_1
     _adI0_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
     del _Ib0_1, _Ib0_0
+    _adIs_2 = -2.0*_adI0_2
+    del _adI0_2
     _adI0_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adIs_3 = -2.0*_adI0_3
+    del _adI0_3
     _adI0_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
     del _Ib0_5
+    _adIs_4 = -2.0*_adI0_4
+    del _adI0_4
     _adI0_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
     del _Ib0_4, _Ib0_3
-    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5
-    x0 = -_nab2_0
-    del _nab2_0
-    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5
-    x1 = -_nab2_1
-    del _nab2_1
-    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5
-    x2 = -_nab2_2
-    del _nab2_2
-    _nab2_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5
-    x3 = -_nab2_3
-    del _nab2_3
-    _nab2_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5
-    x4 = -_nab2_4
-    del _nab2_4
-    _nab2_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5
-    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
-    x5 = -_nab2_5
-    del _nab2_5
+    _adIs_5 = -2.0*_adI0_5
+    del _adI0_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5
+    x0 = (0.5)*_2top_0
+    del _2top_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5
+    x1 = (0.5)*_2top_1
+    del _2top_1
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5
+    x2 = (0.5)*_2top_2
+    del _2top_2
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5
+    x3 = (0.5)*_2top_3
+    del _2top_3
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5
+    x4 = (0.5)*_2top_4
+    del _2top_4
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5
+    x5 = (0.5)*_2top_5
+    del _2top_5
     return (
         W0_0,
         W0_1,
@@ -779,215 +875,287 @@ def _stage_jac_core(y, I, Iinv):
     _d__Ib0_4__W0_0 = I_04
     _d__Ib0_5__W0_0 = I_05
     _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -2.0*_d__adI0_0__W0_0
+    del _d__adI0_0__W0_0
     _d__Ib0_0__W0_0 = I_00
     _d__Ib0_3__W0_0 = I_03
     _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
     del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -2.0*_d__adI0_1__W0_0
+    del _d__adI0_1__W0_0
     _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
     del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -2.0*_d__adI0_2__W0_0
+    del _d__adI0_2__W0_0
     _d__adI0_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -2.0*_d__adI0_3__W0_0
+    del _d__adI0_3__W0_0
     _d__adI0_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
     del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -2.0*_d__adI0_4__W0_0
+    del _d__adI0_4__W0_0
     _d__adI0_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
     del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
-    x9 = -_d__nab2_0__W0_0
-    del _d__nab2_0__W0_0
+    _d__adIs_5__W0_0 = -2.0*_d__adI0_5__W0_0
+    del _d__adI0_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0
+    x9 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
     _d__Ib0_5__W0_1 = I_15
     _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
     del _Ib0_2
+    _d__adIs_0__W0_1 = -2.0*_d__adI0_0__W0_1
+    del _d__adI0_0__W0_1
     _d__Ib0_0__W0_1 = I_01
     _d__Ib0_3__W0_1 = I_13
     _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
     del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -2.0*_d__adI0_1__W0_1
+    del _d__adI0_1__W0_1
     _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
     del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -2.0*_d__adI0_2__W0_1
+    del _d__adI0_2__W0_1
     _d__adI0_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adIs_3__W0_1 = -2.0*_d__adI0_3__W0_1
+    del _d__adI0_3__W0_1
     _d__adI0_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
     del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -2.0*_d__adI0_4__W0_1
+    del _d__adI0_4__W0_1
     _d__adI0_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
     del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1
-    x10 = -_d__nab2_0__W0_1
-    del _d__nab2_0__W0_1
+    _d__adIs_5__W0_1 = -2.0*_d__adI0_5__W0_1
+    del _d__adI0_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1
+    x10 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
     _d__Ib0_5__W0_2 = I_25
     _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
     del _Ib0_1
+    _d__adIs_0__W0_2 = -2.0*_d__adI0_0__W0_2
+    del _d__adI0_0__W0_2
     _d__Ib0_0__W0_2 = I_02
     _d__Ib0_3__W0_2 = I_23
     _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
     del _Ib0_0, _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -2.0*_d__adI0_1__W0_2
+    del _d__adI0_1__W0_2
     _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
     del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -2.0*_d__adI0_2__W0_2
+    del _d__adI0_2__W0_2
     _d__adI0_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adIs_3__W0_2 = -2.0*_d__adI0_3__W0_2
+    del _d__adI0_3__W0_2
     _d__adI0_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
     del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -2.0*_d__adI0_4__W0_2
+    del _d__adI0_4__W0_2
     _d__adI0_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
     del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2
-    x11 = -_d__nab2_0__W0_2
-    del _d__nab2_0__W0_2
+    _d__adIs_5__W0_2 = -2.0*_d__adI0_5__W0_2
+    del _d__adI0_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2
+    x11 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
     _d__Ib0_5__W0_3 = I_35
     _d__adI0_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -2.0*_d__adI0_0__W0_3
+    del _d__adI0_0__W0_3
     _d__Ib0_0__W0_3 = I_03
     _d__Ib0_3__W0_3 = I_33
     _d__adI0_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
     del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -2.0*_d__adI0_1__W0_3
+    del _d__adI0_1__W0_3
     _d__adI0_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
     del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -2.0*_d__adI0_2__W0_3
+    del _d__adI0_2__W0_3
     _d__adI0_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -2.0*_d__adI0_3__W0_3
+    del _d__adI0_3__W0_3
     _d__adI0_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
     del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -2.0*_d__adI0_4__W0_3
+    del _d__adI0_4__W0_3
     _d__adI0_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
     del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab2_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
-    x12 = -_d__nab2_0__W0_3
-    del _d__nab2_0__W0_3
+    _d__adIs_5__W0_3 = -2.0*_d__adI0_5__W0_3
+    del _d__adI0_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3
+    x12 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
     _d__Ib0_5__W0_4 = I_45
     _d__adI0_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
     del _Ib0_5
+    _d__adIs_0__W0_4 = -2.0*_d__adI0_0__W0_4
+    del _d__adI0_0__W0_4
     _d__Ib0_0__W0_4 = I_04
     _d__Ib0_3__W0_4 = I_34
     _d__adI0_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
     del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -2.0*_d__adI0_1__W0_4
+    del _d__adI0_1__W0_4
     _d__adI0_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
     del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -2.0*_d__adI0_2__W0_4
+    del _d__adI0_2__W0_4
     _d__adI0_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -2.0*_d__adI0_3__W0_4
+    del _d__adI0_3__W0_4
     _d__adI0_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
     del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -2.0*_d__adI0_4__W0_4
+    del _d__adI0_4__W0_4
     _d__adI0_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
     del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab2_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
-    x13 = -_d__nab2_0__W0_4
-    del _d__nab2_0__W0_4
+    _d__adIs_5__W0_4 = -2.0*_d__adI0_5__W0_4
+    del _d__adI0_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4
+    x13 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
     _d__Ib0_5__W0_5 = I_55
     _d__adI0_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
     del _Ib0_4
+    _d__adIs_0__W0_5 = -2.0*_d__adI0_0__W0_5
+    del _d__adI0_0__W0_5
     _d__Ib0_0__W0_5 = I_05
     _d__Ib0_3__W0_5 = I_35
     _d__adI0_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
     del _Ib0_3, _d__Ib0_2__W0_5
+    _d__adIs_1__W0_5 = -2.0*_d__adI0_1__W0_5
+    del _d__adI0_1__W0_5
     _d__adI0_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
     del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -2.0*_d__adI0_2__W0_5
+    del _d__adI0_2__W0_5
     _d__adI0_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -2.0*_d__adI0_3__W0_5
+    del _d__adI0_3__W0_5
     _d__adI0_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
     del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -2.0*_d__adI0_4__W0_5
+    del _d__adI0_4__W0_5
     _d__adI0_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
     del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab2_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
-    x14 = -_d__nab2_0__W0_5
-    del _d__nab2_0__W0_5
-    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0
-    x15 = -_d__nab2_1__W0_0
-    del _d__nab2_1__W0_0
-    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
-    x16 = -_d__nab2_1__W0_1
-    del _d__nab2_1__W0_1
-    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2
-    x17 = -_d__nab2_1__W0_2
-    del _d__nab2_1__W0_2
-    _d__nab2_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
-    x18 = -_d__nab2_1__W0_3
-    del _d__nab2_1__W0_3
-    _d__nab2_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
-    x19 = -_d__nab2_1__W0_4
-    del _d__nab2_1__W0_4
-    _d__nab2_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
-    x20 = -_d__nab2_1__W0_5
-    del _d__nab2_1__W0_5
-    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0
-    x21 = -_d__nab2_2__W0_0
-    del _d__nab2_2__W0_0
-    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1
-    x22 = -_d__nab2_2__W0_1
-    del _d__nab2_2__W0_1
-    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
-    x23 = -_d__nab2_2__W0_2
-    del _d__nab2_2__W0_2
-    _d__nab2_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
-    x24 = -_d__nab2_2__W0_3
-    del _d__nab2_2__W0_3
-    _d__nab2_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
-    x25 = -_d__nab2_2__W0_4
-    del _d__nab2_2__W0_4
-    _d__nab2_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
-    x26 = -_d__nab2_2__W0_5
-    del _d__nab2_2__W0_5
-    _d__nab2_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
-    x27 = -_d__nab2_3__W0_0
-    del _d__nab2_3__W0_0
-    _d__nab2_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1
-    x28 = -_d__nab2_3__W0_1
-    del _d__nab2_3__W0_1
-    _d__nab2_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2
-    x29 = -_d__nab2_3__W0_2
-    del _d__nab2_3__W0_2
-    _d__nab2_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
-    x30 = -_d__nab2_3__W0_3
-    del _d__nab2_3__W0_3
-    _d__nab2_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4
-    x31 = -_d__nab2_3__W0_4
-    del _d__nab2_3__W0_4
-    _d__nab2_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5
-    x32 = -_d__nab2_3__W0_5
-    del _d__nab2_3__W0_5
-    _d__nab2_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0
-    x33 = -_d__nab2_4__W0_0
-    del _d__nab2_4__W0_0
-    _d__nab2_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
-    x34 = -_d__nab2_4__W0_1
-    del _d__nab2_4__W0_1
-    _d__nab2_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2
-    x35 = -_d__nab2_4__W0_2
-    del _d__nab2_4__W0_2
-    _d__nab2_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3
-    x36 = -_d__nab2_4__W0_3
-    del _d__nab2_4__W0_3
-    _d__nab2_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
-    x37 = -_d__nab2_4__W0_4
-    del _d__nab2_4__W0_4
-    _d__nab2_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5
-    x38 = -_d__nab2_4__W0_5
-    del _d__nab2_4__W0_5
-    _d__nab2_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x39 = -_d__nab2_5__W0_0
-    del _d__nab2_5__W0_0
-    _d__nab2_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x40 = -_d__nab2_5__W0_1
-    del _d__nab2_5__W0_1
-    _d__nab2_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x41 = -_d__nab2_5__W0_2
-    del _d__nab2_5__W0_2
-    _d__nab2_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3
-    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x42 = -_d__nab2_5__W0_3
-    del _d__nab2_5__W0_3
-    _d__nab2_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4
-    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x43 = -_d__nab2_5__W0_4
-    del _d__nab2_5__W0_4
-    _d__nab2_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
-    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x44 = -_d__nab2_5__W0_5
-    del _d__nab2_5__W0_5
+    _d__adIs_5__W0_5 = -2.0*_d__adI0_5__W0_5
+    del _d__adI0_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5
+    x14 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0
+    x15 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1
+    x16 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2
+    x17 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3
+    x18 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4
+    x19 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5
+    x20 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0
+    x21 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1
+    x22 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2
+    x23 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3
+    x24 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4
+    x25 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5
+    x26 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0
+    x27 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1
+    x28 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2
+    x29 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3
+    x30 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4
+    x31 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5
+    x32 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0
+    x33 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1
+    x34 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2
+    x35 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3
+    x36 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4
+    x37 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5
+    x38 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0
+    x39 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1
+    x40 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2
+    x41 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3
+    x42 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4
+    x43 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5
+    x44 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
     return (
         1.0,
         1.0,

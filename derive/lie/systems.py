@@ -148,6 +148,45 @@ class _Ops:
         return out
 
 
+class _Lin:
+    """``plain + (B - I^-1 A) / 2``: a linear combination of vectors and of
+    ``nabla`` left open (``nabla_x y = ([x, y] - I^-1 (ad_x^T I y + ad_y^T I x)) / 2``),
+    so that one ``I^-1`` product serves every outer ``nabla`` of a normal form."""
+
+    def __init__(self, plain: sp.Matrix, B: sp.Matrix, A: sp.Matrix):
+        self.plain, self.B, self.A = plain, B, A
+
+    def __add__(self, o: _Lin) -> _Lin:
+        return _Lin(self.plain + o.plain, self.B + o.B, self.A + o.A)
+
+    def __sub__(self, o: _Lin) -> _Lin:
+        return _Lin(self.plain - o.plain, self.B - o.B, self.A - o.A)
+
+    def __rmul__(self, f) -> _Lin:
+        return _Lin(f * self.plain, f * self.B, f * self.A)
+
+
+def _open_normal_form(chain: _Chain, terms: list[Term], W: dict, eps: dict, dim: int) -> _Lin:
+    """:meth:`_Ops.normal_form` on ``chain`` with the outer ``nabla`` of each
+    curvature left open (:class:`_Lin`); the inner ones are named as usual."""
+    ops = _Ops(chain.nabla, chain.bracket)
+    z = sp.zeros(dim, 1)
+    out = _Lin(z, z, z)
+    for c, kind, atoms, mono in terms:
+        f = sp.Rational(c.numerator, c.denominator)
+        for n, p in mono:
+            f *= eps[n] ** p
+        v = [W[a] for a in atoms]
+        if kind == "R":
+            x, y, w = v
+            op = chain.open_nabla
+            term = op(x, chain.nabla(y, w)) - op(y, chain.nabla(x, w)) - op(chain.bracket(x, y), w)
+        else:
+            term = _Lin(ops.term(kind, v), z, z)
+        out = out + f * term
+    return out
+
+
 def rational_metric(group: str, which: str) -> Metric:
     """A fixed rational metric on ``group``: ``"spd"`` (a random full SPD, seeded),
     ``"kirchhoff"`` (SE(3): a coupled body in a fluid with full anisotropic added
@@ -314,6 +353,29 @@ class _Chain:
             self.memo[key] = make()
         return self.memo[key]
 
+    def open_nabla(self, x: sp.Matrix, y: sp.Matrix) -> _Lin:
+        """``nabla_x y`` left open (:class:`_Lin`), or named if it can be had
+        without an ``I^-1`` product of its own."""
+        z = sp.zeros(len(x), 1)
+        if any(k in self.memo for k in (("nab", tuple(x), tuple(y)), ("nab", tuple(y), tuple(x)))):
+            return _Lin(self.nabla(x, y), z, z)
+        ad = self.algebra.ad
+        if tuple(x) == tuple(y):
+            inner = self._once(("ad*", tuple(x), tuple(x)), "_adI",
+                               lambda: ad(x).T * self.times_I(x))
+            return _Lin(z, z, 2 * inner)
+        inner = self._once(("ad*", tuple(x), tuple(y)), "_adI", lambda: (
+            ad(x).T * self.times_I(y) + ad(y).T * self.times_I(x)))
+        return _Lin(z, self.bracket(x, y), inner)
+
+    def close(self, v: _Lin, name: str) -> sp.Matrix:
+        """The vector ``v`` stands for: its ``A`` summed into ``_adIs``, then one
+        ``I^-1`` product, twice the open part named ``_2<name>`` and halved."""
+        if v.A == sp.zeros(*v.A.shape) and v.B == sp.zeros(*v.B.shape):
+            return v.plain
+        A = self.vec("_adIs", v.A)
+        return v.plain + self.vec(f"_2{name}", v.B - self.metric.Iinv * A) / 2
+
 
 def _params(system: str, metric: Metric) -> tuple[Param, ...]:
     out = []
@@ -356,18 +418,16 @@ def group_system(system: str, terms: list[Term] | None = None,
     algebra = ALGEBRAS[group]()
     metric = metric or symbolic_metric(d, "I")
     chain = _Chain(algebra, metric)
-    ops = _Ops(chain.nabla, chain.bracket)
     fields = group_fields(system)
     W = {f"W{j}": fields[f"W{j}"] for j in range(k + 1)}
     if terms is None:
         terms = family_normal_form(family)
-    top = ops.normal_form(terms, W, {
-        n: s for n, s in eps_symbols.items()}, d)
+    # the top's outer nablas and the last row's stay open: one I^-1 product for all
+    top = _open_normal_form(chain, terms, W, dict(eps_symbols), d)
     rhs: list[sp.Expr] = list(fields["g"] * algebra.hat(W["W0"]))
-    for j in range(k + 1):
-        nxt = W[f"W{j + 1}"] if j < k else (chain.vec("_top", top) if top != sp.zeros(d, 1)
-                                            else top)
-        rhs.extend(list(nxt - chain.nabla(W["W0"], W[f"W{j}"])))
+    for j in range(k):
+        rhs.extend(list(W[f"W{j + 1}"] - chain.nabla(W["W0"], W[f"W{j}"])))
+    rhs.extend(list(chain.close(top - chain.open_nabla(W["W0"], W[f"W{k}"]), "top")))
     fn = group_functional(family)
     state = tuple(s for f, _ in LAYOUTS[system] for s in fields[f])
     return FirstOrderSystem(
