@@ -288,7 +288,7 @@ def test_generated_systems_export_their_groups_seam(system, group):
         assert np.abs(op("adjoint", g, size=G.dim**2) - G.adjoint(g).ravel()).max() <= 1e-14
 
 
-# the SE(3) quintic's source (1.5 MB) takes a minute to compile with -Werror: slow
+# the SE(3) quintic's source (660 kB) takes 10 s of CPU to compile with -Werror: slow
 @pytest.mark.parametrize("system", [pytest.param("se3_quintic_tension", marks=pytest.mark.slow),
                                     "se2_quintic_tension"])
 def test_generated_group_source_compiles_with_every_warning_an_error(system, tmp_path):
