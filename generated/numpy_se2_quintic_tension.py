@@ -110,442 +110,254 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
+    _br3_0 = 0.0
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x2 = -_br3_2
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
     _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
-    _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1
-    x8 = (0.5)*_adI5_0
-    del _adI5_0
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*_nab0_0
-    del _Ib5_2
-    x9 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*_nab0_0
-    del _Ib5_1
-    x10 = (0.5)*_adI5_2
-    del _adI5_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    del x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    x4 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x104 = W1_0 + x48
+    del x48
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x105 = W1_1 - _nab9_1
+    x106 = W1_2 + x47
+    del x47
+    _nab41_0 = x12 + x15
     del x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _adI12_0 = -W3_1*_Ib12_2 + W3_2*_Ib12_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
-    x16 = (0.5)*_adI12_0
-    del _adI12_0
-    _adI12_1 = W3_0*_Ib12_2 + _Ib1_2*_nab9_0
-    del _Ib1_2
-    x17 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W3_0*_Ib12_1 - _Ib1_1*_nab9_0
-    del _Ib1_1
-    x18 = (0.5)*_adI12_2
-    del _adI12_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1
-    x19 = (0.5)*_adI17_0
-    del _adI17_0
-    _adI17_1 = W0_0*_Ib17_2 + _Ib0_2*_br16_0
-    del _Ib17_2
-    x20 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 - _Ib0_1*_br16_0
-    del _Ib17_1
-    x21 = (0.5)*_adI17_2
-    del _adI17_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI25_0 = -W1_1*_Ib25_2 + W1_2*_Ib25_1 + _Ib26_1*_nab21_2 - _Ib26_2*_nab21_1
-    x30 = (0.5)*_adI25_0
-    del _adI25_0
-    _adI25_1 = W1_0*_Ib25_2 + _Ib26_2*_nab21_0
-    del _Ib25_2
-    x31 = (0.5)*_adI25_1
-    del _adI25_1
-    _adI25_2 = -W1_0*_Ib25_1 - _Ib26_1*_nab21_0
-    del _Ib25_1
-    x32 = (0.5)*_adI25_2
-    del _adI25_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _adI33_0 = -W2_1*_Ib33_2 + W2_2*_Ib33_1 + _Ib21_1*_nab30_2 - _Ib21_2*_nab30_1
-    x41 = (0.5)*_adI33_0
-    del _adI33_0
-    _adI33_1 = W2_0*_Ib33_2 + _Ib21_2*_nab30_0
-    del _Ib21_2
-    x42 = (0.5)*_adI33_1
-    del _adI33_1
-    _adI33_2 = -W2_0*_Ib33_1 - _Ib21_1*_nab30_0
-    del _Ib21_1
-    x43 = (0.5)*_adI33_2
-    del _adI33_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 + _Ib0_1*_br37_2 - _Ib0_2*_br37_1
-    x44 = (0.5)*_adI38_0
-    del _adI38_0
-    _adI38_1 = W0_0*_Ib38_2 + _Ib0_2*_br37_0
-    del _Ib38_2
-    x45 = (0.5)*_adI38_1
-    del _adI38_1
-    _adI38_2 = -W0_0*_Ib38_1 - _Ib0_1*_br37_0
-    del _Ib38_1
-    x46 = (0.5)*_adI38_2
-    del _adI38_2
-    _adI42_0 = -W0_1*_Ib33_2 + W0_2*_Ib33_1 + _Ib0_1*_nab30_2 - _Ib0_2*_nab30_1
-    x47 = (0.5)*_adI42_0
-    del _adI42_0
-    _adI42_1 = W0_0*_Ib33_2 + _Ib0_2*_nab30_0
-    del _Ib33_2
-    x48 = (0.5)*_adI42_1
-    del _adI42_1
-    _adI42_2 = -W0_0*_Ib33_1 - _Ib0_1*_nab30_0
-    del _Ib33_1
-    x49 = (0.5)*_adI42_2
-    del _adI42_2
-    _adI45_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 + _Ib26_1*_nab9_2 - _Ib26_2*_nab9_1
-    x50 = (0.5)*_adI45_0
-    del _adI45_0
-    _adI45_1 = W1_0*_Ib12_2 + _Ib26_2*_nab9_0
-    del _Ib12_2, _Ib26_2
-    x51 = (0.5)*_adI45_1
-    del _adI45_1
-    _adI45_2 = -W1_0*_Ib12_1 - _Ib26_1*_nab9_0
-    del _Ib12_1, _Ib26_1
-    x52 = (0.5)*_adI45_2
-    del _adI45_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    _adI49_0 = -W0_1*_Ib49_2 + W0_2*_Ib49_1 + _Ib0_1*_br48_2 - _Ib0_2*_br48_1
-    x53 = (0.5)*_adI49_0
-    del _adI49_0
-    _adI49_1 = W0_0*_Ib49_2 + _Ib0_2*_br48_0
-    del _Ib49_2
-    x54 = (0.5)*_adI49_1
-    del _adI49_1
-    _adI49_2 = -W0_0*_Ib49_1 - _Ib0_1*_br48_0
-    del _Ib49_1
-    x55 = (0.5)*_adI49_2
-    del _adI49_2
-    _adI53_0 = x33
-    del x33
-    x56 = (0.5)*_adI53_0
-    del _adI53_0
-    _adI53_1 = x34
-    del x34
-    x57 = (0.5)*_adI53_1
-    del _adI53_1
-    _adI53_2 = x35
-    del x35
-    x58 = (0.5)*_adI53_2
-    del _adI53_2
-    _adI55_0 = x22
-    del x22
-    x59 = (0.5)*_adI55_0
-    del _adI55_0
-    _adI55_1 = x23
-    del x23
-    x60 = (0.5)*_adI55_1
-    del _adI55_1
-    _adI55_2 = x24
-    del x24
-    x61 = (0.5)*_adI55_2
-    del _adI55_2
-    _adI58_0 = x0
+    x107 = W2_0 - _nab41_0
+    del _nab41_0
+    _nab41_1 = x13 + x16
+    del x13
+    x108 = W2_1 - _nab41_1
+    del _nab41_1
+    _nab41_2 = x14 + x17
+    del x14
+    x109 = W2_2 - _nab41_2
+    del _nab41_2
+    _nab42_0 = x6 + x9
+    del x6
+    x110 = W3_0 - _nab42_0
+    del _nab42_0
+    _nab42_1 = x10 + x7
+    del x7
+    x111 = W3_1 - _nab42_1
+    del _nab42_1
+    _nab42_2 = x11 + x8
+    del x8
+    x112 = W3_2 - _nab42_2
+    del _nab42_2
+    _nab43_0 = x0 + x3
     del x0
-    x62 = (0.5)*_adI58_0
-    del _adI58_0
-    _adI58_1 = x1
+    x113 = W4_0 - _nab43_0
+    del _nab43_0
+    _nab43_1 = x1 + x4
     del x1
-    x63 = (0.5)*_adI58_1
-    del _adI58_1
-    _adI58_2 = x2
+    x114 = W4_1 - _nab43_1
+    del _nab43_1
+    _nab43_2 = x2 + x5
     del x2
-    x64 = (0.5)*_adI58_2
-    del _adI58_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI60_0 = -W0_1*_Ib60_2 + W0_2*_Ib60_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    x67 = (0.5)*_adI60_0
-    del _adI60_0
-    _adI60_1 = W0_0*_Ib60_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib60_2
-    x68 = (0.5)*_adI60_1
-    del _adI60_1
-    _adI60_2 = -W0_0*_Ib60_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib60_1
-    x69 = (0.5)*_adI60_2
-    del _adI60_2
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x144 = W1_0 + x100
-    del x100
-    x145 = W1_1 - _nab9_1
-    x146 = W1_2 + x99
-    del x99
-    _nab53_0 = -Iinv_00*x56 - Iinv_01*x57 - Iinv_02*x58 + (0.5)*_br48_0
-    x147 = W2_0 - _nab53_0
-    del _nab53_0
-    _nab53_1 = -Iinv_01*x56 - Iinv_11*x57 - Iinv_12*x58 + (0.5)*_br48_1
-    x148 = W2_1 - _nab53_1
-    del _nab53_1
-    _nab53_2 = -Iinv_02*x56 - Iinv_12*x57 - Iinv_22*x58 + (0.5)*_br48_2
-    del x56, x57, x58
-    x149 = W2_2 - _nab53_2
-    del _nab53_2
-    _br56_0 = 0.0
-    _nab55_0 = -Iinv_00*x59 - Iinv_01*x60 - Iinv_02*x61 + (0.5)*_br56_0
-    del _br56_0
-    x150 = W3_0 - _nab55_0
-    del _nab55_0
-    _br56_1 = -x25
-    del x25
-    _nab55_1 = -Iinv_01*x59 - Iinv_11*x60 - Iinv_12*x61 + (0.5)*_br56_1
-    del _br56_1
-    x151 = W3_1 - _nab55_1
-    del _nab55_1
-    _br56_2 = x26
-    del x26
-    _nab55_2 = -Iinv_02*x59 - Iinv_12*x60 - Iinv_22*x61 + (0.5)*_br56_2
-    del x59, x60, x61, _br56_2
-    x152 = W3_2 - _nab55_2
-    del _nab55_2
-    _nab58_0 = -Iinv_00*x62 - Iinv_01*x63 - Iinv_02*x64 + (0.5)*_br16_0
-    x153 = W4_0 - _nab58_0
-    del _nab58_0
-    _nab58_1 = -Iinv_01*x62 - Iinv_11*x63 - Iinv_12*x64 + (0.5)*_br16_1
-    x154 = W4_1 - _nab58_1
-    del _nab58_1
-    _nab58_2 = -Iinv_02*x62 - Iinv_12*x63 - Iinv_22*x64 + (0.5)*_br16_2
-    del x62, x63, x64
-    x155 = W4_2 - _nab58_2
-    del _nab58_2
+    x115 = W4_2 - _nab43_2
+    del _nab43_2
+    x116 = (eps1*eps1)
     _br7_0 = 0.0
-    _nab5_0 = -Iinv_00*x8 - Iinv_01*x9 - Iinv_02*x10 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = 0.0
-    _nab12_0 = -Iinv_00*x16 - Iinv_01*x17 - Iinv_02*x18 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = 0.0
-    _nab17_0 = -Iinv_00*x19 - Iinv_01*x20 - Iinv_02*x21 + (0.5)*_br19_0
-    del _br19_0
-    _br28_0 = 0.0
-    _nab25_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 + (0.5)*_br28_0
-    del _br28_0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
     _br35_0 = 0.0
-    _nab33_0 = -Iinv_00*x41 - Iinv_01*x42 - Iinv_02*x43 + (0.5)*_br35_0
-    del _br35_0
+    _br37_0 = 0.0
     _br40_0 = 0.0
-    _nab38_0 = -Iinv_00*x44 - Iinv_01*x45 - Iinv_02*x46 + (0.5)*_br40_0
-    del _br40_0
-    _br43_0 = 0.0
-    _nab42_0 = -Iinv_00*x47 - Iinv_01*x48 - Iinv_02*x49 + (0.5)*_br43_0
-    del _br43_0
     _br46_0 = 0.0
-    _nab45_0 = -Iinv_00*x50 - Iinv_01*x51 - Iinv_02*x52 + (0.5)*_br46_0
-    del _br46_0
-    _br51_0 = 0.0
-    _nab49_0 = -Iinv_00*x53 - Iinv_01*x54 - Iinv_02*x55 + (0.5)*_br51_0
-    del _br51_0
-    _top_0 = -W1_0*x65 + W3_0*x66 - _nab12_0 - _nab17_0 - _nab25_0 + _nab33_0 + _nab38_0 + _nab5_0 - x66*(_nab42_0 - _nab45_0 - _nab49_0)
-    del _nab5_0, _nab12_0, _nab17_0, _nab25_0, _nab33_0, _nab38_0, _nab42_0, _nab45_0, _nab49_0
-    _br62_0 = 0.0
-    _nab60_0 = -Iinv_00*x67 - Iinv_01*x68 - Iinv_02*x69 + (0.5)*_br62_0
-    del _br62_0
-    x156 = -_nab60_0 + _top_0
-    del _top_0, _nab60_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    del _nab0_2
-    _nab5_1 = -Iinv_01*x8 - Iinv_11*x9 - Iinv_12*x10 + (0.5)*_br7_1
-    del _br7_1
-    _br14_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
-    _nab12_1 = -Iinv_01*x16 - Iinv_11*x17 - Iinv_12*x18 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    del _br16_2
-    _nab17_1 = -Iinv_01*x19 - Iinv_11*x20 - Iinv_12*x21 + (0.5)*_br19_1
-    del _br19_1
-    _br28_1 = -W1_0*_nab21_2 + W1_2*_nab21_0
-    del _nab21_2
-    _nab25_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 + (0.5)*_br28_1
-    del _br28_1
-    _br35_1 = -W2_0*_nab30_2 + W2_2*_nab30_0
-    _nab33_1 = -Iinv_01*x41 - Iinv_11*x42 - Iinv_12*x43 + (0.5)*_br35_1
-    del _br35_1
-    _br40_1 = W0_0*_br37_2 - W0_2*_br37_0
-    del _br37_2
-    _nab38_1 = -Iinv_01*x44 - Iinv_11*x45 - Iinv_12*x46 + (0.5)*_br40_1
-    del _br40_1
-    _br43_1 = -W0_0*_nab30_2 + W0_2*_nab30_0
-    del _nab30_2
-    _nab42_1 = -Iinv_01*x47 - Iinv_11*x48 - Iinv_12*x49 + (0.5)*_br43_1
-    del _br43_1
-    _br46_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
+    del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _adI34_0 = -W0_1*_Ib27_2 + W0_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib0_1 - _Ib0_2*x16
+    del _2nab26_2
+    _adI36_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib21_1*_nab9_2 - _Ib21_2*_nab9_1
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 - _Ib0_1*_br25_2 + _Ib0_2*_br25_1
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI44_0 = -W0_1*_Ib44_2 + W0_2*_Ib44_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI44_0 + _adI5_0 - x18*(_adI34_0 - _adI36_0 - _adI38_0)
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI34_0, _adI36_0, _adI38_0, _adI44_0
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
+    del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI34_1 = W0_0*_Ib27_2 + _Ib0_2*x15
+    del _Ib27_2
+    _adI36_1 = W1_0*_Ib10_2 + _Ib21_2*_nab9_0
+    del _Ib21_2, _Ib10_2
+    _adI38_1 = W0_0*_Ib38_2 - _Ib0_2*_br25_0
+    del _Ib38_2
+    _adI44_1 = W0_0*_Ib44_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib44_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI44_1 + _adI5_1 - x18*(_adI34_1 - _adI36_1 - _adI38_1)
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI34_1, _adI36_1, _adI38_1, _adI44_1
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
+    del _Ib5_1
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
+    del _Ib31_1
+    _adI34_2 = -W0_0*_Ib27_1 - _Ib0_1*x15
+    del _Ib27_1
+    _adI36_2 = -W1_0*_Ib10_1 - _Ib21_1*_nab9_0
+    del _Ib21_1, _Ib10_1
+    _adI38_2 = -W0_0*_Ib38_1 + _Ib0_1*_br25_0
+    del _Ib38_1
+    _adI44_2 = -W0_0*_Ib44_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib44_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI44_2 + _adI5_2 - x18*(_adI34_2 - _adI36_2 - _adI38_2)
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI34_2, _adI36_2, _adI38_2, _adI44_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br46_0 + _br7_0 - x18*(_br35_0 - _br37_0 - _br40_0)
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br35_0, _br37_0, _br40_0, _br46_0
+    x117 = -W1_0*x116 + W3_0*x18 + (0.5)*_2top_0
+    del _2top_0
+    _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x5
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    del _br3_2
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br35_1 = -W0_0*x17 + (0.5)*W0_2*_2nab26_0
+    del _2nab26_0, x17
+    _br37_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
     del _nab9_2
-    _nab45_1 = -Iinv_01*x50 - Iinv_11*x51 - Iinv_12*x52 + (0.5)*_br46_1
-    del _br46_1
-    _br51_1 = W0_0*_br48_2 - W0_2*_br48_0
-    del _br48_2
-    _nab49_1 = -Iinv_01*x53 - Iinv_11*x54 - Iinv_12*x55 + (0.5)*_br51_1
-    del _br51_1
-    _top_1 = -W1_1*x65 + W3_1*x66 - _nab12_1 - _nab17_1 - _nab25_1 + _nab33_1 + _nab38_1 + _nab5_1 - x66*(_nab42_1 - _nab45_1 - _nab49_1)
-    del _nab5_1, _nab12_1, _nab17_1, _nab25_1, _nab33_1, _nab38_1, _nab42_1, _nab45_1, _nab49_1
-    _br62_1 = -W0_0*W4_2 + W0_2*W4_0
-    _nab60_1 = -Iinv_01*x67 - Iinv_11*x68 - Iinv_12*x69 + (0.5)*_br62_1
-    del _br62_1
-    x157 = -_nab60_1 + _top_1
-    del _top_1, _nab60_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    del _nab0_1, _nab0_0
-    _nab5_2 = -Iinv_02*x8 - Iinv_12*x9 - Iinv_22*x10 + (0.5)*_br7_2
-    del x8, x9, x10, _br7_2
-    _br14_2 = W3_0*_nab9_1 - W3_1*_nab9_0
-    _nab12_2 = -Iinv_02*x16 - Iinv_12*x17 - Iinv_22*x18 + (0.5)*_br14_2
-    del x16, x17, x18, _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    del _br16_1, _br16_0
-    _nab17_2 = -Iinv_02*x19 - Iinv_12*x20 - Iinv_22*x21 + (0.5)*_br19_2
-    del x19, x20, x21, _br19_2
-    _br28_2 = W1_0*_nab21_1 - W1_1*_nab21_0
-    del _nab21_1, _nab21_0
-    _nab25_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 + (0.5)*_br28_2
-    del x30, x31, x32, _br28_2
-    _br35_2 = W2_0*_nab30_1 - W2_1*_nab30_0
-    _nab33_2 = -Iinv_02*x41 - Iinv_12*x42 - Iinv_22*x43 + (0.5)*_br35_2
-    del x41, x42, x43, _br35_2
-    _br40_2 = -W0_0*_br37_1 + W0_1*_br37_0
-    del _br37_1, _br37_0
-    _nab38_2 = -Iinv_02*x44 - Iinv_12*x45 - Iinv_22*x46 + (0.5)*_br40_2
-    del x44, x45, x46, _br40_2
-    _br43_2 = W0_0*_nab30_1 - W0_1*_nab30_0
-    del _nab30_1, _nab30_0
-    _nab42_2 = -Iinv_02*x47 - Iinv_12*x48 - Iinv_22*x49 + (0.5)*_br43_2
-    del x47, x48, x49, _br43_2
-    _br46_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    del _nab9_1, _nab9_0
-    _nab45_2 = -Iinv_02*x50 - Iinv_12*x51 - Iinv_22*x52 + (0.5)*_br46_2
-    del x50, x51, x52, _br46_2
-    _br51_2 = -W0_0*_br48_1 + W0_1*_br48_0
-    del _br48_1, _br48_0
-    _nab49_2 = -Iinv_02*x53 - Iinv_12*x54 - Iinv_22*x55 + (0.5)*_br51_2
-    del x53, x54, x55, _br51_2
-    _top_2 = -W1_2*x65 + W3_2*x66 - _nab12_2 - _nab17_2 - _nab25_2 + _nab33_2 + _nab38_2 + _nab5_2 - x66*(_nab42_2 - _nab45_2 - _nab49_2)
-    del x65, x66, _nab5_2, _nab12_2, _nab17_2, _nab25_2, _nab33_2, _nab38_2, _nab42_2, _nab45_2, _nab49_2
-    _br62_2 = W0_0*W4_1 - W0_1*W4_0
-    _nab60_2 = -Iinv_02*x67 - Iinv_12*x68 - Iinv_22*x69 + (0.5)*_br62_2
-    del x67, x68, x69, _br62_2
-    x158 = -_nab60_2 + _top_2
-    del _top_2, _nab60_2
+    _br40_1 = -W0_0*_br25_2 + W0_2*_br25_0
+    del _br25_2
+    _br46_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br46_1 + _br7_1 - x18*(_br35_1 - _br37_1 - _br40_1)
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br35_1, _br37_1, _br40_1, _br46_1
+    x118 = -W1_1*x116 + W3_1*x18 + (0.5)*_2top_1
+    del _2top_1
+    _br7_2 = W0_0*x4 - W0_1*x3
+    del x3, x4
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    del _br3_0, _br3_1
+    _br23_2 = W1_0*x10 - W1_1*x9
+    del x9, x10
+    _br29_2 = W2_0*x16 - W2_1*x15
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br35_2 = W0_0*x16 - W0_1*x15
+    del x15, x16
+    _br37_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br40_2 = W0_0*_br25_1 - W0_1*_br25_0
+    del _br25_0, _br25_1
+    _br46_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br46_2 + _br7_2 - x18*(_br35_2 - _br37_2 - _br40_2)
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br35_2, _br37_2, _br40_2, _br46_2
+    x119 = -W1_2*x116 + W3_2*x18 + (0.5)*_2top_2
+    del x18, x116, _2top_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -556,21 +368,21 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
-        x144,
-        x145,
-        x146,
-        x147,
-        x148,
-        x149,
-        x150,
-        x151,
-        x152,
-        x153,
-        x154,
-        x155,
-        x156,
-        x157,
-        x158,
+        x104,
+        x105,
+        x106,
+        x107,
+        x108,
+        x109,
+        x110,
+        x111,
+        x112,
+        x113,
+        x114,
+        x115,
+        x117,
+        x118,
+        x119,
     )
 
 
@@ -618,1839 +430,1514 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
+    _br3_0 = 0.0
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x2 = -_br3_2
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
     _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    del x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    del _2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
     del x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    del x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
-    _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    del x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    del x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    del x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    del x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    del x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    del x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    del x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    del x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    x4 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del x2, _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    del x6
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    del x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    del x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    x19 = -W0_2
+    x20 = -W0_0
+    _d__br3_1__W0_0 = W3_2
+    x21 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = -W3_0
+    x22 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x19
+    x23 = -_d__br3_1__W3_0
+    _d__br3_1__W3_2 = W0_0
+    x24 = -_d__br3_1__W3_2
+    _d__br3_2__W0_0 = -W3_1
+    x25 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W3_0
+    x26 = -_d__br3_2__W0_1
+    _d__br3_2__W3_0 = W0_1
+    x27 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x20
+    x28 = -_d__br3_2__W3_1
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
-    x70 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x29 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x21
+    x30 = (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x25
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
+    x31 = (0.5)*_d__2nab4_2__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
-    x71 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x32 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x33 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x26
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x34 = (0.5)*_d__2nab4_2__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
-    x72 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x35 = (0.5)*_d__2nab4_0__W0_2
+    del _d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x22
+    x36 = (0.5)*_d__2nab4_1__W0_2
+    del _d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x37 = (0.5)*_d__2nab4_2__W0_2
+    del _d__2nab4_2__W0_2
     _d__Ib1_1__W3_0 = I_01
     _d__Ib1_2__W3_0 = I_02
-    x73 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_0__W3_0 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
+    _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
+    _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
+    x38 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x23
+    x39 = (0.5)*_d__2nab4_1__W3_0
+    del _d__2nab4_1__W3_0
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x27
+    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
+    x40 = (0.5)*_d__2nab4_2__W3_0
     _d__Ib1_1__W3_1 = I_11
     _d__Ib1_2__W3_1 = I_12
-    x74 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
+    _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
+    _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
+    x41 = (0.5)*_d__2nab4_0__W3_1
+    _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
+    x42 = (0.5)*_d__2nab4_1__W3_1
+    del _d__2nab4_1__W3_1
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x28
+    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
+    x43 = (0.5)*_d__2nab4_2__W3_1
     _d__Ib1_1__W3_2 = I_12
     _d__Ib1_2__W3_2 = I_22
-    x75 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
-    x76 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
-    x77 = W3_0*_d__Ib0_2__W0_1
-    x78 = W3_0*_d__Ib0_2__W0_2
-    x79 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
-    x80 = W0_0*_d__Ib1_2__W3_1
-    x81 = W0_0*_d__Ib1_2__W3_2
-    x82 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
-    x83 = -W3_0*_d__Ib0_1__W0_1
-    x84 = -W3_0*_d__Ib0_1__W0_2
-    x85 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
-    x86 = -W0_0*_d__Ib1_1__W3_1
-    x87 = -W0_0*_d__Ib1_1__W3_2
-    x88 = -W3_0
-    x89 = -W0_2
-    x90 = -W0_0
-    x91 = (0.5)*Iinv_00
-    x92 = (0.5)*Iinv_01
-    x93 = (0.5)*Iinv_02
-    x94 = (0.5)*Iinv_11
-    x95 = (0.5)*Iinv_12
-    x96 = (0.5)*Iinv_22
-    x97 = 2.0*W0_1
-    x98 = 2.0*W0_0
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x101 = -W0_1
-    x102 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    x103 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib21_2
-    x104 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib21_1
-    _d__Ib21_1__W2_0 = I_01
-    _d__Ib21_2__W2_0 = I_02
-    x105 = -W0_1*_d__Ib21_2__W2_0 + W0_2*_d__Ib21_1__W2_0
-    _d__Ib21_1__W2_1 = I_11
-    _d__Ib21_2__W2_1 = I_12
-    x106 = -W0_1*_d__Ib21_2__W2_1 + W0_2*_d__Ib21_1__W2_1 - _Ib0_2
-    _d__Ib21_1__W2_2 = I_12
-    _d__Ib21_2__W2_2 = I_22
-    x107 = -W0_1*_d__Ib21_2__W2_2 + W0_2*_d__Ib21_1__W2_2 + _Ib0_1
-    x108 = W2_0*_d__Ib0_2__W0_0 + _Ib21_2
-    x109 = W2_0*_d__Ib0_2__W0_1
-    x110 = W2_0*_d__Ib0_2__W0_2
-    x111 = W0_0*_d__Ib21_2__W2_0 + _Ib0_2
-    x112 = W0_0*_d__Ib21_2__W2_1
-    x113 = W0_0*_d__Ib21_2__W2_2
-    x114 = -W2_0*_d__Ib0_1__W0_0 - _Ib21_1
-    x115 = -W2_0*_d__Ib0_1__W0_1
-    x116 = -W2_0*_d__Ib0_1__W0_2
-    x117 = -W0_0*_d__Ib21_1__W2_0 - _Ib0_1
-    x118 = -W0_0*_d__Ib21_1__W2_1
-    x119 = -W0_0*_d__Ib21_1__W2_2
-    x120 = -W2_0
-    x121 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    x122 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib26_2
-    x123 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib26_1
-    _d__Ib26_1__W1_0 = I_01
-    _d__Ib26_2__W1_0 = I_02
-    x124 = -W0_1*_d__Ib26_2__W1_0 + W0_2*_d__Ib26_1__W1_0
-    _d__Ib26_1__W1_1 = I_11
-    _d__Ib26_2__W1_1 = I_12
-    x125 = -W0_1*_d__Ib26_2__W1_1 + W0_2*_d__Ib26_1__W1_1 - _Ib0_2
-    _d__Ib26_1__W1_2 = I_12
-    _d__Ib26_2__W1_2 = I_22
-    x126 = -W0_1*_d__Ib26_2__W1_2 + W0_2*_d__Ib26_1__W1_2 + _Ib0_1
-    x127 = W1_0*_d__Ib0_2__W0_0 + _Ib26_2
-    x128 = W1_0*_d__Ib0_2__W0_1
-    x129 = W1_0*_d__Ib0_2__W0_2
-    x130 = W0_0*_d__Ib26_2__W1_0 + _Ib0_2
-    x131 = W0_0*_d__Ib26_2__W1_1
-    x132 = W0_0*_d__Ib26_2__W1_2
-    x133 = -W1_0*_d__Ib0_1__W0_0 - _Ib26_1
-    x134 = -W1_0*_d__Ib0_1__W0_1
-    x135 = -W1_0*_d__Ib0_1__W0_2
-    x136 = -W0_0*_d__Ib26_1__W1_0 - _Ib0_1
-    x137 = -W0_0*_d__Ib26_1__W1_1
-    x138 = -W0_0*_d__Ib26_1__W1_2
-    x139 = -W1_0
-    x140 = -W1_1
-    x141 = -W2_2
-    x142 = -x65
-    del x65
-    x143 = -x66
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x97
-    _d__adI9_1__W0_0 = _d__Ib0_2__W0_0*x98 + x11
-    _d__adI9_2__W0_0 = -_d__Ib0_1__W0_0*x98 - x12
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x91 - _d__adI9_1__W0_0*x92 - _d__adI9_2__W0_0*x93
-    x159 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x97 - x11
-    del x11
-    _d__adI9_1__W0_1 = _d__Ib0_2__W0_1*x98
-    _d__adI9_2__W0_1 = -_d__Ib0_1__W0_1*x98
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x91 - _d__adI9_1__W0_1*x92 - _d__adI9_2__W0_1*x93
-    x160 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x97 + x12
-    del x12, x97
-    _d__adI9_1__W0_2 = _d__Ib0_2__W0_2*x98
-    _d__adI9_2__W0_2 = -_d__Ib0_1__W0_2*x98
-    del x98
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x91 - _d__adI9_1__W0_2*x92 - _d__adI9_2__W0_2*x93
-    x161 = -_d__nab9_0__W0_2
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x92 - _d__adI9_1__W0_0*x94 - _d__adI9_2__W0_0*x95
-    x162 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x92 - _d__adI9_1__W0_1*x94 - _d__adI9_2__W0_1*x95
-    x163 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x92 - _d__adI9_1__W0_2*x94 - _d__adI9_2__W0_2*x95
-    x164 = -_d__nab9_1__W0_2
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x93 - _d__adI9_1__W0_0*x95 - _d__adI9_2__W0_0*x96
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x165 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x93 - _d__adI9_1__W0_1*x95 - _d__adI9_2__W0_1*x96
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x166 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x93 - _d__adI9_1__W0_2*x95 - _d__adI9_2__W0_2*x96
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x167 = -_d__nab9_2__W0_2
-    _d__adI53_0__W0_0 = x121
-    _d__adI53_1__W0_0 = x127
-    _d__adI53_2__W0_0 = x133
-    _d__nab53_0__W0_0 = -_d__adI53_0__W0_0*x91 - _d__adI53_1__W0_0*x92 - _d__adI53_2__W0_0*x93
-    x168 = -_d__nab53_0__W0_0
-    del _d__nab53_0__W0_0
-    _d__adI53_0__W0_1 = x122
-    _d__adI53_1__W0_1 = x128
-    _d__adI53_2__W0_1 = x134
-    _d__nab53_0__W0_1 = -_d__adI53_0__W0_1*x91 - _d__adI53_1__W0_1*x92 - _d__adI53_2__W0_1*x93
-    x169 = -_d__nab53_0__W0_1
-    del _d__nab53_0__W0_1
-    _d__adI53_0__W0_2 = x123
-    _d__adI53_1__W0_2 = x129
-    _d__adI53_2__W0_2 = x135
-    _d__nab53_0__W0_2 = -_d__adI53_0__W0_2*x91 - _d__adI53_1__W0_2*x92 - _d__adI53_2__W0_2*x93
-    x170 = -_d__nab53_0__W0_2
-    del _d__nab53_0__W0_2
-    _d__adI53_0__W1_0 = x124
-    _d__adI53_1__W1_0 = x130
-    _d__adI53_2__W1_0 = x136
-    _d__nab53_0__W1_0 = -_d__adI53_0__W1_0*x91 - _d__adI53_1__W1_0*x92 - _d__adI53_2__W1_0*x93
-    x171 = -_d__nab53_0__W1_0
-    del _d__nab53_0__W1_0
-    _d__adI53_0__W1_1 = x125
-    _d__adI53_1__W1_1 = x131
-    _d__adI53_2__W1_1 = x137
-    _d__nab53_0__W1_1 = -_d__adI53_0__W1_1*x91 - _d__adI53_1__W1_1*x92 - _d__adI53_2__W1_1*x93
-    x172 = -_d__nab53_0__W1_1
-    del _d__nab53_0__W1_1
-    _d__adI53_0__W1_2 = x126
-    _d__adI53_1__W1_2 = x132
-    _d__adI53_2__W1_2 = x138
-    _d__nab53_0__W1_2 = -_d__adI53_0__W1_2*x91 - _d__adI53_1__W1_2*x92 - _d__adI53_2__W1_2*x93
-    x173 = -_d__nab53_0__W1_2
-    del _d__nab53_0__W1_2
-    _d__br48_1__W0_0 = -W1_2
-    _d__nab53_1__W0_0 = -_d__adI53_0__W0_0*x92 - _d__adI53_1__W0_0*x94 - _d__adI53_2__W0_0*x95 + (0.5)*_d__br48_1__W0_0
-    x174 = -_d__nab53_1__W0_0
-    del _d__nab53_1__W0_0
-    _d__nab53_1__W0_1 = -_d__adI53_0__W0_1*x92 - _d__adI53_1__W0_1*x94 - _d__adI53_2__W0_1*x95
-    x175 = -_d__nab53_1__W0_1
-    del _d__nab53_1__W0_1
-    _d__br48_1__W0_2 = W1_0
-    _d__nab53_1__W0_2 = -_d__adI53_0__W0_2*x92 - _d__adI53_1__W0_2*x94 - _d__adI53_2__W0_2*x95 + (0.5)*_d__br48_1__W0_2
-    x176 = -_d__nab53_1__W0_2
-    del _d__nab53_1__W0_2
-    _d__br48_1__W1_0 = W0_2
-    _d__nab53_1__W1_0 = -_d__adI53_0__W1_0*x92 - _d__adI53_1__W1_0*x94 - _d__adI53_2__W1_0*x95 + (0.5)*_d__br48_1__W1_0
-    x177 = -_d__nab53_1__W1_0
-    del _d__nab53_1__W1_0
-    _d__nab53_1__W1_1 = -_d__adI53_0__W1_1*x92 - _d__adI53_1__W1_1*x94 - _d__adI53_2__W1_1*x95
-    x178 = -_d__nab53_1__W1_1
-    del _d__nab53_1__W1_1
-    _d__br48_1__W1_2 = x90
-    _d__nab53_1__W1_2 = -_d__adI53_0__W1_2*x92 - _d__adI53_1__W1_2*x94 - _d__adI53_2__W1_2*x95 + (0.5)*_d__br48_1__W1_2
-    x179 = -_d__nab53_1__W1_2
-    del _d__nab53_1__W1_2
-    _d__br48_2__W0_0 = W1_1
-    _d__nab53_2__W0_0 = -_d__adI53_0__W0_0*x93 - _d__adI53_1__W0_0*x95 - _d__adI53_2__W0_0*x96 + (0.5)*_d__br48_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x180 = -_d__nab53_2__W0_0
-    del _d__nab53_2__W0_0
-    _d__br48_2__W0_1 = x139
-    _d__nab53_2__W0_1 = -_d__adI53_0__W0_1*x93 - _d__adI53_1__W0_1*x95 - _d__adI53_2__W0_1*x96 + (0.5)*_d__br48_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1
-    x181 = -_d__nab53_2__W0_1
-    del _d__nab53_2__W0_1
-    _d__nab53_2__W0_2 = -_d__adI53_0__W0_2*x93 - _d__adI53_1__W0_2*x95 - _d__adI53_2__W0_2*x96
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x182 = -_d__nab53_2__W0_2
-    del _d__nab53_2__W0_2
-    _d__br48_2__W1_0 = x101
-    _d__nab53_2__W1_0 = -_d__adI53_0__W1_0*x93 - _d__adI53_1__W1_0*x95 - _d__adI53_2__W1_0*x96 + (0.5)*_d__br48_2__W1_0
-    del _d__adI53_0__W1_0, _d__adI53_1__W1_0, _d__adI53_2__W1_0
-    x183 = -_d__nab53_2__W1_0
-    del _d__nab53_2__W1_0
-    _d__br48_2__W1_1 = W0_0
-    _d__nab53_2__W1_1 = -_d__adI53_0__W1_1*x93 - _d__adI53_1__W1_1*x95 - _d__adI53_2__W1_1*x96 + (0.5)*_d__br48_2__W1_1
-    del _d__adI53_0__W1_1, _d__adI53_1__W1_1, _d__adI53_2__W1_1
-    x184 = -_d__nab53_2__W1_1
-    del _d__nab53_2__W1_1
-    _d__nab53_2__W1_2 = -_d__adI53_0__W1_2*x93 - _d__adI53_1__W1_2*x95 - _d__adI53_2__W1_2*x96
-    del _d__adI53_0__W1_2, _d__adI53_1__W1_2, _d__adI53_2__W1_2
-    x185 = -_d__nab53_2__W1_2
-    del _d__nab53_2__W1_2
-    _d__adI55_0__W0_0 = x102
-    _d__adI55_1__W0_0 = x108
-    _d__adI55_2__W0_0 = x114
-    _d__nab55_0__W0_0 = -_d__adI55_0__W0_0*x91 - _d__adI55_1__W0_0*x92 - _d__adI55_2__W0_0*x93
-    x186 = -_d__nab55_0__W0_0
-    del _d__nab55_0__W0_0
-    _d__adI55_0__W0_1 = x103
-    _d__adI55_1__W0_1 = x109
-    _d__adI55_2__W0_1 = x115
-    _d__nab55_0__W0_1 = -_d__adI55_0__W0_1*x91 - _d__adI55_1__W0_1*x92 - _d__adI55_2__W0_1*x93
-    x187 = -_d__nab55_0__W0_1
-    del _d__nab55_0__W0_1
-    _d__adI55_0__W0_2 = x104
-    _d__adI55_1__W0_2 = x110
-    _d__adI55_2__W0_2 = x116
-    _d__nab55_0__W0_2 = -_d__adI55_0__W0_2*x91 - _d__adI55_1__W0_2*x92 - _d__adI55_2__W0_2*x93
-    x188 = -_d__nab55_0__W0_2
-    del _d__nab55_0__W0_2
-    _d__adI55_0__W2_0 = x105
-    _d__adI55_1__W2_0 = x111
-    _d__adI55_2__W2_0 = x117
-    _d__nab55_0__W2_0 = -_d__adI55_0__W2_0*x91 - _d__adI55_1__W2_0*x92 - _d__adI55_2__W2_0*x93
-    x189 = -_d__nab55_0__W2_0
-    del _d__nab55_0__W2_0
-    _d__adI55_0__W2_1 = x106
-    _d__adI55_1__W2_1 = x112
-    _d__adI55_2__W2_1 = x118
-    _d__nab55_0__W2_1 = -_d__adI55_0__W2_1*x91 - _d__adI55_1__W2_1*x92 - _d__adI55_2__W2_1*x93
-    x190 = -_d__nab55_0__W2_1
-    del _d__nab55_0__W2_1
-    _d__adI55_0__W2_2 = x107
-    _d__adI55_1__W2_2 = x113
-    _d__adI55_2__W2_2 = x119
-    _d__nab55_0__W2_2 = -_d__adI55_0__W2_2*x91 - _d__adI55_1__W2_2*x92 - _d__adI55_2__W2_2*x93
-    x191 = -_d__nab55_0__W2_2
-    del _d__nab55_0__W2_2
-    _d__br56_1__W0_0 = x141
-    _d__nab55_1__W0_0 = -_d__adI55_0__W0_0*x92 - _d__adI55_1__W0_0*x94 - _d__adI55_2__W0_0*x95 + (0.5)*_d__br56_1__W0_0
-    del _d__br56_1__W0_0
-    x192 = -_d__nab55_1__W0_0
-    del _d__nab55_1__W0_0
-    _d__nab55_1__W0_1 = -_d__adI55_0__W0_1*x92 - _d__adI55_1__W0_1*x94 - _d__adI55_2__W0_1*x95
-    x193 = -_d__nab55_1__W0_1
-    del _d__nab55_1__W0_1
-    _d__br56_1__W0_2 = W2_0
-    _d__nab55_1__W0_2 = -_d__adI55_0__W0_2*x92 - _d__adI55_1__W0_2*x94 - _d__adI55_2__W0_2*x95 + (0.5)*_d__br56_1__W0_2
-    del _d__br56_1__W0_2
-    x194 = -_d__nab55_1__W0_2
-    del _d__nab55_1__W0_2
-    _d__br56_1__W2_0 = W0_2
-    _d__nab55_1__W2_0 = -_d__adI55_0__W2_0*x92 - _d__adI55_1__W2_0*x94 - _d__adI55_2__W2_0*x95 + (0.5)*_d__br56_1__W2_0
-    del _d__br56_1__W2_0
-    x195 = -_d__nab55_1__W2_0
-    del _d__nab55_1__W2_0
-    _d__nab55_1__W2_1 = -_d__adI55_0__W2_1*x92 - _d__adI55_1__W2_1*x94 - _d__adI55_2__W2_1*x95
-    x196 = -_d__nab55_1__W2_1
-    del _d__nab55_1__W2_1
-    _d__br56_1__W2_2 = x90
-    _d__nab55_1__W2_2 = -_d__adI55_0__W2_2*x92 - _d__adI55_1__W2_2*x94 - _d__adI55_2__W2_2*x95 + (0.5)*_d__br56_1__W2_2
-    del _d__br56_1__W2_2
-    x197 = -_d__nab55_1__W2_2
-    del _d__nab55_1__W2_2
-    _d__br56_2__W0_0 = W2_1
-    _d__nab55_2__W0_0 = -_d__adI55_0__W0_0*x93 - _d__adI55_1__W0_0*x95 - _d__adI55_2__W0_0*x96 + (0.5)*_d__br56_2__W0_0
-    del _d__adI55_0__W0_0, _d__adI55_1__W0_0, _d__adI55_2__W0_0, _d__br56_2__W0_0
-    x198 = -_d__nab55_2__W0_0
-    del _d__nab55_2__W0_0
-    _d__br56_2__W0_1 = x120
-    _d__nab55_2__W0_1 = -_d__adI55_0__W0_1*x93 - _d__adI55_1__W0_1*x95 - _d__adI55_2__W0_1*x96 + (0.5)*_d__br56_2__W0_1
-    del _d__adI55_0__W0_1, _d__adI55_1__W0_1, _d__adI55_2__W0_1, _d__br56_2__W0_1
-    x199 = -_d__nab55_2__W0_1
-    del _d__nab55_2__W0_1
-    _d__nab55_2__W0_2 = -_d__adI55_0__W0_2*x93 - _d__adI55_1__W0_2*x95 - _d__adI55_2__W0_2*x96
-    del _d__adI55_0__W0_2, _d__adI55_1__W0_2, _d__adI55_2__W0_2
-    x200 = -_d__nab55_2__W0_2
-    del _d__nab55_2__W0_2
-    _d__br56_2__W2_0 = x101
-    _d__nab55_2__W2_0 = -_d__adI55_0__W2_0*x93 - _d__adI55_1__W2_0*x95 - _d__adI55_2__W2_0*x96 + (0.5)*_d__br56_2__W2_0
-    del _d__adI55_0__W2_0, _d__adI55_1__W2_0, _d__adI55_2__W2_0, _d__br56_2__W2_0
-    x201 = -_d__nab55_2__W2_0
-    del _d__nab55_2__W2_0
-    _d__br56_2__W2_1 = W0_0
-    _d__nab55_2__W2_1 = -_d__adI55_0__W2_1*x93 - _d__adI55_1__W2_1*x95 - _d__adI55_2__W2_1*x96 + (0.5)*_d__br56_2__W2_1
-    del _d__adI55_0__W2_1, _d__adI55_1__W2_1, _d__adI55_2__W2_1, _d__br56_2__W2_1
-    x202 = -_d__nab55_2__W2_1
-    del _d__nab55_2__W2_1
-    _d__nab55_2__W2_2 = -_d__adI55_0__W2_2*x93 - _d__adI55_1__W2_2*x95 - _d__adI55_2__W2_2*x96
-    del _d__adI55_0__W2_2, _d__adI55_1__W2_2, _d__adI55_2__W2_2
-    x203 = -_d__nab55_2__W2_2
-    del _d__nab55_2__W2_2
-    _d__adI58_0__W0_0 = x70
-    _d__adI58_1__W0_0 = x76
-    _d__adI58_2__W0_0 = x82
-    _d__nab58_0__W0_0 = -_d__adI58_0__W0_0*x91 - _d__adI58_1__W0_0*x92 - _d__adI58_2__W0_0*x93
-    x204 = -_d__nab58_0__W0_0
-    del _d__nab58_0__W0_0
-    _d__adI58_0__W0_1 = x71
-    _d__adI58_1__W0_1 = x77
-    _d__adI58_2__W0_1 = x83
-    _d__nab58_0__W0_1 = -_d__adI58_0__W0_1*x91 - _d__adI58_1__W0_1*x92 - _d__adI58_2__W0_1*x93
-    x205 = -_d__nab58_0__W0_1
-    del _d__nab58_0__W0_1
-    _d__adI58_0__W0_2 = x72
-    _d__adI58_1__W0_2 = x78
-    _d__adI58_2__W0_2 = x84
-    _d__nab58_0__W0_2 = -_d__adI58_0__W0_2*x91 - _d__adI58_1__W0_2*x92 - _d__adI58_2__W0_2*x93
-    x206 = -_d__nab58_0__W0_2
-    del _d__nab58_0__W0_2
-    _d__adI58_0__W3_0 = x73
-    _d__adI58_1__W3_0 = x79
-    _d__adI58_2__W3_0 = x85
-    _d__nab58_0__W3_0 = -_d__adI58_0__W3_0*x91 - _d__adI58_1__W3_0*x92 - _d__adI58_2__W3_0*x93
-    x207 = -_d__nab58_0__W3_0
-    del _d__nab58_0__W3_0
-    _d__adI58_0__W3_1 = x74
-    _d__adI58_1__W3_1 = x80
-    _d__adI58_2__W3_1 = x86
-    _d__nab58_0__W3_1 = -_d__adI58_0__W3_1*x91 - _d__adI58_1__W3_1*x92 - _d__adI58_2__W3_1*x93
-    x208 = -_d__nab58_0__W3_1
-    del _d__nab58_0__W3_1
-    _d__adI58_0__W3_2 = x75
-    _d__adI58_1__W3_2 = x81
-    _d__adI58_2__W3_2 = x87
-    _d__nab58_0__W3_2 = -_d__adI58_0__W3_2*x91 - _d__adI58_1__W3_2*x92 - _d__adI58_2__W3_2*x93
-    x209 = -_d__nab58_0__W3_2
-    del _d__nab58_0__W3_2
-    _d__br16_1__W0_0 = -W3_2
-    _d__nab58_1__W0_0 = -_d__adI58_0__W0_0*x92 - _d__adI58_1__W0_0*x94 - _d__adI58_2__W0_0*x95 + (0.5)*_d__br16_1__W0_0
-    x210 = -_d__nab58_1__W0_0
-    del _d__nab58_1__W0_0
-    _d__nab58_1__W0_1 = -_d__adI58_0__W0_1*x92 - _d__adI58_1__W0_1*x94 - _d__adI58_2__W0_1*x95
-    x211 = -_d__nab58_1__W0_1
-    del _d__nab58_1__W0_1
-    _d__br16_1__W0_2 = W3_0
-    _d__nab58_1__W0_2 = -_d__adI58_0__W0_2*x92 - _d__adI58_1__W0_2*x94 - _d__adI58_2__W0_2*x95 + (0.5)*_d__br16_1__W0_2
-    x212 = -_d__nab58_1__W0_2
-    del _d__nab58_1__W0_2
-    _d__br16_1__W3_0 = W0_2
-    _d__nab58_1__W3_0 = -_d__adI58_0__W3_0*x92 - _d__adI58_1__W3_0*x94 - _d__adI58_2__W3_0*x95 + (0.5)*_d__br16_1__W3_0
-    x213 = -_d__nab58_1__W3_0
-    del _d__nab58_1__W3_0
-    _d__nab58_1__W3_1 = -_d__adI58_0__W3_1*x92 - _d__adI58_1__W3_1*x94 - _d__adI58_2__W3_1*x95
-    x214 = -_d__nab58_1__W3_1
-    del _d__nab58_1__W3_1
-    _d__br16_1__W3_2 = x90
-    _d__nab58_1__W3_2 = -_d__adI58_0__W3_2*x92 - _d__adI58_1__W3_2*x94 - _d__adI58_2__W3_2*x95 + (0.5)*_d__br16_1__W3_2
-    x215 = -_d__nab58_1__W3_2
-    del _d__nab58_1__W3_2
-    _d__br16_2__W0_0 = W3_1
-    _d__nab58_2__W0_0 = -_d__adI58_0__W0_0*x93 - _d__adI58_1__W0_0*x95 - _d__adI58_2__W0_0*x96 + (0.5)*_d__br16_2__W0_0
-    del _d__adI58_0__W0_0, _d__adI58_1__W0_0, _d__adI58_2__W0_0
-    x216 = -_d__nab58_2__W0_0
-    del _d__nab58_2__W0_0
-    _d__br16_2__W0_1 = x88
-    _d__nab58_2__W0_1 = -_d__adI58_0__W0_1*x93 - _d__adI58_1__W0_1*x95 - _d__adI58_2__W0_1*x96 + (0.5)*_d__br16_2__W0_1
-    del _d__adI58_0__W0_1, _d__adI58_1__W0_1, _d__adI58_2__W0_1
-    x217 = -_d__nab58_2__W0_1
-    del _d__nab58_2__W0_1
-    _d__nab58_2__W0_2 = -_d__adI58_0__W0_2*x93 - _d__adI58_1__W0_2*x95 - _d__adI58_2__W0_2*x96
-    del _d__adI58_0__W0_2, _d__adI58_1__W0_2, _d__adI58_2__W0_2
-    x218 = -_d__nab58_2__W0_2
-    del _d__nab58_2__W0_2
-    _d__br16_2__W3_0 = x101
-    _d__nab58_2__W3_0 = -_d__adI58_0__W3_0*x93 - _d__adI58_1__W3_0*x95 - _d__adI58_2__W3_0*x96 + (0.5)*_d__br16_2__W3_0
-    del _d__adI58_0__W3_0, _d__adI58_1__W3_0, _d__adI58_2__W3_0
-    x219 = -_d__nab58_2__W3_0
-    del _d__nab58_2__W3_0
-    _d__br16_2__W3_1 = W0_0
-    _d__nab58_2__W3_1 = -_d__adI58_0__W3_1*x93 - _d__adI58_1__W3_1*x95 - _d__adI58_2__W3_1*x96 + (0.5)*_d__br16_2__W3_1
-    del _d__adI58_0__W3_1, _d__adI58_1__W3_1, _d__adI58_2__W3_1
-    x220 = -_d__nab58_2__W3_1
-    del _d__nab58_2__W3_1
-    _d__nab58_2__W3_2 = -_d__adI58_0__W3_2*x93 - _d__adI58_1__W3_2*x95 - _d__adI58_2__W3_2*x96
-    del _d__adI58_0__W3_2, _d__adI58_1__W3_2, _d__adI58_2__W3_2
-    x221 = -_d__nab58_2__W3_2
-    del _d__nab58_2__W3_2
-    _d__adI0_0__W0_0 = x70
-    del x70
-    _d__adI0_1__W0_0 = x76
-    del x76
-    _d__adI0_2__W0_0 = x82
-    del x82
-    _d__br3_1__W0_0 = W3_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x92 - _d__adI0_1__W0_0*x94 - _d__adI0_2__W0_0*x95 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = -W3_1
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x93 - _d__adI0_1__W0_0*x95 - _d__adI0_2__W0_0*x96 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x91 - _d__adI0_1__W0_0*x92 - _d__adI0_2__W0_0*x93
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 + _Ib5_2 + _d__Ib0_2__W0_0*_nab0_0
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 - _Ib5_1 - _d__Ib0_1__W0_0*_nab0_0
-    del _d__Ib5_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x91 - _d__adI5_1__W0_0*x92 - _d__adI5_2__W0_0*x93
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
-    _d__adI12_0__W0_0 = -W3_1*_d__Ib12_2__W0_0 + W3_2*_d__Ib12_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
-    _d__adI12_1__W0_0 = W3_0*_d__Ib12_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
-    _d__adI12_2__W0_0 = -W3_0*_d__Ib12_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x91 - _d__adI12_1__W0_0*x92 - _d__adI12_2__W0_0*x93
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 + _Ib17_2 + _br16_0*_d__Ib0_2__W0_0
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 - _Ib17_1 - _br16_0*_d__Ib0_1__W0_0
-    del _d__Ib17_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x91 - _d__adI17_1__W0_0*x92 - _d__adI17_2__W0_0*x93
-    _d__adI21_0__W0_0 = x102
-    del x102
-    _d__adI21_1__W0_0 = x108
-    del x108
-    _d__adI21_2__W0_0 = x114
-    del x114
-    _d__br23_1__W0_0 = W2_2
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x92 - _d__adI21_1__W0_0*x94 - _d__adI21_2__W0_0*x95 + (0.5)*_d__br23_1__W0_0
-    del _d__br23_1__W0_0
-    _d__br23_2__W0_0 = -W2_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x93 - _d__adI21_1__W0_0*x95 - _d__adI21_2__W0_0*x96 + (0.5)*_d__br23_2__W0_0
-    del _d__br23_2__W0_0
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x91 - _d__adI21_1__W0_0*x92 - _d__adI21_2__W0_0*x93
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0
-    _d__Ib25_1__W0_0 = I_01*_d__nab21_0__W0_0 + I_11*_d__nab21_1__W0_0 + I_12*_d__nab21_2__W0_0
-    _d__Ib25_2__W0_0 = I_02*_d__nab21_0__W0_0 + I_12*_d__nab21_1__W0_0 + I_22*_d__nab21_2__W0_0
-    _d__adI25_0__W0_0 = -W1_1*_d__Ib25_2__W0_0 + W1_2*_d__Ib25_1__W0_0 + _Ib26_1*_d__nab21_2__W0_0 - _Ib26_2*_d__nab21_1__W0_0
-    _d__adI25_1__W0_0 = W1_0*_d__Ib25_2__W0_0 + _Ib26_2*_d__nab21_0__W0_0
-    del _d__Ib25_2__W0_0
-    _d__adI25_2__W0_0 = -W1_0*_d__Ib25_1__W0_0 - _Ib26_1*_d__nab21_0__W0_0
-    del _d__Ib25_1__W0_0
-    _d__nab25_0__W0_0 = -_d__adI25_0__W0_0*x91 - _d__adI25_1__W0_0*x92 - _d__adI25_2__W0_0*x93
-    _d__adI30_0__W0_0 = x121
-    del x121
-    _d__adI30_1__W0_0 = x127
-    del x127
-    _d__adI30_2__W0_0 = x133
-    del x133
-    _d__br31_1__W0_0 = W1_2
-    _d__nab30_1__W0_0 = -_d__adI30_0__W0_0*x92 - _d__adI30_1__W0_0*x94 - _d__adI30_2__W0_0*x95 + (0.5)*_d__br31_1__W0_0
-    del _d__br31_1__W0_0
-    _d__br31_2__W0_0 = x140
-    _d__nab30_2__W0_0 = -_d__adI30_0__W0_0*x93 - _d__adI30_1__W0_0*x95 - _d__adI30_2__W0_0*x96 + (0.5)*_d__br31_2__W0_0
-    del _d__br31_2__W0_0
-    _d__nab30_0__W0_0 = -_d__adI30_0__W0_0*x91 - _d__adI30_1__W0_0*x92 - _d__adI30_2__W0_0*x93
-    del _d__adI30_0__W0_0, _d__adI30_1__W0_0, _d__adI30_2__W0_0
-    _d__Ib33_1__W0_0 = I_01*_d__nab30_0__W0_0 + I_11*_d__nab30_1__W0_0 + I_12*_d__nab30_2__W0_0
-    _d__Ib33_2__W0_0 = I_02*_d__nab30_0__W0_0 + I_12*_d__nab30_1__W0_0 + I_22*_d__nab30_2__W0_0
-    _d__adI33_0__W0_0 = -W2_1*_d__Ib33_2__W0_0 + W2_2*_d__Ib33_1__W0_0 + _Ib21_1*_d__nab30_2__W0_0 - _Ib21_2*_d__nab30_1__W0_0
-    _d__adI33_1__W0_0 = W2_0*_d__Ib33_2__W0_0 + _Ib21_2*_d__nab30_0__W0_0
-    _d__adI33_2__W0_0 = -W2_0*_d__Ib33_1__W0_0 - _Ib21_1*_d__nab30_0__W0_0
-    _d__nab33_0__W0_0 = -_d__adI33_0__W0_0*x91 - _d__adI33_1__W0_0*x92 - _d__adI33_2__W0_0*x93
-    _d__adI38_0__W0_0 = -_br37_1*_d__Ib0_2__W0_0 + _br37_2*_d__Ib0_1__W0_0
-    _d__adI38_1__W0_0 = _Ib38_2 + _br37_0*_d__Ib0_2__W0_0
-    _d__adI38_2__W0_0 = -_Ib38_1 - _br37_0*_d__Ib0_1__W0_0
-    _d__nab38_0__W0_0 = -_d__adI38_0__W0_0*x91 - _d__adI38_1__W0_0*x92 - _d__adI38_2__W0_0*x93
-    _d__adI42_0__W0_0 = -W0_1*_d__Ib33_2__W0_0 + W0_2*_d__Ib33_1__W0_0 + _Ib0_1*_d__nab30_2__W0_0 - _Ib0_2*_d__nab30_1__W0_0 + _d__Ib0_1__W0_0*_nab30_2 - _d__Ib0_2__W0_0*_nab30_1
-    _d__adI42_1__W0_0 = W0_0*_d__Ib33_2__W0_0 + _Ib0_2*_d__nab30_0__W0_0 + _Ib33_2 + _d__Ib0_2__W0_0*_nab30_0
-    del _d__Ib33_2__W0_0
-    _d__adI42_2__W0_0 = -W0_0*_d__Ib33_1__W0_0 - _Ib0_1*_d__nab30_0__W0_0 - _Ib33_1 - _d__Ib0_1__W0_0*_nab30_0
-    del _d__Ib33_1__W0_0
-    _d__nab42_0__W0_0 = -_d__adI42_0__W0_0*x91 - _d__adI42_1__W0_0*x92 - _d__adI42_2__W0_0*x93
-    _d__adI45_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 + _Ib26_1*_d__nab9_2__W0_0 - _Ib26_2*_d__nab9_1__W0_0
-    _d__adI45_1__W0_0 = W1_0*_d__Ib12_2__W0_0 + _Ib26_2*_d__nab9_0__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI45_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 - _Ib26_1*_d__nab9_0__W0_0
-    del _d__Ib12_1__W0_0
-    _d__nab45_0__W0_0 = -_d__adI45_0__W0_0*x91 - _d__adI45_1__W0_0*x92 - _d__adI45_2__W0_0*x93
-    _d__Ib49_1__W0_0 = I_11*_d__br48_1__W0_0 + I_12*_d__br48_2__W0_0
-    _d__Ib49_2__W0_0 = I_12*_d__br48_1__W0_0 + I_22*_d__br48_2__W0_0
-    _d__adI49_0__W0_0 = -W0_1*_d__Ib49_2__W0_0 + W0_2*_d__Ib49_1__W0_0 + _Ib0_1*_d__br48_2__W0_0 - _Ib0_2*_d__br48_1__W0_0 - _br48_1*_d__Ib0_2__W0_0 + _br48_2*_d__Ib0_1__W0_0
-    _d__adI49_1__W0_0 = W0_0*_d__Ib49_2__W0_0 + _Ib49_2 + _br48_0*_d__Ib0_2__W0_0
-    del _d__Ib49_2__W0_0
-    _d__adI49_2__W0_0 = -W0_0*_d__Ib49_1__W0_0 - _Ib49_1 - _br48_0*_d__Ib0_1__W0_0
-    del _d__Ib49_1__W0_0
-    _d__nab49_0__W0_0 = -_d__adI49_0__W0_0*x91 - _d__adI49_1__W0_0*x92 - _d__adI49_2__W0_0*x93
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 - _d__nab25_0__W0_0 + _d__nab33_0__W0_0 + _d__nab38_0__W0_0 - _d__nab42_0__W0_0*x66 + _d__nab45_0__W0_0*x66 + _d__nab49_0__W0_0*x66 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0, _d__nab25_0__W0_0, _d__nab33_0__W0_0, _d__nab38_0__W0_0, _d__nab42_0__W0_0, _d__nab45_0__W0_0, _d__nab49_0__W0_0
-    _d__adI60_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI60_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib60_2
-    del _d__Ib0_2__W0_0
-    _d__adI60_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib60_1
-    del _d__Ib0_1__W0_0
-    _d__nab60_0__W0_0 = -_d__adI60_0__W0_0*x91 - _d__adI60_1__W0_0*x92 - _d__adI60_2__W0_0*x93
-    x222 = -_d__nab60_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab60_0__W0_0
-    _d__adI0_0__W0_1 = x71
-    del x71
-    _d__adI0_1__W0_1 = x77
-    del x77
-    _d__adI0_2__W0_1 = x83
-    del x83
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x92 - _d__adI0_1__W0_1*x94 - _d__adI0_2__W0_1*x95
-    _d__br3_2__W0_1 = W3_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x93 - _d__adI0_1__W0_1*x95 - _d__adI0_2__W0_1*x96 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x91 - _d__adI0_1__W0_1*x92 - _d__adI0_2__W0_1*x93
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1
-    del _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 + _d__Ib0_2__W0_1*_nab0_0
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 - _d__Ib0_1__W0_1*_nab0_0
-    del _d__Ib5_1__W0_1
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x91 - _d__adI5_1__W0_1*x92 - _d__adI5_2__W0_1*x93
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
-    _d__adI12_0__W0_1 = -W3_1*_d__Ib12_2__W0_1 + W3_2*_d__Ib12_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
-    _d__adI12_1__W0_1 = W3_0*_d__Ib12_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
-    _d__adI12_2__W0_1 = -W3_0*_d__Ib12_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x91 - _d__adI12_1__W0_1*x92 - _d__adI12_2__W0_1*x93
-    _d__Ib17_1__W0_1 = I_12*_d__br16_2__W0_1
-    _d__Ib17_2__W0_1 = I_22*_d__br16_2__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 + _Ib0_1*_d__br16_2__W0_1 - _Ib17_2 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1
-    del _Ib17_2
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 + _br16_0*_d__Ib0_2__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 - _br16_0*_d__Ib0_1__W0_1
-    del _d__Ib17_1__W0_1
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x91 - _d__adI17_1__W0_1*x92 - _d__adI17_2__W0_1*x93
-    _d__adI21_0__W0_1 = x103
-    del x103
-    _d__adI21_1__W0_1 = x109
-    del x109
-    _d__adI21_2__W0_1 = x115
-    del x115
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x92 - _d__adI21_1__W0_1*x94 - _d__adI21_2__W0_1*x95
-    _d__br23_2__W0_1 = W2_0
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x93 - _d__adI21_1__W0_1*x95 - _d__adI21_2__W0_1*x96 + (0.5)*_d__br23_2__W0_1
-    del _d__br23_2__W0_1
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x91 - _d__adI21_1__W0_1*x92 - _d__adI21_2__W0_1*x93
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1
-    _d__Ib25_1__W0_1 = I_01*_d__nab21_0__W0_1 + I_11*_d__nab21_1__W0_1 + I_12*_d__nab21_2__W0_1
-    _d__Ib25_2__W0_1 = I_02*_d__nab21_0__W0_1 + I_12*_d__nab21_1__W0_1 + I_22*_d__nab21_2__W0_1
-    _d__adI25_0__W0_1 = -W1_1*_d__Ib25_2__W0_1 + W1_2*_d__Ib25_1__W0_1 + _Ib26_1*_d__nab21_2__W0_1 - _Ib26_2*_d__nab21_1__W0_1
-    _d__adI25_1__W0_1 = W1_0*_d__Ib25_2__W0_1 + _Ib26_2*_d__nab21_0__W0_1
-    del _d__Ib25_2__W0_1
-    _d__adI25_2__W0_1 = -W1_0*_d__Ib25_1__W0_1 - _Ib26_1*_d__nab21_0__W0_1
-    del _d__Ib25_1__W0_1
-    _d__nab25_0__W0_1 = -_d__adI25_0__W0_1*x91 - _d__adI25_1__W0_1*x92 - _d__adI25_2__W0_1*x93
-    _d__adI30_0__W0_1 = x122
-    del x122
-    _d__adI30_1__W0_1 = x128
-    del x128
-    _d__adI30_2__W0_1 = x134
-    del x134
-    _d__nab30_1__W0_1 = -_d__adI30_0__W0_1*x92 - _d__adI30_1__W0_1*x94 - _d__adI30_2__W0_1*x95
-    _d__br31_2__W0_1 = W1_0
-    _d__nab30_2__W0_1 = -_d__adI30_0__W0_1*x93 - _d__adI30_1__W0_1*x95 - _d__adI30_2__W0_1*x96 + (0.5)*_d__br31_2__W0_1
-    del _d__br31_2__W0_1
-    _d__nab30_0__W0_1 = -_d__adI30_0__W0_1*x91 - _d__adI30_1__W0_1*x92 - _d__adI30_2__W0_1*x93
-    del _d__adI30_0__W0_1, _d__adI30_1__W0_1, _d__adI30_2__W0_1
-    _d__Ib33_1__W0_1 = I_01*_d__nab30_0__W0_1 + I_11*_d__nab30_1__W0_1 + I_12*_d__nab30_2__W0_1
-    _d__Ib33_2__W0_1 = I_02*_d__nab30_0__W0_1 + I_12*_d__nab30_1__W0_1 + I_22*_d__nab30_2__W0_1
-    _d__adI33_0__W0_1 = -W2_1*_d__Ib33_2__W0_1 + W2_2*_d__Ib33_1__W0_1 + _Ib21_1*_d__nab30_2__W0_1 - _Ib21_2*_d__nab30_1__W0_1
-    _d__adI33_1__W0_1 = W2_0*_d__Ib33_2__W0_1 + _Ib21_2*_d__nab30_0__W0_1
-    _d__adI33_2__W0_1 = -W2_0*_d__Ib33_1__W0_1 - _Ib21_1*_d__nab30_0__W0_1
-    _d__nab33_0__W0_1 = -_d__adI33_0__W0_1*x91 - _d__adI33_1__W0_1*x92 - _d__adI33_2__W0_1*x93
-    _d__adI38_0__W0_1 = -_Ib38_2 - _br37_1*_d__Ib0_2__W0_1 + _br37_2*_d__Ib0_1__W0_1
-    del _Ib38_2
-    _d__adI38_1__W0_1 = _br37_0*_d__Ib0_2__W0_1
-    _d__adI38_2__W0_1 = -_br37_0*_d__Ib0_1__W0_1
-    _d__nab38_0__W0_1 = -_d__adI38_0__W0_1*x91 - _d__adI38_1__W0_1*x92 - _d__adI38_2__W0_1*x93
-    _d__adI42_0__W0_1 = -W0_1*_d__Ib33_2__W0_1 + W0_2*_d__Ib33_1__W0_1 + _Ib0_1*_d__nab30_2__W0_1 - _Ib0_2*_d__nab30_1__W0_1 - _Ib33_2 + _d__Ib0_1__W0_1*_nab30_2 - _d__Ib0_2__W0_1*_nab30_1
-    _d__adI42_1__W0_1 = W0_0*_d__Ib33_2__W0_1 + _Ib0_2*_d__nab30_0__W0_1 + _d__Ib0_2__W0_1*_nab30_0
-    del _d__Ib33_2__W0_1
-    _d__adI42_2__W0_1 = -W0_0*_d__Ib33_1__W0_1 - _Ib0_1*_d__nab30_0__W0_1 - _d__Ib0_1__W0_1*_nab30_0
-    del _d__Ib33_1__W0_1
-    _d__nab42_0__W0_1 = -_d__adI42_0__W0_1*x91 - _d__adI42_1__W0_1*x92 - _d__adI42_2__W0_1*x93
-    _d__adI45_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 + _Ib26_1*_d__nab9_2__W0_1 - _Ib26_2*_d__nab9_1__W0_1
-    _d__adI45_1__W0_1 = W1_0*_d__Ib12_2__W0_1 + _Ib26_2*_d__nab9_0__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI45_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 - _Ib26_1*_d__nab9_0__W0_1
-    del _d__Ib12_1__W0_1
-    _d__nab45_0__W0_1 = -_d__adI45_0__W0_1*x91 - _d__adI45_1__W0_1*x92 - _d__adI45_2__W0_1*x93
-    _d__Ib49_1__W0_1 = I_12*_d__br48_2__W0_1
-    _d__Ib49_2__W0_1 = I_22*_d__br48_2__W0_1
-    _d__adI49_0__W0_1 = -W0_1*_d__Ib49_2__W0_1 + W0_2*_d__Ib49_1__W0_1 + _Ib0_1*_d__br48_2__W0_1 - _Ib49_2 - _br48_1*_d__Ib0_2__W0_1 + _br48_2*_d__Ib0_1__W0_1
-    del _Ib49_2
-    _d__adI49_1__W0_1 = W0_0*_d__Ib49_2__W0_1 + _br48_0*_d__Ib0_2__W0_1
-    del _d__Ib49_2__W0_1
-    _d__adI49_2__W0_1 = -W0_0*_d__Ib49_1__W0_1 - _br48_0*_d__Ib0_1__W0_1
-    del _d__Ib49_1__W0_1
-    _d__nab49_0__W0_1 = -_d__adI49_0__W0_1*x91 - _d__adI49_1__W0_1*x92 - _d__adI49_2__W0_1*x93
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 - _d__nab25_0__W0_1 + _d__nab33_0__W0_1 + _d__nab38_0__W0_1 - _d__nab42_0__W0_1*x66 + _d__nab45_0__W0_1*x66 + _d__nab49_0__W0_1*x66 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1, _d__nab25_0__W0_1, _d__nab33_0__W0_1, _d__nab38_0__W0_1, _d__nab42_0__W0_1, _d__nab45_0__W0_1, _d__nab49_0__W0_1
-    _d__adI60_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib60_2
-    del _Ib60_2
-    _d__adI60_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI60_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__nab60_0__W0_1 = -_d__adI60_0__W0_1*x91 - _d__adI60_1__W0_1*x92 - _d__adI60_2__W0_1*x93
-    x223 = -_d__nab60_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab60_0__W0_1
-    _d__adI0_0__W0_2 = x72
-    del x72
-    _d__adI0_1__W0_2 = x78
-    del x78
-    _d__adI0_2__W0_2 = x84
-    del x84
-    _d__br3_1__W0_2 = x88
-    del x88
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x92 - _d__adI0_1__W0_2*x94 - _d__adI0_2__W0_2*x95 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x93 - _d__adI0_1__W0_2*x95 - _d__adI0_2__W0_2*x96
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x91 - _d__adI0_1__W0_2*x92 - _d__adI0_2__W0_2*x93
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 + _d__Ib0_2__W0_2*_nab0_0
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 - _d__Ib0_1__W0_2*_nab0_0
-    del _d__Ib5_1__W0_2
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x91 - _d__adI5_1__W0_2*x92 - _d__adI5_2__W0_2*x93
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
-    _d__adI12_0__W0_2 = -W3_1*_d__Ib12_2__W0_2 + W3_2*_d__Ib12_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
-    _d__adI12_1__W0_2 = W3_0*_d__Ib12_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
-    del _Ib1_2
-    _d__adI12_2__W0_2 = -W3_0*_d__Ib12_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
-    del _Ib1_1
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x91 - _d__adI12_1__W0_2*x92 - _d__adI12_2__W0_2*x93
-    _d__Ib17_1__W0_2 = I_11*_d__br16_1__W0_2
-    _d__Ib17_2__W0_2 = I_12*_d__br16_1__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - _Ib0_2*_d__br16_1__W0_2 + _Ib17_1 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2
-    del _Ib17_1
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 + _br16_0*_d__Ib0_2__W0_2
-    del _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 - _br16_0*_d__Ib0_1__W0_2
-    del _d__Ib17_1__W0_2
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x91 - _d__adI17_1__W0_2*x92 - _d__adI17_2__W0_2*x93
-    _d__adI21_0__W0_2 = x104
-    del x104
-    _d__adI21_1__W0_2 = x110
-    del x110
-    _d__adI21_2__W0_2 = x116
-    del x116
-    _d__br23_1__W0_2 = x120
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x92 - _d__adI21_1__W0_2*x94 - _d__adI21_2__W0_2*x95 + (0.5)*_d__br23_1__W0_2
-    del _d__br23_1__W0_2
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x93 - _d__adI21_1__W0_2*x95 - _d__adI21_2__W0_2*x96
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x91 - _d__adI21_1__W0_2*x92 - _d__adI21_2__W0_2*x93
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2
-    _d__Ib25_1__W0_2 = I_01*_d__nab21_0__W0_2 + I_11*_d__nab21_1__W0_2 + I_12*_d__nab21_2__W0_2
-    _d__Ib25_2__W0_2 = I_02*_d__nab21_0__W0_2 + I_12*_d__nab21_1__W0_2 + I_22*_d__nab21_2__W0_2
-    _d__adI25_0__W0_2 = -W1_1*_d__Ib25_2__W0_2 + W1_2*_d__Ib25_1__W0_2 + _Ib26_1*_d__nab21_2__W0_2 - _Ib26_2*_d__nab21_1__W0_2
-    _d__adI25_1__W0_2 = W1_0*_d__Ib25_2__W0_2 + _Ib26_2*_d__nab21_0__W0_2
-    del _d__Ib25_2__W0_2
-    _d__adI25_2__W0_2 = -W1_0*_d__Ib25_1__W0_2 - _Ib26_1*_d__nab21_0__W0_2
-    del _d__Ib25_1__W0_2
-    _d__nab25_0__W0_2 = -_d__adI25_0__W0_2*x91 - _d__adI25_1__W0_2*x92 - _d__adI25_2__W0_2*x93
-    _d__adI30_0__W0_2 = x123
-    del x123
-    _d__adI30_1__W0_2 = x129
-    del x129
-    _d__adI30_2__W0_2 = x135
-    del x135
-    _d__br31_1__W0_2 = x139
-    _d__nab30_1__W0_2 = -_d__adI30_0__W0_2*x92 - _d__adI30_1__W0_2*x94 - _d__adI30_2__W0_2*x95 + (0.5)*_d__br31_1__W0_2
-    del _d__br31_1__W0_2
-    _d__nab30_2__W0_2 = -_d__adI30_0__W0_2*x93 - _d__adI30_1__W0_2*x95 - _d__adI30_2__W0_2*x96
-    _d__nab30_0__W0_2 = -_d__adI30_0__W0_2*x91 - _d__adI30_1__W0_2*x92 - _d__adI30_2__W0_2*x93
-    del _d__adI30_0__W0_2, _d__adI30_1__W0_2, _d__adI30_2__W0_2
-    _d__Ib33_1__W0_2 = I_01*_d__nab30_0__W0_2 + I_11*_d__nab30_1__W0_2 + I_12*_d__nab30_2__W0_2
-    _d__Ib33_2__W0_2 = I_02*_d__nab30_0__W0_2 + I_12*_d__nab30_1__W0_2 + I_22*_d__nab30_2__W0_2
-    _d__adI33_0__W0_2 = -W2_1*_d__Ib33_2__W0_2 + W2_2*_d__Ib33_1__W0_2 + _Ib21_1*_d__nab30_2__W0_2 - _Ib21_2*_d__nab30_1__W0_2
-    _d__adI33_1__W0_2 = W2_0*_d__Ib33_2__W0_2 + _Ib21_2*_d__nab30_0__W0_2
-    _d__adI33_2__W0_2 = -W2_0*_d__Ib33_1__W0_2 - _Ib21_1*_d__nab30_0__W0_2
-    _d__nab33_0__W0_2 = -_d__adI33_0__W0_2*x91 - _d__adI33_1__W0_2*x92 - _d__adI33_2__W0_2*x93
-    _d__adI38_0__W0_2 = _Ib38_1 - _br37_1*_d__Ib0_2__W0_2 + _br37_2*_d__Ib0_1__W0_2
-    del _Ib38_1
-    _d__adI38_1__W0_2 = _br37_0*_d__Ib0_2__W0_2
-    _d__adI38_2__W0_2 = -_br37_0*_d__Ib0_1__W0_2
-    _d__nab38_0__W0_2 = -_d__adI38_0__W0_2*x91 - _d__adI38_1__W0_2*x92 - _d__adI38_2__W0_2*x93
-    _d__adI42_0__W0_2 = -W0_1*_d__Ib33_2__W0_2 + W0_2*_d__Ib33_1__W0_2 + _Ib0_1*_d__nab30_2__W0_2 - _Ib0_2*_d__nab30_1__W0_2 + _Ib33_1 + _d__Ib0_1__W0_2*_nab30_2 - _d__Ib0_2__W0_2*_nab30_1
-    _d__adI42_1__W0_2 = W0_0*_d__Ib33_2__W0_2 + _Ib0_2*_d__nab30_0__W0_2 + _d__Ib0_2__W0_2*_nab30_0
-    del _d__Ib33_2__W0_2
-    _d__adI42_2__W0_2 = -W0_0*_d__Ib33_1__W0_2 - _Ib0_1*_d__nab30_0__W0_2 - _d__Ib0_1__W0_2*_nab30_0
-    del _d__Ib33_1__W0_2
-    _d__nab42_0__W0_2 = -_d__adI42_0__W0_2*x91 - _d__adI42_1__W0_2*x92 - _d__adI42_2__W0_2*x93
-    _d__adI45_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 + _Ib26_1*_d__nab9_2__W0_2 - _Ib26_2*_d__nab9_1__W0_2
-    _d__adI45_1__W0_2 = W1_0*_d__Ib12_2__W0_2 + _Ib26_2*_d__nab9_0__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI45_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 - _Ib26_1*_d__nab9_0__W0_2
-    del _d__Ib12_1__W0_2
-    _d__nab45_0__W0_2 = -_d__adI45_0__W0_2*x91 - _d__adI45_1__W0_2*x92 - _d__adI45_2__W0_2*x93
-    _d__Ib49_1__W0_2 = I_11*_d__br48_1__W0_2
-    _d__Ib49_2__W0_2 = I_12*_d__br48_1__W0_2
-    _d__adI49_0__W0_2 = -W0_1*_d__Ib49_2__W0_2 + W0_2*_d__Ib49_1__W0_2 - _Ib0_2*_d__br48_1__W0_2 + _Ib49_1 - _br48_1*_d__Ib0_2__W0_2 + _br48_2*_d__Ib0_1__W0_2
-    del _Ib49_1
-    _d__adI49_1__W0_2 = W0_0*_d__Ib49_2__W0_2 + _br48_0*_d__Ib0_2__W0_2
-    del _d__Ib49_2__W0_2
-    _d__adI49_2__W0_2 = -W0_0*_d__Ib49_1__W0_2 - _br48_0*_d__Ib0_1__W0_2
-    del _d__Ib49_1__W0_2
-    _d__nab49_0__W0_2 = -_d__adI49_0__W0_2*x91 - _d__adI49_1__W0_2*x92 - _d__adI49_2__W0_2*x93
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 - _d__nab25_0__W0_2 + _d__nab33_0__W0_2 + _d__nab38_0__W0_2 - _d__nab42_0__W0_2*x66 + _d__nab45_0__W0_2*x66 + _d__nab49_0__W0_2*x66 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2, _d__nab25_0__W0_2, _d__nab33_0__W0_2, _d__nab38_0__W0_2, _d__nab42_0__W0_2, _d__nab45_0__W0_2, _d__nab49_0__W0_2
-    _d__adI60_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib60_1
-    del _Ib60_1
-    _d__adI60_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI60_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__nab60_0__W0_2 = -_d__adI60_0__W0_2*x91 - _d__adI60_1__W0_2*x92 - _d__adI60_2__W0_2*x93
-    x224 = -_d__nab60_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab60_0__W0_2
-    _d__Ib60_1__W4_0 = I_01
-    _d__Ib60_2__W4_0 = I_02
-    _d__adI60_0__W4_0 = -W0_1*_d__Ib60_2__W4_0 + W0_2*_d__Ib60_1__W4_0
-    _d__adI60_1__W4_0 = W0_0*_d__Ib60_2__W4_0 + _Ib0_2
-    del _d__Ib60_2__W4_0
-    _d__adI60_2__W4_0 = -W0_0*_d__Ib60_1__W4_0 - _Ib0_1
-    del _d__Ib60_1__W4_0
-    _d__nab60_0__W4_0 = -_d__adI60_0__W4_0*x91 - _d__adI60_1__W4_0*x92 - _d__adI60_2__W4_0*x93
-    x225 = -_d__nab60_0__W4_0
-    del _d__nab60_0__W4_0
-    _d__Ib60_1__W4_1 = I_11
-    _d__Ib60_2__W4_1 = I_12
-    _d__adI60_0__W4_1 = -W0_1*_d__Ib60_2__W4_1 + W0_2*_d__Ib60_1__W4_1 - _Ib0_2
-    _d__adI60_1__W4_1 = W0_0*_d__Ib60_2__W4_1
-    del _d__Ib60_2__W4_1
-    _d__adI60_2__W4_1 = -W0_0*_d__Ib60_1__W4_1
-    del _d__Ib60_1__W4_1
-    _d__nab60_0__W4_1 = -_d__adI60_0__W4_1*x91 - _d__adI60_1__W4_1*x92 - _d__adI60_2__W4_1*x93
-    x226 = -_d__nab60_0__W4_1
-    del _d__nab60_0__W4_1
-    _d__Ib60_1__W4_2 = I_12
-    _d__Ib60_2__W4_2 = I_22
-    _d__adI60_0__W4_2 = -W0_1*_d__Ib60_2__W4_2 + W0_2*_d__Ib60_1__W4_2 + _Ib0_1
-    _d__adI60_1__W4_2 = W0_0*_d__Ib60_2__W4_2
-    del _d__Ib60_2__W4_2
-    _d__adI60_2__W4_2 = -W0_0*_d__Ib60_1__W4_2
-    del _d__Ib60_1__W4_2
-    _d__nab60_0__W4_2 = -_d__adI60_0__W4_2*x91 - _d__adI60_1__W4_2*x92 - _d__adI60_2__W4_2*x93
-    x227 = -_d__nab60_0__W4_2
-    del _d__nab60_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_0
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x92 - _d__adI5_1__W0_0*x94 - _d__adI5_2__W0_0*x95 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x92 - _d__adI12_1__W0_0*x94 - _d__adI12_2__W0_0*x95 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    del _br16_2, _d__br16_2__W0_0
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x92 - _d__adI17_1__W0_0*x94 - _d__adI17_2__W0_0*x95 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__br28_1__W0_0 = -W1_0*_d__nab21_2__W0_0 + W1_2*_d__nab21_0__W0_0
-    del _d__nab21_2__W0_0
-    _d__nab25_1__W0_0 = -_d__adI25_0__W0_0*x92 - _d__adI25_1__W0_0*x94 - _d__adI25_2__W0_0*x95 + (0.5)*_d__br28_1__W0_0
-    del _d__br28_1__W0_0
-    _d__br35_1__W0_0 = -W2_0*_d__nab30_2__W0_0 + W2_2*_d__nab30_0__W0_0
-    _d__nab33_1__W0_0 = -_d__adI33_0__W0_0*x92 - _d__adI33_1__W0_0*x94 - _d__adI33_2__W0_0*x95 + (0.5)*_d__br35_1__W0_0
-    del _d__br35_1__W0_0
-    _d__br40_1__W0_0 = _br37_2
-    del _br37_2
-    _d__nab38_1__W0_0 = -_d__adI38_0__W0_0*x92 - _d__adI38_1__W0_0*x94 - _d__adI38_2__W0_0*x95 + (0.5)*_d__br40_1__W0_0
-    del _d__br40_1__W0_0
-    _d__br43_1__W0_0 = -W0_0*_d__nab30_2__W0_0 + W0_2*_d__nab30_0__W0_0 - _nab30_2
-    del _d__nab30_2__W0_0
-    _d__nab42_1__W0_0 = -_d__adI42_0__W0_0*x92 - _d__adI42_1__W0_0*x94 - _d__adI42_2__W0_0*x95 + (0.5)*_d__br43_1__W0_0
-    del _d__br43_1__W0_0
-    _d__br46_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0
-    _d__nab45_1__W0_0 = -_d__adI45_0__W0_0*x92 - _d__adI45_1__W0_0*x94 - _d__adI45_2__W0_0*x95 + (0.5)*_d__br46_1__W0_0
-    del _d__br46_1__W0_0
-    _d__br51_1__W0_0 = W0_0*_d__br48_2__W0_0 + _br48_2
-    del _br48_2, _d__br48_2__W0_0
-    _d__nab49_1__W0_0 = -_d__adI49_0__W0_0*x92 - _d__adI49_1__W0_0*x94 - _d__adI49_2__W0_0*x95 + (0.5)*_d__br51_1__W0_0
-    del _d__br51_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 - _d__nab25_1__W0_0 + _d__nab33_1__W0_0 + _d__nab38_1__W0_0 - _d__nab42_1__W0_0*x66 + _d__nab45_1__W0_0*x66 + _d__nab49_1__W0_0*x66 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0, _d__nab25_1__W0_0, _d__nab33_1__W0_0, _d__nab38_1__W0_0, _d__nab42_1__W0_0, _d__nab45_1__W0_0, _d__nab49_1__W0_0
-    _d__br62_1__W0_0 = -W4_2
-    _d__nab60_1__W0_0 = -_d__adI60_0__W0_0*x92 - _d__adI60_1__W0_0*x94 - _d__adI60_2__W0_0*x95 + (0.5)*_d__br62_1__W0_0
-    del _d__br62_1__W0_0
-    x228 = -_d__nab60_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab60_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x92 - _d__adI5_1__W0_1*x94 - _d__adI5_2__W0_1*x95 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x92 - _d__adI12_1__W0_1*x94 - _d__adI12_2__W0_1*x95 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1
-    del _d__br16_2__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x92 - _d__adI17_1__W0_1*x94 - _d__adI17_2__W0_1*x95 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__br28_1__W0_1 = -W1_0*_d__nab21_2__W0_1 + W1_2*_d__nab21_0__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab25_1__W0_1 = -_d__adI25_0__W0_1*x92 - _d__adI25_1__W0_1*x94 - _d__adI25_2__W0_1*x95 + (0.5)*_d__br28_1__W0_1
-    del _d__br28_1__W0_1
-    _d__br35_1__W0_1 = -W2_0*_d__nab30_2__W0_1 + W2_2*_d__nab30_0__W0_1
-    _d__nab33_1__W0_1 = -_d__adI33_0__W0_1*x92 - _d__adI33_1__W0_1*x94 - _d__adI33_2__W0_1*x95 + (0.5)*_d__br35_1__W0_1
-    del _d__br35_1__W0_1
-    _d__nab38_1__W0_1 = -_d__adI38_0__W0_1*x92 - _d__adI38_1__W0_1*x94 - _d__adI38_2__W0_1*x95
-    _d__br43_1__W0_1 = -W0_0*_d__nab30_2__W0_1 + W0_2*_d__nab30_0__W0_1
-    del _d__nab30_2__W0_1
-    _d__nab42_1__W0_1 = -_d__adI42_0__W0_1*x92 - _d__adI42_1__W0_1*x94 - _d__adI42_2__W0_1*x95 + (0.5)*_d__br43_1__W0_1
-    del _d__br43_1__W0_1
-    _d__br46_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1
-    _d__nab45_1__W0_1 = -_d__adI45_0__W0_1*x92 - _d__adI45_1__W0_1*x94 - _d__adI45_2__W0_1*x95 + (0.5)*_d__br46_1__W0_1
-    del _d__br46_1__W0_1
-    _d__br51_1__W0_1 = W0_0*_d__br48_2__W0_1
-    del _d__br48_2__W0_1
-    _d__nab49_1__W0_1 = -_d__adI49_0__W0_1*x92 - _d__adI49_1__W0_1*x94 - _d__adI49_2__W0_1*x95 + (0.5)*_d__br51_1__W0_1
-    del _d__br51_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 - _d__nab25_1__W0_1 + _d__nab33_1__W0_1 + _d__nab38_1__W0_1 - _d__nab42_1__W0_1*x66 + _d__nab45_1__W0_1*x66 + _d__nab49_1__W0_1*x66 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1, _d__nab25_1__W0_1, _d__nab33_1__W0_1, _d__nab38_1__W0_1, _d__nab42_1__W0_1, _d__nab45_1__W0_1, _d__nab49_1__W0_1
-    _d__nab60_1__W0_1 = -_d__adI60_0__W0_1*x92 - _d__adI60_1__W0_1*x94 - _d__adI60_2__W0_1*x95
-    x229 = -_d__nab60_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab60_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    del _d__nab0_2__W0_2
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x92 - _d__adI5_1__W0_2*x94 - _d__adI5_2__W0_2*x95 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x92 - _d__adI12_1__W0_2*x94 - _d__adI12_2__W0_2*x95 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -_br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x92 - _d__adI17_1__W0_2*x94 - _d__adI17_2__W0_2*x95 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__br28_1__W0_2 = -W1_0*_d__nab21_2__W0_2 + W1_2*_d__nab21_0__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab25_1__W0_2 = -_d__adI25_0__W0_2*x92 - _d__adI25_1__W0_2*x94 - _d__adI25_2__W0_2*x95 + (0.5)*_d__br28_1__W0_2
-    del _d__br28_1__W0_2
-    _d__br35_1__W0_2 = -W2_0*_d__nab30_2__W0_2 + W2_2*_d__nab30_0__W0_2
-    _d__nab33_1__W0_2 = -_d__adI33_0__W0_2*x92 - _d__adI33_1__W0_2*x94 - _d__adI33_2__W0_2*x95 + (0.5)*_d__br35_1__W0_2
-    del _d__br35_1__W0_2
-    _d__br40_1__W0_2 = -_br37_0
-    _d__nab38_1__W0_2 = -_d__adI38_0__W0_2*x92 - _d__adI38_1__W0_2*x94 - _d__adI38_2__W0_2*x95 + (0.5)*_d__br40_1__W0_2
-    del _d__br40_1__W0_2
-    _d__br43_1__W0_2 = -W0_0*_d__nab30_2__W0_2 + W0_2*_d__nab30_0__W0_2 + _nab30_0
-    del _d__nab30_2__W0_2
-    _d__nab42_1__W0_2 = -_d__adI42_0__W0_2*x92 - _d__adI42_1__W0_2*x94 - _d__adI42_2__W0_2*x95 + (0.5)*_d__br43_1__W0_2
-    del _d__br43_1__W0_2
-    _d__br46_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2
-    _d__nab45_1__W0_2 = -_d__adI45_0__W0_2*x92 - _d__adI45_1__W0_2*x94 - _d__adI45_2__W0_2*x95 + (0.5)*_d__br46_1__W0_2
-    del _d__br46_1__W0_2
-    _d__br51_1__W0_2 = -_br48_0
-    _d__nab49_1__W0_2 = -_d__adI49_0__W0_2*x92 - _d__adI49_1__W0_2*x94 - _d__adI49_2__W0_2*x95 + (0.5)*_d__br51_1__W0_2
-    del _d__br51_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 - _d__nab25_1__W0_2 + _d__nab33_1__W0_2 + _d__nab38_1__W0_2 - _d__nab42_1__W0_2*x66 + _d__nab45_1__W0_2*x66 + _d__nab49_1__W0_2*x66 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2, _d__nab25_1__W0_2, _d__nab33_1__W0_2, _d__nab38_1__W0_2, _d__nab42_1__W0_2, _d__nab45_1__W0_2, _d__nab49_1__W0_2
-    _d__br62_1__W0_2 = W4_0
-    _d__nab60_1__W0_2 = -_d__adI60_0__W0_2*x92 - _d__adI60_1__W0_2*x94 - _d__adI60_2__W0_2*x95 + (0.5)*_d__br62_1__W0_2
-    del _d__br62_1__W0_2
-    x230 = -_d__nab60_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab60_1__W0_2
-    _d__br62_1__W4_0 = W0_2
-    _d__nab60_1__W4_0 = -_d__adI60_0__W4_0*x92 - _d__adI60_1__W4_0*x94 - _d__adI60_2__W4_0*x95 + (0.5)*_d__br62_1__W4_0
-    del _d__br62_1__W4_0
-    x231 = -_d__nab60_1__W4_0
-    del _d__nab60_1__W4_0
-    _d__nab60_1__W4_1 = -_d__adI60_0__W4_1*x92 - _d__adI60_1__W4_1*x94 - _d__adI60_2__W4_1*x95
-    x232 = -_d__nab60_1__W4_1
-    del _d__nab60_1__W4_1
-    _d__br62_1__W4_2 = x90
-    _d__nab60_1__W4_2 = -_d__adI60_0__W4_2*x92 - _d__adI60_1__W4_2*x94 - _d__adI60_2__W4_2*x95 + (0.5)*_d__br62_1__W4_2
-    del _d__br62_1__W4_2
-    x233 = -_d__nab60_1__W4_2
-    del _d__nab60_1__W4_2
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_0, _d__nab0_0__W0_0
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x93 - _d__adI5_1__W0_0*x95 - _d__adI5_2__W0_0*x96 + (0.5)*_d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x93 - _d__adI12_1__W0_0*x95 - _d__adI12_2__W0_0*x96 + (0.5)*_d__br14_2__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    del _br16_1, _d__br16_1__W0_0
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x93 - _d__adI17_1__W0_0*x95 - _d__adI17_2__W0_0*x96 + (0.5)*_d__br19_2__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__br19_2__W0_0
-    _d__br28_2__W0_0 = W1_0*_d__nab21_1__W0_0 - W1_1*_d__nab21_0__W0_0
-    del _d__nab21_1__W0_0, _d__nab21_0__W0_0
-    _d__nab25_2__W0_0 = -_d__adI25_0__W0_0*x93 - _d__adI25_1__W0_0*x95 - _d__adI25_2__W0_0*x96 + (0.5)*_d__br28_2__W0_0
-    del _d__adI25_0__W0_0, _d__adI25_1__W0_0, _d__adI25_2__W0_0, _d__br28_2__W0_0
-    _d__br35_2__W0_0 = W2_0*_d__nab30_1__W0_0 - W2_1*_d__nab30_0__W0_0
-    _d__nab33_2__W0_0 = -_d__adI33_0__W0_0*x93 - _d__adI33_1__W0_0*x95 - _d__adI33_2__W0_0*x96 + (0.5)*_d__br35_2__W0_0
-    del _d__adI33_0__W0_0, _d__adI33_1__W0_0, _d__adI33_2__W0_0, _d__br35_2__W0_0
-    _d__br40_2__W0_0 = -_br37_1
-    del _br37_1
-    _d__nab38_2__W0_0 = -_d__adI38_0__W0_0*x93 - _d__adI38_1__W0_0*x95 - _d__adI38_2__W0_0*x96 + (0.5)*_d__br40_2__W0_0
-    del _d__adI38_0__W0_0, _d__adI38_1__W0_0, _d__adI38_2__W0_0, _d__br40_2__W0_0
-    _d__br43_2__W0_0 = W0_0*_d__nab30_1__W0_0 - W0_1*_d__nab30_0__W0_0 + _nab30_1
-    del _d__nab30_1__W0_0, _d__nab30_0__W0_0
-    _d__nab42_2__W0_0 = -_d__adI42_0__W0_0*x93 - _d__adI42_1__W0_0*x95 - _d__adI42_2__W0_0*x96 + (0.5)*_d__br43_2__W0_0
-    del _d__adI42_0__W0_0, _d__adI42_1__W0_0, _d__adI42_2__W0_0, _d__br43_2__W0_0
-    _d__br46_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
-    _d__nab45_2__W0_0 = -_d__adI45_0__W0_0*x93 - _d__adI45_1__W0_0*x95 - _d__adI45_2__W0_0*x96 + (0.5)*_d__br46_2__W0_0
-    del _d__adI45_0__W0_0, _d__adI45_1__W0_0, _d__adI45_2__W0_0, _d__br46_2__W0_0
-    _d__br51_2__W0_0 = -W0_0*_d__br48_1__W0_0 - _br48_1
-    del _br48_1, _d__br48_1__W0_0
-    _d__nab49_2__W0_0 = -_d__adI49_0__W0_0*x93 - _d__adI49_1__W0_0*x95 - _d__adI49_2__W0_0*x96 + (0.5)*_d__br51_2__W0_0
-    del _d__adI49_0__W0_0, _d__adI49_1__W0_0, _d__adI49_2__W0_0, _d__br51_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 - _d__nab25_2__W0_0 + _d__nab33_2__W0_0 + _d__nab38_2__W0_0 - _d__nab42_2__W0_0*x66 + _d__nab45_2__W0_0*x66 + _d__nab49_2__W0_0*x66 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0, _d__nab25_2__W0_0, _d__nab33_2__W0_0, _d__nab38_2__W0_0, _d__nab42_2__W0_0, _d__nab45_2__W0_0, _d__nab49_2__W0_0
-    _d__br62_2__W0_0 = W4_1
-    _d__nab60_2__W0_0 = -_d__adI60_0__W0_0*x93 - _d__adI60_1__W0_0*x95 - _d__adI60_2__W0_0*x96 + (0.5)*_d__br62_2__W0_0
-    del _d__adI60_0__W0_0, _d__adI60_1__W0_0, _d__adI60_2__W0_0, _d__br62_2__W0_0
-    x234 = -_d__nab60_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab60_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_1, _d__nab0_0__W0_1
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x93 - _d__adI5_1__W0_1*x95 - _d__adI5_2__W0_1*x96 + (0.5)*_d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x93 - _d__adI12_1__W0_1*x95 - _d__adI12_2__W0_1*x96 + (0.5)*_d__br14_2__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__br14_2__W0_1
-    _d__br19_2__W0_1 = _br16_0
-    del _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x93 - _d__adI17_1__W0_1*x95 - _d__adI17_2__W0_1*x96 + (0.5)*_d__br19_2__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__br19_2__W0_1
-    _d__br28_2__W0_1 = W1_0*_d__nab21_1__W0_1 - W1_1*_d__nab21_0__W0_1
-    del _d__nab21_1__W0_1, _d__nab21_0__W0_1
-    _d__nab25_2__W0_1 = -_d__adI25_0__W0_1*x93 - _d__adI25_1__W0_1*x95 - _d__adI25_2__W0_1*x96 + (0.5)*_d__br28_2__W0_1
-    del _d__adI25_0__W0_1, _d__adI25_1__W0_1, _d__adI25_2__W0_1, _d__br28_2__W0_1
-    _d__br35_2__W0_1 = W2_0*_d__nab30_1__W0_1 - W2_1*_d__nab30_0__W0_1
-    _d__nab33_2__W0_1 = -_d__adI33_0__W0_1*x93 - _d__adI33_1__W0_1*x95 - _d__adI33_2__W0_1*x96 + (0.5)*_d__br35_2__W0_1
-    del _d__adI33_0__W0_1, _d__adI33_1__W0_1, _d__adI33_2__W0_1, _d__br35_2__W0_1
-    _d__br40_2__W0_1 = _br37_0
-    del _br37_0
-    _d__nab38_2__W0_1 = -_d__adI38_0__W0_1*x93 - _d__adI38_1__W0_1*x95 - _d__adI38_2__W0_1*x96 + (0.5)*_d__br40_2__W0_1
-    del _d__adI38_0__W0_1, _d__adI38_1__W0_1, _d__adI38_2__W0_1, _d__br40_2__W0_1
-    _d__br43_2__W0_1 = W0_0*_d__nab30_1__W0_1 - W0_1*_d__nab30_0__W0_1 - _nab30_0
-    del _d__nab30_1__W0_1, _d__nab30_0__W0_1
-    _d__nab42_2__W0_1 = -_d__adI42_0__W0_1*x93 - _d__adI42_1__W0_1*x95 - _d__adI42_2__W0_1*x96 + (0.5)*_d__br43_2__W0_1
-    del _d__adI42_0__W0_1, _d__adI42_1__W0_1, _d__adI42_2__W0_1, _d__br43_2__W0_1
-    _d__br46_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
-    _d__nab45_2__W0_1 = -_d__adI45_0__W0_1*x93 - _d__adI45_1__W0_1*x95 - _d__adI45_2__W0_1*x96 + (0.5)*_d__br46_2__W0_1
-    del _d__adI45_0__W0_1, _d__adI45_1__W0_1, _d__adI45_2__W0_1, _d__br46_2__W0_1
-    _d__br51_2__W0_1 = _br48_0
-    del _br48_0
-    _d__nab49_2__W0_1 = -_d__adI49_0__W0_1*x93 - _d__adI49_1__W0_1*x95 - _d__adI49_2__W0_1*x96 + (0.5)*_d__br51_2__W0_1
-    del _d__adI49_0__W0_1, _d__adI49_1__W0_1, _d__adI49_2__W0_1, _d__br51_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 - _d__nab25_2__W0_1 + _d__nab33_2__W0_1 + _d__nab38_2__W0_1 - _d__nab42_2__W0_1*x66 + _d__nab45_2__W0_1*x66 + _d__nab49_2__W0_1*x66 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1, _d__nab25_2__W0_1, _d__nab33_2__W0_1, _d__nab38_2__W0_1, _d__nab42_2__W0_1, _d__nab45_2__W0_1, _d__nab49_2__W0_1
-    _d__br62_2__W0_1 = -W4_0
-    _d__nab60_2__W0_1 = -_d__adI60_0__W0_1*x93 - _d__adI60_1__W0_1*x95 - _d__adI60_2__W0_1*x96 + (0.5)*_d__br62_2__W0_1
-    del _d__adI60_0__W0_1, _d__adI60_1__W0_1, _d__adI60_2__W0_1, _d__br62_2__W0_1
-    x235 = -_d__nab60_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab60_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x93 - _d__adI5_1__W0_2*x95 - _d__adI5_2__W0_2*x96 + (0.5)*_d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x93 - _d__adI12_1__W0_2*x95 - _d__adI12_2__W0_2*x96 + (0.5)*_d__br14_2__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2
-    del _d__br16_1__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x93 - _d__adI17_1__W0_2*x95 - _d__adI17_2__W0_2*x96 + (0.5)*_d__br19_2__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__br19_2__W0_2
-    _d__br28_2__W0_2 = W1_0*_d__nab21_1__W0_2 - W1_1*_d__nab21_0__W0_2
-    del _d__nab21_1__W0_2, _d__nab21_0__W0_2
-    _d__nab25_2__W0_2 = -_d__adI25_0__W0_2*x93 - _d__adI25_1__W0_2*x95 - _d__adI25_2__W0_2*x96 + (0.5)*_d__br28_2__W0_2
-    del _d__adI25_0__W0_2, _d__adI25_1__W0_2, _d__adI25_2__W0_2, _d__br28_2__W0_2
-    _d__br35_2__W0_2 = W2_0*_d__nab30_1__W0_2 - W2_1*_d__nab30_0__W0_2
-    _d__nab33_2__W0_2 = -_d__adI33_0__W0_2*x93 - _d__adI33_1__W0_2*x95 - _d__adI33_2__W0_2*x96 + (0.5)*_d__br35_2__W0_2
-    del _d__adI33_0__W0_2, _d__adI33_1__W0_2, _d__adI33_2__W0_2, _d__br35_2__W0_2
-    _d__nab38_2__W0_2 = -_d__adI38_0__W0_2*x93 - _d__adI38_1__W0_2*x95 - _d__adI38_2__W0_2*x96
-    del _d__adI38_0__W0_2, _d__adI38_1__W0_2, _d__adI38_2__W0_2
-    _d__br43_2__W0_2 = W0_0*_d__nab30_1__W0_2 - W0_1*_d__nab30_0__W0_2
-    del _d__nab30_1__W0_2, _d__nab30_0__W0_2
-    _d__nab42_2__W0_2 = -_d__adI42_0__W0_2*x93 - _d__adI42_1__W0_2*x95 - _d__adI42_2__W0_2*x96 + (0.5)*_d__br43_2__W0_2
-    del _d__adI42_0__W0_2, _d__adI42_1__W0_2, _d__adI42_2__W0_2, _d__br43_2__W0_2
-    _d__br46_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
-    _d__nab45_2__W0_2 = -_d__adI45_0__W0_2*x93 - _d__adI45_1__W0_2*x95 - _d__adI45_2__W0_2*x96 + (0.5)*_d__br46_2__W0_2
-    del _d__adI45_0__W0_2, _d__adI45_1__W0_2, _d__adI45_2__W0_2, _d__br46_2__W0_2
-    _d__br51_2__W0_2 = -W0_0*_d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__nab49_2__W0_2 = -_d__adI49_0__W0_2*x93 - _d__adI49_1__W0_2*x95 - _d__adI49_2__W0_2*x96 + (0.5)*_d__br51_2__W0_2
-    del _d__adI49_0__W0_2, _d__adI49_1__W0_2, _d__adI49_2__W0_2, _d__br51_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 - _d__nab25_2__W0_2 + _d__nab33_2__W0_2 + _d__nab38_2__W0_2 - _d__nab42_2__W0_2*x66 + _d__nab45_2__W0_2*x66 + _d__nab49_2__W0_2*x66 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2, _d__nab25_2__W0_2, _d__nab33_2__W0_2, _d__nab38_2__W0_2, _d__nab42_2__W0_2, _d__nab45_2__W0_2, _d__nab49_2__W0_2
-    _d__nab60_2__W0_2 = -_d__adI60_0__W0_2*x93 - _d__adI60_1__W0_2*x95 - _d__adI60_2__W0_2*x96
-    del _d__adI60_0__W0_2, _d__adI60_1__W0_2, _d__adI60_2__W0_2
-    x236 = -_d__nab60_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab60_2__W0_2
-    _d__br62_2__W4_0 = x101
-    del x101
-    _d__nab60_2__W4_0 = -_d__adI60_0__W4_0*x93 - _d__adI60_1__W4_0*x95 - _d__adI60_2__W4_0*x96 + (0.5)*_d__br62_2__W4_0
-    del _d__adI60_0__W4_0, _d__adI60_1__W4_0, _d__adI60_2__W4_0, _d__br62_2__W4_0
-    x237 = -_d__nab60_2__W4_0
-    del _d__nab60_2__W4_0
-    _d__br62_2__W4_1 = W0_0
-    _d__nab60_2__W4_1 = -_d__adI60_0__W4_1*x93 - _d__adI60_1__W4_1*x95 - _d__adI60_2__W4_1*x96 + (0.5)*_d__br62_2__W4_1
-    del _d__adI60_0__W4_1, _d__adI60_1__W4_1, _d__adI60_2__W4_1, _d__br62_2__W4_1
-    x238 = -_d__nab60_2__W4_1
-    del _d__nab60_2__W4_1
-    _d__nab60_2__W4_2 = -_d__adI60_0__W4_2*x93 - _d__adI60_1__W4_2*x95 - _d__adI60_2__W4_2*x96
-    del _d__adI60_0__W4_2, _d__adI60_1__W4_2, _d__adI60_2__W4_2
-    x239 = -_d__nab60_2__W4_2
-    del _d__nab60_2__W4_2
-    _d__adI0_0__W3_0 = x73
-    del x73
-    _d__adI0_0__W3_1 = x74
-    del x74
-    _d__adI0_0__W3_2 = x75
-    del x75
-    _d__adI0_1__W3_0 = x79
-    del x79
-    _d__adI0_1__W3_1 = x80
-    del x80
-    _d__adI0_1__W3_2 = x81
-    del x81
-    _d__adI0_2__W3_0 = x85
-    del x85
-    _d__adI0_2__W3_1 = x86
-    del x86
-    _d__adI0_2__W3_2 = x87
-    del x87
-    _d__br3_1__W3_0 = x89
-    _d__br3_1__W3_2 = W0_0
-    _d__br3_2__W3_0 = W0_1
-    _d__br3_2__W3_1 = x90
-    _d__nab0_0__W3_0 = -_d__adI0_0__W3_0*x91 - _d__adI0_1__W3_0*x92 - _d__adI0_2__W3_0*x93
-    _d__nab0_0__W3_1 = -_d__adI0_0__W3_1*x91 - _d__adI0_1__W3_1*x92 - _d__adI0_2__W3_1*x93
-    _d__nab0_0__W3_2 = -_d__adI0_0__W3_2*x91 - _d__adI0_1__W3_2*x92 - _d__adI0_2__W3_2*x93
-    _d__nab0_1__W3_0 = -_d__adI0_0__W3_0*x92 - _d__adI0_1__W3_0*x94 - _d__adI0_2__W3_0*x95 + (0.5)*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__nab0_1__W3_1 = -_d__adI0_0__W3_1*x92 - _d__adI0_1__W3_1*x94 - _d__adI0_2__W3_1*x95
-    _d__nab0_1__W3_2 = -_d__adI0_0__W3_2*x92 - _d__adI0_1__W3_2*x94 - _d__adI0_2__W3_2*x95 + (0.5)*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__nab0_2__W3_0 = -_d__adI0_0__W3_0*x93 - _d__adI0_1__W3_0*x95 - _d__adI0_2__W3_0*x96 + (0.5)*_d__br3_2__W3_0
-    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0, _d__br3_2__W3_0
-    _d__nab0_2__W3_1 = -_d__adI0_0__W3_1*x93 - _d__adI0_1__W3_1*x95 - _d__adI0_2__W3_1*x96 + (0.5)*_d__br3_2__W3_1
-    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1, _d__br3_2__W3_1
-    _d__nab0_2__W3_2 = -_d__adI0_0__W3_2*x93 - _d__adI0_1__W3_2*x95 - _d__adI0_2__W3_2*x96
+    _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
+    _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
+    _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
+    _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
+    x44 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x24
+    x45 = (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
+    _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    _d__Ib5_1__W3_0 = I_01*_d__nab0_0__W3_0 + I_11*_d__nab0_1__W3_0 + I_12*_d__nab0_2__W3_0
-    _d__Ib5_1__W3_1 = I_01*_d__nab0_0__W3_1 + I_11*_d__nab0_1__W3_1 + I_12*_d__nab0_2__W3_1
-    _d__Ib5_1__W3_2 = I_01*_d__nab0_0__W3_2 + I_11*_d__nab0_1__W3_2 + I_12*_d__nab0_2__W3_2
-    _d__Ib5_2__W3_0 = I_02*_d__nab0_0__W3_0 + I_12*_d__nab0_1__W3_0 + I_22*_d__nab0_2__W3_0
-    _d__Ib5_2__W3_1 = I_02*_d__nab0_0__W3_1 + I_12*_d__nab0_1__W3_1 + I_22*_d__nab0_2__W3_1
-    _d__Ib5_2__W3_2 = I_02*_d__nab0_0__W3_2 + I_12*_d__nab0_1__W3_2 + I_22*_d__nab0_2__W3_2
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + _Ib0_1*_d__nab0_2__W3_0 - _Ib0_2*_d__nab0_1__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + _Ib0_1*_d__nab0_2__W3_1 - _Ib0_2*_d__nab0_1__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + _Ib0_1*_d__nab0_2__W3_2 - _Ib0_2*_d__nab0_1__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*_d__nab0_0__W3_0
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*_d__nab0_0__W3_1
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*_d__nab0_0__W3_2
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*_d__nab0_0__W3_0
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*_d__nab0_0__W3_1
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*_d__nab0_0__W3_2
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*_d__nab0_2__W3_0 + W0_2*_d__nab0_0__W3_0
-    del _d__nab0_2__W3_0
-    _d__br7_1__W3_1 = -W0_0*_d__nab0_2__W3_1 + W0_2*_d__nab0_0__W3_1
-    del _d__nab0_2__W3_1
-    _d__br7_1__W3_2 = -W0_0*_d__nab0_2__W3_2 + W0_2*_d__nab0_0__W3_2
-    del _d__nab0_2__W3_2
-    _d__br7_2__W3_0 = W0_0*_d__nab0_1__W3_0 - W0_1*_d__nab0_0__W3_0
-    del _d__nab0_0__W3_0, _d__nab0_1__W3_0
-    _d__br7_2__W3_1 = W0_0*_d__nab0_1__W3_1 - W0_1*_d__nab0_0__W3_1
-    del _d__nab0_0__W3_1, _d__nab0_1__W3_1
-    _d__br7_2__W3_2 = W0_0*_d__nab0_1__W3_2 - W0_1*_d__nab0_0__W3_2
-    del _d__nab0_0__W3_2, _d__nab0_1__W3_2
-    _d__nab5_0__W3_0 = -_d__adI5_0__W3_0*x91 - _d__adI5_1__W3_0*x92 - _d__adI5_2__W3_0*x93
-    _d__nab5_0__W3_1 = -_d__adI5_0__W3_1*x91 - _d__adI5_1__W3_1*x92 - _d__adI5_2__W3_1*x93
-    _d__nab5_0__W3_2 = -_d__adI5_0__W3_2*x91 - _d__adI5_1__W3_2*x92 - _d__adI5_2__W3_2*x93
-    _d__nab5_1__W3_0 = -_d__adI5_0__W3_0*x92 - _d__adI5_1__W3_0*x94 - _d__adI5_2__W3_0*x95 + (0.5)*_d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__nab5_1__W3_1 = -_d__adI5_0__W3_1*x92 - _d__adI5_1__W3_1*x94 - _d__adI5_2__W3_1*x95 + (0.5)*_d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__nab5_1__W3_2 = -_d__adI5_0__W3_2*x92 - _d__adI5_1__W3_2*x94 - _d__adI5_2__W3_2*x95 + (0.5)*_d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__nab5_2__W3_0 = -_d__adI5_0__W3_0*x93 - _d__adI5_1__W3_0*x95 - _d__adI5_2__W3_0*x96 + (0.5)*_d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__nab5_2__W3_1 = -_d__adI5_0__W3_1*x93 - _d__adI5_1__W3_1*x95 - _d__adI5_2__W3_1*x96 + (0.5)*_d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__nab5_2__W3_2 = -_d__adI5_0__W3_2*x93 - _d__adI5_1__W3_2*x95 - _d__adI5_2__W3_2*x96 + (0.5)*_d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI12_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
-    _d__adI12_0__W3_1 = -_Ib12_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
-    _d__adI12_0__W3_2 = _Ib12_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
-    _d__adI12_1__W3_0 = _Ib12_2 + _d__Ib1_2__W3_0*_nab9_0
-    del _d__Ib1_2__W3_0
-    _d__adI12_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
-    del _d__Ib1_2__W3_1
-    _d__adI12_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
-    del _d__Ib1_2__W3_2
-    _d__adI12_2__W3_0 = -_Ib12_1 - _d__Ib1_1__W3_0*_nab9_0
-    del _d__Ib1_1__W3_0
-    _d__adI12_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
-    del _d__Ib1_1__W3_1
-    _d__adI12_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
-    del _d__Ib1_1__W3_2
-    _d__br14_1__W3_0 = x99
-    _d__br14_1__W3_2 = _nab9_0
-    _d__br14_2__W3_0 = _nab9_1
-    _d__br14_2__W3_1 = x100
-    _d__nab12_0__W3_0 = -_d__adI12_0__W3_0*x91 - _d__adI12_1__W3_0*x92 - _d__adI12_2__W3_0*x93
-    _d__nab12_0__W3_1 = -_d__adI12_0__W3_1*x91 - _d__adI12_1__W3_1*x92 - _d__adI12_2__W3_1*x93
-    _d__nab12_0__W3_2 = -_d__adI12_0__W3_2*x91 - _d__adI12_1__W3_2*x92 - _d__adI12_2__W3_2*x93
-    _d__nab12_1__W3_0 = -_d__adI12_0__W3_0*x92 - _d__adI12_1__W3_0*x94 - _d__adI12_2__W3_0*x95 + (0.5)*_d__br14_1__W3_0
-    del _d__br14_1__W3_0
-    _d__nab12_1__W3_1 = -_d__adI12_0__W3_1*x92 - _d__adI12_1__W3_1*x94 - _d__adI12_2__W3_1*x95
-    _d__nab12_1__W3_2 = -_d__adI12_0__W3_2*x92 - _d__adI12_1__W3_2*x94 - _d__adI12_2__W3_2*x95 + (0.5)*_d__br14_1__W3_2
-    del _d__br14_1__W3_2
-    _d__nab12_2__W3_0 = -_d__adI12_0__W3_0*x93 - _d__adI12_1__W3_0*x95 - _d__adI12_2__W3_0*x96 + (0.5)*_d__br14_2__W3_0
-    del _d__adI12_0__W3_0, _d__adI12_1__W3_0, _d__adI12_2__W3_0, _d__br14_2__W3_0
-    _d__nab12_2__W3_1 = -_d__adI12_0__W3_1*x93 - _d__adI12_1__W3_1*x95 - _d__adI12_2__W3_1*x96 + (0.5)*_d__br14_2__W3_1
-    del _d__adI12_0__W3_1, _d__adI12_1__W3_1, _d__adI12_2__W3_1, _d__br14_2__W3_1
-    _d__nab12_2__W3_2 = -_d__adI12_0__W3_2*x93 - _d__adI12_1__W3_2*x95 - _d__adI12_2__W3_2*x96
-    del _d__adI12_0__W3_2, _d__adI12_1__W3_2, _d__adI12_2__W3_2
-    _d__Ib17_1__W3_0 = I_11*_d__br16_1__W3_0 + I_12*_d__br16_2__W3_0
-    _d__Ib17_1__W3_1 = I_12*_d__br16_2__W3_1
-    _d__Ib17_1__W3_2 = I_11*_d__br16_1__W3_2
-    _d__Ib17_2__W3_0 = I_12*_d__br16_1__W3_0 + I_22*_d__br16_2__W3_0
-    _d__Ib17_2__W3_1 = I_22*_d__br16_2__W3_1
-    _d__Ib17_2__W3_2 = I_12*_d__br16_1__W3_2
-    _d__adI17_0__W3_0 = -W0_1*_d__Ib17_2__W3_0 + W0_2*_d__Ib17_1__W3_0 + _Ib0_1*_d__br16_2__W3_0 - _Ib0_2*_d__br16_1__W3_0
-    _d__adI17_0__W3_1 = -W0_1*_d__Ib17_2__W3_1 + W0_2*_d__Ib17_1__W3_1 + _Ib0_1*_d__br16_2__W3_1
-    _d__adI17_0__W3_2 = -W0_1*_d__Ib17_2__W3_2 + W0_2*_d__Ib17_1__W3_2 - _Ib0_2*_d__br16_1__W3_2
-    _d__adI17_1__W3_0 = W0_0*_d__Ib17_2__W3_0
-    del _d__Ib17_2__W3_0
-    _d__adI17_1__W3_1 = W0_0*_d__Ib17_2__W3_1
-    del _d__Ib17_2__W3_1
-    _d__adI17_1__W3_2 = W0_0*_d__Ib17_2__W3_2
-    del _d__Ib17_2__W3_2
-    _d__adI17_2__W3_0 = -W0_0*_d__Ib17_1__W3_0
-    del _d__Ib17_1__W3_0
-    _d__adI17_2__W3_1 = -W0_0*_d__Ib17_1__W3_1
-    del _d__Ib17_1__W3_1
-    _d__adI17_2__W3_2 = -W0_0*_d__Ib17_1__W3_2
-    del _d__Ib17_1__W3_2
-    _d__br19_1__W3_0 = W0_0*_d__br16_2__W3_0
-    del _d__br16_2__W3_0
-    _d__br19_1__W3_1 = W0_0*_d__br16_2__W3_1
-    del _d__br16_2__W3_1
-    _d__br19_2__W3_0 = -W0_0*_d__br16_1__W3_0
-    del _d__br16_1__W3_0
-    _d__br19_2__W3_2 = -W0_0*_d__br16_1__W3_2
-    del _d__br16_1__W3_2
-    _d__nab17_0__W3_0 = -_d__adI17_0__W3_0*x91 - _d__adI17_1__W3_0*x92 - _d__adI17_2__W3_0*x93
-    _d__nab17_0__W3_1 = -_d__adI17_0__W3_1*x91 - _d__adI17_1__W3_1*x92 - _d__adI17_2__W3_1*x93
-    _d__nab17_0__W3_2 = -_d__adI17_0__W3_2*x91 - _d__adI17_1__W3_2*x92 - _d__adI17_2__W3_2*x93
-    _d__nab17_1__W3_0 = -_d__adI17_0__W3_0*x92 - _d__adI17_1__W3_0*x94 - _d__adI17_2__W3_0*x95 + (0.5)*_d__br19_1__W3_0
-    del _d__br19_1__W3_0
-    _d__nab17_1__W3_1 = -_d__adI17_0__W3_1*x92 - _d__adI17_1__W3_1*x94 - _d__adI17_2__W3_1*x95 + (0.5)*_d__br19_1__W3_1
-    del _d__br19_1__W3_1
-    _d__nab17_1__W3_2 = -_d__adI17_0__W3_2*x92 - _d__adI17_1__W3_2*x94 - _d__adI17_2__W3_2*x95
-    _d__nab17_2__W3_0 = -_d__adI17_0__W3_0*x93 - _d__adI17_1__W3_0*x95 - _d__adI17_2__W3_0*x96 + (0.5)*_d__br19_2__W3_0
-    del _d__adI17_0__W3_0, _d__adI17_1__W3_0, _d__adI17_2__W3_0, _d__br19_2__W3_0
-    _d__nab17_2__W3_1 = -_d__adI17_0__W3_1*x93 - _d__adI17_1__W3_1*x95 - _d__adI17_2__W3_1*x96
-    del _d__adI17_0__W3_1, _d__adI17_1__W3_1, _d__adI17_2__W3_1
-    _d__nab17_2__W3_2 = -_d__adI17_0__W3_2*x93 - _d__adI17_1__W3_2*x95 - _d__adI17_2__W3_2*x96 + (0.5)*_d__br19_2__W3_2
-    del _d__adI17_0__W3_2, _d__adI17_1__W3_2, _d__adI17_2__W3_2, _d__br19_2__W3_2
-    _d__adI21_0__W2_0 = x105
-    del x105
-    _d__adI21_0__W2_1 = x106
-    del x106
-    _d__adI21_0__W2_2 = x107
-    del x107
-    _d__adI21_1__W2_0 = x111
-    del x111
-    _d__adI21_1__W2_1 = x112
-    del x112
-    _d__adI21_1__W2_2 = x113
-    del x113
-    _d__adI21_2__W2_0 = x117
-    del x117
-    _d__adI21_2__W2_1 = x118
-    del x118
-    _d__adI21_2__W2_2 = x119
-    del x119
-    _d__br23_1__W2_0 = x89
-    _d__br23_1__W2_2 = W0_0
-    _d__br23_2__W2_0 = W0_1
-    _d__br23_2__W2_1 = x90
-    _d__nab21_0__W2_0 = -_d__adI21_0__W2_0*x91 - _d__adI21_1__W2_0*x92 - _d__adI21_2__W2_0*x93
-    _d__nab21_0__W2_1 = -_d__adI21_0__W2_1*x91 - _d__adI21_1__W2_1*x92 - _d__adI21_2__W2_1*x93
-    _d__nab21_0__W2_2 = -_d__adI21_0__W2_2*x91 - _d__adI21_1__W2_2*x92 - _d__adI21_2__W2_2*x93
-    _d__nab21_1__W2_0 = -_d__adI21_0__W2_0*x92 - _d__adI21_1__W2_0*x94 - _d__adI21_2__W2_0*x95 + (0.5)*_d__br23_1__W2_0
-    del _d__br23_1__W2_0
-    _d__nab21_1__W2_1 = -_d__adI21_0__W2_1*x92 - _d__adI21_1__W2_1*x94 - _d__adI21_2__W2_1*x95
-    _d__nab21_1__W2_2 = -_d__adI21_0__W2_2*x92 - _d__adI21_1__W2_2*x94 - _d__adI21_2__W2_2*x95 + (0.5)*_d__br23_1__W2_2
-    del _d__br23_1__W2_2
-    _d__nab21_2__W2_0 = -_d__adI21_0__W2_0*x93 - _d__adI21_1__W2_0*x95 - _d__adI21_2__W2_0*x96 + (0.5)*_d__br23_2__W2_0
-    del _d__adI21_0__W2_0, _d__adI21_1__W2_0, _d__adI21_2__W2_0, _d__br23_2__W2_0
-    _d__nab21_2__W2_1 = -_d__adI21_0__W2_1*x93 - _d__adI21_1__W2_1*x95 - _d__adI21_2__W2_1*x96 + (0.5)*_d__br23_2__W2_1
-    del _d__adI21_0__W2_1, _d__adI21_1__W2_1, _d__adI21_2__W2_1, _d__br23_2__W2_1
-    _d__nab21_2__W2_2 = -_d__adI21_0__W2_2*x93 - _d__adI21_1__W2_2*x95 - _d__adI21_2__W2_2*x96
-    del _d__adI21_0__W2_2, _d__adI21_1__W2_2, _d__adI21_2__W2_2
-    _d__Ib25_1__W2_0 = I_01*_d__nab21_0__W2_0 + I_11*_d__nab21_1__W2_0 + I_12*_d__nab21_2__W2_0
-    _d__Ib25_1__W2_1 = I_01*_d__nab21_0__W2_1 + I_11*_d__nab21_1__W2_1 + I_12*_d__nab21_2__W2_1
-    _d__Ib25_1__W2_2 = I_01*_d__nab21_0__W2_2 + I_11*_d__nab21_1__W2_2 + I_12*_d__nab21_2__W2_2
-    _d__Ib25_2__W2_0 = I_02*_d__nab21_0__W2_0 + I_12*_d__nab21_1__W2_0 + I_22*_d__nab21_2__W2_0
-    _d__Ib25_2__W2_1 = I_02*_d__nab21_0__W2_1 + I_12*_d__nab21_1__W2_1 + I_22*_d__nab21_2__W2_1
-    _d__Ib25_2__W2_2 = I_02*_d__nab21_0__W2_2 + I_12*_d__nab21_1__W2_2 + I_22*_d__nab21_2__W2_2
-    _d__adI25_0__W1_0 = _d__Ib26_1__W1_0*_nab21_2 - _d__Ib26_2__W1_0*_nab21_1
-    _d__adI25_0__W1_1 = -_Ib25_2 + _d__Ib26_1__W1_1*_nab21_2 - _d__Ib26_2__W1_1*_nab21_1
-    _d__adI25_0__W1_2 = _Ib25_1 + _d__Ib26_1__W1_2*_nab21_2 - _d__Ib26_2__W1_2*_nab21_1
-    _d__adI25_0__W2_0 = -W1_1*_d__Ib25_2__W2_0 + W1_2*_d__Ib25_1__W2_0 + _Ib26_1*_d__nab21_2__W2_0 - _Ib26_2*_d__nab21_1__W2_0
-    _d__adI25_0__W2_1 = -W1_1*_d__Ib25_2__W2_1 + W1_2*_d__Ib25_1__W2_1 + _Ib26_1*_d__nab21_2__W2_1 - _Ib26_2*_d__nab21_1__W2_1
-    _d__adI25_0__W2_2 = -W1_1*_d__Ib25_2__W2_2 + W1_2*_d__Ib25_1__W2_2 + _Ib26_1*_d__nab21_2__W2_2 - _Ib26_2*_d__nab21_1__W2_2
-    _d__adI25_1__W1_0 = _Ib25_2 + _d__Ib26_2__W1_0*_nab21_0
-    del _Ib25_2
-    _d__adI25_1__W1_1 = _d__Ib26_2__W1_1*_nab21_0
-    _d__adI25_1__W1_2 = _d__Ib26_2__W1_2*_nab21_0
-    _d__adI25_1__W2_0 = W1_0*_d__Ib25_2__W2_0 + _Ib26_2*_d__nab21_0__W2_0
-    del _d__Ib25_2__W2_0
-    _d__adI25_1__W2_1 = W1_0*_d__Ib25_2__W2_1 + _Ib26_2*_d__nab21_0__W2_1
-    del _d__Ib25_2__W2_1
-    _d__adI25_1__W2_2 = W1_0*_d__Ib25_2__W2_2 + _Ib26_2*_d__nab21_0__W2_2
-    del _Ib26_2, _d__Ib25_2__W2_2
-    _d__adI25_2__W1_0 = -_Ib25_1 - _d__Ib26_1__W1_0*_nab21_0
-    del _Ib25_1
-    _d__adI25_2__W1_1 = -_d__Ib26_1__W1_1*_nab21_0
-    _d__adI25_2__W1_2 = -_d__Ib26_1__W1_2*_nab21_0
-    _d__adI25_2__W2_0 = -W1_0*_d__Ib25_1__W2_0 - _Ib26_1*_d__nab21_0__W2_0
-    del _d__Ib25_1__W2_0
-    _d__adI25_2__W2_1 = -W1_0*_d__Ib25_1__W2_1 - _Ib26_1*_d__nab21_0__W2_1
-    del _d__Ib25_1__W2_1
-    _d__adI25_2__W2_2 = -W1_0*_d__Ib25_1__W2_2 - _Ib26_1*_d__nab21_0__W2_2
-    del _Ib26_1, _d__Ib25_1__W2_2
-    _d__br28_1__W1_0 = -_nab21_2
-    del _nab21_2
-    _d__br28_1__W1_2 = _nab21_0
-    _d__br28_1__W2_0 = -W1_0*_d__nab21_2__W2_0 + W1_2*_d__nab21_0__W2_0
-    del _d__nab21_2__W2_0
-    _d__br28_1__W2_1 = -W1_0*_d__nab21_2__W2_1 + W1_2*_d__nab21_0__W2_1
-    del _d__nab21_2__W2_1
-    _d__br28_1__W2_2 = -W1_0*_d__nab21_2__W2_2 + W1_2*_d__nab21_0__W2_2
-    del _d__nab21_2__W2_2
-    _d__br28_2__W1_0 = _nab21_1
-    del _nab21_1
-    _d__br28_2__W1_1 = -_nab21_0
-    del _nab21_0
-    _d__br28_2__W2_0 = W1_0*_d__nab21_1__W2_0 - W1_1*_d__nab21_0__W2_0
-    del _d__nab21_0__W2_0, _d__nab21_1__W2_0
-    _d__br28_2__W2_1 = W1_0*_d__nab21_1__W2_1 - W1_1*_d__nab21_0__W2_1
-    del _d__nab21_0__W2_1, _d__nab21_1__W2_1
-    _d__br28_2__W2_2 = W1_0*_d__nab21_1__W2_2 - W1_1*_d__nab21_0__W2_2
-    del _d__nab21_0__W2_2, _d__nab21_1__W2_2
-    _d__nab25_0__W1_0 = -_d__adI25_0__W1_0*x91 - _d__adI25_1__W1_0*x92 - _d__adI25_2__W1_0*x93
-    _d__nab25_0__W1_1 = -_d__adI25_0__W1_1*x91 - _d__adI25_1__W1_1*x92 - _d__adI25_2__W1_1*x93
-    _d__nab25_0__W1_2 = -_d__adI25_0__W1_2*x91 - _d__adI25_1__W1_2*x92 - _d__adI25_2__W1_2*x93
-    _d__nab25_0__W2_0 = -_d__adI25_0__W2_0*x91 - _d__adI25_1__W2_0*x92 - _d__adI25_2__W2_0*x93
-    _d__nab25_0__W2_1 = -_d__adI25_0__W2_1*x91 - _d__adI25_1__W2_1*x92 - _d__adI25_2__W2_1*x93
-    _d__nab25_0__W2_2 = -_d__adI25_0__W2_2*x91 - _d__adI25_1__W2_2*x92 - _d__adI25_2__W2_2*x93
-    _d__nab25_1__W1_0 = -_d__adI25_0__W1_0*x92 - _d__adI25_1__W1_0*x94 - _d__adI25_2__W1_0*x95 + (0.5)*_d__br28_1__W1_0
-    del _d__br28_1__W1_0
-    _d__nab25_1__W1_1 = -_d__adI25_0__W1_1*x92 - _d__adI25_1__W1_1*x94 - _d__adI25_2__W1_1*x95
-    _d__nab25_1__W1_2 = -_d__adI25_0__W1_2*x92 - _d__adI25_1__W1_2*x94 - _d__adI25_2__W1_2*x95 + (0.5)*_d__br28_1__W1_2
-    del _d__br28_1__W1_2
-    _d__nab25_1__W2_0 = -_d__adI25_0__W2_0*x92 - _d__adI25_1__W2_0*x94 - _d__adI25_2__W2_0*x95 + (0.5)*_d__br28_1__W2_0
-    del _d__br28_1__W2_0
-    _d__nab25_1__W2_1 = -_d__adI25_0__W2_1*x92 - _d__adI25_1__W2_1*x94 - _d__adI25_2__W2_1*x95 + (0.5)*_d__br28_1__W2_1
-    del _d__br28_1__W2_1
-    _d__nab25_1__W2_2 = -_d__adI25_0__W2_2*x92 - _d__adI25_1__W2_2*x94 - _d__adI25_2__W2_2*x95 + (0.5)*_d__br28_1__W2_2
-    del _d__br28_1__W2_2
-    _d__nab25_2__W1_0 = -_d__adI25_0__W1_0*x93 - _d__adI25_1__W1_0*x95 - _d__adI25_2__W1_0*x96 + (0.5)*_d__br28_2__W1_0
-    del _d__adI25_0__W1_0, _d__adI25_1__W1_0, _d__adI25_2__W1_0, _d__br28_2__W1_0
-    _d__nab25_2__W1_1 = -_d__adI25_0__W1_1*x93 - _d__adI25_1__W1_1*x95 - _d__adI25_2__W1_1*x96 + (0.5)*_d__br28_2__W1_1
-    del _d__adI25_0__W1_1, _d__adI25_1__W1_1, _d__adI25_2__W1_1, _d__br28_2__W1_1
-    _d__nab25_2__W1_2 = -_d__adI25_0__W1_2*x93 - _d__adI25_1__W1_2*x95 - _d__adI25_2__W1_2*x96
-    del _d__adI25_0__W1_2, _d__adI25_1__W1_2, _d__adI25_2__W1_2
-    _d__nab25_2__W2_0 = -_d__adI25_0__W2_0*x93 - _d__adI25_1__W2_0*x95 - _d__adI25_2__W2_0*x96 + (0.5)*_d__br28_2__W2_0
-    del _d__adI25_0__W2_0, _d__adI25_1__W2_0, _d__adI25_2__W2_0, _d__br28_2__W2_0
-    _d__nab25_2__W2_1 = -_d__adI25_0__W2_1*x93 - _d__adI25_1__W2_1*x95 - _d__adI25_2__W2_1*x96 + (0.5)*_d__br28_2__W2_1
-    del _d__adI25_0__W2_1, _d__adI25_1__W2_1, _d__adI25_2__W2_1, _d__br28_2__W2_1
-    _d__nab25_2__W2_2 = -_d__adI25_0__W2_2*x93 - _d__adI25_1__W2_2*x95 - _d__adI25_2__W2_2*x96 + (0.5)*_d__br28_2__W2_2
-    del _d__adI25_0__W2_2, _d__adI25_1__W2_2, _d__adI25_2__W2_2, _d__br28_2__W2_2
-    _d__adI30_0__W1_0 = x124
-    del x124
-    _d__adI30_0__W1_1 = x125
-    del x125
-    _d__adI30_0__W1_2 = x126
-    del x126
-    _d__adI30_1__W1_0 = x130
-    del x130
-    _d__adI30_1__W1_1 = x131
-    del x131
-    _d__adI30_1__W1_2 = x132
-    del x132
-    _d__adI30_2__W1_0 = x136
-    del x136
-    _d__adI30_2__W1_1 = x137
-    del x137
-    _d__adI30_2__W1_2 = x138
-    del x138
-    _d__br31_1__W1_0 = x89
-    del x89
-    _d__br31_1__W1_2 = W0_0
-    _d__br31_2__W1_0 = W0_1
-    _d__br31_2__W1_1 = x90
-    _d__nab30_0__W1_0 = -_d__adI30_0__W1_0*x91 - _d__adI30_1__W1_0*x92 - _d__adI30_2__W1_0*x93
-    _d__nab30_0__W1_1 = -_d__adI30_0__W1_1*x91 - _d__adI30_1__W1_1*x92 - _d__adI30_2__W1_1*x93
-    _d__nab30_0__W1_2 = -_d__adI30_0__W1_2*x91 - _d__adI30_1__W1_2*x92 - _d__adI30_2__W1_2*x93
-    _d__nab30_1__W1_0 = -_d__adI30_0__W1_0*x92 - _d__adI30_1__W1_0*x94 - _d__adI30_2__W1_0*x95 + (0.5)*_d__br31_1__W1_0
-    del _d__br31_1__W1_0
-    _d__nab30_1__W1_1 = -_d__adI30_0__W1_1*x92 - _d__adI30_1__W1_1*x94 - _d__adI30_2__W1_1*x95
-    _d__nab30_1__W1_2 = -_d__adI30_0__W1_2*x92 - _d__adI30_1__W1_2*x94 - _d__adI30_2__W1_2*x95 + (0.5)*_d__br31_1__W1_2
-    del _d__br31_1__W1_2
-    _d__nab30_2__W1_0 = -_d__adI30_0__W1_0*x93 - _d__adI30_1__W1_0*x95 - _d__adI30_2__W1_0*x96 + (0.5)*_d__br31_2__W1_0
-    del _d__adI30_0__W1_0, _d__adI30_1__W1_0, _d__adI30_2__W1_0, _d__br31_2__W1_0
-    _d__nab30_2__W1_1 = -_d__adI30_0__W1_1*x93 - _d__adI30_1__W1_1*x95 - _d__adI30_2__W1_1*x96 + (0.5)*_d__br31_2__W1_1
-    del _d__adI30_0__W1_1, _d__adI30_1__W1_1, _d__adI30_2__W1_1, _d__br31_2__W1_1
-    _d__nab30_2__W1_2 = -_d__adI30_0__W1_2*x93 - _d__adI30_1__W1_2*x95 - _d__adI30_2__W1_2*x96
-    del _d__adI30_0__W1_2, _d__adI30_1__W1_2, _d__adI30_2__W1_2
-    _d__Ib33_1__W1_0 = I_01*_d__nab30_0__W1_0 + I_11*_d__nab30_1__W1_0 + I_12*_d__nab30_2__W1_0
-    _d__Ib33_1__W1_1 = I_01*_d__nab30_0__W1_1 + I_11*_d__nab30_1__W1_1 + I_12*_d__nab30_2__W1_1
-    _d__Ib33_1__W1_2 = I_01*_d__nab30_0__W1_2 + I_11*_d__nab30_1__W1_2 + I_12*_d__nab30_2__W1_2
-    _d__Ib33_2__W1_0 = I_02*_d__nab30_0__W1_0 + I_12*_d__nab30_1__W1_0 + I_22*_d__nab30_2__W1_0
-    _d__Ib33_2__W1_1 = I_02*_d__nab30_0__W1_1 + I_12*_d__nab30_1__W1_1 + I_22*_d__nab30_2__W1_1
-    _d__Ib33_2__W1_2 = I_02*_d__nab30_0__W1_2 + I_12*_d__nab30_1__W1_2 + I_22*_d__nab30_2__W1_2
-    _d__adI33_0__W1_0 = -W2_1*_d__Ib33_2__W1_0 + W2_2*_d__Ib33_1__W1_0 + _Ib21_1*_d__nab30_2__W1_0 - _Ib21_2*_d__nab30_1__W1_0
-    _d__adI33_0__W1_1 = -W2_1*_d__Ib33_2__W1_1 + W2_2*_d__Ib33_1__W1_1 + _Ib21_1*_d__nab30_2__W1_1 - _Ib21_2*_d__nab30_1__W1_1
-    _d__adI33_0__W1_2 = -W2_1*_d__Ib33_2__W1_2 + W2_2*_d__Ib33_1__W1_2 + _Ib21_1*_d__nab30_2__W1_2 - _Ib21_2*_d__nab30_1__W1_2
-    _d__adI33_0__W2_0 = _d__Ib21_1__W2_0*_nab30_2 - _d__Ib21_2__W2_0*_nab30_1
-    _d__adI33_0__W2_1 = -_Ib33_2 + _d__Ib21_1__W2_1*_nab30_2 - _d__Ib21_2__W2_1*_nab30_1
-    _d__adI33_0__W2_2 = _Ib33_1 + _d__Ib21_1__W2_2*_nab30_2 - _d__Ib21_2__W2_2*_nab30_1
-    _d__adI33_1__W1_0 = W2_0*_d__Ib33_2__W1_0 + _Ib21_2*_d__nab30_0__W1_0
-    _d__adI33_1__W1_1 = W2_0*_d__Ib33_2__W1_1 + _Ib21_2*_d__nab30_0__W1_1
-    _d__adI33_1__W1_2 = W2_0*_d__Ib33_2__W1_2 + _Ib21_2*_d__nab30_0__W1_2
-    del _Ib21_2
-    _d__adI33_1__W2_0 = _Ib33_2 + _d__Ib21_2__W2_0*_nab30_0
-    del _Ib33_2, _d__Ib21_2__W2_0
-    _d__adI33_1__W2_1 = _d__Ib21_2__W2_1*_nab30_0
-    del _d__Ib21_2__W2_1
-    _d__adI33_1__W2_2 = _d__Ib21_2__W2_2*_nab30_0
-    del _d__Ib21_2__W2_2
-    _d__adI33_2__W1_0 = -W2_0*_d__Ib33_1__W1_0 - _Ib21_1*_d__nab30_0__W1_0
-    _d__adI33_2__W1_1 = -W2_0*_d__Ib33_1__W1_1 - _Ib21_1*_d__nab30_0__W1_1
-    _d__adI33_2__W1_2 = -W2_0*_d__Ib33_1__W1_2 - _Ib21_1*_d__nab30_0__W1_2
-    del _Ib21_1
-    _d__adI33_2__W2_0 = -_Ib33_1 - _d__Ib21_1__W2_0*_nab30_0
-    del _Ib33_1, _d__Ib21_1__W2_0
-    _d__adI33_2__W2_1 = -_d__Ib21_1__W2_1*_nab30_0
-    del _d__Ib21_1__W2_1
-    _d__adI33_2__W2_2 = -_d__Ib21_1__W2_2*_nab30_0
-    del _d__Ib21_1__W2_2
-    _d__br35_1__W1_0 = -W2_0*_d__nab30_2__W1_0 + W2_2*_d__nab30_0__W1_0
-    _d__br35_1__W1_1 = -W2_0*_d__nab30_2__W1_1 + W2_2*_d__nab30_0__W1_1
-    _d__br35_1__W1_2 = -W2_0*_d__nab30_2__W1_2 + W2_2*_d__nab30_0__W1_2
-    _d__br35_1__W2_0 = -_nab30_2
-    del _nab30_2
-    _d__br35_1__W2_2 = _nab30_0
-    _d__br35_2__W1_0 = W2_0*_d__nab30_1__W1_0 - W2_1*_d__nab30_0__W1_0
-    _d__br35_2__W1_1 = W2_0*_d__nab30_1__W1_1 - W2_1*_d__nab30_0__W1_1
-    _d__br35_2__W1_2 = W2_0*_d__nab30_1__W1_2 - W2_1*_d__nab30_0__W1_2
-    _d__br35_2__W2_0 = _nab30_1
-    del _nab30_1
-    _d__br35_2__W2_1 = -_nab30_0
-    del _nab30_0
-    _d__nab33_0__W1_0 = -_d__adI33_0__W1_0*x91 - _d__adI33_1__W1_0*x92 - _d__adI33_2__W1_0*x93
-    _d__nab33_0__W1_1 = -_d__adI33_0__W1_1*x91 - _d__adI33_1__W1_1*x92 - _d__adI33_2__W1_1*x93
-    _d__nab33_0__W1_2 = -_d__adI33_0__W1_2*x91 - _d__adI33_1__W1_2*x92 - _d__adI33_2__W1_2*x93
-    _d__nab33_0__W2_0 = -_d__adI33_0__W2_0*x91 - _d__adI33_1__W2_0*x92 - _d__adI33_2__W2_0*x93
-    _d__nab33_0__W2_1 = -_d__adI33_0__W2_1*x91 - _d__adI33_1__W2_1*x92 - _d__adI33_2__W2_1*x93
-    _d__nab33_0__W2_2 = -_d__adI33_0__W2_2*x91 - _d__adI33_1__W2_2*x92 - _d__adI33_2__W2_2*x93
-    _d__nab33_1__W1_0 = -_d__adI33_0__W1_0*x92 - _d__adI33_1__W1_0*x94 - _d__adI33_2__W1_0*x95 + (0.5)*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__nab33_1__W1_1 = -_d__adI33_0__W1_1*x92 - _d__adI33_1__W1_1*x94 - _d__adI33_2__W1_1*x95 + (0.5)*_d__br35_1__W1_1
-    del _d__br35_1__W1_1
-    _d__nab33_1__W1_2 = -_d__adI33_0__W1_2*x92 - _d__adI33_1__W1_2*x94 - _d__adI33_2__W1_2*x95 + (0.5)*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__nab33_1__W2_0 = -_d__adI33_0__W2_0*x92 - _d__adI33_1__W2_0*x94 - _d__adI33_2__W2_0*x95 + (0.5)*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__nab33_1__W2_1 = -_d__adI33_0__W2_1*x92 - _d__adI33_1__W2_1*x94 - _d__adI33_2__W2_1*x95
-    _d__nab33_1__W2_2 = -_d__adI33_0__W2_2*x92 - _d__adI33_1__W2_2*x94 - _d__adI33_2__W2_2*x95 + (0.5)*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__nab33_2__W1_0 = -_d__adI33_0__W1_0*x93 - _d__adI33_1__W1_0*x95 - _d__adI33_2__W1_0*x96 + (0.5)*_d__br35_2__W1_0
-    del _d__adI33_0__W1_0, _d__adI33_1__W1_0, _d__adI33_2__W1_0, _d__br35_2__W1_0
-    _d__nab33_2__W1_1 = -_d__adI33_0__W1_1*x93 - _d__adI33_1__W1_1*x95 - _d__adI33_2__W1_1*x96 + (0.5)*_d__br35_2__W1_1
-    del _d__adI33_0__W1_1, _d__adI33_1__W1_1, _d__adI33_2__W1_1, _d__br35_2__W1_1
-    _d__nab33_2__W1_2 = -_d__adI33_0__W1_2*x93 - _d__adI33_1__W1_2*x95 - _d__adI33_2__W1_2*x96 + (0.5)*_d__br35_2__W1_2
-    del _d__adI33_0__W1_2, _d__adI33_1__W1_2, _d__adI33_2__W1_2, _d__br35_2__W1_2
-    _d__nab33_2__W2_0 = -_d__adI33_0__W2_0*x93 - _d__adI33_1__W2_0*x95 - _d__adI33_2__W2_0*x96 + (0.5)*_d__br35_2__W2_0
-    del _d__adI33_0__W2_0, _d__adI33_1__W2_0, _d__adI33_2__W2_0, _d__br35_2__W2_0
-    _d__nab33_2__W2_1 = -_d__adI33_0__W2_1*x93 - _d__adI33_1__W2_1*x95 - _d__adI33_2__W2_1*x96 + (0.5)*_d__br35_2__W2_1
-    del _d__adI33_0__W2_1, _d__adI33_1__W2_1, _d__adI33_2__W2_1, _d__br35_2__W2_1
-    _d__nab33_2__W2_2 = -_d__adI33_0__W2_2*x93 - _d__adI33_1__W2_2*x95 - _d__adI33_2__W2_2*x96
-    del _d__adI33_0__W2_2, _d__adI33_1__W2_2, _d__adI33_2__W2_2
-    _d__br37_1__W1_0 = x141
-    del x141
-    _d__br37_1__W1_2 = W2_0
-    _d__br37_1__W2_0 = W1_2
-    _d__br37_1__W2_2 = x139
-    del x139
-    _d__br37_2__W1_0 = W2_1
-    _d__br37_2__W1_1 = x120
-    del x120
-    _d__br37_2__W2_0 = x140
-    del x140
-    _d__br37_2__W2_1 = W1_0
-    _d__Ib38_1__W1_0 = I_11*_d__br37_1__W1_0 + I_12*_d__br37_2__W1_0
-    _d__Ib38_1__W1_1 = I_12*_d__br37_2__W1_1
-    _d__Ib38_1__W1_2 = I_11*_d__br37_1__W1_2
-    _d__Ib38_1__W2_0 = I_11*_d__br37_1__W2_0 + I_12*_d__br37_2__W2_0
-    _d__Ib38_1__W2_1 = I_12*_d__br37_2__W2_1
-    _d__Ib38_1__W2_2 = I_11*_d__br37_1__W2_2
-    _d__Ib38_2__W1_0 = I_12*_d__br37_1__W1_0 + I_22*_d__br37_2__W1_0
-    _d__Ib38_2__W1_1 = I_22*_d__br37_2__W1_1
-    _d__Ib38_2__W1_2 = I_12*_d__br37_1__W1_2
-    _d__Ib38_2__W2_0 = I_12*_d__br37_1__W2_0 + I_22*_d__br37_2__W2_0
-    _d__Ib38_2__W2_1 = I_22*_d__br37_2__W2_1
-    _d__Ib38_2__W2_2 = I_12*_d__br37_1__W2_2
-    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 + _Ib0_1*_d__br37_2__W1_0 - _Ib0_2*_d__br37_1__W1_0
-    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 + _Ib0_1*_d__br37_2__W1_1
-    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 - _Ib0_2*_d__br37_1__W1_2
-    _d__adI38_0__W2_0 = -W0_1*_d__Ib38_2__W2_0 + W0_2*_d__Ib38_1__W2_0 + _Ib0_1*_d__br37_2__W2_0 - _Ib0_2*_d__br37_1__W2_0
-    _d__adI38_0__W2_1 = -W0_1*_d__Ib38_2__W2_1 + W0_2*_d__Ib38_1__W2_1 + _Ib0_1*_d__br37_2__W2_1
-    _d__adI38_0__W2_2 = -W0_1*_d__Ib38_2__W2_2 + W0_2*_d__Ib38_1__W2_2 - _Ib0_2*_d__br37_1__W2_2
+    x46 = (0.5)*_d__2nab4_2__W3_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x49 = -W2_0
+    _d__br18_1__W0_0 = W2_2
+    x50 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x49
+    x51 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x19
+    x52 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x53 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x54 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x55 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x56 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x20
+    x57 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x58 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x50
+    x59 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x54
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x60 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x55
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x63 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x64 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x51
+    x65 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x66 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x67 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x52
+    x68 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x56
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x69 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x57
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x72 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x73 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x53
+    x74 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x75 = (0.5)*_d__2nab19_2__W2_2
+    x76 = -W1_0
+    x77 = -W1_1
+    _d__br25_1__W0_0 = W1_2
+    x78 = -_d__br25_1__W0_0
+    _d__br25_1__W0_2 = x76
+    x79 = -_d__br25_1__W0_2
+    _d__br25_1__W1_0 = x19
+    del x19
+    x80 = -_d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x81 = -_d__br25_1__W1_2
+    _d__br25_2__W0_0 = x77
+    x82 = -_d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x83 = -_d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x84 = -_d__br25_2__W1_0
+    _d__br25_2__W1_1 = x20
+    x85 = -_d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x86 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x78
+    x87 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x82
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x88 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x83
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x91 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x92 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x79
+    x93 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x94 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x95 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x80
+    x96 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x84
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x97 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x85
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x100 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x101 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x81
+    x102 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x103 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x116 = (eps1*eps1)
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x120 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x121 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x122 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x123 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x124 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x125 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x126 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x127 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x128 = -_d__nab9_2__W0_2
+    _d__nab41_0__W0_0 = x86
+    x129 = -_d__nab41_0__W0_0
+    del _d__nab41_0__W0_0
+    _d__nab41_0__W0_1 = x89
+    x130 = -_d__nab41_0__W0_1
+    del _d__nab41_0__W0_1
+    _d__nab41_0__W0_2 = x92
+    x131 = -_d__nab41_0__W0_2
+    del _d__nab41_0__W0_2
+    _d__nab41_0__W1_0 = x95
+    x132 = -_d__nab41_0__W1_0
+    del _d__nab41_0__W1_0
+    _d__nab41_0__W1_1 = x98
+    x133 = -_d__nab41_0__W1_1
+    del _d__nab41_0__W1_1
+    _d__nab41_0__W1_2 = x101
+    x134 = -_d__nab41_0__W1_2
+    del _d__nab41_0__W1_2
+    _d__nab41_1__W0_0 = x78 + x87
+    del x78
+    x135 = -_d__nab41_1__W0_0
+    del _d__nab41_1__W0_0
+    _d__nab41_1__W0_1 = x90
+    x136 = -_d__nab41_1__W0_1
+    del _d__nab41_1__W0_1
+    _d__nab41_1__W0_2 = x79 + x93
+    del x79
+    x137 = -_d__nab41_1__W0_2
+    del _d__nab41_1__W0_2
+    _d__nab41_1__W1_0 = x80 + x96
+    del x80
+    x138 = -_d__nab41_1__W1_0
+    del _d__nab41_1__W1_0
+    _d__nab41_1__W1_1 = x99
+    x139 = -_d__nab41_1__W1_1
+    del _d__nab41_1__W1_1
+    _d__nab41_1__W1_2 = x102 + x81
+    del x81
+    x140 = -_d__nab41_1__W1_2
+    del _d__nab41_1__W1_2
+    _d__nab41_2__W0_0 = x82 + x88
+    del x82
+    x141 = -_d__nab41_2__W0_0
+    del _d__nab41_2__W0_0
+    _d__nab41_2__W0_1 = x83 + x91
+    del x83
+    x142 = -_d__nab41_2__W0_1
+    del _d__nab41_2__W0_1
+    _d__nab41_2__W0_2 = x94
+    x143 = -_d__nab41_2__W0_2
+    del _d__nab41_2__W0_2
+    _d__nab41_2__W1_0 = x84 + x97
+    del x84
+    x144 = -_d__nab41_2__W1_0
+    del _d__nab41_2__W1_0
+    _d__nab41_2__W1_1 = x100 + x85
+    del x85
+    x145 = -_d__nab41_2__W1_1
+    del _d__nab41_2__W1_1
+    _d__nab41_2__W1_2 = x103
+    x146 = -_d__nab41_2__W1_2
+    del _d__nab41_2__W1_2
+    _d__nab42_0__W0_0 = x58
+    x147 = -_d__nab42_0__W0_0
+    del _d__nab42_0__W0_0
+    _d__nab42_0__W0_1 = x61
+    x148 = -_d__nab42_0__W0_1
+    del _d__nab42_0__W0_1
+    _d__nab42_0__W0_2 = x64
+    x149 = -_d__nab42_0__W0_2
+    del _d__nab42_0__W0_2
+    _d__nab42_0__W2_0 = x67
+    x150 = -_d__nab42_0__W2_0
+    del _d__nab42_0__W2_0
+    _d__nab42_0__W2_1 = x70
+    x151 = -_d__nab42_0__W2_1
+    del _d__nab42_0__W2_1
+    _d__nab42_0__W2_2 = x73
+    x152 = -_d__nab42_0__W2_2
+    del _d__nab42_0__W2_2
+    _d__nab42_1__W0_0 = x50 + x59
+    del x50
+    x153 = -_d__nab42_1__W0_0
+    del _d__nab42_1__W0_0
+    _d__nab42_1__W0_1 = x62
+    x154 = -_d__nab42_1__W0_1
+    del _d__nab42_1__W0_1
+    _d__nab42_1__W0_2 = x51 + x65
+    del x51
+    x155 = -_d__nab42_1__W0_2
+    del _d__nab42_1__W0_2
+    _d__nab42_1__W2_0 = x52 + x68
+    del x52
+    x156 = -_d__nab42_1__W2_0
+    del _d__nab42_1__W2_0
+    _d__nab42_1__W2_1 = x71
+    x157 = -_d__nab42_1__W2_1
+    del _d__nab42_1__W2_1
+    _d__nab42_1__W2_2 = x53 + x74
+    del x53
+    x158 = -_d__nab42_1__W2_2
+    del _d__nab42_1__W2_2
+    _d__nab42_2__W0_0 = x54 + x60
+    del x54
+    x159 = -_d__nab42_2__W0_0
+    del _d__nab42_2__W0_0
+    _d__nab42_2__W0_1 = x55 + x63
+    del x55
+    x160 = -_d__nab42_2__W0_1
+    del _d__nab42_2__W0_1
+    _d__nab42_2__W0_2 = x66
+    x161 = -_d__nab42_2__W0_2
+    del _d__nab42_2__W0_2
+    _d__nab42_2__W2_0 = x56 + x69
+    del x56
+    x162 = -_d__nab42_2__W2_0
+    del _d__nab42_2__W2_0
+    _d__nab42_2__W2_1 = x57 + x72
+    del x57
+    x163 = -_d__nab42_2__W2_1
+    del _d__nab42_2__W2_1
+    _d__nab42_2__W2_2 = x75
+    x164 = -_d__nab42_2__W2_2
+    del _d__nab42_2__W2_2
+    _d__nab43_0__W0_0 = x29
+    x165 = -_d__nab43_0__W0_0
+    del _d__nab43_0__W0_0
+    _d__nab43_0__W0_1 = x32
+    x166 = -_d__nab43_0__W0_1
+    del _d__nab43_0__W0_1
+    _d__nab43_0__W0_2 = x35
+    x167 = -_d__nab43_0__W0_2
+    del _d__nab43_0__W0_2
+    _d__nab43_0__W3_0 = x38
+    x168 = -_d__nab43_0__W3_0
+    del _d__nab43_0__W3_0
+    _d__nab43_0__W3_1 = x41
+    x169 = -_d__nab43_0__W3_1
+    del _d__nab43_0__W3_1
+    _d__nab43_0__W3_2 = x44
+    x170 = -_d__nab43_0__W3_2
+    del _d__nab43_0__W3_2
+    _d__nab43_1__W0_0 = x21 + x30
+    del x21
+    x171 = -_d__nab43_1__W0_0
+    del _d__nab43_1__W0_0
+    _d__nab43_1__W0_1 = x33
+    x172 = -_d__nab43_1__W0_1
+    del _d__nab43_1__W0_1
+    _d__nab43_1__W0_2 = x22 + x36
+    del x22
+    x173 = -_d__nab43_1__W0_2
+    del _d__nab43_1__W0_2
+    _d__nab43_1__W3_0 = x23 + x39
+    del x23
+    x174 = -_d__nab43_1__W3_0
+    del _d__nab43_1__W3_0
+    _d__nab43_1__W3_1 = x42
+    x175 = -_d__nab43_1__W3_1
+    del _d__nab43_1__W3_1
+    _d__nab43_1__W3_2 = x24 + x45
+    del x24
+    x176 = -_d__nab43_1__W3_2
+    del _d__nab43_1__W3_2
+    _d__nab43_2__W0_0 = x25 + x31
+    del x25
+    x177 = -_d__nab43_2__W0_0
+    del _d__nab43_2__W0_0
+    _d__nab43_2__W0_1 = x26 + x34
+    del x26
+    x178 = -_d__nab43_2__W0_1
+    del _d__nab43_2__W0_1
+    _d__nab43_2__W0_2 = x37
+    x179 = -_d__nab43_2__W0_2
+    del _d__nab43_2__W0_2
+    _d__nab43_2__W3_0 = x27 + x40
+    del x27
+    x180 = -_d__nab43_2__W3_0
+    del _d__nab43_2__W3_0
+    _d__nab43_2__W3_1 = x28 + x43
+    del x28
+    x181 = -_d__nab43_2__W3_1
+    del _d__nab43_2__W3_1
+    _d__nab43_2__W3_2 = x46
+    x182 = -_d__nab43_2__W3_2
+    del _d__nab43_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x29 + I_11*x30 + I_12*x31
+    _d__Ib5_2__W0_0 = I_02*x29 + I_12*x30 + I_22*x31
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x30 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60
+    _d__Ib20_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x59
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x86 + I_11*x87 + I_12*x88
+    _d__Ib27_2__W0_0 = I_02*x86 + I_12*x87 + I_22*x88
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x87
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI34_0__W0_0 = -W0_1*_d__Ib27_2__W0_0 + W0_2*_d__Ib27_1__W0_0 + (0.5)*_2nab26_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab26_2__W0_0 - _Ib0_2*x87 - _d__Ib0_2__W0_0*x16
+    del _d__2nab26_2__W0_0
+    _d__adI36_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib21_1*_d__nab9_2__W0_0 - _Ib21_2*_d__nab9_1__W0_0
+    _d__Ib38_1__W0_0 = -I_11*_d__br25_1__W0_0 - I_12*_d__br25_2__W0_0
+    _d__Ib38_2__W0_0 = -I_12*_d__br25_1__W0_0 - I_22*_d__br25_2__W0_0
+    _d__adI38_0__W0_0 = -W0_1*_d__Ib38_2__W0_0 + W0_2*_d__Ib38_1__W0_0 - _Ib0_1*_d__br25_2__W0_0 + _Ib0_2*_d__br25_1__W0_0 + _br25_1*_d__Ib0_2__W0_0 - _br25_2*_d__Ib0_1__W0_0
+    _d__adI44_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI34_0__W0_0*x18 + _d__adI36_0__W0_0*x18 + _d__adI38_0__W0_0*x18 - _d__adI44_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI34_0__W0_0, _d__adI36_0__W0_0, _d__adI38_0__W0_0, _d__adI44_0__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x29 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x58
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x86
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI34_1__W0_0 = W0_0*_d__Ib27_2__W0_0 + _Ib0_2*x86 + _Ib27_2 + _d__Ib0_2__W0_0*x15
+    del _d__Ib27_2__W0_0
+    _d__adI36_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib21_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI38_1__W0_0 = W0_0*_d__Ib38_2__W0_0 + _Ib38_2 - _br25_0*_d__Ib0_2__W0_0
+    del _d__Ib38_2__W0_0
+    _d__adI44_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib44_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI34_1__W0_0*x18 + _d__adI36_1__W0_0*x18 + _d__adI38_1__W0_0*x18 - _d__adI44_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI34_1__W0_0, _d__adI36_1__W0_0, _d__adI38_1__W0_0, _d__adI44_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x29 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x58
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x86
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI34_2__W0_0 = -W0_0*_d__Ib27_1__W0_0 - _Ib0_1*x86 - _Ib27_1 - _d__Ib0_1__W0_0*x15
+    del _d__Ib27_1__W0_0
+    _d__adI36_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib21_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI38_2__W0_0 = -W0_0*_d__Ib38_1__W0_0 - _Ib38_1 + _br25_0*_d__Ib0_1__W0_0
+    del _d__Ib38_1__W0_0
+    _d__adI44_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib44_1
+    del _d__Ib0_1__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI34_2__W0_0*x18 + _d__adI36_2__W0_0*x18 + _d__adI38_2__W0_0*x18 - _d__adI44_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI34_2__W0_0, _d__adI36_2__W0_0, _d__adI38_2__W0_0, _d__adI44_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x183 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x32 + I_11*x33 + I_12*x34
+    _d__Ib5_2__W0_1 = I_02*x32 + I_12*x33 + I_22*x34
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x33 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x33, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x61 + I_11*x62 + I_12*x63
+    _d__Ib20_2__W0_1 = I_02*x61 + I_12*x62 + I_22*x63
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x62
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x89 + I_11*x90 + I_12*x91
+    _d__Ib27_2__W0_1 = I_02*x89 + I_12*x90 + I_22*x91
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x90
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI34_0__W0_1 = -W0_1*_d__Ib27_2__W0_1 + W0_2*_d__Ib27_1__W0_1 + (0.5)*_2nab26_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab26_2__W0_1 - _Ib0_2*x90 - _Ib27_2 - _d__Ib0_2__W0_1*x16
+    del _d__2nab26_2__W0_1
+    _d__adI36_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib21_1*_d__nab9_2__W0_1 - _Ib21_2*_d__nab9_1__W0_1
+    _d__Ib38_1__W0_1 = -I_12*_d__br25_2__W0_1
+    _d__Ib38_2__W0_1 = -I_22*_d__br25_2__W0_1
+    _d__adI38_0__W0_1 = -W0_1*_d__Ib38_2__W0_1 + W0_2*_d__Ib38_1__W0_1 - _Ib0_1*_d__br25_2__W0_1 - _Ib38_2 + _br25_1*_d__Ib0_2__W0_1 - _br25_2*_d__Ib0_1__W0_1
+    del _Ib38_2
+    _d__adI44_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib44_2
+    del _Ib44_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI34_0__W0_1*x18 + _d__adI36_0__W0_1*x18 + _d__adI38_0__W0_1*x18 - _d__adI44_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI34_0__W0_1, _d__adI36_0__W0_1, _d__adI38_0__W0_1, _d__adI44_0__W0_1
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x32 + _d__Ib0_2__W0_1*x3
+    del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x61
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x89
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI34_1__W0_1 = W0_0*_d__Ib27_2__W0_1 + _Ib0_2*x89 + _d__Ib0_2__W0_1*x15
+    del _d__Ib27_2__W0_1
+    _d__adI36_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib21_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI38_1__W0_1 = W0_0*_d__Ib38_2__W0_1 - _br25_0*_d__Ib0_2__W0_1
+    del _d__Ib38_2__W0_1
+    _d__adI44_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI34_1__W0_1*x18 + _d__adI36_1__W0_1*x18 + _d__adI38_1__W0_1*x18 - _d__adI44_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI34_1__W0_1, _d__adI36_1__W0_1, _d__adI38_1__W0_1, _d__adI44_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x32 - _d__Ib0_1__W0_1*x3
+    del _d__Ib5_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x61
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x89
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI34_2__W0_1 = -W0_0*_d__Ib27_1__W0_1 - _Ib0_1*x89 - _d__Ib0_1__W0_1*x15
+    del _d__Ib27_1__W0_1
+    _d__adI36_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib21_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI38_2__W0_1 = -W0_0*_d__Ib38_1__W0_1 + _br25_0*_d__Ib0_1__W0_1
+    del _d__Ib38_1__W0_1
+    _d__adI44_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI34_2__W0_1*x18 + _d__adI36_2__W0_1*x18 + _d__adI38_2__W0_1*x18 - _d__adI44_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI34_2__W0_1, _d__adI36_2__W0_1, _d__adI38_2__W0_1, _d__adI44_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x184 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x35 + I_11*x36 + I_12*x37
+    _d__Ib5_2__W0_2 = I_02*x35 + I_12*x36 + I_22*x37
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x37 - _Ib0_2*x36 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x64 + I_11*x65 + I_12*x66
+    _d__Ib20_2__W0_2 = I_02*x64 + I_12*x65 + I_22*x66
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x65
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x92 + I_11*x93 + I_12*x94
+    _d__Ib27_2__W0_2 = I_02*x92 + I_12*x93 + I_22*x94
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x93
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI34_0__W0_2 = -W0_1*_d__Ib27_2__W0_2 + W0_2*_d__Ib27_1__W0_2 + _Ib0_1*x94 - _Ib0_2*x93 + _Ib27_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI36_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib21_1*_d__nab9_2__W0_2 - _Ib21_2*_d__nab9_1__W0_2
+    _d__Ib38_1__W0_2 = -I_11*_d__br25_1__W0_2
+    _d__Ib38_2__W0_2 = -I_12*_d__br25_1__W0_2
+    _d__adI38_0__W0_2 = -W0_1*_d__Ib38_2__W0_2 + W0_2*_d__Ib38_1__W0_2 + _Ib0_2*_d__br25_1__W0_2 + _Ib38_1 + _br25_1*_d__Ib0_2__W0_2 - _br25_2*_d__Ib0_1__W0_2
+    del _Ib38_1
+    _d__adI44_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib44_1
+    del _Ib44_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI34_0__W0_2*x18 + _d__adI36_0__W0_2*x18 + _d__adI38_0__W0_2*x18 - _d__adI44_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI34_0__W0_2, _d__adI36_0__W0_2, _d__adI38_0__W0_2, _d__adI44_0__W0_2
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x35 + _d__Ib0_2__W0_2*x3
+    del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x64
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x92
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI34_1__W0_2 = W0_0*_d__Ib27_2__W0_2 + _Ib0_2*x92 + _d__Ib0_2__W0_2*x15
+    del _d__Ib27_2__W0_2
+    _d__adI36_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib21_2*_d__nab9_0__W0_2
+    del _d__Ib10_2__W0_2
+    _d__adI38_1__W0_2 = W0_0*_d__Ib38_2__W0_2 - _br25_0*_d__Ib0_2__W0_2
+    del _d__Ib38_2__W0_2
+    _d__adI44_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI34_1__W0_2*x18 + _d__adI36_1__W0_2*x18 + _d__adI38_1__W0_2*x18 - _d__adI44_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI34_1__W0_2, _d__adI36_1__W0_2, _d__adI38_1__W0_2, _d__adI44_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x35 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x64
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x92
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI34_2__W0_2 = -W0_0*_d__Ib27_1__W0_2 - _Ib0_1*x92 - _d__Ib0_1__W0_2*x15
+    del _d__Ib27_1__W0_2
+    _d__adI36_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib21_1*_d__nab9_0__W0_2
+    del _d__Ib10_1__W0_2
+    _d__adI38_2__W0_2 = -W0_0*_d__Ib38_1__W0_2 + _br25_0*_d__Ib0_1__W0_2
+    del _d__Ib38_1__W0_2
+    _d__adI44_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI34_2__W0_2*x18 + _d__adI36_2__W0_2*x18 + _d__adI38_2__W0_2*x18 - _d__adI44_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI34_2__W0_2, _d__adI36_2__W0_2, _d__adI38_2__W0_2, _d__adI44_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x185 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    x186 = -x116
+    del x116
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x95 + I_11*x96 + I_12*x97
+    _d__Ib27_2__W1_0 = I_02*x95 + I_12*x96 + I_22*x97
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x96
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adI34_0__W1_0 = -W0_1*_d__Ib27_2__W1_0 + W0_2*_d__Ib27_1__W1_0 + (0.5)*_Ib0_1*_d__2nab26_2__W1_0 - _Ib0_2*x96
+    del _d__2nab26_2__W1_0
+    _d__adI36_0__W1_0 = _d__Ib21_1__W1_0*_nab9_2 - _d__Ib21_2__W1_0*_nab9_1
+    _d__Ib38_1__W1_0 = -I_11*_d__br25_1__W1_0 - I_12*_d__br25_2__W1_0
+    _d__Ib38_2__W1_0 = -I_12*_d__br25_1__W1_0 - I_22*_d__br25_2__W1_0
+    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 - _Ib0_1*_d__br25_2__W1_0 + _Ib0_2*_d__br25_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0 - _d__adI34_0__W1_0*x18 + _d__adI36_0__W1_0*x18 + _d__adI38_0__W1_0*x18
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0, _d__adI34_0__W1_0, _d__adI36_0__W1_0, _d__adI38_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x95
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
+    del _d__Ib31_2__W1_0
+    _d__adI34_1__W1_0 = W0_0*_d__Ib27_2__W1_0 + _Ib0_2*x95
+    del _d__Ib27_2__W1_0
+    _d__adI36_1__W1_0 = _Ib10_2 + _d__Ib21_2__W1_0*_nab9_0
+    del _d__Ib21_2__W1_0
     _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
     del _d__Ib38_2__W1_0
-    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
-    del _d__Ib38_2__W1_1
-    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
-    del _d__Ib38_2__W1_2
-    _d__adI38_1__W2_0 = W0_0*_d__Ib38_2__W2_0
-    del _d__Ib38_2__W2_0
-    _d__adI38_1__W2_1 = W0_0*_d__Ib38_2__W2_1
-    del _d__Ib38_2__W2_1
-    _d__adI38_1__W2_2 = W0_0*_d__Ib38_2__W2_2
-    del _d__Ib38_2__W2_2
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0 - _d__adI34_1__W1_0*x18 + _d__adI36_1__W1_0*x18 + _d__adI38_1__W1_0*x18
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0, _d__adI34_1__W1_0, _d__adI36_1__W1_0, _d__adI38_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x95
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
+    del _d__Ib31_1__W1_0
+    _d__adI34_2__W1_0 = -W0_0*_d__Ib27_1__W1_0 - _Ib0_1*x95
+    del _d__Ib27_1__W1_0
+    _d__adI36_2__W1_0 = -_Ib10_1 - _d__Ib21_1__W1_0*_nab9_0
+    del _d__Ib21_1__W1_0
     _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
     del _d__Ib38_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0 - _d__adI34_2__W1_0*x18 + _d__adI36_2__W1_0*x18 + _d__adI38_2__W1_0*x18
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0, _d__adI34_2__W1_0, _d__adI36_2__W1_0, _d__adI38_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x187 = (0.5)*_d__2top_0__W1_0 + x186
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x98 + I_11*x99 + I_12*x100
+    _d__Ib27_2__W1_1 = I_02*x98 + I_12*x99 + I_22*x100
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x99
+    _d__br30_2__W1_1 = x49
+    del x49
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adI34_0__W1_1 = -W0_1*_d__Ib27_2__W1_1 + W0_2*_d__Ib27_1__W1_1 + (0.5)*_Ib0_1*_d__2nab26_2__W1_1 - _Ib0_2*x99
+    del _d__2nab26_2__W1_1
+    _d__adI36_0__W1_1 = -_Ib10_2 + _d__Ib21_1__W1_1*_nab9_2 - _d__Ib21_2__W1_1*_nab9_1
+    _d__Ib38_1__W1_1 = -I_12*_d__br25_2__W1_1
+    _d__Ib38_2__W1_1 = -I_22*_d__br25_2__W1_1
+    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 - _Ib0_1*_d__br25_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1 - _d__adI34_0__W1_1*x18 + _d__adI36_0__W1_1*x18 + _d__adI38_0__W1_1*x18
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1, _d__adI34_0__W1_1, _d__adI36_0__W1_1, _d__adI38_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x98
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adI34_1__W1_1 = W0_0*_d__Ib27_2__W1_1 + _Ib0_2*x98
+    del _d__Ib27_2__W1_1
+    _d__adI36_1__W1_1 = _d__Ib21_2__W1_1*_nab9_0
+    del _d__Ib21_2__W1_1
+    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
+    del _d__Ib38_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1 - _d__adI34_1__W1_1*x18 + _d__adI36_1__W1_1*x18 + _d__adI38_1__W1_1*x18
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1, _d__adI34_1__W1_1, _d__adI36_1__W1_1, _d__adI38_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x98
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adI34_2__W1_1 = -W0_0*_d__Ib27_1__W1_1 - _Ib0_1*x98
+    del _d__Ib27_1__W1_1
+    _d__adI36_2__W1_1 = -_d__Ib21_1__W1_1*_nab9_0
+    del _d__Ib21_1__W1_1
     _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
     del _d__Ib38_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1 - _d__adI34_2__W1_1*x18 + _d__adI36_2__W1_1*x18 + _d__adI38_2__W1_1*x18
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1, _d__adI34_2__W1_1, _d__adI36_2__W1_1, _d__adI38_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x188 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x101 + I_11*x102 + I_12*x103
+    _d__Ib27_2__W1_2 = I_02*x101 + I_12*x102 + I_22*x103
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x102
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adI34_0__W1_2 = -W0_1*_d__Ib27_2__W1_2 + W0_2*_d__Ib27_1__W1_2 + (0.5)*_Ib0_1*_d__2nab26_2__W1_2 - _Ib0_2*x102
+    del _d__2nab26_2__W1_2
+    _d__adI36_0__W1_2 = _Ib10_1 + _d__Ib21_1__W1_2*_nab9_2 - _d__Ib21_2__W1_2*_nab9_1
+    _d__Ib38_1__W1_2 = -I_11*_d__br25_1__W1_2
+    _d__Ib38_2__W1_2 = -I_12*_d__br25_1__W1_2
+    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 + _Ib0_2*_d__br25_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2 - _d__adI34_0__W1_2*x18 + _d__adI36_0__W1_2*x18 + _d__adI38_0__W1_2*x18
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2, _d__adI34_0__W1_2, _d__adI36_0__W1_2, _d__adI38_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x101
+    del _Ib16_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adI34_1__W1_2 = W0_0*_d__Ib27_2__W1_2 + _Ib0_2*x101
+    del _d__Ib27_2__W1_2
+    _d__adI36_1__W1_2 = _d__Ib21_2__W1_2*_nab9_0
+    del _d__Ib21_2__W1_2
+    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
+    del _d__Ib38_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2 - _d__adI34_1__W1_2*x18 + _d__adI36_1__W1_2*x18 + _d__adI38_1__W1_2*x18
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2, _d__adI34_1__W1_2, _d__adI36_1__W1_2, _d__adI38_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x101
+    del _Ib16_1
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adI34_2__W1_2 = -W0_0*_d__Ib27_1__W1_2 - _Ib0_1*x101
+    del _d__Ib27_1__W1_2
+    _d__adI36_2__W1_2 = -_d__Ib21_1__W1_2*_nab9_0
+    del _d__Ib21_1__W1_2
     _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
     del _d__Ib38_1__W1_2
-    _d__adI38_2__W2_0 = -W0_0*_d__Ib38_1__W2_0
-    del _d__Ib38_1__W2_0
-    _d__adI38_2__W2_1 = -W0_0*_d__Ib38_1__W2_1
-    del _d__Ib38_1__W2_1
-    _d__adI38_2__W2_2 = -W0_0*_d__Ib38_1__W2_2
-    del _d__Ib38_1__W2_2
-    _d__br40_1__W1_0 = W0_0*_d__br37_2__W1_0
-    del _d__br37_2__W1_0
-    _d__br40_1__W1_1 = W0_0*_d__br37_2__W1_1
-    del _d__br37_2__W1_1
-    _d__br40_1__W2_0 = W0_0*_d__br37_2__W2_0
-    del _d__br37_2__W2_0
-    _d__br40_1__W2_1 = W0_0*_d__br37_2__W2_1
-    del _d__br37_2__W2_1
-    _d__br40_2__W1_0 = -W0_0*_d__br37_1__W1_0
-    del _d__br37_1__W1_0
-    _d__br40_2__W1_2 = -W0_0*_d__br37_1__W1_2
-    del _d__br37_1__W1_2
-    _d__br40_2__W2_0 = -W0_0*_d__br37_1__W2_0
-    del _d__br37_1__W2_0
-    _d__br40_2__W2_2 = -W0_0*_d__br37_1__W2_2
-    del _d__br37_1__W2_2
-    _d__nab38_0__W1_0 = -_d__adI38_0__W1_0*x91 - _d__adI38_1__W1_0*x92 - _d__adI38_2__W1_0*x93
-    _d__nab38_0__W1_1 = -_d__adI38_0__W1_1*x91 - _d__adI38_1__W1_1*x92 - _d__adI38_2__W1_1*x93
-    _d__nab38_0__W1_2 = -_d__adI38_0__W1_2*x91 - _d__adI38_1__W1_2*x92 - _d__adI38_2__W1_2*x93
-    _d__nab38_0__W2_0 = -_d__adI38_0__W2_0*x91 - _d__adI38_1__W2_0*x92 - _d__adI38_2__W2_0*x93
-    _d__nab38_0__W2_1 = -_d__adI38_0__W2_1*x91 - _d__adI38_1__W2_1*x92 - _d__adI38_2__W2_1*x93
-    _d__nab38_0__W2_2 = -_d__adI38_0__W2_2*x91 - _d__adI38_1__W2_2*x92 - _d__adI38_2__W2_2*x93
-    _d__nab38_1__W1_0 = -_d__adI38_0__W1_0*x92 - _d__adI38_1__W1_0*x94 - _d__adI38_2__W1_0*x95 + (0.5)*_d__br40_1__W1_0
-    del _d__br40_1__W1_0
-    _d__nab38_1__W1_1 = -_d__adI38_0__W1_1*x92 - _d__adI38_1__W1_1*x94 - _d__adI38_2__W1_1*x95 + (0.5)*_d__br40_1__W1_1
-    del _d__br40_1__W1_1
-    _d__nab38_1__W1_2 = -_d__adI38_0__W1_2*x92 - _d__adI38_1__W1_2*x94 - _d__adI38_2__W1_2*x95
-    _d__nab38_1__W2_0 = -_d__adI38_0__W2_0*x92 - _d__adI38_1__W2_0*x94 - _d__adI38_2__W2_0*x95 + (0.5)*_d__br40_1__W2_0
-    del _d__br40_1__W2_0
-    _d__nab38_1__W2_1 = -_d__adI38_0__W2_1*x92 - _d__adI38_1__W2_1*x94 - _d__adI38_2__W2_1*x95 + (0.5)*_d__br40_1__W2_1
-    del _d__br40_1__W2_1
-    _d__nab38_1__W2_2 = -_d__adI38_0__W2_2*x92 - _d__adI38_1__W2_2*x94 - _d__adI38_2__W2_2*x95
-    _d__nab38_2__W1_0 = -_d__adI38_0__W1_0*x93 - _d__adI38_1__W1_0*x95 - _d__adI38_2__W1_0*x96 + (0.5)*_d__br40_2__W1_0
-    del _d__adI38_0__W1_0, _d__adI38_1__W1_0, _d__adI38_2__W1_0, _d__br40_2__W1_0
-    _d__nab38_2__W1_1 = -_d__adI38_0__W1_1*x93 - _d__adI38_1__W1_1*x95 - _d__adI38_2__W1_1*x96
-    del _d__adI38_0__W1_1, _d__adI38_1__W1_1, _d__adI38_2__W1_1
-    _d__nab38_2__W1_2 = -_d__adI38_0__W1_2*x93 - _d__adI38_1__W1_2*x95 - _d__adI38_2__W1_2*x96 + (0.5)*_d__br40_2__W1_2
-    del _d__adI38_0__W1_2, _d__adI38_1__W1_2, _d__adI38_2__W1_2, _d__br40_2__W1_2
-    _d__nab38_2__W2_0 = -_d__adI38_0__W2_0*x93 - _d__adI38_1__W2_0*x95 - _d__adI38_2__W2_0*x96 + (0.5)*_d__br40_2__W2_0
-    del _d__adI38_0__W2_0, _d__adI38_1__W2_0, _d__adI38_2__W2_0, _d__br40_2__W2_0
-    _d__nab38_2__W2_1 = -_d__adI38_0__W2_1*x93 - _d__adI38_1__W2_1*x95 - _d__adI38_2__W2_1*x96
-    del _d__adI38_0__W2_1, _d__adI38_1__W2_1, _d__adI38_2__W2_1
-    _d__nab38_2__W2_2 = -_d__adI38_0__W2_2*x93 - _d__adI38_1__W2_2*x95 - _d__adI38_2__W2_2*x96 + (0.5)*_d__br40_2__W2_2
-    del _d__adI38_0__W2_2, _d__adI38_1__W2_2, _d__adI38_2__W2_2, _d__br40_2__W2_2
-    _d__adI42_0__W1_0 = -W0_1*_d__Ib33_2__W1_0 + W0_2*_d__Ib33_1__W1_0 + _Ib0_1*_d__nab30_2__W1_0 - _Ib0_2*_d__nab30_1__W1_0
-    _d__adI42_0__W1_1 = -W0_1*_d__Ib33_2__W1_1 + W0_2*_d__Ib33_1__W1_1 + _Ib0_1*_d__nab30_2__W1_1 - _Ib0_2*_d__nab30_1__W1_1
-    _d__adI42_0__W1_2 = -W0_1*_d__Ib33_2__W1_2 + W0_2*_d__Ib33_1__W1_2 + _Ib0_1*_d__nab30_2__W1_2 - _Ib0_2*_d__nab30_1__W1_2
-    _d__adI42_1__W1_0 = W0_0*_d__Ib33_2__W1_0 + _Ib0_2*_d__nab30_0__W1_0
-    del _d__Ib33_2__W1_0
-    _d__adI42_1__W1_1 = W0_0*_d__Ib33_2__W1_1 + _Ib0_2*_d__nab30_0__W1_1
-    del _d__Ib33_2__W1_1
-    _d__adI42_1__W1_2 = W0_0*_d__Ib33_2__W1_2 + _Ib0_2*_d__nab30_0__W1_2
-    del _d__Ib33_2__W1_2
-    _d__adI42_2__W1_0 = -W0_0*_d__Ib33_1__W1_0 - _Ib0_1*_d__nab30_0__W1_0
-    del _d__Ib33_1__W1_0
-    _d__adI42_2__W1_1 = -W0_0*_d__Ib33_1__W1_1 - _Ib0_1*_d__nab30_0__W1_1
-    del _d__Ib33_1__W1_1
-    _d__adI42_2__W1_2 = -W0_0*_d__Ib33_1__W1_2 - _Ib0_1*_d__nab30_0__W1_2
-    del _d__Ib33_1__W1_2
-    _d__br43_1__W1_0 = -W0_0*_d__nab30_2__W1_0 + W0_2*_d__nab30_0__W1_0
-    del _d__nab30_2__W1_0
-    _d__br43_1__W1_1 = -W0_0*_d__nab30_2__W1_1 + W0_2*_d__nab30_0__W1_1
-    del _d__nab30_2__W1_1
-    _d__br43_1__W1_2 = -W0_0*_d__nab30_2__W1_2 + W0_2*_d__nab30_0__W1_2
-    del _d__nab30_2__W1_2
-    _d__br43_2__W1_0 = W0_0*_d__nab30_1__W1_0 - W0_1*_d__nab30_0__W1_0
-    del _d__nab30_0__W1_0, _d__nab30_1__W1_0
-    _d__br43_2__W1_1 = W0_0*_d__nab30_1__W1_1 - W0_1*_d__nab30_0__W1_1
-    del _d__nab30_0__W1_1, _d__nab30_1__W1_1
-    _d__br43_2__W1_2 = W0_0*_d__nab30_1__W1_2 - W0_1*_d__nab30_0__W1_2
-    del _d__nab30_0__W1_2, _d__nab30_1__W1_2
-    _d__nab42_0__W1_0 = -_d__adI42_0__W1_0*x91 - _d__adI42_1__W1_0*x92 - _d__adI42_2__W1_0*x93
-    _d__nab42_0__W1_1 = -_d__adI42_0__W1_1*x91 - _d__adI42_1__W1_1*x92 - _d__adI42_2__W1_1*x93
-    _d__nab42_0__W1_2 = -_d__adI42_0__W1_2*x91 - _d__adI42_1__W1_2*x92 - _d__adI42_2__W1_2*x93
-    _d__nab42_1__W1_0 = -_d__adI42_0__W1_0*x92 - _d__adI42_1__W1_0*x94 - _d__adI42_2__W1_0*x95 + (0.5)*_d__br43_1__W1_0
-    del _d__br43_1__W1_0
-    _d__nab42_1__W1_1 = -_d__adI42_0__W1_1*x92 - _d__adI42_1__W1_1*x94 - _d__adI42_2__W1_1*x95 + (0.5)*_d__br43_1__W1_1
-    del _d__br43_1__W1_1
-    _d__nab42_1__W1_2 = -_d__adI42_0__W1_2*x92 - _d__adI42_1__W1_2*x94 - _d__adI42_2__W1_2*x95 + (0.5)*_d__br43_1__W1_2
-    del _d__br43_1__W1_2
-    _d__nab42_2__W1_0 = -_d__adI42_0__W1_0*x93 - _d__adI42_1__W1_0*x95 - _d__adI42_2__W1_0*x96 + (0.5)*_d__br43_2__W1_0
-    del _d__adI42_0__W1_0, _d__adI42_1__W1_0, _d__adI42_2__W1_0, _d__br43_2__W1_0
-    _d__nab42_2__W1_1 = -_d__adI42_0__W1_1*x93 - _d__adI42_1__W1_1*x95 - _d__adI42_2__W1_1*x96 + (0.5)*_d__br43_2__W1_1
-    del _d__adI42_0__W1_1, _d__adI42_1__W1_1, _d__adI42_2__W1_1, _d__br43_2__W1_1
-    _d__nab42_2__W1_2 = -_d__adI42_0__W1_2*x93 - _d__adI42_1__W1_2*x95 - _d__adI42_2__W1_2*x96 + (0.5)*_d__br43_2__W1_2
-    del _d__adI42_0__W1_2, _d__adI42_1__W1_2, _d__adI42_2__W1_2, _d__br43_2__W1_2
-    _d__adI45_0__W1_0 = _d__Ib26_1__W1_0*_nab9_2 - _d__Ib26_2__W1_0*_nab9_1
-    _d__adI45_0__W1_1 = -_Ib12_2 + _d__Ib26_1__W1_1*_nab9_2 - _d__Ib26_2__W1_1*_nab9_1
-    _d__adI45_0__W1_2 = _Ib12_1 + _d__Ib26_1__W1_2*_nab9_2 - _d__Ib26_2__W1_2*_nab9_1
-    del _nab9_2
-    _d__adI45_1__W1_0 = _Ib12_2 + _d__Ib26_2__W1_0*_nab9_0
-    del _Ib12_2, _d__Ib26_2__W1_0
-    _d__adI45_1__W1_1 = _d__Ib26_2__W1_1*_nab9_0
-    del _d__Ib26_2__W1_1
-    _d__adI45_1__W1_2 = _d__Ib26_2__W1_2*_nab9_0
-    del _d__Ib26_2__W1_2
-    _d__adI45_2__W1_0 = -_Ib12_1 - _d__Ib26_1__W1_0*_nab9_0
-    del _Ib12_1, _d__Ib26_1__W1_0
-    _d__adI45_2__W1_1 = -_d__Ib26_1__W1_1*_nab9_0
-    del _d__Ib26_1__W1_1
-    _d__adI45_2__W1_2 = -_d__Ib26_1__W1_2*_nab9_0
-    del _d__Ib26_1__W1_2
-    _d__br46_1__W1_0 = x99
-    del x99
-    _d__br46_1__W1_2 = _nab9_0
-    del _nab9_0
-    _d__br46_2__W1_0 = _nab9_1
-    del _nab9_1
-    _d__br46_2__W1_1 = x100
-    del x100
-    _d__nab45_0__W1_0 = -_d__adI45_0__W1_0*x91 - _d__adI45_1__W1_0*x92 - _d__adI45_2__W1_0*x93
-    _d__nab45_0__W1_1 = -_d__adI45_0__W1_1*x91 - _d__adI45_1__W1_1*x92 - _d__adI45_2__W1_1*x93
-    _d__nab45_0__W1_2 = -_d__adI45_0__W1_2*x91 - _d__adI45_1__W1_2*x92 - _d__adI45_2__W1_2*x93
-    _d__nab45_1__W1_0 = -_d__adI45_0__W1_0*x92 - _d__adI45_1__W1_0*x94 - _d__adI45_2__W1_0*x95 + (0.5)*_d__br46_1__W1_0
-    del _d__br46_1__W1_0
-    _d__nab45_1__W1_1 = -_d__adI45_0__W1_1*x92 - _d__adI45_1__W1_1*x94 - _d__adI45_2__W1_1*x95
-    _d__nab45_1__W1_2 = -_d__adI45_0__W1_2*x92 - _d__adI45_1__W1_2*x94 - _d__adI45_2__W1_2*x95 + (0.5)*_d__br46_1__W1_2
-    del _d__br46_1__W1_2
-    _d__nab45_2__W1_0 = -_d__adI45_0__W1_0*x93 - _d__adI45_1__W1_0*x95 - _d__adI45_2__W1_0*x96 + (0.5)*_d__br46_2__W1_0
-    del _d__adI45_0__W1_0, _d__adI45_1__W1_0, _d__adI45_2__W1_0, _d__br46_2__W1_0
-    _d__nab45_2__W1_1 = -_d__adI45_0__W1_1*x93 - _d__adI45_1__W1_1*x95 - _d__adI45_2__W1_1*x96 + (0.5)*_d__br46_2__W1_1
-    del _d__adI45_0__W1_1, _d__adI45_1__W1_1, _d__adI45_2__W1_1, _d__br46_2__W1_1
-    _d__nab45_2__W1_2 = -_d__adI45_0__W1_2*x93 - _d__adI45_1__W1_2*x95 - _d__adI45_2__W1_2*x96
-    del _d__adI45_0__W1_2, _d__adI45_1__W1_2, _d__adI45_2__W1_2
-    _d__Ib49_1__W1_0 = I_11*_d__br48_1__W1_0 + I_12*_d__br48_2__W1_0
-    _d__Ib49_1__W1_1 = I_12*_d__br48_2__W1_1
-    _d__Ib49_1__W1_2 = I_11*_d__br48_1__W1_2
-    _d__Ib49_2__W1_0 = I_12*_d__br48_1__W1_0 + I_22*_d__br48_2__W1_0
-    _d__Ib49_2__W1_1 = I_22*_d__br48_2__W1_1
-    _d__Ib49_2__W1_2 = I_12*_d__br48_1__W1_2
-    _d__adI49_0__W1_0 = -W0_1*_d__Ib49_2__W1_0 + W0_2*_d__Ib49_1__W1_0 + _Ib0_1*_d__br48_2__W1_0 - _Ib0_2*_d__br48_1__W1_0
-    _d__adI49_0__W1_1 = -W0_1*_d__Ib49_2__W1_1 + W0_2*_d__Ib49_1__W1_1 + _Ib0_1*_d__br48_2__W1_1
-    del _Ib0_1
-    _d__adI49_0__W1_2 = -W0_1*_d__Ib49_2__W1_2 + W0_2*_d__Ib49_1__W1_2 - _Ib0_2*_d__br48_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2 - _d__adI34_2__W1_2*x18 + _d__adI36_2__W1_2*x18 + _d__adI38_2__W1_2*x18
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2, _d__adI34_2__W1_2, _d__adI36_2__W1_2, _d__adI38_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x189 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x67 + I_11*x68 + I_12*x69
+    _d__Ib20_2__W2_0 = I_02*x67 + I_12*x68 + I_22*x69
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x68
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x77
+    del x77
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x67
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x67
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x190 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x70 + I_11*x71 + I_12*x72
+    _d__Ib20_2__W2_1 = I_02*x70 + I_12*x71 + I_22*x72
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x71
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x70
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x70
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x191 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x73 + I_11*x74 + I_12*x75
+    _d__Ib20_2__W2_2 = I_02*x73 + I_12*x74 + I_22*x75
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x74
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x76
+    del x76
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x73
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x73
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x192 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib5_1__W3_0 = I_01*x38 + I_11*x39 + I_12*x40
+    _d__Ib5_2__W3_0 = I_02*x38 + I_12*x39 + I_22*x40
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x39
+    del _d__2nab4_2__W3_0
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x38
+    del _d__Ib5_2__W3_0
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x38
+    del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x193 = (0.5)*_d__2top_0__W3_0 + x18
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x41 + I_11*x42 + I_12*x43
+    _d__Ib5_2__W3_1 = I_02*x41 + I_12*x42 + I_22*x43
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x42
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x41
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x41
+    del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x194 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x44 + I_11*x45 + I_12*x46
+    _d__Ib5_2__W3_2 = I_02*x44 + I_12*x45 + I_22*x46
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x45
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x44
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x44
+    del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x195 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib44_1__W4_0 = I_01
+    _d__Ib44_2__W4_0 = I_02
+    _d__adI44_0__W4_0 = -W0_1*_d__Ib44_2__W4_0 + W0_2*_d__Ib44_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI44_0__W4_0
+    del _d__adI44_0__W4_0
+    _d__adI44_1__W4_0 = W0_0*_d__Ib44_2__W4_0 + _Ib0_2
+    del _d__Ib44_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI44_1__W4_0
+    del _d__adI44_1__W4_0
+    _d__adI44_2__W4_0 = -W0_0*_d__Ib44_1__W4_0 - _Ib0_1
+    del _d__Ib44_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI44_2__W4_0
+    del _d__adI44_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x196 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib44_1__W4_1 = I_11
+    _d__Ib44_2__W4_1 = I_12
+    _d__adI44_0__W4_1 = -W0_1*_d__Ib44_2__W4_1 + W0_2*_d__Ib44_1__W4_1 - _Ib0_2
     del _Ib0_2
-    _d__adI49_1__W1_0 = W0_0*_d__Ib49_2__W1_0
-    del _d__Ib49_2__W1_0
-    _d__adI49_1__W1_1 = W0_0*_d__Ib49_2__W1_1
-    del _d__Ib49_2__W1_1
-    _d__adI49_1__W1_2 = W0_0*_d__Ib49_2__W1_2
-    del _d__Ib49_2__W1_2
-    _d__adI49_2__W1_0 = -W0_0*_d__Ib49_1__W1_0
-    del _d__Ib49_1__W1_0
-    _d__adI49_2__W1_1 = -W0_0*_d__Ib49_1__W1_1
-    del _d__Ib49_1__W1_1
-    _d__adI49_2__W1_2 = -W0_0*_d__Ib49_1__W1_2
-    del _d__Ib49_1__W1_2
-    _d__br51_1__W1_0 = W0_0*_d__br48_2__W1_0
-    del _d__br48_2__W1_0
-    _d__br51_1__W1_1 = W0_0*_d__br48_2__W1_1
-    del _d__br48_2__W1_1
-    _d__br51_2__W1_0 = -W0_0*_d__br48_1__W1_0
-    del _d__br48_1__W1_0
-    _d__br51_2__W1_2 = -W0_0*_d__br48_1__W1_2
-    del _d__br48_1__W1_2
-    _d__nab49_0__W1_0 = -_d__adI49_0__W1_0*x91 - _d__adI49_1__W1_0*x92 - _d__adI49_2__W1_0*x93
-    _d__nab49_0__W1_1 = -_d__adI49_0__W1_1*x91 - _d__adI49_1__W1_1*x92 - _d__adI49_2__W1_1*x93
-    _d__nab49_0__W1_2 = -_d__adI49_0__W1_2*x91 - _d__adI49_1__W1_2*x92 - _d__adI49_2__W1_2*x93
-    del x91
-    _d__nab49_1__W1_0 = -_d__adI49_0__W1_0*x92 - _d__adI49_1__W1_0*x94 - _d__adI49_2__W1_0*x95 + (0.5)*_d__br51_1__W1_0
-    del _d__br51_1__W1_0
-    _d__nab49_1__W1_1 = -_d__adI49_0__W1_1*x92 - _d__adI49_1__W1_1*x94 - _d__adI49_2__W1_1*x95 + (0.5)*_d__br51_1__W1_1
-    del _d__br51_1__W1_1
-    _d__nab49_1__W1_2 = -_d__adI49_0__W1_2*x92 - _d__adI49_1__W1_2*x94 - _d__adI49_2__W1_2*x95
-    del x92, x94
-    _d__nab49_2__W1_0 = -_d__adI49_0__W1_0*x93 - _d__adI49_1__W1_0*x95 - _d__adI49_2__W1_0*x96 + (0.5)*_d__br51_2__W1_0
-    del _d__adI49_0__W1_0, _d__adI49_1__W1_0, _d__adI49_2__W1_0, _d__br51_2__W1_0
-    _d__nab49_2__W1_1 = -_d__adI49_0__W1_1*x93 - _d__adI49_1__W1_1*x95 - _d__adI49_2__W1_1*x96
-    del _d__adI49_0__W1_1, _d__adI49_1__W1_1, _d__adI49_2__W1_1
-    _d__nab49_2__W1_2 = -_d__adI49_0__W1_2*x93 - _d__adI49_1__W1_2*x95 - _d__adI49_2__W1_2*x96 + (0.5)*_d__br51_2__W1_2
-    del x93, x95, x96, _d__adI49_0__W1_2, _d__adI49_1__W1_2, _d__adI49_2__W1_2, _d__br51_2__W1_2
-    _d__top_0__W1_0 = -_d__nab25_0__W1_0 + _d__nab33_0__W1_0 + _d__nab38_0__W1_0 - _d__nab42_0__W1_0*x66 + _d__nab45_0__W1_0*x66 + _d__nab49_0__W1_0*x66 + x142
-    del _d__nab25_0__W1_0, _d__nab33_0__W1_0, _d__nab38_0__W1_0, _d__nab42_0__W1_0, _d__nab45_0__W1_0, _d__nab49_0__W1_0
-    _d__top_0__W1_1 = -_d__nab25_0__W1_1 + _d__nab33_0__W1_1 + _d__nab38_0__W1_1 - _d__nab42_0__W1_1*x66 + _d__nab45_0__W1_1*x66 + _d__nab49_0__W1_1*x66
-    del _d__nab25_0__W1_1, _d__nab33_0__W1_1, _d__nab38_0__W1_1, _d__nab42_0__W1_1, _d__nab45_0__W1_1, _d__nab49_0__W1_1
-    _d__top_0__W1_2 = -_d__nab25_0__W1_2 + _d__nab33_0__W1_2 + _d__nab38_0__W1_2 - _d__nab42_0__W1_2*x66 + _d__nab45_0__W1_2*x66 + _d__nab49_0__W1_2*x66
-    del _d__nab25_0__W1_2, _d__nab33_0__W1_2, _d__nab38_0__W1_2, _d__nab42_0__W1_2, _d__nab45_0__W1_2, _d__nab49_0__W1_2
-    _d__top_0__W2_0 = -_d__nab25_0__W2_0 + _d__nab33_0__W2_0 + _d__nab38_0__W2_0
-    del _d__nab25_0__W2_0, _d__nab33_0__W2_0, _d__nab38_0__W2_0
-    _d__top_0__W2_1 = -_d__nab25_0__W2_1 + _d__nab33_0__W2_1 + _d__nab38_0__W2_1
-    del _d__nab25_0__W2_1, _d__nab33_0__W2_1, _d__nab38_0__W2_1
-    _d__top_0__W2_2 = -_d__nab25_0__W2_2 + _d__nab33_0__W2_2 + _d__nab38_0__W2_2
-    del _d__nab25_0__W2_2, _d__nab33_0__W2_2, _d__nab38_0__W2_2
-    _d__top_0__W3_0 = -_d__nab12_0__W3_0 - _d__nab17_0__W3_0 + _d__nab5_0__W3_0 - x143
-    del _d__nab5_0__W3_0, _d__nab12_0__W3_0, _d__nab17_0__W3_0
-    _d__top_0__W3_1 = -_d__nab12_0__W3_1 - _d__nab17_0__W3_1 + _d__nab5_0__W3_1
-    del _d__nab5_0__W3_1, _d__nab12_0__W3_1, _d__nab17_0__W3_1
-    _d__top_0__W3_2 = -_d__nab12_0__W3_2 - _d__nab17_0__W3_2 + _d__nab5_0__W3_2
-    del _d__nab5_0__W3_2, _d__nab12_0__W3_2, _d__nab17_0__W3_2
-    _d__top_1__W1_0 = -_d__nab25_1__W1_0 + _d__nab33_1__W1_0 + _d__nab38_1__W1_0 - _d__nab42_1__W1_0*x66 + _d__nab45_1__W1_0*x66 + _d__nab49_1__W1_0*x66
-    del _d__nab25_1__W1_0, _d__nab33_1__W1_0, _d__nab38_1__W1_0, _d__nab42_1__W1_0, _d__nab45_1__W1_0, _d__nab49_1__W1_0
-    _d__top_1__W1_1 = -_d__nab25_1__W1_1 + _d__nab33_1__W1_1 + _d__nab38_1__W1_1 - _d__nab42_1__W1_1*x66 + _d__nab45_1__W1_1*x66 + _d__nab49_1__W1_1*x66 + x142
-    del _d__nab25_1__W1_1, _d__nab33_1__W1_1, _d__nab38_1__W1_1, _d__nab42_1__W1_1, _d__nab45_1__W1_1, _d__nab49_1__W1_1
-    _d__top_1__W1_2 = -_d__nab25_1__W1_2 + _d__nab33_1__W1_2 + _d__nab38_1__W1_2 - _d__nab42_1__W1_2*x66 + _d__nab45_1__W1_2*x66 + _d__nab49_1__W1_2*x66
-    del _d__nab25_1__W1_2, _d__nab33_1__W1_2, _d__nab38_1__W1_2, _d__nab42_1__W1_2, _d__nab45_1__W1_2, _d__nab49_1__W1_2
-    _d__top_1__W2_0 = -_d__nab25_1__W2_0 + _d__nab33_1__W2_0 + _d__nab38_1__W2_0
-    del _d__nab25_1__W2_0, _d__nab33_1__W2_0, _d__nab38_1__W2_0
-    _d__top_1__W2_1 = -_d__nab25_1__W2_1 + _d__nab33_1__W2_1 + _d__nab38_1__W2_1
-    del _d__nab25_1__W2_1, _d__nab33_1__W2_1, _d__nab38_1__W2_1
-    _d__top_1__W2_2 = -_d__nab25_1__W2_2 + _d__nab33_1__W2_2 + _d__nab38_1__W2_2
-    del _d__nab25_1__W2_2, _d__nab33_1__W2_2, _d__nab38_1__W2_2
-    _d__top_1__W3_0 = -_d__nab12_1__W3_0 - _d__nab17_1__W3_0 + _d__nab5_1__W3_0
-    del _d__nab5_1__W3_0, _d__nab12_1__W3_0, _d__nab17_1__W3_0
-    _d__top_1__W3_1 = -_d__nab12_1__W3_1 - _d__nab17_1__W3_1 + _d__nab5_1__W3_1 - x143
-    del _d__nab5_1__W3_1, _d__nab12_1__W3_1, _d__nab17_1__W3_1
-    _d__top_1__W3_2 = -_d__nab12_1__W3_2 - _d__nab17_1__W3_2 + _d__nab5_1__W3_2
-    del _d__nab5_1__W3_2, _d__nab12_1__W3_2, _d__nab17_1__W3_2
-    _d__top_2__W1_0 = -_d__nab25_2__W1_0 + _d__nab33_2__W1_0 + _d__nab38_2__W1_0 - _d__nab42_2__W1_0*x66 + _d__nab45_2__W1_0*x66 + _d__nab49_2__W1_0*x66
-    del _d__nab25_2__W1_0, _d__nab33_2__W1_0, _d__nab38_2__W1_0, _d__nab42_2__W1_0, _d__nab45_2__W1_0, _d__nab49_2__W1_0
-    _d__top_2__W1_1 = -_d__nab25_2__W1_1 + _d__nab33_2__W1_1 + _d__nab38_2__W1_1 - _d__nab42_2__W1_1*x66 + _d__nab45_2__W1_1*x66 + _d__nab49_2__W1_1*x66
-    del _d__nab25_2__W1_1, _d__nab33_2__W1_1, _d__nab38_2__W1_1, _d__nab42_2__W1_1, _d__nab45_2__W1_1, _d__nab49_2__W1_1
-    _d__top_2__W1_2 = -_d__nab25_2__W1_2 + _d__nab33_2__W1_2 + _d__nab38_2__W1_2 - _d__nab42_2__W1_2*x66 + _d__nab45_2__W1_2*x66 + _d__nab49_2__W1_2*x66 + x142
-    del x66, x142, _d__nab25_2__W1_2, _d__nab33_2__W1_2, _d__nab38_2__W1_2, _d__nab42_2__W1_2, _d__nab45_2__W1_2, _d__nab49_2__W1_2
-    _d__top_2__W2_0 = -_d__nab25_2__W2_0 + _d__nab33_2__W2_0 + _d__nab38_2__W2_0
-    del _d__nab25_2__W2_0, _d__nab33_2__W2_0, _d__nab38_2__W2_0
-    _d__top_2__W2_1 = -_d__nab25_2__W2_1 + _d__nab33_2__W2_1 + _d__nab38_2__W2_1
-    del _d__nab25_2__W2_1, _d__nab33_2__W2_1, _d__nab38_2__W2_1
-    _d__top_2__W2_2 = -_d__nab25_2__W2_2 + _d__nab33_2__W2_2 + _d__nab38_2__W2_2
-    del _d__nab25_2__W2_2, _d__nab33_2__W2_2, _d__nab38_2__W2_2
-    _d__top_2__W3_0 = -_d__nab12_2__W3_0 - _d__nab17_2__W3_0 + _d__nab5_2__W3_0
-    del _d__nab5_2__W3_0, _d__nab12_2__W3_0, _d__nab17_2__W3_0
-    _d__top_2__W3_1 = -_d__nab12_2__W3_1 - _d__nab17_2__W3_1 + _d__nab5_2__W3_1
-    del _d__nab5_2__W3_1, _d__nab12_2__W3_1, _d__nab17_2__W3_1
-    _d__top_2__W3_2 = -_d__nab12_2__W3_2 - _d__nab17_2__W3_2 + _d__nab5_2__W3_2 - x143
-    del x143, _d__nab5_2__W3_2, _d__nab12_2__W3_2, _d__nab17_2__W3_2
+    _d__adIs_0__W4_1 = -_d__adI44_0__W4_1
+    del _d__adI44_0__W4_1
+    _d__adI44_1__W4_1 = W0_0*_d__Ib44_2__W4_1
+    del _d__Ib44_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI44_1__W4_1
+    del _d__adI44_1__W4_1
+    _d__adI44_2__W4_1 = -W0_0*_d__Ib44_1__W4_1
+    del _d__Ib44_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI44_2__W4_1
+    del _d__adI44_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x197 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib44_1__W4_2 = I_12
+    _d__Ib44_2__W4_2 = I_22
+    _d__adI44_0__W4_2 = -W0_1*_d__Ib44_2__W4_2 + W0_2*_d__Ib44_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI44_0__W4_2
+    del _d__adI44_0__W4_2
+    _d__adI44_1__W4_2 = W0_0*_d__Ib44_2__W4_2
+    del _d__Ib44_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI44_1__W4_2
+    del _d__adI44_1__W4_2
+    _d__adI44_2__W4_2 = -W0_0*_d__Ib44_1__W4_2
+    del _d__Ib44_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI44_2__W4_2
+    del _d__adI44_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x198 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x31 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x31
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x60 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x60
+    _d__br29_1__W0_0 = -W2_0*x88 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br35_1__W0_0 = -W0_0*x88 + (0.5)*W0_2*_d__2nab26_0__W0_0 - x17
+    del _d__2nab26_0__W0_0, x88
+    _d__br37_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br40_1__W0_0 = -W0_0*_d__br25_2__W0_0 - _br25_2
+    del _br25_2, _d__br25_2__W0_0
+    _d__br46_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br35_1__W0_0*x18 + _d__br37_1__W0_0*x18 + _d__br40_1__W0_0*x18 - _d__br46_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br35_1__W0_0, _d__br37_1__W0_0, _d__br40_1__W0_0, _d__br46_1__W0_0
+    x199 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x34 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x34
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x63 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x63
+    _d__br29_1__W0_1 = -W2_0*x91 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    _d__br35_1__W0_1 = -W0_0*x91 + (0.5)*W0_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x91
+    _d__br37_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br40_1__W0_1 = -W0_0*_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 - _d__br35_1__W0_1*x18 + _d__br37_1__W0_1*x18 + _d__br40_1__W0_1*x18 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1, _d__br35_1__W0_1, _d__br37_1__W0_1, _d__br40_1__W0_1
+    x200 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x37 + W0_2*x35 + x3
+    del x37
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x66 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x66
+    _d__br29_1__W0_2 = -W2_0*x94 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br35_1__W0_2 = -W0_0*x94 + W0_2*x92 + x15
+    del x94
+    _d__br37_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br40_1__W0_2 = _br25_0
+    del _br25_0
+    _d__br46_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br35_1__W0_2*x18 + _d__br37_1__W0_2*x18 + _d__br40_1__W0_2*x18 - _d__br46_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br35_1__W0_2, _d__br37_1__W0_2, _d__br40_1__W0_2, _d__br46_1__W0_2
+    x201 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x97 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__br35_1__W1_0 = -W0_0*x97 + (0.5)*W0_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x97
+    _d__br37_1__W1_0 = x47
+    _d__br40_1__W1_0 = -W0_0*_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0 - _d__br35_1__W1_0*x18 + _d__br37_1__W1_0*x18 + _d__br40_1__W1_0*x18
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0, _d__br35_1__W1_0, _d__br37_1__W1_0, _d__br40_1__W1_0
+    x202 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x100 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__br35_1__W1_1 = -W0_0*x100 + (0.5)*W0_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x100
+    _d__br40_1__W1_1 = -W0_0*_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1 - _d__br35_1__W1_1*x18 + _d__br40_1__W1_1*x18
+    del _d__br29_1__W1_1, _d__br33_1__W1_1, _d__br35_1__W1_1, _d__br40_1__W1_1
+    x203 = (0.5)*_d__2top_1__W1_1 + x186
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x103 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    _d__br35_1__W1_2 = -W0_0*x103 + (0.5)*W0_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x103
+    _d__br37_1__W1_2 = _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2 - _d__br35_1__W1_2*x18 + _d__br37_1__W1_2*x18
+    del _d__br23_1__W1_2, _d__br29_1__W1_2, _d__br35_1__W1_2, _d__br37_1__W1_2
+    x204 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x69 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x69
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x205 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x72 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x72
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x206 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x75 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x75
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x207 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_1__W3_0 = -W0_0*x40 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x40
+    _d__br12_1__W3_0 = x47
+    del x47
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x208 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
+    _d__br7_1__W3_1 = -W0_0*x43 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x43
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x209 = (0.5)*_d__2top_1__W3_1 + x18
+    del _d__2top_1__W3_1
+    _d__br7_1__W3_2 = -W0_0*x46 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x46
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x210 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br46_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br46_1__W4_0
+    del _d__br46_1__W4_0
+    x211 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x212 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br46_1__W4_2 = x20
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br46_1__W4_2
+    del _d__br46_1__W4_2
+    x213 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x30 - W0_1*x29 + x4
+    del x4, x29, x30
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x59 - W1_1*x58
+    del x58, x59
+    _d__br29_2__W0_0 = W2_0*x87 - W2_1*x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br35_2__W0_0 = W0_0*x87 - W0_1*x86 + x16
+    del x86, x87
+    _d__br37_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br40_2__W0_0 = W0_0*_d__br25_1__W0_0 + _br25_1
+    del _br25_1, _d__br25_1__W0_0
+    _d__br46_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br35_2__W0_0*x18 + _d__br37_2__W0_0*x18 + _d__br40_2__W0_0*x18 - _d__br46_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br35_2__W0_0, _d__br37_2__W0_0, _d__br40_2__W0_0, _d__br46_2__W0_0
+    x214 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x32 - x3
+    del x3, x32, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x62 - W1_1*x61
+    del x61, x62
+    _d__br29_2__W0_1 = W2_0*x90 - W2_1*x89
+    del x90
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br35_2__W0_1 = (0.5)*W0_0*_d__2nab26_1__W0_1 - W0_1*x89 - x15
+    del x89, _d__2nab26_1__W0_1
+    _d__br37_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br40_2__W0_1 = x12
+    del x12
+    _d__br46_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br35_2__W0_1*x18 + _d__br37_2__W0_1*x18 + _d__br40_2__W0_1*x18 - _d__br46_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br35_2__W0_1, _d__br37_2__W0_1, _d__br40_2__W0_1, _d__br46_2__W0_1
+    x215 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x36 - W0_1*x35
+    del x35, x36
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x65 - W1_1*x64
+    del x64, x65
+    _d__br29_2__W0_2 = W2_0*x93 - W2_1*x92
+    _d__br35_2__W0_2 = W0_0*x93 - W0_1*x92
+    del x92, x93
+    _d__br37_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br40_2__W0_2 = W0_0*_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 - _d__br35_2__W0_2*x18 + _d__br37_2__W0_2*x18 + _d__br40_2__W0_2*x18 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2, _d__br35_2__W0_2, _d__br37_2__W0_2, _d__br40_2__W0_2
+    x216 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x96 - W2_1*x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__br35_2__W1_0 = W0_0*x96 - W0_1*x95
+    del x95, x96
+    _d__br37_2__W1_0 = _nab9_1
+    _d__br40_2__W1_0 = W0_0*_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0 - _d__br35_2__W1_0*x18 + _d__br37_2__W1_0*x18 + _d__br40_2__W1_0*x18
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0, _d__br35_2__W1_0, _d__br37_2__W1_0, _d__br40_2__W1_0
+    x217 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x99 - W2_1*x98
+    _d__br35_2__W1_1 = W0_0*x99 - W0_1*x98
+    del x98, x99
+    _d__br37_2__W1_1 = x48
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1 - _d__br35_2__W1_1*x18 + _d__br37_2__W1_1*x18
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1, _d__br35_2__W1_1, _d__br37_2__W1_1
+    x218 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x102 - W2_1*x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__br35_2__W1_2 = W0_0*x102 - W0_1*x101
+    del x101, x102
+    _d__br40_2__W1_2 = W0_0*_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2 - _d__br35_2__W1_2*x18 + _d__br40_2__W1_2*x18
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2, _d__br35_2__W1_2, _d__br40_2__W1_2
+    x219 = (0.5)*_d__2top_2__W1_2 + x186
+    del x186, _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x68 - W1_1*x67
+    del x67, x68
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x220 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x71 - W1_1*x70
+    del x70, x71
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x221 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x74 - W1_1*x73
+    del x73, x74
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x222 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__br7_2__W3_0 = W0_0*x39 - W0_1*x38
+    del x38, x39
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x223 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
+    _d__br7_2__W3_1 = W0_0*x42 - W0_1*x41
+    del x41, x42
+    _d__br12_2__W3_1 = x48
+    del x48
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x224 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
+    _d__br7_2__W3_2 = W0_0*x45 - W0_1*x44
+    del x44, x45
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x225 = (0.5)*_d__2top_2__W3_2 + x18
+    del x18, _d__2top_2__W3_2
+    _d__br46_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br46_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br46_2__W4_0
+    x226 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br46_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br46_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br46_2__W4_1
+    x227 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x228 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         W0_0,
         g_1,
-        x90,
+        x20,
         -g_0,
         W0_1,
         W0_2,
@@ -2458,7 +1945,7 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_1,
         W0_0,
         g_4,
-        x90,
+        x20,
         -g_3,
         W0_1,
         W0_2,
@@ -2466,16 +1953,62 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_4,
         W0_0,
         g_7,
-        x90,
+        x20,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
+        x120,
+        x121,
+        x122,
+        1.0,
+        x123,
+        x124,
+        x125,
+        1.0,
+        x126,
+        x127,
+        x128,
+        1.0,
+        x129,
+        x130,
+        x131,
+        x132,
+        x133,
+        x134,
+        1.0,
+        x135,
+        x136,
+        x137,
+        x138,
+        x139,
+        x140,
+        1.0,
+        x141,
+        x142,
+        x143,
+        x144,
+        x145,
+        x146,
+        1.0,
+        x147,
+        x148,
+        x149,
+        x150,
+        x151,
+        x152,
+        1.0,
+        x153,
+        x154,
+        x155,
+        x156,
+        x157,
+        x158,
+        1.0,
         x159,
         x160,
         x161,
-        1.0,
         x162,
         x163,
         x164,
@@ -2483,115 +2016,69 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         x165,
         x166,
         x167,
-        1.0,
         x168,
         x169,
         x170,
+        1.0,
         x171,
         x172,
         x173,
-        1.0,
         x174,
         x175,
         x176,
+        1.0,
         x177,
         x178,
         x179,
-        1.0,
         x180,
         x181,
         x182,
+        1.0,
         x183,
         x184,
         x185,
-        1.0,
-        x186,
         x187,
         x188,
         x189,
         x190,
         x191,
-        1.0,
         x192,
         x193,
         x194,
         x195,
         x196,
         x197,
-        1.0,
         x198,
         x199,
         x200,
         x201,
         x202,
         x203,
-        1.0,
         x204,
         x205,
         x206,
         x207,
         x208,
         x209,
-        1.0,
         x210,
         x211,
         x212,
         x213,
         x214,
         x215,
-        1.0,
         x216,
         x217,
         x218,
         x219,
         x220,
         x221,
-        1.0,
         x222,
         x223,
         x224,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x225,
         x226,
         x227,
         x228,
-        x229,
-        x230,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
-        x231,
-        x232,
-        x233,
-        x234,
-        x235,
-        x236,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
-        x237,
-        x238,
-        x239,
     )
 
 
@@ -2632,461 +2119,273 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
+    _br3_0 = 0.0
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x2 = -_br3_2
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
     _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
-    _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1
-    x8 = (0.5)*_adI5_0
-    del _adI5_0
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*_nab0_0
-    del _Ib5_2
-    x9 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*_nab0_0
-    del _Ib5_1
-    x10 = (0.5)*_adI5_2
-    del _adI5_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    del x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    x4 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    x9 = (0.5)*_2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x104 = W1_0 + x48
+    del x48
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x105 = W1_1 - _nab9_1
+    x106 = W1_2 + x47
+    del x47
+    _nab41_0 = x12 + x15
     del x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _adI12_0 = -W3_1*_Ib12_2 + W3_2*_Ib12_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
-    x16 = (0.5)*_adI12_0
-    del _adI12_0
-    _adI12_1 = W3_0*_Ib12_2 + _Ib1_2*_nab9_0
-    del _Ib1_2
-    x17 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W3_0*_Ib12_1 - _Ib1_1*_nab9_0
-    del _Ib1_1
-    x18 = (0.5)*_adI12_2
-    del _adI12_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1
-    x19 = (0.5)*_adI17_0
-    del _adI17_0
-    _adI17_1 = W0_0*_Ib17_2 + _Ib0_2*_br16_0
-    del _Ib17_2
-    x20 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 - _Ib0_1*_br16_0
-    del _Ib17_1
-    x21 = (0.5)*_adI17_2
-    del _adI17_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI25_0 = -W1_1*_Ib25_2 + W1_2*_Ib25_1 + _Ib26_1*_nab21_2 - _Ib26_2*_nab21_1
-    x30 = (0.5)*_adI25_0
-    del _adI25_0
-    _adI25_1 = W1_0*_Ib25_2 + _Ib26_2*_nab21_0
-    del _Ib25_2
-    x31 = (0.5)*_adI25_1
-    del _adI25_1
-    _adI25_2 = -W1_0*_Ib25_1 - _Ib26_1*_nab21_0
-    del _Ib25_1
-    x32 = (0.5)*_adI25_2
-    del _adI25_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _adI33_0 = -W2_1*_Ib33_2 + W2_2*_Ib33_1 + _Ib21_1*_nab30_2 - _Ib21_2*_nab30_1
-    x41 = (0.5)*_adI33_0
-    del _adI33_0
-    _adI33_1 = W2_0*_Ib33_2 + _Ib21_2*_nab30_0
-    del _Ib21_2
-    x42 = (0.5)*_adI33_1
-    del _adI33_1
-    _adI33_2 = -W2_0*_Ib33_1 - _Ib21_1*_nab30_0
-    del _Ib21_1
-    x43 = (0.5)*_adI33_2
-    del _adI33_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 + _Ib0_1*_br37_2 - _Ib0_2*_br37_1
-    x44 = (0.5)*_adI38_0
-    del _adI38_0
-    _adI38_1 = W0_0*_Ib38_2 + _Ib0_2*_br37_0
-    del _Ib38_2
-    x45 = (0.5)*_adI38_1
-    del _adI38_1
-    _adI38_2 = -W0_0*_Ib38_1 - _Ib0_1*_br37_0
-    del _Ib38_1
-    x46 = (0.5)*_adI38_2
-    del _adI38_2
-    _adI42_0 = -W0_1*_Ib33_2 + W0_2*_Ib33_1 + _Ib0_1*_nab30_2 - _Ib0_2*_nab30_1
-    x47 = (0.5)*_adI42_0
-    del _adI42_0
-    _adI42_1 = W0_0*_Ib33_2 + _Ib0_2*_nab30_0
-    del _Ib33_2
-    x48 = (0.5)*_adI42_1
-    del _adI42_1
-    _adI42_2 = -W0_0*_Ib33_1 - _Ib0_1*_nab30_0
-    del _Ib33_1
-    x49 = (0.5)*_adI42_2
-    del _adI42_2
-    _adI45_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 + _Ib26_1*_nab9_2 - _Ib26_2*_nab9_1
-    x50 = (0.5)*_adI45_0
-    del _adI45_0
-    _adI45_1 = W1_0*_Ib12_2 + _Ib26_2*_nab9_0
-    del _Ib12_2, _Ib26_2
-    x51 = (0.5)*_adI45_1
-    del _adI45_1
-    _adI45_2 = -W1_0*_Ib12_1 - _Ib26_1*_nab9_0
-    del _Ib12_1, _Ib26_1
-    x52 = (0.5)*_adI45_2
-    del _adI45_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    _adI49_0 = -W0_1*_Ib49_2 + W0_2*_Ib49_1 + _Ib0_1*_br48_2 - _Ib0_2*_br48_1
-    x53 = (0.5)*_adI49_0
-    del _adI49_0
-    _adI49_1 = W0_0*_Ib49_2 + _Ib0_2*_br48_0
-    del _Ib49_2
-    x54 = (0.5)*_adI49_1
-    del _adI49_1
-    _adI49_2 = -W0_0*_Ib49_1 - _Ib0_1*_br48_0
-    del _Ib49_1
-    x55 = (0.5)*_adI49_2
-    del _adI49_2
-    _adI53_0 = x33
-    del x33
-    x56 = (0.5)*_adI53_0
-    del _adI53_0
-    _adI53_1 = x34
-    del x34
-    x57 = (0.5)*_adI53_1
-    del _adI53_1
-    _adI53_2 = x35
-    del x35
-    x58 = (0.5)*_adI53_2
-    del _adI53_2
-    _adI55_0 = x22
-    del x22
-    x59 = (0.5)*_adI55_0
-    del _adI55_0
-    _adI55_1 = x23
-    del x23
-    x60 = (0.5)*_adI55_1
-    del _adI55_1
-    _adI55_2 = x24
-    del x24
-    x61 = (0.5)*_adI55_2
-    del _adI55_2
-    _adI58_0 = x0
+    x107 = W2_0 - _nab41_0
+    del _nab41_0
+    _nab41_1 = x13 + x16
+    del x13
+    x108 = W2_1 - _nab41_1
+    del _nab41_1
+    _nab41_2 = x14 + x17
+    del x14
+    x109 = W2_2 - _nab41_2
+    del _nab41_2
+    _nab42_0 = x6 + x9
+    del x6
+    x110 = W3_0 - _nab42_0
+    del _nab42_0
+    _nab42_1 = x10 + x7
+    del x7
+    x111 = W3_1 - _nab42_1
+    del _nab42_1
+    _nab42_2 = x11 + x8
+    del x8
+    x112 = W3_2 - _nab42_2
+    del _nab42_2
+    _nab43_0 = x0 + x3
     del x0
-    x62 = (0.5)*_adI58_0
-    del _adI58_0
-    _adI58_1 = x1
+    x113 = W4_0 - _nab43_0
+    del _nab43_0
+    _nab43_1 = x1 + x4
     del x1
-    x63 = (0.5)*_adI58_1
-    del _adI58_1
-    _adI58_2 = x2
+    x114 = W4_1 - _nab43_1
+    del _nab43_1
+    _nab43_2 = x2 + x5
     del x2
-    x64 = (0.5)*_adI58_2
-    del _adI58_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI60_0 = -W0_1*_Ib60_2 + W0_2*_Ib60_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    x67 = (0.5)*_adI60_0
-    del _adI60_0
-    _adI60_1 = W0_0*_Ib60_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib60_2
-    x68 = (0.5)*_adI60_1
-    del _adI60_1
-    _adI60_2 = -W0_0*_Ib60_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib60_1
-    x69 = (0.5)*_adI60_2
-    del _adI60_2
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x144 = W1_0 + x100
-    del x100
-    x145 = W1_1 - _nab9_1
-    x146 = W1_2 + x99
-    del x99
-    _nab53_0 = -Iinv_00*x56 - Iinv_01*x57 - Iinv_02*x58 + (0.5)*_br48_0
-    x147 = W2_0 - _nab53_0
-    del _nab53_0
-    _nab53_1 = -Iinv_01*x56 - Iinv_11*x57 - Iinv_12*x58 + (0.5)*_br48_1
-    x148 = W2_1 - _nab53_1
-    del _nab53_1
-    _nab53_2 = -Iinv_02*x56 - Iinv_12*x57 - Iinv_22*x58 + (0.5)*_br48_2
-    del x56, x57, x58
-    x149 = W2_2 - _nab53_2
-    del _nab53_2
-    _br56_0 = 0.0
-    _nab55_0 = -Iinv_00*x59 - Iinv_01*x60 - Iinv_02*x61 + (0.5)*_br56_0
-    del _br56_0
-    x150 = W3_0 - _nab55_0
-    del _nab55_0
-    _br56_1 = -x25
-    del x25
-    _nab55_1 = -Iinv_01*x59 - Iinv_11*x60 - Iinv_12*x61 + (0.5)*_br56_1
-    del _br56_1
-    x151 = W3_1 - _nab55_1
-    del _nab55_1
-    _br56_2 = x26
-    del x26
-    _nab55_2 = -Iinv_02*x59 - Iinv_12*x60 - Iinv_22*x61 + (0.5)*_br56_2
-    del x59, x60, x61, _br56_2
-    x152 = W3_2 - _nab55_2
-    del _nab55_2
-    _nab58_0 = -Iinv_00*x62 - Iinv_01*x63 - Iinv_02*x64 + (0.5)*_br16_0
-    x153 = W4_0 - _nab58_0
-    del _nab58_0
-    _nab58_1 = -Iinv_01*x62 - Iinv_11*x63 - Iinv_12*x64 + (0.5)*_br16_1
-    x154 = W4_1 - _nab58_1
-    del _nab58_1
-    _nab58_2 = -Iinv_02*x62 - Iinv_12*x63 - Iinv_22*x64 + (0.5)*_br16_2
-    del x62, x63, x64
-    x155 = W4_2 - _nab58_2
-    del _nab58_2
+    x115 = W4_2 - _nab43_2
+    del _nab43_2
+    x116 = (eps1*eps1)
     _br7_0 = 0.0
-    _nab5_0 = -Iinv_00*x8 - Iinv_01*x9 - Iinv_02*x10 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = 0.0
-    _nab12_0 = -Iinv_00*x16 - Iinv_01*x17 - Iinv_02*x18 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = 0.0
-    _nab17_0 = -Iinv_00*x19 - Iinv_01*x20 - Iinv_02*x21 + (0.5)*_br19_0
-    del _br19_0
-    _br28_0 = 0.0
-    _nab25_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 + (0.5)*_br28_0
-    del _br28_0
+    _br12_0 = 0.0
+    _br15_0 = 0.0
+    _br23_0 = 0.0
+    _br29_0 = 0.0
+    _br33_0 = 0.0
     _br35_0 = 0.0
-    _nab33_0 = -Iinv_00*x41 - Iinv_01*x42 - Iinv_02*x43 + (0.5)*_br35_0
-    del _br35_0
+    _br37_0 = 0.0
     _br40_0 = 0.0
-    _nab38_0 = -Iinv_00*x44 - Iinv_01*x45 - Iinv_02*x46 + (0.5)*_br40_0
-    del _br40_0
-    _br43_0 = 0.0
-    _nab42_0 = -Iinv_00*x47 - Iinv_01*x48 - Iinv_02*x49 + (0.5)*_br43_0
-    del _br43_0
     _br46_0 = 0.0
-    _nab45_0 = -Iinv_00*x50 - Iinv_01*x51 - Iinv_02*x52 + (0.5)*_br46_0
-    del _br46_0
-    _br51_0 = 0.0
-    _nab49_0 = -Iinv_00*x53 - Iinv_01*x54 - Iinv_02*x55 + (0.5)*_br51_0
-    del _br51_0
-    _top_0 = -W1_0*x65 + W3_0*x66 - _nab12_0 - _nab17_0 - _nab25_0 + _nab33_0 + _nab38_0 + _nab5_0 - x66*(_nab42_0 - _nab45_0 - _nab49_0)
-    del _nab5_0, _nab12_0, _nab17_0, _nab25_0, _nab33_0, _nab38_0, _nab42_0, _nab45_0, _nab49_0
-    _br62_0 = 0.0
-    _nab60_0 = -Iinv_00*x67 - Iinv_01*x68 - Iinv_02*x69 + (0.5)*_br62_0
-    del _br62_0
-    x156 = -_nab60_0 + _top_0
-    del _top_0, _nab60_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    del _nab0_2
-    _nab5_1 = -Iinv_01*x8 - Iinv_11*x9 - Iinv_12*x10 + (0.5)*_br7_1
-    del _br7_1
-    _br14_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
-    _nab12_1 = -Iinv_01*x16 - Iinv_11*x17 - Iinv_12*x18 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    del _br16_2
-    _nab17_1 = -Iinv_01*x19 - Iinv_11*x20 - Iinv_12*x21 + (0.5)*_br19_1
-    del _br19_1
-    _br28_1 = -W1_0*_nab21_2 + W1_2*_nab21_0
-    del _nab21_2
-    _nab25_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 + (0.5)*_br28_1
-    del _br28_1
-    _br35_1 = -W2_0*_nab30_2 + W2_2*_nab30_0
-    _nab33_1 = -Iinv_01*x41 - Iinv_11*x42 - Iinv_12*x43 + (0.5)*_br35_1
-    del _br35_1
-    _br40_1 = W0_0*_br37_2 - W0_2*_br37_0
-    del _br37_2
-    _nab38_1 = -Iinv_01*x44 - Iinv_11*x45 - Iinv_12*x46 + (0.5)*_br40_1
-    del _br40_1
-    _br43_1 = -W0_0*_nab30_2 + W0_2*_nab30_0
-    del _nab30_2
-    _nab42_1 = -Iinv_01*x47 - Iinv_11*x48 - Iinv_12*x49 + (0.5)*_br43_1
-    del _br43_1
-    _br46_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
+    del _2nab4_2
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _adI10_0 = -W3_1*_Ib10_2 + W3_2*_Ib10_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI20_0 = -W1_1*_Ib20_2 + W1_2*_Ib20_1 + (0.5)*_2nab19_2*_Ib21_1 - _Ib21_2*x10
+    del _2nab19_2
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI27_0 = -W2_1*_Ib27_2 + W2_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib16_1 - _Ib16_2*x16
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _adI31_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + _Ib0_1*_br30_2 - _Ib0_2*_br30_1
+    _adI34_0 = -W0_1*_Ib27_2 + W0_2*_Ib27_1 + (0.5)*_2nab26_2*_Ib0_1 - _Ib0_2*x16
+    del _2nab26_2
+    _adI36_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 + _Ib21_1*_nab9_2 - _Ib21_2*_nab9_1
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 - _Ib0_1*_br25_2 + _Ib0_2*_br25_1
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _adI44_0 = -W0_1*_Ib44_2 + W0_2*_Ib44_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI20_0 + _adI27_0 + _adI31_0 - _adI44_0 + _adI5_0 - x18*(_adI34_0 - _adI36_0 - _adI38_0)
+    del _adI5_0, _adI10_0, _adI13_0, _adI20_0, _adI27_0, _adI31_0, _adI34_0, _adI36_0, _adI38_0, _adI44_0
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
+    del _Ib5_2
+    _adI10_1 = W3_0*_Ib10_2 + _Ib1_2*_nab9_0
+    del _Ib1_2
+    _adI13_1 = W0_0*_Ib13_2 - _Ib0_2*_br3_0
+    del _Ib13_2
+    _adI20_1 = W1_0*_Ib20_2 + _Ib21_2*x9
+    del _Ib20_2
+    _adI27_1 = W2_0*_Ib27_2 + _Ib16_2*x15
+    del _Ib16_2
+    _adI31_1 = W0_0*_Ib31_2 + _Ib0_2*_br30_0
+    del _Ib31_2
+    _adI34_1 = W0_0*_Ib27_2 + _Ib0_2*x15
+    del _Ib27_2
+    _adI36_1 = W1_0*_Ib10_2 + _Ib21_2*_nab9_0
+    del _Ib21_2, _Ib10_2
+    _adI38_1 = W0_0*_Ib38_2 - _Ib0_2*_br25_0
+    del _Ib38_2
+    _adI44_1 = W0_0*_Ib44_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib44_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI20_1 + _adI27_1 + _adI31_1 - _adI44_1 + _adI5_1 - x18*(_adI34_1 - _adI36_1 - _adI38_1)
+    del _adI5_1, _adI10_1, _adI13_1, _adI20_1, _adI27_1, _adI31_1, _adI34_1, _adI36_1, _adI38_1, _adI44_1
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
+    del _Ib5_1
+    _adI10_2 = -W3_0*_Ib10_1 - _Ib1_1*_nab9_0
+    del _Ib1_1
+    _adI13_2 = -W0_0*_Ib13_1 + _Ib0_1*_br3_0
+    del _Ib13_1
+    _adI20_2 = -W1_0*_Ib20_1 - _Ib21_1*x9
+    del _Ib20_1
+    _adI27_2 = -W2_0*_Ib27_1 - _Ib16_1*x15
+    del _Ib16_1
+    _adI31_2 = -W0_0*_Ib31_1 - _Ib0_1*_br30_0
+    del _Ib31_1
+    _adI34_2 = -W0_0*_Ib27_1 - _Ib0_1*x15
+    del _Ib27_1
+    _adI36_2 = -W1_0*_Ib10_1 - _Ib21_1*_nab9_0
+    del _Ib21_1, _Ib10_1
+    _adI38_2 = -W0_0*_Ib38_1 + _Ib0_1*_br25_0
+    del _Ib38_1
+    _adI44_2 = -W0_0*_Ib44_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib44_1
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI20_2 + _adI27_2 + _adI31_2 - _adI44_2 + _adI5_2 - x18*(_adI34_2 - _adI36_2 - _adI38_2)
+    del _adI5_2, _adI10_2, _adI13_2, _adI20_2, _adI27_2, _adI31_2, _adI34_2, _adI36_2, _adI38_2, _adI44_2
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - _br12_0 - _br15_0 - _br23_0 + _br29_0 + _br33_0 - _br46_0 + _br7_0 - x18*(_br35_0 - _br37_0 - _br40_0)
+    del _br7_0, _br12_0, _br15_0, _br23_0, _br29_0, _br33_0, _br35_0, _br37_0, _br40_0, _br46_0
+    x117 = -W1_0*x116 + W3_0*x18 + (0.5)*_2top_0
+    del _2top_0
+    _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x5
+    _br12_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    del _br3_2
+    _br23_1 = -W1_0*x11 + (0.5)*W1_2*_2nab19_0
+    del _2nab19_0, x11
+    _br29_1 = -W2_0*x17 + (0.5)*W2_2*_2nab26_0
+    _br33_1 = W0_0*_br30_2 - W0_2*_br30_0
+    del _br30_2
+    _br35_1 = -W0_0*x17 + (0.5)*W0_2*_2nab26_0
+    del _2nab26_0, x17
+    _br37_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
     del _nab9_2
-    _nab45_1 = -Iinv_01*x50 - Iinv_11*x51 - Iinv_12*x52 + (0.5)*_br46_1
-    del _br46_1
-    _br51_1 = W0_0*_br48_2 - W0_2*_br48_0
-    del _br48_2
-    _nab49_1 = -Iinv_01*x53 - Iinv_11*x54 - Iinv_12*x55 + (0.5)*_br51_1
-    del _br51_1
-    _top_1 = -W1_1*x65 + W3_1*x66 - _nab12_1 - _nab17_1 - _nab25_1 + _nab33_1 + _nab38_1 + _nab5_1 - x66*(_nab42_1 - _nab45_1 - _nab49_1)
-    del _nab5_1, _nab12_1, _nab17_1, _nab25_1, _nab33_1, _nab38_1, _nab42_1, _nab45_1, _nab49_1
-    _br62_1 = -W0_0*W4_2 + W0_2*W4_0
-    _nab60_1 = -Iinv_01*x67 - Iinv_11*x68 - Iinv_12*x69 + (0.5)*_br62_1
-    del _br62_1
-    x157 = -_nab60_1 + _top_1
-    del _top_1, _nab60_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    del _nab0_1, _nab0_0
-    _nab5_2 = -Iinv_02*x8 - Iinv_12*x9 - Iinv_22*x10 + (0.5)*_br7_2
-    del x8, x9, x10, _br7_2
-    _br14_2 = W3_0*_nab9_1 - W3_1*_nab9_0
-    _nab12_2 = -Iinv_02*x16 - Iinv_12*x17 - Iinv_22*x18 + (0.5)*_br14_2
-    del x16, x17, x18, _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    del _br16_1, _br16_0
-    _nab17_2 = -Iinv_02*x19 - Iinv_12*x20 - Iinv_22*x21 + (0.5)*_br19_2
-    del x19, x20, x21, _br19_2
-    _br28_2 = W1_0*_nab21_1 - W1_1*_nab21_0
-    del _nab21_1, _nab21_0
-    _nab25_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 + (0.5)*_br28_2
-    del x30, x31, x32, _br28_2
-    _br35_2 = W2_0*_nab30_1 - W2_1*_nab30_0
-    _nab33_2 = -Iinv_02*x41 - Iinv_12*x42 - Iinv_22*x43 + (0.5)*_br35_2
-    del x41, x42, x43, _br35_2
-    _br40_2 = -W0_0*_br37_1 + W0_1*_br37_0
-    del _br37_1, _br37_0
-    _nab38_2 = -Iinv_02*x44 - Iinv_12*x45 - Iinv_22*x46 + (0.5)*_br40_2
-    del x44, x45, x46, _br40_2
-    _br43_2 = W0_0*_nab30_1 - W0_1*_nab30_0
-    del _nab30_1, _nab30_0
-    _nab42_2 = -Iinv_02*x47 - Iinv_12*x48 - Iinv_22*x49 + (0.5)*_br43_2
-    del x47, x48, x49, _br43_2
-    _br46_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    del _nab9_1, _nab9_0
-    _nab45_2 = -Iinv_02*x50 - Iinv_12*x51 - Iinv_22*x52 + (0.5)*_br46_2
-    del x50, x51, x52, _br46_2
-    _br51_2 = -W0_0*_br48_1 + W0_1*_br48_0
-    del _br48_1, _br48_0
-    _nab49_2 = -Iinv_02*x53 - Iinv_12*x54 - Iinv_22*x55 + (0.5)*_br51_2
-    del x53, x54, x55, _br51_2
-    _top_2 = -W1_2*x65 + W3_2*x66 - _nab12_2 - _nab17_2 - _nab25_2 + _nab33_2 + _nab38_2 + _nab5_2 - x66*(_nab42_2 - _nab45_2 - _nab49_2)
-    del x65, x66, _nab5_2, _nab12_2, _nab17_2, _nab25_2, _nab33_2, _nab38_2, _nab42_2, _nab45_2, _nab49_2
-    _br62_2 = W0_0*W4_1 - W0_1*W4_0
-    _nab60_2 = -Iinv_02*x67 - Iinv_12*x68 - Iinv_22*x69 + (0.5)*_br62_2
-    del x67, x68, x69, _br62_2
-    x158 = -_nab60_2 + _top_2
-    del _top_2, _nab60_2
+    _br40_1 = -W0_0*_br25_2 + W0_2*_br25_0
+    del _br25_2
+    _br46_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - _br12_1 - _br15_1 - _br23_1 + _br29_1 + _br33_1 - _br46_1 + _br7_1 - x18*(_br35_1 - _br37_1 - _br40_1)
+    del _br7_1, _br12_1, _br15_1, _br23_1, _br29_1, _br33_1, _br35_1, _br37_1, _br40_1, _br46_1
+    x118 = -W1_1*x116 + W3_1*x18 + (0.5)*_2top_1
+    del _2top_1
+    _br7_2 = W0_0*x4 - W0_1*x3
+    del x3, x4
+    _br12_2 = W3_0*_nab9_1 - W3_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    del _br3_0, _br3_1
+    _br23_2 = W1_0*x10 - W1_1*x9
+    del x9, x10
+    _br29_2 = W2_0*x16 - W2_1*x15
+    _br33_2 = -W0_0*_br30_1 + W0_1*_br30_0
+    del _br30_1, _br30_0
+    _br35_2 = W0_0*x16 - W0_1*x15
+    del x15, x16
+    _br37_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    del _nab9_0, _nab9_1
+    _br40_2 = W0_0*_br25_1 - W0_1*_br25_0
+    del _br25_0, _br25_1
+    _br46_2 = W0_0*W4_1 - W0_1*W4_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - _br12_2 - _br15_2 - _br23_2 + _br29_2 + _br33_2 - _br46_2 + _br7_2 - x18*(_br35_2 - _br37_2 - _br40_2)
+    del _adIs_0, _adIs_1, _adIs_2, _br7_2, _br12_2, _br15_2, _br23_2, _br29_2, _br33_2, _br35_2, _br37_2, _br40_2, _br46_2
+    x119 = -W1_2*x116 + W3_2*x18 + (0.5)*_2top_2
+    del x18, x116, _2top_2
     return (
         W0_0,
         W0_1,
         W0_2,
-        x144,
-        x145,
-        x146,
-        x147,
-        x148,
-        x149,
-        x150,
-        x151,
-        x152,
-        x153,
-        x154,
-        x155,
-        x156,
-        x157,
-        x158,
+        x104,
+        x105,
+        x106,
+        x107,
+        x108,
+        x109,
+        x110,
+        x111,
+        x112,
+        x113,
+        x114,
+        x115,
+        x117,
+        x118,
+        x119,
     )
 
 
@@ -3128,1844 +2427,1565 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
+    _br3_0 = 0.0
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x2 = -_br3_2
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
     _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    del x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    del _2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
     del x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    del x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
-    _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    del x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    del x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    del x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    del x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    del x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    del x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    del x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    del x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    x4 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del x2, _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
+    _br18_0 = 0.0
+    x6 = -_br18_0
+    del _br18_0
+    _br18_1 = W0_0*W2_2 - W0_2*W2_0
+    x7 = -_br18_1
+    del _br18_1
+    _br18_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br18_2
+    del _br18_2
+    _Ib16_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib16_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
+    _adI16_0 = -W0_1*_Ib16_2 + W0_2*_Ib16_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI16_1 = W0_0*_Ib16_2 + W2_0*_Ib0_2
+    _adI16_2 = -W0_0*_Ib16_1 - W2_0*_Ib0_1
+    _2nab19_0 = -Iinv_00*_adI16_0 - Iinv_01*_adI16_1 - Iinv_02*_adI16_2 - x6
+    del x6
+    x9 = (0.5)*_2nab19_0
+    del _2nab19_0
+    _2nab19_1 = -Iinv_01*_adI16_0 - Iinv_11*_adI16_1 - Iinv_12*_adI16_2 - x7
+    del x7
+    x10 = (0.5)*_2nab19_1
+    del _2nab19_1
+    _2nab19_2 = -Iinv_02*_adI16_0 - Iinv_12*_adI16_1 - Iinv_22*_adI16_2 - x8
+    del x8, _adI16_0, _adI16_1, _adI16_2
+    x11 = (0.5)*_2nab19_2
+    _br25_0 = 0.0
+    x12 = -_br25_0
+    _br25_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br25_1
+    _br25_2 = -W0_0*W1_1 + W0_1*W1_0
+    x14 = -_br25_2
+    _Ib21_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib21_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
+    _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI24_1 = W0_0*_Ib21_2 + W1_0*_Ib0_2
+    _adI24_2 = -W0_0*_Ib21_1 - W1_0*_Ib0_1
+    _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - x12
+    x15 = (0.5)*_2nab26_0
+    del _2nab26_0
+    _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - x13
+    del x13
+    x16 = (0.5)*_2nab26_1
+    del _2nab26_1
+    _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - x14
+    del x14, _adI24_0, _adI24_1, _adI24_2
+    x17 = (0.5)*_2nab26_2
+    x18 = (eps2*eps2)
+    x19 = -W0_2
+    x20 = -W0_0
+    _d__br3_1__W0_0 = W3_2
+    x21 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = -W3_0
+    x22 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x19
+    x23 = -_d__br3_1__W3_0
+    _d__br3_1__W3_2 = W0_0
+    x24 = -_d__br3_1__W3_2
+    _d__br3_2__W0_0 = -W3_1
+    x25 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W3_0
+    x26 = -_d__br3_2__W0_1
+    _d__br3_2__W3_0 = W0_1
+    x27 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x20
+    x28 = -_d__br3_2__W3_1
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
-    x70 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x29 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x21
+    x30 = (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x25
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
+    x31 = (0.5)*_d__2nab4_2__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
-    x71 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x32 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x33 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x26
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x34 = (0.5)*_d__2nab4_2__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
-    x72 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x35 = (0.5)*_d__2nab4_0__W0_2
+    del _d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x22
+    x36 = (0.5)*_d__2nab4_1__W0_2
+    del _d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x37 = (0.5)*_d__2nab4_2__W0_2
+    del _d__2nab4_2__W0_2
     _d__Ib1_1__W3_0 = I_01
     _d__Ib1_2__W3_0 = I_02
-    x73 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_0__W3_0 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
+    _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
+    _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
+    x38 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x23
+    x39 = (0.5)*_d__2nab4_1__W3_0
+    del _d__2nab4_1__W3_0
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x27
+    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
+    x40 = (0.5)*_d__2nab4_2__W3_0
     _d__Ib1_1__W3_1 = I_11
     _d__Ib1_2__W3_1 = I_12
-    x74 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
+    _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
+    _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
+    x41 = (0.5)*_d__2nab4_0__W3_1
+    _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
+    x42 = (0.5)*_d__2nab4_1__W3_1
+    del _d__2nab4_1__W3_1
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x28
+    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
+    x43 = (0.5)*_d__2nab4_2__W3_1
     _d__Ib1_1__W3_2 = I_12
     _d__Ib1_2__W3_2 = I_22
-    x75 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
-    x76 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
-    x77 = W3_0*_d__Ib0_2__W0_1
-    x78 = W3_0*_d__Ib0_2__W0_2
-    x79 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
-    x80 = W0_0*_d__Ib1_2__W3_1
-    x81 = W0_0*_d__Ib1_2__W3_2
-    x82 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
-    x83 = -W3_0*_d__Ib0_1__W0_1
-    x84 = -W3_0*_d__Ib0_1__W0_2
-    x85 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
-    x86 = -W0_0*_d__Ib1_1__W3_1
-    x87 = -W0_0*_d__Ib1_1__W3_2
-    x88 = -W3_0
-    x89 = -W0_2
-    x90 = -W0_0
-    x91 = (0.5)*Iinv_00
-    x92 = (0.5)*Iinv_01
-    x93 = (0.5)*Iinv_02
-    x94 = (0.5)*Iinv_11
-    x95 = (0.5)*Iinv_12
-    x96 = (0.5)*Iinv_22
-    x97 = 2.0*W0_1
-    x98 = 2.0*W0_0
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x101 = -W0_1
-    x102 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    x103 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib21_2
-    x104 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib21_1
-    _d__Ib21_1__W2_0 = I_01
-    _d__Ib21_2__W2_0 = I_02
-    x105 = -W0_1*_d__Ib21_2__W2_0 + W0_2*_d__Ib21_1__W2_0
-    _d__Ib21_1__W2_1 = I_11
-    _d__Ib21_2__W2_1 = I_12
-    x106 = -W0_1*_d__Ib21_2__W2_1 + W0_2*_d__Ib21_1__W2_1 - _Ib0_2
-    _d__Ib21_1__W2_2 = I_12
-    _d__Ib21_2__W2_2 = I_22
-    x107 = -W0_1*_d__Ib21_2__W2_2 + W0_2*_d__Ib21_1__W2_2 + _Ib0_1
-    x108 = W2_0*_d__Ib0_2__W0_0 + _Ib21_2
-    x109 = W2_0*_d__Ib0_2__W0_1
-    x110 = W2_0*_d__Ib0_2__W0_2
-    x111 = W0_0*_d__Ib21_2__W2_0 + _Ib0_2
-    x112 = W0_0*_d__Ib21_2__W2_1
-    x113 = W0_0*_d__Ib21_2__W2_2
-    x114 = -W2_0*_d__Ib0_1__W0_0 - _Ib21_1
-    x115 = -W2_0*_d__Ib0_1__W0_1
-    x116 = -W2_0*_d__Ib0_1__W0_2
-    x117 = -W0_0*_d__Ib21_1__W2_0 - _Ib0_1
-    x118 = -W0_0*_d__Ib21_1__W2_1
-    x119 = -W0_0*_d__Ib21_1__W2_2
-    x120 = -W2_0
-    x121 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    x122 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib26_2
-    x123 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib26_1
-    _d__Ib26_1__W1_0 = I_01
-    _d__Ib26_2__W1_0 = I_02
-    x124 = -W0_1*_d__Ib26_2__W1_0 + W0_2*_d__Ib26_1__W1_0
-    _d__Ib26_1__W1_1 = I_11
-    _d__Ib26_2__W1_1 = I_12
-    x125 = -W0_1*_d__Ib26_2__W1_1 + W0_2*_d__Ib26_1__W1_1 - _Ib0_2
-    _d__Ib26_1__W1_2 = I_12
-    _d__Ib26_2__W1_2 = I_22
-    x126 = -W0_1*_d__Ib26_2__W1_2 + W0_2*_d__Ib26_1__W1_2 + _Ib0_1
-    x127 = W1_0*_d__Ib0_2__W0_0 + _Ib26_2
-    x128 = W1_0*_d__Ib0_2__W0_1
-    x129 = W1_0*_d__Ib0_2__W0_2
-    x130 = W0_0*_d__Ib26_2__W1_0 + _Ib0_2
-    x131 = W0_0*_d__Ib26_2__W1_1
-    x132 = W0_0*_d__Ib26_2__W1_2
-    x133 = -W1_0*_d__Ib0_1__W0_0 - _Ib26_1
-    x134 = -W1_0*_d__Ib0_1__W0_1
-    x135 = -W1_0*_d__Ib0_1__W0_2
-    x136 = -W0_0*_d__Ib26_1__W1_0 - _Ib0_1
-    x137 = -W0_0*_d__Ib26_1__W1_1
-    x138 = -W0_0*_d__Ib26_1__W1_2
-    x139 = -W1_0
-    x140 = -W1_1
-    x141 = -W2_2
-    x142 = -x65
-    del x65
-    x143 = -x66
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x97
-    _d__adI9_1__W0_0 = _d__Ib0_2__W0_0*x98 + x11
-    _d__adI9_2__W0_0 = -_d__Ib0_1__W0_0*x98 - x12
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x91 - _d__adI9_1__W0_0*x92 - _d__adI9_2__W0_0*x93
-    x159 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x97 - x11
-    del x11
-    _d__adI9_1__W0_1 = _d__Ib0_2__W0_1*x98
-    _d__adI9_2__W0_1 = -_d__Ib0_1__W0_1*x98
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x91 - _d__adI9_1__W0_1*x92 - _d__adI9_2__W0_1*x93
-    x160 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x97 + x12
-    del x12, x97
-    _d__adI9_1__W0_2 = _d__Ib0_2__W0_2*x98
-    _d__adI9_2__W0_2 = -_d__Ib0_1__W0_2*x98
-    del x98
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x91 - _d__adI9_1__W0_2*x92 - _d__adI9_2__W0_2*x93
-    x161 = -_d__nab9_0__W0_2
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x92 - _d__adI9_1__W0_0*x94 - _d__adI9_2__W0_0*x95
-    x162 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x92 - _d__adI9_1__W0_1*x94 - _d__adI9_2__W0_1*x95
-    x163 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x92 - _d__adI9_1__W0_2*x94 - _d__adI9_2__W0_2*x95
-    x164 = -_d__nab9_1__W0_2
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x93 - _d__adI9_1__W0_0*x95 - _d__adI9_2__W0_0*x96
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x165 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x93 - _d__adI9_1__W0_1*x95 - _d__adI9_2__W0_1*x96
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x166 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x93 - _d__adI9_1__W0_2*x95 - _d__adI9_2__W0_2*x96
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x167 = -_d__nab9_2__W0_2
-    _d__adI53_0__W0_0 = x121
-    _d__adI53_1__W0_0 = x127
-    _d__adI53_2__W0_0 = x133
-    _d__nab53_0__W0_0 = -_d__adI53_0__W0_0*x91 - _d__adI53_1__W0_0*x92 - _d__adI53_2__W0_0*x93
-    x168 = -_d__nab53_0__W0_0
-    del _d__nab53_0__W0_0
-    _d__adI53_0__W0_1 = x122
-    _d__adI53_1__W0_1 = x128
-    _d__adI53_2__W0_1 = x134
-    _d__nab53_0__W0_1 = -_d__adI53_0__W0_1*x91 - _d__adI53_1__W0_1*x92 - _d__adI53_2__W0_1*x93
-    x169 = -_d__nab53_0__W0_1
-    del _d__nab53_0__W0_1
-    _d__adI53_0__W0_2 = x123
-    _d__adI53_1__W0_2 = x129
-    _d__adI53_2__W0_2 = x135
-    _d__nab53_0__W0_2 = -_d__adI53_0__W0_2*x91 - _d__adI53_1__W0_2*x92 - _d__adI53_2__W0_2*x93
-    x170 = -_d__nab53_0__W0_2
-    del _d__nab53_0__W0_2
-    _d__adI53_0__W1_0 = x124
-    _d__adI53_1__W1_0 = x130
-    _d__adI53_2__W1_0 = x136
-    _d__nab53_0__W1_0 = -_d__adI53_0__W1_0*x91 - _d__adI53_1__W1_0*x92 - _d__adI53_2__W1_0*x93
-    x171 = -_d__nab53_0__W1_0
-    del _d__nab53_0__W1_0
-    _d__adI53_0__W1_1 = x125
-    _d__adI53_1__W1_1 = x131
-    _d__adI53_2__W1_1 = x137
-    _d__nab53_0__W1_1 = -_d__adI53_0__W1_1*x91 - _d__adI53_1__W1_1*x92 - _d__adI53_2__W1_1*x93
-    x172 = -_d__nab53_0__W1_1
-    del _d__nab53_0__W1_1
-    _d__adI53_0__W1_2 = x126
-    _d__adI53_1__W1_2 = x132
-    _d__adI53_2__W1_2 = x138
-    _d__nab53_0__W1_2 = -_d__adI53_0__W1_2*x91 - _d__adI53_1__W1_2*x92 - _d__adI53_2__W1_2*x93
-    x173 = -_d__nab53_0__W1_2
-    del _d__nab53_0__W1_2
-    _d__br48_1__W0_0 = -W1_2
-    _d__nab53_1__W0_0 = -_d__adI53_0__W0_0*x92 - _d__adI53_1__W0_0*x94 - _d__adI53_2__W0_0*x95 + (0.5)*_d__br48_1__W0_0
-    x174 = -_d__nab53_1__W0_0
-    del _d__nab53_1__W0_0
-    _d__nab53_1__W0_1 = -_d__adI53_0__W0_1*x92 - _d__adI53_1__W0_1*x94 - _d__adI53_2__W0_1*x95
-    x175 = -_d__nab53_1__W0_1
-    del _d__nab53_1__W0_1
-    _d__br48_1__W0_2 = W1_0
-    _d__nab53_1__W0_2 = -_d__adI53_0__W0_2*x92 - _d__adI53_1__W0_2*x94 - _d__adI53_2__W0_2*x95 + (0.5)*_d__br48_1__W0_2
-    x176 = -_d__nab53_1__W0_2
-    del _d__nab53_1__W0_2
-    _d__br48_1__W1_0 = W0_2
-    _d__nab53_1__W1_0 = -_d__adI53_0__W1_0*x92 - _d__adI53_1__W1_0*x94 - _d__adI53_2__W1_0*x95 + (0.5)*_d__br48_1__W1_0
-    x177 = -_d__nab53_1__W1_0
-    del _d__nab53_1__W1_0
-    _d__nab53_1__W1_1 = -_d__adI53_0__W1_1*x92 - _d__adI53_1__W1_1*x94 - _d__adI53_2__W1_1*x95
-    x178 = -_d__nab53_1__W1_1
-    del _d__nab53_1__W1_1
-    _d__br48_1__W1_2 = x90
-    _d__nab53_1__W1_2 = -_d__adI53_0__W1_2*x92 - _d__adI53_1__W1_2*x94 - _d__adI53_2__W1_2*x95 + (0.5)*_d__br48_1__W1_2
-    x179 = -_d__nab53_1__W1_2
-    del _d__nab53_1__W1_2
-    _d__br48_2__W0_0 = W1_1
-    _d__nab53_2__W0_0 = -_d__adI53_0__W0_0*x93 - _d__adI53_1__W0_0*x95 - _d__adI53_2__W0_0*x96 + (0.5)*_d__br48_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x180 = -_d__nab53_2__W0_0
-    del _d__nab53_2__W0_0
-    _d__br48_2__W0_1 = x139
-    _d__nab53_2__W0_1 = -_d__adI53_0__W0_1*x93 - _d__adI53_1__W0_1*x95 - _d__adI53_2__W0_1*x96 + (0.5)*_d__br48_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1
-    x181 = -_d__nab53_2__W0_1
-    del _d__nab53_2__W0_1
-    _d__nab53_2__W0_2 = -_d__adI53_0__W0_2*x93 - _d__adI53_1__W0_2*x95 - _d__adI53_2__W0_2*x96
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x182 = -_d__nab53_2__W0_2
-    del _d__nab53_2__W0_2
-    _d__br48_2__W1_0 = x101
-    _d__nab53_2__W1_0 = -_d__adI53_0__W1_0*x93 - _d__adI53_1__W1_0*x95 - _d__adI53_2__W1_0*x96 + (0.5)*_d__br48_2__W1_0
-    del _d__adI53_0__W1_0, _d__adI53_1__W1_0, _d__adI53_2__W1_0
-    x183 = -_d__nab53_2__W1_0
-    del _d__nab53_2__W1_0
-    _d__br48_2__W1_1 = W0_0
-    _d__nab53_2__W1_1 = -_d__adI53_0__W1_1*x93 - _d__adI53_1__W1_1*x95 - _d__adI53_2__W1_1*x96 + (0.5)*_d__br48_2__W1_1
-    del _d__adI53_0__W1_1, _d__adI53_1__W1_1, _d__adI53_2__W1_1
-    x184 = -_d__nab53_2__W1_1
-    del _d__nab53_2__W1_1
-    _d__nab53_2__W1_2 = -_d__adI53_0__W1_2*x93 - _d__adI53_1__W1_2*x95 - _d__adI53_2__W1_2*x96
-    del _d__adI53_0__W1_2, _d__adI53_1__W1_2, _d__adI53_2__W1_2
-    x185 = -_d__nab53_2__W1_2
-    del _d__nab53_2__W1_2
-    _d__adI55_0__W0_0 = x102
-    _d__adI55_1__W0_0 = x108
-    _d__adI55_2__W0_0 = x114
-    _d__nab55_0__W0_0 = -_d__adI55_0__W0_0*x91 - _d__adI55_1__W0_0*x92 - _d__adI55_2__W0_0*x93
-    x186 = -_d__nab55_0__W0_0
-    del _d__nab55_0__W0_0
-    _d__adI55_0__W0_1 = x103
-    _d__adI55_1__W0_1 = x109
-    _d__adI55_2__W0_1 = x115
-    _d__nab55_0__W0_1 = -_d__adI55_0__W0_1*x91 - _d__adI55_1__W0_1*x92 - _d__adI55_2__W0_1*x93
-    x187 = -_d__nab55_0__W0_1
-    del _d__nab55_0__W0_1
-    _d__adI55_0__W0_2 = x104
-    _d__adI55_1__W0_2 = x110
-    _d__adI55_2__W0_2 = x116
-    _d__nab55_0__W0_2 = -_d__adI55_0__W0_2*x91 - _d__adI55_1__W0_2*x92 - _d__adI55_2__W0_2*x93
-    x188 = -_d__nab55_0__W0_2
-    del _d__nab55_0__W0_2
-    _d__adI55_0__W2_0 = x105
-    _d__adI55_1__W2_0 = x111
-    _d__adI55_2__W2_0 = x117
-    _d__nab55_0__W2_0 = -_d__adI55_0__W2_0*x91 - _d__adI55_1__W2_0*x92 - _d__adI55_2__W2_0*x93
-    x189 = -_d__nab55_0__W2_0
-    del _d__nab55_0__W2_0
-    _d__adI55_0__W2_1 = x106
-    _d__adI55_1__W2_1 = x112
-    _d__adI55_2__W2_1 = x118
-    _d__nab55_0__W2_1 = -_d__adI55_0__W2_1*x91 - _d__adI55_1__W2_1*x92 - _d__adI55_2__W2_1*x93
-    x190 = -_d__nab55_0__W2_1
-    del _d__nab55_0__W2_1
-    _d__adI55_0__W2_2 = x107
-    _d__adI55_1__W2_2 = x113
-    _d__adI55_2__W2_2 = x119
-    _d__nab55_0__W2_2 = -_d__adI55_0__W2_2*x91 - _d__adI55_1__W2_2*x92 - _d__adI55_2__W2_2*x93
-    x191 = -_d__nab55_0__W2_2
-    del _d__nab55_0__W2_2
-    _d__br56_1__W0_0 = x141
-    _d__nab55_1__W0_0 = -_d__adI55_0__W0_0*x92 - _d__adI55_1__W0_0*x94 - _d__adI55_2__W0_0*x95 + (0.5)*_d__br56_1__W0_0
-    del _d__br56_1__W0_0
-    x192 = -_d__nab55_1__W0_0
-    del _d__nab55_1__W0_0
-    _d__nab55_1__W0_1 = -_d__adI55_0__W0_1*x92 - _d__adI55_1__W0_1*x94 - _d__adI55_2__W0_1*x95
-    x193 = -_d__nab55_1__W0_1
-    del _d__nab55_1__W0_1
-    _d__br56_1__W0_2 = W2_0
-    _d__nab55_1__W0_2 = -_d__adI55_0__W0_2*x92 - _d__adI55_1__W0_2*x94 - _d__adI55_2__W0_2*x95 + (0.5)*_d__br56_1__W0_2
-    del _d__br56_1__W0_2
-    x194 = -_d__nab55_1__W0_2
-    del _d__nab55_1__W0_2
-    _d__br56_1__W2_0 = W0_2
-    _d__nab55_1__W2_0 = -_d__adI55_0__W2_0*x92 - _d__adI55_1__W2_0*x94 - _d__adI55_2__W2_0*x95 + (0.5)*_d__br56_1__W2_0
-    del _d__br56_1__W2_0
-    x195 = -_d__nab55_1__W2_0
-    del _d__nab55_1__W2_0
-    _d__nab55_1__W2_1 = -_d__adI55_0__W2_1*x92 - _d__adI55_1__W2_1*x94 - _d__adI55_2__W2_1*x95
-    x196 = -_d__nab55_1__W2_1
-    del _d__nab55_1__W2_1
-    _d__br56_1__W2_2 = x90
-    _d__nab55_1__W2_2 = -_d__adI55_0__W2_2*x92 - _d__adI55_1__W2_2*x94 - _d__adI55_2__W2_2*x95 + (0.5)*_d__br56_1__W2_2
-    del _d__br56_1__W2_2
-    x197 = -_d__nab55_1__W2_2
-    del _d__nab55_1__W2_2
-    _d__br56_2__W0_0 = W2_1
-    _d__nab55_2__W0_0 = -_d__adI55_0__W0_0*x93 - _d__adI55_1__W0_0*x95 - _d__adI55_2__W0_0*x96 + (0.5)*_d__br56_2__W0_0
-    del _d__adI55_0__W0_0, _d__adI55_1__W0_0, _d__adI55_2__W0_0, _d__br56_2__W0_0
-    x198 = -_d__nab55_2__W0_0
-    del _d__nab55_2__W0_0
-    _d__br56_2__W0_1 = x120
-    _d__nab55_2__W0_1 = -_d__adI55_0__W0_1*x93 - _d__adI55_1__W0_1*x95 - _d__adI55_2__W0_1*x96 + (0.5)*_d__br56_2__W0_1
-    del _d__adI55_0__W0_1, _d__adI55_1__W0_1, _d__adI55_2__W0_1, _d__br56_2__W0_1
-    x199 = -_d__nab55_2__W0_1
-    del _d__nab55_2__W0_1
-    _d__nab55_2__W0_2 = -_d__adI55_0__W0_2*x93 - _d__adI55_1__W0_2*x95 - _d__adI55_2__W0_2*x96
-    del _d__adI55_0__W0_2, _d__adI55_1__W0_2, _d__adI55_2__W0_2
-    x200 = -_d__nab55_2__W0_2
-    del _d__nab55_2__W0_2
-    _d__br56_2__W2_0 = x101
-    _d__nab55_2__W2_0 = -_d__adI55_0__W2_0*x93 - _d__adI55_1__W2_0*x95 - _d__adI55_2__W2_0*x96 + (0.5)*_d__br56_2__W2_0
-    del _d__adI55_0__W2_0, _d__adI55_1__W2_0, _d__adI55_2__W2_0, _d__br56_2__W2_0
-    x201 = -_d__nab55_2__W2_0
-    del _d__nab55_2__W2_0
-    _d__br56_2__W2_1 = W0_0
-    _d__nab55_2__W2_1 = -_d__adI55_0__W2_1*x93 - _d__adI55_1__W2_1*x95 - _d__adI55_2__W2_1*x96 + (0.5)*_d__br56_2__W2_1
-    del _d__adI55_0__W2_1, _d__adI55_1__W2_1, _d__adI55_2__W2_1, _d__br56_2__W2_1
-    x202 = -_d__nab55_2__W2_1
-    del _d__nab55_2__W2_1
-    _d__nab55_2__W2_2 = -_d__adI55_0__W2_2*x93 - _d__adI55_1__W2_2*x95 - _d__adI55_2__W2_2*x96
-    del _d__adI55_0__W2_2, _d__adI55_1__W2_2, _d__adI55_2__W2_2
-    x203 = -_d__nab55_2__W2_2
-    del _d__nab55_2__W2_2
-    _d__adI58_0__W0_0 = x70
-    _d__adI58_1__W0_0 = x76
-    _d__adI58_2__W0_0 = x82
-    _d__nab58_0__W0_0 = -_d__adI58_0__W0_0*x91 - _d__adI58_1__W0_0*x92 - _d__adI58_2__W0_0*x93
-    x204 = -_d__nab58_0__W0_0
-    del _d__nab58_0__W0_0
-    _d__adI58_0__W0_1 = x71
-    _d__adI58_1__W0_1 = x77
-    _d__adI58_2__W0_1 = x83
-    _d__nab58_0__W0_1 = -_d__adI58_0__W0_1*x91 - _d__adI58_1__W0_1*x92 - _d__adI58_2__W0_1*x93
-    x205 = -_d__nab58_0__W0_1
-    del _d__nab58_0__W0_1
-    _d__adI58_0__W0_2 = x72
-    _d__adI58_1__W0_2 = x78
-    _d__adI58_2__W0_2 = x84
-    _d__nab58_0__W0_2 = -_d__adI58_0__W0_2*x91 - _d__adI58_1__W0_2*x92 - _d__adI58_2__W0_2*x93
-    x206 = -_d__nab58_0__W0_2
-    del _d__nab58_0__W0_2
-    _d__adI58_0__W3_0 = x73
-    _d__adI58_1__W3_0 = x79
-    _d__adI58_2__W3_0 = x85
-    _d__nab58_0__W3_0 = -_d__adI58_0__W3_0*x91 - _d__adI58_1__W3_0*x92 - _d__adI58_2__W3_0*x93
-    x207 = -_d__nab58_0__W3_0
-    del _d__nab58_0__W3_0
-    _d__adI58_0__W3_1 = x74
-    _d__adI58_1__W3_1 = x80
-    _d__adI58_2__W3_1 = x86
-    _d__nab58_0__W3_1 = -_d__adI58_0__W3_1*x91 - _d__adI58_1__W3_1*x92 - _d__adI58_2__W3_1*x93
-    x208 = -_d__nab58_0__W3_1
-    del _d__nab58_0__W3_1
-    _d__adI58_0__W3_2 = x75
-    _d__adI58_1__W3_2 = x81
-    _d__adI58_2__W3_2 = x87
-    _d__nab58_0__W3_2 = -_d__adI58_0__W3_2*x91 - _d__adI58_1__W3_2*x92 - _d__adI58_2__W3_2*x93
-    x209 = -_d__nab58_0__W3_2
-    del _d__nab58_0__W3_2
-    _d__br16_1__W0_0 = -W3_2
-    _d__nab58_1__W0_0 = -_d__adI58_0__W0_0*x92 - _d__adI58_1__W0_0*x94 - _d__adI58_2__W0_0*x95 + (0.5)*_d__br16_1__W0_0
-    x210 = -_d__nab58_1__W0_0
-    del _d__nab58_1__W0_0
-    _d__nab58_1__W0_1 = -_d__adI58_0__W0_1*x92 - _d__adI58_1__W0_1*x94 - _d__adI58_2__W0_1*x95
-    x211 = -_d__nab58_1__W0_1
-    del _d__nab58_1__W0_1
-    _d__br16_1__W0_2 = W3_0
-    _d__nab58_1__W0_2 = -_d__adI58_0__W0_2*x92 - _d__adI58_1__W0_2*x94 - _d__adI58_2__W0_2*x95 + (0.5)*_d__br16_1__W0_2
-    x212 = -_d__nab58_1__W0_2
-    del _d__nab58_1__W0_2
-    _d__br16_1__W3_0 = W0_2
-    _d__nab58_1__W3_0 = -_d__adI58_0__W3_0*x92 - _d__adI58_1__W3_0*x94 - _d__adI58_2__W3_0*x95 + (0.5)*_d__br16_1__W3_0
-    x213 = -_d__nab58_1__W3_0
-    del _d__nab58_1__W3_0
-    _d__nab58_1__W3_1 = -_d__adI58_0__W3_1*x92 - _d__adI58_1__W3_1*x94 - _d__adI58_2__W3_1*x95
-    x214 = -_d__nab58_1__W3_1
-    del _d__nab58_1__W3_1
-    _d__br16_1__W3_2 = x90
-    _d__nab58_1__W3_2 = -_d__adI58_0__W3_2*x92 - _d__adI58_1__W3_2*x94 - _d__adI58_2__W3_2*x95 + (0.5)*_d__br16_1__W3_2
-    x215 = -_d__nab58_1__W3_2
-    del _d__nab58_1__W3_2
-    _d__br16_2__W0_0 = W3_1
-    _d__nab58_2__W0_0 = -_d__adI58_0__W0_0*x93 - _d__adI58_1__W0_0*x95 - _d__adI58_2__W0_0*x96 + (0.5)*_d__br16_2__W0_0
-    del _d__adI58_0__W0_0, _d__adI58_1__W0_0, _d__adI58_2__W0_0
-    x216 = -_d__nab58_2__W0_0
-    del _d__nab58_2__W0_0
-    _d__br16_2__W0_1 = x88
-    _d__nab58_2__W0_1 = -_d__adI58_0__W0_1*x93 - _d__adI58_1__W0_1*x95 - _d__adI58_2__W0_1*x96 + (0.5)*_d__br16_2__W0_1
-    del _d__adI58_0__W0_1, _d__adI58_1__W0_1, _d__adI58_2__W0_1
-    x217 = -_d__nab58_2__W0_1
-    del _d__nab58_2__W0_1
-    _d__nab58_2__W0_2 = -_d__adI58_0__W0_2*x93 - _d__adI58_1__W0_2*x95 - _d__adI58_2__W0_2*x96
-    del _d__adI58_0__W0_2, _d__adI58_1__W0_2, _d__adI58_2__W0_2
-    x218 = -_d__nab58_2__W0_2
-    del _d__nab58_2__W0_2
-    _d__br16_2__W3_0 = x101
-    _d__nab58_2__W3_0 = -_d__adI58_0__W3_0*x93 - _d__adI58_1__W3_0*x95 - _d__adI58_2__W3_0*x96 + (0.5)*_d__br16_2__W3_0
-    del _d__adI58_0__W3_0, _d__adI58_1__W3_0, _d__adI58_2__W3_0
-    x219 = -_d__nab58_2__W3_0
-    del _d__nab58_2__W3_0
-    _d__br16_2__W3_1 = W0_0
-    _d__nab58_2__W3_1 = -_d__adI58_0__W3_1*x93 - _d__adI58_1__W3_1*x95 - _d__adI58_2__W3_1*x96 + (0.5)*_d__br16_2__W3_1
-    del _d__adI58_0__W3_1, _d__adI58_1__W3_1, _d__adI58_2__W3_1
-    x220 = -_d__nab58_2__W3_1
-    del _d__nab58_2__W3_1
-    _d__nab58_2__W3_2 = -_d__adI58_0__W3_2*x93 - _d__adI58_1__W3_2*x95 - _d__adI58_2__W3_2*x96
-    del _d__adI58_0__W3_2, _d__adI58_1__W3_2, _d__adI58_2__W3_2
-    x221 = -_d__nab58_2__W3_2
-    del _d__nab58_2__W3_2
-    _d__adI0_0__W0_0 = x70
-    del x70
-    _d__adI0_1__W0_0 = x76
-    del x76
-    _d__adI0_2__W0_0 = x82
-    del x82
-    _d__br3_1__W0_0 = W3_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x92 - _d__adI0_1__W0_0*x94 - _d__adI0_2__W0_0*x95 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = -W3_1
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x93 - _d__adI0_1__W0_0*x95 - _d__adI0_2__W0_0*x96 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x91 - _d__adI0_1__W0_0*x92 - _d__adI0_2__W0_0*x93
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 + _Ib5_2 + _d__Ib0_2__W0_0*_nab0_0
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 - _Ib5_1 - _d__Ib0_1__W0_0*_nab0_0
-    del _d__Ib5_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x91 - _d__adI5_1__W0_0*x92 - _d__adI5_2__W0_0*x93
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
-    _d__adI12_0__W0_0 = -W3_1*_d__Ib12_2__W0_0 + W3_2*_d__Ib12_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
-    _d__adI12_1__W0_0 = W3_0*_d__Ib12_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
-    _d__adI12_2__W0_0 = -W3_0*_d__Ib12_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x91 - _d__adI12_1__W0_0*x92 - _d__adI12_2__W0_0*x93
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 + _Ib17_2 + _br16_0*_d__Ib0_2__W0_0
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 - _Ib17_1 - _br16_0*_d__Ib0_1__W0_0
-    del _d__Ib17_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x91 - _d__adI17_1__W0_0*x92 - _d__adI17_2__W0_0*x93
-    _d__adI21_0__W0_0 = x102
-    del x102
-    _d__adI21_1__W0_0 = x108
-    del x108
-    _d__adI21_2__W0_0 = x114
-    del x114
-    _d__br23_1__W0_0 = W2_2
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x92 - _d__adI21_1__W0_0*x94 - _d__adI21_2__W0_0*x95 + (0.5)*_d__br23_1__W0_0
-    del _d__br23_1__W0_0
-    _d__br23_2__W0_0 = -W2_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x93 - _d__adI21_1__W0_0*x95 - _d__adI21_2__W0_0*x96 + (0.5)*_d__br23_2__W0_0
-    del _d__br23_2__W0_0
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x91 - _d__adI21_1__W0_0*x92 - _d__adI21_2__W0_0*x93
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0
-    _d__Ib25_1__W0_0 = I_01*_d__nab21_0__W0_0 + I_11*_d__nab21_1__W0_0 + I_12*_d__nab21_2__W0_0
-    _d__Ib25_2__W0_0 = I_02*_d__nab21_0__W0_0 + I_12*_d__nab21_1__W0_0 + I_22*_d__nab21_2__W0_0
-    _d__adI25_0__W0_0 = -W1_1*_d__Ib25_2__W0_0 + W1_2*_d__Ib25_1__W0_0 + _Ib26_1*_d__nab21_2__W0_0 - _Ib26_2*_d__nab21_1__W0_0
-    _d__adI25_1__W0_0 = W1_0*_d__Ib25_2__W0_0 + _Ib26_2*_d__nab21_0__W0_0
-    del _d__Ib25_2__W0_0
-    _d__adI25_2__W0_0 = -W1_0*_d__Ib25_1__W0_0 - _Ib26_1*_d__nab21_0__W0_0
-    del _d__Ib25_1__W0_0
-    _d__nab25_0__W0_0 = -_d__adI25_0__W0_0*x91 - _d__adI25_1__W0_0*x92 - _d__adI25_2__W0_0*x93
-    _d__adI30_0__W0_0 = x121
-    del x121
-    _d__adI30_1__W0_0 = x127
-    del x127
-    _d__adI30_2__W0_0 = x133
-    del x133
-    _d__br31_1__W0_0 = W1_2
-    _d__nab30_1__W0_0 = -_d__adI30_0__W0_0*x92 - _d__adI30_1__W0_0*x94 - _d__adI30_2__W0_0*x95 + (0.5)*_d__br31_1__W0_0
-    del _d__br31_1__W0_0
-    _d__br31_2__W0_0 = x140
-    _d__nab30_2__W0_0 = -_d__adI30_0__W0_0*x93 - _d__adI30_1__W0_0*x95 - _d__adI30_2__W0_0*x96 + (0.5)*_d__br31_2__W0_0
-    del _d__br31_2__W0_0
-    _d__nab30_0__W0_0 = -_d__adI30_0__W0_0*x91 - _d__adI30_1__W0_0*x92 - _d__adI30_2__W0_0*x93
-    del _d__adI30_0__W0_0, _d__adI30_1__W0_0, _d__adI30_2__W0_0
-    _d__Ib33_1__W0_0 = I_01*_d__nab30_0__W0_0 + I_11*_d__nab30_1__W0_0 + I_12*_d__nab30_2__W0_0
-    _d__Ib33_2__W0_0 = I_02*_d__nab30_0__W0_0 + I_12*_d__nab30_1__W0_0 + I_22*_d__nab30_2__W0_0
-    _d__adI33_0__W0_0 = -W2_1*_d__Ib33_2__W0_0 + W2_2*_d__Ib33_1__W0_0 + _Ib21_1*_d__nab30_2__W0_0 - _Ib21_2*_d__nab30_1__W0_0
-    _d__adI33_1__W0_0 = W2_0*_d__Ib33_2__W0_0 + _Ib21_2*_d__nab30_0__W0_0
-    _d__adI33_2__W0_0 = -W2_0*_d__Ib33_1__W0_0 - _Ib21_1*_d__nab30_0__W0_0
-    _d__nab33_0__W0_0 = -_d__adI33_0__W0_0*x91 - _d__adI33_1__W0_0*x92 - _d__adI33_2__W0_0*x93
-    _d__adI38_0__W0_0 = -_br37_1*_d__Ib0_2__W0_0 + _br37_2*_d__Ib0_1__W0_0
-    _d__adI38_1__W0_0 = _Ib38_2 + _br37_0*_d__Ib0_2__W0_0
-    _d__adI38_2__W0_0 = -_Ib38_1 - _br37_0*_d__Ib0_1__W0_0
-    _d__nab38_0__W0_0 = -_d__adI38_0__W0_0*x91 - _d__adI38_1__W0_0*x92 - _d__adI38_2__W0_0*x93
-    _d__adI42_0__W0_0 = -W0_1*_d__Ib33_2__W0_0 + W0_2*_d__Ib33_1__W0_0 + _Ib0_1*_d__nab30_2__W0_0 - _Ib0_2*_d__nab30_1__W0_0 + _d__Ib0_1__W0_0*_nab30_2 - _d__Ib0_2__W0_0*_nab30_1
-    _d__adI42_1__W0_0 = W0_0*_d__Ib33_2__W0_0 + _Ib0_2*_d__nab30_0__W0_0 + _Ib33_2 + _d__Ib0_2__W0_0*_nab30_0
-    del _d__Ib33_2__W0_0
-    _d__adI42_2__W0_0 = -W0_0*_d__Ib33_1__W0_0 - _Ib0_1*_d__nab30_0__W0_0 - _Ib33_1 - _d__Ib0_1__W0_0*_nab30_0
-    del _d__Ib33_1__W0_0
-    _d__nab42_0__W0_0 = -_d__adI42_0__W0_0*x91 - _d__adI42_1__W0_0*x92 - _d__adI42_2__W0_0*x93
-    _d__adI45_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 + _Ib26_1*_d__nab9_2__W0_0 - _Ib26_2*_d__nab9_1__W0_0
-    _d__adI45_1__W0_0 = W1_0*_d__Ib12_2__W0_0 + _Ib26_2*_d__nab9_0__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI45_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 - _Ib26_1*_d__nab9_0__W0_0
-    del _d__Ib12_1__W0_0
-    _d__nab45_0__W0_0 = -_d__adI45_0__W0_0*x91 - _d__adI45_1__W0_0*x92 - _d__adI45_2__W0_0*x93
-    _d__Ib49_1__W0_0 = I_11*_d__br48_1__W0_0 + I_12*_d__br48_2__W0_0
-    _d__Ib49_2__W0_0 = I_12*_d__br48_1__W0_0 + I_22*_d__br48_2__W0_0
-    _d__adI49_0__W0_0 = -W0_1*_d__Ib49_2__W0_0 + W0_2*_d__Ib49_1__W0_0 + _Ib0_1*_d__br48_2__W0_0 - _Ib0_2*_d__br48_1__W0_0 - _br48_1*_d__Ib0_2__W0_0 + _br48_2*_d__Ib0_1__W0_0
-    _d__adI49_1__W0_0 = W0_0*_d__Ib49_2__W0_0 + _Ib49_2 + _br48_0*_d__Ib0_2__W0_0
-    del _d__Ib49_2__W0_0
-    _d__adI49_2__W0_0 = -W0_0*_d__Ib49_1__W0_0 - _Ib49_1 - _br48_0*_d__Ib0_1__W0_0
-    del _d__Ib49_1__W0_0
-    _d__nab49_0__W0_0 = -_d__adI49_0__W0_0*x91 - _d__adI49_1__W0_0*x92 - _d__adI49_2__W0_0*x93
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 - _d__nab25_0__W0_0 + _d__nab33_0__W0_0 + _d__nab38_0__W0_0 - _d__nab42_0__W0_0*x66 + _d__nab45_0__W0_0*x66 + _d__nab49_0__W0_0*x66 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0, _d__nab25_0__W0_0, _d__nab33_0__W0_0, _d__nab38_0__W0_0, _d__nab42_0__W0_0, _d__nab45_0__W0_0, _d__nab49_0__W0_0
-    _d__adI60_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI60_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib60_2
-    del _d__Ib0_2__W0_0
-    _d__adI60_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib60_1
-    del _d__Ib0_1__W0_0
-    _d__nab60_0__W0_0 = -_d__adI60_0__W0_0*x91 - _d__adI60_1__W0_0*x92 - _d__adI60_2__W0_0*x93
-    x222 = -_d__nab60_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab60_0__W0_0
-    _d__adI0_0__W0_1 = x71
-    del x71
-    _d__adI0_1__W0_1 = x77
-    del x77
-    _d__adI0_2__W0_1 = x83
-    del x83
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x92 - _d__adI0_1__W0_1*x94 - _d__adI0_2__W0_1*x95
-    _d__br3_2__W0_1 = W3_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x93 - _d__adI0_1__W0_1*x95 - _d__adI0_2__W0_1*x96 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x91 - _d__adI0_1__W0_1*x92 - _d__adI0_2__W0_1*x93
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1
-    del _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 + _d__Ib0_2__W0_1*_nab0_0
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 - _d__Ib0_1__W0_1*_nab0_0
-    del _d__Ib5_1__W0_1
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x91 - _d__adI5_1__W0_1*x92 - _d__adI5_2__W0_1*x93
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
-    _d__adI12_0__W0_1 = -W3_1*_d__Ib12_2__W0_1 + W3_2*_d__Ib12_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
-    _d__adI12_1__W0_1 = W3_0*_d__Ib12_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
-    _d__adI12_2__W0_1 = -W3_0*_d__Ib12_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x91 - _d__adI12_1__W0_1*x92 - _d__adI12_2__W0_1*x93
-    _d__Ib17_1__W0_1 = I_12*_d__br16_2__W0_1
-    _d__Ib17_2__W0_1 = I_22*_d__br16_2__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 + _Ib0_1*_d__br16_2__W0_1 - _Ib17_2 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1
-    del _Ib17_2
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 + _br16_0*_d__Ib0_2__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 - _br16_0*_d__Ib0_1__W0_1
-    del _d__Ib17_1__W0_1
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x91 - _d__adI17_1__W0_1*x92 - _d__adI17_2__W0_1*x93
-    _d__adI21_0__W0_1 = x103
-    del x103
-    _d__adI21_1__W0_1 = x109
-    del x109
-    _d__adI21_2__W0_1 = x115
-    del x115
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x92 - _d__adI21_1__W0_1*x94 - _d__adI21_2__W0_1*x95
-    _d__br23_2__W0_1 = W2_0
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x93 - _d__adI21_1__W0_1*x95 - _d__adI21_2__W0_1*x96 + (0.5)*_d__br23_2__W0_1
-    del _d__br23_2__W0_1
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x91 - _d__adI21_1__W0_1*x92 - _d__adI21_2__W0_1*x93
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1
-    _d__Ib25_1__W0_1 = I_01*_d__nab21_0__W0_1 + I_11*_d__nab21_1__W0_1 + I_12*_d__nab21_2__W0_1
-    _d__Ib25_2__W0_1 = I_02*_d__nab21_0__W0_1 + I_12*_d__nab21_1__W0_1 + I_22*_d__nab21_2__W0_1
-    _d__adI25_0__W0_1 = -W1_1*_d__Ib25_2__W0_1 + W1_2*_d__Ib25_1__W0_1 + _Ib26_1*_d__nab21_2__W0_1 - _Ib26_2*_d__nab21_1__W0_1
-    _d__adI25_1__W0_1 = W1_0*_d__Ib25_2__W0_1 + _Ib26_2*_d__nab21_0__W0_1
-    del _d__Ib25_2__W0_1
-    _d__adI25_2__W0_1 = -W1_0*_d__Ib25_1__W0_1 - _Ib26_1*_d__nab21_0__W0_1
-    del _d__Ib25_1__W0_1
-    _d__nab25_0__W0_1 = -_d__adI25_0__W0_1*x91 - _d__adI25_1__W0_1*x92 - _d__adI25_2__W0_1*x93
-    _d__adI30_0__W0_1 = x122
-    del x122
-    _d__adI30_1__W0_1 = x128
-    del x128
-    _d__adI30_2__W0_1 = x134
-    del x134
-    _d__nab30_1__W0_1 = -_d__adI30_0__W0_1*x92 - _d__adI30_1__W0_1*x94 - _d__adI30_2__W0_1*x95
-    _d__br31_2__W0_1 = W1_0
-    _d__nab30_2__W0_1 = -_d__adI30_0__W0_1*x93 - _d__adI30_1__W0_1*x95 - _d__adI30_2__W0_1*x96 + (0.5)*_d__br31_2__W0_1
-    del _d__br31_2__W0_1
-    _d__nab30_0__W0_1 = -_d__adI30_0__W0_1*x91 - _d__adI30_1__W0_1*x92 - _d__adI30_2__W0_1*x93
-    del _d__adI30_0__W0_1, _d__adI30_1__W0_1, _d__adI30_2__W0_1
-    _d__Ib33_1__W0_1 = I_01*_d__nab30_0__W0_1 + I_11*_d__nab30_1__W0_1 + I_12*_d__nab30_2__W0_1
-    _d__Ib33_2__W0_1 = I_02*_d__nab30_0__W0_1 + I_12*_d__nab30_1__W0_1 + I_22*_d__nab30_2__W0_1
-    _d__adI33_0__W0_1 = -W2_1*_d__Ib33_2__W0_1 + W2_2*_d__Ib33_1__W0_1 + _Ib21_1*_d__nab30_2__W0_1 - _Ib21_2*_d__nab30_1__W0_1
-    _d__adI33_1__W0_1 = W2_0*_d__Ib33_2__W0_1 + _Ib21_2*_d__nab30_0__W0_1
-    _d__adI33_2__W0_1 = -W2_0*_d__Ib33_1__W0_1 - _Ib21_1*_d__nab30_0__W0_1
-    _d__nab33_0__W0_1 = -_d__adI33_0__W0_1*x91 - _d__adI33_1__W0_1*x92 - _d__adI33_2__W0_1*x93
-    _d__adI38_0__W0_1 = -_Ib38_2 - _br37_1*_d__Ib0_2__W0_1 + _br37_2*_d__Ib0_1__W0_1
-    del _Ib38_2
-    _d__adI38_1__W0_1 = _br37_0*_d__Ib0_2__W0_1
-    _d__adI38_2__W0_1 = -_br37_0*_d__Ib0_1__W0_1
-    _d__nab38_0__W0_1 = -_d__adI38_0__W0_1*x91 - _d__adI38_1__W0_1*x92 - _d__adI38_2__W0_1*x93
-    _d__adI42_0__W0_1 = -W0_1*_d__Ib33_2__W0_1 + W0_2*_d__Ib33_1__W0_1 + _Ib0_1*_d__nab30_2__W0_1 - _Ib0_2*_d__nab30_1__W0_1 - _Ib33_2 + _d__Ib0_1__W0_1*_nab30_2 - _d__Ib0_2__W0_1*_nab30_1
-    _d__adI42_1__W0_1 = W0_0*_d__Ib33_2__W0_1 + _Ib0_2*_d__nab30_0__W0_1 + _d__Ib0_2__W0_1*_nab30_0
-    del _d__Ib33_2__W0_1
-    _d__adI42_2__W0_1 = -W0_0*_d__Ib33_1__W0_1 - _Ib0_1*_d__nab30_0__W0_1 - _d__Ib0_1__W0_1*_nab30_0
-    del _d__Ib33_1__W0_1
-    _d__nab42_0__W0_1 = -_d__adI42_0__W0_1*x91 - _d__adI42_1__W0_1*x92 - _d__adI42_2__W0_1*x93
-    _d__adI45_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 + _Ib26_1*_d__nab9_2__W0_1 - _Ib26_2*_d__nab9_1__W0_1
-    _d__adI45_1__W0_1 = W1_0*_d__Ib12_2__W0_1 + _Ib26_2*_d__nab9_0__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI45_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 - _Ib26_1*_d__nab9_0__W0_1
-    del _d__Ib12_1__W0_1
-    _d__nab45_0__W0_1 = -_d__adI45_0__W0_1*x91 - _d__adI45_1__W0_1*x92 - _d__adI45_2__W0_1*x93
-    _d__Ib49_1__W0_1 = I_12*_d__br48_2__W0_1
-    _d__Ib49_2__W0_1 = I_22*_d__br48_2__W0_1
-    _d__adI49_0__W0_1 = -W0_1*_d__Ib49_2__W0_1 + W0_2*_d__Ib49_1__W0_1 + _Ib0_1*_d__br48_2__W0_1 - _Ib49_2 - _br48_1*_d__Ib0_2__W0_1 + _br48_2*_d__Ib0_1__W0_1
-    del _Ib49_2
-    _d__adI49_1__W0_1 = W0_0*_d__Ib49_2__W0_1 + _br48_0*_d__Ib0_2__W0_1
-    del _d__Ib49_2__W0_1
-    _d__adI49_2__W0_1 = -W0_0*_d__Ib49_1__W0_1 - _br48_0*_d__Ib0_1__W0_1
-    del _d__Ib49_1__W0_1
-    _d__nab49_0__W0_1 = -_d__adI49_0__W0_1*x91 - _d__adI49_1__W0_1*x92 - _d__adI49_2__W0_1*x93
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 - _d__nab25_0__W0_1 + _d__nab33_0__W0_1 + _d__nab38_0__W0_1 - _d__nab42_0__W0_1*x66 + _d__nab45_0__W0_1*x66 + _d__nab49_0__W0_1*x66 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1, _d__nab25_0__W0_1, _d__nab33_0__W0_1, _d__nab38_0__W0_1, _d__nab42_0__W0_1, _d__nab45_0__W0_1, _d__nab49_0__W0_1
-    _d__adI60_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib60_2
-    del _Ib60_2
-    _d__adI60_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI60_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__nab60_0__W0_1 = -_d__adI60_0__W0_1*x91 - _d__adI60_1__W0_1*x92 - _d__adI60_2__W0_1*x93
-    x223 = -_d__nab60_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab60_0__W0_1
-    _d__adI0_0__W0_2 = x72
-    del x72
-    _d__adI0_1__W0_2 = x78
-    del x78
-    _d__adI0_2__W0_2 = x84
-    del x84
-    _d__br3_1__W0_2 = x88
-    del x88
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x92 - _d__adI0_1__W0_2*x94 - _d__adI0_2__W0_2*x95 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x93 - _d__adI0_1__W0_2*x95 - _d__adI0_2__W0_2*x96
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x91 - _d__adI0_1__W0_2*x92 - _d__adI0_2__W0_2*x93
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 + _d__Ib0_2__W0_2*_nab0_0
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 - _d__Ib0_1__W0_2*_nab0_0
-    del _d__Ib5_1__W0_2
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x91 - _d__adI5_1__W0_2*x92 - _d__adI5_2__W0_2*x93
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
-    _d__adI12_0__W0_2 = -W3_1*_d__Ib12_2__W0_2 + W3_2*_d__Ib12_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
-    _d__adI12_1__W0_2 = W3_0*_d__Ib12_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
-    del _Ib1_2
-    _d__adI12_2__W0_2 = -W3_0*_d__Ib12_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
-    del _Ib1_1
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x91 - _d__adI12_1__W0_2*x92 - _d__adI12_2__W0_2*x93
-    _d__Ib17_1__W0_2 = I_11*_d__br16_1__W0_2
-    _d__Ib17_2__W0_2 = I_12*_d__br16_1__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - _Ib0_2*_d__br16_1__W0_2 + _Ib17_1 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2
-    del _Ib17_1
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 + _br16_0*_d__Ib0_2__W0_2
-    del _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 - _br16_0*_d__Ib0_1__W0_2
-    del _d__Ib17_1__W0_2
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x91 - _d__adI17_1__W0_2*x92 - _d__adI17_2__W0_2*x93
-    _d__adI21_0__W0_2 = x104
-    del x104
-    _d__adI21_1__W0_2 = x110
-    del x110
-    _d__adI21_2__W0_2 = x116
-    del x116
-    _d__br23_1__W0_2 = x120
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x92 - _d__adI21_1__W0_2*x94 - _d__adI21_2__W0_2*x95 + (0.5)*_d__br23_1__W0_2
-    del _d__br23_1__W0_2
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x93 - _d__adI21_1__W0_2*x95 - _d__adI21_2__W0_2*x96
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x91 - _d__adI21_1__W0_2*x92 - _d__adI21_2__W0_2*x93
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2
-    _d__Ib25_1__W0_2 = I_01*_d__nab21_0__W0_2 + I_11*_d__nab21_1__W0_2 + I_12*_d__nab21_2__W0_2
-    _d__Ib25_2__W0_2 = I_02*_d__nab21_0__W0_2 + I_12*_d__nab21_1__W0_2 + I_22*_d__nab21_2__W0_2
-    _d__adI25_0__W0_2 = -W1_1*_d__Ib25_2__W0_2 + W1_2*_d__Ib25_1__W0_2 + _Ib26_1*_d__nab21_2__W0_2 - _Ib26_2*_d__nab21_1__W0_2
-    _d__adI25_1__W0_2 = W1_0*_d__Ib25_2__W0_2 + _Ib26_2*_d__nab21_0__W0_2
-    del _d__Ib25_2__W0_2
-    _d__adI25_2__W0_2 = -W1_0*_d__Ib25_1__W0_2 - _Ib26_1*_d__nab21_0__W0_2
-    del _d__Ib25_1__W0_2
-    _d__nab25_0__W0_2 = -_d__adI25_0__W0_2*x91 - _d__adI25_1__W0_2*x92 - _d__adI25_2__W0_2*x93
-    _d__adI30_0__W0_2 = x123
-    del x123
-    _d__adI30_1__W0_2 = x129
-    del x129
-    _d__adI30_2__W0_2 = x135
-    del x135
-    _d__br31_1__W0_2 = x139
-    _d__nab30_1__W0_2 = -_d__adI30_0__W0_2*x92 - _d__adI30_1__W0_2*x94 - _d__adI30_2__W0_2*x95 + (0.5)*_d__br31_1__W0_2
-    del _d__br31_1__W0_2
-    _d__nab30_2__W0_2 = -_d__adI30_0__W0_2*x93 - _d__adI30_1__W0_2*x95 - _d__adI30_2__W0_2*x96
-    _d__nab30_0__W0_2 = -_d__adI30_0__W0_2*x91 - _d__adI30_1__W0_2*x92 - _d__adI30_2__W0_2*x93
-    del _d__adI30_0__W0_2, _d__adI30_1__W0_2, _d__adI30_2__W0_2
-    _d__Ib33_1__W0_2 = I_01*_d__nab30_0__W0_2 + I_11*_d__nab30_1__W0_2 + I_12*_d__nab30_2__W0_2
-    _d__Ib33_2__W0_2 = I_02*_d__nab30_0__W0_2 + I_12*_d__nab30_1__W0_2 + I_22*_d__nab30_2__W0_2
-    _d__adI33_0__W0_2 = -W2_1*_d__Ib33_2__W0_2 + W2_2*_d__Ib33_1__W0_2 + _Ib21_1*_d__nab30_2__W0_2 - _Ib21_2*_d__nab30_1__W0_2
-    _d__adI33_1__W0_2 = W2_0*_d__Ib33_2__W0_2 + _Ib21_2*_d__nab30_0__W0_2
-    _d__adI33_2__W0_2 = -W2_0*_d__Ib33_1__W0_2 - _Ib21_1*_d__nab30_0__W0_2
-    _d__nab33_0__W0_2 = -_d__adI33_0__W0_2*x91 - _d__adI33_1__W0_2*x92 - _d__adI33_2__W0_2*x93
-    _d__adI38_0__W0_2 = _Ib38_1 - _br37_1*_d__Ib0_2__W0_2 + _br37_2*_d__Ib0_1__W0_2
-    del _Ib38_1
-    _d__adI38_1__W0_2 = _br37_0*_d__Ib0_2__W0_2
-    _d__adI38_2__W0_2 = -_br37_0*_d__Ib0_1__W0_2
-    _d__nab38_0__W0_2 = -_d__adI38_0__W0_2*x91 - _d__adI38_1__W0_2*x92 - _d__adI38_2__W0_2*x93
-    _d__adI42_0__W0_2 = -W0_1*_d__Ib33_2__W0_2 + W0_2*_d__Ib33_1__W0_2 + _Ib0_1*_d__nab30_2__W0_2 - _Ib0_2*_d__nab30_1__W0_2 + _Ib33_1 + _d__Ib0_1__W0_2*_nab30_2 - _d__Ib0_2__W0_2*_nab30_1
-    _d__adI42_1__W0_2 = W0_0*_d__Ib33_2__W0_2 + _Ib0_2*_d__nab30_0__W0_2 + _d__Ib0_2__W0_2*_nab30_0
-    del _d__Ib33_2__W0_2
-    _d__adI42_2__W0_2 = -W0_0*_d__Ib33_1__W0_2 - _Ib0_1*_d__nab30_0__W0_2 - _d__Ib0_1__W0_2*_nab30_0
-    del _d__Ib33_1__W0_2
-    _d__nab42_0__W0_2 = -_d__adI42_0__W0_2*x91 - _d__adI42_1__W0_2*x92 - _d__adI42_2__W0_2*x93
-    _d__adI45_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 + _Ib26_1*_d__nab9_2__W0_2 - _Ib26_2*_d__nab9_1__W0_2
-    _d__adI45_1__W0_2 = W1_0*_d__Ib12_2__W0_2 + _Ib26_2*_d__nab9_0__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI45_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 - _Ib26_1*_d__nab9_0__W0_2
-    del _d__Ib12_1__W0_2
-    _d__nab45_0__W0_2 = -_d__adI45_0__W0_2*x91 - _d__adI45_1__W0_2*x92 - _d__adI45_2__W0_2*x93
-    _d__Ib49_1__W0_2 = I_11*_d__br48_1__W0_2
-    _d__Ib49_2__W0_2 = I_12*_d__br48_1__W0_2
-    _d__adI49_0__W0_2 = -W0_1*_d__Ib49_2__W0_2 + W0_2*_d__Ib49_1__W0_2 - _Ib0_2*_d__br48_1__W0_2 + _Ib49_1 - _br48_1*_d__Ib0_2__W0_2 + _br48_2*_d__Ib0_1__W0_2
-    del _Ib49_1
-    _d__adI49_1__W0_2 = W0_0*_d__Ib49_2__W0_2 + _br48_0*_d__Ib0_2__W0_2
-    del _d__Ib49_2__W0_2
-    _d__adI49_2__W0_2 = -W0_0*_d__Ib49_1__W0_2 - _br48_0*_d__Ib0_1__W0_2
-    del _d__Ib49_1__W0_2
-    _d__nab49_0__W0_2 = -_d__adI49_0__W0_2*x91 - _d__adI49_1__W0_2*x92 - _d__adI49_2__W0_2*x93
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 - _d__nab25_0__W0_2 + _d__nab33_0__W0_2 + _d__nab38_0__W0_2 - _d__nab42_0__W0_2*x66 + _d__nab45_0__W0_2*x66 + _d__nab49_0__W0_2*x66 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2, _d__nab25_0__W0_2, _d__nab33_0__W0_2, _d__nab38_0__W0_2, _d__nab42_0__W0_2, _d__nab45_0__W0_2, _d__nab49_0__W0_2
-    _d__adI60_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib60_1
-    del _Ib60_1
-    _d__adI60_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI60_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__nab60_0__W0_2 = -_d__adI60_0__W0_2*x91 - _d__adI60_1__W0_2*x92 - _d__adI60_2__W0_2*x93
-    x224 = -_d__nab60_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab60_0__W0_2
-    _d__Ib60_1__W4_0 = I_01
-    _d__Ib60_2__W4_0 = I_02
-    _d__adI60_0__W4_0 = -W0_1*_d__Ib60_2__W4_0 + W0_2*_d__Ib60_1__W4_0
-    _d__adI60_1__W4_0 = W0_0*_d__Ib60_2__W4_0 + _Ib0_2
-    del _d__Ib60_2__W4_0
-    _d__adI60_2__W4_0 = -W0_0*_d__Ib60_1__W4_0 - _Ib0_1
-    del _d__Ib60_1__W4_0
-    _d__nab60_0__W4_0 = -_d__adI60_0__W4_0*x91 - _d__adI60_1__W4_0*x92 - _d__adI60_2__W4_0*x93
-    x225 = -_d__nab60_0__W4_0
-    del _d__nab60_0__W4_0
-    _d__Ib60_1__W4_1 = I_11
-    _d__Ib60_2__W4_1 = I_12
-    _d__adI60_0__W4_1 = -W0_1*_d__Ib60_2__W4_1 + W0_2*_d__Ib60_1__W4_1 - _Ib0_2
-    _d__adI60_1__W4_1 = W0_0*_d__Ib60_2__W4_1
-    del _d__Ib60_2__W4_1
-    _d__adI60_2__W4_1 = -W0_0*_d__Ib60_1__W4_1
-    del _d__Ib60_1__W4_1
-    _d__nab60_0__W4_1 = -_d__adI60_0__W4_1*x91 - _d__adI60_1__W4_1*x92 - _d__adI60_2__W4_1*x93
-    x226 = -_d__nab60_0__W4_1
-    del _d__nab60_0__W4_1
-    _d__Ib60_1__W4_2 = I_12
-    _d__Ib60_2__W4_2 = I_22
-    _d__adI60_0__W4_2 = -W0_1*_d__Ib60_2__W4_2 + W0_2*_d__Ib60_1__W4_2 + _Ib0_1
-    _d__adI60_1__W4_2 = W0_0*_d__Ib60_2__W4_2
-    del _d__Ib60_2__W4_2
-    _d__adI60_2__W4_2 = -W0_0*_d__Ib60_1__W4_2
-    del _d__Ib60_1__W4_2
-    _d__nab60_0__W4_2 = -_d__adI60_0__W4_2*x91 - _d__adI60_1__W4_2*x92 - _d__adI60_2__W4_2*x93
-    x227 = -_d__nab60_0__W4_2
-    del _d__nab60_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_0
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x92 - _d__adI5_1__W0_0*x94 - _d__adI5_2__W0_0*x95 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x92 - _d__adI12_1__W0_0*x94 - _d__adI12_2__W0_0*x95 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    del _br16_2, _d__br16_2__W0_0
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x92 - _d__adI17_1__W0_0*x94 - _d__adI17_2__W0_0*x95 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__br28_1__W0_0 = -W1_0*_d__nab21_2__W0_0 + W1_2*_d__nab21_0__W0_0
-    del _d__nab21_2__W0_0
-    _d__nab25_1__W0_0 = -_d__adI25_0__W0_0*x92 - _d__adI25_1__W0_0*x94 - _d__adI25_2__W0_0*x95 + (0.5)*_d__br28_1__W0_0
-    del _d__br28_1__W0_0
-    _d__br35_1__W0_0 = -W2_0*_d__nab30_2__W0_0 + W2_2*_d__nab30_0__W0_0
-    _d__nab33_1__W0_0 = -_d__adI33_0__W0_0*x92 - _d__adI33_1__W0_0*x94 - _d__adI33_2__W0_0*x95 + (0.5)*_d__br35_1__W0_0
-    del _d__br35_1__W0_0
-    _d__br40_1__W0_0 = _br37_2
-    del _br37_2
-    _d__nab38_1__W0_0 = -_d__adI38_0__W0_0*x92 - _d__adI38_1__W0_0*x94 - _d__adI38_2__W0_0*x95 + (0.5)*_d__br40_1__W0_0
-    del _d__br40_1__W0_0
-    _d__br43_1__W0_0 = -W0_0*_d__nab30_2__W0_0 + W0_2*_d__nab30_0__W0_0 - _nab30_2
-    del _d__nab30_2__W0_0
-    _d__nab42_1__W0_0 = -_d__adI42_0__W0_0*x92 - _d__adI42_1__W0_0*x94 - _d__adI42_2__W0_0*x95 + (0.5)*_d__br43_1__W0_0
-    del _d__br43_1__W0_0
-    _d__br46_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0
-    _d__nab45_1__W0_0 = -_d__adI45_0__W0_0*x92 - _d__adI45_1__W0_0*x94 - _d__adI45_2__W0_0*x95 + (0.5)*_d__br46_1__W0_0
-    del _d__br46_1__W0_0
-    _d__br51_1__W0_0 = W0_0*_d__br48_2__W0_0 + _br48_2
-    del _br48_2, _d__br48_2__W0_0
-    _d__nab49_1__W0_0 = -_d__adI49_0__W0_0*x92 - _d__adI49_1__W0_0*x94 - _d__adI49_2__W0_0*x95 + (0.5)*_d__br51_1__W0_0
-    del _d__br51_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 - _d__nab25_1__W0_0 + _d__nab33_1__W0_0 + _d__nab38_1__W0_0 - _d__nab42_1__W0_0*x66 + _d__nab45_1__W0_0*x66 + _d__nab49_1__W0_0*x66 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0, _d__nab25_1__W0_0, _d__nab33_1__W0_0, _d__nab38_1__W0_0, _d__nab42_1__W0_0, _d__nab45_1__W0_0, _d__nab49_1__W0_0
-    _d__br62_1__W0_0 = -W4_2
-    _d__nab60_1__W0_0 = -_d__adI60_0__W0_0*x92 - _d__adI60_1__W0_0*x94 - _d__adI60_2__W0_0*x95 + (0.5)*_d__br62_1__W0_0
-    del _d__br62_1__W0_0
-    x228 = -_d__nab60_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab60_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x92 - _d__adI5_1__W0_1*x94 - _d__adI5_2__W0_1*x95 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x92 - _d__adI12_1__W0_1*x94 - _d__adI12_2__W0_1*x95 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1
-    del _d__br16_2__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x92 - _d__adI17_1__W0_1*x94 - _d__adI17_2__W0_1*x95 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__br28_1__W0_1 = -W1_0*_d__nab21_2__W0_1 + W1_2*_d__nab21_0__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab25_1__W0_1 = -_d__adI25_0__W0_1*x92 - _d__adI25_1__W0_1*x94 - _d__adI25_2__W0_1*x95 + (0.5)*_d__br28_1__W0_1
-    del _d__br28_1__W0_1
-    _d__br35_1__W0_1 = -W2_0*_d__nab30_2__W0_1 + W2_2*_d__nab30_0__W0_1
-    _d__nab33_1__W0_1 = -_d__adI33_0__W0_1*x92 - _d__adI33_1__W0_1*x94 - _d__adI33_2__W0_1*x95 + (0.5)*_d__br35_1__W0_1
-    del _d__br35_1__W0_1
-    _d__nab38_1__W0_1 = -_d__adI38_0__W0_1*x92 - _d__adI38_1__W0_1*x94 - _d__adI38_2__W0_1*x95
-    _d__br43_1__W0_1 = -W0_0*_d__nab30_2__W0_1 + W0_2*_d__nab30_0__W0_1
-    del _d__nab30_2__W0_1
-    _d__nab42_1__W0_1 = -_d__adI42_0__W0_1*x92 - _d__adI42_1__W0_1*x94 - _d__adI42_2__W0_1*x95 + (0.5)*_d__br43_1__W0_1
-    del _d__br43_1__W0_1
-    _d__br46_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1
-    _d__nab45_1__W0_1 = -_d__adI45_0__W0_1*x92 - _d__adI45_1__W0_1*x94 - _d__adI45_2__W0_1*x95 + (0.5)*_d__br46_1__W0_1
-    del _d__br46_1__W0_1
-    _d__br51_1__W0_1 = W0_0*_d__br48_2__W0_1
-    del _d__br48_2__W0_1
-    _d__nab49_1__W0_1 = -_d__adI49_0__W0_1*x92 - _d__adI49_1__W0_1*x94 - _d__adI49_2__W0_1*x95 + (0.5)*_d__br51_1__W0_1
-    del _d__br51_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 - _d__nab25_1__W0_1 + _d__nab33_1__W0_1 + _d__nab38_1__W0_1 - _d__nab42_1__W0_1*x66 + _d__nab45_1__W0_1*x66 + _d__nab49_1__W0_1*x66 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1, _d__nab25_1__W0_1, _d__nab33_1__W0_1, _d__nab38_1__W0_1, _d__nab42_1__W0_1, _d__nab45_1__W0_1, _d__nab49_1__W0_1
-    _d__nab60_1__W0_1 = -_d__adI60_0__W0_1*x92 - _d__adI60_1__W0_1*x94 - _d__adI60_2__W0_1*x95
-    x229 = -_d__nab60_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab60_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    del _d__nab0_2__W0_2
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x92 - _d__adI5_1__W0_2*x94 - _d__adI5_2__W0_2*x95 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x92 - _d__adI12_1__W0_2*x94 - _d__adI12_2__W0_2*x95 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -_br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x92 - _d__adI17_1__W0_2*x94 - _d__adI17_2__W0_2*x95 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__br28_1__W0_2 = -W1_0*_d__nab21_2__W0_2 + W1_2*_d__nab21_0__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab25_1__W0_2 = -_d__adI25_0__W0_2*x92 - _d__adI25_1__W0_2*x94 - _d__adI25_2__W0_2*x95 + (0.5)*_d__br28_1__W0_2
-    del _d__br28_1__W0_2
-    _d__br35_1__W0_2 = -W2_0*_d__nab30_2__W0_2 + W2_2*_d__nab30_0__W0_2
-    _d__nab33_1__W0_2 = -_d__adI33_0__W0_2*x92 - _d__adI33_1__W0_2*x94 - _d__adI33_2__W0_2*x95 + (0.5)*_d__br35_1__W0_2
-    del _d__br35_1__W0_2
-    _d__br40_1__W0_2 = -_br37_0
-    _d__nab38_1__W0_2 = -_d__adI38_0__W0_2*x92 - _d__adI38_1__W0_2*x94 - _d__adI38_2__W0_2*x95 + (0.5)*_d__br40_1__W0_2
-    del _d__br40_1__W0_2
-    _d__br43_1__W0_2 = -W0_0*_d__nab30_2__W0_2 + W0_2*_d__nab30_0__W0_2 + _nab30_0
-    del _d__nab30_2__W0_2
-    _d__nab42_1__W0_2 = -_d__adI42_0__W0_2*x92 - _d__adI42_1__W0_2*x94 - _d__adI42_2__W0_2*x95 + (0.5)*_d__br43_1__W0_2
-    del _d__br43_1__W0_2
-    _d__br46_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2
-    _d__nab45_1__W0_2 = -_d__adI45_0__W0_2*x92 - _d__adI45_1__W0_2*x94 - _d__adI45_2__W0_2*x95 + (0.5)*_d__br46_1__W0_2
-    del _d__br46_1__W0_2
-    _d__br51_1__W0_2 = -_br48_0
-    _d__nab49_1__W0_2 = -_d__adI49_0__W0_2*x92 - _d__adI49_1__W0_2*x94 - _d__adI49_2__W0_2*x95 + (0.5)*_d__br51_1__W0_2
-    del _d__br51_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 - _d__nab25_1__W0_2 + _d__nab33_1__W0_2 + _d__nab38_1__W0_2 - _d__nab42_1__W0_2*x66 + _d__nab45_1__W0_2*x66 + _d__nab49_1__W0_2*x66 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2, _d__nab25_1__W0_2, _d__nab33_1__W0_2, _d__nab38_1__W0_2, _d__nab42_1__W0_2, _d__nab45_1__W0_2, _d__nab49_1__W0_2
-    _d__br62_1__W0_2 = W4_0
-    _d__nab60_1__W0_2 = -_d__adI60_0__W0_2*x92 - _d__adI60_1__W0_2*x94 - _d__adI60_2__W0_2*x95 + (0.5)*_d__br62_1__W0_2
-    del _d__br62_1__W0_2
-    x230 = -_d__nab60_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab60_1__W0_2
-    _d__br62_1__W4_0 = W0_2
-    _d__nab60_1__W4_0 = -_d__adI60_0__W4_0*x92 - _d__adI60_1__W4_0*x94 - _d__adI60_2__W4_0*x95 + (0.5)*_d__br62_1__W4_0
-    del _d__br62_1__W4_0
-    x231 = -_d__nab60_1__W4_0
-    del _d__nab60_1__W4_0
-    _d__nab60_1__W4_1 = -_d__adI60_0__W4_1*x92 - _d__adI60_1__W4_1*x94 - _d__adI60_2__W4_1*x95
-    x232 = -_d__nab60_1__W4_1
-    del _d__nab60_1__W4_1
-    _d__br62_1__W4_2 = x90
-    _d__nab60_1__W4_2 = -_d__adI60_0__W4_2*x92 - _d__adI60_1__W4_2*x94 - _d__adI60_2__W4_2*x95 + (0.5)*_d__br62_1__W4_2
-    del _d__br62_1__W4_2
-    x233 = -_d__nab60_1__W4_2
-    del _d__nab60_1__W4_2
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_0, _d__nab0_0__W0_0
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x93 - _d__adI5_1__W0_0*x95 - _d__adI5_2__W0_0*x96 + (0.5)*_d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x93 - _d__adI12_1__W0_0*x95 - _d__adI12_2__W0_0*x96 + (0.5)*_d__br14_2__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    del _br16_1, _d__br16_1__W0_0
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x93 - _d__adI17_1__W0_0*x95 - _d__adI17_2__W0_0*x96 + (0.5)*_d__br19_2__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__br19_2__W0_0
-    _d__br28_2__W0_0 = W1_0*_d__nab21_1__W0_0 - W1_1*_d__nab21_0__W0_0
-    del _d__nab21_1__W0_0, _d__nab21_0__W0_0
-    _d__nab25_2__W0_0 = -_d__adI25_0__W0_0*x93 - _d__adI25_1__W0_0*x95 - _d__adI25_2__W0_0*x96 + (0.5)*_d__br28_2__W0_0
-    del _d__adI25_0__W0_0, _d__adI25_1__W0_0, _d__adI25_2__W0_0, _d__br28_2__W0_0
-    _d__br35_2__W0_0 = W2_0*_d__nab30_1__W0_0 - W2_1*_d__nab30_0__W0_0
-    _d__nab33_2__W0_0 = -_d__adI33_0__W0_0*x93 - _d__adI33_1__W0_0*x95 - _d__adI33_2__W0_0*x96 + (0.5)*_d__br35_2__W0_0
-    del _d__adI33_0__W0_0, _d__adI33_1__W0_0, _d__adI33_2__W0_0, _d__br35_2__W0_0
-    _d__br40_2__W0_0 = -_br37_1
-    del _br37_1
-    _d__nab38_2__W0_0 = -_d__adI38_0__W0_0*x93 - _d__adI38_1__W0_0*x95 - _d__adI38_2__W0_0*x96 + (0.5)*_d__br40_2__W0_0
-    del _d__adI38_0__W0_0, _d__adI38_1__W0_0, _d__adI38_2__W0_0, _d__br40_2__W0_0
-    _d__br43_2__W0_0 = W0_0*_d__nab30_1__W0_0 - W0_1*_d__nab30_0__W0_0 + _nab30_1
-    del _d__nab30_1__W0_0, _d__nab30_0__W0_0
-    _d__nab42_2__W0_0 = -_d__adI42_0__W0_0*x93 - _d__adI42_1__W0_0*x95 - _d__adI42_2__W0_0*x96 + (0.5)*_d__br43_2__W0_0
-    del _d__adI42_0__W0_0, _d__adI42_1__W0_0, _d__adI42_2__W0_0, _d__br43_2__W0_0
-    _d__br46_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
-    _d__nab45_2__W0_0 = -_d__adI45_0__W0_0*x93 - _d__adI45_1__W0_0*x95 - _d__adI45_2__W0_0*x96 + (0.5)*_d__br46_2__W0_0
-    del _d__adI45_0__W0_0, _d__adI45_1__W0_0, _d__adI45_2__W0_0, _d__br46_2__W0_0
-    _d__br51_2__W0_0 = -W0_0*_d__br48_1__W0_0 - _br48_1
-    del _br48_1, _d__br48_1__W0_0
-    _d__nab49_2__W0_0 = -_d__adI49_0__W0_0*x93 - _d__adI49_1__W0_0*x95 - _d__adI49_2__W0_0*x96 + (0.5)*_d__br51_2__W0_0
-    del _d__adI49_0__W0_0, _d__adI49_1__W0_0, _d__adI49_2__W0_0, _d__br51_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 - _d__nab25_2__W0_0 + _d__nab33_2__W0_0 + _d__nab38_2__W0_0 - _d__nab42_2__W0_0*x66 + _d__nab45_2__W0_0*x66 + _d__nab49_2__W0_0*x66 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0, _d__nab25_2__W0_0, _d__nab33_2__W0_0, _d__nab38_2__W0_0, _d__nab42_2__W0_0, _d__nab45_2__W0_0, _d__nab49_2__W0_0
-    _d__br62_2__W0_0 = W4_1
-    _d__nab60_2__W0_0 = -_d__adI60_0__W0_0*x93 - _d__adI60_1__W0_0*x95 - _d__adI60_2__W0_0*x96 + (0.5)*_d__br62_2__W0_0
-    del _d__adI60_0__W0_0, _d__adI60_1__W0_0, _d__adI60_2__W0_0, _d__br62_2__W0_0
-    x234 = -_d__nab60_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab60_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_1, _d__nab0_0__W0_1
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x93 - _d__adI5_1__W0_1*x95 - _d__adI5_2__W0_1*x96 + (0.5)*_d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x93 - _d__adI12_1__W0_1*x95 - _d__adI12_2__W0_1*x96 + (0.5)*_d__br14_2__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__br14_2__W0_1
-    _d__br19_2__W0_1 = _br16_0
-    del _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x93 - _d__adI17_1__W0_1*x95 - _d__adI17_2__W0_1*x96 + (0.5)*_d__br19_2__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__br19_2__W0_1
-    _d__br28_2__W0_1 = W1_0*_d__nab21_1__W0_1 - W1_1*_d__nab21_0__W0_1
-    del _d__nab21_1__W0_1, _d__nab21_0__W0_1
-    _d__nab25_2__W0_1 = -_d__adI25_0__W0_1*x93 - _d__adI25_1__W0_1*x95 - _d__adI25_2__W0_1*x96 + (0.5)*_d__br28_2__W0_1
-    del _d__adI25_0__W0_1, _d__adI25_1__W0_1, _d__adI25_2__W0_1, _d__br28_2__W0_1
-    _d__br35_2__W0_1 = W2_0*_d__nab30_1__W0_1 - W2_1*_d__nab30_0__W0_1
-    _d__nab33_2__W0_1 = -_d__adI33_0__W0_1*x93 - _d__adI33_1__W0_1*x95 - _d__adI33_2__W0_1*x96 + (0.5)*_d__br35_2__W0_1
-    del _d__adI33_0__W0_1, _d__adI33_1__W0_1, _d__adI33_2__W0_1, _d__br35_2__W0_1
-    _d__br40_2__W0_1 = _br37_0
-    del _br37_0
-    _d__nab38_2__W0_1 = -_d__adI38_0__W0_1*x93 - _d__adI38_1__W0_1*x95 - _d__adI38_2__W0_1*x96 + (0.5)*_d__br40_2__W0_1
-    del _d__adI38_0__W0_1, _d__adI38_1__W0_1, _d__adI38_2__W0_1, _d__br40_2__W0_1
-    _d__br43_2__W0_1 = W0_0*_d__nab30_1__W0_1 - W0_1*_d__nab30_0__W0_1 - _nab30_0
-    del _d__nab30_1__W0_1, _d__nab30_0__W0_1
-    _d__nab42_2__W0_1 = -_d__adI42_0__W0_1*x93 - _d__adI42_1__W0_1*x95 - _d__adI42_2__W0_1*x96 + (0.5)*_d__br43_2__W0_1
-    del _d__adI42_0__W0_1, _d__adI42_1__W0_1, _d__adI42_2__W0_1, _d__br43_2__W0_1
-    _d__br46_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
-    _d__nab45_2__W0_1 = -_d__adI45_0__W0_1*x93 - _d__adI45_1__W0_1*x95 - _d__adI45_2__W0_1*x96 + (0.5)*_d__br46_2__W0_1
-    del _d__adI45_0__W0_1, _d__adI45_1__W0_1, _d__adI45_2__W0_1, _d__br46_2__W0_1
-    _d__br51_2__W0_1 = _br48_0
-    del _br48_0
-    _d__nab49_2__W0_1 = -_d__adI49_0__W0_1*x93 - _d__adI49_1__W0_1*x95 - _d__adI49_2__W0_1*x96 + (0.5)*_d__br51_2__W0_1
-    del _d__adI49_0__W0_1, _d__adI49_1__W0_1, _d__adI49_2__W0_1, _d__br51_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 - _d__nab25_2__W0_1 + _d__nab33_2__W0_1 + _d__nab38_2__W0_1 - _d__nab42_2__W0_1*x66 + _d__nab45_2__W0_1*x66 + _d__nab49_2__W0_1*x66 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1, _d__nab25_2__W0_1, _d__nab33_2__W0_1, _d__nab38_2__W0_1, _d__nab42_2__W0_1, _d__nab45_2__W0_1, _d__nab49_2__W0_1
-    _d__br62_2__W0_1 = -W4_0
-    _d__nab60_2__W0_1 = -_d__adI60_0__W0_1*x93 - _d__adI60_1__W0_1*x95 - _d__adI60_2__W0_1*x96 + (0.5)*_d__br62_2__W0_1
-    del _d__adI60_0__W0_1, _d__adI60_1__W0_1, _d__adI60_2__W0_1, _d__br62_2__W0_1
-    x235 = -_d__nab60_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab60_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x93 - _d__adI5_1__W0_2*x95 - _d__adI5_2__W0_2*x96 + (0.5)*_d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x93 - _d__adI12_1__W0_2*x95 - _d__adI12_2__W0_2*x96 + (0.5)*_d__br14_2__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2
-    del _d__br16_1__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x93 - _d__adI17_1__W0_2*x95 - _d__adI17_2__W0_2*x96 + (0.5)*_d__br19_2__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__br19_2__W0_2
-    _d__br28_2__W0_2 = W1_0*_d__nab21_1__W0_2 - W1_1*_d__nab21_0__W0_2
-    del _d__nab21_1__W0_2, _d__nab21_0__W0_2
-    _d__nab25_2__W0_2 = -_d__adI25_0__W0_2*x93 - _d__adI25_1__W0_2*x95 - _d__adI25_2__W0_2*x96 + (0.5)*_d__br28_2__W0_2
-    del _d__adI25_0__W0_2, _d__adI25_1__W0_2, _d__adI25_2__W0_2, _d__br28_2__W0_2
-    _d__br35_2__W0_2 = W2_0*_d__nab30_1__W0_2 - W2_1*_d__nab30_0__W0_2
-    _d__nab33_2__W0_2 = -_d__adI33_0__W0_2*x93 - _d__adI33_1__W0_2*x95 - _d__adI33_2__W0_2*x96 + (0.5)*_d__br35_2__W0_2
-    del _d__adI33_0__W0_2, _d__adI33_1__W0_2, _d__adI33_2__W0_2, _d__br35_2__W0_2
-    _d__nab38_2__W0_2 = -_d__adI38_0__W0_2*x93 - _d__adI38_1__W0_2*x95 - _d__adI38_2__W0_2*x96
-    del _d__adI38_0__W0_2, _d__adI38_1__W0_2, _d__adI38_2__W0_2
-    _d__br43_2__W0_2 = W0_0*_d__nab30_1__W0_2 - W0_1*_d__nab30_0__W0_2
-    del _d__nab30_1__W0_2, _d__nab30_0__W0_2
-    _d__nab42_2__W0_2 = -_d__adI42_0__W0_2*x93 - _d__adI42_1__W0_2*x95 - _d__adI42_2__W0_2*x96 + (0.5)*_d__br43_2__W0_2
-    del _d__adI42_0__W0_2, _d__adI42_1__W0_2, _d__adI42_2__W0_2, _d__br43_2__W0_2
-    _d__br46_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
-    _d__nab45_2__W0_2 = -_d__adI45_0__W0_2*x93 - _d__adI45_1__W0_2*x95 - _d__adI45_2__W0_2*x96 + (0.5)*_d__br46_2__W0_2
-    del _d__adI45_0__W0_2, _d__adI45_1__W0_2, _d__adI45_2__W0_2, _d__br46_2__W0_2
-    _d__br51_2__W0_2 = -W0_0*_d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__nab49_2__W0_2 = -_d__adI49_0__W0_2*x93 - _d__adI49_1__W0_2*x95 - _d__adI49_2__W0_2*x96 + (0.5)*_d__br51_2__W0_2
-    del _d__adI49_0__W0_2, _d__adI49_1__W0_2, _d__adI49_2__W0_2, _d__br51_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 - _d__nab25_2__W0_2 + _d__nab33_2__W0_2 + _d__nab38_2__W0_2 - _d__nab42_2__W0_2*x66 + _d__nab45_2__W0_2*x66 + _d__nab49_2__W0_2*x66 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2, _d__nab25_2__W0_2, _d__nab33_2__W0_2, _d__nab38_2__W0_2, _d__nab42_2__W0_2, _d__nab45_2__W0_2, _d__nab49_2__W0_2
-    _d__nab60_2__W0_2 = -_d__adI60_0__W0_2*x93 - _d__adI60_1__W0_2*x95 - _d__adI60_2__W0_2*x96
-    del _d__adI60_0__W0_2, _d__adI60_1__W0_2, _d__adI60_2__W0_2
-    x236 = -_d__nab60_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab60_2__W0_2
-    _d__br62_2__W4_0 = x101
-    del x101
-    _d__nab60_2__W4_0 = -_d__adI60_0__W4_0*x93 - _d__adI60_1__W4_0*x95 - _d__adI60_2__W4_0*x96 + (0.5)*_d__br62_2__W4_0
-    del _d__adI60_0__W4_0, _d__adI60_1__W4_0, _d__adI60_2__W4_0, _d__br62_2__W4_0
-    x237 = -_d__nab60_2__W4_0
-    del _d__nab60_2__W4_0
-    _d__br62_2__W4_1 = W0_0
-    _d__nab60_2__W4_1 = -_d__adI60_0__W4_1*x93 - _d__adI60_1__W4_1*x95 - _d__adI60_2__W4_1*x96 + (0.5)*_d__br62_2__W4_1
-    del _d__adI60_0__W4_1, _d__adI60_1__W4_1, _d__adI60_2__W4_1, _d__br62_2__W4_1
-    x238 = -_d__nab60_2__W4_1
-    del _d__nab60_2__W4_1
-    _d__nab60_2__W4_2 = -_d__adI60_0__W4_2*x93 - _d__adI60_1__W4_2*x95 - _d__adI60_2__W4_2*x96
-    del _d__adI60_0__W4_2, _d__adI60_1__W4_2, _d__adI60_2__W4_2
-    x239 = -_d__nab60_2__W4_2
-    del _d__nab60_2__W4_2
-    _d__adI0_0__W3_0 = x73
-    del x73
-    _d__adI0_0__W3_1 = x74
-    del x74
-    _d__adI0_0__W3_2 = x75
-    del x75
-    _d__adI0_1__W3_0 = x79
-    del x79
-    _d__adI0_1__W3_1 = x80
-    del x80
-    _d__adI0_1__W3_2 = x81
-    del x81
-    _d__adI0_2__W3_0 = x85
-    del x85
-    _d__adI0_2__W3_1 = x86
-    del x86
-    _d__adI0_2__W3_2 = x87
-    del x87
-    _d__br3_1__W3_0 = x89
-    _d__br3_1__W3_2 = W0_0
-    _d__br3_2__W3_0 = W0_1
-    _d__br3_2__W3_1 = x90
-    _d__nab0_0__W3_0 = -_d__adI0_0__W3_0*x91 - _d__adI0_1__W3_0*x92 - _d__adI0_2__W3_0*x93
-    _d__nab0_0__W3_1 = -_d__adI0_0__W3_1*x91 - _d__adI0_1__W3_1*x92 - _d__adI0_2__W3_1*x93
-    _d__nab0_0__W3_2 = -_d__adI0_0__W3_2*x91 - _d__adI0_1__W3_2*x92 - _d__adI0_2__W3_2*x93
-    _d__nab0_1__W3_0 = -_d__adI0_0__W3_0*x92 - _d__adI0_1__W3_0*x94 - _d__adI0_2__W3_0*x95 + (0.5)*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__nab0_1__W3_1 = -_d__adI0_0__W3_1*x92 - _d__adI0_1__W3_1*x94 - _d__adI0_2__W3_1*x95
-    _d__nab0_1__W3_2 = -_d__adI0_0__W3_2*x92 - _d__adI0_1__W3_2*x94 - _d__adI0_2__W3_2*x95 + (0.5)*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__nab0_2__W3_0 = -_d__adI0_0__W3_0*x93 - _d__adI0_1__W3_0*x95 - _d__adI0_2__W3_0*x96 + (0.5)*_d__br3_2__W3_0
-    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0, _d__br3_2__W3_0
-    _d__nab0_2__W3_1 = -_d__adI0_0__W3_1*x93 - _d__adI0_1__W3_1*x95 - _d__adI0_2__W3_1*x96 + (0.5)*_d__br3_2__W3_1
-    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1, _d__br3_2__W3_1
-    _d__nab0_2__W3_2 = -_d__adI0_0__W3_2*x93 - _d__adI0_1__W3_2*x95 - _d__adI0_2__W3_2*x96
+    _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
+    _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
+    _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
+    _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
+    x44 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x24
+    x45 = (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
+    _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    _d__Ib5_1__W3_0 = I_01*_d__nab0_0__W3_0 + I_11*_d__nab0_1__W3_0 + I_12*_d__nab0_2__W3_0
-    _d__Ib5_1__W3_1 = I_01*_d__nab0_0__W3_1 + I_11*_d__nab0_1__W3_1 + I_12*_d__nab0_2__W3_1
-    _d__Ib5_1__W3_2 = I_01*_d__nab0_0__W3_2 + I_11*_d__nab0_1__W3_2 + I_12*_d__nab0_2__W3_2
-    _d__Ib5_2__W3_0 = I_02*_d__nab0_0__W3_0 + I_12*_d__nab0_1__W3_0 + I_22*_d__nab0_2__W3_0
-    _d__Ib5_2__W3_1 = I_02*_d__nab0_0__W3_1 + I_12*_d__nab0_1__W3_1 + I_22*_d__nab0_2__W3_1
-    _d__Ib5_2__W3_2 = I_02*_d__nab0_0__W3_2 + I_12*_d__nab0_1__W3_2 + I_22*_d__nab0_2__W3_2
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + _Ib0_1*_d__nab0_2__W3_0 - _Ib0_2*_d__nab0_1__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + _Ib0_1*_d__nab0_2__W3_1 - _Ib0_2*_d__nab0_1__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + _Ib0_1*_d__nab0_2__W3_2 - _Ib0_2*_d__nab0_1__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*_d__nab0_0__W3_0
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*_d__nab0_0__W3_1
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*_d__nab0_0__W3_2
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*_d__nab0_0__W3_0
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*_d__nab0_0__W3_1
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*_d__nab0_0__W3_2
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*_d__nab0_2__W3_0 + W0_2*_d__nab0_0__W3_0
-    del _d__nab0_2__W3_0
-    _d__br7_1__W3_1 = -W0_0*_d__nab0_2__W3_1 + W0_2*_d__nab0_0__W3_1
-    del _d__nab0_2__W3_1
-    _d__br7_1__W3_2 = -W0_0*_d__nab0_2__W3_2 + W0_2*_d__nab0_0__W3_2
-    del _d__nab0_2__W3_2
-    _d__br7_2__W3_0 = W0_0*_d__nab0_1__W3_0 - W0_1*_d__nab0_0__W3_0
-    del _d__nab0_0__W3_0, _d__nab0_1__W3_0
-    _d__br7_2__W3_1 = W0_0*_d__nab0_1__W3_1 - W0_1*_d__nab0_0__W3_1
-    del _d__nab0_0__W3_1, _d__nab0_1__W3_1
-    _d__br7_2__W3_2 = W0_0*_d__nab0_1__W3_2 - W0_1*_d__nab0_0__W3_2
-    del _d__nab0_0__W3_2, _d__nab0_1__W3_2
-    _d__nab5_0__W3_0 = -_d__adI5_0__W3_0*x91 - _d__adI5_1__W3_0*x92 - _d__adI5_2__W3_0*x93
-    _d__nab5_0__W3_1 = -_d__adI5_0__W3_1*x91 - _d__adI5_1__W3_1*x92 - _d__adI5_2__W3_1*x93
-    _d__nab5_0__W3_2 = -_d__adI5_0__W3_2*x91 - _d__adI5_1__W3_2*x92 - _d__adI5_2__W3_2*x93
-    _d__nab5_1__W3_0 = -_d__adI5_0__W3_0*x92 - _d__adI5_1__W3_0*x94 - _d__adI5_2__W3_0*x95 + (0.5)*_d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__nab5_1__W3_1 = -_d__adI5_0__W3_1*x92 - _d__adI5_1__W3_1*x94 - _d__adI5_2__W3_1*x95 + (0.5)*_d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__nab5_1__W3_2 = -_d__adI5_0__W3_2*x92 - _d__adI5_1__W3_2*x94 - _d__adI5_2__W3_2*x95 + (0.5)*_d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__nab5_2__W3_0 = -_d__adI5_0__W3_0*x93 - _d__adI5_1__W3_0*x95 - _d__adI5_2__W3_0*x96 + (0.5)*_d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__nab5_2__W3_1 = -_d__adI5_0__W3_1*x93 - _d__adI5_1__W3_1*x95 - _d__adI5_2__W3_1*x96 + (0.5)*_d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__nab5_2__W3_2 = -_d__adI5_0__W3_2*x93 - _d__adI5_1__W3_2*x95 - _d__adI5_2__W3_2*x96 + (0.5)*_d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI12_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
-    _d__adI12_0__W3_1 = -_Ib12_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
-    _d__adI12_0__W3_2 = _Ib12_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
-    _d__adI12_1__W3_0 = _Ib12_2 + _d__Ib1_2__W3_0*_nab9_0
-    del _d__Ib1_2__W3_0
-    _d__adI12_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
-    del _d__Ib1_2__W3_1
-    _d__adI12_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
-    del _d__Ib1_2__W3_2
-    _d__adI12_2__W3_0 = -_Ib12_1 - _d__Ib1_1__W3_0*_nab9_0
-    del _d__Ib1_1__W3_0
-    _d__adI12_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
-    del _d__Ib1_1__W3_1
-    _d__adI12_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
-    del _d__Ib1_1__W3_2
-    _d__br14_1__W3_0 = x99
-    _d__br14_1__W3_2 = _nab9_0
-    _d__br14_2__W3_0 = _nab9_1
-    _d__br14_2__W3_1 = x100
-    _d__nab12_0__W3_0 = -_d__adI12_0__W3_0*x91 - _d__adI12_1__W3_0*x92 - _d__adI12_2__W3_0*x93
-    _d__nab12_0__W3_1 = -_d__adI12_0__W3_1*x91 - _d__adI12_1__W3_1*x92 - _d__adI12_2__W3_1*x93
-    _d__nab12_0__W3_2 = -_d__adI12_0__W3_2*x91 - _d__adI12_1__W3_2*x92 - _d__adI12_2__W3_2*x93
-    _d__nab12_1__W3_0 = -_d__adI12_0__W3_0*x92 - _d__adI12_1__W3_0*x94 - _d__adI12_2__W3_0*x95 + (0.5)*_d__br14_1__W3_0
-    del _d__br14_1__W3_0
-    _d__nab12_1__W3_1 = -_d__adI12_0__W3_1*x92 - _d__adI12_1__W3_1*x94 - _d__adI12_2__W3_1*x95
-    _d__nab12_1__W3_2 = -_d__adI12_0__W3_2*x92 - _d__adI12_1__W3_2*x94 - _d__adI12_2__W3_2*x95 + (0.5)*_d__br14_1__W3_2
-    del _d__br14_1__W3_2
-    _d__nab12_2__W3_0 = -_d__adI12_0__W3_0*x93 - _d__adI12_1__W3_0*x95 - _d__adI12_2__W3_0*x96 + (0.5)*_d__br14_2__W3_0
-    del _d__adI12_0__W3_0, _d__adI12_1__W3_0, _d__adI12_2__W3_0, _d__br14_2__W3_0
-    _d__nab12_2__W3_1 = -_d__adI12_0__W3_1*x93 - _d__adI12_1__W3_1*x95 - _d__adI12_2__W3_1*x96 + (0.5)*_d__br14_2__W3_1
-    del _d__adI12_0__W3_1, _d__adI12_1__W3_1, _d__adI12_2__W3_1, _d__br14_2__W3_1
-    _d__nab12_2__W3_2 = -_d__adI12_0__W3_2*x93 - _d__adI12_1__W3_2*x95 - _d__adI12_2__W3_2*x96
-    del _d__adI12_0__W3_2, _d__adI12_1__W3_2, _d__adI12_2__W3_2
-    _d__Ib17_1__W3_0 = I_11*_d__br16_1__W3_0 + I_12*_d__br16_2__W3_0
-    _d__Ib17_1__W3_1 = I_12*_d__br16_2__W3_1
-    _d__Ib17_1__W3_2 = I_11*_d__br16_1__W3_2
-    _d__Ib17_2__W3_0 = I_12*_d__br16_1__W3_0 + I_22*_d__br16_2__W3_0
-    _d__Ib17_2__W3_1 = I_22*_d__br16_2__W3_1
-    _d__Ib17_2__W3_2 = I_12*_d__br16_1__W3_2
-    _d__adI17_0__W3_0 = -W0_1*_d__Ib17_2__W3_0 + W0_2*_d__Ib17_1__W3_0 + _Ib0_1*_d__br16_2__W3_0 - _Ib0_2*_d__br16_1__W3_0
-    _d__adI17_0__W3_1 = -W0_1*_d__Ib17_2__W3_1 + W0_2*_d__Ib17_1__W3_1 + _Ib0_1*_d__br16_2__W3_1
-    _d__adI17_0__W3_2 = -W0_1*_d__Ib17_2__W3_2 + W0_2*_d__Ib17_1__W3_2 - _Ib0_2*_d__br16_1__W3_2
-    _d__adI17_1__W3_0 = W0_0*_d__Ib17_2__W3_0
-    del _d__Ib17_2__W3_0
-    _d__adI17_1__W3_1 = W0_0*_d__Ib17_2__W3_1
-    del _d__Ib17_2__W3_1
-    _d__adI17_1__W3_2 = W0_0*_d__Ib17_2__W3_2
-    del _d__Ib17_2__W3_2
-    _d__adI17_2__W3_0 = -W0_0*_d__Ib17_1__W3_0
-    del _d__Ib17_1__W3_0
-    _d__adI17_2__W3_1 = -W0_0*_d__Ib17_1__W3_1
-    del _d__Ib17_1__W3_1
-    _d__adI17_2__W3_2 = -W0_0*_d__Ib17_1__W3_2
-    del _d__Ib17_1__W3_2
-    _d__br19_1__W3_0 = W0_0*_d__br16_2__W3_0
-    del _d__br16_2__W3_0
-    _d__br19_1__W3_1 = W0_0*_d__br16_2__W3_1
-    del _d__br16_2__W3_1
-    _d__br19_2__W3_0 = -W0_0*_d__br16_1__W3_0
-    del _d__br16_1__W3_0
-    _d__br19_2__W3_2 = -W0_0*_d__br16_1__W3_2
-    del _d__br16_1__W3_2
-    _d__nab17_0__W3_0 = -_d__adI17_0__W3_0*x91 - _d__adI17_1__W3_0*x92 - _d__adI17_2__W3_0*x93
-    _d__nab17_0__W3_1 = -_d__adI17_0__W3_1*x91 - _d__adI17_1__W3_1*x92 - _d__adI17_2__W3_1*x93
-    _d__nab17_0__W3_2 = -_d__adI17_0__W3_2*x91 - _d__adI17_1__W3_2*x92 - _d__adI17_2__W3_2*x93
-    _d__nab17_1__W3_0 = -_d__adI17_0__W3_0*x92 - _d__adI17_1__W3_0*x94 - _d__adI17_2__W3_0*x95 + (0.5)*_d__br19_1__W3_0
-    del _d__br19_1__W3_0
-    _d__nab17_1__W3_1 = -_d__adI17_0__W3_1*x92 - _d__adI17_1__W3_1*x94 - _d__adI17_2__W3_1*x95 + (0.5)*_d__br19_1__W3_1
-    del _d__br19_1__W3_1
-    _d__nab17_1__W3_2 = -_d__adI17_0__W3_2*x92 - _d__adI17_1__W3_2*x94 - _d__adI17_2__W3_2*x95
-    _d__nab17_2__W3_0 = -_d__adI17_0__W3_0*x93 - _d__adI17_1__W3_0*x95 - _d__adI17_2__W3_0*x96 + (0.5)*_d__br19_2__W3_0
-    del _d__adI17_0__W3_0, _d__adI17_1__W3_0, _d__adI17_2__W3_0, _d__br19_2__W3_0
-    _d__nab17_2__W3_1 = -_d__adI17_0__W3_1*x93 - _d__adI17_1__W3_1*x95 - _d__adI17_2__W3_1*x96
-    del _d__adI17_0__W3_1, _d__adI17_1__W3_1, _d__adI17_2__W3_1
-    _d__nab17_2__W3_2 = -_d__adI17_0__W3_2*x93 - _d__adI17_1__W3_2*x95 - _d__adI17_2__W3_2*x96 + (0.5)*_d__br19_2__W3_2
-    del _d__adI17_0__W3_2, _d__adI17_1__W3_2, _d__adI17_2__W3_2, _d__br19_2__W3_2
-    _d__adI21_0__W2_0 = x105
-    del x105
-    _d__adI21_0__W2_1 = x106
-    del x106
-    _d__adI21_0__W2_2 = x107
-    del x107
-    _d__adI21_1__W2_0 = x111
-    del x111
-    _d__adI21_1__W2_1 = x112
-    del x112
-    _d__adI21_1__W2_2 = x113
-    del x113
-    _d__adI21_2__W2_0 = x117
-    del x117
-    _d__adI21_2__W2_1 = x118
-    del x118
-    _d__adI21_2__W2_2 = x119
-    del x119
-    _d__br23_1__W2_0 = x89
-    _d__br23_1__W2_2 = W0_0
-    _d__br23_2__W2_0 = W0_1
-    _d__br23_2__W2_1 = x90
-    _d__nab21_0__W2_0 = -_d__adI21_0__W2_0*x91 - _d__adI21_1__W2_0*x92 - _d__adI21_2__W2_0*x93
-    _d__nab21_0__W2_1 = -_d__adI21_0__W2_1*x91 - _d__adI21_1__W2_1*x92 - _d__adI21_2__W2_1*x93
-    _d__nab21_0__W2_2 = -_d__adI21_0__W2_2*x91 - _d__adI21_1__W2_2*x92 - _d__adI21_2__W2_2*x93
-    _d__nab21_1__W2_0 = -_d__adI21_0__W2_0*x92 - _d__adI21_1__W2_0*x94 - _d__adI21_2__W2_0*x95 + (0.5)*_d__br23_1__W2_0
-    del _d__br23_1__W2_0
-    _d__nab21_1__W2_1 = -_d__adI21_0__W2_1*x92 - _d__adI21_1__W2_1*x94 - _d__adI21_2__W2_1*x95
-    _d__nab21_1__W2_2 = -_d__adI21_0__W2_2*x92 - _d__adI21_1__W2_2*x94 - _d__adI21_2__W2_2*x95 + (0.5)*_d__br23_1__W2_2
-    del _d__br23_1__W2_2
-    _d__nab21_2__W2_0 = -_d__adI21_0__W2_0*x93 - _d__adI21_1__W2_0*x95 - _d__adI21_2__W2_0*x96 + (0.5)*_d__br23_2__W2_0
-    del _d__adI21_0__W2_0, _d__adI21_1__W2_0, _d__adI21_2__W2_0, _d__br23_2__W2_0
-    _d__nab21_2__W2_1 = -_d__adI21_0__W2_1*x93 - _d__adI21_1__W2_1*x95 - _d__adI21_2__W2_1*x96 + (0.5)*_d__br23_2__W2_1
-    del _d__adI21_0__W2_1, _d__adI21_1__W2_1, _d__adI21_2__W2_1, _d__br23_2__W2_1
-    _d__nab21_2__W2_2 = -_d__adI21_0__W2_2*x93 - _d__adI21_1__W2_2*x95 - _d__adI21_2__W2_2*x96
-    del _d__adI21_0__W2_2, _d__adI21_1__W2_2, _d__adI21_2__W2_2
-    _d__Ib25_1__W2_0 = I_01*_d__nab21_0__W2_0 + I_11*_d__nab21_1__W2_0 + I_12*_d__nab21_2__W2_0
-    _d__Ib25_1__W2_1 = I_01*_d__nab21_0__W2_1 + I_11*_d__nab21_1__W2_1 + I_12*_d__nab21_2__W2_1
-    _d__Ib25_1__W2_2 = I_01*_d__nab21_0__W2_2 + I_11*_d__nab21_1__W2_2 + I_12*_d__nab21_2__W2_2
-    _d__Ib25_2__W2_0 = I_02*_d__nab21_0__W2_0 + I_12*_d__nab21_1__W2_0 + I_22*_d__nab21_2__W2_0
-    _d__Ib25_2__W2_1 = I_02*_d__nab21_0__W2_1 + I_12*_d__nab21_1__W2_1 + I_22*_d__nab21_2__W2_1
-    _d__Ib25_2__W2_2 = I_02*_d__nab21_0__W2_2 + I_12*_d__nab21_1__W2_2 + I_22*_d__nab21_2__W2_2
-    _d__adI25_0__W1_0 = _d__Ib26_1__W1_0*_nab21_2 - _d__Ib26_2__W1_0*_nab21_1
-    _d__adI25_0__W1_1 = -_Ib25_2 + _d__Ib26_1__W1_1*_nab21_2 - _d__Ib26_2__W1_1*_nab21_1
-    _d__adI25_0__W1_2 = _Ib25_1 + _d__Ib26_1__W1_2*_nab21_2 - _d__Ib26_2__W1_2*_nab21_1
-    _d__adI25_0__W2_0 = -W1_1*_d__Ib25_2__W2_0 + W1_2*_d__Ib25_1__W2_0 + _Ib26_1*_d__nab21_2__W2_0 - _Ib26_2*_d__nab21_1__W2_0
-    _d__adI25_0__W2_1 = -W1_1*_d__Ib25_2__W2_1 + W1_2*_d__Ib25_1__W2_1 + _Ib26_1*_d__nab21_2__W2_1 - _Ib26_2*_d__nab21_1__W2_1
-    _d__adI25_0__W2_2 = -W1_1*_d__Ib25_2__W2_2 + W1_2*_d__Ib25_1__W2_2 + _Ib26_1*_d__nab21_2__W2_2 - _Ib26_2*_d__nab21_1__W2_2
-    _d__adI25_1__W1_0 = _Ib25_2 + _d__Ib26_2__W1_0*_nab21_0
-    del _Ib25_2
-    _d__adI25_1__W1_1 = _d__Ib26_2__W1_1*_nab21_0
-    _d__adI25_1__W1_2 = _d__Ib26_2__W1_2*_nab21_0
-    _d__adI25_1__W2_0 = W1_0*_d__Ib25_2__W2_0 + _Ib26_2*_d__nab21_0__W2_0
-    del _d__Ib25_2__W2_0
-    _d__adI25_1__W2_1 = W1_0*_d__Ib25_2__W2_1 + _Ib26_2*_d__nab21_0__W2_1
-    del _d__Ib25_2__W2_1
-    _d__adI25_1__W2_2 = W1_0*_d__Ib25_2__W2_2 + _Ib26_2*_d__nab21_0__W2_2
-    del _Ib26_2, _d__Ib25_2__W2_2
-    _d__adI25_2__W1_0 = -_Ib25_1 - _d__Ib26_1__W1_0*_nab21_0
-    del _Ib25_1
-    _d__adI25_2__W1_1 = -_d__Ib26_1__W1_1*_nab21_0
-    _d__adI25_2__W1_2 = -_d__Ib26_1__W1_2*_nab21_0
-    _d__adI25_2__W2_0 = -W1_0*_d__Ib25_1__W2_0 - _Ib26_1*_d__nab21_0__W2_0
-    del _d__Ib25_1__W2_0
-    _d__adI25_2__W2_1 = -W1_0*_d__Ib25_1__W2_1 - _Ib26_1*_d__nab21_0__W2_1
-    del _d__Ib25_1__W2_1
-    _d__adI25_2__W2_2 = -W1_0*_d__Ib25_1__W2_2 - _Ib26_1*_d__nab21_0__W2_2
-    del _Ib26_1, _d__Ib25_1__W2_2
-    _d__br28_1__W1_0 = -_nab21_2
-    del _nab21_2
-    _d__br28_1__W1_2 = _nab21_0
-    _d__br28_1__W2_0 = -W1_0*_d__nab21_2__W2_0 + W1_2*_d__nab21_0__W2_0
-    del _d__nab21_2__W2_0
-    _d__br28_1__W2_1 = -W1_0*_d__nab21_2__W2_1 + W1_2*_d__nab21_0__W2_1
-    del _d__nab21_2__W2_1
-    _d__br28_1__W2_2 = -W1_0*_d__nab21_2__W2_2 + W1_2*_d__nab21_0__W2_2
-    del _d__nab21_2__W2_2
-    _d__br28_2__W1_0 = _nab21_1
-    del _nab21_1
-    _d__br28_2__W1_1 = -_nab21_0
-    del _nab21_0
-    _d__br28_2__W2_0 = W1_0*_d__nab21_1__W2_0 - W1_1*_d__nab21_0__W2_0
-    del _d__nab21_0__W2_0, _d__nab21_1__W2_0
-    _d__br28_2__W2_1 = W1_0*_d__nab21_1__W2_1 - W1_1*_d__nab21_0__W2_1
-    del _d__nab21_0__W2_1, _d__nab21_1__W2_1
-    _d__br28_2__W2_2 = W1_0*_d__nab21_1__W2_2 - W1_1*_d__nab21_0__W2_2
-    del _d__nab21_0__W2_2, _d__nab21_1__W2_2
-    _d__nab25_0__W1_0 = -_d__adI25_0__W1_0*x91 - _d__adI25_1__W1_0*x92 - _d__adI25_2__W1_0*x93
-    _d__nab25_0__W1_1 = -_d__adI25_0__W1_1*x91 - _d__adI25_1__W1_1*x92 - _d__adI25_2__W1_1*x93
-    _d__nab25_0__W1_2 = -_d__adI25_0__W1_2*x91 - _d__adI25_1__W1_2*x92 - _d__adI25_2__W1_2*x93
-    _d__nab25_0__W2_0 = -_d__adI25_0__W2_0*x91 - _d__adI25_1__W2_0*x92 - _d__adI25_2__W2_0*x93
-    _d__nab25_0__W2_1 = -_d__adI25_0__W2_1*x91 - _d__adI25_1__W2_1*x92 - _d__adI25_2__W2_1*x93
-    _d__nab25_0__W2_2 = -_d__adI25_0__W2_2*x91 - _d__adI25_1__W2_2*x92 - _d__adI25_2__W2_2*x93
-    _d__nab25_1__W1_0 = -_d__adI25_0__W1_0*x92 - _d__adI25_1__W1_0*x94 - _d__adI25_2__W1_0*x95 + (0.5)*_d__br28_1__W1_0
-    del _d__br28_1__W1_0
-    _d__nab25_1__W1_1 = -_d__adI25_0__W1_1*x92 - _d__adI25_1__W1_1*x94 - _d__adI25_2__W1_1*x95
-    _d__nab25_1__W1_2 = -_d__adI25_0__W1_2*x92 - _d__adI25_1__W1_2*x94 - _d__adI25_2__W1_2*x95 + (0.5)*_d__br28_1__W1_2
-    del _d__br28_1__W1_2
-    _d__nab25_1__W2_0 = -_d__adI25_0__W2_0*x92 - _d__adI25_1__W2_0*x94 - _d__adI25_2__W2_0*x95 + (0.5)*_d__br28_1__W2_0
-    del _d__br28_1__W2_0
-    _d__nab25_1__W2_1 = -_d__adI25_0__W2_1*x92 - _d__adI25_1__W2_1*x94 - _d__adI25_2__W2_1*x95 + (0.5)*_d__br28_1__W2_1
-    del _d__br28_1__W2_1
-    _d__nab25_1__W2_2 = -_d__adI25_0__W2_2*x92 - _d__adI25_1__W2_2*x94 - _d__adI25_2__W2_2*x95 + (0.5)*_d__br28_1__W2_2
-    del _d__br28_1__W2_2
-    _d__nab25_2__W1_0 = -_d__adI25_0__W1_0*x93 - _d__adI25_1__W1_0*x95 - _d__adI25_2__W1_0*x96 + (0.5)*_d__br28_2__W1_0
-    del _d__adI25_0__W1_0, _d__adI25_1__W1_0, _d__adI25_2__W1_0, _d__br28_2__W1_0
-    _d__nab25_2__W1_1 = -_d__adI25_0__W1_1*x93 - _d__adI25_1__W1_1*x95 - _d__adI25_2__W1_1*x96 + (0.5)*_d__br28_2__W1_1
-    del _d__adI25_0__W1_1, _d__adI25_1__W1_1, _d__adI25_2__W1_1, _d__br28_2__W1_1
-    _d__nab25_2__W1_2 = -_d__adI25_0__W1_2*x93 - _d__adI25_1__W1_2*x95 - _d__adI25_2__W1_2*x96
-    del _d__adI25_0__W1_2, _d__adI25_1__W1_2, _d__adI25_2__W1_2
-    _d__nab25_2__W2_0 = -_d__adI25_0__W2_0*x93 - _d__adI25_1__W2_0*x95 - _d__adI25_2__W2_0*x96 + (0.5)*_d__br28_2__W2_0
-    del _d__adI25_0__W2_0, _d__adI25_1__W2_0, _d__adI25_2__W2_0, _d__br28_2__W2_0
-    _d__nab25_2__W2_1 = -_d__adI25_0__W2_1*x93 - _d__adI25_1__W2_1*x95 - _d__adI25_2__W2_1*x96 + (0.5)*_d__br28_2__W2_1
-    del _d__adI25_0__W2_1, _d__adI25_1__W2_1, _d__adI25_2__W2_1, _d__br28_2__W2_1
-    _d__nab25_2__W2_2 = -_d__adI25_0__W2_2*x93 - _d__adI25_1__W2_2*x95 - _d__adI25_2__W2_2*x96 + (0.5)*_d__br28_2__W2_2
-    del _d__adI25_0__W2_2, _d__adI25_1__W2_2, _d__adI25_2__W2_2, _d__br28_2__W2_2
-    _d__adI30_0__W1_0 = x124
-    del x124
-    _d__adI30_0__W1_1 = x125
-    del x125
-    _d__adI30_0__W1_2 = x126
-    del x126
-    _d__adI30_1__W1_0 = x130
-    del x130
-    _d__adI30_1__W1_1 = x131
-    del x131
-    _d__adI30_1__W1_2 = x132
-    del x132
-    _d__adI30_2__W1_0 = x136
-    del x136
-    _d__adI30_2__W1_1 = x137
-    del x137
-    _d__adI30_2__W1_2 = x138
-    del x138
-    _d__br31_1__W1_0 = x89
-    del x89
-    _d__br31_1__W1_2 = W0_0
-    _d__br31_2__W1_0 = W0_1
-    _d__br31_2__W1_1 = x90
-    del x90
-    _d__nab30_0__W1_0 = -_d__adI30_0__W1_0*x91 - _d__adI30_1__W1_0*x92 - _d__adI30_2__W1_0*x93
-    _d__nab30_0__W1_1 = -_d__adI30_0__W1_1*x91 - _d__adI30_1__W1_1*x92 - _d__adI30_2__W1_1*x93
-    _d__nab30_0__W1_2 = -_d__adI30_0__W1_2*x91 - _d__adI30_1__W1_2*x92 - _d__adI30_2__W1_2*x93
-    _d__nab30_1__W1_0 = -_d__adI30_0__W1_0*x92 - _d__adI30_1__W1_0*x94 - _d__adI30_2__W1_0*x95 + (0.5)*_d__br31_1__W1_0
-    del _d__br31_1__W1_0
-    _d__nab30_1__W1_1 = -_d__adI30_0__W1_1*x92 - _d__adI30_1__W1_1*x94 - _d__adI30_2__W1_1*x95
-    _d__nab30_1__W1_2 = -_d__adI30_0__W1_2*x92 - _d__adI30_1__W1_2*x94 - _d__adI30_2__W1_2*x95 + (0.5)*_d__br31_1__W1_2
-    del _d__br31_1__W1_2
-    _d__nab30_2__W1_0 = -_d__adI30_0__W1_0*x93 - _d__adI30_1__W1_0*x95 - _d__adI30_2__W1_0*x96 + (0.5)*_d__br31_2__W1_0
-    del _d__adI30_0__W1_0, _d__adI30_1__W1_0, _d__adI30_2__W1_0, _d__br31_2__W1_0
-    _d__nab30_2__W1_1 = -_d__adI30_0__W1_1*x93 - _d__adI30_1__W1_1*x95 - _d__adI30_2__W1_1*x96 + (0.5)*_d__br31_2__W1_1
-    del _d__adI30_0__W1_1, _d__adI30_1__W1_1, _d__adI30_2__W1_1, _d__br31_2__W1_1
-    _d__nab30_2__W1_2 = -_d__adI30_0__W1_2*x93 - _d__adI30_1__W1_2*x95 - _d__adI30_2__W1_2*x96
-    del _d__adI30_0__W1_2, _d__adI30_1__W1_2, _d__adI30_2__W1_2
-    _d__Ib33_1__W1_0 = I_01*_d__nab30_0__W1_0 + I_11*_d__nab30_1__W1_0 + I_12*_d__nab30_2__W1_0
-    _d__Ib33_1__W1_1 = I_01*_d__nab30_0__W1_1 + I_11*_d__nab30_1__W1_1 + I_12*_d__nab30_2__W1_1
-    _d__Ib33_1__W1_2 = I_01*_d__nab30_0__W1_2 + I_11*_d__nab30_1__W1_2 + I_12*_d__nab30_2__W1_2
-    _d__Ib33_2__W1_0 = I_02*_d__nab30_0__W1_0 + I_12*_d__nab30_1__W1_0 + I_22*_d__nab30_2__W1_0
-    _d__Ib33_2__W1_1 = I_02*_d__nab30_0__W1_1 + I_12*_d__nab30_1__W1_1 + I_22*_d__nab30_2__W1_1
-    _d__Ib33_2__W1_2 = I_02*_d__nab30_0__W1_2 + I_12*_d__nab30_1__W1_2 + I_22*_d__nab30_2__W1_2
-    _d__adI33_0__W1_0 = -W2_1*_d__Ib33_2__W1_0 + W2_2*_d__Ib33_1__W1_0 + _Ib21_1*_d__nab30_2__W1_0 - _Ib21_2*_d__nab30_1__W1_0
-    _d__adI33_0__W1_1 = -W2_1*_d__Ib33_2__W1_1 + W2_2*_d__Ib33_1__W1_1 + _Ib21_1*_d__nab30_2__W1_1 - _Ib21_2*_d__nab30_1__W1_1
-    _d__adI33_0__W1_2 = -W2_1*_d__Ib33_2__W1_2 + W2_2*_d__Ib33_1__W1_2 + _Ib21_1*_d__nab30_2__W1_2 - _Ib21_2*_d__nab30_1__W1_2
-    _d__adI33_0__W2_0 = _d__Ib21_1__W2_0*_nab30_2 - _d__Ib21_2__W2_0*_nab30_1
-    _d__adI33_0__W2_1 = -_Ib33_2 + _d__Ib21_1__W2_1*_nab30_2 - _d__Ib21_2__W2_1*_nab30_1
-    _d__adI33_0__W2_2 = _Ib33_1 + _d__Ib21_1__W2_2*_nab30_2 - _d__Ib21_2__W2_2*_nab30_1
-    _d__adI33_1__W1_0 = W2_0*_d__Ib33_2__W1_0 + _Ib21_2*_d__nab30_0__W1_0
-    _d__adI33_1__W1_1 = W2_0*_d__Ib33_2__W1_1 + _Ib21_2*_d__nab30_0__W1_1
-    _d__adI33_1__W1_2 = W2_0*_d__Ib33_2__W1_2 + _Ib21_2*_d__nab30_0__W1_2
-    del _Ib21_2
-    _d__adI33_1__W2_0 = _Ib33_2 + _d__Ib21_2__W2_0*_nab30_0
-    del _Ib33_2, _d__Ib21_2__W2_0
-    _d__adI33_1__W2_1 = _d__Ib21_2__W2_1*_nab30_0
-    del _d__Ib21_2__W2_1
-    _d__adI33_1__W2_2 = _d__Ib21_2__W2_2*_nab30_0
-    del _d__Ib21_2__W2_2
-    _d__adI33_2__W1_0 = -W2_0*_d__Ib33_1__W1_0 - _Ib21_1*_d__nab30_0__W1_0
-    _d__adI33_2__W1_1 = -W2_0*_d__Ib33_1__W1_1 - _Ib21_1*_d__nab30_0__W1_1
-    _d__adI33_2__W1_2 = -W2_0*_d__Ib33_1__W1_2 - _Ib21_1*_d__nab30_0__W1_2
-    del _Ib21_1
-    _d__adI33_2__W2_0 = -_Ib33_1 - _d__Ib21_1__W2_0*_nab30_0
-    del _Ib33_1, _d__Ib21_1__W2_0
-    _d__adI33_2__W2_1 = -_d__Ib21_1__W2_1*_nab30_0
-    del _d__Ib21_1__W2_1
-    _d__adI33_2__W2_2 = -_d__Ib21_1__W2_2*_nab30_0
-    del _d__Ib21_1__W2_2
-    _d__br35_1__W1_0 = -W2_0*_d__nab30_2__W1_0 + W2_2*_d__nab30_0__W1_0
-    _d__br35_1__W1_1 = -W2_0*_d__nab30_2__W1_1 + W2_2*_d__nab30_0__W1_1
-    _d__br35_1__W1_2 = -W2_0*_d__nab30_2__W1_2 + W2_2*_d__nab30_0__W1_2
-    _d__br35_1__W2_0 = -_nab30_2
-    del _nab30_2
-    _d__br35_1__W2_2 = _nab30_0
-    _d__br35_2__W1_0 = W2_0*_d__nab30_1__W1_0 - W2_1*_d__nab30_0__W1_0
-    _d__br35_2__W1_1 = W2_0*_d__nab30_1__W1_1 - W2_1*_d__nab30_0__W1_1
-    _d__br35_2__W1_2 = W2_0*_d__nab30_1__W1_2 - W2_1*_d__nab30_0__W1_2
-    _d__br35_2__W2_0 = _nab30_1
-    del _nab30_1
-    _d__br35_2__W2_1 = -_nab30_0
-    del _nab30_0
-    _d__nab33_0__W1_0 = -_d__adI33_0__W1_0*x91 - _d__adI33_1__W1_0*x92 - _d__adI33_2__W1_0*x93
-    _d__nab33_0__W1_1 = -_d__adI33_0__W1_1*x91 - _d__adI33_1__W1_1*x92 - _d__adI33_2__W1_1*x93
-    _d__nab33_0__W1_2 = -_d__adI33_0__W1_2*x91 - _d__adI33_1__W1_2*x92 - _d__adI33_2__W1_2*x93
-    _d__nab33_0__W2_0 = -_d__adI33_0__W2_0*x91 - _d__adI33_1__W2_0*x92 - _d__adI33_2__W2_0*x93
-    _d__nab33_0__W2_1 = -_d__adI33_0__W2_1*x91 - _d__adI33_1__W2_1*x92 - _d__adI33_2__W2_1*x93
-    _d__nab33_0__W2_2 = -_d__adI33_0__W2_2*x91 - _d__adI33_1__W2_2*x92 - _d__adI33_2__W2_2*x93
-    _d__nab33_1__W1_0 = -_d__adI33_0__W1_0*x92 - _d__adI33_1__W1_0*x94 - _d__adI33_2__W1_0*x95 + (0.5)*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__nab33_1__W1_1 = -_d__adI33_0__W1_1*x92 - _d__adI33_1__W1_1*x94 - _d__adI33_2__W1_1*x95 + (0.5)*_d__br35_1__W1_1
-    del _d__br35_1__W1_1
-    _d__nab33_1__W1_2 = -_d__adI33_0__W1_2*x92 - _d__adI33_1__W1_2*x94 - _d__adI33_2__W1_2*x95 + (0.5)*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__nab33_1__W2_0 = -_d__adI33_0__W2_0*x92 - _d__adI33_1__W2_0*x94 - _d__adI33_2__W2_0*x95 + (0.5)*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__nab33_1__W2_1 = -_d__adI33_0__W2_1*x92 - _d__adI33_1__W2_1*x94 - _d__adI33_2__W2_1*x95
-    _d__nab33_1__W2_2 = -_d__adI33_0__W2_2*x92 - _d__adI33_1__W2_2*x94 - _d__adI33_2__W2_2*x95 + (0.5)*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__nab33_2__W1_0 = -_d__adI33_0__W1_0*x93 - _d__adI33_1__W1_0*x95 - _d__adI33_2__W1_0*x96 + (0.5)*_d__br35_2__W1_0
-    del _d__adI33_0__W1_0, _d__adI33_1__W1_0, _d__adI33_2__W1_0, _d__br35_2__W1_0
-    _d__nab33_2__W1_1 = -_d__adI33_0__W1_1*x93 - _d__adI33_1__W1_1*x95 - _d__adI33_2__W1_1*x96 + (0.5)*_d__br35_2__W1_1
-    del _d__adI33_0__W1_1, _d__adI33_1__W1_1, _d__adI33_2__W1_1, _d__br35_2__W1_1
-    _d__nab33_2__W1_2 = -_d__adI33_0__W1_2*x93 - _d__adI33_1__W1_2*x95 - _d__adI33_2__W1_2*x96 + (0.5)*_d__br35_2__W1_2
-    del _d__adI33_0__W1_2, _d__adI33_1__W1_2, _d__adI33_2__W1_2, _d__br35_2__W1_2
-    _d__nab33_2__W2_0 = -_d__adI33_0__W2_0*x93 - _d__adI33_1__W2_0*x95 - _d__adI33_2__W2_0*x96 + (0.5)*_d__br35_2__W2_0
-    del _d__adI33_0__W2_0, _d__adI33_1__W2_0, _d__adI33_2__W2_0, _d__br35_2__W2_0
-    _d__nab33_2__W2_1 = -_d__adI33_0__W2_1*x93 - _d__adI33_1__W2_1*x95 - _d__adI33_2__W2_1*x96 + (0.5)*_d__br35_2__W2_1
-    del _d__adI33_0__W2_1, _d__adI33_1__W2_1, _d__adI33_2__W2_1, _d__br35_2__W2_1
-    _d__nab33_2__W2_2 = -_d__adI33_0__W2_2*x93 - _d__adI33_1__W2_2*x95 - _d__adI33_2__W2_2*x96
-    del _d__adI33_0__W2_2, _d__adI33_1__W2_2, _d__adI33_2__W2_2
-    _d__br37_1__W1_0 = x141
-    del x141
-    _d__br37_1__W1_2 = W2_0
-    _d__br37_1__W2_0 = W1_2
-    _d__br37_1__W2_2 = x139
-    del x139
-    _d__br37_2__W1_0 = W2_1
-    _d__br37_2__W1_1 = x120
-    del x120
-    _d__br37_2__W2_0 = x140
-    del x140
-    _d__br37_2__W2_1 = W1_0
-    _d__Ib38_1__W1_0 = I_11*_d__br37_1__W1_0 + I_12*_d__br37_2__W1_0
-    _d__Ib38_1__W1_1 = I_12*_d__br37_2__W1_1
-    _d__Ib38_1__W1_2 = I_11*_d__br37_1__W1_2
-    _d__Ib38_1__W2_0 = I_11*_d__br37_1__W2_0 + I_12*_d__br37_2__W2_0
-    _d__Ib38_1__W2_1 = I_12*_d__br37_2__W2_1
-    _d__Ib38_1__W2_2 = I_11*_d__br37_1__W2_2
-    _d__Ib38_2__W1_0 = I_12*_d__br37_1__W1_0 + I_22*_d__br37_2__W1_0
-    _d__Ib38_2__W1_1 = I_22*_d__br37_2__W1_1
-    _d__Ib38_2__W1_2 = I_12*_d__br37_1__W1_2
-    _d__Ib38_2__W2_0 = I_12*_d__br37_1__W2_0 + I_22*_d__br37_2__W2_0
-    _d__Ib38_2__W2_1 = I_22*_d__br37_2__W2_1
-    _d__Ib38_2__W2_2 = I_12*_d__br37_1__W2_2
-    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 + _Ib0_1*_d__br37_2__W1_0 - _Ib0_2*_d__br37_1__W1_0
-    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 + _Ib0_1*_d__br37_2__W1_1
-    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 - _Ib0_2*_d__br37_1__W1_2
-    _d__adI38_0__W2_0 = -W0_1*_d__Ib38_2__W2_0 + W0_2*_d__Ib38_1__W2_0 + _Ib0_1*_d__br37_2__W2_0 - _Ib0_2*_d__br37_1__W2_0
-    _d__adI38_0__W2_1 = -W0_1*_d__Ib38_2__W2_1 + W0_2*_d__Ib38_1__W2_1 + _Ib0_1*_d__br37_2__W2_1
-    _d__adI38_0__W2_2 = -W0_1*_d__Ib38_2__W2_2 + W0_2*_d__Ib38_1__W2_2 - _Ib0_2*_d__br37_1__W2_2
+    x46 = (0.5)*_d__2nab4_2__W3_2
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI8_1 = W0_0*_Ib0_2
+    _adI8_2 = -W0_0*_Ib0_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2
+    x47 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2
+    x48 = -_nab9_0
+    x49 = -W2_0
+    _d__br18_1__W0_0 = W2_2
+    x50 = -_d__br18_1__W0_0
+    del _d__br18_1__W0_0
+    _d__br18_1__W0_2 = x49
+    x51 = -_d__br18_1__W0_2
+    del _d__br18_1__W0_2
+    _d__br18_1__W2_0 = x19
+    x52 = -_d__br18_1__W2_0
+    del _d__br18_1__W2_0
+    _d__br18_1__W2_2 = W0_0
+    x53 = -_d__br18_1__W2_2
+    del _d__br18_1__W2_2
+    _d__br18_2__W0_0 = -W2_1
+    x54 = -_d__br18_2__W0_0
+    del _d__br18_2__W0_0
+    _d__br18_2__W0_1 = W2_0
+    x55 = -_d__br18_2__W0_1
+    del _d__br18_2__W0_1
+    _d__br18_2__W2_0 = W0_1
+    x56 = -_d__br18_2__W2_0
+    del _d__br18_2__W2_0
+    _d__br18_2__W2_1 = x20
+    x57 = -_d__br18_2__W2_1
+    del _d__br18_2__W2_1
+    _d__adI16_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI16_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib16_2
+    _d__adI16_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib16_1
+    _d__2nab19_0__W0_0 = -Iinv_00*_d__adI16_0__W0_0 - Iinv_01*_d__adI16_1__W0_0 - Iinv_02*_d__adI16_2__W0_0
+    x58 = (0.5)*_d__2nab19_0__W0_0
+    _d__2nab19_1__W0_0 = -Iinv_01*_d__adI16_0__W0_0 - Iinv_11*_d__adI16_1__W0_0 - Iinv_12*_d__adI16_2__W0_0 - x50
+    x59 = (0.5)*_d__2nab19_1__W0_0
+    del _d__2nab19_1__W0_0
+    _d__2nab19_2__W0_0 = -Iinv_02*_d__adI16_0__W0_0 - Iinv_12*_d__adI16_1__W0_0 - Iinv_22*_d__adI16_2__W0_0 - x54
+    del _d__adI16_0__W0_0, _d__adI16_1__W0_0, _d__adI16_2__W0_0
+    x60 = (0.5)*_d__2nab19_2__W0_0
+    _d__adI16_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib16_2
+    _d__adI16_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI16_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
+    _d__2nab19_0__W0_1 = -Iinv_00*_d__adI16_0__W0_1 - Iinv_01*_d__adI16_1__W0_1 - Iinv_02*_d__adI16_2__W0_1
+    x61 = (0.5)*_d__2nab19_0__W0_1
+    _d__2nab19_1__W0_1 = -Iinv_01*_d__adI16_0__W0_1 - Iinv_11*_d__adI16_1__W0_1 - Iinv_12*_d__adI16_2__W0_1
+    x62 = (0.5)*_d__2nab19_1__W0_1
+    del _d__2nab19_1__W0_1
+    _d__2nab19_2__W0_1 = -Iinv_02*_d__adI16_0__W0_1 - Iinv_12*_d__adI16_1__W0_1 - Iinv_22*_d__adI16_2__W0_1 - x55
+    del _d__adI16_0__W0_1, _d__adI16_1__W0_1, _d__adI16_2__W0_1
+    x63 = (0.5)*_d__2nab19_2__W0_1
+    _d__adI16_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib16_1
+    _d__adI16_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI16_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
+    _d__2nab19_0__W0_2 = -Iinv_00*_d__adI16_0__W0_2 - Iinv_01*_d__adI16_1__W0_2 - Iinv_02*_d__adI16_2__W0_2
+    x64 = (0.5)*_d__2nab19_0__W0_2
+    _d__2nab19_1__W0_2 = -Iinv_01*_d__adI16_0__W0_2 - Iinv_11*_d__adI16_1__W0_2 - Iinv_12*_d__adI16_2__W0_2 - x51
+    x65 = (0.5)*_d__2nab19_1__W0_2
+    del _d__2nab19_1__W0_2
+    _d__2nab19_2__W0_2 = -Iinv_02*_d__adI16_0__W0_2 - Iinv_12*_d__adI16_1__W0_2 - Iinv_22*_d__adI16_2__W0_2
+    del _d__adI16_0__W0_2, _d__adI16_1__W0_2, _d__adI16_2__W0_2
+    x66 = (0.5)*_d__2nab19_2__W0_2
+    _d__Ib16_1__W2_0 = I_01
+    _d__Ib16_2__W2_0 = I_02
+    _d__adI16_0__W2_0 = -W0_1*_d__Ib16_2__W2_0 + W0_2*_d__Ib16_1__W2_0
+    _d__adI16_1__W2_0 = W0_0*_d__Ib16_2__W2_0 + _Ib0_2
+    _d__adI16_2__W2_0 = -W0_0*_d__Ib16_1__W2_0 - _Ib0_1
+    _d__2nab19_0__W2_0 = -Iinv_00*_d__adI16_0__W2_0 - Iinv_01*_d__adI16_1__W2_0 - Iinv_02*_d__adI16_2__W2_0
+    x67 = (0.5)*_d__2nab19_0__W2_0
+    _d__2nab19_1__W2_0 = -Iinv_01*_d__adI16_0__W2_0 - Iinv_11*_d__adI16_1__W2_0 - Iinv_12*_d__adI16_2__W2_0 - x52
+    x68 = (0.5)*_d__2nab19_1__W2_0
+    del _d__2nab19_1__W2_0
+    _d__2nab19_2__W2_0 = -Iinv_02*_d__adI16_0__W2_0 - Iinv_12*_d__adI16_1__W2_0 - Iinv_22*_d__adI16_2__W2_0 - x56
+    del _d__adI16_0__W2_0, _d__adI16_1__W2_0, _d__adI16_2__W2_0
+    x69 = (0.5)*_d__2nab19_2__W2_0
+    _d__Ib16_1__W2_1 = I_11
+    _d__Ib16_2__W2_1 = I_12
+    _d__adI16_0__W2_1 = -W0_1*_d__Ib16_2__W2_1 + W0_2*_d__Ib16_1__W2_1 - _Ib0_2
+    _d__adI16_1__W2_1 = W0_0*_d__Ib16_2__W2_1
+    _d__adI16_2__W2_1 = -W0_0*_d__Ib16_1__W2_1
+    _d__2nab19_0__W2_1 = -Iinv_00*_d__adI16_0__W2_1 - Iinv_01*_d__adI16_1__W2_1 - Iinv_02*_d__adI16_2__W2_1
+    x70 = (0.5)*_d__2nab19_0__W2_1
+    _d__2nab19_1__W2_1 = -Iinv_01*_d__adI16_0__W2_1 - Iinv_11*_d__adI16_1__W2_1 - Iinv_12*_d__adI16_2__W2_1
+    x71 = (0.5)*_d__2nab19_1__W2_1
+    del _d__2nab19_1__W2_1
+    _d__2nab19_2__W2_1 = -Iinv_02*_d__adI16_0__W2_1 - Iinv_12*_d__adI16_1__W2_1 - Iinv_22*_d__adI16_2__W2_1 - x57
+    del _d__adI16_0__W2_1, _d__adI16_1__W2_1, _d__adI16_2__W2_1
+    x72 = (0.5)*_d__2nab19_2__W2_1
+    _d__Ib16_1__W2_2 = I_12
+    _d__Ib16_2__W2_2 = I_22
+    _d__adI16_0__W2_2 = -W0_1*_d__Ib16_2__W2_2 + W0_2*_d__Ib16_1__W2_2 + _Ib0_1
+    _d__adI16_1__W2_2 = W0_0*_d__Ib16_2__W2_2
+    _d__adI16_2__W2_2 = -W0_0*_d__Ib16_1__W2_2
+    _d__2nab19_0__W2_2 = -Iinv_00*_d__adI16_0__W2_2 - Iinv_01*_d__adI16_1__W2_2 - Iinv_02*_d__adI16_2__W2_2
+    x73 = (0.5)*_d__2nab19_0__W2_2
+    _d__2nab19_1__W2_2 = -Iinv_01*_d__adI16_0__W2_2 - Iinv_11*_d__adI16_1__W2_2 - Iinv_12*_d__adI16_2__W2_2 - x53
+    x74 = (0.5)*_d__2nab19_1__W2_2
+    del _d__2nab19_1__W2_2
+    _d__2nab19_2__W2_2 = -Iinv_02*_d__adI16_0__W2_2 - Iinv_12*_d__adI16_1__W2_2 - Iinv_22*_d__adI16_2__W2_2
+    del _d__adI16_0__W2_2, _d__adI16_1__W2_2, _d__adI16_2__W2_2
+    x75 = (0.5)*_d__2nab19_2__W2_2
+    x76 = -W1_0
+    x77 = -W1_1
+    _d__br25_1__W0_0 = W1_2
+    x78 = -_d__br25_1__W0_0
+    _d__br25_1__W0_2 = x76
+    x79 = -_d__br25_1__W0_2
+    _d__br25_1__W1_0 = x19
+    del x19
+    x80 = -_d__br25_1__W1_0
+    _d__br25_1__W1_2 = W0_0
+    x81 = -_d__br25_1__W1_2
+    _d__br25_2__W0_0 = x77
+    x82 = -_d__br25_2__W0_0
+    _d__br25_2__W0_1 = W1_0
+    x83 = -_d__br25_2__W0_1
+    _d__br25_2__W1_0 = W0_1
+    x84 = -_d__br25_2__W1_0
+    _d__br25_2__W1_1 = x20
+    x85 = -_d__br25_2__W1_1
+    _d__adI24_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI24_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib21_2
+    _d__adI24_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib21_1
+    _d__2nab26_0__W0_0 = -Iinv_00*_d__adI24_0__W0_0 - Iinv_01*_d__adI24_1__W0_0 - Iinv_02*_d__adI24_2__W0_0
+    x86 = (0.5)*_d__2nab26_0__W0_0
+    _d__2nab26_1__W0_0 = -Iinv_01*_d__adI24_0__W0_0 - Iinv_11*_d__adI24_1__W0_0 - Iinv_12*_d__adI24_2__W0_0 - x78
+    x87 = (0.5)*_d__2nab26_1__W0_0
+    del _d__2nab26_1__W0_0
+    _d__2nab26_2__W0_0 = -Iinv_02*_d__adI24_0__W0_0 - Iinv_12*_d__adI24_1__W0_0 - Iinv_22*_d__adI24_2__W0_0 - x82
+    del _d__adI24_0__W0_0, _d__adI24_1__W0_0, _d__adI24_2__W0_0
+    x88 = (0.5)*_d__2nab26_2__W0_0
+    _d__adI24_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib21_2
+    _d__adI24_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI24_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
+    _d__2nab26_0__W0_1 = -Iinv_00*_d__adI24_0__W0_1 - Iinv_01*_d__adI24_1__W0_1 - Iinv_02*_d__adI24_2__W0_1
+    x89 = (0.5)*_d__2nab26_0__W0_1
+    _d__2nab26_1__W0_1 = -Iinv_01*_d__adI24_0__W0_1 - Iinv_11*_d__adI24_1__W0_1 - Iinv_12*_d__adI24_2__W0_1
+    x90 = (0.5)*_d__2nab26_1__W0_1
+    _d__2nab26_2__W0_1 = -Iinv_02*_d__adI24_0__W0_1 - Iinv_12*_d__adI24_1__W0_1 - Iinv_22*_d__adI24_2__W0_1 - x83
+    del _d__adI24_0__W0_1, _d__adI24_1__W0_1, _d__adI24_2__W0_1
+    x91 = (0.5)*_d__2nab26_2__W0_1
+    _d__adI24_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib21_1
+    _d__adI24_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI24_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
+    _d__2nab26_0__W0_2 = -Iinv_00*_d__adI24_0__W0_2 - Iinv_01*_d__adI24_1__W0_2 - Iinv_02*_d__adI24_2__W0_2
+    x92 = (0.5)*_d__2nab26_0__W0_2
+    _d__2nab26_1__W0_2 = -Iinv_01*_d__adI24_0__W0_2 - Iinv_11*_d__adI24_1__W0_2 - Iinv_12*_d__adI24_2__W0_2 - x79
+    x93 = (0.5)*_d__2nab26_1__W0_2
+    del _d__2nab26_1__W0_2
+    _d__2nab26_2__W0_2 = -Iinv_02*_d__adI24_0__W0_2 - Iinv_12*_d__adI24_1__W0_2 - Iinv_22*_d__adI24_2__W0_2
+    del _d__adI24_0__W0_2, _d__adI24_1__W0_2, _d__adI24_2__W0_2
+    x94 = (0.5)*_d__2nab26_2__W0_2
+    _d__Ib21_1__W1_0 = I_01
+    _d__Ib21_2__W1_0 = I_02
+    _d__adI24_0__W1_0 = -W0_1*_d__Ib21_2__W1_0 + W0_2*_d__Ib21_1__W1_0
+    _d__adI24_1__W1_0 = W0_0*_d__Ib21_2__W1_0 + _Ib0_2
+    _d__adI24_2__W1_0 = -W0_0*_d__Ib21_1__W1_0 - _Ib0_1
+    _d__2nab26_0__W1_0 = -Iinv_00*_d__adI24_0__W1_0 - Iinv_01*_d__adI24_1__W1_0 - Iinv_02*_d__adI24_2__W1_0
+    x95 = (0.5)*_d__2nab26_0__W1_0
+    _d__2nab26_1__W1_0 = -Iinv_01*_d__adI24_0__W1_0 - Iinv_11*_d__adI24_1__W1_0 - Iinv_12*_d__adI24_2__W1_0 - x80
+    x96 = (0.5)*_d__2nab26_1__W1_0
+    del _d__2nab26_1__W1_0
+    _d__2nab26_2__W1_0 = -Iinv_02*_d__adI24_0__W1_0 - Iinv_12*_d__adI24_1__W1_0 - Iinv_22*_d__adI24_2__W1_0 - x84
+    del _d__adI24_0__W1_0, _d__adI24_1__W1_0, _d__adI24_2__W1_0
+    x97 = (0.5)*_d__2nab26_2__W1_0
+    _d__Ib21_1__W1_1 = I_11
+    _d__Ib21_2__W1_1 = I_12
+    _d__adI24_0__W1_1 = -W0_1*_d__Ib21_2__W1_1 + W0_2*_d__Ib21_1__W1_1 - _Ib0_2
+    _d__adI24_1__W1_1 = W0_0*_d__Ib21_2__W1_1
+    _d__adI24_2__W1_1 = -W0_0*_d__Ib21_1__W1_1
+    _d__2nab26_0__W1_1 = -Iinv_00*_d__adI24_0__W1_1 - Iinv_01*_d__adI24_1__W1_1 - Iinv_02*_d__adI24_2__W1_1
+    x98 = (0.5)*_d__2nab26_0__W1_1
+    _d__2nab26_1__W1_1 = -Iinv_01*_d__adI24_0__W1_1 - Iinv_11*_d__adI24_1__W1_1 - Iinv_12*_d__adI24_2__W1_1
+    x99 = (0.5)*_d__2nab26_1__W1_1
+    del _d__2nab26_1__W1_1
+    _d__2nab26_2__W1_1 = -Iinv_02*_d__adI24_0__W1_1 - Iinv_12*_d__adI24_1__W1_1 - Iinv_22*_d__adI24_2__W1_1 - x85
+    del _d__adI24_0__W1_1, _d__adI24_1__W1_1, _d__adI24_2__W1_1
+    x100 = (0.5)*_d__2nab26_2__W1_1
+    _d__Ib21_1__W1_2 = I_12
+    _d__Ib21_2__W1_2 = I_22
+    _d__adI24_0__W1_2 = -W0_1*_d__Ib21_2__W1_2 + W0_2*_d__Ib21_1__W1_2 + _Ib0_1
+    _d__adI24_1__W1_2 = W0_0*_d__Ib21_2__W1_2
+    _d__adI24_2__W1_2 = -W0_0*_d__Ib21_1__W1_2
+    _d__2nab26_0__W1_2 = -Iinv_00*_d__adI24_0__W1_2 - Iinv_01*_d__adI24_1__W1_2 - Iinv_02*_d__adI24_2__W1_2
+    x101 = (0.5)*_d__2nab26_0__W1_2
+    _d__2nab26_1__W1_2 = -Iinv_01*_d__adI24_0__W1_2 - Iinv_11*_d__adI24_1__W1_2 - Iinv_12*_d__adI24_2__W1_2 - x81
+    x102 = (0.5)*_d__2nab26_1__W1_2
+    del _d__2nab26_1__W1_2
+    _d__2nab26_2__W1_2 = -Iinv_02*_d__adI24_0__W1_2 - Iinv_12*_d__adI24_1__W1_2 - Iinv_22*_d__adI24_2__W1_2
+    del _d__adI24_0__W1_2, _d__adI24_1__W1_2, _d__adI24_2__W1_2
+    x103 = (0.5)*_d__2nab26_2__W1_2
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2
+    del _adI8_0, _adI8_1, _adI8_2
+    x116 = (eps1*eps1)
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib20_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib20_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib27_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib27_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br30_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br30_2 = W1_0*W2_1 - W1_1*W2_0
+    _br30_0 = 0.0
+    _Ib31_1 = I_01*_br30_0 + I_11*_br30_1 + I_12*_br30_2
+    _Ib31_2 = I_02*_br30_0 + I_12*_br30_1 + I_22*_br30_2
+    _Ib38_1 = -I_01*_br25_0 - I_11*_br25_1 - I_12*_br25_2
+    _Ib38_2 = -I_02*_br25_0 - I_12*_br25_1 - I_22*_br25_2
+    _Ib44_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib44_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0
+    x120 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1
+    x121 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2
+    x122 = -_d__nab9_0__W0_2
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0
+    x123 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1
+    x124 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2
+    x125 = -_d__nab9_1__W0_2
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0
+    x126 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1
+    x127 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2
+    x128 = -_d__nab9_2__W0_2
+    _d__nab41_0__W0_0 = x86
+    x129 = -_d__nab41_0__W0_0
+    del _d__nab41_0__W0_0
+    _d__nab41_0__W0_1 = x89
+    x130 = -_d__nab41_0__W0_1
+    del _d__nab41_0__W0_1
+    _d__nab41_0__W0_2 = x92
+    x131 = -_d__nab41_0__W0_2
+    del _d__nab41_0__W0_2
+    _d__nab41_0__W1_0 = x95
+    x132 = -_d__nab41_0__W1_0
+    del _d__nab41_0__W1_0
+    _d__nab41_0__W1_1 = x98
+    x133 = -_d__nab41_0__W1_1
+    del _d__nab41_0__W1_1
+    _d__nab41_0__W1_2 = x101
+    x134 = -_d__nab41_0__W1_2
+    del _d__nab41_0__W1_2
+    _d__nab41_1__W0_0 = x78 + x87
+    del x78
+    x135 = -_d__nab41_1__W0_0
+    del _d__nab41_1__W0_0
+    _d__nab41_1__W0_1 = x90
+    x136 = -_d__nab41_1__W0_1
+    del _d__nab41_1__W0_1
+    _d__nab41_1__W0_2 = x79 + x93
+    del x79
+    x137 = -_d__nab41_1__W0_2
+    del _d__nab41_1__W0_2
+    _d__nab41_1__W1_0 = x80 + x96
+    del x80
+    x138 = -_d__nab41_1__W1_0
+    del _d__nab41_1__W1_0
+    _d__nab41_1__W1_1 = x99
+    x139 = -_d__nab41_1__W1_1
+    del _d__nab41_1__W1_1
+    _d__nab41_1__W1_2 = x102 + x81
+    del x81
+    x140 = -_d__nab41_1__W1_2
+    del _d__nab41_1__W1_2
+    _d__nab41_2__W0_0 = x82 + x88
+    del x82
+    x141 = -_d__nab41_2__W0_0
+    del _d__nab41_2__W0_0
+    _d__nab41_2__W0_1 = x83 + x91
+    del x83
+    x142 = -_d__nab41_2__W0_1
+    del _d__nab41_2__W0_1
+    _d__nab41_2__W0_2 = x94
+    x143 = -_d__nab41_2__W0_2
+    del _d__nab41_2__W0_2
+    _d__nab41_2__W1_0 = x84 + x97
+    del x84
+    x144 = -_d__nab41_2__W1_0
+    del _d__nab41_2__W1_0
+    _d__nab41_2__W1_1 = x100 + x85
+    del x85
+    x145 = -_d__nab41_2__W1_1
+    del _d__nab41_2__W1_1
+    _d__nab41_2__W1_2 = x103
+    x146 = -_d__nab41_2__W1_2
+    del _d__nab41_2__W1_2
+    _d__nab42_0__W0_0 = x58
+    x147 = -_d__nab42_0__W0_0
+    del _d__nab42_0__W0_0
+    _d__nab42_0__W0_1 = x61
+    x148 = -_d__nab42_0__W0_1
+    del _d__nab42_0__W0_1
+    _d__nab42_0__W0_2 = x64
+    x149 = -_d__nab42_0__W0_2
+    del _d__nab42_0__W0_2
+    _d__nab42_0__W2_0 = x67
+    x150 = -_d__nab42_0__W2_0
+    del _d__nab42_0__W2_0
+    _d__nab42_0__W2_1 = x70
+    x151 = -_d__nab42_0__W2_1
+    del _d__nab42_0__W2_1
+    _d__nab42_0__W2_2 = x73
+    x152 = -_d__nab42_0__W2_2
+    del _d__nab42_0__W2_2
+    _d__nab42_1__W0_0 = x50 + x59
+    del x50
+    x153 = -_d__nab42_1__W0_0
+    del _d__nab42_1__W0_0
+    _d__nab42_1__W0_1 = x62
+    x154 = -_d__nab42_1__W0_1
+    del _d__nab42_1__W0_1
+    _d__nab42_1__W0_2 = x51 + x65
+    del x51
+    x155 = -_d__nab42_1__W0_2
+    del _d__nab42_1__W0_2
+    _d__nab42_1__W2_0 = x52 + x68
+    del x52
+    x156 = -_d__nab42_1__W2_0
+    del _d__nab42_1__W2_0
+    _d__nab42_1__W2_1 = x71
+    x157 = -_d__nab42_1__W2_1
+    del _d__nab42_1__W2_1
+    _d__nab42_1__W2_2 = x53 + x74
+    del x53
+    x158 = -_d__nab42_1__W2_2
+    del _d__nab42_1__W2_2
+    _d__nab42_2__W0_0 = x54 + x60
+    del x54
+    x159 = -_d__nab42_2__W0_0
+    del _d__nab42_2__W0_0
+    _d__nab42_2__W0_1 = x55 + x63
+    del x55
+    x160 = -_d__nab42_2__W0_1
+    del _d__nab42_2__W0_1
+    _d__nab42_2__W0_2 = x66
+    x161 = -_d__nab42_2__W0_2
+    del _d__nab42_2__W0_2
+    _d__nab42_2__W2_0 = x56 + x69
+    del x56
+    x162 = -_d__nab42_2__W2_0
+    del _d__nab42_2__W2_0
+    _d__nab42_2__W2_1 = x57 + x72
+    del x57
+    x163 = -_d__nab42_2__W2_1
+    del _d__nab42_2__W2_1
+    _d__nab42_2__W2_2 = x75
+    x164 = -_d__nab42_2__W2_2
+    del _d__nab42_2__W2_2
+    _d__nab43_0__W0_0 = x29
+    x165 = -_d__nab43_0__W0_0
+    del _d__nab43_0__W0_0
+    _d__nab43_0__W0_1 = x32
+    x166 = -_d__nab43_0__W0_1
+    del _d__nab43_0__W0_1
+    _d__nab43_0__W0_2 = x35
+    x167 = -_d__nab43_0__W0_2
+    del _d__nab43_0__W0_2
+    _d__nab43_0__W3_0 = x38
+    x168 = -_d__nab43_0__W3_0
+    del _d__nab43_0__W3_0
+    _d__nab43_0__W3_1 = x41
+    x169 = -_d__nab43_0__W3_1
+    del _d__nab43_0__W3_1
+    _d__nab43_0__W3_2 = x44
+    x170 = -_d__nab43_0__W3_2
+    del _d__nab43_0__W3_2
+    _d__nab43_1__W0_0 = x21 + x30
+    del x21
+    x171 = -_d__nab43_1__W0_0
+    del _d__nab43_1__W0_0
+    _d__nab43_1__W0_1 = x33
+    x172 = -_d__nab43_1__W0_1
+    del _d__nab43_1__W0_1
+    _d__nab43_1__W0_2 = x22 + x36
+    del x22
+    x173 = -_d__nab43_1__W0_2
+    del _d__nab43_1__W0_2
+    _d__nab43_1__W3_0 = x23 + x39
+    del x23
+    x174 = -_d__nab43_1__W3_0
+    del _d__nab43_1__W3_0
+    _d__nab43_1__W3_1 = x42
+    x175 = -_d__nab43_1__W3_1
+    del _d__nab43_1__W3_1
+    _d__nab43_1__W3_2 = x24 + x45
+    del x24
+    x176 = -_d__nab43_1__W3_2
+    del _d__nab43_1__W3_2
+    _d__nab43_2__W0_0 = x25 + x31
+    del x25
+    x177 = -_d__nab43_2__W0_0
+    del _d__nab43_2__W0_0
+    _d__nab43_2__W0_1 = x26 + x34
+    del x26
+    x178 = -_d__nab43_2__W0_1
+    del _d__nab43_2__W0_1
+    _d__nab43_2__W0_2 = x37
+    x179 = -_d__nab43_2__W0_2
+    del _d__nab43_2__W0_2
+    _d__nab43_2__W3_0 = x27 + x40
+    del x27
+    x180 = -_d__nab43_2__W3_0
+    del _d__nab43_2__W3_0
+    _d__nab43_2__W3_1 = x28 + x43
+    del x28
+    x181 = -_d__nab43_2__W3_1
+    del _d__nab43_2__W3_1
+    _d__nab43_2__W3_2 = x46
+    x182 = -_d__nab43_2__W3_2
+    del _d__nab43_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x29 + I_11*x30 + I_12*x31
+    _d__Ib5_2__W0_0 = I_02*x29 + I_12*x30 + I_22*x31
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x30 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
+    _d__adI10_0__W0_0 = -W3_1*_d__Ib10_2__W0_0 + W3_2*_d__Ib10_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__Ib20_1__W0_0 = I_01*x58 + I_11*x59 + I_12*x60
+    _d__Ib20_2__W0_0 = I_02*x58 + I_12*x59 + I_22*x60
+    _d__adI20_0__W0_0 = -W1_1*_d__Ib20_2__W0_0 + W1_2*_d__Ib20_1__W0_0 + (0.5)*_Ib21_1*_d__2nab19_2__W0_0 - _Ib21_2*x59
+    del _d__2nab19_2__W0_0
+    _d__Ib27_1__W0_0 = I_01*x86 + I_11*x87 + I_12*x88
+    _d__Ib27_2__W0_0 = I_02*x86 + I_12*x87 + I_22*x88
+    _d__adI27_0__W0_0 = -W2_1*_d__Ib27_2__W0_0 + W2_2*_d__Ib27_1__W0_0 + (0.5)*_Ib16_1*_d__2nab26_2__W0_0 - _Ib16_2*x87
+    _d__adI31_0__W0_0 = -_br30_1*_d__Ib0_2__W0_0 + _br30_2*_d__Ib0_1__W0_0
+    _d__adI34_0__W0_0 = -W0_1*_d__Ib27_2__W0_0 + W0_2*_d__Ib27_1__W0_0 + (0.5)*_2nab26_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab26_2__W0_0 - _Ib0_2*x87 - _d__Ib0_2__W0_0*x16
+    del _d__2nab26_2__W0_0
+    _d__adI36_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 + _Ib21_1*_d__nab9_2__W0_0 - _Ib21_2*_d__nab9_1__W0_0
+    _d__Ib38_1__W0_0 = -I_11*_d__br25_1__W0_0 - I_12*_d__br25_2__W0_0
+    _d__Ib38_2__W0_0 = -I_12*_d__br25_1__W0_0 - I_22*_d__br25_2__W0_0
+    _d__adI38_0__W0_0 = -W0_1*_d__Ib38_2__W0_0 + W0_2*_d__Ib38_1__W0_0 - _Ib0_1*_d__br25_2__W0_0 + _Ib0_2*_d__br25_1__W0_0 + _br25_1*_d__Ib0_2__W0_0 - _br25_2*_d__Ib0_1__W0_0
+    _d__adI44_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI20_0__W0_0 + _d__adI27_0__W0_0 + _d__adI31_0__W0_0 - _d__adI34_0__W0_0*x18 + _d__adI36_0__W0_0*x18 + _d__adI38_0__W0_0*x18 - _d__adI44_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI20_0__W0_0, _d__adI27_0__W0_0, _d__adI31_0__W0_0, _d__adI34_0__W0_0, _d__adI36_0__W0_0, _d__adI38_0__W0_0, _d__adI44_0__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x29 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI10_1__W0_0 = W3_0*_d__Ib10_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI20_1__W0_0 = W1_0*_d__Ib20_2__W0_0 + _Ib21_2*x58
+    del _d__Ib20_2__W0_0
+    _d__adI27_1__W0_0 = W2_0*_d__Ib27_2__W0_0 + _Ib16_2*x86
+    _d__adI31_1__W0_0 = _Ib31_2 + _br30_0*_d__Ib0_2__W0_0
+    _d__adI34_1__W0_0 = W0_0*_d__Ib27_2__W0_0 + _Ib0_2*x86 + _Ib27_2 + _d__Ib0_2__W0_0*x15
+    del _d__Ib27_2__W0_0
+    _d__adI36_1__W0_0 = W1_0*_d__Ib10_2__W0_0 + _Ib21_2*_d__nab9_0__W0_0
+    del _d__Ib10_2__W0_0
+    _d__adI38_1__W0_0 = W0_0*_d__Ib38_2__W0_0 + _Ib38_2 - _br25_0*_d__Ib0_2__W0_0
+    del _d__Ib38_2__W0_0
+    _d__adI44_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib44_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI20_1__W0_0 + _d__adI27_1__W0_0 + _d__adI31_1__W0_0 - _d__adI34_1__W0_0*x18 + _d__adI36_1__W0_0*x18 + _d__adI38_1__W0_0*x18 - _d__adI44_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI20_1__W0_0, _d__adI27_1__W0_0, _d__adI31_1__W0_0, _d__adI34_1__W0_0, _d__adI36_1__W0_0, _d__adI38_1__W0_0, _d__adI44_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x29 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
+    _d__adI10_2__W0_0 = -W3_0*_d__Ib10_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib13_1__W0_0
+    _d__adI20_2__W0_0 = -W1_0*_d__Ib20_1__W0_0 - _Ib21_1*x58
+    del _d__Ib20_1__W0_0
+    _d__adI27_2__W0_0 = -W2_0*_d__Ib27_1__W0_0 - _Ib16_1*x86
+    _d__adI31_2__W0_0 = -_Ib31_1 - _br30_0*_d__Ib0_1__W0_0
+    _d__adI34_2__W0_0 = -W0_0*_d__Ib27_1__W0_0 - _Ib0_1*x86 - _Ib27_1 - _d__Ib0_1__W0_0*x15
+    del _d__Ib27_1__W0_0
+    _d__adI36_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 - _Ib21_1*_d__nab9_0__W0_0
+    del _d__Ib10_1__W0_0
+    _d__adI38_2__W0_0 = -W0_0*_d__Ib38_1__W0_0 - _Ib38_1 + _br25_0*_d__Ib0_1__W0_0
+    del _d__Ib38_1__W0_0
+    _d__adI44_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib44_1
+    del _d__Ib0_1__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI20_2__W0_0 + _d__adI27_2__W0_0 + _d__adI31_2__W0_0 - _d__adI34_2__W0_0*x18 + _d__adI36_2__W0_0*x18 + _d__adI38_2__W0_0*x18 - _d__adI44_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI20_2__W0_0, _d__adI27_2__W0_0, _d__adI31_2__W0_0, _d__adI34_2__W0_0, _d__adI36_2__W0_0, _d__adI38_2__W0_0, _d__adI44_2__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0
+    x183 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x32 + I_11*x33 + I_12*x34
+    _d__Ib5_2__W0_1 = I_02*x32 + I_12*x33 + I_22*x34
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x33 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x33, _d__2nab4_2__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
+    _d__adI10_0__W0_1 = -W3_1*_d__Ib10_2__W0_1 + W3_2*_d__Ib10_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
+    _d__Ib13_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib13_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib13_2
+    _d__Ib20_1__W0_1 = I_01*x61 + I_11*x62 + I_12*x63
+    _d__Ib20_2__W0_1 = I_02*x61 + I_12*x62 + I_22*x63
+    _d__adI20_0__W0_1 = -W1_1*_d__Ib20_2__W0_1 + W1_2*_d__Ib20_1__W0_1 + (0.5)*_Ib21_1*_d__2nab19_2__W0_1 - _Ib21_2*x62
+    del _d__2nab19_2__W0_1
+    _d__Ib27_1__W0_1 = I_01*x89 + I_11*x90 + I_12*x91
+    _d__Ib27_2__W0_1 = I_02*x89 + I_12*x90 + I_22*x91
+    _d__adI27_0__W0_1 = -W2_1*_d__Ib27_2__W0_1 + W2_2*_d__Ib27_1__W0_1 + (0.5)*_Ib16_1*_d__2nab26_2__W0_1 - _Ib16_2*x90
+    _d__adI31_0__W0_1 = -_Ib31_2 - _br30_1*_d__Ib0_2__W0_1 + _br30_2*_d__Ib0_1__W0_1
+    del _Ib31_2
+    _d__adI34_0__W0_1 = -W0_1*_d__Ib27_2__W0_1 + W0_2*_d__Ib27_1__W0_1 + (0.5)*_2nab26_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab26_2__W0_1 - _Ib0_2*x90 - _Ib27_2 - _d__Ib0_2__W0_1*x16
+    del _d__2nab26_2__W0_1
+    _d__adI36_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 + _Ib21_1*_d__nab9_2__W0_1 - _Ib21_2*_d__nab9_1__W0_1
+    _d__Ib38_1__W0_1 = -I_12*_d__br25_2__W0_1
+    _d__Ib38_2__W0_1 = -I_22*_d__br25_2__W0_1
+    _d__adI38_0__W0_1 = -W0_1*_d__Ib38_2__W0_1 + W0_2*_d__Ib38_1__W0_1 - _Ib0_1*_d__br25_2__W0_1 - _Ib38_2 + _br25_1*_d__Ib0_2__W0_1 - _br25_2*_d__Ib0_1__W0_1
+    del _Ib38_2
+    _d__adI44_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib44_2
+    del _Ib44_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI20_0__W0_1 + _d__adI27_0__W0_1 + _d__adI31_0__W0_1 - _d__adI34_0__W0_1*x18 + _d__adI36_0__W0_1*x18 + _d__adI38_0__W0_1*x18 - _d__adI44_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI20_0__W0_1, _d__adI27_0__W0_1, _d__adI31_0__W0_1, _d__adI34_0__W0_1, _d__adI36_0__W0_1, _d__adI38_0__W0_1, _d__adI44_0__W0_1
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x32 + _d__Ib0_2__W0_1*x3
+    del _d__Ib5_2__W0_1
+    _d__adI10_1__W0_1 = W3_0*_d__Ib10_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI20_1__W0_1 = W1_0*_d__Ib20_2__W0_1 + _Ib21_2*x61
+    del _d__Ib20_2__W0_1
+    _d__adI27_1__W0_1 = W2_0*_d__Ib27_2__W0_1 + _Ib16_2*x89
+    _d__adI31_1__W0_1 = _br30_0*_d__Ib0_2__W0_1
+    _d__adI34_1__W0_1 = W0_0*_d__Ib27_2__W0_1 + _Ib0_2*x89 + _d__Ib0_2__W0_1*x15
+    del _d__Ib27_2__W0_1
+    _d__adI36_1__W0_1 = W1_0*_d__Ib10_2__W0_1 + _Ib21_2*_d__nab9_0__W0_1
+    del _d__Ib10_2__W0_1
+    _d__adI38_1__W0_1 = W0_0*_d__Ib38_2__W0_1 - _br25_0*_d__Ib0_2__W0_1
+    del _d__Ib38_2__W0_1
+    _d__adI44_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI20_1__W0_1 + _d__adI27_1__W0_1 + _d__adI31_1__W0_1 - _d__adI34_1__W0_1*x18 + _d__adI36_1__W0_1*x18 + _d__adI38_1__W0_1*x18 - _d__adI44_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI20_1__W0_1, _d__adI27_1__W0_1, _d__adI31_1__W0_1, _d__adI34_1__W0_1, _d__adI36_1__W0_1, _d__adI38_1__W0_1, _d__adI44_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x32 - _d__Ib0_1__W0_1*x3
+    del _d__Ib5_1__W0_1
+    _d__adI10_2__W0_1 = -W3_0*_d__Ib10_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
+    del _d__Ib13_1__W0_1
+    _d__adI20_2__W0_1 = -W1_0*_d__Ib20_1__W0_1 - _Ib21_1*x61
+    del _d__Ib20_1__W0_1
+    _d__adI27_2__W0_1 = -W2_0*_d__Ib27_1__W0_1 - _Ib16_1*x89
+    _d__adI31_2__W0_1 = -_br30_0*_d__Ib0_1__W0_1
+    _d__adI34_2__W0_1 = -W0_0*_d__Ib27_1__W0_1 - _Ib0_1*x89 - _d__Ib0_1__W0_1*x15
+    del _d__Ib27_1__W0_1
+    _d__adI36_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 - _Ib21_1*_d__nab9_0__W0_1
+    del _d__Ib10_1__W0_1
+    _d__adI38_2__W0_1 = -W0_0*_d__Ib38_1__W0_1 + _br25_0*_d__Ib0_1__W0_1
+    del _d__Ib38_1__W0_1
+    _d__adI44_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI20_2__W0_1 + _d__adI27_2__W0_1 + _d__adI31_2__W0_1 - _d__adI34_2__W0_1*x18 + _d__adI36_2__W0_1*x18 + _d__adI38_2__W0_1*x18 - _d__adI44_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI20_2__W0_1, _d__adI27_2__W0_1, _d__adI31_2__W0_1, _d__adI34_2__W0_1, _d__adI36_2__W0_1, _d__adI38_2__W0_1, _d__adI44_2__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1
+    x184 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x35 + I_11*x36 + I_12*x37
+    _d__Ib5_2__W0_2 = I_02*x35 + I_12*x36 + I_22*x37
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x37 - _Ib0_2*x36 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
+    _d__adI10_0__W0_2 = -W3_1*_d__Ib10_2__W0_2 + W3_2*_d__Ib10_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
+    _d__Ib13_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib13_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib13_1
+    _d__Ib20_1__W0_2 = I_01*x64 + I_11*x65 + I_12*x66
+    _d__Ib20_2__W0_2 = I_02*x64 + I_12*x65 + I_22*x66
+    _d__adI20_0__W0_2 = -W1_1*_d__Ib20_2__W0_2 + W1_2*_d__Ib20_1__W0_2 + (0.5)*_Ib21_1*_d__2nab19_2__W0_2 - _Ib21_2*x65
+    del _d__2nab19_2__W0_2
+    _d__Ib27_1__W0_2 = I_01*x92 + I_11*x93 + I_12*x94
+    _d__Ib27_2__W0_2 = I_02*x92 + I_12*x93 + I_22*x94
+    _d__adI27_0__W0_2 = -W2_1*_d__Ib27_2__W0_2 + W2_2*_d__Ib27_1__W0_2 + (0.5)*_Ib16_1*_d__2nab26_2__W0_2 - _Ib16_2*x93
+    del _d__2nab26_2__W0_2
+    _d__adI31_0__W0_2 = _Ib31_1 - _br30_1*_d__Ib0_2__W0_2 + _br30_2*_d__Ib0_1__W0_2
+    del _Ib31_1
+    _d__adI34_0__W0_2 = -W0_1*_d__Ib27_2__W0_2 + W0_2*_d__Ib27_1__W0_2 + _Ib0_1*x94 - _Ib0_2*x93 + _Ib27_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI36_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 + _Ib21_1*_d__nab9_2__W0_2 - _Ib21_2*_d__nab9_1__W0_2
+    _d__Ib38_1__W0_2 = -I_11*_d__br25_1__W0_2
+    _d__Ib38_2__W0_2 = -I_12*_d__br25_1__W0_2
+    _d__adI38_0__W0_2 = -W0_1*_d__Ib38_2__W0_2 + W0_2*_d__Ib38_1__W0_2 + _Ib0_2*_d__br25_1__W0_2 + _Ib38_1 + _br25_1*_d__Ib0_2__W0_2 - _br25_2*_d__Ib0_1__W0_2
+    del _Ib38_1
+    _d__adI44_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib44_1
+    del _Ib44_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI20_0__W0_2 + _d__adI27_0__W0_2 + _d__adI31_0__W0_2 - _d__adI34_0__W0_2*x18 + _d__adI36_0__W0_2*x18 + _d__adI38_0__W0_2*x18 - _d__adI44_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI20_0__W0_2, _d__adI27_0__W0_2, _d__adI31_0__W0_2, _d__adI34_0__W0_2, _d__adI36_0__W0_2, _d__adI38_0__W0_2, _d__adI44_0__W0_2
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x35 + _d__Ib0_2__W0_2*x3
+    del _d__Ib5_2__W0_2
+    _d__adI10_1__W0_2 = W3_0*_d__Ib10_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
+    del _Ib1_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib13_2__W0_2
+    _d__adI20_1__W0_2 = W1_0*_d__Ib20_2__W0_2 + _Ib21_2*x64
+    del _d__Ib20_2__W0_2
+    _d__adI27_1__W0_2 = W2_0*_d__Ib27_2__W0_2 + _Ib16_2*x92
+    _d__adI31_1__W0_2 = _br30_0*_d__Ib0_2__W0_2
+    _d__adI34_1__W0_2 = W0_0*_d__Ib27_2__W0_2 + _Ib0_2*x92 + _d__Ib0_2__W0_2*x15
+    del _d__Ib27_2__W0_2
+    _d__adI36_1__W0_2 = W1_0*_d__Ib10_2__W0_2 + _Ib21_2*_d__nab9_0__W0_2
+    del _d__Ib10_2__W0_2
+    _d__adI38_1__W0_2 = W0_0*_d__Ib38_2__W0_2 - _br25_0*_d__Ib0_2__W0_2
+    del _d__Ib38_2__W0_2
+    _d__adI44_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI20_1__W0_2 + _d__adI27_1__W0_2 + _d__adI31_1__W0_2 - _d__adI34_1__W0_2*x18 + _d__adI36_1__W0_2*x18 + _d__adI38_1__W0_2*x18 - _d__adI44_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI20_1__W0_2, _d__adI27_1__W0_2, _d__adI31_1__W0_2, _d__adI34_1__W0_2, _d__adI36_1__W0_2, _d__adI38_1__W0_2, _d__adI44_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x35 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
+    _d__adI10_2__W0_2 = -W3_0*_d__Ib10_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
+    del _Ib1_1
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib13_1__W0_2
+    _d__adI20_2__W0_2 = -W1_0*_d__Ib20_1__W0_2 - _Ib21_1*x64
+    del _d__Ib20_1__W0_2
+    _d__adI27_2__W0_2 = -W2_0*_d__Ib27_1__W0_2 - _Ib16_1*x92
+    _d__adI31_2__W0_2 = -_br30_0*_d__Ib0_1__W0_2
+    _d__adI34_2__W0_2 = -W0_0*_d__Ib27_1__W0_2 - _Ib0_1*x92 - _d__Ib0_1__W0_2*x15
+    del _d__Ib27_1__W0_2
+    _d__adI36_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 - _Ib21_1*_d__nab9_0__W0_2
+    del _d__Ib10_1__W0_2
+    _d__adI38_2__W0_2 = -W0_0*_d__Ib38_1__W0_2 + _br25_0*_d__Ib0_1__W0_2
+    del _d__Ib38_1__W0_2
+    _d__adI44_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI20_2__W0_2 + _d__adI27_2__W0_2 + _d__adI31_2__W0_2 - _d__adI34_2__W0_2*x18 + _d__adI36_2__W0_2*x18 + _d__adI38_2__W0_2*x18 - _d__adI44_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI20_2__W0_2, _d__adI27_2__W0_2, _d__adI31_2__W0_2, _d__adI34_2__W0_2, _d__adI36_2__W0_2, _d__adI38_2__W0_2, _d__adI44_2__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2
+    x185 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    x186 = -x116
+    del x116
+    _d__adI20_0__W1_0 = (0.5)*_2nab19_2*_d__Ib21_1__W1_0 - _d__Ib21_2__W1_0*x10
+    _d__Ib27_1__W1_0 = I_01*x95 + I_11*x96 + I_12*x97
+    _d__Ib27_2__W1_0 = I_02*x95 + I_12*x96 + I_22*x97
+    _d__adI27_0__W1_0 = -W2_1*_d__Ib27_2__W1_0 + W2_2*_d__Ib27_1__W1_0 + (0.5)*_Ib16_1*_d__2nab26_2__W1_0 - _Ib16_2*x96
+    _d__br30_1__W1_0 = -W2_2
+    _d__br30_2__W1_0 = W2_1
+    _d__Ib31_1__W1_0 = I_11*_d__br30_1__W1_0 + I_12*_d__br30_2__W1_0
+    _d__Ib31_2__W1_0 = I_12*_d__br30_1__W1_0 + I_22*_d__br30_2__W1_0
+    _d__adI31_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + _Ib0_1*_d__br30_2__W1_0 - _Ib0_2*_d__br30_1__W1_0
+    _d__adI34_0__W1_0 = -W0_1*_d__Ib27_2__W1_0 + W0_2*_d__Ib27_1__W1_0 + (0.5)*_Ib0_1*_d__2nab26_2__W1_0 - _Ib0_2*x96
+    del _d__2nab26_2__W1_0
+    _d__adI36_0__W1_0 = _d__Ib21_1__W1_0*_nab9_2 - _d__Ib21_2__W1_0*_nab9_1
+    _d__Ib38_1__W1_0 = -I_11*_d__br25_1__W1_0 - I_12*_d__br25_2__W1_0
+    _d__Ib38_2__W1_0 = -I_12*_d__br25_1__W1_0 - I_22*_d__br25_2__W1_0
+    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 - _Ib0_1*_d__br25_2__W1_0 + _Ib0_2*_d__br25_1__W1_0
+    _d__adIs_0__W1_0 = -_d__adI20_0__W1_0 + _d__adI27_0__W1_0 + _d__adI31_0__W1_0 - _d__adI34_0__W1_0*x18 + _d__adI36_0__W1_0*x18 + _d__adI38_0__W1_0*x18
+    del _d__adI20_0__W1_0, _d__adI27_0__W1_0, _d__adI31_0__W1_0, _d__adI34_0__W1_0, _d__adI36_0__W1_0, _d__adI38_0__W1_0
+    _d__adI20_1__W1_0 = _Ib20_2 + _d__Ib21_2__W1_0*x9
+    _d__adI27_1__W1_0 = W2_0*_d__Ib27_2__W1_0 + _Ib16_2*x95
+    _d__adI31_1__W1_0 = W0_0*_d__Ib31_2__W1_0
+    del _d__Ib31_2__W1_0
+    _d__adI34_1__W1_0 = W0_0*_d__Ib27_2__W1_0 + _Ib0_2*x95
+    del _d__Ib27_2__W1_0
+    _d__adI36_1__W1_0 = _Ib10_2 + _d__Ib21_2__W1_0*_nab9_0
+    del _d__Ib21_2__W1_0
     _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
     del _d__Ib38_2__W1_0
-    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
-    del _d__Ib38_2__W1_1
-    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
-    del _d__Ib38_2__W1_2
-    _d__adI38_1__W2_0 = W0_0*_d__Ib38_2__W2_0
-    del _d__Ib38_2__W2_0
-    _d__adI38_1__W2_1 = W0_0*_d__Ib38_2__W2_1
-    del _d__Ib38_2__W2_1
-    _d__adI38_1__W2_2 = W0_0*_d__Ib38_2__W2_2
-    del _d__Ib38_2__W2_2
+    _d__adIs_1__W1_0 = -_d__adI20_1__W1_0 + _d__adI27_1__W1_0 + _d__adI31_1__W1_0 - _d__adI34_1__W1_0*x18 + _d__adI36_1__W1_0*x18 + _d__adI38_1__W1_0*x18
+    del _d__adI20_1__W1_0, _d__adI27_1__W1_0, _d__adI31_1__W1_0, _d__adI34_1__W1_0, _d__adI36_1__W1_0, _d__adI38_1__W1_0
+    _d__adI20_2__W1_0 = -_Ib20_1 - _d__Ib21_1__W1_0*x9
+    _d__adI27_2__W1_0 = -W2_0*_d__Ib27_1__W1_0 - _Ib16_1*x95
+    _d__adI31_2__W1_0 = -W0_0*_d__Ib31_1__W1_0
+    del _d__Ib31_1__W1_0
+    _d__adI34_2__W1_0 = -W0_0*_d__Ib27_1__W1_0 - _Ib0_1*x95
+    del _d__Ib27_1__W1_0
+    _d__adI36_2__W1_0 = -_Ib10_1 - _d__Ib21_1__W1_0*_nab9_0
+    del _d__Ib21_1__W1_0
     _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
     del _d__Ib38_1__W1_0
+    _d__adIs_2__W1_0 = -_d__adI20_2__W1_0 + _d__adI27_2__W1_0 + _d__adI31_2__W1_0 - _d__adI34_2__W1_0*x18 + _d__adI36_2__W1_0*x18 + _d__adI38_2__W1_0*x18
+    del _d__adI20_2__W1_0, _d__adI27_2__W1_0, _d__adI31_2__W1_0, _d__adI34_2__W1_0, _d__adI36_2__W1_0, _d__adI38_2__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0
+    x187 = (0.5)*_d__2top_0__W1_0 + x186
+    del _d__2top_0__W1_0
+    _d__adI20_0__W1_1 = (0.5)*_2nab19_2*_d__Ib21_1__W1_1 - _Ib20_2 - _d__Ib21_2__W1_1*x10
+    del _2nab19_2, _Ib20_2
+    _d__Ib27_1__W1_1 = I_01*x98 + I_11*x99 + I_12*x100
+    _d__Ib27_2__W1_1 = I_02*x98 + I_12*x99 + I_22*x100
+    _d__adI27_0__W1_1 = -W2_1*_d__Ib27_2__W1_1 + W2_2*_d__Ib27_1__W1_1 + (0.5)*_Ib16_1*_d__2nab26_2__W1_1 - _Ib16_2*x99
+    _d__br30_2__W1_1 = x49
+    del x49
+    _d__Ib31_1__W1_1 = I_12*_d__br30_2__W1_1
+    _d__Ib31_2__W1_1 = I_22*_d__br30_2__W1_1
+    _d__adI31_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + _Ib0_1*_d__br30_2__W1_1
+    _d__adI34_0__W1_1 = -W0_1*_d__Ib27_2__W1_1 + W0_2*_d__Ib27_1__W1_1 + (0.5)*_Ib0_1*_d__2nab26_2__W1_1 - _Ib0_2*x99
+    del _d__2nab26_2__W1_1
+    _d__adI36_0__W1_1 = -_Ib10_2 + _d__Ib21_1__W1_1*_nab9_2 - _d__Ib21_2__W1_1*_nab9_1
+    _d__Ib38_1__W1_1 = -I_12*_d__br25_2__W1_1
+    _d__Ib38_2__W1_1 = -I_22*_d__br25_2__W1_1
+    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 - _Ib0_1*_d__br25_2__W1_1
+    _d__adIs_0__W1_1 = -_d__adI20_0__W1_1 + _d__adI27_0__W1_1 + _d__adI31_0__W1_1 - _d__adI34_0__W1_1*x18 + _d__adI36_0__W1_1*x18 + _d__adI38_0__W1_1*x18
+    del _d__adI20_0__W1_1, _d__adI27_0__W1_1, _d__adI31_0__W1_1, _d__adI34_0__W1_1, _d__adI36_0__W1_1, _d__adI38_0__W1_1
+    _d__adI20_1__W1_1 = _d__Ib21_2__W1_1*x9
+    _d__adI27_1__W1_1 = W2_0*_d__Ib27_2__W1_1 + _Ib16_2*x98
+    _d__adI31_1__W1_1 = W0_0*_d__Ib31_2__W1_1
+    del _d__Ib31_2__W1_1
+    _d__adI34_1__W1_1 = W0_0*_d__Ib27_2__W1_1 + _Ib0_2*x98
+    del _d__Ib27_2__W1_1
+    _d__adI36_1__W1_1 = _d__Ib21_2__W1_1*_nab9_0
+    del _d__Ib21_2__W1_1
+    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
+    del _d__Ib38_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI20_1__W1_1 + _d__adI27_1__W1_1 + _d__adI31_1__W1_1 - _d__adI34_1__W1_1*x18 + _d__adI36_1__W1_1*x18 + _d__adI38_1__W1_1*x18
+    del _d__adI20_1__W1_1, _d__adI27_1__W1_1, _d__adI31_1__W1_1, _d__adI34_1__W1_1, _d__adI36_1__W1_1, _d__adI38_1__W1_1
+    _d__adI20_2__W1_1 = -_d__Ib21_1__W1_1*x9
+    _d__adI27_2__W1_1 = -W2_0*_d__Ib27_1__W1_1 - _Ib16_1*x98
+    _d__adI31_2__W1_1 = -W0_0*_d__Ib31_1__W1_1
+    del _d__Ib31_1__W1_1
+    _d__adI34_2__W1_1 = -W0_0*_d__Ib27_1__W1_1 - _Ib0_1*x98
+    del _d__Ib27_1__W1_1
+    _d__adI36_2__W1_1 = -_d__Ib21_1__W1_1*_nab9_0
+    del _d__Ib21_1__W1_1
     _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
     del _d__Ib38_1__W1_1
+    _d__adIs_2__W1_1 = -_d__adI20_2__W1_1 + _d__adI27_2__W1_1 + _d__adI31_2__W1_1 - _d__adI34_2__W1_1*x18 + _d__adI36_2__W1_1*x18 + _d__adI38_2__W1_1*x18
+    del _d__adI20_2__W1_1, _d__adI27_2__W1_1, _d__adI31_2__W1_1, _d__adI34_2__W1_1, _d__adI36_2__W1_1, _d__adI38_2__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1
+    x188 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__adI20_0__W1_2 = _Ib20_1 + _d__Ib21_1__W1_2*x11 - _d__Ib21_2__W1_2*x10
+    del _Ib20_1
+    _d__Ib27_1__W1_2 = I_01*x101 + I_11*x102 + I_12*x103
+    _d__Ib27_2__W1_2 = I_02*x101 + I_12*x102 + I_22*x103
+    _d__adI27_0__W1_2 = -W2_1*_d__Ib27_2__W1_2 + W2_2*_d__Ib27_1__W1_2 + (0.5)*_Ib16_1*_d__2nab26_2__W1_2 - _Ib16_2*x102
+    _d__br30_1__W1_2 = W2_0
+    _d__Ib31_1__W1_2 = I_11*_d__br30_1__W1_2
+    _d__Ib31_2__W1_2 = I_12*_d__br30_1__W1_2
+    _d__adI31_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 - _Ib0_2*_d__br30_1__W1_2
+    _d__adI34_0__W1_2 = -W0_1*_d__Ib27_2__W1_2 + W0_2*_d__Ib27_1__W1_2 + (0.5)*_Ib0_1*_d__2nab26_2__W1_2 - _Ib0_2*x102
+    del _d__2nab26_2__W1_2
+    _d__adI36_0__W1_2 = _Ib10_1 + _d__Ib21_1__W1_2*_nab9_2 - _d__Ib21_2__W1_2*_nab9_1
+    _d__Ib38_1__W1_2 = -I_11*_d__br25_1__W1_2
+    _d__Ib38_2__W1_2 = -I_12*_d__br25_1__W1_2
+    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 + _Ib0_2*_d__br25_1__W1_2
+    _d__adIs_0__W1_2 = -_d__adI20_0__W1_2 + _d__adI27_0__W1_2 + _d__adI31_0__W1_2 - _d__adI34_0__W1_2*x18 + _d__adI36_0__W1_2*x18 + _d__adI38_0__W1_2*x18
+    del _d__adI20_0__W1_2, _d__adI27_0__W1_2, _d__adI31_0__W1_2, _d__adI34_0__W1_2, _d__adI36_0__W1_2, _d__adI38_0__W1_2
+    _d__adI20_1__W1_2 = _d__Ib21_2__W1_2*x9
+    _d__adI27_1__W1_2 = W2_0*_d__Ib27_2__W1_2 + _Ib16_2*x101
+    del _Ib16_2
+    _d__adI31_1__W1_2 = W0_0*_d__Ib31_2__W1_2
+    del _d__Ib31_2__W1_2
+    _d__adI34_1__W1_2 = W0_0*_d__Ib27_2__W1_2 + _Ib0_2*x101
+    del _d__Ib27_2__W1_2
+    _d__adI36_1__W1_2 = _d__Ib21_2__W1_2*_nab9_0
+    del _d__Ib21_2__W1_2
+    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
+    del _d__Ib38_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI20_1__W1_2 + _d__adI27_1__W1_2 + _d__adI31_1__W1_2 - _d__adI34_1__W1_2*x18 + _d__adI36_1__W1_2*x18 + _d__adI38_1__W1_2*x18
+    del _d__adI20_1__W1_2, _d__adI27_1__W1_2, _d__adI31_1__W1_2, _d__adI34_1__W1_2, _d__adI36_1__W1_2, _d__adI38_1__W1_2
+    _d__adI20_2__W1_2 = -_d__Ib21_1__W1_2*x9
+    _d__adI27_2__W1_2 = -W2_0*_d__Ib27_1__W1_2 - _Ib16_1*x101
+    del _Ib16_1
+    _d__adI31_2__W1_2 = -W0_0*_d__Ib31_1__W1_2
+    del _d__Ib31_1__W1_2
+    _d__adI34_2__W1_2 = -W0_0*_d__Ib27_1__W1_2 - _Ib0_1*x101
+    del _d__Ib27_1__W1_2
+    _d__adI36_2__W1_2 = -_d__Ib21_1__W1_2*_nab9_0
+    del _d__Ib21_1__W1_2
     _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
     del _d__Ib38_1__W1_2
-    _d__adI38_2__W2_0 = -W0_0*_d__Ib38_1__W2_0
-    del _d__Ib38_1__W2_0
-    _d__adI38_2__W2_1 = -W0_0*_d__Ib38_1__W2_1
-    del _d__Ib38_1__W2_1
-    _d__adI38_2__W2_2 = -W0_0*_d__Ib38_1__W2_2
-    del _d__Ib38_1__W2_2
-    _d__br40_1__W1_0 = W0_0*_d__br37_2__W1_0
-    del _d__br37_2__W1_0
-    _d__br40_1__W1_1 = W0_0*_d__br37_2__W1_1
-    del _d__br37_2__W1_1
-    _d__br40_1__W2_0 = W0_0*_d__br37_2__W2_0
-    del _d__br37_2__W2_0
-    _d__br40_1__W2_1 = W0_0*_d__br37_2__W2_1
-    del _d__br37_2__W2_1
-    _d__br40_2__W1_0 = -W0_0*_d__br37_1__W1_0
-    del _d__br37_1__W1_0
-    _d__br40_2__W1_2 = -W0_0*_d__br37_1__W1_2
-    del _d__br37_1__W1_2
-    _d__br40_2__W2_0 = -W0_0*_d__br37_1__W2_0
-    del _d__br37_1__W2_0
-    _d__br40_2__W2_2 = -W0_0*_d__br37_1__W2_2
-    del _d__br37_1__W2_2
-    _d__nab38_0__W1_0 = -_d__adI38_0__W1_0*x91 - _d__adI38_1__W1_0*x92 - _d__adI38_2__W1_0*x93
-    _d__nab38_0__W1_1 = -_d__adI38_0__W1_1*x91 - _d__adI38_1__W1_1*x92 - _d__adI38_2__W1_1*x93
-    _d__nab38_0__W1_2 = -_d__adI38_0__W1_2*x91 - _d__adI38_1__W1_2*x92 - _d__adI38_2__W1_2*x93
-    _d__nab38_0__W2_0 = -_d__adI38_0__W2_0*x91 - _d__adI38_1__W2_0*x92 - _d__adI38_2__W2_0*x93
-    _d__nab38_0__W2_1 = -_d__adI38_0__W2_1*x91 - _d__adI38_1__W2_1*x92 - _d__adI38_2__W2_1*x93
-    _d__nab38_0__W2_2 = -_d__adI38_0__W2_2*x91 - _d__adI38_1__W2_2*x92 - _d__adI38_2__W2_2*x93
-    _d__nab38_1__W1_0 = -_d__adI38_0__W1_0*x92 - _d__adI38_1__W1_0*x94 - _d__adI38_2__W1_0*x95 + (0.5)*_d__br40_1__W1_0
-    del _d__br40_1__W1_0
-    _d__nab38_1__W1_1 = -_d__adI38_0__W1_1*x92 - _d__adI38_1__W1_1*x94 - _d__adI38_2__W1_1*x95 + (0.5)*_d__br40_1__W1_1
-    del _d__br40_1__W1_1
-    _d__nab38_1__W1_2 = -_d__adI38_0__W1_2*x92 - _d__adI38_1__W1_2*x94 - _d__adI38_2__W1_2*x95
-    _d__nab38_1__W2_0 = -_d__adI38_0__W2_0*x92 - _d__adI38_1__W2_0*x94 - _d__adI38_2__W2_0*x95 + (0.5)*_d__br40_1__W2_0
-    del _d__br40_1__W2_0
-    _d__nab38_1__W2_1 = -_d__adI38_0__W2_1*x92 - _d__adI38_1__W2_1*x94 - _d__adI38_2__W2_1*x95 + (0.5)*_d__br40_1__W2_1
-    del _d__br40_1__W2_1
-    _d__nab38_1__W2_2 = -_d__adI38_0__W2_2*x92 - _d__adI38_1__W2_2*x94 - _d__adI38_2__W2_2*x95
-    _d__nab38_2__W1_0 = -_d__adI38_0__W1_0*x93 - _d__adI38_1__W1_0*x95 - _d__adI38_2__W1_0*x96 + (0.5)*_d__br40_2__W1_0
-    del _d__adI38_0__W1_0, _d__adI38_1__W1_0, _d__adI38_2__W1_0, _d__br40_2__W1_0
-    _d__nab38_2__W1_1 = -_d__adI38_0__W1_1*x93 - _d__adI38_1__W1_1*x95 - _d__adI38_2__W1_1*x96
-    del _d__adI38_0__W1_1, _d__adI38_1__W1_1, _d__adI38_2__W1_1
-    _d__nab38_2__W1_2 = -_d__adI38_0__W1_2*x93 - _d__adI38_1__W1_2*x95 - _d__adI38_2__W1_2*x96 + (0.5)*_d__br40_2__W1_2
-    del _d__adI38_0__W1_2, _d__adI38_1__W1_2, _d__adI38_2__W1_2, _d__br40_2__W1_2
-    _d__nab38_2__W2_0 = -_d__adI38_0__W2_0*x93 - _d__adI38_1__W2_0*x95 - _d__adI38_2__W2_0*x96 + (0.5)*_d__br40_2__W2_0
-    del _d__adI38_0__W2_0, _d__adI38_1__W2_0, _d__adI38_2__W2_0, _d__br40_2__W2_0
-    _d__nab38_2__W2_1 = -_d__adI38_0__W2_1*x93 - _d__adI38_1__W2_1*x95 - _d__adI38_2__W2_1*x96
-    del _d__adI38_0__W2_1, _d__adI38_1__W2_1, _d__adI38_2__W2_1
-    _d__nab38_2__W2_2 = -_d__adI38_0__W2_2*x93 - _d__adI38_1__W2_2*x95 - _d__adI38_2__W2_2*x96 + (0.5)*_d__br40_2__W2_2
-    del _d__adI38_0__W2_2, _d__adI38_1__W2_2, _d__adI38_2__W2_2, _d__br40_2__W2_2
-    _d__adI42_0__W1_0 = -W0_1*_d__Ib33_2__W1_0 + W0_2*_d__Ib33_1__W1_0 + _Ib0_1*_d__nab30_2__W1_0 - _Ib0_2*_d__nab30_1__W1_0
-    _d__adI42_0__W1_1 = -W0_1*_d__Ib33_2__W1_1 + W0_2*_d__Ib33_1__W1_1 + _Ib0_1*_d__nab30_2__W1_1 - _Ib0_2*_d__nab30_1__W1_1
-    _d__adI42_0__W1_2 = -W0_1*_d__Ib33_2__W1_2 + W0_2*_d__Ib33_1__W1_2 + _Ib0_1*_d__nab30_2__W1_2 - _Ib0_2*_d__nab30_1__W1_2
-    _d__adI42_1__W1_0 = W0_0*_d__Ib33_2__W1_0 + _Ib0_2*_d__nab30_0__W1_0
-    del _d__Ib33_2__W1_0
-    _d__adI42_1__W1_1 = W0_0*_d__Ib33_2__W1_1 + _Ib0_2*_d__nab30_0__W1_1
-    del _d__Ib33_2__W1_1
-    _d__adI42_1__W1_2 = W0_0*_d__Ib33_2__W1_2 + _Ib0_2*_d__nab30_0__W1_2
-    del _d__Ib33_2__W1_2
-    _d__adI42_2__W1_0 = -W0_0*_d__Ib33_1__W1_0 - _Ib0_1*_d__nab30_0__W1_0
-    del _d__Ib33_1__W1_0
-    _d__adI42_2__W1_1 = -W0_0*_d__Ib33_1__W1_1 - _Ib0_1*_d__nab30_0__W1_1
-    del _d__Ib33_1__W1_1
-    _d__adI42_2__W1_2 = -W0_0*_d__Ib33_1__W1_2 - _Ib0_1*_d__nab30_0__W1_2
-    del _d__Ib33_1__W1_2
-    _d__br43_1__W1_0 = -W0_0*_d__nab30_2__W1_0 + W0_2*_d__nab30_0__W1_0
-    del _d__nab30_2__W1_0
-    _d__br43_1__W1_1 = -W0_0*_d__nab30_2__W1_1 + W0_2*_d__nab30_0__W1_1
-    del _d__nab30_2__W1_1
-    _d__br43_1__W1_2 = -W0_0*_d__nab30_2__W1_2 + W0_2*_d__nab30_0__W1_2
-    del _d__nab30_2__W1_2
-    _d__br43_2__W1_0 = W0_0*_d__nab30_1__W1_0 - W0_1*_d__nab30_0__W1_0
-    del _d__nab30_0__W1_0, _d__nab30_1__W1_0
-    _d__br43_2__W1_1 = W0_0*_d__nab30_1__W1_1 - W0_1*_d__nab30_0__W1_1
-    del _d__nab30_0__W1_1, _d__nab30_1__W1_1
-    _d__br43_2__W1_2 = W0_0*_d__nab30_1__W1_2 - W0_1*_d__nab30_0__W1_2
-    del _d__nab30_0__W1_2, _d__nab30_1__W1_2
-    _d__nab42_0__W1_0 = -_d__adI42_0__W1_0*x91 - _d__adI42_1__W1_0*x92 - _d__adI42_2__W1_0*x93
-    _d__nab42_0__W1_1 = -_d__adI42_0__W1_1*x91 - _d__adI42_1__W1_1*x92 - _d__adI42_2__W1_1*x93
-    _d__nab42_0__W1_2 = -_d__adI42_0__W1_2*x91 - _d__adI42_1__W1_2*x92 - _d__adI42_2__W1_2*x93
-    _d__nab42_1__W1_0 = -_d__adI42_0__W1_0*x92 - _d__adI42_1__W1_0*x94 - _d__adI42_2__W1_0*x95 + (0.5)*_d__br43_1__W1_0
-    del _d__br43_1__W1_0
-    _d__nab42_1__W1_1 = -_d__adI42_0__W1_1*x92 - _d__adI42_1__W1_1*x94 - _d__adI42_2__W1_1*x95 + (0.5)*_d__br43_1__W1_1
-    del _d__br43_1__W1_1
-    _d__nab42_1__W1_2 = -_d__adI42_0__W1_2*x92 - _d__adI42_1__W1_2*x94 - _d__adI42_2__W1_2*x95 + (0.5)*_d__br43_1__W1_2
-    del _d__br43_1__W1_2
-    _d__nab42_2__W1_0 = -_d__adI42_0__W1_0*x93 - _d__adI42_1__W1_0*x95 - _d__adI42_2__W1_0*x96 + (0.5)*_d__br43_2__W1_0
-    del _d__adI42_0__W1_0, _d__adI42_1__W1_0, _d__adI42_2__W1_0, _d__br43_2__W1_0
-    _d__nab42_2__W1_1 = -_d__adI42_0__W1_1*x93 - _d__adI42_1__W1_1*x95 - _d__adI42_2__W1_1*x96 + (0.5)*_d__br43_2__W1_1
-    del _d__adI42_0__W1_1, _d__adI42_1__W1_1, _d__adI42_2__W1_1, _d__br43_2__W1_1
-    _d__nab42_2__W1_2 = -_d__adI42_0__W1_2*x93 - _d__adI42_1__W1_2*x95 - _d__adI42_2__W1_2*x96 + (0.5)*_d__br43_2__W1_2
-    del _d__adI42_0__W1_2, _d__adI42_1__W1_2, _d__adI42_2__W1_2, _d__br43_2__W1_2
-    _d__adI45_0__W1_0 = _d__Ib26_1__W1_0*_nab9_2 - _d__Ib26_2__W1_0*_nab9_1
-    _d__adI45_0__W1_1 = -_Ib12_2 + _d__Ib26_1__W1_1*_nab9_2 - _d__Ib26_2__W1_1*_nab9_1
-    _d__adI45_0__W1_2 = _Ib12_1 + _d__Ib26_1__W1_2*_nab9_2 - _d__Ib26_2__W1_2*_nab9_1
-    del _nab9_2
-    _d__adI45_1__W1_0 = _Ib12_2 + _d__Ib26_2__W1_0*_nab9_0
-    del _Ib12_2, _d__Ib26_2__W1_0
-    _d__adI45_1__W1_1 = _d__Ib26_2__W1_1*_nab9_0
-    del _d__Ib26_2__W1_1
-    _d__adI45_1__W1_2 = _d__Ib26_2__W1_2*_nab9_0
-    del _d__Ib26_2__W1_2
-    _d__adI45_2__W1_0 = -_Ib12_1 - _d__Ib26_1__W1_0*_nab9_0
-    del _Ib12_1, _d__Ib26_1__W1_0
-    _d__adI45_2__W1_1 = -_d__Ib26_1__W1_1*_nab9_0
-    del _d__Ib26_1__W1_1
-    _d__adI45_2__W1_2 = -_d__Ib26_1__W1_2*_nab9_0
-    del _d__Ib26_1__W1_2
-    _d__br46_1__W1_0 = x99
-    del x99
-    _d__br46_1__W1_2 = _nab9_0
-    del _nab9_0
-    _d__br46_2__W1_0 = _nab9_1
-    del _nab9_1
-    _d__br46_2__W1_1 = x100
-    del x100
-    _d__nab45_0__W1_0 = -_d__adI45_0__W1_0*x91 - _d__adI45_1__W1_0*x92 - _d__adI45_2__W1_0*x93
-    _d__nab45_0__W1_1 = -_d__adI45_0__W1_1*x91 - _d__adI45_1__W1_1*x92 - _d__adI45_2__W1_1*x93
-    _d__nab45_0__W1_2 = -_d__adI45_0__W1_2*x91 - _d__adI45_1__W1_2*x92 - _d__adI45_2__W1_2*x93
-    _d__nab45_1__W1_0 = -_d__adI45_0__W1_0*x92 - _d__adI45_1__W1_0*x94 - _d__adI45_2__W1_0*x95 + (0.5)*_d__br46_1__W1_0
-    del _d__br46_1__W1_0
-    _d__nab45_1__W1_1 = -_d__adI45_0__W1_1*x92 - _d__adI45_1__W1_1*x94 - _d__adI45_2__W1_1*x95
-    _d__nab45_1__W1_2 = -_d__adI45_0__W1_2*x92 - _d__adI45_1__W1_2*x94 - _d__adI45_2__W1_2*x95 + (0.5)*_d__br46_1__W1_2
-    del _d__br46_1__W1_2
-    _d__nab45_2__W1_0 = -_d__adI45_0__W1_0*x93 - _d__adI45_1__W1_0*x95 - _d__adI45_2__W1_0*x96 + (0.5)*_d__br46_2__W1_0
-    del _d__adI45_0__W1_0, _d__adI45_1__W1_0, _d__adI45_2__W1_0, _d__br46_2__W1_0
-    _d__nab45_2__W1_1 = -_d__adI45_0__W1_1*x93 - _d__adI45_1__W1_1*x95 - _d__adI45_2__W1_1*x96 + (0.5)*_d__br46_2__W1_1
-    del _d__adI45_0__W1_1, _d__adI45_1__W1_1, _d__adI45_2__W1_1, _d__br46_2__W1_1
-    _d__nab45_2__W1_2 = -_d__adI45_0__W1_2*x93 - _d__adI45_1__W1_2*x95 - _d__adI45_2__W1_2*x96
-    del _d__adI45_0__W1_2, _d__adI45_1__W1_2, _d__adI45_2__W1_2
-    _d__Ib49_1__W1_0 = I_11*_d__br48_1__W1_0 + I_12*_d__br48_2__W1_0
-    _d__Ib49_1__W1_1 = I_12*_d__br48_2__W1_1
-    _d__Ib49_1__W1_2 = I_11*_d__br48_1__W1_2
-    _d__Ib49_2__W1_0 = I_12*_d__br48_1__W1_0 + I_22*_d__br48_2__W1_0
-    _d__Ib49_2__W1_1 = I_22*_d__br48_2__W1_1
-    _d__Ib49_2__W1_2 = I_12*_d__br48_1__W1_2
-    _d__adI49_0__W1_0 = -W0_1*_d__Ib49_2__W1_0 + W0_2*_d__Ib49_1__W1_0 + _Ib0_1*_d__br48_2__W1_0 - _Ib0_2*_d__br48_1__W1_0
-    _d__adI49_0__W1_1 = -W0_1*_d__Ib49_2__W1_1 + W0_2*_d__Ib49_1__W1_1 + _Ib0_1*_d__br48_2__W1_1
-    del _Ib0_1
-    _d__adI49_0__W1_2 = -W0_1*_d__Ib49_2__W1_2 + W0_2*_d__Ib49_1__W1_2 - _Ib0_2*_d__br48_1__W1_2
+    _d__adIs_2__W1_2 = -_d__adI20_2__W1_2 + _d__adI27_2__W1_2 + _d__adI31_2__W1_2 - _d__adI34_2__W1_2*x18 + _d__adI36_2__W1_2*x18 + _d__adI38_2__W1_2*x18
+    del _d__adI20_2__W1_2, _d__adI27_2__W1_2, _d__adI31_2__W1_2, _d__adI34_2__W1_2, _d__adI36_2__W1_2, _d__adI38_2__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2
+    x189 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__Ib20_1__W2_0 = I_01*x67 + I_11*x68 + I_12*x69
+    _d__Ib20_2__W2_0 = I_02*x67 + I_12*x68 + I_22*x69
+    _d__adI20_0__W2_0 = -W1_1*_d__Ib20_2__W2_0 + W1_2*_d__Ib20_1__W2_0 + (0.5)*_Ib21_1*_d__2nab19_2__W2_0 - _Ib21_2*x68
+    del _d__2nab19_2__W2_0
+    _d__adI27_0__W2_0 = (0.5)*_2nab26_2*_d__Ib16_1__W2_0 - _d__Ib16_2__W2_0*x16
+    _d__br30_1__W2_0 = W1_2
+    _d__br30_2__W2_0 = x77
+    del x77
+    _d__Ib31_1__W2_0 = I_11*_d__br30_1__W2_0 + I_12*_d__br30_2__W2_0
+    _d__Ib31_2__W2_0 = I_12*_d__br30_1__W2_0 + I_22*_d__br30_2__W2_0
+    _d__adI31_0__W2_0 = -W0_1*_d__Ib31_2__W2_0 + W0_2*_d__Ib31_1__W2_0 + _Ib0_1*_d__br30_2__W2_0 - _Ib0_2*_d__br30_1__W2_0
+    _d__adIs_0__W2_0 = -_d__adI20_0__W2_0 + _d__adI27_0__W2_0 + _d__adI31_0__W2_0
+    del _d__adI20_0__W2_0, _d__adI27_0__W2_0, _d__adI31_0__W2_0
+    _d__adI20_1__W2_0 = W1_0*_d__Ib20_2__W2_0 + _Ib21_2*x67
+    del _d__Ib20_2__W2_0
+    _d__adI27_1__W2_0 = _Ib27_2 + _d__Ib16_2__W2_0*x15
+    del _d__Ib16_2__W2_0
+    _d__adI31_1__W2_0 = W0_0*_d__Ib31_2__W2_0
+    del _d__Ib31_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI20_1__W2_0 + _d__adI27_1__W2_0 + _d__adI31_1__W2_0
+    del _d__adI20_1__W2_0, _d__adI27_1__W2_0, _d__adI31_1__W2_0
+    _d__adI20_2__W2_0 = -W1_0*_d__Ib20_1__W2_0 - _Ib21_1*x67
+    del _d__Ib20_1__W2_0
+    _d__adI27_2__W2_0 = -_Ib27_1 - _d__Ib16_1__W2_0*x15
+    del _d__Ib16_1__W2_0
+    _d__adI31_2__W2_0 = -W0_0*_d__Ib31_1__W2_0
+    del _d__Ib31_1__W2_0
+    _d__adIs_2__W2_0 = -_d__adI20_2__W2_0 + _d__adI27_2__W2_0 + _d__adI31_2__W2_0
+    del _d__adI20_2__W2_0, _d__adI27_2__W2_0, _d__adI31_2__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0
+    x190 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__Ib20_1__W2_1 = I_01*x70 + I_11*x71 + I_12*x72
+    _d__Ib20_2__W2_1 = I_02*x70 + I_12*x71 + I_22*x72
+    _d__adI20_0__W2_1 = -W1_1*_d__Ib20_2__W2_1 + W1_2*_d__Ib20_1__W2_1 + (0.5)*_Ib21_1*_d__2nab19_2__W2_1 - _Ib21_2*x71
+    del _d__2nab19_2__W2_1
+    _d__adI27_0__W2_1 = (0.5)*_2nab26_2*_d__Ib16_1__W2_1 - _Ib27_2 - _d__Ib16_2__W2_1*x16
+    del _2nab26_2, _Ib27_2
+    _d__br30_2__W2_1 = W1_0
+    _d__Ib31_1__W2_1 = I_12*_d__br30_2__W2_1
+    _d__Ib31_2__W2_1 = I_22*_d__br30_2__W2_1
+    _d__adI31_0__W2_1 = -W0_1*_d__Ib31_2__W2_1 + W0_2*_d__Ib31_1__W2_1 + _Ib0_1*_d__br30_2__W2_1
+    _d__adIs_0__W2_1 = -_d__adI20_0__W2_1 + _d__adI27_0__W2_1 + _d__adI31_0__W2_1
+    del _d__adI20_0__W2_1, _d__adI27_0__W2_1, _d__adI31_0__W2_1
+    _d__adI20_1__W2_1 = W1_0*_d__Ib20_2__W2_1 + _Ib21_2*x70
+    del _d__Ib20_2__W2_1
+    _d__adI27_1__W2_1 = _d__Ib16_2__W2_1*x15
+    del _d__Ib16_2__W2_1
+    _d__adI31_1__W2_1 = W0_0*_d__Ib31_2__W2_1
+    del _d__Ib31_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI20_1__W2_1 + _d__adI27_1__W2_1 + _d__adI31_1__W2_1
+    del _d__adI20_1__W2_1, _d__adI27_1__W2_1, _d__adI31_1__W2_1
+    _d__adI20_2__W2_1 = -W1_0*_d__Ib20_1__W2_1 - _Ib21_1*x70
+    del _d__Ib20_1__W2_1
+    _d__adI27_2__W2_1 = -_d__Ib16_1__W2_1*x15
+    del _d__Ib16_1__W2_1
+    _d__adI31_2__W2_1 = -W0_0*_d__Ib31_1__W2_1
+    del _d__Ib31_1__W2_1
+    _d__adIs_2__W2_1 = -_d__adI20_2__W2_1 + _d__adI27_2__W2_1 + _d__adI31_2__W2_1
+    del _d__adI20_2__W2_1, _d__adI27_2__W2_1, _d__adI31_2__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1
+    x191 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__Ib20_1__W2_2 = I_01*x73 + I_11*x74 + I_12*x75
+    _d__Ib20_2__W2_2 = I_02*x73 + I_12*x74 + I_22*x75
+    _d__adI20_0__W2_2 = -W1_1*_d__Ib20_2__W2_2 + W1_2*_d__Ib20_1__W2_2 + (0.5)*_Ib21_1*_d__2nab19_2__W2_2 - _Ib21_2*x74
+    del _d__2nab19_2__W2_2
+    _d__adI27_0__W2_2 = _Ib27_1 + _d__Ib16_1__W2_2*x17 - _d__Ib16_2__W2_2*x16
+    del _Ib27_1
+    _d__br30_1__W2_2 = x76
+    del x76
+    _d__Ib31_1__W2_2 = I_11*_d__br30_1__W2_2
+    _d__Ib31_2__W2_2 = I_12*_d__br30_1__W2_2
+    _d__adI31_0__W2_2 = -W0_1*_d__Ib31_2__W2_2 + W0_2*_d__Ib31_1__W2_2 - _Ib0_2*_d__br30_1__W2_2
+    _d__adIs_0__W2_2 = -_d__adI20_0__W2_2 + _d__adI27_0__W2_2 + _d__adI31_0__W2_2
+    del _d__adI20_0__W2_2, _d__adI27_0__W2_2, _d__adI31_0__W2_2
+    _d__adI20_1__W2_2 = W1_0*_d__Ib20_2__W2_2 + _Ib21_2*x73
+    del _Ib21_2, _d__Ib20_2__W2_2
+    _d__adI27_1__W2_2 = _d__Ib16_2__W2_2*x15
+    del _d__Ib16_2__W2_2
+    _d__adI31_1__W2_2 = W0_0*_d__Ib31_2__W2_2
+    del _d__Ib31_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI20_1__W2_2 + _d__adI27_1__W2_2 + _d__adI31_1__W2_2
+    del _d__adI20_1__W2_2, _d__adI27_1__W2_2, _d__adI31_1__W2_2
+    _d__adI20_2__W2_2 = -W1_0*_d__Ib20_1__W2_2 - _Ib21_1*x73
+    del _Ib21_1, _d__Ib20_1__W2_2
+    _d__adI27_2__W2_2 = -_d__Ib16_1__W2_2*x15
+    del _d__Ib16_1__W2_2
+    _d__adI31_2__W2_2 = -W0_0*_d__Ib31_1__W2_2
+    del _d__Ib31_1__W2_2
+    _d__adIs_2__W2_2 = -_d__adI20_2__W2_2 + _d__adI27_2__W2_2 + _d__adI31_2__W2_2
+    del _d__adI20_2__W2_2, _d__adI27_2__W2_2, _d__adI31_2__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2
+    x192 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib5_1__W3_0 = I_01*x38 + I_11*x39 + I_12*x40
+    _d__Ib5_2__W3_0 = I_02*x38 + I_12*x39 + I_22*x40
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x39
+    del _d__2nab4_2__W3_0
+    _d__adI10_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
+    _d__Ib13_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
+    _d__Ib13_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
+    _d__adI13_0__W3_0 = -W0_1*_d__Ib13_2__W3_0 + W0_2*_d__Ib13_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
+    _d__adIs_0__W3_0 = -_d__adI10_0__W3_0 - _d__adI13_0__W3_0 + _d__adI5_0__W3_0
+    del _d__adI5_0__W3_0, _d__adI10_0__W3_0, _d__adI13_0__W3_0
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x38
+    del _d__Ib5_2__W3_0
+    _d__adI10_1__W3_0 = _Ib10_2 + _d__Ib1_2__W3_0*_nab9_0
+    del _d__Ib1_2__W3_0
+    _d__adI13_1__W3_0 = W0_0*_d__Ib13_2__W3_0
+    del _d__Ib13_2__W3_0
+    _d__adIs_1__W3_0 = -_d__adI10_1__W3_0 - _d__adI13_1__W3_0 + _d__adI5_1__W3_0
+    del _d__adI5_1__W3_0, _d__adI10_1__W3_0, _d__adI13_1__W3_0
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x38
+    del _d__Ib5_1__W3_0
+    _d__adI10_2__W3_0 = -_Ib10_1 - _d__Ib1_1__W3_0*_nab9_0
+    del _d__Ib1_1__W3_0
+    _d__adI13_2__W3_0 = -W0_0*_d__Ib13_1__W3_0
+    del _d__Ib13_1__W3_0
+    _d__adIs_2__W3_0 = -_d__adI10_2__W3_0 - _d__adI13_2__W3_0 + _d__adI5_2__W3_0
+    del _d__adI5_2__W3_0, _d__adI10_2__W3_0, _d__adI13_2__W3_0
+    _d__2top_0__W3_0 = -Iinv_00*_d__adIs_0__W3_0 - Iinv_01*_d__adIs_1__W3_0 - Iinv_02*_d__adIs_2__W3_0
+    x193 = (0.5)*_d__2top_0__W3_0 + x18
+    del _d__2top_0__W3_0
+    _d__Ib5_1__W3_1 = I_01*x41 + I_11*x42 + I_12*x43
+    _d__Ib5_2__W3_1 = I_02*x41 + I_12*x42 + I_22*x43
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x42
+    del _d__2nab4_2__W3_1
+    _d__adI10_0__W3_1 = -_Ib10_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
+    del _Ib10_2
+    _d__Ib13_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib13_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__adI13_0__W3_1 = -W0_1*_d__Ib13_2__W3_1 + W0_2*_d__Ib13_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adIs_0__W3_1 = -_d__adI10_0__W3_1 - _d__adI13_0__W3_1 + _d__adI5_0__W3_1
+    del _d__adI5_0__W3_1, _d__adI10_0__W3_1, _d__adI13_0__W3_1
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x41
+    del _d__Ib5_2__W3_1
+    _d__adI10_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
+    del _d__Ib1_2__W3_1
+    _d__adI13_1__W3_1 = W0_0*_d__Ib13_2__W3_1
+    del _d__Ib13_2__W3_1
+    _d__adIs_1__W3_1 = -_d__adI10_1__W3_1 - _d__adI13_1__W3_1 + _d__adI5_1__W3_1
+    del _d__adI5_1__W3_1, _d__adI10_1__W3_1, _d__adI13_1__W3_1
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x41
+    del _d__Ib5_1__W3_1
+    _d__adI10_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
+    del _d__Ib1_1__W3_1
+    _d__adI13_2__W3_1 = -W0_0*_d__Ib13_1__W3_1
+    del _d__Ib13_1__W3_1
+    _d__adIs_2__W3_1 = -_d__adI10_2__W3_1 - _d__adI13_2__W3_1 + _d__adI5_2__W3_1
+    del _d__adI5_2__W3_1, _d__adI10_2__W3_1, _d__adI13_2__W3_1
+    _d__2top_0__W3_1 = -Iinv_00*_d__adIs_0__W3_1 - Iinv_01*_d__adIs_1__W3_1 - Iinv_02*_d__adIs_2__W3_1
+    x194 = (0.5)*_d__2top_0__W3_1
+    del _d__2top_0__W3_1
+    _d__Ib5_1__W3_2 = I_01*x44 + I_11*x45 + I_12*x46
+    _d__Ib5_2__W3_2 = I_02*x44 + I_12*x45 + I_22*x46
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x45
+    del _d__2nab4_2__W3_2
+    _d__adI10_0__W3_2 = _Ib10_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
+    del _nab9_2, _Ib10_1
+    _d__Ib13_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib13_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI13_0__W3_2 = -W0_1*_d__Ib13_2__W3_2 + W0_2*_d__Ib13_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
+    _d__adIs_0__W3_2 = -_d__adI10_0__W3_2 - _d__adI13_0__W3_2 + _d__adI5_0__W3_2
+    del _d__adI5_0__W3_2, _d__adI10_0__W3_2, _d__adI13_0__W3_2
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x44
+    del _d__Ib5_2__W3_2
+    _d__adI10_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
+    del _d__Ib1_2__W3_2
+    _d__adI13_1__W3_2 = W0_0*_d__Ib13_2__W3_2
+    del _d__Ib13_2__W3_2
+    _d__adIs_1__W3_2 = -_d__adI10_1__W3_2 - _d__adI13_1__W3_2 + _d__adI5_1__W3_2
+    del _d__adI5_1__W3_2, _d__adI10_1__W3_2, _d__adI13_1__W3_2
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x44
+    del _d__Ib5_1__W3_2
+    _d__adI10_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
+    del _d__Ib1_1__W3_2
+    _d__adI13_2__W3_2 = -W0_0*_d__Ib13_1__W3_2
+    del _d__Ib13_1__W3_2
+    _d__adIs_2__W3_2 = -_d__adI10_2__W3_2 - _d__adI13_2__W3_2 + _d__adI5_2__W3_2
+    del _d__adI5_2__W3_2, _d__adI10_2__W3_2, _d__adI13_2__W3_2
+    _d__2top_0__W3_2 = -Iinv_00*_d__adIs_0__W3_2 - Iinv_01*_d__adIs_1__W3_2 - Iinv_02*_d__adIs_2__W3_2
+    x195 = (0.5)*_d__2top_0__W3_2
+    del _d__2top_0__W3_2
+    _d__Ib44_1__W4_0 = I_01
+    _d__Ib44_2__W4_0 = I_02
+    _d__adI44_0__W4_0 = -W0_1*_d__Ib44_2__W4_0 + W0_2*_d__Ib44_1__W4_0
+    _d__adIs_0__W4_0 = -_d__adI44_0__W4_0
+    del _d__adI44_0__W4_0
+    _d__adI44_1__W4_0 = W0_0*_d__Ib44_2__W4_0 + _Ib0_2
+    del _d__Ib44_2__W4_0
+    _d__adIs_1__W4_0 = -_d__adI44_1__W4_0
+    del _d__adI44_1__W4_0
+    _d__adI44_2__W4_0 = -W0_0*_d__Ib44_1__W4_0 - _Ib0_1
+    del _d__Ib44_1__W4_0
+    _d__adIs_2__W4_0 = -_d__adI44_2__W4_0
+    del _d__adI44_2__W4_0
+    _d__2top_0__W4_0 = -Iinv_00*_d__adIs_0__W4_0 - Iinv_01*_d__adIs_1__W4_0 - Iinv_02*_d__adIs_2__W4_0
+    x196 = (0.5)*_d__2top_0__W4_0
+    del _d__2top_0__W4_0
+    _d__Ib44_1__W4_1 = I_11
+    _d__Ib44_2__W4_1 = I_12
+    _d__adI44_0__W4_1 = -W0_1*_d__Ib44_2__W4_1 + W0_2*_d__Ib44_1__W4_1 - _Ib0_2
     del _Ib0_2
-    _d__adI49_1__W1_0 = W0_0*_d__Ib49_2__W1_0
-    del _d__Ib49_2__W1_0
-    _d__adI49_1__W1_1 = W0_0*_d__Ib49_2__W1_1
-    del _d__Ib49_2__W1_1
-    _d__adI49_1__W1_2 = W0_0*_d__Ib49_2__W1_2
-    del _d__Ib49_2__W1_2
-    _d__adI49_2__W1_0 = -W0_0*_d__Ib49_1__W1_0
-    del _d__Ib49_1__W1_0
-    _d__adI49_2__W1_1 = -W0_0*_d__Ib49_1__W1_1
-    del _d__Ib49_1__W1_1
-    _d__adI49_2__W1_2 = -W0_0*_d__Ib49_1__W1_2
-    del _d__Ib49_1__W1_2
-    _d__br51_1__W1_0 = W0_0*_d__br48_2__W1_0
-    del _d__br48_2__W1_0
-    _d__br51_1__W1_1 = W0_0*_d__br48_2__W1_1
-    del _d__br48_2__W1_1
-    _d__br51_2__W1_0 = -W0_0*_d__br48_1__W1_0
-    del _d__br48_1__W1_0
-    _d__br51_2__W1_2 = -W0_0*_d__br48_1__W1_2
-    del _d__br48_1__W1_2
-    _d__nab49_0__W1_0 = -_d__adI49_0__W1_0*x91 - _d__adI49_1__W1_0*x92 - _d__adI49_2__W1_0*x93
-    _d__nab49_0__W1_1 = -_d__adI49_0__W1_1*x91 - _d__adI49_1__W1_1*x92 - _d__adI49_2__W1_1*x93
-    _d__nab49_0__W1_2 = -_d__adI49_0__W1_2*x91 - _d__adI49_1__W1_2*x92 - _d__adI49_2__W1_2*x93
-    del x91
-    _d__nab49_1__W1_0 = -_d__adI49_0__W1_0*x92 - _d__adI49_1__W1_0*x94 - _d__adI49_2__W1_0*x95 + (0.5)*_d__br51_1__W1_0
-    del _d__br51_1__W1_0
-    _d__nab49_1__W1_1 = -_d__adI49_0__W1_1*x92 - _d__adI49_1__W1_1*x94 - _d__adI49_2__W1_1*x95 + (0.5)*_d__br51_1__W1_1
-    del _d__br51_1__W1_1
-    _d__nab49_1__W1_2 = -_d__adI49_0__W1_2*x92 - _d__adI49_1__W1_2*x94 - _d__adI49_2__W1_2*x95
-    del x92, x94
-    _d__nab49_2__W1_0 = -_d__adI49_0__W1_0*x93 - _d__adI49_1__W1_0*x95 - _d__adI49_2__W1_0*x96 + (0.5)*_d__br51_2__W1_0
-    del _d__adI49_0__W1_0, _d__adI49_1__W1_0, _d__adI49_2__W1_0, _d__br51_2__W1_0
-    _d__nab49_2__W1_1 = -_d__adI49_0__W1_1*x93 - _d__adI49_1__W1_1*x95 - _d__adI49_2__W1_1*x96
-    del _d__adI49_0__W1_1, _d__adI49_1__W1_1, _d__adI49_2__W1_1
-    _d__nab49_2__W1_2 = -_d__adI49_0__W1_2*x93 - _d__adI49_1__W1_2*x95 - _d__adI49_2__W1_2*x96 + (0.5)*_d__br51_2__W1_2
-    del x93, x95, x96, _d__adI49_0__W1_2, _d__adI49_1__W1_2, _d__adI49_2__W1_2, _d__br51_2__W1_2
-    _d__top_0__W1_0 = -_d__nab25_0__W1_0 + _d__nab33_0__W1_0 + _d__nab38_0__W1_0 - _d__nab42_0__W1_0*x66 + _d__nab45_0__W1_0*x66 + _d__nab49_0__W1_0*x66 + x142
-    del _d__nab25_0__W1_0, _d__nab33_0__W1_0, _d__nab38_0__W1_0, _d__nab42_0__W1_0, _d__nab45_0__W1_0, _d__nab49_0__W1_0
-    _d__top_0__W1_1 = -_d__nab25_0__W1_1 + _d__nab33_0__W1_1 + _d__nab38_0__W1_1 - _d__nab42_0__W1_1*x66 + _d__nab45_0__W1_1*x66 + _d__nab49_0__W1_1*x66
-    del _d__nab25_0__W1_1, _d__nab33_0__W1_1, _d__nab38_0__W1_1, _d__nab42_0__W1_1, _d__nab45_0__W1_1, _d__nab49_0__W1_1
-    _d__top_0__W1_2 = -_d__nab25_0__W1_2 + _d__nab33_0__W1_2 + _d__nab38_0__W1_2 - _d__nab42_0__W1_2*x66 + _d__nab45_0__W1_2*x66 + _d__nab49_0__W1_2*x66
-    del _d__nab25_0__W1_2, _d__nab33_0__W1_2, _d__nab38_0__W1_2, _d__nab42_0__W1_2, _d__nab45_0__W1_2, _d__nab49_0__W1_2
-    _d__top_0__W2_0 = -_d__nab25_0__W2_0 + _d__nab33_0__W2_0 + _d__nab38_0__W2_0
-    del _d__nab25_0__W2_0, _d__nab33_0__W2_0, _d__nab38_0__W2_0
-    _d__top_0__W2_1 = -_d__nab25_0__W2_1 + _d__nab33_0__W2_1 + _d__nab38_0__W2_1
-    del _d__nab25_0__W2_1, _d__nab33_0__W2_1, _d__nab38_0__W2_1
-    _d__top_0__W2_2 = -_d__nab25_0__W2_2 + _d__nab33_0__W2_2 + _d__nab38_0__W2_2
-    del _d__nab25_0__W2_2, _d__nab33_0__W2_2, _d__nab38_0__W2_2
-    _d__top_0__W3_0 = -_d__nab12_0__W3_0 - _d__nab17_0__W3_0 + _d__nab5_0__W3_0 - x143
-    del _d__nab5_0__W3_0, _d__nab12_0__W3_0, _d__nab17_0__W3_0
-    _d__top_0__W3_1 = -_d__nab12_0__W3_1 - _d__nab17_0__W3_1 + _d__nab5_0__W3_1
-    del _d__nab5_0__W3_1, _d__nab12_0__W3_1, _d__nab17_0__W3_1
-    _d__top_0__W3_2 = -_d__nab12_0__W3_2 - _d__nab17_0__W3_2 + _d__nab5_0__W3_2
-    del _d__nab5_0__W3_2, _d__nab12_0__W3_2, _d__nab17_0__W3_2
-    _d__top_1__W1_0 = -_d__nab25_1__W1_0 + _d__nab33_1__W1_0 + _d__nab38_1__W1_0 - _d__nab42_1__W1_0*x66 + _d__nab45_1__W1_0*x66 + _d__nab49_1__W1_0*x66
-    del _d__nab25_1__W1_0, _d__nab33_1__W1_0, _d__nab38_1__W1_0, _d__nab42_1__W1_0, _d__nab45_1__W1_0, _d__nab49_1__W1_0
-    _d__top_1__W1_1 = -_d__nab25_1__W1_1 + _d__nab33_1__W1_1 + _d__nab38_1__W1_1 - _d__nab42_1__W1_1*x66 + _d__nab45_1__W1_1*x66 + _d__nab49_1__W1_1*x66 + x142
-    del _d__nab25_1__W1_1, _d__nab33_1__W1_1, _d__nab38_1__W1_1, _d__nab42_1__W1_1, _d__nab45_1__W1_1, _d__nab49_1__W1_1
-    _d__top_1__W1_2 = -_d__nab25_1__W1_2 + _d__nab33_1__W1_2 + _d__nab38_1__W1_2 - _d__nab42_1__W1_2*x66 + _d__nab45_1__W1_2*x66 + _d__nab49_1__W1_2*x66
-    del _d__nab25_1__W1_2, _d__nab33_1__W1_2, _d__nab38_1__W1_2, _d__nab42_1__W1_2, _d__nab45_1__W1_2, _d__nab49_1__W1_2
-    _d__top_1__W2_0 = -_d__nab25_1__W2_0 + _d__nab33_1__W2_0 + _d__nab38_1__W2_0
-    del _d__nab25_1__W2_0, _d__nab33_1__W2_0, _d__nab38_1__W2_0
-    _d__top_1__W2_1 = -_d__nab25_1__W2_1 + _d__nab33_1__W2_1 + _d__nab38_1__W2_1
-    del _d__nab25_1__W2_1, _d__nab33_1__W2_1, _d__nab38_1__W2_1
-    _d__top_1__W2_2 = -_d__nab25_1__W2_2 + _d__nab33_1__W2_2 + _d__nab38_1__W2_2
-    del _d__nab25_1__W2_2, _d__nab33_1__W2_2, _d__nab38_1__W2_2
-    _d__top_1__W3_0 = -_d__nab12_1__W3_0 - _d__nab17_1__W3_0 + _d__nab5_1__W3_0
-    del _d__nab5_1__W3_0, _d__nab12_1__W3_0, _d__nab17_1__W3_0
-    _d__top_1__W3_1 = -_d__nab12_1__W3_1 - _d__nab17_1__W3_1 + _d__nab5_1__W3_1 - x143
-    del _d__nab5_1__W3_1, _d__nab12_1__W3_1, _d__nab17_1__W3_1
-    _d__top_1__W3_2 = -_d__nab12_1__W3_2 - _d__nab17_1__W3_2 + _d__nab5_1__W3_2
-    del _d__nab5_1__W3_2, _d__nab12_1__W3_2, _d__nab17_1__W3_2
-    _d__top_2__W1_0 = -_d__nab25_2__W1_0 + _d__nab33_2__W1_0 + _d__nab38_2__W1_0 - _d__nab42_2__W1_0*x66 + _d__nab45_2__W1_0*x66 + _d__nab49_2__W1_0*x66
-    del _d__nab25_2__W1_0, _d__nab33_2__W1_0, _d__nab38_2__W1_0, _d__nab42_2__W1_0, _d__nab45_2__W1_0, _d__nab49_2__W1_0
-    _d__top_2__W1_1 = -_d__nab25_2__W1_1 + _d__nab33_2__W1_1 + _d__nab38_2__W1_1 - _d__nab42_2__W1_1*x66 + _d__nab45_2__W1_1*x66 + _d__nab49_2__W1_1*x66
-    del _d__nab25_2__W1_1, _d__nab33_2__W1_1, _d__nab38_2__W1_1, _d__nab42_2__W1_1, _d__nab45_2__W1_1, _d__nab49_2__W1_1
-    _d__top_2__W1_2 = -_d__nab25_2__W1_2 + _d__nab33_2__W1_2 + _d__nab38_2__W1_2 - _d__nab42_2__W1_2*x66 + _d__nab45_2__W1_2*x66 + _d__nab49_2__W1_2*x66 + x142
-    del x66, x142, _d__nab25_2__W1_2, _d__nab33_2__W1_2, _d__nab38_2__W1_2, _d__nab42_2__W1_2, _d__nab45_2__W1_2, _d__nab49_2__W1_2
-    _d__top_2__W2_0 = -_d__nab25_2__W2_0 + _d__nab33_2__W2_0 + _d__nab38_2__W2_0
-    del _d__nab25_2__W2_0, _d__nab33_2__W2_0, _d__nab38_2__W2_0
-    _d__top_2__W2_1 = -_d__nab25_2__W2_1 + _d__nab33_2__W2_1 + _d__nab38_2__W2_1
-    del _d__nab25_2__W2_1, _d__nab33_2__W2_1, _d__nab38_2__W2_1
-    _d__top_2__W2_2 = -_d__nab25_2__W2_2 + _d__nab33_2__W2_2 + _d__nab38_2__W2_2
-    del _d__nab25_2__W2_2, _d__nab33_2__W2_2, _d__nab38_2__W2_2
-    _d__top_2__W3_0 = -_d__nab12_2__W3_0 - _d__nab17_2__W3_0 + _d__nab5_2__W3_0
-    del _d__nab5_2__W3_0, _d__nab12_2__W3_0, _d__nab17_2__W3_0
-    _d__top_2__W3_1 = -_d__nab12_2__W3_1 - _d__nab17_2__W3_1 + _d__nab5_2__W3_1
-    del _d__nab5_2__W3_1, _d__nab12_2__W3_1, _d__nab17_2__W3_1
-    _d__top_2__W3_2 = -_d__nab12_2__W3_2 - _d__nab17_2__W3_2 + _d__nab5_2__W3_2 - x143
-    del x143, _d__nab5_2__W3_2, _d__nab12_2__W3_2, _d__nab17_2__W3_2
+    _d__adIs_0__W4_1 = -_d__adI44_0__W4_1
+    del _d__adI44_0__W4_1
+    _d__adI44_1__W4_1 = W0_0*_d__Ib44_2__W4_1
+    del _d__Ib44_2__W4_1
+    _d__adIs_1__W4_1 = -_d__adI44_1__W4_1
+    del _d__adI44_1__W4_1
+    _d__adI44_2__W4_1 = -W0_0*_d__Ib44_1__W4_1
+    del _d__Ib44_1__W4_1
+    _d__adIs_2__W4_1 = -_d__adI44_2__W4_1
+    del _d__adI44_2__W4_1
+    _d__2top_0__W4_1 = -Iinv_00*_d__adIs_0__W4_1 - Iinv_01*_d__adIs_1__W4_1 - Iinv_02*_d__adIs_2__W4_1
+    x197 = (0.5)*_d__2top_0__W4_1
+    del _d__2top_0__W4_1
+    _d__Ib44_1__W4_2 = I_12
+    _d__Ib44_2__W4_2 = I_22
+    _d__adI44_0__W4_2 = -W0_1*_d__Ib44_2__W4_2 + W0_2*_d__Ib44_1__W4_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W4_2 = -_d__adI44_0__W4_2
+    del _d__adI44_0__W4_2
+    _d__adI44_1__W4_2 = W0_0*_d__Ib44_2__W4_2
+    del _d__Ib44_2__W4_2
+    _d__adIs_1__W4_2 = -_d__adI44_1__W4_2
+    del _d__adI44_1__W4_2
+    _d__adI44_2__W4_2 = -W0_0*_d__Ib44_1__W4_2
+    del _d__Ib44_1__W4_2
+    _d__adIs_2__W4_2 = -_d__adI44_2__W4_2
+    del _d__adI44_2__W4_2
+    _d__2top_0__W4_2 = -Iinv_00*_d__adIs_0__W4_2 - Iinv_01*_d__adIs_1__W4_2 - Iinv_02*_d__adIs_2__W4_2
+    x198 = (0.5)*_d__2top_0__W4_2
+    del _d__2top_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x31 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x31
+    _d__br12_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__br23_1__W0_0 = -W1_0*x60 + (0.5)*W1_2*_d__2nab19_0__W0_0
+    del _d__2nab19_0__W0_0, x60
+    _d__br29_1__W0_0 = -W2_0*x88 + (0.5)*W2_2*_d__2nab26_0__W0_0
+    _d__br33_1__W0_0 = _br30_2
+    del _br30_2
+    _d__br35_1__W0_0 = -W0_0*x88 + (0.5)*W0_2*_d__2nab26_0__W0_0 - x17
+    del _d__2nab26_0__W0_0, x88
+    _d__br37_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0
+    _d__br40_1__W0_0 = -W0_0*_d__br25_2__W0_0 - _br25_2
+    del _br25_2, _d__br25_2__W0_0
+    _d__br46_1__W0_0 = -W4_2
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br23_1__W0_0 + _d__br29_1__W0_0 + _d__br33_1__W0_0 - _d__br35_1__W0_0*x18 + _d__br37_1__W0_0*x18 + _d__br40_1__W0_0*x18 - _d__br46_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br23_1__W0_0, _d__br29_1__W0_0, _d__br33_1__W0_0, _d__br35_1__W0_0, _d__br37_1__W0_0, _d__br40_1__W0_0, _d__br46_1__W0_0
+    x199 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x34 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x34
+    _d__br12_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
+    _d__br23_1__W0_1 = -W1_0*x63 + (0.5)*W1_2*_d__2nab19_0__W0_1
+    del _d__2nab19_0__W0_1, x63
+    _d__br29_1__W0_1 = -W2_0*x91 + (0.5)*W2_2*_d__2nab26_0__W0_1
+    _d__br35_1__W0_1 = -W0_0*x91 + (0.5)*W0_2*_d__2nab26_0__W0_1
+    del _d__2nab26_0__W0_1, x91
+    _d__br37_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1
+    _d__br40_1__W0_1 = -W0_0*_d__br25_2__W0_1
+    del _d__br25_2__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 - _d__br23_1__W0_1 + _d__br29_1__W0_1 - _d__br35_1__W0_1*x18 + _d__br37_1__W0_1*x18 + _d__br40_1__W0_1*x18 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1, _d__br23_1__W0_1, _d__br29_1__W0_1, _d__br35_1__W0_1, _d__br37_1__W0_1, _d__br40_1__W0_1
+    x200 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x37 + W0_2*x35 + x3
+    del x37
+    _d__br12_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = _br3_0
+    del _br3_0
+    _d__br23_1__W0_2 = -W1_0*x66 + (0.5)*W1_2*_d__2nab19_0__W0_2
+    del _d__2nab19_0__W0_2, x66
+    _d__br29_1__W0_2 = -W2_0*x94 + (0.5)*W2_2*_d__2nab26_0__W0_2
+    del _d__2nab26_0__W0_2
+    _d__br33_1__W0_2 = -_br30_0
+    _d__br35_1__W0_2 = -W0_0*x94 + W0_2*x92 + x15
+    del x94
+    _d__br37_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2
+    _d__br40_1__W0_2 = _br25_0
+    del _br25_0
+    _d__br46_1__W0_2 = W4_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br23_1__W0_2 + _d__br29_1__W0_2 + _d__br33_1__W0_2 - _d__br35_1__W0_2*x18 + _d__br37_1__W0_2*x18 + _d__br40_1__W0_2*x18 - _d__br46_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br23_1__W0_2, _d__br29_1__W0_2, _d__br33_1__W0_2, _d__br35_1__W0_2, _d__br37_1__W0_2, _d__br40_1__W0_2, _d__br46_1__W0_2
+    x201 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br23_1__W1_0 = -x11
+    del x11
+    _d__br29_1__W1_0 = -W2_0*x97 + (0.5)*W2_2*_d__2nab26_0__W1_0
+    _d__br33_1__W1_0 = W0_0*_d__br30_2__W1_0
+    del _d__br30_2__W1_0
+    _d__br35_1__W1_0 = -W0_0*x97 + (0.5)*W0_2*_d__2nab26_0__W1_0
+    del _d__2nab26_0__W1_0, x97
+    _d__br37_1__W1_0 = x47
+    _d__br40_1__W1_0 = -W0_0*_d__br25_2__W1_0
+    del _d__br25_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - _d__br23_1__W1_0 + _d__br29_1__W1_0 + _d__br33_1__W1_0 - _d__br35_1__W1_0*x18 + _d__br37_1__W1_0*x18 + _d__br40_1__W1_0*x18
+    del _d__br23_1__W1_0, _d__br29_1__W1_0, _d__br33_1__W1_0, _d__br35_1__W1_0, _d__br37_1__W1_0, _d__br40_1__W1_0
+    x202 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br29_1__W1_1 = -W2_0*x100 + (0.5)*W2_2*_d__2nab26_0__W1_1
+    _d__br33_1__W1_1 = W0_0*_d__br30_2__W1_1
+    del _d__br30_2__W1_1
+    _d__br35_1__W1_1 = -W0_0*x100 + (0.5)*W0_2*_d__2nab26_0__W1_1
+    del _d__2nab26_0__W1_1, x100
+    _d__br40_1__W1_1 = -W0_0*_d__br25_2__W1_1
+    del _d__br25_2__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 + _d__br29_1__W1_1 + _d__br33_1__W1_1 - _d__br35_1__W1_1*x18 + _d__br40_1__W1_1*x18
+    del _d__br29_1__W1_1, _d__br33_1__W1_1, _d__br35_1__W1_1, _d__br40_1__W1_1
+    x203 = (0.5)*_d__2top_1__W1_1 + x186
+    del _d__2top_1__W1_1
+    _d__br23_1__W1_2 = x9
+    _d__br29_1__W1_2 = -W2_0*x103 + (0.5)*W2_2*_d__2nab26_0__W1_2
+    _d__br35_1__W1_2 = -W0_0*x103 + (0.5)*W0_2*_d__2nab26_0__W1_2
+    del _d__2nab26_0__W1_2, x103
+    _d__br37_1__W1_2 = _nab9_0
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - _d__br23_1__W1_2 + _d__br29_1__W1_2 - _d__br35_1__W1_2*x18 + _d__br37_1__W1_2*x18
+    del _d__br23_1__W1_2, _d__br29_1__W1_2, _d__br35_1__W1_2, _d__br37_1__W1_2
+    x204 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br23_1__W2_0 = -W1_0*x69 + (0.5)*W1_2*_d__2nab19_0__W2_0
+    del _d__2nab19_0__W2_0, x69
+    _d__br29_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_0 = W0_0*_d__br30_2__W2_0
+    del _d__br30_2__W2_0
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - _d__br23_1__W2_0 + _d__br29_1__W2_0 + _d__br33_1__W2_0
+    del _d__br23_1__W2_0, _d__br29_1__W2_0, _d__br33_1__W2_0
+    x205 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__br23_1__W2_1 = -W1_0*x72 + (0.5)*W1_2*_d__2nab19_0__W2_1
+    del _d__2nab19_0__W2_1, x72
+    _d__br33_1__W2_1 = W0_0*_d__br30_2__W2_1
+    del _d__br30_2__W2_1
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - _d__br23_1__W2_1 + _d__br33_1__W2_1
+    del _d__br23_1__W2_1, _d__br33_1__W2_1
+    x206 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br23_1__W2_2 = -W1_0*x75 + (0.5)*W1_2*_d__2nab19_0__W2_2
+    del _d__2nab19_0__W2_2, x75
+    _d__br29_1__W2_2 = x15
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - _d__br23_1__W2_2 + _d__br29_1__W2_2
+    del _d__br23_1__W2_2, _d__br29_1__W2_2
+    x207 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__br7_1__W3_0 = -W0_0*x40 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x40
+    _d__br12_1__W3_0 = x47
+    del x47
+    _d__br15_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
+    _d__2top_1__W3_0 = -Iinv_01*_d__adIs_0__W3_0 - Iinv_11*_d__adIs_1__W3_0 - Iinv_12*_d__adIs_2__W3_0 - _d__br12_1__W3_0 - _d__br15_1__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0, _d__br12_1__W3_0, _d__br15_1__W3_0
+    x208 = (0.5)*_d__2top_1__W3_0
+    del _d__2top_1__W3_0
+    _d__br7_1__W3_1 = -W0_0*x43 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x43
+    _d__br15_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__2top_1__W3_1 = -Iinv_01*_d__adIs_0__W3_1 - Iinv_11*_d__adIs_1__W3_1 - Iinv_12*_d__adIs_2__W3_1 - _d__br15_1__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1, _d__br15_1__W3_1
+    x209 = (0.5)*_d__2top_1__W3_1 + x18
+    del _d__2top_1__W3_1
+    _d__br7_1__W3_2 = -W0_0*x46 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x46
+    _d__br12_1__W3_2 = _nab9_0
+    del _nab9_0
+    _d__2top_1__W3_2 = -Iinv_01*_d__adIs_0__W3_2 - Iinv_11*_d__adIs_1__W3_2 - Iinv_12*_d__adIs_2__W3_2 - _d__br12_1__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2, _d__br12_1__W3_2
+    x210 = (0.5)*_d__2top_1__W3_2
+    del _d__2top_1__W3_2
+    _d__br46_1__W4_0 = W0_2
+    _d__2top_1__W4_0 = -Iinv_01*_d__adIs_0__W4_0 - Iinv_11*_d__adIs_1__W4_0 - Iinv_12*_d__adIs_2__W4_0 - _d__br46_1__W4_0
+    del _d__br46_1__W4_0
+    x211 = (0.5)*_d__2top_1__W4_0
+    del _d__2top_1__W4_0
+    _d__2top_1__W4_1 = -Iinv_01*_d__adIs_0__W4_1 - Iinv_11*_d__adIs_1__W4_1 - Iinv_12*_d__adIs_2__W4_1
+    x212 = (0.5)*_d__2top_1__W4_1
+    del _d__2top_1__W4_1
+    _d__br46_1__W4_2 = x20
+    del x20
+    _d__2top_1__W4_2 = -Iinv_01*_d__adIs_0__W4_2 - Iinv_11*_d__adIs_1__W4_2 - Iinv_12*_d__adIs_2__W4_2 - _d__br46_1__W4_2
+    del _d__br46_1__W4_2
+    x213 = (0.5)*_d__2top_1__W4_2
+    del _d__2top_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x30 - W0_1*x29 + x4
+    del x4, x29, x30
+    _d__br12_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
+    _d__br23_2__W0_0 = W1_0*x59 - W1_1*x58
+    del x58, x59
+    _d__br29_2__W0_0 = W2_0*x87 - W2_1*x86
+    _d__br33_2__W0_0 = -_br30_1
+    del _br30_1
+    _d__br35_2__W0_0 = W0_0*x87 - W0_1*x86 + x16
+    del x86, x87
+    _d__br37_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
+    _d__br40_2__W0_0 = W0_0*_d__br25_1__W0_0 + _br25_1
+    del _br25_1, _d__br25_1__W0_0
+    _d__br46_2__W0_0 = W4_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br23_2__W0_0 + _d__br29_2__W0_0 + _d__br33_2__W0_0 - _d__br35_2__W0_0*x18 + _d__br37_2__W0_0*x18 + _d__br40_2__W0_0*x18 - _d__br46_2__W0_0 + _d__br7_2__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br23_2__W0_0, _d__br29_2__W0_0, _d__br33_2__W0_0, _d__br35_2__W0_0, _d__br37_2__W0_0, _d__br40_2__W0_0, _d__br46_2__W0_0
+    x214 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x32 - x3
+    del x3, x32, _d__2nab4_1__W0_1
+    _d__br12_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = x0
+    del x0
+    _d__br23_2__W0_1 = W1_0*x62 - W1_1*x61
+    del x61, x62
+    _d__br29_2__W0_1 = W2_0*x90 - W2_1*x89
+    del x90
+    _d__br33_2__W0_1 = _br30_0
+    del _br30_0
+    _d__br35_2__W0_1 = (0.5)*W0_0*_d__2nab26_1__W0_1 - W0_1*x89 - x15
+    del x89, _d__2nab26_1__W0_1
+    _d__br37_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
+    _d__br40_2__W0_1 = x12
+    del x12
+    _d__br46_2__W0_1 = -W4_0
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br23_2__W0_1 + _d__br29_2__W0_1 + _d__br33_2__W0_1 - _d__br35_2__W0_1*x18 + _d__br37_2__W0_1*x18 + _d__br40_2__W0_1*x18 - _d__br46_2__W0_1 + _d__br7_2__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br23_2__W0_1, _d__br29_2__W0_1, _d__br33_2__W0_1, _d__br35_2__W0_1, _d__br37_2__W0_1, _d__br40_2__W0_1, _d__br46_2__W0_1
+    x215 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x36 - W0_1*x35
+    del x35, x36
+    _d__br12_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__br23_2__W0_2 = W1_0*x65 - W1_1*x64
+    del x64, x65
+    _d__br29_2__W0_2 = W2_0*x93 - W2_1*x92
+    _d__br35_2__W0_2 = W0_0*x93 - W0_1*x92
+    del x92, x93
+    _d__br37_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
+    _d__br40_2__W0_2 = W0_0*_d__br25_1__W0_2
+    del _d__br25_1__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 - _d__br23_2__W0_2 + _d__br29_2__W0_2 - _d__br35_2__W0_2*x18 + _d__br37_2__W0_2*x18 + _d__br40_2__W0_2*x18 + _d__br7_2__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2, _d__br23_2__W0_2, _d__br29_2__W0_2, _d__br35_2__W0_2, _d__br37_2__W0_2, _d__br40_2__W0_2
+    x216 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br23_2__W1_0 = x10
+    del x10
+    _d__br29_2__W1_0 = W2_0*x96 - W2_1*x95
+    _d__br33_2__W1_0 = -W0_0*_d__br30_1__W1_0
+    del _d__br30_1__W1_0
+    _d__br35_2__W1_0 = W0_0*x96 - W0_1*x95
+    del x95, x96
+    _d__br37_2__W1_0 = _nab9_1
+    _d__br40_2__W1_0 = W0_0*_d__br25_1__W1_0
+    del _d__br25_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - _d__br23_2__W1_0 + _d__br29_2__W1_0 + _d__br33_2__W1_0 - _d__br35_2__W1_0*x18 + _d__br37_2__W1_0*x18 + _d__br40_2__W1_0*x18
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__br23_2__W1_0, _d__br29_2__W1_0, _d__br33_2__W1_0, _d__br35_2__W1_0, _d__br37_2__W1_0, _d__br40_2__W1_0
+    x217 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br23_2__W1_1 = -x9
+    del x9
+    _d__br29_2__W1_1 = W2_0*x99 - W2_1*x98
+    _d__br35_2__W1_1 = W0_0*x99 - W0_1*x98
+    del x98, x99
+    _d__br37_2__W1_1 = x48
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - _d__br23_2__W1_1 + _d__br29_2__W1_1 - _d__br35_2__W1_1*x18 + _d__br37_2__W1_1*x18
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__br23_2__W1_1, _d__br29_2__W1_1, _d__br35_2__W1_1, _d__br37_2__W1_1
+    x218 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br29_2__W1_2 = W2_0*x102 - W2_1*x101
+    _d__br33_2__W1_2 = -W0_0*_d__br30_1__W1_2
+    del _d__br30_1__W1_2
+    _d__br35_2__W1_2 = W0_0*x102 - W0_1*x101
+    del x101, x102
+    _d__br40_2__W1_2 = W0_0*_d__br25_1__W1_2
+    del _d__br25_1__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 + _d__br29_2__W1_2 + _d__br33_2__W1_2 - _d__br35_2__W1_2*x18 + _d__br40_2__W1_2*x18
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__br29_2__W1_2, _d__br33_2__W1_2, _d__br35_2__W1_2, _d__br40_2__W1_2
+    x219 = (0.5)*_d__2top_2__W1_2 + x186
+    del x186, _d__2top_2__W1_2
+    _d__br23_2__W2_0 = W1_0*x68 - W1_1*x67
+    del x67, x68
+    _d__br29_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_0 = -W0_0*_d__br30_1__W2_0
+    del _d__br30_1__W2_0
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - _d__br23_2__W2_0 + _d__br29_2__W2_0 + _d__br33_2__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__br23_2__W2_0, _d__br29_2__W2_0, _d__br33_2__W2_0
+    x220 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br23_2__W2_1 = W1_0*x71 - W1_1*x70
+    del x70, x71
+    _d__br29_2__W2_1 = -x15
+    del x15
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - _d__br23_2__W2_1 + _d__br29_2__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__br23_2__W2_1, _d__br29_2__W2_1
+    x221 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__br23_2__W2_2 = W1_0*x74 - W1_1*x73
+    del x73, x74
+    _d__br33_2__W2_2 = -W0_0*_d__br30_1__W2_2
+    del _d__br30_1__W2_2
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - _d__br23_2__W2_2 + _d__br33_2__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__br23_2__W2_2, _d__br33_2__W2_2
+    x222 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__br7_2__W3_0 = W0_0*x39 - W0_1*x38
+    del x38, x39
+    _d__br12_2__W3_0 = _nab9_1
+    del _nab9_1
+    _d__br15_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__2top_2__W3_0 = -Iinv_02*_d__adIs_0__W3_0 - Iinv_12*_d__adIs_1__W3_0 - Iinv_22*_d__adIs_2__W3_0 - _d__br12_2__W3_0 - _d__br15_2__W3_0 + _d__br7_2__W3_0
+    del _d__adIs_0__W3_0, _d__adIs_1__W3_0, _d__adIs_2__W3_0, _d__br7_2__W3_0, _d__br12_2__W3_0, _d__br15_2__W3_0
+    x223 = (0.5)*_d__2top_2__W3_0
+    del _d__2top_2__W3_0
+    _d__br7_2__W3_1 = W0_0*x42 - W0_1*x41
+    del x41, x42
+    _d__br12_2__W3_1 = x48
+    del x48
+    _d__2top_2__W3_1 = -Iinv_02*_d__adIs_0__W3_1 - Iinv_12*_d__adIs_1__W3_1 - Iinv_22*_d__adIs_2__W3_1 - _d__br12_2__W3_1 + _d__br7_2__W3_1
+    del _d__adIs_0__W3_1, _d__adIs_1__W3_1, _d__adIs_2__W3_1, _d__br7_2__W3_1, _d__br12_2__W3_1
+    x224 = (0.5)*_d__2top_2__W3_1
+    del _d__2top_2__W3_1
+    _d__br7_2__W3_2 = W0_0*x45 - W0_1*x44
+    del x44, x45
+    _d__br15_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
+    _d__2top_2__W3_2 = -Iinv_02*_d__adIs_0__W3_2 - Iinv_12*_d__adIs_1__W3_2 - Iinv_22*_d__adIs_2__W3_2 - _d__br15_2__W3_2 + _d__br7_2__W3_2
+    del _d__adIs_0__W3_2, _d__adIs_1__W3_2, _d__adIs_2__W3_2, _d__br7_2__W3_2, _d__br15_2__W3_2
+    x225 = (0.5)*_d__2top_2__W3_2 + x18
+    del x18, _d__2top_2__W3_2
+    _d__br46_2__W4_0 = -W0_1
+    _d__2top_2__W4_0 = -Iinv_02*_d__adIs_0__W4_0 - Iinv_12*_d__adIs_1__W4_0 - Iinv_22*_d__adIs_2__W4_0 - _d__br46_2__W4_0
+    del _d__adIs_0__W4_0, _d__adIs_1__W4_0, _d__adIs_2__W4_0, _d__br46_2__W4_0
+    x226 = (0.5)*_d__2top_2__W4_0
+    del _d__2top_2__W4_0
+    _d__br46_2__W4_1 = W0_0
+    _d__2top_2__W4_1 = -Iinv_02*_d__adIs_0__W4_1 - Iinv_12*_d__adIs_1__W4_1 - Iinv_22*_d__adIs_2__W4_1 - _d__br46_2__W4_1
+    del _d__adIs_0__W4_1, _d__adIs_1__W4_1, _d__adIs_2__W4_1, _d__br46_2__W4_1
+    x227 = (0.5)*_d__2top_2__W4_1
+    del _d__2top_2__W4_1
+    _d__2top_2__W4_2 = -Iinv_02*_d__adIs_0__W4_2 - Iinv_12*_d__adIs_1__W4_2 - Iinv_22*_d__adIs_2__W4_2
+    del _d__adIs_0__W4_2, _d__adIs_1__W4_2, _d__adIs_2__W4_2
+    x228 = (0.5)*_d__2top_2__W4_2
+    del _d__2top_2__W4_2
     return (
         1.0,
         1.0,
         1.0,
+        x120,
+        x121,
+        x122,
+        1.0,
+        x123,
+        x124,
+        x125,
+        1.0,
+        x126,
+        x127,
+        x128,
+        1.0,
+        x129,
+        x130,
+        x131,
+        x132,
+        x133,
+        x134,
+        1.0,
+        x135,
+        x136,
+        x137,
+        x138,
+        x139,
+        x140,
+        1.0,
+        x141,
+        x142,
+        x143,
+        x144,
+        x145,
+        x146,
+        1.0,
+        x147,
+        x148,
+        x149,
+        x150,
+        x151,
+        x152,
+        1.0,
+        x153,
+        x154,
+        x155,
+        x156,
+        x157,
+        x158,
+        1.0,
         x159,
         x160,
         x161,
-        1.0,
         x162,
         x163,
         x164,
@@ -4973,115 +3993,69 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         x165,
         x166,
         x167,
-        1.0,
         x168,
         x169,
         x170,
+        1.0,
         x171,
         x172,
         x173,
-        1.0,
         x174,
         x175,
         x176,
+        1.0,
         x177,
         x178,
         x179,
-        1.0,
         x180,
         x181,
         x182,
+        1.0,
         x183,
         x184,
         x185,
-        1.0,
-        x186,
         x187,
         x188,
         x189,
         x190,
         x191,
-        1.0,
         x192,
         x193,
         x194,
         x195,
         x196,
         x197,
-        1.0,
         x198,
         x199,
         x200,
         x201,
         x202,
         x203,
-        1.0,
         x204,
         x205,
         x206,
         x207,
         x208,
         x209,
-        1.0,
         x210,
         x211,
         x212,
         x213,
         x214,
         x215,
-        1.0,
         x216,
         x217,
         x218,
         x219,
         x220,
         x221,
-        1.0,
         x222,
         x223,
         x224,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W2_0,
-        _d__top_0__W2_1,
-        _d__top_0__W2_2,
-        _d__top_0__W3_0,
-        _d__top_0__W3_1,
-        _d__top_0__W3_2,
         x225,
         x226,
         x227,
         x228,
-        x229,
-        x230,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W2_0,
-        _d__top_1__W2_1,
-        _d__top_1__W2_2,
-        _d__top_1__W3_0,
-        _d__top_1__W3_1,
-        _d__top_1__W3_2,
-        x231,
-        x232,
-        x233,
-        x234,
-        x235,
-        x236,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W2_0,
-        _d__top_2__W2_1,
-        _d__top_2__W2_2,
-        _d__top_2__W3_0,
-        _d__top_2__W3_1,
-        _d__top_2__W3_2,
-        x237,
-        x238,
-        x239,
     )
 
 

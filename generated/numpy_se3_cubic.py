@@ -148,6 +148,18 @@ def _rhs_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
+    _br3_0 = -W0_1*W1_2 + W0_2*W1_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W1_2 - W0_2*W1_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W1_1 + W0_1*W1_0
+    x2 = -_br3_2
+    _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1
+    x3 = -_br3_3
+    _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
+    x4 = -_br3_4
+    _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0
+    x5 = -_br3_5
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
@@ -156,391 +168,216 @@ def _rhs_core(y, I, Iinv):
     _Ib1_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5
     _Ib1_4 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5
     _Ib1_5 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _Ib1_0 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5
     _Ib1_3 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5
-    x1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
-    x2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
-    x3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
-    x4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
-    x5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
-    x6 = W0_1*W1_2 - W0_2*W1_1
-    x7 = W0_0*W1_2 - W0_2*W1_0
-    x8 = W0_0*W1_1 - W0_1*W1_0
-    x9 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1
-    x10 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
-    x11 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0
-    _adI0_0 = x0
-    x12 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x13 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x14 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = x3
-    x15 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = x4
-    x16 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = x5
-    x17 = (0.5)*_adI0_5
-    del _adI0_5
-    _br3_1 = x7
-    _nab0_1 = -Iinv_01*x12 - Iinv_11*x13 - Iinv_12*x14 - Iinv_13*x15 - Iinv_14*x16 - Iinv_15*x17 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x8
-    _nab0_2 = -Iinv_02*x12 - Iinv_12*x13 - Iinv_22*x14 - Iinv_23*x15 - Iinv_24*x16 - Iinv_25*x17 + (0.5)*_br3_2
-    del _br3_2
-    _br3_4 = x10
-    _nab0_4 = -Iinv_04*x12 - Iinv_14*x13 - Iinv_24*x14 - Iinv_34*x15 - Iinv_44*x16 - Iinv_45*x17 + (0.5)*_br3_4
-    del _br3_4
-    _br3_5 = -x11
-    _nab0_5 = -Iinv_05*x12 - Iinv_15*x13 - Iinv_25*x14 - Iinv_35*x15 - Iinv_45*x16 - Iinv_55*x17 + (0.5)*_br3_5
-    del _br3_5
-    _br3_0 = -x6
-    _nab0_0 = -Iinv_00*x12 - Iinv_01*x13 - Iinv_02*x14 - Iinv_03*x15 - Iinv_04*x16 - Iinv_05*x17 + (0.5)*_br3_0
-    del _br3_0
-    _br3_3 = -x9
-    _nab0_3 = -Iinv_03*x12 - Iinv_13*x13 - Iinv_23*x14 - Iinv_33*x15 - Iinv_34*x16 - Iinv_35*x17 + (0.5)*_br3_3
-    del x12, x13, x14, x15, x16, x17, _br3_3
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2 + I_13*_nab0_3 + I_14*_nab0_4 + I_15*_nab0_5
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2 + I_23*_nab0_3 + I_24*_nab0_4 + I_25*_nab0_5
-    _Ib5_4 = I_04*_nab0_0 + I_14*_nab0_1 + I_24*_nab0_2 + I_34*_nab0_3 + I_44*_nab0_4 + I_45*_nab0_5
-    _Ib5_5 = I_05*_nab0_0 + I_15*_nab0_1 + I_25*_nab0_2 + I_35*_nab0_3 + I_45*_nab0_4 + I_55*_nab0_5
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1 + _Ib0_4*_nab0_5 - _Ib0_5*_nab0_4
-    x18 = (0.5)*_adI5_0
-    del _adI5_0
-    _Ib5_0 = I_00*_nab0_0 + I_01*_nab0_1 + I_02*_nab0_2 + I_03*_nab0_3 + I_04*_nab0_4 + I_05*_nab0_5
-    _Ib5_3 = I_03*_nab0_0 + I_13*_nab0_1 + I_23*_nab0_2 + I_33*_nab0_3 + I_34*_nab0_4 + I_35*_nab0_5
-    _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*_nab0_2 + _Ib0_2*_nab0_0 - _Ib0_3*_nab0_5 + _Ib0_5*_nab0_3
-    del _Ib5_2
-    x19 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + _Ib0_0*_nab0_1 - _Ib0_1*_nab0_0 + _Ib0_3*_nab0_4 - _Ib0_4*_nab0_3
-    del _Ib5_1, _Ib5_0
-    x20 = (0.5)*_adI5_2
-    del _adI5_2
-    _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + _Ib0_4*_nab0_2 - _Ib0_5*_nab0_1
-    x21 = (0.5)*_adI5_3
-    del _adI5_3
-    _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*_nab0_2 + _Ib0_5*_nab0_0
-    del _Ib5_5
-    x22 = (0.5)*_adI5_4
-    del _adI5_4
-    _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + _Ib0_3*_nab0_1 - _Ib0_4*_nab0_0
-    del _Ib5_4, _Ib5_3
-    x23 = (0.5)*_adI5_5
-    del _adI5_5
-    x24 = 2.0*_Ib0_2
-    x25 = 2.0*_Ib0_5
-    x26 = 2.0*_Ib0_0
-    x27 = 2.0*_Ib0_3
-    x28 = 2.0*_Ib0_1
-    x29 = 2.0*_Ib0_4
-    _adI9_0 = -W0_1*x24 + 2.0*W0_2*_Ib0_1 - W0_4*x25 + 2.0*W0_5*_Ib0_4
-    x30 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x24 - W0_2*x26 + W0_3*x25 - W0_5*x27
-    del x24, x26
-    x31 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x28 + 2.0*W0_1*_Ib0_0 - W0_3*x29 + 2.0*W0_4*_Ib0_3
-    del x28
-    x32 = (0.5)*_adI9_2
-    del _adI9_2
-    _adI9_3 = -W0_1*x25 + 2.0*W0_2*_Ib0_4
-    x33 = (0.5)*_adI9_3
-    del _adI9_3
-    _adI9_4 = W0_0*x25 - W0_2*x27
-    del x25, x27
-    x34 = (0.5)*_adI9_4
-    del _adI9_4
-    _adI9_5 = -W0_0*x29 + 2.0*W0_1*_Ib0_3
-    del x29
-    x35 = (0.5)*_adI9_5
-    del _adI9_5
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 - Iinv_13*x33 - Iinv_14*x34 - Iinv_15*x35 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 - Iinv_23*x33 - Iinv_24*x34 - Iinv_25*x35 + (0.5)*_br10_2
-    del _br10_2
-    _br10_4 = 0.0
-    _nab9_4 = -Iinv_04*x30 - Iinv_14*x31 - Iinv_24*x32 - Iinv_34*x33 - Iinv_44*x34 - Iinv_45*x35 + (0.5)*_br10_4
-    del _br10_4
-    _br10_5 = 0.0
-    _nab9_5 = -Iinv_05*x30 - Iinv_15*x31 - Iinv_25*x32 - Iinv_35*x33 - Iinv_45*x34 - Iinv_55*x35 + (0.5)*_br10_5
-    del _br10_5
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 - Iinv_03*x33 - Iinv_04*x34 - Iinv_05*x35 + (0.5)*_br10_0
-    del _br10_0
-    _br10_3 = 0.0
-    _nab9_3 = -Iinv_03*x30 - Iinv_13*x31 - Iinv_23*x32 - Iinv_33*x33 - Iinv_34*x34 - Iinv_35*x35 + (0.5)*_br10_3
-    del x30, x31, x32, x33, x34, x35, _br10_3
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
-    _Ib12_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
-    _Ib12_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
-    _adI12_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 - W1_4*_Ib12_5 + W1_5*_Ib12_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
-    x36 = (0.5)*_adI12_0
-    del _adI12_0
-    _Ib12_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
-    _Ib12_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
-    _adI12_1 = W1_0*_Ib12_2 - W1_2*_Ib12_0 + W1_3*_Ib12_5 - W1_5*_Ib12_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
-    del _Ib1_2, _Ib12_2
-    x37 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W1_0*_Ib12_1 + W1_1*_Ib12_0 - W1_3*_Ib12_4 + W1_4*_Ib12_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
-    del _Ib1_1, _Ib1_0, _Ib12_1, _Ib12_0
-    x38 = (0.5)*_adI12_2
-    del _adI12_2
-    _adI12_3 = -W1_1*_Ib12_5 + W1_2*_Ib12_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
-    x39 = (0.5)*_adI12_3
-    del _adI12_3
-    _adI12_4 = W1_0*_Ib12_5 - W1_2*_Ib12_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
-    del _Ib1_5, _Ib12_5
-    x40 = (0.5)*_adI12_4
-    del _adI12_4
-    _adI12_5 = -W1_0*_Ib12_4 + W1_1*_Ib12_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
-    del _Ib1_4, _Ib1_3, _Ib12_4, _Ib12_3
-    x41 = (0.5)*_adI12_5
-    del _adI12_5
-    _br16_1 = -x7
-    del x7
-    _br16_2 = x8
-    del x8
-    _br16_4 = -x10
-    del x10
-    _br16_5 = x11
-    del x11
-    _br16_0 = x6
-    del x6
-    _br16_3 = x9
-    del x9
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2 + I_13*_br16_3 + I_14*_br16_4 + I_15*_br16_5
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2 + I_23*_br16_3 + I_24*_br16_4 + I_25*_br16_5
-    _Ib17_4 = I_04*_br16_0 + I_14*_br16_1 + I_24*_br16_2 + I_34*_br16_3 + I_44*_br16_4 + I_45*_br16_5
-    _Ib17_5 = I_05*_br16_0 + I_15*_br16_1 + I_25*_br16_2 + I_35*_br16_3 + I_45*_br16_4 + I_55*_br16_5
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1 + _Ib0_4*_br16_5 - _Ib0_5*_br16_4
-    x42 = (0.5)*_adI17_0
-    del _adI17_0
-    _Ib17_0 = I_00*_br16_0 + I_01*_br16_1 + I_02*_br16_2 + I_03*_br16_3 + I_04*_br16_4 + I_05*_br16_5
-    _Ib17_3 = I_03*_br16_0 + I_13*_br16_1 + I_23*_br16_2 + I_33*_br16_3 + I_34*_br16_4 + I_35*_br16_5
-    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 - _Ib0_0*_br16_2 + _Ib0_2*_br16_0 - _Ib0_3*_br16_5 + _Ib0_5*_br16_3
-    del _Ib17_2
-    x43 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 + _Ib0_0*_br16_1 - _Ib0_1*_br16_0 + _Ib0_3*_br16_4 - _Ib0_4*_br16_3
-    del _Ib17_1, _Ib17_0
-    x44 = (0.5)*_adI17_2
-    del _adI17_2
-    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 + _Ib0_4*_br16_2 - _Ib0_5*_br16_1
-    x45 = (0.5)*_adI17_3
-    del _adI17_3
-    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 - _Ib0_3*_br16_2 + _Ib0_5*_br16_0
-    del _Ib17_5
-    x46 = (0.5)*_adI17_4
-    del _adI17_4
-    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 + _Ib0_3*_br16_1 - _Ib0_4*_br16_0
-    del _Ib17_4, _Ib17_3
-    x47 = (0.5)*_adI17_5
-    del _adI17_5
-    _adI21_0 = x0
+    _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
+    _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
+    _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
+    _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x0
+    x6 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x1
+    x7 = (0.5)*_2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x2
+    x8 = (0.5)*_2nab4_2
+    _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x3
+    x9 = (0.5)*_2nab4_3
+    _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x4
+    x10 = (0.5)*_2nab4_4
+    _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
+    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x11 = (0.5)*_2nab4_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x138 = W1_0 + x131
+    del x131
+    x139 = W1_1 + x129
+    del x129
+    x140 = W1_2 + x130
+    del x130
+    x141 = W1_3 + x134
+    del x134
+    x142 = W1_4 + x132
+    del x132
+    x143 = W1_5 + x133
+    del x133
+    _nab16_0 = x0 + x6
     del x0
-    x48 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x1
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x49 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x2
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x50 = (0.5)*_adI21_2
-    del _adI21_2
-    _adI21_3 = x3
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x51 = (0.5)*_adI21_3
-    del _adI21_3
-    _adI21_4 = x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x52 = (0.5)*_adI21_4
-    del _adI21_4
-    _adI21_5 = x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x53 = (0.5)*_adI21_5
-    del _adI21_5
-    _Ib23_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib23_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib23_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib23_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI23_0 = -W0_1*_Ib23_2 + W0_2*_Ib23_1 - W0_4*_Ib23_5 + W0_5*_Ib23_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    x54 = (0.5)*_adI23_0
-    del _adI23_0
-    _Ib23_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib23_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI23_1 = W0_0*_Ib23_2 - W0_2*_Ib23_0 + W0_3*_Ib23_5 - W0_5*_Ib23_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib23_2
-    x55 = (0.5)*_adI23_1
-    del _adI23_1
-    _adI23_2 = -W0_0*_Ib23_1 + W0_1*_Ib23_0 - W0_3*_Ib23_4 + W0_4*_Ib23_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib23_1, _Ib23_0
-    x56 = (0.5)*_adI23_2
-    del _adI23_2
-    _adI23_3 = -W0_1*_Ib23_5 + W0_2*_Ib23_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    x57 = (0.5)*_adI23_3
-    del _adI23_3
-    _adI23_4 = W0_0*_Ib23_5 - W0_2*_Ib23_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib23_5
-    x58 = (0.5)*_adI23_4
-    del _adI23_4
-    _adI23_5 = -W0_0*_Ib23_4 + W0_1*_Ib23_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib23_4, _Ib23_3
-    x59 = (0.5)*_adI23_5
-    del _adI23_5
-    x171 = -_nab9_1
-    x172 = -_nab9_2
-    x173 = -_nab9_0
-    x174 = -_nab9_4
-    x175 = -_nab9_5
-    x176 = -_nab9_3
-    x185 = W1_0 + x173
-    del x173
-    x186 = W1_1 + x171
-    del x171
-    x187 = W1_2 + x172
-    del x172
-    x188 = W1_3 + x176
-    del x176
-    x189 = W1_4 + x174
-    del x174
-    x190 = W1_5 + x175
-    del x175
-    _nab21_0 = -Iinv_00*x48 - Iinv_01*x49 - Iinv_02*x50 - Iinv_03*x51 - Iinv_04*x52 - Iinv_05*x53 + (0.5)*_br16_0
-    x191 = W2_0 - _nab21_0
-    del _nab21_0
-    _nab21_1 = -Iinv_01*x48 - Iinv_11*x49 - Iinv_12*x50 - Iinv_13*x51 - Iinv_14*x52 - Iinv_15*x53 + (0.5)*_br16_1
-    x192 = W2_1 - _nab21_1
-    del _nab21_1
-    _nab21_2 = -Iinv_02*x48 - Iinv_12*x49 - Iinv_22*x50 - Iinv_23*x51 - Iinv_24*x52 - Iinv_25*x53 + (0.5)*_br16_2
-    x193 = W2_2 - _nab21_2
-    del _nab21_2
-    _nab21_3 = -Iinv_03*x48 - Iinv_13*x49 - Iinv_23*x50 - Iinv_33*x51 - Iinv_34*x52 - Iinv_35*x53 + (0.5)*_br16_3
-    x194 = W2_3 - _nab21_3
-    del _nab21_3
-    _nab21_4 = -Iinv_04*x48 - Iinv_14*x49 - Iinv_24*x50 - Iinv_34*x51 - Iinv_44*x52 - Iinv_45*x53 + (0.5)*_br16_4
-    x195 = W2_4 - _nab21_4
-    del _nab21_4
-    _nab21_5 = -Iinv_05*x48 - Iinv_15*x49 - Iinv_25*x50 - Iinv_35*x51 - Iinv_45*x52 - Iinv_55*x53 + (0.5)*_br16_5
-    del x48, x49, x50, x51, x52, x53
-    x196 = W2_5 - _nab21_5
-    del _nab21_5
-    _br7_0 = W0_1*_nab0_2 - W0_2*_nab0_1
-    _nab5_0 = -Iinv_00*x18 - Iinv_01*x19 - Iinv_02*x20 - Iinv_03*x21 - Iinv_04*x22 - Iinv_05*x23 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = W1_1*_nab9_2 - W1_2*_nab9_1
-    _nab12_0 = -Iinv_00*x36 - Iinv_01*x37 - Iinv_02*x38 - Iinv_03*x39 - Iinv_04*x40 - Iinv_05*x41 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = -W0_1*_br16_2 + W0_2*_br16_1
-    _nab17_0 = -Iinv_00*x42 - Iinv_01*x43 - Iinv_02*x44 - Iinv_03*x45 - Iinv_04*x46 - Iinv_05*x47 + (0.5)*_br19_0
-    del _br19_0
-    _top_0 = -_nab12_0 - _nab17_0 + _nab5_0
-    del _nab5_0, _nab12_0, _nab17_0
-    _br25_0 = W0_1*W2_2 - W0_2*W2_1
-    _nab23_0 = -Iinv_00*x54 - Iinv_01*x55 - Iinv_02*x56 - Iinv_03*x57 - Iinv_04*x58 - Iinv_05*x59 + (0.5)*_br25_0
-    del _br25_0
-    x197 = -_nab23_0 + _top_0
-    del _top_0, _nab23_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    _nab5_1 = -Iinv_01*x18 - Iinv_11*x19 - Iinv_12*x20 - Iinv_13*x21 - Iinv_14*x22 - Iinv_15*x23 + (0.5)*_br7_1
-    del _br7_1
-    _br14_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
-    _nab12_1 = -Iinv_01*x36 - Iinv_11*x37 - Iinv_12*x38 - Iinv_13*x39 - Iinv_14*x40 - Iinv_15*x41 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    _nab17_1 = -Iinv_01*x42 - Iinv_11*x43 - Iinv_12*x44 - Iinv_13*x45 - Iinv_14*x46 - Iinv_15*x47 + (0.5)*_br19_1
-    del _br19_1
-    _top_1 = -_nab12_1 - _nab17_1 + _nab5_1
-    del _nab5_1, _nab12_1, _nab17_1
-    _br25_1 = -W0_0*W2_2 + W0_2*W2_0
-    _nab23_1 = -Iinv_01*x54 - Iinv_11*x55 - Iinv_12*x56 - Iinv_13*x57 - Iinv_14*x58 - Iinv_15*x59 + (0.5)*_br25_1
-    del _br25_1
-    x198 = -_nab23_1 + _top_1
-    del _top_1, _nab23_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    _nab5_2 = -Iinv_02*x18 - Iinv_12*x19 - Iinv_22*x20 - Iinv_23*x21 - Iinv_24*x22 - Iinv_25*x23 + (0.5)*_br7_2
-    del _br7_2
-    _br14_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    _nab12_2 = -Iinv_02*x36 - Iinv_12*x37 - Iinv_22*x38 - Iinv_23*x39 - Iinv_24*x40 - Iinv_25*x41 + (0.5)*_br14_2
-    del _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    _nab17_2 = -Iinv_02*x42 - Iinv_12*x43 - Iinv_22*x44 - Iinv_23*x45 - Iinv_24*x46 - Iinv_25*x47 + (0.5)*_br19_2
-    del _br19_2
-    _top_2 = -_nab12_2 - _nab17_2 + _nab5_2
-    del _nab5_2, _nab12_2, _nab17_2
-    _br25_2 = W0_0*W2_1 - W0_1*W2_0
-    _nab23_2 = -Iinv_02*x54 - Iinv_12*x55 - Iinv_22*x56 - Iinv_23*x57 - Iinv_24*x58 - Iinv_25*x59 + (0.5)*_br25_2
-    del _br25_2
-    x199 = -_nab23_2 + _top_2
-    del _top_2, _nab23_2
-    _br7_3 = W0_1*_nab0_5 - W0_2*_nab0_4 + W0_4*_nab0_2 - W0_5*_nab0_1
-    _nab5_3 = -Iinv_03*x18 - Iinv_13*x19 - Iinv_23*x20 - Iinv_33*x21 - Iinv_34*x22 - Iinv_35*x23 + (0.5)*_br7_3
-    del _br7_3
-    _br14_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
-    _nab12_3 = -Iinv_03*x36 - Iinv_13*x37 - Iinv_23*x38 - Iinv_33*x39 - Iinv_34*x40 - Iinv_35*x41 + (0.5)*_br14_3
-    del _br14_3
-    _br19_3 = -W0_1*_br16_5 + W0_2*_br16_4 - W0_4*_br16_2 + W0_5*_br16_1
-    _nab17_3 = -Iinv_03*x42 - Iinv_13*x43 - Iinv_23*x44 - Iinv_33*x45 - Iinv_34*x46 - Iinv_35*x47 + (0.5)*_br19_3
-    del _br19_3
-    _top_3 = -_nab12_3 - _nab17_3 + _nab5_3
-    del _nab5_3, _nab12_3, _nab17_3
-    _br25_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _nab23_3 = -Iinv_03*x54 - Iinv_13*x55 - Iinv_23*x56 - Iinv_33*x57 - Iinv_34*x58 - Iinv_35*x59 + (0.5)*_br25_3
-    del _br25_3
-    x200 = -_nab23_3 + _top_3
-    del _top_3, _nab23_3
-    _br7_4 = -W0_0*_nab0_5 + W0_2*_nab0_3 - W0_3*_nab0_2 + W0_5*_nab0_0
-    del _nab0_2, _nab0_5
-    _nab5_4 = -Iinv_04*x18 - Iinv_14*x19 - Iinv_24*x20 - Iinv_34*x21 - Iinv_44*x22 - Iinv_45*x23 + (0.5)*_br7_4
-    del _br7_4
-    _br14_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
+    _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
+    _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
+    _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
+    _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
+    del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
+    _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
+    _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
+    _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
+    del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
+    _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
+    del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
+    _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
+    del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
+    _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
+    del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
+    _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
+    del _2nab4_1, _Ib5_4, _Ib5_3
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x150 = (0.5)*_2top_0
+    del _2top_0
+    _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x151 = (0.5)*_2top_1
+    del _2top_1
+    _br7_2 = W0_0*x7 - W0_1*x6
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x152 = (0.5)*_2top_2
+    del _2top_2
+    _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x153 = (0.5)*_2top_3
+    del _2top_3
+    _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
+    del _2nab4_0, x8, _2nab4_3, x11
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
     del _nab9_2, _nab9_5
-    _nab12_4 = -Iinv_04*x36 - Iinv_14*x37 - Iinv_24*x38 - Iinv_34*x39 - Iinv_44*x40 - Iinv_45*x41 + (0.5)*_br14_4
-    del _br14_4
-    _br19_4 = W0_0*_br16_5 - W0_2*_br16_3 + W0_3*_br16_2 - W0_5*_br16_0
-    del _br16_2, _br16_5
-    _nab17_4 = -Iinv_04*x42 - Iinv_14*x43 - Iinv_24*x44 - Iinv_34*x45 - Iinv_44*x46 - Iinv_45*x47 + (0.5)*_br19_4
-    del _br19_4
-    _top_4 = -_nab12_4 - _nab17_4 + _nab5_4
-    del _nab5_4, _nab12_4, _nab17_4
-    _br25_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _nab23_4 = -Iinv_04*x54 - Iinv_14*x55 - Iinv_24*x56 - Iinv_34*x57 - Iinv_44*x58 - Iinv_45*x59 + (0.5)*_br25_4
-    del _br25_4
-    x201 = -_nab23_4 + _top_4
-    del _top_4, _nab23_4
-    _br7_5 = W0_0*_nab0_4 - W0_1*_nab0_3 + W0_3*_nab0_1 - W0_4*_nab0_0
-    del _nab0_1, _nab0_4, _nab0_0, _nab0_3
-    _nab5_5 = -Iinv_05*x18 - Iinv_15*x19 - Iinv_25*x20 - Iinv_35*x21 - Iinv_45*x22 - Iinv_55*x23 + (0.5)*_br7_5
-    del x18, x19, x20, x21, x22, x23, _br7_5
-    _br14_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
-    del _nab9_1, _nab9_4, _nab9_0, _nab9_3
-    _nab12_5 = -Iinv_05*x36 - Iinv_15*x37 - Iinv_25*x38 - Iinv_35*x39 - Iinv_45*x40 - Iinv_55*x41 + (0.5)*_br14_5
-    del x36, x37, x38, x39, x40, x41, _br14_5
-    _br19_5 = -W0_0*_br16_4 + W0_1*_br16_3 - W0_3*_br16_1 + W0_4*_br16_0
-    del _br16_1, _br16_4, _br16_0, _br16_3
-    _nab17_5 = -Iinv_05*x42 - Iinv_15*x43 - Iinv_25*x44 - Iinv_35*x45 - Iinv_45*x46 - Iinv_55*x47 + (0.5)*_br19_5
-    del x42, x43, x44, x45, x46, x47, _br19_5
-    _top_5 = -_nab12_5 - _nab17_5 + _nab5_5
-    del _nab5_5, _nab12_5, _nab17_5
-    _br25_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _nab23_5 = -Iinv_05*x54 - Iinv_15*x55 - Iinv_25*x56 - Iinv_35*x57 - Iinv_45*x58 - Iinv_55*x59 + (0.5)*_br25_5
-    del x54, x55, x56, x57, x58, x59, _br25_5
-    x202 = -_nab23_5 + _top_5
-    del _top_5, _nab23_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    del _br3_2, _br3_5
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x154 = (0.5)*_2top_4
+    del _2top_4
+    _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
+    del x6, x7, x9, x10
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    del _br3_0, _br3_1, _br3_3, _br3_4
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x155 = (0.5)*_2top_5
+    del _2top_5
     return (
         -W0_1*g_2 + W0_2*g_1,
         W0_0*g_2 - W0_2*g_0,
@@ -558,24 +395,24 @@ def _rhs_core(y, I, Iinv):
         W0_0*g_14 - W0_2*g_12,
         -W0_0*g_13 + W0_1*g_12,
         W0_3*g_12 + W0_4*g_13 + W0_5*g_14,
-        x185,
-        x186,
-        x187,
-        x188,
-        x189,
-        x190,
-        x191,
-        x192,
-        x193,
-        x194,
-        x195,
-        x196,
-        x197,
-        x198,
-        x199,
-        x200,
-        x201,
-        x202,
+        x138,
+        x139,
+        x140,
+        x141,
+        x142,
+        x143,
+        x144,
+        x145,
+        x146,
+        x147,
+        x148,
+        x149,
+        x150,
+        x151,
+        x152,
+        x153,
+        x154,
+        x155,
     )
 
 
@@ -661,6 +498,18 @@ def _jac_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
+    _br3_0 = -W0_1*W1_2 + W0_2*W1_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W1_2 - W0_2*W1_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W1_1 + W0_1*W1_0
+    x2 = -_br3_2
+    _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1
+    x3 = -_br3_3
+    _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
+    x4 = -_br3_4
+    _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0
+    x5 = -_br3_5
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
@@ -669,2911 +518,2503 @@ def _jac_core(y, I, Iinv):
     _Ib1_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5
     _Ib1_4 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5
     _Ib1_5 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _Ib1_0 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5
     _Ib1_3 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5
-    x1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
-    x2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
-    x3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
-    x4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
-    x5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
-    x6 = W0_1*W1_2 - W0_2*W1_1
-    x7 = W0_0*W1_2 - W0_2*W1_0
-    x8 = W0_0*W1_1 - W0_1*W1_0
-    x9 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1
-    x10 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
-    x11 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0
-    _adI0_0 = x0
+    _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
+    _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
+    _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
+    _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x0
     del x0
-    x12 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
+    x6 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x1
     del x1
-    x13 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
+    x7 = (0.5)*_2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x2
     del x2
-    x14 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = x3
+    x8 = (0.5)*_2nab4_2
+    _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x3
     del x3
-    x15 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = x4
+    x9 = (0.5)*_2nab4_3
+    _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x4
     del x4
-    x16 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = x5
-    del x5
-    x17 = (0.5)*_adI0_5
-    del _adI0_5
-    _br3_1 = x7
-    _nab0_1 = -Iinv_01*x12 - Iinv_11*x13 - Iinv_12*x14 - Iinv_13*x15 - Iinv_14*x16 - Iinv_15*x17 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x8
-    _nab0_2 = -Iinv_02*x12 - Iinv_12*x13 - Iinv_22*x14 - Iinv_23*x15 - Iinv_24*x16 - Iinv_25*x17 + (0.5)*_br3_2
-    del _br3_2
-    _br3_4 = x10
-    _nab0_4 = -Iinv_04*x12 - Iinv_14*x13 - Iinv_24*x14 - Iinv_34*x15 - Iinv_44*x16 - Iinv_45*x17 + (0.5)*_br3_4
-    del _br3_4
-    _br3_5 = -x11
-    _nab0_5 = -Iinv_05*x12 - Iinv_15*x13 - Iinv_25*x14 - Iinv_35*x15 - Iinv_45*x16 - Iinv_55*x17 + (0.5)*_br3_5
-    del _br3_5
-    _br3_0 = -x6
-    _nab0_0 = -Iinv_00*x12 - Iinv_01*x13 - Iinv_02*x14 - Iinv_03*x15 - Iinv_04*x16 - Iinv_05*x17 + (0.5)*_br3_0
-    del _br3_0
-    _br3_3 = -x9
-    _nab0_3 = -Iinv_03*x12 - Iinv_13*x13 - Iinv_23*x14 - Iinv_33*x15 - Iinv_34*x16 - Iinv_35*x17 + (0.5)*_br3_3
-    del x12, x13, x14, x15, x16, x17, _br3_3
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2 + I_13*_nab0_3 + I_14*_nab0_4 + I_15*_nab0_5
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2 + I_23*_nab0_3 + I_24*_nab0_4 + I_25*_nab0_5
-    _Ib5_4 = I_04*_nab0_0 + I_14*_nab0_1 + I_24*_nab0_2 + I_34*_nab0_3 + I_44*_nab0_4 + I_45*_nab0_5
-    _Ib5_5 = I_05*_nab0_0 + I_15*_nab0_1 + I_25*_nab0_2 + I_35*_nab0_3 + I_45*_nab0_4 + I_55*_nab0_5
-    _Ib5_0 = I_00*_nab0_0 + I_01*_nab0_1 + I_02*_nab0_2 + I_03*_nab0_3 + I_04*_nab0_4 + I_05*_nab0_5
-    _Ib5_3 = I_03*_nab0_0 + I_13*_nab0_1 + I_23*_nab0_2 + I_33*_nab0_3 + I_34*_nab0_4 + I_35*_nab0_5
-    x24 = 2.0*_Ib0_2
-    x25 = 2.0*_Ib0_5
-    x26 = 2.0*_Ib0_0
-    x27 = 2.0*_Ib0_3
-    x28 = 2.0*_Ib0_1
-    x29 = 2.0*_Ib0_4
-    _adI9_0 = -W0_1*x24 + 2.0*W0_2*_Ib0_1 - W0_4*x25 + 2.0*W0_5*_Ib0_4
-    x30 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x24 - W0_2*x26 + W0_3*x25 - W0_5*x27
-    x31 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x28 + 2.0*W0_1*_Ib0_0 - W0_3*x29 + 2.0*W0_4*_Ib0_3
-    x32 = (0.5)*_adI9_2
-    del _adI9_2
-    _adI9_3 = -W0_1*x25 + 2.0*W0_2*_Ib0_4
-    x33 = (0.5)*_adI9_3
-    del _adI9_3
-    _adI9_4 = W0_0*x25 - W0_2*x27
-    x34 = (0.5)*_adI9_4
-    del _adI9_4
-    _adI9_5 = -W0_0*x29 + 2.0*W0_1*_Ib0_3
-    x35 = (0.5)*_adI9_5
-    del _adI9_5
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 - Iinv_13*x33 - Iinv_14*x34 - Iinv_15*x35 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 - Iinv_23*x33 - Iinv_24*x34 - Iinv_25*x35 + (0.5)*_br10_2
-    del _br10_2
-    _br10_4 = 0.0
-    _nab9_4 = -Iinv_04*x30 - Iinv_14*x31 - Iinv_24*x32 - Iinv_34*x33 - Iinv_44*x34 - Iinv_45*x35 + (0.5)*_br10_4
-    del _br10_4
-    _br10_5 = 0.0
-    _nab9_5 = -Iinv_05*x30 - Iinv_15*x31 - Iinv_25*x32 - Iinv_35*x33 - Iinv_45*x34 - Iinv_55*x35 + (0.5)*_br10_5
-    del _br10_5
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 - Iinv_03*x33 - Iinv_04*x34 - Iinv_05*x35 + (0.5)*_br10_0
-    del _br10_0
-    _br10_3 = 0.0
-    _nab9_3 = -Iinv_03*x30 - Iinv_13*x31 - Iinv_23*x32 - Iinv_33*x33 - Iinv_34*x34 - Iinv_35*x35 + (0.5)*_br10_3
-    del x30, x31, x32, x33, x34, x35, _br10_3
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
-    _Ib12_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
-    _Ib12_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
-    _Ib12_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
-    _Ib12_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
-    _br16_1 = -x7
-    del x7
-    _br16_2 = x8
-    del x8
-    _br16_4 = -x10
-    del x10
-    _br16_5 = x11
-    del x11
-    _br16_0 = x6
-    del x6
-    _br16_3 = x9
-    del x9
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2 + I_13*_br16_3 + I_14*_br16_4 + I_15*_br16_5
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2 + I_23*_br16_3 + I_24*_br16_4 + I_25*_br16_5
-    _Ib17_4 = I_04*_br16_0 + I_14*_br16_1 + I_24*_br16_2 + I_34*_br16_3 + I_44*_br16_4 + I_45*_br16_5
-    _Ib17_5 = I_05*_br16_0 + I_15*_br16_1 + I_25*_br16_2 + I_35*_br16_3 + I_45*_br16_4 + I_55*_br16_5
-    _Ib17_0 = I_00*_br16_0 + I_01*_br16_1 + I_02*_br16_2 + I_03*_br16_3 + I_04*_br16_4 + I_05*_br16_5
-    _Ib17_3 = I_03*_br16_0 + I_13*_br16_1 + I_23*_br16_2 + I_33*_br16_3 + I_34*_br16_4 + I_35*_br16_5
-    _Ib23_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib23_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib23_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib23_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib23_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib23_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    x10 = (0.5)*_2nab4_4
+    _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
+    del x5, _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x11 = (0.5)*_2nab4_5
+    x12 = -W1_2
+    x13 = -W0_1
+    x14 = -W1_0
+    x15 = -W0_2
+    x16 = -W1_1
+    x17 = -W0_0
+    x18 = -W0_4
+    x19 = -W0_5
+    x20 = -W0_3
+    _d__br3_0__W0_1 = x12
+    x21 = -_d__br3_0__W0_1
+    _d__br3_0__W0_2 = W1_1
+    x22 = -_d__br3_0__W0_2
+    _d__br3_0__W1_1 = W0_2
+    x23 = -_d__br3_0__W1_1
+    _d__br3_0__W1_2 = x13
+    x24 = -_d__br3_0__W1_2
+    _d__br3_1__W0_0 = W1_2
+    x25 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = x14
+    x26 = -_d__br3_1__W0_2
+    _d__br3_1__W1_0 = x15
+    x27 = -_d__br3_1__W1_0
+    _d__br3_1__W1_2 = W0_0
+    x28 = -_d__br3_1__W1_2
+    _d__br3_2__W0_0 = x16
+    x29 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W1_0
+    x30 = -_d__br3_2__W0_1
+    _d__br3_2__W1_0 = W0_1
+    x31 = -_d__br3_2__W1_0
+    _d__br3_2__W1_1 = x17
+    x32 = -_d__br3_2__W1_1
+    _d__br3_3__W0_1 = -W1_5
+    x33 = -_d__br3_3__W0_1
+    _d__br3_3__W0_2 = W1_4
+    x34 = -_d__br3_3__W0_2
+    _d__br3_3__W0_4 = x12
+    del x12
+    x35 = -_d__br3_3__W0_4
+    _d__br3_3__W0_5 = W1_1
+    x36 = -_d__br3_3__W0_5
+    _d__br3_3__W1_1 = W0_5
+    x37 = -_d__br3_3__W1_1
+    _d__br3_3__W1_2 = x18
+    x38 = -_d__br3_3__W1_2
+    _d__br3_3__W1_4 = W0_2
+    x39 = -_d__br3_3__W1_4
+    _d__br3_3__W1_5 = x13
+    x40 = -_d__br3_3__W1_5
+    _d__br3_4__W0_0 = W1_5
+    x41 = -_d__br3_4__W0_0
+    _d__br3_4__W0_2 = -W1_3
+    x42 = -_d__br3_4__W0_2
+    _d__br3_4__W0_3 = W1_2
+    x43 = -_d__br3_4__W0_3
+    _d__br3_4__W0_5 = x14
+    del x14
+    x44 = -_d__br3_4__W0_5
+    _d__br3_4__W1_0 = x19
+    x45 = -_d__br3_4__W1_0
+    _d__br3_4__W1_2 = W0_3
+    x46 = -_d__br3_4__W1_2
+    _d__br3_4__W1_3 = x15
+    x47 = -_d__br3_4__W1_3
+    _d__br3_4__W1_5 = W0_0
+    x48 = -_d__br3_4__W1_5
+    _d__br3_5__W0_0 = -W1_4
+    x49 = -_d__br3_5__W0_0
+    _d__br3_5__W0_1 = W1_3
+    x50 = -_d__br3_5__W0_1
+    _d__br3_5__W0_3 = x16
+    del x16
+    x51 = -_d__br3_5__W0_3
+    _d__br3_5__W0_4 = W1_0
+    x52 = -_d__br3_5__W0_4
+    _d__br3_5__W1_0 = W0_4
+    x53 = -_d__br3_5__W1_0
+    _d__br3_5__W1_1 = x20
+    x54 = -_d__br3_5__W1_1
+    _d__br3_5__W1_3 = W0_1
+    x55 = -_d__br3_5__W1_3
+    _d__br3_5__W1_4 = x17
+    x56 = -_d__br3_5__W1_4
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__Ib0_4__W0_0 = I_04
     _d__Ib0_5__W0_0 = I_05
-    x60 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0 - W1_4*_d__Ib0_5__W0_0 + W1_5*_d__Ib0_4__W0_0
+    _d__adI0_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0 - W1_4*_d__Ib0_5__W0_0 + W1_5*_d__Ib0_4__W0_0
+    _d__Ib0_0__W0_0 = I_00
+    _d__Ib0_3__W0_0 = I_03
+    _d__adI0_1__W0_0 = W1_0*_d__Ib0_2__W0_0 - W1_2*_d__Ib0_0__W0_0 + W1_3*_d__Ib0_5__W0_0 - W1_5*_d__Ib0_3__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 + W1_1*_d__Ib0_0__W0_0 - W1_3*_d__Ib0_4__W0_0 + W1_4*_d__Ib0_3__W0_0 - _Ib1_1
+    _d__adI0_3__W0_0 = -W1_1*_d__Ib0_5__W0_0 + W1_2*_d__Ib0_4__W0_0
+    _d__adI0_4__W0_0 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
+    _d__adI0_5__W0_0 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
+    x57 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x25
+    x58 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x29
+    x59 = (0.5)*_d__2nab4_2__W0_0
+    _d__2nab4_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
+    x60 = (0.5)*_d__2nab4_3__W0_0
+    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x41
+    x61 = (0.5)*_d__2nab4_4__W0_0
+    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x49
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
+    x62 = (0.5)*_d__2nab4_5__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
     _d__Ib0_5__W0_1 = I_15
-    x61 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - W1_4*_d__Ib0_5__W0_1 + W1_5*_d__Ib0_4__W0_1 - _Ib1_2
+    _d__adI0_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - W1_4*_d__Ib0_5__W0_1 + W1_5*_d__Ib0_4__W0_1 - _Ib1_2
+    _d__Ib0_0__W0_1 = I_01
+    _d__Ib0_3__W0_1 = I_13
+    _d__adI0_1__W0_1 = W1_0*_d__Ib0_2__W0_1 - W1_2*_d__Ib0_0__W0_1 + W1_3*_d__Ib0_5__W0_1 - W1_5*_d__Ib0_3__W0_1
+    _d__adI0_2__W0_1 = -W1_0*_d__Ib0_1__W0_1 + W1_1*_d__Ib0_0__W0_1 - W1_3*_d__Ib0_4__W0_1 + W1_4*_d__Ib0_3__W0_1 + _Ib1_0
+    _d__adI0_3__W0_1 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
+    _d__adI0_4__W0_1 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
+    _d__adI0_5__W0_1 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x21
+    x63 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
+    x64 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x30
+    x65 = (0.5)*_d__2nab4_2__W0_1
+    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x33
+    x66 = (0.5)*_d__2nab4_3__W0_1
+    _d__2nab4_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
+    x67 = (0.5)*_d__2nab4_4__W0_1
+    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x50
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
+    x68 = (0.5)*_d__2nab4_5__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
     _d__Ib0_5__W0_2 = I_25
-    x62 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 - W1_4*_d__Ib0_5__W0_2 + W1_5*_d__Ib0_4__W0_2 + _Ib1_1
+    _d__adI0_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 - W1_4*_d__Ib0_5__W0_2 + W1_5*_d__Ib0_4__W0_2 + _Ib1_1
+    _d__Ib0_0__W0_2 = I_02
+    _d__Ib0_3__W0_2 = I_23
+    _d__adI0_1__W0_2 = W1_0*_d__Ib0_2__W0_2 - W1_2*_d__Ib0_0__W0_2 + W1_3*_d__Ib0_5__W0_2 - W1_5*_d__Ib0_3__W0_2 - _Ib1_0
+    _d__adI0_2__W0_2 = -W1_0*_d__Ib0_1__W0_2 + W1_1*_d__Ib0_0__W0_2 - W1_3*_d__Ib0_4__W0_2 + W1_4*_d__Ib0_3__W0_2
+    _d__adI0_3__W0_2 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
+    _d__adI0_4__W0_2 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
+    _d__adI0_5__W0_2 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x22
+    x69 = (0.5)*_d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x26
+    x70 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
+    x71 = (0.5)*_d__2nab4_2__W0_2
+    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x34
+    x72 = (0.5)*_d__2nab4_3__W0_2
+    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x42
+    x73 = (0.5)*_d__2nab4_4__W0_2
+    _d__2nab4_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
+    x74 = (0.5)*_d__2nab4_5__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
     _d__Ib0_5__W0_3 = I_35
-    x63 = -W1_1*_d__Ib0_2__W0_3 + W1_2*_d__Ib0_1__W0_3 - W1_4*_d__Ib0_5__W0_3 + W1_5*_d__Ib0_4__W0_3
+    _d__adI0_0__W0_3 = -W1_1*_d__Ib0_2__W0_3 + W1_2*_d__Ib0_1__W0_3 - W1_4*_d__Ib0_5__W0_3 + W1_5*_d__Ib0_4__W0_3
+    _d__Ib0_0__W0_3 = I_03
+    _d__Ib0_3__W0_3 = I_33
+    _d__adI0_1__W0_3 = W1_0*_d__Ib0_2__W0_3 - W1_2*_d__Ib0_0__W0_3 + W1_3*_d__Ib0_5__W0_3 - W1_5*_d__Ib0_3__W0_3 + _Ib1_5
+    _d__adI0_2__W0_3 = -W1_0*_d__Ib0_1__W0_3 + W1_1*_d__Ib0_0__W0_3 - W1_3*_d__Ib0_4__W0_3 + W1_4*_d__Ib0_3__W0_3 - _Ib1_4
+    _d__adI0_3__W0_3 = -W1_1*_d__Ib0_5__W0_3 + W1_2*_d__Ib0_4__W0_3
+    _d__adI0_4__W0_3 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
+    _d__adI0_5__W0_3 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
+    _d__2nab4_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
+    x75 = (0.5)*_d__2nab4_0__W0_3
+    _d__2nab4_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
+    x76 = (0.5)*_d__2nab4_1__W0_3
+    _d__2nab4_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
+    x77 = (0.5)*_d__2nab4_2__W0_3
+    _d__2nab4_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
+    x78 = (0.5)*_d__2nab4_3__W0_3
+    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x43
+    x79 = (0.5)*_d__2nab4_4__W0_3
+    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x51
+    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
+    x80 = (0.5)*_d__2nab4_5__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
     _d__Ib0_5__W0_4 = I_45
-    x64 = -W1_1*_d__Ib0_2__W0_4 + W1_2*_d__Ib0_1__W0_4 - W1_4*_d__Ib0_5__W0_4 + W1_5*_d__Ib0_4__W0_4 - _Ib1_5
+    _d__adI0_0__W0_4 = -W1_1*_d__Ib0_2__W0_4 + W1_2*_d__Ib0_1__W0_4 - W1_4*_d__Ib0_5__W0_4 + W1_5*_d__Ib0_4__W0_4 - _Ib1_5
+    _d__Ib0_0__W0_4 = I_04
+    _d__Ib0_3__W0_4 = I_34
+    _d__adI0_1__W0_4 = W1_0*_d__Ib0_2__W0_4 - W1_2*_d__Ib0_0__W0_4 + W1_3*_d__Ib0_5__W0_4 - W1_5*_d__Ib0_3__W0_4
+    _d__adI0_2__W0_4 = -W1_0*_d__Ib0_1__W0_4 + W1_1*_d__Ib0_0__W0_4 - W1_3*_d__Ib0_4__W0_4 + W1_4*_d__Ib0_3__W0_4 + _Ib1_3
+    _d__adI0_3__W0_4 = -W1_1*_d__Ib0_5__W0_4 + W1_2*_d__Ib0_4__W0_4
+    _d__adI0_4__W0_4 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
+    _d__adI0_5__W0_4 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
+    _d__2nab4_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
+    x81 = (0.5)*_d__2nab4_0__W0_4
+    _d__2nab4_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
+    x82 = (0.5)*_d__2nab4_1__W0_4
+    _d__2nab4_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
+    x83 = (0.5)*_d__2nab4_2__W0_4
+    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x35
+    x84 = (0.5)*_d__2nab4_3__W0_4
+    _d__2nab4_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
+    x85 = (0.5)*_d__2nab4_4__W0_4
+    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x52
+    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
+    x86 = (0.5)*_d__2nab4_5__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
     _d__Ib0_5__W0_5 = I_55
-    x65 = -W1_1*_d__Ib0_2__W0_5 + W1_2*_d__Ib0_1__W0_5 - W1_4*_d__Ib0_5__W0_5 + W1_5*_d__Ib0_4__W0_5 + _Ib1_4
+    _d__adI0_0__W0_5 = -W1_1*_d__Ib0_2__W0_5 + W1_2*_d__Ib0_1__W0_5 - W1_4*_d__Ib0_5__W0_5 + W1_5*_d__Ib0_4__W0_5 + _Ib1_4
+    _d__Ib0_0__W0_5 = I_05
+    _d__Ib0_3__W0_5 = I_35
+    _d__adI0_1__W0_5 = W1_0*_d__Ib0_2__W0_5 - W1_2*_d__Ib0_0__W0_5 + W1_3*_d__Ib0_5__W0_5 - W1_5*_d__Ib0_3__W0_5 - _Ib1_3
+    _d__adI0_2__W0_5 = -W1_0*_d__Ib0_1__W0_5 + W1_1*_d__Ib0_0__W0_5 - W1_3*_d__Ib0_4__W0_5 + W1_4*_d__Ib0_3__W0_5
+    _d__adI0_3__W0_5 = -W1_1*_d__Ib0_5__W0_5 + W1_2*_d__Ib0_4__W0_5
+    _d__adI0_4__W0_5 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
+    _d__adI0_5__W0_5 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
+    _d__2nab4_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
+    x87 = (0.5)*_d__2nab4_0__W0_5
+    _d__2nab4_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
+    x88 = (0.5)*_d__2nab4_1__W0_5
+    _d__2nab4_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
+    x89 = (0.5)*_d__2nab4_2__W0_5
+    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x36
+    x90 = (0.5)*_d__2nab4_3__W0_5
+    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x44
+    x91 = (0.5)*_d__2nab4_4__W0_5
+    _d__2nab4_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
+    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
+    x92 = (0.5)*_d__2nab4_5__W0_5
     _d__Ib1_1__W1_0 = I_01
     _d__Ib1_2__W1_0 = I_02
     _d__Ib1_4__W1_0 = I_04
     _d__Ib1_5__W1_0 = I_05
-    x66 = -W0_1*_d__Ib1_2__W1_0 + W0_2*_d__Ib1_1__W1_0 - W0_4*_d__Ib1_5__W1_0 + W0_5*_d__Ib1_4__W1_0
+    _d__adI0_0__W1_0 = -W0_1*_d__Ib1_2__W1_0 + W0_2*_d__Ib1_1__W1_0 - W0_4*_d__Ib1_5__W1_0 + W0_5*_d__Ib1_4__W1_0
+    _d__Ib1_0__W1_0 = I_00
+    _d__Ib1_3__W1_0 = I_03
+    _d__adI0_1__W1_0 = W0_0*_d__Ib1_2__W1_0 - W0_2*_d__Ib1_0__W1_0 + W0_3*_d__Ib1_5__W1_0 - W0_5*_d__Ib1_3__W1_0 + _Ib0_2
+    _d__adI0_2__W1_0 = -W0_0*_d__Ib1_1__W1_0 + W0_1*_d__Ib1_0__W1_0 - W0_3*_d__Ib1_4__W1_0 + W0_4*_d__Ib1_3__W1_0 - _Ib0_1
+    _d__adI0_3__W1_0 = -W0_1*_d__Ib1_5__W1_0 + W0_2*_d__Ib1_4__W1_0
+    _d__adI0_4__W1_0 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
+    _d__adI0_5__W1_0 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
+    _d__2nab4_0__W1_0 = -Iinv_00*_d__adI0_0__W1_0 - Iinv_01*_d__adI0_1__W1_0 - Iinv_02*_d__adI0_2__W1_0 - Iinv_03*_d__adI0_3__W1_0 - Iinv_04*_d__adI0_4__W1_0 - Iinv_05*_d__adI0_5__W1_0
+    x93 = (0.5)*_d__2nab4_0__W1_0
+    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x27
+    x94 = (0.5)*_d__2nab4_1__W1_0
+    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x31
+    x95 = (0.5)*_d__2nab4_2__W1_0
+    _d__2nab4_3__W1_0 = -Iinv_03*_d__adI0_0__W1_0 - Iinv_13*_d__adI0_1__W1_0 - Iinv_23*_d__adI0_2__W1_0 - Iinv_33*_d__adI0_3__W1_0 - Iinv_34*_d__adI0_4__W1_0 - Iinv_35*_d__adI0_5__W1_0
+    x96 = (0.5)*_d__2nab4_3__W1_0
+    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x45
+    x97 = (0.5)*_d__2nab4_4__W1_0
+    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x53
+    del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0
+    x98 = (0.5)*_d__2nab4_5__W1_0
     _d__Ib1_1__W1_1 = I_11
     _d__Ib1_2__W1_1 = I_12
     _d__Ib1_4__W1_1 = I_14
     _d__Ib1_5__W1_1 = I_15
-    x67 = -W0_1*_d__Ib1_2__W1_1 + W0_2*_d__Ib1_1__W1_1 - W0_4*_d__Ib1_5__W1_1 + W0_5*_d__Ib1_4__W1_1 - _Ib0_2
+    _d__adI0_0__W1_1 = -W0_1*_d__Ib1_2__W1_1 + W0_2*_d__Ib1_1__W1_1 - W0_4*_d__Ib1_5__W1_1 + W0_5*_d__Ib1_4__W1_1 - _Ib0_2
+    _d__Ib1_0__W1_1 = I_01
+    _d__Ib1_3__W1_1 = I_13
+    _d__adI0_1__W1_1 = W0_0*_d__Ib1_2__W1_1 - W0_2*_d__Ib1_0__W1_1 + W0_3*_d__Ib1_5__W1_1 - W0_5*_d__Ib1_3__W1_1
+    _d__adI0_2__W1_1 = -W0_0*_d__Ib1_1__W1_1 + W0_1*_d__Ib1_0__W1_1 - W0_3*_d__Ib1_4__W1_1 + W0_4*_d__Ib1_3__W1_1 + _Ib0_0
+    _d__adI0_3__W1_1 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
+    _d__adI0_4__W1_1 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
+    _d__adI0_5__W1_1 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
+    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x23
+    x99 = (0.5)*_d__2nab4_0__W1_1
+    _d__2nab4_1__W1_1 = -Iinv_01*_d__adI0_0__W1_1 - Iinv_11*_d__adI0_1__W1_1 - Iinv_12*_d__adI0_2__W1_1 - Iinv_13*_d__adI0_3__W1_1 - Iinv_14*_d__adI0_4__W1_1 - Iinv_15*_d__adI0_5__W1_1
+    x100 = (0.5)*_d__2nab4_1__W1_1
+    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x32
+    x101 = (0.5)*_d__2nab4_2__W1_1
+    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x37
+    x102 = (0.5)*_d__2nab4_3__W1_1
+    _d__2nab4_4__W1_1 = -Iinv_04*_d__adI0_0__W1_1 - Iinv_14*_d__adI0_1__W1_1 - Iinv_24*_d__adI0_2__W1_1 - Iinv_34*_d__adI0_3__W1_1 - Iinv_44*_d__adI0_4__W1_1 - Iinv_45*_d__adI0_5__W1_1
+    x103 = (0.5)*_d__2nab4_4__W1_1
+    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x54
+    del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1
+    x104 = (0.5)*_d__2nab4_5__W1_1
     _d__Ib1_1__W1_2 = I_12
     _d__Ib1_2__W1_2 = I_22
     _d__Ib1_4__W1_2 = I_24
     _d__Ib1_5__W1_2 = I_25
-    x68 = -W0_1*_d__Ib1_2__W1_2 + W0_2*_d__Ib1_1__W1_2 - W0_4*_d__Ib1_5__W1_2 + W0_5*_d__Ib1_4__W1_2 + _Ib0_1
+    _d__adI0_0__W1_2 = -W0_1*_d__Ib1_2__W1_2 + W0_2*_d__Ib1_1__W1_2 - W0_4*_d__Ib1_5__W1_2 + W0_5*_d__Ib1_4__W1_2 + _Ib0_1
+    _d__Ib1_0__W1_2 = I_02
+    _d__Ib1_3__W1_2 = I_23
+    _d__adI0_1__W1_2 = W0_0*_d__Ib1_2__W1_2 - W0_2*_d__Ib1_0__W1_2 + W0_3*_d__Ib1_5__W1_2 - W0_5*_d__Ib1_3__W1_2 - _Ib0_0
+    _d__adI0_2__W1_2 = -W0_0*_d__Ib1_1__W1_2 + W0_1*_d__Ib1_0__W1_2 - W0_3*_d__Ib1_4__W1_2 + W0_4*_d__Ib1_3__W1_2
+    _d__adI0_3__W1_2 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
+    _d__adI0_4__W1_2 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
+    _d__adI0_5__W1_2 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
+    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x24
+    x105 = (0.5)*_d__2nab4_0__W1_2
+    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x28
+    x106 = (0.5)*_d__2nab4_1__W1_2
+    _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2 - Iinv_23*_d__adI0_3__W1_2 - Iinv_24*_d__adI0_4__W1_2 - Iinv_25*_d__adI0_5__W1_2
+    x107 = (0.5)*_d__2nab4_2__W1_2
+    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x38
+    x108 = (0.5)*_d__2nab4_3__W1_2
+    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x46
+    x109 = (0.5)*_d__2nab4_4__W1_2
+    _d__2nab4_5__W1_2 = -Iinv_05*_d__adI0_0__W1_2 - Iinv_15*_d__adI0_1__W1_2 - Iinv_25*_d__adI0_2__W1_2 - Iinv_35*_d__adI0_3__W1_2 - Iinv_45*_d__adI0_4__W1_2 - Iinv_55*_d__adI0_5__W1_2
+    del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
+    x110 = (0.5)*_d__2nab4_5__W1_2
     _d__Ib1_1__W1_3 = I_13
     _d__Ib1_2__W1_3 = I_23
     _d__Ib1_4__W1_3 = I_34
     _d__Ib1_5__W1_3 = I_35
-    x69 = -W0_1*_d__Ib1_2__W1_3 + W0_2*_d__Ib1_1__W1_3 - W0_4*_d__Ib1_5__W1_3 + W0_5*_d__Ib1_4__W1_3
+    _d__adI0_0__W1_3 = -W0_1*_d__Ib1_2__W1_3 + W0_2*_d__Ib1_1__W1_3 - W0_4*_d__Ib1_5__W1_3 + W0_5*_d__Ib1_4__W1_3
+    _d__Ib1_0__W1_3 = I_03
+    _d__Ib1_3__W1_3 = I_33
+    _d__adI0_1__W1_3 = W0_0*_d__Ib1_2__W1_3 - W0_2*_d__Ib1_0__W1_3 + W0_3*_d__Ib1_5__W1_3 - W0_5*_d__Ib1_3__W1_3 + _Ib0_5
+    _d__adI0_2__W1_3 = -W0_0*_d__Ib1_1__W1_3 + W0_1*_d__Ib1_0__W1_3 - W0_3*_d__Ib1_4__W1_3 + W0_4*_d__Ib1_3__W1_3 - _Ib0_4
+    _d__adI0_3__W1_3 = -W0_1*_d__Ib1_5__W1_3 + W0_2*_d__Ib1_4__W1_3
+    _d__adI0_4__W1_3 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
+    _d__adI0_5__W1_3 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
+    _d__2nab4_0__W1_3 = -Iinv_00*_d__adI0_0__W1_3 - Iinv_01*_d__adI0_1__W1_3 - Iinv_02*_d__adI0_2__W1_3 - Iinv_03*_d__adI0_3__W1_3 - Iinv_04*_d__adI0_4__W1_3 - Iinv_05*_d__adI0_5__W1_3
+    x111 = (0.5)*_d__2nab4_0__W1_3
+    _d__2nab4_1__W1_3 = -Iinv_01*_d__adI0_0__W1_3 - Iinv_11*_d__adI0_1__W1_3 - Iinv_12*_d__adI0_2__W1_3 - Iinv_13*_d__adI0_3__W1_3 - Iinv_14*_d__adI0_4__W1_3 - Iinv_15*_d__adI0_5__W1_3
+    x112 = (0.5)*_d__2nab4_1__W1_3
+    _d__2nab4_2__W1_3 = -Iinv_02*_d__adI0_0__W1_3 - Iinv_12*_d__adI0_1__W1_3 - Iinv_22*_d__adI0_2__W1_3 - Iinv_23*_d__adI0_3__W1_3 - Iinv_24*_d__adI0_4__W1_3 - Iinv_25*_d__adI0_5__W1_3
+    x113 = (0.5)*_d__2nab4_2__W1_3
+    _d__2nab4_3__W1_3 = -Iinv_03*_d__adI0_0__W1_3 - Iinv_13*_d__adI0_1__W1_3 - Iinv_23*_d__adI0_2__W1_3 - Iinv_33*_d__adI0_3__W1_3 - Iinv_34*_d__adI0_4__W1_3 - Iinv_35*_d__adI0_5__W1_3
+    x114 = (0.5)*_d__2nab4_3__W1_3
+    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x47
+    x115 = (0.5)*_d__2nab4_4__W1_3
+    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x55
+    del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3
+    x116 = (0.5)*_d__2nab4_5__W1_3
     _d__Ib1_1__W1_4 = I_14
     _d__Ib1_2__W1_4 = I_24
     _d__Ib1_4__W1_4 = I_44
     _d__Ib1_5__W1_4 = I_45
-    x70 = -W0_1*_d__Ib1_2__W1_4 + W0_2*_d__Ib1_1__W1_4 - W0_4*_d__Ib1_5__W1_4 + W0_5*_d__Ib1_4__W1_4 - _Ib0_5
+    _d__adI0_0__W1_4 = -W0_1*_d__Ib1_2__W1_4 + W0_2*_d__Ib1_1__W1_4 - W0_4*_d__Ib1_5__W1_4 + W0_5*_d__Ib1_4__W1_4 - _Ib0_5
+    _d__Ib1_0__W1_4 = I_04
+    _d__Ib1_3__W1_4 = I_34
+    _d__adI0_1__W1_4 = W0_0*_d__Ib1_2__W1_4 - W0_2*_d__Ib1_0__W1_4 + W0_3*_d__Ib1_5__W1_4 - W0_5*_d__Ib1_3__W1_4
+    _d__adI0_2__W1_4 = -W0_0*_d__Ib1_1__W1_4 + W0_1*_d__Ib1_0__W1_4 - W0_3*_d__Ib1_4__W1_4 + W0_4*_d__Ib1_3__W1_4 + _Ib0_3
+    _d__adI0_3__W1_4 = -W0_1*_d__Ib1_5__W1_4 + W0_2*_d__Ib1_4__W1_4
+    _d__adI0_4__W1_4 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
+    _d__adI0_5__W1_4 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
+    _d__2nab4_0__W1_4 = -Iinv_00*_d__adI0_0__W1_4 - Iinv_01*_d__adI0_1__W1_4 - Iinv_02*_d__adI0_2__W1_4 - Iinv_03*_d__adI0_3__W1_4 - Iinv_04*_d__adI0_4__W1_4 - Iinv_05*_d__adI0_5__W1_4
+    x117 = (0.5)*_d__2nab4_0__W1_4
+    _d__2nab4_1__W1_4 = -Iinv_01*_d__adI0_0__W1_4 - Iinv_11*_d__adI0_1__W1_4 - Iinv_12*_d__adI0_2__W1_4 - Iinv_13*_d__adI0_3__W1_4 - Iinv_14*_d__adI0_4__W1_4 - Iinv_15*_d__adI0_5__W1_4
+    x118 = (0.5)*_d__2nab4_1__W1_4
+    _d__2nab4_2__W1_4 = -Iinv_02*_d__adI0_0__W1_4 - Iinv_12*_d__adI0_1__W1_4 - Iinv_22*_d__adI0_2__W1_4 - Iinv_23*_d__adI0_3__W1_4 - Iinv_24*_d__adI0_4__W1_4 - Iinv_25*_d__adI0_5__W1_4
+    x119 = (0.5)*_d__2nab4_2__W1_4
+    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x39
+    x120 = (0.5)*_d__2nab4_3__W1_4
+    _d__2nab4_4__W1_4 = -Iinv_04*_d__adI0_0__W1_4 - Iinv_14*_d__adI0_1__W1_4 - Iinv_24*_d__adI0_2__W1_4 - Iinv_34*_d__adI0_3__W1_4 - Iinv_44*_d__adI0_4__W1_4 - Iinv_45*_d__adI0_5__W1_4
+    x121 = (0.5)*_d__2nab4_4__W1_4
+    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x56
+    del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4
+    x122 = (0.5)*_d__2nab4_5__W1_4
     _d__Ib1_1__W1_5 = I_15
     _d__Ib1_2__W1_5 = I_25
     _d__Ib1_4__W1_5 = I_45
     _d__Ib1_5__W1_5 = I_55
-    x71 = -W0_1*_d__Ib1_2__W1_5 + W0_2*_d__Ib1_1__W1_5 - W0_4*_d__Ib1_5__W1_5 + W0_5*_d__Ib1_4__W1_5 + _Ib0_4
-    _d__Ib0_0__W0_0 = I_00
-    _d__Ib0_3__W0_0 = I_03
-    x72 = W1_0*_d__Ib0_2__W0_0 - W1_2*_d__Ib0_0__W0_0 + W1_3*_d__Ib0_5__W0_0 - W1_5*_d__Ib0_3__W0_0 + _Ib1_2
-    _d__Ib0_0__W0_1 = I_01
-    _d__Ib0_3__W0_1 = I_13
-    x73 = W1_0*_d__Ib0_2__W0_1 - W1_2*_d__Ib0_0__W0_1 + W1_3*_d__Ib0_5__W0_1 - W1_5*_d__Ib0_3__W0_1
-    _d__Ib0_0__W0_2 = I_02
-    _d__Ib0_3__W0_2 = I_23
-    x74 = W1_0*_d__Ib0_2__W0_2 - W1_2*_d__Ib0_0__W0_2 + W1_3*_d__Ib0_5__W0_2 - W1_5*_d__Ib0_3__W0_2 - _Ib1_0
-    _d__Ib0_0__W0_3 = I_03
-    _d__Ib0_3__W0_3 = I_33
-    x75 = W1_0*_d__Ib0_2__W0_3 - W1_2*_d__Ib0_0__W0_3 + W1_3*_d__Ib0_5__W0_3 - W1_5*_d__Ib0_3__W0_3 + _Ib1_5
-    _d__Ib0_0__W0_4 = I_04
-    _d__Ib0_3__W0_4 = I_34
-    x76 = W1_0*_d__Ib0_2__W0_4 - W1_2*_d__Ib0_0__W0_4 + W1_3*_d__Ib0_5__W0_4 - W1_5*_d__Ib0_3__W0_4
-    _d__Ib0_0__W0_5 = I_05
-    _d__Ib0_3__W0_5 = I_35
-    x77 = W1_0*_d__Ib0_2__W0_5 - W1_2*_d__Ib0_0__W0_5 + W1_3*_d__Ib0_5__W0_5 - W1_5*_d__Ib0_3__W0_5 - _Ib1_3
-    _d__Ib1_0__W1_0 = I_00
-    _d__Ib1_3__W1_0 = I_03
-    x78 = W0_0*_d__Ib1_2__W1_0 - W0_2*_d__Ib1_0__W1_0 + W0_3*_d__Ib1_5__W1_0 - W0_5*_d__Ib1_3__W1_0 + _Ib0_2
-    _d__Ib1_0__W1_1 = I_01
-    _d__Ib1_3__W1_1 = I_13
-    x79 = W0_0*_d__Ib1_2__W1_1 - W0_2*_d__Ib1_0__W1_1 + W0_3*_d__Ib1_5__W1_1 - W0_5*_d__Ib1_3__W1_1
-    _d__Ib1_0__W1_2 = I_02
-    _d__Ib1_3__W1_2 = I_23
-    x80 = W0_0*_d__Ib1_2__W1_2 - W0_2*_d__Ib1_0__W1_2 + W0_3*_d__Ib1_5__W1_2 - W0_5*_d__Ib1_3__W1_2 - _Ib0_0
-    _d__Ib1_0__W1_3 = I_03
-    _d__Ib1_3__W1_3 = I_33
-    x81 = W0_0*_d__Ib1_2__W1_3 - W0_2*_d__Ib1_0__W1_3 + W0_3*_d__Ib1_5__W1_3 - W0_5*_d__Ib1_3__W1_3 + _Ib0_5
-    _d__Ib1_0__W1_4 = I_04
-    _d__Ib1_3__W1_4 = I_34
-    x82 = W0_0*_d__Ib1_2__W1_4 - W0_2*_d__Ib1_0__W1_4 + W0_3*_d__Ib1_5__W1_4 - W0_5*_d__Ib1_3__W1_4
+    _d__adI0_0__W1_5 = -W0_1*_d__Ib1_2__W1_5 + W0_2*_d__Ib1_1__W1_5 - W0_4*_d__Ib1_5__W1_5 + W0_5*_d__Ib1_4__W1_5 + _Ib0_4
     _d__Ib1_0__W1_5 = I_05
     _d__Ib1_3__W1_5 = I_35
-    x83 = W0_0*_d__Ib1_2__W1_5 - W0_2*_d__Ib1_0__W1_5 + W0_3*_d__Ib1_5__W1_5 - W0_5*_d__Ib1_3__W1_5 - _Ib0_3
-    x84 = -W1_0*_d__Ib0_1__W0_0 + W1_1*_d__Ib0_0__W0_0 - W1_3*_d__Ib0_4__W0_0 + W1_4*_d__Ib0_3__W0_0 - _Ib1_1
-    x85 = -W1_0*_d__Ib0_1__W0_1 + W1_1*_d__Ib0_0__W0_1 - W1_3*_d__Ib0_4__W0_1 + W1_4*_d__Ib0_3__W0_1 + _Ib1_0
-    x86 = -W1_0*_d__Ib0_1__W0_2 + W1_1*_d__Ib0_0__W0_2 - W1_3*_d__Ib0_4__W0_2 + W1_4*_d__Ib0_3__W0_2
-    x87 = -W1_0*_d__Ib0_1__W0_3 + W1_1*_d__Ib0_0__W0_3 - W1_3*_d__Ib0_4__W0_3 + W1_4*_d__Ib0_3__W0_3 - _Ib1_4
-    x88 = -W1_0*_d__Ib0_1__W0_4 + W1_1*_d__Ib0_0__W0_4 - W1_3*_d__Ib0_4__W0_4 + W1_4*_d__Ib0_3__W0_4 + _Ib1_3
-    x89 = -W1_0*_d__Ib0_1__W0_5 + W1_1*_d__Ib0_0__W0_5 - W1_3*_d__Ib0_4__W0_5 + W1_4*_d__Ib0_3__W0_5
-    x90 = -W0_0*_d__Ib1_1__W1_0 + W0_1*_d__Ib1_0__W1_0 - W0_3*_d__Ib1_4__W1_0 + W0_4*_d__Ib1_3__W1_0 - _Ib0_1
-    x91 = -W0_0*_d__Ib1_1__W1_1 + W0_1*_d__Ib1_0__W1_1 - W0_3*_d__Ib1_4__W1_1 + W0_4*_d__Ib1_3__W1_1 + _Ib0_0
-    x92 = -W0_0*_d__Ib1_1__W1_2 + W0_1*_d__Ib1_0__W1_2 - W0_3*_d__Ib1_4__W1_2 + W0_4*_d__Ib1_3__W1_2
-    x93 = -W0_0*_d__Ib1_1__W1_3 + W0_1*_d__Ib1_0__W1_3 - W0_3*_d__Ib1_4__W1_3 + W0_4*_d__Ib1_3__W1_3 - _Ib0_4
-    x94 = -W0_0*_d__Ib1_1__W1_4 + W0_1*_d__Ib1_0__W1_4 - W0_3*_d__Ib1_4__W1_4 + W0_4*_d__Ib1_3__W1_4 + _Ib0_3
-    x95 = -W0_0*_d__Ib1_1__W1_5 + W0_1*_d__Ib1_0__W1_5 - W0_3*_d__Ib1_4__W1_5 + W0_4*_d__Ib1_3__W1_5
-    x96 = -W1_1*_d__Ib0_5__W0_0 + W1_2*_d__Ib0_4__W0_0
-    x97 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
-    x98 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
-    x99 = -W1_1*_d__Ib0_5__W0_3 + W1_2*_d__Ib0_4__W0_3
-    x100 = -W1_1*_d__Ib0_5__W0_4 + W1_2*_d__Ib0_4__W0_4
-    x101 = -W1_1*_d__Ib0_5__W0_5 + W1_2*_d__Ib0_4__W0_5
-    x102 = -W0_1*_d__Ib1_5__W1_0 + W0_2*_d__Ib1_4__W1_0
-    x103 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
-    x104 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
-    x105 = -W0_1*_d__Ib1_5__W1_3 + W0_2*_d__Ib1_4__W1_3
-    x106 = -W0_1*_d__Ib1_5__W1_4 + W0_2*_d__Ib1_4__W1_4
-    x107 = -W0_1*_d__Ib1_5__W1_5 + W0_2*_d__Ib1_4__W1_5
-    x108 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
-    x109 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
-    x110 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
-    x111 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
-    x112 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
-    x113 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
-    x114 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
-    x115 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
-    x116 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
-    x117 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
-    x118 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
-    x119 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
-    x120 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
-    x121 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
-    x122 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
-    x123 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
-    x124 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
-    x125 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
-    x126 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
-    x127 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
-    x128 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
-    x129 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
-    x130 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
-    x131 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
-    x132 = -W1_2
-    x133 = -W0_1
-    x134 = -W1_0
-    x135 = -W0_2
-    x136 = -W1_1
-    x137 = -W0_0
-    x138 = -W1_5
-    x139 = -W0_4
-    x140 = -W1_3
-    x141 = -W0_5
-    x142 = -W1_4
-    x143 = -W0_3
-    x144 = (0.5)*Iinv_00
-    x145 = (0.5)*Iinv_01
-    x146 = (0.5)*Iinv_02
-    x147 = (0.5)*Iinv_03
-    x148 = (0.5)*Iinv_04
-    x149 = (0.5)*Iinv_05
-    x150 = (0.5)*Iinv_11
-    x151 = (0.5)*Iinv_12
-    x152 = (0.5)*Iinv_13
-    x153 = (0.5)*Iinv_14
-    x154 = (0.5)*Iinv_15
-    x155 = (0.5)*Iinv_22
-    x156 = (0.5)*Iinv_23
-    x157 = (0.5)*Iinv_24
-    x158 = (0.5)*Iinv_25
-    x159 = (0.5)*Iinv_33
-    x160 = (0.5)*Iinv_34
-    x161 = (0.5)*Iinv_35
-    x162 = (0.5)*Iinv_44
-    x163 = (0.5)*Iinv_45
-    x164 = (0.5)*Iinv_55
-    x165 = 2.0*W0_1
-    x166 = 2.0*W0_4
-    x167 = 2.0*W0_2
-    x168 = 2.0*W0_5
-    x169 = 2.0*W0_0
-    x170 = 2.0*W0_3
-    x171 = -_nab9_1
-    x172 = -_nab9_2
-    x173 = -_nab9_0
-    x174 = -_nab9_4
-    x175 = -_nab9_5
-    x176 = -_nab9_3
-    x177 = -_Ib17_2
-    del _Ib17_2
-    x178 = -_Ib17_1
-    del _Ib17_1
-    x179 = -_Ib17_4
-    x180 = -_Ib17_0
-    del _Ib17_0
-    x181 = -_Ib17_3
-    del _Ib17_3
-    x182 = -W2_1
-    x183 = -W2_2
-    x184 = -W2_0
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 + 2.0*W0_5*_d__Ib0_4__W0_0 - _d__Ib0_2__W0_0*x165 - _d__Ib0_5__W0_0*x166
-    _d__adI9_1__W0_0 = -_d__Ib0_0__W0_0*x167 + _d__Ib0_2__W0_0*x169 - _d__Ib0_3__W0_0*x168 + _d__Ib0_5__W0_0*x170 + x24
-    _d__adI9_2__W0_0 = 2.0*W0_1*_d__Ib0_0__W0_0 + 2.0*W0_4*_d__Ib0_3__W0_0 - _d__Ib0_1__W0_0*x169 - _d__Ib0_4__W0_0*x170 - x28
-    _d__adI9_3__W0_0 = 2.0*W0_2*_d__Ib0_4__W0_0 - _d__Ib0_5__W0_0*x165
-    _d__adI9_4__W0_0 = -_d__Ib0_3__W0_0*x167 + _d__Ib0_5__W0_0*x169 + x25
-    _d__adI9_5__W0_0 = 2.0*W0_1*_d__Ib0_3__W0_0 - _d__Ib0_4__W0_0*x169 - x29
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x144 - _d__adI9_1__W0_0*x145 - _d__adI9_2__W0_0*x146 - _d__adI9_3__W0_0*x147 - _d__adI9_4__W0_0*x148 - _d__adI9_5__W0_0*x149
-    x203 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 + 2.0*W0_5*_d__Ib0_4__W0_1 - _d__Ib0_2__W0_1*x165 - _d__Ib0_5__W0_1*x166 - x24
-    del x24
-    _d__adI9_1__W0_1 = -_d__Ib0_0__W0_1*x167 + _d__Ib0_2__W0_1*x169 - _d__Ib0_3__W0_1*x168 + _d__Ib0_5__W0_1*x170
-    _d__adI9_2__W0_1 = _d__Ib0_0__W0_1*x165 - _d__Ib0_1__W0_1*x169 + _d__Ib0_3__W0_1*x166 - _d__Ib0_4__W0_1*x170 + x26
-    _d__adI9_3__W0_1 = 2.0*W0_2*_d__Ib0_4__W0_1 - _d__Ib0_5__W0_1*x165 - x25
-    _d__adI9_4__W0_1 = -_d__Ib0_3__W0_1*x167 + _d__Ib0_5__W0_1*x169
-    _d__adI9_5__W0_1 = _d__Ib0_3__W0_1*x165 - _d__Ib0_4__W0_1*x169 + x27
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x144 - _d__adI9_1__W0_1*x145 - _d__adI9_2__W0_1*x146 - _d__adI9_3__W0_1*x147 - _d__adI9_4__W0_1*x148 - _d__adI9_5__W0_1*x149
-    x204 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = _d__Ib0_1__W0_2*x167 - _d__Ib0_2__W0_2*x165 + _d__Ib0_4__W0_2*x168 - _d__Ib0_5__W0_2*x166 + x28
-    del x28
-    _d__adI9_1__W0_2 = 2.0*W0_0*_d__Ib0_2__W0_2 + 2.0*W0_3*_d__Ib0_5__W0_2 - _d__Ib0_0__W0_2*x167 - _d__Ib0_3__W0_2*x168 - x26
-    del x26
-    _d__adI9_2__W0_2 = 2.0*W0_1*_d__Ib0_0__W0_2 + 2.0*W0_4*_d__Ib0_3__W0_2 - _d__Ib0_1__W0_2*x169 - _d__Ib0_4__W0_2*x170
-    _d__adI9_3__W0_2 = _d__Ib0_4__W0_2*x167 - _d__Ib0_5__W0_2*x165 + x29
-    _d__adI9_4__W0_2 = 2.0*W0_0*_d__Ib0_5__W0_2 - _d__Ib0_3__W0_2*x167 - x27
-    _d__adI9_5__W0_2 = 2.0*W0_1*_d__Ib0_3__W0_2 - _d__Ib0_4__W0_2*x169
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x144 - _d__adI9_1__W0_2*x145 - _d__adI9_2__W0_2*x146 - _d__adI9_3__W0_2*x147 - _d__adI9_4__W0_2*x148 - _d__adI9_5__W0_2*x149
-    x205 = -_d__nab9_0__W0_2
-    _d__adI9_0__W0_3 = 2.0*W0_2*_d__Ib0_1__W0_3 + 2.0*W0_5*_d__Ib0_4__W0_3 - _d__Ib0_2__W0_3*x165 - _d__Ib0_5__W0_3*x166
-    _d__adI9_1__W0_3 = -_d__Ib0_0__W0_3*x167 + _d__Ib0_2__W0_3*x169 - _d__Ib0_3__W0_3*x168 + _d__Ib0_5__W0_3*x170 + x25
-    _d__adI9_2__W0_3 = 2.0*W0_1*_d__Ib0_0__W0_3 + 2.0*W0_4*_d__Ib0_3__W0_3 - _d__Ib0_1__W0_3*x169 - _d__Ib0_4__W0_3*x170 - x29
-    _d__adI9_3__W0_3 = 2.0*W0_2*_d__Ib0_4__W0_3 - _d__Ib0_5__W0_3*x165
-    _d__adI9_4__W0_3 = -_d__Ib0_3__W0_3*x167 + _d__Ib0_5__W0_3*x169
-    _d__adI9_5__W0_3 = 2.0*W0_1*_d__Ib0_3__W0_3 - _d__Ib0_4__W0_3*x169
-    _d__nab9_0__W0_3 = -_d__adI9_0__W0_3*x144 - _d__adI9_1__W0_3*x145 - _d__adI9_2__W0_3*x146 - _d__adI9_3__W0_3*x147 - _d__adI9_4__W0_3*x148 - _d__adI9_5__W0_3*x149
-    x206 = -_d__nab9_0__W0_3
-    _d__adI9_0__W0_4 = 2.0*W0_2*_d__Ib0_1__W0_4 + 2.0*W0_5*_d__Ib0_4__W0_4 - _d__Ib0_2__W0_4*x165 - _d__Ib0_5__W0_4*x166 - x25
-    del x25
-    _d__adI9_1__W0_4 = -_d__Ib0_0__W0_4*x167 + _d__Ib0_2__W0_4*x169 - _d__Ib0_3__W0_4*x168 + _d__Ib0_5__W0_4*x170
-    _d__adI9_2__W0_4 = _d__Ib0_0__W0_4*x165 - _d__Ib0_1__W0_4*x169 + _d__Ib0_3__W0_4*x166 - _d__Ib0_4__W0_4*x170 + x27
-    _d__adI9_3__W0_4 = 2.0*W0_2*_d__Ib0_4__W0_4 - _d__Ib0_5__W0_4*x165
-    _d__adI9_4__W0_4 = -_d__Ib0_3__W0_4*x167 + _d__Ib0_5__W0_4*x169
-    _d__adI9_5__W0_4 = 2.0*W0_1*_d__Ib0_3__W0_4 - _d__Ib0_4__W0_4*x169
-    _d__nab9_0__W0_4 = -_d__adI9_0__W0_4*x144 - _d__adI9_1__W0_4*x145 - _d__adI9_2__W0_4*x146 - _d__adI9_3__W0_4*x147 - _d__adI9_4__W0_4*x148 - _d__adI9_5__W0_4*x149
-    x207 = -_d__nab9_0__W0_4
-    _d__adI9_0__W0_5 = _d__Ib0_1__W0_5*x167 - _d__Ib0_2__W0_5*x165 + _d__Ib0_4__W0_5*x168 - _d__Ib0_5__W0_5*x166 + x29
-    del x29, x166
-    _d__adI9_1__W0_5 = 2.0*W0_0*_d__Ib0_2__W0_5 + 2.0*W0_3*_d__Ib0_5__W0_5 - _d__Ib0_0__W0_5*x167 - _d__Ib0_3__W0_5*x168 - x27
-    del x27, x168
-    _d__adI9_2__W0_5 = 2.0*W0_1*_d__Ib0_0__W0_5 + 2.0*W0_4*_d__Ib0_3__W0_5 - _d__Ib0_1__W0_5*x169 - _d__Ib0_4__W0_5*x170
-    del x170
-    _d__adI9_3__W0_5 = 2.0*W0_2*_d__Ib0_4__W0_5 - _d__Ib0_5__W0_5*x165
-    del x165
-    _d__adI9_4__W0_5 = -_d__Ib0_3__W0_5*x167 + _d__Ib0_5__W0_5*x169
-    del x167
-    _d__adI9_5__W0_5 = 2.0*W0_1*_d__Ib0_3__W0_5 - _d__Ib0_4__W0_5*x169
-    del x169
-    _d__nab9_0__W0_5 = -_d__adI9_0__W0_5*x144 - _d__adI9_1__W0_5*x145 - _d__adI9_2__W0_5*x146 - _d__adI9_3__W0_5*x147 - _d__adI9_4__W0_5*x148 - _d__adI9_5__W0_5*x149
-    x208 = -_d__nab9_0__W0_5
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x145 - _d__adI9_1__W0_0*x150 - _d__adI9_2__W0_0*x151 - _d__adI9_3__W0_0*x152 - _d__adI9_4__W0_0*x153 - _d__adI9_5__W0_0*x154
-    x209 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x145 - _d__adI9_1__W0_1*x150 - _d__adI9_2__W0_1*x151 - _d__adI9_3__W0_1*x152 - _d__adI9_4__W0_1*x153 - _d__adI9_5__W0_1*x154
-    x210 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x145 - _d__adI9_1__W0_2*x150 - _d__adI9_2__W0_2*x151 - _d__adI9_3__W0_2*x152 - _d__adI9_4__W0_2*x153 - _d__adI9_5__W0_2*x154
-    x211 = -_d__nab9_1__W0_2
-    _d__nab9_1__W0_3 = -_d__adI9_0__W0_3*x145 - _d__adI9_1__W0_3*x150 - _d__adI9_2__W0_3*x151 - _d__adI9_3__W0_3*x152 - _d__adI9_4__W0_3*x153 - _d__adI9_5__W0_3*x154
-    x212 = -_d__nab9_1__W0_3
-    _d__nab9_1__W0_4 = -_d__adI9_0__W0_4*x145 - _d__adI9_1__W0_4*x150 - _d__adI9_2__W0_4*x151 - _d__adI9_3__W0_4*x152 - _d__adI9_4__W0_4*x153 - _d__adI9_5__W0_4*x154
-    x213 = -_d__nab9_1__W0_4
-    _d__nab9_1__W0_5 = -_d__adI9_0__W0_5*x145 - _d__adI9_1__W0_5*x150 - _d__adI9_2__W0_5*x151 - _d__adI9_3__W0_5*x152 - _d__adI9_4__W0_5*x153 - _d__adI9_5__W0_5*x154
-    x214 = -_d__nab9_1__W0_5
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x146 - _d__adI9_1__W0_0*x151 - _d__adI9_2__W0_0*x155 - _d__adI9_3__W0_0*x156 - _d__adI9_4__W0_0*x157 - _d__adI9_5__W0_0*x158
-    x215 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x146 - _d__adI9_1__W0_1*x151 - _d__adI9_2__W0_1*x155 - _d__adI9_3__W0_1*x156 - _d__adI9_4__W0_1*x157 - _d__adI9_5__W0_1*x158
-    x216 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x146 - _d__adI9_1__W0_2*x151 - _d__adI9_2__W0_2*x155 - _d__adI9_3__W0_2*x156 - _d__adI9_4__W0_2*x157 - _d__adI9_5__W0_2*x158
-    x217 = -_d__nab9_2__W0_2
-    _d__nab9_2__W0_3 = -_d__adI9_0__W0_3*x146 - _d__adI9_1__W0_3*x151 - _d__adI9_2__W0_3*x155 - _d__adI9_3__W0_3*x156 - _d__adI9_4__W0_3*x157 - _d__adI9_5__W0_3*x158
-    x218 = -_d__nab9_2__W0_3
-    _d__nab9_2__W0_4 = -_d__adI9_0__W0_4*x146 - _d__adI9_1__W0_4*x151 - _d__adI9_2__W0_4*x155 - _d__adI9_3__W0_4*x156 - _d__adI9_4__W0_4*x157 - _d__adI9_5__W0_4*x158
-    x219 = -_d__nab9_2__W0_4
-    _d__nab9_2__W0_5 = -_d__adI9_0__W0_5*x146 - _d__adI9_1__W0_5*x151 - _d__adI9_2__W0_5*x155 - _d__adI9_3__W0_5*x156 - _d__adI9_4__W0_5*x157 - _d__adI9_5__W0_5*x158
-    x220 = -_d__nab9_2__W0_5
-    _d__nab9_3__W0_0 = -_d__adI9_0__W0_0*x147 - _d__adI9_1__W0_0*x152 - _d__adI9_2__W0_0*x156 - _d__adI9_3__W0_0*x159 - _d__adI9_4__W0_0*x160 - _d__adI9_5__W0_0*x161
-    x221 = -_d__nab9_3__W0_0
-    _d__nab9_3__W0_1 = -_d__adI9_0__W0_1*x147 - _d__adI9_1__W0_1*x152 - _d__adI9_2__W0_1*x156 - _d__adI9_3__W0_1*x159 - _d__adI9_4__W0_1*x160 - _d__adI9_5__W0_1*x161
-    x222 = -_d__nab9_3__W0_1
-    _d__nab9_3__W0_2 = -_d__adI9_0__W0_2*x147 - _d__adI9_1__W0_2*x152 - _d__adI9_2__W0_2*x156 - _d__adI9_3__W0_2*x159 - _d__adI9_4__W0_2*x160 - _d__adI9_5__W0_2*x161
-    x223 = -_d__nab9_3__W0_2
-    _d__nab9_3__W0_3 = -_d__adI9_0__W0_3*x147 - _d__adI9_1__W0_3*x152 - _d__adI9_2__W0_3*x156 - _d__adI9_3__W0_3*x159 - _d__adI9_4__W0_3*x160 - _d__adI9_5__W0_3*x161
-    x224 = -_d__nab9_3__W0_3
-    _d__nab9_3__W0_4 = -_d__adI9_0__W0_4*x147 - _d__adI9_1__W0_4*x152 - _d__adI9_2__W0_4*x156 - _d__adI9_3__W0_4*x159 - _d__adI9_4__W0_4*x160 - _d__adI9_5__W0_4*x161
-    x225 = -_d__nab9_3__W0_4
-    _d__nab9_3__W0_5 = -_d__adI9_0__W0_5*x147 - _d__adI9_1__W0_5*x152 - _d__adI9_2__W0_5*x156 - _d__adI9_3__W0_5*x159 - _d__adI9_4__W0_5*x160 - _d__adI9_5__W0_5*x161
-    x226 = -_d__nab9_3__W0_5
-    _d__nab9_4__W0_0 = -_d__adI9_0__W0_0*x148 - _d__adI9_1__W0_0*x153 - _d__adI9_2__W0_0*x157 - _d__adI9_3__W0_0*x160 - _d__adI9_4__W0_0*x162 - _d__adI9_5__W0_0*x163
-    x227 = -_d__nab9_4__W0_0
-    _d__nab9_4__W0_1 = -_d__adI9_0__W0_1*x148 - _d__adI9_1__W0_1*x153 - _d__adI9_2__W0_1*x157 - _d__adI9_3__W0_1*x160 - _d__adI9_4__W0_1*x162 - _d__adI9_5__W0_1*x163
-    x228 = -_d__nab9_4__W0_1
-    _d__nab9_4__W0_2 = -_d__adI9_0__W0_2*x148 - _d__adI9_1__W0_2*x153 - _d__adI9_2__W0_2*x157 - _d__adI9_3__W0_2*x160 - _d__adI9_4__W0_2*x162 - _d__adI9_5__W0_2*x163
-    x229 = -_d__nab9_4__W0_2
-    _d__nab9_4__W0_3 = -_d__adI9_0__W0_3*x148 - _d__adI9_1__W0_3*x153 - _d__adI9_2__W0_3*x157 - _d__adI9_3__W0_3*x160 - _d__adI9_4__W0_3*x162 - _d__adI9_5__W0_3*x163
-    x230 = -_d__nab9_4__W0_3
-    _d__nab9_4__W0_4 = -_d__adI9_0__W0_4*x148 - _d__adI9_1__W0_4*x153 - _d__adI9_2__W0_4*x157 - _d__adI9_3__W0_4*x160 - _d__adI9_4__W0_4*x162 - _d__adI9_5__W0_4*x163
-    x231 = -_d__nab9_4__W0_4
-    _d__nab9_4__W0_5 = -_d__adI9_0__W0_5*x148 - _d__adI9_1__W0_5*x153 - _d__adI9_2__W0_5*x157 - _d__adI9_3__W0_5*x160 - _d__adI9_4__W0_5*x162 - _d__adI9_5__W0_5*x163
-    x232 = -_d__nab9_4__W0_5
-    _d__nab9_5__W0_0 = -_d__adI9_0__W0_0*x149 - _d__adI9_1__W0_0*x154 - _d__adI9_2__W0_0*x158 - _d__adI9_3__W0_0*x161 - _d__adI9_4__W0_0*x163 - _d__adI9_5__W0_0*x164
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x233 = -_d__nab9_5__W0_0
-    _d__nab9_5__W0_1 = -_d__adI9_0__W0_1*x149 - _d__adI9_1__W0_1*x154 - _d__adI9_2__W0_1*x158 - _d__adI9_3__W0_1*x161 - _d__adI9_4__W0_1*x163 - _d__adI9_5__W0_1*x164
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x234 = -_d__nab9_5__W0_1
-    _d__nab9_5__W0_2 = -_d__adI9_0__W0_2*x149 - _d__adI9_1__W0_2*x154 - _d__adI9_2__W0_2*x158 - _d__adI9_3__W0_2*x161 - _d__adI9_4__W0_2*x163 - _d__adI9_5__W0_2*x164
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x235 = -_d__nab9_5__W0_2
-    _d__nab9_5__W0_3 = -_d__adI9_0__W0_3*x149 - _d__adI9_1__W0_3*x154 - _d__adI9_2__W0_3*x158 - _d__adI9_3__W0_3*x161 - _d__adI9_4__W0_3*x163 - _d__adI9_5__W0_3*x164
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x236 = -_d__nab9_5__W0_3
-    _d__nab9_5__W0_4 = -_d__adI9_0__W0_4*x149 - _d__adI9_1__W0_4*x154 - _d__adI9_2__W0_4*x158 - _d__adI9_3__W0_4*x161 - _d__adI9_4__W0_4*x163 - _d__adI9_5__W0_4*x164
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x237 = -_d__nab9_5__W0_4
-    _d__nab9_5__W0_5 = -_d__adI9_0__W0_5*x149 - _d__adI9_1__W0_5*x154 - _d__adI9_2__W0_5*x158 - _d__adI9_3__W0_5*x161 - _d__adI9_4__W0_5*x163 - _d__adI9_5__W0_5*x164
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x238 = -_d__nab9_5__W0_5
-    _d__adI21_0__W0_0 = x60
-    _d__adI21_1__W0_0 = x72
-    _d__adI21_2__W0_0 = x84
-    _d__adI21_3__W0_0 = x96
-    _d__adI21_4__W0_0 = x108
-    _d__adI21_5__W0_0 = x120
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x144 - _d__adI21_1__W0_0*x145 - _d__adI21_2__W0_0*x146 - _d__adI21_3__W0_0*x147 - _d__adI21_4__W0_0*x148 - _d__adI21_5__W0_0*x149
-    x239 = -_d__nab21_0__W0_0
-    del _d__nab21_0__W0_0
-    _d__br16_0__W0_1 = W1_2
-    _d__adI21_0__W0_1 = x61
-    _d__adI21_1__W0_1 = x73
-    _d__adI21_2__W0_1 = x85
-    _d__adI21_3__W0_1 = x97
-    _d__adI21_4__W0_1 = x109
-    _d__adI21_5__W0_1 = x121
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x144 - _d__adI21_1__W0_1*x145 - _d__adI21_2__W0_1*x146 - _d__adI21_3__W0_1*x147 - _d__adI21_4__W0_1*x148 - _d__adI21_5__W0_1*x149 + (0.5)*_d__br16_0__W0_1
-    x240 = -_d__nab21_0__W0_1
-    del _d__nab21_0__W0_1
-    _d__br16_0__W0_2 = x136
-    _d__adI21_0__W0_2 = x62
-    _d__adI21_1__W0_2 = x74
-    _d__adI21_2__W0_2 = x86
-    _d__adI21_3__W0_2 = x98
-    _d__adI21_4__W0_2 = x110
-    _d__adI21_5__W0_2 = x122
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x144 - _d__adI21_1__W0_2*x145 - _d__adI21_2__W0_2*x146 - _d__adI21_3__W0_2*x147 - _d__adI21_4__W0_2*x148 - _d__adI21_5__W0_2*x149 + (0.5)*_d__br16_0__W0_2
-    x241 = -_d__nab21_0__W0_2
-    del _d__nab21_0__W0_2
-    _d__adI21_0__W0_3 = x63
-    _d__adI21_1__W0_3 = x75
-    _d__adI21_2__W0_3 = x87
-    _d__adI21_3__W0_3 = x99
-    _d__adI21_4__W0_3 = x111
-    _d__adI21_5__W0_3 = x123
-    _d__nab21_0__W0_3 = -_d__adI21_0__W0_3*x144 - _d__adI21_1__W0_3*x145 - _d__adI21_2__W0_3*x146 - _d__adI21_3__W0_3*x147 - _d__adI21_4__W0_3*x148 - _d__adI21_5__W0_3*x149
-    x242 = -_d__nab21_0__W0_3
-    del _d__nab21_0__W0_3
-    _d__adI21_0__W0_4 = x64
-    _d__adI21_1__W0_4 = x76
-    _d__adI21_2__W0_4 = x88
-    _d__adI21_3__W0_4 = x100
-    _d__adI21_4__W0_4 = x112
-    _d__adI21_5__W0_4 = x124
-    _d__nab21_0__W0_4 = -_d__adI21_0__W0_4*x144 - _d__adI21_1__W0_4*x145 - _d__adI21_2__W0_4*x146 - _d__adI21_3__W0_4*x147 - _d__adI21_4__W0_4*x148 - _d__adI21_5__W0_4*x149
-    x243 = -_d__nab21_0__W0_4
-    del _d__nab21_0__W0_4
-    _d__adI21_0__W0_5 = x65
-    _d__adI21_1__W0_5 = x77
-    _d__adI21_2__W0_5 = x89
-    _d__adI21_3__W0_5 = x101
-    _d__adI21_4__W0_5 = x113
-    _d__adI21_5__W0_5 = x125
-    _d__nab21_0__W0_5 = -_d__adI21_0__W0_5*x144 - _d__adI21_1__W0_5*x145 - _d__adI21_2__W0_5*x146 - _d__adI21_3__W0_5*x147 - _d__adI21_4__W0_5*x148 - _d__adI21_5__W0_5*x149
-    x244 = -_d__nab21_0__W0_5
-    del _d__nab21_0__W0_5
-    _d__adI21_0__W1_0 = x66
-    _d__adI21_1__W1_0 = x78
-    _d__adI21_2__W1_0 = x90
-    _d__adI21_3__W1_0 = x102
-    _d__adI21_4__W1_0 = x114
-    _d__adI21_5__W1_0 = x126
-    _d__nab21_0__W1_0 = -_d__adI21_0__W1_0*x144 - _d__adI21_1__W1_0*x145 - _d__adI21_2__W1_0*x146 - _d__adI21_3__W1_0*x147 - _d__adI21_4__W1_0*x148 - _d__adI21_5__W1_0*x149
-    x245 = -_d__nab21_0__W1_0
-    del _d__nab21_0__W1_0
-    _d__br16_0__W1_1 = x135
-    _d__adI21_0__W1_1 = x67
-    _d__adI21_1__W1_1 = x79
-    _d__adI21_2__W1_1 = x91
-    _d__adI21_3__W1_1 = x103
-    _d__adI21_4__W1_1 = x115
-    _d__adI21_5__W1_1 = x127
-    _d__nab21_0__W1_1 = -_d__adI21_0__W1_1*x144 - _d__adI21_1__W1_1*x145 - _d__adI21_2__W1_1*x146 - _d__adI21_3__W1_1*x147 - _d__adI21_4__W1_1*x148 - _d__adI21_5__W1_1*x149 + (0.5)*_d__br16_0__W1_1
-    x246 = -_d__nab21_0__W1_1
-    del _d__nab21_0__W1_1
-    _d__br16_0__W1_2 = W0_1
-    _d__adI21_0__W1_2 = x68
-    _d__adI21_1__W1_2 = x80
-    _d__adI21_2__W1_2 = x92
-    _d__adI21_3__W1_2 = x104
-    _d__adI21_4__W1_2 = x116
-    _d__adI21_5__W1_2 = x128
-    _d__nab21_0__W1_2 = -_d__adI21_0__W1_2*x144 - _d__adI21_1__W1_2*x145 - _d__adI21_2__W1_2*x146 - _d__adI21_3__W1_2*x147 - _d__adI21_4__W1_2*x148 - _d__adI21_5__W1_2*x149 + (0.5)*_d__br16_0__W1_2
-    x247 = -_d__nab21_0__W1_2
-    del _d__nab21_0__W1_2
-    _d__adI21_0__W1_3 = x69
-    _d__adI21_1__W1_3 = x81
-    _d__adI21_2__W1_3 = x93
-    _d__adI21_3__W1_3 = x105
-    _d__adI21_4__W1_3 = x117
-    _d__adI21_5__W1_3 = x129
-    _d__nab21_0__W1_3 = -_d__adI21_0__W1_3*x144 - _d__adI21_1__W1_3*x145 - _d__adI21_2__W1_3*x146 - _d__adI21_3__W1_3*x147 - _d__adI21_4__W1_3*x148 - _d__adI21_5__W1_3*x149
-    x248 = -_d__nab21_0__W1_3
-    del _d__nab21_0__W1_3
-    _d__adI21_0__W1_4 = x70
-    _d__adI21_1__W1_4 = x82
-    _d__adI21_2__W1_4 = x94
-    _d__adI21_3__W1_4 = x106
-    _d__adI21_4__W1_4 = x118
-    _d__adI21_5__W1_4 = x130
-    _d__nab21_0__W1_4 = -_d__adI21_0__W1_4*x144 - _d__adI21_1__W1_4*x145 - _d__adI21_2__W1_4*x146 - _d__adI21_3__W1_4*x147 - _d__adI21_4__W1_4*x148 - _d__adI21_5__W1_4*x149
-    x249 = -_d__nab21_0__W1_4
-    del _d__nab21_0__W1_4
-    _d__adI21_0__W1_5 = x71
-    _d__adI21_1__W1_5 = x83
-    _d__adI21_2__W1_5 = x95
-    _d__adI21_3__W1_5 = x107
-    _d__adI21_4__W1_5 = x119
-    _d__adI21_5__W1_5 = x131
-    _d__nab21_0__W1_5 = -_d__adI21_0__W1_5*x144 - _d__adI21_1__W1_5*x145 - _d__adI21_2__W1_5*x146 - _d__adI21_3__W1_5*x147 - _d__adI21_4__W1_5*x148 - _d__adI21_5__W1_5*x149
-    x250 = -_d__nab21_0__W1_5
-    del _d__nab21_0__W1_5
-    _d__br16_1__W0_0 = x132
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x145 - _d__adI21_1__W0_0*x150 - _d__adI21_2__W0_0*x151 - _d__adI21_3__W0_0*x152 - _d__adI21_4__W0_0*x153 - _d__adI21_5__W0_0*x154 + (0.5)*_d__br16_1__W0_0
-    x251 = -_d__nab21_1__W0_0
-    del _d__nab21_1__W0_0
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x145 - _d__adI21_1__W0_1*x150 - _d__adI21_2__W0_1*x151 - _d__adI21_3__W0_1*x152 - _d__adI21_4__W0_1*x153 - _d__adI21_5__W0_1*x154
-    x252 = -_d__nab21_1__W0_1
-    del _d__nab21_1__W0_1
-    _d__br16_1__W0_2 = W1_0
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x145 - _d__adI21_1__W0_2*x150 - _d__adI21_2__W0_2*x151 - _d__adI21_3__W0_2*x152 - _d__adI21_4__W0_2*x153 - _d__adI21_5__W0_2*x154 + (0.5)*_d__br16_1__W0_2
-    x253 = -_d__nab21_1__W0_2
-    del _d__nab21_1__W0_2
-    _d__nab21_1__W0_3 = -_d__adI21_0__W0_3*x145 - _d__adI21_1__W0_3*x150 - _d__adI21_2__W0_3*x151 - _d__adI21_3__W0_3*x152 - _d__adI21_4__W0_3*x153 - _d__adI21_5__W0_3*x154
-    x254 = -_d__nab21_1__W0_3
-    del _d__nab21_1__W0_3
-    _d__nab21_1__W0_4 = -_d__adI21_0__W0_4*x145 - _d__adI21_1__W0_4*x150 - _d__adI21_2__W0_4*x151 - _d__adI21_3__W0_4*x152 - _d__adI21_4__W0_4*x153 - _d__adI21_5__W0_4*x154
-    x255 = -_d__nab21_1__W0_4
-    del _d__nab21_1__W0_4
-    _d__nab21_1__W0_5 = -_d__adI21_0__W0_5*x145 - _d__adI21_1__W0_5*x150 - _d__adI21_2__W0_5*x151 - _d__adI21_3__W0_5*x152 - _d__adI21_4__W0_5*x153 - _d__adI21_5__W0_5*x154
-    x256 = -_d__nab21_1__W0_5
-    del _d__nab21_1__W0_5
-    _d__br16_1__W1_0 = W0_2
-    _d__nab21_1__W1_0 = -_d__adI21_0__W1_0*x145 - _d__adI21_1__W1_0*x150 - _d__adI21_2__W1_0*x151 - _d__adI21_3__W1_0*x152 - _d__adI21_4__W1_0*x153 - _d__adI21_5__W1_0*x154 + (0.5)*_d__br16_1__W1_0
-    x257 = -_d__nab21_1__W1_0
-    del _d__nab21_1__W1_0
-    _d__nab21_1__W1_1 = -_d__adI21_0__W1_1*x145 - _d__adI21_1__W1_1*x150 - _d__adI21_2__W1_1*x151 - _d__adI21_3__W1_1*x152 - _d__adI21_4__W1_1*x153 - _d__adI21_5__W1_1*x154
-    x258 = -_d__nab21_1__W1_1
-    del _d__nab21_1__W1_1
-    _d__br16_1__W1_2 = x137
-    _d__nab21_1__W1_2 = -_d__adI21_0__W1_2*x145 - _d__adI21_1__W1_2*x150 - _d__adI21_2__W1_2*x151 - _d__adI21_3__W1_2*x152 - _d__adI21_4__W1_2*x153 - _d__adI21_5__W1_2*x154 + (0.5)*_d__br16_1__W1_2
-    x259 = -_d__nab21_1__W1_2
-    del _d__nab21_1__W1_2
-    _d__nab21_1__W1_3 = -_d__adI21_0__W1_3*x145 - _d__adI21_1__W1_3*x150 - _d__adI21_2__W1_3*x151 - _d__adI21_3__W1_3*x152 - _d__adI21_4__W1_3*x153 - _d__adI21_5__W1_3*x154
-    x260 = -_d__nab21_1__W1_3
-    del _d__nab21_1__W1_3
-    _d__nab21_1__W1_4 = -_d__adI21_0__W1_4*x145 - _d__adI21_1__W1_4*x150 - _d__adI21_2__W1_4*x151 - _d__adI21_3__W1_4*x152 - _d__adI21_4__W1_4*x153 - _d__adI21_5__W1_4*x154
-    x261 = -_d__nab21_1__W1_4
-    del _d__nab21_1__W1_4
-    _d__nab21_1__W1_5 = -_d__adI21_0__W1_5*x145 - _d__adI21_1__W1_5*x150 - _d__adI21_2__W1_5*x151 - _d__adI21_3__W1_5*x152 - _d__adI21_4__W1_5*x153 - _d__adI21_5__W1_5*x154
-    x262 = -_d__nab21_1__W1_5
-    del _d__nab21_1__W1_5
-    _d__br16_2__W0_0 = W1_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x146 - _d__adI21_1__W0_0*x151 - _d__adI21_2__W0_0*x155 - _d__adI21_3__W0_0*x156 - _d__adI21_4__W0_0*x157 - _d__adI21_5__W0_0*x158 + (0.5)*_d__br16_2__W0_0
-    x263 = -_d__nab21_2__W0_0
-    del _d__nab21_2__W0_0
-    _d__br16_2__W0_1 = x134
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x146 - _d__adI21_1__W0_1*x151 - _d__adI21_2__W0_1*x155 - _d__adI21_3__W0_1*x156 - _d__adI21_4__W0_1*x157 - _d__adI21_5__W0_1*x158 + (0.5)*_d__br16_2__W0_1
-    x264 = -_d__nab21_2__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x146 - _d__adI21_1__W0_2*x151 - _d__adI21_2__W0_2*x155 - _d__adI21_3__W0_2*x156 - _d__adI21_4__W0_2*x157 - _d__adI21_5__W0_2*x158
-    x265 = -_d__nab21_2__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab21_2__W0_3 = -_d__adI21_0__W0_3*x146 - _d__adI21_1__W0_3*x151 - _d__adI21_2__W0_3*x155 - _d__adI21_3__W0_3*x156 - _d__adI21_4__W0_3*x157 - _d__adI21_5__W0_3*x158
-    x266 = -_d__nab21_2__W0_3
-    del _d__nab21_2__W0_3
-    _d__nab21_2__W0_4 = -_d__adI21_0__W0_4*x146 - _d__adI21_1__W0_4*x151 - _d__adI21_2__W0_4*x155 - _d__adI21_3__W0_4*x156 - _d__adI21_4__W0_4*x157 - _d__adI21_5__W0_4*x158
-    x267 = -_d__nab21_2__W0_4
-    del _d__nab21_2__W0_4
-    _d__nab21_2__W0_5 = -_d__adI21_0__W0_5*x146 - _d__adI21_1__W0_5*x151 - _d__adI21_2__W0_5*x155 - _d__adI21_3__W0_5*x156 - _d__adI21_4__W0_5*x157 - _d__adI21_5__W0_5*x158
-    x268 = -_d__nab21_2__W0_5
-    del _d__nab21_2__W0_5
-    _d__br16_2__W1_0 = x133
-    _d__nab21_2__W1_0 = -_d__adI21_0__W1_0*x146 - _d__adI21_1__W1_0*x151 - _d__adI21_2__W1_0*x155 - _d__adI21_3__W1_0*x156 - _d__adI21_4__W1_0*x157 - _d__adI21_5__W1_0*x158 + (0.5)*_d__br16_2__W1_0
-    x269 = -_d__nab21_2__W1_0
-    del _d__nab21_2__W1_0
-    _d__br16_2__W1_1 = W0_0
-    _d__nab21_2__W1_1 = -_d__adI21_0__W1_1*x146 - _d__adI21_1__W1_1*x151 - _d__adI21_2__W1_1*x155 - _d__adI21_3__W1_1*x156 - _d__adI21_4__W1_1*x157 - _d__adI21_5__W1_1*x158 + (0.5)*_d__br16_2__W1_1
-    x270 = -_d__nab21_2__W1_1
-    del _d__nab21_2__W1_1
-    _d__nab21_2__W1_2 = -_d__adI21_0__W1_2*x146 - _d__adI21_1__W1_2*x151 - _d__adI21_2__W1_2*x155 - _d__adI21_3__W1_2*x156 - _d__adI21_4__W1_2*x157 - _d__adI21_5__W1_2*x158
-    x271 = -_d__nab21_2__W1_2
-    del _d__nab21_2__W1_2
-    _d__nab21_2__W1_3 = -_d__adI21_0__W1_3*x146 - _d__adI21_1__W1_3*x151 - _d__adI21_2__W1_3*x155 - _d__adI21_3__W1_3*x156 - _d__adI21_4__W1_3*x157 - _d__adI21_5__W1_3*x158
-    x272 = -_d__nab21_2__W1_3
-    del _d__nab21_2__W1_3
-    _d__nab21_2__W1_4 = -_d__adI21_0__W1_4*x146 - _d__adI21_1__W1_4*x151 - _d__adI21_2__W1_4*x155 - _d__adI21_3__W1_4*x156 - _d__adI21_4__W1_4*x157 - _d__adI21_5__W1_4*x158
-    x273 = -_d__nab21_2__W1_4
-    del _d__nab21_2__W1_4
-    _d__nab21_2__W1_5 = -_d__adI21_0__W1_5*x146 - _d__adI21_1__W1_5*x151 - _d__adI21_2__W1_5*x155 - _d__adI21_3__W1_5*x156 - _d__adI21_4__W1_5*x157 - _d__adI21_5__W1_5*x158
-    x274 = -_d__nab21_2__W1_5
-    del _d__nab21_2__W1_5
-    _d__nab21_3__W0_0 = -_d__adI21_0__W0_0*x147 - _d__adI21_1__W0_0*x152 - _d__adI21_2__W0_0*x156 - _d__adI21_3__W0_0*x159 - _d__adI21_4__W0_0*x160 - _d__adI21_5__W0_0*x161
-    x275 = -_d__nab21_3__W0_0
-    del _d__nab21_3__W0_0
-    _d__br16_3__W0_1 = W1_5
-    _d__nab21_3__W0_1 = -_d__adI21_0__W0_1*x147 - _d__adI21_1__W0_1*x152 - _d__adI21_2__W0_1*x156 - _d__adI21_3__W0_1*x159 - _d__adI21_4__W0_1*x160 - _d__adI21_5__W0_1*x161 + (0.5)*_d__br16_3__W0_1
-    x276 = -_d__nab21_3__W0_1
-    del _d__nab21_3__W0_1
-    _d__br16_3__W0_2 = x142
-    _d__nab21_3__W0_2 = -_d__adI21_0__W0_2*x147 - _d__adI21_1__W0_2*x152 - _d__adI21_2__W0_2*x156 - _d__adI21_3__W0_2*x159 - _d__adI21_4__W0_2*x160 - _d__adI21_5__W0_2*x161 + (0.5)*_d__br16_3__W0_2
-    x277 = -_d__nab21_3__W0_2
-    del _d__nab21_3__W0_2
-    _d__nab21_3__W0_3 = -_d__adI21_0__W0_3*x147 - _d__adI21_1__W0_3*x152 - _d__adI21_2__W0_3*x156 - _d__adI21_3__W0_3*x159 - _d__adI21_4__W0_3*x160 - _d__adI21_5__W0_3*x161
-    x278 = -_d__nab21_3__W0_3
-    del _d__nab21_3__W0_3
-    _d__br16_3__W0_4 = W1_2
-    _d__nab21_3__W0_4 = -_d__adI21_0__W0_4*x147 - _d__adI21_1__W0_4*x152 - _d__adI21_2__W0_4*x156 - _d__adI21_3__W0_4*x159 - _d__adI21_4__W0_4*x160 - _d__adI21_5__W0_4*x161 + (0.5)*_d__br16_3__W0_4
-    x279 = -_d__nab21_3__W0_4
-    del _d__nab21_3__W0_4
-    _d__br16_3__W0_5 = x136
-    _d__nab21_3__W0_5 = -_d__adI21_0__W0_5*x147 - _d__adI21_1__W0_5*x152 - _d__adI21_2__W0_5*x156 - _d__adI21_3__W0_5*x159 - _d__adI21_4__W0_5*x160 - _d__adI21_5__W0_5*x161 + (0.5)*_d__br16_3__W0_5
-    x280 = -_d__nab21_3__W0_5
-    del _d__nab21_3__W0_5
-    _d__nab21_3__W1_0 = -_d__adI21_0__W1_0*x147 - _d__adI21_1__W1_0*x152 - _d__adI21_2__W1_0*x156 - _d__adI21_3__W1_0*x159 - _d__adI21_4__W1_0*x160 - _d__adI21_5__W1_0*x161
-    x281 = -_d__nab21_3__W1_0
-    del _d__nab21_3__W1_0
-    _d__br16_3__W1_1 = x141
-    _d__nab21_3__W1_1 = -_d__adI21_0__W1_1*x147 - _d__adI21_1__W1_1*x152 - _d__adI21_2__W1_1*x156 - _d__adI21_3__W1_1*x159 - _d__adI21_4__W1_1*x160 - _d__adI21_5__W1_1*x161 + (0.5)*_d__br16_3__W1_1
-    x282 = -_d__nab21_3__W1_1
-    del _d__nab21_3__W1_1
-    _d__br16_3__W1_2 = W0_4
-    _d__nab21_3__W1_2 = -_d__adI21_0__W1_2*x147 - _d__adI21_1__W1_2*x152 - _d__adI21_2__W1_2*x156 - _d__adI21_3__W1_2*x159 - _d__adI21_4__W1_2*x160 - _d__adI21_5__W1_2*x161 + (0.5)*_d__br16_3__W1_2
-    x283 = -_d__nab21_3__W1_2
-    del _d__nab21_3__W1_2
-    _d__nab21_3__W1_3 = -_d__adI21_0__W1_3*x147 - _d__adI21_1__W1_3*x152 - _d__adI21_2__W1_3*x156 - _d__adI21_3__W1_3*x159 - _d__adI21_4__W1_3*x160 - _d__adI21_5__W1_3*x161
-    x284 = -_d__nab21_3__W1_3
-    del _d__nab21_3__W1_3
-    _d__br16_3__W1_4 = x135
-    _d__nab21_3__W1_4 = -_d__adI21_0__W1_4*x147 - _d__adI21_1__W1_4*x152 - _d__adI21_2__W1_4*x156 - _d__adI21_3__W1_4*x159 - _d__adI21_4__W1_4*x160 - _d__adI21_5__W1_4*x161 + (0.5)*_d__br16_3__W1_4
-    x285 = -_d__nab21_3__W1_4
-    del _d__nab21_3__W1_4
-    _d__br16_3__W1_5 = W0_1
-    _d__nab21_3__W1_5 = -_d__adI21_0__W1_5*x147 - _d__adI21_1__W1_5*x152 - _d__adI21_2__W1_5*x156 - _d__adI21_3__W1_5*x159 - _d__adI21_4__W1_5*x160 - _d__adI21_5__W1_5*x161 + (0.5)*_d__br16_3__W1_5
-    x286 = -_d__nab21_3__W1_5
-    del _d__nab21_3__W1_5
-    _d__br16_4__W0_0 = x138
-    _d__nab21_4__W0_0 = -_d__adI21_0__W0_0*x148 - _d__adI21_1__W0_0*x153 - _d__adI21_2__W0_0*x157 - _d__adI21_3__W0_0*x160 - _d__adI21_4__W0_0*x162 - _d__adI21_5__W0_0*x163 + (0.5)*_d__br16_4__W0_0
-    x287 = -_d__nab21_4__W0_0
-    del _d__nab21_4__W0_0
-    _d__nab21_4__W0_1 = -_d__adI21_0__W0_1*x148 - _d__adI21_1__W0_1*x153 - _d__adI21_2__W0_1*x157 - _d__adI21_3__W0_1*x160 - _d__adI21_4__W0_1*x162 - _d__adI21_5__W0_1*x163
-    x288 = -_d__nab21_4__W0_1
-    del _d__nab21_4__W0_1
-    _d__br16_4__W0_2 = W1_3
-    _d__nab21_4__W0_2 = -_d__adI21_0__W0_2*x148 - _d__adI21_1__W0_2*x153 - _d__adI21_2__W0_2*x157 - _d__adI21_3__W0_2*x160 - _d__adI21_4__W0_2*x162 - _d__adI21_5__W0_2*x163 + (0.5)*_d__br16_4__W0_2
-    x289 = -_d__nab21_4__W0_2
-    del _d__nab21_4__W0_2
-    _d__br16_4__W0_3 = x132
-    _d__nab21_4__W0_3 = -_d__adI21_0__W0_3*x148 - _d__adI21_1__W0_3*x153 - _d__adI21_2__W0_3*x157 - _d__adI21_3__W0_3*x160 - _d__adI21_4__W0_3*x162 - _d__adI21_5__W0_3*x163 + (0.5)*_d__br16_4__W0_3
-    x290 = -_d__nab21_4__W0_3
-    del _d__nab21_4__W0_3
-    _d__nab21_4__W0_4 = -_d__adI21_0__W0_4*x148 - _d__adI21_1__W0_4*x153 - _d__adI21_2__W0_4*x157 - _d__adI21_3__W0_4*x160 - _d__adI21_4__W0_4*x162 - _d__adI21_5__W0_4*x163
-    x291 = -_d__nab21_4__W0_4
-    del _d__nab21_4__W0_4
-    _d__br16_4__W0_5 = W1_0
-    _d__nab21_4__W0_5 = -_d__adI21_0__W0_5*x148 - _d__adI21_1__W0_5*x153 - _d__adI21_2__W0_5*x157 - _d__adI21_3__W0_5*x160 - _d__adI21_4__W0_5*x162 - _d__adI21_5__W0_5*x163 + (0.5)*_d__br16_4__W0_5
-    x292 = -_d__nab21_4__W0_5
-    del _d__nab21_4__W0_5
-    _d__br16_4__W1_0 = W0_5
-    _d__nab21_4__W1_0 = -_d__adI21_0__W1_0*x148 - _d__adI21_1__W1_0*x153 - _d__adI21_2__W1_0*x157 - _d__adI21_3__W1_0*x160 - _d__adI21_4__W1_0*x162 - _d__adI21_5__W1_0*x163 + (0.5)*_d__br16_4__W1_0
-    x293 = -_d__nab21_4__W1_0
-    del _d__nab21_4__W1_0
-    _d__nab21_4__W1_1 = -_d__adI21_0__W1_1*x148 - _d__adI21_1__W1_1*x153 - _d__adI21_2__W1_1*x157 - _d__adI21_3__W1_1*x160 - _d__adI21_4__W1_1*x162 - _d__adI21_5__W1_1*x163
-    x294 = -_d__nab21_4__W1_1
-    del _d__nab21_4__W1_1
-    _d__br16_4__W1_2 = x143
-    _d__nab21_4__W1_2 = -_d__adI21_0__W1_2*x148 - _d__adI21_1__W1_2*x153 - _d__adI21_2__W1_2*x157 - _d__adI21_3__W1_2*x160 - _d__adI21_4__W1_2*x162 - _d__adI21_5__W1_2*x163 + (0.5)*_d__br16_4__W1_2
-    x295 = -_d__nab21_4__W1_2
-    del _d__nab21_4__W1_2
-    _d__br16_4__W1_3 = W0_2
-    _d__nab21_4__W1_3 = -_d__adI21_0__W1_3*x148 - _d__adI21_1__W1_3*x153 - _d__adI21_2__W1_3*x157 - _d__adI21_3__W1_3*x160 - _d__adI21_4__W1_3*x162 - _d__adI21_5__W1_3*x163 + (0.5)*_d__br16_4__W1_3
-    x296 = -_d__nab21_4__W1_3
-    del _d__nab21_4__W1_3
-    _d__nab21_4__W1_4 = -_d__adI21_0__W1_4*x148 - _d__adI21_1__W1_4*x153 - _d__adI21_2__W1_4*x157 - _d__adI21_3__W1_4*x160 - _d__adI21_4__W1_4*x162 - _d__adI21_5__W1_4*x163
-    x297 = -_d__nab21_4__W1_4
-    del _d__nab21_4__W1_4
-    _d__br16_4__W1_5 = x137
-    _d__nab21_4__W1_5 = -_d__adI21_0__W1_5*x148 - _d__adI21_1__W1_5*x153 - _d__adI21_2__W1_5*x157 - _d__adI21_3__W1_5*x160 - _d__adI21_4__W1_5*x162 - _d__adI21_5__W1_5*x163 + (0.5)*_d__br16_4__W1_5
-    x298 = -_d__nab21_4__W1_5
-    del _d__nab21_4__W1_5
-    _d__br16_5__W0_0 = W1_4
-    _d__nab21_5__W0_0 = -_d__adI21_0__W0_0*x149 - _d__adI21_1__W0_0*x154 - _d__adI21_2__W0_0*x158 - _d__adI21_3__W0_0*x161 - _d__adI21_4__W0_0*x163 - _d__adI21_5__W0_0*x164 + (0.5)*_d__br16_5__W0_0
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0, _d__adI21_3__W0_0, _d__adI21_4__W0_0, _d__adI21_5__W0_0
-    x299 = -_d__nab21_5__W0_0
-    del _d__nab21_5__W0_0
-    _d__br16_5__W0_1 = x140
-    _d__nab21_5__W0_1 = -_d__adI21_0__W0_1*x149 - _d__adI21_1__W0_1*x154 - _d__adI21_2__W0_1*x158 - _d__adI21_3__W0_1*x161 - _d__adI21_4__W0_1*x163 - _d__adI21_5__W0_1*x164 + (0.5)*_d__br16_5__W0_1
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1, _d__adI21_3__W0_1, _d__adI21_4__W0_1, _d__adI21_5__W0_1
-    x300 = -_d__nab21_5__W0_1
-    del _d__nab21_5__W0_1
-    _d__nab21_5__W0_2 = -_d__adI21_0__W0_2*x149 - _d__adI21_1__W0_2*x154 - _d__adI21_2__W0_2*x158 - _d__adI21_3__W0_2*x161 - _d__adI21_4__W0_2*x163 - _d__adI21_5__W0_2*x164
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2, _d__adI21_3__W0_2, _d__adI21_4__W0_2, _d__adI21_5__W0_2
-    x301 = -_d__nab21_5__W0_2
-    del _d__nab21_5__W0_2
-    _d__br16_5__W0_3 = W1_1
-    _d__nab21_5__W0_3 = -_d__adI21_0__W0_3*x149 - _d__adI21_1__W0_3*x154 - _d__adI21_2__W0_3*x158 - _d__adI21_3__W0_3*x161 - _d__adI21_4__W0_3*x163 - _d__adI21_5__W0_3*x164 + (0.5)*_d__br16_5__W0_3
-    del _d__adI21_0__W0_3, _d__adI21_1__W0_3, _d__adI21_2__W0_3, _d__adI21_3__W0_3, _d__adI21_4__W0_3, _d__adI21_5__W0_3
-    x302 = -_d__nab21_5__W0_3
-    del _d__nab21_5__W0_3
-    _d__br16_5__W0_4 = x134
-    _d__nab21_5__W0_4 = -_d__adI21_0__W0_4*x149 - _d__adI21_1__W0_4*x154 - _d__adI21_2__W0_4*x158 - _d__adI21_3__W0_4*x161 - _d__adI21_4__W0_4*x163 - _d__adI21_5__W0_4*x164 + (0.5)*_d__br16_5__W0_4
-    del _d__adI21_0__W0_4, _d__adI21_1__W0_4, _d__adI21_2__W0_4, _d__adI21_3__W0_4, _d__adI21_4__W0_4, _d__adI21_5__W0_4
-    x303 = -_d__nab21_5__W0_4
-    del _d__nab21_5__W0_4
-    _d__nab21_5__W0_5 = -_d__adI21_0__W0_5*x149 - _d__adI21_1__W0_5*x154 - _d__adI21_2__W0_5*x158 - _d__adI21_3__W0_5*x161 - _d__adI21_4__W0_5*x163 - _d__adI21_5__W0_5*x164
-    del _d__adI21_0__W0_5, _d__adI21_1__W0_5, _d__adI21_2__W0_5, _d__adI21_3__W0_5, _d__adI21_4__W0_5, _d__adI21_5__W0_5
-    x304 = -_d__nab21_5__W0_5
-    del _d__nab21_5__W0_5
-    _d__br16_5__W1_0 = x139
-    _d__nab21_5__W1_0 = -_d__adI21_0__W1_0*x149 - _d__adI21_1__W1_0*x154 - _d__adI21_2__W1_0*x158 - _d__adI21_3__W1_0*x161 - _d__adI21_4__W1_0*x163 - _d__adI21_5__W1_0*x164 + (0.5)*_d__br16_5__W1_0
-    del _d__adI21_0__W1_0, _d__adI21_1__W1_0, _d__adI21_2__W1_0, _d__adI21_3__W1_0, _d__adI21_4__W1_0, _d__adI21_5__W1_0
-    x305 = -_d__nab21_5__W1_0
-    del _d__nab21_5__W1_0
-    _d__br16_5__W1_1 = W0_3
-    _d__nab21_5__W1_1 = -_d__adI21_0__W1_1*x149 - _d__adI21_1__W1_1*x154 - _d__adI21_2__W1_1*x158 - _d__adI21_3__W1_1*x161 - _d__adI21_4__W1_1*x163 - _d__adI21_5__W1_1*x164 + (0.5)*_d__br16_5__W1_1
-    del _d__adI21_0__W1_1, _d__adI21_1__W1_1, _d__adI21_2__W1_1, _d__adI21_3__W1_1, _d__adI21_4__W1_1, _d__adI21_5__W1_1
-    x306 = -_d__nab21_5__W1_1
-    del _d__nab21_5__W1_1
-    _d__nab21_5__W1_2 = -_d__adI21_0__W1_2*x149 - _d__adI21_1__W1_2*x154 - _d__adI21_2__W1_2*x158 - _d__adI21_3__W1_2*x161 - _d__adI21_4__W1_2*x163 - _d__adI21_5__W1_2*x164
-    del _d__adI21_0__W1_2, _d__adI21_1__W1_2, _d__adI21_2__W1_2, _d__adI21_3__W1_2, _d__adI21_4__W1_2, _d__adI21_5__W1_2
-    x307 = -_d__nab21_5__W1_2
-    del _d__nab21_5__W1_2
-    _d__br16_5__W1_3 = x133
-    _d__nab21_5__W1_3 = -_d__adI21_0__W1_3*x149 - _d__adI21_1__W1_3*x154 - _d__adI21_2__W1_3*x158 - _d__adI21_3__W1_3*x161 - _d__adI21_4__W1_3*x163 - _d__adI21_5__W1_3*x164 + (0.5)*_d__br16_5__W1_3
-    del _d__adI21_0__W1_3, _d__adI21_1__W1_3, _d__adI21_2__W1_3, _d__adI21_3__W1_3, _d__adI21_4__W1_3, _d__adI21_5__W1_3
-    x308 = -_d__nab21_5__W1_3
-    del _d__nab21_5__W1_3
-    _d__br16_5__W1_4 = W0_0
-    _d__nab21_5__W1_4 = -_d__adI21_0__W1_4*x149 - _d__adI21_1__W1_4*x154 - _d__adI21_2__W1_4*x158 - _d__adI21_3__W1_4*x161 - _d__adI21_4__W1_4*x163 - _d__adI21_5__W1_4*x164 + (0.5)*_d__br16_5__W1_4
-    del _d__adI21_0__W1_4, _d__adI21_1__W1_4, _d__adI21_2__W1_4, _d__adI21_3__W1_4, _d__adI21_4__W1_4, _d__adI21_5__W1_4
-    x309 = -_d__nab21_5__W1_4
-    del _d__nab21_5__W1_4
-    _d__nab21_5__W1_5 = -_d__adI21_0__W1_5*x149 - _d__adI21_1__W1_5*x154 - _d__adI21_2__W1_5*x158 - _d__adI21_3__W1_5*x161 - _d__adI21_4__W1_5*x163 - _d__adI21_5__W1_5*x164
-    del _d__adI21_0__W1_5, _d__adI21_1__W1_5, _d__adI21_2__W1_5, _d__adI21_3__W1_5, _d__adI21_4__W1_5, _d__adI21_5__W1_5
-    x310 = -_d__nab21_5__W1_5
-    del _d__nab21_5__W1_5
-    _d__adI0_0__W0_0 = x60
-    del x60
-    _d__adI0_1__W0_0 = x72
-    del x72
-    _d__adI0_2__W0_0 = x84
-    del x84
-    _d__adI0_3__W0_0 = x96
-    del x96
-    _d__adI0_4__W0_0 = x108
-    del x108
-    _d__adI0_5__W0_0 = x120
-    del x120
-    _d__br3_1__W0_0 = W1_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x145 - _d__adI0_1__W0_0*x150 - _d__adI0_2__W0_0*x151 - _d__adI0_3__W0_0*x152 - _d__adI0_4__W0_0*x153 - _d__adI0_5__W0_0*x154 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = x136
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x146 - _d__adI0_1__W0_0*x151 - _d__adI0_2__W0_0*x155 - _d__adI0_3__W0_0*x156 - _d__adI0_4__W0_0*x157 - _d__adI0_5__W0_0*x158 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__br3_4__W0_0 = W1_5
-    _d__nab0_4__W0_0 = -_d__adI0_0__W0_0*x148 - _d__adI0_1__W0_0*x153 - _d__adI0_2__W0_0*x157 - _d__adI0_3__W0_0*x160 - _d__adI0_4__W0_0*x162 - _d__adI0_5__W0_0*x163 + (0.5)*_d__br3_4__W0_0
-    del _d__br3_4__W0_0
-    _d__br3_5__W0_0 = x142
-    del x142
-    _d__nab0_5__W0_0 = -_d__adI0_0__W0_0*x149 - _d__adI0_1__W0_0*x154 - _d__adI0_2__W0_0*x158 - _d__adI0_3__W0_0*x161 - _d__adI0_4__W0_0*x163 - _d__adI0_5__W0_0*x164 + (0.5)*_d__br3_5__W0_0
-    del _d__br3_5__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x144 - _d__adI0_1__W0_0*x145 - _d__adI0_2__W0_0*x146 - _d__adI0_3__W0_0*x147 - _d__adI0_4__W0_0*x148 - _d__adI0_5__W0_0*x149
-    _d__nab0_3__W0_0 = -_d__adI0_0__W0_0*x147 - _d__adI0_1__W0_0*x152 - _d__adI0_2__W0_0*x156 - _d__adI0_3__W0_0*x159 - _d__adI0_4__W0_0*x160 - _d__adI0_5__W0_0*x161
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0 + I_13*_d__nab0_3__W0_0 + I_14*_d__nab0_4__W0_0 + I_15*_d__nab0_5__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0 + I_23*_d__nab0_3__W0_0 + I_24*_d__nab0_4__W0_0 + I_25*_d__nab0_5__W0_0
-    _d__Ib5_4__W0_0 = I_04*_d__nab0_0__W0_0 + I_14*_d__nab0_1__W0_0 + I_24*_d__nab0_2__W0_0 + I_34*_d__nab0_3__W0_0 + I_44*_d__nab0_4__W0_0 + I_45*_d__nab0_5__W0_0
-    _d__Ib5_5__W0_0 = I_05*_d__nab0_0__W0_0 + I_15*_d__nab0_1__W0_0 + I_25*_d__nab0_2__W0_0 + I_35*_d__nab0_3__W0_0 + I_45*_d__nab0_4__W0_0 + I_55*_d__nab0_5__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _Ib0_4*_d__nab0_5__W0_0 - _Ib0_5*_d__nab0_4__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1 + _d__Ib0_4__W0_0*_nab0_5 - _d__Ib0_5__W0_0*_nab0_4
-    _d__Ib5_0__W0_0 = I_00*_d__nab0_0__W0_0 + I_01*_d__nab0_1__W0_0 + I_02*_d__nab0_2__W0_0 + I_03*_d__nab0_3__W0_0 + I_04*_d__nab0_4__W0_0 + I_05*_d__nab0_5__W0_0
-    _d__Ib5_3__W0_0 = I_03*_d__nab0_0__W0_0 + I_13*_d__nab0_1__W0_0 + I_23*_d__nab0_2__W0_0 + I_33*_d__nab0_3__W0_0 + I_34*_d__nab0_4__W0_0 + I_35*_d__nab0_5__W0_0
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*_d__nab0_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 - _Ib0_3*_d__nab0_5__W0_0 + _Ib0_5*_d__nab0_3__W0_0 + _Ib5_2 - _d__Ib0_0__W0_0*_nab0_2 + _d__Ib0_2__W0_0*_nab0_0 - _d__Ib0_3__W0_0*_nab0_5 + _d__Ib0_5__W0_0*_nab0_3
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + _Ib0_0*_d__nab0_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 + _Ib0_3*_d__nab0_4__W0_0 - _Ib0_4*_d__nab0_3__W0_0 - _Ib5_1 + _d__Ib0_0__W0_0*_nab0_1 - _d__Ib0_1__W0_0*_nab0_0 + _d__Ib0_3__W0_0*_nab0_4 - _d__Ib0_4__W0_0*_nab0_3
-    del _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
-    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + _Ib0_4*_d__nab0_2__W0_0 - _Ib0_5*_d__nab0_1__W0_0 + _d__Ib0_4__W0_0*_nab0_2 - _d__Ib0_5__W0_0*_nab0_1
-    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*_d__nab0_2__W0_0 + _Ib0_5*_d__nab0_0__W0_0 + _Ib5_5 - _d__Ib0_3__W0_0*_nab0_2 + _d__Ib0_5__W0_0*_nab0_0
-    del _d__Ib5_5__W0_0
-    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + _Ib0_3*_d__nab0_1__W0_0 - _Ib0_4*_d__nab0_0__W0_0 - _Ib5_4 + _d__Ib0_3__W0_0*_nab0_1 - _d__Ib0_4__W0_0*_nab0_0
-    del _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*_d__nab0_2__W0_0 - W0_2*_d__nab0_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x144 - _d__adI5_1__W0_0*x145 - _d__adI5_2__W0_0*x146 - _d__adI5_3__W0_0*x147 - _d__adI5_4__W0_0*x148 - _d__adI5_5__W0_0*x149 + (0.5)*_d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
-    _d__Ib12_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
-    _d__Ib12_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
-    _d__adI12_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 - W1_4*_d__Ib12_5__W0_0 + W1_5*_d__Ib12_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
-    _d__Ib12_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
-    _d__Ib12_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
-    _d__adI12_1__W0_0 = W1_0*_d__Ib12_2__W0_0 - W1_2*_d__Ib12_0__W0_0 + W1_3*_d__Ib12_5__W0_0 - W1_5*_d__Ib12_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI12_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 + W1_1*_d__Ib12_0__W0_0 - W1_3*_d__Ib12_4__W0_0 + W1_4*_d__Ib12_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
-    del _d__Ib12_1__W0_0, _d__Ib12_0__W0_0
-    _d__adI12_3__W0_0 = -W1_1*_d__Ib12_5__W0_0 + W1_2*_d__Ib12_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
-    _d__adI12_4__W0_0 = W1_0*_d__Ib12_5__W0_0 - W1_2*_d__Ib12_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
-    del _d__Ib12_5__W0_0
-    _d__adI12_5__W0_0 = -W1_0*_d__Ib12_4__W0_0 + W1_1*_d__Ib12_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
-    del _d__Ib12_4__W0_0, _d__Ib12_3__W0_0
-    _d__br14_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x144 - _d__adI12_1__W0_0*x145 - _d__adI12_2__W0_0*x146 - _d__adI12_3__W0_0*x147 - _d__adI12_4__W0_0*x148 - _d__adI12_5__W0_0*x149 + (0.5)*_d__br14_0__W0_0
-    del _d__br14_0__W0_0
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0 + I_14*_d__br16_4__W0_0 + I_15*_d__br16_5__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0 + I_24*_d__br16_4__W0_0 + I_25*_d__br16_5__W0_0
-    _d__Ib17_4__W0_0 = I_14*_d__br16_1__W0_0 + I_24*_d__br16_2__W0_0 + I_44*_d__br16_4__W0_0 + I_45*_d__br16_5__W0_0
-    _d__Ib17_5__W0_0 = I_15*_d__br16_1__W0_0 + I_25*_d__br16_2__W0_0 + I_45*_d__br16_4__W0_0 + I_55*_d__br16_5__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 - W0_4*_d__Ib17_5__W0_0 + W0_5*_d__Ib17_4__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 + _Ib0_4*_d__br16_5__W0_0 - _Ib0_5*_d__br16_4__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0 - _br16_4*_d__Ib0_5__W0_0 + _br16_5*_d__Ib0_4__W0_0
-    _d__Ib17_0__W0_0 = I_01*_d__br16_1__W0_0 + I_02*_d__br16_2__W0_0 + I_04*_d__br16_4__W0_0 + I_05*_d__br16_5__W0_0
-    _d__Ib17_3__W0_0 = I_13*_d__br16_1__W0_0 + I_23*_d__br16_2__W0_0 + I_34*_d__br16_4__W0_0 + I_35*_d__br16_5__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 - W0_2*_d__Ib17_0__W0_0 + W0_3*_d__Ib17_5__W0_0 - W0_5*_d__Ib17_3__W0_0 - _Ib0_0*_d__br16_2__W0_0 - _Ib0_3*_d__br16_5__W0_0 + _br16_0*_d__Ib0_2__W0_0 - _br16_2*_d__Ib0_0__W0_0 + _br16_3*_d__Ib0_5__W0_0 - _br16_5*_d__Ib0_3__W0_0 - x177
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 + W0_1*_d__Ib17_0__W0_0 - W0_3*_d__Ib17_4__W0_0 + W0_4*_d__Ib17_3__W0_0 + _Ib0_0*_d__br16_1__W0_0 + _Ib0_3*_d__br16_4__W0_0 - _br16_0*_d__Ib0_1__W0_0 + _br16_1*_d__Ib0_0__W0_0 - _br16_3*_d__Ib0_4__W0_0 + _br16_4*_d__Ib0_3__W0_0 + x178
-    del _d__Ib17_1__W0_0, _d__Ib17_0__W0_0
-    _d__adI17_3__W0_0 = -W0_1*_d__Ib17_5__W0_0 + W0_2*_d__Ib17_4__W0_0 + _Ib0_4*_d__br16_2__W0_0 - _Ib0_5*_d__br16_1__W0_0 - _br16_1*_d__Ib0_5__W0_0 + _br16_2*_d__Ib0_4__W0_0
-    _d__adI17_4__W0_0 = W0_0*_d__Ib17_5__W0_0 - W0_2*_d__Ib17_3__W0_0 - _Ib0_3*_d__br16_2__W0_0 + _Ib17_5 + _br16_0*_d__Ib0_5__W0_0 - _br16_2*_d__Ib0_3__W0_0
-    del _d__Ib17_5__W0_0
-    _d__adI17_5__W0_0 = -W0_0*_d__Ib17_4__W0_0 + W0_1*_d__Ib17_3__W0_0 + _Ib0_3*_d__br16_1__W0_0 - _Ib17_4 - _br16_0*_d__Ib0_4__W0_0 + _br16_1*_d__Ib0_3__W0_0
-    del _d__Ib17_4__W0_0, _d__Ib17_3__W0_0
-    _d__br19_0__W0_0 = -W0_1*_d__br16_2__W0_0 + W0_2*_d__br16_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x144 - _d__adI17_1__W0_0*x145 - _d__adI17_2__W0_0*x146 - _d__adI17_3__W0_0*x147 - _d__adI17_4__W0_0*x148 - _d__adI17_5__W0_0*x149 + (0.5)*_d__br19_0__W0_0
-    del _d__br19_0__W0_0
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0
-    _d__adI23_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI23_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib23_2
-    del _d__Ib0_2__W0_0
-    _d__adI23_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib23_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI23_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI23_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib23_5
-    del _d__Ib0_5__W0_0
-    _d__adI23_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib23_4
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab23_0__W0_0 = -_d__adI23_0__W0_0*x144 - _d__adI23_1__W0_0*x145 - _d__adI23_2__W0_0*x146 - _d__adI23_3__W0_0*x147 - _d__adI23_4__W0_0*x148 - _d__adI23_5__W0_0*x149
-    x311 = -_d__nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab23_0__W0_0
-    _d__adI0_0__W0_1 = x61
-    del x61
-    _d__adI0_1__W0_1 = x73
-    del x73
-    _d__adI0_2__W0_1 = x85
-    del x85
-    _d__adI0_3__W0_1 = x97
-    del x97
-    _d__adI0_4__W0_1 = x109
-    del x109
-    _d__adI0_5__W0_1 = x121
-    del x121
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x145 - _d__adI0_1__W0_1*x150 - _d__adI0_2__W0_1*x151 - _d__adI0_3__W0_1*x152 - _d__adI0_4__W0_1*x153 - _d__adI0_5__W0_1*x154
-    _d__br3_2__W0_1 = W1_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x146 - _d__adI0_1__W0_1*x151 - _d__adI0_2__W0_1*x155 - _d__adI0_3__W0_1*x156 - _d__adI0_4__W0_1*x157 - _d__adI0_5__W0_1*x158 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_4__W0_1 = -_d__adI0_0__W0_1*x148 - _d__adI0_1__W0_1*x153 - _d__adI0_2__W0_1*x157 - _d__adI0_3__W0_1*x160 - _d__adI0_4__W0_1*x162 - _d__adI0_5__W0_1*x163
-    _d__br3_5__W0_1 = W1_3
-    _d__nab0_5__W0_1 = -_d__adI0_0__W0_1*x149 - _d__adI0_1__W0_1*x154 - _d__adI0_2__W0_1*x158 - _d__adI0_3__W0_1*x161 - _d__adI0_4__W0_1*x163 - _d__adI0_5__W0_1*x164 + (0.5)*_d__br3_5__W0_1
-    del _d__br3_5__W0_1
-    _d__br3_0__W0_1 = x132
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x144 - _d__adI0_1__W0_1*x145 - _d__adI0_2__W0_1*x146 - _d__adI0_3__W0_1*x147 - _d__adI0_4__W0_1*x148 - _d__adI0_5__W0_1*x149 + (0.5)*_d__br3_0__W0_1
-    del _d__br3_0__W0_1
-    _d__br3_3__W0_1 = x138
-    del x138
-    _d__nab0_3__W0_1 = -_d__adI0_0__W0_1*x147 - _d__adI0_1__W0_1*x152 - _d__adI0_2__W0_1*x156 - _d__adI0_3__W0_1*x159 - _d__adI0_4__W0_1*x160 - _d__adI0_5__W0_1*x161 + (0.5)*_d__br3_3__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1, _d__br3_3__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1 + I_13*_d__nab0_3__W0_1 + I_14*_d__nab0_4__W0_1 + I_15*_d__nab0_5__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1 + I_23*_d__nab0_3__W0_1 + I_24*_d__nab0_4__W0_1 + I_25*_d__nab0_5__W0_1
-    _d__Ib5_4__W0_1 = I_04*_d__nab0_0__W0_1 + I_14*_d__nab0_1__W0_1 + I_24*_d__nab0_2__W0_1 + I_34*_d__nab0_3__W0_1 + I_44*_d__nab0_4__W0_1 + I_45*_d__nab0_5__W0_1
-    _d__Ib5_5__W0_1 = I_05*_d__nab0_0__W0_1 + I_15*_d__nab0_1__W0_1 + I_25*_d__nab0_2__W0_1 + I_35*_d__nab0_3__W0_1 + I_45*_d__nab0_4__W0_1 + I_55*_d__nab0_5__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 + _Ib0_4*_d__nab0_5__W0_1 - _Ib0_5*_d__nab0_4__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1 + _d__Ib0_4__W0_1*_nab0_5 - _d__Ib0_5__W0_1*_nab0_4
-    del _Ib5_2
-    _d__Ib5_0__W0_1 = I_00*_d__nab0_0__W0_1 + I_01*_d__nab0_1__W0_1 + I_02*_d__nab0_2__W0_1 + I_03*_d__nab0_3__W0_1 + I_04*_d__nab0_4__W0_1 + I_05*_d__nab0_5__W0_1
-    _d__Ib5_3__W0_1 = I_03*_d__nab0_0__W0_1 + I_13*_d__nab0_1__W0_1 + I_23*_d__nab0_2__W0_1 + I_33*_d__nab0_3__W0_1 + I_34*_d__nab0_4__W0_1 + I_35*_d__nab0_5__W0_1
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*_d__nab0_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 - _Ib0_3*_d__nab0_5__W0_1 + _Ib0_5*_d__nab0_3__W0_1 - _d__Ib0_0__W0_1*_nab0_2 + _d__Ib0_2__W0_1*_nab0_0 - _d__Ib0_3__W0_1*_nab0_5 + _d__Ib0_5__W0_1*_nab0_3
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*_d__nab0_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 + _Ib0_3*_d__nab0_4__W0_1 - _Ib0_4*_d__nab0_3__W0_1 + _Ib5_0 + _d__Ib0_0__W0_1*_nab0_1 - _d__Ib0_1__W0_1*_nab0_0 + _d__Ib0_3__W0_1*_nab0_4 - _d__Ib0_4__W0_1*_nab0_3
-    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
-    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + _Ib0_4*_d__nab0_2__W0_1 - _Ib0_5*_d__nab0_1__W0_1 - _Ib5_5 + _d__Ib0_4__W0_1*_nab0_2 - _d__Ib0_5__W0_1*_nab0_1
-    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*_d__nab0_2__W0_1 + _Ib0_5*_d__nab0_0__W0_1 - _d__Ib0_3__W0_1*_nab0_2 + _d__Ib0_5__W0_1*_nab0_0
-    del _d__Ib5_5__W0_1
-    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*_d__nab0_1__W0_1 - _Ib0_4*_d__nab0_0__W0_1 + _Ib5_3 + _d__Ib0_3__W0_1*_nab0_1 - _d__Ib0_4__W0_1*_nab0_0
-    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*_d__nab0_2__W0_1 - W0_2*_d__nab0_1__W0_1 + _nab0_2
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x144 - _d__adI5_1__W0_1*x145 - _d__adI5_2__W0_1*x146 - _d__adI5_3__W0_1*x147 - _d__adI5_4__W0_1*x148 - _d__adI5_5__W0_1*x149 + (0.5)*_d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
-    _d__Ib12_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
-    _d__Ib12_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
-    _d__adI12_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 - W1_4*_d__Ib12_5__W0_1 + W1_5*_d__Ib12_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
-    _d__Ib12_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
-    _d__Ib12_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
-    _d__adI12_1__W0_1 = W1_0*_d__Ib12_2__W0_1 - W1_2*_d__Ib12_0__W0_1 + W1_3*_d__Ib12_5__W0_1 - W1_5*_d__Ib12_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI12_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 + W1_1*_d__Ib12_0__W0_1 - W1_3*_d__Ib12_4__W0_1 + W1_4*_d__Ib12_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
-    del _d__Ib12_1__W0_1, _d__Ib12_0__W0_1
-    _d__adI12_3__W0_1 = -W1_1*_d__Ib12_5__W0_1 + W1_2*_d__Ib12_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
-    _d__adI12_4__W0_1 = W1_0*_d__Ib12_5__W0_1 - W1_2*_d__Ib12_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
-    del _d__Ib12_5__W0_1
-    _d__adI12_5__W0_1 = -W1_0*_d__Ib12_4__W0_1 + W1_1*_d__Ib12_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
-    del _d__Ib12_4__W0_1, _d__Ib12_3__W0_1
-    _d__br14_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x144 - _d__adI12_1__W0_1*x145 - _d__adI12_2__W0_1*x146 - _d__adI12_3__W0_1*x147 - _d__adI12_4__W0_1*x148 - _d__adI12_5__W0_1*x149 + (0.5)*_d__br14_0__W0_1
-    del _d__br14_0__W0_1
-    _d__Ib17_1__W0_1 = I_01*_d__br16_0__W0_1 + I_12*_d__br16_2__W0_1 + I_13*_d__br16_3__W0_1 + I_15*_d__br16_5__W0_1
-    _d__Ib17_2__W0_1 = I_02*_d__br16_0__W0_1 + I_22*_d__br16_2__W0_1 + I_23*_d__br16_3__W0_1 + I_25*_d__br16_5__W0_1
-    _d__Ib17_4__W0_1 = I_04*_d__br16_0__W0_1 + I_24*_d__br16_2__W0_1 + I_34*_d__br16_3__W0_1 + I_45*_d__br16_5__W0_1
-    _d__Ib17_5__W0_1 = I_05*_d__br16_0__W0_1 + I_25*_d__br16_2__W0_1 + I_35*_d__br16_3__W0_1 + I_55*_d__br16_5__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 - W0_4*_d__Ib17_5__W0_1 + W0_5*_d__Ib17_4__W0_1 + _Ib0_1*_d__br16_2__W0_1 + _Ib0_4*_d__br16_5__W0_1 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1 - _br16_4*_d__Ib0_5__W0_1 + _br16_5*_d__Ib0_4__W0_1 + x177
-    del x177
-    _d__Ib17_0__W0_1 = I_00*_d__br16_0__W0_1 + I_02*_d__br16_2__W0_1 + I_03*_d__br16_3__W0_1 + I_05*_d__br16_5__W0_1
-    _d__Ib17_3__W0_1 = I_03*_d__br16_0__W0_1 + I_23*_d__br16_2__W0_1 + I_33*_d__br16_3__W0_1 + I_35*_d__br16_5__W0_1
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 - W0_2*_d__Ib17_0__W0_1 + W0_3*_d__Ib17_5__W0_1 - W0_5*_d__Ib17_3__W0_1 - _Ib0_0*_d__br16_2__W0_1 + _Ib0_2*_d__br16_0__W0_1 - _Ib0_3*_d__br16_5__W0_1 + _Ib0_5*_d__br16_3__W0_1 + _br16_0*_d__Ib0_2__W0_1 - _br16_2*_d__Ib0_0__W0_1 + _br16_3*_d__Ib0_5__W0_1 - _br16_5*_d__Ib0_3__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 + W0_1*_d__Ib17_0__W0_1 - W0_3*_d__Ib17_4__W0_1 + W0_4*_d__Ib17_3__W0_1 - _Ib0_1*_d__br16_0__W0_1 - _Ib0_4*_d__br16_3__W0_1 - _br16_0*_d__Ib0_1__W0_1 + _br16_1*_d__Ib0_0__W0_1 - _br16_3*_d__Ib0_4__W0_1 + _br16_4*_d__Ib0_3__W0_1 - x180
-    del _d__Ib17_1__W0_1, _d__Ib17_0__W0_1
-    _d__adI17_3__W0_1 = -W0_1*_d__Ib17_5__W0_1 + W0_2*_d__Ib17_4__W0_1 + _Ib0_4*_d__br16_2__W0_1 - _Ib17_5 - _br16_1*_d__Ib0_5__W0_1 + _br16_2*_d__Ib0_4__W0_1
-    _d__adI17_4__W0_1 = W0_0*_d__Ib17_5__W0_1 - W0_2*_d__Ib17_3__W0_1 - _Ib0_3*_d__br16_2__W0_1 + _Ib0_5*_d__br16_0__W0_1 + _br16_0*_d__Ib0_5__W0_1 - _br16_2*_d__Ib0_3__W0_1
-    del _d__Ib17_5__W0_1
-    _d__adI17_5__W0_1 = -W0_0*_d__Ib17_4__W0_1 + W0_1*_d__Ib17_3__W0_1 - _Ib0_4*_d__br16_0__W0_1 - _br16_0*_d__Ib0_4__W0_1 + _br16_1*_d__Ib0_3__W0_1 - x181
-    del _d__Ib17_4__W0_1, _d__Ib17_3__W0_1
-    _d__br19_0__W0_1 = -W0_1*_d__br16_2__W0_1 - _br16_2
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x144 - _d__adI17_1__W0_1*x145 - _d__adI17_2__W0_1*x146 - _d__adI17_3__W0_1*x147 - _d__adI17_4__W0_1*x148 - _d__adI17_5__W0_1*x149 + (0.5)*_d__br19_0__W0_1
-    del _d__br19_0__W0_1
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1
-    _d__adI23_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib23_2
-    del _Ib23_2
-    _d__adI23_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI23_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib23_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI23_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib23_5
-    _d__adI23_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI23_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib23_3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br25_0__W0_1 = W2_2
-    _d__nab23_0__W0_1 = -_d__adI23_0__W0_1*x144 - _d__adI23_1__W0_1*x145 - _d__adI23_2__W0_1*x146 - _d__adI23_3__W0_1*x147 - _d__adI23_4__W0_1*x148 - _d__adI23_5__W0_1*x149 + (0.5)*_d__br25_0__W0_1
-    del _d__br25_0__W0_1
-    x312 = -_d__nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab23_0__W0_1
-    _d__adI0_0__W0_2 = x62
-    del x62
-    _d__adI0_1__W0_2 = x74
-    del x74
-    _d__adI0_2__W0_2 = x86
-    del x86
-    _d__adI0_3__W0_2 = x98
-    del x98
-    _d__adI0_4__W0_2 = x110
-    del x110
-    _d__adI0_5__W0_2 = x122
-    del x122
-    _d__br3_1__W0_2 = x134
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x145 - _d__adI0_1__W0_2*x150 - _d__adI0_2__W0_2*x151 - _d__adI0_3__W0_2*x152 - _d__adI0_4__W0_2*x153 - _d__adI0_5__W0_2*x154 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x146 - _d__adI0_1__W0_2*x151 - _d__adI0_2__W0_2*x155 - _d__adI0_3__W0_2*x156 - _d__adI0_4__W0_2*x157 - _d__adI0_5__W0_2*x158
-    _d__br3_4__W0_2 = x140
-    del x140
-    _d__nab0_4__W0_2 = -_d__adI0_0__W0_2*x148 - _d__adI0_1__W0_2*x153 - _d__adI0_2__W0_2*x157 - _d__adI0_3__W0_2*x160 - _d__adI0_4__W0_2*x162 - _d__adI0_5__W0_2*x163 + (0.5)*_d__br3_4__W0_2
-    del _d__br3_4__W0_2
-    _d__nab0_5__W0_2 = -_d__adI0_0__W0_2*x149 - _d__adI0_1__W0_2*x154 - _d__adI0_2__W0_2*x158 - _d__adI0_3__W0_2*x161 - _d__adI0_4__W0_2*x163 - _d__adI0_5__W0_2*x164
-    _d__br3_0__W0_2 = W1_1
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x144 - _d__adI0_1__W0_2*x145 - _d__adI0_2__W0_2*x146 - _d__adI0_3__W0_2*x147 - _d__adI0_4__W0_2*x148 - _d__adI0_5__W0_2*x149 + (0.5)*_d__br3_0__W0_2
-    del _d__br3_0__W0_2
-    _d__br3_3__W0_2 = W1_4
-    _d__nab0_3__W0_2 = -_d__adI0_0__W0_2*x147 - _d__adI0_1__W0_2*x152 - _d__adI0_2__W0_2*x156 - _d__adI0_3__W0_2*x159 - _d__adI0_4__W0_2*x160 - _d__adI0_5__W0_2*x161 + (0.5)*_d__br3_3__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2, _d__br3_3__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2 + I_13*_d__nab0_3__W0_2 + I_14*_d__nab0_4__W0_2 + I_15*_d__nab0_5__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2 + I_23*_d__nab0_3__W0_2 + I_24*_d__nab0_4__W0_2 + I_25*_d__nab0_5__W0_2
-    _d__Ib5_4__W0_2 = I_04*_d__nab0_0__W0_2 + I_14*_d__nab0_1__W0_2 + I_24*_d__nab0_2__W0_2 + I_34*_d__nab0_3__W0_2 + I_44*_d__nab0_4__W0_2 + I_45*_d__nab0_5__W0_2
-    _d__Ib5_5__W0_2 = I_05*_d__nab0_0__W0_2 + I_15*_d__nab0_1__W0_2 + I_25*_d__nab0_2__W0_2 + I_35*_d__nab0_3__W0_2 + I_45*_d__nab0_4__W0_2 + I_55*_d__nab0_5__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib0_4*_d__nab0_5__W0_2 - _Ib0_5*_d__nab0_4__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1 + _d__Ib0_4__W0_2*_nab0_5 - _d__Ib0_5__W0_2*_nab0_4
-    del _Ib5_1
-    _d__Ib5_0__W0_2 = I_00*_d__nab0_0__W0_2 + I_01*_d__nab0_1__W0_2 + I_02*_d__nab0_2__W0_2 + I_03*_d__nab0_3__W0_2 + I_04*_d__nab0_4__W0_2 + I_05*_d__nab0_5__W0_2
-    _d__Ib5_3__W0_2 = I_03*_d__nab0_0__W0_2 + I_13*_d__nab0_1__W0_2 + I_23*_d__nab0_2__W0_2 + I_33*_d__nab0_3__W0_2 + I_34*_d__nab0_4__W0_2 + I_35*_d__nab0_5__W0_2
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 - _Ib0_0*_d__nab0_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 - _Ib0_3*_d__nab0_5__W0_2 + _Ib0_5*_d__nab0_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*_nab0_2 + _d__Ib0_2__W0_2*_nab0_0 - _d__Ib0_3__W0_2*_nab0_5 + _d__Ib0_5__W0_2*_nab0_3
-    del _Ib5_0, _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + _Ib0_0*_d__nab0_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 + _Ib0_3*_d__nab0_4__W0_2 - _Ib0_4*_d__nab0_3__W0_2 + _d__Ib0_0__W0_2*_nab0_1 - _d__Ib0_1__W0_2*_nab0_0 + _d__Ib0_3__W0_2*_nab0_4 - _d__Ib0_4__W0_2*_nab0_3
-    del _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
-    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*_d__nab0_2__W0_2 - _Ib0_5*_d__nab0_1__W0_2 + _Ib5_4 + _d__Ib0_4__W0_2*_nab0_2 - _d__Ib0_5__W0_2*_nab0_1
-    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 - _Ib0_3*_d__nab0_2__W0_2 + _Ib0_5*_d__nab0_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*_nab0_2 + _d__Ib0_5__W0_2*_nab0_0
-    del _d__Ib5_5__W0_2
-    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + _Ib0_3*_d__nab0_1__W0_2 - _Ib0_4*_d__nab0_0__W0_2 + _d__Ib0_3__W0_2*_nab0_1 - _d__Ib0_4__W0_2*_nab0_0
-    del _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = W0_1*_d__nab0_2__W0_2 - W0_2*_d__nab0_1__W0_2 - _nab0_1
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x144 - _d__adI5_1__W0_2*x145 - _d__adI5_2__W0_2*x146 - _d__adI5_3__W0_2*x147 - _d__adI5_4__W0_2*x148 - _d__adI5_5__W0_2*x149 + (0.5)*_d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
-    _d__Ib12_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
-    _d__Ib12_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
-    _d__adI12_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 - W1_4*_d__Ib12_5__W0_2 + W1_5*_d__Ib12_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
-    _d__Ib12_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
-    _d__Ib12_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
-    _d__adI12_1__W0_2 = W1_0*_d__Ib12_2__W0_2 - W1_2*_d__Ib12_0__W0_2 + W1_3*_d__Ib12_5__W0_2 - W1_5*_d__Ib12_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI12_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 + W1_1*_d__Ib12_0__W0_2 - W1_3*_d__Ib12_4__W0_2 + W1_4*_d__Ib12_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
-    del _d__Ib12_1__W0_2, _d__Ib12_0__W0_2
-    _d__adI12_3__W0_2 = -W1_1*_d__Ib12_5__W0_2 + W1_2*_d__Ib12_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
-    _d__adI12_4__W0_2 = W1_0*_d__Ib12_5__W0_2 - W1_2*_d__Ib12_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
-    del _d__Ib12_5__W0_2
-    _d__adI12_5__W0_2 = -W1_0*_d__Ib12_4__W0_2 + W1_1*_d__Ib12_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
-    del _d__Ib12_4__W0_2, _d__Ib12_3__W0_2
-    _d__br14_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x144 - _d__adI12_1__W0_2*x145 - _d__adI12_2__W0_2*x146 - _d__adI12_3__W0_2*x147 - _d__adI12_4__W0_2*x148 - _d__adI12_5__W0_2*x149 + (0.5)*_d__br14_0__W0_2
-    del _d__br14_0__W0_2
-    _d__Ib17_1__W0_2 = I_01*_d__br16_0__W0_2 + I_11*_d__br16_1__W0_2 + I_13*_d__br16_3__W0_2 + I_14*_d__br16_4__W0_2
-    _d__Ib17_2__W0_2 = I_02*_d__br16_0__W0_2 + I_12*_d__br16_1__W0_2 + I_23*_d__br16_3__W0_2 + I_24*_d__br16_4__W0_2
-    _d__Ib17_4__W0_2 = I_04*_d__br16_0__W0_2 + I_14*_d__br16_1__W0_2 + I_34*_d__br16_3__W0_2 + I_44*_d__br16_4__W0_2
-    _d__Ib17_5__W0_2 = I_05*_d__br16_0__W0_2 + I_15*_d__br16_1__W0_2 + I_35*_d__br16_3__W0_2 + I_45*_d__br16_4__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - W0_4*_d__Ib17_5__W0_2 + W0_5*_d__Ib17_4__W0_2 - _Ib0_2*_d__br16_1__W0_2 - _Ib0_5*_d__br16_4__W0_2 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2 - _br16_4*_d__Ib0_5__W0_2 + _br16_5*_d__Ib0_4__W0_2 - x178
-    del x178
-    _d__Ib17_0__W0_2 = I_00*_d__br16_0__W0_2 + I_01*_d__br16_1__W0_2 + I_03*_d__br16_3__W0_2 + I_04*_d__br16_4__W0_2
-    _d__Ib17_3__W0_2 = I_03*_d__br16_0__W0_2 + I_13*_d__br16_1__W0_2 + I_33*_d__br16_3__W0_2 + I_34*_d__br16_4__W0_2
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 - W0_2*_d__Ib17_0__W0_2 + W0_3*_d__Ib17_5__W0_2 - W0_5*_d__Ib17_3__W0_2 + _Ib0_2*_d__br16_0__W0_2 + _Ib0_5*_d__br16_3__W0_2 + _br16_0*_d__Ib0_2__W0_2 - _br16_2*_d__Ib0_0__W0_2 + _br16_3*_d__Ib0_5__W0_2 - _br16_5*_d__Ib0_3__W0_2 + x180
-    del x180, _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 + W0_1*_d__Ib17_0__W0_2 - W0_3*_d__Ib17_4__W0_2 + W0_4*_d__Ib17_3__W0_2 + _Ib0_0*_d__br16_1__W0_2 - _Ib0_1*_d__br16_0__W0_2 + _Ib0_3*_d__br16_4__W0_2 - _Ib0_4*_d__br16_3__W0_2 - _br16_0*_d__Ib0_1__W0_2 + _br16_1*_d__Ib0_0__W0_2 - _br16_3*_d__Ib0_4__W0_2 + _br16_4*_d__Ib0_3__W0_2
-    del _d__Ib17_1__W0_2, _d__Ib17_0__W0_2
-    _d__adI17_3__W0_2 = -W0_1*_d__Ib17_5__W0_2 + W0_2*_d__Ib17_4__W0_2 - _Ib0_5*_d__br16_1__W0_2 - _br16_1*_d__Ib0_5__W0_2 + _br16_2*_d__Ib0_4__W0_2 - x179
-    _d__adI17_4__W0_2 = W0_0*_d__Ib17_5__W0_2 - W0_2*_d__Ib17_3__W0_2 + _Ib0_5*_d__br16_0__W0_2 + _br16_0*_d__Ib0_5__W0_2 - _br16_2*_d__Ib0_3__W0_2 + x181
-    del _d__Ib17_5__W0_2
-    _d__adI17_5__W0_2 = -W0_0*_d__Ib17_4__W0_2 + W0_1*_d__Ib17_3__W0_2 + _Ib0_3*_d__br16_1__W0_2 - _Ib0_4*_d__br16_0__W0_2 - _br16_0*_d__Ib0_4__W0_2 + _br16_1*_d__Ib0_3__W0_2
-    del _d__Ib17_4__W0_2, _d__Ib17_3__W0_2
-    _d__br19_0__W0_2 = W0_2*_d__br16_1__W0_2 + _br16_1
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x144 - _d__adI17_1__W0_2*x145 - _d__adI17_2__W0_2*x146 - _d__adI17_3__W0_2*x147 - _d__adI17_4__W0_2*x148 - _d__adI17_5__W0_2*x149 + (0.5)*_d__br19_0__W0_2
-    del _d__br19_0__W0_2
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2
-    _d__adI23_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib23_1
-    del _Ib23_1
-    _d__adI23_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib23_0
-    del _Ib23_0, _d__Ib0_2__W0_2
-    _d__adI23_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI23_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib23_4
-    _d__adI23_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib23_3
-    del _d__Ib0_5__W0_2
-    _d__adI23_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br25_0__W0_2 = x182
-    _d__nab23_0__W0_2 = -_d__adI23_0__W0_2*x144 - _d__adI23_1__W0_2*x145 - _d__adI23_2__W0_2*x146 - _d__adI23_3__W0_2*x147 - _d__adI23_4__W0_2*x148 - _d__adI23_5__W0_2*x149 + (0.5)*_d__br25_0__W0_2
-    del _d__br25_0__W0_2
-    x313 = -_d__nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab23_0__W0_2
-    _d__adI0_0__W0_3 = x63
-    del x63
-    _d__adI0_1__W0_3 = x75
-    del x75
-    _d__adI0_2__W0_3 = x87
-    del x87
-    _d__adI0_3__W0_3 = x99
-    del x99
-    _d__adI0_4__W0_3 = x111
-    del x111
-    _d__adI0_5__W0_3 = x123
-    del x123
-    _d__nab0_1__W0_3 = -_d__adI0_0__W0_3*x145 - _d__adI0_1__W0_3*x150 - _d__adI0_2__W0_3*x151 - _d__adI0_3__W0_3*x152 - _d__adI0_4__W0_3*x153 - _d__adI0_5__W0_3*x154
-    _d__nab0_2__W0_3 = -_d__adI0_0__W0_3*x146 - _d__adI0_1__W0_3*x151 - _d__adI0_2__W0_3*x155 - _d__adI0_3__W0_3*x156 - _d__adI0_4__W0_3*x157 - _d__adI0_5__W0_3*x158
-    _d__br3_4__W0_3 = W1_2
-    _d__nab0_4__W0_3 = -_d__adI0_0__W0_3*x148 - _d__adI0_1__W0_3*x153 - _d__adI0_2__W0_3*x157 - _d__adI0_3__W0_3*x160 - _d__adI0_4__W0_3*x162 - _d__adI0_5__W0_3*x163 + (0.5)*_d__br3_4__W0_3
-    del _d__br3_4__W0_3
-    _d__br3_5__W0_3 = x136
-    del x136
-    _d__nab0_5__W0_3 = -_d__adI0_0__W0_3*x149 - _d__adI0_1__W0_3*x154 - _d__adI0_2__W0_3*x158 - _d__adI0_3__W0_3*x161 - _d__adI0_4__W0_3*x163 - _d__adI0_5__W0_3*x164 + (0.5)*_d__br3_5__W0_3
-    del _d__br3_5__W0_3
-    _d__nab0_0__W0_3 = -_d__adI0_0__W0_3*x144 - _d__adI0_1__W0_3*x145 - _d__adI0_2__W0_3*x146 - _d__adI0_3__W0_3*x147 - _d__adI0_4__W0_3*x148 - _d__adI0_5__W0_3*x149
-    _d__nab0_3__W0_3 = -_d__adI0_0__W0_3*x147 - _d__adI0_1__W0_3*x152 - _d__adI0_2__W0_3*x156 - _d__adI0_3__W0_3*x159 - _d__adI0_4__W0_3*x160 - _d__adI0_5__W0_3*x161
-    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    _d__Ib5_1__W0_3 = I_01*_d__nab0_0__W0_3 + I_11*_d__nab0_1__W0_3 + I_12*_d__nab0_2__W0_3 + I_13*_d__nab0_3__W0_3 + I_14*_d__nab0_4__W0_3 + I_15*_d__nab0_5__W0_3
-    _d__Ib5_2__W0_3 = I_02*_d__nab0_0__W0_3 + I_12*_d__nab0_1__W0_3 + I_22*_d__nab0_2__W0_3 + I_23*_d__nab0_3__W0_3 + I_24*_d__nab0_4__W0_3 + I_25*_d__nab0_5__W0_3
-    _d__Ib5_4__W0_3 = I_04*_d__nab0_0__W0_3 + I_14*_d__nab0_1__W0_3 + I_24*_d__nab0_2__W0_3 + I_34*_d__nab0_3__W0_3 + I_44*_d__nab0_4__W0_3 + I_45*_d__nab0_5__W0_3
-    _d__Ib5_5__W0_3 = I_05*_d__nab0_0__W0_3 + I_15*_d__nab0_1__W0_3 + I_25*_d__nab0_2__W0_3 + I_35*_d__nab0_3__W0_3 + I_45*_d__nab0_4__W0_3 + I_55*_d__nab0_5__W0_3
-    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + _Ib0_1*_d__nab0_2__W0_3 - _Ib0_2*_d__nab0_1__W0_3 + _Ib0_4*_d__nab0_5__W0_3 - _Ib0_5*_d__nab0_4__W0_3 + _d__Ib0_1__W0_3*_nab0_2 - _d__Ib0_2__W0_3*_nab0_1 + _d__Ib0_4__W0_3*_nab0_5 - _d__Ib0_5__W0_3*_nab0_4
-    _d__Ib5_0__W0_3 = I_00*_d__nab0_0__W0_3 + I_01*_d__nab0_1__W0_3 + I_02*_d__nab0_2__W0_3 + I_03*_d__nab0_3__W0_3 + I_04*_d__nab0_4__W0_3 + I_05*_d__nab0_5__W0_3
-    _d__Ib5_3__W0_3 = I_03*_d__nab0_0__W0_3 + I_13*_d__nab0_1__W0_3 + I_23*_d__nab0_2__W0_3 + I_33*_d__nab0_3__W0_3 + I_34*_d__nab0_4__W0_3 + I_35*_d__nab0_5__W0_3
-    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*_d__nab0_2__W0_3 + _Ib0_2*_d__nab0_0__W0_3 - _Ib0_3*_d__nab0_5__W0_3 + _Ib0_5*_d__nab0_3__W0_3 + _Ib5_5 - _d__Ib0_0__W0_3*_nab0_2 + _d__Ib0_2__W0_3*_nab0_0 - _d__Ib0_3__W0_3*_nab0_5 + _d__Ib0_5__W0_3*_nab0_3
-    del _d__Ib5_2__W0_3
-    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + _Ib0_0*_d__nab0_1__W0_3 - _Ib0_1*_d__nab0_0__W0_3 + _Ib0_3*_d__nab0_4__W0_3 - _Ib0_4*_d__nab0_3__W0_3 - _Ib5_4 + _d__Ib0_0__W0_3*_nab0_1 - _d__Ib0_1__W0_3*_nab0_0 + _d__Ib0_3__W0_3*_nab0_4 - _d__Ib0_4__W0_3*_nab0_3
-    del _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
-    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + _Ib0_4*_d__nab0_2__W0_3 - _Ib0_5*_d__nab0_1__W0_3 + _d__Ib0_4__W0_3*_nab0_2 - _d__Ib0_5__W0_3*_nab0_1
-    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*_d__nab0_2__W0_3 + _Ib0_5*_d__nab0_0__W0_3 - _d__Ib0_3__W0_3*_nab0_2 + _d__Ib0_5__W0_3*_nab0_0
-    del _d__Ib5_5__W0_3
-    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + _Ib0_3*_d__nab0_1__W0_3 - _Ib0_4*_d__nab0_0__W0_3 + _d__Ib0_3__W0_3*_nab0_1 - _d__Ib0_4__W0_3*_nab0_0
-    del _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*_d__nab0_2__W0_3 - W0_2*_d__nab0_1__W0_3
-    _d__nab5_0__W0_3 = -_d__adI5_0__W0_3*x144 - _d__adI5_1__W0_3*x145 - _d__adI5_2__W0_3*x146 - _d__adI5_3__W0_3*x147 - _d__adI5_4__W0_3*x148 - _d__adI5_5__W0_3*x149 + (0.5)*_d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib12_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
-    _d__Ib12_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
-    _d__Ib12_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
-    _d__Ib12_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
-    _d__adI12_0__W0_3 = -W1_1*_d__Ib12_2__W0_3 + W1_2*_d__Ib12_1__W0_3 - W1_4*_d__Ib12_5__W0_3 + W1_5*_d__Ib12_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
-    _d__Ib12_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
-    _d__Ib12_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
-    _d__adI12_1__W0_3 = W1_0*_d__Ib12_2__W0_3 - W1_2*_d__Ib12_0__W0_3 + W1_3*_d__Ib12_5__W0_3 - W1_5*_d__Ib12_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
-    del _d__Ib12_2__W0_3
-    _d__adI12_2__W0_3 = -W1_0*_d__Ib12_1__W0_3 + W1_1*_d__Ib12_0__W0_3 - W1_3*_d__Ib12_4__W0_3 + W1_4*_d__Ib12_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
-    del _d__Ib12_1__W0_3, _d__Ib12_0__W0_3
-    _d__adI12_3__W0_3 = -W1_1*_d__Ib12_5__W0_3 + W1_2*_d__Ib12_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
-    _d__adI12_4__W0_3 = W1_0*_d__Ib12_5__W0_3 - W1_2*_d__Ib12_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
-    del _d__Ib12_5__W0_3
-    _d__adI12_5__W0_3 = -W1_0*_d__Ib12_4__W0_3 + W1_1*_d__Ib12_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
-    del _d__Ib12_4__W0_3, _d__Ib12_3__W0_3
-    _d__br14_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
-    _d__nab12_0__W0_3 = -_d__adI12_0__W0_3*x144 - _d__adI12_1__W0_3*x145 - _d__adI12_2__W0_3*x146 - _d__adI12_3__W0_3*x147 - _d__adI12_4__W0_3*x148 - _d__adI12_5__W0_3*x149 + (0.5)*_d__br14_0__W0_3
-    del _d__br14_0__W0_3
-    _d__Ib17_1__W0_3 = I_14*_d__br16_4__W0_3 + I_15*_d__br16_5__W0_3
-    _d__Ib17_2__W0_3 = I_24*_d__br16_4__W0_3 + I_25*_d__br16_5__W0_3
-    _d__Ib17_4__W0_3 = I_44*_d__br16_4__W0_3 + I_45*_d__br16_5__W0_3
-    _d__Ib17_5__W0_3 = I_45*_d__br16_4__W0_3 + I_55*_d__br16_5__W0_3
-    _d__adI17_0__W0_3 = -W0_1*_d__Ib17_2__W0_3 + W0_2*_d__Ib17_1__W0_3 - W0_4*_d__Ib17_5__W0_3 + W0_5*_d__Ib17_4__W0_3 + _Ib0_4*_d__br16_5__W0_3 - _Ib0_5*_d__br16_4__W0_3 - _br16_1*_d__Ib0_2__W0_3 + _br16_2*_d__Ib0_1__W0_3 - _br16_4*_d__Ib0_5__W0_3 + _br16_5*_d__Ib0_4__W0_3
-    _d__Ib17_0__W0_3 = I_04*_d__br16_4__W0_3 + I_05*_d__br16_5__W0_3
-    _d__Ib17_3__W0_3 = I_34*_d__br16_4__W0_3 + I_35*_d__br16_5__W0_3
-    _d__adI17_1__W0_3 = W0_0*_d__Ib17_2__W0_3 - W0_2*_d__Ib17_0__W0_3 + W0_3*_d__Ib17_5__W0_3 - W0_5*_d__Ib17_3__W0_3 - _Ib0_3*_d__br16_5__W0_3 + _Ib17_5 + _br16_0*_d__Ib0_2__W0_3 - _br16_2*_d__Ib0_0__W0_3 + _br16_3*_d__Ib0_5__W0_3 - _br16_5*_d__Ib0_3__W0_3
-    del _d__Ib17_2__W0_3
-    _d__adI17_2__W0_3 = -W0_0*_d__Ib17_1__W0_3 + W0_1*_d__Ib17_0__W0_3 - W0_3*_d__Ib17_4__W0_3 + W0_4*_d__Ib17_3__W0_3 + _Ib0_3*_d__br16_4__W0_3 - _Ib17_4 - _br16_0*_d__Ib0_1__W0_3 + _br16_1*_d__Ib0_0__W0_3 - _br16_3*_d__Ib0_4__W0_3 + _br16_4*_d__Ib0_3__W0_3
-    del _Ib17_4, _d__Ib17_1__W0_3, _d__Ib17_0__W0_3
-    _d__adI17_3__W0_3 = -W0_1*_d__Ib17_5__W0_3 + W0_2*_d__Ib17_4__W0_3 - _br16_1*_d__Ib0_5__W0_3 + _br16_2*_d__Ib0_4__W0_3
-    _d__adI17_4__W0_3 = W0_0*_d__Ib17_5__W0_3 - W0_2*_d__Ib17_3__W0_3 + _br16_0*_d__Ib0_5__W0_3 - _br16_2*_d__Ib0_3__W0_3
-    del _d__Ib17_5__W0_3
-    _d__adI17_5__W0_3 = -W0_0*_d__Ib17_4__W0_3 + W0_1*_d__Ib17_3__W0_3 - _br16_0*_d__Ib0_4__W0_3 + _br16_1*_d__Ib0_3__W0_3
-    del _d__Ib17_4__W0_3, _d__Ib17_3__W0_3
-    _d__nab17_0__W0_3 = -_d__adI17_0__W0_3*x144 - _d__adI17_1__W0_3*x145 - _d__adI17_2__W0_3*x146 - _d__adI17_3__W0_3*x147 - _d__adI17_4__W0_3*x148 - _d__adI17_5__W0_3*x149
-    _d__top_0__W0_3 = -_d__nab12_0__W0_3 - _d__nab17_0__W0_3 + _d__nab5_0__W0_3
-    del _d__nab5_0__W0_3, _d__nab12_0__W0_3, _d__nab17_0__W0_3
-    _d__adI23_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI23_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib23_5
-    del _d__Ib0_2__W0_3
-    _d__adI23_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib23_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI23_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI23_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI23_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab23_0__W0_3 = -_d__adI23_0__W0_3*x144 - _d__adI23_1__W0_3*x145 - _d__adI23_2__W0_3*x146 - _d__adI23_3__W0_3*x147 - _d__adI23_4__W0_3*x148 - _d__adI23_5__W0_3*x149
-    x314 = -_d__nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__nab23_0__W0_3
-    _d__adI0_0__W0_4 = x64
-    del x64
-    _d__adI0_1__W0_4 = x76
-    del x76
-    _d__adI0_2__W0_4 = x88
-    del x88
-    _d__adI0_3__W0_4 = x100
-    del x100
-    _d__adI0_4__W0_4 = x112
-    del x112
-    _d__adI0_5__W0_4 = x124
-    del x124
-    _d__nab0_1__W0_4 = -_d__adI0_0__W0_4*x145 - _d__adI0_1__W0_4*x150 - _d__adI0_2__W0_4*x151 - _d__adI0_3__W0_4*x152 - _d__adI0_4__W0_4*x153 - _d__adI0_5__W0_4*x154
-    _d__nab0_2__W0_4 = -_d__adI0_0__W0_4*x146 - _d__adI0_1__W0_4*x151 - _d__adI0_2__W0_4*x155 - _d__adI0_3__W0_4*x156 - _d__adI0_4__W0_4*x157 - _d__adI0_5__W0_4*x158
-    _d__nab0_4__W0_4 = -_d__adI0_0__W0_4*x148 - _d__adI0_1__W0_4*x153 - _d__adI0_2__W0_4*x157 - _d__adI0_3__W0_4*x160 - _d__adI0_4__W0_4*x162 - _d__adI0_5__W0_4*x163
-    _d__br3_5__W0_4 = W1_0
-    _d__nab0_5__W0_4 = -_d__adI0_0__W0_4*x149 - _d__adI0_1__W0_4*x154 - _d__adI0_2__W0_4*x158 - _d__adI0_3__W0_4*x161 - _d__adI0_4__W0_4*x163 - _d__adI0_5__W0_4*x164 + (0.5)*_d__br3_5__W0_4
-    del _d__br3_5__W0_4
-    _d__nab0_0__W0_4 = -_d__adI0_0__W0_4*x144 - _d__adI0_1__W0_4*x145 - _d__adI0_2__W0_4*x146 - _d__adI0_3__W0_4*x147 - _d__adI0_4__W0_4*x148 - _d__adI0_5__W0_4*x149
-    _d__br3_3__W0_4 = x132
-    del x132
-    _d__nab0_3__W0_4 = -_d__adI0_0__W0_4*x147 - _d__adI0_1__W0_4*x152 - _d__adI0_2__W0_4*x156 - _d__adI0_3__W0_4*x159 - _d__adI0_4__W0_4*x160 - _d__adI0_5__W0_4*x161 + (0.5)*_d__br3_3__W0_4
-    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4, _d__br3_3__W0_4
-    _d__Ib5_1__W0_4 = I_01*_d__nab0_0__W0_4 + I_11*_d__nab0_1__W0_4 + I_12*_d__nab0_2__W0_4 + I_13*_d__nab0_3__W0_4 + I_14*_d__nab0_4__W0_4 + I_15*_d__nab0_5__W0_4
-    _d__Ib5_2__W0_4 = I_02*_d__nab0_0__W0_4 + I_12*_d__nab0_1__W0_4 + I_22*_d__nab0_2__W0_4 + I_23*_d__nab0_3__W0_4 + I_24*_d__nab0_4__W0_4 + I_25*_d__nab0_5__W0_4
-    _d__Ib5_4__W0_4 = I_04*_d__nab0_0__W0_4 + I_14*_d__nab0_1__W0_4 + I_24*_d__nab0_2__W0_4 + I_34*_d__nab0_3__W0_4 + I_44*_d__nab0_4__W0_4 + I_45*_d__nab0_5__W0_4
-    _d__Ib5_5__W0_4 = I_05*_d__nab0_0__W0_4 + I_15*_d__nab0_1__W0_4 + I_25*_d__nab0_2__W0_4 + I_35*_d__nab0_3__W0_4 + I_45*_d__nab0_4__W0_4 + I_55*_d__nab0_5__W0_4
-    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + _Ib0_1*_d__nab0_2__W0_4 - _Ib0_2*_d__nab0_1__W0_4 + _Ib0_4*_d__nab0_5__W0_4 - _Ib0_5*_d__nab0_4__W0_4 - _Ib5_5 + _d__Ib0_1__W0_4*_nab0_2 - _d__Ib0_2__W0_4*_nab0_1 + _d__Ib0_4__W0_4*_nab0_5 - _d__Ib0_5__W0_4*_nab0_4
-    del _Ib5_5
-    _d__Ib5_0__W0_4 = I_00*_d__nab0_0__W0_4 + I_01*_d__nab0_1__W0_4 + I_02*_d__nab0_2__W0_4 + I_03*_d__nab0_3__W0_4 + I_04*_d__nab0_4__W0_4 + I_05*_d__nab0_5__W0_4
-    _d__Ib5_3__W0_4 = I_03*_d__nab0_0__W0_4 + I_13*_d__nab0_1__W0_4 + I_23*_d__nab0_2__W0_4 + I_33*_d__nab0_3__W0_4 + I_34*_d__nab0_4__W0_4 + I_35*_d__nab0_5__W0_4
-    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*_d__nab0_2__W0_4 + _Ib0_2*_d__nab0_0__W0_4 - _Ib0_3*_d__nab0_5__W0_4 + _Ib0_5*_d__nab0_3__W0_4 - _d__Ib0_0__W0_4*_nab0_2 + _d__Ib0_2__W0_4*_nab0_0 - _d__Ib0_3__W0_4*_nab0_5 + _d__Ib0_5__W0_4*_nab0_3
-    del _d__Ib5_2__W0_4
-    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*_d__nab0_1__W0_4 - _Ib0_1*_d__nab0_0__W0_4 + _Ib0_3*_d__nab0_4__W0_4 - _Ib0_4*_d__nab0_3__W0_4 + _Ib5_3 + _d__Ib0_0__W0_4*_nab0_1 - _d__Ib0_1__W0_4*_nab0_0 + _d__Ib0_3__W0_4*_nab0_4 - _d__Ib0_4__W0_4*_nab0_3
-    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
-    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + _Ib0_4*_d__nab0_2__W0_4 - _Ib0_5*_d__nab0_1__W0_4 + _d__Ib0_4__W0_4*_nab0_2 - _d__Ib0_5__W0_4*_nab0_1
-    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*_d__nab0_2__W0_4 + _Ib0_5*_d__nab0_0__W0_4 - _d__Ib0_3__W0_4*_nab0_2 + _d__Ib0_5__W0_4*_nab0_0
-    del _d__Ib5_5__W0_4
-    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + _Ib0_3*_d__nab0_1__W0_4 - _Ib0_4*_d__nab0_0__W0_4 + _d__Ib0_3__W0_4*_nab0_1 - _d__Ib0_4__W0_4*_nab0_0
-    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*_d__nab0_2__W0_4 - W0_2*_d__nab0_1__W0_4
-    _d__nab5_0__W0_4 = -_d__adI5_0__W0_4*x144 - _d__adI5_1__W0_4*x145 - _d__adI5_2__W0_4*x146 - _d__adI5_3__W0_4*x147 - _d__adI5_4__W0_4*x148 - _d__adI5_5__W0_4*x149 + (0.5)*_d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib12_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
-    _d__Ib12_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
-    _d__Ib12_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
-    _d__Ib12_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
-    _d__adI12_0__W0_4 = -W1_1*_d__Ib12_2__W0_4 + W1_2*_d__Ib12_1__W0_4 - W1_4*_d__Ib12_5__W0_4 + W1_5*_d__Ib12_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
-    _d__Ib12_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
-    _d__Ib12_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
-    _d__adI12_1__W0_4 = W1_0*_d__Ib12_2__W0_4 - W1_2*_d__Ib12_0__W0_4 + W1_3*_d__Ib12_5__W0_4 - W1_5*_d__Ib12_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
-    del _d__Ib12_2__W0_4
-    _d__adI12_2__W0_4 = -W1_0*_d__Ib12_1__W0_4 + W1_1*_d__Ib12_0__W0_4 - W1_3*_d__Ib12_4__W0_4 + W1_4*_d__Ib12_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
-    del _d__Ib12_1__W0_4, _d__Ib12_0__W0_4
-    _d__adI12_3__W0_4 = -W1_1*_d__Ib12_5__W0_4 + W1_2*_d__Ib12_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
-    _d__adI12_4__W0_4 = W1_0*_d__Ib12_5__W0_4 - W1_2*_d__Ib12_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
-    del _d__Ib12_5__W0_4
-    _d__adI12_5__W0_4 = -W1_0*_d__Ib12_4__W0_4 + W1_1*_d__Ib12_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
-    del _d__Ib12_4__W0_4, _d__Ib12_3__W0_4
-    _d__br14_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
-    _d__nab12_0__W0_4 = -_d__adI12_0__W0_4*x144 - _d__adI12_1__W0_4*x145 - _d__adI12_2__W0_4*x146 - _d__adI12_3__W0_4*x147 - _d__adI12_4__W0_4*x148 - _d__adI12_5__W0_4*x149 + (0.5)*_d__br14_0__W0_4
-    del _d__br14_0__W0_4
-    _d__Ib17_1__W0_4 = I_13*_d__br16_3__W0_4 + I_15*_d__br16_5__W0_4
-    _d__Ib17_2__W0_4 = I_23*_d__br16_3__W0_4 + I_25*_d__br16_5__W0_4
-    _d__Ib17_4__W0_4 = I_34*_d__br16_3__W0_4 + I_45*_d__br16_5__W0_4
-    _d__Ib17_5__W0_4 = I_35*_d__br16_3__W0_4 + I_55*_d__br16_5__W0_4
-    _d__adI17_0__W0_4 = -W0_1*_d__Ib17_2__W0_4 + W0_2*_d__Ib17_1__W0_4 - W0_4*_d__Ib17_5__W0_4 + W0_5*_d__Ib17_4__W0_4 + _Ib0_4*_d__br16_5__W0_4 - _Ib17_5 - _br16_1*_d__Ib0_2__W0_4 + _br16_2*_d__Ib0_1__W0_4 - _br16_4*_d__Ib0_5__W0_4 + _br16_5*_d__Ib0_4__W0_4
-    del _Ib17_5
-    _d__Ib17_0__W0_4 = I_03*_d__br16_3__W0_4 + I_05*_d__br16_5__W0_4
-    _d__Ib17_3__W0_4 = I_33*_d__br16_3__W0_4 + I_35*_d__br16_5__W0_4
-    _d__adI17_1__W0_4 = W0_0*_d__Ib17_2__W0_4 - W0_2*_d__Ib17_0__W0_4 + W0_3*_d__Ib17_5__W0_4 - W0_5*_d__Ib17_3__W0_4 - _Ib0_3*_d__br16_5__W0_4 + _Ib0_5*_d__br16_3__W0_4 + _br16_0*_d__Ib0_2__W0_4 - _br16_2*_d__Ib0_0__W0_4 + _br16_3*_d__Ib0_5__W0_4 - _br16_5*_d__Ib0_3__W0_4
-    del _d__Ib17_2__W0_4
-    _d__adI17_2__W0_4 = -W0_0*_d__Ib17_1__W0_4 + W0_1*_d__Ib17_0__W0_4 - W0_3*_d__Ib17_4__W0_4 + W0_4*_d__Ib17_3__W0_4 - _Ib0_4*_d__br16_3__W0_4 - _br16_0*_d__Ib0_1__W0_4 + _br16_1*_d__Ib0_0__W0_4 - _br16_3*_d__Ib0_4__W0_4 + _br16_4*_d__Ib0_3__W0_4 - x181
-    del _d__Ib17_1__W0_4, _d__Ib17_0__W0_4
-    _d__adI17_3__W0_4 = -W0_1*_d__Ib17_5__W0_4 + W0_2*_d__Ib17_4__W0_4 - _br16_1*_d__Ib0_5__W0_4 + _br16_2*_d__Ib0_4__W0_4
-    _d__adI17_4__W0_4 = W0_0*_d__Ib17_5__W0_4 - W0_2*_d__Ib17_3__W0_4 + _br16_0*_d__Ib0_5__W0_4 - _br16_2*_d__Ib0_3__W0_4
-    del _d__Ib17_5__W0_4
-    _d__adI17_5__W0_4 = -W0_0*_d__Ib17_4__W0_4 + W0_1*_d__Ib17_3__W0_4 - _br16_0*_d__Ib0_4__W0_4 + _br16_1*_d__Ib0_3__W0_4
-    del _d__Ib17_4__W0_4, _d__Ib17_3__W0_4
-    _d__nab17_0__W0_4 = -_d__adI17_0__W0_4*x144 - _d__adI17_1__W0_4*x145 - _d__adI17_2__W0_4*x146 - _d__adI17_3__W0_4*x147 - _d__adI17_4__W0_4*x148 - _d__adI17_5__W0_4*x149
-    _d__top_0__W0_4 = -_d__nab12_0__W0_4 - _d__nab17_0__W0_4 + _d__nab5_0__W0_4
-    del _d__nab5_0__W0_4, _d__nab12_0__W0_4, _d__nab17_0__W0_4
-    _d__adI23_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib23_5
-    del _Ib23_5
-    _d__adI23_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI23_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib23_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI23_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI23_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI23_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab23_0__W0_4 = -_d__adI23_0__W0_4*x144 - _d__adI23_1__W0_4*x145 - _d__adI23_2__W0_4*x146 - _d__adI23_3__W0_4*x147 - _d__adI23_4__W0_4*x148 - _d__adI23_5__W0_4*x149
-    x315 = -_d__nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__nab23_0__W0_4
-    _d__adI0_0__W0_5 = x65
-    del x65
-    _d__adI0_1__W0_5 = x77
-    del x77
-    _d__adI0_2__W0_5 = x89
-    del x89
-    _d__adI0_3__W0_5 = x101
-    del x101
-    _d__adI0_4__W0_5 = x113
-    del x113
-    _d__adI0_5__W0_5 = x125
-    del x125
-    _d__nab0_1__W0_5 = -_d__adI0_0__W0_5*x145 - _d__adI0_1__W0_5*x150 - _d__adI0_2__W0_5*x151 - _d__adI0_3__W0_5*x152 - _d__adI0_4__W0_5*x153 - _d__adI0_5__W0_5*x154
-    _d__nab0_2__W0_5 = -_d__adI0_0__W0_5*x146 - _d__adI0_1__W0_5*x151 - _d__adI0_2__W0_5*x155 - _d__adI0_3__W0_5*x156 - _d__adI0_4__W0_5*x157 - _d__adI0_5__W0_5*x158
-    _d__br3_4__W0_5 = x134
-    del x134
-    _d__nab0_4__W0_5 = -_d__adI0_0__W0_5*x148 - _d__adI0_1__W0_5*x153 - _d__adI0_2__W0_5*x157 - _d__adI0_3__W0_5*x160 - _d__adI0_4__W0_5*x162 - _d__adI0_5__W0_5*x163 + (0.5)*_d__br3_4__W0_5
-    del _d__br3_4__W0_5
-    _d__nab0_5__W0_5 = -_d__adI0_0__W0_5*x149 - _d__adI0_1__W0_5*x154 - _d__adI0_2__W0_5*x158 - _d__adI0_3__W0_5*x161 - _d__adI0_4__W0_5*x163 - _d__adI0_5__W0_5*x164
-    _d__nab0_0__W0_5 = -_d__adI0_0__W0_5*x144 - _d__adI0_1__W0_5*x145 - _d__adI0_2__W0_5*x146 - _d__adI0_3__W0_5*x147 - _d__adI0_4__W0_5*x148 - _d__adI0_5__W0_5*x149
-    _d__br3_3__W0_5 = W1_1
-    _d__nab0_3__W0_5 = -_d__adI0_0__W0_5*x147 - _d__adI0_1__W0_5*x152 - _d__adI0_2__W0_5*x156 - _d__adI0_3__W0_5*x159 - _d__adI0_4__W0_5*x160 - _d__adI0_5__W0_5*x161 + (0.5)*_d__br3_3__W0_5
-    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5, _d__br3_3__W0_5
-    _d__Ib5_1__W0_5 = I_01*_d__nab0_0__W0_5 + I_11*_d__nab0_1__W0_5 + I_12*_d__nab0_2__W0_5 + I_13*_d__nab0_3__W0_5 + I_14*_d__nab0_4__W0_5 + I_15*_d__nab0_5__W0_5
-    _d__Ib5_2__W0_5 = I_02*_d__nab0_0__W0_5 + I_12*_d__nab0_1__W0_5 + I_22*_d__nab0_2__W0_5 + I_23*_d__nab0_3__W0_5 + I_24*_d__nab0_4__W0_5 + I_25*_d__nab0_5__W0_5
-    _d__Ib5_4__W0_5 = I_04*_d__nab0_0__W0_5 + I_14*_d__nab0_1__W0_5 + I_24*_d__nab0_2__W0_5 + I_34*_d__nab0_3__W0_5 + I_44*_d__nab0_4__W0_5 + I_45*_d__nab0_5__W0_5
-    _d__Ib5_5__W0_5 = I_05*_d__nab0_0__W0_5 + I_15*_d__nab0_1__W0_5 + I_25*_d__nab0_2__W0_5 + I_35*_d__nab0_3__W0_5 + I_45*_d__nab0_4__W0_5 + I_55*_d__nab0_5__W0_5
-    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*_d__nab0_2__W0_5 - _Ib0_2*_d__nab0_1__W0_5 + _Ib0_4*_d__nab0_5__W0_5 - _Ib0_5*_d__nab0_4__W0_5 + _Ib5_4 + _d__Ib0_1__W0_5*_nab0_2 - _d__Ib0_2__W0_5*_nab0_1 + _d__Ib0_4__W0_5*_nab0_5 - _d__Ib0_5__W0_5*_nab0_4
-    del _Ib5_4
-    _d__Ib5_0__W0_5 = I_00*_d__nab0_0__W0_5 + I_01*_d__nab0_1__W0_5 + I_02*_d__nab0_2__W0_5 + I_03*_d__nab0_3__W0_5 + I_04*_d__nab0_4__W0_5 + I_05*_d__nab0_5__W0_5
-    _d__Ib5_3__W0_5 = I_03*_d__nab0_0__W0_5 + I_13*_d__nab0_1__W0_5 + I_23*_d__nab0_2__W0_5 + I_33*_d__nab0_3__W0_5 + I_34*_d__nab0_4__W0_5 + I_35*_d__nab0_5__W0_5
-    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 - _Ib0_0*_d__nab0_2__W0_5 + _Ib0_2*_d__nab0_0__W0_5 - _Ib0_3*_d__nab0_5__W0_5 + _Ib0_5*_d__nab0_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*_nab0_2 + _d__Ib0_2__W0_5*_nab0_0 - _d__Ib0_3__W0_5*_nab0_5 + _d__Ib0_5__W0_5*_nab0_3
-    del _Ib5_3, _d__Ib5_2__W0_5
-    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + _Ib0_0*_d__nab0_1__W0_5 - _Ib0_1*_d__nab0_0__W0_5 + _Ib0_3*_d__nab0_4__W0_5 - _Ib0_4*_d__nab0_3__W0_5 + _d__Ib0_0__W0_5*_nab0_1 - _d__Ib0_1__W0_5*_nab0_0 + _d__Ib0_3__W0_5*_nab0_4 - _d__Ib0_4__W0_5*_nab0_3
-    del _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
-    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + _Ib0_4*_d__nab0_2__W0_5 - _Ib0_5*_d__nab0_1__W0_5 + _d__Ib0_4__W0_5*_nab0_2 - _d__Ib0_5__W0_5*_nab0_1
-    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*_d__nab0_2__W0_5 + _Ib0_5*_d__nab0_0__W0_5 - _d__Ib0_3__W0_5*_nab0_2 + _d__Ib0_5__W0_5*_nab0_0
-    del _d__Ib5_5__W0_5
-    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + _Ib0_3*_d__nab0_1__W0_5 - _Ib0_4*_d__nab0_0__W0_5 + _d__Ib0_3__W0_5*_nab0_1 - _d__Ib0_4__W0_5*_nab0_0
-    del _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*_d__nab0_2__W0_5 - W0_2*_d__nab0_1__W0_5
-    _d__nab5_0__W0_5 = -_d__adI5_0__W0_5*x144 - _d__adI5_1__W0_5*x145 - _d__adI5_2__W0_5*x146 - _d__adI5_3__W0_5*x147 - _d__adI5_4__W0_5*x148 - _d__adI5_5__W0_5*x149 + (0.5)*_d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib12_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
-    _d__Ib12_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
-    _d__Ib12_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
-    _d__Ib12_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
-    _d__adI12_0__W0_5 = -W1_1*_d__Ib12_2__W0_5 + W1_2*_d__Ib12_1__W0_5 - W1_4*_d__Ib12_5__W0_5 + W1_5*_d__Ib12_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
-    _d__Ib12_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
-    _d__Ib12_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
-    _d__adI12_1__W0_5 = W1_0*_d__Ib12_2__W0_5 - W1_2*_d__Ib12_0__W0_5 + W1_3*_d__Ib12_5__W0_5 - W1_5*_d__Ib12_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
-    del _Ib1_2, _d__Ib12_2__W0_5
-    _d__adI12_2__W0_5 = -W1_0*_d__Ib12_1__W0_5 + W1_1*_d__Ib12_0__W0_5 - W1_3*_d__Ib12_4__W0_5 + W1_4*_d__Ib12_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib12_1__W0_5, _d__Ib12_0__W0_5
-    _d__adI12_3__W0_5 = -W1_1*_d__Ib12_5__W0_5 + W1_2*_d__Ib12_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
-    _d__adI12_4__W0_5 = W1_0*_d__Ib12_5__W0_5 - W1_2*_d__Ib12_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
-    del _Ib1_5, _d__Ib12_5__W0_5
-    _d__adI12_5__W0_5 = -W1_0*_d__Ib12_4__W0_5 + W1_1*_d__Ib12_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib12_4__W0_5, _d__Ib12_3__W0_5
-    _d__br14_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
-    _d__nab12_0__W0_5 = -_d__adI12_0__W0_5*x144 - _d__adI12_1__W0_5*x145 - _d__adI12_2__W0_5*x146 - _d__adI12_3__W0_5*x147 - _d__adI12_4__W0_5*x148 - _d__adI12_5__W0_5*x149 + (0.5)*_d__br14_0__W0_5
-    del _d__br14_0__W0_5
-    _d__Ib17_1__W0_5 = I_13*_d__br16_3__W0_5 + I_14*_d__br16_4__W0_5
-    _d__Ib17_2__W0_5 = I_23*_d__br16_3__W0_5 + I_24*_d__br16_4__W0_5
-    _d__Ib17_4__W0_5 = I_34*_d__br16_3__W0_5 + I_44*_d__br16_4__W0_5
-    _d__Ib17_5__W0_5 = I_35*_d__br16_3__W0_5 + I_45*_d__br16_4__W0_5
-    _d__adI17_0__W0_5 = -W0_1*_d__Ib17_2__W0_5 + W0_2*_d__Ib17_1__W0_5 - W0_4*_d__Ib17_5__W0_5 + W0_5*_d__Ib17_4__W0_5 - _Ib0_5*_d__br16_4__W0_5 - _br16_1*_d__Ib0_2__W0_5 + _br16_2*_d__Ib0_1__W0_5 - _br16_4*_d__Ib0_5__W0_5 + _br16_5*_d__Ib0_4__W0_5 - x179
-    del x179
-    _d__Ib17_0__W0_5 = I_03*_d__br16_3__W0_5 + I_04*_d__br16_4__W0_5
-    _d__Ib17_3__W0_5 = I_33*_d__br16_3__W0_5 + I_34*_d__br16_4__W0_5
-    _d__adI17_1__W0_5 = W0_0*_d__Ib17_2__W0_5 - W0_2*_d__Ib17_0__W0_5 + W0_3*_d__Ib17_5__W0_5 - W0_5*_d__Ib17_3__W0_5 + _Ib0_5*_d__br16_3__W0_5 + _br16_0*_d__Ib0_2__W0_5 - _br16_2*_d__Ib0_0__W0_5 + _br16_3*_d__Ib0_5__W0_5 - _br16_5*_d__Ib0_3__W0_5 + x181
-    del x181, _d__Ib17_2__W0_5
-    _d__adI17_2__W0_5 = -W0_0*_d__Ib17_1__W0_5 + W0_1*_d__Ib17_0__W0_5 - W0_3*_d__Ib17_4__W0_5 + W0_4*_d__Ib17_3__W0_5 + _Ib0_3*_d__br16_4__W0_5 - _Ib0_4*_d__br16_3__W0_5 - _br16_0*_d__Ib0_1__W0_5 + _br16_1*_d__Ib0_0__W0_5 - _br16_3*_d__Ib0_4__W0_5 + _br16_4*_d__Ib0_3__W0_5
-    del _d__Ib17_1__W0_5, _d__Ib17_0__W0_5
-    _d__adI17_3__W0_5 = -W0_1*_d__Ib17_5__W0_5 + W0_2*_d__Ib17_4__W0_5 - _br16_1*_d__Ib0_5__W0_5 + _br16_2*_d__Ib0_4__W0_5
-    _d__adI17_4__W0_5 = W0_0*_d__Ib17_5__W0_5 - W0_2*_d__Ib17_3__W0_5 + _br16_0*_d__Ib0_5__W0_5 - _br16_2*_d__Ib0_3__W0_5
-    del _d__Ib17_5__W0_5
-    _d__adI17_5__W0_5 = -W0_0*_d__Ib17_4__W0_5 + W0_1*_d__Ib17_3__W0_5 - _br16_0*_d__Ib0_4__W0_5 + _br16_1*_d__Ib0_3__W0_5
-    del _d__Ib17_4__W0_5, _d__Ib17_3__W0_5
-    _d__nab17_0__W0_5 = -_d__adI17_0__W0_5*x144 - _d__adI17_1__W0_5*x145 - _d__adI17_2__W0_5*x146 - _d__adI17_3__W0_5*x147 - _d__adI17_4__W0_5*x148 - _d__adI17_5__W0_5*x149
-    _d__top_0__W0_5 = -_d__nab12_0__W0_5 - _d__nab17_0__W0_5 + _d__nab5_0__W0_5
-    del _d__nab5_0__W0_5, _d__nab12_0__W0_5, _d__nab17_0__W0_5
-    _d__adI23_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib23_4
-    del _Ib23_4
-    _d__adI23_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib23_3
-    del _Ib23_3, _d__Ib0_2__W0_5
-    _d__adI23_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI23_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI23_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI23_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
-    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab23_0__W0_5 = -_d__adI23_0__W0_5*x144 - _d__adI23_1__W0_5*x145 - _d__adI23_2__W0_5*x146 - _d__adI23_3__W0_5*x147 - _d__adI23_4__W0_5*x148 - _d__adI23_5__W0_5*x149
-    x316 = -_d__nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__nab23_0__W0_5
-    _d__Ib23_1__W2_0 = I_01
-    _d__Ib23_2__W2_0 = I_02
-    _d__Ib23_4__W2_0 = I_04
-    _d__Ib23_5__W2_0 = I_05
-    _d__adI23_0__W2_0 = -W0_1*_d__Ib23_2__W2_0 + W0_2*_d__Ib23_1__W2_0 - W0_4*_d__Ib23_5__W2_0 + W0_5*_d__Ib23_4__W2_0
-    _d__Ib23_0__W2_0 = I_00
-    _d__Ib23_3__W2_0 = I_03
-    _d__adI23_1__W2_0 = W0_0*_d__Ib23_2__W2_0 - W0_2*_d__Ib23_0__W2_0 + W0_3*_d__Ib23_5__W2_0 - W0_5*_d__Ib23_3__W2_0 + _Ib0_2
-    del _d__Ib23_2__W2_0
-    _d__adI23_2__W2_0 = -W0_0*_d__Ib23_1__W2_0 + W0_1*_d__Ib23_0__W2_0 - W0_3*_d__Ib23_4__W2_0 + W0_4*_d__Ib23_3__W2_0 - _Ib0_1
-    del _d__Ib23_1__W2_0, _d__Ib23_0__W2_0
-    _d__adI23_3__W2_0 = -W0_1*_d__Ib23_5__W2_0 + W0_2*_d__Ib23_4__W2_0
-    _d__adI23_4__W2_0 = W0_0*_d__Ib23_5__W2_0 - W0_2*_d__Ib23_3__W2_0 + _Ib0_5
-    del _d__Ib23_5__W2_0
-    _d__adI23_5__W2_0 = -W0_0*_d__Ib23_4__W2_0 + W0_1*_d__Ib23_3__W2_0 - _Ib0_4
-    del _d__Ib23_4__W2_0, _d__Ib23_3__W2_0
-    _d__nab23_0__W2_0 = -_d__adI23_0__W2_0*x144 - _d__adI23_1__W2_0*x145 - _d__adI23_2__W2_0*x146 - _d__adI23_3__W2_0*x147 - _d__adI23_4__W2_0*x148 - _d__adI23_5__W2_0*x149
-    x317 = -_d__nab23_0__W2_0
-    del _d__nab23_0__W2_0
-    _d__Ib23_1__W2_1 = I_11
-    _d__Ib23_2__W2_1 = I_12
-    _d__Ib23_4__W2_1 = I_14
-    _d__Ib23_5__W2_1 = I_15
-    _d__adI23_0__W2_1 = -W0_1*_d__Ib23_2__W2_1 + W0_2*_d__Ib23_1__W2_1 - W0_4*_d__Ib23_5__W2_1 + W0_5*_d__Ib23_4__W2_1 - _Ib0_2
-    _d__Ib23_0__W2_1 = I_01
-    _d__Ib23_3__W2_1 = I_13
-    _d__adI23_1__W2_1 = W0_0*_d__Ib23_2__W2_1 - W0_2*_d__Ib23_0__W2_1 + W0_3*_d__Ib23_5__W2_1 - W0_5*_d__Ib23_3__W2_1
-    del _d__Ib23_2__W2_1
-    _d__adI23_2__W2_1 = -W0_0*_d__Ib23_1__W2_1 + W0_1*_d__Ib23_0__W2_1 - W0_3*_d__Ib23_4__W2_1 + W0_4*_d__Ib23_3__W2_1 + _Ib0_0
-    del _d__Ib23_1__W2_1, _d__Ib23_0__W2_1
-    _d__adI23_3__W2_1 = -W0_1*_d__Ib23_5__W2_1 + W0_2*_d__Ib23_4__W2_1 - _Ib0_5
-    _d__adI23_4__W2_1 = W0_0*_d__Ib23_5__W2_1 - W0_2*_d__Ib23_3__W2_1
-    del _d__Ib23_5__W2_1
-    _d__adI23_5__W2_1 = -W0_0*_d__Ib23_4__W2_1 + W0_1*_d__Ib23_3__W2_1 + _Ib0_3
-    del _d__Ib23_4__W2_1, _d__Ib23_3__W2_1
-    _d__br25_0__W2_1 = x135
-    _d__nab23_0__W2_1 = -_d__adI23_0__W2_1*x144 - _d__adI23_1__W2_1*x145 - _d__adI23_2__W2_1*x146 - _d__adI23_3__W2_1*x147 - _d__adI23_4__W2_1*x148 - _d__adI23_5__W2_1*x149 + (0.5)*_d__br25_0__W2_1
-    del _d__br25_0__W2_1
-    x318 = -_d__nab23_0__W2_1
-    del _d__nab23_0__W2_1
-    _d__Ib23_1__W2_2 = I_12
-    _d__Ib23_2__W2_2 = I_22
-    _d__Ib23_4__W2_2 = I_24
-    _d__Ib23_5__W2_2 = I_25
-    _d__adI23_0__W2_2 = -W0_1*_d__Ib23_2__W2_2 + W0_2*_d__Ib23_1__W2_2 - W0_4*_d__Ib23_5__W2_2 + W0_5*_d__Ib23_4__W2_2 + _Ib0_1
-    _d__Ib23_0__W2_2 = I_02
-    _d__Ib23_3__W2_2 = I_23
-    _d__adI23_1__W2_2 = W0_0*_d__Ib23_2__W2_2 - W0_2*_d__Ib23_0__W2_2 + W0_3*_d__Ib23_5__W2_2 - W0_5*_d__Ib23_3__W2_2 - _Ib0_0
-    del _d__Ib23_2__W2_2
-    _d__adI23_2__W2_2 = -W0_0*_d__Ib23_1__W2_2 + W0_1*_d__Ib23_0__W2_2 - W0_3*_d__Ib23_4__W2_2 + W0_4*_d__Ib23_3__W2_2
-    del _d__Ib23_1__W2_2, _d__Ib23_0__W2_2
-    _d__adI23_3__W2_2 = -W0_1*_d__Ib23_5__W2_2 + W0_2*_d__Ib23_4__W2_2 + _Ib0_4
-    _d__adI23_4__W2_2 = W0_0*_d__Ib23_5__W2_2 - W0_2*_d__Ib23_3__W2_2 - _Ib0_3
-    del _d__Ib23_5__W2_2
-    _d__adI23_5__W2_2 = -W0_0*_d__Ib23_4__W2_2 + W0_1*_d__Ib23_3__W2_2
-    del _d__Ib23_4__W2_2, _d__Ib23_3__W2_2
-    _d__br25_0__W2_2 = W0_1
-    _d__nab23_0__W2_2 = -_d__adI23_0__W2_2*x144 - _d__adI23_1__W2_2*x145 - _d__adI23_2__W2_2*x146 - _d__adI23_3__W2_2*x147 - _d__adI23_4__W2_2*x148 - _d__adI23_5__W2_2*x149 + (0.5)*_d__br25_0__W2_2
-    del _d__br25_0__W2_2
-    x319 = -_d__nab23_0__W2_2
-    del _d__nab23_0__W2_2
-    _d__Ib23_1__W2_3 = I_13
-    _d__Ib23_2__W2_3 = I_23
-    _d__Ib23_4__W2_3 = I_34
-    _d__Ib23_5__W2_3 = I_35
-    _d__adI23_0__W2_3 = -W0_1*_d__Ib23_2__W2_3 + W0_2*_d__Ib23_1__W2_3 - W0_4*_d__Ib23_5__W2_3 + W0_5*_d__Ib23_4__W2_3
-    _d__Ib23_0__W2_3 = I_03
-    _d__Ib23_3__W2_3 = I_33
-    _d__adI23_1__W2_3 = W0_0*_d__Ib23_2__W2_3 - W0_2*_d__Ib23_0__W2_3 + W0_3*_d__Ib23_5__W2_3 - W0_5*_d__Ib23_3__W2_3 + _Ib0_5
-    del _d__Ib23_2__W2_3
-    _d__adI23_2__W2_3 = -W0_0*_d__Ib23_1__W2_3 + W0_1*_d__Ib23_0__W2_3 - W0_3*_d__Ib23_4__W2_3 + W0_4*_d__Ib23_3__W2_3 - _Ib0_4
-    del _d__Ib23_1__W2_3, _d__Ib23_0__W2_3
-    _d__adI23_3__W2_3 = -W0_1*_d__Ib23_5__W2_3 + W0_2*_d__Ib23_4__W2_3
-    _d__adI23_4__W2_3 = W0_0*_d__Ib23_5__W2_3 - W0_2*_d__Ib23_3__W2_3
-    del _d__Ib23_5__W2_3
-    _d__adI23_5__W2_3 = -W0_0*_d__Ib23_4__W2_3 + W0_1*_d__Ib23_3__W2_3
-    del _d__Ib23_4__W2_3, _d__Ib23_3__W2_3
-    _d__nab23_0__W2_3 = -_d__adI23_0__W2_3*x144 - _d__adI23_1__W2_3*x145 - _d__adI23_2__W2_3*x146 - _d__adI23_3__W2_3*x147 - _d__adI23_4__W2_3*x148 - _d__adI23_5__W2_3*x149
-    x320 = -_d__nab23_0__W2_3
-    del _d__nab23_0__W2_3
-    _d__Ib23_1__W2_4 = I_14
-    _d__Ib23_2__W2_4 = I_24
-    _d__Ib23_4__W2_4 = I_44
-    _d__Ib23_5__W2_4 = I_45
-    _d__adI23_0__W2_4 = -W0_1*_d__Ib23_2__W2_4 + W0_2*_d__Ib23_1__W2_4 - W0_4*_d__Ib23_5__W2_4 + W0_5*_d__Ib23_4__W2_4 - _Ib0_5
-    _d__Ib23_0__W2_4 = I_04
-    _d__Ib23_3__W2_4 = I_34
-    _d__adI23_1__W2_4 = W0_0*_d__Ib23_2__W2_4 - W0_2*_d__Ib23_0__W2_4 + W0_3*_d__Ib23_5__W2_4 - W0_5*_d__Ib23_3__W2_4
-    del _d__Ib23_2__W2_4
-    _d__adI23_2__W2_4 = -W0_0*_d__Ib23_1__W2_4 + W0_1*_d__Ib23_0__W2_4 - W0_3*_d__Ib23_4__W2_4 + W0_4*_d__Ib23_3__W2_4 + _Ib0_3
-    del _d__Ib23_1__W2_4, _d__Ib23_0__W2_4
-    _d__adI23_3__W2_4 = -W0_1*_d__Ib23_5__W2_4 + W0_2*_d__Ib23_4__W2_4
-    _d__adI23_4__W2_4 = W0_0*_d__Ib23_5__W2_4 - W0_2*_d__Ib23_3__W2_4
-    del _d__Ib23_5__W2_4
-    _d__adI23_5__W2_4 = -W0_0*_d__Ib23_4__W2_4 + W0_1*_d__Ib23_3__W2_4
-    del _d__Ib23_4__W2_4, _d__Ib23_3__W2_4
-    _d__nab23_0__W2_4 = -_d__adI23_0__W2_4*x144 - _d__adI23_1__W2_4*x145 - _d__adI23_2__W2_4*x146 - _d__adI23_3__W2_4*x147 - _d__adI23_4__W2_4*x148 - _d__adI23_5__W2_4*x149
-    x321 = -_d__nab23_0__W2_4
-    del _d__nab23_0__W2_4
-    _d__Ib23_1__W2_5 = I_15
-    _d__Ib23_2__W2_5 = I_25
-    _d__Ib23_4__W2_5 = I_45
-    _d__Ib23_5__W2_5 = I_55
-    _d__adI23_0__W2_5 = -W0_1*_d__Ib23_2__W2_5 + W0_2*_d__Ib23_1__W2_5 - W0_4*_d__Ib23_5__W2_5 + W0_5*_d__Ib23_4__W2_5 + _Ib0_4
-    _d__Ib23_0__W2_5 = I_05
-    _d__Ib23_3__W2_5 = I_35
-    _d__adI23_1__W2_5 = W0_0*_d__Ib23_2__W2_5 - W0_2*_d__Ib23_0__W2_5 + W0_3*_d__Ib23_5__W2_5 - W0_5*_d__Ib23_3__W2_5 - _Ib0_3
-    del _d__Ib23_2__W2_5
-    _d__adI23_2__W2_5 = -W0_0*_d__Ib23_1__W2_5 + W0_1*_d__Ib23_0__W2_5 - W0_3*_d__Ib23_4__W2_5 + W0_4*_d__Ib23_3__W2_5
-    del _d__Ib23_1__W2_5, _d__Ib23_0__W2_5
-    _d__adI23_3__W2_5 = -W0_1*_d__Ib23_5__W2_5 + W0_2*_d__Ib23_4__W2_5
-    _d__adI23_4__W2_5 = W0_0*_d__Ib23_5__W2_5 - W0_2*_d__Ib23_3__W2_5
-    del _d__Ib23_5__W2_5
-    _d__adI23_5__W2_5 = -W0_0*_d__Ib23_4__W2_5 + W0_1*_d__Ib23_3__W2_5
-    del _d__Ib23_4__W2_5, _d__Ib23_3__W2_5
-    _d__nab23_0__W2_5 = -_d__adI23_0__W2_5*x144 - _d__adI23_1__W2_5*x145 - _d__adI23_2__W2_5*x146 - _d__adI23_3__W2_5*x147 - _d__adI23_4__W2_5*x148 - _d__adI23_5__W2_5*x149
-    x322 = -_d__nab23_0__W2_5
-    del _d__nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x145 - _d__adI5_1__W0_0*x150 - _d__adI5_2__W0_0*x151 - _d__adI5_3__W0_0*x152 - _d__adI5_4__W0_0*x153 - _d__adI5_5__W0_0*x154 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x145 - _d__adI12_1__W0_0*x150 - _d__adI12_2__W0_0*x151 - _d__adI12_3__W0_0*x152 - _d__adI12_4__W0_0*x153 - _d__adI12_5__W0_0*x154 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x145 - _d__adI17_1__W0_0*x150 - _d__adI17_2__W0_0*x151 - _d__adI17_3__W0_0*x152 - _d__adI17_4__W0_0*x153 - _d__adI17_5__W0_0*x154 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0
-    _d__br25_1__W0_0 = x183
-    _d__nab23_1__W0_0 = -_d__adI23_0__W0_0*x145 - _d__adI23_1__W0_0*x150 - _d__adI23_2__W0_0*x151 - _d__adI23_3__W0_0*x152 - _d__adI23_4__W0_0*x153 - _d__adI23_5__W0_0*x154 + (0.5)*_d__br25_1__W0_0
-    del _d__br25_1__W0_0
-    x323 = -_d__nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x145 - _d__adI5_1__W0_1*x150 - _d__adI5_2__W0_1*x151 - _d__adI5_3__W0_1*x152 - _d__adI5_4__W0_1*x153 - _d__adI5_5__W0_1*x154 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x145 - _d__adI12_1__W0_1*x150 - _d__adI12_2__W0_1*x151 - _d__adI12_3__W0_1*x152 - _d__adI12_4__W0_1*x153 - _d__adI12_5__W0_1*x154 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1 - W0_2*_d__br16_0__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x145 - _d__adI17_1__W0_1*x150 - _d__adI17_2__W0_1*x151 - _d__adI17_3__W0_1*x152 - _d__adI17_4__W0_1*x153 - _d__adI17_5__W0_1*x154 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1
-    _d__nab23_1__W0_1 = -_d__adI23_0__W0_1*x145 - _d__adI23_1__W0_1*x150 - _d__adI23_2__W0_1*x151 - _d__adI23_3__W0_1*x152 - _d__adI23_4__W0_1*x153 - _d__adI23_5__W0_1*x154
-    x324 = -_d__nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x145 - _d__adI5_1__W0_2*x150 - _d__adI5_2__W0_2*x151 - _d__adI5_3__W0_2*x152 - _d__adI5_4__W0_2*x153 - _d__adI5_5__W0_2*x154 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x145 - _d__adI12_1__W0_2*x150 - _d__adI12_2__W0_2*x151 - _d__adI12_3__W0_2*x152 - _d__adI12_4__W0_2*x153 - _d__adI12_5__W0_2*x154 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -W0_2*_d__br16_0__W0_2 - _br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x145 - _d__adI17_1__W0_2*x150 - _d__adI17_2__W0_2*x151 - _d__adI17_3__W0_2*x152 - _d__adI17_4__W0_2*x153 - _d__adI17_5__W0_2*x154 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2
-    _d__br25_1__W0_2 = W2_0
-    _d__nab23_1__W0_2 = -_d__adI23_0__W0_2*x145 - _d__adI23_1__W0_2*x150 - _d__adI23_2__W0_2*x151 - _d__adI23_3__W0_2*x152 - _d__adI23_4__W0_2*x153 - _d__adI23_5__W0_2*x154 + (0.5)*_d__br25_1__W0_2
-    del _d__br25_1__W0_2
-    x325 = -_d__nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*_d__nab0_2__W0_3 + W0_2*_d__nab0_0__W0_3
-    _d__nab5_1__W0_3 = -_d__adI5_0__W0_3*x145 - _d__adI5_1__W0_3*x150 - _d__adI5_2__W0_3*x151 - _d__adI5_3__W0_3*x152 - _d__adI5_4__W0_3*x153 - _d__adI5_5__W0_3*x154 + (0.5)*_d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br14_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
-    _d__nab12_1__W0_3 = -_d__adI12_0__W0_3*x145 - _d__adI12_1__W0_3*x150 - _d__adI12_2__W0_3*x151 - _d__adI12_3__W0_3*x152 - _d__adI12_4__W0_3*x153 - _d__adI12_5__W0_3*x154 + (0.5)*_d__br14_1__W0_3
-    del _d__br14_1__W0_3
-    _d__nab17_1__W0_3 = -_d__adI17_0__W0_3*x145 - _d__adI17_1__W0_3*x150 - _d__adI17_2__W0_3*x151 - _d__adI17_3__W0_3*x152 - _d__adI17_4__W0_3*x153 - _d__adI17_5__W0_3*x154
-    _d__top_1__W0_3 = -_d__nab12_1__W0_3 - _d__nab17_1__W0_3 + _d__nab5_1__W0_3
-    del _d__nab5_1__W0_3, _d__nab12_1__W0_3, _d__nab17_1__W0_3
-    _d__nab23_1__W0_3 = -_d__adI23_0__W0_3*x145 - _d__adI23_1__W0_3*x150 - _d__adI23_2__W0_3*x151 - _d__adI23_3__W0_3*x152 - _d__adI23_4__W0_3*x153 - _d__adI23_5__W0_3*x154
-    x326 = -_d__nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*_d__nab0_2__W0_4 + W0_2*_d__nab0_0__W0_4
-    _d__nab5_1__W0_4 = -_d__adI5_0__W0_4*x145 - _d__adI5_1__W0_4*x150 - _d__adI5_2__W0_4*x151 - _d__adI5_3__W0_4*x152 - _d__adI5_4__W0_4*x153 - _d__adI5_5__W0_4*x154 + (0.5)*_d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br14_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
-    _d__nab12_1__W0_4 = -_d__adI12_0__W0_4*x145 - _d__adI12_1__W0_4*x150 - _d__adI12_2__W0_4*x151 - _d__adI12_3__W0_4*x152 - _d__adI12_4__W0_4*x153 - _d__adI12_5__W0_4*x154 + (0.5)*_d__br14_1__W0_4
-    del _d__br14_1__W0_4
-    _d__nab17_1__W0_4 = -_d__adI17_0__W0_4*x145 - _d__adI17_1__W0_4*x150 - _d__adI17_2__W0_4*x151 - _d__adI17_3__W0_4*x152 - _d__adI17_4__W0_4*x153 - _d__adI17_5__W0_4*x154
-    _d__top_1__W0_4 = -_d__nab12_1__W0_4 - _d__nab17_1__W0_4 + _d__nab5_1__W0_4
-    del _d__nab5_1__W0_4, _d__nab12_1__W0_4, _d__nab17_1__W0_4
-    _d__nab23_1__W0_4 = -_d__adI23_0__W0_4*x145 - _d__adI23_1__W0_4*x150 - _d__adI23_2__W0_4*x151 - _d__adI23_3__W0_4*x152 - _d__adI23_4__W0_4*x153 - _d__adI23_5__W0_4*x154
-    x327 = -_d__nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*_d__nab0_2__W0_5 + W0_2*_d__nab0_0__W0_5
-    _d__nab5_1__W0_5 = -_d__adI5_0__W0_5*x145 - _d__adI5_1__W0_5*x150 - _d__adI5_2__W0_5*x151 - _d__adI5_3__W0_5*x152 - _d__adI5_4__W0_5*x153 - _d__adI5_5__W0_5*x154 + (0.5)*_d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br14_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
-    _d__nab12_1__W0_5 = -_d__adI12_0__W0_5*x145 - _d__adI12_1__W0_5*x150 - _d__adI12_2__W0_5*x151 - _d__adI12_3__W0_5*x152 - _d__adI12_4__W0_5*x153 - _d__adI12_5__W0_5*x154 + (0.5)*_d__br14_1__W0_5
-    del _d__br14_1__W0_5
-    _d__nab17_1__W0_5 = -_d__adI17_0__W0_5*x145 - _d__adI17_1__W0_5*x150 - _d__adI17_2__W0_5*x151 - _d__adI17_3__W0_5*x152 - _d__adI17_4__W0_5*x153 - _d__adI17_5__W0_5*x154
-    _d__top_1__W0_5 = -_d__nab12_1__W0_5 - _d__nab17_1__W0_5 + _d__nab5_1__W0_5
-    del _d__nab5_1__W0_5, _d__nab12_1__W0_5, _d__nab17_1__W0_5
-    _d__nab23_1__W0_5 = -_d__adI23_0__W0_5*x145 - _d__adI23_1__W0_5*x150 - _d__adI23_2__W0_5*x151 - _d__adI23_3__W0_5*x152 - _d__adI23_4__W0_5*x153 - _d__adI23_5__W0_5*x154
-    x328 = -_d__nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__nab23_1__W0_5
-    _d__br25_1__W2_0 = W0_2
-    _d__nab23_1__W2_0 = -_d__adI23_0__W2_0*x145 - _d__adI23_1__W2_0*x150 - _d__adI23_2__W2_0*x151 - _d__adI23_3__W2_0*x152 - _d__adI23_4__W2_0*x153 - _d__adI23_5__W2_0*x154 + (0.5)*_d__br25_1__W2_0
-    del _d__br25_1__W2_0
-    x329 = -_d__nab23_1__W2_0
-    del _d__nab23_1__W2_0
-    _d__nab23_1__W2_1 = -_d__adI23_0__W2_1*x145 - _d__adI23_1__W2_1*x150 - _d__adI23_2__W2_1*x151 - _d__adI23_3__W2_1*x152 - _d__adI23_4__W2_1*x153 - _d__adI23_5__W2_1*x154
-    x330 = -_d__nab23_1__W2_1
-    del _d__nab23_1__W2_1
-    _d__br25_1__W2_2 = x137
-    _d__nab23_1__W2_2 = -_d__adI23_0__W2_2*x145 - _d__adI23_1__W2_2*x150 - _d__adI23_2__W2_2*x151 - _d__adI23_3__W2_2*x152 - _d__adI23_4__W2_2*x153 - _d__adI23_5__W2_2*x154 + (0.5)*_d__br25_1__W2_2
-    del _d__br25_1__W2_2
-    x331 = -_d__nab23_1__W2_2
-    del _d__nab23_1__W2_2
-    _d__nab23_1__W2_3 = -_d__adI23_0__W2_3*x145 - _d__adI23_1__W2_3*x150 - _d__adI23_2__W2_3*x151 - _d__adI23_3__W2_3*x152 - _d__adI23_4__W2_3*x153 - _d__adI23_5__W2_3*x154
-    x332 = -_d__nab23_1__W2_3
-    del _d__nab23_1__W2_3
-    _d__nab23_1__W2_4 = -_d__adI23_0__W2_4*x145 - _d__adI23_1__W2_4*x150 - _d__adI23_2__W2_4*x151 - _d__adI23_3__W2_4*x152 - _d__adI23_4__W2_4*x153 - _d__adI23_5__W2_4*x154
-    x333 = -_d__nab23_1__W2_4
-    del _d__nab23_1__W2_4
-    _d__nab23_1__W2_5 = -_d__adI23_0__W2_5*x145 - _d__adI23_1__W2_5*x150 - _d__adI23_2__W2_5*x151 - _d__adI23_3__W2_5*x152 - _d__adI23_4__W2_5*x153 - _d__adI23_5__W2_5*x154
-    x334 = -_d__nab23_1__W2_5
-    del _d__nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x146 - _d__adI5_1__W0_0*x151 - _d__adI5_2__W0_0*x155 - _d__adI5_3__W0_0*x156 - _d__adI5_4__W0_0*x157 - _d__adI5_5__W0_0*x158 + (0.5)*_d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x146 - _d__adI12_1__W0_0*x151 - _d__adI12_2__W0_0*x155 - _d__adI12_3__W0_0*x156 - _d__adI12_4__W0_0*x157 - _d__adI12_5__W0_0*x158 + (0.5)*_d__br14_2__W0_0
-    del _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x146 - _d__adI17_1__W0_0*x151 - _d__adI17_2__W0_0*x155 - _d__adI17_3__W0_0*x156 - _d__adI17_4__W0_0*x157 - _d__adI17_5__W0_0*x158 + (0.5)*_d__br19_2__W0_0
-    del _d__br19_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0
-    _d__br25_2__W0_0 = W2_1
-    _d__nab23_2__W0_0 = -_d__adI23_0__W0_0*x146 - _d__adI23_1__W0_0*x151 - _d__adI23_2__W0_0*x155 - _d__adI23_3__W0_0*x156 - _d__adI23_4__W0_0*x157 - _d__adI23_5__W0_0*x158 + (0.5)*_d__br25_2__W0_0
-    del _d__br25_2__W0_0
-    x335 = -_d__nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab23_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x146 - _d__adI5_1__W0_1*x151 - _d__adI5_2__W0_1*x155 - _d__adI5_3__W0_1*x156 - _d__adI5_4__W0_1*x157 - _d__adI5_5__W0_1*x158 + (0.5)*_d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x146 - _d__adI12_1__W0_1*x151 - _d__adI12_2__W0_1*x155 - _d__adI12_3__W0_1*x156 - _d__adI12_4__W0_1*x157 - _d__adI12_5__W0_1*x158 + (0.5)*_d__br14_2__W0_1
-    del _d__br14_2__W0_1
-    _d__br19_2__W0_1 = W0_1*_d__br16_0__W0_1 + _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x146 - _d__adI17_1__W0_1*x151 - _d__adI17_2__W0_1*x155 - _d__adI17_3__W0_1*x156 - _d__adI17_4__W0_1*x157 - _d__adI17_5__W0_1*x158 + (0.5)*_d__br19_2__W0_1
-    del _d__br19_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1
-    _d__br25_2__W0_1 = x184
-    _d__nab23_2__W0_1 = -_d__adI23_0__W0_1*x146 - _d__adI23_1__W0_1*x151 - _d__adI23_2__W0_1*x155 - _d__adI23_3__W0_1*x156 - _d__adI23_4__W0_1*x157 - _d__adI23_5__W0_1*x158 + (0.5)*_d__br25_2__W0_1
-    del _d__br25_2__W0_1
-    x336 = -_d__nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x146 - _d__adI5_1__W0_2*x151 - _d__adI5_2__W0_2*x155 - _d__adI5_3__W0_2*x156 - _d__adI5_4__W0_2*x157 - _d__adI5_5__W0_2*x158 + (0.5)*_d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x146 - _d__adI12_1__W0_2*x151 - _d__adI12_2__W0_2*x155 - _d__adI12_3__W0_2*x156 - _d__adI12_4__W0_2*x157 - _d__adI12_5__W0_2*x158 + (0.5)*_d__br14_2__W0_2
-    del _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2 + W0_1*_d__br16_0__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x146 - _d__adI17_1__W0_2*x151 - _d__adI17_2__W0_2*x155 - _d__adI17_3__W0_2*x156 - _d__adI17_4__W0_2*x157 - _d__adI17_5__W0_2*x158 + (0.5)*_d__br19_2__W0_2
-    del _d__br19_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2
-    _d__nab23_2__W0_2 = -_d__adI23_0__W0_2*x146 - _d__adI23_1__W0_2*x151 - _d__adI23_2__W0_2*x155 - _d__adI23_3__W0_2*x156 - _d__adI23_4__W0_2*x157 - _d__adI23_5__W0_2*x158
-    x337 = -_d__nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*_d__nab0_1__W0_3 - W0_1*_d__nab0_0__W0_3
-    _d__nab5_2__W0_3 = -_d__adI5_0__W0_3*x146 - _d__adI5_1__W0_3*x151 - _d__adI5_2__W0_3*x155 - _d__adI5_3__W0_3*x156 - _d__adI5_4__W0_3*x157 - _d__adI5_5__W0_3*x158 + (0.5)*_d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br14_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
-    _d__nab12_2__W0_3 = -_d__adI12_0__W0_3*x146 - _d__adI12_1__W0_3*x151 - _d__adI12_2__W0_3*x155 - _d__adI12_3__W0_3*x156 - _d__adI12_4__W0_3*x157 - _d__adI12_5__W0_3*x158 + (0.5)*_d__br14_2__W0_3
-    del _d__br14_2__W0_3
-    _d__nab17_2__W0_3 = -_d__adI17_0__W0_3*x146 - _d__adI17_1__W0_3*x151 - _d__adI17_2__W0_3*x155 - _d__adI17_3__W0_3*x156 - _d__adI17_4__W0_3*x157 - _d__adI17_5__W0_3*x158
-    _d__top_2__W0_3 = -_d__nab12_2__W0_3 - _d__nab17_2__W0_3 + _d__nab5_2__W0_3
-    del _d__nab5_2__W0_3, _d__nab12_2__W0_3, _d__nab17_2__W0_3
-    _d__nab23_2__W0_3 = -_d__adI23_0__W0_3*x146 - _d__adI23_1__W0_3*x151 - _d__adI23_2__W0_3*x155 - _d__adI23_3__W0_3*x156 - _d__adI23_4__W0_3*x157 - _d__adI23_5__W0_3*x158
-    x338 = -_d__nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*_d__nab0_1__W0_4 - W0_1*_d__nab0_0__W0_4
-    _d__nab5_2__W0_4 = -_d__adI5_0__W0_4*x146 - _d__adI5_1__W0_4*x151 - _d__adI5_2__W0_4*x155 - _d__adI5_3__W0_4*x156 - _d__adI5_4__W0_4*x157 - _d__adI5_5__W0_4*x158 + (0.5)*_d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br14_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
-    _d__nab12_2__W0_4 = -_d__adI12_0__W0_4*x146 - _d__adI12_1__W0_4*x151 - _d__adI12_2__W0_4*x155 - _d__adI12_3__W0_4*x156 - _d__adI12_4__W0_4*x157 - _d__adI12_5__W0_4*x158 + (0.5)*_d__br14_2__W0_4
-    del _d__br14_2__W0_4
-    _d__nab17_2__W0_4 = -_d__adI17_0__W0_4*x146 - _d__adI17_1__W0_4*x151 - _d__adI17_2__W0_4*x155 - _d__adI17_3__W0_4*x156 - _d__adI17_4__W0_4*x157 - _d__adI17_5__W0_4*x158
-    _d__top_2__W0_4 = -_d__nab12_2__W0_4 - _d__nab17_2__W0_4 + _d__nab5_2__W0_4
-    del _d__nab5_2__W0_4, _d__nab12_2__W0_4, _d__nab17_2__W0_4
-    _d__nab23_2__W0_4 = -_d__adI23_0__W0_4*x146 - _d__adI23_1__W0_4*x151 - _d__adI23_2__W0_4*x155 - _d__adI23_3__W0_4*x156 - _d__adI23_4__W0_4*x157 - _d__adI23_5__W0_4*x158
-    x339 = -_d__nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*_d__nab0_1__W0_5 - W0_1*_d__nab0_0__W0_5
-    _d__nab5_2__W0_5 = -_d__adI5_0__W0_5*x146 - _d__adI5_1__W0_5*x151 - _d__adI5_2__W0_5*x155 - _d__adI5_3__W0_5*x156 - _d__adI5_4__W0_5*x157 - _d__adI5_5__W0_5*x158 + (0.5)*_d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br14_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
-    _d__nab12_2__W0_5 = -_d__adI12_0__W0_5*x146 - _d__adI12_1__W0_5*x151 - _d__adI12_2__W0_5*x155 - _d__adI12_3__W0_5*x156 - _d__adI12_4__W0_5*x157 - _d__adI12_5__W0_5*x158 + (0.5)*_d__br14_2__W0_5
-    del _d__br14_2__W0_5
-    _d__nab17_2__W0_5 = -_d__adI17_0__W0_5*x146 - _d__adI17_1__W0_5*x151 - _d__adI17_2__W0_5*x155 - _d__adI17_3__W0_5*x156 - _d__adI17_4__W0_5*x157 - _d__adI17_5__W0_5*x158
-    _d__top_2__W0_5 = -_d__nab12_2__W0_5 - _d__nab17_2__W0_5 + _d__nab5_2__W0_5
-    del _d__nab5_2__W0_5, _d__nab12_2__W0_5, _d__nab17_2__W0_5
-    _d__nab23_2__W0_5 = -_d__adI23_0__W0_5*x146 - _d__adI23_1__W0_5*x151 - _d__adI23_2__W0_5*x155 - _d__adI23_3__W0_5*x156 - _d__adI23_4__W0_5*x157 - _d__adI23_5__W0_5*x158
-    x340 = -_d__nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__nab23_2__W0_5
-    _d__br25_2__W2_0 = x133
-    _d__nab23_2__W2_0 = -_d__adI23_0__W2_0*x146 - _d__adI23_1__W2_0*x151 - _d__adI23_2__W2_0*x155 - _d__adI23_3__W2_0*x156 - _d__adI23_4__W2_0*x157 - _d__adI23_5__W2_0*x158 + (0.5)*_d__br25_2__W2_0
-    del _d__br25_2__W2_0
-    x341 = -_d__nab23_2__W2_0
-    del _d__nab23_2__W2_0
-    _d__br25_2__W2_1 = W0_0
-    _d__nab23_2__W2_1 = -_d__adI23_0__W2_1*x146 - _d__adI23_1__W2_1*x151 - _d__adI23_2__W2_1*x155 - _d__adI23_3__W2_1*x156 - _d__adI23_4__W2_1*x157 - _d__adI23_5__W2_1*x158 + (0.5)*_d__br25_2__W2_1
-    del _d__br25_2__W2_1
-    x342 = -_d__nab23_2__W2_1
-    del _d__nab23_2__W2_1
-    _d__nab23_2__W2_2 = -_d__adI23_0__W2_2*x146 - _d__adI23_1__W2_2*x151 - _d__adI23_2__W2_2*x155 - _d__adI23_3__W2_2*x156 - _d__adI23_4__W2_2*x157 - _d__adI23_5__W2_2*x158
-    x343 = -_d__nab23_2__W2_2
-    del _d__nab23_2__W2_2
-    _d__nab23_2__W2_3 = -_d__adI23_0__W2_3*x146 - _d__adI23_1__W2_3*x151 - _d__adI23_2__W2_3*x155 - _d__adI23_3__W2_3*x156 - _d__adI23_4__W2_3*x157 - _d__adI23_5__W2_3*x158
-    x344 = -_d__nab23_2__W2_3
-    del _d__nab23_2__W2_3
-    _d__nab23_2__W2_4 = -_d__adI23_0__W2_4*x146 - _d__adI23_1__W2_4*x151 - _d__adI23_2__W2_4*x155 - _d__adI23_3__W2_4*x156 - _d__adI23_4__W2_4*x157 - _d__adI23_5__W2_4*x158
-    x345 = -_d__nab23_2__W2_4
-    del _d__nab23_2__W2_4
-    _d__nab23_2__W2_5 = -_d__adI23_0__W2_5*x146 - _d__adI23_1__W2_5*x151 - _d__adI23_2__W2_5*x155 - _d__adI23_3__W2_5*x156 - _d__adI23_4__W2_5*x157 - _d__adI23_5__W2_5*x158
-    x346 = -_d__nab23_2__W2_5
-    del _d__nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*_d__nab0_5__W0_0 - W0_2*_d__nab0_4__W0_0 + W0_4*_d__nab0_2__W0_0 - W0_5*_d__nab0_1__W0_0
-    _d__nab5_3__W0_0 = -_d__adI5_0__W0_0*x147 - _d__adI5_1__W0_0*x152 - _d__adI5_2__W0_0*x156 - _d__adI5_3__W0_0*x159 - _d__adI5_4__W0_0*x160 - _d__adI5_5__W0_0*x161 + (0.5)*_d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br14_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
-    _d__nab12_3__W0_0 = -_d__adI12_0__W0_0*x147 - _d__adI12_1__W0_0*x152 - _d__adI12_2__W0_0*x156 - _d__adI12_3__W0_0*x159 - _d__adI12_4__W0_0*x160 - _d__adI12_5__W0_0*x161 + (0.5)*_d__br14_3__W0_0
-    del _d__br14_3__W0_0
-    _d__br19_3__W0_0 = -W0_1*_d__br16_5__W0_0 + W0_2*_d__br16_4__W0_0 - W0_4*_d__br16_2__W0_0 + W0_5*_d__br16_1__W0_0
-    _d__nab17_3__W0_0 = -_d__adI17_0__W0_0*x147 - _d__adI17_1__W0_0*x152 - _d__adI17_2__W0_0*x156 - _d__adI17_3__W0_0*x159 - _d__adI17_4__W0_0*x160 - _d__adI17_5__W0_0*x161 + (0.5)*_d__br19_3__W0_0
-    del _d__br19_3__W0_0
-    _d__top_3__W0_0 = -_d__nab12_3__W0_0 - _d__nab17_3__W0_0 + _d__nab5_3__W0_0
-    del _d__nab5_3__W0_0, _d__nab12_3__W0_0, _d__nab17_3__W0_0
-    _d__nab23_3__W0_0 = -_d__adI23_0__W0_0*x147 - _d__adI23_1__W0_0*x152 - _d__adI23_2__W0_0*x156 - _d__adI23_3__W0_0*x159 - _d__adI23_4__W0_0*x160 - _d__adI23_5__W0_0*x161
-    x347 = -_d__nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*_d__nab0_5__W0_1 - W0_2*_d__nab0_4__W0_1 + W0_4*_d__nab0_2__W0_1 - W0_5*_d__nab0_1__W0_1 + _nab0_5
-    _d__nab5_3__W0_1 = -_d__adI5_0__W0_1*x147 - _d__adI5_1__W0_1*x152 - _d__adI5_2__W0_1*x156 - _d__adI5_3__W0_1*x159 - _d__adI5_4__W0_1*x160 - _d__adI5_5__W0_1*x161 + (0.5)*_d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br14_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
-    _d__nab12_3__W0_1 = -_d__adI12_0__W0_1*x147 - _d__adI12_1__W0_1*x152 - _d__adI12_2__W0_1*x156 - _d__adI12_3__W0_1*x159 - _d__adI12_4__W0_1*x160 - _d__adI12_5__W0_1*x161 + (0.5)*_d__br14_3__W0_1
-    del _d__br14_3__W0_1
-    _d__br19_3__W0_1 = -W0_1*_d__br16_5__W0_1 - W0_4*_d__br16_2__W0_1 - _br16_5
-    _d__nab17_3__W0_1 = -_d__adI17_0__W0_1*x147 - _d__adI17_1__W0_1*x152 - _d__adI17_2__W0_1*x156 - _d__adI17_3__W0_1*x159 - _d__adI17_4__W0_1*x160 - _d__adI17_5__W0_1*x161 + (0.5)*_d__br19_3__W0_1
-    del _d__br19_3__W0_1
-    _d__top_3__W0_1 = -_d__nab12_3__W0_1 - _d__nab17_3__W0_1 + _d__nab5_3__W0_1
-    del _d__nab5_3__W0_1, _d__nab12_3__W0_1, _d__nab17_3__W0_1
-    _d__br25_3__W0_1 = W2_5
-    _d__nab23_3__W0_1 = -_d__adI23_0__W0_1*x147 - _d__adI23_1__W0_1*x152 - _d__adI23_2__W0_1*x156 - _d__adI23_3__W0_1*x159 - _d__adI23_4__W0_1*x160 - _d__adI23_5__W0_1*x161 + (0.5)*_d__br25_3__W0_1
-    del _d__br25_3__W0_1
-    x348 = -_d__nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__nab23_3__W0_1
-    _d__br7_3__W0_2 = W0_1*_d__nab0_5__W0_2 - W0_2*_d__nab0_4__W0_2 + W0_4*_d__nab0_2__W0_2 - W0_5*_d__nab0_1__W0_2 - _nab0_4
-    _d__nab5_3__W0_2 = -_d__adI5_0__W0_2*x147 - _d__adI5_1__W0_2*x152 - _d__adI5_2__W0_2*x156 - _d__adI5_3__W0_2*x159 - _d__adI5_4__W0_2*x160 - _d__adI5_5__W0_2*x161 + (0.5)*_d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br14_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
-    _d__nab12_3__W0_2 = -_d__adI12_0__W0_2*x147 - _d__adI12_1__W0_2*x152 - _d__adI12_2__W0_2*x156 - _d__adI12_3__W0_2*x159 - _d__adI12_4__W0_2*x160 - _d__adI12_5__W0_2*x161 + (0.5)*_d__br14_3__W0_2
-    del _d__br14_3__W0_2
-    _d__br19_3__W0_2 = W0_2*_d__br16_4__W0_2 + W0_5*_d__br16_1__W0_2 + _br16_4
-    _d__nab17_3__W0_2 = -_d__adI17_0__W0_2*x147 - _d__adI17_1__W0_2*x152 - _d__adI17_2__W0_2*x156 - _d__adI17_3__W0_2*x159 - _d__adI17_4__W0_2*x160 - _d__adI17_5__W0_2*x161 + (0.5)*_d__br19_3__W0_2
-    del _d__br19_3__W0_2
-    _d__top_3__W0_2 = -_d__nab12_3__W0_2 - _d__nab17_3__W0_2 + _d__nab5_3__W0_2
-    del _d__nab5_3__W0_2, _d__nab12_3__W0_2, _d__nab17_3__W0_2
-    _d__br25_3__W0_2 = -W2_4
-    _d__nab23_3__W0_2 = -_d__adI23_0__W0_2*x147 - _d__adI23_1__W0_2*x152 - _d__adI23_2__W0_2*x156 - _d__adI23_3__W0_2*x159 - _d__adI23_4__W0_2*x160 - _d__adI23_5__W0_2*x161 + (0.5)*_d__br25_3__W0_2
-    del _d__br25_3__W0_2
-    x349 = -_d__nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*_d__nab0_5__W0_3 - W0_2*_d__nab0_4__W0_3 + W0_4*_d__nab0_2__W0_3 - W0_5*_d__nab0_1__W0_3
-    _d__nab5_3__W0_3 = -_d__adI5_0__W0_3*x147 - _d__adI5_1__W0_3*x152 - _d__adI5_2__W0_3*x156 - _d__adI5_3__W0_3*x159 - _d__adI5_4__W0_3*x160 - _d__adI5_5__W0_3*x161 + (0.5)*_d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br14_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
-    _d__nab12_3__W0_3 = -_d__adI12_0__W0_3*x147 - _d__adI12_1__W0_3*x152 - _d__adI12_2__W0_3*x156 - _d__adI12_3__W0_3*x159 - _d__adI12_4__W0_3*x160 - _d__adI12_5__W0_3*x161 + (0.5)*_d__br14_3__W0_3
-    del _d__br14_3__W0_3
-    _d__br19_3__W0_3 = -W0_1*_d__br16_5__W0_3 + W0_2*_d__br16_4__W0_3
-    _d__nab17_3__W0_3 = -_d__adI17_0__W0_3*x147 - _d__adI17_1__W0_3*x152 - _d__adI17_2__W0_3*x156 - _d__adI17_3__W0_3*x159 - _d__adI17_4__W0_3*x160 - _d__adI17_5__W0_3*x161 + (0.5)*_d__br19_3__W0_3
-    del _d__br19_3__W0_3
-    _d__top_3__W0_3 = -_d__nab12_3__W0_3 - _d__nab17_3__W0_3 + _d__nab5_3__W0_3
-    del _d__nab5_3__W0_3, _d__nab12_3__W0_3, _d__nab17_3__W0_3
-    _d__nab23_3__W0_3 = -_d__adI23_0__W0_3*x147 - _d__adI23_1__W0_3*x152 - _d__adI23_2__W0_3*x156 - _d__adI23_3__W0_3*x159 - _d__adI23_4__W0_3*x160 - _d__adI23_5__W0_3*x161
-    x350 = -_d__nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*_d__nab0_5__W0_4 - W0_2*_d__nab0_4__W0_4 + W0_4*_d__nab0_2__W0_4 - W0_5*_d__nab0_1__W0_4 + _nab0_2
-    _d__nab5_3__W0_4 = -_d__adI5_0__W0_4*x147 - _d__adI5_1__W0_4*x152 - _d__adI5_2__W0_4*x156 - _d__adI5_3__W0_4*x159 - _d__adI5_4__W0_4*x160 - _d__adI5_5__W0_4*x161 + (0.5)*_d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br14_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
-    _d__nab12_3__W0_4 = -_d__adI12_0__W0_4*x147 - _d__adI12_1__W0_4*x152 - _d__adI12_2__W0_4*x156 - _d__adI12_3__W0_4*x159 - _d__adI12_4__W0_4*x160 - _d__adI12_5__W0_4*x161 + (0.5)*_d__br14_3__W0_4
-    del _d__br14_3__W0_4
-    _d__br19_3__W0_4 = -W0_1*_d__br16_5__W0_4 - _br16_2
-    _d__nab17_3__W0_4 = -_d__adI17_0__W0_4*x147 - _d__adI17_1__W0_4*x152 - _d__adI17_2__W0_4*x156 - _d__adI17_3__W0_4*x159 - _d__adI17_4__W0_4*x160 - _d__adI17_5__W0_4*x161 + (0.5)*_d__br19_3__W0_4
-    del _d__br19_3__W0_4
-    _d__top_3__W0_4 = -_d__nab12_3__W0_4 - _d__nab17_3__W0_4 + _d__nab5_3__W0_4
-    del _d__nab5_3__W0_4, _d__nab12_3__W0_4, _d__nab17_3__W0_4
-    _d__br25_3__W0_4 = W2_2
-    _d__nab23_3__W0_4 = -_d__adI23_0__W0_4*x147 - _d__adI23_1__W0_4*x152 - _d__adI23_2__W0_4*x156 - _d__adI23_3__W0_4*x159 - _d__adI23_4__W0_4*x160 - _d__adI23_5__W0_4*x161 + (0.5)*_d__br25_3__W0_4
-    del _d__br25_3__W0_4
-    x351 = -_d__nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__nab23_3__W0_4
-    _d__br7_3__W0_5 = W0_1*_d__nab0_5__W0_5 - W0_2*_d__nab0_4__W0_5 + W0_4*_d__nab0_2__W0_5 - W0_5*_d__nab0_1__W0_5 - _nab0_1
-    _d__nab5_3__W0_5 = -_d__adI5_0__W0_5*x147 - _d__adI5_1__W0_5*x152 - _d__adI5_2__W0_5*x156 - _d__adI5_3__W0_5*x159 - _d__adI5_4__W0_5*x160 - _d__adI5_5__W0_5*x161 + (0.5)*_d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br14_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
-    _d__nab12_3__W0_5 = -_d__adI12_0__W0_5*x147 - _d__adI12_1__W0_5*x152 - _d__adI12_2__W0_5*x156 - _d__adI12_3__W0_5*x159 - _d__adI12_4__W0_5*x160 - _d__adI12_5__W0_5*x161 + (0.5)*_d__br14_3__W0_5
-    del _d__br14_3__W0_5
-    _d__br19_3__W0_5 = W0_2*_d__br16_4__W0_5 + _br16_1
-    _d__nab17_3__W0_5 = -_d__adI17_0__W0_5*x147 - _d__adI17_1__W0_5*x152 - _d__adI17_2__W0_5*x156 - _d__adI17_3__W0_5*x159 - _d__adI17_4__W0_5*x160 - _d__adI17_5__W0_5*x161 + (0.5)*_d__br19_3__W0_5
-    del _d__br19_3__W0_5
-    _d__top_3__W0_5 = -_d__nab12_3__W0_5 - _d__nab17_3__W0_5 + _d__nab5_3__W0_5
-    del _d__nab5_3__W0_5, _d__nab12_3__W0_5, _d__nab17_3__W0_5
-    _d__br25_3__W0_5 = x182
-    del x182
-    _d__nab23_3__W0_5 = -_d__adI23_0__W0_5*x147 - _d__adI23_1__W0_5*x152 - _d__adI23_2__W0_5*x156 - _d__adI23_3__W0_5*x159 - _d__adI23_4__W0_5*x160 - _d__adI23_5__W0_5*x161 + (0.5)*_d__br25_3__W0_5
-    del _d__br25_3__W0_5
-    x352 = -_d__nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__nab23_3__W0_5
-    _d__nab23_3__W2_0 = -_d__adI23_0__W2_0*x147 - _d__adI23_1__W2_0*x152 - _d__adI23_2__W2_0*x156 - _d__adI23_3__W2_0*x159 - _d__adI23_4__W2_0*x160 - _d__adI23_5__W2_0*x161
-    x353 = -_d__nab23_3__W2_0
-    del _d__nab23_3__W2_0
-    _d__br25_3__W2_1 = x141
-    _d__nab23_3__W2_1 = -_d__adI23_0__W2_1*x147 - _d__adI23_1__W2_1*x152 - _d__adI23_2__W2_1*x156 - _d__adI23_3__W2_1*x159 - _d__adI23_4__W2_1*x160 - _d__adI23_5__W2_1*x161 + (0.5)*_d__br25_3__W2_1
-    del _d__br25_3__W2_1
-    x354 = -_d__nab23_3__W2_1
-    del _d__nab23_3__W2_1
-    _d__br25_3__W2_2 = W0_4
-    _d__nab23_3__W2_2 = -_d__adI23_0__W2_2*x147 - _d__adI23_1__W2_2*x152 - _d__adI23_2__W2_2*x156 - _d__adI23_3__W2_2*x159 - _d__adI23_4__W2_2*x160 - _d__adI23_5__W2_2*x161 + (0.5)*_d__br25_3__W2_2
-    del _d__br25_3__W2_2
-    x355 = -_d__nab23_3__W2_2
-    del _d__nab23_3__W2_2
-    _d__nab23_3__W2_3 = -_d__adI23_0__W2_3*x147 - _d__adI23_1__W2_3*x152 - _d__adI23_2__W2_3*x156 - _d__adI23_3__W2_3*x159 - _d__adI23_4__W2_3*x160 - _d__adI23_5__W2_3*x161
-    x356 = -_d__nab23_3__W2_3
-    del _d__nab23_3__W2_3
-    _d__br25_3__W2_4 = x135
-    _d__nab23_3__W2_4 = -_d__adI23_0__W2_4*x147 - _d__adI23_1__W2_4*x152 - _d__adI23_2__W2_4*x156 - _d__adI23_3__W2_4*x159 - _d__adI23_4__W2_4*x160 - _d__adI23_5__W2_4*x161 + (0.5)*_d__br25_3__W2_4
-    del _d__br25_3__W2_4
-    x357 = -_d__nab23_3__W2_4
-    del _d__nab23_3__W2_4
-    _d__br25_3__W2_5 = W0_1
-    _d__nab23_3__W2_5 = -_d__adI23_0__W2_5*x147 - _d__adI23_1__W2_5*x152 - _d__adI23_2__W2_5*x156 - _d__adI23_3__W2_5*x159 - _d__adI23_4__W2_5*x160 - _d__adI23_5__W2_5*x161 + (0.5)*_d__br25_3__W2_5
-    del _d__br25_3__W2_5
-    x358 = -_d__nab23_3__W2_5
-    del _d__nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*_d__nab0_5__W0_0 + W0_2*_d__nab0_3__W0_0 - W0_3*_d__nab0_2__W0_0 + W0_5*_d__nab0_0__W0_0 - _nab0_5
-    del _nab0_5, _d__nab0_2__W0_0, _d__nab0_5__W0_0
-    _d__nab5_4__W0_0 = -_d__adI5_0__W0_0*x148 - _d__adI5_1__W0_0*x153 - _d__adI5_2__W0_0*x157 - _d__adI5_3__W0_0*x160 - _d__adI5_4__W0_0*x162 - _d__adI5_5__W0_0*x163 + (0.5)*_d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br14_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
-    _d__nab12_4__W0_0 = -_d__adI12_0__W0_0*x148 - _d__adI12_1__W0_0*x153 - _d__adI12_2__W0_0*x157 - _d__adI12_3__W0_0*x160 - _d__adI12_4__W0_0*x162 - _d__adI12_5__W0_0*x163 + (0.5)*_d__br14_4__W0_0
-    del _d__br14_4__W0_0
-    _d__br19_4__W0_0 = W0_0*_d__br16_5__W0_0 + W0_3*_d__br16_2__W0_0 + _br16_5
-    del _br16_5, _d__br16_2__W0_0, _d__br16_5__W0_0
-    _d__nab17_4__W0_0 = -_d__adI17_0__W0_0*x148 - _d__adI17_1__W0_0*x153 - _d__adI17_2__W0_0*x157 - _d__adI17_3__W0_0*x160 - _d__adI17_4__W0_0*x162 - _d__adI17_5__W0_0*x163 + (0.5)*_d__br19_4__W0_0
-    del _d__br19_4__W0_0
-    _d__top_4__W0_0 = -_d__nab12_4__W0_0 - _d__nab17_4__W0_0 + _d__nab5_4__W0_0
-    del _d__nab5_4__W0_0, _d__nab12_4__W0_0, _d__nab17_4__W0_0
-    _d__br25_4__W0_0 = -W2_5
-    _d__nab23_4__W0_0 = -_d__adI23_0__W0_0*x148 - _d__adI23_1__W0_0*x153 - _d__adI23_2__W0_0*x157 - _d__adI23_3__W0_0*x160 - _d__adI23_4__W0_0*x162 - _d__adI23_5__W0_0*x163 + (0.5)*_d__br25_4__W0_0
-    del _d__br25_4__W0_0
-    x359 = -_d__nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*_d__nab0_5__W0_1 + W0_2*_d__nab0_3__W0_1 - W0_3*_d__nab0_2__W0_1 + W0_5*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1, _d__nab0_5__W0_1
-    _d__nab5_4__W0_1 = -_d__adI5_0__W0_1*x148 - _d__adI5_1__W0_1*x153 - _d__adI5_2__W0_1*x157 - _d__adI5_3__W0_1*x160 - _d__adI5_4__W0_1*x162 - _d__adI5_5__W0_1*x163 + (0.5)*_d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br14_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
-    _d__nab12_4__W0_1 = -_d__adI12_0__W0_1*x148 - _d__adI12_1__W0_1*x153 - _d__adI12_2__W0_1*x157 - _d__adI12_3__W0_1*x160 - _d__adI12_4__W0_1*x162 - _d__adI12_5__W0_1*x163 + (0.5)*_d__br14_4__W0_1
-    del _d__br14_4__W0_1
-    _d__br19_4__W0_1 = W0_0*_d__br16_5__W0_1 - W0_2*_d__br16_3__W0_1 + W0_3*_d__br16_2__W0_1 - W0_5*_d__br16_0__W0_1
-    del _d__br16_2__W0_1, _d__br16_5__W0_1
-    _d__nab17_4__W0_1 = -_d__adI17_0__W0_1*x148 - _d__adI17_1__W0_1*x153 - _d__adI17_2__W0_1*x157 - _d__adI17_3__W0_1*x160 - _d__adI17_4__W0_1*x162 - _d__adI17_5__W0_1*x163 + (0.5)*_d__br19_4__W0_1
-    del _d__br19_4__W0_1
-    _d__top_4__W0_1 = -_d__nab12_4__W0_1 - _d__nab17_4__W0_1 + _d__nab5_4__W0_1
-    del _d__nab5_4__W0_1, _d__nab12_4__W0_1, _d__nab17_4__W0_1
-    _d__nab23_4__W0_1 = -_d__adI23_0__W0_1*x148 - _d__adI23_1__W0_1*x153 - _d__adI23_2__W0_1*x157 - _d__adI23_3__W0_1*x160 - _d__adI23_4__W0_1*x162 - _d__adI23_5__W0_1*x163
-    x360 = -_d__nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*_d__nab0_5__W0_2 + W0_2*_d__nab0_3__W0_2 - W0_3*_d__nab0_2__W0_2 + W0_5*_d__nab0_0__W0_2 + _nab0_3
-    del _d__nab0_2__W0_2, _d__nab0_5__W0_2
-    _d__nab5_4__W0_2 = -_d__adI5_0__W0_2*x148 - _d__adI5_1__W0_2*x153 - _d__adI5_2__W0_2*x157 - _d__adI5_3__W0_2*x160 - _d__adI5_4__W0_2*x162 - _d__adI5_5__W0_2*x163 + (0.5)*_d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br14_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
-    _d__nab12_4__W0_2 = -_d__adI12_0__W0_2*x148 - _d__adI12_1__W0_2*x153 - _d__adI12_2__W0_2*x157 - _d__adI12_3__W0_2*x160 - _d__adI12_4__W0_2*x162 - _d__adI12_5__W0_2*x163 + (0.5)*_d__br14_4__W0_2
-    del _d__br14_4__W0_2
-    _d__br19_4__W0_2 = -W0_2*_d__br16_3__W0_2 - W0_5*_d__br16_0__W0_2 - _br16_3
-    _d__nab17_4__W0_2 = -_d__adI17_0__W0_2*x148 - _d__adI17_1__W0_2*x153 - _d__adI17_2__W0_2*x157 - _d__adI17_3__W0_2*x160 - _d__adI17_4__W0_2*x162 - _d__adI17_5__W0_2*x163 + (0.5)*_d__br19_4__W0_2
-    del _d__br19_4__W0_2
-    _d__top_4__W0_2 = -_d__nab12_4__W0_2 - _d__nab17_4__W0_2 + _d__nab5_4__W0_2
-    del _d__nab5_4__W0_2, _d__nab12_4__W0_2, _d__nab17_4__W0_2
-    _d__br25_4__W0_2 = W2_3
-    _d__nab23_4__W0_2 = -_d__adI23_0__W0_2*x148 - _d__adI23_1__W0_2*x153 - _d__adI23_2__W0_2*x157 - _d__adI23_3__W0_2*x160 - _d__adI23_4__W0_2*x162 - _d__adI23_5__W0_2*x163 + (0.5)*_d__br25_4__W0_2
-    del _d__br25_4__W0_2
-    x361 = -_d__nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*_d__nab0_5__W0_3 + W0_2*_d__nab0_3__W0_3 - W0_3*_d__nab0_2__W0_3 + W0_5*_d__nab0_0__W0_3 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_3, _d__nab0_5__W0_3
-    _d__nab5_4__W0_3 = -_d__adI5_0__W0_3*x148 - _d__adI5_1__W0_3*x153 - _d__adI5_2__W0_3*x157 - _d__adI5_3__W0_3*x160 - _d__adI5_4__W0_3*x162 - _d__adI5_5__W0_3*x163 + (0.5)*_d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br14_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
-    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
-    _d__nab12_4__W0_3 = -_d__adI12_0__W0_3*x148 - _d__adI12_1__W0_3*x153 - _d__adI12_2__W0_3*x157 - _d__adI12_3__W0_3*x160 - _d__adI12_4__W0_3*x162 - _d__adI12_5__W0_3*x163 + (0.5)*_d__br14_4__W0_3
-    del _d__br14_4__W0_3
-    _d__br19_4__W0_3 = W0_0*_d__br16_5__W0_3 + _br16_2
-    del _br16_2, _d__br16_5__W0_3
-    _d__nab17_4__W0_3 = -_d__adI17_0__W0_3*x148 - _d__adI17_1__W0_3*x153 - _d__adI17_2__W0_3*x157 - _d__adI17_3__W0_3*x160 - _d__adI17_4__W0_3*x162 - _d__adI17_5__W0_3*x163 + (0.5)*_d__br19_4__W0_3
-    del _d__br19_4__W0_3
-    _d__top_4__W0_3 = -_d__nab12_4__W0_3 - _d__nab17_4__W0_3 + _d__nab5_4__W0_3
-    del _d__nab5_4__W0_3, _d__nab12_4__W0_3, _d__nab17_4__W0_3
-    _d__br25_4__W0_3 = x183
-    del x183
-    _d__nab23_4__W0_3 = -_d__adI23_0__W0_3*x148 - _d__adI23_1__W0_3*x153 - _d__adI23_2__W0_3*x157 - _d__adI23_3__W0_3*x160 - _d__adI23_4__W0_3*x162 - _d__adI23_5__W0_3*x163 + (0.5)*_d__br25_4__W0_3
-    del _d__br25_4__W0_3
-    x362 = -_d__nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*_d__nab0_5__W0_4 + W0_2*_d__nab0_3__W0_4 - W0_3*_d__nab0_2__W0_4 + W0_5*_d__nab0_0__W0_4
-    del _d__nab0_2__W0_4, _d__nab0_5__W0_4
-    _d__nab5_4__W0_4 = -_d__adI5_0__W0_4*x148 - _d__adI5_1__W0_4*x153 - _d__adI5_2__W0_4*x157 - _d__adI5_3__W0_4*x160 - _d__adI5_4__W0_4*x162 - _d__adI5_5__W0_4*x163 + (0.5)*_d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br14_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
-    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
-    _d__nab12_4__W0_4 = -_d__adI12_0__W0_4*x148 - _d__adI12_1__W0_4*x153 - _d__adI12_2__W0_4*x157 - _d__adI12_3__W0_4*x160 - _d__adI12_4__W0_4*x162 - _d__adI12_5__W0_4*x163 + (0.5)*_d__br14_4__W0_4
-    del _d__br14_4__W0_4
-    _d__br19_4__W0_4 = W0_0*_d__br16_5__W0_4 - W0_2*_d__br16_3__W0_4
-    del _d__br16_5__W0_4
-    _d__nab17_4__W0_4 = -_d__adI17_0__W0_4*x148 - _d__adI17_1__W0_4*x153 - _d__adI17_2__W0_4*x157 - _d__adI17_3__W0_4*x160 - _d__adI17_4__W0_4*x162 - _d__adI17_5__W0_4*x163 + (0.5)*_d__br19_4__W0_4
-    del _d__br19_4__W0_4
-    _d__top_4__W0_4 = -_d__nab12_4__W0_4 - _d__nab17_4__W0_4 + _d__nab5_4__W0_4
-    del _d__nab5_4__W0_4, _d__nab12_4__W0_4, _d__nab17_4__W0_4
-    _d__nab23_4__W0_4 = -_d__adI23_0__W0_4*x148 - _d__adI23_1__W0_4*x153 - _d__adI23_2__W0_4*x157 - _d__adI23_3__W0_4*x160 - _d__adI23_4__W0_4*x162 - _d__adI23_5__W0_4*x163
-    x363 = -_d__nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*_d__nab0_5__W0_5 + W0_2*_d__nab0_3__W0_5 - W0_3*_d__nab0_2__W0_5 + W0_5*_d__nab0_0__W0_5 + _nab0_0
-    del _d__nab0_2__W0_5, _d__nab0_5__W0_5
-    _d__nab5_4__W0_5 = -_d__adI5_0__W0_5*x148 - _d__adI5_1__W0_5*x153 - _d__adI5_2__W0_5*x157 - _d__adI5_3__W0_5*x160 - _d__adI5_4__W0_5*x162 - _d__adI5_5__W0_5*x163 + (0.5)*_d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br14_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
-    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
-    _d__nab12_4__W0_5 = -_d__adI12_0__W0_5*x148 - _d__adI12_1__W0_5*x153 - _d__adI12_2__W0_5*x157 - _d__adI12_3__W0_5*x160 - _d__adI12_4__W0_5*x162 - _d__adI12_5__W0_5*x163 + (0.5)*_d__br14_4__W0_5
-    del _d__br14_4__W0_5
-    _d__br19_4__W0_5 = -W0_2*_d__br16_3__W0_5 - _br16_0
-    _d__nab17_4__W0_5 = -_d__adI17_0__W0_5*x148 - _d__adI17_1__W0_5*x153 - _d__adI17_2__W0_5*x157 - _d__adI17_3__W0_5*x160 - _d__adI17_4__W0_5*x162 - _d__adI17_5__W0_5*x163 + (0.5)*_d__br19_4__W0_5
-    del _d__br19_4__W0_5
-    _d__top_4__W0_5 = -_d__nab12_4__W0_5 - _d__nab17_4__W0_5 + _d__nab5_4__W0_5
-    del _d__nab5_4__W0_5, _d__nab12_4__W0_5, _d__nab17_4__W0_5
-    _d__br25_4__W0_5 = W2_0
-    _d__nab23_4__W0_5 = -_d__adI23_0__W0_5*x148 - _d__adI23_1__W0_5*x153 - _d__adI23_2__W0_5*x157 - _d__adI23_3__W0_5*x160 - _d__adI23_4__W0_5*x162 - _d__adI23_5__W0_5*x163 + (0.5)*_d__br25_4__W0_5
-    del _d__br25_4__W0_5
-    x364 = -_d__nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__nab23_4__W0_5
-    _d__br25_4__W2_0 = W0_5
-    _d__nab23_4__W2_0 = -_d__adI23_0__W2_0*x148 - _d__adI23_1__W2_0*x153 - _d__adI23_2__W2_0*x157 - _d__adI23_3__W2_0*x160 - _d__adI23_4__W2_0*x162 - _d__adI23_5__W2_0*x163 + (0.5)*_d__br25_4__W2_0
-    del _d__br25_4__W2_0
-    x365 = -_d__nab23_4__W2_0
-    del _d__nab23_4__W2_0
-    _d__nab23_4__W2_1 = -_d__adI23_0__W2_1*x148 - _d__adI23_1__W2_1*x153 - _d__adI23_2__W2_1*x157 - _d__adI23_3__W2_1*x160 - _d__adI23_4__W2_1*x162 - _d__adI23_5__W2_1*x163
-    x366 = -_d__nab23_4__W2_1
-    del _d__nab23_4__W2_1
-    _d__br25_4__W2_2 = x143
-    _d__nab23_4__W2_2 = -_d__adI23_0__W2_2*x148 - _d__adI23_1__W2_2*x153 - _d__adI23_2__W2_2*x157 - _d__adI23_3__W2_2*x160 - _d__adI23_4__W2_2*x162 - _d__adI23_5__W2_2*x163 + (0.5)*_d__br25_4__W2_2
-    del _d__br25_4__W2_2
-    x367 = -_d__nab23_4__W2_2
-    del _d__nab23_4__W2_2
-    _d__br25_4__W2_3 = W0_2
-    _d__nab23_4__W2_3 = -_d__adI23_0__W2_3*x148 - _d__adI23_1__W2_3*x153 - _d__adI23_2__W2_3*x157 - _d__adI23_3__W2_3*x160 - _d__adI23_4__W2_3*x162 - _d__adI23_5__W2_3*x163 + (0.5)*_d__br25_4__W2_3
-    del _d__br25_4__W2_3
-    x368 = -_d__nab23_4__W2_3
-    del _d__nab23_4__W2_3
-    _d__nab23_4__W2_4 = -_d__adI23_0__W2_4*x148 - _d__adI23_1__W2_4*x153 - _d__adI23_2__W2_4*x157 - _d__adI23_3__W2_4*x160 - _d__adI23_4__W2_4*x162 - _d__adI23_5__W2_4*x163
-    x369 = -_d__nab23_4__W2_4
-    del _d__nab23_4__W2_4
-    _d__br25_4__W2_5 = x137
-    _d__nab23_4__W2_5 = -_d__adI23_0__W2_5*x148 - _d__adI23_1__W2_5*x153 - _d__adI23_2__W2_5*x157 - _d__adI23_3__W2_5*x160 - _d__adI23_4__W2_5*x162 - _d__adI23_5__W2_5*x163 + (0.5)*_d__br25_4__W2_5
-    del _d__br25_4__W2_5
-    x370 = -_d__nab23_4__W2_5
-    del _d__nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*_d__nab0_4__W0_0 - W0_1*_d__nab0_3__W0_0 + W0_3*_d__nab0_1__W0_0 - W0_4*_d__nab0_0__W0_0 + _nab0_4
-    del _nab0_4, _d__nab0_1__W0_0, _d__nab0_4__W0_0, _d__nab0_0__W0_0, _d__nab0_3__W0_0
-    _d__nab5_5__W0_0 = -_d__adI5_0__W0_0*x149 - _d__adI5_1__W0_0*x154 - _d__adI5_2__W0_0*x158 - _d__adI5_3__W0_0*x161 - _d__adI5_4__W0_0*x163 - _d__adI5_5__W0_0*x164 + (0.5)*_d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br14_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
-    _d__nab12_5__W0_0 = -_d__adI12_0__W0_0*x149 - _d__adI12_1__W0_0*x154 - _d__adI12_2__W0_0*x158 - _d__adI12_3__W0_0*x161 - _d__adI12_4__W0_0*x163 - _d__adI12_5__W0_0*x164 + (0.5)*_d__br14_5__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__adI12_3__W0_0, _d__adI12_4__W0_0, _d__adI12_5__W0_0, _d__br14_5__W0_0
-    _d__br19_5__W0_0 = -W0_0*_d__br16_4__W0_0 - W0_3*_d__br16_1__W0_0 - _br16_4
-    del _br16_4, _d__br16_1__W0_0, _d__br16_4__W0_0
-    _d__nab17_5__W0_0 = -_d__adI17_0__W0_0*x149 - _d__adI17_1__W0_0*x154 - _d__adI17_2__W0_0*x158 - _d__adI17_3__W0_0*x161 - _d__adI17_4__W0_0*x163 - _d__adI17_5__W0_0*x164 + (0.5)*_d__br19_5__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__adI17_3__W0_0, _d__adI17_4__W0_0, _d__adI17_5__W0_0, _d__br19_5__W0_0
-    _d__top_5__W0_0 = -_d__nab12_5__W0_0 - _d__nab17_5__W0_0 + _d__nab5_5__W0_0
-    del _d__nab5_5__W0_0, _d__nab12_5__W0_0, _d__nab17_5__W0_0
-    _d__br25_5__W0_0 = W2_4
-    _d__nab23_5__W0_0 = -_d__adI23_0__W0_0*x149 - _d__adI23_1__W0_0*x154 - _d__adI23_2__W0_0*x158 - _d__adI23_3__W0_0*x161 - _d__adI23_4__W0_0*x163 - _d__adI23_5__W0_0*x164 + (0.5)*_d__br25_5__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__adI23_3__W0_0, _d__adI23_4__W0_0, _d__adI23_5__W0_0, _d__br25_5__W0_0
-    x371 = -_d__nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__nab23_5__W0_0
-    _d__br7_5__W0_1 = W0_0*_d__nab0_4__W0_1 - W0_1*_d__nab0_3__W0_1 + W0_3*_d__nab0_1__W0_1 - W0_4*_d__nab0_0__W0_1 - _nab0_3
-    del _nab0_3, _d__nab0_1__W0_1, _d__nab0_4__W0_1, _d__nab0_0__W0_1, _d__nab0_3__W0_1
-    _d__nab5_5__W0_1 = -_d__adI5_0__W0_1*x149 - _d__adI5_1__W0_1*x154 - _d__adI5_2__W0_1*x158 - _d__adI5_3__W0_1*x161 - _d__adI5_4__W0_1*x163 - _d__adI5_5__W0_1*x164 + (0.5)*_d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br14_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
-    _d__nab12_5__W0_1 = -_d__adI12_0__W0_1*x149 - _d__adI12_1__W0_1*x154 - _d__adI12_2__W0_1*x158 - _d__adI12_3__W0_1*x161 - _d__adI12_4__W0_1*x163 - _d__adI12_5__W0_1*x164 + (0.5)*_d__br14_5__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__adI12_3__W0_1, _d__adI12_4__W0_1, _d__adI12_5__W0_1, _d__br14_5__W0_1
-    _d__br19_5__W0_1 = W0_1*_d__br16_3__W0_1 + W0_4*_d__br16_0__W0_1 + _br16_3
-    del _br16_3, _d__br16_0__W0_1, _d__br16_3__W0_1
-    _d__nab17_5__W0_1 = -_d__adI17_0__W0_1*x149 - _d__adI17_1__W0_1*x154 - _d__adI17_2__W0_1*x158 - _d__adI17_3__W0_1*x161 - _d__adI17_4__W0_1*x163 - _d__adI17_5__W0_1*x164 + (0.5)*_d__br19_5__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__adI17_3__W0_1, _d__adI17_4__W0_1, _d__adI17_5__W0_1, _d__br19_5__W0_1
-    _d__top_5__W0_1 = -_d__nab12_5__W0_1 - _d__nab17_5__W0_1 + _d__nab5_5__W0_1
-    del _d__nab5_5__W0_1, _d__nab12_5__W0_1, _d__nab17_5__W0_1
-    _d__br25_5__W0_1 = -W2_3
-    _d__nab23_5__W0_1 = -_d__adI23_0__W0_1*x149 - _d__adI23_1__W0_1*x154 - _d__adI23_2__W0_1*x158 - _d__adI23_3__W0_1*x161 - _d__adI23_4__W0_1*x163 - _d__adI23_5__W0_1*x164 + (0.5)*_d__br25_5__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__adI23_3__W0_1, _d__adI23_4__W0_1, _d__adI23_5__W0_1, _d__br25_5__W0_1
-    x372 = -_d__nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*_d__nab0_4__W0_2 - W0_1*_d__nab0_3__W0_2 + W0_3*_d__nab0_1__W0_2 - W0_4*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_4__W0_2, _d__nab0_0__W0_2, _d__nab0_3__W0_2
-    _d__nab5_5__W0_2 = -_d__adI5_0__W0_2*x149 - _d__adI5_1__W0_2*x154 - _d__adI5_2__W0_2*x158 - _d__adI5_3__W0_2*x161 - _d__adI5_4__W0_2*x163 - _d__adI5_5__W0_2*x164 + (0.5)*_d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br14_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
-    _d__nab12_5__W0_2 = -_d__adI12_0__W0_2*x149 - _d__adI12_1__W0_2*x154 - _d__adI12_2__W0_2*x158 - _d__adI12_3__W0_2*x161 - _d__adI12_4__W0_2*x163 - _d__adI12_5__W0_2*x164 + (0.5)*_d__br14_5__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__adI12_3__W0_2, _d__adI12_4__W0_2, _d__adI12_5__W0_2, _d__br14_5__W0_2
-    _d__br19_5__W0_2 = -W0_0*_d__br16_4__W0_2 + W0_1*_d__br16_3__W0_2 - W0_3*_d__br16_1__W0_2 + W0_4*_d__br16_0__W0_2
-    del _d__br16_0__W0_2, _d__br16_1__W0_2, _d__br16_3__W0_2, _d__br16_4__W0_2
-    _d__nab17_5__W0_2 = -_d__adI17_0__W0_2*x149 - _d__adI17_1__W0_2*x154 - _d__adI17_2__W0_2*x158 - _d__adI17_3__W0_2*x161 - _d__adI17_4__W0_2*x163 - _d__adI17_5__W0_2*x164 + (0.5)*_d__br19_5__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__adI17_3__W0_2, _d__adI17_4__W0_2, _d__adI17_5__W0_2, _d__br19_5__W0_2
-    _d__top_5__W0_2 = -_d__nab12_5__W0_2 - _d__nab17_5__W0_2 + _d__nab5_5__W0_2
-    del _d__nab5_5__W0_2, _d__nab12_5__W0_2, _d__nab17_5__W0_2
-    _d__nab23_5__W0_2 = -_d__adI23_0__W0_2*x149 - _d__adI23_1__W0_2*x154 - _d__adI23_2__W0_2*x158 - _d__adI23_3__W0_2*x161 - _d__adI23_4__W0_2*x163 - _d__adI23_5__W0_2*x164
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__adI23_3__W0_2, _d__adI23_4__W0_2, _d__adI23_5__W0_2
-    x373 = -_d__nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*_d__nab0_4__W0_3 - W0_1*_d__nab0_3__W0_3 + W0_3*_d__nab0_1__W0_3 - W0_4*_d__nab0_0__W0_3 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_3, _d__nab0_4__W0_3, _d__nab0_0__W0_3, _d__nab0_3__W0_3
-    _d__nab5_5__W0_3 = -_d__adI5_0__W0_3*x149 - _d__adI5_1__W0_3*x154 - _d__adI5_2__W0_3*x158 - _d__adI5_3__W0_3*x161 - _d__adI5_4__W0_3*x163 - _d__adI5_5__W0_3*x164 + (0.5)*_d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br14_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
-    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
-    _d__nab12_5__W0_3 = -_d__adI12_0__W0_3*x149 - _d__adI12_1__W0_3*x154 - _d__adI12_2__W0_3*x158 - _d__adI12_3__W0_3*x161 - _d__adI12_4__W0_3*x163 - _d__adI12_5__W0_3*x164 + (0.5)*_d__br14_5__W0_3
-    del _d__adI12_0__W0_3, _d__adI12_1__W0_3, _d__adI12_2__W0_3, _d__adI12_3__W0_3, _d__adI12_4__W0_3, _d__adI12_5__W0_3, _d__br14_5__W0_3
-    _d__br19_5__W0_3 = -W0_0*_d__br16_4__W0_3 - _br16_1
-    del _br16_1, _d__br16_4__W0_3
-    _d__nab17_5__W0_3 = -_d__adI17_0__W0_3*x149 - _d__adI17_1__W0_3*x154 - _d__adI17_2__W0_3*x158 - _d__adI17_3__W0_3*x161 - _d__adI17_4__W0_3*x163 - _d__adI17_5__W0_3*x164 + (0.5)*_d__br19_5__W0_3
-    del _d__adI17_0__W0_3, _d__adI17_1__W0_3, _d__adI17_2__W0_3, _d__adI17_3__W0_3, _d__adI17_4__W0_3, _d__adI17_5__W0_3, _d__br19_5__W0_3
-    _d__top_5__W0_3 = -_d__nab12_5__W0_3 - _d__nab17_5__W0_3 + _d__nab5_5__W0_3
-    del _d__nab5_5__W0_3, _d__nab12_5__W0_3, _d__nab17_5__W0_3
-    _d__br25_5__W0_3 = W2_1
-    _d__nab23_5__W0_3 = -_d__adI23_0__W0_3*x149 - _d__adI23_1__W0_3*x154 - _d__adI23_2__W0_3*x158 - _d__adI23_3__W0_3*x161 - _d__adI23_4__W0_3*x163 - _d__adI23_5__W0_3*x164 + (0.5)*_d__br25_5__W0_3
-    del _d__adI23_0__W0_3, _d__adI23_1__W0_3, _d__adI23_2__W0_3, _d__adI23_3__W0_3, _d__adI23_4__W0_3, _d__adI23_5__W0_3, _d__br25_5__W0_3
-    x374 = -_d__nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__nab23_5__W0_3
-    _d__br7_5__W0_4 = W0_0*_d__nab0_4__W0_4 - W0_1*_d__nab0_3__W0_4 + W0_3*_d__nab0_1__W0_4 - W0_4*_d__nab0_0__W0_4 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_4, _d__nab0_4__W0_4, _d__nab0_0__W0_4, _d__nab0_3__W0_4
-    _d__nab5_5__W0_4 = -_d__adI5_0__W0_4*x149 - _d__adI5_1__W0_4*x154 - _d__adI5_2__W0_4*x158 - _d__adI5_3__W0_4*x161 - _d__adI5_4__W0_4*x163 - _d__adI5_5__W0_4*x164 + (0.5)*_d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br14_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
-    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
-    _d__nab12_5__W0_4 = -_d__adI12_0__W0_4*x149 - _d__adI12_1__W0_4*x154 - _d__adI12_2__W0_4*x158 - _d__adI12_3__W0_4*x161 - _d__adI12_4__W0_4*x163 - _d__adI12_5__W0_4*x164 + (0.5)*_d__br14_5__W0_4
-    del _d__adI12_0__W0_4, _d__adI12_1__W0_4, _d__adI12_2__W0_4, _d__adI12_3__W0_4, _d__adI12_4__W0_4, _d__adI12_5__W0_4, _d__br14_5__W0_4
-    _d__br19_5__W0_4 = W0_1*_d__br16_3__W0_4 + _br16_0
-    del _br16_0, _d__br16_3__W0_4
-    _d__nab17_5__W0_4 = -_d__adI17_0__W0_4*x149 - _d__adI17_1__W0_4*x154 - _d__adI17_2__W0_4*x158 - _d__adI17_3__W0_4*x161 - _d__adI17_4__W0_4*x163 - _d__adI17_5__W0_4*x164 + (0.5)*_d__br19_5__W0_4
-    del _d__adI17_0__W0_4, _d__adI17_1__W0_4, _d__adI17_2__W0_4, _d__adI17_3__W0_4, _d__adI17_4__W0_4, _d__adI17_5__W0_4, _d__br19_5__W0_4
-    _d__top_5__W0_4 = -_d__nab12_5__W0_4 - _d__nab17_5__W0_4 + _d__nab5_5__W0_4
-    del _d__nab5_5__W0_4, _d__nab12_5__W0_4, _d__nab17_5__W0_4
-    _d__br25_5__W0_4 = x184
-    del x184
-    _d__nab23_5__W0_4 = -_d__adI23_0__W0_4*x149 - _d__adI23_1__W0_4*x154 - _d__adI23_2__W0_4*x158 - _d__adI23_3__W0_4*x161 - _d__adI23_4__W0_4*x163 - _d__adI23_5__W0_4*x164 + (0.5)*_d__br25_5__W0_4
-    del _d__adI23_0__W0_4, _d__adI23_1__W0_4, _d__adI23_2__W0_4, _d__adI23_3__W0_4, _d__adI23_4__W0_4, _d__adI23_5__W0_4, _d__br25_5__W0_4
-    x375 = -_d__nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*_d__nab0_4__W0_5 - W0_1*_d__nab0_3__W0_5 + W0_3*_d__nab0_1__W0_5 - W0_4*_d__nab0_0__W0_5
-    del _d__nab0_1__W0_5, _d__nab0_4__W0_5, _d__nab0_0__W0_5, _d__nab0_3__W0_5
-    _d__nab5_5__W0_5 = -_d__adI5_0__W0_5*x149 - _d__adI5_1__W0_5*x154 - _d__adI5_2__W0_5*x158 - _d__adI5_3__W0_5*x161 - _d__adI5_4__W0_5*x163 - _d__adI5_5__W0_5*x164 + (0.5)*_d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br14_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
-    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
-    _d__nab12_5__W0_5 = -_d__adI12_0__W0_5*x149 - _d__adI12_1__W0_5*x154 - _d__adI12_2__W0_5*x158 - _d__adI12_3__W0_5*x161 - _d__adI12_4__W0_5*x163 - _d__adI12_5__W0_5*x164 + (0.5)*_d__br14_5__W0_5
-    del _d__adI12_0__W0_5, _d__adI12_1__W0_5, _d__adI12_2__W0_5, _d__adI12_3__W0_5, _d__adI12_4__W0_5, _d__adI12_5__W0_5, _d__br14_5__W0_5
-    _d__br19_5__W0_5 = -W0_0*_d__br16_4__W0_5 + W0_1*_d__br16_3__W0_5
-    del _d__br16_3__W0_5, _d__br16_4__W0_5
-    _d__nab17_5__W0_5 = -_d__adI17_0__W0_5*x149 - _d__adI17_1__W0_5*x154 - _d__adI17_2__W0_5*x158 - _d__adI17_3__W0_5*x161 - _d__adI17_4__W0_5*x163 - _d__adI17_5__W0_5*x164 + (0.5)*_d__br19_5__W0_5
-    del _d__adI17_0__W0_5, _d__adI17_1__W0_5, _d__adI17_2__W0_5, _d__adI17_3__W0_5, _d__adI17_4__W0_5, _d__adI17_5__W0_5, _d__br19_5__W0_5
-    _d__top_5__W0_5 = -_d__nab12_5__W0_5 - _d__nab17_5__W0_5 + _d__nab5_5__W0_5
-    del _d__nab5_5__W0_5, _d__nab12_5__W0_5, _d__nab17_5__W0_5
-    _d__nab23_5__W0_5 = -_d__adI23_0__W0_5*x149 - _d__adI23_1__W0_5*x154 - _d__adI23_2__W0_5*x158 - _d__adI23_3__W0_5*x161 - _d__adI23_4__W0_5*x163 - _d__adI23_5__W0_5*x164
-    del _d__adI23_0__W0_5, _d__adI23_1__W0_5, _d__adI23_2__W0_5, _d__adI23_3__W0_5, _d__adI23_4__W0_5, _d__adI23_5__W0_5
-    x376 = -_d__nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__nab23_5__W0_5
-    _d__br25_5__W2_0 = x139
-    _d__nab23_5__W2_0 = -_d__adI23_0__W2_0*x149 - _d__adI23_1__W2_0*x154 - _d__adI23_2__W2_0*x158 - _d__adI23_3__W2_0*x161 - _d__adI23_4__W2_0*x163 - _d__adI23_5__W2_0*x164 + (0.5)*_d__br25_5__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__adI23_3__W2_0, _d__adI23_4__W2_0, _d__adI23_5__W2_0, _d__br25_5__W2_0
-    x377 = -_d__nab23_5__W2_0
-    del _d__nab23_5__W2_0
-    _d__br25_5__W2_1 = W0_3
-    _d__nab23_5__W2_1 = -_d__adI23_0__W2_1*x149 - _d__adI23_1__W2_1*x154 - _d__adI23_2__W2_1*x158 - _d__adI23_3__W2_1*x161 - _d__adI23_4__W2_1*x163 - _d__adI23_5__W2_1*x164 + (0.5)*_d__br25_5__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__adI23_3__W2_1, _d__adI23_4__W2_1, _d__adI23_5__W2_1, _d__br25_5__W2_1
-    x378 = -_d__nab23_5__W2_1
-    del _d__nab23_5__W2_1
-    _d__nab23_5__W2_2 = -_d__adI23_0__W2_2*x149 - _d__adI23_1__W2_2*x154 - _d__adI23_2__W2_2*x158 - _d__adI23_3__W2_2*x161 - _d__adI23_4__W2_2*x163 - _d__adI23_5__W2_2*x164
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__adI23_3__W2_2, _d__adI23_4__W2_2, _d__adI23_5__W2_2
-    x379 = -_d__nab23_5__W2_2
-    del _d__nab23_5__W2_2
-    _d__br25_5__W2_3 = x133
-    _d__nab23_5__W2_3 = -_d__adI23_0__W2_3*x149 - _d__adI23_1__W2_3*x154 - _d__adI23_2__W2_3*x158 - _d__adI23_3__W2_3*x161 - _d__adI23_4__W2_3*x163 - _d__adI23_5__W2_3*x164 + (0.5)*_d__br25_5__W2_3
-    del _d__adI23_0__W2_3, _d__adI23_1__W2_3, _d__adI23_2__W2_3, _d__adI23_3__W2_3, _d__adI23_4__W2_3, _d__adI23_5__W2_3, _d__br25_5__W2_3
-    x380 = -_d__nab23_5__W2_3
-    del _d__nab23_5__W2_3
-    _d__br25_5__W2_4 = W0_0
-    _d__nab23_5__W2_4 = -_d__adI23_0__W2_4*x149 - _d__adI23_1__W2_4*x154 - _d__adI23_2__W2_4*x158 - _d__adI23_3__W2_4*x161 - _d__adI23_4__W2_4*x163 - _d__adI23_5__W2_4*x164 + (0.5)*_d__br25_5__W2_4
-    del _d__adI23_0__W2_4, _d__adI23_1__W2_4, _d__adI23_2__W2_4, _d__adI23_3__W2_4, _d__adI23_4__W2_4, _d__adI23_5__W2_4, _d__br25_5__W2_4
-    x381 = -_d__nab23_5__W2_4
-    del _d__nab23_5__W2_4
-    _d__nab23_5__W2_5 = -_d__adI23_0__W2_5*x149 - _d__adI23_1__W2_5*x154 - _d__adI23_2__W2_5*x158 - _d__adI23_3__W2_5*x161 - _d__adI23_4__W2_5*x163 - _d__adI23_5__W2_5*x164
-    del _d__adI23_0__W2_5, _d__adI23_1__W2_5, _d__adI23_2__W2_5, _d__adI23_3__W2_5, _d__adI23_4__W2_5, _d__adI23_5__W2_5
-    x382 = -_d__nab23_5__W2_5
-    del _d__nab23_5__W2_5
-    _d__adI0_0__W1_0 = x66
-    del x66
-    _d__adI0_0__W1_1 = x67
-    del x67
-    _d__adI0_0__W1_2 = x68
-    del x68
-    _d__adI0_0__W1_3 = x69
-    del x69
-    _d__adI0_0__W1_4 = x70
-    del x70
-    _d__adI0_0__W1_5 = x71
-    del x71
-    _d__adI0_1__W1_0 = x78
-    del x78
-    _d__adI0_1__W1_1 = x79
-    del x79
-    _d__adI0_1__W1_2 = x80
-    del x80
-    _d__adI0_1__W1_3 = x81
-    del x81
-    _d__adI0_1__W1_4 = x82
-    del x82
-    _d__adI0_1__W1_5 = x83
-    del x83
-    _d__adI0_2__W1_0 = x90
-    del x90
-    _d__adI0_2__W1_1 = x91
-    del x91
-    _d__adI0_2__W1_2 = x92
-    del x92
-    _d__adI0_2__W1_3 = x93
-    del x93
-    _d__adI0_2__W1_4 = x94
-    del x94
-    _d__adI0_2__W1_5 = x95
-    del x95
-    _d__adI0_3__W1_0 = x102
-    del x102
-    _d__adI0_3__W1_1 = x103
-    del x103
-    _d__adI0_3__W1_2 = x104
-    del x104
-    _d__adI0_3__W1_3 = x105
-    del x105
-    _d__adI0_3__W1_4 = x106
-    del x106
-    _d__adI0_3__W1_5 = x107
-    del x107
-    _d__adI0_4__W1_0 = x114
-    del x114
-    _d__adI0_4__W1_1 = x115
-    del x115
-    _d__adI0_4__W1_2 = x116
-    del x116
-    _d__adI0_4__W1_3 = x117
-    del x117
-    _d__adI0_4__W1_4 = x118
-    del x118
-    _d__adI0_4__W1_5 = x119
-    del x119
-    _d__adI0_5__W1_0 = x126
-    del x126
-    _d__adI0_5__W1_1 = x127
-    del x127
-    _d__adI0_5__W1_2 = x128
-    del x128
-    _d__adI0_5__W1_3 = x129
-    del x129
-    _d__adI0_5__W1_4 = x130
-    del x130
-    _d__adI0_5__W1_5 = x131
-    del x131
-    _d__br3_0__W1_1 = W0_2
-    _d__br3_0__W1_2 = x133
-    _d__br3_1__W1_0 = x135
-    _d__br3_1__W1_2 = W0_0
-    _d__br3_2__W1_0 = W0_1
-    _d__br3_2__W1_1 = x137
-    _d__br3_3__W1_1 = W0_5
-    _d__br3_3__W1_2 = x139
-    del x139
-    _d__br3_3__W1_4 = W0_2
-    _d__br3_3__W1_5 = x133
-    _d__br3_4__W1_0 = x141
-    del x141
-    _d__br3_4__W1_2 = W0_3
-    _d__br3_4__W1_3 = x135
-    _d__br3_4__W1_5 = W0_0
-    _d__br3_5__W1_0 = W0_4
-    _d__br3_5__W1_1 = x143
-    del x143
-    _d__br3_5__W1_3 = W0_1
-    _d__br3_5__W1_4 = x137
-    _d__nab0_0__W1_0 = -_d__adI0_0__W1_0*x144 - _d__adI0_1__W1_0*x145 - _d__adI0_2__W1_0*x146 - _d__adI0_3__W1_0*x147 - _d__adI0_4__W1_0*x148 - _d__adI0_5__W1_0*x149
-    _d__nab0_0__W1_1 = -_d__adI0_0__W1_1*x144 - _d__adI0_1__W1_1*x145 - _d__adI0_2__W1_1*x146 - _d__adI0_3__W1_1*x147 - _d__adI0_4__W1_1*x148 - _d__adI0_5__W1_1*x149 + (0.5)*_d__br3_0__W1_1
-    del _d__br3_0__W1_1
-    _d__nab0_0__W1_2 = -_d__adI0_0__W1_2*x144 - _d__adI0_1__W1_2*x145 - _d__adI0_2__W1_2*x146 - _d__adI0_3__W1_2*x147 - _d__adI0_4__W1_2*x148 - _d__adI0_5__W1_2*x149 + (0.5)*_d__br3_0__W1_2
-    del _d__br3_0__W1_2
-    _d__nab0_0__W1_3 = -_d__adI0_0__W1_3*x144 - _d__adI0_1__W1_3*x145 - _d__adI0_2__W1_3*x146 - _d__adI0_3__W1_3*x147 - _d__adI0_4__W1_3*x148 - _d__adI0_5__W1_3*x149
-    _d__nab0_0__W1_4 = -_d__adI0_0__W1_4*x144 - _d__adI0_1__W1_4*x145 - _d__adI0_2__W1_4*x146 - _d__adI0_3__W1_4*x147 - _d__adI0_4__W1_4*x148 - _d__adI0_5__W1_4*x149
-    _d__nab0_0__W1_5 = -_d__adI0_0__W1_5*x144 - _d__adI0_1__W1_5*x145 - _d__adI0_2__W1_5*x146 - _d__adI0_3__W1_5*x147 - _d__adI0_4__W1_5*x148 - _d__adI0_5__W1_5*x149
-    _d__nab0_1__W1_0 = -_d__adI0_0__W1_0*x145 - _d__adI0_1__W1_0*x150 - _d__adI0_2__W1_0*x151 - _d__adI0_3__W1_0*x152 - _d__adI0_4__W1_0*x153 - _d__adI0_5__W1_0*x154 + (0.5)*_d__br3_1__W1_0
-    del _d__br3_1__W1_0
-    _d__nab0_1__W1_1 = -_d__adI0_0__W1_1*x145 - _d__adI0_1__W1_1*x150 - _d__adI0_2__W1_1*x151 - _d__adI0_3__W1_1*x152 - _d__adI0_4__W1_1*x153 - _d__adI0_5__W1_1*x154
-    _d__nab0_1__W1_2 = -_d__adI0_0__W1_2*x145 - _d__adI0_1__W1_2*x150 - _d__adI0_2__W1_2*x151 - _d__adI0_3__W1_2*x152 - _d__adI0_4__W1_2*x153 - _d__adI0_5__W1_2*x154 + (0.5)*_d__br3_1__W1_2
-    del _d__br3_1__W1_2
-    _d__nab0_1__W1_3 = -_d__adI0_0__W1_3*x145 - _d__adI0_1__W1_3*x150 - _d__adI0_2__W1_3*x151 - _d__adI0_3__W1_3*x152 - _d__adI0_4__W1_3*x153 - _d__adI0_5__W1_3*x154
-    _d__nab0_1__W1_4 = -_d__adI0_0__W1_4*x145 - _d__adI0_1__W1_4*x150 - _d__adI0_2__W1_4*x151 - _d__adI0_3__W1_4*x152 - _d__adI0_4__W1_4*x153 - _d__adI0_5__W1_4*x154
-    _d__nab0_1__W1_5 = -_d__adI0_0__W1_5*x145 - _d__adI0_1__W1_5*x150 - _d__adI0_2__W1_5*x151 - _d__adI0_3__W1_5*x152 - _d__adI0_4__W1_5*x153 - _d__adI0_5__W1_5*x154
-    _d__nab0_2__W1_0 = -_d__adI0_0__W1_0*x146 - _d__adI0_1__W1_0*x151 - _d__adI0_2__W1_0*x155 - _d__adI0_3__W1_0*x156 - _d__adI0_4__W1_0*x157 - _d__adI0_5__W1_0*x158 + (0.5)*_d__br3_2__W1_0
-    del _d__br3_2__W1_0
-    _d__nab0_2__W1_1 = -_d__adI0_0__W1_1*x146 - _d__adI0_1__W1_1*x151 - _d__adI0_2__W1_1*x155 - _d__adI0_3__W1_1*x156 - _d__adI0_4__W1_1*x157 - _d__adI0_5__W1_1*x158 + (0.5)*_d__br3_2__W1_1
-    del _d__br3_2__W1_1
-    _d__nab0_2__W1_2 = -_d__adI0_0__W1_2*x146 - _d__adI0_1__W1_2*x151 - _d__adI0_2__W1_2*x155 - _d__adI0_3__W1_2*x156 - _d__adI0_4__W1_2*x157 - _d__adI0_5__W1_2*x158
-    _d__nab0_2__W1_3 = -_d__adI0_0__W1_3*x146 - _d__adI0_1__W1_3*x151 - _d__adI0_2__W1_3*x155 - _d__adI0_3__W1_3*x156 - _d__adI0_4__W1_3*x157 - _d__adI0_5__W1_3*x158
-    _d__nab0_2__W1_4 = -_d__adI0_0__W1_4*x146 - _d__adI0_1__W1_4*x151 - _d__adI0_2__W1_4*x155 - _d__adI0_3__W1_4*x156 - _d__adI0_4__W1_4*x157 - _d__adI0_5__W1_4*x158
-    _d__nab0_2__W1_5 = -_d__adI0_0__W1_5*x146 - _d__adI0_1__W1_5*x151 - _d__adI0_2__W1_5*x155 - _d__adI0_3__W1_5*x156 - _d__adI0_4__W1_5*x157 - _d__adI0_5__W1_5*x158
-    _d__nab0_3__W1_0 = -_d__adI0_0__W1_0*x147 - _d__adI0_1__W1_0*x152 - _d__adI0_2__W1_0*x156 - _d__adI0_3__W1_0*x159 - _d__adI0_4__W1_0*x160 - _d__adI0_5__W1_0*x161
-    _d__nab0_3__W1_1 = -_d__adI0_0__W1_1*x147 - _d__adI0_1__W1_1*x152 - _d__adI0_2__W1_1*x156 - _d__adI0_3__W1_1*x159 - _d__adI0_4__W1_1*x160 - _d__adI0_5__W1_1*x161 + (0.5)*_d__br3_3__W1_1
-    del _d__br3_3__W1_1
-    _d__nab0_3__W1_2 = -_d__adI0_0__W1_2*x147 - _d__adI0_1__W1_2*x152 - _d__adI0_2__W1_2*x156 - _d__adI0_3__W1_2*x159 - _d__adI0_4__W1_2*x160 - _d__adI0_5__W1_2*x161 + (0.5)*_d__br3_3__W1_2
-    del _d__br3_3__W1_2
-    _d__nab0_3__W1_3 = -_d__adI0_0__W1_3*x147 - _d__adI0_1__W1_3*x152 - _d__adI0_2__W1_3*x156 - _d__adI0_3__W1_3*x159 - _d__adI0_4__W1_3*x160 - _d__adI0_5__W1_3*x161
-    _d__nab0_3__W1_4 = -_d__adI0_0__W1_4*x147 - _d__adI0_1__W1_4*x152 - _d__adI0_2__W1_4*x156 - _d__adI0_3__W1_4*x159 - _d__adI0_4__W1_4*x160 - _d__adI0_5__W1_4*x161 + (0.5)*_d__br3_3__W1_4
-    del _d__br3_3__W1_4
-    _d__nab0_3__W1_5 = -_d__adI0_0__W1_5*x147 - _d__adI0_1__W1_5*x152 - _d__adI0_2__W1_5*x156 - _d__adI0_3__W1_5*x159 - _d__adI0_4__W1_5*x160 - _d__adI0_5__W1_5*x161 + (0.5)*_d__br3_3__W1_5
-    del _d__br3_3__W1_5
-    _d__nab0_4__W1_0 = -_d__adI0_0__W1_0*x148 - _d__adI0_1__W1_0*x153 - _d__adI0_2__W1_0*x157 - _d__adI0_3__W1_0*x160 - _d__adI0_4__W1_0*x162 - _d__adI0_5__W1_0*x163 + (0.5)*_d__br3_4__W1_0
-    del _d__br3_4__W1_0
-    _d__nab0_4__W1_1 = -_d__adI0_0__W1_1*x148 - _d__adI0_1__W1_1*x153 - _d__adI0_2__W1_1*x157 - _d__adI0_3__W1_1*x160 - _d__adI0_4__W1_1*x162 - _d__adI0_5__W1_1*x163
-    _d__nab0_4__W1_2 = -_d__adI0_0__W1_2*x148 - _d__adI0_1__W1_2*x153 - _d__adI0_2__W1_2*x157 - _d__adI0_3__W1_2*x160 - _d__adI0_4__W1_2*x162 - _d__adI0_5__W1_2*x163 + (0.5)*_d__br3_4__W1_2
-    del _d__br3_4__W1_2
-    _d__nab0_4__W1_3 = -_d__adI0_0__W1_3*x148 - _d__adI0_1__W1_3*x153 - _d__adI0_2__W1_3*x157 - _d__adI0_3__W1_3*x160 - _d__adI0_4__W1_3*x162 - _d__adI0_5__W1_3*x163 + (0.5)*_d__br3_4__W1_3
-    del _d__br3_4__W1_3
-    _d__nab0_4__W1_4 = -_d__adI0_0__W1_4*x148 - _d__adI0_1__W1_4*x153 - _d__adI0_2__W1_4*x157 - _d__adI0_3__W1_4*x160 - _d__adI0_4__W1_4*x162 - _d__adI0_5__W1_4*x163
-    _d__nab0_4__W1_5 = -_d__adI0_0__W1_5*x148 - _d__adI0_1__W1_5*x153 - _d__adI0_2__W1_5*x157 - _d__adI0_3__W1_5*x160 - _d__adI0_4__W1_5*x162 - _d__adI0_5__W1_5*x163 + (0.5)*_d__br3_4__W1_5
-    del _d__br3_4__W1_5
-    _d__nab0_5__W1_0 = -_d__adI0_0__W1_0*x149 - _d__adI0_1__W1_0*x154 - _d__adI0_2__W1_0*x158 - _d__adI0_3__W1_0*x161 - _d__adI0_4__W1_0*x163 - _d__adI0_5__W1_0*x164 + (0.5)*_d__br3_5__W1_0
-    del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0, _d__br3_5__W1_0
-    _d__nab0_5__W1_1 = -_d__adI0_0__W1_1*x149 - _d__adI0_1__W1_1*x154 - _d__adI0_2__W1_1*x158 - _d__adI0_3__W1_1*x161 - _d__adI0_4__W1_1*x163 - _d__adI0_5__W1_1*x164 + (0.5)*_d__br3_5__W1_1
-    del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1, _d__br3_5__W1_1
-    _d__nab0_5__W1_2 = -_d__adI0_0__W1_2*x149 - _d__adI0_1__W1_2*x154 - _d__adI0_2__W1_2*x158 - _d__adI0_3__W1_2*x161 - _d__adI0_4__W1_2*x163 - _d__adI0_5__W1_2*x164
-    del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
-    _d__nab0_5__W1_3 = -_d__adI0_0__W1_3*x149 - _d__adI0_1__W1_3*x154 - _d__adI0_2__W1_3*x158 - _d__adI0_3__W1_3*x161 - _d__adI0_4__W1_3*x163 - _d__adI0_5__W1_3*x164 + (0.5)*_d__br3_5__W1_3
-    del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3, _d__br3_5__W1_3
-    _d__nab0_5__W1_4 = -_d__adI0_0__W1_4*x149 - _d__adI0_1__W1_4*x154 - _d__adI0_2__W1_4*x158 - _d__adI0_3__W1_4*x161 - _d__adI0_4__W1_4*x163 - _d__adI0_5__W1_4*x164 + (0.5)*_d__br3_5__W1_4
-    del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4, _d__br3_5__W1_4
-    _d__nab0_5__W1_5 = -_d__adI0_0__W1_5*x149 - _d__adI0_1__W1_5*x154 - _d__adI0_2__W1_5*x158 - _d__adI0_3__W1_5*x161 - _d__adI0_4__W1_5*x163 - _d__adI0_5__W1_5*x164
+    _d__adI0_1__W1_5 = W0_0*_d__Ib1_2__W1_5 - W0_2*_d__Ib1_0__W1_5 + W0_3*_d__Ib1_5__W1_5 - W0_5*_d__Ib1_3__W1_5 - _Ib0_3
+    _d__adI0_2__W1_5 = -W0_0*_d__Ib1_1__W1_5 + W0_1*_d__Ib1_0__W1_5 - W0_3*_d__Ib1_4__W1_5 + W0_4*_d__Ib1_3__W1_5
+    _d__adI0_3__W1_5 = -W0_1*_d__Ib1_5__W1_5 + W0_2*_d__Ib1_4__W1_5
+    _d__adI0_4__W1_5 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
+    _d__adI0_5__W1_5 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
+    _d__2nab4_0__W1_5 = -Iinv_00*_d__adI0_0__W1_5 - Iinv_01*_d__adI0_1__W1_5 - Iinv_02*_d__adI0_2__W1_5 - Iinv_03*_d__adI0_3__W1_5 - Iinv_04*_d__adI0_4__W1_5 - Iinv_05*_d__adI0_5__W1_5
+    x123 = (0.5)*_d__2nab4_0__W1_5
+    _d__2nab4_1__W1_5 = -Iinv_01*_d__adI0_0__W1_5 - Iinv_11*_d__adI0_1__W1_5 - Iinv_12*_d__adI0_2__W1_5 - Iinv_13*_d__adI0_3__W1_5 - Iinv_14*_d__adI0_4__W1_5 - Iinv_15*_d__adI0_5__W1_5
+    x124 = (0.5)*_d__2nab4_1__W1_5
+    _d__2nab4_2__W1_5 = -Iinv_02*_d__adI0_0__W1_5 - Iinv_12*_d__adI0_1__W1_5 - Iinv_22*_d__adI0_2__W1_5 - Iinv_23*_d__adI0_3__W1_5 - Iinv_24*_d__adI0_4__W1_5 - Iinv_25*_d__adI0_5__W1_5
+    x125 = (0.5)*_d__2nab4_2__W1_5
+    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x40
+    x126 = (0.5)*_d__2nab4_3__W1_5
+    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x48
+    x127 = (0.5)*_d__2nab4_4__W1_5
+    _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
-    _d__Ib5_0__W1_0 = I_00*_d__nab0_0__W1_0 + I_01*_d__nab0_1__W1_0 + I_02*_d__nab0_2__W1_0 + I_03*_d__nab0_3__W1_0 + I_04*_d__nab0_4__W1_0 + I_05*_d__nab0_5__W1_0
-    _d__Ib5_0__W1_1 = I_00*_d__nab0_0__W1_1 + I_01*_d__nab0_1__W1_1 + I_02*_d__nab0_2__W1_1 + I_03*_d__nab0_3__W1_1 + I_04*_d__nab0_4__W1_1 + I_05*_d__nab0_5__W1_1
-    _d__Ib5_0__W1_2 = I_00*_d__nab0_0__W1_2 + I_01*_d__nab0_1__W1_2 + I_02*_d__nab0_2__W1_2 + I_03*_d__nab0_3__W1_2 + I_04*_d__nab0_4__W1_2 + I_05*_d__nab0_5__W1_2
-    _d__Ib5_0__W1_3 = I_00*_d__nab0_0__W1_3 + I_01*_d__nab0_1__W1_3 + I_02*_d__nab0_2__W1_3 + I_03*_d__nab0_3__W1_3 + I_04*_d__nab0_4__W1_3 + I_05*_d__nab0_5__W1_3
-    _d__Ib5_0__W1_4 = I_00*_d__nab0_0__W1_4 + I_01*_d__nab0_1__W1_4 + I_02*_d__nab0_2__W1_4 + I_03*_d__nab0_3__W1_4 + I_04*_d__nab0_4__W1_4 + I_05*_d__nab0_5__W1_4
-    _d__Ib5_0__W1_5 = I_00*_d__nab0_0__W1_5 + I_01*_d__nab0_1__W1_5 + I_02*_d__nab0_2__W1_5 + I_03*_d__nab0_3__W1_5 + I_04*_d__nab0_4__W1_5 + I_05*_d__nab0_5__W1_5
-    _d__Ib5_1__W1_0 = I_01*_d__nab0_0__W1_0 + I_11*_d__nab0_1__W1_0 + I_12*_d__nab0_2__W1_0 + I_13*_d__nab0_3__W1_0 + I_14*_d__nab0_4__W1_0 + I_15*_d__nab0_5__W1_0
-    _d__Ib5_1__W1_1 = I_01*_d__nab0_0__W1_1 + I_11*_d__nab0_1__W1_1 + I_12*_d__nab0_2__W1_1 + I_13*_d__nab0_3__W1_1 + I_14*_d__nab0_4__W1_1 + I_15*_d__nab0_5__W1_1
-    _d__Ib5_1__W1_2 = I_01*_d__nab0_0__W1_2 + I_11*_d__nab0_1__W1_2 + I_12*_d__nab0_2__W1_2 + I_13*_d__nab0_3__W1_2 + I_14*_d__nab0_4__W1_2 + I_15*_d__nab0_5__W1_2
-    _d__Ib5_1__W1_3 = I_01*_d__nab0_0__W1_3 + I_11*_d__nab0_1__W1_3 + I_12*_d__nab0_2__W1_3 + I_13*_d__nab0_3__W1_3 + I_14*_d__nab0_4__W1_3 + I_15*_d__nab0_5__W1_3
-    _d__Ib5_1__W1_4 = I_01*_d__nab0_0__W1_4 + I_11*_d__nab0_1__W1_4 + I_12*_d__nab0_2__W1_4 + I_13*_d__nab0_3__W1_4 + I_14*_d__nab0_4__W1_4 + I_15*_d__nab0_5__W1_4
-    _d__Ib5_1__W1_5 = I_01*_d__nab0_0__W1_5 + I_11*_d__nab0_1__W1_5 + I_12*_d__nab0_2__W1_5 + I_13*_d__nab0_3__W1_5 + I_14*_d__nab0_4__W1_5 + I_15*_d__nab0_5__W1_5
-    _d__Ib5_2__W1_0 = I_02*_d__nab0_0__W1_0 + I_12*_d__nab0_1__W1_0 + I_22*_d__nab0_2__W1_0 + I_23*_d__nab0_3__W1_0 + I_24*_d__nab0_4__W1_0 + I_25*_d__nab0_5__W1_0
-    _d__Ib5_2__W1_1 = I_02*_d__nab0_0__W1_1 + I_12*_d__nab0_1__W1_1 + I_22*_d__nab0_2__W1_1 + I_23*_d__nab0_3__W1_1 + I_24*_d__nab0_4__W1_1 + I_25*_d__nab0_5__W1_1
-    _d__Ib5_2__W1_2 = I_02*_d__nab0_0__W1_2 + I_12*_d__nab0_1__W1_2 + I_22*_d__nab0_2__W1_2 + I_23*_d__nab0_3__W1_2 + I_24*_d__nab0_4__W1_2 + I_25*_d__nab0_5__W1_2
-    _d__Ib5_2__W1_3 = I_02*_d__nab0_0__W1_3 + I_12*_d__nab0_1__W1_3 + I_22*_d__nab0_2__W1_3 + I_23*_d__nab0_3__W1_3 + I_24*_d__nab0_4__W1_3 + I_25*_d__nab0_5__W1_3
-    _d__Ib5_2__W1_4 = I_02*_d__nab0_0__W1_4 + I_12*_d__nab0_1__W1_4 + I_22*_d__nab0_2__W1_4 + I_23*_d__nab0_3__W1_4 + I_24*_d__nab0_4__W1_4 + I_25*_d__nab0_5__W1_4
-    _d__Ib5_2__W1_5 = I_02*_d__nab0_0__W1_5 + I_12*_d__nab0_1__W1_5 + I_22*_d__nab0_2__W1_5 + I_23*_d__nab0_3__W1_5 + I_24*_d__nab0_4__W1_5 + I_25*_d__nab0_5__W1_5
-    _d__Ib5_3__W1_0 = I_03*_d__nab0_0__W1_0 + I_13*_d__nab0_1__W1_0 + I_23*_d__nab0_2__W1_0 + I_33*_d__nab0_3__W1_0 + I_34*_d__nab0_4__W1_0 + I_35*_d__nab0_5__W1_0
-    _d__Ib5_3__W1_1 = I_03*_d__nab0_0__W1_1 + I_13*_d__nab0_1__W1_1 + I_23*_d__nab0_2__W1_1 + I_33*_d__nab0_3__W1_1 + I_34*_d__nab0_4__W1_1 + I_35*_d__nab0_5__W1_1
-    _d__Ib5_3__W1_2 = I_03*_d__nab0_0__W1_2 + I_13*_d__nab0_1__W1_2 + I_23*_d__nab0_2__W1_2 + I_33*_d__nab0_3__W1_2 + I_34*_d__nab0_4__W1_2 + I_35*_d__nab0_5__W1_2
-    _d__Ib5_3__W1_3 = I_03*_d__nab0_0__W1_3 + I_13*_d__nab0_1__W1_3 + I_23*_d__nab0_2__W1_3 + I_33*_d__nab0_3__W1_3 + I_34*_d__nab0_4__W1_3 + I_35*_d__nab0_5__W1_3
-    _d__Ib5_3__W1_4 = I_03*_d__nab0_0__W1_4 + I_13*_d__nab0_1__W1_4 + I_23*_d__nab0_2__W1_4 + I_33*_d__nab0_3__W1_4 + I_34*_d__nab0_4__W1_4 + I_35*_d__nab0_5__W1_4
-    _d__Ib5_3__W1_5 = I_03*_d__nab0_0__W1_5 + I_13*_d__nab0_1__W1_5 + I_23*_d__nab0_2__W1_5 + I_33*_d__nab0_3__W1_5 + I_34*_d__nab0_4__W1_5 + I_35*_d__nab0_5__W1_5
-    _d__Ib5_4__W1_0 = I_04*_d__nab0_0__W1_0 + I_14*_d__nab0_1__W1_0 + I_24*_d__nab0_2__W1_0 + I_34*_d__nab0_3__W1_0 + I_44*_d__nab0_4__W1_0 + I_45*_d__nab0_5__W1_0
-    _d__Ib5_4__W1_1 = I_04*_d__nab0_0__W1_1 + I_14*_d__nab0_1__W1_1 + I_24*_d__nab0_2__W1_1 + I_34*_d__nab0_3__W1_1 + I_44*_d__nab0_4__W1_1 + I_45*_d__nab0_5__W1_1
-    _d__Ib5_4__W1_2 = I_04*_d__nab0_0__W1_2 + I_14*_d__nab0_1__W1_2 + I_24*_d__nab0_2__W1_2 + I_34*_d__nab0_3__W1_2 + I_44*_d__nab0_4__W1_2 + I_45*_d__nab0_5__W1_2
-    _d__Ib5_4__W1_3 = I_04*_d__nab0_0__W1_3 + I_14*_d__nab0_1__W1_3 + I_24*_d__nab0_2__W1_3 + I_34*_d__nab0_3__W1_3 + I_44*_d__nab0_4__W1_3 + I_45*_d__nab0_5__W1_3
-    _d__Ib5_4__W1_4 = I_04*_d__nab0_0__W1_4 + I_14*_d__nab0_1__W1_4 + I_24*_d__nab0_2__W1_4 + I_34*_d__nab0_3__W1_4 + I_44*_d__nab0_4__W1_4 + I_45*_d__nab0_5__W1_4
-    _d__Ib5_4__W1_5 = I_04*_d__nab0_0__W1_5 + I_14*_d__nab0_1__W1_5 + I_24*_d__nab0_2__W1_5 + I_34*_d__nab0_3__W1_5 + I_44*_d__nab0_4__W1_5 + I_45*_d__nab0_5__W1_5
-    _d__Ib5_5__W1_0 = I_05*_d__nab0_0__W1_0 + I_15*_d__nab0_1__W1_0 + I_25*_d__nab0_2__W1_0 + I_35*_d__nab0_3__W1_0 + I_45*_d__nab0_4__W1_0 + I_55*_d__nab0_5__W1_0
-    _d__Ib5_5__W1_1 = I_05*_d__nab0_0__W1_1 + I_15*_d__nab0_1__W1_1 + I_25*_d__nab0_2__W1_1 + I_35*_d__nab0_3__W1_1 + I_45*_d__nab0_4__W1_1 + I_55*_d__nab0_5__W1_1
-    _d__Ib5_5__W1_2 = I_05*_d__nab0_0__W1_2 + I_15*_d__nab0_1__W1_2 + I_25*_d__nab0_2__W1_2 + I_35*_d__nab0_3__W1_2 + I_45*_d__nab0_4__W1_2 + I_55*_d__nab0_5__W1_2
-    _d__Ib5_5__W1_3 = I_05*_d__nab0_0__W1_3 + I_15*_d__nab0_1__W1_3 + I_25*_d__nab0_2__W1_3 + I_35*_d__nab0_3__W1_3 + I_45*_d__nab0_4__W1_3 + I_55*_d__nab0_5__W1_3
-    _d__Ib5_5__W1_4 = I_05*_d__nab0_0__W1_4 + I_15*_d__nab0_1__W1_4 + I_25*_d__nab0_2__W1_4 + I_35*_d__nab0_3__W1_4 + I_45*_d__nab0_4__W1_4 + I_55*_d__nab0_5__W1_4
-    _d__Ib5_5__W1_5 = I_05*_d__nab0_0__W1_5 + I_15*_d__nab0_1__W1_5 + I_25*_d__nab0_2__W1_5 + I_35*_d__nab0_3__W1_5 + I_45*_d__nab0_4__W1_5 + I_55*_d__nab0_5__W1_5
-    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + _Ib0_1*_d__nab0_2__W1_0 - _Ib0_2*_d__nab0_1__W1_0 + _Ib0_4*_d__nab0_5__W1_0 - _Ib0_5*_d__nab0_4__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + _Ib0_1*_d__nab0_2__W1_1 - _Ib0_2*_d__nab0_1__W1_1 + _Ib0_4*_d__nab0_5__W1_1 - _Ib0_5*_d__nab0_4__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + _Ib0_1*_d__nab0_2__W1_2 - _Ib0_2*_d__nab0_1__W1_2 + _Ib0_4*_d__nab0_5__W1_2 - _Ib0_5*_d__nab0_4__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + _Ib0_1*_d__nab0_2__W1_3 - _Ib0_2*_d__nab0_1__W1_3 + _Ib0_4*_d__nab0_5__W1_3 - _Ib0_5*_d__nab0_4__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + _Ib0_1*_d__nab0_2__W1_4 - _Ib0_2*_d__nab0_1__W1_4 + _Ib0_4*_d__nab0_5__W1_4 - _Ib0_5*_d__nab0_4__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + _Ib0_1*_d__nab0_2__W1_5 - _Ib0_2*_d__nab0_1__W1_5 + _Ib0_4*_d__nab0_5__W1_5 - _Ib0_5*_d__nab0_4__W1_5
-    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*_d__nab0_2__W1_0 + _Ib0_2*_d__nab0_0__W1_0 - _Ib0_3*_d__nab0_5__W1_0 + _Ib0_5*_d__nab0_3__W1_0
+    x128 = (0.5)*_d__2nab4_5__W1_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x135 = -W2_1
+    x136 = -W2_2
+    x137 = -W2_0
+    _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
+    _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
+    _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
+    _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
+    _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x156 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x157 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x158 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x159 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x160 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x161 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x162 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x163 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x164 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x165 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x166 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x167 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x168 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x169 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x170 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x171 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x172 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x173 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x174 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x175 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x176 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x177 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x178 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x179 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x180 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x181 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x182 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x183 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x184 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x185 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x186 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x187 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x188 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x189 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x190 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x191 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x192 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
+    del x21
+    x193 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
+    del x22
+    x194 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x195 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x196 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x197 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x198 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
+    del x23
+    x199 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
+    del x24
+    x200 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x201 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x202 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x203 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
+    del x25
+    x204 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x205 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
+    del x26
+    x206 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x207 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x208 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x209 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
+    del x27
+    x210 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x211 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
+    del x28
+    x212 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x213 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x214 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x215 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
+    del x29
+    x216 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
+    del x30
+    x217 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x218 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x219 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x220 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x221 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
+    del x31
+    x222 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
+    del x32
+    x223 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x224 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x225 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x226 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x227 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x228 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
+    del x33
+    x229 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
+    del x34
+    x230 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x231 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
+    del x35
+    x232 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
+    del x36
+    x233 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x234 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
+    del x37
+    x235 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
+    del x38
+    x236 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x237 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
+    del x39
+    x238 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
+    del x40
+    x239 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
+    del x41
+    x240 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x241 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
+    del x42
+    x242 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
+    del x43
+    x243 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x244 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
+    del x44
+    x245 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
+    del x45
+    x246 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x247 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
+    del x46
+    x248 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
+    del x47
+    x249 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x250 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
+    del x48
+    x251 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
+    del x49
+    x252 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
+    del x50
+    x253 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x254 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
+    del x51
+    x255 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
+    del x52
+    x256 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x257 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
+    del x53
+    x258 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
+    del x54
+    x259 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x260 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
+    del x55
+    x261 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
+    del x56
+    x262 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x263 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
+    _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
+    _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
+    _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
+    del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
+    _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
+    _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
+    del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
+    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
+    del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
+    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
+    del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
+    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
+    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
+    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x264 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
+    _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
+    _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
+    _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
+    _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
+    del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
+    _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
+    _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
+    del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
+    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
+    del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
+    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
+    del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
+    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
+    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
+    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x265 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
+    _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
+    _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
+    _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
+    _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
+    _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
+    _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
+    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
+    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
+    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
+    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
+    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
+    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x266 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
+    _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
+    _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
+    _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
+    _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
+    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
+    del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
+    _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
+    _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
+    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
+    del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
+    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
+    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
+    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
+    del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
+    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
+    del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
+    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
+    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x267 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
+    _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
+    _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
+    _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
+    _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
+    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
+    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
+    _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
+    _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
+    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
+    del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
+    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
+    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
+    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
+    del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
+    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
+    del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
+    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
+    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x268 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
+    _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
+    _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
+    _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
+    _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
+    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
+    del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
+    _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
+    _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
+    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
+    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
+    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
+    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
+    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
+    del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
+    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
+    del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
+    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
+    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x269 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
+    _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
+    _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
+    _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
+    _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
+    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
+    del _d__2nab4_5__W1_0
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
+    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*_d__nab0_2__W1_1 + _Ib0_2*_d__nab0_0__W1_1 - _Ib0_3*_d__nab0_5__W1_1 + _Ib0_5*_d__nab0_3__W1_1
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*_d__nab0_2__W1_2 + _Ib0_2*_d__nab0_0__W1_2 - _Ib0_3*_d__nab0_5__W1_2 + _Ib0_5*_d__nab0_3__W1_2
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*_d__nab0_2__W1_3 + _Ib0_2*_d__nab0_0__W1_3 - _Ib0_3*_d__nab0_5__W1_3 + _Ib0_5*_d__nab0_3__W1_3
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*_d__nab0_2__W1_4 + _Ib0_2*_d__nab0_0__W1_4 - _Ib0_3*_d__nab0_5__W1_4 + _Ib0_5*_d__nab0_3__W1_4
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*_d__nab0_2__W1_5 + _Ib0_2*_d__nab0_0__W1_5 - _Ib0_3*_d__nab0_5__W1_5 + _Ib0_5*_d__nab0_3__W1_5
-    del _d__Ib5_2__W1_5
-    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + _Ib0_0*_d__nab0_1__W1_0 - _Ib0_1*_d__nab0_0__W1_0 + _Ib0_3*_d__nab0_4__W1_0 - _Ib0_4*_d__nab0_3__W1_0
-    del _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + _Ib0_0*_d__nab0_1__W1_1 - _Ib0_1*_d__nab0_0__W1_1 + _Ib0_3*_d__nab0_4__W1_1 - _Ib0_4*_d__nab0_3__W1_1
-    del _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + _Ib0_0*_d__nab0_1__W1_2 - _Ib0_1*_d__nab0_0__W1_2 + _Ib0_3*_d__nab0_4__W1_2 - _Ib0_4*_d__nab0_3__W1_2
-    del _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + _Ib0_0*_d__nab0_1__W1_3 - _Ib0_1*_d__nab0_0__W1_3 + _Ib0_3*_d__nab0_4__W1_3 - _Ib0_4*_d__nab0_3__W1_3
-    del _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + _Ib0_0*_d__nab0_1__W1_4 - _Ib0_1*_d__nab0_0__W1_4 + _Ib0_3*_d__nab0_4__W1_4 - _Ib0_4*_d__nab0_3__W1_4
-    del _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + _Ib0_0*_d__nab0_1__W1_5 - _Ib0_1*_d__nab0_0__W1_5 + _Ib0_3*_d__nab0_4__W1_5 - _Ib0_4*_d__nab0_3__W1_5
-    del _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
-    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + _Ib0_4*_d__nab0_2__W1_0 - _Ib0_5*_d__nab0_1__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + _Ib0_4*_d__nab0_2__W1_1 - _Ib0_5*_d__nab0_1__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + _Ib0_4*_d__nab0_2__W1_2 - _Ib0_5*_d__nab0_1__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + _Ib0_4*_d__nab0_2__W1_3 - _Ib0_5*_d__nab0_1__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + _Ib0_4*_d__nab0_2__W1_4 - _Ib0_5*_d__nab0_1__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + _Ib0_4*_d__nab0_2__W1_5 - _Ib0_5*_d__nab0_1__W1_5
-    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*_d__nab0_2__W1_0 + _Ib0_5*_d__nab0_0__W1_0
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
+    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
+    del _d__2nab4_2__W1_0
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
+    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
-    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*_d__nab0_2__W1_1 + _Ib0_5*_d__nab0_0__W1_1
-    del _d__Ib5_5__W1_1
-    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*_d__nab0_2__W1_2 + _Ib0_5*_d__nab0_0__W1_2
-    del _d__Ib5_5__W1_2
-    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*_d__nab0_2__W1_3 + _Ib0_5*_d__nab0_0__W1_3
-    del _d__Ib5_5__W1_3
-    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*_d__nab0_2__W1_4 + _Ib0_5*_d__nab0_0__W1_4
-    del _d__Ib5_5__W1_4
-    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*_d__nab0_2__W1_5 + _Ib0_5*_d__nab0_0__W1_5
-    del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + _Ib0_3*_d__nab0_1__W1_0 - _Ib0_4*_d__nab0_0__W1_0
-    del _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + _Ib0_3*_d__nab0_1__W1_1 - _Ib0_4*_d__nab0_0__W1_1
-    del _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + _Ib0_3*_d__nab0_1__W1_2 - _Ib0_4*_d__nab0_0__W1_2
-    del _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + _Ib0_3*_d__nab0_1__W1_3 - _Ib0_4*_d__nab0_0__W1_3
-    del _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + _Ib0_3*_d__nab0_1__W1_4 - _Ib0_4*_d__nab0_0__W1_4
-    del _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
-    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + _Ib0_3*_d__nab0_1__W1_5 - _Ib0_4*_d__nab0_0__W1_5
-    del _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*_d__nab0_2__W1_0 - W0_2*_d__nab0_1__W1_0
-    _d__br7_0__W1_1 = W0_1*_d__nab0_2__W1_1 - W0_2*_d__nab0_1__W1_1
-    _d__br7_0__W1_2 = W0_1*_d__nab0_2__W1_2 - W0_2*_d__nab0_1__W1_2
-    _d__br7_0__W1_3 = W0_1*_d__nab0_2__W1_3 - W0_2*_d__nab0_1__W1_3
-    _d__br7_0__W1_4 = W0_1*_d__nab0_2__W1_4 - W0_2*_d__nab0_1__W1_4
-    _d__br7_0__W1_5 = W0_1*_d__nab0_2__W1_5 - W0_2*_d__nab0_1__W1_5
-    _d__br7_1__W1_0 = -W0_0*_d__nab0_2__W1_0 + W0_2*_d__nab0_0__W1_0
-    _d__br7_1__W1_1 = -W0_0*_d__nab0_2__W1_1 + W0_2*_d__nab0_0__W1_1
-    _d__br7_1__W1_2 = -W0_0*_d__nab0_2__W1_2 + W0_2*_d__nab0_0__W1_2
-    _d__br7_1__W1_3 = -W0_0*_d__nab0_2__W1_3 + W0_2*_d__nab0_0__W1_3
-    _d__br7_1__W1_4 = -W0_0*_d__nab0_2__W1_4 + W0_2*_d__nab0_0__W1_4
-    _d__br7_1__W1_5 = -W0_0*_d__nab0_2__W1_5 + W0_2*_d__nab0_0__W1_5
-    _d__br7_2__W1_0 = W0_0*_d__nab0_1__W1_0 - W0_1*_d__nab0_0__W1_0
-    _d__br7_2__W1_1 = W0_0*_d__nab0_1__W1_1 - W0_1*_d__nab0_0__W1_1
-    _d__br7_2__W1_2 = W0_0*_d__nab0_1__W1_2 - W0_1*_d__nab0_0__W1_2
-    _d__br7_2__W1_3 = W0_0*_d__nab0_1__W1_3 - W0_1*_d__nab0_0__W1_3
-    _d__br7_2__W1_4 = W0_0*_d__nab0_1__W1_4 - W0_1*_d__nab0_0__W1_4
-    _d__br7_2__W1_5 = W0_0*_d__nab0_1__W1_5 - W0_1*_d__nab0_0__W1_5
-    _d__br7_3__W1_0 = W0_1*_d__nab0_5__W1_0 - W0_2*_d__nab0_4__W1_0 + W0_4*_d__nab0_2__W1_0 - W0_5*_d__nab0_1__W1_0
-    _d__br7_3__W1_1 = W0_1*_d__nab0_5__W1_1 - W0_2*_d__nab0_4__W1_1 + W0_4*_d__nab0_2__W1_1 - W0_5*_d__nab0_1__W1_1
-    _d__br7_3__W1_2 = W0_1*_d__nab0_5__W1_2 - W0_2*_d__nab0_4__W1_2 + W0_4*_d__nab0_2__W1_2 - W0_5*_d__nab0_1__W1_2
-    _d__br7_3__W1_3 = W0_1*_d__nab0_5__W1_3 - W0_2*_d__nab0_4__W1_3 + W0_4*_d__nab0_2__W1_3 - W0_5*_d__nab0_1__W1_3
-    _d__br7_3__W1_4 = W0_1*_d__nab0_5__W1_4 - W0_2*_d__nab0_4__W1_4 + W0_4*_d__nab0_2__W1_4 - W0_5*_d__nab0_1__W1_4
-    _d__br7_3__W1_5 = W0_1*_d__nab0_5__W1_5 - W0_2*_d__nab0_4__W1_5 + W0_4*_d__nab0_2__W1_5 - W0_5*_d__nab0_1__W1_5
-    _d__br7_4__W1_0 = -W0_0*_d__nab0_5__W1_0 + W0_2*_d__nab0_3__W1_0 - W0_3*_d__nab0_2__W1_0 + W0_5*_d__nab0_0__W1_0
-    del _d__nab0_2__W1_0, _d__nab0_5__W1_0
-    _d__br7_4__W1_1 = -W0_0*_d__nab0_5__W1_1 + W0_2*_d__nab0_3__W1_1 - W0_3*_d__nab0_2__W1_1 + W0_5*_d__nab0_0__W1_1
-    del _d__nab0_2__W1_1, _d__nab0_5__W1_1
-    _d__br7_4__W1_2 = -W0_0*_d__nab0_5__W1_2 + W0_2*_d__nab0_3__W1_2 - W0_3*_d__nab0_2__W1_2 + W0_5*_d__nab0_0__W1_2
-    del _d__nab0_2__W1_2, _d__nab0_5__W1_2
-    _d__br7_4__W1_3 = -W0_0*_d__nab0_5__W1_3 + W0_2*_d__nab0_3__W1_3 - W0_3*_d__nab0_2__W1_3 + W0_5*_d__nab0_0__W1_3
-    del _d__nab0_2__W1_3, _d__nab0_5__W1_3
-    _d__br7_4__W1_4 = -W0_0*_d__nab0_5__W1_4 + W0_2*_d__nab0_3__W1_4 - W0_3*_d__nab0_2__W1_4 + W0_5*_d__nab0_0__W1_4
-    del _d__nab0_2__W1_4, _d__nab0_5__W1_4
-    _d__br7_4__W1_5 = -W0_0*_d__nab0_5__W1_5 + W0_2*_d__nab0_3__W1_5 - W0_3*_d__nab0_2__W1_5 + W0_5*_d__nab0_0__W1_5
-    del _d__nab0_2__W1_5, _d__nab0_5__W1_5
-    _d__br7_5__W1_0 = W0_0*_d__nab0_4__W1_0 - W0_1*_d__nab0_3__W1_0 + W0_3*_d__nab0_1__W1_0 - W0_4*_d__nab0_0__W1_0
-    del _d__nab0_0__W1_0, _d__nab0_1__W1_0, _d__nab0_3__W1_0, _d__nab0_4__W1_0
-    _d__br7_5__W1_1 = W0_0*_d__nab0_4__W1_1 - W0_1*_d__nab0_3__W1_1 + W0_3*_d__nab0_1__W1_1 - W0_4*_d__nab0_0__W1_1
-    del _d__nab0_0__W1_1, _d__nab0_1__W1_1, _d__nab0_3__W1_1, _d__nab0_4__W1_1
-    _d__br7_5__W1_2 = W0_0*_d__nab0_4__W1_2 - W0_1*_d__nab0_3__W1_2 + W0_3*_d__nab0_1__W1_2 - W0_4*_d__nab0_0__W1_2
-    del _d__nab0_0__W1_2, _d__nab0_1__W1_2, _d__nab0_3__W1_2, _d__nab0_4__W1_2
-    _d__br7_5__W1_3 = W0_0*_d__nab0_4__W1_3 - W0_1*_d__nab0_3__W1_3 + W0_3*_d__nab0_1__W1_3 - W0_4*_d__nab0_0__W1_3
-    del _d__nab0_0__W1_3, _d__nab0_1__W1_3, _d__nab0_3__W1_3, _d__nab0_4__W1_3
-    _d__br7_5__W1_4 = W0_0*_d__nab0_4__W1_4 - W0_1*_d__nab0_3__W1_4 + W0_3*_d__nab0_1__W1_4 - W0_4*_d__nab0_0__W1_4
-    del _d__nab0_0__W1_4, _d__nab0_1__W1_4, _d__nab0_3__W1_4, _d__nab0_4__W1_4
-    _d__br7_5__W1_5 = W0_0*_d__nab0_4__W1_5 - W0_1*_d__nab0_3__W1_5 + W0_3*_d__nab0_1__W1_5 - W0_4*_d__nab0_0__W1_5
-    del _d__nab0_0__W1_5, _d__nab0_1__W1_5, _d__nab0_3__W1_5, _d__nab0_4__W1_5
-    _d__nab5_0__W1_0 = -_d__adI5_0__W1_0*x144 - _d__adI5_1__W1_0*x145 - _d__adI5_2__W1_0*x146 - _d__adI5_3__W1_0*x147 - _d__adI5_4__W1_0*x148 - _d__adI5_5__W1_0*x149 + (0.5)*_d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__nab5_0__W1_1 = -_d__adI5_0__W1_1*x144 - _d__adI5_1__W1_1*x145 - _d__adI5_2__W1_1*x146 - _d__adI5_3__W1_1*x147 - _d__adI5_4__W1_1*x148 - _d__adI5_5__W1_1*x149 + (0.5)*_d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__nab5_0__W1_2 = -_d__adI5_0__W1_2*x144 - _d__adI5_1__W1_2*x145 - _d__adI5_2__W1_2*x146 - _d__adI5_3__W1_2*x147 - _d__adI5_4__W1_2*x148 - _d__adI5_5__W1_2*x149 + (0.5)*_d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__nab5_0__W1_3 = -_d__adI5_0__W1_3*x144 - _d__adI5_1__W1_3*x145 - _d__adI5_2__W1_3*x146 - _d__adI5_3__W1_3*x147 - _d__adI5_4__W1_3*x148 - _d__adI5_5__W1_3*x149 + (0.5)*_d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__nab5_0__W1_4 = -_d__adI5_0__W1_4*x144 - _d__adI5_1__W1_4*x145 - _d__adI5_2__W1_4*x146 - _d__adI5_3__W1_4*x147 - _d__adI5_4__W1_4*x148 - _d__adI5_5__W1_4*x149 + (0.5)*_d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__nab5_0__W1_5 = -_d__adI5_0__W1_5*x144 - _d__adI5_1__W1_5*x145 - _d__adI5_2__W1_5*x146 - _d__adI5_3__W1_5*x147 - _d__adI5_4__W1_5*x148 - _d__adI5_5__W1_5*x149 + (0.5)*_d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__nab5_1__W1_0 = -_d__adI5_0__W1_0*x145 - _d__adI5_1__W1_0*x150 - _d__adI5_2__W1_0*x151 - _d__adI5_3__W1_0*x152 - _d__adI5_4__W1_0*x153 - _d__adI5_5__W1_0*x154 + (0.5)*_d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__nab5_1__W1_1 = -_d__adI5_0__W1_1*x145 - _d__adI5_1__W1_1*x150 - _d__adI5_2__W1_1*x151 - _d__adI5_3__W1_1*x152 - _d__adI5_4__W1_1*x153 - _d__adI5_5__W1_1*x154 + (0.5)*_d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__nab5_1__W1_2 = -_d__adI5_0__W1_2*x145 - _d__adI5_1__W1_2*x150 - _d__adI5_2__W1_2*x151 - _d__adI5_3__W1_2*x152 - _d__adI5_4__W1_2*x153 - _d__adI5_5__W1_2*x154 + (0.5)*_d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__nab5_1__W1_3 = -_d__adI5_0__W1_3*x145 - _d__adI5_1__W1_3*x150 - _d__adI5_2__W1_3*x151 - _d__adI5_3__W1_3*x152 - _d__adI5_4__W1_3*x153 - _d__adI5_5__W1_3*x154 + (0.5)*_d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__nab5_1__W1_4 = -_d__adI5_0__W1_4*x145 - _d__adI5_1__W1_4*x150 - _d__adI5_2__W1_4*x151 - _d__adI5_3__W1_4*x152 - _d__adI5_4__W1_4*x153 - _d__adI5_5__W1_4*x154 + (0.5)*_d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__nab5_1__W1_5 = -_d__adI5_0__W1_5*x145 - _d__adI5_1__W1_5*x150 - _d__adI5_2__W1_5*x151 - _d__adI5_3__W1_5*x152 - _d__adI5_4__W1_5*x153 - _d__adI5_5__W1_5*x154 + (0.5)*_d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__nab5_2__W1_0 = -_d__adI5_0__W1_0*x146 - _d__adI5_1__W1_0*x151 - _d__adI5_2__W1_0*x155 - _d__adI5_3__W1_0*x156 - _d__adI5_4__W1_0*x157 - _d__adI5_5__W1_0*x158 + (0.5)*_d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__nab5_2__W1_1 = -_d__adI5_0__W1_1*x146 - _d__adI5_1__W1_1*x151 - _d__adI5_2__W1_1*x155 - _d__adI5_3__W1_1*x156 - _d__adI5_4__W1_1*x157 - _d__adI5_5__W1_1*x158 + (0.5)*_d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__nab5_2__W1_2 = -_d__adI5_0__W1_2*x146 - _d__adI5_1__W1_2*x151 - _d__adI5_2__W1_2*x155 - _d__adI5_3__W1_2*x156 - _d__adI5_4__W1_2*x157 - _d__adI5_5__W1_2*x158 + (0.5)*_d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__nab5_2__W1_3 = -_d__adI5_0__W1_3*x146 - _d__adI5_1__W1_3*x151 - _d__adI5_2__W1_3*x155 - _d__adI5_3__W1_3*x156 - _d__adI5_4__W1_3*x157 - _d__adI5_5__W1_3*x158 + (0.5)*_d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__nab5_2__W1_4 = -_d__adI5_0__W1_4*x146 - _d__adI5_1__W1_4*x151 - _d__adI5_2__W1_4*x155 - _d__adI5_3__W1_4*x156 - _d__adI5_4__W1_4*x157 - _d__adI5_5__W1_4*x158 + (0.5)*_d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__nab5_2__W1_5 = -_d__adI5_0__W1_5*x146 - _d__adI5_1__W1_5*x151 - _d__adI5_2__W1_5*x155 - _d__adI5_3__W1_5*x156 - _d__adI5_4__W1_5*x157 - _d__adI5_5__W1_5*x158 + (0.5)*_d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__nab5_3__W1_0 = -_d__adI5_0__W1_0*x147 - _d__adI5_1__W1_0*x152 - _d__adI5_2__W1_0*x156 - _d__adI5_3__W1_0*x159 - _d__adI5_4__W1_0*x160 - _d__adI5_5__W1_0*x161 + (0.5)*_d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__nab5_3__W1_1 = -_d__adI5_0__W1_1*x147 - _d__adI5_1__W1_1*x152 - _d__adI5_2__W1_1*x156 - _d__adI5_3__W1_1*x159 - _d__adI5_4__W1_1*x160 - _d__adI5_5__W1_1*x161 + (0.5)*_d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__nab5_3__W1_2 = -_d__adI5_0__W1_2*x147 - _d__adI5_1__W1_2*x152 - _d__adI5_2__W1_2*x156 - _d__adI5_3__W1_2*x159 - _d__adI5_4__W1_2*x160 - _d__adI5_5__W1_2*x161 + (0.5)*_d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__nab5_3__W1_3 = -_d__adI5_0__W1_3*x147 - _d__adI5_1__W1_3*x152 - _d__adI5_2__W1_3*x156 - _d__adI5_3__W1_3*x159 - _d__adI5_4__W1_3*x160 - _d__adI5_5__W1_3*x161 + (0.5)*_d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__nab5_3__W1_4 = -_d__adI5_0__W1_4*x147 - _d__adI5_1__W1_4*x152 - _d__adI5_2__W1_4*x156 - _d__adI5_3__W1_4*x159 - _d__adI5_4__W1_4*x160 - _d__adI5_5__W1_4*x161 + (0.5)*_d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__nab5_3__W1_5 = -_d__adI5_0__W1_5*x147 - _d__adI5_1__W1_5*x152 - _d__adI5_2__W1_5*x156 - _d__adI5_3__W1_5*x159 - _d__adI5_4__W1_5*x160 - _d__adI5_5__W1_5*x161 + (0.5)*_d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__nab5_4__W1_0 = -_d__adI5_0__W1_0*x148 - _d__adI5_1__W1_0*x153 - _d__adI5_2__W1_0*x157 - _d__adI5_3__W1_0*x160 - _d__adI5_4__W1_0*x162 - _d__adI5_5__W1_0*x163 + (0.5)*_d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__nab5_4__W1_1 = -_d__adI5_0__W1_1*x148 - _d__adI5_1__W1_1*x153 - _d__adI5_2__W1_1*x157 - _d__adI5_3__W1_1*x160 - _d__adI5_4__W1_1*x162 - _d__adI5_5__W1_1*x163 + (0.5)*_d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__nab5_4__W1_2 = -_d__adI5_0__W1_2*x148 - _d__adI5_1__W1_2*x153 - _d__adI5_2__W1_2*x157 - _d__adI5_3__W1_2*x160 - _d__adI5_4__W1_2*x162 - _d__adI5_5__W1_2*x163 + (0.5)*_d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__nab5_4__W1_3 = -_d__adI5_0__W1_3*x148 - _d__adI5_1__W1_3*x153 - _d__adI5_2__W1_3*x157 - _d__adI5_3__W1_3*x160 - _d__adI5_4__W1_3*x162 - _d__adI5_5__W1_3*x163 + (0.5)*_d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__nab5_4__W1_4 = -_d__adI5_0__W1_4*x148 - _d__adI5_1__W1_4*x153 - _d__adI5_2__W1_4*x157 - _d__adI5_3__W1_4*x160 - _d__adI5_4__W1_4*x162 - _d__adI5_5__W1_4*x163 + (0.5)*_d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__nab5_4__W1_5 = -_d__adI5_0__W1_5*x148 - _d__adI5_1__W1_5*x153 - _d__adI5_2__W1_5*x157 - _d__adI5_3__W1_5*x160 - _d__adI5_4__W1_5*x162 - _d__adI5_5__W1_5*x163 + (0.5)*_d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__nab5_5__W1_0 = -_d__adI5_0__W1_0*x149 - _d__adI5_1__W1_0*x154 - _d__adI5_2__W1_0*x158 - _d__adI5_3__W1_0*x161 - _d__adI5_4__W1_0*x163 - _d__adI5_5__W1_0*x164 + (0.5)*_d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__nab5_5__W1_1 = -_d__adI5_0__W1_1*x149 - _d__adI5_1__W1_1*x154 - _d__adI5_2__W1_1*x158 - _d__adI5_3__W1_1*x161 - _d__adI5_4__W1_1*x163 - _d__adI5_5__W1_1*x164 + (0.5)*_d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__nab5_5__W1_2 = -_d__adI5_0__W1_2*x149 - _d__adI5_1__W1_2*x154 - _d__adI5_2__W1_2*x158 - _d__adI5_3__W1_2*x161 - _d__adI5_4__W1_2*x163 - _d__adI5_5__W1_2*x164 + (0.5)*_d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__nab5_5__W1_3 = -_d__adI5_0__W1_3*x149 - _d__adI5_1__W1_3*x154 - _d__adI5_2__W1_3*x158 - _d__adI5_3__W1_3*x161 - _d__adI5_4__W1_3*x163 - _d__adI5_5__W1_3*x164 + (0.5)*_d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__nab5_5__W1_4 = -_d__adI5_0__W1_4*x149 - _d__adI5_1__W1_4*x154 - _d__adI5_2__W1_4*x158 - _d__adI5_3__W1_4*x161 - _d__adI5_4__W1_4*x163 - _d__adI5_5__W1_4*x164 + (0.5)*_d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__nab5_5__W1_5 = -_d__adI5_0__W1_5*x149 - _d__adI5_1__W1_5*x154 - _d__adI5_2__W1_5*x158 - _d__adI5_3__W1_5*x161 - _d__adI5_4__W1_5*x163 - _d__adI5_5__W1_5*x164 + (0.5)*_d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI12_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
-    _d__adI12_0__W1_1 = -_Ib12_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
-    _d__adI12_0__W1_2 = _Ib12_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
-    _d__adI12_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
-    _d__adI12_0__W1_4 = -_Ib12_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
-    _d__adI12_0__W1_5 = _Ib12_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
-    _d__adI12_1__W1_0 = _Ib12_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
-    del _Ib12_2, _d__Ib1_2__W1_0
-    _d__adI12_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x270 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
     del _d__Ib1_2__W1_1
-    _d__adI12_1__W1_2 = -_Ib12_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
-    del _d__Ib1_2__W1_2
-    _d__adI12_1__W1_3 = _Ib12_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
-    del _d__Ib1_2__W1_3
-    _d__adI12_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
-    del _d__Ib1_2__W1_4
-    _d__adI12_1__W1_5 = -_Ib12_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
-    del _d__Ib1_2__W1_5
-    _d__adI12_2__W1_0 = -_Ib12_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
-    del _Ib12_1, _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
-    _d__adI12_2__W1_1 = _Ib12_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
-    del _Ib12_0, _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
-    _d__adI12_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI12_2__W1_3 = -_Ib12_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI12_2__W1_4 = _Ib12_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI12_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI12_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
-    _d__adI12_3__W1_1 = -_Ib12_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
-    _d__adI12_3__W1_2 = _Ib12_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
-    _d__adI12_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
-    _d__adI12_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
-    _d__adI12_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
-    _d__adI12_4__W1_0 = _Ib12_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
-    del _Ib12_5, _d__Ib1_5__W1_0
-    _d__adI12_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
+    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
+    del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
     del _d__Ib1_5__W1_1
-    _d__adI12_4__W1_2 = -_Ib12_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x271 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
+    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
+    del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
     del _d__Ib1_5__W1_2
-    _d__adI12_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
-    del _d__Ib1_5__W1_3
-    _d__adI12_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
-    del _d__Ib1_5__W1_4
-    _d__adI12_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
-    del _d__Ib1_5__W1_5
-    _d__adI12_5__W1_0 = -_Ib12_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
-    del _Ib12_4, _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
-    _d__adI12_5__W1_1 = _Ib12_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
-    del _Ib12_3, _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
-    _d__adI12_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
     del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI12_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x272 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
+    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
+    del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
     del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI12_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x273 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
+    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
+    del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
     del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI12_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x274 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
+    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
+    del _d__Ib5_5__W1_5
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
+    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
     del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br14_0__W1_1 = _nab9_2
-    _d__br14_0__W1_2 = x171
-    _d__br14_1__W1_0 = x172
-    _d__br14_1__W1_2 = _nab9_0
-    _d__br14_2__W1_0 = _nab9_1
-    _d__br14_2__W1_1 = x173
-    _d__br14_3__W1_1 = _nab9_5
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x275 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x276 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x277 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x278 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x279 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x280 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x281 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x282 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x283 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x284 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x285 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x286 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x287 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x288 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x289 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
+    _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x290 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x291 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
+    _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x292 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
+    _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x293 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x294 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x295 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x296 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x297 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x298 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x299 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x300 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x301 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x302 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x303 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x304 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x305 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x306 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x307 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x308 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x309 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
+    _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x310 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
+    _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x311 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x312 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x313 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x314 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x315 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x316 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x317 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x318 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x319 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x320 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x321 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x322 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
+    del x135
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x323 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x324 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
+    _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
     del _nab9_5
-    _d__br14_3__W1_2 = x174
-    del x174
-    _d__br14_3__W1_4 = _nab9_2
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x325 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
+    _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
+    del x132
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x326 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
+    _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x327 = (0.5)*_d__2top_3__W1_3
+    del _d__2top_3__W1_3
+    _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
     del _nab9_2
-    _d__br14_3__W1_5 = x171
-    del x171
-    _d__br14_4__W1_0 = x175
-    del x175
-    _d__br14_4__W1_2 = _nab9_3
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x328 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
+    _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x329 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x330 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x331 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x332 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x333 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x334 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x335 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x336 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x337 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x338 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x339 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x340 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x341 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
+    del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    del _d__br3_2__W1_0, _d__br3_5__W1_0
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x342 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
+    _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
+    del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    del _d__br3_2__W1_1, _d__br3_5__W1_1
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x343 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
+    _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
+    del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
     del _nab9_3
-    _d__br14_4__W1_3 = x172
-    del x172
-    _d__br14_4__W1_5 = _nab9_0
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x344 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
+    _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
+    del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    del _d__br3_5__W1_3
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x345 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
+    _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
+    del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    del _d__br3_5__W1_4
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x346 = (0.5)*_d__2top_4__W1_4
+    del _d__2top_4__W1_4
+    _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
+    del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
     del _nab9_0
-    _d__br14_5__W1_0 = _nab9_4
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x347 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x348 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x349 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x350 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x351 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x352 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x353 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x354 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x355 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x356 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x357 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x358 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x359 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
+    _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
+    del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
     del _nab9_4
-    _d__br14_5__W1_1 = x176
-    del x176
-    _d__br14_5__W1_3 = _nab9_1
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    del _d__br3_1__W1_0, _d__br3_4__W1_0
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x360 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
+    _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
+    del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    del _d__br3_0__W1_1, _d__br3_3__W1_1
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x361 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
+    _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
+    del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x362 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
+    _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
+    del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
     del _nab9_1
-    _d__br14_5__W1_4 = x173
-    del x173
-    _d__nab12_0__W1_0 = -_d__adI12_0__W1_0*x144 - _d__adI12_1__W1_0*x145 - _d__adI12_2__W1_0*x146 - _d__adI12_3__W1_0*x147 - _d__adI12_4__W1_0*x148 - _d__adI12_5__W1_0*x149
-    _d__nab12_0__W1_1 = -_d__adI12_0__W1_1*x144 - _d__adI12_1__W1_1*x145 - _d__adI12_2__W1_1*x146 - _d__adI12_3__W1_1*x147 - _d__adI12_4__W1_1*x148 - _d__adI12_5__W1_1*x149 + (0.5)*_d__br14_0__W1_1
-    del _d__br14_0__W1_1
-    _d__nab12_0__W1_2 = -_d__adI12_0__W1_2*x144 - _d__adI12_1__W1_2*x145 - _d__adI12_2__W1_2*x146 - _d__adI12_3__W1_2*x147 - _d__adI12_4__W1_2*x148 - _d__adI12_5__W1_2*x149 + (0.5)*_d__br14_0__W1_2
-    del _d__br14_0__W1_2
-    _d__nab12_0__W1_3 = -_d__adI12_0__W1_3*x144 - _d__adI12_1__W1_3*x145 - _d__adI12_2__W1_3*x146 - _d__adI12_3__W1_3*x147 - _d__adI12_4__W1_3*x148 - _d__adI12_5__W1_3*x149
-    _d__nab12_0__W1_4 = -_d__adI12_0__W1_4*x144 - _d__adI12_1__W1_4*x145 - _d__adI12_2__W1_4*x146 - _d__adI12_3__W1_4*x147 - _d__adI12_4__W1_4*x148 - _d__adI12_5__W1_4*x149
-    _d__nab12_0__W1_5 = -_d__adI12_0__W1_5*x144 - _d__adI12_1__W1_5*x145 - _d__adI12_2__W1_5*x146 - _d__adI12_3__W1_5*x147 - _d__adI12_4__W1_5*x148 - _d__adI12_5__W1_5*x149
-    _d__nab12_1__W1_0 = -_d__adI12_0__W1_0*x145 - _d__adI12_1__W1_0*x150 - _d__adI12_2__W1_0*x151 - _d__adI12_3__W1_0*x152 - _d__adI12_4__W1_0*x153 - _d__adI12_5__W1_0*x154 + (0.5)*_d__br14_1__W1_0
-    del _d__br14_1__W1_0
-    _d__nab12_1__W1_1 = -_d__adI12_0__W1_1*x145 - _d__adI12_1__W1_1*x150 - _d__adI12_2__W1_1*x151 - _d__adI12_3__W1_1*x152 - _d__adI12_4__W1_1*x153 - _d__adI12_5__W1_1*x154
-    _d__nab12_1__W1_2 = -_d__adI12_0__W1_2*x145 - _d__adI12_1__W1_2*x150 - _d__adI12_2__W1_2*x151 - _d__adI12_3__W1_2*x152 - _d__adI12_4__W1_2*x153 - _d__adI12_5__W1_2*x154 + (0.5)*_d__br14_1__W1_2
-    del _d__br14_1__W1_2
-    _d__nab12_1__W1_3 = -_d__adI12_0__W1_3*x145 - _d__adI12_1__W1_3*x150 - _d__adI12_2__W1_3*x151 - _d__adI12_3__W1_3*x152 - _d__adI12_4__W1_3*x153 - _d__adI12_5__W1_3*x154
-    _d__nab12_1__W1_4 = -_d__adI12_0__W1_4*x145 - _d__adI12_1__W1_4*x150 - _d__adI12_2__W1_4*x151 - _d__adI12_3__W1_4*x152 - _d__adI12_4__W1_4*x153 - _d__adI12_5__W1_4*x154
-    _d__nab12_1__W1_5 = -_d__adI12_0__W1_5*x145 - _d__adI12_1__W1_5*x150 - _d__adI12_2__W1_5*x151 - _d__adI12_3__W1_5*x152 - _d__adI12_4__W1_5*x153 - _d__adI12_5__W1_5*x154
-    _d__nab12_2__W1_0 = -_d__adI12_0__W1_0*x146 - _d__adI12_1__W1_0*x151 - _d__adI12_2__W1_0*x155 - _d__adI12_3__W1_0*x156 - _d__adI12_4__W1_0*x157 - _d__adI12_5__W1_0*x158 + (0.5)*_d__br14_2__W1_0
-    del _d__br14_2__W1_0
-    _d__nab12_2__W1_1 = -_d__adI12_0__W1_1*x146 - _d__adI12_1__W1_1*x151 - _d__adI12_2__W1_1*x155 - _d__adI12_3__W1_1*x156 - _d__adI12_4__W1_1*x157 - _d__adI12_5__W1_1*x158 + (0.5)*_d__br14_2__W1_1
-    del _d__br14_2__W1_1
-    _d__nab12_2__W1_2 = -_d__adI12_0__W1_2*x146 - _d__adI12_1__W1_2*x151 - _d__adI12_2__W1_2*x155 - _d__adI12_3__W1_2*x156 - _d__adI12_4__W1_2*x157 - _d__adI12_5__W1_2*x158
-    _d__nab12_2__W1_3 = -_d__adI12_0__W1_3*x146 - _d__adI12_1__W1_3*x151 - _d__adI12_2__W1_3*x155 - _d__adI12_3__W1_3*x156 - _d__adI12_4__W1_3*x157 - _d__adI12_5__W1_3*x158
-    _d__nab12_2__W1_4 = -_d__adI12_0__W1_4*x146 - _d__adI12_1__W1_4*x151 - _d__adI12_2__W1_4*x155 - _d__adI12_3__W1_4*x156 - _d__adI12_4__W1_4*x157 - _d__adI12_5__W1_4*x158
-    _d__nab12_2__W1_5 = -_d__adI12_0__W1_5*x146 - _d__adI12_1__W1_5*x151 - _d__adI12_2__W1_5*x155 - _d__adI12_3__W1_5*x156 - _d__adI12_4__W1_5*x157 - _d__adI12_5__W1_5*x158
-    _d__nab12_3__W1_0 = -_d__adI12_0__W1_0*x147 - _d__adI12_1__W1_0*x152 - _d__adI12_2__W1_0*x156 - _d__adI12_3__W1_0*x159 - _d__adI12_4__W1_0*x160 - _d__adI12_5__W1_0*x161
-    _d__nab12_3__W1_1 = -_d__adI12_0__W1_1*x147 - _d__adI12_1__W1_1*x152 - _d__adI12_2__W1_1*x156 - _d__adI12_3__W1_1*x159 - _d__adI12_4__W1_1*x160 - _d__adI12_5__W1_1*x161 + (0.5)*_d__br14_3__W1_1
-    del _d__br14_3__W1_1
-    _d__nab12_3__W1_2 = -_d__adI12_0__W1_2*x147 - _d__adI12_1__W1_2*x152 - _d__adI12_2__W1_2*x156 - _d__adI12_3__W1_2*x159 - _d__adI12_4__W1_2*x160 - _d__adI12_5__W1_2*x161 + (0.5)*_d__br14_3__W1_2
-    del _d__br14_3__W1_2
-    _d__nab12_3__W1_3 = -_d__adI12_0__W1_3*x147 - _d__adI12_1__W1_3*x152 - _d__adI12_2__W1_3*x156 - _d__adI12_3__W1_3*x159 - _d__adI12_4__W1_3*x160 - _d__adI12_5__W1_3*x161
-    _d__nab12_3__W1_4 = -_d__adI12_0__W1_4*x147 - _d__adI12_1__W1_4*x152 - _d__adI12_2__W1_4*x156 - _d__adI12_3__W1_4*x159 - _d__adI12_4__W1_4*x160 - _d__adI12_5__W1_4*x161 + (0.5)*_d__br14_3__W1_4
-    del _d__br14_3__W1_4
-    _d__nab12_3__W1_5 = -_d__adI12_0__W1_5*x147 - _d__adI12_1__W1_5*x152 - _d__adI12_2__W1_5*x156 - _d__adI12_3__W1_5*x159 - _d__adI12_4__W1_5*x160 - _d__adI12_5__W1_5*x161 + (0.5)*_d__br14_3__W1_5
-    del _d__br14_3__W1_5
-    _d__nab12_4__W1_0 = -_d__adI12_0__W1_0*x148 - _d__adI12_1__W1_0*x153 - _d__adI12_2__W1_0*x157 - _d__adI12_3__W1_0*x160 - _d__adI12_4__W1_0*x162 - _d__adI12_5__W1_0*x163 + (0.5)*_d__br14_4__W1_0
-    del _d__br14_4__W1_0
-    _d__nab12_4__W1_1 = -_d__adI12_0__W1_1*x148 - _d__adI12_1__W1_1*x153 - _d__adI12_2__W1_1*x157 - _d__adI12_3__W1_1*x160 - _d__adI12_4__W1_1*x162 - _d__adI12_5__W1_1*x163
-    _d__nab12_4__W1_2 = -_d__adI12_0__W1_2*x148 - _d__adI12_1__W1_2*x153 - _d__adI12_2__W1_2*x157 - _d__adI12_3__W1_2*x160 - _d__adI12_4__W1_2*x162 - _d__adI12_5__W1_2*x163 + (0.5)*_d__br14_4__W1_2
-    del _d__br14_4__W1_2
-    _d__nab12_4__W1_3 = -_d__adI12_0__W1_3*x148 - _d__adI12_1__W1_3*x153 - _d__adI12_2__W1_3*x157 - _d__adI12_3__W1_3*x160 - _d__adI12_4__W1_3*x162 - _d__adI12_5__W1_3*x163 + (0.5)*_d__br14_4__W1_3
-    del _d__br14_4__W1_3
-    _d__nab12_4__W1_4 = -_d__adI12_0__W1_4*x148 - _d__adI12_1__W1_4*x153 - _d__adI12_2__W1_4*x157 - _d__adI12_3__W1_4*x160 - _d__adI12_4__W1_4*x162 - _d__adI12_5__W1_4*x163
-    _d__nab12_4__W1_5 = -_d__adI12_0__W1_5*x148 - _d__adI12_1__W1_5*x153 - _d__adI12_2__W1_5*x157 - _d__adI12_3__W1_5*x160 - _d__adI12_4__W1_5*x162 - _d__adI12_5__W1_5*x163 + (0.5)*_d__br14_4__W1_5
-    del _d__br14_4__W1_5
-    _d__nab12_5__W1_0 = -_d__adI12_0__W1_0*x149 - _d__adI12_1__W1_0*x154 - _d__adI12_2__W1_0*x158 - _d__adI12_3__W1_0*x161 - _d__adI12_4__W1_0*x163 - _d__adI12_5__W1_0*x164 + (0.5)*_d__br14_5__W1_0
-    del _d__adI12_0__W1_0, _d__adI12_1__W1_0, _d__adI12_2__W1_0, _d__adI12_3__W1_0, _d__adI12_4__W1_0, _d__adI12_5__W1_0, _d__br14_5__W1_0
-    _d__nab12_5__W1_1 = -_d__adI12_0__W1_1*x149 - _d__adI12_1__W1_1*x154 - _d__adI12_2__W1_1*x158 - _d__adI12_3__W1_1*x161 - _d__adI12_4__W1_1*x163 - _d__adI12_5__W1_1*x164 + (0.5)*_d__br14_5__W1_1
-    del _d__adI12_0__W1_1, _d__adI12_1__W1_1, _d__adI12_2__W1_1, _d__adI12_3__W1_1, _d__adI12_4__W1_1, _d__adI12_5__W1_1, _d__br14_5__W1_1
-    _d__nab12_5__W1_2 = -_d__adI12_0__W1_2*x149 - _d__adI12_1__W1_2*x154 - _d__adI12_2__W1_2*x158 - _d__adI12_3__W1_2*x161 - _d__adI12_4__W1_2*x163 - _d__adI12_5__W1_2*x164
-    del _d__adI12_0__W1_2, _d__adI12_1__W1_2, _d__adI12_2__W1_2, _d__adI12_3__W1_2, _d__adI12_4__W1_2, _d__adI12_5__W1_2
-    _d__nab12_5__W1_3 = -_d__adI12_0__W1_3*x149 - _d__adI12_1__W1_3*x154 - _d__adI12_2__W1_3*x158 - _d__adI12_3__W1_3*x161 - _d__adI12_4__W1_3*x163 - _d__adI12_5__W1_3*x164 + (0.5)*_d__br14_5__W1_3
-    del _d__adI12_0__W1_3, _d__adI12_1__W1_3, _d__adI12_2__W1_3, _d__adI12_3__W1_3, _d__adI12_4__W1_3, _d__adI12_5__W1_3, _d__br14_5__W1_3
-    _d__nab12_5__W1_4 = -_d__adI12_0__W1_4*x149 - _d__adI12_1__W1_4*x154 - _d__adI12_2__W1_4*x158 - _d__adI12_3__W1_4*x161 - _d__adI12_4__W1_4*x163 - _d__adI12_5__W1_4*x164 + (0.5)*_d__br14_5__W1_4
-    del _d__adI12_0__W1_4, _d__adI12_1__W1_4, _d__adI12_2__W1_4, _d__adI12_3__W1_4, _d__adI12_4__W1_4, _d__adI12_5__W1_4, _d__br14_5__W1_4
-    _d__nab12_5__W1_5 = -_d__adI12_0__W1_5*x149 - _d__adI12_1__W1_5*x154 - _d__adI12_2__W1_5*x158 - _d__adI12_3__W1_5*x161 - _d__adI12_4__W1_5*x163 - _d__adI12_5__W1_5*x164
-    del _d__adI12_0__W1_5, _d__adI12_1__W1_5, _d__adI12_2__W1_5, _d__adI12_3__W1_5, _d__adI12_4__W1_5, _d__adI12_5__W1_5
-    _d__Ib17_0__W1_0 = I_01*_d__br16_1__W1_0 + I_02*_d__br16_2__W1_0 + I_04*_d__br16_4__W1_0 + I_05*_d__br16_5__W1_0
-    _d__Ib17_0__W1_1 = I_00*_d__br16_0__W1_1 + I_02*_d__br16_2__W1_1 + I_03*_d__br16_3__W1_1 + I_05*_d__br16_5__W1_1
-    _d__Ib17_0__W1_2 = I_00*_d__br16_0__W1_2 + I_01*_d__br16_1__W1_2 + I_03*_d__br16_3__W1_2 + I_04*_d__br16_4__W1_2
-    _d__Ib17_0__W1_3 = I_04*_d__br16_4__W1_3 + I_05*_d__br16_5__W1_3
-    _d__Ib17_0__W1_4 = I_03*_d__br16_3__W1_4 + I_05*_d__br16_5__W1_4
-    _d__Ib17_0__W1_5 = I_03*_d__br16_3__W1_5 + I_04*_d__br16_4__W1_5
-    _d__Ib17_1__W1_0 = I_11*_d__br16_1__W1_0 + I_12*_d__br16_2__W1_0 + I_14*_d__br16_4__W1_0 + I_15*_d__br16_5__W1_0
-    _d__Ib17_1__W1_1 = I_01*_d__br16_0__W1_1 + I_12*_d__br16_2__W1_1 + I_13*_d__br16_3__W1_1 + I_15*_d__br16_5__W1_1
-    _d__Ib17_1__W1_2 = I_01*_d__br16_0__W1_2 + I_11*_d__br16_1__W1_2 + I_13*_d__br16_3__W1_2 + I_14*_d__br16_4__W1_2
-    _d__Ib17_1__W1_3 = I_14*_d__br16_4__W1_3 + I_15*_d__br16_5__W1_3
-    _d__Ib17_1__W1_4 = I_13*_d__br16_3__W1_4 + I_15*_d__br16_5__W1_4
-    _d__Ib17_1__W1_5 = I_13*_d__br16_3__W1_5 + I_14*_d__br16_4__W1_5
-    _d__Ib17_2__W1_0 = I_12*_d__br16_1__W1_0 + I_22*_d__br16_2__W1_0 + I_24*_d__br16_4__W1_0 + I_25*_d__br16_5__W1_0
-    _d__Ib17_2__W1_1 = I_02*_d__br16_0__W1_1 + I_22*_d__br16_2__W1_1 + I_23*_d__br16_3__W1_1 + I_25*_d__br16_5__W1_1
-    _d__Ib17_2__W1_2 = I_02*_d__br16_0__W1_2 + I_12*_d__br16_1__W1_2 + I_23*_d__br16_3__W1_2 + I_24*_d__br16_4__W1_2
-    _d__Ib17_2__W1_3 = I_24*_d__br16_4__W1_3 + I_25*_d__br16_5__W1_3
-    _d__Ib17_2__W1_4 = I_23*_d__br16_3__W1_4 + I_25*_d__br16_5__W1_4
-    _d__Ib17_2__W1_5 = I_23*_d__br16_3__W1_5 + I_24*_d__br16_4__W1_5
-    _d__Ib17_3__W1_0 = I_13*_d__br16_1__W1_0 + I_23*_d__br16_2__W1_0 + I_34*_d__br16_4__W1_0 + I_35*_d__br16_5__W1_0
-    _d__Ib17_3__W1_1 = I_03*_d__br16_0__W1_1 + I_23*_d__br16_2__W1_1 + I_33*_d__br16_3__W1_1 + I_35*_d__br16_5__W1_1
-    _d__Ib17_3__W1_2 = I_03*_d__br16_0__W1_2 + I_13*_d__br16_1__W1_2 + I_33*_d__br16_3__W1_2 + I_34*_d__br16_4__W1_2
-    _d__Ib17_3__W1_3 = I_34*_d__br16_4__W1_3 + I_35*_d__br16_5__W1_3
-    _d__Ib17_3__W1_4 = I_33*_d__br16_3__W1_4 + I_35*_d__br16_5__W1_4
-    _d__Ib17_3__W1_5 = I_33*_d__br16_3__W1_5 + I_34*_d__br16_4__W1_5
-    _d__Ib17_4__W1_0 = I_14*_d__br16_1__W1_0 + I_24*_d__br16_2__W1_0 + I_44*_d__br16_4__W1_0 + I_45*_d__br16_5__W1_0
-    _d__Ib17_4__W1_1 = I_04*_d__br16_0__W1_1 + I_24*_d__br16_2__W1_1 + I_34*_d__br16_3__W1_1 + I_45*_d__br16_5__W1_1
-    _d__Ib17_4__W1_2 = I_04*_d__br16_0__W1_2 + I_14*_d__br16_1__W1_2 + I_34*_d__br16_3__W1_2 + I_44*_d__br16_4__W1_2
-    _d__Ib17_4__W1_3 = I_44*_d__br16_4__W1_3 + I_45*_d__br16_5__W1_3
-    _d__Ib17_4__W1_4 = I_34*_d__br16_3__W1_4 + I_45*_d__br16_5__W1_4
-    _d__Ib17_4__W1_5 = I_34*_d__br16_3__W1_5 + I_44*_d__br16_4__W1_5
-    _d__Ib17_5__W1_0 = I_15*_d__br16_1__W1_0 + I_25*_d__br16_2__W1_0 + I_45*_d__br16_4__W1_0 + I_55*_d__br16_5__W1_0
-    _d__Ib17_5__W1_1 = I_05*_d__br16_0__W1_1 + I_25*_d__br16_2__W1_1 + I_35*_d__br16_3__W1_1 + I_55*_d__br16_5__W1_1
-    _d__Ib17_5__W1_2 = I_05*_d__br16_0__W1_2 + I_15*_d__br16_1__W1_2 + I_35*_d__br16_3__W1_2 + I_45*_d__br16_4__W1_2
-    _d__Ib17_5__W1_3 = I_45*_d__br16_4__W1_3 + I_55*_d__br16_5__W1_3
-    _d__Ib17_5__W1_4 = I_35*_d__br16_3__W1_4 + I_55*_d__br16_5__W1_4
-    _d__Ib17_5__W1_5 = I_35*_d__br16_3__W1_5 + I_45*_d__br16_4__W1_5
-    _d__adI17_0__W1_0 = -W0_1*_d__Ib17_2__W1_0 + W0_2*_d__Ib17_1__W1_0 - W0_4*_d__Ib17_5__W1_0 + W0_5*_d__Ib17_4__W1_0 + _Ib0_1*_d__br16_2__W1_0 - _Ib0_2*_d__br16_1__W1_0 + _Ib0_4*_d__br16_5__W1_0 - _Ib0_5*_d__br16_4__W1_0
-    _d__adI17_0__W1_1 = -W0_1*_d__Ib17_2__W1_1 + W0_2*_d__Ib17_1__W1_1 - W0_4*_d__Ib17_5__W1_1 + W0_5*_d__Ib17_4__W1_1 + _Ib0_1*_d__br16_2__W1_1 + _Ib0_4*_d__br16_5__W1_1
-    _d__adI17_0__W1_2 = -W0_1*_d__Ib17_2__W1_2 + W0_2*_d__Ib17_1__W1_2 - W0_4*_d__Ib17_5__W1_2 + W0_5*_d__Ib17_4__W1_2 - _Ib0_2*_d__br16_1__W1_2 - _Ib0_5*_d__br16_4__W1_2
-    _d__adI17_0__W1_3 = -W0_1*_d__Ib17_2__W1_3 + W0_2*_d__Ib17_1__W1_3 - W0_4*_d__Ib17_5__W1_3 + W0_5*_d__Ib17_4__W1_3 + _Ib0_4*_d__br16_5__W1_3 - _Ib0_5*_d__br16_4__W1_3
-    _d__adI17_0__W1_4 = -W0_1*_d__Ib17_2__W1_4 + W0_2*_d__Ib17_1__W1_4 - W0_4*_d__Ib17_5__W1_4 + W0_5*_d__Ib17_4__W1_4 + _Ib0_4*_d__br16_5__W1_4
-    _d__adI17_0__W1_5 = -W0_1*_d__Ib17_2__W1_5 + W0_2*_d__Ib17_1__W1_5 - W0_4*_d__Ib17_5__W1_5 + W0_5*_d__Ib17_4__W1_5 - _Ib0_5*_d__br16_4__W1_5
-    _d__adI17_1__W1_0 = W0_0*_d__Ib17_2__W1_0 - W0_2*_d__Ib17_0__W1_0 + W0_3*_d__Ib17_5__W1_0 - W0_5*_d__Ib17_3__W1_0 - _Ib0_0*_d__br16_2__W1_0 - _Ib0_3*_d__br16_5__W1_0
-    del _d__Ib17_2__W1_0
-    _d__adI17_1__W1_1 = W0_0*_d__Ib17_2__W1_1 - W0_2*_d__Ib17_0__W1_1 + W0_3*_d__Ib17_5__W1_1 - W0_5*_d__Ib17_3__W1_1 - _Ib0_0*_d__br16_2__W1_1 + _Ib0_2*_d__br16_0__W1_1 - _Ib0_3*_d__br16_5__W1_1 + _Ib0_5*_d__br16_3__W1_1
-    del _d__Ib17_2__W1_1
-    _d__adI17_1__W1_2 = W0_0*_d__Ib17_2__W1_2 - W0_2*_d__Ib17_0__W1_2 + W0_3*_d__Ib17_5__W1_2 - W0_5*_d__Ib17_3__W1_2 + _Ib0_2*_d__br16_0__W1_2 + _Ib0_5*_d__br16_3__W1_2
-    del _Ib0_2, _d__Ib17_2__W1_2
-    _d__adI17_1__W1_3 = W0_0*_d__Ib17_2__W1_3 - W0_2*_d__Ib17_0__W1_3 + W0_3*_d__Ib17_5__W1_3 - W0_5*_d__Ib17_3__W1_3 - _Ib0_3*_d__br16_5__W1_3
-    del _d__Ib17_2__W1_3
-    _d__adI17_1__W1_4 = W0_0*_d__Ib17_2__W1_4 - W0_2*_d__Ib17_0__W1_4 + W0_3*_d__Ib17_5__W1_4 - W0_5*_d__Ib17_3__W1_4 - _Ib0_3*_d__br16_5__W1_4 + _Ib0_5*_d__br16_3__W1_4
-    del _d__Ib17_2__W1_4
-    _d__adI17_1__W1_5 = W0_0*_d__Ib17_2__W1_5 - W0_2*_d__Ib17_0__W1_5 + W0_3*_d__Ib17_5__W1_5 - W0_5*_d__Ib17_3__W1_5 + _Ib0_5*_d__br16_3__W1_5
-    del _d__Ib17_2__W1_5
-    _d__adI17_2__W1_0 = -W0_0*_d__Ib17_1__W1_0 + W0_1*_d__Ib17_0__W1_0 - W0_3*_d__Ib17_4__W1_0 + W0_4*_d__Ib17_3__W1_0 + _Ib0_0*_d__br16_1__W1_0 + _Ib0_3*_d__br16_4__W1_0
-    del _d__Ib17_0__W1_0, _d__Ib17_1__W1_0
-    _d__adI17_2__W1_1 = -W0_0*_d__Ib17_1__W1_1 + W0_1*_d__Ib17_0__W1_1 - W0_3*_d__Ib17_4__W1_1 + W0_4*_d__Ib17_3__W1_1 - _Ib0_1*_d__br16_0__W1_1 - _Ib0_4*_d__br16_3__W1_1
-    del _d__Ib17_0__W1_1, _d__Ib17_1__W1_1
-    _d__adI17_2__W1_2 = -W0_0*_d__Ib17_1__W1_2 + W0_1*_d__Ib17_0__W1_2 - W0_3*_d__Ib17_4__W1_2 + W0_4*_d__Ib17_3__W1_2 + _Ib0_0*_d__br16_1__W1_2 - _Ib0_1*_d__br16_0__W1_2 + _Ib0_3*_d__br16_4__W1_2 - _Ib0_4*_d__br16_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib17_0__W1_2, _d__Ib17_1__W1_2
-    _d__adI17_2__W1_3 = -W0_0*_d__Ib17_1__W1_3 + W0_1*_d__Ib17_0__W1_3 - W0_3*_d__Ib17_4__W1_3 + W0_4*_d__Ib17_3__W1_3 + _Ib0_3*_d__br16_4__W1_3
-    del _d__Ib17_0__W1_3, _d__Ib17_1__W1_3
-    _d__adI17_2__W1_4 = -W0_0*_d__Ib17_1__W1_4 + W0_1*_d__Ib17_0__W1_4 - W0_3*_d__Ib17_4__W1_4 + W0_4*_d__Ib17_3__W1_4 - _Ib0_4*_d__br16_3__W1_4
-    del _d__Ib17_0__W1_4, _d__Ib17_1__W1_4
-    _d__adI17_2__W1_5 = -W0_0*_d__Ib17_1__W1_5 + W0_1*_d__Ib17_0__W1_5 - W0_3*_d__Ib17_4__W1_5 + W0_4*_d__Ib17_3__W1_5 + _Ib0_3*_d__br16_4__W1_5 - _Ib0_4*_d__br16_3__W1_5
-    del _d__Ib17_0__W1_5, _d__Ib17_1__W1_5
-    _d__adI17_3__W1_0 = -W0_1*_d__Ib17_5__W1_0 + W0_2*_d__Ib17_4__W1_0 + _Ib0_4*_d__br16_2__W1_0 - _Ib0_5*_d__br16_1__W1_0
-    _d__adI17_3__W1_1 = -W0_1*_d__Ib17_5__W1_1 + W0_2*_d__Ib17_4__W1_1 + _Ib0_4*_d__br16_2__W1_1
-    _d__adI17_3__W1_2 = -W0_1*_d__Ib17_5__W1_2 + W0_2*_d__Ib17_4__W1_2 - _Ib0_5*_d__br16_1__W1_2
-    _d__adI17_3__W1_3 = -W0_1*_d__Ib17_5__W1_3 + W0_2*_d__Ib17_4__W1_3
-    _d__adI17_3__W1_4 = -W0_1*_d__Ib17_5__W1_4 + W0_2*_d__Ib17_4__W1_4
-    _d__adI17_3__W1_5 = -W0_1*_d__Ib17_5__W1_5 + W0_2*_d__Ib17_4__W1_5
-    _d__adI17_4__W1_0 = W0_0*_d__Ib17_5__W1_0 - W0_2*_d__Ib17_3__W1_0 - _Ib0_3*_d__br16_2__W1_0
-    del _d__Ib17_5__W1_0
-    _d__adI17_4__W1_1 = W0_0*_d__Ib17_5__W1_1 - W0_2*_d__Ib17_3__W1_1 - _Ib0_3*_d__br16_2__W1_1 + _Ib0_5*_d__br16_0__W1_1
-    del _d__Ib17_5__W1_1
-    _d__adI17_4__W1_2 = W0_0*_d__Ib17_5__W1_2 - W0_2*_d__Ib17_3__W1_2 + _Ib0_5*_d__br16_0__W1_2
-    del _Ib0_5, _d__Ib17_5__W1_2
-    _d__adI17_4__W1_3 = W0_0*_d__Ib17_5__W1_3 - W0_2*_d__Ib17_3__W1_3
-    del _d__Ib17_5__W1_3
-    _d__adI17_4__W1_4 = W0_0*_d__Ib17_5__W1_4 - W0_2*_d__Ib17_3__W1_4
-    del _d__Ib17_5__W1_4
-    _d__adI17_4__W1_5 = W0_0*_d__Ib17_5__W1_5 - W0_2*_d__Ib17_3__W1_5
-    del _d__Ib17_5__W1_5
-    _d__adI17_5__W1_0 = -W0_0*_d__Ib17_4__W1_0 + W0_1*_d__Ib17_3__W1_0 + _Ib0_3*_d__br16_1__W1_0
-    del _d__Ib17_3__W1_0, _d__Ib17_4__W1_0
-    _d__adI17_5__W1_1 = -W0_0*_d__Ib17_4__W1_1 + W0_1*_d__Ib17_3__W1_1 - _Ib0_4*_d__br16_0__W1_1
-    del _d__Ib17_3__W1_1, _d__Ib17_4__W1_1
-    _d__adI17_5__W1_2 = -W0_0*_d__Ib17_4__W1_2 + W0_1*_d__Ib17_3__W1_2 + _Ib0_3*_d__br16_1__W1_2 - _Ib0_4*_d__br16_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib17_3__W1_2, _d__Ib17_4__W1_2
-    _d__adI17_5__W1_3 = -W0_0*_d__Ib17_4__W1_3 + W0_1*_d__Ib17_3__W1_3
-    del _d__Ib17_3__W1_3, _d__Ib17_4__W1_3
-    _d__adI17_5__W1_4 = -W0_0*_d__Ib17_4__W1_4 + W0_1*_d__Ib17_3__W1_4
-    del _d__Ib17_3__W1_4, _d__Ib17_4__W1_4
-    _d__adI17_5__W1_5 = -W0_0*_d__Ib17_4__W1_5 + W0_1*_d__Ib17_3__W1_5
-    del _d__Ib17_3__W1_5, _d__Ib17_4__W1_5
-    _d__br19_0__W1_0 = -W0_1*_d__br16_2__W1_0 + W0_2*_d__br16_1__W1_0
-    _d__br19_0__W1_1 = -W0_1*_d__br16_2__W1_1
-    _d__br19_0__W1_2 = W0_2*_d__br16_1__W1_2
-    _d__br19_1__W1_0 = W0_0*_d__br16_2__W1_0
-    _d__br19_1__W1_1 = W0_0*_d__br16_2__W1_1 - W0_2*_d__br16_0__W1_1
-    _d__br19_1__W1_2 = -W0_2*_d__br16_0__W1_2
-    _d__br19_2__W1_0 = -W0_0*_d__br16_1__W1_0
-    _d__br19_2__W1_1 = W0_1*_d__br16_0__W1_1
-    _d__br19_2__W1_2 = -W0_0*_d__br16_1__W1_2 + W0_1*_d__br16_0__W1_2
-    _d__br19_3__W1_0 = -W0_1*_d__br16_5__W1_0 + W0_2*_d__br16_4__W1_0 - W0_4*_d__br16_2__W1_0 + W0_5*_d__br16_1__W1_0
-    _d__br19_3__W1_1 = -W0_1*_d__br16_5__W1_1 - W0_4*_d__br16_2__W1_1
-    _d__br19_3__W1_2 = W0_2*_d__br16_4__W1_2 + W0_5*_d__br16_1__W1_2
-    _d__br19_3__W1_3 = -W0_1*_d__br16_5__W1_3 + W0_2*_d__br16_4__W1_3
-    _d__br19_3__W1_4 = -W0_1*_d__br16_5__W1_4
-    _d__br19_3__W1_5 = W0_2*_d__br16_4__W1_5
-    _d__br19_4__W1_0 = W0_0*_d__br16_5__W1_0 + W0_3*_d__br16_2__W1_0
-    del _d__br16_2__W1_0, _d__br16_5__W1_0
-    _d__br19_4__W1_1 = W0_0*_d__br16_5__W1_1 - W0_2*_d__br16_3__W1_1 + W0_3*_d__br16_2__W1_1 - W0_5*_d__br16_0__W1_1
-    del _d__br16_2__W1_1, _d__br16_5__W1_1
-    _d__br19_4__W1_2 = -W0_2*_d__br16_3__W1_2 - W0_5*_d__br16_0__W1_2
-    _d__br19_4__W1_3 = W0_0*_d__br16_5__W1_3
-    del _d__br16_5__W1_3
-    _d__br19_4__W1_4 = W0_0*_d__br16_5__W1_4 - W0_2*_d__br16_3__W1_4
-    del _d__br16_5__W1_4
-    _d__br19_4__W1_5 = -W0_2*_d__br16_3__W1_5
-    _d__br19_5__W1_0 = -W0_0*_d__br16_4__W1_0 - W0_3*_d__br16_1__W1_0
-    del _d__br16_1__W1_0, _d__br16_4__W1_0
-    _d__br19_5__W1_1 = W0_1*_d__br16_3__W1_1 + W0_4*_d__br16_0__W1_1
-    del _d__br16_0__W1_1, _d__br16_3__W1_1
-    _d__br19_5__W1_2 = -W0_0*_d__br16_4__W1_2 + W0_1*_d__br16_3__W1_2 - W0_3*_d__br16_1__W1_2 + W0_4*_d__br16_0__W1_2
-    del _d__br16_0__W1_2, _d__br16_1__W1_2, _d__br16_3__W1_2, _d__br16_4__W1_2
-    _d__br19_5__W1_3 = -W0_0*_d__br16_4__W1_3
-    del _d__br16_4__W1_3
-    _d__br19_5__W1_4 = W0_1*_d__br16_3__W1_4
-    del _d__br16_3__W1_4
-    _d__br19_5__W1_5 = -W0_0*_d__br16_4__W1_5 + W0_1*_d__br16_3__W1_5
-    del _d__br16_3__W1_5, _d__br16_4__W1_5
-    _d__nab17_0__W1_0 = -_d__adI17_0__W1_0*x144 - _d__adI17_1__W1_0*x145 - _d__adI17_2__W1_0*x146 - _d__adI17_3__W1_0*x147 - _d__adI17_4__W1_0*x148 - _d__adI17_5__W1_0*x149 + (0.5)*_d__br19_0__W1_0
-    del _d__br19_0__W1_0
-    _d__nab17_0__W1_1 = -_d__adI17_0__W1_1*x144 - _d__adI17_1__W1_1*x145 - _d__adI17_2__W1_1*x146 - _d__adI17_3__W1_1*x147 - _d__adI17_4__W1_1*x148 - _d__adI17_5__W1_1*x149 + (0.5)*_d__br19_0__W1_1
-    del _d__br19_0__W1_1
-    _d__nab17_0__W1_2 = -_d__adI17_0__W1_2*x144 - _d__adI17_1__W1_2*x145 - _d__adI17_2__W1_2*x146 - _d__adI17_3__W1_2*x147 - _d__adI17_4__W1_2*x148 - _d__adI17_5__W1_2*x149 + (0.5)*_d__br19_0__W1_2
-    del _d__br19_0__W1_2
-    _d__nab17_0__W1_3 = -_d__adI17_0__W1_3*x144 - _d__adI17_1__W1_3*x145 - _d__adI17_2__W1_3*x146 - _d__adI17_3__W1_3*x147 - _d__adI17_4__W1_3*x148 - _d__adI17_5__W1_3*x149
-    _d__nab17_0__W1_4 = -_d__adI17_0__W1_4*x144 - _d__adI17_1__W1_4*x145 - _d__adI17_2__W1_4*x146 - _d__adI17_3__W1_4*x147 - _d__adI17_4__W1_4*x148 - _d__adI17_5__W1_4*x149
-    _d__nab17_0__W1_5 = -_d__adI17_0__W1_5*x144 - _d__adI17_1__W1_5*x145 - _d__adI17_2__W1_5*x146 - _d__adI17_3__W1_5*x147 - _d__adI17_4__W1_5*x148 - _d__adI17_5__W1_5*x149
-    del x144
-    _d__nab17_1__W1_0 = -_d__adI17_0__W1_0*x145 - _d__adI17_1__W1_0*x150 - _d__adI17_2__W1_0*x151 - _d__adI17_3__W1_0*x152 - _d__adI17_4__W1_0*x153 - _d__adI17_5__W1_0*x154 + (0.5)*_d__br19_1__W1_0
-    del _d__br19_1__W1_0
-    _d__nab17_1__W1_1 = -_d__adI17_0__W1_1*x145 - _d__adI17_1__W1_1*x150 - _d__adI17_2__W1_1*x151 - _d__adI17_3__W1_1*x152 - _d__adI17_4__W1_1*x153 - _d__adI17_5__W1_1*x154 + (0.5)*_d__br19_1__W1_1
-    del _d__br19_1__W1_1
-    _d__nab17_1__W1_2 = -_d__adI17_0__W1_2*x145 - _d__adI17_1__W1_2*x150 - _d__adI17_2__W1_2*x151 - _d__adI17_3__W1_2*x152 - _d__adI17_4__W1_2*x153 - _d__adI17_5__W1_2*x154 + (0.5)*_d__br19_1__W1_2
-    del _d__br19_1__W1_2
-    _d__nab17_1__W1_3 = -_d__adI17_0__W1_3*x145 - _d__adI17_1__W1_3*x150 - _d__adI17_2__W1_3*x151 - _d__adI17_3__W1_3*x152 - _d__adI17_4__W1_3*x153 - _d__adI17_5__W1_3*x154
-    _d__nab17_1__W1_4 = -_d__adI17_0__W1_4*x145 - _d__adI17_1__W1_4*x150 - _d__adI17_2__W1_4*x151 - _d__adI17_3__W1_4*x152 - _d__adI17_4__W1_4*x153 - _d__adI17_5__W1_4*x154
-    _d__nab17_1__W1_5 = -_d__adI17_0__W1_5*x145 - _d__adI17_1__W1_5*x150 - _d__adI17_2__W1_5*x151 - _d__adI17_3__W1_5*x152 - _d__adI17_4__W1_5*x153 - _d__adI17_5__W1_5*x154
-    del x145, x150
-    _d__nab17_2__W1_0 = -_d__adI17_0__W1_0*x146 - _d__adI17_1__W1_0*x151 - _d__adI17_2__W1_0*x155 - _d__adI17_3__W1_0*x156 - _d__adI17_4__W1_0*x157 - _d__adI17_5__W1_0*x158 + (0.5)*_d__br19_2__W1_0
-    del _d__br19_2__W1_0
-    _d__nab17_2__W1_1 = -_d__adI17_0__W1_1*x146 - _d__adI17_1__W1_1*x151 - _d__adI17_2__W1_1*x155 - _d__adI17_3__W1_1*x156 - _d__adI17_4__W1_1*x157 - _d__adI17_5__W1_1*x158 + (0.5)*_d__br19_2__W1_1
-    del _d__br19_2__W1_1
-    _d__nab17_2__W1_2 = -_d__adI17_0__W1_2*x146 - _d__adI17_1__W1_2*x151 - _d__adI17_2__W1_2*x155 - _d__adI17_3__W1_2*x156 - _d__adI17_4__W1_2*x157 - _d__adI17_5__W1_2*x158 + (0.5)*_d__br19_2__W1_2
-    del _d__br19_2__W1_2
-    _d__nab17_2__W1_3 = -_d__adI17_0__W1_3*x146 - _d__adI17_1__W1_3*x151 - _d__adI17_2__W1_3*x155 - _d__adI17_3__W1_3*x156 - _d__adI17_4__W1_3*x157 - _d__adI17_5__W1_3*x158
-    _d__nab17_2__W1_4 = -_d__adI17_0__W1_4*x146 - _d__adI17_1__W1_4*x151 - _d__adI17_2__W1_4*x155 - _d__adI17_3__W1_4*x156 - _d__adI17_4__W1_4*x157 - _d__adI17_5__W1_4*x158
-    _d__nab17_2__W1_5 = -_d__adI17_0__W1_5*x146 - _d__adI17_1__W1_5*x151 - _d__adI17_2__W1_5*x155 - _d__adI17_3__W1_5*x156 - _d__adI17_4__W1_5*x157 - _d__adI17_5__W1_5*x158
-    del x146, x151, x155
-    _d__nab17_3__W1_0 = -_d__adI17_0__W1_0*x147 - _d__adI17_1__W1_0*x152 - _d__adI17_2__W1_0*x156 - _d__adI17_3__W1_0*x159 - _d__adI17_4__W1_0*x160 - _d__adI17_5__W1_0*x161 + (0.5)*_d__br19_3__W1_0
-    del _d__br19_3__W1_0
-    _d__nab17_3__W1_1 = -_d__adI17_0__W1_1*x147 - _d__adI17_1__W1_1*x152 - _d__adI17_2__W1_1*x156 - _d__adI17_3__W1_1*x159 - _d__adI17_4__W1_1*x160 - _d__adI17_5__W1_1*x161 + (0.5)*_d__br19_3__W1_1
-    del _d__br19_3__W1_1
-    _d__nab17_3__W1_2 = -_d__adI17_0__W1_2*x147 - _d__adI17_1__W1_2*x152 - _d__adI17_2__W1_2*x156 - _d__adI17_3__W1_2*x159 - _d__adI17_4__W1_2*x160 - _d__adI17_5__W1_2*x161 + (0.5)*_d__br19_3__W1_2
-    del _d__br19_3__W1_2
-    _d__nab17_3__W1_3 = -_d__adI17_0__W1_3*x147 - _d__adI17_1__W1_3*x152 - _d__adI17_2__W1_3*x156 - _d__adI17_3__W1_3*x159 - _d__adI17_4__W1_3*x160 - _d__adI17_5__W1_3*x161 + (0.5)*_d__br19_3__W1_3
-    del _d__br19_3__W1_3
-    _d__nab17_3__W1_4 = -_d__adI17_0__W1_4*x147 - _d__adI17_1__W1_4*x152 - _d__adI17_2__W1_4*x156 - _d__adI17_3__W1_4*x159 - _d__adI17_4__W1_4*x160 - _d__adI17_5__W1_4*x161 + (0.5)*_d__br19_3__W1_4
-    del _d__br19_3__W1_4
-    _d__nab17_3__W1_5 = -_d__adI17_0__W1_5*x147 - _d__adI17_1__W1_5*x152 - _d__adI17_2__W1_5*x156 - _d__adI17_3__W1_5*x159 - _d__adI17_4__W1_5*x160 - _d__adI17_5__W1_5*x161 + (0.5)*_d__br19_3__W1_5
-    del x147, x152, x156, x159, _d__br19_3__W1_5
-    _d__nab17_4__W1_0 = -_d__adI17_0__W1_0*x148 - _d__adI17_1__W1_0*x153 - _d__adI17_2__W1_0*x157 - _d__adI17_3__W1_0*x160 - _d__adI17_4__W1_0*x162 - _d__adI17_5__W1_0*x163 + (0.5)*_d__br19_4__W1_0
-    del _d__br19_4__W1_0
-    _d__nab17_4__W1_1 = -_d__adI17_0__W1_1*x148 - _d__adI17_1__W1_1*x153 - _d__adI17_2__W1_1*x157 - _d__adI17_3__W1_1*x160 - _d__adI17_4__W1_1*x162 - _d__adI17_5__W1_1*x163 + (0.5)*_d__br19_4__W1_1
-    del _d__br19_4__W1_1
-    _d__nab17_4__W1_2 = -_d__adI17_0__W1_2*x148 - _d__adI17_1__W1_2*x153 - _d__adI17_2__W1_2*x157 - _d__adI17_3__W1_2*x160 - _d__adI17_4__W1_2*x162 - _d__adI17_5__W1_2*x163 + (0.5)*_d__br19_4__W1_2
-    del _d__br19_4__W1_2
-    _d__nab17_4__W1_3 = -_d__adI17_0__W1_3*x148 - _d__adI17_1__W1_3*x153 - _d__adI17_2__W1_3*x157 - _d__adI17_3__W1_3*x160 - _d__adI17_4__W1_3*x162 - _d__adI17_5__W1_3*x163 + (0.5)*_d__br19_4__W1_3
-    del _d__br19_4__W1_3
-    _d__nab17_4__W1_4 = -_d__adI17_0__W1_4*x148 - _d__adI17_1__W1_4*x153 - _d__adI17_2__W1_4*x157 - _d__adI17_3__W1_4*x160 - _d__adI17_4__W1_4*x162 - _d__adI17_5__W1_4*x163 + (0.5)*_d__br19_4__W1_4
-    del _d__br19_4__W1_4
-    _d__nab17_4__W1_5 = -_d__adI17_0__W1_5*x148 - _d__adI17_1__W1_5*x153 - _d__adI17_2__W1_5*x157 - _d__adI17_3__W1_5*x160 - _d__adI17_4__W1_5*x162 - _d__adI17_5__W1_5*x163 + (0.5)*_d__br19_4__W1_5
-    del x148, x153, x157, x160, x162, _d__br19_4__W1_5
-    _d__nab17_5__W1_0 = -_d__adI17_0__W1_0*x149 - _d__adI17_1__W1_0*x154 - _d__adI17_2__W1_0*x158 - _d__adI17_3__W1_0*x161 - _d__adI17_4__W1_0*x163 - _d__adI17_5__W1_0*x164 + (0.5)*_d__br19_5__W1_0
-    del _d__adI17_0__W1_0, _d__adI17_1__W1_0, _d__adI17_2__W1_0, _d__adI17_3__W1_0, _d__adI17_4__W1_0, _d__adI17_5__W1_0, _d__br19_5__W1_0
-    _d__nab17_5__W1_1 = -_d__adI17_0__W1_1*x149 - _d__adI17_1__W1_1*x154 - _d__adI17_2__W1_1*x158 - _d__adI17_3__W1_1*x161 - _d__adI17_4__W1_1*x163 - _d__adI17_5__W1_1*x164 + (0.5)*_d__br19_5__W1_1
-    del _d__adI17_0__W1_1, _d__adI17_1__W1_1, _d__adI17_2__W1_1, _d__adI17_3__W1_1, _d__adI17_4__W1_1, _d__adI17_5__W1_1, _d__br19_5__W1_1
-    _d__nab17_5__W1_2 = -_d__adI17_0__W1_2*x149 - _d__adI17_1__W1_2*x154 - _d__adI17_2__W1_2*x158 - _d__adI17_3__W1_2*x161 - _d__adI17_4__W1_2*x163 - _d__adI17_5__W1_2*x164 + (0.5)*_d__br19_5__W1_2
-    del _d__adI17_0__W1_2, _d__adI17_1__W1_2, _d__adI17_2__W1_2, _d__adI17_3__W1_2, _d__adI17_4__W1_2, _d__adI17_5__W1_2, _d__br19_5__W1_2
-    _d__nab17_5__W1_3 = -_d__adI17_0__W1_3*x149 - _d__adI17_1__W1_3*x154 - _d__adI17_2__W1_3*x158 - _d__adI17_3__W1_3*x161 - _d__adI17_4__W1_3*x163 - _d__adI17_5__W1_3*x164 + (0.5)*_d__br19_5__W1_3
-    del _d__adI17_0__W1_3, _d__adI17_1__W1_3, _d__adI17_2__W1_3, _d__adI17_3__W1_3, _d__adI17_4__W1_3, _d__adI17_5__W1_3, _d__br19_5__W1_3
-    _d__nab17_5__W1_4 = -_d__adI17_0__W1_4*x149 - _d__adI17_1__W1_4*x154 - _d__adI17_2__W1_4*x158 - _d__adI17_3__W1_4*x161 - _d__adI17_4__W1_4*x163 - _d__adI17_5__W1_4*x164 + (0.5)*_d__br19_5__W1_4
-    del _d__adI17_0__W1_4, _d__adI17_1__W1_4, _d__adI17_2__W1_4, _d__adI17_3__W1_4, _d__adI17_4__W1_4, _d__adI17_5__W1_4, _d__br19_5__W1_4
-    _d__nab17_5__W1_5 = -_d__adI17_0__W1_5*x149 - _d__adI17_1__W1_5*x154 - _d__adI17_2__W1_5*x158 - _d__adI17_3__W1_5*x161 - _d__adI17_4__W1_5*x163 - _d__adI17_5__W1_5*x164 + (0.5)*_d__br19_5__W1_5
-    del x149, x154, x158, x161, x163, x164, _d__adI17_0__W1_5, _d__adI17_1__W1_5, _d__adI17_2__W1_5, _d__adI17_3__W1_5, _d__adI17_4__W1_5, _d__adI17_5__W1_5, _d__br19_5__W1_5
-    _d__top_0__W1_0 = -_d__nab12_0__W1_0 - _d__nab17_0__W1_0 + _d__nab5_0__W1_0
-    del _d__nab5_0__W1_0, _d__nab12_0__W1_0, _d__nab17_0__W1_0
-    _d__top_0__W1_1 = -_d__nab12_0__W1_1 - _d__nab17_0__W1_1 + _d__nab5_0__W1_1
-    del _d__nab5_0__W1_1, _d__nab12_0__W1_1, _d__nab17_0__W1_1
-    _d__top_0__W1_2 = -_d__nab12_0__W1_2 - _d__nab17_0__W1_2 + _d__nab5_0__W1_2
-    del _d__nab5_0__W1_2, _d__nab12_0__W1_2, _d__nab17_0__W1_2
-    _d__top_0__W1_3 = -_d__nab12_0__W1_3 - _d__nab17_0__W1_3 + _d__nab5_0__W1_3
-    del _d__nab5_0__W1_3, _d__nab12_0__W1_3, _d__nab17_0__W1_3
-    _d__top_0__W1_4 = -_d__nab12_0__W1_4 - _d__nab17_0__W1_4 + _d__nab5_0__W1_4
-    del _d__nab5_0__W1_4, _d__nab12_0__W1_4, _d__nab17_0__W1_4
-    _d__top_0__W1_5 = -_d__nab12_0__W1_5 - _d__nab17_0__W1_5 + _d__nab5_0__W1_5
-    del _d__nab5_0__W1_5, _d__nab12_0__W1_5, _d__nab17_0__W1_5
-    _d__top_1__W1_0 = -_d__nab12_1__W1_0 - _d__nab17_1__W1_0 + _d__nab5_1__W1_0
-    del _d__nab5_1__W1_0, _d__nab12_1__W1_0, _d__nab17_1__W1_0
-    _d__top_1__W1_1 = -_d__nab12_1__W1_1 - _d__nab17_1__W1_1 + _d__nab5_1__W1_1
-    del _d__nab5_1__W1_1, _d__nab12_1__W1_1, _d__nab17_1__W1_1
-    _d__top_1__W1_2 = -_d__nab12_1__W1_2 - _d__nab17_1__W1_2 + _d__nab5_1__W1_2
-    del _d__nab5_1__W1_2, _d__nab12_1__W1_2, _d__nab17_1__W1_2
-    _d__top_1__W1_3 = -_d__nab12_1__W1_3 - _d__nab17_1__W1_3 + _d__nab5_1__W1_3
-    del _d__nab5_1__W1_3, _d__nab12_1__W1_3, _d__nab17_1__W1_3
-    _d__top_1__W1_4 = -_d__nab12_1__W1_4 - _d__nab17_1__W1_4 + _d__nab5_1__W1_4
-    del _d__nab5_1__W1_4, _d__nab12_1__W1_4, _d__nab17_1__W1_4
-    _d__top_1__W1_5 = -_d__nab12_1__W1_5 - _d__nab17_1__W1_5 + _d__nab5_1__W1_5
-    del _d__nab5_1__W1_5, _d__nab12_1__W1_5, _d__nab17_1__W1_5
-    _d__top_2__W1_0 = -_d__nab12_2__W1_0 - _d__nab17_2__W1_0 + _d__nab5_2__W1_0
-    del _d__nab5_2__W1_0, _d__nab12_2__W1_0, _d__nab17_2__W1_0
-    _d__top_2__W1_1 = -_d__nab12_2__W1_1 - _d__nab17_2__W1_1 + _d__nab5_2__W1_1
-    del _d__nab5_2__W1_1, _d__nab12_2__W1_1, _d__nab17_2__W1_1
-    _d__top_2__W1_2 = -_d__nab12_2__W1_2 - _d__nab17_2__W1_2 + _d__nab5_2__W1_2
-    del _d__nab5_2__W1_2, _d__nab12_2__W1_2, _d__nab17_2__W1_2
-    _d__top_2__W1_3 = -_d__nab12_2__W1_3 - _d__nab17_2__W1_3 + _d__nab5_2__W1_3
-    del _d__nab5_2__W1_3, _d__nab12_2__W1_3, _d__nab17_2__W1_3
-    _d__top_2__W1_4 = -_d__nab12_2__W1_4 - _d__nab17_2__W1_4 + _d__nab5_2__W1_4
-    del _d__nab5_2__W1_4, _d__nab12_2__W1_4, _d__nab17_2__W1_4
-    _d__top_2__W1_5 = -_d__nab12_2__W1_5 - _d__nab17_2__W1_5 + _d__nab5_2__W1_5
-    del _d__nab5_2__W1_5, _d__nab12_2__W1_5, _d__nab17_2__W1_5
-    _d__top_3__W1_0 = -_d__nab12_3__W1_0 - _d__nab17_3__W1_0 + _d__nab5_3__W1_0
-    del _d__nab5_3__W1_0, _d__nab12_3__W1_0, _d__nab17_3__W1_0
-    _d__top_3__W1_1 = -_d__nab12_3__W1_1 - _d__nab17_3__W1_1 + _d__nab5_3__W1_1
-    del _d__nab5_3__W1_1, _d__nab12_3__W1_1, _d__nab17_3__W1_1
-    _d__top_3__W1_2 = -_d__nab12_3__W1_2 - _d__nab17_3__W1_2 + _d__nab5_3__W1_2
-    del _d__nab5_3__W1_2, _d__nab12_3__W1_2, _d__nab17_3__W1_2
-    _d__top_3__W1_3 = -_d__nab12_3__W1_3 - _d__nab17_3__W1_3 + _d__nab5_3__W1_3
-    del _d__nab5_3__W1_3, _d__nab12_3__W1_3, _d__nab17_3__W1_3
-    _d__top_3__W1_4 = -_d__nab12_3__W1_4 - _d__nab17_3__W1_4 + _d__nab5_3__W1_4
-    del _d__nab5_3__W1_4, _d__nab12_3__W1_4, _d__nab17_3__W1_4
-    _d__top_3__W1_5 = -_d__nab12_3__W1_5 - _d__nab17_3__W1_5 + _d__nab5_3__W1_5
-    del _d__nab5_3__W1_5, _d__nab12_3__W1_5, _d__nab17_3__W1_5
-    _d__top_4__W1_0 = -_d__nab12_4__W1_0 - _d__nab17_4__W1_0 + _d__nab5_4__W1_0
-    del _d__nab5_4__W1_0, _d__nab12_4__W1_0, _d__nab17_4__W1_0
-    _d__top_4__W1_1 = -_d__nab12_4__W1_1 - _d__nab17_4__W1_1 + _d__nab5_4__W1_1
-    del _d__nab5_4__W1_1, _d__nab12_4__W1_1, _d__nab17_4__W1_1
-    _d__top_4__W1_2 = -_d__nab12_4__W1_2 - _d__nab17_4__W1_2 + _d__nab5_4__W1_2
-    del _d__nab5_4__W1_2, _d__nab12_4__W1_2, _d__nab17_4__W1_2
-    _d__top_4__W1_3 = -_d__nab12_4__W1_3 - _d__nab17_4__W1_3 + _d__nab5_4__W1_3
-    del _d__nab5_4__W1_3, _d__nab12_4__W1_3, _d__nab17_4__W1_3
-    _d__top_4__W1_4 = -_d__nab12_4__W1_4 - _d__nab17_4__W1_4 + _d__nab5_4__W1_4
-    del _d__nab5_4__W1_4, _d__nab12_4__W1_4, _d__nab17_4__W1_4
-    _d__top_4__W1_5 = -_d__nab12_4__W1_5 - _d__nab17_4__W1_5 + _d__nab5_4__W1_5
-    del _d__nab5_4__W1_5, _d__nab12_4__W1_5, _d__nab17_4__W1_5
-    _d__top_5__W1_0 = -_d__nab12_5__W1_0 - _d__nab17_5__W1_0 + _d__nab5_5__W1_0
-    del _d__nab5_5__W1_0, _d__nab12_5__W1_0, _d__nab17_5__W1_0
-    _d__top_5__W1_1 = -_d__nab12_5__W1_1 - _d__nab17_5__W1_1 + _d__nab5_5__W1_1
-    del _d__nab5_5__W1_1, _d__nab12_5__W1_1, _d__nab17_5__W1_1
-    _d__top_5__W1_2 = -_d__nab12_5__W1_2 - _d__nab17_5__W1_2 + _d__nab5_5__W1_2
-    del _d__nab5_5__W1_2, _d__nab12_5__W1_2, _d__nab17_5__W1_2
-    _d__top_5__W1_3 = -_d__nab12_5__W1_3 - _d__nab17_5__W1_3 + _d__nab5_5__W1_3
-    del _d__nab5_5__W1_3, _d__nab12_5__W1_3, _d__nab17_5__W1_3
-    _d__top_5__W1_4 = -_d__nab12_5__W1_4 - _d__nab17_5__W1_4 + _d__nab5_5__W1_4
-    del _d__nab5_5__W1_4, _d__nab12_5__W1_4, _d__nab17_5__W1_4
-    _d__top_5__W1_5 = -_d__nab12_5__W1_5 - _d__nab17_5__W1_5 + _d__nab5_5__W1_5
-    del _d__nab5_5__W1_5, _d__nab12_5__W1_5, _d__nab17_5__W1_5
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
+    del _d__br3_4__W1_3
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x363 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
+    _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
+    del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    del _d__br3_3__W1_4
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x364 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
+    _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
+    del x123, x124, x126, x127
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    del _d__br3_3__W1_5, _d__br3_4__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x365 = (0.5)*_d__2top_5__W1_5
+    del _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x366 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x367 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x368 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x369 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x370 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x371 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         W0_2,
-        x133,
+        x13,
         -g_2,
         g_1,
-        x135,
+        x15,
         W0_0,
         g_2,
         -g_0,
         W0_1,
-        x137,
+        x17,
         -g_1,
         g_0,
         W0_3,
@@ -3583,15 +3024,15 @@ def _jac_core(y, I, Iinv):
         g_1,
         g_2,
         W0_2,
-        x133,
+        x13,
         -g_6,
         g_5,
-        x135,
+        x15,
         W0_0,
         g_6,
         -g_4,
         W0_1,
-        x137,
+        x17,
         -g_5,
         g_4,
         W0_3,
@@ -3601,15 +3042,15 @@ def _jac_core(y, I, Iinv):
         g_5,
         g_6,
         W0_2,
-        x133,
+        x13,
         -g_10,
         g_9,
-        x135,
+        x15,
         W0_0,
         g_10,
         -g_8,
         W0_1,
-        x137,
+        x17,
         -g_9,
         g_8,
         W0_3,
@@ -3619,15 +3060,15 @@ def _jac_core(y, I, Iinv):
         g_9,
         g_10,
         W0_2,
-        x133,
+        x13,
         -g_14,
         g_13,
-        x135,
+        x15,
         W0_0,
         g_14,
         -g_12,
         W0_1,
-        x137,
+        x17,
         -g_13,
         g_12,
         W0_3,
@@ -3636,49 +3077,100 @@ def _jac_core(y, I, Iinv):
         g_12,
         g_13,
         g_14,
+        x156,
+        x157,
+        x158,
+        x159,
+        x160,
+        x161,
+        1.0,
+        x162,
+        x163,
+        x164,
+        x165,
+        x166,
+        x167,
+        1.0,
+        x168,
+        x169,
+        x170,
+        x171,
+        x172,
+        x173,
+        1.0,
+        x174,
+        x175,
+        x176,
+        x177,
+        x178,
+        x179,
+        1.0,
+        x180,
+        x181,
+        x182,
+        x183,
+        x184,
+        x185,
+        1.0,
+        x186,
+        x187,
+        x188,
+        x189,
+        x190,
+        x191,
+        1.0,
+        x192,
+        x193,
+        x194,
+        x195,
+        x196,
+        x197,
+        x198,
+        x199,
+        x200,
+        x201,
+        x202,
         x203,
+        1.0,
         x204,
         x205,
         x206,
         x207,
         x208,
-        1.0,
         x209,
         x210,
         x211,
         x212,
         x213,
         x214,
-        1.0,
         x215,
+        1.0,
         x216,
         x217,
         x218,
         x219,
         x220,
-        1.0,
         x221,
         x222,
         x223,
         x224,
         x225,
         x226,
-        1.0,
         x227,
+        1.0,
         x228,
         x229,
         x230,
         x231,
         x232,
-        1.0,
         x233,
         x234,
         x235,
         x236,
         x237,
         x238,
-        1.0,
         x239,
+        1.0,
         x240,
         x241,
         x242,
@@ -3690,8 +3182,8 @@ def _jac_core(y, I, Iinv):
         x248,
         x249,
         x250,
-        1.0,
         x251,
+        1.0,
         x252,
         x253,
         x254,
@@ -3703,8 +3195,8 @@ def _jac_core(y, I, Iinv):
         x260,
         x261,
         x262,
-        1.0,
         x263,
+        1.0,
         x264,
         x265,
         x266,
@@ -3716,7 +3208,6 @@ def _jac_core(y, I, Iinv):
         x272,
         x273,
         x274,
-        1.0,
         x275,
         x276,
         x277,
@@ -3729,7 +3220,6 @@ def _jac_core(y, I, Iinv):
         x284,
         x285,
         x286,
-        1.0,
         x287,
         x288,
         x289,
@@ -3742,7 +3232,6 @@ def _jac_core(y, I, Iinv):
         x296,
         x297,
         x298,
-        1.0,
         x299,
         x300,
         x301,
@@ -3755,19 +3244,12 @@ def _jac_core(y, I, Iinv):
         x308,
         x309,
         x310,
-        1.0,
         x311,
         x312,
         x313,
         x314,
         x315,
         x316,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x317,
         x318,
         x319,
@@ -3780,12 +3262,6 @@ def _jac_core(y, I, Iinv):
         x326,
         x327,
         x328,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x329,
         x330,
         x331,
@@ -3798,12 +3274,6 @@ def _jac_core(y, I, Iinv):
         x338,
         x339,
         x340,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x341,
         x342,
         x343,
@@ -3816,12 +3286,6 @@ def _jac_core(y, I, Iinv):
         x350,
         x351,
         x352,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x353,
         x354,
         x355,
@@ -3834,12 +3298,6 @@ def _jac_core(y, I, Iinv):
         x362,
         x363,
         x364,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x365,
         x366,
         x367,
@@ -3847,23 +3305,6 @@ def _jac_core(y, I, Iinv):
         x369,
         x370,
         x371,
-        x372,
-        x373,
-        x374,
-        x375,
-        x376,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
-        x377,
-        x378,
-        x379,
-        x380,
-        x381,
-        x382,
     )
 
 
@@ -3936,6 +3377,18 @@ def _stage_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
+    _br3_0 = -W0_1*W1_2 + W0_2*W1_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W1_2 - W0_2*W1_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W1_1 + W0_1*W1_0
+    x2 = -_br3_2
+    _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1
+    x3 = -_br3_3
+    _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
+    x4 = -_br3_4
+    _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0
+    x5 = -_br3_5
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
@@ -3944,391 +3397,216 @@ def _stage_core(y, I, Iinv):
     _Ib1_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5
     _Ib1_4 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5
     _Ib1_5 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _Ib1_0 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5
     _Ib1_3 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5
-    x1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
-    x2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
-    x3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
-    x4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
-    x5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
-    x6 = W0_1*W1_2 - W0_2*W1_1
-    x7 = W0_0*W1_2 - W0_2*W1_0
-    x8 = W0_0*W1_1 - W0_1*W1_0
-    x9 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1
-    x10 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
-    x11 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0
-    _adI0_0 = x0
-    x12 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x13 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x14 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = x3
-    x15 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = x4
-    x16 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = x5
-    x17 = (0.5)*_adI0_5
-    del _adI0_5
-    _br3_1 = x7
-    _nab0_1 = -Iinv_01*x12 - Iinv_11*x13 - Iinv_12*x14 - Iinv_13*x15 - Iinv_14*x16 - Iinv_15*x17 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x8
-    _nab0_2 = -Iinv_02*x12 - Iinv_12*x13 - Iinv_22*x14 - Iinv_23*x15 - Iinv_24*x16 - Iinv_25*x17 + (0.5)*_br3_2
-    del _br3_2
-    _br3_4 = x10
-    _nab0_4 = -Iinv_04*x12 - Iinv_14*x13 - Iinv_24*x14 - Iinv_34*x15 - Iinv_44*x16 - Iinv_45*x17 + (0.5)*_br3_4
-    del _br3_4
-    _br3_5 = -x11
-    _nab0_5 = -Iinv_05*x12 - Iinv_15*x13 - Iinv_25*x14 - Iinv_35*x15 - Iinv_45*x16 - Iinv_55*x17 + (0.5)*_br3_5
-    del _br3_5
-    _br3_0 = -x6
-    _nab0_0 = -Iinv_00*x12 - Iinv_01*x13 - Iinv_02*x14 - Iinv_03*x15 - Iinv_04*x16 - Iinv_05*x17 + (0.5)*_br3_0
-    del _br3_0
-    _br3_3 = -x9
-    _nab0_3 = -Iinv_03*x12 - Iinv_13*x13 - Iinv_23*x14 - Iinv_33*x15 - Iinv_34*x16 - Iinv_35*x17 + (0.5)*_br3_3
-    del x12, x13, x14, x15, x16, x17, _br3_3
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2 + I_13*_nab0_3 + I_14*_nab0_4 + I_15*_nab0_5
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2 + I_23*_nab0_3 + I_24*_nab0_4 + I_25*_nab0_5
-    _Ib5_4 = I_04*_nab0_0 + I_14*_nab0_1 + I_24*_nab0_2 + I_34*_nab0_3 + I_44*_nab0_4 + I_45*_nab0_5
-    _Ib5_5 = I_05*_nab0_0 + I_15*_nab0_1 + I_25*_nab0_2 + I_35*_nab0_3 + I_45*_nab0_4 + I_55*_nab0_5
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1 + _Ib0_4*_nab0_5 - _Ib0_5*_nab0_4
-    x18 = (0.5)*_adI5_0
-    del _adI5_0
-    _Ib5_0 = I_00*_nab0_0 + I_01*_nab0_1 + I_02*_nab0_2 + I_03*_nab0_3 + I_04*_nab0_4 + I_05*_nab0_5
-    _Ib5_3 = I_03*_nab0_0 + I_13*_nab0_1 + I_23*_nab0_2 + I_33*_nab0_3 + I_34*_nab0_4 + I_35*_nab0_5
-    _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*_nab0_2 + _Ib0_2*_nab0_0 - _Ib0_3*_nab0_5 + _Ib0_5*_nab0_3
-    del _Ib5_2
-    x19 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + _Ib0_0*_nab0_1 - _Ib0_1*_nab0_0 + _Ib0_3*_nab0_4 - _Ib0_4*_nab0_3
-    del _Ib5_1, _Ib5_0
-    x20 = (0.5)*_adI5_2
-    del _adI5_2
-    _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + _Ib0_4*_nab0_2 - _Ib0_5*_nab0_1
-    x21 = (0.5)*_adI5_3
-    del _adI5_3
-    _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*_nab0_2 + _Ib0_5*_nab0_0
-    del _Ib5_5
-    x22 = (0.5)*_adI5_4
-    del _adI5_4
-    _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + _Ib0_3*_nab0_1 - _Ib0_4*_nab0_0
-    del _Ib5_4, _Ib5_3
-    x23 = (0.5)*_adI5_5
-    del _adI5_5
-    x24 = 2.0*_Ib0_2
-    x25 = 2.0*_Ib0_5
-    x26 = 2.0*_Ib0_0
-    x27 = 2.0*_Ib0_3
-    x28 = 2.0*_Ib0_1
-    x29 = 2.0*_Ib0_4
-    _adI9_0 = -W0_1*x24 + 2.0*W0_2*_Ib0_1 - W0_4*x25 + 2.0*W0_5*_Ib0_4
-    x30 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x24 - W0_2*x26 + W0_3*x25 - W0_5*x27
-    del x24, x26
-    x31 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x28 + 2.0*W0_1*_Ib0_0 - W0_3*x29 + 2.0*W0_4*_Ib0_3
-    del x28
-    x32 = (0.5)*_adI9_2
-    del _adI9_2
-    _adI9_3 = -W0_1*x25 + 2.0*W0_2*_Ib0_4
-    x33 = (0.5)*_adI9_3
-    del _adI9_3
-    _adI9_4 = W0_0*x25 - W0_2*x27
-    del x25, x27
-    x34 = (0.5)*_adI9_4
-    del _adI9_4
-    _adI9_5 = -W0_0*x29 + 2.0*W0_1*_Ib0_3
-    del x29
-    x35 = (0.5)*_adI9_5
-    del _adI9_5
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 - Iinv_13*x33 - Iinv_14*x34 - Iinv_15*x35 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 - Iinv_23*x33 - Iinv_24*x34 - Iinv_25*x35 + (0.5)*_br10_2
-    del _br10_2
-    _br10_4 = 0.0
-    _nab9_4 = -Iinv_04*x30 - Iinv_14*x31 - Iinv_24*x32 - Iinv_34*x33 - Iinv_44*x34 - Iinv_45*x35 + (0.5)*_br10_4
-    del _br10_4
-    _br10_5 = 0.0
-    _nab9_5 = -Iinv_05*x30 - Iinv_15*x31 - Iinv_25*x32 - Iinv_35*x33 - Iinv_45*x34 - Iinv_55*x35 + (0.5)*_br10_5
-    del _br10_5
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 - Iinv_03*x33 - Iinv_04*x34 - Iinv_05*x35 + (0.5)*_br10_0
-    del _br10_0
-    _br10_3 = 0.0
-    _nab9_3 = -Iinv_03*x30 - Iinv_13*x31 - Iinv_23*x32 - Iinv_33*x33 - Iinv_34*x34 - Iinv_35*x35 + (0.5)*_br10_3
-    del x30, x31, x32, x33, x34, x35, _br10_3
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
-    _Ib12_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
-    _Ib12_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
-    _adI12_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 - W1_4*_Ib12_5 + W1_5*_Ib12_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
-    x36 = (0.5)*_adI12_0
-    del _adI12_0
-    _Ib12_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
-    _Ib12_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
-    _adI12_1 = W1_0*_Ib12_2 - W1_2*_Ib12_0 + W1_3*_Ib12_5 - W1_5*_Ib12_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
-    del _Ib1_2, _Ib12_2
-    x37 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W1_0*_Ib12_1 + W1_1*_Ib12_0 - W1_3*_Ib12_4 + W1_4*_Ib12_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
-    del _Ib1_1, _Ib1_0, _Ib12_1, _Ib12_0
-    x38 = (0.5)*_adI12_2
-    del _adI12_2
-    _adI12_3 = -W1_1*_Ib12_5 + W1_2*_Ib12_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
-    x39 = (0.5)*_adI12_3
-    del _adI12_3
-    _adI12_4 = W1_0*_Ib12_5 - W1_2*_Ib12_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
-    del _Ib1_5, _Ib12_5
-    x40 = (0.5)*_adI12_4
-    del _adI12_4
-    _adI12_5 = -W1_0*_Ib12_4 + W1_1*_Ib12_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
-    del _Ib1_4, _Ib1_3, _Ib12_4, _Ib12_3
-    x41 = (0.5)*_adI12_5
-    del _adI12_5
-    _br16_1 = -x7
-    del x7
-    _br16_2 = x8
-    del x8
-    _br16_4 = -x10
-    del x10
-    _br16_5 = x11
-    del x11
-    _br16_0 = x6
-    del x6
-    _br16_3 = x9
-    del x9
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2 + I_13*_br16_3 + I_14*_br16_4 + I_15*_br16_5
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2 + I_23*_br16_3 + I_24*_br16_4 + I_25*_br16_5
-    _Ib17_4 = I_04*_br16_0 + I_14*_br16_1 + I_24*_br16_2 + I_34*_br16_3 + I_44*_br16_4 + I_45*_br16_5
-    _Ib17_5 = I_05*_br16_0 + I_15*_br16_1 + I_25*_br16_2 + I_35*_br16_3 + I_45*_br16_4 + I_55*_br16_5
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1 + _Ib0_4*_br16_5 - _Ib0_5*_br16_4
-    x42 = (0.5)*_adI17_0
-    del _adI17_0
-    _Ib17_0 = I_00*_br16_0 + I_01*_br16_1 + I_02*_br16_2 + I_03*_br16_3 + I_04*_br16_4 + I_05*_br16_5
-    _Ib17_3 = I_03*_br16_0 + I_13*_br16_1 + I_23*_br16_2 + I_33*_br16_3 + I_34*_br16_4 + I_35*_br16_5
-    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 - _Ib0_0*_br16_2 + _Ib0_2*_br16_0 - _Ib0_3*_br16_5 + _Ib0_5*_br16_3
-    del _Ib17_2
-    x43 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 + _Ib0_0*_br16_1 - _Ib0_1*_br16_0 + _Ib0_3*_br16_4 - _Ib0_4*_br16_3
-    del _Ib17_1, _Ib17_0
-    x44 = (0.5)*_adI17_2
-    del _adI17_2
-    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 + _Ib0_4*_br16_2 - _Ib0_5*_br16_1
-    x45 = (0.5)*_adI17_3
-    del _adI17_3
-    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 - _Ib0_3*_br16_2 + _Ib0_5*_br16_0
-    del _Ib17_5
-    x46 = (0.5)*_adI17_4
-    del _adI17_4
-    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 + _Ib0_3*_br16_1 - _Ib0_4*_br16_0
-    del _Ib17_4, _Ib17_3
-    x47 = (0.5)*_adI17_5
-    del _adI17_5
-    _adI21_0 = x0
+    _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
+    _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
+    _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
+    _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x0
+    x6 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x1
+    x7 = (0.5)*_2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x2
+    x8 = (0.5)*_2nab4_2
+    _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x3
+    x9 = (0.5)*_2nab4_3
+    _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x4
+    x10 = (0.5)*_2nab4_4
+    _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
+    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x11 = (0.5)*_2nab4_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x138 = W1_0 + x131
+    del x131
+    x139 = W1_1 + x129
+    del x129
+    x140 = W1_2 + x130
+    del x130
+    x141 = W1_3 + x134
+    del x134
+    x142 = W1_4 + x132
+    del x132
+    x143 = W1_5 + x133
+    del x133
+    _nab16_0 = x0 + x6
     del x0
-    x48 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x1
+    x144 = W2_0 - _nab16_0
+    del _nab16_0
+    _nab16_1 = x1 + x7
     del x1
-    x49 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x2
+    x145 = W2_1 - _nab16_1
+    del _nab16_1
+    _nab16_2 = x2 + x8
     del x2
-    x50 = (0.5)*_adI21_2
-    del _adI21_2
-    _adI21_3 = x3
+    x146 = W2_2 - _nab16_2
+    del _nab16_2
+    _nab16_3 = x3 + x9
     del x3
-    x51 = (0.5)*_adI21_3
-    del _adI21_3
-    _adI21_4 = x4
+    x147 = W2_3 - _nab16_3
+    del _nab16_3
+    _nab16_4 = x10 + x4
     del x4
-    x52 = (0.5)*_adI21_4
-    del _adI21_4
-    _adI21_5 = x5
+    x148 = W2_4 - _nab16_4
+    del _nab16_4
+    _nab16_5 = x11 + x5
     del x5
-    x53 = (0.5)*_adI21_5
-    del _adI21_5
-    _Ib23_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib23_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib23_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib23_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _adI23_0 = -W0_1*_Ib23_2 + W0_2*_Ib23_1 - W0_4*_Ib23_5 + W0_5*_Ib23_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
-    x54 = (0.5)*_adI23_0
-    del _adI23_0
-    _Ib23_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib23_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
-    _adI23_1 = W0_0*_Ib23_2 - W0_2*_Ib23_0 + W0_3*_Ib23_5 - W0_5*_Ib23_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
-    del _Ib0_2, _Ib23_2
-    x55 = (0.5)*_adI23_1
-    del _adI23_1
-    _adI23_2 = -W0_0*_Ib23_1 + W0_1*_Ib23_0 - W0_3*_Ib23_4 + W0_4*_Ib23_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
-    del _Ib0_1, _Ib0_0, _Ib23_1, _Ib23_0
-    x56 = (0.5)*_adI23_2
-    del _adI23_2
-    _adI23_3 = -W0_1*_Ib23_5 + W0_2*_Ib23_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
-    x57 = (0.5)*_adI23_3
-    del _adI23_3
-    _adI23_4 = W0_0*_Ib23_5 - W0_2*_Ib23_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
-    del _Ib0_5, _Ib23_5
-    x58 = (0.5)*_adI23_4
-    del _adI23_4
-    _adI23_5 = -W0_0*_Ib23_4 + W0_1*_Ib23_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
-    del _Ib0_4, _Ib0_3, _Ib23_4, _Ib23_3
-    x59 = (0.5)*_adI23_5
-    del _adI23_5
-    x171 = -_nab9_1
-    x172 = -_nab9_2
-    x173 = -_nab9_0
-    x174 = -_nab9_4
-    x175 = -_nab9_5
-    x176 = -_nab9_3
-    x185 = W1_0 + x173
-    del x173
-    x186 = W1_1 + x171
-    del x171
-    x187 = W1_2 + x172
-    del x172
-    x188 = W1_3 + x176
-    del x176
-    x189 = W1_4 + x174
-    del x174
-    x190 = W1_5 + x175
-    del x175
-    _nab21_0 = -Iinv_00*x48 - Iinv_01*x49 - Iinv_02*x50 - Iinv_03*x51 - Iinv_04*x52 - Iinv_05*x53 + (0.5)*_br16_0
-    x191 = W2_0 - _nab21_0
-    del _nab21_0
-    _nab21_1 = -Iinv_01*x48 - Iinv_11*x49 - Iinv_12*x50 - Iinv_13*x51 - Iinv_14*x52 - Iinv_15*x53 + (0.5)*_br16_1
-    x192 = W2_1 - _nab21_1
-    del _nab21_1
-    _nab21_2 = -Iinv_02*x48 - Iinv_12*x49 - Iinv_22*x50 - Iinv_23*x51 - Iinv_24*x52 - Iinv_25*x53 + (0.5)*_br16_2
-    x193 = W2_2 - _nab21_2
-    del _nab21_2
-    _nab21_3 = -Iinv_03*x48 - Iinv_13*x49 - Iinv_23*x50 - Iinv_33*x51 - Iinv_34*x52 - Iinv_35*x53 + (0.5)*_br16_3
-    x194 = W2_3 - _nab21_3
-    del _nab21_3
-    _nab21_4 = -Iinv_04*x48 - Iinv_14*x49 - Iinv_24*x50 - Iinv_34*x51 - Iinv_44*x52 - Iinv_45*x53 + (0.5)*_br16_4
-    x195 = W2_4 - _nab21_4
-    del _nab21_4
-    _nab21_5 = -Iinv_05*x48 - Iinv_15*x49 - Iinv_25*x50 - Iinv_35*x51 - Iinv_45*x52 - Iinv_55*x53 + (0.5)*_br16_5
-    del x48, x49, x50, x51, x52, x53
-    x196 = W2_5 - _nab21_5
-    del _nab21_5
-    _br7_0 = W0_1*_nab0_2 - W0_2*_nab0_1
-    _nab5_0 = -Iinv_00*x18 - Iinv_01*x19 - Iinv_02*x20 - Iinv_03*x21 - Iinv_04*x22 - Iinv_05*x23 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = W1_1*_nab9_2 - W1_2*_nab9_1
-    _nab12_0 = -Iinv_00*x36 - Iinv_01*x37 - Iinv_02*x38 - Iinv_03*x39 - Iinv_04*x40 - Iinv_05*x41 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = -W0_1*_br16_2 + W0_2*_br16_1
-    _nab17_0 = -Iinv_00*x42 - Iinv_01*x43 - Iinv_02*x44 - Iinv_03*x45 - Iinv_04*x46 - Iinv_05*x47 + (0.5)*_br19_0
-    del _br19_0
-    _top_0 = -_nab12_0 - _nab17_0 + _nab5_0
-    del _nab5_0, _nab12_0, _nab17_0
-    _br25_0 = W0_1*W2_2 - W0_2*W2_1
-    _nab23_0 = -Iinv_00*x54 - Iinv_01*x55 - Iinv_02*x56 - Iinv_03*x57 - Iinv_04*x58 - Iinv_05*x59 + (0.5)*_br25_0
-    del _br25_0
-    x197 = -_nab23_0 + _top_0
-    del _top_0, _nab23_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    _nab5_1 = -Iinv_01*x18 - Iinv_11*x19 - Iinv_12*x20 - Iinv_13*x21 - Iinv_14*x22 - Iinv_15*x23 + (0.5)*_br7_1
-    del _br7_1
-    _br14_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
-    _nab12_1 = -Iinv_01*x36 - Iinv_11*x37 - Iinv_12*x38 - Iinv_13*x39 - Iinv_14*x40 - Iinv_15*x41 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    _nab17_1 = -Iinv_01*x42 - Iinv_11*x43 - Iinv_12*x44 - Iinv_13*x45 - Iinv_14*x46 - Iinv_15*x47 + (0.5)*_br19_1
-    del _br19_1
-    _top_1 = -_nab12_1 - _nab17_1 + _nab5_1
-    del _nab5_1, _nab12_1, _nab17_1
-    _br25_1 = -W0_0*W2_2 + W0_2*W2_0
-    _nab23_1 = -Iinv_01*x54 - Iinv_11*x55 - Iinv_12*x56 - Iinv_13*x57 - Iinv_14*x58 - Iinv_15*x59 + (0.5)*_br25_1
-    del _br25_1
-    x198 = -_nab23_1 + _top_1
-    del _top_1, _nab23_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    _nab5_2 = -Iinv_02*x18 - Iinv_12*x19 - Iinv_22*x20 - Iinv_23*x21 - Iinv_24*x22 - Iinv_25*x23 + (0.5)*_br7_2
-    del _br7_2
-    _br14_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    _nab12_2 = -Iinv_02*x36 - Iinv_12*x37 - Iinv_22*x38 - Iinv_23*x39 - Iinv_24*x40 - Iinv_25*x41 + (0.5)*_br14_2
-    del _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    _nab17_2 = -Iinv_02*x42 - Iinv_12*x43 - Iinv_22*x44 - Iinv_23*x45 - Iinv_24*x46 - Iinv_25*x47 + (0.5)*_br19_2
-    del _br19_2
-    _top_2 = -_nab12_2 - _nab17_2 + _nab5_2
-    del _nab5_2, _nab12_2, _nab17_2
-    _br25_2 = W0_0*W2_1 - W0_1*W2_0
-    _nab23_2 = -Iinv_02*x54 - Iinv_12*x55 - Iinv_22*x56 - Iinv_23*x57 - Iinv_24*x58 - Iinv_25*x59 + (0.5)*_br25_2
-    del _br25_2
-    x199 = -_nab23_2 + _top_2
-    del _top_2, _nab23_2
-    _br7_3 = W0_1*_nab0_5 - W0_2*_nab0_4 + W0_4*_nab0_2 - W0_5*_nab0_1
-    _nab5_3 = -Iinv_03*x18 - Iinv_13*x19 - Iinv_23*x20 - Iinv_33*x21 - Iinv_34*x22 - Iinv_35*x23 + (0.5)*_br7_3
-    del _br7_3
-    _br14_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
-    _nab12_3 = -Iinv_03*x36 - Iinv_13*x37 - Iinv_23*x38 - Iinv_33*x39 - Iinv_34*x40 - Iinv_35*x41 + (0.5)*_br14_3
-    del _br14_3
-    _br19_3 = -W0_1*_br16_5 + W0_2*_br16_4 - W0_4*_br16_2 + W0_5*_br16_1
-    _nab17_3 = -Iinv_03*x42 - Iinv_13*x43 - Iinv_23*x44 - Iinv_33*x45 - Iinv_34*x46 - Iinv_35*x47 + (0.5)*_br19_3
-    del _br19_3
-    _top_3 = -_nab12_3 - _nab17_3 + _nab5_3
-    del _nab5_3, _nab12_3, _nab17_3
-    _br25_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
-    _nab23_3 = -Iinv_03*x54 - Iinv_13*x55 - Iinv_23*x56 - Iinv_33*x57 - Iinv_34*x58 - Iinv_35*x59 + (0.5)*_br25_3
-    del _br25_3
-    x200 = -_nab23_3 + _top_3
-    del _top_3, _nab23_3
-    _br7_4 = -W0_0*_nab0_5 + W0_2*_nab0_3 - W0_3*_nab0_2 + W0_5*_nab0_0
-    del _nab0_2, _nab0_5
-    _nab5_4 = -Iinv_04*x18 - Iinv_14*x19 - Iinv_24*x20 - Iinv_34*x21 - Iinv_44*x22 - Iinv_45*x23 + (0.5)*_br7_4
-    del _br7_4
-    _br14_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
+    x149 = W2_5 - _nab16_5
+    del _nab16_5
+    _br7_0 = W0_1*x8 - W0_2*x7
+    _br12_0 = W1_1*_nab9_2 - W1_2*_nab9_1
+    _br15_0 = W0_1*_br3_2 - W0_2*_br3_1
+    _br19_0 = W0_1*W2_2 - W0_2*W2_1
+    _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
+    _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
+    _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
+    _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 - W0_4*_Ib5_5 + W0_5*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_1 + (0.5)*_2nab4_5*_Ib0_4 - _Ib0_2*x7 - _Ib0_5*x10
+    del _2nab4_5
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _adI10_0 = -W1_1*_Ib10_2 + W1_2*_Ib10_1 - W1_4*_Ib10_5 + W1_5*_Ib10_4 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1 + _Ib1_4*_nab9_5 - _Ib1_5*_nab9_4
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _adI13_0 = -W0_1*_Ib13_2 + W0_2*_Ib13_1 - W0_4*_Ib13_5 + W0_5*_Ib13_4 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1 - _Ib0_4*_br3_5 + _Ib0_5*_br3_4
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 - W0_4*_Ib17_5 + W0_5*_Ib17_4 - W2_1*_Ib0_2 + W2_2*_Ib0_1 - W2_4*_Ib0_5 + W2_5*_Ib0_4
+    _adIs_0 = -_adI10_0 - _adI13_0 - _adI17_0 + _adI5_0
+    del _adI5_0, _adI10_0, _adI13_0, _adI17_0
+    _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
+    _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
+    _adI5_1 = W0_0*_Ib5_2 - W0_2*_Ib5_0 + W0_3*_Ib5_5 - W0_5*_Ib5_3 - _Ib0_0*x8 + _Ib0_2*x6 - _Ib0_3*x11 + _Ib0_5*x9
+    del _Ib5_2
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _adI10_1 = W1_0*_Ib10_2 - W1_2*_Ib10_0 + W1_3*_Ib10_5 - W1_5*_Ib10_3 - _Ib1_0*_nab9_2 + _Ib1_2*_nab9_0 - _Ib1_3*_nab9_5 + _Ib1_5*_nab9_3
+    del _Ib1_2, _Ib10_2
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _adI13_1 = W0_0*_Ib13_2 - W0_2*_Ib13_0 + W0_3*_Ib13_5 - W0_5*_Ib13_3 + _Ib0_0*_br3_2 - _Ib0_2*_br3_0 + _Ib0_3*_br3_5 - _Ib0_5*_br3_3
+    del _Ib13_2
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _adI17_1 = W0_0*_Ib17_2 - W0_2*_Ib17_0 + W0_3*_Ib17_5 - W0_5*_Ib17_3 + W2_0*_Ib0_2 - W2_2*_Ib0_0 + W2_3*_Ib0_5 - W2_5*_Ib0_3
+    del _Ib0_2, _Ib17_2
+    _adIs_1 = -_adI10_1 - _adI13_1 - _adI17_1 + _adI5_1
+    del _adI5_1, _adI10_1, _adI13_1, _adI17_1
+    _adI5_2 = -W0_0*_Ib5_1 + W0_1*_Ib5_0 - W0_3*_Ib5_4 + W0_4*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_0 + (0.5)*_2nab4_4*_Ib0_3 - _Ib0_1*x6 - _Ib0_4*x9
+    del _2nab4_4, _Ib5_1, _Ib5_0
+    _adI10_2 = -W1_0*_Ib10_1 + W1_1*_Ib10_0 - W1_3*_Ib10_4 + W1_4*_Ib10_3 + _Ib1_0*_nab9_1 - _Ib1_1*_nab9_0 + _Ib1_3*_nab9_4 - _Ib1_4*_nab9_3
+    del _Ib1_1, _Ib1_0, _Ib10_1, _Ib10_0
+    _adI13_2 = -W0_0*_Ib13_1 + W0_1*_Ib13_0 - W0_3*_Ib13_4 + W0_4*_Ib13_3 - _Ib0_0*_br3_1 + _Ib0_1*_br3_0 - _Ib0_3*_br3_4 + _Ib0_4*_br3_3
+    del _Ib13_1, _Ib13_0
+    _adI17_2 = -W0_0*_Ib17_1 + W0_1*_Ib17_0 - W0_3*_Ib17_4 + W0_4*_Ib17_3 - W2_0*_Ib0_1 + W2_1*_Ib0_0 - W2_3*_Ib0_4 + W2_4*_Ib0_3
+    del _Ib0_1, _Ib0_0, _Ib17_1, _Ib17_0
+    _adIs_2 = -_adI10_2 - _adI13_2 - _adI17_2 + _adI5_2
+    del _adI5_2, _adI10_2, _adI13_2, _adI17_2
+    _adI5_3 = -W0_1*_Ib5_5 + W0_2*_Ib5_4 + (0.5)*_2nab4_2*_Ib0_4 - _Ib0_5*x7
+    del _2nab4_2
+    _adI10_3 = -W1_1*_Ib10_5 + W1_2*_Ib10_4 + _Ib1_4*_nab9_2 - _Ib1_5*_nab9_1
+    _adI13_3 = -W0_1*_Ib13_5 + W0_2*_Ib13_4 - _Ib0_4*_br3_2 + _Ib0_5*_br3_1
+    _adI17_3 = -W0_1*_Ib17_5 + W0_2*_Ib17_4 - W2_1*_Ib0_5 + W2_2*_Ib0_4
+    _adIs_3 = -_adI10_3 - _adI13_3 - _adI17_3 + _adI5_3
+    del _adI5_3, _adI10_3, _adI13_3, _adI17_3
+    _adI5_4 = W0_0*_Ib5_5 - W0_2*_Ib5_3 - _Ib0_3*x8 + _Ib0_5*x6
+    del _Ib5_5
+    _adI10_4 = W1_0*_Ib10_5 - W1_2*_Ib10_3 - _Ib1_3*_nab9_2 + _Ib1_5*_nab9_0
+    del _Ib1_5, _Ib10_5
+    _adI13_4 = W0_0*_Ib13_5 - W0_2*_Ib13_3 + _Ib0_3*_br3_2 - _Ib0_5*_br3_0
+    del _Ib13_5
+    _adI17_4 = W0_0*_Ib17_5 - W0_2*_Ib17_3 + W2_0*_Ib0_5 - W2_2*_Ib0_3
+    del _Ib0_5, _Ib17_5
+    _adIs_4 = -_adI10_4 - _adI13_4 - _adI17_4 + _adI5_4
+    del _adI5_4, _adI10_4, _adI13_4, _adI17_4
+    _adI5_5 = -W0_0*_Ib5_4 + W0_1*_Ib5_3 + (0.5)*_2nab4_1*_Ib0_3 - _Ib0_4*x6
+    del _2nab4_1, _Ib5_4, _Ib5_3
+    _adI10_5 = -W1_0*_Ib10_4 + W1_1*_Ib10_3 + _Ib1_3*_nab9_1 - _Ib1_4*_nab9_0
+    del _Ib1_4, _Ib1_3, _Ib10_4, _Ib10_3
+    _adI13_5 = -W0_0*_Ib13_4 + W0_1*_Ib13_3 - _Ib0_3*_br3_1 + _Ib0_4*_br3_0
+    del _Ib13_4, _Ib13_3
+    _adI17_5 = -W0_0*_Ib17_4 + W0_1*_Ib17_3 - W2_0*_Ib0_4 + W2_1*_Ib0_3
+    del _Ib0_4, _Ib0_3, _Ib17_4, _Ib17_3
+    _adIs_5 = -_adI10_5 - _adI13_5 - _adI17_5 + _adI5_5
+    del _adI5_5, _adI10_5, _adI13_5, _adI17_5
+    _2top_0 = -Iinv_00*_adIs_0 - Iinv_01*_adIs_1 - Iinv_02*_adIs_2 - Iinv_03*_adIs_3 - Iinv_04*_adIs_4 - Iinv_05*_adIs_5 - _br12_0 - _br15_0 - _br19_0 + _br7_0
+    del _br7_0, _br12_0, _br15_0, _br19_0
+    x150 = (0.5)*_2top_0
+    del _2top_0
+    _br7_1 = -W0_0*x8 + (0.5)*W0_2*_2nab4_0
+    _br12_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
+    _br15_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    _br19_1 = -W0_0*W2_2 + W0_2*W2_0
+    _2top_1 = -Iinv_01*_adIs_0 - Iinv_11*_adIs_1 - Iinv_12*_adIs_2 - Iinv_13*_adIs_3 - Iinv_14*_adIs_4 - Iinv_15*_adIs_5 - _br12_1 - _br15_1 - _br19_1 + _br7_1
+    del _br7_1, _br12_1, _br15_1, _br19_1
+    x151 = (0.5)*_2top_1
+    del _2top_1
+    _br7_2 = W0_0*x7 - W0_1*x6
+    _br12_2 = W1_0*_nab9_1 - W1_1*_nab9_0
+    _br15_2 = W0_0*_br3_1 - W0_1*_br3_0
+    _br19_2 = W0_0*W2_1 - W0_1*W2_0
+    _2top_2 = -Iinv_02*_adIs_0 - Iinv_12*_adIs_1 - Iinv_22*_adIs_2 - Iinv_23*_adIs_3 - Iinv_24*_adIs_4 - Iinv_25*_adIs_5 - _br12_2 - _br15_2 - _br19_2 + _br7_2
+    del _br7_2, _br12_2, _br15_2, _br19_2
+    x152 = (0.5)*_2top_2
+    del _2top_2
+    _br7_3 = W0_1*x11 - W0_2*x10 + W0_4*x8 - W0_5*x7
+    _br12_3 = W1_1*_nab9_5 - W1_2*_nab9_4 + W1_4*_nab9_2 - W1_5*_nab9_1
+    _br15_3 = W0_1*_br3_5 - W0_2*_br3_4 + W0_4*_br3_2 - W0_5*_br3_1
+    _br19_3 = W0_1*W2_5 - W0_2*W2_4 + W0_4*W2_2 - W0_5*W2_1
+    _2top_3 = -Iinv_03*_adIs_0 - Iinv_13*_adIs_1 - Iinv_23*_adIs_2 - Iinv_33*_adIs_3 - Iinv_34*_adIs_4 - Iinv_35*_adIs_5 - _br12_3 - _br15_3 - _br19_3 + _br7_3
+    del _br7_3, _br12_3, _br15_3, _br19_3
+    x153 = (0.5)*_2top_3
+    del _2top_3
+    _br7_4 = -W0_0*x11 + (0.5)*W0_2*_2nab4_3 - W0_3*x8 + (0.5)*W0_5*_2nab4_0
+    del _2nab4_0, x8, _2nab4_3, x11
+    _br12_4 = -W1_0*_nab9_5 + W1_2*_nab9_3 - W1_3*_nab9_2 + W1_5*_nab9_0
     del _nab9_2, _nab9_5
-    _nab12_4 = -Iinv_04*x36 - Iinv_14*x37 - Iinv_24*x38 - Iinv_34*x39 - Iinv_44*x40 - Iinv_45*x41 + (0.5)*_br14_4
-    del _br14_4
-    _br19_4 = W0_0*_br16_5 - W0_2*_br16_3 + W0_3*_br16_2 - W0_5*_br16_0
-    del _br16_2, _br16_5
-    _nab17_4 = -Iinv_04*x42 - Iinv_14*x43 - Iinv_24*x44 - Iinv_34*x45 - Iinv_44*x46 - Iinv_45*x47 + (0.5)*_br19_4
-    del _br19_4
-    _top_4 = -_nab12_4 - _nab17_4 + _nab5_4
-    del _nab5_4, _nab12_4, _nab17_4
-    _br25_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
-    _nab23_4 = -Iinv_04*x54 - Iinv_14*x55 - Iinv_24*x56 - Iinv_34*x57 - Iinv_44*x58 - Iinv_45*x59 + (0.5)*_br25_4
-    del _br25_4
-    x201 = -_nab23_4 + _top_4
-    del _top_4, _nab23_4
-    _br7_5 = W0_0*_nab0_4 - W0_1*_nab0_3 + W0_3*_nab0_1 - W0_4*_nab0_0
-    del _nab0_1, _nab0_4, _nab0_0, _nab0_3
-    _nab5_5 = -Iinv_05*x18 - Iinv_15*x19 - Iinv_25*x20 - Iinv_35*x21 - Iinv_45*x22 - Iinv_55*x23 + (0.5)*_br7_5
-    del x18, x19, x20, x21, x22, x23, _br7_5
-    _br14_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
-    del _nab9_1, _nab9_4, _nab9_0, _nab9_3
-    _nab12_5 = -Iinv_05*x36 - Iinv_15*x37 - Iinv_25*x38 - Iinv_35*x39 - Iinv_45*x40 - Iinv_55*x41 + (0.5)*_br14_5
-    del x36, x37, x38, x39, x40, x41, _br14_5
-    _br19_5 = -W0_0*_br16_4 + W0_1*_br16_3 - W0_3*_br16_1 + W0_4*_br16_0
-    del _br16_1, _br16_4, _br16_0, _br16_3
-    _nab17_5 = -Iinv_05*x42 - Iinv_15*x43 - Iinv_25*x44 - Iinv_35*x45 - Iinv_45*x46 - Iinv_55*x47 + (0.5)*_br19_5
-    del x42, x43, x44, x45, x46, x47, _br19_5
-    _top_5 = -_nab12_5 - _nab17_5 + _nab5_5
-    del _nab5_5, _nab12_5, _nab17_5
-    _br25_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
-    _nab23_5 = -Iinv_05*x54 - Iinv_15*x55 - Iinv_25*x56 - Iinv_35*x57 - Iinv_45*x58 - Iinv_55*x59 + (0.5)*_br25_5
-    del x54, x55, x56, x57, x58, x59, _br25_5
-    x202 = -_nab23_5 + _top_5
-    del _top_5, _nab23_5
+    _br15_4 = -W0_0*_br3_5 + W0_2*_br3_3 - W0_3*_br3_2 + W0_5*_br3_0
+    del _br3_2, _br3_5
+    _br19_4 = -W0_0*W2_5 + W0_2*W2_3 - W0_3*W2_2 + W0_5*W2_0
+    _2top_4 = -Iinv_04*_adIs_0 - Iinv_14*_adIs_1 - Iinv_24*_adIs_2 - Iinv_34*_adIs_3 - Iinv_44*_adIs_4 - Iinv_45*_adIs_5 - _br12_4 - _br15_4 - _br19_4 + _br7_4
+    del _br7_4, _br12_4, _br15_4, _br19_4
+    x154 = (0.5)*_2top_4
+    del _2top_4
+    _br7_5 = W0_0*x10 - W0_1*x9 + W0_3*x7 - W0_4*x6
+    del x6, x7, x9, x10
+    _br12_5 = W1_0*_nab9_4 - W1_1*_nab9_3 + W1_3*_nab9_1 - W1_4*_nab9_0
+    del _nab9_1, _nab9_0, _nab9_4, _nab9_3
+    _br15_5 = W0_0*_br3_4 - W0_1*_br3_3 + W0_3*_br3_1 - W0_4*_br3_0
+    del _br3_0, _br3_1, _br3_3, _br3_4
+    _br19_5 = W0_0*W2_4 - W0_1*W2_3 + W0_3*W2_1 - W0_4*W2_0
+    _2top_5 = -Iinv_05*_adIs_0 - Iinv_15*_adIs_1 - Iinv_25*_adIs_2 - Iinv_35*_adIs_3 - Iinv_45*_adIs_4 - Iinv_55*_adIs_5 - _br12_5 - _br15_5 - _br19_5 + _br7_5
+    del _adIs_0, _adIs_1, _adIs_2, _adIs_3, _adIs_4, _adIs_5, _br7_5, _br12_5, _br15_5, _br19_5
+    x155 = (0.5)*_2top_5
+    del _2top_5
     return (
         W0_0,
         W0_1,
@@ -4336,24 +3614,24 @@ def _stage_core(y, I, Iinv):
         W0_3,
         W0_4,
         W0_5,
-        x185,
-        x186,
-        x187,
-        x188,
-        x189,
-        x190,
-        x191,
-        x192,
-        x193,
-        x194,
-        x195,
-        x196,
-        x197,
-        x198,
-        x199,
-        x200,
-        x201,
-        x202,
+        x138,
+        x139,
+        x140,
+        x141,
+        x142,
+        x143,
+        x144,
+        x145,
+        x146,
+        x147,
+        x148,
+        x149,
+        x150,
+        x151,
+        x152,
+        x153,
+        x154,
+        x155,
     )
 
 
@@ -4427,6 +3705,18 @@ def _stage_jac_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
+    _br3_0 = -W0_1*W1_2 + W0_2*W1_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W1_2 - W0_2*W1_0
+    x1 = -_br3_1
+    _br3_2 = -W0_0*W1_1 + W0_1*W1_0
+    x2 = -_br3_2
+    _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1
+    x3 = -_br3_3
+    _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
+    x4 = -_br3_4
+    _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0
+    x5 = -_br3_5
     _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
     _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
     _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
@@ -4435,2903 +3725,2495 @@ def _stage_jac_core(y, I, Iinv):
     _Ib1_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5
     _Ib1_4 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5
     _Ib1_5 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4
     _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
     _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
     _Ib1_0 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5
     _Ib1_3 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5
-    x1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
-    x2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
-    x3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
-    x4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
-    x5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
-    x6 = W0_1*W1_2 - W0_2*W1_1
-    x7 = W0_0*W1_2 - W0_2*W1_0
-    x8 = W0_0*W1_1 - W0_1*W1_0
-    x9 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1
-    x10 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0
-    x11 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0
-    _adI0_0 = x0
+    _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3
+    _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3
+    _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3
+    _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x0
     del x0
-    x12 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
+    x6 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x1
     del x1
-    x13 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
+    x7 = (0.5)*_2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x2
     del x2
-    x14 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = x3
+    x8 = (0.5)*_2nab4_2
+    _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x3
     del x3
-    x15 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = x4
+    x9 = (0.5)*_2nab4_3
+    _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x4
     del x4
-    x16 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = x5
-    del x5
-    x17 = (0.5)*_adI0_5
-    del _adI0_5
-    _br3_1 = x7
-    _nab0_1 = -Iinv_01*x12 - Iinv_11*x13 - Iinv_12*x14 - Iinv_13*x15 - Iinv_14*x16 - Iinv_15*x17 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x8
-    _nab0_2 = -Iinv_02*x12 - Iinv_12*x13 - Iinv_22*x14 - Iinv_23*x15 - Iinv_24*x16 - Iinv_25*x17 + (0.5)*_br3_2
-    del _br3_2
-    _br3_4 = x10
-    _nab0_4 = -Iinv_04*x12 - Iinv_14*x13 - Iinv_24*x14 - Iinv_34*x15 - Iinv_44*x16 - Iinv_45*x17 + (0.5)*_br3_4
-    del _br3_4
-    _br3_5 = -x11
-    _nab0_5 = -Iinv_05*x12 - Iinv_15*x13 - Iinv_25*x14 - Iinv_35*x15 - Iinv_45*x16 - Iinv_55*x17 + (0.5)*_br3_5
-    del _br3_5
-    _br3_0 = -x6
-    _nab0_0 = -Iinv_00*x12 - Iinv_01*x13 - Iinv_02*x14 - Iinv_03*x15 - Iinv_04*x16 - Iinv_05*x17 + (0.5)*_br3_0
-    del _br3_0
-    _br3_3 = -x9
-    _nab0_3 = -Iinv_03*x12 - Iinv_13*x13 - Iinv_23*x14 - Iinv_33*x15 - Iinv_34*x16 - Iinv_35*x17 + (0.5)*_br3_3
-    del x12, x13, x14, x15, x16, x17, _br3_3
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2 + I_13*_nab0_3 + I_14*_nab0_4 + I_15*_nab0_5
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2 + I_23*_nab0_3 + I_24*_nab0_4 + I_25*_nab0_5
-    _Ib5_4 = I_04*_nab0_0 + I_14*_nab0_1 + I_24*_nab0_2 + I_34*_nab0_3 + I_44*_nab0_4 + I_45*_nab0_5
-    _Ib5_5 = I_05*_nab0_0 + I_15*_nab0_1 + I_25*_nab0_2 + I_35*_nab0_3 + I_45*_nab0_4 + I_55*_nab0_5
-    _Ib5_0 = I_00*_nab0_0 + I_01*_nab0_1 + I_02*_nab0_2 + I_03*_nab0_3 + I_04*_nab0_4 + I_05*_nab0_5
-    _Ib5_3 = I_03*_nab0_0 + I_13*_nab0_1 + I_23*_nab0_2 + I_33*_nab0_3 + I_34*_nab0_4 + I_35*_nab0_5
-    x24 = 2.0*_Ib0_2
-    x25 = 2.0*_Ib0_5
-    x26 = 2.0*_Ib0_0
-    x27 = 2.0*_Ib0_3
-    x28 = 2.0*_Ib0_1
-    x29 = 2.0*_Ib0_4
-    _adI9_0 = -W0_1*x24 + 2.0*W0_2*_Ib0_1 - W0_4*x25 + 2.0*W0_5*_Ib0_4
-    x30 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x24 - W0_2*x26 + W0_3*x25 - W0_5*x27
-    x31 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x28 + 2.0*W0_1*_Ib0_0 - W0_3*x29 + 2.0*W0_4*_Ib0_3
-    x32 = (0.5)*_adI9_2
-    del _adI9_2
-    _adI9_3 = -W0_1*x25 + 2.0*W0_2*_Ib0_4
-    x33 = (0.5)*_adI9_3
-    del _adI9_3
-    _adI9_4 = W0_0*x25 - W0_2*x27
-    x34 = (0.5)*_adI9_4
-    del _adI9_4
-    _adI9_5 = -W0_0*x29 + 2.0*W0_1*_Ib0_3
-    x35 = (0.5)*_adI9_5
-    del _adI9_5
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 - Iinv_13*x33 - Iinv_14*x34 - Iinv_15*x35 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 - Iinv_23*x33 - Iinv_24*x34 - Iinv_25*x35 + (0.5)*_br10_2
-    del _br10_2
-    _br10_4 = 0.0
-    _nab9_4 = -Iinv_04*x30 - Iinv_14*x31 - Iinv_24*x32 - Iinv_34*x33 - Iinv_44*x34 - Iinv_45*x35 + (0.5)*_br10_4
-    del _br10_4
-    _br10_5 = 0.0
-    _nab9_5 = -Iinv_05*x30 - Iinv_15*x31 - Iinv_25*x32 - Iinv_35*x33 - Iinv_45*x34 - Iinv_55*x35 + (0.5)*_br10_5
-    del _br10_5
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 - Iinv_03*x33 - Iinv_04*x34 - Iinv_05*x35 + (0.5)*_br10_0
-    del _br10_0
-    _br10_3 = 0.0
-    _nab9_3 = -Iinv_03*x30 - Iinv_13*x31 - Iinv_23*x32 - Iinv_33*x33 - Iinv_34*x34 - Iinv_35*x35 + (0.5)*_br10_3
-    del x30, x31, x32, x33, x34, x35, _br10_3
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
-    _Ib12_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
-    _Ib12_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
-    _Ib12_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
-    _Ib12_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
-    _br16_1 = -x7
-    del x7
-    _br16_2 = x8
-    del x8
-    _br16_4 = -x10
-    del x10
-    _br16_5 = x11
-    del x11
-    _br16_0 = x6
-    del x6
-    _br16_3 = x9
-    del x9
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2 + I_13*_br16_3 + I_14*_br16_4 + I_15*_br16_5
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2 + I_23*_br16_3 + I_24*_br16_4 + I_25*_br16_5
-    _Ib17_4 = I_04*_br16_0 + I_14*_br16_1 + I_24*_br16_2 + I_34*_br16_3 + I_44*_br16_4 + I_45*_br16_5
-    _Ib17_5 = I_05*_br16_0 + I_15*_br16_1 + I_25*_br16_2 + I_35*_br16_3 + I_45*_br16_4 + I_55*_br16_5
-    _Ib17_0 = I_00*_br16_0 + I_01*_br16_1 + I_02*_br16_2 + I_03*_br16_3 + I_04*_br16_4 + I_05*_br16_5
-    _Ib17_3 = I_03*_br16_0 + I_13*_br16_1 + I_23*_br16_2 + I_33*_br16_3 + I_34*_br16_4 + I_35*_br16_5
-    _Ib23_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
-    _Ib23_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
-    _Ib23_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
-    _Ib23_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
-    _Ib23_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
-    _Ib23_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    x10 = (0.5)*_2nab4_4
+    _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x5
+    del x5, _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x11 = (0.5)*_2nab4_5
+    x12 = -W1_2
+    x13 = -W0_1
+    x14 = -W1_0
+    x15 = -W0_2
+    x16 = -W1_1
+    x17 = -W0_0
+    x18 = -W0_4
+    x19 = -W0_5
+    x20 = -W0_3
+    _d__br3_0__W0_1 = x12
+    x21 = -_d__br3_0__W0_1
+    _d__br3_0__W0_2 = W1_1
+    x22 = -_d__br3_0__W0_2
+    _d__br3_0__W1_1 = W0_2
+    x23 = -_d__br3_0__W1_1
+    _d__br3_0__W1_2 = x13
+    x24 = -_d__br3_0__W1_2
+    _d__br3_1__W0_0 = W1_2
+    x25 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = x14
+    x26 = -_d__br3_1__W0_2
+    _d__br3_1__W1_0 = x15
+    x27 = -_d__br3_1__W1_0
+    _d__br3_1__W1_2 = W0_0
+    x28 = -_d__br3_1__W1_2
+    _d__br3_2__W0_0 = x16
+    x29 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W1_0
+    x30 = -_d__br3_2__W0_1
+    _d__br3_2__W1_0 = W0_1
+    x31 = -_d__br3_2__W1_0
+    _d__br3_2__W1_1 = x17
+    x32 = -_d__br3_2__W1_1
+    _d__br3_3__W0_1 = -W1_5
+    x33 = -_d__br3_3__W0_1
+    _d__br3_3__W0_2 = W1_4
+    x34 = -_d__br3_3__W0_2
+    _d__br3_3__W0_4 = x12
+    del x12
+    x35 = -_d__br3_3__W0_4
+    _d__br3_3__W0_5 = W1_1
+    x36 = -_d__br3_3__W0_5
+    _d__br3_3__W1_1 = W0_5
+    x37 = -_d__br3_3__W1_1
+    _d__br3_3__W1_2 = x18
+    x38 = -_d__br3_3__W1_2
+    _d__br3_3__W1_4 = W0_2
+    x39 = -_d__br3_3__W1_4
+    _d__br3_3__W1_5 = x13
+    x40 = -_d__br3_3__W1_5
+    _d__br3_4__W0_0 = W1_5
+    x41 = -_d__br3_4__W0_0
+    _d__br3_4__W0_2 = -W1_3
+    x42 = -_d__br3_4__W0_2
+    _d__br3_4__W0_3 = W1_2
+    x43 = -_d__br3_4__W0_3
+    _d__br3_4__W0_5 = x14
+    del x14
+    x44 = -_d__br3_4__W0_5
+    _d__br3_4__W1_0 = x19
+    x45 = -_d__br3_4__W1_0
+    _d__br3_4__W1_2 = W0_3
+    x46 = -_d__br3_4__W1_2
+    _d__br3_4__W1_3 = x15
+    x47 = -_d__br3_4__W1_3
+    _d__br3_4__W1_5 = W0_0
+    x48 = -_d__br3_4__W1_5
+    _d__br3_5__W0_0 = -W1_4
+    x49 = -_d__br3_5__W0_0
+    _d__br3_5__W0_1 = W1_3
+    x50 = -_d__br3_5__W0_1
+    _d__br3_5__W0_3 = x16
+    del x16
+    x51 = -_d__br3_5__W0_3
+    _d__br3_5__W0_4 = W1_0
+    x52 = -_d__br3_5__W0_4
+    _d__br3_5__W1_0 = W0_4
+    x53 = -_d__br3_5__W1_0
+    _d__br3_5__W1_1 = x20
+    x54 = -_d__br3_5__W1_1
+    _d__br3_5__W1_3 = W0_1
+    x55 = -_d__br3_5__W1_3
+    _d__br3_5__W1_4 = x17
+    x56 = -_d__br3_5__W1_4
     _d__Ib0_1__W0_0 = I_01
     _d__Ib0_2__W0_0 = I_02
     _d__Ib0_4__W0_0 = I_04
     _d__Ib0_5__W0_0 = I_05
-    x60 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0 - W1_4*_d__Ib0_5__W0_0 + W1_5*_d__Ib0_4__W0_0
+    _d__adI0_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0 - W1_4*_d__Ib0_5__W0_0 + W1_5*_d__Ib0_4__W0_0
+    _d__Ib0_0__W0_0 = I_00
+    _d__Ib0_3__W0_0 = I_03
+    _d__adI0_1__W0_0 = W1_0*_d__Ib0_2__W0_0 - W1_2*_d__Ib0_0__W0_0 + W1_3*_d__Ib0_5__W0_0 - W1_5*_d__Ib0_3__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 + W1_1*_d__Ib0_0__W0_0 - W1_3*_d__Ib0_4__W0_0 + W1_4*_d__Ib0_3__W0_0 - _Ib1_1
+    _d__adI0_3__W0_0 = -W1_1*_d__Ib0_5__W0_0 + W1_2*_d__Ib0_4__W0_0
+    _d__adI0_4__W0_0 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
+    _d__adI0_5__W0_0 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
+    x57 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0 - x25
+    x58 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0 - x29
+    x59 = (0.5)*_d__2nab4_2__W0_0
+    _d__2nab4_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
+    x60 = (0.5)*_d__2nab4_3__W0_0
+    _d__2nab4_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0 - x41
+    x61 = (0.5)*_d__2nab4_4__W0_0
+    _d__2nab4_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0 - x49
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
+    x62 = (0.5)*_d__2nab4_5__W0_0
     _d__Ib0_1__W0_1 = I_11
     _d__Ib0_2__W0_1 = I_12
     _d__Ib0_4__W0_1 = I_14
     _d__Ib0_5__W0_1 = I_15
-    x61 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - W1_4*_d__Ib0_5__W0_1 + W1_5*_d__Ib0_4__W0_1 - _Ib1_2
+    _d__adI0_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - W1_4*_d__Ib0_5__W0_1 + W1_5*_d__Ib0_4__W0_1 - _Ib1_2
+    _d__Ib0_0__W0_1 = I_01
+    _d__Ib0_3__W0_1 = I_13
+    _d__adI0_1__W0_1 = W1_0*_d__Ib0_2__W0_1 - W1_2*_d__Ib0_0__W0_1 + W1_3*_d__Ib0_5__W0_1 - W1_5*_d__Ib0_3__W0_1
+    _d__adI0_2__W0_1 = -W1_0*_d__Ib0_1__W0_1 + W1_1*_d__Ib0_0__W0_1 - W1_3*_d__Ib0_4__W0_1 + W1_4*_d__Ib0_3__W0_1 + _Ib1_0
+    _d__adI0_3__W0_1 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
+    _d__adI0_4__W0_1 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
+    _d__adI0_5__W0_1 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1 - x21
+    x63 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
+    x64 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1 - x30
+    x65 = (0.5)*_d__2nab4_2__W0_1
+    _d__2nab4_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1 - x33
+    x66 = (0.5)*_d__2nab4_3__W0_1
+    _d__2nab4_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
+    x67 = (0.5)*_d__2nab4_4__W0_1
+    _d__2nab4_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1 - x50
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
+    x68 = (0.5)*_d__2nab4_5__W0_1
     _d__Ib0_1__W0_2 = I_12
     _d__Ib0_2__W0_2 = I_22
     _d__Ib0_4__W0_2 = I_24
     _d__Ib0_5__W0_2 = I_25
-    x62 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 - W1_4*_d__Ib0_5__W0_2 + W1_5*_d__Ib0_4__W0_2 + _Ib1_1
+    _d__adI0_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 - W1_4*_d__Ib0_5__W0_2 + W1_5*_d__Ib0_4__W0_2 + _Ib1_1
+    _d__Ib0_0__W0_2 = I_02
+    _d__Ib0_3__W0_2 = I_23
+    _d__adI0_1__W0_2 = W1_0*_d__Ib0_2__W0_2 - W1_2*_d__Ib0_0__W0_2 + W1_3*_d__Ib0_5__W0_2 - W1_5*_d__Ib0_3__W0_2 - _Ib1_0
+    _d__adI0_2__W0_2 = -W1_0*_d__Ib0_1__W0_2 + W1_1*_d__Ib0_0__W0_2 - W1_3*_d__Ib0_4__W0_2 + W1_4*_d__Ib0_3__W0_2
+    _d__adI0_3__W0_2 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
+    _d__adI0_4__W0_2 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
+    _d__adI0_5__W0_2 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2 - x22
+    x69 = (0.5)*_d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2 - x26
+    x70 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
+    x71 = (0.5)*_d__2nab4_2__W0_2
+    _d__2nab4_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2 - x34
+    x72 = (0.5)*_d__2nab4_3__W0_2
+    _d__2nab4_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2 - x42
+    x73 = (0.5)*_d__2nab4_4__W0_2
+    _d__2nab4_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
+    x74 = (0.5)*_d__2nab4_5__W0_2
     _d__Ib0_1__W0_3 = I_13
     _d__Ib0_2__W0_3 = I_23
     _d__Ib0_4__W0_3 = I_34
     _d__Ib0_5__W0_3 = I_35
-    x63 = -W1_1*_d__Ib0_2__W0_3 + W1_2*_d__Ib0_1__W0_3 - W1_4*_d__Ib0_5__W0_3 + W1_5*_d__Ib0_4__W0_3
+    _d__adI0_0__W0_3 = -W1_1*_d__Ib0_2__W0_3 + W1_2*_d__Ib0_1__W0_3 - W1_4*_d__Ib0_5__W0_3 + W1_5*_d__Ib0_4__W0_3
+    _d__Ib0_0__W0_3 = I_03
+    _d__Ib0_3__W0_3 = I_33
+    _d__adI0_1__W0_3 = W1_0*_d__Ib0_2__W0_3 - W1_2*_d__Ib0_0__W0_3 + W1_3*_d__Ib0_5__W0_3 - W1_5*_d__Ib0_3__W0_3 + _Ib1_5
+    _d__adI0_2__W0_3 = -W1_0*_d__Ib0_1__W0_3 + W1_1*_d__Ib0_0__W0_3 - W1_3*_d__Ib0_4__W0_3 + W1_4*_d__Ib0_3__W0_3 - _Ib1_4
+    _d__adI0_3__W0_3 = -W1_1*_d__Ib0_5__W0_3 + W1_2*_d__Ib0_4__W0_3
+    _d__adI0_4__W0_3 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
+    _d__adI0_5__W0_3 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
+    _d__2nab4_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
+    x75 = (0.5)*_d__2nab4_0__W0_3
+    _d__2nab4_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
+    x76 = (0.5)*_d__2nab4_1__W0_3
+    _d__2nab4_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
+    x77 = (0.5)*_d__2nab4_2__W0_3
+    _d__2nab4_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
+    x78 = (0.5)*_d__2nab4_3__W0_3
+    _d__2nab4_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3 - x43
+    x79 = (0.5)*_d__2nab4_4__W0_3
+    _d__2nab4_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3 - x51
+    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
+    x80 = (0.5)*_d__2nab4_5__W0_3
     _d__Ib0_1__W0_4 = I_14
     _d__Ib0_2__W0_4 = I_24
     _d__Ib0_4__W0_4 = I_44
     _d__Ib0_5__W0_4 = I_45
-    x64 = -W1_1*_d__Ib0_2__W0_4 + W1_2*_d__Ib0_1__W0_4 - W1_4*_d__Ib0_5__W0_4 + W1_5*_d__Ib0_4__W0_4 - _Ib1_5
+    _d__adI0_0__W0_4 = -W1_1*_d__Ib0_2__W0_4 + W1_2*_d__Ib0_1__W0_4 - W1_4*_d__Ib0_5__W0_4 + W1_5*_d__Ib0_4__W0_4 - _Ib1_5
+    _d__Ib0_0__W0_4 = I_04
+    _d__Ib0_3__W0_4 = I_34
+    _d__adI0_1__W0_4 = W1_0*_d__Ib0_2__W0_4 - W1_2*_d__Ib0_0__W0_4 + W1_3*_d__Ib0_5__W0_4 - W1_5*_d__Ib0_3__W0_4
+    _d__adI0_2__W0_4 = -W1_0*_d__Ib0_1__W0_4 + W1_1*_d__Ib0_0__W0_4 - W1_3*_d__Ib0_4__W0_4 + W1_4*_d__Ib0_3__W0_4 + _Ib1_3
+    _d__adI0_3__W0_4 = -W1_1*_d__Ib0_5__W0_4 + W1_2*_d__Ib0_4__W0_4
+    _d__adI0_4__W0_4 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
+    _d__adI0_5__W0_4 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
+    _d__2nab4_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
+    x81 = (0.5)*_d__2nab4_0__W0_4
+    _d__2nab4_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
+    x82 = (0.5)*_d__2nab4_1__W0_4
+    _d__2nab4_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
+    x83 = (0.5)*_d__2nab4_2__W0_4
+    _d__2nab4_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4 - x35
+    x84 = (0.5)*_d__2nab4_3__W0_4
+    _d__2nab4_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
+    x85 = (0.5)*_d__2nab4_4__W0_4
+    _d__2nab4_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4 - x52
+    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
+    x86 = (0.5)*_d__2nab4_5__W0_4
     _d__Ib0_1__W0_5 = I_15
     _d__Ib0_2__W0_5 = I_25
     _d__Ib0_4__W0_5 = I_45
     _d__Ib0_5__W0_5 = I_55
-    x65 = -W1_1*_d__Ib0_2__W0_5 + W1_2*_d__Ib0_1__W0_5 - W1_4*_d__Ib0_5__W0_5 + W1_5*_d__Ib0_4__W0_5 + _Ib1_4
+    _d__adI0_0__W0_5 = -W1_1*_d__Ib0_2__W0_5 + W1_2*_d__Ib0_1__W0_5 - W1_4*_d__Ib0_5__W0_5 + W1_5*_d__Ib0_4__W0_5 + _Ib1_4
+    _d__Ib0_0__W0_5 = I_05
+    _d__Ib0_3__W0_5 = I_35
+    _d__adI0_1__W0_5 = W1_0*_d__Ib0_2__W0_5 - W1_2*_d__Ib0_0__W0_5 + W1_3*_d__Ib0_5__W0_5 - W1_5*_d__Ib0_3__W0_5 - _Ib1_3
+    _d__adI0_2__W0_5 = -W1_0*_d__Ib0_1__W0_5 + W1_1*_d__Ib0_0__W0_5 - W1_3*_d__Ib0_4__W0_5 + W1_4*_d__Ib0_3__W0_5
+    _d__adI0_3__W0_5 = -W1_1*_d__Ib0_5__W0_5 + W1_2*_d__Ib0_4__W0_5
+    _d__adI0_4__W0_5 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
+    _d__adI0_5__W0_5 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
+    _d__2nab4_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
+    x87 = (0.5)*_d__2nab4_0__W0_5
+    _d__2nab4_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
+    x88 = (0.5)*_d__2nab4_1__W0_5
+    _d__2nab4_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
+    x89 = (0.5)*_d__2nab4_2__W0_5
+    _d__2nab4_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5 - x36
+    x90 = (0.5)*_d__2nab4_3__W0_5
+    _d__2nab4_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5 - x44
+    x91 = (0.5)*_d__2nab4_4__W0_5
+    _d__2nab4_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
+    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
+    x92 = (0.5)*_d__2nab4_5__W0_5
     _d__Ib1_1__W1_0 = I_01
     _d__Ib1_2__W1_0 = I_02
     _d__Ib1_4__W1_0 = I_04
     _d__Ib1_5__W1_0 = I_05
-    x66 = -W0_1*_d__Ib1_2__W1_0 + W0_2*_d__Ib1_1__W1_0 - W0_4*_d__Ib1_5__W1_0 + W0_5*_d__Ib1_4__W1_0
+    _d__adI0_0__W1_0 = -W0_1*_d__Ib1_2__W1_0 + W0_2*_d__Ib1_1__W1_0 - W0_4*_d__Ib1_5__W1_0 + W0_5*_d__Ib1_4__W1_0
+    _d__Ib1_0__W1_0 = I_00
+    _d__Ib1_3__W1_0 = I_03
+    _d__adI0_1__W1_0 = W0_0*_d__Ib1_2__W1_0 - W0_2*_d__Ib1_0__W1_0 + W0_3*_d__Ib1_5__W1_0 - W0_5*_d__Ib1_3__W1_0 + _Ib0_2
+    _d__adI0_2__W1_0 = -W0_0*_d__Ib1_1__W1_0 + W0_1*_d__Ib1_0__W1_0 - W0_3*_d__Ib1_4__W1_0 + W0_4*_d__Ib1_3__W1_0 - _Ib0_1
+    _d__adI0_3__W1_0 = -W0_1*_d__Ib1_5__W1_0 + W0_2*_d__Ib1_4__W1_0
+    _d__adI0_4__W1_0 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
+    _d__adI0_5__W1_0 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
+    _d__2nab4_0__W1_0 = -Iinv_00*_d__adI0_0__W1_0 - Iinv_01*_d__adI0_1__W1_0 - Iinv_02*_d__adI0_2__W1_0 - Iinv_03*_d__adI0_3__W1_0 - Iinv_04*_d__adI0_4__W1_0 - Iinv_05*_d__adI0_5__W1_0
+    x93 = (0.5)*_d__2nab4_0__W1_0
+    _d__2nab4_1__W1_0 = -Iinv_01*_d__adI0_0__W1_0 - Iinv_11*_d__adI0_1__W1_0 - Iinv_12*_d__adI0_2__W1_0 - Iinv_13*_d__adI0_3__W1_0 - Iinv_14*_d__adI0_4__W1_0 - Iinv_15*_d__adI0_5__W1_0 - x27
+    x94 = (0.5)*_d__2nab4_1__W1_0
+    _d__2nab4_2__W1_0 = -Iinv_02*_d__adI0_0__W1_0 - Iinv_12*_d__adI0_1__W1_0 - Iinv_22*_d__adI0_2__W1_0 - Iinv_23*_d__adI0_3__W1_0 - Iinv_24*_d__adI0_4__W1_0 - Iinv_25*_d__adI0_5__W1_0 - x31
+    x95 = (0.5)*_d__2nab4_2__W1_0
+    _d__2nab4_3__W1_0 = -Iinv_03*_d__adI0_0__W1_0 - Iinv_13*_d__adI0_1__W1_0 - Iinv_23*_d__adI0_2__W1_0 - Iinv_33*_d__adI0_3__W1_0 - Iinv_34*_d__adI0_4__W1_0 - Iinv_35*_d__adI0_5__W1_0
+    x96 = (0.5)*_d__2nab4_3__W1_0
+    _d__2nab4_4__W1_0 = -Iinv_04*_d__adI0_0__W1_0 - Iinv_14*_d__adI0_1__W1_0 - Iinv_24*_d__adI0_2__W1_0 - Iinv_34*_d__adI0_3__W1_0 - Iinv_44*_d__adI0_4__W1_0 - Iinv_45*_d__adI0_5__W1_0 - x45
+    x97 = (0.5)*_d__2nab4_4__W1_0
+    _d__2nab4_5__W1_0 = -Iinv_05*_d__adI0_0__W1_0 - Iinv_15*_d__adI0_1__W1_0 - Iinv_25*_d__adI0_2__W1_0 - Iinv_35*_d__adI0_3__W1_0 - Iinv_45*_d__adI0_4__W1_0 - Iinv_55*_d__adI0_5__W1_0 - x53
+    del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0
+    x98 = (0.5)*_d__2nab4_5__W1_0
     _d__Ib1_1__W1_1 = I_11
     _d__Ib1_2__W1_1 = I_12
     _d__Ib1_4__W1_1 = I_14
     _d__Ib1_5__W1_1 = I_15
-    x67 = -W0_1*_d__Ib1_2__W1_1 + W0_2*_d__Ib1_1__W1_1 - W0_4*_d__Ib1_5__W1_1 + W0_5*_d__Ib1_4__W1_1 - _Ib0_2
+    _d__adI0_0__W1_1 = -W0_1*_d__Ib1_2__W1_1 + W0_2*_d__Ib1_1__W1_1 - W0_4*_d__Ib1_5__W1_1 + W0_5*_d__Ib1_4__W1_1 - _Ib0_2
+    _d__Ib1_0__W1_1 = I_01
+    _d__Ib1_3__W1_1 = I_13
+    _d__adI0_1__W1_1 = W0_0*_d__Ib1_2__W1_1 - W0_2*_d__Ib1_0__W1_1 + W0_3*_d__Ib1_5__W1_1 - W0_5*_d__Ib1_3__W1_1
+    _d__adI0_2__W1_1 = -W0_0*_d__Ib1_1__W1_1 + W0_1*_d__Ib1_0__W1_1 - W0_3*_d__Ib1_4__W1_1 + W0_4*_d__Ib1_3__W1_1 + _Ib0_0
+    _d__adI0_3__W1_1 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
+    _d__adI0_4__W1_1 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
+    _d__adI0_5__W1_1 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
+    _d__2nab4_0__W1_1 = -Iinv_00*_d__adI0_0__W1_1 - Iinv_01*_d__adI0_1__W1_1 - Iinv_02*_d__adI0_2__W1_1 - Iinv_03*_d__adI0_3__W1_1 - Iinv_04*_d__adI0_4__W1_1 - Iinv_05*_d__adI0_5__W1_1 - x23
+    x99 = (0.5)*_d__2nab4_0__W1_1
+    _d__2nab4_1__W1_1 = -Iinv_01*_d__adI0_0__W1_1 - Iinv_11*_d__adI0_1__W1_1 - Iinv_12*_d__adI0_2__W1_1 - Iinv_13*_d__adI0_3__W1_1 - Iinv_14*_d__adI0_4__W1_1 - Iinv_15*_d__adI0_5__W1_1
+    x100 = (0.5)*_d__2nab4_1__W1_1
+    _d__2nab4_2__W1_1 = -Iinv_02*_d__adI0_0__W1_1 - Iinv_12*_d__adI0_1__W1_1 - Iinv_22*_d__adI0_2__W1_1 - Iinv_23*_d__adI0_3__W1_1 - Iinv_24*_d__adI0_4__W1_1 - Iinv_25*_d__adI0_5__W1_1 - x32
+    x101 = (0.5)*_d__2nab4_2__W1_1
+    _d__2nab4_3__W1_1 = -Iinv_03*_d__adI0_0__W1_1 - Iinv_13*_d__adI0_1__W1_1 - Iinv_23*_d__adI0_2__W1_1 - Iinv_33*_d__adI0_3__W1_1 - Iinv_34*_d__adI0_4__W1_1 - Iinv_35*_d__adI0_5__W1_1 - x37
+    x102 = (0.5)*_d__2nab4_3__W1_1
+    _d__2nab4_4__W1_1 = -Iinv_04*_d__adI0_0__W1_1 - Iinv_14*_d__adI0_1__W1_1 - Iinv_24*_d__adI0_2__W1_1 - Iinv_34*_d__adI0_3__W1_1 - Iinv_44*_d__adI0_4__W1_1 - Iinv_45*_d__adI0_5__W1_1
+    x103 = (0.5)*_d__2nab4_4__W1_1
+    _d__2nab4_5__W1_1 = -Iinv_05*_d__adI0_0__W1_1 - Iinv_15*_d__adI0_1__W1_1 - Iinv_25*_d__adI0_2__W1_1 - Iinv_35*_d__adI0_3__W1_1 - Iinv_45*_d__adI0_4__W1_1 - Iinv_55*_d__adI0_5__W1_1 - x54
+    del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1
+    x104 = (0.5)*_d__2nab4_5__W1_1
     _d__Ib1_1__W1_2 = I_12
     _d__Ib1_2__W1_2 = I_22
     _d__Ib1_4__W1_2 = I_24
     _d__Ib1_5__W1_2 = I_25
-    x68 = -W0_1*_d__Ib1_2__W1_2 + W0_2*_d__Ib1_1__W1_2 - W0_4*_d__Ib1_5__W1_2 + W0_5*_d__Ib1_4__W1_2 + _Ib0_1
+    _d__adI0_0__W1_2 = -W0_1*_d__Ib1_2__W1_2 + W0_2*_d__Ib1_1__W1_2 - W0_4*_d__Ib1_5__W1_2 + W0_5*_d__Ib1_4__W1_2 + _Ib0_1
+    _d__Ib1_0__W1_2 = I_02
+    _d__Ib1_3__W1_2 = I_23
+    _d__adI0_1__W1_2 = W0_0*_d__Ib1_2__W1_2 - W0_2*_d__Ib1_0__W1_2 + W0_3*_d__Ib1_5__W1_2 - W0_5*_d__Ib1_3__W1_2 - _Ib0_0
+    _d__adI0_2__W1_2 = -W0_0*_d__Ib1_1__W1_2 + W0_1*_d__Ib1_0__W1_2 - W0_3*_d__Ib1_4__W1_2 + W0_4*_d__Ib1_3__W1_2
+    _d__adI0_3__W1_2 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
+    _d__adI0_4__W1_2 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
+    _d__adI0_5__W1_2 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
+    _d__2nab4_0__W1_2 = -Iinv_00*_d__adI0_0__W1_2 - Iinv_01*_d__adI0_1__W1_2 - Iinv_02*_d__adI0_2__W1_2 - Iinv_03*_d__adI0_3__W1_2 - Iinv_04*_d__adI0_4__W1_2 - Iinv_05*_d__adI0_5__W1_2 - x24
+    x105 = (0.5)*_d__2nab4_0__W1_2
+    _d__2nab4_1__W1_2 = -Iinv_01*_d__adI0_0__W1_2 - Iinv_11*_d__adI0_1__W1_2 - Iinv_12*_d__adI0_2__W1_2 - Iinv_13*_d__adI0_3__W1_2 - Iinv_14*_d__adI0_4__W1_2 - Iinv_15*_d__adI0_5__W1_2 - x28
+    x106 = (0.5)*_d__2nab4_1__W1_2
+    _d__2nab4_2__W1_2 = -Iinv_02*_d__adI0_0__W1_2 - Iinv_12*_d__adI0_1__W1_2 - Iinv_22*_d__adI0_2__W1_2 - Iinv_23*_d__adI0_3__W1_2 - Iinv_24*_d__adI0_4__W1_2 - Iinv_25*_d__adI0_5__W1_2
+    x107 = (0.5)*_d__2nab4_2__W1_2
+    _d__2nab4_3__W1_2 = -Iinv_03*_d__adI0_0__W1_2 - Iinv_13*_d__adI0_1__W1_2 - Iinv_23*_d__adI0_2__W1_2 - Iinv_33*_d__adI0_3__W1_2 - Iinv_34*_d__adI0_4__W1_2 - Iinv_35*_d__adI0_5__W1_2 - x38
+    x108 = (0.5)*_d__2nab4_3__W1_2
+    _d__2nab4_4__W1_2 = -Iinv_04*_d__adI0_0__W1_2 - Iinv_14*_d__adI0_1__W1_2 - Iinv_24*_d__adI0_2__W1_2 - Iinv_34*_d__adI0_3__W1_2 - Iinv_44*_d__adI0_4__W1_2 - Iinv_45*_d__adI0_5__W1_2 - x46
+    x109 = (0.5)*_d__2nab4_4__W1_2
+    _d__2nab4_5__W1_2 = -Iinv_05*_d__adI0_0__W1_2 - Iinv_15*_d__adI0_1__W1_2 - Iinv_25*_d__adI0_2__W1_2 - Iinv_35*_d__adI0_3__W1_2 - Iinv_45*_d__adI0_4__W1_2 - Iinv_55*_d__adI0_5__W1_2
+    del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
+    x110 = (0.5)*_d__2nab4_5__W1_2
     _d__Ib1_1__W1_3 = I_13
     _d__Ib1_2__W1_3 = I_23
     _d__Ib1_4__W1_3 = I_34
     _d__Ib1_5__W1_3 = I_35
-    x69 = -W0_1*_d__Ib1_2__W1_3 + W0_2*_d__Ib1_1__W1_3 - W0_4*_d__Ib1_5__W1_3 + W0_5*_d__Ib1_4__W1_3
+    _d__adI0_0__W1_3 = -W0_1*_d__Ib1_2__W1_3 + W0_2*_d__Ib1_1__W1_3 - W0_4*_d__Ib1_5__W1_3 + W0_5*_d__Ib1_4__W1_3
+    _d__Ib1_0__W1_3 = I_03
+    _d__Ib1_3__W1_3 = I_33
+    _d__adI0_1__W1_3 = W0_0*_d__Ib1_2__W1_3 - W0_2*_d__Ib1_0__W1_3 + W0_3*_d__Ib1_5__W1_3 - W0_5*_d__Ib1_3__W1_3 + _Ib0_5
+    _d__adI0_2__W1_3 = -W0_0*_d__Ib1_1__W1_3 + W0_1*_d__Ib1_0__W1_3 - W0_3*_d__Ib1_4__W1_3 + W0_4*_d__Ib1_3__W1_3 - _Ib0_4
+    _d__adI0_3__W1_3 = -W0_1*_d__Ib1_5__W1_3 + W0_2*_d__Ib1_4__W1_3
+    _d__adI0_4__W1_3 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
+    _d__adI0_5__W1_3 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
+    _d__2nab4_0__W1_3 = -Iinv_00*_d__adI0_0__W1_3 - Iinv_01*_d__adI0_1__W1_3 - Iinv_02*_d__adI0_2__W1_3 - Iinv_03*_d__adI0_3__W1_3 - Iinv_04*_d__adI0_4__W1_3 - Iinv_05*_d__adI0_5__W1_3
+    x111 = (0.5)*_d__2nab4_0__W1_3
+    _d__2nab4_1__W1_3 = -Iinv_01*_d__adI0_0__W1_3 - Iinv_11*_d__adI0_1__W1_3 - Iinv_12*_d__adI0_2__W1_3 - Iinv_13*_d__adI0_3__W1_3 - Iinv_14*_d__adI0_4__W1_3 - Iinv_15*_d__adI0_5__W1_3
+    x112 = (0.5)*_d__2nab4_1__W1_3
+    _d__2nab4_2__W1_3 = -Iinv_02*_d__adI0_0__W1_3 - Iinv_12*_d__adI0_1__W1_3 - Iinv_22*_d__adI0_2__W1_3 - Iinv_23*_d__adI0_3__W1_3 - Iinv_24*_d__adI0_4__W1_3 - Iinv_25*_d__adI0_5__W1_3
+    x113 = (0.5)*_d__2nab4_2__W1_3
+    _d__2nab4_3__W1_3 = -Iinv_03*_d__adI0_0__W1_3 - Iinv_13*_d__adI0_1__W1_3 - Iinv_23*_d__adI0_2__W1_3 - Iinv_33*_d__adI0_3__W1_3 - Iinv_34*_d__adI0_4__W1_3 - Iinv_35*_d__adI0_5__W1_3
+    x114 = (0.5)*_d__2nab4_3__W1_3
+    _d__2nab4_4__W1_3 = -Iinv_04*_d__adI0_0__W1_3 - Iinv_14*_d__adI0_1__W1_3 - Iinv_24*_d__adI0_2__W1_3 - Iinv_34*_d__adI0_3__W1_3 - Iinv_44*_d__adI0_4__W1_3 - Iinv_45*_d__adI0_5__W1_3 - x47
+    x115 = (0.5)*_d__2nab4_4__W1_3
+    _d__2nab4_5__W1_3 = -Iinv_05*_d__adI0_0__W1_3 - Iinv_15*_d__adI0_1__W1_3 - Iinv_25*_d__adI0_2__W1_3 - Iinv_35*_d__adI0_3__W1_3 - Iinv_45*_d__adI0_4__W1_3 - Iinv_55*_d__adI0_5__W1_3 - x55
+    del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3
+    x116 = (0.5)*_d__2nab4_5__W1_3
     _d__Ib1_1__W1_4 = I_14
     _d__Ib1_2__W1_4 = I_24
     _d__Ib1_4__W1_4 = I_44
     _d__Ib1_5__W1_4 = I_45
-    x70 = -W0_1*_d__Ib1_2__W1_4 + W0_2*_d__Ib1_1__W1_4 - W0_4*_d__Ib1_5__W1_4 + W0_5*_d__Ib1_4__W1_4 - _Ib0_5
+    _d__adI0_0__W1_4 = -W0_1*_d__Ib1_2__W1_4 + W0_2*_d__Ib1_1__W1_4 - W0_4*_d__Ib1_5__W1_4 + W0_5*_d__Ib1_4__W1_4 - _Ib0_5
+    _d__Ib1_0__W1_4 = I_04
+    _d__Ib1_3__W1_4 = I_34
+    _d__adI0_1__W1_4 = W0_0*_d__Ib1_2__W1_4 - W0_2*_d__Ib1_0__W1_4 + W0_3*_d__Ib1_5__W1_4 - W0_5*_d__Ib1_3__W1_4
+    _d__adI0_2__W1_4 = -W0_0*_d__Ib1_1__W1_4 + W0_1*_d__Ib1_0__W1_4 - W0_3*_d__Ib1_4__W1_4 + W0_4*_d__Ib1_3__W1_4 + _Ib0_3
+    _d__adI0_3__W1_4 = -W0_1*_d__Ib1_5__W1_4 + W0_2*_d__Ib1_4__W1_4
+    _d__adI0_4__W1_4 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
+    _d__adI0_5__W1_4 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
+    _d__2nab4_0__W1_4 = -Iinv_00*_d__adI0_0__W1_4 - Iinv_01*_d__adI0_1__W1_4 - Iinv_02*_d__adI0_2__W1_4 - Iinv_03*_d__adI0_3__W1_4 - Iinv_04*_d__adI0_4__W1_4 - Iinv_05*_d__adI0_5__W1_4
+    x117 = (0.5)*_d__2nab4_0__W1_4
+    _d__2nab4_1__W1_4 = -Iinv_01*_d__adI0_0__W1_4 - Iinv_11*_d__adI0_1__W1_4 - Iinv_12*_d__adI0_2__W1_4 - Iinv_13*_d__adI0_3__W1_4 - Iinv_14*_d__adI0_4__W1_4 - Iinv_15*_d__adI0_5__W1_4
+    x118 = (0.5)*_d__2nab4_1__W1_4
+    _d__2nab4_2__W1_4 = -Iinv_02*_d__adI0_0__W1_4 - Iinv_12*_d__adI0_1__W1_4 - Iinv_22*_d__adI0_2__W1_4 - Iinv_23*_d__adI0_3__W1_4 - Iinv_24*_d__adI0_4__W1_4 - Iinv_25*_d__adI0_5__W1_4
+    x119 = (0.5)*_d__2nab4_2__W1_4
+    _d__2nab4_3__W1_4 = -Iinv_03*_d__adI0_0__W1_4 - Iinv_13*_d__adI0_1__W1_4 - Iinv_23*_d__adI0_2__W1_4 - Iinv_33*_d__adI0_3__W1_4 - Iinv_34*_d__adI0_4__W1_4 - Iinv_35*_d__adI0_5__W1_4 - x39
+    x120 = (0.5)*_d__2nab4_3__W1_4
+    _d__2nab4_4__W1_4 = -Iinv_04*_d__adI0_0__W1_4 - Iinv_14*_d__adI0_1__W1_4 - Iinv_24*_d__adI0_2__W1_4 - Iinv_34*_d__adI0_3__W1_4 - Iinv_44*_d__adI0_4__W1_4 - Iinv_45*_d__adI0_5__W1_4
+    x121 = (0.5)*_d__2nab4_4__W1_4
+    _d__2nab4_5__W1_4 = -Iinv_05*_d__adI0_0__W1_4 - Iinv_15*_d__adI0_1__W1_4 - Iinv_25*_d__adI0_2__W1_4 - Iinv_35*_d__adI0_3__W1_4 - Iinv_45*_d__adI0_4__W1_4 - Iinv_55*_d__adI0_5__W1_4 - x56
+    del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4
+    x122 = (0.5)*_d__2nab4_5__W1_4
     _d__Ib1_1__W1_5 = I_15
     _d__Ib1_2__W1_5 = I_25
     _d__Ib1_4__W1_5 = I_45
     _d__Ib1_5__W1_5 = I_55
-    x71 = -W0_1*_d__Ib1_2__W1_5 + W0_2*_d__Ib1_1__W1_5 - W0_4*_d__Ib1_5__W1_5 + W0_5*_d__Ib1_4__W1_5 + _Ib0_4
-    _d__Ib0_0__W0_0 = I_00
-    _d__Ib0_3__W0_0 = I_03
-    x72 = W1_0*_d__Ib0_2__W0_0 - W1_2*_d__Ib0_0__W0_0 + W1_3*_d__Ib0_5__W0_0 - W1_5*_d__Ib0_3__W0_0 + _Ib1_2
-    _d__Ib0_0__W0_1 = I_01
-    _d__Ib0_3__W0_1 = I_13
-    x73 = W1_0*_d__Ib0_2__W0_1 - W1_2*_d__Ib0_0__W0_1 + W1_3*_d__Ib0_5__W0_1 - W1_5*_d__Ib0_3__W0_1
-    _d__Ib0_0__W0_2 = I_02
-    _d__Ib0_3__W0_2 = I_23
-    x74 = W1_0*_d__Ib0_2__W0_2 - W1_2*_d__Ib0_0__W0_2 + W1_3*_d__Ib0_5__W0_2 - W1_5*_d__Ib0_3__W0_2 - _Ib1_0
-    _d__Ib0_0__W0_3 = I_03
-    _d__Ib0_3__W0_3 = I_33
-    x75 = W1_0*_d__Ib0_2__W0_3 - W1_2*_d__Ib0_0__W0_3 + W1_3*_d__Ib0_5__W0_3 - W1_5*_d__Ib0_3__W0_3 + _Ib1_5
-    _d__Ib0_0__W0_4 = I_04
-    _d__Ib0_3__W0_4 = I_34
-    x76 = W1_0*_d__Ib0_2__W0_4 - W1_2*_d__Ib0_0__W0_4 + W1_3*_d__Ib0_5__W0_4 - W1_5*_d__Ib0_3__W0_4
-    _d__Ib0_0__W0_5 = I_05
-    _d__Ib0_3__W0_5 = I_35
-    x77 = W1_0*_d__Ib0_2__W0_5 - W1_2*_d__Ib0_0__W0_5 + W1_3*_d__Ib0_5__W0_5 - W1_5*_d__Ib0_3__W0_5 - _Ib1_3
-    _d__Ib1_0__W1_0 = I_00
-    _d__Ib1_3__W1_0 = I_03
-    x78 = W0_0*_d__Ib1_2__W1_0 - W0_2*_d__Ib1_0__W1_0 + W0_3*_d__Ib1_5__W1_0 - W0_5*_d__Ib1_3__W1_0 + _Ib0_2
-    _d__Ib1_0__W1_1 = I_01
-    _d__Ib1_3__W1_1 = I_13
-    x79 = W0_0*_d__Ib1_2__W1_1 - W0_2*_d__Ib1_0__W1_1 + W0_3*_d__Ib1_5__W1_1 - W0_5*_d__Ib1_3__W1_1
-    _d__Ib1_0__W1_2 = I_02
-    _d__Ib1_3__W1_2 = I_23
-    x80 = W0_0*_d__Ib1_2__W1_2 - W0_2*_d__Ib1_0__W1_2 + W0_3*_d__Ib1_5__W1_2 - W0_5*_d__Ib1_3__W1_2 - _Ib0_0
-    _d__Ib1_0__W1_3 = I_03
-    _d__Ib1_3__W1_3 = I_33
-    x81 = W0_0*_d__Ib1_2__W1_3 - W0_2*_d__Ib1_0__W1_3 + W0_3*_d__Ib1_5__W1_3 - W0_5*_d__Ib1_3__W1_3 + _Ib0_5
-    _d__Ib1_0__W1_4 = I_04
-    _d__Ib1_3__W1_4 = I_34
-    x82 = W0_0*_d__Ib1_2__W1_4 - W0_2*_d__Ib1_0__W1_4 + W0_3*_d__Ib1_5__W1_4 - W0_5*_d__Ib1_3__W1_4
+    _d__adI0_0__W1_5 = -W0_1*_d__Ib1_2__W1_5 + W0_2*_d__Ib1_1__W1_5 - W0_4*_d__Ib1_5__W1_5 + W0_5*_d__Ib1_4__W1_5 + _Ib0_4
     _d__Ib1_0__W1_5 = I_05
     _d__Ib1_3__W1_5 = I_35
-    x83 = W0_0*_d__Ib1_2__W1_5 - W0_2*_d__Ib1_0__W1_5 + W0_3*_d__Ib1_5__W1_5 - W0_5*_d__Ib1_3__W1_5 - _Ib0_3
-    x84 = -W1_0*_d__Ib0_1__W0_0 + W1_1*_d__Ib0_0__W0_0 - W1_3*_d__Ib0_4__W0_0 + W1_4*_d__Ib0_3__W0_0 - _Ib1_1
-    x85 = -W1_0*_d__Ib0_1__W0_1 + W1_1*_d__Ib0_0__W0_1 - W1_3*_d__Ib0_4__W0_1 + W1_4*_d__Ib0_3__W0_1 + _Ib1_0
-    x86 = -W1_0*_d__Ib0_1__W0_2 + W1_1*_d__Ib0_0__W0_2 - W1_3*_d__Ib0_4__W0_2 + W1_4*_d__Ib0_3__W0_2
-    x87 = -W1_0*_d__Ib0_1__W0_3 + W1_1*_d__Ib0_0__W0_3 - W1_3*_d__Ib0_4__W0_3 + W1_4*_d__Ib0_3__W0_3 - _Ib1_4
-    x88 = -W1_0*_d__Ib0_1__W0_4 + W1_1*_d__Ib0_0__W0_4 - W1_3*_d__Ib0_4__W0_4 + W1_4*_d__Ib0_3__W0_4 + _Ib1_3
-    x89 = -W1_0*_d__Ib0_1__W0_5 + W1_1*_d__Ib0_0__W0_5 - W1_3*_d__Ib0_4__W0_5 + W1_4*_d__Ib0_3__W0_5
-    x90 = -W0_0*_d__Ib1_1__W1_0 + W0_1*_d__Ib1_0__W1_0 - W0_3*_d__Ib1_4__W1_0 + W0_4*_d__Ib1_3__W1_0 - _Ib0_1
-    x91 = -W0_0*_d__Ib1_1__W1_1 + W0_1*_d__Ib1_0__W1_1 - W0_3*_d__Ib1_4__W1_1 + W0_4*_d__Ib1_3__W1_1 + _Ib0_0
-    x92 = -W0_0*_d__Ib1_1__W1_2 + W0_1*_d__Ib1_0__W1_2 - W0_3*_d__Ib1_4__W1_2 + W0_4*_d__Ib1_3__W1_2
-    x93 = -W0_0*_d__Ib1_1__W1_3 + W0_1*_d__Ib1_0__W1_3 - W0_3*_d__Ib1_4__W1_3 + W0_4*_d__Ib1_3__W1_3 - _Ib0_4
-    x94 = -W0_0*_d__Ib1_1__W1_4 + W0_1*_d__Ib1_0__W1_4 - W0_3*_d__Ib1_4__W1_4 + W0_4*_d__Ib1_3__W1_4 + _Ib0_3
-    x95 = -W0_0*_d__Ib1_1__W1_5 + W0_1*_d__Ib1_0__W1_5 - W0_3*_d__Ib1_4__W1_5 + W0_4*_d__Ib1_3__W1_5
-    x96 = -W1_1*_d__Ib0_5__W0_0 + W1_2*_d__Ib0_4__W0_0
-    x97 = -W1_1*_d__Ib0_5__W0_1 + W1_2*_d__Ib0_4__W0_1 - _Ib1_5
-    x98 = -W1_1*_d__Ib0_5__W0_2 + W1_2*_d__Ib0_4__W0_2 + _Ib1_4
-    x99 = -W1_1*_d__Ib0_5__W0_3 + W1_2*_d__Ib0_4__W0_3
-    x100 = -W1_1*_d__Ib0_5__W0_4 + W1_2*_d__Ib0_4__W0_4
-    x101 = -W1_1*_d__Ib0_5__W0_5 + W1_2*_d__Ib0_4__W0_5
-    x102 = -W0_1*_d__Ib1_5__W1_0 + W0_2*_d__Ib1_4__W1_0
-    x103 = -W0_1*_d__Ib1_5__W1_1 + W0_2*_d__Ib1_4__W1_1 - _Ib0_5
-    x104 = -W0_1*_d__Ib1_5__W1_2 + W0_2*_d__Ib1_4__W1_2 + _Ib0_4
-    x105 = -W0_1*_d__Ib1_5__W1_3 + W0_2*_d__Ib1_4__W1_3
-    x106 = -W0_1*_d__Ib1_5__W1_4 + W0_2*_d__Ib1_4__W1_4
-    x107 = -W0_1*_d__Ib1_5__W1_5 + W0_2*_d__Ib1_4__W1_5
-    x108 = W1_0*_d__Ib0_5__W0_0 - W1_2*_d__Ib0_3__W0_0 + _Ib1_5
-    x109 = W1_0*_d__Ib0_5__W0_1 - W1_2*_d__Ib0_3__W0_1
-    x110 = W1_0*_d__Ib0_5__W0_2 - W1_2*_d__Ib0_3__W0_2 - _Ib1_3
-    x111 = W1_0*_d__Ib0_5__W0_3 - W1_2*_d__Ib0_3__W0_3
-    x112 = W1_0*_d__Ib0_5__W0_4 - W1_2*_d__Ib0_3__W0_4
-    x113 = W1_0*_d__Ib0_5__W0_5 - W1_2*_d__Ib0_3__W0_5
-    x114 = W0_0*_d__Ib1_5__W1_0 - W0_2*_d__Ib1_3__W1_0 + _Ib0_5
-    x115 = W0_0*_d__Ib1_5__W1_1 - W0_2*_d__Ib1_3__W1_1
-    x116 = W0_0*_d__Ib1_5__W1_2 - W0_2*_d__Ib1_3__W1_2 - _Ib0_3
-    x117 = W0_0*_d__Ib1_5__W1_3 - W0_2*_d__Ib1_3__W1_3
-    x118 = W0_0*_d__Ib1_5__W1_4 - W0_2*_d__Ib1_3__W1_4
-    x119 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
-    x120 = -W1_0*_d__Ib0_4__W0_0 + W1_1*_d__Ib0_3__W0_0 - _Ib1_4
-    x121 = -W1_0*_d__Ib0_4__W0_1 + W1_1*_d__Ib0_3__W0_1 + _Ib1_3
-    x122 = -W1_0*_d__Ib0_4__W0_2 + W1_1*_d__Ib0_3__W0_2
-    x123 = -W1_0*_d__Ib0_4__W0_3 + W1_1*_d__Ib0_3__W0_3
-    x124 = -W1_0*_d__Ib0_4__W0_4 + W1_1*_d__Ib0_3__W0_4
-    x125 = -W1_0*_d__Ib0_4__W0_5 + W1_1*_d__Ib0_3__W0_5
-    x126 = -W0_0*_d__Ib1_4__W1_0 + W0_1*_d__Ib1_3__W1_0 - _Ib0_4
-    x127 = -W0_0*_d__Ib1_4__W1_1 + W0_1*_d__Ib1_3__W1_1 + _Ib0_3
-    x128 = -W0_0*_d__Ib1_4__W1_2 + W0_1*_d__Ib1_3__W1_2
-    x129 = -W0_0*_d__Ib1_4__W1_3 + W0_1*_d__Ib1_3__W1_3
-    x130 = -W0_0*_d__Ib1_4__W1_4 + W0_1*_d__Ib1_3__W1_4
-    x131 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
-    x132 = -W1_2
-    x133 = -W0_1
-    x134 = -W1_0
-    x135 = -W0_2
-    x136 = -W1_1
-    x137 = -W0_0
-    x138 = -W1_5
-    x139 = -W0_4
-    x140 = -W1_3
-    x141 = -W0_5
-    x142 = -W1_4
-    x143 = -W0_3
-    x144 = (0.5)*Iinv_00
-    x145 = (0.5)*Iinv_01
-    x146 = (0.5)*Iinv_02
-    x147 = (0.5)*Iinv_03
-    x148 = (0.5)*Iinv_04
-    x149 = (0.5)*Iinv_05
-    x150 = (0.5)*Iinv_11
-    x151 = (0.5)*Iinv_12
-    x152 = (0.5)*Iinv_13
-    x153 = (0.5)*Iinv_14
-    x154 = (0.5)*Iinv_15
-    x155 = (0.5)*Iinv_22
-    x156 = (0.5)*Iinv_23
-    x157 = (0.5)*Iinv_24
-    x158 = (0.5)*Iinv_25
-    x159 = (0.5)*Iinv_33
-    x160 = (0.5)*Iinv_34
-    x161 = (0.5)*Iinv_35
-    x162 = (0.5)*Iinv_44
-    x163 = (0.5)*Iinv_45
-    x164 = (0.5)*Iinv_55
-    x165 = 2.0*W0_1
-    x166 = 2.0*W0_4
-    x167 = 2.0*W0_2
-    x168 = 2.0*W0_5
-    x169 = 2.0*W0_0
-    x170 = 2.0*W0_3
-    x171 = -_nab9_1
-    x172 = -_nab9_2
-    x173 = -_nab9_0
-    x174 = -_nab9_4
-    x175 = -_nab9_5
-    x176 = -_nab9_3
-    x177 = -_Ib17_2
-    del _Ib17_2
-    x178 = -_Ib17_1
-    del _Ib17_1
-    x179 = -_Ib17_4
-    x180 = -_Ib17_0
-    del _Ib17_0
-    x181 = -_Ib17_3
-    del _Ib17_3
-    x182 = -W2_1
-    x183 = -W2_2
-    x184 = -W2_0
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 + 2.0*W0_5*_d__Ib0_4__W0_0 - _d__Ib0_2__W0_0*x165 - _d__Ib0_5__W0_0*x166
-    _d__adI9_1__W0_0 = -_d__Ib0_0__W0_0*x167 + _d__Ib0_2__W0_0*x169 - _d__Ib0_3__W0_0*x168 + _d__Ib0_5__W0_0*x170 + x24
-    _d__adI9_2__W0_0 = 2.0*W0_1*_d__Ib0_0__W0_0 + 2.0*W0_4*_d__Ib0_3__W0_0 - _d__Ib0_1__W0_0*x169 - _d__Ib0_4__W0_0*x170 - x28
-    _d__adI9_3__W0_0 = 2.0*W0_2*_d__Ib0_4__W0_0 - _d__Ib0_5__W0_0*x165
-    _d__adI9_4__W0_0 = -_d__Ib0_3__W0_0*x167 + _d__Ib0_5__W0_0*x169 + x25
-    _d__adI9_5__W0_0 = 2.0*W0_1*_d__Ib0_3__W0_0 - _d__Ib0_4__W0_0*x169 - x29
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x144 - _d__adI9_1__W0_0*x145 - _d__adI9_2__W0_0*x146 - _d__adI9_3__W0_0*x147 - _d__adI9_4__W0_0*x148 - _d__adI9_5__W0_0*x149
-    x203 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 + 2.0*W0_5*_d__Ib0_4__W0_1 - _d__Ib0_2__W0_1*x165 - _d__Ib0_5__W0_1*x166 - x24
-    del x24
-    _d__adI9_1__W0_1 = -_d__Ib0_0__W0_1*x167 + _d__Ib0_2__W0_1*x169 - _d__Ib0_3__W0_1*x168 + _d__Ib0_5__W0_1*x170
-    _d__adI9_2__W0_1 = _d__Ib0_0__W0_1*x165 - _d__Ib0_1__W0_1*x169 + _d__Ib0_3__W0_1*x166 - _d__Ib0_4__W0_1*x170 + x26
-    _d__adI9_3__W0_1 = 2.0*W0_2*_d__Ib0_4__W0_1 - _d__Ib0_5__W0_1*x165 - x25
-    _d__adI9_4__W0_1 = -_d__Ib0_3__W0_1*x167 + _d__Ib0_5__W0_1*x169
-    _d__adI9_5__W0_1 = _d__Ib0_3__W0_1*x165 - _d__Ib0_4__W0_1*x169 + x27
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x144 - _d__adI9_1__W0_1*x145 - _d__adI9_2__W0_1*x146 - _d__adI9_3__W0_1*x147 - _d__adI9_4__W0_1*x148 - _d__adI9_5__W0_1*x149
-    x204 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = _d__Ib0_1__W0_2*x167 - _d__Ib0_2__W0_2*x165 + _d__Ib0_4__W0_2*x168 - _d__Ib0_5__W0_2*x166 + x28
-    del x28
-    _d__adI9_1__W0_2 = 2.0*W0_0*_d__Ib0_2__W0_2 + 2.0*W0_3*_d__Ib0_5__W0_2 - _d__Ib0_0__W0_2*x167 - _d__Ib0_3__W0_2*x168 - x26
-    del x26
-    _d__adI9_2__W0_2 = 2.0*W0_1*_d__Ib0_0__W0_2 + 2.0*W0_4*_d__Ib0_3__W0_2 - _d__Ib0_1__W0_2*x169 - _d__Ib0_4__W0_2*x170
-    _d__adI9_3__W0_2 = _d__Ib0_4__W0_2*x167 - _d__Ib0_5__W0_2*x165 + x29
-    _d__adI9_4__W0_2 = 2.0*W0_0*_d__Ib0_5__W0_2 - _d__Ib0_3__W0_2*x167 - x27
-    _d__adI9_5__W0_2 = 2.0*W0_1*_d__Ib0_3__W0_2 - _d__Ib0_4__W0_2*x169
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x144 - _d__adI9_1__W0_2*x145 - _d__adI9_2__W0_2*x146 - _d__adI9_3__W0_2*x147 - _d__adI9_4__W0_2*x148 - _d__adI9_5__W0_2*x149
-    x205 = -_d__nab9_0__W0_2
-    _d__adI9_0__W0_3 = 2.0*W0_2*_d__Ib0_1__W0_3 + 2.0*W0_5*_d__Ib0_4__W0_3 - _d__Ib0_2__W0_3*x165 - _d__Ib0_5__W0_3*x166
-    _d__adI9_1__W0_3 = -_d__Ib0_0__W0_3*x167 + _d__Ib0_2__W0_3*x169 - _d__Ib0_3__W0_3*x168 + _d__Ib0_5__W0_3*x170 + x25
-    _d__adI9_2__W0_3 = 2.0*W0_1*_d__Ib0_0__W0_3 + 2.0*W0_4*_d__Ib0_3__W0_3 - _d__Ib0_1__W0_3*x169 - _d__Ib0_4__W0_3*x170 - x29
-    _d__adI9_3__W0_3 = 2.0*W0_2*_d__Ib0_4__W0_3 - _d__Ib0_5__W0_3*x165
-    _d__adI9_4__W0_3 = -_d__Ib0_3__W0_3*x167 + _d__Ib0_5__W0_3*x169
-    _d__adI9_5__W0_3 = 2.0*W0_1*_d__Ib0_3__W0_3 - _d__Ib0_4__W0_3*x169
-    _d__nab9_0__W0_3 = -_d__adI9_0__W0_3*x144 - _d__adI9_1__W0_3*x145 - _d__adI9_2__W0_3*x146 - _d__adI9_3__W0_3*x147 - _d__adI9_4__W0_3*x148 - _d__adI9_5__W0_3*x149
-    x206 = -_d__nab9_0__W0_3
-    _d__adI9_0__W0_4 = 2.0*W0_2*_d__Ib0_1__W0_4 + 2.0*W0_5*_d__Ib0_4__W0_4 - _d__Ib0_2__W0_4*x165 - _d__Ib0_5__W0_4*x166 - x25
-    del x25
-    _d__adI9_1__W0_4 = -_d__Ib0_0__W0_4*x167 + _d__Ib0_2__W0_4*x169 - _d__Ib0_3__W0_4*x168 + _d__Ib0_5__W0_4*x170
-    _d__adI9_2__W0_4 = _d__Ib0_0__W0_4*x165 - _d__Ib0_1__W0_4*x169 + _d__Ib0_3__W0_4*x166 - _d__Ib0_4__W0_4*x170 + x27
-    _d__adI9_3__W0_4 = 2.0*W0_2*_d__Ib0_4__W0_4 - _d__Ib0_5__W0_4*x165
-    _d__adI9_4__W0_4 = -_d__Ib0_3__W0_4*x167 + _d__Ib0_5__W0_4*x169
-    _d__adI9_5__W0_4 = 2.0*W0_1*_d__Ib0_3__W0_4 - _d__Ib0_4__W0_4*x169
-    _d__nab9_0__W0_4 = -_d__adI9_0__W0_4*x144 - _d__adI9_1__W0_4*x145 - _d__adI9_2__W0_4*x146 - _d__adI9_3__W0_4*x147 - _d__adI9_4__W0_4*x148 - _d__adI9_5__W0_4*x149
-    x207 = -_d__nab9_0__W0_4
-    _d__adI9_0__W0_5 = _d__Ib0_1__W0_5*x167 - _d__Ib0_2__W0_5*x165 + _d__Ib0_4__W0_5*x168 - _d__Ib0_5__W0_5*x166 + x29
-    del x29, x166
-    _d__adI9_1__W0_5 = 2.0*W0_0*_d__Ib0_2__W0_5 + 2.0*W0_3*_d__Ib0_5__W0_5 - _d__Ib0_0__W0_5*x167 - _d__Ib0_3__W0_5*x168 - x27
-    del x27, x168
-    _d__adI9_2__W0_5 = 2.0*W0_1*_d__Ib0_0__W0_5 + 2.0*W0_4*_d__Ib0_3__W0_5 - _d__Ib0_1__W0_5*x169 - _d__Ib0_4__W0_5*x170
-    del x170
-    _d__adI9_3__W0_5 = 2.0*W0_2*_d__Ib0_4__W0_5 - _d__Ib0_5__W0_5*x165
-    del x165
-    _d__adI9_4__W0_5 = -_d__Ib0_3__W0_5*x167 + _d__Ib0_5__W0_5*x169
-    del x167
-    _d__adI9_5__W0_5 = 2.0*W0_1*_d__Ib0_3__W0_5 - _d__Ib0_4__W0_5*x169
-    del x169
-    _d__nab9_0__W0_5 = -_d__adI9_0__W0_5*x144 - _d__adI9_1__W0_5*x145 - _d__adI9_2__W0_5*x146 - _d__adI9_3__W0_5*x147 - _d__adI9_4__W0_5*x148 - _d__adI9_5__W0_5*x149
-    x208 = -_d__nab9_0__W0_5
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x145 - _d__adI9_1__W0_0*x150 - _d__adI9_2__W0_0*x151 - _d__adI9_3__W0_0*x152 - _d__adI9_4__W0_0*x153 - _d__adI9_5__W0_0*x154
-    x209 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x145 - _d__adI9_1__W0_1*x150 - _d__adI9_2__W0_1*x151 - _d__adI9_3__W0_1*x152 - _d__adI9_4__W0_1*x153 - _d__adI9_5__W0_1*x154
-    x210 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x145 - _d__adI9_1__W0_2*x150 - _d__adI9_2__W0_2*x151 - _d__adI9_3__W0_2*x152 - _d__adI9_4__W0_2*x153 - _d__adI9_5__W0_2*x154
-    x211 = -_d__nab9_1__W0_2
-    _d__nab9_1__W0_3 = -_d__adI9_0__W0_3*x145 - _d__adI9_1__W0_3*x150 - _d__adI9_2__W0_3*x151 - _d__adI9_3__W0_3*x152 - _d__adI9_4__W0_3*x153 - _d__adI9_5__W0_3*x154
-    x212 = -_d__nab9_1__W0_3
-    _d__nab9_1__W0_4 = -_d__adI9_0__W0_4*x145 - _d__adI9_1__W0_4*x150 - _d__adI9_2__W0_4*x151 - _d__adI9_3__W0_4*x152 - _d__adI9_4__W0_4*x153 - _d__adI9_5__W0_4*x154
-    x213 = -_d__nab9_1__W0_4
-    _d__nab9_1__W0_5 = -_d__adI9_0__W0_5*x145 - _d__adI9_1__W0_5*x150 - _d__adI9_2__W0_5*x151 - _d__adI9_3__W0_5*x152 - _d__adI9_4__W0_5*x153 - _d__adI9_5__W0_5*x154
-    x214 = -_d__nab9_1__W0_5
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x146 - _d__adI9_1__W0_0*x151 - _d__adI9_2__W0_0*x155 - _d__adI9_3__W0_0*x156 - _d__adI9_4__W0_0*x157 - _d__adI9_5__W0_0*x158
-    x215 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x146 - _d__adI9_1__W0_1*x151 - _d__adI9_2__W0_1*x155 - _d__adI9_3__W0_1*x156 - _d__adI9_4__W0_1*x157 - _d__adI9_5__W0_1*x158
-    x216 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x146 - _d__adI9_1__W0_2*x151 - _d__adI9_2__W0_2*x155 - _d__adI9_3__W0_2*x156 - _d__adI9_4__W0_2*x157 - _d__adI9_5__W0_2*x158
-    x217 = -_d__nab9_2__W0_2
-    _d__nab9_2__W0_3 = -_d__adI9_0__W0_3*x146 - _d__adI9_1__W0_3*x151 - _d__adI9_2__W0_3*x155 - _d__adI9_3__W0_3*x156 - _d__adI9_4__W0_3*x157 - _d__adI9_5__W0_3*x158
-    x218 = -_d__nab9_2__W0_3
-    _d__nab9_2__W0_4 = -_d__adI9_0__W0_4*x146 - _d__adI9_1__W0_4*x151 - _d__adI9_2__W0_4*x155 - _d__adI9_3__W0_4*x156 - _d__adI9_4__W0_4*x157 - _d__adI9_5__W0_4*x158
-    x219 = -_d__nab9_2__W0_4
-    _d__nab9_2__W0_5 = -_d__adI9_0__W0_5*x146 - _d__adI9_1__W0_5*x151 - _d__adI9_2__W0_5*x155 - _d__adI9_3__W0_5*x156 - _d__adI9_4__W0_5*x157 - _d__adI9_5__W0_5*x158
-    x220 = -_d__nab9_2__W0_5
-    _d__nab9_3__W0_0 = -_d__adI9_0__W0_0*x147 - _d__adI9_1__W0_0*x152 - _d__adI9_2__W0_0*x156 - _d__adI9_3__W0_0*x159 - _d__adI9_4__W0_0*x160 - _d__adI9_5__W0_0*x161
-    x221 = -_d__nab9_3__W0_0
-    _d__nab9_3__W0_1 = -_d__adI9_0__W0_1*x147 - _d__adI9_1__W0_1*x152 - _d__adI9_2__W0_1*x156 - _d__adI9_3__W0_1*x159 - _d__adI9_4__W0_1*x160 - _d__adI9_5__W0_1*x161
-    x222 = -_d__nab9_3__W0_1
-    _d__nab9_3__W0_2 = -_d__adI9_0__W0_2*x147 - _d__adI9_1__W0_2*x152 - _d__adI9_2__W0_2*x156 - _d__adI9_3__W0_2*x159 - _d__adI9_4__W0_2*x160 - _d__adI9_5__W0_2*x161
-    x223 = -_d__nab9_3__W0_2
-    _d__nab9_3__W0_3 = -_d__adI9_0__W0_3*x147 - _d__adI9_1__W0_3*x152 - _d__adI9_2__W0_3*x156 - _d__adI9_3__W0_3*x159 - _d__adI9_4__W0_3*x160 - _d__adI9_5__W0_3*x161
-    x224 = -_d__nab9_3__W0_3
-    _d__nab9_3__W0_4 = -_d__adI9_0__W0_4*x147 - _d__adI9_1__W0_4*x152 - _d__adI9_2__W0_4*x156 - _d__adI9_3__W0_4*x159 - _d__adI9_4__W0_4*x160 - _d__adI9_5__W0_4*x161
-    x225 = -_d__nab9_3__W0_4
-    _d__nab9_3__W0_5 = -_d__adI9_0__W0_5*x147 - _d__adI9_1__W0_5*x152 - _d__adI9_2__W0_5*x156 - _d__adI9_3__W0_5*x159 - _d__adI9_4__W0_5*x160 - _d__adI9_5__W0_5*x161
-    x226 = -_d__nab9_3__W0_5
-    _d__nab9_4__W0_0 = -_d__adI9_0__W0_0*x148 - _d__adI9_1__W0_0*x153 - _d__adI9_2__W0_0*x157 - _d__adI9_3__W0_0*x160 - _d__adI9_4__W0_0*x162 - _d__adI9_5__W0_0*x163
-    x227 = -_d__nab9_4__W0_0
-    _d__nab9_4__W0_1 = -_d__adI9_0__W0_1*x148 - _d__adI9_1__W0_1*x153 - _d__adI9_2__W0_1*x157 - _d__adI9_3__W0_1*x160 - _d__adI9_4__W0_1*x162 - _d__adI9_5__W0_1*x163
-    x228 = -_d__nab9_4__W0_1
-    _d__nab9_4__W0_2 = -_d__adI9_0__W0_2*x148 - _d__adI9_1__W0_2*x153 - _d__adI9_2__W0_2*x157 - _d__adI9_3__W0_2*x160 - _d__adI9_4__W0_2*x162 - _d__adI9_5__W0_2*x163
-    x229 = -_d__nab9_4__W0_2
-    _d__nab9_4__W0_3 = -_d__adI9_0__W0_3*x148 - _d__adI9_1__W0_3*x153 - _d__adI9_2__W0_3*x157 - _d__adI9_3__W0_3*x160 - _d__adI9_4__W0_3*x162 - _d__adI9_5__W0_3*x163
-    x230 = -_d__nab9_4__W0_3
-    _d__nab9_4__W0_4 = -_d__adI9_0__W0_4*x148 - _d__adI9_1__W0_4*x153 - _d__adI9_2__W0_4*x157 - _d__adI9_3__W0_4*x160 - _d__adI9_4__W0_4*x162 - _d__adI9_5__W0_4*x163
-    x231 = -_d__nab9_4__W0_4
-    _d__nab9_4__W0_5 = -_d__adI9_0__W0_5*x148 - _d__adI9_1__W0_5*x153 - _d__adI9_2__W0_5*x157 - _d__adI9_3__W0_5*x160 - _d__adI9_4__W0_5*x162 - _d__adI9_5__W0_5*x163
-    x232 = -_d__nab9_4__W0_5
-    _d__nab9_5__W0_0 = -_d__adI9_0__W0_0*x149 - _d__adI9_1__W0_0*x154 - _d__adI9_2__W0_0*x158 - _d__adI9_3__W0_0*x161 - _d__adI9_4__W0_0*x163 - _d__adI9_5__W0_0*x164
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0, _d__adI9_3__W0_0, _d__adI9_4__W0_0, _d__adI9_5__W0_0
-    x233 = -_d__nab9_5__W0_0
-    _d__nab9_5__W0_1 = -_d__adI9_0__W0_1*x149 - _d__adI9_1__W0_1*x154 - _d__adI9_2__W0_1*x158 - _d__adI9_3__W0_1*x161 - _d__adI9_4__W0_1*x163 - _d__adI9_5__W0_1*x164
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1, _d__adI9_3__W0_1, _d__adI9_4__W0_1, _d__adI9_5__W0_1
-    x234 = -_d__nab9_5__W0_1
-    _d__nab9_5__W0_2 = -_d__adI9_0__W0_2*x149 - _d__adI9_1__W0_2*x154 - _d__adI9_2__W0_2*x158 - _d__adI9_3__W0_2*x161 - _d__adI9_4__W0_2*x163 - _d__adI9_5__W0_2*x164
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2, _d__adI9_3__W0_2, _d__adI9_4__W0_2, _d__adI9_5__W0_2
-    x235 = -_d__nab9_5__W0_2
-    _d__nab9_5__W0_3 = -_d__adI9_0__W0_3*x149 - _d__adI9_1__W0_3*x154 - _d__adI9_2__W0_3*x158 - _d__adI9_3__W0_3*x161 - _d__adI9_4__W0_3*x163 - _d__adI9_5__W0_3*x164
-    del _d__adI9_0__W0_3, _d__adI9_1__W0_3, _d__adI9_2__W0_3, _d__adI9_3__W0_3, _d__adI9_4__W0_3, _d__adI9_5__W0_3
-    x236 = -_d__nab9_5__W0_3
-    _d__nab9_5__W0_4 = -_d__adI9_0__W0_4*x149 - _d__adI9_1__W0_4*x154 - _d__adI9_2__W0_4*x158 - _d__adI9_3__W0_4*x161 - _d__adI9_4__W0_4*x163 - _d__adI9_5__W0_4*x164
-    del _d__adI9_0__W0_4, _d__adI9_1__W0_4, _d__adI9_2__W0_4, _d__adI9_3__W0_4, _d__adI9_4__W0_4, _d__adI9_5__W0_4
-    x237 = -_d__nab9_5__W0_4
-    _d__nab9_5__W0_5 = -_d__adI9_0__W0_5*x149 - _d__adI9_1__W0_5*x154 - _d__adI9_2__W0_5*x158 - _d__adI9_3__W0_5*x161 - _d__adI9_4__W0_5*x163 - _d__adI9_5__W0_5*x164
-    del _d__adI9_0__W0_5, _d__adI9_1__W0_5, _d__adI9_2__W0_5, _d__adI9_3__W0_5, _d__adI9_4__W0_5, _d__adI9_5__W0_5
-    x238 = -_d__nab9_5__W0_5
-    _d__adI21_0__W0_0 = x60
-    _d__adI21_1__W0_0 = x72
-    _d__adI21_2__W0_0 = x84
-    _d__adI21_3__W0_0 = x96
-    _d__adI21_4__W0_0 = x108
-    _d__adI21_5__W0_0 = x120
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x144 - _d__adI21_1__W0_0*x145 - _d__adI21_2__W0_0*x146 - _d__adI21_3__W0_0*x147 - _d__adI21_4__W0_0*x148 - _d__adI21_5__W0_0*x149
-    x239 = -_d__nab21_0__W0_0
-    del _d__nab21_0__W0_0
-    _d__br16_0__W0_1 = W1_2
-    _d__adI21_0__W0_1 = x61
-    _d__adI21_1__W0_1 = x73
-    _d__adI21_2__W0_1 = x85
-    _d__adI21_3__W0_1 = x97
-    _d__adI21_4__W0_1 = x109
-    _d__adI21_5__W0_1 = x121
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x144 - _d__adI21_1__W0_1*x145 - _d__adI21_2__W0_1*x146 - _d__adI21_3__W0_1*x147 - _d__adI21_4__W0_1*x148 - _d__adI21_5__W0_1*x149 + (0.5)*_d__br16_0__W0_1
-    x240 = -_d__nab21_0__W0_1
-    del _d__nab21_0__W0_1
-    _d__br16_0__W0_2 = x136
-    _d__adI21_0__W0_2 = x62
-    _d__adI21_1__W0_2 = x74
-    _d__adI21_2__W0_2 = x86
-    _d__adI21_3__W0_2 = x98
-    _d__adI21_4__W0_2 = x110
-    _d__adI21_5__W0_2 = x122
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x144 - _d__adI21_1__W0_2*x145 - _d__adI21_2__W0_2*x146 - _d__adI21_3__W0_2*x147 - _d__adI21_4__W0_2*x148 - _d__adI21_5__W0_2*x149 + (0.5)*_d__br16_0__W0_2
-    x241 = -_d__nab21_0__W0_2
-    del _d__nab21_0__W0_2
-    _d__adI21_0__W0_3 = x63
-    _d__adI21_1__W0_3 = x75
-    _d__adI21_2__W0_3 = x87
-    _d__adI21_3__W0_3 = x99
-    _d__adI21_4__W0_3 = x111
-    _d__adI21_5__W0_3 = x123
-    _d__nab21_0__W0_3 = -_d__adI21_0__W0_3*x144 - _d__adI21_1__W0_3*x145 - _d__adI21_2__W0_3*x146 - _d__adI21_3__W0_3*x147 - _d__adI21_4__W0_3*x148 - _d__adI21_5__W0_3*x149
-    x242 = -_d__nab21_0__W0_3
-    del _d__nab21_0__W0_3
-    _d__adI21_0__W0_4 = x64
-    _d__adI21_1__W0_4 = x76
-    _d__adI21_2__W0_4 = x88
-    _d__adI21_3__W0_4 = x100
-    _d__adI21_4__W0_4 = x112
-    _d__adI21_5__W0_4 = x124
-    _d__nab21_0__W0_4 = -_d__adI21_0__W0_4*x144 - _d__adI21_1__W0_4*x145 - _d__adI21_2__W0_4*x146 - _d__adI21_3__W0_4*x147 - _d__adI21_4__W0_4*x148 - _d__adI21_5__W0_4*x149
-    x243 = -_d__nab21_0__W0_4
-    del _d__nab21_0__W0_4
-    _d__adI21_0__W0_5 = x65
-    _d__adI21_1__W0_5 = x77
-    _d__adI21_2__W0_5 = x89
-    _d__adI21_3__W0_5 = x101
-    _d__adI21_4__W0_5 = x113
-    _d__adI21_5__W0_5 = x125
-    _d__nab21_0__W0_5 = -_d__adI21_0__W0_5*x144 - _d__adI21_1__W0_5*x145 - _d__adI21_2__W0_5*x146 - _d__adI21_3__W0_5*x147 - _d__adI21_4__W0_5*x148 - _d__adI21_5__W0_5*x149
-    x244 = -_d__nab21_0__W0_5
-    del _d__nab21_0__W0_5
-    _d__adI21_0__W1_0 = x66
-    _d__adI21_1__W1_0 = x78
-    _d__adI21_2__W1_0 = x90
-    _d__adI21_3__W1_0 = x102
-    _d__adI21_4__W1_0 = x114
-    _d__adI21_5__W1_0 = x126
-    _d__nab21_0__W1_0 = -_d__adI21_0__W1_0*x144 - _d__adI21_1__W1_0*x145 - _d__adI21_2__W1_0*x146 - _d__adI21_3__W1_0*x147 - _d__adI21_4__W1_0*x148 - _d__adI21_5__W1_0*x149
-    x245 = -_d__nab21_0__W1_0
-    del _d__nab21_0__W1_0
-    _d__br16_0__W1_1 = x135
-    _d__adI21_0__W1_1 = x67
-    _d__adI21_1__W1_1 = x79
-    _d__adI21_2__W1_1 = x91
-    _d__adI21_3__W1_1 = x103
-    _d__adI21_4__W1_1 = x115
-    _d__adI21_5__W1_1 = x127
-    _d__nab21_0__W1_1 = -_d__adI21_0__W1_1*x144 - _d__adI21_1__W1_1*x145 - _d__adI21_2__W1_1*x146 - _d__adI21_3__W1_1*x147 - _d__adI21_4__W1_1*x148 - _d__adI21_5__W1_1*x149 + (0.5)*_d__br16_0__W1_1
-    x246 = -_d__nab21_0__W1_1
-    del _d__nab21_0__W1_1
-    _d__br16_0__W1_2 = W0_1
-    _d__adI21_0__W1_2 = x68
-    _d__adI21_1__W1_2 = x80
-    _d__adI21_2__W1_2 = x92
-    _d__adI21_3__W1_2 = x104
-    _d__adI21_4__W1_2 = x116
-    _d__adI21_5__W1_2 = x128
-    _d__nab21_0__W1_2 = -_d__adI21_0__W1_2*x144 - _d__adI21_1__W1_2*x145 - _d__adI21_2__W1_2*x146 - _d__adI21_3__W1_2*x147 - _d__adI21_4__W1_2*x148 - _d__adI21_5__W1_2*x149 + (0.5)*_d__br16_0__W1_2
-    x247 = -_d__nab21_0__W1_2
-    del _d__nab21_0__W1_2
-    _d__adI21_0__W1_3 = x69
-    _d__adI21_1__W1_3 = x81
-    _d__adI21_2__W1_3 = x93
-    _d__adI21_3__W1_3 = x105
-    _d__adI21_4__W1_3 = x117
-    _d__adI21_5__W1_3 = x129
-    _d__nab21_0__W1_3 = -_d__adI21_0__W1_3*x144 - _d__adI21_1__W1_3*x145 - _d__adI21_2__W1_3*x146 - _d__adI21_3__W1_3*x147 - _d__adI21_4__W1_3*x148 - _d__adI21_5__W1_3*x149
-    x248 = -_d__nab21_0__W1_3
-    del _d__nab21_0__W1_3
-    _d__adI21_0__W1_4 = x70
-    _d__adI21_1__W1_4 = x82
-    _d__adI21_2__W1_4 = x94
-    _d__adI21_3__W1_4 = x106
-    _d__adI21_4__W1_4 = x118
-    _d__adI21_5__W1_4 = x130
-    _d__nab21_0__W1_4 = -_d__adI21_0__W1_4*x144 - _d__adI21_1__W1_4*x145 - _d__adI21_2__W1_4*x146 - _d__adI21_3__W1_4*x147 - _d__adI21_4__W1_4*x148 - _d__adI21_5__W1_4*x149
-    x249 = -_d__nab21_0__W1_4
-    del _d__nab21_0__W1_4
-    _d__adI21_0__W1_5 = x71
-    _d__adI21_1__W1_5 = x83
-    _d__adI21_2__W1_5 = x95
-    _d__adI21_3__W1_5 = x107
-    _d__adI21_4__W1_5 = x119
-    _d__adI21_5__W1_5 = x131
-    _d__nab21_0__W1_5 = -_d__adI21_0__W1_5*x144 - _d__adI21_1__W1_5*x145 - _d__adI21_2__W1_5*x146 - _d__adI21_3__W1_5*x147 - _d__adI21_4__W1_5*x148 - _d__adI21_5__W1_5*x149
-    x250 = -_d__nab21_0__W1_5
-    del _d__nab21_0__W1_5
-    _d__br16_1__W0_0 = x132
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x145 - _d__adI21_1__W0_0*x150 - _d__adI21_2__W0_0*x151 - _d__adI21_3__W0_0*x152 - _d__adI21_4__W0_0*x153 - _d__adI21_5__W0_0*x154 + (0.5)*_d__br16_1__W0_0
-    x251 = -_d__nab21_1__W0_0
-    del _d__nab21_1__W0_0
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x145 - _d__adI21_1__W0_1*x150 - _d__adI21_2__W0_1*x151 - _d__adI21_3__W0_1*x152 - _d__adI21_4__W0_1*x153 - _d__adI21_5__W0_1*x154
-    x252 = -_d__nab21_1__W0_1
-    del _d__nab21_1__W0_1
-    _d__br16_1__W0_2 = W1_0
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x145 - _d__adI21_1__W0_2*x150 - _d__adI21_2__W0_2*x151 - _d__adI21_3__W0_2*x152 - _d__adI21_4__W0_2*x153 - _d__adI21_5__W0_2*x154 + (0.5)*_d__br16_1__W0_2
-    x253 = -_d__nab21_1__W0_2
-    del _d__nab21_1__W0_2
-    _d__nab21_1__W0_3 = -_d__adI21_0__W0_3*x145 - _d__adI21_1__W0_3*x150 - _d__adI21_2__W0_3*x151 - _d__adI21_3__W0_3*x152 - _d__adI21_4__W0_3*x153 - _d__adI21_5__W0_3*x154
-    x254 = -_d__nab21_1__W0_3
-    del _d__nab21_1__W0_3
-    _d__nab21_1__W0_4 = -_d__adI21_0__W0_4*x145 - _d__adI21_1__W0_4*x150 - _d__adI21_2__W0_4*x151 - _d__adI21_3__W0_4*x152 - _d__adI21_4__W0_4*x153 - _d__adI21_5__W0_4*x154
-    x255 = -_d__nab21_1__W0_4
-    del _d__nab21_1__W0_4
-    _d__nab21_1__W0_5 = -_d__adI21_0__W0_5*x145 - _d__adI21_1__W0_5*x150 - _d__adI21_2__W0_5*x151 - _d__adI21_3__W0_5*x152 - _d__adI21_4__W0_5*x153 - _d__adI21_5__W0_5*x154
-    x256 = -_d__nab21_1__W0_5
-    del _d__nab21_1__W0_5
-    _d__br16_1__W1_0 = W0_2
-    _d__nab21_1__W1_0 = -_d__adI21_0__W1_0*x145 - _d__adI21_1__W1_0*x150 - _d__adI21_2__W1_0*x151 - _d__adI21_3__W1_0*x152 - _d__adI21_4__W1_0*x153 - _d__adI21_5__W1_0*x154 + (0.5)*_d__br16_1__W1_0
-    x257 = -_d__nab21_1__W1_0
-    del _d__nab21_1__W1_0
-    _d__nab21_1__W1_1 = -_d__adI21_0__W1_1*x145 - _d__adI21_1__W1_1*x150 - _d__adI21_2__W1_1*x151 - _d__adI21_3__W1_1*x152 - _d__adI21_4__W1_1*x153 - _d__adI21_5__W1_1*x154
-    x258 = -_d__nab21_1__W1_1
-    del _d__nab21_1__W1_1
-    _d__br16_1__W1_2 = x137
-    _d__nab21_1__W1_2 = -_d__adI21_0__W1_2*x145 - _d__adI21_1__W1_2*x150 - _d__adI21_2__W1_2*x151 - _d__adI21_3__W1_2*x152 - _d__adI21_4__W1_2*x153 - _d__adI21_5__W1_2*x154 + (0.5)*_d__br16_1__W1_2
-    x259 = -_d__nab21_1__W1_2
-    del _d__nab21_1__W1_2
-    _d__nab21_1__W1_3 = -_d__adI21_0__W1_3*x145 - _d__adI21_1__W1_3*x150 - _d__adI21_2__W1_3*x151 - _d__adI21_3__W1_3*x152 - _d__adI21_4__W1_3*x153 - _d__adI21_5__W1_3*x154
-    x260 = -_d__nab21_1__W1_3
-    del _d__nab21_1__W1_3
-    _d__nab21_1__W1_4 = -_d__adI21_0__W1_4*x145 - _d__adI21_1__W1_4*x150 - _d__adI21_2__W1_4*x151 - _d__adI21_3__W1_4*x152 - _d__adI21_4__W1_4*x153 - _d__adI21_5__W1_4*x154
-    x261 = -_d__nab21_1__W1_4
-    del _d__nab21_1__W1_4
-    _d__nab21_1__W1_5 = -_d__adI21_0__W1_5*x145 - _d__adI21_1__W1_5*x150 - _d__adI21_2__W1_5*x151 - _d__adI21_3__W1_5*x152 - _d__adI21_4__W1_5*x153 - _d__adI21_5__W1_5*x154
-    x262 = -_d__nab21_1__W1_5
-    del _d__nab21_1__W1_5
-    _d__br16_2__W0_0 = W1_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x146 - _d__adI21_1__W0_0*x151 - _d__adI21_2__W0_0*x155 - _d__adI21_3__W0_0*x156 - _d__adI21_4__W0_0*x157 - _d__adI21_5__W0_0*x158 + (0.5)*_d__br16_2__W0_0
-    x263 = -_d__nab21_2__W0_0
-    del _d__nab21_2__W0_0
-    _d__br16_2__W0_1 = x134
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x146 - _d__adI21_1__W0_1*x151 - _d__adI21_2__W0_1*x155 - _d__adI21_3__W0_1*x156 - _d__adI21_4__W0_1*x157 - _d__adI21_5__W0_1*x158 + (0.5)*_d__br16_2__W0_1
-    x264 = -_d__nab21_2__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x146 - _d__adI21_1__W0_2*x151 - _d__adI21_2__W0_2*x155 - _d__adI21_3__W0_2*x156 - _d__adI21_4__W0_2*x157 - _d__adI21_5__W0_2*x158
-    x265 = -_d__nab21_2__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab21_2__W0_3 = -_d__adI21_0__W0_3*x146 - _d__adI21_1__W0_3*x151 - _d__adI21_2__W0_3*x155 - _d__adI21_3__W0_3*x156 - _d__adI21_4__W0_3*x157 - _d__adI21_5__W0_3*x158
-    x266 = -_d__nab21_2__W0_3
-    del _d__nab21_2__W0_3
-    _d__nab21_2__W0_4 = -_d__adI21_0__W0_4*x146 - _d__adI21_1__W0_4*x151 - _d__adI21_2__W0_4*x155 - _d__adI21_3__W0_4*x156 - _d__adI21_4__W0_4*x157 - _d__adI21_5__W0_4*x158
-    x267 = -_d__nab21_2__W0_4
-    del _d__nab21_2__W0_4
-    _d__nab21_2__W0_5 = -_d__adI21_0__W0_5*x146 - _d__adI21_1__W0_5*x151 - _d__adI21_2__W0_5*x155 - _d__adI21_3__W0_5*x156 - _d__adI21_4__W0_5*x157 - _d__adI21_5__W0_5*x158
-    x268 = -_d__nab21_2__W0_5
-    del _d__nab21_2__W0_5
-    _d__br16_2__W1_0 = x133
-    _d__nab21_2__W1_0 = -_d__adI21_0__W1_0*x146 - _d__adI21_1__W1_0*x151 - _d__adI21_2__W1_0*x155 - _d__adI21_3__W1_0*x156 - _d__adI21_4__W1_0*x157 - _d__adI21_5__W1_0*x158 + (0.5)*_d__br16_2__W1_0
-    x269 = -_d__nab21_2__W1_0
-    del _d__nab21_2__W1_0
-    _d__br16_2__W1_1 = W0_0
-    _d__nab21_2__W1_1 = -_d__adI21_0__W1_1*x146 - _d__adI21_1__W1_1*x151 - _d__adI21_2__W1_1*x155 - _d__adI21_3__W1_1*x156 - _d__adI21_4__W1_1*x157 - _d__adI21_5__W1_1*x158 + (0.5)*_d__br16_2__W1_1
-    x270 = -_d__nab21_2__W1_1
-    del _d__nab21_2__W1_1
-    _d__nab21_2__W1_2 = -_d__adI21_0__W1_2*x146 - _d__adI21_1__W1_2*x151 - _d__adI21_2__W1_2*x155 - _d__adI21_3__W1_2*x156 - _d__adI21_4__W1_2*x157 - _d__adI21_5__W1_2*x158
-    x271 = -_d__nab21_2__W1_2
-    del _d__nab21_2__W1_2
-    _d__nab21_2__W1_3 = -_d__adI21_0__W1_3*x146 - _d__adI21_1__W1_3*x151 - _d__adI21_2__W1_3*x155 - _d__adI21_3__W1_3*x156 - _d__adI21_4__W1_3*x157 - _d__adI21_5__W1_3*x158
-    x272 = -_d__nab21_2__W1_3
-    del _d__nab21_2__W1_3
-    _d__nab21_2__W1_4 = -_d__adI21_0__W1_4*x146 - _d__adI21_1__W1_4*x151 - _d__adI21_2__W1_4*x155 - _d__adI21_3__W1_4*x156 - _d__adI21_4__W1_4*x157 - _d__adI21_5__W1_4*x158
-    x273 = -_d__nab21_2__W1_4
-    del _d__nab21_2__W1_4
-    _d__nab21_2__W1_5 = -_d__adI21_0__W1_5*x146 - _d__adI21_1__W1_5*x151 - _d__adI21_2__W1_5*x155 - _d__adI21_3__W1_5*x156 - _d__adI21_4__W1_5*x157 - _d__adI21_5__W1_5*x158
-    x274 = -_d__nab21_2__W1_5
-    del _d__nab21_2__W1_5
-    _d__nab21_3__W0_0 = -_d__adI21_0__W0_0*x147 - _d__adI21_1__W0_0*x152 - _d__adI21_2__W0_0*x156 - _d__adI21_3__W0_0*x159 - _d__adI21_4__W0_0*x160 - _d__adI21_5__W0_0*x161
-    x275 = -_d__nab21_3__W0_0
-    del _d__nab21_3__W0_0
-    _d__br16_3__W0_1 = W1_5
-    _d__nab21_3__W0_1 = -_d__adI21_0__W0_1*x147 - _d__adI21_1__W0_1*x152 - _d__adI21_2__W0_1*x156 - _d__adI21_3__W0_1*x159 - _d__adI21_4__W0_1*x160 - _d__adI21_5__W0_1*x161 + (0.5)*_d__br16_3__W0_1
-    x276 = -_d__nab21_3__W0_1
-    del _d__nab21_3__W0_1
-    _d__br16_3__W0_2 = x142
-    _d__nab21_3__W0_2 = -_d__adI21_0__W0_2*x147 - _d__adI21_1__W0_2*x152 - _d__adI21_2__W0_2*x156 - _d__adI21_3__W0_2*x159 - _d__adI21_4__W0_2*x160 - _d__adI21_5__W0_2*x161 + (0.5)*_d__br16_3__W0_2
-    x277 = -_d__nab21_3__W0_2
-    del _d__nab21_3__W0_2
-    _d__nab21_3__W0_3 = -_d__adI21_0__W0_3*x147 - _d__adI21_1__W0_3*x152 - _d__adI21_2__W0_3*x156 - _d__adI21_3__W0_3*x159 - _d__adI21_4__W0_3*x160 - _d__adI21_5__W0_3*x161
-    x278 = -_d__nab21_3__W0_3
-    del _d__nab21_3__W0_3
-    _d__br16_3__W0_4 = W1_2
-    _d__nab21_3__W0_4 = -_d__adI21_0__W0_4*x147 - _d__adI21_1__W0_4*x152 - _d__adI21_2__W0_4*x156 - _d__adI21_3__W0_4*x159 - _d__adI21_4__W0_4*x160 - _d__adI21_5__W0_4*x161 + (0.5)*_d__br16_3__W0_4
-    x279 = -_d__nab21_3__W0_4
-    del _d__nab21_3__W0_4
-    _d__br16_3__W0_5 = x136
-    _d__nab21_3__W0_5 = -_d__adI21_0__W0_5*x147 - _d__adI21_1__W0_5*x152 - _d__adI21_2__W0_5*x156 - _d__adI21_3__W0_5*x159 - _d__adI21_4__W0_5*x160 - _d__adI21_5__W0_5*x161 + (0.5)*_d__br16_3__W0_5
-    x280 = -_d__nab21_3__W0_5
-    del _d__nab21_3__W0_5
-    _d__nab21_3__W1_0 = -_d__adI21_0__W1_0*x147 - _d__adI21_1__W1_0*x152 - _d__adI21_2__W1_0*x156 - _d__adI21_3__W1_0*x159 - _d__adI21_4__W1_0*x160 - _d__adI21_5__W1_0*x161
-    x281 = -_d__nab21_3__W1_0
-    del _d__nab21_3__W1_0
-    _d__br16_3__W1_1 = x141
-    _d__nab21_3__W1_1 = -_d__adI21_0__W1_1*x147 - _d__adI21_1__W1_1*x152 - _d__adI21_2__W1_1*x156 - _d__adI21_3__W1_1*x159 - _d__adI21_4__W1_1*x160 - _d__adI21_5__W1_1*x161 + (0.5)*_d__br16_3__W1_1
-    x282 = -_d__nab21_3__W1_1
-    del _d__nab21_3__W1_1
-    _d__br16_3__W1_2 = W0_4
-    _d__nab21_3__W1_2 = -_d__adI21_0__W1_2*x147 - _d__adI21_1__W1_2*x152 - _d__adI21_2__W1_2*x156 - _d__adI21_3__W1_2*x159 - _d__adI21_4__W1_2*x160 - _d__adI21_5__W1_2*x161 + (0.5)*_d__br16_3__W1_2
-    x283 = -_d__nab21_3__W1_2
-    del _d__nab21_3__W1_2
-    _d__nab21_3__W1_3 = -_d__adI21_0__W1_3*x147 - _d__adI21_1__W1_3*x152 - _d__adI21_2__W1_3*x156 - _d__adI21_3__W1_3*x159 - _d__adI21_4__W1_3*x160 - _d__adI21_5__W1_3*x161
-    x284 = -_d__nab21_3__W1_3
-    del _d__nab21_3__W1_3
-    _d__br16_3__W1_4 = x135
-    _d__nab21_3__W1_4 = -_d__adI21_0__W1_4*x147 - _d__adI21_1__W1_4*x152 - _d__adI21_2__W1_4*x156 - _d__adI21_3__W1_4*x159 - _d__adI21_4__W1_4*x160 - _d__adI21_5__W1_4*x161 + (0.5)*_d__br16_3__W1_4
-    x285 = -_d__nab21_3__W1_4
-    del _d__nab21_3__W1_4
-    _d__br16_3__W1_5 = W0_1
-    _d__nab21_3__W1_5 = -_d__adI21_0__W1_5*x147 - _d__adI21_1__W1_5*x152 - _d__adI21_2__W1_5*x156 - _d__adI21_3__W1_5*x159 - _d__adI21_4__W1_5*x160 - _d__adI21_5__W1_5*x161 + (0.5)*_d__br16_3__W1_5
-    x286 = -_d__nab21_3__W1_5
-    del _d__nab21_3__W1_5
-    _d__br16_4__W0_0 = x138
-    _d__nab21_4__W0_0 = -_d__adI21_0__W0_0*x148 - _d__adI21_1__W0_0*x153 - _d__adI21_2__W0_0*x157 - _d__adI21_3__W0_0*x160 - _d__adI21_4__W0_0*x162 - _d__adI21_5__W0_0*x163 + (0.5)*_d__br16_4__W0_0
-    x287 = -_d__nab21_4__W0_0
-    del _d__nab21_4__W0_0
-    _d__nab21_4__W0_1 = -_d__adI21_0__W0_1*x148 - _d__adI21_1__W0_1*x153 - _d__adI21_2__W0_1*x157 - _d__adI21_3__W0_1*x160 - _d__adI21_4__W0_1*x162 - _d__adI21_5__W0_1*x163
-    x288 = -_d__nab21_4__W0_1
-    del _d__nab21_4__W0_1
-    _d__br16_4__W0_2 = W1_3
-    _d__nab21_4__W0_2 = -_d__adI21_0__W0_2*x148 - _d__adI21_1__W0_2*x153 - _d__adI21_2__W0_2*x157 - _d__adI21_3__W0_2*x160 - _d__adI21_4__W0_2*x162 - _d__adI21_5__W0_2*x163 + (0.5)*_d__br16_4__W0_2
-    x289 = -_d__nab21_4__W0_2
-    del _d__nab21_4__W0_2
-    _d__br16_4__W0_3 = x132
-    _d__nab21_4__W0_3 = -_d__adI21_0__W0_3*x148 - _d__adI21_1__W0_3*x153 - _d__adI21_2__W0_3*x157 - _d__adI21_3__W0_3*x160 - _d__adI21_4__W0_3*x162 - _d__adI21_5__W0_3*x163 + (0.5)*_d__br16_4__W0_3
-    x290 = -_d__nab21_4__W0_3
-    del _d__nab21_4__W0_3
-    _d__nab21_4__W0_4 = -_d__adI21_0__W0_4*x148 - _d__adI21_1__W0_4*x153 - _d__adI21_2__W0_4*x157 - _d__adI21_3__W0_4*x160 - _d__adI21_4__W0_4*x162 - _d__adI21_5__W0_4*x163
-    x291 = -_d__nab21_4__W0_4
-    del _d__nab21_4__W0_4
-    _d__br16_4__W0_5 = W1_0
-    _d__nab21_4__W0_5 = -_d__adI21_0__W0_5*x148 - _d__adI21_1__W0_5*x153 - _d__adI21_2__W0_5*x157 - _d__adI21_3__W0_5*x160 - _d__adI21_4__W0_5*x162 - _d__adI21_5__W0_5*x163 + (0.5)*_d__br16_4__W0_5
-    x292 = -_d__nab21_4__W0_5
-    del _d__nab21_4__W0_5
-    _d__br16_4__W1_0 = W0_5
-    _d__nab21_4__W1_0 = -_d__adI21_0__W1_0*x148 - _d__adI21_1__W1_0*x153 - _d__adI21_2__W1_0*x157 - _d__adI21_3__W1_0*x160 - _d__adI21_4__W1_0*x162 - _d__adI21_5__W1_0*x163 + (0.5)*_d__br16_4__W1_0
-    x293 = -_d__nab21_4__W1_0
-    del _d__nab21_4__W1_0
-    _d__nab21_4__W1_1 = -_d__adI21_0__W1_1*x148 - _d__adI21_1__W1_1*x153 - _d__adI21_2__W1_1*x157 - _d__adI21_3__W1_1*x160 - _d__adI21_4__W1_1*x162 - _d__adI21_5__W1_1*x163
-    x294 = -_d__nab21_4__W1_1
-    del _d__nab21_4__W1_1
-    _d__br16_4__W1_2 = x143
-    _d__nab21_4__W1_2 = -_d__adI21_0__W1_2*x148 - _d__adI21_1__W1_2*x153 - _d__adI21_2__W1_2*x157 - _d__adI21_3__W1_2*x160 - _d__adI21_4__W1_2*x162 - _d__adI21_5__W1_2*x163 + (0.5)*_d__br16_4__W1_2
-    x295 = -_d__nab21_4__W1_2
-    del _d__nab21_4__W1_2
-    _d__br16_4__W1_3 = W0_2
-    _d__nab21_4__W1_3 = -_d__adI21_0__W1_3*x148 - _d__adI21_1__W1_3*x153 - _d__adI21_2__W1_3*x157 - _d__adI21_3__W1_3*x160 - _d__adI21_4__W1_3*x162 - _d__adI21_5__W1_3*x163 + (0.5)*_d__br16_4__W1_3
-    x296 = -_d__nab21_4__W1_3
-    del _d__nab21_4__W1_3
-    _d__nab21_4__W1_4 = -_d__adI21_0__W1_4*x148 - _d__adI21_1__W1_4*x153 - _d__adI21_2__W1_4*x157 - _d__adI21_3__W1_4*x160 - _d__adI21_4__W1_4*x162 - _d__adI21_5__W1_4*x163
-    x297 = -_d__nab21_4__W1_4
-    del _d__nab21_4__W1_4
-    _d__br16_4__W1_5 = x137
-    _d__nab21_4__W1_5 = -_d__adI21_0__W1_5*x148 - _d__adI21_1__W1_5*x153 - _d__adI21_2__W1_5*x157 - _d__adI21_3__W1_5*x160 - _d__adI21_4__W1_5*x162 - _d__adI21_5__W1_5*x163 + (0.5)*_d__br16_4__W1_5
-    x298 = -_d__nab21_4__W1_5
-    del _d__nab21_4__W1_5
-    _d__br16_5__W0_0 = W1_4
-    _d__nab21_5__W0_0 = -_d__adI21_0__W0_0*x149 - _d__adI21_1__W0_0*x154 - _d__adI21_2__W0_0*x158 - _d__adI21_3__W0_0*x161 - _d__adI21_4__W0_0*x163 - _d__adI21_5__W0_0*x164 + (0.5)*_d__br16_5__W0_0
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0, _d__adI21_3__W0_0, _d__adI21_4__W0_0, _d__adI21_5__W0_0
-    x299 = -_d__nab21_5__W0_0
-    del _d__nab21_5__W0_0
-    _d__br16_5__W0_1 = x140
-    _d__nab21_5__W0_1 = -_d__adI21_0__W0_1*x149 - _d__adI21_1__W0_1*x154 - _d__adI21_2__W0_1*x158 - _d__adI21_3__W0_1*x161 - _d__adI21_4__W0_1*x163 - _d__adI21_5__W0_1*x164 + (0.5)*_d__br16_5__W0_1
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1, _d__adI21_3__W0_1, _d__adI21_4__W0_1, _d__adI21_5__W0_1
-    x300 = -_d__nab21_5__W0_1
-    del _d__nab21_5__W0_1
-    _d__nab21_5__W0_2 = -_d__adI21_0__W0_2*x149 - _d__adI21_1__W0_2*x154 - _d__adI21_2__W0_2*x158 - _d__adI21_3__W0_2*x161 - _d__adI21_4__W0_2*x163 - _d__adI21_5__W0_2*x164
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2, _d__adI21_3__W0_2, _d__adI21_4__W0_2, _d__adI21_5__W0_2
-    x301 = -_d__nab21_5__W0_2
-    del _d__nab21_5__W0_2
-    _d__br16_5__W0_3 = W1_1
-    _d__nab21_5__W0_3 = -_d__adI21_0__W0_3*x149 - _d__adI21_1__W0_3*x154 - _d__adI21_2__W0_3*x158 - _d__adI21_3__W0_3*x161 - _d__adI21_4__W0_3*x163 - _d__adI21_5__W0_3*x164 + (0.5)*_d__br16_5__W0_3
-    del _d__adI21_0__W0_3, _d__adI21_1__W0_3, _d__adI21_2__W0_3, _d__adI21_3__W0_3, _d__adI21_4__W0_3, _d__adI21_5__W0_3
-    x302 = -_d__nab21_5__W0_3
-    del _d__nab21_5__W0_3
-    _d__br16_5__W0_4 = x134
-    _d__nab21_5__W0_4 = -_d__adI21_0__W0_4*x149 - _d__adI21_1__W0_4*x154 - _d__adI21_2__W0_4*x158 - _d__adI21_3__W0_4*x161 - _d__adI21_4__W0_4*x163 - _d__adI21_5__W0_4*x164 + (0.5)*_d__br16_5__W0_4
-    del _d__adI21_0__W0_4, _d__adI21_1__W0_4, _d__adI21_2__W0_4, _d__adI21_3__W0_4, _d__adI21_4__W0_4, _d__adI21_5__W0_4
-    x303 = -_d__nab21_5__W0_4
-    del _d__nab21_5__W0_4
-    _d__nab21_5__W0_5 = -_d__adI21_0__W0_5*x149 - _d__adI21_1__W0_5*x154 - _d__adI21_2__W0_5*x158 - _d__adI21_3__W0_5*x161 - _d__adI21_4__W0_5*x163 - _d__adI21_5__W0_5*x164
-    del _d__adI21_0__W0_5, _d__adI21_1__W0_5, _d__adI21_2__W0_5, _d__adI21_3__W0_5, _d__adI21_4__W0_5, _d__adI21_5__W0_5
-    x304 = -_d__nab21_5__W0_5
-    del _d__nab21_5__W0_5
-    _d__br16_5__W1_0 = x139
-    _d__nab21_5__W1_0 = -_d__adI21_0__W1_0*x149 - _d__adI21_1__W1_0*x154 - _d__adI21_2__W1_0*x158 - _d__adI21_3__W1_0*x161 - _d__adI21_4__W1_0*x163 - _d__adI21_5__W1_0*x164 + (0.5)*_d__br16_5__W1_0
-    del _d__adI21_0__W1_0, _d__adI21_1__W1_0, _d__adI21_2__W1_0, _d__adI21_3__W1_0, _d__adI21_4__W1_0, _d__adI21_5__W1_0
-    x305 = -_d__nab21_5__W1_0
-    del _d__nab21_5__W1_0
-    _d__br16_5__W1_1 = W0_3
-    _d__nab21_5__W1_1 = -_d__adI21_0__W1_1*x149 - _d__adI21_1__W1_1*x154 - _d__adI21_2__W1_1*x158 - _d__adI21_3__W1_1*x161 - _d__adI21_4__W1_1*x163 - _d__adI21_5__W1_1*x164 + (0.5)*_d__br16_5__W1_1
-    del _d__adI21_0__W1_1, _d__adI21_1__W1_1, _d__adI21_2__W1_1, _d__adI21_3__W1_1, _d__adI21_4__W1_1, _d__adI21_5__W1_1
-    x306 = -_d__nab21_5__W1_1
-    del _d__nab21_5__W1_1
-    _d__nab21_5__W1_2 = -_d__adI21_0__W1_2*x149 - _d__adI21_1__W1_2*x154 - _d__adI21_2__W1_2*x158 - _d__adI21_3__W1_2*x161 - _d__adI21_4__W1_2*x163 - _d__adI21_5__W1_2*x164
-    del _d__adI21_0__W1_2, _d__adI21_1__W1_2, _d__adI21_2__W1_2, _d__adI21_3__W1_2, _d__adI21_4__W1_2, _d__adI21_5__W1_2
-    x307 = -_d__nab21_5__W1_2
-    del _d__nab21_5__W1_2
-    _d__br16_5__W1_3 = x133
-    _d__nab21_5__W1_3 = -_d__adI21_0__W1_3*x149 - _d__adI21_1__W1_3*x154 - _d__adI21_2__W1_3*x158 - _d__adI21_3__W1_3*x161 - _d__adI21_4__W1_3*x163 - _d__adI21_5__W1_3*x164 + (0.5)*_d__br16_5__W1_3
-    del _d__adI21_0__W1_3, _d__adI21_1__W1_3, _d__adI21_2__W1_3, _d__adI21_3__W1_3, _d__adI21_4__W1_3, _d__adI21_5__W1_3
-    x308 = -_d__nab21_5__W1_3
-    del _d__nab21_5__W1_3
-    _d__br16_5__W1_4 = W0_0
-    _d__nab21_5__W1_4 = -_d__adI21_0__W1_4*x149 - _d__adI21_1__W1_4*x154 - _d__adI21_2__W1_4*x158 - _d__adI21_3__W1_4*x161 - _d__adI21_4__W1_4*x163 - _d__adI21_5__W1_4*x164 + (0.5)*_d__br16_5__W1_4
-    del _d__adI21_0__W1_4, _d__adI21_1__W1_4, _d__adI21_2__W1_4, _d__adI21_3__W1_4, _d__adI21_4__W1_4, _d__adI21_5__W1_4
-    x309 = -_d__nab21_5__W1_4
-    del _d__nab21_5__W1_4
-    _d__nab21_5__W1_5 = -_d__adI21_0__W1_5*x149 - _d__adI21_1__W1_5*x154 - _d__adI21_2__W1_5*x158 - _d__adI21_3__W1_5*x161 - _d__adI21_4__W1_5*x163 - _d__adI21_5__W1_5*x164
-    del _d__adI21_0__W1_5, _d__adI21_1__W1_5, _d__adI21_2__W1_5, _d__adI21_3__W1_5, _d__adI21_4__W1_5, _d__adI21_5__W1_5
-    x310 = -_d__nab21_5__W1_5
-    del _d__nab21_5__W1_5
-    _d__adI0_0__W0_0 = x60
-    del x60
-    _d__adI0_1__W0_0 = x72
-    del x72
-    _d__adI0_2__W0_0 = x84
-    del x84
-    _d__adI0_3__W0_0 = x96
-    del x96
-    _d__adI0_4__W0_0 = x108
-    del x108
-    _d__adI0_5__W0_0 = x120
-    del x120
-    _d__br3_1__W0_0 = W1_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x145 - _d__adI0_1__W0_0*x150 - _d__adI0_2__W0_0*x151 - _d__adI0_3__W0_0*x152 - _d__adI0_4__W0_0*x153 - _d__adI0_5__W0_0*x154 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = x136
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x146 - _d__adI0_1__W0_0*x151 - _d__adI0_2__W0_0*x155 - _d__adI0_3__W0_0*x156 - _d__adI0_4__W0_0*x157 - _d__adI0_5__W0_0*x158 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__br3_4__W0_0 = W1_5
-    _d__nab0_4__W0_0 = -_d__adI0_0__W0_0*x148 - _d__adI0_1__W0_0*x153 - _d__adI0_2__W0_0*x157 - _d__adI0_3__W0_0*x160 - _d__adI0_4__W0_0*x162 - _d__adI0_5__W0_0*x163 + (0.5)*_d__br3_4__W0_0
-    del _d__br3_4__W0_0
-    _d__br3_5__W0_0 = x142
-    del x142
-    _d__nab0_5__W0_0 = -_d__adI0_0__W0_0*x149 - _d__adI0_1__W0_0*x154 - _d__adI0_2__W0_0*x158 - _d__adI0_3__W0_0*x161 - _d__adI0_4__W0_0*x163 - _d__adI0_5__W0_0*x164 + (0.5)*_d__br3_5__W0_0
-    del _d__br3_5__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x144 - _d__adI0_1__W0_0*x145 - _d__adI0_2__W0_0*x146 - _d__adI0_3__W0_0*x147 - _d__adI0_4__W0_0*x148 - _d__adI0_5__W0_0*x149
-    _d__nab0_3__W0_0 = -_d__adI0_0__W0_0*x147 - _d__adI0_1__W0_0*x152 - _d__adI0_2__W0_0*x156 - _d__adI0_3__W0_0*x159 - _d__adI0_4__W0_0*x160 - _d__adI0_5__W0_0*x161
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0 + I_13*_d__nab0_3__W0_0 + I_14*_d__nab0_4__W0_0 + I_15*_d__nab0_5__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0 + I_23*_d__nab0_3__W0_0 + I_24*_d__nab0_4__W0_0 + I_25*_d__nab0_5__W0_0
-    _d__Ib5_4__W0_0 = I_04*_d__nab0_0__W0_0 + I_14*_d__nab0_1__W0_0 + I_24*_d__nab0_2__W0_0 + I_34*_d__nab0_3__W0_0 + I_44*_d__nab0_4__W0_0 + I_45*_d__nab0_5__W0_0
-    _d__Ib5_5__W0_0 = I_05*_d__nab0_0__W0_0 + I_15*_d__nab0_1__W0_0 + I_25*_d__nab0_2__W0_0 + I_35*_d__nab0_3__W0_0 + I_45*_d__nab0_4__W0_0 + I_55*_d__nab0_5__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _Ib0_4*_d__nab0_5__W0_0 - _Ib0_5*_d__nab0_4__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1 + _d__Ib0_4__W0_0*_nab0_5 - _d__Ib0_5__W0_0*_nab0_4
-    _d__Ib5_0__W0_0 = I_00*_d__nab0_0__W0_0 + I_01*_d__nab0_1__W0_0 + I_02*_d__nab0_2__W0_0 + I_03*_d__nab0_3__W0_0 + I_04*_d__nab0_4__W0_0 + I_05*_d__nab0_5__W0_0
-    _d__Ib5_3__W0_0 = I_03*_d__nab0_0__W0_0 + I_13*_d__nab0_1__W0_0 + I_23*_d__nab0_2__W0_0 + I_33*_d__nab0_3__W0_0 + I_34*_d__nab0_4__W0_0 + I_35*_d__nab0_5__W0_0
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*_d__nab0_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 - _Ib0_3*_d__nab0_5__W0_0 + _Ib0_5*_d__nab0_3__W0_0 + _Ib5_2 - _d__Ib0_0__W0_0*_nab0_2 + _d__Ib0_2__W0_0*_nab0_0 - _d__Ib0_3__W0_0*_nab0_5 + _d__Ib0_5__W0_0*_nab0_3
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + _Ib0_0*_d__nab0_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 + _Ib0_3*_d__nab0_4__W0_0 - _Ib0_4*_d__nab0_3__W0_0 - _Ib5_1 + _d__Ib0_0__W0_0*_nab0_1 - _d__Ib0_1__W0_0*_nab0_0 + _d__Ib0_3__W0_0*_nab0_4 - _d__Ib0_4__W0_0*_nab0_3
-    del _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
-    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + _Ib0_4*_d__nab0_2__W0_0 - _Ib0_5*_d__nab0_1__W0_0 + _d__Ib0_4__W0_0*_nab0_2 - _d__Ib0_5__W0_0*_nab0_1
-    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*_d__nab0_2__W0_0 + _Ib0_5*_d__nab0_0__W0_0 + _Ib5_5 - _d__Ib0_3__W0_0*_nab0_2 + _d__Ib0_5__W0_0*_nab0_0
-    del _d__Ib5_5__W0_0
-    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + _Ib0_3*_d__nab0_1__W0_0 - _Ib0_4*_d__nab0_0__W0_0 - _Ib5_4 + _d__Ib0_3__W0_0*_nab0_1 - _d__Ib0_4__W0_0*_nab0_0
-    del _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
-    _d__br7_0__W0_0 = W0_1*_d__nab0_2__W0_0 - W0_2*_d__nab0_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x144 - _d__adI5_1__W0_0*x145 - _d__adI5_2__W0_0*x146 - _d__adI5_3__W0_0*x147 - _d__adI5_4__W0_0*x148 - _d__adI5_5__W0_0*x149 + (0.5)*_d__br7_0__W0_0
-    del _d__br7_0__W0_0
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
-    _d__Ib12_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
-    _d__Ib12_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
-    _d__adI12_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 - W1_4*_d__Ib12_5__W0_0 + W1_5*_d__Ib12_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
-    _d__Ib12_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
-    _d__Ib12_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
-    _d__adI12_1__W0_0 = W1_0*_d__Ib12_2__W0_0 - W1_2*_d__Ib12_0__W0_0 + W1_3*_d__Ib12_5__W0_0 - W1_5*_d__Ib12_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI12_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 + W1_1*_d__Ib12_0__W0_0 - W1_3*_d__Ib12_4__W0_0 + W1_4*_d__Ib12_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
-    del _d__Ib12_1__W0_0, _d__Ib12_0__W0_0
-    _d__adI12_3__W0_0 = -W1_1*_d__Ib12_5__W0_0 + W1_2*_d__Ib12_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
-    _d__adI12_4__W0_0 = W1_0*_d__Ib12_5__W0_0 - W1_2*_d__Ib12_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
-    del _d__Ib12_5__W0_0
-    _d__adI12_5__W0_0 = -W1_0*_d__Ib12_4__W0_0 + W1_1*_d__Ib12_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
-    del _d__Ib12_4__W0_0, _d__Ib12_3__W0_0
-    _d__br14_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x144 - _d__adI12_1__W0_0*x145 - _d__adI12_2__W0_0*x146 - _d__adI12_3__W0_0*x147 - _d__adI12_4__W0_0*x148 - _d__adI12_5__W0_0*x149 + (0.5)*_d__br14_0__W0_0
-    del _d__br14_0__W0_0
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0 + I_14*_d__br16_4__W0_0 + I_15*_d__br16_5__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0 + I_24*_d__br16_4__W0_0 + I_25*_d__br16_5__W0_0
-    _d__Ib17_4__W0_0 = I_14*_d__br16_1__W0_0 + I_24*_d__br16_2__W0_0 + I_44*_d__br16_4__W0_0 + I_45*_d__br16_5__W0_0
-    _d__Ib17_5__W0_0 = I_15*_d__br16_1__W0_0 + I_25*_d__br16_2__W0_0 + I_45*_d__br16_4__W0_0 + I_55*_d__br16_5__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 - W0_4*_d__Ib17_5__W0_0 + W0_5*_d__Ib17_4__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 + _Ib0_4*_d__br16_5__W0_0 - _Ib0_5*_d__br16_4__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0 - _br16_4*_d__Ib0_5__W0_0 + _br16_5*_d__Ib0_4__W0_0
-    _d__Ib17_0__W0_0 = I_01*_d__br16_1__W0_0 + I_02*_d__br16_2__W0_0 + I_04*_d__br16_4__W0_0 + I_05*_d__br16_5__W0_0
-    _d__Ib17_3__W0_0 = I_13*_d__br16_1__W0_0 + I_23*_d__br16_2__W0_0 + I_34*_d__br16_4__W0_0 + I_35*_d__br16_5__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 - W0_2*_d__Ib17_0__W0_0 + W0_3*_d__Ib17_5__W0_0 - W0_5*_d__Ib17_3__W0_0 - _Ib0_0*_d__br16_2__W0_0 - _Ib0_3*_d__br16_5__W0_0 + _br16_0*_d__Ib0_2__W0_0 - _br16_2*_d__Ib0_0__W0_0 + _br16_3*_d__Ib0_5__W0_0 - _br16_5*_d__Ib0_3__W0_0 - x177
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 + W0_1*_d__Ib17_0__W0_0 - W0_3*_d__Ib17_4__W0_0 + W0_4*_d__Ib17_3__W0_0 + _Ib0_0*_d__br16_1__W0_0 + _Ib0_3*_d__br16_4__W0_0 - _br16_0*_d__Ib0_1__W0_0 + _br16_1*_d__Ib0_0__W0_0 - _br16_3*_d__Ib0_4__W0_0 + _br16_4*_d__Ib0_3__W0_0 + x178
-    del _d__Ib17_1__W0_0, _d__Ib17_0__W0_0
-    _d__adI17_3__W0_0 = -W0_1*_d__Ib17_5__W0_0 + W0_2*_d__Ib17_4__W0_0 + _Ib0_4*_d__br16_2__W0_0 - _Ib0_5*_d__br16_1__W0_0 - _br16_1*_d__Ib0_5__W0_0 + _br16_2*_d__Ib0_4__W0_0
-    _d__adI17_4__W0_0 = W0_0*_d__Ib17_5__W0_0 - W0_2*_d__Ib17_3__W0_0 - _Ib0_3*_d__br16_2__W0_0 + _Ib17_5 + _br16_0*_d__Ib0_5__W0_0 - _br16_2*_d__Ib0_3__W0_0
-    del _d__Ib17_5__W0_0
-    _d__adI17_5__W0_0 = -W0_0*_d__Ib17_4__W0_0 + W0_1*_d__Ib17_3__W0_0 + _Ib0_3*_d__br16_1__W0_0 - _Ib17_4 - _br16_0*_d__Ib0_4__W0_0 + _br16_1*_d__Ib0_3__W0_0
-    del _d__Ib17_4__W0_0, _d__Ib17_3__W0_0
-    _d__br19_0__W0_0 = -W0_1*_d__br16_2__W0_0 + W0_2*_d__br16_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x144 - _d__adI17_1__W0_0*x145 - _d__adI17_2__W0_0*x146 - _d__adI17_3__W0_0*x147 - _d__adI17_4__W0_0*x148 - _d__adI17_5__W0_0*x149 + (0.5)*_d__br19_0__W0_0
-    del _d__br19_0__W0_0
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0
-    _d__adI23_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
-    _d__adI23_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib23_2
-    del _d__Ib0_2__W0_0
-    _d__adI23_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib23_1
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI23_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
-    _d__adI23_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib23_5
-    del _d__Ib0_5__W0_0
-    _d__adI23_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib23_4
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab23_0__W0_0 = -_d__adI23_0__W0_0*x144 - _d__adI23_1__W0_0*x145 - _d__adI23_2__W0_0*x146 - _d__adI23_3__W0_0*x147 - _d__adI23_4__W0_0*x148 - _d__adI23_5__W0_0*x149
-    x311 = -_d__nab23_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab23_0__W0_0
-    _d__adI0_0__W0_1 = x61
-    del x61
-    _d__adI0_1__W0_1 = x73
-    del x73
-    _d__adI0_2__W0_1 = x85
-    del x85
-    _d__adI0_3__W0_1 = x97
-    del x97
-    _d__adI0_4__W0_1 = x109
-    del x109
-    _d__adI0_5__W0_1 = x121
-    del x121
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x145 - _d__adI0_1__W0_1*x150 - _d__adI0_2__W0_1*x151 - _d__adI0_3__W0_1*x152 - _d__adI0_4__W0_1*x153 - _d__adI0_5__W0_1*x154
-    _d__br3_2__W0_1 = W1_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x146 - _d__adI0_1__W0_1*x151 - _d__adI0_2__W0_1*x155 - _d__adI0_3__W0_1*x156 - _d__adI0_4__W0_1*x157 - _d__adI0_5__W0_1*x158 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_4__W0_1 = -_d__adI0_0__W0_1*x148 - _d__adI0_1__W0_1*x153 - _d__adI0_2__W0_1*x157 - _d__adI0_3__W0_1*x160 - _d__adI0_4__W0_1*x162 - _d__adI0_5__W0_1*x163
-    _d__br3_5__W0_1 = W1_3
-    _d__nab0_5__W0_1 = -_d__adI0_0__W0_1*x149 - _d__adI0_1__W0_1*x154 - _d__adI0_2__W0_1*x158 - _d__adI0_3__W0_1*x161 - _d__adI0_4__W0_1*x163 - _d__adI0_5__W0_1*x164 + (0.5)*_d__br3_5__W0_1
-    del _d__br3_5__W0_1
-    _d__br3_0__W0_1 = x132
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x144 - _d__adI0_1__W0_1*x145 - _d__adI0_2__W0_1*x146 - _d__adI0_3__W0_1*x147 - _d__adI0_4__W0_1*x148 - _d__adI0_5__W0_1*x149 + (0.5)*_d__br3_0__W0_1
-    del _d__br3_0__W0_1
-    _d__br3_3__W0_1 = x138
-    del x138
-    _d__nab0_3__W0_1 = -_d__adI0_0__W0_1*x147 - _d__adI0_1__W0_1*x152 - _d__adI0_2__W0_1*x156 - _d__adI0_3__W0_1*x159 - _d__adI0_4__W0_1*x160 - _d__adI0_5__W0_1*x161 + (0.5)*_d__br3_3__W0_1
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1, _d__br3_3__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1 + I_13*_d__nab0_3__W0_1 + I_14*_d__nab0_4__W0_1 + I_15*_d__nab0_5__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1 + I_23*_d__nab0_3__W0_1 + I_24*_d__nab0_4__W0_1 + I_25*_d__nab0_5__W0_1
-    _d__Ib5_4__W0_1 = I_04*_d__nab0_0__W0_1 + I_14*_d__nab0_1__W0_1 + I_24*_d__nab0_2__W0_1 + I_34*_d__nab0_3__W0_1 + I_44*_d__nab0_4__W0_1 + I_45*_d__nab0_5__W0_1
-    _d__Ib5_5__W0_1 = I_05*_d__nab0_0__W0_1 + I_15*_d__nab0_1__W0_1 + I_25*_d__nab0_2__W0_1 + I_35*_d__nab0_3__W0_1 + I_45*_d__nab0_4__W0_1 + I_55*_d__nab0_5__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 + _Ib0_4*_d__nab0_5__W0_1 - _Ib0_5*_d__nab0_4__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1 + _d__Ib0_4__W0_1*_nab0_5 - _d__Ib0_5__W0_1*_nab0_4
-    del _Ib5_2
-    _d__Ib5_0__W0_1 = I_00*_d__nab0_0__W0_1 + I_01*_d__nab0_1__W0_1 + I_02*_d__nab0_2__W0_1 + I_03*_d__nab0_3__W0_1 + I_04*_d__nab0_4__W0_1 + I_05*_d__nab0_5__W0_1
-    _d__Ib5_3__W0_1 = I_03*_d__nab0_0__W0_1 + I_13*_d__nab0_1__W0_1 + I_23*_d__nab0_2__W0_1 + I_33*_d__nab0_3__W0_1 + I_34*_d__nab0_4__W0_1 + I_35*_d__nab0_5__W0_1
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*_d__nab0_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 - _Ib0_3*_d__nab0_5__W0_1 + _Ib0_5*_d__nab0_3__W0_1 - _d__Ib0_0__W0_1*_nab0_2 + _d__Ib0_2__W0_1*_nab0_0 - _d__Ib0_3__W0_1*_nab0_5 + _d__Ib0_5__W0_1*_nab0_3
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*_d__nab0_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 + _Ib0_3*_d__nab0_4__W0_1 - _Ib0_4*_d__nab0_3__W0_1 + _Ib5_0 + _d__Ib0_0__W0_1*_nab0_1 - _d__Ib0_1__W0_1*_nab0_0 + _d__Ib0_3__W0_1*_nab0_4 - _d__Ib0_4__W0_1*_nab0_3
-    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
-    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + _Ib0_4*_d__nab0_2__W0_1 - _Ib0_5*_d__nab0_1__W0_1 - _Ib5_5 + _d__Ib0_4__W0_1*_nab0_2 - _d__Ib0_5__W0_1*_nab0_1
-    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*_d__nab0_2__W0_1 + _Ib0_5*_d__nab0_0__W0_1 - _d__Ib0_3__W0_1*_nab0_2 + _d__Ib0_5__W0_1*_nab0_0
-    del _d__Ib5_5__W0_1
-    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*_d__nab0_1__W0_1 - _Ib0_4*_d__nab0_0__W0_1 + _Ib5_3 + _d__Ib0_3__W0_1*_nab0_1 - _d__Ib0_4__W0_1*_nab0_0
-    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
-    _d__br7_0__W0_1 = W0_1*_d__nab0_2__W0_1 - W0_2*_d__nab0_1__W0_1 + _nab0_2
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x144 - _d__adI5_1__W0_1*x145 - _d__adI5_2__W0_1*x146 - _d__adI5_3__W0_1*x147 - _d__adI5_4__W0_1*x148 - _d__adI5_5__W0_1*x149 + (0.5)*_d__br7_0__W0_1
-    del _d__br7_0__W0_1
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
-    _d__Ib12_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
-    _d__Ib12_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
-    _d__adI12_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 - W1_4*_d__Ib12_5__W0_1 + W1_5*_d__Ib12_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
-    _d__Ib12_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
-    _d__Ib12_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
-    _d__adI12_1__W0_1 = W1_0*_d__Ib12_2__W0_1 - W1_2*_d__Ib12_0__W0_1 + W1_3*_d__Ib12_5__W0_1 - W1_5*_d__Ib12_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI12_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 + W1_1*_d__Ib12_0__W0_1 - W1_3*_d__Ib12_4__W0_1 + W1_4*_d__Ib12_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
-    del _d__Ib12_1__W0_1, _d__Ib12_0__W0_1
-    _d__adI12_3__W0_1 = -W1_1*_d__Ib12_5__W0_1 + W1_2*_d__Ib12_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
-    _d__adI12_4__W0_1 = W1_0*_d__Ib12_5__W0_1 - W1_2*_d__Ib12_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
-    del _d__Ib12_5__W0_1
-    _d__adI12_5__W0_1 = -W1_0*_d__Ib12_4__W0_1 + W1_1*_d__Ib12_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
-    del _d__Ib12_4__W0_1, _d__Ib12_3__W0_1
-    _d__br14_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x144 - _d__adI12_1__W0_1*x145 - _d__adI12_2__W0_1*x146 - _d__adI12_3__W0_1*x147 - _d__adI12_4__W0_1*x148 - _d__adI12_5__W0_1*x149 + (0.5)*_d__br14_0__W0_1
-    del _d__br14_0__W0_1
-    _d__Ib17_1__W0_1 = I_01*_d__br16_0__W0_1 + I_12*_d__br16_2__W0_1 + I_13*_d__br16_3__W0_1 + I_15*_d__br16_5__W0_1
-    _d__Ib17_2__W0_1 = I_02*_d__br16_0__W0_1 + I_22*_d__br16_2__W0_1 + I_23*_d__br16_3__W0_1 + I_25*_d__br16_5__W0_1
-    _d__Ib17_4__W0_1 = I_04*_d__br16_0__W0_1 + I_24*_d__br16_2__W0_1 + I_34*_d__br16_3__W0_1 + I_45*_d__br16_5__W0_1
-    _d__Ib17_5__W0_1 = I_05*_d__br16_0__W0_1 + I_25*_d__br16_2__W0_1 + I_35*_d__br16_3__W0_1 + I_55*_d__br16_5__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 - W0_4*_d__Ib17_5__W0_1 + W0_5*_d__Ib17_4__W0_1 + _Ib0_1*_d__br16_2__W0_1 + _Ib0_4*_d__br16_5__W0_1 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1 - _br16_4*_d__Ib0_5__W0_1 + _br16_5*_d__Ib0_4__W0_1 + x177
-    del x177
-    _d__Ib17_0__W0_1 = I_00*_d__br16_0__W0_1 + I_02*_d__br16_2__W0_1 + I_03*_d__br16_3__W0_1 + I_05*_d__br16_5__W0_1
-    _d__Ib17_3__W0_1 = I_03*_d__br16_0__W0_1 + I_23*_d__br16_2__W0_1 + I_33*_d__br16_3__W0_1 + I_35*_d__br16_5__W0_1
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 - W0_2*_d__Ib17_0__W0_1 + W0_3*_d__Ib17_5__W0_1 - W0_5*_d__Ib17_3__W0_1 - _Ib0_0*_d__br16_2__W0_1 + _Ib0_2*_d__br16_0__W0_1 - _Ib0_3*_d__br16_5__W0_1 + _Ib0_5*_d__br16_3__W0_1 + _br16_0*_d__Ib0_2__W0_1 - _br16_2*_d__Ib0_0__W0_1 + _br16_3*_d__Ib0_5__W0_1 - _br16_5*_d__Ib0_3__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 + W0_1*_d__Ib17_0__W0_1 - W0_3*_d__Ib17_4__W0_1 + W0_4*_d__Ib17_3__W0_1 - _Ib0_1*_d__br16_0__W0_1 - _Ib0_4*_d__br16_3__W0_1 - _br16_0*_d__Ib0_1__W0_1 + _br16_1*_d__Ib0_0__W0_1 - _br16_3*_d__Ib0_4__W0_1 + _br16_4*_d__Ib0_3__W0_1 - x180
-    del _d__Ib17_1__W0_1, _d__Ib17_0__W0_1
-    _d__adI17_3__W0_1 = -W0_1*_d__Ib17_5__W0_1 + W0_2*_d__Ib17_4__W0_1 + _Ib0_4*_d__br16_2__W0_1 - _Ib17_5 - _br16_1*_d__Ib0_5__W0_1 + _br16_2*_d__Ib0_4__W0_1
-    _d__adI17_4__W0_1 = W0_0*_d__Ib17_5__W0_1 - W0_2*_d__Ib17_3__W0_1 - _Ib0_3*_d__br16_2__W0_1 + _Ib0_5*_d__br16_0__W0_1 + _br16_0*_d__Ib0_5__W0_1 - _br16_2*_d__Ib0_3__W0_1
-    del _d__Ib17_5__W0_1
-    _d__adI17_5__W0_1 = -W0_0*_d__Ib17_4__W0_1 + W0_1*_d__Ib17_3__W0_1 - _Ib0_4*_d__br16_0__W0_1 - _br16_0*_d__Ib0_4__W0_1 + _br16_1*_d__Ib0_3__W0_1 - x181
-    del _d__Ib17_4__W0_1, _d__Ib17_3__W0_1
-    _d__br19_0__W0_1 = -W0_1*_d__br16_2__W0_1 - _br16_2
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x144 - _d__adI17_1__W0_1*x145 - _d__adI17_2__W0_1*x146 - _d__adI17_3__W0_1*x147 - _d__adI17_4__W0_1*x148 - _d__adI17_5__W0_1*x149 + (0.5)*_d__br19_0__W0_1
-    del _d__br19_0__W0_1
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1
-    _d__adI23_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib23_2
-    del _Ib23_2
-    _d__adI23_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI23_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib23_0
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI23_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib23_5
-    _d__adI23_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
-    del _d__Ib0_5__W0_1
-    _d__adI23_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib23_3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__br25_0__W0_1 = W2_2
-    _d__nab23_0__W0_1 = -_d__adI23_0__W0_1*x144 - _d__adI23_1__W0_1*x145 - _d__adI23_2__W0_1*x146 - _d__adI23_3__W0_1*x147 - _d__adI23_4__W0_1*x148 - _d__adI23_5__W0_1*x149 + (0.5)*_d__br25_0__W0_1
-    del _d__br25_0__W0_1
-    x312 = -_d__nab23_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab23_0__W0_1
-    _d__adI0_0__W0_2 = x62
-    del x62
-    _d__adI0_1__W0_2 = x74
-    del x74
-    _d__adI0_2__W0_2 = x86
-    del x86
-    _d__adI0_3__W0_2 = x98
-    del x98
-    _d__adI0_4__W0_2 = x110
-    del x110
-    _d__adI0_5__W0_2 = x122
-    del x122
-    _d__br3_1__W0_2 = x134
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x145 - _d__adI0_1__W0_2*x150 - _d__adI0_2__W0_2*x151 - _d__adI0_3__W0_2*x152 - _d__adI0_4__W0_2*x153 - _d__adI0_5__W0_2*x154 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x146 - _d__adI0_1__W0_2*x151 - _d__adI0_2__W0_2*x155 - _d__adI0_3__W0_2*x156 - _d__adI0_4__W0_2*x157 - _d__adI0_5__W0_2*x158
-    _d__br3_4__W0_2 = x140
-    del x140
-    _d__nab0_4__W0_2 = -_d__adI0_0__W0_2*x148 - _d__adI0_1__W0_2*x153 - _d__adI0_2__W0_2*x157 - _d__adI0_3__W0_2*x160 - _d__adI0_4__W0_2*x162 - _d__adI0_5__W0_2*x163 + (0.5)*_d__br3_4__W0_2
-    del _d__br3_4__W0_2
-    _d__nab0_5__W0_2 = -_d__adI0_0__W0_2*x149 - _d__adI0_1__W0_2*x154 - _d__adI0_2__W0_2*x158 - _d__adI0_3__W0_2*x161 - _d__adI0_4__W0_2*x163 - _d__adI0_5__W0_2*x164
-    _d__br3_0__W0_2 = W1_1
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x144 - _d__adI0_1__W0_2*x145 - _d__adI0_2__W0_2*x146 - _d__adI0_3__W0_2*x147 - _d__adI0_4__W0_2*x148 - _d__adI0_5__W0_2*x149 + (0.5)*_d__br3_0__W0_2
-    del _d__br3_0__W0_2
-    _d__br3_3__W0_2 = W1_4
-    _d__nab0_3__W0_2 = -_d__adI0_0__W0_2*x147 - _d__adI0_1__W0_2*x152 - _d__adI0_2__W0_2*x156 - _d__adI0_3__W0_2*x159 - _d__adI0_4__W0_2*x160 - _d__adI0_5__W0_2*x161 + (0.5)*_d__br3_3__W0_2
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2, _d__br3_3__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2 + I_13*_d__nab0_3__W0_2 + I_14*_d__nab0_4__W0_2 + I_15*_d__nab0_5__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2 + I_23*_d__nab0_3__W0_2 + I_24*_d__nab0_4__W0_2 + I_25*_d__nab0_5__W0_2
-    _d__Ib5_4__W0_2 = I_04*_d__nab0_0__W0_2 + I_14*_d__nab0_1__W0_2 + I_24*_d__nab0_2__W0_2 + I_34*_d__nab0_3__W0_2 + I_44*_d__nab0_4__W0_2 + I_45*_d__nab0_5__W0_2
-    _d__Ib5_5__W0_2 = I_05*_d__nab0_0__W0_2 + I_15*_d__nab0_1__W0_2 + I_25*_d__nab0_2__W0_2 + I_35*_d__nab0_3__W0_2 + I_45*_d__nab0_4__W0_2 + I_55*_d__nab0_5__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib0_4*_d__nab0_5__W0_2 - _Ib0_5*_d__nab0_4__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1 + _d__Ib0_4__W0_2*_nab0_5 - _d__Ib0_5__W0_2*_nab0_4
-    del _Ib5_1
-    _d__Ib5_0__W0_2 = I_00*_d__nab0_0__W0_2 + I_01*_d__nab0_1__W0_2 + I_02*_d__nab0_2__W0_2 + I_03*_d__nab0_3__W0_2 + I_04*_d__nab0_4__W0_2 + I_05*_d__nab0_5__W0_2
-    _d__Ib5_3__W0_2 = I_03*_d__nab0_0__W0_2 + I_13*_d__nab0_1__W0_2 + I_23*_d__nab0_2__W0_2 + I_33*_d__nab0_3__W0_2 + I_34*_d__nab0_4__W0_2 + I_35*_d__nab0_5__W0_2
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 - _Ib0_0*_d__nab0_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 - _Ib0_3*_d__nab0_5__W0_2 + _Ib0_5*_d__nab0_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*_nab0_2 + _d__Ib0_2__W0_2*_nab0_0 - _d__Ib0_3__W0_2*_nab0_5 + _d__Ib0_5__W0_2*_nab0_3
-    del _Ib5_0, _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + _Ib0_0*_d__nab0_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 + _Ib0_3*_d__nab0_4__W0_2 - _Ib0_4*_d__nab0_3__W0_2 + _d__Ib0_0__W0_2*_nab0_1 - _d__Ib0_1__W0_2*_nab0_0 + _d__Ib0_3__W0_2*_nab0_4 - _d__Ib0_4__W0_2*_nab0_3
-    del _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
-    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*_d__nab0_2__W0_2 - _Ib0_5*_d__nab0_1__W0_2 + _Ib5_4 + _d__Ib0_4__W0_2*_nab0_2 - _d__Ib0_5__W0_2*_nab0_1
-    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 - _Ib0_3*_d__nab0_2__W0_2 + _Ib0_5*_d__nab0_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*_nab0_2 + _d__Ib0_5__W0_2*_nab0_0
-    del _d__Ib5_5__W0_2
-    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + _Ib0_3*_d__nab0_1__W0_2 - _Ib0_4*_d__nab0_0__W0_2 + _d__Ib0_3__W0_2*_nab0_1 - _d__Ib0_4__W0_2*_nab0_0
-    del _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
-    _d__br7_0__W0_2 = W0_1*_d__nab0_2__W0_2 - W0_2*_d__nab0_1__W0_2 - _nab0_1
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x144 - _d__adI5_1__W0_2*x145 - _d__adI5_2__W0_2*x146 - _d__adI5_3__W0_2*x147 - _d__adI5_4__W0_2*x148 - _d__adI5_5__W0_2*x149 + (0.5)*_d__br7_0__W0_2
-    del _d__br7_0__W0_2
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
-    _d__Ib12_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
-    _d__Ib12_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
-    _d__adI12_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 - W1_4*_d__Ib12_5__W0_2 + W1_5*_d__Ib12_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
-    _d__Ib12_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
-    _d__Ib12_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
-    _d__adI12_1__W0_2 = W1_0*_d__Ib12_2__W0_2 - W1_2*_d__Ib12_0__W0_2 + W1_3*_d__Ib12_5__W0_2 - W1_5*_d__Ib12_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI12_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 + W1_1*_d__Ib12_0__W0_2 - W1_3*_d__Ib12_4__W0_2 + W1_4*_d__Ib12_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
-    del _d__Ib12_1__W0_2, _d__Ib12_0__W0_2
-    _d__adI12_3__W0_2 = -W1_1*_d__Ib12_5__W0_2 + W1_2*_d__Ib12_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
-    _d__adI12_4__W0_2 = W1_0*_d__Ib12_5__W0_2 - W1_2*_d__Ib12_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
-    del _d__Ib12_5__W0_2
-    _d__adI12_5__W0_2 = -W1_0*_d__Ib12_4__W0_2 + W1_1*_d__Ib12_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
-    del _d__Ib12_4__W0_2, _d__Ib12_3__W0_2
-    _d__br14_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x144 - _d__adI12_1__W0_2*x145 - _d__adI12_2__W0_2*x146 - _d__adI12_3__W0_2*x147 - _d__adI12_4__W0_2*x148 - _d__adI12_5__W0_2*x149 + (0.5)*_d__br14_0__W0_2
-    del _d__br14_0__W0_2
-    _d__Ib17_1__W0_2 = I_01*_d__br16_0__W0_2 + I_11*_d__br16_1__W0_2 + I_13*_d__br16_3__W0_2 + I_14*_d__br16_4__W0_2
-    _d__Ib17_2__W0_2 = I_02*_d__br16_0__W0_2 + I_12*_d__br16_1__W0_2 + I_23*_d__br16_3__W0_2 + I_24*_d__br16_4__W0_2
-    _d__Ib17_4__W0_2 = I_04*_d__br16_0__W0_2 + I_14*_d__br16_1__W0_2 + I_34*_d__br16_3__W0_2 + I_44*_d__br16_4__W0_2
-    _d__Ib17_5__W0_2 = I_05*_d__br16_0__W0_2 + I_15*_d__br16_1__W0_2 + I_35*_d__br16_3__W0_2 + I_45*_d__br16_4__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - W0_4*_d__Ib17_5__W0_2 + W0_5*_d__Ib17_4__W0_2 - _Ib0_2*_d__br16_1__W0_2 - _Ib0_5*_d__br16_4__W0_2 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2 - _br16_4*_d__Ib0_5__W0_2 + _br16_5*_d__Ib0_4__W0_2 - x178
-    del x178
-    _d__Ib17_0__W0_2 = I_00*_d__br16_0__W0_2 + I_01*_d__br16_1__W0_2 + I_03*_d__br16_3__W0_2 + I_04*_d__br16_4__W0_2
-    _d__Ib17_3__W0_2 = I_03*_d__br16_0__W0_2 + I_13*_d__br16_1__W0_2 + I_33*_d__br16_3__W0_2 + I_34*_d__br16_4__W0_2
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 - W0_2*_d__Ib17_0__W0_2 + W0_3*_d__Ib17_5__W0_2 - W0_5*_d__Ib17_3__W0_2 + _Ib0_2*_d__br16_0__W0_2 + _Ib0_5*_d__br16_3__W0_2 + _br16_0*_d__Ib0_2__W0_2 - _br16_2*_d__Ib0_0__W0_2 + _br16_3*_d__Ib0_5__W0_2 - _br16_5*_d__Ib0_3__W0_2 + x180
-    del x180, _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 + W0_1*_d__Ib17_0__W0_2 - W0_3*_d__Ib17_4__W0_2 + W0_4*_d__Ib17_3__W0_2 + _Ib0_0*_d__br16_1__W0_2 - _Ib0_1*_d__br16_0__W0_2 + _Ib0_3*_d__br16_4__W0_2 - _Ib0_4*_d__br16_3__W0_2 - _br16_0*_d__Ib0_1__W0_2 + _br16_1*_d__Ib0_0__W0_2 - _br16_3*_d__Ib0_4__W0_2 + _br16_4*_d__Ib0_3__W0_2
-    del _d__Ib17_1__W0_2, _d__Ib17_0__W0_2
-    _d__adI17_3__W0_2 = -W0_1*_d__Ib17_5__W0_2 + W0_2*_d__Ib17_4__W0_2 - _Ib0_5*_d__br16_1__W0_2 - _br16_1*_d__Ib0_5__W0_2 + _br16_2*_d__Ib0_4__W0_2 - x179
-    _d__adI17_4__W0_2 = W0_0*_d__Ib17_5__W0_2 - W0_2*_d__Ib17_3__W0_2 + _Ib0_5*_d__br16_0__W0_2 + _br16_0*_d__Ib0_5__W0_2 - _br16_2*_d__Ib0_3__W0_2 + x181
-    del _d__Ib17_5__W0_2
-    _d__adI17_5__W0_2 = -W0_0*_d__Ib17_4__W0_2 + W0_1*_d__Ib17_3__W0_2 + _Ib0_3*_d__br16_1__W0_2 - _Ib0_4*_d__br16_0__W0_2 - _br16_0*_d__Ib0_4__W0_2 + _br16_1*_d__Ib0_3__W0_2
-    del _d__Ib17_4__W0_2, _d__Ib17_3__W0_2
-    _d__br19_0__W0_2 = W0_2*_d__br16_1__W0_2 + _br16_1
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x144 - _d__adI17_1__W0_2*x145 - _d__adI17_2__W0_2*x146 - _d__adI17_3__W0_2*x147 - _d__adI17_4__W0_2*x148 - _d__adI17_5__W0_2*x149 + (0.5)*_d__br19_0__W0_2
-    del _d__br19_0__W0_2
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2
-    _d__adI23_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib23_1
-    del _Ib23_1
-    _d__adI23_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib23_0
-    del _Ib23_0, _d__Ib0_2__W0_2
-    _d__adI23_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI23_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib23_4
-    _d__adI23_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib23_3
-    del _d__Ib0_5__W0_2
-    _d__adI23_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__br25_0__W0_2 = x182
-    _d__nab23_0__W0_2 = -_d__adI23_0__W0_2*x144 - _d__adI23_1__W0_2*x145 - _d__adI23_2__W0_2*x146 - _d__adI23_3__W0_2*x147 - _d__adI23_4__W0_2*x148 - _d__adI23_5__W0_2*x149 + (0.5)*_d__br25_0__W0_2
-    del _d__br25_0__W0_2
-    x313 = -_d__nab23_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab23_0__W0_2
-    _d__adI0_0__W0_3 = x63
-    del x63
-    _d__adI0_1__W0_3 = x75
-    del x75
-    _d__adI0_2__W0_3 = x87
-    del x87
-    _d__adI0_3__W0_3 = x99
-    del x99
-    _d__adI0_4__W0_3 = x111
-    del x111
-    _d__adI0_5__W0_3 = x123
-    del x123
-    _d__nab0_1__W0_3 = -_d__adI0_0__W0_3*x145 - _d__adI0_1__W0_3*x150 - _d__adI0_2__W0_3*x151 - _d__adI0_3__W0_3*x152 - _d__adI0_4__W0_3*x153 - _d__adI0_5__W0_3*x154
-    _d__nab0_2__W0_3 = -_d__adI0_0__W0_3*x146 - _d__adI0_1__W0_3*x151 - _d__adI0_2__W0_3*x155 - _d__adI0_3__W0_3*x156 - _d__adI0_4__W0_3*x157 - _d__adI0_5__W0_3*x158
-    _d__br3_4__W0_3 = W1_2
-    _d__nab0_4__W0_3 = -_d__adI0_0__W0_3*x148 - _d__adI0_1__W0_3*x153 - _d__adI0_2__W0_3*x157 - _d__adI0_3__W0_3*x160 - _d__adI0_4__W0_3*x162 - _d__adI0_5__W0_3*x163 + (0.5)*_d__br3_4__W0_3
-    del _d__br3_4__W0_3
-    _d__br3_5__W0_3 = x136
-    del x136
-    _d__nab0_5__W0_3 = -_d__adI0_0__W0_3*x149 - _d__adI0_1__W0_3*x154 - _d__adI0_2__W0_3*x158 - _d__adI0_3__W0_3*x161 - _d__adI0_4__W0_3*x163 - _d__adI0_5__W0_3*x164 + (0.5)*_d__br3_5__W0_3
-    del _d__br3_5__W0_3
-    _d__nab0_0__W0_3 = -_d__adI0_0__W0_3*x144 - _d__adI0_1__W0_3*x145 - _d__adI0_2__W0_3*x146 - _d__adI0_3__W0_3*x147 - _d__adI0_4__W0_3*x148 - _d__adI0_5__W0_3*x149
-    _d__nab0_3__W0_3 = -_d__adI0_0__W0_3*x147 - _d__adI0_1__W0_3*x152 - _d__adI0_2__W0_3*x156 - _d__adI0_3__W0_3*x159 - _d__adI0_4__W0_3*x160 - _d__adI0_5__W0_3*x161
-    del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    _d__Ib5_1__W0_3 = I_01*_d__nab0_0__W0_3 + I_11*_d__nab0_1__W0_3 + I_12*_d__nab0_2__W0_3 + I_13*_d__nab0_3__W0_3 + I_14*_d__nab0_4__W0_3 + I_15*_d__nab0_5__W0_3
-    _d__Ib5_2__W0_3 = I_02*_d__nab0_0__W0_3 + I_12*_d__nab0_1__W0_3 + I_22*_d__nab0_2__W0_3 + I_23*_d__nab0_3__W0_3 + I_24*_d__nab0_4__W0_3 + I_25*_d__nab0_5__W0_3
-    _d__Ib5_4__W0_3 = I_04*_d__nab0_0__W0_3 + I_14*_d__nab0_1__W0_3 + I_24*_d__nab0_2__W0_3 + I_34*_d__nab0_3__W0_3 + I_44*_d__nab0_4__W0_3 + I_45*_d__nab0_5__W0_3
-    _d__Ib5_5__W0_3 = I_05*_d__nab0_0__W0_3 + I_15*_d__nab0_1__W0_3 + I_25*_d__nab0_2__W0_3 + I_35*_d__nab0_3__W0_3 + I_45*_d__nab0_4__W0_3 + I_55*_d__nab0_5__W0_3
-    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + _Ib0_1*_d__nab0_2__W0_3 - _Ib0_2*_d__nab0_1__W0_3 + _Ib0_4*_d__nab0_5__W0_3 - _Ib0_5*_d__nab0_4__W0_3 + _d__Ib0_1__W0_3*_nab0_2 - _d__Ib0_2__W0_3*_nab0_1 + _d__Ib0_4__W0_3*_nab0_5 - _d__Ib0_5__W0_3*_nab0_4
-    _d__Ib5_0__W0_3 = I_00*_d__nab0_0__W0_3 + I_01*_d__nab0_1__W0_3 + I_02*_d__nab0_2__W0_3 + I_03*_d__nab0_3__W0_3 + I_04*_d__nab0_4__W0_3 + I_05*_d__nab0_5__W0_3
-    _d__Ib5_3__W0_3 = I_03*_d__nab0_0__W0_3 + I_13*_d__nab0_1__W0_3 + I_23*_d__nab0_2__W0_3 + I_33*_d__nab0_3__W0_3 + I_34*_d__nab0_4__W0_3 + I_35*_d__nab0_5__W0_3
-    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*_d__nab0_2__W0_3 + _Ib0_2*_d__nab0_0__W0_3 - _Ib0_3*_d__nab0_5__W0_3 + _Ib0_5*_d__nab0_3__W0_3 + _Ib5_5 - _d__Ib0_0__W0_3*_nab0_2 + _d__Ib0_2__W0_3*_nab0_0 - _d__Ib0_3__W0_3*_nab0_5 + _d__Ib0_5__W0_3*_nab0_3
-    del _d__Ib5_2__W0_3
-    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + _Ib0_0*_d__nab0_1__W0_3 - _Ib0_1*_d__nab0_0__W0_3 + _Ib0_3*_d__nab0_4__W0_3 - _Ib0_4*_d__nab0_3__W0_3 - _Ib5_4 + _d__Ib0_0__W0_3*_nab0_1 - _d__Ib0_1__W0_3*_nab0_0 + _d__Ib0_3__W0_3*_nab0_4 - _d__Ib0_4__W0_3*_nab0_3
-    del _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
-    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + _Ib0_4*_d__nab0_2__W0_3 - _Ib0_5*_d__nab0_1__W0_3 + _d__Ib0_4__W0_3*_nab0_2 - _d__Ib0_5__W0_3*_nab0_1
-    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*_d__nab0_2__W0_3 + _Ib0_5*_d__nab0_0__W0_3 - _d__Ib0_3__W0_3*_nab0_2 + _d__Ib0_5__W0_3*_nab0_0
-    del _d__Ib5_5__W0_3
-    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + _Ib0_3*_d__nab0_1__W0_3 - _Ib0_4*_d__nab0_0__W0_3 + _d__Ib0_3__W0_3*_nab0_1 - _d__Ib0_4__W0_3*_nab0_0
-    del _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
-    _d__br7_0__W0_3 = W0_1*_d__nab0_2__W0_3 - W0_2*_d__nab0_1__W0_3
-    _d__nab5_0__W0_3 = -_d__adI5_0__W0_3*x144 - _d__adI5_1__W0_3*x145 - _d__adI5_2__W0_3*x146 - _d__adI5_3__W0_3*x147 - _d__adI5_4__W0_3*x148 - _d__adI5_5__W0_3*x149 + (0.5)*_d__br7_0__W0_3
-    del _d__br7_0__W0_3
-    _d__Ib12_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
-    _d__Ib12_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
-    _d__Ib12_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
-    _d__Ib12_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
-    _d__adI12_0__W0_3 = -W1_1*_d__Ib12_2__W0_3 + W1_2*_d__Ib12_1__W0_3 - W1_4*_d__Ib12_5__W0_3 + W1_5*_d__Ib12_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
-    _d__Ib12_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
-    _d__Ib12_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
-    _d__adI12_1__W0_3 = W1_0*_d__Ib12_2__W0_3 - W1_2*_d__Ib12_0__W0_3 + W1_3*_d__Ib12_5__W0_3 - W1_5*_d__Ib12_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
-    del _d__Ib12_2__W0_3
-    _d__adI12_2__W0_3 = -W1_0*_d__Ib12_1__W0_3 + W1_1*_d__Ib12_0__W0_3 - W1_3*_d__Ib12_4__W0_3 + W1_4*_d__Ib12_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
-    del _d__Ib12_1__W0_3, _d__Ib12_0__W0_3
-    _d__adI12_3__W0_3 = -W1_1*_d__Ib12_5__W0_3 + W1_2*_d__Ib12_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
-    _d__adI12_4__W0_3 = W1_0*_d__Ib12_5__W0_3 - W1_2*_d__Ib12_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
-    del _d__Ib12_5__W0_3
-    _d__adI12_5__W0_3 = -W1_0*_d__Ib12_4__W0_3 + W1_1*_d__Ib12_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
-    del _d__Ib12_4__W0_3, _d__Ib12_3__W0_3
-    _d__br14_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
-    _d__nab12_0__W0_3 = -_d__adI12_0__W0_3*x144 - _d__adI12_1__W0_3*x145 - _d__adI12_2__W0_3*x146 - _d__adI12_3__W0_3*x147 - _d__adI12_4__W0_3*x148 - _d__adI12_5__W0_3*x149 + (0.5)*_d__br14_0__W0_3
-    del _d__br14_0__W0_3
-    _d__Ib17_1__W0_3 = I_14*_d__br16_4__W0_3 + I_15*_d__br16_5__W0_3
-    _d__Ib17_2__W0_3 = I_24*_d__br16_4__W0_3 + I_25*_d__br16_5__W0_3
-    _d__Ib17_4__W0_3 = I_44*_d__br16_4__W0_3 + I_45*_d__br16_5__W0_3
-    _d__Ib17_5__W0_3 = I_45*_d__br16_4__W0_3 + I_55*_d__br16_5__W0_3
-    _d__adI17_0__W0_3 = -W0_1*_d__Ib17_2__W0_3 + W0_2*_d__Ib17_1__W0_3 - W0_4*_d__Ib17_5__W0_3 + W0_5*_d__Ib17_4__W0_3 + _Ib0_4*_d__br16_5__W0_3 - _Ib0_5*_d__br16_4__W0_3 - _br16_1*_d__Ib0_2__W0_3 + _br16_2*_d__Ib0_1__W0_3 - _br16_4*_d__Ib0_5__W0_3 + _br16_5*_d__Ib0_4__W0_3
-    _d__Ib17_0__W0_3 = I_04*_d__br16_4__W0_3 + I_05*_d__br16_5__W0_3
-    _d__Ib17_3__W0_3 = I_34*_d__br16_4__W0_3 + I_35*_d__br16_5__W0_3
-    _d__adI17_1__W0_3 = W0_0*_d__Ib17_2__W0_3 - W0_2*_d__Ib17_0__W0_3 + W0_3*_d__Ib17_5__W0_3 - W0_5*_d__Ib17_3__W0_3 - _Ib0_3*_d__br16_5__W0_3 + _Ib17_5 + _br16_0*_d__Ib0_2__W0_3 - _br16_2*_d__Ib0_0__W0_3 + _br16_3*_d__Ib0_5__W0_3 - _br16_5*_d__Ib0_3__W0_3
-    del _d__Ib17_2__W0_3
-    _d__adI17_2__W0_3 = -W0_0*_d__Ib17_1__W0_3 + W0_1*_d__Ib17_0__W0_3 - W0_3*_d__Ib17_4__W0_3 + W0_4*_d__Ib17_3__W0_3 + _Ib0_3*_d__br16_4__W0_3 - _Ib17_4 - _br16_0*_d__Ib0_1__W0_3 + _br16_1*_d__Ib0_0__W0_3 - _br16_3*_d__Ib0_4__W0_3 + _br16_4*_d__Ib0_3__W0_3
-    del _Ib17_4, _d__Ib17_1__W0_3, _d__Ib17_0__W0_3
-    _d__adI17_3__W0_3 = -W0_1*_d__Ib17_5__W0_3 + W0_2*_d__Ib17_4__W0_3 - _br16_1*_d__Ib0_5__W0_3 + _br16_2*_d__Ib0_4__W0_3
-    _d__adI17_4__W0_3 = W0_0*_d__Ib17_5__W0_3 - W0_2*_d__Ib17_3__W0_3 + _br16_0*_d__Ib0_5__W0_3 - _br16_2*_d__Ib0_3__W0_3
-    del _d__Ib17_5__W0_3
-    _d__adI17_5__W0_3 = -W0_0*_d__Ib17_4__W0_3 + W0_1*_d__Ib17_3__W0_3 - _br16_0*_d__Ib0_4__W0_3 + _br16_1*_d__Ib0_3__W0_3
-    del _d__Ib17_4__W0_3, _d__Ib17_3__W0_3
-    _d__nab17_0__W0_3 = -_d__adI17_0__W0_3*x144 - _d__adI17_1__W0_3*x145 - _d__adI17_2__W0_3*x146 - _d__adI17_3__W0_3*x147 - _d__adI17_4__W0_3*x148 - _d__adI17_5__W0_3*x149
-    _d__top_0__W0_3 = -_d__nab12_0__W0_3 - _d__nab17_0__W0_3 + _d__nab5_0__W0_3
-    del _d__nab5_0__W0_3, _d__nab12_0__W0_3, _d__nab17_0__W0_3
-    _d__adI23_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
-    _d__adI23_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib23_5
-    del _d__Ib0_2__W0_3
-    _d__adI23_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib23_4
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI23_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
-    _d__adI23_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
-    del _d__Ib0_5__W0_3
-    _d__adI23_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab23_0__W0_3 = -_d__adI23_0__W0_3*x144 - _d__adI23_1__W0_3*x145 - _d__adI23_2__W0_3*x146 - _d__adI23_3__W0_3*x147 - _d__adI23_4__W0_3*x148 - _d__adI23_5__W0_3*x149
-    x314 = -_d__nab23_0__W0_3 + _d__top_0__W0_3
-    del _d__top_0__W0_3, _d__nab23_0__W0_3
-    _d__adI0_0__W0_4 = x64
-    del x64
-    _d__adI0_1__W0_4 = x76
-    del x76
-    _d__adI0_2__W0_4 = x88
-    del x88
-    _d__adI0_3__W0_4 = x100
-    del x100
-    _d__adI0_4__W0_4 = x112
-    del x112
-    _d__adI0_5__W0_4 = x124
-    del x124
-    _d__nab0_1__W0_4 = -_d__adI0_0__W0_4*x145 - _d__adI0_1__W0_4*x150 - _d__adI0_2__W0_4*x151 - _d__adI0_3__W0_4*x152 - _d__adI0_4__W0_4*x153 - _d__adI0_5__W0_4*x154
-    _d__nab0_2__W0_4 = -_d__adI0_0__W0_4*x146 - _d__adI0_1__W0_4*x151 - _d__adI0_2__W0_4*x155 - _d__adI0_3__W0_4*x156 - _d__adI0_4__W0_4*x157 - _d__adI0_5__W0_4*x158
-    _d__nab0_4__W0_4 = -_d__adI0_0__W0_4*x148 - _d__adI0_1__W0_4*x153 - _d__adI0_2__W0_4*x157 - _d__adI0_3__W0_4*x160 - _d__adI0_4__W0_4*x162 - _d__adI0_5__W0_4*x163
-    _d__br3_5__W0_4 = W1_0
-    _d__nab0_5__W0_4 = -_d__adI0_0__W0_4*x149 - _d__adI0_1__W0_4*x154 - _d__adI0_2__W0_4*x158 - _d__adI0_3__W0_4*x161 - _d__adI0_4__W0_4*x163 - _d__adI0_5__W0_4*x164 + (0.5)*_d__br3_5__W0_4
-    del _d__br3_5__W0_4
-    _d__nab0_0__W0_4 = -_d__adI0_0__W0_4*x144 - _d__adI0_1__W0_4*x145 - _d__adI0_2__W0_4*x146 - _d__adI0_3__W0_4*x147 - _d__adI0_4__W0_4*x148 - _d__adI0_5__W0_4*x149
-    _d__br3_3__W0_4 = x132
-    del x132
-    _d__nab0_3__W0_4 = -_d__adI0_0__W0_4*x147 - _d__adI0_1__W0_4*x152 - _d__adI0_2__W0_4*x156 - _d__adI0_3__W0_4*x159 - _d__adI0_4__W0_4*x160 - _d__adI0_5__W0_4*x161 + (0.5)*_d__br3_3__W0_4
-    del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4, _d__br3_3__W0_4
-    _d__Ib5_1__W0_4 = I_01*_d__nab0_0__W0_4 + I_11*_d__nab0_1__W0_4 + I_12*_d__nab0_2__W0_4 + I_13*_d__nab0_3__W0_4 + I_14*_d__nab0_4__W0_4 + I_15*_d__nab0_5__W0_4
-    _d__Ib5_2__W0_4 = I_02*_d__nab0_0__W0_4 + I_12*_d__nab0_1__W0_4 + I_22*_d__nab0_2__W0_4 + I_23*_d__nab0_3__W0_4 + I_24*_d__nab0_4__W0_4 + I_25*_d__nab0_5__W0_4
-    _d__Ib5_4__W0_4 = I_04*_d__nab0_0__W0_4 + I_14*_d__nab0_1__W0_4 + I_24*_d__nab0_2__W0_4 + I_34*_d__nab0_3__W0_4 + I_44*_d__nab0_4__W0_4 + I_45*_d__nab0_5__W0_4
-    _d__Ib5_5__W0_4 = I_05*_d__nab0_0__W0_4 + I_15*_d__nab0_1__W0_4 + I_25*_d__nab0_2__W0_4 + I_35*_d__nab0_3__W0_4 + I_45*_d__nab0_4__W0_4 + I_55*_d__nab0_5__W0_4
-    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + _Ib0_1*_d__nab0_2__W0_4 - _Ib0_2*_d__nab0_1__W0_4 + _Ib0_4*_d__nab0_5__W0_4 - _Ib0_5*_d__nab0_4__W0_4 - _Ib5_5 + _d__Ib0_1__W0_4*_nab0_2 - _d__Ib0_2__W0_4*_nab0_1 + _d__Ib0_4__W0_4*_nab0_5 - _d__Ib0_5__W0_4*_nab0_4
-    del _Ib5_5
-    _d__Ib5_0__W0_4 = I_00*_d__nab0_0__W0_4 + I_01*_d__nab0_1__W0_4 + I_02*_d__nab0_2__W0_4 + I_03*_d__nab0_3__W0_4 + I_04*_d__nab0_4__W0_4 + I_05*_d__nab0_5__W0_4
-    _d__Ib5_3__W0_4 = I_03*_d__nab0_0__W0_4 + I_13*_d__nab0_1__W0_4 + I_23*_d__nab0_2__W0_4 + I_33*_d__nab0_3__W0_4 + I_34*_d__nab0_4__W0_4 + I_35*_d__nab0_5__W0_4
-    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*_d__nab0_2__W0_4 + _Ib0_2*_d__nab0_0__W0_4 - _Ib0_3*_d__nab0_5__W0_4 + _Ib0_5*_d__nab0_3__W0_4 - _d__Ib0_0__W0_4*_nab0_2 + _d__Ib0_2__W0_4*_nab0_0 - _d__Ib0_3__W0_4*_nab0_5 + _d__Ib0_5__W0_4*_nab0_3
-    del _d__Ib5_2__W0_4
-    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*_d__nab0_1__W0_4 - _Ib0_1*_d__nab0_0__W0_4 + _Ib0_3*_d__nab0_4__W0_4 - _Ib0_4*_d__nab0_3__W0_4 + _Ib5_3 + _d__Ib0_0__W0_4*_nab0_1 - _d__Ib0_1__W0_4*_nab0_0 + _d__Ib0_3__W0_4*_nab0_4 - _d__Ib0_4__W0_4*_nab0_3
-    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
-    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + _Ib0_4*_d__nab0_2__W0_4 - _Ib0_5*_d__nab0_1__W0_4 + _d__Ib0_4__W0_4*_nab0_2 - _d__Ib0_5__W0_4*_nab0_1
-    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*_d__nab0_2__W0_4 + _Ib0_5*_d__nab0_0__W0_4 - _d__Ib0_3__W0_4*_nab0_2 + _d__Ib0_5__W0_4*_nab0_0
-    del _d__Ib5_5__W0_4
-    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + _Ib0_3*_d__nab0_1__W0_4 - _Ib0_4*_d__nab0_0__W0_4 + _d__Ib0_3__W0_4*_nab0_1 - _d__Ib0_4__W0_4*_nab0_0
-    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
-    _d__br7_0__W0_4 = W0_1*_d__nab0_2__W0_4 - W0_2*_d__nab0_1__W0_4
-    _d__nab5_0__W0_4 = -_d__adI5_0__W0_4*x144 - _d__adI5_1__W0_4*x145 - _d__adI5_2__W0_4*x146 - _d__adI5_3__W0_4*x147 - _d__adI5_4__W0_4*x148 - _d__adI5_5__W0_4*x149 + (0.5)*_d__br7_0__W0_4
-    del _d__br7_0__W0_4
-    _d__Ib12_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
-    _d__Ib12_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
-    _d__Ib12_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
-    _d__Ib12_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
-    _d__adI12_0__W0_4 = -W1_1*_d__Ib12_2__W0_4 + W1_2*_d__Ib12_1__W0_4 - W1_4*_d__Ib12_5__W0_4 + W1_5*_d__Ib12_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
-    _d__Ib12_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
-    _d__Ib12_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
-    _d__adI12_1__W0_4 = W1_0*_d__Ib12_2__W0_4 - W1_2*_d__Ib12_0__W0_4 + W1_3*_d__Ib12_5__W0_4 - W1_5*_d__Ib12_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
-    del _d__Ib12_2__W0_4
-    _d__adI12_2__W0_4 = -W1_0*_d__Ib12_1__W0_4 + W1_1*_d__Ib12_0__W0_4 - W1_3*_d__Ib12_4__W0_4 + W1_4*_d__Ib12_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
-    del _d__Ib12_1__W0_4, _d__Ib12_0__W0_4
-    _d__adI12_3__W0_4 = -W1_1*_d__Ib12_5__W0_4 + W1_2*_d__Ib12_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
-    _d__adI12_4__W0_4 = W1_0*_d__Ib12_5__W0_4 - W1_2*_d__Ib12_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
-    del _d__Ib12_5__W0_4
-    _d__adI12_5__W0_4 = -W1_0*_d__Ib12_4__W0_4 + W1_1*_d__Ib12_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
-    del _d__Ib12_4__W0_4, _d__Ib12_3__W0_4
-    _d__br14_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
-    _d__nab12_0__W0_4 = -_d__adI12_0__W0_4*x144 - _d__adI12_1__W0_4*x145 - _d__adI12_2__W0_4*x146 - _d__adI12_3__W0_4*x147 - _d__adI12_4__W0_4*x148 - _d__adI12_5__W0_4*x149 + (0.5)*_d__br14_0__W0_4
-    del _d__br14_0__W0_4
-    _d__Ib17_1__W0_4 = I_13*_d__br16_3__W0_4 + I_15*_d__br16_5__W0_4
-    _d__Ib17_2__W0_4 = I_23*_d__br16_3__W0_4 + I_25*_d__br16_5__W0_4
-    _d__Ib17_4__W0_4 = I_34*_d__br16_3__W0_4 + I_45*_d__br16_5__W0_4
-    _d__Ib17_5__W0_4 = I_35*_d__br16_3__W0_4 + I_55*_d__br16_5__W0_4
-    _d__adI17_0__W0_4 = -W0_1*_d__Ib17_2__W0_4 + W0_2*_d__Ib17_1__W0_4 - W0_4*_d__Ib17_5__W0_4 + W0_5*_d__Ib17_4__W0_4 + _Ib0_4*_d__br16_5__W0_4 - _Ib17_5 - _br16_1*_d__Ib0_2__W0_4 + _br16_2*_d__Ib0_1__W0_4 - _br16_4*_d__Ib0_5__W0_4 + _br16_5*_d__Ib0_4__W0_4
-    del _Ib17_5
-    _d__Ib17_0__W0_4 = I_03*_d__br16_3__W0_4 + I_05*_d__br16_5__W0_4
-    _d__Ib17_3__W0_4 = I_33*_d__br16_3__W0_4 + I_35*_d__br16_5__W0_4
-    _d__adI17_1__W0_4 = W0_0*_d__Ib17_2__W0_4 - W0_2*_d__Ib17_0__W0_4 + W0_3*_d__Ib17_5__W0_4 - W0_5*_d__Ib17_3__W0_4 - _Ib0_3*_d__br16_5__W0_4 + _Ib0_5*_d__br16_3__W0_4 + _br16_0*_d__Ib0_2__W0_4 - _br16_2*_d__Ib0_0__W0_4 + _br16_3*_d__Ib0_5__W0_4 - _br16_5*_d__Ib0_3__W0_4
-    del _d__Ib17_2__W0_4
-    _d__adI17_2__W0_4 = -W0_0*_d__Ib17_1__W0_4 + W0_1*_d__Ib17_0__W0_4 - W0_3*_d__Ib17_4__W0_4 + W0_4*_d__Ib17_3__W0_4 - _Ib0_4*_d__br16_3__W0_4 - _br16_0*_d__Ib0_1__W0_4 + _br16_1*_d__Ib0_0__W0_4 - _br16_3*_d__Ib0_4__W0_4 + _br16_4*_d__Ib0_3__W0_4 - x181
-    del _d__Ib17_1__W0_4, _d__Ib17_0__W0_4
-    _d__adI17_3__W0_4 = -W0_1*_d__Ib17_5__W0_4 + W0_2*_d__Ib17_4__W0_4 - _br16_1*_d__Ib0_5__W0_4 + _br16_2*_d__Ib0_4__W0_4
-    _d__adI17_4__W0_4 = W0_0*_d__Ib17_5__W0_4 - W0_2*_d__Ib17_3__W0_4 + _br16_0*_d__Ib0_5__W0_4 - _br16_2*_d__Ib0_3__W0_4
-    del _d__Ib17_5__W0_4
-    _d__adI17_5__W0_4 = -W0_0*_d__Ib17_4__W0_4 + W0_1*_d__Ib17_3__W0_4 - _br16_0*_d__Ib0_4__W0_4 + _br16_1*_d__Ib0_3__W0_4
-    del _d__Ib17_4__W0_4, _d__Ib17_3__W0_4
-    _d__nab17_0__W0_4 = -_d__adI17_0__W0_4*x144 - _d__adI17_1__W0_4*x145 - _d__adI17_2__W0_4*x146 - _d__adI17_3__W0_4*x147 - _d__adI17_4__W0_4*x148 - _d__adI17_5__W0_4*x149
-    _d__top_0__W0_4 = -_d__nab12_0__W0_4 - _d__nab17_0__W0_4 + _d__nab5_0__W0_4
-    del _d__nab5_0__W0_4, _d__nab12_0__W0_4, _d__nab17_0__W0_4
-    _d__adI23_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib23_5
-    del _Ib23_5
-    _d__adI23_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
-    del _d__Ib0_2__W0_4
-    _d__adI23_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib23_3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI23_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
-    _d__adI23_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
-    del _d__Ib0_5__W0_4
-    _d__adI23_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab23_0__W0_4 = -_d__adI23_0__W0_4*x144 - _d__adI23_1__W0_4*x145 - _d__adI23_2__W0_4*x146 - _d__adI23_3__W0_4*x147 - _d__adI23_4__W0_4*x148 - _d__adI23_5__W0_4*x149
-    x315 = -_d__nab23_0__W0_4 + _d__top_0__W0_4
-    del _d__top_0__W0_4, _d__nab23_0__W0_4
-    _d__adI0_0__W0_5 = x65
-    del x65
-    _d__adI0_1__W0_5 = x77
-    del x77
-    _d__adI0_2__W0_5 = x89
-    del x89
-    _d__adI0_3__W0_5 = x101
-    del x101
-    _d__adI0_4__W0_5 = x113
-    del x113
-    _d__adI0_5__W0_5 = x125
-    del x125
-    _d__nab0_1__W0_5 = -_d__adI0_0__W0_5*x145 - _d__adI0_1__W0_5*x150 - _d__adI0_2__W0_5*x151 - _d__adI0_3__W0_5*x152 - _d__adI0_4__W0_5*x153 - _d__adI0_5__W0_5*x154
-    _d__nab0_2__W0_5 = -_d__adI0_0__W0_5*x146 - _d__adI0_1__W0_5*x151 - _d__adI0_2__W0_5*x155 - _d__adI0_3__W0_5*x156 - _d__adI0_4__W0_5*x157 - _d__adI0_5__W0_5*x158
-    _d__br3_4__W0_5 = x134
-    del x134
-    _d__nab0_4__W0_5 = -_d__adI0_0__W0_5*x148 - _d__adI0_1__W0_5*x153 - _d__adI0_2__W0_5*x157 - _d__adI0_3__W0_5*x160 - _d__adI0_4__W0_5*x162 - _d__adI0_5__W0_5*x163 + (0.5)*_d__br3_4__W0_5
-    del _d__br3_4__W0_5
-    _d__nab0_5__W0_5 = -_d__adI0_0__W0_5*x149 - _d__adI0_1__W0_5*x154 - _d__adI0_2__W0_5*x158 - _d__adI0_3__W0_5*x161 - _d__adI0_4__W0_5*x163 - _d__adI0_5__W0_5*x164
-    _d__nab0_0__W0_5 = -_d__adI0_0__W0_5*x144 - _d__adI0_1__W0_5*x145 - _d__adI0_2__W0_5*x146 - _d__adI0_3__W0_5*x147 - _d__adI0_4__W0_5*x148 - _d__adI0_5__W0_5*x149
-    _d__br3_3__W0_5 = W1_1
-    _d__nab0_3__W0_5 = -_d__adI0_0__W0_5*x147 - _d__adI0_1__W0_5*x152 - _d__adI0_2__W0_5*x156 - _d__adI0_3__W0_5*x159 - _d__adI0_4__W0_5*x160 - _d__adI0_5__W0_5*x161 + (0.5)*_d__br3_3__W0_5
-    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5, _d__br3_3__W0_5
-    _d__Ib5_1__W0_5 = I_01*_d__nab0_0__W0_5 + I_11*_d__nab0_1__W0_5 + I_12*_d__nab0_2__W0_5 + I_13*_d__nab0_3__W0_5 + I_14*_d__nab0_4__W0_5 + I_15*_d__nab0_5__W0_5
-    _d__Ib5_2__W0_5 = I_02*_d__nab0_0__W0_5 + I_12*_d__nab0_1__W0_5 + I_22*_d__nab0_2__W0_5 + I_23*_d__nab0_3__W0_5 + I_24*_d__nab0_4__W0_5 + I_25*_d__nab0_5__W0_5
-    _d__Ib5_4__W0_5 = I_04*_d__nab0_0__W0_5 + I_14*_d__nab0_1__W0_5 + I_24*_d__nab0_2__W0_5 + I_34*_d__nab0_3__W0_5 + I_44*_d__nab0_4__W0_5 + I_45*_d__nab0_5__W0_5
-    _d__Ib5_5__W0_5 = I_05*_d__nab0_0__W0_5 + I_15*_d__nab0_1__W0_5 + I_25*_d__nab0_2__W0_5 + I_35*_d__nab0_3__W0_5 + I_45*_d__nab0_4__W0_5 + I_55*_d__nab0_5__W0_5
-    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*_d__nab0_2__W0_5 - _Ib0_2*_d__nab0_1__W0_5 + _Ib0_4*_d__nab0_5__W0_5 - _Ib0_5*_d__nab0_4__W0_5 + _Ib5_4 + _d__Ib0_1__W0_5*_nab0_2 - _d__Ib0_2__W0_5*_nab0_1 + _d__Ib0_4__W0_5*_nab0_5 - _d__Ib0_5__W0_5*_nab0_4
-    del _Ib5_4
-    _d__Ib5_0__W0_5 = I_00*_d__nab0_0__W0_5 + I_01*_d__nab0_1__W0_5 + I_02*_d__nab0_2__W0_5 + I_03*_d__nab0_3__W0_5 + I_04*_d__nab0_4__W0_5 + I_05*_d__nab0_5__W0_5
-    _d__Ib5_3__W0_5 = I_03*_d__nab0_0__W0_5 + I_13*_d__nab0_1__W0_5 + I_23*_d__nab0_2__W0_5 + I_33*_d__nab0_3__W0_5 + I_34*_d__nab0_4__W0_5 + I_35*_d__nab0_5__W0_5
-    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 - _Ib0_0*_d__nab0_2__W0_5 + _Ib0_2*_d__nab0_0__W0_5 - _Ib0_3*_d__nab0_5__W0_5 + _Ib0_5*_d__nab0_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*_nab0_2 + _d__Ib0_2__W0_5*_nab0_0 - _d__Ib0_3__W0_5*_nab0_5 + _d__Ib0_5__W0_5*_nab0_3
-    del _Ib5_3, _d__Ib5_2__W0_5
-    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + _Ib0_0*_d__nab0_1__W0_5 - _Ib0_1*_d__nab0_0__W0_5 + _Ib0_3*_d__nab0_4__W0_5 - _Ib0_4*_d__nab0_3__W0_5 + _d__Ib0_0__W0_5*_nab0_1 - _d__Ib0_1__W0_5*_nab0_0 + _d__Ib0_3__W0_5*_nab0_4 - _d__Ib0_4__W0_5*_nab0_3
-    del _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
-    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + _Ib0_4*_d__nab0_2__W0_5 - _Ib0_5*_d__nab0_1__W0_5 + _d__Ib0_4__W0_5*_nab0_2 - _d__Ib0_5__W0_5*_nab0_1
-    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*_d__nab0_2__W0_5 + _Ib0_5*_d__nab0_0__W0_5 - _d__Ib0_3__W0_5*_nab0_2 + _d__Ib0_5__W0_5*_nab0_0
-    del _d__Ib5_5__W0_5
-    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + _Ib0_3*_d__nab0_1__W0_5 - _Ib0_4*_d__nab0_0__W0_5 + _d__Ib0_3__W0_5*_nab0_1 - _d__Ib0_4__W0_5*_nab0_0
-    del _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
-    _d__br7_0__W0_5 = W0_1*_d__nab0_2__W0_5 - W0_2*_d__nab0_1__W0_5
-    _d__nab5_0__W0_5 = -_d__adI5_0__W0_5*x144 - _d__adI5_1__W0_5*x145 - _d__adI5_2__W0_5*x146 - _d__adI5_3__W0_5*x147 - _d__adI5_4__W0_5*x148 - _d__adI5_5__W0_5*x149 + (0.5)*_d__br7_0__W0_5
-    del _d__br7_0__W0_5
-    _d__Ib12_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
-    _d__Ib12_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
-    _d__Ib12_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
-    _d__Ib12_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
-    _d__adI12_0__W0_5 = -W1_1*_d__Ib12_2__W0_5 + W1_2*_d__Ib12_1__W0_5 - W1_4*_d__Ib12_5__W0_5 + W1_5*_d__Ib12_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
-    _d__Ib12_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
-    _d__Ib12_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
-    _d__adI12_1__W0_5 = W1_0*_d__Ib12_2__W0_5 - W1_2*_d__Ib12_0__W0_5 + W1_3*_d__Ib12_5__W0_5 - W1_5*_d__Ib12_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
-    del _Ib1_2, _d__Ib12_2__W0_5
-    _d__adI12_2__W0_5 = -W1_0*_d__Ib12_1__W0_5 + W1_1*_d__Ib12_0__W0_5 - W1_3*_d__Ib12_4__W0_5 + W1_4*_d__Ib12_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
-    del _Ib1_1, _Ib1_0, _d__Ib12_1__W0_5, _d__Ib12_0__W0_5
-    _d__adI12_3__W0_5 = -W1_1*_d__Ib12_5__W0_5 + W1_2*_d__Ib12_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
-    _d__adI12_4__W0_5 = W1_0*_d__Ib12_5__W0_5 - W1_2*_d__Ib12_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
-    del _Ib1_5, _d__Ib12_5__W0_5
-    _d__adI12_5__W0_5 = -W1_0*_d__Ib12_4__W0_5 + W1_1*_d__Ib12_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
-    del _Ib1_4, _Ib1_3, _d__Ib12_4__W0_5, _d__Ib12_3__W0_5
-    _d__br14_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
-    _d__nab12_0__W0_5 = -_d__adI12_0__W0_5*x144 - _d__adI12_1__W0_5*x145 - _d__adI12_2__W0_5*x146 - _d__adI12_3__W0_5*x147 - _d__adI12_4__W0_5*x148 - _d__adI12_5__W0_5*x149 + (0.5)*_d__br14_0__W0_5
-    del _d__br14_0__W0_5
-    _d__Ib17_1__W0_5 = I_13*_d__br16_3__W0_5 + I_14*_d__br16_4__W0_5
-    _d__Ib17_2__W0_5 = I_23*_d__br16_3__W0_5 + I_24*_d__br16_4__W0_5
-    _d__Ib17_4__W0_5 = I_34*_d__br16_3__W0_5 + I_44*_d__br16_4__W0_5
-    _d__Ib17_5__W0_5 = I_35*_d__br16_3__W0_5 + I_45*_d__br16_4__W0_5
-    _d__adI17_0__W0_5 = -W0_1*_d__Ib17_2__W0_5 + W0_2*_d__Ib17_1__W0_5 - W0_4*_d__Ib17_5__W0_5 + W0_5*_d__Ib17_4__W0_5 - _Ib0_5*_d__br16_4__W0_5 - _br16_1*_d__Ib0_2__W0_5 + _br16_2*_d__Ib0_1__W0_5 - _br16_4*_d__Ib0_5__W0_5 + _br16_5*_d__Ib0_4__W0_5 - x179
-    del x179
-    _d__Ib17_0__W0_5 = I_03*_d__br16_3__W0_5 + I_04*_d__br16_4__W0_5
-    _d__Ib17_3__W0_5 = I_33*_d__br16_3__W0_5 + I_34*_d__br16_4__W0_5
-    _d__adI17_1__W0_5 = W0_0*_d__Ib17_2__W0_5 - W0_2*_d__Ib17_0__W0_5 + W0_3*_d__Ib17_5__W0_5 - W0_5*_d__Ib17_3__W0_5 + _Ib0_5*_d__br16_3__W0_5 + _br16_0*_d__Ib0_2__W0_5 - _br16_2*_d__Ib0_0__W0_5 + _br16_3*_d__Ib0_5__W0_5 - _br16_5*_d__Ib0_3__W0_5 + x181
-    del x181, _d__Ib17_2__W0_5
-    _d__adI17_2__W0_5 = -W0_0*_d__Ib17_1__W0_5 + W0_1*_d__Ib17_0__W0_5 - W0_3*_d__Ib17_4__W0_5 + W0_4*_d__Ib17_3__W0_5 + _Ib0_3*_d__br16_4__W0_5 - _Ib0_4*_d__br16_3__W0_5 - _br16_0*_d__Ib0_1__W0_5 + _br16_1*_d__Ib0_0__W0_5 - _br16_3*_d__Ib0_4__W0_5 + _br16_4*_d__Ib0_3__W0_5
-    del _d__Ib17_1__W0_5, _d__Ib17_0__W0_5
-    _d__adI17_3__W0_5 = -W0_1*_d__Ib17_5__W0_5 + W0_2*_d__Ib17_4__W0_5 - _br16_1*_d__Ib0_5__W0_5 + _br16_2*_d__Ib0_4__W0_5
-    _d__adI17_4__W0_5 = W0_0*_d__Ib17_5__W0_5 - W0_2*_d__Ib17_3__W0_5 + _br16_0*_d__Ib0_5__W0_5 - _br16_2*_d__Ib0_3__W0_5
-    del _d__Ib17_5__W0_5
-    _d__adI17_5__W0_5 = -W0_0*_d__Ib17_4__W0_5 + W0_1*_d__Ib17_3__W0_5 - _br16_0*_d__Ib0_4__W0_5 + _br16_1*_d__Ib0_3__W0_5
-    del _d__Ib17_4__W0_5, _d__Ib17_3__W0_5
-    _d__nab17_0__W0_5 = -_d__adI17_0__W0_5*x144 - _d__adI17_1__W0_5*x145 - _d__adI17_2__W0_5*x146 - _d__adI17_3__W0_5*x147 - _d__adI17_4__W0_5*x148 - _d__adI17_5__W0_5*x149
-    _d__top_0__W0_5 = -_d__nab12_0__W0_5 - _d__nab17_0__W0_5 + _d__nab5_0__W0_5
-    del _d__nab5_0__W0_5, _d__nab12_0__W0_5, _d__nab17_0__W0_5
-    _d__adI23_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib23_4
-    del _Ib23_4
-    _d__adI23_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib23_3
-    del _Ib23_3, _d__Ib0_2__W0_5
-    _d__adI23_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
-    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI23_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
-    _d__adI23_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
-    del _d__Ib0_5__W0_5
-    _d__adI23_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
-    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab23_0__W0_5 = -_d__adI23_0__W0_5*x144 - _d__adI23_1__W0_5*x145 - _d__adI23_2__W0_5*x146 - _d__adI23_3__W0_5*x147 - _d__adI23_4__W0_5*x148 - _d__adI23_5__W0_5*x149
-    x316 = -_d__nab23_0__W0_5 + _d__top_0__W0_5
-    del _d__top_0__W0_5, _d__nab23_0__W0_5
-    _d__Ib23_1__W2_0 = I_01
-    _d__Ib23_2__W2_0 = I_02
-    _d__Ib23_4__W2_0 = I_04
-    _d__Ib23_5__W2_0 = I_05
-    _d__adI23_0__W2_0 = -W0_1*_d__Ib23_2__W2_0 + W0_2*_d__Ib23_1__W2_0 - W0_4*_d__Ib23_5__W2_0 + W0_5*_d__Ib23_4__W2_0
-    _d__Ib23_0__W2_0 = I_00
-    _d__Ib23_3__W2_0 = I_03
-    _d__adI23_1__W2_0 = W0_0*_d__Ib23_2__W2_0 - W0_2*_d__Ib23_0__W2_0 + W0_3*_d__Ib23_5__W2_0 - W0_5*_d__Ib23_3__W2_0 + _Ib0_2
-    del _d__Ib23_2__W2_0
-    _d__adI23_2__W2_0 = -W0_0*_d__Ib23_1__W2_0 + W0_1*_d__Ib23_0__W2_0 - W0_3*_d__Ib23_4__W2_0 + W0_4*_d__Ib23_3__W2_0 - _Ib0_1
-    del _d__Ib23_1__W2_0, _d__Ib23_0__W2_0
-    _d__adI23_3__W2_0 = -W0_1*_d__Ib23_5__W2_0 + W0_2*_d__Ib23_4__W2_0
-    _d__adI23_4__W2_0 = W0_0*_d__Ib23_5__W2_0 - W0_2*_d__Ib23_3__W2_0 + _Ib0_5
-    del _d__Ib23_5__W2_0
-    _d__adI23_5__W2_0 = -W0_0*_d__Ib23_4__W2_0 + W0_1*_d__Ib23_3__W2_0 - _Ib0_4
-    del _d__Ib23_4__W2_0, _d__Ib23_3__W2_0
-    _d__nab23_0__W2_0 = -_d__adI23_0__W2_0*x144 - _d__adI23_1__W2_0*x145 - _d__adI23_2__W2_0*x146 - _d__adI23_3__W2_0*x147 - _d__adI23_4__W2_0*x148 - _d__adI23_5__W2_0*x149
-    x317 = -_d__nab23_0__W2_0
-    del _d__nab23_0__W2_0
-    _d__Ib23_1__W2_1 = I_11
-    _d__Ib23_2__W2_1 = I_12
-    _d__Ib23_4__W2_1 = I_14
-    _d__Ib23_5__W2_1 = I_15
-    _d__adI23_0__W2_1 = -W0_1*_d__Ib23_2__W2_1 + W0_2*_d__Ib23_1__W2_1 - W0_4*_d__Ib23_5__W2_1 + W0_5*_d__Ib23_4__W2_1 - _Ib0_2
-    _d__Ib23_0__W2_1 = I_01
-    _d__Ib23_3__W2_1 = I_13
-    _d__adI23_1__W2_1 = W0_0*_d__Ib23_2__W2_1 - W0_2*_d__Ib23_0__W2_1 + W0_3*_d__Ib23_5__W2_1 - W0_5*_d__Ib23_3__W2_1
-    del _d__Ib23_2__W2_1
-    _d__adI23_2__W2_1 = -W0_0*_d__Ib23_1__W2_1 + W0_1*_d__Ib23_0__W2_1 - W0_3*_d__Ib23_4__W2_1 + W0_4*_d__Ib23_3__W2_1 + _Ib0_0
-    del _d__Ib23_1__W2_1, _d__Ib23_0__W2_1
-    _d__adI23_3__W2_1 = -W0_1*_d__Ib23_5__W2_1 + W0_2*_d__Ib23_4__W2_1 - _Ib0_5
-    _d__adI23_4__W2_1 = W0_0*_d__Ib23_5__W2_1 - W0_2*_d__Ib23_3__W2_1
-    del _d__Ib23_5__W2_1
-    _d__adI23_5__W2_1 = -W0_0*_d__Ib23_4__W2_1 + W0_1*_d__Ib23_3__W2_1 + _Ib0_3
-    del _d__Ib23_4__W2_1, _d__Ib23_3__W2_1
-    _d__br25_0__W2_1 = x135
-    _d__nab23_0__W2_1 = -_d__adI23_0__W2_1*x144 - _d__adI23_1__W2_1*x145 - _d__adI23_2__W2_1*x146 - _d__adI23_3__W2_1*x147 - _d__adI23_4__W2_1*x148 - _d__adI23_5__W2_1*x149 + (0.5)*_d__br25_0__W2_1
-    del _d__br25_0__W2_1
-    x318 = -_d__nab23_0__W2_1
-    del _d__nab23_0__W2_1
-    _d__Ib23_1__W2_2 = I_12
-    _d__Ib23_2__W2_2 = I_22
-    _d__Ib23_4__W2_2 = I_24
-    _d__Ib23_5__W2_2 = I_25
-    _d__adI23_0__W2_2 = -W0_1*_d__Ib23_2__W2_2 + W0_2*_d__Ib23_1__W2_2 - W0_4*_d__Ib23_5__W2_2 + W0_5*_d__Ib23_4__W2_2 + _Ib0_1
-    _d__Ib23_0__W2_2 = I_02
-    _d__Ib23_3__W2_2 = I_23
-    _d__adI23_1__W2_2 = W0_0*_d__Ib23_2__W2_2 - W0_2*_d__Ib23_0__W2_2 + W0_3*_d__Ib23_5__W2_2 - W0_5*_d__Ib23_3__W2_2 - _Ib0_0
-    del _d__Ib23_2__W2_2
-    _d__adI23_2__W2_2 = -W0_0*_d__Ib23_1__W2_2 + W0_1*_d__Ib23_0__W2_2 - W0_3*_d__Ib23_4__W2_2 + W0_4*_d__Ib23_3__W2_2
-    del _d__Ib23_1__W2_2, _d__Ib23_0__W2_2
-    _d__adI23_3__W2_2 = -W0_1*_d__Ib23_5__W2_2 + W0_2*_d__Ib23_4__W2_2 + _Ib0_4
-    _d__adI23_4__W2_2 = W0_0*_d__Ib23_5__W2_2 - W0_2*_d__Ib23_3__W2_2 - _Ib0_3
-    del _d__Ib23_5__W2_2
-    _d__adI23_5__W2_2 = -W0_0*_d__Ib23_4__W2_2 + W0_1*_d__Ib23_3__W2_2
-    del _d__Ib23_4__W2_2, _d__Ib23_3__W2_2
-    _d__br25_0__W2_2 = W0_1
-    _d__nab23_0__W2_2 = -_d__adI23_0__W2_2*x144 - _d__adI23_1__W2_2*x145 - _d__adI23_2__W2_2*x146 - _d__adI23_3__W2_2*x147 - _d__adI23_4__W2_2*x148 - _d__adI23_5__W2_2*x149 + (0.5)*_d__br25_0__W2_2
-    del _d__br25_0__W2_2
-    x319 = -_d__nab23_0__W2_2
-    del _d__nab23_0__W2_2
-    _d__Ib23_1__W2_3 = I_13
-    _d__Ib23_2__W2_3 = I_23
-    _d__Ib23_4__W2_3 = I_34
-    _d__Ib23_5__W2_3 = I_35
-    _d__adI23_0__W2_3 = -W0_1*_d__Ib23_2__W2_3 + W0_2*_d__Ib23_1__W2_3 - W0_4*_d__Ib23_5__W2_3 + W0_5*_d__Ib23_4__W2_3
-    _d__Ib23_0__W2_3 = I_03
-    _d__Ib23_3__W2_3 = I_33
-    _d__adI23_1__W2_3 = W0_0*_d__Ib23_2__W2_3 - W0_2*_d__Ib23_0__W2_3 + W0_3*_d__Ib23_5__W2_3 - W0_5*_d__Ib23_3__W2_3 + _Ib0_5
-    del _d__Ib23_2__W2_3
-    _d__adI23_2__W2_3 = -W0_0*_d__Ib23_1__W2_3 + W0_1*_d__Ib23_0__W2_3 - W0_3*_d__Ib23_4__W2_3 + W0_4*_d__Ib23_3__W2_3 - _Ib0_4
-    del _d__Ib23_1__W2_3, _d__Ib23_0__W2_3
-    _d__adI23_3__W2_3 = -W0_1*_d__Ib23_5__W2_3 + W0_2*_d__Ib23_4__W2_3
-    _d__adI23_4__W2_3 = W0_0*_d__Ib23_5__W2_3 - W0_2*_d__Ib23_3__W2_3
-    del _d__Ib23_5__W2_3
-    _d__adI23_5__W2_3 = -W0_0*_d__Ib23_4__W2_3 + W0_1*_d__Ib23_3__W2_3
-    del _d__Ib23_4__W2_3, _d__Ib23_3__W2_3
-    _d__nab23_0__W2_3 = -_d__adI23_0__W2_3*x144 - _d__adI23_1__W2_3*x145 - _d__adI23_2__W2_3*x146 - _d__adI23_3__W2_3*x147 - _d__adI23_4__W2_3*x148 - _d__adI23_5__W2_3*x149
-    x320 = -_d__nab23_0__W2_3
-    del _d__nab23_0__W2_3
-    _d__Ib23_1__W2_4 = I_14
-    _d__Ib23_2__W2_4 = I_24
-    _d__Ib23_4__W2_4 = I_44
-    _d__Ib23_5__W2_4 = I_45
-    _d__adI23_0__W2_4 = -W0_1*_d__Ib23_2__W2_4 + W0_2*_d__Ib23_1__W2_4 - W0_4*_d__Ib23_5__W2_4 + W0_5*_d__Ib23_4__W2_4 - _Ib0_5
-    _d__Ib23_0__W2_4 = I_04
-    _d__Ib23_3__W2_4 = I_34
-    _d__adI23_1__W2_4 = W0_0*_d__Ib23_2__W2_4 - W0_2*_d__Ib23_0__W2_4 + W0_3*_d__Ib23_5__W2_4 - W0_5*_d__Ib23_3__W2_4
-    del _d__Ib23_2__W2_4
-    _d__adI23_2__W2_4 = -W0_0*_d__Ib23_1__W2_4 + W0_1*_d__Ib23_0__W2_4 - W0_3*_d__Ib23_4__W2_4 + W0_4*_d__Ib23_3__W2_4 + _Ib0_3
-    del _d__Ib23_1__W2_4, _d__Ib23_0__W2_4
-    _d__adI23_3__W2_4 = -W0_1*_d__Ib23_5__W2_4 + W0_2*_d__Ib23_4__W2_4
-    _d__adI23_4__W2_4 = W0_0*_d__Ib23_5__W2_4 - W0_2*_d__Ib23_3__W2_4
-    del _d__Ib23_5__W2_4
-    _d__adI23_5__W2_4 = -W0_0*_d__Ib23_4__W2_4 + W0_1*_d__Ib23_3__W2_4
-    del _d__Ib23_4__W2_4, _d__Ib23_3__W2_4
-    _d__nab23_0__W2_4 = -_d__adI23_0__W2_4*x144 - _d__adI23_1__W2_4*x145 - _d__adI23_2__W2_4*x146 - _d__adI23_3__W2_4*x147 - _d__adI23_4__W2_4*x148 - _d__adI23_5__W2_4*x149
-    x321 = -_d__nab23_0__W2_4
-    del _d__nab23_0__W2_4
-    _d__Ib23_1__W2_5 = I_15
-    _d__Ib23_2__W2_5 = I_25
-    _d__Ib23_4__W2_5 = I_45
-    _d__Ib23_5__W2_5 = I_55
-    _d__adI23_0__W2_5 = -W0_1*_d__Ib23_2__W2_5 + W0_2*_d__Ib23_1__W2_5 - W0_4*_d__Ib23_5__W2_5 + W0_5*_d__Ib23_4__W2_5 + _Ib0_4
-    _d__Ib23_0__W2_5 = I_05
-    _d__Ib23_3__W2_5 = I_35
-    _d__adI23_1__W2_5 = W0_0*_d__Ib23_2__W2_5 - W0_2*_d__Ib23_0__W2_5 + W0_3*_d__Ib23_5__W2_5 - W0_5*_d__Ib23_3__W2_5 - _Ib0_3
-    del _d__Ib23_2__W2_5
-    _d__adI23_2__W2_5 = -W0_0*_d__Ib23_1__W2_5 + W0_1*_d__Ib23_0__W2_5 - W0_3*_d__Ib23_4__W2_5 + W0_4*_d__Ib23_3__W2_5
-    del _d__Ib23_1__W2_5, _d__Ib23_0__W2_5
-    _d__adI23_3__W2_5 = -W0_1*_d__Ib23_5__W2_5 + W0_2*_d__Ib23_4__W2_5
-    _d__adI23_4__W2_5 = W0_0*_d__Ib23_5__W2_5 - W0_2*_d__Ib23_3__W2_5
-    del _d__Ib23_5__W2_5
-    _d__adI23_5__W2_5 = -W0_0*_d__Ib23_4__W2_5 + W0_1*_d__Ib23_3__W2_5
-    del _d__Ib23_4__W2_5, _d__Ib23_3__W2_5
-    _d__nab23_0__W2_5 = -_d__adI23_0__W2_5*x144 - _d__adI23_1__W2_5*x145 - _d__adI23_2__W2_5*x146 - _d__adI23_3__W2_5*x147 - _d__adI23_4__W2_5*x148 - _d__adI23_5__W2_5*x149
-    x322 = -_d__nab23_0__W2_5
-    del _d__nab23_0__W2_5
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x145 - _d__adI5_1__W0_0*x150 - _d__adI5_2__W0_0*x151 - _d__adI5_3__W0_0*x152 - _d__adI5_4__W0_0*x153 - _d__adI5_5__W0_0*x154 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x145 - _d__adI12_1__W0_0*x150 - _d__adI12_2__W0_0*x151 - _d__adI12_3__W0_0*x152 - _d__adI12_4__W0_0*x153 - _d__adI12_5__W0_0*x154 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x145 - _d__adI17_1__W0_0*x150 - _d__adI17_2__W0_0*x151 - _d__adI17_3__W0_0*x152 - _d__adI17_4__W0_0*x153 - _d__adI17_5__W0_0*x154 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0
-    _d__br25_1__W0_0 = x183
-    _d__nab23_1__W0_0 = -_d__adI23_0__W0_0*x145 - _d__adI23_1__W0_0*x150 - _d__adI23_2__W0_0*x151 - _d__adI23_3__W0_0*x152 - _d__adI23_4__W0_0*x153 - _d__adI23_5__W0_0*x154 + (0.5)*_d__br25_1__W0_0
-    del _d__br25_1__W0_0
-    x323 = -_d__nab23_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab23_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x145 - _d__adI5_1__W0_1*x150 - _d__adI5_2__W0_1*x151 - _d__adI5_3__W0_1*x152 - _d__adI5_4__W0_1*x153 - _d__adI5_5__W0_1*x154 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x145 - _d__adI12_1__W0_1*x150 - _d__adI12_2__W0_1*x151 - _d__adI12_3__W0_1*x152 - _d__adI12_4__W0_1*x153 - _d__adI12_5__W0_1*x154 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1 - W0_2*_d__br16_0__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x145 - _d__adI17_1__W0_1*x150 - _d__adI17_2__W0_1*x151 - _d__adI17_3__W0_1*x152 - _d__adI17_4__W0_1*x153 - _d__adI17_5__W0_1*x154 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1
-    _d__nab23_1__W0_1 = -_d__adI23_0__W0_1*x145 - _d__adI23_1__W0_1*x150 - _d__adI23_2__W0_1*x151 - _d__adI23_3__W0_1*x152 - _d__adI23_4__W0_1*x153 - _d__adI23_5__W0_1*x154
-    x324 = -_d__nab23_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab23_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x145 - _d__adI5_1__W0_2*x150 - _d__adI5_2__W0_2*x151 - _d__adI5_3__W0_2*x152 - _d__adI5_4__W0_2*x153 - _d__adI5_5__W0_2*x154 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x145 - _d__adI12_1__W0_2*x150 - _d__adI12_2__W0_2*x151 - _d__adI12_3__W0_2*x152 - _d__adI12_4__W0_2*x153 - _d__adI12_5__W0_2*x154 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -W0_2*_d__br16_0__W0_2 - _br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x145 - _d__adI17_1__W0_2*x150 - _d__adI17_2__W0_2*x151 - _d__adI17_3__W0_2*x152 - _d__adI17_4__W0_2*x153 - _d__adI17_5__W0_2*x154 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2
-    _d__br25_1__W0_2 = W2_0
-    _d__nab23_1__W0_2 = -_d__adI23_0__W0_2*x145 - _d__adI23_1__W0_2*x150 - _d__adI23_2__W0_2*x151 - _d__adI23_3__W0_2*x152 - _d__adI23_4__W0_2*x153 - _d__adI23_5__W0_2*x154 + (0.5)*_d__br25_1__W0_2
-    del _d__br25_1__W0_2
-    x325 = -_d__nab23_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab23_1__W0_2
-    _d__br7_1__W0_3 = -W0_0*_d__nab0_2__W0_3 + W0_2*_d__nab0_0__W0_3
-    _d__nab5_1__W0_3 = -_d__adI5_0__W0_3*x145 - _d__adI5_1__W0_3*x150 - _d__adI5_2__W0_3*x151 - _d__adI5_3__W0_3*x152 - _d__adI5_4__W0_3*x153 - _d__adI5_5__W0_3*x154 + (0.5)*_d__br7_1__W0_3
-    del _d__br7_1__W0_3
-    _d__br14_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
-    _d__nab12_1__W0_3 = -_d__adI12_0__W0_3*x145 - _d__adI12_1__W0_3*x150 - _d__adI12_2__W0_3*x151 - _d__adI12_3__W0_3*x152 - _d__adI12_4__W0_3*x153 - _d__adI12_5__W0_3*x154 + (0.5)*_d__br14_1__W0_3
-    del _d__br14_1__W0_3
-    _d__nab17_1__W0_3 = -_d__adI17_0__W0_3*x145 - _d__adI17_1__W0_3*x150 - _d__adI17_2__W0_3*x151 - _d__adI17_3__W0_3*x152 - _d__adI17_4__W0_3*x153 - _d__adI17_5__W0_3*x154
-    _d__top_1__W0_3 = -_d__nab12_1__W0_3 - _d__nab17_1__W0_3 + _d__nab5_1__W0_3
-    del _d__nab5_1__W0_3, _d__nab12_1__W0_3, _d__nab17_1__W0_3
-    _d__nab23_1__W0_3 = -_d__adI23_0__W0_3*x145 - _d__adI23_1__W0_3*x150 - _d__adI23_2__W0_3*x151 - _d__adI23_3__W0_3*x152 - _d__adI23_4__W0_3*x153 - _d__adI23_5__W0_3*x154
-    x326 = -_d__nab23_1__W0_3 + _d__top_1__W0_3
-    del _d__top_1__W0_3, _d__nab23_1__W0_3
-    _d__br7_1__W0_4 = -W0_0*_d__nab0_2__W0_4 + W0_2*_d__nab0_0__W0_4
-    _d__nab5_1__W0_4 = -_d__adI5_0__W0_4*x145 - _d__adI5_1__W0_4*x150 - _d__adI5_2__W0_4*x151 - _d__adI5_3__W0_4*x152 - _d__adI5_4__W0_4*x153 - _d__adI5_5__W0_4*x154 + (0.5)*_d__br7_1__W0_4
-    del _d__br7_1__W0_4
-    _d__br14_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
-    _d__nab12_1__W0_4 = -_d__adI12_0__W0_4*x145 - _d__adI12_1__W0_4*x150 - _d__adI12_2__W0_4*x151 - _d__adI12_3__W0_4*x152 - _d__adI12_4__W0_4*x153 - _d__adI12_5__W0_4*x154 + (0.5)*_d__br14_1__W0_4
-    del _d__br14_1__W0_4
-    _d__nab17_1__W0_4 = -_d__adI17_0__W0_4*x145 - _d__adI17_1__W0_4*x150 - _d__adI17_2__W0_4*x151 - _d__adI17_3__W0_4*x152 - _d__adI17_4__W0_4*x153 - _d__adI17_5__W0_4*x154
-    _d__top_1__W0_4 = -_d__nab12_1__W0_4 - _d__nab17_1__W0_4 + _d__nab5_1__W0_4
-    del _d__nab5_1__W0_4, _d__nab12_1__W0_4, _d__nab17_1__W0_4
-    _d__nab23_1__W0_4 = -_d__adI23_0__W0_4*x145 - _d__adI23_1__W0_4*x150 - _d__adI23_2__W0_4*x151 - _d__adI23_3__W0_4*x152 - _d__adI23_4__W0_4*x153 - _d__adI23_5__W0_4*x154
-    x327 = -_d__nab23_1__W0_4 + _d__top_1__W0_4
-    del _d__top_1__W0_4, _d__nab23_1__W0_4
-    _d__br7_1__W0_5 = -W0_0*_d__nab0_2__W0_5 + W0_2*_d__nab0_0__W0_5
-    _d__nab5_1__W0_5 = -_d__adI5_0__W0_5*x145 - _d__adI5_1__W0_5*x150 - _d__adI5_2__W0_5*x151 - _d__adI5_3__W0_5*x152 - _d__adI5_4__W0_5*x153 - _d__adI5_5__W0_5*x154 + (0.5)*_d__br7_1__W0_5
-    del _d__br7_1__W0_5
-    _d__br14_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
-    _d__nab12_1__W0_5 = -_d__adI12_0__W0_5*x145 - _d__adI12_1__W0_5*x150 - _d__adI12_2__W0_5*x151 - _d__adI12_3__W0_5*x152 - _d__adI12_4__W0_5*x153 - _d__adI12_5__W0_5*x154 + (0.5)*_d__br14_1__W0_5
-    del _d__br14_1__W0_5
-    _d__nab17_1__W0_5 = -_d__adI17_0__W0_5*x145 - _d__adI17_1__W0_5*x150 - _d__adI17_2__W0_5*x151 - _d__adI17_3__W0_5*x152 - _d__adI17_4__W0_5*x153 - _d__adI17_5__W0_5*x154
-    _d__top_1__W0_5 = -_d__nab12_1__W0_5 - _d__nab17_1__W0_5 + _d__nab5_1__W0_5
-    del _d__nab5_1__W0_5, _d__nab12_1__W0_5, _d__nab17_1__W0_5
-    _d__nab23_1__W0_5 = -_d__adI23_0__W0_5*x145 - _d__adI23_1__W0_5*x150 - _d__adI23_2__W0_5*x151 - _d__adI23_3__W0_5*x152 - _d__adI23_4__W0_5*x153 - _d__adI23_5__W0_5*x154
-    x328 = -_d__nab23_1__W0_5 + _d__top_1__W0_5
-    del _d__top_1__W0_5, _d__nab23_1__W0_5
-    _d__br25_1__W2_0 = W0_2
-    _d__nab23_1__W2_0 = -_d__adI23_0__W2_0*x145 - _d__adI23_1__W2_0*x150 - _d__adI23_2__W2_0*x151 - _d__adI23_3__W2_0*x152 - _d__adI23_4__W2_0*x153 - _d__adI23_5__W2_0*x154 + (0.5)*_d__br25_1__W2_0
-    del _d__br25_1__W2_0
-    x329 = -_d__nab23_1__W2_0
-    del _d__nab23_1__W2_0
-    _d__nab23_1__W2_1 = -_d__adI23_0__W2_1*x145 - _d__adI23_1__W2_1*x150 - _d__adI23_2__W2_1*x151 - _d__adI23_3__W2_1*x152 - _d__adI23_4__W2_1*x153 - _d__adI23_5__W2_1*x154
-    x330 = -_d__nab23_1__W2_1
-    del _d__nab23_1__W2_1
-    _d__br25_1__W2_2 = x137
-    _d__nab23_1__W2_2 = -_d__adI23_0__W2_2*x145 - _d__adI23_1__W2_2*x150 - _d__adI23_2__W2_2*x151 - _d__adI23_3__W2_2*x152 - _d__adI23_4__W2_2*x153 - _d__adI23_5__W2_2*x154 + (0.5)*_d__br25_1__W2_2
-    del _d__br25_1__W2_2
-    x331 = -_d__nab23_1__W2_2
-    del _d__nab23_1__W2_2
-    _d__nab23_1__W2_3 = -_d__adI23_0__W2_3*x145 - _d__adI23_1__W2_3*x150 - _d__adI23_2__W2_3*x151 - _d__adI23_3__W2_3*x152 - _d__adI23_4__W2_3*x153 - _d__adI23_5__W2_3*x154
-    x332 = -_d__nab23_1__W2_3
-    del _d__nab23_1__W2_3
-    _d__nab23_1__W2_4 = -_d__adI23_0__W2_4*x145 - _d__adI23_1__W2_4*x150 - _d__adI23_2__W2_4*x151 - _d__adI23_3__W2_4*x152 - _d__adI23_4__W2_4*x153 - _d__adI23_5__W2_4*x154
-    x333 = -_d__nab23_1__W2_4
-    del _d__nab23_1__W2_4
-    _d__nab23_1__W2_5 = -_d__adI23_0__W2_5*x145 - _d__adI23_1__W2_5*x150 - _d__adI23_2__W2_5*x151 - _d__adI23_3__W2_5*x152 - _d__adI23_4__W2_5*x153 - _d__adI23_5__W2_5*x154
-    x334 = -_d__nab23_1__W2_5
-    del _d__nab23_1__W2_5
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x146 - _d__adI5_1__W0_0*x151 - _d__adI5_2__W0_0*x155 - _d__adI5_3__W0_0*x156 - _d__adI5_4__W0_0*x157 - _d__adI5_5__W0_0*x158 + (0.5)*_d__br7_2__W0_0
-    del _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x146 - _d__adI12_1__W0_0*x151 - _d__adI12_2__W0_0*x155 - _d__adI12_3__W0_0*x156 - _d__adI12_4__W0_0*x157 - _d__adI12_5__W0_0*x158 + (0.5)*_d__br14_2__W0_0
-    del _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x146 - _d__adI17_1__W0_0*x151 - _d__adI17_2__W0_0*x155 - _d__adI17_3__W0_0*x156 - _d__adI17_4__W0_0*x157 - _d__adI17_5__W0_0*x158 + (0.5)*_d__br19_2__W0_0
-    del _d__br19_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0
-    _d__br25_2__W0_0 = W2_1
-    _d__nab23_2__W0_0 = -_d__adI23_0__W0_0*x146 - _d__adI23_1__W0_0*x151 - _d__adI23_2__W0_0*x155 - _d__adI23_3__W0_0*x156 - _d__adI23_4__W0_0*x157 - _d__adI23_5__W0_0*x158 + (0.5)*_d__br25_2__W0_0
-    del _d__br25_2__W0_0
-    x335 = -_d__nab23_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab23_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x146 - _d__adI5_1__W0_1*x151 - _d__adI5_2__W0_1*x155 - _d__adI5_3__W0_1*x156 - _d__adI5_4__W0_1*x157 - _d__adI5_5__W0_1*x158 + (0.5)*_d__br7_2__W0_1
-    del _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x146 - _d__adI12_1__W0_1*x151 - _d__adI12_2__W0_1*x155 - _d__adI12_3__W0_1*x156 - _d__adI12_4__W0_1*x157 - _d__adI12_5__W0_1*x158 + (0.5)*_d__br14_2__W0_1
-    del _d__br14_2__W0_1
-    _d__br19_2__W0_1 = W0_1*_d__br16_0__W0_1 + _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x146 - _d__adI17_1__W0_1*x151 - _d__adI17_2__W0_1*x155 - _d__adI17_3__W0_1*x156 - _d__adI17_4__W0_1*x157 - _d__adI17_5__W0_1*x158 + (0.5)*_d__br19_2__W0_1
-    del _d__br19_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1
-    _d__br25_2__W0_1 = x184
-    _d__nab23_2__W0_1 = -_d__adI23_0__W0_1*x146 - _d__adI23_1__W0_1*x151 - _d__adI23_2__W0_1*x155 - _d__adI23_3__W0_1*x156 - _d__adI23_4__W0_1*x157 - _d__adI23_5__W0_1*x158 + (0.5)*_d__br25_2__W0_1
-    del _d__br25_2__W0_1
-    x336 = -_d__nab23_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab23_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x146 - _d__adI5_1__W0_2*x151 - _d__adI5_2__W0_2*x155 - _d__adI5_3__W0_2*x156 - _d__adI5_4__W0_2*x157 - _d__adI5_5__W0_2*x158 + (0.5)*_d__br7_2__W0_2
-    del _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x146 - _d__adI12_1__W0_2*x151 - _d__adI12_2__W0_2*x155 - _d__adI12_3__W0_2*x156 - _d__adI12_4__W0_2*x157 - _d__adI12_5__W0_2*x158 + (0.5)*_d__br14_2__W0_2
-    del _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2 + W0_1*_d__br16_0__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x146 - _d__adI17_1__W0_2*x151 - _d__adI17_2__W0_2*x155 - _d__adI17_3__W0_2*x156 - _d__adI17_4__W0_2*x157 - _d__adI17_5__W0_2*x158 + (0.5)*_d__br19_2__W0_2
-    del _d__br19_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2
-    _d__nab23_2__W0_2 = -_d__adI23_0__W0_2*x146 - _d__adI23_1__W0_2*x151 - _d__adI23_2__W0_2*x155 - _d__adI23_3__W0_2*x156 - _d__adI23_4__W0_2*x157 - _d__adI23_5__W0_2*x158
-    x337 = -_d__nab23_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab23_2__W0_2
-    _d__br7_2__W0_3 = W0_0*_d__nab0_1__W0_3 - W0_1*_d__nab0_0__W0_3
-    _d__nab5_2__W0_3 = -_d__adI5_0__W0_3*x146 - _d__adI5_1__W0_3*x151 - _d__adI5_2__W0_3*x155 - _d__adI5_3__W0_3*x156 - _d__adI5_4__W0_3*x157 - _d__adI5_5__W0_3*x158 + (0.5)*_d__br7_2__W0_3
-    del _d__br7_2__W0_3
-    _d__br14_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
-    _d__nab12_2__W0_3 = -_d__adI12_0__W0_3*x146 - _d__adI12_1__W0_3*x151 - _d__adI12_2__W0_3*x155 - _d__adI12_3__W0_3*x156 - _d__adI12_4__W0_3*x157 - _d__adI12_5__W0_3*x158 + (0.5)*_d__br14_2__W0_3
-    del _d__br14_2__W0_3
-    _d__nab17_2__W0_3 = -_d__adI17_0__W0_3*x146 - _d__adI17_1__W0_3*x151 - _d__adI17_2__W0_3*x155 - _d__adI17_3__W0_3*x156 - _d__adI17_4__W0_3*x157 - _d__adI17_5__W0_3*x158
-    _d__top_2__W0_3 = -_d__nab12_2__W0_3 - _d__nab17_2__W0_3 + _d__nab5_2__W0_3
-    del _d__nab5_2__W0_3, _d__nab12_2__W0_3, _d__nab17_2__W0_3
-    _d__nab23_2__W0_3 = -_d__adI23_0__W0_3*x146 - _d__adI23_1__W0_3*x151 - _d__adI23_2__W0_3*x155 - _d__adI23_3__W0_3*x156 - _d__adI23_4__W0_3*x157 - _d__adI23_5__W0_3*x158
-    x338 = -_d__nab23_2__W0_3 + _d__top_2__W0_3
-    del _d__top_2__W0_3, _d__nab23_2__W0_3
-    _d__br7_2__W0_4 = W0_0*_d__nab0_1__W0_4 - W0_1*_d__nab0_0__W0_4
-    _d__nab5_2__W0_4 = -_d__adI5_0__W0_4*x146 - _d__adI5_1__W0_4*x151 - _d__adI5_2__W0_4*x155 - _d__adI5_3__W0_4*x156 - _d__adI5_4__W0_4*x157 - _d__adI5_5__W0_4*x158 + (0.5)*_d__br7_2__W0_4
-    del _d__br7_2__W0_4
-    _d__br14_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
-    _d__nab12_2__W0_4 = -_d__adI12_0__W0_4*x146 - _d__adI12_1__W0_4*x151 - _d__adI12_2__W0_4*x155 - _d__adI12_3__W0_4*x156 - _d__adI12_4__W0_4*x157 - _d__adI12_5__W0_4*x158 + (0.5)*_d__br14_2__W0_4
-    del _d__br14_2__W0_4
-    _d__nab17_2__W0_4 = -_d__adI17_0__W0_4*x146 - _d__adI17_1__W0_4*x151 - _d__adI17_2__W0_4*x155 - _d__adI17_3__W0_4*x156 - _d__adI17_4__W0_4*x157 - _d__adI17_5__W0_4*x158
-    _d__top_2__W0_4 = -_d__nab12_2__W0_4 - _d__nab17_2__W0_4 + _d__nab5_2__W0_4
-    del _d__nab5_2__W0_4, _d__nab12_2__W0_4, _d__nab17_2__W0_4
-    _d__nab23_2__W0_4 = -_d__adI23_0__W0_4*x146 - _d__adI23_1__W0_4*x151 - _d__adI23_2__W0_4*x155 - _d__adI23_3__W0_4*x156 - _d__adI23_4__W0_4*x157 - _d__adI23_5__W0_4*x158
-    x339 = -_d__nab23_2__W0_4 + _d__top_2__W0_4
-    del _d__top_2__W0_4, _d__nab23_2__W0_4
-    _d__br7_2__W0_5 = W0_0*_d__nab0_1__W0_5 - W0_1*_d__nab0_0__W0_5
-    _d__nab5_2__W0_5 = -_d__adI5_0__W0_5*x146 - _d__adI5_1__W0_5*x151 - _d__adI5_2__W0_5*x155 - _d__adI5_3__W0_5*x156 - _d__adI5_4__W0_5*x157 - _d__adI5_5__W0_5*x158 + (0.5)*_d__br7_2__W0_5
-    del _d__br7_2__W0_5
-    _d__br14_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
-    _d__nab12_2__W0_5 = -_d__adI12_0__W0_5*x146 - _d__adI12_1__W0_5*x151 - _d__adI12_2__W0_5*x155 - _d__adI12_3__W0_5*x156 - _d__adI12_4__W0_5*x157 - _d__adI12_5__W0_5*x158 + (0.5)*_d__br14_2__W0_5
-    del _d__br14_2__W0_5
-    _d__nab17_2__W0_5 = -_d__adI17_0__W0_5*x146 - _d__adI17_1__W0_5*x151 - _d__adI17_2__W0_5*x155 - _d__adI17_3__W0_5*x156 - _d__adI17_4__W0_5*x157 - _d__adI17_5__W0_5*x158
-    _d__top_2__W0_5 = -_d__nab12_2__W0_5 - _d__nab17_2__W0_5 + _d__nab5_2__W0_5
-    del _d__nab5_2__W0_5, _d__nab12_2__W0_5, _d__nab17_2__W0_5
-    _d__nab23_2__W0_5 = -_d__adI23_0__W0_5*x146 - _d__adI23_1__W0_5*x151 - _d__adI23_2__W0_5*x155 - _d__adI23_3__W0_5*x156 - _d__adI23_4__W0_5*x157 - _d__adI23_5__W0_5*x158
-    x340 = -_d__nab23_2__W0_5 + _d__top_2__W0_5
-    del _d__top_2__W0_5, _d__nab23_2__W0_5
-    _d__br25_2__W2_0 = x133
-    _d__nab23_2__W2_0 = -_d__adI23_0__W2_0*x146 - _d__adI23_1__W2_0*x151 - _d__adI23_2__W2_0*x155 - _d__adI23_3__W2_0*x156 - _d__adI23_4__W2_0*x157 - _d__adI23_5__W2_0*x158 + (0.5)*_d__br25_2__W2_0
-    del _d__br25_2__W2_0
-    x341 = -_d__nab23_2__W2_0
-    del _d__nab23_2__W2_0
-    _d__br25_2__W2_1 = W0_0
-    _d__nab23_2__W2_1 = -_d__adI23_0__W2_1*x146 - _d__adI23_1__W2_1*x151 - _d__adI23_2__W2_1*x155 - _d__adI23_3__W2_1*x156 - _d__adI23_4__W2_1*x157 - _d__adI23_5__W2_1*x158 + (0.5)*_d__br25_2__W2_1
-    del _d__br25_2__W2_1
-    x342 = -_d__nab23_2__W2_1
-    del _d__nab23_2__W2_1
-    _d__nab23_2__W2_2 = -_d__adI23_0__W2_2*x146 - _d__adI23_1__W2_2*x151 - _d__adI23_2__W2_2*x155 - _d__adI23_3__W2_2*x156 - _d__adI23_4__W2_2*x157 - _d__adI23_5__W2_2*x158
-    x343 = -_d__nab23_2__W2_2
-    del _d__nab23_2__W2_2
-    _d__nab23_2__W2_3 = -_d__adI23_0__W2_3*x146 - _d__adI23_1__W2_3*x151 - _d__adI23_2__W2_3*x155 - _d__adI23_3__W2_3*x156 - _d__adI23_4__W2_3*x157 - _d__adI23_5__W2_3*x158
-    x344 = -_d__nab23_2__W2_3
-    del _d__nab23_2__W2_3
-    _d__nab23_2__W2_4 = -_d__adI23_0__W2_4*x146 - _d__adI23_1__W2_4*x151 - _d__adI23_2__W2_4*x155 - _d__adI23_3__W2_4*x156 - _d__adI23_4__W2_4*x157 - _d__adI23_5__W2_4*x158
-    x345 = -_d__nab23_2__W2_4
-    del _d__nab23_2__W2_4
-    _d__nab23_2__W2_5 = -_d__adI23_0__W2_5*x146 - _d__adI23_1__W2_5*x151 - _d__adI23_2__W2_5*x155 - _d__adI23_3__W2_5*x156 - _d__adI23_4__W2_5*x157 - _d__adI23_5__W2_5*x158
-    x346 = -_d__nab23_2__W2_5
-    del _d__nab23_2__W2_5
-    _d__br7_3__W0_0 = W0_1*_d__nab0_5__W0_0 - W0_2*_d__nab0_4__W0_0 + W0_4*_d__nab0_2__W0_0 - W0_5*_d__nab0_1__W0_0
-    _d__nab5_3__W0_0 = -_d__adI5_0__W0_0*x147 - _d__adI5_1__W0_0*x152 - _d__adI5_2__W0_0*x156 - _d__adI5_3__W0_0*x159 - _d__adI5_4__W0_0*x160 - _d__adI5_5__W0_0*x161 + (0.5)*_d__br7_3__W0_0
-    del _d__br7_3__W0_0
-    _d__br14_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
-    _d__nab12_3__W0_0 = -_d__adI12_0__W0_0*x147 - _d__adI12_1__W0_0*x152 - _d__adI12_2__W0_0*x156 - _d__adI12_3__W0_0*x159 - _d__adI12_4__W0_0*x160 - _d__adI12_5__W0_0*x161 + (0.5)*_d__br14_3__W0_0
-    del _d__br14_3__W0_0
-    _d__br19_3__W0_0 = -W0_1*_d__br16_5__W0_0 + W0_2*_d__br16_4__W0_0 - W0_4*_d__br16_2__W0_0 + W0_5*_d__br16_1__W0_0
-    _d__nab17_3__W0_0 = -_d__adI17_0__W0_0*x147 - _d__adI17_1__W0_0*x152 - _d__adI17_2__W0_0*x156 - _d__adI17_3__W0_0*x159 - _d__adI17_4__W0_0*x160 - _d__adI17_5__W0_0*x161 + (0.5)*_d__br19_3__W0_0
-    del _d__br19_3__W0_0
-    _d__top_3__W0_0 = -_d__nab12_3__W0_0 - _d__nab17_3__W0_0 + _d__nab5_3__W0_0
-    del _d__nab5_3__W0_0, _d__nab12_3__W0_0, _d__nab17_3__W0_0
-    _d__nab23_3__W0_0 = -_d__adI23_0__W0_0*x147 - _d__adI23_1__W0_0*x152 - _d__adI23_2__W0_0*x156 - _d__adI23_3__W0_0*x159 - _d__adI23_4__W0_0*x160 - _d__adI23_5__W0_0*x161
-    x347 = -_d__nab23_3__W0_0 + _d__top_3__W0_0
-    del _d__top_3__W0_0, _d__nab23_3__W0_0
-    _d__br7_3__W0_1 = W0_1*_d__nab0_5__W0_1 - W0_2*_d__nab0_4__W0_1 + W0_4*_d__nab0_2__W0_1 - W0_5*_d__nab0_1__W0_1 + _nab0_5
-    _d__nab5_3__W0_1 = -_d__adI5_0__W0_1*x147 - _d__adI5_1__W0_1*x152 - _d__adI5_2__W0_1*x156 - _d__adI5_3__W0_1*x159 - _d__adI5_4__W0_1*x160 - _d__adI5_5__W0_1*x161 + (0.5)*_d__br7_3__W0_1
-    del _d__br7_3__W0_1
-    _d__br14_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
-    _d__nab12_3__W0_1 = -_d__adI12_0__W0_1*x147 - _d__adI12_1__W0_1*x152 - _d__adI12_2__W0_1*x156 - _d__adI12_3__W0_1*x159 - _d__adI12_4__W0_1*x160 - _d__adI12_5__W0_1*x161 + (0.5)*_d__br14_3__W0_1
-    del _d__br14_3__W0_1
-    _d__br19_3__W0_1 = -W0_1*_d__br16_5__W0_1 - W0_4*_d__br16_2__W0_1 - _br16_5
-    _d__nab17_3__W0_1 = -_d__adI17_0__W0_1*x147 - _d__adI17_1__W0_1*x152 - _d__adI17_2__W0_1*x156 - _d__adI17_3__W0_1*x159 - _d__adI17_4__W0_1*x160 - _d__adI17_5__W0_1*x161 + (0.5)*_d__br19_3__W0_1
-    del _d__br19_3__W0_1
-    _d__top_3__W0_1 = -_d__nab12_3__W0_1 - _d__nab17_3__W0_1 + _d__nab5_3__W0_1
-    del _d__nab5_3__W0_1, _d__nab12_3__W0_1, _d__nab17_3__W0_1
-    _d__br25_3__W0_1 = W2_5
-    _d__nab23_3__W0_1 = -_d__adI23_0__W0_1*x147 - _d__adI23_1__W0_1*x152 - _d__adI23_2__W0_1*x156 - _d__adI23_3__W0_1*x159 - _d__adI23_4__W0_1*x160 - _d__adI23_5__W0_1*x161 + (0.5)*_d__br25_3__W0_1
-    del _d__br25_3__W0_1
-    x348 = -_d__nab23_3__W0_1 + _d__top_3__W0_1
-    del _d__top_3__W0_1, _d__nab23_3__W0_1
-    _d__br7_3__W0_2 = W0_1*_d__nab0_5__W0_2 - W0_2*_d__nab0_4__W0_2 + W0_4*_d__nab0_2__W0_2 - W0_5*_d__nab0_1__W0_2 - _nab0_4
-    _d__nab5_3__W0_2 = -_d__adI5_0__W0_2*x147 - _d__adI5_1__W0_2*x152 - _d__adI5_2__W0_2*x156 - _d__adI5_3__W0_2*x159 - _d__adI5_4__W0_2*x160 - _d__adI5_5__W0_2*x161 + (0.5)*_d__br7_3__W0_2
-    del _d__br7_3__W0_2
-    _d__br14_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
-    _d__nab12_3__W0_2 = -_d__adI12_0__W0_2*x147 - _d__adI12_1__W0_2*x152 - _d__adI12_2__W0_2*x156 - _d__adI12_3__W0_2*x159 - _d__adI12_4__W0_2*x160 - _d__adI12_5__W0_2*x161 + (0.5)*_d__br14_3__W0_2
-    del _d__br14_3__W0_2
-    _d__br19_3__W0_2 = W0_2*_d__br16_4__W0_2 + W0_5*_d__br16_1__W0_2 + _br16_4
-    _d__nab17_3__W0_2 = -_d__adI17_0__W0_2*x147 - _d__adI17_1__W0_2*x152 - _d__adI17_2__W0_2*x156 - _d__adI17_3__W0_2*x159 - _d__adI17_4__W0_2*x160 - _d__adI17_5__W0_2*x161 + (0.5)*_d__br19_3__W0_2
-    del _d__br19_3__W0_2
-    _d__top_3__W0_2 = -_d__nab12_3__W0_2 - _d__nab17_3__W0_2 + _d__nab5_3__W0_2
-    del _d__nab5_3__W0_2, _d__nab12_3__W0_2, _d__nab17_3__W0_2
-    _d__br25_3__W0_2 = -W2_4
-    _d__nab23_3__W0_2 = -_d__adI23_0__W0_2*x147 - _d__adI23_1__W0_2*x152 - _d__adI23_2__W0_2*x156 - _d__adI23_3__W0_2*x159 - _d__adI23_4__W0_2*x160 - _d__adI23_5__W0_2*x161 + (0.5)*_d__br25_3__W0_2
-    del _d__br25_3__W0_2
-    x349 = -_d__nab23_3__W0_2 + _d__top_3__W0_2
-    del _d__top_3__W0_2, _d__nab23_3__W0_2
-    _d__br7_3__W0_3 = W0_1*_d__nab0_5__W0_3 - W0_2*_d__nab0_4__W0_3 + W0_4*_d__nab0_2__W0_3 - W0_5*_d__nab0_1__W0_3
-    _d__nab5_3__W0_3 = -_d__adI5_0__W0_3*x147 - _d__adI5_1__W0_3*x152 - _d__adI5_2__W0_3*x156 - _d__adI5_3__W0_3*x159 - _d__adI5_4__W0_3*x160 - _d__adI5_5__W0_3*x161 + (0.5)*_d__br7_3__W0_3
-    del _d__br7_3__W0_3
-    _d__br14_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
-    _d__nab12_3__W0_3 = -_d__adI12_0__W0_3*x147 - _d__adI12_1__W0_3*x152 - _d__adI12_2__W0_3*x156 - _d__adI12_3__W0_3*x159 - _d__adI12_4__W0_3*x160 - _d__adI12_5__W0_3*x161 + (0.5)*_d__br14_3__W0_3
-    del _d__br14_3__W0_3
-    _d__br19_3__W0_3 = -W0_1*_d__br16_5__W0_3 + W0_2*_d__br16_4__W0_3
-    _d__nab17_3__W0_3 = -_d__adI17_0__W0_3*x147 - _d__adI17_1__W0_3*x152 - _d__adI17_2__W0_3*x156 - _d__adI17_3__W0_3*x159 - _d__adI17_4__W0_3*x160 - _d__adI17_5__W0_3*x161 + (0.5)*_d__br19_3__W0_3
-    del _d__br19_3__W0_3
-    _d__top_3__W0_3 = -_d__nab12_3__W0_3 - _d__nab17_3__W0_3 + _d__nab5_3__W0_3
-    del _d__nab5_3__W0_3, _d__nab12_3__W0_3, _d__nab17_3__W0_3
-    _d__nab23_3__W0_3 = -_d__adI23_0__W0_3*x147 - _d__adI23_1__W0_3*x152 - _d__adI23_2__W0_3*x156 - _d__adI23_3__W0_3*x159 - _d__adI23_4__W0_3*x160 - _d__adI23_5__W0_3*x161
-    x350 = -_d__nab23_3__W0_3 + _d__top_3__W0_3
-    del _d__top_3__W0_3, _d__nab23_3__W0_3
-    _d__br7_3__W0_4 = W0_1*_d__nab0_5__W0_4 - W0_2*_d__nab0_4__W0_4 + W0_4*_d__nab0_2__W0_4 - W0_5*_d__nab0_1__W0_4 + _nab0_2
-    _d__nab5_3__W0_4 = -_d__adI5_0__W0_4*x147 - _d__adI5_1__W0_4*x152 - _d__adI5_2__W0_4*x156 - _d__adI5_3__W0_4*x159 - _d__adI5_4__W0_4*x160 - _d__adI5_5__W0_4*x161 + (0.5)*_d__br7_3__W0_4
-    del _d__br7_3__W0_4
-    _d__br14_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
-    _d__nab12_3__W0_4 = -_d__adI12_0__W0_4*x147 - _d__adI12_1__W0_4*x152 - _d__adI12_2__W0_4*x156 - _d__adI12_3__W0_4*x159 - _d__adI12_4__W0_4*x160 - _d__adI12_5__W0_4*x161 + (0.5)*_d__br14_3__W0_4
-    del _d__br14_3__W0_4
-    _d__br19_3__W0_4 = -W0_1*_d__br16_5__W0_4 - _br16_2
-    _d__nab17_3__W0_4 = -_d__adI17_0__W0_4*x147 - _d__adI17_1__W0_4*x152 - _d__adI17_2__W0_4*x156 - _d__adI17_3__W0_4*x159 - _d__adI17_4__W0_4*x160 - _d__adI17_5__W0_4*x161 + (0.5)*_d__br19_3__W0_4
-    del _d__br19_3__W0_4
-    _d__top_3__W0_4 = -_d__nab12_3__W0_4 - _d__nab17_3__W0_4 + _d__nab5_3__W0_4
-    del _d__nab5_3__W0_4, _d__nab12_3__W0_4, _d__nab17_3__W0_4
-    _d__br25_3__W0_4 = W2_2
-    _d__nab23_3__W0_4 = -_d__adI23_0__W0_4*x147 - _d__adI23_1__W0_4*x152 - _d__adI23_2__W0_4*x156 - _d__adI23_3__W0_4*x159 - _d__adI23_4__W0_4*x160 - _d__adI23_5__W0_4*x161 + (0.5)*_d__br25_3__W0_4
-    del _d__br25_3__W0_4
-    x351 = -_d__nab23_3__W0_4 + _d__top_3__W0_4
-    del _d__top_3__W0_4, _d__nab23_3__W0_4
-    _d__br7_3__W0_5 = W0_1*_d__nab0_5__W0_5 - W0_2*_d__nab0_4__W0_5 + W0_4*_d__nab0_2__W0_5 - W0_5*_d__nab0_1__W0_5 - _nab0_1
-    _d__nab5_3__W0_5 = -_d__adI5_0__W0_5*x147 - _d__adI5_1__W0_5*x152 - _d__adI5_2__W0_5*x156 - _d__adI5_3__W0_5*x159 - _d__adI5_4__W0_5*x160 - _d__adI5_5__W0_5*x161 + (0.5)*_d__br7_3__W0_5
-    del _d__br7_3__W0_5
-    _d__br14_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
-    _d__nab12_3__W0_5 = -_d__adI12_0__W0_5*x147 - _d__adI12_1__W0_5*x152 - _d__adI12_2__W0_5*x156 - _d__adI12_3__W0_5*x159 - _d__adI12_4__W0_5*x160 - _d__adI12_5__W0_5*x161 + (0.5)*_d__br14_3__W0_5
-    del _d__br14_3__W0_5
-    _d__br19_3__W0_5 = W0_2*_d__br16_4__W0_5 + _br16_1
-    _d__nab17_3__W0_5 = -_d__adI17_0__W0_5*x147 - _d__adI17_1__W0_5*x152 - _d__adI17_2__W0_5*x156 - _d__adI17_3__W0_5*x159 - _d__adI17_4__W0_5*x160 - _d__adI17_5__W0_5*x161 + (0.5)*_d__br19_3__W0_5
-    del _d__br19_3__W0_5
-    _d__top_3__W0_5 = -_d__nab12_3__W0_5 - _d__nab17_3__W0_5 + _d__nab5_3__W0_5
-    del _d__nab5_3__W0_5, _d__nab12_3__W0_5, _d__nab17_3__W0_5
-    _d__br25_3__W0_5 = x182
-    del x182
-    _d__nab23_3__W0_5 = -_d__adI23_0__W0_5*x147 - _d__adI23_1__W0_5*x152 - _d__adI23_2__W0_5*x156 - _d__adI23_3__W0_5*x159 - _d__adI23_4__W0_5*x160 - _d__adI23_5__W0_5*x161 + (0.5)*_d__br25_3__W0_5
-    del _d__br25_3__W0_5
-    x352 = -_d__nab23_3__W0_5 + _d__top_3__W0_5
-    del _d__top_3__W0_5, _d__nab23_3__W0_5
-    _d__nab23_3__W2_0 = -_d__adI23_0__W2_0*x147 - _d__adI23_1__W2_0*x152 - _d__adI23_2__W2_0*x156 - _d__adI23_3__W2_0*x159 - _d__adI23_4__W2_0*x160 - _d__adI23_5__W2_0*x161
-    x353 = -_d__nab23_3__W2_0
-    del _d__nab23_3__W2_0
-    _d__br25_3__W2_1 = x141
-    _d__nab23_3__W2_1 = -_d__adI23_0__W2_1*x147 - _d__adI23_1__W2_1*x152 - _d__adI23_2__W2_1*x156 - _d__adI23_3__W2_1*x159 - _d__adI23_4__W2_1*x160 - _d__adI23_5__W2_1*x161 + (0.5)*_d__br25_3__W2_1
-    del _d__br25_3__W2_1
-    x354 = -_d__nab23_3__W2_1
-    del _d__nab23_3__W2_1
-    _d__br25_3__W2_2 = W0_4
-    _d__nab23_3__W2_2 = -_d__adI23_0__W2_2*x147 - _d__adI23_1__W2_2*x152 - _d__adI23_2__W2_2*x156 - _d__adI23_3__W2_2*x159 - _d__adI23_4__W2_2*x160 - _d__adI23_5__W2_2*x161 + (0.5)*_d__br25_3__W2_2
-    del _d__br25_3__W2_2
-    x355 = -_d__nab23_3__W2_2
-    del _d__nab23_3__W2_2
-    _d__nab23_3__W2_3 = -_d__adI23_0__W2_3*x147 - _d__adI23_1__W2_3*x152 - _d__adI23_2__W2_3*x156 - _d__adI23_3__W2_3*x159 - _d__adI23_4__W2_3*x160 - _d__adI23_5__W2_3*x161
-    x356 = -_d__nab23_3__W2_3
-    del _d__nab23_3__W2_3
-    _d__br25_3__W2_4 = x135
-    _d__nab23_3__W2_4 = -_d__adI23_0__W2_4*x147 - _d__adI23_1__W2_4*x152 - _d__adI23_2__W2_4*x156 - _d__adI23_3__W2_4*x159 - _d__adI23_4__W2_4*x160 - _d__adI23_5__W2_4*x161 + (0.5)*_d__br25_3__W2_4
-    del _d__br25_3__W2_4
-    x357 = -_d__nab23_3__W2_4
-    del _d__nab23_3__W2_4
-    _d__br25_3__W2_5 = W0_1
-    _d__nab23_3__W2_5 = -_d__adI23_0__W2_5*x147 - _d__adI23_1__W2_5*x152 - _d__adI23_2__W2_5*x156 - _d__adI23_3__W2_5*x159 - _d__adI23_4__W2_5*x160 - _d__adI23_5__W2_5*x161 + (0.5)*_d__br25_3__W2_5
-    del _d__br25_3__W2_5
-    x358 = -_d__nab23_3__W2_5
-    del _d__nab23_3__W2_5
-    _d__br7_4__W0_0 = -W0_0*_d__nab0_5__W0_0 + W0_2*_d__nab0_3__W0_0 - W0_3*_d__nab0_2__W0_0 + W0_5*_d__nab0_0__W0_0 - _nab0_5
-    del _nab0_5, _d__nab0_2__W0_0, _d__nab0_5__W0_0
-    _d__nab5_4__W0_0 = -_d__adI5_0__W0_0*x148 - _d__adI5_1__W0_0*x153 - _d__adI5_2__W0_0*x157 - _d__adI5_3__W0_0*x160 - _d__adI5_4__W0_0*x162 - _d__adI5_5__W0_0*x163 + (0.5)*_d__br7_4__W0_0
-    del _d__br7_4__W0_0
-    _d__br14_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
-    _d__nab12_4__W0_0 = -_d__adI12_0__W0_0*x148 - _d__adI12_1__W0_0*x153 - _d__adI12_2__W0_0*x157 - _d__adI12_3__W0_0*x160 - _d__adI12_4__W0_0*x162 - _d__adI12_5__W0_0*x163 + (0.5)*_d__br14_4__W0_0
-    del _d__br14_4__W0_0
-    _d__br19_4__W0_0 = W0_0*_d__br16_5__W0_0 + W0_3*_d__br16_2__W0_0 + _br16_5
-    del _br16_5, _d__br16_2__W0_0, _d__br16_5__W0_0
-    _d__nab17_4__W0_0 = -_d__adI17_0__W0_0*x148 - _d__adI17_1__W0_0*x153 - _d__adI17_2__W0_0*x157 - _d__adI17_3__W0_0*x160 - _d__adI17_4__W0_0*x162 - _d__adI17_5__W0_0*x163 + (0.5)*_d__br19_4__W0_0
-    del _d__br19_4__W0_0
-    _d__top_4__W0_0 = -_d__nab12_4__W0_0 - _d__nab17_4__W0_0 + _d__nab5_4__W0_0
-    del _d__nab5_4__W0_0, _d__nab12_4__W0_0, _d__nab17_4__W0_0
-    _d__br25_4__W0_0 = -W2_5
-    _d__nab23_4__W0_0 = -_d__adI23_0__W0_0*x148 - _d__adI23_1__W0_0*x153 - _d__adI23_2__W0_0*x157 - _d__adI23_3__W0_0*x160 - _d__adI23_4__W0_0*x162 - _d__adI23_5__W0_0*x163 + (0.5)*_d__br25_4__W0_0
-    del _d__br25_4__W0_0
-    x359 = -_d__nab23_4__W0_0 + _d__top_4__W0_0
-    del _d__top_4__W0_0, _d__nab23_4__W0_0
-    _d__br7_4__W0_1 = -W0_0*_d__nab0_5__W0_1 + W0_2*_d__nab0_3__W0_1 - W0_3*_d__nab0_2__W0_1 + W0_5*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1, _d__nab0_5__W0_1
-    _d__nab5_4__W0_1 = -_d__adI5_0__W0_1*x148 - _d__adI5_1__W0_1*x153 - _d__adI5_2__W0_1*x157 - _d__adI5_3__W0_1*x160 - _d__adI5_4__W0_1*x162 - _d__adI5_5__W0_1*x163 + (0.5)*_d__br7_4__W0_1
-    del _d__br7_4__W0_1
-    _d__br14_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
-    _d__nab12_4__W0_1 = -_d__adI12_0__W0_1*x148 - _d__adI12_1__W0_1*x153 - _d__adI12_2__W0_1*x157 - _d__adI12_3__W0_1*x160 - _d__adI12_4__W0_1*x162 - _d__adI12_5__W0_1*x163 + (0.5)*_d__br14_4__W0_1
-    del _d__br14_4__W0_1
-    _d__br19_4__W0_1 = W0_0*_d__br16_5__W0_1 - W0_2*_d__br16_3__W0_1 + W0_3*_d__br16_2__W0_1 - W0_5*_d__br16_0__W0_1
-    del _d__br16_2__W0_1, _d__br16_5__W0_1
-    _d__nab17_4__W0_1 = -_d__adI17_0__W0_1*x148 - _d__adI17_1__W0_1*x153 - _d__adI17_2__W0_1*x157 - _d__adI17_3__W0_1*x160 - _d__adI17_4__W0_1*x162 - _d__adI17_5__W0_1*x163 + (0.5)*_d__br19_4__W0_1
-    del _d__br19_4__W0_1
-    _d__top_4__W0_1 = -_d__nab12_4__W0_1 - _d__nab17_4__W0_1 + _d__nab5_4__W0_1
-    del _d__nab5_4__W0_1, _d__nab12_4__W0_1, _d__nab17_4__W0_1
-    _d__nab23_4__W0_1 = -_d__adI23_0__W0_1*x148 - _d__adI23_1__W0_1*x153 - _d__adI23_2__W0_1*x157 - _d__adI23_3__W0_1*x160 - _d__adI23_4__W0_1*x162 - _d__adI23_5__W0_1*x163
-    x360 = -_d__nab23_4__W0_1 + _d__top_4__W0_1
-    del _d__top_4__W0_1, _d__nab23_4__W0_1
-    _d__br7_4__W0_2 = -W0_0*_d__nab0_5__W0_2 + W0_2*_d__nab0_3__W0_2 - W0_3*_d__nab0_2__W0_2 + W0_5*_d__nab0_0__W0_2 + _nab0_3
-    del _d__nab0_2__W0_2, _d__nab0_5__W0_2
-    _d__nab5_4__W0_2 = -_d__adI5_0__W0_2*x148 - _d__adI5_1__W0_2*x153 - _d__adI5_2__W0_2*x157 - _d__adI5_3__W0_2*x160 - _d__adI5_4__W0_2*x162 - _d__adI5_5__W0_2*x163 + (0.5)*_d__br7_4__W0_2
-    del _d__br7_4__W0_2
-    _d__br14_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
-    _d__nab12_4__W0_2 = -_d__adI12_0__W0_2*x148 - _d__adI12_1__W0_2*x153 - _d__adI12_2__W0_2*x157 - _d__adI12_3__W0_2*x160 - _d__adI12_4__W0_2*x162 - _d__adI12_5__W0_2*x163 + (0.5)*_d__br14_4__W0_2
-    del _d__br14_4__W0_2
-    _d__br19_4__W0_2 = -W0_2*_d__br16_3__W0_2 - W0_5*_d__br16_0__W0_2 - _br16_3
-    _d__nab17_4__W0_2 = -_d__adI17_0__W0_2*x148 - _d__adI17_1__W0_2*x153 - _d__adI17_2__W0_2*x157 - _d__adI17_3__W0_2*x160 - _d__adI17_4__W0_2*x162 - _d__adI17_5__W0_2*x163 + (0.5)*_d__br19_4__W0_2
-    del _d__br19_4__W0_2
-    _d__top_4__W0_2 = -_d__nab12_4__W0_2 - _d__nab17_4__W0_2 + _d__nab5_4__W0_2
-    del _d__nab5_4__W0_2, _d__nab12_4__W0_2, _d__nab17_4__W0_2
-    _d__br25_4__W0_2 = W2_3
-    _d__nab23_4__W0_2 = -_d__adI23_0__W0_2*x148 - _d__adI23_1__W0_2*x153 - _d__adI23_2__W0_2*x157 - _d__adI23_3__W0_2*x160 - _d__adI23_4__W0_2*x162 - _d__adI23_5__W0_2*x163 + (0.5)*_d__br25_4__W0_2
-    del _d__br25_4__W0_2
-    x361 = -_d__nab23_4__W0_2 + _d__top_4__W0_2
-    del _d__top_4__W0_2, _d__nab23_4__W0_2
-    _d__br7_4__W0_3 = -W0_0*_d__nab0_5__W0_3 + W0_2*_d__nab0_3__W0_3 - W0_3*_d__nab0_2__W0_3 + W0_5*_d__nab0_0__W0_3 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_3, _d__nab0_5__W0_3
-    _d__nab5_4__W0_3 = -_d__adI5_0__W0_3*x148 - _d__adI5_1__W0_3*x153 - _d__adI5_2__W0_3*x157 - _d__adI5_3__W0_3*x160 - _d__adI5_4__W0_3*x162 - _d__adI5_5__W0_3*x163 + (0.5)*_d__br7_4__W0_3
-    del _d__br7_4__W0_3
-    _d__br14_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
-    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
-    _d__nab12_4__W0_3 = -_d__adI12_0__W0_3*x148 - _d__adI12_1__W0_3*x153 - _d__adI12_2__W0_3*x157 - _d__adI12_3__W0_3*x160 - _d__adI12_4__W0_3*x162 - _d__adI12_5__W0_3*x163 + (0.5)*_d__br14_4__W0_3
-    del _d__br14_4__W0_3
-    _d__br19_4__W0_3 = W0_0*_d__br16_5__W0_3 + _br16_2
-    del _br16_2, _d__br16_5__W0_3
-    _d__nab17_4__W0_3 = -_d__adI17_0__W0_3*x148 - _d__adI17_1__W0_3*x153 - _d__adI17_2__W0_3*x157 - _d__adI17_3__W0_3*x160 - _d__adI17_4__W0_3*x162 - _d__adI17_5__W0_3*x163 + (0.5)*_d__br19_4__W0_3
-    del _d__br19_4__W0_3
-    _d__top_4__W0_3 = -_d__nab12_4__W0_3 - _d__nab17_4__W0_3 + _d__nab5_4__W0_3
-    del _d__nab5_4__W0_3, _d__nab12_4__W0_3, _d__nab17_4__W0_3
-    _d__br25_4__W0_3 = x183
-    del x183
-    _d__nab23_4__W0_3 = -_d__adI23_0__W0_3*x148 - _d__adI23_1__W0_3*x153 - _d__adI23_2__W0_3*x157 - _d__adI23_3__W0_3*x160 - _d__adI23_4__W0_3*x162 - _d__adI23_5__W0_3*x163 + (0.5)*_d__br25_4__W0_3
-    del _d__br25_4__W0_3
-    x362 = -_d__nab23_4__W0_3 + _d__top_4__W0_3
-    del _d__top_4__W0_3, _d__nab23_4__W0_3
-    _d__br7_4__W0_4 = -W0_0*_d__nab0_5__W0_4 + W0_2*_d__nab0_3__W0_4 - W0_3*_d__nab0_2__W0_4 + W0_5*_d__nab0_0__W0_4
-    del _d__nab0_2__W0_4, _d__nab0_5__W0_4
-    _d__nab5_4__W0_4 = -_d__adI5_0__W0_4*x148 - _d__adI5_1__W0_4*x153 - _d__adI5_2__W0_4*x157 - _d__adI5_3__W0_4*x160 - _d__adI5_4__W0_4*x162 - _d__adI5_5__W0_4*x163 + (0.5)*_d__br7_4__W0_4
-    del _d__br7_4__W0_4
-    _d__br14_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
-    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
-    _d__nab12_4__W0_4 = -_d__adI12_0__W0_4*x148 - _d__adI12_1__W0_4*x153 - _d__adI12_2__W0_4*x157 - _d__adI12_3__W0_4*x160 - _d__adI12_4__W0_4*x162 - _d__adI12_5__W0_4*x163 + (0.5)*_d__br14_4__W0_4
-    del _d__br14_4__W0_4
-    _d__br19_4__W0_4 = W0_0*_d__br16_5__W0_4 - W0_2*_d__br16_3__W0_4
-    del _d__br16_5__W0_4
-    _d__nab17_4__W0_4 = -_d__adI17_0__W0_4*x148 - _d__adI17_1__W0_4*x153 - _d__adI17_2__W0_4*x157 - _d__adI17_3__W0_4*x160 - _d__adI17_4__W0_4*x162 - _d__adI17_5__W0_4*x163 + (0.5)*_d__br19_4__W0_4
-    del _d__br19_4__W0_4
-    _d__top_4__W0_4 = -_d__nab12_4__W0_4 - _d__nab17_4__W0_4 + _d__nab5_4__W0_4
-    del _d__nab5_4__W0_4, _d__nab12_4__W0_4, _d__nab17_4__W0_4
-    _d__nab23_4__W0_4 = -_d__adI23_0__W0_4*x148 - _d__adI23_1__W0_4*x153 - _d__adI23_2__W0_4*x157 - _d__adI23_3__W0_4*x160 - _d__adI23_4__W0_4*x162 - _d__adI23_5__W0_4*x163
-    x363 = -_d__nab23_4__W0_4 + _d__top_4__W0_4
-    del _d__top_4__W0_4, _d__nab23_4__W0_4
-    _d__br7_4__W0_5 = -W0_0*_d__nab0_5__W0_5 + W0_2*_d__nab0_3__W0_5 - W0_3*_d__nab0_2__W0_5 + W0_5*_d__nab0_0__W0_5 + _nab0_0
-    del _d__nab0_2__W0_5, _d__nab0_5__W0_5
-    _d__nab5_4__W0_5 = -_d__adI5_0__W0_5*x148 - _d__adI5_1__W0_5*x153 - _d__adI5_2__W0_5*x157 - _d__adI5_3__W0_5*x160 - _d__adI5_4__W0_5*x162 - _d__adI5_5__W0_5*x163 + (0.5)*_d__br7_4__W0_5
-    del _d__br7_4__W0_5
-    _d__br14_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
-    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
-    _d__nab12_4__W0_5 = -_d__adI12_0__W0_5*x148 - _d__adI12_1__W0_5*x153 - _d__adI12_2__W0_5*x157 - _d__adI12_3__W0_5*x160 - _d__adI12_4__W0_5*x162 - _d__adI12_5__W0_5*x163 + (0.5)*_d__br14_4__W0_5
-    del _d__br14_4__W0_5
-    _d__br19_4__W0_5 = -W0_2*_d__br16_3__W0_5 - _br16_0
-    _d__nab17_4__W0_5 = -_d__adI17_0__W0_5*x148 - _d__adI17_1__W0_5*x153 - _d__adI17_2__W0_5*x157 - _d__adI17_3__W0_5*x160 - _d__adI17_4__W0_5*x162 - _d__adI17_5__W0_5*x163 + (0.5)*_d__br19_4__W0_5
-    del _d__br19_4__W0_5
-    _d__top_4__W0_5 = -_d__nab12_4__W0_5 - _d__nab17_4__W0_5 + _d__nab5_4__W0_5
-    del _d__nab5_4__W0_5, _d__nab12_4__W0_5, _d__nab17_4__W0_5
-    _d__br25_4__W0_5 = W2_0
-    _d__nab23_4__W0_5 = -_d__adI23_0__W0_5*x148 - _d__adI23_1__W0_5*x153 - _d__adI23_2__W0_5*x157 - _d__adI23_3__W0_5*x160 - _d__adI23_4__W0_5*x162 - _d__adI23_5__W0_5*x163 + (0.5)*_d__br25_4__W0_5
-    del _d__br25_4__W0_5
-    x364 = -_d__nab23_4__W0_5 + _d__top_4__W0_5
-    del _d__top_4__W0_5, _d__nab23_4__W0_5
-    _d__br25_4__W2_0 = W0_5
-    _d__nab23_4__W2_0 = -_d__adI23_0__W2_0*x148 - _d__adI23_1__W2_0*x153 - _d__adI23_2__W2_0*x157 - _d__adI23_3__W2_0*x160 - _d__adI23_4__W2_0*x162 - _d__adI23_5__W2_0*x163 + (0.5)*_d__br25_4__W2_0
-    del _d__br25_4__W2_0
-    x365 = -_d__nab23_4__W2_0
-    del _d__nab23_4__W2_0
-    _d__nab23_4__W2_1 = -_d__adI23_0__W2_1*x148 - _d__adI23_1__W2_1*x153 - _d__adI23_2__W2_1*x157 - _d__adI23_3__W2_1*x160 - _d__adI23_4__W2_1*x162 - _d__adI23_5__W2_1*x163
-    x366 = -_d__nab23_4__W2_1
-    del _d__nab23_4__W2_1
-    _d__br25_4__W2_2 = x143
-    _d__nab23_4__W2_2 = -_d__adI23_0__W2_2*x148 - _d__adI23_1__W2_2*x153 - _d__adI23_2__W2_2*x157 - _d__adI23_3__W2_2*x160 - _d__adI23_4__W2_2*x162 - _d__adI23_5__W2_2*x163 + (0.5)*_d__br25_4__W2_2
-    del _d__br25_4__W2_2
-    x367 = -_d__nab23_4__W2_2
-    del _d__nab23_4__W2_2
-    _d__br25_4__W2_3 = W0_2
-    _d__nab23_4__W2_3 = -_d__adI23_0__W2_3*x148 - _d__adI23_1__W2_3*x153 - _d__adI23_2__W2_3*x157 - _d__adI23_3__W2_3*x160 - _d__adI23_4__W2_3*x162 - _d__adI23_5__W2_3*x163 + (0.5)*_d__br25_4__W2_3
-    del _d__br25_4__W2_3
-    x368 = -_d__nab23_4__W2_3
-    del _d__nab23_4__W2_3
-    _d__nab23_4__W2_4 = -_d__adI23_0__W2_4*x148 - _d__adI23_1__W2_4*x153 - _d__adI23_2__W2_4*x157 - _d__adI23_3__W2_4*x160 - _d__adI23_4__W2_4*x162 - _d__adI23_5__W2_4*x163
-    x369 = -_d__nab23_4__W2_4
-    del _d__nab23_4__W2_4
-    _d__br25_4__W2_5 = x137
-    _d__nab23_4__W2_5 = -_d__adI23_0__W2_5*x148 - _d__adI23_1__W2_5*x153 - _d__adI23_2__W2_5*x157 - _d__adI23_3__W2_5*x160 - _d__adI23_4__W2_5*x162 - _d__adI23_5__W2_5*x163 + (0.5)*_d__br25_4__W2_5
-    del _d__br25_4__W2_5
-    x370 = -_d__nab23_4__W2_5
-    del _d__nab23_4__W2_5
-    _d__br7_5__W0_0 = W0_0*_d__nab0_4__W0_0 - W0_1*_d__nab0_3__W0_0 + W0_3*_d__nab0_1__W0_0 - W0_4*_d__nab0_0__W0_0 + _nab0_4
-    del _nab0_4, _d__nab0_1__W0_0, _d__nab0_4__W0_0, _d__nab0_0__W0_0, _d__nab0_3__W0_0
-    _d__nab5_5__W0_0 = -_d__adI5_0__W0_0*x149 - _d__adI5_1__W0_0*x154 - _d__adI5_2__W0_0*x158 - _d__adI5_3__W0_0*x161 - _d__adI5_4__W0_0*x163 - _d__adI5_5__W0_0*x164 + (0.5)*_d__br7_5__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__adI5_3__W0_0, _d__adI5_4__W0_0, _d__adI5_5__W0_0, _d__br7_5__W0_0
-    _d__br14_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
-    _d__nab12_5__W0_0 = -_d__adI12_0__W0_0*x149 - _d__adI12_1__W0_0*x154 - _d__adI12_2__W0_0*x158 - _d__adI12_3__W0_0*x161 - _d__adI12_4__W0_0*x163 - _d__adI12_5__W0_0*x164 + (0.5)*_d__br14_5__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__adI12_3__W0_0, _d__adI12_4__W0_0, _d__adI12_5__W0_0, _d__br14_5__W0_0
-    _d__br19_5__W0_0 = -W0_0*_d__br16_4__W0_0 - W0_3*_d__br16_1__W0_0 - _br16_4
-    del _br16_4, _d__br16_1__W0_0, _d__br16_4__W0_0
-    _d__nab17_5__W0_0 = -_d__adI17_0__W0_0*x149 - _d__adI17_1__W0_0*x154 - _d__adI17_2__W0_0*x158 - _d__adI17_3__W0_0*x161 - _d__adI17_4__W0_0*x163 - _d__adI17_5__W0_0*x164 + (0.5)*_d__br19_5__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__adI17_3__W0_0, _d__adI17_4__W0_0, _d__adI17_5__W0_0, _d__br19_5__W0_0
-    _d__top_5__W0_0 = -_d__nab12_5__W0_0 - _d__nab17_5__W0_0 + _d__nab5_5__W0_0
-    del _d__nab5_5__W0_0, _d__nab12_5__W0_0, _d__nab17_5__W0_0
-    _d__br25_5__W0_0 = W2_4
-    _d__nab23_5__W0_0 = -_d__adI23_0__W0_0*x149 - _d__adI23_1__W0_0*x154 - _d__adI23_2__W0_0*x158 - _d__adI23_3__W0_0*x161 - _d__adI23_4__W0_0*x163 - _d__adI23_5__W0_0*x164 + (0.5)*_d__br25_5__W0_0
-    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__adI23_3__W0_0, _d__adI23_4__W0_0, _d__adI23_5__W0_0, _d__br25_5__W0_0
-    x371 = -_d__nab23_5__W0_0 + _d__top_5__W0_0
-    del _d__top_5__W0_0, _d__nab23_5__W0_0
-    _d__br7_5__W0_1 = W0_0*_d__nab0_4__W0_1 - W0_1*_d__nab0_3__W0_1 + W0_3*_d__nab0_1__W0_1 - W0_4*_d__nab0_0__W0_1 - _nab0_3
-    del _nab0_3, _d__nab0_1__W0_1, _d__nab0_4__W0_1, _d__nab0_0__W0_1, _d__nab0_3__W0_1
-    _d__nab5_5__W0_1 = -_d__adI5_0__W0_1*x149 - _d__adI5_1__W0_1*x154 - _d__adI5_2__W0_1*x158 - _d__adI5_3__W0_1*x161 - _d__adI5_4__W0_1*x163 - _d__adI5_5__W0_1*x164 + (0.5)*_d__br7_5__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__adI5_3__W0_1, _d__adI5_4__W0_1, _d__adI5_5__W0_1, _d__br7_5__W0_1
-    _d__br14_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
-    _d__nab12_5__W0_1 = -_d__adI12_0__W0_1*x149 - _d__adI12_1__W0_1*x154 - _d__adI12_2__W0_1*x158 - _d__adI12_3__W0_1*x161 - _d__adI12_4__W0_1*x163 - _d__adI12_5__W0_1*x164 + (0.5)*_d__br14_5__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__adI12_3__W0_1, _d__adI12_4__W0_1, _d__adI12_5__W0_1, _d__br14_5__W0_1
-    _d__br19_5__W0_1 = W0_1*_d__br16_3__W0_1 + W0_4*_d__br16_0__W0_1 + _br16_3
-    del _br16_3, _d__br16_0__W0_1, _d__br16_3__W0_1
-    _d__nab17_5__W0_1 = -_d__adI17_0__W0_1*x149 - _d__adI17_1__W0_1*x154 - _d__adI17_2__W0_1*x158 - _d__adI17_3__W0_1*x161 - _d__adI17_4__W0_1*x163 - _d__adI17_5__W0_1*x164 + (0.5)*_d__br19_5__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__adI17_3__W0_1, _d__adI17_4__W0_1, _d__adI17_5__W0_1, _d__br19_5__W0_1
-    _d__top_5__W0_1 = -_d__nab12_5__W0_1 - _d__nab17_5__W0_1 + _d__nab5_5__W0_1
-    del _d__nab5_5__W0_1, _d__nab12_5__W0_1, _d__nab17_5__W0_1
-    _d__br25_5__W0_1 = -W2_3
-    _d__nab23_5__W0_1 = -_d__adI23_0__W0_1*x149 - _d__adI23_1__W0_1*x154 - _d__adI23_2__W0_1*x158 - _d__adI23_3__W0_1*x161 - _d__adI23_4__W0_1*x163 - _d__adI23_5__W0_1*x164 + (0.5)*_d__br25_5__W0_1
-    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__adI23_3__W0_1, _d__adI23_4__W0_1, _d__adI23_5__W0_1, _d__br25_5__W0_1
-    x372 = -_d__nab23_5__W0_1 + _d__top_5__W0_1
-    del _d__top_5__W0_1, _d__nab23_5__W0_1
-    _d__br7_5__W0_2 = W0_0*_d__nab0_4__W0_2 - W0_1*_d__nab0_3__W0_2 + W0_3*_d__nab0_1__W0_2 - W0_4*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_4__W0_2, _d__nab0_0__W0_2, _d__nab0_3__W0_2
-    _d__nab5_5__W0_2 = -_d__adI5_0__W0_2*x149 - _d__adI5_1__W0_2*x154 - _d__adI5_2__W0_2*x158 - _d__adI5_3__W0_2*x161 - _d__adI5_4__W0_2*x163 - _d__adI5_5__W0_2*x164 + (0.5)*_d__br7_5__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__adI5_3__W0_2, _d__adI5_4__W0_2, _d__adI5_5__W0_2, _d__br7_5__W0_2
-    _d__br14_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
-    _d__nab12_5__W0_2 = -_d__adI12_0__W0_2*x149 - _d__adI12_1__W0_2*x154 - _d__adI12_2__W0_2*x158 - _d__adI12_3__W0_2*x161 - _d__adI12_4__W0_2*x163 - _d__adI12_5__W0_2*x164 + (0.5)*_d__br14_5__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__adI12_3__W0_2, _d__adI12_4__W0_2, _d__adI12_5__W0_2, _d__br14_5__W0_2
-    _d__br19_5__W0_2 = -W0_0*_d__br16_4__W0_2 + W0_1*_d__br16_3__W0_2 - W0_3*_d__br16_1__W0_2 + W0_4*_d__br16_0__W0_2
-    del _d__br16_0__W0_2, _d__br16_1__W0_2, _d__br16_3__W0_2, _d__br16_4__W0_2
-    _d__nab17_5__W0_2 = -_d__adI17_0__W0_2*x149 - _d__adI17_1__W0_2*x154 - _d__adI17_2__W0_2*x158 - _d__adI17_3__W0_2*x161 - _d__adI17_4__W0_2*x163 - _d__adI17_5__W0_2*x164 + (0.5)*_d__br19_5__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__adI17_3__W0_2, _d__adI17_4__W0_2, _d__adI17_5__W0_2, _d__br19_5__W0_2
-    _d__top_5__W0_2 = -_d__nab12_5__W0_2 - _d__nab17_5__W0_2 + _d__nab5_5__W0_2
-    del _d__nab5_5__W0_2, _d__nab12_5__W0_2, _d__nab17_5__W0_2
-    _d__nab23_5__W0_2 = -_d__adI23_0__W0_2*x149 - _d__adI23_1__W0_2*x154 - _d__adI23_2__W0_2*x158 - _d__adI23_3__W0_2*x161 - _d__adI23_4__W0_2*x163 - _d__adI23_5__W0_2*x164
-    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__adI23_3__W0_2, _d__adI23_4__W0_2, _d__adI23_5__W0_2
-    x373 = -_d__nab23_5__W0_2 + _d__top_5__W0_2
-    del _d__top_5__W0_2, _d__nab23_5__W0_2
-    _d__br7_5__W0_3 = W0_0*_d__nab0_4__W0_3 - W0_1*_d__nab0_3__W0_3 + W0_3*_d__nab0_1__W0_3 - W0_4*_d__nab0_0__W0_3 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_3, _d__nab0_4__W0_3, _d__nab0_0__W0_3, _d__nab0_3__W0_3
-    _d__nab5_5__W0_3 = -_d__adI5_0__W0_3*x149 - _d__adI5_1__W0_3*x154 - _d__adI5_2__W0_3*x158 - _d__adI5_3__W0_3*x161 - _d__adI5_4__W0_3*x163 - _d__adI5_5__W0_3*x164 + (0.5)*_d__br7_5__W0_3
-    del _d__adI5_0__W0_3, _d__adI5_1__W0_3, _d__adI5_2__W0_3, _d__adI5_3__W0_3, _d__adI5_4__W0_3, _d__adI5_5__W0_3, _d__br7_5__W0_3
-    _d__br14_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
-    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
-    _d__nab12_5__W0_3 = -_d__adI12_0__W0_3*x149 - _d__adI12_1__W0_3*x154 - _d__adI12_2__W0_3*x158 - _d__adI12_3__W0_3*x161 - _d__adI12_4__W0_3*x163 - _d__adI12_5__W0_3*x164 + (0.5)*_d__br14_5__W0_3
-    del _d__adI12_0__W0_3, _d__adI12_1__W0_3, _d__adI12_2__W0_3, _d__adI12_3__W0_3, _d__adI12_4__W0_3, _d__adI12_5__W0_3, _d__br14_5__W0_3
-    _d__br19_5__W0_3 = -W0_0*_d__br16_4__W0_3 - _br16_1
-    del _br16_1, _d__br16_4__W0_3
-    _d__nab17_5__W0_3 = -_d__adI17_0__W0_3*x149 - _d__adI17_1__W0_3*x154 - _d__adI17_2__W0_3*x158 - _d__adI17_3__W0_3*x161 - _d__adI17_4__W0_3*x163 - _d__adI17_5__W0_3*x164 + (0.5)*_d__br19_5__W0_3
-    del _d__adI17_0__W0_3, _d__adI17_1__W0_3, _d__adI17_2__W0_3, _d__adI17_3__W0_3, _d__adI17_4__W0_3, _d__adI17_5__W0_3, _d__br19_5__W0_3
-    _d__top_5__W0_3 = -_d__nab12_5__W0_3 - _d__nab17_5__W0_3 + _d__nab5_5__W0_3
-    del _d__nab5_5__W0_3, _d__nab12_5__W0_3, _d__nab17_5__W0_3
-    _d__br25_5__W0_3 = W2_1
-    _d__nab23_5__W0_3 = -_d__adI23_0__W0_3*x149 - _d__adI23_1__W0_3*x154 - _d__adI23_2__W0_3*x158 - _d__adI23_3__W0_3*x161 - _d__adI23_4__W0_3*x163 - _d__adI23_5__W0_3*x164 + (0.5)*_d__br25_5__W0_3
-    del _d__adI23_0__W0_3, _d__adI23_1__W0_3, _d__adI23_2__W0_3, _d__adI23_3__W0_3, _d__adI23_4__W0_3, _d__adI23_5__W0_3, _d__br25_5__W0_3
-    x374 = -_d__nab23_5__W0_3 + _d__top_5__W0_3
-    del _d__top_5__W0_3, _d__nab23_5__W0_3
-    _d__br7_5__W0_4 = W0_0*_d__nab0_4__W0_4 - W0_1*_d__nab0_3__W0_4 + W0_3*_d__nab0_1__W0_4 - W0_4*_d__nab0_0__W0_4 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_4, _d__nab0_4__W0_4, _d__nab0_0__W0_4, _d__nab0_3__W0_4
-    _d__nab5_5__W0_4 = -_d__adI5_0__W0_4*x149 - _d__adI5_1__W0_4*x154 - _d__adI5_2__W0_4*x158 - _d__adI5_3__W0_4*x161 - _d__adI5_4__W0_4*x163 - _d__adI5_5__W0_4*x164 + (0.5)*_d__br7_5__W0_4
-    del _d__adI5_0__W0_4, _d__adI5_1__W0_4, _d__adI5_2__W0_4, _d__adI5_3__W0_4, _d__adI5_4__W0_4, _d__adI5_5__W0_4, _d__br7_5__W0_4
-    _d__br14_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
-    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
-    _d__nab12_5__W0_4 = -_d__adI12_0__W0_4*x149 - _d__adI12_1__W0_4*x154 - _d__adI12_2__W0_4*x158 - _d__adI12_3__W0_4*x161 - _d__adI12_4__W0_4*x163 - _d__adI12_5__W0_4*x164 + (0.5)*_d__br14_5__W0_4
-    del _d__adI12_0__W0_4, _d__adI12_1__W0_4, _d__adI12_2__W0_4, _d__adI12_3__W0_4, _d__adI12_4__W0_4, _d__adI12_5__W0_4, _d__br14_5__W0_4
-    _d__br19_5__W0_4 = W0_1*_d__br16_3__W0_4 + _br16_0
-    del _br16_0, _d__br16_3__W0_4
-    _d__nab17_5__W0_4 = -_d__adI17_0__W0_4*x149 - _d__adI17_1__W0_4*x154 - _d__adI17_2__W0_4*x158 - _d__adI17_3__W0_4*x161 - _d__adI17_4__W0_4*x163 - _d__adI17_5__W0_4*x164 + (0.5)*_d__br19_5__W0_4
-    del _d__adI17_0__W0_4, _d__adI17_1__W0_4, _d__adI17_2__W0_4, _d__adI17_3__W0_4, _d__adI17_4__W0_4, _d__adI17_5__W0_4, _d__br19_5__W0_4
-    _d__top_5__W0_4 = -_d__nab12_5__W0_4 - _d__nab17_5__W0_4 + _d__nab5_5__W0_4
-    del _d__nab5_5__W0_4, _d__nab12_5__W0_4, _d__nab17_5__W0_4
-    _d__br25_5__W0_4 = x184
-    del x184
-    _d__nab23_5__W0_4 = -_d__adI23_0__W0_4*x149 - _d__adI23_1__W0_4*x154 - _d__adI23_2__W0_4*x158 - _d__adI23_3__W0_4*x161 - _d__adI23_4__W0_4*x163 - _d__adI23_5__W0_4*x164 + (0.5)*_d__br25_5__W0_4
-    del _d__adI23_0__W0_4, _d__adI23_1__W0_4, _d__adI23_2__W0_4, _d__adI23_3__W0_4, _d__adI23_4__W0_4, _d__adI23_5__W0_4, _d__br25_5__W0_4
-    x375 = -_d__nab23_5__W0_4 + _d__top_5__W0_4
-    del _d__top_5__W0_4, _d__nab23_5__W0_4
-    _d__br7_5__W0_5 = W0_0*_d__nab0_4__W0_5 - W0_1*_d__nab0_3__W0_5 + W0_3*_d__nab0_1__W0_5 - W0_4*_d__nab0_0__W0_5
-    del _d__nab0_1__W0_5, _d__nab0_4__W0_5, _d__nab0_0__W0_5, _d__nab0_3__W0_5
-    _d__nab5_5__W0_5 = -_d__adI5_0__W0_5*x149 - _d__adI5_1__W0_5*x154 - _d__adI5_2__W0_5*x158 - _d__adI5_3__W0_5*x161 - _d__adI5_4__W0_5*x163 - _d__adI5_5__W0_5*x164 + (0.5)*_d__br7_5__W0_5
-    del _d__adI5_0__W0_5, _d__adI5_1__W0_5, _d__adI5_2__W0_5, _d__adI5_3__W0_5, _d__adI5_4__W0_5, _d__adI5_5__W0_5, _d__br7_5__W0_5
-    _d__br14_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
-    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
-    _d__nab12_5__W0_5 = -_d__adI12_0__W0_5*x149 - _d__adI12_1__W0_5*x154 - _d__adI12_2__W0_5*x158 - _d__adI12_3__W0_5*x161 - _d__adI12_4__W0_5*x163 - _d__adI12_5__W0_5*x164 + (0.5)*_d__br14_5__W0_5
-    del _d__adI12_0__W0_5, _d__adI12_1__W0_5, _d__adI12_2__W0_5, _d__adI12_3__W0_5, _d__adI12_4__W0_5, _d__adI12_5__W0_5, _d__br14_5__W0_5
-    _d__br19_5__W0_5 = -W0_0*_d__br16_4__W0_5 + W0_1*_d__br16_3__W0_5
-    del _d__br16_3__W0_5, _d__br16_4__W0_5
-    _d__nab17_5__W0_5 = -_d__adI17_0__W0_5*x149 - _d__adI17_1__W0_5*x154 - _d__adI17_2__W0_5*x158 - _d__adI17_3__W0_5*x161 - _d__adI17_4__W0_5*x163 - _d__adI17_5__W0_5*x164 + (0.5)*_d__br19_5__W0_5
-    del _d__adI17_0__W0_5, _d__adI17_1__W0_5, _d__adI17_2__W0_5, _d__adI17_3__W0_5, _d__adI17_4__W0_5, _d__adI17_5__W0_5, _d__br19_5__W0_5
-    _d__top_5__W0_5 = -_d__nab12_5__W0_5 - _d__nab17_5__W0_5 + _d__nab5_5__W0_5
-    del _d__nab5_5__W0_5, _d__nab12_5__W0_5, _d__nab17_5__W0_5
-    _d__nab23_5__W0_5 = -_d__adI23_0__W0_5*x149 - _d__adI23_1__W0_5*x154 - _d__adI23_2__W0_5*x158 - _d__adI23_3__W0_5*x161 - _d__adI23_4__W0_5*x163 - _d__adI23_5__W0_5*x164
-    del _d__adI23_0__W0_5, _d__adI23_1__W0_5, _d__adI23_2__W0_5, _d__adI23_3__W0_5, _d__adI23_4__W0_5, _d__adI23_5__W0_5
-    x376 = -_d__nab23_5__W0_5 + _d__top_5__W0_5
-    del _d__top_5__W0_5, _d__nab23_5__W0_5
-    _d__br25_5__W2_0 = x139
-    _d__nab23_5__W2_0 = -_d__adI23_0__W2_0*x149 - _d__adI23_1__W2_0*x154 - _d__adI23_2__W2_0*x158 - _d__adI23_3__W2_0*x161 - _d__adI23_4__W2_0*x163 - _d__adI23_5__W2_0*x164 + (0.5)*_d__br25_5__W2_0
-    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__adI23_3__W2_0, _d__adI23_4__W2_0, _d__adI23_5__W2_0, _d__br25_5__W2_0
-    x377 = -_d__nab23_5__W2_0
-    del _d__nab23_5__W2_0
-    _d__br25_5__W2_1 = W0_3
-    _d__nab23_5__W2_1 = -_d__adI23_0__W2_1*x149 - _d__adI23_1__W2_1*x154 - _d__adI23_2__W2_1*x158 - _d__adI23_3__W2_1*x161 - _d__adI23_4__W2_1*x163 - _d__adI23_5__W2_1*x164 + (0.5)*_d__br25_5__W2_1
-    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__adI23_3__W2_1, _d__adI23_4__W2_1, _d__adI23_5__W2_1, _d__br25_5__W2_1
-    x378 = -_d__nab23_5__W2_1
-    del _d__nab23_5__W2_1
-    _d__nab23_5__W2_2 = -_d__adI23_0__W2_2*x149 - _d__adI23_1__W2_2*x154 - _d__adI23_2__W2_2*x158 - _d__adI23_3__W2_2*x161 - _d__adI23_4__W2_2*x163 - _d__adI23_5__W2_2*x164
-    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__adI23_3__W2_2, _d__adI23_4__W2_2, _d__adI23_5__W2_2
-    x379 = -_d__nab23_5__W2_2
-    del _d__nab23_5__W2_2
-    _d__br25_5__W2_3 = x133
-    _d__nab23_5__W2_3 = -_d__adI23_0__W2_3*x149 - _d__adI23_1__W2_3*x154 - _d__adI23_2__W2_3*x158 - _d__adI23_3__W2_3*x161 - _d__adI23_4__W2_3*x163 - _d__adI23_5__W2_3*x164 + (0.5)*_d__br25_5__W2_3
-    del _d__adI23_0__W2_3, _d__adI23_1__W2_3, _d__adI23_2__W2_3, _d__adI23_3__W2_3, _d__adI23_4__W2_3, _d__adI23_5__W2_3, _d__br25_5__W2_3
-    x380 = -_d__nab23_5__W2_3
-    del _d__nab23_5__W2_3
-    _d__br25_5__W2_4 = W0_0
-    _d__nab23_5__W2_4 = -_d__adI23_0__W2_4*x149 - _d__adI23_1__W2_4*x154 - _d__adI23_2__W2_4*x158 - _d__adI23_3__W2_4*x161 - _d__adI23_4__W2_4*x163 - _d__adI23_5__W2_4*x164 + (0.5)*_d__br25_5__W2_4
-    del _d__adI23_0__W2_4, _d__adI23_1__W2_4, _d__adI23_2__W2_4, _d__adI23_3__W2_4, _d__adI23_4__W2_4, _d__adI23_5__W2_4, _d__br25_5__W2_4
-    x381 = -_d__nab23_5__W2_4
-    del _d__nab23_5__W2_4
-    _d__nab23_5__W2_5 = -_d__adI23_0__W2_5*x149 - _d__adI23_1__W2_5*x154 - _d__adI23_2__W2_5*x158 - _d__adI23_3__W2_5*x161 - _d__adI23_4__W2_5*x163 - _d__adI23_5__W2_5*x164
-    del _d__adI23_0__W2_5, _d__adI23_1__W2_5, _d__adI23_2__W2_5, _d__adI23_3__W2_5, _d__adI23_4__W2_5, _d__adI23_5__W2_5
-    x382 = -_d__nab23_5__W2_5
-    del _d__nab23_5__W2_5
-    _d__adI0_0__W1_0 = x66
-    del x66
-    _d__adI0_0__W1_1 = x67
-    del x67
-    _d__adI0_0__W1_2 = x68
-    del x68
-    _d__adI0_0__W1_3 = x69
-    del x69
-    _d__adI0_0__W1_4 = x70
-    del x70
-    _d__adI0_0__W1_5 = x71
-    del x71
-    _d__adI0_1__W1_0 = x78
-    del x78
-    _d__adI0_1__W1_1 = x79
-    del x79
-    _d__adI0_1__W1_2 = x80
-    del x80
-    _d__adI0_1__W1_3 = x81
-    del x81
-    _d__adI0_1__W1_4 = x82
-    del x82
-    _d__adI0_1__W1_5 = x83
-    del x83
-    _d__adI0_2__W1_0 = x90
-    del x90
-    _d__adI0_2__W1_1 = x91
-    del x91
-    _d__adI0_2__W1_2 = x92
-    del x92
-    _d__adI0_2__W1_3 = x93
-    del x93
-    _d__adI0_2__W1_4 = x94
-    del x94
-    _d__adI0_2__W1_5 = x95
-    del x95
-    _d__adI0_3__W1_0 = x102
-    del x102
-    _d__adI0_3__W1_1 = x103
-    del x103
-    _d__adI0_3__W1_2 = x104
-    del x104
-    _d__adI0_3__W1_3 = x105
-    del x105
-    _d__adI0_3__W1_4 = x106
-    del x106
-    _d__adI0_3__W1_5 = x107
-    del x107
-    _d__adI0_4__W1_0 = x114
-    del x114
-    _d__adI0_4__W1_1 = x115
-    del x115
-    _d__adI0_4__W1_2 = x116
-    del x116
-    _d__adI0_4__W1_3 = x117
-    del x117
-    _d__adI0_4__W1_4 = x118
-    del x118
-    _d__adI0_4__W1_5 = x119
-    del x119
-    _d__adI0_5__W1_0 = x126
-    del x126
-    _d__adI0_5__W1_1 = x127
-    del x127
-    _d__adI0_5__W1_2 = x128
-    del x128
-    _d__adI0_5__W1_3 = x129
-    del x129
-    _d__adI0_5__W1_4 = x130
-    del x130
-    _d__adI0_5__W1_5 = x131
-    del x131
-    _d__br3_0__W1_1 = W0_2
-    _d__br3_0__W1_2 = x133
-    _d__br3_1__W1_0 = x135
-    _d__br3_1__W1_2 = W0_0
-    _d__br3_2__W1_0 = W0_1
-    _d__br3_2__W1_1 = x137
-    _d__br3_3__W1_1 = W0_5
-    _d__br3_3__W1_2 = x139
-    del x139
-    _d__br3_3__W1_4 = W0_2
-    _d__br3_3__W1_5 = x133
-    del x133
-    _d__br3_4__W1_0 = x141
-    del x141
-    _d__br3_4__W1_2 = W0_3
-    _d__br3_4__W1_3 = x135
-    del x135
-    _d__br3_4__W1_5 = W0_0
-    _d__br3_5__W1_0 = W0_4
-    _d__br3_5__W1_1 = x143
-    del x143
-    _d__br3_5__W1_3 = W0_1
-    _d__br3_5__W1_4 = x137
-    del x137
-    _d__nab0_0__W1_0 = -_d__adI0_0__W1_0*x144 - _d__adI0_1__W1_0*x145 - _d__adI0_2__W1_0*x146 - _d__adI0_3__W1_0*x147 - _d__adI0_4__W1_0*x148 - _d__adI0_5__W1_0*x149
-    _d__nab0_0__W1_1 = -_d__adI0_0__W1_1*x144 - _d__adI0_1__W1_1*x145 - _d__adI0_2__W1_1*x146 - _d__adI0_3__W1_1*x147 - _d__adI0_4__W1_1*x148 - _d__adI0_5__W1_1*x149 + (0.5)*_d__br3_0__W1_1
-    del _d__br3_0__W1_1
-    _d__nab0_0__W1_2 = -_d__adI0_0__W1_2*x144 - _d__adI0_1__W1_2*x145 - _d__adI0_2__W1_2*x146 - _d__adI0_3__W1_2*x147 - _d__adI0_4__W1_2*x148 - _d__adI0_5__W1_2*x149 + (0.5)*_d__br3_0__W1_2
-    del _d__br3_0__W1_2
-    _d__nab0_0__W1_3 = -_d__adI0_0__W1_3*x144 - _d__adI0_1__W1_3*x145 - _d__adI0_2__W1_3*x146 - _d__adI0_3__W1_3*x147 - _d__adI0_4__W1_3*x148 - _d__adI0_5__W1_3*x149
-    _d__nab0_0__W1_4 = -_d__adI0_0__W1_4*x144 - _d__adI0_1__W1_4*x145 - _d__adI0_2__W1_4*x146 - _d__adI0_3__W1_4*x147 - _d__adI0_4__W1_4*x148 - _d__adI0_5__W1_4*x149
-    _d__nab0_0__W1_5 = -_d__adI0_0__W1_5*x144 - _d__adI0_1__W1_5*x145 - _d__adI0_2__W1_5*x146 - _d__adI0_3__W1_5*x147 - _d__adI0_4__W1_5*x148 - _d__adI0_5__W1_5*x149
-    _d__nab0_1__W1_0 = -_d__adI0_0__W1_0*x145 - _d__adI0_1__W1_0*x150 - _d__adI0_2__W1_0*x151 - _d__adI0_3__W1_0*x152 - _d__adI0_4__W1_0*x153 - _d__adI0_5__W1_0*x154 + (0.5)*_d__br3_1__W1_0
-    del _d__br3_1__W1_0
-    _d__nab0_1__W1_1 = -_d__adI0_0__W1_1*x145 - _d__adI0_1__W1_1*x150 - _d__adI0_2__W1_1*x151 - _d__adI0_3__W1_1*x152 - _d__adI0_4__W1_1*x153 - _d__adI0_5__W1_1*x154
-    _d__nab0_1__W1_2 = -_d__adI0_0__W1_2*x145 - _d__adI0_1__W1_2*x150 - _d__adI0_2__W1_2*x151 - _d__adI0_3__W1_2*x152 - _d__adI0_4__W1_2*x153 - _d__adI0_5__W1_2*x154 + (0.5)*_d__br3_1__W1_2
-    del _d__br3_1__W1_2
-    _d__nab0_1__W1_3 = -_d__adI0_0__W1_3*x145 - _d__adI0_1__W1_3*x150 - _d__adI0_2__W1_3*x151 - _d__adI0_3__W1_3*x152 - _d__adI0_4__W1_3*x153 - _d__adI0_5__W1_3*x154
-    _d__nab0_1__W1_4 = -_d__adI0_0__W1_4*x145 - _d__adI0_1__W1_4*x150 - _d__adI0_2__W1_4*x151 - _d__adI0_3__W1_4*x152 - _d__adI0_4__W1_4*x153 - _d__adI0_5__W1_4*x154
-    _d__nab0_1__W1_5 = -_d__adI0_0__W1_5*x145 - _d__adI0_1__W1_5*x150 - _d__adI0_2__W1_5*x151 - _d__adI0_3__W1_5*x152 - _d__adI0_4__W1_5*x153 - _d__adI0_5__W1_5*x154
-    _d__nab0_2__W1_0 = -_d__adI0_0__W1_0*x146 - _d__adI0_1__W1_0*x151 - _d__adI0_2__W1_0*x155 - _d__adI0_3__W1_0*x156 - _d__adI0_4__W1_0*x157 - _d__adI0_5__W1_0*x158 + (0.5)*_d__br3_2__W1_0
-    del _d__br3_2__W1_0
-    _d__nab0_2__W1_1 = -_d__adI0_0__W1_1*x146 - _d__adI0_1__W1_1*x151 - _d__adI0_2__W1_1*x155 - _d__adI0_3__W1_1*x156 - _d__adI0_4__W1_1*x157 - _d__adI0_5__W1_1*x158 + (0.5)*_d__br3_2__W1_1
-    del _d__br3_2__W1_1
-    _d__nab0_2__W1_2 = -_d__adI0_0__W1_2*x146 - _d__adI0_1__W1_2*x151 - _d__adI0_2__W1_2*x155 - _d__adI0_3__W1_2*x156 - _d__adI0_4__W1_2*x157 - _d__adI0_5__W1_2*x158
-    _d__nab0_2__W1_3 = -_d__adI0_0__W1_3*x146 - _d__adI0_1__W1_3*x151 - _d__adI0_2__W1_3*x155 - _d__adI0_3__W1_3*x156 - _d__adI0_4__W1_3*x157 - _d__adI0_5__W1_3*x158
-    _d__nab0_2__W1_4 = -_d__adI0_0__W1_4*x146 - _d__adI0_1__W1_4*x151 - _d__adI0_2__W1_4*x155 - _d__adI0_3__W1_4*x156 - _d__adI0_4__W1_4*x157 - _d__adI0_5__W1_4*x158
-    _d__nab0_2__W1_5 = -_d__adI0_0__W1_5*x146 - _d__adI0_1__W1_5*x151 - _d__adI0_2__W1_5*x155 - _d__adI0_3__W1_5*x156 - _d__adI0_4__W1_5*x157 - _d__adI0_5__W1_5*x158
-    _d__nab0_3__W1_0 = -_d__adI0_0__W1_0*x147 - _d__adI0_1__W1_0*x152 - _d__adI0_2__W1_0*x156 - _d__adI0_3__W1_0*x159 - _d__adI0_4__W1_0*x160 - _d__adI0_5__W1_0*x161
-    _d__nab0_3__W1_1 = -_d__adI0_0__W1_1*x147 - _d__adI0_1__W1_1*x152 - _d__adI0_2__W1_1*x156 - _d__adI0_3__W1_1*x159 - _d__adI0_4__W1_1*x160 - _d__adI0_5__W1_1*x161 + (0.5)*_d__br3_3__W1_1
-    del _d__br3_3__W1_1
-    _d__nab0_3__W1_2 = -_d__adI0_0__W1_2*x147 - _d__adI0_1__W1_2*x152 - _d__adI0_2__W1_2*x156 - _d__adI0_3__W1_2*x159 - _d__adI0_4__W1_2*x160 - _d__adI0_5__W1_2*x161 + (0.5)*_d__br3_3__W1_2
-    del _d__br3_3__W1_2
-    _d__nab0_3__W1_3 = -_d__adI0_0__W1_3*x147 - _d__adI0_1__W1_3*x152 - _d__adI0_2__W1_3*x156 - _d__adI0_3__W1_3*x159 - _d__adI0_4__W1_3*x160 - _d__adI0_5__W1_3*x161
-    _d__nab0_3__W1_4 = -_d__adI0_0__W1_4*x147 - _d__adI0_1__W1_4*x152 - _d__adI0_2__W1_4*x156 - _d__adI0_3__W1_4*x159 - _d__adI0_4__W1_4*x160 - _d__adI0_5__W1_4*x161 + (0.5)*_d__br3_3__W1_4
-    del _d__br3_3__W1_4
-    _d__nab0_3__W1_5 = -_d__adI0_0__W1_5*x147 - _d__adI0_1__W1_5*x152 - _d__adI0_2__W1_5*x156 - _d__adI0_3__W1_5*x159 - _d__adI0_4__W1_5*x160 - _d__adI0_5__W1_5*x161 + (0.5)*_d__br3_3__W1_5
-    del _d__br3_3__W1_5
-    _d__nab0_4__W1_0 = -_d__adI0_0__W1_0*x148 - _d__adI0_1__W1_0*x153 - _d__adI0_2__W1_0*x157 - _d__adI0_3__W1_0*x160 - _d__adI0_4__W1_0*x162 - _d__adI0_5__W1_0*x163 + (0.5)*_d__br3_4__W1_0
-    del _d__br3_4__W1_0
-    _d__nab0_4__W1_1 = -_d__adI0_0__W1_1*x148 - _d__adI0_1__W1_1*x153 - _d__adI0_2__W1_1*x157 - _d__adI0_3__W1_1*x160 - _d__adI0_4__W1_1*x162 - _d__adI0_5__W1_1*x163
-    _d__nab0_4__W1_2 = -_d__adI0_0__W1_2*x148 - _d__adI0_1__W1_2*x153 - _d__adI0_2__W1_2*x157 - _d__adI0_3__W1_2*x160 - _d__adI0_4__W1_2*x162 - _d__adI0_5__W1_2*x163 + (0.5)*_d__br3_4__W1_2
-    del _d__br3_4__W1_2
-    _d__nab0_4__W1_3 = -_d__adI0_0__W1_3*x148 - _d__adI0_1__W1_3*x153 - _d__adI0_2__W1_3*x157 - _d__adI0_3__W1_3*x160 - _d__adI0_4__W1_3*x162 - _d__adI0_5__W1_3*x163 + (0.5)*_d__br3_4__W1_3
-    del _d__br3_4__W1_3
-    _d__nab0_4__W1_4 = -_d__adI0_0__W1_4*x148 - _d__adI0_1__W1_4*x153 - _d__adI0_2__W1_4*x157 - _d__adI0_3__W1_4*x160 - _d__adI0_4__W1_4*x162 - _d__adI0_5__W1_4*x163
-    _d__nab0_4__W1_5 = -_d__adI0_0__W1_5*x148 - _d__adI0_1__W1_5*x153 - _d__adI0_2__W1_5*x157 - _d__adI0_3__W1_5*x160 - _d__adI0_4__W1_5*x162 - _d__adI0_5__W1_5*x163 + (0.5)*_d__br3_4__W1_5
-    del _d__br3_4__W1_5
-    _d__nab0_5__W1_0 = -_d__adI0_0__W1_0*x149 - _d__adI0_1__W1_0*x154 - _d__adI0_2__W1_0*x158 - _d__adI0_3__W1_0*x161 - _d__adI0_4__W1_0*x163 - _d__adI0_5__W1_0*x164 + (0.5)*_d__br3_5__W1_0
-    del _d__adI0_0__W1_0, _d__adI0_1__W1_0, _d__adI0_2__W1_0, _d__adI0_3__W1_0, _d__adI0_4__W1_0, _d__adI0_5__W1_0, _d__br3_5__W1_0
-    _d__nab0_5__W1_1 = -_d__adI0_0__W1_1*x149 - _d__adI0_1__W1_1*x154 - _d__adI0_2__W1_1*x158 - _d__adI0_3__W1_1*x161 - _d__adI0_4__W1_1*x163 - _d__adI0_5__W1_1*x164 + (0.5)*_d__br3_5__W1_1
-    del _d__adI0_0__W1_1, _d__adI0_1__W1_1, _d__adI0_2__W1_1, _d__adI0_3__W1_1, _d__adI0_4__W1_1, _d__adI0_5__W1_1, _d__br3_5__W1_1
-    _d__nab0_5__W1_2 = -_d__adI0_0__W1_2*x149 - _d__adI0_1__W1_2*x154 - _d__adI0_2__W1_2*x158 - _d__adI0_3__W1_2*x161 - _d__adI0_4__W1_2*x163 - _d__adI0_5__W1_2*x164
-    del _d__adI0_0__W1_2, _d__adI0_1__W1_2, _d__adI0_2__W1_2, _d__adI0_3__W1_2, _d__adI0_4__W1_2, _d__adI0_5__W1_2
-    _d__nab0_5__W1_3 = -_d__adI0_0__W1_3*x149 - _d__adI0_1__W1_3*x154 - _d__adI0_2__W1_3*x158 - _d__adI0_3__W1_3*x161 - _d__adI0_4__W1_3*x163 - _d__adI0_5__W1_3*x164 + (0.5)*_d__br3_5__W1_3
-    del _d__adI0_0__W1_3, _d__adI0_1__W1_3, _d__adI0_2__W1_3, _d__adI0_3__W1_3, _d__adI0_4__W1_3, _d__adI0_5__W1_3, _d__br3_5__W1_3
-    _d__nab0_5__W1_4 = -_d__adI0_0__W1_4*x149 - _d__adI0_1__W1_4*x154 - _d__adI0_2__W1_4*x158 - _d__adI0_3__W1_4*x161 - _d__adI0_4__W1_4*x163 - _d__adI0_5__W1_4*x164 + (0.5)*_d__br3_5__W1_4
-    del _d__adI0_0__W1_4, _d__adI0_1__W1_4, _d__adI0_2__W1_4, _d__adI0_3__W1_4, _d__adI0_4__W1_4, _d__adI0_5__W1_4, _d__br3_5__W1_4
-    _d__nab0_5__W1_5 = -_d__adI0_0__W1_5*x149 - _d__adI0_1__W1_5*x154 - _d__adI0_2__W1_5*x158 - _d__adI0_3__W1_5*x161 - _d__adI0_4__W1_5*x163 - _d__adI0_5__W1_5*x164
+    _d__adI0_1__W1_5 = W0_0*_d__Ib1_2__W1_5 - W0_2*_d__Ib1_0__W1_5 + W0_3*_d__Ib1_5__W1_5 - W0_5*_d__Ib1_3__W1_5 - _Ib0_3
+    _d__adI0_2__W1_5 = -W0_0*_d__Ib1_1__W1_5 + W0_1*_d__Ib1_0__W1_5 - W0_3*_d__Ib1_4__W1_5 + W0_4*_d__Ib1_3__W1_5
+    _d__adI0_3__W1_5 = -W0_1*_d__Ib1_5__W1_5 + W0_2*_d__Ib1_4__W1_5
+    _d__adI0_4__W1_5 = W0_0*_d__Ib1_5__W1_5 - W0_2*_d__Ib1_3__W1_5
+    _d__adI0_5__W1_5 = -W0_0*_d__Ib1_4__W1_5 + W0_1*_d__Ib1_3__W1_5
+    _d__2nab4_0__W1_5 = -Iinv_00*_d__adI0_0__W1_5 - Iinv_01*_d__adI0_1__W1_5 - Iinv_02*_d__adI0_2__W1_5 - Iinv_03*_d__adI0_3__W1_5 - Iinv_04*_d__adI0_4__W1_5 - Iinv_05*_d__adI0_5__W1_5
+    x123 = (0.5)*_d__2nab4_0__W1_5
+    _d__2nab4_1__W1_5 = -Iinv_01*_d__adI0_0__W1_5 - Iinv_11*_d__adI0_1__W1_5 - Iinv_12*_d__adI0_2__W1_5 - Iinv_13*_d__adI0_3__W1_5 - Iinv_14*_d__adI0_4__W1_5 - Iinv_15*_d__adI0_5__W1_5
+    x124 = (0.5)*_d__2nab4_1__W1_5
+    _d__2nab4_2__W1_5 = -Iinv_02*_d__adI0_0__W1_5 - Iinv_12*_d__adI0_1__W1_5 - Iinv_22*_d__adI0_2__W1_5 - Iinv_23*_d__adI0_3__W1_5 - Iinv_24*_d__adI0_4__W1_5 - Iinv_25*_d__adI0_5__W1_5
+    x125 = (0.5)*_d__2nab4_2__W1_5
+    _d__2nab4_3__W1_5 = -Iinv_03*_d__adI0_0__W1_5 - Iinv_13*_d__adI0_1__W1_5 - Iinv_23*_d__adI0_2__W1_5 - Iinv_33*_d__adI0_3__W1_5 - Iinv_34*_d__adI0_4__W1_5 - Iinv_35*_d__adI0_5__W1_5 - x40
+    x126 = (0.5)*_d__2nab4_3__W1_5
+    _d__2nab4_4__W1_5 = -Iinv_04*_d__adI0_0__W1_5 - Iinv_14*_d__adI0_1__W1_5 - Iinv_24*_d__adI0_2__W1_5 - Iinv_34*_d__adI0_3__W1_5 - Iinv_44*_d__adI0_4__W1_5 - Iinv_45*_d__adI0_5__W1_5 - x48
+    x127 = (0.5)*_d__2nab4_4__W1_5
+    _d__2nab4_5__W1_5 = -Iinv_05*_d__adI0_0__W1_5 - Iinv_15*_d__adI0_1__W1_5 - Iinv_25*_d__adI0_2__W1_5 - Iinv_35*_d__adI0_3__W1_5 - Iinv_45*_d__adI0_4__W1_5 - Iinv_55*_d__adI0_5__W1_5
     del _d__adI0_0__W1_5, _d__adI0_1__W1_5, _d__adI0_2__W1_5, _d__adI0_3__W1_5, _d__adI0_4__W1_5, _d__adI0_5__W1_5
-    _d__Ib5_0__W1_0 = I_00*_d__nab0_0__W1_0 + I_01*_d__nab0_1__W1_0 + I_02*_d__nab0_2__W1_0 + I_03*_d__nab0_3__W1_0 + I_04*_d__nab0_4__W1_0 + I_05*_d__nab0_5__W1_0
-    _d__Ib5_0__W1_1 = I_00*_d__nab0_0__W1_1 + I_01*_d__nab0_1__W1_1 + I_02*_d__nab0_2__W1_1 + I_03*_d__nab0_3__W1_1 + I_04*_d__nab0_4__W1_1 + I_05*_d__nab0_5__W1_1
-    _d__Ib5_0__W1_2 = I_00*_d__nab0_0__W1_2 + I_01*_d__nab0_1__W1_2 + I_02*_d__nab0_2__W1_2 + I_03*_d__nab0_3__W1_2 + I_04*_d__nab0_4__W1_2 + I_05*_d__nab0_5__W1_2
-    _d__Ib5_0__W1_3 = I_00*_d__nab0_0__W1_3 + I_01*_d__nab0_1__W1_3 + I_02*_d__nab0_2__W1_3 + I_03*_d__nab0_3__W1_3 + I_04*_d__nab0_4__W1_3 + I_05*_d__nab0_5__W1_3
-    _d__Ib5_0__W1_4 = I_00*_d__nab0_0__W1_4 + I_01*_d__nab0_1__W1_4 + I_02*_d__nab0_2__W1_4 + I_03*_d__nab0_3__W1_4 + I_04*_d__nab0_4__W1_4 + I_05*_d__nab0_5__W1_4
-    _d__Ib5_0__W1_5 = I_00*_d__nab0_0__W1_5 + I_01*_d__nab0_1__W1_5 + I_02*_d__nab0_2__W1_5 + I_03*_d__nab0_3__W1_5 + I_04*_d__nab0_4__W1_5 + I_05*_d__nab0_5__W1_5
-    _d__Ib5_1__W1_0 = I_01*_d__nab0_0__W1_0 + I_11*_d__nab0_1__W1_0 + I_12*_d__nab0_2__W1_0 + I_13*_d__nab0_3__W1_0 + I_14*_d__nab0_4__W1_0 + I_15*_d__nab0_5__W1_0
-    _d__Ib5_1__W1_1 = I_01*_d__nab0_0__W1_1 + I_11*_d__nab0_1__W1_1 + I_12*_d__nab0_2__W1_1 + I_13*_d__nab0_3__W1_1 + I_14*_d__nab0_4__W1_1 + I_15*_d__nab0_5__W1_1
-    _d__Ib5_1__W1_2 = I_01*_d__nab0_0__W1_2 + I_11*_d__nab0_1__W1_2 + I_12*_d__nab0_2__W1_2 + I_13*_d__nab0_3__W1_2 + I_14*_d__nab0_4__W1_2 + I_15*_d__nab0_5__W1_2
-    _d__Ib5_1__W1_3 = I_01*_d__nab0_0__W1_3 + I_11*_d__nab0_1__W1_3 + I_12*_d__nab0_2__W1_3 + I_13*_d__nab0_3__W1_3 + I_14*_d__nab0_4__W1_3 + I_15*_d__nab0_5__W1_3
-    _d__Ib5_1__W1_4 = I_01*_d__nab0_0__W1_4 + I_11*_d__nab0_1__W1_4 + I_12*_d__nab0_2__W1_4 + I_13*_d__nab0_3__W1_4 + I_14*_d__nab0_4__W1_4 + I_15*_d__nab0_5__W1_4
-    _d__Ib5_1__W1_5 = I_01*_d__nab0_0__W1_5 + I_11*_d__nab0_1__W1_5 + I_12*_d__nab0_2__W1_5 + I_13*_d__nab0_3__W1_5 + I_14*_d__nab0_4__W1_5 + I_15*_d__nab0_5__W1_5
-    _d__Ib5_2__W1_0 = I_02*_d__nab0_0__W1_0 + I_12*_d__nab0_1__W1_0 + I_22*_d__nab0_2__W1_0 + I_23*_d__nab0_3__W1_0 + I_24*_d__nab0_4__W1_0 + I_25*_d__nab0_5__W1_0
-    _d__Ib5_2__W1_1 = I_02*_d__nab0_0__W1_1 + I_12*_d__nab0_1__W1_1 + I_22*_d__nab0_2__W1_1 + I_23*_d__nab0_3__W1_1 + I_24*_d__nab0_4__W1_1 + I_25*_d__nab0_5__W1_1
-    _d__Ib5_2__W1_2 = I_02*_d__nab0_0__W1_2 + I_12*_d__nab0_1__W1_2 + I_22*_d__nab0_2__W1_2 + I_23*_d__nab0_3__W1_2 + I_24*_d__nab0_4__W1_2 + I_25*_d__nab0_5__W1_2
-    _d__Ib5_2__W1_3 = I_02*_d__nab0_0__W1_3 + I_12*_d__nab0_1__W1_3 + I_22*_d__nab0_2__W1_3 + I_23*_d__nab0_3__W1_3 + I_24*_d__nab0_4__W1_3 + I_25*_d__nab0_5__W1_3
-    _d__Ib5_2__W1_4 = I_02*_d__nab0_0__W1_4 + I_12*_d__nab0_1__W1_4 + I_22*_d__nab0_2__W1_4 + I_23*_d__nab0_3__W1_4 + I_24*_d__nab0_4__W1_4 + I_25*_d__nab0_5__W1_4
-    _d__Ib5_2__W1_5 = I_02*_d__nab0_0__W1_5 + I_12*_d__nab0_1__W1_5 + I_22*_d__nab0_2__W1_5 + I_23*_d__nab0_3__W1_5 + I_24*_d__nab0_4__W1_5 + I_25*_d__nab0_5__W1_5
-    _d__Ib5_3__W1_0 = I_03*_d__nab0_0__W1_0 + I_13*_d__nab0_1__W1_0 + I_23*_d__nab0_2__W1_0 + I_33*_d__nab0_3__W1_0 + I_34*_d__nab0_4__W1_0 + I_35*_d__nab0_5__W1_0
-    _d__Ib5_3__W1_1 = I_03*_d__nab0_0__W1_1 + I_13*_d__nab0_1__W1_1 + I_23*_d__nab0_2__W1_1 + I_33*_d__nab0_3__W1_1 + I_34*_d__nab0_4__W1_1 + I_35*_d__nab0_5__W1_1
-    _d__Ib5_3__W1_2 = I_03*_d__nab0_0__W1_2 + I_13*_d__nab0_1__W1_2 + I_23*_d__nab0_2__W1_2 + I_33*_d__nab0_3__W1_2 + I_34*_d__nab0_4__W1_2 + I_35*_d__nab0_5__W1_2
-    _d__Ib5_3__W1_3 = I_03*_d__nab0_0__W1_3 + I_13*_d__nab0_1__W1_3 + I_23*_d__nab0_2__W1_3 + I_33*_d__nab0_3__W1_3 + I_34*_d__nab0_4__W1_3 + I_35*_d__nab0_5__W1_3
-    _d__Ib5_3__W1_4 = I_03*_d__nab0_0__W1_4 + I_13*_d__nab0_1__W1_4 + I_23*_d__nab0_2__W1_4 + I_33*_d__nab0_3__W1_4 + I_34*_d__nab0_4__W1_4 + I_35*_d__nab0_5__W1_4
-    _d__Ib5_3__W1_5 = I_03*_d__nab0_0__W1_5 + I_13*_d__nab0_1__W1_5 + I_23*_d__nab0_2__W1_5 + I_33*_d__nab0_3__W1_5 + I_34*_d__nab0_4__W1_5 + I_35*_d__nab0_5__W1_5
-    _d__Ib5_4__W1_0 = I_04*_d__nab0_0__W1_0 + I_14*_d__nab0_1__W1_0 + I_24*_d__nab0_2__W1_0 + I_34*_d__nab0_3__W1_0 + I_44*_d__nab0_4__W1_0 + I_45*_d__nab0_5__W1_0
-    _d__Ib5_4__W1_1 = I_04*_d__nab0_0__W1_1 + I_14*_d__nab0_1__W1_1 + I_24*_d__nab0_2__W1_1 + I_34*_d__nab0_3__W1_1 + I_44*_d__nab0_4__W1_1 + I_45*_d__nab0_5__W1_1
-    _d__Ib5_4__W1_2 = I_04*_d__nab0_0__W1_2 + I_14*_d__nab0_1__W1_2 + I_24*_d__nab0_2__W1_2 + I_34*_d__nab0_3__W1_2 + I_44*_d__nab0_4__W1_2 + I_45*_d__nab0_5__W1_2
-    _d__Ib5_4__W1_3 = I_04*_d__nab0_0__W1_3 + I_14*_d__nab0_1__W1_3 + I_24*_d__nab0_2__W1_3 + I_34*_d__nab0_3__W1_3 + I_44*_d__nab0_4__W1_3 + I_45*_d__nab0_5__W1_3
-    _d__Ib5_4__W1_4 = I_04*_d__nab0_0__W1_4 + I_14*_d__nab0_1__W1_4 + I_24*_d__nab0_2__W1_4 + I_34*_d__nab0_3__W1_4 + I_44*_d__nab0_4__W1_4 + I_45*_d__nab0_5__W1_4
-    _d__Ib5_4__W1_5 = I_04*_d__nab0_0__W1_5 + I_14*_d__nab0_1__W1_5 + I_24*_d__nab0_2__W1_5 + I_34*_d__nab0_3__W1_5 + I_44*_d__nab0_4__W1_5 + I_45*_d__nab0_5__W1_5
-    _d__Ib5_5__W1_0 = I_05*_d__nab0_0__W1_0 + I_15*_d__nab0_1__W1_0 + I_25*_d__nab0_2__W1_0 + I_35*_d__nab0_3__W1_0 + I_45*_d__nab0_4__W1_0 + I_55*_d__nab0_5__W1_0
-    _d__Ib5_5__W1_1 = I_05*_d__nab0_0__W1_1 + I_15*_d__nab0_1__W1_1 + I_25*_d__nab0_2__W1_1 + I_35*_d__nab0_3__W1_1 + I_45*_d__nab0_4__W1_1 + I_55*_d__nab0_5__W1_1
-    _d__Ib5_5__W1_2 = I_05*_d__nab0_0__W1_2 + I_15*_d__nab0_1__W1_2 + I_25*_d__nab0_2__W1_2 + I_35*_d__nab0_3__W1_2 + I_45*_d__nab0_4__W1_2 + I_55*_d__nab0_5__W1_2
-    _d__Ib5_5__W1_3 = I_05*_d__nab0_0__W1_3 + I_15*_d__nab0_1__W1_3 + I_25*_d__nab0_2__W1_3 + I_35*_d__nab0_3__W1_3 + I_45*_d__nab0_4__W1_3 + I_55*_d__nab0_5__W1_3
-    _d__Ib5_5__W1_4 = I_05*_d__nab0_0__W1_4 + I_15*_d__nab0_1__W1_4 + I_25*_d__nab0_2__W1_4 + I_35*_d__nab0_3__W1_4 + I_45*_d__nab0_4__W1_4 + I_55*_d__nab0_5__W1_4
-    _d__Ib5_5__W1_5 = I_05*_d__nab0_0__W1_5 + I_15*_d__nab0_1__W1_5 + I_25*_d__nab0_2__W1_5 + I_35*_d__nab0_3__W1_5 + I_45*_d__nab0_4__W1_5 + I_55*_d__nab0_5__W1_5
-    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + _Ib0_1*_d__nab0_2__W1_0 - _Ib0_2*_d__nab0_1__W1_0 + _Ib0_4*_d__nab0_5__W1_0 - _Ib0_5*_d__nab0_4__W1_0
-    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + _Ib0_1*_d__nab0_2__W1_1 - _Ib0_2*_d__nab0_1__W1_1 + _Ib0_4*_d__nab0_5__W1_1 - _Ib0_5*_d__nab0_4__W1_1
-    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + _Ib0_1*_d__nab0_2__W1_2 - _Ib0_2*_d__nab0_1__W1_2 + _Ib0_4*_d__nab0_5__W1_2 - _Ib0_5*_d__nab0_4__W1_2
-    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + _Ib0_1*_d__nab0_2__W1_3 - _Ib0_2*_d__nab0_1__W1_3 + _Ib0_4*_d__nab0_5__W1_3 - _Ib0_5*_d__nab0_4__W1_3
-    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + _Ib0_1*_d__nab0_2__W1_4 - _Ib0_2*_d__nab0_1__W1_4 + _Ib0_4*_d__nab0_5__W1_4 - _Ib0_5*_d__nab0_4__W1_4
-    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + _Ib0_1*_d__nab0_2__W1_5 - _Ib0_2*_d__nab0_1__W1_5 + _Ib0_4*_d__nab0_5__W1_5 - _Ib0_5*_d__nab0_4__W1_5
-    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*_d__nab0_2__W1_0 + _Ib0_2*_d__nab0_0__W1_0 - _Ib0_3*_d__nab0_5__W1_0 + _Ib0_5*_d__nab0_3__W1_0
+    x128 = (0.5)*_d__2nab4_5__W1_5
+    _adI8_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _adI8_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
+    _adI8_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    _adI8_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI8_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
+    _adI8_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    _nab9_1 = -Iinv_01*_adI8_0 - Iinv_11*_adI8_1 - Iinv_12*_adI8_2 - Iinv_13*_adI8_3 - Iinv_14*_adI8_4 - Iinv_15*_adI8_5
+    x129 = -_nab9_1
+    _nab9_2 = -Iinv_02*_adI8_0 - Iinv_12*_adI8_1 - Iinv_22*_adI8_2 - Iinv_23*_adI8_3 - Iinv_24*_adI8_4 - Iinv_25*_adI8_5
+    x130 = -_nab9_2
+    _nab9_0 = -Iinv_00*_adI8_0 - Iinv_01*_adI8_1 - Iinv_02*_adI8_2 - Iinv_03*_adI8_3 - Iinv_04*_adI8_4 - Iinv_05*_adI8_5
+    x131 = -_nab9_0
+    _nab9_4 = -Iinv_04*_adI8_0 - Iinv_14*_adI8_1 - Iinv_24*_adI8_2 - Iinv_34*_adI8_3 - Iinv_44*_adI8_4 - Iinv_45*_adI8_5
+    x132 = -_nab9_4
+    _nab9_5 = -Iinv_05*_adI8_0 - Iinv_15*_adI8_1 - Iinv_25*_adI8_2 - Iinv_35*_adI8_3 - Iinv_45*_adI8_4 - Iinv_55*_adI8_5
+    x133 = -_nab9_5
+    _nab9_3 = -Iinv_03*_adI8_0 - Iinv_13*_adI8_1 - Iinv_23*_adI8_2 - Iinv_33*_adI8_3 - Iinv_34*_adI8_4 - Iinv_35*_adI8_5
+    del _adI8_0, _adI8_1, _adI8_2, _adI8_3, _adI8_4, _adI8_5
+    x134 = -_nab9_3
+    x135 = -W2_1
+    x136 = -W2_2
+    x137 = -W2_0
+    _Ib5_1 = I_01*x6 + I_11*x7 + I_12*x8 + I_13*x9 + I_14*x10 + I_15*x11
+    _Ib5_2 = I_02*x6 + I_12*x7 + I_22*x8 + I_23*x9 + I_24*x10 + I_25*x11
+    _Ib5_4 = I_04*x6 + I_14*x7 + I_24*x8 + I_34*x9 + I_44*x10 + I_45*x11
+    _Ib5_5 = I_05*x6 + I_15*x7 + I_25*x8 + I_35*x9 + I_45*x10 + I_55*x11
+    _Ib10_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2 + I_13*_nab9_3 + I_14*_nab9_4 + I_15*_nab9_5
+    _Ib10_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2 + I_23*_nab9_3 + I_24*_nab9_4 + I_25*_nab9_5
+    _Ib10_4 = I_04*_nab9_0 + I_14*_nab9_1 + I_24*_nab9_2 + I_34*_nab9_3 + I_44*_nab9_4 + I_45*_nab9_5
+    _Ib10_5 = I_05*_nab9_0 + I_15*_nab9_1 + I_25*_nab9_2 + I_35*_nab9_3 + I_45*_nab9_4 + I_55*_nab9_5
+    _Ib13_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2 - I_13*_br3_3 - I_14*_br3_4 - I_15*_br3_5
+    _Ib13_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2 - I_23*_br3_3 - I_24*_br3_4 - I_25*_br3_5
+    _Ib13_4 = -I_04*_br3_0 - I_14*_br3_1 - I_24*_br3_2 - I_34*_br3_3 - I_44*_br3_4 - I_45*_br3_5
+    _Ib13_5 = -I_05*_br3_0 - I_15*_br3_1 - I_25*_br3_2 - I_35*_br3_3 - I_45*_br3_4 - I_55*_br3_5
+    _Ib17_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2 + I_13*W2_3 + I_14*W2_4 + I_15*W2_5
+    _Ib17_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2 + I_23*W2_3 + I_24*W2_4 + I_25*W2_5
+    _Ib17_4 = I_04*W2_0 + I_14*W2_1 + I_24*W2_2 + I_34*W2_3 + I_44*W2_4 + I_45*W2_5
+    _Ib17_5 = I_05*W2_0 + I_15*W2_1 + I_25*W2_2 + I_35*W2_3 + I_45*W2_4 + I_55*W2_5
+    _Ib5_0 = I_00*x6 + I_01*x7 + I_02*x8 + I_03*x9 + I_04*x10 + I_05*x11
+    _Ib5_3 = I_03*x6 + I_13*x7 + I_23*x8 + I_33*x9 + I_34*x10 + I_35*x11
+    _Ib10_0 = I_00*_nab9_0 + I_01*_nab9_1 + I_02*_nab9_2 + I_03*_nab9_3 + I_04*_nab9_4 + I_05*_nab9_5
+    _Ib10_3 = I_03*_nab9_0 + I_13*_nab9_1 + I_23*_nab9_2 + I_33*_nab9_3 + I_34*_nab9_4 + I_35*_nab9_5
+    _Ib13_0 = -I_00*_br3_0 - I_01*_br3_1 - I_02*_br3_2 - I_03*_br3_3 - I_04*_br3_4 - I_05*_br3_5
+    _Ib13_3 = -I_03*_br3_0 - I_13*_br3_1 - I_23*_br3_2 - I_33*_br3_3 - I_34*_br3_4 - I_35*_br3_5
+    _Ib17_0 = I_00*W2_0 + I_01*W2_1 + I_02*W2_2 + I_03*W2_3 + I_04*W2_4 + I_05*W2_5
+    _Ib17_3 = I_03*W2_0 + I_13*W2_1 + I_23*W2_2 + I_33*W2_3 + I_34*W2_4 + I_35*W2_5
+    _d__adI8_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0 - W0_4*_d__Ib0_5__W0_0 + W0_5*_d__Ib0_4__W0_0
+    _d__adI8_1__W0_0 = W0_0*_d__Ib0_2__W0_0 - W0_2*_d__Ib0_0__W0_0 + W0_3*_d__Ib0_5__W0_0 - W0_5*_d__Ib0_3__W0_0 + _Ib0_2
+    _d__adI8_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 + W0_1*_d__Ib0_0__W0_0 - W0_3*_d__Ib0_4__W0_0 + W0_4*_d__Ib0_3__W0_0 - _Ib0_1
+    _d__adI8_3__W0_0 = -W0_1*_d__Ib0_5__W0_0 + W0_2*_d__Ib0_4__W0_0
+    _d__adI8_4__W0_0 = W0_0*_d__Ib0_5__W0_0 - W0_2*_d__Ib0_3__W0_0 + _Ib0_5
+    _d__adI8_5__W0_0 = -W0_0*_d__Ib0_4__W0_0 + W0_1*_d__Ib0_3__W0_0 - _Ib0_4
+    _d__nab9_0__W0_0 = -Iinv_00*_d__adI8_0__W0_0 - Iinv_01*_d__adI8_1__W0_0 - Iinv_02*_d__adI8_2__W0_0 - Iinv_03*_d__adI8_3__W0_0 - Iinv_04*_d__adI8_4__W0_0 - Iinv_05*_d__adI8_5__W0_0
+    x156 = -_d__nab9_0__W0_0
+    _d__adI8_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - W0_4*_d__Ib0_5__W0_1 + W0_5*_d__Ib0_4__W0_1 - _Ib0_2
+    _d__adI8_1__W0_1 = W0_0*_d__Ib0_2__W0_1 - W0_2*_d__Ib0_0__W0_1 + W0_3*_d__Ib0_5__W0_1 - W0_5*_d__Ib0_3__W0_1
+    _d__adI8_2__W0_1 = -W0_0*_d__Ib0_1__W0_1 + W0_1*_d__Ib0_0__W0_1 - W0_3*_d__Ib0_4__W0_1 + W0_4*_d__Ib0_3__W0_1 + _Ib0_0
+    _d__adI8_3__W0_1 = -W0_1*_d__Ib0_5__W0_1 + W0_2*_d__Ib0_4__W0_1 - _Ib0_5
+    _d__adI8_4__W0_1 = W0_0*_d__Ib0_5__W0_1 - W0_2*_d__Ib0_3__W0_1
+    _d__adI8_5__W0_1 = -W0_0*_d__Ib0_4__W0_1 + W0_1*_d__Ib0_3__W0_1 + _Ib0_3
+    _d__nab9_0__W0_1 = -Iinv_00*_d__adI8_0__W0_1 - Iinv_01*_d__adI8_1__W0_1 - Iinv_02*_d__adI8_2__W0_1 - Iinv_03*_d__adI8_3__W0_1 - Iinv_04*_d__adI8_4__W0_1 - Iinv_05*_d__adI8_5__W0_1
+    x157 = -_d__nab9_0__W0_1
+    _d__adI8_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 - W0_4*_d__Ib0_5__W0_2 + W0_5*_d__Ib0_4__W0_2 + _Ib0_1
+    _d__adI8_1__W0_2 = W0_0*_d__Ib0_2__W0_2 - W0_2*_d__Ib0_0__W0_2 + W0_3*_d__Ib0_5__W0_2 - W0_5*_d__Ib0_3__W0_2 - _Ib0_0
+    _d__adI8_2__W0_2 = -W0_0*_d__Ib0_1__W0_2 + W0_1*_d__Ib0_0__W0_2 - W0_3*_d__Ib0_4__W0_2 + W0_4*_d__Ib0_3__W0_2
+    _d__adI8_3__W0_2 = -W0_1*_d__Ib0_5__W0_2 + W0_2*_d__Ib0_4__W0_2 + _Ib0_4
+    _d__adI8_4__W0_2 = W0_0*_d__Ib0_5__W0_2 - W0_2*_d__Ib0_3__W0_2 - _Ib0_3
+    _d__adI8_5__W0_2 = -W0_0*_d__Ib0_4__W0_2 + W0_1*_d__Ib0_3__W0_2
+    _d__nab9_0__W0_2 = -Iinv_00*_d__adI8_0__W0_2 - Iinv_01*_d__adI8_1__W0_2 - Iinv_02*_d__adI8_2__W0_2 - Iinv_03*_d__adI8_3__W0_2 - Iinv_04*_d__adI8_4__W0_2 - Iinv_05*_d__adI8_5__W0_2
+    x158 = -_d__nab9_0__W0_2
+    _d__adI8_0__W0_3 = -W0_1*_d__Ib0_2__W0_3 + W0_2*_d__Ib0_1__W0_3 - W0_4*_d__Ib0_5__W0_3 + W0_5*_d__Ib0_4__W0_3
+    _d__adI8_1__W0_3 = W0_0*_d__Ib0_2__W0_3 - W0_2*_d__Ib0_0__W0_3 + W0_3*_d__Ib0_5__W0_3 - W0_5*_d__Ib0_3__W0_3 + _Ib0_5
+    _d__adI8_2__W0_3 = -W0_0*_d__Ib0_1__W0_3 + W0_1*_d__Ib0_0__W0_3 - W0_3*_d__Ib0_4__W0_3 + W0_4*_d__Ib0_3__W0_3 - _Ib0_4
+    _d__adI8_3__W0_3 = -W0_1*_d__Ib0_5__W0_3 + W0_2*_d__Ib0_4__W0_3
+    _d__adI8_4__W0_3 = W0_0*_d__Ib0_5__W0_3 - W0_2*_d__Ib0_3__W0_3
+    _d__adI8_5__W0_3 = -W0_0*_d__Ib0_4__W0_3 + W0_1*_d__Ib0_3__W0_3
+    _d__nab9_0__W0_3 = -Iinv_00*_d__adI8_0__W0_3 - Iinv_01*_d__adI8_1__W0_3 - Iinv_02*_d__adI8_2__W0_3 - Iinv_03*_d__adI8_3__W0_3 - Iinv_04*_d__adI8_4__W0_3 - Iinv_05*_d__adI8_5__W0_3
+    x159 = -_d__nab9_0__W0_3
+    _d__adI8_0__W0_4 = -W0_1*_d__Ib0_2__W0_4 + W0_2*_d__Ib0_1__W0_4 - W0_4*_d__Ib0_5__W0_4 + W0_5*_d__Ib0_4__W0_4 - _Ib0_5
+    _d__adI8_1__W0_4 = W0_0*_d__Ib0_2__W0_4 - W0_2*_d__Ib0_0__W0_4 + W0_3*_d__Ib0_5__W0_4 - W0_5*_d__Ib0_3__W0_4
+    _d__adI8_2__W0_4 = -W0_0*_d__Ib0_1__W0_4 + W0_1*_d__Ib0_0__W0_4 - W0_3*_d__Ib0_4__W0_4 + W0_4*_d__Ib0_3__W0_4 + _Ib0_3
+    _d__adI8_3__W0_4 = -W0_1*_d__Ib0_5__W0_4 + W0_2*_d__Ib0_4__W0_4
+    _d__adI8_4__W0_4 = W0_0*_d__Ib0_5__W0_4 - W0_2*_d__Ib0_3__W0_4
+    _d__adI8_5__W0_4 = -W0_0*_d__Ib0_4__W0_4 + W0_1*_d__Ib0_3__W0_4
+    _d__nab9_0__W0_4 = -Iinv_00*_d__adI8_0__W0_4 - Iinv_01*_d__adI8_1__W0_4 - Iinv_02*_d__adI8_2__W0_4 - Iinv_03*_d__adI8_3__W0_4 - Iinv_04*_d__adI8_4__W0_4 - Iinv_05*_d__adI8_5__W0_4
+    x160 = -_d__nab9_0__W0_4
+    _d__adI8_0__W0_5 = -W0_1*_d__Ib0_2__W0_5 + W0_2*_d__Ib0_1__W0_5 - W0_4*_d__Ib0_5__W0_5 + W0_5*_d__Ib0_4__W0_5 + _Ib0_4
+    _d__adI8_1__W0_5 = W0_0*_d__Ib0_2__W0_5 - W0_2*_d__Ib0_0__W0_5 + W0_3*_d__Ib0_5__W0_5 - W0_5*_d__Ib0_3__W0_5 - _Ib0_3
+    _d__adI8_2__W0_5 = -W0_0*_d__Ib0_1__W0_5 + W0_1*_d__Ib0_0__W0_5 - W0_3*_d__Ib0_4__W0_5 + W0_4*_d__Ib0_3__W0_5
+    _d__adI8_3__W0_5 = -W0_1*_d__Ib0_5__W0_5 + W0_2*_d__Ib0_4__W0_5
+    _d__adI8_4__W0_5 = W0_0*_d__Ib0_5__W0_5 - W0_2*_d__Ib0_3__W0_5
+    _d__adI8_5__W0_5 = -W0_0*_d__Ib0_4__W0_5 + W0_1*_d__Ib0_3__W0_5
+    _d__nab9_0__W0_5 = -Iinv_00*_d__adI8_0__W0_5 - Iinv_01*_d__adI8_1__W0_5 - Iinv_02*_d__adI8_2__W0_5 - Iinv_03*_d__adI8_3__W0_5 - Iinv_04*_d__adI8_4__W0_5 - Iinv_05*_d__adI8_5__W0_5
+    x161 = -_d__nab9_0__W0_5
+    _d__nab9_1__W0_0 = -Iinv_01*_d__adI8_0__W0_0 - Iinv_11*_d__adI8_1__W0_0 - Iinv_12*_d__adI8_2__W0_0 - Iinv_13*_d__adI8_3__W0_0 - Iinv_14*_d__adI8_4__W0_0 - Iinv_15*_d__adI8_5__W0_0
+    x162 = -_d__nab9_1__W0_0
+    _d__nab9_1__W0_1 = -Iinv_01*_d__adI8_0__W0_1 - Iinv_11*_d__adI8_1__W0_1 - Iinv_12*_d__adI8_2__W0_1 - Iinv_13*_d__adI8_3__W0_1 - Iinv_14*_d__adI8_4__W0_1 - Iinv_15*_d__adI8_5__W0_1
+    x163 = -_d__nab9_1__W0_1
+    _d__nab9_1__W0_2 = -Iinv_01*_d__adI8_0__W0_2 - Iinv_11*_d__adI8_1__W0_2 - Iinv_12*_d__adI8_2__W0_2 - Iinv_13*_d__adI8_3__W0_2 - Iinv_14*_d__adI8_4__W0_2 - Iinv_15*_d__adI8_5__W0_2
+    x164 = -_d__nab9_1__W0_2
+    _d__nab9_1__W0_3 = -Iinv_01*_d__adI8_0__W0_3 - Iinv_11*_d__adI8_1__W0_3 - Iinv_12*_d__adI8_2__W0_3 - Iinv_13*_d__adI8_3__W0_3 - Iinv_14*_d__adI8_4__W0_3 - Iinv_15*_d__adI8_5__W0_3
+    x165 = -_d__nab9_1__W0_3
+    _d__nab9_1__W0_4 = -Iinv_01*_d__adI8_0__W0_4 - Iinv_11*_d__adI8_1__W0_4 - Iinv_12*_d__adI8_2__W0_4 - Iinv_13*_d__adI8_3__W0_4 - Iinv_14*_d__adI8_4__W0_4 - Iinv_15*_d__adI8_5__W0_4
+    x166 = -_d__nab9_1__W0_4
+    _d__nab9_1__W0_5 = -Iinv_01*_d__adI8_0__W0_5 - Iinv_11*_d__adI8_1__W0_5 - Iinv_12*_d__adI8_2__W0_5 - Iinv_13*_d__adI8_3__W0_5 - Iinv_14*_d__adI8_4__W0_5 - Iinv_15*_d__adI8_5__W0_5
+    x167 = -_d__nab9_1__W0_5
+    _d__nab9_2__W0_0 = -Iinv_02*_d__adI8_0__W0_0 - Iinv_12*_d__adI8_1__W0_0 - Iinv_22*_d__adI8_2__W0_0 - Iinv_23*_d__adI8_3__W0_0 - Iinv_24*_d__adI8_4__W0_0 - Iinv_25*_d__adI8_5__W0_0
+    x168 = -_d__nab9_2__W0_0
+    _d__nab9_2__W0_1 = -Iinv_02*_d__adI8_0__W0_1 - Iinv_12*_d__adI8_1__W0_1 - Iinv_22*_d__adI8_2__W0_1 - Iinv_23*_d__adI8_3__W0_1 - Iinv_24*_d__adI8_4__W0_1 - Iinv_25*_d__adI8_5__W0_1
+    x169 = -_d__nab9_2__W0_1
+    _d__nab9_2__W0_2 = -Iinv_02*_d__adI8_0__W0_2 - Iinv_12*_d__adI8_1__W0_2 - Iinv_22*_d__adI8_2__W0_2 - Iinv_23*_d__adI8_3__W0_2 - Iinv_24*_d__adI8_4__W0_2 - Iinv_25*_d__adI8_5__W0_2
+    x170 = -_d__nab9_2__W0_2
+    _d__nab9_2__W0_3 = -Iinv_02*_d__adI8_0__W0_3 - Iinv_12*_d__adI8_1__W0_3 - Iinv_22*_d__adI8_2__W0_3 - Iinv_23*_d__adI8_3__W0_3 - Iinv_24*_d__adI8_4__W0_3 - Iinv_25*_d__adI8_5__W0_3
+    x171 = -_d__nab9_2__W0_3
+    _d__nab9_2__W0_4 = -Iinv_02*_d__adI8_0__W0_4 - Iinv_12*_d__adI8_1__W0_4 - Iinv_22*_d__adI8_2__W0_4 - Iinv_23*_d__adI8_3__W0_4 - Iinv_24*_d__adI8_4__W0_4 - Iinv_25*_d__adI8_5__W0_4
+    x172 = -_d__nab9_2__W0_4
+    _d__nab9_2__W0_5 = -Iinv_02*_d__adI8_0__W0_5 - Iinv_12*_d__adI8_1__W0_5 - Iinv_22*_d__adI8_2__W0_5 - Iinv_23*_d__adI8_3__W0_5 - Iinv_24*_d__adI8_4__W0_5 - Iinv_25*_d__adI8_5__W0_5
+    x173 = -_d__nab9_2__W0_5
+    _d__nab9_3__W0_0 = -Iinv_03*_d__adI8_0__W0_0 - Iinv_13*_d__adI8_1__W0_0 - Iinv_23*_d__adI8_2__W0_0 - Iinv_33*_d__adI8_3__W0_0 - Iinv_34*_d__adI8_4__W0_0 - Iinv_35*_d__adI8_5__W0_0
+    x174 = -_d__nab9_3__W0_0
+    _d__nab9_3__W0_1 = -Iinv_03*_d__adI8_0__W0_1 - Iinv_13*_d__adI8_1__W0_1 - Iinv_23*_d__adI8_2__W0_1 - Iinv_33*_d__adI8_3__W0_1 - Iinv_34*_d__adI8_4__W0_1 - Iinv_35*_d__adI8_5__W0_1
+    x175 = -_d__nab9_3__W0_1
+    _d__nab9_3__W0_2 = -Iinv_03*_d__adI8_0__W0_2 - Iinv_13*_d__adI8_1__W0_2 - Iinv_23*_d__adI8_2__W0_2 - Iinv_33*_d__adI8_3__W0_2 - Iinv_34*_d__adI8_4__W0_2 - Iinv_35*_d__adI8_5__W0_2
+    x176 = -_d__nab9_3__W0_2
+    _d__nab9_3__W0_3 = -Iinv_03*_d__adI8_0__W0_3 - Iinv_13*_d__adI8_1__W0_3 - Iinv_23*_d__adI8_2__W0_3 - Iinv_33*_d__adI8_3__W0_3 - Iinv_34*_d__adI8_4__W0_3 - Iinv_35*_d__adI8_5__W0_3
+    x177 = -_d__nab9_3__W0_3
+    _d__nab9_3__W0_4 = -Iinv_03*_d__adI8_0__W0_4 - Iinv_13*_d__adI8_1__W0_4 - Iinv_23*_d__adI8_2__W0_4 - Iinv_33*_d__adI8_3__W0_4 - Iinv_34*_d__adI8_4__W0_4 - Iinv_35*_d__adI8_5__W0_4
+    x178 = -_d__nab9_3__W0_4
+    _d__nab9_3__W0_5 = -Iinv_03*_d__adI8_0__W0_5 - Iinv_13*_d__adI8_1__W0_5 - Iinv_23*_d__adI8_2__W0_5 - Iinv_33*_d__adI8_3__W0_5 - Iinv_34*_d__adI8_4__W0_5 - Iinv_35*_d__adI8_5__W0_5
+    x179 = -_d__nab9_3__W0_5
+    _d__nab9_4__W0_0 = -Iinv_04*_d__adI8_0__W0_0 - Iinv_14*_d__adI8_1__W0_0 - Iinv_24*_d__adI8_2__W0_0 - Iinv_34*_d__adI8_3__W0_0 - Iinv_44*_d__adI8_4__W0_0 - Iinv_45*_d__adI8_5__W0_0
+    x180 = -_d__nab9_4__W0_0
+    _d__nab9_4__W0_1 = -Iinv_04*_d__adI8_0__W0_1 - Iinv_14*_d__adI8_1__W0_1 - Iinv_24*_d__adI8_2__W0_1 - Iinv_34*_d__adI8_3__W0_1 - Iinv_44*_d__adI8_4__W0_1 - Iinv_45*_d__adI8_5__W0_1
+    x181 = -_d__nab9_4__W0_1
+    _d__nab9_4__W0_2 = -Iinv_04*_d__adI8_0__W0_2 - Iinv_14*_d__adI8_1__W0_2 - Iinv_24*_d__adI8_2__W0_2 - Iinv_34*_d__adI8_3__W0_2 - Iinv_44*_d__adI8_4__W0_2 - Iinv_45*_d__adI8_5__W0_2
+    x182 = -_d__nab9_4__W0_2
+    _d__nab9_4__W0_3 = -Iinv_04*_d__adI8_0__W0_3 - Iinv_14*_d__adI8_1__W0_3 - Iinv_24*_d__adI8_2__W0_3 - Iinv_34*_d__adI8_3__W0_3 - Iinv_44*_d__adI8_4__W0_3 - Iinv_45*_d__adI8_5__W0_3
+    x183 = -_d__nab9_4__W0_3
+    _d__nab9_4__W0_4 = -Iinv_04*_d__adI8_0__W0_4 - Iinv_14*_d__adI8_1__W0_4 - Iinv_24*_d__adI8_2__W0_4 - Iinv_34*_d__adI8_3__W0_4 - Iinv_44*_d__adI8_4__W0_4 - Iinv_45*_d__adI8_5__W0_4
+    x184 = -_d__nab9_4__W0_4
+    _d__nab9_4__W0_5 = -Iinv_04*_d__adI8_0__W0_5 - Iinv_14*_d__adI8_1__W0_5 - Iinv_24*_d__adI8_2__W0_5 - Iinv_34*_d__adI8_3__W0_5 - Iinv_44*_d__adI8_4__W0_5 - Iinv_45*_d__adI8_5__W0_5
+    x185 = -_d__nab9_4__W0_5
+    _d__nab9_5__W0_0 = -Iinv_05*_d__adI8_0__W0_0 - Iinv_15*_d__adI8_1__W0_0 - Iinv_25*_d__adI8_2__W0_0 - Iinv_35*_d__adI8_3__W0_0 - Iinv_45*_d__adI8_4__W0_0 - Iinv_55*_d__adI8_5__W0_0
+    del _d__adI8_0__W0_0, _d__adI8_1__W0_0, _d__adI8_2__W0_0, _d__adI8_3__W0_0, _d__adI8_4__W0_0, _d__adI8_5__W0_0
+    x186 = -_d__nab9_5__W0_0
+    _d__nab9_5__W0_1 = -Iinv_05*_d__adI8_0__W0_1 - Iinv_15*_d__adI8_1__W0_1 - Iinv_25*_d__adI8_2__W0_1 - Iinv_35*_d__adI8_3__W0_1 - Iinv_45*_d__adI8_4__W0_1 - Iinv_55*_d__adI8_5__W0_1
+    del _d__adI8_0__W0_1, _d__adI8_1__W0_1, _d__adI8_2__W0_1, _d__adI8_3__W0_1, _d__adI8_4__W0_1, _d__adI8_5__W0_1
+    x187 = -_d__nab9_5__W0_1
+    _d__nab9_5__W0_2 = -Iinv_05*_d__adI8_0__W0_2 - Iinv_15*_d__adI8_1__W0_2 - Iinv_25*_d__adI8_2__W0_2 - Iinv_35*_d__adI8_3__W0_2 - Iinv_45*_d__adI8_4__W0_2 - Iinv_55*_d__adI8_5__W0_2
+    del _d__adI8_0__W0_2, _d__adI8_1__W0_2, _d__adI8_2__W0_2, _d__adI8_3__W0_2, _d__adI8_4__W0_2, _d__adI8_5__W0_2
+    x188 = -_d__nab9_5__W0_2
+    _d__nab9_5__W0_3 = -Iinv_05*_d__adI8_0__W0_3 - Iinv_15*_d__adI8_1__W0_3 - Iinv_25*_d__adI8_2__W0_3 - Iinv_35*_d__adI8_3__W0_3 - Iinv_45*_d__adI8_4__W0_3 - Iinv_55*_d__adI8_5__W0_3
+    del _d__adI8_0__W0_3, _d__adI8_1__W0_3, _d__adI8_2__W0_3, _d__adI8_3__W0_3, _d__adI8_4__W0_3, _d__adI8_5__W0_3
+    x189 = -_d__nab9_5__W0_3
+    _d__nab9_5__W0_4 = -Iinv_05*_d__adI8_0__W0_4 - Iinv_15*_d__adI8_1__W0_4 - Iinv_25*_d__adI8_2__W0_4 - Iinv_35*_d__adI8_3__W0_4 - Iinv_45*_d__adI8_4__W0_4 - Iinv_55*_d__adI8_5__W0_4
+    del _d__adI8_0__W0_4, _d__adI8_1__W0_4, _d__adI8_2__W0_4, _d__adI8_3__W0_4, _d__adI8_4__W0_4, _d__adI8_5__W0_4
+    x190 = -_d__nab9_5__W0_4
+    _d__nab9_5__W0_5 = -Iinv_05*_d__adI8_0__W0_5 - Iinv_15*_d__adI8_1__W0_5 - Iinv_25*_d__adI8_2__W0_5 - Iinv_35*_d__adI8_3__W0_5 - Iinv_45*_d__adI8_4__W0_5 - Iinv_55*_d__adI8_5__W0_5
+    del _d__adI8_0__W0_5, _d__adI8_1__W0_5, _d__adI8_2__W0_5, _d__adI8_3__W0_5, _d__adI8_4__W0_5, _d__adI8_5__W0_5
+    x191 = -_d__nab9_5__W0_5
+    _d__nab16_0__W0_0 = x57
+    x192 = -_d__nab16_0__W0_0
+    del _d__nab16_0__W0_0
+    _d__nab16_0__W0_1 = x21 + x63
+    del x21
+    x193 = -_d__nab16_0__W0_1
+    del _d__nab16_0__W0_1
+    _d__nab16_0__W0_2 = x22 + x69
+    del x22
+    x194 = -_d__nab16_0__W0_2
+    del _d__nab16_0__W0_2
+    _d__nab16_0__W0_3 = x75
+    x195 = -_d__nab16_0__W0_3
+    del _d__nab16_0__W0_3
+    _d__nab16_0__W0_4 = x81
+    x196 = -_d__nab16_0__W0_4
+    del _d__nab16_0__W0_4
+    _d__nab16_0__W0_5 = x87
+    x197 = -_d__nab16_0__W0_5
+    del _d__nab16_0__W0_5
+    _d__nab16_0__W1_0 = x93
+    x198 = -_d__nab16_0__W1_0
+    del _d__nab16_0__W1_0
+    _d__nab16_0__W1_1 = x23 + x99
+    del x23
+    x199 = -_d__nab16_0__W1_1
+    del _d__nab16_0__W1_1
+    _d__nab16_0__W1_2 = x105 + x24
+    del x24
+    x200 = -_d__nab16_0__W1_2
+    del _d__nab16_0__W1_2
+    _d__nab16_0__W1_3 = x111
+    x201 = -_d__nab16_0__W1_3
+    del _d__nab16_0__W1_3
+    _d__nab16_0__W1_4 = x117
+    x202 = -_d__nab16_0__W1_4
+    del _d__nab16_0__W1_4
+    _d__nab16_0__W1_5 = x123
+    x203 = -_d__nab16_0__W1_5
+    del _d__nab16_0__W1_5
+    _d__nab16_1__W0_0 = x25 + x58
+    del x25
+    x204 = -_d__nab16_1__W0_0
+    del _d__nab16_1__W0_0
+    _d__nab16_1__W0_1 = x64
+    x205 = -_d__nab16_1__W0_1
+    del _d__nab16_1__W0_1
+    _d__nab16_1__W0_2 = x26 + x70
+    del x26
+    x206 = -_d__nab16_1__W0_2
+    del _d__nab16_1__W0_2
+    _d__nab16_1__W0_3 = x76
+    x207 = -_d__nab16_1__W0_3
+    del _d__nab16_1__W0_3
+    _d__nab16_1__W0_4 = x82
+    x208 = -_d__nab16_1__W0_4
+    del _d__nab16_1__W0_4
+    _d__nab16_1__W0_5 = x88
+    x209 = -_d__nab16_1__W0_5
+    del _d__nab16_1__W0_5
+    _d__nab16_1__W1_0 = x27 + x94
+    del x27
+    x210 = -_d__nab16_1__W1_0
+    del _d__nab16_1__W1_0
+    _d__nab16_1__W1_1 = x100
+    x211 = -_d__nab16_1__W1_1
+    del _d__nab16_1__W1_1
+    _d__nab16_1__W1_2 = x106 + x28
+    del x28
+    x212 = -_d__nab16_1__W1_2
+    del _d__nab16_1__W1_2
+    _d__nab16_1__W1_3 = x112
+    x213 = -_d__nab16_1__W1_3
+    del _d__nab16_1__W1_3
+    _d__nab16_1__W1_4 = x118
+    x214 = -_d__nab16_1__W1_4
+    del _d__nab16_1__W1_4
+    _d__nab16_1__W1_5 = x124
+    x215 = -_d__nab16_1__W1_5
+    del _d__nab16_1__W1_5
+    _d__nab16_2__W0_0 = x29 + x59
+    del x29
+    x216 = -_d__nab16_2__W0_0
+    del _d__nab16_2__W0_0
+    _d__nab16_2__W0_1 = x30 + x65
+    del x30
+    x217 = -_d__nab16_2__W0_1
+    del _d__nab16_2__W0_1
+    _d__nab16_2__W0_2 = x71
+    x218 = -_d__nab16_2__W0_2
+    del _d__nab16_2__W0_2
+    _d__nab16_2__W0_3 = x77
+    x219 = -_d__nab16_2__W0_3
+    del _d__nab16_2__W0_3
+    _d__nab16_2__W0_4 = x83
+    x220 = -_d__nab16_2__W0_4
+    del _d__nab16_2__W0_4
+    _d__nab16_2__W0_5 = x89
+    x221 = -_d__nab16_2__W0_5
+    del _d__nab16_2__W0_5
+    _d__nab16_2__W1_0 = x31 + x95
+    del x31
+    x222 = -_d__nab16_2__W1_0
+    del _d__nab16_2__W1_0
+    _d__nab16_2__W1_1 = x101 + x32
+    del x32
+    x223 = -_d__nab16_2__W1_1
+    del _d__nab16_2__W1_1
+    _d__nab16_2__W1_2 = x107
+    x224 = -_d__nab16_2__W1_2
+    del _d__nab16_2__W1_2
+    _d__nab16_2__W1_3 = x113
+    x225 = -_d__nab16_2__W1_3
+    del _d__nab16_2__W1_3
+    _d__nab16_2__W1_4 = x119
+    x226 = -_d__nab16_2__W1_4
+    del _d__nab16_2__W1_4
+    _d__nab16_2__W1_5 = x125
+    x227 = -_d__nab16_2__W1_5
+    del _d__nab16_2__W1_5
+    _d__nab16_3__W0_0 = x60
+    x228 = -_d__nab16_3__W0_0
+    del _d__nab16_3__W0_0
+    _d__nab16_3__W0_1 = x33 + x66
+    del x33
+    x229 = -_d__nab16_3__W0_1
+    del _d__nab16_3__W0_1
+    _d__nab16_3__W0_2 = x34 + x72
+    del x34
+    x230 = -_d__nab16_3__W0_2
+    del _d__nab16_3__W0_2
+    _d__nab16_3__W0_3 = x78
+    x231 = -_d__nab16_3__W0_3
+    del _d__nab16_3__W0_3
+    _d__nab16_3__W0_4 = x35 + x84
+    del x35
+    x232 = -_d__nab16_3__W0_4
+    del _d__nab16_3__W0_4
+    _d__nab16_3__W0_5 = x36 + x90
+    del x36
+    x233 = -_d__nab16_3__W0_5
+    del _d__nab16_3__W0_5
+    _d__nab16_3__W1_0 = x96
+    x234 = -_d__nab16_3__W1_0
+    del _d__nab16_3__W1_0
+    _d__nab16_3__W1_1 = x102 + x37
+    del x37
+    x235 = -_d__nab16_3__W1_1
+    del _d__nab16_3__W1_1
+    _d__nab16_3__W1_2 = x108 + x38
+    del x38
+    x236 = -_d__nab16_3__W1_2
+    del _d__nab16_3__W1_2
+    _d__nab16_3__W1_3 = x114
+    x237 = -_d__nab16_3__W1_3
+    del _d__nab16_3__W1_3
+    _d__nab16_3__W1_4 = x120 + x39
+    del x39
+    x238 = -_d__nab16_3__W1_4
+    del _d__nab16_3__W1_4
+    _d__nab16_3__W1_5 = x126 + x40
+    del x40
+    x239 = -_d__nab16_3__W1_5
+    del _d__nab16_3__W1_5
+    _d__nab16_4__W0_0 = x41 + x61
+    del x41
+    x240 = -_d__nab16_4__W0_0
+    del _d__nab16_4__W0_0
+    _d__nab16_4__W0_1 = x67
+    x241 = -_d__nab16_4__W0_1
+    del _d__nab16_4__W0_1
+    _d__nab16_4__W0_2 = x42 + x73
+    del x42
+    x242 = -_d__nab16_4__W0_2
+    del _d__nab16_4__W0_2
+    _d__nab16_4__W0_3 = x43 + x79
+    del x43
+    x243 = -_d__nab16_4__W0_3
+    del _d__nab16_4__W0_3
+    _d__nab16_4__W0_4 = x85
+    x244 = -_d__nab16_4__W0_4
+    del _d__nab16_4__W0_4
+    _d__nab16_4__W0_5 = x44 + x91
+    del x44
+    x245 = -_d__nab16_4__W0_5
+    del _d__nab16_4__W0_5
+    _d__nab16_4__W1_0 = x45 + x97
+    del x45
+    x246 = -_d__nab16_4__W1_0
+    del _d__nab16_4__W1_0
+    _d__nab16_4__W1_1 = x103
+    x247 = -_d__nab16_4__W1_1
+    del _d__nab16_4__W1_1
+    _d__nab16_4__W1_2 = x109 + x46
+    del x46
+    x248 = -_d__nab16_4__W1_2
+    del _d__nab16_4__W1_2
+    _d__nab16_4__W1_3 = x115 + x47
+    del x47
+    x249 = -_d__nab16_4__W1_3
+    del _d__nab16_4__W1_3
+    _d__nab16_4__W1_4 = x121
+    x250 = -_d__nab16_4__W1_4
+    del _d__nab16_4__W1_4
+    _d__nab16_4__W1_5 = x127 + x48
+    del x48
+    x251 = -_d__nab16_4__W1_5
+    del _d__nab16_4__W1_5
+    _d__nab16_5__W0_0 = x49 + x62
+    del x49
+    x252 = -_d__nab16_5__W0_0
+    del _d__nab16_5__W0_0
+    _d__nab16_5__W0_1 = x50 + x68
+    del x50
+    x253 = -_d__nab16_5__W0_1
+    del _d__nab16_5__W0_1
+    _d__nab16_5__W0_2 = x74
+    x254 = -_d__nab16_5__W0_2
+    del _d__nab16_5__W0_2
+    _d__nab16_5__W0_3 = x51 + x80
+    del x51
+    x255 = -_d__nab16_5__W0_3
+    del _d__nab16_5__W0_3
+    _d__nab16_5__W0_4 = x52 + x86
+    del x52
+    x256 = -_d__nab16_5__W0_4
+    del _d__nab16_5__W0_4
+    _d__nab16_5__W0_5 = x92
+    x257 = -_d__nab16_5__W0_5
+    del _d__nab16_5__W0_5
+    _d__nab16_5__W1_0 = x53 + x98
+    del x53
+    x258 = -_d__nab16_5__W1_0
+    del _d__nab16_5__W1_0
+    _d__nab16_5__W1_1 = x104 + x54
+    del x54
+    x259 = -_d__nab16_5__W1_1
+    del _d__nab16_5__W1_1
+    _d__nab16_5__W1_2 = x110
+    x260 = -_d__nab16_5__W1_2
+    del _d__nab16_5__W1_2
+    _d__nab16_5__W1_3 = x116 + x55
+    del x55
+    x261 = -_d__nab16_5__W1_3
+    del _d__nab16_5__W1_3
+    _d__nab16_5__W1_4 = x122 + x56
+    del x56
+    x262 = -_d__nab16_5__W1_4
+    del _d__nab16_5__W1_4
+    _d__nab16_5__W1_5 = x128
+    x263 = -_d__nab16_5__W1_5
+    del _d__nab16_5__W1_5
+    _d__br7_0__W0_0 = W0_1*x59 - W0_2*x58
+    _d__br12_0__W0_0 = W1_1*_d__nab9_2__W0_0 - W1_2*_d__nab9_1__W0_0
+    _d__br15_0__W0_0 = W0_1*_d__br3_2__W0_0 - W0_2*_d__br3_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x57 + I_11*x58 + I_12*x59 + I_13*x60 + I_14*x61 + I_15*x62
+    _d__Ib5_2__W0_0 = I_02*x57 + I_12*x58 + I_22*x59 + I_23*x60 + I_24*x61 + I_25*x62
+    _d__Ib5_4__W0_0 = I_04*x57 + I_14*x58 + I_24*x59 + I_34*x60 + I_44*x61 + I_45*x62
+    _d__Ib5_5__W0_0 = I_05*x57 + I_15*x58 + I_25*x59 + I_35*x60 + I_45*x61 + I_55*x62
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 - W0_4*_d__Ib5_5__W0_0 + W0_5*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_2nab4_5*_d__Ib0_4__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x58 + (0.5)*_Ib0_4*_d__2nab4_5__W0_0 - _Ib0_5*x61 - _d__Ib0_2__W0_0*x7 - _d__Ib0_5__W0_0*x10
+    del _d__2nab4_5__W0_0
+    _d__Ib10_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0 + I_13*_d__nab9_3__W0_0 + I_14*_d__nab9_4__W0_0 + I_15*_d__nab9_5__W0_0
+    _d__Ib10_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0 + I_23*_d__nab9_3__W0_0 + I_24*_d__nab9_4__W0_0 + I_25*_d__nab9_5__W0_0
+    _d__Ib10_4__W0_0 = I_04*_d__nab9_0__W0_0 + I_14*_d__nab9_1__W0_0 + I_24*_d__nab9_2__W0_0 + I_34*_d__nab9_3__W0_0 + I_44*_d__nab9_4__W0_0 + I_45*_d__nab9_5__W0_0
+    _d__Ib10_5__W0_0 = I_05*_d__nab9_0__W0_0 + I_15*_d__nab9_1__W0_0 + I_25*_d__nab9_2__W0_0 + I_35*_d__nab9_3__W0_0 + I_45*_d__nab9_4__W0_0 + I_55*_d__nab9_5__W0_0
+    _d__adI10_0__W0_0 = -W1_1*_d__Ib10_2__W0_0 + W1_2*_d__Ib10_1__W0_0 - W1_4*_d__Ib10_5__W0_0 + W1_5*_d__Ib10_4__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0 + _Ib1_4*_d__nab9_5__W0_0 - _Ib1_5*_d__nab9_4__W0_0
+    _d__Ib13_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0 - I_14*_d__br3_4__W0_0 - I_15*_d__br3_5__W0_0
+    _d__Ib13_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0 - I_24*_d__br3_4__W0_0 - I_25*_d__br3_5__W0_0
+    _d__Ib13_4__W0_0 = -I_14*_d__br3_1__W0_0 - I_24*_d__br3_2__W0_0 - I_44*_d__br3_4__W0_0 - I_45*_d__br3_5__W0_0
+    _d__Ib13_5__W0_0 = -I_15*_d__br3_1__W0_0 - I_25*_d__br3_2__W0_0 - I_45*_d__br3_4__W0_0 - I_55*_d__br3_5__W0_0
+    _d__adI13_0__W0_0 = -W0_1*_d__Ib13_2__W0_0 + W0_2*_d__Ib13_1__W0_0 - W0_4*_d__Ib13_5__W0_0 + W0_5*_d__Ib13_4__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 - _Ib0_4*_d__br3_5__W0_0 + _Ib0_5*_d__br3_4__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0 + _br3_4*_d__Ib0_5__W0_0 - _br3_5*_d__Ib0_4__W0_0
+    _d__adI17_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0 - W2_4*_d__Ib0_5__W0_0 + W2_5*_d__Ib0_4__W0_0
+    _d__adIs_0__W0_0 = -_d__adI10_0__W0_0 - _d__adI13_0__W0_0 - _d__adI17_0__W0_0 + _d__adI5_0__W0_0
+    del _d__adI5_0__W0_0, _d__adI10_0__W0_0, _d__adI13_0__W0_0, _d__adI17_0__W0_0
+    _d__Ib5_0__W0_0 = I_00*x57 + I_01*x58 + I_02*x59 + I_03*x60 + I_04*x61 + I_05*x62
+    _d__Ib5_3__W0_0 = I_03*x57 + I_13*x58 + I_23*x59 + I_33*x60 + I_34*x61 + I_35*x62
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 - W0_2*_d__Ib5_0__W0_0 + W0_3*_d__Ib5_5__W0_0 - W0_5*_d__Ib5_3__W0_0 - _Ib0_0*x59 + _Ib0_2*x57 - _Ib0_3*x62 + _Ib0_5*x60 + _Ib5_2 - _d__Ib0_0__W0_0*x8 + _d__Ib0_2__W0_0*x6 - _d__Ib0_3__W0_0*x11 + _d__Ib0_5__W0_0*x9
+    del _d__Ib5_2__W0_0
+    _d__Ib10_0__W0_0 = I_00*_d__nab9_0__W0_0 + I_01*_d__nab9_1__W0_0 + I_02*_d__nab9_2__W0_0 + I_03*_d__nab9_3__W0_0 + I_04*_d__nab9_4__W0_0 + I_05*_d__nab9_5__W0_0
+    _d__Ib10_3__W0_0 = I_03*_d__nab9_0__W0_0 + I_13*_d__nab9_1__W0_0 + I_23*_d__nab9_2__W0_0 + I_33*_d__nab9_3__W0_0 + I_34*_d__nab9_4__W0_0 + I_35*_d__nab9_5__W0_0
+    _d__adI10_1__W0_0 = W1_0*_d__Ib10_2__W0_0 - W1_2*_d__Ib10_0__W0_0 + W1_3*_d__Ib10_5__W0_0 - W1_5*_d__Ib10_3__W0_0 - _Ib1_0*_d__nab9_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0 - _Ib1_3*_d__nab9_5__W0_0 + _Ib1_5*_d__nab9_3__W0_0
+    del _d__Ib10_2__W0_0
+    _d__Ib13_0__W0_0 = -I_01*_d__br3_1__W0_0 - I_02*_d__br3_2__W0_0 - I_04*_d__br3_4__W0_0 - I_05*_d__br3_5__W0_0
+    _d__Ib13_3__W0_0 = -I_13*_d__br3_1__W0_0 - I_23*_d__br3_2__W0_0 - I_34*_d__br3_4__W0_0 - I_35*_d__br3_5__W0_0
+    _d__adI13_1__W0_0 = W0_0*_d__Ib13_2__W0_0 - W0_2*_d__Ib13_0__W0_0 + W0_3*_d__Ib13_5__W0_0 - W0_5*_d__Ib13_3__W0_0 + _Ib0_0*_d__br3_2__W0_0 + _Ib0_3*_d__br3_5__W0_0 + _Ib13_2 - _br3_0*_d__Ib0_2__W0_0 + _br3_2*_d__Ib0_0__W0_0 - _br3_3*_d__Ib0_5__W0_0 + _br3_5*_d__Ib0_3__W0_0
+    del _d__Ib13_2__W0_0
+    _d__adI17_1__W0_0 = W2_0*_d__Ib0_2__W0_0 - W2_2*_d__Ib0_0__W0_0 + W2_3*_d__Ib0_5__W0_0 - W2_5*_d__Ib0_3__W0_0 + _Ib17_2
+    del _d__Ib0_2__W0_0
+    _d__adIs_1__W0_0 = -_d__adI10_1__W0_0 - _d__adI13_1__W0_0 - _d__adI17_1__W0_0 + _d__adI5_1__W0_0
+    del _d__adI5_1__W0_0, _d__adI10_1__W0_0, _d__adI13_1__W0_0, _d__adI17_1__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 + W0_1*_d__Ib5_0__W0_0 - W0_3*_d__Ib5_4__W0_0 + W0_4*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_0__W0_0 + (0.5)*_2nab4_4*_d__Ib0_3__W0_0 + (0.5)*_Ib0_0*_d__2nab4_1__W0_0 - _Ib0_1*x57 + (0.5)*_Ib0_3*_d__2nab4_4__W0_0 - _Ib0_4*x60 - _Ib5_1 - _d__Ib0_1__W0_0*x6 - _d__Ib0_4__W0_0*x9
+    del _d__2nab4_4__W0_0, _d__Ib5_1__W0_0, _d__Ib5_0__W0_0
+    _d__adI10_2__W0_0 = -W1_0*_d__Ib10_1__W0_0 + W1_1*_d__Ib10_0__W0_0 - W1_3*_d__Ib10_4__W0_0 + W1_4*_d__Ib10_3__W0_0 + _Ib1_0*_d__nab9_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0 + _Ib1_3*_d__nab9_4__W0_0 - _Ib1_4*_d__nab9_3__W0_0
+    del _d__Ib10_1__W0_0, _d__Ib10_0__W0_0
+    _d__adI13_2__W0_0 = -W0_0*_d__Ib13_1__W0_0 + W0_1*_d__Ib13_0__W0_0 - W0_3*_d__Ib13_4__W0_0 + W0_4*_d__Ib13_3__W0_0 - _Ib0_0*_d__br3_1__W0_0 - _Ib0_3*_d__br3_4__W0_0 - _Ib13_1 + _br3_0*_d__Ib0_1__W0_0 - _br3_1*_d__Ib0_0__W0_0 + _br3_3*_d__Ib0_4__W0_0 - _br3_4*_d__Ib0_3__W0_0
+    del _d__Ib13_1__W0_0, _d__Ib13_0__W0_0
+    _d__adI17_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 + W2_1*_d__Ib0_0__W0_0 - W2_3*_d__Ib0_4__W0_0 + W2_4*_d__Ib0_3__W0_0 - _Ib17_1
+    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
+    _d__adIs_2__W0_0 = -_d__adI10_2__W0_0 - _d__adI13_2__W0_0 - _d__adI17_2__W0_0 + _d__adI5_2__W0_0
+    del _d__adI5_2__W0_0, _d__adI10_2__W0_0, _d__adI13_2__W0_0, _d__adI17_2__W0_0
+    _d__adI5_3__W0_0 = -W0_1*_d__Ib5_5__W0_0 + W0_2*_d__Ib5_4__W0_0 + (0.5)*_2nab4_2*_d__Ib0_4__W0_0 + (0.5)*_Ib0_4*_d__2nab4_2__W0_0 - _Ib0_5*x58 - _d__Ib0_5__W0_0*x7
+    del _d__2nab4_2__W0_0
+    _d__adI10_3__W0_0 = -W1_1*_d__Ib10_5__W0_0 + W1_2*_d__Ib10_4__W0_0 + _Ib1_4*_d__nab9_2__W0_0 - _Ib1_5*_d__nab9_1__W0_0
+    _d__adI13_3__W0_0 = -W0_1*_d__Ib13_5__W0_0 + W0_2*_d__Ib13_4__W0_0 - _Ib0_4*_d__br3_2__W0_0 + _Ib0_5*_d__br3_1__W0_0 + _br3_1*_d__Ib0_5__W0_0 - _br3_2*_d__Ib0_4__W0_0
+    _d__adI17_3__W0_0 = -W2_1*_d__Ib0_5__W0_0 + W2_2*_d__Ib0_4__W0_0
+    _d__adIs_3__W0_0 = -_d__adI10_3__W0_0 - _d__adI13_3__W0_0 - _d__adI17_3__W0_0 + _d__adI5_3__W0_0
+    del _d__adI5_3__W0_0, _d__adI10_3__W0_0, _d__adI13_3__W0_0, _d__adI17_3__W0_0
+    _d__adI5_4__W0_0 = W0_0*_d__Ib5_5__W0_0 - W0_2*_d__Ib5_3__W0_0 - _Ib0_3*x59 + _Ib0_5*x57 + _Ib5_5 - _d__Ib0_3__W0_0*x8 + _d__Ib0_5__W0_0*x6
+    del _d__Ib5_5__W0_0
+    _d__adI10_4__W0_0 = W1_0*_d__Ib10_5__W0_0 - W1_2*_d__Ib10_3__W0_0 - _Ib1_3*_d__nab9_2__W0_0 + _Ib1_5*_d__nab9_0__W0_0
+    del _d__Ib10_5__W0_0
+    _d__adI13_4__W0_0 = W0_0*_d__Ib13_5__W0_0 - W0_2*_d__Ib13_3__W0_0 + _Ib0_3*_d__br3_2__W0_0 + _Ib13_5 - _br3_0*_d__Ib0_5__W0_0 + _br3_2*_d__Ib0_3__W0_0
+    del _d__Ib13_5__W0_0
+    _d__adI17_4__W0_0 = W2_0*_d__Ib0_5__W0_0 - W2_2*_d__Ib0_3__W0_0 + _Ib17_5
+    del _d__Ib0_5__W0_0
+    _d__adIs_4__W0_0 = -_d__adI10_4__W0_0 - _d__adI13_4__W0_0 - _d__adI17_4__W0_0 + _d__adI5_4__W0_0
+    del _d__adI5_4__W0_0, _d__adI10_4__W0_0, _d__adI13_4__W0_0, _d__adI17_4__W0_0
+    _d__adI5_5__W0_0 = -W0_0*_d__Ib5_4__W0_0 + W0_1*_d__Ib5_3__W0_0 + (0.5)*_2nab4_1*_d__Ib0_3__W0_0 + (0.5)*_Ib0_3*_d__2nab4_1__W0_0 - _Ib0_4*x57 - _Ib5_4 - _d__Ib0_4__W0_0*x6
+    del _d__2nab4_1__W0_0, _d__Ib5_4__W0_0, _d__Ib5_3__W0_0
+    _d__adI10_5__W0_0 = -W1_0*_d__Ib10_4__W0_0 + W1_1*_d__Ib10_3__W0_0 + _Ib1_3*_d__nab9_1__W0_0 - _Ib1_4*_d__nab9_0__W0_0
+    del _d__Ib10_4__W0_0, _d__Ib10_3__W0_0
+    _d__adI13_5__W0_0 = -W0_0*_d__Ib13_4__W0_0 + W0_1*_d__Ib13_3__W0_0 - _Ib0_3*_d__br3_1__W0_0 - _Ib13_4 + _br3_0*_d__Ib0_4__W0_0 - _br3_1*_d__Ib0_3__W0_0
+    del _d__Ib13_4__W0_0, _d__Ib13_3__W0_0
+    _d__adI17_5__W0_0 = -W2_0*_d__Ib0_4__W0_0 + W2_1*_d__Ib0_3__W0_0 - _Ib17_4
+    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
+    _d__adIs_5__W0_0 = -_d__adI10_5__W0_0 - _d__adI13_5__W0_0 - _d__adI17_5__W0_0 + _d__adI5_5__W0_0
+    del _d__adI5_5__W0_0, _d__adI10_5__W0_0, _d__adI13_5__W0_0, _d__adI17_5__W0_0
+    _d__2top_0__W0_0 = -Iinv_00*_d__adIs_0__W0_0 - Iinv_01*_d__adIs_1__W0_0 - Iinv_02*_d__adIs_2__W0_0 - Iinv_03*_d__adIs_3__W0_0 - Iinv_04*_d__adIs_4__W0_0 - Iinv_05*_d__adIs_5__W0_0 - _d__br12_0__W0_0 - _d__br15_0__W0_0 + _d__br7_0__W0_0
+    del _d__br7_0__W0_0, _d__br12_0__W0_0, _d__br15_0__W0_0
+    x264 = (0.5)*_d__2top_0__W0_0
+    del _d__2top_0__W0_0
+    _d__br7_0__W0_1 = W0_1*x65 - W0_2*x64 + x8
+    _d__br12_0__W0_1 = W1_1*_d__nab9_2__W0_1 - W1_2*_d__nab9_1__W0_1
+    _d__br15_0__W0_1 = W0_1*_d__br3_2__W0_1 + _br3_2
+    _d__br19_0__W0_1 = W2_2
+    _d__Ib5_1__W0_1 = I_01*x63 + I_11*x64 + I_12*x65 + I_13*x66 + I_14*x67 + I_15*x68
+    _d__Ib5_2__W0_1 = I_02*x63 + I_12*x64 + I_22*x65 + I_23*x66 + I_24*x67 + I_25*x68
+    _d__Ib5_4__W0_1 = I_04*x63 + I_14*x64 + I_24*x65 + I_34*x66 + I_44*x67 + I_45*x68
+    _d__Ib5_5__W0_1 = I_05*x63 + I_15*x64 + I_25*x65 + I_35*x66 + I_45*x67 + I_55*x68
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 - W0_4*_d__Ib5_5__W0_1 + W0_5*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_2nab4_5*_d__Ib0_4__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x64 + (0.5)*_Ib0_4*_d__2nab4_5__W0_1 - _Ib0_5*x67 - _Ib5_2 - _d__Ib0_2__W0_1*x7 - _d__Ib0_5__W0_1*x10
+    del _d__2nab4_5__W0_1, _Ib5_2
+    _d__Ib10_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1 + I_13*_d__nab9_3__W0_1 + I_14*_d__nab9_4__W0_1 + I_15*_d__nab9_5__W0_1
+    _d__Ib10_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1 + I_23*_d__nab9_3__W0_1 + I_24*_d__nab9_4__W0_1 + I_25*_d__nab9_5__W0_1
+    _d__Ib10_4__W0_1 = I_04*_d__nab9_0__W0_1 + I_14*_d__nab9_1__W0_1 + I_24*_d__nab9_2__W0_1 + I_34*_d__nab9_3__W0_1 + I_44*_d__nab9_4__W0_1 + I_45*_d__nab9_5__W0_1
+    _d__Ib10_5__W0_1 = I_05*_d__nab9_0__W0_1 + I_15*_d__nab9_1__W0_1 + I_25*_d__nab9_2__W0_1 + I_35*_d__nab9_3__W0_1 + I_45*_d__nab9_4__W0_1 + I_55*_d__nab9_5__W0_1
+    _d__adI10_0__W0_1 = -W1_1*_d__Ib10_2__W0_1 + W1_2*_d__Ib10_1__W0_1 - W1_4*_d__Ib10_5__W0_1 + W1_5*_d__Ib10_4__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1 + _Ib1_4*_d__nab9_5__W0_1 - _Ib1_5*_d__nab9_4__W0_1
+    _d__Ib13_1__W0_1 = -I_01*_d__br3_0__W0_1 - I_12*_d__br3_2__W0_1 - I_13*_d__br3_3__W0_1 - I_15*_d__br3_5__W0_1
+    _d__Ib13_2__W0_1 = -I_02*_d__br3_0__W0_1 - I_22*_d__br3_2__W0_1 - I_23*_d__br3_3__W0_1 - I_25*_d__br3_5__W0_1
+    _d__Ib13_4__W0_1 = -I_04*_d__br3_0__W0_1 - I_24*_d__br3_2__W0_1 - I_34*_d__br3_3__W0_1 - I_45*_d__br3_5__W0_1
+    _d__Ib13_5__W0_1 = -I_05*_d__br3_0__W0_1 - I_25*_d__br3_2__W0_1 - I_35*_d__br3_3__W0_1 - I_55*_d__br3_5__W0_1
+    _d__adI13_0__W0_1 = -W0_1*_d__Ib13_2__W0_1 + W0_2*_d__Ib13_1__W0_1 - W0_4*_d__Ib13_5__W0_1 + W0_5*_d__Ib13_4__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib0_4*_d__br3_5__W0_1 - _Ib13_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1 + _br3_4*_d__Ib0_5__W0_1 - _br3_5*_d__Ib0_4__W0_1
+    del _Ib13_2
+    _d__adI17_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - W2_4*_d__Ib0_5__W0_1 + W2_5*_d__Ib0_4__W0_1 - _Ib17_2
+    del _Ib17_2
+    _d__adIs_0__W0_1 = -_d__adI10_0__W0_1 - _d__adI13_0__W0_1 - _d__adI17_0__W0_1 + _d__adI5_0__W0_1
+    del _d__adI5_0__W0_1, _d__adI10_0__W0_1, _d__adI13_0__W0_1, _d__adI17_0__W0_1
+    _d__Ib5_0__W0_1 = I_00*x63 + I_01*x64 + I_02*x65 + I_03*x66 + I_04*x67 + I_05*x68
+    _d__Ib5_3__W0_1 = I_03*x63 + I_13*x64 + I_23*x65 + I_33*x66 + I_34*x67 + I_35*x68
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 - W0_2*_d__Ib5_0__W0_1 + W0_3*_d__Ib5_5__W0_1 - W0_5*_d__Ib5_3__W0_1 - _Ib0_0*x65 + _Ib0_2*x63 - _Ib0_3*x68 + _Ib0_5*x66 - _d__Ib0_0__W0_1*x8 + _d__Ib0_2__W0_1*x6 - _d__Ib0_3__W0_1*x11 + _d__Ib0_5__W0_1*x9
+    del _d__Ib5_2__W0_1
+    _d__Ib10_0__W0_1 = I_00*_d__nab9_0__W0_1 + I_01*_d__nab9_1__W0_1 + I_02*_d__nab9_2__W0_1 + I_03*_d__nab9_3__W0_1 + I_04*_d__nab9_4__W0_1 + I_05*_d__nab9_5__W0_1
+    _d__Ib10_3__W0_1 = I_03*_d__nab9_0__W0_1 + I_13*_d__nab9_1__W0_1 + I_23*_d__nab9_2__W0_1 + I_33*_d__nab9_3__W0_1 + I_34*_d__nab9_4__W0_1 + I_35*_d__nab9_5__W0_1
+    _d__adI10_1__W0_1 = W1_0*_d__Ib10_2__W0_1 - W1_2*_d__Ib10_0__W0_1 + W1_3*_d__Ib10_5__W0_1 - W1_5*_d__Ib10_3__W0_1 - _Ib1_0*_d__nab9_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1 - _Ib1_3*_d__nab9_5__W0_1 + _Ib1_5*_d__nab9_3__W0_1
+    del _d__Ib10_2__W0_1
+    _d__Ib13_0__W0_1 = -I_00*_d__br3_0__W0_1 - I_02*_d__br3_2__W0_1 - I_03*_d__br3_3__W0_1 - I_05*_d__br3_5__W0_1
+    _d__Ib13_3__W0_1 = -I_03*_d__br3_0__W0_1 - I_23*_d__br3_2__W0_1 - I_33*_d__br3_3__W0_1 - I_35*_d__br3_5__W0_1
+    _d__adI13_1__W0_1 = W0_0*_d__Ib13_2__W0_1 - W0_2*_d__Ib13_0__W0_1 + W0_3*_d__Ib13_5__W0_1 - W0_5*_d__Ib13_3__W0_1 + _Ib0_0*_d__br3_2__W0_1 - _Ib0_2*_d__br3_0__W0_1 + _Ib0_3*_d__br3_5__W0_1 - _Ib0_5*_d__br3_3__W0_1 - _br3_0*_d__Ib0_2__W0_1 + _br3_2*_d__Ib0_0__W0_1 - _br3_3*_d__Ib0_5__W0_1 + _br3_5*_d__Ib0_3__W0_1
+    del _d__Ib13_2__W0_1
+    _d__adI17_1__W0_1 = W2_0*_d__Ib0_2__W0_1 - W2_2*_d__Ib0_0__W0_1 + W2_3*_d__Ib0_5__W0_1 - W2_5*_d__Ib0_3__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adIs_1__W0_1 = -_d__adI10_1__W0_1 - _d__adI13_1__W0_1 - _d__adI17_1__W0_1 + _d__adI5_1__W0_1
+    del _d__adI5_1__W0_1, _d__adI10_1__W0_1, _d__adI13_1__W0_1, _d__adI17_1__W0_1
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 + W0_1*_d__Ib5_0__W0_1 - W0_3*_d__Ib5_4__W0_1 + W0_4*_d__Ib5_3__W0_1 + _Ib0_0*x64 - _Ib0_1*x63 + _Ib0_3*x67 - _Ib0_4*x66 + _Ib5_0 + _d__Ib0_0__W0_1*x7 - _d__Ib0_1__W0_1*x6 + _d__Ib0_3__W0_1*x10 - _d__Ib0_4__W0_1*x9
+    del _d__Ib5_1__W0_1, _d__Ib5_0__W0_1
+    _d__adI10_2__W0_1 = -W1_0*_d__Ib10_1__W0_1 + W1_1*_d__Ib10_0__W0_1 - W1_3*_d__Ib10_4__W0_1 + W1_4*_d__Ib10_3__W0_1 + _Ib1_0*_d__nab9_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1 + _Ib1_3*_d__nab9_4__W0_1 - _Ib1_4*_d__nab9_3__W0_1
+    del _d__Ib10_1__W0_1, _d__Ib10_0__W0_1
+    _d__adI13_2__W0_1 = -W0_0*_d__Ib13_1__W0_1 + W0_1*_d__Ib13_0__W0_1 - W0_3*_d__Ib13_4__W0_1 + W0_4*_d__Ib13_3__W0_1 + _Ib0_1*_d__br3_0__W0_1 + _Ib0_4*_d__br3_3__W0_1 + _Ib13_0 + _br3_0*_d__Ib0_1__W0_1 - _br3_1*_d__Ib0_0__W0_1 + _br3_3*_d__Ib0_4__W0_1 - _br3_4*_d__Ib0_3__W0_1
+    del _d__Ib13_1__W0_1, _d__Ib13_0__W0_1
+    _d__adI17_2__W0_1 = -W2_0*_d__Ib0_1__W0_1 + W2_1*_d__Ib0_0__W0_1 - W2_3*_d__Ib0_4__W0_1 + W2_4*_d__Ib0_3__W0_1 + _Ib17_0
+    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
+    _d__adIs_2__W0_1 = -_d__adI10_2__W0_1 - _d__adI13_2__W0_1 - _d__adI17_2__W0_1 + _d__adI5_2__W0_1
+    del _d__adI5_2__W0_1, _d__adI10_2__W0_1, _d__adI13_2__W0_1, _d__adI17_2__W0_1
+    _d__adI5_3__W0_1 = -W0_1*_d__Ib5_5__W0_1 + W0_2*_d__Ib5_4__W0_1 + (0.5)*_2nab4_2*_d__Ib0_4__W0_1 + (0.5)*_Ib0_4*_d__2nab4_2__W0_1 - _Ib0_5*x64 - _Ib5_5 - _d__Ib0_5__W0_1*x7
+    del _d__2nab4_2__W0_1
+    _d__adI10_3__W0_1 = -W1_1*_d__Ib10_5__W0_1 + W1_2*_d__Ib10_4__W0_1 + _Ib1_4*_d__nab9_2__W0_1 - _Ib1_5*_d__nab9_1__W0_1
+    _d__adI13_3__W0_1 = -W0_1*_d__Ib13_5__W0_1 + W0_2*_d__Ib13_4__W0_1 - _Ib0_4*_d__br3_2__W0_1 - _Ib13_5 + _br3_1*_d__Ib0_5__W0_1 - _br3_2*_d__Ib0_4__W0_1
+    _d__adI17_3__W0_1 = -W2_1*_d__Ib0_5__W0_1 + W2_2*_d__Ib0_4__W0_1 - _Ib17_5
+    _d__adIs_3__W0_1 = -_d__adI10_3__W0_1 - _d__adI13_3__W0_1 - _d__adI17_3__W0_1 + _d__adI5_3__W0_1
+    del _d__adI5_3__W0_1, _d__adI10_3__W0_1, _d__adI13_3__W0_1, _d__adI17_3__W0_1
+    _d__adI5_4__W0_1 = W0_0*_d__Ib5_5__W0_1 - W0_2*_d__Ib5_3__W0_1 - _Ib0_3*x65 + _Ib0_5*x63 - _d__Ib0_3__W0_1*x8 + _d__Ib0_5__W0_1*x6
+    del _d__Ib5_5__W0_1
+    _d__adI10_4__W0_1 = W1_0*_d__Ib10_5__W0_1 - W1_2*_d__Ib10_3__W0_1 - _Ib1_3*_d__nab9_2__W0_1 + _Ib1_5*_d__nab9_0__W0_1
+    del _d__Ib10_5__W0_1
+    _d__adI13_4__W0_1 = W0_0*_d__Ib13_5__W0_1 - W0_2*_d__Ib13_3__W0_1 + _Ib0_3*_d__br3_2__W0_1 - _Ib0_5*_d__br3_0__W0_1 - _br3_0*_d__Ib0_5__W0_1 + _br3_2*_d__Ib0_3__W0_1
+    del _d__Ib13_5__W0_1
+    _d__adI17_4__W0_1 = W2_0*_d__Ib0_5__W0_1 - W2_2*_d__Ib0_3__W0_1
+    del _d__Ib0_5__W0_1
+    _d__adIs_4__W0_1 = -_d__adI10_4__W0_1 - _d__adI13_4__W0_1 - _d__adI17_4__W0_1 + _d__adI5_4__W0_1
+    del _d__adI5_4__W0_1, _d__adI10_4__W0_1, _d__adI13_4__W0_1, _d__adI17_4__W0_1
+    _d__adI5_5__W0_1 = -W0_0*_d__Ib5_4__W0_1 + W0_1*_d__Ib5_3__W0_1 + _Ib0_3*x64 - _Ib0_4*x63 + _Ib5_3 + _d__Ib0_3__W0_1*x7 - _d__Ib0_4__W0_1*x6
+    del _d__Ib5_4__W0_1, _d__Ib5_3__W0_1
+    _d__adI10_5__W0_1 = -W1_0*_d__Ib10_4__W0_1 + W1_1*_d__Ib10_3__W0_1 + _Ib1_3*_d__nab9_1__W0_1 - _Ib1_4*_d__nab9_0__W0_1
+    del _d__Ib10_4__W0_1, _d__Ib10_3__W0_1
+    _d__adI13_5__W0_1 = -W0_0*_d__Ib13_4__W0_1 + W0_1*_d__Ib13_3__W0_1 + _Ib0_4*_d__br3_0__W0_1 + _Ib13_3 + _br3_0*_d__Ib0_4__W0_1 - _br3_1*_d__Ib0_3__W0_1
+    del _d__Ib13_4__W0_1, _d__Ib13_3__W0_1
+    _d__adI17_5__W0_1 = -W2_0*_d__Ib0_4__W0_1 + W2_1*_d__Ib0_3__W0_1 + _Ib17_3
+    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
+    _d__adIs_5__W0_1 = -_d__adI10_5__W0_1 - _d__adI13_5__W0_1 - _d__adI17_5__W0_1 + _d__adI5_5__W0_1
+    del _d__adI5_5__W0_1, _d__adI10_5__W0_1, _d__adI13_5__W0_1, _d__adI17_5__W0_1
+    _d__2top_0__W0_1 = -Iinv_00*_d__adIs_0__W0_1 - Iinv_01*_d__adIs_1__W0_1 - Iinv_02*_d__adIs_2__W0_1 - Iinv_03*_d__adIs_3__W0_1 - Iinv_04*_d__adIs_4__W0_1 - Iinv_05*_d__adIs_5__W0_1 - _d__br12_0__W0_1 - _d__br15_0__W0_1 - _d__br19_0__W0_1 + _d__br7_0__W0_1
+    del _d__br7_0__W0_1, _d__br12_0__W0_1, _d__br15_0__W0_1, _d__br19_0__W0_1
+    x265 = (0.5)*_d__2top_0__W0_1
+    del _d__2top_0__W0_1
+    _d__br7_0__W0_2 = (0.5)*W0_1*_d__2nab4_2__W0_2 - W0_2*x70 - x7
+    _d__br12_0__W0_2 = W1_1*_d__nab9_2__W0_2 - W1_2*_d__nab9_1__W0_2
+    _d__br15_0__W0_2 = -W0_2*_d__br3_1__W0_2 - _br3_1
+    _d__br19_0__W0_2 = x135
+    _d__Ib5_1__W0_2 = I_01*x69 + I_11*x70 + I_12*x71 + I_13*x72 + I_14*x73 + I_15*x74
+    _d__Ib5_2__W0_2 = I_02*x69 + I_12*x70 + I_22*x71 + I_23*x72 + I_24*x73 + I_25*x74
+    _d__Ib5_4__W0_2 = I_04*x69 + I_14*x70 + I_24*x71 + I_34*x72 + I_44*x73 + I_45*x74
+    _d__Ib5_5__W0_2 = I_05*x69 + I_15*x70 + I_25*x71 + I_35*x72 + I_45*x73 + I_55*x74
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 - W0_4*_d__Ib5_5__W0_2 + W0_5*_d__Ib5_4__W0_2 + _Ib0_1*x71 - _Ib0_2*x70 + _Ib0_4*x74 - _Ib0_5*x73 + _Ib5_1 + _d__Ib0_1__W0_2*x8 - _d__Ib0_2__W0_2*x7 + _d__Ib0_4__W0_2*x11 - _d__Ib0_5__W0_2*x10
+    del _Ib5_1
+    _d__Ib10_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2 + I_13*_d__nab9_3__W0_2 + I_14*_d__nab9_4__W0_2 + I_15*_d__nab9_5__W0_2
+    _d__Ib10_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2 + I_23*_d__nab9_3__W0_2 + I_24*_d__nab9_4__W0_2 + I_25*_d__nab9_5__W0_2
+    _d__Ib10_4__W0_2 = I_04*_d__nab9_0__W0_2 + I_14*_d__nab9_1__W0_2 + I_24*_d__nab9_2__W0_2 + I_34*_d__nab9_3__W0_2 + I_44*_d__nab9_4__W0_2 + I_45*_d__nab9_5__W0_2
+    _d__Ib10_5__W0_2 = I_05*_d__nab9_0__W0_2 + I_15*_d__nab9_1__W0_2 + I_25*_d__nab9_2__W0_2 + I_35*_d__nab9_3__W0_2 + I_45*_d__nab9_4__W0_2 + I_55*_d__nab9_5__W0_2
+    _d__adI10_0__W0_2 = -W1_1*_d__Ib10_2__W0_2 + W1_2*_d__Ib10_1__W0_2 - W1_4*_d__Ib10_5__W0_2 + W1_5*_d__Ib10_4__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2 + _Ib1_4*_d__nab9_5__W0_2 - _Ib1_5*_d__nab9_4__W0_2
+    _d__Ib13_1__W0_2 = -I_01*_d__br3_0__W0_2 - I_11*_d__br3_1__W0_2 - I_13*_d__br3_3__W0_2 - I_14*_d__br3_4__W0_2
+    _d__Ib13_2__W0_2 = -I_02*_d__br3_0__W0_2 - I_12*_d__br3_1__W0_2 - I_23*_d__br3_3__W0_2 - I_24*_d__br3_4__W0_2
+    _d__Ib13_4__W0_2 = -I_04*_d__br3_0__W0_2 - I_14*_d__br3_1__W0_2 - I_34*_d__br3_3__W0_2 - I_44*_d__br3_4__W0_2
+    _d__Ib13_5__W0_2 = -I_05*_d__br3_0__W0_2 - I_15*_d__br3_1__W0_2 - I_35*_d__br3_3__W0_2 - I_45*_d__br3_4__W0_2
+    _d__adI13_0__W0_2 = -W0_1*_d__Ib13_2__W0_2 + W0_2*_d__Ib13_1__W0_2 - W0_4*_d__Ib13_5__W0_2 + W0_5*_d__Ib13_4__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib0_5*_d__br3_4__W0_2 + _Ib13_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2 + _br3_4*_d__Ib0_5__W0_2 - _br3_5*_d__Ib0_4__W0_2
+    del _Ib13_1
+    _d__adI17_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 - W2_4*_d__Ib0_5__W0_2 + W2_5*_d__Ib0_4__W0_2 + _Ib17_1
+    del _Ib17_1
+    _d__adIs_0__W0_2 = -_d__adI10_0__W0_2 - _d__adI13_0__W0_2 - _d__adI17_0__W0_2 + _d__adI5_0__W0_2
+    del _d__adI5_0__W0_2, _d__adI10_0__W0_2, _d__adI13_0__W0_2, _d__adI17_0__W0_2
+    _d__Ib5_0__W0_2 = I_00*x69 + I_01*x70 + I_02*x71 + I_03*x72 + I_04*x73 + I_05*x74
+    _d__Ib5_3__W0_2 = I_03*x69 + I_13*x70 + I_23*x71 + I_33*x72 + I_34*x73 + I_35*x74
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 - W0_2*_d__Ib5_0__W0_2 + W0_3*_d__Ib5_5__W0_2 - W0_5*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_2__W0_2 + (0.5)*_2nab4_3*_d__Ib0_5__W0_2 - _Ib0_0*x71 + (0.5)*_Ib0_2*_d__2nab4_0__W0_2 - _Ib0_3*x74 + (0.5)*_Ib0_5*_d__2nab4_3__W0_2 - _Ib5_0 - _d__Ib0_0__W0_2*x8 - _d__Ib0_3__W0_2*x11
+    del _d__2nab4_3__W0_2, _Ib5_0, _d__Ib5_2__W0_2
+    _d__Ib10_0__W0_2 = I_00*_d__nab9_0__W0_2 + I_01*_d__nab9_1__W0_2 + I_02*_d__nab9_2__W0_2 + I_03*_d__nab9_3__W0_2 + I_04*_d__nab9_4__W0_2 + I_05*_d__nab9_5__W0_2
+    _d__Ib10_3__W0_2 = I_03*_d__nab9_0__W0_2 + I_13*_d__nab9_1__W0_2 + I_23*_d__nab9_2__W0_2 + I_33*_d__nab9_3__W0_2 + I_34*_d__nab9_4__W0_2 + I_35*_d__nab9_5__W0_2
+    _d__adI10_1__W0_2 = W1_0*_d__Ib10_2__W0_2 - W1_2*_d__Ib10_0__W0_2 + W1_3*_d__Ib10_5__W0_2 - W1_5*_d__Ib10_3__W0_2 - _Ib1_0*_d__nab9_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2 - _Ib1_3*_d__nab9_5__W0_2 + _Ib1_5*_d__nab9_3__W0_2
+    del _d__Ib10_2__W0_2
+    _d__Ib13_0__W0_2 = -I_00*_d__br3_0__W0_2 - I_01*_d__br3_1__W0_2 - I_03*_d__br3_3__W0_2 - I_04*_d__br3_4__W0_2
+    _d__Ib13_3__W0_2 = -I_03*_d__br3_0__W0_2 - I_13*_d__br3_1__W0_2 - I_33*_d__br3_3__W0_2 - I_34*_d__br3_4__W0_2
+    _d__adI13_1__W0_2 = W0_0*_d__Ib13_2__W0_2 - W0_2*_d__Ib13_0__W0_2 + W0_3*_d__Ib13_5__W0_2 - W0_5*_d__Ib13_3__W0_2 - _Ib0_2*_d__br3_0__W0_2 - _Ib0_5*_d__br3_3__W0_2 - _Ib13_0 - _br3_0*_d__Ib0_2__W0_2 + _br3_2*_d__Ib0_0__W0_2 - _br3_3*_d__Ib0_5__W0_2 + _br3_5*_d__Ib0_3__W0_2
+    del _Ib13_0, _d__Ib13_2__W0_2
+    _d__adI17_1__W0_2 = W2_0*_d__Ib0_2__W0_2 - W2_2*_d__Ib0_0__W0_2 + W2_3*_d__Ib0_5__W0_2 - W2_5*_d__Ib0_3__W0_2 - _Ib17_0
+    del _d__Ib0_2__W0_2, _Ib17_0
+    _d__adIs_1__W0_2 = -_d__adI10_1__W0_2 - _d__adI13_1__W0_2 - _d__adI17_1__W0_2 + _d__adI5_1__W0_2
+    del _d__adI5_1__W0_2, _d__adI10_1__W0_2, _d__adI13_1__W0_2, _d__adI17_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 + W0_1*_d__Ib5_0__W0_2 - W0_3*_d__Ib5_4__W0_2 + W0_4*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_0__W0_2 + (0.5)*_2nab4_4*_d__Ib0_3__W0_2 + (0.5)*_Ib0_0*_d__2nab4_1__W0_2 - _Ib0_1*x69 + (0.5)*_Ib0_3*_d__2nab4_4__W0_2 - _Ib0_4*x72 - _d__Ib0_1__W0_2*x6 - _d__Ib0_4__W0_2*x9
+    del _d__2nab4_4__W0_2, _d__Ib5_1__W0_2, _d__Ib5_0__W0_2
+    _d__adI10_2__W0_2 = -W1_0*_d__Ib10_1__W0_2 + W1_1*_d__Ib10_0__W0_2 - W1_3*_d__Ib10_4__W0_2 + W1_4*_d__Ib10_3__W0_2 + _Ib1_0*_d__nab9_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2 + _Ib1_3*_d__nab9_4__W0_2 - _Ib1_4*_d__nab9_3__W0_2
+    del _d__Ib10_1__W0_2, _d__Ib10_0__W0_2
+    _d__adI13_2__W0_2 = -W0_0*_d__Ib13_1__W0_2 + W0_1*_d__Ib13_0__W0_2 - W0_3*_d__Ib13_4__W0_2 + W0_4*_d__Ib13_3__W0_2 - _Ib0_0*_d__br3_1__W0_2 + _Ib0_1*_d__br3_0__W0_2 - _Ib0_3*_d__br3_4__W0_2 + _Ib0_4*_d__br3_3__W0_2 + _br3_0*_d__Ib0_1__W0_2 - _br3_1*_d__Ib0_0__W0_2 + _br3_3*_d__Ib0_4__W0_2 - _br3_4*_d__Ib0_3__W0_2
+    del _d__Ib13_1__W0_2, _d__Ib13_0__W0_2
+    _d__adI17_2__W0_2 = -W2_0*_d__Ib0_1__W0_2 + W2_1*_d__Ib0_0__W0_2 - W2_3*_d__Ib0_4__W0_2 + W2_4*_d__Ib0_3__W0_2
+    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
+    _d__adIs_2__W0_2 = -_d__adI10_2__W0_2 - _d__adI13_2__W0_2 - _d__adI17_2__W0_2 + _d__adI5_2__W0_2
+    del _d__adI5_2__W0_2, _d__adI10_2__W0_2, _d__adI13_2__W0_2, _d__adI17_2__W0_2
+    _d__adI5_3__W0_2 = -W0_1*_d__Ib5_5__W0_2 + W0_2*_d__Ib5_4__W0_2 + _Ib0_4*x71 - _Ib0_5*x70 + _Ib5_4 + _d__Ib0_4__W0_2*x8 - _d__Ib0_5__W0_2*x7
+    _d__adI10_3__W0_2 = -W1_1*_d__Ib10_5__W0_2 + W1_2*_d__Ib10_4__W0_2 + _Ib1_4*_d__nab9_2__W0_2 - _Ib1_5*_d__nab9_1__W0_2
+    _d__adI13_3__W0_2 = -W0_1*_d__Ib13_5__W0_2 + W0_2*_d__Ib13_4__W0_2 + _Ib0_5*_d__br3_1__W0_2 + _Ib13_4 + _br3_1*_d__Ib0_5__W0_2 - _br3_2*_d__Ib0_4__W0_2
+    _d__adI17_3__W0_2 = -W2_1*_d__Ib0_5__W0_2 + W2_2*_d__Ib0_4__W0_2 + _Ib17_4
+    _d__adIs_3__W0_2 = -_d__adI10_3__W0_2 - _d__adI13_3__W0_2 - _d__adI17_3__W0_2 + _d__adI5_3__W0_2
+    del _d__adI5_3__W0_2, _d__adI10_3__W0_2, _d__adI13_3__W0_2, _d__adI17_3__W0_2
+    _d__adI5_4__W0_2 = W0_0*_d__Ib5_5__W0_2 - W0_2*_d__Ib5_3__W0_2 + (0.5)*_2nab4_0*_d__Ib0_5__W0_2 - _Ib0_3*x71 + (0.5)*_Ib0_5*_d__2nab4_0__W0_2 - _Ib5_3 - _d__Ib0_3__W0_2*x8
+    del _d__2nab4_0__W0_2, _d__Ib5_5__W0_2
+    _d__adI10_4__W0_2 = W1_0*_d__Ib10_5__W0_2 - W1_2*_d__Ib10_3__W0_2 - _Ib1_3*_d__nab9_2__W0_2 + _Ib1_5*_d__nab9_0__W0_2
+    del _d__Ib10_5__W0_2
+    _d__adI13_4__W0_2 = W0_0*_d__Ib13_5__W0_2 - W0_2*_d__Ib13_3__W0_2 - _Ib0_5*_d__br3_0__W0_2 - _Ib13_3 - _br3_0*_d__Ib0_5__W0_2 + _br3_2*_d__Ib0_3__W0_2
+    del _d__Ib13_5__W0_2
+    _d__adI17_4__W0_2 = W2_0*_d__Ib0_5__W0_2 - W2_2*_d__Ib0_3__W0_2 - _Ib17_3
+    del _d__Ib0_5__W0_2
+    _d__adIs_4__W0_2 = -_d__adI10_4__W0_2 - _d__adI13_4__W0_2 - _d__adI17_4__W0_2 + _d__adI5_4__W0_2
+    del _d__adI5_4__W0_2, _d__adI10_4__W0_2, _d__adI13_4__W0_2, _d__adI17_4__W0_2
+    _d__adI5_5__W0_2 = -W0_0*_d__Ib5_4__W0_2 + W0_1*_d__Ib5_3__W0_2 + (0.5)*_2nab4_1*_d__Ib0_3__W0_2 + (0.5)*_Ib0_3*_d__2nab4_1__W0_2 - _Ib0_4*x69 - _d__Ib0_4__W0_2*x6
+    del _d__2nab4_1__W0_2, _d__Ib5_4__W0_2, _d__Ib5_3__W0_2
+    _d__adI10_5__W0_2 = -W1_0*_d__Ib10_4__W0_2 + W1_1*_d__Ib10_3__W0_2 + _Ib1_3*_d__nab9_1__W0_2 - _Ib1_4*_d__nab9_0__W0_2
+    del _d__Ib10_4__W0_2, _d__Ib10_3__W0_2
+    _d__adI13_5__W0_2 = -W0_0*_d__Ib13_4__W0_2 + W0_1*_d__Ib13_3__W0_2 - _Ib0_3*_d__br3_1__W0_2 + _Ib0_4*_d__br3_0__W0_2 + _br3_0*_d__Ib0_4__W0_2 - _br3_1*_d__Ib0_3__W0_2
+    del _d__Ib13_4__W0_2, _d__Ib13_3__W0_2
+    _d__adI17_5__W0_2 = -W2_0*_d__Ib0_4__W0_2 + W2_1*_d__Ib0_3__W0_2
+    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
+    _d__adIs_5__W0_2 = -_d__adI10_5__W0_2 - _d__adI13_5__W0_2 - _d__adI17_5__W0_2 + _d__adI5_5__W0_2
+    del _d__adI5_5__W0_2, _d__adI10_5__W0_2, _d__adI13_5__W0_2, _d__adI17_5__W0_2
+    _d__2top_0__W0_2 = -Iinv_00*_d__adIs_0__W0_2 - Iinv_01*_d__adIs_1__W0_2 - Iinv_02*_d__adIs_2__W0_2 - Iinv_03*_d__adIs_3__W0_2 - Iinv_04*_d__adIs_4__W0_2 - Iinv_05*_d__adIs_5__W0_2 - _d__br12_0__W0_2 - _d__br15_0__W0_2 - _d__br19_0__W0_2 + _d__br7_0__W0_2
+    del _d__br7_0__W0_2, _d__br12_0__W0_2, _d__br15_0__W0_2, _d__br19_0__W0_2
+    x266 = (0.5)*_d__2top_0__W0_2
+    del _d__2top_0__W0_2
+    _d__br7_0__W0_3 = W0_1*x77 - W0_2*x76
+    _d__br12_0__W0_3 = W1_1*_d__nab9_2__W0_3 - W1_2*_d__nab9_1__W0_3
+    _d__Ib5_1__W0_3 = I_01*x75 + I_11*x76 + I_12*x77 + I_13*x78 + I_14*x79 + I_15*x80
+    _d__Ib5_2__W0_3 = I_02*x75 + I_12*x76 + I_22*x77 + I_23*x78 + I_24*x79 + I_25*x80
+    _d__Ib5_4__W0_3 = I_04*x75 + I_14*x76 + I_24*x77 + I_34*x78 + I_44*x79 + I_45*x80
+    _d__Ib5_5__W0_3 = I_05*x75 + I_15*x76 + I_25*x77 + I_35*x78 + I_45*x79 + I_55*x80
+    _d__adI5_0__W0_3 = -W0_1*_d__Ib5_2__W0_3 + W0_2*_d__Ib5_1__W0_3 - W0_4*_d__Ib5_5__W0_3 + W0_5*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_1__W0_3 + (0.5)*_2nab4_5*_d__Ib0_4__W0_3 + (0.5)*_Ib0_1*_d__2nab4_2__W0_3 - _Ib0_2*x76 + (0.5)*_Ib0_4*_d__2nab4_5__W0_3 - _Ib0_5*x79 - _d__Ib0_2__W0_3*x7 - _d__Ib0_5__W0_3*x10
+    del _d__2nab4_5__W0_3
+    _d__Ib10_1__W0_3 = I_01*_d__nab9_0__W0_3 + I_11*_d__nab9_1__W0_3 + I_12*_d__nab9_2__W0_3 + I_13*_d__nab9_3__W0_3 + I_14*_d__nab9_4__W0_3 + I_15*_d__nab9_5__W0_3
+    _d__Ib10_2__W0_3 = I_02*_d__nab9_0__W0_3 + I_12*_d__nab9_1__W0_3 + I_22*_d__nab9_2__W0_3 + I_23*_d__nab9_3__W0_3 + I_24*_d__nab9_4__W0_3 + I_25*_d__nab9_5__W0_3
+    _d__Ib10_4__W0_3 = I_04*_d__nab9_0__W0_3 + I_14*_d__nab9_1__W0_3 + I_24*_d__nab9_2__W0_3 + I_34*_d__nab9_3__W0_3 + I_44*_d__nab9_4__W0_3 + I_45*_d__nab9_5__W0_3
+    _d__Ib10_5__W0_3 = I_05*_d__nab9_0__W0_3 + I_15*_d__nab9_1__W0_3 + I_25*_d__nab9_2__W0_3 + I_35*_d__nab9_3__W0_3 + I_45*_d__nab9_4__W0_3 + I_55*_d__nab9_5__W0_3
+    _d__adI10_0__W0_3 = -W1_1*_d__Ib10_2__W0_3 + W1_2*_d__Ib10_1__W0_3 - W1_4*_d__Ib10_5__W0_3 + W1_5*_d__Ib10_4__W0_3 + _Ib1_1*_d__nab9_2__W0_3 - _Ib1_2*_d__nab9_1__W0_3 + _Ib1_4*_d__nab9_5__W0_3 - _Ib1_5*_d__nab9_4__W0_3
+    _d__Ib13_1__W0_3 = -I_14*_d__br3_4__W0_3 - I_15*_d__br3_5__W0_3
+    _d__Ib13_2__W0_3 = -I_24*_d__br3_4__W0_3 - I_25*_d__br3_5__W0_3
+    _d__Ib13_4__W0_3 = -I_44*_d__br3_4__W0_3 - I_45*_d__br3_5__W0_3
+    _d__Ib13_5__W0_3 = -I_45*_d__br3_4__W0_3 - I_55*_d__br3_5__W0_3
+    _d__adI13_0__W0_3 = -W0_1*_d__Ib13_2__W0_3 + W0_2*_d__Ib13_1__W0_3 - W0_4*_d__Ib13_5__W0_3 + W0_5*_d__Ib13_4__W0_3 - _Ib0_4*_d__br3_5__W0_3 + _Ib0_5*_d__br3_4__W0_3 + _br3_1*_d__Ib0_2__W0_3 - _br3_2*_d__Ib0_1__W0_3 + _br3_4*_d__Ib0_5__W0_3 - _br3_5*_d__Ib0_4__W0_3
+    _d__adI17_0__W0_3 = -W2_1*_d__Ib0_2__W0_3 + W2_2*_d__Ib0_1__W0_3 - W2_4*_d__Ib0_5__W0_3 + W2_5*_d__Ib0_4__W0_3
+    _d__adIs_0__W0_3 = -_d__adI10_0__W0_3 - _d__adI13_0__W0_3 - _d__adI17_0__W0_3 + _d__adI5_0__W0_3
+    del _d__adI5_0__W0_3, _d__adI10_0__W0_3, _d__adI13_0__W0_3, _d__adI17_0__W0_3
+    _d__Ib5_0__W0_3 = I_00*x75 + I_01*x76 + I_02*x77 + I_03*x78 + I_04*x79 + I_05*x80
+    _d__Ib5_3__W0_3 = I_03*x75 + I_13*x76 + I_23*x77 + I_33*x78 + I_34*x79 + I_35*x80
+    _d__adI5_1__W0_3 = W0_0*_d__Ib5_2__W0_3 - W0_2*_d__Ib5_0__W0_3 + W0_3*_d__Ib5_5__W0_3 - W0_5*_d__Ib5_3__W0_3 - _Ib0_0*x77 + _Ib0_2*x75 - _Ib0_3*x80 + _Ib0_5*x78 + _Ib5_5 - _d__Ib0_0__W0_3*x8 + _d__Ib0_2__W0_3*x6 - _d__Ib0_3__W0_3*x11 + _d__Ib0_5__W0_3*x9
+    del _d__Ib5_2__W0_3
+    _d__Ib10_0__W0_3 = I_00*_d__nab9_0__W0_3 + I_01*_d__nab9_1__W0_3 + I_02*_d__nab9_2__W0_3 + I_03*_d__nab9_3__W0_3 + I_04*_d__nab9_4__W0_3 + I_05*_d__nab9_5__W0_3
+    _d__Ib10_3__W0_3 = I_03*_d__nab9_0__W0_3 + I_13*_d__nab9_1__W0_3 + I_23*_d__nab9_2__W0_3 + I_33*_d__nab9_3__W0_3 + I_34*_d__nab9_4__W0_3 + I_35*_d__nab9_5__W0_3
+    _d__adI10_1__W0_3 = W1_0*_d__Ib10_2__W0_3 - W1_2*_d__Ib10_0__W0_3 + W1_3*_d__Ib10_5__W0_3 - W1_5*_d__Ib10_3__W0_3 - _Ib1_0*_d__nab9_2__W0_3 + _Ib1_2*_d__nab9_0__W0_3 - _Ib1_3*_d__nab9_5__W0_3 + _Ib1_5*_d__nab9_3__W0_3
+    del _d__Ib10_2__W0_3
+    _d__Ib13_0__W0_3 = -I_04*_d__br3_4__W0_3 - I_05*_d__br3_5__W0_3
+    _d__Ib13_3__W0_3 = -I_34*_d__br3_4__W0_3 - I_35*_d__br3_5__W0_3
+    _d__adI13_1__W0_3 = W0_0*_d__Ib13_2__W0_3 - W0_2*_d__Ib13_0__W0_3 + W0_3*_d__Ib13_5__W0_3 - W0_5*_d__Ib13_3__W0_3 + _Ib0_3*_d__br3_5__W0_3 + _Ib13_5 - _br3_0*_d__Ib0_2__W0_3 + _br3_2*_d__Ib0_0__W0_3 - _br3_3*_d__Ib0_5__W0_3 + _br3_5*_d__Ib0_3__W0_3
+    del _d__Ib13_2__W0_3
+    _d__adI17_1__W0_3 = W2_0*_d__Ib0_2__W0_3 - W2_2*_d__Ib0_0__W0_3 + W2_3*_d__Ib0_5__W0_3 - W2_5*_d__Ib0_3__W0_3 + _Ib17_5
+    del _d__Ib0_2__W0_3
+    _d__adIs_1__W0_3 = -_d__adI10_1__W0_3 - _d__adI13_1__W0_3 - _d__adI17_1__W0_3 + _d__adI5_1__W0_3
+    del _d__adI5_1__W0_3, _d__adI10_1__W0_3, _d__adI13_1__W0_3, _d__adI17_1__W0_3
+    _d__adI5_2__W0_3 = -W0_0*_d__Ib5_1__W0_3 + W0_1*_d__Ib5_0__W0_3 - W0_3*_d__Ib5_4__W0_3 + W0_4*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_0__W0_3 + (0.5)*_2nab4_4*_d__Ib0_3__W0_3 + (0.5)*_Ib0_0*_d__2nab4_1__W0_3 - _Ib0_1*x75 + (0.5)*_Ib0_3*_d__2nab4_4__W0_3 - _Ib0_4*x78 - _Ib5_4 - _d__Ib0_1__W0_3*x6 - _d__Ib0_4__W0_3*x9
+    del _d__2nab4_4__W0_3, _d__Ib5_1__W0_3, _d__Ib5_0__W0_3
+    _d__adI10_2__W0_3 = -W1_0*_d__Ib10_1__W0_3 + W1_1*_d__Ib10_0__W0_3 - W1_3*_d__Ib10_4__W0_3 + W1_4*_d__Ib10_3__W0_3 + _Ib1_0*_d__nab9_1__W0_3 - _Ib1_1*_d__nab9_0__W0_3 + _Ib1_3*_d__nab9_4__W0_3 - _Ib1_4*_d__nab9_3__W0_3
+    del _d__Ib10_1__W0_3, _d__Ib10_0__W0_3
+    _d__adI13_2__W0_3 = -W0_0*_d__Ib13_1__W0_3 + W0_1*_d__Ib13_0__W0_3 - W0_3*_d__Ib13_4__W0_3 + W0_4*_d__Ib13_3__W0_3 - _Ib0_3*_d__br3_4__W0_3 - _Ib13_4 + _br3_0*_d__Ib0_1__W0_3 - _br3_1*_d__Ib0_0__W0_3 + _br3_3*_d__Ib0_4__W0_3 - _br3_4*_d__Ib0_3__W0_3
+    del _d__Ib13_1__W0_3, _d__Ib13_0__W0_3
+    _d__adI17_2__W0_3 = -W2_0*_d__Ib0_1__W0_3 + W2_1*_d__Ib0_0__W0_3 - W2_3*_d__Ib0_4__W0_3 + W2_4*_d__Ib0_3__W0_3 - _Ib17_4
+    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
+    _d__adIs_2__W0_3 = -_d__adI10_2__W0_3 - _d__adI13_2__W0_3 - _d__adI17_2__W0_3 + _d__adI5_2__W0_3
+    del _d__adI5_2__W0_3, _d__adI10_2__W0_3, _d__adI13_2__W0_3, _d__adI17_2__W0_3
+    _d__adI5_3__W0_3 = -W0_1*_d__Ib5_5__W0_3 + W0_2*_d__Ib5_4__W0_3 + (0.5)*_2nab4_2*_d__Ib0_4__W0_3 + (0.5)*_Ib0_4*_d__2nab4_2__W0_3 - _Ib0_5*x76 - _d__Ib0_5__W0_3*x7
+    del _d__2nab4_2__W0_3
+    _d__adI10_3__W0_3 = -W1_1*_d__Ib10_5__W0_3 + W1_2*_d__Ib10_4__W0_3 + _Ib1_4*_d__nab9_2__W0_3 - _Ib1_5*_d__nab9_1__W0_3
+    _d__adI13_3__W0_3 = -W0_1*_d__Ib13_5__W0_3 + W0_2*_d__Ib13_4__W0_3 + _br3_1*_d__Ib0_5__W0_3 - _br3_2*_d__Ib0_4__W0_3
+    _d__adI17_3__W0_3 = -W2_1*_d__Ib0_5__W0_3 + W2_2*_d__Ib0_4__W0_3
+    _d__adIs_3__W0_3 = -_d__adI10_3__W0_3 - _d__adI13_3__W0_3 - _d__adI17_3__W0_3 + _d__adI5_3__W0_3
+    del _d__adI5_3__W0_3, _d__adI10_3__W0_3, _d__adI13_3__W0_3, _d__adI17_3__W0_3
+    _d__adI5_4__W0_3 = W0_0*_d__Ib5_5__W0_3 - W0_2*_d__Ib5_3__W0_3 - _Ib0_3*x77 + _Ib0_5*x75 - _d__Ib0_3__W0_3*x8 + _d__Ib0_5__W0_3*x6
+    del _d__Ib5_5__W0_3
+    _d__adI10_4__W0_3 = W1_0*_d__Ib10_5__W0_3 - W1_2*_d__Ib10_3__W0_3 - _Ib1_3*_d__nab9_2__W0_3 + _Ib1_5*_d__nab9_0__W0_3
+    del _d__Ib10_5__W0_3
+    _d__adI13_4__W0_3 = W0_0*_d__Ib13_5__W0_3 - W0_2*_d__Ib13_3__W0_3 - _br3_0*_d__Ib0_5__W0_3 + _br3_2*_d__Ib0_3__W0_3
+    del _d__Ib13_5__W0_3
+    _d__adI17_4__W0_3 = W2_0*_d__Ib0_5__W0_3 - W2_2*_d__Ib0_3__W0_3
+    del _d__Ib0_5__W0_3
+    _d__adIs_4__W0_3 = -_d__adI10_4__W0_3 - _d__adI13_4__W0_3 - _d__adI17_4__W0_3 + _d__adI5_4__W0_3
+    del _d__adI5_4__W0_3, _d__adI10_4__W0_3, _d__adI13_4__W0_3, _d__adI17_4__W0_3
+    _d__adI5_5__W0_3 = -W0_0*_d__Ib5_4__W0_3 + W0_1*_d__Ib5_3__W0_3 + (0.5)*_2nab4_1*_d__Ib0_3__W0_3 + (0.5)*_Ib0_3*_d__2nab4_1__W0_3 - _Ib0_4*x75 - _d__Ib0_4__W0_3*x6
+    del _d__2nab4_1__W0_3, _d__Ib5_4__W0_3, _d__Ib5_3__W0_3
+    _d__adI10_5__W0_3 = -W1_0*_d__Ib10_4__W0_3 + W1_1*_d__Ib10_3__W0_3 + _Ib1_3*_d__nab9_1__W0_3 - _Ib1_4*_d__nab9_0__W0_3
+    del _d__Ib10_4__W0_3, _d__Ib10_3__W0_3
+    _d__adI13_5__W0_3 = -W0_0*_d__Ib13_4__W0_3 + W0_1*_d__Ib13_3__W0_3 + _br3_0*_d__Ib0_4__W0_3 - _br3_1*_d__Ib0_3__W0_3
+    del _d__Ib13_4__W0_3, _d__Ib13_3__W0_3
+    _d__adI17_5__W0_3 = -W2_0*_d__Ib0_4__W0_3 + W2_1*_d__Ib0_3__W0_3
+    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
+    _d__adIs_5__W0_3 = -_d__adI10_5__W0_3 - _d__adI13_5__W0_3 - _d__adI17_5__W0_3 + _d__adI5_5__W0_3
+    del _d__adI5_5__W0_3, _d__adI10_5__W0_3, _d__adI13_5__W0_3, _d__adI17_5__W0_3
+    _d__2top_0__W0_3 = -Iinv_00*_d__adIs_0__W0_3 - Iinv_01*_d__adIs_1__W0_3 - Iinv_02*_d__adIs_2__W0_3 - Iinv_03*_d__adIs_3__W0_3 - Iinv_04*_d__adIs_4__W0_3 - Iinv_05*_d__adIs_5__W0_3 - _d__br12_0__W0_3 + _d__br7_0__W0_3
+    del _d__br7_0__W0_3, _d__br12_0__W0_3
+    x267 = (0.5)*_d__2top_0__W0_3
+    del _d__2top_0__W0_3
+    _d__br7_0__W0_4 = W0_1*x83 - W0_2*x82
+    _d__br12_0__W0_4 = W1_1*_d__nab9_2__W0_4 - W1_2*_d__nab9_1__W0_4
+    _d__Ib5_1__W0_4 = I_01*x81 + I_11*x82 + I_12*x83 + I_13*x84 + I_14*x85 + I_15*x86
+    _d__Ib5_2__W0_4 = I_02*x81 + I_12*x82 + I_22*x83 + I_23*x84 + I_24*x85 + I_25*x86
+    _d__Ib5_4__W0_4 = I_04*x81 + I_14*x82 + I_24*x83 + I_34*x84 + I_44*x85 + I_45*x86
+    _d__Ib5_5__W0_4 = I_05*x81 + I_15*x82 + I_25*x83 + I_35*x84 + I_45*x85 + I_55*x86
+    _d__adI5_0__W0_4 = -W0_1*_d__Ib5_2__W0_4 + W0_2*_d__Ib5_1__W0_4 - W0_4*_d__Ib5_5__W0_4 + W0_5*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_1__W0_4 + (0.5)*_2nab4_5*_d__Ib0_4__W0_4 + (0.5)*_Ib0_1*_d__2nab4_2__W0_4 - _Ib0_2*x82 + (0.5)*_Ib0_4*_d__2nab4_5__W0_4 - _Ib0_5*x85 - _Ib5_5 - _d__Ib0_2__W0_4*x7 - _d__Ib0_5__W0_4*x10
+    del _2nab4_5, _d__2nab4_5__W0_4, _Ib5_5
+    _d__Ib10_1__W0_4 = I_01*_d__nab9_0__W0_4 + I_11*_d__nab9_1__W0_4 + I_12*_d__nab9_2__W0_4 + I_13*_d__nab9_3__W0_4 + I_14*_d__nab9_4__W0_4 + I_15*_d__nab9_5__W0_4
+    _d__Ib10_2__W0_4 = I_02*_d__nab9_0__W0_4 + I_12*_d__nab9_1__W0_4 + I_22*_d__nab9_2__W0_4 + I_23*_d__nab9_3__W0_4 + I_24*_d__nab9_4__W0_4 + I_25*_d__nab9_5__W0_4
+    _d__Ib10_4__W0_4 = I_04*_d__nab9_0__W0_4 + I_14*_d__nab9_1__W0_4 + I_24*_d__nab9_2__W0_4 + I_34*_d__nab9_3__W0_4 + I_44*_d__nab9_4__W0_4 + I_45*_d__nab9_5__W0_4
+    _d__Ib10_5__W0_4 = I_05*_d__nab9_0__W0_4 + I_15*_d__nab9_1__W0_4 + I_25*_d__nab9_2__W0_4 + I_35*_d__nab9_3__W0_4 + I_45*_d__nab9_4__W0_4 + I_55*_d__nab9_5__W0_4
+    _d__adI10_0__W0_4 = -W1_1*_d__Ib10_2__W0_4 + W1_2*_d__Ib10_1__W0_4 - W1_4*_d__Ib10_5__W0_4 + W1_5*_d__Ib10_4__W0_4 + _Ib1_1*_d__nab9_2__W0_4 - _Ib1_2*_d__nab9_1__W0_4 + _Ib1_4*_d__nab9_5__W0_4 - _Ib1_5*_d__nab9_4__W0_4
+    _d__Ib13_1__W0_4 = -I_13*_d__br3_3__W0_4 - I_15*_d__br3_5__W0_4
+    _d__Ib13_2__W0_4 = -I_23*_d__br3_3__W0_4 - I_25*_d__br3_5__W0_4
+    _d__Ib13_4__W0_4 = -I_34*_d__br3_3__W0_4 - I_45*_d__br3_5__W0_4
+    _d__Ib13_5__W0_4 = -I_35*_d__br3_3__W0_4 - I_55*_d__br3_5__W0_4
+    _d__adI13_0__W0_4 = -W0_1*_d__Ib13_2__W0_4 + W0_2*_d__Ib13_1__W0_4 - W0_4*_d__Ib13_5__W0_4 + W0_5*_d__Ib13_4__W0_4 - _Ib0_4*_d__br3_5__W0_4 - _Ib13_5 + _br3_1*_d__Ib0_2__W0_4 - _br3_2*_d__Ib0_1__W0_4 + _br3_4*_d__Ib0_5__W0_4 - _br3_5*_d__Ib0_4__W0_4
+    del _Ib13_5
+    _d__adI17_0__W0_4 = -W2_1*_d__Ib0_2__W0_4 + W2_2*_d__Ib0_1__W0_4 - W2_4*_d__Ib0_5__W0_4 + W2_5*_d__Ib0_4__W0_4 - _Ib17_5
+    del _Ib17_5
+    _d__adIs_0__W0_4 = -_d__adI10_0__W0_4 - _d__adI13_0__W0_4 - _d__adI17_0__W0_4 + _d__adI5_0__W0_4
+    del _d__adI5_0__W0_4, _d__adI10_0__W0_4, _d__adI13_0__W0_4, _d__adI17_0__W0_4
+    _d__Ib5_0__W0_4 = I_00*x81 + I_01*x82 + I_02*x83 + I_03*x84 + I_04*x85 + I_05*x86
+    _d__Ib5_3__W0_4 = I_03*x81 + I_13*x82 + I_23*x83 + I_33*x84 + I_34*x85 + I_35*x86
+    _d__adI5_1__W0_4 = W0_0*_d__Ib5_2__W0_4 - W0_2*_d__Ib5_0__W0_4 + W0_3*_d__Ib5_5__W0_4 - W0_5*_d__Ib5_3__W0_4 - _Ib0_0*x83 + _Ib0_2*x81 - _Ib0_3*x86 + _Ib0_5*x84 - _d__Ib0_0__W0_4*x8 + _d__Ib0_2__W0_4*x6 - _d__Ib0_3__W0_4*x11 + _d__Ib0_5__W0_4*x9
+    del _d__Ib5_2__W0_4
+    _d__Ib10_0__W0_4 = I_00*_d__nab9_0__W0_4 + I_01*_d__nab9_1__W0_4 + I_02*_d__nab9_2__W0_4 + I_03*_d__nab9_3__W0_4 + I_04*_d__nab9_4__W0_4 + I_05*_d__nab9_5__W0_4
+    _d__Ib10_3__W0_4 = I_03*_d__nab9_0__W0_4 + I_13*_d__nab9_1__W0_4 + I_23*_d__nab9_2__W0_4 + I_33*_d__nab9_3__W0_4 + I_34*_d__nab9_4__W0_4 + I_35*_d__nab9_5__W0_4
+    _d__adI10_1__W0_4 = W1_0*_d__Ib10_2__W0_4 - W1_2*_d__Ib10_0__W0_4 + W1_3*_d__Ib10_5__W0_4 - W1_5*_d__Ib10_3__W0_4 - _Ib1_0*_d__nab9_2__W0_4 + _Ib1_2*_d__nab9_0__W0_4 - _Ib1_3*_d__nab9_5__W0_4 + _Ib1_5*_d__nab9_3__W0_4
+    del _d__Ib10_2__W0_4
+    _d__Ib13_0__W0_4 = -I_03*_d__br3_3__W0_4 - I_05*_d__br3_5__W0_4
+    _d__Ib13_3__W0_4 = -I_33*_d__br3_3__W0_4 - I_35*_d__br3_5__W0_4
+    _d__adI13_1__W0_4 = W0_0*_d__Ib13_2__W0_4 - W0_2*_d__Ib13_0__W0_4 + W0_3*_d__Ib13_5__W0_4 - W0_5*_d__Ib13_3__W0_4 + _Ib0_3*_d__br3_5__W0_4 - _Ib0_5*_d__br3_3__W0_4 - _br3_0*_d__Ib0_2__W0_4 + _br3_2*_d__Ib0_0__W0_4 - _br3_3*_d__Ib0_5__W0_4 + _br3_5*_d__Ib0_3__W0_4
+    del _d__Ib13_2__W0_4
+    _d__adI17_1__W0_4 = W2_0*_d__Ib0_2__W0_4 - W2_2*_d__Ib0_0__W0_4 + W2_3*_d__Ib0_5__W0_4 - W2_5*_d__Ib0_3__W0_4
+    del _d__Ib0_2__W0_4
+    _d__adIs_1__W0_4 = -_d__adI10_1__W0_4 - _d__adI13_1__W0_4 - _d__adI17_1__W0_4 + _d__adI5_1__W0_4
+    del _d__adI5_1__W0_4, _d__adI10_1__W0_4, _d__adI13_1__W0_4, _d__adI17_1__W0_4
+    _d__adI5_2__W0_4 = -W0_0*_d__Ib5_1__W0_4 + W0_1*_d__Ib5_0__W0_4 - W0_3*_d__Ib5_4__W0_4 + W0_4*_d__Ib5_3__W0_4 + _Ib0_0*x82 - _Ib0_1*x81 + _Ib0_3*x85 - _Ib0_4*x84 + _Ib5_3 + _d__Ib0_0__W0_4*x7 - _d__Ib0_1__W0_4*x6 + _d__Ib0_3__W0_4*x10 - _d__Ib0_4__W0_4*x9
+    del _d__Ib5_1__W0_4, _d__Ib5_0__W0_4
+    _d__adI10_2__W0_4 = -W1_0*_d__Ib10_1__W0_4 + W1_1*_d__Ib10_0__W0_4 - W1_3*_d__Ib10_4__W0_4 + W1_4*_d__Ib10_3__W0_4 + _Ib1_0*_d__nab9_1__W0_4 - _Ib1_1*_d__nab9_0__W0_4 + _Ib1_3*_d__nab9_4__W0_4 - _Ib1_4*_d__nab9_3__W0_4
+    del _d__Ib10_1__W0_4, _d__Ib10_0__W0_4
+    _d__adI13_2__W0_4 = -W0_0*_d__Ib13_1__W0_4 + W0_1*_d__Ib13_0__W0_4 - W0_3*_d__Ib13_4__W0_4 + W0_4*_d__Ib13_3__W0_4 + _Ib0_4*_d__br3_3__W0_4 + _Ib13_3 + _br3_0*_d__Ib0_1__W0_4 - _br3_1*_d__Ib0_0__W0_4 + _br3_3*_d__Ib0_4__W0_4 - _br3_4*_d__Ib0_3__W0_4
+    del _d__Ib13_1__W0_4, _d__Ib13_0__W0_4
+    _d__adI17_2__W0_4 = -W2_0*_d__Ib0_1__W0_4 + W2_1*_d__Ib0_0__W0_4 - W2_3*_d__Ib0_4__W0_4 + W2_4*_d__Ib0_3__W0_4 + _Ib17_3
+    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
+    _d__adIs_2__W0_4 = -_d__adI10_2__W0_4 - _d__adI13_2__W0_4 - _d__adI17_2__W0_4 + _d__adI5_2__W0_4
+    del _d__adI5_2__W0_4, _d__adI10_2__W0_4, _d__adI13_2__W0_4, _d__adI17_2__W0_4
+    _d__adI5_3__W0_4 = -W0_1*_d__Ib5_5__W0_4 + W0_2*_d__Ib5_4__W0_4 + (0.5)*_2nab4_2*_d__Ib0_4__W0_4 + (0.5)*_Ib0_4*_d__2nab4_2__W0_4 - _Ib0_5*x82 - _d__Ib0_5__W0_4*x7
+    del _d__2nab4_2__W0_4
+    _d__adI10_3__W0_4 = -W1_1*_d__Ib10_5__W0_4 + W1_2*_d__Ib10_4__W0_4 + _Ib1_4*_d__nab9_2__W0_4 - _Ib1_5*_d__nab9_1__W0_4
+    _d__adI13_3__W0_4 = -W0_1*_d__Ib13_5__W0_4 + W0_2*_d__Ib13_4__W0_4 + _br3_1*_d__Ib0_5__W0_4 - _br3_2*_d__Ib0_4__W0_4
+    _d__adI17_3__W0_4 = -W2_1*_d__Ib0_5__W0_4 + W2_2*_d__Ib0_4__W0_4
+    _d__adIs_3__W0_4 = -_d__adI10_3__W0_4 - _d__adI13_3__W0_4 - _d__adI17_3__W0_4 + _d__adI5_3__W0_4
+    del _d__adI5_3__W0_4, _d__adI10_3__W0_4, _d__adI13_3__W0_4, _d__adI17_3__W0_4
+    _d__adI5_4__W0_4 = W0_0*_d__Ib5_5__W0_4 - W0_2*_d__Ib5_3__W0_4 - _Ib0_3*x83 + _Ib0_5*x81 - _d__Ib0_3__W0_4*x8 + _d__Ib0_5__W0_4*x6
+    del _d__Ib5_5__W0_4
+    _d__adI10_4__W0_4 = W1_0*_d__Ib10_5__W0_4 - W1_2*_d__Ib10_3__W0_4 - _Ib1_3*_d__nab9_2__W0_4 + _Ib1_5*_d__nab9_0__W0_4
+    del _d__Ib10_5__W0_4
+    _d__adI13_4__W0_4 = W0_0*_d__Ib13_5__W0_4 - W0_2*_d__Ib13_3__W0_4 - _br3_0*_d__Ib0_5__W0_4 + _br3_2*_d__Ib0_3__W0_4
+    del _d__Ib13_5__W0_4
+    _d__adI17_4__W0_4 = W2_0*_d__Ib0_5__W0_4 - W2_2*_d__Ib0_3__W0_4
+    del _d__Ib0_5__W0_4
+    _d__adIs_4__W0_4 = -_d__adI10_4__W0_4 - _d__adI13_4__W0_4 - _d__adI17_4__W0_4 + _d__adI5_4__W0_4
+    del _d__adI5_4__W0_4, _d__adI10_4__W0_4, _d__adI13_4__W0_4, _d__adI17_4__W0_4
+    _d__adI5_5__W0_4 = -W0_0*_d__Ib5_4__W0_4 + W0_1*_d__Ib5_3__W0_4 + (0.5)*_2nab4_1*_d__Ib0_3__W0_4 + (0.5)*_Ib0_3*_d__2nab4_1__W0_4 - _Ib0_4*x81 - _d__Ib0_4__W0_4*x6
+    del _d__Ib5_4__W0_4, _d__Ib5_3__W0_4
+    _d__adI10_5__W0_4 = -W1_0*_d__Ib10_4__W0_4 + W1_1*_d__Ib10_3__W0_4 + _Ib1_3*_d__nab9_1__W0_4 - _Ib1_4*_d__nab9_0__W0_4
+    del _d__Ib10_4__W0_4, _d__Ib10_3__W0_4
+    _d__adI13_5__W0_4 = -W0_0*_d__Ib13_4__W0_4 + W0_1*_d__Ib13_3__W0_4 + _br3_0*_d__Ib0_4__W0_4 - _br3_1*_d__Ib0_3__W0_4
+    del _d__Ib13_4__W0_4, _d__Ib13_3__W0_4
+    _d__adI17_5__W0_4 = -W2_0*_d__Ib0_4__W0_4 + W2_1*_d__Ib0_3__W0_4
+    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
+    _d__adIs_5__W0_4 = -_d__adI10_5__W0_4 - _d__adI13_5__W0_4 - _d__adI17_5__W0_4 + _d__adI5_5__W0_4
+    del _d__adI5_5__W0_4, _d__adI10_5__W0_4, _d__adI13_5__W0_4, _d__adI17_5__W0_4
+    _d__2top_0__W0_4 = -Iinv_00*_d__adIs_0__W0_4 - Iinv_01*_d__adIs_1__W0_4 - Iinv_02*_d__adIs_2__W0_4 - Iinv_03*_d__adIs_3__W0_4 - Iinv_04*_d__adIs_4__W0_4 - Iinv_05*_d__adIs_5__W0_4 - _d__br12_0__W0_4 + _d__br7_0__W0_4
+    del _d__br7_0__W0_4, _d__br12_0__W0_4
+    x268 = (0.5)*_d__2top_0__W0_4
+    del _d__2top_0__W0_4
+    _d__br7_0__W0_5 = W0_1*x89 - W0_2*x88
+    _d__br12_0__W0_5 = W1_1*_d__nab9_2__W0_5 - W1_2*_d__nab9_1__W0_5
+    _d__Ib5_1__W0_5 = I_01*x87 + I_11*x88 + I_12*x89 + I_13*x90 + I_14*x91 + I_15*x92
+    _d__Ib5_2__W0_5 = I_02*x87 + I_12*x88 + I_22*x89 + I_23*x90 + I_24*x91 + I_25*x92
+    _d__Ib5_4__W0_5 = I_04*x87 + I_14*x88 + I_24*x89 + I_34*x90 + I_44*x91 + I_45*x92
+    _d__Ib5_5__W0_5 = I_05*x87 + I_15*x88 + I_25*x89 + I_35*x90 + I_45*x91 + I_55*x92
+    _d__adI5_0__W0_5 = -W0_1*_d__Ib5_2__W0_5 + W0_2*_d__Ib5_1__W0_5 - W0_4*_d__Ib5_5__W0_5 + W0_5*_d__Ib5_4__W0_5 + _Ib0_1*x89 - _Ib0_2*x88 + _Ib0_4*x92 - _Ib0_5*x91 + _Ib5_4 + _d__Ib0_1__W0_5*x8 - _d__Ib0_2__W0_5*x7 + _d__Ib0_4__W0_5*x11 - _d__Ib0_5__W0_5*x10
+    del _Ib5_4
+    _d__Ib10_1__W0_5 = I_01*_d__nab9_0__W0_5 + I_11*_d__nab9_1__W0_5 + I_12*_d__nab9_2__W0_5 + I_13*_d__nab9_3__W0_5 + I_14*_d__nab9_4__W0_5 + I_15*_d__nab9_5__W0_5
+    _d__Ib10_2__W0_5 = I_02*_d__nab9_0__W0_5 + I_12*_d__nab9_1__W0_5 + I_22*_d__nab9_2__W0_5 + I_23*_d__nab9_3__W0_5 + I_24*_d__nab9_4__W0_5 + I_25*_d__nab9_5__W0_5
+    _d__Ib10_4__W0_5 = I_04*_d__nab9_0__W0_5 + I_14*_d__nab9_1__W0_5 + I_24*_d__nab9_2__W0_5 + I_34*_d__nab9_3__W0_5 + I_44*_d__nab9_4__W0_5 + I_45*_d__nab9_5__W0_5
+    _d__Ib10_5__W0_5 = I_05*_d__nab9_0__W0_5 + I_15*_d__nab9_1__W0_5 + I_25*_d__nab9_2__W0_5 + I_35*_d__nab9_3__W0_5 + I_45*_d__nab9_4__W0_5 + I_55*_d__nab9_5__W0_5
+    _d__adI10_0__W0_5 = -W1_1*_d__Ib10_2__W0_5 + W1_2*_d__Ib10_1__W0_5 - W1_4*_d__Ib10_5__W0_5 + W1_5*_d__Ib10_4__W0_5 + _Ib1_1*_d__nab9_2__W0_5 - _Ib1_2*_d__nab9_1__W0_5 + _Ib1_4*_d__nab9_5__W0_5 - _Ib1_5*_d__nab9_4__W0_5
+    _d__Ib13_1__W0_5 = -I_13*_d__br3_3__W0_5 - I_14*_d__br3_4__W0_5
+    _d__Ib13_2__W0_5 = -I_23*_d__br3_3__W0_5 - I_24*_d__br3_4__W0_5
+    _d__Ib13_4__W0_5 = -I_34*_d__br3_3__W0_5 - I_44*_d__br3_4__W0_5
+    _d__Ib13_5__W0_5 = -I_35*_d__br3_3__W0_5 - I_45*_d__br3_4__W0_5
+    _d__adI13_0__W0_5 = -W0_1*_d__Ib13_2__W0_5 + W0_2*_d__Ib13_1__W0_5 - W0_4*_d__Ib13_5__W0_5 + W0_5*_d__Ib13_4__W0_5 + _Ib0_5*_d__br3_4__W0_5 + _Ib13_4 + _br3_1*_d__Ib0_2__W0_5 - _br3_2*_d__Ib0_1__W0_5 + _br3_4*_d__Ib0_5__W0_5 - _br3_5*_d__Ib0_4__W0_5
+    del _Ib13_4
+    _d__adI17_0__W0_5 = -W2_1*_d__Ib0_2__W0_5 + W2_2*_d__Ib0_1__W0_5 - W2_4*_d__Ib0_5__W0_5 + W2_5*_d__Ib0_4__W0_5 + _Ib17_4
+    del _Ib17_4
+    _d__adIs_0__W0_5 = -_d__adI10_0__W0_5 - _d__adI13_0__W0_5 - _d__adI17_0__W0_5 + _d__adI5_0__W0_5
+    del _d__adI5_0__W0_5, _d__adI10_0__W0_5, _d__adI13_0__W0_5, _d__adI17_0__W0_5
+    _d__Ib5_0__W0_5 = I_00*x87 + I_01*x88 + I_02*x89 + I_03*x90 + I_04*x91 + I_05*x92
+    _d__Ib5_3__W0_5 = I_03*x87 + I_13*x88 + I_23*x89 + I_33*x90 + I_34*x91 + I_35*x92
+    _d__adI5_1__W0_5 = W0_0*_d__Ib5_2__W0_5 - W0_2*_d__Ib5_0__W0_5 + W0_3*_d__Ib5_5__W0_5 - W0_5*_d__Ib5_3__W0_5 + (0.5)*_2nab4_0*_d__Ib0_2__W0_5 + (0.5)*_2nab4_3*_d__Ib0_5__W0_5 - _Ib0_0*x89 + (0.5)*_Ib0_2*_d__2nab4_0__W0_5 - _Ib0_3*x92 + (0.5)*_Ib0_5*_d__2nab4_3__W0_5 - _Ib5_3 - _d__Ib0_0__W0_5*x8 - _d__Ib0_3__W0_5*x11
+    del _2nab4_0, _2nab4_3, _d__2nab4_3__W0_5, _Ib5_3, _d__Ib5_2__W0_5
+    _d__Ib10_0__W0_5 = I_00*_d__nab9_0__W0_5 + I_01*_d__nab9_1__W0_5 + I_02*_d__nab9_2__W0_5 + I_03*_d__nab9_3__W0_5 + I_04*_d__nab9_4__W0_5 + I_05*_d__nab9_5__W0_5
+    _d__Ib10_3__W0_5 = I_03*_d__nab9_0__W0_5 + I_13*_d__nab9_1__W0_5 + I_23*_d__nab9_2__W0_5 + I_33*_d__nab9_3__W0_5 + I_34*_d__nab9_4__W0_5 + I_35*_d__nab9_5__W0_5
+    _d__adI10_1__W0_5 = W1_0*_d__Ib10_2__W0_5 - W1_2*_d__Ib10_0__W0_5 + W1_3*_d__Ib10_5__W0_5 - W1_5*_d__Ib10_3__W0_5 - _Ib1_0*_d__nab9_2__W0_5 + _Ib1_2*_d__nab9_0__W0_5 - _Ib1_3*_d__nab9_5__W0_5 + _Ib1_5*_d__nab9_3__W0_5
+    del _Ib1_2, _d__Ib10_2__W0_5
+    _d__Ib13_0__W0_5 = -I_03*_d__br3_3__W0_5 - I_04*_d__br3_4__W0_5
+    _d__Ib13_3__W0_5 = -I_33*_d__br3_3__W0_5 - I_34*_d__br3_4__W0_5
+    _d__adI13_1__W0_5 = W0_0*_d__Ib13_2__W0_5 - W0_2*_d__Ib13_0__W0_5 + W0_3*_d__Ib13_5__W0_5 - W0_5*_d__Ib13_3__W0_5 - _Ib0_5*_d__br3_3__W0_5 - _Ib13_3 - _br3_0*_d__Ib0_2__W0_5 + _br3_2*_d__Ib0_0__W0_5 - _br3_3*_d__Ib0_5__W0_5 + _br3_5*_d__Ib0_3__W0_5
+    del _Ib13_3, _d__Ib13_2__W0_5
+    _d__adI17_1__W0_5 = W2_0*_d__Ib0_2__W0_5 - W2_2*_d__Ib0_0__W0_5 + W2_3*_d__Ib0_5__W0_5 - W2_5*_d__Ib0_3__W0_5 - _Ib17_3
+    del _d__Ib0_2__W0_5, _Ib17_3
+    _d__adIs_1__W0_5 = -_d__adI10_1__W0_5 - _d__adI13_1__W0_5 - _d__adI17_1__W0_5 + _d__adI5_1__W0_5
+    del _d__adI5_1__W0_5, _d__adI10_1__W0_5, _d__adI13_1__W0_5, _d__adI17_1__W0_5
+    _d__adI5_2__W0_5 = -W0_0*_d__Ib5_1__W0_5 + W0_1*_d__Ib5_0__W0_5 - W0_3*_d__Ib5_4__W0_5 + W0_4*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_0__W0_5 + (0.5)*_2nab4_4*_d__Ib0_3__W0_5 + (0.5)*_Ib0_0*_d__2nab4_1__W0_5 - _Ib0_1*x87 + (0.5)*_Ib0_3*_d__2nab4_4__W0_5 - _Ib0_4*x90 - _d__Ib0_1__W0_5*x6 - _d__Ib0_4__W0_5*x9
+    del _2nab4_4, _d__2nab4_4__W0_5, _d__Ib5_1__W0_5, _d__Ib5_0__W0_5
+    _d__adI10_2__W0_5 = -W1_0*_d__Ib10_1__W0_5 + W1_1*_d__Ib10_0__W0_5 - W1_3*_d__Ib10_4__W0_5 + W1_4*_d__Ib10_3__W0_5 + _Ib1_0*_d__nab9_1__W0_5 - _Ib1_1*_d__nab9_0__W0_5 + _Ib1_3*_d__nab9_4__W0_5 - _Ib1_4*_d__nab9_3__W0_5
+    del _Ib1_1, _Ib1_0, _d__Ib10_1__W0_5, _d__Ib10_0__W0_5
+    _d__adI13_2__W0_5 = -W0_0*_d__Ib13_1__W0_5 + W0_1*_d__Ib13_0__W0_5 - W0_3*_d__Ib13_4__W0_5 + W0_4*_d__Ib13_3__W0_5 - _Ib0_3*_d__br3_4__W0_5 + _Ib0_4*_d__br3_3__W0_5 + _br3_0*_d__Ib0_1__W0_5 - _br3_1*_d__Ib0_0__W0_5 + _br3_3*_d__Ib0_4__W0_5 - _br3_4*_d__Ib0_3__W0_5
+    del _d__Ib13_1__W0_5, _d__Ib13_0__W0_5
+    _d__adI17_2__W0_5 = -W2_0*_d__Ib0_1__W0_5 + W2_1*_d__Ib0_0__W0_5 - W2_3*_d__Ib0_4__W0_5 + W2_4*_d__Ib0_3__W0_5
+    del _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
+    _d__adIs_2__W0_5 = -_d__adI10_2__W0_5 - _d__adI13_2__W0_5 - _d__adI17_2__W0_5 + _d__adI5_2__W0_5
+    del _d__adI5_2__W0_5, _d__adI10_2__W0_5, _d__adI13_2__W0_5, _d__adI17_2__W0_5
+    _d__adI5_3__W0_5 = -W0_1*_d__Ib5_5__W0_5 + W0_2*_d__Ib5_4__W0_5 + (0.5)*_2nab4_2*_d__Ib0_4__W0_5 + (0.5)*_Ib0_4*_d__2nab4_2__W0_5 - _Ib0_5*x88 - _d__Ib0_5__W0_5*x7
+    del _2nab4_2
+    _d__adI10_3__W0_5 = -W1_1*_d__Ib10_5__W0_5 + W1_2*_d__Ib10_4__W0_5 + _Ib1_4*_d__nab9_2__W0_5 - _Ib1_5*_d__nab9_1__W0_5
+    _d__adI13_3__W0_5 = -W0_1*_d__Ib13_5__W0_5 + W0_2*_d__Ib13_4__W0_5 + _br3_1*_d__Ib0_5__W0_5 - _br3_2*_d__Ib0_4__W0_5
+    _d__adI17_3__W0_5 = -W2_1*_d__Ib0_5__W0_5 + W2_2*_d__Ib0_4__W0_5
+    _d__adIs_3__W0_5 = -_d__adI10_3__W0_5 - _d__adI13_3__W0_5 - _d__adI17_3__W0_5 + _d__adI5_3__W0_5
+    del _d__adI5_3__W0_5, _d__adI10_3__W0_5, _d__adI13_3__W0_5, _d__adI17_3__W0_5
+    _d__adI5_4__W0_5 = W0_0*_d__Ib5_5__W0_5 - W0_2*_d__Ib5_3__W0_5 - _Ib0_3*x89 + _Ib0_5*x87 - _d__Ib0_3__W0_5*x8 + _d__Ib0_5__W0_5*x6
+    del _d__Ib5_5__W0_5
+    _d__adI10_4__W0_5 = W1_0*_d__Ib10_5__W0_5 - W1_2*_d__Ib10_3__W0_5 - _Ib1_3*_d__nab9_2__W0_5 + _Ib1_5*_d__nab9_0__W0_5
+    del _Ib1_5, _d__Ib10_5__W0_5
+    _d__adI13_4__W0_5 = W0_0*_d__Ib13_5__W0_5 - W0_2*_d__Ib13_3__W0_5 - _br3_0*_d__Ib0_5__W0_5 + _br3_2*_d__Ib0_3__W0_5
+    del _d__Ib13_5__W0_5
+    _d__adI17_4__W0_5 = W2_0*_d__Ib0_5__W0_5 - W2_2*_d__Ib0_3__W0_5
+    del _d__Ib0_5__W0_5
+    _d__adIs_4__W0_5 = -_d__adI10_4__W0_5 - _d__adI13_4__W0_5 - _d__adI17_4__W0_5 + _d__adI5_4__W0_5
+    del _d__adI5_4__W0_5, _d__adI10_4__W0_5, _d__adI13_4__W0_5, _d__adI17_4__W0_5
+    _d__adI5_5__W0_5 = -W0_0*_d__Ib5_4__W0_5 + W0_1*_d__Ib5_3__W0_5 + (0.5)*_2nab4_1*_d__Ib0_3__W0_5 + (0.5)*_Ib0_3*_d__2nab4_1__W0_5 - _Ib0_4*x87 - _d__Ib0_4__W0_5*x6
+    del _2nab4_1, _d__2nab4_1__W0_5, _d__Ib5_4__W0_5, _d__Ib5_3__W0_5
+    _d__adI10_5__W0_5 = -W1_0*_d__Ib10_4__W0_5 + W1_1*_d__Ib10_3__W0_5 + _Ib1_3*_d__nab9_1__W0_5 - _Ib1_4*_d__nab9_0__W0_5
+    del _Ib1_4, _Ib1_3, _d__Ib10_4__W0_5, _d__Ib10_3__W0_5
+    _d__adI13_5__W0_5 = -W0_0*_d__Ib13_4__W0_5 + W0_1*_d__Ib13_3__W0_5 + _br3_0*_d__Ib0_4__W0_5 - _br3_1*_d__Ib0_3__W0_5
+    del _d__Ib13_4__W0_5, _d__Ib13_3__W0_5
+    _d__adI17_5__W0_5 = -W2_0*_d__Ib0_4__W0_5 + W2_1*_d__Ib0_3__W0_5
+    del _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
+    _d__adIs_5__W0_5 = -_d__adI10_5__W0_5 - _d__adI13_5__W0_5 - _d__adI17_5__W0_5 + _d__adI5_5__W0_5
+    del _d__adI5_5__W0_5, _d__adI10_5__W0_5, _d__adI13_5__W0_5, _d__adI17_5__W0_5
+    _d__2top_0__W0_5 = -Iinv_00*_d__adIs_0__W0_5 - Iinv_01*_d__adIs_1__W0_5 - Iinv_02*_d__adIs_2__W0_5 - Iinv_03*_d__adIs_3__W0_5 - Iinv_04*_d__adIs_4__W0_5 - Iinv_05*_d__adIs_5__W0_5 - _d__br12_0__W0_5 + _d__br7_0__W0_5
+    del _d__br7_0__W0_5, _d__br12_0__W0_5
+    x269 = (0.5)*_d__2top_0__W0_5
+    del _d__2top_0__W0_5
+    _d__br7_0__W1_0 = W0_1*x95 - W0_2*x94
+    _d__br15_0__W1_0 = W0_1*_d__br3_2__W1_0 - W0_2*_d__br3_1__W1_0
+    _d__Ib5_1__W1_0 = I_01*x93 + I_11*x94 + I_12*x95 + I_13*x96 + I_14*x97 + I_15*x98
+    _d__Ib5_2__W1_0 = I_02*x93 + I_12*x94 + I_22*x95 + I_23*x96 + I_24*x97 + I_25*x98
+    _d__Ib5_4__W1_0 = I_04*x93 + I_14*x94 + I_24*x95 + I_34*x96 + I_44*x97 + I_45*x98
+    _d__Ib5_5__W1_0 = I_05*x93 + I_15*x94 + I_25*x95 + I_35*x96 + I_45*x97 + I_55*x98
+    _d__adI5_0__W1_0 = -W0_1*_d__Ib5_2__W1_0 + W0_2*_d__Ib5_1__W1_0 - W0_4*_d__Ib5_5__W1_0 + W0_5*_d__Ib5_4__W1_0 + (0.5)*_Ib0_1*_d__2nab4_2__W1_0 - _Ib0_2*x94 + (0.5)*_Ib0_4*_d__2nab4_5__W1_0 - _Ib0_5*x97
+    del _d__2nab4_5__W1_0
+    _d__adI10_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
+    _d__Ib13_1__W1_0 = -I_11*_d__br3_1__W1_0 - I_12*_d__br3_2__W1_0 - I_14*_d__br3_4__W1_0 - I_15*_d__br3_5__W1_0
+    _d__Ib13_2__W1_0 = -I_12*_d__br3_1__W1_0 - I_22*_d__br3_2__W1_0 - I_24*_d__br3_4__W1_0 - I_25*_d__br3_5__W1_0
+    _d__Ib13_4__W1_0 = -I_14*_d__br3_1__W1_0 - I_24*_d__br3_2__W1_0 - I_44*_d__br3_4__W1_0 - I_45*_d__br3_5__W1_0
+    _d__Ib13_5__W1_0 = -I_15*_d__br3_1__W1_0 - I_25*_d__br3_2__W1_0 - I_45*_d__br3_4__W1_0 - I_55*_d__br3_5__W1_0
+    _d__adI13_0__W1_0 = -W0_1*_d__Ib13_2__W1_0 + W0_2*_d__Ib13_1__W1_0 - W0_4*_d__Ib13_5__W1_0 + W0_5*_d__Ib13_4__W1_0 - _Ib0_1*_d__br3_2__W1_0 + _Ib0_2*_d__br3_1__W1_0 - _Ib0_4*_d__br3_5__W1_0 + _Ib0_5*_d__br3_4__W1_0
+    _d__adIs_0__W1_0 = -_d__adI10_0__W1_0 - _d__adI13_0__W1_0 + _d__adI5_0__W1_0
+    del _d__adI5_0__W1_0, _d__adI10_0__W1_0, _d__adI13_0__W1_0
+    _d__Ib5_0__W1_0 = I_00*x93 + I_01*x94 + I_02*x95 + I_03*x96 + I_04*x97 + I_05*x98
+    _d__Ib5_3__W1_0 = I_03*x93 + I_13*x94 + I_23*x95 + I_33*x96 + I_34*x97 + I_35*x98
+    _d__adI5_1__W1_0 = W0_0*_d__Ib5_2__W1_0 - W0_2*_d__Ib5_0__W1_0 + W0_3*_d__Ib5_5__W1_0 - W0_5*_d__Ib5_3__W1_0 - _Ib0_0*x95 + _Ib0_2*x93 - _Ib0_3*x98 + _Ib0_5*x96
     del _d__Ib5_2__W1_0
-    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*_d__nab0_2__W1_1 + _Ib0_2*_d__nab0_0__W1_1 - _Ib0_3*_d__nab0_5__W1_1 + _Ib0_5*_d__nab0_3__W1_1
-    del _d__Ib5_2__W1_1
-    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*_d__nab0_2__W1_2 + _Ib0_2*_d__nab0_0__W1_2 - _Ib0_3*_d__nab0_5__W1_2 + _Ib0_5*_d__nab0_3__W1_2
-    del _d__Ib5_2__W1_2
-    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*_d__nab0_2__W1_3 + _Ib0_2*_d__nab0_0__W1_3 - _Ib0_3*_d__nab0_5__W1_3 + _Ib0_5*_d__nab0_3__W1_3
-    del _d__Ib5_2__W1_3
-    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*_d__nab0_2__W1_4 + _Ib0_2*_d__nab0_0__W1_4 - _Ib0_3*_d__nab0_5__W1_4 + _Ib0_5*_d__nab0_3__W1_4
-    del _d__Ib5_2__W1_4
-    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*_d__nab0_2__W1_5 + _Ib0_2*_d__nab0_0__W1_5 - _Ib0_3*_d__nab0_5__W1_5 + _Ib0_5*_d__nab0_3__W1_5
-    del _d__Ib5_2__W1_5
-    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + _Ib0_0*_d__nab0_1__W1_0 - _Ib0_1*_d__nab0_0__W1_0 + _Ib0_3*_d__nab0_4__W1_0 - _Ib0_4*_d__nab0_3__W1_0
-    del _d__Ib5_0__W1_0, _d__Ib5_1__W1_0
-    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + _Ib0_0*_d__nab0_1__W1_1 - _Ib0_1*_d__nab0_0__W1_1 + _Ib0_3*_d__nab0_4__W1_1 - _Ib0_4*_d__nab0_3__W1_1
-    del _d__Ib5_0__W1_1, _d__Ib5_1__W1_1
-    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + _Ib0_0*_d__nab0_1__W1_2 - _Ib0_1*_d__nab0_0__W1_2 + _Ib0_3*_d__nab0_4__W1_2 - _Ib0_4*_d__nab0_3__W1_2
-    del _d__Ib5_0__W1_2, _d__Ib5_1__W1_2
-    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + _Ib0_0*_d__nab0_1__W1_3 - _Ib0_1*_d__nab0_0__W1_3 + _Ib0_3*_d__nab0_4__W1_3 - _Ib0_4*_d__nab0_3__W1_3
-    del _d__Ib5_0__W1_3, _d__Ib5_1__W1_3
-    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + _Ib0_0*_d__nab0_1__W1_4 - _Ib0_1*_d__nab0_0__W1_4 + _Ib0_3*_d__nab0_4__W1_4 - _Ib0_4*_d__nab0_3__W1_4
-    del _d__Ib5_0__W1_4, _d__Ib5_1__W1_4
-    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + _Ib0_0*_d__nab0_1__W1_5 - _Ib0_1*_d__nab0_0__W1_5 + _Ib0_3*_d__nab0_4__W1_5 - _Ib0_4*_d__nab0_3__W1_5
-    del _d__Ib5_0__W1_5, _d__Ib5_1__W1_5
-    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + _Ib0_4*_d__nab0_2__W1_0 - _Ib0_5*_d__nab0_1__W1_0
-    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + _Ib0_4*_d__nab0_2__W1_1 - _Ib0_5*_d__nab0_1__W1_1
-    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + _Ib0_4*_d__nab0_2__W1_2 - _Ib0_5*_d__nab0_1__W1_2
-    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + _Ib0_4*_d__nab0_2__W1_3 - _Ib0_5*_d__nab0_1__W1_3
-    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + _Ib0_4*_d__nab0_2__W1_4 - _Ib0_5*_d__nab0_1__W1_4
-    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + _Ib0_4*_d__nab0_2__W1_5 - _Ib0_5*_d__nab0_1__W1_5
-    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*_d__nab0_2__W1_0 + _Ib0_5*_d__nab0_0__W1_0
+    _d__adI10_1__W1_0 = _Ib10_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
+    del _d__Ib1_2__W1_0
+    _d__Ib13_0__W1_0 = -I_01*_d__br3_1__W1_0 - I_02*_d__br3_2__W1_0 - I_04*_d__br3_4__W1_0 - I_05*_d__br3_5__W1_0
+    _d__Ib13_3__W1_0 = -I_13*_d__br3_1__W1_0 - I_23*_d__br3_2__W1_0 - I_34*_d__br3_4__W1_0 - I_35*_d__br3_5__W1_0
+    _d__adI13_1__W1_0 = W0_0*_d__Ib13_2__W1_0 - W0_2*_d__Ib13_0__W1_0 + W0_3*_d__Ib13_5__W1_0 - W0_5*_d__Ib13_3__W1_0 + _Ib0_0*_d__br3_2__W1_0 + _Ib0_3*_d__br3_5__W1_0
+    del _d__Ib13_2__W1_0
+    _d__adIs_1__W1_0 = -_d__adI10_1__W1_0 - _d__adI13_1__W1_0 + _d__adI5_1__W1_0
+    del _d__adI5_1__W1_0, _d__adI10_1__W1_0, _d__adI13_1__W1_0
+    _d__adI5_2__W1_0 = -W0_0*_d__Ib5_1__W1_0 + W0_1*_d__Ib5_0__W1_0 - W0_3*_d__Ib5_4__W1_0 + W0_4*_d__Ib5_3__W1_0 + (0.5)*_Ib0_0*_d__2nab4_1__W1_0 - _Ib0_1*x93 + (0.5)*_Ib0_3*_d__2nab4_4__W1_0 - _Ib0_4*x96
+    del _d__2nab4_4__W1_0, _d__Ib5_1__W1_0, _d__Ib5_0__W1_0
+    _d__adI10_2__W1_0 = -_Ib10_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
+    del _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
+    _d__adI13_2__W1_0 = -W0_0*_d__Ib13_1__W1_0 + W0_1*_d__Ib13_0__W1_0 - W0_3*_d__Ib13_4__W1_0 + W0_4*_d__Ib13_3__W1_0 - _Ib0_0*_d__br3_1__W1_0 - _Ib0_3*_d__br3_4__W1_0
+    del _d__Ib13_1__W1_0, _d__Ib13_0__W1_0
+    _d__adIs_2__W1_0 = -_d__adI10_2__W1_0 - _d__adI13_2__W1_0 + _d__adI5_2__W1_0
+    del _d__adI5_2__W1_0, _d__adI10_2__W1_0, _d__adI13_2__W1_0
+    _d__adI5_3__W1_0 = -W0_1*_d__Ib5_5__W1_0 + W0_2*_d__Ib5_4__W1_0 + (0.5)*_Ib0_4*_d__2nab4_2__W1_0 - _Ib0_5*x94
+    del _d__2nab4_2__W1_0
+    _d__adI10_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
+    _d__adI13_3__W1_0 = -W0_1*_d__Ib13_5__W1_0 + W0_2*_d__Ib13_4__W1_0 - _Ib0_4*_d__br3_2__W1_0 + _Ib0_5*_d__br3_1__W1_0
+    _d__adIs_3__W1_0 = -_d__adI10_3__W1_0 - _d__adI13_3__W1_0 + _d__adI5_3__W1_0
+    del _d__adI5_3__W1_0, _d__adI10_3__W1_0, _d__adI13_3__W1_0
+    _d__adI5_4__W1_0 = W0_0*_d__Ib5_5__W1_0 - W0_2*_d__Ib5_3__W1_0 - _Ib0_3*x95 + _Ib0_5*x93
     del _d__Ib5_5__W1_0
-    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*_d__nab0_2__W1_1 + _Ib0_5*_d__nab0_0__W1_1
-    del _d__Ib5_5__W1_1
-    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*_d__nab0_2__W1_2 + _Ib0_5*_d__nab0_0__W1_2
-    del _d__Ib5_5__W1_2
-    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*_d__nab0_2__W1_3 + _Ib0_5*_d__nab0_0__W1_3
-    del _d__Ib5_5__W1_3
-    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*_d__nab0_2__W1_4 + _Ib0_5*_d__nab0_0__W1_4
-    del _d__Ib5_5__W1_4
-    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*_d__nab0_2__W1_5 + _Ib0_5*_d__nab0_0__W1_5
-    del _d__Ib5_5__W1_5
-    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + _Ib0_3*_d__nab0_1__W1_0 - _Ib0_4*_d__nab0_0__W1_0
-    del _d__Ib5_3__W1_0, _d__Ib5_4__W1_0
-    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + _Ib0_3*_d__nab0_1__W1_1 - _Ib0_4*_d__nab0_0__W1_1
-    del _d__Ib5_3__W1_1, _d__Ib5_4__W1_1
-    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + _Ib0_3*_d__nab0_1__W1_2 - _Ib0_4*_d__nab0_0__W1_2
-    del _d__Ib5_3__W1_2, _d__Ib5_4__W1_2
-    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + _Ib0_3*_d__nab0_1__W1_3 - _Ib0_4*_d__nab0_0__W1_3
-    del _d__Ib5_3__W1_3, _d__Ib5_4__W1_3
-    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + _Ib0_3*_d__nab0_1__W1_4 - _Ib0_4*_d__nab0_0__W1_4
-    del _d__Ib5_3__W1_4, _d__Ib5_4__W1_4
-    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + _Ib0_3*_d__nab0_1__W1_5 - _Ib0_4*_d__nab0_0__W1_5
-    del _d__Ib5_3__W1_5, _d__Ib5_4__W1_5
-    _d__br7_0__W1_0 = W0_1*_d__nab0_2__W1_0 - W0_2*_d__nab0_1__W1_0
-    _d__br7_0__W1_1 = W0_1*_d__nab0_2__W1_1 - W0_2*_d__nab0_1__W1_1
-    _d__br7_0__W1_2 = W0_1*_d__nab0_2__W1_2 - W0_2*_d__nab0_1__W1_2
-    _d__br7_0__W1_3 = W0_1*_d__nab0_2__W1_3 - W0_2*_d__nab0_1__W1_3
-    _d__br7_0__W1_4 = W0_1*_d__nab0_2__W1_4 - W0_2*_d__nab0_1__W1_4
-    _d__br7_0__W1_5 = W0_1*_d__nab0_2__W1_5 - W0_2*_d__nab0_1__W1_5
-    _d__br7_1__W1_0 = -W0_0*_d__nab0_2__W1_0 + W0_2*_d__nab0_0__W1_0
-    _d__br7_1__W1_1 = -W0_0*_d__nab0_2__W1_1 + W0_2*_d__nab0_0__W1_1
-    _d__br7_1__W1_2 = -W0_0*_d__nab0_2__W1_2 + W0_2*_d__nab0_0__W1_2
-    _d__br7_1__W1_3 = -W0_0*_d__nab0_2__W1_3 + W0_2*_d__nab0_0__W1_3
-    _d__br7_1__W1_4 = -W0_0*_d__nab0_2__W1_4 + W0_2*_d__nab0_0__W1_4
-    _d__br7_1__W1_5 = -W0_0*_d__nab0_2__W1_5 + W0_2*_d__nab0_0__W1_5
-    _d__br7_2__W1_0 = W0_0*_d__nab0_1__W1_0 - W0_1*_d__nab0_0__W1_0
-    _d__br7_2__W1_1 = W0_0*_d__nab0_1__W1_1 - W0_1*_d__nab0_0__W1_1
-    _d__br7_2__W1_2 = W0_0*_d__nab0_1__W1_2 - W0_1*_d__nab0_0__W1_2
-    _d__br7_2__W1_3 = W0_0*_d__nab0_1__W1_3 - W0_1*_d__nab0_0__W1_3
-    _d__br7_2__W1_4 = W0_0*_d__nab0_1__W1_4 - W0_1*_d__nab0_0__W1_4
-    _d__br7_2__W1_5 = W0_0*_d__nab0_1__W1_5 - W0_1*_d__nab0_0__W1_5
-    _d__br7_3__W1_0 = W0_1*_d__nab0_5__W1_0 - W0_2*_d__nab0_4__W1_0 + W0_4*_d__nab0_2__W1_0 - W0_5*_d__nab0_1__W1_0
-    _d__br7_3__W1_1 = W0_1*_d__nab0_5__W1_1 - W0_2*_d__nab0_4__W1_1 + W0_4*_d__nab0_2__W1_1 - W0_5*_d__nab0_1__W1_1
-    _d__br7_3__W1_2 = W0_1*_d__nab0_5__W1_2 - W0_2*_d__nab0_4__W1_2 + W0_4*_d__nab0_2__W1_2 - W0_5*_d__nab0_1__W1_2
-    _d__br7_3__W1_3 = W0_1*_d__nab0_5__W1_3 - W0_2*_d__nab0_4__W1_3 + W0_4*_d__nab0_2__W1_3 - W0_5*_d__nab0_1__W1_3
-    _d__br7_3__W1_4 = W0_1*_d__nab0_5__W1_4 - W0_2*_d__nab0_4__W1_4 + W0_4*_d__nab0_2__W1_4 - W0_5*_d__nab0_1__W1_4
-    _d__br7_3__W1_5 = W0_1*_d__nab0_5__W1_5 - W0_2*_d__nab0_4__W1_5 + W0_4*_d__nab0_2__W1_5 - W0_5*_d__nab0_1__W1_5
-    _d__br7_4__W1_0 = -W0_0*_d__nab0_5__W1_0 + W0_2*_d__nab0_3__W1_0 - W0_3*_d__nab0_2__W1_0 + W0_5*_d__nab0_0__W1_0
-    del _d__nab0_2__W1_0, _d__nab0_5__W1_0
-    _d__br7_4__W1_1 = -W0_0*_d__nab0_5__W1_1 + W0_2*_d__nab0_3__W1_1 - W0_3*_d__nab0_2__W1_1 + W0_5*_d__nab0_0__W1_1
-    del _d__nab0_2__W1_1, _d__nab0_5__W1_1
-    _d__br7_4__W1_2 = -W0_0*_d__nab0_5__W1_2 + W0_2*_d__nab0_3__W1_2 - W0_3*_d__nab0_2__W1_2 + W0_5*_d__nab0_0__W1_2
-    del _d__nab0_2__W1_2, _d__nab0_5__W1_2
-    _d__br7_4__W1_3 = -W0_0*_d__nab0_5__W1_3 + W0_2*_d__nab0_3__W1_3 - W0_3*_d__nab0_2__W1_3 + W0_5*_d__nab0_0__W1_3
-    del _d__nab0_2__W1_3, _d__nab0_5__W1_3
-    _d__br7_4__W1_4 = -W0_0*_d__nab0_5__W1_4 + W0_2*_d__nab0_3__W1_4 - W0_3*_d__nab0_2__W1_4 + W0_5*_d__nab0_0__W1_4
-    del _d__nab0_2__W1_4, _d__nab0_5__W1_4
-    _d__br7_4__W1_5 = -W0_0*_d__nab0_5__W1_5 + W0_2*_d__nab0_3__W1_5 - W0_3*_d__nab0_2__W1_5 + W0_5*_d__nab0_0__W1_5
-    del _d__nab0_2__W1_5, _d__nab0_5__W1_5
-    _d__br7_5__W1_0 = W0_0*_d__nab0_4__W1_0 - W0_1*_d__nab0_3__W1_0 + W0_3*_d__nab0_1__W1_0 - W0_4*_d__nab0_0__W1_0
-    del _d__nab0_0__W1_0, _d__nab0_1__W1_0, _d__nab0_3__W1_0, _d__nab0_4__W1_0
-    _d__br7_5__W1_1 = W0_0*_d__nab0_4__W1_1 - W0_1*_d__nab0_3__W1_1 + W0_3*_d__nab0_1__W1_1 - W0_4*_d__nab0_0__W1_1
-    del _d__nab0_0__W1_1, _d__nab0_1__W1_1, _d__nab0_3__W1_1, _d__nab0_4__W1_1
-    _d__br7_5__W1_2 = W0_0*_d__nab0_4__W1_2 - W0_1*_d__nab0_3__W1_2 + W0_3*_d__nab0_1__W1_2 - W0_4*_d__nab0_0__W1_2
-    del _d__nab0_0__W1_2, _d__nab0_1__W1_2, _d__nab0_3__W1_2, _d__nab0_4__W1_2
-    _d__br7_5__W1_3 = W0_0*_d__nab0_4__W1_3 - W0_1*_d__nab0_3__W1_3 + W0_3*_d__nab0_1__W1_3 - W0_4*_d__nab0_0__W1_3
-    del _d__nab0_0__W1_3, _d__nab0_1__W1_3, _d__nab0_3__W1_3, _d__nab0_4__W1_3
-    _d__br7_5__W1_4 = W0_0*_d__nab0_4__W1_4 - W0_1*_d__nab0_3__W1_4 + W0_3*_d__nab0_1__W1_4 - W0_4*_d__nab0_0__W1_4
-    del _d__nab0_0__W1_4, _d__nab0_1__W1_4, _d__nab0_3__W1_4, _d__nab0_4__W1_4
-    _d__br7_5__W1_5 = W0_0*_d__nab0_4__W1_5 - W0_1*_d__nab0_3__W1_5 + W0_3*_d__nab0_1__W1_5 - W0_4*_d__nab0_0__W1_5
-    del _d__nab0_0__W1_5, _d__nab0_1__W1_5, _d__nab0_3__W1_5, _d__nab0_4__W1_5
-    _d__nab5_0__W1_0 = -_d__adI5_0__W1_0*x144 - _d__adI5_1__W1_0*x145 - _d__adI5_2__W1_0*x146 - _d__adI5_3__W1_0*x147 - _d__adI5_4__W1_0*x148 - _d__adI5_5__W1_0*x149 + (0.5)*_d__br7_0__W1_0
-    del _d__br7_0__W1_0
-    _d__nab5_0__W1_1 = -_d__adI5_0__W1_1*x144 - _d__adI5_1__W1_1*x145 - _d__adI5_2__W1_1*x146 - _d__adI5_3__W1_1*x147 - _d__adI5_4__W1_1*x148 - _d__adI5_5__W1_1*x149 + (0.5)*_d__br7_0__W1_1
-    del _d__br7_0__W1_1
-    _d__nab5_0__W1_2 = -_d__adI5_0__W1_2*x144 - _d__adI5_1__W1_2*x145 - _d__adI5_2__W1_2*x146 - _d__adI5_3__W1_2*x147 - _d__adI5_4__W1_2*x148 - _d__adI5_5__W1_2*x149 + (0.5)*_d__br7_0__W1_2
-    del _d__br7_0__W1_2
-    _d__nab5_0__W1_3 = -_d__adI5_0__W1_3*x144 - _d__adI5_1__W1_3*x145 - _d__adI5_2__W1_3*x146 - _d__adI5_3__W1_3*x147 - _d__adI5_4__W1_3*x148 - _d__adI5_5__W1_3*x149 + (0.5)*_d__br7_0__W1_3
-    del _d__br7_0__W1_3
-    _d__nab5_0__W1_4 = -_d__adI5_0__W1_4*x144 - _d__adI5_1__W1_4*x145 - _d__adI5_2__W1_4*x146 - _d__adI5_3__W1_4*x147 - _d__adI5_4__W1_4*x148 - _d__adI5_5__W1_4*x149 + (0.5)*_d__br7_0__W1_4
-    del _d__br7_0__W1_4
-    _d__nab5_0__W1_5 = -_d__adI5_0__W1_5*x144 - _d__adI5_1__W1_5*x145 - _d__adI5_2__W1_5*x146 - _d__adI5_3__W1_5*x147 - _d__adI5_4__W1_5*x148 - _d__adI5_5__W1_5*x149 + (0.5)*_d__br7_0__W1_5
-    del _d__br7_0__W1_5
-    _d__nab5_1__W1_0 = -_d__adI5_0__W1_0*x145 - _d__adI5_1__W1_0*x150 - _d__adI5_2__W1_0*x151 - _d__adI5_3__W1_0*x152 - _d__adI5_4__W1_0*x153 - _d__adI5_5__W1_0*x154 + (0.5)*_d__br7_1__W1_0
-    del _d__br7_1__W1_0
-    _d__nab5_1__W1_1 = -_d__adI5_0__W1_1*x145 - _d__adI5_1__W1_1*x150 - _d__adI5_2__W1_1*x151 - _d__adI5_3__W1_1*x152 - _d__adI5_4__W1_1*x153 - _d__adI5_5__W1_1*x154 + (0.5)*_d__br7_1__W1_1
-    del _d__br7_1__W1_1
-    _d__nab5_1__W1_2 = -_d__adI5_0__W1_2*x145 - _d__adI5_1__W1_2*x150 - _d__adI5_2__W1_2*x151 - _d__adI5_3__W1_2*x152 - _d__adI5_4__W1_2*x153 - _d__adI5_5__W1_2*x154 + (0.5)*_d__br7_1__W1_2
-    del _d__br7_1__W1_2
-    _d__nab5_1__W1_3 = -_d__adI5_0__W1_3*x145 - _d__adI5_1__W1_3*x150 - _d__adI5_2__W1_3*x151 - _d__adI5_3__W1_3*x152 - _d__adI5_4__W1_3*x153 - _d__adI5_5__W1_3*x154 + (0.5)*_d__br7_1__W1_3
-    del _d__br7_1__W1_3
-    _d__nab5_1__W1_4 = -_d__adI5_0__W1_4*x145 - _d__adI5_1__W1_4*x150 - _d__adI5_2__W1_4*x151 - _d__adI5_3__W1_4*x152 - _d__adI5_4__W1_4*x153 - _d__adI5_5__W1_4*x154 + (0.5)*_d__br7_1__W1_4
-    del _d__br7_1__W1_4
-    _d__nab5_1__W1_5 = -_d__adI5_0__W1_5*x145 - _d__adI5_1__W1_5*x150 - _d__adI5_2__W1_5*x151 - _d__adI5_3__W1_5*x152 - _d__adI5_4__W1_5*x153 - _d__adI5_5__W1_5*x154 + (0.5)*_d__br7_1__W1_5
-    del _d__br7_1__W1_5
-    _d__nab5_2__W1_0 = -_d__adI5_0__W1_0*x146 - _d__adI5_1__W1_0*x151 - _d__adI5_2__W1_0*x155 - _d__adI5_3__W1_0*x156 - _d__adI5_4__W1_0*x157 - _d__adI5_5__W1_0*x158 + (0.5)*_d__br7_2__W1_0
-    del _d__br7_2__W1_0
-    _d__nab5_2__W1_1 = -_d__adI5_0__W1_1*x146 - _d__adI5_1__W1_1*x151 - _d__adI5_2__W1_1*x155 - _d__adI5_3__W1_1*x156 - _d__adI5_4__W1_1*x157 - _d__adI5_5__W1_1*x158 + (0.5)*_d__br7_2__W1_1
-    del _d__br7_2__W1_1
-    _d__nab5_2__W1_2 = -_d__adI5_0__W1_2*x146 - _d__adI5_1__W1_2*x151 - _d__adI5_2__W1_2*x155 - _d__adI5_3__W1_2*x156 - _d__adI5_4__W1_2*x157 - _d__adI5_5__W1_2*x158 + (0.5)*_d__br7_2__W1_2
-    del _d__br7_2__W1_2
-    _d__nab5_2__W1_3 = -_d__adI5_0__W1_3*x146 - _d__adI5_1__W1_3*x151 - _d__adI5_2__W1_3*x155 - _d__adI5_3__W1_3*x156 - _d__adI5_4__W1_3*x157 - _d__adI5_5__W1_3*x158 + (0.5)*_d__br7_2__W1_3
-    del _d__br7_2__W1_3
-    _d__nab5_2__W1_4 = -_d__adI5_0__W1_4*x146 - _d__adI5_1__W1_4*x151 - _d__adI5_2__W1_4*x155 - _d__adI5_3__W1_4*x156 - _d__adI5_4__W1_4*x157 - _d__adI5_5__W1_4*x158 + (0.5)*_d__br7_2__W1_4
-    del _d__br7_2__W1_4
-    _d__nab5_2__W1_5 = -_d__adI5_0__W1_5*x146 - _d__adI5_1__W1_5*x151 - _d__adI5_2__W1_5*x155 - _d__adI5_3__W1_5*x156 - _d__adI5_4__W1_5*x157 - _d__adI5_5__W1_5*x158 + (0.5)*_d__br7_2__W1_5
-    del _d__br7_2__W1_5
-    _d__nab5_3__W1_0 = -_d__adI5_0__W1_0*x147 - _d__adI5_1__W1_0*x152 - _d__adI5_2__W1_0*x156 - _d__adI5_3__W1_0*x159 - _d__adI5_4__W1_0*x160 - _d__adI5_5__W1_0*x161 + (0.5)*_d__br7_3__W1_0
-    del _d__br7_3__W1_0
-    _d__nab5_3__W1_1 = -_d__adI5_0__W1_1*x147 - _d__adI5_1__W1_1*x152 - _d__adI5_2__W1_1*x156 - _d__adI5_3__W1_1*x159 - _d__adI5_4__W1_1*x160 - _d__adI5_5__W1_1*x161 + (0.5)*_d__br7_3__W1_1
-    del _d__br7_3__W1_1
-    _d__nab5_3__W1_2 = -_d__adI5_0__W1_2*x147 - _d__adI5_1__W1_2*x152 - _d__adI5_2__W1_2*x156 - _d__adI5_3__W1_2*x159 - _d__adI5_4__W1_2*x160 - _d__adI5_5__W1_2*x161 + (0.5)*_d__br7_3__W1_2
-    del _d__br7_3__W1_2
-    _d__nab5_3__W1_3 = -_d__adI5_0__W1_3*x147 - _d__adI5_1__W1_3*x152 - _d__adI5_2__W1_3*x156 - _d__adI5_3__W1_3*x159 - _d__adI5_4__W1_3*x160 - _d__adI5_5__W1_3*x161 + (0.5)*_d__br7_3__W1_3
-    del _d__br7_3__W1_3
-    _d__nab5_3__W1_4 = -_d__adI5_0__W1_4*x147 - _d__adI5_1__W1_4*x152 - _d__adI5_2__W1_4*x156 - _d__adI5_3__W1_4*x159 - _d__adI5_4__W1_4*x160 - _d__adI5_5__W1_4*x161 + (0.5)*_d__br7_3__W1_4
-    del _d__br7_3__W1_4
-    _d__nab5_3__W1_5 = -_d__adI5_0__W1_5*x147 - _d__adI5_1__W1_5*x152 - _d__adI5_2__W1_5*x156 - _d__adI5_3__W1_5*x159 - _d__adI5_4__W1_5*x160 - _d__adI5_5__W1_5*x161 + (0.5)*_d__br7_3__W1_5
-    del _d__br7_3__W1_5
-    _d__nab5_4__W1_0 = -_d__adI5_0__W1_0*x148 - _d__adI5_1__W1_0*x153 - _d__adI5_2__W1_0*x157 - _d__adI5_3__W1_0*x160 - _d__adI5_4__W1_0*x162 - _d__adI5_5__W1_0*x163 + (0.5)*_d__br7_4__W1_0
-    del _d__br7_4__W1_0
-    _d__nab5_4__W1_1 = -_d__adI5_0__W1_1*x148 - _d__adI5_1__W1_1*x153 - _d__adI5_2__W1_1*x157 - _d__adI5_3__W1_1*x160 - _d__adI5_4__W1_1*x162 - _d__adI5_5__W1_1*x163 + (0.5)*_d__br7_4__W1_1
-    del _d__br7_4__W1_1
-    _d__nab5_4__W1_2 = -_d__adI5_0__W1_2*x148 - _d__adI5_1__W1_2*x153 - _d__adI5_2__W1_2*x157 - _d__adI5_3__W1_2*x160 - _d__adI5_4__W1_2*x162 - _d__adI5_5__W1_2*x163 + (0.5)*_d__br7_4__W1_2
-    del _d__br7_4__W1_2
-    _d__nab5_4__W1_3 = -_d__adI5_0__W1_3*x148 - _d__adI5_1__W1_3*x153 - _d__adI5_2__W1_3*x157 - _d__adI5_3__W1_3*x160 - _d__adI5_4__W1_3*x162 - _d__adI5_5__W1_3*x163 + (0.5)*_d__br7_4__W1_3
-    del _d__br7_4__W1_3
-    _d__nab5_4__W1_4 = -_d__adI5_0__W1_4*x148 - _d__adI5_1__W1_4*x153 - _d__adI5_2__W1_4*x157 - _d__adI5_3__W1_4*x160 - _d__adI5_4__W1_4*x162 - _d__adI5_5__W1_4*x163 + (0.5)*_d__br7_4__W1_4
-    del _d__br7_4__W1_4
-    _d__nab5_4__W1_5 = -_d__adI5_0__W1_5*x148 - _d__adI5_1__W1_5*x153 - _d__adI5_2__W1_5*x157 - _d__adI5_3__W1_5*x160 - _d__adI5_4__W1_5*x162 - _d__adI5_5__W1_5*x163 + (0.5)*_d__br7_4__W1_5
-    del _d__br7_4__W1_5
-    _d__nab5_5__W1_0 = -_d__adI5_0__W1_0*x149 - _d__adI5_1__W1_0*x154 - _d__adI5_2__W1_0*x158 - _d__adI5_3__W1_0*x161 - _d__adI5_4__W1_0*x163 - _d__adI5_5__W1_0*x164 + (0.5)*_d__br7_5__W1_0
-    del _d__adI5_0__W1_0, _d__adI5_1__W1_0, _d__adI5_2__W1_0, _d__adI5_3__W1_0, _d__adI5_4__W1_0, _d__adI5_5__W1_0, _d__br7_5__W1_0
-    _d__nab5_5__W1_1 = -_d__adI5_0__W1_1*x149 - _d__adI5_1__W1_1*x154 - _d__adI5_2__W1_1*x158 - _d__adI5_3__W1_1*x161 - _d__adI5_4__W1_1*x163 - _d__adI5_5__W1_1*x164 + (0.5)*_d__br7_5__W1_1
-    del _d__adI5_0__W1_1, _d__adI5_1__W1_1, _d__adI5_2__W1_1, _d__adI5_3__W1_1, _d__adI5_4__W1_1, _d__adI5_5__W1_1, _d__br7_5__W1_1
-    _d__nab5_5__W1_2 = -_d__adI5_0__W1_2*x149 - _d__adI5_1__W1_2*x154 - _d__adI5_2__W1_2*x158 - _d__adI5_3__W1_2*x161 - _d__adI5_4__W1_2*x163 - _d__adI5_5__W1_2*x164 + (0.5)*_d__br7_5__W1_2
-    del _d__adI5_0__W1_2, _d__adI5_1__W1_2, _d__adI5_2__W1_2, _d__adI5_3__W1_2, _d__adI5_4__W1_2, _d__adI5_5__W1_2, _d__br7_5__W1_2
-    _d__nab5_5__W1_3 = -_d__adI5_0__W1_3*x149 - _d__adI5_1__W1_3*x154 - _d__adI5_2__W1_3*x158 - _d__adI5_3__W1_3*x161 - _d__adI5_4__W1_3*x163 - _d__adI5_5__W1_3*x164 + (0.5)*_d__br7_5__W1_3
-    del _d__adI5_0__W1_3, _d__adI5_1__W1_3, _d__adI5_2__W1_3, _d__adI5_3__W1_3, _d__adI5_4__W1_3, _d__adI5_5__W1_3, _d__br7_5__W1_3
-    _d__nab5_5__W1_4 = -_d__adI5_0__W1_4*x149 - _d__adI5_1__W1_4*x154 - _d__adI5_2__W1_4*x158 - _d__adI5_3__W1_4*x161 - _d__adI5_4__W1_4*x163 - _d__adI5_5__W1_4*x164 + (0.5)*_d__br7_5__W1_4
-    del _d__adI5_0__W1_4, _d__adI5_1__W1_4, _d__adI5_2__W1_4, _d__adI5_3__W1_4, _d__adI5_4__W1_4, _d__adI5_5__W1_4, _d__br7_5__W1_4
-    _d__nab5_5__W1_5 = -_d__adI5_0__W1_5*x149 - _d__adI5_1__W1_5*x154 - _d__adI5_2__W1_5*x158 - _d__adI5_3__W1_5*x161 - _d__adI5_4__W1_5*x163 - _d__adI5_5__W1_5*x164 + (0.5)*_d__br7_5__W1_5
-    del _d__adI5_0__W1_5, _d__adI5_1__W1_5, _d__adI5_2__W1_5, _d__adI5_3__W1_5, _d__adI5_4__W1_5, _d__adI5_5__W1_5, _d__br7_5__W1_5
-    _d__adI12_0__W1_0 = _d__Ib1_1__W1_0*_nab9_2 - _d__Ib1_2__W1_0*_nab9_1 + _d__Ib1_4__W1_0*_nab9_5 - _d__Ib1_5__W1_0*_nab9_4
-    _d__adI12_0__W1_1 = -_Ib12_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
-    _d__adI12_0__W1_2 = _Ib12_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
-    _d__adI12_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
-    _d__adI12_0__W1_4 = -_Ib12_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
-    _d__adI12_0__W1_5 = _Ib12_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
-    _d__adI12_1__W1_0 = _Ib12_2 - _d__Ib1_0__W1_0*_nab9_2 + _d__Ib1_2__W1_0*_nab9_0 - _d__Ib1_3__W1_0*_nab9_5 + _d__Ib1_5__W1_0*_nab9_3
-    del _Ib12_2, _d__Ib1_2__W1_0
-    _d__adI12_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
+    _d__adI10_4__W1_0 = _Ib10_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
+    del _d__Ib1_5__W1_0
+    _d__adI13_4__W1_0 = W0_0*_d__Ib13_5__W1_0 - W0_2*_d__Ib13_3__W1_0 + _Ib0_3*_d__br3_2__W1_0
+    del _d__Ib13_5__W1_0
+    _d__adIs_4__W1_0 = -_d__adI10_4__W1_0 - _d__adI13_4__W1_0 + _d__adI5_4__W1_0
+    del _d__adI5_4__W1_0, _d__adI10_4__W1_0, _d__adI13_4__W1_0
+    _d__adI5_5__W1_0 = -W0_0*_d__Ib5_4__W1_0 + W0_1*_d__Ib5_3__W1_0 + (0.5)*_Ib0_3*_d__2nab4_1__W1_0 - _Ib0_4*x93
+    del _d__2nab4_1__W1_0, _d__Ib5_4__W1_0, _d__Ib5_3__W1_0
+    _d__adI10_5__W1_0 = -_Ib10_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
+    del _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
+    _d__adI13_5__W1_0 = -W0_0*_d__Ib13_4__W1_0 + W0_1*_d__Ib13_3__W1_0 - _Ib0_3*_d__br3_1__W1_0
+    del _d__Ib13_4__W1_0, _d__Ib13_3__W1_0
+    _d__adIs_5__W1_0 = -_d__adI10_5__W1_0 - _d__adI13_5__W1_0 + _d__adI5_5__W1_0
+    del _d__adI5_5__W1_0, _d__adI10_5__W1_0, _d__adI13_5__W1_0
+    _d__2top_0__W1_0 = -Iinv_00*_d__adIs_0__W1_0 - Iinv_01*_d__adIs_1__W1_0 - Iinv_02*_d__adIs_2__W1_0 - Iinv_03*_d__adIs_3__W1_0 - Iinv_04*_d__adIs_4__W1_0 - Iinv_05*_d__adIs_5__W1_0 - _d__br15_0__W1_0 + _d__br7_0__W1_0
+    del _d__br7_0__W1_0, _d__br15_0__W1_0
+    x270 = (0.5)*_d__2top_0__W1_0
+    del _d__2top_0__W1_0
+    _d__br7_0__W1_1 = W0_1*x101 - W0_2*x100
+    _d__br12_0__W1_1 = _nab9_2
+    _d__br15_0__W1_1 = W0_1*_d__br3_2__W1_1
+    _d__Ib5_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101 + I_13*x102 + I_14*x103 + I_15*x104
+    _d__Ib5_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101 + I_23*x102 + I_24*x103 + I_25*x104
+    _d__Ib5_4__W1_1 = I_04*x99 + I_14*x100 + I_24*x101 + I_34*x102 + I_44*x103 + I_45*x104
+    _d__Ib5_5__W1_1 = I_05*x99 + I_15*x100 + I_25*x101 + I_35*x102 + I_45*x103 + I_55*x104
+    _d__adI5_0__W1_1 = -W0_1*_d__Ib5_2__W1_1 + W0_2*_d__Ib5_1__W1_1 - W0_4*_d__Ib5_5__W1_1 + W0_5*_d__Ib5_4__W1_1 + (0.5)*_Ib0_1*_d__2nab4_2__W1_1 - _Ib0_2*x100 + (0.5)*_Ib0_4*_d__2nab4_5__W1_1 - _Ib0_5*x103
+    del _d__2nab4_5__W1_1
+    _d__adI10_0__W1_1 = -_Ib10_2 + _d__Ib1_1__W1_1*_nab9_2 - _d__Ib1_2__W1_1*_nab9_1 + _d__Ib1_4__W1_1*_nab9_5 - _d__Ib1_5__W1_1*_nab9_4
+    del _Ib10_2
+    _d__Ib13_1__W1_1 = -I_01*_d__br3_0__W1_1 - I_12*_d__br3_2__W1_1 - I_13*_d__br3_3__W1_1 - I_15*_d__br3_5__W1_1
+    _d__Ib13_2__W1_1 = -I_02*_d__br3_0__W1_1 - I_22*_d__br3_2__W1_1 - I_23*_d__br3_3__W1_1 - I_25*_d__br3_5__W1_1
+    _d__Ib13_4__W1_1 = -I_04*_d__br3_0__W1_1 - I_24*_d__br3_2__W1_1 - I_34*_d__br3_3__W1_1 - I_45*_d__br3_5__W1_1
+    _d__Ib13_5__W1_1 = -I_05*_d__br3_0__W1_1 - I_25*_d__br3_2__W1_1 - I_35*_d__br3_3__W1_1 - I_55*_d__br3_5__W1_1
+    _d__adI13_0__W1_1 = -W0_1*_d__Ib13_2__W1_1 + W0_2*_d__Ib13_1__W1_1 - W0_4*_d__Ib13_5__W1_1 + W0_5*_d__Ib13_4__W1_1 - _Ib0_1*_d__br3_2__W1_1 - _Ib0_4*_d__br3_5__W1_1
+    _d__adIs_0__W1_1 = -_d__adI10_0__W1_1 - _d__adI13_0__W1_1 + _d__adI5_0__W1_1
+    del _d__adI5_0__W1_1, _d__adI10_0__W1_1, _d__adI13_0__W1_1
+    _d__Ib5_0__W1_1 = I_00*x99 + I_01*x100 + I_02*x101 + I_03*x102 + I_04*x103 + I_05*x104
+    _d__Ib5_3__W1_1 = I_03*x99 + I_13*x100 + I_23*x101 + I_33*x102 + I_34*x103 + I_35*x104
+    _d__adI5_1__W1_1 = W0_0*_d__Ib5_2__W1_1 - W0_2*_d__Ib5_0__W1_1 + W0_3*_d__Ib5_5__W1_1 - W0_5*_d__Ib5_3__W1_1 - _Ib0_0*x101 + _Ib0_2*x99 - _Ib0_3*x104 + _Ib0_5*x102
+    del _d__Ib5_2__W1_1
+    _d__adI10_1__W1_1 = -_d__Ib1_0__W1_1*_nab9_2 + _d__Ib1_2__W1_1*_nab9_0 - _d__Ib1_3__W1_1*_nab9_5 + _d__Ib1_5__W1_1*_nab9_3
     del _d__Ib1_2__W1_1
-    _d__adI12_1__W1_2 = -_Ib12_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
-    del _d__Ib1_2__W1_2
-    _d__adI12_1__W1_3 = _Ib12_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
-    del _d__Ib1_2__W1_3
-    _d__adI12_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
-    del _d__Ib1_2__W1_4
-    _d__adI12_1__W1_5 = -_Ib12_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
-    del _d__Ib1_2__W1_5
-    _d__adI12_2__W1_0 = -_Ib12_1 + _d__Ib1_0__W1_0*_nab9_1 - _d__Ib1_1__W1_0*_nab9_0 + _d__Ib1_3__W1_0*_nab9_4 - _d__Ib1_4__W1_0*_nab9_3
-    del _Ib12_1, _d__Ib1_1__W1_0, _d__Ib1_0__W1_0
-    _d__adI12_2__W1_1 = _Ib12_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
-    del _Ib12_0, _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
-    _d__adI12_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
-    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
-    _d__adI12_2__W1_3 = -_Ib12_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
-    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
-    _d__adI12_2__W1_4 = _Ib12_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
-    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
-    _d__adI12_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
-    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
-    _d__adI12_3__W1_0 = _d__Ib1_4__W1_0*_nab9_2 - _d__Ib1_5__W1_0*_nab9_1
-    _d__adI12_3__W1_1 = -_Ib12_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
-    _d__adI12_3__W1_2 = _Ib12_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
-    _d__adI12_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
-    _d__adI12_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
-    _d__adI12_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
-    _d__adI12_4__W1_0 = _Ib12_5 - _d__Ib1_3__W1_0*_nab9_2 + _d__Ib1_5__W1_0*_nab9_0
-    del _Ib12_5, _d__Ib1_5__W1_0
-    _d__adI12_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
+    _d__Ib13_0__W1_1 = -I_00*_d__br3_0__W1_1 - I_02*_d__br3_2__W1_1 - I_03*_d__br3_3__W1_1 - I_05*_d__br3_5__W1_1
+    _d__Ib13_3__W1_1 = -I_03*_d__br3_0__W1_1 - I_23*_d__br3_2__W1_1 - I_33*_d__br3_3__W1_1 - I_35*_d__br3_5__W1_1
+    _d__adI13_1__W1_1 = W0_0*_d__Ib13_2__W1_1 - W0_2*_d__Ib13_0__W1_1 + W0_3*_d__Ib13_5__W1_1 - W0_5*_d__Ib13_3__W1_1 + _Ib0_0*_d__br3_2__W1_1 - _Ib0_2*_d__br3_0__W1_1 + _Ib0_3*_d__br3_5__W1_1 - _Ib0_5*_d__br3_3__W1_1
+    del _d__Ib13_2__W1_1
+    _d__adIs_1__W1_1 = -_d__adI10_1__W1_1 - _d__adI13_1__W1_1 + _d__adI5_1__W1_1
+    del _d__adI5_1__W1_1, _d__adI10_1__W1_1, _d__adI13_1__W1_1
+    _d__adI5_2__W1_1 = -W0_0*_d__Ib5_1__W1_1 + W0_1*_d__Ib5_0__W1_1 - W0_3*_d__Ib5_4__W1_1 + W0_4*_d__Ib5_3__W1_1 + (0.5)*_Ib0_0*_d__2nab4_1__W1_1 - _Ib0_1*x99 + (0.5)*_Ib0_3*_d__2nab4_4__W1_1 - _Ib0_4*x102
+    del _d__2nab4_4__W1_1, _d__Ib5_1__W1_1, _d__Ib5_0__W1_1
+    _d__adI10_2__W1_1 = _Ib10_0 + _d__Ib1_0__W1_1*_nab9_1 - _d__Ib1_1__W1_1*_nab9_0 + _d__Ib1_3__W1_1*_nab9_4 - _d__Ib1_4__W1_1*_nab9_3
+    del _d__Ib1_1__W1_1, _d__Ib1_0__W1_1
+    _d__adI13_2__W1_1 = -W0_0*_d__Ib13_1__W1_1 + W0_1*_d__Ib13_0__W1_1 - W0_3*_d__Ib13_4__W1_1 + W0_4*_d__Ib13_3__W1_1 + _Ib0_1*_d__br3_0__W1_1 + _Ib0_4*_d__br3_3__W1_1
+    del _d__Ib13_1__W1_1, _d__Ib13_0__W1_1
+    _d__adIs_2__W1_1 = -_d__adI10_2__W1_1 - _d__adI13_2__W1_1 + _d__adI5_2__W1_1
+    del _d__adI5_2__W1_1, _d__adI10_2__W1_1, _d__adI13_2__W1_1
+    _d__adI5_3__W1_1 = -W0_1*_d__Ib5_5__W1_1 + W0_2*_d__Ib5_4__W1_1 + (0.5)*_Ib0_4*_d__2nab4_2__W1_1 - _Ib0_5*x100
+    del _d__2nab4_2__W1_1
+    _d__adI10_3__W1_1 = -_Ib10_5 + _d__Ib1_4__W1_1*_nab9_2 - _d__Ib1_5__W1_1*_nab9_1
+    _d__adI13_3__W1_1 = -W0_1*_d__Ib13_5__W1_1 + W0_2*_d__Ib13_4__W1_1 - _Ib0_4*_d__br3_2__W1_1
+    _d__adIs_3__W1_1 = -_d__adI10_3__W1_1 - _d__adI13_3__W1_1 + _d__adI5_3__W1_1
+    del _d__adI5_3__W1_1, _d__adI10_3__W1_1, _d__adI13_3__W1_1
+    _d__adI5_4__W1_1 = W0_0*_d__Ib5_5__W1_1 - W0_2*_d__Ib5_3__W1_1 - _Ib0_3*x101 + _Ib0_5*x99
+    del _d__Ib5_5__W1_1
+    _d__adI10_4__W1_1 = -_d__Ib1_3__W1_1*_nab9_2 + _d__Ib1_5__W1_1*_nab9_0
     del _d__Ib1_5__W1_1
-    _d__adI12_4__W1_2 = -_Ib12_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
+    _d__adI13_4__W1_1 = W0_0*_d__Ib13_5__W1_1 - W0_2*_d__Ib13_3__W1_1 + _Ib0_3*_d__br3_2__W1_1 - _Ib0_5*_d__br3_0__W1_1
+    del _d__Ib13_5__W1_1
+    _d__adIs_4__W1_1 = -_d__adI10_4__W1_1 - _d__adI13_4__W1_1 + _d__adI5_4__W1_1
+    del _d__adI5_4__W1_1, _d__adI10_4__W1_1, _d__adI13_4__W1_1
+    _d__adI5_5__W1_1 = -W0_0*_d__Ib5_4__W1_1 + W0_1*_d__Ib5_3__W1_1 + (0.5)*_Ib0_3*_d__2nab4_1__W1_1 - _Ib0_4*x99
+    del _d__2nab4_1__W1_1, _d__Ib5_4__W1_1, _d__Ib5_3__W1_1
+    _d__adI10_5__W1_1 = _Ib10_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
+    del _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
+    _d__adI13_5__W1_1 = -W0_0*_d__Ib13_4__W1_1 + W0_1*_d__Ib13_3__W1_1 + _Ib0_4*_d__br3_0__W1_1
+    del _d__Ib13_4__W1_1, _d__Ib13_3__W1_1
+    _d__adIs_5__W1_1 = -_d__adI10_5__W1_1 - _d__adI13_5__W1_1 + _d__adI5_5__W1_1
+    del _d__adI5_5__W1_1, _d__adI10_5__W1_1, _d__adI13_5__W1_1
+    _d__2top_0__W1_1 = -Iinv_00*_d__adIs_0__W1_1 - Iinv_01*_d__adIs_1__W1_1 - Iinv_02*_d__adIs_2__W1_1 - Iinv_03*_d__adIs_3__W1_1 - Iinv_04*_d__adIs_4__W1_1 - Iinv_05*_d__adIs_5__W1_1 - _d__br12_0__W1_1 - _d__br15_0__W1_1 + _d__br7_0__W1_1
+    del _d__br7_0__W1_1, _d__br12_0__W1_1, _d__br15_0__W1_1
+    x271 = (0.5)*_d__2top_0__W1_1
+    del _d__2top_0__W1_1
+    _d__br7_0__W1_2 = W0_1*x107 - W0_2*x106
+    _d__br12_0__W1_2 = x129
+    _d__br15_0__W1_2 = -W0_2*_d__br3_1__W1_2
+    _d__Ib5_1__W1_2 = I_01*x105 + I_11*x106 + I_12*x107 + I_13*x108 + I_14*x109 + I_15*x110
+    _d__Ib5_2__W1_2 = I_02*x105 + I_12*x106 + I_22*x107 + I_23*x108 + I_24*x109 + I_25*x110
+    _d__Ib5_4__W1_2 = I_04*x105 + I_14*x106 + I_24*x107 + I_34*x108 + I_44*x109 + I_45*x110
+    _d__Ib5_5__W1_2 = I_05*x105 + I_15*x106 + I_25*x107 + I_35*x108 + I_45*x109 + I_55*x110
+    _d__adI5_0__W1_2 = -W0_1*_d__Ib5_2__W1_2 + W0_2*_d__Ib5_1__W1_2 - W0_4*_d__Ib5_5__W1_2 + W0_5*_d__Ib5_4__W1_2 + (0.5)*_Ib0_1*_d__2nab4_2__W1_2 - _Ib0_2*x106 + (0.5)*_Ib0_4*_d__2nab4_5__W1_2 - _Ib0_5*x109
+    del _d__2nab4_5__W1_2
+    _d__adI10_0__W1_2 = _Ib10_1 + _d__Ib1_1__W1_2*_nab9_2 - _d__Ib1_2__W1_2*_nab9_1 + _d__Ib1_4__W1_2*_nab9_5 - _d__Ib1_5__W1_2*_nab9_4
+    del _Ib10_1
+    _d__Ib13_1__W1_2 = -I_01*_d__br3_0__W1_2 - I_11*_d__br3_1__W1_2 - I_13*_d__br3_3__W1_2 - I_14*_d__br3_4__W1_2
+    _d__Ib13_2__W1_2 = -I_02*_d__br3_0__W1_2 - I_12*_d__br3_1__W1_2 - I_23*_d__br3_3__W1_2 - I_24*_d__br3_4__W1_2
+    _d__Ib13_4__W1_2 = -I_04*_d__br3_0__W1_2 - I_14*_d__br3_1__W1_2 - I_34*_d__br3_3__W1_2 - I_44*_d__br3_4__W1_2
+    _d__Ib13_5__W1_2 = -I_05*_d__br3_0__W1_2 - I_15*_d__br3_1__W1_2 - I_35*_d__br3_3__W1_2 - I_45*_d__br3_4__W1_2
+    _d__adI13_0__W1_2 = -W0_1*_d__Ib13_2__W1_2 + W0_2*_d__Ib13_1__W1_2 - W0_4*_d__Ib13_5__W1_2 + W0_5*_d__Ib13_4__W1_2 + _Ib0_2*_d__br3_1__W1_2 + _Ib0_5*_d__br3_4__W1_2
+    _d__adIs_0__W1_2 = -_d__adI10_0__W1_2 - _d__adI13_0__W1_2 + _d__adI5_0__W1_2
+    del _d__adI5_0__W1_2, _d__adI10_0__W1_2, _d__adI13_0__W1_2
+    _d__Ib5_0__W1_2 = I_00*x105 + I_01*x106 + I_02*x107 + I_03*x108 + I_04*x109 + I_05*x110
+    _d__Ib5_3__W1_2 = I_03*x105 + I_13*x106 + I_23*x107 + I_33*x108 + I_34*x109 + I_35*x110
+    _d__adI5_1__W1_2 = W0_0*_d__Ib5_2__W1_2 - W0_2*_d__Ib5_0__W1_2 + W0_3*_d__Ib5_5__W1_2 - W0_5*_d__Ib5_3__W1_2 - _Ib0_0*x107 + _Ib0_2*x105 - _Ib0_3*x110 + _Ib0_5*x108
+    del _d__Ib5_2__W1_2
+    _d__adI10_1__W1_2 = -_Ib10_0 - _d__Ib1_0__W1_2*_nab9_2 + _d__Ib1_2__W1_2*_nab9_0 - _d__Ib1_3__W1_2*_nab9_5 + _d__Ib1_5__W1_2*_nab9_3
+    del _d__Ib1_2__W1_2, _Ib10_0
+    _d__Ib13_0__W1_2 = -I_00*_d__br3_0__W1_2 - I_01*_d__br3_1__W1_2 - I_03*_d__br3_3__W1_2 - I_04*_d__br3_4__W1_2
+    _d__Ib13_3__W1_2 = -I_03*_d__br3_0__W1_2 - I_13*_d__br3_1__W1_2 - I_33*_d__br3_3__W1_2 - I_34*_d__br3_4__W1_2
+    _d__adI13_1__W1_2 = W0_0*_d__Ib13_2__W1_2 - W0_2*_d__Ib13_0__W1_2 + W0_3*_d__Ib13_5__W1_2 - W0_5*_d__Ib13_3__W1_2 - _Ib0_2*_d__br3_0__W1_2 - _Ib0_5*_d__br3_3__W1_2
+    del _d__Ib13_2__W1_2
+    _d__adIs_1__W1_2 = -_d__adI10_1__W1_2 - _d__adI13_1__W1_2 + _d__adI5_1__W1_2
+    del _d__adI5_1__W1_2, _d__adI10_1__W1_2, _d__adI13_1__W1_2
+    _d__adI5_2__W1_2 = -W0_0*_d__Ib5_1__W1_2 + W0_1*_d__Ib5_0__W1_2 - W0_3*_d__Ib5_4__W1_2 + W0_4*_d__Ib5_3__W1_2 + (0.5)*_Ib0_0*_d__2nab4_1__W1_2 - _Ib0_1*x105 + (0.5)*_Ib0_3*_d__2nab4_4__W1_2 - _Ib0_4*x108
+    del _d__2nab4_4__W1_2, _d__Ib5_1__W1_2, _d__Ib5_0__W1_2
+    _d__adI10_2__W1_2 = _d__Ib1_0__W1_2*_nab9_1 - _d__Ib1_1__W1_2*_nab9_0 + _d__Ib1_3__W1_2*_nab9_4 - _d__Ib1_4__W1_2*_nab9_3
+    del _d__Ib1_1__W1_2, _d__Ib1_0__W1_2
+    _d__adI13_2__W1_2 = -W0_0*_d__Ib13_1__W1_2 + W0_1*_d__Ib13_0__W1_2 - W0_3*_d__Ib13_4__W1_2 + W0_4*_d__Ib13_3__W1_2 - _Ib0_0*_d__br3_1__W1_2 + _Ib0_1*_d__br3_0__W1_2 - _Ib0_3*_d__br3_4__W1_2 + _Ib0_4*_d__br3_3__W1_2
+    del _d__Ib13_1__W1_2, _d__Ib13_0__W1_2
+    _d__adIs_2__W1_2 = -_d__adI10_2__W1_2 - _d__adI13_2__W1_2 + _d__adI5_2__W1_2
+    del _d__adI5_2__W1_2, _d__adI10_2__W1_2, _d__adI13_2__W1_2
+    _d__adI5_3__W1_2 = -W0_1*_d__Ib5_5__W1_2 + W0_2*_d__Ib5_4__W1_2 + (0.5)*_Ib0_4*_d__2nab4_2__W1_2 - _Ib0_5*x106
+    del _d__2nab4_2__W1_2
+    _d__adI10_3__W1_2 = _Ib10_4 + _d__Ib1_4__W1_2*_nab9_2 - _d__Ib1_5__W1_2*_nab9_1
+    _d__adI13_3__W1_2 = -W0_1*_d__Ib13_5__W1_2 + W0_2*_d__Ib13_4__W1_2 + _Ib0_5*_d__br3_1__W1_2
+    _d__adIs_3__W1_2 = -_d__adI10_3__W1_2 - _d__adI13_3__W1_2 + _d__adI5_3__W1_2
+    del _d__adI5_3__W1_2, _d__adI10_3__W1_2, _d__adI13_3__W1_2
+    _d__adI5_4__W1_2 = W0_0*_d__Ib5_5__W1_2 - W0_2*_d__Ib5_3__W1_2 - _Ib0_3*x107 + _Ib0_5*x105
+    del _d__Ib5_5__W1_2
+    _d__adI10_4__W1_2 = -_Ib10_3 - _d__Ib1_3__W1_2*_nab9_2 + _d__Ib1_5__W1_2*_nab9_0
     del _d__Ib1_5__W1_2
-    _d__adI12_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
-    del _d__Ib1_5__W1_3
-    _d__adI12_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
-    del _d__Ib1_5__W1_4
-    _d__adI12_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
-    del _d__Ib1_5__W1_5
-    _d__adI12_5__W1_0 = -_Ib12_4 + _d__Ib1_3__W1_0*_nab9_1 - _d__Ib1_4__W1_0*_nab9_0
-    del _Ib12_4, _d__Ib1_4__W1_0, _d__Ib1_3__W1_0
-    _d__adI12_5__W1_1 = _Ib12_3 + _d__Ib1_3__W1_1*_nab9_1 - _d__Ib1_4__W1_1*_nab9_0
-    del _Ib12_3, _d__Ib1_4__W1_1, _d__Ib1_3__W1_1
-    _d__adI12_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
+    _d__adI13_4__W1_2 = W0_0*_d__Ib13_5__W1_2 - W0_2*_d__Ib13_3__W1_2 - _Ib0_5*_d__br3_0__W1_2
+    del _d__Ib13_5__W1_2
+    _d__adIs_4__W1_2 = -_d__adI10_4__W1_2 - _d__adI13_4__W1_2 + _d__adI5_4__W1_2
+    del _d__adI5_4__W1_2, _d__adI10_4__W1_2, _d__adI13_4__W1_2
+    _d__adI5_5__W1_2 = -W0_0*_d__Ib5_4__W1_2 + W0_1*_d__Ib5_3__W1_2 + (0.5)*_Ib0_3*_d__2nab4_1__W1_2 - _Ib0_4*x105
+    del _d__2nab4_1__W1_2, _d__Ib5_4__W1_2, _d__Ib5_3__W1_2
+    _d__adI10_5__W1_2 = _d__Ib1_3__W1_2*_nab9_1 - _d__Ib1_4__W1_2*_nab9_0
     del _d__Ib1_4__W1_2, _d__Ib1_3__W1_2
-    _d__adI12_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
+    _d__adI13_5__W1_2 = -W0_0*_d__Ib13_4__W1_2 + W0_1*_d__Ib13_3__W1_2 - _Ib0_3*_d__br3_1__W1_2 + _Ib0_4*_d__br3_0__W1_2
+    del _d__Ib13_4__W1_2, _d__Ib13_3__W1_2
+    _d__adIs_5__W1_2 = -_d__adI10_5__W1_2 - _d__adI13_5__W1_2 + _d__adI5_5__W1_2
+    del _d__adI5_5__W1_2, _d__adI10_5__W1_2, _d__adI13_5__W1_2
+    _d__2top_0__W1_2 = -Iinv_00*_d__adIs_0__W1_2 - Iinv_01*_d__adIs_1__W1_2 - Iinv_02*_d__adIs_2__W1_2 - Iinv_03*_d__adIs_3__W1_2 - Iinv_04*_d__adIs_4__W1_2 - Iinv_05*_d__adIs_5__W1_2 - _d__br12_0__W1_2 - _d__br15_0__W1_2 + _d__br7_0__W1_2
+    del _d__br7_0__W1_2, _d__br12_0__W1_2, _d__br15_0__W1_2
+    x272 = (0.5)*_d__2top_0__W1_2
+    del _d__2top_0__W1_2
+    _d__br7_0__W1_3 = W0_1*x113 - W0_2*x112
+    _d__Ib5_1__W1_3 = I_01*x111 + I_11*x112 + I_12*x113 + I_13*x114 + I_14*x115 + I_15*x116
+    _d__Ib5_2__W1_3 = I_02*x111 + I_12*x112 + I_22*x113 + I_23*x114 + I_24*x115 + I_25*x116
+    _d__Ib5_4__W1_3 = I_04*x111 + I_14*x112 + I_24*x113 + I_34*x114 + I_44*x115 + I_45*x116
+    _d__Ib5_5__W1_3 = I_05*x111 + I_15*x112 + I_25*x113 + I_35*x114 + I_45*x115 + I_55*x116
+    _d__adI5_0__W1_3 = -W0_1*_d__Ib5_2__W1_3 + W0_2*_d__Ib5_1__W1_3 - W0_4*_d__Ib5_5__W1_3 + W0_5*_d__Ib5_4__W1_3 + (0.5)*_Ib0_1*_d__2nab4_2__W1_3 - _Ib0_2*x112 + (0.5)*_Ib0_4*_d__2nab4_5__W1_3 - _Ib0_5*x115
+    del _d__2nab4_5__W1_3
+    _d__adI10_0__W1_3 = _d__Ib1_1__W1_3*_nab9_2 - _d__Ib1_2__W1_3*_nab9_1 + _d__Ib1_4__W1_3*_nab9_5 - _d__Ib1_5__W1_3*_nab9_4
+    _d__Ib13_1__W1_3 = -I_14*_d__br3_4__W1_3 - I_15*_d__br3_5__W1_3
+    _d__Ib13_2__W1_3 = -I_24*_d__br3_4__W1_3 - I_25*_d__br3_5__W1_3
+    _d__Ib13_4__W1_3 = -I_44*_d__br3_4__W1_3 - I_45*_d__br3_5__W1_3
+    _d__Ib13_5__W1_3 = -I_45*_d__br3_4__W1_3 - I_55*_d__br3_5__W1_3
+    _d__adI13_0__W1_3 = -W0_1*_d__Ib13_2__W1_3 + W0_2*_d__Ib13_1__W1_3 - W0_4*_d__Ib13_5__W1_3 + W0_5*_d__Ib13_4__W1_3 - _Ib0_4*_d__br3_5__W1_3 + _Ib0_5*_d__br3_4__W1_3
+    _d__adIs_0__W1_3 = -_d__adI10_0__W1_3 - _d__adI13_0__W1_3 + _d__adI5_0__W1_3
+    del _d__adI5_0__W1_3, _d__adI10_0__W1_3, _d__adI13_0__W1_3
+    _d__Ib5_0__W1_3 = I_00*x111 + I_01*x112 + I_02*x113 + I_03*x114 + I_04*x115 + I_05*x116
+    _d__Ib5_3__W1_3 = I_03*x111 + I_13*x112 + I_23*x113 + I_33*x114 + I_34*x115 + I_35*x116
+    _d__adI5_1__W1_3 = W0_0*_d__Ib5_2__W1_3 - W0_2*_d__Ib5_0__W1_3 + W0_3*_d__Ib5_5__W1_3 - W0_5*_d__Ib5_3__W1_3 - _Ib0_0*x113 + _Ib0_2*x111 - _Ib0_3*x116 + _Ib0_5*x114
+    del _d__Ib5_2__W1_3
+    _d__adI10_1__W1_3 = _Ib10_5 - _d__Ib1_0__W1_3*_nab9_2 + _d__Ib1_2__W1_3*_nab9_0 - _d__Ib1_3__W1_3*_nab9_5 + _d__Ib1_5__W1_3*_nab9_3
+    del _d__Ib1_2__W1_3
+    _d__Ib13_0__W1_3 = -I_04*_d__br3_4__W1_3 - I_05*_d__br3_5__W1_3
+    _d__Ib13_3__W1_3 = -I_34*_d__br3_4__W1_3 - I_35*_d__br3_5__W1_3
+    _d__adI13_1__W1_3 = W0_0*_d__Ib13_2__W1_3 - W0_2*_d__Ib13_0__W1_3 + W0_3*_d__Ib13_5__W1_3 - W0_5*_d__Ib13_3__W1_3 + _Ib0_3*_d__br3_5__W1_3
+    del _d__Ib13_2__W1_3
+    _d__adIs_1__W1_3 = -_d__adI10_1__W1_3 - _d__adI13_1__W1_3 + _d__adI5_1__W1_3
+    del _d__adI5_1__W1_3, _d__adI10_1__W1_3, _d__adI13_1__W1_3
+    _d__adI5_2__W1_3 = -W0_0*_d__Ib5_1__W1_3 + W0_1*_d__Ib5_0__W1_3 - W0_3*_d__Ib5_4__W1_3 + W0_4*_d__Ib5_3__W1_3 + (0.5)*_Ib0_0*_d__2nab4_1__W1_3 - _Ib0_1*x111 + (0.5)*_Ib0_3*_d__2nab4_4__W1_3 - _Ib0_4*x114
+    del _d__2nab4_4__W1_3, _d__Ib5_1__W1_3, _d__Ib5_0__W1_3
+    _d__adI10_2__W1_3 = -_Ib10_4 + _d__Ib1_0__W1_3*_nab9_1 - _d__Ib1_1__W1_3*_nab9_0 + _d__Ib1_3__W1_3*_nab9_4 - _d__Ib1_4__W1_3*_nab9_3
+    del _d__Ib1_1__W1_3, _d__Ib1_0__W1_3
+    _d__adI13_2__W1_3 = -W0_0*_d__Ib13_1__W1_3 + W0_1*_d__Ib13_0__W1_3 - W0_3*_d__Ib13_4__W1_3 + W0_4*_d__Ib13_3__W1_3 - _Ib0_3*_d__br3_4__W1_3
+    del _d__Ib13_1__W1_3, _d__Ib13_0__W1_3
+    _d__adIs_2__W1_3 = -_d__adI10_2__W1_3 - _d__adI13_2__W1_3 + _d__adI5_2__W1_3
+    del _d__adI5_2__W1_3, _d__adI10_2__W1_3, _d__adI13_2__W1_3
+    _d__adI5_3__W1_3 = -W0_1*_d__Ib5_5__W1_3 + W0_2*_d__Ib5_4__W1_3 + (0.5)*_Ib0_4*_d__2nab4_2__W1_3 - _Ib0_5*x112
+    del _d__2nab4_2__W1_3
+    _d__adI10_3__W1_3 = _d__Ib1_4__W1_3*_nab9_2 - _d__Ib1_5__W1_3*_nab9_1
+    _d__adI13_3__W1_3 = -W0_1*_d__Ib13_5__W1_3 + W0_2*_d__Ib13_4__W1_3
+    _d__adIs_3__W1_3 = -_d__adI10_3__W1_3 - _d__adI13_3__W1_3 + _d__adI5_3__W1_3
+    del _d__adI5_3__W1_3, _d__adI10_3__W1_3, _d__adI13_3__W1_3
+    _d__adI5_4__W1_3 = W0_0*_d__Ib5_5__W1_3 - W0_2*_d__Ib5_3__W1_3 - _Ib0_3*x113 + _Ib0_5*x111
+    del _d__Ib5_5__W1_3
+    _d__adI10_4__W1_3 = -_d__Ib1_3__W1_3*_nab9_2 + _d__Ib1_5__W1_3*_nab9_0
+    del _d__Ib1_5__W1_3
+    _d__adI13_4__W1_3 = W0_0*_d__Ib13_5__W1_3 - W0_2*_d__Ib13_3__W1_3
+    del _d__Ib13_5__W1_3
+    _d__adIs_4__W1_3 = -_d__adI10_4__W1_3 - _d__adI13_4__W1_3 + _d__adI5_4__W1_3
+    del _d__adI5_4__W1_3, _d__adI10_4__W1_3, _d__adI13_4__W1_3
+    _d__adI5_5__W1_3 = -W0_0*_d__Ib5_4__W1_3 + W0_1*_d__Ib5_3__W1_3 + (0.5)*_Ib0_3*_d__2nab4_1__W1_3 - _Ib0_4*x111
+    del _d__2nab4_1__W1_3, _d__Ib5_4__W1_3, _d__Ib5_3__W1_3
+    _d__adI10_5__W1_3 = _d__Ib1_3__W1_3*_nab9_1 - _d__Ib1_4__W1_3*_nab9_0
     del _d__Ib1_4__W1_3, _d__Ib1_3__W1_3
-    _d__adI12_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
+    _d__adI13_5__W1_3 = -W0_0*_d__Ib13_4__W1_3 + W0_1*_d__Ib13_3__W1_3
+    del _d__Ib13_4__W1_3, _d__Ib13_3__W1_3
+    _d__adIs_5__W1_3 = -_d__adI10_5__W1_3 - _d__adI13_5__W1_3 + _d__adI5_5__W1_3
+    del _d__adI5_5__W1_3, _d__adI10_5__W1_3, _d__adI13_5__W1_3
+    _d__2top_0__W1_3 = -Iinv_00*_d__adIs_0__W1_3 - Iinv_01*_d__adIs_1__W1_3 - Iinv_02*_d__adIs_2__W1_3 - Iinv_03*_d__adIs_3__W1_3 - Iinv_04*_d__adIs_4__W1_3 - Iinv_05*_d__adIs_5__W1_3 + _d__br7_0__W1_3
+    del _d__br7_0__W1_3
+    x273 = (0.5)*_d__2top_0__W1_3
+    del _d__2top_0__W1_3
+    _d__br7_0__W1_4 = W0_1*x119 - W0_2*x118
+    _d__Ib5_1__W1_4 = I_01*x117 + I_11*x118 + I_12*x119 + I_13*x120 + I_14*x121 + I_15*x122
+    _d__Ib5_2__W1_4 = I_02*x117 + I_12*x118 + I_22*x119 + I_23*x120 + I_24*x121 + I_25*x122
+    _d__Ib5_4__W1_4 = I_04*x117 + I_14*x118 + I_24*x119 + I_34*x120 + I_44*x121 + I_45*x122
+    _d__Ib5_5__W1_4 = I_05*x117 + I_15*x118 + I_25*x119 + I_35*x120 + I_45*x121 + I_55*x122
+    _d__adI5_0__W1_4 = -W0_1*_d__Ib5_2__W1_4 + W0_2*_d__Ib5_1__W1_4 - W0_4*_d__Ib5_5__W1_4 + W0_5*_d__Ib5_4__W1_4 + (0.5)*_Ib0_1*_d__2nab4_2__W1_4 - _Ib0_2*x118 + (0.5)*_Ib0_4*_d__2nab4_5__W1_4 - _Ib0_5*x121
+    del _d__2nab4_5__W1_4
+    _d__adI10_0__W1_4 = -_Ib10_5 + _d__Ib1_1__W1_4*_nab9_2 - _d__Ib1_2__W1_4*_nab9_1 + _d__Ib1_4__W1_4*_nab9_5 - _d__Ib1_5__W1_4*_nab9_4
+    del _Ib10_5
+    _d__Ib13_1__W1_4 = -I_13*_d__br3_3__W1_4 - I_15*_d__br3_5__W1_4
+    _d__Ib13_2__W1_4 = -I_23*_d__br3_3__W1_4 - I_25*_d__br3_5__W1_4
+    _d__Ib13_4__W1_4 = -I_34*_d__br3_3__W1_4 - I_45*_d__br3_5__W1_4
+    _d__Ib13_5__W1_4 = -I_35*_d__br3_3__W1_4 - I_55*_d__br3_5__W1_4
+    _d__adI13_0__W1_4 = -W0_1*_d__Ib13_2__W1_4 + W0_2*_d__Ib13_1__W1_4 - W0_4*_d__Ib13_5__W1_4 + W0_5*_d__Ib13_4__W1_4 - _Ib0_4*_d__br3_5__W1_4
+    _d__adIs_0__W1_4 = -_d__adI10_0__W1_4 - _d__adI13_0__W1_4 + _d__adI5_0__W1_4
+    del _d__adI5_0__W1_4, _d__adI10_0__W1_4, _d__adI13_0__W1_4
+    _d__Ib5_0__W1_4 = I_00*x117 + I_01*x118 + I_02*x119 + I_03*x120 + I_04*x121 + I_05*x122
+    _d__Ib5_3__W1_4 = I_03*x117 + I_13*x118 + I_23*x119 + I_33*x120 + I_34*x121 + I_35*x122
+    _d__adI5_1__W1_4 = W0_0*_d__Ib5_2__W1_4 - W0_2*_d__Ib5_0__W1_4 + W0_3*_d__Ib5_5__W1_4 - W0_5*_d__Ib5_3__W1_4 - _Ib0_0*x119 + _Ib0_2*x117 - _Ib0_3*x122 + _Ib0_5*x120
+    del _d__Ib5_2__W1_4
+    _d__adI10_1__W1_4 = -_d__Ib1_0__W1_4*_nab9_2 + _d__Ib1_2__W1_4*_nab9_0 - _d__Ib1_3__W1_4*_nab9_5 + _d__Ib1_5__W1_4*_nab9_3
+    del _d__Ib1_2__W1_4
+    _d__Ib13_0__W1_4 = -I_03*_d__br3_3__W1_4 - I_05*_d__br3_5__W1_4
+    _d__Ib13_3__W1_4 = -I_33*_d__br3_3__W1_4 - I_35*_d__br3_5__W1_4
+    _d__adI13_1__W1_4 = W0_0*_d__Ib13_2__W1_4 - W0_2*_d__Ib13_0__W1_4 + W0_3*_d__Ib13_5__W1_4 - W0_5*_d__Ib13_3__W1_4 + _Ib0_3*_d__br3_5__W1_4 - _Ib0_5*_d__br3_3__W1_4
+    del _d__Ib13_2__W1_4
+    _d__adIs_1__W1_4 = -_d__adI10_1__W1_4 - _d__adI13_1__W1_4 + _d__adI5_1__W1_4
+    del _d__adI5_1__W1_4, _d__adI10_1__W1_4, _d__adI13_1__W1_4
+    _d__adI5_2__W1_4 = -W0_0*_d__Ib5_1__W1_4 + W0_1*_d__Ib5_0__W1_4 - W0_3*_d__Ib5_4__W1_4 + W0_4*_d__Ib5_3__W1_4 + (0.5)*_Ib0_0*_d__2nab4_1__W1_4 - _Ib0_1*x117 + (0.5)*_Ib0_3*_d__2nab4_4__W1_4 - _Ib0_4*x120
+    del _d__2nab4_4__W1_4, _d__Ib5_1__W1_4, _d__Ib5_0__W1_4
+    _d__adI10_2__W1_4 = _Ib10_3 + _d__Ib1_0__W1_4*_nab9_1 - _d__Ib1_1__W1_4*_nab9_0 + _d__Ib1_3__W1_4*_nab9_4 - _d__Ib1_4__W1_4*_nab9_3
+    del _d__Ib1_1__W1_4, _d__Ib1_0__W1_4
+    _d__adI13_2__W1_4 = -W0_0*_d__Ib13_1__W1_4 + W0_1*_d__Ib13_0__W1_4 - W0_3*_d__Ib13_4__W1_4 + W0_4*_d__Ib13_3__W1_4 + _Ib0_4*_d__br3_3__W1_4
+    del _d__Ib13_1__W1_4, _d__Ib13_0__W1_4
+    _d__adIs_2__W1_4 = -_d__adI10_2__W1_4 - _d__adI13_2__W1_4 + _d__adI5_2__W1_4
+    del _d__adI5_2__W1_4, _d__adI10_2__W1_4, _d__adI13_2__W1_4
+    _d__adI5_3__W1_4 = -W0_1*_d__Ib5_5__W1_4 + W0_2*_d__Ib5_4__W1_4 + (0.5)*_Ib0_4*_d__2nab4_2__W1_4 - _Ib0_5*x118
+    del _d__2nab4_2__W1_4
+    _d__adI10_3__W1_4 = _d__Ib1_4__W1_4*_nab9_2 - _d__Ib1_5__W1_4*_nab9_1
+    _d__adI13_3__W1_4 = -W0_1*_d__Ib13_5__W1_4 + W0_2*_d__Ib13_4__W1_4
+    _d__adIs_3__W1_4 = -_d__adI10_3__W1_4 - _d__adI13_3__W1_4 + _d__adI5_3__W1_4
+    del _d__adI5_3__W1_4, _d__adI10_3__W1_4, _d__adI13_3__W1_4
+    _d__adI5_4__W1_4 = W0_0*_d__Ib5_5__W1_4 - W0_2*_d__Ib5_3__W1_4 - _Ib0_3*x119 + _Ib0_5*x117
+    del _d__Ib5_5__W1_4
+    _d__adI10_4__W1_4 = -_d__Ib1_3__W1_4*_nab9_2 + _d__Ib1_5__W1_4*_nab9_0
+    del _d__Ib1_5__W1_4
+    _d__adI13_4__W1_4 = W0_0*_d__Ib13_5__W1_4 - W0_2*_d__Ib13_3__W1_4
+    del _d__Ib13_5__W1_4
+    _d__adIs_4__W1_4 = -_d__adI10_4__W1_4 - _d__adI13_4__W1_4 + _d__adI5_4__W1_4
+    del _d__adI5_4__W1_4, _d__adI10_4__W1_4, _d__adI13_4__W1_4
+    _d__adI5_5__W1_4 = -W0_0*_d__Ib5_4__W1_4 + W0_1*_d__Ib5_3__W1_4 + (0.5)*_Ib0_3*_d__2nab4_1__W1_4 - _Ib0_4*x117
+    del _d__2nab4_1__W1_4, _d__Ib5_4__W1_4, _d__Ib5_3__W1_4
+    _d__adI10_5__W1_4 = _d__Ib1_3__W1_4*_nab9_1 - _d__Ib1_4__W1_4*_nab9_0
     del _d__Ib1_4__W1_4, _d__Ib1_3__W1_4
-    _d__adI12_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
+    _d__adI13_5__W1_4 = -W0_0*_d__Ib13_4__W1_4 + W0_1*_d__Ib13_3__W1_4
+    del _d__Ib13_4__W1_4, _d__Ib13_3__W1_4
+    _d__adIs_5__W1_4 = -_d__adI10_5__W1_4 - _d__adI13_5__W1_4 + _d__adI5_5__W1_4
+    del _d__adI5_5__W1_4, _d__adI10_5__W1_4, _d__adI13_5__W1_4
+    _d__2top_0__W1_4 = -Iinv_00*_d__adIs_0__W1_4 - Iinv_01*_d__adIs_1__W1_4 - Iinv_02*_d__adIs_2__W1_4 - Iinv_03*_d__adIs_3__W1_4 - Iinv_04*_d__adIs_4__W1_4 - Iinv_05*_d__adIs_5__W1_4 + _d__br7_0__W1_4
+    del _d__br7_0__W1_4
+    x274 = (0.5)*_d__2top_0__W1_4
+    del _d__2top_0__W1_4
+    _d__br7_0__W1_5 = W0_1*x125 - W0_2*x124
+    _d__Ib5_1__W1_5 = I_01*x123 + I_11*x124 + I_12*x125 + I_13*x126 + I_14*x127 + I_15*x128
+    _d__Ib5_2__W1_5 = I_02*x123 + I_12*x124 + I_22*x125 + I_23*x126 + I_24*x127 + I_25*x128
+    _d__Ib5_4__W1_5 = I_04*x123 + I_14*x124 + I_24*x125 + I_34*x126 + I_44*x127 + I_45*x128
+    _d__Ib5_5__W1_5 = I_05*x123 + I_15*x124 + I_25*x125 + I_35*x126 + I_45*x127 + I_55*x128
+    _d__adI5_0__W1_5 = -W0_1*_d__Ib5_2__W1_5 + W0_2*_d__Ib5_1__W1_5 - W0_4*_d__Ib5_5__W1_5 + W0_5*_d__Ib5_4__W1_5 + (0.5)*_Ib0_1*_d__2nab4_2__W1_5 - _Ib0_2*x124 + (0.5)*_Ib0_4*_d__2nab4_5__W1_5 - _Ib0_5*x127
+    del _d__2nab4_5__W1_5
+    _d__adI10_0__W1_5 = _Ib10_4 + _d__Ib1_1__W1_5*_nab9_2 - _d__Ib1_2__W1_5*_nab9_1 + _d__Ib1_4__W1_5*_nab9_5 - _d__Ib1_5__W1_5*_nab9_4
+    del _Ib10_4
+    _d__Ib13_1__W1_5 = -I_13*_d__br3_3__W1_5 - I_14*_d__br3_4__W1_5
+    _d__Ib13_2__W1_5 = -I_23*_d__br3_3__W1_5 - I_24*_d__br3_4__W1_5
+    _d__Ib13_4__W1_5 = -I_34*_d__br3_3__W1_5 - I_44*_d__br3_4__W1_5
+    _d__Ib13_5__W1_5 = -I_35*_d__br3_3__W1_5 - I_45*_d__br3_4__W1_5
+    _d__adI13_0__W1_5 = -W0_1*_d__Ib13_2__W1_5 + W0_2*_d__Ib13_1__W1_5 - W0_4*_d__Ib13_5__W1_5 + W0_5*_d__Ib13_4__W1_5 + _Ib0_5*_d__br3_4__W1_5
+    _d__adIs_0__W1_5 = -_d__adI10_0__W1_5 - _d__adI13_0__W1_5 + _d__adI5_0__W1_5
+    del _d__adI5_0__W1_5, _d__adI10_0__W1_5, _d__adI13_0__W1_5
+    _d__Ib5_0__W1_5 = I_00*x123 + I_01*x124 + I_02*x125 + I_03*x126 + I_04*x127 + I_05*x128
+    _d__Ib5_3__W1_5 = I_03*x123 + I_13*x124 + I_23*x125 + I_33*x126 + I_34*x127 + I_35*x128
+    _d__adI5_1__W1_5 = W0_0*_d__Ib5_2__W1_5 - W0_2*_d__Ib5_0__W1_5 + W0_3*_d__Ib5_5__W1_5 - W0_5*_d__Ib5_3__W1_5 - _Ib0_0*x125 + _Ib0_2*x123 - _Ib0_3*x128 + _Ib0_5*x126
+    del _d__Ib5_2__W1_5
+    _d__adI10_1__W1_5 = -_Ib10_3 - _d__Ib1_0__W1_5*_nab9_2 + _d__Ib1_2__W1_5*_nab9_0 - _d__Ib1_3__W1_5*_nab9_5 + _d__Ib1_5__W1_5*_nab9_3
+    del _d__Ib1_2__W1_5, _Ib10_3
+    _d__Ib13_0__W1_5 = -I_03*_d__br3_3__W1_5 - I_04*_d__br3_4__W1_5
+    _d__Ib13_3__W1_5 = -I_33*_d__br3_3__W1_5 - I_34*_d__br3_4__W1_5
+    _d__adI13_1__W1_5 = W0_0*_d__Ib13_2__W1_5 - W0_2*_d__Ib13_0__W1_5 + W0_3*_d__Ib13_5__W1_5 - W0_5*_d__Ib13_3__W1_5 - _Ib0_5*_d__br3_3__W1_5
+    del _d__Ib13_2__W1_5
+    _d__adIs_1__W1_5 = -_d__adI10_1__W1_5 - _d__adI13_1__W1_5 + _d__adI5_1__W1_5
+    del _d__adI5_1__W1_5, _d__adI10_1__W1_5, _d__adI13_1__W1_5
+    _d__adI5_2__W1_5 = -W0_0*_d__Ib5_1__W1_5 + W0_1*_d__Ib5_0__W1_5 - W0_3*_d__Ib5_4__W1_5 + W0_4*_d__Ib5_3__W1_5 + (0.5)*_Ib0_0*_d__2nab4_1__W1_5 - _Ib0_1*x123 + (0.5)*_Ib0_3*_d__2nab4_4__W1_5 - _Ib0_4*x126
+    del _d__2nab4_4__W1_5, _d__Ib5_1__W1_5, _d__Ib5_0__W1_5
+    _d__adI10_2__W1_5 = _d__Ib1_0__W1_5*_nab9_1 - _d__Ib1_1__W1_5*_nab9_0 + _d__Ib1_3__W1_5*_nab9_4 - _d__Ib1_4__W1_5*_nab9_3
+    del _d__Ib1_1__W1_5, _d__Ib1_0__W1_5
+    _d__adI13_2__W1_5 = -W0_0*_d__Ib13_1__W1_5 + W0_1*_d__Ib13_0__W1_5 - W0_3*_d__Ib13_4__W1_5 + W0_4*_d__Ib13_3__W1_5 - _Ib0_3*_d__br3_4__W1_5 + _Ib0_4*_d__br3_3__W1_5
+    del _d__Ib13_1__W1_5, _d__Ib13_0__W1_5
+    _d__adIs_2__W1_5 = -_d__adI10_2__W1_5 - _d__adI13_2__W1_5 + _d__adI5_2__W1_5
+    del _d__adI5_2__W1_5, _d__adI10_2__W1_5, _d__adI13_2__W1_5
+    _d__adI5_3__W1_5 = -W0_1*_d__Ib5_5__W1_5 + W0_2*_d__Ib5_4__W1_5 + (0.5)*_Ib0_4*_d__2nab4_2__W1_5 - _Ib0_5*x124
+    del _d__2nab4_2__W1_5
+    _d__adI10_3__W1_5 = _d__Ib1_4__W1_5*_nab9_2 - _d__Ib1_5__W1_5*_nab9_1
+    _d__adI13_3__W1_5 = -W0_1*_d__Ib13_5__W1_5 + W0_2*_d__Ib13_4__W1_5
+    _d__adIs_3__W1_5 = -_d__adI10_3__W1_5 - _d__adI13_3__W1_5 + _d__adI5_3__W1_5
+    del _d__adI5_3__W1_5, _d__adI10_3__W1_5, _d__adI13_3__W1_5
+    _d__adI5_4__W1_5 = W0_0*_d__Ib5_5__W1_5 - W0_2*_d__Ib5_3__W1_5 - _Ib0_3*x125 + _Ib0_5*x123
+    del _d__Ib5_5__W1_5
+    _d__adI10_4__W1_5 = -_d__Ib1_3__W1_5*_nab9_2 + _d__Ib1_5__W1_5*_nab9_0
+    del _d__Ib1_5__W1_5
+    _d__adI13_4__W1_5 = W0_0*_d__Ib13_5__W1_5 - W0_2*_d__Ib13_3__W1_5
+    del _d__Ib13_5__W1_5
+    _d__adIs_4__W1_5 = -_d__adI10_4__W1_5 - _d__adI13_4__W1_5 + _d__adI5_4__W1_5
+    del _d__adI5_4__W1_5, _d__adI10_4__W1_5, _d__adI13_4__W1_5
+    _d__adI5_5__W1_5 = -W0_0*_d__Ib5_4__W1_5 + W0_1*_d__Ib5_3__W1_5 + (0.5)*_Ib0_3*_d__2nab4_1__W1_5 - _Ib0_4*x123
+    del _d__2nab4_1__W1_5, _d__Ib5_4__W1_5, _d__Ib5_3__W1_5
+    _d__adI10_5__W1_5 = _d__Ib1_3__W1_5*_nab9_1 - _d__Ib1_4__W1_5*_nab9_0
     del _d__Ib1_4__W1_5, _d__Ib1_3__W1_5
-    _d__br14_0__W1_1 = _nab9_2
-    _d__br14_0__W1_2 = x171
-    _d__br14_1__W1_0 = x172
-    _d__br14_1__W1_2 = _nab9_0
-    _d__br14_2__W1_0 = _nab9_1
-    _d__br14_2__W1_1 = x173
-    _d__br14_3__W1_1 = _nab9_5
+    _d__adI13_5__W1_5 = -W0_0*_d__Ib13_4__W1_5 + W0_1*_d__Ib13_3__W1_5
+    del _d__Ib13_4__W1_5, _d__Ib13_3__W1_5
+    _d__adIs_5__W1_5 = -_d__adI10_5__W1_5 - _d__adI13_5__W1_5 + _d__adI5_5__W1_5
+    del _d__adI5_5__W1_5, _d__adI10_5__W1_5, _d__adI13_5__W1_5
+    _d__2top_0__W1_5 = -Iinv_00*_d__adIs_0__W1_5 - Iinv_01*_d__adIs_1__W1_5 - Iinv_02*_d__adIs_2__W1_5 - Iinv_03*_d__adIs_3__W1_5 - Iinv_04*_d__adIs_4__W1_5 - Iinv_05*_d__adIs_5__W1_5 + _d__br7_0__W1_5
+    del _d__br7_0__W1_5
+    x275 = (0.5)*_d__2top_0__W1_5
+    del _d__2top_0__W1_5
+    _d__Ib17_1__W2_0 = I_01
+    _d__Ib17_2__W2_0 = I_02
+    _d__Ib17_4__W2_0 = I_04
+    _d__Ib17_5__W2_0 = I_05
+    _d__adI17_0__W2_0 = -W0_1*_d__Ib17_2__W2_0 + W0_2*_d__Ib17_1__W2_0 - W0_4*_d__Ib17_5__W2_0 + W0_5*_d__Ib17_4__W2_0
+    _d__adIs_0__W2_0 = -_d__adI17_0__W2_0
+    del _d__adI17_0__W2_0
+    _d__Ib17_0__W2_0 = I_00
+    _d__Ib17_3__W2_0 = I_03
+    _d__adI17_1__W2_0 = W0_0*_d__Ib17_2__W2_0 - W0_2*_d__Ib17_0__W2_0 + W0_3*_d__Ib17_5__W2_0 - W0_5*_d__Ib17_3__W2_0 + _Ib0_2
+    del _d__Ib17_2__W2_0
+    _d__adIs_1__W2_0 = -_d__adI17_1__W2_0
+    del _d__adI17_1__W2_0
+    _d__adI17_2__W2_0 = -W0_0*_d__Ib17_1__W2_0 + W0_1*_d__Ib17_0__W2_0 - W0_3*_d__Ib17_4__W2_0 + W0_4*_d__Ib17_3__W2_0 - _Ib0_1
+    del _d__Ib17_1__W2_0, _d__Ib17_0__W2_0
+    _d__adIs_2__W2_0 = -_d__adI17_2__W2_0
+    del _d__adI17_2__W2_0
+    _d__adI17_3__W2_0 = -W0_1*_d__Ib17_5__W2_0 + W0_2*_d__Ib17_4__W2_0
+    _d__adIs_3__W2_0 = -_d__adI17_3__W2_0
+    del _d__adI17_3__W2_0
+    _d__adI17_4__W2_0 = W0_0*_d__Ib17_5__W2_0 - W0_2*_d__Ib17_3__W2_0 + _Ib0_5
+    del _d__Ib17_5__W2_0
+    _d__adIs_4__W2_0 = -_d__adI17_4__W2_0
+    del _d__adI17_4__W2_0
+    _d__adI17_5__W2_0 = -W0_0*_d__Ib17_4__W2_0 + W0_1*_d__Ib17_3__W2_0 - _Ib0_4
+    del _d__Ib17_4__W2_0, _d__Ib17_3__W2_0
+    _d__adIs_5__W2_0 = -_d__adI17_5__W2_0
+    del _d__adI17_5__W2_0
+    _d__2top_0__W2_0 = -Iinv_00*_d__adIs_0__W2_0 - Iinv_01*_d__adIs_1__W2_0 - Iinv_02*_d__adIs_2__W2_0 - Iinv_03*_d__adIs_3__W2_0 - Iinv_04*_d__adIs_4__W2_0 - Iinv_05*_d__adIs_5__W2_0
+    x276 = (0.5)*_d__2top_0__W2_0
+    del _d__2top_0__W2_0
+    _d__br19_0__W2_1 = x15
+    _d__Ib17_1__W2_1 = I_11
+    _d__Ib17_2__W2_1 = I_12
+    _d__Ib17_4__W2_1 = I_14
+    _d__Ib17_5__W2_1 = I_15
+    _d__adI17_0__W2_1 = -W0_1*_d__Ib17_2__W2_1 + W0_2*_d__Ib17_1__W2_1 - W0_4*_d__Ib17_5__W2_1 + W0_5*_d__Ib17_4__W2_1 - _Ib0_2
+    del _Ib0_2
+    _d__adIs_0__W2_1 = -_d__adI17_0__W2_1
+    del _d__adI17_0__W2_1
+    _d__Ib17_0__W2_1 = I_01
+    _d__Ib17_3__W2_1 = I_13
+    _d__adI17_1__W2_1 = W0_0*_d__Ib17_2__W2_1 - W0_2*_d__Ib17_0__W2_1 + W0_3*_d__Ib17_5__W2_1 - W0_5*_d__Ib17_3__W2_1
+    del _d__Ib17_2__W2_1
+    _d__adIs_1__W2_1 = -_d__adI17_1__W2_1
+    del _d__adI17_1__W2_1
+    _d__adI17_2__W2_1 = -W0_0*_d__Ib17_1__W2_1 + W0_1*_d__Ib17_0__W2_1 - W0_3*_d__Ib17_4__W2_1 + W0_4*_d__Ib17_3__W2_1 + _Ib0_0
+    del _d__Ib17_1__W2_1, _d__Ib17_0__W2_1
+    _d__adIs_2__W2_1 = -_d__adI17_2__W2_1
+    del _d__adI17_2__W2_1
+    _d__adI17_3__W2_1 = -W0_1*_d__Ib17_5__W2_1 + W0_2*_d__Ib17_4__W2_1 - _Ib0_5
+    _d__adIs_3__W2_1 = -_d__adI17_3__W2_1
+    del _d__adI17_3__W2_1
+    _d__adI17_4__W2_1 = W0_0*_d__Ib17_5__W2_1 - W0_2*_d__Ib17_3__W2_1
+    del _d__Ib17_5__W2_1
+    _d__adIs_4__W2_1 = -_d__adI17_4__W2_1
+    del _d__adI17_4__W2_1
+    _d__adI17_5__W2_1 = -W0_0*_d__Ib17_4__W2_1 + W0_1*_d__Ib17_3__W2_1 + _Ib0_3
+    del _d__Ib17_4__W2_1, _d__Ib17_3__W2_1
+    _d__adIs_5__W2_1 = -_d__adI17_5__W2_1
+    del _d__adI17_5__W2_1
+    _d__2top_0__W2_1 = -Iinv_00*_d__adIs_0__W2_1 - Iinv_01*_d__adIs_1__W2_1 - Iinv_02*_d__adIs_2__W2_1 - Iinv_03*_d__adIs_3__W2_1 - Iinv_04*_d__adIs_4__W2_1 - Iinv_05*_d__adIs_5__W2_1 - _d__br19_0__W2_1
+    del _d__br19_0__W2_1
+    x277 = (0.5)*_d__2top_0__W2_1
+    del _d__2top_0__W2_1
+    _d__br19_0__W2_2 = W0_1
+    _d__Ib17_1__W2_2 = I_12
+    _d__Ib17_2__W2_2 = I_22
+    _d__Ib17_4__W2_2 = I_24
+    _d__Ib17_5__W2_2 = I_25
+    _d__adI17_0__W2_2 = -W0_1*_d__Ib17_2__W2_2 + W0_2*_d__Ib17_1__W2_2 - W0_4*_d__Ib17_5__W2_2 + W0_5*_d__Ib17_4__W2_2 + _Ib0_1
+    del _Ib0_1
+    _d__adIs_0__W2_2 = -_d__adI17_0__W2_2
+    del _d__adI17_0__W2_2
+    _d__Ib17_0__W2_2 = I_02
+    _d__Ib17_3__W2_2 = I_23
+    _d__adI17_1__W2_2 = W0_0*_d__Ib17_2__W2_2 - W0_2*_d__Ib17_0__W2_2 + W0_3*_d__Ib17_5__W2_2 - W0_5*_d__Ib17_3__W2_2 - _Ib0_0
+    del _Ib0_0, _d__Ib17_2__W2_2
+    _d__adIs_1__W2_2 = -_d__adI17_1__W2_2
+    del _d__adI17_1__W2_2
+    _d__adI17_2__W2_2 = -W0_0*_d__Ib17_1__W2_2 + W0_1*_d__Ib17_0__W2_2 - W0_3*_d__Ib17_4__W2_2 + W0_4*_d__Ib17_3__W2_2
+    del _d__Ib17_1__W2_2, _d__Ib17_0__W2_2
+    _d__adIs_2__W2_2 = -_d__adI17_2__W2_2
+    del _d__adI17_2__W2_2
+    _d__adI17_3__W2_2 = -W0_1*_d__Ib17_5__W2_2 + W0_2*_d__Ib17_4__W2_2 + _Ib0_4
+    _d__adIs_3__W2_2 = -_d__adI17_3__W2_2
+    del _d__adI17_3__W2_2
+    _d__adI17_4__W2_2 = W0_0*_d__Ib17_5__W2_2 - W0_2*_d__Ib17_3__W2_2 - _Ib0_3
+    del _d__Ib17_5__W2_2
+    _d__adIs_4__W2_2 = -_d__adI17_4__W2_2
+    del _d__adI17_4__W2_2
+    _d__adI17_5__W2_2 = -W0_0*_d__Ib17_4__W2_2 + W0_1*_d__Ib17_3__W2_2
+    del _d__Ib17_4__W2_2, _d__Ib17_3__W2_2
+    _d__adIs_5__W2_2 = -_d__adI17_5__W2_2
+    del _d__adI17_5__W2_2
+    _d__2top_0__W2_2 = -Iinv_00*_d__adIs_0__W2_2 - Iinv_01*_d__adIs_1__W2_2 - Iinv_02*_d__adIs_2__W2_2 - Iinv_03*_d__adIs_3__W2_2 - Iinv_04*_d__adIs_4__W2_2 - Iinv_05*_d__adIs_5__W2_2 - _d__br19_0__W2_2
+    del _d__br19_0__W2_2
+    x278 = (0.5)*_d__2top_0__W2_2
+    del _d__2top_0__W2_2
+    _d__Ib17_1__W2_3 = I_13
+    _d__Ib17_2__W2_3 = I_23
+    _d__Ib17_4__W2_3 = I_34
+    _d__Ib17_5__W2_3 = I_35
+    _d__adI17_0__W2_3 = -W0_1*_d__Ib17_2__W2_3 + W0_2*_d__Ib17_1__W2_3 - W0_4*_d__Ib17_5__W2_3 + W0_5*_d__Ib17_4__W2_3
+    _d__adIs_0__W2_3 = -_d__adI17_0__W2_3
+    del _d__adI17_0__W2_3
+    _d__Ib17_0__W2_3 = I_03
+    _d__Ib17_3__W2_3 = I_33
+    _d__adI17_1__W2_3 = W0_0*_d__Ib17_2__W2_3 - W0_2*_d__Ib17_0__W2_3 + W0_3*_d__Ib17_5__W2_3 - W0_5*_d__Ib17_3__W2_3 + _Ib0_5
+    del _d__Ib17_2__W2_3
+    _d__adIs_1__W2_3 = -_d__adI17_1__W2_3
+    del _d__adI17_1__W2_3
+    _d__adI17_2__W2_3 = -W0_0*_d__Ib17_1__W2_3 + W0_1*_d__Ib17_0__W2_3 - W0_3*_d__Ib17_4__W2_3 + W0_4*_d__Ib17_3__W2_3 - _Ib0_4
+    del _d__Ib17_1__W2_3, _d__Ib17_0__W2_3
+    _d__adIs_2__W2_3 = -_d__adI17_2__W2_3
+    del _d__adI17_2__W2_3
+    _d__adI17_3__W2_3 = -W0_1*_d__Ib17_5__W2_3 + W0_2*_d__Ib17_4__W2_3
+    _d__adIs_3__W2_3 = -_d__adI17_3__W2_3
+    del _d__adI17_3__W2_3
+    _d__adI17_4__W2_3 = W0_0*_d__Ib17_5__W2_3 - W0_2*_d__Ib17_3__W2_3
+    del _d__Ib17_5__W2_3
+    _d__adIs_4__W2_3 = -_d__adI17_4__W2_3
+    del _d__adI17_4__W2_3
+    _d__adI17_5__W2_3 = -W0_0*_d__Ib17_4__W2_3 + W0_1*_d__Ib17_3__W2_3
+    del _d__Ib17_4__W2_3, _d__Ib17_3__W2_3
+    _d__adIs_5__W2_3 = -_d__adI17_5__W2_3
+    del _d__adI17_5__W2_3
+    _d__2top_0__W2_3 = -Iinv_00*_d__adIs_0__W2_3 - Iinv_01*_d__adIs_1__W2_3 - Iinv_02*_d__adIs_2__W2_3 - Iinv_03*_d__adIs_3__W2_3 - Iinv_04*_d__adIs_4__W2_3 - Iinv_05*_d__adIs_5__W2_3
+    x279 = (0.5)*_d__2top_0__W2_3
+    del _d__2top_0__W2_3
+    _d__Ib17_1__W2_4 = I_14
+    _d__Ib17_2__W2_4 = I_24
+    _d__Ib17_4__W2_4 = I_44
+    _d__Ib17_5__W2_4 = I_45
+    _d__adI17_0__W2_4 = -W0_1*_d__Ib17_2__W2_4 + W0_2*_d__Ib17_1__W2_4 - W0_4*_d__Ib17_5__W2_4 + W0_5*_d__Ib17_4__W2_4 - _Ib0_5
+    del _Ib0_5
+    _d__adIs_0__W2_4 = -_d__adI17_0__W2_4
+    del _d__adI17_0__W2_4
+    _d__Ib17_0__W2_4 = I_04
+    _d__Ib17_3__W2_4 = I_34
+    _d__adI17_1__W2_4 = W0_0*_d__Ib17_2__W2_4 - W0_2*_d__Ib17_0__W2_4 + W0_3*_d__Ib17_5__W2_4 - W0_5*_d__Ib17_3__W2_4
+    del _d__Ib17_2__W2_4
+    _d__adIs_1__W2_4 = -_d__adI17_1__W2_4
+    del _d__adI17_1__W2_4
+    _d__adI17_2__W2_4 = -W0_0*_d__Ib17_1__W2_4 + W0_1*_d__Ib17_0__W2_4 - W0_3*_d__Ib17_4__W2_4 + W0_4*_d__Ib17_3__W2_4 + _Ib0_3
+    del _d__Ib17_1__W2_4, _d__Ib17_0__W2_4
+    _d__adIs_2__W2_4 = -_d__adI17_2__W2_4
+    del _d__adI17_2__W2_4
+    _d__adI17_3__W2_4 = -W0_1*_d__Ib17_5__W2_4 + W0_2*_d__Ib17_4__W2_4
+    _d__adIs_3__W2_4 = -_d__adI17_3__W2_4
+    del _d__adI17_3__W2_4
+    _d__adI17_4__W2_4 = W0_0*_d__Ib17_5__W2_4 - W0_2*_d__Ib17_3__W2_4
+    del _d__Ib17_5__W2_4
+    _d__adIs_4__W2_4 = -_d__adI17_4__W2_4
+    del _d__adI17_4__W2_4
+    _d__adI17_5__W2_4 = -W0_0*_d__Ib17_4__W2_4 + W0_1*_d__Ib17_3__W2_4
+    del _d__Ib17_4__W2_4, _d__Ib17_3__W2_4
+    _d__adIs_5__W2_4 = -_d__adI17_5__W2_4
+    del _d__adI17_5__W2_4
+    _d__2top_0__W2_4 = -Iinv_00*_d__adIs_0__W2_4 - Iinv_01*_d__adIs_1__W2_4 - Iinv_02*_d__adIs_2__W2_4 - Iinv_03*_d__adIs_3__W2_4 - Iinv_04*_d__adIs_4__W2_4 - Iinv_05*_d__adIs_5__W2_4
+    x280 = (0.5)*_d__2top_0__W2_4
+    del _d__2top_0__W2_4
+    _d__Ib17_1__W2_5 = I_15
+    _d__Ib17_2__W2_5 = I_25
+    _d__Ib17_4__W2_5 = I_45
+    _d__Ib17_5__W2_5 = I_55
+    _d__adI17_0__W2_5 = -W0_1*_d__Ib17_2__W2_5 + W0_2*_d__Ib17_1__W2_5 - W0_4*_d__Ib17_5__W2_5 + W0_5*_d__Ib17_4__W2_5 + _Ib0_4
+    del _Ib0_4
+    _d__adIs_0__W2_5 = -_d__adI17_0__W2_5
+    del _d__adI17_0__W2_5
+    _d__Ib17_0__W2_5 = I_05
+    _d__Ib17_3__W2_5 = I_35
+    _d__adI17_1__W2_5 = W0_0*_d__Ib17_2__W2_5 - W0_2*_d__Ib17_0__W2_5 + W0_3*_d__Ib17_5__W2_5 - W0_5*_d__Ib17_3__W2_5 - _Ib0_3
+    del _Ib0_3, _d__Ib17_2__W2_5
+    _d__adIs_1__W2_5 = -_d__adI17_1__W2_5
+    del _d__adI17_1__W2_5
+    _d__adI17_2__W2_5 = -W0_0*_d__Ib17_1__W2_5 + W0_1*_d__Ib17_0__W2_5 - W0_3*_d__Ib17_4__W2_5 + W0_4*_d__Ib17_3__W2_5
+    del _d__Ib17_1__W2_5, _d__Ib17_0__W2_5
+    _d__adIs_2__W2_5 = -_d__adI17_2__W2_5
+    del _d__adI17_2__W2_5
+    _d__adI17_3__W2_5 = -W0_1*_d__Ib17_5__W2_5 + W0_2*_d__Ib17_4__W2_5
+    _d__adIs_3__W2_5 = -_d__adI17_3__W2_5
+    del _d__adI17_3__W2_5
+    _d__adI17_4__W2_5 = W0_0*_d__Ib17_5__W2_5 - W0_2*_d__Ib17_3__W2_5
+    del _d__Ib17_5__W2_5
+    _d__adIs_4__W2_5 = -_d__adI17_4__W2_5
+    del _d__adI17_4__W2_5
+    _d__adI17_5__W2_5 = -W0_0*_d__Ib17_4__W2_5 + W0_1*_d__Ib17_3__W2_5
+    del _d__Ib17_4__W2_5, _d__Ib17_3__W2_5
+    _d__adIs_5__W2_5 = -_d__adI17_5__W2_5
+    del _d__adI17_5__W2_5
+    _d__2top_0__W2_5 = -Iinv_00*_d__adIs_0__W2_5 - Iinv_01*_d__adIs_1__W2_5 - Iinv_02*_d__adIs_2__W2_5 - Iinv_03*_d__adIs_3__W2_5 - Iinv_04*_d__adIs_4__W2_5 - Iinv_05*_d__adIs_5__W2_5
+    x281 = (0.5)*_d__2top_0__W2_5
+    del _d__2top_0__W2_5
+    _d__br7_1__W0_0 = -W0_0*x59 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x8
+    _d__br12_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
+    _d__br15_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    _d__br19_1__W0_0 = x136
+    _d__2top_1__W0_0 = -Iinv_01*_d__adIs_0__W0_0 - Iinv_11*_d__adIs_1__W0_0 - Iinv_12*_d__adIs_2__W0_0 - Iinv_13*_d__adIs_3__W0_0 - Iinv_14*_d__adIs_4__W0_0 - Iinv_15*_d__adIs_5__W0_0 - _d__br12_1__W0_0 - _d__br15_1__W0_0 - _d__br19_1__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0, _d__br12_1__W0_0, _d__br15_1__W0_0, _d__br19_1__W0_0
+    x282 = (0.5)*_d__2top_1__W0_0
+    del _d__2top_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x65 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    _d__br12_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
+    _d__br15_1__W0_1 = -W0_0*_d__br3_2__W0_1 + W0_2*_d__br3_0__W0_1
+    _d__2top_1__W0_1 = -Iinv_01*_d__adIs_0__W0_1 - Iinv_11*_d__adIs_1__W0_1 - Iinv_12*_d__adIs_2__W0_1 - Iinv_13*_d__adIs_3__W0_1 - Iinv_14*_d__adIs_4__W0_1 - Iinv_15*_d__adIs_5__W0_1 - _d__br12_1__W0_1 - _d__br15_1__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1, _d__br12_1__W0_1, _d__br15_1__W0_1
+    x283 = (0.5)*_d__2top_1__W0_1
+    del _d__2top_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x71 + W0_2*x69 + x6
+    _d__br12_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
+    _d__br15_1__W0_2 = W0_2*_d__br3_0__W0_2 + _br3_0
+    _d__br19_1__W0_2 = W2_0
+    _d__2top_1__W0_2 = -Iinv_01*_d__adIs_0__W0_2 - Iinv_11*_d__adIs_1__W0_2 - Iinv_12*_d__adIs_2__W0_2 - Iinv_13*_d__adIs_3__W0_2 - Iinv_14*_d__adIs_4__W0_2 - Iinv_15*_d__adIs_5__W0_2 - _d__br12_1__W0_2 - _d__br15_1__W0_2 - _d__br19_1__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2, _d__br12_1__W0_2, _d__br15_1__W0_2, _d__br19_1__W0_2
+    x284 = (0.5)*_d__2top_1__W0_2
+    del _d__2top_1__W0_2
+    _d__br7_1__W0_3 = -W0_0*x77 + (0.5)*W0_2*_d__2nab4_0__W0_3
+    _d__br12_1__W0_3 = -W1_0*_d__nab9_2__W0_3 + W1_2*_d__nab9_0__W0_3
+    _d__2top_1__W0_3 = -Iinv_01*_d__adIs_0__W0_3 - Iinv_11*_d__adIs_1__W0_3 - Iinv_12*_d__adIs_2__W0_3 - Iinv_13*_d__adIs_3__W0_3 - Iinv_14*_d__adIs_4__W0_3 - Iinv_15*_d__adIs_5__W0_3 - _d__br12_1__W0_3 + _d__br7_1__W0_3
+    del _d__br7_1__W0_3, _d__br12_1__W0_3
+    x285 = (0.5)*_d__2top_1__W0_3
+    del _d__2top_1__W0_3
+    _d__br7_1__W0_4 = -W0_0*x83 + (0.5)*W0_2*_d__2nab4_0__W0_4
+    _d__br12_1__W0_4 = -W1_0*_d__nab9_2__W0_4 + W1_2*_d__nab9_0__W0_4
+    _d__2top_1__W0_4 = -Iinv_01*_d__adIs_0__W0_4 - Iinv_11*_d__adIs_1__W0_4 - Iinv_12*_d__adIs_2__W0_4 - Iinv_13*_d__adIs_3__W0_4 - Iinv_14*_d__adIs_4__W0_4 - Iinv_15*_d__adIs_5__W0_4 - _d__br12_1__W0_4 + _d__br7_1__W0_4
+    del _d__br7_1__W0_4, _d__br12_1__W0_4
+    x286 = (0.5)*_d__2top_1__W0_4
+    del _d__2top_1__W0_4
+    _d__br7_1__W0_5 = -W0_0*x89 + (0.5)*W0_2*_d__2nab4_0__W0_5
+    del _d__2nab4_0__W0_5
+    _d__br12_1__W0_5 = -W1_0*_d__nab9_2__W0_5 + W1_2*_d__nab9_0__W0_5
+    _d__2top_1__W0_5 = -Iinv_01*_d__adIs_0__W0_5 - Iinv_11*_d__adIs_1__W0_5 - Iinv_12*_d__adIs_2__W0_5 - Iinv_13*_d__adIs_3__W0_5 - Iinv_14*_d__adIs_4__W0_5 - Iinv_15*_d__adIs_5__W0_5 - _d__br12_1__W0_5 + _d__br7_1__W0_5
+    del _d__br7_1__W0_5, _d__br12_1__W0_5
+    x287 = (0.5)*_d__2top_1__W0_5
+    del _d__2top_1__W0_5
+    _d__br7_1__W1_0 = -W0_0*x95 + (0.5)*W0_2*_d__2nab4_0__W1_0
+    _d__br12_1__W1_0 = x130
+    _d__br15_1__W1_0 = -W0_0*_d__br3_2__W1_0
+    _d__2top_1__W1_0 = -Iinv_01*_d__adIs_0__W1_0 - Iinv_11*_d__adIs_1__W1_0 - Iinv_12*_d__adIs_2__W1_0 - Iinv_13*_d__adIs_3__W1_0 - Iinv_14*_d__adIs_4__W1_0 - Iinv_15*_d__adIs_5__W1_0 - _d__br12_1__W1_0 - _d__br15_1__W1_0 + _d__br7_1__W1_0
+    del _d__br7_1__W1_0, _d__br12_1__W1_0, _d__br15_1__W1_0
+    x288 = (0.5)*_d__2top_1__W1_0
+    del _d__2top_1__W1_0
+    _d__br7_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W1_1
+    _d__br15_1__W1_1 = -W0_0*_d__br3_2__W1_1 + W0_2*_d__br3_0__W1_1
+    _d__2top_1__W1_1 = -Iinv_01*_d__adIs_0__W1_1 - Iinv_11*_d__adIs_1__W1_1 - Iinv_12*_d__adIs_2__W1_1 - Iinv_13*_d__adIs_3__W1_1 - Iinv_14*_d__adIs_4__W1_1 - Iinv_15*_d__adIs_5__W1_1 - _d__br15_1__W1_1 + _d__br7_1__W1_1
+    del _d__br7_1__W1_1, _d__br15_1__W1_1
+    x289 = (0.5)*_d__2top_1__W1_1
+    del _d__2top_1__W1_1
+    _d__br7_1__W1_2 = -W0_0*x107 + (0.5)*W0_2*_d__2nab4_0__W1_2
+    _d__br12_1__W1_2 = _nab9_0
+    _d__br15_1__W1_2 = W0_2*_d__br3_0__W1_2
+    _d__2top_1__W1_2 = -Iinv_01*_d__adIs_0__W1_2 - Iinv_11*_d__adIs_1__W1_2 - Iinv_12*_d__adIs_2__W1_2 - Iinv_13*_d__adIs_3__W1_2 - Iinv_14*_d__adIs_4__W1_2 - Iinv_15*_d__adIs_5__W1_2 - _d__br12_1__W1_2 - _d__br15_1__W1_2 + _d__br7_1__W1_2
+    del _d__br7_1__W1_2, _d__br12_1__W1_2, _d__br15_1__W1_2
+    x290 = (0.5)*_d__2top_1__W1_2
+    del _d__2top_1__W1_2
+    _d__br7_1__W1_3 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W1_3
+    _d__2top_1__W1_3 = -Iinv_01*_d__adIs_0__W1_3 - Iinv_11*_d__adIs_1__W1_3 - Iinv_12*_d__adIs_2__W1_3 - Iinv_13*_d__adIs_3__W1_3 - Iinv_14*_d__adIs_4__W1_3 - Iinv_15*_d__adIs_5__W1_3 + _d__br7_1__W1_3
+    del _d__br7_1__W1_3
+    x291 = (0.5)*_d__2top_1__W1_3
+    del _d__2top_1__W1_3
+    _d__br7_1__W1_4 = -W0_0*x119 + (0.5)*W0_2*_d__2nab4_0__W1_4
+    _d__2top_1__W1_4 = -Iinv_01*_d__adIs_0__W1_4 - Iinv_11*_d__adIs_1__W1_4 - Iinv_12*_d__adIs_2__W1_4 - Iinv_13*_d__adIs_3__W1_4 - Iinv_14*_d__adIs_4__W1_4 - Iinv_15*_d__adIs_5__W1_4 + _d__br7_1__W1_4
+    del _d__br7_1__W1_4
+    x292 = (0.5)*_d__2top_1__W1_4
+    del _d__2top_1__W1_4
+    _d__br7_1__W1_5 = -W0_0*x125 + (0.5)*W0_2*_d__2nab4_0__W1_5
+    _d__2top_1__W1_5 = -Iinv_01*_d__adIs_0__W1_5 - Iinv_11*_d__adIs_1__W1_5 - Iinv_12*_d__adIs_2__W1_5 - Iinv_13*_d__adIs_3__W1_5 - Iinv_14*_d__adIs_4__W1_5 - Iinv_15*_d__adIs_5__W1_5 + _d__br7_1__W1_5
+    del _d__br7_1__W1_5
+    x293 = (0.5)*_d__2top_1__W1_5
+    del _d__2top_1__W1_5
+    _d__br19_1__W2_0 = W0_2
+    _d__2top_1__W2_0 = -Iinv_01*_d__adIs_0__W2_0 - Iinv_11*_d__adIs_1__W2_0 - Iinv_12*_d__adIs_2__W2_0 - Iinv_13*_d__adIs_3__W2_0 - Iinv_14*_d__adIs_4__W2_0 - Iinv_15*_d__adIs_5__W2_0 - _d__br19_1__W2_0
+    del _d__br19_1__W2_0
+    x294 = (0.5)*_d__2top_1__W2_0
+    del _d__2top_1__W2_0
+    _d__2top_1__W2_1 = -Iinv_01*_d__adIs_0__W2_1 - Iinv_11*_d__adIs_1__W2_1 - Iinv_12*_d__adIs_2__W2_1 - Iinv_13*_d__adIs_3__W2_1 - Iinv_14*_d__adIs_4__W2_1 - Iinv_15*_d__adIs_5__W2_1
+    x295 = (0.5)*_d__2top_1__W2_1
+    del _d__2top_1__W2_1
+    _d__br19_1__W2_2 = x17
+    _d__2top_1__W2_2 = -Iinv_01*_d__adIs_0__W2_2 - Iinv_11*_d__adIs_1__W2_2 - Iinv_12*_d__adIs_2__W2_2 - Iinv_13*_d__adIs_3__W2_2 - Iinv_14*_d__adIs_4__W2_2 - Iinv_15*_d__adIs_5__W2_2 - _d__br19_1__W2_2
+    del _d__br19_1__W2_2
+    x296 = (0.5)*_d__2top_1__W2_2
+    del _d__2top_1__W2_2
+    _d__2top_1__W2_3 = -Iinv_01*_d__adIs_0__W2_3 - Iinv_11*_d__adIs_1__W2_3 - Iinv_12*_d__adIs_2__W2_3 - Iinv_13*_d__adIs_3__W2_3 - Iinv_14*_d__adIs_4__W2_3 - Iinv_15*_d__adIs_5__W2_3
+    x297 = (0.5)*_d__2top_1__W2_3
+    del _d__2top_1__W2_3
+    _d__2top_1__W2_4 = -Iinv_01*_d__adIs_0__W2_4 - Iinv_11*_d__adIs_1__W2_4 - Iinv_12*_d__adIs_2__W2_4 - Iinv_13*_d__adIs_3__W2_4 - Iinv_14*_d__adIs_4__W2_4 - Iinv_15*_d__adIs_5__W2_4
+    x298 = (0.5)*_d__2top_1__W2_4
+    del _d__2top_1__W2_4
+    _d__2top_1__W2_5 = -Iinv_01*_d__adIs_0__W2_5 - Iinv_11*_d__adIs_1__W2_5 - Iinv_12*_d__adIs_2__W2_5 - Iinv_13*_d__adIs_3__W2_5 - Iinv_14*_d__adIs_4__W2_5 - Iinv_15*_d__adIs_5__W2_5
+    x299 = (0.5)*_d__2top_1__W2_5
+    del _d__2top_1__W2_5
+    _d__br7_2__W0_0 = W0_0*x58 - W0_1*x57 + x7
+    _d__br12_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
+    _d__br15_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    _d__br19_2__W0_0 = W2_1
+    _d__2top_2__W0_0 = -Iinv_02*_d__adIs_0__W0_0 - Iinv_12*_d__adIs_1__W0_0 - Iinv_22*_d__adIs_2__W0_0 - Iinv_23*_d__adIs_3__W0_0 - Iinv_24*_d__adIs_4__W0_0 - Iinv_25*_d__adIs_5__W0_0 - _d__br12_2__W0_0 - _d__br15_2__W0_0 - _d__br19_2__W0_0 + _d__br7_2__W0_0
+    del _d__br7_2__W0_0, _d__br12_2__W0_0, _d__br15_2__W0_0, _d__br19_2__W0_0
+    x300 = (0.5)*_d__2top_2__W0_0
+    del _d__2top_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x63 - x6
+    _d__br12_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
+    _d__br15_2__W0_1 = -W0_1*_d__br3_0__W0_1 - _br3_0
+    _d__br19_2__W0_1 = x137
+    _d__2top_2__W0_1 = -Iinv_02*_d__adIs_0__W0_1 - Iinv_12*_d__adIs_1__W0_1 - Iinv_22*_d__adIs_2__W0_1 - Iinv_23*_d__adIs_3__W0_1 - Iinv_24*_d__adIs_4__W0_1 - Iinv_25*_d__adIs_5__W0_1 - _d__br12_2__W0_1 - _d__br15_2__W0_1 - _d__br19_2__W0_1 + _d__br7_2__W0_1
+    del _d__br7_2__W0_1, _d__br12_2__W0_1, _d__br15_2__W0_1, _d__br19_2__W0_1
+    x301 = (0.5)*_d__2top_2__W0_1
+    del _d__2top_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x70 - W0_1*x69
+    _d__br12_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
+    _d__br15_2__W0_2 = W0_0*_d__br3_1__W0_2 - W0_1*_d__br3_0__W0_2
+    _d__2top_2__W0_2 = -Iinv_02*_d__adIs_0__W0_2 - Iinv_12*_d__adIs_1__W0_2 - Iinv_22*_d__adIs_2__W0_2 - Iinv_23*_d__adIs_3__W0_2 - Iinv_24*_d__adIs_4__W0_2 - Iinv_25*_d__adIs_5__W0_2 - _d__br12_2__W0_2 - _d__br15_2__W0_2 + _d__br7_2__W0_2
+    del _d__br7_2__W0_2, _d__br12_2__W0_2, _d__br15_2__W0_2
+    x302 = (0.5)*_d__2top_2__W0_2
+    del _d__2top_2__W0_2
+    _d__br7_2__W0_3 = W0_0*x76 - W0_1*x75
+    _d__br12_2__W0_3 = W1_0*_d__nab9_1__W0_3 - W1_1*_d__nab9_0__W0_3
+    _d__2top_2__W0_3 = -Iinv_02*_d__adIs_0__W0_3 - Iinv_12*_d__adIs_1__W0_3 - Iinv_22*_d__adIs_2__W0_3 - Iinv_23*_d__adIs_3__W0_3 - Iinv_24*_d__adIs_4__W0_3 - Iinv_25*_d__adIs_5__W0_3 - _d__br12_2__W0_3 + _d__br7_2__W0_3
+    del _d__br7_2__W0_3, _d__br12_2__W0_3
+    x303 = (0.5)*_d__2top_2__W0_3
+    del _d__2top_2__W0_3
+    _d__br7_2__W0_4 = W0_0*x82 - W0_1*x81
+    _d__br12_2__W0_4 = W1_0*_d__nab9_1__W0_4 - W1_1*_d__nab9_0__W0_4
+    _d__2top_2__W0_4 = -Iinv_02*_d__adIs_0__W0_4 - Iinv_12*_d__adIs_1__W0_4 - Iinv_22*_d__adIs_2__W0_4 - Iinv_23*_d__adIs_3__W0_4 - Iinv_24*_d__adIs_4__W0_4 - Iinv_25*_d__adIs_5__W0_4 - _d__br12_2__W0_4 + _d__br7_2__W0_4
+    del _d__br7_2__W0_4, _d__br12_2__W0_4
+    x304 = (0.5)*_d__2top_2__W0_4
+    del _d__2top_2__W0_4
+    _d__br7_2__W0_5 = W0_0*x88 - W0_1*x87
+    _d__br12_2__W0_5 = W1_0*_d__nab9_1__W0_5 - W1_1*_d__nab9_0__W0_5
+    _d__2top_2__W0_5 = -Iinv_02*_d__adIs_0__W0_5 - Iinv_12*_d__adIs_1__W0_5 - Iinv_22*_d__adIs_2__W0_5 - Iinv_23*_d__adIs_3__W0_5 - Iinv_24*_d__adIs_4__W0_5 - Iinv_25*_d__adIs_5__W0_5 - _d__br12_2__W0_5 + _d__br7_2__W0_5
+    del _d__br7_2__W0_5, _d__br12_2__W0_5
+    x305 = (0.5)*_d__2top_2__W0_5
+    del _d__2top_2__W0_5
+    _d__br7_2__W1_0 = W0_0*x94 - W0_1*x93
+    _d__br12_2__W1_0 = _nab9_1
+    _d__br15_2__W1_0 = W0_0*_d__br3_1__W1_0
+    _d__2top_2__W1_0 = -Iinv_02*_d__adIs_0__W1_0 - Iinv_12*_d__adIs_1__W1_0 - Iinv_22*_d__adIs_2__W1_0 - Iinv_23*_d__adIs_3__W1_0 - Iinv_24*_d__adIs_4__W1_0 - Iinv_25*_d__adIs_5__W1_0 - _d__br12_2__W1_0 - _d__br15_2__W1_0 + _d__br7_2__W1_0
+    del _d__br7_2__W1_0, _d__br12_2__W1_0, _d__br15_2__W1_0
+    x306 = (0.5)*_d__2top_2__W1_0
+    del _d__2top_2__W1_0
+    _d__br7_2__W1_1 = W0_0*x100 - W0_1*x99
+    _d__br12_2__W1_1 = x131
+    _d__br15_2__W1_1 = -W0_1*_d__br3_0__W1_1
+    _d__2top_2__W1_1 = -Iinv_02*_d__adIs_0__W1_1 - Iinv_12*_d__adIs_1__W1_1 - Iinv_22*_d__adIs_2__W1_1 - Iinv_23*_d__adIs_3__W1_1 - Iinv_24*_d__adIs_4__W1_1 - Iinv_25*_d__adIs_5__W1_1 - _d__br12_2__W1_1 - _d__br15_2__W1_1 + _d__br7_2__W1_1
+    del _d__br7_2__W1_1, _d__br12_2__W1_1, _d__br15_2__W1_1
+    x307 = (0.5)*_d__2top_2__W1_1
+    del _d__2top_2__W1_1
+    _d__br7_2__W1_2 = W0_0*x106 - W0_1*x105
+    _d__br15_2__W1_2 = W0_0*_d__br3_1__W1_2 - W0_1*_d__br3_0__W1_2
+    _d__2top_2__W1_2 = -Iinv_02*_d__adIs_0__W1_2 - Iinv_12*_d__adIs_1__W1_2 - Iinv_22*_d__adIs_2__W1_2 - Iinv_23*_d__adIs_3__W1_2 - Iinv_24*_d__adIs_4__W1_2 - Iinv_25*_d__adIs_5__W1_2 - _d__br15_2__W1_2 + _d__br7_2__W1_2
+    del _d__br7_2__W1_2, _d__br15_2__W1_2
+    x308 = (0.5)*_d__2top_2__W1_2
+    del _d__2top_2__W1_2
+    _d__br7_2__W1_3 = W0_0*x112 - W0_1*x111
+    _d__2top_2__W1_3 = -Iinv_02*_d__adIs_0__W1_3 - Iinv_12*_d__adIs_1__W1_3 - Iinv_22*_d__adIs_2__W1_3 - Iinv_23*_d__adIs_3__W1_3 - Iinv_24*_d__adIs_4__W1_3 - Iinv_25*_d__adIs_5__W1_3 + _d__br7_2__W1_3
+    del _d__br7_2__W1_3
+    x309 = (0.5)*_d__2top_2__W1_3
+    del _d__2top_2__W1_3
+    _d__br7_2__W1_4 = W0_0*x118 - W0_1*x117
+    _d__2top_2__W1_4 = -Iinv_02*_d__adIs_0__W1_4 - Iinv_12*_d__adIs_1__W1_4 - Iinv_22*_d__adIs_2__W1_4 - Iinv_23*_d__adIs_3__W1_4 - Iinv_24*_d__adIs_4__W1_4 - Iinv_25*_d__adIs_5__W1_4 + _d__br7_2__W1_4
+    del _d__br7_2__W1_4
+    x310 = (0.5)*_d__2top_2__W1_4
+    del _d__2top_2__W1_4
+    _d__br7_2__W1_5 = W0_0*x124 - W0_1*x123
+    _d__2top_2__W1_5 = -Iinv_02*_d__adIs_0__W1_5 - Iinv_12*_d__adIs_1__W1_5 - Iinv_22*_d__adIs_2__W1_5 - Iinv_23*_d__adIs_3__W1_5 - Iinv_24*_d__adIs_4__W1_5 - Iinv_25*_d__adIs_5__W1_5 + _d__br7_2__W1_5
+    del _d__br7_2__W1_5
+    x311 = (0.5)*_d__2top_2__W1_5
+    del _d__2top_2__W1_5
+    _d__br19_2__W2_0 = x13
+    _d__2top_2__W2_0 = -Iinv_02*_d__adIs_0__W2_0 - Iinv_12*_d__adIs_1__W2_0 - Iinv_22*_d__adIs_2__W2_0 - Iinv_23*_d__adIs_3__W2_0 - Iinv_24*_d__adIs_4__W2_0 - Iinv_25*_d__adIs_5__W2_0 - _d__br19_2__W2_0
+    del _d__br19_2__W2_0
+    x312 = (0.5)*_d__2top_2__W2_0
+    del _d__2top_2__W2_0
+    _d__br19_2__W2_1 = W0_0
+    _d__2top_2__W2_1 = -Iinv_02*_d__adIs_0__W2_1 - Iinv_12*_d__adIs_1__W2_1 - Iinv_22*_d__adIs_2__W2_1 - Iinv_23*_d__adIs_3__W2_1 - Iinv_24*_d__adIs_4__W2_1 - Iinv_25*_d__adIs_5__W2_1 - _d__br19_2__W2_1
+    del _d__br19_2__W2_1
+    x313 = (0.5)*_d__2top_2__W2_1
+    del _d__2top_2__W2_1
+    _d__2top_2__W2_2 = -Iinv_02*_d__adIs_0__W2_2 - Iinv_12*_d__adIs_1__W2_2 - Iinv_22*_d__adIs_2__W2_2 - Iinv_23*_d__adIs_3__W2_2 - Iinv_24*_d__adIs_4__W2_2 - Iinv_25*_d__adIs_5__W2_2
+    x314 = (0.5)*_d__2top_2__W2_2
+    del _d__2top_2__W2_2
+    _d__2top_2__W2_3 = -Iinv_02*_d__adIs_0__W2_3 - Iinv_12*_d__adIs_1__W2_3 - Iinv_22*_d__adIs_2__W2_3 - Iinv_23*_d__adIs_3__W2_3 - Iinv_24*_d__adIs_4__W2_3 - Iinv_25*_d__adIs_5__W2_3
+    x315 = (0.5)*_d__2top_2__W2_3
+    del _d__2top_2__W2_3
+    _d__2top_2__W2_4 = -Iinv_02*_d__adIs_0__W2_4 - Iinv_12*_d__adIs_1__W2_4 - Iinv_22*_d__adIs_2__W2_4 - Iinv_23*_d__adIs_3__W2_4 - Iinv_24*_d__adIs_4__W2_4 - Iinv_25*_d__adIs_5__W2_4
+    x316 = (0.5)*_d__2top_2__W2_4
+    del _d__2top_2__W2_4
+    _d__2top_2__W2_5 = -Iinv_02*_d__adIs_0__W2_5 - Iinv_12*_d__adIs_1__W2_5 - Iinv_22*_d__adIs_2__W2_5 - Iinv_23*_d__adIs_3__W2_5 - Iinv_24*_d__adIs_4__W2_5 - Iinv_25*_d__adIs_5__W2_5
+    x317 = (0.5)*_d__2top_2__W2_5
+    del _d__2top_2__W2_5
+    _d__br7_3__W0_0 = W0_1*x62 - W0_2*x61 + W0_4*x59 - W0_5*x58
+    _d__br12_3__W0_0 = W1_1*_d__nab9_5__W0_0 - W1_2*_d__nab9_4__W0_0 + W1_4*_d__nab9_2__W0_0 - W1_5*_d__nab9_1__W0_0
+    _d__br15_3__W0_0 = W0_1*_d__br3_5__W0_0 - W0_2*_d__br3_4__W0_0 + W0_4*_d__br3_2__W0_0 - W0_5*_d__br3_1__W0_0
+    _d__2top_3__W0_0 = -Iinv_03*_d__adIs_0__W0_0 - Iinv_13*_d__adIs_1__W0_0 - Iinv_23*_d__adIs_2__W0_0 - Iinv_33*_d__adIs_3__W0_0 - Iinv_34*_d__adIs_4__W0_0 - Iinv_35*_d__adIs_5__W0_0 - _d__br12_3__W0_0 - _d__br15_3__W0_0 + _d__br7_3__W0_0
+    del _d__br7_3__W0_0, _d__br12_3__W0_0, _d__br15_3__W0_0
+    x318 = (0.5)*_d__2top_3__W0_0
+    del _d__2top_3__W0_0
+    _d__br7_3__W0_1 = W0_1*x68 - W0_2*x67 + W0_4*x65 - W0_5*x64 + x11
+    del x64, x67
+    _d__br12_3__W0_1 = W1_1*_d__nab9_5__W0_1 - W1_2*_d__nab9_4__W0_1 + W1_4*_d__nab9_2__W0_1 - W1_5*_d__nab9_1__W0_1
+    _d__br15_3__W0_1 = W0_1*_d__br3_5__W0_1 + W0_4*_d__br3_2__W0_1 + _br3_5
+    _d__br19_3__W0_1 = W2_5
+    _d__2top_3__W0_1 = -Iinv_03*_d__adIs_0__W0_1 - Iinv_13*_d__adIs_1__W0_1 - Iinv_23*_d__adIs_2__W0_1 - Iinv_33*_d__adIs_3__W0_1 - Iinv_34*_d__adIs_4__W0_1 - Iinv_35*_d__adIs_5__W0_1 - _d__br12_3__W0_1 - _d__br15_3__W0_1 - _d__br19_3__W0_1 + _d__br7_3__W0_1
+    del _d__br7_3__W0_1, _d__br12_3__W0_1, _d__br15_3__W0_1, _d__br19_3__W0_1
+    x319 = (0.5)*_d__2top_3__W0_1
+    del _d__2top_3__W0_1
+    _d__br7_3__W0_2 = (0.5)*W0_1*_d__2nab4_5__W0_2 - W0_2*x73 + (0.5)*W0_4*_d__2nab4_2__W0_2 - W0_5*x70 - x10
+    del _d__2nab4_2__W0_2, _d__2nab4_5__W0_2
+    _d__br12_3__W0_2 = W1_1*_d__nab9_5__W0_2 - W1_2*_d__nab9_4__W0_2 + W1_4*_d__nab9_2__W0_2 - W1_5*_d__nab9_1__W0_2
+    _d__br15_3__W0_2 = -W0_2*_d__br3_4__W0_2 - W0_5*_d__br3_1__W0_2 - _br3_4
+    _d__br19_3__W0_2 = -W2_4
+    _d__2top_3__W0_2 = -Iinv_03*_d__adIs_0__W0_2 - Iinv_13*_d__adIs_1__W0_2 - Iinv_23*_d__adIs_2__W0_2 - Iinv_33*_d__adIs_3__W0_2 - Iinv_34*_d__adIs_4__W0_2 - Iinv_35*_d__adIs_5__W0_2 - _d__br12_3__W0_2 - _d__br15_3__W0_2 - _d__br19_3__W0_2 + _d__br7_3__W0_2
+    del _d__br7_3__W0_2, _d__br12_3__W0_2, _d__br15_3__W0_2, _d__br19_3__W0_2
+    x320 = (0.5)*_d__2top_3__W0_2
+    del _d__2top_3__W0_2
+    _d__br7_3__W0_3 = W0_1*x80 - W0_2*x79 + W0_4*x77 - W0_5*x76
+    _d__br12_3__W0_3 = W1_1*_d__nab9_5__W0_3 - W1_2*_d__nab9_4__W0_3 + W1_4*_d__nab9_2__W0_3 - W1_5*_d__nab9_1__W0_3
+    _d__br15_3__W0_3 = W0_1*_d__br3_5__W0_3 - W0_2*_d__br3_4__W0_3
+    _d__2top_3__W0_3 = -Iinv_03*_d__adIs_0__W0_3 - Iinv_13*_d__adIs_1__W0_3 - Iinv_23*_d__adIs_2__W0_3 - Iinv_33*_d__adIs_3__W0_3 - Iinv_34*_d__adIs_4__W0_3 - Iinv_35*_d__adIs_5__W0_3 - _d__br12_3__W0_3 - _d__br15_3__W0_3 + _d__br7_3__W0_3
+    del _d__br7_3__W0_3, _d__br12_3__W0_3, _d__br15_3__W0_3
+    x321 = (0.5)*_d__2top_3__W0_3
+    del _d__2top_3__W0_3
+    _d__br7_3__W0_4 = W0_1*x86 - W0_2*x85 + W0_4*x83 - W0_5*x82 + x8
+    del x82, x85
+    _d__br12_3__W0_4 = W1_1*_d__nab9_5__W0_4 - W1_2*_d__nab9_4__W0_4 + W1_4*_d__nab9_2__W0_4 - W1_5*_d__nab9_1__W0_4
+    _d__br15_3__W0_4 = W0_1*_d__br3_5__W0_4 + _br3_2
+    _d__br19_3__W0_4 = W2_2
+    _d__2top_3__W0_4 = -Iinv_03*_d__adIs_0__W0_4 - Iinv_13*_d__adIs_1__W0_4 - Iinv_23*_d__adIs_2__W0_4 - Iinv_33*_d__adIs_3__W0_4 - Iinv_34*_d__adIs_4__W0_4 - Iinv_35*_d__adIs_5__W0_4 - _d__br12_3__W0_4 - _d__br15_3__W0_4 - _d__br19_3__W0_4 + _d__br7_3__W0_4
+    del _d__br7_3__W0_4, _d__br12_3__W0_4, _d__br15_3__W0_4, _d__br19_3__W0_4
+    x322 = (0.5)*_d__2top_3__W0_4
+    del _d__2top_3__W0_4
+    _d__br7_3__W0_5 = (0.5)*W0_1*_d__2nab4_5__W0_5 - W0_2*x91 + (0.5)*W0_4*_d__2nab4_2__W0_5 - W0_5*x88 - x7
+    del _d__2nab4_2__W0_5, _d__2nab4_5__W0_5
+    _d__br12_3__W0_5 = W1_1*_d__nab9_5__W0_5 - W1_2*_d__nab9_4__W0_5 + W1_4*_d__nab9_2__W0_5 - W1_5*_d__nab9_1__W0_5
+    _d__br15_3__W0_5 = -W0_2*_d__br3_4__W0_5 - _br3_1
+    _d__br19_3__W0_5 = x135
+    del x135
+    _d__2top_3__W0_5 = -Iinv_03*_d__adIs_0__W0_5 - Iinv_13*_d__adIs_1__W0_5 - Iinv_23*_d__adIs_2__W0_5 - Iinv_33*_d__adIs_3__W0_5 - Iinv_34*_d__adIs_4__W0_5 - Iinv_35*_d__adIs_5__W0_5 - _d__br12_3__W0_5 - _d__br15_3__W0_5 - _d__br19_3__W0_5 + _d__br7_3__W0_5
+    del _d__br7_3__W0_5, _d__br12_3__W0_5, _d__br15_3__W0_5, _d__br19_3__W0_5
+    x323 = (0.5)*_d__2top_3__W0_5
+    del _d__2top_3__W0_5
+    _d__br7_3__W1_0 = W0_1*x98 - W0_2*x97 + W0_4*x95 - W0_5*x94
+    _d__br15_3__W1_0 = W0_1*_d__br3_5__W1_0 - W0_2*_d__br3_4__W1_0 + W0_4*_d__br3_2__W1_0 - W0_5*_d__br3_1__W1_0
+    _d__2top_3__W1_0 = -Iinv_03*_d__adIs_0__W1_0 - Iinv_13*_d__adIs_1__W1_0 - Iinv_23*_d__adIs_2__W1_0 - Iinv_33*_d__adIs_3__W1_0 - Iinv_34*_d__adIs_4__W1_0 - Iinv_35*_d__adIs_5__W1_0 - _d__br15_3__W1_0 + _d__br7_3__W1_0
+    del _d__br7_3__W1_0, _d__br15_3__W1_0
+    x324 = (0.5)*_d__2top_3__W1_0
+    del _d__2top_3__W1_0
+    _d__br7_3__W1_1 = W0_1*x104 - W0_2*x103 + W0_4*x101 - W0_5*x100
+    _d__br12_3__W1_1 = _nab9_5
     del _nab9_5
-    _d__br14_3__W1_2 = x174
-    del x174
-    _d__br14_3__W1_4 = _nab9_2
+    _d__br15_3__W1_1 = W0_1*_d__br3_5__W1_1 + W0_4*_d__br3_2__W1_1
+    _d__2top_3__W1_1 = -Iinv_03*_d__adIs_0__W1_1 - Iinv_13*_d__adIs_1__W1_1 - Iinv_23*_d__adIs_2__W1_1 - Iinv_33*_d__adIs_3__W1_1 - Iinv_34*_d__adIs_4__W1_1 - Iinv_35*_d__adIs_5__W1_1 - _d__br12_3__W1_1 - _d__br15_3__W1_1 + _d__br7_3__W1_1
+    del _d__br7_3__W1_1, _d__br12_3__W1_1, _d__br15_3__W1_1
+    x325 = (0.5)*_d__2top_3__W1_1
+    del _d__2top_3__W1_1
+    _d__br7_3__W1_2 = W0_1*x110 - W0_2*x109 + W0_4*x107 - W0_5*x106
+    _d__br12_3__W1_2 = x132
+    del x132
+    _d__br15_3__W1_2 = -W0_2*_d__br3_4__W1_2 - W0_5*_d__br3_1__W1_2
+    _d__2top_3__W1_2 = -Iinv_03*_d__adIs_0__W1_2 - Iinv_13*_d__adIs_1__W1_2 - Iinv_23*_d__adIs_2__W1_2 - Iinv_33*_d__adIs_3__W1_2 - Iinv_34*_d__adIs_4__W1_2 - Iinv_35*_d__adIs_5__W1_2 - _d__br12_3__W1_2 - _d__br15_3__W1_2 + _d__br7_3__W1_2
+    del _d__br7_3__W1_2, _d__br12_3__W1_2, _d__br15_3__W1_2
+    x326 = (0.5)*_d__2top_3__W1_2
+    del _d__2top_3__W1_2
+    _d__br7_3__W1_3 = W0_1*x116 - W0_2*x115 + W0_4*x113 - W0_5*x112
+    _d__br15_3__W1_3 = W0_1*_d__br3_5__W1_3 - W0_2*_d__br3_4__W1_3
+    _d__2top_3__W1_3 = -Iinv_03*_d__adIs_0__W1_3 - Iinv_13*_d__adIs_1__W1_3 - Iinv_23*_d__adIs_2__W1_3 - Iinv_33*_d__adIs_3__W1_3 - Iinv_34*_d__adIs_4__W1_3 - Iinv_35*_d__adIs_5__W1_3 - _d__br15_3__W1_3 + _d__br7_3__W1_3
+    del _d__br7_3__W1_3, _d__br15_3__W1_3
+    x327 = (0.5)*_d__2top_3__W1_3
+    del _d__2top_3__W1_3
+    _d__br7_3__W1_4 = W0_1*x122 - W0_2*x121 + W0_4*x119 - W0_5*x118
+    _d__br12_3__W1_4 = _nab9_2
     del _nab9_2
-    _d__br14_3__W1_5 = x171
-    del x171
-    _d__br14_4__W1_0 = x175
-    del x175
-    _d__br14_4__W1_2 = _nab9_3
+    _d__br15_3__W1_4 = W0_1*_d__br3_5__W1_4
+    _d__2top_3__W1_4 = -Iinv_03*_d__adIs_0__W1_4 - Iinv_13*_d__adIs_1__W1_4 - Iinv_23*_d__adIs_2__W1_4 - Iinv_33*_d__adIs_3__W1_4 - Iinv_34*_d__adIs_4__W1_4 - Iinv_35*_d__adIs_5__W1_4 - _d__br12_3__W1_4 - _d__br15_3__W1_4 + _d__br7_3__W1_4
+    del _d__br7_3__W1_4, _d__br12_3__W1_4, _d__br15_3__W1_4
+    x328 = (0.5)*_d__2top_3__W1_4
+    del _d__2top_3__W1_4
+    _d__br7_3__W1_5 = W0_1*x128 - W0_2*x127 + W0_4*x125 - W0_5*x124
+    _d__br12_3__W1_5 = x129
+    del x129
+    _d__br15_3__W1_5 = -W0_2*_d__br3_4__W1_5
+    _d__2top_3__W1_5 = -Iinv_03*_d__adIs_0__W1_5 - Iinv_13*_d__adIs_1__W1_5 - Iinv_23*_d__adIs_2__W1_5 - Iinv_33*_d__adIs_3__W1_5 - Iinv_34*_d__adIs_4__W1_5 - Iinv_35*_d__adIs_5__W1_5 - _d__br12_3__W1_5 - _d__br15_3__W1_5 + _d__br7_3__W1_5
+    del _d__br7_3__W1_5, _d__br12_3__W1_5, _d__br15_3__W1_5
+    x329 = (0.5)*_d__2top_3__W1_5
+    del _d__2top_3__W1_5
+    _d__2top_3__W2_0 = -Iinv_03*_d__adIs_0__W2_0 - Iinv_13*_d__adIs_1__W2_0 - Iinv_23*_d__adIs_2__W2_0 - Iinv_33*_d__adIs_3__W2_0 - Iinv_34*_d__adIs_4__W2_0 - Iinv_35*_d__adIs_5__W2_0
+    x330 = (0.5)*_d__2top_3__W2_0
+    del _d__2top_3__W2_0
+    _d__br19_3__W2_1 = x19
+    del x19
+    _d__2top_3__W2_1 = -Iinv_03*_d__adIs_0__W2_1 - Iinv_13*_d__adIs_1__W2_1 - Iinv_23*_d__adIs_2__W2_1 - Iinv_33*_d__adIs_3__W2_1 - Iinv_34*_d__adIs_4__W2_1 - Iinv_35*_d__adIs_5__W2_1 - _d__br19_3__W2_1
+    del _d__br19_3__W2_1
+    x331 = (0.5)*_d__2top_3__W2_1
+    del _d__2top_3__W2_1
+    _d__br19_3__W2_2 = W0_4
+    _d__2top_3__W2_2 = -Iinv_03*_d__adIs_0__W2_2 - Iinv_13*_d__adIs_1__W2_2 - Iinv_23*_d__adIs_2__W2_2 - Iinv_33*_d__adIs_3__W2_2 - Iinv_34*_d__adIs_4__W2_2 - Iinv_35*_d__adIs_5__W2_2 - _d__br19_3__W2_2
+    del _d__br19_3__W2_2
+    x332 = (0.5)*_d__2top_3__W2_2
+    del _d__2top_3__W2_2
+    _d__2top_3__W2_3 = -Iinv_03*_d__adIs_0__W2_3 - Iinv_13*_d__adIs_1__W2_3 - Iinv_23*_d__adIs_2__W2_3 - Iinv_33*_d__adIs_3__W2_3 - Iinv_34*_d__adIs_4__W2_3 - Iinv_35*_d__adIs_5__W2_3
+    x333 = (0.5)*_d__2top_3__W2_3
+    del _d__2top_3__W2_3
+    _d__br19_3__W2_4 = x15
+    del x15
+    _d__2top_3__W2_4 = -Iinv_03*_d__adIs_0__W2_4 - Iinv_13*_d__adIs_1__W2_4 - Iinv_23*_d__adIs_2__W2_4 - Iinv_33*_d__adIs_3__W2_4 - Iinv_34*_d__adIs_4__W2_4 - Iinv_35*_d__adIs_5__W2_4 - _d__br19_3__W2_4
+    del _d__br19_3__W2_4
+    x334 = (0.5)*_d__2top_3__W2_4
+    del _d__2top_3__W2_4
+    _d__br19_3__W2_5 = W0_1
+    _d__2top_3__W2_5 = -Iinv_03*_d__adIs_0__W2_5 - Iinv_13*_d__adIs_1__W2_5 - Iinv_23*_d__adIs_2__W2_5 - Iinv_33*_d__adIs_3__W2_5 - Iinv_34*_d__adIs_4__W2_5 - Iinv_35*_d__adIs_5__W2_5 - _d__br19_3__W2_5
+    del _d__br19_3__W2_5
+    x335 = (0.5)*_d__2top_3__W2_5
+    del _d__2top_3__W2_5
+    _d__br7_4__W0_0 = -W0_0*x62 + (0.5)*W0_2*_d__2nab4_3__W0_0 - W0_3*x59 + (0.5)*W0_5*_d__2nab4_0__W0_0 - x11
+    del x11, _d__2nab4_0__W0_0, x59, _d__2nab4_3__W0_0, x62
+    _d__br12_4__W0_0 = -W1_0*_d__nab9_5__W0_0 + W1_2*_d__nab9_3__W0_0 - W1_3*_d__nab9_2__W0_0 + W1_5*_d__nab9_0__W0_0
+    del _d__nab9_2__W0_0, _d__nab9_5__W0_0
+    _d__br15_4__W0_0 = -W0_0*_d__br3_5__W0_0 - W0_3*_d__br3_2__W0_0 - _br3_5
+    del _br3_5, _d__br3_2__W0_0, _d__br3_5__W0_0
+    _d__br19_4__W0_0 = -W2_5
+    _d__2top_4__W0_0 = -Iinv_04*_d__adIs_0__W0_0 - Iinv_14*_d__adIs_1__W0_0 - Iinv_24*_d__adIs_2__W0_0 - Iinv_34*_d__adIs_3__W0_0 - Iinv_44*_d__adIs_4__W0_0 - Iinv_45*_d__adIs_5__W0_0 - _d__br12_4__W0_0 - _d__br15_4__W0_0 - _d__br19_4__W0_0 + _d__br7_4__W0_0
+    del _d__br7_4__W0_0, _d__br12_4__W0_0, _d__br15_4__W0_0, _d__br19_4__W0_0
+    x336 = (0.5)*_d__2top_4__W0_0
+    del _d__2top_4__W0_0
+    _d__br7_4__W0_1 = -W0_0*x68 + (0.5)*W0_2*_d__2nab4_3__W0_1 - W0_3*x65 + (0.5)*W0_5*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x65, _d__2nab4_3__W0_1, x68
+    _d__br12_4__W0_1 = -W1_0*_d__nab9_5__W0_1 + W1_2*_d__nab9_3__W0_1 - W1_3*_d__nab9_2__W0_1 + W1_5*_d__nab9_0__W0_1
+    del _d__nab9_2__W0_1, _d__nab9_5__W0_1
+    _d__br15_4__W0_1 = -W0_0*_d__br3_5__W0_1 + W0_2*_d__br3_3__W0_1 - W0_3*_d__br3_2__W0_1 + W0_5*_d__br3_0__W0_1
+    del _d__br3_2__W0_1, _d__br3_5__W0_1
+    _d__2top_4__W0_1 = -Iinv_04*_d__adIs_0__W0_1 - Iinv_14*_d__adIs_1__W0_1 - Iinv_24*_d__adIs_2__W0_1 - Iinv_34*_d__adIs_3__W0_1 - Iinv_44*_d__adIs_4__W0_1 - Iinv_45*_d__adIs_5__W0_1 - _d__br12_4__W0_1 - _d__br15_4__W0_1 + _d__br7_4__W0_1
+    del _d__br7_4__W0_1, _d__br12_4__W0_1, _d__br15_4__W0_1
+    x337 = (0.5)*_d__2top_4__W0_1
+    del _d__2top_4__W0_1
+    _d__br7_4__W0_2 = -W0_0*x74 + W0_2*x72 - W0_3*x71 + W0_5*x69 + x9
+    del x71, x74
+    _d__br12_4__W0_2 = -W1_0*_d__nab9_5__W0_2 + W1_2*_d__nab9_3__W0_2 - W1_3*_d__nab9_2__W0_2 + W1_5*_d__nab9_0__W0_2
+    del _d__nab9_2__W0_2, _d__nab9_5__W0_2
+    _d__br15_4__W0_2 = W0_2*_d__br3_3__W0_2 + W0_5*_d__br3_0__W0_2 + _br3_3
+    _d__br19_4__W0_2 = W2_3
+    _d__2top_4__W0_2 = -Iinv_04*_d__adIs_0__W0_2 - Iinv_14*_d__adIs_1__W0_2 - Iinv_24*_d__adIs_2__W0_2 - Iinv_34*_d__adIs_3__W0_2 - Iinv_44*_d__adIs_4__W0_2 - Iinv_45*_d__adIs_5__W0_2 - _d__br12_4__W0_2 - _d__br15_4__W0_2 - _d__br19_4__W0_2 + _d__br7_4__W0_2
+    del _d__br7_4__W0_2, _d__br12_4__W0_2, _d__br15_4__W0_2, _d__br19_4__W0_2
+    x338 = (0.5)*_d__2top_4__W0_2
+    del _d__2top_4__W0_2
+    _d__br7_4__W0_3 = -W0_0*x80 + (0.5)*W0_2*_d__2nab4_3__W0_3 - W0_3*x77 + (0.5)*W0_5*_d__2nab4_0__W0_3 - x8
+    del x8, _d__2nab4_0__W0_3, x77, _d__2nab4_3__W0_3, x80
+    _d__br12_4__W0_3 = -W1_0*_d__nab9_5__W0_3 + W1_2*_d__nab9_3__W0_3 - W1_3*_d__nab9_2__W0_3 + W1_5*_d__nab9_0__W0_3
+    del _d__nab9_2__W0_3, _d__nab9_5__W0_3
+    _d__br15_4__W0_3 = -W0_0*_d__br3_5__W0_3 - _br3_2
+    del _br3_2, _d__br3_5__W0_3
+    _d__br19_4__W0_3 = x136
+    del x136
+    _d__2top_4__W0_3 = -Iinv_04*_d__adIs_0__W0_3 - Iinv_14*_d__adIs_1__W0_3 - Iinv_24*_d__adIs_2__W0_3 - Iinv_34*_d__adIs_3__W0_3 - Iinv_44*_d__adIs_4__W0_3 - Iinv_45*_d__adIs_5__W0_3 - _d__br12_4__W0_3 - _d__br15_4__W0_3 - _d__br19_4__W0_3 + _d__br7_4__W0_3
+    del _d__br7_4__W0_3, _d__br12_4__W0_3, _d__br15_4__W0_3, _d__br19_4__W0_3
+    x339 = (0.5)*_d__2top_4__W0_3
+    del _d__2top_4__W0_3
+    _d__br7_4__W0_4 = -W0_0*x86 + (0.5)*W0_2*_d__2nab4_3__W0_4 - W0_3*x83 + (0.5)*W0_5*_d__2nab4_0__W0_4
+    del _d__2nab4_0__W0_4, x83, _d__2nab4_3__W0_4, x86
+    _d__br12_4__W0_4 = -W1_0*_d__nab9_5__W0_4 + W1_2*_d__nab9_3__W0_4 - W1_3*_d__nab9_2__W0_4 + W1_5*_d__nab9_0__W0_4
+    del _d__nab9_2__W0_4, _d__nab9_5__W0_4
+    _d__br15_4__W0_4 = -W0_0*_d__br3_5__W0_4 + W0_2*_d__br3_3__W0_4
+    del _d__br3_5__W0_4
+    _d__2top_4__W0_4 = -Iinv_04*_d__adIs_0__W0_4 - Iinv_14*_d__adIs_1__W0_4 - Iinv_24*_d__adIs_2__W0_4 - Iinv_34*_d__adIs_3__W0_4 - Iinv_44*_d__adIs_4__W0_4 - Iinv_45*_d__adIs_5__W0_4 - _d__br12_4__W0_4 - _d__br15_4__W0_4 + _d__br7_4__W0_4
+    del _d__br7_4__W0_4, _d__br12_4__W0_4, _d__br15_4__W0_4
+    x340 = (0.5)*_d__2top_4__W0_4
+    del _d__2top_4__W0_4
+    _d__br7_4__W0_5 = -W0_0*x92 + W0_2*x90 - W0_3*x89 + W0_5*x87 + x6
+    del x89, x92
+    _d__br12_4__W0_5 = -W1_0*_d__nab9_5__W0_5 + W1_2*_d__nab9_3__W0_5 - W1_3*_d__nab9_2__W0_5 + W1_5*_d__nab9_0__W0_5
+    del _d__nab9_2__W0_5, _d__nab9_5__W0_5
+    _d__br15_4__W0_5 = W0_2*_d__br3_3__W0_5 + _br3_0
+    _d__br19_4__W0_5 = W2_0
+    _d__2top_4__W0_5 = -Iinv_04*_d__adIs_0__W0_5 - Iinv_14*_d__adIs_1__W0_5 - Iinv_24*_d__adIs_2__W0_5 - Iinv_34*_d__adIs_3__W0_5 - Iinv_44*_d__adIs_4__W0_5 - Iinv_45*_d__adIs_5__W0_5 - _d__br12_4__W0_5 - _d__br15_4__W0_5 - _d__br19_4__W0_5 + _d__br7_4__W0_5
+    del _d__br7_4__W0_5, _d__br12_4__W0_5, _d__br15_4__W0_5, _d__br19_4__W0_5
+    x341 = (0.5)*_d__2top_4__W0_5
+    del _d__2top_4__W0_5
+    _d__br7_4__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab4_3__W1_0 - W0_3*x95 + (0.5)*W0_5*_d__2nab4_0__W1_0
+    del _d__2nab4_0__W1_0, x95, _d__2nab4_3__W1_0, x98
+    _d__br12_4__W1_0 = x133
+    del x133
+    _d__br15_4__W1_0 = -W0_0*_d__br3_5__W1_0 - W0_3*_d__br3_2__W1_0
+    del _d__br3_2__W1_0, _d__br3_5__W1_0
+    _d__2top_4__W1_0 = -Iinv_04*_d__adIs_0__W1_0 - Iinv_14*_d__adIs_1__W1_0 - Iinv_24*_d__adIs_2__W1_0 - Iinv_34*_d__adIs_3__W1_0 - Iinv_44*_d__adIs_4__W1_0 - Iinv_45*_d__adIs_5__W1_0 - _d__br12_4__W1_0 - _d__br15_4__W1_0 + _d__br7_4__W1_0
+    del _d__br7_4__W1_0, _d__br12_4__W1_0, _d__br15_4__W1_0
+    x342 = (0.5)*_d__2top_4__W1_0
+    del _d__2top_4__W1_0
+    _d__br7_4__W1_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_3__W1_1 - W0_3*x101 + (0.5)*W0_5*_d__2nab4_0__W1_1
+    del _d__2nab4_0__W1_1, x101, _d__2nab4_3__W1_1, x104
+    _d__br15_4__W1_1 = -W0_0*_d__br3_5__W1_1 + W0_2*_d__br3_3__W1_1 - W0_3*_d__br3_2__W1_1 + W0_5*_d__br3_0__W1_1
+    del _d__br3_2__W1_1, _d__br3_5__W1_1
+    _d__2top_4__W1_1 = -Iinv_04*_d__adIs_0__W1_1 - Iinv_14*_d__adIs_1__W1_1 - Iinv_24*_d__adIs_2__W1_1 - Iinv_34*_d__adIs_3__W1_1 - Iinv_44*_d__adIs_4__W1_1 - Iinv_45*_d__adIs_5__W1_1 - _d__br15_4__W1_1 + _d__br7_4__W1_1
+    del _d__br7_4__W1_1, _d__br15_4__W1_1
+    x343 = (0.5)*_d__2top_4__W1_1
+    del _d__2top_4__W1_1
+    _d__br7_4__W1_2 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_3__W1_2 - W0_3*x107 + (0.5)*W0_5*_d__2nab4_0__W1_2
+    del _d__2nab4_0__W1_2, x107, _d__2nab4_3__W1_2, x110
+    _d__br12_4__W1_2 = _nab9_3
     del _nab9_3
-    _d__br14_4__W1_3 = x172
-    del x172
-    _d__br14_4__W1_5 = _nab9_0
+    _d__br15_4__W1_2 = W0_2*_d__br3_3__W1_2 + W0_5*_d__br3_0__W1_2
+    _d__2top_4__W1_2 = -Iinv_04*_d__adIs_0__W1_2 - Iinv_14*_d__adIs_1__W1_2 - Iinv_24*_d__adIs_2__W1_2 - Iinv_34*_d__adIs_3__W1_2 - Iinv_44*_d__adIs_4__W1_2 - Iinv_45*_d__adIs_5__W1_2 - _d__br12_4__W1_2 - _d__br15_4__W1_2 + _d__br7_4__W1_2
+    del _d__br7_4__W1_2, _d__br12_4__W1_2, _d__br15_4__W1_2
+    x344 = (0.5)*_d__2top_4__W1_2
+    del _d__2top_4__W1_2
+    _d__br7_4__W1_3 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_3__W1_3 - W0_3*x113 + (0.5)*W0_5*_d__2nab4_0__W1_3
+    del _d__2nab4_0__W1_3, x113, _d__2nab4_3__W1_3, x116
+    _d__br12_4__W1_3 = x130
+    del x130
+    _d__br15_4__W1_3 = -W0_0*_d__br3_5__W1_3
+    del _d__br3_5__W1_3
+    _d__2top_4__W1_3 = -Iinv_04*_d__adIs_0__W1_3 - Iinv_14*_d__adIs_1__W1_3 - Iinv_24*_d__adIs_2__W1_3 - Iinv_34*_d__adIs_3__W1_3 - Iinv_44*_d__adIs_4__W1_3 - Iinv_45*_d__adIs_5__W1_3 - _d__br12_4__W1_3 - _d__br15_4__W1_3 + _d__br7_4__W1_3
+    del _d__br7_4__W1_3, _d__br12_4__W1_3, _d__br15_4__W1_3
+    x345 = (0.5)*_d__2top_4__W1_3
+    del _d__2top_4__W1_3
+    _d__br7_4__W1_4 = -W0_0*x122 + (0.5)*W0_2*_d__2nab4_3__W1_4 - W0_3*x119 + (0.5)*W0_5*_d__2nab4_0__W1_4
+    del _d__2nab4_0__W1_4, x119, _d__2nab4_3__W1_4, x122
+    _d__br15_4__W1_4 = -W0_0*_d__br3_5__W1_4 + W0_2*_d__br3_3__W1_4
+    del _d__br3_5__W1_4
+    _d__2top_4__W1_4 = -Iinv_04*_d__adIs_0__W1_4 - Iinv_14*_d__adIs_1__W1_4 - Iinv_24*_d__adIs_2__W1_4 - Iinv_34*_d__adIs_3__W1_4 - Iinv_44*_d__adIs_4__W1_4 - Iinv_45*_d__adIs_5__W1_4 - _d__br15_4__W1_4 + _d__br7_4__W1_4
+    del _d__br7_4__W1_4, _d__br15_4__W1_4
+    x346 = (0.5)*_d__2top_4__W1_4
+    del _d__2top_4__W1_4
+    _d__br7_4__W1_5 = -W0_0*x128 + (0.5)*W0_2*_d__2nab4_3__W1_5 - W0_3*x125 + (0.5)*W0_5*_d__2nab4_0__W1_5
+    del _d__2nab4_0__W1_5, x125, _d__2nab4_3__W1_5, x128
+    _d__br12_4__W1_5 = _nab9_0
     del _nab9_0
-    _d__br14_5__W1_0 = _nab9_4
+    _d__br15_4__W1_5 = W0_2*_d__br3_3__W1_5
+    _d__2top_4__W1_5 = -Iinv_04*_d__adIs_0__W1_5 - Iinv_14*_d__adIs_1__W1_5 - Iinv_24*_d__adIs_2__W1_5 - Iinv_34*_d__adIs_3__W1_5 - Iinv_44*_d__adIs_4__W1_5 - Iinv_45*_d__adIs_5__W1_5 - _d__br12_4__W1_5 - _d__br15_4__W1_5 + _d__br7_4__W1_5
+    del _d__br7_4__W1_5, _d__br12_4__W1_5, _d__br15_4__W1_5
+    x347 = (0.5)*_d__2top_4__W1_5
+    del _d__2top_4__W1_5
+    _d__br19_4__W2_0 = W0_5
+    _d__2top_4__W2_0 = -Iinv_04*_d__adIs_0__W2_0 - Iinv_14*_d__adIs_1__W2_0 - Iinv_24*_d__adIs_2__W2_0 - Iinv_34*_d__adIs_3__W2_0 - Iinv_44*_d__adIs_4__W2_0 - Iinv_45*_d__adIs_5__W2_0 - _d__br19_4__W2_0
+    del _d__br19_4__W2_0
+    x348 = (0.5)*_d__2top_4__W2_0
+    del _d__2top_4__W2_0
+    _d__2top_4__W2_1 = -Iinv_04*_d__adIs_0__W2_1 - Iinv_14*_d__adIs_1__W2_1 - Iinv_24*_d__adIs_2__W2_1 - Iinv_34*_d__adIs_3__W2_1 - Iinv_44*_d__adIs_4__W2_1 - Iinv_45*_d__adIs_5__W2_1
+    x349 = (0.5)*_d__2top_4__W2_1
+    del _d__2top_4__W2_1
+    _d__br19_4__W2_2 = x20
+    del x20
+    _d__2top_4__W2_2 = -Iinv_04*_d__adIs_0__W2_2 - Iinv_14*_d__adIs_1__W2_2 - Iinv_24*_d__adIs_2__W2_2 - Iinv_34*_d__adIs_3__W2_2 - Iinv_44*_d__adIs_4__W2_2 - Iinv_45*_d__adIs_5__W2_2 - _d__br19_4__W2_2
+    del _d__br19_4__W2_2
+    x350 = (0.5)*_d__2top_4__W2_2
+    del _d__2top_4__W2_2
+    _d__br19_4__W2_3 = W0_2
+    _d__2top_4__W2_3 = -Iinv_04*_d__adIs_0__W2_3 - Iinv_14*_d__adIs_1__W2_3 - Iinv_24*_d__adIs_2__W2_3 - Iinv_34*_d__adIs_3__W2_3 - Iinv_44*_d__adIs_4__W2_3 - Iinv_45*_d__adIs_5__W2_3 - _d__br19_4__W2_3
+    del _d__br19_4__W2_3
+    x351 = (0.5)*_d__2top_4__W2_3
+    del _d__2top_4__W2_3
+    _d__2top_4__W2_4 = -Iinv_04*_d__adIs_0__W2_4 - Iinv_14*_d__adIs_1__W2_4 - Iinv_24*_d__adIs_2__W2_4 - Iinv_34*_d__adIs_3__W2_4 - Iinv_44*_d__adIs_4__W2_4 - Iinv_45*_d__adIs_5__W2_4
+    x352 = (0.5)*_d__2top_4__W2_4
+    del _d__2top_4__W2_4
+    _d__br19_4__W2_5 = x17
+    del x17
+    _d__2top_4__W2_5 = -Iinv_04*_d__adIs_0__W2_5 - Iinv_14*_d__adIs_1__W2_5 - Iinv_24*_d__adIs_2__W2_5 - Iinv_34*_d__adIs_3__W2_5 - Iinv_44*_d__adIs_4__W2_5 - Iinv_45*_d__adIs_5__W2_5 - _d__br19_4__W2_5
+    del _d__br19_4__W2_5
+    x353 = (0.5)*_d__2top_4__W2_5
+    del _d__2top_4__W2_5
+    _d__br7_5__W0_0 = W0_0*x61 - W0_1*x60 + W0_3*x58 - W0_4*x57 + x10
+    del x10, x57, x58, x60, x61
+    _d__br12_5__W0_0 = W1_0*_d__nab9_4__W0_0 - W1_1*_d__nab9_3__W0_0 + W1_3*_d__nab9_1__W0_0 - W1_4*_d__nab9_0__W0_0
+    del _d__nab9_0__W0_0, _d__nab9_1__W0_0, _d__nab9_3__W0_0, _d__nab9_4__W0_0
+    _d__br15_5__W0_0 = W0_0*_d__br3_4__W0_0 + W0_3*_d__br3_1__W0_0 + _br3_4
+    del _br3_4, _d__br3_1__W0_0, _d__br3_4__W0_0
+    _d__br19_5__W0_0 = W2_4
+    _d__2top_5__W0_0 = -Iinv_05*_d__adIs_0__W0_0 - Iinv_15*_d__adIs_1__W0_0 - Iinv_25*_d__adIs_2__W0_0 - Iinv_35*_d__adIs_3__W0_0 - Iinv_45*_d__adIs_4__W0_0 - Iinv_55*_d__adIs_5__W0_0 - _d__br12_5__W0_0 - _d__br15_5__W0_0 - _d__br19_5__W0_0 + _d__br7_5__W0_0
+    del _d__adIs_0__W0_0, _d__adIs_1__W0_0, _d__adIs_2__W0_0, _d__adIs_3__W0_0, _d__adIs_4__W0_0, _d__adIs_5__W0_0, _d__br7_5__W0_0, _d__br12_5__W0_0, _d__br15_5__W0_0, _d__br19_5__W0_0
+    x354 = (0.5)*_d__2top_5__W0_0
+    del _d__2top_5__W0_0
+    _d__br7_5__W0_1 = (0.5)*W0_0*_d__2nab4_4__W0_1 - W0_1*x66 + (0.5)*W0_3*_d__2nab4_1__W0_1 - W0_4*x63 - x9
+    del x9, x63, _d__2nab4_1__W0_1, x66, _d__2nab4_4__W0_1
+    _d__br12_5__W0_1 = W1_0*_d__nab9_4__W0_1 - W1_1*_d__nab9_3__W0_1 + W1_3*_d__nab9_1__W0_1 - W1_4*_d__nab9_0__W0_1
+    del _d__nab9_0__W0_1, _d__nab9_1__W0_1, _d__nab9_3__W0_1, _d__nab9_4__W0_1
+    _d__br15_5__W0_1 = -W0_1*_d__br3_3__W0_1 - W0_4*_d__br3_0__W0_1 - _br3_3
+    del _br3_3, _d__br3_0__W0_1, _d__br3_3__W0_1
+    _d__br19_5__W0_1 = -W2_3
+    _d__2top_5__W0_1 = -Iinv_05*_d__adIs_0__W0_1 - Iinv_15*_d__adIs_1__W0_1 - Iinv_25*_d__adIs_2__W0_1 - Iinv_35*_d__adIs_3__W0_1 - Iinv_45*_d__adIs_4__W0_1 - Iinv_55*_d__adIs_5__W0_1 - _d__br12_5__W0_1 - _d__br15_5__W0_1 - _d__br19_5__W0_1 + _d__br7_5__W0_1
+    del _d__adIs_0__W0_1, _d__adIs_1__W0_1, _d__adIs_2__W0_1, _d__adIs_3__W0_1, _d__adIs_4__W0_1, _d__adIs_5__W0_1, _d__br7_5__W0_1, _d__br12_5__W0_1, _d__br15_5__W0_1, _d__br19_5__W0_1
+    x355 = (0.5)*_d__2top_5__W0_1
+    del _d__2top_5__W0_1
+    _d__br7_5__W0_2 = W0_0*x73 - W0_1*x72 + W0_3*x70 - W0_4*x69
+    del x69, x70, x72, x73
+    _d__br12_5__W0_2 = W1_0*_d__nab9_4__W0_2 - W1_1*_d__nab9_3__W0_2 + W1_3*_d__nab9_1__W0_2 - W1_4*_d__nab9_0__W0_2
+    del _d__nab9_0__W0_2, _d__nab9_1__W0_2, _d__nab9_3__W0_2, _d__nab9_4__W0_2
+    _d__br15_5__W0_2 = W0_0*_d__br3_4__W0_2 - W0_1*_d__br3_3__W0_2 + W0_3*_d__br3_1__W0_2 - W0_4*_d__br3_0__W0_2
+    del _d__br3_0__W0_2, _d__br3_1__W0_2, _d__br3_3__W0_2, _d__br3_4__W0_2
+    _d__2top_5__W0_2 = -Iinv_05*_d__adIs_0__W0_2 - Iinv_15*_d__adIs_1__W0_2 - Iinv_25*_d__adIs_2__W0_2 - Iinv_35*_d__adIs_3__W0_2 - Iinv_45*_d__adIs_4__W0_2 - Iinv_55*_d__adIs_5__W0_2 - _d__br12_5__W0_2 - _d__br15_5__W0_2 + _d__br7_5__W0_2
+    del _d__adIs_0__W0_2, _d__adIs_1__W0_2, _d__adIs_2__W0_2, _d__adIs_3__W0_2, _d__adIs_4__W0_2, _d__adIs_5__W0_2, _d__br7_5__W0_2, _d__br12_5__W0_2, _d__br15_5__W0_2
+    x356 = (0.5)*_d__2top_5__W0_2
+    del _d__2top_5__W0_2
+    _d__br7_5__W0_3 = W0_0*x79 - W0_1*x78 + W0_3*x76 - W0_4*x75 + x7
+    del x7, x75, x76, x78, x79
+    _d__br12_5__W0_3 = W1_0*_d__nab9_4__W0_3 - W1_1*_d__nab9_3__W0_3 + W1_3*_d__nab9_1__W0_3 - W1_4*_d__nab9_0__W0_3
+    del _d__nab9_0__W0_3, _d__nab9_1__W0_3, _d__nab9_3__W0_3, _d__nab9_4__W0_3
+    _d__br15_5__W0_3 = W0_0*_d__br3_4__W0_3 + _br3_1
+    del _br3_1, _d__br3_4__W0_3
+    _d__br19_5__W0_3 = W2_1
+    _d__2top_5__W0_3 = -Iinv_05*_d__adIs_0__W0_3 - Iinv_15*_d__adIs_1__W0_3 - Iinv_25*_d__adIs_2__W0_3 - Iinv_35*_d__adIs_3__W0_3 - Iinv_45*_d__adIs_4__W0_3 - Iinv_55*_d__adIs_5__W0_3 - _d__br12_5__W0_3 - _d__br15_5__W0_3 - _d__br19_5__W0_3 + _d__br7_5__W0_3
+    del _d__adIs_0__W0_3, _d__adIs_1__W0_3, _d__adIs_2__W0_3, _d__adIs_3__W0_3, _d__adIs_4__W0_3, _d__adIs_5__W0_3, _d__br7_5__W0_3, _d__br12_5__W0_3, _d__br15_5__W0_3, _d__br19_5__W0_3
+    x357 = (0.5)*_d__2top_5__W0_3
+    del _d__2top_5__W0_3
+    _d__br7_5__W0_4 = (0.5)*W0_0*_d__2nab4_4__W0_4 - W0_1*x84 + (0.5)*W0_3*_d__2nab4_1__W0_4 - W0_4*x81 - x6
+    del x6, x81, _d__2nab4_1__W0_4, x84, _d__2nab4_4__W0_4
+    _d__br12_5__W0_4 = W1_0*_d__nab9_4__W0_4 - W1_1*_d__nab9_3__W0_4 + W1_3*_d__nab9_1__W0_4 - W1_4*_d__nab9_0__W0_4
+    del _d__nab9_0__W0_4, _d__nab9_1__W0_4, _d__nab9_3__W0_4, _d__nab9_4__W0_4
+    _d__br15_5__W0_4 = -W0_1*_d__br3_3__W0_4 - _br3_0
+    del _br3_0, _d__br3_3__W0_4
+    _d__br19_5__W0_4 = x137
+    del x137
+    _d__2top_5__W0_4 = -Iinv_05*_d__adIs_0__W0_4 - Iinv_15*_d__adIs_1__W0_4 - Iinv_25*_d__adIs_2__W0_4 - Iinv_35*_d__adIs_3__W0_4 - Iinv_45*_d__adIs_4__W0_4 - Iinv_55*_d__adIs_5__W0_4 - _d__br12_5__W0_4 - _d__br15_5__W0_4 - _d__br19_5__W0_4 + _d__br7_5__W0_4
+    del _d__adIs_0__W0_4, _d__adIs_1__W0_4, _d__adIs_2__W0_4, _d__adIs_3__W0_4, _d__adIs_4__W0_4, _d__adIs_5__W0_4, _d__br7_5__W0_4, _d__br12_5__W0_4, _d__br15_5__W0_4, _d__br19_5__W0_4
+    x358 = (0.5)*_d__2top_5__W0_4
+    del _d__2top_5__W0_4
+    _d__br7_5__W0_5 = W0_0*x91 - W0_1*x90 + W0_3*x88 - W0_4*x87
+    del x87, x88, x90, x91
+    _d__br12_5__W0_5 = W1_0*_d__nab9_4__W0_5 - W1_1*_d__nab9_3__W0_5 + W1_3*_d__nab9_1__W0_5 - W1_4*_d__nab9_0__W0_5
+    del _d__nab9_0__W0_5, _d__nab9_1__W0_5, _d__nab9_3__W0_5, _d__nab9_4__W0_5
+    _d__br15_5__W0_5 = W0_0*_d__br3_4__W0_5 - W0_1*_d__br3_3__W0_5
+    del _d__br3_3__W0_5, _d__br3_4__W0_5
+    _d__2top_5__W0_5 = -Iinv_05*_d__adIs_0__W0_5 - Iinv_15*_d__adIs_1__W0_5 - Iinv_25*_d__adIs_2__W0_5 - Iinv_35*_d__adIs_3__W0_5 - Iinv_45*_d__adIs_4__W0_5 - Iinv_55*_d__adIs_5__W0_5 - _d__br12_5__W0_5 - _d__br15_5__W0_5 + _d__br7_5__W0_5
+    del _d__adIs_0__W0_5, _d__adIs_1__W0_5, _d__adIs_2__W0_5, _d__adIs_3__W0_5, _d__adIs_4__W0_5, _d__adIs_5__W0_5, _d__br7_5__W0_5, _d__br12_5__W0_5, _d__br15_5__W0_5
+    x359 = (0.5)*_d__2top_5__W0_5
+    del _d__2top_5__W0_5
+    _d__br7_5__W1_0 = W0_0*x97 - W0_1*x96 + W0_3*x94 - W0_4*x93
+    del x93, x94, x96, x97
+    _d__br12_5__W1_0 = _nab9_4
     del _nab9_4
-    _d__br14_5__W1_1 = x176
-    del x176
-    _d__br14_5__W1_3 = _nab9_1
+    _d__br15_5__W1_0 = W0_0*_d__br3_4__W1_0 + W0_3*_d__br3_1__W1_0
+    del _d__br3_1__W1_0, _d__br3_4__W1_0
+    _d__2top_5__W1_0 = -Iinv_05*_d__adIs_0__W1_0 - Iinv_15*_d__adIs_1__W1_0 - Iinv_25*_d__adIs_2__W1_0 - Iinv_35*_d__adIs_3__W1_0 - Iinv_45*_d__adIs_4__W1_0 - Iinv_55*_d__adIs_5__W1_0 - _d__br12_5__W1_0 - _d__br15_5__W1_0 + _d__br7_5__W1_0
+    del _d__adIs_0__W1_0, _d__adIs_1__W1_0, _d__adIs_2__W1_0, _d__adIs_3__W1_0, _d__adIs_4__W1_0, _d__adIs_5__W1_0, _d__br7_5__W1_0, _d__br12_5__W1_0, _d__br15_5__W1_0
+    x360 = (0.5)*_d__2top_5__W1_0
+    del _d__2top_5__W1_0
+    _d__br7_5__W1_1 = W0_0*x103 - W0_1*x102 + W0_3*x100 - W0_4*x99
+    del x99, x100, x102, x103
+    _d__br12_5__W1_1 = x134
+    del x134
+    _d__br15_5__W1_1 = -W0_1*_d__br3_3__W1_1 - W0_4*_d__br3_0__W1_1
+    del _d__br3_0__W1_1, _d__br3_3__W1_1
+    _d__2top_5__W1_1 = -Iinv_05*_d__adIs_0__W1_1 - Iinv_15*_d__adIs_1__W1_1 - Iinv_25*_d__adIs_2__W1_1 - Iinv_35*_d__adIs_3__W1_1 - Iinv_45*_d__adIs_4__W1_1 - Iinv_55*_d__adIs_5__W1_1 - _d__br12_5__W1_1 - _d__br15_5__W1_1 + _d__br7_5__W1_1
+    del _d__adIs_0__W1_1, _d__adIs_1__W1_1, _d__adIs_2__W1_1, _d__adIs_3__W1_1, _d__adIs_4__W1_1, _d__adIs_5__W1_1, _d__br7_5__W1_1, _d__br12_5__W1_1, _d__br15_5__W1_1
+    x361 = (0.5)*_d__2top_5__W1_1
+    del _d__2top_5__W1_1
+    _d__br7_5__W1_2 = W0_0*x109 - W0_1*x108 + W0_3*x106 - W0_4*x105
+    del x105, x106, x108, x109
+    _d__br15_5__W1_2 = W0_0*_d__br3_4__W1_2 - W0_1*_d__br3_3__W1_2 + W0_3*_d__br3_1__W1_2 - W0_4*_d__br3_0__W1_2
+    del _d__br3_0__W1_2, _d__br3_1__W1_2, _d__br3_3__W1_2, _d__br3_4__W1_2
+    _d__2top_5__W1_2 = -Iinv_05*_d__adIs_0__W1_2 - Iinv_15*_d__adIs_1__W1_2 - Iinv_25*_d__adIs_2__W1_2 - Iinv_35*_d__adIs_3__W1_2 - Iinv_45*_d__adIs_4__W1_2 - Iinv_55*_d__adIs_5__W1_2 - _d__br15_5__W1_2 + _d__br7_5__W1_2
+    del _d__adIs_0__W1_2, _d__adIs_1__W1_2, _d__adIs_2__W1_2, _d__adIs_3__W1_2, _d__adIs_4__W1_2, _d__adIs_5__W1_2, _d__br7_5__W1_2, _d__br15_5__W1_2
+    x362 = (0.5)*_d__2top_5__W1_2
+    del _d__2top_5__W1_2
+    _d__br7_5__W1_3 = W0_0*x115 - W0_1*x114 + W0_3*x112 - W0_4*x111
+    del x111, x112, x114, x115
+    _d__br12_5__W1_3 = _nab9_1
     del _nab9_1
-    _d__br14_5__W1_4 = x173
-    del x173
-    _d__nab12_0__W1_0 = -_d__adI12_0__W1_0*x144 - _d__adI12_1__W1_0*x145 - _d__adI12_2__W1_0*x146 - _d__adI12_3__W1_0*x147 - _d__adI12_4__W1_0*x148 - _d__adI12_5__W1_0*x149
-    _d__nab12_0__W1_1 = -_d__adI12_0__W1_1*x144 - _d__adI12_1__W1_1*x145 - _d__adI12_2__W1_1*x146 - _d__adI12_3__W1_1*x147 - _d__adI12_4__W1_1*x148 - _d__adI12_5__W1_1*x149 + (0.5)*_d__br14_0__W1_1
-    del _d__br14_0__W1_1
-    _d__nab12_0__W1_2 = -_d__adI12_0__W1_2*x144 - _d__adI12_1__W1_2*x145 - _d__adI12_2__W1_2*x146 - _d__adI12_3__W1_2*x147 - _d__adI12_4__W1_2*x148 - _d__adI12_5__W1_2*x149 + (0.5)*_d__br14_0__W1_2
-    del _d__br14_0__W1_2
-    _d__nab12_0__W1_3 = -_d__adI12_0__W1_3*x144 - _d__adI12_1__W1_3*x145 - _d__adI12_2__W1_3*x146 - _d__adI12_3__W1_3*x147 - _d__adI12_4__W1_3*x148 - _d__adI12_5__W1_3*x149
-    _d__nab12_0__W1_4 = -_d__adI12_0__W1_4*x144 - _d__adI12_1__W1_4*x145 - _d__adI12_2__W1_4*x146 - _d__adI12_3__W1_4*x147 - _d__adI12_4__W1_4*x148 - _d__adI12_5__W1_4*x149
-    _d__nab12_0__W1_5 = -_d__adI12_0__W1_5*x144 - _d__adI12_1__W1_5*x145 - _d__adI12_2__W1_5*x146 - _d__adI12_3__W1_5*x147 - _d__adI12_4__W1_5*x148 - _d__adI12_5__W1_5*x149
-    _d__nab12_1__W1_0 = -_d__adI12_0__W1_0*x145 - _d__adI12_1__W1_0*x150 - _d__adI12_2__W1_0*x151 - _d__adI12_3__W1_0*x152 - _d__adI12_4__W1_0*x153 - _d__adI12_5__W1_0*x154 + (0.5)*_d__br14_1__W1_0
-    del _d__br14_1__W1_0
-    _d__nab12_1__W1_1 = -_d__adI12_0__W1_1*x145 - _d__adI12_1__W1_1*x150 - _d__adI12_2__W1_1*x151 - _d__adI12_3__W1_1*x152 - _d__adI12_4__W1_1*x153 - _d__adI12_5__W1_1*x154
-    _d__nab12_1__W1_2 = -_d__adI12_0__W1_2*x145 - _d__adI12_1__W1_2*x150 - _d__adI12_2__W1_2*x151 - _d__adI12_3__W1_2*x152 - _d__adI12_4__W1_2*x153 - _d__adI12_5__W1_2*x154 + (0.5)*_d__br14_1__W1_2
-    del _d__br14_1__W1_2
-    _d__nab12_1__W1_3 = -_d__adI12_0__W1_3*x145 - _d__adI12_1__W1_3*x150 - _d__adI12_2__W1_3*x151 - _d__adI12_3__W1_3*x152 - _d__adI12_4__W1_3*x153 - _d__adI12_5__W1_3*x154
-    _d__nab12_1__W1_4 = -_d__adI12_0__W1_4*x145 - _d__adI12_1__W1_4*x150 - _d__adI12_2__W1_4*x151 - _d__adI12_3__W1_4*x152 - _d__adI12_4__W1_4*x153 - _d__adI12_5__W1_4*x154
-    _d__nab12_1__W1_5 = -_d__adI12_0__W1_5*x145 - _d__adI12_1__W1_5*x150 - _d__adI12_2__W1_5*x151 - _d__adI12_3__W1_5*x152 - _d__adI12_4__W1_5*x153 - _d__adI12_5__W1_5*x154
-    _d__nab12_2__W1_0 = -_d__adI12_0__W1_0*x146 - _d__adI12_1__W1_0*x151 - _d__adI12_2__W1_0*x155 - _d__adI12_3__W1_0*x156 - _d__adI12_4__W1_0*x157 - _d__adI12_5__W1_0*x158 + (0.5)*_d__br14_2__W1_0
-    del _d__br14_2__W1_0
-    _d__nab12_2__W1_1 = -_d__adI12_0__W1_1*x146 - _d__adI12_1__W1_1*x151 - _d__adI12_2__W1_1*x155 - _d__adI12_3__W1_1*x156 - _d__adI12_4__W1_1*x157 - _d__adI12_5__W1_1*x158 + (0.5)*_d__br14_2__W1_1
-    del _d__br14_2__W1_1
-    _d__nab12_2__W1_2 = -_d__adI12_0__W1_2*x146 - _d__adI12_1__W1_2*x151 - _d__adI12_2__W1_2*x155 - _d__adI12_3__W1_2*x156 - _d__adI12_4__W1_2*x157 - _d__adI12_5__W1_2*x158
-    _d__nab12_2__W1_3 = -_d__adI12_0__W1_3*x146 - _d__adI12_1__W1_3*x151 - _d__adI12_2__W1_3*x155 - _d__adI12_3__W1_3*x156 - _d__adI12_4__W1_3*x157 - _d__adI12_5__W1_3*x158
-    _d__nab12_2__W1_4 = -_d__adI12_0__W1_4*x146 - _d__adI12_1__W1_4*x151 - _d__adI12_2__W1_4*x155 - _d__adI12_3__W1_4*x156 - _d__adI12_4__W1_4*x157 - _d__adI12_5__W1_4*x158
-    _d__nab12_2__W1_5 = -_d__adI12_0__W1_5*x146 - _d__adI12_1__W1_5*x151 - _d__adI12_2__W1_5*x155 - _d__adI12_3__W1_5*x156 - _d__adI12_4__W1_5*x157 - _d__adI12_5__W1_5*x158
-    _d__nab12_3__W1_0 = -_d__adI12_0__W1_0*x147 - _d__adI12_1__W1_0*x152 - _d__adI12_2__W1_0*x156 - _d__adI12_3__W1_0*x159 - _d__adI12_4__W1_0*x160 - _d__adI12_5__W1_0*x161
-    _d__nab12_3__W1_1 = -_d__adI12_0__W1_1*x147 - _d__adI12_1__W1_1*x152 - _d__adI12_2__W1_1*x156 - _d__adI12_3__W1_1*x159 - _d__adI12_4__W1_1*x160 - _d__adI12_5__W1_1*x161 + (0.5)*_d__br14_3__W1_1
-    del _d__br14_3__W1_1
-    _d__nab12_3__W1_2 = -_d__adI12_0__W1_2*x147 - _d__adI12_1__W1_2*x152 - _d__adI12_2__W1_2*x156 - _d__adI12_3__W1_2*x159 - _d__adI12_4__W1_2*x160 - _d__adI12_5__W1_2*x161 + (0.5)*_d__br14_3__W1_2
-    del _d__br14_3__W1_2
-    _d__nab12_3__W1_3 = -_d__adI12_0__W1_3*x147 - _d__adI12_1__W1_3*x152 - _d__adI12_2__W1_3*x156 - _d__adI12_3__W1_3*x159 - _d__adI12_4__W1_3*x160 - _d__adI12_5__W1_3*x161
-    _d__nab12_3__W1_4 = -_d__adI12_0__W1_4*x147 - _d__adI12_1__W1_4*x152 - _d__adI12_2__W1_4*x156 - _d__adI12_3__W1_4*x159 - _d__adI12_4__W1_4*x160 - _d__adI12_5__W1_4*x161 + (0.5)*_d__br14_3__W1_4
-    del _d__br14_3__W1_4
-    _d__nab12_3__W1_5 = -_d__adI12_0__W1_5*x147 - _d__adI12_1__W1_5*x152 - _d__adI12_2__W1_5*x156 - _d__adI12_3__W1_5*x159 - _d__adI12_4__W1_5*x160 - _d__adI12_5__W1_5*x161 + (0.5)*_d__br14_3__W1_5
-    del _d__br14_3__W1_5
-    _d__nab12_4__W1_0 = -_d__adI12_0__W1_0*x148 - _d__adI12_1__W1_0*x153 - _d__adI12_2__W1_0*x157 - _d__adI12_3__W1_0*x160 - _d__adI12_4__W1_0*x162 - _d__adI12_5__W1_0*x163 + (0.5)*_d__br14_4__W1_0
-    del _d__br14_4__W1_0
-    _d__nab12_4__W1_1 = -_d__adI12_0__W1_1*x148 - _d__adI12_1__W1_1*x153 - _d__adI12_2__W1_1*x157 - _d__adI12_3__W1_1*x160 - _d__adI12_4__W1_1*x162 - _d__adI12_5__W1_1*x163
-    _d__nab12_4__W1_2 = -_d__adI12_0__W1_2*x148 - _d__adI12_1__W1_2*x153 - _d__adI12_2__W1_2*x157 - _d__adI12_3__W1_2*x160 - _d__adI12_4__W1_2*x162 - _d__adI12_5__W1_2*x163 + (0.5)*_d__br14_4__W1_2
-    del _d__br14_4__W1_2
-    _d__nab12_4__W1_3 = -_d__adI12_0__W1_3*x148 - _d__adI12_1__W1_3*x153 - _d__adI12_2__W1_3*x157 - _d__adI12_3__W1_3*x160 - _d__adI12_4__W1_3*x162 - _d__adI12_5__W1_3*x163 + (0.5)*_d__br14_4__W1_3
-    del _d__br14_4__W1_3
-    _d__nab12_4__W1_4 = -_d__adI12_0__W1_4*x148 - _d__adI12_1__W1_4*x153 - _d__adI12_2__W1_4*x157 - _d__adI12_3__W1_4*x160 - _d__adI12_4__W1_4*x162 - _d__adI12_5__W1_4*x163
-    _d__nab12_4__W1_5 = -_d__adI12_0__W1_5*x148 - _d__adI12_1__W1_5*x153 - _d__adI12_2__W1_5*x157 - _d__adI12_3__W1_5*x160 - _d__adI12_4__W1_5*x162 - _d__adI12_5__W1_5*x163 + (0.5)*_d__br14_4__W1_5
-    del _d__br14_4__W1_5
-    _d__nab12_5__W1_0 = -_d__adI12_0__W1_0*x149 - _d__adI12_1__W1_0*x154 - _d__adI12_2__W1_0*x158 - _d__adI12_3__W1_0*x161 - _d__adI12_4__W1_0*x163 - _d__adI12_5__W1_0*x164 + (0.5)*_d__br14_5__W1_0
-    del _d__adI12_0__W1_0, _d__adI12_1__W1_0, _d__adI12_2__W1_0, _d__adI12_3__W1_0, _d__adI12_4__W1_0, _d__adI12_5__W1_0, _d__br14_5__W1_0
-    _d__nab12_5__W1_1 = -_d__adI12_0__W1_1*x149 - _d__adI12_1__W1_1*x154 - _d__adI12_2__W1_1*x158 - _d__adI12_3__W1_1*x161 - _d__adI12_4__W1_1*x163 - _d__adI12_5__W1_1*x164 + (0.5)*_d__br14_5__W1_1
-    del _d__adI12_0__W1_1, _d__adI12_1__W1_1, _d__adI12_2__W1_1, _d__adI12_3__W1_1, _d__adI12_4__W1_1, _d__adI12_5__W1_1, _d__br14_5__W1_1
-    _d__nab12_5__W1_2 = -_d__adI12_0__W1_2*x149 - _d__adI12_1__W1_2*x154 - _d__adI12_2__W1_2*x158 - _d__adI12_3__W1_2*x161 - _d__adI12_4__W1_2*x163 - _d__adI12_5__W1_2*x164
-    del _d__adI12_0__W1_2, _d__adI12_1__W1_2, _d__adI12_2__W1_2, _d__adI12_3__W1_2, _d__adI12_4__W1_2, _d__adI12_5__W1_2
-    _d__nab12_5__W1_3 = -_d__adI12_0__W1_3*x149 - _d__adI12_1__W1_3*x154 - _d__adI12_2__W1_3*x158 - _d__adI12_3__W1_3*x161 - _d__adI12_4__W1_3*x163 - _d__adI12_5__W1_3*x164 + (0.5)*_d__br14_5__W1_3
-    del _d__adI12_0__W1_3, _d__adI12_1__W1_3, _d__adI12_2__W1_3, _d__adI12_3__W1_3, _d__adI12_4__W1_3, _d__adI12_5__W1_3, _d__br14_5__W1_3
-    _d__nab12_5__W1_4 = -_d__adI12_0__W1_4*x149 - _d__adI12_1__W1_4*x154 - _d__adI12_2__W1_4*x158 - _d__adI12_3__W1_4*x161 - _d__adI12_4__W1_4*x163 - _d__adI12_5__W1_4*x164 + (0.5)*_d__br14_5__W1_4
-    del _d__adI12_0__W1_4, _d__adI12_1__W1_4, _d__adI12_2__W1_4, _d__adI12_3__W1_4, _d__adI12_4__W1_4, _d__adI12_5__W1_4, _d__br14_5__W1_4
-    _d__nab12_5__W1_5 = -_d__adI12_0__W1_5*x149 - _d__adI12_1__W1_5*x154 - _d__adI12_2__W1_5*x158 - _d__adI12_3__W1_5*x161 - _d__adI12_4__W1_5*x163 - _d__adI12_5__W1_5*x164
-    del _d__adI12_0__W1_5, _d__adI12_1__W1_5, _d__adI12_2__W1_5, _d__adI12_3__W1_5, _d__adI12_4__W1_5, _d__adI12_5__W1_5
-    _d__Ib17_0__W1_0 = I_01*_d__br16_1__W1_0 + I_02*_d__br16_2__W1_0 + I_04*_d__br16_4__W1_0 + I_05*_d__br16_5__W1_0
-    _d__Ib17_0__W1_1 = I_00*_d__br16_0__W1_1 + I_02*_d__br16_2__W1_1 + I_03*_d__br16_3__W1_1 + I_05*_d__br16_5__W1_1
-    _d__Ib17_0__W1_2 = I_00*_d__br16_0__W1_2 + I_01*_d__br16_1__W1_2 + I_03*_d__br16_3__W1_2 + I_04*_d__br16_4__W1_2
-    _d__Ib17_0__W1_3 = I_04*_d__br16_4__W1_3 + I_05*_d__br16_5__W1_3
-    _d__Ib17_0__W1_4 = I_03*_d__br16_3__W1_4 + I_05*_d__br16_5__W1_4
-    _d__Ib17_0__W1_5 = I_03*_d__br16_3__W1_5 + I_04*_d__br16_4__W1_5
-    _d__Ib17_1__W1_0 = I_11*_d__br16_1__W1_0 + I_12*_d__br16_2__W1_0 + I_14*_d__br16_4__W1_0 + I_15*_d__br16_5__W1_0
-    _d__Ib17_1__W1_1 = I_01*_d__br16_0__W1_1 + I_12*_d__br16_2__W1_1 + I_13*_d__br16_3__W1_1 + I_15*_d__br16_5__W1_1
-    _d__Ib17_1__W1_2 = I_01*_d__br16_0__W1_2 + I_11*_d__br16_1__W1_2 + I_13*_d__br16_3__W1_2 + I_14*_d__br16_4__W1_2
-    _d__Ib17_1__W1_3 = I_14*_d__br16_4__W1_3 + I_15*_d__br16_5__W1_3
-    _d__Ib17_1__W1_4 = I_13*_d__br16_3__W1_4 + I_15*_d__br16_5__W1_4
-    _d__Ib17_1__W1_5 = I_13*_d__br16_3__W1_5 + I_14*_d__br16_4__W1_5
-    _d__Ib17_2__W1_0 = I_12*_d__br16_1__W1_0 + I_22*_d__br16_2__W1_0 + I_24*_d__br16_4__W1_0 + I_25*_d__br16_5__W1_0
-    _d__Ib17_2__W1_1 = I_02*_d__br16_0__W1_1 + I_22*_d__br16_2__W1_1 + I_23*_d__br16_3__W1_1 + I_25*_d__br16_5__W1_1
-    _d__Ib17_2__W1_2 = I_02*_d__br16_0__W1_2 + I_12*_d__br16_1__W1_2 + I_23*_d__br16_3__W1_2 + I_24*_d__br16_4__W1_2
-    _d__Ib17_2__W1_3 = I_24*_d__br16_4__W1_3 + I_25*_d__br16_5__W1_3
-    _d__Ib17_2__W1_4 = I_23*_d__br16_3__W1_4 + I_25*_d__br16_5__W1_4
-    _d__Ib17_2__W1_5 = I_23*_d__br16_3__W1_5 + I_24*_d__br16_4__W1_5
-    _d__Ib17_3__W1_0 = I_13*_d__br16_1__W1_0 + I_23*_d__br16_2__W1_0 + I_34*_d__br16_4__W1_0 + I_35*_d__br16_5__W1_0
-    _d__Ib17_3__W1_1 = I_03*_d__br16_0__W1_1 + I_23*_d__br16_2__W1_1 + I_33*_d__br16_3__W1_1 + I_35*_d__br16_5__W1_1
-    _d__Ib17_3__W1_2 = I_03*_d__br16_0__W1_2 + I_13*_d__br16_1__W1_2 + I_33*_d__br16_3__W1_2 + I_34*_d__br16_4__W1_2
-    _d__Ib17_3__W1_3 = I_34*_d__br16_4__W1_3 + I_35*_d__br16_5__W1_3
-    _d__Ib17_3__W1_4 = I_33*_d__br16_3__W1_4 + I_35*_d__br16_5__W1_4
-    _d__Ib17_3__W1_5 = I_33*_d__br16_3__W1_5 + I_34*_d__br16_4__W1_5
-    _d__Ib17_4__W1_0 = I_14*_d__br16_1__W1_0 + I_24*_d__br16_2__W1_0 + I_44*_d__br16_4__W1_0 + I_45*_d__br16_5__W1_0
-    _d__Ib17_4__W1_1 = I_04*_d__br16_0__W1_1 + I_24*_d__br16_2__W1_1 + I_34*_d__br16_3__W1_1 + I_45*_d__br16_5__W1_1
-    _d__Ib17_4__W1_2 = I_04*_d__br16_0__W1_2 + I_14*_d__br16_1__W1_2 + I_34*_d__br16_3__W1_2 + I_44*_d__br16_4__W1_2
-    _d__Ib17_4__W1_3 = I_44*_d__br16_4__W1_3 + I_45*_d__br16_5__W1_3
-    _d__Ib17_4__W1_4 = I_34*_d__br16_3__W1_4 + I_45*_d__br16_5__W1_4
-    _d__Ib17_4__W1_5 = I_34*_d__br16_3__W1_5 + I_44*_d__br16_4__W1_5
-    _d__Ib17_5__W1_0 = I_15*_d__br16_1__W1_0 + I_25*_d__br16_2__W1_0 + I_45*_d__br16_4__W1_0 + I_55*_d__br16_5__W1_0
-    _d__Ib17_5__W1_1 = I_05*_d__br16_0__W1_1 + I_25*_d__br16_2__W1_1 + I_35*_d__br16_3__W1_1 + I_55*_d__br16_5__W1_1
-    _d__Ib17_5__W1_2 = I_05*_d__br16_0__W1_2 + I_15*_d__br16_1__W1_2 + I_35*_d__br16_3__W1_2 + I_45*_d__br16_4__W1_2
-    _d__Ib17_5__W1_3 = I_45*_d__br16_4__W1_3 + I_55*_d__br16_5__W1_3
-    _d__Ib17_5__W1_4 = I_35*_d__br16_3__W1_4 + I_55*_d__br16_5__W1_4
-    _d__Ib17_5__W1_5 = I_35*_d__br16_3__W1_5 + I_45*_d__br16_4__W1_5
-    _d__adI17_0__W1_0 = -W0_1*_d__Ib17_2__W1_0 + W0_2*_d__Ib17_1__W1_0 - W0_4*_d__Ib17_5__W1_0 + W0_5*_d__Ib17_4__W1_0 + _Ib0_1*_d__br16_2__W1_0 - _Ib0_2*_d__br16_1__W1_0 + _Ib0_4*_d__br16_5__W1_0 - _Ib0_5*_d__br16_4__W1_0
-    _d__adI17_0__W1_1 = -W0_1*_d__Ib17_2__W1_1 + W0_2*_d__Ib17_1__W1_1 - W0_4*_d__Ib17_5__W1_1 + W0_5*_d__Ib17_4__W1_1 + _Ib0_1*_d__br16_2__W1_1 + _Ib0_4*_d__br16_5__W1_1
-    _d__adI17_0__W1_2 = -W0_1*_d__Ib17_2__W1_2 + W0_2*_d__Ib17_1__W1_2 - W0_4*_d__Ib17_5__W1_2 + W0_5*_d__Ib17_4__W1_2 - _Ib0_2*_d__br16_1__W1_2 - _Ib0_5*_d__br16_4__W1_2
-    _d__adI17_0__W1_3 = -W0_1*_d__Ib17_2__W1_3 + W0_2*_d__Ib17_1__W1_3 - W0_4*_d__Ib17_5__W1_3 + W0_5*_d__Ib17_4__W1_3 + _Ib0_4*_d__br16_5__W1_3 - _Ib0_5*_d__br16_4__W1_3
-    _d__adI17_0__W1_4 = -W0_1*_d__Ib17_2__W1_4 + W0_2*_d__Ib17_1__W1_4 - W0_4*_d__Ib17_5__W1_4 + W0_5*_d__Ib17_4__W1_4 + _Ib0_4*_d__br16_5__W1_4
-    _d__adI17_0__W1_5 = -W0_1*_d__Ib17_2__W1_5 + W0_2*_d__Ib17_1__W1_5 - W0_4*_d__Ib17_5__W1_5 + W0_5*_d__Ib17_4__W1_5 - _Ib0_5*_d__br16_4__W1_5
-    _d__adI17_1__W1_0 = W0_0*_d__Ib17_2__W1_0 - W0_2*_d__Ib17_0__W1_0 + W0_3*_d__Ib17_5__W1_0 - W0_5*_d__Ib17_3__W1_0 - _Ib0_0*_d__br16_2__W1_0 - _Ib0_3*_d__br16_5__W1_0
-    del _d__Ib17_2__W1_0
-    _d__adI17_1__W1_1 = W0_0*_d__Ib17_2__W1_1 - W0_2*_d__Ib17_0__W1_1 + W0_3*_d__Ib17_5__W1_1 - W0_5*_d__Ib17_3__W1_1 - _Ib0_0*_d__br16_2__W1_1 + _Ib0_2*_d__br16_0__W1_1 - _Ib0_3*_d__br16_5__W1_1 + _Ib0_5*_d__br16_3__W1_1
-    del _d__Ib17_2__W1_1
-    _d__adI17_1__W1_2 = W0_0*_d__Ib17_2__W1_2 - W0_2*_d__Ib17_0__W1_2 + W0_3*_d__Ib17_5__W1_2 - W0_5*_d__Ib17_3__W1_2 + _Ib0_2*_d__br16_0__W1_2 + _Ib0_5*_d__br16_3__W1_2
-    del _Ib0_2, _d__Ib17_2__W1_2
-    _d__adI17_1__W1_3 = W0_0*_d__Ib17_2__W1_3 - W0_2*_d__Ib17_0__W1_3 + W0_3*_d__Ib17_5__W1_3 - W0_5*_d__Ib17_3__W1_3 - _Ib0_3*_d__br16_5__W1_3
-    del _d__Ib17_2__W1_3
-    _d__adI17_1__W1_4 = W0_0*_d__Ib17_2__W1_4 - W0_2*_d__Ib17_0__W1_4 + W0_3*_d__Ib17_5__W1_4 - W0_5*_d__Ib17_3__W1_4 - _Ib0_3*_d__br16_5__W1_4 + _Ib0_5*_d__br16_3__W1_4
-    del _d__Ib17_2__W1_4
-    _d__adI17_1__W1_5 = W0_0*_d__Ib17_2__W1_5 - W0_2*_d__Ib17_0__W1_5 + W0_3*_d__Ib17_5__W1_5 - W0_5*_d__Ib17_3__W1_5 + _Ib0_5*_d__br16_3__W1_5
-    del _d__Ib17_2__W1_5
-    _d__adI17_2__W1_0 = -W0_0*_d__Ib17_1__W1_0 + W0_1*_d__Ib17_0__W1_0 - W0_3*_d__Ib17_4__W1_0 + W0_4*_d__Ib17_3__W1_0 + _Ib0_0*_d__br16_1__W1_0 + _Ib0_3*_d__br16_4__W1_0
-    del _d__Ib17_0__W1_0, _d__Ib17_1__W1_0
-    _d__adI17_2__W1_1 = -W0_0*_d__Ib17_1__W1_1 + W0_1*_d__Ib17_0__W1_1 - W0_3*_d__Ib17_4__W1_1 + W0_4*_d__Ib17_3__W1_1 - _Ib0_1*_d__br16_0__W1_1 - _Ib0_4*_d__br16_3__W1_1
-    del _d__Ib17_0__W1_1, _d__Ib17_1__W1_1
-    _d__adI17_2__W1_2 = -W0_0*_d__Ib17_1__W1_2 + W0_1*_d__Ib17_0__W1_2 - W0_3*_d__Ib17_4__W1_2 + W0_4*_d__Ib17_3__W1_2 + _Ib0_0*_d__br16_1__W1_2 - _Ib0_1*_d__br16_0__W1_2 + _Ib0_3*_d__br16_4__W1_2 - _Ib0_4*_d__br16_3__W1_2
-    del _Ib0_1, _Ib0_0, _d__Ib17_0__W1_2, _d__Ib17_1__W1_2
-    _d__adI17_2__W1_3 = -W0_0*_d__Ib17_1__W1_3 + W0_1*_d__Ib17_0__W1_3 - W0_3*_d__Ib17_4__W1_3 + W0_4*_d__Ib17_3__W1_3 + _Ib0_3*_d__br16_4__W1_3
-    del _d__Ib17_0__W1_3, _d__Ib17_1__W1_3
-    _d__adI17_2__W1_4 = -W0_0*_d__Ib17_1__W1_4 + W0_1*_d__Ib17_0__W1_4 - W0_3*_d__Ib17_4__W1_4 + W0_4*_d__Ib17_3__W1_4 - _Ib0_4*_d__br16_3__W1_4
-    del _d__Ib17_0__W1_4, _d__Ib17_1__W1_4
-    _d__adI17_2__W1_5 = -W0_0*_d__Ib17_1__W1_5 + W0_1*_d__Ib17_0__W1_5 - W0_3*_d__Ib17_4__W1_5 + W0_4*_d__Ib17_3__W1_5 + _Ib0_3*_d__br16_4__W1_5 - _Ib0_4*_d__br16_3__W1_5
-    del _d__Ib17_0__W1_5, _d__Ib17_1__W1_5
-    _d__adI17_3__W1_0 = -W0_1*_d__Ib17_5__W1_0 + W0_2*_d__Ib17_4__W1_0 + _Ib0_4*_d__br16_2__W1_0 - _Ib0_5*_d__br16_1__W1_0
-    _d__adI17_3__W1_1 = -W0_1*_d__Ib17_5__W1_1 + W0_2*_d__Ib17_4__W1_1 + _Ib0_4*_d__br16_2__W1_1
-    _d__adI17_3__W1_2 = -W0_1*_d__Ib17_5__W1_2 + W0_2*_d__Ib17_4__W1_2 - _Ib0_5*_d__br16_1__W1_2
-    _d__adI17_3__W1_3 = -W0_1*_d__Ib17_5__W1_3 + W0_2*_d__Ib17_4__W1_3
-    _d__adI17_3__W1_4 = -W0_1*_d__Ib17_5__W1_4 + W0_2*_d__Ib17_4__W1_4
-    _d__adI17_3__W1_5 = -W0_1*_d__Ib17_5__W1_5 + W0_2*_d__Ib17_4__W1_5
-    _d__adI17_4__W1_0 = W0_0*_d__Ib17_5__W1_0 - W0_2*_d__Ib17_3__W1_0 - _Ib0_3*_d__br16_2__W1_0
-    del _d__Ib17_5__W1_0
-    _d__adI17_4__W1_1 = W0_0*_d__Ib17_5__W1_1 - W0_2*_d__Ib17_3__W1_1 - _Ib0_3*_d__br16_2__W1_1 + _Ib0_5*_d__br16_0__W1_1
-    del _d__Ib17_5__W1_1
-    _d__adI17_4__W1_2 = W0_0*_d__Ib17_5__W1_2 - W0_2*_d__Ib17_3__W1_2 + _Ib0_5*_d__br16_0__W1_2
-    del _Ib0_5, _d__Ib17_5__W1_2
-    _d__adI17_4__W1_3 = W0_0*_d__Ib17_5__W1_3 - W0_2*_d__Ib17_3__W1_3
-    del _d__Ib17_5__W1_3
-    _d__adI17_4__W1_4 = W0_0*_d__Ib17_5__W1_4 - W0_2*_d__Ib17_3__W1_4
-    del _d__Ib17_5__W1_4
-    _d__adI17_4__W1_5 = W0_0*_d__Ib17_5__W1_5 - W0_2*_d__Ib17_3__W1_5
-    del _d__Ib17_5__W1_5
-    _d__adI17_5__W1_0 = -W0_0*_d__Ib17_4__W1_0 + W0_1*_d__Ib17_3__W1_0 + _Ib0_3*_d__br16_1__W1_0
-    del _d__Ib17_3__W1_0, _d__Ib17_4__W1_0
-    _d__adI17_5__W1_1 = -W0_0*_d__Ib17_4__W1_1 + W0_1*_d__Ib17_3__W1_1 - _Ib0_4*_d__br16_0__W1_1
-    del _d__Ib17_3__W1_1, _d__Ib17_4__W1_1
-    _d__adI17_5__W1_2 = -W0_0*_d__Ib17_4__W1_2 + W0_1*_d__Ib17_3__W1_2 + _Ib0_3*_d__br16_1__W1_2 - _Ib0_4*_d__br16_0__W1_2
-    del _Ib0_4, _Ib0_3, _d__Ib17_3__W1_2, _d__Ib17_4__W1_2
-    _d__adI17_5__W1_3 = -W0_0*_d__Ib17_4__W1_3 + W0_1*_d__Ib17_3__W1_3
-    del _d__Ib17_3__W1_3, _d__Ib17_4__W1_3
-    _d__adI17_5__W1_4 = -W0_0*_d__Ib17_4__W1_4 + W0_1*_d__Ib17_3__W1_4
-    del _d__Ib17_3__W1_4, _d__Ib17_4__W1_4
-    _d__adI17_5__W1_5 = -W0_0*_d__Ib17_4__W1_5 + W0_1*_d__Ib17_3__W1_5
-    del _d__Ib17_3__W1_5, _d__Ib17_4__W1_5
-    _d__br19_0__W1_0 = -W0_1*_d__br16_2__W1_0 + W0_2*_d__br16_1__W1_0
-    _d__br19_0__W1_1 = -W0_1*_d__br16_2__W1_1
-    _d__br19_0__W1_2 = W0_2*_d__br16_1__W1_2
-    _d__br19_1__W1_0 = W0_0*_d__br16_2__W1_0
-    _d__br19_1__W1_1 = W0_0*_d__br16_2__W1_1 - W0_2*_d__br16_0__W1_1
-    _d__br19_1__W1_2 = -W0_2*_d__br16_0__W1_2
-    _d__br19_2__W1_0 = -W0_0*_d__br16_1__W1_0
-    _d__br19_2__W1_1 = W0_1*_d__br16_0__W1_1
-    _d__br19_2__W1_2 = -W0_0*_d__br16_1__W1_2 + W0_1*_d__br16_0__W1_2
-    _d__br19_3__W1_0 = -W0_1*_d__br16_5__W1_0 + W0_2*_d__br16_4__W1_0 - W0_4*_d__br16_2__W1_0 + W0_5*_d__br16_1__W1_0
-    _d__br19_3__W1_1 = -W0_1*_d__br16_5__W1_1 - W0_4*_d__br16_2__W1_1
-    _d__br19_3__W1_2 = W0_2*_d__br16_4__W1_2 + W0_5*_d__br16_1__W1_2
-    _d__br19_3__W1_3 = -W0_1*_d__br16_5__W1_3 + W0_2*_d__br16_4__W1_3
-    _d__br19_3__W1_4 = -W0_1*_d__br16_5__W1_4
-    _d__br19_3__W1_5 = W0_2*_d__br16_4__W1_5
-    _d__br19_4__W1_0 = W0_0*_d__br16_5__W1_0 + W0_3*_d__br16_2__W1_0
-    del _d__br16_2__W1_0, _d__br16_5__W1_0
-    _d__br19_4__W1_1 = W0_0*_d__br16_5__W1_1 - W0_2*_d__br16_3__W1_1 + W0_3*_d__br16_2__W1_1 - W0_5*_d__br16_0__W1_1
-    del _d__br16_2__W1_1, _d__br16_5__W1_1
-    _d__br19_4__W1_2 = -W0_2*_d__br16_3__W1_2 - W0_5*_d__br16_0__W1_2
-    _d__br19_4__W1_3 = W0_0*_d__br16_5__W1_3
-    del _d__br16_5__W1_3
-    _d__br19_4__W1_4 = W0_0*_d__br16_5__W1_4 - W0_2*_d__br16_3__W1_4
-    del _d__br16_5__W1_4
-    _d__br19_4__W1_5 = -W0_2*_d__br16_3__W1_5
-    _d__br19_5__W1_0 = -W0_0*_d__br16_4__W1_0 - W0_3*_d__br16_1__W1_0
-    del _d__br16_1__W1_0, _d__br16_4__W1_0
-    _d__br19_5__W1_1 = W0_1*_d__br16_3__W1_1 + W0_4*_d__br16_0__W1_1
-    del _d__br16_0__W1_1, _d__br16_3__W1_1
-    _d__br19_5__W1_2 = -W0_0*_d__br16_4__W1_2 + W0_1*_d__br16_3__W1_2 - W0_3*_d__br16_1__W1_2 + W0_4*_d__br16_0__W1_2
-    del _d__br16_0__W1_2, _d__br16_1__W1_2, _d__br16_3__W1_2, _d__br16_4__W1_2
-    _d__br19_5__W1_3 = -W0_0*_d__br16_4__W1_3
-    del _d__br16_4__W1_3
-    _d__br19_5__W1_4 = W0_1*_d__br16_3__W1_4
-    del _d__br16_3__W1_4
-    _d__br19_5__W1_5 = -W0_0*_d__br16_4__W1_5 + W0_1*_d__br16_3__W1_5
-    del _d__br16_3__W1_5, _d__br16_4__W1_5
-    _d__nab17_0__W1_0 = -_d__adI17_0__W1_0*x144 - _d__adI17_1__W1_0*x145 - _d__adI17_2__W1_0*x146 - _d__adI17_3__W1_0*x147 - _d__adI17_4__W1_0*x148 - _d__adI17_5__W1_0*x149 + (0.5)*_d__br19_0__W1_0
-    del _d__br19_0__W1_0
-    _d__nab17_0__W1_1 = -_d__adI17_0__W1_1*x144 - _d__adI17_1__W1_1*x145 - _d__adI17_2__W1_1*x146 - _d__adI17_3__W1_1*x147 - _d__adI17_4__W1_1*x148 - _d__adI17_5__W1_1*x149 + (0.5)*_d__br19_0__W1_1
-    del _d__br19_0__W1_1
-    _d__nab17_0__W1_2 = -_d__adI17_0__W1_2*x144 - _d__adI17_1__W1_2*x145 - _d__adI17_2__W1_2*x146 - _d__adI17_3__W1_2*x147 - _d__adI17_4__W1_2*x148 - _d__adI17_5__W1_2*x149 + (0.5)*_d__br19_0__W1_2
-    del _d__br19_0__W1_2
-    _d__nab17_0__W1_3 = -_d__adI17_0__W1_3*x144 - _d__adI17_1__W1_3*x145 - _d__adI17_2__W1_3*x146 - _d__adI17_3__W1_3*x147 - _d__adI17_4__W1_3*x148 - _d__adI17_5__W1_3*x149
-    _d__nab17_0__W1_4 = -_d__adI17_0__W1_4*x144 - _d__adI17_1__W1_4*x145 - _d__adI17_2__W1_4*x146 - _d__adI17_3__W1_4*x147 - _d__adI17_4__W1_4*x148 - _d__adI17_5__W1_4*x149
-    _d__nab17_0__W1_5 = -_d__adI17_0__W1_5*x144 - _d__adI17_1__W1_5*x145 - _d__adI17_2__W1_5*x146 - _d__adI17_3__W1_5*x147 - _d__adI17_4__W1_5*x148 - _d__adI17_5__W1_5*x149
-    del x144
-    _d__nab17_1__W1_0 = -_d__adI17_0__W1_0*x145 - _d__adI17_1__W1_0*x150 - _d__adI17_2__W1_0*x151 - _d__adI17_3__W1_0*x152 - _d__adI17_4__W1_0*x153 - _d__adI17_5__W1_0*x154 + (0.5)*_d__br19_1__W1_0
-    del _d__br19_1__W1_0
-    _d__nab17_1__W1_1 = -_d__adI17_0__W1_1*x145 - _d__adI17_1__W1_1*x150 - _d__adI17_2__W1_1*x151 - _d__adI17_3__W1_1*x152 - _d__adI17_4__W1_1*x153 - _d__adI17_5__W1_1*x154 + (0.5)*_d__br19_1__W1_1
-    del _d__br19_1__W1_1
-    _d__nab17_1__W1_2 = -_d__adI17_0__W1_2*x145 - _d__adI17_1__W1_2*x150 - _d__adI17_2__W1_2*x151 - _d__adI17_3__W1_2*x152 - _d__adI17_4__W1_2*x153 - _d__adI17_5__W1_2*x154 + (0.5)*_d__br19_1__W1_2
-    del _d__br19_1__W1_2
-    _d__nab17_1__W1_3 = -_d__adI17_0__W1_3*x145 - _d__adI17_1__W1_3*x150 - _d__adI17_2__W1_3*x151 - _d__adI17_3__W1_3*x152 - _d__adI17_4__W1_3*x153 - _d__adI17_5__W1_3*x154
-    _d__nab17_1__W1_4 = -_d__adI17_0__W1_4*x145 - _d__adI17_1__W1_4*x150 - _d__adI17_2__W1_4*x151 - _d__adI17_3__W1_4*x152 - _d__adI17_4__W1_4*x153 - _d__adI17_5__W1_4*x154
-    _d__nab17_1__W1_5 = -_d__adI17_0__W1_5*x145 - _d__adI17_1__W1_5*x150 - _d__adI17_2__W1_5*x151 - _d__adI17_3__W1_5*x152 - _d__adI17_4__W1_5*x153 - _d__adI17_5__W1_5*x154
-    del x145, x150
-    _d__nab17_2__W1_0 = -_d__adI17_0__W1_0*x146 - _d__adI17_1__W1_0*x151 - _d__adI17_2__W1_0*x155 - _d__adI17_3__W1_0*x156 - _d__adI17_4__W1_0*x157 - _d__adI17_5__W1_0*x158 + (0.5)*_d__br19_2__W1_0
-    del _d__br19_2__W1_0
-    _d__nab17_2__W1_1 = -_d__adI17_0__W1_1*x146 - _d__adI17_1__W1_1*x151 - _d__adI17_2__W1_1*x155 - _d__adI17_3__W1_1*x156 - _d__adI17_4__W1_1*x157 - _d__adI17_5__W1_1*x158 + (0.5)*_d__br19_2__W1_1
-    del _d__br19_2__W1_1
-    _d__nab17_2__W1_2 = -_d__adI17_0__W1_2*x146 - _d__adI17_1__W1_2*x151 - _d__adI17_2__W1_2*x155 - _d__adI17_3__W1_2*x156 - _d__adI17_4__W1_2*x157 - _d__adI17_5__W1_2*x158 + (0.5)*_d__br19_2__W1_2
-    del _d__br19_2__W1_2
-    _d__nab17_2__W1_3 = -_d__adI17_0__W1_3*x146 - _d__adI17_1__W1_3*x151 - _d__adI17_2__W1_3*x155 - _d__adI17_3__W1_3*x156 - _d__adI17_4__W1_3*x157 - _d__adI17_5__W1_3*x158
-    _d__nab17_2__W1_4 = -_d__adI17_0__W1_4*x146 - _d__adI17_1__W1_4*x151 - _d__adI17_2__W1_4*x155 - _d__adI17_3__W1_4*x156 - _d__adI17_4__W1_4*x157 - _d__adI17_5__W1_4*x158
-    _d__nab17_2__W1_5 = -_d__adI17_0__W1_5*x146 - _d__adI17_1__W1_5*x151 - _d__adI17_2__W1_5*x155 - _d__adI17_3__W1_5*x156 - _d__adI17_4__W1_5*x157 - _d__adI17_5__W1_5*x158
-    del x146, x151, x155
-    _d__nab17_3__W1_0 = -_d__adI17_0__W1_0*x147 - _d__adI17_1__W1_0*x152 - _d__adI17_2__W1_0*x156 - _d__adI17_3__W1_0*x159 - _d__adI17_4__W1_0*x160 - _d__adI17_5__W1_0*x161 + (0.5)*_d__br19_3__W1_0
-    del _d__br19_3__W1_0
-    _d__nab17_3__W1_1 = -_d__adI17_0__W1_1*x147 - _d__adI17_1__W1_1*x152 - _d__adI17_2__W1_1*x156 - _d__adI17_3__W1_1*x159 - _d__adI17_4__W1_1*x160 - _d__adI17_5__W1_1*x161 + (0.5)*_d__br19_3__W1_1
-    del _d__br19_3__W1_1
-    _d__nab17_3__W1_2 = -_d__adI17_0__W1_2*x147 - _d__adI17_1__W1_2*x152 - _d__adI17_2__W1_2*x156 - _d__adI17_3__W1_2*x159 - _d__adI17_4__W1_2*x160 - _d__adI17_5__W1_2*x161 + (0.5)*_d__br19_3__W1_2
-    del _d__br19_3__W1_2
-    _d__nab17_3__W1_3 = -_d__adI17_0__W1_3*x147 - _d__adI17_1__W1_3*x152 - _d__adI17_2__W1_3*x156 - _d__adI17_3__W1_3*x159 - _d__adI17_4__W1_3*x160 - _d__adI17_5__W1_3*x161 + (0.5)*_d__br19_3__W1_3
-    del _d__br19_3__W1_3
-    _d__nab17_3__W1_4 = -_d__adI17_0__W1_4*x147 - _d__adI17_1__W1_4*x152 - _d__adI17_2__W1_4*x156 - _d__adI17_3__W1_4*x159 - _d__adI17_4__W1_4*x160 - _d__adI17_5__W1_4*x161 + (0.5)*_d__br19_3__W1_4
-    del _d__br19_3__W1_4
-    _d__nab17_3__W1_5 = -_d__adI17_0__W1_5*x147 - _d__adI17_1__W1_5*x152 - _d__adI17_2__W1_5*x156 - _d__adI17_3__W1_5*x159 - _d__adI17_4__W1_5*x160 - _d__adI17_5__W1_5*x161 + (0.5)*_d__br19_3__W1_5
-    del x147, x152, x156, x159, _d__br19_3__W1_5
-    _d__nab17_4__W1_0 = -_d__adI17_0__W1_0*x148 - _d__adI17_1__W1_0*x153 - _d__adI17_2__W1_0*x157 - _d__adI17_3__W1_0*x160 - _d__adI17_4__W1_0*x162 - _d__adI17_5__W1_0*x163 + (0.5)*_d__br19_4__W1_0
-    del _d__br19_4__W1_0
-    _d__nab17_4__W1_1 = -_d__adI17_0__W1_1*x148 - _d__adI17_1__W1_1*x153 - _d__adI17_2__W1_1*x157 - _d__adI17_3__W1_1*x160 - _d__adI17_4__W1_1*x162 - _d__adI17_5__W1_1*x163 + (0.5)*_d__br19_4__W1_1
-    del _d__br19_4__W1_1
-    _d__nab17_4__W1_2 = -_d__adI17_0__W1_2*x148 - _d__adI17_1__W1_2*x153 - _d__adI17_2__W1_2*x157 - _d__adI17_3__W1_2*x160 - _d__adI17_4__W1_2*x162 - _d__adI17_5__W1_2*x163 + (0.5)*_d__br19_4__W1_2
-    del _d__br19_4__W1_2
-    _d__nab17_4__W1_3 = -_d__adI17_0__W1_3*x148 - _d__adI17_1__W1_3*x153 - _d__adI17_2__W1_3*x157 - _d__adI17_3__W1_3*x160 - _d__adI17_4__W1_3*x162 - _d__adI17_5__W1_3*x163 + (0.5)*_d__br19_4__W1_3
-    del _d__br19_4__W1_3
-    _d__nab17_4__W1_4 = -_d__adI17_0__W1_4*x148 - _d__adI17_1__W1_4*x153 - _d__adI17_2__W1_4*x157 - _d__adI17_3__W1_4*x160 - _d__adI17_4__W1_4*x162 - _d__adI17_5__W1_4*x163 + (0.5)*_d__br19_4__W1_4
-    del _d__br19_4__W1_4
-    _d__nab17_4__W1_5 = -_d__adI17_0__W1_5*x148 - _d__adI17_1__W1_5*x153 - _d__adI17_2__W1_5*x157 - _d__adI17_3__W1_5*x160 - _d__adI17_4__W1_5*x162 - _d__adI17_5__W1_5*x163 + (0.5)*_d__br19_4__W1_5
-    del x148, x153, x157, x160, x162, _d__br19_4__W1_5
-    _d__nab17_5__W1_0 = -_d__adI17_0__W1_0*x149 - _d__adI17_1__W1_0*x154 - _d__adI17_2__W1_0*x158 - _d__adI17_3__W1_0*x161 - _d__adI17_4__W1_0*x163 - _d__adI17_5__W1_0*x164 + (0.5)*_d__br19_5__W1_0
-    del _d__adI17_0__W1_0, _d__adI17_1__W1_0, _d__adI17_2__W1_0, _d__adI17_3__W1_0, _d__adI17_4__W1_0, _d__adI17_5__W1_0, _d__br19_5__W1_0
-    _d__nab17_5__W1_1 = -_d__adI17_0__W1_1*x149 - _d__adI17_1__W1_1*x154 - _d__adI17_2__W1_1*x158 - _d__adI17_3__W1_1*x161 - _d__adI17_4__W1_1*x163 - _d__adI17_5__W1_1*x164 + (0.5)*_d__br19_5__W1_1
-    del _d__adI17_0__W1_1, _d__adI17_1__W1_1, _d__adI17_2__W1_1, _d__adI17_3__W1_1, _d__adI17_4__W1_1, _d__adI17_5__W1_1, _d__br19_5__W1_1
-    _d__nab17_5__W1_2 = -_d__adI17_0__W1_2*x149 - _d__adI17_1__W1_2*x154 - _d__adI17_2__W1_2*x158 - _d__adI17_3__W1_2*x161 - _d__adI17_4__W1_2*x163 - _d__adI17_5__W1_2*x164 + (0.5)*_d__br19_5__W1_2
-    del _d__adI17_0__W1_2, _d__adI17_1__W1_2, _d__adI17_2__W1_2, _d__adI17_3__W1_2, _d__adI17_4__W1_2, _d__adI17_5__W1_2, _d__br19_5__W1_2
-    _d__nab17_5__W1_3 = -_d__adI17_0__W1_3*x149 - _d__adI17_1__W1_3*x154 - _d__adI17_2__W1_3*x158 - _d__adI17_3__W1_3*x161 - _d__adI17_4__W1_3*x163 - _d__adI17_5__W1_3*x164 + (0.5)*_d__br19_5__W1_3
-    del _d__adI17_0__W1_3, _d__adI17_1__W1_3, _d__adI17_2__W1_3, _d__adI17_3__W1_3, _d__adI17_4__W1_3, _d__adI17_5__W1_3, _d__br19_5__W1_3
-    _d__nab17_5__W1_4 = -_d__adI17_0__W1_4*x149 - _d__adI17_1__W1_4*x154 - _d__adI17_2__W1_4*x158 - _d__adI17_3__W1_4*x161 - _d__adI17_4__W1_4*x163 - _d__adI17_5__W1_4*x164 + (0.5)*_d__br19_5__W1_4
-    del _d__adI17_0__W1_4, _d__adI17_1__W1_4, _d__adI17_2__W1_4, _d__adI17_3__W1_4, _d__adI17_4__W1_4, _d__adI17_5__W1_4, _d__br19_5__W1_4
-    _d__nab17_5__W1_5 = -_d__adI17_0__W1_5*x149 - _d__adI17_1__W1_5*x154 - _d__adI17_2__W1_5*x158 - _d__adI17_3__W1_5*x161 - _d__adI17_4__W1_5*x163 - _d__adI17_5__W1_5*x164 + (0.5)*_d__br19_5__W1_5
-    del x149, x154, x158, x161, x163, x164, _d__adI17_0__W1_5, _d__adI17_1__W1_5, _d__adI17_2__W1_5, _d__adI17_3__W1_5, _d__adI17_4__W1_5, _d__adI17_5__W1_5, _d__br19_5__W1_5
-    _d__top_0__W1_0 = -_d__nab12_0__W1_0 - _d__nab17_0__W1_0 + _d__nab5_0__W1_0
-    del _d__nab5_0__W1_0, _d__nab12_0__W1_0, _d__nab17_0__W1_0
-    _d__top_0__W1_1 = -_d__nab12_0__W1_1 - _d__nab17_0__W1_1 + _d__nab5_0__W1_1
-    del _d__nab5_0__W1_1, _d__nab12_0__W1_1, _d__nab17_0__W1_1
-    _d__top_0__W1_2 = -_d__nab12_0__W1_2 - _d__nab17_0__W1_2 + _d__nab5_0__W1_2
-    del _d__nab5_0__W1_2, _d__nab12_0__W1_2, _d__nab17_0__W1_2
-    _d__top_0__W1_3 = -_d__nab12_0__W1_3 - _d__nab17_0__W1_3 + _d__nab5_0__W1_3
-    del _d__nab5_0__W1_3, _d__nab12_0__W1_3, _d__nab17_0__W1_3
-    _d__top_0__W1_4 = -_d__nab12_0__W1_4 - _d__nab17_0__W1_4 + _d__nab5_0__W1_4
-    del _d__nab5_0__W1_4, _d__nab12_0__W1_4, _d__nab17_0__W1_4
-    _d__top_0__W1_5 = -_d__nab12_0__W1_5 - _d__nab17_0__W1_5 + _d__nab5_0__W1_5
-    del _d__nab5_0__W1_5, _d__nab12_0__W1_5, _d__nab17_0__W1_5
-    _d__top_1__W1_0 = -_d__nab12_1__W1_0 - _d__nab17_1__W1_0 + _d__nab5_1__W1_0
-    del _d__nab5_1__W1_0, _d__nab12_1__W1_0, _d__nab17_1__W1_0
-    _d__top_1__W1_1 = -_d__nab12_1__W1_1 - _d__nab17_1__W1_1 + _d__nab5_1__W1_1
-    del _d__nab5_1__W1_1, _d__nab12_1__W1_1, _d__nab17_1__W1_1
-    _d__top_1__W1_2 = -_d__nab12_1__W1_2 - _d__nab17_1__W1_2 + _d__nab5_1__W1_2
-    del _d__nab5_1__W1_2, _d__nab12_1__W1_2, _d__nab17_1__W1_2
-    _d__top_1__W1_3 = -_d__nab12_1__W1_3 - _d__nab17_1__W1_3 + _d__nab5_1__W1_3
-    del _d__nab5_1__W1_3, _d__nab12_1__W1_3, _d__nab17_1__W1_3
-    _d__top_1__W1_4 = -_d__nab12_1__W1_4 - _d__nab17_1__W1_4 + _d__nab5_1__W1_4
-    del _d__nab5_1__W1_4, _d__nab12_1__W1_4, _d__nab17_1__W1_4
-    _d__top_1__W1_5 = -_d__nab12_1__W1_5 - _d__nab17_1__W1_5 + _d__nab5_1__W1_5
-    del _d__nab5_1__W1_5, _d__nab12_1__W1_5, _d__nab17_1__W1_5
-    _d__top_2__W1_0 = -_d__nab12_2__W1_0 - _d__nab17_2__W1_0 + _d__nab5_2__W1_0
-    del _d__nab5_2__W1_0, _d__nab12_2__W1_0, _d__nab17_2__W1_0
-    _d__top_2__W1_1 = -_d__nab12_2__W1_1 - _d__nab17_2__W1_1 + _d__nab5_2__W1_1
-    del _d__nab5_2__W1_1, _d__nab12_2__W1_1, _d__nab17_2__W1_1
-    _d__top_2__W1_2 = -_d__nab12_2__W1_2 - _d__nab17_2__W1_2 + _d__nab5_2__W1_2
-    del _d__nab5_2__W1_2, _d__nab12_2__W1_2, _d__nab17_2__W1_2
-    _d__top_2__W1_3 = -_d__nab12_2__W1_3 - _d__nab17_2__W1_3 + _d__nab5_2__W1_3
-    del _d__nab5_2__W1_3, _d__nab12_2__W1_3, _d__nab17_2__W1_3
-    _d__top_2__W1_4 = -_d__nab12_2__W1_4 - _d__nab17_2__W1_4 + _d__nab5_2__W1_4
-    del _d__nab5_2__W1_4, _d__nab12_2__W1_4, _d__nab17_2__W1_4
-    _d__top_2__W1_5 = -_d__nab12_2__W1_5 - _d__nab17_2__W1_5 + _d__nab5_2__W1_5
-    del _d__nab5_2__W1_5, _d__nab12_2__W1_5, _d__nab17_2__W1_5
-    _d__top_3__W1_0 = -_d__nab12_3__W1_0 - _d__nab17_3__W1_0 + _d__nab5_3__W1_0
-    del _d__nab5_3__W1_0, _d__nab12_3__W1_0, _d__nab17_3__W1_0
-    _d__top_3__W1_1 = -_d__nab12_3__W1_1 - _d__nab17_3__W1_1 + _d__nab5_3__W1_1
-    del _d__nab5_3__W1_1, _d__nab12_3__W1_1, _d__nab17_3__W1_1
-    _d__top_3__W1_2 = -_d__nab12_3__W1_2 - _d__nab17_3__W1_2 + _d__nab5_3__W1_2
-    del _d__nab5_3__W1_2, _d__nab12_3__W1_2, _d__nab17_3__W1_2
-    _d__top_3__W1_3 = -_d__nab12_3__W1_3 - _d__nab17_3__W1_3 + _d__nab5_3__W1_3
-    del _d__nab5_3__W1_3, _d__nab12_3__W1_3, _d__nab17_3__W1_3
-    _d__top_3__W1_4 = -_d__nab12_3__W1_4 - _d__nab17_3__W1_4 + _d__nab5_3__W1_4
-    del _d__nab5_3__W1_4, _d__nab12_3__W1_4, _d__nab17_3__W1_4
-    _d__top_3__W1_5 = -_d__nab12_3__W1_5 - _d__nab17_3__W1_5 + _d__nab5_3__W1_5
-    del _d__nab5_3__W1_5, _d__nab12_3__W1_5, _d__nab17_3__W1_5
-    _d__top_4__W1_0 = -_d__nab12_4__W1_0 - _d__nab17_4__W1_0 + _d__nab5_4__W1_0
-    del _d__nab5_4__W1_0, _d__nab12_4__W1_0, _d__nab17_4__W1_0
-    _d__top_4__W1_1 = -_d__nab12_4__W1_1 - _d__nab17_4__W1_1 + _d__nab5_4__W1_1
-    del _d__nab5_4__W1_1, _d__nab12_4__W1_1, _d__nab17_4__W1_1
-    _d__top_4__W1_2 = -_d__nab12_4__W1_2 - _d__nab17_4__W1_2 + _d__nab5_4__W1_2
-    del _d__nab5_4__W1_2, _d__nab12_4__W1_2, _d__nab17_4__W1_2
-    _d__top_4__W1_3 = -_d__nab12_4__W1_3 - _d__nab17_4__W1_3 + _d__nab5_4__W1_3
-    del _d__nab5_4__W1_3, _d__nab12_4__W1_3, _d__nab17_4__W1_3
-    _d__top_4__W1_4 = -_d__nab12_4__W1_4 - _d__nab17_4__W1_4 + _d__nab5_4__W1_4
-    del _d__nab5_4__W1_4, _d__nab12_4__W1_4, _d__nab17_4__W1_4
-    _d__top_4__W1_5 = -_d__nab12_4__W1_5 - _d__nab17_4__W1_5 + _d__nab5_4__W1_5
-    del _d__nab5_4__W1_5, _d__nab12_4__W1_5, _d__nab17_4__W1_5
-    _d__top_5__W1_0 = -_d__nab12_5__W1_0 - _d__nab17_5__W1_0 + _d__nab5_5__W1_0
-    del _d__nab5_5__W1_0, _d__nab12_5__W1_0, _d__nab17_5__W1_0
-    _d__top_5__W1_1 = -_d__nab12_5__W1_1 - _d__nab17_5__W1_1 + _d__nab5_5__W1_1
-    del _d__nab5_5__W1_1, _d__nab12_5__W1_1, _d__nab17_5__W1_1
-    _d__top_5__W1_2 = -_d__nab12_5__W1_2 - _d__nab17_5__W1_2 + _d__nab5_5__W1_2
-    del _d__nab5_5__W1_2, _d__nab12_5__W1_2, _d__nab17_5__W1_2
-    _d__top_5__W1_3 = -_d__nab12_5__W1_3 - _d__nab17_5__W1_3 + _d__nab5_5__W1_3
-    del _d__nab5_5__W1_3, _d__nab12_5__W1_3, _d__nab17_5__W1_3
-    _d__top_5__W1_4 = -_d__nab12_5__W1_4 - _d__nab17_5__W1_4 + _d__nab5_5__W1_4
-    del _d__nab5_5__W1_4, _d__nab12_5__W1_4, _d__nab17_5__W1_4
-    _d__top_5__W1_5 = -_d__nab12_5__W1_5 - _d__nab17_5__W1_5 + _d__nab5_5__W1_5
-    del _d__nab5_5__W1_5, _d__nab12_5__W1_5, _d__nab17_5__W1_5
+    _d__br15_5__W1_3 = W0_0*_d__br3_4__W1_3
+    del _d__br3_4__W1_3
+    _d__2top_5__W1_3 = -Iinv_05*_d__adIs_0__W1_3 - Iinv_15*_d__adIs_1__W1_3 - Iinv_25*_d__adIs_2__W1_3 - Iinv_35*_d__adIs_3__W1_3 - Iinv_45*_d__adIs_4__W1_3 - Iinv_55*_d__adIs_5__W1_3 - _d__br12_5__W1_3 - _d__br15_5__W1_3 + _d__br7_5__W1_3
+    del _d__adIs_0__W1_3, _d__adIs_1__W1_3, _d__adIs_2__W1_3, _d__adIs_3__W1_3, _d__adIs_4__W1_3, _d__adIs_5__W1_3, _d__br7_5__W1_3, _d__br12_5__W1_3, _d__br15_5__W1_3
+    x363 = (0.5)*_d__2top_5__W1_3
+    del _d__2top_5__W1_3
+    _d__br7_5__W1_4 = W0_0*x121 - W0_1*x120 + W0_3*x118 - W0_4*x117
+    del x117, x118, x120, x121
+    _d__br12_5__W1_4 = x131
+    del x131
+    _d__br15_5__W1_4 = -W0_1*_d__br3_3__W1_4
+    del _d__br3_3__W1_4
+    _d__2top_5__W1_4 = -Iinv_05*_d__adIs_0__W1_4 - Iinv_15*_d__adIs_1__W1_4 - Iinv_25*_d__adIs_2__W1_4 - Iinv_35*_d__adIs_3__W1_4 - Iinv_45*_d__adIs_4__W1_4 - Iinv_55*_d__adIs_5__W1_4 - _d__br12_5__W1_4 - _d__br15_5__W1_4 + _d__br7_5__W1_4
+    del _d__adIs_0__W1_4, _d__adIs_1__W1_4, _d__adIs_2__W1_4, _d__adIs_3__W1_4, _d__adIs_4__W1_4, _d__adIs_5__W1_4, _d__br7_5__W1_4, _d__br12_5__W1_4, _d__br15_5__W1_4
+    x364 = (0.5)*_d__2top_5__W1_4
+    del _d__2top_5__W1_4
+    _d__br7_5__W1_5 = W0_0*x127 - W0_1*x126 + W0_3*x124 - W0_4*x123
+    del x123, x124, x126, x127
+    _d__br15_5__W1_5 = W0_0*_d__br3_4__W1_5 - W0_1*_d__br3_3__W1_5
+    del _d__br3_3__W1_5, _d__br3_4__W1_5
+    _d__2top_5__W1_5 = -Iinv_05*_d__adIs_0__W1_5 - Iinv_15*_d__adIs_1__W1_5 - Iinv_25*_d__adIs_2__W1_5 - Iinv_35*_d__adIs_3__W1_5 - Iinv_45*_d__adIs_4__W1_5 - Iinv_55*_d__adIs_5__W1_5 - _d__br15_5__W1_5 + _d__br7_5__W1_5
+    del _d__adIs_0__W1_5, _d__adIs_1__W1_5, _d__adIs_2__W1_5, _d__adIs_3__W1_5, _d__adIs_4__W1_5, _d__adIs_5__W1_5, _d__br7_5__W1_5, _d__br15_5__W1_5
+    x365 = (0.5)*_d__2top_5__W1_5
+    del _d__2top_5__W1_5
+    _d__br19_5__W2_0 = x18
+    del x18
+    _d__2top_5__W2_0 = -Iinv_05*_d__adIs_0__W2_0 - Iinv_15*_d__adIs_1__W2_0 - Iinv_25*_d__adIs_2__W2_0 - Iinv_35*_d__adIs_3__W2_0 - Iinv_45*_d__adIs_4__W2_0 - Iinv_55*_d__adIs_5__W2_0 - _d__br19_5__W2_0
+    del _d__adIs_0__W2_0, _d__adIs_1__W2_0, _d__adIs_2__W2_0, _d__adIs_3__W2_0, _d__adIs_4__W2_0, _d__adIs_5__W2_0, _d__br19_5__W2_0
+    x366 = (0.5)*_d__2top_5__W2_0
+    del _d__2top_5__W2_0
+    _d__br19_5__W2_1 = W0_3
+    _d__2top_5__W2_1 = -Iinv_05*_d__adIs_0__W2_1 - Iinv_15*_d__adIs_1__W2_1 - Iinv_25*_d__adIs_2__W2_1 - Iinv_35*_d__adIs_3__W2_1 - Iinv_45*_d__adIs_4__W2_1 - Iinv_55*_d__adIs_5__W2_1 - _d__br19_5__W2_1
+    del _d__adIs_0__W2_1, _d__adIs_1__W2_1, _d__adIs_2__W2_1, _d__adIs_3__W2_1, _d__adIs_4__W2_1, _d__adIs_5__W2_1, _d__br19_5__W2_1
+    x367 = (0.5)*_d__2top_5__W2_1
+    del _d__2top_5__W2_1
+    _d__2top_5__W2_2 = -Iinv_05*_d__adIs_0__W2_2 - Iinv_15*_d__adIs_1__W2_2 - Iinv_25*_d__adIs_2__W2_2 - Iinv_35*_d__adIs_3__W2_2 - Iinv_45*_d__adIs_4__W2_2 - Iinv_55*_d__adIs_5__W2_2
+    del _d__adIs_0__W2_2, _d__adIs_1__W2_2, _d__adIs_2__W2_2, _d__adIs_3__W2_2, _d__adIs_4__W2_2, _d__adIs_5__W2_2
+    x368 = (0.5)*_d__2top_5__W2_2
+    del _d__2top_5__W2_2
+    _d__br19_5__W2_3 = x13
+    del x13
+    _d__2top_5__W2_3 = -Iinv_05*_d__adIs_0__W2_3 - Iinv_15*_d__adIs_1__W2_3 - Iinv_25*_d__adIs_2__W2_3 - Iinv_35*_d__adIs_3__W2_3 - Iinv_45*_d__adIs_4__W2_3 - Iinv_55*_d__adIs_5__W2_3 - _d__br19_5__W2_3
+    del _d__adIs_0__W2_3, _d__adIs_1__W2_3, _d__adIs_2__W2_3, _d__adIs_3__W2_3, _d__adIs_4__W2_3, _d__adIs_5__W2_3, _d__br19_5__W2_3
+    x369 = (0.5)*_d__2top_5__W2_3
+    del _d__2top_5__W2_3
+    _d__br19_5__W2_4 = W0_0
+    _d__2top_5__W2_4 = -Iinv_05*_d__adIs_0__W2_4 - Iinv_15*_d__adIs_1__W2_4 - Iinv_25*_d__adIs_2__W2_4 - Iinv_35*_d__adIs_3__W2_4 - Iinv_45*_d__adIs_4__W2_4 - Iinv_55*_d__adIs_5__W2_4 - _d__br19_5__W2_4
+    del _d__adIs_0__W2_4, _d__adIs_1__W2_4, _d__adIs_2__W2_4, _d__adIs_3__W2_4, _d__adIs_4__W2_4, _d__adIs_5__W2_4, _d__br19_5__W2_4
+    x370 = (0.5)*_d__2top_5__W2_4
+    del _d__2top_5__W2_4
+    _d__2top_5__W2_5 = -Iinv_05*_d__adIs_0__W2_5 - Iinv_15*_d__adIs_1__W2_5 - Iinv_25*_d__adIs_2__W2_5 - Iinv_35*_d__adIs_3__W2_5 - Iinv_45*_d__adIs_4__W2_5 - Iinv_55*_d__adIs_5__W2_5
+    del _d__adIs_0__W2_5, _d__adIs_1__W2_5, _d__adIs_2__W2_5, _d__adIs_3__W2_5, _d__adIs_4__W2_5, _d__adIs_5__W2_5
+    x371 = (0.5)*_d__2top_5__W2_5
+    del _d__2top_5__W2_5
     return (
         1.0,
         1.0,
@@ -7339,49 +6221,100 @@ def _stage_jac_core(y, I, Iinv):
         1.0,
         1.0,
         1.0,
+        x156,
+        x157,
+        x158,
+        x159,
+        x160,
+        x161,
+        1.0,
+        x162,
+        x163,
+        x164,
+        x165,
+        x166,
+        x167,
+        1.0,
+        x168,
+        x169,
+        x170,
+        x171,
+        x172,
+        x173,
+        1.0,
+        x174,
+        x175,
+        x176,
+        x177,
+        x178,
+        x179,
+        1.0,
+        x180,
+        x181,
+        x182,
+        x183,
+        x184,
+        x185,
+        1.0,
+        x186,
+        x187,
+        x188,
+        x189,
+        x190,
+        x191,
+        1.0,
+        x192,
+        x193,
+        x194,
+        x195,
+        x196,
+        x197,
+        x198,
+        x199,
+        x200,
+        x201,
+        x202,
         x203,
+        1.0,
         x204,
         x205,
         x206,
         x207,
         x208,
-        1.0,
         x209,
         x210,
         x211,
         x212,
         x213,
         x214,
-        1.0,
         x215,
+        1.0,
         x216,
         x217,
         x218,
         x219,
         x220,
-        1.0,
         x221,
         x222,
         x223,
         x224,
         x225,
         x226,
-        1.0,
         x227,
+        1.0,
         x228,
         x229,
         x230,
         x231,
         x232,
-        1.0,
         x233,
         x234,
         x235,
         x236,
         x237,
         x238,
-        1.0,
         x239,
+        1.0,
         x240,
         x241,
         x242,
@@ -7393,8 +6326,8 @@ def _stage_jac_core(y, I, Iinv):
         x248,
         x249,
         x250,
-        1.0,
         x251,
+        1.0,
         x252,
         x253,
         x254,
@@ -7406,8 +6339,8 @@ def _stage_jac_core(y, I, Iinv):
         x260,
         x261,
         x262,
-        1.0,
         x263,
+        1.0,
         x264,
         x265,
         x266,
@@ -7419,7 +6352,6 @@ def _stage_jac_core(y, I, Iinv):
         x272,
         x273,
         x274,
-        1.0,
         x275,
         x276,
         x277,
@@ -7432,7 +6364,6 @@ def _stage_jac_core(y, I, Iinv):
         x284,
         x285,
         x286,
-        1.0,
         x287,
         x288,
         x289,
@@ -7445,7 +6376,6 @@ def _stage_jac_core(y, I, Iinv):
         x296,
         x297,
         x298,
-        1.0,
         x299,
         x300,
         x301,
@@ -7458,19 +6388,12 @@ def _stage_jac_core(y, I, Iinv):
         x308,
         x309,
         x310,
-        1.0,
         x311,
         x312,
         x313,
         x314,
         x315,
         x316,
-        _d__top_0__W1_0,
-        _d__top_0__W1_1,
-        _d__top_0__W1_2,
-        _d__top_0__W1_3,
-        _d__top_0__W1_4,
-        _d__top_0__W1_5,
         x317,
         x318,
         x319,
@@ -7483,12 +6406,6 @@ def _stage_jac_core(y, I, Iinv):
         x326,
         x327,
         x328,
-        _d__top_1__W1_0,
-        _d__top_1__W1_1,
-        _d__top_1__W1_2,
-        _d__top_1__W1_3,
-        _d__top_1__W1_4,
-        _d__top_1__W1_5,
         x329,
         x330,
         x331,
@@ -7501,12 +6418,6 @@ def _stage_jac_core(y, I, Iinv):
         x338,
         x339,
         x340,
-        _d__top_2__W1_0,
-        _d__top_2__W1_1,
-        _d__top_2__W1_2,
-        _d__top_2__W1_3,
-        _d__top_2__W1_4,
-        _d__top_2__W1_5,
         x341,
         x342,
         x343,
@@ -7519,12 +6430,6 @@ def _stage_jac_core(y, I, Iinv):
         x350,
         x351,
         x352,
-        _d__top_3__W1_0,
-        _d__top_3__W1_1,
-        _d__top_3__W1_2,
-        _d__top_3__W1_3,
-        _d__top_3__W1_4,
-        _d__top_3__W1_5,
         x353,
         x354,
         x355,
@@ -7537,12 +6442,6 @@ def _stage_jac_core(y, I, Iinv):
         x362,
         x363,
         x364,
-        _d__top_4__W1_0,
-        _d__top_4__W1_1,
-        _d__top_4__W1_2,
-        _d__top_4__W1_3,
-        _d__top_4__W1_4,
-        _d__top_4__W1_5,
         x365,
         x366,
         x367,
@@ -7550,23 +6449,6 @@ def _stage_jac_core(y, I, Iinv):
         x369,
         x370,
         x371,
-        x372,
-        x373,
-        x374,
-        x375,
-        x376,
-        _d__top_5__W1_0,
-        _d__top_5__W1_1,
-        _d__top_5__W1_2,
-        _d__top_5__W1_3,
-        _d__top_5__W1_4,
-        _d__top_5__W1_5,
-        x377,
-        x378,
-        x379,
-        x380,
-        x381,
-        x382,
     )
 
 
