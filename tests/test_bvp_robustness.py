@@ -348,7 +348,9 @@ def test_a_refined_estimate_supersedes_the_coarse_one_as_the_ceiling():
 # residual relative to the jets' size (problems.ProblemSpec.relative_residual), the
 # step test at the rounding floor (problems.STEP_TOL_MC), a final step that never
 # leaves tol (shooting.Shooter._final_step), and from the direct route's optimum the
-# segments short against the nutation and a refined optimum (ladder.Direct).
+# segments short against the nutation and a refined optimum (ladder.Direct).  With the
+# band LU of the shooting kernel and the optimum refined first where shooting needs far
+# shorter segments: 200/200 on both (slowest 2.6 and 6.3 s of CPU, load 8.8 and 9.1).
 MIN_COMMAND_FLOOR = {2024: 199, 7: 199}  # of 200
 
 
