@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "30a7c956c485a319f01f3fb447045c72c1d071484c4b5a5fb01c898dedc5bc03"
+#define SASAKI_SOURCE_SHA256 "2d05d6a03404a892a45b8b1ad00f275befe8a5d99c6d875d847e37be1d930054"
 
 #define N 18
 #define NT 12
@@ -1857,52 +1857,94 @@ static double sh_scale(const double* z, int nz)
     return m;
 }
 
-/* LU with partial pivoting in place (n x n row-major); 1 if a pivot is 0 */
-static int sh_lu(double* A, int n, int* piv)
+/* The band of the shooting Jacobian (sh_residual's blocks): segment i's rows
+ * touch the columns of its start (u0 for i = 0, node i) and of node i + 1, so
+ * row r's nonzeros lie in columns r - kl .. r + ku with kl = max(NT - 1,
+ * 2 NT - k0 - 1) and ku = k0 + NT - 1 (both at most nu - 1). */
+typedef struct {
+    int n, kl, ku, w; /* w = 2 kl + ku + 1: a row's stored columns r - kl .. r + kl + ku */
+} sh_band;
+
+static sh_band sh_band_of(const sh_prob* p)
 {
+    sh_band b;
+    b.n = p->nu;
+    b.kl = NT - 1 > 2 * NT - p->k0 - 1 ? NT - 1 : 2 * NT - p->k0 - 1;
+    b.ku = p->k0 + NT - 1;
+    b.kl = b.kl < b.n - 1 ? b.kl : b.n - 1;
+    b.ku = b.ku < b.n - 1 ? b.ku : b.n - 1;
+    b.w = 2 * b.kl + b.ku + 1;
+    return b;
+}
+
+#define SH_B(B, b, i, j) (B)[(size_t)(i) * (size_t)(b).w + (size_t)((j) - (i) + (b).kl)]
+
+/* LU with partial pivoting of the dense row-major n x n Jm, in band storage B
+ * (n x w, sh_band): the band is copied, then factored as LAPACK's dgbtf2 (row
+ * interchanges of the U part; the multipliers stay where they were computed and
+ * sh_lu_solve applies the interchanges as it goes).  The entries outside the band
+ * are zero, so the pivots, multipliers and U are bit for bit those of dense
+ * elimination with partial pivoting (the zeros only ever subtract 0); the cost is
+ * n kl (kl + ku) instead of n^3 / 3.  Returns 1 if a pivot is 0. */
+static int sh_lu(const double* Jm, sh_band b, double* B, int* piv)
+{
+    const int n = b.n;
+    for (int i = 0; i < n; ++i) {
+        const int lo = i - b.kl > 0 ? i - b.kl : 0, hi = i + b.ku < n - 1 ? i + b.ku : n - 1;
+        double* row = B + (size_t)i * b.w;
+        for (int c = 0; c < b.w; ++c)
+            row[c] = 0.0;
+        for (int j = lo; j <= hi; ++j)
+            SH_B(B, b, i, j) = Jm[(size_t)i * n + j];
+    }
     for (int k = 0; k < n; ++k) {
+        const int iend = k + b.kl < n - 1 ? k + b.kl : n - 1;
+        const int jend = k + b.kl + b.ku < n - 1 ? k + b.kl + b.ku : n - 1;
         int p = k;
-        for (int i = k + 1; i < n; ++i)
-            if (fabs(A[(size_t)i * n + k]) > fabs(A[(size_t)p * n + k]))
+        for (int i = k + 1; i <= iend; ++i)
+            if (fabs(SH_B(B, b, i, k)) > fabs(SH_B(B, b, p, k)))
                 p = i;
         piv[k] = p;
-        if (A[(size_t)p * n + k] == 0.0)
+        if (SH_B(B, b, p, k) == 0.0)
             return 1;
         if (p != k)
-            for (int j = 0; j < n; ++j) {
-                const double tmp = A[(size_t)k * n + j];
-                A[(size_t)k * n + j] = A[(size_t)p * n + j];
-                A[(size_t)p * n + j] = tmp;
+            for (int j = k; j <= jend; ++j) {
+                const double tmp = SH_B(B, b, k, j);
+                SH_B(B, b, k, j) = SH_B(B, b, p, j);
+                SH_B(B, b, p, j) = tmp;
             }
-        const double inv = 1.0 / A[(size_t)k * n + k];
-        for (int i = k + 1; i < n; ++i) {
-            double* ri = A + (size_t)i * n;
-            const double f = ri[k] * inv;
-            ri[k] = f;
+        const double inv = 1.0 / SH_B(B, b, k, k);
+        for (int i = k + 1; i <= iend; ++i) {
+            const double f = SH_B(B, b, i, k) * inv;
+            SH_B(B, b, i, k) = f;
             if (f == 0.0)
                 continue;
-            const double* rk = A + (size_t)k * n;
-            for (int j = k + 1; j < n; ++j)
-                ri[j] -= f * rk[j];
+            for (int j = k + 1; j <= jend; ++j)
+                SH_B(B, b, i, j) -= f * SH_B(B, b, k, j);
         }
     }
     return 0;
 }
 
-static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
+/* x = Jm^{-1} x from sh_lu's factors: each interchange, then that column's
+ * multipliers (the order in which dense forward substitution subtracts them),
+ * then back substitution in U */
+static void sh_lu_solve(const double* B, sh_band b, const int* piv, double* x)
 {
+    const int n = b.n;
     for (int k = 0; k < n; ++k) {
-        const double tmp = b[k];
-        b[k] = b[piv[k]];
-        b[piv[k]] = tmp;
+        const double tmp = x[k];
+        x[k] = x[piv[k]];
+        x[piv[k]] = tmp;
+        const int iend = k + b.kl < n - 1 ? k + b.kl : n - 1;
+        for (int i = k + 1; i <= iend; ++i)
+            x[i] -= SH_B(B, b, i, k) * x[k];
     }
-    for (int i = 1; i < n; ++i)
-        for (int j = 0; j < i; ++j)
-            b[i] -= A[(size_t)i * n + j] * b[j];
     for (int i = n - 1; i >= 0; --i) {
-        for (int j = i + 1; j < n; ++j)
-            b[i] -= A[(size_t)i * n + j] * b[j];
-        b[i] /= A[(size_t)i * n + i];
+        const int jend = i + b.kl + b.ku < n - 1 ? i + b.kl + b.ku : n - 1;
+        for (int j = i + 1; j <= jend; ++j)
+            x[i] -= SH_B(B, b, i, j) * x[j];
+        x[i] /= SH_B(B, b, i, i);
     }
 }
 
@@ -1945,14 +1987,16 @@ static void sh_best(sh_log_t* L, double v, const double* z)
 
 /* scratch of one Newton / chord run */
 typedef struct {
-    double *LU, *dz, *Ft, *trial;
+    double *LU, *dz, *Ft, *trial; /* LU: sh_lu's band factors (nu x band.w) */
     int* piv;
     double* mem;
+    sh_band band;
 } sh_scratch;
 
 static int sh_scratch_new(const sh_prob* p, sh_scratch* s)
 {
-    const size_t nn = (size_t)p->nu * (size_t)p->nu;
+    s->band = sh_band_of(p);
+    const size_t nn = (size_t)p->nu * (size_t)s->band.w;
     s->mem = malloc(sizeof(double) * (nn + 2 * (size_t)p->nu + (size_t)p->nz));
     s->piv = malloc(sizeof(int) * (size_t)p->nu);
     if (!s->mem || !s->piv) {
@@ -1979,7 +2023,7 @@ static double sh_step(sh_scratch* sc, const double* F, int nu)
 {
     for (int q = 0; q < nu; ++q)
         sc->dz[q] = -F[q];
-    sh_lu_solve(sc->LU, nu, sc->piv, sc->dz);
+    sh_lu_solve(sc->LU, sc->band, sc->piv, sc->dz);
     return sh_inf(sc->dz, nu);
 }
 
@@ -2015,8 +2059,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
     if (sh_scratch_new(p, &sc))
         return STATUS_NO_MEMORY;
     int status = STATUS_NOT_CONVERGED, k;
-    memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
-    if (sh_lu(sc.LU, nu, sc.piv)) {
+    if (sh_lu(Jm, sc.band, sc.LU, sc.piv)) {
         *iters = 0;
         sh_scratch_free(&sc);
         return STATUS_SINGULAR;
@@ -2092,8 +2135,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
             sh_residual(p, z, F, Jm, states, w);
             fresh = 1;
         }
-        memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
-        if (sh_lu(sc.LU, nu, sc.piv)) {
+        if (sh_lu(Jm, sc.band, sc.LU, sc.piv)) {
             status = STATUS_SINGULAR;
             break;
         }
@@ -2204,7 +2246,10 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
     sh_log_t L = {hist, hist_cap, 0, nz, z_best, fn_best};
     const double rich = ldexp(1.0, order) - 1.0;
     long nscr = 4 * n_c > n_cap / 2 + 1 ? 4 * n_c : n_cap / 2 + 1;
-    double* mem = malloc(sizeof(double) * ((size_t)M * (size_t)(nscr + 1) * N + 2 * (size_t)nu * nu
+    const sh_band band = sh_band_of(&pc);
+    /* LU: the band factors, and later the updated z */
+    const size_t nlu = (size_t)nu * band.w > (size_t)nz ? (size_t)nu * band.w : (size_t)nz;
+    double* mem = malloc(sizeof(double) * ((size_t)M * (size_t)(nscr + 1) * N + (size_t)nu * nu + nlu
                                           + 3 * (size_t)nu));
     int* piv = malloc(sizeof(int) * (size_t)nu);
     if (!mem || !piv) {
@@ -2213,7 +2258,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         return STATUS_NO_MEMORY;
     }
     double *scr = mem, *J = scr + (size_t)M * (nscr + 1) * N, *LU = J + (size_t)nu * nu;
-    double *F2 = LU + (size_t)nu * nu, *Fh = F2 + nu, *dz = Fh + nu;
+    double *F2 = LU + nlu, *Fh = F2 + nu, *dz = Fh + nu;
     int status, k = 0, iters = 0, exact = 0, failed = 0;
     long n = 0;
     *err = NAN;
@@ -2245,11 +2290,10 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         n = (long)ceil(n_c * r);
         n = n < n_c ? n_c : n;
     }
-    memcpy(LU, J, sizeof(double) * (size_t)nu * nu);
-    if (!sh_lu(LU, nu, piv)) {
+    if (!sh_lu(J, band, LU, piv)) {
         for (int q = 0; q < nu; ++q)
             dz[q] = -(F[q] + (rich + 1.0) / rich * (F2[q] - F[q]));
-        sh_lu_solve(LU, nu, piv, dz);
+        sh_lu_solve(LU, band, piv, dz);
         if (isfinite(sh_inf(dz, nu))) {
             sh_apply(&pc, z, dz, 1.0, LU); /* LU is free again: the updated z */
             memcpy(z, LU, sizeof(double) * nz);
