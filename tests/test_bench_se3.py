@@ -259,3 +259,40 @@ def test_bench_report_says_what_was_not_run():
     text = B.report(r)
     assert "not run (no generated SE(3) systems)" in text and "| 1/2 |" in text
     assert "a CPU, 2 cores" in text and "2026-12-24" in text and "abc1234" in text
+
+
+# --- the judge of benchmarks/bench_se3.py: its own error ---------------------------
+
+def _spinning_geodesic():
+    """A geodesic of the bench's metric spinning at about 60 rad/s (the bench's
+    solutions spin at up to 240): its start, twist and the two RKMK4 ends at 10,000
+    and 20,000 steps (RKMK4's error falls 16-fold between them)."""
+    B = _bench()
+    I, _ = B.kirchhoff()  # noqa: E741
+    g0 = se3.exp(np.array([0.3, -0.2, 0.5, 0.1, 0.4, -0.3]))
+    xi = np.array([25.0, -40.0, 35.0, 1.5, -0.8, 1.1])
+    ends = [integrate_geodesic(SE3(), I, g0, xi, 1.0, n).g[-1] for n in (10000, 20000)]
+    return I, g0, xi, ends
+
+
+def test_judge_error_is_below_1e_9_where_500_rkmk4_steps_miss_by_far_more():
+    """The judge's end pose is RKMK4's converged one within 1e-9 (the two resolutions
+    agree to 1e-9, so the finer is within 1e-9 / 15 of the geodesic), and its own
+    error estimate says so; the first judge, RKMK4 at 500 steps, misses the same end
+    by more than the bench's 1e-6 tolerance."""
+    from baselines import geomstats_se3 as gm
+
+    I, g0, xi, (fine, finer) = _spinning_geodesic()  # noqa: E741
+    assert np.linalg.norm(se3.log(se3.inverse(fine) @ finer)) < 1e-9
+    err, own = gm.judge(g0, xi, finer, I)
+    assert err < 1e-9 and own < 1e-9
+    coarse = integrate_geodesic(SE3(), I, g0, xi, 1.0, 500).g[-1]
+    assert np.linalg.norm(se3.log(se3.inverse(coarse) @ finer)) > gm.ENDPOINT_TOL
+
+
+def test_judge_fails_a_wrong_twist_and_refuses_a_diverged_one():
+    from baselines import geomstats_se3 as gm
+
+    I, g0, xi, (_, finer) = _spinning_geodesic()  # noqa: E741
+    assert gm.endpoint_error(g0, xi + 1e-6, finer, I) > gm.ENDPOINT_TOL
+    assert gm.judge(g0, np.full(6, 2e4), finer, I) == (np.inf, 0.0)
