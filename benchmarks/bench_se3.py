@@ -62,6 +62,8 @@ SAMPLES = 801
 T_GEODESIC, T_CUBIC = 1.0, 2.0
 #: solve_bvp's backend for every solve of ours (``--backend``)
 BACKEND = {"backend": "auto"}
+#: the benchmark's parts, in the order they run (``--parts``)
+PARTS = ("geodesic", "cubic", "spline", "speed")
 
 
 def kirchhoff() -> tuple[np.ndarray, float]:
@@ -134,50 +136,85 @@ def _extreme(f, x) -> float:
 
 
 def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
-    """Part 1: ours against geomstats' log on ``pairs`` (module docstring)."""
-    from baselines.geomstats_se3 import ENDPOINT_TOL, endpoint_error, geomstats_log
+    """Part 1: ours against geomstats' log on ``pairs`` (module docstring); each twist
+    judged by :func:`baselines.geomstats_se3.judge`, whose own largest error is kept."""
+    from baselines.geomstats_se3 import ENDPOINT_TOL, geomstats_twist, judge
 
     if ours:  # the first solve compiles or loads the system: not timed
         _ours("geodesic", T_GEODESIC, *pairs[0], I)
-    rec = []
-    for g0, g1 in pairs:
-        tw_g, ok_g, s_g = geomstats_log(g0, g1, I, tol=ENDPOINT_TOL)
-        tw_o, ok_o, s_o = np.full(6, np.nan), False, float("nan")
+    rec, judge_err, failed = [], 0.0, []
+    for k, (g0, g1) in enumerate(pairs):
+        tw_g, s_g = geomstats_twist(g0, g1, I)
+        e_g, j_g = judge(g0, tw_g, g1, I)
+        tw_o, e_o, j_o, s_o = np.full(6, np.nan), np.inf, 0.0, float("nan")
         if ours:
             sol, s_o = _ours("geodesic", T_GEODESIC, g0, g1, I)
             if sol is not None:
                 tw_o = sol.y0[W0] * T_GEODESIC  # the twist over unit time
-                ok_o = endpoint_error(g0, tw_o, g1, I) <= ENDPOINT_TOL
-        rec.append((ok_o, ok_g, float(np.abs(tw_o - tw_g).max()), s_o, s_g))
+                e_o, j_o = judge(g0, tw_o, g1, I)
+            if e_o > ENDPOINT_TOL:
+                failed.append((k, e_o))
+        judge_err = max(judge_err, j_g, j_o)
+        rec.append((e_o <= ENDPOINT_TOL, e_g <= ENDPOINT_TOL, float(np.abs(tw_o - tw_g).max()),
+                    s_o, s_g))
     ok_o, ok_g, gap, s_o, s_g = (np.array(c) for c in zip(*rec))
     both = ok_o & ok_g
+    same = both & (gap <= 1e-6)
     return dict(n=len(pairs), ours_ok=int(ok_o.sum()), geomstats_ok=int(ok_g.sum()),
-                both=int(both.sum()), agree_median=_median(gap[both]),
-                agree_max=_extreme(np.max, gap[both]),
-                same=int((gap[both] <= 1e-6).sum()),
-                ours_s=_median(s_o), geomstats_s=_median(s_g),
+                both=int(both.sum()), agree_median=_median(gap[same]),
+                agree_max=_extreme(np.max, gap[same]), same=int(same.sum()),
+                other_median=_median(gap[both & ~same]), judge_err=judge_err,
+                ours_failed=failed, ours_s=_median(s_o), geomstats_s=_median(s_g),
                 ratio=_median(s_g) / _median(s_o) if ours else float("nan"))
 
 
+def curve_guess(t: np.ndarray, g: np.ndarray, I) -> callable:  # noqa: E741
+    """``solve_bvp``'s ``initial=`` for a cubic from a sampled curve ``g(t)``: ``t ->
+    states`` ``(pose row-major, W0, W1)``, the twists and covariant acceleration of the
+    samples (:mod:`baselines.cost`) interpolated linearly, the pose likewise."""
+    xi, dxi = costs.twists(t, g)
+    W1 = costs.covariant_acceleration(xi, dxi, I)
+    table = np.concatenate([g.reshape(len(t), 16), xi, W1], axis=1)
+
+    def states(tq):
+        tq = np.atleast_1d(np.asarray(tq, dtype=float))
+        return np.stack([np.interp(tq, t, col) for col in table.T], axis=1)
+
+    return states
+
+
 def cubics(pairs, twists, I) -> dict:  # noqa: E741
-    """Part 2: the exact cubic against Belta-Kumar's, by the sampled-curve cost."""
+    """Part 2: the exact cubic against Belta-Kumar's, by the sampled-curve cost; where
+    ours costs more, a second solve of ours from Belta-Kumar's curve (``initial=``)."""
     t = np.linspace(0.0, T_CUBIC, SAMPLES)
     rec = []
     for (g0, g1), tw in zip(pairs, twists):
-        c_b = costs.acceleration_cost(t, belta_kumar_cubic(T_CUBIC, g0, g1, tw[0], tw[1], I, t),
-                                      I)
+        bk = belta_kumar_cubic(T_CUBIC, g0, g1, tw[0], tw[1], I, t)
+        c_b = costs.acceleration_cost(t, bk, I)
         sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1])
         c_o = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
-        rec.append((c_o, c_b))
-    c_o, c_b = (np.array(c) for c in zip(*rec))
+        c_r = np.nan
+        if not c_o < c_b:  # ours lost or failed: again from Belta-Kumar's curve
+            sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1],
+                           initial=curve_guess(t, bk, I))
+            c_r = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
+        rec.append((c_o, c_b, c_r))
+    c_o, c_b, c_r = (np.array(c) for c in zip(*rec))
     gap = c_b / c_o - 1.0
     solved = np.isfinite(c_o)
+    again = ~(c_o < c_b)
+    best = np.where(again & (c_r < c_o), c_r, c_o)  # the cheaper of ours' two solves
+    gap_best = c_b / best - 1.0
     return dict(n=len(pairs), solved=int(solved.sum()), lower=int((gap[solved] > 0).sum()),
                 gap_median=_median(gap), gap_min=_extreme(np.min, gap[solved]),
-                gap_max=_extreme(np.max, gap[solved]), cost_median=_median(c_o))
+                gap_max=_extreme(np.max, gap[solved]), cost_median=_median(c_o),
+                again=int(again.sum()), again_lower=int((c_r[again] < c_b[again]).sum()),
+                again_gaps=(c_b[again] / c_r[again] - 1.0).tolist(),
+                best_lower=int((gap_best > 0).sum()), best_median=_median(gap_best),
+                best_min=_extreme(np.min, gap_best[np.isfinite(gap_best)]))
 
 
-def splines(I, L: float) -> dict:  # noqa: E741
+def splines(I, L: float, n_sets: int = 20) -> dict:  # noqa: E741
     """Part 3: the variational SE(3) spline against the naive one (if it exists)."""
     from sasaki.spline import solve_spline
 
@@ -185,7 +222,7 @@ def splines(I, L: float) -> dict:  # noqa: E741
         return dict(run=False, why="solve_spline takes no group=")
     rng = np.random.default_rng(29)
     rec = []
-    for _ in range(10):
+    for _ in range(n_sets):
         knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.8, 1.6, 5))])
         poses = [se3.exp(np.concatenate([rng.normal(size=3), L * rng.normal(size=3)]))]
         for _ in range(5):
@@ -193,13 +230,18 @@ def splines(I, L: float) -> dict:  # noqa: E741
                                                              L * rng.normal(size=3)])))
         poses = np.array(poses)
         t = np.linspace(0.0, knots[-1], 4 * SAMPLES)
-        sol = solve_spline("cubic", knots, poses, group="SE3", metric=I, **BACKEND)
-        rec.append((costs.acceleration_cost(t, np.asarray(sol.pose(t)), I),
-                    costs.acceleration_cost(t, naive_spline(knots, poses, t), I)))
+        try:
+            sol = solve_spline("cubic", knots, poses, group="SE3", metric=I, **BACKEND)
+            c_o = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I)
+        except BVPConvergenceError:
+            c_o = np.nan
+        rec.append((c_o, costs.acceleration_cost(t, naive_spline(knots, poses, t), I)))
     c_o, c_n = (np.array(c) for c in zip(*rec))
     gap = c_n / c_o - 1.0
-    return dict(run=True, n=len(rec), lower=int((gap >= 0).sum()), gap_median=_median(gap),
-                gap_min=float(gap.min()))
+    ok = np.isfinite(gap)
+    return dict(run=True, n=len(rec), solved=int(ok.sum()), lower=int((gap[ok] >= 0).sum()),
+                gap_median=_median(gap), gap_min=_extreme(np.min, gap[ok]),
+                gap_max=_extreme(np.max, gap[ok]))
 
 
 def speed(pairs, twists, I, n: int = 10) -> dict:  # noqa: E741
@@ -244,19 +286,23 @@ def _commit() -> str:
         return "unknown"
 
 
-def measure(n_pairs: int = 100, n_speed: int = 10) -> dict:
-    """Every part on ``n_pairs`` pairs (the speed part on ``n_speed`` of them); parts
-    that need what is missing are not run."""
+def measure(n_pairs: int = 100, n_speed: int = 10, n_sets: int = 20,
+            parts: tuple[str, ...] = PARTS) -> dict:
+    """The ``parts`` on ``n_pairs`` pairs (the speed part on ``n_speed`` of them, the
+    splines on ``n_sets`` waypoint sets); parts that need what is missing are not run."""
     I, L = kirchhoff()  # noqa: E741
     pairs, twists = pose_pairs(n_pairs, L), end_twists(n_pairs, L)
     ours, why = have_se3()
     res = dict(date=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
                machine=machine(), load_start=_load(), commit=_commit(), pairs=n_pairs,
                metric=np.diag(I).round(3).tolist(), L=L, why=why, backend=BACKEND["backend"])
-    res["geodesic"] = geodesics(pairs, I, ours)
-    if ours:
+    if "geodesic" in parts:
+        res["geodesic"] = geodesics(pairs, I, ours)
+    if ours and "cubic" in parts:
         res["cubic"] = cubics(pairs, twists, I)
-        res["spline"] = splines(I, L)
+    if ours and "spline" in parts:
+        res["spline"] = splines(I, L, n_sets)
+    if ours and "speed" in parts:
         res["speed"] = speed(pairs, twists, I, min(n_speed, n_pairs))
     res["load_end"] = _load()
     return res
@@ -269,20 +315,28 @@ def _f(x: float, fmt: str = ".2e") -> str:
 def _geodesic_table(r: dict, ours: bool) -> list[str]:
     g, n = r["geodesic"], r["geodesic"]["n"]
     yours = f"{g['ours_ok']}/{n}" if ours else f"not run ({r['why']})"
+    failed = ", ".join(f"{k} ({e:.1e})" for k, e in g.get("ours_failed", [])) or "none"
     return [
         f"| geodesics, T = {T_GEODESIC:g} s, {n} pairs | ours | geomstats 2.8 |", "|---|---|---|",
         f"| solved (re-exponentiated end pose within 1e-6) | {yours} | {g['geomstats_ok']}/{n} |",
         f"| median time per solve | {_f(1e3 * g['ours_s'], '.2f')} ms | "
         f"{_f(1e3 * g['geomstats_s'], '.1f')} ms |",
         f"| time ratio, geomstats / ours (medians) | {_f(g['ratio'], '.0f')}x | |",
-        f"| twist agreement where both solved: median, max (same geodesic within 1e-6) | "
-        f"{_f(g['agree_median'])}, {_f(g['agree_max'])} ({g['same']}/{g['both']}) | |",
+        f"| where both solved: the same geodesic (twists within 1e-6) | {g['same']}/{g['both']} "
+        f"| |",
+        f"| twist agreement on those: median, max | {_f(g['agree_median'])}, "
+        f"{_f(g['agree_max'])} | |",
+        f"| the others (another geodesic, both ends within 1e-6): median twist gap | "
+        f"{_f(g.get('other_median', np.nan), '.3g')} | |",
+        f"| the judge's own largest error (DOP853 at 1e-12 against 1e-13) | "
+        f"{_f(g.get('judge_err', np.nan))} | |",
+        f"| ours not solved: pair (end-pose error) | {failed} | |",
     ]
 
 
-def _other_tables(r: dict) -> list[str]:
-    c, s, sp = r["cubic"], r["speed"], r["spline"]
-    lines = [
+def _cubic_table(c: dict) -> list[str]:
+    again = ", ".join(_f(x, ".3g") for x in c.get("again_gaps", [])) or "none"
+    return [
         "", f"| cubics, T = {T_CUBIC:g} s, {c['n']} pairs, end twists drawn | value |",
         "|---|---|",
         f"| ours solved | {c['solved']}/{c['n']} |",
@@ -290,20 +344,38 @@ def _other_tables(r: dict) -> list[str]:
         f"| gap cost(BK)/cost(ours) - 1: median, smallest, largest | {_f(c['gap_median'], '.3g')}, "
         f"{_f(c['gap_min'], '.3g')}, {_f(c['gap_max'], '.3g')} |",
         f"| median cost of ours (J/s, 1/2 int W1^T I W1) | {_f(c['cost_median'], '.4g')} |",
-        "", "| splines against the naive spline | value |", "|---|---|",
+        f"| pairs solved again from Belta-Kumar's curve (initial=) | {c.get('again', 0)} |",
+        f"| ... of those, ours then cheaper than Belta-Kumar; their gaps | "
+        f"{c.get('again_lower', 0)}/{c.get('again', 0)}; {again} |",
+        f"| the cheaper of ours' solves cheaper than Belta-Kumar | "
+        f"{c.get('best_lower', 0)}/{c['n']} |",
+        f"| its gap: median, smallest | {_f(c.get('best_median', np.nan), '.3g')}, "
+        f"{_f(c.get('best_min', np.nan), '.3g')} |",
     ]
-    if sp["run"]:
-        lines += [f"| ours costs no more | {sp['lower']}/{sp['n']} |",
-                  f"| gap cost(naive)/cost(ours) - 1: median, smallest | "
-                  f"{_f(sp['gap_median'], '.3g')}, {_f(sp['gap_min'], '.3g')} |"]
-    else:
-        lines += [f"| not run | {sp['why']} |"]
-    lines += ["", f"| SE(3) cubic against the SO(3) cubic, {s['n']} pairs, best of 3 | value |",
-              "|---|---|",
-              f"| median time SO(3), SE(3) | {_f(1e3 * s['so3_s'], '.2f')} ms, "
-              f"{_f(1e3 * s['se3_s'], '.2f')} ms |",
-              f"| time ratio SE(3)/SO(3): median, max | {_f(s['ratio'], '.2f')}, "
-              f"{_f(s['ratio_max'], '.2f')} |"]
+
+
+def _other_tables(r: dict) -> list[str]:
+    lines = _cubic_table(r["cubic"]) if "cubic" in r else []
+    if "spline" in r:
+        sp = r["spline"]
+        lines += ["", "| splines against the naive spline | value |", "|---|---|"]
+        if sp["run"]:
+            lines += [f"| waypoint sets (6 poses each); ours solved | {sp['n']}; "
+                      f"{sp.get('solved', sp['n'])}/{sp['n']} |",
+                      f"| ours costs no more | {sp['lower']}/{sp.get('solved', sp['n'])} |",
+                      f"| gap cost(naive)/cost(ours) - 1: median, smallest, largest | "
+                      f"{_f(sp['gap_median'], '.3g')}, {_f(sp['gap_min'], '.3g')}, "
+                      f"{_f(sp.get('gap_max', np.nan), '.3g')} |"]
+        else:
+            lines += [f"| not run | {sp['why']} |"]
+    if "speed" in r:
+        s = r["speed"]
+        lines += ["", f"| SE(3) cubic against the SO(3) cubic, {s['n']} pairs, best of 3 | "
+                  f"value |", "|---|---|",
+                  f"| median time SO(3), SE(3) | {_f(1e3 * s['so3_s'], '.2f')} ms, "
+                  f"{_f(1e3 * s['se3_s'], '.2f')} ms |",
+                  f"| time ratio SE(3)/SO(3): median, max | {_f(s['ratio'], '.2f')}, "
+                  f"{_f(s['ratio_max'], '.2f')} |"]
     return lines
 
 
@@ -314,8 +386,9 @@ def report(r: dict) -> str:
             f"diag(J + J_a, m 1 + M_a) = diag({', '.join(f'{v:g}' for v in r['metric'])}) "
             f"(kg m^2, kg), body half length {r['L']:g} m; our solves on backend "
             f"{r.get('backend', 'auto')}.", ""]
-    ours = "cubic" in r
-    return "\n".join(head + _geodesic_table(r, ours) + (_other_tables(r) if ours else [])) + "\n"
+    ours = not r["why"]
+    geo = _geodesic_table(r, ours) if "geodesic" in r else []
+    return "\n".join(head + geo + (_other_tables(r) if ours else [])) + "\n"
 
 
 def run() -> list[tuple[str, float, str, str]]:
@@ -341,11 +414,17 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=100)
     ap.add_argument("--speed-pairs", type=int, default=10)
+    ap.add_argument("--spline-sets", type=int, default=20)
+    ap.add_argument("--parts", default=",".join(PARTS),
+                    help=f"comma-separated parts to run, of {','.join(PARTS)}")
     ap.add_argument("--backend", default="auto", help="solve_bvp's backend for ours")
     ap.add_argument("--out", help="write the markdown report here (atomically)")
     a = ap.parse_args(argv)
     BACKEND["backend"] = a.backend
-    text = report(measure(a.pairs, a.speed_pairs))
+    parts = tuple(p for p in a.parts.split(",") if p)
+    if bad := [p for p in parts if p not in PARTS]:
+        ap.error(f"--parts {','.join(bad)}: unknown part; choose from {','.join(PARTS)}")
+    text = report(measure(a.pairs, a.speed_pairs, a.spline_sets, parts))
     print(text, end="")
     if a.out:
         write_text(a.out, text)
