@@ -40,7 +40,14 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-import numpy as np
+# One BLAS thread for every solve, ours and geomstats' alike (set before numpy loads
+# OpenBLAS; no effect when numpy is loaded already, as under ``make bench``): on a
+# loaded 2-core machine a threaded OpenBLAS spends ~20 ms waking its threads per call
+# on these 2x2 to 32x32 matrices (scipy's expm of a 2x2: 20 ms against 20 us on one
+# thread), more than our whole geodesic solve; none of the solves gains from threads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -135,6 +142,12 @@ def _extreme(f, x) -> float:
     return float(f(x)) if len(x) else float("nan")
 
 
+def _energy(xi: np.ndarray, I) -> float:  # noqa: E741
+    """``1/2 xi^T I xi``, the energy of the geodesic of twist ``xi`` over unit time
+    (constant along it; the log is the geodesic of least energy)."""
+    return float(0.5 * xi @ I @ xi)
+
+
 def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
     """Part 1: ours against geomstats' log on ``pairs`` (module docstring); each twist
     judged by :func:`baselines.geomstats_se3.judge`, whose own largest error is kept."""
@@ -156,14 +169,17 @@ def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
                 failed.append((k, e_o))
         judge_err = max(judge_err, j_g, j_o)
         rec.append((e_o <= ENDPOINT_TOL, e_g <= ENDPOINT_TOL, float(np.abs(tw_o - tw_g).max()),
-                    s_o, s_g))
-    ok_o, ok_g, gap, s_o, s_g = (np.array(c) for c in zip(*rec))
+                    s_o, s_g, _energy(tw_o, I), _energy(tw_g, I)))
+    ok_o, ok_g, gap, s_o, s_g, E_o, E_g = (np.array(c) for c in zip(*rec))
     both = ok_o & ok_g
     same = both & (gap <= 1e-6)
+    other = both & ~same
     return dict(n=len(pairs), ours_ok=int(ok_o.sum()), geomstats_ok=int(ok_g.sum()),
                 both=int(both.sum()), agree_median=_median(gap[same]),
                 agree_max=_extreme(np.max, gap[same]), same=int(same.sum()),
-                other_median=_median(gap[both & ~same]), judge_err=judge_err,
+                other_median=_median(gap[other]), judge_err=judge_err,
+                other_ours_lower=int((E_o[other] < E_g[other]).sum()),
+                other_energy_ratio=_median(E_o[other] / E_g[other]),
                 ours_failed=failed, ours_s=_median(s_o), geomstats_s=_median(s_g),
                 ratio=_median(s_g) / _median(s_o) if ours else float("nan"))
 
@@ -295,7 +311,8 @@ def measure(n_pairs: int = 100, n_speed: int = 10, n_sets: int = 20,
     ours, why = have_se3()
     res = dict(date=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
                machine=machine(), load_start=_load(), commit=_commit(), pairs=n_pairs,
-               metric=np.diag(I).round(3).tolist(), L=L, why=why, backend=BACKEND["backend"])
+               metric=np.diag(I).round(3).tolist(), L=L, why=why, backend=BACKEND["backend"],
+               blas_threads=os.environ.get("OPENBLAS_NUM_THREADS", "unset"))
     if "geodesic" in parts:
         res["geodesic"] = geodesics(pairs, I, ours)
     if ours and "cubic" in parts:
@@ -328,6 +345,9 @@ def _geodesic_table(r: dict, ours: bool) -> list[str]:
         f"{_f(g['agree_max'])} | |",
         f"| the others (another geodesic, both ends within 1e-6): median twist gap | "
         f"{_f(g.get('other_median', np.nan), '.3g')} | |",
+        f"| ... of those, ours of lower energy; median energy ratio ours/geomstats | "
+        f"{g.get('other_ours_lower', 0)}/{g['both'] - g['same']}; "
+        f"{_f(g.get('other_energy_ratio', np.nan), '.3g')} | |",
         f"| the judge's own largest error (DOP853 at 1e-12 against 1e-13) | "
         f"{_f(g.get('judge_err', np.nan))} | |",
         f"| ours not solved: pair (end-pose error) | {failed} | |",
@@ -385,7 +405,8 @@ def report(r: dict) -> str:
             f"and {r['load_end']} at the end (1/5/15 min), commit {r['commit']}. Metric "
             f"diag(J + J_a, m 1 + M_a) = diag({', '.join(f'{v:g}' for v in r['metric'])}) "
             f"(kg m^2, kg), body half length {r['L']:g} m; our solves on backend "
-            f"{r.get('backend', 'auto')}.", ""]
+            f"{r.get('backend', 'auto')}, OPENBLAS_NUM_THREADS="
+            f"{r.get('blas_threads', 'unset')}.", ""]
     ours = not r["why"]
     geo = _geodesic_table(r, ours) if "geodesic" in r else []
     return "\n".join(head + geo + (_other_tables(r) if ours else [])) + "\n"
