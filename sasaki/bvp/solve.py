@@ -14,7 +14,7 @@ from sasaki.errors import BVPConvergenceError, InputError
 from sasaki.layouts import GROUP_OF
 from sasaki.validation import RotationLike
 
-from . import select
+from . import geodesic_guess, select
 from .budget import (
     DEFAULT_TIME_LIMIT,
     MAX_TURN,
@@ -196,6 +196,8 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
         raise InputError(f"solve_bvp: RT (the {what} at t = T) is required")
     data, params, K = _boundary(spec, (T, R0, RT, Omega0, OmegaT, W1_0, W1_T),
                                 (_metric(spec, J, metric), eps, eps1, eps2), C, K, tau0, tauT)
+    initial, segments = geodesic_guess.start(spec, data, params, initial, segments,
+                                             _flag(continuation, "continuation"))
     system, M0 = _system(spec, system, backend), _segments(segments, data[0], spec.segment_length)
     opts = _options(method, tol, spec.step_tol if step_tol is None else step_tol, max_iter,
                     coarse_tol, int_tol, steps, steps_per_unit)

@@ -1,0 +1,110 @@
+"""The first guess of the SE(3) geodesic: the discrete geodesic of least energy.
+
+Newton on the geodesic's shooting problem from the screw motion or the product
+curve converges, for a strongly coupled metric (a body in water: added mass of
+220 to 480 kg against an inertia of 5 to 23 kg m^2), to a geodesic that meets the
+end poses but is not the one of least energy: it spins at 100 rad/s where the
+least one turns at 10 (the benchmark's pairs, ``benchmarks/bench_se3.py``, on
+about half of them).  The least-energy geodesic is the Riemannian log, and the
+one geomstats' collocation finds where it converges.
+
+The guess here minimises the discrete energy of ``N + 1`` poses ``g_0 = g0, ..,
+g_N = gT`` at the times ``t_k = k T / N``,
+
+    E = N / (2 T) sum_k |log(g_k^{-1} g_{k+1})|_I^2,
+
+from the screw motion ``g0 exp(t_k X)``, ``X = log(g0^{-1} gT)``: a least-squares
+problem (residuals ``sqrt(N / T) L^T u_k``, ``I = L L^T``) solved by
+Levenberg-Marquardt with the exact Jacobian (``d u_k`` is ``J_r(u_k)^{-1}`` of a
+right perturbation of ``g_{k+1}`` and ``-J_r(-u_k)^{-1}`` of one of ``g_k``).
+Descending the energy it stays on the least branch, where Newton on the
+shooting problem jumps.  The solve then shoots on ``SEGMENTS`` segments whose
+nodes are the discrete poses (single shooting of a geodesic that spins is too
+sensitive to its start for Newton to stay near the guess), the twists the
+segments' ``u_k N / T`` interpolated at their midpoints.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .. import se3
+
+__all__ = ["POSES", "SEGMENTS", "discrete_geodesic", "start"]
+
+#: discrete poses ``N + 1`` of the guess's path: ``N`` intervals
+POSES = 8
+#: the shooting segments the guess starts (its nodes the discrete poses)
+SEGMENTS = POSES
+#: Levenberg-Marquardt's relative tolerances (a guess: Newton polishes it)
+_TOL = 1e-4
+
+
+def discrete_geodesic(T: float, g0: np.ndarray, gT: np.ndarray, I: np.ndarray,  # noqa: E741
+                      N: int = POSES) -> tuple[np.ndarray, np.ndarray]:
+    """The poses ``(N + 1, 4, 4)`` of least discrete energy from ``g0`` to ``gT`` and the
+    body twists ``(N, 6)`` of their intervals, ``log(g_k^{-1} g_{k+1}) N / T``."""
+    X = se3.log(se3.inverse(g0) @ gT)
+    base = g0 @ se3.exp(np.linspace(0.0, 1.0, N + 1)[:, None] * X)
+    Lt = np.sqrt(N / T) * np.linalg.cholesky(I).T
+    k = np.arange(N)
+
+    def poses(z):
+        d = np.zeros((N + 1, 6))
+        d[1:-1] = z.reshape(N - 1, 6)
+        return base @ se3.exp(d), d
+
+    def steps(g):
+        return se3.log(se3.inverse(g[:-1]) @ g[1:])
+
+    def residual(z):
+        return (steps(poses(z)[0]) @ Lt.T).ravel()
+
+    def jacobian(z):
+        g, d = poses(z)
+        u, Jd = steps(g), se3.right_jacobian(d)
+        J = np.zeros((N, 6, N + 1, 6))
+        J[k, :, k + 1, :] = Lt @ se3.right_jacobian_inv(u) @ Jd[1:]
+        J[k, :, k, :] = -Lt @ se3.right_jacobian_inv(-u) @ Jd[:-1]
+        return J[:, :, 1:-1, :].reshape(6 * N, 6 * (N - 1))
+
+    fit = least_squares(residual, np.zeros(6 * (N - 1)), jac=jacobian, method="lm",
+                        xtol=_TOL, ftol=_TOL)
+    g = poses(fit.x)[0]
+    return g, steps(g) * (N / T)
+
+
+def _curve(T: float, g: np.ndarray, u: np.ndarray):
+    """``t -> states (m, 16 + 6)`` of the discrete path: the pose along each interval's
+    one-parameter subgroup, the twist interpolated linearly between the intervals'
+    midpoints (extrapolated beyond the first and the last)."""
+    N = len(u)
+    h = T / N
+    mid = (np.arange(N) + 0.5) * h
+    slope = np.diff(u, axis=0) / h
+
+    def states(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        i = np.clip((t / h).astype(int), 0, N - 1)
+        pose = g[i] @ se3.exp((t - i * h)[:, None] * u[i])
+        j = np.clip(np.searchsorted(mid, t) - 1, 0, N - 2)
+        W = u[j] + (t - mid[j])[:, None] * slope[j]
+        return np.concatenate([pose.reshape(len(t), 16), W], axis=1)
+
+    return states
+
+
+def start(spec: Any, data: tuple, params: dict[str, Any], initial: Any, segments: Any,
+          continuation: Any) -> tuple[Any, Any]:
+    """``(initial, segments)`` for :func:`sasaki.solve_bvp`: the discrete geodesic's
+    curve and :data:`SEGMENTS` for the SE(3) geodesic when the caller gave neither
+    and continuation is on (``continuation=False`` keeps Newton from the flat guess);
+    the caller's own otherwise."""
+    if (spec.name != "geodesic" or spec.group != "SE3" or initial is not None
+            or segments is not None or continuation is False):
+        return initial, segments
+    T, g0, gT = data[0], data[1], data[2]
+    g, u = discrete_geodesic(T, g0, gT, np.asarray(params[spec.metric], dtype=float))
+    return _curve(T, g, u), SEGMENTS
