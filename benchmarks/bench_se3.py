@@ -167,7 +167,9 @@ def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
                 e_o, j_o = judge(g0, tw_o, g1, I)
             if e_o > ENDPOINT_TOL:
                 failed.append((k, e_o))
-        judge_err = max(judge_err, j_g, j_o)
+        # the judge's own error where its verdict could turn (within 1e3 x the tolerance)
+        judge_err = max([judge_err] + [j for e, j in ((e_g, j_g), (e_o, j_o))
+                                       if e <= 1e3 * ENDPOINT_TOL])
         rec.append((e_o <= ENDPOINT_TOL, e_g <= ENDPOINT_TOL, float(np.abs(tw_o - tw_g).max()),
                     s_o, s_g, _energy(tw_o, I), _energy(tw_g, I)))
     ok_o, ok_g, gap, s_o, s_g, E_o, E_g = (np.array(c) for c in zip(*rec))
@@ -348,7 +350,7 @@ def _geodesic_table(r: dict, ours: bool) -> list[str]:
         f"| ... of those, ours of lower energy; median energy ratio ours/geomstats | "
         f"{g.get('other_ours_lower', 0)}/{g['both'] - g['same']}; "
         f"{_f(g.get('other_energy_ratio', np.nan), '.3g')} | |",
-        f"| the judge's own largest error (DOP853 at 1e-12 against 1e-13) | "
+        f"| the judge's own largest error, on every twist ending within 1e-3 (DOP853 at 1e-12 against 1e-13) | "
         f"{_f(g.get('judge_err', np.nan))} | |",
         f"| ours not solved: pair (end-pose error) | {failed} | |",
     ]

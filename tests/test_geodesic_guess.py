@@ -72,7 +72,7 @@ def test_bench_geodesic_is_geomstats_log_where_that_converges():
 
 def test_the_callers_own_start_is_kept():
     """``initial=``, ``segments=`` or ``continuation=False`` given: no discrete guess;
-    and none for another problem."""
+    none for a rotation alone (the product guess's own solve) nor another problem."""
     spec = get_problem("geodesic", "SE3")
     data = (1.0, np.eye(4), se3.exp(np.full(6, 0.3)))
     params = {spec.metric: np.eye(6)}
@@ -85,5 +85,7 @@ def test_the_callers_own_start_is_kept():
     Y = curve(np.array([0.0, 1.0]))
     assert np.abs(Y[0, :16] - np.eye(4).ravel()).max() < 1e-12
     assert np.abs(Y[1, :16] - data[2].ravel()).max() < 1e-12
+    rotation = (1.0, np.eye(4), se3.exp(np.array([0.3, 0.2, -0.1, 0.0, 0.0, 0.0])))
+    assert geodesic_guess.start(spec, rotation, params, None, None, True) == (None, None)
     cubic = get_problem("cubic", "SE3")
     assert geodesic_guess.start(cubic, data, params, None, None, True) == (None, None)

@@ -99,12 +99,16 @@ def _curve(T: float, g: np.ndarray, u: np.ndarray):
 def start(spec: Any, data: tuple, params: dict[str, Any], initial: Any, segments: Any,
           continuation: Any) -> tuple[Any, Any]:
     """``(initial, segments)`` for :func:`sasaki.solve_bvp`: the discrete geodesic's
-    curve and :data:`SEGMENTS` for the SE(3) geodesic when the caller gave neither
-    and continuation is on (``continuation=False`` keeps Newton from the flat guess);
-    the caller's own otherwise."""
+    curve and :data:`SEGMENTS` for the SE(3) geodesic when the caller gave neither,
+    continuation is on (``continuation=False`` keeps Newton from the flat guess) and
+    an end pose has a translation; the caller's own otherwise."""
     if (spec.name != "geodesic" or spec.group != "SE3" or initial is not None
             or segments is not None or continuation is False):
         return initial, segments
     T, g0, gT = data[0], data[1], data[2]
+    if not np.any(g0[:3, 3]) and not np.any(gT[:3, 3]):
+        # a rotation alone (the product guess's own solve, product.py): the screw
+        # motion is its guess, the discrete path's time would double every solve's
+        return initial, segments
     g, u = discrete_geodesic(T, g0, gT, np.asarray(params[spec.metric], dtype=float))
     return _curve(T, g, u), SEGMENTS
