@@ -350,7 +350,8 @@ def _geodesic_table(r: dict, ours: bool) -> list[str]:
         f"| ... of those, ours of lower energy; median energy ratio ours/geomstats | "
         f"{g.get('other_ours_lower', 0)}/{g['both'] - g['same']}; "
         f"{_f(g.get('other_energy_ratio', np.nan), '.3g')} | |",
-        f"| the judge's own largest error, on every twist ending within 1e-3 (DOP853 at 1e-12 against 1e-13) | "
+        f"| the judge's own largest error, on every twist ending within 1e-3 (DOP853 at "
+        f"1e-12 against 1e-13) | "
         f"{_f(g.get('judge_err', np.nan))} | |",
         f"| ours not solved: pair (end-pose error) | {failed} | |",
     ]
