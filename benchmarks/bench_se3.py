@@ -71,6 +71,8 @@ T_GEODESIC, T_CUBIC = 1.0, 2.0
 BACKEND = {"backend": "auto"}
 #: the benchmark's parts, in the order they run (``--parts``)
 PARTS = ("geodesic", "cubic", "spline", "speed")
+#: the segments of the cubic's solves from Belta-Kumar's curve (None: solve_bvp's own)
+AGAIN_SEGMENTS = (None, 4, 8, 16)
 
 
 def kirchhoff() -> tuple[np.ndarray, float]:
@@ -201,9 +203,19 @@ def curve_guess(t: np.ndarray, g: np.ndarray, I) -> callable:  # noqa: E741
     return states
 
 
+def _cubic_cost(t, g0, g1, tw, I, **kw) -> float:  # noqa: E741
+    """The sampled-curve cost of our cubic from ``(g0, tw[0])`` to ``(g1, tw[1])`` (NaN
+    when it does not converge)."""
+    sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1], **kw)
+    c = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
+    return c if np.isfinite(c) else np.inf
+
+
 def cubics(pairs, twists, I) -> dict:  # noqa: E741
     """Part 2: the exact cubic against Belta-Kumar's, by the sampled-curve cost; where
-    ours costs more, a second solve of ours from Belta-Kumar's curve (``initial=``)."""
+    ours costs more, ours again from Belta-Kumar's curve (``initial=``) on each of
+    ``AGAIN_SEGMENTS`` (Newton keeps nearer its guess on more segments), the cheapest
+    converged kept."""
     t = np.linspace(0.0, T_CUBIC, SAMPLES)
     rec = []
     for (g0, g1), tw in zip(pairs, twists):
@@ -213,9 +225,8 @@ def cubics(pairs, twists, I) -> dict:  # noqa: E741
         c_o = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
         c_r = np.nan
         if not c_o < c_b:  # ours lost or failed: again from Belta-Kumar's curve
-            sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1],
-                           initial=curve_guess(t, bk, I))
-            c_r = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
+            c_r = min(_cubic_cost(t, g0, g1, tw, I, initial=curve_guess(t, bk, I),
+                                  segments=M) for M in AGAIN_SEGMENTS)
         rec.append((c_o, c_b, c_r))
     c_o, c_b, c_r = (np.array(c) for c in zip(*rec))
     gap = c_b / c_o - 1.0
@@ -367,7 +378,8 @@ def _cubic_table(c: dict) -> list[str]:
         f"| gap cost(BK)/cost(ours) - 1: median, smallest, largest | {_f(c['gap_median'], '.3g')}, "
         f"{_f(c['gap_min'], '.3g')}, {_f(c['gap_max'], '.3g')} |",
         f"| median cost of ours (J/s, 1/2 int W1^T I W1) | {_f(c['cost_median'], '.4g')} |",
-        f"| pairs solved again from Belta-Kumar's curve (initial=) | {c.get('again', 0)} |",
+        f"| pairs solved again from Belta-Kumar's curve (initial=; {AGAIN_SEGMENTS} "
+        f"segments, the cheapest kept) | {c.get('again', 0)} |",
         f"| ... of those, ours then cheaper than Belta-Kumar; their gaps | "
         f"{c.get('again_lower', 0)}/{c.get('again', 0)}; {again} |",
         f"| the cheaper of ours' solves cheaper than Belta-Kumar | "
