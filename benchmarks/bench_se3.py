@@ -232,7 +232,7 @@ def cubics(pairs, twists, I) -> dict:  # noqa: E741
     gap = c_b / c_o - 1.0
     solved = np.isfinite(c_o)
     again = ~(c_o < c_b)
-    best = np.where(again & (c_r < c_o), c_r, c_o)  # the cheaper of ours' two solves
+    best = np.fmin(c_o, c_r)  # the cheaper of ours' solves (NaN: not solved, inf: none)
     gap_best = c_b / best - 1.0
     return dict(n=len(pairs), solved=int(solved.sum()), lower=int((gap[solved] > 0).sum()),
                 gap_median=_median(gap), gap_min=_extreme(np.min, gap[solved]),

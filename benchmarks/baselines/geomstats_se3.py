@@ -34,11 +34,12 @@ finite and, re-exponentiated by an accurate Euler-Poincare integration
 The judge (:func:`judge`) integrates ``g' = g hat(xi)``, ``I xi' = ad_xi^T I xi``
 on the 16 + 6 numbers of ``(g, xi)`` with scipy's DOP853 (order 8, adaptive) at
 ``rtol = atol = JUDGE_RTOL``, and measures its own error as the distance of that
-end pose from the one at ``JUDGE_RTOL / 10``: ``<= 1e-10`` on every twist of the
-benchmark (``tests/test_bench_se3.py`` shows it against RKMK4 at 20,000 and
-40,000 steps). A fixed-step RKMK4 at 500 steps, the first judge, misses the end
-of a correct geodesic of this metric spinning at 140 rad/s by 3e-3: its error
-grows as ``(|omega| / steps)^4`` and these geodesics spin at up to 240 rad/s.
+end pose from the one at ``JUDGE_RTOL / 10``: at most 2.4e-10 on the benchmark's
+twists that end within 1e-3 of their target (``tests/test_bench_se3.py`` shows it
+against RKMK4 at 10,000 and 20,000 steps). A fixed-step RKMK4 at 500 steps, the
+first judge, misses the end of a correct geodesic of this metric spinning at 140
+rad/s by 3e-3: its error grows as ``(|omega| / steps)^4`` and these geodesics spin
+at up to 240 rad/s.
 """
 from __future__ import annotations
 
