@@ -18,6 +18,17 @@ closer than the flat screw motion when the translation is large.  Its jets are t
 product curve's own, ``W_k = (omega_k, R^T p^(k+1))`` with ``omega_k`` the SO(3)
 solution's: the jets of the product metric, in which the curve is exact (the jets of
 the true metric along the same curve would not make it a solution either).
+
+A metric measured at a reference point off the body's centre (``I = S^T D S`` with
+``S = [[1, 0], [hat(c), 1]]`` and ``D`` block-diagonal: the velocity of the point at
+``-c`` is ``v + c x omega``) couples rotation and translation, yet the right
+translation ``g -> g h``, ``h = (1, -c)``, is an isometry onto ``D``'s left-invariant
+metric that maps every body jet ``W_k`` to ``S W_k``: every family's solutions are
+its solutions for ``D`` moved back.  So the product guess is solved in that frame, with
+``c`` the one that removes the coupling (:func:`offset`, exact for such a metric, the
+skew part's otherwise): the rotation on ``D_rr`` (``I_rr``'s Schur complement for such
+a metric) and the position of the point at ``-c``, exact whenever ``D``'s translation
+block is isotropic, however strong the coupling.
 """
 from __future__ import annotations
 
@@ -28,12 +39,13 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from .. import so3
 from ..errors import BVPConvergenceError
 from .instance import Instance
 from .level import initial_guess
 from .paths import Family
 
-__all__ = ["ProductPath", "euclidean_jets", "product_curve", "product_metric"]
+__all__ = ["ProductPath", "euclidean_jets", "offset", "product_curve", "product_metric"]
 
 _log = logging.getLogger("sasaki.bvp")
 
@@ -98,7 +110,7 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
     """The rotation's solve on ``J = I_rr`` by ``solve_bvp``: a curve ``t -> (R (m, 3,
     3), omega jets (m, order + 1, 3))``; raises its ``BVPConvergenceError``."""
     T, g0, gT, Om0, OmT, W1_0, W1_T = data
-    Irr = params["I"][:3, :3]
+    Irr = params["I"][:3, :3]  # the rotation block of the decoupled frame's metric
     limit = seconds if math.isfinite(seconds) else None
     if spec.name == "geodesic":
         # no geodesic problem on SO(3): the SE(3) one without translation (its own
@@ -126,16 +138,49 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
     return curve
 
 
+def offset(metric: np.ndarray) -> np.ndarray:
+    """The reference-point shift ``c`` of an SE(3) metric (module docstring): ``vee`` of
+    the skew part of ``I_tt^-1 I_tr``, zero exactly for a block-diagonal metric."""
+    X = np.linalg.solve(metric[3:, 3:], metric[3:, :3])
+    return so3.vee(0.5 * (X - X.T))
+
+
+def _shift(c: np.ndarray) -> np.ndarray:
+    """``S = [[1, 0], [hat(c), 1]]``: the body twist in the frame of :func:`offset`."""
+    S = np.eye(6)
+    S[3:, :3] = so3.hat(c)
+    return S
+
+
+def _decoupled(params: dict[str, Any], data: tuple, c: np.ndarray) -> tuple[dict, tuple]:
+    """The parameters (the metric ``S^-T I S^-1``) and the data of the frame at ``-c``."""
+    S, Si = _shift(c), _shift(-c)
+    h = np.eye(4)
+    h[:3, 3] = -c
+
+    def tw(x):
+        return None if x is None else S @ x
+
+    T, g0, gT, Om0, OmT, W1_0, W1_T = data
+    return ({**params, "I": Si.T @ params["I"] @ Si},
+            (T, g0 @ h, gT @ h, tw(Om0), tw(OmT), tw(W1_0), tw(W1_T)))
+
+
 def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
     """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
     states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
     group, no translation to solve for) or the rotation's solve fails within its share
-    of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3))."""
-    T, g0, gT = data[0], data[1], data[2]
+    of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
+    Solved in the frame of the metric's :func:`offset` and moved back."""
     if spec.group != "SE3":
         return None
+    c = offset(np.asarray(params["I"], float))
+    shifted = bool(np.any(c))
+    if shifted:
+        params, data = _decoupled(params, data, c)
+    T, g0, gT = data[0], data[1], data[2]
     if spec.name == "geodesic" and not np.any(g0[:3, 3]) and not np.any(gT[:3, 3]):
         return None  # the flat guess is the product guess already
     try:
@@ -153,24 +198,32 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
         Y = np.zeros((len(t), 16 + 6 * (order + 1)))
         g = np.zeros((len(t), 4, 4))
         g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
-        Y[:, :16] = g.reshape(len(t), 16)
         W = Y[:, 16:].reshape(len(t), order + 1, 6)
         W[:, :, :3] = om
         # the translation jets R^T p^(k+1) (the covariant derivative of the product)
         W[:, :, 3:] = np.einsum("mji,mkj->mki", R, z[:, 1 : order + 2])
+        if shifted:  # back to the given frame: g h^-1, and S^-1 on every jet
+            g[:, :3, 3] += R @ c
+            W[:, :, 3:] -= np.cross(c, W[:, :, :3])
+        Y[:, :16] = g.reshape(len(t), 16)
         return Y
 
     return curve
 
 
 def product_metric(metric: np.ndarray) -> np.ndarray:
-    """``diag(I_rr, tr(I_tt)/3 I3)``: the metric of SE(3) with its coupling blocks
-    dropped and its translation block made isotropic of the same trace, the product
-    metric whose solutions :func:`product_curve` gives exactly."""
+    """The product metric whose solutions :func:`product_curve` gives exactly: in the
+    frame of :func:`offset` ``c``, ``diag(D_rr, tr(D_tt)/3 I3)`` with ``D = S^-T I
+    S^-1`` (its coupling dropped, its translation block made isotropic of the same
+    trace), moved back, ``S^T diag(..) S``; ``diag(I_rr, tr(I_tt)/3 I3)`` when ``c``
+    is zero."""
+    c = offset(np.asarray(metric, float))
+    S = _shift(c)
+    D = _shift(-c).T @ metric @ _shift(-c) if np.any(c) else metric
     P = np.zeros((6, 6))
-    P[:3, :3] = metric[:3, :3]
-    P[3:, 3:] = np.trace(metric[3:, 3:]) / 3.0 * np.eye(3)
-    return P
+    P[:3, :3] = D[:3, :3]
+    P[3:, 3:] = np.trace(D[3:, 3:]) / 3.0 * np.eye(3)
+    return S.T @ P @ S if np.any(c) else P
 
 
 class ProductPath:
