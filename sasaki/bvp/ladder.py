@@ -169,7 +169,9 @@ class Continuation:
 class FromProduct:
     """SE(3): natural continuation in the metric from its product part to the metric,
     from the product solution (:class:`~sasaki.bvp.product.ProductPath`), then the
-    final level at ``s = 1``; only where the solve has a product guess."""
+    final level at ``s = 1``; only where the solve has a product guess.  On
+    ``_PRODUCT_SEGMENTS`` times the rung's segments in turn, until one reaches
+    ``s = 1``."""
 
     stage: Stage = Stage.CONTINUATION_PRODUCT
 
@@ -177,10 +179,27 @@ class FromProduct:
         return ctx.problem.product is not None
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
-        family = ProductPath().begin(ctx, rung)
-        assert family is not None  # applies() asked for the product guess
-        res, s = follow(ctx, family, rung.M, rung.n, final=True)
-        return Outcome(res, rung, rung.M, rung.n, s_reached=s)
+        res, s, M, n = None, 0.0, rung.M, rung.n
+        for f in _PRODUCT_SEGMENTS:
+            M, n = f * rung.M, rung.n
+            if f != 1:  # the coarse steps of the product guess on these segments
+                n = ctx.coarse_steps(initial_guess(ctx.spec, ctx.full, ctx.problem.product,
+                                                   M)[1], M)
+                if ctx.opts.steps is not None:
+                    n = min(n, int(ctx.opts.steps))
+            family = ProductPath().begin(ctx, Rung(M, rung.guess, n))
+            assert family is not None  # applies() asked for the product guess
+            res, s = follow(ctx, family, M, n, final=True)
+            if res is not None:
+                break
+        return Outcome(res, rung, M, n, s_reached=s)
+
+
+# The product continuation's segments, multiples of the rung's: on the SE(3) battery the
+# continuation from the product solution stalled on the rung's segments of 1.4 to 2.8 s
+# (seed 2026 #3 and #4 quintic in tension at s = 0.56 and 0.69) and reached s = 1 on
+# twice as many
+_PRODUCT_SEGMENTS = (2, 4)
 
 
 @dataclass(frozen=True)
