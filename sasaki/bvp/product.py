@@ -41,6 +41,7 @@ import scipy.linalg
 
 from .. import so3
 from ..errors import BVPConvergenceError
+from .flat import expm_small
 from .instance import Instance
 from .level import initial_guess
 from .paths import Family
@@ -82,14 +83,16 @@ def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int
     A[np.arange(2 * N - 1), np.arange(1, 2 * N)] = 1.0
     for j, cj in c.items():
         A[-1, j] = cj
-    E = scipy.linalg.expm(A * T)
+    E = expm_small(A * T)
     k0, kT = sorted(known0), sorted(knownT)
     unk = [j for j in range(2 * N) if j not in known0]
     z0 = np.zeros((2 * N, 3))
     z0[k0] = np.array([known0[j] for j in k0])
     rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
     z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
-    return np.array([scipy.linalg.expm(A * s) @ z0 for s in t])
+    # expm_small, not scipy's: on a loaded machine scipy's expm at each sample took more
+    # than the SE(3) Newton itself (sasaki.bvp.flat.expm_small)
+    return np.array([expm_small(A * s) @ z0 for s in t])
 
 
 def _ends(spec, data: tuple, R0: np.ndarray, RT: np.ndarray) -> tuple[dict, dict]:
