@@ -179,6 +179,10 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
     Solved in the frame of the metric's :func:`offset` and moved back."""
     if spec.group != "SE3":
         return None
+    seconds = _SHARE * budget.remaining()
+    if seconds <= 0.0:  # the time limit is spent already: no rotation solve to run
+        _log.info("product guess skipped: the time limit is spent")
+        return None
     c = offset(np.asarray(params["I"], float))
     shifted = bool(np.any(c))
     if shifted:
@@ -187,7 +191,7 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
     if spec.name == "geodesic" and not np.any(g0[:3, 3]) and not np.any(gT[:3, 3]):
         return None  # the flat guess is the product guess already
     try:
-        rotation = _rotation(spec, params, data, _SHARE * budget.remaining(), solve_bvp)
+        rotation = _rotation(spec, params, data, seconds, solve_bvp)
     except BVPConvergenceError as e:
         _log.info("product guess skipped: its rotation did not solve (%s)", e)
         return None
