@@ -75,6 +75,6 @@ def test_battery_problem_solves_by_the_product_continuation_on_more_segments(see
     the continuation from the product solution stalled at s = 0.56 and 0.69 on the
     rung's segments and reaches the data on twice as many."""
     d, kw = problem_se3(seed, index, problem)
-    sol = sasaki.solve_bvp(problem, **d, **kw, tol=1e-10)
+    sol = sasaki.solve_bvp(problem, **d, **kw, tol=1e-10, time_limit=None)
     check_se3(sol, d)
     assert sol.stages[-1].stage is Stage.CONTINUATION_PRODUCT

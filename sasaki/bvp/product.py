@@ -46,7 +46,8 @@ from .instance import Instance
 from .level import initial_guess
 from .paths import Family
 
-__all__ = ["ProductPath", "euclidean_jets", "offset", "product_curve", "product_metric"]
+__all__ = ["ProductPath", "euclidean_jets", "offset", "product_curve", "product_guesses",
+           "product_metric"]
 
 _log = logging.getLogger("sasaki.bvp")
 
@@ -169,14 +170,16 @@ def _decoupled(params: dict[str, Any], data: tuple, c: np.ndarray) -> tuple[dict
             (T, g0 @ h, gT @ h, tw(Om0), tw(OmT), tw(W1_0), tw(W1_T)))
 
 
-def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
+def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
+                  frame: bool = True):
     """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
     states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
     group, no translation to solve for) or the rotation's solve fails within its share
     of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
-    Solved in the frame of the metric's :func:`offset` and moved back."""
+    Solved in the frame of the metric's :func:`offset` and moved back (``frame=False``:
+    in the given frame, the coupling blocks dropped)."""
     if spec.group != "SE3":
         return None
     seconds = _SHARE * budget.remaining()
@@ -184,7 +187,7 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
         _log.info("product guess skipped: the time limit is spent")
         return None
     c = offset(np.asarray(params["I"], float))
-    shifted = bool(np.any(c))
+    shifted = frame and bool(np.any(c))
     if shifted:
         params, data = _decoupled(params, data, c)
     T, g0, gT = data[0], data[1], data[2]
@@ -216,6 +219,20 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
         return Y
 
     return curve
+
+
+def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
+    """``(first, product)``: the first guess of Newton and the start of the product
+    continuation (:func:`product_curve`; both ``None`` where it does not apply).  For a
+    coupled metric the first guess is the product curve in the given frame: Newton
+    converged from it where it diverged from the one of :func:`offset`'s frame
+    (battery seed 2026 #3 cubic and #7 quintic in tension), and the continuation from
+    the latter where it stalled from the former (#0 cubic in tension)."""
+    product = product_curve(spec, params, data, budget, solve_bvp)
+    if product is None or not np.any(offset(np.asarray(params["I"], float))):
+        return product, product
+    first = product_curve(spec, params, data, budget, solve_bvp, frame=False)
+    return (product if first is None else first), product
 
 
 def product_metric(metric: np.ndarray) -> np.ndarray:

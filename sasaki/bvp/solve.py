@@ -38,7 +38,7 @@ from .level import (
     trajectory,
 )
 from .problems import ProblemSpec, get_problem, group_key, user_problem
-from .product import product_curve
+from .product import product_guesses
 from .shooting import Shooter
 from .solution import BVPSolution
 from .stages import StageRecord
@@ -202,11 +202,11 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
     budget = TimeBudget(budget_seconds(time_limit))
-    first, product = _initial(initial, data[0], spec), None
+    first, start, product = _initial(initial, data[0], spec), None, None
     if _flag(continuation, "continuation"):
-        product = product_curve(spec, params, data, budget, solve_bvp)
+        start, product = product_guesses(spec, params, data, budget, solve_bvp)
     ctx = Context(spec, params, system, system.bind(**params), data, opts, budget,
-                  product if first is None else first, K or 1.0, product)
+                  start if first is None else first, K or 1.0, product)
     return _walk(ctx, steps_list, M0, initial, K)
 
 
