@@ -180,11 +180,12 @@ class FromProduct:
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         res, s, M, n = None, 0.0, rung.M, rung.n
+        product = ctx.problem.product
+        assert product is not None  # applies() asked for it
         for f in _PRODUCT_SEGMENTS:
             M, n = f * rung.M, rung.n
             if f != 1:  # the coarse steps of the product guess on these segments
-                n = ctx.coarse_steps(initial_guess(ctx.spec, ctx.full, ctx.problem.product,
-                                                   M)[1], M)
+                n = ctx.coarse_steps(initial_guess(ctx.spec, ctx.full, product, M)[1], M)
                 if ctx.opts.steps is not None:
                     n = min(n, int(ctx.opts.steps))
             family = ProductPath().begin(ctx, Rung(M, rung.guess, n))
