@@ -156,3 +156,14 @@ def test_the_connection_basis_is_the_closed_form_connection():
     N = direct.group_nabla_basis(SE3(), I)
     mine = np.einsum("mi,ijk,mk->mj", W, N, W)
     assert np.allclose(mine, self_nabla(SE3(), I, W), rtol=1e-12, atol=1e-12)
+
+
+def test_the_direct_rung_runs_before_the_product_continuation():
+    """Seed 2026 #0 cubic: the product continuation on 2x and 4x the segments took
+    11.2 s of its 20 s and left IPOPT 5.3 s, too little; the direct rung alone solves it
+    in about 6 s.  So on SE(3) it runs right after Newton (the whole ladder, no time
+    limit: the order, not the machine, decides)."""
+    d, kw = battery.problem_se3(2026, 0, "cubic")
+    sol = solve_bvp("cubic", **d, **kw, time_limit=None)
+    battery.check_se3(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages

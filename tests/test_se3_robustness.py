@@ -70,14 +70,21 @@ def test_the_product_guess_is_exact_on_a_coupled_offset_metric(problem):
 @pytest.mark.parametrize(("seed", "index", "problem"), [(2026, 3, "quintic_tension"),
                                                         (2026, 4, "quintic_tension"),
                                                         (2026, 0, "cubic_tension")])
-def test_battery_problem_solves_by_the_product_continuation(seed, index, problem):
+def test_battery_problem_solves_by_the_product_continuation(monkeypatch, seed, index,
+                                                            problem):
     """Seed 2026 #3 and #4 (quintic in tension, T = 2.7 and 5.5 s on 2 and 3 segments):
     the continuation from the product solution stalled at s = 0.56 and 0.69 on the
     rung's segments and reaches the data on twice as many.  #0 (cubic in tension, a
     metric measured 0.34 m off the centre, coupling blocks to 18 against a rotation
     block of 0.8 to 2.3): from the product curve in the given frame it stalled at s =
     0.31 (0.44 on four times the segments), from the one in the decoupled frame it
-    reaches the data."""
+    reaches the data.  (The ladder's steps without the direct rung, which now runs
+    before it and solves these too: tests/test_se3_direct.py.)"""
+    import sasaki.bvp.solve as solve_module
+    from sasaki.bvp.ladder import FromGuess, FromProduct
+
+    steps = (FromGuess(Stage.NEWTON), FromProduct())
+    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
     d, kw = problem_se3(seed, index, problem)
     sol = sasaki.solve_bvp(problem, **d, **kw, tol=1e-10, time_limit=None)
     check_se3(sol, d)

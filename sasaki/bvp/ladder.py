@@ -371,8 +371,8 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     first = (Stage.CONTINUATION_FREE_MOTION, Stage.CONTINUATION_INERTIA)
     per_rung: tuple[Step, ...] = (
         FromGuess(Stage.NEWTON),
-        FromProduct(),
         Direct(early=True),
+        FromProduct(),
         *(Continuation(stage) for stage in first),
         FromGuess(Stage.MORE_STEPS, more_steps=4),
         FromGuess(Stage.LIFT, winding=1),
