@@ -62,7 +62,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -72,8 +72,8 @@ from ..defaults import OCP_TOL
 from ..so3 import COSC_SERIES, D_SERIES, SINC_SERIES, horner  # the series: one home, in so3
 from ..tableaux import gauss_legendre
 
-__all__ = ["Gauss", "Solved", "Transcription", "Unpacked", "build_nlp", "casadi_module",
-           "differentiation_matrix", "evaluate", "geodesic_guess",
+__all__ = ["Builder", "Gauss", "Grid", "Solved", "Transcription", "Unpacked", "build_nlp",
+           "casadi_module", "differentiation_matrix", "evaluate", "geodesic_guess",
            "lagrange", "run_ipopt", "solve", "sx_jr_inv_apply", "sx_quat_exp", "sx_quat_mul",
            "unpack"]
 
@@ -363,7 +363,7 @@ def _derivatives(ca: Any, F: Any, x: Any, Z: Any, idx: NDArray[np.int_], end: An
     ``idx`` (N, nz): the variables of each interval's input ``z``.
     """
     N, nz = idx.shape
-    n, m = x.shape[0], ng * N + 3
+    n, m = x.shape[0], ng * N + end.shape[0]
     z, lam, lf = ca.SX.sym("z", nz), ca.SX.sym("lam", ng), ca.SX.sym("lf")
     g, c = F(z)
     Jf = ca.Function("jz", [z], [ca.jacobian(g, z)])
@@ -438,18 +438,37 @@ def _interval_z(ca: Any, P: Transcription) -> Any:
     return ca.Function("interval_z", [z], [g, c])
 
 
-def run_ipopt(ca: Any, P: Transcription, guess: Guess, opts: dict) -> tuple[Array, float, dict,
-                                                                             dict]:
+class Grid(Protocol):
+    """What :func:`run_ipopt` reads of a transcription: its intervals and points."""
+
+    @property
+    def N(self) -> int: ...
+
+    @property
+    def col(self) -> Gauss: ...
+
+
+#: ``(casadi, P, guess) -> (nlp, bounds with x0, indices, nlpsol derivatives)``
+Builder = Callable[[Any, Any, Any], tuple[dict, dict, dict, dict]]
+
+
+def run_ipopt(ca: Any, P: Grid, guess: Any, opts: dict, build: Builder | None = None
+              ) -> tuple[Array, float, dict, dict]:
     """Build the NLP and solve it with IPOPT (options ``opts``, without the ``ipopt.``
     prefix): ``(x, cost, indices, stats)``.  ``stats``: ``iterations``, ``status``
     (IPOPT's return status), ``seconds`` (IPOPT), ``build_seconds``,
     ``infeasibility`` (max constraint violation), ``n_variables``,
-    ``n_constraints``, ``intervals``, ``degree``.  The caller judges the status."""
+    ``n_constraints``, ``intervals``, ``degree``.  The caller judges the status.
+
+    ``build``: the transcription's NLP, default :func:`build_nlp` (a
+    :class:`Transcription` on SO(3)); :func:`sasaki.ocp.rigid.run_ipopt` passes its
+    own, so one function builds, runs and reports every collocation's solver."""
+    builder: Builder = build or build_nlp
     start = time.perf_counter()
-    nlp, bounds, idx, derivatives = build_nlp(ca, P, guess)
+    nlp, bounds, idx, derivatives = builder(ca, P, guess)
     solver = ca.nlpsol("ocp", "ipopt", nlp, {"print_time": False, **derivatives,
                                              **{f"ipopt.{k}": v for k, v in opts.items()}})
-    build = time.perf_counter() - start
+    build_seconds = time.perf_counter() - start
     x0 = bounds.pop("x0")
     start = time.perf_counter()
     res = solver(x0=x0, **bounds)
@@ -459,7 +478,7 @@ def run_ipopt(ca: Any, P: Transcription, guess: Guess, opts: dict) -> tuple[Arra
     infeas = float(max(np.max(bounds["lbg"] - gval, initial=0.0),
                        np.max(gval - bounds["ubg"], initial=0.0)))
     stats = {"iterations": int(st["iter_count"]), "status": st["return_status"],
-             "seconds": seconds, "build_seconds": build,
+             "seconds": seconds, "build_seconds": build_seconds,
              "infeasibility": infeas, "n_variables": int(x.size), "n_constraints": int(gval.size),
              "intervals": P.N, "degree": P.col.degree}
     return x, float(res["f"]), idx, stats

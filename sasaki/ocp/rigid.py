@@ -202,27 +202,9 @@ def build_nlp(ca: Any, P: RigidTranscription, guess: RigidGuess
 
 def run_ipopt(ca: Any, P: RigidTranscription, guess: RigidGuess, opts: dict
               ) -> tuple[Array, float, dict, dict]:
-    """:func:`sasaki.ocp.collocation.run_ipopt` of the SE(3) NLP: ``(x, cost, indices,
-    stats)``, the caller judges ``stats["status"]``."""
-    import time
-
-    t0 = time.perf_counter()
-    nlp, bounds, idx, derivatives = build_nlp(ca, P, guess)
-    solver = ca.nlpsol("rigid", "ipopt", nlp, {"print_time": False, **derivatives,
-                                               **{f"ipopt.{k}": v for k, v in opts.items()}})
-    build = time.perf_counter() - t0
-    x0 = bounds.pop("x0")
-    t0 = time.perf_counter()
-    res = solver(x0=x0, **bounds)
-    seconds = time.perf_counter() - t0
-    st = solver.stats()
-    x, gval = np.asarray(res["x"]).ravel(), np.asarray(res["g"]).ravel()
-    stats = {"iterations": int(st["iter_count"]), "status": st["return_status"],
-             "seconds": seconds, "build_seconds": build,
-             "infeasibility": float(np.max(np.abs(gval), initial=0.0)),
-             "n_variables": int(x.size), "n_constraints": int(gval.size),
-             "intervals": P.N, "degree": P.col.degree}
-    return x, float(res["f"]), idx, stats
+    """:func:`sasaki.ocp.collocation.run_ipopt` of this module's NLP (:func:`build_nlp`):
+    ``(x, cost, indices, stats)``, the caller judges ``stats["status"]``."""
+    return col.run_ipopt(ca, P, guess, opts, build=build_nlp)
 
 
 @dataclass(frozen=True)
