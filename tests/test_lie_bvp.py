@@ -327,7 +327,7 @@ def test_a_group_solution_file_reads_back_on_its_group(tmp_path):
     assert np.array_equal(back.params["I"], sol.params["I"])
 
 
-def test_the_direct_rung_is_skipped_on_another_group_with_its_reason():
+def test_the_direct_rung_runs_on_se2_once_with_its_optimum_in_the_record():
     from sasaki.bvp.ladder import Direct, walk
     from sasaki.bvp.level import Context, Options
     from sasaki.bvp.problems import get_problem
@@ -343,12 +343,10 @@ def test_the_direct_rung_is_skipped_on_another_group_with_its_reason():
     ctx = Context(spec, params, system, system.bind(**params), data, opts)
     records = []
     # the early and the late place of the rung in the ladder: one applies to any data
-    assert walk(ctx, (Direct(early=True), Direct(early=False)), Rung.at(ctx, 1),
-                records) is None
+    res = walk(ctx, (Direct(early=True), Direct(early=False)), Rung.at(ctx, 1), records)
+    assert res is not None and res.ok
     assert [r.stage.value for r in records] == ["direct"]
-    assert records[0].note == ("skipped: the collocation of the direct rung is on SO(3) and "
-                               "SE(3) only")
-    assert not records[0].ok and "(skipped: the collocation" in str(records[0])
+    assert records[0].ok and records[0].note.startswith("optimum cost "), records[0]
 
 
 @pytest.mark.parametrize("group", ["SE3", "SE2"])

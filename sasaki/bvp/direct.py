@@ -25,12 +25,14 @@ jets at the shooting nodes start the multiple-shooting Newton
 with all its checks.  The higher jets ``W_{p+1} ..`` at the nodes are the
 covariant derivatives of the control polynomial.
 
-On SE(3) the same functionals in the metric ``I`` (twists ``(omega, v)``, the
-connection ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I a))`` from the
-group's ``ad``, :func:`group_nabla_basis`) are transcribed by
-:mod:`sasaki.ocp.rigid` (quaternion and position at the nodes) and started from
-the solve's ``initial`` curve, the product first guess (:mod:`sasaki.bvp.product`);
-:func:`rigid_transcription`, :func:`rigid_states`.  On SE(2) the rung does nothing.
+On SE(3) and SE(2) the same functionals in the metric ``I`` (twists ``(omega, v)``,
+the connection ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I a))`` from
+the group's ``ad``, :func:`group_nabla_basis`) are transcribed by
+:mod:`sasaki.ocp.rigid` (at the nodes the position and the attitude's spin: a unit
+quaternion on SE(3), a unit complex number of the half angle on SE(2), the group's
+:data:`sasaki.ocp.rigid.CHARTS`) and started from the solve's ``initial`` curve
+(on SE(3) the product first guess, :mod:`sasaki.bvp.product`), else the flat guess;
+:func:`rigid_transcription`, :func:`rigid_states`.
 """
 from __future__ import annotations
 
@@ -103,8 +105,9 @@ _COMMAND_ENDS = {"min_command": "free", "min_command_clamped": "clamped",
 #: the largest constraint violation (and distance of R(T) from R1, rad) of an optimum
 #: whose cost counts as that of a feasible curve (:attr:`DirectResult.feasible`)
 _VERIFIED = 1e-8
-#: the groups the rung transcribes (SE(3): :mod:`sasaki.ocp.rigid`, :func:`_minimise_rigid`)
-GROUPS = ("SO3", "SE3")
+#: the groups the rung transcribes (SE(3) and SE(2): :mod:`sasaki.ocp.rigid`,
+#: :func:`_minimise_rigid`)
+GROUPS = ("SO3", *rigid.CHARTS)
 
 
 @functools.cache
@@ -421,7 +424,7 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
 
 
 # ---------------------------------------------------------------------------
-# SE(3): the same functionals in the metric I (sasaki.ocp.rigid's transcription)
+# SE(3) and SE(2): the same functionals in the metric I (sasaki.ocp.rigid's transcription)
 # ---------------------------------------------------------------------------
 def group_nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
     """``N[i][:, j] = nabla_{e_i} e_j`` of the left-invariant metric ``I`` on ``G``'s
@@ -439,8 +442,9 @@ def group_nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
 
 def rigid_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
                         degree: int = DEGREE) -> rigid.RigidTranscription:
-    """The collocation problem of ``spec``'s functional on SE(3) (module docstring, the
-    metric ``I`` in place of ``J``) with ``inst``'s data (poses and twists) on ``N``
+    """The collocation problem of ``spec``'s functional on SE(3) or SE(2) (module
+    docstring, the metric ``I`` in place of ``J``; the group's node chart,
+    :data:`sasaki.ocp.rigid.CHARTS`) with ``inst``'s data (poses and twists) on ``N``
     intervals."""
     p, d = spec.order // 2, spec.dim
     I = np.asarray(params["I"], float)  # noqa: E741
@@ -464,14 +468,15 @@ def rigid_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
         v1.append(inst.jetsT.get("W1", free))
     return rigid.RigidTranscription(inst.T, inst.R0, inst.R1, N, col.Gauss.of_degree(degree),
                                     d * p, d, rhs, lagrangian, np.concatenate(v0),
-                                    np.concatenate(v1))
+                                    np.concatenate(v1), rigid.CHARTS[spec.group])
 
 
 def _rigid_start(spec: ProblemSpec, params: dict, inst: Instance,
                  curve: Callable[[Array], Array] | None) -> rigid.RigidGuess:
-    """The SE(3) NLP's initial point: ``curve(t) -> states`` (its pose and jets; those it
-    lacks zero), else the flat guess in the group's log chart."""
+    """The SE(3) (SE(2)) NLP's initial point: ``curve(t) -> states`` (its pose and jets;
+    those it lacks zero), else the flat guess in the group's log chart."""
     p, d, nm, G = spec.order // 2, spec.dim, spec.n_mat, spec.G
+    n = math.isqrt(nm)
 
     def guess(t: Array) -> tuple[Array, Array, Array]:
         if curve is None:
@@ -483,7 +488,7 @@ def _rigid_start(spec: ProblemSpec, params: dict, inst: Instance,
             k = min(p + 1, (Y.shape[1] - nm) // d)
             W = np.zeros((len(t), p + 1, d))
             W[:, :k] = Y[:, nm : nm + d * k].reshape(len(t), k, d)
-            g = Y[:, :nm].reshape(len(t), 4, 4)
+            g = Y[:, :nm].reshape(len(t), n, n)
         return g, W[:, :p].reshape(len(t), d * p), W[:, p]
 
     return guess
@@ -491,7 +496,7 @@ def _rigid_start(spec: ProblemSpec, params: dict, inst: Instance,
 
 def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
                  sol: rigid.RigidUnpacked, t: Array) -> Array:
-    """The states ``(m, 16 + 6 (order + 1))`` of the SE(3) optimum at ``t``: the pose
+    """The states ``(m, n_mat + d (order + 1))`` of the SE(3) or SE(2) optimum at ``t``: the pose
     row-major, the jets of the polynomials and ``W_{p+1} .. W_order`` the covariant
     derivatives of the control polynomial (:func:`_states`, ``nabla`` of ``Nb``,
     :func:`group_nabla_basis`)."""
@@ -506,7 +511,7 @@ def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
     for kk in np.unique(k):
         m = k == kk
         Lx, Lu = col.lagrange(c, s[m]), col.lagrange(c[1:], s[m])
-        X, U = sol.X[kk][:, 6:], sol.U[kk]
+        X, U = sol.X[kk][:, d:], sol.U[kk]
         W0, W0dot = Lx @ X[:, :d], Lx @ (Dx @ X[:, :d]) / h
         u = [Lu @ U, Lu @ (Du @ U) / h, Lu @ (Du @ (Du @ U)) / h**2]
         jets = [Lx @ X[:, d * j : d * j + d] for j in range(p)] + [u[0]]
@@ -524,9 +529,9 @@ def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
 
 def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
                     tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
-    """:func:`minimise` on SE(3): the same intervals, options and acceptance, from
-    ``start`` (the product first guess or the user's curve) when given, else the flat
-    guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m)."""
+    """:func:`minimise` on SE(3) and SE(2): the same intervals, options and acceptance,
+    from ``start`` (the product first guess or the user's curve) when given, else the
+    flat guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m)."""
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,

@@ -220,9 +220,10 @@ class Direct:
     ``share`` of the remaining time (the rest is the shooting's); later rungs hand
     the same optimum to their segments.  A feasible optimum's cost bounds the
     answer's (:mod:`sasaki.bvp.select`).  Without CasADi the step does nothing (one
-    INFO line).  On SE(3) the collocation is :mod:`sasaki.ocp.rigid`'s, from the
-    ``initial`` curve (the product first guess unless the user gave one), and the
-    record's note gives the optimum's cost; on SE(2) the step is skipped with a note.
+    INFO line).  On SE(3) and SE(2) the collocation is :mod:`sasaki.ocp.rigid`'s, from
+    the ``initial`` curve (on SE(3) the product first guess unless the user gave one),
+    and the record's note gives the optimum's cost; on a user's group the step is
+    skipped with a note.
     """
 
     early: bool
@@ -311,9 +312,9 @@ def _optimum_note(ctx: Context) -> str:
 
 #: the name of the direct route's optimum as a cost ceiling (sasaki.bvp.select)
 _DIRECT_OPTIMUM = "the direct route's optimum"
-#: why the direct rung does not run on another group: its transcriptions
-#: (sasaki.ocp.collocation, sasaki.ocp.rigid) have quaternion nodes, SE(2) has none yet
-_DIRECT_GROUPS_ONLY = "the collocation of the direct rung is on SO(3) and SE(3) only"
+#: why the direct rung does not run on a user's group: its transcriptions
+#: (sasaki.ocp.collocation, sasaki.ocp.rigid) need the group's node chart
+_DIRECT_GROUPS_ONLY = "the collocation of the direct rung is on SO(3), SE(3) and SE(2) only"
 
 
 def _short_factor(ctx: Context, rung: Rung, curve) -> int:

@@ -160,8 +160,8 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
         The left-invariant metric, symmetric positive definite: on SE(3) ``d = 6``
         on twists ``(omega, v)`` (blocks kg m^2, kg m, kg; e.g. ``diag(J, m I3)``),
         on SE(2) ``d = 3``; on SO(3) the same as ``J``.  The direct rung of the
-        ladder (collocation) runs on SO(3) and SE(3): on SE(2) it is skipped, its
-        stage record saying why.
+        ladder (collocation) runs on SO(3), SE(3) and SE(2): on a user's group it is
+        skipped, its stage record saying why.
 
     Returns
     -------
