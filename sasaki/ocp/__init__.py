@@ -9,7 +9,8 @@ it raises an ``ImportError`` saying how to install it.
 :func:`casadi_dynamics` exports every generated system's right-hand side as a
 ``casadi.Function`` (:mod:`sasaki.ocp.export`), and :mod:`sasaki.ocp.collocation`
 is the SO(3) transcription for a user's own costs and constraints;
-:mod:`sasaki.ocp.rigid` is the same on SE(3) (quaternion and position nodes).
+:mod:`sasaki.ocp.rigid` is the same on SE(3) and SE(2) (quaternion, or unit complex,
+and position nodes).
 """
 from __future__ import annotations
 
