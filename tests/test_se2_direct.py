@@ -19,6 +19,7 @@ import pytest
 from sasaki.bvp import Stage, direct, solve_bvp
 from sasaki.bvp.instance import Instance
 from sasaki.bvp.problems import get_problem
+from sasaki.errors import BVPConvergenceError
 from sasaki.ocp import collocation as col
 from sasaki.ocp import rigid
 
@@ -169,29 +170,37 @@ def test_the_node_charts_casadi_and_numpy_pieces_agree(chart):
     assert np.abs(chart.spin_mul(chart.conj(s0), sN)[1:]).max() >= 1 - 1e-12
 
 
-def _hard_problem():
-    """A coupled SE(2) cubic (full SPD metric, condition number 12.6, 5.3 s, a turn of
-    the body's angle and fast twists) where Newton from the flat guess diverges."""
-    rng = np.random.default_rng(0)
+#: ``(problem, generator seed)``: coupled SE(2) problems where Newton from the flat
+#: guess fails (measured 0.1 to 0.7 s CPU through the rung, 24 to 64 intervals)
+HARD = [("cubic", 0), ("cubic_tension", 1), ("quintic_tension", 8),
+        ("natural_quintic_tension", 1)]
+
+
+def _hard_problem(problem, seed):
+    """A coupled SE(2) problem: a full SPD metric (condition number 7 to 13), T = 5 to
+    15 s, end angles up to 3 rad apart and twists of a few rad/s and m/s; the
+    tensions 1."""
+    rng = np.random.default_rng(seed)
     A = rng.normal(size=(3, 3))
     metric = A @ A.T + 0.3 * np.eye(3)
     T_hard = float(rng.uniform(5.0, 15.0))
     g0 = _pose(rng.uniform(-3.0, 3.0), rng.normal(size=2))
     g1 = _pose(rng.uniform(-3.0, 3.0), 3.0 * rng.normal(size=2))
-    return T_hard, g0, g1, 2.0 * rng.normal(size=3), 2.0 * rng.normal(size=3), metric
+    kw = {"cubic": {}, "cubic_tension": {"eps": 1.0}}.get(problem, {"eps1": 1.0, "eps2": 1.0})
+    return (T_hard, g0, g1, 2.0 * rng.normal(size=3), 2.0 * rng.normal(size=3),
+            {"group": "SE2", "metric": metric, **kw})
 
 
-def test_the_ladder_solves_a_coupled_se2_cubic_through_the_direct_rung():
+@pytest.mark.parametrize(("problem", "seed"), HARD)
+def test_the_ladder_solves_coupled_se2_problems_through_the_direct_rung(problem, seed):
     """The whole ladder (no time limit: the order, not the machine, decides): Newton
     from the flat guess fails, the direct rung's optimum starts the Newton that solves
     to 1e-10; the solution meets the data, and the rung's record gives the optimum's
     cost, the solution's to the collocation's accuracy."""
-    T_hard, g0, g1, W0, WT, metric = _hard_problem()
-    with pytest.raises(Exception):  # noqa: B017 - Newton alone: any failure
-        solve_bvp("cubic", T_hard, g0, g1, W0, WT, group="SE2", metric=metric,
-                  continuation=False)
-    sol = solve_bvp("cubic", T_hard, g0, g1, W0, WT, group="SE2", metric=metric, tol=1e-10,
-                    time_limit=None)
+    T_hard, g0, g1, W0, WT, kw = _hard_problem(problem, seed)
+    with pytest.raises(BVPConvergenceError):  # Newton alone
+        solve_bvp(problem, T_hard, g0, g1, W0, WT, continuation=False, **kw)
+    sol = solve_bvp(problem, T_hard, g0, g1, W0, WT, tol=1e-10, time_limit=None, **kw)
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
     assert not sol.stages[0].ok and sol.stages[1].ok
     assert sol.residual <= 1e-10
