@@ -70,11 +70,14 @@ DEGREE = 5
 #: intervals) and 0.25 (168) gave optima Newton polished, IPOPT in 18 s and 8 s;
 #: 0.125 (84) gave one outside Newton's basin (|F| 76)
 _PER_RADIAN = 0.25
-#: the same on SE(3), whose frequency (the metric's eigenvalue ratio, up to 80 in the
-#: battery) overestimates the optimum's rates more: seed 2026 #0 cubic_tension (T
-#: lambda = 1550 rad) took 41 s CPU on 388 intervals and 8 s on 196, Newton converging
-#: from both optima; at 0.125 the battery's rescues take 5 to 27 s CPU
-_PER_RADIAN_RIGID = 0.125
+#: the same on the other groups, whose frequency is the metric rate
+#: (``sasaki.bvp.instance.metric_rate``).  With the eigenvalue ratio of the metric in
+#: its place (kg m^2 against kg, up to 100 in the SE(3) battery) seed 2026 #5 cubic
+#: got 378 intervals and IPOPT ran out of time after 73 iterations; with the metric
+#: rate at 0.25 per radian (T lambda = 161 rad: the floor, 48 intervals) it solved in
+#: 22 iterations, 1.3 s CPU, and the battery's first 10 per type went from 32/40 to
+#: 35/40 (at 0.5 coarse steps per radian 32/40)
+_PER_RADIAN_RIGID = 0.25
 #: intervals per shooting segment at least (h <= 0.25 s on the default 2 s segments):
 #: on the paper's data and four easy battery problems the optimum is then within
 #: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and

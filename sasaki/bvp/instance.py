@@ -6,11 +6,13 @@ import math
 
 import numpy as np
 
+from ..connection import nabla_basis
 from .budget import TimeBudget, TooLarge, memory_limit, seconds_per_residual, states_bytes
 from .flat import euclidean_guess
 from .shooting import Iterate
 
-__all__ = ["Instance", "auto_steps", "flat_guess", "free_motion", "frequency"]
+__all__ = ["Instance", "auto_steps", "connection_operators", "flat_guess", "free_motion",
+           "frequency", "metric_rate", "ratio_rate"]
 
 #: the rotation coordinates leading a twist of the groups whose algebra is more than
 #: rotations (:meth:`Instance.lifted`)
@@ -183,15 +185,34 @@ def free_motion(inst: Instance, M: int, n: int, method: str,
 
 
 def frequency(spec, params, jets) -> float:
-    """A time-scale estimate 1/s from the guess jets, the inertia and the tension
-    parameters.
+    """A time-scale estimate 1/s from the guess jets, the metric and the tension
+    parameters: the coarse steps' rate (:func:`auto_steps`).
 
-    ``|W_k|^(1 / (k + 1))`` of the guess, and ``(l_max / l_min - 1) |W0|`` for
-    an inertia with eigenvalues ``l``: the rate of Euler's equations of the free
-    body, ``|J^-1 (J W0 x W0)| <= (l_max / l_min - 1) |W0|^2`` (the nutation of a
-    strongly anisotropic body spinning fast is much faster than its spin).  On the
-    other groups the same of their metric ``I`` and twists (an overestimate where
-    ``I`` mixes units: more coarse steps, never fewer).
+    On SO(3) it is :func:`ratio_rate`.  On the other groups :func:`metric_rate` of
+    the jets, the rates of the jet equations measured in the metric's own norm (1/s
+    whatever units the twists mix), with the same tension and actuator terms.  The
+    eigenvalue ratio of a metric that mixes kg m^2 with kg is no rate: on the SE(3)
+    benchmark's body in water (ratio 88) it gave 20 to 30 times the metric rate, and
+    as many coarse steps.
+    """
+    if spec.group == "SO3" and spec.user is None:
+        return ratio_rate(spec, params, jets)
+    I = params.get(spec.metric)  # noqa: E741
+    lam = 1e-3 if I is None else max(1e-3, metric_rate(spec.G, I, jets))
+    return _parameter_rates(params, lam)
+
+
+def ratio_rate(spec, params, jets) -> float:
+    """``|W_k|^(1 / (k + 1))`` of the guess, and ``(l_max / l_min - 1) |W0|`` for a
+    metric with eigenvalues ``l``, and the tension and actuator rates
+    (1/s on SO(3)).
+
+    ``(l_max / l_min - 1) |W0|`` is the rate of Euler's equations of the free body,
+    ``|J^-1 (J W0 x W0)| <= (l_max / l_min - 1) |W0|^2`` (the nutation of a strongly
+    anisotropic body spinning fast is much faster than its spin).  On the other
+    groups the same of their metric and twists: an overestimate where the metric
+    mixes units, which the direct rung's intervals are calibrated on
+    (:func:`sasaki.bvp.direct.intervals`).
     """
     lam = 1e-3
     mags = [0.0] * jets.shape[1]
@@ -207,12 +228,70 @@ def frequency(spec, params, jets) -> float:
     if J is not None:
         ev = np.linalg.eigvalsh(J)
         lam = max(lam, (float(ev[-1] / ev[0]) - 1.0) * math.sqrt(mags[0]))
+    return _parameter_rates(params, lam)
+
+
+def _parameter_rates(params, lam: float) -> float:
+    """``lam`` and the rates of the tensions and of the actuator, the largest."""
     for p in ("eps", "eps2"):
         lam = max(lam, params.get(p, 0.0))
     lam = max(lam, math.sqrt(params.get("eps1", 0.0)))
     if "C" in params:  # the actuator's bandwidth (min_command)
         lam = max(lam, 1.0 / params["C"])
     return lam
+
+
+def connection_operators(G, I) -> np.ndarray:  # noqa: E741
+    """``(d, 2, d, d)``: ``[i, 0] = S N(e_i) S^-1`` and ``[i, 1] = S N'(e_i) S^-1``
+    with ``S = I^(1/2)``, ``N(W) eta = nabla_W eta`` and ``N'(W) eta = nabla_eta W``, so
+    the operator norm of ``sum_i W_i [i, 0]`` is that of ``eta -> nabla_W eta`` in the
+    metric's norm.
+
+    ``N`` is :func:`sasaki.connection.nabla_basis`, and ``nabla_eta xi = nabla_xi eta -
+    [xi, eta]`` (the connection is torsion free).  Cached per group and metric (a solve asks for
+    them at every rung); the array is read-only.
+    """
+    I = np.ascontiguousarray(I, dtype=float)  # noqa: E741
+    key = (id(G), I.shape, I.tobytes())
+    hit = _OPERATORS.get(key)
+    if hit is not None:
+        return hit[1]
+    w, V = np.linalg.eigh(I)
+    S, Si = (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T
+    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(I.shape[0])])
+    N = nabla_basis(G, I)
+    AB = np.stack([S @ N @ Si, S @ (N - ads) @ Si], axis=1)
+    AB.flags.writeable = False
+    if len(_OPERATORS) >= 32:
+        _OPERATORS.pop(next(iter(_OPERATORS)))
+    _OPERATORS[key] = (G, AB)  # G held: its id stays its own while cached
+    return AB
+
+
+#: :func:`connection_operators` by ``(id(G), shape, bytes of I)``: ``(G, operators)``
+_OPERATORS: dict = {}
+
+
+def metric_rate(G, I, jets) -> float:  # noqa: E741
+    """``max_k (sqrt(2) max(|N(W_k)|, |N'(W_k)|))^(1 / (k + 1))`` over the jets ``(m,
+    order + 1, d)``: the rates the connection gives the jet equations ``W_k' = W_(k+1)
+    - nabla_(W_0) W_k`` (a perturbation of ``W_0`` grows through ``nabla W_k``, of
+    ``W_k`` through ``nabla_(W_0)``), in the metric's norm
+    (:func:`connection_operators`).
+
+    ``|.|`` is the Frobenius norm, between the operator norm and ``sqrt(d)`` times
+    it, and ten times cheaper than the latter here (no SVD per jet).  For the
+    bi-invariant metric of SO(3) (``N(W) = ad_W / 2``) the rate is ``|W_k|^(1 / (k +
+    1))``, the first term of the SO(3) estimate.
+    """
+    AB = connection_operators(G, I)
+    W = np.asarray(jets, dtype=float)
+    m, K, d = W.shape
+    # every N(W_k) and N'(W_k) in one product: rows (jet, k), columns (A | B) entries
+    X = W.reshape(m * K, d) @ AB.reshape(d, 2 * d * d)
+    top = np.sqrt((X.reshape(m, K, 2 * d * d) ** 2).reshape(m, K, 2, d * d).sum(axis=3)
+                  .max(axis=(0, 2)))
+    return max((math.sqrt(2.0) * float(t)) ** (1.0 / (k + 1)) for k, t in enumerate(top))
 
 
 def auto_steps(spec, params, T, jets, M, steps_per_unit, min_steps) -> int:

@@ -1,0 +1,30 @@
+"""The Levi-Civita connection of a left-invariant metric on a group's Lie algebra.
+
+``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I a))`` for twists ``a, b`` in the
+basis of the group's ``ad`` (``generated/equations_se3.md``; ``derive/lie/connection.py``
+derives it symbolically).  It is bilinear, so one ``(d, d, d)`` array holds it.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["nabla_basis"]
+
+Array = NDArray[np.float64]
+
+
+def nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
+    """``N`` of shape ``(d, d, d)`` with ``N[i] @ b = nabla_{e_i} b``, so that ``nabla_a
+    b = sum_i a_i N[i] b``, for the metric ``I`` (SPD ``(d, d)``) on ``G``'s algebra.
+
+    ``ad_b^T I e_i`` is linear in ``b``: its matrix has row ``k`` equal to ``-(ad_{e_k}^T I
+    e_i)^T`` (``ad_b e_k = -ad_{e_k} b``).
+    """
+    I = np.asarray(I, dtype=float)  # noqa: E741
+    d = I.shape[0]
+    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(d)])  # ad_{e_i}
+    C = -np.einsum("klj,li->ikj", ads, I)
+    return 0.5 * (ads - np.linalg.solve(I, ads.transpose(0, 2, 1) @ I + C))
