@@ -19,6 +19,7 @@ import pytest
 from sasaki.bvp import Stage, direct, solve_bvp
 from sasaki.bvp.instance import Instance
 from sasaki.bvp.problems import get_problem
+from sasaki.connection import nabla_basis
 from sasaki.errors import BVPConvergenceError
 from sasaki.ocp import collocation as col
 from sasaki.ocp import rigid
@@ -83,7 +84,7 @@ def _optimum(N, degree, flip=False):
     P = direct.rigid_transcription(spec, params, inst, N, degree=degree)
     assert P.chart is rigid.SE2_CHART
     if flip:
-        Nb = direct.group_nabla_basis(spec.G, METRIC)
+        Nb = nabla_basis(spec.G, METRIC)
         P = dataclasses.replace(
             P, rhs=lambda ca, v, u: u + direct._ca_nabla(ca, Nb, v[0:3], v[0:3]))
     x, cost, idx, stats = rigid.run_ipopt(col.casadi_module(), P,

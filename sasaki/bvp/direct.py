@@ -27,7 +27,7 @@ covariant derivatives of the control polynomial.
 
 On SE(3) and SE(2) the same functionals in the metric ``I`` (twists ``(omega, v)``,
 the connection ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I a))`` from
-the group's ``ad``, :func:`group_nabla_basis`) are transcribed by
+the group's ``ad``, :func:`sasaki.connection.nabla_basis`) are transcribed by
 :mod:`sasaki.ocp.rigid` (at the nodes the position and the attitude's spin: a unit
 quaternion on SE(3), a unit complex number of the half angle on SE(2), the group's
 :data:`sasaki.ocp.rigid.CHARTS`) and started from the solve's ``initial`` curve
@@ -52,12 +52,13 @@ from sasaki.ocp import rigid
 from sasaki.ocp.plant import min_command_transcription
 
 from .flat import euclidean_guess
+from ..connection import nabla_basis
 from .instance import Instance, frequency
 from .level import curve_states
 from .problems import ProblemSpec
 
 __all__ = ["DirectResult", "GROUPS", "HARD_TURNS", "MAX_INTERVALS", "available", "compares",
-           "group_nabla_basis", "intervals", "looks_hard", "minimise", "rigid_states",
+           "intervals", "looks_hard", "minimise", "rigid_states",
            "rigid_transcription", "transcription"]
 
 Array = NDArray[np.float64]
@@ -72,11 +73,14 @@ DEGREE = 5
 #: intervals) and 0.25 (168) gave optima Newton polished, IPOPT in 18 s and 8 s;
 #: 0.125 (84) gave one outside Newton's basin (|F| 76)
 _PER_RADIAN = 0.25
-#: the same on SE(3), whose frequency (the metric's eigenvalue ratio, up to 80 in the
-#: battery) overestimates the optimum's rates more: seed 2026 #0 cubic_tension (T
-#: lambda = 1550 rad) took 41 s CPU on 388 intervals and 8 s on 196, Newton converging
-#: from both optima; at 0.125 the battery's rescues take 5 to 27 s CPU
-_PER_RADIAN_RIGID = 0.125
+#: the same on the other groups, whose frequency is the metric rate
+#: (``sasaki.bvp.instance.metric_rate``).  With the eigenvalue ratio of the metric in
+#: its place (kg m^2 against kg, up to 100 in the SE(3) battery) seed 2026 #5 cubic
+#: got 378 intervals and IPOPT ran out of time after 73 iterations; with the metric
+#: rate at 0.25 per radian (T lambda = 161 rad: the floor, 48 intervals) it solved in
+#: 22 iterations, 1.3 s CPU, and the battery's first 10 per type went from 32/40 to
+#: 35/40 (at 0.5 coarse steps per radian 32/40)
+_PER_RADIAN_RIGID = 0.25
 #: intervals per shooting segment at least (h <= 0.25 s on the default 2 s segments):
 #: on the paper's data and four easy battery problems the optimum is then within
 #: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and
@@ -426,20 +430,6 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
 # ---------------------------------------------------------------------------
 # SE(3) and SE(2): the same functionals in the metric I (sasaki.ocp.rigid's transcription)
 # ---------------------------------------------------------------------------
-def group_nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
-    """``N[i][:, j] = nabla_{e_i} e_j`` of the left-invariant metric ``I`` on ``G``'s
-    algebra, shape (d, d, d): ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I
-    a))`` (``generated/equations_se3.md``), bilinear, so ``nabla_a b = sum_i a_i N[i]
-    b``."""
-    E, Iinv = np.eye(G.dim), np.linalg.inv(I)
-    ads = [np.asarray(G.ad(e), float) for e in E]
-    N = np.empty((G.dim, G.dim, G.dim))
-    for i in range(G.dim):
-        for j in range(G.dim):
-            N[i][:, j] = 0.5 * (ads[i] @ E[j] - Iinv @ (ads[i].T @ I @ E[j] + ads[j].T @ I @ E[i]))
-    return N
-
-
 def rigid_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
                         degree: int = DEGREE) -> rigid.RigidTranscription:
     """The collocation problem of ``spec``'s functional on SE(3) or SE(2) (module
@@ -448,7 +438,7 @@ def rigid_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
     intervals."""
     p, d = spec.order // 2, spec.dim
     I = np.asarray(params["I"], float)  # noqa: E741
-    Nb, w = group_nabla_basis(spec.G, I), spec.cost_weights(params)
+    Nb, w = nabla_basis(spec.G, I), spec.cost_weights(params)
 
     def jets(v: Any, u: Any) -> list:
         return [v[d * k : d * k + d] for k in range(p)] + [u]
@@ -499,7 +489,7 @@ def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
     """The states ``(m, n_mat + d (order + 1))`` of the SE(3) or SE(2) optimum at ``t``: the pose
     row-major, the jets of the polynomials and ``W_{p+1} .. W_order`` the covariant
     derivatives of the control polynomial (:func:`_states`, ``nabla`` of ``Nb``,
-    :func:`group_nabla_basis`)."""
+    :func:`sasaki.connection.nabla_basis`)."""
     p, d, c, h = spec.order // 2, spec.dim, P.col.c, P.h
     t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, P.T)
     k = np.minimum((t / h).astype(int), P.N - 1)
@@ -548,5 +538,5 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
     sol = rigid.unpack(P, x, sl)
     if not _usable(stats, sol, "g(T) off by %.3g (rad, m)"):
         return None
-    Nb = group_nabla_basis(spec.G, np.asarray(params["I"], float))
+    Nb = nabla_basis(spec.G, np.asarray(params["I"], float))
     return DirectResult(lambda t: rigid_states(spec, Nb, P, sol, t), cost, stats, sol.end_error)
