@@ -172,8 +172,9 @@ def test_the_node_charts_casadi_and_numpy_pieces_agree(chart):
 
 
 #: ``(problem, generator seed)``: coupled SE(2) problems where Newton from the flat
-#: guess fails (measured 0.1 to 0.7 s CPU through the rung, 24 to 64 intervals)
-HARD = [("cubic", 0), ("cubic_tension", 1), ("quintic_tension", 8),
+#: guess fails (measured 0.1 to 0.7 s CPU through the rung, 24 to 64 intervals; on the
+#: metric rate's coarse steps Newton alone solves quintic_tension 8, so 0 here)
+HARD = [("cubic", 0), ("cubic_tension", 1), ("quintic_tension", 0),
         ("natural_quintic_tension", 1)]
 
 

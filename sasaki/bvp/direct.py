@@ -51,8 +51,8 @@ from sasaki.ocp import collocation as col
 from sasaki.ocp import rigid
 from sasaki.ocp.plant import min_command_transcription
 
-from .flat import euclidean_guess
 from ..connection import nabla_basis
+from .flat import euclidean_guess
 from .instance import Instance, frequency
 from .level import curve_states
 from .problems import ProblemSpec
