@@ -105,7 +105,8 @@ def test_so3_keeps_its_own_estimate():
     I = _spd(rng, 6)  # noqa: E741
     jets6 = _jets(rng, 3, 4, 6)
     lam = frequency(se3, {"I": I, "eps1": 1e6, "eps2": 0.5}, jets6)
-    assert lam == max(1e3, metric_rate(SE3(), I, jets6))
+    assert lam == max(1e3, 2.0 * metric_rate(SE3(), I, jets6))
+    assert frequency(se3, {"I": I}, jets6) == 2.0 * metric_rate(SE3(), I, jets6)
 
 
 def _nabla_entries(G, I):  # noqa: E741
@@ -134,3 +135,4 @@ def test_nabla_basis_is_the_formula_entry_by_entry(G):
     if isinstance(G, SO3):
         assert np.allclose(nabla_basis(G, I), [so3.nabla_matrix(I, e) for e in np.eye(3)],
                            rtol=0, atol=1e-13)
+

@@ -73,14 +73,15 @@ DEGREE = 5
 #: intervals) and 0.25 (168) gave optima Newton polished, IPOPT in 18 s and 8 s;
 #: 0.125 (84) gave one outside Newton's basin (|F| 76)
 _PER_RADIAN = 0.25
-#: the same on the other groups, whose frequency is the metric rate
+#: the same on the other groups, whose frequency is twice the metric rate
 #: (``sasaki.bvp.instance.metric_rate``).  With the eigenvalue ratio of the metric in
 #: its place (kg m^2 against kg, up to 100 in the SE(3) battery) seed 2026 #5 cubic
 #: got 378 intervals and IPOPT ran out of time after 73 iterations; with the metric
-#: rate at 0.25 per radian (T lambda = 161 rad: the floor, 48 intervals) it solved in
-#: 22 iterations, 1.3 s CPU, and the battery's first 10 per type went from 32/40 to
-#: 35/40 (at 0.5 coarse steps per radian 32/40)
-_PER_RADIAN_RIGID = 0.25
+#: rate (T lambda = 161 rad: the floor, 48 intervals) it solved in 22 iterations,
+#: 1.3 s CPU.  The battery's first 10 per type of seed 2026: 32/40 before, 35/40
+#: with the metric rate here and in the coarse steps, 36/40 with twice it in both
+#: and 0.125 per radian here (the same intervals)
+_PER_RADIAN_RIGID = 0.125
 #: intervals per shooting segment at least (h <= 0.25 s on the default 2 s segments):
 #: on the paper's data and four easy battery problems the optimum is then within
 #: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and

@@ -188,18 +188,26 @@ def frequency(spec, params, jets) -> float:
     """A time-scale estimate 1/s from the guess jets, the metric and the tension
     parameters: the coarse steps' rate (:func:`auto_steps`).
 
-    On SO(3) it is :func:`ratio_rate`.  On the other groups :func:`metric_rate` of
-    the jets, the rates of the jet equations measured in the metric's own norm (1/s
-    whatever units the twists mix), with the same tension and actuator terms.  The
-    eigenvalue ratio of a metric that mixes kg m^2 with kg is no rate: on the SE(3)
-    benchmark's body in water (ratio 88) it gave 20 to 30 times the metric rate, and
-    as many coarse steps.
+    On SO(3) it is :func:`ratio_rate`.  On the other groups twice
+    :func:`metric_rate` of the jets (``_METRIC_RATE_FACTOR``), the rates of the jet
+    equations measured in the metric's own norm (1/s whatever units the twists mix),
+    with the same tension and actuator terms.  The eigenvalue ratio of a metric that
+    mixes kg m^2 with kg is no rate: on the SE(3) benchmark's body in water (ratio 88)
+    it gave 20 to 30 times the metric rate, and as many coarse steps.
     """
     if spec.group == "SO3" and spec.user is None:
         return ratio_rate(spec, params, jets)
     I = params.get(spec.metric)  # noqa: E741
-    lam = 1e-3 if I is None else max(1e-3, metric_rate(spec.G, I, jets))
+    lam = 1e-3 if I is None else max(1e-3, _METRIC_RATE_FACTOR * metric_rate(spec.G, I, jets))
     return _parameter_rates(params, lam)
+
+
+#: the metric rate's weight in :func:`frequency`: at 1 the coarse steps were too few for
+#: the shooting on coupled metrics (the SE(3) benchmark's body in water, pair 2: on 3
+#: coarse steps Newton converged to a discrete solution |F| 0.4 from the curve's and
+#: spent 0.26 s failing where 6 steps solve in 13 ms); on SO(3) data the eigenvalue-ratio
+#: estimate is 1.5 times the metric rate at the median (0.75 to 3.6, 5 to 95 %)
+_METRIC_RATE_FACTOR = 2.0
 
 
 def ratio_rate(spec, params, jets) -> float:
