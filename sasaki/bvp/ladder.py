@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from . import direct, select
+from . import direct, least_cost, select
 from .arclength import Arclength
 from .budget import (
     NO_DEADLINE,
@@ -393,7 +393,9 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
          deadline: Deadline = NO_DEADLINE) -> LevelResult | None:
     """Run ``steps`` from ``rung`` until the solution is settled (else ``None``).
 
-    The jet problems stop at the first step that returns a solution; the
+    The jet problems stop at the first step that returns a solution (the SE(3)
+    cubics from the product guess, if it costs more than that guess, once the
+    direct rung has run too, with the cheapest: :mod:`sasaki.bvp.least_cost`); the
     minimum-command problems once the direct rung has run too, with the
     cheapest solution found that costs no more than a feasible curve seen
     (:mod:`sasaki.bvp.select`; its record is marked ``chosen``).  Appends a
@@ -435,7 +437,7 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             rec = dataclasses.replace(rec, cost=select.offer(ctx, out.solution, len(records)))
         records.append(rec)
         _log.info("%s", rec)
-        if ctx.state.spent or select.settled(ctx):
+        if ctx.state.spent or (select.settled(ctx) and not least_cost.goes_on(ctx)):
             return _chosen(ctx, records)
         if out is not None:
             rung = out.rung
@@ -443,8 +445,11 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
 
 
 def _chosen(ctx: Context, records: list[StageRecord]) -> LevelResult | None:
-    """The winner's level (:func:`sasaki.bvp.select.winner`), its record marked."""
-    w = select.winner(ctx)
+    """The winner's level (:func:`sasaki.bvp.least_cost.winner`, else
+    :func:`sasaki.bvp.select.winner`), its record marked."""
+    w = least_cost.winner(ctx)
+    if w is None:
+        w = select.winner(ctx)
     if w is None:
         return None
     records[w.record] = dataclasses.replace(records[w.record], chosen=True)

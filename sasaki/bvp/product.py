@@ -46,8 +46,8 @@ from .instance import Instance
 from .level import initial_guess
 from .paths import Family
 
-__all__ = ["ProductPath", "euclidean_jets", "offset", "product_curve", "product_guesses",
-           "product_metric"]
+__all__ = ["ProductCurve", "ProductPath", "euclidean_jets", "offset", "product_curve",
+           "product_guesses", "product_metric"]
 
 _log = logging.getLogger("sasaki.bvp")
 
@@ -170,8 +170,22 @@ def _decoupled(params: dict[str, Any], data: tuple, c: np.ndarray) -> tuple[dict
             (T, g0 @ h, gT @ h, tw(Om0), tw(OmT), tw(W1_0), tw(W1_T)))
 
 
+class ProductCurve:
+    """A product first guess (:func:`product_curve`): ``curve(t (m,))`` its states ``(m,
+    16 + 6 (order + 1))``, and ``metric``, the product metric whose jets they are (the
+    curve is exact in it; the jets of another metric along the same curve differ by
+    that metric's connection, :mod:`sasaki.bvp.least_cost`)."""
+
+    def __init__(self, states, metric: np.ndarray) -> None:
+        self._states = states
+        self.metric = metric
+
+    def __call__(self, t) -> np.ndarray:
+        return self._states(t)
+
+
 def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
-                  frame: bool = True):
+                  frame: bool = True) -> ProductCurve | None:
     """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
@@ -179,14 +193,17 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     group, no translation to solve for) or the rotation's solve fails within its share
     of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
     Solved in the frame of the metric's :func:`offset` and moved back (``frame=False``:
-    in the given frame, the coupling blocks dropped)."""
+    in the given frame, the coupling blocks dropped), a :class:`ProductCurve` whose
+    ``metric`` is :func:`product_metric`'s (``frame=False``: ``diag(I_rr, tr(I_tt)/3
+    I3)`` of the given ``I``)."""
     if spec.group != "SE3":
         return None
     seconds = _SHARE * budget.remaining()
     if seconds <= 0.0:  # the time limit is spent already: no rotation solve to run
         _log.info("product guess skipped: the time limit is spent")
         return None
-    c = offset(np.asarray(params["I"], float))
+    full = np.asarray(params["I"], float)
+    c = offset(full)
     shifted = frame and bool(np.any(c))
     if shifted:
         params, data = _decoupled(params, data, c)
@@ -218,7 +235,8 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
         Y[:, :16] = g.reshape(len(t), 16)
         return Y
 
-    return curve
+    metric = product_metric(full) if frame else _isotropic(full)
+    return ProductCurve(curve, metric)
 
 
 def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
@@ -244,10 +262,17 @@ def product_metric(metric: np.ndarray) -> np.ndarray:
     c = offset(np.asarray(metric, float))
     S = _shift(c)
     D = _shift(-c).T @ metric @ _shift(-c) if np.any(c) else metric
+    P = _isotropic(D)
+    return S.T @ P @ S if np.any(c) else P
+
+
+def _isotropic(D: np.ndarray) -> np.ndarray:
+    """``diag(D_rr, tr(D_tt)/3 I3)``: the coupling dropped, the translation block made
+    isotropic of the same trace."""
     P = np.zeros((6, 6))
     P[:3, :3] = D[:3, :3]
     P[3:, 3:] = np.trace(D[3:, 3:]) / 3.0 * np.eye(3)
-    return S.T @ P @ S if np.any(c) else P
+    return P
 
 
 class ProductPath:
