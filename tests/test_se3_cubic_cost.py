@@ -17,6 +17,7 @@ import bench_se3  # noqa: E402
 from baselines import cost as costs  # noqa: E402
 from baselines.belta_kumar import belta_kumar_cubic  # noqa: E402
 
+from sasaki import se3  # noqa: E402
 from sasaki.bvp import solve as solve_module  # noqa: E402
 from sasaki.bvp import solve_bvp  # noqa: E402
 from sasaki.bvp.budget import TimeBudget  # noqa: E402
@@ -42,10 +43,12 @@ def _sampled_cost(poses) -> float:
     return costs.acceleration_cost(SAMPLES, np.asarray(poses), METRIC)
 
 
-def _product(k: int):
-    spec, _ = solve_module._problem("cubic", "SE3", None)
-    data, params, _ = solve_module._boundary(spec, (*_data(k), None, None),
-                                             (METRIC, None, None, None), None, None, None, None)
+def _product(k: int | None, name: str = "cubic", data: tuple | None = None,
+             metric: np.ndarray = METRIC, eps: float | None = None):
+    """``(spec, params, the product curve)`` of pair ``k``'s data (else ``data``)."""
+    spec, _ = solve_module._problem(name, "SE3", None)
+    data, params, _ = solve_module._boundary(spec, (*(data or _data(k)), None, None),
+                                             (metric, eps, None, None), None, None, None, None)
     return spec, params, product_curve(spec, params, data, TimeBudget(20.0), solve_bvp)
 
 
@@ -90,4 +93,18 @@ def test_a_given_initial_curve_keeps_its_branch():
     _, _, curve = _product(12)
     sol = solve_bvp("cubic", *_data(12), group="SE3", metric=METRIC,
                     initial=lambda t: curve(t))
+    assert [r.stage.value for r in sol.stages] == ["newton"]
+
+
+@pytest.mark.parametrize("name, kw", [("cubic", {}), ("cubic_tension", {"eps": 1.5})])
+def test_where_the_product_guess_is_exact_its_cost_is_the_solution_s_and_newton_stands(name, kw):
+    # diag(J, m I3): the product curve is the solution, so the two costs agree to the
+    # quadratures' error, far inside the check's margin
+    I = np.diag([5.46, 20.8, 23.4, 300.0, 300.0, 300.0])  # noqa: E741
+    g0 = PAIRS[0][0]
+    g1 = g0 @ se3.exp(np.array([1.0, 0.5, -0.7, 2.0, -1.0, 0.5]))
+    xi0, xiT = np.array([0.2, 0.0, 0.1, 0.3, 0.0, 0.0]), np.zeros(6)
+    sol = solve_bvp(name, T, g0, g1, xi0, xiT, group="SE3", metric=I, **kw)
+    spec, params, curve = _product(None, name, (T, g0, g1, xi0, xiT), I, kw.get("eps"))
+    assert curve_cost(spec, params, curve, T) == pytest.approx(sol.cost, rel=1e-7)
     assert [r.stage.value for r in sol.stages] == ["newton"]
