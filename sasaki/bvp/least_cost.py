@@ -19,8 +19,8 @@ in tension, whose costs need no jet above ``W1``.  The product curve carries the
 jets of its product metric ``P`` (:class:`~sasaki.bvp.product.ProductCurve`); its
 body twist ``W0`` is the curve's own whatever the metric, and ``W1 = W0' +
 nabla_{W0} W0`` in either, so the true metric's ``W1`` is the product's plus
-``(N_I - N_P)(W0, W0)``, ``N`` the algebra's connection
-(:func:`~sasaki.bvp.direct.group_nabla_basis`).  Not applied when the solve starts
+``nabla^I_{W0} W0 - nabla^P_{W0} W0`` of the algebra's connections,
+``nabla_X X = -I^-1 ad_X^T I X``.  Not applied when the solve starts
 from the user's ``initial=`` (the user chose the branch) or on SO(3) (no product
 guess), so SO(3) solves are unchanged.
 """
@@ -29,19 +29,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.integrate
 
 from ..tableaux import gauss_legendre
 from . import direct, select
-from .level import Context, LevelResult, trajectory
+from .level import Context, LevelResult
 from .product import ProductCurve
 
-__all__ = ["PRODUCT_GUESS", "applies", "curve_cost", "goes_on", "solution_cost", "winner"]
+__all__ = ["MARGIN", "PRODUCT_GUESS", "applies", "curve_cost", "goes_on", "solution_cost", "winner"]
 
 #: the name of the product guess's cost among the feasible curves seen (sasaki.bvp.select)
 PRODUCT_GUESS = "the product guess"
-#: the Gauss-Legendre points per piece, and the pieces per second, of the product
-#: curve's cost (4 on 8 pieces agreed with 801 samples to 3e-9 relative on the bench)
-_POINTS, _PIECES_PER_SECOND = 4, 4.0
+#: the Gauss-Legendre points per piece, and the pieces per second (at least 4), of the
+#: product curve's cost: evaluating the product curve is most of the check's time
+_POINTS, _PIECES_PER_SECOND = 6, 2.0
+#: a solution "costs more" than the product guess when above it by this much (relative):
+#: far above both quadratures' error, far below the dearer cubics' excess (26 % to 3.3x
+#: on the bench), so the check never fires where the product guess is the solution
+MARGIN = 1e-3
 
 
 def applies(ctx: Context) -> bool:
@@ -52,38 +57,50 @@ def applies(ctx: Context) -> bool:
             and isinstance(ctx.initial, ProductCurve))
 
 
+def _density(spec, params: dict, W0: np.ndarray, W1: np.ndarray) -> np.ndarray:
+    """``w0 |W0|_I^2 + w1 |W1|_I^2`` at every row (without the 1/2)."""
+    I = np.asarray(params["I"], float)  # noqa: E741
+    w0, w1, _ = spec.cost_weights(params)
+    return (w0 * np.einsum("mi,ij,mj->m", W0, I, W0)
+            + w1 * np.einsum("mi,ij,mj->m", W1, I, W1))
+
+
 def curve_cost(spec, params: dict, curve: ProductCurve, T: float) -> float:
     """``1/2 int_0^T w0 |W0|_I^2 + w1 |W1|_I^2`` of the product ``curve`` in the metric
     ``params["I"]`` (module docstring), by Gauss-Legendre on equal pieces."""
-    I = np.asarray(params["I"], float)  # noqa: E741
-    pieces = max(8, int(math.ceil(_PIECES_PER_SECOND * T)))
+    pieces = max(4, int(math.ceil(_PIECES_PER_SECOND * T)))
     x, w = gauss_legendre(_POINTS)
     h = T / pieces
     t = ((np.arange(pieces)[:, None] + x[None, :]) * h).ravel()
-    Y = np.asarray(curve(t), float)
+    Y = np.asarray(curve.stacked(t), float)
     W0, W1 = Y[:, spec.state["W0"]], Y[:, spec.state["W1"]]
-    dN = direct.group_nabla_basis(spec.G, I) - direct.group_nabla_basis(spec.G, curve.metric)
-    W1 = W1 + np.einsum("mi,ijk,mk->mj", W0, dN, W0)
-    w0, w1, _ = spec.cost_weights(params)
-    dens = (w0 * np.einsum("mi,ij,mj->m", W0, I, W0)
-            + w1 * np.einsum("mi,ij,mj->m", W1, I, W1))
-    return 0.5 * h * float(np.tile(w, pieces) @ dens)
+    G = spec.G
+    ad_W0 = np.einsum("mi,ijk->mjk", W0, np.array([G.ad(e) for e in np.eye(G.dim)], float))
+    W1 = W1 + _self_nabla(params["I"], ad_W0, W0) - _self_nabla(curve.metric, ad_W0, W0)
+    return 0.5 * h * float(np.tile(w, pieces) @ _density(spec, params, W0, W1))
+
+
+def _self_nabla(metric, ad_X: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``nabla_X X = -metric^-1 ad_X^T metric X`` (the algebra part of the connection,
+    :func:`~sasaki.bvp.direct.group_nabla_basis`, with ``[X, X] = 0``) of every row of
+    ``X (m, d)``, ``ad_X (m, d, d)`` its adjoints."""
+    metric = np.asarray(metric, float)
+    return -np.linalg.solve(metric, np.einsum("mkj,kl,ml->jm", ad_X, metric, X)).T
 
 
 def solution_cost(ctx: Context, res: LevelResult) -> float:
-    """The cost of a converged level's curve, by the quadrature of
-    :attr:`sasaki.bvp.BVPSolution.cost`."""
-    I = np.asarray(ctx.params["I"], float)  # noqa: E741
-    w0, w1, _ = ctx.spec.cost_weights(ctx.params)
-    s0, s1 = ctx.spec.state["W0"], ctx.spec.state["W1"]
-
-    def density(Y):
-        W0, W1 = Y[:, s0], Y[:, s1]
-        return (w0 * np.einsum("mi,ij,mj->m", W0, I, W0)
-                + w1 * np.einsum("mi,ij,mj->m", W1, I, W1))
-
-    points = 4 if ctx.opts.method == "rk8" else 2
-    return 0.5 * float(trajectory(ctx, res).quad(density, order=points))
+    """The cost of a converged level's curve, by Simpson's rule on each segment's steps
+    (scipy's, with its end correction on an odd count): the states there are at hand,
+    where the Gauss points of :attr:`sasaki.bvp.BVPSolution.cost` need a partial step
+    each (1 ms of the 15 ms of an easy solve's CPU), and its error, O(h^4), is far
+    inside :data:`MARGIN`."""
+    sh, s0, s1 = res.shooter, ctx.spec.state["W0"], ctx.spec.state["W1"]
+    total = 0.0
+    for i in range(sh.M):
+        Y = res.outs[i][0]
+        total += scipy.integrate.simpson(_density(ctx.spec, ctx.params, Y[:, s0], Y[:, s1]),
+                                         x=sh.segment_times(i, res.steps))
+    return 0.5 * total
 
 
 def _ceiling(ctx: Context) -> float:
@@ -104,10 +121,10 @@ def _cheapest(ctx: Context) -> tuple[select.Candidate, float]:
 def goes_on(ctx: Context) -> bool:
     """Whether the ladder goes on past its solutions: the check applies, the direct
     rung has not run yet, and every solution found costs more than the product guess
-    (by more than :data:`sasaki.bvp.select.COST_RTOL`)."""
+    (by more than :data:`MARGIN`)."""
     if not ctx.found or ctx.tried_direct or not applies(ctx):
         return False
-    return _cheapest(ctx)[1] > _ceiling(ctx) * (1.0 + select.COST_RTOL)
+    return _cheapest(ctx)[1] > _ceiling(ctx) * (1.0 + MARGIN)
 
 
 def winner(ctx: Context) -> select.Candidate | None:

@@ -53,6 +53,8 @@ _log = logging.getLogger("sasaki.bvp")
 
 #: the share of the solve's remaining time the rotation's solve may take
 _SHARE = 0.3
+#: the Taylor degree of :func:`_expm_stack` (that of sasaki.bvp.flat.expm_small)
+_TAYLOR = 10
 
 
 def _law(name: str, params: dict[str, Any]) -> tuple[int, dict[int, float]]:
@@ -70,14 +72,17 @@ def _law(name: str, params: dict[str, Any]) -> tuple[int, dict[int, float]]:
 
 
 def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int, np.ndarray],
-                   knownT: dict[int, np.ndarray], t: np.ndarray) -> np.ndarray:
+                   knownT: dict[int, np.ndarray], t: np.ndarray,
+                   stacked: bool = False) -> np.ndarray:
     """The derivatives ``(p, p', .., p^(2N - 1))`` at ``t`` of the Euclidean solution of
     the family ``name``: ``(len(t), 2N, 3)``.
 
     ``known0``, ``knownT``: derivative order -> ``(3,)`` world vector at each end (``N``
     of them each).  The state ``z = (p, .., p^(2N - 1))`` of each axis is ``expm(A t)
     z(0)`` with ``A`` the companion matrix; the unknown initial derivatives solve the
-    rows of the end data.
+    rows of the end data.  ``stacked``: every ``expm(A t)`` at once (:func:`_expm_stack`,
+    equal to rounding), else one :func:`~sasaki.bvp.flat.expm_small` per time (the
+    first guess's numbers).
     """
     N, c = _law(name, params)
     A = np.zeros((2 * N, 2 * N))
@@ -91,9 +96,28 @@ def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int
     z0[k0] = np.array([known0[j] for j in k0])
     rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
     z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
+    if stacked:
+        return np.einsum("mij,jk->mik", _expm_stack(A, np.asarray(t, float)), z0)
     # expm_small, not scipy's: on a loaded machine scipy's expm at each sample took more
     # than the SE(3) Newton itself (sasaki.bvp.flat.expm_small)
     return np.array([expm_small(A * s) @ z0 for s in t])
+
+
+def _expm_stack(A: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``expm(A t_i)`` for every ``t_i``, ``(len(t), d, d)``: scaling and squaring of the
+    Taylor polynomial of :func:`~sasaki.bvp.flat.expm_small`, one scaling for the
+    whole stack, numpy's stacked products."""
+    X = A[None] * t[:, None, None]
+    norm = float(np.abs(X).sum(axis=1).max(initial=0.0))
+    sc = max(0, math.ceil(math.log2(8.0 * norm))) if 0.0 < norm < math.inf else 0
+    X = X * 2.0**-sc
+    eye = np.eye(A.shape[0])
+    E = eye + X / _TAYLOR
+    for k in range(_TAYLOR - 1, 0, -1):
+        E = eye + (X @ E) / k
+    for _ in range(sc):
+        E = E @ E
+    return E
 
 
 def _ends(spec, data: tuple, R0: np.ndarray, RT: np.ndarray) -> tuple[dict, dict]:
@@ -183,6 +207,11 @@ class ProductCurve:
     def __call__(self, t) -> np.ndarray:
         return self._states(t)
 
+    def stacked(self, t) -> np.ndarray:
+        """The same states, the position's exponentials all at once (equal to
+        rounding, :func:`euclidean_jets`): for the cost of the curve, not the guess."""
+        return self._states(t, stacked=True)
+
 
 def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
                   frame: bool = True) -> ProductCurve | None:
@@ -218,10 +247,10 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     k0, kT = _ends(spec, data, g0[:3, :3], gT[:3, :3])
     order = spec.order
 
-    def curve(t):
+    def curve(t, stacked=False):
         t = np.asarray(t, float)
         R, om = rotation(t)
-        z = euclidean_jets(spec.name, params, T, k0, kT, t)
+        z = euclidean_jets(spec.name, params, T, k0, kT, t, stacked)
         Y = np.zeros((len(t), 16 + 6 * (order + 1)))
         g = np.zeros((len(t), 4, 4))
         g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
