@@ -15,7 +15,9 @@
    pairs, T = 2 s, with end twists drawn per pair: the covariant acceleration cost
    ``1/2 int |W1|_I^2`` of each, computed from the sampled curves alone
    (``baselines/cost.py``), and the gap ``cost(BK) / cost(ours) - 1`` (median,
-   smallest, and how many pairs ours costs less).
+   smallest, and how many pairs ours costs less); how many first solves returned
+   the direct rung's cubic because Newton's cost more than the product guess
+   (``sasaki/bvp/least_cost.py``).
 3. **Splines**: the variational SE(3) cubic spline (``solve_spline`` on SE(3), if
    it takes ``group=``) against the naive spline (``RotationSpline`` +
    ``CubicSpline``) through the same waypoints, by the same cost; not run where
@@ -223,12 +225,15 @@ def cubics(pairs, twists, I) -> dict:  # noqa: E741
         c_b = costs.acceleration_cost(t, bk, I)
         sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1])
         c_o = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
+        # a step solved but another's solution returned: Newton's cubic cost more than
+        # the product guess, and the direct rung's was cheaper (sasaki.bvp.least_cost)
+        went_on = sol is not None and any(r.ok and not r.chosen for r in sol.stages)
         c_r = np.nan
         if not c_o < c_b:  # ours lost or failed: again from Belta-Kumar's curve
             c_r = min(_cubic_cost(t, g0, g1, tw, I, initial=curve_guess(t, bk, I),
                                   segments=M) for M in AGAIN_SEGMENTS)
-        rec.append((c_o, c_b, c_r))
-    c_o, c_b, c_r = (np.array(c) for c in zip(*rec))
+        rec.append((c_o, c_b, c_r, went_on))
+    c_o, c_b, c_r, went_on = (np.array(c) for c in zip(*rec))
     gap = c_b / c_o - 1.0
     solved = np.isfinite(c_o)
     again = ~(c_o < c_b)
@@ -237,6 +242,7 @@ def cubics(pairs, twists, I) -> dict:  # noqa: E741
     return dict(n=len(pairs), solved=int(solved.sum()), lower=int((gap[solved] > 0).sum()),
                 gap_median=_median(gap), gap_min=_extreme(np.min, gap[solved]),
                 gap_max=_extreme(np.max, gap[solved]), cost_median=_median(c_o),
+                went_on=int(went_on.sum()),
                 again=int(again.sum()), again_lower=int((c_r[again] < c_b[again]).sum()),
                 again_gaps=(c_b[again] / c_r[again] - 1.0).tolist(),
                 best_lower=int((gap_best > 0).sum()), best_median=_median(gap_best),
@@ -378,6 +384,8 @@ def _cubic_table(c: dict) -> list[str]:
         f"| gap cost(BK)/cost(ours) - 1: median, smallest, largest | {_f(c['gap_median'], '.3g')}, "
         f"{_f(c['gap_min'], '.3g')}, {_f(c['gap_max'], '.3g')} |",
         f"| median cost of ours (J/s, 1/2 int W1^T I W1) | {_f(c['cost_median'], '.4g')} |",
+        f"| first solves that went past Newton's cubic, dearer than the product guess, to "
+        f"the direct rung's | {c.get('went_on', 0)} |",
         f"| pairs solved again from Belta-Kumar's curve (initial=; {AGAIN_SEGMENTS} "
         f"segments, the cheapest kept) | {c.get('again', 0)} |",
         f"| ... of those, ours then cheaper than Belta-Kumar; their gaps | "
