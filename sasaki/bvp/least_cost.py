@@ -3,14 +3,14 @@
 Newton from the product first guess (:mod:`sasaki.bvp.product`) converges to a
 stationary curve of the cost, not always to its minimum: on 3 of the 100 pairs of
 ``benchmarks/bench_se3.py --parts cubic`` it found a cubic that turns 4 to 38 rad
-where the product curve turns 0.9 to 1.4 rad, at 1.3 to 3.3 times the product
+where the product curve turns 0.9 to 1.4 rad, at 1.26 to 3.3 times the product
 curve's own cost, dearer than Belta and Kumar's projected cubic too.  The product
 curve meets every boundary datum of the problem in the true metric (its end poses,
 and its end twists are the data's), so its cost in the true metric bounds the
 least cost from above: a solution that costs more is no minimiser.  Then the
 ladder goes on to the direct rung (IPOPT's minimiser from the first guess, then
 Newton from its optimum, :class:`sasaki.bvp.ladder.Direct`) and the cheapest
-solution found is returned (from it: 0.27 to 0.41 times the product curve's cost
+solution found is returned (from it: 0.36 to 0.82 times the product curve's cost
 on those pairs).
 
 The cost is the problem's ``1/2 int w0 |W0|_I^2 + w1 |W1|_I^2``
