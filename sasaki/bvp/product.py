@@ -46,13 +46,15 @@ from .instance import Instance
 from .level import initial_guess
 from .paths import Family
 
-__all__ = ["ProductPath", "euclidean_jets", "offset", "product_curve", "product_guesses",
-           "product_metric"]
+__all__ = ["ProductCurve", "ProductPath", "euclidean_jets", "offset", "product_curve",
+           "product_guesses", "product_metric"]
 
 _log = logging.getLogger("sasaki.bvp")
 
 #: the share of the solve's remaining time the rotation's solve may take
 _SHARE = 0.3
+#: the Taylor degree of :func:`_expm_stack` (that of sasaki.bvp.flat.expm_small)
+_TAYLOR = 10
 
 
 def _law(name: str, params: dict[str, Any]) -> tuple[int, dict[int, float]]:
@@ -70,14 +72,17 @@ def _law(name: str, params: dict[str, Any]) -> tuple[int, dict[int, float]]:
 
 
 def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int, np.ndarray],
-                   knownT: dict[int, np.ndarray], t: np.ndarray) -> np.ndarray:
+                   knownT: dict[int, np.ndarray], t: np.ndarray,
+                   stacked: bool = False) -> np.ndarray:
     """The derivatives ``(p, p', .., p^(2N - 1))`` at ``t`` of the Euclidean solution of
     the family ``name``: ``(len(t), 2N, 3)``.
 
     ``known0``, ``knownT``: derivative order -> ``(3,)`` world vector at each end (``N``
     of them each).  The state ``z = (p, .., p^(2N - 1))`` of each axis is ``expm(A t)
     z(0)`` with ``A`` the companion matrix; the unknown initial derivatives solve the
-    rows of the end data.
+    rows of the end data.  ``stacked``: every ``expm(A t)`` at once (:func:`_expm_stack`,
+    equal to rounding), else one :func:`~sasaki.bvp.flat.expm_small` per time (the
+    first guess's numbers).
     """
     N, c = _law(name, params)
     A = np.zeros((2 * N, 2 * N))
@@ -91,9 +96,28 @@ def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int
     z0[k0] = np.array([known0[j] for j in k0])
     rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
     z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
+    if stacked:
+        return np.einsum("mij,jk->mik", _expm_stack(A, np.asarray(t, float)), z0)
     # expm_small, not scipy's: on a loaded machine scipy's expm at each sample took more
     # than the SE(3) Newton itself (sasaki.bvp.flat.expm_small)
     return np.array([expm_small(A * s) @ z0 for s in t])
+
+
+def _expm_stack(A: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``expm(A t_i)`` for every ``t_i``, ``(len(t), d, d)``: scaling and squaring of the
+    Taylor polynomial of :func:`~sasaki.bvp.flat.expm_small`, one scaling for the
+    whole stack, numpy's stacked products."""
+    X = A[None] * t[:, None, None]
+    norm = float(np.abs(X).sum(axis=1).max(initial=0.0))
+    sc = max(0, math.ceil(math.log2(8.0 * norm))) if 0.0 < norm < math.inf else 0
+    X = X * 2.0**-sc
+    eye = np.eye(A.shape[0])
+    E = eye + X / _TAYLOR
+    for k in range(_TAYLOR - 1, 0, -1):
+        E = eye + (X @ E) / k
+    for _ in range(sc):
+        E = E @ E
+    return E
 
 
 def _ends(spec, data: tuple, R0: np.ndarray, RT: np.ndarray) -> tuple[dict, dict]:
@@ -170,8 +194,27 @@ def _decoupled(params: dict[str, Any], data: tuple, c: np.ndarray) -> tuple[dict
             (T, g0 @ h, gT @ h, tw(Om0), tw(OmT), tw(W1_0), tw(W1_T)))
 
 
+class ProductCurve:
+    """A product first guess (:func:`product_curve`): ``curve(t (m,))`` its states ``(m,
+    16 + 6 (order + 1))``, and ``metric``, the product metric whose jets they are (the
+    curve is exact in it; the jets of another metric along the same curve differ by
+    that metric's connection, :mod:`sasaki.bvp.least_cost`)."""
+
+    def __init__(self, states, metric: np.ndarray) -> None:
+        self._states = states
+        self.metric = metric
+
+    def __call__(self, t) -> np.ndarray:
+        return self._states(t)
+
+    def stacked(self, t) -> np.ndarray:
+        """The same states, the position's exponentials all at once (equal to
+        rounding, :func:`euclidean_jets`): for the cost of the curve, not the guess."""
+        return self._states(t, stacked=True)
+
+
 def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
-                  frame: bool = True):
+                  frame: bool = True) -> ProductCurve | None:
     """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
@@ -179,14 +222,17 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     group, no translation to solve for) or the rotation's solve fails within its share
     of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
     Solved in the frame of the metric's :func:`offset` and moved back (``frame=False``:
-    in the given frame, the coupling blocks dropped)."""
+    in the given frame, the coupling blocks dropped), a :class:`ProductCurve` whose
+    ``metric`` is :func:`product_metric`'s (``frame=False``: ``diag(I_rr, tr(I_tt)/3
+    I3)`` of the given ``I``)."""
     if spec.group != "SE3":
         return None
     seconds = _SHARE * budget.remaining()
     if seconds <= 0.0:  # the time limit is spent already: no rotation solve to run
         _log.info("product guess skipped: the time limit is spent")
         return None
-    c = offset(np.asarray(params["I"], float))
+    full = np.asarray(params["I"], float)
+    c = offset(full)
     shifted = frame and bool(np.any(c))
     if shifted:
         params, data = _decoupled(params, data, c)
@@ -201,10 +247,10 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     k0, kT = _ends(spec, data, g0[:3, :3], gT[:3, :3])
     order = spec.order
 
-    def curve(t):
+    def curve(t, stacked=False):
         t = np.asarray(t, float)
         R, om = rotation(t)
-        z = euclidean_jets(spec.name, params, T, k0, kT, t)
+        z = euclidean_jets(spec.name, params, T, k0, kT, t, stacked)
         Y = np.zeros((len(t), 16 + 6 * (order + 1)))
         g = np.zeros((len(t), 4, 4))
         g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
@@ -218,7 +264,8 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
         Y[:, :16] = g.reshape(len(t), 16)
         return Y
 
-    return curve
+    metric = product_metric(full) if frame else _isotropic(full)
+    return ProductCurve(curve, metric)
 
 
 def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
@@ -244,10 +291,17 @@ def product_metric(metric: np.ndarray) -> np.ndarray:
     c = offset(np.asarray(metric, float))
     S = _shift(c)
     D = _shift(-c).T @ metric @ _shift(-c) if np.any(c) else metric
+    P = _isotropic(D)
+    return S.T @ P @ S if np.any(c) else P
+
+
+def _isotropic(D: np.ndarray) -> np.ndarray:
+    """``diag(D_rr, tr(D_tt)/3 I3)``: the coupling dropped, the translation block made
+    isotropic of the same trace."""
     P = np.zeros((6, 6))
     P[:3, :3] = D[:3, :3]
     P[3:, 3:] = np.trace(D[3:, 3:]) / 3.0 * np.eye(3)
-    return S.T @ P @ S if np.any(c) else P
+    return P
 
 
 class ProductPath:
