@@ -22,11 +22,13 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from . import timings
 from .cache import Store
 from .cache import available as cache_available
 from .driver import GENERATED, render_all, unbounded_sympy_cache
@@ -102,8 +104,27 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--workers", type=int, default=None, help="processes (default: up to 2)")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument(
+        "--timings",
+        action="store_true",
+        help="print on stdout the CPU seconds of every unit computed, by phase (a Markdown table)",
+    )
     a = p.parse_args(argv)
     log = (lambda *x: None) if a.quiet else (lambda *x: print(*x, file=sys.stderr, flush=True))
+    t0, c0, k0 = time.perf_counter(), time.process_time(), timings.children_cpu()
+    head = timings.machine()  # the load before the run adds to it
+    spent: dict[str, timings.Timing] | None = {} if a.timings else None
+    code = _run(a, p, log, spent)
+    if spent is not None:
+        timings.account(spent, time.process_time() - c0, timings.children_cpu() - k0,
+                        time.perf_counter() - t0)
+        workers = a.workers or min(2, os.cpu_count() or 1)
+        print(timings.table(spent, f"{head}; {workers} worker(s)"), end="")
+    return code
+
+
+def _run(a: argparse.Namespace, p: argparse.ArgumentParser, log, spent) -> int:
+    """Derive, then write or check; the exit code."""
     t0 = time.perf_counter()
     unbounded_sympy_cache()
     # an installed copy has no source tree to key on: derive everything
@@ -115,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
         # Only the store's own entries go (DIR is a user's path: never rmtree it)
         store = Store(a.record)
         store.clear()
-    out = render_all(log, a.workers, store)
+    out = render_all(log, a.workers, store, spent)
     if a.check:
         problems = check_folder(out, a.out)
         if problems:

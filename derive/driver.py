@@ -60,7 +60,7 @@ from pathlib import Path
 
 from sasaki.layouts import GROUP_SYSTEMS, SYSTEM_NAMES
 
-from . import cache
+from . import cache, timings
 
 REPO = cache.REPO
 GENERATED = REPO / "generated"
@@ -317,11 +317,13 @@ def execute(
     workers: int,
     log: Log,
     on_done: Callable[[Unit, object], None] | None = None,
+    spent: dict[str, timings.Timing] | None = None,
 ) -> dict:
     """Run ``units`` (their deps are in ``known`` or among them); name -> value.
 
     ``on_done(unit, value)`` is called as each finishes, so that a failure
-    later on keeps what was computed.
+    later on keeps what was computed.  ``spent`` receives each unit's
+    :class:`~sasaki.derive.timings.Timing`.
     """
     t0 = time.perf_counter()
     lanes = [Lane(workers > 1) for _ in range(2 if workers > 1 else 1)]
@@ -334,13 +336,15 @@ def execute(
                     # "normal_forms <functional>" -> {functional: its normal forms}
                     nfs = {d.split(" ", 1)[1]: sched.done[d] for d in u.deps}
                     args = (*u.args, nfs) if u.deps else u.args
-                    sched.running[lane.submit(u.fn, *args)] = u
+                    sched.running[lane.submit(timings.timed, u.fn, *args)] = u
             if not sched.running:
                 raise RuntimeError(f"no unit can run: {[u.name for u in sched.units]}")
             finished, _ = cf.wait(list(sched.running), return_when=cf.FIRST_COMPLETED)
             for fut in finished:
                 u = sched.running.pop(fut)
-                sched.done[u.name] = fut.result()
+                sched.done[u.name], t = fut.result()
+                if spent is not None:
+                    spent[u.name] = t
                 if on_done is not None:
                     on_done(u, sched.done[u.name])
                 log(f"  {u.name} ({time.perf_counter() - t0:.1f} s)")
@@ -399,14 +403,18 @@ def _inputs() -> dict[str, str]:
 
 
 def render_all(
-    log: Log = print, workers: int | None = None, store: cache.Store | None = None
+    log: Log = print,
+    workers: int | None = None,
+    store: cache.Store | None = None,
+    spent: dict[str, timings.Timing] | None = None,
 ) -> dict[str, str]:
     """Every generated file, name -> contents.
 
     With a ``store``, units whose key it holds are taken from it and the
     others are computed and added; without one, everything is computed
     (``--check``).  ``workers`` (default: up to 2 CPUs) only changes the
-    time taken.
+    time taken.  ``spent`` receives the :class:`~sasaki.derive.timings.Timing`
+    of each unit computed.
     """
     workers = workers or min(2, os.cpu_count() or 1)
     units = plan()
@@ -419,7 +427,7 @@ def render_all(
     todo = [u for u in units if u.name not in known]
     log(f"  {len(units) - len(todo)} of {len(units)} units cached, {len(todo)} to compute")
     save = None if store is None else (lambda u, value: store.put(u.key, value))
-    values = {**known, **execute(todo, known, workers, log, save)} if todo else known
+    values = {**known, **execute(todo, known, workers, log, save, spent)} if todo else known
     if store is not None:
         store.prune()
     out = _assemble(values)

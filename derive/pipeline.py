@@ -37,6 +37,7 @@ from .functionals import FUNCTIONALS, Functional, eps_symbols
 from .jets import JetSpace
 from .normal_form import Atom, NormalForm, exact_target, fit, library
 from .so3 import Inertia, identity_inertia, rational_inertia, symbolic_inertia
+from .timings import counted, phase
 
 __all__ = [
     "Derivation",
@@ -168,6 +169,7 @@ def _jet_to_state(
 
 
 @cache
+@counted("derivation")
 def derive(name: str, inertia_key: str = "rational0") -> Derivation:
     """Derive functional ``name`` (a key of FUNCTIONALS) for the inertia ``inertia_key``."""
     fn = FUNCTIONALS[name]
@@ -268,12 +270,14 @@ def _normal_forms(name: str, verify_with: tuple[str, ...]) -> dict[str, NormalFo
         terms = library(atoms, field_weight(f) + 1, eps_w)
         target, syms = exact_target(d0.covariant_derivative(f))
         alg = algebra_of(d0.space.inertia, random.Random(0))
-        out[f] = fit(target, syms, terms, alg=alg, seed=17 + k)
+        with phase("fit"):
+            out[f] = fit(target, syms, terms, alg=alg, seed=17 + k)
     for key in verify_with:
         verify_normal_forms(name, out, key)
     return out
 
 
+@counted("verify")
 def verify_normal_forms(name: str, nfs: dict[str, NormalForm], key: str, points: int = 6) -> None:
     """Raise unless every normal form equals the derivation for inertia ``key``, exactly."""
     from .normal_form import check
@@ -284,6 +288,7 @@ def verify_normal_forms(name: str, nfs: dict[str, NormalForm], key: str, points:
         check(nf, target, syms, d.space.inertia, seed=101 + k, points=points)
 
 
+@counted("first_order")
 def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
     """The explicit first-order system ``system`` (a name of :data:`SYSTEM_NAMES`).
 

@@ -30,6 +30,7 @@ import jinja2
 from sasaki.c_source import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
 
 from ..first_order import FirstOrderSystem
+from ..timings import phase
 from .core import CodegenData, prepare
 from .targets import TARGETS
 
@@ -91,16 +92,18 @@ def render(
         if targets is not None and tname not in targets:
             continue
         target = make_target()
-        ctx = target.context(data)
+        with phase(f"print_{tname}"):
+            ctx = target.context(data)
         for template, fname in target.files(system.name):
-            text = env.get_template(template).render(
-                header=_header(system, template),
-                cflags=" ".join(DEFAULT_CFLAGS),
-                hash_placeholder=HASH_PLACEHOLDER,
-                **ctx,
-            )
-            if fname.endswith(".c"):
-                text = embed_digest(text)
+            with phase("templates"):
+                text = env.get_template(template).render(
+                    header=_header(system, template),
+                    cflags=" ".join(DEFAULT_CFLAGS),
+                    hash_placeholder=HASH_PLACEHOLDER,
+                    **ctx,
+                )
+                if fname.endswith(".c"):
+                    text = embed_digest(text)
             out[fname] = text
     return out
 

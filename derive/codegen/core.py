@@ -51,6 +51,7 @@ from sasaki.layouts import GROUP_SIZES
 
 from ..first_order import FirstOrderSystem
 from ..so3 import hat
+from ..timings import counted
 
 __all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names"]
 
@@ -330,6 +331,7 @@ def group_basis(group: str, system: FirstOrderSystem | None = None) -> tuple[sp.
 _Blocks = dict[str, tuple[tuple[int, ...], list[tuple[int, sp.Expr]]]]
 
 
+@counted("jacobians")
 def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     """Every function's shape and ``(flat index, expression)`` entries, before CSE,
     and the intermediates the Jacobians add (``extra["named_jacobian"]``).
@@ -372,6 +374,7 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     return blocks, added
 
 
+@counted("cse")
 def _cse(
     intermediates: list[tuple[sp.Symbol, sp.Expr]], flat: list[sp.Expr]
 ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:

@@ -39,6 +39,7 @@ from sasaki.layouts import GROUP_FAMILIES, GROUP_SIZES, LAYOUTS, group_layout, g
 from ..engine import Variational, solve_top_jets
 from ..first_order import FirstOrderSystem, Param
 from ..functionals import FUNCTIONALS, GROUP_FUNCTIONALS, Functional, eps_symbols
+from ..timings import counted
 from .adapter import LieJetGeometry
 from .algebra import LieAlgebra
 from .connection import LeftInvariant
@@ -246,6 +247,7 @@ def engine_top(group: GroupLike, family: str, metric: Metric):
 
 
 @functools.cache
+@counted("derivation")
 def _engine(group: GroupLike, functional: str, metric: Metric):
     """The solved top jet of ``functional`` on ``group`` (shared by its special cases)."""
     fn = GROUP_FUNCTIONALS.get(functional) or FUNCTIONALS[functional]
@@ -281,6 +283,7 @@ def _exact_ops(left: LeftInvariant) -> _Ops:
     return _Ops(left.nabla, left.algebra.bracket)
 
 
+@counted("verify")
 def verify(group: GroupLike, family: str, terms: list[Term], metrics=None, points: int = 4,
            seed: int = 0) -> int:
     """Raise unless ``terms`` equal the engine's ``D_t W_k`` on ``group``, exactly.
@@ -425,6 +428,7 @@ def group_fields(system: str, layout=None) -> dict[str, sp.Matrix]:
     return out
 
 
+@counted("first_order")
 def group_system(system: str, terms: list[Term] | None = None,
                  metric: Metric | None = None) -> FirstOrderSystem:
     """The first-order system ``system`` (a name of :data:`sasaki.layouts.GROUP_SYSTEMS`).
@@ -521,6 +525,7 @@ def check_system(system: str, metric: Metric, terms: list[Term] | None = None,
     return check_built(group_system(system, terms), group, family, metric, points, seed)
 
 
+@counted("verify")
 def check_built(built: FirstOrderSystem, group: GroupLike, family: str, metric: Metric,
                 points: int = 3, seed: int = 1) -> int:
     """:func:`check_system` of a system already built on ``group`` (a key or an
