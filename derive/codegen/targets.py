@@ -112,7 +112,14 @@ class _Target:
     config: object = None
 
     def code(self, e: sp.Expr) -> str:
-        return self.printer.doprint(e)
+        """``e`` printed, once per target: the functions share most replacements
+        (``jac``'s include ``rhs``'s), and printing is a pure function of the
+        expression (equal sympy expressions have the same structure)."""
+        printed = self.__dict__.setdefault("_printed", {})
+        text = printed.get(e)
+        if text is None:
+            text = printed[e] = self.printer.doprint(e)
+        return text
 
     def function_names(self, data: CodegenData) -> tuple[str, ...]:
         """The functions this target prints: all of them."""
