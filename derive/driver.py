@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 from math import inf
 from pathlib import Path
 
-from sasaki.layouts import GROUP_SYSTEMS, SYSTEM_NAMES
+from sasaki.layouts import GROUP_SYSTEMS, NOMINAL_OF, SYSTEM_NAMES
 
 from . import cache, timings
 
@@ -152,7 +152,8 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
                              [form_key[name]], [*templates, *DRIVER_FILES])
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
-        units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost))
+        units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost,
+                          family=name))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
                                              "sasaki.derive.lie.knots"], None,
                          sorted(form_key.values()), DRIVER_FILES)
@@ -198,6 +199,9 @@ class Unit:
     deps: tuple[str, ...] = ()  # units whose values (normal forms) it takes
     lane: int | None = None  # pinned lane; None: any idle lane
     cost: float = 0.0  # the costliest ready unit runs first
+    #: units of one family share derivatives (a lane's sympy cache): a lane
+    #: prefers the families it began, or none began yet
+    family: str | None = None
 
 
 def _knots() -> dict[str, str]:
@@ -235,7 +239,11 @@ def plan() -> list[Unit]:
         )
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
-        units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost))
+        # a tracking system and its model-error variant differentiate the same
+        # closed loop: on one lane, the second finds half its Jacobian cached
+        family = f"tracking {NOMINAL_OF[s]}" if s in NOMINAL_OF else None
+        units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost,
+                          family=family))
     units += _group_units(nf_key, templates)
     paper_key = cache.unit_key("paper_check", ["sasaki.derive.paper_check"], data=DRIVER_FILES)
     for lab in _labels():
@@ -290,6 +298,7 @@ class _Schedule:
     lanes: int
     done: dict[str, object] = field(default_factory=dict)
     running: dict[cf.Future, Unit] = field(default_factory=dict)
+    home: dict[str, int] = field(default_factory=dict)  # family -> the lane that began it
 
     def ready(self, u: Unit) -> bool:
         return all(d in self.done for d in u.deps)
@@ -297,7 +306,9 @@ class _Schedule:
     def take(self, lane: int) -> Unit | None:
         """The costliest ready unit ``lane`` may run (pinned to it or to none), or None.
 
-        Ties go to the earlier unit of :func:`plan`.
+        Of a family another lane began, only when no other unit is ready (a
+        lane is never idle while a unit it may run is ready).  Ties go to the
+        earlier unit of :func:`plan`.
         """
         ready = [
             u
@@ -306,7 +317,10 @@ class _Schedule:
         ]
         if not ready:
             return None
-        choice = max(ready, key=lambda u: u.cost)  # max keeps the first of equals
+        own = [u for u in ready if self.home.get(u.family, lane) == lane]  # type: ignore[arg-type]
+        choice = max(own or ready, key=lambda u: u.cost)  # max keeps the first of equals
+        if choice.family is not None:
+            self.home.setdefault(choice.family, lane)
         self.units.remove(choice)
         return choice
 
