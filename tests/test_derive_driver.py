@@ -320,6 +320,38 @@ def test_schedule_respects_dependencies_and_pins():
     assert calls == [("e", None), ("d", None), ("a", None), ("b", {"a": "A"}), ("c", None)]
 
 
+def test_a_lane_keeps_the_families_it_began_while_other_work_is_ready():
+    def unit(name, cost, family=None):
+        return driver.Unit(name, name, str, (), (), None, cost, family)
+
+    sched = driver._Schedule([unit("a", 9, "X"), unit("b", 8, "X"), unit("c", 1)], 2)
+    assert sched.take(0).name == "a"  # lane 0 begins family X
+    assert sched.take(1).name == "c"  # not b, the costlier: X is lane 0's
+    assert sched.take(1).name == "b"  # nothing else ready: lane 1 is never idle
+    assert sched.take(0) is None
+
+
+def test_the_families_pair_a_tracking_system_with_its_model_error_variant():
+    units = {u.name: u for u in driver.plan()}
+    fam = {u.family for n, u in units.items() if n.startswith("render tracking_cubic")}
+    assert fam == {"tracking cubic"}
+    assert units["render se3_cubic"].family == units["render se3_cubic_tension"].family
+    assert units["render se3_cubic"].family == "group_forms SE3_cubic_tension"
+    assert units["render cubic"].family is None
+
+
+@pytest.mark.slow
+def test_a_family_on_two_lanes_gives_the_committed_files():
+    """A tracking system and its variant (one family) on two lanes: the committed bytes."""
+    units = {u.name: u for u in driver.plan()}
+    names = ["normal_forms cubic_tension", "render tracking_cubic", "render tracking_cubic_plant"]
+    out = driver.execute([units[n] for n in names], {}, 2, lambda *a: None)
+    committed = _committed()
+    for n in names[1:]:
+        for name, text in out[n].items():
+            assert text == committed[name], name
+
+
 #: where ``make test``'s check-generated saves the units it derives (``--record``)
 CHECK_RECORD = REPO / ".cache" / "derive-check"
 
