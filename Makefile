@@ -23,7 +23,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated test test-slow test-battery test-battery-se3 test-faults lint bench bench-derive demo figures clean distclean
+.PHONY: install derive check-generated derive-timings test test-slow test-battery test-battery-se3 test-faults lint bench bench-derive demo figures clean distclean
 
 install: $(STAMP)
 
@@ -43,6 +43,11 @@ derive: $(STAMP)
 # diffed file by file against generated/ (what CI runs).
 check-generated: $(STAMP)
 	$(PY) -m sasaki.derive --check
+
+# A cold run's CPU seconds per unit and phase (the uncached --check), a
+# Markdown table on stdout (docs/benchmarks.md, `make derive`).
+derive-timings: $(STAMP)
+	$(PY) -m sasaki.derive --check --timings
 
 # Full suite, the generated-code check, the examples of the runtime's docstrings
 # (pytest --doctest-modules sasaki), then the numpy_only tests again with
