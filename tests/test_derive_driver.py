@@ -69,7 +69,7 @@ def test_check_fails_on_a_missing_and_on_a_stale_file(tmp_path):
 def test_check_never_uses_the_cache(monkeypatch, tmp_path):
     seen = {}
 
-    def fake_render_all(log, workers, store):
+    def fake_render_all(log, workers, store, spent=None):
         seen["store"] = store
         return _committed()
 
