@@ -58,9 +58,9 @@ from dataclasses import dataclass, field
 from math import inf
 from pathlib import Path
 
-from sasaki.layouts import GROUP_SYSTEMS, SYSTEM_NAMES
+from sasaki.layouts import GROUP_SYSTEMS, NOMINAL_OF, SYSTEM_NAMES
 
-from . import cache
+from . import cache, timings
 
 REPO = cache.REPO
 GENERATED = REPO / "generated"
@@ -152,7 +152,8 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
                              [form_key[name]], [*templates, *DRIVER_FILES])
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
-        units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost))
+        units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost,
+                          family=name))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
                                              "sasaki.derive.lie.knots"], None,
                          sorted(form_key.values()), DRIVER_FILES)
@@ -198,6 +199,9 @@ class Unit:
     deps: tuple[str, ...] = ()  # units whose values (normal forms) it takes
     lane: int | None = None  # pinned lane; None: any idle lane
     cost: float = 0.0  # the costliest ready unit runs first
+    #: units of one family share derivatives (a lane's sympy cache): a lane
+    #: prefers the families it began, or none began yet
+    family: str | None = None
 
 
 def _knots() -> dict[str, str]:
@@ -235,7 +239,11 @@ def plan() -> list[Unit]:
         )
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
-        units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost))
+        # a tracking system and its model-error variant differentiate the same
+        # closed loop: on one lane, the second finds half its Jacobian cached
+        family = f"tracking {NOMINAL_OF[s]}" if s in NOMINAL_OF else None
+        units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost,
+                          family=family))
     units += _group_units(nf_key, templates)
     paper_key = cache.unit_key("paper_check", ["sasaki.derive.paper_check"], data=DRIVER_FILES)
     for lab in _labels():
@@ -290,6 +298,7 @@ class _Schedule:
     lanes: int
     done: dict[str, object] = field(default_factory=dict)
     running: dict[cf.Future, Unit] = field(default_factory=dict)
+    home: dict[str, int] = field(default_factory=dict)  # family -> the lane that began it
 
     def ready(self, u: Unit) -> bool:
         return all(d in self.done for d in u.deps)
@@ -297,7 +306,9 @@ class _Schedule:
     def take(self, lane: int) -> Unit | None:
         """The costliest ready unit ``lane`` may run (pinned to it or to none), or None.
 
-        Ties go to the earlier unit of :func:`plan`.
+        Of a family another lane began, only when no other unit is ready (a
+        lane is never idle while a unit it may run is ready).  Ties go to the
+        earlier unit of :func:`plan`.
         """
         ready = [
             u
@@ -306,7 +317,10 @@ class _Schedule:
         ]
         if not ready:
             return None
-        choice = max(ready, key=lambda u: u.cost)  # max keeps the first of equals
+        own = [u for u in ready if self.home.get(u.family, lane) == lane]  # type: ignore[arg-type]
+        choice = max(own or ready, key=lambda u: u.cost)  # max keeps the first of equals
+        if choice.family is not None:
+            self.home.setdefault(choice.family, lane)
         self.units.remove(choice)
         return choice
 
@@ -317,11 +331,13 @@ def execute(
     workers: int,
     log: Log,
     on_done: Callable[[Unit, object], None] | None = None,
+    spent: dict[str, timings.Timing] | None = None,
 ) -> dict:
     """Run ``units`` (their deps are in ``known`` or among them); name -> value.
 
     ``on_done(unit, value)`` is called as each finishes, so that a failure
-    later on keeps what was computed.
+    later on keeps what was computed.  ``spent`` receives each unit's
+    :class:`~sasaki.derive.timings.Timing`.
     """
     t0 = time.perf_counter()
     lanes = [Lane(workers > 1) for _ in range(2 if workers > 1 else 1)]
@@ -334,13 +350,15 @@ def execute(
                     # "normal_forms <functional>" -> {functional: its normal forms}
                     nfs = {d.split(" ", 1)[1]: sched.done[d] for d in u.deps}
                     args = (*u.args, nfs) if u.deps else u.args
-                    sched.running[lane.submit(u.fn, *args)] = u
+                    sched.running[lane.submit(timings.timed, u.fn, *args)] = u
             if not sched.running:
                 raise RuntimeError(f"no unit can run: {[u.name for u in sched.units]}")
             finished, _ = cf.wait(list(sched.running), return_when=cf.FIRST_COMPLETED)
             for fut in finished:
                 u = sched.running.pop(fut)
-                sched.done[u.name] = fut.result()
+                sched.done[u.name], t = fut.result()
+                if spent is not None:
+                    spent[u.name] = t
                 if on_done is not None:
                     on_done(u, sched.done[u.name])
                 log(f"  {u.name} ({time.perf_counter() - t0:.1f} s)")
@@ -399,14 +417,18 @@ def _inputs() -> dict[str, str]:
 
 
 def render_all(
-    log: Log = print, workers: int | None = None, store: cache.Store | None = None
+    log: Log = print,
+    workers: int | None = None,
+    store: cache.Store | None = None,
+    spent: dict[str, timings.Timing] | None = None,
 ) -> dict[str, str]:
     """Every generated file, name -> contents.
 
     With a ``store``, units whose key it holds are taken from it and the
     others are computed and added; without one, everything is computed
     (``--check``).  ``workers`` (default: up to 2 CPUs) only changes the
-    time taken.
+    time taken.  ``spent`` receives the :class:`~sasaki.derive.timings.Timing`
+    of each unit computed.
     """
     workers = workers or min(2, os.cpu_count() or 1)
     units = plan()
@@ -419,7 +441,7 @@ def render_all(
     todo = [u for u in units if u.name not in known]
     log(f"  {len(units) - len(todo)} of {len(units)} units cached, {len(todo)} to compute")
     save = None if store is None else (lambda u, value: store.put(u.key, value))
-    values = {**known, **execute(todo, known, workers, log, save)} if todo else known
+    values = {**known, **execute(todo, known, workers, log, save, spent)} if todo else known
     if store is not None:
         store.prune()
     out = _assemble(values)
