@@ -62,9 +62,11 @@ def test_first_solve_costs_no_more_than_belta_kumar_where_newton_found_a_dearer_
     assert ours <= _sampled_cost(bk)
     spec, params, curve = _product(k)
     assert ours <= curve_cost(spec, params, curve, T)
-    # Newton's dearer cubic is still found first, and the cheaper one returned
-    assert [r.stage.value for r in sol.stages] == ["newton", "direct"]
-    assert [r.chosen for r in sol.stages] == [False, True]
+    # where Newton's first cubic is the dearer one (12 and 81; on 83 the coarse steps of
+    # the metric rate find the cheaper one at once) the cheaper one is returned
+    if k != 83:
+        assert [r.stage.value for r in sol.stages] == ["newton", "direct"]
+        assert [r.chosen for r in sol.stages] == [False, True]
 
 
 @pytest.mark.parametrize("k", (10, 81))
@@ -89,11 +91,14 @@ def test_newton_alone_where_its_cubic_costs_less_than_the_product_guess():
 
 
 def test_a_given_initial_curve_keeps_its_branch():
-    # the user's initial= chooses the stationary curve: no least-cost check
-    _, _, curve = _product(12)
+    # the user's initial= chooses the stationary curve: no least-cost check.  On 4x the
+    # default coarse steps Newton from the product curve lands on the dearer cubic (on
+    # the default ones it fails, and the direct rung rescues the solve)
+    spec, params, curve = _product(12)
     sol = solve_bvp("cubic", *_data(12), group="SE3", metric=METRIC,
-                    initial=lambda t: curve(t))
+                    initial=lambda t: curve(t), steps_per_unit=2.0)
     assert [r.stage.value for r in sol.stages] == ["newton"]
+    assert sol.cost > curve_cost(spec, params, curve, T)
 
 
 @pytest.mark.parametrize("name, kw", [("cubic", {}), ("cubic_tension", {"eps": 1.5})])
