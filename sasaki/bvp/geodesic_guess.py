@@ -49,31 +49,53 @@ def discrete_geodesic(T: float, g0: np.ndarray, gT: np.ndarray, I: np.ndarray,  
     X = se3.log(se3.inverse(g0) @ gT)
     base = g0 @ se3.exp(np.linspace(0.0, 1.0, N + 1)[:, None] * X)
     Lt = np.sqrt(N / T) * np.linalg.cholesky(I).T
-    k = np.arange(N)
-
-    def poses(z):
-        d = np.zeros((N + 1, 6))
-        d[1:-1] = z.reshape(N - 1, 6)
-        return base @ se3.exp(d), d
-
-    def steps(g):
-        return se3.log(se3.inverse(g[:-1]) @ g[1:])
+    path = _Path(base)
 
     def residual(z):
-        return (steps(poses(z)[0]) @ Lt.T).ravel()
+        return (path.at(z)[1] @ Lt.T).ravel()
 
     def jacobian(z):
-        g, d = poses(z)
-        u, Jd = steps(g), se3.right_jacobian(d)
-        J = np.zeros((N, 6, N + 1, 6))
-        J[k, :, k + 1, :] = Lt @ se3.right_jacobian_inv(u) @ Jd[1:]
-        J[k, :, k, :] = -Lt @ se3.right_jacobian_inv(-u) @ Jd[:-1]
-        return J[:, :, 1:-1, :].reshape(6 * N, 6 * (N - 1))
+        return _jacobian(Lt, *path.at(z)[1:])
 
     fit = least_squares(residual, np.zeros(6 * (N - 1)), jac=jacobian, method="lm",
                         xtol=_TOL, ftol=_TOL)
-    g = poses(fit.x)[0]
-    return g, steps(g) * (N / T)
+    g, u, _ = path.at(fit.x)
+    return g, u * (N / T)
+
+
+class _Path:
+    """The poses ``g_k = base_k exp(d_k)`` (``d_0 = d_N = 0``: the ends fixed) of an
+    iterate ``z`` (the interior ``d_k`` stacked) and their steps ``u_k =
+    log(g_k^{-1} g_{k+1})``, kept for the last ``z``: Levenberg-Marquardt asks for the
+    residual and the Jacobian at the same point, and the poses are most of either."""
+
+    def __init__(self, base: np.ndarray) -> None:
+        self.base, self.z, self.value = base, None, None
+
+    def at(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(g (N + 1, 4, 4), u (N, 6), d (N - 1, 6))`` at ``z``."""
+        if self.z is None or not np.array_equal(z, self.z):
+            d = z.reshape(-1, 6)
+            g = self.base.copy()
+            g[1:-1] = g[1:-1] @ se3.exp(d)
+            u = se3.log(se3.inverse(g[:-1]) @ g[1:])
+            self.z, self.value = z.copy(), (g, u, d)
+        return self.value
+
+
+def _jacobian(Lt: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The residuals' Jacobian ``(6 N, 6 (N - 1))`` in the interior ``d_k``: block row
+    ``k`` has ``Lt J_r(u_k)^-1 J_r(d_{k+1})`` at ``d_{k+1}`` and ``-Lt J_r(-u_k)^-1
+    J_r(d_k)`` at ``d_k`` (both Jacobian inverses of one call, ``J_r`` of the fixed
+    ends the identity)."""
+    N = len(u)
+    inv = se3.right_jacobian_inv(np.concatenate((u, -u)))
+    Jd = se3.right_jacobian(d)
+    J = np.zeros((N, 6, N - 1, 6))
+    k = np.arange(N - 1)
+    J[k, :, k, :] = Lt @ inv[:N - 1] @ Jd
+    J[k + 1, :, k, :] = -Lt @ inv[N + 1:] @ Jd
+    return J.reshape(6 * N, 6 * (N - 1))
 
 
 def _curve(T: float, g: np.ndarray, u: np.ndarray):

@@ -1,0 +1,58 @@
+"""The fast paths of the SE(3) geodesic's first guess (:mod:`sasaki.bvp.geodesic_guess`):
+the poses kept for the last iterate, and the residuals' Jacobian built from one batched
+call per Jacobian kind, each against a recomputation from scratch."""
+from __future__ import annotations
+
+import numpy as np
+
+from sasaki import se3
+from sasaki.bvp import geodesic_guess
+
+RNG = np.random.default_rng(5)
+N = 6
+
+
+def _base():
+    g0 = se3.exp(RNG.normal(size=6))
+    X = RNG.normal(size=6) * [1.0, 1.0, 1.0, 2.0, 2.0, 2.0]
+    return g0 @ se3.exp(np.linspace(0.0, 1.0, N + 1)[:, None] * X)
+
+
+def _steps_from_scratch(base, z):
+    """``log(g_k^-1 g_{k+1})`` of ``g_k = base_k exp(d_k)``, every pose recomputed."""
+    d = np.zeros((N + 1, 6))
+    d[1:-1] = z.reshape(N - 1, 6)
+    g = np.array([b @ se3.exp(x) for b, x in zip(base, d)])
+    return np.array([se3.log(se3.inverse(a) @ b) for a, b in zip(g[:-1], g[1:])])
+
+
+def test_kept_poses_follow_the_iterate():
+    """Asked at ``z1``, ``z2`` (a copy changed in place after the call), then ``z1``:
+    each answer is that iterate's, never the one kept from before."""
+    base = _base()
+    path = geodesic_guess._Path(base)
+    z1, z2 = 0.1 * RNG.normal(size=6 * (N - 1)), 0.1 * RNG.normal(size=6 * (N - 1))
+    for z in (z1, z2, z1):
+        assert np.abs(path.at(z)[1] - _steps_from_scratch(base, z)).max() < 1e-12
+    z = z1.copy()
+    path.at(z)
+    z[3] += 0.2  # the caller's array changed in place: not the kept iterate any more
+    assert np.abs(path.at(z)[1] - _steps_from_scratch(base, z)).max() < 1e-12
+
+
+def test_jacobian_is_the_residuals_derivative():
+    """Central differences of the residual ``Lt u_k`` in every interior coordinate."""
+    base = _base()
+    A = RNG.normal(size=(6, 6))
+    Lt = np.linalg.cholesky(A @ A.T + 6.0 * np.eye(6)).T
+    path = geodesic_guess._Path(base)
+    z = 0.2 * RNG.normal(size=6 * (N - 1))
+    J = geodesic_guess._jacobian(Lt, *path.at(z)[1:])
+    h, fd = 1e-6, np.zeros_like(J)
+    for j in range(len(z)):
+        e = np.zeros_like(z)
+        e[j] = h
+        fd[:, j] = ((_steps_from_scratch(base, z + e) - _steps_from_scratch(base, z - e))
+                    @ Lt.T).ravel() / (2 * h)
+    assert J.shape == (6 * N, 6 * (N - 1))
+    assert np.abs(J - fd).max() < 1e-6 * max(1.0, np.abs(fd).max())
