@@ -4,6 +4,7 @@ call per Jacobian kind, each against a recomputation from scratch."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sasaki import se3
 from sasaki.bvp import geodesic_guess
@@ -56,3 +57,59 @@ def test_jacobian_is_the_residuals_derivative():
                     @ Lt.T).ravel() / (2 * h)
     assert J.shape == (6 * N, 6 * (N - 1))
     assert np.abs(J - fd).max() < 1e-6 * max(1.0, np.abs(fd).max())
+
+
+def test_deferred_makes_its_value_once():
+    from sasaki.bvp.level import Deferred
+
+    calls = []
+    d = Deferred(lambda: calls.append(1) or "curve")
+    assert calls == []
+    assert d.get() == "curve" and d.get() == "curve"
+    assert calls == [1]
+    none = Deferred(lambda: calls.append(2))  # None is a value too: made once
+    assert none.get() is None and none.get() is None
+    assert calls == [1, 2]
+
+
+def test_product_guess_waits_for_the_ladder(monkeypatch):
+    """A geodesic from the discrete guess converges on Newton's rung: the product guess
+    (a rotation solve of its own) is never made; read from the problem, it is
+    :func:`~sasaki.bvp.product.product_curve`'s curve."""
+    import sasaki
+    from sasaki.bvp import product
+    from sasaki.bvp import solve as solve_module
+
+    made = []
+
+    def counted(*a, **k):
+        made.append(a[0].name)
+        return product.product_curve(*a, **k)
+
+    monkeypatch.setattr(solve_module, "product_curve", counted)
+    monkeypatch.setattr(solve_module, "product_guesses",
+                        lambda *a, **k: pytest.fail("the product guesses were made"))
+    I = np.diag([5.0, 20.0, 23.0, 220.0, 360.0, 480.0])  # noqa: E741
+    g0, g1 = np.eye(4), se3.exp(np.array([0.4, -0.3, 0.8, 1.0, 0.5, -0.7]))
+    sol = sasaki.solve_bvp("geodesic", 1.0, g0, g1, group="SE3", metric=I)
+    assert made == []
+    assert np.abs(sol.pose(np.array([1.0]))[0] - g1).max() < 1e-10
+
+    captured = {}
+    real_context = solve_module.Context
+
+    def keep(*a, **k):
+        captured["ctx"] = ctx = real_context(*a, **k)
+        return ctx
+
+    monkeypatch.setattr(solve_module, "Context", keep)
+    sasaki.solve_bvp("geodesic", 1.0, g0, g1, group="SE3", metric=I)
+    ctx = captured["ctx"]
+    # the rotation's own solve (a rotation alone: its product guess is its flat guess)
+    monkeypatch.setattr(solve_module, "product_guesses", product.product_guesses)
+    t = np.linspace(0.0, 1.0, 5)
+    curve = ctx.problem.product
+    assert made == ["geodesic"]
+    direct = product.product_curve(ctx.spec, ctx.params, ctx.data, ctx.budget, sasaki.solve_bvp)
+    assert np.array_equal(curve(t), direct(t))
+    assert ctx.problem.product is curve and made == ["geodesic"]

@@ -28,7 +28,7 @@ from .newton import Best, Iterate, NewtonResult, SegmentOut
 from .problems import ProblemSpec
 from .shooting import Shooter
 
-__all__ = ["Context", "LevelResult", "Options", "Problem", "SolveState", "curve_states",
+__all__ = ["Context", "Deferred", "LevelResult", "Options", "Problem", "SolveState", "curve_states",
            "shooter_key", "solve_level", "trajectory"]
 
 # the integrators: order, and the coarse level's steps per unit of T * (time-scale) and
@@ -99,6 +99,22 @@ BVPData = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarra
 Curve = Callable[[np.ndarray], Any]
 
 
+class Deferred:
+    """A value computed when first asked for, then kept: the product first guess of a
+    solve that starts from a given curve, which only the ladder's product rungs read
+    (a solve that converges before them never pays its rotation solve)."""
+
+    def __init__(self, make: Callable[[], Any]) -> None:
+        self._make: Callable[[], Any] | None = make
+        self._value: Any = None
+
+    def get(self) -> Any:
+        """The value, ``make()`` on the first call."""
+        if self._make is not None:
+            self._value, self._make = self._make(), None
+        return self._value
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """A boundary-value problem as the ladder solves it: fixed for the whole solve.
@@ -111,7 +127,8 @@ class Problem:
     that starts the solve in place of the flat guess (``solve_bvp(initial=...)``)
     or ``None``, ``K`` the actuator's gain of the minimum-command problems (it only
     scales their cost), ``product`` the product first guess on SE(3)
-    (:mod:`sasaki.bvp.product`) or ``None``; ``full`` the instance of the given data.
+    (:mod:`sasaki.bvp.product`) or ``None`` (given as a :class:`Deferred`: computed
+    when first read); ``full`` the instance of the given data.
     """
 
     spec: ProblemSpec
@@ -123,11 +140,17 @@ class Problem:
     budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
     initial: Curve | None = None
     K: float = 1.0
-    product: Curve | None = None
+    product_source: Curve | Deferred | None = None
     full: Instance = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "full", Instance(self.spec, *self.data, bound=self.bound))
+
+    @property
+    def product(self) -> Curve | None:
+        """The product first guess, or ``None``."""
+        p = self.product_source
+        return p.get() if isinstance(p, Deferred) else p
 
     def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
         """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
@@ -216,7 +239,7 @@ class Context:
     def __init__(self, spec: ProblemSpec, params: dict[str, Any], system: Any, bound: Any,
                  data: BVPData, opts: Options, budget: TimeBudget | None = None,
                  initial: Curve | None = None, K: float = 1.0,
-                 product: Curve | None = None) -> None:
+                 product: Curve | Deferred | None = None) -> None:
         self.problem = Problem(spec, params, system, bound, data, opts,
                                TimeBudget(math.inf) if budget is None else budget, initial, K,
                                product)

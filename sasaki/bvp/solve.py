@@ -32,13 +32,14 @@ from .level import (
     STEPS_PER_UNIT,
     BVPData,
     Context,
+    Deferred,
     LevelResult,
     Options,
     curve_states,
     trajectory,
 )
 from .problems import ProblemSpec, get_problem, group_key, user_problem
-from .product import product_guesses
+from .product import product_curve, product_guesses
 from .shooting import Shooter
 from .solution import BVPSolution
 from .stages import StageRecord
@@ -205,8 +206,10 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     _check_memory(spec, data[0], M0, opts.steps)
     budget = TimeBudget(budget_seconds(time_limit))
     first, start, product = _initial(initial, data[0], spec), None, None
-    if _flag(continuation, "continuation"):
+    if _flag(continuation, "continuation") and first is None:
         start, product = product_guesses(spec, params, data, budget, solve_bvp)
+    elif _flag(continuation, "continuation"):  # only the ladder's product rungs read it
+        product = Deferred(lambda: product_curve(spec, params, data, budget, solve_bvp))
     ctx = Context(spec, params, system, system.bind(**params), data, opts, budget,
                   start if first is None else first, K or 1.0, product)
     return _walk(ctx, steps_list, M0, initial, K)
