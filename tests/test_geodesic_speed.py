@@ -28,10 +28,11 @@ def _steps_from_scratch(base, z):
 
 
 def test_kept_poses_follow_the_iterate():
-    """Asked at ``z1``, ``z2`` (a copy changed in place after the call), then ``z1``:
-    each answer is that iterate's, never the one kept from before."""
+    """Asked at ``z1``, ``z2``, then ``z1``: each answer is that iterate's; the caller's
+    array changed in place after a call (as lmder reuses its arrays) changes neither
+    the kept poses nor the kept ``d``; a Jacobian changed in place is not kept."""
     base = _base()
-    path = geodesic_guess._Path(base)
+    path = geodesic_guess._Path(base, np.eye(6))
     z1, z2 = 0.1 * RNG.normal(size=6 * (N - 1)), 0.1 * RNG.normal(size=6 * (N - 1))
     for z in (z1, z2, z1):
         assert np.abs(path.at(z)[1] - _steps_from_scratch(base, z)).max() < 1e-12
@@ -39,6 +40,35 @@ def test_kept_poses_follow_the_iterate():
     path.at(z)
     z[3] += 0.2  # the caller's array changed in place: not the kept iterate any more
     assert np.abs(path.at(z)[1] - _steps_from_scratch(base, z)).max() < 1e-12
+    w = z2.copy()
+    path.at(w)
+    w[:] = z1  # the buffer reused for another iterate
+    g, u, d = path.at(z2)
+    assert np.array_equal(d.ravel(), z2)
+    assert np.abs(u - _steps_from_scratch(base, z2)).max() < 1e-12
+    J = path.jacobian(z2)
+    J0 = J.copy()
+    J[:] = 0.0  # lmder factorises it in place
+    assert np.array_equal(path.jacobian(z2), J0)
+
+
+def test_leastsq_takes_least_squares_lm_iterates():
+    """The guess's ``leastsq`` call is MINPACK's lmder as ``least_squares(method="lm")``
+    calls it: the same poses, bit for bit, on a benchmark-like pair."""
+    from scipy.optimize import least_squares
+
+    I = np.diag([5.46, 20.8, 23.4, 220.0, 360.0, 480.0])  # noqa: E741
+    g0 = se3.exp(np.array([0.5, -1.0, 0.3, 0.2, 0.1, -0.4]))
+    gT = g0 @ se3.exp(np.array([1.2, 0.4, -0.8, 2.0, -1.5, 0.7]))
+    T, n = 1.0, geodesic_guess.POSES
+    g, u = geodesic_guess.discrete_geodesic(T, g0, gT, I)
+    X = se3.log(se3.inverse(g0) @ gT)
+    base = g0 @ se3.exp(np.linspace(0.0, 1.0, n + 1)[:, None] * X)
+    path = geodesic_guess._Path(base, np.sqrt(n / T) * np.linalg.cholesky(I).T)
+    fit = least_squares(path.residual, np.zeros(6 * (n - 1)), jac=path.jacobian,
+                        method="lm", xtol=geodesic_guess._TOL, ftol=geodesic_guess._TOL)
+    assert np.array_equal(g, path.at(fit.x)[0])
+    assert np.array_equal(u, path.at(fit.x)[1] * (n / T))
 
 
 def test_jacobian_is_the_residuals_derivative():
@@ -46,7 +76,7 @@ def test_jacobian_is_the_residuals_derivative():
     base = _base()
     A = RNG.normal(size=(6, 6))
     Lt = np.linalg.cholesky(A @ A.T + 6.0 * np.eye(6)).T
-    path = geodesic_guess._Path(base)
+    path = geodesic_guess._Path(base, Lt)
     z = 0.2 * RNG.normal(size=6 * (N - 1))
     J = geodesic_guess._jacobian(Lt, *path.at(z)[1:])
     h, fd = 1e-6, np.zeros_like(J)

@@ -28,7 +28,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 
 from .. import se3
 
@@ -49,17 +49,13 @@ def discrete_geodesic(T: float, g0: np.ndarray, gT: np.ndarray, I: np.ndarray,  
     X = se3.log(se3.inverse(g0) @ gT)
     base = g0 @ se3.exp(np.linspace(0.0, 1.0, N + 1)[:, None] * X)
     Lt = np.sqrt(N / T) * np.linalg.cholesky(I).T
-    path = _Path(base)
-
-    def residual(z):
-        return (path.at(z)[1] @ Lt.T).ravel()
-
-    def jacobian(z):
-        return _jacobian(Lt, *path.at(z)[1:])
-
-    fit = least_squares(residual, np.zeros(6 * (N - 1)), jac=jacobian, method="lm",
-                        xtol=_TOL, ftol=_TOL)
-    g, u, _ = path.at(fit.x)
+    path = _Path(base, Lt)
+    n = 6 * (N - 1)
+    # MINPACK's lmder as least_squares(method="lm") calls it (its factor, diag,
+    # gtol and evaluation cap), without that wrapper's per-call overhead
+    x = leastsq(path.residual, np.zeros(n), Dfun=path.jacobian, full_output=True,
+                xtol=_TOL, ftol=_TOL, gtol=1e-8, maxfev=100 * n, factor=100.0)[0]
+    g, u, _ = path.at(x)
     return g, u * (N / T)
 
 
@@ -69,18 +65,32 @@ class _Path:
     log(g_k^{-1} g_{k+1})``, kept for the last ``z``: Levenberg-Marquardt asks for the
     residual and the Jacobian at the same point, and the poses are most of either."""
 
-    def __init__(self, base: np.ndarray) -> None:
-        self.base, self.z, self.value = base, None, None
+    def __init__(self, base: np.ndarray, Lt: np.ndarray) -> None:
+        self.base, self.Lt, self.z, self.value = base, Lt, None, None
+        self.jz, self.jvalue = None, None
 
     def at(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(g (N + 1, 4, 4), u (N, 6), d (N - 1, 6))`` at ``z``."""
         if self.z is None or not np.array_equal(z, self.z):
-            d = z.reshape(-1, 6)
+            self.z = z.copy()  # kept apart: lmder reuses its arrays in place
+            d = self.z.reshape(-1, 6)
             g = self.base.copy()
             g[1:-1] = g[1:-1] @ se3.exp(d)
             u = se3.log(se3.inverse(g[:-1]) @ g[1:])
-            self.z, self.value = z.copy(), (g, u, d)
+            self.value = (g, u, d)
         return self.value
+
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """The residuals ``Lt u_k`` stacked, ``(6 N,)``."""
+        return (self.at(z)[1] @ self.Lt.T).ravel()
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        """:func:`_jacobian` at ``z``, kept for the last ``z`` (leastsq checks its shape
+        at the start, where lmder asks for it again), a copy each time: lmder
+        factorises the array it is given in place."""
+        if self.jz is None or not np.array_equal(z, self.jz):
+            self.jz, self.jvalue = z.copy(), _jacobian(self.Lt, *self.at(z)[1:])
+        return self.jvalue.copy()
 
 
 def _jacobian(Lt: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
