@@ -143,3 +143,16 @@ def test_product_guess_waits_for_the_ladder(monkeypatch):
     direct = product.product_curve(ctx.spec, ctx.params, ctx.data, ctx.budget, sasaki.solve_bvp)
     assert np.array_equal(curve(t), direct(t))
     assert ctx.problem.product is curve and made == ["geodesic"]
+
+
+def test_both_right_jacobians_of_one_call_are_se3s():
+    """``_right_jacobians`` (one ``q_block`` call for both kinds) against
+    :func:`sasaki.se3.right_jacobian_inv` and :func:`sasaki.se3.right_jacobian`,
+    bit for bit, with small and large angles."""
+    x = RNG.normal(size=(12, 6))
+    x[:4, :3] *= 1e-7
+    x[4:8, :3] *= 2.5 / np.linalg.norm(x[4:8, :3], axis=1, keepdims=True)
+    y = RNG.normal(size=(5, 6))
+    inv, jac = geodesic_guess._right_jacobians(x, y)
+    assert np.array_equal(inv, se3.right_jacobian_inv(x))
+    assert np.array_equal(jac, se3.right_jacobian(y))

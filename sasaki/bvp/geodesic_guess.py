@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import leastsq
 
-from .. import se3
+from .. import se3, so3
 
 __all__ = ["POSES", "SEGMENTS", "discrete_geodesic", "start"]
 
@@ -99,13 +99,28 @@ def _jacobian(Lt: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
     J_r(d_k)`` at ``d_k`` (both Jacobian inverses of one call, ``J_r`` of the fixed
     ends the identity)."""
     N = len(u)
-    inv = se3.right_jacobian_inv(np.concatenate((u, -u)))
-    Jd = se3.right_jacobian(d)
+    inv, Jd = _right_jacobians(np.concatenate((u, -u)), d)
     J = np.zeros((N, 6, N - 1, 6))
     k = np.arange(N - 1)
     J[k, :, k, :] = Lt @ inv[:N - 1] @ Jd
     J[k + 1, :, k, :] = -Lt @ inv[N + 1:] @ Jd
     return J.reshape(6 * N, 6 * (N - 1))
+
+
+def _right_jacobians(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(se3.right_jacobian_inv(x), se3.right_jacobian(y))``, the same numbers, with
+    one :func:`sasaki.se3.q_block` call for both (``J_r(x) = J_l(-x)``): the blocks
+    ``[[A, 0], [-A Q A, A]]`` and ``[[J, 0], [Q, J]]``."""
+    m = len(x)
+    w = -np.concatenate((x, y))
+    Q = se3.q_block(w[:, :3], w[:, 3:])
+    A, J = so3.left_jacobian_inv(w[:m, :3]), so3.left_jacobian(w[m:, :3])
+    inv, jac = np.zeros((m, 6, 6)), np.zeros((len(y), 6, 6))
+    inv[:, :3, :3] = inv[:, 3:, 3:] = A
+    inv[:, 3:, :3] = -(A @ Q[:m] @ A)
+    jac[:, :3, :3] = jac[:, 3:, 3:] = J
+    jac[:, 3:, :3] = Q[m:]
+    return inv, jac
 
 
 def _curve(T: float, g: np.ndarray, u: np.ndarray):
