@@ -67,6 +67,7 @@ _Q2_SERIES = tuple(so3.COSC_SERIES[1:])
 # below 2e-15 relative for t < 1.5, where the closed form loses ~5e-15)
 _Q3_SERIES = tuple(-c for c in so3.SINC_SERIES[2:])
 _Q_SMALL = 1.5
+_I3 = np.eye(3)
 
 
 def _as_last(x: ArrayLike, shape: tuple[int, ...], name: str) -> Array:
@@ -161,8 +162,15 @@ def exp(x: ArrayLike) -> Array:
     """
     x = _as_last(x, (6,), "x")
     w = x[..., :3]
-    p = (so3.left_jacobian(w) @ x[..., 3:, None])[..., 0]
-    return _pose(so3.exp(w), p)
+    # so3.exp(w) and so3.left_jacobian(w), term for term, from one angle and one
+    # sinc, (1 - cos)/t^2, hat and outer product (the same numbers, half the calls)
+    t = np.linalg.norm(w, axis=-1)
+    a = so3._sinc(t)[..., None, None]
+    b = so3._coef_b(t)[..., None, None]
+    W, ww = so3.hat(w), so3._outer(w)
+    R = np.cos(t)[..., None, None] * _I3 + a * W + b * ww
+    Jl = a * _I3 + b * W + so3._coef_c(t)[..., None, None] * ww
+    return _pose(R, (Jl @ x[..., 3:, None])[..., 0])
 
 
 def log(g: ArrayLike) -> Array:

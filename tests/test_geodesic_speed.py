@@ -156,3 +156,25 @@ def test_both_right_jacobians_of_one_call_are_se3s():
     inv, jac = geodesic_guess._right_jacobians(x, y)
     assert np.array_equal(inv, se3.right_jacobian_inv(x))
     assert np.array_equal(jac, se3.right_jacobian(y))
+
+
+def test_se3_exp_is_its_two_so3_blocks_and_expm():
+    """:func:`sasaki.se3.exp` from one angle and one set of coefficients: bit for bit
+    ``[[so3.exp(w), so3.left_jacobian(w) v], [0, 1]]``, and ``expm(hat(x))``."""
+    from scipy.linalg import expm
+
+    from sasaki import so3
+
+    x = RNG.normal(size=(4, 9, 6))
+    x[0, :, :3] *= 1e-8
+    x[1, :, :3] *= 1e-3
+    x[2, :, :3] *= 3.1 / np.linalg.norm(x[2, :, :3], axis=-1, keepdims=True)
+    x[3, 0, :3] = 0.0
+    g = se3.exp(x)
+    w, v = x[..., :3], x[..., 3:]
+    assert np.array_equal(g[..., :3, :3], so3.exp(w))
+    assert np.array_equal(g[..., :3, 3], (so3.left_jacobian(w) @ v[..., None])[..., 0])
+    assert np.array_equal(g[..., 3, :], np.broadcast_to([0.0, 0.0, 0.0, 1.0], g.shape[:-2] + (4,)))
+    assert np.array_equal(se3.exp(x[2, 3]), g[2, 3])
+    for xi, gi in zip(x.reshape(-1, 6), g.reshape(-1, 4, 4)):
+        assert np.abs(gi - expm(se3.hat(xi))).max() < 1e-12 * max(1.0, np.abs(xi).max())
