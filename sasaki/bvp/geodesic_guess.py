@@ -28,9 +28,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 
-from .. import se3
+from .. import se3, so3
 
 __all__ = ["POSES", "SEGMENTS", "discrete_geodesic", "start"]
 
@@ -49,31 +49,78 @@ def discrete_geodesic(T: float, g0: np.ndarray, gT: np.ndarray, I: np.ndarray,  
     X = se3.log(se3.inverse(g0) @ gT)
     base = g0 @ se3.exp(np.linspace(0.0, 1.0, N + 1)[:, None] * X)
     Lt = np.sqrt(N / T) * np.linalg.cholesky(I).T
-    k = np.arange(N)
+    path = _Path(base, Lt)
+    n = 6 * (N - 1)
+    # MINPACK's lmder as least_squares(method="lm") calls it (its factor, diag,
+    # gtol and evaluation cap), without that wrapper's per-call overhead
+    x = leastsq(path.residual, np.zeros(n), Dfun=path.jacobian, full_output=True,
+                xtol=_TOL, ftol=_TOL, gtol=1e-8, maxfev=100 * n, factor=100.0)[0]
+    g, u, _ = path.at(x)
+    return g, u * (N / T)
 
-    def poses(z):
-        d = np.zeros((N + 1, 6))
-        d[1:-1] = z.reshape(N - 1, 6)
-        return base @ se3.exp(d), d
 
-    def steps(g):
-        return se3.log(se3.inverse(g[:-1]) @ g[1:])
+class _Path:
+    """The poses ``g_k = base_k exp(d_k)`` (``d_0 = d_N = 0``: the ends fixed) of an
+    iterate ``z`` (the interior ``d_k`` stacked) and their steps ``u_k =
+    log(g_k^{-1} g_{k+1})``, kept for the last ``z``: Levenberg-Marquardt asks for the
+    residual and the Jacobian at the same point, and the poses are most of either."""
 
-    def residual(z):
-        return (steps(poses(z)[0]) @ Lt.T).ravel()
+    def __init__(self, base: np.ndarray, Lt: np.ndarray) -> None:
+        self.base, self.Lt, self.z, self.value = base, Lt, None, None
+        self.jz, self.jvalue = None, None
 
-    def jacobian(z):
-        g, d = poses(z)
-        u, Jd = steps(g), se3.right_jacobian(d)
-        J = np.zeros((N, 6, N + 1, 6))
-        J[k, :, k + 1, :] = Lt @ se3.right_jacobian_inv(u) @ Jd[1:]
-        J[k, :, k, :] = -Lt @ se3.right_jacobian_inv(-u) @ Jd[:-1]
-        return J[:, :, 1:-1, :].reshape(6 * N, 6 * (N - 1))
+    def at(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(g (N + 1, 4, 4), u (N, 6), d (N - 1, 6))`` at ``z``."""
+        if self.z is None or not np.array_equal(z, self.z):
+            self.z = z.copy()  # kept apart: lmder reuses its arrays in place
+            d = self.z.reshape(-1, 6)
+            g = self.base.copy()
+            g[1:-1] = g[1:-1] @ se3.exp(d)
+            u = se3.log(se3.inverse(g[:-1]) @ g[1:])
+            self.value = (g, u, d)
+        return self.value
 
-    fit = least_squares(residual, np.zeros(6 * (N - 1)), jac=jacobian, method="lm",
-                        xtol=_TOL, ftol=_TOL)
-    g = poses(fit.x)[0]
-    return g, steps(g) * (N / T)
+    def residual(self, z: np.ndarray) -> np.ndarray:
+        """The residuals ``Lt u_k`` stacked, ``(6 N,)``."""
+        return (self.at(z)[1] @ self.Lt.T).ravel()
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        """:func:`_jacobian` at ``z``, kept for the last ``z`` (leastsq checks its shape
+        at the start, where lmder asks for it again), a copy each time: lmder
+        factorises the array it is given in place."""
+        if self.jz is None or not np.array_equal(z, self.jz):
+            self.jz, self.jvalue = z.copy(), _jacobian(self.Lt, *self.at(z)[1:])
+        return self.jvalue.copy()
+
+
+def _jacobian(Lt: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The residuals' Jacobian ``(6 N, 6 (N - 1))`` in the interior ``d_k``: block row
+    ``k`` has ``Lt J_r(u_k)^-1 J_r(d_{k+1})`` at ``d_{k+1}`` and ``-Lt J_r(-u_k)^-1
+    J_r(d_k)`` at ``d_k`` (both Jacobian inverses of one call, ``J_r`` of the fixed
+    ends the identity)."""
+    N = len(u)
+    inv, Jd = _right_jacobians(np.concatenate((u, -u)), d)
+    J = np.zeros((N, 6, N - 1, 6))
+    k = np.arange(N - 1)
+    J[k, :, k, :] = Lt @ inv[:N - 1] @ Jd
+    J[k + 1, :, k, :] = -Lt @ inv[N + 1:] @ Jd
+    return J.reshape(6 * N, 6 * (N - 1))
+
+
+def _right_jacobians(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(se3.right_jacobian_inv(x), se3.right_jacobian(y))``, the same numbers, with
+    one :func:`sasaki.se3.q_block` call for both (``J_r(x) = J_l(-x)``): the blocks
+    ``[[A, 0], [-A Q A, A]]`` and ``[[J, 0], [Q, J]]``."""
+    m = len(x)
+    w = -np.concatenate((x, y))
+    Q = se3.q_block(w[:, :3], w[:, 3:])
+    A, J = so3.left_jacobian_inv(w[:m, :3]), so3.left_jacobian(w[m:, :3])
+    inv, jac = np.zeros((m, 6, 6)), np.zeros((len(y), 6, 6))
+    inv[:, :3, :3] = inv[:, 3:, 3:] = A
+    inv[:, 3:, :3] = -(A @ Q[:m] @ A)
+    jac[:, :3, :3] = jac[:, 3:, 3:] = J
+    jac[:, 3:, :3] = Q[m:]
+    return inv, jac
 
 
 def _curve(T: float, g: np.ndarray, u: np.ndarray):
