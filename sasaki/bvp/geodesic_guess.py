@@ -66,8 +66,11 @@ class _Path:
     residual and the Jacobian at the same point, and the poses are most of either."""
 
     def __init__(self, base: np.ndarray, Lt: np.ndarray) -> None:
-        self.base, self.Lt, self.z, self.value = base, Lt, None, None
-        self.jz, self.jvalue = None, None
+        self.base, self.Lt = base, Lt
+        self.z: np.ndarray | None = None
+        self.value: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.jz: np.ndarray | None = None
+        self.jvalue: np.ndarray | None = None
 
     def at(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(g (N + 1, 4, 4), u (N, 6), d (N - 1, 6))`` at ``z``."""
@@ -78,6 +81,7 @@ class _Path:
             g[1:-1] = g[1:-1] @ se3.exp(d)
             u = se3.log(se3.inverse(g[:-1]) @ g[1:])
             self.value = (g, u, d)
+        assert self.value is not None
         return self.value
 
     def residual(self, z: np.ndarray) -> np.ndarray:
@@ -90,6 +94,7 @@ class _Path:
         factorises the array it is given in place."""
         if self.jz is None or not np.array_equal(z, self.jz):
             self.jz, self.jvalue = z.copy(), _jacobian(self.Lt, *self.at(z)[1:])
+        assert self.jvalue is not None
         return self.jvalue.copy()
 
 

@@ -82,7 +82,7 @@ def curve_cost(spec, params: dict, curve: ProductCurve, T: float) -> float:
 
 def _self_nabla(metric, ad_X: np.ndarray, X: np.ndarray) -> np.ndarray:
     """``nabla_X X = -metric^-1 ad_X^T metric X`` (the algebra part of the connection,
-    :func:`~sasaki.bvp.direct.group_nabla_basis`, with ``[X, X] = 0``) of every row of
+    :func:`sasaki.connection.nabla_basis`, with ``[X, X] = 0``) of every row of
     ``X (m, d)``, ``ad_X (m, d, d)`` its adjoints."""
     metric = np.asarray(metric, float)
     return -np.linalg.solve(metric, np.einsum("mkj,kl,ml->jm", ad_X, metric, X)).T
@@ -95,6 +95,7 @@ def solution_cost(ctx: Context, res: LevelResult) -> float:
     each (1 ms of the 15 ms of an easy solve's CPU), and its error, O(h^4), is far
     inside :data:`MARGIN`."""
     sh, s0, s1 = res.shooter, ctx.spec.state["W0"], ctx.spec.state["W1"]
+    assert res.outs is not None  # a converged level keeps its segments' states
     total = 0.0
     for i in range(sh.M):
         Y = res.outs[i][0]
@@ -107,7 +108,9 @@ def _ceiling(ctx: Context) -> float:
     """The product guess's cost, computed once per solve and kept among the feasible
     curves seen."""
     if PRODUCT_GUESS not in ctx.state.seen:
-        select.see(ctx, curve_cost(ctx.spec, ctx.params, ctx.problem.product, ctx.data[0]),
+        product = ctx.problem.product
+        assert isinstance(product, ProductCurve)  # applies() asked for it
+        select.see(ctx, curve_cost(ctx.spec, ctx.params, product, ctx.data[0]),
                    PRODUCT_GUESS)
     return ctx.state.seen.get(PRODUCT_GUESS, math.inf)
 
