@@ -26,7 +26,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-#: The phase columns, in the order of the table.
+#: The phase columns, in the order of the table (``print_other``: the printing of a
+#: target registered beside numpy and C, :func:`print_phase`).
 PHASES = (
     "derivation",
     "fit",
@@ -36,6 +37,7 @@ PHASES = (
     "cse",
     "print_numpy",
     "print_c",
+    "print_other",
     "templates",
     "other",
 )
@@ -43,6 +45,12 @@ PHASES = (
 _totals: dict[str, float] = {}
 # the open phases, innermost last: [name, start, CPU of the phases inside it]
 _stack: list[list] = []
+
+
+def print_phase(target: str) -> str:
+    """The phase that counts the printing of code generation target ``target``."""
+    name = f"print_{target}"
+    return name if name in PHASES else "print_other"
 
 
 @contextmanager

@@ -30,7 +30,7 @@ import jinja2
 from sasaki.c_source import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
 
 from ..first_order import FirstOrderSystem
-from ..timings import phase
+from ..timings import phase, print_phase
 from .core import CodegenData, prepare
 from .targets import TARGETS
 
@@ -92,7 +92,7 @@ def render(
         if targets is not None and tname not in targets:
             continue
         target = make_target()
-        with phase(f"print_{tname}"):
+        with phase(print_phase(tname)):
             ctx = target.context(data)
         for template, fname in target.files(system.name):
             with phase("templates"):
