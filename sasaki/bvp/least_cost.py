@@ -51,10 +51,15 @@ MARGIN = 1e-3
 
 def applies(ctx: Context) -> bool:
     """Whether the solve checks its first solution against the product guess: an
-    SE(3) cubic or cubic in tension started from the product first guess."""
+    SE(3) cubic or cubic in tension started from the product first guess, unless the
+    guess is exact (its product metric is the metric to rounding: Newton's solution is
+    then the guess itself, of the same cost, so the check cannot fire; it would cost
+    a third of such a solve)."""
+    product = ctx.problem.product
     return (ctx.spec.name in ("cubic", "cubic_tension") and not direct.compares(ctx.spec)
-            and isinstance(ctx.problem.product, ProductCurve)
-            and isinstance(ctx.initial, ProductCurve))
+            and isinstance(product, ProductCurve)
+            and isinstance(ctx.initial, ProductCurve)
+            and not np.allclose(product.metric, ctx.params["I"], rtol=1e-12, atol=0.0))
 
 
 def _density(spec, params: dict, W0: np.ndarray, W1: np.ndarray) -> np.ndarray:
