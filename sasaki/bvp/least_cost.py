@@ -55,10 +55,10 @@ def applies(ctx: Context) -> bool:
     guess is exact (its product metric is the metric to rounding: Newton's solution is
     then the guess itself, of the same cost, so the check cannot fire; it would cost
     a third of such a solve)."""
+    if ctx.spec.name not in ("cubic", "cubic_tension") or direct.compares(ctx.spec):
+        return False  # before the product: reading it makes a deferred one
     product = ctx.problem.product
-    return (ctx.spec.name in ("cubic", "cubic_tension") and not direct.compares(ctx.spec)
-            and isinstance(product, ProductCurve)
-            and isinstance(ctx.initial, ProductCurve)
+    return (isinstance(product, ProductCurve) and isinstance(ctx.initial, ProductCurve)
             and not np.allclose(product.metric, ctx.params["I"], rtol=1e-12, atol=0.0))
 
 
