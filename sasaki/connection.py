@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["nabla_basis"]
+__all__ = ["nabla_basis", "self_nabla"]
 
 Array = NDArray[np.float64]
 
@@ -28,3 +28,16 @@ def nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
     ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(d)])  # ad_{e_i}
     C = -np.einsum("klj,li->ikj", ads, I)
     return 0.5 * (ads - np.linalg.solve(I, ads.transpose(0, 2, 1) @ I + C))
+
+
+def self_nabla(G: Any, I: Array, W: Array) -> Array:  # noqa: E741
+    """``nabla_W W = -I^-1 ad_W^T I W`` of the left-invariant metric ``I``, rows of ``W``
+    (M, d): the geodesic equation ``W' = -nabla_W W`` is Euler-Poincare's.  The
+    bracket term of :func:`nabla_basis`'s formula vanishes here, so this is a
+    second route to it (``tests/test_se3_direct.py``); ``ad_W`` is linear in ``W``,
+    built from the basis's."""
+    I = np.asarray(I, dtype=float)  # noqa: E741
+    W = np.asarray(W, dtype=float)
+    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(G.dim)])
+    ad = np.einsum("mi,ijk->mjk", W, ads)
+    return -np.linalg.solve(I, np.einsum("mji,mj->mi", ad, W @ I.T).T).T

@@ -144,9 +144,9 @@ def test_the_direct_rung_solves_se3_battery_failures(monkeypatch, index, problem
 def test_the_connection_basis_is_the_closed_form_connection():
     """``sasaki.connection.nabla_basis`` against two other implementations: SO(3)'s closed form
     (``so3.nabla_matrix``) with ``I = J``, and on SE(3) ``nabla_W W = -I^-1 ad_W^T I W``
-    (Euler-Poincare's, ``sasaki.spline.lie.self_nabla``)."""
+    (Euler-Poincare's, ``sasaki.connection.self_nabla``)."""
+    from sasaki.connection import self_nabla
     from sasaki.group import SE3, SO3
-    from sasaki.spline.lie import self_nabla
 
     Nso = nabla_basis(SO3(), J)
     assert np.allclose(Nso, [so3.nabla_matrix(J, e) for e in np.eye(3)], rtol=0, atol=1e-14)

@@ -31,6 +31,7 @@ import math
 import numpy as np
 import scipy.integrate
 
+from ..connection import self_nabla
 from ..tableaux import gauss_legendre
 from . import direct, select
 from .level import Context, LevelResult
@@ -79,18 +80,8 @@ def curve_cost(spec, params: dict, curve: ProductCurve, T: float) -> float:
     t = ((np.arange(pieces)[:, None] + x[None, :]) * h).ravel()
     Y = np.asarray(curve.stacked(t), float)
     W0, W1 = Y[:, spec.state["W0"]], Y[:, spec.state["W1"]]
-    G = spec.G
-    ad_W0 = np.einsum("mi,ijk->mjk", W0, np.array([G.ad(e) for e in np.eye(G.dim)], float))
-    W1 = W1 + _self_nabla(params["I"], ad_W0, W0) - _self_nabla(curve.metric, ad_W0, W0)
+    W1 = W1 + self_nabla(spec.G, params["I"], W0) - self_nabla(spec.G, curve.metric, W0)
     return 0.5 * h * float(np.tile(w, pieces) @ _density(spec, params, W0, W1))
-
-
-def _self_nabla(metric, ad_X: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """``nabla_X X = -metric^-1 ad_X^T metric X`` (the algebra part of the connection,
-    :func:`sasaki.connection.nabla_basis`, with ``[X, X] = 0``) of every row of
-    ``X (m, d)``, ``ad_X (m, d, d)`` its adjoints."""
-    metric = np.asarray(metric, float)
-    return -np.linalg.solve(metric, np.einsum("mkj,kl,ml->jm", ad_X, metric, X)).T
 
 
 def solution_cost(ctx: Context, res: LevelResult) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 from sasaki import validation
 from sasaki.bvp.problems import group_key
 
-__all__ = ["spline_group", "waypoints", "knot_rates", "self_nabla", "turn_angles"]
+__all__ = ["spline_group", "waypoints", "knot_rates", "turn_angles"]
 
 
 def spline_group(group: Any, waypoints: Any, system: Any) -> str:
@@ -52,14 +52,6 @@ def waypoints(value: Any, group: str, n: int) -> np.ndarray:
                          "time)")
     return np.array([validation.pose_like(p, group, f"waypoints[{i}]")
                      for i, p in enumerate(items)])
-
-
-def self_nabla(G: Any, I: np.ndarray, W: np.ndarray) -> np.ndarray:  # noqa: E741
-    """``nabla_W W = -I^-1 ad_W^T I W`` of the left-invariant metric ``I``, rows of ``W``
-    (M, d): the geodesic equation ``W' = -nabla_W W`` is Euler-Poincare's."""
-    IW = W @ I.T
-    ad = np.array([G.ad(w) for w in W]).reshape(len(W), G.dim, G.dim)
-    return -np.linalg.solve(I, np.einsum("mji,mj->mi", ad, IW).T).T
 
 
 def knot_rates(times: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

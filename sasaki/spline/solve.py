@@ -37,6 +37,7 @@ from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem, group_key
 from sasaki.bvp.solve import _metric, _within
 from sasaki.bvp.stages import StageRecord
+from sasaki.connection import self_nabla
 from sasaki.defaults import BVP_TOL, COARSE_TOL, SPLINE_TIME_LIMIT
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
@@ -518,7 +519,7 @@ def _guess(maps, times, R, vel, J, m, seed=None, G=None):
         given = np.isfinite(vel).all(axis=1)
         W0[given] = vel[given]
         jets[:, 0] = W0
-        jets[:, 1] = dW0 + (so3.nabla(J, W0, W0) if G is None else lie.self_nabla(G, J, W0))
+        jets[:, 1] = dW0 + (so3.nabla(J, W0, W0) if G is None else self_nabla(G, J, W0))
     z = []
     for i, k in enumerate(maps[:-1]):
         s = jets[i].ravel()
