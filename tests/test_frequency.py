@@ -73,9 +73,14 @@ def test_rate_is_blind_to_the_offset_isometry():
     jets = _jets(rng, 5, 2, 6)
     SW = jets @ S.T
     assert metric_rate(SE3(), I, jets) == pytest.approx(metric_rate(SE3(), D, SW), rel=1e-10)
-    spec = get_problem("cubic", "SE3")
-    assert ratio_rate(spec, {"I": I}, jets) != pytest.approx(ratio_rate(spec, {"I": D}, SW),
-                                                            rel=1e-2)
+    assert _ratio_bound(I, jets) != pytest.approx(_ratio_bound(D, SW), rel=1e-2)
+
+
+def _ratio_bound(I, jets):  # noqa: E741
+    """The eigenvalue-ratio bound ``(l_max / l_min - 1) max |W0|`` of SO(3)'s estimate,
+    taken to a 6 x 6 metric (the groups' coarse steps before the metric rate)."""
+    ev = np.linalg.eigvalsh(I)
+    return (ev[-1] / ev[0] - 1.0) * np.linalg.norm(jets[:, 0], axis=1).max()
 
 
 @pytest.mark.parametrize("G,r", [(SE3(), 3), (SE2(), 1)], ids=["SE3", "SE2"])

@@ -211,25 +211,19 @@ _METRIC_RATE_FACTOR = 2.0
 
 
 def ratio_rate(spec, params, jets) -> float:
-    """``|W_k|^(1 / (k + 1))`` of the guess, and ``(l_max / l_min - 1) |W0|`` for a
-    metric with eigenvalues ``l``, and the tension and actuator rates
-    (1/s on SO(3)).
+    """SO(3)'s rate (1/s): ``|W_k|^(1 / (k + 1))`` of the guess jets ``(m, order + 1,
+    3)``, ``(l_max / l_min - 1) |W0|`` for an inertia with eigenvalues ``l``, and the
+    tension and actuator rates.
 
     ``(l_max / l_min - 1) |W0|`` is the rate of Euler's equations of the free body,
     ``|J^-1 (J W0 x W0)| <= (l_max / l_min - 1) |W0|^2`` (the nutation of a strongly
-    anisotropic body spinning fast is much faster than its spin).  On the other
-    groups the same of their metric and twists: an overestimate where the metric
-    mixes units, which the direct rung's intervals are calibrated on
-    (:func:`sasaki.bvp.direct.intervals`).
+    anisotropic body spinning fast is much faster than its spin).
     """
     lam = 1e-3
     mags = [0.0] * jets.shape[1]
-    if jets.shape[2] == 3:
-        for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
-            for k, (x, y, z) in enumerate(r):
-                mags[k] = max(mags[k], x * x + y * y + z * z)
-    else:  # the twists of SE(3): the same squared norms
-        mags = [float(m2) for m2 in (jets * jets).sum(axis=2).max(axis=0)]
+    for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
+        for k, (x, y, z) in enumerate(r):
+            mags[k] = max(mags[k], x * x + y * y + z * z)
     for k, m2 in enumerate(mags):
         lam = max(lam, m2 ** (0.5 / (k + 1)))
     J = params.get(spec.metric)
