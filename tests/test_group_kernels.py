@@ -46,15 +46,19 @@ _OPS = {"sizes": 0, "exp": 1, "log": 2, "jr_inv": 3, "jl_inv": 4, "between": 5,
 
 
 class Harness:
-    """``op(name, a, b=None) -> out`` of one group's ``grp_harness``."""
+    """``op(name, a, b=None) -> out`` of one group's ``grp_harness``; ``dense``: with the
+    group's ``GRP_AD_LOWER`` undefined (lie_series.h's dense Horner sums)."""
 
-    def __init__(self, group: str):
+    def __init__(self, group: str, dense: bool = False):
         G, _, headers = GROUPS[group]
         source = f"#define GROUP_{group} 1\n" + HARNESS.read_text()
         for h in ("so3.h", "group_so3.h", "group_se3.h", "group_se2.h", "lie_series.h"):
             text = (KERNEL_DIR / h).read_text() if h in headers else ""
+            if dense and h == "lie_series.h" and text:
+                text = "#undef GRP_AD_LOWER\n" + text
             source = source.replace(f'#include "{h}"', text)
-        self.lib = ctypes.CDLL(str(build.build_shared(source, f"group_harness_{group.lower()}")))
+        tag = f"group_harness_{group.lower()}{'_dense' if dense else ''}"
+        self.lib = ctypes.CDLL(str(build.build_shared(source, tag)))
         self.fn = self.lib.grp_harness
         self.fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         self.fn.restype = ctypes.c_int
@@ -253,6 +257,23 @@ def test_dexpinv_is_the_right_jacobian_inverse_and_its_jacobians(grp):
     # at u = 0 the slope is the velocity itself
     w = rng.normal(size=d)
     assert np.array_equal(op("dexpinv", np.zeros(d), w, size=d), w)
+
+
+def test_block_lower_horner_of_se3_gives_the_dense_sums_values():
+    """SE(3)'s ad is block lower triangular (``GRP_AD_LOWER``): lie_series.h's Horner
+    sums then skip the zero blocks' products, and ``grp_ad`` fills ``ad_u`` directly.
+    The same nonzero products in the same order: ``K``, ``dK/dw``, ``dK/du`` and the
+    tangent equal the dense sums' (``GRP_AD_LOWER`` undefined) exactly, at angles from
+    small to near pi and translations up to 10."""
+    assert "#define GRP_AD_LOWER 3" in (KERNEL_DIR / "group_se3.h").read_text()
+    blocks, dense = Harness("SE3"), Harness("SE3", dense=True)
+    rng = np.random.default_rng(61)
+    for scale in (1e-3, 0.5, 3.0):
+        for u in _twists("SE3", 20, scale, 62, 10.0 * scale):
+            b = rng.normal(size=18)
+            for name, size in (("dexpinv", 6 + 72), ("dexpinv_tangent", 6)):
+                got, want = blocks(name, u, b, size=size), dense(name, u, b, size=size)
+                assert np.all(got == want), (name, u, np.abs(got - want).max())
 
 
 @pytest.mark.parametrize("system, group", [("se3_geodesic", "SE3"), ("se2_cubic", "SE2")])

@@ -279,6 +279,17 @@ static void grp_factor_exp(const double* a, int tangent, grp_factor* f)
     se3_lower(Jr, Q, f->Jr);
 }
 
+/* ad_x = [[hat(omega), 0], [hat(v), hat(omega)]], block lower triangular
+ * (kernels/lie_series.h's GRP_AD_LOWER); the values of lie_ad's brackets [x, e_m] */
+#define GRP_AD_LOWER 3
+static void grp_ad(const double* x, double* M)
+{
+    double W[9], V[9];
+    se3_hat3(x, W);
+    se3_hat3(x + 3, V);
+    se3_lower(W, V, M);
+}
+
 /* out = [x, y] = (wx x wy, vx x wy + wx x vy), the bracket of se(3) */
 static void grp_bracket(const double* x, const double* y, double* out)
 {

@@ -19,7 +19,15 @@
  *
  * Tangent of the series: with z_k = ad_u^k w and y_j = sum_{k > j} beta_k z_{k-1-j},
  *   dK = (sum_k beta_k ad_u^k) dw - sum_j ad_u^j ad_{y_j} du,
- * both matrices summed by Horner in ad_u. */
+ * both matrices summed by Horner in ad_u.
+ *
+ * A group header may define GRP_AD_LOWER = L: every ad_x is block lower triangular,
+ * zero in rows < L and columns >= L (SE(3): ad_(omega, v) = [[hat(omega), 0],
+ * [hat(v), hat(omega)]], L = 3), and so is every product and sum of them, which are
+ * all the matrices of these Horner sums; it then also defines grp_ad(x, M), ad_x
+ * directly.  lie_horner skips the terms of the zero blocks, in the dense order of
+ * the others (the same sums of the same nonzero products: the same values, a zero
+ * block's entries 0.0 in place of a sum of signed zeros). */
 
 /* beta_k = B_k (-1)^k / k!, k = 0..8 */
 static const double LIE_BETA[9] = {1.0, 0.5, 1.0 / 12.0, 0.0, -1.0 / 720.0, 0.0,
@@ -47,9 +55,12 @@ typedef struct {
     double D[GRP_DIM * GRP_DIM];    /* dK/du */
 } grp_dexpinv_w;
 
-/* M = ad_x, column m the bracket [x, e_m] */
+/* M = ad_x, column m the bracket [x, e_m] (grp_ad where the group defines it) */
 static void lie_ad(const double* x, double* M)
 {
+#ifdef GRP_AD_LOWER
+    grp_ad(x, M);
+#else
     for (int m = 0; m < GRP_DIM; ++m) {
         double e[GRP_DIM], col[GRP_DIM];
         for (int q = 0; q < GRP_DIM; ++q)
@@ -58,19 +69,38 @@ static void lie_ad(const double* x, double* M)
         for (int q = 0; q < GRP_DIM; ++q)
             M[GRP_DIM * q + m] = col[q];
     }
+#endif
+}
+
+/* T_ik = B_ik + sum_{lo <= j < hi} A_ij M_jk for rows [i0, i1) and columns [k0, k1) */
+static void lie_block(const double* A, const double* M, const double* B, double* T, int i0,
+                      int i1, int k0, int k1, int lo, int hi)
+{
+    for (int i = i0; i < i1; ++i)
+        for (int k = k0; k < k1; ++k) {
+            double acc = B ? B[GRP_DIM * i + k] : 0.0;
+            for (int j = lo; j < hi; ++j)
+                acc += A[GRP_DIM * i + j] * M[GRP_DIM * j + k];
+            T[GRP_DIM * i + k] = acc;
+        }
 }
 
 /* M <- A M + B (B may be NULL: A M) */
 static void lie_horner(const double* A, double* M, const double* B)
 {
     double T[GRP_DIM * GRP_DIM];
-    for (int i = 0; i < GRP_DIM; ++i)
-        for (int k = 0; k < GRP_DIM; ++k) {
-            double acc = B ? B[GRP_DIM * i + k] : 0.0;
-            for (int j = 0; j < GRP_DIM; ++j)
-                acc += A[GRP_DIM * i + j] * M[GRP_DIM * j + k];
-            T[GRP_DIM * i + k] = acc;
-        }
+#ifdef GRP_AD_LOWER
+    /* (A M)_ik sums j < L in the leading rows, j >= L in the trailing columns */
+    enum { L = GRP_AD_LOWER };
+    lie_block(A, M, B, T, 0, L, 0, L, 0, L);
+    for (int i = 0; i < L; ++i)
+        for (int k = L; k < GRP_DIM; ++k)
+            T[GRP_DIM * i + k] = 0.0;
+    lie_block(A, M, B, T, L, GRP_DIM, 0, L, 0, GRP_DIM);
+    lie_block(A, M, B, T, L, GRP_DIM, L, GRP_DIM, L, GRP_DIM);
+#else
+    lie_block(A, M, B, T, 0, GRP_DIM, 0, GRP_DIM, 0, GRP_DIM);
+#endif
     memcpy(M, T, sizeof T);
 }
 
