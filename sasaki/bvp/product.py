@@ -32,6 +32,7 @@ block is isotropic, however strong the coupling.
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any
@@ -80,27 +81,55 @@ def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int
     ``known0``, ``knownT``: derivative order -> ``(3,)`` world vector at each end (``N``
     of them each).  The state ``z = (p, .., p^(2N - 1))`` of each axis is ``expm(A t)
     z(0)`` with ``A`` the companion matrix; the unknown initial derivatives solve the
-    rows of the end data.  ``stacked``: every ``expm(A t)`` at once (:func:`_expm_stack`,
-    equal to rounding), else one :func:`~sasaki.bvp.flat.expm_small` per time (the
-    first guess's numbers).
+    rows of the end data (:func:`_euclidean_start`).  ``stacked``: every ``expm(A t)``
+    at once (:func:`_expm_stack`, equal to rounding), else one
+    :func:`~sasaki.bvp.flat.expm_small` per time (the first guess's numbers).
     """
+    return _euclidean_at(*_euclidean_start(name, params, T, known0, knownT), T, t, stacked)
+
+
+def _euclidean_start(name: str, params: dict[str, Any], T: float,
+                     known0: dict[int, np.ndarray],
+                     knownT: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, expm(A T), z(0))`` of :func:`euclidean_jets`: what does not depend on the
+    times (a product curve computes it once)."""
     N, c = _law(name, params)
-    A = np.zeros((2 * N, 2 * N))
-    A[np.arange(2 * N - 1), np.arange(1, 2 * N)] = 1.0
-    for j, cj in c.items():
-        A[-1, j] = cj
-    E = expm_small(A * T)
+    A, E = _flow(N, tuple(sorted(c.items())), float(T))
     k0, kT = sorted(known0), sorted(knownT)
     unk = [j for j in range(2 * N) if j not in known0]
     z0 = np.zeros((2 * N, 3))
     z0[k0] = np.array([known0[j] for j in k0])
     rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
     z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
+    return A, E, z0
+
+
+@functools.lru_cache(maxsize=64)
+def _flow(N: int, c: tuple[tuple[int, float], ...], T: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, expm(A T))`` of the companion matrix ``A`` of ``p^(2N) = sum_j c_j p^(j)``:
+    a function of the family, its tensions and the horizon only, kept (read-only) for
+    the solves that share them."""
+    A = np.zeros((2 * N, 2 * N))
+    A[np.arange(2 * N - 1), np.arange(1, 2 * N)] = 1.0
+    for j, cj in c:
+        A[-1, j] = cj
+    E = expm_small(A * T)
+    A.flags.writeable = E.flags.writeable = False
+    return A, E
+
+
+def _euclidean_at(A: np.ndarray, E: np.ndarray, z0: np.ndarray, T: float, t: np.ndarray,
+                  stacked: bool) -> np.ndarray:
+    """:func:`euclidean_jets` at ``t`` from :func:`_euclidean_start`'s ``(A, E, z0)``."""
     if stacked:
         return np.einsum("mij,jk->mik", _expm_stack(A, np.asarray(t, float)), z0)
     # expm_small, not scipy's: on a loaded machine scipy's expm at each sample took more
-    # than the SE(3) Newton itself (sasaki.bvp.flat.expm_small)
-    return np.array([expm_small(A * s) @ z0 for s in t])
+    # than the SE(3) Newton itself (sasaki.bvp.flat.expm_small).  At t = T its value is
+    # E (the same product A T), at t = 0 the identity (z0 itself): not recomputed
+    out = np.empty((len(t),) + z0.shape)
+    for i, s in enumerate(np.asarray(t, float).tolist()):
+        out[i] = z0 if s == 0.0 else (E if s == T else expm_small(A * s)) @ z0
+    return out
 
 
 def _expm_stack(A: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -157,8 +186,10 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
                         time_limit=limit, **kw)
         nm, d = 9, 3
 
+    traj = sol.trajectory
+
     def curve(t):
-        Y = np.asarray(sol(t), float)
+        Y = _states_at(traj, t)
         R = Y[:, :nm].reshape(-1, int(math.isqrt(nm)), int(math.isqrt(nm)))[:, :3, :3]
         jets = Y[:, nm:].reshape(len(t), -1, d)[:, : spec.order + 1, :3]
         return R, jets
@@ -166,9 +197,22 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
     return curve
 
 
+def _states_at(traj, t: np.ndarray) -> np.ndarray:
+    """``traj(t)`` (a :class:`~sasaki.integration.Trajectory`), its own step times read
+    off its states: at a step time ``t_k`` (its last, where a node repeats) a trajectory
+    returns ``states[k]``, no partial step; other times by ``traj(t)``."""
+    t = np.asarray(t, float)
+    k = np.searchsorted(traj.t, t, side="right") - 1
+    if t.ndim == 1 and bool(np.all(k >= 0)) and bool(np.all(traj.t[k] == t)):
+        return traj.states[k]
+    return np.asarray(traj(t), float)
+
+
 def offset(metric: np.ndarray) -> np.ndarray:
     """The reference-point shift ``c`` of an SE(3) metric (module docstring): ``vee`` of
     the skew part of ``I_tt^-1 I_tr``, zero exactly for a block-diagonal metric."""
+    if not np.any(metric[3:, :3]):  # block-diagonal: no coupling, c = 0 (no solve)
+        return np.zeros(3)
     X = np.linalg.solve(metric[3:, 3:], metric[3:, :3])
     return so3.vee(0.5 * (X - X.T))
 
@@ -246,11 +290,14 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
         return None
     k0, kT = _ends(spec, data, g0[:3, :3], gT[:3, :3])
     order = spec.order
+    start: list = []  # the position's (A, E, z0), solved at the first call
 
     def curve(t, stacked=False):
         t = np.asarray(t, float)
         R, om = rotation(t)
-        z = euclidean_jets(spec.name, params, T, k0, kT, t, stacked)
+        if not start:
+            start.extend(_euclidean_start(spec.name, params, T, k0, kT))
+        z = _euclidean_at(*start, T, t, stacked)
         Y = np.zeros((len(t), 16 + 6 * (order + 1)))
         g = np.zeros((len(t), 4, 4))
         g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
@@ -289,10 +336,10 @@ def product_metric(metric: np.ndarray) -> np.ndarray:
     trace), moved back, ``S^T diag(..) S``; ``diag(I_rr, tr(I_tt)/3 I3)`` when ``c``
     is zero."""
     c = offset(np.asarray(metric, float))
+    if not np.any(c):
+        return _isotropic(metric)
     S = _shift(c)
-    D = _shift(-c).T @ metric @ _shift(-c) if np.any(c) else metric
-    P = _isotropic(D)
-    return S.T @ P @ S if np.any(c) else P
+    return S.T @ _isotropic(_shift(-c).T @ metric @ _shift(-c)) @ S
 
 
 def _isotropic(D: np.ndarray) -> np.ndarray:
