@@ -23,7 +23,8 @@
    ``CubicSpline``) through the same waypoints, by the same cost; not run where
    ``solve_spline`` has no SE(3).
 4. **Speed against ourselves**: an SE(3) cubic against the SO(3) cubic of the
-   same rotations, inertia and angular end velocities (best of 3 each, median
+   same rotations, inertia and angular end velocities (best of 3 each, ``--repeat``,
+   median
    ratio over 10 pairs).
 
 Run: ``python benchmarks/bench_se3.py [--pairs 100] [--out FILE.md]``; it prints a
@@ -287,24 +288,25 @@ def vacuum(I: np.ndarray) -> np.ndarray:  # noqa: E741
     return np.diag(np.concatenate([np.diag(I)[:3], [float(np.mean(np.diag(I)[3:]))] * 3]))
 
 
-def speed(pairs, twists, I, n: int = 10) -> dict:  # noqa: E741
+def speed(pairs, twists, I, n: int = 10, repeat: int = 3) -> dict:  # noqa: E741
     """Part 4: the SE(3) cubic against the SO(3) cubic of the rotational data, with the
     body in water (``I``: the added mass's Munk moment couples rotation and
     translation, a harder problem than the SO(3) one) and in vacuum (:func:`vacuum`:
-    the comparable problem)."""
+    the comparable problem); each time the best of ``repeat`` solves (more on a loaded
+    machine, where the best of 3 of a 2 ms solve still carries other jobs' time)."""
     from bench_bvp import best_of
 
     J = I[:3, :3]
-    res: dict = {"n": n}
+    res: dict = {"n": n, "repeat": repeat}
     for key, metric in (("", I), ("vacuum_", vacuum(I))):
         ratios, t3, t6 = [], [], []
         for (g0, g1), tw in list(zip(pairs, twists))[:n]:
             a = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
                 "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J,
-                **BACKEND), repeat=3)
+                **BACKEND), repeat=repeat)
             b = best_of(lambda g0=g0, g1=g1, tw=tw, metric=metric: solve_bvp(
                 "cubic", T_CUBIC, g0, g1, tw[0], tw[1], group="SE3", metric=metric,
-                **BACKEND), repeat=3)
+                **BACKEND), repeat=repeat)
             t3.append(a)
             t6.append(b)
             ratios.append(b / a)
@@ -337,7 +339,7 @@ def _commit() -> str:
 
 
 def measure(n_pairs: int = 100, n_speed: int = 10, n_sets: int = 20,
-            parts: tuple[str, ...] = PARTS) -> dict:
+            parts: tuple[str, ...] = PARTS, repeat: int = 3) -> dict:
     """The ``parts`` on ``n_pairs`` pairs (the speed part on ``n_speed`` of them, the
     splines on ``n_sets`` waypoint sets); parts that need what is missing are not run."""
     I, L = kirchhoff()  # noqa: E741
@@ -354,7 +356,7 @@ def measure(n_pairs: int = 100, n_speed: int = 10, n_sets: int = 20,
     if ours and "spline" in parts:
         res["spline"] = splines(I, L, n_sets)
     if ours and "speed" in parts:
-        res["speed"] = speed(pairs, twists, I, min(n_speed, n_pairs))
+        res["speed"] = speed(pairs, twists, I, min(n_speed, n_pairs), repeat)
     res["load_end"] = _load()
     return res
 
@@ -428,8 +430,8 @@ def _other_tables(r: dict) -> list[str]:
             lines += [f"| not run | {sp['why']} |"]
     if "speed" in r:
         s = r["speed"]
-        lines += ["", f"| SE(3) cubic against the SO(3) cubic, {s['n']} pairs, best of 3 | "
-                  f"value |", "|---|---|",
+        lines += ["", f"| SE(3) cubic against the SO(3) cubic, {s['n']} pairs, best of "
+                  f"{s.get('repeat', 3)} | value |", "|---|---|",
                   f"| median time SO(3), SE(3) | {_f(1e3 * s['so3_s'], '.2f')} ms, "
                   f"{_f(1e3 * s['se3_s'], '.2f')} ms |",
                   f"| time ratio SE(3)/SO(3): median, max | {_f(s['ratio'], '.2f')}, "
@@ -485,13 +487,17 @@ def main(argv=None) -> int:
     ap.add_argument("--parts", default=",".join(PARTS),
                     help=f"comma-separated parts to run, of {','.join(PARTS)}")
     ap.add_argument("--backend", default="auto", help="solve_bvp's backend for ours")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="the speed part's best of this many solves (>= 1)")
     ap.add_argument("--out", help="write the markdown report here (atomically)")
     a = ap.parse_args(argv)
     BACKEND["backend"] = a.backend
     parts = tuple(p for p in a.parts.split(",") if p)
     if bad := [p for p in parts if p not in PARTS]:
         ap.error(f"--parts {','.join(bad)}: unknown part; choose from {','.join(PARTS)}")
-    text = report(measure(a.pairs, a.speed_pairs, a.spline_sets, parts))
+    if a.repeat < 1:
+        ap.error(f"--repeat {a.repeat}: the best of at least 1 solve; pass --repeat 3")
+    text = report(measure(a.pairs, a.speed_pairs, a.spline_sets, parts, a.repeat))
     print(text, end="")
     if a.out:
         write_text(a.out, text)

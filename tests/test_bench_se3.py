@@ -261,6 +261,33 @@ def test_bench_report_says_what_was_not_run():
     assert "a CPU, 2 cores" in text and "2026-12-24" in text and "abc1234" in text
 
 
+def test_bench_speed_takes_the_best_of_repeat_solves(capsys):
+    """``--repeat N``: the speed part's times are the best of N solves (its report says
+    so); fewer than 1 is a usage error naming the value."""
+    B = _bench()
+    with pytest.raises(SystemExit) as e:
+        B.main(["--parts", "speed", "--repeat", "0"])
+    assert e.value.code == 2 and "--repeat 0" in capsys.readouterr().err
+    calls = []
+
+    def solve(*a, **k):
+        calls.append(k.get("group", "SO3"))
+
+    real = B.solve_bvp
+    B.solve_bvp = solve
+    try:
+        I, L = B.kirchhoff()  # noqa: E741
+        s = B.speed(B.pose_pairs(2, L), B.end_twists(2, L), I, n=2, repeat=4)
+    finally:
+        B.solve_bvp = real
+    # per pair, metric and group: one warm-up and 4 timed solves
+    assert s["repeat"] == 4 and calls.count("SE3") == calls.count("SO3") == 2 * 2 * 5
+    r = dict(date="2026-12-24 11:00 UTC", machine="a CPU, 2 cores",
+             load_start="1.00/1.00/1.00", load_end="1.00/1.00/1.00", commit="abc1234",
+             pairs=2, metric=[1.0] * 6, L=0.5, why="", speed=s)
+    assert "2 pairs, best of 4 |" in B.report(r)
+
+
 # --- the judge of benchmarks/bench_se3.py: its own error ---------------------------
 
 def _spinning_geodesic():
