@@ -82,6 +82,23 @@ def _unknown_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.cache
+def _identity_maps(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
+    """``ProblemSpec.linear_maps`` of a problem whose conditions are plain jets: its two
+    identities, the same for every instance (per problem, once; read-only)."""
+    E, P = spec.linear_maps({}, None, None)
+    E.flags.writeable = P.flags.writeable = False
+    return E, P
+
+
+@functools.cache
+def _all_cols(nt: int) -> np.ndarray:
+    """``arange(nt)``, every trivialised column (per size, once; read-only)."""
+    cols = np.arange(nt)
+    cols.flags.writeable = False
+    return cols
+
+
+@functools.cache
 def _matched_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """The indices of the end jets the rows read (``spec.read``): state and trivialised
     layout (per problem, once)."""
@@ -139,13 +156,15 @@ class Shooter:
         self.k0 = spec.dim * len(spec.unknown)
         self.nt = spec.n_triv
         self.match_state, self.match_triv = _matched_indices(spec)
-        # the boundary conditions as linear maps of the jets (ProblemSpec.linear_maps)
-        self.E, self.P = spec.linear_maps(bound.params, y0_known[spec.state["W0"]],
-                                          targets["W0"])
+        # the boundary conditions as linear maps of the jets (ProblemSpec.linear_maps;
+        # identities of the problem, packed once, unless the minimum command's "M" rows)
+        self.E, self.P = (_identity_maps(spec) if "M" not in spec.matched else
+                          spec.linear_maps(bound.params, y0_known[spec.state["W0"]],
+                                           targets["W0"]))
         self.target_vector = np.concatenate([np.zeros(0)] + [targets[f] for f in spec.matched])
         self.t_nodes = np.array([self.T * i / self.M for i in range(self.M + 1)])
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
-        self.all_cols = np.arange(self.nt)
+        self.all_cols = _all_cols(self.nt)
         self._c = _CShooter.of(self) if use_c else None
         self.budget: TimeBudget | None = None  # caps the iterations of each C Newton call
 
@@ -588,6 +607,21 @@ class Shooter:
 
 
 
+@functools.lru_cache(maxsize=256)
+def _packed_ints(spec: ProblemSpec, method: int, M: int, k0: int, rows: int) -> np.ndarray:
+    """The integer block of the C shooting kernel's packed problem (:class:`_CShooter`,
+    the layout of ``templates/c/kernels/shoot.h``): a function of the problem, the
+    method and the segments only (once per them; read-only)."""
+    m_state, m_triv = _matched_indices(spec)
+    ucols, ustate = _unknown_indices(spec)
+    ip = np.ascontiguousarray(np.concatenate([
+        [method, M, k0, rows, ucols.size, m_state.size],
+        ustate, ucols, m_state, m_triv, [int(spec.relative_residual)],
+    ]), dtype=np.intc)
+    ip.flags.writeable = False
+    return ip
+
+
 def _c_failure(fn: str, rc: int, M: int, steps: int) -> None:
     """The typed error of a negative status of the C shooting kernel (``rc >= 0``: none):
     ``Status.BAD_ARGUMENTS`` (``ValueError``), ``Status.NO_MEMORY`` (``MemoryError``)."""
@@ -620,11 +654,7 @@ class _CShooter:
     def __init__(self, sh: Shooter, clib: Any) -> None:
         self.sh = sh
         spec, n = sh.spec, sh.spec.n
-        m_state, m_triv = _matched_indices(spec)
-        self.ip = np.ascontiguousarray(np.concatenate([
-            [self._METHOD[sh.method], sh.M, sh.k0, sh.P.shape[0], sh.ucols.size, m_state.size],
-            sh.ucols_state, sh.ucols, m_state, m_triv, [int(spec.relative_residual)],
-        ]), dtype=np.intc)
+        self.ip = _packed_ints(spec, self._METHOD[sh.method], sh.M, sh.k0, sh.P.shape[0])
         self.dp = np.ascontiguousarray(np.concatenate(
             [sh.t_nodes, sh.y0_known, np.asarray(sh.R1, float).ravel(), sh.target_vector,
              sh.E.ravel(), sh.P.ravel()]
