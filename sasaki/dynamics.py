@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -608,6 +609,9 @@ def load_system(name: str | os.PathLike, backend: str = "auto", directory=None) 
     >>> s.name, s.backend, s.n
     ('cubic', 'numpy', 18)
     """
+    seen = _loaded_before(name, backend, directory)
+    if seen is not None:
+        return seen
     user = _user_source(name, directory)
     if user is not None:
         return _load_user(*user, backend)
@@ -615,6 +619,9 @@ def load_system(name: str | os.PathLike, backend: str = "auto", directory=None) 
         raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
     which = resolve_backend(backend)
     module = load_numpy_module(name, directory)
+    # the C source's stamp before its load: a file changed meanwhile reloads next time
+    path = _c_source(name) if which == "c" and directory is None else None
+    stamp = _stamp(path)
     clib = load_c_library(name, directory) if which == "c" else None
     # one System per loaded code, so its cache of bound parameter sets (and what
     # a solver keeps on it) outlives a call: a sweep loads its systems at every point
@@ -622,10 +629,59 @@ def load_system(name: str | os.PathLike, backend: str = "auto", directory=None) 
     system = _SYSTEMS.get(key)
     if system is None or system.module is not module or system.clib is not clib:
         system = _SYSTEMS[key] = System(name, which, module, clib)
+    if directory is None:
+        _LOADED[_load_key(name, backend)] = (system, path, stamp)
     return system
 
 
 _SYSTEMS: dict = {}
+#: the built-in systems loaded from the default folder: (name, backend, the
+#: environment that picks the backend and the build) -> (system, its C source or
+#: None, that file's (mtime, size) when it was loaded)
+_LOADED: dict = {}
+
+
+def _load_key(name, backend: str) -> tuple:
+    env = os.environ
+    return (name, backend, env.get("SASAKI_BACKEND"), env.get("CC"),
+            env.get("SASAKI_ISA_FLAGS"))
+
+
+def _c_source(name: str) -> str:
+    from .backends import generated_dir
+
+    return os.path.join(generated_dir(), f"c_{name}.c")
+
+
+def _stamp(path: str | None) -> tuple | None:
+    """``(mtime_ns, size)`` of ``path`` (``None`` without a file, or when it is gone)."""
+    if path is None:
+        return None
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
+def _loaded_before(name, backend: str, directory) -> System | None:
+    """The system of an earlier :func:`load_system` of the built-in ``name`` on
+    ``backend`` from the default folder, when nothing it was loaded from has changed
+    since: the same environment (``$SASAKI_BACKEND``, ``$CC``, ``$SASAKI_ISA_FLAGS``),
+    its numpy module still the imported one, and its C source the same modification
+    time and size (one ``stat``, the check :func:`sasaki.backends.load_c_library`
+    makes: a regenerated file is rebuilt and loaded by the full load); else ``None``."""
+    if directory is not None or type(name) is not str:
+        return None
+    hit = _LOADED.get(_load_key(name, backend))
+    if hit is None:
+        return None
+    system, path, stamp = hit
+    if path is not None and (stamp is None or _stamp(path) != stamp):
+        return None
+    if sys.modules.get(system.module.__name__) is not system.module:
+        return None
+    return system
 
 
 def _user_source(name, directory) -> tuple[str, Path] | None:
