@@ -569,6 +569,34 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
     what = f"{size}x{size} symmetric positive-definite matrix"
     if M is None:
         raise InputError(f"{name} (the {what}) is required")
+    # a float64 array accepted before passes again with the same result: only the
+    # bytes of the input decide (a copy is returned, as on the first call)
+    key = _spd_key(M, size)
+    hit = _SPD_ACCEPTED.get(key) if key is not None else None
+    if hit is not None:
+        return hit.copy()
+    A = _spd_checked(M, size, name, what)
+    if key is not None:
+        if len(_SPD_ACCEPTED) >= 16:
+            _SPD_ACCEPTED.clear()
+        _SPD_ACCEPTED[key] = A.copy()
+    return A
+
+
+#: the symmetrised results of :func:`spd` by the bytes of accepted float64 inputs
+_SPD_ACCEPTED: dict = {}
+
+
+def _spd_key(M: Any, size: int) -> tuple | None:
+    """The cache key of an ``(size, size)`` float64 ndarray (``None`` for other inputs,
+    which are validated every time)."""
+    if type(M) is np.ndarray and M.dtype == np.float64 and M.shape == (size, size):
+        return size, M.tobytes()
+    return None
+
+
+def _spd_checked(M: ArrayLike, size: int, name: str, what: str) -> Array:
+    """:func:`spd`'s checks and symmetrisation of ``M``."""
     A = real_array(M, name, f"a real {size}x{size} matrix")
     if A.shape != (size, size):
         raise InputError(f"{name} must be a {what} (shape ({size}, {size})), got shape "

@@ -228,9 +228,28 @@ def ratio_rate(spec, params, jets) -> float:
         lam = max(lam, m2 ** (0.5 / (k + 1)))
     J = params.get(spec.metric)
     if J is not None:
-        ev = np.linalg.eigvalsh(J)
-        lam = max(lam, (float(ev[-1] / ev[0]) - 1.0) * math.sqrt(mags[0]))
+        lam = max(lam, (_eigenvalue_ratio(J) - 1.0) * math.sqrt(mags[0]))
     return _parameter_rates(params, lam)
+
+
+#: ``l_max / l_min`` of the inertias seen, by their bytes (:func:`_eigenvalue_ratio`)
+_RATIOS: dict = {}
+
+
+def _eigenvalue_ratio(J) -> float:
+    """``l_max / l_min`` of the inertia ``J``, kept by its bytes: a solve's every rung,
+    and an SE(3) solve's rotation solve, ask for that of the same inertia (the same
+    float: the same ``eigvalsh`` of the same bytes)."""
+    J = np.asarray(J, dtype=float)
+    key = (J.shape, J.tobytes())
+    r = _RATIOS.get(key)
+    if r is None:
+        ev = np.linalg.eigvalsh(J)
+        r = float(ev[-1] / ev[0])
+        if len(_RATIOS) >= 64:
+            _RATIOS.clear()
+        _RATIOS[key] = r
+    return r
 
 
 def _parameter_rates(params, lam: float) -> float:

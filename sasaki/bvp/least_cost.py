@@ -60,7 +60,14 @@ def applies(ctx: Context) -> bool:
         return False  # before the product: reading it makes a deferred one
     product = ctx.problem.product
     return (isinstance(product, ProductCurve) and isinstance(ctx.initial, ProductCurve)
-            and not np.allclose(product.metric, ctx.params["I"], rtol=1e-12, atol=0.0))
+            and not _close(product.metric, ctx.params["I"]))
+
+
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.allclose(a, b, rtol=1e-12, atol=0)`` of two arrays of one shape, without its
+    dispatch (a tenth of the small check's time): ``|a - b| <= 1e-12 |b|`` or equal
+    (equal infinities, as ``isclose``)."""
+    return bool(((np.abs(a - b) <= 1e-12 * np.abs(b)) | (a == b)).all())
 
 
 def _density(spec, params: dict, W0: np.ndarray, W1: np.ndarray) -> np.ndarray:
