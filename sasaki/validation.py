@@ -569,30 +569,21 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
     what = f"{size}x{size} symmetric positive-definite matrix"
     if M is None:
         raise InputError(f"{name} (the {what}) is required")
-    # a float64 array accepted before passes again with the same result: only the
-    # bytes of the input decide (a copy is returned, as on the first call)
-    key = _spd_key(M, size)
-    hit = _SPD_ACCEPTED.get(key) if key is not None else None
-    if hit is not None:
-        return hit.copy()
+    # a float64 ndarray accepted before passes again with the same result: only its
+    # bytes decide (a copy is returned, as on the first call); others: checked each time
+    plain = type(M) is np.ndarray and M.dtype == np.float64 and M.shape == (size, size)
+    key = (size, M.tobytes()) if plain else None
+    if key in _SPD_ACCEPTED:
+        return _SPD_ACCEPTED[key].copy()
     A = _spd_checked(M, size, name, what)
-    if key is not None:
+    if plain:
         if len(_SPD_ACCEPTED) >= 16:
             _SPD_ACCEPTED.clear()
         _SPD_ACCEPTED[key] = A.copy()
     return A
 
 
-#: the symmetrised results of :func:`spd` by the bytes of accepted float64 inputs
-_SPD_ACCEPTED: dict = {}
-
-
-def _spd_key(M: Any, size: int) -> tuple | None:
-    """The cache key of an ``(size, size)`` float64 ndarray (``None`` for other inputs,
-    which are validated every time)."""
-    if type(M) is np.ndarray and M.dtype == np.float64 and M.shape == (size, size):
-        return size, M.tobytes()
-    return None
+_SPD_ACCEPTED: dict = {}  # spd's symmetrised results by the bytes of accepted inputs
 
 
 def _spd_checked(M: ArrayLike, size: int, name: str, what: str) -> Array:
