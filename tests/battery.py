@@ -37,8 +37,8 @@ battery's standard is the default, 1e-10: a diagnostic, to tell problems the
 ladder cannot solve from those stopped at the rounding floor of their data).
 ``--cpu`` counts the time limit in the solver process's CPU seconds
 (``time.process_time``) instead of wall seconds: on a machine whose cores other
-jobs share, the limit then means what it means on an idle core (IPOPT's own
-``max_wall_time`` inside the direct rung stays a wall-clock limit).
+jobs share, the limit then means what it means on an idle core (the direct rung's
+IPOPT then gets ``max_cpu_time``, :func:`sasaki.bvp.budget.ipopt_limit`).
 """
 from __future__ import annotations
 

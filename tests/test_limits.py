@@ -6,6 +6,7 @@ machine's speed.
 """
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -284,3 +285,18 @@ def test_one_exit_code_map_for_every_command(tmp_path, capsys):
     bad = _toml(tmp_path, "T = 2.0", "T = -2.0")
     assert cli.main(["simulate", "--scenario", str(bad), "--out", str(tmp_path / "o"),
                      "--quiet"]) == 2
+
+
+def test_the_direct_rungs_ipopt_limit_is_on_the_budgets_clock():
+    """IPOPT's time option follows the budget's clock: wall seconds, or CPU seconds when
+    the budget counts them (the battery's ``--cpu``), so that a loaded machine cannot
+    stop IPOPT before the rest of the solve's budget is spent."""
+    import battery
+
+    from sasaki.bvp import budget
+
+    assert budget.ipopt_limit(5.0) == {"max_wall_time": 5.0}
+    assert budget.ipopt_limit(0.0) == {"max_wall_time": 1e-3}
+    with battery.cpu_clock(True):
+        assert budget.ipopt_limit(5.0) == {"max_cpu_time": 5.0}
+    assert budget.ipopt_limit(math.inf) == {"max_wall_time": 1e6}

@@ -240,6 +240,15 @@ class RunLimit:
         raise BudgetSpent(f"{what} stopped after {a[2]:.0f} steps: {why} is spent")
 
 
+def ipopt_limit(seconds: float) -> dict[str, float]:
+    """IPOPT's time option for ``seconds`` on the budget's clock: ``max_wall_time``, or
+    ``max_cpu_time`` when the budget counts the process's CPU seconds (``time`` of this
+    module replaced by one whose ``perf_counter`` is ``process_time``, as the battery's
+    ``--cpu`` does), so that the direct rung's limit is on the same clock as the rest."""
+    key = "max_cpu_time" if time.perf_counter is time.process_time else "max_wall_time"
+    return {key: min(max(seconds, 1e-3), 1e6)}
+
+
 def time_limit(value: float | None) -> float:
     """``time_limit`` of :func:`sasaki.solve_bvp` in seconds: a finite number ``> 0``, or
     ``None`` for no limit (``math.inf``)."""

@@ -53,6 +53,7 @@ from sasaki.ocp.plant import min_command_transcription
 
 from ..connection import nabla_basis
 from .flat import euclidean_guess
+from .budget import ipopt_limit
 from .instance import Instance, frequency
 from .level import curve_states
 from .problems import ProblemSpec
@@ -359,7 +360,7 @@ def _ipopt_options(tol: float, seconds: float) -> dict:
     """The rung's IPOPT options: ``tol``, at most ``seconds`` of wall time."""
     return {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
             "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
-            "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
+            "mumps_permuting_scaling": 0, **ipopt_limit(seconds)}
 
 
 def _usable(stats: dict, sol: Any, miss: str) -> bool:
