@@ -240,6 +240,11 @@ class RunLimit:
         raise BudgetSpent(f"{what} stopped after {a[2]:.0f} steps: {why} is spent")
 
 
+def now() -> float:
+    """Seconds on the budget's clock (``time.perf_counter``, or what replaces it)."""
+    return time.perf_counter()
+
+
 def ipopt_limit(seconds: float) -> dict[str, float]:
     """IPOPT's time option for ``seconds`` on the budget's clock: ``max_wall_time``, or
     ``max_cpu_time`` when the budget counts the process's CPU seconds (``time`` of this

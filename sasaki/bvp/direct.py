@@ -52,8 +52,9 @@ from sasaki.ocp import rigid
 from sasaki.ocp.plant import min_command_transcription
 
 from ..connection import nabla_basis
-from .flat import euclidean_guess
 from .budget import ipopt_limit
+from .budget import now as budget_now
+from .flat import euclidean_guess
 from .instance import Instance, frequency
 from .level import curve_states
 from .problems import ProblemSpec
@@ -97,6 +98,14 @@ _SECONDS_PER_INTERVAL = 5e-3
 #: IPOPT's tolerance (its scaled KKT error): the optimum only starts Newton
 TOL = 1e-8
 _MAX_ITER = 500
+#: SE(3) and SE(2): IPOPT first on 1/_COARSE of the intervals (at least
+#: _MIN_COARSE_PER_SEGMENT per segment), with at most _COARSE_SHARE of the rung's time;
+#: from its optimum the run on all of them took 3 iterations (battery seed 2026 #12
+#: quintic in tension: 117 iterations, 18.6 s of CPU on the 96 intervals from the
+#: product guess)
+_COARSE = 4
+_MIN_COARSE_PER_SEGMENT = 4
+_COARSE_SHARE = 0.75
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
 _FEASIBLE = 1e-4
 #: ``T * frequency`` (rad) from which the data look hard (:func:`looks_hard`): in the
@@ -523,12 +532,34 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
                     tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
     """:func:`minimise` on SE(3) and SE(2): the same intervals, options and acceptance,
     from ``start`` (the product first guess or the user's curve) when given, else the
-    flat guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m)."""
+    flat guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m).
+
+    IPOPT first runs on ``1 / _COARSE`` of the intervals (at least
+    ``_MIN_COARSE_PER_SEGMENT`` per segment), whose iterations cost that much less, and
+    its optimum starts the run on all of them, which then takes a few iterations; if
+    the coarse run finds none, the fine run starts from ``start`` in the time left."""
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
                   MAX_INTERVALS, seconds)
         return None
+    Nc, coarse = M * max(_MIN_COARSE_PER_SEGMENT, N // (M * _COARSE)), None
+    if Nc < N:
+        t0 = budget_now()
+        coarse = _ipopt_rigid(spec, params, inst, Nc, _COARSE_SHARE * seconds, tol, start)
+        seconds -= budget_now() - t0
+        if coarse is not None:
+            start = coarse.curve
+    fine = _ipopt_rigid(spec, params, inst, N, seconds, tol, start)
+    if fine is not None and coarse is not None:
+        fine.stats["coarse"] = {k: coarse.stats[k] for k in ("intervals", "iterations")}
+    return fine
+
+
+def _ipopt_rigid(spec: ProblemSpec, params: dict, inst: Instance, N: int, seconds: float,
+                 tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
+    """IPOPT on ``N`` intervals of :func:`rigid_transcription` from ``start``, in at most
+    ``seconds``; ``None`` (logged) when CasADi fails or the optimum is not usable."""
     P = rigid_transcription(spec, params, inst, N)
     opts = _ipopt_options(tol, seconds)
     try:

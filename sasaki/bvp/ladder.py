@@ -307,7 +307,12 @@ def _optimum_note(ctx: Context) -> str:
     opt = ctx.state.optimum
     if ctx.spec.group == "SO3" or opt is None:
         return ""
-    return f"optimum cost {opt.cost:.10g} on {opt.stats['intervals']} intervals"
+    note = f"optimum cost {opt.cost:.10g} on {opt.stats['intervals']} intervals"
+    coarse = opt.stats.get("coarse")
+    if coarse:  # sasaki.bvp.direct: IPOPT first on fewer intervals, from its optimum
+        note += (f" in {opt.stats['iterations']} IPOPT iterations from the optimum on "
+                 f"{coarse['intervals']} ({coarse['iterations']} iterations)")
+    return note
 
 
 #: the name of the direct route's optimum as a cost ceiling (sasaki.bvp.select)
