@@ -571,12 +571,14 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
         raise InputError(f"{name} (the {what}) is required")
     # a float64 ndarray accepted before passes again with the same result: only its
     # bytes decide (a copy is returned, as on the first call); others: checked each time
-    plain = type(M) is np.ndarray and M.dtype == np.float64 and M.shape == (size, size)
-    key = (size, M.tobytes()) if plain else None
-    if key in _SPD_ACCEPTED:
-        return _SPD_ACCEPTED[key].copy()
+    key = None
+    if isinstance(M, np.ndarray) and type(M) is np.ndarray and M.dtype == np.float64 \
+            and M.shape == (size, size):
+        key = (size, M.tobytes())
+        if key in _SPD_ACCEPTED:
+            return _SPD_ACCEPTED[key].copy()
     A = _spd_checked(M, size, name, what)
-    if plain:
+    if key is not None:
         if len(_SPD_ACCEPTED) >= 16:
             _SPD_ACCEPTED.clear()
         _SPD_ACCEPTED[key] = A.copy()
