@@ -106,6 +106,10 @@ _MAX_ITER = 500
 _COARSE = 4
 _MIN_COARSE_PER_SEGMENT = 4
 _COARSE_SHARE = 0.75
+#: ... on NLPs of this many intervals or more: below, building a second NLP costs more
+#: than IPOPT's iterations save (the benchmark's body in water on 8 intervals: 0.2 s a
+#: solve, 0.3 s with a coarse run on 4)
+_COARSE_FROM = 32
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
 _FEASIBLE = 1e-4
 #: ``T * frequency`` (rad) from which the data look hard (:func:`looks_hard`): in the
@@ -534,8 +538,8 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
     from ``start`` (the product first guess or the user's curve) when given, else the
     flat guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m).
 
-    IPOPT first runs on ``1 / _COARSE`` of the intervals (at least
-    ``_MIN_COARSE_PER_SEGMENT`` per segment), whose iterations cost that much less, and
+    From ``_COARSE_FROM`` intervals on, IPOPT first runs on ``1 / _COARSE`` of them (at
+    least ``_MIN_COARSE_PER_SEGMENT`` per segment), whose iterations cost that much less, and
     its optimum starts the run on all of them, which then takes a few iterations; if
     the coarse run finds none, the fine run starts from ``start`` in the time left."""
     N = intervals(spec, params, inst, M)
@@ -544,7 +548,7 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
                   MAX_INTERVALS, seconds)
         return None
     Nc, coarse = M * max(_MIN_COARSE_PER_SEGMENT, N // (M * _COARSE)), None
-    if Nc < N:
+    if N >= _COARSE_FROM and Nc < N:
         t0 = budget_now()
         coarse = _ipopt_rigid(spec, params, inst, Nc, _COARSE_SHARE * seconds, tol, start)
         seconds -= budget_now() - t0
