@@ -569,27 +569,6 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
     what = f"{size}x{size} symmetric positive-definite matrix"
     if M is None:
         raise InputError(f"{name} (the {what}) is required")
-    # a float64 ndarray accepted before passes again with the same result: only its
-    # bytes decide (a copy is returned, as on the first call); others: checked each time
-    key = None
-    if isinstance(M, np.ndarray) and type(M) is np.ndarray and M.dtype == np.float64 \
-            and M.shape == (size, size):
-        key = (size, M.tobytes())
-        if key in _SPD_ACCEPTED:
-            return _SPD_ACCEPTED[key].copy()
-    A = _spd_checked(M, size, name, what)
-    if key is not None:
-        if len(_SPD_ACCEPTED) >= 16:
-            _SPD_ACCEPTED.clear()
-        _SPD_ACCEPTED[key] = A.copy()
-    return A
-
-
-_SPD_ACCEPTED: dict = {}  # spd's symmetrised results by the bytes of accepted inputs
-
-
-def _spd_checked(M: ArrayLike, size: int, name: str, what: str) -> Array:
-    """:func:`spd`'s checks and symmetrisation of ``M``."""
     A = real_array(M, name, f"a real {size}x{size} matrix")
     if A.shape != (size, size):
         raise InputError(f"{name} must be a {what} (shape ({size}, {size})), got shape "

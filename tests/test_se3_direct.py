@@ -171,11 +171,33 @@ def test_the_direct_rung_runs_before_the_product_continuation():
 
 
 def test_the_direct_rung_starts_on_a_quarter_of_the_intervals(monkeypatch):
-    """Seed 2026 #12 quintic in tension (T = 4.1 s, 23 m, 140 degrees): from the product
-    guess IPOPT took 117 iterations on the rung's 96 intervals (18.6 s of CPU, over the
-    battery's limit).  IPOPT first runs on a quarter of them, and from that optimum the
-    run on all of them converges in a few iterations; Newton then solves from it (the
-    ladder's steps without the continuations: iterations decide, not the machine)."""
+    """Seed 2026 #7 cubic (T = 9.1 s, 9.2 m, 97 degrees, eigenvalue ratio 63): from the
+    product guess IPOPT took 260 iterations on the rung's 65 intervals (18 s of CPU,
+    near the battery's limit).  IPOPT first runs on a quarter of them (52 iterations),
+    and from that optimum the run on all of them converges in a few; Newton then
+    solves from it (the ladder's steps without the continuations: iterations decide,
+    not the machine)."""
+    import sasaki.bvp.solve as solve_module
+    from sasaki.bvp.ladder import Direct, FromGuess
+
+    steps = (FromGuess(Stage.NEWTON), Direct(early=True))
+    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
+    d, kw = battery.problem_se3(2026, 7, "cubic")
+    sol = solve_bvp("cubic", **d, **kw, time_limit=None)
+    battery.check_se3(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    words = sol.stages[1].note.split()  # "optimum cost C on N intervals in k IPOPT ..."
+    N, fine, Nc = int(words[4]), int(words[7]), int(words[14])
+    assert 2 * Nc <= N, sol.stages[1].note
+    assert fine <= 10, sol.stages[1].note
+
+
+def test_the_direct_rung_refines_and_shortens_the_segments_on_se3(monkeypatch):
+    """Seed 2026 #12 quintic in tension (T = 4.1 s, 23 m, 140 degrees): Newton fails from
+    the optimum on the rung's 3 segments and on 2x and 4x them (|F| 1.2 at best).  As for
+    the minimum command, the rung then refines the optimum on 4x the segments and tries
+    segments of at most ``_COMMAND_TURNS`` rad of its rate, where Newton solves (48
+    segments).  The ladder's steps without the continuations."""
     import sasaki.bvp.solve as solve_module
     from sasaki.bvp.ladder import Direct, FromGuess
 
@@ -185,7 +207,4 @@ def test_the_direct_rung_starts_on_a_quarter_of_the_intervals(monkeypatch):
     sol = solve_bvp("quintic_tension", **d, **kw, time_limit=None)
     battery.check_se3(sol, d)
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
-    words = sol.stages[1].note.split()  # "optimum cost C on N intervals in k IPOPT ..."
-    N, fine, Nc = int(words[4]), int(words[7]), int(words[14])
-    assert 2 * Nc <= N, sol.stages[1].note
-    assert fine <= 10, sol.stages[1].note
+    assert sol.stages[1].segments > 4 * sol.stages[0].segments, sol.stages

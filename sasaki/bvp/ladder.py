@@ -254,13 +254,17 @@ class Direct:
         if st.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
         command = direct.compares(ctx.spec)
-        if command and _short_factor(ctx, rung, st.optimum.curve) >= _REFINE_FIRST:
+        # the minimum command, and the jet problems on SE(3) and SE(2), whose coupled
+        # metrics turn the flow faster than the rung's segments (battery seed 2026 #22,
+        # T = 1.2 s: an optimum on 8 intervals of 1 segment, 1.5e5 its cost)
+        refines = command or ctx.spec.group != "SO3"
+        if refines and _short_factor(ctx, rung, st.optimum.curve) >= _REFINE_FIRST:
             # shooting needs segments far shorter than the optimum's intervals: from
             # the coarse optimum every attempt there crawls (seed 7 #58: 33 s on 96
             # segments, then 4 s from the refined one), so refine it first
             self._refine(ctx, rung)
         res, M, n = self._from(ctx, rung, st.optimum.curve, command)
-        if not res.ok and command and self._refine(ctx, rung):
+        if not res.ok and refines and self._refine(ctx, rung):
             # every attempt failed from the optimum: once per solve, the attempts from
             # the optimum on _REFINE times the intervals
             res, M, n = self._from(ctx, rung, st.optimum.curve, command)
@@ -287,8 +291,12 @@ class Direct:
     def _from(ctx: Context, rung: Rung, curve, command: bool) -> tuple[LevelResult, int, int]:
         """The final level from the optimum ``curve`` on each attempt's segments and
         coarse steps, until one solves: ``(result, segments, steps)`` of the last."""
-        attempts = (_command_attempts(ctx, rung, curve) if command
-                    else tuple((f, 1) for f in _DIRECT_SEGMENTS))
+        if command:
+            attempts = _command_attempts(ctx, rung, curve)
+        elif ctx.spec.group != "SO3":
+            attempts = _rigid_attempts(ctx, rung, curve)
+        else:
+            attempts = tuple((f, 1) for f in _DIRECT_SEGMENTS)
         for f, more in attempts:
             M = rung.M * f
             it, jets = initial_guess(ctx.spec, ctx.full, curve, M)
@@ -342,6 +350,16 @@ def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int],
     short = tuple((g, 4) for g in (f, 2 * f) if g > 4 and rung.M * g <= _COMMAND_MAX_SEGMENTS)
     first, *rest = _COMMAND_ATTEMPTS
     return (first, *short, *rest)
+
+
+def _rigid_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
+    """The jet problems' segment multiples from the optimum ``curve`` on SE(3) and SE(2):
+    ``_DIRECT_SEGMENTS``, with the segments of :func:`_short_factor` and twice those
+    after the first (the coarse steps the level's own)."""
+    f = _short_factor(ctx, rung, curve)
+    first, *rest = _DIRECT_SEGMENTS
+    short = [g for g in (f, 2 * f) if g > first and rung.M * g <= _COMMAND_MAX_SEGMENTS]
+    return tuple((g, 1) for g in dict.fromkeys([first, *short, *rest]))
 
 
 @dataclass(frozen=True)
