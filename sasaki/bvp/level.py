@@ -21,7 +21,7 @@ from sasaki.integration import Trajectory
 from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
 from ..status import Status
-from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
+from .budget import BudgetSpent, TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .newton import Best, Iterate, NewtonResult, SegmentOut
@@ -285,6 +285,33 @@ class Context:
     def coarse_steps(self, jets: np.ndarray, M: int) -> int:
         """:meth:`Problem.coarse_steps`."""
         return self.problem.coarse_steps(jets, M)
+
+    def start_steps(self, it: Iterate, M: int, n: int) -> int:
+        """The coarse steps of a rung whose start ``it`` (on ``M`` segments) is a given
+        curve: ``n``, or the fewer of ``MIN_STEPS`` and twice that on which ``it`` meets
+        ``coarse_tol`` already, off SO(3) only.
+
+        The coarse steps serve Newton far from a solution; a start that needs no coarse
+        iteration needs them only for the first Jacobian, which on SE(3) costs 22
+        plain steps per step (the product guess of a metric without coupling meets
+        ``coarse_tol`` on 2 or 4 steps, where the benchmark's metric rate gave it 5 to
+        10).  A plain residual on each decides.  SO(3) keeps its coarse steps (and its
+        results bit for bit).
+        """
+        m = MIN_STEPS[self.opts.method]
+        if self.initial is None or self.spec.group == "SO3":
+            return n
+        for k in (m, 2 * m):
+            if k >= n:
+                break
+            try:
+                sh = self.shooter(self.full, M, k)
+                F, _, _ = sh.residual(it)
+            except (BudgetSpent, TooLarge):  # the rung's own steps then say so
+                break
+            if sh.norm(F, it) <= self.opts.coarse_tol:
+                return k
+        return n
 
     def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:
         """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per

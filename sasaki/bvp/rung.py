@@ -23,7 +23,7 @@ class Rung(NamedTuple):  # immutable, and cheaper to build than a frozen datacla
         n = ctx.coarse_steps(jets, M)
         if ctx.opts.steps is not None:
             n = min(n, int(ctx.opts.steps))
-        return cls(M, it, n)
+        return cls(M, it, ctx.start_steps(it, M, n))
 
 
 class Outcome(NamedTuple):  # as Rung

@@ -1,0 +1,72 @@
+"""The coarse steps of a rung that starts from a given curve off SO(3)
+(:meth:`sasaki.bvp.level.Context.start_steps`): the fewest where the start meets
+``coarse_tol`` already, else the metric rate's."""
+from __future__ import annotations
+
+import numpy as np
+
+import sasaki
+from sasaki import se3, so3
+from sasaki.bvp import level
+
+J = np.diag([3.6, 4.3, 5.1])
+T = 2.0
+
+
+def _data():
+    g0 = se3.exp([0.3, -0.8, 0.5, 0.2, -0.4, 0.1])
+    rel = np.eye(4)
+    rel[:3, :3] = so3.exp(np.deg2rad(110.0) * np.array([0.48, 0.6, -0.64]))
+    rel[:3, 3] = [1.1, -0.7, 0.4]
+    xi0 = np.array([0.3, -0.2, 0.4, 0.2, 0.1, -0.3])
+    xi1 = np.array([-0.1, 0.5, 0.2, 0.0, -0.2, 0.25])
+    return g0, g0 @ rel, xi0, xi1
+
+
+def _solve(metric, rule=True, monkeypatch=None):
+    if not rule:
+        monkeypatch.setattr(level.Context, "start_steps", lambda self, it, M, n: n)
+    g0, g1, xi0, xi1 = _data()
+    return sasaki.solve_bvp("cubic", T, g0, g1, xi0, xi1, group="SE3", metric=metric)
+
+
+def test_the_product_guess_of_a_metric_without_coupling_starts_on_the_fewest_steps(
+        monkeypatch):
+    """Without coupling the product guess is the SE(3) cubic itself (the decoupling
+    law): its residual on 2 RKMK8 steps is their integration error, under
+    ``coarse_tol``, so the first rung starts there.  Solved from the metric rate's
+    coarse steps instead, the solution is the same to the tolerance."""
+    metric = np.diag(np.concatenate([np.diag(J), [200.0] * 3]))
+    fast = _solve(metric)
+    assert fast.stages[0].coarse_steps == level.MIN_STEPS["rk8"]
+    slow = _solve(metric, rule=False, monkeypatch=monkeypatch)
+    assert slow.stages[0].coarse_steps > fast.stages[0].coarse_steps
+    t = np.linspace(0.0, T, 7)
+    assert np.abs(fast.twist(t) - slow.twist(t)).max() < 1e-8
+    assert np.abs(np.asarray(fast.pose(t)) - np.asarray(slow.pose(t))).max() < 1e-8
+
+
+def test_a_coupled_metric_keeps_the_metric_rates_coarse_steps(monkeypatch):
+    """With an added mass's Munk coupling the product guess misses ``coarse_tol`` on 2
+    and 4 steps: the rung keeps the metric rate's steps, as without the rule."""
+    metric = np.diag(np.concatenate([np.diag(J), [220.0, 360.0, 480.0]]))
+    metric[0, 4] = metric[4, 0] = 9.0
+    got = _solve(metric)
+    want = _solve(metric, rule=False, monkeypatch=monkeypatch)
+    assert got.stages[0].coarse_steps == want.stages[0].coarse_steps > 4
+
+
+def test_so3_keeps_its_coarse_steps(monkeypatch):
+    """On SO(3), from a given curve too, the rung's steps are the ratio rate's (its
+    results stay bit for bit those of the rule's absence)."""
+    R1 = so3.exp([0.4, -0.3, 1.1])
+    first = sasaki.solve_bvp("cubic", 3.0, np.eye(3), R1, [0.2, 0.0, -0.1], [0.0, 0.3, 0.1],
+                             J=J)
+    got = sasaki.solve_bvp("cubic", 3.0, np.eye(3), R1, [0.2, 0.0, -0.1], [0.0, 0.3, 0.1],
+                           J=J, initial=first)
+    monkeypatch.setattr(level.Context, "start_steps", lambda self, it, M, n: n)
+    want = sasaki.solve_bvp("cubic", 3.0, np.eye(3), R1, [0.2, 0.0, -0.1], [0.0, 0.3, 0.1],
+                            J=J, initial=first)
+    assert got.stages[0].coarse_steps == want.stages[0].coarse_steps
+    t = np.linspace(0.0, 3.0, 5)
+    assert np.array_equal(got.angular_velocity(t), want.angular_velocity(t))
