@@ -292,9 +292,10 @@ class Direct:
         """The final level from the optimum ``curve`` on each attempt's segments and
         coarse steps, until one solves: ``(result, segments, steps)`` of the last."""
         if command:
-            attempts = _command_attempts(ctx, rung, curve)
+            attempts = _attempts(ctx, rung, curve, _COMMAND_ATTEMPTS, 4, 4)
         elif ctx.spec.group != "SO3":
-            attempts = _rigid_attempts(ctx, rung, curve)
+            attempts = _attempts(ctx, rung, curve, tuple((g, 1) for g in _DIRECT_SEGMENTS), 1,
+                                 _DIRECT_SEGMENTS[0])
         else:
             attempts = tuple((f, 1) for f in _DIRECT_SEGMENTS)
         for f, more in attempts:
@@ -342,24 +343,20 @@ def _short_factor(ctx: Context, rung: Rung, curve) -> int:
     return f
 
 
-def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
-    """The minimum command's ``(segments, coarse steps)`` multiples from the optimum
-    ``curve``: the rung's first, then the segments of :func:`_short_factor` and twice
-    those (up to ``_COMMAND_MAX_SEGMENTS``), then the rest of ``_COMMAND_ATTEMPTS``."""
-    f = _short_factor(ctx, rung, curve)
-    short = tuple((g, 4) for g in (f, 2 * f) if g > 4 and rung.M * g <= _COMMAND_MAX_SEGMENTS)
-    first, *rest = _COMMAND_ATTEMPTS
-    return (first, *short, *rest)
+def _attempts(ctx: Context, rung: Rung, curve, base: tuple[tuple[int, int], ...], more: int,
+              above: int) -> tuple[tuple[int, int], ...]:
+    """The ``(segments, coarse steps)`` multiples of the final level from the optimum
+    ``curve``: ``base``'s first, then the segments of :func:`_short_factor` and twice
+    those (over ``above`` times the rung's and at most ``_COMMAND_MAX_SEGMENTS``, on
+    ``more`` times the coarse steps), then the rest of ``base``; each once.
 
-
-def _rigid_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
-    """The jet problems' segment multiples from the optimum ``curve`` on SE(3) and SE(2):
-    ``_DIRECT_SEGMENTS``, with the segments of :func:`_short_factor` and twice those
-    after the first (the coarse steps the level's own)."""
+    The minimum command's ``base`` is ``_COMMAND_ATTEMPTS`` (short segments on 4 times
+    the steps, over 4), the jet problems' on SE(3) and SE(2) ``_DIRECT_SEGMENTS`` on
+    the level's own steps."""
     f = _short_factor(ctx, rung, curve)
-    first, *rest = _DIRECT_SEGMENTS
-    short = [g for g in (f, 2 * f) if g > first and rung.M * g <= _COMMAND_MAX_SEGMENTS]
-    return tuple((g, 1) for g in dict.fromkeys([first, *short, *rest]))
+    first, *rest = base
+    short = [(g, more) for g in (f, 2 * f) if g > above and rung.M * g <= _COMMAND_MAX_SEGMENTS]
+    return tuple(dict.fromkeys([first, *short, *rest]))
 
 
 @dataclass(frozen=True)
