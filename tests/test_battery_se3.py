@@ -143,3 +143,35 @@ def test_se3_battery_full(seed):
     assert all(r.clean for r in res), battery.report(res)
     assert sum(r.ok for r in res) >= math.ceil(FLOOR * len(res)), battery.report(res)
     assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
+
+
+def test_group_problems_test_convergence_relative_to_the_jets():
+    """Every problem on SE(3), SE(2) and a user's group takes the minimum command's
+    tests (relative to the jets at the nodes, step test 1e-8); SO(3)'s keep the
+    absolute test and ``STEP_TOL``."""
+    from sasaki.bvp import problems
+    from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
+    from sasaki.group import SE2
+
+    for key in ("SE3", "SE2"):
+        for name in problems.GROUP_PROBLEMS:
+            spec = problems.get_problem(name, key)
+            assert spec.relative_residual and spec.step_tol == STEP_TOL_MIN_COMMAND
+    user = problems.user_problem("cubic", SE2(), "plane")
+    assert user.relative_residual and user.step_tol == STEP_TOL_MIN_COMMAND
+    for name in ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension"):
+        spec = problems.get_problem(name)
+        assert not spec.relative_residual and spec.step_tol == STEP_TOL
+
+
+@pytest.mark.slow
+@needs_se3
+@pytest.mark.parametrize("name", ["quintic_tension", "natural_quintic_tension"])
+def test_se3_fast_translation_solves_to_the_tolerance(name):
+    """Seed 2026 #67: 9 m in 0.59 s with an anisotropic mass, its quintics' jets of order
+    1e3 and more.  With the absolute residual test Newton from the direct optimum
+    stalled at |F| 2e-9 on 8 segments until the 20 s were spent; relative to the
+    jets it solves, and the curve meets the continuous data (``battery.solve_one``
+    checks it)."""
+    r = battery.solve_one(2026, 67, name, time_limit=20.0, cpu=True, group="SE3")
+    assert r.ok, r.message

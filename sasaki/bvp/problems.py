@@ -297,7 +297,8 @@ def _on_group(name: str, key: str) -> ProblemSpec:
     """The SO(3) problem ``name`` (or the geodesic) on the group ``key``: its system the
     group's system of the same family."""
     spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
-    return dataclasses.replace(spec, group=key, system=f"{_PREFIX[key]}_{spec.system}")
+    return dataclasses.replace(spec, group=key, system=f"{_PREFIX[key]}_{spec.system}",
+                               relative_residual=True, step_tol=GROUP_STEP_TOL)
 
 
 def user_problem(name: str, group: Group, prefix: str) -> ProblemSpec:
@@ -309,4 +310,14 @@ def user_problem(name: str, group: Group, prefix: str) -> ProblemSpec:
                          f"{', '.join(GROUP_PROBLEMS)}")
     spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
     return dataclasses.replace(spec, group=prefix, system=f"{prefix}_{spec.system}",
-                               user=group)
+                               user=group, relative_residual=True, step_tol=GROUP_STEP_TOL)
+
+
+#: The step test of every problem on a group other than SO(3), whose residual test is
+#: relative to the jets' size at the nodes (``relative_residual``): the minimum
+#: command's tests (:data:`STEP_TOL_MC`).  A twist's translation part is as large as the
+#: motion is fast, and its jets with it: on the SE(3) battery (seed 2026 #67, T = 0.59
+#: s, 9 m, costs 9e5 and 5.5e6) both quintics stalled at |F| 2e-9 on 8 segments, spent
+#: their 20 s there, and solved in 0.15 s with these tests.  SO(3)'s problems keep
+#: theirs.
+GROUP_STEP_TOL = STEP_TOL_MC
