@@ -110,6 +110,14 @@ _COARSE_SHARE = 0.75
 #: than IPOPT's iterations save (the benchmark's body in water on 8 intervals: 0.2 s a
 #: solve, 0.3 s with a coarse run on 4)
 _COARSE_FROM = 32
+#: ... and from the coarse optimum the run on all of them gets this many iterations
+#: before it runs again from the first guess: on seed 2026 #83 cubic (T = 5.8 s, 10 m,
+#: a fast flow) the coarse optimum on 12 intervals led the run on 39 through 500
+#: iterations (16 s) to a cost of 11.1, where from the product guess it took 0.8 s to
+#: 10.02
+_FROM_COARSE_ITER = 40
+#: IPOPT's statuses of a converged run
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
 _FEASIBLE = 1e-4
 #: ``T * frequency`` (rad) from which the data look hard (:func:`looks_hard`): in the
@@ -369,10 +377,11 @@ def _command_states(params: dict, P: col.Transcription, sol: col.Unpacked, t: Ar
     return np.concatenate((R.reshape(-1, 9), W0, W1[0], W2[0], W3[0], W4), axis=1)
 
 
-def _ipopt_options(tol: float, seconds: float) -> dict:
-    """The rung's IPOPT options: ``tol``, at most ``seconds`` of wall time."""
+def _ipopt_options(tol: float, seconds: float, max_iter: int = _MAX_ITER) -> dict:
+    """The rung's IPOPT options: ``tol``, at most ``seconds`` (on the budget's clock,
+    :func:`~sasaki.bvp.budget.ipopt_limit`) and ``max_iter`` iterations."""
     return {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
-            "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
+            "max_iter": max_iter, "mumps_pivot_order": 0, "mumps_scaling": 0,
             "mumps_permuting_scaling": 0, **ipopt_limit(seconds)}
 
 
@@ -541,7 +550,10 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
     From ``_COARSE_FROM`` intervals on, IPOPT first runs on ``1 / _COARSE`` of them (at
     least ``_MIN_COARSE_PER_SEGMENT`` per segment), whose iterations cost that much less, and
     its optimum starts the run on all of them, which then takes a few iterations; if
-    the coarse run finds none, the fine run starts from ``start`` in the time left."""
+    the coarse run finds none, the fine run starts from ``start`` in the time left.  A
+    fine run from the coarse optimum that has not converged in ``_FROM_COARSE_ITER``
+    iterations is run again from ``start`` in the time left (the coarse optimum was
+    then another curve's)."""
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
@@ -552,20 +564,26 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
         t0 = budget_now()
         coarse = _ipopt_rigid(spec, params, inst, Nc, _COARSE_SHARE * seconds, tol, start)
         seconds -= budget_now() - t0
-        if coarse is not None:
-            start = coarse.curve
-    fine = _ipopt_rigid(spec, params, inst, N, seconds, tol, start)
-    if fine is not None and coarse is not None:
-        fine.stats["coarse"] = {k: coarse.stats[k] for k in ("intervals", "iterations")}
+    if coarse is None:
+        return _ipopt_rigid(spec, params, inst, N, seconds, tol, start)
+    t0 = budget_now()
+    fine = _ipopt_rigid(spec, params, inst, N, seconds, tol, coarse.curve, _FROM_COARSE_ITER)
+    if fine is None or fine.stats["status"] not in _CONVERGED:
+        again = _ipopt_rigid(spec, params, inst, N, seconds - (budget_now() - t0), tol, start)
+        if again is not None or fine is None:
+            return again
+    fine.stats["coarse"] = {k: coarse.stats[k] for k in ("intervals", "iterations")}
     return fine
 
 
 def _ipopt_rigid(spec: ProblemSpec, params: dict, inst: Instance, N: int, seconds: float,
-                 tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
+                 tol: float, start: Callable[[Array], Array] | None,
+                 max_iter: int = _MAX_ITER) -> DirectResult | None:
     """IPOPT on ``N`` intervals of :func:`rigid_transcription` from ``start``, in at most
-    ``seconds``; ``None`` (logged) when CasADi fails or the optimum is not usable."""
+    ``seconds`` and ``max_iter`` iterations; ``None`` (logged) when CasADi fails or the
+    optimum is not usable."""
     P = rigid_transcription(spec, params, inst, N)
-    opts = _ipopt_options(tol, seconds)
+    opts = _ipopt_options(tol, seconds, max_iter)
     try:
         x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P,
                                              _rigid_start(spec, params, inst, start), opts)
