@@ -210,13 +210,15 @@ def test_the_direct_rung_refines_and_shortens_the_segments_on_se3(monkeypatch):
     assert sol.stages[1].segments > 4 * sol.stages[0].segments, sol.stages
 
 
+@pytest.mark.slow
 def test_a_fine_run_that_stalls_from_the_coarse_optimum_starts_again_from_the_guess(
         monkeypatch):
     """Seed 2026 #83 cubic (T = 5.8 s, 10 m, a light body in an anisotropic mass: a fast
     flow): the coarse optimum on 12 intervals led IPOPT on the rung's 39 through 500
     iterations to a cost of 11.1.  After ``_FROM_COARSE_ITER`` iterations without
     convergence the run starts again from the product guess and converges to 10.02,
-    from which Newton solves (the ladder's steps without the continuations)."""
+    from which Newton solves (the ladder's steps without the continuations; about 12 s
+    of CPU)."""
     import sasaki.bvp.solve as solve_module
     from sasaki.bvp.ladder import Direct, FromGuess
 

@@ -113,9 +113,11 @@ _COARSE_FROM = 32
 #: ... and from the coarse optimum the run on all of them gets this many iterations
 #: before it runs again from the first guess: on seed 2026 #83 cubic (T = 5.8 s, 10 m,
 #: a fast flow) the coarse optimum on 12 intervals led the run on 39 through 500
-#: iterations (16 s) to a cost of 11.1, where from the product guess it took 0.8 s to
-#: 10.02
-_FROM_COARSE_ITER = 40
+#: iterations (16 s) to a cost of 11.1, where from the product guess it took 29
+#: iterations (1.5 s) to 10.02; the longest converging runs from a coarse optimum took
+#: 130 and 197 iterations (seed 2026 #12 cubic in tension and cubic, which then solve
+#: in 15 and 17 s of the battery's 20; at 40 the former failed)
+_FROM_COARSE_ITER = 250
 #: IPOPT's statuses of a converged run
 _CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
