@@ -51,11 +51,16 @@ class Instance:
         self.T = T
         self.bound = bound
         G = spec.G
-        X = G.log(G.between(R0, R1))
         sv = s if s_vel is None else s_vel
         self.R0 = R0
-        self.R1 = R1 if s == 1.0 else G.compose(R0, G.exp(s * X))
-        self.X = s * X
+        self._ends: tuple | None = (R0, R1)  # the X of the data, computed when first read
+        self._X: np.ndarray | None = None
+        if s == 1.0:
+            self.R1 = R1
+        else:
+            X = G.log(G.between(R0, R1))
+            self.R1 = G.compose(R0, G.exp(s * X))
+            self.X = s * X
         self.Om0, self.Om1 = sv * Om0, sv * Om1
         self.jets0, self.jetsT = {}, {}
         if spec.name in ("quintic_tension", "min_command_clamped"):
@@ -68,6 +73,23 @@ class Instance:
             # the natural condition M = 0 at T (sasaki.bvp.problems); at t = 0 it is
             # built into the start map
             self.jetsT["M"] = np.zeros(3)
+
+    @property
+    def X(self) -> np.ndarray:
+        """The twist ``s log(R0^-1 R1)`` of the data (``log(R0^-1 R1)`` at ``s = 1``),
+        from the ends given to the constructor (a copy moved by :meth:`toward` keeps
+        it); computed when first read: a solve from a given curve reads it only on
+        the rungs of the flat guess, and on SE(3) the logarithm of one pose costs as
+        much as a plain residual."""
+        if self._X is None:
+            assert self._ends is not None
+            G = self.spec.G
+            self._X = G.log(G.between(*self._ends))
+        return self._X
+
+    @X.setter
+    def X(self, value: np.ndarray) -> None:
+        self._X, self._ends = value, None
 
     def guess_jets(self) -> tuple[dict, dict]:
         """The jet conditions of the flat guess at both ends: the data's own, and for
