@@ -94,14 +94,26 @@ def _euclidean_start(name: str, params: dict[str, Any], T: float,
     """``(A, expm(A T), z(0))`` of :func:`euclidean_jets`: what does not depend on the
     times (a product curve computes it once)."""
     N, c = _law(name, params)
-    A, E = _flow(N, tuple(sorted(c.items())), float(T))
     k0, kT = sorted(known0), sorted(knownT)
-    unk = [j for j in range(2 * N) if j not in known0]
+    A, E, E_known, E_unknown, unk = _blocks(N, tuple(sorted(c.items())), float(T), tuple(k0),
+                                            tuple(kT))
     z0 = np.zeros((2 * N, 3))
-    z0[k0] = np.array([known0[j] for j in k0])
-    rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
-    z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
+    z0[k0] = Z = np.array([known0[j] for j in k0])  # Z: the same numbers as z0[k0]
+    rhs = np.array([knownT[j] for j in kT]) - E_known @ Z
+    z0[unk] = np.linalg.solve(E_unknown, rhs)
     return A, E, z0
+
+
+@functools.lru_cache(maxsize=64)
+def _blocks(N: int, c: tuple[tuple[int, float], ...], T: float, k0: tuple[int, ...],
+            kT: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list]:
+    """``(A, E, E[kT][:, k0], E[kT][:, unknown], unknown)`` of :func:`_flow` and the
+    derivative orders known at both ends: the end rows' blocks, kept (read-only)."""
+    A, E = _flow(N, c, T)
+    unk = [j for j in range(2 * N) if j not in k0]
+    E_known, E_unknown = E[list(kT)][:, list(k0)], E[list(kT)][:, unk]
+    E_known.flags.writeable = E_unknown.flags.writeable = False
+    return A, E, E_known, E_unknown, unk
 
 
 @functools.lru_cache(maxsize=64)
@@ -203,7 +215,7 @@ def _states_at(traj, t: np.ndarray) -> np.ndarray:
     returns ``states[k]``, no partial step; other times by ``traj(t)``."""
     t = np.asarray(t, float)
     k = np.searchsorted(traj.t, t, side="right") - 1
-    if t.ndim == 1 and bool(np.all(k >= 0)) and bool(np.all(traj.t[k] == t)):
+    if t.ndim == 1 and bool((k >= 0).all()) and bool((traj.t[k] == t).all()):
         return traj.states[k]
     return np.asarray(traj(t), float)
 
@@ -211,7 +223,7 @@ def _states_at(traj, t: np.ndarray) -> np.ndarray:
 def offset(metric: np.ndarray) -> np.ndarray:
     """The reference-point shift ``c`` of an SE(3) metric (module docstring): ``vee`` of
     the skew part of ``I_tt^-1 I_tr``, zero exactly for a block-diagonal metric."""
-    if not np.any(metric[3:, :3]):  # block-diagonal: no coupling, c = 0 (no solve)
+    if not metric[3:, :3].any():  # block-diagonal: no coupling, c = 0 (no solve)
         return np.zeros(3)
     X = np.linalg.solve(metric[3:, 3:], metric[3:, :3])
     return so3.vee(0.5 * (X - X.T))
@@ -271,13 +283,19 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     I3)`` of the given ``I``)."""
     if spec.group != "SE3":
         return None
+    full = np.asarray(params["I"], float)
+    return _product_curve(spec, params, data, budget, solve_bvp, frame, full, offset(full))
+
+
+def _product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp, frame: bool,
+                   full: np.ndarray, c: np.ndarray) -> ProductCurve | None:
+    """:func:`product_curve` on SE(3), given the metric ``full`` as floats and its
+    :func:`offset` ``c`` (:func:`product_guesses` computes it once for both curves)."""
     seconds = _SHARE * budget.remaining()
     if seconds <= 0.0:  # the time limit is spent already: no rotation solve to run
         _log.info("product guess skipped: the time limit is spent")
         return None
-    full = np.asarray(params["I"], float)
-    c = offset(full)
-    shifted = frame and bool(np.any(c))
+    shifted = frame and bool(c.any())
     if shifted:
         params, data = _decoupled(params, data, c)
     T, g0, gT = data[0], data[1], data[2]
@@ -311,7 +329,7 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
         Y[:, :16] = g.reshape(len(t), 16)
         return Y
 
-    metric = product_metric(full) if frame else _isotropic(full)
+    metric = _product_metric(full, c) if frame else _isotropic(full)
     return ProductCurve(curve, metric)
 
 
@@ -322,10 +340,14 @@ def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp
     converged from it where it diverged from the one of :func:`offset`'s frame
     (battery seed 2026 #3 cubic and #7 quintic in tension), and the continuation from
     the latter where it stalled from the former (#0 cubic in tension)."""
-    product = product_curve(spec, params, data, budget, solve_bvp)
-    if product is None or not np.any(offset(np.asarray(params["I"], float))):
+    if spec.group != "SE3":
+        return None, None
+    full = np.asarray(params["I"], float)
+    c = offset(full)
+    product = _product_curve(spec, params, data, budget, solve_bvp, True, full, c)
+    if product is None or not c.any():
         return product, product
-    first = product_curve(spec, params, data, budget, solve_bvp, frame=False)
+    first = _product_curve(spec, params, data, budget, solve_bvp, False, full, c)
     return (product if first is None else first), product
 
 
@@ -335,8 +357,13 @@ def product_metric(metric: np.ndarray) -> np.ndarray:
     S^-1`` (its coupling dropped, its translation block made isotropic of the same
     trace), moved back, ``S^T diag(..) S``; ``diag(I_rr, tr(I_tt)/3 I3)`` when ``c``
     is zero."""
-    c = offset(np.asarray(metric, float))
-    if not np.any(c):
+    metric = np.asarray(metric, float)
+    return _product_metric(metric, offset(metric))
+
+
+def _product_metric(metric: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """:func:`product_metric` of ``metric`` given its :func:`offset` ``c``."""
+    if not c.any():
         return _isotropic(metric)
     S = _shift(c)
     return S.T @ _isotropic(_shift(-c).T @ metric @ _shift(-c)) @ S
@@ -347,7 +374,7 @@ def _isotropic(D: np.ndarray) -> np.ndarray:
     isotropic of the same trace."""
     P = np.zeros((6, 6))
     P[:3, :3] = D[:3, :3]
-    P[3:, 3:] = np.trace(D[3:, 3:]) / 3.0 * np.eye(3)
+    P[(3, 4, 5), (3, 4, 5)] = np.trace(D[3:, 3:]) / 3.0  # the rest of the block stays 0
     return P
 
 
