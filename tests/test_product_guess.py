@@ -71,3 +71,49 @@ def test_offset_of_a_block_diagonal_metric_is_zero_and_of_a_coupled_one_unchange
     S = np.eye(6)
     S[3:, :3] = sasaki.so3.hat(c)
     assert np.abs(product.offset(S.T @ I @ S) - c).max() <= 1e-14
+
+
+@pytest.mark.parametrize("name, params, known", [
+    ("cubic", {}, (0, 1)), ("quintic_tension", {"eps1": 0.8, "eps2": 1.3}, (0, 1, 2)),
+    ("natural_quintic_tension", {"eps1": 0.4, "eps2": 0.9}, (0, 1, 3))])
+def test_euclidean_start_solves_the_end_rows_bit_for_bit(name, params, known):
+    """The start ``z(0)`` (the end rows' blocks kept per family and horizon) is the plain
+    solve of the end rows of ``expm(A T)``, bit for bit, on a second call too."""
+    rng = np.random.default_rng(11)
+    T = 1.7
+    k0 = {j: rng.normal(size=3) for j in known}
+    kT = {j: rng.normal(size=3) for j in known}
+    for _ in range(2):
+        A, E, z0 = product._euclidean_start(name, params, T, k0, kT)
+        assert np.array_equal(E, expm_small(A * T))
+        unk = [j for j in range(len(A)) if j not in known]
+        want = np.zeros_like(z0)
+        want[list(known)] = np.array([k0[j] for j in known])
+        rows, cols = list(known), list(known)
+        rhs = np.array([kT[j] for j in known]) - E[rows][:, cols] @ want[cols]
+        want[unk] = np.linalg.solve(E[rows][:, unk], rhs)
+        assert np.array_equal(z0, want)
+
+
+@pytest.mark.parametrize("name, kw", [
+    ("cubic", {}), ("cubic_tension", {"eps": 0.9}),
+    ("quintic_tension", {"eps1": 0.5, "eps2": 0.7, "W1_0": np.array([0.1, 0.0, -0.2]),
+                         "W1_T": np.array([0.0, 0.3, 0.1])})])
+def test_the_rotations_solve_is_solve_bvps_bit_for_bit(name, kw):
+    """The product guess's rotation solve (its data blocks of a validated SE(3) solve's,
+    not checked again) returns :func:`sasaki.solve_bvp`'s solution bit for bit, with an
+    inertia symmetric only to rounding (a decoupled frame's block) symmetrised alike."""
+    from sasaki.bvp.solve import _rotation_solve
+
+    rng = np.random.default_rng(3)
+    g0, g1 = sasaki.se3.exp(rng.normal(size=6)), sasaki.se3.exp(rng.normal(size=6))
+    w0, w1 = 0.5 * rng.normal(size=6), 0.5 * rng.normal(size=6)
+    J = np.array([[1.0, 0.1, 0.0], [0.1, 2.0, 0.2], [0.0, 0.2, 3.0]])
+    J[0, 1] += 1e-15  # within the symmetry tolerance: symmetrised by both
+    args = (name, 2.0, g0[:3, :3], g1[:3, :3], w0[:3], w1[:3])
+    got = _rotation_solve(*args, J=J, time_limit=20.0, **kw)
+    want = sasaki.solve_bvp(*args, J=J, time_limit=20.0, **kw)
+    assert np.array_equal(got.trajectory.states, want.trajectory.states)
+    assert np.array_equal(got.trajectory.t, want.trajectory.t)
+    assert (got.iterations, got.residual_history) == (want.iterations, want.residual_history)
+    assert [r.stage for r in got.stages] == [r.stage for r in want.stages]

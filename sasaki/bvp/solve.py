@@ -1,6 +1,7 @@
 """``solve_bvp``: validate the data, build the flat guess, walk the rescue ladder."""
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -202,17 +203,62 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     system, M0 = _system(spec, system, backend), _segments(segments, data[0], spec.segment_length)
     opts = _options(method, tol, spec.step_tol if step_tol is None else step_tol, max_iter,
                     coarse_tol, int_tol, steps, steps_per_unit)
-    steps_list = ladder(_flag(continuation, "continuation"))
+    return _solve(spec, system, data, params, K, initial, M0, opts,
+                  _flag(continuation, "continuation"), time_limit)
+
+
+def _solve(spec: ProblemSpec, system: Any, data: BVPData, params: dict[str, Any],
+           K: float | None, initial: Any, M0: int, opts: Options, continuation: bool,
+           time_limit: float | None) -> BVPSolution:
+    """:func:`solve_bvp` from its validated arguments: the first guess (the product
+    guess's rotation solved by :func:`_rotation_solve`) and the ladder."""
+    steps_list = ladder(continuation)
     _check_memory(spec, data[0], M0, opts.steps)
     budget = TimeBudget(budget_seconds(time_limit))
     first, start, product = _initial(initial, data[0], spec), None, None
-    if _flag(continuation, "continuation") and first is None:
-        start, product = product_guesses(spec, params, data, budget, solve_bvp)
-    elif _flag(continuation, "continuation"):  # only the ladder's product rungs read it
-        product = Deferred(lambda: product_curve(spec, params, data, budget, solve_bvp))
+    if continuation and first is None:
+        start, product = product_guesses(spec, params, data, budget, _rotation_solve)
+    elif continuation:  # only the ladder's product rungs read it
+        product = Deferred(lambda: product_curve(spec, params, data, budget, _rotation_solve))
     ctx = Context(spec, params, system, system.bind(**params), data, opts, budget,
                   start if first is None else first, K or 1.0, product)
     return _walk(ctx, steps_list, M0, initial, K)
+
+
+def _rotation_solve(problem: str, T: float, R0: np.ndarray, RT: np.ndarray,
+                    Omega0: np.ndarray | None = None, OmegaT: np.ndarray | None = None, *,
+                    J: np.ndarray | None = None, group: Any = None,
+                    metric: np.ndarray | None = None, time_limit: float | None = None,
+                    W1_0: np.ndarray | None = None, W1_T: np.ndarray | None = None,
+                    **scalars: float) -> BVPSolution:
+    """:func:`solve_bvp` of the product guess's rotation (:mod:`sasaki.bvp.product`),
+    whose data are blocks of the SE(3) solve's validated data: on SO(3) (``group``
+    ``None``) they are taken as they are, copied as :func:`_data` copies them (the same
+    arrays, without checking them again); the inertia and the tensions are checked as
+    every solve checks them (the inertia symmetrised, a decoupled frame's block is
+    symmetric only to rounding).  With ``group``: :func:`solve_bvp` itself."""
+    if group is not None:
+        return solve_bvp(problem, T, R0, RT, Omega0, OmegaT, group=group, metric=metric,
+                         time_limit=time_limit, W1_0=W1_0, W1_T=W1_T, **scalars)
+    spec = get_problem(problem, "SO3")
+    d = spec.dim
+    Om0 = np.zeros(d) if Omega0 is None else np.array(Omega0, float)
+    Om1 = np.zeros(d) if OmegaT is None else np.array(OmegaT, float)
+    if spec.name == "quintic_tension":
+        W1_0 = np.zeros(d) if W1_0 is None else np.array(W1_0, float)
+        W1_T = np.zeros(d) if W1_T is None else np.array(W1_T, float)
+    T = float(T)
+    data = (T, np.array(R0, float), np.array(RT, float), Om0, Om1, W1_0, W1_T)
+    params = _params(spec, J, scalars.get("eps"), scalars.get("eps1"), scalars.get("eps2"), T)
+    return _solve(spec, _system(spec, None, "auto"), data, params, None, None,
+                  _segments(None, T, spec.segment_length), _default_options(spec.step_tol),
+                  True, time_limit)
+
+
+@functools.lru_cache(maxsize=8)
+def _default_options(step_tol: float) -> Options:
+    """The :class:`Options` of :func:`solve_bvp`'s defaults (a problem's ``step_tol``)."""
+    return _options("rk8", BVP_TOL, step_tol, 40, COARSE_TOL, None, None, None)
 
 
 def _boundary(spec: ProblemSpec, given: tuple, inertia: tuple[Any, Any, Any, Any], C: Any,
