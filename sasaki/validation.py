@@ -51,24 +51,9 @@ from .defaults import ROTATION_TOL, STATE_ROTATION_TOL
 from .errors import InputError
 
 __all__ = [
-    "finite_scalar",
-    "positive",
-    "nonnegative",
-    "integer",
-    "vector3",
-    "nonzero_vector3",
-    "inertia",
-    "inverse_inertia",
-    "rotation",
-    "rotation_like",
-    "rotations_like",
-    "vector",
-    "spd",
-    "pose_like",
-    "state",
-    "plain_numbers",
-    "real_array",
-    "renamed",
+    "finite_scalar", "positive", "nonnegative", "integer", "vector3", "nonzero_vector3",
+    "inertia", "inverse_inertia", "rotation", "rotation_like", "rotations_like", "vector",
+    "spd", "pose_like", "state", "plain_numbers", "real_array", "renamed",
 ]
 
 Array = NDArray[np.float64]
@@ -569,6 +554,12 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
     what = f"{size}x{size} symmetric positive-definite matrix"
     if M is None:
         raise InputError(f"{name} (the {what}) is required")
+    # a float64 array accepted before passes again with the same result (its bytes decide:
+    # a solve and its bound system check the same metric); a copy, as on the first call
+    key = (size, M.tobytes()) if (type(M) is np.ndarray and M.dtype == np.float64
+                                  and M.shape == (size, size)) else None
+    if key in _SPD_ACCEPTED:
+        return _SPD_ACCEPTED[key].copy()
     A = real_array(M, name, f"a real {size}x{size} matrix")
     if A.shape != (size, size):
         raise InputError(f"{name} must be a {what} (shape ({size}, {size})), got shape "
@@ -585,7 +576,14 @@ def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
     except np.linalg.LinAlgError:
         raise InputError(f"{name} must be positive definite, got eigenvalues "
                          f"{np.linalg.eigvalsh(A).tolist()}") from None
+    if key is not None:
+        if len(_SPD_ACCEPTED) >= 16:
+            _SPD_ACCEPTED.clear()
+        _SPD_ACCEPTED[key] = A.copy()
     return A
+
+
+_SPD_ACCEPTED: dict = {}  # spd's symmetrised results by the bytes of the inputs it accepted
 
 
 #: the rotation block and translation of each group's homogeneous matrices
@@ -648,6 +646,14 @@ def pose_like(value: Any, group: str = "SE3", name: str = "g", *,
     k = _POSE_SIZES[group]
     if isinstance(value, (tuple, list)) and len(value) == 2:
         return _pose_pair(value, group, name, tol)
+    if k == 3 and type(value) is np.ndarray and value.dtype == np.float64 \
+            and value.shape == (4, 4):  # the common case in floats; any doubt: the checks below
+        q = value.tolist()
+        if q[3] == [0.0, 0.0, 0.0, 1.0] and all(map(math.isfinite, q[0] + q[1] + q[2])) \
+                and _rotation_error_one(value[:3, :3], tol):
+            A = value.copy()
+            A[3] = (0.0, 0.0, 0.0, 1.0)
+            return A
     shape = f"({k + 1}, {k + 1})"
     A = real_array(value, name, f"a {shape} homogeneous matrix or a pair (rotation, "
                    "translation)")

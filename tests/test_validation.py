@@ -6,6 +6,7 @@ say what was expected, show what was got), not copied from a run.
 """
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -222,3 +223,27 @@ def test_system_step_arguments_are_checked(t0, h, n_steps, fragment):
     for call in (s.integrate_fixed, s.integrate_fixed_sens):
         with pytest.raises(ValueError, match=re.escape(fragment)):
             call(y0, t0, h, n_steps, J=PAPER_J)
+
+
+def test_a_float_pose_is_returned_new_with_its_last_row_exact():
+    """A float64 (4, 4) pose: a new array, its last row exactly ``[0, 0, 0, 1]`` (a
+    ``-0.0`` made ``0.0``, a last row within ``tol`` made exact), the one given
+    untouched; a non-finite translation, a last row or a rotation block beyond ``tol``
+    refused by name."""
+    g = np.eye(4)
+    g[:3, :3], g[:3, 3] = ROT, [1.0, -2.0, 0.5]
+    g[3, 0] = -0.0
+    out = V.pose_like(g, "SE3", "g0")
+    assert out is not g and np.array_equal(out, g)
+    assert [math.copysign(1.0, x) for x in out[3]] == [1.0] * 4
+    assert math.copysign(1.0, g[3, 0]) == -1.0
+    near = g.copy()
+    near[3, 3] = 1.0 + 1e-12
+    assert V.pose_like(near, "SE3", "g0")[3].tolist() == [0.0, 0.0, 0.0, 1.0]
+    for i, j, v, words in ((0, 3, NAN, "finite"), (3, 2, 1e-3, "last row"),
+                           (0, 0, 1.0 + 1e-3, "rotation block")):
+        bad = g.copy()
+        bad[i, j] = v
+        with pytest.raises(ValueError, match=words) as e:
+            V.pose_like(bad, "SE3", "g0")
+        assert "g0" in str(e.value)
