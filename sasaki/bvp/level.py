@@ -211,6 +211,10 @@ class SolveState:
     seen: dict[str, float] = field(default_factory=dict)
     ceiling: tuple[float, str] = (math.inf, "")
     shooters: dict[tuple, Shooter] = field(default_factory=dict)
+    #: the :func:`shooter_key` of each instance asked for, by ``(id, M)``: ``(instance,
+    #: key)`` (the instance held, so that its id stays its own; instances are not changed
+    #: once made)
+    keys: dict[tuple[int, int], tuple[Instance, tuple]] = field(default_factory=dict)
 
 
 def shooter_key(inst: Instance, M: int) -> tuple:
@@ -324,7 +328,10 @@ class Context:
         need = memory_bytes(M, n, pb.spec.n, pb.spec.n_triv)
         if need > memory_limit():
             raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
-        key = shooter_key(inst, M)
+        hit = self.state.keys.get((id(inst), M))
+        if hit is None or hit[0] is not inst:
+            hit = self.state.keys[id(inst), M] = (inst, shooter_key(inst, M))
+        key = hit[1]
         kept = self.state.shooters.get(key)
         if kept is not None:
             return kept.with_steps(n)

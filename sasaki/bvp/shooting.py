@@ -23,7 +23,6 @@ jet's size there) and the Newton step from the accepted iterate
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 import math
@@ -106,6 +105,14 @@ def _matched_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     m_state = np.concatenate([none] + [np.arange(spec.n)[spec.state[f]] for f in spec.read])
     m_triv = np.concatenate([none] + [np.arange(spec.n_triv)[spec.triv[f]] for f in spec.read])
     return m_state, m_triv
+
+
+def _shallow_copy(obj: Any) -> Any:
+    """``copy.copy`` of an object of plain attributes (a shooter's): a new instance of its
+    class sharing its attribute values, without the copy protocol's lookups."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    return new
 
 
 class Shooter:
@@ -199,7 +206,7 @@ class Shooter:
 
     def with_steps(self, steps: int) -> Shooter:
         """The same problem at another step count (shares everything packed once)."""
-        new = copy.copy(self)
+        new = _shallow_copy(self)
         new.steps = int(steps)
         new.last_jac = None
         if self._c is not None:
@@ -669,7 +676,7 @@ class _CShooter:
         self._solve = getattr(clib, "shoot_solve_p", None)
 
     def with_shooter(self, sh: Shooter) -> _CShooter:
-        new = copy.copy(self)
+        new = _shallow_copy(self)
         new.sh = sh
         new.states = np.empty((sh.M, sh.steps + 1, self.n))
         return new
