@@ -70,3 +70,31 @@ def test_so3_keeps_its_coarse_steps(monkeypatch):
     assert got.stages[0].coarse_steps == want.stages[0].coarse_steps
     t = np.linspace(0.0, 3.0, 5)
     assert np.array_equal(got.angular_velocity(t), want.angular_velocity(t))
+
+
+def test_each_instance_gets_the_shooter_of_its_own_data():
+    """The shooters of a solve are kept by their instance's data: the same instance
+    (asked again, at another step count) shares its shooter's packing, a copy moved
+    toward another end gets its own, and an equal instance made anew the kept one."""
+    from sasaki.bvp.instance import Instance
+    from sasaki.bvp.level import BVPData, Context
+    from sasaki.bvp.solve import _default_options
+    from sasaki.dynamics import load_system
+
+    g0, g1, xi0, xi1 = _data()
+    metric = np.diag(np.concatenate([np.diag(J), [200.0] * 3]))
+    system = load_system("se3_cubic")
+    params = {"I": metric}
+    data: BVPData = (T, g0, g1, xi0, xi1, None, None)
+    opts = _default_options(1e-12)
+    ctx = Context(sasaki.bvp.get_problem("cubic", "SE3"), params, system,
+                  system.bind(**params), data, opts)
+    a = ctx.shooter(ctx.full, 1, 4)
+    b = ctx.shooter(ctx.full, 1, 8)
+    assert (a.steps, b.steps) == (4, 8)
+    assert b.c_kernel is None or b.c_kernel.dp is a.c_kernel.dp
+    moved = ctx.full.toward(g0, xi0, 0.5)
+    c = ctx.shooter(moved, 1, 4)
+    assert np.array_equal(c.R1, moved.R1) and not np.array_equal(c.R1, a.R1)
+    again = Instance(ctx.spec, *data, bound=ctx.bound)
+    assert ctx.shooter(again, 1, 4).y0_known is a.y0_known
