@@ -117,3 +117,15 @@ def test_the_rotations_solve_is_solve_bvps_bit_for_bit(name, kw):
     assert np.array_equal(got.trajectory.t, want.trajectory.t)
     assert (got.iterations, got.residual_history) == (want.iterations, want.residual_history)
     assert [r.stage for r in got.stages] == [r.stage for r in want.stages]
+
+
+def test_states_at_many_step_times_read_the_same_rows(so3_cubic):
+    """More step times than the float lookup takes: the same stored rows, and the same
+    as a few at a time."""
+    traj = so3_cubic.trajectory
+    t = np.concatenate([traj.t, traj.t[::-1]])
+    assert t.size > product._FEW
+    got = product._states_at(traj, t)
+    assert np.array_equal(got, traj(t))
+    parts = [product._states_at(traj, t[i : i + 4]) for i in range(0, t.size, 4)]
+    assert np.array_equal(got, np.concatenate(parts))

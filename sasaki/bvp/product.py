@@ -32,6 +32,7 @@ block is isotropic, however strong the coupling.
 """
 from __future__ import annotations
 
+import bisect
 import functools
 import logging
 import math
@@ -214,10 +215,21 @@ def _states_at(traj, t: np.ndarray) -> np.ndarray:
     off its states: at a step time ``t_k`` (its last, where a node repeats) a trajectory
     returns ``states[k]``, no partial step; other times by ``traj(t)``."""
     t = np.asarray(t, float)
-    k = np.searchsorted(traj.t, t, side="right") - 1
-    if t.ndim == 1 and bool((k >= 0).all()) and bool((traj.t[k] == t).all()):
-        return traj.states[k]
+    if t.ndim == 1 and t.size <= _FEW:
+        # the nodes of a guess: floats and bisect, searchsorted(side="right") of the steps
+        steps, ts = traj.t.tolist(), t.tolist()
+        k = [bisect.bisect_right(steps, s) - 1 for s in ts]
+        if all(j >= 0 and steps[j] == s for j, s in zip(k, ts)):
+            return traj.states[k]
+    elif t.ndim == 1:
+        kk = np.searchsorted(traj.t, t, side="right") - 1
+        if bool((kk >= 0).all()) and bool((traj.t[kk] == t).all()):
+            return traj.states[kk]
     return np.asarray(traj(t), float)
+
+
+#: the most times :func:`_states_at` looks up in floats (numpy's calls cost more below)
+_FEW = 16
 
 
 def offset(metric: np.ndarray) -> np.ndarray:
