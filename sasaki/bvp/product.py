@@ -199,11 +199,11 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
                         time_limit=limit, **kw)
         nm, d = 9, 3
 
-    traj = sol.trajectory
+    traj, side = sol.trajectory, math.isqrt(nm)
 
     def curve(t):
         Y = _states_at(traj, t)
-        R = Y[:, :nm].reshape(-1, int(math.isqrt(nm)), int(math.isqrt(nm)))[:, :3, :3]
+        R = Y[:, :nm].reshape(-1, side, side)[:, :3, :3]
         jets = Y[:, nm:].reshape(len(t), -1, d)[:, : spec.order + 1, :3]
         return R, jets
 
@@ -329,7 +329,7 @@ def _product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
             start.extend(_euclidean_start(spec.name, params, T, k0, kT))
         z = _euclidean_at(*start, T, t, stacked)
         Y = np.zeros((len(t), 16 + 6 * (order + 1)))
-        g = np.zeros((len(t), 4, 4))
+        g = Y[:, :16].reshape(len(t), 4, 4)  # a view: each row's 16 entries split
         g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
         W = Y[:, 16:].reshape(len(t), order + 1, 6)
         W[:, :, :3] = om
@@ -338,7 +338,6 @@ def _product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
         if shifted:  # back to the given frame: g h^-1, and S^-1 on every jet
             g[:, :3, 3] += R @ c
             W[:, :, 3:] -= np.cross(c, W[:, :, :3])
-        Y[:, :16] = g.reshape(len(t), 16)
         return Y
 
     metric = _product_metric(full, c) if frame else _isotropic(full)
@@ -386,7 +385,7 @@ def _isotropic(D: np.ndarray) -> np.ndarray:
     isotropic of the same trace."""
     P = np.zeros((6, 6))
     P[:3, :3] = D[:3, :3]
-    P[(3, 4, 5), (3, 4, 5)] = np.trace(D[3:, 3:]) / 3.0  # the rest of the block stays 0
+    P[3, 3] = P[4, 4] = P[5, 5] = np.trace(D[3:, 3:]) / 3.0  # the rest of the block stays 0
     return P
 
 
