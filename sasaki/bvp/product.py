@@ -96,25 +96,34 @@ def _euclidean_start(name: str, params: dict[str, Any], T: float,
     times (a product curve computes it once)."""
     N, c = _law(name, params)
     k0, kT = sorted(known0), sorted(knownT)
-    A, E, E_known, E_unknown, unk = _blocks(N, tuple(sorted(c.items())), float(T), tuple(k0),
-                                            tuple(kT))
+    A, E, E_known, E_unknown, at_k0, at_unk = _blocks(N, tuple(sorted(c.items())), float(T),
+                                                      tuple(k0), tuple(kT))
     z0 = np.zeros((2 * N, 3))
-    z0[k0] = Z = np.array([known0[j] for j in k0])  # Z: the same numbers as z0[k0]
+    z0[at_k0] = Z = np.array([known0[j] for j in k0])  # Z: the same numbers as z0[k0]
     rhs = np.array([knownT[j] for j in kT]) - E_known @ Z
-    z0[unk] = np.linalg.solve(E_unknown, rhs)
+    z0[at_unk] = np.linalg.solve(E_unknown, rhs)
     return A, E, z0
 
 
 @functools.lru_cache(maxsize=64)
 def _blocks(N: int, c: tuple[tuple[int, float], ...], T: float, k0: tuple[int, ...],
-            kT: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list]:
-    """``(A, E, E[kT][:, k0], E[kT][:, unknown], unknown)`` of :func:`_flow` and the
-    derivative orders known at both ends: the end rows' blocks, kept (read-only)."""
+            kT: tuple[int, ...]) -> tuple:
+    """``(A, E, E[kT][:, k0], E[kT][:, unknown], at k0, at unknown)`` of :func:`_flow`
+    and the derivative orders known at both ends: the end rows' blocks, kept
+    (read-only), and the rows of ``k0`` and of the unknowns (a slice where they are
+    consecutive: the same rows written)."""
     A, E = _flow(N, c, T)
     unk = [j for j in range(2 * N) if j not in k0]
     E_known, E_unknown = E[list(kT)][:, list(k0)], E[list(kT)][:, unk]
     E_known.flags.writeable = E_unknown.flags.writeable = False
-    return A, E, E_known, E_unknown, unk
+    return A, E, E_known, E_unknown, _rows(list(k0)), _rows(unk)
+
+
+def _rows(rows: list[int]) -> slice | list[int]:
+    """``rows`` as a slice when they are consecutive, else themselves."""
+    if rows and rows == list(range(rows[0], rows[-1] + 1)):
+        return slice(rows[0], rows[-1] + 1)
+    return rows
 
 
 @functools.lru_cache(maxsize=64)
