@@ -230,7 +230,7 @@ def _rotation_solve(problem: str, T: float, R0: np.ndarray, RT: np.ndarray,
                     J: np.ndarray | None = None, group: Any = None,
                     metric: np.ndarray | None = None, time_limit: float | None = None,
                     W1_0: np.ndarray | None = None, W1_T: np.ndarray | None = None,
-                    **scalars: float) -> BVPSolution:
+                    **scalars: Any) -> BVPSolution:
     """:func:`solve_bvp` of the product guess's rotation (:mod:`sasaki.bvp.product`),
     whose data are blocks of the SE(3) solve's validated data: on SO(3) (``group``
     ``None``) they are taken as they are, copied as :func:`_data` copies them (the same
