@@ -24,8 +24,7 @@
    ``solve_spline`` has no SE(3).
 4. **Speed against ourselves**: an SE(3) cubic against the SO(3) cubic of the
    same rotations, inertia and angular end velocities (best of 3 each, ``--repeat``,
-   median
-   ratio over 10 pairs).
+   the two alternating; median ratio over 10 pairs).
 
 Run: ``python benchmarks/bench_se3.py [--pairs 100] [--out FILE.md]``; it prints a
 markdown report (machine, load, date, commit) and writes it atomically to
@@ -293,20 +292,22 @@ def speed(pairs, twists, I, n: int = 10, repeat: int = 3) -> dict:  # noqa: E741
     body in water (``I``: the added mass's Munk moment couples rotation and
     translation, a harder problem than the SO(3) one) and in vacuum (:func:`vacuum`:
     the comparable problem); each time the best of ``repeat`` solves (more on a loaded
-    machine, where the best of 3 of a 2 ms solve still carries other jobs' time)."""
-    from bench_bvp import best_of
+    machine, where the best of 3 of a 2 ms solve still carries other jobs' time), the
+    SE(3) and the SO(3) solves of a pair alternating after one warm-up each
+    (``bench_bvp.paired``): both minima from the same seconds of a shared machine,
+    whose load changes within seconds."""
+    from bench_bvp import paired
 
     J = I[:3, :3]
     res: dict = {"n": n, "repeat": repeat}
     for key, metric in (("", I), ("vacuum_", vacuum(I))):
         ratios, t3, t6 = [], [], []
         for (g0, g1), tw in list(zip(pairs, twists))[:n]:
-            a = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
-                "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J,
-                **BACKEND), repeat=repeat)
-            b = best_of(lambda g0=g0, g1=g1, tw=tw, metric=metric: solve_bvp(
+            b, a = paired(lambda g0=g0, g1=g1, tw=tw, metric=metric: solve_bvp(
                 "cubic", T_CUBIC, g0, g1, tw[0], tw[1], group="SE3", metric=metric,
-                **BACKEND), repeat=repeat)
+                **BACKEND), lambda g0=g0, g1=g1, tw=tw: solve_bvp(
+                "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J,
+                **BACKEND), rounds=repeat, inner=1)
             t3.append(a)
             t6.append(b)
             ratios.append(b / a)

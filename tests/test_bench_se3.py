@@ -282,6 +282,8 @@ def test_bench_speed_takes_the_best_of_repeat_solves(capsys):
         B.solve_bvp = real
     # per pair, metric and group: one warm-up and 4 timed solves
     assert s["repeat"] == 4 and calls.count("SE3") == calls.count("SO3") == 2 * 2 * 5
+    # the two alternating, so that both minima come from the same seconds of the load
+    assert calls == ["SE3", "SO3"] * (2 * 2 * 5)
     r = dict(date="2026-12-24 11:00 UTC", machine="a CPU, 2 cores",
              load_start="1.00/1.00/1.00", load_end="1.00/1.00/1.00", commit="abc1234",
              pairs=2, metric=[1.0] * 6, L=0.5, why="", speed=s)
