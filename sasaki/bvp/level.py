@@ -211,9 +211,9 @@ class SolveState:
     seen: dict[str, float] = field(default_factory=dict)
     ceiling: tuple[float, str] = (math.inf, "")
     shooters: dict[tuple, Shooter] = field(default_factory=dict)
-    #: the :func:`shooter_key` of each instance asked for, by ``(id, M)``: ``(instance,
-    #: key)`` (the instance held, so that its id stays its own; instances are not changed
-    #: once made)
+    #: the :func:`shooter_key` of each instance whose shooter is kept, by ``(id, M)``:
+    #: ``(instance, key)`` (the instance held, so that its id stays its own; instances
+    #: are not changed once made)
     keys: dict[tuple[int, int], tuple[Instance, tuple]] = field(default_factory=dict)
 
 
@@ -330,7 +330,9 @@ class Context:
             raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
         hit = self.state.keys.get((id(inst), M))
         if hit is None or hit[0] is not inst:
-            hit = self.state.keys[id(inst), M] = (inst, shooter_key(inst, M))
+            hit = (inst, shooter_key(inst, M))
+            if keep:  # an instance used once is not held
+                self.state.keys[id(inst), M] = hit
         key = hit[1]
         kept = self.state.shooters.get(key)
         if kept is not None:
