@@ -103,8 +103,9 @@ test-battery: $(STAMP)
 
 # The SE(3) battery: 2 seeds x 800 solves with coupled metrics
 # (tests/test_battery_se3.py, floor 99.5 %, every failure a clean error inside its
-# time limit).  Not in CI: the SE(3) solver does not yet reach the floor
-# (docs/benchmarks.md); a 4-solve subset runs in make test-slow.
+# time limit in CPU seconds).  Not in CI: its 1600 solves take about 45 minutes on 2
+# cores (at the floor, 1592/1600: docs/benchmarks.md); a 4-solve subset runs in make
+# test-slow.
 test-battery-se3: $(STAMP)
 	$(PY) -m pytest -q -m battery_se3 $(PYTEST_ARGS) || test $$? -eq 5
 

@@ -137,12 +137,14 @@ def test_se3_battery_subset():
 @pytest.mark.parametrize("seed", SEEDS)
 def test_se3_battery_full(seed):
     """200 problems per type on a seed: at least 99.5 % solved, every failure a clean
-    BVPConvergenceError (``battery.solve_one``) inside the 20 s time limit."""
-    res = battery.run(seed, COUNT, jobs=2, group="SE3", strict=False)
+    BVPConvergenceError (``battery.solve_one``) inside the 20 s time limit, counted in
+    CPU seconds as the battery was measured (so that the other process's load does not
+    spend it)."""
+    res = battery.run(seed, COUNT, jobs=2, group="SE3", strict=False, cpu=True)
     print(battery.report(res))
     assert all(r.clean for r in res), battery.report(res)
     assert sum(r.ok for r in res) >= math.ceil(FLOOR * len(res)), battery.report(res)
-    assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
+    assert max(r.cpu_seconds for r in res) <= 20.0 + 1.0, battery.report(res)
 
 
 def test_group_problems_test_convergence_relative_to_the_jets():
