@@ -23,7 +23,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated derive-timings test test-slow test-battery test-battery-se3 test-faults lint bench bench-derive demo figures clean distclean
+.PHONY: install derive check-generated derive-timings test test-slow test-battery test-battery-so3 test-battery-se3 test-faults lint bench bench-derive demo figures clean distclean
 
 install: $(STAMP)
 
@@ -95,16 +95,19 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m 'slow and not battery and not battery_se3' $(PYTEST_PAR) $(PYTEST_ARGS) || test $$? -eq 5
 
+# The robustness batteries: SO(3)'s and SE(3)'s.
+test-battery: test-battery-so3 test-battery-se3
+
 # The full BVP robustness battery (tests/battery.py): 3 seeds x 800 solves on SO(3),
 # each under the 20 s time limit, ~3-4 min per seed on 2 cores (one solver per core);
-# a 24-solve subset runs in the default suite.
-test-battery: $(STAMP)
+# a 24-solve subset runs in the default suite.  CI runs this one.
+test-battery-so3: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 
 # The SE(3) battery: 2 seeds x 800 solves with coupled metrics
 # (tests/test_battery_se3.py, floor 99.5 %, every failure a clean error inside its
 # time limit in CPU seconds).  Not in CI: its 1600 solves take about 45 minutes on 2
-# cores (at the floor, 1592/1600: docs/benchmarks.md); a 4-solve subset runs in make
+# cores, past CI's budget (at the floor, 1592/1600: docs/benchmarks.md); a 4-solve subset runs in make
 # test-slow.
 test-battery-se3: $(STAMP)
 	$(PY) -m pytest -q -m battery_se3 $(PYTEST_ARGS) || test $$? -eq 5

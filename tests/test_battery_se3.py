@@ -1,5 +1,6 @@
 """The SE(3) robustness battery (tests/battery.py, ``problem_se3``): its distribution,
-a subset in the default suite, and the full battery (``make test-battery``).
+a subset in the default suite, and the full battery (``make test-battery-se3``, part of
+``make test-battery``).
 
 The solves need the SE(3) systems (``generated/numpy_se3_*.py`` and
 ``generated/c_se3_*.c``: the numpy reference alone takes seconds a solve) and
