@@ -170,6 +170,22 @@ def test_the_direct_rung_runs_before_the_product_continuation():
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
 
 
+def _newton_then_direct(monkeypatch, index: int, name: str):
+    """Battery seed 2026 problem ``index`` of ``name`` solved by the ladder's Newton and
+    direct steps only, without a time limit (iterations decide, not the machine): the
+    solution, checked against the continuous data and solved by the direct step."""
+    import sasaki.bvp.solve as solve_module
+    from sasaki.bvp.ladder import Direct, FromGuess
+
+    steps = (FromGuess(Stage.NEWTON), Direct(early=True))
+    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
+    d, kw = battery.problem_se3(2026, index, name)
+    sol = solve_bvp(name, **d, **kw, time_limit=None)
+    battery.check_se3(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    return sol
+
+
 def test_the_direct_rung_starts_on_a_quarter_of_the_intervals(monkeypatch):
     """Seed 2026 #7 cubic (T = 9.1 s, 9.2 m, 97 degrees, eigenvalue ratio 63): from the
     product guess IPOPT took 260 iterations on the rung's 65 intervals (18 s of CPU,
@@ -177,15 +193,7 @@ def test_the_direct_rung_starts_on_a_quarter_of_the_intervals(monkeypatch):
     and from that optimum the run on all of them converges in a few; Newton then
     solves from it (the ladder's steps without the continuations: iterations decide,
     not the machine)."""
-    import sasaki.bvp.solve as solve_module
-    from sasaki.bvp.ladder import Direct, FromGuess
-
-    steps = (FromGuess(Stage.NEWTON), Direct(early=True))
-    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
-    d, kw = battery.problem_se3(2026, 7, "cubic")
-    sol = solve_bvp("cubic", **d, **kw, time_limit=None)
-    battery.check_se3(sol, d)
-    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    sol = _newton_then_direct(monkeypatch, 7, "cubic")
     words = sol.stages[1].note.split()  # "optimum cost C on N intervals in k IPOPT ..."
     N, fine, Nc = int(words[4]), int(words[7]), int(words[14])
     assert 2 * Nc <= N, sol.stages[1].note
@@ -198,15 +206,7 @@ def test_the_direct_rung_refines_and_shortens_the_segments_on_se3(monkeypatch):
     the minimum command, the rung then refines the optimum on 4x the segments and tries
     segments of at most ``_COMMAND_TURNS`` rad of its rate, where Newton solves (48
     segments).  The ladder's steps without the continuations."""
-    import sasaki.bvp.solve as solve_module
-    from sasaki.bvp.ladder import Direct, FromGuess
-
-    steps = (FromGuess(Stage.NEWTON), Direct(early=True))
-    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
-    d, kw = battery.problem_se3(2026, 12, "quintic_tension")
-    sol = solve_bvp("quintic_tension", **d, **kw, time_limit=None)
-    battery.check_se3(sol, d)
-    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    sol = _newton_then_direct(monkeypatch, 12, "quintic_tension")
     assert sol.stages[1].segments > 4 * sol.stages[0].segments, sol.stages
 
 
@@ -219,14 +219,6 @@ def test_a_fine_run_that_stalls_from_the_coarse_optimum_starts_again_from_the_gu
     convergence the run starts again from the product guess and converges to 10.02,
     from which Newton solves (the ladder's steps without the continuations; about 12 s
     of CPU)."""
-    import sasaki.bvp.solve as solve_module
-    from sasaki.bvp.ladder import Direct, FromGuess
-
-    steps = (FromGuess(Stage.NEWTON), Direct(early=True))
-    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
-    d, kw = battery.problem_se3(2026, 83, "cubic")
-    sol = solve_bvp("cubic", **d, **kw, time_limit=None)
-    battery.check_se3(sol, d)
-    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    sol = _newton_then_direct(monkeypatch, 83, "cubic")
     cost = float(sol.stages[1].note.split()[2])  # "optimum cost C on N intervals ..."
     assert cost < 10.1, sol.stages[1].note
