@@ -34,6 +34,14 @@ import os
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")
 
+import signal  # noqa: E402
+
+# Ctrl-C as a terminal delivers it: a suite started in the background of a shell
+# (`make test &`, some CI runners) inherits SIGINT ignored, and every command the tests
+# start would ignore it too, so the tests of the commands' Ctrl-C (exit 130, one line)
+# would see them run on.  A handler here is reset to the default in each child.
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
