@@ -3,7 +3,7 @@
  * cubic: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. (eq: cubic_tension).
  * Layout and conventions: sasaki.layouts ("cubic"); state size 18,
  * left-trivialised size 12 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void cubic_rhs(y[18], J, Jinv, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "42f5d509df5680f895bf2e48ea41171b18c4510ff880769e4326650fdff25626"
+#define SASAKI_SOURCE_SHA256 "b87c6027ead05cbd78686ea70d5aab7657d1329f7666000af6d20caf58e9d6b8"
 
 #define N 18
 #define NT 12

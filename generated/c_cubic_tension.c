@@ -3,7 +3,7 @@
  * cubic_tension: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. (eq: cubic_tension).
  * Layout and conventions: sasaki.layouts ("cubic_tension"); state size 18,
  * left-trivialised size 12 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void cubic_tension_rhs(y[18], J, Jinv, eps, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "643534bf5228fdc4f98109f090510e93df0579efeedb3713e138926812503eec"
+#define SASAKI_SOURCE_SHA256 "8ec6d4f9b1191c303064c7c10dca4f1600acf8309c184c2b6d06286dd1186637"
 
 #define N 18
 #define NT 12

@@ -3,7 +3,7 @@
  * min_command: Minimum-command trajectories of the actuated rigid body: critical points of 1/2 int |M|_J^2, M = J (C (W2 - nabla_W0 W1) + W1) / K. (min_command).
  * Layout and conventions: sasaki.layouts ("min_command"); state size 24,
  * left-trivialised size 18 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void min_command_rhs(y[24], J, Jinv, C, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "57607e69a491e11bc6b69cea37cc771e2113f1a76b13eba926f01af19b2ca09d"
+#define SASAKI_SOURCE_SHA256 "e9e39a6a373bc0a6e7c3211cf464de90e0071e26a8b82b2331c0c5eae8c654ca"
 
 #define N 24
 #define NT 18

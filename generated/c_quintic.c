@@ -3,7 +3,7 @@
  * quintic: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. (eq: quintic_tension).
  * Layout and conventions: sasaki.layouts ("quintic"); state size 24,
  * left-trivialised size 18 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void quintic_rhs(y[24], J, Jinv, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "59b45d25c22f32253b2322defff837526a1428c38c7debe063a5592da12e033d"
+#define SASAKI_SOURCE_SHA256 "ed9375ef2d651206684dd9e66c6158e5cf6336a2f23a94fe0c8c14bfdce165a3"
 
 #define N 24
 #define NT 18

@@ -3,7 +3,7 @@
  * quintic_tension: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. (eq: quintic_tension).
  * Layout and conventions: sasaki.layouts ("quintic_tension"); state size 24,
  * left-trivialised size 18 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void quintic_tension_rhs(y[24], J, Jinv, eps1, eps2, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "7d9fac94d5d7f49f202198c16aeeb09863339a31e5606b7b73e2e14517e8151b"
+#define SASAKI_SOURCE_SHA256 "ad57ddea54e2b9881e5ce168d39a962d3369ca55e398d2c4993a8ee35f7ffd94"
 
 #define N 24
 #define NT 18

@@ -3,7 +3,7 @@
  * sasaki_t2so3: Geodesics of the generalized Sasaki metric on T^(2)SO(3) (eps1 = eps2 = 1): critical points of E^(2) with free (q, v, y), y = R zeta^. (geodesic_T2M).
  * Layout and conventions: sasaki.layouts ("sasaki_t2so3"); state size 24,
  * left-trivialised size 18 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void sasaki_t2so3_rhs(y[24], J, Jinv, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "77d611eabc99b9da14222c7ba096b32ffc892248517c9e968f295cd16b6576b8"
+#define SASAKI_SOURCE_SHA256 "43f2dd10035d0294e3979071130c489000df6c241330a599409e3127e04f18cb"
 
 #define N 24
 #define NT 18

@@ -3,7 +3,7 @@
  * sasaki_tso3: Geodesics of the Sasaki metric on TSO(3): critical points of E^(1) with free (q, v). (eq: sasaki_geodesic_TM).
  * Layout and conventions: sasaki.layouts ("sasaki_tso3"); state size 18,
  * left-trivialised size 12 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void sasaki_tso3_rhs(y[18], J, Jinv, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "099b0a911077d7f18b80a08c2f03c16ae0e3a61b864ede331dfedc468c2165db"
+#define SASAKI_SOURCE_SHA256 "6ecd368b259ade098e93d327847865f068338cf57e1295d9a14acd4b92a09517"
 
 #define N 18
 #define NT 12

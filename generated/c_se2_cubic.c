@@ -3,7 +3,7 @@
  * se2_cubic: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. On SE2 with a left-invariant metric I. (eq: cubic_tension, cubic).
  * Layout and conventions: sasaki.layouts ("se2_cubic"); state size 18,
  * left-trivialised size 12 (each g: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 3x3 = 9 entries):
  *   void se2_cubic_rhs(y[18], J, Jinv, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "775b3a4ce9693a192ebc8c1b5905bd2c6c0f74286392817ae098a8a5802700d9"
+#define SASAKI_SOURCE_SHA256 "b7e340aeecc96739d5425a8add50b734edac68b82cc9182baa25500a1c6925f1"
 
 #define N 18
 #define NT 12

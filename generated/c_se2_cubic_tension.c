@@ -3,7 +3,7 @@
  * se2_cubic_tension: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. On SE2 with a left-invariant metric I. (eq: cubic_tension).
  * Layout and conventions: sasaki.layouts ("se2_cubic_tension"); state size 18,
  * left-trivialised size 12 (each g: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 3x3 = 9 entries):
  *   void se2_cubic_tension_rhs(y[18], J, Jinv, eps, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "d632f4537990d19f8275fbf6fa8eb6bb0cd4947c8dbf6b7da4bea524b6565e59"
+#define SASAKI_SOURCE_SHA256 "3acb55e9350c66bfdb719667f220a1a1dd8da0a66dc20d1b6d0c766c8128a0f3"
 
 #define N 18
 #define NT 12

@@ -3,7 +3,7 @@
  * se2_geodesic: Geodesics of a left-invariant metric: critical points of 1/2 int |q'|^2. On SE2 with a left-invariant metric I. (geodesic).
  * Layout and conventions: sasaki.layouts ("se2_geodesic"); state size 12,
  * left-trivialised size 6 (each g: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 3x3 = 9 entries):
  *   void se2_geodesic_rhs(y[12], J, Jinv, out[12])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "d7b2c1cf2ef94fba2e980f92d5edf1f37970c533228960820f1b55a00062b67c"
+#define SASAKI_SOURCE_SHA256 "1c134d1183c0c0a0e78561a5448f334de2b69dafe6f84582e114e162a2944a16"
 
 #define N 12
 #define NT 6

@@ -3,7 +3,7 @@
  * se2_quintic: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. On SE2 with a left-invariant metric I. (eq: quintic_tension, quintic).
  * Layout and conventions: sasaki.layouts ("se2_quintic"); state size 24,
  * left-trivialised size 18 (each g: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 3x3 = 9 entries):
  *   void se2_quintic_rhs(y[24], J, Jinv, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "aeba6475354aaaa78de0bdd0ed39bd0b75c8fceb1686405103626809dde21ee4"
+#define SASAKI_SOURCE_SHA256 "00269b6dccb34496b1e3e6e201f295fb254a9c84bc5f7ec57adba0e74220a39c"
 
 #define N 24
 #define NT 18

@@ -3,7 +3,7 @@
  * se2_quintic_tension: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. On SE2 with a left-invariant metric I. (eq: quintic_tension).
  * Layout and conventions: sasaki.layouts ("se2_quintic_tension"); state size 24,
  * left-trivialised size 18 (each g: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 3x3 = 9 entries):
  *   void se2_quintic_tension_rhs(y[24], J, Jinv, eps1, eps2, out[24])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "ac4228d7c39f673f96ddf6bd3fbe686fd0c3f93ee8038ea14f564b9227ac71c3"
+#define SASAKI_SOURCE_SHA256 "fabae24a9a2818992c19d0c9ee613a766d8681bf7be90638746194b3ae4be993"
 
 #define N 24
 #define NT 18

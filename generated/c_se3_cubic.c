@@ -3,7 +3,7 @@
  * se3_cubic: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. On SE3 with a left-invariant metric I. (eq: cubic_tension, cubic).
  * Layout and conventions: sasaki.layouts ("se3_cubic"); state size 34,
  * left-trivialised size 24 (each g: 16 entries -> 6 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 6x6 = 36 entries):
  *   void se3_cubic_rhs(y[34], J, Jinv, out[34])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "20bacc48067149e1ebaf6e8b24c67efdb499034f930343e520fb73b7dff22e79"
+#define SASAKI_SOURCE_SHA256 "e831ab17fa9a1bd1c50ee804fa6c9143a787c4c315cefd8751c54e032497ab5e"
 
 #define N 34
 #define NT 24

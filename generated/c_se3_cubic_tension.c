@@ -3,7 +3,7 @@
  * se3_cubic_tension: Riemannian cubics in tension: critical points of int eps^2|q'|^2 + |nabla q'|^2. On SE3 with a left-invariant metric I. (eq: cubic_tension).
  * Layout and conventions: sasaki.layouts ("se3_cubic_tension"); state size 34,
  * left-trivialised size 24 (each g: 16 entries -> 6 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 6x6 = 36 entries):
  *   void se3_cubic_tension_rhs(y[34], J, Jinv, eps, out[34])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "b3a0a7cc13f4ddf97c3e4028f008009a398c4aa9ba717b5495c1c1cd8a1d10a6"
+#define SASAKI_SOURCE_SHA256 "9901c515266f4b94116635eeb73ad40a564348a9212def5e656764124305d74d"
 
 #define N 34
 #define NT 24

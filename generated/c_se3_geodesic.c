@@ -3,7 +3,7 @@
  * se3_geodesic: Geodesics of a left-invariant metric: critical points of 1/2 int |q'|^2. On SE3 with a left-invariant metric I. (geodesic).
  * Layout and conventions: sasaki.layouts ("se3_geodesic"); state size 22,
  * left-trivialised size 12 (each g: 16 entries -> 6 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 6x6 = 36 entries):
  *   void se3_geodesic_rhs(y[22], J, Jinv, out[22])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "0a1e9baf15684585936af822a105687eddf5bd2ccac9dd1abcf389a803e2f776"
+#define SASAKI_SOURCE_SHA256 "f963656e80ba38105c1aa465e3eb3c9ba3dcf33b18e36437ab2786cdc67ad283"
 
 #define N 22
 #define NT 12

@@ -3,7 +3,7 @@
  * se3_quintic: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. On SE3 with a left-invariant metric I. (eq: quintic_tension, quintic).
  * Layout and conventions: sasaki.layouts ("se3_quintic"); state size 46,
  * left-trivialised size 36 (each g: 16 entries -> 6 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 6x6 = 36 entries):
  *   void se3_quintic_rhs(y[46], J, Jinv, out[46])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "f6b55141bb61dd0fb76bdaa07883856d4cd5c06d490373618731186365848f2a"
+#define SASAKI_SOURCE_SHA256 "0caa0986f4aeaf330e8118b7ff01986bc2b1b32a191a1105a79c54f1c9ce0824"
 
 #define N 46
 #define NT 36

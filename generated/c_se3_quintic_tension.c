@@ -3,7 +3,7 @@
  * se3_quintic_tension: Riemannian quintics in tension: critical points of int eps1^2|q'|^2 + eps2^2|nabla q'|^2 + |nabla^2 q'|^2. On SE3 with a left-invariant metric I. (eq: quintic_tension).
  * Layout and conventions: sasaki.layouts ("se3_quintic_tension"); state size 46,
  * left-trivialised size 36 (each g: 16 entries -> 6 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric I/Iinv, 6x6 = 36 entries):
  *   void se3_quintic_tension_rhs(y[46], J, Jinv, eps1, eps2, out[46])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "ca87c7ea8909ed455998e581b1849feaaecd421ea3bc57388cb92b1d825f92e8"
+#define SASAKI_SOURCE_SHA256 "c1179d010c9d04887e6d37b77d951c1739e8137f7db061ff15a0e1de2752acf2"
 
 #define N 46
 #define NT 36

@@ -3,7 +3,7 @@
  * tracking_cubic: closed-loop attitude tracking with first-order actuator dynamics, Lee-Leok-McClamroch torque and saturated actuator feedback, nominal cubic (eq. effective_control_dynamics with eq. control_design_M).
  * Layout and conventions: sasaki.layouts ("tracking_cubic"); state size 35,
  * left-trivialised size 23 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_cubic_rhs(y[35], J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, out[35])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "cb78ae41a2afd01914fd999ee96c8c765b059608e7e97be338c062fb96a4b99c"
+#define SASAKI_SOURCE_SHA256 "9f8ed492ffa23e545e8496c785e1f923878b5fc73f54f10dd2f11afe3d3e3a9f"
 
 #define N 35
 #define NT 23

@@ -3,7 +3,7 @@
  * tracking_cubic_plant: closed-loop attitude tracking with first-order actuator dynamics, Lee-Leok-McClamroch torque and saturated actuator feedback, nominal cubic (eq. effective_control_dynamics with eq. control_design_M).
  * Layout and conventions: sasaki.layouts ("tracking_cubic_plant"); state size 37,
  * left-trivialised size 25 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_cubic_plant_rhs(y[37], J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02, Jp_11, Jp_12, Jp_22, Jpinv_00, Jpinv_01, Jpinv_02, Jpinv_11, Jpinv_12, Jpinv_22, C_p, K_p, d_x, d_y, d_z, a_x, a_y, a_z, w_d, out[37])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "9db14dddd2fd120b0f431a502858deb56d51b80b335f3dd34b4903290cfd861c"
+#define SASAKI_SOURCE_SHA256 "3a87659db218f25c3ac9ba2af0ce5bb2ccb4b86e887077aea7537342d31e2caa"
 
 #define N 37
 #define NT 25

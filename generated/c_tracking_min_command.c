@@ -3,7 +3,7 @@
  * tracking_min_command: closed-loop attitude tracking with first-order actuator dynamics, Lee-Leok-McClamroch torque and saturated actuator feedback, nominal min_command (eq. effective_control_dynamics with eq. control_design_M).
  * Layout and conventions: sasaki.layouts ("tracking_min_command"); state size 41,
  * left-trivialised size 29 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_min_command_rhs(y[41], J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, out[41])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "d285cb810f93ae8ba4f68ac52ed0b02e29dcf469e971e3e7b6720ece48e55ab3"
+#define SASAKI_SOURCE_SHA256 "e4a853a95e3dd3a9838f48b55c4de6c0abcaa93fa060636081a064acc74b79fa"
 
 #define N 41
 #define NT 29

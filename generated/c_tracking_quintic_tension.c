@@ -3,7 +3,7 @@
  * tracking_quintic_tension: closed-loop attitude tracking with first-order actuator dynamics, Lee-Leok-McClamroch torque and saturated actuator feedback, nominal quintic_tension (eq. effective_control_dynamics with eq. control_design_M).
  * Layout and conventions: sasaki.layouts ("tracking_quintic_tension"); state size 41,
  * left-trivialised size 29 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_quintic_tension_rhs(y[41], J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, out[41])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "0b13a605b2e6451b52489fc5c139088ed3b614f39036c679ca7894520ea58bfb"
+#define SASAKI_SOURCE_SHA256 "ec50dc10dc57f6b575c31c93bbdb9cca0f357d89211aeac3d1ab84b8858d37a3"
 
 #define N 41
 #define NT 29

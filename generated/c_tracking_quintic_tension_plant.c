@@ -3,7 +3,7 @@
  * tracking_quintic_tension_plant: closed-loop attitude tracking with first-order actuator dynamics, Lee-Leok-McClamroch torque and saturated actuator feedback, nominal quintic_tension (eq. effective_control_dynamics with eq. control_design_M).
  * Layout and conventions: sasaki.layouts ("tracking_quintic_tension_plant"); state size 43,
  * left-trivialised size 31 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_quintic_tension_plant_rhs(y[43], J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02, Jp_11, Jp_12, Jp_22, Jpinv_00, Jpinv_01, Jpinv_02, Jpinv_11, Jpinv_12, Jpinv_22, C_p, K_p, d_x, d_y, d_z, a_x, a_y, a_z, w_d, out[43])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "06aefca1bd619b95696da3b7c2e037468aed6c8692197b8b0446fba59f20b1f0"
+#define SASAKI_SOURCE_SHA256 "9fe04158e68c78943bf80ae5969148af70c9d306b5af31e2866c98687edcca12"
 
 #define N 43
 #define NT 31

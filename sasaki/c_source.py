@@ -7,7 +7,12 @@ loads; both sides import this module, and nothing else of each other.
 * :data:`DEFAULT_CFLAGS`: the flags of every compile, recorded in the
   generated source's comment: ``-O2``, C99, strict IEEE (never
   ``-ffast-math``; ``-ffp-contract=off`` so that no FMA contraction changes
-  the rounding).
+  the rounding), and no straight-line (SLP) vectorisation: packing the
+  generated code's hundreds of scalar temporaries into vector lanes costs more
+  shuffles and spills than it saves (the SE(3) cubic's rhs runs 12 % faster
+  without it, the SO(3) systems' the same; ``benchmarks/bench_handwritten.py``).
+  Vectorisation never changes a value here (no reassociation without
+  ``-ffast-math``), so the flag changes speed only.
 * Source digests: a generated C file contains the line
   ``#define SASAKI_SOURCE_SHA256 "<64 hex>"``; the digest is the sha256 of
   the file's text with those 64 characters replaced by :data:`HASH_PLACEHOLDER`
@@ -29,6 +34,7 @@ DEFAULT_CFLAGS: tuple[str, ...] = (
     "-shared",
     "-ffp-contract=off",
     "-fno-strict-aliasing",
+    "-fno-tree-slp-vectorize",
 )
 HASH_PLACEHOLDER = "0" * 64
 _DIGEST_RE = re.compile(r'#define SASAKI_SOURCE_SHA256 "([0-9a-f]{64})"')

@@ -3,7 +3,7 @@
  * cubic: toy Riemannian cubic (toy).
  * Layout and conventions: sasaki.layouts ("cubic"); state size 18,
  * left-trivialised size 12 (each R: 9 entries -> 3 coordinates theta,
- * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
+ * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing -fno-tree-slp-vectorize (never -ffast-math).
  *
  * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void cubic_rhs(y[18], J, Jinv, out[18])
@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "2d05d6a03404a892a45b8b1ad00f275befe8a5d99c6d875d847e37be1d930054"
+#define SASAKI_SOURCE_SHA256 "0d3a74341220679d0cc1a976ac832f603d3605039f4c6c41def8726d3802f4dd"
 
 #define N 18
 #define NT 12
