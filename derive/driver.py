@@ -24,6 +24,10 @@ of :mod:`sasaki.derive.cache`):
     the generated files of one system of :data:`~sasaki.layouts.GROUP_SYSTEMS`,
     printed from its verified normal form (numpy and C; the C includes the
     group's kernel ``templates/c/kernels/group_se3.h`` or ``group_se2.h``);
+``render <SE(3) closed loop>``
+    the generated files of one system of
+    :data:`~sasaki.layouts.GROUP_TRACKING_SYSTEMS`, its nominal printed from
+    the nominal's verified normal form (:mod:`sasaki.derive.lie.tracking`);
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``theory_check <label>``
@@ -58,7 +62,13 @@ from dataclasses import dataclass, field
 from math import inf
 from pathlib import Path
 
-from sasaki.layouts import GROUP_SYSTEMS, NOMINAL_OF, SYSTEM_NAMES
+from sasaki.layouts import (
+    GROUP_NOMINAL_OF,
+    GROUP_SYSTEMS,
+    GROUP_TRACKING_SYSTEMS,
+    NOMINAL_OF,
+    SYSTEM_NAMES,
+)
 
 from . import cache, timings
 
@@ -121,6 +131,18 @@ def _render_group(system: str, forms: dict) -> dict[str, str]:
     return codegen.render(group_system(system, terms))
 
 
+def _render_group_tracking(system: str, forms: dict) -> dict[str, str]:
+    """The generated files of an SE(3) closed loop, its nominal built from its
+    verified normal form (:mod:`sasaki.derive.lie.tracking`)."""
+    from . import codegen
+    from .lie.systems import group_system
+    from .lie.tracking import se3_tracking_system
+
+    nominal = GROUP_NOMINAL_OF[system]
+    (terms,) = [v["forms"][nominal] for v in forms.values() if nominal in v["forms"]]
+    return codegen.render(se3_tracking_system(system, group_system(nominal, terms)))
+
+
 def _group_equations(units: dict) -> dict[str, str]:
     from .lie import equations, knots
 
@@ -153,6 +175,18 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost,
+                          family=name))
+    for s in GROUP_TRACKING_SYSTEMS:
+        group, family = split(GROUP_NOMINAL_OF[s])
+        f = FAMILY_FUNCTIONAL[family][0]
+        name = f"group_forms {group}_{f}"
+        key = cache.unit_key(f"render {s}", code + ["sasaki.derive.lie.tracking",
+                                                    "sasaki.derive.tracking",
+                                                    "sasaki.derive.codegen"],
+                             f, [form_key[name]], [*templates, *DRIVER_FILES])
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else 0.0
+        units.append(Unit(f"render {s}", key, _render_group_tracking, (s,), (name,), cost=cost,
                           family=name))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
                                              "sasaki.derive.lie.knots"], None,
@@ -231,7 +265,7 @@ def plan() -> list[Unit]:
         units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY), cost=inf))
     nf_key = {u.args[0]: u.key for u in units}
     for s in SYSTEM_NAMES:
-        if s in GROUP_SYSTEMS:  # their units: _group_units
+        if s in GROUP_SYSTEMS or s in GROUP_TRACKING_SYSTEMS:  # their units: _group_units
             continue
         f = functional_of(s)[0].name
         key = cache.unit_key(

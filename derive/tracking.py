@@ -46,7 +46,8 @@ from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, PLANT_OF, ROTATIONS
 from .first_order import FirstOrderSystem, param_symbols, state_symbols
 from .so3 import Inertia, cross, hat, symbolic_inertia, vee
 
-__all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs"]
+__all__ = ["tracking_system", "lee_torque", "saturate", "attitude_error", "closed_loop",
+           "TrackingExprs"]
 
 
 #: placeholders, each defined in terms of the state and earlier ones: vectors,
@@ -79,7 +80,7 @@ def lee_torque(
     ``tau_d = -k_R e_R - k_Omega e_Omega + Omega x J Omega - J (hat(Omega) Wb - Wdb)``.
     """
     J = inertia.J
-    e_R = vee(Q.T - Q) / 2
+    e_R = attitude_error(Q)
     e_Omega = Omega - Wb
     tau_d = -k_R * e_R - k_Omega * e_Omega + cross(Omega, J * Omega) - J * (hat(Omega) * Wb - Wdb)
     return tau_d, e_R, e_Omega
@@ -98,17 +99,25 @@ def saturate(M: sp.Matrix, M_max: sp.Expr) -> sp.Matrix:
     return M * (M_max / sp.Piecewise((M_max, norm <= M_max), (norm, True)))
 
 
-def _nominal_rhs(nominal: FirstOrderSystem, R: sp.Matrix) -> dict[str, sp.Matrix]:
-    """The nominal's rhs of each vector field (its ``W`` jets), checked free of ``R``."""
+def attitude_error(Q: sp.Matrix) -> sp.Matrix:
+    """Lee's attitude error ``e_R = vee(Q^T - Q) / 2`` of ``Q = R^T R_d``."""
+    return vee(Q.T - Q) / 2
+
+
+def _nominal_rhs(nominal: FirstOrderSystem, R: sp.Matrix, group_field: str = "R"
+                 ) -> dict[str, sp.Matrix]:
+    """The nominal's rhs of each vector field (its ``W`` jets), checked free of its
+    group element ``R`` (the field ``group_field``)."""
     out = {}
     i = 0
     for field, size in nominal.layout:
         rows = sp.Matrix(nominal.rhs[i : i + size])
         i += size
-        if field == "R":
+        if field == group_field:
             continue
         if rows.free_symbols & set(R):
-            raise AssertionError(f"nominal rhs of {field} depends on R (not left-invariant)")
+            raise AssertionError(
+                f"nominal rhs of {field} depends on {group_field} (not left-invariant)")
         out[field] = rows
     return out
 
@@ -259,13 +268,33 @@ def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:
     (``NOMINAL_OF[name]``, symbolic ``J``), integrated alongside the plant.
     """
     x = TrackingExprs(name, nominal)
+    return closed_loop(
+        x, nominal, hat, n_mat=9,
+        doc=(
+            "closed-loop attitude tracking with first-order actuator dynamics, "
+            "Lee-Leok-McClamroch torque and saturated actuator feedback, "
+            f"nominal {NOMINAL_OF[name]}"
+        ),
+    )
+
+
+def closed_loop(x, nominal: FirstOrderSystem, hat_map, n_mat: int, doc: str,
+                source: str = "sasaki.derive.tracking", group: str = "SO3") -> FirstOrderSystem:
+    """The :class:`FirstOrderSystem` of the closed-loop expressions ``x``.
+
+    ``x`` has ``name``, ``fields``, ``params``, :meth:`vector_rhs`, :meth:`outputs`
+    and :meth:`intermediates` (:class:`TrackingExprs`, or the SE(3) loop's of
+    :mod:`sasaki.derive.lie.tracking`); each group field (``n_mat`` entries, of
+    :data:`sasaki.layouts.ROTATIONS`) moves as ``g hat_map(velocity)``.
+    """
+    name = x.name
     f = x.fields
     vec = x.vector_rhs()
     velocity = dict(ROTATIONS[name])
     rhs: list[sp.Expr] = []
     for field, size in LAYOUTS[name]:
-        if size == 9:
-            rhs.extend(list(f[field] * hat(f[velocity[field]])))
+        if size == n_mat and field in velocity:
+            rhs.extend(list(f[field] * hat_map(f[velocity[field]])))
         else:
             rhs.extend(list(vec[field]))
     state = tuple(s for field, _ in LAYOUTS[name] for s in f[field])
@@ -278,16 +307,13 @@ def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:
         rhs=tuple(rhs),
         rotations=tuple((r, tuple(f[v])) for r, v in ROTATIONS[name]),
         label="eq. effective_control_dynamics with eq. control_design_M",
-        doc=(
-            "closed-loop attitude tracking with first-order actuator dynamics, "
-            "Lee-Leok-McClamroch torque and saturated actuator feedback, "
-            f"nominal {NOMINAL_OF[name]}"
-        ),
+        doc=doc,
         extra={
-            "source": "sasaki.derive.tracking",
+            "source": source,
             # the nominal's own intermediates (min_command's chain) come first
             "intermediates": tuple(nominal.intermediates) + x.intermediates(),
             **({"named_jacobian": True} if nominal.extra.get("named_jacobian") else {}),
             "outputs": tuple((k, tuple(outs[k])) for k, _ in OUTPUTS[name]),
         },
+        group=group,
     )

@@ -60,6 +60,15 @@ group systems (``se3_<family>``, ``se2_<family>``, :data:`GROUP_OF`)
     points of ``1/2 int |W0|_I^2``: ``W0' = -nabla_{W0} W0``, the
     Euler-Poincare equation).  Parameters ``I`` and ``Iinv`` (both passed,
     as ``J`` and ``Jinv`` are), then the tensions.
+tracking on SE(3) (``se3_tracking_<nominal>``, :data:`GROUP_NOMINAL_OF`)
+    The closed loop of the same actuator on SE(3): ``g``, ``xi``, ``w``: the
+    plant's pose, body twist and actuator wrench (``g' = g hat(xi)``,
+    ``I xi' = ad_xi^T I xi + w``, ``C w' + w = K M``); ``L2 = (int |u|_I^2,
+    int |M|_I^2)``; ``gd`` and ``W0..Wk``: the nominal (``xi_d = W0``).
+    Outputs: ``eg = (e_R, e_p)`` on ``h = g^-1 gd`` (``e_R = vee(Q^T - Q) / 2``
+    with ``Q`` the rotation block of ``h``, ``e_p = R^T (p - p_d)``), ``exi = xi
+    - Ad_h xi_d``, ``ew = w - w_d``, the desired wrench ``w_d`` and its exact
+    derivative ``w_d_dot``, ``M``, ``M_raw`` and ``u = I^-1 w' + nabla_xi (I^-1 w)``.
 tracking with model error (``tracking_<nominal>_plant``, :data:`PLANT_OF`)
     The same closed loop, but the plant has its own inertia ``Jp`` (passed
     as its 6 entries ``Jp_ij``, ``i <= j``, and its inverse's ``Jpinv_ij``),
@@ -95,6 +104,8 @@ __all__ = [
     "GROUP_SIZES",
     "GROUP_SYSTEMS",
     "GROUP_FAMILIES",
+    "GROUP_NOMINAL_OF",
+    "GROUP_TRACKING_SYSTEMS",
     "group_layout",
     "group_params",
     "layout",
@@ -275,6 +286,27 @@ for _g, _pre in _GROUP_PREFIX.items():
         PARAMS = {**PARAMS, _name: group_params(_fam, _d)}
         VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
         ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
+#: The closed loops on SE(3) (``sasaki.derive.lie.tracking``; see "tracking on
+#: SE(3)" above): system -> the group system it tracks.  Kept apart from
+#: :data:`NOMINAL_OF`, whose systems are SO(3)'s.
+GROUP_NOMINAL_OF: Mapping[str, str] = {
+    "se3_tracking_cubic": "se3_cubic",
+    "se3_tracking_quintic_tension": "se3_quintic_tension",
+}
+#: the SE(3) closed loop's actuator, gains (attitude k_R, k_Omega; position k_p,
+#: k_v; actuator k_tau) and saturation radius of |M|_2
+_SE3_TRACKING = (("C", ()), ("K", ()), ("k_R", ()), ("k_Omega", ()), ("k_p", ()), ("k_v", ()),
+                 ("k_tau", ()), ("M_max", ()))
+_SE3_TRACKING_OUTPUTS = (("eg", 6), ("exi", 6), ("ew", 6), ("w_d", 6), ("w_d_dot", 6),
+                         ("M", 6), ("M_raw", 6), ("u", 6))
+for _t, _n in GROUP_NOMINAL_OF.items():
+    LAYOUTS = {**LAYOUTS, _t: (("g", 16), ("xi", 6), ("w", 6), ("L2", 2), ("gd", 16))
+               + LAYOUTS[_n][1:]}
+    PARAMS = {**PARAMS, _t: PARAMS[_n] + _SE3_TRACKING}
+    ROTATIONS = {**ROTATIONS, _t: (("g", "xi"), ("gd", "W0"))}
+    OUTPUTS = {**OUTPUTS, _t: _SE3_TRACKING_OUTPUTS}
+#: The closed-loop tracking systems on SE(3), in order.
+GROUP_TRACKING_SYSTEMS: tuple[str, ...] = tuple(GROUP_NOMINAL_OF)
 #: The configuration group of every system: name -> a key of :data:`GROUP_SIZES`
 #: (``sasaki.group.group_of`` turns it into a :class:`sasaki.group.Group`).
 GROUP_OF: Mapping[str, str] = {

@@ -186,7 +186,7 @@ SYSTEMS_OF_CUBIC = {"render cubic", "render cubic_tension", "render tracking_cub
 GROUP_UNITS_OF_CUBIC = {*(f"group_forms {g}_cubic_tension" for g in ("SE3", "SE2")),
                         *(f"render {g}_{f}" for g in ("se3", "se2")
                           for f in ("cubic", "cubic_tension")),
-                        "group_equations"}
+                        "render se3_tracking_cubic", "group_equations"}
 
 
 def _changed_units(monkeypatch, perturb_file=None, functional=None, tool=None) -> set[str]:

@@ -76,7 +76,10 @@ def function_names(system: FirstOrderSystem) -> tuple[str, ...]:
     """The functions generated for ``system``, in print order (the numpy target
     prints all but :data:`C_ONLY`)."""
     names = FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
-    if _output_offset(system, SWITCH_OUTPUT) is not None:
+    # kernels/located.h reads three entries: SO(3)'s torque command (an SE(3)
+    # loop's six-entry command has no located kernel yet)
+    switch = dict(system.extra.get("outputs") or ()).get(SWITCH_OUTPUT)
+    if switch is not None and len(switch) == 3:
         names += ("stage_switch",)
     return names
 
