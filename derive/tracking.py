@@ -279,13 +279,16 @@ def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:
 
 
 def closed_loop(x, nominal: FirstOrderSystem, hat_map, n_mat: int, doc: str,
-                source: str = "sasaki.derive.tracking", group: str = "SO3") -> FirstOrderSystem:
+                source: str = "sasaki.derive.tracking", group: str = "SO3",
+                jacobian: str | None = None) -> FirstOrderSystem:
     """The :class:`FirstOrderSystem` of the closed-loop expressions ``x``.
 
     ``x`` has ``name``, ``fields``, ``params``, :meth:`vector_rhs`, :meth:`outputs`
     and :meth:`intermediates` (:class:`TrackingExprs`, or the SE(3) loop's of
     :mod:`sasaki.derive.lie.tracking`); each group field (``n_mat`` entries, of
     :data:`sasaki.layouts.ROTATIONS`) moves as ``g hat_map(velocity)``.
+    ``jacobian`` is the codegen's ``extra["named_jacobian"]`` (default: the
+    nominal's, :func:`sasaki.derive.codegen.core.jacobian_named` if it has one).
     """
     name = x.name
     f = x.fields
@@ -312,7 +315,8 @@ def closed_loop(x, nominal: FirstOrderSystem, hat_map, n_mat: int, doc: str,
             "source": source,
             # the nominal's own intermediates (min_command's chain) come first
             "intermediates": tuple(nominal.intermediates) + x.intermediates(),
-            **({"named_jacobian": True} if nominal.extra.get("named_jacobian") else {}),
+            **({"named_jacobian": jacobian or True}
+               if jacobian or nominal.extra.get("named_jacobian") else {}),
             "outputs": tuple((k, tuple(outs[k])) for k, _ in OUTPUTS[name]),
         },
         group=group,

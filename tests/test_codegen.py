@@ -190,3 +190,37 @@ def test_c_source_compiles_without_warnings(tmp_path, toy_dir):
     r = subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-Wall", "-fsyntax-only", str(hdr)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.numpy_only
+def test_reverse_jacobian_is_the_derivative_of_the_inlined_chain():
+    """Adjoints through a chain (shared reads, a Piecewise, a skipped link)
+    against sympy's Jacobian of the chain substituted in, exactly."""
+    from sasaki.derive.codegen.core import jacobian_named, jacobian_reverse
+
+    y = sp.symbols("y0:4", real=True)
+    s = sp.symbols("s0:4", real=True)
+    chain = [(s[0], y[0] * y[1] + sp.sin(y[2])),
+             (s[1], s[0] ** 2 - y[3] * s[0]),
+             (s[2], sp.Piecewise((s[1], s[1] <= 1), (s[0] * s[1], True))),
+             (s[3], s[2] * y[0] + s[0] * s[1])]
+    exprs = [s[3] + y[1], s[1] * s[2], y[2] ** 2, s[0]]
+
+    def inline(e):
+        for sym, d in reversed(chain):
+            e = e.xreplace({sym: d})
+        return e
+
+    defs, D = jacobian_reverse(chain, exprs, y)
+    want = sp.Matrix([inline(e) for e in exprs]).jacobian(y)
+    named_defs, D_named = jacobian_named(chain, exprs, y)
+    for got, ds in ((D, defs), (D_named, named_defs)):
+        full = got
+        for sym, d in reversed(ds):
+            full = full.xreplace({sym: d})
+        full = full.applyfunc(inline)
+        # both at points on either side of the Piecewise's switch
+        for point in ({y[0]: sp.Rational(1, 3), y[1]: 2, y[2]: 0, y[3]: 1},
+                      {y[0]: 3, y[1]: 2, y[2]: 0, y[3]: -1}):
+            assert (full - want).subs(point).applyfunc(sp.nsimplify) == sp.zeros(4, 4)
+    assert any(sym.name.startswith("_a") for sym, _ in defs)

@@ -218,3 +218,38 @@ def test_without_translation_the_loop_is_the_so3_loop(nominal, name):
     assert np.abs(u6[:, :3] - u3).max() < 1e-9 * max(1.0, np.abs(u3).max())
     # the saturation of the paper's scenario was active: both branches are compared
     assert (np.linalg.norm(o3[:, s3.output_slices["M_raw"]], axis=1) > PAPER.M_max).any()
+
+
+@pytest.mark.parametrize("name", GROUP_TRACKING_SYSTEMS)
+def test_stage_jacobian_matches_differences_and_backends(name):
+    """The trivialised stage Jacobian (its ``g`` and ``g_d`` columns along
+    ``g exp(t E_c)``, the stage reading both through ``g^-1 g_d``): numpy's
+    against central differences, and the C gather from ``jac`` against numpy."""
+    rng = np.random.default_rng(9)
+    p = _params(name, _metric(rng))
+    y = _random_state(name, rng)
+    b = load_system(name, "numpy").bind(**p)
+    cols = []  # each trivialised coordinate as a curve through y
+    for f, s in slices(name).items():
+        if f in ("g", "gd"):
+            cols.extend((s, c) for c in range(6))
+        else:
+            cols.extend((i, None) for i in range(s.start, s.stop))
+
+    def moved(col, t):
+        z = y.copy()
+        where, c = col
+        if c is None:
+            z[where] += t
+        else:
+            z[where] = (y[where].reshape(4, 4) @ G.exp(t * np.eye(6)[c])).ravel()
+        return z
+
+    SJ, d = b.stage_jacobian(y), 1e-6
+    assert SJ.shape[1] == len(cols)
+    fd = np.column_stack([(b.stage(moved(col, d)) - b.stage(moved(col, -d))) / (2 * d)
+                          for col in cols])
+    assert np.abs(fd - SJ).max() < 1e-7 * np.abs(SJ).max()
+    if _have_c():
+        got = load_system(name, "c").bind(**p).stage_jacobian(y)
+        assert np.abs(got - SJ).max() <= 1e-12 * np.abs(SJ).max()

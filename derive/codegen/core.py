@@ -43,6 +43,7 @@ Functions (``n`` = state size, ``k`` = number of group fields, each of
 """
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -204,6 +205,53 @@ def jacobian_named(
     return defs, sp.Matrix([row(e, None) for e in exprs])
 
 
+def jacobian_reverse(
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], sp.Matrix]:
+    """Exact ``d exprs / d wrt`` by reverse accumulation, each adjoint named.
+
+    For each expression ``e_k``, ``d e_k / d s_i`` of every intermediate it
+    reaches is an intermediate (``_a<k>_<s_i>``), accumulated from the later
+    intermediates that read ``s_i``.  When a few rows read a deep chain that
+    reads many state entries (a closed loop's wrench), this costs the number
+    of such rows where :func:`jacobian_named` costs the number of entries.
+    Returns ``(definitions, Jacobian)`` as :func:`jacobian_named` does.
+    """
+    index = {s: i for i, (s, _) in enumerate(intermediates)}
+    col = {y: j for j, y in enumerate(wrt)}
+    partials = [{t: sp.diff(e, t) for t in sp.sympify(e).free_symbols if t in index or t in col}
+                for _, e in intermediates]
+    defs: list[tuple[sp.Symbol, sp.Expr]] = []
+    rows = []
+    for k, e in enumerate(exprs):
+        e = sp.sympify(e)
+        row = [sp.S.Zero] * len(wrt)
+        bar: dict[int, sp.Expr] = {}
+        heap: list[int] = []  # -i of the pending adjoints: the latest first
+        terms = [(t, sp.diff(e, t)) for t in e.free_symbols if t in index or t in col]
+        while True:
+            for t, term in terms:
+                if t in col:
+                    row[col[t]] += term
+                elif index[t] in bar:
+                    bar[index[t]] += term
+                else:
+                    bar[index[t]] = term
+                    heapq.heappush(heap, -index[t])
+            if not heap:
+                break
+            # definitions read only earlier ones, so this adjoint is complete
+            i = -heapq.heappop(heap)
+            b = bar.pop(i)
+            if b != 0 and not b.is_Atom:
+                sym = sp.Symbol(f"_a{k}_{intermediates[i][0].name}", real=True)
+                defs.append((sym, b))
+                b = sym
+            terms = [(t, b * p) for t, p in partials[i].items()] if b != 0 else []
+        rows.append(row)
+    return defs, sp.Matrix(rows)
+
+
 def _toposort(items: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
     """Definitions reordered so that each follows those it reads (stable DFS)."""
     index = {s: i for i, (s, _) in enumerate(items)}
@@ -337,7 +385,8 @@ _Blocks = dict[str, tuple[tuple[int, ...], list[tuple[int, sp.Expr]]]]
 @counted("jacobians")
 def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     """Every function's shape and ``(flat index, expression)`` entries, before CSE,
-    and the intermediates the Jacobians add (``extra["named_jacobian"]``).
+    and the intermediates the Jacobians add (``extra["named_jacobian"]``: true
+    for :func:`jacobian_named`, ``"reverse"`` for :func:`jacobian_reverse`).
 
     Matrices list only their structurally nonzero entries.
     """
@@ -351,7 +400,9 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     # exact Jacobian of (rhs, omegas) with respect to the full state
     inter = list(system.intermediates)
     added: list = []
-    if inter and system.extra.get("named_jacobian"):
+    if inter and system.extra.get("named_jacobian") == "reverse":
+        added, D = jacobian_reverse(inter, rhs + omegas, state)
+    elif inter and system.extra.get("named_jacobian"):
         added, D = jacobian_named(inter, rhs + omegas, state)
     elif inter:
         D = jacobian_through(inter, rhs + omegas, state)

@@ -221,6 +221,11 @@ def _stage_jac_from_jac(data: CodegenData, code) -> dict | None:
     ``stage_jac`` is a number or, after the one CSE pass, the same reduced
     expression as an entry of ``jac`` (so the copy is bit for bit what the
     printed entry computes); else None, and the template prints it in full.
+
+    A stage map that reads a group field (a closed loop's error ``g^-1 g_d``)
+    has that field's columns ``theta_c`` as their definition in ``jac``'s
+    entries, ``sum_a jac[row, a] (g E_c)_a`` (:func:`.core.
+    _trivialised_stage_jacobian`), C code reading ``full`` and ``y``.
     """
     if data.system.group == "SO3":
         return None
@@ -235,8 +240,37 @@ def _stage_jac_from_jac(data: CodegenData, code) -> dict | None:
             src.append(where[e])
             dst.append(a)
         else:
-            return None
+            combo = _group_column(data, a)
+            if combo is None:
+                return None
+            const.append((a, code(combo)))
     return {"src": src, "dst": dst, "const": const}
+
+
+def _group_column(data: CodegenData, a: int) -> sp.Expr | None:
+    """Entry ``a`` of ``stage_jac`` in a group field's column, from ``jac``'s
+    entries (symbols ``full[i]``) and the state (``y[i]``), or None when it is
+    not in such a column of a vector row."""
+    from .core import group_basis
+
+    row, ct = divmod(a, data.n_triv)
+    n_om = data.n_triv - len(data.vec_indices)  # the stage's omega rows, d per group field
+    dim = n_om // max(len(data.rot_offsets), 1)
+    fields = [k for k, t in enumerate(data.rot_triv_offsets) if t <= ct < t + dim]
+    if not fields or row < n_om:
+        return None
+    off, c = data.rot_offsets[fields[0]], ct - data.rot_triv_offsets[fields[0]]
+    basis = group_basis(data.system.group, data.system)
+    side = basis[0].shape[0]
+    R = sp.Matrix(side, side, [sp.Symbol(f"y[{off + i}]", real=True) for i in range(side * side)])
+    dR = R * basis[c]
+    r = data.vec_indices[row - n_om]
+    nonzero = {i for i, _ in data.functions["jac"].outputs}
+    out = sp.S.Zero
+    for i, d in enumerate(dR):
+        if d != 0 and r * data.n + off + i in nonzero:
+            out += sp.Symbol(f"full[{r * data.n + off + i}]", real=True) * d
+    return out if out != 0 else None
 
 
 @dataclass

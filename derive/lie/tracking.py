@@ -224,6 +224,9 @@ def se3_tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSyste
     x = SE3TrackingExprs(name, nominal)
     return closed_loop(
         x, nominal, x.algebra.hat, n_mat=16, source="sasaki.derive.lie.tracking", group="SE3",
+        # the wrench's deep chain reads nearly all 64 entries and reaches only
+        # the rows of w and L2: adjoints cost those 8 rows, forward the 64 entries
+        jacobian="reverse",
         doc=("closed-loop pose tracking on SE(3) with first-order actuator dynamics, "
              "the Bullo-Murray geometric tracking wrench (Lee's attitude error) and "
              f"saturated actuator feedback, nominal {GROUP_NOMINAL_OF[name]}"),
