@@ -24,6 +24,10 @@ of :mod:`sasaki.derive.cache`):
     the generated files of one system of :data:`~sasaki.layouts.GROUP_SYSTEMS`,
     printed from its verified normal form (numpy and C; the C includes the
     group's kernel ``templates/c/kernels/group_se3.h`` or ``group_se2.h``);
+``render <group>_min_command``
+    the minimum-command system on the group (:data:`~sasaki.layouts.GROUP_COMMAND_SYSTEMS`),
+    built and verified exactly against the engine's derivation there
+    (:func:`sasaki.derive.min_command.verify_group`), then printed;
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``theory_check <label>``
@@ -58,7 +62,7 @@ from dataclasses import dataclass, field
 from math import inf
 from pathlib import Path
 
-from sasaki.layouts import GROUP_SYSTEMS, NOMINAL_OF, SYSTEM_NAMES
+from sasaki.layouts import GROUP_COMMAND_SYSTEMS, GROUP_SYSTEMS, NOMINAL_OF, SYSTEM_NAMES
 
 from . import cache, timings
 
@@ -121,6 +125,19 @@ def _render_group(system: str, forms: dict) -> dict[str, str]:
     return codegen.render(group_system(system, terms))
 
 
+def _render_group_command(group: str) -> dict[str, str]:
+    """The minimum-command system on ``group``: built, verified exactly against the
+    engine (:func:`sasaki.derive.min_command.verify_group`, and its natural condition
+    :func:`~sasaki.derive.min_command.verify_group_natural`), rendered."""
+    from . import codegen
+    from .min_command import group_min_command_system, verify_group, verify_group_natural
+
+    built = group_min_command_system(group)
+    verify_group(group, built)
+    verify_group_natural(group)
+    return codegen.render(built)
+
+
 def _group_equations(units: dict) -> dict[str, str]:
     from .lie import equations, knots
 
@@ -133,7 +150,8 @@ def _group_equations(units: dict) -> dict[str, str]:
 
 
 def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
-    """The ``group_forms`` and ``render`` units of :data:`GROUP_SYSTEMS`."""
+    """The ``group_forms`` and ``render`` units of :data:`GROUP_SYSTEMS`, and the
+    ``render`` units of :data:`~sasaki.layouts.GROUP_COMMAND_SYSTEMS`."""
     from .functionals import FUNCTIONALS
     from .lie.systems import FAMILY_FUNCTIONAL, split
 
@@ -154,6 +172,13 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
         cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost,
                           family=name))
+    for s in GROUP_COMMAND_SYSTEMS:
+        group = split(s)[0]
+        key = cache.unit_key(f"render {s}", ["sasaki.derive.min_command", "sasaki.derive.codegen"],
+                             "min_command", (), [*templates, *DRIVER_FILES])
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else inf
+        units.append(Unit(f"render {s}", key, _render_group_command, (group,), cost=cost))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
                                              "sasaki.derive.lie.knots"], None,
                          sorted(form_key.values()), DRIVER_FILES)
@@ -231,7 +256,7 @@ def plan() -> list[Unit]:
         units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY), cost=inf))
     nf_key = {u.args[0]: u.key for u in units}
     for s in SYSTEM_NAMES:
-        if s in GROUP_SYSTEMS:  # their units: _group_units
+        if s in GROUP_SYSTEMS or s in GROUP_COMMAND_SYSTEMS:  # their units: _group_units
             continue
         f = functional_of(s)[0].name
         key = cache.unit_key(

@@ -94,6 +94,7 @@ __all__ = [
     "GROUP_OF",
     "GROUP_SIZES",
     "GROUP_SYSTEMS",
+    "GROUP_COMMAND_SYSTEMS",
     "GROUP_FAMILIES",
     "group_layout",
     "group_params",
@@ -275,6 +276,20 @@ for _g, _pre in _GROUP_PREFIX.items():
         PARAMS = {**PARAMS, _name: group_params(_fam, _d)}
         VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
         ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
+
+#: The minimum-command systems on the groups other than SO(3)
+#: (``sasaki.derive.min_command``): the jets ``W0..W4`` of ``min_command`` on the
+#: group, parameters ``I``, ``Iinv`` and the actuator time constant ``C``.  Kept out of
+#: :data:`GROUP_SYSTEMS` (the spline families, whose normal forms are SO(3)'s).
+GROUP_COMMAND_SYSTEMS: tuple[str, ...] = tuple(f"{pre}_min_command"
+                                               for pre in _GROUP_PREFIX.values())
+for _g, _pre in _GROUP_PREFIX.items():
+    _d, _nmat = GROUP_SIZES[_g]
+    _name = f"{_pre}_min_command"
+    LAYOUTS = {**LAYOUTS, _name: (("g", _nmat),) + tuple((f"W{j}", _d) for j in range(5))}
+    PARAMS = {**PARAMS, _name: group_params("geodesic", _d) + (("C", ()),)}
+    VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
+    ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
 #: The configuration group of every system: name -> a key of :data:`GROUP_SIZES`
 #: (``sasaki.group.group_of`` turns it into a :class:`sasaki.group.Group`).
 GROUP_OF: Mapping[str, str] = {

@@ -61,6 +61,8 @@ __all__ = [
     "verified_forms",
     "engine",
     "split",
+    "GroupChain",
+    "group_fields",
 ]
 
 R = sp.Rational
@@ -257,8 +259,9 @@ def _engine(group: GroupLike, functional: str, metric: Metric):
     el = var.euler_lagrange("xi")
     k = fn.tops["W"]
     top = space.bases["W"][k]
+    # the top block is c I, or I^3 for the minimum command (Functional.top_metric)
     solved = solve_top_jets({"xi": el}, {"xi": "W"}, {"W": top}, geometry,
-                            canonical=space.canonical)
+                            canonical=space.canonical, metric=fn.top_metric(geometry))
     jets = tuple(sp.ImmutableMatrix(space.W[j]) for j in range(k))
     return jets, sp.ImmutableMatrix([solved.solution[s] for s in top]), var, space
 
@@ -399,6 +402,11 @@ class _Chain:
             return v.plain
         A = self.vec("_adIs", v.A)
         return v.plain + self.vec(f"_2{name}", v.B - self.metric.Iinv * A) / 2
+
+
+#: The structured chain of a group system, for the systems built outside this module
+#: (:mod:`sasaki.derive.min_command`).
+GroupChain = _Chain
 
 
 def _params(family: str, metric: Metric) -> tuple[Param, ...]:
