@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from sasaki import so3
 from sasaki.ocp import collocation as col
 from sasaki.ocp import rigid
-from sasaki.ocp.plant import min_command_transcription
+from sasaki.ocp.plant import min_command_transcription, rigid_min_command_transcription
 
 from ..connection import nabla_basis
 from .flat import euclidean_guess
@@ -399,8 +399,6 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
         _log.info("direct rung skipped: CasADi is not importable (pip install 'casadi>=3.6')")
         return None
     if spec.group != "SO3":
-        if spec.name in _COMMAND_ENDS:
-            return None
         return _minimise_rigid(spec, params, inst, M, seconds, tol, start)
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
@@ -528,11 +526,13 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
                   MAX_INTERVALS, seconds)
         return None
-    P = rigid_transcription(spec, params, inst, N)
+    command = spec.name in _COMMAND_ENDS
+    P = (_rigid_command_transcription if command else rigid_transcription)(spec, params,
+                                                                          inst, N)
+    guess = (_rigid_command_start if command else _rigid_start)(spec, params, inst, start)
     opts = _ipopt_options(tol, seconds)
     try:
-        x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P,
-                                             _rigid_start(spec, params, inst, start), opts)
+        x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P, guess, opts)
     except RuntimeError as e:
         _log.info("direct rung: CasADi failed: %s", e)
         return None
@@ -540,4 +540,78 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
     if not _usable(stats, sol, "g(T) off by %.3g (rad, m)"):
         return None
     Nb = nabla_basis(spec.G, np.asarray(params["I"], float))
+    if command:
+        return DirectResult(lambda t: rigid_command_states(spec, params, Nb, P, sol, t), cost,
+                            stats, sol.end_error)
     return DirectResult(lambda t: rigid_states(spec, Nb, P, sol, t), cost, stats, sol.end_error)
+
+
+def _rigid_command_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
+                                 degree: int = DEGREE) -> rigid.RigidTranscription:
+    """The minimum-command collocation problem on SE(3) or SE(2) with ``inst``'s data
+    (:func:`sasaki.ocp.plant.rigid_min_command_transcription`, ``K = 1``; the given
+    wrenches ``I W1``)."""
+    I = np.asarray(params["I"], float)  # noqa: E741
+    w0, wT = (None if W is None else I @ W for W in (inst.jets0.get("W1"), inst.jetsT.get("W1")))
+    return rigid_min_command_transcription(
+        spec.G, rigid.CHARTS[spec.group], inst.T, inst.R0, inst.R1, inst.Om0, inst.Om1, I,
+        float(params["C"]), 1.0, w0, wT, N, col.Gauss.of_degree(degree))
+
+
+def _rigid_command_start(spec: ProblemSpec, params: dict, inst: Instance,
+                         curve: Callable[[Array], Array] | None) -> rigid.RigidGuess:
+    """The minimum-command NLP's initial point on SE(3) or SE(2): the pose, ``v = (W0, I
+    W1)`` and the feed-forward command (``K = 1``) of ``curve``'s jets (or the flat
+    guess's, :func:`_rigid_start`)."""
+    jets, d = _rigid_start(spec, params, inst, curve), spec.dim
+    I = np.asarray(params["I"], float)  # noqa: E741
+
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        g, V, W2 = jets(t)
+        W0, W1 = V[:, :d], V[:, d:2 * d]
+        return g, np.concatenate((W0, W1 @ I.T), axis=1), spec.command(params, 1.0, W0, W1, W2)
+
+    return guess
+
+
+def rigid_command_states(spec: ProblemSpec, params: dict, Nb: Array,
+                         P: rigid.RigidTranscription, sol: rigid.RigidUnpacked,
+                         t: Array) -> Array:
+    """The states ``(m, n_mat + 5 d)`` of the minimum-command optimum on SE(3) or SE(2)
+    at ``t``: the pose, ``W0 = xi``, ``W1 = I^-1 w`` and ``W_{k+1} = D_t W_k``, with the
+    time derivatives of ``xi`` and ``w`` from the plant (``K = 1``) and those of ``M``
+    from its polynomial (SO(3)'s :func:`_command_states` with ``ad`` and the metric's
+    ``nabla``, ``Nb`` of :func:`sasaki.connection.nabla_basis`)."""
+    I, C, d, G = np.asarray(params["I"], float), float(params["C"]), spec.dim, spec.G  # noqa: E741
+    Iinv = np.linalg.inv(I)
+    g, v, _ = rigid.evaluate(P, sol, t)
+    t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, P.T)
+    k = np.minimum((t / P.h).astype(int), P.N - 1)
+    s = t / P.h - k
+    Du = col.differentiation_matrix(P.col.c[1:])
+    M = np.empty((3, len(t), d))  # M and its first two derivatives
+    for kk in np.unique(k):
+        m, U = k == kk, sol.U[kk]
+        Lu = col.lagrange(P.col.c[1:], s[m])
+        M[:, m] = (Lu @ U, Lu @ (Du @ U) / P.h, Lu @ (Du @ (Du @ U)) / P.h**2)
+    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(d)])
+
+    def nab(a, b):  # nabla_a b, batched
+        return np.einsum("mi,ijk,mk->mj", a, Nb, b)
+
+    def coad(a, y):  # ad_a^T y, batched
+        return np.einsum("mi,ikj,mk->mj", a, ads, y)
+
+    W0, w = v[:, 0:d], v[:, d:2 * d]
+    ws = [w]  # the wrench and its first three derivatives, from C wdot + w = M
+    for j in range(3):
+        ws.append((M[j] - ws[-1]) / C)
+    W1 = [x @ Iinv.T for x in ws]  # W1 and its time derivatives
+    W0d = coad(W0, W0 @ I.T) @ Iinv.T + W1[0]
+    W0dd = (coad(W0d, W0 @ I.T) + coad(W0, W0d @ I.T)) @ Iinv.T + W1[1]
+    W2 = [W1[1] + nab(W0, W1[0]),
+          W1[2] + nab(W0d, W1[0]) + nab(W0, W1[1]),
+          W1[3] + nab(W0dd, W1[0]) + 2.0 * nab(W0d, W1[1]) + nab(W0, W1[2])]
+    W3 = [W2[1] + nab(W0, W2[0]), W2[2] + nab(W0d, W2[0]) + nab(W0, W2[1])]
+    W4 = W3[1] + nab(W0, W3[0])
+    return np.concatenate((g.reshape(len(t), -1), W0, W1[0], W2[0], W3[0], W4), axis=1)

@@ -10,8 +10,6 @@ import math
 
 import numpy as np
 
-from sasaki.group import DEFAULT_GROUP
-
 __all__ = ["euclidean_guess", "expm_small"]
 
 
@@ -21,7 +19,7 @@ def _companion(spec, params):
         return 2, [0.0, 0.0]  # the geodesic: x'' = 0
     if spec.order == 2:
         return 4, [0.0, 0.0, params.get("eps", 0.0) ** 2, 0.0]  # x^(4) = eps^2 x^(2)
-    if spec.system == "min_command":
+    if spec.commands:
         # L = 1/2 (x^(3) + x^(2) / C)^2 per axis: x^(6) = x^(4) / C^2
         return 6, [0.0, 0.0, 0.0, 0.0, params["C"] ** -2, 0.0]
     # x^(6) = eps2^2 x^(4) - eps1^2 x^(2)
@@ -140,7 +138,7 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     d, c = _companion(spec, params)
     E = _flow(d, c, T)
     if "M" in jets0 or "M" in jetsT:
-        Z0 = _mixed_start(d, E, params["C"], X, Om0, Om1, jets0, jetsT)
+        Z0 = _mixed_start(spec.G, d, E, params["C"], X, Om0, Om1, jets0, jetsT)
         return _guess_jets(spec, d, c, T, E, Z0, times)
     known = {0: [0.0] * spec.dim, 1: [float(v) for v in Om0]}
     for f, v in jets0.items():
@@ -161,17 +159,16 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     return _guess_jets(spec, d, c, T, E, Z0, times)
 
 
-def _mixed_start(d, E, C, X, Om0, Om1, jets0, jetsT):
+def _mixed_start(G, d, E, C, X, Om0, Om1, jets0, jetsT):
     """``Z0`` of a flat problem whose jet conditions may include the minimum-command
     natural condition ``"M"``: ``x^(3) + x^(2) / C = 0`` (``M = 0``) at that end.
     Besides them: ``x(0) = 0``, ``x'(0) = Omega0``, ``x(T) = X``,
-    ``x'(T) = J_r(X)^-1 Omega1``."""
+    ``x'(T) = J_r(X)^-1 Omega1`` (``J_r`` of the group ``G``)."""
     lam = 1.0 / C
     e = [[1.0 if i == k else 0.0 for i in range(d)] for k in range(d)]
     rows = [e[0], e[1], E[0], E[1]]
-    # the minimum command: SO(3) only
-    rhs = [[0.0] * 3, [float(v) for v in Om0], [float(v) for v in X],
-           (DEFAULT_GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
+    rhs = [[0.0] * len(X), [float(v) for v in Om0], [float(v) for v in X],
+           (G.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
     for base, jets in ((e, jets0), (E, jetsT)):
         for f, v in jets.items():
             if f == "M":

@@ -61,20 +61,20 @@ class Instance:
         if spec.name in ("quintic_tension", "min_command_clamped"):
             self.jets0["W1"], self.jetsT["W1"] = sv * W1_0, sv * W1_T
         elif spec.name == "min_command_mixed":
-            self.jets0["W1"], self.jetsT["M"] = sv * W1_0, np.zeros(3)
+            self.jets0["W1"], self.jetsT["M"] = sv * W1_0, np.zeros(spec.dim)
         elif spec.name == "natural_quintic_tension":
             self.jets0["W2"], self.jetsT["W2"] = np.zeros(spec.dim), np.zeros(spec.dim)
         elif spec.name == "min_command":
             # the natural condition M = 0 at T (sasaki.bvp.problems); at t = 0 it is
             # built into the start map
-            self.jetsT["M"] = np.zeros(3)
+            self.jetsT["M"] = np.zeros(spec.dim)
 
     def guess_jets(self) -> tuple[dict, dict]:
         """The jet conditions of the flat guess at both ends: the data's own, and for
         ``min_command`` its natural condition ``"M"`` at both ends
         (:func:`~sasaki.bvp.flat.euclidean_guess`)."""
         if self.spec.name == "min_command":
-            return {"M": np.zeros(3)}, self.jetsT
+            return {"M": np.zeros(self.spec.dim)}, self.jetsT
         return self.jets0, self.jetsT
 
     def lifted(self, k):

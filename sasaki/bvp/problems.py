@@ -23,7 +23,13 @@ group element (``n_mat`` entries, ``ProblemSpec.state``), every jet a
 ``d``-vector (``ProblemSpec.dim``), the metric the parameter ``I``.  They add the
 plain geodesic, ``geodesic`` on ``<prefix>_geodesic``: unknown ``W0`` at
 ``t = 0``, only the element matched at ``T`` (cost ``1/2 int |W0|_I^2``).  The
-minimum-command problems are SO(3)'s only.
+three minimum-command problems are posed on ``<prefix>_min_command`` with the
+same ends: the wrench ``w = I W1`` in place of the torque, the command
+``K M = I (C (W2 - nabla_W0 W1) + W1)``, the cost ``1/2 int |M|_I^2``
+(:meth:`ProblemSpec.command`), and the natural condition of a free wrench end
+again ``M = 0``, ``W2 = A W1`` with ``A = nabla_Omega - I/C`` in the metric's
+connection (``sasaki.derive.min_command``: the boundary terms of the
+Euler-Poincare form are the SO(3) ones with ``ad`` in place of the cross product).
 
 Known at t = 0: ``R0, W0 = Omega0`` and ``W1 = W1_0`` (quintic) or ``W2 = 0``
 (natural quintic).  The cost functionals (body components, ``|v|_J^2 = v^T J v``):
@@ -54,11 +60,13 @@ from typing import Any
 import numpy as np
 
 from sasaki import so3
+from sasaki.connection import nabla_basis
 from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
 from sasaki.group import DEFAULT_GROUP, SE2, SE3, Group
 from sasaki.layouts import GROUP_SIZES
 
-__all__ = ["ProblemSpec", "PROBLEMS", "GROUP_PROBLEMS", "GROUPS", "get_problem", "group_key",
+__all__ = ["ProblemSpec", "PROBLEMS", "GROUP_PROBLEMS", "COMMAND_PROBLEMS", "GROUPS",
+           "get_problem", "group_key",
            "user_problem"]
 
 
@@ -177,6 +185,8 @@ class ProblemSpec:
         if "M" not in self.matched:
             return E, P
         lam = 1.0 / params["C"]
+        if self.group != "SO3":
+            return self._group_linear_maps(params, Omega0, Omega1)
         if self.name == "min_command":
             E = np.zeros((12, 9))
             E[0:3, 0:3] = np.eye(3)
@@ -187,6 +197,49 @@ class ProblemSpec:
         P[3:6, 3:6] = -(so3.nabla_matrix(params["J"], Omega1) - lam * np.eye(3))
         P[3:6, 6:9] = np.eye(3)
         return E, P
+
+    def _group_linear_maps(self, params, Omega0, Omega1) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`linear_maps` of a minimum-command problem on a group: ``A = nabla_Omega -
+        I/C`` with the connection of the metric ``I`` (:func:`sasaki.connection.nabla_basis`)."""
+        d, lam = self.dim, 1.0 / params["C"]
+        N = nabla_basis(self.G, np.asarray(params["I"], float))
+        A0, A1 = (np.einsum("i,ijk->jk", np.asarray(w, float), N) - lam * np.eye(d)
+                  for w in (Omega0, Omega1))
+        E = np.eye(d * len(self.written))
+        if self.name == "min_command":
+            E = np.zeros((4 * d, 3 * d))
+            E[0:d, 0:d], E[d:2 * d, 0:d] = np.eye(d), A0
+            E[2 * d:, d:] = np.eye(2 * d)
+        P = np.zeros((2 * d, 3 * d))
+        P[0:d, 0:d] = np.eye(d)
+        P[d:, d:2 * d], P[d:, 2 * d:] = -A1, np.eye(d)
+        return E, P
+
+    @property
+    def commands(self) -> bool:
+        """A minimum-command problem (:data:`COMMAND_PROBLEMS`), on any group."""
+        return self.name in COMMAND_PROBLEMS
+
+    def command(self, params, K: float, W0, W1, W2) -> np.ndarray:
+        """The command ``M = I (C (W2 - nabla_W0 W1) + W1) / K`` of the actuator
+        ``C wdot + w = K M`` along jets ``W0, W1, W2`` (rows, shape (m, d)), the wrench
+        ``w = I W1`` (on SO(3) :func:`sasaki.command.command`, ``I = J``)."""
+        if self.group == "SO3":
+            from sasaki.command import command
+
+            return command(np.asarray(params["J"], float), float(params["C"]), K, W0, W1, W2)
+        I = np.asarray(params["I"], float)  # noqa: E741
+        N = nabla_basis(self.G, I)
+        W0, W1, W2 = (np.atleast_2d(np.asarray(w, float)) for w in (W0, W1, W2))
+        nab = np.einsum("mi,ijk,mk->mj", W0, N, W1)
+        return (float(params["C"]) * (W2 - nab) + W1) @ I.T / K
+
+    def command_density(self, params, K: float, Y) -> np.ndarray:
+        """``|M|_I^2 = M^T I M`` (SO(3): ``M^T J M``) of :meth:`command` at states ``Y``
+        (m, n): the integrand of the minimum-command cost ``1/2 int |M|_I^2``."""
+        I = np.asarray(params[self.metric], float)  # noqa: E741
+        M = self.command(params, K, *(Y[:, self.state[f"W{k}"]] for k in range(3)))
+        return np.einsum("mi,ij,mj->m", M, I, M)
 
     def cost_weights(self, params):
         """Weights ``(w0, w1, w2)`` of ``|W0|_J^2, |W1|_J^2, |W2|_J^2`` (before the 1/2)."""
@@ -253,6 +306,10 @@ PROBLEMS = {
 #: systems are ``<prefix>_<system>`` (``se3_cubic``, ...)
 GROUP_PROBLEMS = ("geodesic", "cubic", "cubic_tension", "quintic_tension",
                   "natural_quintic_tension")
+#: the minimum-command problems (the same names on SE(3) and SE(2), whose systems are
+#: ``se3_min_command``, ``se2_min_command``; not on a user's group, which has no
+#: generated minimum-command system)
+COMMAND_PROBLEMS = ("min_command", "min_command_clamped", "min_command_mixed")
 _GEODESIC = ProblemSpec("geodesic", "geodesic", 0, ("W0",), (), (), ())
 
 
@@ -276,9 +333,9 @@ def get_problem(name, group="SO3") -> ProblemSpec:
     """The problem ``name`` on ``group`` (:func:`group_key`; default SO(3))."""
     key = group_key(group)
     if key != "SO3":
-        if name not in GROUP_PROBLEMS:
+        if name not in GROUP_PROBLEMS + COMMAND_PROBLEMS:
             raise ValueError(f"unknown problem {name!r} on {key}; expected one of "
-                             f"{', '.join(GROUP_PROBLEMS)}")
+                             f"{', '.join(GROUP_PROBLEMS + COMMAND_PROBLEMS)}")
         return _on_group(name, key)
     if name == "geodesic":
         raise ValueError("the geodesic problem is posed on SE3 and SE2 (group='SE3' or "

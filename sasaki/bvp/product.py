@@ -219,13 +219,15 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
     states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
-    group, no translation to solve for) or the rotation's solve fails within its share
-    of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
+    group, a minimum-command problem, no translation to solve for) or the rotation's
+    solve fails within its share of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
     Solved in the frame of the metric's :func:`offset` and moved back (``frame=False``:
     in the given frame, the coupling blocks dropped), a :class:`ProductCurve` whose
     ``metric`` is :func:`product_metric`'s (``frame=False``: ``diag(I_rr, tr(I_tt)/3
     I3)`` of the given ``I``)."""
-    if spec.group != "SE3":
+    if spec.group != "SE3" or spec.commands:
+        # the minimum command's translation drives its rotation (the force's command
+        # carries omega x f): no product of SO(3)'s and a Euclidean solution solves it
         return None
     seconds = _SHARE * budget.remaining()
     if seconds <= 0.0:  # the time limit is spent already: no rotation solve to run

@@ -48,12 +48,17 @@ class Candidate(NamedTuple):
 
 def cost(ctx: Context, res: LevelResult) -> float:
     """``1/2 int |M|_J^2`` of a converged level's curve, by the quadrature of
-    :attr:`sasaki.bvp.BVPSolution.cost`."""
-    J, C = np.asarray(ctx.params["J"], float), float(ctx.params["C"])
+    :attr:`sasaki.bvp.BVPSolution.cost` (on SE(3) and SE(2) ``1/2 int |M|_I^2``,
+    :meth:`~sasaki.bvp.problems.ProblemSpec.command_density`)."""
+    if ctx.spec.group != "SO3":
+        def density(Y):
+            return ctx.spec.command_density(ctx.params, ctx.K, Y)
+    else:
+        J, C = np.asarray(ctx.params["J"], float), float(ctx.params["C"])
 
-    def density(Y):
-        M = command(J, C, ctx.K, *(Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)))
-        return np.einsum("mi,ij,mj->m", M, J, M)
+        def density(Y):
+            M = command(J, C, ctx.K, *(Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)))
+            return np.einsum("mi,ij,mj->m", M, J, M)
 
     points = 4 if ctx.opts.method == "rk8" else 2
     return 0.5 * float(trajectory(ctx, res).quad(density, order=points))
@@ -84,16 +89,26 @@ def see_nominal(ctx: Context, initial) -> None:
         return
     inst = ctx.full
     Y = np.asarray(initial(np.array([0.0, inst.T])), float)
-    ok = (so3.distance(Y[0, :9].reshape(3, 3), inst.R0) <= _ENDS_TOL
-          and so3.distance(Y[1, :9].reshape(3, 3), inst.R1) <= _ENDS_TOL
-          and np.abs(Y[0, STATE["W0"]] - inst.Om0).max() <= _ENDS_TOL
-          and np.abs(Y[1, STATE["W0"]] - inst.Om1).max() <= _ENDS_TOL)
+    ok = _ends_met(ctx.spec, Y, inst)
     for row, jets in ((0, inst.jets0), (1, inst.jetsT)):
         if "W1" in jets:
-            ok = ok and np.abs(Y[row, STATE["W1"]] - jets["W1"]).max() <= _ENDS_TOL
+            ok = ok and np.abs(Y[row, ctx.spec.state["W1"]] - jets["W1"]).max() <= _ENDS_TOL
     if ok:
         see(ctx, initial.feedforward_cost(ctx.params["C"], ctx.K),
             "the feed-forward cost of initial")
+
+
+def _ends_met(spec, Y, inst) -> bool:
+    """The states ``Y`` at ``t = 0, T`` meet ``inst``'s element and velocity data."""
+    if spec.group == "SO3":
+        return (so3.distance(Y[0, :9].reshape(3, 3), inst.R0) <= _ENDS_TOL
+                and so3.distance(Y[1, :9].reshape(3, 3), inst.R1) <= _ENDS_TOL
+                and np.abs(Y[0, STATE["W0"]] - inst.Om0).max() <= _ENDS_TOL
+                and np.abs(Y[1, STATE["W0"]] - inst.Om1).max() <= _ENDS_TOL)
+    G, W0 = spec.G, spec.state["W0"]
+    return all(np.abs(G.log(G.between(g, G.element(Y[row])))).max() <= _ENDS_TOL
+               and np.abs(Y[row, W0] - w).max() <= _ENDS_TOL
+               for row, g, w in ((0, inst.R0, inst.Om0), (1, inst.R1, inst.Om1)))
 
 
 def offer(ctx: Context, res: LevelResult, record: int) -> float:

@@ -172,7 +172,7 @@ class BVPSolution(Kinematics):
         return np.asarray(self.params["J"], float)
 
     def _actuator(self) -> tuple[float, float] | None:
-        if self.system_name != "min_command":
+        if not self.spec.commands:
             return None
         return float(self.params["C"]), float(self.data["K"])
 
@@ -192,6 +192,9 @@ class BVPSolution(Kinematics):
         actuator ``C taudot + tau = K M`` (:func:`sasaki.command.command`), by the
         same Gauss-Legendre quadrature as :attr:`cost`.  Any problem's curve (its
         ``W0, W1, W2``)."""
+        if self.group != "SO3":
+            params = {**self.params, "C": C}
+            return 0.5 * self._quad(lambda Y: self.spec.command_density(params, K, Y))
         from sasaki.command import command
 
         J = np.asarray(self.params["J"], float)
@@ -220,7 +223,7 @@ class BVPSolution(Kinematics):
         for RKMK8, 2 for CF4) at exact partial steps.
         """
         if self._cost is None:
-            if self.system_name == "min_command":
+            if self.spec.commands:
                 self._cost = self.feedforward_cost(self.params["C"], self.data["K"])
                 return self._cost
             self._cost = 0.5 * self._quad(self.cost_integrand)

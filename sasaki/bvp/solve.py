@@ -261,7 +261,7 @@ def _initial(initial, T: float, spec: ProblemSpec):
 
 def _actuator(spec, params: dict, C, K, T: float) -> float | None:
     """Put ``C`` in ``params`` and return ``K`` (``min_command*`` problems), or refuse them."""
-    if spec.system != "min_command":
+    if not spec.commands:
         for name, v in (("C", C), ("K", K)):
             if v is not None:
                 raise ValueError(
@@ -288,13 +288,19 @@ def _torques(spec, params: dict, data: tuple, tau0, tauT) -> tuple:
         return data
     if spec.name == "min_command_mixed" and tauT is not None:
         raise ValueError("min_command_mixed leaves tau(T) free (M(T) = 0): tauT must be None")
-    Jinv = np.linalg.inv(params["J"])
-    W1 = [np.zeros(3) if v is None else Jinv @ validation.vector3(v, name)
+    Jinv = np.linalg.inv(params[spec.metric])
+    W1 = [np.zeros(spec.dim) if v is None else Jinv @ _wrench(spec, v, name)
           for name, v in (("tau0", tau0), ("tauT", tauT))]
     T = data[0]
     for name, v in zip(("tau0", "tauT"), W1):
         _within(float(np.abs(v).max()) * T * T, f"|J^-1 {name}| T^2")
     return data[:5] + tuple(W1)
+
+
+def _wrench(spec, v, name: str) -> np.ndarray:
+    """A given torque (SO(3)) or wrench (a ``d``-vector in the group's twist basis)."""
+    return validation.vector3(v, name) if spec.group == "SO3" else validation.vector(
+        v, spec.dim, name)
 
 
 def _flag(x, name: str) -> bool:

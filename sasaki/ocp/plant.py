@@ -7,7 +7,13 @@ rung of :func:`sasaki.solve_bvp` for the ``min_command`` problems
 
     J Omegadot = (J Omega) x Omega + tau,   C taudot + tau = K M,
 
-the cost ``1/2 int M^T J M dt``.
+the cost ``1/2 int M^T J M dt``.  On SE(3) and SE(2)
+(:func:`rigid_min_command_transcription`, :mod:`sasaki.ocp.rigid`'s collocation)
+the same with the body twist and the wrench, ``v = (xi, w)``::
+
+    I xidot = ad_xi^T I xi + w,   C wdot + w = K M,
+
+the cost ``1/2 int M^T I M dt`` (SO(3): ``ad_Omega^T m = m x Omega``).
 """
 from __future__ import annotations
 
@@ -17,8 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .collocation import Gauss, Transcription
+from .rigid import NodeChart, RigidTranscription
 
-__all__ = ["min_command_transcription"]
+__all__ = ["min_command_transcription", "rigid_min_command_transcription"]
 
 Array = NDArray[np.float64]
 
@@ -70,3 +77,57 @@ def min_command_transcription(T: float, R0: Array, R1: Array, Omega0: Array, Ome
     v1 = np.concatenate((Omega1, free if tauT is None else tauT))
     return Transcription(T, R0, R1, N, col, 6, 3, rhs, cost, v0, v1,
                          None if m2 is None else path)
+
+
+def rigid_min_command_transcription(G: Any, chart: NodeChart, T: float, g0: Array, g1: Array,
+                                    xi0: Array, xi1: Array, I: Array, C: float, K: float,  # noqa: E741
+                                    w0: Array | None, wT: Array | None, N: int,
+                                    col: Gauss, weight: Array | None = None
+                                    ) -> RigidTranscription:
+    """The collocation problem of the minimum-command plant on SE(3) or SE(2).
+
+    Parameters
+    ----------
+    G : sasaki.group.Group
+        The group (its ``ad`` in the twist basis, rotation first).
+    chart : NodeChart
+        Its node chart (:data:`sasaki.ocp.rigid.CHARTS`).
+    T, g0, g1, xi0, xi1 : the horizon, the end poses and twists (validated).
+    I : ndarray, shape=[d, d]
+        The metric (SPD).
+    C, K : float
+        The actuator ``C wdot + w = K M``.
+    w0, wT : ndarray, shape=[d], or None
+        The wrenches at both ends (``None``: free).
+    N : int
+        Collocation intervals.
+    col : Gauss
+    weight : ndarray, shape=[d, d], optional
+        The cost's ``1/2 int M^T weight M`` (default ``I``, the minimum command's).
+
+    Returns
+    -------
+    RigidTranscription
+        ``v = (xi, w)``, the control ``M``.
+    """
+    I = np.asarray(I, float)  # noqa: E741
+    d = I.shape[0]
+    # ad_{e_i}^T: ad_xi^T y = sum_i xi_i ad_{e_i}^T y
+    adT = [np.asarray(G.ad(e), float).T for e in np.eye(d)]
+    Iinv = np.linalg.inv(I)
+    W = I if weight is None else np.asarray(weight, float)
+
+    def rhs(ca: Any, v: Any, M: Any) -> Any:
+        xi, w = v[0:d], v[d:2 * d]
+        Ixi = ca.mtimes(ca.DM(I), xi)
+        coad = sum((xi[i] * ca.mtimes(ca.DM(adT[i]), Ixi) for i in range(d)), ca.DM.zeros(d))
+        xi_dot = ca.mtimes(ca.DM(Iinv), coad + w)
+        return ca.vertcat(xi_dot, (K * M - w) / C)
+
+    def cost(ca: Any, v: Any, M: Any) -> Any:
+        return 0.5 * ca.dot(M, ca.mtimes(ca.DM(W), M))
+
+    free = np.full(d, np.nan)
+    v0 = np.concatenate((xi0, free if w0 is None else w0))
+    v1 = np.concatenate((xi1, free if wT is None else wT))
+    return RigidTranscription(T, g0, g1, N, col, 2 * d, d, rhs, cost, v0, v1, chart)
