@@ -301,3 +301,49 @@ def test_the_bound_fails_in_a_wrong_norm(se3_solution):
     assert _cost(other, spec, params, K, wrong) < (1 - 1e-3) * _cost(sol, spec, params, K,
                                                                      wrong)
     assert _cost(other, spec, params, K, OFFSET_METRIC) > (1 + 1e-3) * sol.cost
+
+
+def test_given_wrench_ends_and_the_order_of_the_three_problems(se3_solution):
+    """``min_command_clamped`` meets both given wrenches ``I W1``, ``min_command_mixed`` the
+    first and ``M = 0`` at ``T``; their feasible sets are nested (free ends contain mixed
+    contain clamped), and so are their minima."""
+    w0 = np.array([0.1, -0.2, 0.05, 0.3, 0.0, -0.1])
+    wT = np.array([0.0, 0.1, -0.1, -0.2, 0.1, 0.2])
+    out = {}
+    for problem, ends in (("min_command_clamped", {"tau0": w0, "tauT": wT}),
+                          ("min_command_mixed", {"tau0": w0})):
+        sol = sasaki.solve_bvp(problem, T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
+                               metric=OFFSET_METRIC, **ACTUATOR, **ends)
+        assert sol.residual <= 1e-10
+        Y = sol(np.array([0.0, T_BVP]))
+        w = Y[:, sol.spec.state["W1"]] @ OFFSET_METRIC.T
+        assert np.abs(w[0] - w0).max() <= 1e-10
+        if problem == "min_command_clamped":
+            assert np.abs(w[1] - wT).max() <= 1e-10
+        else:
+            M = sol.spec.command(sol.params, ACTUATOR["K"],
+                                 *(Y[1:, sol.spec.state[f"W{k}"]] for k in range(3)))
+            assert np.abs(M).max() <= 1e-8
+        out[problem] = sol.cost
+    assert se3_solution.cost <= out["min_command_mixed"] <= out["min_command_clamped"]
+
+
+def test_se2_min_command_agrees_with_the_direct_route():
+    """The same problem on SE(2) with a full SPD metric (the numpy systems)."""
+    metric = np.array([[1.5, 0.3, -0.2], [0.3, 2.0, 0.4], [-0.2, 0.4, 1.2]])
+    sol = sasaki.solve_bvp("min_command", T_BVP, (0.2, [0.1, -0.3]), (1.1, [0.9, 0.5]),
+                           [0.2, 0.3, -0.1], [-0.1, 0.2, 0.1], group="SE2", metric=metric,
+                           **ACTUATOR, backend="numpy")
+    assert sol.residual <= 1e-10
+    res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 120.0, tol=1e-10)
+    assert res is not None and res.feasible
+    assert abs(res.cost / ACTUATOR["K"] ** 2 - sol.cost) <= 1e-6 * sol.cost
+
+
+def test_a_wrench_of_the_wrong_size_and_a_missing_actuator_are_refused():
+    with pytest.raises(ValueError, match="tau0"):
+        sasaki.solve_bvp("min_command_clamped", T_BVP, POSE0, POSET, TWIST0, TWISTT,
+                         group="SE3", metric=OFFSET_METRIC, **ACTUATOR, tau0=[1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="needs the actuator's C"):
+        sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
+                         metric=OFFSET_METRIC, K=1.0)
