@@ -215,12 +215,15 @@ POSET = (Rotation.from_rotvec([0.6, -0.3, 0.8]), [1.0, 0.4, -0.5])
 TWIST0 = np.array([0.2, 0.0, -0.1, 0.3, 0.1, 0.0])
 TWISTT = np.array([-0.1, 0.2, 0.1, 0.0, -0.2, 0.1])
 ACTUATOR = {"C": 0.4, "K": 2.0}
+#: the solves run on the generated numpy systems: ``c_se3_min_command.c`` (3.4 MB) takes
+#: minutes to compile on a fresh machine, the numpy shooting seconds
+BACKEND = "numpy"
 
 
 @pytest.fixture(scope="module")
 def se3_solution():
     return sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
-                            metric=OFFSET_METRIC, **ACTUATOR)
+                            metric=OFFSET_METRIC, **ACTUATOR, backend=BACKEND)
 
 
 def _cost(sol_or_curve, spec, params, K, weight, n=4001):
@@ -313,7 +316,7 @@ def test_given_wrench_ends_and_the_order_of_the_three_problems(se3_solution):
     for problem, ends in (("min_command_clamped", {"tau0": w0, "tauT": wT}),
                           ("min_command_mixed", {"tau0": w0})):
         sol = sasaki.solve_bvp(problem, T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
-                               metric=OFFSET_METRIC, **ACTUATOR, **ends)
+                               metric=OFFSET_METRIC, **ACTUATOR, **ends, backend=BACKEND)
         assert sol.residual <= 1e-10
         Y = sol(np.array([0.0, T_BVP]))
         w = Y[:, sol.spec.state["W1"]] @ OFFSET_METRIC.T
@@ -333,7 +336,7 @@ def test_se2_min_command_agrees_with_the_direct_route():
     metric = np.array([[1.5, 0.3, -0.2], [0.3, 2.0, 0.4], [-0.2, 0.4, 1.2]])
     sol = sasaki.solve_bvp("min_command", T_BVP, (0.2, [0.1, -0.3]), (1.1, [0.9, 0.5]),
                            [0.2, 0.3, -0.1], [-0.1, 0.2, 0.1], group="SE2", metric=metric,
-                           **ACTUATOR, backend="numpy")
+                           **ACTUATOR, backend=BACKEND)
     assert sol.residual <= 1e-10
     res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 120.0, tol=1e-10)
     assert res is not None and res.feasible
