@@ -27,6 +27,7 @@ from sasaki.derive.lie.instances import so3
 from sasaki.derive.lie.metric import rigid_body, spd
 from sasaki.derive.lie.systems import GroupChain, group_fields, rational_metric
 from sasaki.derive.so3 import Inertia
+from sasaki.errors import BVPConvergenceError
 from sasaki.layouts import LAYOUTS
 from sasaki.ocp import collocation as col
 from sasaki.ocp import rigid
@@ -350,3 +351,9 @@ def test_a_wrench_of_the_wrong_size_and_a_missing_actuator_are_refused():
     with pytest.raises(ValueError, match="needs the actuator's C"):
         sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
                          metric=OFFSET_METRIC, K=1.0)
+
+
+def test_a_minimum_command_solve_on_se3_keeps_the_time_limit():
+    with pytest.raises(BVPConvergenceError, match="time limit"):
+        sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
+                         metric=OFFSET_METRIC, **ACTUATOR, backend=BACKEND, time_limit=1e-4)
