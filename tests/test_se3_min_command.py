@@ -217,14 +217,16 @@ TWIST0 = np.array([0.2, 0.0, -0.1, 0.3, 0.1, 0.0])
 TWISTT = np.array([-0.1, 0.2, 0.1, 0.0, -0.2, 0.1])
 ACTUATOR = {"C": 0.4, "K": 2.0}
 #: the solves run on the generated numpy systems: ``c_se3_min_command.c`` (3.4 MB) takes
-#: minutes to compile on a fresh machine, the numpy shooting seconds
+#: minutes to compile on a fresh machine, the numpy shooting seconds; without a time
+#: limit (``SOLVE``), so that no answer depends on the machine's speed or load
 BACKEND = "numpy"
+SOLVE = {**ACTUATOR, "backend": BACKEND, "time_limit": None}
 
 
 @pytest.fixture(scope="module")
 def se3_solution():
     return sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
-                            metric=OFFSET_METRIC, **ACTUATOR, backend=BACKEND)
+                            metric=OFFSET_METRIC, **SOLVE)
 
 
 def _cost(sol_or_curve, spec, params, K, weight, n=4001):
@@ -263,7 +265,7 @@ def test_se3_min_command_agrees_with_the_direct_route(se3_solution):
     """CasADi + IPOPT collocation on SE(3) (``ocp.plant.rigid_min_command_transcription``)
     of the same problem: its optimum's cost is the shooting solution's to 1e-6."""
     sol = se3_solution
-    res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 120.0, tol=1e-10)
+    res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 1e6, tol=1e-10)
     assert res is not None and res.feasible
     K = sol.data["K"]
     assert abs(res.cost / K**2 - sol.cost) <= 1e-6 * sol.cost
@@ -276,7 +278,7 @@ def test_min_command_is_at_or_below_the_cubics_feedforward(se3_solution):
     minimum command costs no more than the SE(3) cubic's on the same data."""
     sol = se3_solution
     cubic = sasaki.solve_bvp("cubic", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
-                             metric=OFFSET_METRIC)
+                             metric=OFFSET_METRIC, time_limit=None)
     ff = cubic.feedforward_cost(ACTUATOR["C"], ACTUATOR["K"])
     assert sol.cost <= ff
     assert ff == pytest.approx(_cost(cubic, sol.spec, sol.params, ACTUATOR["K"],
@@ -307,6 +309,7 @@ def test_the_bound_fails_in_a_wrong_norm(se3_solution):
     assert _cost(other, spec, params, K, OFFSET_METRIC) > (1 + 1e-3) * sol.cost
 
 
+@pytest.mark.slow
 def test_given_wrench_ends_and_the_order_of_the_three_problems(se3_solution):
     """``min_command_clamped`` meets both given wrenches ``I W1``, ``min_command_mixed`` the
     first and ``M = 0`` at ``T``; their feasible sets are nested (free ends contain mixed
@@ -317,7 +320,7 @@ def test_given_wrench_ends_and_the_order_of_the_three_problems(se3_solution):
     for problem, ends in (("min_command_clamped", {"tau0": w0, "tauT": wT}),
                           ("min_command_mixed", {"tau0": w0})):
         sol = sasaki.solve_bvp(problem, T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
-                               metric=OFFSET_METRIC, **ACTUATOR, **ends, backend=BACKEND)
+                               metric=OFFSET_METRIC, **SOLVE, **ends)
         assert sol.residual <= 1e-10
         Y = sol(np.array([0.0, T_BVP]))
         w = Y[:, sol.spec.state["W1"]] @ OFFSET_METRIC.T
@@ -337,9 +340,9 @@ def test_se2_min_command_agrees_with_the_direct_route():
     metric = np.array([[1.5, 0.3, -0.2], [0.3, 2.0, 0.4], [-0.2, 0.4, 1.2]])
     sol = sasaki.solve_bvp("min_command", T_BVP, (0.2, [0.1, -0.3]), (1.1, [0.9, 0.5]),
                            [0.2, 0.3, -0.1], [-0.1, 0.2, 0.1], group="SE2", metric=metric,
-                           **ACTUATOR, backend=BACKEND)
+                           **SOLVE)
     assert sol.residual <= 1e-10
-    res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 120.0, tol=1e-10)
+    res = direct.minimise(sol.spec, sol.params, _instance(sol), 8, 1e6, tol=1e-10)
     assert res is not None and res.feasible
     assert abs(res.cost / ACTUATOR["K"] ** 2 - sol.cost) <= 1e-6 * sol.cost
 
@@ -357,3 +360,13 @@ def test_a_minimum_command_solve_on_se3_keeps_the_time_limit():
     with pytest.raises(BVPConvergenceError, match="time limit"):
         sasaki.solve_bvp("min_command", T_BVP, POSE0, POSET, TWIST0, TWISTT, group="SE3",
                          metric=OFFSET_METRIC, **ACTUATOR, backend=BACKEND, time_limit=1e-4)
+
+
+def test_a_saved_solution_reads_back_with_its_cost(se3_solution, tmp_path):
+    from sasaki.bvp.solution import load_solution
+
+    back = load_solution(se3_solution.save(tmp_path / "mc.npz"), backend=BACKEND)
+    assert (back.spec.name, back.group) == ("min_command", "SE3")
+    t = np.linspace(0.0, T_BVP, 7)
+    assert np.array_equal(back(t), se3_solution(t))
+    assert back.cost == se3_solution.cost
