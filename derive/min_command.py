@@ -285,7 +285,7 @@ def group_min_command_system(group: str, metric: Metric | None = None) -> FirstO
         doc=(f"Minimum-command trajectories of the actuated body on {group}: critical "
              "points of 1/2 int |M|_I^2, M = I (C (W2 - nabla_W0 W1) + W1) / K."),
         extra={"intermediates": tuple(chain.defs), "source": "sasaki.derive.min_command",
-               "named_jacobian": True, "algebra": algebra},
+               "named_jacobian": "adjoint", "algebra": algebra},
         group=group,
     )
 

@@ -190,3 +190,47 @@ def test_c_source_compiles_without_warnings(tmp_path, toy_dir):
     r = subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-Wall", "-fsyntax-only", str(hdr)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def _inline(defs, M):
+    """``M`` with the definitions ``defs`` (any order) substituted, expanded."""
+    from sasaki.derive.codegen.core import _toposort
+
+    env: dict = {}
+    for s, e in _toposort(list(defs)):
+        env[s] = sp.sympify(e).xreplace(env)
+    return M.xreplace(env).applyfunc(sp.expand)
+
+
+def test_adjoint_jacobian_is_the_forward_one():
+    """Reverse accumulation with named adjoints (``jacobian_adjoint``, the group
+    minimum-command systems') gives exactly the Jacobian of the inlined expressions,
+    as the forward accumulation (``jacobian_named``) does, on a chain whose later
+    intermediates read earlier ones, the state directly, and not every row reads it;
+    and it names fewer quantities for two rows of a chain over six state entries."""
+    from sasaki.derive.codegen.core import jacobian_adjoint, jacobian_named
+
+    y = sp.symbols("y0:6", real=True)
+    a = sp.symbols("a0:8", real=True)
+    defs = [(a[0], y[0] * y[1] + y[2]), (a[1], a[0] ** 2 - y[3]), (a[2], a[0] * a[1] + y[4]),
+            (a[3], sp.sin(a[2]) * y[5]), (a[4], a[3] * a[1] - a[0] * y[0]),
+            (a[5], a[4] * a[2] + y[1] * y[5]), (a[6], a[5] - a[3] * a[4]), (a[7], a[6] * a[0])]
+    exprs = [a[7] + y[0], a[6] * y[2], y[3] * y[4]]
+    inlined = _inline(defs, sp.Matrix(exprs))
+    want = inlined.jacobian(y).applyfunc(sp.expand)
+    added, D = jacobian_adjoint(defs, exprs, y)
+    assert _inline(defs + added, D) == want
+    named, Dn = jacobian_named(defs, exprs, y)
+    assert _inline(defs + named, Dn) == want
+    assert len(added) < len(named)
+    # the row that reads no intermediate names nothing
+    assert not any(s.name.startswith("_b2_") for s, _ in added)
+
+
+def test_adjoint_names_cannot_collide():
+    from sasaki.derive.codegen.core import jacobian_adjoint
+
+    y = sp.symbols("y0:2", real=True)
+    clash = sp.Symbol("_b0_0", real=True)
+    with pytest.raises(ValueError, match="_b0_0"):
+        jacobian_adjoint([(clash, y[0] * y[1])], [clash ** 2], y)

@@ -370,3 +370,49 @@ def test_a_saved_solution_reads_back_with_its_cost(se3_solution, tmp_path):
     t = np.linspace(0.0, T_BVP, 7)
     assert np.array_equal(back(t), se3_solution(t))
     assert back.cost == se3_solution.cost
+
+
+# -- the generated code: its Jacobian (reverse accumulation) and its backends ----------
+
+def _generated_case(name: str, backend: str, seed: int = 21):
+    """The generated system ``name`` bound to a random SPD metric, and random states."""
+    from sasaki.dynamics import load_system
+
+    s = load_system(name, backend=backend)
+    rng = np.random.default_rng(seed)
+    d = s.group.dim
+    A = rng.standard_normal((d, d))
+    bound = s.bind(I=A @ A.T + d * np.eye(d), C=0.4)
+    return bound, 0.5 * rng.standard_normal((3, s.n))
+
+
+@pytest.mark.parametrize("name", ["se2_min_command", "se3_min_command"])
+def test_generated_jacobian_matches_central_differences(name):
+    """``jacobian`` of the generated numpy system (its adjoints named,
+    ``codegen.core.jacobian_adjoint``) against 4th-order central differences of ``rhs``."""
+    b, Y = _generated_case(name, "numpy")
+    for y in Y:
+        J = b.jacobian(y)
+        n = y.size
+        fd = np.empty((n, n))
+        for j in range(n):
+            h = 1e-3 * max(1.0, abs(y[j]))
+            e = np.zeros(n)
+            e[j] = h
+            fd[:, j] = (-b.rhs(y + 2 * e) + 8 * b.rhs(y + e) - 8 * b.rhs(y - e)
+                        + b.rhs(y - 2 * e)) / (12 * h)
+        assert np.abs(J - fd).max() <= 1e-8 * max(1.0, np.abs(J).max()), np.abs(J - fd).max()
+
+
+@pytest.mark.parametrize("name", ["se2_min_command", "se3_min_command"])
+def test_generated_c_matches_numpy(name):
+    """The C backend (compiled on first use) and the numpy one on the same states:
+    ``rhs``, ``jacobian``, ``stage``, ``stage_jacobian``."""
+    c, Y = _generated_case(name, "auto")
+    if c.system.clib is None:
+        pytest.skip("no C backend")
+    n, _ = _generated_case(name, "numpy")
+    for y in Y:
+        for f in ("rhs", "jacobian", "stage", "stage_jacobian"):
+            a, want = getattr(c, f)(y), getattr(n, f)(y)
+            assert np.abs(a - want).max() <= 1e-12 * max(1.0, np.abs(want).max()), f

@@ -43,6 +43,8 @@ Functions (``n`` = state size, ``k`` = number of group fields, each of
 """
 from __future__ import annotations
 
+import heapq
+import re
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -53,7 +55,8 @@ from ..first_order import FirstOrderSystem
 from ..so3 import hat
 from ..timings import counted
 
-__all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names"]
+__all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names",
+           "jacobian_named", "jacobian_adjoint"]
 
 FUNCTIONS = ("rhs", "jac", "stage", "stage_jac")
 #: the output whose crossing of ``|.|_2 = M_max`` the located CF4 finds
@@ -199,6 +202,67 @@ def jacobian_named(
     for s, e in intermediates:
         deriv[s] = row(e, s.name)
     return defs, sp.Matrix([row(e, None) for e in exprs])
+
+
+def jacobian_adjoint(
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], sp.Matrix]:
+    """Exact ``d exprs / d wrt`` by reverse accumulation, each adjoint named.
+
+    The reverse of :func:`jacobian_named`: per output row ``r``, the adjoint
+    ``d expr_r / d s_i`` of every intermediate it reads, directly or not, is an
+    intermediate (``_b<r>_<i>``, short: the adjoints are most of the code),
+    summed over the intermediates that read ``s_i``.  It names one quantity
+    per (row, intermediate) pair where the forward mode names one per
+    (intermediate, state entry) pair, so it is the smaller code when a few
+    rows read a deep chain that depends on many state entries (the
+    minimum-command systems on SE(3) and SE(2): six rows of the top jet,
+    thirty twist entries).  Returns ``(definitions, Jacobian)``.
+    """
+    index = {s: i for i, (s, _) in enumerate(intermediates)}
+    cols = {y: j for j, y in enumerate(wrt)}
+    taken = [s.name for s in (*index, *cols) if re.fullmatch(r"_b\d+_\d+", s.name)]
+    if taken:
+        raise ValueError(f"the symbol {taken[0]} has the name of an adjoint: rename it")
+    parts: list[dict] = []
+    for _, e in intermediates:
+        e = sp.sympify(e)
+        parts.append({t: sp.diff(e, t) for t in e.free_symbols if t in index or t in cols})
+    defs: list[tuple[sp.Symbol, sp.Expr]] = []
+    rows = []
+    for r, f in enumerate(exprs):
+        f = sp.sympify(f)
+        pending: dict[int, list] = {}
+        direct: dict[int, list] = {}
+        for t in f.free_symbols:
+            if t in index:
+                pending.setdefault(index[t], []).append(sp.diff(f, t))
+            elif t in cols:
+                direct.setdefault(cols[t], []).append(sp.diff(f, t))
+        # the intermediates in reverse order (a max-heap of their indices): an
+        # intermediate is read only by later ones, so its adjoint is complete when reached
+        heap = [-i for i in pending]
+        heapq.heapify(heap)
+        while heap:
+            i = -heapq.heappop(heap)
+            bar = sp.Add(*pending.pop(i))
+            if bar == 0:
+                continue
+            if not bar.is_Atom:
+                sym = sp.Symbol(f"_b{r}_{i}", real=True)
+                defs.append((sym, bar))
+                bar = sym
+            for t, p in parts[i].items():
+                if t in index:
+                    k = index[t]
+                    if k not in pending:
+                        pending[k] = []
+                        heapq.heappush(heap, -k)
+                    pending[k].append(bar * p)
+                else:
+                    direct.setdefault(cols[t], []).append(bar * p)
+        rows.append([sp.Add(*direct.get(j, ())) for j in range(len(wrt))])
+    return defs, sp.Matrix(rows)
 
 
 def _toposort(items: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
@@ -348,7 +412,10 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     # exact Jacobian of (rhs, omegas) with respect to the full state
     inter = list(system.intermediates)
     added: list = []
-    if inter and system.extra.get("named_jacobian"):
+    mode = system.extra.get("named_jacobian")
+    if inter and mode == "adjoint":
+        added, D = jacobian_adjoint(inter, rhs + omegas, state)
+    elif inter and mode:
         added, D = jacobian_named(inter, rhs + omegas, state)
     elif inter:
         D = jacobian_through(inter, rhs + omegas, state)
