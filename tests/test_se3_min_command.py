@@ -216,8 +216,8 @@ POSET = (Rotation.from_rotvec([0.6, -0.3, 0.8]), [1.0, 0.4, -0.5])
 TWIST0 = np.array([0.2, 0.0, -0.1, 0.3, 0.1, 0.0])
 TWISTT = np.array([-0.1, 0.2, 0.1, 0.0, -0.2, 0.1])
 ACTUATOR = {"C": 0.4, "K": 2.0}
-#: the solves run on the generated numpy systems: ``c_se3_min_command.c`` (3.4 MB) takes
-#: minutes to compile on a fresh machine, the numpy shooting seconds; without a time
+#: the solves run on the generated numpy systems: ``c_se3_min_command.c`` (1.25 MB) takes
+#: about two minutes to compile on a fresh machine, the numpy shooting seconds; without a time
 #: limit (``SOLVE``), so that no answer depends on the machine's speed or load
 BACKEND = "numpy"
 SOLVE = {**ACTUATOR, "backend": BACKEND, "time_limit": None}
@@ -404,7 +404,9 @@ def test_generated_jacobian_matches_central_differences(name):
         assert np.abs(J - fd).max() <= 1e-8 * max(1.0, np.abs(J).max()), np.abs(J - fd).max()
 
 
-@pytest.mark.parametrize("name", ["se2_min_command", "se3_min_command"])
+@pytest.mark.parametrize("name", ["se2_min_command",
+                                  # its first compile: about two minutes of CPU
+                                  pytest.param("se3_min_command", marks=pytest.mark.slow)])
 def test_generated_c_matches_numpy(name):
     """The C backend (compiled on first use) and the numpy one on the same states:
     ``rhs``, ``jacobian``, ``stage``, ``stage_jacobian``."""
