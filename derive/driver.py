@@ -28,6 +28,10 @@ of :mod:`sasaki.derive.cache`):
     the generated files of one system of
     :data:`~sasaki.layouts.GROUP_TRACKING_SYSTEMS`, its nominal printed from
     the nominal's verified normal form (:mod:`sasaki.derive.lie.tracking`);
+``render <group>_min_command``
+    the minimum-command system on the group (:data:`~sasaki.layouts.GROUP_COMMAND_SYSTEMS`),
+    built and verified exactly against the engine's derivation there
+    (:func:`sasaki.derive.lie.min_command.verify_group`), then printed;
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``theory_check <label>``
@@ -63,6 +67,7 @@ from math import inf
 from pathlib import Path
 
 from sasaki.layouts import (
+    GROUP_COMMAND_SYSTEMS,
     GROUP_NOMINAL_OF,
     GROUP_SYSTEMS,
     GROUP_TRACKING_SYSTEMS,
@@ -143,6 +148,19 @@ def _render_group_tracking(system: str, forms: dict) -> dict[str, str]:
     return codegen.render(se3_tracking_system(system, group_system(nominal, terms)))
 
 
+def _render_group_command(group: str) -> dict[str, str]:
+    """The minimum-command system on ``group``: built, verified exactly against the
+    engine (:func:`sasaki.derive.lie.min_command.verify_group`, and its natural condition
+    :func:`~sasaki.derive.lie.min_command.verify_group_natural`), rendered."""
+    from . import codegen
+    from .lie.min_command import group_min_command_system, verify_group, verify_group_natural
+
+    built = group_min_command_system(group)
+    verify_group(group, built)
+    verify_group_natural(group)
+    return codegen.render(built)
+
+
 def _group_equations(units: dict) -> dict[str, str]:
     from .lie import equations, knots
 
@@ -155,7 +173,9 @@ def _group_equations(units: dict) -> dict[str, str]:
 
 
 def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
-    """The ``group_forms`` and ``render`` units of :data:`GROUP_SYSTEMS`."""
+    """The ``group_forms`` and ``render`` units of :data:`GROUP_SYSTEMS`, and the
+    ``render`` units of :data:`~sasaki.layouts.GROUP_TRACKING_SYSTEMS` and
+    :data:`~sasaki.layouts.GROUP_COMMAND_SYSTEMS`."""
     from .functionals import FUNCTIONALS
     from .lie.systems import FAMILY_FUNCTIONAL, split
 
@@ -188,6 +208,14 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
         cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render_group_tracking, (s,), (name,), cost=cost,
                           family=name))
+    for s in GROUP_COMMAND_SYSTEMS:
+        group = split(s)[0]
+        key = cache.unit_key(f"render {s}", ["sasaki.derive.lie.min_command",
+                                              "sasaki.derive.codegen"],
+                             "min_command", (), [*templates, *DRIVER_FILES])
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else inf
+        units.append(Unit(f"render {s}", key, _render_group_command, (group,), cost=cost))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
                                              "sasaki.derive.lie.knots"], None,
                          sorted(form_key.values()), DRIVER_FILES)
@@ -265,7 +293,8 @@ def plan() -> list[Unit]:
         units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY), cost=inf))
     nf_key = {u.args[0]: u.key for u in units}
     for s in SYSTEM_NAMES:
-        if s in GROUP_SYSTEMS or s in GROUP_TRACKING_SYSTEMS:  # their units: _group_units
+        if s in GROUP_SYSTEMS or s in GROUP_TRACKING_SYSTEMS or s in GROUP_COMMAND_SYSTEMS:
+            continue  # their units: _group_units
             continue
         f = functional_of(s)[0].name
         key = cache.unit_key(

@@ -30,11 +30,18 @@ recursion (``sasaki.layouts``): ``dW_k/dt = W_{k+1} - nabla_{W0} W_k``,
 differentiated by Leibniz's rule, every vector an intermediate of the
 generated code (:attr:`~sasaki.derive.first_order.FirstOrderSystem.intermediates`),
 so the system stays a few thousand operations.
+
+On a matrix Lie group with a left-invariant metric ``I`` (SE(3), SE(2)) the
+same derivation holds with ``ad`` in place of the cross product, through the
+same :func:`_top` (:mod:`sasaki.derive.lie.min_command`); the SO(3) system is
+built by it with the cross products (its generated files unchanged).
 """
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 from math import comb
+from typing import NamedTuple
 
 import sympy as sp
 
@@ -69,7 +76,55 @@ class _Chain:
 
 def _leibniz(op, a: list, b: list, j: int) -> sp.Matrix:
     """``(op(a, b))^(j)`` for a bilinear ``op`` from the jets ``a``, ``b``."""
-    return sum((comb(j, i) * op(a[i], b[j - i]) for i in range(j + 1)), sp.zeros(3, 1))
+    return sum((comb(j, i) * op(a[i], b[j - i]) for i in range(j + 1)),
+               sp.zeros(len(a[0]), 1))
+
+
+class _Ops(NamedTuple):
+    """The algebra and metric as :func:`_top` reads them: ``times_I(x) = I x``,
+    ``bracket(x, y) = ad_x y``, ``coad(m, x) = ad_x^T m`` (on SO(3) ``m x x``),
+    ``nabla(x, y)`` and ``solve3(r) = I^-3 r``."""
+
+    times_I: Callable
+    bracket: Callable
+    coad: Callable
+    nabla: Callable
+    solve3: Callable
+
+
+def _so3_ops(inertia: Inertia) -> _Ops:
+    J, Jinv = inertia.J, inertia.Jinv
+    return _Ops(lambda x: J * x, cross, cross, inertia.nabla,
+                lambda r: Jinv * (Jinv * (Jinv * r)))
+
+
+def _top(ops: _Ops, W: list[sp.Matrix], lam: sp.Expr, keep) -> sp.Matrix:
+    """``dW4/dt`` from the Euler-Poincare form (the module docstring), every vector
+    passed through ``keep(name, vector)``; ``W = [W0..W4]``."""
+    I_, nab = ops.times_I, ops.nabla
+    # D[k][j] = d^j W_k / dt^j; the top dW4/dt is 0 here: W4' = -I^-3 EL|_(W4'=0)
+    D = [[W[k]] for k in range(5)]
+    for j in range(1, 6):
+        for k in range(0, 6 - j):
+            if k + j == 5 and k == 4:
+                D[k].append(sp.zeros(len(W[0]), 1))
+                continue
+            prev = D[k + 1][j - 1] - _leibniz(nab, D[0], D[k], j - 1)
+            D[k].append(keep(f"dW{k}_{j}", prev))
+    Om = D[0]
+    IOm = [I_(Om[j]) for j in range(5)]
+    # the wrench I W1 = I Omega' - ad_Omega^T I Omega and its derivatives
+    tau = [keep(f"tau{j}", I_(Om[j + 1]) - _leibniz(ops.coad, IOm, Om, j)) for j in range(5)]
+    p = [keep(f"p{j}", I_(tau[j + 1] + lam * tau[j])) for j in range(4)]
+    q = [keep(f"q{j}", lam * p[j] - p[j + 1]) for j in range(3)]
+    # Pi = -I q' - I ad_Omega q + ad_q^T I Omega
+    Pi = [
+        keep(f"Pi{j}", -I_(q[j + 1]) - I_(_leibniz(ops.bracket, Om, q, j))
+             + _leibniz(lambda a, b: ops.coad(b, a), q, IOm, j))
+        for j in range(2)
+    ]
+    rest = Pi[1] - ops.coad(Pi[0], Om[0])
+    return -ops.solve3(rest)
 
 
 def top_derivative(inertia: Inertia, W: list[sp.Matrix], lam: sp.Expr,
@@ -85,29 +140,8 @@ def top_derivative(inertia: Inertia, W: list[sp.Matrix], lam: sp.Expr,
     chain : if given, every vector is an intermediate of it (the generated code);
         otherwise the expressions are returned inline (exact evaluation).
     """
-    J, nab = inertia.J, inertia.nabla
     keep = chain.vec if chain else (lambda name, e: e)
-    # D[k][j] = d^j W_k / dt^j; the top dW4/dt is 0 here: W4' = -Jinv^3 EL|_(W4'=0)
-    D = [[W[k]] for k in range(5)]
-    for j in range(1, 6):
-        for k in range(0, 6 - j):
-            if k + j == 5 and k == 4:
-                D[k].append(sp.zeros(3, 1))
-                continue
-            prev = D[k + 1][j - 1] - _leibniz(nab, D[0], D[k], j - 1)
-            D[k].append(keep(f"dW{k}_{j}", prev))
-    Om = D[0]
-    JOm = [J * Om[j] for j in range(5)]
-    tau = [keep(f"tau{j}", J * Om[j + 1] - _leibniz(cross, JOm, Om, j)) for j in range(5)]
-    p = [keep(f"p{j}", J * (tau[j + 1] + lam * tau[j])) for j in range(4)]
-    q = [keep(f"q{j}", lam * p[j] - p[j + 1]) for j in range(3)]
-    Pi = [
-        keep(f"Pi{j}", -J * q[j + 1] - J * _leibniz(cross, Om, q, j) - _leibniz(cross, q, JOm, j))
-        for j in range(2)
-    ]
-    rest = Pi[1] - cross(Pi[0], Om[0])
-    Jinv = inertia.Jinv
-    return -(Jinv * (Jinv * (Jinv * rest)))
+    return _top(_so3_ops(inertia), W, lam, keep)
 
 
 def min_command_system(inertia: Inertia) -> FirstOrderSystem:

@@ -296,16 +296,24 @@ def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp,
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
     states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
-    group, no translation to solve for) or the rotation's solve fails within its share
-    of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
+    group, a minimum-command problem, no translation to solve for) or the rotation's
+    solve fails within its share of the ``budget``
+    (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3)).
     Solved in the frame of the metric's :func:`offset` and moved back (``frame=False``:
     in the given frame, the coupling blocks dropped), a :class:`ProductCurve` whose
     ``metric`` is :func:`product_metric`'s (``frame=False``: ``diag(I_rr, tr(I_tt)/3
     I3)`` of the given ``I``)."""
-    if spec.group != "SE3":
+    if not _applies(spec):
         return None
     full = np.asarray(params["I"], float)
     return _product_curve(spec, params, data, budget, solve_bvp, frame, full, offset(full))
+
+
+def _applies(spec) -> bool:
+    """A problem the product curve is posed for: on SE(3), not a minimum-command one
+    (its translation drives its rotation, the force's command carrying omega x f: no
+    product of SO(3)'s and a Euclidean solution solves it)."""
+    return spec.group == "SE3" and not spec.commands
 
 
 def _product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp, frame: bool,
@@ -360,7 +368,7 @@ def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp
     converged from it where it diverged from the one of :func:`offset`'s frame
     (battery seed 2026 #3 cubic and #7 quintic in tension), and the continuation from
     the latter where it stalled from the former (#0 cubic in tension)."""
-    if spec.group != "SE3":
+    if not _applies(spec):
         return None, None
     full = np.asarray(params["I"], float)
     c = offset(full)
