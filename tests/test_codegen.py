@@ -190,3 +190,82 @@ def test_c_source_compiles_without_warnings(tmp_path, toy_dir):
     r = subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-Wall", "-fsyntax-only", str(hdr)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.numpy_only
+def test_reverse_jacobian_is_the_derivative_of_the_inlined_chain():
+    """Adjoints through a chain (shared reads, a Piecewise, a skipped link)
+    against sympy's Jacobian of the chain substituted in, exactly."""
+    from sasaki.derive.codegen.core import jacobian_named, jacobian_reverse
+
+    y = sp.symbols("y0:4", real=True)
+    s = sp.symbols("s0:4", real=True)
+    chain = [(s[0], y[0] * y[1] + sp.sin(y[2])),
+             (s[1], s[0] ** 2 - y[3] * s[0]),
+             (s[2], sp.Piecewise((s[1], s[1] <= 1), (s[0] * s[1], True))),
+             (s[3], s[2] * y[0] + s[0] * s[1])]
+    exprs = [s[3] + y[1], s[1] * s[2], y[2] ** 2, s[0]]
+
+    def inline(e):
+        for sym, d in reversed(chain):
+            e = e.xreplace({sym: d})
+        return e
+
+    defs, D = jacobian_reverse(chain, exprs, y)
+    want = sp.Matrix([inline(e) for e in exprs]).jacobian(y)
+    named_defs, D_named = jacobian_named(chain, exprs, y)
+    for got, ds in ((D, defs), (D_named, named_defs)):
+        full = got
+        for sym, d in reversed(ds):
+            full = full.xreplace({sym: d})
+        full = full.applyfunc(inline)
+        # both at points on either side of the Piecewise's switch
+        for point in ({y[0]: sp.Rational(1, 3), y[1]: 2, y[2]: 0, y[3]: 1},
+                      {y[0]: 3, y[1]: 2, y[2]: 0, y[3]: -1}):
+            assert (full - want).subs(point).applyfunc(sp.nsimplify) == sp.zeros(4, 4)
+    assert any(sym.name.startswith("_b") for sym, _ in defs)
+
+
+def _inline(defs, M):
+    """``M`` with the definitions ``defs`` (any order) substituted, expanded."""
+    from sasaki.derive.codegen.core import _toposort
+
+    env: dict = {}
+    for s, e in _toposort(list(defs)):
+        env[s] = sp.sympify(e).xreplace(env)
+    return M.xreplace(env).applyfunc(sp.expand)
+
+
+def test_reverse_jacobian_is_the_forward_one():
+    """Reverse accumulation with named adjoints (``jacobian_reverse``, the group
+    minimum-command systems' and the SE(3) closed loops') gives exactly the Jacobian
+    of the inlined expressions, as the forward accumulation (``jacobian_named``) does,
+    on a chain whose later intermediates read earlier ones, the state directly, and
+    not every row reads it; and it names fewer quantities for two rows of a chain over
+    six state entries."""
+    from sasaki.derive.codegen.core import jacobian_named, jacobian_reverse
+
+    y = sp.symbols("y0:6", real=True)
+    a = sp.symbols("a0:8", real=True)
+    defs = [(a[0], y[0] * y[1] + y[2]), (a[1], a[0] ** 2 - y[3]), (a[2], a[0] * a[1] + y[4]),
+            (a[3], sp.sin(a[2]) * y[5]), (a[4], a[3] * a[1] - a[0] * y[0]),
+            (a[5], a[4] * a[2] + y[1] * y[5]), (a[6], a[5] - a[3] * a[4]), (a[7], a[6] * a[0])]
+    exprs = [a[7] + y[0], a[6] * y[2], y[3] * y[4]]
+    inlined = _inline(defs, sp.Matrix(exprs))
+    want = inlined.jacobian(y).applyfunc(sp.expand)
+    added, D = jacobian_reverse(defs, exprs, y)
+    assert _inline(defs + added, D) == want
+    named, Dn = jacobian_named(defs, exprs, y)
+    assert _inline(defs + named, Dn) == want
+    assert len(added) < len(named)
+    # the row that reads no intermediate names nothing
+    assert not any(s.name.startswith("_b2_") for s, _ in added)
+
+
+def test_reverse_adjoint_names_cannot_collide():
+    from sasaki.derive.codegen.core import jacobian_reverse
+
+    y = sp.symbols("y0:2", real=True)
+    clash = sp.Symbol("_b0_0", real=True)
+    with pytest.raises(ValueError, match="_b0_0"):
+        jacobian_reverse([(clash, y[0] * y[1])], [clash ** 2], y)
