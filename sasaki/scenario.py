@@ -68,7 +68,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import so3
+from . import scenario_se3, so3
 from .errors import ScenarioError
 from .scenario_schema import (
     _DEFAULTS,
@@ -80,6 +80,7 @@ from .scenario_schema import (
     NOMINALS,
     RENAMED_NOMINALS,
     SCHEMA,
+    SE3_SCHEMA,
     SPLINES,
     _by_attribute,
     _check,
@@ -88,6 +89,7 @@ from .scenario_schema import (
     _where,
     nominal_name,
 )
+from .scenario_se3 import SCHEMAS
 
 __all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "RENAMED_NOMINALS", "FIELDS",
            "SCHEMA", "load", "loads", "builtin", "to_toml", "BUILTIN", "nominal_name"]
@@ -224,6 +226,26 @@ class Scenario(_Value):
     disturbance: np.ndarray | None = None
     disturbance_amplitude: np.ndarray | None = None
     disturbance_frequency: float | None = None
+    #: the configuration group, ``"SO3"`` or ``"SE3"`` (:mod:`sasaki.scenario_se3`;
+    #: the fields below are SE(3)'s, None on SO(3))
+    group: str = "SO3"
+    #: ``[vehicle]``: mass (kg), reference-point offset ``c`` (m), added inertia, added mass
+    m: float | None = None
+    body_offset: np.ndarray | None = None
+    added_inertia: np.ndarray | None = None
+    added_mass: np.ndarray | None = None
+    #: ``[maneuver]``: end positions (m) and body velocities (m/s)
+    p0: np.ndarray | None = None
+    pT: np.ndarray | None = None
+    V0: np.ndarray | None = None
+    VT: np.ndarray | None = None
+    #: ``[controller]``: position and velocity gains
+    k_p: float | None = None
+    k_v: float | None = None
+    #: ``[initial_offset]``: position (m), velocity (m/s) and force (N) offsets
+    offset_position: np.ndarray | None = None
+    offset_V: np.ndarray | None = None
+    force0: np.ndarray | None = None
 
     @property
     def model_error(self) -> bool:
@@ -248,13 +270,24 @@ class Scenario(_Value):
         return state
 
     @property
+    def metric(self) -> np.ndarray:
+        """The metric of the nominals, the controller and every norm: ``J`` on SO(3),
+        shape=[3, 3]; on SE(3) ``rigid_body(J, m, offset) + diag(J_a, M_a)``
+        (:func:`sasaki.scenario_se3.metric`), shape=[6, 6]."""
+        if self.group == "SO3":
+            return self.J
+        return scenario_se3.metric(self.J, self.m, self.body_offset, self.added_inertia,
+                                   self.added_mass)
+
+    @property
     def n_steps(self) -> int:
         return (self.samples - 1) * self.steps_per_sample
 
     def bvp_data(self, nominal: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :func:`sasaki.solve_bvp` for this scenario's nominals.
 
-        ``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``J``; for
+        ``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``J`` (on SE(3) the poses
+        (4, 4), the twists (6,), ``metric`` and ``group="SE3"``); for
         ``nominal="natural_quintic_tension"`` also ``eps1`` and ``eps2``, for
         ``"min_command"`` the actuator's ``C`` and ``K``.
         Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).  The old
@@ -265,8 +298,11 @@ class Scenario(_Value):
         if self.waypoints is not None:
             raise ScenarioError(f"scenario {self.name!r} has maneuver.waypoints: its "
                                 "nominals are splines (Scenario.spline_data)")
-        d = {"T": self.T, "R0": self.R0, "RT": self.RT, "Omega0": self.Omega0,
-             "OmegaT": self.OmegaT, "J": self.J}
+        if self.group == "SE3":
+            d = scenario_se3.bvp_data(self)
+        else:
+            d = {"T": self.T, "R0": self.R0, "RT": self.RT, "Omega0": self.Omega0,
+                 "OmegaT": self.OmegaT, "J": self.J}
         if nominal == "natural_quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
         elif nominal == "min_command":
@@ -310,7 +346,7 @@ class Scenario(_Value):
             sub = doc if not table else doc.setdefault(table, {})
             if v is None:
                 sub.pop(key, None)
-            elif SCHEMA[table][key][1] == "rot" and not isinstance(v, (list, tuple, dict)):
+            elif _LOCATION_KIND.get(attr) == "rot" and not isinstance(v, (list, tuple, dict)):
                 # a Quaternion or a scipy Rotation as well: its matrix
                 sub[key] = _check("rot_object", v, attr).tolist()
             else:
@@ -325,27 +361,43 @@ class Scenario(_Value):
 # every field but the rotations' forms as written (printing only)
 Scenario._VALUE_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "extra")
 
-def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
-    if not isinstance(doc, dict):
-        raise ScenarioError(f"{source}: expected a table of tables, got {type(doc).__name__}")
-    values: dict[str, Any] = {}
+#: a field's kind (either group's schema: a field both have is of one kind)
+_LOCATION_KIND = {attr: kind for schema in SCHEMAS.values() for keys in schema.values()
+                  for attr, kind, _ in keys.values()}
+
+
+def _top_level(doc: dict, schema: dict, group: str, source: str) -> None:
+    """The top level of a scenario's tables: its tables are tables, no unknown key."""
     for key, v in doc.items():
-        if key in SCHEMA and key:
+        if key in schema and key:
             if not isinstance(v, dict):
                 raise ScenarioError(f"{source}: [{key}] must be a table, got {v!r}")
             continue
-        if key not in SCHEMA[""]:
+        if key not in schema[""]:
+            if group == "SE3" or key in SE3_SCHEMA:
+                raise ScenarioError(scenario_se3.unknown_message(source, group, "", [key]))
             raise ScenarioError(
-                f"{source}: unknown key {key!r}; expected {sorted(SCHEMA[''])} "
-                f"or tables {sorted(k for k in SCHEMA if k)}"
+                f"{source}: unknown key {key!r}; expected {sorted(schema[''])} "
+                f"or tables {sorted(k for k in schema if k)}"
             )
-    for table, keys in SCHEMA.items():
+
+
+def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
+    if not isinstance(doc, dict):
+        raise ScenarioError(f"{source}: expected a table of tables, got {type(doc).__name__}")
+    group, doc = scenario_se3.group_of(doc, source)
+    schema = SCHEMAS[group]
+    values: dict[str, Any] = {}
+    _top_level(doc, schema, group, source)
+    for table, keys in schema.items():
         sub = doc if not table else doc.get(table, {})
-        if table == "maneuver" and "waypoints" in sub:
+        if table == "maneuver" and "waypoints" in sub and group == "SO3":
             values.update(_waypoint_fields(sub, source))
             continue
         if table:
             unknown = sorted(set(sub) - set(keys))
+            if unknown and (group == "SE3" or set(unknown) & set(SE3_SCHEMA.get(table, {}))):
+                raise ScenarioError(scenario_se3.unknown_message(source, group, table, unknown))
             if unknown:
                 raise ScenarioError(
                     f"{source}: unknown key(s) {unknown} in [{table}]; expected {sorted(keys)}"
@@ -361,6 +413,8 @@ def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
             if kind == "rot":  # printed back as given, not as log(exp(r))
                 values.setdefault("extra", {})[attr] = copy.deepcopy(sub[key])
     _check_disturbance(values, source)
+    if group == "SE3":
+        scenario_se3.check(values, source)
     if values.get("waypoints") is not None and not set(values["nominals"]) <= set(SPLINES):
         raise ScenarioError(
             f"{source}: nominal.trajectories: with maneuver.waypoints the nominals are "
@@ -420,7 +474,7 @@ def _waypoint_tables(w: Waypoints) -> list[dict]:
 
 def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
     out: dict[str, Any] = {}
-    for table, keys in SCHEMA.items():
+    for table, keys in SCHEMAS[s.group].items():
         sub: dict[str, Any] = {}
         if table == "maneuver" and s.waypoints is not None:
             out[table] = {"waypoints": _waypoint_tables(s.waypoints)}
@@ -447,7 +501,7 @@ def to_toml(s: Scenario) -> str:
     """The scenario as TOML with a comment per key; :func:`loads` reads it back exactly."""
     d = _to_tables(s)
     lines = [f"# sasaki tracking scenario {s.name!r} (see `sasaki scenario show --help`)"]
-    for table, keys in SCHEMA.items():
+    for table, keys in SCHEMAS[s.group].items():
         if table in _OPTIONAL_TABLES and table not in d:
             continue
         if table:

@@ -37,6 +37,14 @@ NOMINALS: dict[str, tuple[str, str]] = {
     "min_command": ("min_command", "tracking_min_command"),
 }
 
+#: the nominals on SE(3) (``vehicle.group = "SE3"``): those with a closed loop
+#: ``se3_tracking_<system>`` (:data:`sasaki.layouts.GROUP_NOMINAL_OF`) -> (BVP
+#: problem, closed loop)
+SE3_NOMINALS: dict[str, tuple[str, str]] = {
+    "natural_quintic_tension": ("natural_quintic_tension", "se3_tracking_quintic_tension"),
+    "cubic": ("cubic", "se3_tracking_cubic"),
+}
+
 #: nominal -> spline problem of :func:`sasaki.solve_spline` (a scenario with
 #: ``[[maneuver.waypoints]]``); the same functional as its two-point problem
 SPLINES: dict[str, str] = {"natural_quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
@@ -131,12 +139,70 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
         "frequency": ("disturbance_frequency", "pos", "its frequency f (Hz), > 0"),
     },
 }
+_S = SCHEMA
+#: the schema of an SE(3) scenario (``vehicle.group = "SE3"``, :mod:`sasaki.scenario_se3`):
+#: table -> key -> (Scenario field, kind, help), in the order of a printed file
+SE3_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
+    "": _S[""],
+    "vehicle": {
+        "group": ("group", "group", 'the configuration group, "SE3" (omitted: "SO3")'),
+        "J": ("J", "spd", "inertia about the centre of mass (kg m^2), SPD 3x3"),
+        "m": ("m", "pos", "mass (kg), > 0"),
+        "offset": ("body_offset", "vec", "the reference point at c from the centre of "
+                                         "mass, body frame (m); omitted: the centre of mass"),
+        "added_inertia": ("added_inertia", "sym3",
+                          "added inertia J_a of a fluid (kg m^2), symmetric; omitted: none"),
+        "added_mass": ("added_mass", "sym3",
+                       "added mass M_a of a fluid (kg), symmetric; omitted: none"),
+    },
+    "actuator": {
+        "C": ("C", "pos", "time constant in C wdot + w = K M (s), > 0"),
+        "K": ("K", "pos", "gain in C wdot + w = K M, > 0"),
+        "M_max": ("M_max", "pos_or_none",
+                  "bound on |M|_2 of the six entries (radial saturation), > 0; omit for none"),
+    },
+    "controller": {
+        "k_R": _S["controller"]["k_R"],
+        "k_Omega": _S["controller"]["k_Omega"],
+        "k_p": ("k_p", "pos", "position gain (N/m), > 0"),
+        "k_v": ("k_v", "pos", "velocity gain (N s/m), > 0"),
+        "k_tau": ("k_tau", "pos", "wrench-error decay rate (1/s), > 0"),
+    },
+    "maneuver": {
+        **{k: _S["maneuver"][k] for k in ("T", "R0", "RT")},
+        "p0": ("p0", "vec", "p_d(0), the reference point's position (m)"),
+        "pT": ("pT", "vec", "p_d(T) (m)"),
+        **{k: _S["maneuver"][k] for k in ("Omega0", "OmegaT")},
+        "V0": ("V0", "vec", "V_d(0), body frame (m/s)"),
+        "VT": ("VT", "vec", "V_d(T), body frame (m/s)"),
+    },
+    "nominal": {
+        "trajectories": ("nominals", "se3_nominals", f"list, a subset of {sorted(SE3_NOMINALS)}"),
+        "eps1": _S["nominal"]["eps1"],
+        "eps2": _S["nominal"]["eps2"],
+    },
+    "initial_offset": {
+        **{k: _S["initial_offset"][k] for k in ("axis", "angle_deg")},
+        "position": ("offset_position", "vec",
+                     "position of g_d(0)^-1 g(0), body frame of the nominal (m)"),
+        "Omega": ("offset_Omega", "vec", "Omega(0) - (Ad_h xi_d(0))_omega (rad/s)"),
+        "V": ("offset_V", "vec", "V(0) - (Ad_h xi_d(0))_v, h = g(0)^-1 g_d(0) (m/s)"),
+        "tau": ("tau0", "vec", "torque of w(0) (N m)"),
+        "force": ("force0", "vec", "force of w(0) (N)"),
+    },
+    "output": _S["output"],
+}
+
 #: tables left out of the TOML and the dict form when none of their keys is given
 _OPTIONAL_TABLES = ("plant", "disturbance")
-_LOCATION = {attr: (t, k) for t, keys in SCHEMA.items() for k, (attr, _, _) in keys.items()}
+# both groups' fields (a field both have sits at the same key in both)
+_LOCATION = {attr: (t, k) for schema in (SCHEMA, SE3_SCHEMA) for t, keys in schema.items()
+             for k, (attr, _, _) in keys.items()}
 _PLANT_FIELDS = tuple(a for t in _OPTIONAL_TABLES for a, _, _ in SCHEMA[t].values())
 _DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description": "",
-             **dict.fromkeys(_PLANT_FIELDS)}
+             **dict.fromkeys(_PLANT_FIELDS),
+             # SE(3): optional, the centre of mass and no fluid
+             **dict.fromkeys(("body_offset", "added_inertia", "added_mass"))}
 
 
 def _where(table: str, key: str) -> str:
@@ -144,8 +210,8 @@ def _where(table: str, key: str) -> str:
 
 
 #: a field's name in a TOML file and a sweep spec (``"actuator.C"``) -> its attribute
-FIELDS: dict[str, str] = {_where(t, k): attr for t, keys in SCHEMA.items()
-                          for k, (attr, _, _) in keys.items()}
+FIELDS: dict[str, str] = {_where(t, k): attr for schema in (SCHEMA, SE3_SCHEMA)
+                          for t, keys in schema.items() for k, (attr, _, _) in keys.items()}
 
 
 def _by_attribute(changes: dict[str, Any]) -> dict[str, Any]:
@@ -206,14 +272,25 @@ def _convert(kind: str, v: Any, where: str) -> Any:
         return _rotation(v, where)
     if kind == "rot_object":  # Scenario.with_: any form of validation.rotation_like
         return validation.rotation_like(v, where)
-    if kind == "nominals":
+    if kind == "group":  # "SO3" is read by sasaki.scenario_se3.group_of
+        if v != "SE3":
+            raise ScenarioError(f'{where} must be "SE3" or "SO3", got {v!r}')
+        return v
+    if kind == "sym3":
+        from .metrics import added_block
+
+        v = validation.plain_numbers(v, where, "a real 3x3 matrix")
+        return added_block(v, where)
+    if kind in ("nominals", "se3_nominals"):
+        allowed = NOMINALS if kind == "nominals" else SE3_NOMINALS
         if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):
             raise ScenarioError(f"{where} must be a nonempty list of names, got {v!r}")
         v = [nominal_name(x, where) for x in v]
-        bad = [x for x in v if x not in NOMINALS]
+        bad = [x for x in v if x not in allowed]
         if bad or len(set(v)) != len(v):
+            on = "" if kind == "nominals" else " (the nominals with an SE(3) closed loop)"
             raise ScenarioError(
-                f"{where} must be distinct names from {sorted(NOMINALS)}, got {list(v)!r}"
+                f"{where} must be distinct names from {sorted(allowed)}{on}, got {list(v)!r}"
             )
         return tuple(v)
     raise AssertionError(kind)  # pragma: no cover

@@ -29,11 +29,12 @@ from . import validation
 from .errors import AccuracyError, AccuracyWarning, ConvergenceError, InputError
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario, nominal_name
+from .scenario_schema import SE3_NOMINALS
 
 __all__ = [
     "check_run",
     "TrackingResult", "Norms", "simulate", "initial_state", "tracking_system", "plant_params",
-    "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
+    "SUMMARY_KEYS", "SE3_SUMMARY_KEYS", "jnorm", "AccuracyWarning",
     "ACCURACY_WARN", "ACCURACY_REFUSE",
 ]
 
@@ -57,6 +58,15 @@ SUMMARY_KEYS = (
     "final_etau_J",
 )
 
+#: keys of :meth:`TrackingResult.summary` on SE(3), in table order: each part's norm
+#: with its block of the metric I (the attitude, angular velocity and torque parts
+#: with ``I[:3, :3]``, the position, velocity and force parts with ``I[3:, 3:]``)
+SE3_SUMMARY_KEYS = ("u_L2_I", "M_L2_I", *(f"{w}_{e}_I" for w in ("max", "final")
+                                          for e in ("eR", "ep", "eOmega", "eV", "etau",
+                                                    "eforce")))
+#: the SE(3) loop's six-entry errors -> their rotational and translational parts
+_SE3_PARTS = {"eg": ("eR", "ep"), "exi": ("eOmega", "eV"), "ew": ("etau", "eforce")}
+
 
 def jnorm(v: np.ndarray, J: np.ndarray) -> np.ndarray:
     """``sqrt(v^T J v)`` over the last axis: ``v`` shape=[..., 3] -> shape=[...]."""
@@ -65,19 +75,21 @@ def jnorm(v: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 
 def tracking_params(scenario: Scenario, nominal: str) -> dict:
-    """The generated system's parameters for ``scenario`` and ``nominal``."""
+    """The generated system's parameters for ``scenario`` and ``nominal`` (on SE(3)
+    ``I``, ``Iinv`` = ``scenario.metric`` and its inverse, and the position gains)."""
     nominal = nominal_name(nominal, "tracking_params")
-    p = {
-        "J": scenario.J,
-        "C": scenario.C,
-        "K": scenario.K,
-        "k_R": scenario.k_R,
-        "k_Omega": scenario.k_Omega,
+    if scenario.group == "SE3":
+        I = scenario.metric  # noqa: E741
+        p = {"I": I, "Iinv": np.linalg.inv(I), "k_p": scenario.k_p, "k_v": scenario.k_v}
+    else:
+        p = {"J": scenario.J}
+    p.update({
+        "C": scenario.C, "K": scenario.K, "k_R": scenario.k_R, "k_Omega": scenario.k_Omega,
         "k_tau": scenario.k_tau,
         # no saturation: a radius no command reaches (the generated branch
         # then always takes the unsaturated piece)
         "M_max": np.finfo(float).max if scenario.M_max is None else scenario.M_max,
-    }
+    })
     if nominal == "natural_quintic_tension":
         p.update(eps1=scenario.eps1, eps2=scenario.eps2)
     if scenario.model_error:
@@ -109,9 +121,12 @@ def plant_params(scenario: Scenario) -> dict[str, float]:
 def tracking_system(scenario: Scenario, nominal: str) -> str:
     """The generated closed loop that simulates ``scenario`` tracking ``nominal``:
     ``tracking_<nominal>``, or its model-error variant when the scenario has a
-    ``[plant]`` or ``[disturbance]`` (the default keeps today's system, bit for bit)."""
+    ``[plant]`` or ``[disturbance]`` (the default keeps today's system, bit for bit);
+    on SE(3) ``se3_tracking_<system>`` (:data:`sasaki.scenario_schema.SE3_NOMINALS`)."""
     from .layouts import PLANT_OF
 
+    if scenario.group == "SE3":
+        return SE3_NOMINALS[nominal_name(nominal, "tracking_system")][1]
     name = NOMINALS[nominal_name(nominal, "tracking_system")][1]
     return PLANT_OF[name] if scenario.model_error else name
 
@@ -121,17 +136,20 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
 
     ``R(0) = R_d(0) exp(offset)``, ``Omega(0) = R(0)^T R_d(0) Omega_d(0) +
     offset_Omega``, ``tau(0) = tau0``, ``L2(0) = 0``; ``y0_nominal`` has
-    shape=[n] in the layout of the nominal system (e.g. ``sol.y0``).
+    shape=[n] in the layout of the nominal system (e.g. ``sol.y0``).  On SE(3)
+    the same with poses (:func:`_initial_state_se3`).
     """
     nominal = nominal_name(nominal, "initial_state")
     system = tracking_system(scenario, nominal)
-    nom = slices(_nominal_system(nominal))
+    nominal_system = _nominal_system(nominal, scenario.group)
+    nom = slices(nominal_system)
     y0_nominal = np.asarray(y0_nominal, dtype=float)
-    if y0_nominal.shape != (sum(s for _, s in LAYOUTS[_nominal_system(nominal)]),):
+    if y0_nominal.shape != (sum(s for _, s in LAYOUTS[nominal_system]),):
         raise InputError(
-            f"y0_nominal must be a state of {_nominal_system(nominal)!r}, "
-            f"got shape {y0_nominal.shape}"
+            f"y0_nominal must be a state of {nominal_system!r}, got shape {y0_nominal.shape}"
         )
+    if scenario.group == "SE3":
+        return _initial_state_se3(scenario, y0_nominal, nom, slices(system))
     Rd0 = validation.rotation(y0_nominal[nom["R"]].reshape(3, 3), "R_d(0)")
     Wd0 = y0_nominal[nom["W0"]]
     R0 = Rd0 @ scenario.offset_rotation
@@ -149,9 +167,31 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
     return y
 
 
-def _nominal_system(nominal: str) -> str:
-    from .layouts import NOMINAL_OF
+def _initial_state_se3(scenario: Scenario, y0_nominal: np.ndarray, nom: dict,
+                       sl: dict) -> np.ndarray:
+    """``g(0) = g_d(0) E`` with ``E = (offset rotation, offset position)``, ``xi(0) =
+    Ad_h xi_d(0) + (offset_Omega, offset_V)`` with ``h = g(0)^-1 g_d(0) = E^-1``,
+    ``w(0) = (tau0, force0)``, ``L2(0) = 0``, the nominal's state as given."""
+    from . import se3
+    from .scenario_se3 import offset_pose
 
+    gd0 = validation.pose_like(y0_nominal[nom["g"]].reshape(4, 4), "SE3", "g_d(0)")
+    E = offset_pose(scenario)
+    y = np.zeros(sl["W0"].start + len(y0_nominal) - nom["W0"].start)
+    y[sl["g"]] = (gd0 @ E).ravel()
+    y[sl["xi"]] = (se3.adjoint(se3.inverse(E)) @ y0_nominal[nom["W0"]]
+                   + np.concatenate([scenario.offset_Omega, scenario.offset_V]))
+    y[sl["w"]] = np.concatenate([scenario.tau0, scenario.force0])
+    y[sl["gd"]] = gd0.ravel()
+    y[sl["W0"].start:] = y0_nominal[nom["W0"].start:]
+    return y
+
+
+def _nominal_system(nominal: str, group: str = "SO3") -> str:
+    from .layouts import GROUP_NOMINAL_OF, NOMINAL_OF
+
+    if group == "SE3":
+        return GROUP_NOMINAL_OF[SE3_NOMINALS[nominal][1]]
     return NOMINAL_OF[NOMINALS[nominal][1]]
 
 
@@ -170,9 +210,13 @@ class TrackingResult:
         Closed-loop states (layout ``tracking_<nominal>``).
     outputs : dict of str -> ndarray, shape=[m, 3]
         ``eR, eOmega, etau, tau_d, tau_d_dot, M, u`` (:data:`sasaki.layouts.OUTPUTS`).
+        On SE(3) shape=[m, 6]: ``eg, exi, ew, w_d, w_d_dot, M, M_raw, u``, and their
+        parts shape=[m, 3]: ``eR, ep`` (attitude and position errors, body
+        frame), ``eOmega, eV`` and ``etau, eforce``.
     norms : mapping of str -> ndarray, shape=[m]
         J-norms of every output, and ``u_L2``/``M_L2``: the cumulative
         weighted L2 norms (:class:`Norms`: each computed when first read).
+        On SE(3) I-norms (``scenario.metric``), a part's with its block of I.
     switches : list of float
         Times where the command enters or leaves saturation (located to
         ~1e-14 of a step, see :func:`_integrate_located`).
@@ -193,11 +237,19 @@ class TrackingResult:
         """A state field over the grid, e.g. ``"R"`` -> shape=[m, 3, 3]."""
         s = slices(tracking_system(self.scenario, self.nominal))[name]
         a = self.states[:, s]
-        return a.reshape(-1, 3, 3) if a.shape[1] == 9 else a
+        n = {9: 3, 16: 4}.get(a.shape[1])
+        return a if n is None else a.reshape(-1, n, n)
 
     def summary(self) -> dict[str, float]:
-        """The experiment's table row (keys :data:`SUMMARY_KEYS`)."""
+        """The experiment's table row (keys :data:`SUMMARY_KEYS`; on SE(3)
+        :data:`SE3_SUMMARY_KEYS`)."""
         n = self.norms
+        if self.scenario.group == "SE3":
+            row = {"u_L2_I": float(n["u_L2"][-1]), "M_L2_I": float(n["M_L2"][-1])}
+            for k in SE3_SUMMARY_KEYS[2:]:
+                which, e, _ = k.split("_")
+                row[k] = float(n[e].max() if which == "max" else n[e][-1])
+            return row
         return {
             "u_L2_J": float(n["u_L2"][-1]),
             "M_L2_J": float(n["M_L2"][-1]),
@@ -275,6 +327,9 @@ def simulate(
     if nominal not in NOMINALS:
         raise InputError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
     name = tracking_system(scenario, nominal)
+    if spline is not None and scenario.group == "SE3":
+        raise InputError("spline= is SO(3)'s: an SE(3) scenario's nominals are two-point "
+                         "boundary problems (give y0_nominal)")
     if spline is not None:
         y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
     elif y0_nominal is None:
@@ -285,9 +340,11 @@ def simulate(
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
     M_raw = system.output_slices["M_raw"]
+    # the C switch location reads SO(3)'s three entries of M_raw: SE(3)'s six in Python
+    in_c = scenario.group == "SO3"
     if spline is None:
         def integrate(step, n):
-            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit)
+            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit, in_c)
     else:
         def integrate(step, n):
             return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw,
@@ -301,9 +358,14 @@ def simulate(
     out = bound.outputs(states)
     outputs = {f: out[:, s] for f, s in system.output_slices.items()}
     L2 = states[:, slices(name)["L2"]]
+    I, weights = scenario.metric, {}  # noqa: E741
+    if scenario.group == "SE3":
+        for six, (rot, trans) in _SE3_PARTS.items():
+            outputs[rot], outputs[trans] = outputs[six][:, :3], outputs[six][:, 3:]
+            weights.update({rot: I[:3, :3], trans: I[3:, 3:]})
     # the running integrals are nondecreasing in exact arithmetic; clip the
     # round-off below zero at t = 0 before the square root
-    norms = Norms(outputs, scenario.J, u_L2=np.sqrt(np.maximum(L2[:, 0], 0.0)),
+    norms = Norms(outputs, I, weights, u_L2=np.sqrt(np.maximum(L2[:, 0], 0.0)),
                   M_L2=np.sqrt(np.maximum(L2[:, 1], 0.0)))
     return TrackingResult(nominal, scenario, t, states, outputs, norms, events, err)
 
@@ -312,18 +374,20 @@ class Norms(Mapping):
     """The J-norms of a run's outputs (:func:`jnorm`), each computed when first read,
     then the given ones (``u_L2``, ``M_L2``): a sweep's row reads three of the
     eight outputs' norms, and the five others cost as much as the row's summary.
-    A norm is taken of the ``outputs`` and ``J`` held, when first read (the
-    result's own arrays, which nothing changes in place)."""
+    A norm is taken of the ``outputs`` and ``J`` held (or ``weights[key]``, an
+    SE(3) part's block of the metric), when first read (the result's own
+    arrays, which nothing changes in place)."""
 
-    def __init__(self, outputs: dict, J: np.ndarray, **given: np.ndarray):
-        self._outputs, self._J = outputs, J
+    def __init__(self, outputs: dict, J: np.ndarray, weights: dict | None = None,
+                 **given: np.ndarray):
+        self._outputs, self._J, self._weights = outputs, J, weights or {}
         self._keys = (*outputs, *given)
         self._done = dict(given)
 
     def __getitem__(self, key: str) -> np.ndarray:
         v = self._done.get(key)
         if v is None:
-            v = self._done[key] = jnorm(self._outputs[key], self._J)
+            v = self._done[key] = jnorm(self._outputs[key], self._weights.get(key, self._J))
         return v
 
     def __contains__(self, key: object) -> bool:
@@ -552,7 +616,7 @@ LOCATE_WINDOW = 64
 LOCATE_WINDOW_MAX = 1024
 
 
-def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None):
+def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None, in_c=True):
     """CF4 on the uniform grid, with each saturation switch located exactly.
 
     The closed loop is only Lipschitz where ``|M_raw|_2`` crosses ``M_max``
@@ -568,13 +632,15 @@ def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None):
     A :class:`~sasaki.bvp.budget.RunLimit` ``limit`` is checked before every step
     in C (without saturation and in the Python loop: between runs of
     :data:`LOCATE_WINDOW_MAX` steps at most); once spent it raises
-    :class:`~sasaki.errors.TimeLimitError`.
+    :class:`~sasaki.errors.TimeLimitError`.  ``in_c=False`` (the SE(3) loops: the C
+    kernel reads three entries of ``M_raw``) takes the Python loop on every backend.
 
     Returns the states, shape=[n_steps + 1, n], and the switch times.
     """
     if M_max is None:
         return _integrate_limited(bound, y0, h, n_steps, limit), []
-    located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES, limit)
+    located = (bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES, limit)
+               if in_c else None)
     if located is None:
         return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw, limit)
     states, events, complete = located
