@@ -68,11 +68,11 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
     out = prepare_out_dir(args.out)
     summary = run(scenario, out, plots=not args.no_plots, backend=backend)
     if not args.quiet:
-        from .tracking import SUMMARY_KEYS
+        from .tracking import summary_keys
 
         noms = list(scenario.nominals)
         print(f"{'':16s}" + "".join(f"{n:>25s}" for n in noms))
-        for k in SUMMARY_KEYS:
+        for k in summary_keys(scenario):
             print(f"{k:16s}" + "".join(f"{summary[n][k]:25.6g}" for n in noms))
         if summary["paper_claims"]:
             from .experiment import claims_heading
@@ -359,7 +359,8 @@ def _add_experiment_commands(sub) -> None:
             "`sasaki scenario show paper` (unknown keys are errors), or a built-in name."
         ),
     )
-    p.add_argument("--scenario", required=True, help="TOML file, or a built-in name (paper)")
+    p.add_argument("--scenario", required=True,
+                   help="TOML file, or a built-in name (paper, waypoints, se3-docking, se3-auv)")
     _run_options(p)
     p.set_defaults(func=_cmd_simulate)
 

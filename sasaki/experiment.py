@@ -17,7 +17,11 @@ For each nominal of the scenario: solve its boundary-value problem
     The same as a table, with the paper's qualitative claims checked.
 ``tracking.npz``, ``tracking_<nominal>.csv``
     Per-sample results (times, J-norms, error and input vectors; the CSV also
-    the plant's attitude, body velocity and torque, see :func:`_csv`).
+    the plant's attitude, body velocity and torque, see :func:`_csv`).  On
+    SE(3) (``vehicle.group = "SE3"``) I-norms, the errors in attitude and
+    position, and the plant's pose, twist and wrench (:func:`_csv_se3`); its
+    table has the keys of :data:`sasaki.tracking.SE3_SUMMARY_KEYS` and no
+    paper's claims.
 ``nominal_<nominal>.npz``
     The boundary-value solutions (:meth:`BVPSolution.save`).
 ``tracking_errors.{png,pdf}``, ``weighted_L2.{png,pdf}``
@@ -53,7 +57,7 @@ import numpy as np
 from .errors import InputError
 from .fileio import write_text, write_via
 from .scenario import NOMINALS, SPLINES, Scenario, nominal_name
-from .tracking import SUMMARY_KEYS, TrackingResult, check_run, simulate
+from .tracking import TrackingResult, check_run, simulate, summary_keys
 
 __all__ = [
     "run",
@@ -302,18 +306,23 @@ def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
 
 def _markdown(scenario: Scenario, summary: dict, claims: list) -> str:
     noms = [n for n in scenario.nominals]
+    norms = ("All norms are J-norms, |v|_J = sqrt(v^T J v); L2 values are "
+             "(int_0^T |.|_J^2 dt)^(1/2).")
+    if scenario.group == "SE3":
+        norms = ("On SE(3): all norms are I-norms, |v|_I = sqrt(v^T I v) with the metric I "
+                 "(a part's with its block of I: eR, eOmega, etau with I[:3, :3], ep, eV, "
+                 "eforce with I[3:, 3:]); L2 values are (int_0^T |.|_I^2 dt)^(1/2).")
     lines = [
         f"# Tracking experiment `{scenario.name}`",
         "",
         scenario.description,
         "",
-        "All norms are J-norms, |v|_J = sqrt(v^T J v); L2 values are "
-        "(int_0^T |.|_J^2 dt)^(1/2).",
+        norms,
         "",
         "| quantity | " + " | ".join(noms) + " |",
         "|---|" + "---|" * len(noms),
     ]
-    for k in SUMMARY_KEYS:
+    for k in summary_keys(scenario):
         lines.append(f"| `{k}` | " + " | ".join(f"{summary[n][k]:.6g}" for n in noms) + " |")
     if claims:
         heading = claims_heading(summary["paper_claims_tested_on"])
@@ -339,6 +348,8 @@ def _csv(res: TrackingResult) -> str:
     velocity ``Omega_x .. Omega_z`` (rad/s) and its actuator torque ``tau_x ..
     tau_z`` (N m).
     """
+    if res.scenario.group == "SE3":
+        return _csv_se3(res)
     cols = {"t": res.t}
     for k in ("eR", "eOmega", "etau", "u", "M", "u_L2", "M_L2"):
         cols[f"{k}_J"] = res.norms[k]
@@ -348,6 +359,32 @@ def _csv(res: TrackingResult) -> str:
     plant = np.column_stack([res.field("R").reshape(-1, 9), res.field("Omega"),
                              res.field("tau")])
     cols.update(zip(PLANT_COLUMNS, plant.T))
+    return _csv_text(cols)
+
+
+#: the names of a twist's or a wrench's six entries in ``tracking_<nominal>.csv`` on SE(3)
+SE3_AXES = ("wx", "wy", "wz", "vx", "vy", "vz")
+
+
+def _csv_se3(res: TrackingResult) -> str:
+    """``tracking_<nominal>.csv`` of an SE(3) run: ``t`` (s); the I-norms of the
+    errors' parts ``eR, ep, eOmega, eV, etau, eforce`` and of ``u, M``, the cumulative
+    ``u_L2, M_L2`` (each ``<name>_I``); the six-entry ``eg, exi, ew, w_d, M, u`` as
+    ``<name>_wx .. _wz`` (rotation) and ``_vx .. _vz`` (translation), body frame; the
+    plant's pose ``g00 .. g33`` (row-major), twist ``xi_*`` and wrench ``w_*``."""
+    cols = {"t": res.t}
+    for k in ("eR", "ep", "eOmega", "eV", "etau", "eforce", "u", "M", "u_L2", "M_L2"):
+        cols[f"{k}_I"] = res.norms[k]
+    for k in ("eg", "exi", "ew", "w_d", "M", "u"):
+        cols.update((f"{k}_{ax}", res.outputs[k][:, i]) for i, ax in enumerate(SE3_AXES))
+    g = res.field("g").reshape(-1, 16)
+    cols.update((f"g{i}{j}", g[:, 4 * i + j]) for i in range(4) for j in range(4))
+    for k in ("xi", "w"):
+        cols.update((f"{k}_{ax}", v) for ax, v in zip(SE3_AXES, res.field(k).T))
+    return _csv_text(cols)
+
+
+def _csv_text(cols: dict) -> str:
     buf = io.StringIO()
     buf.write(",".join(cols) + "\n")
     np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",", fmt="%.17g")
@@ -408,11 +445,15 @@ def _load_systems(scenario: Scenario, backend: str) -> None:
         return
     from .bvp.problems import get_problem
     from .dynamics import load_system
+    from .layouts import GROUP_NOMINAL_OF
     from .tracking import tracking_system
 
     names = []
     for nominal in scenario.nominals:
         problem, tracking = NOMINALS[nominal][0], tracking_system(scenario, nominal)
+        if scenario.group == "SE3":  # the closed loop's nominal is the BVP's system
+            names += [GROUP_NOMINAL_OF[tracking], tracking]
+            continue
         if scenario.waypoints is not None:
             problem = SPLINES[nominal]  # the same system as the two-point problem's
         names += [get_problem(problem).system, tracking]
@@ -441,7 +482,9 @@ def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
     summary["saturation_switches"] = {n: list(map(float, r.switches)) for n, r in results.items()}
     summary["scenario"] = scenario.to_dict()
     summary["versions"] = versions()
-    both = {"natural_quintic_tension", "cubic"} <= set(scenario.nominals)
+    # the paper's claims are about its SO(3) figure's keys
+    both = ({"natural_quintic_tension", "cubic"} <= set(scenario.nominals)
+            and scenario.group == "SO3")
     claims = paper_claims(summary) if both else []
     summary["paper_claims"] = [{"claim": c, "holds": ok, "numbers": s} for c, ok, s in claims]
     summary["paper_claims_tested_on"] = CLAIMS_ON_PAPER if is_paper(scenario) else CLAIMS_ON_OTHER
@@ -463,8 +506,9 @@ def _write(out: Path, scenario: Scenario, summary: dict, results: dict, solution
         arrays[f"{n}/states"] = r.states
         for k, v in r.outputs.items():
             arrays[f"{n}/{k}"] = v
+        norm = "_I" if scenario.group == "SE3" else "_J"  # the metric's name
         for k, v in r.norms.items():
-            arrays[f"{n}/{k}_J"] = v
+            arrays[f"{n}/{k}{norm}"] = v
         written.append(write_text(out / f"tracking_{n}.csv", _csv(r)))
         written.append(solutions[n].save(out / f"nominal_{n}.npz"))
     written.append(write_via(out / "tracking.npz", lambda tmp: np.savez_compressed(tmp, **arrays)))

@@ -34,7 +34,7 @@ from .scenario_schema import SE3_NOMINALS
 __all__ = [
     "check_run",
     "TrackingResult", "Norms", "simulate", "initial_state", "tracking_system", "plant_params",
-    "SUMMARY_KEYS", "SE3_SUMMARY_KEYS", "jnorm", "AccuracyWarning",
+    "SUMMARY_KEYS", "SE3_SUMMARY_KEYS", "summary_keys", "jnorm", "AccuracyWarning",
     "ACCURACY_WARN", "ACCURACY_REFUSE",
 ]
 
@@ -64,6 +64,14 @@ SUMMARY_KEYS = (
 SE3_SUMMARY_KEYS = ("u_L2_I", "M_L2_I", *(f"{w}_{e}_I" for w in ("max", "final")
                                           for e in ("eR", "ep", "eOmega", "eV", "etau",
                                                     "eforce")))
+
+
+def summary_keys(scenario: Scenario) -> tuple[str, ...]:
+    """The keys of a run's :meth:`TrackingResult.summary` for ``scenario``:
+    :data:`SUMMARY_KEYS`, on SE(3) :data:`SE3_SUMMARY_KEYS`."""
+    return SE3_SUMMARY_KEYS if scenario.group == "SE3" else SUMMARY_KEYS
+
+
 #: the SE(3) loop's six-entry errors -> their rotational and translational parts
 _SE3_PARTS = {"eg": ("eR", "ep"), "exi": ("eOmega", "eV"), "ew": ("etau", "eforce")}
 
