@@ -210,19 +210,22 @@ def _where(table: str, key: str) -> str:
 
 
 #: a field's name in a TOML file and a sweep spec (``"actuator.C"``) -> its attribute
-FIELDS: dict[str, str] = {_where(t, k): attr for schema in (SCHEMA, SE3_SCHEMA)
-                          for t, keys in schema.items() for k, (attr, _, _) in keys.items()}
+FIELDS: dict[str, str] = {_where(t, k): attr for t, keys in SCHEMA.items()
+                          for k, (attr, _, _) in keys.items()}
+#: the same over both groups' schemas (``Scenario.with_`` on an SE(3) scenario)
+_ALL_FIELDS: dict[str, str] = {_where(t, k): attr for schema in (SCHEMA, SE3_SCHEMA)
+                               for t, keys in schema.items() for k, (attr, _, _) in keys.items()}
 
 
 def _by_attribute(changes: dict[str, Any]) -> dict[str, Any]:
     """``changes`` keyed by attribute names (:data:`FIELDS` maps the TOML names)."""
     out: dict[str, Any] = {}
     for name, v in changes.items():
-        attr = FIELDS.get(name, name)
+        attr = _ALL_FIELDS.get(name, name)
         if attr not in _LOCATION:
             raise ScenarioError(
                 f"unknown scenario field {name!r}; expected an attribute "
-                f"({', '.join(sorted(_LOCATION))}) or a TOML name ({', '.join(FIELDS)})")
+                f"({', '.join(sorted(_LOCATION))}) or a TOML name ({', '.join(_ALL_FIELDS)})")
         if attr in out:
             raise ScenarioError(f"scenario field {attr!r} given twice (as {name!r} too)")
         out[attr] = v

@@ -16,6 +16,11 @@ the whole horizon; the outputs (errors, ``tau_d``, ``tau_d_dot``, ``M``,
 Every norm is the J-norm ``|v|_J = sqrt(v^T J v)``; the cumulative weighted
 L2 norms ``(int_0^t |u|_J^2 ds)^(1/2)`` and the same for ``M`` come from the
 integrated ``L2`` state, at the integrator's order.
+
+An SE(3) scenario (``scenario.group == "SE3"``, :mod:`sasaki.scenario_se3`)
+runs the closed loop ``se3_tracking_<nominal>`` the same way: poses and
+twists, the I-norms of ``scenario.metric``, and each six-entry error split
+into its attitude and position parts (:data:`SE3_SUMMARY_KEYS`).
 """
 from __future__ import annotations
 
@@ -324,6 +329,16 @@ def simulate(
         (tracking errors, torques, command and proxy input, body frame), their
         J-norms and cumulative L2 norms, the saturation switches and the run's
         integration-error estimate.
+
+    Notes
+    -----
+    On SE(3) the nominal is the ``solve_bvp(..., group="SE3", metric=I)``
+    solution's (``y0_nominal`` in the layout of ``se3_cubic`` or
+    ``se3_quintic_tension``), the loop ``se3_tracking_<nominal>``, on fixed CF4
+    steps.  The saturation's switches (``|M_raw|_2 = M_max`` over the six
+    entries) are located by the Python loop (:func:`_integrate_located_py`) on
+    every backend: the C kernel's switch location reads SO(3)'s three entries of
+    ``M_raw``.  ``spline=`` is refused (the SE(3) nominals are two-point problems).
     """
     from .bvp.budget import RunLimit
     from .dynamics import load_system
