@@ -93,6 +93,9 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
 
     try:
         scenario = load(args.scenario)
+        if scenario.group != "SO3":  # the minimum command on SE(3) is not in its studies yet
+            raise ScenarioError(f"scenario {scenario.name!r} is on {scenario.group}: the "
+                                "optimum studies run on SO(3) scenarios only")
         out = prepare_out_dir(args.out)
         res = run(scenario, out, backend=_backend(args), plots=not args.no_plots)
     except (ImportError, OutputPathError, ScenarioError) as e:

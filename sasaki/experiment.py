@@ -54,9 +54,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, ScenarioError
 from .fileio import write_text, write_via
 from .scenario import NOMINALS, SPLINES, Scenario, nominal_name
+from .scenario_schema import SE3_NOMINALS
 from .tracking import TrackingResult, check_run, simulate, summary_keys
 
 __all__ = [
@@ -121,6 +122,9 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     from .bvp import solve_bvp
 
     nominal = nominal_name(nominal, "plan")
+    if scenario.group == "SE3" and nominal not in SE3_NOMINALS:
+        raise ScenarioError(f"nominal {nominal!r} has no SE(3) closed loop; an SE(3) "
+                            f"scenario's nominals are {sorted(SE3_NOMINALS)}")
     t0 = time.perf_counter()
     if nominal == "min_command" and initial is None and scenario.waypoints is None:
         initial = plan(scenario, "natural_quintic_tension", backend, time_limit=time_limit)

@@ -334,6 +334,9 @@ def _sweep_table(doc: dict, source: str, folder: Path) -> tuple[sc.Scenario, dic
         scen = sc.load(path)
     except ScenarioError as e:
         raise _fail(f"{source}: sweep.base", str(e)) from None
+    if scen.group != "SO3":  # a row's columns are the SO(3) summary's
+        raise _fail(f"{source}: sweep.base", f"{base!r} is an {scen.group} scenario; sweeps "
+                                             "run on SO(3) scenarios only")
     return scen, d
 
 
