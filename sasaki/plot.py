@@ -36,6 +36,20 @@ JNORM_UNITS = {
 }
 
 
+_SQRT_M = r"kg$^{1/2}$"
+#: the units of the I-norms of an SE(3) run's error parts (each with its block of I:
+#: kg m^2 for the attitude parts, kg for the position parts); the six-entry u and M
+#: mix units, so their L2 norms carry none
+INORM_UNITS = {
+    "eR": _SQRT_J, "eOmega": "rad/s " + _SQRT_J, "etau": "N m " + _SQRT_J,
+    "ep": "m " + _SQRT_M, "eV": "m/s " + _SQRT_M, "eforce": "N " + _SQRT_M,
+}
+_SE3_PANELS = (
+    (("eR", r"$\|e_R\|_I$"), ("eOmega", r"$\|e_\Omega\|_I$"), ("etau", r"$\|e_\tau\|_I$")),
+    (("ep", r"$\|e_p\|_I$"), ("eV", r"$\|e_V\|_I$"), ("eforce", r"$\|e_f\|_I$")),
+)
+
+
 def metric_label(metric: str) -> str:
     """An axis label for a per-nominal metric (``"u_L2_J"``, ``"max_etau_J"``, ...):
     its name and the unit of its J-norm (:data:`JNORM_UNITS`), else the name alone."""
@@ -63,8 +77,30 @@ def _save(fig, stem: Path) -> list[Path]:
     return paths
 
 
+def _error_panel(ax, results: dict[str, TrackingResult], key: str, label: str) -> None:
+    """One panel: the norm ``key`` of every nominal's run against time."""
+    for n, r in results.items():
+        ax.plot(r.t, r.norms[key], label=LABELS.get(n, n), **_STYLE.get(n, {}))
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+
+
+def _se3_errors(results: dict[str, TrackingResult], plt) -> object:
+    """The tracking errors of SE(3) runs: the attitude parts above, the position parts
+    below, each an I-norm with its block of I."""
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.4), constrained_layout=True)
+    for row, panels in zip(axes, _SE3_PANELS):
+        for ax, (key, label) in zip(row, panels):
+            _error_panel(ax, results, key, f"{label} ({INORM_UNITS[key]})")
+    axes[0][0].legend()
+    fig.suptitle("Tracking errors on SE(3): attitude (top), position (bottom); I-norms")
+    return fig
+
+
 def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
-    """Write both figures into ``out``; returns the paths written."""
+    """Write both figures into ``out``; returns the paths written (on SE(3) the
+    tracking errors in attitude and in position, :func:`_se3_errors`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,6 +108,12 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
 
     out = Path(out)
     written: list[Path] = []
+    se3 = any(r.scenario.group == "SE3" for r in results.values())
+    if se3:
+        fig = _se3_errors(results, plt)
+        written += _save(fig, out / "tracking_errors")
+        plt.close(fig)
+        return written + _l2_figure(results, out, plt, "I")
     panels = (
         ("eR", r"$\|e_R\|_J$"),
         ("eOmega", r"$\|e_\Omega\|_J$"),
@@ -79,22 +121,23 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
     )
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), constrained_layout=True)
     for ax, (key, label) in zip(axes, panels):
-        for n, r in results.items():
-            ax.plot(r.t, r.norms[key], label=LABELS.get(n, n), **_STYLE.get(n, {}))
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(f"{label} ({JNORM_UNITS[key]})")
-        ax.grid(alpha=0.3)
+        _error_panel(ax, results, key, f"{label} ({JNORM_UNITS[key]})")
     axes[0].legend()
     fig.suptitle("Tracking errors (J-norm)")
     written += _save(fig, out / "tracking_errors")
     plt.close(fig)
+    return written + _l2_figure(results, out, plt, "J")
 
+
+def _l2_figure(results: dict[str, TrackingResult], out: Path, plt, norm: str) -> list[Path]:
+    """``weighted_L2.{png,pdf}``: the cumulative weighted L2 norms of u and M (``norm``
+    ``"J"``, or ``"I"`` on SE(3), whose six entries mix units: no unit shown)."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
     for ax, (key, label) in zip(
         axes,
         (
-            ("u_L2", r"$(\int_0^t \|u\|_J^2\,ds)^{1/2}$"),
-            ("M_L2", r"$(\int_0^t \|M\|_J^2\,ds)^{1/2}$"),
+            ("u_L2", rf"$(\int_0^t \|u\|_{norm}^2\,ds)^{{1/2}}$"),
+            ("M_L2", rf"$(\int_0^t \|M\|_{norm}^2\,ds)^{{1/2}}$"),
         ),
     ):
         for n, r in results.items():
@@ -102,12 +145,12 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
             ax.plot(r.t, r.norms[key], label=f"{LABELS.get(n, n)}: {final:.4f}",
                     **_STYLE.get(n, {}))
         ax.set_xlabel("t (s)")
-        ax.set_ylabel(f"{label} ({JNORM_UNITS[key]})")
+        ax.set_ylabel(f"{label} ({JNORM_UNITS[key]})" if norm == "J" else label)
         ax.grid(alpha=0.3)
         ax.legend(title="final value")
     axes[0].set_title("proxy input u")
     axes[1].set_title("actuator command M")
-    written += _save(fig, out / "weighted_L2")
+    written = _save(fig, out / "weighted_L2")
     plt.close(fig)
     return written
 

@@ -140,12 +140,12 @@ def test_builtin_errors_decay_from_the_initial_offset(name):
     assert row["final_ep_I"] < row["max_ep_I"] / 10 and row["final_eR_I"] < row["max_eR_I"] / 10
 
 
-def test_cli_simulate_writes_the_se3_table_and_csv(tmp_path):
+def test_cli_simulate_writes_the_se3_table_csv_and_figures(tmp_path):
     out, toml = tmp_path / "run", tmp_path / "docking.toml"
     # one nominal keeps the run short; the table's columns are the same
     toml.write_text(sc.to_toml(sc.builtin("se3-docking").with_(nominals=("cubic",))))
     p = subprocess.run([sys.executable, "-m", "sasaki.cli", "simulate", "--scenario",
-                        str(toml), "--backend", "numpy", "--no-plots", "--out", str(out)],
+                        str(toml), "--backend", "numpy", "--out", str(out)],
                        capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert "final_ep_I" in p.stdout and p.stderr.strip() == ""
@@ -156,6 +156,8 @@ def test_cli_simulate_writes_the_se3_table_and_csv(tmp_path):
         assert {"ep_I", "eR_I", "M_L2_I", "eg_vx", "g03", "xi_vz", "w_wx"} <= set(header)
     assert summary["paper_claims"] == [] and summary["scenario"]["vehicle"]["group"] == "SE3"
     assert "I-norms" in (out / "summary.md").read_text()
+    manifest = json.loads((out / "run.json").read_text())["files"]
+    assert {"tracking_errors.png", "tracking_errors.pdf", "weighted_L2.png"} <= set(manifest)
 
 
 def test_what_is_not_on_se3_yet_is_refused_in_one_line(tmp_path):
