@@ -54,6 +54,10 @@ frame, N m; frequency in Hz).  Without them nothing changes::
 The horizon ``T`` is the last waypoint's ``t``; the end velocities are the
 first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
 ``R0``, ``RT``, ``Omega0`` and ``OmegaT`` are not given with waypoints.
+
+A scenario on SE(3) says ``group = "SE3"`` in ``[vehicle]`` and adds the mass,
+the positions, the body velocities, the position gains and offsets
+(:mod:`sasaki.scenario_se3`; the built-ins ``se3-docking`` and ``se3-auv``).
 """
 from __future__ import annotations
 
@@ -541,7 +545,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 def load(path: str | Path) -> Scenario:
     """Read a TOML scenario file, or a built-in name (:data:`BUILTIN`: ``paper``,
-    ``waypoints``).
+    ``waypoints``, and on SE(3) ``se3-docking``, ``se3-auv``).
 
     Parameters
     ----------
@@ -665,7 +669,8 @@ def _shipped() -> dict[str, Scenario]:
             for n in names}
 
 
-#: the built-in scenarios by name: :data:`PAPER` and the shipped files (``waypoints``)
+#: the built-in scenarios by name: :data:`PAPER` and the shipped files (``waypoints``,
+#: ``se3-docking``, ``se3-auv``)
 BUILTIN: dict[str, Scenario] = {"paper": PAPER, **_shipped()}
 
 
