@@ -68,11 +68,11 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
     out = prepare_out_dir(args.out)
     summary = run(scenario, out, plots=not args.no_plots, backend=backend)
     if not args.quiet:
-        from .tracking import SUMMARY_KEYS
+        from .tracking import summary_keys
 
         noms = list(scenario.nominals)
         print(f"{'':16s}" + "".join(f"{n:>25s}" for n in noms))
-        for k in SUMMARY_KEYS:
+        for k in summary_keys(scenario):
             print(f"{k:16s}" + "".join(f"{summary[n][k]:25.6g}" for n in noms))
         if summary["paper_claims"]:
             from .experiment import claims_heading
@@ -93,6 +93,9 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
 
     try:
         scenario = load(args.scenario)
+        if scenario.group != "SO3":  # the minimum command on SE(3) is not in its studies yet
+            raise ScenarioError(f"scenario {scenario.name!r} is on {scenario.group}: the "
+                                "optimum studies run on SO(3) scenarios only")
         out = prepare_out_dir(args.out)
         res = run(scenario, out, backend=_backend(args), plots=not args.no_plots)
     except (ImportError, OutputPathError, ScenarioError) as e:
@@ -359,7 +362,8 @@ def _add_experiment_commands(sub) -> None:
             "`sasaki scenario show paper` (unknown keys are errors), or a built-in name."
         ),
     )
-    p.add_argument("--scenario", required=True, help="TOML file, or a built-in name (paper)")
+    p.add_argument("--scenario", required=True,
+                   help="TOML file, or a built-in name (paper, waypoints, se3-docking, se3-auv)")
     _run_options(p)
     p.set_defaults(func=_cmd_simulate)
 
