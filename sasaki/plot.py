@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import Any
 
 from .fileio import write_via
 from .tracking import TrackingResult
@@ -86,7 +87,7 @@ def _error_panel(ax, results: dict[str, TrackingResult], key: str, label: str) -
     ax.grid(alpha=0.3)
 
 
-def _se3_errors(results: dict[str, TrackingResult], plt) -> object:
+def _se3_errors(results: dict[str, TrackingResult], plt) -> Any:
     """The tracking errors of SE(3) runs: the attitude parts above, the position parts
     below, each an I-norm with its block of I."""
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.4), constrained_layout=True)

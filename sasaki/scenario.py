@@ -280,6 +280,9 @@ class Scenario(_Value):
         (:func:`sasaki.scenario_se3.metric`), shape=[6, 6]."""
         if self.group == "SO3":
             return self.J
+        if self.m is None:  # the schema requires vehicle.m on SE(3)
+            raise ScenarioError(f"scenario {self.name!r}: vehicle.m is missing "
+                                "(a body on SE(3) needs its mass, kg)")
         return scenario_se3.metric(self.J, self.m, self.body_offset, self.added_inertia,
                                    self.added_mass)
 

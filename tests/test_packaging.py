@@ -106,7 +106,8 @@ def test_wheel_imports_in_a_fresh_venv(wheel, tmp_path, clean_env):
     shown = _run([str(py), "-c", "from sasaki import scenario; "
                   "print(sorted(scenario.BUILTIN)); print(scenario.load('waypoints').T)"],
                  cwd=tmp_path, env=clean_env).split("\n")
-    assert shown[0] == "['paper', 'se3-auv', 'se3-docking', 'waypoints']" and float(shown[1]) > 0.0, shown
+    builtins = "['paper', 'se3-auv', 'se3-docking', 'waypoints']"
+    assert shown[0] == builtins and float(shown[1]) > 0.0, shown
 
 
 def test_editable_install_points_into_the_repository(repo_root, tmp_path, clean_env):
