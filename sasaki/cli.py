@@ -334,9 +334,7 @@ def _run_options(p: argparse.ArgumentParser) -> None:
 
 
 def _add_experiment_commands(sub) -> None:
-    """``paper``, ``simulate`` and ``plan``: solve and simulate."""
-    from .scenario_schema import NOMINALS, RENAMED_NOMINALS
-
+    """``paper``, ``simulate``, ``optimum`` and ``plan``: solve and simulate."""
     p = sub.add_parser(
         "paper",
         help="run the paper's experiment end to end",
@@ -384,6 +382,12 @@ def _add_experiment_commands(sub) -> None:
     _backend_option(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_optimum)
+    _add_plan_command(sub)
+
+
+def _add_plan_command(sub) -> None:
+    """``plan``: solve and save one nominal (or a spline through waypoints)."""
+    from .scenario_schema import NOMINALS, RENAMED_NOMINALS
 
     p = sub.add_parser(
         "plan",
