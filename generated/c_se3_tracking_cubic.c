@@ -13,9 +13,10 @@
  *                          states[(n_steps+1)*64], stm[44*44], stm_all or NULL)
  *   and the same with packed parameters P = [J(36), Jinv(36), C, K, k_R, k_Omega, k_p, k_v, k_tau, M_max] (80 doubles):
  *   se3_tracking_cubic_rhs_p(y, P, out), se3_tracking_cubic_jac_p, se3_tracking_cubic_stage_p, se3_tracking_cubic_stage_jac_p,
- *   se3_tracking_cubic_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   se3_tracking_cubic_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   se3_tracking_cubic_outputs_p(y, P, out[48]): eg (6), exi (6), ew (6), w_d (6), w_d_dot (6), M (6), M_raw (6), u (6),
  *   se3_tracking_cubic_cf4_p(y0, t0, h, n_steps, P, states), se3_tracking_cubic_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
+ *   se3_tracking_cubic_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events, lim)
  *   const char* se3_tracking_cubic_source_sha256(void)
  */
 /* clock_gettime (the run limits of kernels/cf4.h) under -std=c99 */
@@ -25,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "673d7c6f0f8be6c365325c588d5b8193b6d4ac45eb8e8ce28412090bb4326dbd"
+#define SASAKI_SOURCE_SHA256 "5d98f3b834ce245cbfefde7b1b5b964ab1af042a8136d91a23eaf808de76fcfb"
 
 #define N 64
 #define NT 44
@@ -33,6 +34,8 @@
 #define NROT 2
 #define NV 32
 #define NP 80
+/* the entries of M_raw, after the stage map in stage_switch (kernels/located.h) */
+#define NM 6
 /* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
 #define RK_S 12
 #define RK_ROT_FREE 0
@@ -5902,8 +5905,696 @@ void se3_tracking_cubic_jac_batch_p(long m, const double* y, const double* P, do
         eval_jac(y + i * N, P, out + i * 4096);
 }
 
-/* stage: 44 */
+/* stage: 44, the first 44 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double g[50];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 44);
+}
+
+void se3_tracking_cubic_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+
+/* m states y[m*N] -> out[m*44] */
+void se3_tracking_cubic_stage_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage(y + i * N, P, out + i * 44);
+}
+
+/* stage_jac: 44 x 44, row-major, 648 structural nonzeros: the stage map
+ * reads no entry of g (left invariance), so this is a block of jac
+ * and constants, copied from eval_jac (one copy of the derivative chain) */
+static const int STAGE_JAC_SRC[528] = { 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1104, 1105, 1106, 1107, 1108, 1109, 1047, 1111, 1112, 1113, 1114, 1115, 1168, 1169, 1170, 1171, 1172, 1173, 1048, 1112, 1176, 1177, 1178, 1179, 1232, 1233, 1234, 1235, 1236, 1237, 1049, 1113, 1177, 1241, 1242, 1243, 1296, 1297, 1298, 1299, 1300, 1301, 1050, 1114, 1178, 1242, 1306, 1307, 1360, 1361, 1362, 1363, 1364, 1365, 1051, 1115, 1179, 1243, 1307, 1371, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1808, 1809, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852, 1853, 1854, 1855, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 2990, 2991, 2992, 2993, 2994, 2995, 3054, 3055, 3056, 3057, 3058, 3059, 3118, 3119, 3120, 3121, 3122, 3123, 3182, 3183, 3184, 3185, 3186, 3187, 3246, 3247, 3248, 3249, 3250, 3251, 3310, 3311, 3312, 3313, 3314, 3315, 3374, 3375, 3376, 3377, 3378, 3379, 3380, 3381, 3382, 3383, 3384, 3385, 3438, 3439, 3440, 3441, 3442, 3443, 3444, 3445, 3446, 3447, 3448, 3449, 3502, 3503, 3504, 3505, 3506, 3507, 3508, 3509, 3510, 3511, 3512, 3513, 3566, 3567, 3568, 3569, 3570, 3571, 3572, 3573, 3574, 3575, 3576, 3577, 3630, 3631, 3632, 3633, 3634, 3635, 3636, 3637, 3638, 3639, 3640, 3641, 3694, 3695, 3696, 3697, 3698, 3699, 3700, 3701, 3702, 3703, 3704, 3705, 3758, 3759, 3760, 3761, 3762, 3763, 3764, 3765, 3766, 3767, 3768, 3769, 3770, 3771, 3772, 3773, 3774, 3775, 3822, 3823, 3824, 3825, 3826, 3827, 3828, 3829, 3830, 3831, 3832, 3833, 3834, 3835, 3836, 3837, 3838, 3839, 3886, 3887, 3888, 3889, 3890, 3891, 3892, 3893, 3894, 3895, 3896, 3897, 3898, 3899, 3900, 3901, 3902, 3903, 3950, 3951, 3952, 3953, 3954, 3955, 3956, 3957, 3958, 3959, 3960, 3961, 3962, 3963, 3964, 3965, 3966, 3967, 4014, 4015, 4016, 4017, 4018, 4019, 4020, 4021, 4022, 4023, 4024, 4025, 4026, 4027, 4028, 4029, 4030, 4031, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4086, 4087, 4088, 4089, 4090, 4091, 4092, 4093, 4094, 4095 };
+static const int STAGE_JAC_DST[528] = { 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1170, 1171, 1172, 1173, 1174, 1175, 1214, 1215, 1216, 1217, 1218, 1219, 1258, 1259, 1260, 1261, 1262, 1263, 1302, 1303, 1304, 1305, 1306, 1307, 1346, 1347, 1348, 1349, 1350, 1351, 1390, 1391, 1392, 1393, 1394, 1395, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712, 1713, 1714, 1715, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935 };
+static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double full[N * N];
+    eval_jac(y, P, full);
+    memset(out, 0, sizeof(double) * 1936);
+    for (int i = 0; i < 528; ++i)
+        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
+    out[6] = 1;
+    out[51] = 1;
+    out[96] = 1;
+    out[141] = 1;
+    out[186] = 1;
+    out[231] = 1;
+    out[290] = 1;
+    out[335] = 1;
+    out[380] = 1;
+    out[425] = 1;
+    out[470] = 1;
+    out[515] = 1;
+    out[792] = full[1409]*y[2] - full[1410]*y[1] + full[1413]*y[6] - full[1414]*y[5] + full[1417]*y[10] - full[1418]*y[9];
+    out[793] = -full[1408]*y[2] + full[1410]*y[0] - full[1412]*y[6] + full[1414]*y[4] - full[1416]*y[10] + full[1418]*y[8];
+    out[794] = full[1408]*y[1] - full[1409]*y[0] + full[1412]*y[5] - full[1413]*y[4] + full[1416]*y[9] - full[1417]*y[8];
+    out[795] = full[1411]*y[0] + full[1415]*y[4] + full[1419]*y[8];
+    out[796] = full[1411]*y[1] + full[1415]*y[5] + full[1419]*y[9];
+    out[797] = full[1411]*y[2] + full[1415]*y[6] + full[1419]*y[10];
+    out[812] = full[1439]*y[32] - full[1440]*y[31] + full[1443]*y[36] - full[1444]*y[35] + full[1447]*y[40] - full[1448]*y[39] + full[1451]*y[44] - full[1452]*y[43];
+    out[813] = -full[1438]*y[32] + full[1440]*y[30] - full[1442]*y[36] + full[1444]*y[34] - full[1446]*y[40] + full[1448]*y[38] - full[1450]*y[44] + full[1452]*y[42];
+    out[814] = full[1438]*y[31] - full[1439]*y[30] + full[1442]*y[35] - full[1443]*y[34] + full[1446]*y[39] - full[1447]*y[38] + full[1450]*y[43] - full[1451]*y[42];
+    out[815] = full[1441]*y[30] + full[1445]*y[34] + full[1449]*y[38] + full[1453]*y[42];
+    out[816] = full[1441]*y[31] + full[1445]*y[35] + full[1449]*y[39] + full[1453]*y[43];
+    out[817] = full[1441]*y[32] + full[1445]*y[36] + full[1449]*y[40] + full[1453]*y[44];
+    out[836] = full[1473]*y[2] - full[1474]*y[1] + full[1477]*y[6] - full[1478]*y[5] + full[1481]*y[10] - full[1482]*y[9];
+    out[837] = -full[1472]*y[2] + full[1474]*y[0] - full[1476]*y[6] + full[1478]*y[4] - full[1480]*y[10] + full[1482]*y[8];
+    out[838] = full[1472]*y[1] - full[1473]*y[0] + full[1476]*y[5] - full[1477]*y[4] + full[1480]*y[9] - full[1481]*y[8];
+    out[839] = full[1475]*y[0] + full[1479]*y[4] + full[1483]*y[8];
+    out[840] = full[1475]*y[1] + full[1479]*y[5] + full[1483]*y[9];
+    out[841] = full[1475]*y[2] + full[1479]*y[6] + full[1483]*y[10];
+    out[856] = full[1503]*y[32] - full[1504]*y[31] + full[1507]*y[36] - full[1508]*y[35] + full[1511]*y[40] - full[1512]*y[39] + full[1515]*y[44] - full[1516]*y[43];
+    out[857] = -full[1502]*y[32] + full[1504]*y[30] - full[1506]*y[36] + full[1508]*y[34] - full[1510]*y[40] + full[1512]*y[38] - full[1514]*y[44] + full[1516]*y[42];
+    out[858] = full[1502]*y[31] - full[1503]*y[30] + full[1506]*y[35] - full[1507]*y[34] + full[1510]*y[39] - full[1511]*y[38] + full[1514]*y[43] - full[1515]*y[42];
+    out[859] = full[1505]*y[30] + full[1509]*y[34] + full[1513]*y[38] + full[1517]*y[42];
+    out[860] = full[1505]*y[31] + full[1509]*y[35] + full[1513]*y[39] + full[1517]*y[43];
+    out[861] = full[1505]*y[32] + full[1509]*y[36] + full[1513]*y[40] + full[1517]*y[44];
+    out[880] = full[1537]*y[2] - full[1538]*y[1] + full[1541]*y[6] - full[1542]*y[5] + full[1545]*y[10] - full[1546]*y[9];
+    out[881] = -full[1536]*y[2] + full[1538]*y[0] - full[1540]*y[6] + full[1542]*y[4] - full[1544]*y[10] + full[1546]*y[8];
+    out[882] = full[1536]*y[1] - full[1537]*y[0] + full[1540]*y[5] - full[1541]*y[4] + full[1544]*y[9] - full[1545]*y[8];
+    out[883] = full[1539]*y[0] + full[1543]*y[4] + full[1547]*y[8];
+    out[884] = full[1539]*y[1] + full[1543]*y[5] + full[1547]*y[9];
+    out[885] = full[1539]*y[2] + full[1543]*y[6] + full[1547]*y[10];
+    out[900] = full[1567]*y[32] - full[1568]*y[31] + full[1571]*y[36] - full[1572]*y[35] + full[1575]*y[40] - full[1576]*y[39] + full[1579]*y[44] - full[1580]*y[43];
+    out[901] = -full[1566]*y[32] + full[1568]*y[30] - full[1570]*y[36] + full[1572]*y[34] - full[1574]*y[40] + full[1576]*y[38] - full[1578]*y[44] + full[1580]*y[42];
+    out[902] = full[1566]*y[31] - full[1567]*y[30] + full[1570]*y[35] - full[1571]*y[34] + full[1574]*y[39] - full[1575]*y[38] + full[1578]*y[43] - full[1579]*y[42];
+    out[903] = full[1569]*y[30] + full[1573]*y[34] + full[1577]*y[38] + full[1581]*y[42];
+    out[904] = full[1569]*y[31] + full[1573]*y[35] + full[1577]*y[39] + full[1581]*y[43];
+    out[905] = full[1569]*y[32] + full[1573]*y[36] + full[1577]*y[40] + full[1581]*y[44];
+    out[924] = full[1601]*y[2] - full[1602]*y[1] + full[1605]*y[6] - full[1606]*y[5] + full[1609]*y[10] - full[1610]*y[9];
+    out[925] = -full[1600]*y[2] + full[1602]*y[0] - full[1604]*y[6] + full[1606]*y[4] - full[1608]*y[10] + full[1610]*y[8];
+    out[926] = full[1600]*y[1] - full[1601]*y[0] + full[1604]*y[5] - full[1605]*y[4] + full[1608]*y[9] - full[1609]*y[8];
+    out[927] = full[1603]*y[0] + full[1607]*y[4] + full[1611]*y[8];
+    out[928] = full[1603]*y[1] + full[1607]*y[5] + full[1611]*y[9];
+    out[929] = full[1603]*y[2] + full[1607]*y[6] + full[1611]*y[10];
+    out[944] = full[1631]*y[32] - full[1632]*y[31] + full[1635]*y[36] - full[1636]*y[35] + full[1639]*y[40] - full[1640]*y[39] + full[1643]*y[44] - full[1644]*y[43];
+    out[945] = -full[1630]*y[32] + full[1632]*y[30] - full[1634]*y[36] + full[1636]*y[34] - full[1638]*y[40] + full[1640]*y[38] - full[1642]*y[44] + full[1644]*y[42];
+    out[946] = full[1630]*y[31] - full[1631]*y[30] + full[1634]*y[35] - full[1635]*y[34] + full[1638]*y[39] - full[1639]*y[38] + full[1642]*y[43] - full[1643]*y[42];
+    out[947] = full[1633]*y[30] + full[1637]*y[34] + full[1641]*y[38] + full[1645]*y[42];
+    out[948] = full[1633]*y[31] + full[1637]*y[35] + full[1641]*y[39] + full[1645]*y[43];
+    out[949] = full[1633]*y[32] + full[1637]*y[36] + full[1641]*y[40] + full[1645]*y[44];
+    out[968] = full[1665]*y[2] - full[1666]*y[1] + full[1669]*y[6] - full[1670]*y[5] + full[1673]*y[10] - full[1674]*y[9];
+    out[969] = -full[1664]*y[2] + full[1666]*y[0] - full[1668]*y[6] + full[1670]*y[4] - full[1672]*y[10] + full[1674]*y[8];
+    out[970] = full[1664]*y[1] - full[1665]*y[0] + full[1668]*y[5] - full[1669]*y[4] + full[1672]*y[9] - full[1673]*y[8];
+    out[971] = full[1667]*y[0] + full[1671]*y[4] + full[1675]*y[8];
+    out[972] = full[1667]*y[1] + full[1671]*y[5] + full[1675]*y[9];
+    out[973] = full[1667]*y[2] + full[1671]*y[6] + full[1675]*y[10];
+    out[988] = full[1695]*y[32] - full[1696]*y[31] + full[1699]*y[36] - full[1700]*y[35] + full[1703]*y[40] - full[1704]*y[39] + full[1707]*y[44] - full[1708]*y[43];
+    out[989] = -full[1694]*y[32] + full[1696]*y[30] - full[1698]*y[36] + full[1700]*y[34] - full[1702]*y[40] + full[1704]*y[38] - full[1706]*y[44] + full[1708]*y[42];
+    out[990] = full[1694]*y[31] - full[1695]*y[30] + full[1698]*y[35] - full[1699]*y[34] + full[1702]*y[39] - full[1703]*y[38] + full[1706]*y[43] - full[1707]*y[42];
+    out[991] = full[1697]*y[30] + full[1701]*y[34] + full[1705]*y[38] + full[1709]*y[42];
+    out[992] = full[1697]*y[31] + full[1701]*y[35] + full[1705]*y[39] + full[1709]*y[43];
+    out[993] = full[1697]*y[32] + full[1701]*y[36] + full[1705]*y[40] + full[1709]*y[44];
+    out[1012] = full[1729]*y[2] - full[1730]*y[1] + full[1733]*y[6] - full[1734]*y[5] + full[1737]*y[10] - full[1738]*y[9];
+    out[1013] = -full[1728]*y[2] + full[1730]*y[0] - full[1732]*y[6] + full[1734]*y[4] - full[1736]*y[10] + full[1738]*y[8];
+    out[1014] = full[1728]*y[1] - full[1729]*y[0] + full[1732]*y[5] - full[1733]*y[4] + full[1736]*y[9] - full[1737]*y[8];
+    out[1015] = full[1731]*y[0] + full[1735]*y[4] + full[1739]*y[8];
+    out[1016] = full[1731]*y[1] + full[1735]*y[5] + full[1739]*y[9];
+    out[1017] = full[1731]*y[2] + full[1735]*y[6] + full[1739]*y[10];
+    out[1032] = full[1759]*y[32] - full[1760]*y[31] + full[1763]*y[36] - full[1764]*y[35] + full[1767]*y[40] - full[1768]*y[39] + full[1771]*y[44] - full[1772]*y[43];
+    out[1033] = -full[1758]*y[32] + full[1760]*y[30] - full[1762]*y[36] + full[1764]*y[34] - full[1766]*y[40] + full[1768]*y[38] - full[1770]*y[44] + full[1772]*y[42];
+    out[1034] = full[1758]*y[31] - full[1759]*y[30] + full[1762]*y[35] - full[1763]*y[34] + full[1766]*y[39] - full[1767]*y[38] + full[1770]*y[43] - full[1771]*y[42];
+    out[1035] = full[1761]*y[30] + full[1765]*y[34] + full[1769]*y[38] + full[1773]*y[42];
+    out[1036] = full[1761]*y[31] + full[1765]*y[35] + full[1769]*y[39] + full[1773]*y[43];
+    out[1037] = full[1761]*y[32] + full[1765]*y[36] + full[1769]*y[40] + full[1773]*y[44];
+    out[1056] = full[1793]*y[2] - full[1794]*y[1] + full[1797]*y[6] - full[1798]*y[5] + full[1801]*y[10] - full[1802]*y[9];
+    out[1057] = -full[1792]*y[2] + full[1794]*y[0] - full[1796]*y[6] + full[1798]*y[4] - full[1800]*y[10] + full[1802]*y[8];
+    out[1058] = full[1792]*y[1] - full[1793]*y[0] + full[1796]*y[5] - full[1797]*y[4] + full[1800]*y[9] - full[1801]*y[8];
+    out[1059] = full[1795]*y[0] + full[1799]*y[4] + full[1803]*y[8];
+    out[1060] = full[1795]*y[1] + full[1799]*y[5] + full[1803]*y[9];
+    out[1061] = full[1795]*y[2] + full[1799]*y[6] + full[1803]*y[10];
+    out[1076] = full[1823]*y[32] - full[1824]*y[31] + full[1827]*y[36] - full[1828]*y[35] + full[1831]*y[40] - full[1832]*y[39] + full[1835]*y[44] - full[1836]*y[43];
+    out[1077] = -full[1822]*y[32] + full[1824]*y[30] - full[1826]*y[36] + full[1828]*y[34] - full[1830]*y[40] + full[1832]*y[38] - full[1834]*y[44] + full[1836]*y[42];
+    out[1078] = full[1822]*y[31] - full[1823]*y[30] + full[1826]*y[35] - full[1827]*y[34] + full[1830]*y[39] - full[1831]*y[38] + full[1834]*y[43] - full[1835]*y[42];
+    out[1079] = full[1825]*y[30] + full[1829]*y[34] + full[1833]*y[38] + full[1837]*y[42];
+    out[1080] = full[1825]*y[31] + full[1829]*y[35] + full[1833]*y[39] + full[1837]*y[43];
+    out[1081] = full[1825]*y[32] + full[1829]*y[36] + full[1833]*y[40] + full[1837]*y[44];
+    out[1100] = full[1857]*y[2] - full[1858]*y[1] + full[1861]*y[6] - full[1862]*y[5] + full[1865]*y[10] - full[1866]*y[9];
+    out[1101] = -full[1856]*y[2] + full[1858]*y[0] - full[1860]*y[6] + full[1862]*y[4] - full[1864]*y[10] + full[1866]*y[8];
+    out[1102] = full[1856]*y[1] - full[1857]*y[0] + full[1860]*y[5] - full[1861]*y[4] + full[1864]*y[9] - full[1865]*y[8];
+    out[1103] = full[1859]*y[0] + full[1863]*y[4] + full[1867]*y[8];
+    out[1104] = full[1859]*y[1] + full[1863]*y[5] + full[1867]*y[9];
+    out[1105] = full[1859]*y[2] + full[1863]*y[6] + full[1867]*y[10];
+    out[1120] = full[1887]*y[32] - full[1888]*y[31] + full[1891]*y[36] - full[1892]*y[35] + full[1895]*y[40] - full[1896]*y[39] + full[1899]*y[44] - full[1900]*y[43];
+    out[1121] = -full[1886]*y[32] + full[1888]*y[30] - full[1890]*y[36] + full[1892]*y[34] - full[1894]*y[40] + full[1896]*y[38] - full[1898]*y[44] + full[1900]*y[42];
+    out[1122] = full[1886]*y[31] - full[1887]*y[30] + full[1890]*y[35] - full[1891]*y[34] + full[1894]*y[39] - full[1895]*y[38] + full[1898]*y[43] - full[1899]*y[42];
+    out[1123] = full[1889]*y[30] + full[1893]*y[34] + full[1897]*y[38] + full[1901]*y[42];
+    out[1124] = full[1889]*y[31] + full[1893]*y[35] + full[1897]*y[39] + full[1901]*y[43];
+    out[1125] = full[1889]*y[32] + full[1893]*y[36] + full[1897]*y[40] + full[1901]*y[44];
+    out[1176] = 1;
+    out[1221] = 1;
+    out[1266] = 1;
+    out[1311] = 1;
+    out[1356] = 1;
+    out[1401] = 1;
+    out[1446] = 1;
+    out[1491] = 1;
+    out[1536] = 1;
+    out[1581] = 1;
+    out[1626] = 1;
+    out[1671] = 1;
+}
+
+void se3_tracking_cubic_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
+
+/* m states y[m*N] -> out[m*1936] */
+void se3_tracking_cubic_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_jac(y + i * N, P, out + i * 1936);
+}
+
+/* outputs: 48 */
+static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double g_0 = y[0];
+    const double g_1 = y[1];
+    const double g_2 = y[2];
+    const double g_3 = y[3];
+    const double g_4 = y[4];
+    const double g_5 = y[5];
+    const double g_6 = y[6];
+    const double g_7 = y[7];
+    const double g_8 = y[8];
+    const double g_9 = y[9];
+    const double g_10 = y[10];
+    const double g_11 = y[11];
+    const double xi_0 = y[16];
+    const double xi_1 = y[17];
+    const double xi_2 = y[18];
+    const double xi_3 = y[19];
+    const double xi_4 = y[20];
+    const double xi_5 = y[21];
+    const double w_0 = y[22];
+    const double w_1 = y[23];
+    const double w_2 = y[24];
+    const double w_3 = y[25];
+    const double w_4 = y[26];
+    const double w_5 = y[27];
+    const double gd_0 = y[30];
+    const double gd_1 = y[31];
+    const double gd_2 = y[32];
+    const double gd_3 = y[33];
+    const double gd_4 = y[34];
+    const double gd_5 = y[35];
+    const double gd_6 = y[36];
+    const double gd_7 = y[37];
+    const double gd_8 = y[38];
+    const double gd_9 = y[39];
+    const double gd_10 = y[40];
+    const double gd_11 = y[41];
+    const double gd_12 = y[42];
+    const double gd_13 = y[43];
+    const double gd_14 = y[44];
+    const double gd_15 = y[45];
+    const double W0_0 = y[46];
+    const double W0_1 = y[47];
+    const double W0_2 = y[48];
+    const double W0_3 = y[49];
+    const double W0_4 = y[50];
+    const double W0_5 = y[51];
+    const double W1_0 = y[52];
+    const double W1_1 = y[53];
+    const double W1_2 = y[54];
+    const double W1_3 = y[55];
+    const double W1_4 = y[56];
+    const double W1_5 = y[57];
+    const double W2_0 = y[58];
+    const double W2_1 = y[59];
+    const double W2_2 = y[60];
+    const double W2_3 = y[61];
+    const double W2_4 = y[62];
+    const double W2_5 = y[63];
+    const double C = P[72];
+    const double I_00 = P[0];
+    const double I_01 = P[1];
+    const double I_02 = P[2];
+    const double I_03 = P[3];
+    const double I_04 = P[4];
+    const double I_05 = P[5];
+    const double I_11 = P[7];
+    const double I_12 = P[8];
+    const double I_13 = P[9];
+    const double I_14 = P[10];
+    const double I_15 = P[11];
+    const double I_22 = P[14];
+    const double I_23 = P[15];
+    const double I_24 = P[16];
+    const double I_25 = P[17];
+    const double I_33 = P[21];
+    const double I_34 = P[22];
+    const double I_35 = P[23];
+    const double I_44 = P[28];
+    const double I_45 = P[29];
+    const double I_55 = P[35];
+    const double Iinv_00 = P[36];
+    const double Iinv_01 = P[37];
+    const double Iinv_02 = P[38];
+    const double Iinv_03 = P[39];
+    const double Iinv_04 = P[40];
+    const double Iinv_05 = P[41];
+    const double Iinv_11 = P[43];
+    const double Iinv_12 = P[44];
+    const double Iinv_13 = P[45];
+    const double Iinv_14 = P[46];
+    const double Iinv_15 = P[47];
+    const double Iinv_22 = P[50];
+    const double Iinv_23 = P[51];
+    const double Iinv_24 = P[52];
+    const double Iinv_25 = P[53];
+    const double Iinv_33 = P[57];
+    const double Iinv_34 = P[58];
+    const double Iinv_35 = P[59];
+    const double Iinv_44 = P[64];
+    const double Iinv_45 = P[65];
+    const double Iinv_55 = P[71];
+    const double K = P[73];
+    const double M_max = P[79];
+    const double k_Omega = P[75];
+    const double k_R = P[74];
+    const double k_p = P[76];
+    const double k_tau = P[78];
+    const double k_v = P[77];
+    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
+    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
+    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
+    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
+    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
+    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
+    const double x6 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
+    const double x7 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
+    const double x8 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
+    const double x9 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
+    const double x10 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
+    const double x11 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
+    const double _br3_0 = -W0_1*W1_2 + W0_2*W1_1;
+    const double x12 = -_br3_0;
+    const double _br3_1 = W0_0*W1_2 - W0_2*W1_0;
+    const double x13 = -_br3_1;
+    const double _br3_2 = -W0_0*W1_1 + W0_1*W1_0;
+    const double x14 = -_br3_2;
+    const double _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1;
+    const double x15 = -_br3_3;
+    const double _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0;
+    const double x16 = -_br3_4;
+    const double _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0;
+    const double x17 = -_br3_5;
+    const double _Ib0_1 = x1;
+    const double _Ib0_2 = x2;
+    const double _Ib0_4 = x4;
+    const double _Ib0_5 = x5;
+    const double _Ib1_1 = x7;
+    const double _Ib1_2 = x8;
+    const double _Ib1_4 = x10;
+    const double _Ib1_5 = x11;
+    const double _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
+    const double _Ib0_0 = x0;
+    const double _Ib0_3 = x3;
+    const double _Ib1_0 = x6;
+    const double _Ib1_3 = x9;
+    const double _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
+    const double _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
+    const double _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
+    const double _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
+    const double _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
+    const double _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x12;
+    const double x18 = (1.0/2.0)*_2nab4_0;
+    const double _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x13;
+    const double x19 = (1.0/2.0)*_2nab4_1;
+    const double _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x14;
+    const double x20 = (1.0/2.0)*_2nab4_2;
+    const double _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x15;
+    const double x21 = (1.0/2.0)*_2nab4_3;
+    const double _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x16;
+    const double x22 = (1.0/2.0)*_2nab4_4;
+    const double _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x17;
+    const double x23 = (1.0/2.0)*_2nab4_5;
+    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
+    const double x24 = i_Ixi_1*xi_2;
+    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
+    const double x25 = i_Ixi_4*xi_5;
+    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
+    const double x26 = i_Ixi_2*xi_1;
+    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
+    const double x27 = i_Ixi_5*xi_4;
+    const double x28 = i_Ixi_2*xi_0;
+    const double x29 = i_Ixi_5*xi_3;
+    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
+    const double x30 = i_Ixi_0*xi_2;
+    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
+    const double x31 = i_Ixi_3*xi_5;
+    const double x32 = i_Ixi_0*xi_1;
+    const double x33 = i_Ixi_3*xi_4;
+    const double x34 = i_Ixi_1*xi_0;
+    const double x35 = i_Ixi_4*xi_3;
+    const double x36 = i_Ixi_4*xi_2;
+    const double x37 = i_Ixi_5*xi_1;
+    const double x38 = i_Ixi_5*xi_0;
+    const double x39 = i_Ixi_3*xi_2;
+    const double x40 = i_Ixi_3*xi_1;
+    const double x41 = i_Ixi_4*xi_0;
+    const double x42 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
+    const double x43 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
+    const double x44 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
+    const double x45 = -xi_3;
+    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x42;
+    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x42;
+    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x42;
+    const double x46 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
+    const double x47 = -xi_4;
+    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x43;
+    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x43;
+    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x43;
+    const double x48 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
+    const double x49 = -xi_5;
+    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x44;
+    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x44;
+    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x44;
+    const double x50 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
+    const double _nab16_0 = x12 + x18;
+    const double x51 = W2_0 - _nab16_0;
+    const double _nab16_1 = x13 + x19;
+    const double x52 = W2_1 - _nab16_1;
+    const double _nab16_2 = x14 + x20;
+    const double x53 = W2_2 - _nab16_2;
+    const double _nab16_3 = x15 + x21;
+    const double x54 = W2_3 - _nab16_3;
+    const double _nab16_4 = x16 + x22;
+    const double x55 = W2_4 - _nab16_4;
+    const double _nab16_5 = x17 + x23;
+    const double x56 = W2_5 - _nab16_5;
+    const double x57 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
+    const double x58 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
+    const double x59 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
+    const double i_IW0_1 = x1;
+    const double i_IW0_2 = x2;
+    const double i_IW0_4 = x4;
+    const double i_IW0_5 = x5;
+    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
+    const double i_IW0_0 = x0;
+    const double i_IW0_3 = x3;
+    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
+    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
+    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
+    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
+    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
+    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
+    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
+    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
+    const double x60 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
+    const double x61 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
+    const double x62 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
+    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
+    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
+    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
+    const double x63 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
+    const double x64 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
+    const double x65 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
+    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
+    const double x66 = W0_0*i_h_dot_0;
+    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
+    const double x67 = W0_1*i_h_dot_1;
+    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
+    const double x68 = W0_2*i_h_dot_2;
+    const double x69 = x60 + x66 + x67 + x68;
+    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
+    const double x70 = W0_0*i_h_dot_4;
+    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
+    const double x71 = W0_1*i_h_dot_5;
+    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
+    const double x72 = W0_2*i_h_dot_6;
+    const double x73 = x61 + x70 + x71 + x72;
+    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
+    const double x74 = W0_0*i_h_dot_8;
+    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
+    const double x75 = W0_1*i_h_dot_9;
+    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
+    const double x76 = W0_2*i_h_dot_10;
+    const double x77 = x62 + x74 + x75 + x76;
+    const double x78 = -x58;
+    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x43;
+    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x44;
+    const double x79 = -i_h_11*i_h_4 + i_h_7*i_h_8;
+    const double x80 = -i_h_11*i_h_5 + i_h_7*i_h_9;
+    const double x81 = i_h_10*i_h_7 - i_h_11*i_h_6;
+    const double x82 = -x59;
+    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x42;
+    const double x83 = i_h_0*i_h_11 - i_h_3*i_h_8;
+    const double x84 = i_h_1*i_h_11 - i_h_3*i_h_9;
+    const double x85 = -i_h_10*i_h_3 + i_h_11*i_h_2;
+    const double x86 = -x57;
+    const double x87 = -i_h_0*i_h_7 + i_h_3*i_h_4;
+    const double x88 = -i_h_1*i_h_7 + i_h_3*i_h_5;
+    const double x89 = -i_h_2*i_h_7 + i_h_3*i_h_6;
+    const double x90 = i_h_dot_0*i_xi_d_dot_0;
+    const double x91 = i_h_dot_1*i_xi_d_dot_1;
+    const double x92 = i_h_dot_2*i_xi_d_dot_2;
+    const double i_Ixi_d_dot_1 = i_adIW0_1 + x7;
+    const double i_Ixi_d_dot_2 = i_adIW0_2 + x8;
+    const double i_Ixi_d_dot_4 = i_adIW0_4 + x10;
+    const double i_Ixi_d_dot_5 = i_adIW0_5 + x11;
+    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
+    const double i_Ixi_d_dot_0 = i_adIW0_0 + x6;
+    const double i_Ixi_d_dot_3 = i_adIW0_3 + x9;
+    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
+    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
+    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
+    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
+    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
+    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x51;
+    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x52;
+    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x53;
+    const double x93 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x90 + x91 + x92;
+    const double x94 = i_h_dot_4*i_xi_d_dot_0;
+    const double x95 = i_h_dot_5*i_xi_d_dot_1;
+    const double x96 = i_h_dot_6*i_xi_d_dot_2;
+    const double x97 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x94 + x95 + x96;
+    const double x98 = i_h_dot_10*i_xi_d_dot_2;
+    const double x99 = i_h_dot_8*i_xi_d_dot_0;
+    const double x100 = i_h_dot_9*i_xi_d_dot_1;
+    const double x101 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x100 + x98 + x99;
+    const double x102 = -x61;
+    const double x103 = -x62;
+    const double x104 = -x60;
+    const double x105 = -xi_0;
+    const double i_xi_d_body_0 = x57;
+    const double x106 = -i_xi_d_body_0 - x105;
+    const double x107 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
+    const double x108 = -xi_1;
+    const double i_xi_d_body_1 = x58;
+    const double x109 = -i_xi_d_body_1 - x108;
+    const double x110 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
+    const double x111 = -xi_2;
+    const double i_xi_d_body_2 = x59;
+    const double x112 = -i_xi_d_body_2 - x111;
+    const double x113 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
+    const double i_xi_d_body_3 = -i_h_11*x58 + i_h_7*x59 + x46;
+    const double x114 = -i_xi_d_body_3 - x45;
+    const double i_xi_d_body_4 = i_h_11*x57 - i_h_3*x59 + x48;
+    const double x115 = -i_xi_d_body_4 - x47;
+    const double i_xi_d_body_5 = i_h_3*x58 - i_h_7*x57 + x50;
+    const double x116 = -i_xi_d_body_5 - x49;
+    const double x117 = (1.0/2.0)*k_R;
+    const double x118 = (1.0/(K));
+    const double x119 = -w_0;
+    const double i_xi_d_dot_body_0 = x60;
+    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
+    const double i_xi_d_dot_body_1 = x61;
+    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
+    const double i_xi_d_dot_body_2 = x62;
+    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
+    const double i_xi_d_dot_body_3 = -i_h_11*x61 + i_h_7*x62 + x63;
+    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
+    const double i_xi_d_dot_body_4 = i_h_11*x60 - i_h_3*x62 + x64;
+    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
+    const double i_xi_d_dot_body_5 = i_h_3*x61 - i_h_7*x60 + x65;
+    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
+    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x106 - k_R*x107 - x24 - x25 + x26 + x27;
+    const double x120 = -i_w_d_0 - x119;
+    const double x121 = C*k_tau;
+    const double x122 = -w_1;
+    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x109 - k_R*x110 - x28 - x29 + x30 + x31;
+    const double x123 = -i_w_d_1 - x122;
+    const double x124 = -w_2;
+    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x112 - k_R*x113 - x32 - x33 + x34 + x35;
+    const double x125 = -i_w_d_2 - x124;
+    const double x126 = -w_3;
+    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x114 - x36 + x37;
+    const double x127 = -i_w_d_3 - x126;
+    const double x128 = -w_4;
+    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x115 - x38 + x39;
+    const double x129 = -i_w_d_4 - x128;
+    const double x130 = -w_5;
+    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x116 - x40 + x41;
+    const double x131 = -i_w_d_5 - x130;
+    const double i_Ixi_dot_1 = w_1 + x28 + x29 - x30 - x31;
+    const double i_Ixi_dot_2 = w_2 + x32 + x33 - x34 - x35;
+    const double i_Ixi_dot_4 = w_4 + x38 - x39;
+    const double i_Ixi_dot_5 = w_5 + x40 - x41;
+    const double i_Ixi_dot_0 = w_0 + x24 + x25 - x26 - x27;
+    const double i_Ixi_dot_3 = w_3 + x36 - x37;
+    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
+    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
+    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
+    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
+    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_0 = x69;
+    const double i_xi_d_body_dot_1 = x73;
+    const double i_xi_d_body_dot_2 = x77;
+    const double i_xi_d_dot_body_dot_0 = x93;
+    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
+    const double i_xi_d_dot_body_dot_1 = x97;
+    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
+    const double i_xi_d_dot_body_dot_2 = x101;
+    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
+    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x45 + x46;
+    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x49 + x50;
+    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x66 + i_h_11*x67 + i_h_11*x68 - i_h_3*x74 - i_h_3*x75 - i_h_3*x76 + i_h_dot_11*x57 + i_h_dot_3*x82 + i_xi_d_dot_0*x83 + i_xi_d_dot_1*x84 + i_xi_d_dot_2*x85 + x64;
+    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x47 + x48;
+    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x70 + i_h_3*x71 + i_h_3*x72 - i_h_7*x66 - i_h_7*x67 - i_h_7*x68 + i_h_dot_3*x58 + i_h_dot_7*x86 + i_xi_d_dot_0*x87 + i_xi_d_dot_1*x88 + i_xi_d_dot_2*x89 + x65;
+    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x54;
+    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x55;
+    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x56;
+    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x94 - i_h_11*x95 - i_h_11*x96 + i_h_2*i_xi_d_ddot_5 + i_h_7*x100 + i_h_7*x98 + i_h_7*x99 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x102 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x62 + i_xi_d_ddot_0*x79 + i_xi_d_ddot_1*x80 + i_xi_d_ddot_2*x81;
+    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
+    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x70 - i_h_11*x71 - i_h_11*x72 + i_h_7*x74 + i_h_7*x75 + i_h_7*x76 + i_h_dot_11*x78 + i_h_dot_7*x59 + i_xi_d_dot_0*x79 + i_xi_d_dot_1*x80 + i_xi_d_dot_2*x81 + x63;
+    const double i_xi_d_dot_body_dot_4 = i_h_11*x90 + i_h_11*x91 + i_h_11*x92 - i_h_3*x100 - i_h_3*x98 - i_h_3*x99 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x60 + i_h_dot_3*x103 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x83 + i_xi_d_ddot_1*x84 + i_xi_d_ddot_2*x85;
+    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
+    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x94 + i_h_3*x95 + i_h_3*x96 - i_h_7*x90 - i_h_7*x91 - i_h_7*x92 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x61 + i_h_dot_7*x104 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x87 + i_xi_d_ddot_1*x88 + i_xi_d_ddot_2*x89;
+    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
+    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x117 + i_h_dot_9*x117 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
+    const double i_M_raw_0 = x118*(C*i_w_d_dot_0 + w_0 - x120*x121);
+    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x117 - i_h_dot_8*x117 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
+    const double i_M_raw_1 = x118*(C*i_w_d_dot_1 + w_1 - x121*x123);
+    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x117 + i_h_dot_4*x117 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
+    const double i_M_raw_2 = x118*(C*i_w_d_dot_2 + w_2 - x121*x125);
+    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
+    const double i_M_raw_3 = x118*(C*i_w_d_dot_3 + w_3 - x121*x127);
+    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
+    const double i_M_raw_4 = x118*(C*i_w_d_dot_4 + w_4 - x121*x129);
+    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
+    const double i_M_raw_5 = x118*(C*i_w_d_dot_5 + w_5 - x121*x131);
+    const double x132 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
+    const double x133 = sqrt(x132);
+    const double x134 = M_max >= x133;
+    const double x135 = M_max*((x134) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x133))
+));
+    const double x136 = (1.0/(C));
+    const double x137 = (1.0/2.0)*i_Ixi_2;
+    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
+    const double x138 = (1.0/2.0)*i_Iinv_w_2;
+    const double x139 = (1.0/2.0)*i_Ixi_5;
+    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
+    const double x140 = (1.0/2.0)*i_Iinv_w_5;
+    const double x141 = (1.0/2.0)*xi_2;
+    const double x142 = (1.0/2.0)*w_2;
+    const double x143 = (1.0/2.0)*xi_5;
+    const double x144 = (1.0/2.0)*w_5;
+    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
+    const double x145 = (1.0/2.0)*i_Iinv_w_0;
+    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
+    const double x146 = (1.0/2.0)*i_Iinv_w_1;
+    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
+    const double x147 = (1.0/2.0)*i_Iinv_w_3;
+    const double x148 = (1.0/2.0)*i_Ixi_3;
+    const double x149 = (1.0/2.0)*xi_1;
+    const double x150 = (1.0/2.0)*xi_0;
+    const double x151 = (1.0/2.0)*xi_4;
+    const double x152 = (1.0/2.0)*xi_3;
+    const double i_M_0 = i_M_raw_0*x135;
+    const double i_w_dot_0 = x136*(K*i_M_0 + x119);
+    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
+    const double i_Iu_0 = i_Iinv_w_1*x137 + i_Iinv_w_4*x139 - i_Ixi_1*x138 - i_Ixi_4*x140 + i_w_dot_0 - w_1*x141 - w_4*x143 + x142*xi_1 + x144*xi_4;
+    const double i_M_1 = i_M_raw_1*x135;
+    const double i_w_dot_1 = x136*(K*i_M_1 + x122);
+    const double i_Iu_1 = -i_Iinv_w_0*x137 - i_Iinv_w_3*x139 + i_Ixi_0*x138 + i_Ixi_3*x140 + i_w_dot_1 + w_0*x141 + w_3*x143 - x142*xi_0 - x144*xi_3;
+    const double i_M_2 = i_M_raw_2*x135;
+    const double i_w_dot_2 = x136*(K*i_M_2 + x124);
+    const double i_Iu_2 = -i_Iinv_w_4*x148 - i_Ixi_0*x146 + i_Ixi_1*x145 + i_Ixi_4*x147 + i_w_dot_2 - w_0*x149 + w_1*x150 - w_3*x151 + w_4*x152;
+    const double i_M_3 = i_M_raw_3*x135;
+    const double i_w_dot_3 = x136*(K*i_M_3 + x126);
+    const double i_Iu_3 = i_Iinv_w_1*x139 - i_Ixi_4*x138 + i_w_dot_3 - w_4*x141 + x144*xi_1;
+    const double i_M_4 = i_M_raw_4*x135;
+    const double i_w_dot_4 = x136*(K*i_M_4 + x128);
+    const double i_Iu_4 = -i_Iinv_w_0*x139 + i_Ixi_3*x138 + i_w_dot_4 + w_3*x141 - x144*xi_0;
+    const double i_M_5 = i_M_raw_5*x135;
+    const double i_w_dot_5 = x136*(K*i_M_5 + x130);
+    const double i_Iu_5 = -i_Ixi_3*x146 + i_Ixi_4*x145 + i_w_dot_5 - w_3*x149 + w_4*x150;
+    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x141 + x138*xi_1;
+    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x141 - x138*xi_0;
+    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x150 - x145*xi_1;
+    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x143 - i_Iinv_w_4*x141 + x138*xi_4 + x140*xi_1;
+    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x143 + i_Iinv_w_3*x141 - x138*xi_3 - x140*xi_0;
+    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x152 + i_Iinv_w_4*x150 - x145*xi_4 - x147*xi_1;
+    out[0] = x107;
+    out[1] = x110;
+    out[2] = x113;
+    out[3] = -i_h_3;
+    out[4] = -i_h_7;
+    out[5] = -i_h_11;
+    out[6] = x106;
+    out[7] = x109;
+    out[8] = x112;
+    out[9] = x114;
+    out[10] = x115;
+    out[11] = x116;
+    out[12] = x120;
+    out[13] = x123;
+    out[14] = x125;
+    out[15] = x127;
+    out[16] = x129;
+    out[17] = x131;
+    out[18] = i_w_d_0;
+    out[19] = i_w_d_1;
+    out[20] = i_w_d_2;
+    out[21] = i_w_d_3;
+    out[22] = i_w_d_4;
+    out[23] = i_w_d_5;
+    out[24] = i_w_d_dot_0;
+    out[25] = i_w_d_dot_1;
+    out[26] = i_w_d_dot_2;
+    out[27] = i_w_d_dot_3;
+    out[28] = i_w_d_dot_4;
+    out[29] = i_w_d_dot_5;
+    out[30] = i_M_0;
+    out[31] = i_M_1;
+    out[32] = i_M_2;
+    out[33] = i_M_3;
+    out[34] = i_M_4;
+    out[35] = i_M_5;
+    out[36] = i_M_raw_0;
+    out[37] = i_M_raw_1;
+    out[38] = i_M_raw_2;
+    out[39] = i_M_raw_3;
+    out[40] = i_M_raw_4;
+    out[41] = i_M_raw_5;
+    out[42] = i_u_0;
+    out[43] = i_u_1;
+    out[44] = i_u_2;
+    out[45] = i_u_3;
+    out[46] = i_u_4;
+    out[47] = i_u_5;
+}
+
+void se3_tracking_cubic_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
+
+/* m states y[m*N] -> out[m*48] */
+void se3_tracking_cubic_outputs_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_outputs(y + i * N, P, out + i * 48);
+}
+
+/* stage_switch: 50 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
 {
     const double g_0 = y[0];
     const double g_1 = y[1];
@@ -6595,684 +7286,21 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     out[41] = x771;
     out[42] = x772;
     out[43] = x773;
+    out[44] = i_M_raw_0;
+    out[45] = i_M_raw_1;
+    out[46] = i_M_raw_2;
+    out[47] = i_M_raw_3;
+    out[48] = i_M_raw_4;
+    out[49] = i_M_raw_5;
 }
 
-void se3_tracking_cubic_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+void se3_tracking_cubic_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
 
-/* m states y[m*N] -> out[m*44] */
-void se3_tracking_cubic_stage_batch_p(long m, const double* y, const double* P, double* out)
+/* m states y[m*N] -> out[m*50] */
+void se3_tracking_cubic_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
 {
     for (long i = 0; i < m; ++i)
-        eval_stage(y + i * N, P, out + i * 44);
-}
-
-/* stage_jac: 44 x 44, row-major, 648 structural nonzeros: the stage map
- * reads no entry of g (left invariance), so this is a block of jac
- * and constants, copied from eval_jac (one copy of the derivative chain) */
-static const int STAGE_JAC_SRC[528] = { 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1104, 1105, 1106, 1107, 1108, 1109, 1047, 1111, 1112, 1113, 1114, 1115, 1168, 1169, 1170, 1171, 1172, 1173, 1048, 1112, 1176, 1177, 1178, 1179, 1232, 1233, 1234, 1235, 1236, 1237, 1049, 1113, 1177, 1241, 1242, 1243, 1296, 1297, 1298, 1299, 1300, 1301, 1050, 1114, 1178, 1242, 1306, 1307, 1360, 1361, 1362, 1363, 1364, 1365, 1051, 1115, 1179, 1243, 1307, 1371, 1424, 1425, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1454, 1455, 1456, 1457, 1458, 1459, 1460, 1461, 1462, 1463, 1464, 1465, 1466, 1467, 1468, 1469, 1470, 1471, 1488, 1489, 1490, 1491, 1492, 1493, 1494, 1495, 1496, 1497, 1498, 1499, 1518, 1519, 1520, 1521, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1534, 1535, 1552, 1553, 1554, 1555, 1556, 1557, 1558, 1559, 1560, 1561, 1562, 1563, 1582, 1583, 1584, 1585, 1586, 1587, 1588, 1589, 1590, 1591, 1592, 1593, 1594, 1595, 1596, 1597, 1598, 1599, 1616, 1617, 1618, 1619, 1620, 1621, 1622, 1623, 1624, 1625, 1626, 1627, 1646, 1647, 1648, 1649, 1650, 1651, 1652, 1653, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1680, 1681, 1682, 1683, 1684, 1685, 1686, 1687, 1688, 1689, 1690, 1691, 1710, 1711, 1712, 1713, 1714, 1715, 1716, 1717, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1774, 1775, 1776, 1777, 1778, 1779, 1780, 1781, 1782, 1783, 1784, 1785, 1786, 1787, 1788, 1789, 1790, 1791, 1808, 1809, 1810, 1811, 1812, 1813, 1814, 1815, 1816, 1817, 1818, 1819, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1852, 1853, 1854, 1855, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1902, 1903, 1904, 1905, 1906, 1907, 1908, 1909, 1910, 1911, 1912, 1913, 1914, 1915, 1916, 1917, 1918, 1919, 2990, 2991, 2992, 2993, 2994, 2995, 3054, 3055, 3056, 3057, 3058, 3059, 3118, 3119, 3120, 3121, 3122, 3123, 3182, 3183, 3184, 3185, 3186, 3187, 3246, 3247, 3248, 3249, 3250, 3251, 3310, 3311, 3312, 3313, 3314, 3315, 3374, 3375, 3376, 3377, 3378, 3379, 3380, 3381, 3382, 3383, 3384, 3385, 3438, 3439, 3440, 3441, 3442, 3443, 3444, 3445, 3446, 3447, 3448, 3449, 3502, 3503, 3504, 3505, 3506, 3507, 3508, 3509, 3510, 3511, 3512, 3513, 3566, 3567, 3568, 3569, 3570, 3571, 3572, 3573, 3574, 3575, 3576, 3577, 3630, 3631, 3632, 3633, 3634, 3635, 3636, 3637, 3638, 3639, 3640, 3641, 3694, 3695, 3696, 3697, 3698, 3699, 3700, 3701, 3702, 3703, 3704, 3705, 3758, 3759, 3760, 3761, 3762, 3763, 3764, 3765, 3766, 3767, 3768, 3769, 3770, 3771, 3772, 3773, 3774, 3775, 3822, 3823, 3824, 3825, 3826, 3827, 3828, 3829, 3830, 3831, 3832, 3833, 3834, 3835, 3836, 3837, 3838, 3839, 3886, 3887, 3888, 3889, 3890, 3891, 3892, 3893, 3894, 3895, 3896, 3897, 3898, 3899, 3900, 3901, 3902, 3903, 3950, 3951, 3952, 3953, 3954, 3955, 3956, 3957, 3958, 3959, 3960, 3961, 3962, 3963, 3964, 3965, 3966, 3967, 4014, 4015, 4016, 4017, 4018, 4019, 4020, 4021, 4022, 4023, 4024, 4025, 4026, 4027, 4028, 4029, 4030, 4031, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4086, 4087, 4088, 4089, 4090, 4091, 4092, 4093, 4094, 4095 };
-static const int STAGE_JAC_DST[528] = { 534, 535, 536, 537, 538, 539, 540, 541, 542, 543, 544, 545, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 666, 667, 668, 669, 670, 671, 672, 673, 674, 675, 676, 677, 710, 711, 712, 713, 714, 715, 716, 717, 718, 719, 720, 721, 754, 755, 756, 757, 758, 759, 760, 761, 762, 763, 764, 765, 798, 799, 800, 801, 802, 803, 804, 805, 806, 807, 808, 809, 818, 819, 820, 821, 822, 823, 824, 825, 826, 827, 828, 829, 830, 831, 832, 833, 834, 835, 842, 843, 844, 845, 846, 847, 848, 849, 850, 851, 852, 853, 862, 863, 864, 865, 866, 867, 868, 869, 870, 871, 872, 873, 874, 875, 876, 877, 878, 879, 886, 887, 888, 889, 890, 891, 892, 893, 894, 895, 896, 897, 906, 907, 908, 909, 910, 911, 912, 913, 914, 915, 916, 917, 918, 919, 920, 921, 922, 923, 930, 931, 932, 933, 934, 935, 936, 937, 938, 939, 940, 941, 950, 951, 952, 953, 954, 955, 956, 957, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 974, 975, 976, 977, 978, 979, 980, 981, 982, 983, 984, 985, 994, 995, 996, 997, 998, 999, 1000, 1001, 1002, 1003, 1004, 1005, 1006, 1007, 1008, 1009, 1010, 1011, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1026, 1027, 1028, 1029, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1052, 1053, 1054, 1055, 1062, 1063, 1064, 1065, 1066, 1067, 1068, 1069, 1070, 1071, 1072, 1073, 1082, 1083, 1084, 1085, 1086, 1087, 1088, 1089, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1106, 1107, 1108, 1109, 1110, 1111, 1112, 1113, 1114, 1115, 1116, 1117, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1138, 1139, 1140, 1141, 1142, 1143, 1170, 1171, 1172, 1173, 1174, 1175, 1214, 1215, 1216, 1217, 1218, 1219, 1258, 1259, 1260, 1261, 1262, 1263, 1302, 1303, 1304, 1305, 1306, 1307, 1346, 1347, 1348, 1349, 1350, 1351, 1390, 1391, 1392, 1393, 1394, 1395, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1444, 1445, 1478, 1479, 1480, 1481, 1482, 1483, 1484, 1485, 1486, 1487, 1488, 1489, 1522, 1523, 1524, 1525, 1526, 1527, 1528, 1529, 1530, 1531, 1532, 1533, 1566, 1567, 1568, 1569, 1570, 1571, 1572, 1573, 1574, 1575, 1576, 1577, 1610, 1611, 1612, 1613, 1614, 1615, 1616, 1617, 1618, 1619, 1620, 1621, 1654, 1655, 1656, 1657, 1658, 1659, 1660, 1661, 1662, 1663, 1664, 1665, 1698, 1699, 1700, 1701, 1702, 1703, 1704, 1705, 1706, 1707, 1708, 1709, 1710, 1711, 1712, 1713, 1714, 1715, 1742, 1743, 1744, 1745, 1746, 1747, 1748, 1749, 1750, 1751, 1752, 1753, 1754, 1755, 1756, 1757, 1758, 1759, 1786, 1787, 1788, 1789, 1790, 1791, 1792, 1793, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1830, 1831, 1832, 1833, 1834, 1835, 1836, 1837, 1838, 1839, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1888, 1889, 1890, 1891, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1928, 1929, 1930, 1931, 1932, 1933, 1934, 1935 };
-static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    double full[N * N];
-    eval_jac(y, P, full);
-    memset(out, 0, sizeof(double) * 1936);
-    for (int i = 0; i < 528; ++i)
-        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
-    out[6] = 1;
-    out[51] = 1;
-    out[96] = 1;
-    out[141] = 1;
-    out[186] = 1;
-    out[231] = 1;
-    out[290] = 1;
-    out[335] = 1;
-    out[380] = 1;
-    out[425] = 1;
-    out[470] = 1;
-    out[515] = 1;
-    out[792] = full[1409]*y[2] - full[1410]*y[1] + full[1413]*y[6] - full[1414]*y[5] + full[1417]*y[10] - full[1418]*y[9];
-    out[793] = -full[1408]*y[2] + full[1410]*y[0] - full[1412]*y[6] + full[1414]*y[4] - full[1416]*y[10] + full[1418]*y[8];
-    out[794] = full[1408]*y[1] - full[1409]*y[0] + full[1412]*y[5] - full[1413]*y[4] + full[1416]*y[9] - full[1417]*y[8];
-    out[795] = full[1411]*y[0] + full[1415]*y[4] + full[1419]*y[8];
-    out[796] = full[1411]*y[1] + full[1415]*y[5] + full[1419]*y[9];
-    out[797] = full[1411]*y[2] + full[1415]*y[6] + full[1419]*y[10];
-    out[812] = full[1439]*y[32] - full[1440]*y[31] + full[1443]*y[36] - full[1444]*y[35] + full[1447]*y[40] - full[1448]*y[39] + full[1451]*y[44] - full[1452]*y[43];
-    out[813] = -full[1438]*y[32] + full[1440]*y[30] - full[1442]*y[36] + full[1444]*y[34] - full[1446]*y[40] + full[1448]*y[38] - full[1450]*y[44] + full[1452]*y[42];
-    out[814] = full[1438]*y[31] - full[1439]*y[30] + full[1442]*y[35] - full[1443]*y[34] + full[1446]*y[39] - full[1447]*y[38] + full[1450]*y[43] - full[1451]*y[42];
-    out[815] = full[1441]*y[30] + full[1445]*y[34] + full[1449]*y[38] + full[1453]*y[42];
-    out[816] = full[1441]*y[31] + full[1445]*y[35] + full[1449]*y[39] + full[1453]*y[43];
-    out[817] = full[1441]*y[32] + full[1445]*y[36] + full[1449]*y[40] + full[1453]*y[44];
-    out[836] = full[1473]*y[2] - full[1474]*y[1] + full[1477]*y[6] - full[1478]*y[5] + full[1481]*y[10] - full[1482]*y[9];
-    out[837] = -full[1472]*y[2] + full[1474]*y[0] - full[1476]*y[6] + full[1478]*y[4] - full[1480]*y[10] + full[1482]*y[8];
-    out[838] = full[1472]*y[1] - full[1473]*y[0] + full[1476]*y[5] - full[1477]*y[4] + full[1480]*y[9] - full[1481]*y[8];
-    out[839] = full[1475]*y[0] + full[1479]*y[4] + full[1483]*y[8];
-    out[840] = full[1475]*y[1] + full[1479]*y[5] + full[1483]*y[9];
-    out[841] = full[1475]*y[2] + full[1479]*y[6] + full[1483]*y[10];
-    out[856] = full[1503]*y[32] - full[1504]*y[31] + full[1507]*y[36] - full[1508]*y[35] + full[1511]*y[40] - full[1512]*y[39] + full[1515]*y[44] - full[1516]*y[43];
-    out[857] = -full[1502]*y[32] + full[1504]*y[30] - full[1506]*y[36] + full[1508]*y[34] - full[1510]*y[40] + full[1512]*y[38] - full[1514]*y[44] + full[1516]*y[42];
-    out[858] = full[1502]*y[31] - full[1503]*y[30] + full[1506]*y[35] - full[1507]*y[34] + full[1510]*y[39] - full[1511]*y[38] + full[1514]*y[43] - full[1515]*y[42];
-    out[859] = full[1505]*y[30] + full[1509]*y[34] + full[1513]*y[38] + full[1517]*y[42];
-    out[860] = full[1505]*y[31] + full[1509]*y[35] + full[1513]*y[39] + full[1517]*y[43];
-    out[861] = full[1505]*y[32] + full[1509]*y[36] + full[1513]*y[40] + full[1517]*y[44];
-    out[880] = full[1537]*y[2] - full[1538]*y[1] + full[1541]*y[6] - full[1542]*y[5] + full[1545]*y[10] - full[1546]*y[9];
-    out[881] = -full[1536]*y[2] + full[1538]*y[0] - full[1540]*y[6] + full[1542]*y[4] - full[1544]*y[10] + full[1546]*y[8];
-    out[882] = full[1536]*y[1] - full[1537]*y[0] + full[1540]*y[5] - full[1541]*y[4] + full[1544]*y[9] - full[1545]*y[8];
-    out[883] = full[1539]*y[0] + full[1543]*y[4] + full[1547]*y[8];
-    out[884] = full[1539]*y[1] + full[1543]*y[5] + full[1547]*y[9];
-    out[885] = full[1539]*y[2] + full[1543]*y[6] + full[1547]*y[10];
-    out[900] = full[1567]*y[32] - full[1568]*y[31] + full[1571]*y[36] - full[1572]*y[35] + full[1575]*y[40] - full[1576]*y[39] + full[1579]*y[44] - full[1580]*y[43];
-    out[901] = -full[1566]*y[32] + full[1568]*y[30] - full[1570]*y[36] + full[1572]*y[34] - full[1574]*y[40] + full[1576]*y[38] - full[1578]*y[44] + full[1580]*y[42];
-    out[902] = full[1566]*y[31] - full[1567]*y[30] + full[1570]*y[35] - full[1571]*y[34] + full[1574]*y[39] - full[1575]*y[38] + full[1578]*y[43] - full[1579]*y[42];
-    out[903] = full[1569]*y[30] + full[1573]*y[34] + full[1577]*y[38] + full[1581]*y[42];
-    out[904] = full[1569]*y[31] + full[1573]*y[35] + full[1577]*y[39] + full[1581]*y[43];
-    out[905] = full[1569]*y[32] + full[1573]*y[36] + full[1577]*y[40] + full[1581]*y[44];
-    out[924] = full[1601]*y[2] - full[1602]*y[1] + full[1605]*y[6] - full[1606]*y[5] + full[1609]*y[10] - full[1610]*y[9];
-    out[925] = -full[1600]*y[2] + full[1602]*y[0] - full[1604]*y[6] + full[1606]*y[4] - full[1608]*y[10] + full[1610]*y[8];
-    out[926] = full[1600]*y[1] - full[1601]*y[0] + full[1604]*y[5] - full[1605]*y[4] + full[1608]*y[9] - full[1609]*y[8];
-    out[927] = full[1603]*y[0] + full[1607]*y[4] + full[1611]*y[8];
-    out[928] = full[1603]*y[1] + full[1607]*y[5] + full[1611]*y[9];
-    out[929] = full[1603]*y[2] + full[1607]*y[6] + full[1611]*y[10];
-    out[944] = full[1631]*y[32] - full[1632]*y[31] + full[1635]*y[36] - full[1636]*y[35] + full[1639]*y[40] - full[1640]*y[39] + full[1643]*y[44] - full[1644]*y[43];
-    out[945] = -full[1630]*y[32] + full[1632]*y[30] - full[1634]*y[36] + full[1636]*y[34] - full[1638]*y[40] + full[1640]*y[38] - full[1642]*y[44] + full[1644]*y[42];
-    out[946] = full[1630]*y[31] - full[1631]*y[30] + full[1634]*y[35] - full[1635]*y[34] + full[1638]*y[39] - full[1639]*y[38] + full[1642]*y[43] - full[1643]*y[42];
-    out[947] = full[1633]*y[30] + full[1637]*y[34] + full[1641]*y[38] + full[1645]*y[42];
-    out[948] = full[1633]*y[31] + full[1637]*y[35] + full[1641]*y[39] + full[1645]*y[43];
-    out[949] = full[1633]*y[32] + full[1637]*y[36] + full[1641]*y[40] + full[1645]*y[44];
-    out[968] = full[1665]*y[2] - full[1666]*y[1] + full[1669]*y[6] - full[1670]*y[5] + full[1673]*y[10] - full[1674]*y[9];
-    out[969] = -full[1664]*y[2] + full[1666]*y[0] - full[1668]*y[6] + full[1670]*y[4] - full[1672]*y[10] + full[1674]*y[8];
-    out[970] = full[1664]*y[1] - full[1665]*y[0] + full[1668]*y[5] - full[1669]*y[4] + full[1672]*y[9] - full[1673]*y[8];
-    out[971] = full[1667]*y[0] + full[1671]*y[4] + full[1675]*y[8];
-    out[972] = full[1667]*y[1] + full[1671]*y[5] + full[1675]*y[9];
-    out[973] = full[1667]*y[2] + full[1671]*y[6] + full[1675]*y[10];
-    out[988] = full[1695]*y[32] - full[1696]*y[31] + full[1699]*y[36] - full[1700]*y[35] + full[1703]*y[40] - full[1704]*y[39] + full[1707]*y[44] - full[1708]*y[43];
-    out[989] = -full[1694]*y[32] + full[1696]*y[30] - full[1698]*y[36] + full[1700]*y[34] - full[1702]*y[40] + full[1704]*y[38] - full[1706]*y[44] + full[1708]*y[42];
-    out[990] = full[1694]*y[31] - full[1695]*y[30] + full[1698]*y[35] - full[1699]*y[34] + full[1702]*y[39] - full[1703]*y[38] + full[1706]*y[43] - full[1707]*y[42];
-    out[991] = full[1697]*y[30] + full[1701]*y[34] + full[1705]*y[38] + full[1709]*y[42];
-    out[992] = full[1697]*y[31] + full[1701]*y[35] + full[1705]*y[39] + full[1709]*y[43];
-    out[993] = full[1697]*y[32] + full[1701]*y[36] + full[1705]*y[40] + full[1709]*y[44];
-    out[1012] = full[1729]*y[2] - full[1730]*y[1] + full[1733]*y[6] - full[1734]*y[5] + full[1737]*y[10] - full[1738]*y[9];
-    out[1013] = -full[1728]*y[2] + full[1730]*y[0] - full[1732]*y[6] + full[1734]*y[4] - full[1736]*y[10] + full[1738]*y[8];
-    out[1014] = full[1728]*y[1] - full[1729]*y[0] + full[1732]*y[5] - full[1733]*y[4] + full[1736]*y[9] - full[1737]*y[8];
-    out[1015] = full[1731]*y[0] + full[1735]*y[4] + full[1739]*y[8];
-    out[1016] = full[1731]*y[1] + full[1735]*y[5] + full[1739]*y[9];
-    out[1017] = full[1731]*y[2] + full[1735]*y[6] + full[1739]*y[10];
-    out[1032] = full[1759]*y[32] - full[1760]*y[31] + full[1763]*y[36] - full[1764]*y[35] + full[1767]*y[40] - full[1768]*y[39] + full[1771]*y[44] - full[1772]*y[43];
-    out[1033] = -full[1758]*y[32] + full[1760]*y[30] - full[1762]*y[36] + full[1764]*y[34] - full[1766]*y[40] + full[1768]*y[38] - full[1770]*y[44] + full[1772]*y[42];
-    out[1034] = full[1758]*y[31] - full[1759]*y[30] + full[1762]*y[35] - full[1763]*y[34] + full[1766]*y[39] - full[1767]*y[38] + full[1770]*y[43] - full[1771]*y[42];
-    out[1035] = full[1761]*y[30] + full[1765]*y[34] + full[1769]*y[38] + full[1773]*y[42];
-    out[1036] = full[1761]*y[31] + full[1765]*y[35] + full[1769]*y[39] + full[1773]*y[43];
-    out[1037] = full[1761]*y[32] + full[1765]*y[36] + full[1769]*y[40] + full[1773]*y[44];
-    out[1056] = full[1793]*y[2] - full[1794]*y[1] + full[1797]*y[6] - full[1798]*y[5] + full[1801]*y[10] - full[1802]*y[9];
-    out[1057] = -full[1792]*y[2] + full[1794]*y[0] - full[1796]*y[6] + full[1798]*y[4] - full[1800]*y[10] + full[1802]*y[8];
-    out[1058] = full[1792]*y[1] - full[1793]*y[0] + full[1796]*y[5] - full[1797]*y[4] + full[1800]*y[9] - full[1801]*y[8];
-    out[1059] = full[1795]*y[0] + full[1799]*y[4] + full[1803]*y[8];
-    out[1060] = full[1795]*y[1] + full[1799]*y[5] + full[1803]*y[9];
-    out[1061] = full[1795]*y[2] + full[1799]*y[6] + full[1803]*y[10];
-    out[1076] = full[1823]*y[32] - full[1824]*y[31] + full[1827]*y[36] - full[1828]*y[35] + full[1831]*y[40] - full[1832]*y[39] + full[1835]*y[44] - full[1836]*y[43];
-    out[1077] = -full[1822]*y[32] + full[1824]*y[30] - full[1826]*y[36] + full[1828]*y[34] - full[1830]*y[40] + full[1832]*y[38] - full[1834]*y[44] + full[1836]*y[42];
-    out[1078] = full[1822]*y[31] - full[1823]*y[30] + full[1826]*y[35] - full[1827]*y[34] + full[1830]*y[39] - full[1831]*y[38] + full[1834]*y[43] - full[1835]*y[42];
-    out[1079] = full[1825]*y[30] + full[1829]*y[34] + full[1833]*y[38] + full[1837]*y[42];
-    out[1080] = full[1825]*y[31] + full[1829]*y[35] + full[1833]*y[39] + full[1837]*y[43];
-    out[1081] = full[1825]*y[32] + full[1829]*y[36] + full[1833]*y[40] + full[1837]*y[44];
-    out[1100] = full[1857]*y[2] - full[1858]*y[1] + full[1861]*y[6] - full[1862]*y[5] + full[1865]*y[10] - full[1866]*y[9];
-    out[1101] = -full[1856]*y[2] + full[1858]*y[0] - full[1860]*y[6] + full[1862]*y[4] - full[1864]*y[10] + full[1866]*y[8];
-    out[1102] = full[1856]*y[1] - full[1857]*y[0] + full[1860]*y[5] - full[1861]*y[4] + full[1864]*y[9] - full[1865]*y[8];
-    out[1103] = full[1859]*y[0] + full[1863]*y[4] + full[1867]*y[8];
-    out[1104] = full[1859]*y[1] + full[1863]*y[5] + full[1867]*y[9];
-    out[1105] = full[1859]*y[2] + full[1863]*y[6] + full[1867]*y[10];
-    out[1120] = full[1887]*y[32] - full[1888]*y[31] + full[1891]*y[36] - full[1892]*y[35] + full[1895]*y[40] - full[1896]*y[39] + full[1899]*y[44] - full[1900]*y[43];
-    out[1121] = -full[1886]*y[32] + full[1888]*y[30] - full[1890]*y[36] + full[1892]*y[34] - full[1894]*y[40] + full[1896]*y[38] - full[1898]*y[44] + full[1900]*y[42];
-    out[1122] = full[1886]*y[31] - full[1887]*y[30] + full[1890]*y[35] - full[1891]*y[34] + full[1894]*y[39] - full[1895]*y[38] + full[1898]*y[43] - full[1899]*y[42];
-    out[1123] = full[1889]*y[30] + full[1893]*y[34] + full[1897]*y[38] + full[1901]*y[42];
-    out[1124] = full[1889]*y[31] + full[1893]*y[35] + full[1897]*y[39] + full[1901]*y[43];
-    out[1125] = full[1889]*y[32] + full[1893]*y[36] + full[1897]*y[40] + full[1901]*y[44];
-    out[1176] = 1;
-    out[1221] = 1;
-    out[1266] = 1;
-    out[1311] = 1;
-    out[1356] = 1;
-    out[1401] = 1;
-    out[1446] = 1;
-    out[1491] = 1;
-    out[1536] = 1;
-    out[1581] = 1;
-    out[1626] = 1;
-    out[1671] = 1;
-}
-
-void se3_tracking_cubic_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
-
-/* m states y[m*N] -> out[m*1936] */
-void se3_tracking_cubic_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_stage_jac(y + i * N, P, out + i * 1936);
-}
-
-/* outputs: 48 */
-static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    const double g_0 = y[0];
-    const double g_1 = y[1];
-    const double g_2 = y[2];
-    const double g_3 = y[3];
-    const double g_4 = y[4];
-    const double g_5 = y[5];
-    const double g_6 = y[6];
-    const double g_7 = y[7];
-    const double g_8 = y[8];
-    const double g_9 = y[9];
-    const double g_10 = y[10];
-    const double g_11 = y[11];
-    const double xi_0 = y[16];
-    const double xi_1 = y[17];
-    const double xi_2 = y[18];
-    const double xi_3 = y[19];
-    const double xi_4 = y[20];
-    const double xi_5 = y[21];
-    const double w_0 = y[22];
-    const double w_1 = y[23];
-    const double w_2 = y[24];
-    const double w_3 = y[25];
-    const double w_4 = y[26];
-    const double w_5 = y[27];
-    const double gd_0 = y[30];
-    const double gd_1 = y[31];
-    const double gd_2 = y[32];
-    const double gd_3 = y[33];
-    const double gd_4 = y[34];
-    const double gd_5 = y[35];
-    const double gd_6 = y[36];
-    const double gd_7 = y[37];
-    const double gd_8 = y[38];
-    const double gd_9 = y[39];
-    const double gd_10 = y[40];
-    const double gd_11 = y[41];
-    const double gd_12 = y[42];
-    const double gd_13 = y[43];
-    const double gd_14 = y[44];
-    const double gd_15 = y[45];
-    const double W0_0 = y[46];
-    const double W0_1 = y[47];
-    const double W0_2 = y[48];
-    const double W0_3 = y[49];
-    const double W0_4 = y[50];
-    const double W0_5 = y[51];
-    const double W1_0 = y[52];
-    const double W1_1 = y[53];
-    const double W1_2 = y[54];
-    const double W1_3 = y[55];
-    const double W1_4 = y[56];
-    const double W1_5 = y[57];
-    const double W2_0 = y[58];
-    const double W2_1 = y[59];
-    const double W2_2 = y[60];
-    const double W2_3 = y[61];
-    const double W2_4 = y[62];
-    const double W2_5 = y[63];
-    const double C = P[72];
-    const double I_00 = P[0];
-    const double I_01 = P[1];
-    const double I_02 = P[2];
-    const double I_03 = P[3];
-    const double I_04 = P[4];
-    const double I_05 = P[5];
-    const double I_11 = P[7];
-    const double I_12 = P[8];
-    const double I_13 = P[9];
-    const double I_14 = P[10];
-    const double I_15 = P[11];
-    const double I_22 = P[14];
-    const double I_23 = P[15];
-    const double I_24 = P[16];
-    const double I_25 = P[17];
-    const double I_33 = P[21];
-    const double I_34 = P[22];
-    const double I_35 = P[23];
-    const double I_44 = P[28];
-    const double I_45 = P[29];
-    const double I_55 = P[35];
-    const double Iinv_00 = P[36];
-    const double Iinv_01 = P[37];
-    const double Iinv_02 = P[38];
-    const double Iinv_03 = P[39];
-    const double Iinv_04 = P[40];
-    const double Iinv_05 = P[41];
-    const double Iinv_11 = P[43];
-    const double Iinv_12 = P[44];
-    const double Iinv_13 = P[45];
-    const double Iinv_14 = P[46];
-    const double Iinv_15 = P[47];
-    const double Iinv_22 = P[50];
-    const double Iinv_23 = P[51];
-    const double Iinv_24 = P[52];
-    const double Iinv_25 = P[53];
-    const double Iinv_33 = P[57];
-    const double Iinv_34 = P[58];
-    const double Iinv_35 = P[59];
-    const double Iinv_44 = P[64];
-    const double Iinv_45 = P[65];
-    const double Iinv_55 = P[71];
-    const double K = P[73];
-    const double M_max = P[79];
-    const double k_Omega = P[75];
-    const double k_R = P[74];
-    const double k_p = P[76];
-    const double k_tau = P[78];
-    const double k_v = P[77];
-    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
-    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
-    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
-    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
-    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
-    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
-    const double x6 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
-    const double x7 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
-    const double x8 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
-    const double x9 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
-    const double x10 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
-    const double x11 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
-    const double _br3_0 = -W0_1*W1_2 + W0_2*W1_1;
-    const double x12 = -_br3_0;
-    const double _br3_1 = W0_0*W1_2 - W0_2*W1_0;
-    const double x13 = -_br3_1;
-    const double _br3_2 = -W0_0*W1_1 + W0_1*W1_0;
-    const double x14 = -_br3_2;
-    const double _br3_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1;
-    const double x15 = -_br3_3;
-    const double _br3_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0;
-    const double x16 = -_br3_4;
-    const double _br3_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0;
-    const double x17 = -_br3_5;
-    const double _Ib0_1 = x1;
-    const double _Ib0_2 = x2;
-    const double _Ib0_4 = x4;
-    const double _Ib0_5 = x5;
-    const double _Ib1_1 = x7;
-    const double _Ib1_2 = x8;
-    const double _Ib1_4 = x10;
-    const double _Ib1_5 = x11;
-    const double _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W0_4*_Ib1_5 + W0_5*_Ib1_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
-    const double _Ib0_0 = x0;
-    const double _Ib0_3 = x3;
-    const double _Ib1_0 = x6;
-    const double _Ib1_3 = x9;
-    const double _adI0_1 = W0_0*_Ib1_2 - W0_2*_Ib1_0 + W0_3*_Ib1_5 - W0_5*_Ib1_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
-    const double _adI0_2 = -W0_0*_Ib1_1 + W0_1*_Ib1_0 - W0_3*_Ib1_4 + W0_4*_Ib1_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
-    const double _adI0_3 = -W0_1*_Ib1_5 + W0_2*_Ib1_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
-    const double _adI0_4 = W0_0*_Ib1_5 - W0_2*_Ib1_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
-    const double _adI0_5 = -W0_0*_Ib1_4 + W0_1*_Ib1_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
-    const double _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5 - x12;
-    const double x18 = (1.0/2.0)*_2nab4_0;
-    const double _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5 - x13;
-    const double x19 = (1.0/2.0)*_2nab4_1;
-    const double _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5 - x14;
-    const double x20 = (1.0/2.0)*_2nab4_2;
-    const double _2nab4_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5 - x15;
-    const double x21 = (1.0/2.0)*_2nab4_3;
-    const double _2nab4_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5 - x16;
-    const double x22 = (1.0/2.0)*_2nab4_4;
-    const double _2nab4_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5 - x17;
-    const double x23 = (1.0/2.0)*_2nab4_5;
-    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
-    const double x24 = i_Ixi_1*xi_2;
-    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
-    const double x25 = i_Ixi_4*xi_5;
-    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
-    const double x26 = i_Ixi_2*xi_1;
-    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
-    const double x27 = i_Ixi_5*xi_4;
-    const double x28 = i_Ixi_2*xi_0;
-    const double x29 = i_Ixi_5*xi_3;
-    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
-    const double x30 = i_Ixi_0*xi_2;
-    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
-    const double x31 = i_Ixi_3*xi_5;
-    const double x32 = i_Ixi_0*xi_1;
-    const double x33 = i_Ixi_3*xi_4;
-    const double x34 = i_Ixi_1*xi_0;
-    const double x35 = i_Ixi_4*xi_3;
-    const double x36 = i_Ixi_4*xi_2;
-    const double x37 = i_Ixi_5*xi_1;
-    const double x38 = i_Ixi_5*xi_0;
-    const double x39 = i_Ixi_3*xi_2;
-    const double x40 = i_Ixi_3*xi_1;
-    const double x41 = i_Ixi_4*xi_0;
-    const double x42 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
-    const double x43 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
-    const double x44 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
-    const double x45 = -xi_3;
-    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x42;
-    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x42;
-    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x42;
-    const double x46 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
-    const double x47 = -xi_4;
-    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x43;
-    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x43;
-    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x43;
-    const double x48 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
-    const double x49 = -xi_5;
-    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x44;
-    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x44;
-    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x44;
-    const double x50 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
-    const double _nab16_0 = x12 + x18;
-    const double x51 = W2_0 - _nab16_0;
-    const double _nab16_1 = x13 + x19;
-    const double x52 = W2_1 - _nab16_1;
-    const double _nab16_2 = x14 + x20;
-    const double x53 = W2_2 - _nab16_2;
-    const double _nab16_3 = x15 + x21;
-    const double x54 = W2_3 - _nab16_3;
-    const double _nab16_4 = x16 + x22;
-    const double x55 = W2_4 - _nab16_4;
-    const double _nab16_5 = x17 + x23;
-    const double x56 = W2_5 - _nab16_5;
-    const double x57 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
-    const double x58 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
-    const double x59 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
-    const double i_IW0_1 = x1;
-    const double i_IW0_2 = x2;
-    const double i_IW0_4 = x4;
-    const double i_IW0_5 = x5;
-    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
-    const double i_IW0_0 = x0;
-    const double i_IW0_3 = x3;
-    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
-    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
-    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
-    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
-    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
-    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
-    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
-    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
-    const double x60 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
-    const double x61 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
-    const double x62 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
-    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
-    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
-    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
-    const double x63 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
-    const double x64 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
-    const double x65 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
-    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
-    const double x66 = W0_0*i_h_dot_0;
-    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
-    const double x67 = W0_1*i_h_dot_1;
-    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
-    const double x68 = W0_2*i_h_dot_2;
-    const double x69 = x60 + x66 + x67 + x68;
-    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
-    const double x70 = W0_0*i_h_dot_4;
-    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
-    const double x71 = W0_1*i_h_dot_5;
-    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
-    const double x72 = W0_2*i_h_dot_6;
-    const double x73 = x61 + x70 + x71 + x72;
-    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
-    const double x74 = W0_0*i_h_dot_8;
-    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
-    const double x75 = W0_1*i_h_dot_9;
-    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
-    const double x76 = W0_2*i_h_dot_10;
-    const double x77 = x62 + x74 + x75 + x76;
-    const double x78 = -x58;
-    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x43;
-    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x44;
-    const double x79 = -i_h_11*i_h_4 + i_h_7*i_h_8;
-    const double x80 = -i_h_11*i_h_5 + i_h_7*i_h_9;
-    const double x81 = i_h_10*i_h_7 - i_h_11*i_h_6;
-    const double x82 = -x59;
-    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x42;
-    const double x83 = i_h_0*i_h_11 - i_h_3*i_h_8;
-    const double x84 = i_h_1*i_h_11 - i_h_3*i_h_9;
-    const double x85 = -i_h_10*i_h_3 + i_h_11*i_h_2;
-    const double x86 = -x57;
-    const double x87 = -i_h_0*i_h_7 + i_h_3*i_h_4;
-    const double x88 = -i_h_1*i_h_7 + i_h_3*i_h_5;
-    const double x89 = -i_h_2*i_h_7 + i_h_3*i_h_6;
-    const double x90 = i_h_dot_0*i_xi_d_dot_0;
-    const double x91 = i_h_dot_1*i_xi_d_dot_1;
-    const double x92 = i_h_dot_2*i_xi_d_dot_2;
-    const double i_Ixi_d_dot_1 = i_adIW0_1 + x7;
-    const double i_Ixi_d_dot_2 = i_adIW0_2 + x8;
-    const double i_Ixi_d_dot_4 = i_adIW0_4 + x10;
-    const double i_Ixi_d_dot_5 = i_adIW0_5 + x11;
-    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
-    const double i_Ixi_d_dot_0 = i_adIW0_0 + x6;
-    const double i_Ixi_d_dot_3 = i_adIW0_3 + x9;
-    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
-    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
-    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
-    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
-    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
-    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x51;
-    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x52;
-    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x53;
-    const double x93 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x90 + x91 + x92;
-    const double x94 = i_h_dot_4*i_xi_d_dot_0;
-    const double x95 = i_h_dot_5*i_xi_d_dot_1;
-    const double x96 = i_h_dot_6*i_xi_d_dot_2;
-    const double x97 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x94 + x95 + x96;
-    const double x98 = i_h_dot_10*i_xi_d_dot_2;
-    const double x99 = i_h_dot_8*i_xi_d_dot_0;
-    const double x100 = i_h_dot_9*i_xi_d_dot_1;
-    const double x101 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x100 + x98 + x99;
-    const double x102 = -x61;
-    const double x103 = -x62;
-    const double x104 = -x60;
-    const double x105 = -xi_0;
-    const double i_xi_d_body_0 = x57;
-    const double x106 = -i_xi_d_body_0 - x105;
-    const double x107 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
-    const double x108 = -xi_1;
-    const double i_xi_d_body_1 = x58;
-    const double x109 = -i_xi_d_body_1 - x108;
-    const double x110 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
-    const double x111 = -xi_2;
-    const double i_xi_d_body_2 = x59;
-    const double x112 = -i_xi_d_body_2 - x111;
-    const double x113 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
-    const double i_xi_d_body_3 = -i_h_11*x58 + i_h_7*x59 + x46;
-    const double x114 = -i_xi_d_body_3 - x45;
-    const double i_xi_d_body_4 = i_h_11*x57 - i_h_3*x59 + x48;
-    const double x115 = -i_xi_d_body_4 - x47;
-    const double i_xi_d_body_5 = i_h_3*x58 - i_h_7*x57 + x50;
-    const double x116 = -i_xi_d_body_5 - x49;
-    const double x117 = (1.0/2.0)*k_R;
-    const double x118 = (1.0/(K));
-    const double x119 = -w_0;
-    const double i_xi_d_dot_body_0 = x60;
-    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
-    const double i_xi_d_dot_body_1 = x61;
-    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
-    const double i_xi_d_dot_body_2 = x62;
-    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
-    const double i_xi_d_dot_body_3 = -i_h_11*x61 + i_h_7*x62 + x63;
-    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
-    const double i_xi_d_dot_body_4 = i_h_11*x60 - i_h_3*x62 + x64;
-    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
-    const double i_xi_d_dot_body_5 = i_h_3*x61 - i_h_7*x60 + x65;
-    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
-    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x106 - k_R*x107 - x24 - x25 + x26 + x27;
-    const double x120 = -i_w_d_0 - x119;
-    const double x121 = C*k_tau;
-    const double x122 = -w_1;
-    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x109 - k_R*x110 - x28 - x29 + x30 + x31;
-    const double x123 = -i_w_d_1 - x122;
-    const double x124 = -w_2;
-    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x112 - k_R*x113 - x32 - x33 + x34 + x35;
-    const double x125 = -i_w_d_2 - x124;
-    const double x126 = -w_3;
-    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x114 - x36 + x37;
-    const double x127 = -i_w_d_3 - x126;
-    const double x128 = -w_4;
-    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x115 - x38 + x39;
-    const double x129 = -i_w_d_4 - x128;
-    const double x130 = -w_5;
-    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x116 - x40 + x41;
-    const double x131 = -i_w_d_5 - x130;
-    const double i_Ixi_dot_1 = w_1 + x28 + x29 - x30 - x31;
-    const double i_Ixi_dot_2 = w_2 + x32 + x33 - x34 - x35;
-    const double i_Ixi_dot_4 = w_4 + x38 - x39;
-    const double i_Ixi_dot_5 = w_5 + x40 - x41;
-    const double i_Ixi_dot_0 = w_0 + x24 + x25 - x26 - x27;
-    const double i_Ixi_dot_3 = w_3 + x36 - x37;
-    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
-    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
-    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
-    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
-    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_0 = x69;
-    const double i_xi_d_body_dot_1 = x73;
-    const double i_xi_d_body_dot_2 = x77;
-    const double i_xi_d_dot_body_dot_0 = x93;
-    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
-    const double i_xi_d_dot_body_dot_1 = x97;
-    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
-    const double i_xi_d_dot_body_dot_2 = x101;
-    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
-    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x45 + x46;
-    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x49 + x50;
-    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x66 + i_h_11*x67 + i_h_11*x68 - i_h_3*x74 - i_h_3*x75 - i_h_3*x76 + i_h_dot_11*x57 + i_h_dot_3*x82 + i_xi_d_dot_0*x83 + i_xi_d_dot_1*x84 + i_xi_d_dot_2*x85 + x64;
-    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x47 + x48;
-    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x70 + i_h_3*x71 + i_h_3*x72 - i_h_7*x66 - i_h_7*x67 - i_h_7*x68 + i_h_dot_3*x58 + i_h_dot_7*x86 + i_xi_d_dot_0*x87 + i_xi_d_dot_1*x88 + i_xi_d_dot_2*x89 + x65;
-    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x54;
-    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x55;
-    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x56;
-    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x94 - i_h_11*x95 - i_h_11*x96 + i_h_2*i_xi_d_ddot_5 + i_h_7*x100 + i_h_7*x98 + i_h_7*x99 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x102 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x62 + i_xi_d_ddot_0*x79 + i_xi_d_ddot_1*x80 + i_xi_d_ddot_2*x81;
-    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
-    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x70 - i_h_11*x71 - i_h_11*x72 + i_h_7*x74 + i_h_7*x75 + i_h_7*x76 + i_h_dot_11*x78 + i_h_dot_7*x59 + i_xi_d_dot_0*x79 + i_xi_d_dot_1*x80 + i_xi_d_dot_2*x81 + x63;
-    const double i_xi_d_dot_body_dot_4 = i_h_11*x90 + i_h_11*x91 + i_h_11*x92 - i_h_3*x100 - i_h_3*x98 - i_h_3*x99 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x60 + i_h_dot_3*x103 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x83 + i_xi_d_ddot_1*x84 + i_xi_d_ddot_2*x85;
-    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
-    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x94 + i_h_3*x95 + i_h_3*x96 - i_h_7*x90 - i_h_7*x91 - i_h_7*x92 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x61 + i_h_dot_7*x104 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x87 + i_xi_d_ddot_1*x88 + i_xi_d_ddot_2*x89;
-    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
-    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x117 + i_h_dot_9*x117 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
-    const double i_M_raw_0 = x118*(C*i_w_d_dot_0 + w_0 - x120*x121);
-    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x117 - i_h_dot_8*x117 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
-    const double i_M_raw_1 = x118*(C*i_w_d_dot_1 + w_1 - x121*x123);
-    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x117 + i_h_dot_4*x117 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
-    const double i_M_raw_2 = x118*(C*i_w_d_dot_2 + w_2 - x121*x125);
-    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
-    const double i_M_raw_3 = x118*(C*i_w_d_dot_3 + w_3 - x121*x127);
-    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
-    const double i_M_raw_4 = x118*(C*i_w_d_dot_4 + w_4 - x121*x129);
-    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
-    const double i_M_raw_5 = x118*(C*i_w_d_dot_5 + w_5 - x121*x131);
-    const double x132 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
-    const double x133 = sqrt(x132);
-    const double x134 = M_max >= x133;
-    const double x135 = M_max*((x134) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x133))
-));
-    const double x136 = (1.0/(C));
-    const double x137 = (1.0/2.0)*i_Ixi_2;
-    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
-    const double x138 = (1.0/2.0)*i_Iinv_w_2;
-    const double x139 = (1.0/2.0)*i_Ixi_5;
-    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
-    const double x140 = (1.0/2.0)*i_Iinv_w_5;
-    const double x141 = (1.0/2.0)*xi_2;
-    const double x142 = (1.0/2.0)*w_2;
-    const double x143 = (1.0/2.0)*xi_5;
-    const double x144 = (1.0/2.0)*w_5;
-    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
-    const double x145 = (1.0/2.0)*i_Iinv_w_0;
-    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
-    const double x146 = (1.0/2.0)*i_Iinv_w_1;
-    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
-    const double x147 = (1.0/2.0)*i_Iinv_w_3;
-    const double x148 = (1.0/2.0)*i_Ixi_3;
-    const double x149 = (1.0/2.0)*xi_1;
-    const double x150 = (1.0/2.0)*xi_0;
-    const double x151 = (1.0/2.0)*xi_4;
-    const double x152 = (1.0/2.0)*xi_3;
-    const double i_M_0 = i_M_raw_0*x135;
-    const double i_w_dot_0 = x136*(K*i_M_0 + x119);
-    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
-    const double i_Iu_0 = i_Iinv_w_1*x137 + i_Iinv_w_4*x139 - i_Ixi_1*x138 - i_Ixi_4*x140 + i_w_dot_0 - w_1*x141 - w_4*x143 + x142*xi_1 + x144*xi_4;
-    const double i_M_1 = i_M_raw_1*x135;
-    const double i_w_dot_1 = x136*(K*i_M_1 + x122);
-    const double i_Iu_1 = -i_Iinv_w_0*x137 - i_Iinv_w_3*x139 + i_Ixi_0*x138 + i_Ixi_3*x140 + i_w_dot_1 + w_0*x141 + w_3*x143 - x142*xi_0 - x144*xi_3;
-    const double i_M_2 = i_M_raw_2*x135;
-    const double i_w_dot_2 = x136*(K*i_M_2 + x124);
-    const double i_Iu_2 = -i_Iinv_w_4*x148 - i_Ixi_0*x146 + i_Ixi_1*x145 + i_Ixi_4*x147 + i_w_dot_2 - w_0*x149 + w_1*x150 - w_3*x151 + w_4*x152;
-    const double i_M_3 = i_M_raw_3*x135;
-    const double i_w_dot_3 = x136*(K*i_M_3 + x126);
-    const double i_Iu_3 = i_Iinv_w_1*x139 - i_Ixi_4*x138 + i_w_dot_3 - w_4*x141 + x144*xi_1;
-    const double i_M_4 = i_M_raw_4*x135;
-    const double i_w_dot_4 = x136*(K*i_M_4 + x128);
-    const double i_Iu_4 = -i_Iinv_w_0*x139 + i_Ixi_3*x138 + i_w_dot_4 + w_3*x141 - x144*xi_0;
-    const double i_M_5 = i_M_raw_5*x135;
-    const double i_w_dot_5 = x136*(K*i_M_5 + x130);
-    const double i_Iu_5 = -i_Ixi_3*x146 + i_Ixi_4*x145 + i_w_dot_5 - w_3*x149 + w_4*x150;
-    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x141 + x138*xi_1;
-    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x141 - x138*xi_0;
-    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x150 - x145*xi_1;
-    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x143 - i_Iinv_w_4*x141 + x138*xi_4 + x140*xi_1;
-    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x143 + i_Iinv_w_3*x141 - x138*xi_3 - x140*xi_0;
-    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x152 + i_Iinv_w_4*x150 - x145*xi_4 - x147*xi_1;
-    out[0] = x107;
-    out[1] = x110;
-    out[2] = x113;
-    out[3] = -i_h_3;
-    out[4] = -i_h_7;
-    out[5] = -i_h_11;
-    out[6] = x106;
-    out[7] = x109;
-    out[8] = x112;
-    out[9] = x114;
-    out[10] = x115;
-    out[11] = x116;
-    out[12] = x120;
-    out[13] = x123;
-    out[14] = x125;
-    out[15] = x127;
-    out[16] = x129;
-    out[17] = x131;
-    out[18] = i_w_d_0;
-    out[19] = i_w_d_1;
-    out[20] = i_w_d_2;
-    out[21] = i_w_d_3;
-    out[22] = i_w_d_4;
-    out[23] = i_w_d_5;
-    out[24] = i_w_d_dot_0;
-    out[25] = i_w_d_dot_1;
-    out[26] = i_w_d_dot_2;
-    out[27] = i_w_d_dot_3;
-    out[28] = i_w_d_dot_4;
-    out[29] = i_w_d_dot_5;
-    out[30] = i_M_0;
-    out[31] = i_M_1;
-    out[32] = i_M_2;
-    out[33] = i_M_3;
-    out[34] = i_M_4;
-    out[35] = i_M_5;
-    out[36] = i_M_raw_0;
-    out[37] = i_M_raw_1;
-    out[38] = i_M_raw_2;
-    out[39] = i_M_raw_3;
-    out[40] = i_M_raw_4;
-    out[41] = i_M_raw_5;
-    out[42] = i_u_0;
-    out[43] = i_u_1;
-    out[44] = i_u_2;
-    out[45] = i_u_3;
-    out[46] = i_u_4;
-    out[47] = i_u_5;
-}
-
-void se3_tracking_cubic_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
-
-/* m states y[m*N] -> out[m*48] */
-void se3_tracking_cubic_outputs_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_outputs(y + i * N, P, out + i * 48);
+        eval_stage_switch(y + i * N, P, out + i * 50);
 }
 
 static void pack_params(const double* J, const double* Jinv, double C, double K, double k_R, double k_Omega, double k_p, double k_v, double k_tau, double M_max, double* P)
@@ -8295,6 +8323,161 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }
 
+/* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking, on every group).  The including file provides,
+ * besides what cf4.h needs, NM (the entries of M_raw: 3 on SO(3), 6 on SE(3)) and
+ * eval_stage_switch(y, P, out[NG + NM]): the stage map, then M_raw (the generated
+ * function stage_switch of sasaki.derive.codegen.core).  The steps are cf4.h's, on
+ * all the system's group fields (an SE(3) loop's g and g_d alike).
+ *
+ * The closed loop's command is the radial projection of M_raw onto the ball
+ * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
+ * and a fixed step straddling the crossing loses the method's order (first to
+ * second order in h on the paper's scenario).  Each step whose end points lie on
+ * different sides of g(y) = |M_raw(y)|^2 - M_max^2 = 0 is therefore redone as
+ * two steps, to the switch and from it, with the switch at the step fraction
+ * theta where g(step(y_k, theta h)) = 0, found by Brent's method.  Both parts
+ * then see a smooth field and the run stays fourth order.  This is the loop of
+ * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
+ * moved here so that a tracking run is one call: it made a sweep point's
+ * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
+ * ------------------------------------------------------------------------ */
+
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
+{
+    double out[NG + NM];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
+    /* summed left to right from m[0]^2 (on SO(3) the rounding of m0^2 + m1^2 + m2^2) */
+    double s = m[0] * m[0];
+    for (int i = 1; i < NM; ++i)
+        s += m[i] * m[i];
+    return s - M_max * M_max;
+}
+
+/* one CF4 step of dt from y (no tangents) */
+static void lc_step(const double* y, double dt, const double* P, double* ynew, cf4_stage* st,
+                    double* SJ)
+{
+    cf4_step(y, 0, dt, P, 0, ynew, 0, st, SJ);
+}
+
+/* the root in (0, 1) of f(theta) = g(step(y, theta h)), given f(0) = fa, f(1) = fb of
+ * opposite signs: Brent's method (inverse quadratic interpolation, secant and
+ * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
+ * with xtol = 1e-14, rtol = 1e-15 */
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
+{
+    const double XTOL = 1e-14, RTOL = 1e-15;
+    double ynew[N];
+    double a = 0.0, b = 1.0, c = 0.0, fc = fa, d = 1.0, e = 1.0;
+    for (int it = 0; it < 100; ++it) {
+        if ((fb > 0.0) == (fc > 0.0)) { /* keep the root between b and c */
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+        if (fabs(fc) < fabs(fb)) {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        const double tol = 0.5 * (XTOL + RTOL * fabs(b));
+        const double m = 0.5 * (c - b);
+        if (fb == 0.0 || fabs(m) <= tol)
+            return b;
+        if (fabs(e) >= tol && fabs(fa) > fabs(fb)) {
+            double p, q, s = fb / fa;
+            if (a == c) { /* secant */
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else { /* inverse quadratic interpolation */
+                const double qa = fa / fc, r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            else
+                p = -p;
+            if (2.0 * p < fmin(3.0 * m * q - fabs(tol * q), fabs(e * q))) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
+        lc_step(y, b * h, P, ynew, st, SJ);
+        fb = lc_g(ynew, P, M_max, 0);
+    }
+    return b;
+}
+
+/* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
+ * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
+ * times in steps (k + theta for the step from k).  Returns the number of
+ * switches, STATUS_BAD_ARGUMENTS if n_steps < 0, STATUS_SWITCHES_FULL on reaching a
+ * switch beyond max_events (the states after it are then not computed), or
+ * STATUS_LIMIT_SPENT once the run
+ * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events, double* lim)
+{
+    if (n_steps < 0)
+        return STATUS_BAD_ARGUMENTS;
+    cf4_stage st[5];
+    double SJ[NG * NT], ye[N];
+    memcpy(states, y0, sizeof(double) * N);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
+    int ne = 0;
+    for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return STATUS_LIMIT_SPENT;
+        const double* yk = states + k * N;
+        double* y1 = states + (k + 1) * N;
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
+        if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
+            if (ne >= max_events)
+                return STATUS_SWITCHES_FULL;
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
+            lc_step(yk, theta * h, P, ye, st, SJ);
+            lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
+            events[ne++] = (double)k + theta;
+            g1 = lc_g(y1, P, M_max, st[0].g);
+        }
+        memcpy(st[0].y, y1, sizeof(double) * N);
+        g0 = g1;
+    }
+    return ne;
+}
+
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
  * and the step primitives of the group header, kernels/group_<g>.h: grp_factor_exp,
@@ -8721,6 +8904,17 @@ int se3_tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, lo
     if (nc < 1)
         return STATUS_BAD_ARGUMENTS;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
+}
+
+/* cf4_located of kernels/located.h: a tracking run with its saturation switches
+ * located (sasaki.tracking), under the run limit lim[3] (NULL: none; see
+ * kernels/cf4.h).  Returns the number of switches, STATUS_BAD_ARGUMENTS,
+ * STATUS_SWITCHES_FULL or STATUS_LIMIT_SPENT (sasaki.status.Status). */
+int se3_tracking_cubic_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
+                             double M_max, double* states, double* events, int max_events,
+                             double* lim)
+{
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events, lim);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

@@ -13,9 +13,10 @@
  *                          states[(n_steps+1)*76], stm[56*56], stm_all or NULL)
  *   and the same with packed parameters P = [J(36), Jinv(36), eps1, eps2, C, K, k_R, k_Omega, k_p, k_v, k_tau, M_max] (82 doubles):
  *   se3_tracking_quintic_tension_rhs_p(y, P, out), se3_tracking_quintic_tension_jac_p, se3_tracking_quintic_tension_stage_p, se3_tracking_quintic_tension_stage_jac_p,
- *   se3_tracking_quintic_tension_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   se3_tracking_quintic_tension_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   se3_tracking_quintic_tension_outputs_p(y, P, out[48]): eg (6), exi (6), ew (6), w_d (6), w_d_dot (6), M (6), M_raw (6), u (6),
  *   se3_tracking_quintic_tension_cf4_p(y0, t0, h, n_steps, P, states), se3_tracking_quintic_tension_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
+ *   se3_tracking_quintic_tension_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events, lim)
  *   const char* se3_tracking_quintic_tension_source_sha256(void)
  */
 /* clock_gettime (the run limits of kernels/cf4.h) under -std=c99 */
@@ -25,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "26f2c36874820b1a048c0652d9e9054d06ffac06d04116e5c2fbdf4df81cc63e"
+#define SASAKI_SOURCE_SHA256 "20661725226290e1cb066b77855c90a2474a9b255c4b7d0eeb0c7547a8c35b31"
 
 #define N 76
 #define NT 56
@@ -33,6 +34,8 @@
 #define NROT 2
 #define NV 44
 #define NP 82
+/* the entries of M_raw, after the stage map in stage_switch (kernels/located.h) */
+#define NM 6
 /* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
 #define RK_S 12
 #define RK_ROT_FREE 0
@@ -7835,8 +7838,708 @@ void se3_tracking_quintic_tension_jac_batch_p(long m, const double* y, const dou
         eval_jac(y + i * N, P, out + i * 5776);
 }
 
-/* stage: 56 */
+/* stage: 56, the first 56 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double g[62];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 56);
+}
+
+void se3_tracking_quintic_tension_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+
+/* m states y[m*N] -> out[m*56] */
+void se3_tracking_quintic_tension_stage_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage(y + i * N, P, out + i * 56);
+}
+
+/* stage_jac: 56 x 56, row-major, 876 structural nonzeros: the stage map
+ * reads no entry of g (left invariance), so this is a block of jac
+ * and constants, copied from eval_jac (one copy of the derivative chain) */
+static const int STAGE_JAC_SRC[744] = { 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1308, 1309, 1310, 1311, 1312, 1313, 1239, 1315, 1316, 1317, 1318, 1319, 1384, 1385, 1386, 1387, 1388, 1389, 1240, 1316, 1392, 1393, 1394, 1395, 1460, 1461, 1462, 1463, 1464, 1465, 1241, 1317, 1393, 1469, 1470, 1471, 1536, 1537, 1538, 1539, 1540, 1541, 1242, 1318, 1394, 1470, 1546, 1547, 1612, 1613, 1614, 1615, 1616, 1617, 1243, 1319, 1395, 1471, 1547, 1623, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 2039, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 3542, 3543, 3544, 3545, 3546, 3547, 3618, 3619, 3620, 3621, 3622, 3623, 3694, 3695, 3696, 3697, 3698, 3699, 3770, 3771, 3772, 3773, 3774, 3775, 3846, 3847, 3848, 3849, 3850, 3851, 3922, 3923, 3924, 3925, 3926, 3927, 3998, 3999, 4000, 4001, 4002, 4003, 4004, 4005, 4006, 4007, 4008, 4009, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4150, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4158, 4159, 4160, 4161, 4226, 4227, 4228, 4229, 4230, 4231, 4232, 4233, 4234, 4235, 4236, 4237, 4302, 4303, 4304, 4305, 4306, 4307, 4308, 4309, 4310, 4311, 4312, 4313, 4378, 4379, 4380, 4381, 4382, 4383, 4384, 4385, 4386, 4387, 4388, 4389, 4454, 4455, 4456, 4457, 4458, 4459, 4466, 4467, 4468, 4469, 4470, 4471, 4530, 4531, 4532, 4533, 4534, 4535, 4542, 4543, 4544, 4545, 4546, 4547, 4606, 4607, 4608, 4609, 4610, 4611, 4618, 4619, 4620, 4621, 4622, 4623, 4682, 4683, 4684, 4685, 4686, 4687, 4694, 4695, 4696, 4697, 4698, 4699, 4758, 4759, 4760, 4761, 4762, 4763, 4770, 4771, 4772, 4773, 4774, 4775, 4834, 4835, 4836, 4837, 4838, 4839, 4846, 4847, 4848, 4849, 4850, 4851, 4910, 4911, 4912, 4913, 4914, 4915, 4928, 4929, 4930, 4931, 4932, 4933, 4986, 4987, 4988, 4989, 4990, 4991, 5004, 5005, 5006, 5007, 5008, 5009, 5062, 5063, 5064, 5065, 5066, 5067, 5080, 5081, 5082, 5083, 5084, 5085, 5138, 5139, 5140, 5141, 5142, 5143, 5156, 5157, 5158, 5159, 5160, 5161, 5214, 5215, 5216, 5217, 5218, 5219, 5232, 5233, 5234, 5235, 5236, 5237, 5290, 5291, 5292, 5293, 5294, 5295, 5308, 5309, 5310, 5311, 5312, 5313, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5374, 5375, 5376, 5377, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5385, 5386, 5387, 5388, 5389, 5390, 5391, 5392, 5393, 5394, 5395, 5442, 5443, 5444, 5445, 5446, 5447, 5448, 5449, 5450, 5451, 5452, 5453, 5454, 5455, 5456, 5457, 5458, 5459, 5460, 5461, 5462, 5463, 5464, 5465, 5466, 5467, 5468, 5469, 5470, 5471, 5518, 5519, 5520, 5521, 5522, 5523, 5524, 5525, 5526, 5527, 5528, 5529, 5530, 5531, 5532, 5533, 5534, 5535, 5536, 5537, 5538, 5539, 5540, 5541, 5542, 5543, 5544, 5545, 5546, 5547, 5594, 5595, 5596, 5597, 5598, 5599, 5600, 5601, 5602, 5603, 5604, 5605, 5606, 5607, 5608, 5609, 5610, 5611, 5612, 5613, 5614, 5615, 5616, 5617, 5618, 5619, 5620, 5621, 5622, 5623, 5670, 5671, 5672, 5673, 5674, 5675, 5676, 5677, 5678, 5679, 5680, 5681, 5682, 5683, 5684, 5685, 5686, 5687, 5688, 5689, 5690, 5691, 5692, 5693, 5694, 5695, 5696, 5697, 5698, 5699, 5746, 5747, 5748, 5749, 5750, 5751, 5752, 5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5761, 5762, 5763, 5764, 5765, 5766, 5767, 5768, 5769, 5770, 5771, 5772, 5773, 5774, 5775 };
+static const int STAGE_JAC_DST[744] = { 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1482, 1483, 1484, 1485, 1486, 1487, 1538, 1539, 1540, 1541, 1542, 1543, 1594, 1595, 1596, 1597, 1598, 1599, 1650, 1651, 1652, 1653, 1654, 1655, 1706, 1707, 1708, 1709, 1710, 1711, 1762, 1763, 1764, 1765, 1766, 1767, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1986, 1987, 1988, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2154, 2155, 2156, 2157, 2158, 2159, 2166, 2167, 2168, 2169, 2170, 2171, 2210, 2211, 2212, 2213, 2214, 2215, 2222, 2223, 2224, 2225, 2226, 2227, 2266, 2267, 2268, 2269, 2270, 2271, 2278, 2279, 2280, 2281, 2282, 2283, 2322, 2323, 2324, 2325, 2326, 2327, 2334, 2335, 2336, 2337, 2338, 2339, 2378, 2379, 2380, 2381, 2382, 2383, 2390, 2391, 2392, 2393, 2394, 2395, 2434, 2435, 2436, 2437, 2438, 2439, 2446, 2447, 2448, 2449, 2450, 2451, 2490, 2491, 2492, 2493, 2494, 2495, 2508, 2509, 2510, 2511, 2512, 2513, 2546, 2547, 2548, 2549, 2550, 2551, 2564, 2565, 2566, 2567, 2568, 2569, 2602, 2603, 2604, 2605, 2606, 2607, 2620, 2621, 2622, 2623, 2624, 2625, 2658, 2659, 2660, 2661, 2662, 2663, 2676, 2677, 2678, 2679, 2680, 2681, 2714, 2715, 2716, 2717, 2718, 2719, 2732, 2733, 2734, 2735, 2736, 2737, 2770, 2771, 2772, 2773, 2774, 2775, 2788, 2789, 2790, 2791, 2792, 2793, 2826, 2827, 2828, 2829, 2830, 2831, 2832, 2833, 2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846, 2847, 2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2882, 2883, 2884, 2885, 2886, 2887, 2888, 2889, 2890, 2891, 2892, 2893, 2894, 2895, 2896, 2897, 2898, 2899, 2900, 2901, 2902, 2903, 2904, 2905, 2906, 2907, 2908, 2909, 2910, 2911, 2938, 2939, 2940, 2941, 2942, 2943, 2944, 2945, 2946, 2947, 2948, 2949, 2950, 2951, 2952, 2953, 2954, 2955, 2956, 2957, 2958, 2959, 2960, 2961, 2962, 2963, 2964, 2965, 2966, 2967, 2994, 2995, 2996, 2997, 2998, 2999, 3000, 3001, 3002, 3003, 3004, 3005, 3006, 3007, 3008, 3009, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 3018, 3019, 3020, 3021, 3022, 3023, 3050, 3051, 3052, 3053, 3054, 3055, 3056, 3057, 3058, 3059, 3060, 3061, 3062, 3063, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071, 3072, 3073, 3074, 3075, 3076, 3077, 3078, 3079, 3106, 3107, 3108, 3109, 3110, 3111, 3112, 3113, 3114, 3115, 3116, 3117, 3118, 3119, 3120, 3121, 3122, 3123, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3132, 3133, 3134, 3135 };
+static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double full[N * N];
+    eval_jac(y, P, full);
+    memset(out, 0, sizeof(double) * 3136);
+    for (int i = 0; i < 744; ++i)
+        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
+    out[6] = 1;
+    out[63] = 1;
+    out[120] = 1;
+    out[177] = 1;
+    out[234] = 1;
+    out[291] = 1;
+    out[362] = 1;
+    out[419] = 1;
+    out[476] = 1;
+    out[533] = 1;
+    out[590] = 1;
+    out[647] = 1;
+    out[1008] = full[1673]*y[2] - full[1674]*y[1] + full[1677]*y[6] - full[1678]*y[5] + full[1681]*y[10] - full[1682]*y[9];
+    out[1009] = -full[1672]*y[2] + full[1674]*y[0] - full[1676]*y[6] + full[1678]*y[4] - full[1680]*y[10] + full[1682]*y[8];
+    out[1010] = full[1672]*y[1] - full[1673]*y[0] + full[1676]*y[5] - full[1677]*y[4] + full[1680]*y[9] - full[1681]*y[8];
+    out[1011] = full[1675]*y[0] + full[1679]*y[4] + full[1683]*y[8];
+    out[1012] = full[1675]*y[1] + full[1679]*y[5] + full[1683]*y[9];
+    out[1013] = full[1675]*y[2] + full[1679]*y[6] + full[1683]*y[10];
+    out[1028] = full[1703]*y[32] - full[1704]*y[31] + full[1707]*y[36] - full[1708]*y[35] + full[1711]*y[40] - full[1712]*y[39] + full[1715]*y[44] - full[1716]*y[43];
+    out[1029] = -full[1702]*y[32] + full[1704]*y[30] - full[1706]*y[36] + full[1708]*y[34] - full[1710]*y[40] + full[1712]*y[38] - full[1714]*y[44] + full[1716]*y[42];
+    out[1030] = full[1702]*y[31] - full[1703]*y[30] + full[1706]*y[35] - full[1707]*y[34] + full[1710]*y[39] - full[1711]*y[38] + full[1714]*y[43] - full[1715]*y[42];
+    out[1031] = full[1705]*y[30] + full[1709]*y[34] + full[1713]*y[38] + full[1717]*y[42];
+    out[1032] = full[1705]*y[31] + full[1709]*y[35] + full[1713]*y[39] + full[1717]*y[43];
+    out[1033] = full[1705]*y[32] + full[1709]*y[36] + full[1713]*y[40] + full[1717]*y[44];
+    out[1064] = full[1749]*y[2] - full[1750]*y[1] + full[1753]*y[6] - full[1754]*y[5] + full[1757]*y[10] - full[1758]*y[9];
+    out[1065] = -full[1748]*y[2] + full[1750]*y[0] - full[1752]*y[6] + full[1754]*y[4] - full[1756]*y[10] + full[1758]*y[8];
+    out[1066] = full[1748]*y[1] - full[1749]*y[0] + full[1752]*y[5] - full[1753]*y[4] + full[1756]*y[9] - full[1757]*y[8];
+    out[1067] = full[1751]*y[0] + full[1755]*y[4] + full[1759]*y[8];
+    out[1068] = full[1751]*y[1] + full[1755]*y[5] + full[1759]*y[9];
+    out[1069] = full[1751]*y[2] + full[1755]*y[6] + full[1759]*y[10];
+    out[1084] = full[1779]*y[32] - full[1780]*y[31] + full[1783]*y[36] - full[1784]*y[35] + full[1787]*y[40] - full[1788]*y[39] + full[1791]*y[44] - full[1792]*y[43];
+    out[1085] = -full[1778]*y[32] + full[1780]*y[30] - full[1782]*y[36] + full[1784]*y[34] - full[1786]*y[40] + full[1788]*y[38] - full[1790]*y[44] + full[1792]*y[42];
+    out[1086] = full[1778]*y[31] - full[1779]*y[30] + full[1782]*y[35] - full[1783]*y[34] + full[1786]*y[39] - full[1787]*y[38] + full[1790]*y[43] - full[1791]*y[42];
+    out[1087] = full[1781]*y[30] + full[1785]*y[34] + full[1789]*y[38] + full[1793]*y[42];
+    out[1088] = full[1781]*y[31] + full[1785]*y[35] + full[1789]*y[39] + full[1793]*y[43];
+    out[1089] = full[1781]*y[32] + full[1785]*y[36] + full[1789]*y[40] + full[1793]*y[44];
+    out[1120] = full[1825]*y[2] - full[1826]*y[1] + full[1829]*y[6] - full[1830]*y[5] + full[1833]*y[10] - full[1834]*y[9];
+    out[1121] = -full[1824]*y[2] + full[1826]*y[0] - full[1828]*y[6] + full[1830]*y[4] - full[1832]*y[10] + full[1834]*y[8];
+    out[1122] = full[1824]*y[1] - full[1825]*y[0] + full[1828]*y[5] - full[1829]*y[4] + full[1832]*y[9] - full[1833]*y[8];
+    out[1123] = full[1827]*y[0] + full[1831]*y[4] + full[1835]*y[8];
+    out[1124] = full[1827]*y[1] + full[1831]*y[5] + full[1835]*y[9];
+    out[1125] = full[1827]*y[2] + full[1831]*y[6] + full[1835]*y[10];
+    out[1140] = full[1855]*y[32] - full[1856]*y[31] + full[1859]*y[36] - full[1860]*y[35] + full[1863]*y[40] - full[1864]*y[39] + full[1867]*y[44] - full[1868]*y[43];
+    out[1141] = -full[1854]*y[32] + full[1856]*y[30] - full[1858]*y[36] + full[1860]*y[34] - full[1862]*y[40] + full[1864]*y[38] - full[1866]*y[44] + full[1868]*y[42];
+    out[1142] = full[1854]*y[31] - full[1855]*y[30] + full[1858]*y[35] - full[1859]*y[34] + full[1862]*y[39] - full[1863]*y[38] + full[1866]*y[43] - full[1867]*y[42];
+    out[1143] = full[1857]*y[30] + full[1861]*y[34] + full[1865]*y[38] + full[1869]*y[42];
+    out[1144] = full[1857]*y[31] + full[1861]*y[35] + full[1865]*y[39] + full[1869]*y[43];
+    out[1145] = full[1857]*y[32] + full[1861]*y[36] + full[1865]*y[40] + full[1869]*y[44];
+    out[1176] = full[1901]*y[2] - full[1902]*y[1] + full[1905]*y[6] - full[1906]*y[5] + full[1909]*y[10] - full[1910]*y[9];
+    out[1177] = -full[1900]*y[2] + full[1902]*y[0] - full[1904]*y[6] + full[1906]*y[4] - full[1908]*y[10] + full[1910]*y[8];
+    out[1178] = full[1900]*y[1] - full[1901]*y[0] + full[1904]*y[5] - full[1905]*y[4] + full[1908]*y[9] - full[1909]*y[8];
+    out[1179] = full[1903]*y[0] + full[1907]*y[4] + full[1911]*y[8];
+    out[1180] = full[1903]*y[1] + full[1907]*y[5] + full[1911]*y[9];
+    out[1181] = full[1903]*y[2] + full[1907]*y[6] + full[1911]*y[10];
+    out[1196] = full[1931]*y[32] - full[1932]*y[31] + full[1935]*y[36] - full[1936]*y[35] + full[1939]*y[40] - full[1940]*y[39] + full[1943]*y[44] - full[1944]*y[43];
+    out[1197] = -full[1930]*y[32] + full[1932]*y[30] - full[1934]*y[36] + full[1936]*y[34] - full[1938]*y[40] + full[1940]*y[38] - full[1942]*y[44] + full[1944]*y[42];
+    out[1198] = full[1930]*y[31] - full[1931]*y[30] + full[1934]*y[35] - full[1935]*y[34] + full[1938]*y[39] - full[1939]*y[38] + full[1942]*y[43] - full[1943]*y[42];
+    out[1199] = full[1933]*y[30] + full[1937]*y[34] + full[1941]*y[38] + full[1945]*y[42];
+    out[1200] = full[1933]*y[31] + full[1937]*y[35] + full[1941]*y[39] + full[1945]*y[43];
+    out[1201] = full[1933]*y[32] + full[1937]*y[36] + full[1941]*y[40] + full[1945]*y[44];
+    out[1232] = full[1977]*y[2] - full[1978]*y[1] + full[1981]*y[6] - full[1982]*y[5] + full[1985]*y[10] - full[1986]*y[9];
+    out[1233] = -full[1976]*y[2] + full[1978]*y[0] - full[1980]*y[6] + full[1982]*y[4] - full[1984]*y[10] + full[1986]*y[8];
+    out[1234] = full[1976]*y[1] - full[1977]*y[0] + full[1980]*y[5] - full[1981]*y[4] + full[1984]*y[9] - full[1985]*y[8];
+    out[1235] = full[1979]*y[0] + full[1983]*y[4] + full[1987]*y[8];
+    out[1236] = full[1979]*y[1] + full[1983]*y[5] + full[1987]*y[9];
+    out[1237] = full[1979]*y[2] + full[1983]*y[6] + full[1987]*y[10];
+    out[1252] = full[2007]*y[32] - full[2008]*y[31] + full[2011]*y[36] - full[2012]*y[35] + full[2015]*y[40] - full[2016]*y[39] + full[2019]*y[44] - full[2020]*y[43];
+    out[1253] = -full[2006]*y[32] + full[2008]*y[30] - full[2010]*y[36] + full[2012]*y[34] - full[2014]*y[40] + full[2016]*y[38] - full[2018]*y[44] + full[2020]*y[42];
+    out[1254] = full[2006]*y[31] - full[2007]*y[30] + full[2010]*y[35] - full[2011]*y[34] + full[2014]*y[39] - full[2015]*y[38] + full[2018]*y[43] - full[2019]*y[42];
+    out[1255] = full[2009]*y[30] + full[2013]*y[34] + full[2017]*y[38] + full[2021]*y[42];
+    out[1256] = full[2009]*y[31] + full[2013]*y[35] + full[2017]*y[39] + full[2021]*y[43];
+    out[1257] = full[2009]*y[32] + full[2013]*y[36] + full[2017]*y[40] + full[2021]*y[44];
+    out[1288] = full[2053]*y[2] - full[2054]*y[1] + full[2057]*y[6] - full[2058]*y[5] + full[2061]*y[10] - full[2062]*y[9];
+    out[1289] = -full[2052]*y[2] + full[2054]*y[0] - full[2056]*y[6] + full[2058]*y[4] - full[2060]*y[10] + full[2062]*y[8];
+    out[1290] = full[2052]*y[1] - full[2053]*y[0] + full[2056]*y[5] - full[2057]*y[4] + full[2060]*y[9] - full[2061]*y[8];
+    out[1291] = full[2055]*y[0] + full[2059]*y[4] + full[2063]*y[8];
+    out[1292] = full[2055]*y[1] + full[2059]*y[5] + full[2063]*y[9];
+    out[1293] = full[2055]*y[2] + full[2059]*y[6] + full[2063]*y[10];
+    out[1308] = full[2083]*y[32] - full[2084]*y[31] + full[2087]*y[36] - full[2088]*y[35] + full[2091]*y[40] - full[2092]*y[39] + full[2095]*y[44] - full[2096]*y[43];
+    out[1309] = -full[2082]*y[32] + full[2084]*y[30] - full[2086]*y[36] + full[2088]*y[34] - full[2090]*y[40] + full[2092]*y[38] - full[2094]*y[44] + full[2096]*y[42];
+    out[1310] = full[2082]*y[31] - full[2083]*y[30] + full[2086]*y[35] - full[2087]*y[34] + full[2090]*y[39] - full[2091]*y[38] + full[2094]*y[43] - full[2095]*y[42];
+    out[1311] = full[2085]*y[30] + full[2089]*y[34] + full[2093]*y[38] + full[2097]*y[42];
+    out[1312] = full[2085]*y[31] + full[2089]*y[35] + full[2093]*y[39] + full[2097]*y[43];
+    out[1313] = full[2085]*y[32] + full[2089]*y[36] + full[2093]*y[40] + full[2097]*y[44];
+    out[1344] = full[2129]*y[2] - full[2130]*y[1] + full[2133]*y[6] - full[2134]*y[5] + full[2137]*y[10] - full[2138]*y[9];
+    out[1345] = -full[2128]*y[2] + full[2130]*y[0] - full[2132]*y[6] + full[2134]*y[4] - full[2136]*y[10] + full[2138]*y[8];
+    out[1346] = full[2128]*y[1] - full[2129]*y[0] + full[2132]*y[5] - full[2133]*y[4] + full[2136]*y[9] - full[2137]*y[8];
+    out[1347] = full[2131]*y[0] + full[2135]*y[4] + full[2139]*y[8];
+    out[1348] = full[2131]*y[1] + full[2135]*y[5] + full[2139]*y[9];
+    out[1349] = full[2131]*y[2] + full[2135]*y[6] + full[2139]*y[10];
+    out[1364] = full[2159]*y[32] - full[2160]*y[31] + full[2163]*y[36] - full[2164]*y[35] + full[2167]*y[40] - full[2168]*y[39] + full[2171]*y[44] - full[2172]*y[43];
+    out[1365] = -full[2158]*y[32] + full[2160]*y[30] - full[2162]*y[36] + full[2164]*y[34] - full[2166]*y[40] + full[2168]*y[38] - full[2170]*y[44] + full[2172]*y[42];
+    out[1366] = full[2158]*y[31] - full[2159]*y[30] + full[2162]*y[35] - full[2163]*y[34] + full[2166]*y[39] - full[2167]*y[38] + full[2170]*y[43] - full[2171]*y[42];
+    out[1367] = full[2161]*y[30] + full[2165]*y[34] + full[2169]*y[38] + full[2173]*y[42];
+    out[1368] = full[2161]*y[31] + full[2165]*y[35] + full[2169]*y[39] + full[2173]*y[43];
+    out[1369] = full[2161]*y[32] + full[2165]*y[36] + full[2169]*y[40] + full[2173]*y[44];
+    out[1400] = full[2205]*y[2] - full[2206]*y[1] + full[2209]*y[6] - full[2210]*y[5] + full[2213]*y[10] - full[2214]*y[9];
+    out[1401] = -full[2204]*y[2] + full[2206]*y[0] - full[2208]*y[6] + full[2210]*y[4] - full[2212]*y[10] + full[2214]*y[8];
+    out[1402] = full[2204]*y[1] - full[2205]*y[0] + full[2208]*y[5] - full[2209]*y[4] + full[2212]*y[9] - full[2213]*y[8];
+    out[1403] = full[2207]*y[0] + full[2211]*y[4] + full[2215]*y[8];
+    out[1404] = full[2207]*y[1] + full[2211]*y[5] + full[2215]*y[9];
+    out[1405] = full[2207]*y[2] + full[2211]*y[6] + full[2215]*y[10];
+    out[1420] = full[2235]*y[32] - full[2236]*y[31] + full[2239]*y[36] - full[2240]*y[35] + full[2243]*y[40] - full[2244]*y[39] + full[2247]*y[44] - full[2248]*y[43];
+    out[1421] = -full[2234]*y[32] + full[2236]*y[30] - full[2238]*y[36] + full[2240]*y[34] - full[2242]*y[40] + full[2244]*y[38] - full[2246]*y[44] + full[2248]*y[42];
+    out[1422] = full[2234]*y[31] - full[2235]*y[30] + full[2238]*y[35] - full[2239]*y[34] + full[2242]*y[39] - full[2243]*y[38] + full[2246]*y[43] - full[2247]*y[42];
+    out[1423] = full[2237]*y[30] + full[2241]*y[34] + full[2245]*y[38] + full[2249]*y[42];
+    out[1424] = full[2237]*y[31] + full[2241]*y[35] + full[2245]*y[39] + full[2249]*y[43];
+    out[1425] = full[2237]*y[32] + full[2241]*y[36] + full[2245]*y[40] + full[2249]*y[44];
+    out[1488] = 1;
+    out[1545] = 1;
+    out[1602] = 1;
+    out[1659] = 1;
+    out[1716] = 1;
+    out[1773] = 1;
+    out[1830] = 1;
+    out[1887] = 1;
+    out[1944] = 1;
+    out[2001] = 1;
+    out[2058] = 1;
+    out[2115] = 1;
+    out[2172] = 1;
+    out[2229] = 1;
+    out[2286] = 1;
+    out[2343] = 1;
+    out[2400] = 1;
+    out[2457] = 1;
+    out[2514] = 1;
+    out[2571] = 1;
+    out[2628] = 1;
+    out[2685] = 1;
+    out[2742] = 1;
+    out[2799] = 1;
+}
+
+void se3_tracking_quintic_tension_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
+
+/* m states y[m*N] -> out[m*3136] */
+void se3_tracking_quintic_tension_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_jac(y + i * N, P, out + i * 3136);
+}
+
+/* outputs: 48 */
+static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double g_0 = y[0];
+    const double g_1 = y[1];
+    const double g_2 = y[2];
+    const double g_3 = y[3];
+    const double g_4 = y[4];
+    const double g_5 = y[5];
+    const double g_6 = y[6];
+    const double g_7 = y[7];
+    const double g_8 = y[8];
+    const double g_9 = y[9];
+    const double g_10 = y[10];
+    const double g_11 = y[11];
+    const double xi_0 = y[16];
+    const double xi_1 = y[17];
+    const double xi_2 = y[18];
+    const double xi_3 = y[19];
+    const double xi_4 = y[20];
+    const double xi_5 = y[21];
+    const double w_0 = y[22];
+    const double w_1 = y[23];
+    const double w_2 = y[24];
+    const double w_3 = y[25];
+    const double w_4 = y[26];
+    const double w_5 = y[27];
+    const double gd_0 = y[30];
+    const double gd_1 = y[31];
+    const double gd_2 = y[32];
+    const double gd_3 = y[33];
+    const double gd_4 = y[34];
+    const double gd_5 = y[35];
+    const double gd_6 = y[36];
+    const double gd_7 = y[37];
+    const double gd_8 = y[38];
+    const double gd_9 = y[39];
+    const double gd_10 = y[40];
+    const double gd_11 = y[41];
+    const double gd_12 = y[42];
+    const double gd_13 = y[43];
+    const double gd_14 = y[44];
+    const double gd_15 = y[45];
+    const double W0_0 = y[46];
+    const double W0_1 = y[47];
+    const double W0_2 = y[48];
+    const double W0_3 = y[49];
+    const double W0_4 = y[50];
+    const double W0_5 = y[51];
+    const double W1_0 = y[52];
+    const double W1_1 = y[53];
+    const double W1_2 = y[54];
+    const double W1_3 = y[55];
+    const double W1_4 = y[56];
+    const double W1_5 = y[57];
+    const double W2_0 = y[58];
+    const double W2_1 = y[59];
+    const double W2_2 = y[60];
+    const double W2_3 = y[61];
+    const double W2_4 = y[62];
+    const double W2_5 = y[63];
+    const double C = P[74];
+    const double I_00 = P[0];
+    const double I_01 = P[1];
+    const double I_02 = P[2];
+    const double I_03 = P[3];
+    const double I_04 = P[4];
+    const double I_05 = P[5];
+    const double I_11 = P[7];
+    const double I_12 = P[8];
+    const double I_13 = P[9];
+    const double I_14 = P[10];
+    const double I_15 = P[11];
+    const double I_22 = P[14];
+    const double I_23 = P[15];
+    const double I_24 = P[16];
+    const double I_25 = P[17];
+    const double I_33 = P[21];
+    const double I_34 = P[22];
+    const double I_35 = P[23];
+    const double I_44 = P[28];
+    const double I_45 = P[29];
+    const double I_55 = P[35];
+    const double Iinv_00 = P[36];
+    const double Iinv_01 = P[37];
+    const double Iinv_02 = P[38];
+    const double Iinv_03 = P[39];
+    const double Iinv_04 = P[40];
+    const double Iinv_05 = P[41];
+    const double Iinv_11 = P[43];
+    const double Iinv_12 = P[44];
+    const double Iinv_13 = P[45];
+    const double Iinv_14 = P[46];
+    const double Iinv_15 = P[47];
+    const double Iinv_22 = P[50];
+    const double Iinv_23 = P[51];
+    const double Iinv_24 = P[52];
+    const double Iinv_25 = P[53];
+    const double Iinv_33 = P[57];
+    const double Iinv_34 = P[58];
+    const double Iinv_35 = P[59];
+    const double Iinv_44 = P[64];
+    const double Iinv_45 = P[65];
+    const double Iinv_55 = P[71];
+    const double K = P[75];
+    const double M_max = P[81];
+    const double k_Omega = P[77];
+    const double k_R = P[76];
+    const double k_p = P[78];
+    const double k_tau = P[80];
+    const double k_v = P[79];
+    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
+    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
+    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
+    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
+    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
+    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
+    const double _Ib0_1 = x1;
+    const double _Ib0_2 = x2;
+    const double _Ib0_4 = x4;
+    const double _Ib0_5 = x5;
+    const double _Ib0_0 = x0;
+    const double _Ib0_3 = x3;
+    const double x30 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
+    const double x31 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
+    const double x32 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
+    const double x33 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
+    const double x34 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
+    const double x35 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
+    const double _br25_0 = -W0_1*W1_2 + W0_2*W1_1;
+    const double x36 = -_br25_0;
+    const double _br25_1 = W0_0*W1_2 - W0_2*W1_0;
+    const double x37 = -_br25_1;
+    const double _br25_2 = -W0_0*W1_1 + W0_1*W1_0;
+    const double x38 = -_br25_2;
+    const double _br25_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1;
+    const double x39 = -_br25_3;
+    const double _br25_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0;
+    const double x40 = -_br25_4;
+    const double _br25_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0;
+    const double x41 = -_br25_5;
+    const double _Ib21_1 = x31;
+    const double _Ib21_2 = x32;
+    const double _Ib21_4 = x34;
+    const double _Ib21_5 = x35;
+    const double _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W0_4*_Ib21_5 + W0_5*_Ib21_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
+    const double _Ib21_0 = x30;
+    const double _Ib21_3 = x33;
+    const double _adI24_1 = W0_0*_Ib21_2 - W0_2*_Ib21_0 + W0_3*_Ib21_5 - W0_5*_Ib21_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
+    const double _adI24_2 = -W0_0*_Ib21_1 + W0_1*_Ib21_0 - W0_3*_Ib21_4 + W0_4*_Ib21_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
+    const double _adI24_3 = -W0_1*_Ib21_5 + W0_2*_Ib21_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
+    const double _adI24_4 = W0_0*_Ib21_5 - W0_2*_Ib21_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
+    const double _adI24_5 = -W0_0*_Ib21_4 + W0_1*_Ib21_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
+    const double _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - Iinv_03*_adI24_3 - Iinv_04*_adI24_4 - Iinv_05*_adI24_5 - x36;
+    const double x42 = (1.0/2.0)*_2nab26_0;
+    const double _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - Iinv_13*_adI24_3 - Iinv_14*_adI24_4 - Iinv_15*_adI24_5 - x37;
+    const double x43 = (1.0/2.0)*_2nab26_1;
+    const double _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - Iinv_23*_adI24_3 - Iinv_24*_adI24_4 - Iinv_25*_adI24_5 - x38;
+    const double x44 = (1.0/2.0)*_2nab26_2;
+    const double _2nab26_3 = -Iinv_03*_adI24_0 - Iinv_13*_adI24_1 - Iinv_23*_adI24_2 - Iinv_33*_adI24_3 - Iinv_34*_adI24_4 - Iinv_35*_adI24_5 - x39;
+    const double x45 = (1.0/2.0)*_2nab26_3;
+    const double _2nab26_4 = -Iinv_04*_adI24_0 - Iinv_14*_adI24_1 - Iinv_24*_adI24_2 - Iinv_34*_adI24_3 - Iinv_44*_adI24_4 - Iinv_45*_adI24_5 - x40;
+    const double x46 = (1.0/2.0)*_2nab26_4;
+    const double _2nab26_5 = -Iinv_05*_adI24_0 - Iinv_15*_adI24_1 - Iinv_25*_adI24_2 - Iinv_35*_adI24_3 - Iinv_45*_adI24_4 - Iinv_55*_adI24_5 - x41;
+    const double x47 = (1.0/2.0)*_2nab26_5;
+    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
+    const double x49 = i_Ixi_1*xi_2;
+    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
+    const double x50 = i_Ixi_4*xi_5;
+    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
+    const double x51 = i_Ixi_2*xi_1;
+    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
+    const double x52 = i_Ixi_5*xi_4;
+    const double x53 = i_Ixi_2*xi_0;
+    const double x54 = i_Ixi_5*xi_3;
+    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
+    const double x55 = i_Ixi_0*xi_2;
+    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
+    const double x56 = i_Ixi_3*xi_5;
+    const double x57 = i_Ixi_0*xi_1;
+    const double x58 = i_Ixi_3*xi_4;
+    const double x59 = i_Ixi_1*xi_0;
+    const double x60 = i_Ixi_4*xi_3;
+    const double x61 = i_Ixi_4*xi_2;
+    const double x62 = i_Ixi_5*xi_1;
+    const double x63 = i_Ixi_5*xi_0;
+    const double x64 = i_Ixi_3*xi_2;
+    const double x65 = i_Ixi_3*xi_1;
+    const double x66 = i_Ixi_4*xi_0;
+    const double x67 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
+    const double x68 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
+    const double x69 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
+    const double x70 = -xi_3;
+    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x67;
+    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x67;
+    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x67;
+    const double x71 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
+    const double x72 = -xi_4;
+    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x68;
+    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x68;
+    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x68;
+    const double x73 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
+    const double x74 = -xi_5;
+    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x69;
+    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x69;
+    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x69;
+    const double x75 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
+    const double _nab41_0 = x36 + x42;
+    const double x76 = W2_0 - _nab41_0;
+    const double _nab41_1 = x37 + x43;
+    const double x77 = W2_1 - _nab41_1;
+    const double _nab41_2 = x38 + x44;
+    const double x78 = W2_2 - _nab41_2;
+    const double _nab41_3 = x39 + x45;
+    const double x79 = W2_3 - _nab41_3;
+    const double _nab41_4 = x40 + x46;
+    const double x80 = W2_4 - _nab41_4;
+    const double _nab41_5 = x41 + x47;
+    const double x81 = W2_5 - _nab41_5;
+    const double x82 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
+    const double x83 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
+    const double x84 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
+    const double i_IW0_1 = x1;
+    const double i_IW0_2 = x2;
+    const double i_IW0_4 = x4;
+    const double i_IW0_5 = x5;
+    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
+    const double i_IW0_0 = x0;
+    const double i_IW0_3 = x3;
+    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
+    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
+    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
+    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
+    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
+    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
+    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
+    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
+    const double x85 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
+    const double x86 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
+    const double x87 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
+    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
+    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
+    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
+    const double x88 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
+    const double x89 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
+    const double x90 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
+    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
+    const double x91 = W0_0*i_h_dot_0;
+    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
+    const double x92 = W0_1*i_h_dot_1;
+    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
+    const double x93 = W0_2*i_h_dot_2;
+    const double x94 = x85 + x91 + x92 + x93;
+    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
+    const double x95 = W0_0*i_h_dot_4;
+    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
+    const double x96 = W0_1*i_h_dot_5;
+    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
+    const double x97 = W0_2*i_h_dot_6;
+    const double x98 = x86 + x95 + x96 + x97;
+    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
+    const double x99 = W0_0*i_h_dot_8;
+    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
+    const double x100 = W0_1*i_h_dot_9;
+    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
+    const double x101 = W0_2*i_h_dot_10;
+    const double x102 = x100 + x101 + x87 + x99;
+    const double x103 = -x83;
+    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x68;
+    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x69;
+    const double x104 = -i_h_11*i_h_4 + i_h_7*i_h_8;
+    const double x105 = -i_h_11*i_h_5 + i_h_7*i_h_9;
+    const double x106 = i_h_10*i_h_7 - i_h_11*i_h_6;
+    const double x107 = -x84;
+    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x67;
+    const double x108 = i_h_0*i_h_11 - i_h_3*i_h_8;
+    const double x109 = i_h_1*i_h_11 - i_h_3*i_h_9;
+    const double x110 = -i_h_10*i_h_3 + i_h_11*i_h_2;
+    const double x111 = -x82;
+    const double x112 = -i_h_0*i_h_7 + i_h_3*i_h_4;
+    const double x113 = -i_h_1*i_h_7 + i_h_3*i_h_5;
+    const double x114 = -i_h_2*i_h_7 + i_h_3*i_h_6;
+    const double x115 = i_h_dot_0*i_xi_d_dot_0;
+    const double x116 = i_h_dot_1*i_xi_d_dot_1;
+    const double x117 = i_h_dot_2*i_xi_d_dot_2;
+    const double i_Ixi_d_dot_1 = i_adIW0_1 + x31;
+    const double i_Ixi_d_dot_2 = i_adIW0_2 + x32;
+    const double i_Ixi_d_dot_4 = i_adIW0_4 + x34;
+    const double i_Ixi_d_dot_5 = i_adIW0_5 + x35;
+    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
+    const double i_Ixi_d_dot_0 = i_adIW0_0 + x30;
+    const double i_Ixi_d_dot_3 = i_adIW0_3 + x33;
+    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
+    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
+    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
+    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
+    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
+    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x76;
+    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x77;
+    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x78;
+    const double x118 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x115 + x116 + x117;
+    const double x119 = i_h_dot_4*i_xi_d_dot_0;
+    const double x120 = i_h_dot_5*i_xi_d_dot_1;
+    const double x121 = i_h_dot_6*i_xi_d_dot_2;
+    const double x122 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x119 + x120 + x121;
+    const double x123 = i_h_dot_10*i_xi_d_dot_2;
+    const double x124 = i_h_dot_8*i_xi_d_dot_0;
+    const double x125 = i_h_dot_9*i_xi_d_dot_1;
+    const double x126 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x123 + x124 + x125;
+    const double x127 = -x86;
+    const double x128 = -x87;
+    const double x129 = -x85;
+    const double x130 = -xi_0;
+    const double i_xi_d_body_0 = x82;
+    const double x131 = -i_xi_d_body_0 - x130;
+    const double x132 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
+    const double x133 = -xi_1;
+    const double i_xi_d_body_1 = x83;
+    const double x134 = -i_xi_d_body_1 - x133;
+    const double x135 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
+    const double x136 = -xi_2;
+    const double i_xi_d_body_2 = x84;
+    const double x137 = -i_xi_d_body_2 - x136;
+    const double x138 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
+    const double i_xi_d_body_3 = -i_h_11*x83 + i_h_7*x84 + x71;
+    const double x139 = -i_xi_d_body_3 - x70;
+    const double i_xi_d_body_4 = i_h_11*x82 - i_h_3*x84 + x73;
+    const double x140 = -i_xi_d_body_4 - x72;
+    const double i_xi_d_body_5 = i_h_3*x83 - i_h_7*x82 + x75;
+    const double x141 = -i_xi_d_body_5 - x74;
+    const double x142 = (1.0/2.0)*k_R;
+    const double x143 = (1.0/(K));
+    const double x144 = -w_0;
+    const double i_xi_d_dot_body_0 = x85;
+    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
+    const double i_xi_d_dot_body_1 = x86;
+    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
+    const double i_xi_d_dot_body_2 = x87;
+    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
+    const double i_xi_d_dot_body_3 = -i_h_11*x86 + i_h_7*x87 + x88;
+    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
+    const double i_xi_d_dot_body_4 = i_h_11*x85 - i_h_3*x87 + x89;
+    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
+    const double i_xi_d_dot_body_5 = i_h_3*x86 - i_h_7*x85 + x90;
+    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
+    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x131 - k_R*x132 - x49 - x50 + x51 + x52;
+    const double x145 = -i_w_d_0 - x144;
+    const double x146 = C*k_tau;
+    const double x147 = -w_1;
+    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x134 - k_R*x135 - x53 - x54 + x55 + x56;
+    const double x148 = -i_w_d_1 - x147;
+    const double x149 = -w_2;
+    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x137 - k_R*x138 - x57 - x58 + x59 + x60;
+    const double x150 = -i_w_d_2 - x149;
+    const double x151 = -w_3;
+    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x139 - x61 + x62;
+    const double x152 = -i_w_d_3 - x151;
+    const double x153 = -w_4;
+    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x140 - x63 + x64;
+    const double x154 = -i_w_d_4 - x153;
+    const double x155 = -w_5;
+    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x141 - x65 + x66;
+    const double x156 = -i_w_d_5 - x155;
+    const double i_Ixi_dot_1 = w_1 + x53 + x54 - x55 - x56;
+    const double i_Ixi_dot_2 = w_2 + x57 + x58 - x59 - x60;
+    const double i_Ixi_dot_4 = w_4 + x63 - x64;
+    const double i_Ixi_dot_5 = w_5 + x65 - x66;
+    const double i_Ixi_dot_0 = w_0 + x49 + x50 - x51 - x52;
+    const double i_Ixi_dot_3 = w_3 + x61 - x62;
+    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
+    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
+    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
+    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
+    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_0 = x94;
+    const double i_xi_d_body_dot_1 = x98;
+    const double i_xi_d_body_dot_2 = x102;
+    const double i_xi_d_dot_body_dot_0 = x118;
+    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
+    const double i_xi_d_dot_body_dot_1 = x122;
+    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
+    const double i_xi_d_dot_body_dot_2 = x126;
+    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
+    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x70 + x71;
+    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x74 + x75;
+    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x91 + i_h_11*x92 + i_h_11*x93 - i_h_3*x100 - i_h_3*x101 - i_h_3*x99 + i_h_dot_11*x82 + i_h_dot_3*x107 + i_xi_d_dot_0*x108 + i_xi_d_dot_1*x109 + i_xi_d_dot_2*x110 + x89;
+    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x72 + x73;
+    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x95 + i_h_3*x96 + i_h_3*x97 - i_h_7*x91 - i_h_7*x92 - i_h_7*x93 + i_h_dot_3*x83 + i_h_dot_7*x111 + i_xi_d_dot_0*x112 + i_xi_d_dot_1*x113 + i_xi_d_dot_2*x114 + x90;
+    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x79;
+    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x80;
+    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x81;
+    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x119 - i_h_11*x120 - i_h_11*x121 + i_h_2*i_xi_d_ddot_5 + i_h_7*x123 + i_h_7*x124 + i_h_7*x125 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x127 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x87 + i_xi_d_ddot_0*x104 + i_xi_d_ddot_1*x105 + i_xi_d_ddot_2*x106;
+    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
+    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x95 - i_h_11*x96 - i_h_11*x97 + i_h_7*x100 + i_h_7*x101 + i_h_7*x99 + i_h_dot_11*x103 + i_h_dot_7*x84 + i_xi_d_dot_0*x104 + i_xi_d_dot_1*x105 + i_xi_d_dot_2*x106 + x88;
+    const double i_xi_d_dot_body_dot_4 = i_h_11*x115 + i_h_11*x116 + i_h_11*x117 - i_h_3*x123 - i_h_3*x124 - i_h_3*x125 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x85 + i_h_dot_3*x128 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x108 + i_xi_d_ddot_1*x109 + i_xi_d_ddot_2*x110;
+    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
+    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x119 + i_h_3*x120 + i_h_3*x121 - i_h_7*x115 - i_h_7*x116 - i_h_7*x117 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x86 + i_h_dot_7*x129 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x112 + i_xi_d_ddot_1*x113 + i_xi_d_ddot_2*x114;
+    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
+    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x142 + i_h_dot_9*x142 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
+    const double i_M_raw_0 = x143*(C*i_w_d_dot_0 + w_0 - x145*x146);
+    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x142 - i_h_dot_8*x142 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
+    const double i_M_raw_1 = x143*(C*i_w_d_dot_1 + w_1 - x146*x148);
+    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x142 + i_h_dot_4*x142 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
+    const double i_M_raw_2 = x143*(C*i_w_d_dot_2 + w_2 - x146*x150);
+    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
+    const double i_M_raw_3 = x143*(C*i_w_d_dot_3 + w_3 - x146*x152);
+    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
+    const double i_M_raw_4 = x143*(C*i_w_d_dot_4 + w_4 - x146*x154);
+    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
+    const double i_M_raw_5 = x143*(C*i_w_d_dot_5 + w_5 - x146*x156);
+    const double x157 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
+    const double x158 = sqrt(x157);
+    const double x159 = M_max >= x158;
+    const double x160 = M_max*((x159) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x158))
+));
+    const double x161 = (1.0/(C));
+    const double x162 = (1.0/2.0)*i_Ixi_2;
+    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
+    const double x163 = (1.0/2.0)*i_Iinv_w_2;
+    const double x164 = (1.0/2.0)*i_Ixi_5;
+    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
+    const double x165 = (1.0/2.0)*i_Iinv_w_5;
+    const double x166 = (1.0/2.0)*xi_2;
+    const double x167 = (1.0/2.0)*w_2;
+    const double x168 = (1.0/2.0)*xi_5;
+    const double x169 = (1.0/2.0)*w_5;
+    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
+    const double x170 = (1.0/2.0)*i_Iinv_w_0;
+    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
+    const double x171 = (1.0/2.0)*i_Iinv_w_1;
+    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
+    const double x172 = (1.0/2.0)*i_Iinv_w_3;
+    const double x173 = (1.0/2.0)*i_Ixi_3;
+    const double x174 = (1.0/2.0)*xi_1;
+    const double x175 = (1.0/2.0)*xi_0;
+    const double x176 = (1.0/2.0)*xi_4;
+    const double x177 = (1.0/2.0)*xi_3;
+    const double i_M_0 = i_M_raw_0*x160;
+    const double i_w_dot_0 = x161*(K*i_M_0 + x144);
+    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
+    const double i_Iu_0 = i_Iinv_w_1*x162 + i_Iinv_w_4*x164 - i_Ixi_1*x163 - i_Ixi_4*x165 + i_w_dot_0 - w_1*x166 - w_4*x168 + x167*xi_1 + x169*xi_4;
+    const double i_M_1 = i_M_raw_1*x160;
+    const double i_w_dot_1 = x161*(K*i_M_1 + x147);
+    const double i_Iu_1 = -i_Iinv_w_0*x162 - i_Iinv_w_3*x164 + i_Ixi_0*x163 + i_Ixi_3*x165 + i_w_dot_1 + w_0*x166 + w_3*x168 - x167*xi_0 - x169*xi_3;
+    const double i_M_2 = i_M_raw_2*x160;
+    const double i_w_dot_2 = x161*(K*i_M_2 + x149);
+    const double i_Iu_2 = -i_Iinv_w_4*x173 - i_Ixi_0*x171 + i_Ixi_1*x170 + i_Ixi_4*x172 + i_w_dot_2 - w_0*x174 + w_1*x175 - w_3*x176 + w_4*x177;
+    const double i_M_3 = i_M_raw_3*x160;
+    const double i_w_dot_3 = x161*(K*i_M_3 + x151);
+    const double i_Iu_3 = i_Iinv_w_1*x164 - i_Ixi_4*x163 + i_w_dot_3 - w_4*x166 + x169*xi_1;
+    const double i_M_4 = i_M_raw_4*x160;
+    const double i_w_dot_4 = x161*(K*i_M_4 + x153);
+    const double i_Iu_4 = -i_Iinv_w_0*x164 + i_Ixi_3*x163 + i_w_dot_4 + w_3*x166 - x169*xi_0;
+    const double i_M_5 = i_M_raw_5*x160;
+    const double i_w_dot_5 = x161*(K*i_M_5 + x155);
+    const double i_Iu_5 = -i_Ixi_3*x171 + i_Ixi_4*x170 + i_w_dot_5 - w_3*x174 + w_4*x175;
+    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x166 + x163*xi_1;
+    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x166 - x163*xi_0;
+    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x175 - x170*xi_1;
+    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x168 - i_Iinv_w_4*x166 + x163*xi_4 + x165*xi_1;
+    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x168 + i_Iinv_w_3*x166 - x163*xi_3 - x165*xi_0;
+    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x177 + i_Iinv_w_4*x175 - x170*xi_4 - x172*xi_1;
+    out[0] = x132;
+    out[1] = x135;
+    out[2] = x138;
+    out[3] = -i_h_3;
+    out[4] = -i_h_7;
+    out[5] = -i_h_11;
+    out[6] = x131;
+    out[7] = x134;
+    out[8] = x137;
+    out[9] = x139;
+    out[10] = x140;
+    out[11] = x141;
+    out[12] = x145;
+    out[13] = x148;
+    out[14] = x150;
+    out[15] = x152;
+    out[16] = x154;
+    out[17] = x156;
+    out[18] = i_w_d_0;
+    out[19] = i_w_d_1;
+    out[20] = i_w_d_2;
+    out[21] = i_w_d_3;
+    out[22] = i_w_d_4;
+    out[23] = i_w_d_5;
+    out[24] = i_w_d_dot_0;
+    out[25] = i_w_d_dot_1;
+    out[26] = i_w_d_dot_2;
+    out[27] = i_w_d_dot_3;
+    out[28] = i_w_d_dot_4;
+    out[29] = i_w_d_dot_5;
+    out[30] = i_M_0;
+    out[31] = i_M_1;
+    out[32] = i_M_2;
+    out[33] = i_M_3;
+    out[34] = i_M_4;
+    out[35] = i_M_5;
+    out[36] = i_M_raw_0;
+    out[37] = i_M_raw_1;
+    out[38] = i_M_raw_2;
+    out[39] = i_M_raw_3;
+    out[40] = i_M_raw_4;
+    out[41] = i_M_raw_5;
+    out[42] = i_u_0;
+    out[43] = i_u_1;
+    out[44] = i_u_2;
+    out[45] = i_u_3;
+    out[46] = i_u_4;
+    out[47] = i_u_5;
+}
+
+void se3_tracking_quintic_tension_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
+
+/* m states y[m*N] -> out[m*48] */
+void se3_tracking_quintic_tension_outputs_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_outputs(y + i * N, P, out + i * 48);
+}
+
+/* stage_switch: 62 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
 {
     const double g_0 = y[0];
     const double g_1 = y[1];
@@ -8754,696 +9457,21 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     out[53] = x1101;
     out[54] = x1102;
     out[55] = x1103;
+    out[56] = i_M_raw_0;
+    out[57] = i_M_raw_1;
+    out[58] = i_M_raw_2;
+    out[59] = i_M_raw_3;
+    out[60] = i_M_raw_4;
+    out[61] = i_M_raw_5;
 }
 
-void se3_tracking_quintic_tension_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+void se3_tracking_quintic_tension_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
 
-/* m states y[m*N] -> out[m*56] */
-void se3_tracking_quintic_tension_stage_batch_p(long m, const double* y, const double* P, double* out)
+/* m states y[m*N] -> out[m*62] */
+void se3_tracking_quintic_tension_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
 {
     for (long i = 0; i < m; ++i)
-        eval_stage(y + i * N, P, out + i * 56);
-}
-
-/* stage_jac: 56 x 56, row-major, 876 structural nonzeros: the stage map
- * reads no entry of g (left invariance), so this is a block of jac
- * and constants, copied from eval_jac (one copy of the derivative chain) */
-static const int STAGE_JAC_SRC[744] = { 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1308, 1309, 1310, 1311, 1312, 1313, 1239, 1315, 1316, 1317, 1318, 1319, 1384, 1385, 1386, 1387, 1388, 1389, 1240, 1316, 1392, 1393, 1394, 1395, 1460, 1461, 1462, 1463, 1464, 1465, 1241, 1317, 1393, 1469, 1470, 1471, 1536, 1537, 1538, 1539, 1540, 1541, 1242, 1318, 1394, 1470, 1546, 1547, 1612, 1613, 1614, 1615, 1616, 1617, 1243, 1319, 1395, 1471, 1547, 1623, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 2039, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 3542, 3543, 3544, 3545, 3546, 3547, 3618, 3619, 3620, 3621, 3622, 3623, 3694, 3695, 3696, 3697, 3698, 3699, 3770, 3771, 3772, 3773, 3774, 3775, 3846, 3847, 3848, 3849, 3850, 3851, 3922, 3923, 3924, 3925, 3926, 3927, 3998, 3999, 4000, 4001, 4002, 4003, 4004, 4005, 4006, 4007, 4008, 4009, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4150, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4158, 4159, 4160, 4161, 4226, 4227, 4228, 4229, 4230, 4231, 4232, 4233, 4234, 4235, 4236, 4237, 4302, 4303, 4304, 4305, 4306, 4307, 4308, 4309, 4310, 4311, 4312, 4313, 4378, 4379, 4380, 4381, 4382, 4383, 4384, 4385, 4386, 4387, 4388, 4389, 4454, 4455, 4456, 4457, 4458, 4459, 4466, 4467, 4468, 4469, 4470, 4471, 4530, 4531, 4532, 4533, 4534, 4535, 4542, 4543, 4544, 4545, 4546, 4547, 4606, 4607, 4608, 4609, 4610, 4611, 4618, 4619, 4620, 4621, 4622, 4623, 4682, 4683, 4684, 4685, 4686, 4687, 4694, 4695, 4696, 4697, 4698, 4699, 4758, 4759, 4760, 4761, 4762, 4763, 4770, 4771, 4772, 4773, 4774, 4775, 4834, 4835, 4836, 4837, 4838, 4839, 4846, 4847, 4848, 4849, 4850, 4851, 4910, 4911, 4912, 4913, 4914, 4915, 4928, 4929, 4930, 4931, 4932, 4933, 4986, 4987, 4988, 4989, 4990, 4991, 5004, 5005, 5006, 5007, 5008, 5009, 5062, 5063, 5064, 5065, 5066, 5067, 5080, 5081, 5082, 5083, 5084, 5085, 5138, 5139, 5140, 5141, 5142, 5143, 5156, 5157, 5158, 5159, 5160, 5161, 5214, 5215, 5216, 5217, 5218, 5219, 5232, 5233, 5234, 5235, 5236, 5237, 5290, 5291, 5292, 5293, 5294, 5295, 5308, 5309, 5310, 5311, 5312, 5313, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5374, 5375, 5376, 5377, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5385, 5386, 5387, 5388, 5389, 5390, 5391, 5392, 5393, 5394, 5395, 5442, 5443, 5444, 5445, 5446, 5447, 5448, 5449, 5450, 5451, 5452, 5453, 5454, 5455, 5456, 5457, 5458, 5459, 5460, 5461, 5462, 5463, 5464, 5465, 5466, 5467, 5468, 5469, 5470, 5471, 5518, 5519, 5520, 5521, 5522, 5523, 5524, 5525, 5526, 5527, 5528, 5529, 5530, 5531, 5532, 5533, 5534, 5535, 5536, 5537, 5538, 5539, 5540, 5541, 5542, 5543, 5544, 5545, 5546, 5547, 5594, 5595, 5596, 5597, 5598, 5599, 5600, 5601, 5602, 5603, 5604, 5605, 5606, 5607, 5608, 5609, 5610, 5611, 5612, 5613, 5614, 5615, 5616, 5617, 5618, 5619, 5620, 5621, 5622, 5623, 5670, 5671, 5672, 5673, 5674, 5675, 5676, 5677, 5678, 5679, 5680, 5681, 5682, 5683, 5684, 5685, 5686, 5687, 5688, 5689, 5690, 5691, 5692, 5693, 5694, 5695, 5696, 5697, 5698, 5699, 5746, 5747, 5748, 5749, 5750, 5751, 5752, 5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5761, 5762, 5763, 5764, 5765, 5766, 5767, 5768, 5769, 5770, 5771, 5772, 5773, 5774, 5775 };
-static const int STAGE_JAC_DST[744] = { 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1482, 1483, 1484, 1485, 1486, 1487, 1538, 1539, 1540, 1541, 1542, 1543, 1594, 1595, 1596, 1597, 1598, 1599, 1650, 1651, 1652, 1653, 1654, 1655, 1706, 1707, 1708, 1709, 1710, 1711, 1762, 1763, 1764, 1765, 1766, 1767, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1986, 1987, 1988, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2154, 2155, 2156, 2157, 2158, 2159, 2166, 2167, 2168, 2169, 2170, 2171, 2210, 2211, 2212, 2213, 2214, 2215, 2222, 2223, 2224, 2225, 2226, 2227, 2266, 2267, 2268, 2269, 2270, 2271, 2278, 2279, 2280, 2281, 2282, 2283, 2322, 2323, 2324, 2325, 2326, 2327, 2334, 2335, 2336, 2337, 2338, 2339, 2378, 2379, 2380, 2381, 2382, 2383, 2390, 2391, 2392, 2393, 2394, 2395, 2434, 2435, 2436, 2437, 2438, 2439, 2446, 2447, 2448, 2449, 2450, 2451, 2490, 2491, 2492, 2493, 2494, 2495, 2508, 2509, 2510, 2511, 2512, 2513, 2546, 2547, 2548, 2549, 2550, 2551, 2564, 2565, 2566, 2567, 2568, 2569, 2602, 2603, 2604, 2605, 2606, 2607, 2620, 2621, 2622, 2623, 2624, 2625, 2658, 2659, 2660, 2661, 2662, 2663, 2676, 2677, 2678, 2679, 2680, 2681, 2714, 2715, 2716, 2717, 2718, 2719, 2732, 2733, 2734, 2735, 2736, 2737, 2770, 2771, 2772, 2773, 2774, 2775, 2788, 2789, 2790, 2791, 2792, 2793, 2826, 2827, 2828, 2829, 2830, 2831, 2832, 2833, 2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846, 2847, 2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2882, 2883, 2884, 2885, 2886, 2887, 2888, 2889, 2890, 2891, 2892, 2893, 2894, 2895, 2896, 2897, 2898, 2899, 2900, 2901, 2902, 2903, 2904, 2905, 2906, 2907, 2908, 2909, 2910, 2911, 2938, 2939, 2940, 2941, 2942, 2943, 2944, 2945, 2946, 2947, 2948, 2949, 2950, 2951, 2952, 2953, 2954, 2955, 2956, 2957, 2958, 2959, 2960, 2961, 2962, 2963, 2964, 2965, 2966, 2967, 2994, 2995, 2996, 2997, 2998, 2999, 3000, 3001, 3002, 3003, 3004, 3005, 3006, 3007, 3008, 3009, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 3018, 3019, 3020, 3021, 3022, 3023, 3050, 3051, 3052, 3053, 3054, 3055, 3056, 3057, 3058, 3059, 3060, 3061, 3062, 3063, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071, 3072, 3073, 3074, 3075, 3076, 3077, 3078, 3079, 3106, 3107, 3108, 3109, 3110, 3111, 3112, 3113, 3114, 3115, 3116, 3117, 3118, 3119, 3120, 3121, 3122, 3123, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3132, 3133, 3134, 3135 };
-static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    double full[N * N];
-    eval_jac(y, P, full);
-    memset(out, 0, sizeof(double) * 3136);
-    for (int i = 0; i < 744; ++i)
-        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
-    out[6] = 1;
-    out[63] = 1;
-    out[120] = 1;
-    out[177] = 1;
-    out[234] = 1;
-    out[291] = 1;
-    out[362] = 1;
-    out[419] = 1;
-    out[476] = 1;
-    out[533] = 1;
-    out[590] = 1;
-    out[647] = 1;
-    out[1008] = full[1673]*y[2] - full[1674]*y[1] + full[1677]*y[6] - full[1678]*y[5] + full[1681]*y[10] - full[1682]*y[9];
-    out[1009] = -full[1672]*y[2] + full[1674]*y[0] - full[1676]*y[6] + full[1678]*y[4] - full[1680]*y[10] + full[1682]*y[8];
-    out[1010] = full[1672]*y[1] - full[1673]*y[0] + full[1676]*y[5] - full[1677]*y[4] + full[1680]*y[9] - full[1681]*y[8];
-    out[1011] = full[1675]*y[0] + full[1679]*y[4] + full[1683]*y[8];
-    out[1012] = full[1675]*y[1] + full[1679]*y[5] + full[1683]*y[9];
-    out[1013] = full[1675]*y[2] + full[1679]*y[6] + full[1683]*y[10];
-    out[1028] = full[1703]*y[32] - full[1704]*y[31] + full[1707]*y[36] - full[1708]*y[35] + full[1711]*y[40] - full[1712]*y[39] + full[1715]*y[44] - full[1716]*y[43];
-    out[1029] = -full[1702]*y[32] + full[1704]*y[30] - full[1706]*y[36] + full[1708]*y[34] - full[1710]*y[40] + full[1712]*y[38] - full[1714]*y[44] + full[1716]*y[42];
-    out[1030] = full[1702]*y[31] - full[1703]*y[30] + full[1706]*y[35] - full[1707]*y[34] + full[1710]*y[39] - full[1711]*y[38] + full[1714]*y[43] - full[1715]*y[42];
-    out[1031] = full[1705]*y[30] + full[1709]*y[34] + full[1713]*y[38] + full[1717]*y[42];
-    out[1032] = full[1705]*y[31] + full[1709]*y[35] + full[1713]*y[39] + full[1717]*y[43];
-    out[1033] = full[1705]*y[32] + full[1709]*y[36] + full[1713]*y[40] + full[1717]*y[44];
-    out[1064] = full[1749]*y[2] - full[1750]*y[1] + full[1753]*y[6] - full[1754]*y[5] + full[1757]*y[10] - full[1758]*y[9];
-    out[1065] = -full[1748]*y[2] + full[1750]*y[0] - full[1752]*y[6] + full[1754]*y[4] - full[1756]*y[10] + full[1758]*y[8];
-    out[1066] = full[1748]*y[1] - full[1749]*y[0] + full[1752]*y[5] - full[1753]*y[4] + full[1756]*y[9] - full[1757]*y[8];
-    out[1067] = full[1751]*y[0] + full[1755]*y[4] + full[1759]*y[8];
-    out[1068] = full[1751]*y[1] + full[1755]*y[5] + full[1759]*y[9];
-    out[1069] = full[1751]*y[2] + full[1755]*y[6] + full[1759]*y[10];
-    out[1084] = full[1779]*y[32] - full[1780]*y[31] + full[1783]*y[36] - full[1784]*y[35] + full[1787]*y[40] - full[1788]*y[39] + full[1791]*y[44] - full[1792]*y[43];
-    out[1085] = -full[1778]*y[32] + full[1780]*y[30] - full[1782]*y[36] + full[1784]*y[34] - full[1786]*y[40] + full[1788]*y[38] - full[1790]*y[44] + full[1792]*y[42];
-    out[1086] = full[1778]*y[31] - full[1779]*y[30] + full[1782]*y[35] - full[1783]*y[34] + full[1786]*y[39] - full[1787]*y[38] + full[1790]*y[43] - full[1791]*y[42];
-    out[1087] = full[1781]*y[30] + full[1785]*y[34] + full[1789]*y[38] + full[1793]*y[42];
-    out[1088] = full[1781]*y[31] + full[1785]*y[35] + full[1789]*y[39] + full[1793]*y[43];
-    out[1089] = full[1781]*y[32] + full[1785]*y[36] + full[1789]*y[40] + full[1793]*y[44];
-    out[1120] = full[1825]*y[2] - full[1826]*y[1] + full[1829]*y[6] - full[1830]*y[5] + full[1833]*y[10] - full[1834]*y[9];
-    out[1121] = -full[1824]*y[2] + full[1826]*y[0] - full[1828]*y[6] + full[1830]*y[4] - full[1832]*y[10] + full[1834]*y[8];
-    out[1122] = full[1824]*y[1] - full[1825]*y[0] + full[1828]*y[5] - full[1829]*y[4] + full[1832]*y[9] - full[1833]*y[8];
-    out[1123] = full[1827]*y[0] + full[1831]*y[4] + full[1835]*y[8];
-    out[1124] = full[1827]*y[1] + full[1831]*y[5] + full[1835]*y[9];
-    out[1125] = full[1827]*y[2] + full[1831]*y[6] + full[1835]*y[10];
-    out[1140] = full[1855]*y[32] - full[1856]*y[31] + full[1859]*y[36] - full[1860]*y[35] + full[1863]*y[40] - full[1864]*y[39] + full[1867]*y[44] - full[1868]*y[43];
-    out[1141] = -full[1854]*y[32] + full[1856]*y[30] - full[1858]*y[36] + full[1860]*y[34] - full[1862]*y[40] + full[1864]*y[38] - full[1866]*y[44] + full[1868]*y[42];
-    out[1142] = full[1854]*y[31] - full[1855]*y[30] + full[1858]*y[35] - full[1859]*y[34] + full[1862]*y[39] - full[1863]*y[38] + full[1866]*y[43] - full[1867]*y[42];
-    out[1143] = full[1857]*y[30] + full[1861]*y[34] + full[1865]*y[38] + full[1869]*y[42];
-    out[1144] = full[1857]*y[31] + full[1861]*y[35] + full[1865]*y[39] + full[1869]*y[43];
-    out[1145] = full[1857]*y[32] + full[1861]*y[36] + full[1865]*y[40] + full[1869]*y[44];
-    out[1176] = full[1901]*y[2] - full[1902]*y[1] + full[1905]*y[6] - full[1906]*y[5] + full[1909]*y[10] - full[1910]*y[9];
-    out[1177] = -full[1900]*y[2] + full[1902]*y[0] - full[1904]*y[6] + full[1906]*y[4] - full[1908]*y[10] + full[1910]*y[8];
-    out[1178] = full[1900]*y[1] - full[1901]*y[0] + full[1904]*y[5] - full[1905]*y[4] + full[1908]*y[9] - full[1909]*y[8];
-    out[1179] = full[1903]*y[0] + full[1907]*y[4] + full[1911]*y[8];
-    out[1180] = full[1903]*y[1] + full[1907]*y[5] + full[1911]*y[9];
-    out[1181] = full[1903]*y[2] + full[1907]*y[6] + full[1911]*y[10];
-    out[1196] = full[1931]*y[32] - full[1932]*y[31] + full[1935]*y[36] - full[1936]*y[35] + full[1939]*y[40] - full[1940]*y[39] + full[1943]*y[44] - full[1944]*y[43];
-    out[1197] = -full[1930]*y[32] + full[1932]*y[30] - full[1934]*y[36] + full[1936]*y[34] - full[1938]*y[40] + full[1940]*y[38] - full[1942]*y[44] + full[1944]*y[42];
-    out[1198] = full[1930]*y[31] - full[1931]*y[30] + full[1934]*y[35] - full[1935]*y[34] + full[1938]*y[39] - full[1939]*y[38] + full[1942]*y[43] - full[1943]*y[42];
-    out[1199] = full[1933]*y[30] + full[1937]*y[34] + full[1941]*y[38] + full[1945]*y[42];
-    out[1200] = full[1933]*y[31] + full[1937]*y[35] + full[1941]*y[39] + full[1945]*y[43];
-    out[1201] = full[1933]*y[32] + full[1937]*y[36] + full[1941]*y[40] + full[1945]*y[44];
-    out[1232] = full[1977]*y[2] - full[1978]*y[1] + full[1981]*y[6] - full[1982]*y[5] + full[1985]*y[10] - full[1986]*y[9];
-    out[1233] = -full[1976]*y[2] + full[1978]*y[0] - full[1980]*y[6] + full[1982]*y[4] - full[1984]*y[10] + full[1986]*y[8];
-    out[1234] = full[1976]*y[1] - full[1977]*y[0] + full[1980]*y[5] - full[1981]*y[4] + full[1984]*y[9] - full[1985]*y[8];
-    out[1235] = full[1979]*y[0] + full[1983]*y[4] + full[1987]*y[8];
-    out[1236] = full[1979]*y[1] + full[1983]*y[5] + full[1987]*y[9];
-    out[1237] = full[1979]*y[2] + full[1983]*y[6] + full[1987]*y[10];
-    out[1252] = full[2007]*y[32] - full[2008]*y[31] + full[2011]*y[36] - full[2012]*y[35] + full[2015]*y[40] - full[2016]*y[39] + full[2019]*y[44] - full[2020]*y[43];
-    out[1253] = -full[2006]*y[32] + full[2008]*y[30] - full[2010]*y[36] + full[2012]*y[34] - full[2014]*y[40] + full[2016]*y[38] - full[2018]*y[44] + full[2020]*y[42];
-    out[1254] = full[2006]*y[31] - full[2007]*y[30] + full[2010]*y[35] - full[2011]*y[34] + full[2014]*y[39] - full[2015]*y[38] + full[2018]*y[43] - full[2019]*y[42];
-    out[1255] = full[2009]*y[30] + full[2013]*y[34] + full[2017]*y[38] + full[2021]*y[42];
-    out[1256] = full[2009]*y[31] + full[2013]*y[35] + full[2017]*y[39] + full[2021]*y[43];
-    out[1257] = full[2009]*y[32] + full[2013]*y[36] + full[2017]*y[40] + full[2021]*y[44];
-    out[1288] = full[2053]*y[2] - full[2054]*y[1] + full[2057]*y[6] - full[2058]*y[5] + full[2061]*y[10] - full[2062]*y[9];
-    out[1289] = -full[2052]*y[2] + full[2054]*y[0] - full[2056]*y[6] + full[2058]*y[4] - full[2060]*y[10] + full[2062]*y[8];
-    out[1290] = full[2052]*y[1] - full[2053]*y[0] + full[2056]*y[5] - full[2057]*y[4] + full[2060]*y[9] - full[2061]*y[8];
-    out[1291] = full[2055]*y[0] + full[2059]*y[4] + full[2063]*y[8];
-    out[1292] = full[2055]*y[1] + full[2059]*y[5] + full[2063]*y[9];
-    out[1293] = full[2055]*y[2] + full[2059]*y[6] + full[2063]*y[10];
-    out[1308] = full[2083]*y[32] - full[2084]*y[31] + full[2087]*y[36] - full[2088]*y[35] + full[2091]*y[40] - full[2092]*y[39] + full[2095]*y[44] - full[2096]*y[43];
-    out[1309] = -full[2082]*y[32] + full[2084]*y[30] - full[2086]*y[36] + full[2088]*y[34] - full[2090]*y[40] + full[2092]*y[38] - full[2094]*y[44] + full[2096]*y[42];
-    out[1310] = full[2082]*y[31] - full[2083]*y[30] + full[2086]*y[35] - full[2087]*y[34] + full[2090]*y[39] - full[2091]*y[38] + full[2094]*y[43] - full[2095]*y[42];
-    out[1311] = full[2085]*y[30] + full[2089]*y[34] + full[2093]*y[38] + full[2097]*y[42];
-    out[1312] = full[2085]*y[31] + full[2089]*y[35] + full[2093]*y[39] + full[2097]*y[43];
-    out[1313] = full[2085]*y[32] + full[2089]*y[36] + full[2093]*y[40] + full[2097]*y[44];
-    out[1344] = full[2129]*y[2] - full[2130]*y[1] + full[2133]*y[6] - full[2134]*y[5] + full[2137]*y[10] - full[2138]*y[9];
-    out[1345] = -full[2128]*y[2] + full[2130]*y[0] - full[2132]*y[6] + full[2134]*y[4] - full[2136]*y[10] + full[2138]*y[8];
-    out[1346] = full[2128]*y[1] - full[2129]*y[0] + full[2132]*y[5] - full[2133]*y[4] + full[2136]*y[9] - full[2137]*y[8];
-    out[1347] = full[2131]*y[0] + full[2135]*y[4] + full[2139]*y[8];
-    out[1348] = full[2131]*y[1] + full[2135]*y[5] + full[2139]*y[9];
-    out[1349] = full[2131]*y[2] + full[2135]*y[6] + full[2139]*y[10];
-    out[1364] = full[2159]*y[32] - full[2160]*y[31] + full[2163]*y[36] - full[2164]*y[35] + full[2167]*y[40] - full[2168]*y[39] + full[2171]*y[44] - full[2172]*y[43];
-    out[1365] = -full[2158]*y[32] + full[2160]*y[30] - full[2162]*y[36] + full[2164]*y[34] - full[2166]*y[40] + full[2168]*y[38] - full[2170]*y[44] + full[2172]*y[42];
-    out[1366] = full[2158]*y[31] - full[2159]*y[30] + full[2162]*y[35] - full[2163]*y[34] + full[2166]*y[39] - full[2167]*y[38] + full[2170]*y[43] - full[2171]*y[42];
-    out[1367] = full[2161]*y[30] + full[2165]*y[34] + full[2169]*y[38] + full[2173]*y[42];
-    out[1368] = full[2161]*y[31] + full[2165]*y[35] + full[2169]*y[39] + full[2173]*y[43];
-    out[1369] = full[2161]*y[32] + full[2165]*y[36] + full[2169]*y[40] + full[2173]*y[44];
-    out[1400] = full[2205]*y[2] - full[2206]*y[1] + full[2209]*y[6] - full[2210]*y[5] + full[2213]*y[10] - full[2214]*y[9];
-    out[1401] = -full[2204]*y[2] + full[2206]*y[0] - full[2208]*y[6] + full[2210]*y[4] - full[2212]*y[10] + full[2214]*y[8];
-    out[1402] = full[2204]*y[1] - full[2205]*y[0] + full[2208]*y[5] - full[2209]*y[4] + full[2212]*y[9] - full[2213]*y[8];
-    out[1403] = full[2207]*y[0] + full[2211]*y[4] + full[2215]*y[8];
-    out[1404] = full[2207]*y[1] + full[2211]*y[5] + full[2215]*y[9];
-    out[1405] = full[2207]*y[2] + full[2211]*y[6] + full[2215]*y[10];
-    out[1420] = full[2235]*y[32] - full[2236]*y[31] + full[2239]*y[36] - full[2240]*y[35] + full[2243]*y[40] - full[2244]*y[39] + full[2247]*y[44] - full[2248]*y[43];
-    out[1421] = -full[2234]*y[32] + full[2236]*y[30] - full[2238]*y[36] + full[2240]*y[34] - full[2242]*y[40] + full[2244]*y[38] - full[2246]*y[44] + full[2248]*y[42];
-    out[1422] = full[2234]*y[31] - full[2235]*y[30] + full[2238]*y[35] - full[2239]*y[34] + full[2242]*y[39] - full[2243]*y[38] + full[2246]*y[43] - full[2247]*y[42];
-    out[1423] = full[2237]*y[30] + full[2241]*y[34] + full[2245]*y[38] + full[2249]*y[42];
-    out[1424] = full[2237]*y[31] + full[2241]*y[35] + full[2245]*y[39] + full[2249]*y[43];
-    out[1425] = full[2237]*y[32] + full[2241]*y[36] + full[2245]*y[40] + full[2249]*y[44];
-    out[1488] = 1;
-    out[1545] = 1;
-    out[1602] = 1;
-    out[1659] = 1;
-    out[1716] = 1;
-    out[1773] = 1;
-    out[1830] = 1;
-    out[1887] = 1;
-    out[1944] = 1;
-    out[2001] = 1;
-    out[2058] = 1;
-    out[2115] = 1;
-    out[2172] = 1;
-    out[2229] = 1;
-    out[2286] = 1;
-    out[2343] = 1;
-    out[2400] = 1;
-    out[2457] = 1;
-    out[2514] = 1;
-    out[2571] = 1;
-    out[2628] = 1;
-    out[2685] = 1;
-    out[2742] = 1;
-    out[2799] = 1;
-}
-
-void se3_tracking_quintic_tension_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
-
-/* m states y[m*N] -> out[m*3136] */
-void se3_tracking_quintic_tension_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_stage_jac(y + i * N, P, out + i * 3136);
-}
-
-/* outputs: 48 */
-static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    const double g_0 = y[0];
-    const double g_1 = y[1];
-    const double g_2 = y[2];
-    const double g_3 = y[3];
-    const double g_4 = y[4];
-    const double g_5 = y[5];
-    const double g_6 = y[6];
-    const double g_7 = y[7];
-    const double g_8 = y[8];
-    const double g_9 = y[9];
-    const double g_10 = y[10];
-    const double g_11 = y[11];
-    const double xi_0 = y[16];
-    const double xi_1 = y[17];
-    const double xi_2 = y[18];
-    const double xi_3 = y[19];
-    const double xi_4 = y[20];
-    const double xi_5 = y[21];
-    const double w_0 = y[22];
-    const double w_1 = y[23];
-    const double w_2 = y[24];
-    const double w_3 = y[25];
-    const double w_4 = y[26];
-    const double w_5 = y[27];
-    const double gd_0 = y[30];
-    const double gd_1 = y[31];
-    const double gd_2 = y[32];
-    const double gd_3 = y[33];
-    const double gd_4 = y[34];
-    const double gd_5 = y[35];
-    const double gd_6 = y[36];
-    const double gd_7 = y[37];
-    const double gd_8 = y[38];
-    const double gd_9 = y[39];
-    const double gd_10 = y[40];
-    const double gd_11 = y[41];
-    const double gd_12 = y[42];
-    const double gd_13 = y[43];
-    const double gd_14 = y[44];
-    const double gd_15 = y[45];
-    const double W0_0 = y[46];
-    const double W0_1 = y[47];
-    const double W0_2 = y[48];
-    const double W0_3 = y[49];
-    const double W0_4 = y[50];
-    const double W0_5 = y[51];
-    const double W1_0 = y[52];
-    const double W1_1 = y[53];
-    const double W1_2 = y[54];
-    const double W1_3 = y[55];
-    const double W1_4 = y[56];
-    const double W1_5 = y[57];
-    const double W2_0 = y[58];
-    const double W2_1 = y[59];
-    const double W2_2 = y[60];
-    const double W2_3 = y[61];
-    const double W2_4 = y[62];
-    const double W2_5 = y[63];
-    const double C = P[74];
-    const double I_00 = P[0];
-    const double I_01 = P[1];
-    const double I_02 = P[2];
-    const double I_03 = P[3];
-    const double I_04 = P[4];
-    const double I_05 = P[5];
-    const double I_11 = P[7];
-    const double I_12 = P[8];
-    const double I_13 = P[9];
-    const double I_14 = P[10];
-    const double I_15 = P[11];
-    const double I_22 = P[14];
-    const double I_23 = P[15];
-    const double I_24 = P[16];
-    const double I_25 = P[17];
-    const double I_33 = P[21];
-    const double I_34 = P[22];
-    const double I_35 = P[23];
-    const double I_44 = P[28];
-    const double I_45 = P[29];
-    const double I_55 = P[35];
-    const double Iinv_00 = P[36];
-    const double Iinv_01 = P[37];
-    const double Iinv_02 = P[38];
-    const double Iinv_03 = P[39];
-    const double Iinv_04 = P[40];
-    const double Iinv_05 = P[41];
-    const double Iinv_11 = P[43];
-    const double Iinv_12 = P[44];
-    const double Iinv_13 = P[45];
-    const double Iinv_14 = P[46];
-    const double Iinv_15 = P[47];
-    const double Iinv_22 = P[50];
-    const double Iinv_23 = P[51];
-    const double Iinv_24 = P[52];
-    const double Iinv_25 = P[53];
-    const double Iinv_33 = P[57];
-    const double Iinv_34 = P[58];
-    const double Iinv_35 = P[59];
-    const double Iinv_44 = P[64];
-    const double Iinv_45 = P[65];
-    const double Iinv_55 = P[71];
-    const double K = P[75];
-    const double M_max = P[81];
-    const double k_Omega = P[77];
-    const double k_R = P[76];
-    const double k_p = P[78];
-    const double k_tau = P[80];
-    const double k_v = P[79];
-    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
-    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
-    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
-    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
-    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
-    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
-    const double _Ib0_1 = x1;
-    const double _Ib0_2 = x2;
-    const double _Ib0_4 = x4;
-    const double _Ib0_5 = x5;
-    const double _Ib0_0 = x0;
-    const double _Ib0_3 = x3;
-    const double x30 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
-    const double x31 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
-    const double x32 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
-    const double x33 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
-    const double x34 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
-    const double x35 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
-    const double _br25_0 = -W0_1*W1_2 + W0_2*W1_1;
-    const double x36 = -_br25_0;
-    const double _br25_1 = W0_0*W1_2 - W0_2*W1_0;
-    const double x37 = -_br25_1;
-    const double _br25_2 = -W0_0*W1_1 + W0_1*W1_0;
-    const double x38 = -_br25_2;
-    const double _br25_3 = -W0_1*W1_5 + W0_2*W1_4 - W0_4*W1_2 + W0_5*W1_1;
-    const double x39 = -_br25_3;
-    const double _br25_4 = W0_0*W1_5 - W0_2*W1_3 + W0_3*W1_2 - W0_5*W1_0;
-    const double x40 = -_br25_4;
-    const double _br25_5 = -W0_0*W1_4 + W0_1*W1_3 - W0_3*W1_1 + W0_4*W1_0;
-    const double x41 = -_br25_5;
-    const double _Ib21_1 = x31;
-    const double _Ib21_2 = x32;
-    const double _Ib21_4 = x34;
-    const double _Ib21_5 = x35;
-    const double _adI24_0 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W0_4*_Ib21_5 + W0_5*_Ib21_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
-    const double _Ib21_0 = x30;
-    const double _Ib21_3 = x33;
-    const double _adI24_1 = W0_0*_Ib21_2 - W0_2*_Ib21_0 + W0_3*_Ib21_5 - W0_5*_Ib21_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
-    const double _adI24_2 = -W0_0*_Ib21_1 + W0_1*_Ib21_0 - W0_3*_Ib21_4 + W0_4*_Ib21_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
-    const double _adI24_3 = -W0_1*_Ib21_5 + W0_2*_Ib21_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
-    const double _adI24_4 = W0_0*_Ib21_5 - W0_2*_Ib21_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
-    const double _adI24_5 = -W0_0*_Ib21_4 + W0_1*_Ib21_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
-    const double _2nab26_0 = -Iinv_00*_adI24_0 - Iinv_01*_adI24_1 - Iinv_02*_adI24_2 - Iinv_03*_adI24_3 - Iinv_04*_adI24_4 - Iinv_05*_adI24_5 - x36;
-    const double x42 = (1.0/2.0)*_2nab26_0;
-    const double _2nab26_1 = -Iinv_01*_adI24_0 - Iinv_11*_adI24_1 - Iinv_12*_adI24_2 - Iinv_13*_adI24_3 - Iinv_14*_adI24_4 - Iinv_15*_adI24_5 - x37;
-    const double x43 = (1.0/2.0)*_2nab26_1;
-    const double _2nab26_2 = -Iinv_02*_adI24_0 - Iinv_12*_adI24_1 - Iinv_22*_adI24_2 - Iinv_23*_adI24_3 - Iinv_24*_adI24_4 - Iinv_25*_adI24_5 - x38;
-    const double x44 = (1.0/2.0)*_2nab26_2;
-    const double _2nab26_3 = -Iinv_03*_adI24_0 - Iinv_13*_adI24_1 - Iinv_23*_adI24_2 - Iinv_33*_adI24_3 - Iinv_34*_adI24_4 - Iinv_35*_adI24_5 - x39;
-    const double x45 = (1.0/2.0)*_2nab26_3;
-    const double _2nab26_4 = -Iinv_04*_adI24_0 - Iinv_14*_adI24_1 - Iinv_24*_adI24_2 - Iinv_34*_adI24_3 - Iinv_44*_adI24_4 - Iinv_45*_adI24_5 - x40;
-    const double x46 = (1.0/2.0)*_2nab26_4;
-    const double _2nab26_5 = -Iinv_05*_adI24_0 - Iinv_15*_adI24_1 - Iinv_25*_adI24_2 - Iinv_35*_adI24_3 - Iinv_45*_adI24_4 - Iinv_55*_adI24_5 - x41;
-    const double x47 = (1.0/2.0)*_2nab26_5;
-    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
-    const double x49 = i_Ixi_1*xi_2;
-    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
-    const double x50 = i_Ixi_4*xi_5;
-    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
-    const double x51 = i_Ixi_2*xi_1;
-    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
-    const double x52 = i_Ixi_5*xi_4;
-    const double x53 = i_Ixi_2*xi_0;
-    const double x54 = i_Ixi_5*xi_3;
-    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
-    const double x55 = i_Ixi_0*xi_2;
-    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
-    const double x56 = i_Ixi_3*xi_5;
-    const double x57 = i_Ixi_0*xi_1;
-    const double x58 = i_Ixi_3*xi_4;
-    const double x59 = i_Ixi_1*xi_0;
-    const double x60 = i_Ixi_4*xi_3;
-    const double x61 = i_Ixi_4*xi_2;
-    const double x62 = i_Ixi_5*xi_1;
-    const double x63 = i_Ixi_5*xi_0;
-    const double x64 = i_Ixi_3*xi_2;
-    const double x65 = i_Ixi_3*xi_1;
-    const double x66 = i_Ixi_4*xi_0;
-    const double x67 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
-    const double x68 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
-    const double x69 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
-    const double x70 = -xi_3;
-    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x67;
-    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x67;
-    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x67;
-    const double x71 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
-    const double x72 = -xi_4;
-    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x68;
-    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x68;
-    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x68;
-    const double x73 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
-    const double x74 = -xi_5;
-    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x69;
-    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x69;
-    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x69;
-    const double x75 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
-    const double _nab41_0 = x36 + x42;
-    const double x76 = W2_0 - _nab41_0;
-    const double _nab41_1 = x37 + x43;
-    const double x77 = W2_1 - _nab41_1;
-    const double _nab41_2 = x38 + x44;
-    const double x78 = W2_2 - _nab41_2;
-    const double _nab41_3 = x39 + x45;
-    const double x79 = W2_3 - _nab41_3;
-    const double _nab41_4 = x40 + x46;
-    const double x80 = W2_4 - _nab41_4;
-    const double _nab41_5 = x41 + x47;
-    const double x81 = W2_5 - _nab41_5;
-    const double x82 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
-    const double x83 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
-    const double x84 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
-    const double i_IW0_1 = x1;
-    const double i_IW0_2 = x2;
-    const double i_IW0_4 = x4;
-    const double i_IW0_5 = x5;
-    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
-    const double i_IW0_0 = x0;
-    const double i_IW0_3 = x3;
-    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
-    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
-    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
-    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
-    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
-    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
-    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
-    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
-    const double x85 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
-    const double x86 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
-    const double x87 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
-    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
-    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
-    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
-    const double x88 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
-    const double x89 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
-    const double x90 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
-    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
-    const double x91 = W0_0*i_h_dot_0;
-    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
-    const double x92 = W0_1*i_h_dot_1;
-    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
-    const double x93 = W0_2*i_h_dot_2;
-    const double x94 = x85 + x91 + x92 + x93;
-    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
-    const double x95 = W0_0*i_h_dot_4;
-    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
-    const double x96 = W0_1*i_h_dot_5;
-    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
-    const double x97 = W0_2*i_h_dot_6;
-    const double x98 = x86 + x95 + x96 + x97;
-    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
-    const double x99 = W0_0*i_h_dot_8;
-    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
-    const double x100 = W0_1*i_h_dot_9;
-    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
-    const double x101 = W0_2*i_h_dot_10;
-    const double x102 = x100 + x101 + x87 + x99;
-    const double x103 = -x83;
-    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x68;
-    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x69;
-    const double x104 = -i_h_11*i_h_4 + i_h_7*i_h_8;
-    const double x105 = -i_h_11*i_h_5 + i_h_7*i_h_9;
-    const double x106 = i_h_10*i_h_7 - i_h_11*i_h_6;
-    const double x107 = -x84;
-    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x67;
-    const double x108 = i_h_0*i_h_11 - i_h_3*i_h_8;
-    const double x109 = i_h_1*i_h_11 - i_h_3*i_h_9;
-    const double x110 = -i_h_10*i_h_3 + i_h_11*i_h_2;
-    const double x111 = -x82;
-    const double x112 = -i_h_0*i_h_7 + i_h_3*i_h_4;
-    const double x113 = -i_h_1*i_h_7 + i_h_3*i_h_5;
-    const double x114 = -i_h_2*i_h_7 + i_h_3*i_h_6;
-    const double x115 = i_h_dot_0*i_xi_d_dot_0;
-    const double x116 = i_h_dot_1*i_xi_d_dot_1;
-    const double x117 = i_h_dot_2*i_xi_d_dot_2;
-    const double i_Ixi_d_dot_1 = i_adIW0_1 + x31;
-    const double i_Ixi_d_dot_2 = i_adIW0_2 + x32;
-    const double i_Ixi_d_dot_4 = i_adIW0_4 + x34;
-    const double i_Ixi_d_dot_5 = i_adIW0_5 + x35;
-    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
-    const double i_Ixi_d_dot_0 = i_adIW0_0 + x30;
-    const double i_Ixi_d_dot_3 = i_adIW0_3 + x33;
-    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
-    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
-    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
-    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
-    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
-    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x76;
-    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x77;
-    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x78;
-    const double x118 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x115 + x116 + x117;
-    const double x119 = i_h_dot_4*i_xi_d_dot_0;
-    const double x120 = i_h_dot_5*i_xi_d_dot_1;
-    const double x121 = i_h_dot_6*i_xi_d_dot_2;
-    const double x122 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x119 + x120 + x121;
-    const double x123 = i_h_dot_10*i_xi_d_dot_2;
-    const double x124 = i_h_dot_8*i_xi_d_dot_0;
-    const double x125 = i_h_dot_9*i_xi_d_dot_1;
-    const double x126 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x123 + x124 + x125;
-    const double x127 = -x86;
-    const double x128 = -x87;
-    const double x129 = -x85;
-    const double x130 = -xi_0;
-    const double i_xi_d_body_0 = x82;
-    const double x131 = -i_xi_d_body_0 - x130;
-    const double x132 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
-    const double x133 = -xi_1;
-    const double i_xi_d_body_1 = x83;
-    const double x134 = -i_xi_d_body_1 - x133;
-    const double x135 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
-    const double x136 = -xi_2;
-    const double i_xi_d_body_2 = x84;
-    const double x137 = -i_xi_d_body_2 - x136;
-    const double x138 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
-    const double i_xi_d_body_3 = -i_h_11*x83 + i_h_7*x84 + x71;
-    const double x139 = -i_xi_d_body_3 - x70;
-    const double i_xi_d_body_4 = i_h_11*x82 - i_h_3*x84 + x73;
-    const double x140 = -i_xi_d_body_4 - x72;
-    const double i_xi_d_body_5 = i_h_3*x83 - i_h_7*x82 + x75;
-    const double x141 = -i_xi_d_body_5 - x74;
-    const double x142 = (1.0/2.0)*k_R;
-    const double x143 = (1.0/(K));
-    const double x144 = -w_0;
-    const double i_xi_d_dot_body_0 = x85;
-    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
-    const double i_xi_d_dot_body_1 = x86;
-    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
-    const double i_xi_d_dot_body_2 = x87;
-    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
-    const double i_xi_d_dot_body_3 = -i_h_11*x86 + i_h_7*x87 + x88;
-    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
-    const double i_xi_d_dot_body_4 = i_h_11*x85 - i_h_3*x87 + x89;
-    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
-    const double i_xi_d_dot_body_5 = i_h_3*x86 - i_h_7*x85 + x90;
-    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
-    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x131 - k_R*x132 - x49 - x50 + x51 + x52;
-    const double x145 = -i_w_d_0 - x144;
-    const double x146 = C*k_tau;
-    const double x147 = -w_1;
-    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x134 - k_R*x135 - x53 - x54 + x55 + x56;
-    const double x148 = -i_w_d_1 - x147;
-    const double x149 = -w_2;
-    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x137 - k_R*x138 - x57 - x58 + x59 + x60;
-    const double x150 = -i_w_d_2 - x149;
-    const double x151 = -w_3;
-    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x139 - x61 + x62;
-    const double x152 = -i_w_d_3 - x151;
-    const double x153 = -w_4;
-    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x140 - x63 + x64;
-    const double x154 = -i_w_d_4 - x153;
-    const double x155 = -w_5;
-    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x141 - x65 + x66;
-    const double x156 = -i_w_d_5 - x155;
-    const double i_Ixi_dot_1 = w_1 + x53 + x54 - x55 - x56;
-    const double i_Ixi_dot_2 = w_2 + x57 + x58 - x59 - x60;
-    const double i_Ixi_dot_4 = w_4 + x63 - x64;
-    const double i_Ixi_dot_5 = w_5 + x65 - x66;
-    const double i_Ixi_dot_0 = w_0 + x49 + x50 - x51 - x52;
-    const double i_Ixi_dot_3 = w_3 + x61 - x62;
-    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
-    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
-    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
-    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
-    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_0 = x94;
-    const double i_xi_d_body_dot_1 = x98;
-    const double i_xi_d_body_dot_2 = x102;
-    const double i_xi_d_dot_body_dot_0 = x118;
-    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
-    const double i_xi_d_dot_body_dot_1 = x122;
-    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
-    const double i_xi_d_dot_body_dot_2 = x126;
-    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
-    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x70 + x71;
-    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x74 + x75;
-    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x91 + i_h_11*x92 + i_h_11*x93 - i_h_3*x100 - i_h_3*x101 - i_h_3*x99 + i_h_dot_11*x82 + i_h_dot_3*x107 + i_xi_d_dot_0*x108 + i_xi_d_dot_1*x109 + i_xi_d_dot_2*x110 + x89;
-    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x72 + x73;
-    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x95 + i_h_3*x96 + i_h_3*x97 - i_h_7*x91 - i_h_7*x92 - i_h_7*x93 + i_h_dot_3*x83 + i_h_dot_7*x111 + i_xi_d_dot_0*x112 + i_xi_d_dot_1*x113 + i_xi_d_dot_2*x114 + x90;
-    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x79;
-    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x80;
-    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x81;
-    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x119 - i_h_11*x120 - i_h_11*x121 + i_h_2*i_xi_d_ddot_5 + i_h_7*x123 + i_h_7*x124 + i_h_7*x125 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x127 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x87 + i_xi_d_ddot_0*x104 + i_xi_d_ddot_1*x105 + i_xi_d_ddot_2*x106;
-    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
-    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x95 - i_h_11*x96 - i_h_11*x97 + i_h_7*x100 + i_h_7*x101 + i_h_7*x99 + i_h_dot_11*x103 + i_h_dot_7*x84 + i_xi_d_dot_0*x104 + i_xi_d_dot_1*x105 + i_xi_d_dot_2*x106 + x88;
-    const double i_xi_d_dot_body_dot_4 = i_h_11*x115 + i_h_11*x116 + i_h_11*x117 - i_h_3*x123 - i_h_3*x124 - i_h_3*x125 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x85 + i_h_dot_3*x128 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x108 + i_xi_d_ddot_1*x109 + i_xi_d_ddot_2*x110;
-    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
-    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x119 + i_h_3*x120 + i_h_3*x121 - i_h_7*x115 - i_h_7*x116 - i_h_7*x117 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x86 + i_h_dot_7*x129 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x112 + i_xi_d_ddot_1*x113 + i_xi_d_ddot_2*x114;
-    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
-    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x142 + i_h_dot_9*x142 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
-    const double i_M_raw_0 = x143*(C*i_w_d_dot_0 + w_0 - x145*x146);
-    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x142 - i_h_dot_8*x142 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
-    const double i_M_raw_1 = x143*(C*i_w_d_dot_1 + w_1 - x146*x148);
-    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x142 + i_h_dot_4*x142 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
-    const double i_M_raw_2 = x143*(C*i_w_d_dot_2 + w_2 - x146*x150);
-    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
-    const double i_M_raw_3 = x143*(C*i_w_d_dot_3 + w_3 - x146*x152);
-    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
-    const double i_M_raw_4 = x143*(C*i_w_d_dot_4 + w_4 - x146*x154);
-    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
-    const double i_M_raw_5 = x143*(C*i_w_d_dot_5 + w_5 - x146*x156);
-    const double x157 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
-    const double x158 = sqrt(x157);
-    const double x159 = M_max >= x158;
-    const double x160 = M_max*((x159) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x158))
-));
-    const double x161 = (1.0/(C));
-    const double x162 = (1.0/2.0)*i_Ixi_2;
-    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
-    const double x163 = (1.0/2.0)*i_Iinv_w_2;
-    const double x164 = (1.0/2.0)*i_Ixi_5;
-    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
-    const double x165 = (1.0/2.0)*i_Iinv_w_5;
-    const double x166 = (1.0/2.0)*xi_2;
-    const double x167 = (1.0/2.0)*w_2;
-    const double x168 = (1.0/2.0)*xi_5;
-    const double x169 = (1.0/2.0)*w_5;
-    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
-    const double x170 = (1.0/2.0)*i_Iinv_w_0;
-    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
-    const double x171 = (1.0/2.0)*i_Iinv_w_1;
-    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
-    const double x172 = (1.0/2.0)*i_Iinv_w_3;
-    const double x173 = (1.0/2.0)*i_Ixi_3;
-    const double x174 = (1.0/2.0)*xi_1;
-    const double x175 = (1.0/2.0)*xi_0;
-    const double x176 = (1.0/2.0)*xi_4;
-    const double x177 = (1.0/2.0)*xi_3;
-    const double i_M_0 = i_M_raw_0*x160;
-    const double i_w_dot_0 = x161*(K*i_M_0 + x144);
-    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
-    const double i_Iu_0 = i_Iinv_w_1*x162 + i_Iinv_w_4*x164 - i_Ixi_1*x163 - i_Ixi_4*x165 + i_w_dot_0 - w_1*x166 - w_4*x168 + x167*xi_1 + x169*xi_4;
-    const double i_M_1 = i_M_raw_1*x160;
-    const double i_w_dot_1 = x161*(K*i_M_1 + x147);
-    const double i_Iu_1 = -i_Iinv_w_0*x162 - i_Iinv_w_3*x164 + i_Ixi_0*x163 + i_Ixi_3*x165 + i_w_dot_1 + w_0*x166 + w_3*x168 - x167*xi_0 - x169*xi_3;
-    const double i_M_2 = i_M_raw_2*x160;
-    const double i_w_dot_2 = x161*(K*i_M_2 + x149);
-    const double i_Iu_2 = -i_Iinv_w_4*x173 - i_Ixi_0*x171 + i_Ixi_1*x170 + i_Ixi_4*x172 + i_w_dot_2 - w_0*x174 + w_1*x175 - w_3*x176 + w_4*x177;
-    const double i_M_3 = i_M_raw_3*x160;
-    const double i_w_dot_3 = x161*(K*i_M_3 + x151);
-    const double i_Iu_3 = i_Iinv_w_1*x164 - i_Ixi_4*x163 + i_w_dot_3 - w_4*x166 + x169*xi_1;
-    const double i_M_4 = i_M_raw_4*x160;
-    const double i_w_dot_4 = x161*(K*i_M_4 + x153);
-    const double i_Iu_4 = -i_Iinv_w_0*x164 + i_Ixi_3*x163 + i_w_dot_4 + w_3*x166 - x169*xi_0;
-    const double i_M_5 = i_M_raw_5*x160;
-    const double i_w_dot_5 = x161*(K*i_M_5 + x155);
-    const double i_Iu_5 = -i_Ixi_3*x171 + i_Ixi_4*x170 + i_w_dot_5 - w_3*x174 + w_4*x175;
-    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x166 + x163*xi_1;
-    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x166 - x163*xi_0;
-    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x175 - x170*xi_1;
-    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x168 - i_Iinv_w_4*x166 + x163*xi_4 + x165*xi_1;
-    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x168 + i_Iinv_w_3*x166 - x163*xi_3 - x165*xi_0;
-    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x177 + i_Iinv_w_4*x175 - x170*xi_4 - x172*xi_1;
-    out[0] = x132;
-    out[1] = x135;
-    out[2] = x138;
-    out[3] = -i_h_3;
-    out[4] = -i_h_7;
-    out[5] = -i_h_11;
-    out[6] = x131;
-    out[7] = x134;
-    out[8] = x137;
-    out[9] = x139;
-    out[10] = x140;
-    out[11] = x141;
-    out[12] = x145;
-    out[13] = x148;
-    out[14] = x150;
-    out[15] = x152;
-    out[16] = x154;
-    out[17] = x156;
-    out[18] = i_w_d_0;
-    out[19] = i_w_d_1;
-    out[20] = i_w_d_2;
-    out[21] = i_w_d_3;
-    out[22] = i_w_d_4;
-    out[23] = i_w_d_5;
-    out[24] = i_w_d_dot_0;
-    out[25] = i_w_d_dot_1;
-    out[26] = i_w_d_dot_2;
-    out[27] = i_w_d_dot_3;
-    out[28] = i_w_d_dot_4;
-    out[29] = i_w_d_dot_5;
-    out[30] = i_M_0;
-    out[31] = i_M_1;
-    out[32] = i_M_2;
-    out[33] = i_M_3;
-    out[34] = i_M_4;
-    out[35] = i_M_5;
-    out[36] = i_M_raw_0;
-    out[37] = i_M_raw_1;
-    out[38] = i_M_raw_2;
-    out[39] = i_M_raw_3;
-    out[40] = i_M_raw_4;
-    out[41] = i_M_raw_5;
-    out[42] = i_u_0;
-    out[43] = i_u_1;
-    out[44] = i_u_2;
-    out[45] = i_u_3;
-    out[46] = i_u_4;
-    out[47] = i_u_5;
-}
-
-void se3_tracking_quintic_tension_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
-
-/* m states y[m*N] -> out[m*48] */
-void se3_tracking_quintic_tension_outputs_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_outputs(y + i * N, P, out + i * 48);
+        eval_stage_switch(y + i * N, P, out + i * 62);
 }
 
 static void pack_params(const double* J, const double* Jinv, double eps1, double eps2, double C, double K, double k_R, double k_Omega, double k_p, double k_v, double k_tau, double M_max, double* P)
@@ -10468,6 +10496,161 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }
 
+/* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking, on every group).  The including file provides,
+ * besides what cf4.h needs, NM (the entries of M_raw: 3 on SO(3), 6 on SE(3)) and
+ * eval_stage_switch(y, P, out[NG + NM]): the stage map, then M_raw (the generated
+ * function stage_switch of sasaki.derive.codegen.core).  The steps are cf4.h's, on
+ * all the system's group fields (an SE(3) loop's g and g_d alike).
+ *
+ * The closed loop's command is the radial projection of M_raw onto the ball
+ * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
+ * and a fixed step straddling the crossing loses the method's order (first to
+ * second order in h on the paper's scenario).  Each step whose end points lie on
+ * different sides of g(y) = |M_raw(y)|^2 - M_max^2 = 0 is therefore redone as
+ * two steps, to the switch and from it, with the switch at the step fraction
+ * theta where g(step(y_k, theta h)) = 0, found by Brent's method.  Both parts
+ * then see a smooth field and the run stays fourth order.  This is the loop of
+ * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
+ * moved here so that a tracking run is one call: it made a sweep point's
+ * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
+ * ------------------------------------------------------------------------ */
+
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
+{
+    double out[NG + NM];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
+    /* summed left to right from m[0]^2 (on SO(3) the rounding of m0^2 + m1^2 + m2^2) */
+    double s = m[0] * m[0];
+    for (int i = 1; i < NM; ++i)
+        s += m[i] * m[i];
+    return s - M_max * M_max;
+}
+
+/* one CF4 step of dt from y (no tangents) */
+static void lc_step(const double* y, double dt, const double* P, double* ynew, cf4_stage* st,
+                    double* SJ)
+{
+    cf4_step(y, 0, dt, P, 0, ynew, 0, st, SJ);
+}
+
+/* the root in (0, 1) of f(theta) = g(step(y, theta h)), given f(0) = fa, f(1) = fb of
+ * opposite signs: Brent's method (inverse quadratic interpolation, secant and
+ * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
+ * with xtol = 1e-14, rtol = 1e-15 */
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
+{
+    const double XTOL = 1e-14, RTOL = 1e-15;
+    double ynew[N];
+    double a = 0.0, b = 1.0, c = 0.0, fc = fa, d = 1.0, e = 1.0;
+    for (int it = 0; it < 100; ++it) {
+        if ((fb > 0.0) == (fc > 0.0)) { /* keep the root between b and c */
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+        if (fabs(fc) < fabs(fb)) {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        const double tol = 0.5 * (XTOL + RTOL * fabs(b));
+        const double m = 0.5 * (c - b);
+        if (fb == 0.0 || fabs(m) <= tol)
+            return b;
+        if (fabs(e) >= tol && fabs(fa) > fabs(fb)) {
+            double p, q, s = fb / fa;
+            if (a == c) { /* secant */
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else { /* inverse quadratic interpolation */
+                const double qa = fa / fc, r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            else
+                p = -p;
+            if (2.0 * p < fmin(3.0 * m * q - fabs(tol * q), fabs(e * q))) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
+        lc_step(y, b * h, P, ynew, st, SJ);
+        fb = lc_g(ynew, P, M_max, 0);
+    }
+    return b;
+}
+
+/* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
+ * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
+ * times in steps (k + theta for the step from k).  Returns the number of
+ * switches, STATUS_BAD_ARGUMENTS if n_steps < 0, STATUS_SWITCHES_FULL on reaching a
+ * switch beyond max_events (the states after it are then not computed), or
+ * STATUS_LIMIT_SPENT once the run
+ * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events, double* lim)
+{
+    if (n_steps < 0)
+        return STATUS_BAD_ARGUMENTS;
+    cf4_stage st[5];
+    double SJ[NG * NT], ye[N];
+    memcpy(states, y0, sizeof(double) * N);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
+    int ne = 0;
+    for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return STATUS_LIMIT_SPENT;
+        const double* yk = states + k * N;
+        double* y1 = states + (k + 1) * N;
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
+        if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
+            if (ne >= max_events)
+                return STATUS_SWITCHES_FULL;
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
+            lc_step(yk, theta * h, P, ye, st, SJ);
+            lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
+            events[ne++] = (double)k + theta;
+            g1 = lc_g(y1, P, M_max, st[0].g);
+        }
+        memcpy(st[0].y, y1, sizeof(double) * N);
+        g0 = g1;
+    }
+    return ne;
+}
+
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
  * and the step primitives of the group header, kernels/group_<g>.h: grp_factor_exp,
@@ -10906,6 +11089,17 @@ int se3_tracking_quintic_tension_cf4_sens_cols_p(const double* y0, double t0, do
     if (nc < 1)
         return STATUS_BAD_ARGUMENTS;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
+}
+
+/* cf4_located of kernels/located.h: a tracking run with its saturation switches
+ * located (sasaki.tracking), under the run limit lim[3] (NULL: none; see
+ * kernels/cf4.h).  Returns the number of switches, STATUS_BAD_ARGUMENTS,
+ * STATUS_SWITCHES_FULL or STATUS_LIMIT_SPENT (sasaki.status.Status). */
+int se3_tracking_quintic_tension_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
+                             double M_max, double* states, double* events, int max_events,
+                             double* lim)
+{
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events, lim);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

@@ -31,6 +31,9 @@ int se3_tracking_quintic_tension_rk8_p(const double* y0, double t0, double h, lo
 int se3_tracking_quintic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
 void se3_tracking_quintic_tension_outputs_p(const double* y, const double* P, double* out);
 void se3_tracking_quintic_tension_outputs_batch_p(long m, const double* y, const double* P, double* out);
+void se3_tracking_quintic_tension_stage_switch_p(const double* y, const double* P, double* out);
+void se3_tracking_quintic_tension_stage_switch_batch_p(long m, const double* y, const double* P, double* out);
+int se3_tracking_quintic_tension_cf4_located_p(const double* y0, double h, long n_steps, const double* P, double M_max, double* states, double* events, int max_events, double* lim);
 int se3_tracking_quintic_tension_group_p(int op, const double* a, const double* b, double* out);
 int se3_tracking_quintic_tension_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps, const double* P, int nc, const int* cols, double* states, double* stms, double* lim);
 

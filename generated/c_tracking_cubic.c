@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "9f8ed492ffa23e545e8496c785e1f923878b5fc73f54f10dd2f11afe3d3e3a9f"
+#define SASAKI_SOURCE_SHA256 "3c27c4bc8eb2399428b1ed59b98adf279c31cbab69ddabebeefb70f24e26d2da"
 
 #define N 35
 #define NT 23
@@ -34,6 +34,8 @@
 #define NROT 2
 #define NV 17
 #define NP 24
+/* the entries of M_raw, after the stage map in stage_switch (kernels/located.h) */
+#define NM 3
 /* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
 #define RK_S 12
 #define RK_ROT_FREE 0
@@ -6047,9 +6049,11 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
  * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
- * (the closed loops of sasaki.tracking).  The including file provides, besides what
- * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
- * (the generated function stage_switch of sasaki.derive.codegen.core).
+ * (the closed loops of sasaki.tracking, on every group).  The including file provides,
+ * besides what cf4.h needs, NM (the entries of M_raw: 3 on SO(3), 6 on SE(3)) and
+ * eval_stage_switch(y, P, out[NG + NM]): the stage map, then M_raw (the generated
+ * function stage_switch of sasaki.derive.codegen.core).  The steps are cf4.h's, on
+ * all the system's group fields (an SE(3) loop's g and g_d alike).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -6075,12 +6079,16 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 /* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
 static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NG + 3];
+    double out[NG + NM];
     eval_stage_switch(y, P, out);
     if (stage)
         memcpy(stage, out, sizeof(double) * NG);
     const double* m = out + NG;
-    return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
+    /* summed left to right from m[0]^2 (on SO(3) the rounding of m0^2 + m1^2 + m2^2) */
+    double s = m[0] * m[0];
+    for (int i = 1; i < NM; ++i)
+        s += m[i] * m[i];
+    return s - M_max * M_max;
 }
 
 /* one CF4 step of dt from y (no tangents) */

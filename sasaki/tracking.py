@@ -336,9 +336,9 @@ def simulate(
     solution's (``y0_nominal`` in the layout of ``se3_cubic`` or
     ``se3_quintic_tension``), the loop ``se3_tracking_<nominal>``, on fixed CF4
     steps.  The saturation's switches (``|M_raw|_2 = M_max`` over the six
-    entries) are located by the Python loop (:func:`_integrate_located_py`) on
-    every backend: the C kernel's switch location reads SO(3)'s three entries of
-    ``M_raw``.  ``spline=`` is refused (the SE(3) nominals are two-point problems).
+    entries) are located as on SO(3): in one C call with the C backend, by the
+    Python loop (:func:`_integrate_located_py`) otherwise.  ``spline=`` is refused
+    (the SE(3) nominals are two-point problems).
     """
     from .bvp.budget import RunLimit
     from .dynamics import load_system
@@ -363,11 +363,9 @@ def simulate(
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
     M_raw = system.output_slices["M_raw"]
-    # the C switch location reads SO(3)'s three entries of M_raw: SE(3)'s six in Python
-    in_c = scenario.group == "SO3"
     if spline is None:
         def integrate(step, n):
-            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit, in_c)
+            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit)
     else:
         def integrate(step, n):
             return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw,
@@ -639,7 +637,7 @@ LOCATE_WINDOW = 64
 LOCATE_WINDOW_MAX = 1024
 
 
-def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None, in_c=True):
+def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None):
     """CF4 on the uniform grid, with each saturation switch located exactly.
 
     The closed loop is only Lipschitz where ``|M_raw|_2`` crosses ``M_max``
@@ -655,15 +653,14 @@ def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None, in_c=Tru
     A :class:`~sasaki.bvp.budget.RunLimit` ``limit`` is checked before every step
     in C (without saturation and in the Python loop: between runs of
     :data:`LOCATE_WINDOW_MAX` steps at most); once spent it raises
-    :class:`~sasaki.errors.TimeLimitError`.  ``in_c=False`` (the SE(3) loops: the C
-    kernel reads three entries of ``M_raw``) takes the Python loop on every backend.
+    :class:`~sasaki.errors.TimeLimitError`.  The same C kernel serves every group's
+    loop (SO(3)'s three entries of ``M_raw``, SE(3)'s six).
 
     Returns the states, shape=[n_steps + 1, n], and the switch times.
     """
     if M_max is None:
         return _integrate_limited(bound, y0, h, n_steps, limit), []
-    located = (bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES, limit)
-               if in_c else None)
+    located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES, limit)
     if located is None:
         return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw, limit)
     states, events, complete = located

@@ -34,8 +34,9 @@ Functions (``n`` = state size, ``k`` = number of group fields, each of
                :data:`sasaki.layouts.OUTPUTS`, concatenated, length
                ``sum of sizes``.  Part of the same CSE pass.
 ``stage_switch`` only for systems with the output :data:`SWITCH_OUTPUT`
-               (the closed loops), C only: the ``stage`` entries, then the
-               three of ``M_raw``, length ``3 k + m + 3``.  No new
+               (the closed loops, on every group), C only: the ``stage``
+               entries, then those of ``M_raw`` (three on SO(3), six on
+               SE(3)), length ``n_stage + len(M_raw)``.  No new
                expression: the reduced entries of ``stage`` and ``outputs``
                side by side, so one evaluation at a CF4 step's first stage
                also gives the switch function of ``kernels/located.h``, bit
@@ -79,10 +80,7 @@ def function_names(system: FirstOrderSystem) -> tuple[str, ...]:
     """The functions generated for ``system``, in print order (the numpy target
     prints all but :data:`C_ONLY`)."""
     names = FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
-    # kernels/located.h reads three entries: SO(3)'s torque command (an SE(3)
-    # loop's six-entry command has no located kernel yet)
-    switch = dict(system.extra.get("outputs") or ()).get(SWITCH_OUTPUT)
-    if switch is not None and len(switch) == 3:
+    if SWITCH_OUTPUT in dict(system.extra.get("outputs") or ()):
         names += ("stage_switch",)
     return names
 
@@ -547,8 +545,6 @@ def _stage_switch(data: CodegenData) -> FunctionData:
     reduced by the one CSE pass (no new expression, so no new rounding)."""
     off = _output_offset(data.system, SWITCH_OUTPUT)
     size = len(dict(data.system.extra["outputs"])[SWITCH_OUTPUT])
-    if size != 3:  # kernels/located.h reads three entries
-        raise ValueError(f"{data.name}: output {SWITCH_OUTPUT} has {size} entries, not 3")
     out = dict(data.functions["outputs"].outputs)
     outs = data.functions["stage"].outputs + tuple(
         (data.n_stage + i, out[off + i]) for i in range(size))
