@@ -116,3 +116,24 @@ def test_without_casadi_the_rung_is_skipped_with_one_info_line(monkeypatch, capl
         assert direct.minimise(sol.spec, sol.params, _instance(sol), 1, 10.0) is None
     lines = [r for r in caplog.records if "direct" in r.getMessage()]
     assert len(lines) == 1 and "CasADi is not importable" in lines[0].getMessage()
+
+
+def test_a_long_lag_horizon_on_se3_still_gives_the_intervals():
+    """SE(3) battery problem 12 of seed 2024 with C = 0.267 s (T / C = 36): the flat
+    minimum-command guess's linear system meets an exact zero pivot in floats (its modes
+    e^(t / C) swamp the others), and the rung's interval count must still come from the
+    actuator's rate 1 / C instead of a LinAlgError out of ``solve_bvp``."""
+    from sasaki.bvp import flat
+    from sasaki.bvp.problems import get_problem
+
+    d, _ = battery.problem_se3(2024, 12, "cubic")
+    spec = get_problem("min_command", "SE3")
+    C = 0.2671278206010675
+    params = {"I": d["metric"], "C": C}
+    inst = Instance(spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
+    with pytest.raises(np.linalg.LinAlgError):  # the guess itself is singular here
+        flat.euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                             *inst.guess_jets(), [inst.T * i / 4 for i in range(5)])
+    N = direct.intervals(spec, params, inst, 4)
+    # at least the rung's rate per radian of T / C on 4 segments, a multiple of 4
+    assert N % 4 == 0 and N >= direct._PER_RADIAN_RIGID * d["T"] / C / 4

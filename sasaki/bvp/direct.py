@@ -209,9 +209,15 @@ def intervals(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> int:
 
 
 def _turns(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> float:
-    """``T * frequency`` of the flat guess on ``M`` segments (radians)."""
-    _, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
-                              *inst.guess_jets(), [inst.T * i / M for i in range(M + 1)])
+    """``T * frequency`` of the flat guess on ``M`` segments (radians); the parameters'
+    rates alone (zero jets) where the flat problem's linear system is singular in floats."""
+    try:
+        _, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                                  *inst.guess_jets(), [inst.T * i / M for i in range(M + 1)])
+    except np.linalg.LinAlgError:
+        # a minimum command with T / C of tens: the flat modes e^(t / C) swamp the
+        # others and the elimination meets an exact zero; 1 / C still sets the rate
+        jets = np.zeros((M + 1, spec.order + 1, spec.dim))
     return inst.T * frequency(spec, params, jets)
 
 
