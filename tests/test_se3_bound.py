@@ -1,0 +1,102 @@
+"""The minimum command is a lower bound on SE(3): at or below every nominal's feed-forward cost.
+
+Every curve with a problem's poses and twists is flown exactly by its feed-forward
+command ``M = I (C (W2 - nabla_W0 W1) + W1) / K`` (``tests/test_command_groups.py``
+checks that identity by finite differences), so the least ``1/2 int |M|_I^2`` over
+those curves, the ``min_command`` solution, costs no more than any nominal's
+feed-forward command.  The second route to each cost is Simpson's rule on the
+command evaluated from the solution's samples, not the solver's own quadrature.
+
+The solves run in C (the SE(3) systems' C takes minutes to compile on a fresh
+machine): the built-in scenarios in ``make test-slow``, the battery problems in
+``make test-battery-se3``.
+"""
+from __future__ import annotations
+
+import battery
+import numpy as np
+import pytest
+import scipy.integrate
+
+from sasaki.bvp import solve_bvp
+from sasaki.errors import BVPConvergenceError
+from sasaki.scenario import builtin
+
+#: the nominals of an SE(3) scenario, with the battery's tensions
+NOMINALS = {"cubic": {}, "natural_quintic_tension": battery.TENSIONS["natural_quintic_tension"]}
+
+
+def _quadrature(sol, C: float, K: float, metric: np.ndarray, n: int = 4001) -> float:
+    """``1/2 int M^T I M`` of ``sol``'s feed-forward command for the actuator ``(C, K)``
+    by Simpson's rule on ``n`` samples."""
+    t = np.linspace(0.0, sol.T, n)
+    Y = sol(t)
+    spec = sol.spec
+    params = {"I": metric, "Iinv": np.linalg.inv(metric), "C": C}
+    M = spec.command(params, K, *(Y[:, spec.state[f"W{k}"]] for k in range(3)))
+    return 0.5 * scipy.integrate.simpson(np.einsum("mi,ij,mj->m", M, metric, M), x=t)
+
+
+def _bound_and_nominals(data: dict, C: float, K: float, time_limit):
+    """The nominals' solutions and the minimum command's, solved from the natural
+    quintic's curve (the homotopy class the scenarios plan in)."""
+    sols = {n: solve_bvp(n, **data, **kw, backend="c", time_limit=time_limit)
+            for n, kw in NOMINALS.items()}
+    mc = solve_bvp("min_command", **data, C=C, K=K, initial=sols["natural_quintic_tension"],
+                   backend="c", time_limit=time_limit)
+    return sols, mc
+
+
+def _check_bound(sols: dict, mc, C: float, K: float, metric: np.ndarray) -> dict:
+    """Assert the bound against each nominal in both routes; return the cost ratios."""
+    assert mc.cost == pytest.approx(_quadrature(mc, C, K, metric), rel=1e-6)
+    ratios = {}
+    for n, sol in sols.items():
+        ff = sol.feedforward_cost(C, K)
+        assert ff == pytest.approx(_quadrature(sol, C, K, metric), rel=1e-6), n
+        assert mc.cost <= ff, f"{n}: feed-forward {ff:.6g} below the bound {mc.cost:.6g}"
+        ratios[n] = ff / mc.cost
+    return ratios
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["se3-docking", "se3-auv"])
+def test_the_bound_holds_on_the_built_in_scenarios(name):
+    s = builtin(name)
+    data = {k: v for k, v in s.bvp_data().items()}
+    sols, mc = _bound_and_nominals(data, s.C, s.K, None)
+    ratios = _check_bound(sols, mc, s.C, s.K, data["metric"])
+    assert min(ratios.values()) > 1.0  # a nominal is not the optimum on these data
+
+
+#: the first battery problems of one seed, with an actuator lag drawn per problem
+BOUND_SEED, BOUND_COUNT = 2024, 20
+#: of the first 20, at 07:10 UTC on 2026-12-25 (2-core EPYC, load 6), 11 minimum-command
+#: solves converged within 60 s of CPU: the SE(3) minimum command's Newton fails from the
+#: quintic's curve on these wide data and the direct rung solves it, slowly; the floor
+#: guards that share, the bound is asserted on every one that converged
+BOUND_FLOOR = 10
+BOUND_TIME_LIMIT = 120.0
+
+
+def _actuator_lag(index: int) -> float:
+    rng = np.random.default_rng([BOUND_SEED, index, 5])
+    return float(np.exp(rng.uniform(np.log(0.1), np.log(2.0))))
+
+
+@pytest.mark.battery_se3
+def test_the_bound_holds_on_battery_problems():
+    solved, report = 0, []
+    for i in range(BOUND_COUNT):
+        data, _ = battery.problem_se3(BOUND_SEED, i, "cubic")
+        C, K = _actuator_lag(i), 1.0
+        try:
+            sols, mc = _bound_and_nominals(data, C, K, BOUND_TIME_LIMIT)
+        except BVPConvergenceError as e:
+            report.append(f"{i}: {str(e).splitlines()[0][:90]}")
+            continue
+        ratios = _check_bound(sols, mc, C, K, data["metric"])
+        solved += 1
+        report.append(f"{i}: " + ", ".join(f"{n} {r:.3g}" for n, r in ratios.items()))
+    print("\n".join(report))
+    assert solved >= BOUND_FLOOR, "\n".join(report)
