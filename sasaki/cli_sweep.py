@@ -41,7 +41,7 @@ def _add_sweep_command(sub) -> None:
         ),
     )
     p.add_argument("spec", nargs="?", help="sweep spec (TOML)")
-    p.add_argument("--builtin", choices=("paper-claim", "robustness"),
+    p.add_argument("--builtin", choices=("paper-claim", "robustness", "se3-claim"),
                    help="a built-in study instead of a spec (sasaki.sweep.studies)")
     p.add_argument("--out", help="result directory (created or resumed; required)")
     p.add_argument("--verify", metavar="DIR",
@@ -174,8 +174,10 @@ def _add_sweep_plot_command(sub: Any) -> None:
         ),
     )
     p.add_argument("dir", help="a sweep's result directory")
-    p.add_argument("--metric", default="u_L2_J",
-                   help="per-nominal column: u_L2_J, M_L2_J, max_etau_J, final_eR_J, ...")
+    p.add_argument("--metric", default=None,
+                   help="per-nominal column: u_L2_J, M_L2_J, max_etau_J, final_eR_J, ... (on "
+                        "SE(3) u_L2_I, M_L2_I, ...; with the bound ff_cost); default u_L2_J, "
+                        "on SE(3) u_L2_I")
     p.add_argument("--nominals", nargs=2, metavar=("A", "B"), help="the two compared")
     p.add_argument("--axes", nargs="+", metavar="AXIS", help="one or two axes drawn")
     p.add_argument("--where", action="append", metavar="AXIS=VALUE",

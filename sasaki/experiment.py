@@ -63,6 +63,7 @@ from .tracking import TrackingResult, check_run, simulate, summary_keys
 __all__ = [
     "run",
     "plan",
+    "bound",
     "track",
     "spline_samples",
     "write_spline",
@@ -139,6 +140,36 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
 
         return solve_spline(**scenario.spline_data(nominal), backend=backend, **limit)
     return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend,
+                     initial=initial, **limit)
+
+
+def bound(scenario: Scenario, backend: str = "auto", *, time_limit: float | None = None,
+          initial=None):
+    """The minimum-command boundary problem of ``scenario`` (on SO(3) or SE(3)), solved
+    from the natural quintic in tension's curve and not tracked: the least feed-forward
+    cost ``1/2 int |M|^2`` (the metric's norm) the actuator ``C wdot + w = K M`` allows
+    between the scenario's end poses and velocities, in the quintic's homotopy class.
+
+    ``initial`` is the quintic's solution for this scenario (default: solved here,
+    :func:`plan`); ``time_limit`` (s) the budget of both solves.  Returns the
+    :class:`sasaki.bvp.BVPSolution` of ``min_command``; its ``cost`` is compared with
+    each nominal's ``feedforward_cost(C, K)`` (the same functional).
+    """
+    from .bvp import solve_bvp
+
+    if scenario.waypoints is not None:
+        raise ScenarioError(f"scenario {scenario.name!r} has maneuver.waypoints: the "
+                            "minimum-command bound is a two-point boundary problem")
+    t0 = time.perf_counter()
+    if initial is None:
+        initial = plan(scenario, "natural_quintic_tension", backend, time_limit=time_limit)
+    limit: dict[str, Any] = {}
+    if time_limit is not None:
+        limit["time_limit"] = time_limit - (time.perf_counter() - t0)
+        if limit["time_limit"] <= 0:
+            raise TimeoutError(f"the time budget of {time_limit:g} s was spent by the natural "
+                               "quintic in tension's solve, the bound's initial curve")
+    return solve_bvp("min_command", **scenario.bvp_data("min_command"), backend=backend,
                      initial=initial, **limit)
 
 

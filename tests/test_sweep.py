@@ -38,6 +38,25 @@ batch = {batch}
 """
 
 
+#: the same on an SE(3) base (the numpy backend: no C compile of the SE(3) loops), a
+#: grid over the actuator's C alone, so that a process solves each nominal's
+#: boundary problem once (sweep.point._MEMO) and a point after the first is its two
+#: tracking runs on 41 samples
+SE3_SMALL = """
+[sweep]
+base = "se3-auv"
+batch = {batch}
+time_limit = 600.0
+[set]
+"output.samples" = 41
+[grid]
+"actuator.C" = {{ range = [0.3, 1.2], count = {count} }}
+"""
+#: base -> (spec text, the --backend of its command lines, the seconds a run may take)
+BASES = {"paper": (SMALL, "auto", 120), "se3-auv": (SE3_SMALL, "numpy", 900)}
+_BY_BASE = ["paper", pytest.param("se3-auv", marks=pytest.mark.slow)]
+
+
 def _spec(batch: int = 2, count: int = 4) -> sweep.SweepSpec:
     return sweep.loads_spec(SMALL.format(batch=batch, count=count))
 
@@ -288,28 +307,36 @@ def test_rerun_computes_only_missing_points_and_refuses_another_spec(tmp_path):
     assert len(m["generated"]) == 64 and m["tolerances"]["time_limit"] == 20.0
 
 
-def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root):
+@pytest.mark.parametrize("base", _BY_BASE)
+def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root, base):
+    text, backend, timeout = BASES[base]
+    # paper: 90 points, one part each, killed after 5; SE(3): 6 points, killed after 2
+    total, killed_after = (90, 5) if base == "paper" else (6, 2)
     spec = tmp_path / "spec.toml"
-    spec.write_text(SMALL.format(batch=1, count=30))  # 90 points, one part each
+    spec.write_text(text.format(batch=1, count=total // 3 if base == "paper" else total))
     out = tmp_path / "store"
     cmd = [sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out", str(out),
-           "--workers", "1", "--quiet"]
+           "--workers", "1", "--quiet", "--backend", backend]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + timeout / 2
     while time.monotonic() < deadline:
-        if indexed_parts(out) >= 5:
+        if indexed_parts(out) >= killed_after:
             break
         assert proc.poll() is None, proc.stderr.read().decode()
         time.sleep(0.005)
     os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool's workers, mid-run
     proc.wait()
     done = len(sweep.load(out))
-    assert 5 <= done < 90
-    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert killed_after <= done < total
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     assert rerun.returncode == 0, rerun.stderr
     df = sweep.load(out)
-    assert sorted(df["point_id"]) == list(range(90))
+    assert sorted(df["point_id"]) == list(range(total))
+    if base != "paper":  # the resumed table is the one an undisturbed run gives
+        whole = tmp_path / "whole"
+        sweep.run(sweep.load_spec(spec), whole, workers=0, progress=False, backend=backend)
+        assert _results(df).equals(_results(sweep.load(whole)))
     assert df["point_id"].is_unique
     assert not list((out / "parts").glob(".part-*"))
 
@@ -349,8 +376,12 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_a_real_dask_deployment_on_localhost(tmp_path):
+@pytest.mark.parametrize("base", _BY_BASE)
+def test_a_real_dask_deployment_on_localhost(tmp_path, base):
+    """The command line on a ``dask scheduler`` and two ``dask worker`` processes gives
+    the table of the local pool and, on SE(3), of the serial run."""
     pytest.importorskip("distributed")
+    text, backend, timeout = BASES[base]
     bindir = Path(sys.executable).parent
     dask = bindir / "dask"
     if not dask.exists():
@@ -371,15 +402,24 @@ def test_a_real_dask_deployment_on_localhost(tmp_path):
                 start_new_session=True))
         _wait_for_workers(addr, 2)
         spec = tmp_path / "spec.toml"
-        spec.write_text(SMALL.format(batch=3, count=4))
+        spec.write_text(text.format(batch=3, count=4) if base == "paper"
+                        else text.format(batch=2, count=4))
         r = subprocess.run([sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out",
-                            str(tmp_path / "cluster"), "--scheduler", addr],
-                           capture_output=True, text=True, timeout=120)
+                            str(tmp_path / "cluster"), "--scheduler", addr, "--backend",
+                            backend], capture_output=True, text=True, timeout=timeout)
         assert r.returncode == 0, r.stderr
         assert "on 2 workers" in r.stdout
-        sweep.run(sweep.load_spec(spec), tmp_path / "pool", workers=2, progress=False)
+        sweep.run(sweep.load_spec(spec), tmp_path / "pool", workers=2, progress=False,
+                  backend=backend)
         a, b = sweep.load(tmp_path / "cluster"), sweep.load(tmp_path / "pool")
         assert _results(a).equals(_results(b))
+        if base != "paper":
+            sweep.run(sweep.load_spec(spec), tmp_path / "serial", workers=0, progress=False,
+                      backend=backend)
+            c = sweep.load(tmp_path / "serial")
+            assert _results(a).equals(_results(c))
+            assert (c["status"] == "ok").all() and len(c) == 4
+            assert len(set(c["cubic.M_L2_I"])) == 4  # C changes the command
     finally:
         for p in reversed(procs):
             os.killpg(p.pid, signal.SIGTERM)
@@ -444,7 +484,8 @@ def test_builtin_studies_parse_and_their_torque_scale_is_the_papers():
 
     specs = {k: sweep.loads_spec(v, k) for k, v in BUILTIN.items()}
     assert {k: len(s.points) for k, s in specs.items()} == {"paper-claim": 2048,
-                                                            "robustness": 2048}
+                                                            "robustness": 2048,
+                                                            "se3-claim": 2048}
     sol = plan(S.PAPER, "natural_quintic_tension")
     Y = sol(np.linspace(0.0, S.PAPER.T, 4001))
     W1 = Y[:, slices("quintic_tension")["W1"]]

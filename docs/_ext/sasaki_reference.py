@@ -42,6 +42,8 @@ _SWEEP_KEYS = {
     "time_limit": ("number > 0", "the point's budget (s), shared by its solves"),
     "batch": ("integer >= 1", "points per task"),
     "max_points": ("integer >= 1", "refuse a larger sweep before any work"),
+    "bound": ("boolean", "also solve each point's minimum-command bound and each nominal's "
+                         "feed-forward cost (columns bound.*, <nominal>.ff_cost)"),
 }
 #: ``[random]`` key -> (type, meaning)
 _RANDOM_KEYS = {
@@ -117,7 +119,8 @@ def _sweep_defaults() -> dict[str, str]:
                         f"with waypoints {', '.join(sc.SPLINES)})",
             "time_limit": _literal(repr(TIME_LIMIT)),
             "batch": f"chosen by the runner ({DEFAULT_BATCH})",
-            "max_points": _literal(f"{MAX_POINTS:.0e}")}
+            "max_points": _literal(f"{MAX_POINTS:.0e}"),
+            "bound": _literal("false")}
 
 
 def sweep_lines() -> list[str]:
@@ -146,10 +149,17 @@ def sweep_lines() -> list[str]:
             if "." in name and name not in spec.UNREAD]
     out += _table("field axes (a vector's component as \"table.key[i]\", i = 0, 1, 2)",
                   ["axis", "unit", "meaning"], rows)
-    rows = [[_literal(k), spec.axis_unit(k), a.help, ", ".join(a.reads)]
+    from sasaki.scenario_schema import SE3_SCHEMA
+
+    rows = [[_literal(f"{t}.{k}"), spec.axis_unit(f"{t}.{k}"), SE3_SCHEMA[t][k][2]]
+            for t, keys in SE3_SCHEMA.items() if t for k in keys
+            if k not in sc.SCHEMA.get(t, {}) and k != "group"]
+    out += _table("SE(3)-only field axes (a base with vehicle.group = \"SE3\")",
+                  ["axis", "unit", "meaning"], rows)
+    rows = [[_literal(k), spec.axis_unit(k), a.help, ", ".join(a.reads), ", ".join(a.groups)]
             for k, a in spec._AXES.items()]
     out += _table("derived axes, in the order they act (after the field axes)",
-                  ["axis", "unit", "meaning", "scenario fields it sets"], rows)
+                  ["axis", "unit", "meaning", "scenario fields it sets", "bases"], rows)
     out += ["Not an axis: " + "; ".join(f"``{k}`` ({v})" for k, v in spec.UNREAD.items())
             + ".", ""]
     return out

@@ -48,13 +48,21 @@ def parse_where(items: list[str] | None) -> dict[str, float]:
     return out
 
 
-def plot(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | None = None,
+def default_metric(doc: dict) -> str:
+    """The metric drawn when none is given: ``u_L2_J``, on an SE(3) base ``u_L2_I``
+    (``doc`` a store manifest's spec)."""
+    return "u_L2_I" if doc["base"].get("vehicle", {}).get("group") == "SE3" else "u_L2_J"
+
+
+def plot(out: str | Path, metric: str | None = None, nominals: tuple[str, str] | None = None,
          axes: tuple[str, ...] | None = None, stem: str | Path | None = None,
          where: dict[str, float] | None = None) -> list[Path]:
     """Draw the sweep in ``out`` (:func:`figure`) and return the files written
     (``<stem>.{png,pdf}``; ``stem`` default ``DIR/sweep_<metric>``)."""
     import matplotlib.pyplot as plt
 
+    if metric is None:
+        metric = default_metric(load(out).attrs["manifest"]["spec"])
     fig = figure(out, metric, nominals, axes, where)
     try:
         return _save(fig, Path(stem) if stem else Path(out) / f"sweep_{metric}")
@@ -62,14 +70,16 @@ def plot(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | No
         plt.close(fig)
 
 
-def figure(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | None = None,
+def figure(out: str | Path, metric: str | None = None, nominals: tuple[str, str] | None = None,
            axes: tuple[str, ...] | None = None, where: dict[str, float] | None = None):
     """The figure of the sweep in ``out`` (a matplotlib ``Figure``; see the module doc).
 
     Parameters
     ----------
-    metric : str
-        A per-nominal column (e.g. ``"u_L2_J"``, ``"M_L2_J"``, ``"max_etau_J"``).
+    metric : str, optional
+        A per-nominal column (e.g. ``"u_L2_J"``, ``"M_L2_J"``, ``"max_etau_J"``; on an
+        SE(3) base ``"u_L2_I"``, ...; with the bound ``"ff_cost"``); default
+        :func:`default_metric`.
     nominals : (a, b), optional
         The two compared (default: the spec's first two); the old name
         ``quintic_tension`` is read as ``natural_quintic_tension`` with a
@@ -91,6 +101,7 @@ def figure(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | 
 
     df = load(out)
     doc = df.attrs["manifest"]["spec"]
+    metric = metric or default_metric(doc)
     noms = tuple(nominal_name(n, "nominals") for n in nominals or doc["nominals"][:2])
     spec_axes = list(doc.get("axes") or (doc["grid"] if "grid" in doc else doc["random"]["axes"]))
     axes = tuple(axes or spec_axes[:2])

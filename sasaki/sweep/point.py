@@ -11,7 +11,29 @@ the error class, or ``"skipped"``), ``bvp_iterations``, ``bvp_residual``,
 ``bvp_seconds``, ``cost``, ``sim_seconds``, ``error_estimate``,
 ``switches`` (saturation switches), ``error``, ``bvp_reused`` (1: the same
 boundary problem was solved earlier in this process, see :data:`_MEMO`) and the
-tracking summary (:data:`sasaki.tracking.SUMMARY_KEYS`).
+tracking summary (:data:`sasaki.tracking.SUMMARY_KEYS`, J-norms; on an SE(3)
+base :data:`sasaki.tracking.SE3_SUMMARY_KEYS`, I-norms).  ``cost`` is the
+nominal's own functional (``BVPSolution.cost``: the quintic's ``1/2 int (eps1^2
+|W0|^2 + eps2^2 |W1|^2 + |W2|^2)``, the cubic's ``1/2 int |W1|^2``).
+
+With ``[sweep] bound = true`` (:attr:`SweepSpec.bound`) a point also records
+the least feed-forward cost the actuator allows for its end data, and what each
+nominal's feed-forward costs in the same functional, ``1/2 int |M|^2`` (the
+J-norm on SO(3), the I-norm on SE(3)) of the command ``M`` that flies the curve
+exactly (:meth:`sasaki.bvp.BVPSolution.feedforward_cost`):
+
+``<nominal>.ff_cost`` (float)
+    The nominal's feed-forward cost; ``<nominal>.ff_cost / bound.cost >= 1`` is
+    its gap to the bound.
+``bound.cost`` (float)
+    The ``min_command`` boundary problem's cost (:func:`sasaki.experiment.bound`),
+    solved from the natural quintic in tension's curve (this point's solve, or
+    its own if the quintic is not a nominal) and not tracked: the optimum in the
+    quintic's homotopy class, at or below every nominal's ``ff_cost`` whose curve
+    is in it.
+``bound.bvp_status`` (str), ``bound.bvp_iterations`` (int), ``bound.bvp_residual``
+    (float), ``bound.bvp_seconds`` (float), ``bound.error`` (str)
+    As a nominal's; a failed bound fails the point (``error = "bound: ..."``).
 """
 from __future__ import annotations
 
@@ -24,9 +46,9 @@ from typing import Any
 import numpy as np
 
 from ..scenario import NOMINALS, Scenario
-from ..tracking import SUMMARY_KEYS
+from ..tracking import SE3_SUMMARY_KEYS, SUMMARY_KEYS
 
-__all__ = ["columns", "run_point", "failed_row", "NOMINAL_COLUMNS"]
+__all__ = ["columns", "run_point", "failed_row", "NOMINAL_COLUMNS", "BOUND_COLUMNS"]
 
 #: per-nominal column -> arrow type name ("float", "int", "str")
 NOMINAL_COLUMNS: dict[str, str] = {
@@ -35,15 +57,29 @@ NOMINAL_COLUMNS: dict[str, str] = {
     "error_estimate": "float", "switches": "int", "error": "str", "bvp_reused": "int",
     **dict.fromkeys(SUMMARY_KEYS, "float"),
 }
+#: the ``bound.*`` columns -> arrow type name (``[sweep] bound = true``)
+BOUND_COLUMNS: dict[str, str] = {
+    "cost": "float", "bvp_status": "str", "bvp_iterations": "int", "bvp_residual": "float",
+    "bvp_seconds": "float", "error": "str",
+}
 
 
-def columns(axes: tuple[str, ...], nominals: tuple[str, ...]) -> dict[str, str]:
+def columns(axes: tuple[str, ...], nominals: tuple[str, ...], *, group: str = "SO3",
+            bound: bool = False) -> dict[str, str]:
     """Every column of a sweep's table -> its type name, in order; an axis is
-    ``"float"`` (a number) or ``"str"`` (any other value, as JSON)."""
+    ``"float"`` (a number) or ``"str"`` (any other value, as JSON).  ``group`` is the
+    base's (its summary keys), ``bound`` adds ``<nominal>.ff_cost`` and ``bound.*``."""
+    keys = SE3_SUMMARY_KEYS if group == "SE3" else SUMMARY_KEYS
+    per = {k: t for k, t in NOMINAL_COLUMNS.items() if k not in SUMMARY_KEYS}
+    per.update(dict.fromkeys(keys, "float"))
+    if bound:
+        per["ff_cost"] = "float"
     out = {"point_id": "int", **{a: "axis" for a in axes},
            "status": "str", "error": "str", "seconds": "float"}
     for n in nominals:
-        out.update({f"{n}.{k}": t for k, t in NOMINAL_COLUMNS.items()})
+        out.update({f"{n}.{k}": t for k, t in per.items()})
+    if bound:
+        out.update({f"bound.{k}": t for k, t in BOUND_COLUMNS.items()})
     return out
 
 
@@ -80,9 +116,14 @@ def run_point(spec, i: int, backend: str = "auto", point: dict | None = None) ->
     solutions: dict = {}
     for n in spec.nominals:
         left = spec.time_limit - (time.perf_counter() - t0)
-        row.update(_nominal(scenario, n, solutions, left, backend))
+        row.update(_nominal(scenario, n, solutions, left, backend, ff=spec.bound))
         if row[f"{n}.error"] is not None and row["error"] is None:
             row.update(status="failed", error=f"{n}: {row[f'{n}.error']}")
+    if spec.bound:
+        row.update(_bound(scenario, solutions, spec.time_limit - (time.perf_counter() - t0),
+                          backend))
+        if row["bound.error"] is not None and row["error"] is None:
+            row.update(status="failed", error=f"bound: {row['bound.error']}")
     row["seconds"] = time.perf_counter() - t0
     return row
 
@@ -95,6 +136,8 @@ def failed_row(spec, i: int, point: dict, error: str, seconds: float | None = No
                            "status": "failed", "error": error, "seconds": seconds}
     for n in spec.nominals:
         row[f"{n}.bvp_status"] = "skipped"
+    if spec.bound:
+        row["bound.bvp_status"] = "skipped"
     return row
 
 
@@ -134,12 +177,12 @@ def _data(scenario: Scenario, n: str) -> dict:
 
 
 def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
-             backend: str) -> dict[str, Any]:
+             backend: str, ff: bool = False) -> dict[str, Any]:
     """The ``<n>.*`` columns: plan ``n``'s nominal in ``left`` seconds
     (:func:`sasaki.experiment.plan`: a boundary problem, or a spline through the
     waypoints), then simulate its tracking (:func:`sasaki.experiment.track`);
     ``solutions`` collects the solutions (min_command starts from the quintic's
-    curve, this point's if it has one)."""
+    curve, this point's if it has one); ``ff``: also ``<n>.ff_cost``."""
     from ..experiment import plan, track
 
     out: dict[str, Any] = {f"{n}.error": None, f"{n}.bvp_reused": 0}
@@ -166,6 +209,8 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     out.update({f"{n}.bvp_status": "ok", f"{n}.bvp_iterations": sol.iterations,
                 f"{n}.bvp_residual": sol.residual_history[-1], f"{n}.cost": float(sol.cost),
                 f"{n}.bvp_seconds": time.perf_counter() - t})
+    if ff:
+        out[f"{n}.ff_cost"] = float(sol.feedforward_cost(scenario.C, scenario.K))
     t = time.perf_counter()
     try:
         with warnings.catch_warnings():  # the error estimate is recorded instead
@@ -179,3 +224,30 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     out.update({f"{n}.sim_seconds": time.perf_counter() - t,
                 f"{n}.error_estimate": res.error_estimate, f"{n}.switches": len(res.switches)})
     return out
+
+
+def _bound(scenario: Scenario, solutions: dict, left: float, backend: str) -> dict[str, Any]:
+    """The ``bound.*`` columns: the minimum-command problem solved in ``left`` seconds
+    from the natural quintic's curve (``solutions``' if this point solved it), not
+    tracked (:func:`sasaki.experiment.bound`)."""
+    from ..experiment import bound
+
+    q = "natural_quintic_tension"
+    t = time.perf_counter()
+    try:
+        if left <= 0:
+            raise TimeoutError("the point's time budget was spent before the bound")
+        # the key of min_command as a nominal (_nominal): the same solve, shared
+        start = _memo_key(NOMINALS[q][0], _data(scenario, q), backend, None)
+        key = _memo_key("min_command", scenario.bvp_data("min_command"), backend, start)
+        sol = _MEMO.get(key)
+        if sol is None:
+            sol = bound(scenario, backend, time_limit=left, initial=solutions.get(q))
+            _remember(key, sol)
+    except Exception as e:
+        return {"bound.bvp_status": type(e).__name__, "bound.error": one_line(e),
+                "bound.bvp_seconds": time.perf_counter() - t}
+    return {"bound.cost": float(sol.cost), "bound.bvp_status": "ok",
+            "bound.bvp_iterations": sol.iterations, "bound.bvp_residual":
+            sol.residual_history[-1], "bound.bvp_seconds": time.perf_counter() - t,
+            "bound.error": None}

@@ -122,7 +122,7 @@ def manifest(spec: SweepSpec) -> dict:
         # nominal's problem's own) and the point budget; the CF4 step is the
         # scenario's T / ((samples - 1) steps_per_sample)
         "tolerances": {"bvp_tol": 1e-10,
-                       "bvp_step_tol": {n: get_problem(NOMINALS[n][0]).step_tol
+                       "bvp_step_tol": {n: get_problem(NOMINALS[n][0], spec.group).step_tol
                                         for n in spec.nominals},
                        "time_limit": spec.time_limit},
         "points": len(spec.points),
@@ -556,7 +556,7 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         The Dask workers or scheduler became unavailable; what is stored stays.
     """
     check_options(workers, scheduler, wait_workers)
-    cols = columns(spec.axes, spec.nominals)
+    cols = columns(spec.axes, spec.nominals, group=spec.group, bound=spec.bound)
     t0 = time.perf_counter()
     stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0,
              "running_seconds": 0.0}

@@ -64,6 +64,7 @@ from .. import scenario as sc
 from .. import so3, validation
 from ..defaults import TIME_LIMIT
 from ..errors import InputError, ScenarioError
+from . import axes_se3
 from .sampling import MAX_LHS, MAX_SOBOL, GridPoints, Points, RandomPoints
 
 __all__ = ["SpecError", "SweepSpec", "DERIVED", "UNREAD", "axis_unit", "MAX_POINTS", "load_spec",
@@ -79,26 +80,45 @@ class SpecError(InputError):
 
 @dataclass(frozen=True)
 class _Derived:
-    """A derived axis: its help (with its unit in parentheses, :func:`axis_unit`) and
-    the scenario fields :func:`derived_changes` reads for it."""
+    """A derived axis: its help (with its unit in parentheses, :func:`axis_unit`),
+    the scenario fields :func:`derived_changes` reads for it, and the groups of the
+    base scenarios it acts on."""
 
     help: str
     reads: tuple[str, ...]
+    groups: tuple[str, ...] = ("SO3",)
 
 
-_ROT, _J = ("R0", "RT"), ("J", "plant_J")
-#: the derived axes, in the order they act (after the field axes): the one table
+_ROT, _J, _BOTH = ("R0", "RT"), ("J", "plant_J"), ("SO3", "SE3")
+_P, _SE3 = ("p0", "pT"), ("SE3",)
+#: the derived axes, in the order they act (after the field axes): the one table.
+#: The rotation and angular-speed axes act on both groups (on SE(3) on the pose's
+#: attitude and the twist's angular part), the translation, linear-speed and
+#: added-mass axes on SE(3) (:mod:`sasaki.sweep.axes_se3`), the rest on SO(3).
 _AXES: dict[str, _Derived] = {
     "rotation_angle_deg": _Derived("angle of R0^T RT (deg), about the base's axis (or "
-                                   "rotation_axis)", _ROT),
+                                   "rotation_axis)", _ROT, _BOTH),
     "rotation_axis_azimuth_deg": _Derived("azimuth of the manoeuvre's rotation axis in the "
-                                          "body x-y plane (deg)", _ROT),
+                                          "body x-y plane (deg)", _ROT, _BOTH),
     "rotation_axis_elevation_deg": _Derived("elevation of that axis above the x-y plane (deg)",
-                                            _ROT),
+                                            _ROT, _BOTH),
     "speed0": _Derived("|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
-                       ("Omega0",)),
+                       ("Omega0",), _BOTH),
     "speedT": _Derived("|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
-                       ("OmegaT",)),
+                       ("OmegaT",), _BOTH),
+    "translation_distance": _Derived("|pT - p0| (m), >= 0, p0 and the direction kept (x if "
+                                     "the base's is zero)", _P, _SE3),
+    "translation_azimuth_deg": _Derived("azimuth of pT - p0 in the x-y plane of the "
+                                        "positions' frame (deg)", _P, _SE3),
+    "translation_elevation_deg": _Derived("elevation of pT - p0 above that x-y plane (deg)",
+                                          _P, _SE3),
+    "linear_speed0": _Derived("|V0| (m/s), >= 0, direction kept (body x if the base's is "
+                              "zero)", ("V0",), _SE3),
+    "linear_speedT": _Derived("|VT| (m/s), >= 0, direction kept (body x if the base's is "
+                              "zero)", ("VT",), _SE3),
+    "added_mass_anisotropy": _Derived("sway/surge ratio M_a[1,1] / M_a[0,0] of the diagonal "
+                                      "added mass, > 0, its trace and heave/sway ratio kept",
+                                      ("added_mass",), _SE3),
     "inertia_scale": _Derived("factor on vehicle.J (and on plant.J if given)", _J),
     "inertia_anisotropy": _Derived("ratio of the largest to the smallest principal moment of "
                                    "vehicle.J, >= 1 (principal axes and geometric mean kept)",
@@ -117,7 +137,7 @@ UNREAD: dict[str, str] = {
 }
 _SPACINGS = ("lin", "log")
 _METHODS = ("uniform", "lhs", "sobol")
-_SWEEP_KEYS = {"base", "nominals", "time_limit", "batch", "max_points"}
+_SWEEP_KEYS = {"base", "nominals", "time_limit", "batch", "max_points", "bound"}
 _COMPONENT = re.compile(r"^([a-z_]+)\.([A-Za-z_0-9]+)\[([0-2])\]$")
 
 
@@ -142,6 +162,9 @@ class SweepSpec:
         ``{axis: value}`` per point, the point id the index, generated on
         demand (:mod:`sasaki.sweep.sampling`; ``len``, an index, a slice,
         ``take(start, stop)``).
+    bound : bool
+        Whether each point also solves the minimum-command bound
+        (``[sweep] bound = true``, :mod:`sasaki.sweep.point`).
     """
 
     doc: dict
@@ -151,6 +174,12 @@ class SweepSpec:
     batch: int | None
     axes: tuple[str, ...]
     points: Points
+    bound: bool = False
+
+    @property
+    def group(self) -> str:
+        """The base scenario's group, ``"SO3"`` or ``"SE3"`` (the table's summary columns)."""
+        return self.base.group
 
     @property
     def fingerprint(self) -> str:
@@ -167,19 +196,29 @@ class SweepSpec:
         return self.points.axis_types()
 
 
-#: the units the scenario's help (:data:`sasaki.scenario.SCHEMA`) and :data:`DERIVED` give
-_UNITS = ("kg m^2", "rad/s", "N m", "1/s", "Hz", "deg", "rad", "s")
+#: the units the scenario's help (:data:`sasaki.scenario.SCHEMA`, and SE(3)'s
+#: :data:`sasaki.scenario_schema.SE3_SCHEMA`) and :data:`DERIVED` give
+_UNITS = ("kg m^2", "rad/s", "N m", "1/s", "Hz", "deg", "rad", "s", "m", "m/s", "kg", "N/m",
+          "N s/m", "N")
+
+
+def _schema(group: str) -> dict:
+    """The scenario schema of ``group`` (:data:`sasaki.scenario_se3.SCHEMAS`)."""
+    from ..scenario_se3 import SCHEMAS
+
+    return SCHEMAS[group]
 
 
 def axis_unit(name: str) -> str:
     """The unit of axis ``name`` as its help documents it (``"s"``, ``"rad/s"``,
-    ``"deg"``, ...), ``""`` for a ratio or an undocumented one."""
+    ``"deg"``, ``"m"``, ...), ``""`` for a ratio or an undocumented one."""
     if name in DERIVED:
         text = DERIVED[name]
     else:
         loc = _COMPONENT.match(name)
         table, key = (loc.group(1), loc.group(2)) if loc else (name.split(".", 1) + [""])[:2]
-        text = sc.SCHEMA.get(table, {}).get(key, ("", "", ""))[2]
+        entry = sc.SCHEMA.get(table, {}).get(key) or _schema("SE3").get(table, {}).get(key)
+        text = (entry or ("", "", ""))[2]
     found = [u for u in re.findall(r"\(([^()]*)\)", text) if u in _UNITS]
     return found[0] if found else ""
 
@@ -188,15 +227,16 @@ def _fail(where: str, msg: str) -> SpecError:
     return SpecError(f"{where}: {msg}")
 
 
-def _field_location(name: str) -> tuple[str, str, int | None] | None:
-    """``(attribute, kind, component)`` of a scenario-field axis, None if not one."""
+def _field_location(name: str, group: str = "SO3") -> tuple[str, str, int | None] | None:
+    """``(attribute, kind, component)`` of a scenario-field axis of a ``group`` base,
+    None if not one."""
     m = _COMPONENT.match(name)
     comp: int | None = None
     if m:
         table, key, comp = m.group(1), m.group(2), int(m.group(3))
     else:
         table, key = name.split(".", 1) if "." in name else ("", name)
-    entry = sc.SCHEMA.get(table, {}).get(key)
+    entry = _schema(group).get(table, {}).get(key)
     if entry is None or (table == "" and "." not in name):
         return None
     attr, kind, _ = entry
@@ -205,23 +245,33 @@ def _field_location(name: str) -> tuple[str, str, int | None] | None:
     return attr, kind, comp
 
 
-def _location(name: str) -> tuple[str, str, int | None]:
+def _location(name: str, group: str = "SO3") -> tuple[str, str, int | None]:
     """:func:`_field_location` of an axis already checked to be a field's."""
-    loc = _field_location(name)
+    loc = _field_location(name, group)
     if loc is None:
-        raise SpecError(f"{name!r} is not a scenario field")
+        raise SpecError(f"{name!r} is not a scenario field of an {group} scenario")
     return loc
 
 
-def _check_axis_name(name: str, where: str) -> None:
+def derived_axes(group: str) -> tuple[str, ...]:
+    """The derived axes (:data:`DERIVED`) that act on a base scenario of ``group``."""
+    return tuple(k for k, a in _AXES.items() if group in a.groups)
+
+
+def _check_axis_name(name: str, where: str, group: str = "SO3") -> None:
     if name in UNREAD:
         raise _fail(where, f"{name} is not read by a sweep point: {UNREAD[name]}")
-    if name in DERIVED or _field_location(name) is not None:
+    allowed = derived_axes(group)
+    if name in allowed or _field_location(name, group) is not None:
         return
-    fields = sorted(f"{t}.{k}" for t, keys in sc.SCHEMA.items() if t for k in keys)
-    raise _fail(where, f"unknown axis {name!r}; expected a scenario field ({', '.join(fields)}; "
+    fields = sorted(f"{t}.{k}" for t, keys in _schema(group).items() if t for k in keys
+                    if k != "group")
+    what = (f"{name!r} is not an axis of an {group} base" if name in DERIVED
+            or _field_location(name, "SE3" if group == "SO3" else "SO3") is not None
+            else f"unknown axis {name!r}")
+    raise _fail(where, f"{what}; expected a scenario field ({', '.join(fields)}; "
                        f"a vector component as 'maneuver.Omega0[1]') or a derived axis "
-                       f"({', '.join(DERIVED)})")
+                       f"({', '.join(allowed)})")
 
 
 def _number(v: Any, where: str) -> float:
@@ -270,12 +320,12 @@ def _grid_axis(name: str, d: Any, where: str) -> list | tuple:
     return lo, hi, n, spacing
 
 
-def _grid_points(g: Any, where: str) -> tuple[GridPoints, dict]:
+def _grid_points(g: Any, where: str, group: str) -> tuple[GridPoints, dict]:
     if not (isinstance(g, dict) and g):
         raise _fail(where, f"must be a nonempty table of axes, got {g!r}")
     defs = {}
     for name, a in g.items():
-        _check_axis_name(name, f"{where}.{name}")
+        _check_axis_name(name, f"{where}.{name}", group)
         defs[name] = _grid_axis(name, a, f"{where}.{name}")
     norm = {a: d if isinstance(d, list) else {"range": [d[0], d[1]], "count": d[2],
                                                 "spacing": d[3]}
@@ -283,7 +333,7 @@ def _grid_points(g: Any, where: str) -> tuple[GridPoints, dict]:
     return GridPoints(defs), norm
 
 
-def _random_points(d: Any, where: str) -> tuple[RandomPoints, dict]:
+def _random_points(d: Any, where: str, group: str) -> tuple[RandomPoints, dict]:
     if not isinstance(d, dict):
         raise _fail(where, f"must be a table, got {d!r}")
     unknown = sorted(set(d) - {"method", "count", "seed", "axes"})
@@ -308,7 +358,7 @@ def _random_points(d: Any, where: str) -> tuple[RandomPoints, dict]:
     ranges = {}
     for name, a in axes.items():
         w = f"{where}.axes.{name}"
-        _check_axis_name(name, w)
+        _check_axis_name(name, w, group)
         if not isinstance(a, dict) or sorted(set(a) - {"range", "spacing"}):
             raise _fail(w, 'must be { range = [lo, hi], spacing = "lin" | "log" }, '
                            f"got {a!r}")
@@ -334,9 +384,6 @@ def _sweep_table(doc: dict, source: str, folder: Path) -> tuple[sc.Scenario, dic
         scen = sc.load(path)
     except ScenarioError as e:
         raise _fail(f"{source}: sweep.base", str(e)) from None
-    if scen.group != "SO3":  # a row's columns are the SO(3) summary's
-        raise _fail(f"{source}: sweep.base", f"{base!r} is an {scen.group} scenario; sweeps "
-                                             "run on SO(3) scenarios only")
     return scen, d
 
 
@@ -347,9 +394,13 @@ def _normalised(doc: dict, base: sc.Scenario, settings: dict, sampling: tuple,
 
 
 def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
-    """The normalised ``nominals``, ``time_limit`` and ``batch``, and ``max_points``
-    (a guard, not part of the sweep's identity)."""
-    default = tuple(sc.NOMINALS) if base.waypoints is None else tuple(sc.SPLINES)
+    """The normalised ``nominals``, ``time_limit``, ``batch`` and ``bound`` (only when
+    true: a spec without it keeps its fingerprint), and ``max_points`` (a guard, not
+    part of the sweep's identity)."""
+    from ..scenario_schema import SE3_NOMINALS
+
+    default = (tuple(SE3_NOMINALS) if base.group == "SE3" else
+               tuple(sc.NOMINALS) if base.waypoints is None else tuple(sc.SPLINES))
     noms = d.get("nominals", list(default))
     if isinstance(noms, list):
         noms = [sc.nominal_name(n, f"{where}.nominals") for n in noms]
@@ -365,28 +416,38 @@ def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
         most = validation.integer(d.get("max_points", MAX_POINTS), f"{where}.max_points", 1)
     except ValueError as e:
         raise SpecError(str(e)) from None
-    return {"nominals": list(noms), "time_limit": tl, "batch": batch}, most
+    out = {"nominals": list(noms), "time_limit": tl, "batch": batch}
+    bound = d.get("bound", False)
+    if not isinstance(bound, bool):
+        raise _fail(f"{where}.bound", f"must be true or false, got {bound!r}")
+    if bound and base.waypoints is not None:
+        raise _fail(f"{where}.bound", "the minimum-command bound is a two-point boundary "
+                                      "problem; a base with maneuver.waypoints has none")
+    if bound:
+        out["bound"] = True
+    return out, most
 
 
 def _apply_set(base: sc.Scenario, fixed: Any, where: str) -> sc.Scenario:
     if not isinstance(fixed, dict):
         raise _fail(where, f"must be a table of scenario fields, got {fixed!r}")
     for name in fixed:
-        if name in UNREAD or (name not in DERIVED and _field_location(name) is None):
-            _check_axis_name(name, f"{where}.{name}")
+        if name in UNREAD or (name not in derived_axes(base.group)
+                              and _field_location(name, base.group) is None):
+            _check_axis_name(name, f"{where}.{name}", base.group)
     try:
         return apply_point(base, fixed)
     except (ScenarioError, ValueError) as e:
         raise _fail(where, str(e)) from None
 
 
-def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str) -> None:
+def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str, group: str) -> None:
     """Refuse a ``[set]`` entry that an axis sets again (the same name, or a component
     of a vector the axis sets whole): the point would never see it."""
-    whole = {_location(a)[0]: a for a in axes
+    whole = {_location(a, group)[0]: a for a in axes
              if a not in DERIVED and _COMPONENT.match(a) is None}
     for name in fixed:
-        loc = _field_location(name) if name not in DERIVED else None
+        loc = _field_location(name, group) if name not in DERIVED else None
         other = name if name in axes else (
             whole.get(loc[0]) if loc is not None and loc[2] is not None else None)
         if other is not None:
@@ -394,18 +455,18 @@ def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str) -> None:
                                                  "leave it out of [set], or out of the axes")
 
 
-def _sampling(doc: dict, source: str, most: int) -> tuple[Points, tuple]:
+def _sampling(doc: dict, source: str, most: int, group: str) -> tuple[Points, tuple]:
     """The points of ``[grid]`` or ``[random]`` and their normalised table, refused
     before any point is made if there are more than ``most``."""
     if ("grid" in doc) == ("random" in doc):
         raise _fail(source, "give exactly one of [grid] and [random]")
     points: Points
     if "grid" in doc:
-        points, norm = _grid_points(doc["grid"], f"{source}: grid")
+        points, norm = _grid_points(doc["grid"], f"{source}: grid", group)
         sampling = ("grid", norm)
         what = "grid: " + " x ".join(f"{n} of {a}" for a, n in zip(points.axes, points.sizes))
     else:
-        points, norm = _random_points(doc["random"], f"{source}: random")
+        points, norm = _random_points(doc["random"], f"{source}: random", group)
         sampling, what = ("random", norm), "random.count"
     if len(points) > most:
         raise _fail(source, f"{len(points)} points ({what}) are more than sweep.max_points = "
@@ -425,11 +486,11 @@ def loads_spec(text: str, source: str = "<spec>", folder: Path | None = None) ->
     base, d = _sweep_table(doc, source, folder or Path("."))
     settings, most = _settings(d, base, f"{source}: sweep")
     base = _apply_set(base, doc.get("set", {}), f"{source}: set")
-    points, sampling = _sampling(doc, source, most)
-    _check_overwrites(doc.get("set", {}), points.axes, source)
+    points, sampling = _sampling(doc, source, most, base.group)
+    _check_overwrites(doc.get("set", {}), points.axes, source, base.group)
     spec = SweepSpec(_normalised(doc, base, settings, sampling, list(points.axes)), base,
                      tuple(settings["nominals"]), settings["time_limit"], settings["batch"],
-                     points.axes, points)
+                     points.axes, points, bound=settings.get("bound", False))
     _check_values(spec, source)
     return spec
 
@@ -493,7 +554,7 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
                     key=lambda k: _COMPONENT.match(k) is not None)
     for name in fields:
         v = point[name]
-        attr, kind, comp = _location(name)
+        attr, kind, comp = _location(name, base.group)
         if comp is not None:
             vec = changes.get(attr, getattr(base, attr))
             vec = np.zeros(3) if vec is None else np.array(vec, dtype=float)
@@ -501,6 +562,10 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
             v = vec
         changes[attr] = v
     derived = {k: float(point[k]) for k in DERIVED if k in point}
+    for k in derived:
+        if base.group not in _AXES[k].groups:
+            raise ScenarioError(f"{k} is not an axis of an {base.group} base; its derived "
+                                f"axes are {', '.join(derived_axes(base.group))}")
     reads = _derived_reads(derived)
     if derived and reads is not None and not reads & changes.keys():
         # the derived axes read only base fields no axis changes: one validation.
@@ -537,14 +602,9 @@ def derived_changes(s: sc.Scenario, d: dict[str, float]) -> dict[str, Any]:
     ch: dict[str, Any] = {}
     if any(k.startswith("rotation_") for k in d):
         ch["RT"] = _rotation_end(s, d)
-    for end, attr in (("speed0", "Omega0"), ("speedT", "OmegaT")):
-        if end in d:
-            if not d[end] >= 0.0:
-                raise ScenarioError(f"{end} is the magnitude |{attr}| (rad/s), >= 0; got "
-                                    f"{d[end]!r} (a direction is set by maneuver.{attr})")
-            w = getattr(s, attr)
-            n = np.linalg.norm(w) if w is not None else 0.0
-            ch[attr] = (w / n if n > 0 else np.array([1.0, 0.0, 0.0])) * d[end]
+    ch.update(axes_se3.magnitudes(s, d, (("speed0", "Omega0"), ("speedT", "OmegaT")), "rad/s"))
+    if any(k in d for k in axes_se3.AXES):
+        ch.update(axes_se3.changes(s, d))
     J = s.J
     if "inertia_anisotropy" in d:
         J = _anisotropic(J, d["inertia_anisotropy"])

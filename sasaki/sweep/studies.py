@@ -1,4 +1,4 @@
-"""The two built-in studies (``sasaki sweep --builtin NAME``) and their findings.
+"""The built-in studies (``sasaki sweep --builtin NAME``) and their findings.
 
 ``paper-claim``
     Does the paper's claim hold beyond its one scenario?  Random manoeuvres
@@ -11,6 +11,23 @@
     +-50 %, and a constant disturbance torque of up to 10 % of the peak
     nominal torque (each component up to 10 % / sqrt(3) of it); 2048 Sobol
     points, all three nominals.
+``se3-claim``
+    The paper's question on SE(3), for the REMUS 100 of ``se3-auv`` (chosen over
+    ``se3-docking`` because its anisotropic added mass couples rotation and
+    translation in the dynamics, and so in the nominals and their commands):
+    2048 Sobol points over the manoeuvre and the vehicle, ranges the vehicle can
+    fly at cruise.  Rotations up to 90 deg about any axis (a heading change of a
+    turn, a pitch change of a climb, rolls included: the scenario's body is fully
+    actuated); end yaw rates up to 0.3 rad/s (REMUS turns at 0.1 to 0.3 rad/s at
+    its speeds); a translation of 2 to 10 m ahead (azimuth within 60 deg of the
+    body's x, elevation within 20 deg, REMUS's climb and dive angles) at end
+    speeds of 0.2 to 1.2 m/s (its operating range starts near 0.25 m/s; at 1.5
+    m/s over 30 m the boundary problems of ``se3-auv`` did not converge within
+    their budget on the numpy backend) in 6 to 14 s; the actuator lag C from 0.1
+    to 1 s; eps2 from 0.1 to 3 as in ``paper-claim``; the added mass's sway/surge
+    ratio from 1 (a sphere's: no Munk moment) to 40 (REMUS's is 38), log-spaced
+    (:mod:`sasaki.sweep.axes_se3`).  Both SE(3) nominals and the minimum-command
+    bound (``bound = true``), on a budget of 240 s per point.
 
 :func:`findings` summarises a finished study's table.
 """
@@ -67,38 +84,82 @@ plant_K_error = {{ range = [-0.5, 0.5] }}
 "disturbance.constant[1]" = {{ range = [{-_D!r}, {_D!r}] }}
 "disturbance.constant[2]" = {{ range = [{-_D!r}, {_D!r}] }}
 """,
+    "se3-claim": """
+[sweep]
+base = "se3-auv"
+nominals = ["natural_quintic_tension", "cubic"]
+bound = true
+time_limit = 240.0
+[random]
+method = "sobol"
+count = 2048
+seed = 14
+[random.axes]
+rotation_angle_deg = { range = [0.0, 90.0] }
+rotation_axis_azimuth_deg = { range = [-180.0, 180.0] }
+rotation_axis_elevation_deg = { range = [-90.0, 90.0] }
+speed0 = { range = [0.0, 0.3] }
+speedT = { range = [0.0, 0.3] }
+translation_distance = { range = [2.0, 10.0] }
+translation_azimuth_deg = { range = [-60.0, 60.0] }
+translation_elevation_deg = { range = [-20.0, 20.0] }
+linear_speed0 = { range = [0.2, 1.2] }
+linear_speedT = { range = [0.2, 1.2] }
+"maneuver.T" = { range = [6.0, 14.0] }
+"actuator.C" = { range = [0.1, 1.0] }
+"nominal.eps2" = { range = [0.1, 3.0] }
+added_mass_anisotropy = { range = [1.0, 40.0], spacing = "log" }
+""",
 }
 
 _METRICS = ("u_L2_J", "M_L2_J", "max_etau_J", "final_eR_J")
+#: the metrics of a study on an SE(3) base (I-norms, :data:`sasaki.tracking.SE3_SUMMARY_KEYS`)
+_SE3_METRICS = ("u_L2_I", "M_L2_I", "max_etau_I", "max_eforce_I", "final_eR_I", "final_ep_I")
 
 
 def findings(df) -> dict:
     """What a study's table says: per metric, the share of the finished points where
     each nominal has the smallest value, and per nominal the median and 95th
-    percentile of the final attitude error; ``points``/``ok`` counts."""
-    noms = df.attrs["manifest"]["spec"]["nominals"]
+    percentile of the final attitude error; ``points``/``ok`` counts.
+
+    On an SE(3) base the metrics are the I-norms (:data:`_SE3_METRICS`), the error
+    is ``final_eR_I``, and ``by_axis`` compares ``M_L2_I``.  With the bound
+    (``[sweep] bound = true``) also ``gap``: per nominal the median, 95th percentile
+    and largest of ``ff_cost / bound.cost`` (>= 1: how far its feed-forward is from
+    the least the actuator allows), and ``below_bound``, the points where a
+    nominal's feed-forward costs less than the bound (the bound is the optimum of
+    the quintic's homotopy class: another class may be cheaper)."""
+    spec = df.attrs["manifest"]["spec"]
+    noms = spec["nominals"]
+    se3 = spec["base"].get("vehicle", {}).get("group") == "SE3"
+    metrics, err = (_SE3_METRICS, "final_eR_I") if se3 else (_METRICS, "final_eR_J")
     ok = df["status"] == "ok"
-    out: dict = {"points": int(len(df)), "ok": int(ok.sum()), "wins": {}, "final_eR_J": {}}
+    out: dict = {"points": int(len(df)), "ok": int(ok.sum()), "wins": {}, err: {}}
     d = df[ok]
-    for m in _METRICS:
+    for m in metrics:
         vals = np.column_stack([d[f"{n}.{m}"].to_numpy(dtype=float) for n in noms])
         best = np.argmin(vals, axis=1)
         out["wins"][m] = {n: float(np.mean(best == k)) for k, n in enumerate(noms)}
     for n in noms:
-        v = d[f"{n}.final_eR_J"].to_numpy(dtype=float)
-        out["final_eR_J"][n] = {"median": float(np.median(v)),
-                                "p95": float(np.percentile(v, 95))}
-    spec = df.attrs["manifest"]["spec"]
+        v = d[f"{n}.{err}"].to_numpy(dtype=float)
+        out[err][n] = {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
+    if spec.get("bound"):
+        out["gap"], out["below_bound"] = {}, {}
+        for n in noms:
+            g = (d[f"{n}.ff_cost"] / d["bound.cost"]).to_numpy(dtype=float)
+            out["gap"][n] = {"median": float(np.median(g)), "p95": float(np.percentile(g, 95)),
+                             "max": float(g.max())}
+            out["below_bound"][n] = int((g < 1.0).sum())
     axes = spec.get("axes") or (spec["random"]["axes"] if "random" in spec else spec["grid"])
-    out["by_axis"] = _wins_by_axis(d, noms, list(axes))
+    out["by_axis"] = _wins_by_axis(d, noms, list(axes), "M_L2_I" if se3 else "M_L2_J")
     return out
 
 
-def _wins_by_axis(d, noms, axes: list[str]) -> dict:
+def _wins_by_axis(d, noms, axes: list[str], metric: str = "M_L2_J") -> dict:
     """Per axis: the share of points where the first nominal has the smaller
-    ``M_L2_J`` than the second, in the low, middle and high third of the axis' range
+    ``metric`` than the second, in the low, middle and high third of the axis' range
     (where it loses)."""
-    first = (d[f"{noms[0]}.M_L2_J"] < d[f"{noms[1]}.M_L2_J"]).to_numpy()
+    first = (d[f"{noms[0]}.{metric}"] < d[f"{noms[1]}.{metric}"]).to_numpy()
     out = {}
     for a in axes:
         x = d[a].to_numpy(dtype=float)

@@ -38,8 +38,10 @@ def _worker_ready(spec: SweepSpec, backend: str) -> str:
 
         b = resolve_backend(backend)
         for n in spec.nominals:
-            load_system(get_problem(NOMINALS[n][0]).system, b)
+            load_system(get_problem(NOMINALS[n][0], spec.group).system, b)
             load_system(tracking_system(spec.base, n), b)
+        if spec.bound:  # the bound's system: no closed loop, it is not tracked
+            load_system(get_problem("min_command", spec.group).system, b)
             if _axes_model_error(spec):  # a point's axes may add a plant model
                 load_system(PLANT_OF[NOMINALS[n][1]], b)
         _READY[key] = b
