@@ -12,7 +12,7 @@ which this benchmark does not measure.  The solve memo (``sweep.point._MEMO``) i
 cleared before every point, so every point solves its boundary problems.
 
 Each round runs the two points in turn; the figure is the median over ROUNDS rounds
-(default 3) of the ratio within a round (the machine's speed drifts between
+(default 21: a point takes a fraction of a second) of the ratio within a round (the machine's speed drifts between
 minutes).  Target: SE(3) / SO(3) <= 3.
 
 Run alone: ``python benchmarks/bench_sweep_se3.py [ROUNDS]``.
@@ -57,7 +57,7 @@ def _parts(row: dict, nominals) -> str:
                      f"{row[f'{n}.sim_seconds']:.2f} s" for n in nominals)
 
 
-def measure(rounds: int = 3, backend: str = "c") -> dict:
+def measure(rounds: int = 21, backend: str = "c") -> dict:
     """``{"ratio": median SE(3)/SO(3), "ratios", "SO3": median s, "SE3": median s,
     "rows": the last round's rows, "nominals"}``."""
     specs = _specs()
@@ -84,7 +84,7 @@ def run() -> list[tuple[str, float, str, str]]:
 
 
 def main(argv: list[str]) -> int:
-    rounds = int(argv[0]) if argv else 3
+    rounds = int(argv[0]) if argv else 21
     load = os.getloadavg()
     out = measure(rounds)
     print(f"load average before: {load[0]:.2f}, after: {os.getloadavg()[0]:.2f}")
