@@ -180,3 +180,22 @@ def test_the_se3_study_parses_in_the_vehicles_ranges():
         assert 0.2 <= np.linalg.norm(sc.V0) <= 1.2 and 0.2 <= np.linalg.norm(sc.VT) <= 1.2
         assert 1.0 <= sc.added_mass[1, 1] / sc.added_mass[0, 0] <= 40.0
         assert _angle(sc.R0.T @ sc.RT) == pytest.approx(p["rotation_angle_deg"], abs=1e-9)
+
+
+def test_the_bound_needs_a_two_point_manoeuvre():
+    from sasaki.errors import ScenarioError
+    from sasaki.experiment import bound
+
+    with pytest.raises(SpecError, match="sweep.bound: the minimum-command bound is a "
+                                        "two-point boundary problem"):
+        _spec('"actuator.C" = { values = [0.5] }', base="waypoints", extra="bound = true")
+    with pytest.raises(ScenarioError, match="has maneuver.waypoints"):
+        bound(S.builtin("waypoints"))
+
+
+def test_a_failed_point_marks_its_bound_skipped():
+    from sasaki.sweep.point import failed_row
+
+    s = _spec('"actuator.C" = { values = [0.5] }', extra="bound = true")
+    row = failed_row(s, 0, s.points[0], "ValueError: x")
+    assert row["bound.bvp_status"] == row["cubic.bvp_status"] == "skipped"
