@@ -12,8 +12,8 @@ which this benchmark does not measure.  The solve memo (``sweep.point._MEMO``) i
 cleared before every point, so every point solves its boundary problems.
 
 Each round runs the two points in turn; the figure is the median over ROUNDS rounds
-(default 21: a point takes a fraction of a second) of the ratio within a round (the machine's speed drifts between
-minutes).  Target: SE(3) / SO(3) <= 3.
+(default 21: a point takes a fraction of a second) of the ratio within a round (the
+machine's speed drifts between minutes).  Target: SE(3) / SO(3) <= 3.
 
 Run alone: ``python benchmarks/bench_sweep_se3.py [ROUNDS]``.
 """

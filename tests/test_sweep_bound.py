@@ -62,10 +62,10 @@ def _check_rows(spec, df, backend: str) -> None:
         assert row["status"] == "ok", row["error"]
         s = spec.scenario(int(row["point_id"]))
         metric = np.asarray(s.metric, float)
-        q = experiment.plan(s, "natural_quintic_tension", backend, time_limit=None)
+        q = experiment.plan(s, "natural_quintic_tension", backend, time_limit=3600.0)
         sols = {"natural_quintic_tension": q,
-                "cubic": experiment.plan(s, "cubic", backend, time_limit=None),
-                "bound": experiment.bound(s, backend, initial=q)}
+                "cubic": experiment.plan(s, "cubic", backend, time_limit=3600.0),
+                "bound": experiment.bound(s, backend, initial=q, time_limit=3600.0)}
         for n, sol in sols.items():
             col = "bound.cost" if n == "bound" else f"{n}.ff_cost"
             assert row[col] == pytest.approx(_ff_by_samples(sol, metric, s.C, s.K, s.T),

@@ -112,6 +112,9 @@ def manifest(spec: SweepSpec) -> dict:
     from ..bvp.problems import get_problem
     from ..scenario import NOMINALS
 
+    step_tol = {n: get_problem(NOMINALS[n][0], spec.group).step_tol for n in spec.nominals}
+    if spec.bound:  # the bound's own (a spec without it keeps its manifest)
+        step_tol["bound"] = get_problem("min_command", spec.group).step_tol
     return {
         "format": FORMAT,
         "fingerprint": spec.fingerprint,
@@ -122,8 +125,7 @@ def manifest(spec: SweepSpec) -> dict:
         # nominal's problem's own) and the point budget; the CF4 step is the
         # scenario's T / ((samples - 1) steps_per_sample)
         "tolerances": {"bvp_tol": 1e-10,
-                       "bvp_step_tol": {n: get_problem(NOMINALS[n][0], spec.group).step_tol
-                                        for n in spec.nominals},
+                       "bvp_step_tol": step_tol,
                        "time_limit": spec.time_limit},
         "points": len(spec.points),
     }
