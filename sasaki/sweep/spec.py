@@ -9,6 +9,8 @@ A spec names a base scenario and either grid axes or random sampling::
                                    # sasaki.defaults.TIME_LIMIT)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
     max_points = 1000000           # refuse a larger sweep (default: MAX_POINTS)
+    bound = true                   # also the minimum-command bound (default: false;
+                                   # sasaki.sweep.point)
 
     [set]                          # fixed for every point: any scenario field, "table.key"
     "output.samples" = 501
@@ -35,6 +37,12 @@ point has by then), then the derived axes in the order of :data:`DERIVED`.
 A field the point does not read (:data:`UNREAD`) is refused, and so is a
 ``[set]`` entry that an axis would overwrite.  A base scenario with
 ``[[maneuver.waypoints]]`` sweeps its splines (:data:`sasaki.scenario.SPLINES`).
+A base on SE(3) (``vehicle.group = "SE3"``) sweeps SE(3)'s nominals
+(:data:`sasaki.scenario_schema.SE3_NOMINALS`); its field axes are its schema's
+(:data:`sasaki.scenario_schema.SE3_SCHEMA`: ``"maneuver.pT[1]"``, ``"vehicle.m"``, ...)
+and its derived axes those of :data:`_AXES` that name SE(3) among their groups
+(:func:`derived_axes`; :mod:`sasaki.sweep.axes_se3`); an axis of the other group is
+refused, naming the allowed ones.
 The nominals are named as in :data:`sasaki.scenario.NOMINALS`; the old name
 ``quintic_tension`` is read as ``natural_quintic_tension`` with a
 :class:`sasaki.errors.SasakiDeprecationWarning` (the result columns are
