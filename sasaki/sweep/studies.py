@@ -27,7 +27,9 @@
     to 1 s; eps2 from 0.1 to 3 as in ``paper-claim``; the added mass's sway/surge
     ratio from 1 (a sphere's: no Munk moment) to 40 (REMUS's is 38), log-spaced
     (:mod:`sasaki.sweep.axes_se3`).  Both SE(3) nominals and the minimum-command
-    bound (``bound = true``), on a budget of 240 s per point.
+    bound (``bound = true``), on a budget of 240 s per point, in tasks of 4 points
+    (a point takes tens of seconds on the C backend: a task of the default 64 would
+    be most of an hour, lost whole if its worker dies).
 
 :func:`findings` summarises a finished study's table.
 """
@@ -90,6 +92,7 @@ base = "se3-auv"
 nominals = ["natural_quintic_tension", "cubic"]
 bound = true
 time_limit = 240.0
+batch = 4
 [random]
 method = "sobol"
 count = 2048
