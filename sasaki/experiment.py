@@ -176,8 +176,11 @@ def bound(scenario: Scenario, backend: str = "auto", *, time_limit: float | None
 def track(scenario: Scenario, nominal: str, sol, backend: str = "auto", *,
           time_limit: float | None = None) -> TrackingResult:
     """The closed loop of ``scenario`` tracking ``sol``, the :func:`plan` of ``nominal``
-    (a spline's jets reset to the spline's at every knot), within ``time_limit``
+    (a spline's jets reset to the spline's at every knot, an SE(3) boundary solution's to it
+    at :func:`sasaki.tracking.curve_resets`' knots), within ``time_limit``
     seconds (:func:`sasaki.tracking.simulate`)."""
+    if scenario.waypoints is None and scenario.group == "SE3":  # reset to the planned curve
+        return simulate(scenario, nominal, backend=backend, curve=sol, time_limit=time_limit)
     if scenario.waypoints is None:
         return simulate(scenario, nominal, sol.y0, backend, time_limit=time_limit)
     return simulate(scenario, nominal, backend=backend, spline=sol, time_limit=time_limit)

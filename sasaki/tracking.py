@@ -284,7 +284,7 @@ class TrackingResult:
 
 def simulate(
     scenario: Scenario, nominal: str, y0_nominal: np.ndarray | None = None,
-    backend: str = "auto", *, spline=None, time_limit: float | None = None,
+    backend: str = "auto", *, spline=None, curve=None, time_limit: float | None = None,
 ) -> TrackingResult:
     """Simulate the closed loop of ``scenario`` tracking ``nominal``.
 
@@ -304,6 +304,10 @@ def simulate(
         in the nominal's system): its jets are integrated alongside the plant
         from ``spline.starts[0]`` and reset to ``spline.starts[i]`` at every
         knot ``t_i``, where the top jet jumps (:func:`_integrate_knots`).
+    curve : BVPSolution, optional
+        SE(3): the planned nominal (:func:`sasaki.solve_bvp`), instead of
+        ``y0_nominal``: the nominal's jets start at ``curve.y0`` and are reset to
+        the curve at :func:`curve_resets`' knots (:func:`_integrate_knots`).
     time_limit : float, optional
         Seconds for the whole run, its error estimate included (``None``: no
         limit), checked inside the C run before every step
@@ -353,8 +357,16 @@ def simulate(
     if spline is not None and scenario.group == "SE3":
         raise InputError("spline= is SO(3)'s: an SE(3) scenario's nominals are two-point "
                          "boundary problems (give y0_nominal)")
+    knots = None
     if spline is not None:
         y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
+        knots = spline.knots, spline.starts
+    elif curve is not None:
+        if scenario.group != "SE3" or y0_nominal is not None:
+            raise InputError("curve= is an SE(3) scenario's planned nominal, given instead "
+                             "of y0_nominal")
+        knots = curve_resets(scenario, nominal, curve)
+        y0_nominal = knots[1][0]
     elif y0_nominal is None:
         raise InputError("simulate needs y0_nominal (the nominal's initial state) or spline=")
     check_run(scenario, nominal)
@@ -363,13 +375,13 @@ def simulate(
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
     M_raw = system.output_slices["M_raw"]
-    if spline is None:
+    if knots is None:
         def integrate(step, n):
             return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit)
     else:
         def integrate(step, n):
-            return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw,
-                                    spline.knots, spline.starts, name, limit)
+            return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw, *knots, name,
+                                    limit)
     fine, events = integrate(h, scenario.n_steps)
     states = fine[:: scenario.steps_per_sample]
     _check_finite(states, name, scenario.T)
@@ -528,14 +540,44 @@ _ON_GRID = 1e-9
 
 
 def _reset_nominal(y: np.ndarray, start: np.ndarray, name: str) -> np.ndarray:
-    """``y`` with its nominal part (``Rd``, ``W0..Wk``) replaced by the nominal state ``start``."""
-    from .layouts import NOMINAL_OF
+    """``y`` with its nominal part (``Rd`` or ``gd``, ``W0..Wk``) replaced by the nominal
+    state ``start``."""
+    from .layouts import GROUP_NOMINAL_OF, NOMINAL_OF
 
     y = y.copy()
     sl = slices(name)
-    for f, s in slices(NOMINAL_OF[name]).items():
-        y[sl["Rd" if f == "R" else f]] = start[s]
+    for f, s in slices({**NOMINAL_OF, **GROUP_NOMINAL_OF}[name]).items():
+        y[sl[_REFERENCE_FIELD.get(f, f)]] = start[s]
     return y
+
+
+#: a nominal's group field -> the closed loop's field of the reference it integrates
+_REFERENCE_FIELD = {"R": "Rd", "g": "gd"}
+#: the planned curve's reset interval is this many e-foldings of its fastest mode
+_RESET_FOLDS = 1.0
+
+
+def curve_resets(scenario: Scenario, nominal: str, curve) -> tuple[np.ndarray, np.ndarray]:
+    """Knots on the scenario's step grid and the planned ``curve``'s states there,
+    ``(knots (N + 1,), starts (N, n_nominal))``, one knot every :data:`_RESET_FOLDS`
+    e-foldings of the nominal's fastest mode (``N = 1``: none).
+
+    The nominal's jet equations have growing modes: ``e^(eps2 t)`` (and ``e^(sqrt(eps1)
+    t)``) for the natural quintic in tension, ``e^(t / C)`` for the minimum command.
+    Integrated forward from ``curve.y0`` alone over ``T``, the nominal would leave the
+    planned curve by the rounding error times ``e^(rate T)``, 1e12 at ``eps2 T = 28``;
+    the boundary solve shoots on segments for the same reason.  Reset to the curve's
+    own states (exact points of the planned nominal, whose jets are continuous), the
+    loop tracks the curve that was planned.  The cubic's modes grow polynomially: no
+    knots.
+    """
+    rate = {"natural_quintic_tension": max(scenario.eps2, math.sqrt(scenario.eps1)),
+            "min_command": 1.0 / scenario.C}.get(nominal, 0.0)
+    n = max(1, math.ceil(rate * scenario.T / _RESET_FOLDS))
+    k = np.unique(np.round(np.linspace(0, scenario.n_steps, n + 1)).astype(int))
+    knots = k * (scenario.T / scenario.n_steps)
+    knots[-1] = scenario.T
+    return knots, np.atleast_2d(curve(knots[:-1]))
 
 
 def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name, limit=None):

@@ -161,18 +161,11 @@ def test_cli_simulate_writes_the_se3_table_csv_and_figures(tmp_path):
 
 
 def test_what_is_not_on_se3_yet_is_refused_in_one_line(tmp_path):
-    """The minimum command, the optimum studies and sweeps are SO(3)'s: an SE(3)
-    scenario there is a clear error, not a traceback or a table of NaN."""
-    import sasaki.sweep as sweep
-
+    """The minimum command's closed loop and the optimum studies are SO(3)'s: an SE(3)
+    scenario there is a clear error, not a traceback."""
     s = sc.builtin("se3-docking")
     with pytest.raises(ScenarioError, match="nominal 'min_command' has no SE\\(3\\) closed loop"):
         plan(s, "min_command", "numpy")
-    from sasaki.sweep.spec import SpecError
-
-    with pytest.raises(SpecError, match="'se3-docking' is an SE3 scenario; sweeps run on SO"):
-        sweep.loads_spec('[sweep]\nbase = "se3-docking"\n[grid]\n"actuator.C" = '
-                         '{ values = [0.4] }\n', "s.toml")
     p = subprocess.run([sys.executable, "-m", "sasaki.cli", "optimum", "--scenario", "se3-docking",
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0
