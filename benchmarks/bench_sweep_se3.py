@@ -7,7 +7,7 @@ natural quintic in tension and the cubic, on the C backend (the SE(3) closed
 loops compile once, 100-200 s CPU each, into the build cache; the first, untimed,
 round loads them).  Neither scenario saturates, so both tracking runs are the C
 integrator without switch location (``tracking._integrate_limited``); a saturated
-SE(3) run would locate its switches in Python (``tracking._integrate_located_py``),
+run of either group locates its switches in the same C kernel (``kernels/located.h``),
 which this benchmark does not measure.  The solve memo (``sweep.point._MEMO``) is
 cleared before every point, so every point solves its boundary problems.
 
