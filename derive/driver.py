@@ -136,15 +136,19 @@ def _render_group(system: str, forms: dict) -> dict[str, str]:
     return codegen.render(group_system(system, terms))
 
 
-def _render_group_tracking(system: str, forms: dict) -> dict[str, str]:
+def _render_group_tracking(system: str, forms: dict | None = None) -> dict[str, str]:
     """The generated files of an SE(3) closed loop, its nominal built from its
-    verified normal form (:mod:`sasaki.derive.lie.tracking`)."""
+    verified normal form (:mod:`sasaki.derive.lie.tracking`); the minimum-command
+    nominal's system is the one its own unit verifies (:func:`_render_group_command`)."""
     from . import codegen
+    from .lie.min_command import group_min_command_system
     from .lie.systems import group_system
     from .lie.tracking import se3_tracking_system
 
     nominal = GROUP_NOMINAL_OF[system]
-    (terms,) = [v["forms"][nominal] for v in forms.values() if nominal in v["forms"]]
+    if nominal in GROUP_COMMAND_SYSTEMS:
+        return codegen.render(se3_tracking_system(system, group_min_command_system("SE3")))
+    (terms,) = [v["forms"][nominal] for v in (forms or {}).values() if nominal in v["forms"]]
     return codegen.render(se3_tracking_system(system, group_system(nominal, terms)))
 
 
@@ -197,15 +201,20 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
         units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost,
                           family=name))
     for s in GROUP_TRACKING_SYSTEMS:
+        loop_code = ["sasaki.derive.lie.tracking", "sasaki.derive.tracking",
+                     "sasaki.derive.codegen"]
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else 0.0
+        if GROUP_NOMINAL_OF[s] in GROUP_COMMAND_SYSTEMS:  # no normal form: built directly
+            key = cache.unit_key(f"render {s}", ["sasaki.derive.lie.min_command", *loop_code],
+                                 "min_command", (), [*templates, *DRIVER_FILES])
+            units.append(Unit(f"render {s}", key, _render_group_tracking, (s,), cost=cost))
+            continue
         group, family = split(GROUP_NOMINAL_OF[s])
         f = FAMILY_FUNCTIONAL[family][0]
         name = f"group_forms {group}_{f}"
-        key = cache.unit_key(f"render {s}", code + ["sasaki.derive.lie.tracking",
-                                                    "sasaki.derive.tracking",
-                                                    "sasaki.derive.codegen"],
-                             f, [form_key[name]], [*templates, *DRIVER_FILES])
-        c_file = GENERATED / f"c_{s}.c"
-        cost = c_file.stat().st_size if c_file.exists() else 0.0
+        key = cache.unit_key(f"render {s}", code + loop_code, f, [form_key[name]],
+                             [*templates, *DRIVER_FILES])
         units.append(Unit(f"render {s}", key, _render_group_tracking, (s,), (name,), cost=cost,
                           family=name))
     for s in GROUP_COMMAND_SYSTEMS:

@@ -54,9 +54,11 @@ from sasaki.errors import InputError
 from sasaki.group import MatrixGroup, module_group
 from sasaki.layouts import (
     GROUP_OF,
+    GROUP_TRACKING_SYSTEMS,
     LAYOUTS,
     OUTPUTS,
     PARAMS,
+    SE3_PLANT_PARAMS,
     SIGNED_PARAMS,
     SYSTEM_NAMES,
 )
@@ -85,6 +87,8 @@ def check_params(name: str, params: dict, signature=None) -> dict:
             f"{name}: unknown parameter(s) {sorted(unknown)}; expected {list(spec)}"
         )
     out = _metric_params(name, spec, params)
+    if signature is None and name in GROUP_TRACKING_SYSTEMS:
+        params = _se3_plant(name, params, out)
     for p, shape in spec.items():
         if shape != ():
             continue
@@ -122,6 +126,29 @@ def _metric_params(name: str, spec: dict, params: dict) -> dict:
                 f"|{mname} {iname} - I| <= {validation.INVERSE_TOL:g}; omit {iname} to have "
                 "it computed")
     return {mname: np.ascontiguousarray(M), iname: np.ascontiguousarray(Minv, dtype=float)}
+
+
+def _se3_plant(name: str, params: dict, metric: dict) -> dict:
+    """``params`` with an SE(3) closed loop's plant (:data:`~sasaki.layouts.SE3_PLANT_PARAMS`)
+    checked: its ``Ip`` symmetric positive definite, ``Ipinv`` its inverse; when none of
+    them is given, the model's (``Ip = I``, ``C_p = C``, ``K_p = K``, ``d = 0``: no model
+    error).  ``metric``: the checked ``I`` (6, 6), ``Iinv``."""
+    upper = [(i, j) for i in range(6) for j in range(i, 6)]
+    if not any(p in params for p in SE3_PLANT_PARAMS):
+        plant = {f"d_{k}": 0.0 for k in range(6)}
+        plant.update({f"{q}_p": params[q] for q in ("C", "K") if q in params})
+        for i, j in upper:
+            plant[f"Ip_{i}{j}"] = float(metric["I"][i, j])
+            plant[f"Ipinv_{i}{j}"] = float(metric["Iinv"][i, j])
+        return {**params, **plant}
+    if all(f"{m}_{i}{j}" in params for m in ("Ip", "Ipinv") for i, j in upper):
+        Ip, Ipinv = (np.array([[float(params[f"{m}_{min(i, j)}{max(i, j)}"]) for j in range(6)]
+                               for i in range(6)]) for m in ("Ip", "Ipinv"))
+        validation.spd(Ip, 6, f"{name}: the plant metric Ip (from Ip_ij)")
+        if not float(np.abs(Ip @ Ipinv - np.eye(6)).max()) <= validation.INVERSE_TOL:
+            raise InputError(f"{name}: Ipinv_ij must be the entries of the inverse of Ip, with "
+                             f"max |Ip Ipinv - I| <= {validation.INVERSE_TOL:g}")
+    return params  # a missing one: the scalars' check names it
 
 
 class System:

@@ -96,6 +96,7 @@ __all__ = [
     "NOMINAL_OF",
     "PLANT_OF",
     "PLANT_PARAMS",
+    "SE3_PLANT_PARAMS",
     "SIGNED_PARAMS",
     "SYSTEM_NAMES",
     "VARIATIONAL_SYSTEMS",
@@ -287,12 +288,25 @@ for _g, _pre in _GROUP_PREFIX.items():
         PARAMS = {**PARAMS, _name: group_params(_fam, _d)}
         VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
         ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
+def _command_layout(dim: int, n_mat: int) -> tuple[tuple[str, int], ...]:
+    """The layout of a group's minimum-command system: ``g``, ``W0..W4``."""
+    return (("g", n_mat),) + tuple((f"W{j}", dim) for j in range(5))
+
+
+def _command_params(dim: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """The parameters of a group's minimum-command system: ``I``, ``Iinv``, ``C``."""
+    return group_params("geodesic", dim) + (("C", ()),)
+
+
+_NOMINAL_SIGNATURE = {**{n: (LAYOUTS[n], PARAMS[n]) for n in GROUP_SYSTEMS},
+                      "se3_min_command": (_command_layout(6, 16), _command_params(6))}
 #: The closed loops on SE(3) (``sasaki.derive.lie.tracking``; see "tracking on
 #: SE(3)" above): system -> the group system it tracks.  Kept apart from
 #: :data:`NOMINAL_OF`, whose systems are SO(3)'s.
 GROUP_NOMINAL_OF: Mapping[str, str] = {
     "se3_tracking_cubic": "se3_cubic",
     "se3_tracking_quintic_tension": "se3_quintic_tension",
+    "se3_tracking_min_command": "se3_min_command",
 }
 #: the SE(3) closed loop's actuator, gains (attitude k_R, k_Omega; position k_p,
 #: k_v; actuator k_tau) and saturation radius of |M|_2
@@ -300,10 +314,26 @@ _SE3_TRACKING = (("C", ()), ("K", ()), ("k_R", ()), ("k_Omega", ()), ("k_p", ())
                  ("k_tau", ()), ("M_max", ()))
 _SE3_TRACKING_OUTPUTS = (("eg", 6), ("exi", 6), ("ew", 6), ("w_d", 6), ("w_d_dot", 6),
                          ("M", 6), ("M_raw", 6), ("u", 6))
+#: the true plant of every SE(3) closed loop (see "tracking on SE(3)" above), all
+#: scalars so the generated C keeps its I, Iinv + scalars signature: the metric's
+#: entries ``Ip_ij`` and its inverse's ``Ipinv_ij`` (i <= j, row-major over the upper
+#: triangle), actuator ``C_p``, ``K_p``, constant disturbance wrench ``d_0..d_5``
+#: (torque N m, then force N, body frame)
+_SE3_UPPER = tuple(f"{i}{j}" for i in range(6) for j in range(i, 6))
+SE3_PLANT_PARAMS: tuple[str, ...] = (
+    *(f"Ip_{ij}" for ij in _SE3_UPPER), *(f"Ipinv_{ij}" for ij in _SE3_UPPER), "C_p", "K_p",
+    *(f"d_{k}" for k in range(6)),
+)
+SIGNED_PARAMS = SIGNED_PARAMS | frozenset(
+    [f"Ip_{ij}" for ij in _SE3_UPPER if ij[0] != ij[1]]
+    + [f"Ipinv_{ij}" for ij in _SE3_UPPER if ij[0] != ij[1]] + [f"d_{k}" for k in range(6)])
 for _t, _n in GROUP_NOMINAL_OF.items():
+    _lay, _par = _NOMINAL_SIGNATURE[_n]
     LAYOUTS = {**LAYOUTS, _t: (("g", 16), ("xi", 6), ("w", 6), ("L2", 2), ("gd", 16))
-               + LAYOUTS[_n][1:]}
-    PARAMS = {**PARAMS, _t: PARAMS[_n] + _SE3_TRACKING}
+               + _lay[1:]}
+    # a parameter the nominal already has (min_command's C) is not repeated
+    PARAMS = {**PARAMS, _t: _par + tuple(p for p in _SE3_TRACKING if p[0] not in dict(_par))
+              + tuple((p, ()) for p in SE3_PLANT_PARAMS)}
     ROTATIONS = {**ROTATIONS, _t: (("g", "xi"), ("gd", "W0"))}
     OUTPUTS = {**OUTPUTS, _t: _SE3_TRACKING_OUTPUTS}
 #: The closed-loop tracking systems on SE(3), in order.
@@ -318,8 +348,8 @@ GROUP_COMMAND_SYSTEMS: tuple[str, ...] = tuple(f"{pre}_min_command"
 for _g, _pre in _GROUP_PREFIX.items():
     _d, _nmat = GROUP_SIZES[_g]
     _name = f"{_pre}_min_command"
-    LAYOUTS = {**LAYOUTS, _name: (("g", _nmat),) + tuple((f"W{j}", _d) for j in range(5))}
-    PARAMS = {**PARAMS, _name: group_params("geodesic", _d) + (("C", ()),)}
+    LAYOUTS = {**LAYOUTS, _name: _command_layout(_d, _nmat)}
+    PARAMS = {**PARAMS, _name: _command_params(_d)}
     VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
     ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
 #: The configuration group of every system: name -> a key of :data:`GROUP_SIZES`

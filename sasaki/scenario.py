@@ -57,7 +57,9 @@ first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
 
 A scenario on SE(3) says ``group = "SE3"`` in ``[vehicle]`` and adds the mass,
 the positions, the body velocities, the position gains and offsets
-(:mod:`sasaki.scenario_se3`; the built-ins ``se3-docking`` and ``se3-auv``).
+(:mod:`sasaki.scenario_se3`; the built-ins ``se3-docking`` and ``se3-auv``);
+its ``[plant]`` has ``J``, ``m``, ``offset``, ``C``, ``K`` and its ``[disturbance]`` a
+constant wrench, ``constant`` (N m) and ``force`` (N).
 """
 from __future__ import annotations
 
@@ -250,6 +252,11 @@ class Scenario(_Value):
     offset_position: np.ndarray | None = None
     offset_V: np.ndarray | None = None
     force0: np.ndarray | None = None
+    #: ``[plant]`` on SE(3): the true mass (kg) and reference-point offset (m)
+    plant_m: float | None = None
+    plant_offset: np.ndarray | None = None
+    #: ``[disturbance]`` on SE(3): a constant force (N, body frame) besides the torque
+    disturbance_force: np.ndarray | None = None
 
     @property
     def model_error(self) -> bool:
@@ -283,8 +290,7 @@ class Scenario(_Value):
         if self.m is None:  # the schema requires vehicle.m on SE(3)
             raise ScenarioError(f"scenario {self.name!r}: vehicle.m is missing "
                                 "(a body on SE(3) needs its mass, kg)")
-        return scenario_se3.metric(self.J, self.m, self.body_offset, self.added_inertia,
-                                   self.added_mass)
+        return scenario_se3.metric(self)
 
     @property
     def n_steps(self) -> int:

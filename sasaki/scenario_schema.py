@@ -43,6 +43,7 @@ NOMINALS: dict[str, tuple[str, str]] = {
 SE3_NOMINALS: dict[str, tuple[str, str]] = {
     "natural_quintic_tension": ("natural_quintic_tension", "se3_tracking_quintic_tension"),
     "cubic": ("cubic", "se3_tracking_cubic"),
+    "min_command": ("min_command", "se3_tracking_min_command"),
 }
 
 #: nominal -> spline problem of :func:`sasaki.solve_spline` (a scenario with
@@ -191,6 +192,21 @@ SE3_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
         "force": ("force0", "vec", "force of w(0) (N)"),
     },
     "output": _S["output"],
+    # optional tables: the true plant (its metric built as the model's, with the
+    # vehicle's added inertia and mass) and a constant disturbance wrench on it
+    "plant": {
+        "J": ("plant_J", "spd", "the plant's true inertia about its centre of mass (kg m^2), "
+                                "SPD 3x3; omitted: vehicle.J"),
+        "m": ("plant_m", "pos", "the plant's true mass (kg), > 0; omitted: vehicle.m"),
+        "offset": ("plant_offset", "vec", "the true reference-point offset from the centre of "
+                                          "mass, body frame (m); omitted: vehicle.offset"),
+        "C": _S["plant"]["C"],
+        "K": _S["plant"]["K"],
+    },
+    "disturbance": {
+        "constant": _S["disturbance"]["constant"],
+        "force": ("disturbance_force", "vec", "constant force on the plant, body frame (N)"),
+    },
 }
 
 #: tables left out of the TOML and the dict form when none of their keys is given
@@ -198,7 +214,8 @@ _OPTIONAL_TABLES = ("plant", "disturbance")
 # both groups' fields (a field both have sits at the same key in both)
 _LOCATION = {attr: (t, k) for schema in (SCHEMA, SE3_SCHEMA) for t, keys in schema.items()
              for k, (attr, _, _) in keys.items()}
-_PLANT_FIELDS = tuple(a for t in _OPTIONAL_TABLES for a, _, _ in SCHEMA[t].values())
+_PLANT_FIELDS = tuple(dict.fromkeys(a for schema in (SCHEMA, SE3_SCHEMA) for t in _OPTIONAL_TABLES
+                                     for a, _, _ in schema[t].values()))
 _DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description": "",
              **dict.fromkeys(_PLANT_FIELDS),
              # SE(3): optional, the centre of mass and no fluid

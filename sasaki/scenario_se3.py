@@ -28,12 +28,24 @@ Its file has the tables of an SO(3) scenario, with these keys besides::
     V = [0.0, 0.0, 0.0]         # m/s
     force = [0.0, 0.0, 0.0]     # N
 
+    [plant]                     # optional: the true plant, each key omitted = the model's
+    J = [[...]]                 # kg m^2 about its centre of mass
+    m = 102.0                   # kg
+    offset = [0.0, 0.0, 0.03]   # m, the true reference-point offset
+    C = 0.06                    # s
+    K = 0.95
+
+    [disturbance]               # optional: a constant wrench on the plant, body frame
+    constant = [0.0, 0.0, 0.1]  # torque (N m)
+    force = [1.0, 0.0, 0.0]     # N
+
 The metric is ``I = rigid_body(J, m, offset) + diag(J_a, M_a)``
-(:mod:`sasaki.metrics`; the added blocks at the reference point).  The
-nominals are those SE(3) has closed loops for (:data:`SE3_NOMINALS`).  SO(3)
-only: ``[[maneuver.waypoints]]`` and the model-error tables ``[plant]``,
-``[disturbance]`` (the SE(3) loops have no model-error variant); an SE(3) key
-on an SO(3) scenario, or the reverse, is an error that says which group has it.
+(:mod:`sasaki.metrics`; the added blocks at the reference point), the plant's
+``Ip`` the same of the ``[plant]`` values (:func:`plant_params`).  The nominals
+are those SE(3) has closed loops for (:data:`SE3_NOMINALS`).  SO(3) only:
+``[[maneuver.waypoints]]`` and a sinusoidal disturbance (``amplitude``,
+``frequency``); an SE(3) key on an SO(3) scenario, or the reverse, is an error
+that says which group has it.
 """
 from __future__ import annotations
 
@@ -48,8 +60,10 @@ from .scenario_schema import SCHEMA, SE3_SCHEMA
 GROUPS = ("SO3", "SE3")
 SCHEMAS = {"SO3": SCHEMA, "SE3": SE3_SCHEMA}
 _WHY_SO3_ONLY = {
-    "plant": "the SE(3) closed loops have no model-error variant",
-    "disturbance": "the SE(3) closed loops have no model-error variant",
+    "amplitude": "the SE(3) closed loops take a constant disturbance wrench: "
+                 "disturbance.constant and disturbance.force",
+    "frequency": "the SE(3) closed loops take a constant disturbance wrench: "
+                 "disturbance.constant and disturbance.force",
     "waypoints": "the SE(3) nominals are two-point boundary problems",
 }
 
@@ -89,9 +103,11 @@ def unknown_message(source: str, group: str, table: str, unknown: list) -> str:
            f"expected {keys}{hint}"
 
 
-def metric(J: np.ndarray, m: float, offset, J_a, M_a) -> np.ndarray:
+def build_metric(J: np.ndarray, m: float, offset, J_a, M_a,
+                 name: str = "the SE(3) metric rigid_body(J, m, offset) + diag(J_a, M_a)"
+                 ) -> np.ndarray:
     """``rigid_body(J, m, offset) + diag(J_a, M_a)`` (:mod:`sasaki.metrics`), checked
-    symmetric positive definite; shape=[6, 6]."""
+    symmetric positive definite (``name`` in the message); shape=[6, 6]."""
     from . import metrics, validation
 
     I = metrics.rigid_body(J, m, offset)  # noqa: E741
@@ -99,16 +115,69 @@ def metric(J: np.ndarray, m: float, offset, J_a, M_a) -> np.ndarray:
         I[:3, :3] += J_a
     if M_a is not None:
         I[3:, 3:] += M_a
-    return validation.spd(I, 6, "the SE(3) metric rigid_body(J, m, offset) + diag(J_a, M_a)")
+    return validation.spd(I, 6, name)
 
 
 def check(values: dict, source: str) -> None:
-    """The checks across the keys of an SE(3) scenario: its metric is positive definite."""
-    try:
-        metric(values["J"], values["m"], values.get("body_offset"),
-               values.get("added_inertia"), values.get("added_mass"))
-    except ValueError as e:
-        raise ScenarioError(f"{source}: vehicle: {e}") from None
+    """The checks across the keys of an SE(3) scenario: its metric and its plant's are
+    positive definite."""
+    for table, which in (("vehicle", metric), ("plant", plant_metric)):
+        try:
+            which(_Values(values))
+        except ValueError as e:
+            raise ScenarioError(f"{source}: {table}: {e}") from None
+
+
+class _Values:
+    """The fields of a scenario's checked values as attributes (None where absent)."""
+
+    def __init__(self, values: dict):
+        self._values = values
+
+    def __getattr__(self, attr: str) -> Any:
+        return self._values.get(attr)
+
+
+def metric(s: Any) -> np.ndarray:
+    """The model's metric of an SE(3) scenario ``s``: :func:`build_metric` of its
+    ``J``, ``m``, ``body_offset``, ``added_inertia``, ``added_mass``; shape=[6, 6]."""
+    return build_metric(s.J, s.m, s.body_offset, s.added_inertia, s.added_mass)
+
+
+def plant_metric(s: Any) -> np.ndarray:
+    """The true plant's metric ``Ip`` of an SE(3) scenario ``s``: :func:`build_metric`
+    of ``plant_J``, ``plant_m``, ``plant_offset`` (each None: the model's) with the
+    vehicle's added inertia and mass; shape=[6, 6]."""
+    def either(attr: str, model: str) -> Any:
+        v = getattr(s, attr)
+        return getattr(s, model) if v is None else v
+
+    return build_metric(either("plant_J", "J"), either("plant_m", "m"),
+                        either("plant_offset", "body_offset"), s.added_inertia, s.added_mass,
+                        "the plant's metric rigid_body(plant.J, plant.m, plant.offset) + "
+                        "diag(J_a, M_a)")
+
+
+def plant_params(s: Any, I: np.ndarray) -> dict[str, float]:  # noqa: E741
+    """The plant parameters of an SE(3) closed loop (:data:`sasaki.layouts.SE3_PLANT_PARAMS`)
+    for scenario ``s`` whose model metric is ``I`` (6, 6): ``Ip`` (:func:`plant_metric`;
+    ``I`` itself when ``[plant]`` changes none of J, m, offset) and its inverse by
+    entries, ``C_p``, ``K_p`` (``plant.C``, ``plant.K``, else the model's) and the
+    wrench ``d = (disturbance.constant, disturbance.force)`` (zero where not given)."""
+    same = s.plant_J is None and s.plant_m is None and s.plant_offset is None
+    Ip = I if same else plant_metric(s)
+    Ipinv = np.linalg.inv(Ip)
+    out = {}
+    for i in range(6):
+        for j in range(i, 6):
+            out[f"Ip_{i}{j}"], out[f"Ipinv_{i}{j}"] = float(Ip[i, j]), float(Ipinv[i, j])
+    out["C_p"] = s.C if s.plant_C is None else s.plant_C
+    out["K_p"] = s.K if s.plant_K is None else s.plant_K
+    zero = np.zeros(3)
+    d = np.concatenate([zero if s.disturbance is None else s.disturbance,
+                        zero if s.disturbance_force is None else s.disturbance_force])
+    out.update({f"d_{k}": float(d[k]) for k in range(6)})
+    return out
 
 
 def pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:

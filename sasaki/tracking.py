@@ -89,11 +89,15 @@ def jnorm(v: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 def tracking_params(scenario: Scenario, nominal: str) -> dict:
     """The generated system's parameters for ``scenario`` and ``nominal`` (on SE(3)
-    ``I``, ``Iinv`` = ``scenario.metric`` and its inverse, and the position gains)."""
+    ``I``, ``Iinv`` = ``scenario.metric`` and its inverse, the position gains and the
+    true plant, :func:`sasaki.scenario_se3.plant_params`)."""
     nominal = nominal_name(nominal, "tracking_params")
     if scenario.group == "SE3":
+        from .scenario_se3 import plant_params as se3_plant
+
         I = scenario.metric  # noqa: E741
-        p = {"I": I, "Iinv": np.linalg.inv(I), "k_p": scenario.k_p, "k_v": scenario.k_v}
+        p = {"I": I, "Iinv": np.linalg.inv(I), "k_p": scenario.k_p, "k_v": scenario.k_v,
+             **se3_plant(scenario, I)}
     else:
         p = {"J": scenario.J}
     p.update({
@@ -105,7 +109,7 @@ def tracking_params(scenario: Scenario, nominal: str) -> dict:
     })
     if nominal == "natural_quintic_tension":
         p.update(eps1=scenario.eps1, eps2=scenario.eps2)
-    if scenario.model_error:
+    if scenario.model_error and scenario.group == "SO3":
         p.update(plant_params(scenario))
     return p
 
@@ -333,8 +337,8 @@ def simulate(
     Notes
     -----
     On SE(3) the nominal is the ``solve_bvp(..., group="SE3", metric=I)``
-    solution's (``y0_nominal`` in the layout of ``se3_cubic`` or
-    ``se3_quintic_tension``), the loop ``se3_tracking_<nominal>``, on fixed CF4
+    solution's (``y0_nominal`` in the layout of ``se3_cubic``, ``se3_quintic_tension``
+    or ``se3_min_command``), the loop ``se3_tracking_<nominal>``, on fixed CF4
     steps.  The saturation's switches (``|M_raw|_2 = M_max`` over the six
     entries) are located by the Python loop (:func:`_integrate_located_py`) on
     every backend: the C kernel's switch location reads SO(3)'s three entries of

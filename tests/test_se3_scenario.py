@@ -41,7 +41,7 @@ def test_the_lifted_metric_is_the_block_diagonal_one():
     assert not I[:3, 3:].any()
 
 
-@pytest.mark.parametrize("nominal", NOMINALS)
+@pytest.mark.parametrize("nominal", [*NOMINALS, "min_command"])
 def test_paper_lifted_to_se3_has_the_so3_norms(nominal):
     se3 = _lifted()
     r3 = simulate(sc.PAPER, nominal, plan(sc.PAPER, nominal, "numpy").y0, "numpy")
@@ -91,15 +91,13 @@ def _se3_doc() -> dict:
 
 @pytest.mark.parametrize("edit, match", [
     (lambda d: d["vehicle"].update(group="SE2"), r"vehicle.group must be one of \['SO3', 'SE3'\]"),
-    (lambda d: d.update(plant={"C": 0.9}), r"\[plant\] is SO\(3\)-only \(the SE\(3\) closed "
-                                           r"loops have no model-error variant\)"),
-    (lambda d: d.update(disturbance={"constant": Z}), r"\[disturbance\] is SO\(3\)-only"),
+    (lambda d: d.update(plant={"C": 0.9, "Jp": 1.0}), r"unknown key\(s\) \['Jp'\] in \[plant\]"),
     (lambda d: d["maneuver"].update(waypoints=[]), r"maneuver.waypoints is SO\(3\)-only"),
     (lambda d: d["vehicle"].update(colour="red"), r"unknown key\(s\) \['colour'\] in \[vehicle\]"),
     (lambda d: d["vehicle"].pop("m"), r"missing vehicle.m \(mass \(kg\), > 0\)"),
-    (lambda d: d["nominal"].update(trajectories=["min_command"]),
-     r"nominal.trajectories must be distinct names from \['cubic', 'natural_quintic_tension'\] "
-     r"\(the nominals with an SE\(3\) closed loop\)"),
+    (lambda d: d["nominal"].update(trajectories=["geodesic"]),
+     r"nominal.trajectories must be distinct names from \['cubic', 'min_command', "
+     r"'natural_quintic_tension'\] \(the nominals with an SE\(3\) closed loop\)"),
     (lambda d: d["vehicle"].update(added_mass=(-20 * np.eye(3)).tolist()),
      r"vehicle: the SE\(3\) metric .* must be positive definite"),
     (lambda d: d["vehicle"].update(added_mass=[[0, 1, 0], [0, 0, 0], [0, 0, 0]]),
@@ -161,13 +159,9 @@ def test_cli_simulate_writes_the_se3_table_csv_and_figures(tmp_path):
 
 
 def test_what_is_not_on_se3_yet_is_refused_in_one_line(tmp_path):
-    """The minimum command, the optimum studies and sweeps are SO(3)'s: an SE(3)
-    scenario there is a clear error, not a traceback or a table of NaN."""
+    """The optimum studies and sweeps are SO(3)'s: an SE(3) scenario there is a clear
+    error, not a traceback or a table of NaN."""
     import sasaki.sweep as sweep
-
-    s = sc.builtin("se3-docking")
-    with pytest.raises(ScenarioError, match="nominal 'min_command' has no SE\\(3\\) closed loop"):
-        plan(s, "min_command", "numpy")
     from sasaki.sweep.spec import SpecError
 
     with pytest.raises(SpecError, match="'se3-docking' is an SE3 scenario; sweeps run on SO"):

@@ -1,9 +1,10 @@
-"""The generated closed loops on SE(3) (``se3_tracking_cubic``, ``se3_tracking_quintic_tension``).
+"""The generated closed loops on SE(3) (``se3_tracking_cubic``, ``se3_tracking_quintic_tension``,
+``se3_tracking_min_command``).
 
 Independent routes:
 * the generated numpy and C code against a plain-float evaluation of the
   sympy expressions of :mod:`sasaki.derive.lie.tracking` (pydy style), and the
-  exact Jacobian against central differences;
+  exact Jacobian against central differences, with a true plant unlike the model;
 * ``w_d_dot`` against central differences of ``w_d`` along the loop's own flow;
 * zero tracking error at t = 0: the plant flies the nominal and ``M`` is
   :func:`sasaki.command.command`'s feed-forward;
@@ -16,12 +17,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _se3_loop import _metric, _params, _random_state
 
 from sasaki import so3
 from sasaki.command import command, wrench
 from sasaki.dynamics import load_system
 from sasaki.group import SE3
-from sasaki.layouts import GROUP_NOMINAL_OF, GROUP_TRACKING_SYSTEMS, PARAMS, slices
+from sasaki.layouts import GROUP_NOMINAL_OF, GROUP_TRACKING_SYSTEMS, slices
 
 G = SE3()
 
@@ -30,29 +32,6 @@ def _have_c() -> bool:
     from sasaki.backends import build
 
     return build.have_compiler()
-
-
-def _metric(rng: np.random.Generator) -> np.ndarray:
-    A = rng.normal(size=(6, 6))
-    return A @ A.T / 6 + np.eye(6)
-
-
-def _params(name: str, I: np.ndarray, M_max: float = 1e100,  # noqa: E741
-            **given: float) -> dict:
-    p = {"I": I, "Iinv": np.linalg.inv(I), "C": 0.05, "K": 1.0, "k_R": 8.0, "k_Omega": 4.0,
-         "k_p": 6.0, "k_v": 4.0, "k_tau": 20.0, "M_max": M_max}
-    if "eps1" in dict(PARAMS[name]):
-        p.update(eps1=0.3, eps2=0.5)
-    p.update(given)
-    return p
-
-
-def _random_state(name: str, rng: np.random.Generator) -> np.ndarray:
-    y = np.zeros(sum(s.stop - s.start for s in slices(name).values()))
-    for f, s in slices(name).items():
-        y[s] = (G.exp(rng.normal(size=6)).ravel() if f in ("g", "gd")
-                else rng.normal(size=s.stop - s.start))
-    return y
 
 
 def _start(name: str, rng: np.random.Generator, I: np.ndarray, offset=None,  # noqa: E741
@@ -76,10 +55,14 @@ def _start(name: str, rng: np.random.Generator, I: np.ndarray, offset=None,  # n
 @pytest.fixture(scope="module", params=GROUP_TRACKING_SYSTEMS)
 def reference(request):
     from sasaki.derive.first_order import numeric
+    from sasaki.derive.lie.min_command import group_min_command_system
     from sasaki.derive.lie.systems import group_system
     from sasaki.derive.lie.tracking import se3_tracking_system
 
-    sysm = se3_tracking_system(request.param, group_system(GROUP_NOMINAL_OF[request.param]))
+    nominal = GROUP_NOMINAL_OF[request.param]
+    built = (group_min_command_system("SE3") if nominal == "se3_min_command"
+             else group_system(nominal))
+    sysm = se3_tracking_system(request.param, built)
     outs = [e for _, v in sysm.extra["outputs"] for e in v]
     return request.param, numeric(sysm, list(sysm.rhs)), numeric(sysm, outs)
 
@@ -94,7 +77,7 @@ def test_generated_matches_symbolic(reference, backend):
     b_all = load_system(name, backend)
     saturated = 0
     for M_max in (1e100, 2.0):
-        p = _params(name, _metric(rng), M_max)
+        p = _params(name, _metric(rng), M_max, plant=rng)
         b = b_all.bind(**p)
         for _ in range(4):
             y = _random_state(name, rng)
@@ -109,7 +92,7 @@ def test_generated_matches_symbolic(reference, backend):
 @pytest.mark.parametrize("name", GROUP_TRACKING_SYSTEMS)
 def test_jacobian_matches_differences(name):
     rng = np.random.default_rng(5)
-    b = load_system(name, "numpy").bind(**_params(name, _metric(rng)))
+    b = load_system(name, "numpy").bind(**_params(name, _metric(rng), plant=rng))
     y = _random_state(name, rng)
     Jac, d = b.jacobian(y), 1e-6
     fd = np.empty_like(Jac)
@@ -192,7 +175,8 @@ def _lift(so3_state: np.ndarray, so3_name: str, name: str) -> np.ndarray:
 
 @pytest.mark.parametrize("nominal, name", [("cubic", "se3_tracking_cubic"),
                                            ("natural_quintic_tension",
-                                            "se3_tracking_quintic_tension")])
+                                            "se3_tracking_quintic_tension"),
+                                           ("min_command", "se3_tracking_min_command")])
 def test_without_translation_the_loop_is_the_so3_loop(nominal, name):
     from sasaki.experiment import plan
     from sasaki.scenario import PAPER
@@ -238,7 +222,7 @@ def test_stage_jacobian_matches_differences(name):
     ``g exp(t E_c)``, the stage reading both through ``g^-1 g_d``): numpy's
     against central differences."""
     rng = np.random.default_rng(9)
-    p = _params(name, _metric(rng))
+    p = _params(name, _metric(rng), plant=rng)
     y = _random_state(name, rng)
     b = load_system(name, "numpy").bind(**p)
     cols = _stage_columns(name, y)
@@ -267,7 +251,7 @@ def test_stage_jacobian_c_matches_numpy(name):
     if not _have_c():
         pytest.skip("no C compiler")
     rng = np.random.default_rng(9)
-    p = _params(name, _metric(rng))
+    p = _params(name, _metric(rng), plant=rng)
     y = _random_state(name, rng)
     SJ = load_system(name, "numpy").bind(**p).stage_jacobian(y)
     got = load_system(name, "c").bind(**p).stage_jacobian(y)

@@ -2,12 +2,16 @@
 
 ``se3_tracking_system(name, nominal)`` builds, with a general symmetric metric
 ``I`` (6 x 6, :func:`~.metric.symbolic_metric`), the first-order system of a
-fully actuated rigid body with first-order actuators::
+fully actuated rigid body with first-order actuators, the true plant's own
+metric ``Ip``, actuator ``C_p``, ``K_p`` and a constant disturbance wrench ``d``
+(torque then force, body frame)::
 
-    g' = g hat(xi),   I xi' = ad_xi^T I xi + w,   C w' + w = K M,
+    g' = g hat(xi),   Ip xi' = ad_xi^T Ip xi + w + d,   C_p w' + w = K_p M,
 
 twists ``xi = (omega, v)`` in the body frame (:mod:`.instances`), under the
-actuator feedback of the SO(3) loop (:mod:`sasaki.derive.tracking`)::
+actuator feedback of the SO(3) loop (:mod:`sasaki.derive.tracking`), which
+knows only the model ``I``, ``C``, ``K`` (``Ip = I``, ``C_p = C``, ``K_p = K``,
+``d = 0`` is the loop without model error)::
 
     M = sat( (w + C w_d_dot - C k_tau e_w) / K ),   e_w = w - w_d,
 
@@ -30,9 +34,12 @@ error in the body frame ``e_p = R^T (p - p_d) = -q``; ``K_g = diag(k_R, k_p)``,
 The nominal ``(g_d, W0..Wk)`` is integrated alongside (``xi_d = W0``, its
 generated system :data:`sasaki.layouts.GROUP_NOMINAL_OF`), so ``xi_d_dot`` and
 ``xi_d_ddot`` are exact functions of the state; ``w_d_dot`` is the exact Lie
-derivative of ``w_d`` along the closed loop (:func:`~sasaki.derive.tracking.
-_lie_derivative`, as on SO(3)); ``u = I^-1 w' + nabla_xi (I^-1 w)`` and ``L2``
-integrates ``|u|_I^2`` and ``|M|_I^2``.  Every product ``I b``, bracket and
+derivative of ``w_d`` along the closed loop as the controller models it
+(``I xi' = ad_xi^T I xi + w``: :func:`~sasaki.derive.tracking._lie_derivative`, as
+SO(3)'s model-error variant does); ``u = I^-1 w' + nabla_xi (I^-1 w)`` with the
+plant's true ``w'``, and ``L2`` integrates ``|u|_I^2`` and ``|M|_I^2`` (the model's
+metric, as on SO(3)).  The minimum-command nominal (``se3_min_command``) has
+intermediates of its own, which come first.  Every product ``I b``, bracket and
 ``Ad_h`` is a named intermediate, so the expressions stay structured.
 """
 
@@ -40,7 +47,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from sasaki.layouts import GROUP_NOMINAL_OF, LAYOUTS, OUTPUTS, PARAMS
+from sasaki.layouts import GROUP_NOMINAL_OF, LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS
 
 from ..first_order import FirstOrderSystem, Param
 from ..functionals import eps_symbols
@@ -77,13 +84,20 @@ def _fields(name: str) -> dict[str, sp.Matrix]:
     return out
 
 
-def _params(name: str, I: sp.Matrix, Iinv: sp.Matrix) -> tuple[Param, ...]:  # noqa: E741
+def _params(name: str, I: sp.Matrix, Iinv: sp.Matrix,  # noqa: E741
+            plant: dict[str, sp.Symbol]) -> tuple[Param, ...]:
+    """The loop's parameters: ``I``, ``Iinv`` as matrices, the plant's metric entries
+    (``plant``: name -> symbol of :func:`~.metric.symbolic_metric`) as scalars."""
     out = []
     for p, shape in PARAMS[name]:
         if p in ("I", "Iinv"):
             syms = tuple(I if p == "I" else Iinv)
         elif p in eps_symbols:
             syms = (eps_symbols[p],)
+        elif p in plant:
+            syms = (plant[p],)
+        elif p in SIGNED_PARAMS:  # the disturbance wrench
+            syms = (sp.Symbol(p, real=True),)
         else:
             syms = (sp.Symbol(p, positive=True),)
         out.append(Param(p, tuple(shape), syms))
@@ -103,7 +117,8 @@ class SE3TrackingExprs:
     ``h_dot`` (the top 12 entries of ``g^-1 g_d`` and of its rate), ``IW0``,
     ``xi_d_dot``, ``I xi_d_dot``, ``xi_d_ddot``, ``xi_d_body = Ad_h xi_d``,
     ``xi_d_dot_body = Ad_h xi_d_dot`` and their rates, ``a_d = Ad_h xi_d_dot - [xi,
-    xi_d_body]`` and its rate, ``w_d``, ``w_d_dot``, ``M_raw``, ``M``, ``w_dot``,
+    xi_d_body]`` and its rate, ``w_d``, ``w_d_dot``, ``M_raw``, ``M``, ``w_dot`` (the
+    plant's actuator), ``Ipxi = Ip xi``, ``xi_dot_p`` (the plant's twist rate),
     ``Iinv_w = I^-1 w``, ``u``.
     """
 
@@ -118,7 +133,9 @@ class SE3TrackingExprs:
         I, Iinv = sp.Matrix(metric.I), sp.Matrix(metric.Iinv)  # noqa: E741
         self.I = I
         self.fields = f = _fields(name)
-        self.params = _params(name, I, Iinv)
+        plant = symbolic_metric(6, "Ip")
+        Ip, Ipinv = sp.Matrix(plant.I), sp.Matrix(plant.Iinv)
+        self.params = _params(name, I, Iinv, {str(s): s for s in (*Ip, *Ipinv)})
         if tuple(nominal.params) != self.params[: len(nominal.params)]:
             raise AssertionError("the nominal's parameter symbols differ from the closed loop's")
         p = {q.name: q.symbols[0] for q in self.params if q.shape == ()}
@@ -168,13 +185,16 @@ class SE3TrackingExprs:
         C, K, k_tau = p["C"], p["K"], p["k_tau"]
         self.M_raw = self._vec("M_raw", (w + C * self.w_d_dot - C * k_tau * self.e_w) / K)
         self.M = self._vec("M", saturate(self.M_raw, p["M_max"]))
-        self.w_dot = self._vec("w_dot", (K * self.M - w) / C)
+        # the true plant: its own actuator, metric and a constant disturbance wrench d
+        self.w_dot = self._vec("w_dot", (p["K_p"] * self.M - w) / p["C_p"])
+        d = sp.Matrix([p[f"d_{k}"] for k in range(6)])
+        Ipxi = self._vec("Ipxi", Ip * xi)
+        self.xi_dot_p = self._vec("xi_dot_p", Ipinv * (ad(xi).T * Ipxi + w + d))
         # u = I^-1 w' + nabla_xi b, b = I^-1 w: nabla_xi b = ([xi, b] - I^-1 (ad_xi^T I b
         # + ad_b^T I xi)) / 2 with I b = w, so one I^-1 product for all of u
         b = self._vec("Iinv_w", Iinv * w)
         inner = self._vec("Iu", self.w_dot - (ad(xi).T * w + ad(b).T * Ixi) / 2)
         self.u = self._vec("u", Iinv * inner + br(xi, b) / 2)
-        self.xi_dot = xi_dot
 
     def _vec(self, key: str, expr: sp.Matrix) -> sp.Matrix:
         syms = sp.Matrix(sp.symbols(f"i_{key}_0:{len(expr)}", real=True))
@@ -200,7 +220,7 @@ class SE3TrackingExprs:
         """The rhs of every vector field (in the state and the placeholders)."""
         I, u, M = self.I, self.u, self.M  # noqa: E741
         L2 = sp.Matrix([(u.T * I * u)[0, 0], (M.T * I * M)[0, 0]])
-        return {"xi": self.xi_dot, "w": self.w_dot, "L2": L2, **self.nominal_rhs}
+        return {"xi": self.xi_dot_p, "w": self.w_dot, "L2": L2, **self.nominal_rhs}
 
 
 def _check_equal(nominal: FirstOrderSystem, theirs: sp.Matrix, mine: sp.Matrix,
@@ -229,5 +249,6 @@ def se3_tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSyste
         jacobian="reverse",
         doc=("closed-loop pose tracking on SE(3) with first-order actuator dynamics, "
              "the Bullo-Murray geometric tracking wrench (Lee's attitude error) and "
-             f"saturated actuator feedback, nominal {GROUP_NOMINAL_OF[name]}"),
+             "saturated actuator feedback, the plant with its own metric, actuator and "
+             f"constant disturbance wrench, nominal {GROUP_NOMINAL_OF[name]}"),
     )
