@@ -63,8 +63,11 @@ group systems (``se3_<family>``, ``se2_<family>``, :data:`GROUP_OF`)
 tracking on SE(3) (``se3_tracking_<nominal>``, :data:`GROUP_NOMINAL_OF`)
     The closed loop of the same actuator on SE(3): ``g``, ``xi``, ``w``: the
     plant's pose, body twist and actuator wrench (``g' = g hat(xi)``,
-    ``I xi' = ad_xi^T I xi + w``, ``C w' + w = K M``); ``L2 = (int |u|_I^2,
-    int |M|_I^2)``; ``gd`` and ``W0..Wk``: the nominal (``xi_d = W0``).
+    ``Ip xi' = ad_xi^T Ip xi + w + d``, ``C_p w' + w = K_p M``: the true plant's
+    own metric, actuator and constant disturbance wrench, :data:`SE3_PLANT_PARAMS`,
+    while the controller assumes ``I``, ``C``, ``K``, ``d = 0``); ``L2 = (int |u|_I^2,
+    int |M|_I^2)``; ``gd`` and ``W0..Wk``: the nominal (``xi_d = W0``; for
+    ``se3_min_command`` its ``W0..W4``).
     Outputs: ``eg = (e_R, e_p)`` on ``h = g^-1 gd`` (``e_R = vee(Q^T - Q) / 2``
     with ``Q`` the rotation block of ``h``, ``e_p = R^T (p - p_d)``), ``exi = xi
     - Ad_h xi_d``, ``ew = w - w_d``, the desired wrench ``w_d`` and its exact
