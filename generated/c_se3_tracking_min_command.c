@@ -13,9 +13,10 @@
  *                          states[(n_steps+1)*76], stm[56*56], stm_all or NULL)
  *   and the same with packed parameters P = [J(36), Jinv(36), C, K, k_R, k_Omega, k_p, k_v, k_tau, M_max, Ip_00, Ip_01, Ip_02, Ip_03, Ip_04, Ip_05, Ip_11, Ip_12, Ip_13, Ip_14, Ip_15, Ip_22, Ip_23, Ip_24, Ip_25, Ip_33, Ip_34, Ip_35, Ip_44, Ip_45, Ip_55, Ipinv_00, Ipinv_01, Ipinv_02, Ipinv_03, Ipinv_04, Ipinv_05, Ipinv_11, Ipinv_12, Ipinv_13, Ipinv_14, Ipinv_15, Ipinv_22, Ipinv_23, Ipinv_24, Ipinv_25, Ipinv_33, Ipinv_34, Ipinv_35, Ipinv_44, Ipinv_45, Ipinv_55, C_p, K_p, d_0, d_1, d_2, d_3, d_4, d_5] (130 doubles):
  *   se3_tracking_min_command_rhs_p(y, P, out), se3_tracking_min_command_jac_p, se3_tracking_min_command_stage_p, se3_tracking_min_command_stage_jac_p,
- *   se3_tracking_min_command_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   se3_tracking_min_command_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   se3_tracking_min_command_outputs_p(y, P, out[48]): eg (6), exi (6), ew (6), w_d (6), w_d_dot (6), M (6), M_raw (6), u (6),
  *   se3_tracking_min_command_cf4_p(y0, t0, h, n_steps, P, states), se3_tracking_min_command_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
+ *   se3_tracking_min_command_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events, lim)
  *   const char* se3_tracking_min_command_source_sha256(void)
  */
 /* clock_gettime (the run limits of kernels/cf4.h) under -std=c99 */
@@ -25,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "2f9c84df5081cc6ad8790b4023b4b267814f21ea421965793aceb953adf7dffd"
+#define SASAKI_SOURCE_SHA256 "8c1b3aa6c9a0d3c4dfce63429808317a52622c772e69abd5bc946b8633418aee"
 
 #define N 76
 #define NT 56
@@ -33,6 +34,8 @@
 #define NROT 2
 #define NV 44
 #define NP 130
+/* the entries of M_raw, after the stage map in stage_switch (kernels/located.h) */
+#define NM 6
 /* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
 #define RK_S 12
 #define RK_ROT_FREE 0
@@ -13187,8 +13190,692 @@ void se3_tracking_min_command_jac_batch_p(long m, const double* y, const double*
         eval_jac(y + i * N, P, out + i * 5776);
 }
 
-/* stage: 56 */
+/* stage: 56, the first 56 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double g[62];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 56);
+}
+
+void se3_tracking_min_command_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+
+/* m states y[m*N] -> out[m*56] */
+void se3_tracking_min_command_stage_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage(y + i * N, P, out + i * 56);
+}
+
+/* stage_jac: 56 x 56, row-major, 876 structural nonzeros: the stage map
+ * reads no entry of g (left invariance), so this is a block of jac
+ * and constants, copied from eval_jac (one copy of the derivative chain) */
+static const int STAGE_JAC_SRC[744] = { 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1308, 1309, 1310, 1311, 1312, 1313, 1239, 1315, 1316, 1317, 1318, 1319, 1384, 1385, 1386, 1387, 1388, 1389, 1240, 1316, 1392, 1393, 1394, 1395, 1460, 1461, 1462, 1463, 1464, 1465, 1241, 1317, 1393, 1469, 1470, 1471, 1536, 1537, 1538, 1539, 1540, 1541, 1242, 1318, 1394, 1470, 1546, 1547, 1612, 1613, 1614, 1615, 1616, 1617, 1243, 1319, 1395, 1471, 1547, 1623, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 2039, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 3542, 3543, 3544, 3545, 3546, 3547, 3618, 3619, 3620, 3621, 3622, 3623, 3694, 3695, 3696, 3697, 3698, 3699, 3770, 3771, 3772, 3773, 3774, 3775, 3846, 3847, 3848, 3849, 3850, 3851, 3922, 3923, 3924, 3925, 3926, 3927, 3998, 3999, 4000, 4001, 4002, 4003, 4004, 4005, 4006, 4007, 4008, 4009, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4150, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4158, 4159, 4160, 4161, 4226, 4227, 4228, 4229, 4230, 4231, 4232, 4233, 4234, 4235, 4236, 4237, 4302, 4303, 4304, 4305, 4306, 4307, 4308, 4309, 4310, 4311, 4312, 4313, 4378, 4379, 4380, 4381, 4382, 4383, 4384, 4385, 4386, 4387, 4388, 4389, 4454, 4455, 4456, 4457, 4458, 4459, 4466, 4467, 4468, 4469, 4470, 4471, 4530, 4531, 4532, 4533, 4534, 4535, 4542, 4543, 4544, 4545, 4546, 4547, 4606, 4607, 4608, 4609, 4610, 4611, 4618, 4619, 4620, 4621, 4622, 4623, 4682, 4683, 4684, 4685, 4686, 4687, 4694, 4695, 4696, 4697, 4698, 4699, 4758, 4759, 4760, 4761, 4762, 4763, 4770, 4771, 4772, 4773, 4774, 4775, 4834, 4835, 4836, 4837, 4838, 4839, 4846, 4847, 4848, 4849, 4850, 4851, 4910, 4911, 4912, 4913, 4914, 4915, 4928, 4929, 4930, 4931, 4932, 4933, 4986, 4987, 4988, 4989, 4990, 4991, 5004, 5005, 5006, 5007, 5008, 5009, 5062, 5063, 5064, 5065, 5066, 5067, 5080, 5081, 5082, 5083, 5084, 5085, 5138, 5139, 5140, 5141, 5142, 5143, 5156, 5157, 5158, 5159, 5160, 5161, 5214, 5215, 5216, 5217, 5218, 5219, 5232, 5233, 5234, 5235, 5236, 5237, 5290, 5291, 5292, 5293, 5294, 5295, 5308, 5309, 5310, 5311, 5312, 5313, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5374, 5375, 5376, 5377, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5385, 5386, 5387, 5388, 5389, 5390, 5391, 5392, 5393, 5394, 5395, 5442, 5443, 5444, 5445, 5446, 5447, 5448, 5449, 5450, 5451, 5452, 5453, 5454, 5455, 5456, 5457, 5458, 5459, 5460, 5461, 5462, 5463, 5464, 5465, 5466, 5467, 5468, 5469, 5470, 5471, 5518, 5519, 5520, 5521, 5522, 5523, 5524, 5525, 5526, 5527, 5528, 5529, 5530, 5531, 5532, 5533, 5534, 5535, 5536, 5537, 5538, 5539, 5540, 5541, 5542, 5543, 5544, 5545, 5546, 5547, 5594, 5595, 5596, 5597, 5598, 5599, 5600, 5601, 5602, 5603, 5604, 5605, 5606, 5607, 5608, 5609, 5610, 5611, 5612, 5613, 5614, 5615, 5616, 5617, 5618, 5619, 5620, 5621, 5622, 5623, 5670, 5671, 5672, 5673, 5674, 5675, 5676, 5677, 5678, 5679, 5680, 5681, 5682, 5683, 5684, 5685, 5686, 5687, 5688, 5689, 5690, 5691, 5692, 5693, 5694, 5695, 5696, 5697, 5698, 5699, 5746, 5747, 5748, 5749, 5750, 5751, 5752, 5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5761, 5762, 5763, 5764, 5765, 5766, 5767, 5768, 5769, 5770, 5771, 5772, 5773, 5774, 5775 };
+static const int STAGE_JAC_DST[744] = { 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1482, 1483, 1484, 1485, 1486, 1487, 1538, 1539, 1540, 1541, 1542, 1543, 1594, 1595, 1596, 1597, 1598, 1599, 1650, 1651, 1652, 1653, 1654, 1655, 1706, 1707, 1708, 1709, 1710, 1711, 1762, 1763, 1764, 1765, 1766, 1767, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1986, 1987, 1988, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2154, 2155, 2156, 2157, 2158, 2159, 2166, 2167, 2168, 2169, 2170, 2171, 2210, 2211, 2212, 2213, 2214, 2215, 2222, 2223, 2224, 2225, 2226, 2227, 2266, 2267, 2268, 2269, 2270, 2271, 2278, 2279, 2280, 2281, 2282, 2283, 2322, 2323, 2324, 2325, 2326, 2327, 2334, 2335, 2336, 2337, 2338, 2339, 2378, 2379, 2380, 2381, 2382, 2383, 2390, 2391, 2392, 2393, 2394, 2395, 2434, 2435, 2436, 2437, 2438, 2439, 2446, 2447, 2448, 2449, 2450, 2451, 2490, 2491, 2492, 2493, 2494, 2495, 2508, 2509, 2510, 2511, 2512, 2513, 2546, 2547, 2548, 2549, 2550, 2551, 2564, 2565, 2566, 2567, 2568, 2569, 2602, 2603, 2604, 2605, 2606, 2607, 2620, 2621, 2622, 2623, 2624, 2625, 2658, 2659, 2660, 2661, 2662, 2663, 2676, 2677, 2678, 2679, 2680, 2681, 2714, 2715, 2716, 2717, 2718, 2719, 2732, 2733, 2734, 2735, 2736, 2737, 2770, 2771, 2772, 2773, 2774, 2775, 2788, 2789, 2790, 2791, 2792, 2793, 2826, 2827, 2828, 2829, 2830, 2831, 2832, 2833, 2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846, 2847, 2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2882, 2883, 2884, 2885, 2886, 2887, 2888, 2889, 2890, 2891, 2892, 2893, 2894, 2895, 2896, 2897, 2898, 2899, 2900, 2901, 2902, 2903, 2904, 2905, 2906, 2907, 2908, 2909, 2910, 2911, 2938, 2939, 2940, 2941, 2942, 2943, 2944, 2945, 2946, 2947, 2948, 2949, 2950, 2951, 2952, 2953, 2954, 2955, 2956, 2957, 2958, 2959, 2960, 2961, 2962, 2963, 2964, 2965, 2966, 2967, 2994, 2995, 2996, 2997, 2998, 2999, 3000, 3001, 3002, 3003, 3004, 3005, 3006, 3007, 3008, 3009, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 3018, 3019, 3020, 3021, 3022, 3023, 3050, 3051, 3052, 3053, 3054, 3055, 3056, 3057, 3058, 3059, 3060, 3061, 3062, 3063, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071, 3072, 3073, 3074, 3075, 3076, 3077, 3078, 3079, 3106, 3107, 3108, 3109, 3110, 3111, 3112, 3113, 3114, 3115, 3116, 3117, 3118, 3119, 3120, 3121, 3122, 3123, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3132, 3133, 3134, 3135 };
+static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    double full[N * N];
+    eval_jac(y, P, full);
+    memset(out, 0, sizeof(double) * 3136);
+    for (int i = 0; i < 744; ++i)
+        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
+    out[6] = 1;
+    out[63] = 1;
+    out[120] = 1;
+    out[177] = 1;
+    out[234] = 1;
+    out[291] = 1;
+    out[362] = 1;
+    out[419] = 1;
+    out[476] = 1;
+    out[533] = 1;
+    out[590] = 1;
+    out[647] = 1;
+    out[1008] = full[1673]*y[2] - full[1674]*y[1] + full[1677]*y[6] - full[1678]*y[5] + full[1681]*y[10] - full[1682]*y[9];
+    out[1009] = -full[1672]*y[2] + full[1674]*y[0] - full[1676]*y[6] + full[1678]*y[4] - full[1680]*y[10] + full[1682]*y[8];
+    out[1010] = full[1672]*y[1] - full[1673]*y[0] + full[1676]*y[5] - full[1677]*y[4] + full[1680]*y[9] - full[1681]*y[8];
+    out[1011] = full[1675]*y[0] + full[1679]*y[4] + full[1683]*y[8];
+    out[1012] = full[1675]*y[1] + full[1679]*y[5] + full[1683]*y[9];
+    out[1013] = full[1675]*y[2] + full[1679]*y[6] + full[1683]*y[10];
+    out[1028] = full[1703]*y[32] - full[1704]*y[31] + full[1707]*y[36] - full[1708]*y[35] + full[1711]*y[40] - full[1712]*y[39] + full[1715]*y[44] - full[1716]*y[43];
+    out[1029] = -full[1702]*y[32] + full[1704]*y[30] - full[1706]*y[36] + full[1708]*y[34] - full[1710]*y[40] + full[1712]*y[38] - full[1714]*y[44] + full[1716]*y[42];
+    out[1030] = full[1702]*y[31] - full[1703]*y[30] + full[1706]*y[35] - full[1707]*y[34] + full[1710]*y[39] - full[1711]*y[38] + full[1714]*y[43] - full[1715]*y[42];
+    out[1031] = full[1705]*y[30] + full[1709]*y[34] + full[1713]*y[38] + full[1717]*y[42];
+    out[1032] = full[1705]*y[31] + full[1709]*y[35] + full[1713]*y[39] + full[1717]*y[43];
+    out[1033] = full[1705]*y[32] + full[1709]*y[36] + full[1713]*y[40] + full[1717]*y[44];
+    out[1064] = full[1749]*y[2] - full[1750]*y[1] + full[1753]*y[6] - full[1754]*y[5] + full[1757]*y[10] - full[1758]*y[9];
+    out[1065] = -full[1748]*y[2] + full[1750]*y[0] - full[1752]*y[6] + full[1754]*y[4] - full[1756]*y[10] + full[1758]*y[8];
+    out[1066] = full[1748]*y[1] - full[1749]*y[0] + full[1752]*y[5] - full[1753]*y[4] + full[1756]*y[9] - full[1757]*y[8];
+    out[1067] = full[1751]*y[0] + full[1755]*y[4] + full[1759]*y[8];
+    out[1068] = full[1751]*y[1] + full[1755]*y[5] + full[1759]*y[9];
+    out[1069] = full[1751]*y[2] + full[1755]*y[6] + full[1759]*y[10];
+    out[1084] = full[1779]*y[32] - full[1780]*y[31] + full[1783]*y[36] - full[1784]*y[35] + full[1787]*y[40] - full[1788]*y[39] + full[1791]*y[44] - full[1792]*y[43];
+    out[1085] = -full[1778]*y[32] + full[1780]*y[30] - full[1782]*y[36] + full[1784]*y[34] - full[1786]*y[40] + full[1788]*y[38] - full[1790]*y[44] + full[1792]*y[42];
+    out[1086] = full[1778]*y[31] - full[1779]*y[30] + full[1782]*y[35] - full[1783]*y[34] + full[1786]*y[39] - full[1787]*y[38] + full[1790]*y[43] - full[1791]*y[42];
+    out[1087] = full[1781]*y[30] + full[1785]*y[34] + full[1789]*y[38] + full[1793]*y[42];
+    out[1088] = full[1781]*y[31] + full[1785]*y[35] + full[1789]*y[39] + full[1793]*y[43];
+    out[1089] = full[1781]*y[32] + full[1785]*y[36] + full[1789]*y[40] + full[1793]*y[44];
+    out[1120] = full[1825]*y[2] - full[1826]*y[1] + full[1829]*y[6] - full[1830]*y[5] + full[1833]*y[10] - full[1834]*y[9];
+    out[1121] = -full[1824]*y[2] + full[1826]*y[0] - full[1828]*y[6] + full[1830]*y[4] - full[1832]*y[10] + full[1834]*y[8];
+    out[1122] = full[1824]*y[1] - full[1825]*y[0] + full[1828]*y[5] - full[1829]*y[4] + full[1832]*y[9] - full[1833]*y[8];
+    out[1123] = full[1827]*y[0] + full[1831]*y[4] + full[1835]*y[8];
+    out[1124] = full[1827]*y[1] + full[1831]*y[5] + full[1835]*y[9];
+    out[1125] = full[1827]*y[2] + full[1831]*y[6] + full[1835]*y[10];
+    out[1140] = full[1855]*y[32] - full[1856]*y[31] + full[1859]*y[36] - full[1860]*y[35] + full[1863]*y[40] - full[1864]*y[39] + full[1867]*y[44] - full[1868]*y[43];
+    out[1141] = -full[1854]*y[32] + full[1856]*y[30] - full[1858]*y[36] + full[1860]*y[34] - full[1862]*y[40] + full[1864]*y[38] - full[1866]*y[44] + full[1868]*y[42];
+    out[1142] = full[1854]*y[31] - full[1855]*y[30] + full[1858]*y[35] - full[1859]*y[34] + full[1862]*y[39] - full[1863]*y[38] + full[1866]*y[43] - full[1867]*y[42];
+    out[1143] = full[1857]*y[30] + full[1861]*y[34] + full[1865]*y[38] + full[1869]*y[42];
+    out[1144] = full[1857]*y[31] + full[1861]*y[35] + full[1865]*y[39] + full[1869]*y[43];
+    out[1145] = full[1857]*y[32] + full[1861]*y[36] + full[1865]*y[40] + full[1869]*y[44];
+    out[1176] = full[1901]*y[2] - full[1902]*y[1] + full[1905]*y[6] - full[1906]*y[5] + full[1909]*y[10] - full[1910]*y[9];
+    out[1177] = -full[1900]*y[2] + full[1902]*y[0] - full[1904]*y[6] + full[1906]*y[4] - full[1908]*y[10] + full[1910]*y[8];
+    out[1178] = full[1900]*y[1] - full[1901]*y[0] + full[1904]*y[5] - full[1905]*y[4] + full[1908]*y[9] - full[1909]*y[8];
+    out[1179] = full[1903]*y[0] + full[1907]*y[4] + full[1911]*y[8];
+    out[1180] = full[1903]*y[1] + full[1907]*y[5] + full[1911]*y[9];
+    out[1181] = full[1903]*y[2] + full[1907]*y[6] + full[1911]*y[10];
+    out[1196] = full[1931]*y[32] - full[1932]*y[31] + full[1935]*y[36] - full[1936]*y[35] + full[1939]*y[40] - full[1940]*y[39] + full[1943]*y[44] - full[1944]*y[43];
+    out[1197] = -full[1930]*y[32] + full[1932]*y[30] - full[1934]*y[36] + full[1936]*y[34] - full[1938]*y[40] + full[1940]*y[38] - full[1942]*y[44] + full[1944]*y[42];
+    out[1198] = full[1930]*y[31] - full[1931]*y[30] + full[1934]*y[35] - full[1935]*y[34] + full[1938]*y[39] - full[1939]*y[38] + full[1942]*y[43] - full[1943]*y[42];
+    out[1199] = full[1933]*y[30] + full[1937]*y[34] + full[1941]*y[38] + full[1945]*y[42];
+    out[1200] = full[1933]*y[31] + full[1937]*y[35] + full[1941]*y[39] + full[1945]*y[43];
+    out[1201] = full[1933]*y[32] + full[1937]*y[36] + full[1941]*y[40] + full[1945]*y[44];
+    out[1232] = full[1977]*y[2] - full[1978]*y[1] + full[1981]*y[6] - full[1982]*y[5] + full[1985]*y[10] - full[1986]*y[9];
+    out[1233] = -full[1976]*y[2] + full[1978]*y[0] - full[1980]*y[6] + full[1982]*y[4] - full[1984]*y[10] + full[1986]*y[8];
+    out[1234] = full[1976]*y[1] - full[1977]*y[0] + full[1980]*y[5] - full[1981]*y[4] + full[1984]*y[9] - full[1985]*y[8];
+    out[1235] = full[1979]*y[0] + full[1983]*y[4] + full[1987]*y[8];
+    out[1236] = full[1979]*y[1] + full[1983]*y[5] + full[1987]*y[9];
+    out[1237] = full[1979]*y[2] + full[1983]*y[6] + full[1987]*y[10];
+    out[1252] = full[2007]*y[32] - full[2008]*y[31] + full[2011]*y[36] - full[2012]*y[35] + full[2015]*y[40] - full[2016]*y[39] + full[2019]*y[44] - full[2020]*y[43];
+    out[1253] = -full[2006]*y[32] + full[2008]*y[30] - full[2010]*y[36] + full[2012]*y[34] - full[2014]*y[40] + full[2016]*y[38] - full[2018]*y[44] + full[2020]*y[42];
+    out[1254] = full[2006]*y[31] - full[2007]*y[30] + full[2010]*y[35] - full[2011]*y[34] + full[2014]*y[39] - full[2015]*y[38] + full[2018]*y[43] - full[2019]*y[42];
+    out[1255] = full[2009]*y[30] + full[2013]*y[34] + full[2017]*y[38] + full[2021]*y[42];
+    out[1256] = full[2009]*y[31] + full[2013]*y[35] + full[2017]*y[39] + full[2021]*y[43];
+    out[1257] = full[2009]*y[32] + full[2013]*y[36] + full[2017]*y[40] + full[2021]*y[44];
+    out[1288] = full[2053]*y[2] - full[2054]*y[1] + full[2057]*y[6] - full[2058]*y[5] + full[2061]*y[10] - full[2062]*y[9];
+    out[1289] = -full[2052]*y[2] + full[2054]*y[0] - full[2056]*y[6] + full[2058]*y[4] - full[2060]*y[10] + full[2062]*y[8];
+    out[1290] = full[2052]*y[1] - full[2053]*y[0] + full[2056]*y[5] - full[2057]*y[4] + full[2060]*y[9] - full[2061]*y[8];
+    out[1291] = full[2055]*y[0] + full[2059]*y[4] + full[2063]*y[8];
+    out[1292] = full[2055]*y[1] + full[2059]*y[5] + full[2063]*y[9];
+    out[1293] = full[2055]*y[2] + full[2059]*y[6] + full[2063]*y[10];
+    out[1308] = full[2083]*y[32] - full[2084]*y[31] + full[2087]*y[36] - full[2088]*y[35] + full[2091]*y[40] - full[2092]*y[39] + full[2095]*y[44] - full[2096]*y[43];
+    out[1309] = -full[2082]*y[32] + full[2084]*y[30] - full[2086]*y[36] + full[2088]*y[34] - full[2090]*y[40] + full[2092]*y[38] - full[2094]*y[44] + full[2096]*y[42];
+    out[1310] = full[2082]*y[31] - full[2083]*y[30] + full[2086]*y[35] - full[2087]*y[34] + full[2090]*y[39] - full[2091]*y[38] + full[2094]*y[43] - full[2095]*y[42];
+    out[1311] = full[2085]*y[30] + full[2089]*y[34] + full[2093]*y[38] + full[2097]*y[42];
+    out[1312] = full[2085]*y[31] + full[2089]*y[35] + full[2093]*y[39] + full[2097]*y[43];
+    out[1313] = full[2085]*y[32] + full[2089]*y[36] + full[2093]*y[40] + full[2097]*y[44];
+    out[1344] = full[2129]*y[2] - full[2130]*y[1] + full[2133]*y[6] - full[2134]*y[5] + full[2137]*y[10] - full[2138]*y[9];
+    out[1345] = -full[2128]*y[2] + full[2130]*y[0] - full[2132]*y[6] + full[2134]*y[4] - full[2136]*y[10] + full[2138]*y[8];
+    out[1346] = full[2128]*y[1] - full[2129]*y[0] + full[2132]*y[5] - full[2133]*y[4] + full[2136]*y[9] - full[2137]*y[8];
+    out[1347] = full[2131]*y[0] + full[2135]*y[4] + full[2139]*y[8];
+    out[1348] = full[2131]*y[1] + full[2135]*y[5] + full[2139]*y[9];
+    out[1349] = full[2131]*y[2] + full[2135]*y[6] + full[2139]*y[10];
+    out[1364] = full[2159]*y[32] - full[2160]*y[31] + full[2163]*y[36] - full[2164]*y[35] + full[2167]*y[40] - full[2168]*y[39] + full[2171]*y[44] - full[2172]*y[43];
+    out[1365] = -full[2158]*y[32] + full[2160]*y[30] - full[2162]*y[36] + full[2164]*y[34] - full[2166]*y[40] + full[2168]*y[38] - full[2170]*y[44] + full[2172]*y[42];
+    out[1366] = full[2158]*y[31] - full[2159]*y[30] + full[2162]*y[35] - full[2163]*y[34] + full[2166]*y[39] - full[2167]*y[38] + full[2170]*y[43] - full[2171]*y[42];
+    out[1367] = full[2161]*y[30] + full[2165]*y[34] + full[2169]*y[38] + full[2173]*y[42];
+    out[1368] = full[2161]*y[31] + full[2165]*y[35] + full[2169]*y[39] + full[2173]*y[43];
+    out[1369] = full[2161]*y[32] + full[2165]*y[36] + full[2169]*y[40] + full[2173]*y[44];
+    out[1400] = full[2205]*y[2] - full[2206]*y[1] + full[2209]*y[6] - full[2210]*y[5] + full[2213]*y[10] - full[2214]*y[9];
+    out[1401] = -full[2204]*y[2] + full[2206]*y[0] - full[2208]*y[6] + full[2210]*y[4] - full[2212]*y[10] + full[2214]*y[8];
+    out[1402] = full[2204]*y[1] - full[2205]*y[0] + full[2208]*y[5] - full[2209]*y[4] + full[2212]*y[9] - full[2213]*y[8];
+    out[1403] = full[2207]*y[0] + full[2211]*y[4] + full[2215]*y[8];
+    out[1404] = full[2207]*y[1] + full[2211]*y[5] + full[2215]*y[9];
+    out[1405] = full[2207]*y[2] + full[2211]*y[6] + full[2215]*y[10];
+    out[1420] = full[2235]*y[32] - full[2236]*y[31] + full[2239]*y[36] - full[2240]*y[35] + full[2243]*y[40] - full[2244]*y[39] + full[2247]*y[44] - full[2248]*y[43];
+    out[1421] = -full[2234]*y[32] + full[2236]*y[30] - full[2238]*y[36] + full[2240]*y[34] - full[2242]*y[40] + full[2244]*y[38] - full[2246]*y[44] + full[2248]*y[42];
+    out[1422] = full[2234]*y[31] - full[2235]*y[30] + full[2238]*y[35] - full[2239]*y[34] + full[2242]*y[39] - full[2243]*y[38] + full[2246]*y[43] - full[2247]*y[42];
+    out[1423] = full[2237]*y[30] + full[2241]*y[34] + full[2245]*y[38] + full[2249]*y[42];
+    out[1424] = full[2237]*y[31] + full[2241]*y[35] + full[2245]*y[39] + full[2249]*y[43];
+    out[1425] = full[2237]*y[32] + full[2241]*y[36] + full[2245]*y[40] + full[2249]*y[44];
+    out[1488] = 1;
+    out[1545] = 1;
+    out[1602] = 1;
+    out[1659] = 1;
+    out[1716] = 1;
+    out[1773] = 1;
+    out[1830] = 1;
+    out[1887] = 1;
+    out[1944] = 1;
+    out[2001] = 1;
+    out[2058] = 1;
+    out[2115] = 1;
+    out[2172] = 1;
+    out[2229] = 1;
+    out[2286] = 1;
+    out[2343] = 1;
+    out[2400] = 1;
+    out[2457] = 1;
+    out[2514] = 1;
+    out[2571] = 1;
+    out[2628] = 1;
+    out[2685] = 1;
+    out[2742] = 1;
+    out[2799] = 1;
+}
+
+void se3_tracking_min_command_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
+
+/* m states y[m*N] -> out[m*3136] */
+void se3_tracking_min_command_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_jac(y + i * N, P, out + i * 3136);
+}
+
+/* outputs: 48 */
+static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double g_0 = y[0];
+    const double g_1 = y[1];
+    const double g_2 = y[2];
+    const double g_3 = y[3];
+    const double g_4 = y[4];
+    const double g_5 = y[5];
+    const double g_6 = y[6];
+    const double g_7 = y[7];
+    const double g_8 = y[8];
+    const double g_9 = y[9];
+    const double g_10 = y[10];
+    const double g_11 = y[11];
+    const double xi_0 = y[16];
+    const double xi_1 = y[17];
+    const double xi_2 = y[18];
+    const double xi_3 = y[19];
+    const double xi_4 = y[20];
+    const double xi_5 = y[21];
+    const double w_0 = y[22];
+    const double w_1 = y[23];
+    const double w_2 = y[24];
+    const double w_3 = y[25];
+    const double w_4 = y[26];
+    const double w_5 = y[27];
+    const double gd_0 = y[30];
+    const double gd_1 = y[31];
+    const double gd_2 = y[32];
+    const double gd_3 = y[33];
+    const double gd_4 = y[34];
+    const double gd_5 = y[35];
+    const double gd_6 = y[36];
+    const double gd_7 = y[37];
+    const double gd_8 = y[38];
+    const double gd_9 = y[39];
+    const double gd_10 = y[40];
+    const double gd_11 = y[41];
+    const double gd_12 = y[42];
+    const double gd_13 = y[43];
+    const double gd_14 = y[44];
+    const double gd_15 = y[45];
+    const double W0_0 = y[46];
+    const double W0_1 = y[47];
+    const double W0_2 = y[48];
+    const double W0_3 = y[49];
+    const double W0_4 = y[50];
+    const double W0_5 = y[51];
+    const double W1_0 = y[52];
+    const double W1_1 = y[53];
+    const double W1_2 = y[54];
+    const double W1_3 = y[55];
+    const double W1_4 = y[56];
+    const double W1_5 = y[57];
+    const double W2_0 = y[58];
+    const double W2_1 = y[59];
+    const double W2_2 = y[60];
+    const double W2_3 = y[61];
+    const double W2_4 = y[62];
+    const double W2_5 = y[63];
+    const double C = P[72];
+    const double C_p = P[122];
+    const double I_00 = P[0];
+    const double I_01 = P[1];
+    const double I_02 = P[2];
+    const double I_03 = P[3];
+    const double I_04 = P[4];
+    const double I_05 = P[5];
+    const double I_11 = P[7];
+    const double I_12 = P[8];
+    const double I_13 = P[9];
+    const double I_14 = P[10];
+    const double I_15 = P[11];
+    const double I_22 = P[14];
+    const double I_23 = P[15];
+    const double I_24 = P[16];
+    const double I_25 = P[17];
+    const double I_33 = P[21];
+    const double I_34 = P[22];
+    const double I_35 = P[23];
+    const double I_44 = P[28];
+    const double I_45 = P[29];
+    const double I_55 = P[35];
+    const double Iinv_00 = P[36];
+    const double Iinv_01 = P[37];
+    const double Iinv_02 = P[38];
+    const double Iinv_03 = P[39];
+    const double Iinv_04 = P[40];
+    const double Iinv_05 = P[41];
+    const double Iinv_11 = P[43];
+    const double Iinv_12 = P[44];
+    const double Iinv_13 = P[45];
+    const double Iinv_14 = P[46];
+    const double Iinv_15 = P[47];
+    const double Iinv_22 = P[50];
+    const double Iinv_23 = P[51];
+    const double Iinv_24 = P[52];
+    const double Iinv_25 = P[53];
+    const double Iinv_33 = P[57];
+    const double Iinv_34 = P[58];
+    const double Iinv_35 = P[59];
+    const double Iinv_44 = P[64];
+    const double Iinv_45 = P[65];
+    const double Iinv_55 = P[71];
+    const double K = P[73];
+    const double K_p = P[123];
+    const double M_max = P[79];
+    const double k_Omega = P[75];
+    const double k_R = P[74];
+    const double k_p = P[76];
+    const double k_tau = P[78];
+    const double k_v = P[77];
+    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
+    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
+    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
+    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
+    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
+    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
+    const double _Ib0_1 = x1;
+    const double _Ib0_2 = x2;
+    const double _Ib0_4 = x4;
+    const double _Ib0_5 = x5;
+    const double _Ib0_0 = x0;
+    const double _Ib0_3 = x3;
+    const double x22 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
+    const double x23 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
+    const double x24 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
+    const double x25 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
+    const double x26 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
+    const double x27 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
+    const double _Ib3_1 = x23;
+    const double _Ib3_2 = x24;
+    const double _Ib3_4 = x26;
+    const double _Ib3_5 = x27;
+    const double _adI3_0 = -W0_1*_Ib3_2 + W0_2*_Ib3_1 - W0_4*_Ib3_5 + W0_5*_Ib3_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
+    const double _Ib3_0 = x22;
+    const double _Ib3_3 = x25;
+    const double _adI3_1 = W0_0*_Ib3_2 - W0_2*_Ib3_0 + W0_3*_Ib3_5 - W0_5*_Ib3_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
+    const double _adI3_2 = -W0_0*_Ib3_1 + W0_1*_Ib3_0 - W0_3*_Ib3_4 + W0_4*_Ib3_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
+    const double _adI3_3 = -W0_1*_Ib3_5 + W0_2*_Ib3_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
+    const double _adI3_4 = W0_0*_Ib3_5 - W0_2*_Ib3_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
+    const double _adI3_5 = -W0_0*_Ib3_4 + W0_1*_Ib3_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
+    const double _br5_0 = W0_1*W1_2 - W0_2*W1_1;
+    const double _2nab6_0 = -Iinv_00*_adI3_0 - Iinv_01*_adI3_1 - Iinv_02*_adI3_2 - Iinv_03*_adI3_3 - Iinv_04*_adI3_4 - Iinv_05*_adI3_5 + _br5_0;
+    const double x28 = W2_0 - 1.0/2.0*_2nab6_0;
+    const double _br5_1 = -W0_0*W1_2 + W0_2*W1_0;
+    const double _2nab6_1 = -Iinv_01*_adI3_0 - Iinv_11*_adI3_1 - Iinv_12*_adI3_2 - Iinv_13*_adI3_3 - Iinv_14*_adI3_4 - Iinv_15*_adI3_5 + _br5_1;
+    const double x29 = W2_1 - 1.0/2.0*_2nab6_1;
+    const double _br5_2 = W0_0*W1_1 - W0_1*W1_0;
+    const double _2nab6_2 = -Iinv_02*_adI3_0 - Iinv_12*_adI3_1 - Iinv_22*_adI3_2 - Iinv_23*_adI3_3 - Iinv_24*_adI3_4 - Iinv_25*_adI3_5 + _br5_2;
+    const double x30 = W2_2 - 1.0/2.0*_2nab6_2;
+    const double _br5_3 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1;
+    const double _2nab6_3 = -Iinv_03*_adI3_0 - Iinv_13*_adI3_1 - Iinv_23*_adI3_2 - Iinv_33*_adI3_3 - Iinv_34*_adI3_4 - Iinv_35*_adI3_5 + _br5_3;
+    const double x31 = W2_3 - 1.0/2.0*_2nab6_3;
+    const double _br5_4 = -W0_0*W1_5 + W0_2*W1_3 - W0_3*W1_2 + W0_5*W1_0;
+    const double _2nab6_4 = -Iinv_04*_adI3_0 - Iinv_14*_adI3_1 - Iinv_24*_adI3_2 - Iinv_34*_adI3_3 - Iinv_44*_adI3_4 - Iinv_45*_adI3_5 + _br5_4;
+    const double x32 = W2_4 - 1.0/2.0*_2nab6_4;
+    const double _br5_5 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0;
+    const double _2nab6_5 = -Iinv_05*_adI3_0 - Iinv_15*_adI3_1 - Iinv_25*_adI3_2 - Iinv_35*_adI3_3 - Iinv_45*_adI3_4 - Iinv_55*_adI3_5 + _br5_5;
+    const double x33 = W2_5 - 1.0/2.0*_2nab6_5;
+    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
+    const double x296 = i_Ixi_1*xi_2;
+    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
+    const double x297 = i_Ixi_4*xi_5;
+    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
+    const double x298 = i_Ixi_2*xi_1;
+    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
+    const double x299 = i_Ixi_5*xi_4;
+    const double x300 = i_Ixi_2*xi_0;
+    const double x301 = i_Ixi_5*xi_3;
+    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
+    const double x302 = i_Ixi_0*xi_2;
+    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
+    const double x303 = i_Ixi_3*xi_5;
+    const double x304 = i_Ixi_0*xi_1;
+    const double x305 = i_Ixi_3*xi_4;
+    const double x306 = i_Ixi_1*xi_0;
+    const double x307 = i_Ixi_4*xi_3;
+    const double x308 = i_Ixi_4*xi_2;
+    const double x309 = i_Ixi_5*xi_1;
+    const double x310 = i_Ixi_5*xi_0;
+    const double x311 = i_Ixi_3*xi_2;
+    const double x312 = i_Ixi_3*xi_1;
+    const double x313 = i_Ixi_4*xi_0;
+    const double x314 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
+    const double x315 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
+    const double x316 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
+    const double x317 = -xi_3;
+    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x314;
+    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x314;
+    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x314;
+    const double x318 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
+    const double x319 = -xi_4;
+    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x315;
+    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x315;
+    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x315;
+    const double x320 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
+    const double x321 = -xi_5;
+    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x316;
+    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x316;
+    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x316;
+    const double x322 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
+    const double x323 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
+    const double x324 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
+    const double x325 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
+    const double i_IW0_1 = x1;
+    const double i_IW0_2 = x2;
+    const double i_IW0_4 = x4;
+    const double i_IW0_5 = x5;
+    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
+    const double i_IW0_0 = x0;
+    const double i_IW0_3 = x3;
+    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
+    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
+    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
+    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
+    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
+    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
+    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
+    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
+    const double x326 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
+    const double x327 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
+    const double x328 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
+    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
+    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
+    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
+    const double x329 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
+    const double x330 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
+    const double x331 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
+    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
+    const double x332 = W0_0*i_h_dot_0;
+    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
+    const double x333 = W0_1*i_h_dot_1;
+    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
+    const double x334 = W0_2*i_h_dot_2;
+    const double x335 = x326 + x332 + x333 + x334;
+    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
+    const double x336 = W0_0*i_h_dot_4;
+    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
+    const double x337 = W0_1*i_h_dot_5;
+    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
+    const double x338 = W0_2*i_h_dot_6;
+    const double x339 = x327 + x336 + x337 + x338;
+    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
+    const double x340 = W0_0*i_h_dot_8;
+    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
+    const double x341 = W0_1*i_h_dot_9;
+    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
+    const double x342 = W0_2*i_h_dot_10;
+    const double x343 = x328 + x340 + x341 + x342;
+    const double x344 = -x324;
+    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x315;
+    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x316;
+    const double x345 = -i_h_11*i_h_4 + i_h_7*i_h_8;
+    const double x346 = -i_h_11*i_h_5 + i_h_7*i_h_9;
+    const double x347 = i_h_10*i_h_7 - i_h_11*i_h_6;
+    const double x348 = -x325;
+    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x314;
+    const double x349 = i_h_0*i_h_11 - i_h_3*i_h_8;
+    const double x350 = i_h_1*i_h_11 - i_h_3*i_h_9;
+    const double x351 = -i_h_10*i_h_3 + i_h_11*i_h_2;
+    const double x352 = -x323;
+    const double x353 = -i_h_0*i_h_7 + i_h_3*i_h_4;
+    const double x354 = -i_h_1*i_h_7 + i_h_3*i_h_5;
+    const double x355 = -i_h_2*i_h_7 + i_h_3*i_h_6;
+    const double x356 = i_h_dot_0*i_xi_d_dot_0;
+    const double x357 = i_h_dot_1*i_xi_d_dot_1;
+    const double x358 = i_h_dot_2*i_xi_d_dot_2;
+    const double i_Ixi_d_dot_1 = i_adIW0_1 + x23;
+    const double i_Ixi_d_dot_2 = i_adIW0_2 + x24;
+    const double i_Ixi_d_dot_4 = i_adIW0_4 + x26;
+    const double i_Ixi_d_dot_5 = i_adIW0_5 + x27;
+    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
+    const double i_Ixi_d_dot_0 = i_adIW0_0 + x22;
+    const double i_Ixi_d_dot_3 = i_adIW0_3 + x25;
+    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
+    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
+    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
+    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
+    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
+    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x28;
+    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x29;
+    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x30;
+    const double x359 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x356 + x357 + x358;
+    const double x360 = i_h_dot_4*i_xi_d_dot_0;
+    const double x361 = i_h_dot_5*i_xi_d_dot_1;
+    const double x362 = i_h_dot_6*i_xi_d_dot_2;
+    const double x363 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x360 + x361 + x362;
+    const double x364 = i_h_dot_10*i_xi_d_dot_2;
+    const double x365 = i_h_dot_8*i_xi_d_dot_0;
+    const double x366 = i_h_dot_9*i_xi_d_dot_1;
+    const double x367 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x364 + x365 + x366;
+    const double x368 = -x327;
+    const double x369 = -x328;
+    const double x370 = -x326;
+    const double x371 = -xi_0;
+    const double i_xi_d_body_0 = x323;
+    const double x372 = -i_xi_d_body_0 - x371;
+    const double x373 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
+    const double x374 = -xi_1;
+    const double i_xi_d_body_1 = x324;
+    const double x375 = -i_xi_d_body_1 - x374;
+    const double x376 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
+    const double x377 = -xi_2;
+    const double i_xi_d_body_2 = x325;
+    const double x378 = -i_xi_d_body_2 - x377;
+    const double x379 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
+    const double i_xi_d_body_3 = -i_h_11*x324 + i_h_7*x325 + x318;
+    const double x380 = -i_xi_d_body_3 - x317;
+    const double i_xi_d_body_4 = i_h_11*x323 - i_h_3*x325 + x320;
+    const double x381 = -i_xi_d_body_4 - x319;
+    const double i_xi_d_body_5 = i_h_3*x324 - i_h_7*x323 + x322;
+    const double x382 = -i_xi_d_body_5 - x321;
+    const double x383 = (1.0/2.0)*k_R;
+    const double x384 = (1.0/(K));
+    const double x385 = -w_0;
+    const double i_xi_d_dot_body_0 = x326;
+    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
+    const double i_xi_d_dot_body_1 = x327;
+    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
+    const double i_xi_d_dot_body_2 = x328;
+    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
+    const double i_xi_d_dot_body_3 = -i_h_11*x327 + i_h_7*x328 + x329;
+    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
+    const double i_xi_d_dot_body_4 = i_h_11*x326 - i_h_3*x328 + x330;
+    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
+    const double i_xi_d_dot_body_5 = i_h_3*x327 - i_h_7*x326 + x331;
+    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
+    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x372 - k_R*x373 - x296 - x297 + x298 + x299;
+    const double x386 = -i_w_d_0 - x385;
+    const double x387 = C*k_tau;
+    const double x388 = -w_1;
+    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x375 - k_R*x376 - x300 - x301 + x302 + x303;
+    const double x389 = -i_w_d_1 - x388;
+    const double x390 = -w_2;
+    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x378 - k_R*x379 - x304 - x305 + x306 + x307;
+    const double x391 = -i_w_d_2 - x390;
+    const double x392 = -w_3;
+    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x380 - x308 + x309;
+    const double x393 = -i_w_d_3 - x392;
+    const double x394 = -w_4;
+    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x381 - x310 + x311;
+    const double x395 = -i_w_d_4 - x394;
+    const double x396 = -w_5;
+    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x382 - x312 + x313;
+    const double x397 = -i_w_d_5 - x396;
+    const double i_Ixi_dot_1 = w_1 + x300 + x301 - x302 - x303;
+    const double i_Ixi_dot_2 = w_2 + x304 + x305 - x306 - x307;
+    const double i_Ixi_dot_4 = w_4 + x310 - x311;
+    const double i_Ixi_dot_5 = w_5 + x312 - x313;
+    const double i_Ixi_dot_0 = w_0 + x296 + x297 - x298 - x299;
+    const double i_Ixi_dot_3 = w_3 + x308 - x309;
+    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
+    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
+    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
+    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
+    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_0 = x335;
+    const double i_xi_d_body_dot_1 = x339;
+    const double i_xi_d_body_dot_2 = x343;
+    const double i_xi_d_dot_body_dot_0 = x359;
+    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
+    const double i_xi_d_dot_body_dot_1 = x363;
+    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
+    const double i_xi_d_dot_body_dot_2 = x367;
+    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
+    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x317 + x318;
+    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x321 + x322;
+    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x332 + i_h_11*x333 + i_h_11*x334 - i_h_3*x340 - i_h_3*x341 - i_h_3*x342 + i_h_dot_11*x323 + i_h_dot_3*x348 + i_xi_d_dot_0*x349 + i_xi_d_dot_1*x350 + i_xi_d_dot_2*x351 + x330;
+    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x319 + x320;
+    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x336 + i_h_3*x337 + i_h_3*x338 - i_h_7*x332 - i_h_7*x333 - i_h_7*x334 + i_h_dot_3*x324 + i_h_dot_7*x352 + i_xi_d_dot_0*x353 + i_xi_d_dot_1*x354 + i_xi_d_dot_2*x355 + x331;
+    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x31;
+    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x32;
+    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x33;
+    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x360 - i_h_11*x361 - i_h_11*x362 + i_h_2*i_xi_d_ddot_5 + i_h_7*x364 + i_h_7*x365 + i_h_7*x366 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x368 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x328 + i_xi_d_ddot_0*x345 + i_xi_d_ddot_1*x346 + i_xi_d_ddot_2*x347;
+    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
+    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
+    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x336 - i_h_11*x337 - i_h_11*x338 + i_h_7*x340 + i_h_7*x341 + i_h_7*x342 + i_h_dot_11*x344 + i_h_dot_7*x325 + i_xi_d_dot_0*x345 + i_xi_d_dot_1*x346 + i_xi_d_dot_2*x347 + x329;
+    const double i_xi_d_dot_body_dot_4 = i_h_11*x356 + i_h_11*x357 + i_h_11*x358 - i_h_3*x364 - i_h_3*x365 - i_h_3*x366 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x326 + i_h_dot_3*x369 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x349 + i_xi_d_ddot_1*x350 + i_xi_d_ddot_2*x351;
+    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
+    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x360 + i_h_3*x361 + i_h_3*x362 - i_h_7*x356 - i_h_7*x357 - i_h_7*x358 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x327 + i_h_dot_7*x370 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x353 + i_xi_d_ddot_1*x354 + i_xi_d_ddot_2*x355;
+    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
+    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x383 + i_h_dot_9*x383 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
+    const double i_M_raw_0 = x384*(C*i_w_d_dot_0 + w_0 - x386*x387);
+    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x383 - i_h_dot_8*x383 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
+    const double i_M_raw_1 = x384*(C*i_w_d_dot_1 + w_1 - x387*x389);
+    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x383 + i_h_dot_4*x383 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
+    const double i_M_raw_2 = x384*(C*i_w_d_dot_2 + w_2 - x387*x391);
+    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
+    const double i_M_raw_3 = x384*(C*i_w_d_dot_3 + w_3 - x387*x393);
+    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
+    const double i_M_raw_4 = x384*(C*i_w_d_dot_4 + w_4 - x387*x395);
+    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
+    const double i_M_raw_5 = x384*(C*i_w_d_dot_5 + w_5 - x387*x397);
+    const double x398 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
+    const double x399 = sqrt(x398);
+    const double x400 = M_max >= x399;
+    const double x401 = M_max*((x400) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x399))
+));
+    const double x402 = (1.0/(C_p));
+    const double x409 = (1.0/2.0)*i_Ixi_2;
+    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
+    const double x410 = (1.0/2.0)*i_Iinv_w_2;
+    const double x411 = (1.0/2.0)*i_Ixi_5;
+    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
+    const double x412 = (1.0/2.0)*i_Iinv_w_5;
+    const double x413 = (1.0/2.0)*xi_2;
+    const double x414 = (1.0/2.0)*w_2;
+    const double x415 = (1.0/2.0)*xi_5;
+    const double x416 = (1.0/2.0)*w_5;
+    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
+    const double x417 = (1.0/2.0)*i_Iinv_w_0;
+    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
+    const double x418 = (1.0/2.0)*i_Iinv_w_1;
+    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
+    const double x419 = (1.0/2.0)*i_Iinv_w_3;
+    const double x420 = (1.0/2.0)*i_Ixi_3;
+    const double x421 = (1.0/2.0)*xi_1;
+    const double x422 = (1.0/2.0)*xi_0;
+    const double x423 = (1.0/2.0)*xi_4;
+    const double x424 = (1.0/2.0)*xi_3;
+    const double i_M_0 = i_M_raw_0*x401;
+    const double i_w_dot_0 = x402*(K_p*i_M_0 + x385);
+    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
+    const double i_Iu_0 = i_Iinv_w_1*x409 + i_Iinv_w_4*x411 - i_Ixi_1*x410 - i_Ixi_4*x412 + i_w_dot_0 - w_1*x413 - w_4*x415 + x414*xi_1 + x416*xi_4;
+    const double i_M_1 = i_M_raw_1*x401;
+    const double i_w_dot_1 = x402*(K_p*i_M_1 + x388);
+    const double i_Iu_1 = -i_Iinv_w_0*x409 - i_Iinv_w_3*x411 + i_Ixi_0*x410 + i_Ixi_3*x412 + i_w_dot_1 + w_0*x413 + w_3*x415 - x414*xi_0 - x416*xi_3;
+    const double i_M_2 = i_M_raw_2*x401;
+    const double i_w_dot_2 = x402*(K_p*i_M_2 + x390);
+    const double i_Iu_2 = -i_Iinv_w_4*x420 - i_Ixi_0*x418 + i_Ixi_1*x417 + i_Ixi_4*x419 + i_w_dot_2 - w_0*x421 + w_1*x422 - w_3*x423 + w_4*x424;
+    const double i_M_3 = i_M_raw_3*x401;
+    const double i_w_dot_3 = x402*(K_p*i_M_3 + x392);
+    const double i_Iu_3 = i_Iinv_w_1*x411 - i_Ixi_4*x410 + i_w_dot_3 - w_4*x413 + x416*xi_1;
+    const double i_M_4 = i_M_raw_4*x401;
+    const double i_w_dot_4 = x402*(K_p*i_M_4 + x394);
+    const double i_Iu_4 = -i_Iinv_w_0*x411 + i_Ixi_3*x410 + i_w_dot_4 + w_3*x413 - x416*xi_0;
+    const double i_M_5 = i_M_raw_5*x401;
+    const double i_w_dot_5 = x402*(K_p*i_M_5 + x396);
+    const double i_Iu_5 = -i_Ixi_3*x418 + i_Ixi_4*x417 + i_w_dot_5 - w_3*x421 + w_4*x422;
+    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x413 + x410*xi_1;
+    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x413 - x410*xi_0;
+    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x422 - x417*xi_1;
+    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x415 - i_Iinv_w_4*x413 + x410*xi_4 + x412*xi_1;
+    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x415 + i_Iinv_w_3*x413 - x410*xi_3 - x412*xi_0;
+    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x424 + i_Iinv_w_4*x422 - x417*xi_4 - x419*xi_1;
+    out[0] = x373;
+    out[1] = x376;
+    out[2] = x379;
+    out[3] = -i_h_3;
+    out[4] = -i_h_7;
+    out[5] = -i_h_11;
+    out[6] = x372;
+    out[7] = x375;
+    out[8] = x378;
+    out[9] = x380;
+    out[10] = x381;
+    out[11] = x382;
+    out[12] = x386;
+    out[13] = x389;
+    out[14] = x391;
+    out[15] = x393;
+    out[16] = x395;
+    out[17] = x397;
+    out[18] = i_w_d_0;
+    out[19] = i_w_d_1;
+    out[20] = i_w_d_2;
+    out[21] = i_w_d_3;
+    out[22] = i_w_d_4;
+    out[23] = i_w_d_5;
+    out[24] = i_w_d_dot_0;
+    out[25] = i_w_d_dot_1;
+    out[26] = i_w_d_dot_2;
+    out[27] = i_w_d_dot_3;
+    out[28] = i_w_d_dot_4;
+    out[29] = i_w_d_dot_5;
+    out[30] = i_M_0;
+    out[31] = i_M_1;
+    out[32] = i_M_2;
+    out[33] = i_M_3;
+    out[34] = i_M_4;
+    out[35] = i_M_5;
+    out[36] = i_M_raw_0;
+    out[37] = i_M_raw_1;
+    out[38] = i_M_raw_2;
+    out[39] = i_M_raw_3;
+    out[40] = i_M_raw_4;
+    out[41] = i_M_raw_5;
+    out[42] = i_u_0;
+    out[43] = i_u_1;
+    out[44] = i_u_2;
+    out[45] = i_u_3;
+    out[46] = i_u_4;
+    out[47] = i_u_5;
+}
+
+void se3_tracking_min_command_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
+
+/* m states y[m*N] -> out[m*48] */
+void se3_tracking_min_command_outputs_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_outputs(y + i * N, P, out + i * 48);
+}
+
+/* stage_switch: 62 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
 {
     const double g_0 = y[0];
     const double g_1 = y[1];
@@ -14965,680 +15652,21 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     out[53] = W4dot_3;
     out[54] = W4dot_4;
     out[55] = W4dot_5;
+    out[56] = i_M_raw_0;
+    out[57] = i_M_raw_1;
+    out[58] = i_M_raw_2;
+    out[59] = i_M_raw_3;
+    out[60] = i_M_raw_4;
+    out[61] = i_M_raw_5;
 }
 
-void se3_tracking_min_command_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
+void se3_tracking_min_command_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
 
-/* m states y[m*N] -> out[m*56] */
-void se3_tracking_min_command_stage_batch_p(long m, const double* y, const double* P, double* out)
+/* m states y[m*N] -> out[m*62] */
+void se3_tracking_min_command_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
 {
     for (long i = 0; i < m; ++i)
-        eval_stage(y + i * N, P, out + i * 56);
-}
-
-/* stage_jac: 56 x 56, row-major, 876 structural nonzeros: the stage map
- * reads no entry of g (left invariance), so this is a block of jac
- * and constants, copied from eval_jac (one copy of the derivative chain) */
-static const int STAGE_JAC_SRC[744] = { 1232, 1233, 1234, 1235, 1236, 1237, 1238, 1239, 1240, 1241, 1242, 1243, 1308, 1309, 1310, 1311, 1312, 1313, 1239, 1315, 1316, 1317, 1318, 1319, 1384, 1385, 1386, 1387, 1388, 1389, 1240, 1316, 1392, 1393, 1394, 1395, 1460, 1461, 1462, 1463, 1464, 1465, 1241, 1317, 1393, 1469, 1470, 1471, 1536, 1537, 1538, 1539, 1540, 1541, 1242, 1318, 1394, 1470, 1546, 1547, 1612, 1613, 1614, 1615, 1616, 1617, 1243, 1319, 1395, 1471, 1547, 1623, 1688, 1689, 1690, 1691, 1692, 1693, 1694, 1695, 1696, 1697, 1698, 1699, 1718, 1719, 1720, 1721, 1722, 1723, 1724, 1725, 1726, 1727, 1728, 1729, 1730, 1731, 1732, 1733, 1734, 1735, 1764, 1765, 1766, 1767, 1768, 1769, 1770, 1771, 1772, 1773, 1774, 1775, 1794, 1795, 1796, 1797, 1798, 1799, 1800, 1801, 1802, 1803, 1804, 1805, 1806, 1807, 1808, 1809, 1810, 1811, 1840, 1841, 1842, 1843, 1844, 1845, 1846, 1847, 1848, 1849, 1850, 1851, 1870, 1871, 1872, 1873, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1886, 1887, 1916, 1917, 1918, 1919, 1920, 1921, 1922, 1923, 1924, 1925, 1926, 1927, 1946, 1947, 1948, 1949, 1950, 1951, 1952, 1953, 1954, 1955, 1956, 1957, 1958, 1959, 1960, 1961, 1962, 1963, 1992, 1993, 1994, 1995, 1996, 1997, 1998, 1999, 2000, 2001, 2002, 2003, 2022, 2023, 2024, 2025, 2026, 2027, 2028, 2029, 2030, 2031, 2032, 2033, 2034, 2035, 2036, 2037, 2038, 2039, 2068, 2069, 2070, 2071, 2072, 2073, 2074, 2075, 2076, 2077, 2078, 2079, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2110, 2111, 2112, 2113, 2114, 2115, 2144, 2145, 2146, 2147, 2148, 2149, 2150, 2151, 2152, 2153, 2154, 2155, 2174, 2175, 2176, 2177, 2178, 2179, 2180, 2181, 2182, 2183, 2184, 2185, 2186, 2187, 2188, 2189, 2190, 2191, 2220, 2221, 2222, 2223, 2224, 2225, 2226, 2227, 2228, 2229, 2230, 2231, 2250, 2251, 2252, 2253, 2254, 2255, 2256, 2257, 2258, 2259, 2260, 2261, 2262, 2263, 2264, 2265, 2266, 2267, 3542, 3543, 3544, 3545, 3546, 3547, 3618, 3619, 3620, 3621, 3622, 3623, 3694, 3695, 3696, 3697, 3698, 3699, 3770, 3771, 3772, 3773, 3774, 3775, 3846, 3847, 3848, 3849, 3850, 3851, 3922, 3923, 3924, 3925, 3926, 3927, 3998, 3999, 4000, 4001, 4002, 4003, 4004, 4005, 4006, 4007, 4008, 4009, 4074, 4075, 4076, 4077, 4078, 4079, 4080, 4081, 4082, 4083, 4084, 4085, 4150, 4151, 4152, 4153, 4154, 4155, 4156, 4157, 4158, 4159, 4160, 4161, 4226, 4227, 4228, 4229, 4230, 4231, 4232, 4233, 4234, 4235, 4236, 4237, 4302, 4303, 4304, 4305, 4306, 4307, 4308, 4309, 4310, 4311, 4312, 4313, 4378, 4379, 4380, 4381, 4382, 4383, 4384, 4385, 4386, 4387, 4388, 4389, 4454, 4455, 4456, 4457, 4458, 4459, 4466, 4467, 4468, 4469, 4470, 4471, 4530, 4531, 4532, 4533, 4534, 4535, 4542, 4543, 4544, 4545, 4546, 4547, 4606, 4607, 4608, 4609, 4610, 4611, 4618, 4619, 4620, 4621, 4622, 4623, 4682, 4683, 4684, 4685, 4686, 4687, 4694, 4695, 4696, 4697, 4698, 4699, 4758, 4759, 4760, 4761, 4762, 4763, 4770, 4771, 4772, 4773, 4774, 4775, 4834, 4835, 4836, 4837, 4838, 4839, 4846, 4847, 4848, 4849, 4850, 4851, 4910, 4911, 4912, 4913, 4914, 4915, 4928, 4929, 4930, 4931, 4932, 4933, 4986, 4987, 4988, 4989, 4990, 4991, 5004, 5005, 5006, 5007, 5008, 5009, 5062, 5063, 5064, 5065, 5066, 5067, 5080, 5081, 5082, 5083, 5084, 5085, 5138, 5139, 5140, 5141, 5142, 5143, 5156, 5157, 5158, 5159, 5160, 5161, 5214, 5215, 5216, 5217, 5218, 5219, 5232, 5233, 5234, 5235, 5236, 5237, 5290, 5291, 5292, 5293, 5294, 5295, 5308, 5309, 5310, 5311, 5312, 5313, 5366, 5367, 5368, 5369, 5370, 5371, 5372, 5373, 5374, 5375, 5376, 5377, 5378, 5379, 5380, 5381, 5382, 5383, 5384, 5385, 5386, 5387, 5388, 5389, 5390, 5391, 5392, 5393, 5394, 5395, 5442, 5443, 5444, 5445, 5446, 5447, 5448, 5449, 5450, 5451, 5452, 5453, 5454, 5455, 5456, 5457, 5458, 5459, 5460, 5461, 5462, 5463, 5464, 5465, 5466, 5467, 5468, 5469, 5470, 5471, 5518, 5519, 5520, 5521, 5522, 5523, 5524, 5525, 5526, 5527, 5528, 5529, 5530, 5531, 5532, 5533, 5534, 5535, 5536, 5537, 5538, 5539, 5540, 5541, 5542, 5543, 5544, 5545, 5546, 5547, 5594, 5595, 5596, 5597, 5598, 5599, 5600, 5601, 5602, 5603, 5604, 5605, 5606, 5607, 5608, 5609, 5610, 5611, 5612, 5613, 5614, 5615, 5616, 5617, 5618, 5619, 5620, 5621, 5622, 5623, 5670, 5671, 5672, 5673, 5674, 5675, 5676, 5677, 5678, 5679, 5680, 5681, 5682, 5683, 5684, 5685, 5686, 5687, 5688, 5689, 5690, 5691, 5692, 5693, 5694, 5695, 5696, 5697, 5698, 5699, 5746, 5747, 5748, 5749, 5750, 5751, 5752, 5753, 5754, 5755, 5756, 5757, 5758, 5759, 5760, 5761, 5762, 5763, 5764, 5765, 5766, 5767, 5768, 5769, 5770, 5771, 5772, 5773, 5774, 5775 };
-static const int STAGE_JAC_DST[744] = { 678, 679, 680, 681, 682, 683, 684, 685, 686, 687, 688, 689, 734, 735, 736, 737, 738, 739, 740, 741, 742, 743, 744, 745, 790, 791, 792, 793, 794, 795, 796, 797, 798, 799, 800, 801, 846, 847, 848, 849, 850, 851, 852, 853, 854, 855, 856, 857, 902, 903, 904, 905, 906, 907, 908, 909, 910, 911, 912, 913, 958, 959, 960, 961, 962, 963, 964, 965, 966, 967, 968, 969, 1014, 1015, 1016, 1017, 1018, 1019, 1020, 1021, 1022, 1023, 1024, 1025, 1034, 1035, 1036, 1037, 1038, 1039, 1040, 1041, 1042, 1043, 1044, 1045, 1046, 1047, 1048, 1049, 1050, 1051, 1070, 1071, 1072, 1073, 1074, 1075, 1076, 1077, 1078, 1079, 1080, 1081, 1090, 1091, 1092, 1093, 1094, 1095, 1096, 1097, 1098, 1099, 1100, 1101, 1102, 1103, 1104, 1105, 1106, 1107, 1126, 1127, 1128, 1129, 1130, 1131, 1132, 1133, 1134, 1135, 1136, 1137, 1146, 1147, 1148, 1149, 1150, 1151, 1152, 1153, 1154, 1155, 1156, 1157, 1158, 1159, 1160, 1161, 1162, 1163, 1182, 1183, 1184, 1185, 1186, 1187, 1188, 1189, 1190, 1191, 1192, 1193, 1202, 1203, 1204, 1205, 1206, 1207, 1208, 1209, 1210, 1211, 1212, 1213, 1214, 1215, 1216, 1217, 1218, 1219, 1238, 1239, 1240, 1241, 1242, 1243, 1244, 1245, 1246, 1247, 1248, 1249, 1258, 1259, 1260, 1261, 1262, 1263, 1264, 1265, 1266, 1267, 1268, 1269, 1270, 1271, 1272, 1273, 1274, 1275, 1294, 1295, 1296, 1297, 1298, 1299, 1300, 1301, 1302, 1303, 1304, 1305, 1314, 1315, 1316, 1317, 1318, 1319, 1320, 1321, 1322, 1323, 1324, 1325, 1326, 1327, 1328, 1329, 1330, 1331, 1350, 1351, 1352, 1353, 1354, 1355, 1356, 1357, 1358, 1359, 1360, 1361, 1370, 1371, 1372, 1373, 1374, 1375, 1376, 1377, 1378, 1379, 1380, 1381, 1382, 1383, 1384, 1385, 1386, 1387, 1406, 1407, 1408, 1409, 1410, 1411, 1412, 1413, 1414, 1415, 1416, 1417, 1426, 1427, 1428, 1429, 1430, 1431, 1432, 1433, 1434, 1435, 1436, 1437, 1438, 1439, 1440, 1441, 1442, 1443, 1482, 1483, 1484, 1485, 1486, 1487, 1538, 1539, 1540, 1541, 1542, 1543, 1594, 1595, 1596, 1597, 1598, 1599, 1650, 1651, 1652, 1653, 1654, 1655, 1706, 1707, 1708, 1709, 1710, 1711, 1762, 1763, 1764, 1765, 1766, 1767, 1818, 1819, 1820, 1821, 1822, 1823, 1824, 1825, 1826, 1827, 1828, 1829, 1874, 1875, 1876, 1877, 1878, 1879, 1880, 1881, 1882, 1883, 1884, 1885, 1930, 1931, 1932, 1933, 1934, 1935, 1936, 1937, 1938, 1939, 1940, 1941, 1986, 1987, 1988, 1989, 1990, 1991, 1992, 1993, 1994, 1995, 1996, 1997, 2042, 2043, 2044, 2045, 2046, 2047, 2048, 2049, 2050, 2051, 2052, 2053, 2098, 2099, 2100, 2101, 2102, 2103, 2104, 2105, 2106, 2107, 2108, 2109, 2154, 2155, 2156, 2157, 2158, 2159, 2166, 2167, 2168, 2169, 2170, 2171, 2210, 2211, 2212, 2213, 2214, 2215, 2222, 2223, 2224, 2225, 2226, 2227, 2266, 2267, 2268, 2269, 2270, 2271, 2278, 2279, 2280, 2281, 2282, 2283, 2322, 2323, 2324, 2325, 2326, 2327, 2334, 2335, 2336, 2337, 2338, 2339, 2378, 2379, 2380, 2381, 2382, 2383, 2390, 2391, 2392, 2393, 2394, 2395, 2434, 2435, 2436, 2437, 2438, 2439, 2446, 2447, 2448, 2449, 2450, 2451, 2490, 2491, 2492, 2493, 2494, 2495, 2508, 2509, 2510, 2511, 2512, 2513, 2546, 2547, 2548, 2549, 2550, 2551, 2564, 2565, 2566, 2567, 2568, 2569, 2602, 2603, 2604, 2605, 2606, 2607, 2620, 2621, 2622, 2623, 2624, 2625, 2658, 2659, 2660, 2661, 2662, 2663, 2676, 2677, 2678, 2679, 2680, 2681, 2714, 2715, 2716, 2717, 2718, 2719, 2732, 2733, 2734, 2735, 2736, 2737, 2770, 2771, 2772, 2773, 2774, 2775, 2788, 2789, 2790, 2791, 2792, 2793, 2826, 2827, 2828, 2829, 2830, 2831, 2832, 2833, 2834, 2835, 2836, 2837, 2838, 2839, 2840, 2841, 2842, 2843, 2844, 2845, 2846, 2847, 2848, 2849, 2850, 2851, 2852, 2853, 2854, 2855, 2882, 2883, 2884, 2885, 2886, 2887, 2888, 2889, 2890, 2891, 2892, 2893, 2894, 2895, 2896, 2897, 2898, 2899, 2900, 2901, 2902, 2903, 2904, 2905, 2906, 2907, 2908, 2909, 2910, 2911, 2938, 2939, 2940, 2941, 2942, 2943, 2944, 2945, 2946, 2947, 2948, 2949, 2950, 2951, 2952, 2953, 2954, 2955, 2956, 2957, 2958, 2959, 2960, 2961, 2962, 2963, 2964, 2965, 2966, 2967, 2994, 2995, 2996, 2997, 2998, 2999, 3000, 3001, 3002, 3003, 3004, 3005, 3006, 3007, 3008, 3009, 3010, 3011, 3012, 3013, 3014, 3015, 3016, 3017, 3018, 3019, 3020, 3021, 3022, 3023, 3050, 3051, 3052, 3053, 3054, 3055, 3056, 3057, 3058, 3059, 3060, 3061, 3062, 3063, 3064, 3065, 3066, 3067, 3068, 3069, 3070, 3071, 3072, 3073, 3074, 3075, 3076, 3077, 3078, 3079, 3106, 3107, 3108, 3109, 3110, 3111, 3112, 3113, 3114, 3115, 3116, 3117, 3118, 3119, 3120, 3121, 3122, 3123, 3124, 3125, 3126, 3127, 3128, 3129, 3130, 3131, 3132, 3133, 3134, 3135 };
-static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    double full[N * N];
-    eval_jac(y, P, full);
-    memset(out, 0, sizeof(double) * 3136);
-    for (int i = 0; i < 744; ++i)
-        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
-    out[6] = 1;
-    out[63] = 1;
-    out[120] = 1;
-    out[177] = 1;
-    out[234] = 1;
-    out[291] = 1;
-    out[362] = 1;
-    out[419] = 1;
-    out[476] = 1;
-    out[533] = 1;
-    out[590] = 1;
-    out[647] = 1;
-    out[1008] = full[1673]*y[2] - full[1674]*y[1] + full[1677]*y[6] - full[1678]*y[5] + full[1681]*y[10] - full[1682]*y[9];
-    out[1009] = -full[1672]*y[2] + full[1674]*y[0] - full[1676]*y[6] + full[1678]*y[4] - full[1680]*y[10] + full[1682]*y[8];
-    out[1010] = full[1672]*y[1] - full[1673]*y[0] + full[1676]*y[5] - full[1677]*y[4] + full[1680]*y[9] - full[1681]*y[8];
-    out[1011] = full[1675]*y[0] + full[1679]*y[4] + full[1683]*y[8];
-    out[1012] = full[1675]*y[1] + full[1679]*y[5] + full[1683]*y[9];
-    out[1013] = full[1675]*y[2] + full[1679]*y[6] + full[1683]*y[10];
-    out[1028] = full[1703]*y[32] - full[1704]*y[31] + full[1707]*y[36] - full[1708]*y[35] + full[1711]*y[40] - full[1712]*y[39] + full[1715]*y[44] - full[1716]*y[43];
-    out[1029] = -full[1702]*y[32] + full[1704]*y[30] - full[1706]*y[36] + full[1708]*y[34] - full[1710]*y[40] + full[1712]*y[38] - full[1714]*y[44] + full[1716]*y[42];
-    out[1030] = full[1702]*y[31] - full[1703]*y[30] + full[1706]*y[35] - full[1707]*y[34] + full[1710]*y[39] - full[1711]*y[38] + full[1714]*y[43] - full[1715]*y[42];
-    out[1031] = full[1705]*y[30] + full[1709]*y[34] + full[1713]*y[38] + full[1717]*y[42];
-    out[1032] = full[1705]*y[31] + full[1709]*y[35] + full[1713]*y[39] + full[1717]*y[43];
-    out[1033] = full[1705]*y[32] + full[1709]*y[36] + full[1713]*y[40] + full[1717]*y[44];
-    out[1064] = full[1749]*y[2] - full[1750]*y[1] + full[1753]*y[6] - full[1754]*y[5] + full[1757]*y[10] - full[1758]*y[9];
-    out[1065] = -full[1748]*y[2] + full[1750]*y[0] - full[1752]*y[6] + full[1754]*y[4] - full[1756]*y[10] + full[1758]*y[8];
-    out[1066] = full[1748]*y[1] - full[1749]*y[0] + full[1752]*y[5] - full[1753]*y[4] + full[1756]*y[9] - full[1757]*y[8];
-    out[1067] = full[1751]*y[0] + full[1755]*y[4] + full[1759]*y[8];
-    out[1068] = full[1751]*y[1] + full[1755]*y[5] + full[1759]*y[9];
-    out[1069] = full[1751]*y[2] + full[1755]*y[6] + full[1759]*y[10];
-    out[1084] = full[1779]*y[32] - full[1780]*y[31] + full[1783]*y[36] - full[1784]*y[35] + full[1787]*y[40] - full[1788]*y[39] + full[1791]*y[44] - full[1792]*y[43];
-    out[1085] = -full[1778]*y[32] + full[1780]*y[30] - full[1782]*y[36] + full[1784]*y[34] - full[1786]*y[40] + full[1788]*y[38] - full[1790]*y[44] + full[1792]*y[42];
-    out[1086] = full[1778]*y[31] - full[1779]*y[30] + full[1782]*y[35] - full[1783]*y[34] + full[1786]*y[39] - full[1787]*y[38] + full[1790]*y[43] - full[1791]*y[42];
-    out[1087] = full[1781]*y[30] + full[1785]*y[34] + full[1789]*y[38] + full[1793]*y[42];
-    out[1088] = full[1781]*y[31] + full[1785]*y[35] + full[1789]*y[39] + full[1793]*y[43];
-    out[1089] = full[1781]*y[32] + full[1785]*y[36] + full[1789]*y[40] + full[1793]*y[44];
-    out[1120] = full[1825]*y[2] - full[1826]*y[1] + full[1829]*y[6] - full[1830]*y[5] + full[1833]*y[10] - full[1834]*y[9];
-    out[1121] = -full[1824]*y[2] + full[1826]*y[0] - full[1828]*y[6] + full[1830]*y[4] - full[1832]*y[10] + full[1834]*y[8];
-    out[1122] = full[1824]*y[1] - full[1825]*y[0] + full[1828]*y[5] - full[1829]*y[4] + full[1832]*y[9] - full[1833]*y[8];
-    out[1123] = full[1827]*y[0] + full[1831]*y[4] + full[1835]*y[8];
-    out[1124] = full[1827]*y[1] + full[1831]*y[5] + full[1835]*y[9];
-    out[1125] = full[1827]*y[2] + full[1831]*y[6] + full[1835]*y[10];
-    out[1140] = full[1855]*y[32] - full[1856]*y[31] + full[1859]*y[36] - full[1860]*y[35] + full[1863]*y[40] - full[1864]*y[39] + full[1867]*y[44] - full[1868]*y[43];
-    out[1141] = -full[1854]*y[32] + full[1856]*y[30] - full[1858]*y[36] + full[1860]*y[34] - full[1862]*y[40] + full[1864]*y[38] - full[1866]*y[44] + full[1868]*y[42];
-    out[1142] = full[1854]*y[31] - full[1855]*y[30] + full[1858]*y[35] - full[1859]*y[34] + full[1862]*y[39] - full[1863]*y[38] + full[1866]*y[43] - full[1867]*y[42];
-    out[1143] = full[1857]*y[30] + full[1861]*y[34] + full[1865]*y[38] + full[1869]*y[42];
-    out[1144] = full[1857]*y[31] + full[1861]*y[35] + full[1865]*y[39] + full[1869]*y[43];
-    out[1145] = full[1857]*y[32] + full[1861]*y[36] + full[1865]*y[40] + full[1869]*y[44];
-    out[1176] = full[1901]*y[2] - full[1902]*y[1] + full[1905]*y[6] - full[1906]*y[5] + full[1909]*y[10] - full[1910]*y[9];
-    out[1177] = -full[1900]*y[2] + full[1902]*y[0] - full[1904]*y[6] + full[1906]*y[4] - full[1908]*y[10] + full[1910]*y[8];
-    out[1178] = full[1900]*y[1] - full[1901]*y[0] + full[1904]*y[5] - full[1905]*y[4] + full[1908]*y[9] - full[1909]*y[8];
-    out[1179] = full[1903]*y[0] + full[1907]*y[4] + full[1911]*y[8];
-    out[1180] = full[1903]*y[1] + full[1907]*y[5] + full[1911]*y[9];
-    out[1181] = full[1903]*y[2] + full[1907]*y[6] + full[1911]*y[10];
-    out[1196] = full[1931]*y[32] - full[1932]*y[31] + full[1935]*y[36] - full[1936]*y[35] + full[1939]*y[40] - full[1940]*y[39] + full[1943]*y[44] - full[1944]*y[43];
-    out[1197] = -full[1930]*y[32] + full[1932]*y[30] - full[1934]*y[36] + full[1936]*y[34] - full[1938]*y[40] + full[1940]*y[38] - full[1942]*y[44] + full[1944]*y[42];
-    out[1198] = full[1930]*y[31] - full[1931]*y[30] + full[1934]*y[35] - full[1935]*y[34] + full[1938]*y[39] - full[1939]*y[38] + full[1942]*y[43] - full[1943]*y[42];
-    out[1199] = full[1933]*y[30] + full[1937]*y[34] + full[1941]*y[38] + full[1945]*y[42];
-    out[1200] = full[1933]*y[31] + full[1937]*y[35] + full[1941]*y[39] + full[1945]*y[43];
-    out[1201] = full[1933]*y[32] + full[1937]*y[36] + full[1941]*y[40] + full[1945]*y[44];
-    out[1232] = full[1977]*y[2] - full[1978]*y[1] + full[1981]*y[6] - full[1982]*y[5] + full[1985]*y[10] - full[1986]*y[9];
-    out[1233] = -full[1976]*y[2] + full[1978]*y[0] - full[1980]*y[6] + full[1982]*y[4] - full[1984]*y[10] + full[1986]*y[8];
-    out[1234] = full[1976]*y[1] - full[1977]*y[0] + full[1980]*y[5] - full[1981]*y[4] + full[1984]*y[9] - full[1985]*y[8];
-    out[1235] = full[1979]*y[0] + full[1983]*y[4] + full[1987]*y[8];
-    out[1236] = full[1979]*y[1] + full[1983]*y[5] + full[1987]*y[9];
-    out[1237] = full[1979]*y[2] + full[1983]*y[6] + full[1987]*y[10];
-    out[1252] = full[2007]*y[32] - full[2008]*y[31] + full[2011]*y[36] - full[2012]*y[35] + full[2015]*y[40] - full[2016]*y[39] + full[2019]*y[44] - full[2020]*y[43];
-    out[1253] = -full[2006]*y[32] + full[2008]*y[30] - full[2010]*y[36] + full[2012]*y[34] - full[2014]*y[40] + full[2016]*y[38] - full[2018]*y[44] + full[2020]*y[42];
-    out[1254] = full[2006]*y[31] - full[2007]*y[30] + full[2010]*y[35] - full[2011]*y[34] + full[2014]*y[39] - full[2015]*y[38] + full[2018]*y[43] - full[2019]*y[42];
-    out[1255] = full[2009]*y[30] + full[2013]*y[34] + full[2017]*y[38] + full[2021]*y[42];
-    out[1256] = full[2009]*y[31] + full[2013]*y[35] + full[2017]*y[39] + full[2021]*y[43];
-    out[1257] = full[2009]*y[32] + full[2013]*y[36] + full[2017]*y[40] + full[2021]*y[44];
-    out[1288] = full[2053]*y[2] - full[2054]*y[1] + full[2057]*y[6] - full[2058]*y[5] + full[2061]*y[10] - full[2062]*y[9];
-    out[1289] = -full[2052]*y[2] + full[2054]*y[0] - full[2056]*y[6] + full[2058]*y[4] - full[2060]*y[10] + full[2062]*y[8];
-    out[1290] = full[2052]*y[1] - full[2053]*y[0] + full[2056]*y[5] - full[2057]*y[4] + full[2060]*y[9] - full[2061]*y[8];
-    out[1291] = full[2055]*y[0] + full[2059]*y[4] + full[2063]*y[8];
-    out[1292] = full[2055]*y[1] + full[2059]*y[5] + full[2063]*y[9];
-    out[1293] = full[2055]*y[2] + full[2059]*y[6] + full[2063]*y[10];
-    out[1308] = full[2083]*y[32] - full[2084]*y[31] + full[2087]*y[36] - full[2088]*y[35] + full[2091]*y[40] - full[2092]*y[39] + full[2095]*y[44] - full[2096]*y[43];
-    out[1309] = -full[2082]*y[32] + full[2084]*y[30] - full[2086]*y[36] + full[2088]*y[34] - full[2090]*y[40] + full[2092]*y[38] - full[2094]*y[44] + full[2096]*y[42];
-    out[1310] = full[2082]*y[31] - full[2083]*y[30] + full[2086]*y[35] - full[2087]*y[34] + full[2090]*y[39] - full[2091]*y[38] + full[2094]*y[43] - full[2095]*y[42];
-    out[1311] = full[2085]*y[30] + full[2089]*y[34] + full[2093]*y[38] + full[2097]*y[42];
-    out[1312] = full[2085]*y[31] + full[2089]*y[35] + full[2093]*y[39] + full[2097]*y[43];
-    out[1313] = full[2085]*y[32] + full[2089]*y[36] + full[2093]*y[40] + full[2097]*y[44];
-    out[1344] = full[2129]*y[2] - full[2130]*y[1] + full[2133]*y[6] - full[2134]*y[5] + full[2137]*y[10] - full[2138]*y[9];
-    out[1345] = -full[2128]*y[2] + full[2130]*y[0] - full[2132]*y[6] + full[2134]*y[4] - full[2136]*y[10] + full[2138]*y[8];
-    out[1346] = full[2128]*y[1] - full[2129]*y[0] + full[2132]*y[5] - full[2133]*y[4] + full[2136]*y[9] - full[2137]*y[8];
-    out[1347] = full[2131]*y[0] + full[2135]*y[4] + full[2139]*y[8];
-    out[1348] = full[2131]*y[1] + full[2135]*y[5] + full[2139]*y[9];
-    out[1349] = full[2131]*y[2] + full[2135]*y[6] + full[2139]*y[10];
-    out[1364] = full[2159]*y[32] - full[2160]*y[31] + full[2163]*y[36] - full[2164]*y[35] + full[2167]*y[40] - full[2168]*y[39] + full[2171]*y[44] - full[2172]*y[43];
-    out[1365] = -full[2158]*y[32] + full[2160]*y[30] - full[2162]*y[36] + full[2164]*y[34] - full[2166]*y[40] + full[2168]*y[38] - full[2170]*y[44] + full[2172]*y[42];
-    out[1366] = full[2158]*y[31] - full[2159]*y[30] + full[2162]*y[35] - full[2163]*y[34] + full[2166]*y[39] - full[2167]*y[38] + full[2170]*y[43] - full[2171]*y[42];
-    out[1367] = full[2161]*y[30] + full[2165]*y[34] + full[2169]*y[38] + full[2173]*y[42];
-    out[1368] = full[2161]*y[31] + full[2165]*y[35] + full[2169]*y[39] + full[2173]*y[43];
-    out[1369] = full[2161]*y[32] + full[2165]*y[36] + full[2169]*y[40] + full[2173]*y[44];
-    out[1400] = full[2205]*y[2] - full[2206]*y[1] + full[2209]*y[6] - full[2210]*y[5] + full[2213]*y[10] - full[2214]*y[9];
-    out[1401] = -full[2204]*y[2] + full[2206]*y[0] - full[2208]*y[6] + full[2210]*y[4] - full[2212]*y[10] + full[2214]*y[8];
-    out[1402] = full[2204]*y[1] - full[2205]*y[0] + full[2208]*y[5] - full[2209]*y[4] + full[2212]*y[9] - full[2213]*y[8];
-    out[1403] = full[2207]*y[0] + full[2211]*y[4] + full[2215]*y[8];
-    out[1404] = full[2207]*y[1] + full[2211]*y[5] + full[2215]*y[9];
-    out[1405] = full[2207]*y[2] + full[2211]*y[6] + full[2215]*y[10];
-    out[1420] = full[2235]*y[32] - full[2236]*y[31] + full[2239]*y[36] - full[2240]*y[35] + full[2243]*y[40] - full[2244]*y[39] + full[2247]*y[44] - full[2248]*y[43];
-    out[1421] = -full[2234]*y[32] + full[2236]*y[30] - full[2238]*y[36] + full[2240]*y[34] - full[2242]*y[40] + full[2244]*y[38] - full[2246]*y[44] + full[2248]*y[42];
-    out[1422] = full[2234]*y[31] - full[2235]*y[30] + full[2238]*y[35] - full[2239]*y[34] + full[2242]*y[39] - full[2243]*y[38] + full[2246]*y[43] - full[2247]*y[42];
-    out[1423] = full[2237]*y[30] + full[2241]*y[34] + full[2245]*y[38] + full[2249]*y[42];
-    out[1424] = full[2237]*y[31] + full[2241]*y[35] + full[2245]*y[39] + full[2249]*y[43];
-    out[1425] = full[2237]*y[32] + full[2241]*y[36] + full[2245]*y[40] + full[2249]*y[44];
-    out[1488] = 1;
-    out[1545] = 1;
-    out[1602] = 1;
-    out[1659] = 1;
-    out[1716] = 1;
-    out[1773] = 1;
-    out[1830] = 1;
-    out[1887] = 1;
-    out[1944] = 1;
-    out[2001] = 1;
-    out[2058] = 1;
-    out[2115] = 1;
-    out[2172] = 1;
-    out[2229] = 1;
-    out[2286] = 1;
-    out[2343] = 1;
-    out[2400] = 1;
-    out[2457] = 1;
-    out[2514] = 1;
-    out[2571] = 1;
-    out[2628] = 1;
-    out[2685] = 1;
-    out[2742] = 1;
-    out[2799] = 1;
-}
-
-void se3_tracking_min_command_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }
-
-/* m states y[m*N] -> out[m*3136] */
-void se3_tracking_min_command_stage_jac_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_stage_jac(y + i * N, P, out + i * 3136);
-}
-
-/* outputs: 48 */
-static void eval_outputs(const double* restrict y, const double* restrict P, double* restrict out)
-{
-    const double g_0 = y[0];
-    const double g_1 = y[1];
-    const double g_2 = y[2];
-    const double g_3 = y[3];
-    const double g_4 = y[4];
-    const double g_5 = y[5];
-    const double g_6 = y[6];
-    const double g_7 = y[7];
-    const double g_8 = y[8];
-    const double g_9 = y[9];
-    const double g_10 = y[10];
-    const double g_11 = y[11];
-    const double xi_0 = y[16];
-    const double xi_1 = y[17];
-    const double xi_2 = y[18];
-    const double xi_3 = y[19];
-    const double xi_4 = y[20];
-    const double xi_5 = y[21];
-    const double w_0 = y[22];
-    const double w_1 = y[23];
-    const double w_2 = y[24];
-    const double w_3 = y[25];
-    const double w_4 = y[26];
-    const double w_5 = y[27];
-    const double gd_0 = y[30];
-    const double gd_1 = y[31];
-    const double gd_2 = y[32];
-    const double gd_3 = y[33];
-    const double gd_4 = y[34];
-    const double gd_5 = y[35];
-    const double gd_6 = y[36];
-    const double gd_7 = y[37];
-    const double gd_8 = y[38];
-    const double gd_9 = y[39];
-    const double gd_10 = y[40];
-    const double gd_11 = y[41];
-    const double gd_12 = y[42];
-    const double gd_13 = y[43];
-    const double gd_14 = y[44];
-    const double gd_15 = y[45];
-    const double W0_0 = y[46];
-    const double W0_1 = y[47];
-    const double W0_2 = y[48];
-    const double W0_3 = y[49];
-    const double W0_4 = y[50];
-    const double W0_5 = y[51];
-    const double W1_0 = y[52];
-    const double W1_1 = y[53];
-    const double W1_2 = y[54];
-    const double W1_3 = y[55];
-    const double W1_4 = y[56];
-    const double W1_5 = y[57];
-    const double W2_0 = y[58];
-    const double W2_1 = y[59];
-    const double W2_2 = y[60];
-    const double W2_3 = y[61];
-    const double W2_4 = y[62];
-    const double W2_5 = y[63];
-    const double C = P[72];
-    const double C_p = P[122];
-    const double I_00 = P[0];
-    const double I_01 = P[1];
-    const double I_02 = P[2];
-    const double I_03 = P[3];
-    const double I_04 = P[4];
-    const double I_05 = P[5];
-    const double I_11 = P[7];
-    const double I_12 = P[8];
-    const double I_13 = P[9];
-    const double I_14 = P[10];
-    const double I_15 = P[11];
-    const double I_22 = P[14];
-    const double I_23 = P[15];
-    const double I_24 = P[16];
-    const double I_25 = P[17];
-    const double I_33 = P[21];
-    const double I_34 = P[22];
-    const double I_35 = P[23];
-    const double I_44 = P[28];
-    const double I_45 = P[29];
-    const double I_55 = P[35];
-    const double Iinv_00 = P[36];
-    const double Iinv_01 = P[37];
-    const double Iinv_02 = P[38];
-    const double Iinv_03 = P[39];
-    const double Iinv_04 = P[40];
-    const double Iinv_05 = P[41];
-    const double Iinv_11 = P[43];
-    const double Iinv_12 = P[44];
-    const double Iinv_13 = P[45];
-    const double Iinv_14 = P[46];
-    const double Iinv_15 = P[47];
-    const double Iinv_22 = P[50];
-    const double Iinv_23 = P[51];
-    const double Iinv_24 = P[52];
-    const double Iinv_25 = P[53];
-    const double Iinv_33 = P[57];
-    const double Iinv_34 = P[58];
-    const double Iinv_35 = P[59];
-    const double Iinv_44 = P[64];
-    const double Iinv_45 = P[65];
-    const double Iinv_55 = P[71];
-    const double K = P[73];
-    const double K_p = P[123];
-    const double M_max = P[79];
-    const double k_Omega = P[75];
-    const double k_R = P[74];
-    const double k_p = P[76];
-    const double k_tau = P[78];
-    const double k_v = P[77];
-    const double x0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5;
-    const double x1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5;
-    const double x2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5;
-    const double x3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5;
-    const double x4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5;
-    const double x5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5;
-    const double _Ib0_1 = x1;
-    const double _Ib0_2 = x2;
-    const double _Ib0_4 = x4;
-    const double _Ib0_5 = x5;
-    const double _Ib0_0 = x0;
-    const double _Ib0_3 = x3;
-    const double x22 = I_00*W1_0 + I_01*W1_1 + I_02*W1_2 + I_03*W1_3 + I_04*W1_4 + I_05*W1_5;
-    const double x23 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2 + I_13*W1_3 + I_14*W1_4 + I_15*W1_5;
-    const double x24 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2 + I_23*W1_3 + I_24*W1_4 + I_25*W1_5;
-    const double x25 = I_03*W1_0 + I_13*W1_1 + I_23*W1_2 + I_33*W1_3 + I_34*W1_4 + I_35*W1_5;
-    const double x26 = I_04*W1_0 + I_14*W1_1 + I_24*W1_2 + I_34*W1_3 + I_44*W1_4 + I_45*W1_5;
-    const double x27 = I_05*W1_0 + I_15*W1_1 + I_25*W1_2 + I_35*W1_3 + I_45*W1_4 + I_55*W1_5;
-    const double _Ib3_1 = x23;
-    const double _Ib3_2 = x24;
-    const double _Ib3_4 = x26;
-    const double _Ib3_5 = x27;
-    const double _adI3_0 = -W0_1*_Ib3_2 + W0_2*_Ib3_1 - W0_4*_Ib3_5 + W0_5*_Ib3_4 - W1_1*_Ib0_2 + W1_2*_Ib0_1 - W1_4*_Ib0_5 + W1_5*_Ib0_4;
-    const double _Ib3_0 = x22;
-    const double _Ib3_3 = x25;
-    const double _adI3_1 = W0_0*_Ib3_2 - W0_2*_Ib3_0 + W0_3*_Ib3_5 - W0_5*_Ib3_3 + W1_0*_Ib0_2 - W1_2*_Ib0_0 + W1_3*_Ib0_5 - W1_5*_Ib0_3;
-    const double _adI3_2 = -W0_0*_Ib3_1 + W0_1*_Ib3_0 - W0_3*_Ib3_4 + W0_4*_Ib3_3 - W1_0*_Ib0_1 + W1_1*_Ib0_0 - W1_3*_Ib0_4 + W1_4*_Ib0_3;
-    const double _adI3_3 = -W0_1*_Ib3_5 + W0_2*_Ib3_4 - W1_1*_Ib0_5 + W1_2*_Ib0_4;
-    const double _adI3_4 = W0_0*_Ib3_5 - W0_2*_Ib3_3 + W1_0*_Ib0_5 - W1_2*_Ib0_3;
-    const double _adI3_5 = -W0_0*_Ib3_4 + W0_1*_Ib3_3 - W1_0*_Ib0_4 + W1_1*_Ib0_3;
-    const double _br5_0 = W0_1*W1_2 - W0_2*W1_1;
-    const double _2nab6_0 = -Iinv_00*_adI3_0 - Iinv_01*_adI3_1 - Iinv_02*_adI3_2 - Iinv_03*_adI3_3 - Iinv_04*_adI3_4 - Iinv_05*_adI3_5 + _br5_0;
-    const double x28 = W2_0 - 1.0/2.0*_2nab6_0;
-    const double _br5_1 = -W0_0*W1_2 + W0_2*W1_0;
-    const double _2nab6_1 = -Iinv_01*_adI3_0 - Iinv_11*_adI3_1 - Iinv_12*_adI3_2 - Iinv_13*_adI3_3 - Iinv_14*_adI3_4 - Iinv_15*_adI3_5 + _br5_1;
-    const double x29 = W2_1 - 1.0/2.0*_2nab6_1;
-    const double _br5_2 = W0_0*W1_1 - W0_1*W1_0;
-    const double _2nab6_2 = -Iinv_02*_adI3_0 - Iinv_12*_adI3_1 - Iinv_22*_adI3_2 - Iinv_23*_adI3_3 - Iinv_24*_adI3_4 - Iinv_25*_adI3_5 + _br5_2;
-    const double x30 = W2_2 - 1.0/2.0*_2nab6_2;
-    const double _br5_3 = W0_1*W1_5 - W0_2*W1_4 + W0_4*W1_2 - W0_5*W1_1;
-    const double _2nab6_3 = -Iinv_03*_adI3_0 - Iinv_13*_adI3_1 - Iinv_23*_adI3_2 - Iinv_33*_adI3_3 - Iinv_34*_adI3_4 - Iinv_35*_adI3_5 + _br5_3;
-    const double x31 = W2_3 - 1.0/2.0*_2nab6_3;
-    const double _br5_4 = -W0_0*W1_5 + W0_2*W1_3 - W0_3*W1_2 + W0_5*W1_0;
-    const double _2nab6_4 = -Iinv_04*_adI3_0 - Iinv_14*_adI3_1 - Iinv_24*_adI3_2 - Iinv_34*_adI3_3 - Iinv_44*_adI3_4 - Iinv_45*_adI3_5 + _br5_4;
-    const double x32 = W2_4 - 1.0/2.0*_2nab6_4;
-    const double _br5_5 = W0_0*W1_4 - W0_1*W1_3 + W0_3*W1_1 - W0_4*W1_0;
-    const double _2nab6_5 = -Iinv_05*_adI3_0 - Iinv_15*_adI3_1 - Iinv_25*_adI3_2 - Iinv_35*_adI3_3 - Iinv_45*_adI3_4 - Iinv_55*_adI3_5 + _br5_5;
-    const double x33 = W2_5 - 1.0/2.0*_2nab6_5;
-    const double i_Ixi_1 = I_01*xi_0 + I_11*xi_1 + I_12*xi_2 + I_13*xi_3 + I_14*xi_4 + I_15*xi_5;
-    const double x296 = i_Ixi_1*xi_2;
-    const double i_Ixi_4 = I_04*xi_0 + I_14*xi_1 + I_24*xi_2 + I_34*xi_3 + I_44*xi_4 + I_45*xi_5;
-    const double x297 = i_Ixi_4*xi_5;
-    const double i_Ixi_2 = I_02*xi_0 + I_12*xi_1 + I_22*xi_2 + I_23*xi_3 + I_24*xi_4 + I_25*xi_5;
-    const double x298 = i_Ixi_2*xi_1;
-    const double i_Ixi_5 = I_05*xi_0 + I_15*xi_1 + I_25*xi_2 + I_35*xi_3 + I_45*xi_4 + I_55*xi_5;
-    const double x299 = i_Ixi_5*xi_4;
-    const double x300 = i_Ixi_2*xi_0;
-    const double x301 = i_Ixi_5*xi_3;
-    const double i_Ixi_0 = I_00*xi_0 + I_01*xi_1 + I_02*xi_2 + I_03*xi_3 + I_04*xi_4 + I_05*xi_5;
-    const double x302 = i_Ixi_0*xi_2;
-    const double i_Ixi_3 = I_03*xi_0 + I_13*xi_1 + I_23*xi_2 + I_33*xi_3 + I_34*xi_4 + I_35*xi_5;
-    const double x303 = i_Ixi_3*xi_5;
-    const double x304 = i_Ixi_0*xi_1;
-    const double x305 = i_Ixi_3*xi_4;
-    const double x306 = i_Ixi_1*xi_0;
-    const double x307 = i_Ixi_4*xi_3;
-    const double x308 = i_Ixi_4*xi_2;
-    const double x309 = i_Ixi_5*xi_1;
-    const double x310 = i_Ixi_5*xi_0;
-    const double x311 = i_Ixi_3*xi_2;
-    const double x312 = i_Ixi_3*xi_1;
-    const double x313 = i_Ixi_4*xi_0;
-    const double x314 = -g_0*g_3 - g_11*g_8 - g_4*g_7;
-    const double x315 = -g_1*g_3 - g_11*g_9 - g_5*g_7;
-    const double x316 = -g_10*g_11 - g_2*g_3 - g_6*g_7;
-    const double x317 = -xi_3;
-    const double i_h_0 = g_0*gd_0 + g_4*gd_4 + g_8*gd_8 + gd_12*x314;
-    const double i_h_1 = g_0*gd_1 + g_4*gd_5 + g_8*gd_9 + gd_13*x314;
-    const double i_h_2 = g_0*gd_2 + g_4*gd_6 + g_8*gd_10 + gd_14*x314;
-    const double x318 = W0_3*i_h_0 + W0_4*i_h_1 + W0_5*i_h_2;
-    const double x319 = -xi_4;
-    const double i_h_4 = g_1*gd_0 + g_5*gd_4 + g_9*gd_8 + gd_12*x315;
-    const double i_h_5 = g_1*gd_1 + g_5*gd_5 + g_9*gd_9 + gd_13*x315;
-    const double i_h_6 = g_1*gd_2 + g_5*gd_6 + g_9*gd_10 + gd_14*x315;
-    const double x320 = W0_3*i_h_4 + W0_4*i_h_5 + W0_5*i_h_6;
-    const double x321 = -xi_5;
-    const double i_h_8 = g_10*gd_8 + g_2*gd_0 + g_6*gd_4 + gd_12*x316;
-    const double i_h_9 = g_10*gd_9 + g_2*gd_1 + g_6*gd_5 + gd_13*x316;
-    const double i_h_10 = g_10*gd_10 + g_2*gd_2 + g_6*gd_6 + gd_14*x316;
-    const double x322 = W0_3*i_h_8 + W0_4*i_h_9 + W0_5*i_h_10;
-    const double x323 = W0_0*i_h_0 + W0_1*i_h_1 + W0_2*i_h_2;
-    const double x324 = W0_0*i_h_4 + W0_1*i_h_5 + W0_2*i_h_6;
-    const double x325 = W0_0*i_h_8 + W0_1*i_h_9 + W0_2*i_h_10;
-    const double i_IW0_1 = x1;
-    const double i_IW0_2 = x2;
-    const double i_IW0_4 = x4;
-    const double i_IW0_5 = x5;
-    const double i_adIW0_0 = -W0_1*i_IW0_2 + W0_2*i_IW0_1 - W0_4*i_IW0_5 + W0_5*i_IW0_4;
-    const double i_IW0_0 = x0;
-    const double i_IW0_3 = x3;
-    const double i_adIW0_1 = W0_0*i_IW0_2 - W0_2*i_IW0_0 + W0_3*i_IW0_5 - W0_5*i_IW0_3;
-    const double i_adIW0_2 = -W0_0*i_IW0_1 + W0_1*i_IW0_0 - W0_3*i_IW0_4 + W0_4*i_IW0_3;
-    const double i_adIW0_3 = -W0_1*i_IW0_5 + W0_2*i_IW0_4;
-    const double i_adIW0_4 = W0_0*i_IW0_5 - W0_2*i_IW0_3;
-    const double i_adIW0_5 = -W0_0*i_IW0_4 + W0_1*i_IW0_3;
-    const double i_xi_d_dot_0 = Iinv_00*i_adIW0_0 + Iinv_01*i_adIW0_1 + Iinv_02*i_adIW0_2 + Iinv_03*i_adIW0_3 + Iinv_04*i_adIW0_4 + Iinv_05*i_adIW0_5 + W1_0;
-    const double i_xi_d_dot_1 = Iinv_01*i_adIW0_0 + Iinv_11*i_adIW0_1 + Iinv_12*i_adIW0_2 + Iinv_13*i_adIW0_3 + Iinv_14*i_adIW0_4 + Iinv_15*i_adIW0_5 + W1_1;
-    const double i_xi_d_dot_2 = Iinv_02*i_adIW0_0 + Iinv_12*i_adIW0_1 + Iinv_22*i_adIW0_2 + Iinv_23*i_adIW0_3 + Iinv_24*i_adIW0_4 + Iinv_25*i_adIW0_5 + W1_2;
-    const double x326 = i_h_0*i_xi_d_dot_0 + i_h_1*i_xi_d_dot_1 + i_h_2*i_xi_d_dot_2;
-    const double x327 = i_h_4*i_xi_d_dot_0 + i_h_5*i_xi_d_dot_1 + i_h_6*i_xi_d_dot_2;
-    const double x328 = i_h_10*i_xi_d_dot_2 + i_h_8*i_xi_d_dot_0 + i_h_9*i_xi_d_dot_1;
-    const double i_xi_d_dot_3 = Iinv_03*i_adIW0_0 + Iinv_13*i_adIW0_1 + Iinv_23*i_adIW0_2 + Iinv_33*i_adIW0_3 + Iinv_34*i_adIW0_4 + Iinv_35*i_adIW0_5 + W1_3;
-    const double i_xi_d_dot_4 = Iinv_04*i_adIW0_0 + Iinv_14*i_adIW0_1 + Iinv_24*i_adIW0_2 + Iinv_34*i_adIW0_3 + Iinv_44*i_adIW0_4 + Iinv_45*i_adIW0_5 + W1_4;
-    const double i_xi_d_dot_5 = Iinv_05*i_adIW0_0 + Iinv_15*i_adIW0_1 + Iinv_25*i_adIW0_2 + Iinv_35*i_adIW0_3 + Iinv_45*i_adIW0_4 + Iinv_55*i_adIW0_5 + W1_5;
-    const double x329 = i_h_0*i_xi_d_dot_3 + i_h_1*i_xi_d_dot_4 + i_h_2*i_xi_d_dot_5;
-    const double x330 = i_h_4*i_xi_d_dot_3 + i_h_5*i_xi_d_dot_4 + i_h_6*i_xi_d_dot_5;
-    const double x331 = i_h_10*i_xi_d_dot_5 + i_h_8*i_xi_d_dot_3 + i_h_9*i_xi_d_dot_4;
-    const double i_h_dot_0 = -W0_1*i_h_2 + W0_2*i_h_1 + i_h_4*xi_2 - i_h_8*xi_1;
-    const double x332 = W0_0*i_h_dot_0;
-    const double i_h_dot_1 = W0_0*i_h_2 - W0_2*i_h_0 + i_h_5*xi_2 - i_h_9*xi_1;
-    const double x333 = W0_1*i_h_dot_1;
-    const double i_h_dot_2 = -W0_0*i_h_1 + W0_1*i_h_0 - i_h_10*xi_1 + i_h_6*xi_2;
-    const double x334 = W0_2*i_h_dot_2;
-    const double x335 = x326 + x332 + x333 + x334;
-    const double i_h_dot_4 = -W0_1*i_h_6 + W0_2*i_h_5 - i_h_0*xi_2 + i_h_8*xi_0;
-    const double x336 = W0_0*i_h_dot_4;
-    const double i_h_dot_5 = W0_0*i_h_6 - W0_2*i_h_4 - i_h_1*xi_2 + i_h_9*xi_0;
-    const double x337 = W0_1*i_h_dot_5;
-    const double i_h_dot_6 = -W0_0*i_h_5 + W0_1*i_h_4 + i_h_10*xi_0 - i_h_2*xi_2;
-    const double x338 = W0_2*i_h_dot_6;
-    const double x339 = x327 + x336 + x337 + x338;
-    const double i_h_dot_8 = -W0_1*i_h_10 + W0_2*i_h_9 + i_h_0*xi_1 - i_h_4*xi_0;
-    const double x340 = W0_0*i_h_dot_8;
-    const double i_h_dot_9 = W0_0*i_h_10 - W0_2*i_h_8 + i_h_1*xi_1 - i_h_5*xi_0;
-    const double x341 = W0_1*i_h_dot_9;
-    const double i_h_dot_10 = -W0_0*i_h_9 + W0_1*i_h_8 + i_h_2*xi_1 - i_h_6*xi_0;
-    const double x342 = W0_2*i_h_dot_10;
-    const double x343 = x328 + x340 + x341 + x342;
-    const double x344 = -x324;
-    const double i_h_7 = g_1*gd_3 + g_5*gd_7 + g_9*gd_11 + gd_15*x315;
-    const double i_h_11 = g_10*gd_11 + g_2*gd_3 + g_6*gd_7 + gd_15*x316;
-    const double x345 = -i_h_11*i_h_4 + i_h_7*i_h_8;
-    const double x346 = -i_h_11*i_h_5 + i_h_7*i_h_9;
-    const double x347 = i_h_10*i_h_7 - i_h_11*i_h_6;
-    const double x348 = -x325;
-    const double i_h_3 = g_0*gd_3 + g_4*gd_7 + g_8*gd_11 + gd_15*x314;
-    const double x349 = i_h_0*i_h_11 - i_h_3*i_h_8;
-    const double x350 = i_h_1*i_h_11 - i_h_3*i_h_9;
-    const double x351 = -i_h_10*i_h_3 + i_h_11*i_h_2;
-    const double x352 = -x323;
-    const double x353 = -i_h_0*i_h_7 + i_h_3*i_h_4;
-    const double x354 = -i_h_1*i_h_7 + i_h_3*i_h_5;
-    const double x355 = -i_h_2*i_h_7 + i_h_3*i_h_6;
-    const double x356 = i_h_dot_0*i_xi_d_dot_0;
-    const double x357 = i_h_dot_1*i_xi_d_dot_1;
-    const double x358 = i_h_dot_2*i_xi_d_dot_2;
-    const double i_Ixi_d_dot_1 = i_adIW0_1 + x23;
-    const double i_Ixi_d_dot_2 = i_adIW0_2 + x24;
-    const double i_Ixi_d_dot_4 = i_adIW0_4 + x26;
-    const double i_Ixi_d_dot_5 = i_adIW0_5 + x27;
-    const double i_adIW0_dot_0 = -W0_1*i_Ixi_d_dot_2 + W0_2*i_Ixi_d_dot_1 - W0_4*i_Ixi_d_dot_5 + W0_5*i_Ixi_d_dot_4 + i_IW0_1*i_xi_d_dot_2 - i_IW0_2*i_xi_d_dot_1 + i_IW0_4*i_xi_d_dot_5 - i_IW0_5*i_xi_d_dot_4;
-    const double i_Ixi_d_dot_0 = i_adIW0_0 + x22;
-    const double i_Ixi_d_dot_3 = i_adIW0_3 + x25;
-    const double i_adIW0_dot_1 = W0_0*i_Ixi_d_dot_2 - W0_2*i_Ixi_d_dot_0 + W0_3*i_Ixi_d_dot_5 - W0_5*i_Ixi_d_dot_3 - i_IW0_0*i_xi_d_dot_2 + i_IW0_2*i_xi_d_dot_0 - i_IW0_3*i_xi_d_dot_5 + i_IW0_5*i_xi_d_dot_3;
-    const double i_adIW0_dot_2 = -W0_0*i_Ixi_d_dot_1 + W0_1*i_Ixi_d_dot_0 - W0_3*i_Ixi_d_dot_4 + W0_4*i_Ixi_d_dot_3 + i_IW0_0*i_xi_d_dot_1 - i_IW0_1*i_xi_d_dot_0 + i_IW0_3*i_xi_d_dot_4 - i_IW0_4*i_xi_d_dot_3;
-    const double i_adIW0_dot_3 = -W0_1*i_Ixi_d_dot_5 + W0_2*i_Ixi_d_dot_4 + i_IW0_4*i_xi_d_dot_2 - i_IW0_5*i_xi_d_dot_1;
-    const double i_adIW0_dot_4 = W0_0*i_Ixi_d_dot_5 - W0_2*i_Ixi_d_dot_3 - i_IW0_3*i_xi_d_dot_2 + i_IW0_5*i_xi_d_dot_0;
-    const double i_adIW0_dot_5 = -W0_0*i_Ixi_d_dot_4 + W0_1*i_Ixi_d_dot_3 + i_IW0_3*i_xi_d_dot_1 - i_IW0_4*i_xi_d_dot_0;
-    const double i_xi_d_ddot_0 = Iinv_00*i_adIW0_dot_0 + Iinv_01*i_adIW0_dot_1 + Iinv_02*i_adIW0_dot_2 + Iinv_03*i_adIW0_dot_3 + Iinv_04*i_adIW0_dot_4 + Iinv_05*i_adIW0_dot_5 + x28;
-    const double i_xi_d_ddot_1 = Iinv_01*i_adIW0_dot_0 + Iinv_11*i_adIW0_dot_1 + Iinv_12*i_adIW0_dot_2 + Iinv_13*i_adIW0_dot_3 + Iinv_14*i_adIW0_dot_4 + Iinv_15*i_adIW0_dot_5 + x29;
-    const double i_xi_d_ddot_2 = Iinv_02*i_adIW0_dot_0 + Iinv_12*i_adIW0_dot_1 + Iinv_22*i_adIW0_dot_2 + Iinv_23*i_adIW0_dot_3 + Iinv_24*i_adIW0_dot_4 + Iinv_25*i_adIW0_dot_5 + x30;
-    const double x359 = i_h_0*i_xi_d_ddot_0 + i_h_1*i_xi_d_ddot_1 + i_h_2*i_xi_d_ddot_2 + x356 + x357 + x358;
-    const double x360 = i_h_dot_4*i_xi_d_dot_0;
-    const double x361 = i_h_dot_5*i_xi_d_dot_1;
-    const double x362 = i_h_dot_6*i_xi_d_dot_2;
-    const double x363 = i_h_4*i_xi_d_ddot_0 + i_h_5*i_xi_d_ddot_1 + i_h_6*i_xi_d_ddot_2 + x360 + x361 + x362;
-    const double x364 = i_h_dot_10*i_xi_d_dot_2;
-    const double x365 = i_h_dot_8*i_xi_d_dot_0;
-    const double x366 = i_h_dot_9*i_xi_d_dot_1;
-    const double x367 = i_h_10*i_xi_d_ddot_2 + i_h_8*i_xi_d_ddot_0 + i_h_9*i_xi_d_ddot_1 + x364 + x365 + x366;
-    const double x368 = -x327;
-    const double x369 = -x328;
-    const double x370 = -x326;
-    const double x371 = -xi_0;
-    const double i_xi_d_body_0 = x323;
-    const double x372 = -i_xi_d_body_0 - x371;
-    const double x373 = (1.0/2.0)*i_h_6 - 1.0/2.0*i_h_9;
-    const double x374 = -xi_1;
-    const double i_xi_d_body_1 = x324;
-    const double x375 = -i_xi_d_body_1 - x374;
-    const double x376 = -1.0/2.0*i_h_2 + (1.0/2.0)*i_h_8;
-    const double x377 = -xi_2;
-    const double i_xi_d_body_2 = x325;
-    const double x378 = -i_xi_d_body_2 - x377;
-    const double x379 = (1.0/2.0)*i_h_1 - 1.0/2.0*i_h_4;
-    const double i_xi_d_body_3 = -i_h_11*x324 + i_h_7*x325 + x318;
-    const double x380 = -i_xi_d_body_3 - x317;
-    const double i_xi_d_body_4 = i_h_11*x323 - i_h_3*x325 + x320;
-    const double x381 = -i_xi_d_body_4 - x319;
-    const double i_xi_d_body_5 = i_h_3*x324 - i_h_7*x323 + x322;
-    const double x382 = -i_xi_d_body_5 - x321;
-    const double x383 = (1.0/2.0)*k_R;
-    const double x384 = (1.0/(K));
-    const double x385 = -w_0;
-    const double i_xi_d_dot_body_0 = x326;
-    const double i_a_d_0 = i_xi_d_body_1*xi_2 - i_xi_d_body_2*xi_1 + i_xi_d_dot_body_0;
-    const double i_xi_d_dot_body_1 = x327;
-    const double i_a_d_1 = -i_xi_d_body_0*xi_2 + i_xi_d_body_2*xi_0 + i_xi_d_dot_body_1;
-    const double i_xi_d_dot_body_2 = x328;
-    const double i_a_d_2 = i_xi_d_body_0*xi_1 - i_xi_d_body_1*xi_0 + i_xi_d_dot_body_2;
-    const double i_xi_d_dot_body_3 = -i_h_11*x327 + i_h_7*x328 + x329;
-    const double i_a_d_3 = i_xi_d_body_1*xi_5 - i_xi_d_body_2*xi_4 + i_xi_d_body_4*xi_2 - i_xi_d_body_5*xi_1 + i_xi_d_dot_body_3;
-    const double i_xi_d_dot_body_4 = i_h_11*x326 - i_h_3*x328 + x330;
-    const double i_a_d_4 = -i_xi_d_body_0*xi_5 + i_xi_d_body_2*xi_3 - i_xi_d_body_3*xi_2 + i_xi_d_body_5*xi_0 + i_xi_d_dot_body_4;
-    const double i_xi_d_dot_body_5 = i_h_3*x327 - i_h_7*x326 + x331;
-    const double i_a_d_5 = i_xi_d_body_0*xi_4 - i_xi_d_body_1*xi_3 + i_xi_d_body_3*xi_1 - i_xi_d_body_4*xi_0 + i_xi_d_dot_body_5;
-    const double i_w_d_0 = I_00*i_a_d_0 + I_01*i_a_d_1 + I_02*i_a_d_2 + I_03*i_a_d_3 + I_04*i_a_d_4 + I_05*i_a_d_5 - k_Omega*x372 - k_R*x373 - x296 - x297 + x298 + x299;
-    const double x386 = -i_w_d_0 - x385;
-    const double x387 = C*k_tau;
-    const double x388 = -w_1;
-    const double i_w_d_1 = I_01*i_a_d_0 + I_11*i_a_d_1 + I_12*i_a_d_2 + I_13*i_a_d_3 + I_14*i_a_d_4 + I_15*i_a_d_5 - k_Omega*x375 - k_R*x376 - x300 - x301 + x302 + x303;
-    const double x389 = -i_w_d_1 - x388;
-    const double x390 = -w_2;
-    const double i_w_d_2 = I_02*i_a_d_0 + I_12*i_a_d_1 + I_22*i_a_d_2 + I_23*i_a_d_3 + I_24*i_a_d_4 + I_25*i_a_d_5 - k_Omega*x378 - k_R*x379 - x304 - x305 + x306 + x307;
-    const double x391 = -i_w_d_2 - x390;
-    const double x392 = -w_3;
-    const double i_w_d_3 = I_03*i_a_d_0 + I_13*i_a_d_1 + I_23*i_a_d_2 + I_33*i_a_d_3 + I_34*i_a_d_4 + I_35*i_a_d_5 + i_h_3*k_p - k_v*x380 - x308 + x309;
-    const double x393 = -i_w_d_3 - x392;
-    const double x394 = -w_4;
-    const double i_w_d_4 = I_04*i_a_d_0 + I_14*i_a_d_1 + I_24*i_a_d_2 + I_34*i_a_d_3 + I_44*i_a_d_4 + I_45*i_a_d_5 + i_h_7*k_p - k_v*x381 - x310 + x311;
-    const double x395 = -i_w_d_4 - x394;
-    const double x396 = -w_5;
-    const double i_w_d_5 = I_05*i_a_d_0 + I_15*i_a_d_1 + I_25*i_a_d_2 + I_35*i_a_d_3 + I_45*i_a_d_4 + I_55*i_a_d_5 + i_h_11*k_p - k_v*x382 - x312 + x313;
-    const double x397 = -i_w_d_5 - x396;
-    const double i_Ixi_dot_1 = w_1 + x300 + x301 - x302 - x303;
-    const double i_Ixi_dot_2 = w_2 + x304 + x305 - x306 - x307;
-    const double i_Ixi_dot_4 = w_4 + x310 - x311;
-    const double i_Ixi_dot_5 = w_5 + x312 - x313;
-    const double i_Ixi_dot_0 = w_0 + x296 + x297 - x298 - x299;
-    const double i_Ixi_dot_3 = w_3 + x308 - x309;
-    const double i_xi_dot_0 = Iinv_00*i_Ixi_dot_0 + Iinv_01*i_Ixi_dot_1 + Iinv_02*i_Ixi_dot_2 + Iinv_03*i_Ixi_dot_3 + Iinv_04*i_Ixi_dot_4 + Iinv_05*i_Ixi_dot_5;
-    const double i_xi_dot_1 = Iinv_01*i_Ixi_dot_0 + Iinv_11*i_Ixi_dot_1 + Iinv_12*i_Ixi_dot_2 + Iinv_13*i_Ixi_dot_3 + Iinv_14*i_Ixi_dot_4 + Iinv_15*i_Ixi_dot_5;
-    const double i_xi_dot_2 = Iinv_02*i_Ixi_dot_0 + Iinv_12*i_Ixi_dot_1 + Iinv_22*i_Ixi_dot_2 + Iinv_23*i_Ixi_dot_3 + Iinv_24*i_Ixi_dot_4 + Iinv_25*i_Ixi_dot_5;
-    const double i_xi_dot_4 = Iinv_04*i_Ixi_dot_0 + Iinv_14*i_Ixi_dot_1 + Iinv_24*i_Ixi_dot_2 + Iinv_34*i_Ixi_dot_3 + Iinv_44*i_Ixi_dot_4 + Iinv_45*i_Ixi_dot_5;
-    const double i_xi_dot_5 = Iinv_05*i_Ixi_dot_0 + Iinv_15*i_Ixi_dot_1 + Iinv_25*i_Ixi_dot_2 + Iinv_35*i_Ixi_dot_3 + Iinv_45*i_Ixi_dot_4 + Iinv_55*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_0 = x335;
-    const double i_xi_d_body_dot_1 = x339;
-    const double i_xi_d_body_dot_2 = x343;
-    const double i_xi_d_dot_body_dot_0 = x359;
-    const double i_a_d_dot_0 = i_xi_d_body_1*i_xi_dot_2 - i_xi_d_body_2*i_xi_dot_1 + i_xi_d_body_dot_1*xi_2 - i_xi_d_body_dot_2*xi_1 + i_xi_d_dot_body_dot_0;
-    const double i_xi_d_dot_body_dot_1 = x363;
-    const double i_a_d_dot_1 = -i_xi_d_body_0*i_xi_dot_2 + i_xi_d_body_2*i_xi_dot_0 - i_xi_d_body_dot_0*xi_2 + i_xi_d_body_dot_2*xi_0 + i_xi_d_dot_body_dot_1;
-    const double i_xi_d_dot_body_dot_2 = x367;
-    const double i_a_d_dot_2 = i_xi_d_body_0*i_xi_dot_1 - i_xi_d_body_1*i_xi_dot_0 + i_xi_d_body_dot_0*xi_1 - i_xi_d_body_dot_1*xi_0 + i_xi_d_dot_body_dot_2;
-    const double i_h_dot_3 = -i_h_11*xi_1 + i_h_7*xi_2 + x317 + x318;
-    const double i_h_dot_11 = i_h_3*xi_1 - i_h_7*xi_0 + x321 + x322;
-    const double i_xi_d_body_dot_4 = W0_3*i_h_dot_4 + W0_4*i_h_dot_5 + W0_5*i_h_dot_6 + i_h_11*x332 + i_h_11*x333 + i_h_11*x334 - i_h_3*x340 - i_h_3*x341 - i_h_3*x342 + i_h_dot_11*x323 + i_h_dot_3*x348 + i_xi_d_dot_0*x349 + i_xi_d_dot_1*x350 + i_xi_d_dot_2*x351 + x330;
-    const double i_h_dot_7 = i_h_11*xi_0 - i_h_3*xi_2 + x319 + x320;
-    const double i_xi_d_body_dot_5 = W0_3*i_h_dot_8 + W0_4*i_h_dot_9 + W0_5*i_h_dot_10 + i_h_3*x336 + i_h_3*x337 + i_h_3*x338 - i_h_7*x332 - i_h_7*x333 - i_h_7*x334 + i_h_dot_3*x324 + i_h_dot_7*x352 + i_xi_d_dot_0*x353 + i_xi_d_dot_1*x354 + i_xi_d_dot_2*x355 + x331;
-    const double i_xi_d_ddot_3 = Iinv_03*i_adIW0_dot_0 + Iinv_13*i_adIW0_dot_1 + Iinv_23*i_adIW0_dot_2 + Iinv_33*i_adIW0_dot_3 + Iinv_34*i_adIW0_dot_4 + Iinv_35*i_adIW0_dot_5 + x31;
-    const double i_xi_d_ddot_4 = Iinv_04*i_adIW0_dot_0 + Iinv_14*i_adIW0_dot_1 + Iinv_24*i_adIW0_dot_2 + Iinv_34*i_adIW0_dot_3 + Iinv_44*i_adIW0_dot_4 + Iinv_45*i_adIW0_dot_5 + x32;
-    const double i_xi_d_ddot_5 = Iinv_05*i_adIW0_dot_0 + Iinv_15*i_adIW0_dot_1 + Iinv_25*i_adIW0_dot_2 + Iinv_35*i_adIW0_dot_3 + Iinv_45*i_adIW0_dot_4 + Iinv_55*i_adIW0_dot_5 + x33;
-    const double i_xi_d_dot_body_dot_3 = i_h_0*i_xi_d_ddot_3 + i_h_1*i_xi_d_ddot_4 - i_h_11*x360 - i_h_11*x361 - i_h_11*x362 + i_h_2*i_xi_d_ddot_5 + i_h_7*x364 + i_h_7*x365 + i_h_7*x366 + i_h_dot_0*i_xi_d_dot_3 + i_h_dot_1*i_xi_d_dot_4 + i_h_dot_11*x368 + i_h_dot_2*i_xi_d_dot_5 + i_h_dot_7*x328 + i_xi_d_ddot_0*x345 + i_xi_d_ddot_1*x346 + i_xi_d_ddot_2*x347;
-    const double i_a_d_dot_3 = i_xi_d_body_1*i_xi_dot_5 - i_xi_d_body_2*i_xi_dot_4 + i_xi_d_body_4*i_xi_dot_2 - i_xi_d_body_5*i_xi_dot_1 + i_xi_d_body_dot_1*xi_5 - i_xi_d_body_dot_2*xi_4 + i_xi_d_body_dot_4*xi_2 - i_xi_d_body_dot_5*xi_1 + i_xi_d_dot_body_dot_3;
-    const double i_xi_dot_3 = Iinv_03*i_Ixi_dot_0 + Iinv_13*i_Ixi_dot_1 + Iinv_23*i_Ixi_dot_2 + Iinv_33*i_Ixi_dot_3 + Iinv_34*i_Ixi_dot_4 + Iinv_35*i_Ixi_dot_5;
-    const double i_xi_d_body_dot_3 = W0_3*i_h_dot_0 + W0_4*i_h_dot_1 + W0_5*i_h_dot_2 - i_h_11*x336 - i_h_11*x337 - i_h_11*x338 + i_h_7*x340 + i_h_7*x341 + i_h_7*x342 + i_h_dot_11*x344 + i_h_dot_7*x325 + i_xi_d_dot_0*x345 + i_xi_d_dot_1*x346 + i_xi_d_dot_2*x347 + x329;
-    const double i_xi_d_dot_body_dot_4 = i_h_11*x356 + i_h_11*x357 + i_h_11*x358 - i_h_3*x364 - i_h_3*x365 - i_h_3*x366 + i_h_4*i_xi_d_ddot_3 + i_h_5*i_xi_d_ddot_4 + i_h_6*i_xi_d_ddot_5 + i_h_dot_11*x326 + i_h_dot_3*x369 + i_h_dot_4*i_xi_d_dot_3 + i_h_dot_5*i_xi_d_dot_4 + i_h_dot_6*i_xi_d_dot_5 + i_xi_d_ddot_0*x349 + i_xi_d_ddot_1*x350 + i_xi_d_ddot_2*x351;
-    const double i_a_d_dot_4 = -i_xi_d_body_0*i_xi_dot_5 + i_xi_d_body_2*i_xi_dot_3 - i_xi_d_body_3*i_xi_dot_2 + i_xi_d_body_5*i_xi_dot_0 - i_xi_d_body_dot_0*xi_5 + i_xi_d_body_dot_2*xi_3 - i_xi_d_body_dot_3*xi_2 + i_xi_d_body_dot_5*xi_0 + i_xi_d_dot_body_dot_4;
-    const double i_xi_d_dot_body_dot_5 = i_h_10*i_xi_d_ddot_5 + i_h_3*x360 + i_h_3*x361 + i_h_3*x362 - i_h_7*x356 - i_h_7*x357 - i_h_7*x358 + i_h_8*i_xi_d_ddot_3 + i_h_9*i_xi_d_ddot_4 + i_h_dot_10*i_xi_d_dot_5 + i_h_dot_3*x327 + i_h_dot_7*x370 + i_h_dot_8*i_xi_d_dot_3 + i_h_dot_9*i_xi_d_dot_4 + i_xi_d_ddot_0*x353 + i_xi_d_ddot_1*x354 + i_xi_d_ddot_2*x355;
-    const double i_a_d_dot_5 = i_xi_d_body_0*i_xi_dot_4 - i_xi_d_body_1*i_xi_dot_3 + i_xi_d_body_3*i_xi_dot_1 - i_xi_d_body_4*i_xi_dot_0 + i_xi_d_body_dot_0*xi_4 - i_xi_d_body_dot_1*xi_3 + i_xi_d_body_dot_3*xi_1 - i_xi_d_body_dot_4*xi_0 + i_xi_d_dot_body_dot_5;
-    const double i_w_d_dot_0 = I_00*i_a_d_dot_0 + I_01*i_a_d_dot_1 + I_02*i_a_d_dot_2 + I_03*i_a_d_dot_3 + I_04*i_a_d_dot_4 + I_05*i_a_d_dot_5 - i_Ixi_1*i_xi_dot_2 + i_Ixi_2*i_xi_dot_1 - i_Ixi_4*i_xi_dot_5 + i_Ixi_5*i_xi_dot_4 - i_Ixi_dot_1*xi_2 + i_Ixi_dot_2*xi_1 - i_Ixi_dot_4*xi_5 + i_Ixi_dot_5*xi_4 - i_h_dot_6*x383 + i_h_dot_9*x383 + i_xi_d_body_dot_0*k_Omega - i_xi_dot_0*k_Omega;
-    const double i_M_raw_0 = x384*(C*i_w_d_dot_0 + w_0 - x386*x387);
-    const double i_w_d_dot_1 = I_01*i_a_d_dot_0 + I_11*i_a_d_dot_1 + I_12*i_a_d_dot_2 + I_13*i_a_d_dot_3 + I_14*i_a_d_dot_4 + I_15*i_a_d_dot_5 + i_Ixi_0*i_xi_dot_2 - i_Ixi_2*i_xi_dot_0 + i_Ixi_3*i_xi_dot_5 - i_Ixi_5*i_xi_dot_3 + i_Ixi_dot_0*xi_2 - i_Ixi_dot_2*xi_0 + i_Ixi_dot_3*xi_5 - i_Ixi_dot_5*xi_3 + i_h_dot_2*x383 - i_h_dot_8*x383 + i_xi_d_body_dot_1*k_Omega - i_xi_dot_1*k_Omega;
-    const double i_M_raw_1 = x384*(C*i_w_d_dot_1 + w_1 - x387*x389);
-    const double i_w_d_dot_2 = I_02*i_a_d_dot_0 + I_12*i_a_d_dot_1 + I_22*i_a_d_dot_2 + I_23*i_a_d_dot_3 + I_24*i_a_d_dot_4 + I_25*i_a_d_dot_5 - i_Ixi_0*i_xi_dot_1 + i_Ixi_1*i_xi_dot_0 - i_Ixi_3*i_xi_dot_4 + i_Ixi_4*i_xi_dot_3 - i_Ixi_dot_0*xi_1 + i_Ixi_dot_1*xi_0 - i_Ixi_dot_3*xi_4 + i_Ixi_dot_4*xi_3 - i_h_dot_1*x383 + i_h_dot_4*x383 + i_xi_d_body_dot_2*k_Omega - i_xi_dot_2*k_Omega;
-    const double i_M_raw_2 = x384*(C*i_w_d_dot_2 + w_2 - x387*x391);
-    const double i_w_d_dot_3 = I_03*i_a_d_dot_0 + I_13*i_a_d_dot_1 + I_23*i_a_d_dot_2 + I_33*i_a_d_dot_3 + I_34*i_a_d_dot_4 + I_35*i_a_d_dot_5 - i_Ixi_4*i_xi_dot_2 + i_Ixi_5*i_xi_dot_1 - i_Ixi_dot_4*xi_2 + i_Ixi_dot_5*xi_1 + i_h_dot_3*k_p + i_xi_d_body_dot_3*k_v - i_xi_dot_3*k_v;
-    const double i_M_raw_3 = x384*(C*i_w_d_dot_3 + w_3 - x387*x393);
-    const double i_w_d_dot_4 = I_04*i_a_d_dot_0 + I_14*i_a_d_dot_1 + I_24*i_a_d_dot_2 + I_34*i_a_d_dot_3 + I_44*i_a_d_dot_4 + I_45*i_a_d_dot_5 + i_Ixi_3*i_xi_dot_2 - i_Ixi_5*i_xi_dot_0 + i_Ixi_dot_3*xi_2 - i_Ixi_dot_5*xi_0 + i_h_dot_7*k_p + i_xi_d_body_dot_4*k_v - i_xi_dot_4*k_v;
-    const double i_M_raw_4 = x384*(C*i_w_d_dot_4 + w_4 - x387*x395);
-    const double i_w_d_dot_5 = I_05*i_a_d_dot_0 + I_15*i_a_d_dot_1 + I_25*i_a_d_dot_2 + I_35*i_a_d_dot_3 + I_45*i_a_d_dot_4 + I_55*i_a_d_dot_5 - i_Ixi_3*i_xi_dot_1 + i_Ixi_4*i_xi_dot_0 - i_Ixi_dot_3*xi_1 + i_Ixi_dot_4*xi_0 + i_h_dot_11*k_p + i_xi_d_body_dot_5*k_v - i_xi_dot_5*k_v;
-    const double i_M_raw_5 = x384*(C*i_w_d_dot_5 + w_5 - x387*x397);
-    const double x398 = (i_M_raw_0*i_M_raw_0) + (i_M_raw_1*i_M_raw_1) + (i_M_raw_2*i_M_raw_2) + (i_M_raw_3*i_M_raw_3) + (i_M_raw_4*i_M_raw_4) + (i_M_raw_5*i_M_raw_5);
-    const double x399 = sqrt(x398);
-    const double x400 = M_max >= x399;
-    const double x401 = M_max*((x400) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x399))
-));
-    const double x402 = (1.0/(C_p));
-    const double x409 = (1.0/2.0)*i_Ixi_2;
-    const double i_Iinv_w_2 = Iinv_02*w_0 + Iinv_12*w_1 + Iinv_22*w_2 + Iinv_23*w_3 + Iinv_24*w_4 + Iinv_25*w_5;
-    const double x410 = (1.0/2.0)*i_Iinv_w_2;
-    const double x411 = (1.0/2.0)*i_Ixi_5;
-    const double i_Iinv_w_5 = Iinv_05*w_0 + Iinv_15*w_1 + Iinv_25*w_2 + Iinv_35*w_3 + Iinv_45*w_4 + Iinv_55*w_5;
-    const double x412 = (1.0/2.0)*i_Iinv_w_5;
-    const double x413 = (1.0/2.0)*xi_2;
-    const double x414 = (1.0/2.0)*w_2;
-    const double x415 = (1.0/2.0)*xi_5;
-    const double x416 = (1.0/2.0)*w_5;
-    const double i_Iinv_w_0 = Iinv_00*w_0 + Iinv_01*w_1 + Iinv_02*w_2 + Iinv_03*w_3 + Iinv_04*w_4 + Iinv_05*w_5;
-    const double x417 = (1.0/2.0)*i_Iinv_w_0;
-    const double i_Iinv_w_1 = Iinv_01*w_0 + Iinv_11*w_1 + Iinv_12*w_2 + Iinv_13*w_3 + Iinv_14*w_4 + Iinv_15*w_5;
-    const double x418 = (1.0/2.0)*i_Iinv_w_1;
-    const double i_Iinv_w_3 = Iinv_03*w_0 + Iinv_13*w_1 + Iinv_23*w_2 + Iinv_33*w_3 + Iinv_34*w_4 + Iinv_35*w_5;
-    const double x419 = (1.0/2.0)*i_Iinv_w_3;
-    const double x420 = (1.0/2.0)*i_Ixi_3;
-    const double x421 = (1.0/2.0)*xi_1;
-    const double x422 = (1.0/2.0)*xi_0;
-    const double x423 = (1.0/2.0)*xi_4;
-    const double x424 = (1.0/2.0)*xi_3;
-    const double i_M_0 = i_M_raw_0*x401;
-    const double i_w_dot_0 = x402*(K_p*i_M_0 + x385);
-    const double i_Iinv_w_4 = Iinv_04*w_0 + Iinv_14*w_1 + Iinv_24*w_2 + Iinv_34*w_3 + Iinv_44*w_4 + Iinv_45*w_5;
-    const double i_Iu_0 = i_Iinv_w_1*x409 + i_Iinv_w_4*x411 - i_Ixi_1*x410 - i_Ixi_4*x412 + i_w_dot_0 - w_1*x413 - w_4*x415 + x414*xi_1 + x416*xi_4;
-    const double i_M_1 = i_M_raw_1*x401;
-    const double i_w_dot_1 = x402*(K_p*i_M_1 + x388);
-    const double i_Iu_1 = -i_Iinv_w_0*x409 - i_Iinv_w_3*x411 + i_Ixi_0*x410 + i_Ixi_3*x412 + i_w_dot_1 + w_0*x413 + w_3*x415 - x414*xi_0 - x416*xi_3;
-    const double i_M_2 = i_M_raw_2*x401;
-    const double i_w_dot_2 = x402*(K_p*i_M_2 + x390);
-    const double i_Iu_2 = -i_Iinv_w_4*x420 - i_Ixi_0*x418 + i_Ixi_1*x417 + i_Ixi_4*x419 + i_w_dot_2 - w_0*x421 + w_1*x422 - w_3*x423 + w_4*x424;
-    const double i_M_3 = i_M_raw_3*x401;
-    const double i_w_dot_3 = x402*(K_p*i_M_3 + x392);
-    const double i_Iu_3 = i_Iinv_w_1*x411 - i_Ixi_4*x410 + i_w_dot_3 - w_4*x413 + x416*xi_1;
-    const double i_M_4 = i_M_raw_4*x401;
-    const double i_w_dot_4 = x402*(K_p*i_M_4 + x394);
-    const double i_Iu_4 = -i_Iinv_w_0*x411 + i_Ixi_3*x410 + i_w_dot_4 + w_3*x413 - x416*xi_0;
-    const double i_M_5 = i_M_raw_5*x401;
-    const double i_w_dot_5 = x402*(K_p*i_M_5 + x396);
-    const double i_Iu_5 = -i_Ixi_3*x418 + i_Ixi_4*x417 + i_w_dot_5 - w_3*x421 + w_4*x422;
-    const double i_u_0 = Iinv_00*i_Iu_0 + Iinv_01*i_Iu_1 + Iinv_02*i_Iu_2 + Iinv_03*i_Iu_3 + Iinv_04*i_Iu_4 + Iinv_05*i_Iu_5 - i_Iinv_w_1*x413 + x410*xi_1;
-    const double i_u_1 = Iinv_01*i_Iu_0 + Iinv_11*i_Iu_1 + Iinv_12*i_Iu_2 + Iinv_13*i_Iu_3 + Iinv_14*i_Iu_4 + Iinv_15*i_Iu_5 + i_Iinv_w_0*x413 - x410*xi_0;
-    const double i_u_2 = Iinv_02*i_Iu_0 + Iinv_12*i_Iu_1 + Iinv_22*i_Iu_2 + Iinv_23*i_Iu_3 + Iinv_24*i_Iu_4 + Iinv_25*i_Iu_5 + i_Iinv_w_1*x422 - x417*xi_1;
-    const double i_u_3 = Iinv_03*i_Iu_0 + Iinv_13*i_Iu_1 + Iinv_23*i_Iu_2 + Iinv_33*i_Iu_3 + Iinv_34*i_Iu_4 + Iinv_35*i_Iu_5 - i_Iinv_w_1*x415 - i_Iinv_w_4*x413 + x410*xi_4 + x412*xi_1;
-    const double i_u_4 = Iinv_04*i_Iu_0 + Iinv_14*i_Iu_1 + Iinv_24*i_Iu_2 + Iinv_34*i_Iu_3 + Iinv_44*i_Iu_4 + Iinv_45*i_Iu_5 + i_Iinv_w_0*x415 + i_Iinv_w_3*x413 - x410*xi_3 - x412*xi_0;
-    const double i_u_5 = Iinv_05*i_Iu_0 + Iinv_15*i_Iu_1 + Iinv_25*i_Iu_2 + Iinv_35*i_Iu_3 + Iinv_45*i_Iu_4 + Iinv_55*i_Iu_5 + i_Iinv_w_1*x424 + i_Iinv_w_4*x422 - x417*xi_4 - x419*xi_1;
-    out[0] = x373;
-    out[1] = x376;
-    out[2] = x379;
-    out[3] = -i_h_3;
-    out[4] = -i_h_7;
-    out[5] = -i_h_11;
-    out[6] = x372;
-    out[7] = x375;
-    out[8] = x378;
-    out[9] = x380;
-    out[10] = x381;
-    out[11] = x382;
-    out[12] = x386;
-    out[13] = x389;
-    out[14] = x391;
-    out[15] = x393;
-    out[16] = x395;
-    out[17] = x397;
-    out[18] = i_w_d_0;
-    out[19] = i_w_d_1;
-    out[20] = i_w_d_2;
-    out[21] = i_w_d_3;
-    out[22] = i_w_d_4;
-    out[23] = i_w_d_5;
-    out[24] = i_w_d_dot_0;
-    out[25] = i_w_d_dot_1;
-    out[26] = i_w_d_dot_2;
-    out[27] = i_w_d_dot_3;
-    out[28] = i_w_d_dot_4;
-    out[29] = i_w_d_dot_5;
-    out[30] = i_M_0;
-    out[31] = i_M_1;
-    out[32] = i_M_2;
-    out[33] = i_M_3;
-    out[34] = i_M_4;
-    out[35] = i_M_5;
-    out[36] = i_M_raw_0;
-    out[37] = i_M_raw_1;
-    out[38] = i_M_raw_2;
-    out[39] = i_M_raw_3;
-    out[40] = i_M_raw_4;
-    out[41] = i_M_raw_5;
-    out[42] = i_u_0;
-    out[43] = i_u_1;
-    out[44] = i_u_2;
-    out[45] = i_u_3;
-    out[46] = i_u_4;
-    out[47] = i_u_5;
-}
-
-void se3_tracking_min_command_outputs_p(const double* y, const double* P, double* out) { eval_outputs(y, P, out); }
-
-/* m states y[m*N] -> out[m*48] */
-void se3_tracking_min_command_outputs_batch_p(long m, const double* y, const double* P, double* out)
-{
-    for (long i = 0; i < m; ++i)
-        eval_outputs(y + i * N, P, out + i * 48);
+        eval_stage_switch(y + i * N, P, out + i * 62);
 }
 
 static void pack_params(const double* J, const double* Jinv, double C, double K, double k_R, double k_Omega, double k_p, double k_v, double k_tau, double M_max, double Ip_00, double Ip_01, double Ip_02, double Ip_03, double Ip_04, double Ip_05, double Ip_11, double Ip_12, double Ip_13, double Ip_14, double Ip_15, double Ip_22, double Ip_23, double Ip_24, double Ip_25, double Ip_33, double Ip_34, double Ip_35, double Ip_44, double Ip_45, double Ip_55, double Ipinv_00, double Ipinv_01, double Ipinv_02, double Ipinv_03, double Ipinv_04, double Ipinv_05, double Ipinv_11, double Ipinv_12, double Ipinv_13, double Ipinv_14, double Ipinv_15, double Ipinv_22, double Ipinv_23, double Ipinv_24, double Ipinv_25, double Ipinv_33, double Ipinv_34, double Ipinv_35, double Ipinv_44, double Ipinv_45, double Ipinv_55, double C_p, double K_p, double d_0, double d_1, double d_2, double d_3, double d_4, double d_5, double* P)
@@ -16711,6 +16739,161 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }
 
+/* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking, on every group).  The including file provides,
+ * besides what cf4.h needs, NM (the entries of M_raw: 3 on SO(3), 6 on SE(3)) and
+ * eval_stage_switch(y, P, out[NG + NM]): the stage map, then M_raw (the generated
+ * function stage_switch of sasaki.derive.codegen.core).  The steps are cf4.h's, on
+ * all the system's group fields (an SE(3) loop's g and g_d alike).
+ *
+ * The closed loop's command is the radial projection of M_raw onto the ball
+ * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
+ * and a fixed step straddling the crossing loses the method's order (first to
+ * second order in h on the paper's scenario).  Each step whose end points lie on
+ * different sides of g(y) = |M_raw(y)|^2 - M_max^2 = 0 is therefore redone as
+ * two steps, to the switch and from it, with the switch at the step fraction
+ * theta where g(step(y_k, theta h)) = 0, found by Brent's method.  Both parts
+ * then see a smooth field and the run stays fourth order.  This is the loop of
+ * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
+ * moved here so that a tracking run is one call: it made a sweep point's
+ * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
+ * ------------------------------------------------------------------------ */
+
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
+{
+    double out[NG + NM];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
+    /* summed left to right from m[0]^2 (on SO(3) the rounding of m0^2 + m1^2 + m2^2) */
+    double s = m[0] * m[0];
+    for (int i = 1; i < NM; ++i)
+        s += m[i] * m[i];
+    return s - M_max * M_max;
+}
+
+/* one CF4 step of dt from y (no tangents) */
+static void lc_step(const double* y, double dt, const double* P, double* ynew, cf4_stage* st,
+                    double* SJ)
+{
+    cf4_step(y, 0, dt, P, 0, ynew, 0, st, SJ);
+}
+
+/* the root in (0, 1) of f(theta) = g(step(y, theta h)), given f(0) = fa, f(1) = fb of
+ * opposite signs: Brent's method (inverse quadratic interpolation, secant and
+ * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
+ * with xtol = 1e-14, rtol = 1e-15 */
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
+{
+    const double XTOL = 1e-14, RTOL = 1e-15;
+    double ynew[N];
+    double a = 0.0, b = 1.0, c = 0.0, fc = fa, d = 1.0, e = 1.0;
+    for (int it = 0; it < 100; ++it) {
+        if ((fb > 0.0) == (fc > 0.0)) { /* keep the root between b and c */
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+        if (fabs(fc) < fabs(fb)) {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        const double tol = 0.5 * (XTOL + RTOL * fabs(b));
+        const double m = 0.5 * (c - b);
+        if (fb == 0.0 || fabs(m) <= tol)
+            return b;
+        if (fabs(e) >= tol && fabs(fa) > fabs(fb)) {
+            double p, q, s = fb / fa;
+            if (a == c) { /* secant */
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else { /* inverse quadratic interpolation */
+                const double qa = fa / fc, r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            else
+                p = -p;
+            if (2.0 * p < fmin(3.0 * m * q - fabs(tol * q), fabs(e * q))) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
+        lc_step(y, b * h, P, ynew, st, SJ);
+        fb = lc_g(ynew, P, M_max, 0);
+    }
+    return b;
+}
+
+/* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
+ * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
+ * times in steps (k + theta for the step from k).  Returns the number of
+ * switches, STATUS_BAD_ARGUMENTS if n_steps < 0, STATUS_SWITCHES_FULL on reaching a
+ * switch beyond max_events (the states after it are then not computed), or
+ * STATUS_LIMIT_SPENT once the run
+ * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events, double* lim)
+{
+    if (n_steps < 0)
+        return STATUS_BAD_ARGUMENTS;
+    cf4_stage st[5];
+    double SJ[NG * NT], ye[N];
+    memcpy(states, y0, sizeof(double) * N);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
+    int ne = 0;
+    for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return STATUS_LIMIT_SPENT;
+        const double* yk = states + k * N;
+        double* y1 = states + (k + 1) * N;
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
+        if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
+            if (ne >= max_events)
+                return STATUS_SWITCHES_FULL;
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
+            lc_step(yk, theta * h, P, ye, st, SJ);
+            lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
+            events[ne++] = (double)k + theta;
+            g1 = lc_g(y1, P, M_max, st[0].g);
+        }
+        memcpy(st[0].y, y1, sizeof(double) * N);
+        g0 = g1;
+    }
+    return ne;
+}
+
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
  * and the step primitives of the group header, kernels/group_<g>.h: grp_factor_exp,
@@ -17149,6 +17332,17 @@ int se3_tracking_min_command_cf4_sens_cols_p(const double* y0, double t0, double
     if (nc < 1)
         return STATUS_BAD_ARGUMENTS;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
+}
+
+/* cf4_located of kernels/located.h: a tracking run with its saturation switches
+ * located (sasaki.tracking), under the run limit lim[3] (NULL: none; see
+ * kernels/cf4.h).  Returns the number of switches, STATUS_BAD_ARGUMENTS,
+ * STATUS_SWITCHES_FULL or STATUS_LIMIT_SPENT (sasaki.status.Status). */
+int se3_tracking_min_command_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
+                             double M_max, double* states, double* events, int max_events,
+                             double* lim)
+{
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events, lim);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
