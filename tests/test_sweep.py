@@ -485,7 +485,8 @@ def test_builtin_studies_parse_and_their_torque_scale_is_the_papers():
     specs = {k: sweep.loads_spec(v, k) for k, v in BUILTIN.items()}
     assert {k: len(s.points) for k, s in specs.items()} == {"paper-claim": 2048,
                                                             "robustness": 2048,
-                                                            "se3-claim": 2048}
+                                                            "se3-claim": 2048,
+                                                            "se3-robustness": 2048}
     sol = plan(S.PAPER, "natural_quintic_tension")
     Y = sol(np.linspace(0.0, S.PAPER.T, 4001))
     W1 = Y[:, slices("quintic_tension")["W1"]]

@@ -94,11 +94,11 @@ def test_field_axes_work_on_se3():
               '"nominal.eps2" = { values = [1.5] }\n"maneuver.pT[2]" = { values = [-1.0] }')
     sc = s.scenario(0)
     assert (sc.T, sc.C, sc.eps2, sc.pT[2], sc.group) == (7.0, 0.3, 1.5, -1.0, "SE3")
-    assert s.nominals == ("natural_quintic_tension", "cubic")  # SE(3)'s, not min_command
+    assert s.nominals == ("natural_quintic_tension", "cubic", "min_command")  # SE(3)'s three
 
 
-@pytest.mark.parametrize("axis", ["inertia_scale", "inertia_anisotropy", "plant_C_error",
-                                  "plant_J_error_01", '"plant.J"', '"disturbance.constant[0]"'])
+@pytest.mark.parametrize("axis", ["inertia_scale", "inertia_anisotropy",
+                                  '"disturbance.amplitude[0]"', '"disturbance.frequency"'])
 def test_an_so3_only_axis_on_an_se3_base_is_one_line_naming_it_and_the_allowed(axis):
     with pytest.raises(SpecError) as e:
         _spec(f"{axis} = {{ values = [0.1] }}")
@@ -106,12 +106,13 @@ def test_an_so3_only_axis_on_an_se3_base_is_one_line_naming_it_and_the_allowed(a
     assert "\n" not in msg and f"{axis.strip(chr(34))!r} is not an axis of an SE3 base" in msg
     fields, derived = msg.split("expected a scenario field (")[1].split("or a derived axis (")
     assert "translation_distance" in derived and "added_mass_anisotropy" in derived
-    assert "inertia_scale" not in derived and "plant_C_error" not in derived
-    assert "maneuver.pT" in fields and "plant.J" not in fields
+    assert "inertia_scale" not in derived and "plant_m_error" in derived
+    assert "maneuver.pT" in fields and "plant.m" in fields and "disturbance.force" in fields
 
 
 @pytest.mark.parametrize("axis", ["translation_distance", "linear_speed0",
-                                  "added_mass_anisotropy", '"maneuver.pT"', '"vehicle.m"'])
+                                  "added_mass_anisotropy", "plant_m_error",
+                                  "plant_offset_error_x", '"maneuver.pT"', '"vehicle.m"'])
 def test_an_se3_axis_on_an_so3_base_is_refused(axis):
     with pytest.raises(SpecError, match="is not an axis of an SO3 base") as e:
         _spec(f"{axis} = {{ values = [1.0] }}", base="paper")
@@ -199,3 +200,53 @@ def test_a_failed_point_marks_its_bound_skipped():
     s = _spec('"actuator.C" = { values = [0.5] }', extra="bound = true")
     row = failed_row(s, 0, s.points[0], "ValueError: x")
     assert row["bound.bvp_status"] == row["cubic.bvp_status"] == "skipped"
+
+
+def test_the_model_error_axes_set_the_plants_mass_inertia_offset_and_actuator():
+    """Each model-error axis, read back from the scenario's plant fields and from the
+    plant's metric (``sasaki.metrics``, built as the model's): mass, inertia, the
+    centre of mass's offset and the actuator, relative to the model's."""
+    s = _one({"plant_m_error": 0.1, "plant_J_error_00": -0.2, "plant_J_error_01": 0.05,
+              "plant_offset_error_x": 0.02, "plant_offset_error_z": -0.01,
+              "plant_C_error": 0.5, "plant_K_error": -0.25})
+    assert s.plant_m == pytest.approx(1.1 * AUV.m)
+    J = AUV.J
+    assert s.plant_J[0, 0] == pytest.approx(0.8 * J[0, 0])
+    assert s.plant_J[0, 1] == s.plant_J[1, 0] == pytest.approx(
+        J[0, 1] + 0.05 * math.sqrt(J[0, 0] * J[1, 1]))
+    c0 = AUV.body_offset if AUV.body_offset is not None else np.zeros(3)
+    assert np.allclose(s.plant_offset - c0, [0.02, 0.0, -0.01], atol=1e-15)
+    assert (s.plant_C, s.plant_K) == (pytest.approx(1.5 * AUV.C), pytest.approx(0.75 * AUV.K))
+    # the model is untouched, and the plant's metric differs from it where the error is
+    assert s.m == AUV.m and np.array_equal(s.J, AUV.J)
+    Ip = S.scenario_se3.build_metric(s.plant_J, s.plant_m, s.plant_offset, s.added_inertia,
+                               s.added_mass)
+    rigid = metrics.rigid_body(s.plant_J, s.plant_m, s.plant_offset)
+    assert np.allclose(Ip - rigid, S.scenario_se3.build_metric(
+        AUV.J, AUV.m, AUV.body_offset, AUV.added_inertia, AUV.added_mass) - metrics.rigid_body(
+        AUV.J, AUV.m, AUV.body_offset), atol=1e-12)  # the fluid's part is the model's
+    assert not np.allclose(Ip, s.metric)
+
+
+def test_the_disturbance_fields_are_axes_on_se3():
+    s = _one({"disturbance.constant[1]": 0.3, "disturbance.force[2]": -2.0})
+    assert np.array_equal(s.disturbance, [0.0, 0.3, 0.0])
+    assert np.array_equal(s.disturbance_force, [0.0, 0.0, -2.0])
+
+
+@pytest.mark.slow
+def test_the_se3_robustness_disturbance_is_a_tenth_of_the_quintics_peak_wrench():
+    """The study's disturbance bounds are 10 % of the torque and force peaks of
+    ``se3-auv``'s planned quintic (w = I W1 along it, 4001 samples): the constants
+    measured once, checked here against a new solve."""
+    from sasaki.experiment import plan
+    from sasaki.sweep.studies import BUILTIN, SE3_PEAK_FORCE, SE3_PEAK_TORQUE
+
+    sol = plan(AUV, "natural_quintic_tension", "c", time_limit=None)
+    w = sol(np.linspace(0.0, AUV.T, 4001))[:, sol.spec.state["W1"]] @ AUV.metric.T
+    for peak, part in ((SE3_PEAK_TORQUE, w[:, :3]), (SE3_PEAK_FORCE, w[:, 3:])):
+        assert abs(np.linalg.norm(part, axis=1).max() - peak) < 0.005 * peak
+    spec = sweep.loads_spec(BUILTIN["se3-robustness"], "se3-robustness")
+    sc = [spec.scenario(i) for i in range(64)]
+    assert max(np.linalg.norm(s.disturbance) for s in sc) <= 0.1 * SE3_PEAK_TORQUE
+    assert max(np.linalg.norm(s.disturbance_force) for s in sc) <= 0.1 * SE3_PEAK_FORCE

@@ -12,6 +12,11 @@ number, the others kept (the table of axes, their help and units, is
     climb).  ``p0`` is kept, and whichever of the three is not given is the base's.
 ``linear_speed0``, ``linear_speedT``
     ``|V0|``, ``|VT|`` (m/s), the body-frame direction kept (body x if zero).
+``plant_m_error``, ``plant_offset_error_x``, ``plant_offset_error_y``, ``plant_offset_error_z``
+    Model error: the plant's mass ``m (1 + e)``, and its reference point's offset
+    from the centre of mass ``c + e`` (m) along each body axis (the model's ``c``,
+    ``vehicle.offset``, or the base's ``plant.offset`` where given), so the plant's
+    centre of mass is not where the controller's model puts it.
 ``added_mass_anisotropy``
     The ratio ``r = M_a[1,1] / M_a[0,0]`` (sway over surge) of a diagonal added
     mass ``M_a = diag(a, b, c)`` (body x the long axis), set as
@@ -37,7 +42,8 @@ __all__ = ["with_magnitude", "magnitudes", "changes", "AXES"]
 
 #: the derived axes this module sets, in the order of :data:`sasaki.sweep.spec.DERIVED`
 AXES = ("translation_distance", "translation_azimuth_deg", "translation_elevation_deg",
-        "linear_speed0", "linear_speedT", "added_mass_anisotropy")
+        "linear_speed0", "linear_speedT", "added_mass_anisotropy", "plant_m_error",
+        "plant_offset_error_x", "plant_offset_error_y", "plant_offset_error_z")
 
 
 def with_magnitude(v: Any, value: float) -> np.ndarray:
@@ -64,13 +70,20 @@ def magnitudes(s: Any, d: dict[str, float], ends: tuple[tuple[str, str], ...],
 
 def changes(s: Any, d: dict[str, float]) -> dict[str, Any]:
     """The fields of the SE(3) scenario ``s`` that the axes ``d`` of :data:`AXES` set:
-    ``pT``, ``V0``, ``VT``, ``added_mass`` (see the module doc)."""
+    ``pT``, ``V0``, ``VT``, ``added_mass``, ``plant_m``, ``plant_offset`` (see the
+    module doc)."""
     ch: dict[str, Any] = {}
     if any(k.startswith("translation_") for k in d):
         ch["pT"] = _translation_end(s, d)
     ch.update(magnitudes(s, d, (("linear_speed0", "V0"), ("linear_speedT", "VT")), "m/s"))
     if "added_mass_anisotropy" in d:
         ch["added_mass"] = _added_mass(s.added_mass, d["added_mass_anisotropy"])
+    if "plant_m_error" in d:
+        ch["plant_m"] = (s.plant_m if s.plant_m is not None else s.m) * (1.0 + d["plant_m_error"])
+    errs = [d.get(f"plant_offset_error_{a}", 0.0) for a in "xyz"]
+    if any(f"plant_offset_error_{a}" in d for a in "xyz"):
+        c = next((v for v in (s.plant_offset, s.body_offset) if v is not None), np.zeros(3))
+        ch["plant_offset"] = np.asarray(c, float) + np.asarray(errs, float)
     return ch
 
 

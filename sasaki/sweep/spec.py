@@ -132,10 +132,15 @@ _AXES: dict[str, _Derived] = {
                                    "vehicle.J, >= 1 (principal axes and geometric mean kept)",
                                    _J),
     **{f"plant_J_error_{ij}": _Derived(f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative "
-                                       f"error)", _J)
+                                       f"error)", _J, _BOTH)
        for ij in ("00", "11", "22", "01", "02", "12")},
-    "plant_C_error": _Derived("plant C = C (1 + e)", ("C",)),
-    "plant_K_error": _Derived("plant K = K (1 + e)", ("K",)),
+    "plant_C_error": _Derived("plant C = C (1 + e)", ("C",), _BOTH),
+    "plant_K_error": _Derived("plant K = K (1 + e)", ("K",), _BOTH),
+    "plant_m_error": _Derived("plant m = m (1 + e) (relative error)", ("m", "plant_m"), _SE3),
+    **{f"plant_offset_error_{a}": _Derived(f"plant offset_{a} = offset_{a} + e (m): the "
+                                           f"centre of mass misplaced along body {a}",
+                                           ("body_offset", "plant_offset"), _SE3)
+       for a in "xyz"},
 }
 #: derived axis -> help (:data:`_AXES`).  Each acts on the scenario after the field axes.
 DERIVED: dict[str, str] = {k: a.help for k, a in _AXES.items()}

@@ -26,10 +26,22 @@
     their budget on the numpy backend) in 6 to 14 s; the actuator lag C from 0.1
     to 1 s; eps2 from 0.1 to 3 as in ``paper-claim``; the added mass's sway/surge
     ratio from 1 (a sphere's: no Munk moment) to 40 (REMUS's is 38), log-spaced
-    (:mod:`sasaki.sweep.axes_se3`).  Both SE(3) nominals and the minimum-command
+    (:mod:`sasaki.sweep.axes_se3`).  The paper's two nominals and the minimum-command
     bound (``bound = true``), on a budget of 240 s per point, in tasks of 4 points
     (a point takes tens of seconds on the C backend: a task of the default 64 would
     be most of an hour, lost whole if its worker dies).
+
+``se3-robustness``
+    ``se3-auv``'s manoeuvre under model error and disturbance, as ``robustness``
+    asks it of the paper's: the plant's mass off by up to +-20 %, its inertia J
+    (about the centre of mass) by up to +-20 % per axis and 5 % off the diagonal,
+    its centre of mass misplaced by up to 2 cm along each body axis (REMUS's own
+    z_g is 1.96 cm), C and K off by up to +-50 %, and a constant disturbance
+    torque and force of up to 10 % of the quintic's peak torque and force (each
+    component up to 10 % / sqrt(3) of it: a current, a tether, a trim error);
+    2048 Sobol points, all three SE(3) nominals.  The manoeuvre is fixed, so each
+    process solves its three boundary problems once (``sweep.point._MEMO``) and a
+    point is its three tracking runs.
 
 :func:`findings` summarises a finished study's table.
 """
@@ -39,12 +51,16 @@ import math
 
 import numpy as np
 
-__all__ = ["BUILTIN", "PEAK_TORQUE", "findings"]
+__all__ = ["BUILTIN", "PEAK_TORQUE", "SE3_PEAK_FORCE", "SE3_PEAK_TORQUE", "findings"]
 
 #: max_t |tau(t)|_2 = |J W1|_2 of the paper's natural quintic in tension (N m),
 #: measured on 4001 samples (tests/test_sweep.py checks it)
 PEAK_TORQUE = 0.43
 _D = 0.1 * PEAK_TORQUE / math.sqrt(3)
+#: max_t of the torque and force parts of w = I W1 (N m, N) along ``se3-auv``'s natural
+#: quintic in tension, measured on 4001 samples (tests/test_sweep.py checks them)
+SE3_PEAK_TORQUE, SE3_PEAK_FORCE = 0.364, 0.987
+_DT, _DF = (0.1 * v / math.sqrt(3) for v in (SE3_PEAK_TORQUE, SE3_PEAK_FORCE))
 
 BUILTIN: dict[str, str] = {
     "paper-claim": """
@@ -112,6 +128,35 @@ linear_speedT = { range = [0.2, 1.2] }
 "actuator.C" = { range = [0.1, 1.0] }
 "nominal.eps2" = { range = [0.1, 3.0] }
 added_mass_anisotropy = { range = [1.0, 40.0], spacing = "log" }
+""",
+    "se3-robustness": f"""
+[sweep]
+base = "se3-auv"
+nominals = ["natural_quintic_tension", "cubic", "min_command"]
+time_limit = 600.0
+[random]
+method = "sobol"
+count = 2048
+seed = 14
+[random.axes]
+plant_m_error = {{ range = [-0.2, 0.2] }}
+plant_J_error_00 = {{ range = [-0.2, 0.2] }}
+plant_J_error_11 = {{ range = [-0.2, 0.2] }}
+plant_J_error_22 = {{ range = [-0.2, 0.2] }}
+plant_J_error_01 = {{ range = [-0.05, 0.05] }}
+plant_J_error_02 = {{ range = [-0.05, 0.05] }}
+plant_J_error_12 = {{ range = [-0.05, 0.05] }}
+plant_offset_error_x = {{ range = [-0.02, 0.02] }}
+plant_offset_error_y = {{ range = [-0.02, 0.02] }}
+plant_offset_error_z = {{ range = [-0.02, 0.02] }}
+plant_C_error = {{ range = [-0.5, 0.5] }}
+plant_K_error = {{ range = [-0.5, 0.5] }}
+"disturbance.constant[0]" = {{ range = [{-_DT!r}, {_DT!r}] }}
+"disturbance.constant[1]" = {{ range = [{-_DT!r}, {_DT!r}] }}
+"disturbance.constant[2]" = {{ range = [{-_DT!r}, {_DT!r}] }}
+"disturbance.force[0]" = {{ range = [{-_DF!r}, {_DF!r}] }}
+"disturbance.force[1]" = {{ range = [{-_DF!r}, {_DF!r}] }}
+"disturbance.force[2]" = {{ range = [{-_DF!r}, {_DF!r}] }}
 """,
 }
 
