@@ -22,6 +22,7 @@ from .cli_common import (
     _refuse,
     _Refused,
 )
+from .sweep.studies import BUILTIN as BUILTIN_STUDIES
 
 
 def _add_sweep_command(sub) -> None:
@@ -41,7 +42,7 @@ def _add_sweep_command(sub) -> None:
         ),
     )
     p.add_argument("spec", nargs="?", help="sweep spec (TOML)")
-    p.add_argument("--builtin", choices=("paper-claim", "robustness", "se3-claim"),
+    p.add_argument("--builtin", choices=tuple(BUILTIN_STUDIES),
                    help="a built-in study instead of a spec (sasaki.sweep.studies)")
     p.add_argument("--out", help="result directory (created or resumed; required)")
     p.add_argument("--verify", metavar="DIR",
