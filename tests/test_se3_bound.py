@@ -71,10 +71,11 @@ def test_the_bound_holds_on_the_built_in_scenarios(name):
 
 #: the first battery problems of one seed, with an actuator lag drawn per problem
 BOUND_SEED, BOUND_COUNT = 2024, 20
-#: of the first 20, at 07:10 UTC on 2026-12-25 (2-core EPYC, load 6), 11 minimum-command
-#: solves converged within 60 s of CPU: the SE(3) minimum command's Newton fails from the
-#: quintic's curve on these wide data and the direct rung solves it, slowly; the floor
-#: guards that share, the bound is asserted on every one that converged
+#: of the first 20, on 2026-12-25 (2-core EPYC, load 2-6), 11 minimum-command solves
+#: converged within 120 s: the SE(3) minimum command's Newton fails from the quintic's
+#: curve on these wide data and the direct rung solves it, slowly; the floor guards that
+#: share, the bound is asserted on every one that converged (there the cubic and the
+#: quintic cost 2.4 to 296 times the bound)
 BOUND_FLOOR = 10
 BOUND_TIME_LIMIT = 120.0
 
