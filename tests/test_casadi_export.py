@@ -23,18 +23,17 @@ def _spd(rng: np.random.Generator, d: int = 3) -> np.ndarray:
 
 def _params(name: str, rng: np.random.Generator, M_max: float) -> dict:
     """Valid parameters of ``name``: an SPD ``J`` (the metric ``I`` on another group), the
-    plant's ``Jp`` with its inverse, the other scalars in [0.2, 2] (``M_max`` as given)."""
+    plant's ``Jp`` (SE(3): ``Ip``, 6 x 6) with its inverse, the other scalars in [0.2, 2]
+    (``M_max`` as given)."""
     metric, shape = PARAMS[name][0]
     out: dict = {metric: _spd(rng, shape[0])}
-    Jp = _spd(rng)
-    Jpinv = np.linalg.inv(Jp)
+    plants = {"Jp": _spd(rng), "Ip": _spd(rng, 6)}
+    plants.update({f"{k}inv": np.linalg.inv(v) for k, v in list(plants.items())})
     for k, shape in PARAMS[name]:
         if shape or k in out:  # the metric's inverse is optional
             continue
-        if k.startswith("Jpinv_"):
-            out[k] = float(Jpinv[int(k[-2]), int(k[-1])])
-        elif k.startswith("Jp_"):
-            out[k] = float(Jp[int(k[-2]), int(k[-1])])
+        if k.split("_")[0] in plants:
+            out[k] = float(plants[k.split("_")[0]][int(k[-2]), int(k[-1])])
         else:
             out[k] = M_max if k == "M_max" else float(rng.uniform(0.2, 2.0))
     return out
