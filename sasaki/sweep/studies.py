@@ -39,9 +39,12 @@
     z_g is 1.96 cm), C and K off by up to +-50 %, and a constant disturbance
     torque and force of up to 10 % of the quintic's peak torque and force (each
     component up to 10 % / sqrt(3) of it: a current, a tether, a trim error);
-    2048 Sobol points, all three SE(3) nominals.  The manoeuvre is fixed, so each
-    process solves its three boundary problems once (``sweep.point._MEMO``) and a
-    point is its three tracking runs.
+    2048 Sobol points, the paper's two nominals.  The manoeuvre is fixed, so each
+    process solves its two boundary problems once (``sweep.point._MEMO``) and a
+    point is its two tracking runs.  Not the minimum command: on this base its curve
+    (the least ``1/2 int |M|_I^2``) spins the hull where the metric is cheapest
+    (twists up to 10 rad/s, commands of the closed loop up to 2e4), which the
+    scenario's gains do not track even without model error.
 
 :func:`findings` summarises a finished study's table.
 """
@@ -132,7 +135,7 @@ added_mass_anisotropy = { range = [1.0, 40.0], spacing = "log" }
     "se3-robustness": f"""
 [sweep]
 base = "se3-auv"
-nominals = ["natural_quintic_tension", "cubic", "min_command"]
+nominals = ["natural_quintic_tension", "cubic"]
 time_limit = 600.0
 [random]
 method = "sobol"
