@@ -253,13 +253,16 @@ def test_the_min_command_nominal_on_se3_is_planned_and_tracked():
     """``min_command`` on SE(3): solved from the natural quintic's curve and tracked
     from the scenario's offset, the errors decaying (slow: its boundary problem over
     the docking's 30 s takes minutes on numpy, and the loop's C minutes of gcc)."""
-    from sasaki.experiment import plan
-    from sasaki.tracking import simulate
+    from sasaki.experiment import plan, track
 
     s = _docking()
     sol = plan(s, "min_command", time_limit=1200)
     assert sol.system_name == "se3_min_command" and sol.cost > 0
-    r = simulate(s.with_(nominals=("min_command",)), "min_command", sol.y0)
+    # tracked as the experiment tracks it: the nominal reset to the planned curve (its
+    # e^(t / C) modes over the docking's 30 s leave it when integrated from y0 alone)
+    # (at the docking's 25 ms steps its estimated error is 3.8e-5: four times the steps)
+    r = track(s.with_(nominals=("min_command",), **{"output.steps_per_sample": 16}),
+              "min_command", sol)
     assert r.error_estimate < 1e-6
     eR, ep = np.linalg.norm(r.outputs["eR"], axis=1), np.linalg.norm(r.outputs["ep"], axis=1)
     assert eR[-1] < eR[0] / 10 and ep[-1] < ep[0] / 10
