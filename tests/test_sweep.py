@@ -45,6 +45,7 @@ batch = {batch}
 SE3_SMALL = """
 [sweep]
 base = "se3-auv"
+nominals = ["natural_quintic_tension", "cubic"]
 batch = {batch}
 time_limit = 600.0
 [set]

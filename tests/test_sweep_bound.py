@@ -35,6 +35,7 @@ bound = true
 SE3_SPEC = """
 [sweep]
 base = "se3-auv"
+nominals = ["natural_quintic_tension", "cubic"]
 bound = true
 time_limit = 900.0
 [set]
