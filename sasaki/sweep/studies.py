@@ -65,6 +65,13 @@ _D = 0.1 * PEAK_TORQUE / math.sqrt(3)
 SE3_PEAK_TORQUE, SE3_PEAK_FORCE = 0.364, 0.987
 _DT, _DF = (0.1 * v / math.sqrt(3) for v in (SE3_PEAK_TORQUE, SE3_PEAK_FORCE))
 
+#: the model-error axes both robustness studies share: the plant's inertia (+-20 % on
+#: the diagonal, 5 % off it) and its actuator's C and K (+-50 %)
+_J_ERRORS = "".join(f"plant_J_error_{ij} = {{ range = [{-e}, {e}] }}\n"
+                    for ij, e in (("00", 0.2), ("11", 0.2), ("22", 0.2), ("01", 0.05),
+                                  ("02", 0.05), ("12", 0.05)))
+_CK_ERRORS = "".join(f"plant_{k}_error = {{ range = [-0.5, 0.5] }}\n" for k in "CK")
+
 BUILTIN: dict[str, str] = {
     "paper-claim": """
 [sweep]
@@ -93,15 +100,7 @@ method = "sobol"
 count = 2048
 seed = 14
 [random.axes]
-plant_J_error_00 = {{ range = [-0.2, 0.2] }}
-plant_J_error_11 = {{ range = [-0.2, 0.2] }}
-plant_J_error_22 = {{ range = [-0.2, 0.2] }}
-plant_J_error_01 = {{ range = [-0.05, 0.05] }}
-plant_J_error_02 = {{ range = [-0.05, 0.05] }}
-plant_J_error_12 = {{ range = [-0.05, 0.05] }}
-plant_C_error = {{ range = [-0.5, 0.5] }}
-plant_K_error = {{ range = [-0.5, 0.5] }}
-"disturbance.constant[0]" = {{ range = [{-_D!r}, {_D!r}] }}
+{_J_ERRORS}{_CK_ERRORS}"disturbance.constant[0]" = {{ range = [{-_D!r}, {_D!r}] }}
 "disturbance.constant[1]" = {{ range = [{-_D!r}, {_D!r}] }}
 "disturbance.constant[2]" = {{ range = [{-_D!r}, {_D!r}] }}
 """,
@@ -143,18 +142,10 @@ count = 2048
 seed = 14
 [random.axes]
 plant_m_error = {{ range = [-0.2, 0.2] }}
-plant_J_error_00 = {{ range = [-0.2, 0.2] }}
-plant_J_error_11 = {{ range = [-0.2, 0.2] }}
-plant_J_error_22 = {{ range = [-0.2, 0.2] }}
-plant_J_error_01 = {{ range = [-0.05, 0.05] }}
-plant_J_error_02 = {{ range = [-0.05, 0.05] }}
-plant_J_error_12 = {{ range = [-0.05, 0.05] }}
-plant_offset_error_x = {{ range = [-0.02, 0.02] }}
+{_J_ERRORS}plant_offset_error_x = {{ range = [-0.02, 0.02] }}
 plant_offset_error_y = {{ range = [-0.02, 0.02] }}
 plant_offset_error_z = {{ range = [-0.02, 0.02] }}
-plant_C_error = {{ range = [-0.5, 0.5] }}
-plant_K_error = {{ range = [-0.5, 0.5] }}
-"disturbance.constant[0]" = {{ range = [{-_DT!r}, {_DT!r}] }}
+{_CK_ERRORS}"disturbance.constant[0]" = {{ range = [{-_DT!r}, {_DT!r}] }}
 "disturbance.constant[1]" = {{ range = [{-_DT!r}, {_DT!r}] }}
 "disturbance.constant[2]" = {{ range = [{-_DT!r}, {_DT!r}] }}
 "disturbance.force[0]" = {{ range = [{-_DF!r}, {_DF!r}] }}
