@@ -22,6 +22,7 @@ from .cli_common import (
     _refuse,
     _Refused,
 )
+from .sweep.plot import BINS, KINDS, MAX_BINS
 from .sweep.studies import BUILTIN as BUILTIN_STUDIES
 
 
@@ -168,8 +169,10 @@ def _add_sweep_plot_command(sub: Any) -> None:
         description=(
             "Draw the sweep in DIR into DIR/sweep_<metric>.{png,pdf}: for two grid axes a "
             "heat map of (a - b) / b of the metric between two nominals with its zero contour, "
-            "for one axis the metric's curves, for random samples a scatter over two axes "
-            "coloured by the nominal with the smaller metric.  The default axes are the "
+            "for one axis the metric's curves, for random samples the same heat map over "
+            "--bins x --bins equal-width bins of the two axes (a bin the median of its "
+            "points; --kind scatter: every point, coloured by the nominal with the smaller "
+            "metric).  The default axes are the "
             "spec's first two.  Where other axes vary, a cell (or a curve's point) is the "
             "median over its points, and the figure says over how many; --where fixes them."
         ),
@@ -184,6 +187,11 @@ def _add_sweep_plot_command(sub: Any) -> None:
     p.add_argument("--where", action="append", metavar="AXIS=VALUE",
                    help="draw only the points with this value of an axis not drawn "
                         "(repeatable), e.g. --where maneuver.T=2")
+    p.add_argument("--kind", choices=KINDS, default=None,
+                   help="over two axes: heat (default; for random samples binned) or scatter")
+    p.add_argument("--bins", default=None, metavar="N",
+                   help=f"bins per axis of a random design's heat map, 1 to {MAX_BINS} "
+                        f"(default {BINS})")
     p.add_argument("--out", help="file stem (default DIR/sweep_<metric>)")
     p.set_defaults(func=_cmd_sweep_plot)
 
@@ -198,7 +206,7 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
 
     try:
         paths = plot(args.dir, args.metric, args.nominals, args.axes, args.out,
-                     where=parse_where(args.where))
+                     where=parse_where(args.where), kind=args.kind, bins=args.bins)
     except (StoreError, ValueError) as e:  # not a sweep, or an axis/value it does not have
         return _refuse("sweep plot", e)
     except OSError as e:

@@ -136,3 +136,103 @@ def test_a_cell_with_a_failed_point_shows_how_many_points_it_has(tmp_path):
         ok = df[(df["nominal.eps2"] == e) & (df["actuator.C"] == 0.25) & (df["status"] == "ok")]
         assert ((e, 0.25), str(len(ok))) in shown
         assert ((e, 1.5), "2") in shown
+
+
+#: random samples: eps2 log-spaced (a log axis, binned in log10), C linear, T not drawn;
+#: 40 uniform points leave some of the 64 bins empty and fill the others unevenly
+RANDOM = """
+[sweep]
+base = "paper"
+nominals = ["natural_quintic_tension", "cubic"]
+[set]
+"output.samples" = 101
+[random]
+method = "uniform"
+count = 40
+seed = 3
+[random.axes]
+"nominal.eps2" = { range = [0.1, 3.0], spacing = "log" }
+"actuator.C" = { range = [0.5, 1.5] }
+"maneuver.T" = { range = [2.0, 6.0] }
+"""
+
+
+@pytest.fixture(scope="module")
+def random_store(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plot") / "random"
+    sweep.run(sweep.loads_spec(RANDOM), out, workers=0, progress=False)
+    return out
+
+
+def _binned_by_pandas(df, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """The median of (a - b) / b and the count per bin (rows C, columns eps2), by
+    ``pandas.cut`` (equal width over the points' range; eps2 in log10) and groupby."""
+    import pandas as pd
+
+    ok = df["status"] == "ok"
+    bx = pd.cut(np.log10(df["nominal.eps2"]), bins, labels=False)
+    by = pd.cut(df["actuator.C"], bins, labels=False)
+    rel = pd.Series(_rel(df), index=df.index)[ok]
+    groups = rel.groupby([by[ok], bx[ok]])
+    Z, N = np.full((bins, bins), np.nan), np.zeros((bins, bins), dtype=int)
+    for (j, i), v in groups.median().items():
+        Z[j, i] = v
+    for (j, i), v in groups.size().items():
+        N[j, i] = v
+    return Z, N
+
+
+@pytest.mark.parametrize("bins", [None, 3])
+def test_a_random_designs_heat_map_is_the_median_per_bin(random_store, bins):
+    from sasaki.sweep.plot import figure
+
+    df = sweep.load(random_store)
+    assert (df["status"] == "ok").all()
+    n = bins or 8
+    fig = figure(random_store, METRIC, bins=bins)  # the default kind for two axes
+    ax = fig.axes[0]
+    Z = np.ma.filled(ax.collections[0].get_array(), np.nan).reshape(n, n)
+    want, count = _binned_by_pandas(df, n)
+    np.testing.assert_allclose(Z, want, rtol=1e-12)  # NaN where the other is NaN
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "linear"
+    assert fig.axes[1].get_ylabel().startswith(
+        f"median of a bin's {count[count > 0].min()}-{count.max()} points; maneuver.T varying")
+    # every bin with points shows its count (they differ), an empty one nothing
+    shown = sorted(ax.texts, key=lambda t: (t.get_position()[1], t.get_position()[0]))
+    assert [int(t.get_text()) for t in shown] == [int(c) for c in count.ravel() if c]
+    if bins is None:
+        assert (count == 0).any() and len(set(count[count > 0])) > 1
+
+
+def test_the_scatter_of_a_random_design_is_an_option(random_store, tmp_path):
+    from sasaki.sweep.plot import figure
+
+    ax = figure(random_store, METRIC, kind="scatter").axes[0]
+    assert sum(len(c.get_offsets()) for c in ax.collections) == 40 and not ax.texts
+    assert main(["sweep", "plot", str(random_store), "--kind", "scatter", "--out",
+                 str(tmp_path / "s")]) == 0
+    assert main(["sweep", "plot", str(random_store), "--bins", "4", "--out",
+                 str(tmp_path / "h")]) == 0
+    assert (tmp_path / "s.png").stat().st_size > 1000 and (tmp_path / "h.pdf").is_file()
+
+
+@pytest.mark.parametrize("value, says", [
+    ("0", "--bins 0: give a whole number of bins per axis from 1 to 100, e.g. --bins 8"),
+    ("2.5", "--bins 2.5: give a whole number"),
+    ("many", "--bins many: give a whole number"),
+    ("101", "--bins 101: give a whole number of bins per axis from 1 to 100"),
+])
+def test_cli_refuses_a_bad_bins_in_one_line(random_store, tmp_path, capsys, value, says):
+    assert main(["sweep", "plot", str(random_store), "--bins", value,
+                 "--out", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0]
+    assert not (tmp_path / "f.png").exists()
+
+
+def test_bins_on_a_figure_without_bins_is_refused(store, random_store, capsys):
+    for where, args, drawn in ((store, [], "a grid's heat map"),
+                               (random_store, ["--kind", "scatter"], "a scatter")):
+        assert main(["sweep", "plot", str(where), "--bins", "4", *args]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"this figure is {drawn}; drop --bins" in err[0]

@@ -4,8 +4,11 @@
   between two nominals, ``(a - b) / b``, with its zero contour (where the
   winner changes);
 * one grid axis: the metric of every nominal against it;
-* random samples: a scatter over two axes, coloured by the nominal with the
-  smaller metric.
+* random samples, two axes: the same heat map over ``bins x bins`` equal-width
+  bins of the two axes' ranges (default 8 x 8; equal in log10 on an axis drawn
+  on a log scale), a bin the median of its points, every bin's count shown
+  when the counts differ, an empty bin blank; ``kind="scatter"`` instead draws
+  every point, coloured by the nominal with the smaller metric.
 
 The default axes are the spec's first two, in the spec's order (the
 manifest's ``spec["axes"]``).  No point is dropped: ``where`` keeps the
@@ -24,12 +27,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..plot import LABELS, _save, metric_label
 from ..scenario_schema import nominal_name
 from .spec import axis_unit
 from .store import load
 
-__all__ = ["plot", "figure", "parse_where"]
+__all__ = ["plot", "figure", "parse_where", "check_bins", "BINS", "MAX_BINS", "KINDS"]
+
+#: the figures over two axes (``figure(kind=)``, ``sasaki sweep plot --kind``)
+KINDS = ("heat", "scatter")
+#: the default bins per axis of a random design's heat map: 64 cells, about 30 points a
+#: cell for a study's 2048
+BINS = 8
+#: the most bins per axis (a finer heat map has a point or none per cell)
+MAX_BINS = 100
 
 
 def parse_where(items: list[str] | None) -> dict[str, float]:
@@ -56,14 +68,15 @@ def default_metric(doc: dict) -> str:
 
 def plot(out: str | Path, metric: str | None = None, nominals: tuple[str, str] | None = None,
          axes: tuple[str, ...] | None = None, stem: str | Path | None = None,
-         where: dict[str, float] | None = None) -> list[Path]:
+         where: dict[str, float] | None = None, *, kind: str | None = None,
+         bins: int | str | None = None) -> list[Path]:
     """Draw the sweep in ``out`` (:func:`figure`) and return the files written
     (``<stem>.{png,pdf}``; ``stem`` default ``DIR/sweep_<metric>``)."""
     import matplotlib.pyplot as plt
 
     if metric is None:
         metric = default_metric(load(out).attrs["manifest"]["spec"])
-    fig = figure(out, metric, nominals, axes, where)
+    fig = figure(out, metric, nominals, axes, where, kind=kind, bins=bins)
     try:
         return _save(fig, Path(stem) if stem else Path(out) / f"sweep_{metric}")
     finally:
@@ -71,7 +84,8 @@ def plot(out: str | Path, metric: str | None = None, nominals: tuple[str, str] |
 
 
 def figure(out: str | Path, metric: str | None = None, nominals: tuple[str, str] | None = None,
-           axes: tuple[str, ...] | None = None, where: dict[str, float] | None = None):
+           axes: tuple[str, ...] | None = None, where: dict[str, float] | None = None, *,
+           kind: str | None = None, bins: int | str | None = None):
     """The figure of the sweep in ``out`` (a matplotlib ``Figure``; see the module doc).
 
     Parameters
@@ -88,11 +102,17 @@ def figure(out: str | Path, metric: str | None = None, nominals: tuple[str, str]
         The axes drawn (default: the spec's first two, or its one).
     where : dict, optional
         ``{axis: value}``: draw only the points with these values.
+    kind : {"heat", "scatter"}, optional
+        Over two axes: ``"heat"`` (the default) a heat map, of the grid's cells or, for
+        random samples, of ``bins x bins`` equal-width bins; ``"scatter"`` every point.
+    bins : int, optional
+        Bins per axis of a random design's heat map (default :data:`BINS`).
 
     Raises
     ------
     ValueError
-        An unknown axis, metric or nominal, or a ``where`` that no point meets.
+        An unknown axis, metric or nominal, or a ``where`` that no point meets;
+        :class:`~sasaki.errors.InputError` a ``kind`` or ``bins`` it does not take.
     """
     import matplotlib
 
@@ -112,21 +132,39 @@ def figure(out: str | Path, metric: str | None = None, nominals: tuple[str, str]
     for a in (*axes, *where, *(f"{n}.{metric}" for n in noms)):
         if a not in df.columns:
             raise ValueError(f"no column {a!r} in {out}; columns: {list(df.columns)}")
-    if len(axes) == 2 and "grid" in doc and len(noms) != 2:
+    kind, nbins = _kind(kind, bins, len(axes), "grid" in doc)
+    if kind == "heat" and len(noms) != 2:
         raise ValueError(f"a heat map compares two nominals, got {list(noms)}")
     df = _where(df, where, axes)
     rest = [a for a in spec_axes if a not in axes and a not in where and df[a].nunique() > 1]
     fig, ax = plt.subplots(figsize=(6.4, 4.8), constrained_layout=True)
     if len(axes) == 1:
         _curves(ax, df, axes[0], metric, doc["nominals"], rest)
+    elif kind == "scatter":
+        _scatter(ax, df, axes, metric, doc["nominals"], rest)
     elif "grid" in doc:
         _heat_map(fig, ax, df, axes, metric, noms, rest)
     else:
-        _scatter(ax, df, axes, metric, doc["nominals"], rest)
+        _binned(fig, ax, df, axes, metric, noms, rest, nbins)
     if where:
         fixed = ", ".join(f"{a} = {v:g}" for a, v in where.items())
         ax.set_title(f"{ax.get_title()}; {fixed}" if ax.get_title() else fixed, fontsize=9)
     return fig
+
+
+def _kind(kind: str | None, bins: int | str | None, naxes: int,
+          grid: bool) -> tuple[str | None, int]:
+    """The figure's kind (None: curves over one axis) and its bins per axis, checked."""
+    if kind not in (None, *KINDS):
+        raise InputError(f"--kind {kind}: give one of {', '.join(KINDS)}")
+    if naxes == 1:
+        kind = None
+    kind = kind or ("heat" if naxes == 2 else None)
+    if bins is not None and (kind != "heat" or grid):
+        drawn = {"heat": "a grid's heat map", "scatter": "a scatter", None: "curves"}[kind]
+        raise InputError(f"--bins {bins}: only the heat map of random samples has bins, "
+                         f"this figure is {drawn}; drop --bins")
+    return kind, (BINS if bins is None else check_bins(bins))
 
 
 def _where(df, where: dict[str, float], axes: tuple[str, ...]):
@@ -191,28 +229,109 @@ def _cells(df, axes) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return xs, ys, ix, iy
 
 
-def _heat_map(fig, ax, df, axes, metric: str, noms, rest: list[str]) -> None:
+def _log_axis(v: np.ndarray) -> bool:
+    """An axis drawn on a log scale: positive and spanning a decade or more."""
+    return bool(v.min() > 0 and v.max() / v.min() >= 10)
+
+
+def _bins(v: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``bins`` equal-width bins over the range of ``v`` (equal in ``log10 v`` on a log
+    axis, :func:`_log_axis`): the edges, shape=[bins + 1], their centres, shape=[bins],
+    and each value's bin.
+
+    A bin is ``(lo, hi]``, the first ``[lo, hi]`` (``pandas.cut``'s convention)."""
+    log = _log_axis(v)
+    x = np.log10(v) if log else v
+    lo, hi = float(x.min()), float(x.max())
+    if hi == lo:  # one value: a bin of unit width around it
+        lo, hi = lo - 0.5, hi + 0.5
+    edges = np.linspace(lo, hi, bins + 1)
+    which = np.digitize(x, edges[1:-1], right=True)
+    mid = (edges[:-1] + edges[1:]) / 2
+    return (10.0 ** edges, 10.0 ** mid, which) if log else (edges, mid, which)
+
+
+def check_bins(bins: object) -> int:
+    """``bins`` as a count of bins per axis (1 to :data:`MAX_BINS`); an
+    :class:`~sasaki.errors.InputError` names a value that is not one."""
+    try:
+        n = int(str(bins)) if not isinstance(bins, bool) else None
+    except ValueError:
+        n = None
+    if n is None or not 1 <= n <= MAX_BINS:
+        raise InputError(f"--bins {bins}: give a whole number of bins per axis from 1 to "
+                         f"{MAX_BINS}, e.g. --bins 8")
+    return n
+
+
+def _rel(df, metric: str, noms) -> np.ndarray:
+    """``(a - b) / b`` of ``metric`` between the two nominals, per row."""
     a, b = (df[f"{n}.{metric}"].to_numpy(dtype=float) for n in noms)
-    rel = (a - b) / b
+    rel: np.ndarray = (a - b) / b
+    return rel
+
+
+def _heat_map(fig, ax, df, axes, metric: str, noms, rest: list[str]) -> None:
+    """Grid axes: a cell per pair of values, the median over the axes not drawn."""
     xs, ys, ix, iy = _cells(df, axes)
-    cell = iy * len(xs) + ix
-    med, count = _median(rel, cell, len(xs) * len(ys))
-    Z, count = med.reshape(len(ys), len(xs)), count.reshape(len(ys), len(xs))
-    per = np.bincount(cell, minlength=Z.size).reshape(Z.shape)
-    lim = np.nanmax(np.abs(Z)) if np.isfinite(Z).any() else 1.0
-    mesh = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
-    if np.nanmin(Z) < 0 < np.nanmax(Z):
-        ax.contour(xs, ys, np.ma.masked_invalid(Z), levels=[0.0], colors="k", linewidths=1.2)
-    what = f"({noms[0]} - {noms[1]}) / {noms[1]}, {metric}"
+    Z, count, per = _cell_medians(_rel(df, metric, noms), ix, iy, len(xs), len(ys))
     over = _over(rest, int(per.max()))
-    fig.colorbar(mesh, ax=ax, label=f"{over} of {what}" if over else what)
-    if over and (count[per > 0] != per.max()).any():
+    show = bool(over) and bool((count[per > 0] != per.max()).any())
+    _paint(fig, ax, (xs, ys), (xs, ys), Z, count if show else None, per,
+           f"{over} of {_what(noms, metric)}" if over else _what(noms, metric), "nearest")
+    _finish(ax, df, axes, noms, metric)
+
+
+def _binned(fig, ax, df, axes, metric: str, noms, rest: list[str], bins: int) -> None:
+    """Random samples: ``bins x bins`` equal-width bins over the two axes (:func:`_bins`),
+    a bin the median of its finished points; every bin's count when they differ."""
+    (ex, cx, ix), (ey, cy, iy) = (_bins(df[c].to_numpy(dtype=float), bins) for c in axes)
+    Z, count, per = _cell_medians(_rel(df, metric, noms), ix, iy, bins, bins)
+    filled = count[per > 0]
+    vary = f"; {', '.join(rest)} varying" if rest else ""
+    over = (f"median of a bin's {filled.min()}-{filled.max()} points{vary}"
+            if filled.size and filled.max() > 1 else "")
+    show = bool(filled.size) and bool((filled != filled.max()).any())
+    _paint(fig, ax, (ex, ey), (cx, cy), Z, count if show else None, per,
+           f"{over} of {_what(noms, metric)}" if over else _what(noms, metric), "flat")
+    _finish(ax, df, axes, noms, metric)
+
+
+def _cell_medians(rel: np.ndarray, ix: np.ndarray, iy: np.ndarray, nx: int,
+                  ny: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per cell (rows y, columns x) the median of the finite ``rel``, the count of
+    those, and the count of every point (failed ones included), each shape=[ny, nx]."""
+    cell = iy * nx + ix
+    med, count = _median(rel, cell, nx * ny)
+    per = np.bincount(cell, minlength=nx * ny)
+    return med.reshape(ny, nx), count.reshape(ny, nx), per.reshape(ny, nx)
+
+
+def _what(noms, metric: str) -> str:
+    return f"({noms[0]} - {noms[1]}) / {noms[1]}, {metric}"
+
+
+def _paint(fig, ax, mesh_xy, centres, Z, count, per, label: str, shading: str) -> None:
+    """The cells ``Z`` on a colour scale symmetric about 0 with its zero contour (drawn
+    through the ``centres``), the colour bar, and ``count`` in every cell with points."""
+    lim = np.nanmax(np.abs(Z)) if np.isfinite(Z).any() else 1.0
+    mesh = ax.pcolormesh(*mesh_xy, np.ma.masked_invalid(Z), shading=shading, cmap="RdBu_r",
+                         vmin=-lim, vmax=lim)
+    if np.nanmin(Z) < 0 < np.nanmax(Z):
+        ax.contour(*centres, np.ma.masked_invalid(Z), levels=[0.0], colors="k",
+                   linewidths=1.2)
+    fig.colorbar(mesh, ax=ax, label=label)
+    if count is not None:
+        xs, ys = centres
         for (j, i), c in np.ndenumerate(count):  # a cell with fewer finished points says so
             if per[j, i]:
                 ax.text(xs[i], ys[j], str(c), ha="center", va="center", fontsize=7)
+
+
+def _finish(ax, df, axes, noms, metric: str) -> None:
+    """Log scales where an axis spans a decade, the axes' labels and the title."""
     for c, setter in zip(axes, (ax.set_xscale, ax.set_yscale)):
-        v = df[c].to_numpy(dtype=float)
-        if v.min() > 0 and v.max() / v.min() >= 10:
+        if _log_axis(df[c].to_numpy(dtype=float)):
             setter("log")
     ax.set_xlabel(_label(axes[0]))
     ax.set_ylabel(_label(axes[1]))
