@@ -195,7 +195,7 @@ def test_a_random_designs_heat_map_is_the_median_per_bin(random_store, bins):
     want, count = _binned_by_pandas(df, n)
     np.testing.assert_allclose(Z, want, rtol=1e-12)  # NaN where the other is NaN
     assert ax.get_xscale() == "log" and ax.get_yscale() == "linear"
-    assert fig.axes[1].get_ylabel().startswith(
+    assert fig.axes[1].get_ylabel().splitlines()[1] == (
         f"median of a bin's {count[count > 0].min()}-{count.max()} points; maneuver.T varying")
     # every bin with points shows its count (they differ), an empty one nothing
     shown = sorted(ax.texts, key=lambda t: (t.get_position()[1], t.get_position()[0]))

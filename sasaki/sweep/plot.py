@@ -288,12 +288,14 @@ def _binned(fig, ax, df, axes, metric: str, noms, rest: list[str], bins: int) ->
     (ex, cx, ix), (ey, cy, iy) = (_bins(df[c].to_numpy(dtype=float), bins) for c in axes)
     Z, count, per = _cell_medians(_rel(df, metric, noms), ix, iy, bins, bins)
     filled = count[per > 0]
-    vary = f"; {', '.join(rest)} varying" if rest else ""
+    # a study's many axes would not fit beside the colour bar: their count instead
+    vary = (f"; {', '.join(rest)} varying" if len(rest) <= 3 else
+            f"; {len(rest)} other axes varying" if rest else "")
     over = (f"median of a bin's {filled.min()}-{filled.max()} points{vary}"
             if filled.size and filled.max() > 1 else "")
     show = bool(filled.size) and bool((filled != filled.max()).any())
     _paint(fig, ax, (ex, ey), (cx, cy), Z, count if show else None, per,
-           f"{over} of {_what(noms, metric)}" if over else _what(noms, metric), "flat")
+           f"{_what(noms, metric)}\n{over}" if over else _what(noms, metric), "flat")
     _finish(ax, df, axes, noms, metric)
 
 
