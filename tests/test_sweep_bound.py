@@ -7,6 +7,11 @@ wrench ``w = I W1`` of the curve, its derivative by a cubic spline of the sample
 (not the connection the code uses), the command ``M = (C w' + w) / K`` of the lag
 ``C w' + w = K M``, and Simpson's rule on ``1/2 M^T I M``.  A bound in another
 functional (another norm, the nominal's own ``cost``, a missing ``1/2``) fails it.
+
+The tracked command's cost (``findings``' ``tracked_gap``) is the same functional of the
+closed loop's command ``M``: recomputed by Simpson's rule on the sampled ``M`` of a new
+run (not the integrator's running ``L2``), and, with no initial and no model error, equal
+to the nominal's ``ff_cost`` (the loop flies the curve with its feed-forward alone).
 """
 from __future__ import annotations
 
@@ -58,7 +63,29 @@ def _ff_by_samples(sol, metric: np.ndarray, C: float, K: float, T: float,
     return 0.5 * scipy.integrate.simpson(np.einsum("mi,ij,mj->m", M, metric, M), x=t)
 
 
+def _tracked_by_samples(s, nominal: str, sol, backend: str) -> float:
+    """``1/2 int |M|^2`` of the closed loop's command, Simpson's rule on 1001 samples
+    of it (a finer grid than the sweep's: the quadrature's error below 1e-5)."""
+    r = experiment.track(s.with_(samples=1001), nominal, sol, backend)
+    M, metric = r.outputs["M"], np.asarray(s.metric, float)
+    return 0.5 * scipy.integrate.simpson(np.einsum("mi,ij,mj->m", M, metric, M), x=r.t)
+
+
+def _check_tracked_gap(df, tracked: dict) -> None:
+    """``findings``' ``tracked_gap`` against ``tracked[nominal]``, the per-row costs of
+    :func:`_tracked_by_samples` (rows in ``df``'s order)."""
+    from sasaki.sweep.studies import findings
+
+    f = findings(df)["tracked_gap"]
+    for n in NOMINALS:
+        g = np.asarray(tracked[n]) / df["bound.cost"].to_numpy()
+        for k, v in (("min", g.min()), ("median", np.median(g)), ("max", g.max())):
+            assert f[n][k] == pytest.approx(v, rel=1e-4), (n, k)
+        assert f[n]["min"] > 1.0  # the feedback adds to the feed-forward here
+
+
 def _check_rows(spec, df, backend: str) -> None:
+    tracked: dict = {n: [] for n in NOMINALS}
     for _, row in df.iterrows():
         assert row["status"] == "ok", row["error"]
         s = spec.scenario(int(row["point_id"]))
@@ -76,6 +103,9 @@ def _check_rows(spec, df, backend: str) -> None:
             # the nominal's own functional is another: not the gap's numerator
             assert abs(row[f"{n}.cost"] - row[f"{n}.ff_cost"]) > 1e-3 * row[f"{n}.ff_cost"]
         assert row["bound.bvp_status"] == "ok" and row["bound.bvp_residual"] <= 1e-9
+        for n in NOMINALS:
+            tracked[n].append(_tracked_by_samples(s, n, sols[n], backend))
+    _check_tracked_gap(df, tracked)
 
 
 def test_the_so3_bound_is_the_nominals_feedforward_functional_and_below_it(tmp_path):
@@ -116,3 +146,67 @@ def test_the_se3_bound_is_the_nominals_feedforward_functional_and_below_it(tmp_p
     assert f["gap"]["cubic"]["median"] >= 1.0
     paths = plot(tmp_path / "s", axes=("actuator.C",))
     assert paths[0].name == "sweep_u_L2_I.png" and paths[0].stat().st_size > 1000
+
+
+#: the model-error axes of se3-robustness on se3-auv's manoeuvre, three points
+SE3_ROBUSTNESS = """
+[sweep]
+base = "se3-auv"
+nominals = ["natural_quintic_tension", "cubic"]
+bound = true
+time_limit = 900.0
+[grid]
+plant_K_error = { values = [-0.3, 0.0, 0.4] }
+plant_offset_error_z = { values = [0.02] }
+"disturbance.force[1]" = { values = [0.05] }
+"""
+
+
+@pytest.mark.slow
+def test_the_bound_of_a_model_error_sweep_is_the_models_min_command_solved_directly(tmp_path):
+    """On the C backend (the numpy minimum-command solve on SE(3) takes minutes): the
+    plant's errors leave the bound's data alone, so its column is one number, the cost of
+    ``solve_bvp("min_command", ...)`` on the model's data, solved here for the extreme
+    points; the tracked gap is the closed loop's command in the bound's functional."""
+    from sasaki.bvp import solve_bvp
+
+    spec = sweep.loads_spec(SE3_ROBUSTNESS)
+    sweep.run(spec, tmp_path / "s", workers=0, progress=False, backend="c")
+    df = sweep.load(tmp_path / "s").sort_values("point_id")
+    assert (df["status"] == "ok").all() and len(df) == 3
+    assert df["bound.cost"].nunique() == 1
+    tracked: dict = {n: [] for n in NOMINALS}
+    for i in range(3):
+        s = spec.scenario(i)
+        q = experiment.plan(s, "natural_quintic_tension", "c", time_limit=None)
+        if i != 1:
+            direct = solve_bvp("min_command", **s.bvp_data("min_command"), backend="c",
+                               initial=q)
+            assert df["bound.cost"].iloc[i] == pytest.approx(direct.cost, rel=1e-9)
+        for n in NOMINALS:
+            sol = q if n == NOMINALS[0] else experiment.plan(s, n, "c", time_limit=None)
+            tracked[n].append(_tracked_by_samples(s, n, sol, "c"))
+    _check_tracked_gap(df, tracked)
+
+
+@pytest.mark.slow
+def test_with_no_error_the_tracked_command_costs_the_feedforward():
+    """se3-auv without its initial offset, its initial wrench the nominal's: the closed
+    loop's ``1/2 M_L2_I^2`` is the nominal's ``feedforward_cost``, two routes to the same
+    functional (the integrator's running integral, the solution's quadrature)."""
+    import pandas as pd
+
+    from sasaki import scenario as S
+    from sasaki.sweep.studies import tracked_cost
+
+    z = np.zeros(3)
+    s = S.builtin("se3-auv").with_(offset_angle_deg=0.0, offset_Omega=z, offset_position=z,
+                                  offset_V=z)
+    for n in NOMINALS:
+        sol = experiment.plan(s, n, "c", time_limit=None)
+        w0 = experiment.track(s, n, sol, "c").outputs["w_d"][0]
+        r = experiment.track(s.with_(tau0=w0[:3], force0=w0[3:]), n, sol, "c")
+        assert np.abs(r.outputs["eg"]).max() < 1e-9
+        row = pd.DataFrame([{f"{n}.M_L2_I": r.summary()["M_L2_I"]}])
+        assert tracked_cost(row, n, True)[0] == pytest.approx(
+            sol.feedforward_cost(s.C, s.K), rel=1e-7)

@@ -44,7 +44,11 @@
     point is its two tracking runs.  Not the minimum command: on this base its curve
     (the least ``1/2 int |M|_I^2``) spins the hull where the metric is cheapest
     (twists up to 10 rad/s, commands of the closed loop up to 2e4), which the
-    scenario's gains do not track even without model error.
+    scenario's gains do not track even without model error.  Its cost is the bound
+    (``bound = true``), solved but not tracked: its boundary data are the model's,
+    which the plant-error axes leave alone, so each process solves it once too, and
+    :func:`findings` gives the gap of each nominal's feed-forward (``gap``) and of its
+    tracked command (``tracked_gap``) to it.
 
 :func:`findings` summarises a finished study's table.
 """
@@ -54,7 +58,8 @@ import math
 
 import numpy as np
 
-__all__ = ["BUILTIN", "PEAK_TORQUE", "SE3_PEAK_FORCE", "SE3_PEAK_TORQUE", "findings"]
+__all__ = ["BUILTIN", "PEAK_TORQUE", "SE3_PEAK_FORCE", "SE3_PEAK_TORQUE", "findings",
+           "tracked_cost"]
 
 #: max_t |tau(t)|_2 = |J W1|_2 of the paper's natural quintic in tension (N m),
 #: measured on 4001 samples (tests/test_sweep.py checks it)
@@ -135,6 +140,7 @@ added_mass_anisotropy = { range = [1.0, 40.0], spacing = "log" }
 [sweep]
 base = "se3-auv"
 nominals = ["natural_quintic_tension", "cubic"]
+bound = true
 time_limit = 600.0
 [random]
 method = "sobol"
@@ -170,7 +176,10 @@ def findings(df) -> dict:
     and largest of ``ff_cost / bound.cost`` (>= 1: how far its feed-forward is from
     the least the actuator allows), and ``below_bound``, the points where a
     nominal's feed-forward costs less than the bound (the bound is the optimum of
-    the quintic's homotopy class: another class may be cheaper)."""
+    the quintic's homotopy class: another class may be cheaper); and
+    ``tracked_gap``, per nominal the smallest, median, 95th percentile and largest
+    of ``(M_L2^2 / 2) / bound.cost`` (:func:`tracked_cost`): the command the closed
+    loop spent, feedback included, in the bound's functional."""
     spec = df.attrs["manifest"]["spec"]
     noms = spec["nominals"]
     se3 = spec["base"].get("vehicle", {}).get("group") == "SE3"
@@ -186,14 +195,32 @@ def findings(df) -> dict:
         v = d[f"{n}.{err}"].to_numpy(dtype=float)
         out[err][n] = {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
     if spec.get("bound"):
-        out["gap"], out["below_bound"] = {}, {}
+        out["gap"], out["below_bound"], out["tracked_gap"] = {}, {}, {}
         for n in noms:
             g = (d[f"{n}.ff_cost"] / d["bound.cost"]).to_numpy(dtype=float)
             out["gap"][n] = {"median": float(np.median(g)), "p95": float(np.percentile(g, 95)),
                              "max": float(g.max())}
             out["below_bound"][n] = int((g < 1.0).sum())
+            g = tracked_cost(d, n, se3) / d["bound.cost"].to_numpy(dtype=float)
+            out["tracked_gap"][n] = {"min": float(g.min()), "median": float(np.median(g)),
+                                     "p95": float(np.percentile(g, 95)), "max": float(g.max())}
     axes = spec.get("axes") or (spec["random"]["axes"] if "random" in spec else spec["grid"])
     out["by_axis"] = _wins_by_axis(d, noms, list(axes), "M_L2_I" if se3 else "M_L2_J")
+    return out
+
+
+def tracked_cost(d, nominal: str, se3: bool) -> np.ndarray:
+    """``M_L2^2 / 2 = 1/2 int_0^T |M|^2 dt`` per row of ``d``, shape=[rows]: the command
+    ``M`` of the closed loop tracking ``nominal`` (feed-forward and feedback), in the
+    bound's functional.
+
+    ``M_L2_I`` (``M_L2_J`` on SO(3)) is ``sqrt(int M^T I M dt)`` with the model's metric
+    (:mod:`sasaki.tracking`), the weighting of ``bound.cost = 1/2 int M^T I M dt`` and of
+    ``ff_cost``; it has no 1/2 and a square root, so the like quantity is half its square.
+    With no initial error and no model error the closed loop flies the curve with its
+    feed-forward alone, and this is the nominal's ``ff_cost``."""
+    m = d[f"{nominal}.{'M_L2_I' if se3 else 'M_L2_J'}"].to_numpy(dtype=float)
+    out: np.ndarray = 0.5 * m * m
     return out
 
 
