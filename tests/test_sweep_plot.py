@@ -138,8 +138,9 @@ def test_a_cell_with_a_failed_point_shows_how_many_points_it_has(tmp_path):
         assert ((e, 1.5), "2") in shown
 
 
-#: random samples: eps2 log-spaced (a log axis, binned in log10), C linear, T not drawn;
-#: 40 uniform points leave some of the 64 bins empty and fill the others unevenly
+#: random samples: eps2 log-spaced (a log axis, binned in log10), C linear, eps1 evenly
+#: from near 0 (a span of decades, yet linear: as the spec samples it), T not drawn; 40
+#: uniform points leave some of the 64 bins empty and fill the others unevenly
 RANDOM = """
 [sweep]
 base = "paper"
@@ -154,6 +155,7 @@ seed = 3
 "nominal.eps2" = { range = [0.1, 3.0], spacing = "log" }
 "actuator.C" = { range = [0.5, 1.5] }
 "maneuver.T" = { range = [2.0, 6.0] }
+"nominal.eps1" = { range = [0.0001, 0.05] }
 """
 
 
@@ -164,14 +166,14 @@ def random_store(tmp_path_factory):
     return out
 
 
-def _binned_by_pandas(df, bins: int) -> tuple[np.ndarray, np.ndarray]:
-    """The median of (a - b) / b and the count per bin (rows C, columns eps2), by
+def _binned_by_pandas(df, axes, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """The median of (a - b) / b and the count per bin (rows the second axis), by
     ``pandas.cut`` (equal width over the points' range; eps2 in log10) and groupby."""
     import pandas as pd
 
     ok = df["status"] == "ok"
-    bx = pd.cut(np.log10(df["nominal.eps2"]), bins, labels=False)
-    by = pd.cut(df["actuator.C"], bins, labels=False)
+    bx, by = (pd.cut(np.log10(df[a]) if a == "nominal.eps2" else df[a], bins, labels=False)
+              for a in axes)
     rel = pd.Series(_rel(df), index=df.index)[ok]
     groups = rel.groupby([by[ok], bx[ok]])
     Z, N = np.full((bins, bins), np.nan), np.zeros((bins, bins), dtype=int)
@@ -182,21 +184,29 @@ def _binned_by_pandas(df, bins: int) -> tuple[np.ndarray, np.ndarray]:
     return Z, N
 
 
-@pytest.mark.parametrize("bins", [None, 3])
-def test_a_random_designs_heat_map_is_the_median_per_bin(random_store, bins):
+@pytest.mark.parametrize("axes, bins, scales", [
+    (None, None, ("log", "linear")),  # the spec's first two: eps2, C
+    (None, 3, ("log", "linear")),
+    (("nominal.eps1", "nominal.eps2"), None, ("linear", "log")),
+])
+def test_a_random_designs_heat_map_is_the_median_per_bin(random_store, axes, bins, scales):
     from sasaki.sweep.plot import figure
 
     df = sweep.load(random_store)
     assert (df["status"] == "ok").all()
+    assert df["nominal.eps1"].max() / df["nominal.eps1"].min() > 10
     n = bins or 8
-    fig = figure(random_store, METRIC, bins=bins)  # the default kind for two axes
+    fig = figure(random_store, METRIC, axes=axes, bins=bins)  # the default kind: heat
     ax = fig.axes[0]
     Z = np.ma.filled(ax.collections[0].get_array(), np.nan).reshape(n, n)
-    want, count = _binned_by_pandas(df, n)
+    axes = axes or ("nominal.eps2", "actuator.C")
+    want, count = _binned_by_pandas(df, axes, n)
     np.testing.assert_allclose(Z, want, rtol=1e-12)  # NaN where the other is NaN
-    assert ax.get_xscale() == "log" and ax.get_yscale() == "linear"
+    assert (ax.get_xscale(), ax.get_yscale()) == scales
+    rest = [a for a in ("actuator.C", "maneuver.T", "nominal.eps1") if a not in axes]
     assert fig.axes[1].get_ylabel().splitlines()[1] == (
-        f"median of a bin's {count[count > 0].min()}-{count.max()} points; maneuver.T varying")
+        f"median of a bin's {count[count > 0].min()}-{count.max()} points; "
+        f"{', '.join(rest)} varying")
     # every bin with points shows its count (they differ), an empty one nothing
     shown = sorted(ax.texts, key=lambda t: (t.get_position()[1], t.get_position()[0]))
     assert [int(t.get_text()) for t in shown] == [int(c) for c in count.ravel() if c]

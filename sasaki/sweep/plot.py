@@ -5,10 +5,11 @@
   winner changes);
 * one grid axis: the metric of every nominal against it;
 * random samples, two axes: the same heat map over ``bins x bins`` equal-width
-  bins of the two axes' ranges (default 8 x 8; equal in log10 on an axis drawn
-  on a log scale), a bin the median of its points, every bin's count shown
-  when the counts differ, an empty bin blank; ``kind="scatter"`` instead draws
-  every point, coloured by the nominal with the smaller metric.
+  bins of the two axes' ranges (default 8 x 8; equal in log10, and drawn on a
+  log scale, on an axis the spec samples log-spaced), a bin the median of its
+  points, every bin's count shown when the counts differ, an empty bin blank;
+  ``kind="scatter"`` instead draws every point, coloured by the nominal with
+  the smaller metric.
 
 The default axes are the spec's first two, in the spec's order (the
 manifest's ``spec["axes"]``).  No point is dropped: ``where`` keeps the
@@ -145,7 +146,8 @@ def figure(out: str | Path, metric: str | None = None, nominals: tuple[str, str]
     elif "grid" in doc:
         _heat_map(fig, ax, df, axes, metric, noms, rest)
     else:
-        _binned(fig, ax, df, axes, metric, noms, rest, nbins)
+        _binned(fig, ax, df, axes, metric, noms, rest, nbins,
+                (_sampled_log(doc, axes[0]), _sampled_log(doc, axes[1])))
     if where:
         fixed = ", ".join(f"{a} = {v:g}" for a, v in where.items())
         ax.set_title(f"{ax.get_title()}; {fixed}" if ax.get_title() else fixed, fontsize=9)
@@ -230,17 +232,22 @@ def _cells(df, axes) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _log_axis(v: np.ndarray) -> bool:
-    """An axis drawn on a log scale: positive and spanning a decade or more."""
+    """A grid axis drawn on a log scale: positive and spanning a decade or more."""
     return bool(v.min() > 0 and v.max() / v.min() >= 10)
 
 
-def _bins(v: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``bins`` equal-width bins over the range of ``v`` (equal in ``log10 v`` on a log
-    axis, :func:`_log_axis`): the edges, shape=[bins + 1], their centres, shape=[bins],
-    and each value's bin.
+def _sampled_log(doc: dict, axis: str) -> bool:
+    """A random axis drawn (and binned) on a log scale: the spec samples it log-spaced
+    (``spacing = "log"``); an axis sampled evenly from near 0 stays linear."""
+    spec = doc.get("random", {}).get("axes", {}).get(axis)
+    return isinstance(spec, dict) and spec.get("spacing") == "log"
+
+
+def _bins(v: np.ndarray, bins: int, log: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``bins`` equal-width bins over the range of ``v`` (equal in ``log10 v`` if ``log``):
+    the edges, shape=[bins + 1], their centres, shape=[bins], and each value's bin.
 
     A bin is ``(lo, hi]``, the first ``[lo, hi]`` (``pandas.cut``'s convention)."""
-    log = _log_axis(v)
     x = np.log10(v) if log else v
     lo, hi = float(x.min()), float(x.max())
     if hi == lo:  # one value: a bin of unit width around it
@@ -279,13 +286,16 @@ def _heat_map(fig, ax, df, axes, metric: str, noms, rest: list[str]) -> None:
     show = bool(over) and bool((count[per > 0] != per.max()).any())
     _paint(fig, ax, (xs, ys), (xs, ys), Z, count if show else None, per,
            f"{over} of {_what(noms, metric)}" if over else _what(noms, metric), "nearest")
-    _finish(ax, df, axes, noms, metric)
+    _finish(ax, axes, noms, tuple(_log_axis(df[c].to_numpy(dtype=float)) for c in axes))
 
 
-def _binned(fig, ax, df, axes, metric: str, noms, rest: list[str], bins: int) -> None:
-    """Random samples: ``bins x bins`` equal-width bins over the two axes (:func:`_bins`),
-    a bin the median of its finished points; every bin's count when they differ."""
-    (ex, cx, ix), (ey, cy, iy) = (_bins(df[c].to_numpy(dtype=float), bins) for c in axes)
+def _binned(fig, ax, df, axes, metric: str, noms, rest: list[str], bins: int,
+            log: tuple[bool, bool]) -> None:
+    """Random samples: ``bins x bins`` equal-width bins over the two axes (:func:`_bins`;
+    ``log`` per axis), a bin the median of its finished points; every bin's count when
+    they differ."""
+    (ex, cx, ix), (ey, cy, iy) = (_bins(df[c].to_numpy(dtype=float), bins, lg)
+                                  for c, lg in zip(axes, log))
     Z, count, per = _cell_medians(_rel(df, metric, noms), ix, iy, bins, bins)
     filled = count[per > 0]
     # a study's many axes would not fit beside the colour bar: their count instead
@@ -296,7 +306,7 @@ def _binned(fig, ax, df, axes, metric: str, noms, rest: list[str], bins: int) ->
     show = bool(filled.size) and bool((filled != filled.max()).any())
     _paint(fig, ax, (ex, ey), (cx, cy), Z, count if show else None, per,
            f"{_what(noms, metric)}\n{over}" if over else _what(noms, metric), "flat")
-    _finish(ax, df, axes, noms, metric)
+    _finish(ax, axes, noms, log)
 
 
 def _cell_medians(rel: np.ndarray, ix: np.ndarray, iy: np.ndarray, nx: int,
@@ -330,10 +340,10 @@ def _paint(fig, ax, mesh_xy, centres, Z, count, per, label: str, shading: str) -
                 ax.text(xs[i], ys[j], str(c), ha="center", va="center", fontsize=7)
 
 
-def _finish(ax, df, axes, noms, metric: str) -> None:
-    """Log scales where an axis spans a decade, the axes' labels and the title."""
-    for c, setter in zip(axes, (ax.set_xscale, ax.set_yscale)):
-        if _log_axis(df[c].to_numpy(dtype=float)):
+def _finish(ax, axes, noms, log) -> None:
+    """Log scales where ``log`` says, the axes' labels and the title."""
+    for lg, setter in zip(log, (ax.set_xscale, ax.set_yscale)):
+        if lg:
             setter("log")
     ax.set_xlabel(_label(axes[0]))
     ax.set_ylabel(_label(axes[1]))
