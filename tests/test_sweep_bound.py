@@ -79,7 +79,8 @@ def _check_tracked_gap(df, tracked: dict) -> None:
     f = findings(df)["tracked_gap"]
     for n in NOMINALS:
         g = np.asarray(tracked[n]) / df["bound.cost"].to_numpy()
-        for k, v in (("min", g.min()), ("median", np.median(g)), ("max", g.max())):
+        for k, v in (("min", g.min()), ("median", np.median(g)),
+                     ("p95", np.percentile(g, 95)), ("max", g.max())):
             assert f[n][k] == pytest.approx(v, rel=1e-4), (n, k)
         assert f[n]["min"] > 1.0  # the feedback adds to the feed-forward here
 
