@@ -45,7 +45,7 @@ from .. import so3
 from ..errors import BVPConvergenceError
 from .flat import expm_small
 from .instance import Instance
-from .level import initial_guess
+from .level import Deferred, initial_guess
 from .paths import Family
 
 __all__ = ["ProductCurve", "ProductPath", "euclidean_jets", "offset", "product_curve",
@@ -367,16 +367,24 @@ def product_guesses(spec, params: dict[str, Any], data: tuple, budget, solve_bvp
     coupled metric the first guess is the product curve in the given frame: Newton
     converged from it where it diverged from the one of :func:`offset`'s frame
     (battery seed 2026 #3 cubic and #7 quintic in tension), and the continuation from
-    the latter where it stalled from the former (#0 cubic in tension)."""
+    the latter where it stalled from the former (#0 cubic in tension).  The latter is
+    then a :class:`~sasaki.bvp.level.Deferred`, solved when first read (the ladder's
+    product rung, the least-cost check of the cubics): a solve that converges from the
+    first guess without them runs one rotation solve, not two.  Where the first fails,
+    the latter is solved at once and starts Newton."""
     if not _applies(spec):
         return None, None
     full = np.asarray(params["I"], float)
     c = offset(full)
-    product = _product_curve(spec, params, data, budget, solve_bvp, True, full, c)
-    if product is None or not c.any():
+    if not c.any():
+        product = _product_curve(spec, params, data, budget, solve_bvp, True, full, c)
         return product, product
     first = _product_curve(spec, params, data, budget, solve_bvp, False, full, c)
-    return (product if first is None else first), product
+    if first is None:
+        product = _product_curve(spec, params, data, budget, solve_bvp, True, full, c)
+        return product, product
+    return first, Deferred(
+        lambda: _product_curve(spec, params, data, budget, solve_bvp, True, full, c))
 
 
 def product_metric(metric: np.ndarray) -> np.ndarray:
