@@ -4,10 +4,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import sasaki
-from sasaki import se3, so3
+from sasaki import scenario, se3, so3
 from sasaki.bvp import level
+from sasaki.defaults import COARSE_TOL
 
 J = np.diag([3.6, 4.3, 5.1])
 T = 2.0
@@ -47,13 +49,35 @@ def test_the_product_guess_of_a_metric_without_coupling_starts_on_the_fewest_ste
 
 
 def test_a_coupled_metric_keeps_the_metric_rates_coarse_steps(monkeypatch):
-    """With an added mass's Munk coupling the product guess misses ``coarse_tol`` on 2
-    and 4 steps: the rung keeps the metric rate's steps, as without the rule."""
+    """With an added mass's Munk coupling and a turn of 110 deg in 2 s the product guess
+    misses ``coarse_tol`` on 2 and 4 steps, and its residual on 2 steps is not resolved:
+    the rung keeps the metric rate's steps, as without the rule."""
     metric = np.diag(np.concatenate([np.diag(J), [220.0, 360.0, 480.0]]))
     metric[0, 4] = metric[4, 0] = 9.0
     got = _solve(metric)
     want = _solve(metric, rule=False, monkeypatch=monkeypatch)
     assert got.stages[0].coarse_steps == want.stages[0].coarse_steps > 4
+
+
+@pytest.mark.parametrize("nominal", ["natural_quintic_tension", "cubic"])
+def test_a_resolved_start_takes_the_fewest_steps_though_it_misses_coarse_tol(
+        monkeypatch, nominal):
+    """``se3-auv`` (added mass and an offset centre of gravity: a coupled metric): its
+    product guess misses ``coarse_tol`` by far (``|F|`` about 0.6), but its residual
+    on 2 RKMK8 steps is resolved (the same on 4 to 2e-6), so the coarse Newton runs on
+    2 steps.  Its solution is the one solved from the metric rate's coarse steps, to
+    the tolerance."""
+    data = scenario.builtin("se3-auv").bvp_data(nominal)
+    problem = scenario.NOMINALS[nominal][0]
+    fast = sasaki.solve_bvp(problem, **data)
+    monkeypatch.setattr(level.Context, "start_steps", lambda self, it, M, n: n)
+    slow = sasaki.solve_bvp(problem, **data)
+    assert slow.residual_history[0] > 100 * COARSE_TOL  # far from meeting coarse_tol
+    assert fast.stages[0].coarse_steps == level.MIN_STEPS["rk8"]
+    assert slow.stages[0].coarse_steps > fast.stages[0].coarse_steps
+    t = np.linspace(0.0, data["T"], 11)
+    assert np.abs(fast.twist(t) - slow.twist(t)).max() < 1e-8
+    assert np.abs(np.asarray(fast.pose(t)) - np.asarray(slow.pose(t))).max() < 1e-8
 
 
 def test_so3_keeps_its_coarse_steps(monkeypatch):

@@ -292,8 +292,9 @@ class Context:
 
     def start_steps(self, it: Iterate, M: int, n: int) -> int:
         """The coarse steps of a rung whose start ``it`` (on ``M`` segments) is a given
-        curve: ``n``, or the fewer of ``MIN_STEPS`` and twice that on which ``it`` meets
-        ``coarse_tol`` already, off SO(3) only.
+        curve: ``n``, or fewer, off SO(3) only: ``MIN_STEPS`` or twice that where ``it``
+        meets ``coarse_tol`` on them already, else ``MIN_STEPS`` where the residual is
+        resolved on them (:meth:`_resolved`).
 
         The coarse steps serve Newton far from a solution; a start that needs no coarse
         iteration needs them only for the first Jacobian, which on SE(3) costs 22
@@ -302,20 +303,42 @@ class Context:
         10).  A plain residual on each decides.  SO(3) keeps its coarse steps (and its
         results bit for bit).
         """
-        m = MIN_STEPS[self.opts.method]
-        if self.initial is None or self.spec.group == "SO3":
+        m, tol = MIN_STEPS[self.opts.method], self.opts.coarse_tol
+        if self.initial is None or self.spec.group == "SO3" or m >= n:
             return n
-        for k in (m, 2 * m):
-            if k >= n:
-                break
-            try:
-                sh = self.shooter(self.full, M, k)
-                F, _, _ = sh.residual(it)
-            except (BudgetSpent, TooLarge):  # the rung's own steps then say so
-                break
-            if sh.norm(F, it) <= self.opts.coarse_tol:
-                return k
-        return n
+        Fm = self._start_residual(it, M, m)
+        if Fm is None or Fm[1] <= tol:
+            return n if Fm is None else m
+        F2m = self._start_residual(it, M, 2 * m)
+        if F2m is None:
+            return n
+        if 2 * m < n and F2m[1] <= tol:
+            return 2 * m
+        return m if self._resolved(it, Fm[0], F2m[0], Fm[2]) else n
+
+    def _start_residual(self, it: Iterate, M: int,
+                        k: int) -> tuple[np.ndarray, float, Shooter] | None:
+        """``(F, |F|, shooter)`` of ``it`` on ``k`` steps per segment (the full
+        instance), or ``None`` when the budget or the memory refuses its shooter (the
+        rung's own steps then say so)."""
+        try:
+            sh = self.shooter(self.full, M, k)
+            F, _, _ = sh.residual(it)
+        except (BudgetSpent, TooLarge):
+            return None
+        return F, sh.norm(F, it), sh
+
+    def _resolved(self, it: Iterate, Fm: np.ndarray, F2m: np.ndarray, sh: Shooter) -> bool:
+        """Whether the residual ``Fm`` of ``it`` on ``MIN_STEPS`` is that of the
+        undiscretised problem to within ``coarse_tol``: its error, Richardson's ``|F_m -
+        F_2m| 2^p / (2^p - 1)`` (``F2m`` on twice the steps), is at most ``coarse_tol``,
+        the accuracy at which the coarse Newton stops.  The coarse level on
+        ``MIN_STEPS`` then solves the problem that more steps would solve, for half the
+        cost of each Jacobian (on ``se3-auv``'s product guesses the error is 2e-6 where
+        ``|F|`` is 0.6); the final level chooses and verifies its own step count from
+        the coarse solution as before."""
+        o = self.opts
+        return bool(sh.norm(Fm - F2m, it) * (o.rich + 1.0) / o.rich <= o.coarse_tol)
 
     def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:
         """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
