@@ -277,20 +277,24 @@ class Scenario(_Value):
     def __getstate__(self) -> dict:
         # a copy or an unpickled scenario computes its own cache (its own read-only array)
         state = self.__dict__.copy()
-        state.pop("offset_rotation", None)
+        for cached in ("offset_rotation", "metric"):
+            state.pop(cached, None)
         return state
 
-    @property
+    @functools.cached_property
     def metric(self) -> np.ndarray:
         """The metric of the nominals, the controller and every norm: ``J`` on SO(3),
         shape=[3, 3]; on SE(3) ``rigid_body(J, m, offset) + diag(J_a, M_a)``
-        (:func:`sasaki.scenario_se3.metric`), shape=[6, 6]."""
+        (:func:`sasaki.scenario_se3.metric`), shape=[6, 6], read-only (computed once:
+        a sweep point's boundary problems, tracking runs and norms read it ten times)."""
         if self.group == "SO3":
             return self.J
         if self.m is None:  # the schema requires vehicle.m on SE(3)
             raise ScenarioError(f"scenario {self.name!r}: vehicle.m is missing "
                                 "(a body on SE(3) needs its mass, kg)")
-        return scenario_se3.metric(self)
+        I = scenario_se3.metric(self)  # noqa: E741
+        I.setflags(write=False)
+        return I
 
     @property
     def n_steps(self) -> int:

@@ -165,3 +165,24 @@ def test_the_optimum_studies_refuse_an_se3_scenario_in_one_line(tmp_path):
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and p.stderr.strip().count("\n") == 0
     assert "optimum studies run on SO(3) scenarios only" in p.stderr
+
+
+def test_the_metric_is_computed_once_read_only_and_not_pickled():
+    """An SE(3) scenario's metric is built once (a sweep point reads it ten times),
+    read-only, equal to ``build_metric`` of its fields; a copy or an unpickled
+    scenario builds its own, and a changed scenario its changed one."""
+    import copy
+    import pickle
+
+    from sasaki import scenario_se3
+
+    s = sc.builtin("se3-auv")
+    I = s.metric  # noqa: E741
+    assert s.metric is I and not I.flags.writeable
+    want = scenario_se3.build_metric(s.J, s.m, s.body_offset, s.added_inertia, s.added_mass)
+    assert np.array_equal(I, want)
+    for c in (pickle.loads(pickle.dumps(s)), copy.deepcopy(s), copy.copy(s)):
+        assert "metric" not in c.__dict__
+        assert c.metric is not I and np.array_equal(c.metric, I)
+    heavier = s.with_(m=2.0 * s.m)
+    assert heavier.metric[3, 3] > I[3, 3]
