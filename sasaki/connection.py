@@ -6,12 +6,13 @@ derives it symbolically).  It is bilinear, so one ``(d, d, d)`` array holds it.
 """
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["nabla_basis", "self_nabla"]
+__all__ = ["basis_ads", "nabla_basis", "self_nabla"]
 
 Array = NDArray[np.float64]
 
@@ -24,8 +25,7 @@ def nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
     e_i)^T`` (``ad_b e_k = -ad_{e_k} b``).
     """
     I = np.asarray(I, dtype=float)  # noqa: E741
-    d = I.shape[0]
-    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(d)])  # ad_{e_i}
+    ads = basis_ads(G)  # ad_{e_i}
     C = -np.einsum("klj,li->ikj", ads, I)
     return 0.5 * (ads - np.linalg.solve(I, ads.transpose(0, 2, 1) @ I + C))
 
@@ -38,6 +38,27 @@ def self_nabla(G: Any, I: Array, W: Array) -> Array:  # noqa: E741
     built from the basis's."""
     I = np.asarray(I, dtype=float)  # noqa: E741
     W = np.asarray(W, dtype=float)
-    ads = np.array([np.asarray(G.ad(e), float) for e in np.eye(G.dim)])
+    ads = basis_ads(G)
     ad = np.einsum("mi,ijk->mjk", W, ads)
     return -np.linalg.solve(I, np.einsum("mji,mj->mi", ad, W @ I.T).T).T
+
+
+def basis_ads(G: Any) -> Array:
+    """``ad_{e_i}`` of every basis vector of ``G``'s algebra, ``(d, d, d)``, read-only:
+    kept per group where the group is hashable (SO(3), SE(3), SE(2): a function of the
+    group alone, which the least-cost check asks for twice per solve), else built."""
+    try:
+        return _basis_ads(G)
+    except TypeError:  # an unhashable group (a MatrixGroup of arrays): built each time
+        return _build_ads(G)
+
+
+@functools.lru_cache(maxsize=8)
+def _basis_ads(G: Any) -> Array:
+    ads = _build_ads(G)
+    ads.flags.writeable = False
+    return ads
+
+
+def _build_ads(G: Any) -> Array:
+    return np.array([np.asarray(G.ad(e), float) for e in np.eye(G.dim)])

@@ -159,6 +159,24 @@ def test_the_connection_basis_is_the_closed_form_connection():
     assert np.allclose(mine, self_nabla(SE3(), I, W), rtol=1e-12, atol=1e-12)
 
 
+def test_the_basis_ads_are_kept_per_group_and_are_the_groups_ad():
+    """``sasaki.connection.basis_ads``: ``ad_{e_i}`` of the group (``G.ad`` of each basis
+    vector), kept read-only for a hashable group (the same array again, also for an equal
+    group) and built afresh for an unhashable one."""
+    from sasaki.connection import basis_ads
+    from sasaki.group import SE3
+
+    ads = basis_ads(SE3())
+    assert basis_ads(SE3()) is ads and not ads.flags.writeable
+    assert np.array_equal(ads, [SE3().ad(e) for e in np.eye(6)])
+
+    class Unhashable(SE3):
+        __hash__ = None  # type: ignore[assignment]
+
+    fresh = basis_ads(Unhashable())
+    assert fresh is not ads and fresh.flags.writeable and np.array_equal(fresh, ads)
+
+
 def test_the_direct_rung_runs_before_the_product_continuation():
     """Seed 2026 #0 cubic: the product continuation on 2x and 4x the segments took
     11.2 s of its 20 s and left IPOPT 5.3 s, too little; the direct rung alone solves it
