@@ -12,7 +12,7 @@ of ``J``, a given ``Jinv``, a quaternion's norm) are documented in
 Boundary-value solves (``sasaki.solve_bvp``, ``sasaki.solve_spline``, the
 shooting Newton of :mod:`sasaki.bvp.shooting`)
     :data:`BVP_TOL`, :data:`STEP_TOL`, :data:`STEP_TOL_MIN_COMMAND`,
-    :data:`COARSE_TOL`, :data:`OPTIMAL_TIMES_TOL`.
+    :data:`STEP_TOL_GROUP_MIN_COMMAND`, :data:`COARSE_TOL`, :data:`OPTIMAL_TIMES_TOL`.
 Integration (``sasaki.integrate``)
     :data:`INTEGRATION_RTOL`.
 Direct optimal control (:mod:`sasaki.ocp`)
@@ -28,7 +28,8 @@ Rotations
 from __future__ import annotations
 
 __all__ = [
-    "BVP_TOL", "STEP_TOL", "STEP_TOL_MIN_COMMAND", "COARSE_TOL", "OPTIMAL_TIMES_TOL",
+    "BVP_TOL", "STEP_TOL", "STEP_TOL_MIN_COMMAND", "STEP_TOL_GROUP_MIN_COMMAND", "COARSE_TOL",
+    "OPTIMAL_TIMES_TOL",
     "INTEGRATION_RTOL", "OCP_TOL",
     "TIME_LIMIT", "SPLINE_TIME_LIMIT", "OPTIMAL_TIMES_TIME_LIMIT",
     "ROTATION_TOL", "STATE_ROTATION_TOL", "GUESS_ROTATION_TOL",
@@ -42,6 +43,9 @@ STEP_TOL = 1e-12
 #: the step tolerance of the ``min_command`` problems, whose Newton steps at their
 #: rounding floor are larger (``sasaki.bvp.problems.STEP_TOL_MC`` says why)
 STEP_TOL_MIN_COMMAND = 1e-8
+#: ... and on groups other than SO(3), whose minimum-command Jacobians are worse still
+#: (``sasaki.bvp.problems.GROUP_STEP_TOL_MC`` says why)
+STEP_TOL_GROUP_MIN_COMMAND = 1e-6
 #: the residual tolerance of the intermediate levels of a continuation (``coarse_tol=``)
 COARSE_TOL = 1e-3
 #: the tolerance of the solves inside ``sasaki.spline.optimal_times``

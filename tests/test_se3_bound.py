@@ -69,6 +69,20 @@ def test_the_bound_holds_on_the_built_in_scenarios(name):
     assert min(ratios.values()) > 1.0  # a nominal is not the optimum on these data
 
 
+@pytest.mark.slow
+def test_a_minimum_command_at_its_rounding_floor_on_se3_is_accepted():
+    """Battery seed 2024 #15 (T = 5.6 s, C = 1.6 s): from the direct optimum Newton
+    reaches |F| 3e-11 in one step, and every later step is rounding noise of ~5e-7 of
+    the unknowns (the SE(3) minimum command's Jacobian is ill-conditioned): with
+    SO(3)'s step test the solve spent its whole budget there and failed."""
+    data, _ = battery.problem_se3(BOUND_SEED, 15, "cubic")
+    C = _actuator_lag(15)
+    sols, mc = _bound_and_nominals(data, C, 1.0, 60.0)
+    assert mc.residual_history[-1] <= 1e-10
+    ratios = _check_bound(sols, mc, C, 1.0, data["metric"])
+    assert min(ratios.values()) > 1.0
+
+
 #: the first battery problems of one seed, with an actuator lag drawn per problem
 BOUND_SEED, BOUND_COUNT = 2024, 20
 #: of the first 20, on 2026-12-25 (2-core EPYC, load 2-6), 11 minimum-command solves

@@ -66,6 +66,11 @@ _COMMAND_ATTEMPTS = ((1, 1), (1, 4), (2, 4), (4, 4))
 _COMMAND_TURNS = 8.0
 _COMMAND_MAX_SEGMENTS = 160
 _COMMAND_ITERS = 20
+# ... and 4 on the other groups, whose attempts from the optimum converge in one to
+# three Newton steps when they do (SE(3) battery seed 2024: #1, #4, #9, #15), while a
+# failing one crawls at 3 to 5 s a Jacobian on its short segments (#5 on 48 segments:
+# 20 iterations from |F| 8e-4 to 1e-5 in 73 s, then 2 s on 96 segments to the floor)
+_GROUP_COMMAND_ITERS = 4
 # ... and when no attempt converges from the optimum, IPOPT once more from it on 4x the
 # intervals (the optimum's higher jets W3, W4 at the nodes, the covariant derivatives
 # of its control polynomial, start Newton; seed 7 #36: on 100 intervals Newton
@@ -303,10 +308,15 @@ class Direct:
             it, jets = initial_guess(ctx.spec, ctx.full, curve, M)
             n = more * ctx.coarse_steps(jets, M)
             res = solve_level(ctx, ctx.full, it, M, n, final=True,
-                              iters=_COMMAND_ITERS if command else None)
+                              iters=_command_iters(ctx) if command else None)
             if res.ok:
                 break
         return res, M, n
+
+
+def _command_iters(ctx: Context) -> int:
+    """The Newton iterations of a minimum-command attempt from the optimum."""
+    return _COMMAND_ITERS if ctx.spec.group == "SO3" else _GROUP_COMMAND_ITERS
 
 
 def _optimum_note(ctx: Context) -> str:

@@ -494,11 +494,20 @@ def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
     st.c_status.append(r.status)
     if r.status == Status.OK:
         return LevelResult(True, r.iterate, sh_c.with_steps(r.steps), r.outs, r.steps, r.err)
-    if r.status not in PYTHON_HELPS:
+    if r.status not in PYTHON_HELPS or _python_idle(ctx):
         # not converged, non-finite or unverified: the Python path would repeat the
         # same iterations
         return LevelResult(False, r.iterate, sh_c, None, n_c)
     return None
+
+
+def _python_idle(ctx: Context) -> bool:
+    """Whether the Python path cannot help a failed C level: the minimum command on a
+    group other than SO(3).  On the SE(3) battery (seed 2024 #0-19) its
+    Levenberg-Marquardt steps never solved a level the C Newton had failed, and spent
+    11 s from the quintic's curve (#4, #13) and up to 90 s after an attempt from the
+    optimum (#2, #5): its Jacobians cost seconds there."""
+    return ctx.spec.commands and ctx.spec.group != "SO3"
 
 
 def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F: np.ndarray,

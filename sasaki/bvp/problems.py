@@ -61,7 +61,7 @@ import numpy as np
 
 from sasaki import so3
 from sasaki.connection import nabla_basis
-from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
+from sasaki.defaults import STEP_TOL, STEP_TOL_GROUP_MIN_COMMAND, STEP_TOL_MIN_COMMAND
 from sasaki.group import DEFAULT_GROUP, SE2, SE3, Group
 from sasaki.layouts import GROUP_SIZES
 
@@ -354,8 +354,9 @@ def _on_group(name: str, key: str) -> ProblemSpec:
     """The SO(3) problem ``name`` (or the geodesic) on the group ``key``: its system the
     group's system of the same family."""
     spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
+    step_tol = GROUP_STEP_TOL_MC if spec.commands else GROUP_STEP_TOL
     return dataclasses.replace(spec, group=key, system=f"{_PREFIX[key]}_{spec.system}",
-                               relative_residual=True, step_tol=GROUP_STEP_TOL)
+                               relative_residual=True, step_tol=step_tol)
 
 
 def user_problem(name: str, group: Group, prefix: str) -> ProblemSpec:
@@ -378,3 +379,13 @@ def user_problem(name: str, group: Group, prefix: str) -> ProblemSpec:
 #: their 20 s there, and solved in 0.15 s with these tests.  SO(3)'s problems keep
 #: theirs.
 GROUP_STEP_TOL = STEP_TOL_MC
+#: ... and of the minimum-command problems there.  Their jets W3, W4 reach 1e4 to 2e5 on
+#: the SE(3) battery (the mass block of the metric against its inertia), and their
+#: shooting Jacobian's condition number is ~1e13 after row and column equilibration
+#: (seed 2024 #5 on 48 segments): from the direct optimum Newton reaches the floor in
+#: one step (#15 on 96 segments: |F| 4e-5 to 2.7e-11), and every later step there is
+#: rounding noise of 4e-7 to 6e-7 of ``|z|_inf`` (numpy Newton steps at |F| 2e-9 to
+#: 4e-11), which ``STEP_TOL_MC`` refuses: #10 and #15 spent their 120 s at |F| 1e-11
+#: to 1e-10 and failed.  With 1e-6 both solve in 6 to 9 s, to the direct optimum's cost
+#: to 1e-9.  The returned curve still meets ``|F| <= tol``.
+GROUP_STEP_TOL_MC = STEP_TOL_GROUP_MIN_COMMAND

@@ -114,8 +114,10 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     tol, step_tol : float
         Convergence: ``|F|_inf <= tol`` and Newton step
         ``<= step_tol * max(1, |z|_inf)``, both at the final step count (default
-        ``step_tol``: 1e-12, 1e-8 for the ``min_command`` problems, whose steps at
-        their rounding floor are larger: ``sasaki.bvp.problems.STEP_TOL_MC``).
+        ``step_tol``: 1e-12, 1e-8 for the ``min_command`` problems and every problem
+        on SE(3) and SE(2), whose steps at their rounding floor are larger, 1e-6 for
+        the ``min_command`` problems there: ``sasaki.bvp.problems.STEP_TOL_MC``,
+        ``GROUP_STEP_TOL``, ``GROUP_STEP_TOL_MC``).
     max_iter : int
         Newton iterations per level.
     continuation : bool
