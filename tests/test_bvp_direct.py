@@ -118,22 +118,46 @@ def test_without_casadi_the_rung_is_skipped_with_one_info_line(monkeypatch, capl
     assert len(lines) == 1 and "CasADi is not importable" in lines[0].getMessage()
 
 
-def test_a_long_lag_horizon_on_se3_still_gives_the_intervals():
-    """SE(3) battery problem 12 of seed 2024 with C = 0.267 s (T / C = 36): the flat
-    minimum-command guess's linear system meets an exact zero pivot in floats (its modes
-    e^(t / C) swamp the others), and the rung's interval count must still come from the
-    actuator's rate 1 / C instead of a LinAlgError out of ``solve_bvp``."""
-    from sasaki.bvp import flat
+def _long_lag():
+    """SE(3) battery problem 12 of seed 2024 with C = 0.267 s (T / C = 36)."""
     from sasaki.bvp.problems import get_problem
 
     d, _ = battery.problem_se3(2024, 12, "cubic")
     spec = get_problem("min_command", "SE3")
     C = 0.2671278206010675
-    params = {"I": d["metric"], "C": C}
     inst = Instance(spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
-    with pytest.raises(np.linalg.LinAlgError):  # the guess itself is singular here
-        flat.euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
-                             *inst.guess_jets(), [inst.T * i / 4 for i in range(5)])
+    return d, spec, {"I": d["metric"], "C": C}, inst
+
+
+def test_a_long_lag_horizon_on_se3_gives_a_least_squares_flat_guess(monkeypatch):
+    """The flat minimum-command guess's linear system meets an exact zero pivot in
+    floats there (its modes e^(t / C) swamp the others): the guess is then the
+    least-squares one, finite, with the start's conditions x(0) = 0 and x'(0) = Omega0,
+    and the rung's interval count still comes from the actuator's rate 1 / C."""
+    from sasaki.bvp import flat
+
+    d, spec, params, inst = _long_lag()
+    calls = []
+    monkeypatch.setattr(flat, "_least_squares",
+                        lambda A, B, f=flat._least_squares: calls.append(1) or f(A, B))
+    x, jets = flat.euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                                   *inst.guess_jets(), [inst.T * i / 4 for i in range(5)])
+    assert calls, "the elimination met no zero pivot: these data no longer test the fallback"
+    assert np.isfinite(x).all() and np.isfinite(jets).all()
+    assert np.abs(x[0]).max() <= 1e-9
+    assert np.abs(jets[0, 0] - inst.Om0).max() <= 1e-9 * max(1.0, np.abs(inst.Om0).max())
     N = direct.intervals(spec, params, inst, 4)
     # at least the rung's rate per radian of T / C on 4 segments, a multiple of 4
-    assert N % 4 == 0 and N >= direct._PER_RADIAN_RIGID * d["T"] / C / 4
+    assert N % 4 == 0 and N >= direct._PER_RADIAN_RIGID * d["T"] / params["C"] / 4
+
+
+def test_a_long_lag_minimum_command_ends_in_a_convergence_error_or_a_solution():
+    """``solve_bvp`` from the flat guess of those data (numpy, a short budget): a
+    solution or one ``BVPConvergenceError``, never a ``LinAlgError`` of the guess."""
+    from sasaki.errors import BVPConvergenceError
+
+    d, _, params, _ = _long_lag()
+    try:
+        solve_bvp("min_command", **d, C=params["C"], K=1.0, backend="numpy", time_limit=5.0)
+    except BVPConvergenceError as e:
+        assert "time limit" in str(e) or "no convergence" in str(e), e

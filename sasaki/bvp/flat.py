@@ -10,7 +10,13 @@ import math
 
 import numpy as np
 
-__all__ = ["euclidean_guess", "expm_small"]
+__all__ = ["SingularFlatProblem", "euclidean_guess", "expm_small"]
+
+
+class SingularFlatProblem(np.linalg.LinAlgError):
+    """The flat problem's linear system met an exact zero pivot in floats: a minimum
+    command with T / C of tens, whose modes e^(t / C) swamp the others.  A ladder stage
+    that needs the flat guess then fails; the solve goes on."""
 
 
 def _companion(spec, params):
@@ -99,14 +105,15 @@ def _matmul(A, B):
 
 
 def _solve_small(A, B):
-    """``A^{-1} B`` for a small nonsingular nested-list ``A`` (partial pivoting)."""
+    """``A^{-1} B`` for a small nested-list ``A`` (partial pivoting); where elimination
+    meets an exact zero pivot, the least-squares solution (:func:`_least_squares`)."""
     k = len(A)
     M = [list(A[i]) + list(B[i]) for i in range(k)]
     for j in range(k):
         p = max(range(j, k), key=lambda i: abs(M[i][j]))
         M[j], M[p] = M[p], M[j]
         if M[j][j] == 0.0:
-            raise np.linalg.LinAlgError("singular flat boundary-value problem")
+            return _least_squares(A, B)
         for i in range(j + 1, k):
             f = M[i][j] / M[j][j]
             if f:
@@ -118,6 +125,23 @@ def _solve_small(A, B):
             row = [r - M[i][j] * x for r, x in zip(row, X[j])]
         X[i] = [r / M[i][i] for r in row]
     return X
+
+
+def _least_squares(A, B):
+    """The least-squares ``X`` of ``A X = B`` (nested lists), a guess where ``A`` is
+    singular in floats: a minimum command with T / C of tens, whose flat modes
+    e^(t / C) swamp the others in the end rows (SE(3) battery seed 2024 #12 at
+    C = 0.267 s, T / C = 36, and a ``se3-claim`` point at T / C = 40 met an exact zero
+    pivot; the guess is only a start for Newton).  Raises
+    :class:`SingularFlatProblem` if even that is not finite."""
+    A, B = np.asarray(A, float), np.asarray(B, float)
+    # each condition its own weight: unscaled, the rows with e^(T / C) in them decide
+    # alone and the start's conditions x(0) = 0, x'(0) = Omega0 are lost
+    w = 1.0 / np.maximum(np.abs(A).max(axis=1), np.finfo(float).tiny)
+    X = np.linalg.lstsq(A * w[:, None], B * w[:, None], rcond=None)[0]
+    if not np.isfinite(X).all():
+        raise SingularFlatProblem("singular flat boundary-value problem")
+    return X.tolist()
 
 
 def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
