@@ -240,3 +240,38 @@ def test_a_fine_run_that_stalls_from_the_coarse_optimum_starts_again_from_the_gu
     sol = _newton_then_direct(monkeypatch, 83, "cubic")
     cost = float(sol.stages[1].note.split()[2])  # "optimum cost C on N intervals ..."
     assert cost < 10.1, sol.stages[1].note
+
+
+@pytest.mark.slow
+def test_the_minimum_command_optimum_is_found_from_the_natural_quintics_curve(monkeypatch):
+    """Battery seed 2024 #1 (T = 4.76 s, actuator lag C = 0.151 s), the minimum command
+    from the natural quintic's curve (the bound's setting, ``tests/test_se3_bound.py``):
+    IPOPT's first run on the rung's intervals converges (measured 79 iterations; with
+    IPOPT's default start of the multipliers, ``constr_mult_init_max`` 1e3, it ran 440
+    iterations to a cost of 6e4 and no optimum), the optimum's cost is the shooting
+    solution's to 1e-6, and both lie below the quintic's feed-forward cost (its
+    quadrature, another route to the cost)."""
+    from test_se3_bound import NOMINALS, _actuator_lag, _quadrature
+
+    runs = []
+    run = rigid.run_ipopt
+
+    def recorded(*args):
+        out = run(*args)
+        runs.append(out[3])
+        return out
+
+    data, _ = battery.problem_se3(2024, 1, "cubic")
+    C = _actuator_lag(1)
+    quintic = solve_bvp("natural_quintic_tension", **data, **NOMINALS["natural_quintic_tension"],
+                        backend="c", time_limit=None)
+    monkeypatch.setattr(rigid, "run_ipopt", recorded)
+    sol = solve_bvp("min_command", **data, C=C, K=1.0, initial=quintic, backend="c",
+                    time_limit=None, step_tol=1e-6)
+    first = runs[0]
+    assert first["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), first
+    assert first["iterations"] <= 200, first
+    note = next(s.note for s in sol.stages if s.stage is Stage.DIRECT)
+    optimum = float(note.split()[2])  # "optimum cost C on N intervals ..."
+    assert abs(optimum - sol.cost) <= 1e-6 * sol.cost, (optimum, sol.cost)
+    assert sol.cost < _quadrature(quintic, C, 1.0, data["metric"]), sol.cost

@@ -134,6 +134,15 @@ _COMMAND_ENDS = {"min_command": "free", "min_command_clamped": "clamped",
 #: the largest constraint violation (and distance of R(T) from R1, rad) of an optimum
 #: whose cost counts as that of a feasible curve (:attr:`DirectResult.feasible`)
 _VERIFIED = 1e-8
+#: IPOPT's largest least-squares estimate of the constraints' multipliers it starts
+#: from (its ``constr_mult_init_max``, default 1e3: a larger estimate is discarded for
+#: zeros) on the minimum-command problems of SE(3) and SE(2).  Their multipliers are
+#: the costates of the plant, which scale with the command's cost (1e-3 to 1e5 on the
+#: SE(3) battery); started at zero, the first Newton steps ignore the dynamics'
+#: curvature and leave the start's basin.  Seed 2024 #1 (C = 0.151) from the natural
+#: quintic's curve on 20 intervals: 440 iterations, out of time at cost 6e4 with the
+#: default; 79 iterations (5 s) to the optimum, cost 1583, with the estimate kept
+_COMMAND_MULT_INIT_MAX = 1e20
 #: the groups the rung transcribes (SE(3) and SE(2): :mod:`sasaki.ocp.rigid`,
 #: :func:`_minimise_rigid`)
 GROUPS = ("SO3", *rigid.CHARTS)
@@ -587,13 +596,16 @@ def _ipopt_rigid(spec: ProblemSpec, params: dict, inst: Instance, N: int, second
                  max_iter: int = _MAX_ITER) -> DirectResult | None:
     """IPOPT on ``N`` intervals of :func:`rigid_transcription` (a minimum-command problem:
     :func:`_rigid_command_transcription`) from ``start``, in at most ``seconds`` and
-    ``max_iter`` iterations; ``None`` (logged) when CasADi fails or the optimum is not
-    usable."""
+    ``max_iter`` iterations (a minimum-command problem: IPOPT's multipliers started
+    from their least-squares estimate, ``_COMMAND_MULT_INIT_MAX``); ``None`` (logged)
+    when CasADi fails or the optimum is not usable."""
     command = spec.name in _COMMAND_ENDS
     P = (_rigid_command_transcription if command else rigid_transcription)(spec, params,
                                                                           inst, N)
     guess = (_rigid_command_start if command else _rigid_start)(spec, params, inst, start)
     opts = _ipopt_options(tol, seconds, max_iter)
+    if command:
+        opts["constr_mult_init_max"] = _COMMAND_MULT_INIT_MAX
     try:
         x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P, guess, opts)
     except RuntimeError as e:
