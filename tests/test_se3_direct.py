@@ -246,11 +246,12 @@ def test_a_fine_run_that_stalls_from_the_coarse_optimum_starts_again_from_the_gu
 def test_the_minimum_command_optimum_is_found_from_the_natural_quintics_curve(monkeypatch):
     """Battery seed 2024 #1 (T = 4.76 s, actuator lag C = 0.151 s), the minimum command
     from the natural quintic's curve (the bound's setting, ``tests/test_se3_bound.py``):
-    IPOPT's first run on the rung's intervals converges (measured 79 iterations; with
-    IPOPT's default start of the multipliers, ``constr_mult_init_max`` 1e3, it ran 440
-    iterations to a cost of 6e4 and no optimum), the optimum's cost is the shooting
-    solution's to 1e-6, and both lie below the quintic's feed-forward cost (its
-    quadrature, another route to the cost)."""
+    IPOPT's first run, with its default start of the multipliers, does not converge
+    in ``_ZEROED_MULT_ITER`` iterations (before, it ran 440 to a cost of 6e4 and no
+    optimum); the run again from the curve with their least-squares estimate converges
+    (measured 79 iterations), the optimum's cost is the shooting solution's to 1e-6,
+    and both lie below the quintic's feed-forward cost (its quadrature, another route
+    to the cost)."""
     from test_se3_bound import NOMINALS, _actuator_lag, _quadrature
 
     runs = []
@@ -268,9 +269,10 @@ def test_the_minimum_command_optimum_is_found_from_the_natural_quintics_curve(mo
     monkeypatch.setattr(rigid, "run_ipopt", recorded)
     sol = solve_bvp("min_command", **data, C=C, K=1.0, initial=quintic, backend="c",
                     time_limit=None, step_tol=1e-6)
-    first = runs[0]
-    assert first["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), first
-    assert first["iterations"] <= 200, first
+    zeroed, estimated = runs[0], runs[1]
+    assert zeroed["status"] not in direct._CONVERGED, zeroed
+    assert estimated["intervals"] == zeroed["intervals"], runs
+    assert estimated["status"] in direct._CONVERGED and estimated["iterations"] <= 200, runs
     note = next(s.note for s in sol.stages if s.stage is Stage.DIRECT)
     optimum = float(note.split()[2])  # "optimum cost C on N intervals ..."
     assert abs(optimum - sol.cost) <= 1e-6 * sol.cost, (optimum, sol.cost)

@@ -134,15 +134,21 @@ _COMMAND_ENDS = {"min_command": "free", "min_command_clamped": "clamped",
 #: the largest constraint violation (and distance of R(T) from R1, rad) of an optimum
 #: whose cost counts as that of a feasible curve (:attr:`DirectResult.feasible`)
 _VERIFIED = 1e-8
-#: IPOPT's largest least-squares estimate of the constraints' multipliers it starts
-#: from (its ``constr_mult_init_max``, default 1e3: a larger estimate is discarded for
-#: zeros) on the minimum-command problems of SE(3) and SE(2).  Their multipliers are
-#: the costates of the plant, which scale with the command's cost (1e-3 to 1e5 on the
-#: SE(3) battery); started at zero, the first Newton steps ignore the dynamics'
-#: curvature and leave the start's basin.  Seed 2024 #1 (C = 0.151) from the natural
-#: quintic's curve on 20 intervals: 440 iterations, out of time at cost 6e4 with the
-#: default; 79 iterations (5 s) to the optimum, cost 1583, with the estimate kept
+#: The minimum-command problems of SE(3) and SE(2) start IPOPT from their
+#: multipliers' least-squares estimate, whatever its size (``constr_mult_init_max``;
+#: IPOPT's default 1e3 discards a larger estimate for zeros), when the run with the
+#: default has not converged in ``_ZEROED_MULT_ITER`` iterations, and always from a
+#: coarse optimum.  The multipliers are the plant's costates, of the command cost's
+#: scale (1e-3 to 1e5 on the SE(3) battery).  Started at zero, the first Newton steps
+#: ignore the dynamics' curvature and each iteration refactorises the KKT matrix for
+#: its inertia many times (seed 2024 #18 on 56 intervals: 315 ms an iteration against
+#: 61 ms from the estimate): on seed 2024 #0-19 from the natural quintic's curve 5
+#: of the 20 first runs then failed (#1: 440 iterations, out of time at cost 6e4)
+#: where the estimate converged (#1: 79 iterations, cost 1583).  But the estimate's
+#: runs also ended at dearer optima where the default's converged (#10: 800 against
+#: 2.57 in 100 iterations, #15: 22.4 against 0.513 in 85), so the default runs first
 _COMMAND_MULT_INIT_MAX = 1e20
+_ZEROED_MULT_ITER = 150
 #: the groups the rung transcribes (SE(3) and SE(2): :mod:`sasaki.ocp.rigid`,
 #: :func:`_minimise_rigid`)
 GROUPS = ("SO3", *rigid.CHARTS)
@@ -582,7 +588,8 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
     if coarse is None:
         return _ipopt_rigid(spec, params, inst, N, seconds, tol, start)
     t0 = budget_now()
-    fine = _ipopt_rigid(spec, params, inst, N, seconds, tol, coarse.curve, _FROM_COARSE_ITER)
+    fine = _ipopt_rigid(spec, params, inst, N, seconds, tol, coarse.curve, _FROM_COARSE_ITER,
+                        optimum=True)
     if fine is None or fine.stats["status"] not in _CONVERGED:
         again = _ipopt_rigid(spec, params, inst, N, seconds - (budget_now() - t0), tol, start)
         if again is not None or fine is None:
@@ -593,19 +600,43 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
 
 def _ipopt_rigid(spec: ProblemSpec, params: dict, inst: Instance, N: int, seconds: float,
                  tol: float, start: Callable[[Array], Array] | None,
-                 max_iter: int = _MAX_ITER) -> DirectResult | None:
+                 max_iter: int = _MAX_ITER, optimum: bool = False) -> DirectResult | None:
     """IPOPT on ``N`` intervals of :func:`rigid_transcription` (a minimum-command problem:
     :func:`_rigid_command_transcription`) from ``start``, in at most ``seconds`` and
-    ``max_iter`` iterations (a minimum-command problem: IPOPT's multipliers started
-    from their least-squares estimate, ``_COMMAND_MULT_INIT_MAX``); ``None`` (logged)
-    when CasADi fails or the optimum is not usable."""
+    ``max_iter`` iterations; ``None`` (logged) when CasADi fails or the optimum is not
+    usable.  A minimum-command run that has not converged in ``_ZEROED_MULT_ITER``
+    iterations runs again from ``start`` with the multipliers' least-squares estimate
+    (``_COMMAND_MULT_INIT_MAX``) in the time left; its ``stats["zeroed_iterations"]``
+    are the first run's.  From an ``optimum`` (the coarse run's, whose multipliers the
+    estimate recovers) the estimate's run is the only one."""
     command = spec.name in _COMMAND_ENDS
     P = (_rigid_command_transcription if command else rigid_transcription)(spec, params,
                                                                           inst, N)
     guess = (_rigid_command_start if command else _rigid_start)(spec, params, inst, start)
-    opts = _ipopt_options(tol, seconds, max_iter)
-    if command:
-        opts["constr_mult_init_max"] = _COMMAND_MULT_INIT_MAX
+    if not command:
+        return _rigid_result(spec, params, P, guess, _ipopt_options(tol, seconds, max_iter))
+    t0, first = budget_now(), None
+    if not optimum:
+        first = _rigid_result(spec, params, P, guess,
+                              _ipopt_options(tol, seconds, min(max_iter, _ZEROED_MULT_ITER)))
+        if first is not None and first.stats["status"] in _CONVERGED:
+            return first
+    left = seconds - (budget_now() - t0)
+    if not optimum and (max_iter <= _ZEROED_MULT_ITER or left < _SECONDS_PER_INTERVAL * N):
+        return first
+    opts = {**_ipopt_options(tol, left, max_iter), "constr_mult_init_max": _COMMAND_MULT_INIT_MAX}
+    again = _rigid_result(spec, params, P, guess, opts)
+    if again is None:
+        return first
+    if first is not None:
+        again.stats["zeroed_iterations"] = first.stats["iterations"]
+    return again
+
+
+def _rigid_result(spec: ProblemSpec, params: dict, P: rigid.RigidTranscription,
+                  guess: rigid.RigidGuess, opts: dict) -> DirectResult | None:
+    """One IPOPT run of ``P`` from ``guess`` with ``opts``: its optimum as a
+    :class:`DirectResult`, ``None`` (logged) when CasADi fails or it is not usable."""
     try:
         x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P, guess, opts)
     except RuntimeError as e:
@@ -615,7 +646,7 @@ def _ipopt_rigid(spec: ProblemSpec, params: dict, inst: Instance, N: int, second
     if not _usable(stats, sol, "g(T) off by %.3g (rad, m)"):
         return None
     Nb = nabla_basis(spec.G, np.asarray(params["I"], float))
-    if command:
+    if spec.name in _COMMAND_ENDS:
         return DirectResult(lambda t: rigid_command_states(spec, params, Nb, P, sol, t), cost,
                             stats, sol.end_error)
     return DirectResult(lambda t: rigid_states(spec, Nb, P, sol, t), cost, stats, sol.end_error)
