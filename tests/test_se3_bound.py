@@ -85,14 +85,15 @@ def test_a_minimum_command_at_its_rounding_floor_on_se3_is_accepted():
 
 #: the first battery problems of one seed, with an actuator lag drawn per problem
 BOUND_SEED, BOUND_COUNT = 2024, 20
-#: of the first 20, on 2026-12-25 (2-core EPYC, load 3-5), 15 minimum-command solves
+#: of the first 20, on 2026-12-25 (2-core EPYC, load 2-3), 18 minimum-command solves
 #: converged within 120 s (11 before the SE(3) minimum command's step test sat at its
-#: rounding floor): #14, #16, #18 and #19 fail in the direct rung (IPOPT from the
-#: quintic's curve finds no optimum), #2 stops at its rounding floor (|F| 1e-9: its
-#: residual's noise, read off finite differences of it, is 3e-7); the floor guards that
-#: share, the bound is asserted on every one that converged (there the cubic and the
-#: quintic cost 1.7 to 19000 times the bound)
-BOUND_FLOOR = 15
+#: rounding floor and IPOPT kept its multipliers' estimate), in a median 12 s with the
+#: nominals' solves: #2 stops at its rounding floor (|F| 1e-9: its residual's noise,
+#: read off finite differences of it, is 3e-7), #14's shooting Newton does not converge
+#: from its optimum (|F| 2e-5); the floor guards that share, the bound is asserted on
+#: every one that converged (there the cubic and the quintic cost 2.4 to 19000 times
+#: the bound)
+BOUND_FLOOR = 18
 BOUND_TIME_LIMIT = 120.0
 
 
