@@ -88,11 +88,12 @@ BOUND_SEED, BOUND_COUNT = 2024, 20
 #: of the first 20, on 2026-12-25 (2-core EPYC, load 2-3), 18 minimum-command solves
 #: converged within 120 s (11 before the SE(3) minimum command's step test sat at its
 #: rounding floor and IPOPT kept its multipliers' estimate), in a median 12 s with the
-#: nominals' solves: #2 stops at its rounding floor (|F| 1e-9: its residual's noise,
-#: read off finite differences of it, is 3e-7), #14's shooting Newton does not converge
-#: from its optimum (|F| 2e-5); the floor guards that share, the bound is asserted on
-#: every one that converged (there the cubic and the quintic cost 2.4 to 19000 times
-#: the bound)
+#: nominals' solves: on #2 Newton from the optimum converges only linearly (|F| 3e-4
+#: to 1e-6 in 11 iterations on 88 segments) and stops near 1e-9, where its residual's
+#: noise, read off finite differences of it, is 3e-7 (tol = 1e-8 is not reached in 120 s
+#: either), #14's does not converge (|F| 2e-5); the floor guards that share, the bound
+#: is asserted on every one that converged (there the cubic and the quintic cost 2.4 to
+#: 19000 times the bound)
 BOUND_FLOOR = 18
 BOUND_TIME_LIMIT = 120.0
 
