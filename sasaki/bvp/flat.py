@@ -14,9 +14,9 @@ __all__ = ["SingularFlatProblem", "euclidean_guess", "expm_small"]
 
 
 class SingularFlatProblem(np.linalg.LinAlgError):
-    """The flat problem's linear system met an exact zero pivot in floats: a minimum
-    command with T / C of tens, whose modes e^(t / C) swamp the others.  A ladder stage
-    that needs the flat guess then fails; the solve goes on."""
+    """The flat problem's linear system has no finite least-squares solution either
+    (:func:`_least_squares`; its exact zero pivots in floats come from a minimum command
+    with T / C of tens, whose modes e^(t / C) swamp the others)."""
 
 
 def _companion(spec, params):

@@ -30,7 +30,6 @@ from .budget import (
     TooLarge,
     seconds_per_residual,
 )
-from .flat import SingularFlatProblem
 from .instance import frequency
 from .level import Context, LevelResult, initial_guess, solve_level
 from .natural import follow
@@ -449,15 +448,13 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             return _chosen(ctx, records)
         t0, h0, k0 = time.perf_counter(), len(ctx.state.history), ctx.state.iterations
         ctx.state.c_status.clear()
-        out, note = None, ""
+        out = None
         try:
             out = step.run(ctx, rung)
         except BudgetSpent as e:
             ctx.state.spent = str(e)
         except TooLarge as e:
             ctx.state.too_large = str(e)
-        except SingularFlatProblem as e:  # this stage's guess; the next stage runs
-            note = str(e)
         segments, coarse = (out.segments, out.coarse_steps) if out else (rung.M, rung.n)
         rec = StageRecord(
             step.stage, time.perf_counter() - t0,
@@ -465,7 +462,7 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             out is not None and out.solution is not None, segments, coarse,
             ctx.state.iterations - k0, tuple(ctx.state.c_status),
             out.winding if out else 0, out.s_reached if out else 0.0,
-            note=out.note if out else note,
+            note=out.note if out else "",
         )
         if out is not None and out.solution is not None:
             rec = dataclasses.replace(rec, cost=select.offer(ctx, out.solution, len(records)))

@@ -386,6 +386,6 @@ GROUP_STEP_TOL = STEP_TOL_MC
 #: one step (#15 on 96 segments: |F| 4e-5 to 2.7e-11), and every later step there is
 #: rounding noise of 4e-7 to 6e-7 of ``|z|_inf`` (numpy Newton steps at |F| 2e-9 to
 #: 4e-11), which ``STEP_TOL_MC`` refuses: #10 and #15 spent their 120 s at |F| 1e-11
-#: to 1e-10 and failed.  With 1e-6 both solve in 6 to 9 s, to the direct optimum's cost
-#: to 1e-9.  The returned curve still meets ``|F| <= tol``.
+#: to 1e-10 and failed.  With 1e-6 both solve in 6 to 9 s, at the direct optimum's cost
+#: to 1.4e-8 (#10) and 1e-10 (#15).  The returned curve still meets ``|F| <= tol``.
 GROUP_STEP_TOL_MC = STEP_TOL_GROUP_MIN_COMMAND
