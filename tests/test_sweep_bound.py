@@ -15,6 +15,8 @@ to the nominal's ``ff_cost`` (the loop flies the curve with its feed-forward alo
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -211,3 +213,32 @@ def test_with_no_error_the_tracked_command_costs_the_feedforward():
         row = pd.DataFrame([{f"{n}.M_L2_I": r.summary()["M_L2_I"]}])
         assert tracked_cost(row, n, True)[0] == pytest.approx(
             sol.feedforward_cost(s.C, s.K), rel=1e-7)
+
+
+def test_a_failed_bound_leaves_its_nominals_compared(tmp_path):
+    """A point whose bound failed is a failed row, yet its nominals finished: the shares
+    of ``findings`` count it (else they would be those of the points whose bound
+    converged), the gap does not.  The failure is the row ``run_point`` writes for a
+    bound whose budget was spent (``sweep.point._bound`` with none left)."""
+    from sasaki.sweep import point
+    from sasaki.sweep.spec import apply_point
+    from sasaki.sweep.studies import ERROR_ESTIMATE_LIMIT, findings
+
+    spec = sweep.loads_spec(SO3_SPEC)
+    sweep.run(spec, tmp_path / "s", workers=0, progress=False)
+    df = sweep.load(tmp_path / "s").sort_values("point_id").reset_index(drop=True)
+    failed = point._bound(apply_point(spec.base, spec.points[1]), {}, 0.0, "auto")
+    assert failed["bound.bvp_status"] == "TimeoutError"
+    for k, v in {"bound.cost": math.nan, **failed, "status": "failed",
+                 "error": f"bound: {failed['bound.error']}"}.items():
+        df.loc[1, k] = v
+    f = findings(df)
+    assert (f["points"], f["ok"], f["compared"], f["bound_ok"]) == (2, 1, 2, 1)
+    q, c = (df[f"{n}.M_L2_J"].to_numpy() for n in NOMINALS)
+    assert f["wins"]["M_L2_J"]["natural_quintic_tension"] == np.mean(q < c)
+    gap = df.loc[0, "cubic.ff_cost"] / df.loc[0, "bound.cost"]
+    assert f["gap"]["cubic"] == {"median": gap, "p95": gap, "max": gap}
+    for n in NOMINALS:
+        e = df[f"{n}.error_estimate"].to_numpy()
+        assert f["integration"][n] == {"max": e.max(),
+                                       "above_limit": int((e > ERROR_ESTIMATE_LIMIT).sum())}

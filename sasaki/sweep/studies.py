@@ -55,6 +55,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -166,15 +168,22 @@ _SE3_METRICS = ("u_L2_I", "M_L2_I", "max_etau_I", "max_eforce_I", "final_eR_I", 
 
 
 def findings(df) -> dict:
-    """What a study's table says: per metric, the share of the finished points where
+    """What a study's table says: per metric, the share of the compared points where
     each nominal has the smallest value, and per nominal the median and 95th
     percentile of the final attitude error; ``points``/``ok`` counts.
+
+    A point is compared when every nominal's boundary solve and tracking run
+    finished (``compared``): a failed bound leaves its nominals compared, so the
+    shares do not select the points whose bound converged.  ``integration``
+    gives per nominal the largest ``error_estimate`` of the compared points and
+    how many exceed :data:`ERROR_ESTIMATE_LIMIT`.
 
     On an SE(3) base the metrics are the I-norms (:data:`_SE3_METRICS`), the error
     is ``final_eR_I``, and ``by_axis`` compares ``M_L2_I``.  With the bound
     (``[sweep] bound = true``) also ``gap``: per nominal the median, 95th percentile
     and largest of ``ff_cost / bound.cost`` (>= 1: how far its feed-forward is from
-    the least the actuator allows), and ``below_bound``, the points where a
+    the least the actuator allows) over the compared points whose bound converged
+    (``bound_ok``), and ``below_bound``, the points where a
     nominal's feed-forward costs less than the bound (the bound is the optimum of
     the quintic's homotopy class: another class may be cheaper); and
     ``tracked_gap``, per nominal the smallest, median, 95th percentile and largest
@@ -185,8 +194,10 @@ def findings(df) -> dict:
     se3 = spec["base"].get("vehicle", {}).get("group") == "SE3"
     metrics, err = (_SE3_METRICS, "final_eR_I") if se3 else (_METRICS, "final_eR_J")
     ok = df["status"] == "ok"
-    out: dict = {"points": int(len(df)), "ok": int(ok.sum()), "wins": {}, err: {}}
-    d = df[ok]
+    compared = _nominals_finished(df, noms)
+    out: dict = {"points": int(len(df)), "ok": int(ok.sum()), "compared": int(compared.sum()),
+                 "wins": {}, err: {}, "integration": {}}
+    d = df[compared]
     for m in metrics:
         vals = np.column_stack([d[f"{n}.{m}"].to_numpy(dtype=float) for n in noms])
         best = np.argmin(vals, axis=1)
@@ -194,19 +205,55 @@ def findings(df) -> dict:
     for n in noms:
         v = d[f"{n}.{err}"].to_numpy(dtype=float)
         out[err][n] = {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
+        e = d[f"{n}.error_estimate"].to_numpy(dtype=float)
+        out["integration"][n] = {"max": float(e.max()),
+                                 "above_limit": int((e > ERROR_ESTIMATE_LIMIT).sum())}
     if spec.get("bound"):
-        out["gap"], out["below_bound"], out["tracked_gap"] = {}, {}, {}
-        for n in noms:
-            g = (d[f"{n}.ff_cost"] / d["bound.cost"]).to_numpy(dtype=float)
-            out["gap"][n] = {"median": float(np.median(g)), "p95": float(np.percentile(g, 95)),
-                             "max": float(g.max())}
-            out["below_bound"][n] = int((g < 1.0).sum())
-            g = tracked_cost(d, n, se3) / d["bound.cost"].to_numpy(dtype=float)
-            out["tracked_gap"][n] = {"min": float(g.min()), "median": float(np.median(g)),
-                                     "p95": float(np.percentile(g, 95)), "max": float(g.max())}
+        out.update(_bound_findings(d[d["bound.bvp_status"] == "ok"], noms, se3))
     axes = spec.get("axes") or (spec["random"]["axes"] if "random" in spec else spec["grid"])
-    out["by_axis"] = _wins_by_axis(d, noms, list(axes), "M_L2_I" if se3 else "M_L2_J")
+    out["by_axis"] = _wins_by_axis(df[compared], noms, list(axes),
+                                   "M_L2_I" if se3 else "M_L2_J")
     return out
+
+
+def _bound_findings(d, noms, se3: bool) -> dict:
+    """``findings``' ``bound_ok``, ``gap``, ``below_bound`` and ``tracked_gap`` over the
+    rows ``d`` (compared, bound converged); the statistics are NaN without a row."""
+    out: dict = {"bound_ok": int(len(d)), "gap": {}, "below_bound": {}, "tracked_gap": {}}
+    for n in noms:
+        g = (d[f"{n}.ff_cost"] / d["bound.cost"]).to_numpy(dtype=float)
+        out["gap"][n] = _spread(g, ("median", "p95", "max"))
+        out["below_bound"][n] = int((g < 1.0).sum())
+        g = tracked_cost(d, n, se3) / d["bound.cost"].to_numpy(dtype=float)
+        out["tracked_gap"][n] = _spread(g, ("min", "median", "p95", "max"))
+    return out
+
+
+def _p95(g: np.ndarray) -> float:
+    return float(np.percentile(g, 95))
+
+
+_STATISTICS: dict[str, Callable[[np.ndarray], Any]] = {
+    "min": np.min, "median": np.median, "max": np.max, "p95": _p95}
+
+
+def _spread(g: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
+    """The statistics ``names`` (of :data:`_STATISTICS`) of ``g``; NaN if ``g`` is empty."""
+    return {k: float(_STATISTICS[k](g)) if len(g) else math.nan for k in names}
+
+
+#: the integration-error estimate above which ``findings`` counts a row (a tracking
+#: run's relative error, :func:`sasaki.tracking.error_estimate`)
+ERROR_ESTIMATE_LIMIT = 1e-6
+
+
+def _nominals_finished(df, noms) -> np.ndarray:
+    """The rows of ``df`` where every nominal in ``noms`` was solved and tracked
+    (``<n>.bvp_status == "ok"`` and no ``<n>.error``), shape=[rows], bool."""
+    done = np.ones(len(df), dtype=bool)
+    for n in noms:
+        done &= (df[f"{n}.bvp_status"] == "ok").to_numpy() & df[f"{n}.error"].isna().to_numpy()
+    return done
 
 
 def tracked_cost(d, nominal: str, se3: bool) -> np.ndarray:
