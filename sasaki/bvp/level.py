@@ -22,9 +22,10 @@ from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
 from ..status import Status
 from .budget import BudgetSpent, TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
+from .floor import Floor, accept_at_floor
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
-from .newton import Best, Iterate, NewtonResult, SegmentOut
+from .newton import Best, CLevel, Iterate, NewtonResult, SegmentOut
 from .problems import ProblemSpec
 from .shooting import Shooter
 
@@ -79,7 +80,8 @@ class LevelResult:
     steps per segment; when ``ok``, ``outs`` are the segment states at
     ``steps`` (``outs[i][0]`` is ``(steps + 1, n)``) and ``err`` the
     integration-error estimate of the residual (``None`` when ``steps`` was
-    fixed or the level was not final).
+    fixed or the level was not final); ``floor`` the measured rounding floor of a
+    level accepted there (:func:`sasaki.bvp.floor.accept_at_floor`).
     """
 
     ok: bool
@@ -88,6 +90,9 @@ class LevelResult:
     outs: list[SegmentOut] | None
     steps: int
     err: float | None = None
+    #: the measured rounding floor where the level was accepted at it
+    #: (:mod:`sasaki.bvp.floor`), else ``None``
+    floor: Floor | None = None
 
 
 #: the validated boundary data ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` (``W1_*``:
@@ -470,7 +475,7 @@ def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
     such a level is not a solution: the ladder goes on.
     """
     hist = ctx.state.history
-    if res.ok and hist and not hist[-1] <= ctx.opts.tol:
+    if res.ok and res.floor is None and hist and not hist[-1] <= ctx.opts.tol:
         return dataclasses.replace(res, ok=False)
     return res
 
@@ -486,19 +491,46 @@ def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
                         ctx.spec.n_triv)
     if caps is None or caps[1] < 2 * n_c or (o.steps is not None and o.steps > caps[1]):
         return None  # beyond the C buffers or the budget: the Python path, checked per residual
+    idle, best = _python_idle(ctx), ctx.best_of(inst)
+    run_best = Best() if idle else best  # this run's best: a candidate at its floor
     r = c.solve_level(
         it, n_c, 0 if o.steps is None else int(o.steps), o.order, o.coarse_tol, o.tol,
-        o.step_tol, o.int_tol, caps[0], st.history, ctx.best_of(inst), n_cap=caps[1],
+        o.step_tol, o.int_tol, caps[0], st.history, run_best, n_cap=caps[1],
     )
     st.iterations += r.iterations
     st.c_status.append(r.status)
+    if idle and best is not None and run_best is not None and run_best.it is not None:
+        best.offer(run_best.fn, run_best.it)
     if r.status == Status.OK:
         return LevelResult(True, r.iterate, sh_c.with_steps(r.steps), r.outs, r.steps, r.err)
-    if r.status not in PYTHON_HELPS or _python_idle(ctx):
+    if idle and o.steps is None and r.steps >= 2 * n_c:
+        at = _at_floor(ctx, inst, sh_c.M, r, run_best)
+        if at is not None:
+            return at
+    if r.status not in PYTHON_HELPS or idle:
         # not converged, non-finite or unverified: the Python path would repeat the
         # same iterations
         return LevelResult(False, r.iterate, sh_c, None, n_c)
     return None
+
+
+def _at_floor(ctx: Context, inst: Instance, M: int, r: CLevel, run_best: Best | None
+              ) -> LevelResult | None:
+    """A failed C level of the minimum command on a group other than SO(3), solved at
+    its rounding floor (:mod:`sasaki.bvp.floor`): the lower of the run's last and best
+    iterates on the run's last step count ``r.steps``, if the floor's tests accept it."""
+    o, n = ctx.opts, int(r.steps)
+    sh = ctx.shooter(inst, M, n)
+    cands = [r.iterate]
+    if run_best is not None and run_best.it is not None and len(run_best.it.nodes) == M - 1:
+        cands.append(run_best.it)
+    it = min(cands, key=lambda c: sh.norm(sh.residual(c, jac=False)[0], c))
+    out = accept_at_floor(sh, ctx.shooter(inst, M, n // 2), it, o.tol, o.int_tol, o.rich)
+    if out is None or not out[0].accepted:
+        return None
+    fl, outs = out
+    ctx.state.history.append(fl.residual)
+    return LevelResult(True, it, sh, outs, n, fl.err, floor=fl)
 
 
 def _python_idle(ctx: Context) -> bool:
