@@ -425,8 +425,8 @@ def _usable(stats: dict, sol: Any, miss: str) -> bool:
 
 
 def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
-             tol: float = TOL, start: Callable[[Array], Array] | None = None
-             ) -> DirectResult | None:
+             tol: float = TOL, start: Callable[[Array], Array] | None = None,
+             coarse: bool = True) -> DirectResult | None:
     """IPOPT's optimum of the problem's functional with ``inst``'s data, on
     :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time
     (IPOPT's ``tol``: ``tol``), from the flat guess (the minimum-command problems:
@@ -434,7 +434,9 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     ``None`` (the reason logged at INFO) when CasADi is missing, the problem has
     no functional here, the NLP would need more than ``MAX_INTERVALS``
     intervals or more time than ``seconds``, or IPOPT ends at no feasible point,
-    leaves an interval's chart or misses ``R1``."""
+    leaves an interval's chart or misses ``R1``.  ``coarse=False``: on SE(3) and SE(2)
+    no coarse run first (:func:`_minimise_rigid`; a ``start`` that is an optimum on
+    fewer intervals already is one)."""
     if spec.name not in _PROBLEMS and spec.name not in _COMMAND_ENDS:
         return None
     if spec.group not in GROUPS:
@@ -445,7 +447,7 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
         _log.info("direct rung skipped: CasADi is not importable (pip install 'casadi>=3.6')")
         return None
     if spec.group != "SO3":
-        return _minimise_rigid(spec, params, inst, M, seconds, tol, start)
+        return _minimise_rigid(spec, params, inst, M, seconds, tol, start, coarse)
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
@@ -563,7 +565,8 @@ def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
 
 
 def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
-                    tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
+                    tol: float, start: Callable[[Array], Array] | None,
+                    coarse_first: bool = True) -> DirectResult | None:
     """:func:`minimise` on SE(3) and SE(2): the same intervals, options and acceptance,
     from ``start`` (the product first guess or the user's curve) when given, else the
     flat guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m).
@@ -581,7 +584,7 @@ def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, sec
                   MAX_INTERVALS, seconds)
         return None
     Nc, coarse = M * max(_MIN_COARSE_PER_SEGMENT, N // (M * _COARSE)), None
-    if N >= _COARSE_FROM and Nc < N:
+    if coarse_first and N >= _COARSE_FROM and Nc < N:
         t0 = budget_now()
         coarse = _ipopt_rigid(spec, params, inst, Nc, _COARSE_SHARE * seconds, tol, start)
         seconds -= budget_now() - t0

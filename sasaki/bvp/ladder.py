@@ -263,27 +263,37 @@ class Direct:
         # metrics turn the flow faster than the rung's segments (battery seed 2026 #22,
         # T = 1.2 s: an optimum on 8 intervals of 1 segment, 1.5e5 its cost)
         refines = command or ctx.spec.group != "SO3"
-        if refines and _short_factor(ctx, rung, st.optimum.curve) >= _REFINE_FIRST:
+        f = _short_factor(ctx, rung, st.optimum.curve) if refines else 1
+        if f >= _REFINE_FIRST:
             # shooting needs segments far shorter than the optimum's intervals: from
             # the coarse optimum every attempt there crawls (seed 7 #58: 33 s on 96
             # segments, then 4 s from the refined one), so refine it first
-            self._refine(ctx, rung)
+            self._refine(ctx, rung, _refined_segments(ctx, rung, f))
         res, M, n = self._from(ctx, rung, st.optimum.curve, command)
         if not res.ok and refines and self._refine(ctx, rung):
             # every attempt failed from the optimum: once per solve, the attempts from
             # the optimum on _REFINE times the intervals
             res, M, n = self._from(ctx, rung, st.optimum.curve, command)
-        return Outcome(_solved(res), rung, M, n, note=_optimum_note(ctx))
+        note = _optimum_note(ctx)
+        if res.ok and res.floor is not None:  # sasaki.bvp.floor: say where it was accepted
+            note = f"{note}; {res.floor.note()}" if note else res.floor.note()
+        return Outcome(_solved(res), rung, M, n, note=note)
 
-    def _refine(self, ctx: Context, rung: Rung) -> bool:
-        """Once per solve, IPOPT again from the optimum on ``_REFINE`` times the
-        intervals, which then replaces it; whether a refined optimum was found."""
+    def _refine(self, ctx: Context, rung: Rung, segments: int = 0) -> bool:
+        """Once per solve, IPOPT again from the optimum on the intervals of ``segments``
+        (default ``_REFINE`` times the rung's), which then replaces it; whether a
+        refined optimum was found."""
         st = ctx.state
         if st.refined_direct or st.optimum is None:
             return False
         st.refined_direct = True
-        finer = direct.minimise(ctx.spec, ctx.params, ctx.full, _REFINE * rung.M,
-                                self.share * ctx.budget.remaining(), start=st.optimum.curve)
+        # the minimum command off SO(3) from its optimum without the coarse run: on
+        # battery seed 2024 #14 that run (256 intervals from the optimum on 128) spent
+        # its 48 s share in 12 iterations, and the solve's time ran out at its floor
+        group_command = direct.compares(ctx.spec) and ctx.spec.group != "SO3"
+        finer = direct.minimise(ctx.spec, ctx.params, ctx.full, segments or _REFINE * rung.M,
+                                self.share * ctx.budget.remaining(), start=st.optimum.curve,
+                                coarse=not group_command)
         if finer is None:
             return False
         if finer.feasible:
@@ -312,6 +322,20 @@ class Direct:
             if res.ok:
                 break
         return res, M, n
+
+
+def _refined_segments(ctx: Context, rung: Rung, f: int) -> int:
+    """The segments whose intervals the first refinement of the optimum is on:
+    ``_REFINE`` times the rung's, and for the minimum command on a group other than
+    SO(3) at least half the short attempts' ``f`` times the rung's (at least 4
+    intervals per segment of them, :func:`sasaki.bvp.direct.intervals`).  SE(3) battery
+    seed 2024 #14 (T = 3.3 s, 4 segments, short attempts on 128): from the optimum on
+    128 intervals Newton on 128 segments stalled at |F| 2e-5, from the one on 512 it
+    reached its rounding floor of 1e-9 in two steps."""
+    segments = _REFINE * rung.M
+    if direct.compares(ctx.spec) and ctx.spec.group != "SO3":  # as in Direct._refine
+        segments = max(segments, f * rung.M // 2)
+    return segments
 
 
 def _command_iters(ctx: Context) -> int:
