@@ -83,6 +83,23 @@ def test_a_minimum_command_at_its_rounding_floor_on_se3_is_accepted():
     assert min(ratios.values()) > 1.0
 
 
+@pytest.mark.slow
+def test_a_minimum_command_whose_rounding_floor_is_above_tol_is_accepted_there():
+    """Battery seed 2024 #14 (T = 3.3 s, C = 1.4 s): the shooting Jacobian's condition
+    number is 2e13 on 128 segments, and from the direct optimum refined on 512
+    intervals Newton reaches |F| 7e-10 in two steps, then wanders between 7e-10 and
+    6e-9, never meeting tol = 1e-10 (without the floor's acceptance, and from the
+    optimum on 128 intervals, the solve failed at |F| 2e-5)."""
+    data, _ = battery.problem_se3(BOUND_SEED, 14, "cubic")
+    C = _actuator_lag(14)
+    sols, mc = _bound_and_nominals(data, C, 1.0, 120.0)
+    chosen = [r for r in mc.stages if r.chosen]
+    assert chosen and "at its rounding floor" in chosen[0].note, mc.stages
+    assert mc.residual_history[-1] <= 1e-7
+    ratios = _check_bound(sols, mc, C, 1.0, data["metric"])
+    assert min(ratios.values()) > 1.0
+
+
 #: the first battery problems of one seed, with an actuator lag drawn per problem
 BOUND_SEED, BOUND_COUNT = 2024, 20
 #: of the first 20, on 2026-12-25 (2-core EPYC, load 2-3), 18 minimum-command solves
