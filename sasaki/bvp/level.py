@@ -22,7 +22,7 @@ from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
 from ..status import Status
 from .budget import BudgetSpent, TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
-from .floor import Floor, accept_at_floor
+from .floor import FLOOR_CAP, Floor, accept_at_floor
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .newton import Best, CLevel, Iterate, NewtonResult, SegmentOut
@@ -520,6 +520,11 @@ def _at_floor(ctx: Context, inst: Instance, M: int, r: CLevel, run_best: Best | 
     its rounding floor (:mod:`sasaki.bvp.floor`): the lower of the run's last and best
     iterates on the run's last step count ``r.steps``, if the floor's tests accept it."""
     o, n = ctx.opts, int(r.steps)
+    seen = math.inf if run_best is None else run_best.fn
+    if r.F is not None:
+        seen = min(seen, ctx.shooter(inst, M, n).norm(r.F, r.iterate))
+    if not seen <= FLOOR_CAP * o.tol:  # nowhere near a floor: no residual spent on it
+        return None
     sh = ctx.shooter(inst, M, n)
     cands = [r.iterate]
     if run_best is not None and run_best.it is not None and len(run_best.it.nodes) == M - 1:
