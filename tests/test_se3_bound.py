@@ -102,16 +102,19 @@ def test_a_minimum_command_whose_rounding_floor_is_above_tol_is_accepted_there()
 
 #: the first battery problems of one seed, with an actuator lag drawn per problem
 BOUND_SEED, BOUND_COUNT = 2024, 20
-#: of the first 20, on 2026-12-25 (2-core EPYC, load 2-3), 18 minimum-command solves
-#: converged within 120 s (11 before the SE(3) minimum command's step test sat at its
-#: rounding floor and IPOPT kept its multipliers' estimate), in a median 12 s with the
-#: nominals' solves: on #2 Newton from the optimum converges only linearly (|F| 3e-4
-#: to 1e-6 in 11 iterations on 88 segments) and stops near 1e-9, where its residual's
-#: noise, read off finite differences of it, is 3e-7 (tol = 1e-8 is not reached in 120 s
-#: either), #14's does not converge (|F| 2e-5); the floor guards that share, the bound
-#: is asserted on every one that converged (there the cubic and the quintic cost 2.4 to
-#: 19000 times the bound)
-BOUND_FLOOR = 18
+#: of the first 20, on 2026-12-25 (2-core EPYC, load 2-4), 19 minimum-command solves
+#: converged within 120 s (#14 at its measured rounding floor, sasaki.bvp.floor), the
+#: whole test in 557 s: on #2 Newton from the optimum crawls, |F| 3e-4 to 1e-6 on 88
+#: segments in 4 iterations of 10 s each, then stops at the time limit.  Its Jacobian
+#: is the residual's derivative (columns to 5e-6 of central differences), but its
+#: condition number is 6e14 after equilibration, and along the Newton step (2.4 in
+#: jets W4 of 4e4) the residual's curvature is 1.7 against |F|_2 2.3e-3: the full step
+#: raises |F|_2 to 0.8, the line search takes 1 % of it.  From optima on 704 or 960
+#: intervals it reached 3e-8 to 5e-8 in 8 iterations; its rounding floor on 88 segments,
+#: J times one-ulp perturbations of the unknowns, is 4e-11 to 9e-11.
+#: The floor guards that share, the bound is asserted on every one that converged
+#: (there the cubic and the quintic cost 2.4 to 19000 times the bound)
+BOUND_FLOOR = 19
 BOUND_TIME_LIMIT = 120.0
 
 

@@ -1,11 +1,11 @@
 """A minimum-command level at its rounding floor: measured, and accepted only there.
 
 On groups other than SO(3) the minimum command's shooting Jacobian is so
-ill-conditioned (condition number 2e13 to 6e14 after row and column
+ill-conditioned (condition number 6e14 and 2e13 after row and column
 equilibration on the SE(3) battery, seed 2024 #2 and #14, on 88 and 128
 segments) that the residual of the floating-point neighbours of its solution
 can lie above ``tol``: from the direct optimum Newton there reaches ``|F|
-7e-10`` in two steps and every later step wanders between 7e-10 and 6e-9
+2e-9`` in two steps and every later step wanders between 5e-10 and 6e-9
 (#14), never meeting ``tol = 1e-10``.  :func:`accept_at_floor` measures that
 floor from the residual itself, ``phi = max_k |F(z + delta_k) - F(z)|`` for
 perturbations ``delta_k`` of one unit in the last place of every unknown, and
