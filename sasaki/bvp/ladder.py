@@ -290,10 +290,9 @@ class Direct:
         # the minimum command off SO(3) from its optimum without the coarse run: on
         # battery seed 2024 #14 that run (256 intervals from the optimum on 128) spent
         # its 48 s share in 12 iterations, and the solve's time ran out at its floor
-        group_command = direct.compares(ctx.spec) and ctx.spec.group != "SO3"
         finer = direct.minimise(ctx.spec, ctx.params, ctx.full, segments or _REFINE * rung.M,
                                 self.share * ctx.budget.remaining(), start=st.optimum.curve,
-                                coarse=not group_command)
+                                coarse=not ctx.spec.group_command)
         if finer is None:
             return False
         if finer.feasible:
@@ -333,14 +332,14 @@ def _refined_segments(ctx: Context, rung: Rung, f: int) -> int:
     128 intervals Newton on 128 segments stalled at |F| 2e-5, from the one on 512 it
     reached its rounding floor of 1e-9 in two steps."""
     segments = _REFINE * rung.M
-    if direct.compares(ctx.spec) and ctx.spec.group != "SO3":  # as in Direct._refine
+    if ctx.spec.group_command:
         segments = max(segments, f * rung.M // 2)
     return segments
 
 
 def _command_iters(ctx: Context) -> int:
     """The Newton iterations of a minimum-command attempt from the optimum."""
-    return _COMMAND_ITERS if ctx.spec.group == "SO3" else _GROUP_COMMAND_ITERS
+    return _GROUP_COMMAND_ITERS if ctx.spec.group_command else _COMMAND_ITERS
 
 
 def _optimum_note(ctx: Context) -> str:

@@ -544,7 +544,7 @@ def _python_idle(ctx: Context) -> bool:
     Levenberg-Marquardt steps never solved a level the C Newton had failed, and spent
     11 s from the quintic's curve (#4, #13) and up to 90 s after an attempt from the
     optimum (#2, #5): its Jacobians cost seconds there."""
-    return ctx.spec.commands and ctx.spec.group != "SO3"
+    return ctx.spec.group_command
 
 
 def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F: np.ndarray,

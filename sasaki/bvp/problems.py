@@ -220,6 +220,15 @@ class ProblemSpec:
         """A minimum-command problem (:data:`COMMAND_PROBLEMS`), on any group."""
         return self.name in COMMAND_PROBLEMS
 
+    @property
+    def group_command(self) -> bool:
+        """A minimum-command problem on a group other than SO(3), whose shooting
+        Jacobian is ill-conditioned past SO(3)'s (:data:`GROUP_STEP_TOL_MC`): its own
+        step test, Newton budget from the optimum, refinement and acceptance at the
+        rounding floor (:mod:`sasaki.bvp.ladder`, :mod:`sasaki.bvp.level`,
+        :mod:`sasaki.bvp.floor`)."""
+        return self.commands and self.group != "SO3"
+
     def command(self, params, K: float, W0, W1, W2) -> np.ndarray:
         """The command ``M = I (C (W2 - nabla_W0 W1) + W1) / K`` of the actuator
         ``C wdot + w = K M`` along jets ``W0, W1, W2`` (rows, shape (m, d)), the wrench
@@ -387,5 +396,6 @@ GROUP_STEP_TOL = STEP_TOL_MC
 #: rounding noise of 4e-7 to 6e-7 of ``|z|_inf`` (numpy Newton steps at |F| 2e-9 to
 #: 4e-11), which ``STEP_TOL_MC`` refuses: #10 and #15 spent their 120 s at |F| 1e-11
 #: to 1e-10 and failed.  With 1e-6 both solve in 6 to 9 s, at the direct optimum's cost
-#: to 1.4e-8 (#10) and 1e-10 (#15).  The returned curve still meets ``|F| <= tol``.
+#: to 1.4e-8 (#10) and 1e-10 (#15).  The returned curve meets ``|F| <= tol``, or
+#: its measured rounding floor where that lies above ``tol`` (:mod:`sasaki.bvp.floor`).
 GROUP_STEP_TOL_MC = STEP_TOL_GROUP_MIN_COMMAND
